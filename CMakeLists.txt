@@ -1,0 +1,59 @@
+# SPDX-License-Identifier: BSD-3-Clause
+cmake_minimum_required(VERSION 3.16)
+# C must be enabled: Debian's VTK config (pulled in by PCL) probes VTK::mpi with C.
+project(spherecal VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SPHERECAL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SPHERECAL_BUILD_BENCH "Build the benchmarks" ON)
+option(SPHERECAL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+if(SPHERECAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+# No -march=native: Debian's PCL is built without SIMD flags and a mismatch crashes
+# in Eigen's aligned_free (PCL #5806).
+add_compile_options(-Wall -Wextra)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus filters)
+find_package(yaml-cpp REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+add_subdirectory(lib)
+add_subdirectory(filters)
+add_subdirectory(tools)
+
+if(SPHERECAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SPHERECAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# --- install + export: find_package(spherecal) gives spherecal::spherecal, spherecal::filters
+install(EXPORT spherecalTargets NAMESPACE spherecal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+configure_package_config_file(cmake/spherecalConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/spherecalConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/spherecalConfig.cmake ${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)

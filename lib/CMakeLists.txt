@@ -1,0 +1,41 @@
+# The library is built room by room (static, PIC) so each room and its tests build on their
+# own; spherecal::spherecal is the interface target that links them all.
+set(SPHERECAL_ROOMS core io geometry sample_consensus profile registration sim calibration)
+set(_prev "")
+foreach(room IN LISTS SPHERECAL_ROOMS)
+  file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
+  if(NOT _src)  # a room still being written: keep the target graph valid
+    set(_src ${CMAKE_CURRENT_BINARY_DIR}/empty_${room}.cpp)
+    file(WRITE ${_src} "// room ${room} has no sources yet\n")
+  endif()
+  add_library(spherecal_${room} STATIC ${_src})
+  set_target_properties(spherecal_${room} PROPERTIES EXPORT_NAME ${room})
+  target_include_directories(spherecal_${room} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(spherecal_${room} PUBLIC cxx_std_17)
+  list(APPEND _targets spherecal_${room})
+endforeach()
+
+target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
+target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
+target_link_libraries(spherecal_io PUBLIC spherecal_core ${PCL_LIBRARIES} PRIVATE yaml-cpp)
+target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_link_libraries(spherecal_geometry PUBLIC spherecal_core)
+target_link_libraries(spherecal_sample_consensus PUBLIC spherecal_geometry ${PCL_LIBRARIES})
+target_include_directories(spherecal_sample_consensus SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_link_libraries(spherecal_profile PUBLIC spherecal_sample_consensus spherecal_filters)
+target_link_libraries(spherecal_registration PUBLIC spherecal_core PRIVATE Ceres::ceres)
+target_link_libraries(spherecal_sim PUBLIC spherecal_io spherecal_geometry PRIVATE yaml-cpp)
+target_link_libraries(spherecal_calibration PUBLIC spherecal_io spherecal_geometry
+  spherecal_profile spherecal_registration Threads::Threads PRIVATE yaml-cpp)
+
+add_library(spherecal INTERFACE)
+target_link_libraries(spherecal INTERFACE ${_targets})
+add_library(spherecal::spherecal ALIAS spherecal)
+
+install(TARGETS spherecal ${_targets} EXPORT spherecalTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

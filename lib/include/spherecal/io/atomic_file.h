@@ -1,0 +1,19 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file Atomic file replacement: write to a temporary file beside the target, fsync, rename.
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace spherecal {
+
+/// Write `content` to `path` atomically: readers see the old file or the whole new one,
+/// never a partial one, whatever happens to the process. \throws IoError.
+void writeFileAtomic(const std::filesystem::path& path, const std::string& content);
+
+/// Same, for writers that need a file name (e.g. PCL's writers): `write(tmp_path)` must
+/// create tmp_path; it is renamed over `path` on success and removed on failure.
+void replaceFileAtomic(const std::filesystem::path& path,
+                       const std::function<void(const std::filesystem::path&)>& write);
+
+}  // namespace spherecal

@@ -1,0 +1,53 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file The dataset manifest (YAML) and its poses CSV, formats.md version 1.
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "spherecal/io/poses.h"
+#include "spherecal/types.h"
+
+namespace spherecal {
+
+/// One row of the poses CSV.
+struct DatasetSample {
+  std::string scan;                  ///< as written in the CSV (relative to the manifest)
+  std::filesystem::path scan_path;   ///< resolved against the manifest's folder
+  Eigen::Isometry3d T_BE = Eigen::Isometry3d::Identity();  ///< flange into base, mm
+  Role role = Role::Calibrate;
+  Side side = kSideAuto;             ///< the row's `side`, else the manifest's center_side
+  int line = 0;                      ///< 1-based line number in the CSV, for messages
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// A parsed, validated dataset. Every length is converted to millimetres on load.
+struct Dataset {
+  std::filesystem::path manifest_path;
+  Setup setup = Setup::EyeToHand;
+  std::string units = "mm";        ///< as written in the manifest
+  double unit_scale = 1.0;         ///< file length units -> mm (1 or 1000)
+  double sphere_radius = 0.0;      ///< mm, > 0
+  std::optional<Eigen::Vector3d> sphere_center;  ///< mm; p_E or p_B, when given
+  Side center_side = +1;           ///< manifest center_side (kSideAuto for auto)
+  std::filesystem::path poses_path;
+  PoseConvention convention = PoseConvention::Quaternion;
+  AlignedVector<DatasetSample> samples;
+};
+
+/// Load and validate a manifest and its poses CSV (not the scans).
+/// \throws IoError (missing/unreadable file), InvalidInput (anything malformed); messages
+/// name the file and the key or `file:line`.
+Dataset loadDataset(const std::filesystem::path& manifest);
+
+/// True if `path` is a YAML file with a top-level `spherecal_dataset` key (never throws).
+bool isDatasetManifest(const std::filesystem::path& path);
+
+/// Write a dataset (manifest + poses CSV) in the given convention and units; used by the
+/// simulator. Poses are given in mm and scaled to `dataset.units`. Scans are not written.
+void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& manifest_path,
+                       const std::string& poses_file_name);
+
+}  // namespace spherecal

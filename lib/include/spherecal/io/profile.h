@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file One laser profile from a PCD file (ascii, binary, binary_compressed).
+#include <cstddef>
+#include <filesystem>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+namespace spherecal {
+
+struct Profile {
+  /// Finite points only, in mm, scanner frame; intensity 0 when the file has none.
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud;
+  std::size_t points_in_file = 0;  ///< width * height
+  std::size_t skipped_nan = 0;     ///< non-finite points dropped
+  bool has_intensity = false;
+};
+
+/// Load a profile; lengths multiplied by `unit_scale` (1000 for metres).
+/// \throws IoError (missing/unreadable) or InvalidInput (not a PCD, truncated, no x or z
+/// field, no finite point), naming the file.
+Profile loadProfile(const std::filesystem::path& path, double unit_scale = 1.0);
+
+enum class PcdEncoding { Ascii, Binary, BinaryCompressed };
+
+/// Write atomically (temporary file renamed into place). \throws IoError.
+template <typename PointT>
+void writeProfile(const pcl::PointCloud<PointT>& cloud, const std::filesystem::path& path,
+                  PcdEncoding encoding);
+
+}  // namespace spherecal

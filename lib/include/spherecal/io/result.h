@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file The calibration result YAML of formats.md ("Calibration result"), plus our extras.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "spherecal/types.h"
+
+namespace spherecal {
+
+struct ResidualStats {
+  std::size_t count = 0;
+  double rms = 0, mean = 0, max = 0;  ///< mm
+};
+
+/// One row of the result's per-sample table.
+struct SampleResult {
+  std::string scan;
+  Role role = Role::Calibrate;
+  bool used = false;              ///< took part in the solve (verify samples: false)
+  std::string reason;             ///< why not used (empty when used, or "verify sample")
+  double section_radius = 0;      ///< r, mm (NaN when the profile could not be fitted)
+  Eigen::Vector3d center_scanner = Eigen::Vector3d::Zero();  ///< c_i, mm
+  Side side = +1;                 ///< sign used for c_i.y
+  double residual = 0;            ///< e_i of formats.md, mm (NaN when not computed)
+  double weight = 0;              ///< final solver weight (0 when rejected)
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+struct CalibrationResult {
+  Setup setup = Setup::EyeToHand;
+  std::string units = "mm";
+  std::string method;                       ///< paper-baseline | paper | best
+  /// Scanner into base (eye-to-hand) or flange (eye-in-hand). An affine 3x4 for the paper
+  /// methods (not necessarily orthonormal), rigid for `best`.
+  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();
+  bool sphere_center_estimated = false;
+  ResidualStats calibrate;
+  std::optional<ResidualStats> verify;
+  std::vector<SampleResult> samples;
+  // Extras (readers ignore keys they don't know):
+  std::optional<double> loo_mean, loo_max;  ///< leave-one-out prediction error, mm
+  std::optional<Eigen::Vector3d> sigma_translation_mm;
+  std::optional<Eigen::Vector3d> sigma_rotation_deg;  ///< about base/flange x, y, z
+  std::optional<Eigen::Vector3d> sigma_sphere_center_mm;
+  double condition_number = 0;              ///< observability figure of the solve
+  std::string tool_version;
+  std::string dataset;                      ///< manifest path as given
+};
+
+/// The rigid part: nearest rotation (SVD projection) and translation of `matrix`.
+Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix);
+
+/// YAML text of a result (spec keys first, then extras).
+std::string resultToYaml(const CalibrationResult& result);
+/// Write atomically. \throws IoError.
+void writeResult(const CalibrationResult& result, const std::filesystem::path& path);
+/// Read a result written by writeResult (or by another tool following the spec).
+/// \throws IoError, InvalidInput naming the file and key.
+CalibrationResult readResult(const std::filesystem::path& path);
+
+}  // namespace spherecal

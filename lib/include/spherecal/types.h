@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file Vocabulary shared by every room: setups, roles, sides, point-type list.
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <Eigen/StdVector>
+
+/// The point types our PCL-style templates are explicitly instantiated for.
+#define SPHERECAL_POINT_TYPES (pcl::PointXYZ)(pcl::PointXYZI)
+
+namespace spherecal {
+
+/// Library version, "MAJOR.MINOR.PATCH".
+const char* version();
+
+/// Which frame is fixed in the cell (see formats.md, "Frames and the two setups").
+enum class Setup {
+  EyeToHand,  ///< scanner fixed, sphere on the flange; unknown T_BC, sphere centre p_E
+  EyeInHand,  ///< scanner on the flange, sphere fixed; unknown T_EC, sphere centre p_B
+};
+
+/// Whether a sample is used for the solve or only to check it.
+enum class Role { Calibrate, Verify };
+
+/// Side of the laser plane holding the sphere centre: +1 (+y), -1 (-y), 0 (decide from data).
+using Side = int;
+constexpr Side kSideAuto = 0;
+
+std::string toString(Setup setup);    ///< "eye-to-hand" | "eye-in-hand"
+std::string toString(Role role);      ///< "calibrate" | "verify"
+std::string sideToString(Side side);  ///< "+y" | "-y" | "auto"
+/// Parse the spec's spellings; throw InvalidInput naming `what` (e.g. "dataset.yaml: setup").
+Setup parseSetup(const std::string& text, const std::string& what);
+Role parseRole(const std::string& text, const std::string& what);
+Side parseSide(const std::string& text, const std::string& what, bool allow_auto);
+
+/// std::vector of fixed-size vectorizable Eigen types.
+template <typename T>
+using AlignedVector = std::vector<T, Eigen::aligned_allocator<T>>;
+
+}  // namespace spherecal

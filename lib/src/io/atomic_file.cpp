@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/io/atomic_file.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <system_error>
+
+#include "spherecal/error.h"
+
+namespace spherecal {
+namespace {
+
+std::filesystem::path temporaryBeside(const std::filesystem::path& path) {
+  static std::atomic<unsigned> counter{0};
+  // Hidden, unique per process and call; a leftover (after SIGKILL) is never mistaken for a
+  // result because it does not carry the final name.
+  return path.parent_path() / ("." + path.filename().string() + ".tmp." +
+                               std::to_string(::getpid()) + "." + std::to_string(counter++));
+}
+
+void syncFile(const std::filesystem::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError(path.string() + ": cannot reopen to sync: " + std::strerror(errno));
+  int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) throw IoError(path.string() + ": fsync failed: " + std::strerror(errno));
+}
+
+}  // namespace
+
+void replaceFileAtomic(const std::filesystem::path& path,
+                       const std::function<void(const std::filesystem::path&)>& write) {
+  const std::filesystem::path tmp = temporaryBeside(path);
+  try {
+    write(tmp);
+    syncFile(tmp);
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) throw IoError(path.string() + ": cannot rename temporary file into place: " + ec.message());
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw;
+  }
+}
+
+void writeFileAtomic(const std::filesystem::path& path, const std::string& content) {
+  replaceFileAtomic(path, [&](const std::filesystem::path& tmp) {
+    int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0) throw IoError(path.string() + ": cannot create file: " + std::strerror(errno));
+    const char* p = content.data();
+    std::size_t left = content.size();
+    while (left > 0) {
+      ssize_t n = ::write(fd, p, left);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        int err = errno;
+        ::close(fd);
+        throw IoError(path.string() + ": write failed: " + std::strerror(err));
+      }
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+    if (::close(fd) != 0) throw IoError(path.string() + ": close failed: " + std::strerror(errno));
+  });
+}
+
+}  // namespace spherecal

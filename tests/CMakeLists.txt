@@ -1,0 +1,45 @@
+# Test executables are few (PCL headers are heavy): one per room, from
+# tests/{unit,property,cli}/test_<room>_*.cpp. Each links only the rooms it needs, so one
+# room's tests build while another room is being changed.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SPHERECAL_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+function(spherecal_test room)
+  file(GLOB _src CONFIGURE_DEPENDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_${room}_*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/property/test_${room}_*.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_${room}_*.cpp)
+  if(NOT _src)
+    return()
+  endif()
+  add_executable(test_${room} ${_src})
+  target_link_libraries(test_${room} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_include_directories(test_${room} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${room} PRIVATE
+    SPHERECAL_BIN="$<TARGET_FILE:spherecal_cli>"
+    SPHERECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SPHERECAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(test_${room} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${room})
+endfunction()
+
+spherecal_test(io spherecal_io)
+spherecal_test(fit spherecal_profile)
+spherecal_test(registration spherecal_registration)
+spherecal_test(sim spherecal_sim spherecal_profile)
+spherecal_test(calibration spherecal)
+spherecal_test(cli spherecal)
+if(TARGET test_cli)
+  add_dependencies(test_cli spherecal_cli)
+endif()
+
+# The embed sample: install this build into a scratch prefix, then configure, build and run
+# samples/embed against it with find_package(spherecal), as a downstream user would.
+add_test(NAME embed_sample
+  COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DWORK_DIR=${PROJECT_BINARY_DIR}/embed-test
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sample.cmake)
+set_tests_properties(embed_sample PROPERTIES LABELS embed TIMEOUT 900)

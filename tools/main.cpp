@@ -1,0 +1,79 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The spherecal executable: one binary, subcommands registered by tools/*.cpp.
+#include <unistd.h>
+
+#include <algorithm>
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+#include "spherecal/error.h"
+#include "spherecal/types.h"
+
+namespace spherecal::cli {
+
+std::vector<CommandSpec>& commandRegistry() {
+  static std::vector<CommandSpec> registry;
+  return registry;
+}
+
+StepReporter::StepReporter(bool quiet) : quiet_(quiet), tty_(::isatty(STDERR_FILENO) == 1) {}
+
+void StepReporter::step(std::size_t index, std::size_t total, const std::string& what) {
+  if (quiet_) return;
+  std::string line = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " + what;
+  if (tty_) {
+    std::cerr << "\r\033[K" << line << std::flush;
+    open_line_ = true;
+  } else {
+    std::cerr << line << '\n';
+  }
+}
+
+void StepReporter::done() {
+  if (open_line_) std::cerr << "\r\033[K" << std::flush;
+  open_line_ = false;
+}
+
+}  // namespace spherecal::cli
+
+int main(int argc, char** argv) {
+  using namespace spherecal::cli;
+  CLI::App app{"spherecal: calibrate a line laser profile scanner against a robot with a "
+               "precision sphere.\n"
+               "Exit codes: 0 success, 2 usage error or invalid input, 1 internal failure.",
+               "spherecal"};
+  app.set_version_flag("--version", std::string("spherecal ") + spherecal::version());
+  app.require_subcommand(1);
+  app.allow_extras(false);
+
+  auto& registry = commandRegistry();
+  std::sort(registry.begin(), registry.end(),
+            [](const CommandSpec& a, const CommandSpec& b) { return a.order < b.order; });
+  std::vector<std::pair<CLI::App*, RunFn>> commands;
+  for (const CommandSpec& spec : registry) {
+    CLI::App* sub = app.add_subcommand(spec.name, spec.description);
+    commands.emplace_back(sub, spec.setup(*sub));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help / --version print to stdout and exit 0; real parse errors exit 2.
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    for (auto& [sub, run] : commands)
+      if (sub->parsed()) return run();
+  } catch (const spherecal::Error& e) {
+    std::cerr << "spherecal: error: " << e.what() << '\n';
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "spherecal: error: " << e.what() << '\n';
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "spherecal: internal error: " << e.what() << '\n';
+    return 1;
+  }
+  return 1;
+}
