@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file The calibration pipeline: dataset -> per-profile circle -> sphere centre ->
+/// hand-eye solve -> CalibrationResult. One entry point for the tools and for embedders.
+///
+/// \code
+///   spherecal::Dataset ds = spherecal::loadDataset("cell/dataset.yaml");
+///   spherecal::CalibrationResult res = spherecal::calibrate(ds, {});
+///   spherecal::writeResult(res, "cell/dataset.result.yaml");
+/// \endcode
+#include <functional>
+#include <string>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+#include "spherecal/registration/hand_eye.h"
+
+namespace spherecal {
+
+struct CalibrationOptions {
+  HandEyeMethod method = HandEyeMethod::Best;
+  bool leave_one_out = true;
+  /// Called before each profile is processed (index from 0, total, scan name); may be empty.
+  std::function<void(std::size_t, std::size_t, const std::string&)> progress;
+};
+
+/// Supplies the profile of sample i (mm, finite points). Lets callers calibrate from
+/// memory (simulator, embedders) instead of PCD files.
+using ProfileSource =
+    std::function<pcl::PointCloud<pcl::PointXYZI>::ConstPtr(std::size_t sample_index)>;
+
+/// Calibrate from the dataset's PCD files. A profile that cannot be read throws (IoError /
+/// InvalidInput naming the file); a profile that reads but cannot be fitted is reported as
+/// a rejected sample with its reason. \throws DegenerateData when the usable samples cannot
+/// determine the transform.
+CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options);
+/// Same, with profiles from `source`.
+CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
+                            const CalibrationOptions& options);
+
+/// Residuals of an existing calibration on a dataset (the `verify` command): every sample
+/// is evaluated; the result carries the given calibration with fresh residual statistics
+/// (all samples counted under `verify`).
+CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
+                                    const CalibrationOptions& options);
+
+}  // namespace spherecal
