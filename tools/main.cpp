@@ -59,8 +59,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // --help / --version print to stdout and exit 0; real parse errors exit 2.
-    return app.exit(e) == 0 ? 0 : 2;
+    // --help / --version print to stdout and exit 0; usage errors are one line, exit 2.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "spherecal: usage error: " << e.what() << " (see --help)\n";
+    return 2;
   }
   try {
     for (auto& [sub, run] : commands)
