@@ -1,0 +1,249 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/calibration/calibrate.h"
+
+#include <cmath>
+#include <limits>
+
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/geometry/section.h"
+#include "spherecal/io/profile.h"
+
+namespace spherecal {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+ProfileFitMethod profileMethodFor(HandEyeMethod method) {
+  switch (method) {
+    case HandEyeMethod::PaperBaseline: return ProfileFitMethod::LeastSquares;  // eq. (4)
+    case HandEyeMethod::Paper: return ProfileFitMethod::PaperTukey;            // eq. (6)-(8)
+    case HandEyeMethod::Best: break;
+  }
+  return ProfileFitMethod::Best;
+}
+
+/// What one profile gave: its observation for the solver, or the reason it gave none.
+struct Measured {
+  bool ok = false;
+  std::string reason;
+  double section_radius = kNaN;
+  HandEyeObservation obs;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXYZI>& cloud,
+                 double sphere_radius, ProfileFitMethod method) {
+  Measured m;
+  m.obs.T_BE = sample.T_BE;
+  m.obs.side = sample.side;
+  try {
+    ProfileFitOptions fit_options;
+    fit_options.method = method;
+    fit_options.sphere_radius = sphere_radius;
+    const ProfileFitResult fit = fitProfile(cloud, fit_options);
+    m.section_radius = fit.fit.circle.r;
+    // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
+    const SectionCenter section = sectionToSphereCenter(fit.fit, sphere_radius, +1);
+    m.obs.x = section.center.x();
+    m.obs.z = section.center.z();
+    m.obs.d = section.d;
+    m.obs.covariance = section.covariance;
+    m.ok = true;
+  } catch (const DegenerateData& e) {
+    m.reason = e.what();
+  }
+  return m;
+}
+
+ResidualStats stats(const std::vector<double>& values) {
+  ResidualStats s;
+  double sum = 0, sum2 = 0;
+  for (double v : values) {
+    sum += v;
+    sum2 += v * v;
+    s.max = std::max(s.max, v);
+  }
+  s.count = values.size();
+  if (s.count > 0) {
+    s.mean = sum / static_cast<double>(s.count);
+    s.rms = std::sqrt(sum2 / static_cast<double>(s.count));
+  }
+  return s;
+}
+
+Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
+  return {obs.x, (side < 0 ? -1.0 : 1.0) * obs.d, obs.z};
+}
+
+/// The side that gives the smaller residual for a sample the solver did not decide.
+Side bestSide(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d& p,
+              HandEyeObservation obs) {
+  if (obs.side != kSideAuto) return obs.side;
+  obs.side = +1;
+  const double plus = handEyeResidual(setup, matrix, p, obs);
+  obs.side = -1;
+  const double minus = handEyeResidual(setup, matrix, p, obs);
+  return plus <= minus ? +1 : -1;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
+  const ProfileSource from_files = [&dataset](std::size_t i) {
+    Profile p = loadProfile(dataset.samples[i].scan_path, dataset.unit_scale);
+    return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(p.cloud);
+  };
+  return calibrate(dataset, from_files, options);
+}
+
+CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
+                            const CalibrationOptions& options) {
+  const std::size_t n = dataset.samples.size();
+  const ProfileFitMethod fit_method = profileMethodFor(options.method);
+
+  std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (options.progress) options.progress(i, n, dataset.samples[i].scan);
+    const auto cloud = source(i);
+    SPHERECAL_ASSERT(cloud != nullptr);
+    measured[i] = measure(dataset.samples[i], *cloud, dataset.sphere_radius, fit_method);
+  }
+
+  // The solver sees the calibrate-role samples that gave a centre.
+  AlignedVector<HandEyeObservation> observations;
+  std::vector<std::size_t> obs_sample;
+  std::size_t n_calibrate = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (dataset.samples[i].role != Role::Calibrate) continue;
+    ++n_calibrate;
+    if (!measured[i].ok) continue;
+    observations.push_back(measured[i].obs);
+    obs_sample.push_back(i);
+  }
+  if (observations.empty())
+    throw DegenerateData(dataset.manifest_path.string() + ": none of the " +
+                         std::to_string(n_calibrate) +
+                         " calibrate samples gave a sphere centre" +
+                         (n > 0 && !measured[0].reason.empty() ? " (first: " + measured[0].reason + ")" : ""));
+
+  HandEyeOptions solve_options;
+  solve_options.setup = dataset.setup;
+  solve_options.method = options.method;
+  solve_options.sphere_center = dataset.sphere_center;
+  solve_options.leave_one_out = options.leave_one_out;
+  HandEyeSolution solution;
+  try {
+    solution = solveHandEye(observations, solve_options);
+  } catch (const DegenerateData& e) {
+    throw DegenerateData(dataset.manifest_path.string() + ": " + e.what());
+  }
+
+  CalibrationResult result;
+  result.setup = dataset.setup;
+  result.units = "mm";
+  result.method = toString(options.method);
+  result.matrix = solution.matrix;
+  result.sphere_center = solution.sphere_center;
+  result.sphere_center_estimated = solution.sphere_center_estimated;
+  result.loo_mean = solution.loo_mean;
+  result.loo_max = solution.loo_max;
+  result.sigma_translation_mm = solution.sigma_translation_mm;
+  result.sigma_rotation_deg = solution.sigma_rotation_deg;
+  result.sigma_sphere_center_mm = solution.sigma_sphere_center_mm;
+  result.condition_number = solution.condition_number;
+  result.tool_version = version();
+  result.dataset = dataset.manifest_path.string();
+
+  result.samples.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    SampleResult& s = result.samples[i];
+    const Measured& m = measured[i];
+    s.scan = dataset.samples[i].scan;
+    s.role = dataset.samples[i].role;
+    s.section_radius = m.section_radius;
+    s.residual = kNaN;
+    s.used = false;
+    s.weight = 0;
+    if (!m.ok) {
+      s.reason = m.reason;
+      s.side = dataset.samples[i].side == kSideAuto ? +1 : dataset.samples[i].side;
+      s.center_scanner = Eigen::Vector3d::Constant(kNaN);
+      continue;
+    }
+    s.side = bestSide(dataset.setup, solution.matrix, solution.sphere_center, m.obs);
+    HandEyeObservation obs = m.obs;
+    obs.side = s.side;
+    s.center_scanner = centerWithSide(obs, s.side);
+    s.residual = handEyeResidual(dataset.setup, solution.matrix, solution.sphere_center, obs);
+    if (s.role == Role::Verify) s.reason = "verify sample";
+  }
+  std::vector<double> calibrate_residuals, verify_residuals;
+  for (std::size_t k = 0; k < obs_sample.size(); ++k) {
+    SampleResult& s = result.samples[obs_sample[k]];
+    s.side = solution.sides.at(k);
+    HandEyeObservation obs = measured[obs_sample[k]].obs;
+    obs.side = s.side;
+    s.center_scanner = centerWithSide(obs, s.side);
+    s.residual = solution.residuals.at(k);
+    s.weight = solution.weights.at(k);
+    s.used = s.weight > 0;
+    s.reason = s.used ? "" : solution.reasons.at(k);
+    if (s.used) calibrate_residuals.push_back(s.residual);
+  }
+  for (const SampleResult& s : result.samples)
+    if (s.role == Role::Verify && std::isfinite(s.residual)) verify_residuals.push_back(s.residual);
+  result.calibrate = stats(calibrate_residuals);
+  bool any_verify = false;
+  for (const auto& s : dataset.samples) any_verify |= s.role == Role::Verify;
+  if (any_verify) result.verify = stats(verify_residuals);
+  return result;
+}
+
+CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
+                                    const CalibrationOptions& options) {
+  if (calibration.setup != dataset.setup)
+    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
+                       " does not match the calibration's " + toString(calibration.setup));
+  HandEyeMethod method = options.method;
+  try {
+    method = parseHandEyeMethod(calibration.method);
+  } catch (const InvalidInput&) {
+    // A result from another tool: fit profiles with the default (best) method.
+  }
+  const ProfileFitMethod fit_method = profileMethodFor(method);
+  const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
+
+  CalibrationResult result = calibration;
+  result.samples.clear();
+  result.dataset = dataset.manifest_path.string();
+  std::vector<double> residuals;
+  for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
+    const DatasetSample& sample = dataset.samples[i];
+    if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
+    const Profile profile = loadProfile(sample.scan_path, dataset.unit_scale);
+    const Measured m = measure(sample, *profile.cloud, dataset.sphere_radius, fit_method);
+    SampleResult s;
+    s.scan = sample.scan;
+    s.role = sample.role;
+    s.section_radius = m.section_radius;
+    s.residual = kNaN;
+    if (m.ok) {
+      s.side = bestSide(dataset.setup, calibration.matrix, p, m.obs);
+      HandEyeObservation obs = m.obs;
+      obs.side = s.side;
+      s.center_scanner = centerWithSide(obs, s.side);
+      s.residual = handEyeResidual(dataset.setup, calibration.matrix, p, obs);
+      residuals.push_back(s.residual);
+    } else {
+      s.reason = m.reason;
+      s.center_scanner = Eigen::Vector3d::Constant(kNaN);
+    }
+    result.samples.push_back(s);
+  }
+  result.calibrate = ResidualStats{};
+  result.verify = stats(residuals);
+  return result;
+}
+
+}  // namespace spherecal
