@@ -1,0 +1,365 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The dataset manifest and its poses CSV (formats.md, "Dataset manifest" and "Poses").
+#include "spherecal/io/dataset.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdint>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "spherecal/error.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Manifests are a few hundred bytes; anything much larger is not one (isDatasetManifest).
+constexpr std::uintmax_t kMaxManifestBytes = 1 << 20;
+
+std::string trim(const std::string& s) {
+  const auto begin = s.find_first_not_of(" \t\r\n");
+  if (begin == std::string::npos) return {};
+  const auto end = s.find_last_not_of(" \t\r\n");
+  return s.substr(begin, end - begin + 1);
+}
+
+/// Whole file into a string. \throws IoError naming `shown` (the path as the user gave it).
+std::string readWholeFile(const fs::path& path, const std::string& shown, const std::string& what) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw IoError(shown + ": cannot read " + what + ": is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(shown + ": cannot open " + what + ": " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw IoError(shown + ": cannot read " + what);
+  return ss.str();
+}
+
+/// Strict number: the whole text is a finite decimal number. Returns false otherwise;
+/// `not_finite` tells a NaN/inf spelling from garbage.
+bool parseNumber(const std::string& text, double& value, bool& not_finite) {
+  not_finite = false;
+  if (text.empty()) return false;
+  // YAML spellings of the special values count as non-finite numbers too.
+  static const std::set<std::string> kSpecial = {".nan", ".NaN", ".NAN", ".inf", ".Inf", ".INF",
+                                                 "+.inf", "+.Inf", "+.INF", "-.inf", "-.Inf", "-.INF"};
+  if (kSpecial.count(text)) {
+    not_finite = true;
+    return false;
+  }
+  const char* begin = text.c_str();
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(begin, &end);
+  if (end == begin || *end != '\0') return false;
+  // Reject hexadecimal floats: not a CSV/YAML decimal.
+  if (text.find_first_of("xX") != std::string::npos) return false;
+  if (!std::isfinite(v)) {  // "nan", "inf", or an overflow such as 1e999
+    not_finite = true;
+    return false;
+  }
+  value = v;
+  return true;
+}
+
+// --- YAML manifest --------------------------------------------------------------------
+
+class Manifest {
+public:
+  Manifest(const YAML::Node& root, std::string shown) : root_(root), shown_(std::move(shown)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw InvalidInput(shown_ + ": " + key + ": " + what);
+  }
+
+  /// Keys of `node` (a map at `prefix`) must be in `allowed`.
+  void checkKeys(const YAML::Node& node, const std::string& prefix,
+                 const std::set<std::string>& allowed) const {
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("<non-scalar key>");
+      if (!allowed.count(key)) {
+        std::string list;
+        for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw InvalidInput(shown_ + ": unknown key '" + prefix + key + "' (expected one of " + list + ")");
+      }
+    }
+  }
+
+  YAML::Node map(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const YAML::Node n = parent[key];
+    if (!n.IsDefined() || n.IsNull()) throw InvalidInput(shown_ + ": missing required key '" + path + "'");
+    if (!n.IsMap()) fail(path, "expected a map of keys");
+    return n;
+  }
+
+  std::optional<std::string> optionalScalar(const YAML::Node& parent, const std::string& key,
+                                            const std::string& path) const {
+    const YAML::Node n = parent[key];
+    if (!n.IsDefined() || n.IsNull()) return std::nullopt;
+    if (!n.IsScalar()) fail(path, "expected a single value");
+    return n.Scalar();
+  }
+
+  std::string scalar(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    std::optional<std::string> s = optionalScalar(parent, key, path);
+    if (!s) throw InvalidInput(shown_ + ": missing required key '" + path + "'");
+    return *s;
+  }
+
+  double number(const std::string& text, const std::string& path) const {
+    double v = 0;
+    bool not_finite = false;
+    if (!parseNumber(text, v, not_finite))
+      fail(path, "'" + text + "' is not " + (not_finite ? "finite" : "a number"));
+    return v;
+  }
+
+  const std::string& shown() const { return shown_; }
+
+private:
+  YAML::Node root_;
+  std::string shown_;
+};
+
+// --- CSV ------------------------------------------------------------------------------
+
+/// Split one CSV line on commas; fields may be double-quoted ("a,b", "" for a quote).
+/// Returns false on an unterminated quote.
+bool splitCsvLine(const std::string& line, std::vector<std::string>& fields) {
+  fields.clear();
+  std::string field;
+  bool quoted = false, was_quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    if (quoted) {
+      if (ch == '"') {
+        if (i + 1 < line.size() && line[i + 1] == '"') {
+          field += '"';
+          ++i;
+        } else {
+          quoted = false;
+        }
+      } else {
+        field += ch;
+      }
+    } else if (ch == '"' && trim(field).empty()) {
+      quoted = was_quoted = true;
+      field.clear();
+    } else if (ch == ',') {
+      fields.push_back(was_quoted ? field : trim(field));
+      field.clear();
+      was_quoted = false;
+    } else if (was_quoted) {
+      if (ch != ' ' && ch != '\t' && ch != '\r') field += ch;  // text after a closing quote
+    } else {
+      field += ch;
+    }
+  }
+  if (quoted) return false;
+  fields.push_back(was_quoted ? field : trim(field));
+  return true;
+}
+
+std::string joinColumns(const std::vector<std::string>& columns) {
+  std::string s;
+  for (const std::string& c : columns) s += (s.empty() ? "" : ",") + c;
+  return s;
+}
+
+void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& shown_manifest,
+               const std::string& poses_file) {
+  ds.poses_path = manifest_dir / poses_file;
+  const std::string shown = ds.poses_path.string();
+  std::error_code ec;
+  if (!fs::exists(ds.poses_path, ec))
+    throw IoError(shown + ": poses file not found (poses.file of " + shown_manifest + ")");
+  const std::string text = readWholeFile(ds.poses_path, shown, "poses file");
+
+  const std::vector<std::string> rotation = rotationColumns(ds.convention);
+  std::vector<std::string> required = {"scan", "x", "y", "z"};
+  required.insert(required.end(), rotation.begin(), rotation.end());
+  const std::string expected_list = joinColumns(required) + " (optional: role, side)";
+
+  std::map<std::string, std::size_t> column_index;  // name -> position in the row
+  std::size_t header_fields = 0;
+  bool have_header = false;
+
+  std::istringstream in(text);
+  std::string line;
+  std::vector<std::string> fields;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 BOM
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    const std::string where = shown + ":" + std::to_string(line_no) + ": ";
+    if (!splitCsvLine(line, fields)) throw InvalidInput(where + "unterminated quoted field");
+
+    if (!have_header) {
+      for (std::size_t i = 0; i < fields.size(); ++i) {
+        const std::string& name = fields[i];
+        const bool known = std::find(required.begin(), required.end(), name) != required.end() ||
+                           name == "role" || name == "side";
+        if (name.empty())
+          throw InvalidInput(where + "empty column name in the header (column " + std::to_string(i + 1) + ")");
+        if (!known)
+          throw InvalidInput(where + "unknown column '" + name + "' for convention " +
+                             toString(ds.convention) + ", expected " + expected_list);
+        if (!column_index.emplace(name, i).second)
+          throw InvalidInput(where + "column '" + name + "' appears twice in the header");
+      }
+      for (const std::string& name : required)
+        if (!column_index.count(name))
+          throw InvalidInput(where + "missing column '" + name + "' for convention " +
+                             toString(ds.convention) + ", expected " + expected_list);
+      header_fields = fields.size();
+      have_header = true;
+      continue;
+    }
+
+    if (fields.size() != header_fields)
+      throw InvalidInput(where + std::to_string(fields.size()) + " fields, expected " +
+                         std::to_string(header_fields) + " as in the header");
+    auto field = [&](const std::string& name) -> const std::string& { return fields[column_index.at(name)]; };
+    auto number = [&](const std::string& name) {
+      const std::string& s = field(name);
+      double v = 0;
+      bool not_finite = false;
+      if (s.empty()) throw InvalidInput(where + "column '" + name + "': empty, expected a number");
+      if (!parseNumber(s, v, not_finite))
+        throw InvalidInput(where + "column '" + name + "': '" + s + "' is not " +
+                           (not_finite ? "a finite number" : "a number"));
+      return v;
+    };
+
+    DatasetSample sample;
+    sample.line = line_no;
+    sample.scan = field("scan");
+    if (sample.scan.empty()) throw InvalidInput(where + "column 'scan': empty, expected a file name");
+    sample.scan_path = manifest_dir / sample.scan;
+    const Eigen::Vector3d t_be(number("x"), number("y"), number("z"));
+    std::vector<double> values;
+    for (const std::string& name : rotation) values.push_back(number(name));
+    Eigen::Matrix3d r;
+    try {
+      r = rotationFromValues(ds.convention, values);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(where + e.what());
+    }
+    sample.T_BE.linear() = r;
+    sample.T_BE.translation() = ds.unit_scale * t_be;
+    sample.role = Role::Calibrate;
+    if (column_index.count("role") && !field("role").empty())
+      sample.role = parseRole(field("role"), where + "column 'role'");
+    sample.side = ds.center_side;
+    if (column_index.count("side") && !field("side").empty())
+      sample.side = parseSide(field("side"), where + "column 'side'", false);
+    ds.samples.push_back(sample);
+  }
+  if (!have_header) throw InvalidInput(shown + ": empty, expected a header row " + expected_list);
+  if (ds.samples.empty()) throw InvalidInput(shown + ": no pose rows after the header");
+}
+
+}  // namespace
+
+Dataset loadDataset(const fs::path& manifest) {
+  const std::string shown = manifest.string();
+  std::error_code ec;
+  if (!fs::exists(manifest, ec)) throw IoError(shown + ": manifest not found");
+  const std::string text = readWholeFile(manifest, shown, "manifest");
+
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
+    throw InvalidInput(shown + line + ": YAML syntax error: " + e.msg);
+  }
+  if (!root.IsMap()) throw InvalidInput(shown + ": expected a YAML map of keys (spherecal_dataset, setup, ...)");
+  const Manifest m(root, shown);
+
+  Dataset ds;
+  ds.manifest_path = manifest;
+  try {
+    const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
+    if (version != "1") m.fail("spherecal_dataset", "unsupported version '" + version + "', expected 1");
+    m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses"});
+    const YAML::Node sphere = m.map(root, "sphere", "sphere");
+    m.checkKeys(sphere, "sphere.", {"radius", "center"});
+    const YAML::Node poses = m.map(root, "poses", "poses");
+    m.checkKeys(poses, "poses.", {"file", "convention"});
+
+    ds.setup = parseSetup(m.scalar(root, "setup", "setup"), shown + ": setup");
+    ds.units = m.scalar(root, "units", "units");
+    if (ds.units == "mm")
+      ds.unit_scale = 1.0;
+    else if (ds.units == "m")
+      ds.unit_scale = 1000.0;
+    else
+      m.fail("units", "unknown units '" + ds.units + "', expected mm or m");
+
+    const double radius = m.number(m.scalar(sphere, "radius", "sphere.radius"), "sphere.radius");
+    if (!(radius > 0)) m.fail("sphere.radius", "must be > 0, got " + m.scalar(sphere, "radius", "sphere.radius"));
+    ds.sphere_radius = ds.unit_scale * radius;
+
+    const YAML::Node center = sphere["center"];
+    if (center.IsDefined() && !center.IsNull()) {
+      if (!center.IsSequence() || center.size() != 3)
+        m.fail("sphere.center", "expected a list of 3 numbers [x, y, z]");
+      Eigen::Vector3d c;
+      for (std::size_t i = 0; i < 3; ++i) {
+        const std::string path = "sphere.center[" + std::to_string(i) + "]";
+        if (!center[i].IsScalar()) m.fail(path, "expected a number");
+        c[static_cast<Eigen::Index>(i)] = m.number(center[i].Scalar(), path);
+      }
+      ds.sphere_center = ds.unit_scale * c;
+    }
+
+    const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
+    ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side{+1};
+
+    const std::string file = m.scalar(poses, "file", "poses.file");
+    if (file.empty()) m.fail("poses.file", "empty, expected a file name");
+    ds.convention = parsePoseConvention(m.scalar(poses, "convention", "poses.convention"),
+                                        shown + ": poses.convention");
+    loadPoses(ds, manifest.parent_path(), shown, file);
+  } catch (const YAML::Exception& e) {
+    // Conversion errors inside yaml-cpp (should not happen: we read scalars as text).
+    throw InvalidInput(shown + ": " + e.msg);
+  }
+  return ds;
+}
+
+bool isDatasetManifest(const fs::path& path) {
+  try {
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec)) return false;
+    const std::uintmax_t size = fs::file_size(path, ec);
+    if (ec || size > kMaxManifestBytes) return false;
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return false;
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    const std::string text = ss.str();
+    // Cheap filter before parsing: most files under a data root are scans and results.
+    if (text.find("spherecal_dataset") == std::string::npos) return false;
+    const YAML::Node root = YAML::Load(text);
+    return root.IsMap() && root["spherecal_dataset"].IsDefined();
+  } catch (...) {
+    return false;
+  }
+}
+
+}  // namespace spherecal
