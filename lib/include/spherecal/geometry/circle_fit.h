@@ -20,6 +20,10 @@ struct Circle {
 /// Biweight is the classical Tukey biweight (1-(d/tau)^2)^2. Both are 0 for |d| >= tau.
 enum class TukeyWeight { PaperCubic, Biweight };
 double tukeyWeight(TukeyWeight kind, double residual, double tau);
+/// d w / d residual (0 outside (-tau, tau)); used for the M-estimator covariance.
+double tukeyWeightDerivative(TukeyWeight kind, double residual, double tau);
+/// Liu 2021 eq. (8): median|d| / 0.6745. `residuals` is reordered. 0 for an empty input.
+double robustSigma(std::vector<double>& residuals);
 
 enum class AlgebraicFit { Kasa, Taubin, Hyper };
 
@@ -31,6 +35,9 @@ struct CircleFitOptions {
   int max_iterations = 50;
   double tolerance = 1e-9;                 ///< relative change of (x, z, r) to stop
   bool geometric = true;                   ///< finish with a weighted geometric (LM) fit
+  /// Floor of sigma relative to the radius: noise-free data give median|d| ~ 1e-16 r, and
+  /// tau = c * sigma must not collapse to 0 (division, all weights 0).
+  double sigma_floor = 1e-10;
 };
 
 /// The value returned by fitCircle.
@@ -45,11 +52,31 @@ struct CircleFit {
   bool converged = false;
 };
 
-/// Fit a circle to points (x, z). \throws DegenerateData for fewer than 3 points, or
-/// collinear/coincident points.
+/// Fit a circle to points (x, z).
+///
+/// Stages: the algebraic start (options.start), then
+/// - robust && !geometric: Tukey IRLS of the algebraic cost, Liu 2021 eq. (6)-(8): each
+///   iteration re-estimates sigma = median|d|/0.6745, tau = tuning * sigma, and solves the
+///   weighted algebraic fit (with start = Kasa this is the paper's algorithm exactly);
+/// - geometric: Gauss-Newton/LM on sum w_i d_i^2 (d_i = |p_i - c| - r), with Tukey weights
+///   re-estimated every iteration when robust (an IRLS M-estimator), unit weights otherwise.
+/// Covariance of (x, z, r): unweighted, sigma^2 (J^T J)^-1 with the geometric Jacobian and
+/// sigma^2 = sum d^2 / (n - 3); Tukey-weighted, the M-estimator sandwich
+/// n/(n-3) A^-1 B A^-1, A = sum psi'(d_i) J_i J_i^T, B = sum psi(d_i)^2 J_i J_i^T,
+/// psi(d) = w(d) d (it reduces to sigma^2 (J^T W J)^-1 for 0/1 weights).
+/// Thread-safe (no state). \throws DegenerateData for fewer than 3 points, or
+/// collinear/coincident points; InvalidInput for a non-finite point or bad options.
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& options = {});
+/// Same, starting from `initial` instead of an algebraic fit (used by the SAC model).
+CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const Circle& initial,
+                    const CircleFitOptions& options);
+/// Geometric distances |p_i - c| - r (signed: > 0 outside).
+std::vector<double> circleResiduals(const std::vector<Eigen::Vector2d>& points, const Circle& c);
 
-/// Algebraic fits, optionally weighted (weights.size() == points.size() or empty).
+/// Algebraic fits, optionally weighted (weights.size() == points.size() or empty):
+/// Kasa (Liu 2021 eq. 4), Taubin, and Hyper (Al-Sharadqah & Chernov 2009, unbiased to
+/// second order), solved on centred and scaled data. \throws DegenerateData (collinear,
+/// fewer than 3 points with weight > 0).
 Circle fitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points, AlgebraicFit method,
                           const std::vector<double>& weights = {});
 

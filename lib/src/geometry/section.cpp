@@ -1,0 +1,70 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/geometry/section.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "spherecal/error.h"
+
+namespace spherecal {
+
+namespace {
+std::string num(double v, const char* fmt = "%.4g") {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+}  // namespace
+
+SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, Side side) {
+  if (side != 1 && side != -1)
+    throw InvalidInput("section to sphere centre: side " + std::to_string(side) +
+                       ", expected +1 (+y) or -1 (-y)");
+  if (!(sphere_radius > 0) || !std::isfinite(sphere_radius))
+    throw DegenerateData("section to sphere centre: sphere radius " + num(sphere_radius) +
+                         ", expected > 0");
+  const Circle& c = fit.circle;
+  if (!(c.r > 0) || !std::isfinite(c.r) || !std::isfinite(c.x) || !std::isfinite(c.z))
+    throw DegenerateData("section to sphere centre: section circle (" + num(c.x) + ", " +
+                         num(c.z) + ", r " + num(c.r) + ") is not a finite circle");
+  const double R = sphere_radius;
+  const double var_r = std::max(fit.covariance(2, 2), 0.0);
+  const double sigma_r = std::sqrt(var_r);
+  SectionCenter out;
+  const double excess = c.r - R;
+  // r above R is allowed within 3 sigma_r (plus rounding) and clipped to the equator.
+  if (excess > 3.0 * sigma_r + 1e-12 * R) {
+    throw DegenerateData("section radius " + num(c.r) + " mm exceeds sphere radius " + num(R) +
+                         " mm by " +
+                         (sigma_r > 0 ? num(excess / sigma_r, "%.1f") + " sigma"
+                                      : std::string("more than rounding (sigma_r = 0)")) +
+                         " (sigma_r " + num(sigma_r) + " mm)");
+  }
+  // Second-order floor of the spread of d: d^2 = R^2 - r^2 has std 2 r sigma_r, so near
+  // the equator d is of order sqrt(2 R sigma_r) even where the linearized r/d sigma_r
+  // diverges.
+  const double sigma_d_floor = std::sqrt(2.0 * R * sigma_r);
+  if (excess >= 0) {
+    out.clipped = excess > 0;
+    out.d = 0;
+    out.sigma_d = sigma_d_floor;
+  } else {
+    out.d = std::sqrt((R - c.r) * (R + c.r));
+    const double lin = out.d > 0 ? c.r / out.d * sigma_r : sigma_d_floor;
+    out.sigma_d = std::min(lin, sigma_d_floor);
+  }
+  const double s = side;
+  out.center = Eigen::Vector3d(c.x, s * out.d, c.z);
+  // Jacobian of (x, y, z) wrt (x_c, z_c, r): y = s d, dd/dr = -r/d, replaced by
+  // -sigma_d/sigma_r where the floor applies, so that var(y) = sigma_d^2 consistently.
+  const double k = sigma_r > 0 ? out.sigma_d / sigma_r : (out.d > 0 ? c.r / out.d : 0.0);
+  Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
+  J(0, 0) = 1;
+  J(1, 2) = -s * k;
+  J(2, 1) = 1;
+  out.covariance = J * fit.covariance * J.transpose();
+  return out;
+}
+
+}  // namespace spherecal
