@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/registration/paired_point.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <cmath>
+#include <sstream>
+
+#include "spherecal/error.h"
+
+namespace spherecal {
+
+namespace {
+
+// Relative thickness below which the weighted source spread counts as degenerate: the
+// smallest principal standard deviation over the largest (1e-6 of the extent: far below any
+// physical scanner, far above rounding noise of coordinates in the 1e3 mm range).
+constexpr double kMinSpreadRatio = 1e-6;
+
+struct Centred {
+  Eigen::Vector3d source_mean, target_mean;
+  Eigen::Matrix3d source_cov;  ///< sum w s~ s~^T / sum w
+  Eigen::Matrix3d cross;       ///< sum w t~ s~^T / sum w
+  int positive = 0;
+};
+
+Centred centre(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+               const Eigen::VectorXd& weights) {
+  Centred c;
+  const double sum = weights.sum();
+  c.source_mean = source * weights / sum;
+  c.target_mean = target * weights / sum;
+  c.source_cov.setZero();
+  c.cross.setZero();
+  for (Eigen::Index i = 0; i < source.cols(); ++i) {
+    if (weights(i) <= 0) continue;
+    ++c.positive;
+    const Eigen::Vector3d s = source.col(i) - c.source_mean;
+    const Eigen::Vector3d t = target.col(i) - c.target_mean;
+    c.source_cov += weights(i) * s * s.transpose();
+    c.cross += weights(i) * t * s.transpose();
+  }
+  c.source_cov /= sum;
+  c.cross /= sum;
+  return c;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+std::string toString(PairedModel model) {
+  return model == PairedModel::Affine ? "affine" : "rigid";
+}
+
+void checkPairedInput(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                      const Eigen::VectorXd& weights, const std::string& what) {
+  if (source.cols() != target.cols())
+    throw InvalidInput(what + ": source has " + std::to_string(source.cols()) + " points, target " +
+                       std::to_string(target.cols()) + ", expected the same number");
+  if (weights.size() != source.cols())
+    throw InvalidInput(what + ": " + std::to_string(weights.size()) + " weights for " +
+                       std::to_string(source.cols()) + " point pairs, expected one per pair");
+  for (Eigen::Index i = 0; i < source.cols(); ++i) {
+    if (!source.col(i).allFinite())
+      throw InvalidInput(what + ": source point " + std::to_string(i) + " is not finite");
+    if (!target.col(i).allFinite())
+      throw InvalidInput(what + ": target point " + std::to_string(i) + " is not finite");
+    if (!std::isfinite(weights(i)) || weights(i) < 0)
+      throw InvalidInput(what + ": weight " + std::to_string(i) + " is " + fmt(weights(i)) +
+                         ", expected finite and >= 0");
+  }
+  if (!(weights.sum() > 0))
+    throw InvalidInput(what + ": all " + std::to_string(weights.size()) +
+                       " weights are zero, expected a positive sum");
+}
+
+Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
+                                       const Eigen::Matrix3Xd& target,
+                                       const Eigen::VectorXd& weights) {
+  checkPairedInput(source, target, weights, "affine estimation");
+  const Centred c = centre(source, target, weights);
+  if (c.positive < 4)
+    throw DegenerateData("affine estimation: " + std::to_string(c.positive) +
+                         " point pairs with positive weight, need at least 4 (12 unknowns)");
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.source_cov);
+  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
+  if (std::sqrt(ev(0)) <= kMinSpreadRatio * std::sqrt(ev(2)))
+    throw DegenerateData("affine estimation: source points are coplanar (thickness " +
+                         fmt(std::sqrt(ev(0))) + " vs extent " + fmt(std::sqrt(ev(2))) +
+                         "), the affine map out of their plane is undetermined");
+  // Liu 2021 eq. (10) on centred data: A = (sum w t~ s~^T)(sum w s~ s~^T)^-1, t = t_mean - A
+  // s_mean.
+  const Eigen::Matrix3d A = c.source_cov.ldlt().solve(c.cross.transpose()).transpose();
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = A;
+  m.topRightCorner<3, 1>() = c.target_mean - A * c.source_mean;
+  return m;
+}
+
+Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
+                                      const Eigen::Matrix3Xd& target,
+                                      const Eigen::VectorXd& weights) {
+  checkPairedInput(source, target, weights, "rigid estimation");
+  const Centred c = centre(source, target, weights);
+  if (c.positive < 3)
+    throw DegenerateData("rigid estimation: " + std::to_string(c.positive) +
+                         " point pairs with positive weight, need at least 3");
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.source_cov);
+  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
+  if (std::sqrt(ev(1)) <= kMinSpreadRatio * std::sqrt(ev(2)))
+    throw DegenerateData("rigid estimation: source points are collinear (width " +
+                         fmt(std::sqrt(ev(1))) + " vs length " + fmt(std::sqrt(ev(2))) +
+                         "), the rotation about their line is undetermined");
+  // Umeyama: cross = U S V^T, R = U diag(1, 1, det(U V^T)) V^T (proper rotation).
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(c.cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+  const Eigen::Matrix3d R = svd.matrixU() * d * svd.matrixV().transpose();
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = R;
+  m.topRightCorner<3, 1>() = c.target_mean - R * c.source_mean;
+  return m;
+}
+
+Eigen::Matrix4d estimatePaired(PairedModel model, const Eigen::Matrix3Xd& source,
+                               const Eigen::Matrix3Xd& target, const Eigen::VectorXd& weights) {
+  return model == PairedModel::Affine ? estimateAffineWeighted(source, target, weights)
+                                      : estimateRigidWeighted(source, target, weights);
+}
+
+Eigen::VectorXd pairedResiduals(const Eigen::Matrix4d& matrix, const Eigen::Matrix3Xd& source,
+                                const Eigen::Matrix3Xd& target) {
+  Eigen::VectorXd e(source.cols());
+  for (Eigen::Index i = 0; i < source.cols(); ++i)
+    e(i) = (matrix.topLeftCorner<3, 3>() * source.col(i) + matrix.topRightCorner<3, 1>() -
+            target.col(i))
+               .norm();
+  return e;
+}
+
+Eigen::VectorXd paperReweight(const Eigen::VectorXd& residuals, const Eigen::VectorXd& prior,
+                              double floor, double* threshold) {
+  SPHERECAL_ASSERT(residuals.size() == prior.size());
+  int n = 0;
+  double sum_e = 0;
+  for (Eigen::Index i = 0; i < residuals.size(); ++i)
+    if (prior(i) > 0) {
+      ++n;
+      sum_e += residuals(i);
+    }
+  SPHERECAL_ASSERT(n > 0);
+  const double mean = sum_e / n;
+  const double thr = 2 * mean;  // Liu 2021 eq. (12): threshold 2 e_mean
+  if (threshold) *threshold = thr;
+  Eigen::VectorXd w = prior;
+  if (mean > floor)
+    for (Eigen::Index i = 0; i < w.size(); ++i)
+      w(i) = (prior(i) > 0 && residuals(i) < thr) ? prior(i) * (thr - residuals(i)) / thr : 0.0;
+  const double s = w.sum();
+  if (s > 0) w *= n / s;  // eq. (13): W = n w / sum w
+  return w;
+}
+
+ReweightResult estimateReweighted(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                  const Eigen::VectorXd& prior, PairedModel model,
+                                  const ReweightOptions& options) {
+  checkPairedInput(source, target, prior, "reweighted " + toString(model) + " estimation");
+  const int needed = model == PairedModel::Affine ? 4 : 3;
+  // Rounding floor for e_mean: exact data leaves residuals of ~1e-16 of the coordinates.
+  const double floor = 1e-12 * (1.0 + target.cwiseAbs().maxCoeff());
+  ReweightResult r;
+  r.weights = prior * (double((prior.array() > 0).count()) / prior.sum());
+  r.matrix = estimatePaired(model, source, target, r.weights);
+  r.residuals = pairedResiduals(r.matrix, source, target);
+  for (int it = 0; it < options.max_iterations; ++it) {
+    double thr = 0;
+    const Eigen::VectorXd w = paperReweight(r.residuals, prior, floor, &thr);
+    r.threshold = thr;
+    if ((w.array() > 0).count() < needed) return r;  // would be degenerate: keep previous
+    const double change = (w - r.weights).cwiseAbs().maxCoeff();
+    if (it > 0 && change <= options.tolerance) {
+      r.converged = true;
+      return r;
+    }
+    Eigen::Matrix4d m;
+    try {
+      m = estimatePaired(model, source, target, w);
+    } catch (const DegenerateData&) {
+      return r;  // the surviving pairs are degenerate: keep the previous solution
+    }
+    r.weights = w;
+    r.matrix = m;
+    r.residuals = pairedResiduals(m, source, target);
+    r.iterations = it + 1;
+    if (change <= options.tolerance) {
+      r.converged = true;
+      return r;
+    }
+  }
+  return r;
+}
+
+}  // namespace spherecal
