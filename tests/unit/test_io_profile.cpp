@@ -1,0 +1,317 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// loadProfile / writeProfile: files written by PCL itself in every encoding, both point
+// types, organized and not, with NaN points; and each malformed file, checking the
+// exception, that the message names the file and the problem, and that PCL printed nothing.
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include "spherecal/error.h"
+#include "spherecal/io/profile.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+class TempDir {
+public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "spherecal-io-XXXXXX").string();
+    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+    path_ = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+  fs::path write(const std::string& name, const std::string& bytes) const {
+    std::ofstream(path_ / name, std::ios::binary) << bytes;
+    return path_ / name;
+  }
+
+private:
+  fs::path path_;
+};
+
+std::string readBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+template <typename PointT>
+PointT makePoint(float x, float y, float z, float intensity) {
+  PointT p;
+  p.x = x;
+  p.y = y;
+  p.z = z;
+  if constexpr (std::is_same_v<PointT, pcl::PointXYZI>) p.intensity = intensity;
+  return p;
+}
+
+/// ~200 points on an arc of radius 14 mm in the XOZ plane, every 17th point NaN, y = 0.3
+/// (which the reader must ignore). Organized as rows x cols when rows > 1.
+template <typename PointT>
+pcl::PointCloud<PointT> arcCloud(std::size_t rows, std::size_t cols, std::size_t& nan_count) {
+  pcl::PointCloud<PointT> cloud;
+  nan_count = 0;
+  const std::size_t n = rows * cols;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = 0.3 + 2.5 * static_cast<double>(i) / static_cast<double>(n);
+    if (i % 17 == 5) {
+      cloud.push_back(makePoint<PointT>(kNaN, kNaN, kNaN, kNaN));
+      ++nan_count;
+    } else {
+      cloud.push_back(makePoint<PointT>(static_cast<float>(3.0 + 14.0 * std::cos(t)), 0.3f,
+                                        static_cast<float>(120.0 - 14.0 * std::sin(t)),
+                                        static_cast<float>(i)));
+    }
+  }
+  cloud.width = static_cast<std::uint32_t>(cols);
+  cloud.height = static_cast<std::uint32_t>(rows);
+  cloud.is_dense = false;
+  return cloud;
+}
+
+template <typename PointT>
+class ProfileIo : public ::testing::Test {};
+using PointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI>;
+TYPED_TEST_SUITE(ProfileIo, PointTypes);
+
+constexpr bool kHasIntensity(const pcl::PointXYZ*) { return false; }
+constexpr bool kHasIntensity(const pcl::PointXYZI*) { return true; }
+
+TYPED_TEST(ProfileIo, ReadsFilesWrittenByPcl) {
+  using PointT = TypeParam;
+  const bool has_i = kHasIntensity(static_cast<const PointT*>(nullptr));
+  for (const auto& [rows, cols] : {std::pair<std::size_t, std::size_t>{1, 200}, {10, 21}}) {
+    for (int encoding = 0; encoding < 3; ++encoding) {
+      SCOPED_TRACE("rows " + std::to_string(rows) + " encoding " + std::to_string(encoding));
+      TempDir dir;
+      std::size_t nan_count = 0;
+      const pcl::PointCloud<PointT> cloud = arcCloud<PointT>(rows, cols, nan_count);
+      const fs::path p = dir / "scan.pcd";
+      int rc = encoding == 0 ? pcl::io::savePCDFileASCII(p.string(), cloud)
+             : encoding == 1 ? pcl::io::savePCDFileBinary(p.string(), cloud)
+                             : pcl::io::savePCDFileBinaryCompressed(p.string(), cloud);
+      ASSERT_EQ(rc, 0);
+      for (double scale : {1.0, 1000.0}) {
+        const Profile prof = loadProfile(p, scale);
+        EXPECT_EQ(prof.points_in_file, rows * cols);
+        EXPECT_EQ(prof.skipped_nan, nan_count);
+        EXPECT_EQ(prof.has_intensity, has_i);
+        ASSERT_EQ(prof.cloud->size(), rows * cols - nan_count);
+        EXPECT_EQ(prof.cloud->height, 1u);
+        EXPECT_TRUE(prof.cloud->is_dense);
+        std::size_t k = 0;
+        for (const PointT& q : cloud.points) {
+          if (!std::isfinite(q.x)) continue;
+          const pcl::PointXYZI& r = (*prof.cloud)[k++];
+          // PCL's ascii writer keeps 8 significant digits: relative error <= 5e-8; binary is exact.
+          const double rel = encoding == 0 ? 5e-8 : 0.0;
+          EXPECT_NEAR(r.x, scale * q.x, std::abs(scale * q.x) * rel + std::abs(r.x) * std::numeric_limits<float>::epsilon());
+          EXPECT_NEAR(r.z, scale * q.z, std::abs(scale * q.z) * rel + std::abs(r.z) * std::numeric_limits<float>::epsilon());
+          EXPECT_EQ(r.y, 0.0f);
+          if constexpr (std::is_same_v<PointT, pcl::PointXYZI>) EXPECT_EQ(r.intensity, q.intensity);
+          else EXPECT_EQ(r.intensity, 0.0f);
+        }
+      }
+    }
+  }
+}
+
+TYPED_TEST(ProfileIo, WriteProfileRoundTripsExactly) {
+  using PointT = TypeParam;
+  for (PcdEncoding enc : {PcdEncoding::Ascii, PcdEncoding::Binary, PcdEncoding::BinaryCompressed}) {
+    SCOPED_TRACE(static_cast<int>(enc));
+    TempDir dir;
+    std::size_t nan_count = 0;
+    const pcl::PointCloud<PointT> cloud = arcCloud<PointT>(1, 203, nan_count);
+    const fs::path p = dir / "out.pcd";
+    writeProfile(cloud, p, enc);
+    // no temporary left beside it
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dir / "")) (void)e, ++files;
+    EXPECT_EQ(files, 1u);
+    const Profile prof = loadProfile(p);
+    ASSERT_EQ(prof.cloud->size(), cloud.size() - nan_count);
+    std::size_t k = 0;
+    for (const PointT& q : cloud.points) {
+      if (!std::isfinite(q.x)) continue;
+      EXPECT_EQ((*prof.cloud)[k].x, q.x);  // 9 digits in ascii: exact for float
+      EXPECT_EQ((*prof.cloud)[k].z, q.z);
+      ++k;
+    }
+    // replacing an existing file works too
+    writeProfile(cloud, p, enc);
+    EXPECT_EQ(loadProfile(p).cloud->size(), cloud.size() - nan_count);
+  }
+}
+
+TEST(ProfileIoMisc, WriteProfileErrors) {
+  TempDir dir;
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  cloud.push_back({1, 0, 2});
+  EXPECT_THROW(writeProfile(cloud, dir / "no/such/dir/a.pcd", PcdEncoding::Binary), IoError);
+  cloud.width = 5;  // inconsistent
+  EXPECT_THROW(writeProfile(cloud, dir / "a.pcd", PcdEncoding::Binary), IoError);
+  EXPECT_FALSE(fs::exists(dir / "a.pcd"));
+}
+
+TEST(ProfileIoMisc, DoubleFieldsAndExtraFields) {
+  TempDir dir;
+  const fs::path p = dir.write("d.pcd",
+                               "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity quality\nSIZE 8 8 8 2 1\n"
+                               "TYPE F F F U U\nCOUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                               "POINTS 3\nDATA ascii\n1.25 7 2.5 100 1\nnan nan nan 0 0\n-3.5 7 4.75 65535 2\n");
+  const Profile prof = loadProfile(p);
+  ASSERT_EQ(prof.cloud->size(), 2u);
+  EXPECT_EQ(prof.skipped_nan, 1u);
+  EXPECT_TRUE(prof.has_intensity);
+  EXPECT_EQ((*prof.cloud)[1].x, -3.5f);
+  EXPECT_EQ((*prof.cloud)[1].z, 4.75f);
+  EXPECT_EQ((*prof.cloud)[1].intensity, 65535.0f);
+  // y is optional
+  const fs::path q = dir.write("xz.pcd", "VERSION .7\nFIELDS x z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n");
+  EXPECT_EQ(loadProfile(q).cloud->size(), 1u);
+}
+
+// --- bad files -------------------------------------------------------------------------
+
+template <typename E>
+void expectBad(const fs::path& p, const std::vector<std::string>& parts) {
+  ::testing::internal::CaptureStderr();
+  try {
+    loadProfile(p);
+    ADD_FAILURE() << "no exception for " << p;
+  } catch (const E& e) {
+    EXPECT_THAT(e.what(), HasSubstr(p.string()));
+    for (const std::string& s : parts) EXPECT_THAT(e.what(), HasSubstr(s));
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "wrong exception type: " << e.what();
+  }
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << "PCL printed to stderr";
+}
+
+pcl::PointCloud<pcl::PointXYZ> smallArc(std::size_t n) {
+  std::size_t nan_count = 0;
+  return arcCloud<pcl::PointXYZ>(1, n, nan_count);
+}
+
+TEST(ProfileIoErrors, MissingFile) {
+  TempDir dir;
+  expectBad<IoError>(dir / "nope.pcd", {"not found"});
+}
+
+TEST(ProfileIoErrors, NotAPcd) {
+  TempDir dir;
+  expectBad<InvalidInput>(dir.write("a.pcd", "hello world\n"), {"not a PCD file"});
+  expectBad<InvalidInput>(dir.write("b.pcd", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16)), {"not a PCD file"});
+  expectBad<InvalidInput>(dir.write("c.pcd", ""), {"not a PCD file"});
+  expectBad<InvalidInput>(dir.write("d.pcd", "spherecal_dataset: 1\nsetup: eye-to-hand\n"), {"not a PCD file"});
+  expectBad<InvalidInput>(dir.write("e.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n"), {"not a PCD file", "DATA"});
+  expectBad<InvalidInput>(dir.write("f.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n"),
+                          {"not a PCD file", "SIZE"});
+  expectBad<InvalidInput>(dir.write("g.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nPOINTS 3\nDATA ascii\n1 2 3\n"),
+                          {"POINTS 3"});
+  expectBad<InvalidInput>(dir.write("i.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n"),
+                          {"not a PCD file", "POINTS"});
+  expectBad<InvalidInput>(dir.write("h.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA xml\n"),
+                          {"DATA"});
+}
+
+TEST(ProfileIoErrors, TruncatedBinary) {
+  TempDir dir;
+  const fs::path full = dir / "full.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinary(full.string(), smallArc(200)), 0);
+  const std::string bytes = readBytes(full);
+  expectBad<InvalidInput>(dir.write("cut.pcd", bytes.substr(0, bytes.size() - 100)), {"truncated"});
+  expectBad<InvalidInput>(dir.write("cut1.pcd", bytes.substr(0, bytes.size() - 1)), {"truncated"});
+}
+
+TEST(ProfileIoErrors, TruncatedCompressed) {
+  TempDir dir;
+  const fs::path full = dir / "full.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(full.string(), smallArc(200)), 0);
+  const std::string bytes = readBytes(full);
+  expectBad<InvalidInput>(dir.write("cut.pcd", bytes.substr(0, bytes.size() - 50)), {"truncated"});
+  const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
+  expectBad<InvalidInput>(dir.write("cut2.pcd", bytes.substr(0, data + 3)), {"truncated"});
+}
+
+TEST(ProfileIoErrors, CorruptCompressedStream) {
+  TempDir dir;
+  const fs::path full = dir / "full.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(full.string(), smallArc(200)), 0);
+  std::string bytes = readBytes(full);
+  const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
+  // Overwrite the LZF stream (sizes intact) with back-references far before its start:
+  // the decoder must fail, and we must say so once, without PCL printing.
+  for (std::size_t i = data + 8; i < bytes.size(); ++i) bytes[i] = static_cast<char>(0xff);
+  expectBad<InvalidInput>(dir.write("bad.pcd", bytes), {"corrupt"});
+}
+
+TEST(ProfileIoErrors, TruncatedAscii) {
+  TempDir dir;
+  const fs::path full = dir / "full.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileASCII(full.string(), smallArc(200)), 0);
+  const std::string bytes = readBytes(full);
+  // drop the last 3 lines (and cut the one before in half: wrong value count)
+  std::size_t cut = bytes.size() - 1;
+  for (int i = 0; i < 3; ++i) cut = bytes.rfind('\n', cut - 1);
+  expectBad<InvalidInput>(dir.write("cut.pcd", bytes.substr(0, cut + 1)), {"truncated", "197 of 200"});
+  const std::size_t mid = bytes.rfind(' ', bytes.size() - 2);
+  expectBad<InvalidInput>(dir.write("half.pcd", bytes.substr(0, mid) + "\n"), {"2 values, expected 3"});
+  expectBad<InvalidInput>(dir.write("word.pcd", bytes.substr(0, mid) + " abc\n"), {"'abc' is not a number"});
+}
+
+TEST(ProfileIoErrors, MissingOrNonFloatFields) {
+  TempDir dir;
+  expectBad<InvalidInput>(dir.write("nox.pcd", "VERSION 0.7\nFIELDS u y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n"),
+                          {"no field 'x'", "u y z"});
+  expectBad<InvalidInput>(dir.write("noz.pcd", "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n"),
+                          {"no field 'z'"});
+  expectBad<InvalidInput>(dir.write("intx.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE I F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n"),
+                          {"field 'x'", "float"});
+}
+
+TEST(ProfileIoErrors, NoFinitePoint) {
+  TempDir dir;
+  pcl::PointCloud<pcl::PointXYZ> nans;
+  for (int i = 0; i < 10; ++i) nans.push_back({kNaN, kNaN, kNaN});
+  nans.is_dense = false;
+  for (int enc = 0; enc < 3; ++enc) {
+    SCOPED_TRACE(enc);
+    const fs::path p = dir / ("nan" + std::to_string(enc) + ".pcd");
+    writeProfile(nans, p, static_cast<PcdEncoding>(enc));
+    expectBad<InvalidInput>(p, {"no finite point", "10 points"});
+  }
+  pcl::PointCloud<pcl::PointXYZ> empty;
+  for (int enc = 0; enc < 3; ++enc) {
+    SCOPED_TRACE(enc);
+    const fs::path p = dir / ("empty" + std::to_string(enc) + ".pcd");
+    writeProfile(empty, p, static_cast<PcdEncoding>(enc));
+    expectBad<InvalidInput>(p, {"no finite point", "0 points"});
+  }
+  // x finite but z NaN: still not a point
+  expectBad<InvalidInput>(dir.write("zn.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 0 nan\n"),
+                          {"no finite point"});
+}
+
+}  // namespace
+}  // namespace spherecal
