@@ -1,6 +1,23 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 /// \file Simulator of the whole acquisition with ground truth (robot, sphere, line scanner).
+///
+/// Every assumption and its source is listed in docs/simulator.md. Two scanner frames are
+/// used: S, the physical frame (emitter at the origin, laser fan in y = 0, z = range, growing
+/// away from the sensor), and C, the reported frame of formats.md (equal to S for the range
+/// convention; for the height convention, x_C = x_S, y_C = -y_S, z_C = z_ref - z_S, i.e. z
+/// grows toward the sensor and is 0 at the reference distance, as Keyence profilers report).
+///
+/// Robot poses: the TRUE pose places the sphere (or the scanner) physically; the REPORTED pose
+/// (written to poses.csv, in SimulatedDataset::dataset) is the true one perturbed by the
+/// robot's repeatability noise and, for the samples flagged gross_pose_error, a gross error.
+///
+/// \code
+///   spherecal::SimConfig cfg = spherecal::simPreset("paper");
+///   spherecal::SimulatedDataset sim = spherecal::simulate(cfg, 42);
+///   spherecal::writeSimulatedDataset(sim, "out", spherecal::PoseConvention::Quaternion,
+///                                    spherecal::PcdEncoding::Binary);
+/// \endcode
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -15,33 +32,102 @@
 
 namespace spherecal {
 
+/// The line profiler (frame S, mm, degrees). Defaults: a Keyence LJ-V7080-class head.
+struct SimScanner {
+  int points = 800;                  ///< points per profile (pixels along the line)
+  double reference_distance = 80.0;  ///< z_ref: range at which the X field of view is quoted
+  double z_half_range = 20.0;        ///< measured ranges are z_ref +- this; others are NaN
+  double fov_x = 32.0;               ///< X field of view at z_ref (the fan widens with range)
+  /// Receiver (camera) position (0, receiver_y, receiver_z) in S: triangulation baseline
+  /// across the laser plane. A point is seen only if its surface faces the emitter and the
+  /// receiver.
+  double receiver_y = 30.0, receiver_z = 0.0;
+  bool height_convention = false;    ///< reported z toward the sensor (Keyence) vs range
+
+  /// Gaussian range noise along the ray: sigma = noise_sigma / max(cos(i), noise_cos_floor)^p,
+  /// i = incidence angle between the laser ray and the surface normal.
+  double noise_sigma = 0.006, noise_incidence_power = 1.0, noise_cos_floor = 0.1;
+  /// Dropouts (NaN kept in the cloud): everywhere, and more where cos(i) < dropout_end_cos.
+  double dropout_prob = 0.01, dropout_end_prob = 0.25, dropout_end_cos = 0.25;
+  /// Outlier clusters at both arc ends: the last `end_cluster_points` valid points of an end
+  /// are shifted along the ray by a per-cluster amplitude in [0.3, 1] x end_cluster_amplitude
+  /// (random sign), both scaled by R / r (smaller sections have worse ends, Liu 2021 Fig. 4).
+  int end_cluster_points = 10;
+  double end_cluster_amplitude = 0.15, end_cluster_prob = 1.0;
+  /// Specular spike band near the apex (|arc angle| < spike_band_deg): each point is a spike
+  /// with probability spike_prob, of size up to spike_amplitude, largest at the apex.
+  double spike_band_deg = 8.0, spike_prob = 0.25, spike_amplitude = 0.12;
+  /// One-sided smooth systematic ramp over the last ramp_deg of the arc's end ramp_end
+  /// (+1: +x end, -1: -x end): range offset ramp_amplitude * t^2, t = 0..1 toward the end.
+  double ramp_deg = 25.0, ramp_amplitude = 0.02;
+  int ramp_end = +1;
+  /// Background: a fixture plate perpendicular to the view axis, background_gap behind the
+  /// sphere's back, |x - x_c| < background_half_width; seen where the rays miss the sphere.
+  bool background = false;
+  double background_gap = 6.0, background_half_width = 24.0;
+};
+
+/// The robot (mm, degrees). Defaults from a 0.05 mm repeatability class robot.
+struct SimRobot {
+  /// Repeatability: reported = true * exp(noise); per-axis sigmas of the flange pose.
+  double position_sigma = 0.02, rotation_sigma_deg = 0.003;
+  /// Orientation spread: uniform +-spread about each axis of the nominal orientation, plus
+  /// uniform +-roll_spread_deg about the view axis.
+  double orientation_spread_deg = 25.0, roll_spread_deg = 60.0;
+  /// Gross pose errors on `gross_errors` randomly chosen calibrate samples.
+  int gross_errors = 0;
+  double gross_position_mm = 4.0, gross_rotation_deg = 1.0;
+};
+
 /// Every knob of the simulation, in mm / degrees. Presets fill it; see simPreset().
 struct SimConfig {
   std::string preset = "paper";
   Setup setup = Setup::EyeToHand;
   int n_calibrate = 20, n_verify = 10;
-  // Scene, scanner and robot parameters are added by the simulator's implementation.
+
+  SimScanner scanner;
+  SimRobot robot;
+  double sphere_radius = 15.0;             ///< nominal (certified), written to the manifest
+  double radius_certificate_error = 0.0;   ///< true radius = nominal + this
+  /// True unknown: T_BC (eye-to-hand) or T_EC (eye-in-hand), of the reported frame C.
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
+  /// p_E (eye-to-hand) or p_B (eye-in-hand), mm.
+  Eigen::Vector3d sphere_center = Eigen::Vector3d(0.0, 25.0, 145.0);
+  bool write_sphere_center = false;  ///< false: omitted from the manifest (estimated)
+  bool write_sides = true;           ///< per-row `side` column; false: center_side auto
+  /// Sphere centre offsets |y_C| / R: stratified over [0, offset_max_fraction], and the
+  /// first `near_equator` draws (shuffled) within [0, 0.1].
+  double offset_max_fraction = 0.9;
+  int near_equator = 3;
+  /// Fraction of the feasible x / z range over which the sphere centre is spread.
+  double spread_fraction = 0.9;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
 /// Presets: "paper", "clean", "hard", "eye-in-hand" (at least). \throws InvalidInput.
 SimConfig simPreset(const std::string& name);
 std::vector<std::string> simPresetNames();
 
-/// Ground truth of one simulated dataset.
+/// Ground truth of one simulated dataset (always in mm).
 struct SimTruth {
   Setup setup = Setup::EyeToHand;
+  std::string preset;
+  std::uint64_t seed = 0;
   Eigen::Isometry3d T_true = Eigen::Isometry3d::Identity();  ///< T_BC or T_EC
   Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();   ///< p_E or p_B
   double sphere_radius_true = 0, sphere_radius_nominal = 0;
   struct Sample {
+    std::string scan;                                           ///< as in the poses CSV
+    Role role = Role::Calibrate;
     Eigen::Isometry3d T_BE_true = Eigen::Isometry3d::Identity();
-    Eigen::Vector3d center_scanner = Eigen::Vector3d::Zero();  ///< true c_i
-    double section_radius = 0;
+    Eigen::Vector3d center_scanner = Eigen::Vector3d::Zero();  ///< true c_i (frame C)
+    double section_radius = 0;                                  ///< sqrt(R_true^2 - y^2)
     Side side = +1;
     bool gross_pose_error = false;
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
   AlignedVector<Sample> samples;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
 struct SimulatedDataset {
@@ -50,14 +136,34 @@ struct SimulatedDataset {
   SimTruth truth;
 };
 
-/// Deterministic for a given (config, seed).
+/// Deterministic for a given (config, seed): std::mt19937_64 seeded with `seed`.
+/// \throws InvalidInput for an inconsistent config (named field).
 SimulatedDataset simulate(const SimConfig& config, std::uint64_t seed);
 
-/// Write dataset.yaml, poses.csv, scans/*.pcd and truth.yaml into `dir`.
+/// Random flange poses (TRUE) for the same cell as `config`: used to measure the true
+/// calibration error across the working volume. Each pose puts the sphere centre inside
+/// the scanner's measuring range. Returns T_BE; the true centres follow from the config.
+AlignedVector<Eigen::Isometry3d> simulateFreshPoses(const SimConfig& config, std::size_t count,
+                                                    std::uint64_t seed);
+
+/// One profile of a sphere of radius `radius` centred at `center_c` (frame C), with the
+/// scanner model of `scanner` and random numbers from `seed`. Used by simulate().
+pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& scanner,
+                                                     const Eigen::Vector3d& center_c,
+                                                     double radius, std::uint64_t seed);
+
+/// T_SC: the reported frame C into the physical frame S (see the file comment).
+Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner);
+
+/// Write scans/*.pcd, poses.csv, dataset.yaml and truth.yaml into `dir` (created if
+/// missing; existing files of the same names are replaced atomically, one by one).
+/// Lengths in the PCDs and poses are in `units` ("mm" or "m"); truth.yaml is always mm.
+/// \throws IoError, InvalidInput (bad units).
 void writeSimulatedDataset(const SimulatedDataset& sim, const std::filesystem::path& dir,
                            PoseConvention convention, PcdEncoding encoding,
                            const std::string& units = "mm");
 void writeTruth(const SimTruth& truth, const std::filesystem::path& path);
+/// \throws IoError (unreadable), InvalidInput (malformed; message names file and key).
 SimTruth readTruth(const std::filesystem::path& path);
 
 }  // namespace spherecal

@@ -1,0 +1,108 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// writeDatasetFiles: a manifest and its poses CSV per formats.md, in any pose convention.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/dataset.h"
+
+namespace spherecal {
+namespace {
+
+/// Shortest text that reads back to the same double (round trip), no locale.
+std::string number(double value) {
+  char buf[40];
+  for (int precision = 12; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, value);
+    if (std::strtod(buf, nullptr) == value) break;
+  }
+  return buf;
+}
+
+/// Quote a relative path for YAML only when it needs it.
+std::string yamlScalar(const std::string& text) {
+  if (!text.empty() && text.find_first_of(":#{}[],&*!|>'\"%@` ") == std::string::npos) return text;
+  std::string out = "\"";
+  for (char ch : text) {
+    if (ch == '"' || ch == '\\') out += '\\';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (char ch : text) {
+    if (ch == '"') out += '"';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& manifest_path,
+                       const std::string& poses_file_name) {
+  const std::string where = manifest_path.string();
+  double to_file = 1.0;  // mm -> file units
+  if (dataset.units == "mm") {
+    to_file = 1.0;
+  } else if (dataset.units == "m") {
+    to_file = 1e-3;
+  } else {
+    throw InvalidInput(where + ": units: unknown unit '" + dataset.units + "', expected mm or m");
+  }
+  if (!(dataset.sphere_radius > 0))
+    throw InvalidInput(where + ": sphere.radius must be > 0, got " + number(dataset.sphere_radius));
+  if (poses_file_name.empty()) throw InvalidInput(where + ": empty poses file name");
+
+  bool any_side = false, all_side = true;
+  for (const DatasetSample& s : dataset.samples) {
+    any_side = any_side || s.side != kSideAuto;
+    all_side = all_side && s.side != kSideAuto;
+  }
+  if (any_side && !all_side)
+    throw InvalidInput(where + ": some samples have a side and others not; a side column " +
+                       "must be given for every row");
+
+  // Poses CSV first, so a manifest never points at a missing file.
+  const std::vector<std::string> rot_cols = rotationColumns(dataset.convention);
+  std::ostringstream csv;
+  csv << "scan,x,y,z";
+  for (const std::string& col : rot_cols) csv << ',' << col;
+  csv << ",role";
+  if (all_side && !dataset.samples.empty()) csv << ",side";
+  csv << '\n';
+  for (const DatasetSample& s : dataset.samples) {
+    const Eigen::Vector3d t = s.T_BE.translation() * to_file;
+    csv << csvField(s.scan) << ',' << number(t.x()) << ',' << number(t.y()) << ',' << number(t.z());
+    for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) csv << ',' << number(v);
+    csv << ',' << toString(s.role);
+    if (all_side && !dataset.samples.empty()) csv << ',' << sideToString(s.side);
+    csv << '\n';
+  }
+  const std::filesystem::path poses_path = manifest_path.parent_path() / poses_file_name;
+  writeFileAtomic(poses_path, csv.str());
+
+  std::ostringstream y;
+  y << "spherecal_dataset: 1\n";
+  y << "setup: " << toString(dataset.setup) << '\n';
+  y << "units: " << dataset.units << '\n';
+  y << "sphere:\n";
+  y << "  radius: " << number(dataset.sphere_radius * to_file) << '\n';
+  if (dataset.sphere_center) {
+    const Eigen::Vector3d c = *dataset.sphere_center * to_file;
+    y << "  center: [" << number(c.x()) << ", " << number(c.y()) << ", " << number(c.z()) << "]\n";
+  }
+  y << "center_side: " << sideToString(dataset.center_side) << '\n';
+  y << "poses:\n";
+  y << "  file: " << yamlScalar(poses_file_name) << '\n';
+  y << "  convention: " << toString(dataset.convention) << '\n';
+  writeFileAtomic(manifest_path, y.str());
+}
+
+}  // namespace spherecal

@@ -1,0 +1,453 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Simulator core: presets, robot poses, line-profiler ray casting. Assumptions and their
+// sources: docs/simulator.md.
+#include "spherecal/sim/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "spherecal/error.h"
+
+namespace spherecal {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+double rad(double deg) { return deg * kPi / 180.0; }
+
+using Rng = std::mt19937_64;
+
+double uniform(Rng& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+double gauss(Rng& rng, double sigma) {
+  return sigma > 0 ? std::normal_distribution<double>(0.0, sigma)(rng) : 0.0;
+}
+bool chance(Rng& rng, double p) { return p > 0 && uniform(rng, 0.0, 1.0) < p; }
+
+Eigen::Matrix3d eulerXyz(double a, double b, double c) {
+  return (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()) *
+          Eigen::AngleAxisd(b, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(c, Eigen::Vector3d::UnitZ()))
+      .toRotationMatrix();
+}
+
+/// Uniform +-spread (degrees) about each axis.
+Eigen::Matrix3d randomTilt(Rng& rng, double spread_deg) {
+  const double s = rad(spread_deg);
+  const double a = uniform(rng, -s, s), b = uniform(rng, -s, s), c = uniform(rng, -s, s);
+  return eulerXyz(a, b, c);
+}
+
+Eigen::Vector3d randomUnit(Rng& rng) {
+  Eigen::Vector3d v(gauss(rng, 1.0), gauss(rng, 1.0), gauss(rng, 1.0));
+  if (v.norm() < 1e-12) return Eigen::Vector3d::UnitX();
+  return v.normalized();
+}
+
+void requirePositive(double value, const char* name) {
+  if (!(value > 0) || !std::isfinite(value))
+    throw InvalidInput(std::string("simulator config: ") + name + " must be > 0, got " +
+                       std::to_string(value));
+}
+
+void requireNonNegative(double value, const char* name) {
+  if (!(value >= 0) || !std::isfinite(value))
+    throw InvalidInput(std::string("simulator config: ") + name + " must be >= 0, got " +
+                       std::to_string(value));
+}
+
+void validate(const SimConfig& c) {
+  if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
+    throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
+                       std::to_string(c.n_calibrate) + " + " + std::to_string(c.n_verify) + ")");
+  if (c.n_calibrate + c.n_verify > 999)
+    throw InvalidInput("simulator config: at most 999 samples (scans/NNN.pcd), got " +
+                       std::to_string(c.n_calibrate + c.n_verify));
+  const SimScanner& s = c.scanner;
+  if (s.points < 3) throw InvalidInput("simulator config: scanner.points must be >= 3");
+  requirePositive(s.reference_distance, "scanner.reference_distance");
+  requirePositive(s.z_half_range, "scanner.z_half_range");
+  requirePositive(s.fov_x, "scanner.fov_x");
+  requireNonNegative(s.noise_sigma, "scanner.noise_sigma");
+  requirePositive(s.noise_cos_floor, "scanner.noise_cos_floor");
+  if (s.z_half_range >= s.reference_distance)
+    throw InvalidInput("simulator config: scanner.z_half_range must be < reference_distance");
+  requirePositive(c.sphere_radius, "sphere_radius");
+  requirePositive(c.sphere_radius + c.radius_certificate_error, "true sphere radius");
+  if (c.sphere_radius + c.radius_certificate_error >= 2 * s.z_half_range)
+    throw InvalidInput("simulator config: the sphere (radius " + std::to_string(c.sphere_radius) +
+                       ") does not fit the scanner's Z range (2 x " +
+                       std::to_string(s.z_half_range) + ")");
+  if (!(c.offset_max_fraction >= 0 && c.offset_max_fraction < 1))
+    throw InvalidInput("simulator config: offset_max_fraction must be in [0, 1)");
+  if (c.robot.gross_errors < 0 || c.robot.gross_errors > c.n_calibrate)
+    throw InvalidInput("simulator config: robot.gross_errors must be in [0, n_calibrate]");
+  requireNonNegative(c.robot.position_sigma, "robot.position_sigma");
+  requireNonNegative(c.robot.rotation_sigma_deg, "robot.rotation_sigma_deg");
+}
+
+/// tan of the half fan angle: the X field of view is quoted at the reference distance.
+double tanHalfFan(const SimScanner& s) { return 0.5 * s.fov_x / s.reference_distance; }
+
+/// A sphere centre (frame S) inside the measuring range, with |y| = offset.
+Eigen::Vector3d sampleCenterS(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
+  const SimScanner& s = cfg.scanner;
+  const double r = std::sqrt(std::max(0.0, radius * radius - y_s * y_s));
+  const double margin = 0.5;
+  // Visible arc: from the apex (z_c - r) to about z_c. Keep both inside the Z range.
+  double z_lo = s.reference_distance - s.z_half_range + r + margin;
+  double z_hi = s.reference_distance + s.z_half_range - margin;
+  if (z_lo > z_hi) z_lo = z_hi = 0.5 * (z_lo + z_hi);
+  const double z_mid = 0.5 * (z_lo + z_hi), z_half = 0.5 * (z_hi - z_lo) * cfg.spread_fraction;
+  const double z = uniform(rng, z_mid - z_half, z_mid + z_half + 1e-12);
+  const double x_half = std::max(0.0, z * tanHalfFan(s) - r - margin) * cfg.spread_fraction;
+  const double x = uniform(rng, -x_half, x_half + 1e-12);
+  return {x, y_s, z};
+}
+
+Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, double rot_sigma_rad,
+                          Rng& rng) {
+  const Eigen::Vector3d dp(gauss(rng, pos_sigma), gauss(rng, pos_sigma), gauss(rng, pos_sigma));
+  const Eigen::Vector3d w(gauss(rng, rot_sigma_rad), gauss(rng, rot_sigma_rad),
+                          gauss(rng, rot_sigma_rad));
+  Eigen::Isometry3d out = pose;
+  if (w.norm() > 0) out.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()) * pose.linear();
+  out.translation() += dp;
+  return out;
+}
+
+/// The physical sphere centre in S for a TRUE flange pose (eye-to-hand) or the scanner pose
+/// (eye-in-hand), plus the TRUE pose. Shared by simulate() and simulateFreshPoses().
+struct PoseDraw {
+  Eigen::Isometry3d T_BE_true;
+  Eigen::Vector3d center_s;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
+  const Eigen::Isometry3d T_SC = scannerFrameToPhysical(cfg.scanner);
+  const Eigen::Vector3d c_s = sampleCenterS(cfg, radius, y_s, rng);
+  const double roll = rad(uniform(rng, -cfg.robot.roll_spread_deg, cfg.robot.roll_spread_deg));
+  const Eigen::Matrix3d tilt = randomTilt(rng, cfg.robot.orientation_spread_deg);
+  PoseDraw out;
+  out.center_s = c_s;
+  if (cfg.setup == Setup::EyeToHand) {
+    const Eigen::Isometry3d T_BS = cfg.transform * T_SC.inverse();
+    const Eigen::Vector3d view = T_BS.linear().col(2);  // S z axis in B: away from the sensor
+    const Eigen::Vector3d p_b = T_BS * c_s;
+    // Nominal: the stem (flange -> sphere) points toward the sensor, so the flange is behind
+    // the sphere as seen by the scanner; then roll about the view axis and tilt.
+    const Eigen::Vector3d stem = cfg.sphere_center.normalized();
+    const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(stem, -view).toRotationMatrix();
+    const Eigen::Matrix3d r_be = Eigen::AngleAxisd(roll, view).toRotationMatrix() * r0 * tilt;
+    out.T_BE_true.setIdentity();
+    out.T_BE_true.linear() = r_be;
+    out.T_BE_true.translation() = p_b - r_be * cfg.sphere_center;
+  } else {
+    const Eigen::Isometry3d T_ES = cfg.transform * T_SC.inverse();
+    // Nominal: the scanner looks straight down (S z axis = -B z), then roll and tilt.
+    const Eigen::Vector3d view(0, 0, -1);
+    const Eigen::Matrix3d r0 = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Matrix3d r_bs = Eigen::AngleAxisd(roll, view).toRotationMatrix() * r0 * tilt;
+    Eigen::Isometry3d T_BS = Eigen::Isometry3d::Identity();
+    T_BS.linear() = r_bs;
+    T_BS.translation() = cfg.sphere_center - r_bs * c_s;
+    out.T_BE_true = T_BS * T_ES.inverse();
+  }
+  return out;
+}
+
+/// Offsets |y| / R: stratified over [0, max], the first `near_equator` within [0, 0.1],
+/// shuffled.
+std::vector<double> drawOffsets(const SimConfig& cfg, int n, Rng& rng) {
+  std::vector<double> u(n);
+  const int n_eq = std::min(cfg.near_equator, n);
+  const double eq_max = std::min(0.1, cfg.offset_max_fraction);
+  for (int i = 0; i < n; ++i) {
+    if (i < n_eq) {
+      u[i] = uniform(rng, 0.0, eq_max);
+    } else {
+      const int m = n - n_eq, k = i - n_eq;
+      const double lo = cfg.offset_max_fraction * k / m, hi = cfg.offset_max_fraction * (k + 1) / m;
+      u[i] = uniform(rng, lo, hi);
+    }
+  }
+  std::shuffle(u.begin(), u.end(), rng);
+  return u;
+}
+
+SimConfig paperCell() {
+  SimConfig c;
+  c.preset = "paper";
+  c.setup = Setup::EyeToHand;
+  c.scanner.height_convention = true;  // Keyence reports height (z toward the head)
+  // Liu 2021 section 3: T_BC printed as [[0.7191 -0.0057 0.6916 1667.784] [0.7177 -0.0088
+  // 0.7143 668.698] [0.0018 -0.9704 0 1471.907]] (an affine estimate, not orthonormal: its
+  // first and third columns are nearly parallel). Nearby proper rotation: keep the third
+  // column's direction and y_C = -z_B, complete right-handed (the (2,1) entry flips sign).
+  const Eigen::Vector3d col3 = Eigen::Vector3d(0.6916, 0.7143, 0.0).normalized();
+  const Eigen::Vector3d col2(0, 0, -1);
+  const Eigen::Vector3d col1 = col2.cross(col3);
+  c.transform.setIdentity();
+  c.transform.linear().col(0) = col1;
+  c.transform.linear().col(1) = col2;
+  c.transform.linear().col(2) = col3;
+  c.transform.translation() = Eigen::Vector3d(1667.784, 668.698, 1471.907);
+  c.sphere_center = Eigen::Vector3d(0.0, 25.0, 145.0);  // 150 mm stem, tilted ~10 deg
+  return c;
+}
+
+}  // namespace
+
+Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (scanner.height_convention) {
+    T.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+    T.translation() = Eigen::Vector3d(0, 0, scanner.reference_distance);
+  }
+  return T;
+}
+
+std::vector<std::string> simPresetNames() { return {"paper", "clean", "hard", "eye-in-hand"}; }
+
+SimConfig simPreset(const std::string& name) {
+  SimConfig c = paperCell();
+  if (name == "paper") return c;
+  if (name == "clean") {
+    c.preset = name;
+    c.scanner.noise_sigma = 0.002;
+    c.scanner.dropout_prob = 0.005;
+    c.scanner.dropout_end_prob = 0.1;
+    c.scanner.end_cluster_prob = 0.0;
+    c.scanner.spike_prob = 0.0;
+    c.scanner.ramp_amplitude = 0.0;
+    return c;
+  }
+  if (name == "hard") {
+    c.preset = name;
+    c.scanner.noise_sigma = 0.008;
+    c.scanner.end_cluster_points = 18;
+    c.scanner.end_cluster_amplitude = 0.3;
+    c.scanner.spike_prob = 0.45;
+    c.scanner.spike_amplitude = 0.3;
+    c.scanner.ramp_amplitude = 0.03;
+    c.scanner.dropout_prob = 0.03;
+    c.scanner.background = true;
+    c.robot.gross_errors = 2;
+    c.radius_certificate_error = 0.005;
+    return c;
+  }
+  if (name == "eye-in-hand") {
+    c.preset = name;
+    c.setup = Setup::EyeInHand;
+    c.scanner.height_convention = false;  // a range-convention head, to exercise both signs
+    // Scanner on a bracket: emitter 60 mm off the flange axis, 120 mm along it, looking along
+    // the flange z axis and turned 15 deg about it. T_EC = T_ES here (C = S).
+    c.transform.setIdentity();
+    c.transform.linear() = Eigen::AngleAxisd(rad(15.0), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    c.transform.translation() = Eigen::Vector3d(0.0, 60.0, 120.0);
+    c.sphere_center = Eigen::Vector3d(1400.0, 300.0, 350.0);  // p_B, sphere on a table
+    return c;
+  }
+  std::string names;
+  for (const std::string& n : simPresetNames()) names += (names.empty() ? "" : ", ") + n;
+  throw InvalidInput("unknown simulator preset '" + name + "', expected one of " + names);
+}
+
+pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
+                                                     const Eigen::Vector3d& center_c,
+                                                     double radius, std::uint64_t seed) {
+  Rng rng(seed);
+  const Eigen::Isometry3d T_SC = scannerFrameToPhysical(s);
+  const Eigen::Vector3d c = T_SC * center_c;  // frame S
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const int n = s.points;
+  const double half_fan = std::atan(tanHalfFan(s));
+  const double z_min = s.reference_distance - s.z_half_range;
+  const double z_max = s.reference_distance + s.z_half_range;
+  const Eigen::Vector3d receiver(0.0, s.receiver_y, s.receiver_z);
+  const double r_sec = std::sqrt(std::max(0.0, radius * radius - c.y() * c.y()));
+  const double end_scale = r_sec > 0 ? std::min(3.0, radius / r_sec) : 3.0;
+
+  std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>> dir(n);
+  std::vector<double> range(n, nan), intensity(n, 0.0);
+  std::vector<int> on_sphere;  // pixel indices of visible sphere points, in x order
+  for (int k = 0; k < n; ++k) {
+    const double a = -half_fan + 2.0 * half_fan * k / (n - 1);
+    dir[k] = Eigen::Vector3d(std::sin(a), 0.0, std::cos(a));
+    // Ray t * dir against the sphere: t^2 - 2 t (dir.c) + |c|^2 - R^2 = 0, nearest root.
+    const double b = dir[k].dot(c);
+    const double disc = b * b - (c.squaredNorm() - radius * radius);
+    if (disc > 0) {
+      const double t = b - std::sqrt(disc);
+      if (t <= 0) continue;
+      const Eigen::Vector3d p = t * dir[k];
+      const Eigen::Vector3d normal = (p - c) / radius;
+      const double cos_i = -normal.dot(dir[k]);
+      // Seen only where the surface faces the receiver too (triangulation baseline).
+      if (normal.dot(receiver - p) <= 0 || cos_i <= 0) continue;
+      double offset = gauss(rng, s.noise_sigma / std::pow(std::max(cos_i, s.noise_cos_floor),
+                                                          s.noise_incidence_power));
+      // Arc angle in the section: 0 at the apex (toward the sensor), +-90 deg at the ends.
+      const double phi = std::atan2(p.x() - c.x(), c.z() - p.z()) * 180.0 / kPi;
+      const double ramp_start = 90.0 - s.ramp_deg;
+      if (s.ramp_amplitude != 0 && s.ramp_end * phi > ramp_start) {
+        const double u = std::min(1.0, (s.ramp_end * phi - ramp_start) / s.ramp_deg);
+        offset += s.ramp_amplitude * u * u;
+      }
+      if (std::abs(phi) < s.spike_band_deg && chance(rng, s.spike_prob)) {
+        const double sign = chance(rng, 0.5) ? 1.0 : -1.0;
+        offset += sign * s.spike_amplitude * (1.0 - std::abs(phi) / s.spike_band_deg) *
+                  uniform(rng, 0.2, 1.0);
+        intensity[k] = 4095.0;  // saturated
+      } else {
+        intensity[k] = 4095.0 * std::sqrt(cos_i);
+      }
+      const double p_drop = cos_i < s.dropout_end_cos ? std::max(s.dropout_prob, s.dropout_end_prob)
+                                                      : s.dropout_prob;
+      if (chance(rng, p_drop)) continue;
+      range[k] = t + offset;
+      on_sphere.push_back(k);
+    } else if (s.background) {
+      // Fixture plate z = c_z + R + gap (frame S), limited in x around the sphere.
+      const double z_plate = c.z() + radius + s.background_gap;
+      const double t = z_plate / dir[k].z();
+      const Eigen::Vector3d p = t * dir[k];
+      if (std::abs(p.x() - c.x()) > s.background_half_width) continue;
+      if (chance(rng, s.dropout_prob)) continue;
+      range[k] = t + gauss(rng, s.noise_sigma / std::max(dir[k].z(), s.noise_cos_floor));
+      intensity[k] = 1500.0;
+    }
+  }
+  // Outlier clusters at both arc ends (Liu 2021 section 2.1, Fig. 4).
+  if (!on_sphere.empty() && s.end_cluster_points > 0) {
+    const int count = std::min<int>(static_cast<int>(on_sphere.size()) / 4,
+                                    static_cast<int>(std::lround(s.end_cluster_points * end_scale)));
+    for (int end = 0; end < 2; ++end) {
+      if (!chance(rng, s.end_cluster_prob)) continue;
+      const double amp = (chance(rng, 0.5) ? 1.0 : -1.0) * s.end_cluster_amplitude * end_scale *
+                         uniform(rng, 0.3, 1.0);
+      for (int j = 0; j < count; ++j) {
+        const int k = end == 0 ? on_sphere[j] : on_sphere[on_sphere.size() - 1 - j];
+        // Grows toward the very end of the arc.
+        const double w = static_cast<double>(count - j) / count;
+        range[k] += amp * w + gauss(rng, 0.2 * std::abs(amp));
+      }
+    }
+  }
+  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+  cloud->width = static_cast<std::uint32_t>(n);
+  cloud->height = 1;
+  cloud->is_dense = false;
+  cloud->points.resize(n);
+  const Eigen::Isometry3d T_CS = T_SC.inverse();
+  for (int k = 0; k < n; ++k) {
+    pcl::PointXYZI& pt = cloud->points[k];
+    const Eigen::Vector3d p_s = range[k] * dir[k];
+    if (!std::isfinite(range[k]) || p_s.z() < z_min || p_s.z() > z_max) {
+      pt.x = pt.y = pt.z = std::numeric_limits<float>::quiet_NaN();
+      pt.intensity = 0.0f;
+      continue;
+    }
+    const Eigen::Vector3d p_c = T_CS * p_s;
+    pt.x = static_cast<float>(p_c.x());
+    pt.y = 0.0f;  // in the laser plane by construction
+    pt.z = static_cast<float>(p_c.z());
+    pt.intensity = static_cast<float>(intensity[k]);
+  }
+  return cloud;
+}
+
+SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
+  validate(cfg);
+  Rng rng(seed);
+  const int n = cfg.n_calibrate + cfg.n_verify;
+  const double radius_true = cfg.sphere_radius + cfg.radius_certificate_error;
+  const Eigen::Isometry3d T_SC = scannerFrameToPhysical(cfg.scanner);
+  const Eigen::Isometry3d T_CS = T_SC.inverse();
+
+  SimulatedDataset out;
+  Dataset& ds = out.dataset;
+  ds.setup = cfg.setup;
+  ds.units = "mm";
+  ds.unit_scale = 1.0;
+  ds.sphere_radius = cfg.sphere_radius;
+  if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
+  ds.center_side = cfg.write_sides ? +1 : kSideAuto;
+  ds.poses_path = "poses.csv";
+  ds.convention = PoseConvention::Quaternion;
+
+  SimTruth& truth = out.truth;
+  truth.setup = cfg.setup;
+  truth.preset = cfg.preset;
+  truth.seed = seed;
+  truth.T_true = cfg.transform;
+  truth.sphere_center = cfg.sphere_center;
+  truth.sphere_radius_true = radius_true;
+  truth.sphere_radius_nominal = cfg.sphere_radius;
+
+  const std::vector<double> offsets = drawOffsets(cfg, n, rng);
+  std::vector<int> gross_idx(cfg.n_calibrate);
+  for (int i = 0; i < cfg.n_calibrate; ++i) gross_idx[i] = i;
+  std::shuffle(gross_idx.begin(), gross_idx.end(), rng);
+  gross_idx.resize(cfg.robot.gross_errors);
+
+  for (int i = 0; i < n; ++i) {
+    // Side in the reported frame C; y_S = +-y_C depending on the z convention.
+    const Side side = chance(rng, 0.5) ? +1 : -1;
+    const double y_c = side * offsets[i] * radius_true;
+    const double y_s = (T_SC.linear() * Eigen::Vector3d(0, y_c, 0)).y();
+    const PoseDraw draw = drawPose(cfg, radius_true, y_s, rng);
+    const bool gross = std::find(gross_idx.begin(), gross_idx.end(), i) != gross_idx.end();
+    Eigen::Isometry3d reported = perturb(draw.T_BE_true, cfg.robot.position_sigma,
+                                         rad(cfg.robot.rotation_sigma_deg), rng);
+    if (gross) {
+      const Eigen::Vector3d axis = randomUnit(rng), dir = randomUnit(rng);
+      reported.linear() = Eigen::AngleAxisd(rad(cfg.robot.gross_rotation_deg), axis) * reported.linear();
+      reported.translation() += cfg.robot.gross_position_mm * dir;
+    }
+    const std::uint64_t profile_seed = rng();
+
+    char name[32];
+    std::snprintf(name, sizeof name, "scans/%03d.pcd", i);
+    DatasetSample sample;
+    sample.scan = name;
+    sample.scan_path = name;
+    sample.T_BE = reported;
+    sample.role = i < cfg.n_calibrate ? Role::Calibrate : Role::Verify;
+    sample.side = cfg.write_sides ? side : kSideAuto;
+    sample.line = i + 2;
+    ds.samples.push_back(sample);
+
+    SimTruth::Sample ts;
+    ts.scan = name;
+    ts.role = sample.role;
+    ts.T_BE_true = draw.T_BE_true;
+    ts.center_scanner = T_CS * draw.center_s;
+    ts.section_radius = std::sqrt(std::max(0.0, radius_true * radius_true - y_c * y_c));
+    ts.side = side;
+    ts.gross_pose_error = gross;
+    truth.samples.push_back(ts);
+
+    out.profiles.push_back(simulateProfile(cfg.scanner, ts.center_scanner, radius_true, profile_seed));
+  }
+  return out;
+}
+
+AlignedVector<Eigen::Isometry3d> simulateFreshPoses(const SimConfig& cfg, std::size_t count,
+                                                    std::uint64_t seed) {
+  validate(cfg);
+  Rng rng(seed);
+  const double radius_true = cfg.sphere_radius + cfg.radius_certificate_error;
+  AlignedVector<Eigen::Isometry3d> poses;
+  poses.reserve(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double y_s = uniform(rng, -cfg.offset_max_fraction, cfg.offset_max_fraction) * radius_true;
+    poses.push_back(drawPose(cfg, radius_true, y_s, rng).T_BE_true);
+  }
+  return poses;
+}
+
+}  // namespace spherecal
