@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <pcl/impl/instantiate.hpp>
+#include <pcl/point_types.h>
+
+#include "spherecal/calibration/apply.h"
+#include "spherecal/calibration/impl/apply.hpp"
+
+#include <cmath>
+
+#include <pcl/exceptions.h>
+#include <pcl/io/pcd_io.h>
+
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/profile.h"
+
+namespace spherecal {
+
+std::string applyTargetFrame(Setup setup) {
+  return setup == Setup::EyeToHand ? "flange" : "base";
+}
+
+Eigen::Matrix4d scannerToTarget(Setup setup, const Eigen::Matrix4d& calibration_matrix,
+                                const Eigen::Isometry3d& T_BE) {
+  // eye-to-hand: T_BC c = T_BE p_E, so flange coordinates are T_BE^-1 T_BC c;
+  // eye-in-hand: base coordinates are T_BE T_EC c (formats.md, "Frames and the two setups").
+  if (setup == Setup::EyeToHand) return T_BE.inverse(Eigen::Isometry).matrix() * calibration_matrix;
+  return T_BE.matrix() * calibration_matrix;
+}
+
+pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
+                                             const Dataset& dataset, const ProfileSource& source,
+                                             const ApplyOptions& options) {
+  if (calibration.setup != dataset.setup)
+    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
+                       " does not match the calibration's " + toString(calibration.setup));
+  if (!calibration.matrix.allFinite())
+    throw InvalidInput("calibration " + calibration.dataset + ": transform has non-finite entries");
+  std::vector<std::size_t> selected;
+  for (std::size_t i = 0; i < dataset.samples.size(); ++i)
+    if (!options.role || dataset.samples[i].role == *options.role) selected.push_back(i);
+  if (selected.empty())
+    throw InvalidInput(dataset.manifest_path.string() + ": no sample" +
+                       (options.role ? " with role " + toString(*options.role) : std::string()) +
+                       " to apply");
+
+  pcl::PointCloud<PointXYZIS> cloud;
+  for (std::size_t k = 0; k < selected.size(); ++k) {
+    const std::size_t i = selected[k];
+    const DatasetSample& sample = dataset.samples[i];
+    if (options.progress) options.progress(k, selected.size(), sample.scan);
+    const pcl::PointCloud<pcl::PointXYZI>::ConstPtr profile = source(i);
+    SPHERECAL_ASSERT(profile != nullptr);
+    const pcl::PointCloud<pcl::PointXYZI> moved =
+        transformProfile(*profile, scannerToTarget(calibration.setup, calibration.matrix, sample.T_BE));
+    cloud.reserve(cloud.size() + moved.size());
+    for (const pcl::PointXYZI& p : moved.points) {
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+      PointXYZIS q;
+      q.x = p.x;
+      q.y = p.y;
+      q.z = p.z;
+      q.intensity = p.intensity;
+      q.sample = static_cast<std::uint32_t>(i);
+      cloud.push_back(q);
+    }
+  }
+  cloud.width = static_cast<std::uint32_t>(cloud.size());
+  cloud.height = 1;
+  cloud.is_dense = true;
+  return cloud;
+}
+
+pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
+                                             const Dataset& dataset, const ApplyOptions& options) {
+  const ProfileSource from_files = [&dataset](std::size_t i) {
+    Profile p = loadProfile(dataset.samples[i].scan_path, dataset.unit_scale);
+    return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(p.cloud);
+  };
+  return applyCalibration(calibration, dataset, from_files, options);
+}
+
+void writeAppliedCloud(const pcl::PointCloud<PointXYZIS>& cloud, const std::filesystem::path& path) {
+  if (cloud.empty()) throw InvalidInput(path.string() + ": no point to write");
+  replaceFileAtomic(path, [&](const std::filesystem::path& tmp) {
+    pcl::PCDWriter writer;
+    int rc = -1;
+    try {
+      rc = writer.writeBinary(tmp.string(), cloud);
+    } catch (const pcl::PCLException& e) {
+      throw IoError(path.string() + ": cannot write PCD: " + e.detailedMessage());
+    }
+    if (rc != 0) throw IoError(path.string() + ": cannot write PCD (PCL error " + std::to_string(rc) + ")");
+  });
+}
+
+}  // namespace spherecal
+
+PCL_INSTANTIATE(transformProfile, SPHERECAL_POINT_TYPES)

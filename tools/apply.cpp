@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal apply CALIBRATION MANIFEST -o cloud.pcd [--role all|calibrate|verify]`
+#include <iostream>
+#include <memory>
+#include <set>
+
+#include "command.h"
+#include "spherecal/calibration/apply.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct ApplyArgs {
+  std::string calibration, manifest, output, role = "all";
+  bool quiet = false;
+};
+
+int runApply(const ApplyArgs& args) {
+  const CalibrationResult calibration = readResult(args.calibration);
+  const Dataset dataset = loadDataset(args.manifest);
+  ApplyOptions options;
+  if (args.role != "all") options.role = parseRole(args.role, "--role");
+  StepReporter reporter(args.quiet);
+  options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
+    reporter.step(i + 1, n, "apply " + scan);
+  };
+  const pcl::PointCloud<PointXYZIS> cloud = applyCalibration(calibration, dataset, options);
+  reporter.done();
+  writeAppliedCloud(cloud, args.output);
+  std::set<std::uint32_t> samples;
+  for (const PointXYZIS& p : cloud.points) samples.insert(p.sample);
+  std::cout << cloud.size() << " points from " << samples.size() << " profiles, "
+            << applyTargetFrame(dataset.setup) << " frame, mm, written to " << args.output << '\n';
+  return 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "apply", "Bring a dataset's profiles into the flange or base frame with a calibration.", 40,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<ApplyArgs>();
+      app.footer(
+          "Every profile of MANIFEST is mapped with its robot pose and the calibration into one\n"
+          "cloud: the flange (workpiece) frame for eye-to-hand, p_E = T_BE^-1 T_BC p, the base\n"
+          "frame for eye-in-hand, p_B = T_BE T_EC p. Coordinates in mm whatever the dataset's\n"
+          "units. Fields: x y z intensity (0 when the scans have none) sample (0-based row of the\n"
+          "profile in the poses CSV). Only finite points. Binary PCD, written atomically.\n"
+          "Exit codes: 0 ok, 2 usage error or invalid input, 1 internal failure.\n"
+          "Example: spherecal apply cell.result.yaml session/dataset.yaml -o session.pcd");
+      app.add_option("calibration", args->calibration, "calibration result YAML")->required();
+      app.add_option("manifest", args->manifest, "dataset manifest (YAML, formats.md)")->required();
+      app.add_option("-o,--output", args->output, "PCD file to write")->required();
+      app.add_option("--role", args->role, "which samples: all | calibrate | verify")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"all", "calibrate", "verify"}));
+      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      return [args] { return runApply(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli
