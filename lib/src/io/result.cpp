@@ -1,0 +1,381 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The calibration result YAML (formats.md, "Calibration result"). Written by hand so that
+// the layout follows the spec (block maps, flow lists) and every double round-trips
+// exactly (shortest of %.15g..%.17g that reads back to the same value); read with yaml-cpp.
+#include "spherecal/io/result.h"
+
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include <Eigen/SVD>
+#include <yaml-cpp/yaml.h>
+
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+
+// --- writing ---------------------------------------------------------------------------
+
+std::string num(double v) {
+  if (std::isnan(v)) return ".nan";
+  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
+  char buf[40];
+  for (int precision = 15; precision <= 17; ++precision) {
+    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+std::string vec(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+
+bool looksLikeNonString(const std::string& s) {
+  static const std::set<std::string> kReserved = {"y", "n", "yes", "no", "true", "false", "on", "off", "null", "~"};
+  std::string lower;
+  for (char c : s) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (kReserved.count(lower)) return true;
+  char* end = nullptr;
+  std::strtod(s.c_str(), &end);
+  if (end != s.c_str() && *end == '\0') return true;  // a number
+  return lower == ".nan" || lower == ".inf" || lower == "-.inf" || lower == "+.inf";
+}
+
+/// A YAML scalar for `s`: plain when unambiguous (paths, names), double-quoted otherwise.
+std::string str(const std::string& s) {
+  bool plain = !s.empty() && !looksLikeNonString(s);
+  for (std::size_t i = 0; plain && i < s.size(); ++i) {
+    const char c = s[i];
+    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '/' ||
+                    (i > 0 && (c == '-' || c == '+')) ||
+                    (i == 0 && (c == '-' || c == '+') && s.size() > 1 && std::isalpha(static_cast<unsigned char>(s[1])));
+    plain = ok;
+  }
+  if (plain) return s;
+  std::string out = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned char>(c));
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+std::string stats(const ResidualStats& s) {
+  return "{count: " + std::to_string(s.count) + ", rms: " + num(s.rms) + ", mean: " + num(s.mean) +
+         ", max: " + num(s.max) + "}";
+}
+
+// --- reading ---------------------------------------------------------------------------
+
+class Reader {
+public:
+  explicit Reader(std::string shown) : shown_(std::move(shown)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw InvalidInput(shown_ + ": " + key + ": " + what);
+  }
+  [[noreturn]] void missing(const std::string& key) const {
+    throw InvalidInput(shown_ + ": missing required key '" + key + "'");
+  }
+
+  static bool present(const YAML::Node& parent, const std::string& key) {
+    const YAML::Node n = parent[key];
+    return n.IsDefined() && !n.IsNull();
+  }
+
+  YAML::Node get(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    if (!present(parent, key)) missing(path);
+    return parent[key];
+  }
+
+  YAML::Node map(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const YAML::Node n = get(parent, key, path);
+    if (!n.IsMap()) fail(path, "expected a map of keys");
+    return n;
+  }
+
+  std::string text(const YAML::Node& n, const std::string& path) const {
+    if (!n.IsScalar()) fail(path, "expected a single value");
+    return n.Scalar();
+  }
+  std::string text(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    return text(get(parent, key, path), path);
+  }
+
+  double number(const YAML::Node& n, const std::string& path) const {
+    const std::string s = text(n, path);
+    if (s == ".nan" || s == ".NaN" || s == ".NAN") return std::numeric_limits<double>::quiet_NaN();
+    if (s == ".inf" || s == ".Inf" || s == ".INF" || s == "+.inf" || s == "+.Inf" || s == "+.INF")
+      return std::numeric_limits<double>::infinity();
+    if (s == "-.inf" || s == "-.Inf" || s == "-.INF") return -std::numeric_limits<double>::infinity();
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || end == s.c_str() || *end != '\0' || s.find_first_of("xX") != std::string::npos ||
+        std::isnan(v))
+      fail(path, "'" + s + "' is not a number");
+    return v;
+  }
+  double number(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    return number(get(parent, key, path), path);
+  }
+
+  std::size_t count(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const std::string s = text(parent, key, path);
+    if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 18)
+      fail(path, "'" + s + "' is not a non-negative integer");
+    return static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
+  }
+
+  bool boolean(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const std::string s = text(parent, key, path);
+    if (s == "true" || s == "True" || s == "TRUE") return true;
+    if (s == "false" || s == "False" || s == "FALSE") return false;
+    fail(path, "'" + s + "' is not true or false");
+  }
+
+  Eigen::Vector3d vector3(const YAML::Node& n, const std::string& path) const {
+    if (!n.IsSequence() || n.size() != 3) fail(path, "expected a list of 3 numbers");
+    Eigen::Vector3d v;
+    for (std::size_t i = 0; i < 3; ++i)
+      v[static_cast<Eigen::Index>(i)] = number(n[i], path + "[" + std::to_string(i) + "]");
+    return v;
+  }
+  Eigen::Vector3d vector3(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    return vector3(get(parent, key, path), path);
+  }
+
+  ResidualStats stats(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const YAML::Node n = map(parent, key, path);
+    ResidualStats s;
+    s.count = count(n, "count", path + ".count");
+    s.rms = number(n, "rms", path + ".rms");
+    s.mean = number(n, "mean", path + ".mean");
+    s.max = number(n, "max", path + ".max");
+    return s;
+  }
+
+  const std::string& shown() const { return shown_; }
+
+private:
+  std::string shown_;
+};
+
+}  // namespace
+
+Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix) {
+  const Eigen::Matrix3d a = matrix.topLeftCorner<3, 3>();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  // Nearest rotation in the Frobenius sense (orthogonal Procrustes); flip the weakest
+  // direction when U V^T would be a reflection.
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = svd.matrixU() * d * svd.matrixV().transpose();
+  t.translation() = matrix.topRightCorner<3, 1>();
+  return t;
+}
+
+std::string resultToYaml(const CalibrationResult& r) {
+  std::ostringstream o;
+  const Eigen::Isometry3d rigid = rigidPart(r.matrix);
+  Eigen::Quaterniond q(rigid.linear());
+  q.normalize();
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  const Eigen::Vector3d t = r.matrix.topRightCorner<3, 1>();
+
+  o << "spherecal_calibration: 1\n";
+  o << "setup: " << toString(r.setup) << "\n";
+  o << "units: " << str(r.units) << "\n";
+  o << "transform:                  # scanner frame into " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
+  o << "  parent: " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
+  o << "  child: scanner\n";
+  o << "  matrix: [";
+  for (int i = 0; i < 4; ++i) {
+    o << (i ? ", " : "") << "[";
+    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << num(r.matrix(i, j));
+    o << "]";
+  }
+  o << "]\n";
+  o << "  translation: " << vec(t) << "\n";
+  o << "  quaternion: [" << num(q.w()) << ", " << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << "]\n";
+  o << "sphere_center: " << vec(r.sphere_center) << "\n";
+  o << "residuals:\n";
+  o << "  calibrate: " << stats(r.calibrate) << "\n";
+  if (r.verify) o << "  verify: " << stats(*r.verify) << "\n";
+  if (r.samples.empty()) {
+    o << "samples: []\n";
+  } else {
+    o << "samples:\n";
+    for (const SampleResult& s : r.samples) {
+      o << "  - {scan: " << str(s.scan) << ", role: " << toString(s.role)
+        << ", used: " << (s.used ? "true" : "false") << ", section_radius: " << num(s.section_radius)
+        << ", center_scanner: " << vec(s.center_scanner) << ", residual: " << num(s.residual)
+        << ", weight: " << num(s.weight) << ", side: " << sideToString(s.side);
+      if (!s.reason.empty()) o << ", reason: " << str(s.reason);
+      o << "}\n";
+    }
+  }
+  // Extras (formats.md: readers ignore keys they don't know).
+  o << "method: " << (r.method.empty() ? "\"\"" : str(r.method)) << "\n";
+  o << "sphere_center_estimated: " << (r.sphere_center_estimated ? "true" : "false") << "\n";
+  if (r.loo_mean || r.loo_max) {
+    o << "leave_one_out: {";
+    if (r.loo_mean) o << "mean: " << num(*r.loo_mean);
+    if (r.loo_max) o << (r.loo_mean ? ", " : "") << "max: " << num(*r.loo_max);
+    o << "}\n";
+  }
+  if (r.sigma_translation_mm || r.sigma_rotation_deg || r.sigma_sphere_center_mm) {
+    o << "uncertainty:                # one standard deviation\n";
+    if (r.sigma_translation_mm) o << "  translation_mm: " << vec(*r.sigma_translation_mm) << "\n";
+    if (r.sigma_rotation_deg) o << "  rotation_deg: " << vec(*r.sigma_rotation_deg) << "\n";
+    if (r.sigma_sphere_center_mm) o << "  sphere_center_mm: " << vec(*r.sigma_sphere_center_mm) << "\n";
+  }
+  o << "condition_number: " << num(r.condition_number) << "\n";
+  o << "tool_version: " << (r.tool_version.empty() ? "\"\"" : str(r.tool_version)) << "\n";
+  o << "dataset: " << (r.dataset.empty() ? "\"\"" : str(r.dataset)) << "\n";
+  return o.str();
+}
+
+void writeResult(const CalibrationResult& result, const fs::path& path) {
+  writeFileAtomic(path, resultToYaml(result));
+}
+
+CalibrationResult readResult(const fs::path& path) {
+  const std::string shown = path.string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError(shown + ": calibration result not found");
+  std::ifstream in(path, std::ios::binary);
+  if (!in || fs::is_directory(path, ec)) throw IoError(shown + ": cannot open calibration result: " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+
+  YAML::Node root;
+  try {
+    root = YAML::Load(ss.str());
+  } catch (const YAML::Exception& e) {
+    const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
+    throw InvalidInput(shown + line + ": YAML syntax error: " + e.msg);
+  }
+  if (!root.IsMap()) throw InvalidInput(shown + ": expected a YAML map of keys (spherecal_calibration, ...)");
+  const Reader rd(shown);
+  CalibrationResult r;
+  try {
+    const std::string version = rd.text(root, "spherecal_calibration", "spherecal_calibration");
+    if (version != "1") rd.fail("spherecal_calibration", "unsupported version '" + version + "', expected 1");
+    r.setup = parseSetup(rd.text(root, "setup", "setup"), shown + ": setup");
+    r.units = rd.text(root, "units", "units");
+    if (r.units != "mm" && r.units != "m") rd.fail("units", "unknown units '" + r.units + "', expected mm or m");
+
+    const YAML::Node tf = rd.map(root, "transform", "transform");
+    if (Reader::present(tf, "parent")) {
+      const std::string parent = rd.text(tf, "parent", "transform.parent");
+      const std::string expected = r.setup == Setup::EyeToHand ? "base" : "flange";
+      if (parent != expected)
+        rd.fail("transform.parent", "'" + parent + "' contradicts setup " + toString(r.setup) +
+                                        " (expected " + expected + ")");
+    }
+    if (Reader::present(tf, "matrix")) {
+      const YAML::Node m = tf["matrix"];
+      if (!m.IsSequence() || m.size() != 4) rd.fail("transform.matrix", "expected 4 rows of 4 numbers");
+      for (std::size_t i = 0; i < 4; ++i) {
+        const std::string row = "transform.matrix[" + std::to_string(i) + "]";
+        if (!m[i].IsSequence() || m[i].size() != 4) rd.fail(row, "expected 4 numbers");
+        for (std::size_t j = 0; j < 4; ++j)
+          r.matrix(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+              rd.number(m[i][j], row + "[" + std::to_string(j) + "]");
+      }
+    } else if (Reader::present(tf, "translation") && Reader::present(tf, "quaternion")) {
+      // A writer that gives only translation + quaternion still defines the transform.
+      const YAML::Node qn = tf["quaternion"];
+      if (!qn.IsSequence() || qn.size() != 4) rd.fail("transform.quaternion", "expected [qw, qx, qy, qz]");
+      Eigen::Quaterniond q(rd.number(qn[0], "transform.quaternion[0]"), rd.number(qn[1], "transform.quaternion[1]"),
+                           rd.number(qn[2], "transform.quaternion[2]"), rd.number(qn[3], "transform.quaternion[3]"));
+      if (!(std::abs(q.norm() - 1.0) <= 1e-3))
+        rd.fail("transform.quaternion", "norm " + num(q.norm()) + ", expected 1");
+      r.matrix.setIdentity();
+      r.matrix.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
+      r.matrix.topRightCorner<3, 1>() = rd.vector3(tf, "translation", "transform.translation");
+    } else {
+      rd.missing("transform.matrix");
+    }
+    r.sphere_center = rd.vector3(root, "sphere_center", "sphere_center");
+
+    const YAML::Node res = rd.map(root, "residuals", "residuals");
+    r.calibrate = rd.stats(res, "calibrate", "residuals.calibrate");
+    if (Reader::present(res, "verify")) r.verify = rd.stats(res, "verify", "residuals.verify");
+
+    const YAML::Node samples = rd.get(root, "samples", "samples");
+    if (!samples.IsSequence()) rd.fail("samples", "expected a list");
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      const std::string p = "samples[" + std::to_string(i) + "]";
+      const YAML::Node n = samples[i];
+      if (!n.IsMap()) rd.fail(p, "expected a map of keys");
+      SampleResult s;
+      s.scan = rd.text(n, "scan", p + ".scan");
+      s.role = parseRole(rd.text(n, "role", p + ".role"), shown + ": " + p + ".role");
+      s.used = rd.boolean(n, "used", p + ".used");
+      s.section_radius = rd.number(n, "section_radius", p + ".section_radius");
+      s.center_scanner = rd.vector3(n, "center_scanner", p + ".center_scanner");
+      s.residual = rd.number(n, "residual", p + ".residual");
+      s.weight = rd.number(n, "weight", p + ".weight");
+      if (Reader::present(n, "side"))
+        s.side = parseSide(rd.text(n, "side", p + ".side"), shown + ": " + p + ".side", false);
+      else
+        s.side = s.center_scanner.y() < 0 ? -1 : +1;
+      if (Reader::present(n, "reason")) s.reason = rd.text(n, "reason", p + ".reason");
+      r.samples.push_back(s);
+    }
+
+    // Extras: all optional.
+    if (Reader::present(root, "method")) r.method = rd.text(root, "method", "method");
+    if (Reader::present(root, "sphere_center_estimated"))
+      r.sphere_center_estimated = rd.boolean(root, "sphere_center_estimated", "sphere_center_estimated");
+    if (Reader::present(root, "leave_one_out")) {
+      const YAML::Node loo = rd.map(root, "leave_one_out", "leave_one_out");
+      if (Reader::present(loo, "mean")) r.loo_mean = rd.number(loo, "mean", "leave_one_out.mean");
+      if (Reader::present(loo, "max")) r.loo_max = rd.number(loo, "max", "leave_one_out.max");
+    }
+    if (Reader::present(root, "uncertainty")) {
+      const YAML::Node u = rd.map(root, "uncertainty", "uncertainty");
+      if (Reader::present(u, "translation_mm"))
+        r.sigma_translation_mm = rd.vector3(u, "translation_mm", "uncertainty.translation_mm");
+      if (Reader::present(u, "rotation_deg"))
+        r.sigma_rotation_deg = rd.vector3(u, "rotation_deg", "uncertainty.rotation_deg");
+      if (Reader::present(u, "sphere_center_mm"))
+        r.sigma_sphere_center_mm = rd.vector3(u, "sphere_center_mm", "uncertainty.sphere_center_mm");
+    }
+    if (Reader::present(root, "condition_number"))
+      r.condition_number = rd.number(root, "condition_number", "condition_number");
+    if (Reader::present(root, "tool_version")) r.tool_version = rd.text(root, "tool_version", "tool_version");
+    if (Reader::present(root, "dataset")) r.dataset = rd.text(root, "dataset", "dataset");
+  } catch (const YAML::Exception& e) {
+    throw InvalidInput(shown + ": " + e.msg);
+  }
+  return r;
+}
+
+}  // namespace spherecal
