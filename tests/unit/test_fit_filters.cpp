@@ -1,0 +1,181 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// ArcTrim and RadiusBand: PCL FilterIndices semantics and the geometry of the cuts.
+#include <cmath>
+#include <random>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <pcl/point_types.h>
+
+#include "spherecal/error.h"
+#include "spherecal/filters/arc_trim.h"
+#include "spherecal/filters/radius_band.h"
+#define SPHERECAL_ARC_SYNTH_PCL
+#include "support/arc_synth.h"
+
+namespace spherecal {
+namespace {
+
+using test::ArcSpec;
+
+template <typename PointT>
+class FitFilters : public ::testing::Test {};
+using PointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI>;
+TYPED_TEST_SUITE(FitFilters, PointTypes);
+
+double angleFromApex(const Eigen::Vector2d& p, const ArcSpec& s) {
+  const double apex = std::atan2(-s.cz, -s.cx);
+  double t = std::atan2(p.y() - s.cz, p.x() - s.cx) - apex;
+  while (t > M_PI) t -= 2 * M_PI;
+  while (t <= -M_PI) t += 2 * M_PI;
+  return t * 180 / M_PI;
+}
+
+TYPED_TEST(FitFilters, ArcTrimByAngleFromApexBothSignsOfZ) {
+  for (double cz : {120.0, -90.0}) {
+    SCOPED_TRACE(cz);
+    ArcSpec s;
+    s.cz = cz;
+    s.noise = 0.002;
+    s.n = 301;
+    std::mt19937 rng(1);
+    const test::Arc arc = test::makeArc(s, rng);
+    auto cloud = test::toCloud<TypeParam>(arc);
+    (*cloud)[7].x = std::nanf("");
+    ArcTrim<TypeParam> trim(true);
+    trim.setInputCloud(cloud);
+    trim.setMaxAngleFromApex(60);
+    trim.setApexBand(5);
+    pcl::Indices kept;
+    trim.filter(kept);
+    std::size_t expected = 0;
+    for (std::size_t i = 0; i < arc.points.size(); ++i) {
+      const double t = std::abs(angleFromApex(arc.points[i], s));
+      if (i != 7 && t <= 60 && t >= 5) ++expected;
+    }
+    // Points within rounding of the cut angles may fall either way: one per cut.
+    EXPECT_NEAR(double(kept.size()), double(expected), 4.0);
+    for (pcl::index_t i : kept) {
+      const double t = std::abs(angleFromApex(arc.points[i], s));
+      EXPECT_LE(t, 60.5);
+      EXPECT_GE(t, 4.5);
+    }
+    EXPECT_EQ(kept.size() + trim.getRemovedIndices()->size(), cloud->size());
+    // Negative mode: the complement, except the NaN, which is removed either way.
+    trim.setNegative(true);
+    pcl::Indices neg;
+    trim.filter(neg);
+    EXPECT_EQ(neg.size() + kept.size() + 1, cloud->size());
+    EXPECT_EQ(std::count(neg.begin(), neg.end(), 7), 0);
+    // Cloud output drops the same points.
+    trim.setNegative(false);
+    pcl::PointCloud<TypeParam> out;
+    trim.filter(out);
+    EXPECT_EQ(out.size(), kept.size());
+  }
+}
+
+TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
+  ArcSpec s;
+  s.noise = 0;
+  s.half_angle_deg = 50;
+  s.n = 1001;
+  std::mt19937 rng(2);
+  const test::Arc arc = test::makeArc(s, rng);
+  auto cloud = test::toCloud<TypeParam>(arc);
+  ArcTrim<TypeParam> trim;
+  trim.setInputCloud(cloud);
+  trim.setMode(ArcTrimMode::ArcFraction);
+  trim.setEndFraction(0.2);
+  pcl::Indices kept;
+  trim.filter(kept);
+  // Equal angular spacing: 60 % of the points remain.
+  EXPECT_NEAR(double(kept.size()), 0.6 * s.n, 3.0);
+  EXPECT_NEAR(trim.circle().r, s.r, 1e-4 * s.r);  // float storage
+  EXPECT_THROW(trim.setEndFraction(0.5), std::invalid_argument);
+  EXPECT_THROW(trim.setMaxAngleFromApex(0), std::invalid_argument);
+  EXPECT_THROW(trim.setApexBand(-1), std::invalid_argument);
+  EXPECT_THROW(trim.setAxes(1, 1), std::invalid_argument);
+}
+
+TYPED_TEST(FitFilters, ArcTrimOfCollinearPointsNamesTheProblem) {
+  typename pcl::PointCloud<TypeParam>::Ptr line(new pcl::PointCloud<TypeParam>);
+  for (int i = 0; i < 10; ++i) {
+    TypeParam p;
+    p.x = i, p.y = 0, p.z = 2 * i;
+    line->push_back(p);
+  }
+  ArcTrim<TypeParam> trim;
+  trim.setInputCloud(line);
+  pcl::Indices kept;
+  try {
+    trim.filter(kept);
+    FAIL();
+  } catch (const DegenerateData& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("ArcTrim: cannot find the profile's circle"));
+  }
+}
+
+template <typename PointT>
+typename pcl::PointCloud<PointT>::Ptr stack(const std::vector<double>& radii, int n, double R) {
+  typename pcl::PointCloud<PointT>::Ptr c(new pcl::PointCloud<PointT>(n, radii.size()));
+  std::mt19937 rng(3);
+  for (std::size_t row = 0; row < radii.size(); ++row) {
+    ArcSpec s;
+    s.r = radii[row];
+    s.n = n;
+    s.noise = 0.005;
+    s.half_angle_deg = 70;
+    const test::Arc arc = test::makeArc(s, rng);
+    for (int i = 0; i < n; ++i) {
+      PointT& p = (*c)(i, row);
+      p.x = arc.points[i].x(), p.y = 0, p.z = arc.points[i].y();
+    }
+  }
+  (void)R;
+  return c;
+}
+
+TYPED_TEST(FitFilters, RadiusBandKeepsTheRowsInTheBand) {
+  const double R = 15;
+  const std::vector<double> radii{2.0, 6.0, 9.0, 12.0, 14.9};
+  auto cloud = stack<TypeParam>(radii, 200, R);
+  RadiusBand<TypeParam> band(true);
+  band.setInputCloud(cloud);
+  band.setSphereRadius(R);
+  pcl::Indices kept;
+  band.filter(kept);
+  ASSERT_EQ(band.profiles().size(), radii.size());
+  std::size_t expected = 0;
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    const bool in = radii[i] >= kRadiusBandLow * R && radii[i] <= kRadiusBandHigh * R;
+    EXPECT_EQ(band.profiles()[i].kept, in) << radii[i];
+    EXPECT_NEAR(band.profiles()[i].radius, radii[i], 1e-2 * radii[i]);
+    expected += in ? 200 : 0;
+  }
+  EXPECT_EQ(kept.size(), expected);
+  EXPECT_EQ(band.getRemovedIndices()->size(), cloud->size() - expected);
+  // Absolute band, and labels instead of rows.
+  band.setBand(5.0, 10.0, false);
+  std::vector<int> labels(cloud->size());
+  for (std::size_t i = 0; i < labels.size(); ++i) labels[i] = 10 + static_cast<int>(i / 200);
+  band.setProfileLabels(labels);
+  band.filter(kept);
+  EXPECT_EQ(kept.size(), 400u);
+  EXPECT_EQ(band.profiles()[1].profile, 11);
+  band.setNegative(true);
+  band.filter(kept);
+  EXPECT_EQ(kept.size(), 600u);
+  band.setProfileLabels({1, 2, 3});
+  try {
+    band.filter(kept);
+    FAIL();
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("3 profile labels for 1000 points"));
+  }
+  EXPECT_THROW(band.setBand(3, 2, true), std::invalid_argument);
+  EXPECT_THROW(band.setSphereRadius(0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace spherecal
