@@ -1,0 +1,214 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/calibration/profile_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <pcl/sample_consensus/ransac.h>
+
+#include "spherecal/error.h"
+#include "spherecal/sample_consensus/sac_model_tukey_circle.h"
+
+namespace spherecal {
+
+namespace {
+
+/// Noise scale independent of any model: a profile is a function z(x) along the line, so
+/// second differences of z over x-sorted points are ~ sqrt(6) sigma where the arc is
+/// smooth; their median ignores the steep ends and the jumps to the background.
+double localNoise(const std::vector<Eigen::Vector2d>& pts) {
+  std::vector<Eigen::Vector2d> s = pts;
+  std::sort(s.begin(), s.end(),
+            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x(); });
+  std::vector<double> dd;
+  dd.reserve(s.size());
+  for (std::size_t i = 1; i + 1 < s.size(); ++i)
+    dd.push_back(s[i - 1].y() - 2 * s[i].y() + s[i + 1].y());
+  return robustSigma(dd) / std::sqrt(6.0);
+}
+
+double spread(const std::vector<Eigen::Vector2d>& pts) {
+  Eigen::Vector2d lo = pts.front(), hi = pts.front();
+  for (const Eigen::Vector2d& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return (hi - lo).norm();
+}
+
+/// Circle by our Tukey model inside PCL RANSAC, for profiles with heavy background.
+/// Returns the points within the consensus band of the refined circle.
+bool sacCircle(const std::vector<Eigen::Vector2d>& pts, double threshold, double R, Circle& out,
+               std::vector<Eigen::Vector2d>& band_points) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->reserve(pts.size());
+  for (const Eigen::Vector2d& p : pts)
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x()), 0.0f, static_cast<float>(p.y())));
+  auto model = pcl::make_shared<SampleConsensusModelTukeyCircle<pcl::PointXYZ>>(cloud);
+  if (R > 0) model->setRadiusLimits(0.02 * R, 1.2 * R);
+  pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, threshold);
+  ransac.setMaxIterations(2000);
+  ransac.setProbability(0.999);
+  if (!ransac.computeModel()) return false;
+  Eigen::VectorXf coeffs, refined;
+  ransac.getModelCoefficients(coeffs);
+  pcl::Indices inliers;
+  ransac.getInliers(inliers);
+  model->optimizeModelCoefficients(inliers, coeffs, refined);
+  out = Circle{refined[0], refined[1], refined[2]};
+  // A generous band around the refined circle: the final Tukey fit decides.
+  pcl::Indices band;
+  model->selectWithinDistance(refined, 3.0 * threshold, band);
+  band_points.clear();
+  for (pcl::index_t i : band) band_points.push_back(pts[i]);
+  return band_points.size() >= 3;
+}
+
+constexpr double kBestTuning = 4.0;  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
+
+/// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
+/// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
+/// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
+/// region) are dropped. Returns the kept points, or empty when nothing was dropped.
+std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
+                                              const CircleFit& fit) {
+  const Circle& c = fit.circle;
+  const double apex = std::atan2(-c.z, -c.x);
+  struct Item {
+    double t, d;
+    std::size_t i;
+  };
+  std::vector<Item> items;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (fit.weights[i] == 0) continue;
+    double t = std::atan2(pts[i].y() - c.z, pts[i].x() - c.x) - apex;
+    while (t > M_PI) t -= 2 * M_PI;
+    while (t <= -M_PI) t += 2 * M_PI;
+    items.push_back({t, std::hypot(pts[i].x() - c.x, pts[i].y() - c.z) - c.r, i});
+  }
+  const std::size_t n = items.size();
+  if (n < 60 || !(fit.sigma > 0)) return {};
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
+  const std::size_t seg = std::max<std::size_t>(10, n / 40);
+  auto significant = [&](std::size_t begin, std::size_t end) {
+    double m = 0;
+    for (std::size_t k = begin; k < end; ++k) m += items[k].d;
+    m /= static_cast<double>(end - begin);
+    return std::abs(m) > 3.5 * fit.sigma / std::sqrt(double(end - begin)) &&
+           std::abs(m) > 0.15 * fit.sigma;
+  };
+  // The widest outer region (up to a third of the arc) whose mean residual is significant:
+  // a ramp's gentle start is invisible per segment but not over the whole region.
+  std::size_t lo = 0, hi = n;
+  for (std::size_t j = seg; j <= n / 3; j += seg)
+    if (significant(0, j)) lo = j;
+  for (std::size_t j = seg; j <= n / 3; j += seg)
+    if (significant(n - j, n)) hi = n - j;
+  if (lo == 0 && hi == n) return {};
+  // Keep the points (inliers and outliers) inside the retained angular range.
+  const double tlo = items[lo].t, thi = items[hi - 1].t;
+  std::vector<Eigen::Vector2d> kept;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    double t = std::atan2(pts[i].y() - c.z, pts[i].x() - c.x) - apex;
+    while (t > M_PI) t -= 2 * M_PI;
+    while (t <= -M_PI) t += 2 * M_PI;
+    if (t >= tlo && t <= thi) kept.push_back(pts[i]);
+  }
+  return kept;
+}
+
+}  // namespace
+
+ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
+                            const ProfileFitOptions& options) {
+  if (options.sphere_radius < 0 || !std::isfinite(options.sphere_radius))
+    throw InvalidInput("profile fit: sphere radius " + std::to_string(options.sphere_radius) +
+                       ", expected >= 0");
+  std::vector<Eigen::Vector2d> pts;
+  pts.reserve(cloud.size());
+  for (const pcl::PointXYZI& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.z)) pts.emplace_back(p.x, p.z);
+  ProfileFitResult res;
+  res.points = pts.size();
+  if (pts.size() < 3)
+    throw DegenerateData("profile fit: " + std::to_string(pts.size()) +
+                         " finite points, need at least 3");
+  const double R = options.sphere_radius;
+
+  auto done = [&](CircleFit fit, std::size_t used) {
+    res.fit = std::move(fit);
+    res.used_points = used;
+    res.outliers = res.points - res.fit.inliers;
+    return res;
+  };
+
+  CircleFitOptions o;
+  switch (options.method) {
+    case ProfileFitMethod::LeastSquares:
+      o.start = AlgebraicFit::Kasa;
+      o.robust = false;
+      o.geometric = false;
+      return done(fitCircle(pts, o), pts.size());
+    case ProfileFitMethod::PaperTukey:
+      o.start = AlgebraicFit::Kasa;
+      o.robust = true;
+      o.weight = TukeyWeight::PaperCubic;
+      o.tuning = 2.0;
+      o.geometric = false;
+      return done(fitCircle(pts, o), pts.size());
+    case ProfileFitMethod::Best:
+      break;
+  }
+
+  o.start = AlgebraicFit::Hyper;
+  o.robust = true;
+  o.weight = TukeyWeight::Biweight;
+  o.tuning = kBestTuning;
+  o.geometric = true;
+  const double scale = spread(pts);
+  auto plausible = [&](const CircleFit& f) {
+    const double inlier_fraction = double(f.inliers) / double(f.weights.size());
+    if (inlier_fraction < 0.6) return false;
+    if (R > 0 && f.circle.r > 1.2 * R) return false;
+    return f.circle.r < 10 * scale;  // an almost straight "arc": background dominated
+  };
+
+  std::vector<Eigen::Vector2d> used = pts;
+  CircleFit fit;
+  bool ok = false;
+  std::string why;
+  try {
+    fit = fitCircle(used, o);
+    ok = plausible(fit);
+    if (!ok) why = "the direct fit left too few inliers";
+  } catch (const DegenerateData& e) {
+    why = e.what();
+  }
+  if (!ok) {
+    // Heavy background or range clipping: consensus first, then the Tukey fit on the band.
+    const double noise = localNoise(pts);
+    const double threshold = std::max(4.0 * noise, 1e-6 * scale);
+    Circle sac;
+    std::vector<Eigen::Vector2d> band;
+    if (!sacCircle(pts, threshold, R, sac, band))
+      throw DegenerateData("profile fit: no circle found in " + std::to_string(pts.size()) +
+                           " points (" + why + "; RANSAC found no consensus at " +
+                           std::to_string(threshold) + ")");
+    used = band;
+    fit = fitCircle(used, sac, o);
+  }
+  // One-sided drifts at the arc ends: drop them and refit until none is left (each refit
+  // absorbs less of the drift, so the next pass sees more of it).
+  for (int pass = 0; pass < 6; ++pass) {
+    std::vector<Eigen::Vector2d> kept = trimDriftingEnds(used, fit);
+    if (kept.size() < 10) break;
+    used = std::move(kept);
+    fit = fitCircle(used, fit.circle, o);
+  }
+  if (fit.inliers < 3)
+    throw DegenerateData("profile fit: " + std::to_string(fit.inliers) +
+                         " inliers left, need at least 3");
+  ProfileFitResult out = done(std::move(fit), used.size());
+  return out;
+}
+
+}  // namespace spherecal
