@@ -352,6 +352,8 @@ TEST(IsDatasetManifest, RecognisesOnlyManifests) {
   EXPECT_FALSE(isDatasetManifest(dir.write("c.yaml", "# spherecal_dataset: 1\nfoo: 1\n")));
   EXPECT_FALSE(isDatasetManifest(dir.write("s.yaml", "spherecal_dataset: [1\n")));
   EXPECT_FALSE(isDatasetManifest(dir.write("x.pcd", std::string("\0\x01\xff spherecal_dataset", 22))));
+  EXPECT_FALSE(isDatasetManifest(dir.write("h.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS spherecal_dataset\n")));
+  EXPECT_TRUE(isDatasetManifest(dir.write("long.yaml", std::string(600, '#') + "\n# pad\n" + kManifest)));
   EXPECT_FALSE(isDatasetManifest(dir.path() / "missing.yaml"));
   EXPECT_FALSE(isDatasetManifest(dir.path()));
 }

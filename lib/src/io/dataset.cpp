@@ -350,9 +350,15 @@ bool isDatasetManifest(const fs::path& path) {
     if (ec || size > kMaxManifestBytes) return false;
     std::ifstream in(path, std::ios::binary);
     if (!in) return false;
+    // Cheapest rejections first, on the first bytes: binary content, a PCD header.
+    std::string text(std::min<std::uintmax_t>(size, 512), '\0');
+    in.read(text.data(), static_cast<std::streamsize>(text.size()));
+    if (text.find('\0') != std::string::npos || text.rfind("# .PCD", 0) == 0 ||
+        text.rfind("VERSION", 0) == 0)
+      return false;
     std::ostringstream ss;
     ss << in.rdbuf();
-    const std::string text = ss.str();
+    text += ss.str();
     // Cheap filter before parsing: most files under a data root are scans and results.
     if (text.find("spherecal_dataset") == std::string::npos) return false;
     const YAML::Node root = YAML::Load(text);
