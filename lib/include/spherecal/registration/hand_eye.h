@@ -1,11 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 /// \file Hand-eye solve from sphere centres (Liu 2021 eq. 1-2, 9-13) for both setups.
+#include <Eigen/Geometry>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "spherecal/types.h"
 
@@ -13,11 +12,11 @@ namespace spherecal {
 
 /// One sample for the solver: a measured section and the robot pose.
 struct HandEyeObservation {
-  double x = 0, z = 0;   ///< circle centre in the laser plane (scanner x, z), mm
-  double d = 0;          ///< |y| of the sphere centre, sqrt(R^2 - r^2) >= 0, mm
+  double x = 0, z = 0;  ///< circle centre in the laser plane (scanner x, z), mm
+  double d = 0;         ///< |y| of the sphere centre, sqrt(R^2 - r^2) >= 0, mm
   /// Covariance of (x, d, z) (i.e. of the centre with side +1). The y part grows as r -> R.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 1e-4;
-  Side side = +1;        ///< +1, -1, or kSideAuto (solver chooses)
+  Side side = +1;  ///< +1, -1, or kSideAuto (solver chooses)
   Eigen::Isometry3d T_BE = Eigen::Isometry3d::Identity();
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -35,6 +34,19 @@ struct HandEyeOptions {
   HandEyeMethod method = HandEyeMethod::Best;
   std::optional<Eigen::Vector3d> sphere_center;  ///< p_E / p_B when known; else estimated
   bool leave_one_out = true;                     ///< compute the LOO error
+  /// Isotropic robot position noise (standard deviation, same length unit as the
+  /// observations; 0.05 = a 0.05 mm class robot). Added to every centre's covariance.
+  double robot_sigma = 0.05;
+  /// Best: a sample is rejected when its whitened residual exceeds gate x robust scale
+  /// (4.03 = sqrt of the 99.9 % quantile of chi-square with 3 dof).
+  double outlier_gate = 4.03;
+  /// Sphere centre estimated: the rotations must spread by at least this (RMS, degrees)
+  /// about every axis, else DegenerateData.
+  double min_rotation_spread_deg = 1.0;
+  /// The scanner-frame centres must not be nearly collinear: second over first principal
+  /// standard deviation of their spread at least this, else DegenerateData.
+  double min_spread_ratio = 0.01;
+  int max_iterations = 100;  ///< Levenberg-Marquardt iterations per solve
 };
 
 struct HandEyeSolution {
@@ -42,14 +54,27 @@ struct HandEyeSolution {
   Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
   Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();
   bool sphere_center_estimated = false;
-  std::vector<Side> sides;          ///< sign chosen per observation
-  std::vector<double> weights;      ///< final weight per observation (0 = rejected)
-  std::vector<double> residuals;    ///< e_i per observation, mm
-  std::vector<std::string> reasons; ///< non-empty where weight == 0
+  std::vector<Side> sides;           ///< sign chosen per observation
+  std::vector<double> weights;       ///< final weight per observation (0 = rejected)
+  std::vector<double> residuals;     ///< e_i per observation, mm
+  std::vector<std::string> reasons;  ///< non-empty where weight == 0
+  /// Observability: condition number of the Jacobi-scaled normal matrix of the solve at the
+  /// solution (best: the linearised whitened problem in rotation, translation[, centre];
+  /// paper methods: the weighted design [c_i^T 1]). Scale-free; large = weakly determined.
   double condition_number = 0;
   std::optional<double> loo_mean, loo_max;
   std::optional<Eigen::Vector3d> sigma_translation_mm, sigma_rotation_deg, sigma_sphere_center_mm;
   int iterations = 0;
+  /// Best only (covariance_valid): covariance of (rotation vector in rad about the parent
+  /// frame's axes, translation, sphere centre), the solver's s^2 (J^T J)^-1 at the solution;
+  /// the sphere-centre block is zero when the centre was given. The sigma_* above are the
+  /// square roots of its diagonal (rotation in degrees).
+  Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();
+  bool covariance_valid = false;
+  /// Best: robust scale of the whitened residuals (>= 1; 1 means the residuals are as small
+  /// as the centre covariances + robot noise predict).
+  double robust_scale = 1;
+  std::vector<std::string> notes;  ///< what the solver decided on its own (estimated p, sides)
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 

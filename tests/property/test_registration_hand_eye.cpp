@@ -1,0 +1,409 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Hand-eye solver on synthetic data with known truth (tests/support/hand_eye_synth.h).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "spherecal/error.h"
+#include "spherecal/registration/hand_eye.h"
+#include "support/hand_eye_synth.h"
+
+namespace {
+
+using spherecal::HandEyeMethod;
+using spherecal::HandEyeOptions;
+using spherecal::HandEyeSolution;
+using SetupKind = spherecal::Setup;
+using spherecal::test::makeHandEye;
+using spherecal::test::SynthConfig;
+using spherecal::test::SynthData;
+
+// Exact data: the brief's target, 1e-9 relative to the transform's norm (~2e3 mm here).
+constexpr double kExactRel = 1e-9;
+
+std::string name(SetupKind s) { return spherecal::toString(s); }
+
+HandEyeOptions optionsFor(SetupKind setup, HandEyeMethod method, const SynthData* known_center) {
+  HandEyeOptions o;
+  o.setup = setup;
+  o.method = method;
+  if (known_center) o.sphere_center = known_center->p_true;
+  return o;
+}
+
+double relErr(const Eigen::Matrix4d& m, const Eigen::Isometry3d& t) {
+  return (m - t.matrix()).norm() / t.matrix().norm();
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// --- exact data -------------------------------------------------------------------------
+
+TEST(HandEye, NoiseFreeRecoversTransformBothSetupsAllMethods) {
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    for (const HandEyeMethod method :
+         {HandEyeMethod::Best, HandEyeMethod::Paper, HandEyeMethod::PaperBaseline}) {
+      for (const bool given : {true, false}) {
+        for (unsigned seed = 1; seed <= 3; ++seed) {
+          SCOPED_TRACE(name(setup) + " " + spherecal::toString(method) +
+                       (given ? " centre given" : " centre estimated") + " seed " +
+                       std::to_string(seed));
+          SynthConfig cfg;
+          cfg.setup = setup;
+          cfg.noise = false;
+          cfg.random_sides = true;
+          const SynthData d = makeHandEye(cfg, seed);
+          const HandEyeSolution s =
+              spherecal::solveHandEye(d.obs, optionsFor(setup, method, given ? &d : nullptr));
+          EXPECT_LT(relErr(s.matrix, d.T_true), kExactRel);
+          EXPECT_LT((s.sphere_center - d.p_true).norm() / d.p_true.norm(), kExactRel);
+          EXPECT_EQ(s.sphere_center_estimated, !given);
+          ASSERT_EQ(s.residuals.size(), d.obs.size());
+          for (std::size_t i = 0; i < d.obs.size(); ++i) {
+            EXPECT_GT(s.weights[i], 0.0) << i;
+            EXPECT_TRUE(s.reasons[i].empty()) << i;
+            EXPECT_LT(s.residuals[i], kExactRel * d.T_true.matrix().norm()) << i;
+          }
+          EXPECT_GT(s.condition_number, 1.0);
+          EXPECT_TRUE(std::isfinite(s.condition_number));
+          ASSERT_TRUE(s.loo_mean.has_value());
+          EXPECT_LT(*s.loo_max, kExactRel * d.T_true.matrix().norm());
+        }
+      }
+    }
+  }
+}
+
+TEST(HandEye, ResidualsMatchHandEyeResidual) {
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    for (const HandEyeMethod method : {HandEyeMethod::Best, HandEyeMethod::PaperBaseline}) {
+      SCOPED_TRACE(name(setup) + " " + spherecal::toString(method));
+      SynthConfig cfg;
+      cfg.setup = setup;
+      cfg.robot_sigma = 0.05;
+      cfg.random_sides = true;
+      const SynthData d = makeHandEye(cfg, 17);
+      const HandEyeSolution s = spherecal::solveHandEye(d.obs, optionsFor(setup, method, nullptr));
+      for (std::size_t i = 0; i < d.obs.size(); ++i) {
+        const double e = spherecal::handEyeResidual(setup, s.matrix, s.sphere_center, d.obs[i]);
+        EXPECT_NEAR(e, s.residuals[i], 1e-12 * (1 + e)) << i;
+        // With kSideAuto the residual is that of the better side: never larger.
+        spherecal::HandEyeObservation a = d.obs[i];
+        a.side = spherecal::kSideAuto;
+        EXPECT_LE(spherecal::handEyeResidual(setup, s.matrix, s.sphere_center, a), e);
+      }
+    }
+  }
+}
+
+TEST(HandEye, AutoSideRecoversSidesAndTransform) {
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    for (const bool noisy : {false, true}) {
+      for (unsigned seed = 1; seed <= 4; ++seed) {
+        SCOPED_TRACE(name(setup) + (noisy ? " noisy" : " exact") + " seed " + std::to_string(seed));
+        SynthConfig cfg;
+        cfg.setup = setup;
+        cfg.noise = noisy;
+        cfg.robot_sigma = noisy ? 0.05 : 0.0;
+        cfg.random_sides = true;
+        SynthData d = makeHandEye(cfg, seed);
+        for (auto& o : d.obs) o.side = spherecal::kSideAuto;
+        const HandEyeSolution s =
+            spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, nullptr));
+        ASSERT_EQ(s.sides.size(), d.obs.size());
+        for (std::size_t i = 0; i < d.obs.size(); ++i) {
+          // A wrong side moves the centre by 2d; where 2d is within the noise the choice is
+          // immaterial and not checked (5 sigma of the measured d plus robot noise).
+          const double sd = std::sqrt(d.obs[i].covariance(1, 1) + 0.05 * 0.05);
+          if (2 * d.obs[i].d > 5 * sd) {
+            EXPECT_EQ(s.sides[i], d.true_sides[i]) << i;
+          }
+        }
+        if (!noisy) {
+          EXPECT_LT(relErr(s.matrix, d.T_true), kExactRel);
+        }
+      }
+    }
+  }
+}
+
+// --- noise: consistency of the reported covariance ---------------------------------------
+
+TEST(HandEye, ErrorsAreWithinReportedCovarianceOverSeeds) {
+  // Normalised estimation error squared (NEES) e^T Sigma^-1 e of the transform (and sphere
+  // centre) is chi-square with k dof when Sigma is right: mean k, variance 2k. Over S seeds
+  // the mean lies within k +- 5 sqrt(2k / S) (5 sigma), widened by the factor dof/(dof-2)
+  // that the estimated residual variance s^2 (dof = 3n - k ~ 80) adds to the mean.
+  const int seeds = 150;
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    for (const bool given : {true, false}) {
+      SCOPED_TRACE(name(setup) + (given ? " centre given" : " centre estimated"));
+      const int k = given ? 6 : 9;
+      double nees = 0, nees_t = 0, nees_r = 0;
+      for (int seed = 1; seed <= seeds; ++seed) {
+        SynthConfig cfg;
+        cfg.setup = setup;
+        cfg.robot_sigma = 0.05;
+        cfg.random_sides = true;
+        const SynthData d = makeHandEye(cfg, 1000 + seed);
+        HandEyeOptions o = optionsFor(setup, HandEyeMethod::Best, given ? &d : nullptr);
+        o.leave_one_out = false;
+        const HandEyeSolution s = spherecal::solveHandEye(d.obs, o);
+        ASSERT_TRUE(s.covariance_valid);
+        Eigen::Matrix<double, 9, 1> e;
+        const Eigen::Matrix3d dR = d.T_true.linear() * s.matrix.topLeftCorner<3, 3>().transpose();
+        const Eigen::AngleAxisd aa(dR);
+        e.head<3>() = aa.angle() * aa.axis();
+        e.segment<3>(3) = d.T_true.translation() - s.matrix.topRightCorner<3, 1>();
+        e.tail<3>() = d.p_true - s.sphere_center;
+        const Eigen::MatrixXd C = s.covariance.topLeftCorner(k, k);
+        const Eigen::VectorXd ek = e.head(k);
+        nees += ek.dot(C.ldlt().solve(ek));
+        const Eigen::Vector3d et = e.segment<3>(3);
+        nees_t += et.dot(s.covariance.block<3, 3>(3, 3).ldlt().solve(et));
+        const Eigen::Vector3d er = e.head<3>();
+        nees_r += er.dot(s.covariance.block<3, 3>(0, 0).ldlt().solve(er));
+      }
+      const double inflate = 80.0 / 78.0;
+      auto check = [&](double sum, int dof, const char* what) {
+        const double mean = sum / seeds;
+        const double bound = 5 * std::sqrt(2.0 * dof / seeds);
+        std::printf("[ info     ] NEES %s: %.3f (expected %d, bound +-%.3f)\n", what, mean, dof,
+                    bound);
+        EXPECT_NEAR(mean, dof * inflate, bound) << what;
+      };
+      check(nees, k, "full");
+      check(nees_t, 3, "translation");
+      check(nees_r, 3, "rotation");
+    }
+  }
+}
+
+// --- outliers: best vs paper vs paper-baseline -------------------------------------------
+
+TEST(HandEye, WithOutliersBestBeatsPaperBeatsBaseline) {
+  const int seeds = 10;
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    SCOPED_TRACE(name(setup));
+    SynthConfig cfg;
+    cfg.setup = setup;
+    cfg.robot_sigma = 0.05;
+    cfg.random_sides = true;
+    cfg.outlier_samples = 3;
+    cfg.gross_poses = 2;
+    double err[3] = {0, 0, 0};
+    int best_beats_paper = 0;
+    const HandEyeMethod methods[3] = {HandEyeMethod::Best, HandEyeMethod::Paper,
+                                      HandEyeMethod::PaperBaseline};
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const SynthData d = makeHandEye(cfg, 200 + seed);
+      double e[3];
+      for (int m = 0; m < 3; ++m) {
+        const HandEyeSolution s = spherecal::solveHandEye(d.obs, optionsFor(setup, methods[m], &d));
+        e[m] = spherecal::test::predictionError(cfg, s.matrix, s.sphere_center, 200, 9000 + seed);
+        err[m] += e[m] / seeds;
+        if (methods[m] == HandEyeMethod::Best) {
+          for (int i : d.corrupted) {
+            EXPECT_EQ(s.weights[static_cast<std::size_t>(i)], 0.0) << "seed " << seed << " " << i;
+            EXPECT_TRUE(contains(s.reasons[static_cast<std::size_t>(i)], "mm > threshold"));
+          }
+        }
+      }
+      if (e[0] < e[1]) ++best_beats_paper;
+    }
+    std::printf("[ info     ] %s mean prediction error: best %.4f paper %.4f baseline %.4f mm\n",
+                name(setup).c_str(), err[0], err[1], err[2]);
+    EXPECT_LT(err[0], err[1]);
+    EXPECT_LT(err[1], err[2]);
+    EXPECT_GE(best_beats_paper, seeds - 1);
+  }
+}
+
+// --- degenerate and bad input -----------------------------------------------------------
+
+template <typename F>
+std::string degenerateMessage(F&& f) {
+  try {
+    f();
+  } catch (const spherecal::DegenerateData& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("wrong exception: ") + e.what();
+  }
+  return "no exception";
+}
+
+TEST(HandEye, TooFewSamplesThrow) {
+  SynthConfig cfg;
+  cfg.n = 3;
+  const SynthData d = makeHandEye(cfg, 1);
+  // Given centre: 3 are enough; estimated centre: not.
+  EXPECT_NO_THROW(spherecal::solveHandEye(d.obs, optionsFor(cfg.setup, HandEyeMethod::Best, &d)));
+  const std::string m = degenerateMessage(
+      [&] { spherecal::solveHandEye(d.obs, optionsFor(cfg.setup, HandEyeMethod::Best, nullptr)); });
+  EXPECT_TRUE(contains(m, "3 usable samples, need at least 4")) << m;
+  spherecal::AlignedVector<spherecal::HandEyeObservation> two(d.obs.begin(), d.obs.begin() + 2);
+  const std::string m2 = degenerateMessage(
+      [&] { spherecal::solveHandEye(two, optionsFor(cfg.setup, HandEyeMethod::Best, &d)); });
+  EXPECT_TRUE(contains(m2, "2 usable samples, need at least 3")) << m2;
+  const std::string m3 = degenerateMessage(
+      [&] { spherecal::solveHandEye(d.obs, optionsFor(cfg.setup, HandEyeMethod::Paper, &d)); });
+  EXPECT_TRUE(contains(m3, "need at least 4")) << m3;
+}
+
+TEST(HandEye, DegeneratePoseSetsThrowWithExplanation) {
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    SCOPED_TRACE(name(setup));
+    SynthConfig cfg;
+    cfg.setup = setup;
+    cfg.noise = false;
+    // Rotations all equal.
+    cfg.rotation_spread_deg = 0;
+    SynthData d = makeHandEye(cfg, 3);
+    std::string m = degenerateMessage(
+        [&] { spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, nullptr)); });
+    EXPECT_TRUE(contains(m, "rotations are all equal")) << m;
+    EXPECT_NO_THROW(spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, &d)));
+    // Rotations all about one axis: rebuild poses rotating about the same axis only.
+    cfg.rotation_spread_deg = 35;
+    d = makeHandEye(cfg, 3);
+    const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+    Eigen::Isometry3d T;
+    Eigen::Vector3d p;
+    spherecal::test::synthTruth(setup, T, p);
+    for (std::size_t i = 0; i < d.obs.size(); ++i) {
+      auto& o = d.obs[i];
+      const Eigen::Vector3d c(o.x, o.side * o.d, o.z);
+      const Eigen::Matrix3d Ri =
+          Eigen::AngleAxisd(0.05 * static_cast<double>(i), axis).toRotationMatrix();
+      o.T_BE.linear() =
+          setup == SetupKind::EyeToHand ? Eigen::Matrix3d(Ri) : Eigen::Matrix3d(Ri.transpose());
+      if (setup == SetupKind::EyeToHand)
+        o.T_BE.translation() = T * c - o.T_BE.linear() * p;
+      else
+        o.T_BE.translation() = p - o.T_BE.linear() * (T * c);
+    }
+    m = degenerateMessage(
+        [&] { spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, nullptr)); });
+    EXPECT_TRUE(contains(m, "all about one axis")) << m;
+    // Centres collinear in the scanner frame.
+    d = makeHandEye(cfg, 4);
+    for (std::size_t i = 0; i < d.obs.size(); ++i) {
+      auto& o = d.obs[i];
+      o.x = -30 + 2.0 * static_cast<double>(i);
+      o.z = 200 + 1.0 * static_cast<double>(i);
+      o.d = 8;
+      o.side = +1;
+    }
+    m = degenerateMessage(
+        [&] { spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, &d)); });
+    EXPECT_TRUE(contains(m, "nearly collinear")) << m;
+    // Affine methods: all centres in one plane y = d (one side, one section radius).
+    d = makeHandEye(cfg, 5);
+    for (auto& o : d.obs) {
+      o.d = 8;
+      o.side = +1;
+    }
+    m = degenerateMessage([&] {
+      spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::PaperBaseline, &d));
+    });
+    EXPECT_TRUE(contains(m, "paper-baseline")) << m;
+    EXPECT_TRUE(contains(m, "coplanar")) << m;
+  }
+}
+
+TEST(HandEye, BadInputThrowsInvalidInputNamingObservation) {
+  SynthConfig cfg;
+  const SynthData d = makeHandEye(cfg, 2);
+  auto expectInvalid = [&](spherecal::AlignedVector<spherecal::HandEyeObservation> obs,
+                           const HandEyeOptions& o, const std::string& part) {
+    try {
+      spherecal::solveHandEye(obs, o);
+      ADD_FAILURE() << "no throw, expected: " << part;
+    } catch (const spherecal::InvalidInput& e) {
+      EXPECT_TRUE(contains(e.what(), part)) << e.what();
+    }
+  };
+  const HandEyeOptions o = optionsFor(cfg.setup, HandEyeMethod::Best, nullptr);
+  auto obs = d.obs;
+  obs[4].x = std::nan("");
+  expectInvalid(obs, o, "observation 4: centre");
+  obs = d.obs;
+  obs[2].d = -1;
+  expectInvalid(obs, o, "observation 2: d = -1");
+  obs = d.obs;
+  obs[7].T_BE.linear() *= 1.01;
+  expectInvalid(obs, o, "observation 7: robot pose rotation is not orthonormal");
+  obs = d.obs;
+  obs[1].covariance(0, 0) = -1;
+  expectInvalid(obs, o, "observation 1: centre covariance");
+  obs = d.obs;
+  obs[3].side = 2;
+  expectInvalid(obs, o, "observation 3: side 2");
+  HandEyeOptions bad = o;
+  bad.robot_sigma = -0.1;
+  expectInvalid(d.obs, bad, "robot_sigma");
+  EXPECT_THROW(spherecal::parseHandEyeMethod("fast"), spherecal::InvalidInput);
+  for (const HandEyeMethod m :
+       {HandEyeMethod::Best, HandEyeMethod::Paper, HandEyeMethod::PaperBaseline})
+    EXPECT_EQ(spherecal::parseHandEyeMethod(spherecal::toString(m)), m);
+}
+
+// --- properties -------------------------------------------------------------------------
+
+TEST(HandEye, MovingTheBaseMovesTheAnswer) {
+  // Eye-to-hand: T_BE -> G T_BE for all poses gives T_BC -> G T_BC, p_E unchanged.
+  // Eye-in-hand: T_BE -> G T_BE gives T_EC unchanged, p_B -> G p_B.
+  Eigen::Isometry3d G = Eigen::Isometry3d::Identity();
+  G.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  G.translation() = Eigen::Vector3d(-300, 120, 45);
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    SCOPED_TRACE(name(setup));
+    SynthConfig cfg;
+    cfg.setup = setup;
+    cfg.robot_sigma = 0.05;
+    cfg.outlier_samples = 2;
+    const SynthData d = makeHandEye(cfg, 31);
+    auto moved = d.obs;
+    for (auto& o : moved) o.T_BE = G * o.T_BE;
+    const HandEyeOptions o = optionsFor(setup, HandEyeMethod::Best, nullptr);
+    const HandEyeSolution a = spherecal::solveHandEye(d.obs, o);
+    const HandEyeSolution b = spherecal::solveHandEye(moved, o);
+    // Both are converged optima of the same problem: agreement to the LM tolerance.
+    const double tol = 1e-8 * d.T_true.matrix().norm();
+    if (setup == SetupKind::EyeToHand) {
+      EXPECT_LT((b.matrix - G.matrix() * a.matrix).norm(), tol);
+      EXPECT_LT((b.sphere_center - a.sphere_center).norm(), tol);
+    } else {
+      EXPECT_LT((b.matrix - a.matrix).norm(), tol);
+      EXPECT_LT((b.sphere_center - G * a.sphere_center).norm(), tol);
+    }
+    EXPECT_EQ(a.weights, b.weights);
+  }
+}
+
+TEST(HandEye, LeaveOneOutExceedsFitResidualOnNoisyData) {
+  // LOO predicts each sample from the others: its error must exceed the in-sample residual
+  // (which the fit itself shrinks), yet stay within a few noise levels.
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    SCOPED_TRACE(name(setup));
+    SynthConfig cfg;
+    cfg.setup = setup;
+    cfg.robot_sigma = 0.05;
+    const SynthData d = makeHandEye(cfg, 77);
+    const HandEyeSolution s =
+        spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, nullptr));
+    ASSERT_TRUE(s.loo_mean && s.loo_max);
+    double mean = 0;
+    for (double e : s.residuals) mean += e / static_cast<double>(s.residuals.size());
+    EXPECT_GT(*s.loo_mean, mean);
+    EXPECT_GE(*s.loo_max, *s.loo_mean);
+    // Per-sample 3-D noise: robot 0.05 + centre ~0.02..0.08 mm per axis: 5 x sqrt(3) x 0.1.
+    EXPECT_LT(*s.loo_mean, 5 * std::sqrt(3.0) * 0.1);
+  }
+}
+
+}  // namespace
