@@ -131,7 +131,8 @@ TEST(SimTruth, TrueCentresSatisfyTheModelWithTruePoses) {
 
 TEST(SimRobot, ReportedPosesDifferFromTrueByRepeatabilityOrGrossError) {
   for (const std::string& name : {std::string("paper"), std::string("hard")}) {
-    const SimConfig cfg = simPreset(name);
+    SimConfig cfg = simPreset(name);
+    cfg.robot.systematic_mm = 0;  // repeatability alone: its statistics are known exactly
     for (std::uint64_t seed : kSeeds) {
       SCOPED_TRACE(name + " seed " + std::to_string(seed));
       const SimulatedDataset sim = simulate(cfg, seed);
@@ -156,6 +157,31 @@ TEST(SimRobot, ReportedPosesDifferFromTrueByRepeatabilityOrGrossError) {
       }
       EXPECT_EQ(gross, cfg.robot.gross_errors);
     }
+  }
+}
+
+TEST(SimRobot, SystematicErrorIsSmoothBoundedAndSeparateFromTheNoise) {
+  SimConfig cfg = simPreset("paper");
+  cfg.robot.systematic_mm = 0.05;
+  cfg.robot.position_sigma = 0;
+  cfg.robot.rotation_sigma_deg = 0;
+  SimConfig none = cfg;
+  none.robot.systematic_mm = 0;
+  for (std::uint64_t seed : kSeeds) {
+    SCOPED_TRACE(seed);
+    const SimulatedDataset sim = simulate(cfg, seed), exact = simulate(none, seed);
+    double max_dt = 0;
+    for (std::size_t i = 0; i < sim.truth.samples.size(); ++i) {
+      // Same true poses: the systematic field has its own random stream.
+      EXPECT_EQ(sim.truth.samples[i].T_BE_true.matrix(), exact.truth.samples[i].T_BE_true.matrix());
+      EXPECT_EQ(exact.dataset.samples[i].T_BE.matrix(), exact.truth.samples[i].T_BE_true.matrix());
+      const double dt =
+          (sim.dataset.samples[i].T_BE.translation() - sim.truth.samples[i].T_BE_true.translation()).norm();
+      max_dt = std::max(max_dt, dt);
+    }
+    // |M w| + |w^T Q w| / 2 with unit-scale random M, Q and |w| <= ~2.5 (tilt + roll / 0.5 rad).
+    EXPECT_GT(max_dt, 0.0);
+    EXPECT_LT(max_dt, 20 * cfg.robot.systematic_mm);
   }
 }
 

@@ -126,6 +126,17 @@ struct PoseDraw {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
+/// The nominal orientation of the moving frame (flange for eye-to-hand, scanner for
+/// eye-in-hand) before roll and tilt.
+Eigen::Matrix3d nominalRotation(const SimConfig& cfg) {
+  const Eigen::Isometry3d T_SC = scannerFrameToPhysical(cfg.scanner);
+  if (cfg.setup == Setup::EyeToHand) {
+    const Eigen::Vector3d view = (cfg.transform * T_SC.inverse()).linear().col(2);
+    return Eigen::Quaterniond::FromTwoVectors(cfg.sphere_center.normalized(), -view).toRotationMatrix();
+  }
+  return Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+
 PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
   const Eigen::Isometry3d T_SC = scannerFrameToPhysical(cfg.scanner);
   const Eigen::Vector3d c_s = sampleCenterS(cfg, radius, y_s, rng);
@@ -139,8 +150,7 @@ PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
     const Eigen::Vector3d p_b = T_BS * c_s;
     // Nominal: the stem (flange -> sphere) points toward the sensor, so the flange is behind
     // the sphere as seen by the scanner; then roll about the view axis and tilt.
-    const Eigen::Vector3d stem = cfg.sphere_center.normalized();
-    const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(stem, -view).toRotationMatrix();
+    const Eigen::Matrix3d r0 = nominalRotation(cfg);
     const Eigen::Matrix3d r_be = Eigen::AngleAxisd(roll, view).toRotationMatrix() * r0 * tilt;
     out.T_BE_true.setIdentity();
     out.T_BE_true.linear() = r_be;
@@ -149,7 +159,7 @@ PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
     const Eigen::Isometry3d T_ES = cfg.transform * T_SC.inverse();
     // Nominal: the scanner looks straight down (S z axis = -B z), then roll and tilt.
     const Eigen::Vector3d view(0, 0, -1);
-    const Eigen::Matrix3d r0 = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    const Eigen::Matrix3d r0 = nominalRotation(cfg);
     const Eigen::Matrix3d r_bs = Eigen::AngleAxisd(roll, view).toRotationMatrix() * r0 * tilt;
     Eigen::Isometry3d T_BS = Eigen::Isometry3d::Identity();
     T_BS.linear() = r_bs;
@@ -196,6 +206,8 @@ SimConfig paperCell() {
   c.transform.linear().col(2) = col3;
   c.transform.translation() = Eigen::Vector3d(1667.784, 668.698, 1471.907);
   c.sphere_center = Eigen::Vector3d(0.0, 25.0, 145.0);  // 150 mm stem, tilted ~10 deg
+  // robot.systematic_mm stays 0: the issue asks for repeatability-class robot noise; see
+  // docs/simulator.md for what 0.05 mm of systematic robot error does to every method.
   return c;
 }
 
@@ -228,10 +240,10 @@ SimConfig simPreset(const std::string& name) {
   if (name == "hard") {
     c.preset = name;
     c.scanner.noise_sigma = 0.008;
-    c.scanner.end_cluster_points = 18;
-    c.scanner.end_cluster_amplitude = 0.3;
+    c.scanner.end_cluster_points = 25;
+    c.scanner.end_cluster_amplitude = 0.8;
     c.scanner.spike_prob = 0.45;
-    c.scanner.spike_amplitude = 0.3;
+    c.scanner.spike_amplitude = 0.6;
     c.scanner.ramp_amplitude = 0.03;
     c.scanner.dropout_prob = 0.03;
     c.scanner.background = true;
@@ -394,6 +406,32 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
   std::shuffle(gross_idx.begin(), gross_idx.end(), rng);
   gross_idx.resize(cfg.robot.gross_errors);
 
+  // The robot's systematic error field, fixed for the cell (its own stream: changing it does
+  // not change the poses).
+  Rng cell_rng(seed ^ 0x9e3779b97f4a7c15ULL);
+  Eigen::Matrix3d sys_m;
+  Eigen::Matrix3d sys_q[3];
+  const double unit = 1.0 / std::sqrt(3.0);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) sys_m(r, c) = gauss(cell_rng, unit);
+  for (Eigen::Matrix3d& q : sys_q) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) q(r, c) = gauss(cell_rng, unit);
+    q = (0.5 * (q + q.transpose())).eval();
+  }
+  const Eigen::Matrix3d r_nominal = nominalRotation(cfg);
+  auto systematic = [&](const Eigen::Isometry3d& T_BE_true) -> Eigen::Vector3d {
+    if (cfg.robot.systematic_mm == 0) return Eigen::Vector3d::Zero();
+    // Orientation of the moving frame (flange, or scanner S for eye-in-hand).
+    const Eigen::Matrix3d r = cfg.setup == Setup::EyeToHand
+                                  ? T_BE_true.linear()
+                                  : Eigen::Matrix3d((T_BE_true * cfg.transform * T_CS).linear());
+    const Eigen::AngleAxisd aa(r * r_nominal.transpose());
+    const Eigen::Vector3d w = aa.angle() * aa.axis() / 0.5;
+    Eigen::Vector3d quad(w.dot(sys_q[0] * w), w.dot(sys_q[1] * w), w.dot(sys_q[2] * w));
+    return cfg.robot.systematic_mm * (sys_m * w + 0.5 * quad);
+  };
+
   for (int i = 0; i < n; ++i) {
     // Side in the reported frame C; y_S = +-y_C depending on the z convention.
     const Side side = chance(rng, 0.5) ? +1 : -1;
@@ -403,6 +441,7 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
     const bool gross = std::find(gross_idx.begin(), gross_idx.end(), i) != gross_idx.end();
     Eigen::Isometry3d reported = perturb(draw.T_BE_true, cfg.robot.position_sigma,
                                          rad(cfg.robot.rotation_sigma_deg), rng);
+    reported.translation() += systematic(draw.T_BE_true);
     if (gross) {
       const Eigen::Vector3d axis = randomUnit(rng), dir = randomUnit(rng);
       reported.linear() = Eigen::AngleAxisd(rad(cfg.robot.gross_rotation_deg), axis) * reported.linear();

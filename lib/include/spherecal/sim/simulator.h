@@ -52,11 +52,11 @@ struct SimScanner {
   /// Outlier clusters at both arc ends: the last `end_cluster_points` valid points of an end
   /// are shifted along the ray by a per-cluster amplitude in [0.3, 1] x end_cluster_amplitude
   /// (random sign), both scaled by R / r (smaller sections have worse ends, Liu 2021 Fig. 4).
-  int end_cluster_points = 10;
-  double end_cluster_amplitude = 0.15, end_cluster_prob = 1.0;
+  int end_cluster_points = 15;
+  double end_cluster_amplitude = 0.5, end_cluster_prob = 1.0;
   /// Specular spike band near the apex (|arc angle| < spike_band_deg): each point is a spike
   /// with probability spike_prob, of size up to spike_amplitude, largest at the apex.
-  double spike_band_deg = 8.0, spike_prob = 0.25, spike_amplitude = 0.12;
+  double spike_band_deg = 8.0, spike_prob = 0.3, spike_amplitude = 0.4;
   /// One-sided smooth systematic ramp over the last ramp_deg of the arc's end ramp_end
   /// (+1: +x end, -1: -x end): range offset ramp_amplitude * t^2, t = 0..1 toward the end.
   double ramp_deg = 25.0, ramp_amplitude = 0.02;
@@ -74,6 +74,10 @@ struct SimRobot {
   /// Orientation spread: uniform +-spread about each axis of the nominal orientation, plus
   /// uniform +-roll_spread_deg about the view axis.
   double orientation_spread_deg = 25.0, roll_spread_deg = 60.0;
+  /// Smooth pose-dependent position error of the reported pose (the robot's uncalibrated
+  /// kinematics; Liu 2021 gives "linearity 0.096 mm"): dp = systematic_mm * (M w + w^T Q w / 2),
+  /// w = orientation offset from the nominal / 0.5 rad, M and Q random per seed (unit scale).
+  double systematic_mm = 0.0;
   /// Gross pose errors on `gross_errors` randomly chosen calibrate samples.
   int gross_errors = 0;
   double gross_position_mm = 4.0, gross_rotation_deg = 1.0;
