@@ -1,0 +1,181 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Accuracy benchmark on the simulator (issue 5): for each preset, over N seeds, each method
+// calibrates in memory (no files) and is scored against the ground truth.
+//
+//   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...]
+//
+// Prints a markdown table (bench/results/accuracy.md has the figures and the error budget).
+// Metrics, per seed, then mean over seeds (and max over seeds of the per-seed max):
+// - verify mean / max: the paper's Table 2 metric, e_i on the dataset's verify samples;
+// - true error mean / max: over M fresh poses across the working volume, |M_est c - T c|,
+//   c the true sphere centre in the scanner frame: the distance between the sphere centre
+//   predicted with the estimated and with the true transform (the affine 3x4 of the paper
+//   methods is applied as estimated);
+// - dt, dR: translation (mm) and rotation (deg) of the rigid part versus truth;
+// - floor: the same solver fed with the TRUE sphere centres (no scanner error, robot noise
+//   only), true error mean.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/registration/hand_eye.h"
+#include "spherecal/sim/simulator.h"
+
+namespace {
+
+using namespace spherecal;
+
+struct Score {
+  double verify_mean = 0, verify_max = 0, true_mean = 0, true_max = 0, dt = 0, drot = 0;
+  double floor_mean = 0, floor_max = 0;
+  bool ok = false;
+};
+
+double trueError(const Eigen::Matrix4d& m, const Eigen::Isometry3d& truth,
+                 const std::vector<Eigen::Vector3d>& centres, double* max_out) {
+  double sum = 0, mx = 0;
+  for (const Eigen::Vector3d& c : centres) {
+    const Eigen::Vector3d est = m.topLeftCorner<3, 3>() * c + m.topRightCorner<3, 1>();
+    const double e = (est - truth * c).norm();
+    sum += e;
+    mx = std::max(mx, e);
+  }
+  *max_out = mx;
+  return sum / centres.size();
+}
+
+/// True sphere centres in frame C for fresh TRUE poses.
+std::vector<Eigen::Vector3d> freshCentres(const SimConfig& cfg, std::size_t count, std::uint64_t seed) {
+  std::vector<Eigen::Vector3d> out;
+  for (const Eigen::Isometry3d& T_BE : simulateFreshPoses(cfg, count, seed)) {
+    if (cfg.setup == Setup::EyeToHand)
+      out.push_back(cfg.transform.inverse() * (T_BE * cfg.sphere_center));
+    else
+      out.push_back((T_BE * cfg.transform).inverse() * cfg.sphere_center);
+  }
+  return out;
+}
+
+Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::size_t n_fresh) {
+  Score s;
+  const SimulatedDataset sim = simulate(cfg, seed);
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite;
+  for (const auto& cloud : sim.profiles) {
+    auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+    for (const pcl::PointXYZI& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
+    finite.push_back(f);
+  }
+  CalibrationOptions options;
+  options.method = method;
+  options.leave_one_out = false;
+  const std::vector<Eigen::Vector3d> centres = freshCentres(cfg, n_fresh, seed + 1000003);
+  try {
+    const CalibrationResult res =
+        calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
+    if (res.verify) {
+      s.verify_mean = res.verify->mean;
+      s.verify_max = res.verify->max;
+    }
+    s.true_mean = trueError(res.matrix, sim.truth.T_true, centres, &s.true_max);
+    const Eigen::Isometry3d rigid = rigidPart(res.matrix);
+    s.dt = (rigid.translation() - sim.truth.T_true.translation()).norm();
+    s.drot = Eigen::AngleAxisd(rigid.linear() * sim.truth.T_true.linear().transpose()).angle() * 180 / M_PI;
+    s.ok = true;
+  } catch (const std::exception& e) {
+    std::cerr << cfg.preset << " seed " << seed << " " << toString(method) << ": " << e.what() << '\n';
+    return s;
+  }
+  // Floor: true centres (exact x, d, z and side), reported poses, same solver.
+  AlignedVector<HandEyeObservation> obs;
+  for (std::size_t i = 0; i < sim.truth.samples.size(); ++i) {
+    if (sim.dataset.samples[i].role != Role::Calibrate) continue;
+    const SimTruth::Sample& t = sim.truth.samples[i];
+    HandEyeObservation o;
+    o.x = t.center_scanner.x();
+    o.z = t.center_scanner.z();
+    o.d = std::abs(t.center_scanner.y());
+    o.side = t.side;
+    o.T_BE = sim.dataset.samples[i].T_BE;
+    obs.push_back(o);
+  }
+  HandEyeOptions he;
+  he.setup = cfg.setup;
+  he.method = method;
+  he.leave_one_out = false;
+  try {
+    const HandEyeSolution sol = solveHandEye(obs, he);
+    s.floor_mean = trueError(sol.matrix, sim.truth.T_true, centres, &s.floor_max);
+  } catch (const std::exception& e) {
+    std::cerr << cfg.preset << " seed " << seed << " floor " << toString(method) << ": " << e.what() << '\n';
+  }
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int n_seeds = 20;
+  std::size_t n_fresh = 300;
+  std::vector<std::string> presets = spherecal::simPresetNames();
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--seeds" && i + 1 < argc) {
+      n_seeds = std::atoi(argv[++i]);
+    } else if (a == "--fresh" && i + 1 < argc) {
+      n_fresh = static_cast<std::size_t>(std::atoi(argv[++i]));
+    } else if (a == "--presets" && i + 1 < argc) {
+      presets.clear();
+      std::stringstream ss(argv[++i]);
+      for (std::string p; std::getline(ss, p, ',');) presets.push_back(p);
+    } else {
+      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b]\n";
+      return 2;
+    }
+  }
+  const std::vector<spherecal::HandEyeMethod> methods = {spherecal::HandEyeMethod::PaperBaseline,
+                                                         spherecal::HandEyeMethod::Paper,
+                                                         spherecal::HandEyeMethod::Best};
+  std::printf("Seeds 1..%d per preset, %zu fresh poses per seed. Lengths mm, angles deg.\n"
+              "Means over seeds; `max` columns: mean over seeds of the per-seed max "
+              "(worst seed in brackets).\n\n",
+              n_seeds, n_fresh);
+  std::printf("| preset | method | ok | verify mean | verify max | true mean | true max | dt | dR | floor mean | floor max |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& preset : presets) {
+    const spherecal::SimConfig cfg = spherecal::simPreset(preset);
+    for (spherecal::HandEyeMethod method : methods) {
+      Score sum;
+      double worst_true_max = 0, worst_verify_max = 0;
+      int ok = 0;
+      for (int seed = 1; seed <= n_seeds; ++seed) {
+        const Score s = run(cfg, static_cast<std::uint64_t>(seed), method, n_fresh);
+        if (!s.ok) continue;
+        ++ok;
+        sum.verify_mean += s.verify_mean;
+        sum.verify_max += s.verify_max;
+        sum.true_mean += s.true_mean;
+        sum.true_max += s.true_max;
+        sum.dt += s.dt;
+        sum.drot += s.drot;
+        sum.floor_mean += s.floor_mean;
+        sum.floor_max += s.floor_max;
+        worst_true_max = std::max(worst_true_max, s.true_max);
+        worst_verify_max = std::max(worst_verify_max, s.verify_max);
+      }
+      const double k = ok > 0 ? 1.0 / ok : 0.0;
+      std::printf("| %s | %s | %d/%d | %.4f | %.4f (%.3f) | %.4f | %.4f (%.3f) | %.4f | %.4f | %.4f | %.4f |\n",
+                  preset.c_str(), spherecal::toString(method).c_str(), ok, n_seeds, sum.verify_mean * k,
+                  sum.verify_max * k, worst_verify_max, sum.true_mean * k, sum.true_max * k, worst_true_max,
+                  sum.dt * k, sum.drot * k, sum.floor_mean * k, sum.floor_max * k);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
