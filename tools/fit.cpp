@@ -1,0 +1,123 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal fit SCAN.pcd --radius R [--side +y|-y] [--method M] [--json]`: one profile ->
+// circle, section radius, sphere centre with standard deviations.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/geometry/section.h"
+#include "spherecal/io/profile.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct FitArgs {
+  std::string scan, side = "+y", method = "best";
+  double radius = 0;
+  bool json = false;
+};
+
+ProfileFitMethod parseMethod(const std::string& text) {
+  if (text == "least-squares") return ProfileFitMethod::LeastSquares;
+  if (text == "paper") return ProfileFitMethod::PaperTukey;
+  if (text == "best") return ProfileFitMethod::Best;
+  throw InvalidInput("--method: unknown method '" + text +
+                     "', expected least-squares, paper or best");
+}
+
+std::string fmt(double v, int prec = 4) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+int runFit(const FitArgs& a) {
+  if (!(a.radius > 0) || !std::isfinite(a.radius))
+    throw InvalidInput("--radius: " + fmt(a.radius) + ", expected a sphere radius > 0");
+  const Side side = parseSide(a.side, "--side", false);
+  const ProfileFitMethod method = parseMethod(a.method);
+  const Profile profile = loadProfile(a.scan);
+  ProfileFitOptions o;
+  o.method = method;
+  o.sphere_radius = a.radius;
+  ProfileFitResult r;
+  SectionCenter sc;
+  try {
+    r = fitProfile(*profile.cloud, o);
+    sc = sectionToSphereCenter(r.fit, a.radius, side);
+  } catch (const DegenerateData& e) {
+    throw DegenerateData(a.scan + ": " + e.what());
+  }
+  const Circle& c = r.fit.circle;
+  const Eigen::Vector3d sd = sc.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  if (a.json) {
+    nlohmann::json j;
+    j["scan"] = a.scan;
+    j["method"] = a.method;
+    j["points"] = r.points;
+    j["used_points"] = r.used_points;
+    j["inliers"] = r.fit.inliers;
+    j["outliers"] = r.outliers;
+    j["section_radius"] = c.r;
+    j["section_radius_sigma"] = std::sqrt(std::max(r.fit.covariance(2, 2), 0.0));
+    j["circle_center"] = {c.x, c.z};
+    j["rms"] = r.fit.rms;
+    j["sigma"] = r.fit.sigma;
+    j["iterations"] = r.fit.iterations;
+    j["converged"] = r.fit.converged;
+    j["sphere_radius"] = a.radius;
+    j["side"] = a.side;
+    j["plane_distance"] = sc.d;
+    j["clipped"] = sc.clipped;
+    j["center_scanner"] = {sc.center.x(), sc.center.y(), sc.center.z()};
+    j["center_sigma"] = {sd.x(), sd.y(), sd.z()};
+    std::cout << j.dump(2) << '\n';
+    return 0;
+  }
+  std::cout << "scan: " << a.scan << "  (method " << a.method << ")\n"
+            << "points: " << r.points << " finite, " << r.used_points << " in the final fit, "
+            << r.fit.inliers << " inliers, " << r.outliers << " outliers\n"
+            << "circle (x, z): (" << fmt(c.x) << ", " << fmt(c.z) << ")  section radius "
+            << fmt(c.r) << " +- " << fmt(std::sqrt(std::max(r.fit.covariance(2, 2), 0.0)), 5)
+            << "\n"
+            << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5)
+            << "  iterations " << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)")
+            << "\n"
+            << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(sc.center.x())
+            << ", " << fmt(sc.center.y()) << ", " << fmt(sc.center.z()) << "]  sigma ["
+            << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5) << "]"
+            << (sc.clipped ? "  (section radius above R within noise: clipped to the equator)" : "")
+            << '\n';
+  return 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "fit", "Fit one profile: circle, section radius, sphere centre, outliers.", 20,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<FitArgs>();
+      app.footer(
+          "Reads one PCD profile (scanner frame, laser plane y = 0; NaN points skipped), fits the\n"
+          "sphere's section circle in the XOZ plane and turns it into the sphere centre\n"
+          "(x_c, s*sqrt(R^2 - r^2), z_c) with its standard deviations. Lengths in the scan's units.\n"
+          "Methods: least-squares (Kasa, the paper's baseline eq. 4), paper (Kasa + Tukey IRLS with\n"
+          "the printed weight, eq. 6-8), best (robust: Hyper + biweight geometric IRLS, RANSAC on\n"
+          "background-heavy profiles, drifting arc ends trimmed). docs/methods-fit.md has details.\n"
+          "Exit 0 ok, 2 invalid input or no circle (message on stderr).\n"
+          "Example: spherecal fit scans/003.pcd --radius 15 --side -y --json");
+      app.add_option("scan", args->scan, "profile PCD file")->required();
+      app.add_option("-r,--radius", args->radius, "sphere radius R (> 0, scan units)")->required();
+      app.add_option("--side", args->side, "side of the laser plane holding the centre: +y or -y")
+          ->capture_default_str();
+      app.add_option("--method", args->method, "least-squares, paper or best")->capture_default_str();
+      app.add_flag("--json", args->json, "one JSON object on stdout");
+      return [args] { return runFit(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli
