@@ -217,7 +217,8 @@ TEST(CliBatch, TreeWithBrokenDatasetsGivesTheRightSummaryAndExitCode) {
       EXPECT_GT(std::stod(row[3]), 0.0);
       EXPECT_GE(std::stod(row[4]), std::stod(row[3]));
       const spherecal::CalibrationResult r = spherecal::readResult(result);
-      EXPECT_DOUBLE_EQ(r.calibrate.rms, std::stod(row[3]));
+      // The summary holds 9 significant digits (%.9g): half a unit of the 9th digit.
+      EXPECT_NEAR(std::stod(row[3]), r.calibrate.rms, 5e-9 * r.calibrate.rms);
       EXPECT_EQ(std::stoi(row[column(t, "profiles")]), 10);
     } else {
       EXPECT_NE(row[2].find(x.message_part), std::string::npos) << row[2];
@@ -262,9 +263,9 @@ TEST(CliBatch, RerunSkipsUpToDateResultsAndForceRecalibrates) {
   }
   EXPECT_EQ(second["c/dataset.yaml"][1], "failed");
 
-  // A newer scan makes its dataset stale; the others stay skipped.
+  // A scan newer than the result makes its dataset stale; the others stay skipped.
   const fs::path scan = root / "b/scans/003.pcd";
-  fs::last_write_time(scan, fs::last_write_time(scan) + std::chrono::hours(1));
+  fs::last_write_time(out / "b/dataset.result.yaml", fs::last_write_time(scan) - std::chrono::seconds(1));
   run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet --no-loo");
   second = rowsByDataset(spherecal::readSummary(out / "summary.csv"));
   EXPECT_EQ(second["a/dataset.yaml"][1], "skipped");
