@@ -1,0 +1,415 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal calibrate` on bad input (formats.md, "Command-line contract"): for each kind of
+// malformed dataset, exit code 2, exactly one stderr line "spherecal: error: ..." naming the
+// file and the row or key, and no result file. Each case starts from a valid dataset written
+// here (manifest + poses CSV + PCD arcs consistent with a known eye-to-hand calibration) and
+// breaks one thing. Also: PCDs converted by PCL's own pcl_convert_pcd_ascii_binary load.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "spherecal/io/poses.h"
+#include "spherecal/io/profile.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+class IoTempDir {
+public:
+  IoTempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "spherecal-cli-io-XXXXXX").string();
+    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+    path_ = tmpl;
+  }
+  ~IoTempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+private:
+  fs::path path_;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void spit(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+std::string replaceOnce(std::string text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  if (pos == std::string::npos) throw std::logic_error("test bug: '" + from + "' not found");
+  return text.replace(pos, from.size(), to);
+}
+
+std::string shellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+/// Runs `spherecal ARGS` with `cwd` as working directory.
+CliResult runIn(const fs::path& cwd, const std::string& args) {
+  IoTempDir logs;
+  const fs::path out = logs.path() / "out", err = logs.path() / "err";
+  const std::string cmd = "cd " + shellQuote(cwd.string()) + " && " + shellQuote(SPHERECAL_BIN) + " " + args +
+                          " >" + shellQuote(out.string()) + " 2>" + shellQuote(err.string()) + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  CliResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::string fmt(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+/// A valid eye-to-hand dataset in `dir` (formats.md): sphere R = 15 mm at p_E on the flange,
+/// scanner at a known T_BC; for sample i we pick the sphere centre c_i in the scanner frame
+/// (|y| < R, +y side) and a flange rotation, and derive the flange position from
+/// T_BC c_i = T_BE_i p_E. Each scan is ~200 points of the section circle's lit arc.
+struct ValidDataset {
+  static constexpr double kRadius = 15.0;
+  static constexpr int kSamples = 12;
+  fs::path dir;
+  PoseConvention convention = PoseConvention::Quaternion;
+
+  explicit ValidDataset(const fs::path& d, PoseConvention c = PoseConvention::Quaternion) : dir(d), convention(c) {
+    fs::create_directories(dir / "scans");
+    std::mt19937 rng(2021);
+    std::uniform_real_distribution<double> ux(-12, 12), uy(3, 10), uz(180, 240), ua(-0.5, 0.5);
+    const Eigen::Vector3d p_E(0, 0, 150);
+    Eigen::Isometry3d T_BC = Eigen::Isometry3d::Identity();
+    T_BC.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    T_BC.translation() = Eigen::Vector3d(800, -150, 400);
+
+    std::string header = "scan,x,y,z";
+    for (const std::string& col : rotationColumns(convention)) header += "," + col;
+    std::string csv = header + "\n";
+    for (int i = 0; i < kSamples; ++i) {
+      const Eigen::Vector3d c(ux(rng), uy(rng), uz(rng));
+      const Eigen::Matrix3d R = (Eigen::AngleAxisd(ua(rng), Eigen::Vector3d::UnitX()) *
+                                 Eigen::AngleAxisd(ua(rng), Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(ua(rng), Eigen::Vector3d::UnitZ())).toRotationMatrix();
+      const Eigen::Vector3d t = T_BC * c - R * p_E;
+      char name[32];
+      std::snprintf(name, sizeof name, "scans/%03d.pcd", i);
+      csv += std::string(name) + "," + fmt(t.x()) + "," + fmt(t.y()) + "," + fmt(t.z());
+      for (double v : rotationToValues(convention, R)) csv += "," + fmt(v);
+      csv += "\n";
+      writeProfile(arc(c), dir / name, PcdEncoding::Binary);
+    }
+    spit(dir / "poses.csv", csv);
+    spit(dir / "dataset.yaml", manifest());
+  }
+
+  std::string manifest() const {
+    return "spherecal_dataset: 1\n"
+           "setup: eye-to-hand\n"
+           "units: mm\n"
+           "sphere:\n"
+           "  radius: 15.0\n"
+           "  center: [0.0, 0.0, 150.0]\n"
+           "center_side: +y\n"
+           "poses:\n"
+           "  file: poses.csv\n"
+           "  convention: " + toString(convention) + "\n";
+  }
+
+  /// The lit arc (facing the sensor at z = 0) of the section circle of centre c.
+  static pcl::PointCloud<pcl::PointXYZ> arc(const Eigen::Vector3d& c) {
+    const double r = std::sqrt(kRadius * kRadius - c.y() * c.y());
+    pcl::PointCloud<pcl::PointXYZ> cloud;
+    const int n = 200;
+    const double kPi = 3.14159265358979323846;
+    for (int k = 0; k < n; ++k) {
+      const double t = kPi * (0.15 + 0.7 * k / (n - 1.0));
+      cloud.push_back(pcl::PointXYZ(static_cast<float>(c.x() + r * std::cos(t)), 0.0f,
+                                    static_cast<float>(c.z() - r * std::sin(t))));
+    }
+    return cloud;
+  }
+
+  /// Replace data row `row` (0-based, after the header) of the CSV by `text`.
+  void setRow(int row, const std::string& text) const {
+    std::istringstream in(slurp(dir / "poses.csv"));
+    std::string line, out;
+    for (int i = -1; std::getline(in, line); ++i) out += (i == row ? text : line) + "\n";
+    spit(dir / "poses.csv", out);
+  }
+  std::vector<std::string> row(int r) const {
+    std::istringstream in(slurp(dir / "poses.csv"));
+    std::string line;
+    for (int i = -1; std::getline(in, line); ++i)
+      if (i == r) break;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell);
+    return cells;
+  }
+  static std::string join(const std::vector<std::string>& cells) {
+    std::string s;
+    for (const std::string& c : cells) s += (s.empty() ? "" : ",") + c;
+    return s;
+  }
+};
+
+/// Runs calibrate in the dataset folder on `manifest` (relative, as a user would) and checks
+/// the bad-input contract: exit 2, one stderr line "spherecal: error: " containing every
+/// one of `parts`, no result file (and no temporary left behind).
+void expectRejected(const fs::path& dir, const std::vector<std::string>& parts,
+                    const std::string& manifest = "dataset.yaml") {
+  const CliResult r = runIn(dir, "calibrate " + shellQuote(manifest) + " -o out.result.yaml --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  ASSERT_FALSE(r.err.empty());
+  EXPECT_EQ(r.err.back(), '\n');
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "stderr:\n" << r.err;
+  EXPECT_THAT(r.err, StartsWith("spherecal: error: "));
+  for (const std::string& p : parts) EXPECT_THAT(r.err, HasSubstr(p));
+  EXPECT_FALSE(fs::exists(dir / "out.result.yaml"));
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find("out.result.yaml"), std::string::npos) << e.path();
+}
+
+class CliIoErrors : public ::testing::Test {
+protected:
+  IoTempDir tmp_;
+  ValidDataset ds_{tmp_.path()};
+  void editManifest(const std::string& from, const std::string& to) const {
+    spit(ds_.dir / "dataset.yaml", replaceOnce(ds_.manifest(), from, to));
+  }
+};
+
+// The valid dataset itself: calibrate succeeds (needs the full pipeline; the bad-input cases
+// below fail in loading, before any fitting).
+TEST_F(CliIoErrors, ValidDatasetCalibrates) {
+  const CliResult r = runIn(ds_.dir, "calibrate dataset.yaml -o out.result.yaml --quiet");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(ds_.dir / "out.result.yaml"));
+}
+
+TEST_F(CliIoErrors, MissingManifest) { expectRejected(ds_.dir, {"nope.yaml"}, "nope.yaml"); }
+
+TEST_F(CliIoErrors, YamlSyntaxError) {
+  editManifest("  radius: 15.0", "  radius: [15.0");
+  expectRejected(ds_.dir, {"dataset.yaml:", "YAML syntax error"});
+}
+
+TEST_F(CliIoErrors, UnknownKey) {
+  editManifest("  radius:", "  radus:");
+  expectRejected(ds_.dir, {"dataset.yaml: unknown key 'sphere.radus'"});
+}
+
+TEST_F(CliIoErrors, MissingRequiredKey) {
+  editManifest("setup: eye-to-hand\n", "");
+  expectRejected(ds_.dir, {"dataset.yaml: missing required key 'setup'"});
+}
+
+TEST_F(CliIoErrors, WrongVersion) {
+  editManifest("spherecal_dataset: 1", "spherecal_dataset: 2");
+  expectRejected(ds_.dir, {"dataset.yaml: spherecal_dataset", "'2'"});
+}
+
+TEST_F(CliIoErrors, UnknownSetup) {
+  editManifest("setup: eye-to-hand", "setup: eye-on-hand");
+  expectRejected(ds_.dir, {"dataset.yaml: setup", "'eye-on-hand'"});
+}
+
+TEST_F(CliIoErrors, UnknownUnits) {
+  editManifest("units: mm", "units: inch");
+  expectRejected(ds_.dir, {"dataset.yaml: units", "'inch'"});
+}
+
+TEST_F(CliIoErrors, UnknownConvention) {
+  editManifest("convention: quaternion", "convention: comau");
+  expectRejected(ds_.dir, {"dataset.yaml: poses.convention", "'comau'"});
+}
+
+TEST_F(CliIoErrors, SphereRadiusNotPositive) {
+  for (const char* bad : {"0", "-15.0"}) {
+    SCOPED_TRACE(bad);
+    editManifest("radius: 15.0", std::string("radius: ") + bad);
+    expectRejected(ds_.dir, {"dataset.yaml: sphere.radius", "> 0"});
+  }
+}
+
+TEST_F(CliIoErrors, PosesFileMissing) {
+  fs::remove(ds_.dir / "poses.csv");
+  expectRejected(ds_.dir, {"poses.csv", "not found"});
+}
+
+TEST_F(CliIoErrors, HeaderWithoutRequiredColumn) {
+  spit(ds_.dir / "poses.csv", replaceOnce(slurp(ds_.dir / "poses.csv"), "qw,qx,", "qw,"));
+  expectRejected(ds_.dir, {"poses.csv:1:", "missing column 'qx'"});
+}
+
+TEST_F(CliIoErrors, RowWithTooFewFields) {
+  std::vector<std::string> cells = ds_.row(1);
+  cells.pop_back();
+  ds_.setRow(1, ValidDataset::join(cells));
+  expectRejected(ds_.dir, {"poses.csv:3:", "7 fields, expected 8"});
+}
+
+TEST_F(CliIoErrors, RowWithTooManyFields) {
+  ds_.setRow(4, ValidDataset::join(ds_.row(4)) + ",1");
+  expectRejected(ds_.dir, {"poses.csv:6:", "9 fields, expected 8"});
+}
+
+TEST_F(CliIoErrors, NonNumericNumber) {
+  std::vector<std::string> cells = ds_.row(1);
+  cells[5] = "abc";  // qx
+  ds_.setRow(1, ValidDataset::join(cells));
+  expectRejected(ds_.dir, {"poses.csv:3: column 'qx': 'abc' is not a number"});
+}
+
+TEST_F(CliIoErrors, NonFiniteNumber) {
+  std::vector<std::string> cells = ds_.row(2);
+  cells[2] = "nan";  // y
+  ds_.setRow(2, ValidDataset::join(cells));
+  expectRejected(ds_.dir, {"poses.csv:4: column 'y': 'nan'", "finite"});
+}
+
+TEST_F(CliIoErrors, QuaternionNormOff) {
+  std::vector<std::string> cells = ds_.row(0);
+  for (int k = 4; k < 8; ++k) cells[k] = fmt(std::stod(cells[k]) * 0.93);
+  ds_.setRow(0, ValidDataset::join(cells));
+  expectRejected(ds_.dir, {"poses.csv:2: quaternion norm 0.93, expected 1"});
+}
+
+TEST(CliIoErrorsMatrix, NonOrthonormalMatrix) {
+  IoTempDir tmp;
+  const ValidDataset ds(tmp.path(), PoseConvention::Matrix);
+  std::vector<std::string> cells = ds.row(3);
+  cells[4] = fmt(std::stod(cells[4]) + 1e-4);  // r11
+  ds.setRow(3, ValidDataset::join(cells));
+  expectRejected(ds.dir, {"poses.csv:5: rotation matrix not orthonormal"});
+}
+
+TEST_F(CliIoErrors, ScanFileMissing) {
+  fs::remove(ds_.dir / "scans/003.pcd");
+  expectRejected(ds_.dir, {"scans/003.pcd", "not found"});
+}
+
+TEST_F(CliIoErrors, ScanNotAPcd) {
+  spit(ds_.dir / "scans/002.pcd", "this is a text file\n");
+  expectRejected(ds_.dir, {"scans/002.pcd", "not a PCD file"});
+}
+
+TEST_F(CliIoErrors, ScanTruncated) {
+  const std::string bytes = slurp(ds_.dir / "scans/005.pcd");
+  spit(ds_.dir / "scans/005.pcd", bytes.substr(0, bytes.size() - 300));
+  expectRejected(ds_.dir, {"scans/005.pcd", "truncated"});
+}
+
+TEST_F(CliIoErrors, ScanWithoutXField) {
+  spit(ds_.dir / "scans/001.pcd",
+       "VERSION 0.7\nFIELDS a y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+       "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 0 200\n2 0 201\n");
+  expectRejected(ds_.dir, {"scans/001.pcd", "no field 'x'"});
+}
+
+TEST_F(CliIoErrors, ScanWithoutZField) {
+  spit(ds_.dir / "scans/001.pcd",
+       "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 2\nHEIGHT 1\n"
+       "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 0\n2 0\n");
+  expectRejected(ds_.dir, {"scans/001.pcd", "no field 'z'"});
+}
+
+TEST_F(CliIoErrors, ScanAllNaN) {
+  pcl::PointCloud<pcl::PointXYZ> nans;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int i = 0; i < 50; ++i) nans.push_back(pcl::PointXYZ(nan, nan, nan));
+  nans.is_dense = false;
+  writeProfile(nans, ds_.dir / "scans/004.pcd", PcdEncoding::BinaryCompressed);
+  expectRejected(ds_.dir, {"scans/004.pcd", "no finite point"});
+}
+
+TEST_F(CliIoErrors, ScanEmpty) {
+  writeProfile(pcl::PointCloud<pcl::PointXYZ>(), ds_.dir / "scans/004.pcd", PcdEncoding::Ascii);
+  expectRejected(ds_.dir, {"scans/004.pcd", "no finite point"});
+}
+
+// PCL's own converter: its ascii, binary and binary_compressed outputs load identically.
+TEST(CliIoPclConvert, ConvertedPcdsLoad) {
+  const fs::path tool = "/usr/bin/pcl_convert_pcd_ascii_binary";
+  if (!fs::exists(tool)) GTEST_SKIP() << tool << " not installed (Debian package pcl-tools)";
+  IoTempDir tmp;
+  const pcl::PointCloud<pcl::PointXYZ> cloud = ValidDataset::arc(Eigen::Vector3d(3.5, 6.0, 210.25));
+  const fs::path src = tmp.path() / "src.pcd";
+  writeProfile(cloud, src, PcdEncoding::Ascii);  // 9 digits: exact floats
+  for (int format = 0; format < 3; ++format) {
+    SCOPED_TRACE("format " + std::to_string(format));
+    const fs::path dst = tmp.path() / ("conv" + std::to_string(format) + ".pcd");
+    const std::string cmd = shellQuote(tool.string()) + " " + shellQuote(src.string()) + " " +
+                            shellQuote(dst.string()) + " " + std::to_string(format) + " >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    const std::string head = slurp(dst).substr(0, 400);
+    EXPECT_THAT(head, HasSubstr(format == 0 ? "DATA ascii" : format == 1 ? "DATA binary\n" : "DATA binary_compressed"));
+    const Profile p = loadProfile(dst);
+    ASSERT_EQ(p.cloud->size(), cloud.size());
+    // The tool writes ascii with 7 significant digits (measured: 15.749314 -> 15.74931), a
+    // relative error <= 5e-7 plus float rounding; binary keeps the exact floats it read
+    // from our 9-digit ascii.
+    const double rel = format == 0 ? 5e-7 + std::numeric_limits<float>::epsilon() : 0.0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      EXPECT_NEAR((*p.cloud)[i].x, cloud[i].x, rel * std::abs(cloud[i].x));
+      EXPECT_NEAR((*p.cloud)[i].z, cloud[i].z, rel * std::abs(cloud[i].z));
+    }
+  }
+}
+
+// A dataset whose scans were all converted to binary_compressed by PCL calibrates.
+TEST(CliIoPclConvert, CalibrateOnConvertedScans) {
+  const fs::path tool = "/usr/bin/pcl_convert_pcd_ascii_binary";
+  if (!fs::exists(tool)) GTEST_SKIP() << tool << " not installed (Debian package pcl-tools)";
+  IoTempDir tmp;
+  const ValidDataset ds(tmp.path());
+  for (int i = 0; i < ValidDataset::kSamples; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "scans/%03d.pcd", i);
+    const fs::path p = ds.dir / name, conv = ds.dir / "conv.pcd";
+    const std::string cmd = shellQuote(tool.string()) + " " + shellQuote(p.string()) + " " +
+                            shellQuote(conv.string()) + " 2 >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    fs::rename(conv, p);
+  }
+  const CliResult r = runIn(ds.dir, "calibrate dataset.yaml -o out.result.yaml --quiet");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(ds.dir / "out.result.yaml"));
+}
+
+}  // namespace
+}  // namespace spherecal
