@@ -204,7 +204,7 @@ double computeWeights(const std::vector<Eigen::Vector2d>& p, const Circle& c,
   const std::size_t n = p.size();
   ws.d.resize(n);
   ws.w.resize(n);
-  for (std::size_t i = 0; i < n; ++i) ws.d[i] = std::hypot(p[i].x() - c.x, p[i].y() - c.z) - c.r;
+  for (std::size_t i = 0; i < n; ++i) ws.d[i] = std::sqrt((p[i].x() - c.x) * (p[i].x() - c.x) + (p[i].y() - c.z) * (p[i].y() - c.z)) - c.r;
   if (!robust) {
     std::fill(ws.w.begin(), ws.w.end(), 1.0);
     return 0.0;
@@ -236,7 +236,7 @@ bool geometricStep(const std::vector<Eigen::Vector2d>& p, const std::vector<doub
   for (std::size_t i = 0; i < n; ++i) {
     if (w[i] == 0) continue;
     const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    const double rho = std::hypot(dx, dz);
+    const double rho = std::sqrt(dx * dx + dz * dz);
     if (rho == 0) continue;  // the centre itself: no defined direction, no information
     const Eigen::Vector3d J(-dx / rho, -dz / rho, -1.0);
     const double d = rho - c.r;
@@ -255,7 +255,7 @@ bool geometricStep(const std::vector<Eigen::Vector2d>& p, const std::vector<doub
     double tc = 0;
     for (std::size_t i = 0; i < n; ++i) {
       if (w[i] == 0) continue;
-      const double d = std::hypot(p[i].x() - t.x, p[i].y() - t.z) - t.r;
+      const double d = std::sqrt((p[i].x() - t.x) * (p[i].x() - t.x) + (p[i].y() - t.z) * (p[i].y() - t.z)) - t.r;
       tc += w[i] * d * d;
     }
     if (tc <= cost) {
@@ -282,7 +282,7 @@ CircleFit finish(const std::vector<Eigen::Vector2d>& p, const Circle& c, const C
   for (std::size_t i = 0; i < n; ++i) {
     if (ws.w[i] == 0) continue;
     const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    const double rho = std::hypot(dx, dz);
+    const double rho = std::sqrt(dx * dx + dz * dz);
     if (rho == 0) continue;
     const Eigen::Vector3d J(-dx / rho, -dz / rho, -1.0);
     const double d = ws.d[i];
