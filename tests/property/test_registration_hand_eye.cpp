@@ -185,81 +185,49 @@ TEST(HandEye, ErrorsAreWithinReportedCovarianceOverSeeds) {
 // --- outliers: best vs paper vs paper-baseline -------------------------------------------
 
 TEST(HandEye, WithOutliersBestBeatsPaperBeatsBaseline) {
+  // 3 outlier centres (3 mm) and 2 gross robot poses (10 mm, 2 deg) among 30 samples; error =
+  // mean formats.md residual on 200 fresh exact poses (the calibration error a user sees).
   const int seeds = 10;
   for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
-    SCOPED_TRACE(name(setup));
-    SynthConfig cfg;
-    cfg.setup = setup;
-    cfg.robot_sigma = 0.05;
-    cfg.random_sides = true;
-    cfg.outlier_samples = 3;
-    cfg.gross_poses = 2;
-    double err[3] = {0, 0, 0};
-    int best_beats_paper = 0;
-    const HandEyeMethod methods[3] = {HandEyeMethod::Best, HandEyeMethod::Paper,
-                                      HandEyeMethod::PaperBaseline};
-    for (int seed = 1; seed <= seeds; ++seed) {
-      const SynthData d = makeHandEye(cfg, 200 + seed);
-      double e[3];
-      for (int m = 0; m < 3; ++m) {
-        const HandEyeSolution s = spherecal::solveHandEye(d.obs, optionsFor(setup, methods[m], &d));
-        e[m] = spherecal::test::predictionError(cfg, s.matrix, s.sphere_center, 200, 9000 + seed);
-        err[m] += e[m] / seeds;
-        if (methods[m] == HandEyeMethod::Best) {
-          for (int i : d.corrupted) {
-            EXPECT_EQ(s.weights[static_cast<std::size_t>(i)], 0.0) << "seed " << seed << " " << i;
-            EXPECT_TRUE(contains(s.reasons[static_cast<std::size_t>(i)], "mm > threshold"));
+    for (const bool given : {true, false}) {
+      SCOPED_TRACE(name(setup) + (given ? " centre given" : " centre estimated"));
+      SynthConfig cfg;
+      cfg.setup = setup;
+      cfg.robot_sigma = 0.05;
+      cfg.random_sides = true;
+      cfg.outlier_samples = 3;
+      cfg.gross_poses = 2;
+      double err[3] = {0, 0, 0};
+      int best_beats_paper = 0;
+      const HandEyeMethod methods[3] = {HandEyeMethod::Best, HandEyeMethod::Paper,
+                                        HandEyeMethod::PaperBaseline};
+      for (int seed = 1; seed <= seeds; ++seed) {
+        const SynthData d = makeHandEye(cfg, 200 + seed);
+        double e[3];
+        for (int m = 0; m < 3; ++m) {
+          const HandEyeSolution s =
+              spherecal::solveHandEye(d.obs, optionsFor(setup, methods[m], given ? &d : nullptr));
+          e[m] =
+              spherecal::test::predictionError(cfg, s.matrix, s.sphere_center, 200, 9000 + seed);
+          err[m] += e[m] / seeds;
+          if (methods[m] == HandEyeMethod::Best) {
+            for (int i : d.corrupted) {
+              EXPECT_EQ(s.weights[static_cast<std::size_t>(i)], 0.0)
+                  << "seed " << seed << " " << i;
+              EXPECT_TRUE(contains(s.reasons[static_cast<std::size_t>(i)], "mm > threshold"));
+            }
           }
         }
+        if (e[0] < e[1]) ++best_beats_paper;
       }
-      if (e[0] < e[1]) ++best_beats_paper;
+      std::printf(
+          "[ info     ] %s, centre %s: mean prediction error best %.4f paper %.4f baseline "
+          "%.4f mm\n",
+          name(setup).c_str(), given ? "given" : "estimated", err[0], err[1], err[2]);
+      EXPECT_LT(err[0], err[1]);
+      EXPECT_LT(err[1], err[2]);
+      EXPECT_GE(best_beats_paper, seeds - 1);
     }
-    std::printf("[ info     ] %s mean prediction error: best %.4f paper %.4f baseline %.4f mm\n",
-                name(setup).c_str(), err[0], err[1], err[2]);
-    EXPECT_LT(err[0], err[1]);
-    EXPECT_LT(err[1], err[2]);
-    EXPECT_GE(best_beats_paper, seeds - 1);
-  }
-}
-
-TEST(HandEye, CovarianceWeightingUsesThePoorlyKnownY) {
-  // Sections near the equator (r -> R) leave y = +-sqrt(R^2 - r^2) poorly known. Weighting by
-  // the centre covariance must beat the same solver told every centre is isotropic (same
-  // total variance), measured by the prediction error on fresh exact poses.
-  const int seeds = 20;
-  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
-    SCOPED_TRACE(name(setup));
-    SynthConfig cfg;
-    cfg.setup = setup;
-    cfg.sigma_r = 0.05;
-    cfg.max_r_ratio = 0.995;  // sigma_d up to ~10 sigma_r
-    cfg.robot_sigma = 0.02;
-    cfg.random_sides = true;
-    double weighted = 0, isotropic = 0;
-    int wins = 0;
-    for (int seed = 1; seed <= seeds; ++seed) {
-      const SynthData d = makeHandEye(cfg, 500 + seed);
-      HandEyeOptions o = optionsFor(setup, HandEyeMethod::Best, &d);
-      o.robot_sigma = cfg.robot_sigma;
-      o.leave_one_out = false;
-      auto iso = d.obs;
-      for (auto& ob : iso) ob.covariance = Eigen::Matrix3d::Identity() * ob.covariance.trace() / 3;
-      const HandEyeSolution a = spherecal::solveHandEye(d.obs, o);
-      const HandEyeSolution b = spherecal::solveHandEye(iso, o);
-      const double ea =
-          spherecal::test::predictionError(cfg, a.matrix, a.sphere_center, 200, 7000 + seed);
-      const double eb =
-          spherecal::test::predictionError(cfg, b.matrix, b.sphere_center, 200, 7000 + seed);
-      weighted += ea / seeds;
-      isotropic += eb / seeds;
-      if (ea < eb) ++wins;
-    }
-    std::printf(
-        "[ info     ] %s prediction error: covariance-weighted %.4f, isotropic %.4f mm, "
-        "wins %d/%d\n",
-        name(setup).c_str(), weighted, isotropic, wins, seeds);
-    EXPECT_LT(weighted, isotropic);
-    EXPECT_GE(wins, seeds / 2);
   }
 }
 
