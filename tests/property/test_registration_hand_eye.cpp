@@ -231,6 +231,47 @@ TEST(HandEye, WithOutliersBestBeatsPaperBeatsBaseline) {
   }
 }
 
+TEST(HandEye, CovarianceWeightingUsesThePoorlyKnownY) {
+  // Sections near the equator (r -> R) leave y = +-sqrt(R^2 - r^2) poorly known. Weighting by
+  // the centre covariance must beat the same solver told every centre is isotropic (same
+  // total variance), measured by the prediction error on fresh exact poses.
+  const int seeds = 20;
+  for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
+    SCOPED_TRACE(name(setup));
+    SynthConfig cfg;
+    cfg.setup = setup;
+    cfg.sigma_r = 0.05;
+    cfg.max_r_ratio = 0.995;  // sigma_d up to ~10 sigma_r
+    cfg.robot_sigma = 0.02;
+    cfg.random_sides = true;
+    double weighted = 0, isotropic = 0;
+    int wins = 0;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const SynthData d = makeHandEye(cfg, 500 + seed);
+      HandEyeOptions o = optionsFor(setup, HandEyeMethod::Best, &d);
+      o.robot_sigma = cfg.robot_sigma;
+      o.leave_one_out = false;
+      auto iso = d.obs;
+      for (auto& ob : iso) ob.covariance = Eigen::Matrix3d::Identity() * ob.covariance.trace() / 3;
+      const HandEyeSolution a = spherecal::solveHandEye(d.obs, o);
+      const HandEyeSolution b = spherecal::solveHandEye(iso, o);
+      const double ea =
+          spherecal::test::predictionError(cfg, a.matrix, a.sphere_center, 200, 7000 + seed);
+      const double eb =
+          spherecal::test::predictionError(cfg, b.matrix, b.sphere_center, 200, 7000 + seed);
+      weighted += ea / seeds;
+      isotropic += eb / seeds;
+      if (ea < eb) ++wins;
+    }
+    std::printf(
+        "[ info     ] %s prediction error: covariance-weighted %.4f, isotropic %.4f mm, "
+        "wins %d/%d\n",
+        name(setup).c_str(), weighted, isotropic, wins, seeds);
+    EXPECT_LT(weighted, isotropic);
+    EXPECT_GE(wins, seeds / 2);
+  }
+}
+
 // --- degenerate and bad input -----------------------------------------------------------
 
 template <typename F>
