@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal calibrate MANIFEST -o RESULT.yaml [--method NAME] [--truth TRUTH.yaml]`
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+#include "spherecal/sim/simulator.h"
+#include "summary.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::string manifest, output, method = "best", truth;
+  bool quiet = false, no_loo = false;
+};
+
+int runCalibrate(const CalibrateArgs& args) {
+  const Dataset dataset = loadDataset(args.manifest);
+  CalibrationOptions options;
+  options.method = parseHandEyeMethod(args.method);
+  options.leave_one_out = !args.no_loo;
+  StepReporter reporter(args.quiet);
+  options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
+    reporter.step(i + 1, n, "fit " + scan);
+  };
+  std::optional<SimTruth> truth;
+  if (!args.truth.empty()) truth = readTruth(args.truth);  // fail before the long part
+
+  CalibrationResult result = calibrate(dataset, options);
+  reporter.done();
+  result.dataset = args.manifest;
+  if (!args.output.empty()) writeResult(result, args.output);
+
+  printSummary(std::cout, result);
+  if (truth) printTruthComparison(std::cout, result, *truth);
+  if (!args.output.empty()) std::cout << "result written to " << args.output << '\n';
+  return 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "calibrate",
+    "Solve the scanner-to-robot transform from a dataset (the main job).", 10,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<CalibrateArgs>();
+      app.footer(
+          "Methods: best (default; robust circle + covariance-weighted robust rigid solve with\n"
+          "joint sphere centre), paper (Tukey circle + reweighted affine LS, Liu 2021),\n"
+          "paper-baseline (least-squares circle + affine LS). Lengths in mm.\n"
+          "The result is written atomically: an interrupted run leaves no partial file.\n"
+          "Example: spherecal calibrate samples/paper-eye-to-hand/dataset.yaml -o cell.result.yaml");
+      app.add_option("manifest", args->manifest, "dataset manifest (YAML, formats.md)")
+          ->required();
+      app.add_option("-o,--output", args->output,
+                     "result YAML to write (omitted: print the summary only)");
+      app.add_option("-m,--method", args->method, "best | paper | paper-baseline")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"best", "paper", "paper-baseline"}));
+      app.add_option("--truth", args->truth,
+                     "truth.yaml of a simulated dataset: also print the error versus truth");
+      app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
+      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      return [args] { return runCalibrate(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli

@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "summary.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace spherecal::cli {
+namespace {
+
+std::string fmt(const char* format, double a, double b = 0, double c = 0, double d = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, format, a, b, c, d);
+  return buf;
+}
+
+void printStats(std::ostream& out, const char* name, const ResidualStats& s) {
+  out << "  " << name << ": " << s.count << " samples, "
+      << fmt("rms %.4f  mean %.4f  max %.4f mm\n", s.rms, s.mean, s.max);
+}
+
+}  // namespace
+
+void printSummary(std::ostream& out, const CalibrationResult& r) {
+  out << "method " << r.method << ", " << toString(r.setup) << ", transform scanner -> "
+      << (r.setup == Setup::EyeToHand ? "base" : "flange") << " (mm):\n";
+  for (int i = 0; i < 4; ++i)
+    out << fmt("  [%12.6f %12.6f %12.6f", r.matrix(i, 0), r.matrix(i, 1), r.matrix(i, 2))
+        << fmt(" %12.4f]\n", r.matrix(i, 3));
+  out << "sphere centre " << (r.setup == Setup::EyeToHand ? "p_E" : "p_B")
+      << (r.sphere_center_estimated ? " (estimated)" : " (given)")
+      << fmt(": %.4f %.4f %.4f mm\n", r.sphere_center.x(), r.sphere_center.y(), r.sphere_center.z());
+  out << "residuals:\n";
+  printStats(out, "calibrate", r.calibrate);
+  if (r.verify) printStats(out, "verify", *r.verify);
+  if (r.loo_mean && r.loo_max)
+    out << fmt("  leave-one-out: mean %.4f  max %.4f mm\n", *r.loo_mean, *r.loo_max);
+  if (r.sigma_translation_mm && r.sigma_rotation_deg)
+    out << fmt("std dev: translation %.4f %.4f %.4f mm", r.sigma_translation_mm->x(),
+               r.sigma_translation_mm->y(), r.sigma_translation_mm->z())
+        << fmt(", rotation %.5f %.5f %.5f deg\n", r.sigma_rotation_deg->x(),
+               r.sigma_rotation_deg->y(), r.sigma_rotation_deg->z());
+  out << fmt("condition number %.3g\n", r.condition_number);
+  std::size_t rejected = 0;
+  for (const SampleResult& s : r.samples)
+    if (!s.used && s.role == Role::Calibrate) ++rejected;
+  if (rejected > 0) {
+    out << rejected << " calibrate sample(s) not used:\n";
+    for (const SampleResult& s : r.samples)
+      if (!s.used && s.role == Role::Calibrate) out << "  " << s.scan << ": " << s.reason << '\n';
+  }
+  for (const SampleResult& s : r.samples)
+    if (s.role == Role::Verify && !std::isfinite(s.residual))
+      out << "  verify " << s.scan << " not evaluated: " << s.reason << '\n';
+}
+
+void printTruthComparison(std::ostream& out, const CalibrationResult& r, const SimTruth& truth) {
+  const Eigen::Isometry3d est = rigidPart(r.matrix);
+  const Eigen::Vector3d dt = est.translation() - truth.T_true.translation();
+  const double angle_deg =
+      Eigen::AngleAxisd(est.linear() * truth.T_true.linear().transpose()).angle() * 180.0 / M_PI;
+  // True calibration error: where the estimated calibration puts the sphere centre versus
+  // where it truly is, for the dataset's true poses (robot frame).
+  double sum = 0, max = 0;
+  const Eigen::Matrix4d T_true = truth.T_true.matrix();
+  for (const auto& s : truth.samples) {
+    const Eigen::Vector4d c(s.center_scanner.x(), s.center_scanner.y(), s.center_scanner.z(), 1);
+    Eigen::Vector3d e;
+    if (truth.setup == Setup::EyeToHand)
+      e = (r.matrix * c).head<3>() - (T_true * c).head<3>();
+    else
+      e = s.T_BE_true.linear() * ((r.matrix * c).head<3>() - (T_true * c).head<3>());
+    sum += e.norm();
+    max = std::max(max, e.norm());
+  }
+  const double n = static_cast<double>(std::max<std::size_t>(truth.samples.size(), 1));
+  out << "versus truth:\n"
+      << fmt("  translation error %.4f mm (%.4f %.4f %.4f)\n", dt.norm(), dt.x(), dt.y(), dt.z())
+      << fmt("  rotation error %.5f deg\n", angle_deg)
+      << fmt("  sphere centre error %.4f mm\n", (r.sphere_center - truth.sphere_center).norm())
+      << fmt("  true calibration error at the dataset's poses: mean %.4f  max %.4f mm\n", sum / n, max);
+}
+
+}  // namespace spherecal::cli

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal verify CALIBRATION MANIFEST [-o REPORT.yaml]`
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+#include "summary.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct VerifyArgs {
+  std::string calibration, manifest, output;
+  bool quiet = false;
+};
+
+int runVerify(const VerifyArgs& args) {
+  const CalibrationResult calibration = readResult(args.calibration);
+  const Dataset dataset = loadDataset(args.manifest);
+  CalibrationOptions options;
+  StepReporter reporter(args.quiet);
+  options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
+    reporter.step(i + 1, n, "fit " + scan);
+  };
+  CalibrationResult result = verifyCalibration(calibration, dataset, options);
+  reporter.done();
+  result.dataset = args.manifest;
+  if (!args.output.empty()) writeResult(result, args.output);
+  std::cout << "calibration " << args.calibration << " on " << args.manifest << ":\n";
+  const ResidualStats& s = *result.verify;
+  std::cout << "  " << s.count << " samples evaluated, rms " << s.rms << "  mean " << s.mean
+            << "  max " << s.max << " mm\n";
+  for (const SampleResult& r : result.samples)
+    if (!r.reason.empty()) std::cout << "  " << r.scan << " not evaluated: " << r.reason << '\n';
+  return 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "verify", "Residuals of an existing calibration on another dataset (all its samples).", 30,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<VerifyArgs>();
+      app.footer(
+          "Every sample of MANIFEST (whatever its role) is fitted and its residual e_i\n"
+          "(formats.md) computed with the given calibration. The sphere centre is the\n"
+          "manifest's sphere.center when given, else the calibration's. Lengths in mm.\n"
+          "Example: spherecal verify cell.result.yaml week2/dataset.yaml");
+      app.add_option("calibration", args->calibration, "calibration result YAML")
+          ->required();
+      app.add_option("manifest", args->manifest, "dataset manifest")->required();
+      app.add_option("-o,--output", args->output, "write the per-sample residuals as a result YAML");
+      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      return [args] { return runVerify(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli
