@@ -1,0 +1,181 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// End-to-end CLI tests of `spherecal calibrate` / `verify` and the global options.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "spherecal/io/result.h"
+#include "spherecal/sim/simulator.h"
+#include "support/run_cli.h"
+
+namespace {
+
+using spherecal::test::CliRun;
+using spherecal::test::lineCount;
+using spherecal::test::readText;
+using spherecal::test::runCli;
+using spherecal::test::TempDir;
+
+const std::string kSample = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand";
+
+std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  return out;
+}
+
+/// Rewrites poses.csv of `dir`: keep only the first `keep` data rows (all if < 0) and, if
+/// `same_rotation`, give every row the rotation of the first.
+void rewritePoses(const std::filesystem::path& dir, int keep, bool same_rotation) {
+  std::ifstream in(dir / "poses.csv");
+  std::string line, header;
+  std::vector<std::string> rows;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header.empty()) {
+      header = line;
+      continue;
+    }
+    rows.push_back(line);
+  }
+  in.close();
+  const std::vector<std::string> cols = splitCsv(header);
+  std::vector<std::string> first = splitCsv(rows.at(0));
+  std::ofstream out(dir / "poses.csv");
+  out << header << '\n';
+  for (std::size_t r = 0; r < rows.size() && (keep < 0 || static_cast<int>(r) < keep); ++r) {
+    std::vector<std::string> cells = splitCsv(rows[r]);
+    if (same_rotation)
+      for (std::size_t c = 0; c < cols.size(); ++c)
+        if (cols[c] != "scan" && cols[c] != "x" && cols[c] != "y" && cols[c] != "z" &&
+            cols[c] != "role" && cols[c] != "side")
+          cells[c] = first[c];
+    for (std::size_t c = 0; c < cells.size(); ++c) out << (c ? "," : "") << cells[c];
+    out << '\n';
+  }
+}
+
+TEST(CliGlobal, HelpAndVersion) {
+  const CliRun help = runCli("--help");
+  EXPECT_EQ(help.exit_code, 0);
+  for (const char* cmd : {"calibrate", "fit", "verify", "apply", "simulate", "batch"}) {
+    SCOPED_TRACE(cmd);
+    EXPECT_NE(help.out.find(cmd), std::string::npos);
+    const CliRun sub = runCli(std::string(cmd) + " --help");
+    EXPECT_EQ(sub.exit_code, 0) << sub.err;
+    EXPECT_NE(sub.out.find("Usage"), std::string::npos);
+    EXPECT_TRUE(sub.err.empty()) << sub.err;
+  }
+  const CliRun version = runCli("--version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_NE(version.out.find(spherecal::version()), std::string::npos);
+}
+
+TEST(CliGlobal, UnknownOptionIsAnError) {
+  for (const char* args : {"--bogus", "calibrate --bogus x.yaml", "calibrate", "frobnicate"}) {
+    SCOPED_TRACE(args);
+    const CliRun run = runCli(args);
+    EXPECT_EQ(run.exit_code, 2);
+    EXPECT_EQ(lineCount(run.err), 1) << run.err;
+    EXPECT_TRUE(run.out.empty());
+  }
+}
+
+TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
+  TempDir tmp;
+  const auto result_path = tmp / "sample.result.yaml";
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(result_path) +
+                            " --truth " + q(kSample + "/truth.yaml") + " --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("versus truth"), std::string::npos);
+  const spherecal::CalibrationResult result = spherecal::readResult(result_path);
+  const spherecal::SimTruth truth = spherecal::readTruth(kSample + "/truth.yaml");
+  EXPECT_EQ(result.method, "best");
+  ASSERT_TRUE(result.sigma_translation_mm.has_value());
+  ASSERT_TRUE(result.sigma_rotation_deg.has_value());
+  const Eigen::Isometry3d est = spherecal::rigidPart(result.matrix);
+  const Eigen::Vector3d dt = est.translation() - truth.T_true.translation();
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE(k);
+    // 5 sigma of the solver's own uncertainty (STYLE.md section 7).
+    EXPECT_LE(std::abs(dt[k]), 5.0 * (*result.sigma_translation_mm)[k]);
+  }
+  const double angle_deg =
+      Eigen::AngleAxisd(est.linear() * truth.T_true.linear().transpose()).angle() * 180 / M_PI;
+  EXPECT_LE(angle_deg, 5.0 * result.sigma_rotation_deg->norm());
+  ASSERT_TRUE(result.verify.has_value());
+  EXPECT_EQ(result.verify->count, 10u);
+  EXPECT_EQ(result.samples.size(), truth.samples.size());
+}
+
+TEST(CliCalibrate, EveryMethodRunsAndVerifyReproducesTheVerifyResiduals) {
+  TempDir tmp;
+  for (const char* method : {"paper-baseline", "paper", "best"}) {
+    SCOPED_TRACE(method);
+    const auto result_path = tmp / (std::string(method) + ".yaml");
+    const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(result_path) +
+                              " --method " + method + " --quiet --no-loo");
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    const spherecal::CalibrationResult result = spherecal::readResult(result_path);
+    EXPECT_EQ(result.method, method);
+    const CliRun verify = runCli("verify " + q(result_path) + " " + q(kSample + "/dataset.yaml") +
+                                 " -o " + q(tmp / "verify.yaml") + " --quiet");
+    ASSERT_EQ(verify.exit_code, 0) << verify.err;
+    const spherecal::CalibrationResult checked = spherecal::readResult(tmp / "verify.yaml");
+    ASSERT_EQ(checked.samples.size(), result.samples.size());
+    for (std::size_t i = 0; i < result.samples.size(); ++i) {
+      if (result.samples[i].role != spherecal::Role::Verify) continue;
+      SCOPED_TRACE(result.samples[i].scan);
+      // Same profiles, same fit, same calibration: the same residual up to YAML round-off.
+      EXPECT_NEAR(checked.samples[i].residual, result.samples[i].residual,
+                  1e-9 * (1 + result.samples[i].residual));
+    }
+  }
+}
+
+class CliCalibrateDegenerate : public ::testing::Test {
+protected:
+  void SetUp() override {
+    const CliRun sim = runCli("simulate --preset clean --seed 7 -o " + q(tmp_.path() / "ds"));
+    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+    std::ofstream(result_) << "old result\n";
+  }
+  void expectRefused(const std::string& needle) {
+    const CliRun run = runCli("calibrate " + q(tmp_.path() / "ds" / "dataset.yaml") + " -o " +
+                              q(result_) + " --quiet");
+    EXPECT_EQ(run.exit_code, 2) << run.out;
+    EXPECT_EQ(lineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find("dataset.yaml"), std::string::npos) << run.err;
+    EXPECT_NE(run.err.find(needle), std::string::npos) << run.err;
+    // The previous result is untouched: nothing partial, nothing lost.
+    EXPECT_EQ(readText(result_), "old result\n");
+  }
+  TempDir tmp_;
+  std::filesystem::path result_ = tmp_.path() / "ds.result.yaml";
+};
+
+TEST_F(CliCalibrateDegenerate, TooFewSamples) {
+  rewritePoses(tmp_.path() / "ds", 2, false);
+  expectRefused("sample");
+}
+
+TEST_F(CliCalibrateDegenerate, AllRotationsEqualWithUnknownSphereCentre) {
+  rewritePoses(tmp_.path() / "ds", -1, true);
+  expectRefused("rotation");
+}
+
+TEST(CliCalibrate, UnwritableOutputIsAnIoError) {
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") +
+                            " -o /nonexistent-dir/x.result.yaml --quiet --no-loo");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("/nonexistent-dir/x.result.yaml"), std::string::npos) << run.err;
+}
+
+}  // namespace
