@@ -372,6 +372,26 @@ TEST(CliBatch, ShardsCoverEveryDatasetOnceAndMergeToTheFullSummary) {
   for (const auto& d : before) EXPECT_TRUE(after_set.count(d.relative)) << d.relative;
 }
 
+TEST(CliBatch, RemovesStaleTemporariesOfItsOwnFilesOnly) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  addDataset(root / "a");
+  // Leftovers of a SIGKILLed run (hidden temporaries of atomic writes), and files that are
+  // not ours to remove.
+  writeText(out / "a/.dataset.result.yaml.tmp.999999.0", "spherecal_calibration: 1\nsetu");
+  writeText(out / ".summary.csv.tmp.999999.3", "dataset,sta");
+  writeText(out / "a/.other.yaml.tmp.1.0", "keep");
+  writeText(out / "a/notes.tmp.txt", "keep");
+  const CliRun run = runCli("batch " + q(root) + " -o " + q(out) + " --no-loo");
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("removed 2 stale temporary"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(out / "a/.dataset.result.yaml.tmp.999999.0"));
+  EXPECT_FALSE(fs::exists(out / ".summary.csv.tmp.999999.3"));
+  EXPECT_TRUE(fs::exists(out / "a/.other.yaml.tmp.1.0"));
+  EXPECT_TRUE(fs::exists(out / "a/notes.tmp.txt"));
+  EXPECT_NO_THROW(spherecal::readResult(out / "a/dataset.result.yaml"));
+}
+
 TEST(CliBatch, UsageErrors) {
   TempDir dir;
   CliRun run = runCli("batch " + q(dir / "nope") + " -o " + q(dir / "out"));
