@@ -35,6 +35,9 @@ struct CommandRegistrar {
 class StepReporter {
 public:
   explicit StepReporter(bool quiet);
+  ~StepReporter() { done(); }  ///< also on an exception: the error line starts clean
+  StepReporter(const StepReporter&) = delete;
+  StepReporter& operator=(const StepReporter&) = delete;
   void step(std::size_t index, std::size_t total, const std::string& what);
   void done();
 

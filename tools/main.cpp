@@ -6,6 +6,8 @@
 #include <iostream>
 #include <memory>
 
+#include <pcl/console/print.h>
+
 #include "command.h"
 #include "spherecal/error.h"
 #include "spherecal/types.h"
@@ -39,6 +41,9 @@ void StepReporter::done() {
 
 int main(int argc, char** argv) {
   using namespace spherecal::cli;
+  // PCL's own console messages would add lines to our one-line errors (we report failures
+  // ourselves, with file and reason).
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   CLI::App app{"spherecal: calibrate a line laser profile scanner against a robot with a "
                "precision sphere.\n"
                "Exit codes: 0 success, 2 usage error or invalid input, 1 internal failure.",

@@ -12,6 +12,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
@@ -193,8 +194,13 @@ TEST(ProfileIoMisc, DoubleFieldsAndExtraFields) {
 
 // --- bad files -------------------------------------------------------------------------
 
+// pcl::console's level is process-global: the library leaves it to the host process (a
+// per-call switch would race between threads), the CLI silences it at start. Here, as in
+// the CLI: what is left on stderr would be ours, and we never print.
 template <typename E>
 void expectBad(const fs::path& p, const std::vector<std::string>& parts) {
+  const auto level = pcl::console::getVerbosityLevel();
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   ::testing::internal::CaptureStderr();
   try {
     loadProfile(p);
@@ -205,7 +211,8 @@ void expectBad(const fs::path& p, const std::vector<std::string>& parts) {
   } catch (const std::exception& e) {
     ADD_FAILURE() << "wrong exception type: " << e.what();
   }
-  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << "PCL printed to stderr";
+  EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << "spherecal printed to stderr";
+  pcl::console::setVerbosityLevel(level);
 }
 
 pcl::PointCloud<pcl::PointXYZ> smallArc(std::size_t n) {

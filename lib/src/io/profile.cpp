@@ -12,7 +12,6 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <mutex>
 #include <sstream>
 #include <vector>
 
@@ -32,26 +31,11 @@ namespace fs = std::filesystem;
 /// A PCD header is a few hundred bytes; this bounds the search for the DATA line.
 constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
 
-/// Silences pcl::console while PCL reads or writes a file we have already validated (for
-/// the rare errors we cannot see in advance, e.g. a corrupt LZF stream: we throw instead).
-/// The level is process-global, so the guard holds a mutex; restored on exit.
-class QuietPclConsole {
-public:
-  QuietPclConsole() : lock_(mutex()), previous_(pcl::console::getVerbosityLevel()) {
-    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
-  }
-  ~QuietPclConsole() { pcl::console::setVerbosityLevel(previous_); }
-  QuietPclConsole(const QuietPclConsole&) = delete;
-  QuietPclConsole& operator=(const QuietPclConsole&) = delete;
-
-private:
-  static std::mutex& mutex() {
-    static std::mutex m;
-    return m;
-  }
-  std::lock_guard<std::mutex> lock_;
-  pcl::console::VERBOSITY_LEVEL previous_;
-};
+// PCL's reader and writer report their rare failures through pcl::console as well as their
+// return code. We validate the header and body size ourselves first, so those messages are
+// rare; the level is process-global, so a library must not flip it per call (a data race
+// between threads, and a mutex would serialise every load): the spherecal CLI silences
+// pcl::console once at start, embedders choose for their process.
 
 struct PcdField {
   std::string name;
@@ -288,13 +272,14 @@ Profile loadProfile(const fs::path& path, double unit_scale) {
       throw InvalidInput(shown + ": field '" + name + "' has TYPE " + f->type + ", expected F (float)");
   }
   checkBody(header, bytes, shown);
+  if (header.points == 0)  // PCL's reader would print "No points to read" and fail
+    throw InvalidInput(shown + ": no finite point (0 points in the file)");
 
   pcl::PCLPointCloud2 cloud;
   {
     Eigen::Vector4f origin;
     Eigen::Quaternionf orientation;
     int version = 0;
-    QuietPclConsole quiet;
     int rc = -1;
     try {
       rc = pcl::PCDReader().read(path.string(), cloud, origin, orientation, version);
@@ -354,7 +339,6 @@ void writeProfile(const pcl::PointCloud<PointT>& cloud, const fs::path& path, Pc
   replaceFileAtomic(path, [&](const fs::path& tmp) {
     int rc = -1;
     try {
-      QuietPclConsole quiet;
       pcl::PCDWriter writer;
       switch (encoding) {
         // 9 significant digits: a float survives the text round trip exactly.
