@@ -25,7 +25,7 @@ target_link_libraries(spherecal_geometry PUBLIC spherecal_core)
 target_link_libraries(spherecal_sample_consensus PUBLIC spherecal_geometry ${PCL_LIBRARIES})
 target_include_directories(spherecal_sample_consensus SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_profile PUBLIC spherecal_sample_consensus spherecal_filters)
-target_link_libraries(spherecal_registration PUBLIC spherecal_core ${PCL_LIBRARIES} PRIVATE Ceres::ceres)
+target_link_libraries(spherecal_registration PUBLIC spherecal_core ${PCL_LIBRARIES})
 target_include_directories(spherecal_registration SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_sim PUBLIC spherecal_io spherecal_geometry PRIVATE yaml-cpp)
 target_link_libraries(spherecal_calibration PUBLIC spherecal_io spherecal_geometry
