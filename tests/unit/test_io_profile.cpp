@@ -3,6 +3,7 @@
 // types, organized and not, with NaN points; and each malformed file, checking the
 // exception, that the message names the file and the problem, and that PCL printed nothing.
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -13,6 +14,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <pcl/console/print.h>
+#include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
@@ -190,6 +192,61 @@ TEST(ProfileIoMisc, DoubleFieldsAndExtraFields) {
   // y is optional
   const fs::path q = dir.write("xz.pcd", "VERSION .7\nFIELDS x z\nSIZE 4 4\nTYPE F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2\n");
   EXPECT_EQ(loadProfile(q).cloud->size(), 1u);
+}
+
+// Mixed field sizes and a multi-element field in the binary encodings: binary_compressed
+// stores each field's values for all points in turn, so offsets depend on every field.
+TEST(ProfileIoMisc, MixedFieldSizesInBinaryEncodingsWrittenByPcl) {
+  TempDir dir;
+  pcl::PCLPointCloud2 cloud;
+  cloud.width = 4;
+  cloud.height = 1;
+  const auto add = [&](const char* name, std::uint8_t type, std::uint32_t count, std::uint32_t size) {
+    pcl::PCLPointField f;
+    f.name = name;
+    f.offset = cloud.point_step;
+    f.datatype = type;
+    f.count = count;
+    cloud.fields.push_back(f);
+    cloud.point_step += count * size;
+  };
+  add("q", pcl::PCLPointField::UINT8, 3, 1);
+  add("x", pcl::PCLPointField::FLOAT64, 1, 8);
+  add("intensity", pcl::PCLPointField::UINT16, 1, 2);
+  add("z", pcl::PCLPointField::FLOAT32, 1, 4);
+  cloud.row_step = cloud.point_step * cloud.width;
+  cloud.data.resize(cloud.row_step);
+  cloud.is_dense = false;
+  for (std::uint32_t i = 0; i < cloud.width; ++i) {
+    std::uint8_t* rec = cloud.data.data() + i * cloud.point_step;
+    const std::uint8_t q[3] = {7, 8, 9};
+    const double x = i == 2 ? std::numeric_limits<double>::quiet_NaN() : 1.5 + i;
+    const std::uint16_t in = static_cast<std::uint16_t>(1000 + i);
+    const float z = -2.25f * static_cast<float>(i + 1);
+    std::memcpy(rec, q, 3);
+    std::memcpy(rec + 3, &x, 8);
+    std::memcpy(rec + 11, &in, 2);
+    std::memcpy(rec + 13, &z, 4);
+  }
+  for (bool compressed : {false, true}) {
+    SCOPED_TRACE(compressed);
+    const fs::path p = dir / (compressed ? "c.pcd" : "b.pcd");
+    pcl::PCDWriter writer;
+    const int rc = compressed ? writer.writeBinaryCompressed(p.string(), cloud)
+                              : writer.writeBinary(p.string(), cloud);
+    ASSERT_EQ(rc, 0);
+    const Profile prof = loadProfile(p);
+    ASSERT_EQ(prof.cloud->size(), 3u);
+    EXPECT_EQ(prof.skipped_nan, 1u);
+    std::size_t k = 0;
+    for (std::uint32_t i = 0; i < cloud.width; ++i) {
+      if (i == 2) continue;
+      const pcl::PointXYZI& r = (*prof.cloud)[k++];
+      EXPECT_EQ(r.x, static_cast<float>(1.5 + i));
+      EXPECT_EQ(r.z, -2.25f * static_cast<float>(i + 1));
+      EXPECT_EQ(r.intensity, static_cast<float>(1000 + i));
+    }
+  }
 }
 
 // --- bad files -------------------------------------------------------------------------

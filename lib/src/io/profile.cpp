@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// PCD profiles (formats.md, "Scans"). The header is checked here before PCL sees the file,
-// so that a bad file gives one precise InvalidInput and PCL has nothing to print; PCL's
-// reader then decodes the body (ascii, binary, binary_compressed/LZF).
+// PCD profiles (formats.md, "Scans"). The file is read once; the header is parsed and
+// checked here and the body decoded from the same bytes (ascii, binary, and
+// binary_compressed through PCL's LZF decoder), so that a bad file gives one precise
+// InvalidInput naming the file (and line), and a good one costs one read: PCL's reader
+// would read the file a second time (mmap) and re-parse the header, about a third of the
+// load time in batch runs (bench/README.md).
 #include "spherecal/io/profile.h"
 
 #include <algorithm>
@@ -15,9 +18,9 @@
 #include <sstream>
 #include <vector>
 
-#include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
 #include <pcl/exceptions.h>
+#include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 
 #include "spherecal/error.h"
@@ -72,13 +75,6 @@ bool parseCount(const std::string& s, std::size_t& out) {
   if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 12) return false;
   out = static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
   return true;
-}
-
-bool isFiniteOrNanNumber(const std::string& token) {
-  const char* begin = token.c_str();
-  char* end = nullptr;
-  std::strtod(begin, &end);
-  return end != begin && *end == '\0';  // strtod accepts nan/inf spellings: PCL writes "nan"
 }
 
 /// Parse and check the header. `shown` is the path as given, for messages.
@@ -193,48 +189,158 @@ void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& 
     if (available - 8 < compressed)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available - 8) +
                          " bytes of compressed data, expected " + std::to_string(compressed));
-  } else {  // ascii: one line per point, one token per field element
-    std::size_t per_point = 0;
-    for (const PcdField& f : h.fields) per_point += static_cast<std::size_t>(f.count);
-    std::istringstream in(bytes.substr(h.data_offset));
-    std::string line;
-    std::size_t got = 0;
-    std::size_t line_no = static_cast<std::size_t>(std::count(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(h.data_offset), '\n'));
-    while (got < h.points && std::getline(in, line)) {
-      ++line_no;
-      const std::vector<std::string> w = words(line);
-      if (w.empty()) continue;
-      if (w.size() != per_point)
-        throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + std::to_string(w.size()) +
-                           " values, expected " + std::to_string(per_point));
-      for (const std::string& t : w)
-        if (!isFiniteOrNanNumber(t))
-          throw InvalidInput(shown + ":" + std::to_string(line_no) + ": '" + t + "' is not a number");
-      ++got;
+  }
+  // ascii bodies are checked while they are decoded (decodeAscii).
+}
+
+/// One element of a PCD field, as its TYPE (F, I, U) and SIZE say.
+double readTyped(const char* p, char type, int size) {
+  switch (type) {
+    case 'F':
+      if (size == 4) { float v; std::memcpy(&v, p, 4); return v; }
+      if (size == 8) { double v; std::memcpy(&v, p, 8); return v; }
+      break;
+    case 'I':
+      if (size == 1) { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+      if (size == 2) { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+      if (size == 4) { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+      if (size == 8) { std::int64_t v; std::memcpy(&v, p, 8); return static_cast<double>(v); }
+      break;
+    case 'U':
+      if (size == 1) { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
+      if (size == 2) { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+      if (size == 4) { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+      if (size == 8) { std::uint64_t v; std::memcpy(&v, p, 8); return static_cast<double>(v); }
+      break;
+    default: break;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+/// The fields a profile needs: index into header.fields, or -1.
+struct Wanted {
+  int x = -1, z = -1, intensity = -1;
+};
+
+Wanted wantedFields(const PcdHeader& h) {
+  Wanted w;
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
+    const std::string& name = h.fields[i].name;
+    if (name == "x") w.x = static_cast<int>(i);
+    if (name == "z") w.z = static_cast<int>(i);
+    if (name == "intensity") w.intensity = static_cast<int>(i);
+  }
+  return w;
+}
+
+/// Appends one point (NaN/inf skipped and counted) in mm.
+void emit(Profile& profile, double x, double z, double intensity, double unit_scale) {
+  if (!std::isfinite(x) || !std::isfinite(z)) {
+    ++profile.skipped_nan;
+    return;
+  }
+  pcl::PointXYZI q;
+  q.x = static_cast<float>(x * unit_scale);
+  q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
+  q.z = static_cast<float>(z * unit_scale);
+  q.intensity = static_cast<float>(intensity);
+  profile.cloud->push_back(q);
+}
+
+/// binary and binary_compressed bodies. binary is an array of packed point records;
+/// binary_compressed is one LZF block holding, after decompression, each field's values
+/// for all points one after the other (PCD v0.7).
+void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::string& shown,
+                  const Wanted& w, double unit_scale, Profile& profile) {
+  const std::size_t n = h.points;
+  const std::size_t record = h.pointBytes();
+  std::vector<std::size_t> prefix(h.fields.size() + 1, 0);  // bytes before field f in a record
+  for (std::size_t f = 0; f < h.fields.size(); ++f)
+    prefix[f + 1] = prefix[f] + static_cast<std::size_t>(h.fields[f].size) * h.fields[f].count;
+
+  const char* base = bytes.data() + h.data_offset;
+  std::vector<char> raw;
+  const bool compressed = h.data == "binary_compressed";
+  if (compressed) {
+    std::uint32_t compressed_size = 0;
+    std::memcpy(&compressed_size, base, 4);
+    raw.resize(n * record);
+    const unsigned got = pcl::lzfDecompress(base + 8, compressed_size, raw.data(),
+                                            static_cast<unsigned>(raw.size()));
+    if (got != raw.size())
+      throw InvalidInput(shown + ": corrupt PCD: the LZF block decompresses to " + std::to_string(got) +
+                         " bytes, expected " + std::to_string(raw.size()));
+    base = raw.data();
+  }
+  // Address of field f's first element for point i.
+  const auto at = [&](int f, std::size_t i) {
+    const PcdField& field = h.fields[static_cast<std::size_t>(f)];
+    return compressed ? base + n * prefix[f] + i * static_cast<std::size_t>(field.size) * field.count
+                      : base + i * record + prefix[f];
+  };
+  const PcdField& fx = h.fields[static_cast<std::size_t>(w.x)];
+  const PcdField& fz = h.fields[static_cast<std::size_t>(w.z)];
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = readTyped(at(w.x, i), fx.type, fx.size);
+    const double z = readTyped(at(w.z, i), fz.type, fz.size);
+    const double intensity =
+        w.intensity >= 0 ? readTyped(at(w.intensity, i), h.fields[static_cast<std::size_t>(w.intensity)].type,
+                                     h.fields[static_cast<std::size_t>(w.intensity)].size)
+                         : 0.0;
+    emit(profile, x, z, intensity, unit_scale);
+  }
+}
+
+/// ascii body: one line per point, one token per field element; checked while decoded.
+void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string& shown,
+                 const Wanted& w, double unit_scale, Profile& profile) {
+  std::vector<std::size_t> column(h.fields.size(), 0);  // first token of field f
+  std::size_t per_point = 0;
+  for (std::size_t f = 0; f < h.fields.size(); ++f) {
+    column[f] = per_point;
+    per_point += static_cast<std::size_t>(h.fields[f].count);
+  }
+  std::vector<double> values(per_point);
+  std::size_t line_no = static_cast<std::size_t>(
+      std::count(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(h.data_offset), '\n'));
+  const char* p = bytes.data() + h.data_offset;
+  const char* const end = bytes.data() + bytes.size();
+  std::size_t got = 0;
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r'; };
+  while (got < h.points && p < end) {
+    ++line_no;
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+    if (!eol) eol = end;
+    std::size_t k = 0;
+    for (const char* q = p;;) {
+      while (q < eol && blank(*q)) ++q;
+      if (q >= eol) break;
+      const char* token_end = q;
+      while (token_end < eol && !blank(*token_end)) ++token_end;
+      if (k < per_point) {
+        // strtod stops at the first blank; the token must be all number (nan/inf included:
+        // PCL writes "nan" for invalid points).
+        const std::string token(q, token_end);
+        char* parsed_end = nullptr;
+        values[k] = std::strtod(token.c_str(), &parsed_end);
+        if (parsed_end == token.c_str() || *parsed_end != '\0')
+          throw InvalidInput(shown + ":" + std::to_string(line_no) + ": '" + token + "' is not a number");
+      }
+      ++k;
+      q = token_end;
     }
-    if (got < h.points)
-      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(got) + " of " + pts + " present");
+    p = eol + 1;
+    if (k == 0) continue;  // blank line
+    if (k != per_point)
+      throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + std::to_string(k) +
+                         " values, expected " + std::to_string(per_point));
+    emit(profile, values[column[static_cast<std::size_t>(w.x)]], values[column[static_cast<std::size_t>(w.z)]],
+         w.intensity >= 0 ? values[column[static_cast<std::size_t>(w.intensity)]] : 0.0, unit_scale);
+    ++got;
   }
-}
-
-double readValue(const std::uint8_t* p, std::uint8_t datatype) {
-  switch (datatype) {
-    case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
-    case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
-    case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
-    case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::FLOAT32: { float v; std::memcpy(&v, p, 4); return v; }
-    case pcl::PCLPointField::FLOAT64: { double v; std::memcpy(&v, p, 8); return v; }
-    default: return std::numeric_limits<double>::quiet_NaN();
-  }
-}
-
-const pcl::PCLPointField* findField(const pcl::PCLPointCloud2& cloud, const std::string& name) {
-  for (const pcl::PCLPointField& f : cloud.fields)
-    if (f.name == name) return &f;
-  return nullptr;
+  if (got < h.points)
+    throw InvalidInput(shown + ": truncated PCD: " + std::to_string(got) + " of " +
+                       std::to_string(h.points) + " points present");
 }
 
 std::string fieldList(const PcdHeader& h) {
@@ -256,10 +362,12 @@ Profile loadProfile(const fs::path& path, double unit_scale) {
   {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw IoError(shown + ": cannot open scan: " + std::strerror(errno));
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (in.bad()) throw IoError(shown + ": cannot read scan");
-    bytes = ss.str();
+    const auto size = fs::file_size(path, ec);
+    if (ec) throw IoError(shown + ": cannot read scan: " + ec.message());
+    bytes.resize(static_cast<std::size_t>(size));
+    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (in.bad() || static_cast<std::size_t>(in.gcount()) != bytes.size())
+      throw IoError(shown + ": cannot read scan");
   }
 
   const PcdHeader header = parseHeader(bytes, shown);
@@ -275,51 +383,18 @@ Profile loadProfile(const fs::path& path, double unit_scale) {
   if (header.points == 0)  // PCL's reader would print "No points to read" and fail
     throw InvalidInput(shown + ": no finite point (0 points in the file)");
 
-  pcl::PCLPointCloud2 cloud;
-  {
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0;
-    int rc = -1;
-    try {
-      rc = pcl::PCDReader().read(path.string(), cloud, origin, orientation, version);
-    } catch (const std::exception& e) {
-      throw InvalidInput(shown + ": corrupt PCD: " + e.what());
-    }
-    if (rc < 0) throw InvalidInput(shown + ": corrupt PCD (PCL's reader failed on the point data)");
-  }
-  const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
-  if (cloud.data.size() < n * cloud.point_step)
-    throw InvalidInput(shown + ": corrupt PCD: " + std::to_string(cloud.data.size()) +
-                       " bytes decoded, expected " + std::to_string(n * cloud.point_step));
-
-  const pcl::PCLPointField* fx = findField(cloud, "x");
-  const pcl::PCLPointField* fz = findField(cloud, "z");
-  const pcl::PCLPointField* fi = findField(cloud, "intensity");
-  SPHERECAL_ASSERT(fx && fz);
-
+  const Wanted wanted = wantedFields(header);
   Profile profile;
   profile.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
-  profile.points_in_file = n;
-  profile.has_intensity = fi != nullptr;
-  profile.cloud->reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint8_t* p = cloud.data.data() + i * cloud.point_step;
-    const double x = readValue(p + fx->offset, fx->datatype);
-    const double z = readValue(p + fz->offset, fz->datatype);
-    if (!std::isfinite(x) || !std::isfinite(z)) {
-      ++profile.skipped_nan;
-      continue;
-    }
-    pcl::PointXYZI q;
-    q.x = static_cast<float>(x * unit_scale);
-    q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
-    q.z = static_cast<float>(z * unit_scale);
-    q.intensity = fi ? static_cast<float>(readValue(p + fi->offset, fi->datatype)) : 0.0f;
-    profile.cloud->push_back(q);
-  }
+  profile.points_in_file = header.points;
+  profile.has_intensity = wanted.intensity >= 0;
+  profile.cloud->reserve(header.points);
+  if (header.data == "ascii")
+    decodeAscii(header, bytes, shown, wanted, unit_scale, profile);
+  else
+    decodeBinary(header, bytes, shown, wanted, unit_scale, profile);
   if (profile.cloud->empty())
-    throw InvalidInput(shown + ": no finite point (" + std::to_string(n) +
+    throw InvalidInput(shown + ": no finite point (" + std::to_string(header.points) +
                        " points in the file, all NaN or inf)");
   profile.cloud->width = static_cast<std::uint32_t>(profile.cloud->size());
   profile.cloud->height = 1;
