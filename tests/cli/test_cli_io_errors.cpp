@@ -24,6 +24,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include "support/temp_dir.h"
 #include "spherecal/io/poses.h"
 #include "spherecal/io/profile.h"
 
@@ -34,29 +35,9 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
-class IoTempDir {
-public:
-  IoTempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "spherecal-cli-io-XXXXXX").string();
-    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~IoTempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
+using IoTempDir = spherecal::test::TempDir;
 
-private:
-  fs::path path_;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& p) { return spherecal::test::readText(p); }
 
 void spit(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 

@@ -13,6 +13,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "support/temp_dir.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 
@@ -24,28 +25,7 @@ using ::testing::HasSubstr;
 
 constexpr double kTol = 500 * std::numeric_limits<double>::epsilon();
 
-class TempDir {
-public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "spherecal-io-XXXXXX").string();
-    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-
-private:
-  fs::path path_;
-};
+using TempDir = spherecal::test::TempDir;
 
 const char* kManifest = R"(spherecal_dataset: 1
 setup: eye-to-hand

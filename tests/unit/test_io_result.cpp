@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include "support/temp_dir.h"
 #include "spherecal/error.h"
 #include "spherecal/io/result.h"
 
@@ -24,26 +25,7 @@ using ::testing::HasSubstr;
 constexpr double kTol = 500 * std::numeric_limits<double>::epsilon();
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-class TempDir {
-public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "spherecal-io-XXXXXX").string();
-    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-  fs::path write(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ / name, std::ios::binary) << text;
-    return path_ / name;
-  }
-
-private:
-  fs::path path_;
-};
+using TempDir = spherecal::test::TempDir;
 
 /// Bitwise-equal doubles, NaN equal to NaN.
 bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }

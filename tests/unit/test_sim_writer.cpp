@@ -8,6 +8,7 @@
 #include <random>
 #include <sstream>
 
+#include "support/temp_dir.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
@@ -18,29 +19,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class ScratchDir {
-public:
-  ScratchDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() / ("spherecal-simtest-" + std::to_string(rd()) + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
+using ScratchDir = spherecal::test::TempDir;
 
-private:
-  fs::path path_;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& p) { return spherecal::test::readText(p); }
 
 SimConfig smallConfig(const std::string& preset) {
   SimConfig cfg = simPreset(preset);
