@@ -85,57 +85,56 @@ void checkOptions(const CircleFitOptions& o) {
 
 }  // namespace
 
-Circle fitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points, AlgebraicFit method,
-                          const std::vector<double>& weights) {
-  const std::size_t n = points.size();
-  const bool weighted = !weights.empty();
-  if (weighted && weights.size() != n)
-    throw InvalidInput("circle fit: " + std::to_string(weights.size()) + " weights for " +
-                       std::to_string(n) + " points");
+namespace {
+
+/// The algebraic fits on n points with optional weights (nullptr: all 1); weights are
+/// assumed valid (finite, >= 0). Two passes: weighted centroid and scale, then the moments.
+Circle algebraicFit(const Eigen::Vector2d* p, std::size_t n, AlgebraicFit method,
+                    const double* weights) {
   // Weighted centroid and scale: the moments below are then O(1), which keeps the 4x4
-  // problems well conditioned for any units and offsets.
-  double sw = 0, mx = 0, mz = 0;
+  // problems well conditioned for any units and offsets. The scale only normalizes, so it
+  // may come from the same pass (shifted by the first point against cancellation).
+  const double x0 = p[0].x(), z0 = p[0].y();
+  double sw = 0, mx = 0, mz = 0, sq = 0;
   std::size_t positive = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double w = weighted ? weights[i] : 1.0;
-    if (!(w >= 0) || !std::isfinite(w))
-      throw InvalidInput("circle fit: weight " + std::to_string(i) + " is " + std::to_string(w) +
-                         ", expected finite and >= 0");
-    if (w > 0) ++positive;
+    const double w = weights ? weights[i] : 1.0;
+    positive += w > 0;
+    const double dx = p[i].x() - x0, dz = p[i].y() - z0;
     sw += w;
-    mx += w * points[i].x();
-    mz += w * points[i].y();
+    mx += w * dx;
+    mz += w * dz;
+    sq += w * (dx * dx + dz * dz);
   }
   if (positive < 3)
     throw DegenerateData("circle fit: " + std::to_string(positive) +
                          " points with weight > 0, need at least 3");
   mx /= sw;
   mz /= sw;
-  double s2 = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double w = weighted ? weights[i] : 1.0;
-    s2 += w * ((points[i].x() - mx) * (points[i].x() - mx) +
-               (points[i].y() - mz) * (points[i].y() - mz));
-  }
-  s2 /= sw;
-  if (!(s2 > 0)) throwCollinear(n);
-  const double s = std::sqrt(s2);
-  // Moments of Z = (u^2 + v^2, u, v, 1) on the normalized data; Mu = Mv = 0, Mz = 1.
+  const double s2 = sq / sw - (mx * mx + mz * mz);
+  const double spread2 = sq / sw;
+  if (!(s2 > 1e-24 * spread2) || !(s2 > 0)) throwCollinear(n);
+  mx += x0;
+  mz += z0;
+  const double is = 1.0 / std::sqrt(s2);
+  // Moments of Z = (u^2 + v^2, u, v, 1) on the normalized data; Mu = Mv = 0.
   double Muu = 0, Mvv = 0, Muv = 0, Mzu = 0, Mzv = 0, Mzz = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double w = weighted ? weights[i] : 1.0;
+    const double w = weights ? weights[i] : 1.0;
     if (w == 0) continue;
-    const double u = (points[i].x() - mx) / s, v = (points[i].y() - mz) / s;
-    const double q = u * u + v * v;
-    Muu += w * u * u;
-    Mvv += w * v * v;
+    const double u = (p[i].x() - mx) * is, v = (p[i].y() - mz) * is;
+    const double uu = u * u, vv = v * v, q = uu + vv;
+    const double wq = w * q;
+    Muu += w * uu;
+    Mvv += w * vv;
     Muv += w * u * v;
-    Mzu += w * q * u;
-    Mzv += w * q * v;
-    Mzz += w * q * q;
+    Mzu += wq * u;
+    Mzv += wq * v;
+    Mzz += wq * q;
   }
-  Muu /= sw, Mvv /= sw, Muv /= sw, Mzu /= sw, Mzv /= sw, Mzz /= sw;
-  const double Mz = 1.0;  // = Muu + Mvv by construction
+  const double isw = 1.0 / sw;
+  Muu *= isw, Mvv *= isw, Muv *= isw, Mzu *= isw, Mzv *= isw, Mzz *= isw;
+  const double Mz = Muu + Mvv;  // 1 up to the rounding of the one-pass scale
 
   Eigen::Vector4d a;  // A (u^2 + v^2) + B u + C v + D = 0
   if (method == AlgebraicFit::Kasa) {
@@ -185,6 +184,7 @@ Circle fitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points, AlgebraicF
   const double r2 = u0 * u0 + v0 * v0 - a(3) / a(0);
   if (!(r2 > 0) || !std::isfinite(r2)) throwCollinear(n);
   Circle c;
+  const double s = 1.0 / is;
   c.x = mx + s * u0;
   c.z = mz + s * v0;
   c.r = s * std::sqrt(r2);
@@ -192,28 +192,55 @@ Circle fitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points, AlgebraicF
   return c;
 }
 
+}  // namespace
+
+Circle fitCircleAlgebraic(const std::vector<Eigen::Vector2d>& points, AlgebraicFit method,
+                          const std::vector<double>& weights) {
+  const std::size_t n = points.size();
+  const bool weighted = !weights.empty();
+  if (weighted && weights.size() != n)
+    throw InvalidInput("circle fit: " + std::to_string(weights.size()) + " weights for " +
+                       std::to_string(n) + " points");
+  if (weighted)
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(weights[i] >= 0) || !std::isfinite(weights[i]))
+        throw InvalidInput("circle fit: weight " + std::to_string(i) + " is " +
+                           std::to_string(weights[i]) + ", expected finite and >= 0");
+  if (n < 3)
+    throw DegenerateData("circle fit: " + std::to_string(n) +
+                         " points with weight > 0, need at least 3");
+  return algebraicFit(points.data(), n, method, weighted ? weights.data() : nullptr);
+}
+
 namespace {
 
-struct Workspace {
-  std::vector<double> d, w, tmp;
+/// Per-thread scratch: no allocation per call once warm (fits run on many threads in batch).
+struct Scratch {
+  std::vector<double> d, w;
+  std::vector<float> a;
 };
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
 
-/// Residuals into ws.d; Tukey weights into ws.w (robust) or 1. Returns sigma (eq. 8).
-double computeWeights(const std::vector<Eigen::Vector2d>& p, const Circle& c,
-                      const CircleFitOptions& o, bool robust, Workspace& ws) {
-  const std::size_t n = p.size();
-  ws.d.resize(n);
-  ws.w.resize(n);
-  for (std::size_t i = 0; i < n; ++i) ws.d[i] = std::sqrt((p[i].x() - c.x) * (p[i].x() - c.x) + (p[i].y() - c.z) * (p[i].y() - c.z)) - c.r;
-  if (!robust) {
-    std::fill(ws.w.begin(), ws.w.end(), 1.0);
-    return 0.0;
+/// Liu 2021 eq. (8) on |d|, in a reused float buffer (the median only sets tau).
+double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
+  buf.resize(n);
+  for (std::size_t i = 0; i < n; ++i) buf[i] = static_cast<float>(std::abs(d[i]));
+  const std::size_t mid = n / 2;
+  std::nth_element(buf.begin(), buf.begin() + mid, buf.end());
+  double med = buf[mid];
+  if (n % 2 == 0) med = 0.5 * (med + *std::max_element(buf.begin(), buf.begin() + mid));
+  return med / 0.6745;
+}
+
+/// Geometric distances of all points into d.
+void residuals(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double* d) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
+    d[i] = std::sqrt(dx * dx + dz * dz) - c.r;
   }
-  ws.tmp = ws.d;
-  const double sigma = robustSigma(ws.tmp);
-  const double tau = o.tuning * std::max(sigma, o.sigma_floor * std::abs(c.r));
-  for (std::size_t i = 0; i < n; ++i) ws.w[i] = tukeyWeight(o.weight, ws.d[i], tau);
-  return sigma;
 }
 
 double relChange(const Circle& a, const Circle& b) {
@@ -221,147 +248,311 @@ double relChange(const Circle& a, const Circle& b) {
   return std::max({std::abs(a.x - b.x), std::abs(a.z - b.z), std::abs(a.r - b.r)}) / scale;
 }
 
-std::size_t countPositive(const std::vector<double>& w) {
-  return static_cast<std::size_t>(std::count_if(w.begin(), w.end(), [](double x) { return x > 0; }));
+/// The M-estimator objective rho(d) with d rho / d d = w(d) d (constant beyond tau).
+double tukeyRho(TukeyWeight kind, double d, double tau) {
+  const double u = std::min(std::abs(d) / tau, 1.0);
+  const double u2 = u * u;
+  if (kind == TukeyWeight::Biweight) {
+    const double t = 1.0 - u2;
+    return tau * tau / 6.0 * (1.0 - t * t * t);
+  }
+  const double u3 = u2 * u;
+  return tau * tau * u2 * (0.5 - 0.6 * u3 + 0.375 * u3 * u3 - u3 * u3 * u3 / 11.0);
 }
 
-/// One damped Gauss-Newton step on sum w d^2 with fixed weights; returns false when no
-/// decrease could be found (at a minimum to machine precision).
-bool geometricStep(const std::vector<Eigen::Vector2d>& p, const std::vector<double>& w,
-                   Circle& c) {
-  const std::size_t n = p.size();
-  Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d Jtd = Eigen::Vector3d::Zero();
-  double cost = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (w[i] == 0) continue;
-    const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    const double rho = std::sqrt(dx * dx + dz * dz);
-    if (rho == 0) continue;  // the centre itself: no defined direction, no information
-    const Eigen::Vector3d J(-dx / rho, -dz / rho, -1.0);
-    const double d = rho - c.r;
-    JtJ.noalias() += w[i] * J * J.transpose();
-    Jtd.noalias() += w[i] * d * J;
-    cost += w[i] * d * d;
-  }
-  double lambda = 0;
-  for (int attempt = 0; attempt < 8; ++attempt) {
-    Eigen::Matrix3d A = JtJ;
-    A.diagonal() *= (1.0 + lambda);
-    Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-    const Eigen::Vector3d step = -ldlt.solve(Jtd);
-    if (!step.allFinite()) return false;
-    Circle t{c.x + step(0), c.z + step(1), c.r + step(2)};
-    double tc = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (w[i] == 0) continue;
-      const double d = std::sqrt((p[i].x() - t.x) * (p[i].x() - t.x) + (p[i].y() - t.z) * (p[i].y() - t.z)) - t.r;
-      tc += w[i] * d * d;
-    }
-    if (tc <= cost) {
-      c = t;
-      return true;
-    }
-    lambda = lambda == 0 ? 1e-3 : lambda * 10;
-  }
-  return false;
+/// Sums of one pass over the points at a circle: the IRLS normal equations
+/// H = sum w J J^T, g = sum w d J, the M-estimator Hessian A = sum psi' J J^T and
+/// B = sum psi^2 J J^T (sandwich), the objective, inlier count and sum of squares.
+struct Sums {
+  double H[6] = {0, 0, 0, 0, 0, 0};  // xx, xz, xr, zz, zr, rr
+  double A[6] = {0, 0, 0, 0, 0, 0};
+  double B[6] = {0, 0, 0, 0, 0, 0};
+  double g[3] = {0, 0, 0};
+  double cost = 0, ss = 0;
+  std::size_t inliers = 0;
+};
+
+inline void addJJ(double* M, double s, double ux, double uz) {
+  // J = (-ux, -uz, -1)
+  M[0] += s * ux * ux;
+  M[1] += s * ux * uz;
+  M[2] += s * ux;
+  M[3] += s * uz * uz;
+  M[4] += s * uz;
+  M[5] += s;
 }
 
-CircleFit finish(const std::vector<Eigen::Vector2d>& p, const Circle& c, const CircleFitOptions& o,
-                 bool robust, Workspace& ws) {
-  CircleFit out;
-  out.circle = c;
-  const double sigma = computeWeights(p, c, o, robust, ws);
-  const std::size_t n = p.size();
-  out.weights = ws.w;
-  out.inliers = countPositive(ws.w);
-  double ss = 0;
-  Eigen::Matrix3d JtJ = Eigen::Matrix3d::Zero(), A = Eigen::Matrix3d::Zero(),
-                  B = Eigen::Matrix3d::Zero(), JtWJ = Eigen::Matrix3d::Zero();
-  const double tau = o.tuning * std::max(sigma, o.sigma_floor * std::abs(c.r));
+Eigen::Matrix3d toMatrix(const double* M) {
+  Eigen::Matrix3d m;
+  m << M[0], M[1], M[2], M[1], M[3], M[4], M[2], M[4], M[5];
+  return m;
+}
+
+/// One pass at c. robust: Tukey weights with tau, else w = 1. `d_known`: d already holds
+/// the residuals at c (after a sigma pass). Full: also A, B (Newton, covariance) and the
+/// per-point weights into w_out (if given).
+template <bool Robust, bool Full>
+Sums accumulate(const Eigen::Vector2d* p, std::size_t n, const Circle& c, TukeyWeight kind,
+                double tau, const double* d_known, double* w_out) {
+  Sums s;
+  const double itau2 = Robust ? 1.0 / (tau * tau) : 0.0;
+  const double rho_max = Robust ? tukeyRho(kind, tau, tau) : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (ws.w[i] == 0) continue;
     const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    const double rho = std::sqrt(dx * dx + dz * dz);
-    if (rho == 0) continue;
-    const Eigen::Vector3d J(-dx / rho, -dz / rho, -1.0);
-    const double d = ws.d[i];
-    ss += d * d;
-    const Eigen::Matrix3d JJ = J * J.transpose();
-    if (robust) {
-      const double psi = ws.w[i] * d;
-      const double dpsi = ws.w[i] + d * tukeyWeightDerivative(o.weight, d, tau);
-      A.noalias() += dpsi * JJ;
-      B.noalias() += psi * psi * JJ;
-      JtWJ.noalias() += ws.w[i] * JJ;
+    double rho, d;
+    if (d_known) {
+      d = d_known[i];
+      rho = d + c.r;
     } else {
-      JtJ += JJ;
+      rho = std::sqrt(dx * dx + dz * dz);
+      d = rho - c.r;
+    }
+    double w = 1.0, dpsi = 1.0;
+    if (Robust) {
+      const double a2 = d * d * itau2;
+      if (!(a2 < 1.0)) {
+        s.cost += rho_max;
+        if (Full && w_out) w_out[i] = 0.0;
+        continue;
+      }
+      if (kind == TukeyWeight::Biweight) {
+        const double t = 1.0 - a2;
+        w = t * t;
+        dpsi = t * (1.0 - 5.0 * a2);  // d (w d) / d d
+        s.cost += tau * tau / 6.0 * (1.0 - w * t);
+      } else {
+        w = tukeyWeight(kind, d, tau);
+        dpsi = w + d * tukeyWeightDerivative(kind, d, tau);
+        s.cost += tukeyRho(kind, d, tau);
+      }
+    } else {
+      s.cost += d * d;
+    }
+    if (Full && w_out) w_out[i] = w;
+    if (rho == 0) continue;  // the centre itself: no defined direction, no information
+    if (Full) {
+      ++s.inliers;
+      s.ss += d * d;
+    }
+    const double ir = 1.0 / rho;
+    const double ux = dx * ir, uz = dz * ir;
+    addJJ(s.H, w, ux, uz);
+    const double wd = w * d;
+    s.g[0] -= wd * ux;
+    s.g[1] -= wd * uz;
+    s.g[2] -= wd;
+    if (Robust && Full) {
+      addJJ(s.A, dpsi, ux, uz);
+      addJJ(s.B, wd * wd, ux, uz);
     }
   }
-  const double m = static_cast<double>(out.inliers);
-  out.rms = m > 0 ? std::sqrt(ss / m) : 0.0;
-  const double dof = m > 3 ? m / (m - 3) : 1.0;
-  if (!robust) {
-    out.sigma = m > 3 ? std::sqrt(ss / (m - 3)) : 0.0;
-    Eigen::LDLT<Eigen::Matrix3d> ldlt(JtJ);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
-      out.covariance = out.sigma * out.sigma * ldlt.solve(Eigen::Matrix3d::Identity());
-  } else {
-    out.sigma = sigma;
-    Eigen::LLT<Eigen::Matrix3d> llt(A);
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    if (llt.info() == Eigen::Success) {
-      const Eigen::Matrix3d Ai = llt.solve(Eigen::Matrix3d::Identity());
-      cov = dof * Ai * B * Ai;
-    }
-    if (!cov.allFinite()) {
-      // Too few points in the Tukey core for the sandwich: sigma^2 (J^T W J)^-1.
-      Eigen::LDLT<Eigen::Matrix3d> ldlt(JtWJ);
-      cov = sigma * sigma * ldlt.solve(Eigen::Matrix3d::Identity());
-    }
-    if (cov.allFinite()) out.covariance = 0.5 * (cov + cov.transpose());
-  }
-  return out;
+  return s;
 }
 
-CircleFit fitFrom(const std::vector<Eigen::Vector2d>& p, Circle c, const CircleFitOptions& o) {
-  Workspace ws;
+Sums accumulateAny(bool robust, bool full, const Eigen::Vector2d* p, std::size_t n,
+                   const Circle& c, TukeyWeight kind, double tau, const double* d_known,
+                   double* w_out) {
+  if (robust)
+    return full ? accumulate<true, true>(p, n, c, kind, tau, d_known, w_out)
+                : accumulate<true, false>(p, n, c, kind, tau, d_known, w_out);
+  return full ? accumulate<false, true>(p, n, c, kind, tau, d_known, w_out)
+              : accumulate<false, false>(p, n, c, kind, tau, d_known, w_out);
+}
+
+/// Solve M x = -g for symmetric M; false if M is not positive definite.
+bool solveStep(const double* M, const double* g, Eigen::Vector3d& step) {
+  Eigen::LLT<Eigen::Matrix3d> llt(toMatrix(M));
+  if (llt.info() != Eigen::Success) return false;
+  step = -llt.solve(Eigen::Vector3d(g[0], g[1], g[2]));
+  return step.allFinite();
+}
+
+/// The fit state: circle, tau policy, and the result's fields.
+class Fitter {
+ public:
+  Fitter(const Eigen::Vector2d* p, std::size_t n, const CircleFitOptions& o)
+      : p_(p), n_(n), o_(o), s_(scratch()) {
+    s_.d.resize(n);
+  }
+
+  /// Liu 2021 eq. (8) at c, floored; sets tau.
+  void estimateSigma(const Circle& c) {
+    residuals(p_, n_, c, s_.d.data());
+    sigma_ = medianSigma(s_.d.data(), n_, s_.a);
+    tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
+    d_fresh_ = true;
+    moved_ = 0;
+    ++sigma_updates_;
+  }
+
+  /// Sigma (hence tau) is re-estimated in the first kSigmaUpdates iterations, then frozen.
+  /// The fixed point stays the self-consistent one of eq. (6)-(8): at convergence, if the
+  /// circle moved enough since the last estimate to change the median by more than
+  /// eps = tolerance r / (sigma / sqrt(n)) relative (the estimate moves by about eps
+  /// times its standard error when tau changes by eps relative), sigma is
+  /// re-estimated and the iteration continues. |d_i| moves by at most |dc| + |dr|, and so
+  /// does their median.
+  bool sigmaIsConsistent(const Circle& c) {
+    // Floored at 1e-6: the median is taken in float (rounding ~6e-8 relative).
+    const double eps = std::max(1e-6, o_.tolerance * std::abs(c.r) *
+                                          std::sqrt(double(n_)) / std::max(sigma_, 1e-300));
+    if (moved_ / 0.6745 <= eps * sigma_) return true;
+    const double old = sigma_;
+    estimateSigma(c);
+    return std::abs(sigma_ - old) <= eps * std::max(old, 1e-300);
+  }
+
+  void noteMove(const Circle& a, const Circle& b) {
+    moved_ += std::hypot(a.x - b.x, a.z - b.z) + std::abs(a.r - b.r);
+  }
+
+  const Eigen::Vector2d* p_;
+  std::size_t n_;
+  const CircleFitOptions& o_;
+  Scratch& s_;
+  double sigma_ = 0, tau_ = 0, moved_ = 0;
+  bool d_fresh_ = false;
+  int sigma_updates_ = 0;
+};
+
+constexpr int kSigmaUpdates = 3;
+
+CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const CircleFitOptions& o) {
+  Fitter f(p, n, o);
+  Scratch& ws = f.s_;
   int iterations = 0;
   bool converged = !o.robust && !o.geometric;  // a closed-form fit is converged by definition
   if (o.robust && !o.geometric) {
     // Liu 2021 eq. (6)-(8): reweighted algebraic fits.
+    ws.w.resize(n);
     for (; iterations < o.max_iterations; ++iterations) {
-      computeWeights(p, c, o, true, ws);
-      if (countPositive(ws.w) < 3) break;
+      if (iterations < kSigmaUpdates) {
+        f.estimateSigma(c);
+      } else {
+        residuals(p, n, c, ws.d.data());
+      }
+      std::size_t positive = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        ws.w[i] = tukeyWeight(o.weight, ws.d[i], f.tau_);
+        positive += ws.w[i] > 0;
+      }
+      if (positive < 3) break;
       Circle next;
       try {
-        next = fitCircleAlgebraic(p, o.start, ws.w);
+        next = algebraicFit(p, n, o.start, ws.w.data());
       } catch (const DegenerateData&) {
         break;  // the weighted core became degenerate: keep the last good circle
       }
       const double change = relChange(next, c);
+      f.noteMove(next, c);
       c = next;
-      if (change < o.tolerance) {
+      if (change < o.tolerance && f.sigmaIsConsistent(c)) {
         converged = true;
         ++iterations;
         break;
       }
     }
   }
+  // The result's fields come from the pass at the final circle, or at the circle before
+  // the last step when that step was below the tolerance (its effect on weights, RMS and
+  // covariance is of that order).
+  CircleFit out;
+  out.weights.resize(n);
+  Sums last;
+  bool have_last = false;
   if (o.geometric) {
+    // Geometric IRLS: each iteration is one pass (residuals, weights, normal equations)
+    // and a 3x3 solve. Once sigma is frozen the step is Newton's on sum rho(d) (A =
+    // sum psi' J J^T: quadratic convergence near the optimum) when A is positive definite
+    // and the step is not wild, else the IRLS (Gauss-Newton on sum w d^2) step. A step that
+    // increases the objective (same tau) is halved.
+    bool have_prev = false;
+    double prev_cost = 0;
+    Circle prev = c;
+    Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
+    int halvings = 0;
+    if (o.robust && o.max_iterations > 0) f.estimateSigma(c);
     for (; iterations < o.max_iterations; ++iterations) {
-      computeWeights(p, c, o, o.robust, ws);
-      if (countPositive(ws.w) < 3) break;
-      const Circle before = c;
-      const bool moved = geometricStep(p, ws.w, c);
-      if (!moved || relChange(c, before) < o.tolerance) {
-        converged = true;
-        ++iterations;
-        break;
+      const double* dk = f.d_fresh_ ? ws.d.data() : nullptr;
+      f.d_fresh_ = false;
+      const bool newton = o.robust && f.sigma_updates_ >= kSigmaUpdates;
+      const bool full = newton || !o.robust;
+      Sums s = accumulateAny(o.robust, full, p, n, c, o.weight, f.tau_, dk, out.weights.data());
+      if (have_prev && s.cost > prev_cost * (1 + 1e-12) + 1e-300 && halvings < 30) {
+        // The last step went uphill: back off halfway along it.
+        ++halvings;
+        last_step *= 0.5;
+        c = Circle{prev.x + last_step(0), prev.z + last_step(1), prev.r + last_step(2)};
+        continue;
+      }
+      halvings = 0;
+      Eigen::Vector3d step;
+      bool ok = solveStep(s.H, s.g, step);
+      if (newton) {
+        Eigen::Vector3d nstep;
+        if (solveStep(s.A, s.g, nstep) && (!ok || nstep.norm() <= 3 * step.norm() + 1e-300)) {
+          step = nstep;
+          ok = true;
+        }
+      }
+      if (!ok) break;
+      prev = c;
+      prev_cost = s.cost;
+      have_prev = true;
+      last_step = step;
+      c = Circle{c.x + step(0), c.z + step(1), c.r + step(2)};
+      f.noteMove(c, prev);
+      const double change = relChange(c, prev);
+      if (change < o.tolerance) {
+        const double tau = f.tau_;
+        if (!o.robust || f.sigmaIsConsistent(c)) {
+          converged = true;
+          ++iterations;
+          if (full && f.tau_ == tau) {
+            last = s;
+            have_last = true;
+          }
+          break;
+        }
+        have_prev = false;  // tau changed: objectives are not comparable
+      } else if (o.robust && f.sigma_updates_ < kSigmaUpdates) {
+        f.estimateSigma(c);
+        have_prev = false;
       }
     }
   }
-  CircleFit out = finish(p, c, o, o.robust, ws);
+  out.circle = c;
+  if (o.robust && f.sigma_updates_ == 0) f.estimateSigma(c);
+  if (!have_last)
+    last = accumulateAny(o.robust, true, p, n, c, o.weight, f.tau_, nullptr, out.weights.data());
+  const Sums& s = last;
+  out.inliers = o.robust ? static_cast<std::size_t>(std::count_if(
+                               out.weights.begin(), out.weights.end(), [](double x) { return x > 0; }))
+                         : n;
+  const double m = static_cast<double>(out.inliers);
+  out.rms = s.inliers > 0 ? std::sqrt(s.ss / double(s.inliers)) : 0.0;
+  const double dof = m > 3 ? m / (m - 3) : 1.0;
+  if (!o.robust) {
+    std::fill(out.weights.begin(), out.weights.end(), 1.0);
+    out.sigma = m > 3 ? std::sqrt(s.ss / (m - 3)) : 0.0;
+    Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
+      out.covariance = out.sigma * out.sigma * ldlt.solve(Eigen::Matrix3d::Identity());
+  } else {
+    out.sigma = f.sigma_;
+    Eigen::LLT<Eigen::Matrix3d> llt(toMatrix(s.A));
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    if (llt.info() == Eigen::Success) {
+      const Eigen::Matrix3d Ai = llt.solve(Eigen::Matrix3d::Identity());
+      cov = dof * Ai * toMatrix(s.B) * Ai;
+    }
+    if (!cov.allFinite()) {
+      // Too few points in the Tukey core for the sandwich: sigma^2 (J^T W J)^-1.
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
+      cov = f.sigma_ * f.sigma_ * ldlt.solve(Eigen::Matrix3d::Identity());
+    }
+    if (cov.allFinite()) out.covariance = 0.5 * (cov + cov.transpose());
+  }
   out.iterations = iterations;
   out.converged = converged;
   return out;
@@ -372,7 +563,8 @@ CircleFit fitFrom(const std::vector<Eigen::Vector2d>& p, Circle c, const CircleF
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& options) {
   checkPoints(points);
   checkOptions(options);
-  return fitFrom(points, fitCircleAlgebraic(points, options.start), options);
+  return fitFrom(points.data(), points.size(),
+                 algebraicFit(points.data(), points.size(), options.start, nullptr), options);
 }
 
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const Circle& initial,
@@ -384,7 +576,7 @@ CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const Circle& in
     throw InvalidInput("circle fit: initial circle (" + std::to_string(initial.x) + ", " +
                        std::to_string(initial.z) + ", r " + std::to_string(initial.r) +
                        ") is not a finite circle with r > 0");
-  return fitFrom(points, initial, options);
+  return fitFrom(points.data(), points.size(), initial, options);
 }
 
 }  // namespace spherecal

@@ -63,7 +63,17 @@ bool sacCircle(const std::vector<Eigen::Vector2d>& pts, double threshold, double
   return band_points.size() >= 3;
 }
 
-constexpr double kBestTuning = 4.0;  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
+constexpr double kBestTuning = 4.0;
+
+/// A monotone stand-in for the angle of (x, y) = (along the apex direction, across it) in
+/// (-2, 2], 0 at the apex: cheaper than atan2 and orders points the same way.
+double pseudoAngle(double x, double y) {
+  const double ay = std::abs(y);
+  const double s = ay + std::abs(x);
+  if (!(s > 0)) return 0.0;
+  const double t = x >= 0 ? ay / s : 1.0 + (-x) / s;
+  return y < 0 ? -t : t;
+}  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
 
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
@@ -72,22 +82,26 @@ constexpr double kBestTuning = 4.0;  // biweight, Gaussian efficiency ~0.9 (benc
 std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
                                               const CircleFit& fit) {
   const Circle& c = fit.circle;
-  const double apex = std::atan2(-c.z, -c.x);
+  const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
+  if (!(an > 0)) return {};
+  const double ux = ax / an, uz = az / an;  // apex direction, centre -> sensor
   struct Item {
     double t, d;
-    std::size_t i;
   };
-  std::vector<Item> items;
+  static thread_local std::vector<Item> items;  // no allocation per call once warm
+  items.clear();
+  bool sorted = true;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     if (fit.weights[i] == 0) continue;
-    double t = std::atan2(pts[i].y() - c.z, pts[i].x() - c.x) - apex;
-    while (t > M_PI) t -= 2 * M_PI;
-    while (t <= -M_PI) t += 2 * M_PI;
-    items.push_back({t, std::hypot(pts[i].x() - c.x, pts[i].y() - c.z) - c.r, i});
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+    const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
+    if (!items.empty() && t < items.back().t) sorted = false;
+    items.push_back({t, std::sqrt(dx * dx + dz * dz) - c.r});
   }
   const std::size_t n = items.size();
   if (n < 60 || !(fit.sigma > 0)) return {};
-  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
+  if (!sorted)  // profiles usually come ordered along the line
+    std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
   auto significant = [&](std::size_t begin, std::size_t end) {
     double m = 0;
@@ -107,10 +121,10 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
   // Keep the points (inliers and outliers) inside the retained angular range.
   const double tlo = items[lo].t, thi = items[hi - 1].t;
   std::vector<Eigen::Vector2d> kept;
+  kept.reserve(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
-    double t = std::atan2(pts[i].y() - c.z, pts[i].x() - c.x) - apex;
-    while (t > M_PI) t -= 2 * M_PI;
-    while (t <= -M_PI) t += 2 * M_PI;
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+    const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
     if (t >= tlo && t <= thi) kept.push_back(pts[i]);
   }
   return kept;
@@ -164,6 +178,10 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   o.weight = TukeyWeight::Biweight;
   o.tuning = kBestTuning;
   o.geometric = true;
+  // The drift trimming below makes discrete decisions from the converged circle; at the
+  // default 1e-6 its choices flip on a few of the ramp tests' seeds (measured: 1.39x ->
+  // 1.56x of the clean error on the -y ramp). Newton steps make 1e-9 cheap (~1 pass).
+  o.tolerance = 1e-9;
   const double scale = spread(pts);
   auto plausible = [&](const CircleFit& f) {
     const double inlier_fraction = double(f.inliers) / double(f.weights.size());

@@ -33,7 +33,9 @@ struct CircleFitOptions {
   TukeyWeight weight = TukeyWeight::Biweight;
   double tuning = 2.0;                     ///< tau = tuning * sigma (Liu 2021: 2)
   int max_iterations = 50;
-  double tolerance = 1e-9;                 ///< relative change of (x, z, r) to stop
+  /// Relative change of (x, z, r) to stop. The statistical error is ~1e-4 r; the last
+  /// (Newton / Gauss-Newton) step after a change this small leaves ~1e-9 r or less.
+  double tolerance = 1e-6;
   bool geometric = true;                   ///< finish with a weighted geometric (LM) fit
   /// Floor of sigma relative to the radius: noise-free data give median|d| ~ 1e-16 r, and
   /// tau = c * sigma must not collapse to 0 (division, all weights 0).
