@@ -117,6 +117,38 @@ TEST(FitProfileRobust, HalfBackgroundIsRecoveredBySac) {
   }
 }
 
+TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
+  // 40 sphere points among 760 of the background plate (the simulator's `hard` verify
+  // profiles): the refits used to slide onto the plate and report r = 10^2..10^4 mm. Each
+  // profile must either give the sphere's circle or be rejected with a reason.
+  ArcSpec s;
+  s.n = 40;
+  s.background_fraction = 0.95;
+  s.shuffle = true;
+  int rejected = 0;
+  for (int seed = 0; seed < 20; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(600 + seed);
+    const Arc arc = makeArc(s, rng);
+    const Eigen::Matrix3d P = test::predictedCovariance(test::cleanPoints(arc), arc.truth, s.noise);
+    const double tol = 5 * std::sqrt(P.diagonal().maxCoeff() / 0.85) + 2e-6 * s.cz;
+    try {
+      const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::Best);
+      EXPECT_NEAR(r.fit.circle.x, s.cx, tol);
+      EXPECT_NEAR(r.fit.circle.z, s.cz, tol);
+      EXPECT_NEAR(r.fit.circle.r, s.r, tol);
+    } catch (const DegenerateData& e) {
+      ++rejected;
+      EXPECT_THAT(e.what(), ::testing::StartsWith("profile fit: "));
+      EXPECT_THAT(e.what(), ::testing::AnyOf(::testing::HasSubstr("implausible"),
+                                             ::testing::HasSubstr("straight"),
+                                             ::testing::HasSubstr("fit the circle"),
+                                             ::testing::HasSubstr("no circle found")));
+    }
+  }
+  RecordProperty("rejected", rejected);
+}
+
 TEST(FitProfile, CovarianceMatchesSpreadAndSphereCentre) {
   ArcSpec s;
   s.spike_fraction = 0.05;

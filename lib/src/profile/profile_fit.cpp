@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -225,6 +226,28 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   if (fit.inliers < 3)
     throw DegenerateData("profile fit: " + std::to_string(fit.inliers) +
                          " inliers left, need at least 3");
+  // The final circle must be the sphere's: the refits after SAC or trimming can slide onto
+  // the background plate (a straight profile: r grows without bound) or a small cluster.
+  // Such a profile is rejected with the reason, never reported.
+  const Circle& fc = fit.circle;
+  auto num = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return std::string(buf);
+  };
+  if (R > 0 && fc.r > 1.2 * R)
+    throw DegenerateData("profile fit: fitted section radius " + num(fc.r) +
+                         " mm is implausible for sphere radius " + num(R) +
+                         " mm (background plate or a straight profile?)");
+  if (!(fc.r < 10 * scale))
+    throw DegenerateData("profile fit: fitted radius " + num(fc.r) + " mm is " +
+                         num(fc.r / scale) + "x the profile's extent " + num(scale) +
+                         " mm: an almost straight profile, not a sphere section");
+  const double inlier_fraction = double(fit.inliers) / double(used.size());
+  if (inlier_fraction < 0.5)
+    throw DegenerateData("profile fit: only " + std::to_string(fit.inliers) + " of " +
+                         std::to_string(used.size()) +
+                         " points fit the circle (need half): no clear sphere section");
   ProfileFitResult out = done(std::move(fit), used.size());
   return out;
 }
