@@ -10,6 +10,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "spherecal/error.h"
 
 namespace spherecal {
@@ -237,7 +241,20 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
 
 /// Geometric distances of all points into d.
 void residuals(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double* d) {
-  for (std::size_t i = 0; i < n; ++i) {
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  // Two points per instruction; sqrtpd is correctly rounded, so d is bit-identical to the
+  // scalar loop's.
+  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
+  const double* q = p->data();
+  for (; i + 2 <= n; i += 2) {
+    const __m128d a = _mm_loadu_pd(q + 2 * i), b = _mm_loadu_pd(q + 2 * i + 2);
+    const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(a, b), cx);
+    const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(a, b), cz);
+    _mm_storeu_pd(d + i, _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr));
+  }
+#endif
+  for (; i < n; ++i) {
     const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
     d[i] = std::sqrt(dx * dx + dz * dz) - c.r;
   }
@@ -349,9 +366,120 @@ Sums accumulate(const Eigen::Vector2d* p, std::size_t n, const Circle& c, TukeyW
   return s;
 }
 
+void addSums(Sums& s, const Sums& t) {
+  for (int k = 0; k < 6; ++k) s.H[k] += t.H[k], s.A[k] += t.A[k], s.B[k] += t.B[k];
+  for (int k = 0; k < 3; ++k) s.g[k] += t.g[k];
+  s.cost += t.cost;
+  s.ss += t.ss;
+  s.inliers += t.inliers;
+}
+
+#if defined(__SSE2__)
+inline double hsum(__m128d v) {
+  return _mm_cvtsd_f64(_mm_add_sd(v, _mm_unpackhi_pd(v, v)));
+}
+
+/// The same pass as accumulate<Robust, Full> for the biweight (or unit weights), two
+/// points per SSE2 instruction (baseline x86-64) and branch-free: t = max(0, 1 - d^2/tau^2)
+/// is 0 outside the core, so w = t^2, psi' = t (1 - 5 d^2/tau^2) and the objective
+/// tau^2/6 (1 - w t) need no test. A point at the centre (rho = 0) is masked out of the
+/// sums, as in the scalar pass. The sums are the scalar pass's up to rounding (two partial
+/// sums per quantity); an odd last point goes through the scalar pass.
+template <bool Robust, bool Full>
+Sums accumulateSse2(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double tau,
+                    double* w_out) {
+  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
+  const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd(), five = _mm_set1_pd(5.0);
+  const __m128d itau2 = _mm_set1_pd(Robust ? 1.0 / (tau * tau) : 0.0);
+  __m128d H0 = zero, H1 = zero, H2 = zero, H3 = zero, H4 = zero, H5 = zero;
+  __m128d A0 = zero, A1 = zero, A2 = zero, A3 = zero, A4 = zero, A5 = zero;
+  __m128d B0 = zero, B1 = zero, B2 = zero, B3 = zero, B4 = zero, B5 = zero;
+  __m128d g0 = zero, g1 = zero, g2 = zero, cost = zero, ss = zero, cnt = zero;
+  const double* q = p->data();
+  const std::size_t pairs = n / 2;
+  for (std::size_t k = 0; k < pairs; ++k) {
+    const __m128d a = _mm_loadu_pd(q + 4 * k), b = _mm_loadu_pd(q + 4 * k + 2);
+    const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(a, b), cx);
+    const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(a, b), cz);
+    const __m128d rho = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz)));
+    const __m128d d = _mm_sub_pd(rho, cr);
+    const __m128d valid = _mm_cmpgt_pd(rho, zero);
+    // 1/rho is inf for rho = 0; the mask zeroes it (and every sum below through it).
+    const __m128d ir = _mm_and_pd(valid, _mm_div_pd(one, rho));
+    const __m128d ux = _mm_mul_pd(dx, ir), uz = _mm_mul_pd(dz, ir);
+    __m128d w = one, t = one, a2 = zero;
+    if (Robust) {
+      a2 = _mm_mul_pd(_mm_mul_pd(d, d), itau2);
+      t = _mm_max_pd(zero, _mm_sub_pd(one, a2));
+      w = _mm_mul_pd(t, t);
+      cost = _mm_add_pd(cost, _mm_sub_pd(one, _mm_mul_pd(w, t)));
+    } else {
+      cost = _mm_add_pd(cost, _mm_mul_pd(d, d));
+    }
+    if (Full && w_out) _mm_storeu_pd(w_out + 2 * k, w);
+    const __m128d wv = _mm_and_pd(valid, w);
+    const __m128d wux = _mm_mul_pd(wv, ux), wuz = _mm_mul_pd(wv, uz);
+    H0 = _mm_add_pd(H0, _mm_mul_pd(wux, ux));
+    H1 = _mm_add_pd(H1, _mm_mul_pd(wux, uz));
+    H2 = _mm_add_pd(H2, wux);
+    H3 = _mm_add_pd(H3, _mm_mul_pd(wuz, uz));
+    H4 = _mm_add_pd(H4, wuz);
+    H5 = _mm_add_pd(H5, wv);
+    const __m128d wd = _mm_mul_pd(wv, d);
+    g0 = _mm_sub_pd(g0, _mm_mul_pd(wd, ux));
+    g1 = _mm_sub_pd(g1, _mm_mul_pd(wd, uz));
+    g2 = _mm_sub_pd(g2, wd);
+    if (Full) {
+      const __m128d in = Robust ? _mm_and_pd(valid, _mm_cmpgt_pd(t, zero)) : valid;
+      cnt = _mm_add_pd(cnt, _mm_and_pd(in, one));
+      ss = _mm_add_pd(ss, _mm_and_pd(in, _mm_mul_pd(d, d)));
+      if (Robust) {
+        const __m128d dp = _mm_and_pd(valid, _mm_mul_pd(t, _mm_sub_pd(one, _mm_mul_pd(five, a2))));
+        const __m128d dux = _mm_mul_pd(dp, ux), duz = _mm_mul_pd(dp, uz);
+        A0 = _mm_add_pd(A0, _mm_mul_pd(dux, ux));
+        A1 = _mm_add_pd(A1, _mm_mul_pd(dux, uz));
+        A2 = _mm_add_pd(A2, dux);
+        A3 = _mm_add_pd(A3, _mm_mul_pd(duz, uz));
+        A4 = _mm_add_pd(A4, duz);
+        A5 = _mm_add_pd(A5, dp);
+        const __m128d b2 = _mm_mul_pd(wd, wd);  // valid-masked through wd
+        const __m128d bux = _mm_mul_pd(b2, ux), buz = _mm_mul_pd(b2, uz);
+        B0 = _mm_add_pd(B0, _mm_mul_pd(bux, ux));
+        B1 = _mm_add_pd(B1, _mm_mul_pd(bux, uz));
+        B2 = _mm_add_pd(B2, bux);
+        B3 = _mm_add_pd(B3, _mm_mul_pd(buz, uz));
+        B4 = _mm_add_pd(B4, buz);
+        B5 = _mm_add_pd(B5, b2);
+      }
+    }
+  }
+  Sums s;
+  const __m128d Hv[6] = {H0, H1, H2, H3, H4, H5}, Av[6] = {A0, A1, A2, A3, A4, A5},
+                Bv[6] = {B0, B1, B2, B3, B4, B5};
+  for (int k = 0; k < 6; ++k) s.H[k] = hsum(Hv[k]), s.A[k] = hsum(Av[k]), s.B[k] = hsum(Bv[k]);
+  s.g[0] = hsum(g0), s.g[1] = hsum(g1), s.g[2] = hsum(g2);
+  s.cost = Robust ? tau * tau / 6.0 * hsum(cost) : hsum(cost);
+  s.ss = hsum(ss);
+  s.inliers = static_cast<std::size_t>(hsum(cnt));
+  if (n % 2)
+    addSums(s, accumulate<Robust, Full>(p + n - 1, 1, c, TukeyWeight::Biweight, tau, nullptr,
+                                        w_out ? w_out + n - 1 : nullptr));
+  return s;
+}
+#endif
+
 Sums accumulateAny(bool robust, bool full, const Eigen::Vector2d* p, std::size_t n,
                    const Circle& c, TukeyWeight kind, double tau, const double* d_known,
                    double* w_out) {
+#if defined(__SSE2__)
+  if (!robust || kind == TukeyWeight::Biweight) {
+    if (robust)
+      return full ? accumulateSse2<true, true>(p, n, c, tau, w_out)
+                  : accumulateSse2<true, false>(p, n, c, tau, w_out);
+    return full ? accumulateSse2<false, true>(p, n, c, tau, w_out)
+                : accumulateSse2<false, false>(p, n, c, tau, w_out);
+  }
+#endif
   if (robust)
     return full ? accumulate<true, true>(p, n, c, kind, tau, d_known, w_out)
                 : accumulate<true, false>(p, n, c, kind, tau, d_known, w_out);
