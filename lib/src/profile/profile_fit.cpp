@@ -80,8 +80,11 @@ double pseudoAngle(double x, double y) {
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
 /// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
 /// region) are dropped. Returns the kept points, or empty when nothing was dropped.
+/// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
+/// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
+/// a fit at a coarser tolerance is clearly free of drift.
 std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
-                                              const CircleFit& fit) {
+                                              const CircleFit& fit, double margin = 1.0) {
   const Circle& c = fit.circle;
   const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
   if (!(an > 0)) return {};
@@ -100,7 +103,8 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
     items.push_back({t, std::sqrt(dx * dx + dz * dz) - c.r});
   }
   const std::size_t n = items.size();
-  if (n < 60 || !(fit.sigma > 0)) return {};
+  if (!(fit.sigma > 0)) return {};
+  if (double(n) < 60.0 / margin) return margin < 1 ? pts : std::vector<Eigen::Vector2d>{};
   if (!sorted)  // profiles usually come ordered along the line
     std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
@@ -108,8 +112,8 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
     double m = 0;
     for (std::size_t k = begin; k < end; ++k) m += items[k].d;
     m /= static_cast<double>(end - begin);
-    return std::abs(m) > 3.5 * fit.sigma / std::sqrt(double(end - begin)) &&
-           std::abs(m) > 0.15 * fit.sigma;
+    return std::abs(m) > margin * 3.5 * fit.sigma / std::sqrt(double(end - begin)) &&
+           std::abs(m) > margin * 0.15 * fit.sigma;
   };
   // The widest outer region (up to a third of the arc) whose mean residual is significant:
   // a ramp's gentle start is invisible per segment but not over the whole region.
@@ -181,26 +185,58 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   o.geometric = true;
   // The drift trimming below makes discrete decisions from the converged circle; at the
   // default 1e-6 its choices flip on a few of the ramp tests' seeds (measured: 1.39x ->
-  // 1.56x of the clean error on the -y ramp). Newton steps make 1e-9 cheap (~1 pass).
+  // 1.56x of the clean error on the -y ramp): those decisions are made at 1e-9.
   o.tolerance = 1e-9;
   const double scale = spread(pts);
-  auto plausible = [&](const CircleFit& f) {
+  // clearly: with room for the change between tolerances (a few inliers, ~1e-9 r).
+  auto plausible = [&](const CircleFit& f, bool clearly) {
     const double inlier_fraction = double(f.inliers) / double(f.weights.size());
-    if (inlier_fraction < 0.6) return false;
-    if (R > 0 && f.circle.r > 1.2 * R) return false;
-    return f.circle.r < 10 * scale;  // an almost straight "arc": background dominated
+    const double m = clearly ? 0.99 : 1.0;
+    if (inlier_fraction < (clearly ? 0.62 : 0.6)) return false;
+    if (R > 0 && f.circle.r > 1.2 * m * R) return false;
+    return f.circle.r < 10 * m * scale;  // an almost straight "arc": background dominated
   };
 
-  std::vector<Eigen::Vector2d> used = pts;
+  std::vector<Eigen::Vector2d> used;
   CircleFit fit;
-  bool ok = false;
-  std::string why;
+  // Most profiles need no trimming: fit at the default tolerance 1e-6 (already ~1e-9 r
+  // after its last Newton step, the estimate within a few percent of its standard error of
+  // the 1e-9 one; bench/results/fit.md) and keep that fit when it is clearly plausible and
+  // clearly free of drift, i.e. the decisions hold with thresholds lowered by kMargin.
+  // The trimming statistics scale with sigma, which the fit at tolerance tol leaves
+  // self-consistent only to eps = max(1e-6, tol r sqrt(n) / sigma) relative (circle_fit.cpp;
+  // 3.4 % for 800 points, r = 12 mm, sigma = 0.01 mm); the circle then moves by ~eps of
+  // its standard error. Statistic / threshold moves by ~3 eps at most, so the shortcut is
+  // taken only for 3 eps <= 1 - kMargin. Otherwise everything below runs at 1e-9 from the
+  // start, exactly as without this shortcut.
+  constexpr double kMargin = 0.75;
   try {
-    fit = fitCircle(used, o);
-    ok = plausible(fit);
-    if (!ok) why = "the direct fit left too few inliers";
-  } catch (const DegenerateData& e) {
-    why = e.what();
+    CircleFitOptions coarse = o;
+    coarse.tolerance = 1e-6;
+    CircleFit quick = fitCircle(pts, coarse);
+    const double eps = std::max(1e-6, coarse.tolerance * quick.circle.r *
+                                          std::sqrt(double(pts.size())) /
+                                          std::max(quick.sigma, 1e-300));
+    if (quick.converged && 3 * eps <= 1 - kMargin && plausible(quick, true) &&
+        trimDriftingEnds(pts, quick, kMargin).empty()) {
+      used = pts;
+      fit = std::move(quick);
+    }
+  } catch (const DegenerateData&) {
+    // decided below at 1e-9, with the reason
+  }
+  const bool quick_ok = !used.empty();  // then trimming at margin 1 would cut nothing
+  bool ok = quick_ok;
+  std::string why;
+  if (!ok) {
+    used = pts;
+    try {
+      fit = fitCircle(used, o);
+      ok = plausible(fit, false);
+      if (!ok) why = "the direct fit left too few inliers";
+    } catch (const DegenerateData& e) {
+      why = e.what();
+    }
   }
   if (!ok) {
     // Heavy background or range clipping: consensus first, then the Tukey fit on the band.
@@ -217,7 +253,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   }
   // One-sided drifts at the arc ends: drop them and refit until none is left (each refit
   // absorbs less of the drift, so the next pass sees more of it).
-  for (int pass = 0; pass < 6; ++pass) {
+  for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
     std::vector<Eigen::Vector2d> kept = trimDriftingEnds(used, fit);
     if (kept.size() < 10) break;
     used = std::move(kept);
