@@ -239,6 +239,42 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
   return med / 0.6745;
 }
 
+/// Liu 2021 eq. (8) from |d| already in buf (reordered).
+double medianOfAbs(std::vector<float>& buf) {
+  const std::size_t n = buf.size(), mid = n / 2;
+  std::nth_element(buf.begin(), buf.begin() + mid, buf.end());
+  double med = buf[mid];
+  if (n % 2 == 0) med = 0.5 * (med + *std::max_element(buf.begin(), buf.begin() + mid));
+  return med / 0.6745;
+}
+
+/// float(|d_i|) into a (n entries) for the median, without keeping d: the same values as
+/// medianSigma's (both round |d| once, to nearest).
+void absResidualsFloat(const Eigen::Vector2d* p, std::size_t n, const Circle& c, float* a) {
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
+  const __m128d sign = _mm_set1_pd(-0.0);
+  const double* q = p->data();
+  for (; i + 4 <= n; i += 4) {
+    __m128d r[2];
+    for (int h = 0; h < 2; ++h) {
+      const __m128d u = _mm_loadu_pd(q + 2 * i + 4 * h), v = _mm_loadu_pd(q + 2 * i + 4 * h + 2);
+      const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(u, v), cx);
+      const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(u, v), cz);
+      const __m128d d =
+          _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr);
+      r[h] = _mm_andnot_pd(sign, d);
+    }
+    _mm_storeu_ps(a + i, _mm_movelh_ps(_mm_cvtpd_ps(r[0]), _mm_cvtpd_ps(r[1])));
+  }
+#endif
+  for (; i < n; ++i) {
+    const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
+    a[i] = static_cast<float>(std::abs(std::sqrt(dx * dx + dz * dz) - c.r));
+  }
+}
+
 /// Geometric distances of all points into d.
 void residuals(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double* d) {
   std::size_t i = 0;
@@ -505,6 +541,19 @@ class Fitter {
 
   /// Liu 2021 eq. (8) at c, floored; sets tau.
   void estimateSigma(const Circle& c) {
+#if defined(__SSE2__)
+    if (o_.geometric && o_.weight == TukeyWeight::Biweight) {
+      // The SSE2 pass recomputes d (bit-identical), so d need not be kept.
+      s_.a.resize(n_);
+      absResidualsFloat(p_, n_, c, s_.a.data());
+      sigma_ = medianOfAbs(s_.a);
+      tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
+      d_fresh_ = false;
+      moved_ = 0;
+      ++sigma_updates_;
+      return;
+    }
+#endif
     residuals(p_, n_, c, s_.d.data());
     sigma_ = medianSigma(s_.d.data(), n_, s_.a);
     tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));

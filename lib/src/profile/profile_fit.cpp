@@ -9,6 +9,10 @@
 
 #include <pcl/sample_consensus/ransac.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "spherecal/error.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
 
@@ -95,7 +99,43 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
   static thread_local std::vector<Item> items;  // no allocation per call once warm
   items.clear();
   bool sorted = true;
-  for (std::size_t i = 0; i < pts.size(); ++i) {
+  items.reserve(pts.size());
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  // Two points per instruction, bit-identical to pseudoAngle and the scalar residual (same
+  // operations, correctly rounded division and sqrt); selections by mask instead of
+  // branches.
+  {
+    const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
+    const __m128d vux = _mm_set1_pd(ux), vuz = _mm_set1_pd(uz);
+    const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0), sign = _mm_set1_pd(-0.0);
+    const double* q = pts.data()->data();
+    alignas(16) double tt[2], dd[2];
+    for (; i + 2 <= pts.size(); i += 2) {
+      const __m128d a = _mm_loadu_pd(q + 2 * i), b = _mm_loadu_pd(q + 2 * i + 2);
+      const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(a, b), cx);
+      const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(a, b), cz);
+      const __m128d x = _mm_add_pd(_mm_mul_pd(dx, vux), _mm_mul_pd(dz, vuz));
+      const __m128d y = _mm_sub_pd(_mm_mul_pd(vux, dz), _mm_mul_pd(vuz, dx));
+      const __m128d ay = _mm_andnot_pd(sign, y);
+      const __m128d s = _mm_add_pd(ay, _mm_andnot_pd(sign, x));
+      const __m128d xpos = _mm_cmpge_pd(x, zero);
+      const __m128d num = _mm_or_pd(_mm_and_pd(xpos, ay), _mm_andnot_pd(xpos, _mm_xor_pd(sign, x)));
+      const __m128d qv = _mm_div_pd(num, s);
+      __m128d t = _mm_or_pd(_mm_and_pd(xpos, qv), _mm_andnot_pd(xpos, _mm_add_pd(one, qv)));
+      t = _mm_xor_pd(t, _mm_and_pd(_mm_cmplt_pd(y, zero), sign));
+      t = _mm_and_pd(t, _mm_cmpgt_pd(s, zero));
+      _mm_store_pd(tt, t);
+      _mm_store_pd(dd, _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr));
+      for (int h = 0; h < 2; ++h) {
+        if (fit.weights[i + h] == 0) continue;
+        if (!items.empty() && tt[h] < items.back().t) sorted = false;
+        items.push_back({tt[h], dd[h]});
+      }
+    }
+  }
+#endif
+  for (; i < pts.size(); ++i) {
     if (fit.weights[i] == 0) continue;
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
