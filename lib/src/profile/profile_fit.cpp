@@ -182,10 +182,14 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   if (options.sphere_radius < 0 || !std::isfinite(options.sphere_radius))
     throw InvalidInput("profile fit: sphere radius " + std::to_string(options.sphere_radius) +
                        ", expected >= 0");
-  std::vector<Eigen::Vector2d> pts;
-  pts.reserve(cloud.size());
-  for (const pcl::PointXYZI& p : cloud)
-    if (std::isfinite(p.x) && std::isfinite(p.z)) pts.emplace_back(p.x, p.z);
+  // Branch-free compaction of the finite points (most profiles have few NaN holes).
+  std::vector<Eigen::Vector2d> pts(cloud.size());
+  std::size_t m = 0;
+  for (const pcl::PointXYZI& p : cloud) {
+    pts[m] = Eigen::Vector2d(p.x, p.z);
+    m += std::isfinite(p.x) && std::isfinite(p.z);
+  }
+  pts.resize(m);
   ProfileFitResult res;
   res.points = pts.size();
   if (pts.size() < 3)
@@ -259,7 +263,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
                                           std::max(quick.sigma, 1e-300));
     if (quick.converged && 3 * eps <= 1 - kMargin && plausible(quick, true) &&
         trimDriftingEnds(pts, quick, kMargin).empty()) {
-      used = pts;
+      used.swap(pts);  // pts is only read again on the !ok path below
       fit = std::move(quick);
     }
   } catch (const DegenerateData&) {
