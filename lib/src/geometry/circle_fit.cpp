@@ -66,6 +66,22 @@ void checkPoints(const std::vector<Eigen::Vector2d>& points) {
   if (points.size() < 3)
     throw DegenerateData("circle fit: " + std::to_string(points.size()) +
                          " points, need at least 3");
+  // v - v is 0 for a finite v and NaN for inf/NaN: one sum over all coordinates (two lanes
+  // with SSE2) tells whether any is not finite; only then is the culprit searched.
+  const double* q = points.data()->data();
+  const std::size_t m = 2 * points.size();
+  double bad = 0;
+  std::size_t k = 0;
+#if defined(__SSE2__)
+  __m128d acc = _mm_setzero_pd();
+  for (; k < m; k += 2) {
+    const __m128d v = _mm_loadu_pd(q + k);
+    acc = _mm_add_pd(acc, _mm_sub_pd(v, v));
+  }
+  bad = _mm_cvtsd_f64(_mm_add_sd(acc, _mm_unpackhi_pd(acc, acc)));
+#endif
+  for (; k < m; ++k) bad += q[k] - q[k];
+  if (bad == 0) return;
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!points[i].allFinite())
       throw InvalidInput("circle fit: point " + std::to_string(i) + " is not finite");
