@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -255,18 +257,48 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
   return med / 0.6745;
 }
 
-/// Liu 2021 eq. (8) from |d| already in buf (reordered).
-double medianOfAbs(std::vector<float>& buf) {
+/// The k-th smallest (0-based) of n non-negative floats, whose bit patterns order as their
+/// values: radix selection on the exponent, then the mantissa's top 8 bits, ... (counting
+/// and compaction passes, no data-dependent branches), std::nth_element on the last few
+/// candidates. Exactly the value nth_element would put at k.
+[[maybe_unused]] float selectNonNegative(const float* v, std::size_t n, std::size_t k) {
+  thread_local std::vector<std::uint32_t> cur, next;
+  cur.resize(n);
+  next.resize(n);
+  std::memcpy(cur.data(), v, n * sizeof(float));
+  std::size_t m = n;
+  for (int shift = 23; shift >= 0 && m > 32; shift -= 8) {
+    std::uint32_t hist[256] = {};
+    for (std::size_t i = 0; i < m; ++i) ++hist[(cur[i] >> shift) & 255u];
+    std::size_t below = 0;
+    std::uint32_t bin = 0;
+    for (; bin < 255 && below + hist[bin] <= k; ++bin) below += hist[bin];
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+      next[j] = cur[i];
+      j += ((cur[i] >> shift) & 255u) == bin;
+    }
+    k -= below;
+    m = j;
+    cur.swap(next);
+  }
+  std::nth_element(cur.begin(), cur.begin() + k, cur.begin() + m);
+  float out;
+  std::memcpy(&out, &cur[k], sizeof out);
+  return out;
+}
+
+/// Liu 2021 eq. (8) from |d| already in buf (non-negative, finite).
+[[maybe_unused]] double medianOfAbs(std::vector<float>& buf) {
   const std::size_t n = buf.size(), mid = n / 2;
-  std::nth_element(buf.begin(), buf.begin() + mid, buf.end());
-  double med = buf[mid];
-  if (n % 2 == 0) med = 0.5 * (med + *std::max_element(buf.begin(), buf.begin() + mid));
+  double med = selectNonNegative(buf.data(), n, mid);
+  if (n % 2 == 0) med = 0.5 * (med + selectNonNegative(buf.data(), n, mid - 1));
   return med / 0.6745;
 }
 
 /// float(|d_i|) into a (n entries) for the median, without keeping d: the same values as
 /// medianSigma's (both round |d| once, to nearest).
-void absResidualsFloat(const Eigen::Vector2d* p, std::size_t n, const Circle& c, float* a) {
+[[maybe_unused]] void absResidualsFloat(const Eigen::Vector2d* p, std::size_t n, const Circle& c, float* a) {
   std::size_t i = 0;
 #if defined(__SSE2__)
   const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
