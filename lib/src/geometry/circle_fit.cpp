@@ -291,8 +291,20 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
 /// Liu 2021 eq. (8) from |d| already in buf (non-negative, finite).
 [[maybe_unused]] double medianOfAbs(std::vector<float>& buf) {
   const std::size_t n = buf.size(), mid = n / 2;
-  double med = selectNonNegative(buf.data(), n, mid);
-  if (n % 2 == 0) med = 0.5 * (med + selectNonNegative(buf.data(), n, mid - 1));
+  const float hi = selectNonNegative(buf.data(), n, mid);
+  double med = hi;
+  if (n % 2 == 0) {
+    // Rank mid - 1: hi itself when fewer than mid values are below it (a tie), else the
+    // largest value below it. One branch-free pass.
+    std::size_t below = 0;
+    float lo = 0.0f;
+    for (std::size_t i = 0; i < n; ++i) {
+      const float v = buf[i];
+      below += v < hi;
+      lo = v < hi && v > lo ? v : lo;
+    }
+    med = 0.5 * (med + (below < mid ? hi : lo));
+  }
   return med / 0.6745;
 }
 
