@@ -20,6 +20,11 @@ option(SPHERECAL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSaniti
 if(SPHERECAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan, Eigen stops trusting glibc's 16-byte-aligned malloc and switches to its
+  # handmade aligned allocator: memory PCL's (uninstrumented) libraries allocate and our code
+  # frees then mismatches (heap-buffer-overflow in handmade_aligned_free). Keep the choice
+  # Debian's PCL was built with.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 # No -march=native: Debian's PCL is built without SIMD flags and a mismatch crashes
 # in Eigen's aligned_free (PCL #5806).
