@@ -87,14 +87,42 @@ Side bestSide(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d&
   return plus <= minus ? +1 : -1;
 }
 
-}  // namespace
+/// The per-sample row for a calibration (matrix, p): the side given, or for an undecided one
+/// the side with the smaller residual; a profile that gave no centre keeps its reason.
+SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d& p,
+                      const DatasetSample& sample, const Measured& m) {
+  SampleResult s;
+  s.scan = sample.scan;
+  s.role = sample.role;
+  s.section_radius = m.section_radius;
+  s.residual = kNaN;
+  s.used = false;
+  s.weight = 0;
+  if (!m.ok) {
+    s.reason = m.reason;
+    s.side = sample.side == kSideAuto ? +1 : sample.side;
+    s.center_scanner = Eigen::Vector3d::Constant(kNaN);
+    return s;
+  }
+  HandEyeObservation obs = m.obs;
+  obs.side = s.side = bestSide(setup, matrix, p, m.obs);
+  s.center_scanner = centerWithSide(obs, s.side);
+  s.residual = handEyeResidual(setup, matrix, p, obs);
+  return s;
+}
 
-CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
-  const ProfileSource from_files = [&dataset](std::size_t i) {
+/// Profiles from the dataset's PCD files.
+ProfileSource filesOf(const Dataset& dataset) {
+  return [&dataset](std::size_t i) {
     Profile p = loadProfile(dataset.samples[i].scan_path, dataset.unit_scale);
     return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(p.cloud);
   };
-  return calibrate(dataset, from_files, options);
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
+  return calibrate(dataset, filesOf(dataset), options);
 }
 
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
@@ -155,41 +183,34 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.tool_version = version();
   result.dataset = dataset.manifest_path.string();
 
-  result.samples.resize(n);
+  // Rows: the solver's figures for the samples it saw, an evaluation with its answer for
+  // the rest (verify samples, and calibrate samples whose profile gave no centre).
+  std::vector<int> solver_index(n, -1);
+  for (std::size_t k = 0; k < obs_sample.size(); ++k) solver_index[obs_sample[k]] = static_cast<int>(k);
+  std::vector<double> calibrate_residuals, verify_residuals;
+  result.samples.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
-    SampleResult& s = result.samples[i];
-    const Measured& m = measured[i];
-    s.scan = dataset.samples[i].scan;
-    s.role = dataset.samples[i].role;
-    s.section_radius = m.section_radius;
-    s.residual = kNaN;
-    s.used = false;
-    s.weight = 0;
-    if (!m.ok) {
-      s.reason = m.reason;
-      s.side = dataset.samples[i].side == kSideAuto ? +1 : dataset.samples[i].side;
-      s.center_scanner = Eigen::Vector3d::Constant(kNaN);
+    const int k = solver_index[i];
+    if (k < 0) {
+      result.samples.push_back(evaluate(dataset.setup, solution.matrix, solution.sphere_center,
+                                        dataset.samples[i], measured[i]));
+      if (result.samples.back().role == Role::Verify && measured[i].ok)
+        result.samples.back().reason = "verify sample";
       continue;
     }
-    s.side = bestSide(dataset.setup, solution.matrix, solution.sphere_center, m.obs);
-    HandEyeObservation obs = m.obs;
-    obs.side = s.side;
-    s.center_scanner = centerWithSide(obs, s.side);
-    s.residual = handEyeResidual(dataset.setup, solution.matrix, solution.sphere_center, obs);
-    if (s.role == Role::Verify) s.reason = "verify sample";
-  }
-  std::vector<double> calibrate_residuals, verify_residuals;
-  for (std::size_t k = 0; k < obs_sample.size(); ++k) {
-    SampleResult& s = result.samples[obs_sample[k]];
-    s.side = solution.sides.at(k);
-    HandEyeObservation obs = measured[obs_sample[k]].obs;
-    obs.side = s.side;
-    s.center_scanner = centerWithSide(obs, s.side);
-    s.residual = solution.residuals.at(k);
-    s.weight = solution.weights.at(k);
+    const std::size_t ks = static_cast<std::size_t>(k);
+    SampleResult s;
+    s.scan = dataset.samples[i].scan;
+    s.role = dataset.samples[i].role;
+    s.section_radius = measured[i].section_radius;
+    s.side = solution.sides.at(ks);
+    s.center_scanner = centerWithSide(measured[i].obs, s.side);
+    s.residual = solution.residuals.at(ks);
+    s.weight = solution.weights.at(ks);
     s.used = s.weight > 0;
-    s.reason = s.used ? "" : solution.reasons.at(k);
+    s.reason = s.used ? "" : solution.reasons.at(ks);
     if (s.used) calibrate_residuals.push_back(s.residual);
+    result.samples.push_back(s);
   }
   for (const SampleResult& s : result.samples)
     if (s.role == Role::Verify && std::isfinite(s.residual)) verify_residuals.push_back(s.residual);
@@ -217,29 +238,14 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   CalibrationResult result = calibration;
   result.samples.clear();
   result.dataset = dataset.manifest_path.string();
+  const ProfileSource source = filesOf(dataset);
   std::vector<double> residuals;
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    const Profile profile = loadProfile(sample.scan_path, dataset.unit_scale);
-    const Measured m = measure(sample, *profile.cloud, dataset.sphere_radius, fit_method);
-    SampleResult s;
-    s.scan = sample.scan;
-    s.role = sample.role;
-    s.section_radius = m.section_radius;
-    s.residual = kNaN;
-    if (m.ok) {
-      s.side = bestSide(dataset.setup, calibration.matrix, p, m.obs);
-      HandEyeObservation obs = m.obs;
-      obs.side = s.side;
-      s.center_scanner = centerWithSide(obs, s.side);
-      s.residual = handEyeResidual(dataset.setup, calibration.matrix, p, obs);
-      residuals.push_back(s.residual);
-    } else {
-      s.reason = m.reason;
-      s.center_scanner = Eigen::Vector3d::Constant(kNaN);
-    }
-    result.samples.push_back(s);
+    const Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method);
+    result.samples.push_back(evaluate(dataset.setup, calibration.matrix, p, sample, m));
+    if (m.ok) residuals.push_back(result.samples.back().residual);
   }
   result.calibrate = ResidualStats{};
   result.verify = stats(residuals);
