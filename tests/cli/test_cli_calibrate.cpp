@@ -170,6 +170,36 @@ TEST_F(CliCalibrateDegenerate, AllRotationsEqualWithUnknownSphereCentre) {
   expectRefused("rotation");
 }
 
+// Every calibrate profile readable but unfittable (a straight line), the verify ones fine:
+// the message must quote a calibrate sample's reason, not whatever sample 0 happens to be.
+TEST_F(CliCalibrateDegenerate, NoCalibrateProfileFitsQuotesACalibrateSample) {
+  std::ifstream in(tmp_.path() / "ds" / "poses.csv");
+  std::string line, header;
+  std::getline(in, header);
+  const std::vector<std::string> cols = splitCsv(header);
+  std::size_t scan_col = 0, role_col = 0;
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    if (cols[c] == "scan") scan_col = c;
+    if (cols[c] == "role") role_col = c;
+  }
+  ASSERT_EQ(cols.at(role_col), "role");
+  std::string first_calibrate;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> cells = splitCsv(line);
+    if (cells.size() != cols.size() || cells[role_col] != "calibrate") continue;
+    if (first_calibrate.empty()) first_calibrate = cells[scan_col];
+    std::ostringstream pcd;
+    pcd << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 100\nHEIGHT 1\n"
+           "POINTS 100\nDATA ascii\n";
+    for (int k = 0; k < 100; ++k) pcd << 0.1 * k - 5 << " 0 " << 40 << "\n";
+    std::ofstream(tmp_.path() / "ds" / cells[scan_col]) << pcd.str();
+  }
+  ASSERT_FALSE(first_calibrate.empty());
+  expectRefused("none of the");
+  const CliRun run = runCli("calibrate " + q(tmp_.path() / "ds" / "dataset.yaml") + " --quiet");
+  EXPECT_NE(run.err.find("(first: " + first_calibrate + ": "), std::string::npos) << run.err;
+}
+
 TEST(CliCalibrate, UnwritableOutputIsAnIoError) {
   const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") +
                             " -o /nonexistent-dir/x.result.yaml --quiet --no-loo");

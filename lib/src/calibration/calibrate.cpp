@@ -142,18 +142,21 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   AlignedVector<HandEyeObservation> observations;
   std::vector<std::size_t> obs_sample;
   std::size_t n_calibrate = 0;
+  std::string first_failure;  // of a calibrate sample: the one worth quoting if all failed
   for (std::size_t i = 0; i < n; ++i) {
     if (dataset.samples[i].role != Role::Calibrate) continue;
     ++n_calibrate;
-    if (!measured[i].ok) continue;
+    if (!measured[i].ok) {
+      if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
+      continue;
+    }
     observations.push_back(measured[i].obs);
     obs_sample.push_back(i);
   }
   if (observations.empty())
     throw DegenerateData(dataset.manifest_path.string() + ": none of the " +
-                         std::to_string(n_calibrate) +
-                         " calibrate samples gave a sphere centre" +
-                         (n > 0 && !measured[0].reason.empty() ? " (first: " + measured[0].reason + ")" : ""));
+                         std::to_string(n_calibrate) + " calibrate samples gave a sphere centre" +
+                         (first_failure.empty() ? "" : " (first: " + first_failure + ")"));
 
   HandEyeOptions solve_options;
   solve_options.setup = dataset.setup;
