@@ -18,7 +18,6 @@
 #include <sstream>
 #include <vector>
 
-#include <pcl/console/print.h>
 #include <pcl/exceptions.h>
 #include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
@@ -34,11 +33,10 @@ namespace fs = std::filesystem;
 /// A PCD header is a few hundred bytes; this bounds the search for the DATA line.
 constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
 
-// PCL's reader and writer report their rare failures through pcl::console as well as their
-// return code. We validate the header and body size ourselves first, so those messages are
-// rare; the level is process-global, so a library must not flip it per call (a data race
-// between threads, and a mutex would serialise every load): the spherecal CLI silences
-// pcl::console once at start, embedders choose for their process.
+// Reading uses no PCL reader (only its LZF decoder), so nothing is printed. PCL's writer
+// reports its rare failures through pcl::console as well as its return code; that level is
+// process-global, so a library must not flip it per call (a data race between threads): the
+// spherecal CLI silences pcl::console once at start, embedders choose for their process.
 
 struct PcdField {
   std::string name;
