@@ -31,7 +31,7 @@ endif()
 add_compile_options(-Wall -Wextra)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus filters registration)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation filters registration)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
