@@ -133,10 +133,6 @@ TYPED_TEST(TukeyCircleModel, HalfBackgroundProfileInsidePclEstimators) {
     std::mt19937 rng(900 + seed);
     const Arc arc = makeArc(s, rng);
     const auto cloud = test::toCloud<TypeParam>(arc);
-    // The Tukey refinement is judged against the clean points' prediction: 5 sigma with
-    // the biweight's efficiency (~0.5 at c = 2) and float storage (1e-5 relative).
-    const Eigen::Matrix3d P = test::predictedCovariance(test::cleanPoints(arc), arc.truth, s.noise);
-    const double tol_refined = 5 * std::sqrt(P.diagonal().maxCoeff() / 0.5) + 1e-5 * s.cz;
     for (int est = 0; est < 4; ++est) {
       SCOPED_TRACE(testing::Message() << "seed " << seed << " estimator " << est);
       auto model = pcl::make_shared<SampleConsensusModelTukeyCircle<TypeParam>>(cloud);
@@ -161,21 +157,14 @@ TYPED_TEST(TukeyCircleModel, HalfBackgroundProfileInsidePclEstimators) {
       ASSERT_TRUE(coeffs.allFinite());
       // A 3-point model is only as good as the threshold lets it be.
       expectRecovered<TypeParam>(coeffs, s, 20 * threshold, "sample model");
+      // Refinement and reselection, what segment() adds, run in the real
+      // pcl::SACSegmentation: SACSegmentationTukeyCircle, test_fit_sac_segmentation.cpp.
       pcl::Indices inliers;
       sac->getInliers(inliers);
-      // SACSegmentation::segment's refinement step: optimize, then reselect.
-      TukeyCircleDiagnostics diag;
-      model->setDiagnosticsSink(&diag);
-      Eigen::VectorXf refined;
-      model->optimizeModelCoefficients(inliers, coeffs, refined);
-      EXPECT_TRUE(diag.optimized) << diag.reason;
-      expectRecovered<TypeParam>(refined, s, tol_refined, "refined");
-      pcl::Indices final_inliers;
-      model->selectWithinDistance(refined, threshold, final_inliers);
       std::size_t clean_in = 0;
-      for (pcl::index_t i : final_inliers) clean_in += arc.clean[i];
+      for (pcl::index_t i : inliers) clean_in += arc.clean[i];
       // Nearly every selected point is a circle point (spikes within 3 sigma are rare).
-      EXPECT_GT(clean_in, 0.95 * final_inliers.size());
+      EXPECT_GT(clean_in, 0.95 * inliers.size());
     }
   }
 }
