@@ -22,6 +22,12 @@ target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VE
 target_link_libraries(spherecal_io PUBLIC spherecal_core ${PCL_LIBRARIES} PRIVATE yaml-cpp)
 target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_geometry PUBLIC spherecal_core)
+# The circle fit's passes are `omp simd` loops (no OpenMP runtime); trapping math and errno
+# would keep sqrt and the masked divisions from vectorizing (circle_fit.cpp). No effect on
+# results: no reassociation, no finite-math assumptions.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(spherecal_geometry PRIVATE -fopenmp-simd -fno-trapping-math -fno-math-errno)
+endif()
 target_link_libraries(spherecal_sample_consensus PUBLIC spherecal_geometry ${PCL_LIBRARIES})
 target_include_directories(spherecal_sample_consensus SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_profile PUBLIC spherecal_sample_consensus spherecal_filters)

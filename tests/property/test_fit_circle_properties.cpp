@@ -119,6 +119,27 @@ TEST(FitCircleNoise, CovarianceMatchesSpreadTukeyWithSpikes) {
   checkCovarianceMatchesSpread(o, s, 300);
 }
 
+/// Two fits of the same points by different paths (rounding, order, warm-start subset)
+/// agree to the solver's definition of its optimum: steps below tolerance * r, and sigma
+/// consistent to kConsistency (0.1) of the tolerance's scale, which moves the estimate by
+/// ~0.1 tolerance * r times its standard error in sigma / sqrt(n) units (<= 3 on these
+/// arcs): 2 tolerance * r in all. Inliers: tau may differ by that consistency, eps ~0.3 %
+/// (circle_fit.cpp); the points within eps tau of the cut are a few at most.
+void expectSameFit(const CircleFit& f, const CircleFit& ref, const CircleFitOptions& o,
+                   std::size_t n, double r, const Eigen::Vector2d& ref_centre) {
+  const double tol = 2 * o.tolerance * r;
+  EXPECT_NEAR(f.circle.x, ref_centre.x(), tol);
+  EXPECT_NEAR(f.circle.z, ref_centre.y(), tol);
+  EXPECT_NEAR(f.circle.r, ref.circle.r, tol);
+  EXPECT_NEAR(double(f.inliers), double(ref.inliers), 3 + 0.005 * double(n));
+}
+
+/// Relative agreement of two such fits' covariances: the sandwich depends on tau, which
+/// agrees to eps = 0.1 tolerance r sqrt(n) / sigma; the covariance moves by less than eps.
+double covarianceAgreement(const CircleFitOptions& o, const CircleFit& f, std::size_t n) {
+  return std::max(1e-6, 0.1 * o.tolerance * f.circle.r * std::sqrt(double(n)) / f.sigma);
+}
+
 TEST(FitCircleProperties, RigidMotionMovesTheAnswer) {
   ArcSpec s;
   s.spike_fraction = 0.05;
@@ -137,17 +158,15 @@ TEST(FitCircleProperties, RigidMotionMovesTheAnswer) {
       const CircleFit f0 = fitCircle(arc.points, o);
       const CircleFit f1 = fitCircle(moved, o);
       const Eigen::Vector2d c0 = R * Eigen::Vector2d(f0.circle.x, f0.circle.z) + t;
-      // Same data up to rounding: both converge to the same optimum to the solver tolerance.
-      const double tol = 1e-7 * s.r;
-      EXPECT_NEAR(f1.circle.x, c0.x(), tol);
-      EXPECT_NEAR(f1.circle.z, c0.y(), tol);
-      EXPECT_NEAR(f1.circle.r, f0.circle.r, tol);
-      EXPECT_EQ(f1.inliers, f0.inliers);
+      // Same data up to rounding: both converge to the same optimum to the solver's
+      // definition of it (see expectSameFit).
+      expectSameFit(f1, f0, o, arc.points.size(), s.r, c0);
       // Covariance rotates: tr and r-variance invariant.
-      EXPECT_NEAR(f1.covariance(2, 2), f0.covariance(2, 2), 1e-5 * f0.covariance(2, 2));
+      const double rel = covarianceAgreement(o, f0, arc.points.size());
+      EXPECT_NEAR(f1.covariance(2, 2), f0.covariance(2, 2), rel * f0.covariance(2, 2));
       const double tr0 = f0.covariance(0, 0) + f0.covariance(1, 1);
       const double tr1 = f1.covariance(0, 0) + f1.covariance(1, 1);
-      EXPECT_NEAR(tr1, tr0, 1e-5 * tr0);
+      EXPECT_NEAR(tr1, tr0, rel * tr0);
     }
   }
 }
@@ -162,11 +181,10 @@ TEST(FitCircleProperties, PointOrderDoesNotMatter) {
     const Arc arc = makeArc(s, rng);
     std::vector<Eigen::Vector2d> shuffled = arc.points;
     std::shuffle(shuffled.begin(), shuffled.end(), rng);
-    const CircleFit a = fitCircle(arc.points), b = fitCircle(shuffled);
-    EXPECT_NEAR(a.circle.x, b.circle.x, 1e-8 * s.r);
-    EXPECT_NEAR(a.circle.z, b.circle.z, 1e-8 * s.r);
-    EXPECT_NEAR(a.circle.r, b.circle.r, 1e-8 * s.r);
-    EXPECT_EQ(a.inliers, b.inliers);
+    // Another order picks another warm-start subset: another path to the same optimum.
+    const CircleFitOptions o;
+    const CircleFit a = fitCircle(arc.points, o), b = fitCircle(shuffled, o);
+    expectSameFit(b, a, o, arc.points.size(), s.r, Eigen::Vector2d(a.circle.x, a.circle.z));
   }
 }
 

@@ -12,9 +12,18 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
+// The passes over the points are plain loops marked `omp simd` (-fopenmp-simd: no OpenMP
+// runtime) and compiled with -fno-trapping-math -fno-math-errno (lib/CMakeLists.txt) so
+// that sqrt and the masked divisions vectorize; on x86-64 with GCC or Clang each is built
+// for AVX-512, AVX2 + FMA and the baseline and chosen at load time. Results agree across
+// these builds to rounding (the lanes split the sums differently; FMA rounds once).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(SPHERECAL_NO_CLONES)
+#define SPHERECAL_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define SPHERECAL_CLONES
 #endif
+#define SPHERECAL_INLINE inline __attribute__((always_inline))
 
 #include "spherecal/error.h"
 
@@ -64,25 +73,20 @@ std::vector<double> circleResiduals(const std::vector<Eigen::Vector2d>& points, 
 
 namespace {
 
+SPHERECAL_CLONES double sumOfSelfDifferences(const double* q, std::size_t m) {
+  double bad = 0;
+#pragma omp simd reduction(+ : bad)
+  for (std::size_t k = 0; k < m; ++k) bad += q[k] - q[k];
+  return bad;
+}
+
 void checkPoints(const std::vector<Eigen::Vector2d>& points) {
   if (points.size() < 3)
     throw DegenerateData("circle fit: " + std::to_string(points.size()) +
                          " points, need at least 3");
-  // v - v is 0 for a finite v and NaN for inf/NaN: one sum over all coordinates (two lanes
-  // with SSE2) tells whether any is not finite; only then is the culprit searched.
-  const double* q = points.data()->data();
-  const std::size_t m = 2 * points.size();
-  double bad = 0;
-  std::size_t k = 0;
-#if defined(__SSE2__)
-  __m128d acc = _mm_setzero_pd();
-  for (; k < m; k += 2) {
-    const __m128d v = _mm_loadu_pd(q + k);
-    acc = _mm_add_pd(acc, _mm_sub_pd(v, v));
-  }
-  bad = _mm_cvtsd_f64(_mm_add_sd(acc, _mm_unpackhi_pd(acc, acc)));
-#endif
-  for (; k < m; ++k) bad += q[k] - q[k];
+  // v - v is 0 for a finite v and NaN for inf/NaN: one vectorized sum over all
+  // coordinates tells whether any is not finite; only then is the culprit searched.
+  const double bad = sumOfSelfDifferences(points.data()->data(), 2 * points.size());
   if (bad == 0) return;
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!points[i].allFinite())
@@ -108,6 +112,49 @@ void checkOptions(const CircleFitOptions& o) {
 }  // namespace
 
 namespace {
+
+/// Hyper (Al-Sharadqah & Chernov 2009) on centred, scaled moments without an eigen-solver:
+/// the smallest non-negative root eta of P(eta) = det(M - eta N) by Newton's method from
+/// eta = 0, then the null vector of M - eta N. With N = Hyper's constraint matrix (below),
+/// expanding the determinant along its last row gives
+///   P(eta) = F(eta) D(eta) - Mzu^2 (Mvv - eta) - Mzv^2 (Muu - eta) + 2 Mzu Mzv Muv,
+///   F = Mzz - Mz^2 - 4 Mz eta - 4 eta^2,  D = (Muu - eta)(Mvv - eta) - Muv^2,
+/// and the null vector with A = 1: (Muu - eta) B + Muv C = -Mzu, Muv B + (Mvv - eta) C =
+/// -Mzv, D = 2 eta - Mz. P(0) = det M >= 0, and the root sought is the first one above 0:
+/// eta is of order (noise / scale)^2, the other roots of order min(Muu, Mvv) or more.
+/// false (the caller falls back to the eigen-solver) when Newton does not settle on a root
+/// in [0, min(Muu, Mvv) / 2), i.e. when that separation is not evident.
+bool hyperByNewton(double Muu, double Mvv, double Muv, double Mzu, double Mzv, double Mzz,
+                   Eigen::Vector4d& a) {
+  const double Mz = Muu + Mvv;
+  const double F0 = Mzz - Mz * Mz;
+  const double cross = 2 * Mzu * Mzv * Muv;
+  const double limit = 0.5 * std::min(Muu, Mvv);
+  double eta = 0;
+  bool settled = false;
+  for (int it = 0; it < 30 && !settled; ++it) {
+    const double F = F0 - 4 * eta * (Mz + eta), dF = -4 * Mz - 8 * eta;
+    const double D = (Muu - eta) * (Mvv - eta) - Muv * Muv, dD = 2 * eta - Mz;
+    const double P = F * D - Mzu * Mzu * (Mvv - eta) - Mzv * Mzv * (Muu - eta) + cross;
+    const double dP = dF * D + F * dD + Mzu * Mzu + Mzv * Mzv;
+    if (P == 0) {
+      settled = true;
+      break;
+    }
+    if (!(dP < 0)) return false;  // P must fall towards its first root
+    const double step = -P / dP;
+    eta += step;
+    if (!(eta >= 0) || !(eta < limit)) return false;
+    // The moments are O(1), so P is known to ~1e-17 absolute and so is the root: an
+    // error of 1e-15 in eta moves the circle by ~1e-15 relative.
+    settled = std::abs(step) <= 1e-15 + 1e-12 * eta;
+  }
+  if (!settled) return false;
+  const double a11 = Muu - eta, a22 = Mvv - eta, det = a11 * a22 - Muv * Muv;
+  if (!(std::abs(det) > 1e-14)) return false;
+  a << 1.0, (-Mzu * a22 + Muv * Mzv) / det, (-Mzv * a11 + Muv * Mzu) / det, 2 * eta - Mz;
+  return a.allFinite();
+}
 
 /// The algebraic fits on n points with optional weights (nullptr: all 1); weights are
 /// assumed valid (finite, >= 0). Two passes: weighted centroid and scale, then the moments.
@@ -159,7 +206,9 @@ Circle algebraicFit(const Eigen::Vector2d* p, std::size_t n, AlgebraicFit method
   const double Mz = Muu + Mvv;  // 1 up to the rounding of the one-pass scale
 
   Eigen::Vector4d a;  // A (u^2 + v^2) + B u + C v + D = 0
-  if (method == AlgebraicFit::Kasa) {
+  if (method == AlgebraicFit::Hyper && hyperByNewton(Muu, Mvv, Muv, Mzu, Mzv, Mzz, a)) {
+    // solved (the usual case); the eigen-decomposition below is the fallback
+  } else if (method == AlgebraicFit::Kasa) {
     // Liu 2021 eq. (4): A = 1, least squares in (B, C, D); D decouples because Mu = Mv = 0.
     Eigen::Matrix2d m;
     m << Muu, Muv, Muv, Mvv;
@@ -288,21 +337,70 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
   return out;
 }
 
-/// Liu 2021 eq. (8) from |d| already in buf (non-negative, finite).
-[[maybe_unused]] double medianOfAbs(std::vector<float>& buf) {
+/// The number of v_i below `hi` and the largest of them (0 if none).
+SPHERECAL_CLONES float largestBelow(const float* v, std::size_t n, float hi,
+                                    std::size_t& below) {
+  float lo = 0.0f;
+  std::uint32_t count = 0;
+#pragma omp simd reduction(max : lo) reduction(+ : count)
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool b = v[i] < hi;
+    count += b ? 1u : 0u;
+    lo = std::max(lo, b ? v[i] : 0.0f);
+  }
+  below = count;
+  return lo;
+}
+
+/// The numbers of v_i below a and below b.
+SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b,
+                                 std::size_t& below_a, std::size_t& below_b) {
+  std::uint32_t ca = 0, cb = 0;
+#pragma omp simd reduction(+ : ca, cb)
+  for (std::size_t i = 0; i < n; ++i) {
+    ca += v[i] < a ? 1u : 0u;
+    cb += v[i] < b ? 1u : 0u;
+  }
+  below_a = ca;
+  below_b = cb;
+}
+
+/// Liu 2021 eq. (8) from |d| already in buf (non-negative, finite): median / 0.6745, the
+/// median being the middle value, or the mean of the two middle values for even n.
+/// `guess` > 0, a value believed near the median (the previous iteration's): when the
+/// ranks sought lie in [guess / 1.2, 1.2 guess), two vectorized counting passes and a
+/// selection among the few values in that bracket find them; otherwise (or guess = 0)
+/// radix selection over all values. The same value either way.
+[[maybe_unused]] double medianOfAbs(std::vector<float>& buf, double guess = 0) {
   const std::size_t n = buf.size(), mid = n / 2;
+  const std::size_t first = n % 2 == 0 ? mid - 1 : mid;  // lowest rank needed
+  if (guess > 0 && n >= 64) {
+    const float a = static_cast<float>(guess / 1.2), b = static_cast<float>(guess * 1.2);
+    std::size_t below_a = 0, below_b = 0;
+    countBelow(buf.data(), n, a, b, below_a, below_b);
+    if (below_a <= first && mid < below_b) {
+      thread_local std::vector<float> cand;
+      cand.resize(n);
+      std::size_t m = 0;
+      for (std::size_t i = 0; i < n; ++i) {  // branch-free compaction of [a, b)
+        const float v = buf[i];
+        cand[m] = v;
+        m += static_cast<std::size_t>((v >= a) & (v < b));
+      }
+      const std::size_t k = mid - below_a;  // m == below_b - below_a
+      std::nth_element(cand.begin(), cand.begin() + k, cand.begin() + m);
+      double med = cand[k];
+      if (n % 2 == 0) med = 0.5 * (med + *std::max_element(cand.begin(), cand.begin() + k));
+      return med / 0.6745;
+    }
+  }
   const float hi = selectNonNegative(buf.data(), n, mid);
   double med = hi;
   if (n % 2 == 0) {
     // Rank mid - 1: hi itself when fewer than mid values are below it (a tie), else the
-    // largest value below it. One branch-free pass.
+    // largest value below it.
     std::size_t below = 0;
-    float lo = 0.0f;
-    for (std::size_t i = 0; i < n; ++i) {
-      const float v = buf[i];
-      below += v < hi;
-      lo = v < hi && v > lo ? v : lo;
-    }
+    const float lo = largestBelow(buf.data(), n, hi, below);
     med = 0.5 * (med + (below < mid ? hi : lo));
   }
   return med / 0.6745;
@@ -310,49 +408,22 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
 
 /// float(|d_i|) into a (n entries) for the median, without keeping d: the same values as
 /// medianSigma's (both round |d| once, to nearest).
-[[maybe_unused]] void absResidualsFloat(const Eigen::Vector2d* p, std::size_t n, const Circle& c, float* a) {
-  std::size_t i = 0;
-#if defined(__SSE2__)
-  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
-  const __m128d sign = _mm_set1_pd(-0.0);
-  const double* q = p->data();
-  for (; i + 4 <= n; i += 4) {
-    __m128d r[2];
-    for (int h = 0; h < 2; ++h) {
-      const __m128d u = _mm_loadu_pd(q + 2 * i + 4 * h), v = _mm_loadu_pd(q + 2 * i + 4 * h + 2);
-      const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(u, v), cx);
-      const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(u, v), cz);
-      const __m128d d =
-          _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr);
-      r[h] = _mm_andnot_pd(sign, d);
-    }
-    _mm_storeu_ps(a + i, _mm_movelh_ps(_mm_cvtpd_ps(r[0]), _mm_cvtpd_ps(r[1])));
-  }
-#endif
-  for (; i < n; ++i) {
-    const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    a[i] = static_cast<float>(std::abs(std::sqrt(dx * dx + dz * dz) - c.r));
+SPHERECAL_CLONES void absResidualsFloat(const double* q, std::size_t n, const Circle& c, float* a) {
+  const double cx = c.x, cz = c.z, cr = c.r;
+#pragma omp simd
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
+    a[i] = static_cast<float>(std::abs(std::sqrt(dx * dx + dz * dz) - cr));
   }
 }
 
-/// Geometric distances of all points into d.
-void residuals(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double* d) {
-  std::size_t i = 0;
-#if defined(__SSE2__)
-  // Two points per instruction; sqrtpd is correctly rounded, so d is bit-identical to the
-  // scalar loop's.
-  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
-  const double* q = p->data();
-  for (; i + 2 <= n; i += 2) {
-    const __m128d a = _mm_loadu_pd(q + 2 * i), b = _mm_loadu_pd(q + 2 * i + 2);
-    const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(a, b), cx);
-    const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(a, b), cz);
-    _mm_storeu_pd(d + i, _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr));
-  }
-#endif
-  for (; i < n; ++i) {
-    const double dx = p[i].x() - c.x, dz = p[i].y() - c.z;
-    d[i] = std::sqrt(dx * dx + dz * dz) - c.r;
+/// Geometric distances of all points into d (sqrt is correctly rounded in every lane).
+SPHERECAL_CLONES void residuals(const double* q, std::size_t n, const Circle& c, double* d) {
+  const double cx = c.x, cz = c.z, cr = c.r;
+#pragma omp simd
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
+    d[i] = std::sqrt(dx * dx + dz * dz) - cr;
   }
 }
 
@@ -462,120 +533,106 @@ Sums accumulate(const Eigen::Vector2d* p, std::size_t n, const Circle& c, TukeyW
   return s;
 }
 
-void addSums(Sums& s, const Sums& t) {
-  for (int k = 0; k < 6; ++k) s.H[k] += t.H[k], s.A[k] += t.A[k], s.B[k] += t.B[k];
-  for (int k = 0; k < 3; ++k) s.g[k] += t.g[k];
-  s.cost += t.cost;
-  s.ss += t.ss;
-  s.inliers += t.inliers;
-}
-
-#if defined(__SSE2__)
-inline double hsum(__m128d v) {
-  return _mm_cvtsd_f64(_mm_add_sd(v, _mm_unpackhi_pd(v, v)));
-}
-
-/// The same pass as accumulate<Robust, Full> for the biweight (or unit weights), two
-/// points per SSE2 instruction (baseline x86-64) and branch-free: t = max(0, 1 - d^2/tau^2)
-/// is 0 outside the core, so w = t^2, psi' = t (1 - 5 d^2/tau^2) and the objective
-/// tau^2/6 (1 - w t) need no test. A point at the centre (rho = 0) is masked out of the
-/// sums, as in the scalar pass. The sums are the scalar pass's up to rounding (two partial
-/// sums per quantity); an odd last point goes through the scalar pass.
+/// The same pass as accumulate<Robust, Full> for the biweight (or unit weights), written
+/// branch-free for the vectorizer: t = max(0, 1 - d^2/tau^2) is 0 outside the core, so
+/// w = t^2, psi' = t (1 - 5 d^2/tau^2) and the objective tau^2/6 (1 - w t) need no test; a
+/// point at the centre (rho = 0) is masked out of the sums, as in the scalar pass. The
+/// zz entries follow from ux^2 + uz^2 = 1: M_zz = M_rr - M_xx. `omp simd` lets the sums
+/// be split into lanes (the only difference from the scalar pass: rounding). Full needs
+/// w_out.
 template <bool Robust, bool Full>
-Sums accumulateSse2(const Eigen::Vector2d* p, std::size_t n, const Circle& c, double tau,
-                    double* w_out) {
-  const __m128d cx = _mm_set1_pd(c.x), cz = _mm_set1_pd(c.z), cr = _mm_set1_pd(c.r);
-  const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd(), five = _mm_set1_pd(5.0);
-  const __m128d itau2 = _mm_set1_pd(Robust ? 1.0 / (tau * tau) : 0.0);
-  __m128d H0 = zero, H1 = zero, H2 = zero, H3 = zero, H4 = zero, H5 = zero;
-  __m128d A0 = zero, A1 = zero, A2 = zero, A3 = zero, A4 = zero, A5 = zero;
-  __m128d B0 = zero, B1 = zero, B2 = zero, B3 = zero, B4 = zero, B5 = zero;
-  __m128d g0 = zero, g1 = zero, g2 = zero, cost = zero, ss = zero, cnt = zero;
-  const double* q = p->data();
-  const std::size_t pairs = n / 2;
-  for (std::size_t k = 0; k < pairs; ++k) {
-    const __m128d a = _mm_loadu_pd(q + 4 * k), b = _mm_loadu_pd(q + 4 * k + 2);
-    const __m128d dx = _mm_sub_pd(_mm_unpacklo_pd(a, b), cx);
-    const __m128d dz = _mm_sub_pd(_mm_unpackhi_pd(a, b), cz);
-    const __m128d rho = _mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz)));
-    const __m128d d = _mm_sub_pd(rho, cr);
-    const __m128d valid = _mm_cmpgt_pd(rho, zero);
-    // 1/rho is inf for rho = 0; the mask zeroes it (and every sum below through it).
-    const __m128d ir = _mm_and_pd(valid, _mm_div_pd(one, rho));
-    const __m128d ux = _mm_mul_pd(dx, ir), uz = _mm_mul_pd(dz, ir);
-    __m128d w = one, t = one, a2 = zero;
+SPHERECAL_INLINE Sums passKernel(const double* q, std::size_t n, const Circle& c, double tau,
+                                 double* w_out) {
+  const double cx = c.x, cz = c.z, cr = c.r;
+  const double itau2 = Robust ? 1.0 / (tau * tau) : 0.0;
+  double H0 = 0, H1 = 0, H2 = 0, H4 = 0, H5 = 0, A0 = 0, A1 = 0, A2 = 0, A4 = 0, A5 = 0;
+  double B0 = 0, B1 = 0, B2 = 0, B4 = 0, B5 = 0, g0 = 0, g1 = 0, g2 = 0, cost = 0, ss = 0,
+         cnt = 0;
+#pragma omp simd reduction(+ : H0, H1, H2, H4, H5, A0, A1, A2, A4, A5, B0, B1, B2, B4, B5, \
+                           g0, g1, g2, cost, ss, cnt)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
+    const double rho = std::sqrt(dx * dx + dz * dz);
+    const double d = rho - cr;
+    const bool valid = rho > 0;
+    const double inv = 1.0 / rho;  // inf at the centre, masked next
+    const double ir = valid ? inv : 0.0;
+    const double ux = dx * ir, uz = dz * ir;
+    double w = 1.0, t = 1.0, a2 = 0.0;
     if (Robust) {
-      a2 = _mm_mul_pd(_mm_mul_pd(d, d), itau2);
-      t = _mm_max_pd(zero, _mm_sub_pd(one, a2));
-      w = _mm_mul_pd(t, t);
-      cost = _mm_add_pd(cost, _mm_sub_pd(one, _mm_mul_pd(w, t)));
+      a2 = d * d * itau2;
+      t = std::max(0.0, 1.0 - a2);
+      w = t * t;
+      cost += 1.0 - w * t;
     } else {
-      cost = _mm_add_pd(cost, _mm_mul_pd(d, d));
+      cost += d * d;
     }
-    if (Full && w_out) _mm_storeu_pd(w_out + 2 * k, w);
-    const __m128d wv = _mm_and_pd(valid, w);
-    const __m128d wux = _mm_mul_pd(wv, ux), wuz = _mm_mul_pd(wv, uz);
-    H0 = _mm_add_pd(H0, _mm_mul_pd(wux, ux));
-    H1 = _mm_add_pd(H1, _mm_mul_pd(wux, uz));
-    H2 = _mm_add_pd(H2, wux);
-    H3 = _mm_add_pd(H3, _mm_mul_pd(wuz, uz));
-    H4 = _mm_add_pd(H4, wuz);
-    H5 = _mm_add_pd(H5, wv);
-    const __m128d wd = _mm_mul_pd(wv, d);
-    g0 = _mm_sub_pd(g0, _mm_mul_pd(wd, ux));
-    g1 = _mm_sub_pd(g1, _mm_mul_pd(wd, uz));
-    g2 = _mm_sub_pd(g2, wd);
+    if (Full) w_out[i] = w;
+    const double wv = valid ? w : 0.0;
+    const double wux = wv * ux, wuz = wv * uz, wd = wv * d;
+    H0 += wux * ux;
+    H1 += wux * uz;
+    H2 += wux;
+    H4 += wuz;
+    H5 += wv;
+    g0 -= wd * ux;
+    g1 -= wd * uz;
+    g2 -= wd;
     if (Full) {
-      const __m128d in = Robust ? _mm_and_pd(valid, _mm_cmpgt_pd(t, zero)) : valid;
-      cnt = _mm_add_pd(cnt, _mm_and_pd(in, one));
-      ss = _mm_add_pd(ss, _mm_and_pd(in, _mm_mul_pd(d, d)));
+      const double tv = valid ? t : 0.0;  // (a bool && here defeats GCC 12's vectorizer)
+      cnt += tv > 0 ? 1.0 : 0.0;
+      ss += tv > 0 ? d * d : 0.0;
       if (Robust) {
-        const __m128d dp = _mm_and_pd(valid, _mm_mul_pd(t, _mm_sub_pd(one, _mm_mul_pd(five, a2))));
-        const __m128d dux = _mm_mul_pd(dp, ux), duz = _mm_mul_pd(dp, uz);
-        A0 = _mm_add_pd(A0, _mm_mul_pd(dux, ux));
-        A1 = _mm_add_pd(A1, _mm_mul_pd(dux, uz));
-        A2 = _mm_add_pd(A2, dux);
-        A3 = _mm_add_pd(A3, _mm_mul_pd(duz, uz));
-        A4 = _mm_add_pd(A4, duz);
-        A5 = _mm_add_pd(A5, dp);
-        const __m128d b2 = _mm_mul_pd(wd, wd);  // valid-masked through wd
-        const __m128d bux = _mm_mul_pd(b2, ux), buz = _mm_mul_pd(b2, uz);
-        B0 = _mm_add_pd(B0, _mm_mul_pd(bux, ux));
-        B1 = _mm_add_pd(B1, _mm_mul_pd(bux, uz));
-        B2 = _mm_add_pd(B2, bux);
-        B3 = _mm_add_pd(B3, _mm_mul_pd(buz, uz));
-        B4 = _mm_add_pd(B4, buz);
-        B5 = _mm_add_pd(B5, b2);
+        const double dp = valid ? t * (1.0 - 5.0 * a2) : 0.0;
+        const double dux = dp * ux, duz = dp * uz;
+        A0 += dux * ux;
+        A1 += dux * uz;
+        A2 += dux;
+        A4 += duz;
+        A5 += dp;
+        const double b2 = wd * wd;
+        const double bux = b2 * ux, buz = b2 * uz;
+        B0 += bux * ux;
+        B1 += bux * uz;
+        B2 += bux;
+        B4 += buz;
+        B5 += b2;
       }
     }
   }
   Sums s;
-  const __m128d Hv[6] = {H0, H1, H2, H3, H4, H5}, Av[6] = {A0, A1, A2, A3, A4, A5},
-                Bv[6] = {B0, B1, B2, B3, B4, B5};
-  for (int k = 0; k < 6; ++k) s.H[k] = hsum(Hv[k]), s.A[k] = hsum(Av[k]), s.B[k] = hsum(Bv[k]);
-  s.g[0] = hsum(g0), s.g[1] = hsum(g1), s.g[2] = hsum(g2);
-  s.cost = Robust ? tau * tau / 6.0 * hsum(cost) : hsum(cost);
-  s.ss = hsum(ss);
-  s.inliers = static_cast<std::size_t>(hsum(cnt));
-  if (n % 2)
-    addSums(s, accumulate<Robust, Full>(p + n - 1, 1, c, TukeyWeight::Biweight, tau, nullptr,
-                                        w_out ? w_out + n - 1 : nullptr));
+  const double Hv[6] = {H0, H1, H2, H5 - H0, H4, H5}, Av[6] = {A0, A1, A2, A5 - A0, A4, A5},
+               Bv[6] = {B0, B1, B2, B5 - B0, B4, B5};
+  for (int k = 0; k < 6; ++k) s.H[k] = Hv[k], s.A[k] = Av[k], s.B[k] = Bv[k];
+  s.g[0] = g0, s.g[1] = g1, s.g[2] = g2;
+  s.cost = Robust ? tau * tau / 6.0 * cost : cost;
+  s.ss = ss;
+  s.inliers = static_cast<std::size_t>(cnt);
   return s;
 }
-#endif
+
+/// The vector pass, compiled for AVX-512, AVX2 + FMA and the x86-64 baseline (SSE2) and
+/// picked at load time (target_clones); elsewhere one portable build.
+SPHERECAL_CLONES Sums passVector(bool robust, bool full, const double* q, std::size_t n,
+                                 const Circle& c, double tau, double* w_out) {
+  if (robust)
+    return full ? passKernel<true, true>(q, n, c, tau, w_out)
+                : passKernel<true, false>(q, n, c, tau, w_out);
+  return full ? passKernel<false, true>(q, n, c, tau, w_out)
+              : passKernel<false, false>(q, n, c, tau, w_out);
+}
 
 Sums accumulateAny(bool robust, bool full, const Eigen::Vector2d* p, std::size_t n,
                    const Circle& c, TukeyWeight kind, double tau, const double* d_known,
                    double* w_out) {
-#if defined(__SSE2__)
   if (!robust || kind == TukeyWeight::Biweight) {
-    if (robust)
-      return full ? accumulateSse2<true, true>(p, n, c, tau, w_out)
-                  : accumulateSse2<true, false>(p, n, c, tau, w_out);
-    return full ? accumulateSse2<false, true>(p, n, c, tau, w_out)
-                : accumulateSse2<false, false>(p, n, c, tau, w_out);
+    if (full && !w_out) {
+      thread_local std::vector<double> sink;
+      if (sink.size() < n) sink.resize(n);
+      w_out = sink.data();
+    }
+    return passVector(robust, full, p->data(), n, c, tau, w_out);
   }
-#endif
   if (robust)
     return full ? accumulate<true, true>(p, n, c, kind, tau, d_known, w_out)
                 : accumulate<true, false>(p, n, c, kind, tau, d_known, w_out);
@@ -591,6 +648,13 @@ bool solveStep(const double* M, const double* g, Eigen::Vector3d& step) {
   return step.allFinite();
 }
 
+/// Sigma's self-consistency at convergence, relative to the tolerance's own scale: tau
+/// then changes the estimate by about kConsistency * tolerance * r * (the estimate's
+/// standard error in units of sigma / sqrt(n), ~1-3 on arcs). 1.0 let two runs on the same
+/// points in another order (other warm-start subsets) differ by ~3 tolerance * r; 0.1
+/// keeps them within one tolerance for ~0.3 more passes and 0.6 more medians per fit
+/// (measured over 200 arcs of 800 points, 5 % spikes).
+constexpr double kConsistency = 0.1;
 /// The fit state: circle, tau policy, and the result's fields.
 class Fitter {
  public:
@@ -601,20 +665,18 @@ class Fitter {
 
   /// Liu 2021 eq. (8) at c, floored; sets tau.
   void estimateSigma(const Circle& c) {
-#if defined(__SSE2__)
     if (o_.geometric && o_.weight == TukeyWeight::Biweight) {
-      // The SSE2 pass recomputes d (bit-identical), so d need not be kept.
+      // The vector pass recomputes d, so d need not be kept.
       s_.a.resize(n_);
-      absResidualsFloat(p_, n_, c, s_.a.data());
-      sigma_ = medianOfAbs(s_.a);
+      absResidualsFloat(p_->data(), n_, c, s_.a.data());
+      sigma_ = medianOfAbs(s_.a, 0.6745 * sigma_);  // the last sigma as the guess
       tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
       d_fresh_ = false;
       moved_ = 0;
       ++sigma_updates_;
       return;
     }
-#endif
-    residuals(p_, n_, c, s_.d.data());
+    residuals(p_->data(), n_, c, s_.d.data());
     sigma_ = medianSigma(s_.d.data(), n_, s_.a);
     tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
     d_fresh_ = true;
@@ -625,18 +687,23 @@ class Fitter {
   /// Sigma (hence tau) is re-estimated in the first kSigmaUpdates iterations, then frozen.
   /// The fixed point stays the self-consistent one of eq. (6)-(8): at convergence, if the
   /// circle moved enough since the last estimate to change the median by more than
-  /// eps = tolerance r / (sigma / sqrt(n)) relative (the estimate moves by about eps
-  /// times its standard error when tau changes by eps relative), sigma is
+  /// eps = kConsistency tolerance r / (sigma / sqrt(n)) relative (the estimate moves by
+  /// about eps times its standard error when tau changes by eps relative), sigma is
   /// re-estimated and the iteration continues. |d_i| moves by at most |dc| + |dr|, and so
   /// does their median.
   bool sigmaIsConsistent(const Circle& c) {
     // Floored at 1e-6: the median is taken in float (rounding ~6e-8 relative).
-    const double eps = std::max(1e-6, o_.tolerance * std::abs(c.r) *
+    const double eps = std::max(1e-6, kConsistency * o_.tolerance * std::abs(c.r) *
                                           std::sqrt(double(n_)) / std::max(sigma_, 1e-300));
     if (moved_ / 0.6745 <= eps * sigma_) return true;
-    const double old = sigma_;
+    const double old = sigma_, old_tau = tau_;
     estimateSigma(c);
-    return std::abs(sigma_ - old) <= eps * std::max(old, 1e-300);
+    if (!(std::abs(sigma_ - old) <= eps * std::max(old, 1e-300))) return false;
+    // Consistent: keep the sigma the last iteration used, so that its pass (weights,
+    // covariance) describes the reported fit and need not be repeated.
+    sigma_ = old;
+    tau_ = old_tau;
+    return true;
   }
 
   void noteMove(const Circle& a, const Circle& b) {
@@ -654,8 +721,20 @@ class Fitter {
 
 constexpr int kSigmaUpdates = 3;
 
-CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const CircleFitOptions& o) {
+
+/// `warm`: c is a converged fit of a decimated subset (fitCircle's warm start), close
+/// enough for Newton steps from the first pass.
+CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const CircleFitOptions& o,
+                  const CircleFit* warm = nullptr) {
   Fitter f(p, n, o);
+  if (warm) {
+    // The subset's sigma for the first (Newton) step only: the subset's circle is still a
+    // fraction of sigma away, which inflates median|d| by a few percent, more than the
+    // consistency check allows. Sigma on all points follows at the circle after that step.
+    f.sigma_ = warm->sigma;
+    f.tau_ = o.tuning * std::max(f.sigma_, o.sigma_floor * std::abs(c.r));
+    f.sigma_updates_ = kSigmaUpdates - 1;
+  }
   Scratch& ws = f.s_;
   int iterations = 0;
   bool converged = !o.robust && !o.geometric;  // a closed-form fit is converged by definition
@@ -666,7 +745,7 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
       if (iterations < kSigmaUpdates) {
         f.estimateSigma(c);
       } else {
-        residuals(p, n, c, ws.d.data());
+        residuals(p->data(), n, c, ws.d.data());
       }
       std::size_t positive = 0;
       for (std::size_t i = 0; i < n; ++i) {
@@ -708,11 +787,11 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
     Circle prev = c;
     Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
     int halvings = 0;
-    if (o.robust && o.max_iterations > 0) f.estimateSigma(c);
+    if (o.robust && o.max_iterations > 0 && !warm) f.estimateSigma(c);
     for (; iterations < o.max_iterations; ++iterations) {
       const double* dk = f.d_fresh_ ? ws.d.data() : nullptr;
       f.d_fresh_ = false;
-      const bool newton = o.robust && f.sigma_updates_ >= kSigmaUpdates;
+      const bool newton = o.robust && (f.sigma_updates_ >= kSigmaUpdates || warm);
       const bool full = newton || !o.robust;
       Sums s = accumulateAny(o.robust, full, p, n, c, o.weight, f.tau_, dk, out.weights.data());
       if (have_prev && s.cost > prev_cost * (1 + 1e-12) + 1e-300 && halvings < 30) {
@@ -797,9 +876,45 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
 
 }  // namespace
 
+namespace {
+
+/// The warm start: a fit of every k-th point only (about kWarmPoints of them) brings the
+/// circle and sigma to within a few standard errors of the full fit at a fraction of the
+/// cost; the iteration on all points then needs only its last (Newton) steps. The estimator
+/// is unchanged: the fixed point, sigma's self-consistency (eq. 8 on all points) and the
+/// tolerance are those of the full data. Measured (bench/results/fit.md): 800-point arcs
+/// with 5 % spikes, results within 1e-9 r of the cold start, 3 passes over all points
+/// instead of ~7.
+constexpr std::size_t kWarmPoints = 100;
+constexpr double kWarmTolerance = 1e-4;  // ~ the subset's own statistical error, relative
+
+bool warmFit(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& o,
+             CircleFit& warm) {
+  const std::size_t n = points.size();
+  if (!o.robust || !o.geometric || o.max_iterations == 0 || n < 4 * kWarmPoints) return false;
+  const std::size_t stride = n / kWarmPoints;
+  thread_local std::vector<Eigen::Vector2d> sub;
+  sub.clear();
+  for (std::size_t i = stride / 2; i < n; i += stride) sub.push_back(points[i]);
+  CircleFitOptions wo = o;
+  wo.tolerance = std::max(o.tolerance, kWarmTolerance);
+  try {
+    warm = fitFrom(sub.data(), sub.size(), algebraicFit(sub.data(), sub.size(), o.start, nullptr),
+                   wo);
+  } catch (const DegenerateData&) {
+    return false;  // the subset is degenerate: start from all points
+  }
+  return warm.converged && 2 * warm.inliers >= sub.size();
+}
+
+}  // namespace
+
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& options) {
   checkPoints(points);
   checkOptions(options);
+  CircleFit warm;
+  if (warmFit(points, options, warm))
+    return fitFrom(points.data(), points.size(), warm.circle, options, &warm);
   return fitFrom(points.data(), points.size(),
                  algebraicFit(points.data(), points.size(), options.start, nullptr), options);
 }
