@@ -26,8 +26,9 @@ namespace spherecal {
 ///
 /// What the base class's parameters do here:
 /// - setMethodType: SAC_RANSAC, SAC_LMEDS, SAC_MSAC, SAC_RRANSAC, SAC_RMSAC, SAC_MLESAC or
-///   SAC_PROSAC (PROSAC takes the indices as ranked best first). PCL would run RANSAC for any
-///   other value; segment() throws instead.
+///   SAC_PROSAC (PROSAC takes the indices as ranked best first; RRANSAC and RMSAC drop a
+///   model unless a random 10 % of the points are all inliers, so they suit only profiles
+///   already cut to the sphere). PCL would run RANSAC for any other value; segment() throws.
 /// - setModelType: the model is fixed; the type is pcl::SACMODEL_CIRCLE2D from construction
 ///   (what the model's getModelType() reports) and segment() throws for any other value.
 /// - setDistanceThreshold (required, > 0), setRadiusLimits, setMaxIterations (default 50,
@@ -37,14 +38,14 @@ namespace spherecal {
 /// - setOptimizeCoefficients(true) (the default) refines the sample model with the Tukey
 ///   IRLS of Liu 2021 eq. (6)-(8) (setFitOptions) over its inliers, as PCL does, and then
 ///   once more over the refined circle's inliers (a poor sample model's inliers miss the
-///   arc's ends; after the second pass every method gives the same circle), and returns the
+///   arc's ends; after the second pass the methods agree to ~0.1 sigma), and returns the
 ///   inliers of the final circle. A refined circle outside the radius limits is not taken:
 ///   the sample model and its inliers are returned, as without refinement.
 ///   diagnostics() says whether the refinement was taken, and why not.
 ///
 /// Results: fewer than 3 points (after setIndices), or no valid sample model (all points
 /// collinear or coincident, every circle outside the radius limits), give PCL's empty result:
-/// no inliers, no coefficients (PCL logs the failure, as for its own models). A wrong
+/// no inliers, no coefficients (when a method ran, PCL logs that it found none). A wrong
 /// configuration throws std::invalid_argument.
 ///
 /// \code
