@@ -312,8 +312,7 @@ double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
 /// candidates. Exactly the value nth_element would put at k.
 [[maybe_unused]] float selectNonNegative(const float* v, std::size_t n, std::size_t k) {
   thread_local std::vector<std::uint32_t> cur, next;
-  cur.resize(n);
-  next.resize(n);
+  if (cur.size() < n) cur.resize(n), next.resize(n);  // grow only: no refill per call
   std::memcpy(cur.data(), v, n * sizeof(float));
   std::size_t m = n;
   for (int shift = 23; shift >= 0 && m > 32; shift -= 8) {
@@ -371,16 +370,16 @@ SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b
 /// ranks sought lie in [guess / 1.2, 1.2 guess), two vectorized counting passes and a
 /// selection among the few values in that bracket find them; otherwise (or guess = 0)
 /// radix selection over all values. The same value either way.
-[[maybe_unused]] double medianOfAbs(std::vector<float>& buf, double guess = 0) {
-  const std::size_t n = buf.size(), mid = n / 2;
+[[maybe_unused]] double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
+  const std::size_t mid = n / 2;
   const std::size_t first = n % 2 == 0 ? mid - 1 : mid;  // lowest rank needed
   if (guess > 0 && n >= 64) {
     const float a = static_cast<float>(guess / 1.2), b = static_cast<float>(guess * 1.2);
     std::size_t below_a = 0, below_b = 0;
-    countBelow(buf.data(), n, a, b, below_a, below_b);
+    countBelow(buf, n, a, b, below_a, below_b);
     if (below_a <= first && mid < below_b) {
       thread_local std::vector<float> cand;
-      cand.resize(n);
+      if (cand.size() < n) cand.resize(n);
       std::size_t m = 0;
       for (std::size_t i = 0; i < n; ++i) {  // branch-free compaction of [a, b)
         const float v = buf[i];
@@ -394,13 +393,19 @@ SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b
       return med / 0.6745;
     }
   }
-  const float hi = selectNonNegative(buf.data(), n, mid);
+  float hi;
+  if (n < 256) {  // few values: introselection beats the radix passes' fixed costs
+    std::nth_element(buf, buf + mid, buf + n);
+    hi = buf[mid];
+  } else {
+    hi = selectNonNegative(buf, n, mid);
+  }
   double med = hi;
   if (n % 2 == 0) {
     // Rank mid - 1: hi itself when fewer than mid values are below it (a tie), else the
     // largest value below it.
     std::size_t below = 0;
-    const float lo = largestBelow(buf.data(), n, hi, below);
+    const float lo = largestBelow(buf, n, hi, below);
     med = 0.5 * (med + (below < mid ? hi : lo));
   }
   return med / 0.6745;
@@ -512,8 +517,9 @@ Sums accumulate(const Eigen::Vector2d* p, std::size_t n, const Circle& c, TukeyW
     } else {
       s.cost += d * d;
     }
+    if (rho == 0) w = 0.0;  // the centre itself: no defined direction, no information
     if (Full && w_out) w_out[i] = w;
-    if (rho == 0) continue;  // the centre itself: no defined direction, no information
+    if (rho == 0) continue;
     if (Full) {
       ++s.inliers;
       s.ss += d * d;
@@ -567,8 +573,8 @@ SPHERECAL_INLINE Sums passKernel(const double* q, std::size_t n, const Circle& c
     } else {
       cost += d * d;
     }
-    if (Full) w_out[i] = w;
     const double wv = valid ? w : 0.0;
+    if (Full) w_out[i] = wv;
     const double wux = wv * ux, wuz = wv * uz, wd = wv * d;
     H0 += wux * ux;
     H1 += wux * uz;
@@ -660,16 +666,16 @@ class Fitter {
  public:
   Fitter(const Eigen::Vector2d* p, std::size_t n, const CircleFitOptions& o)
       : p_(p), n_(n), o_(o), s_(scratch()) {
-    s_.d.resize(n);
+    if (s_.d.size() < n) s_.d.resize(n);  // grow only: no refill per call
   }
 
   /// Liu 2021 eq. (8) at c, floored; sets tau.
   void estimateSigma(const Circle& c) {
     if (o_.geometric && o_.weight == TukeyWeight::Biweight) {
       // The vector pass recomputes d, so d need not be kept.
-      s_.a.resize(n_);
+      if (s_.a.size() < n_) s_.a.resize(n_);  // grow only: no refill per call
       absResidualsFloat(p_->data(), n_, c, s_.a.data());
-      sigma_ = medianOfAbs(s_.a, 0.6745 * sigma_);  // the last sigma as the guess
+      sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);  // the last sigma as guess
       tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
       d_fresh_ = false;
       moved_ = 0;
@@ -842,9 +848,8 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
   if (!have_last)
     last = accumulateAny(o.robust, true, p, n, c, o.weight, f.tau_, nullptr, out.weights.data());
   const Sums& s = last;
-  out.inliers = o.robust ? static_cast<std::size_t>(std::count_if(
-                               out.weights.begin(), out.weights.end(), [](double x) { return x > 0; }))
-                         : n;
+  // The pass counts the points with weight > 0 (a point at the centre has weight 0).
+  out.inliers = o.robust ? s.inliers : n;
   const double m = static_cast<double>(out.inliers);
   out.rms = s.inliers > 0 ? std::sqrt(s.ss / double(s.inliers)) : 0.0;
   const double dof = m > 3 ? m / (m - 3) : 1.0;
