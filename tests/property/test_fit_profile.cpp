@@ -69,10 +69,7 @@ TEST(FitProfileRobust, OneSidedEndRampEitherEnd) {
     s.ramp_amplitude = 0.08;
     s.ramp_end = end;
     s.spike_fraction = 0.05;
-    // KNOWN GAP: a lone 8-sigma ramp over 25 degrees leaves 1.30x (+y end) / 1.39x (-y end)
-    // of the clean error (measured, seeds 50-89): the ramp's gentle start is below the
-    // drift detector's resolution. Issue 3 asks 1.2x; this bound records today's state.
-    checkRobust(s, 40, 50, 1.5);
+    checkRobust(s, 40, 50);
   }
 }
 

@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <vector>
 
+#include <Eigen/Cholesky>
 #include <pcl/sample_consensus/ransac.h>
 
 #if defined(__SSE2__)
@@ -175,6 +177,115 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
   return kept;
 }
 
+
+/// One-sided end ramps (real profiles drift smoothly away from the circle over the last
+/// 20-30 degrees of an end): a matched filter on the inliers of `fit`. For each end and
+/// each candidate length L (from that end's last inlier to another inlier, at least 10
+/// inliers, at most a third of the inliers' angular span), the template
+/// g(s) = (1 - s/L)^2 for s < L (s: angle from the end; zero slope where the ramp starts) is
+/// added as a fourth regressor to the circle's linearized model d ~ J delta; its t statistic
+/// is z(L) = g^T P d / (sigma sqrt(g^T P g)), P projecting out J (x_c, z_c, r), computed for
+/// every L from prefix sums of s^k, d s^k and J s^k in one pass per end. For the true shape,
+/// E z(L) is largest at the ramp's length (Cauchy-Schwarz), so argmax |z| estimates where the
+/// ramp starts, which the region-mean test (trimDriftingEnds) cannot: the mean over any
+/// region containing a ramp stays significant, so that test trimmed ~13 degrees too much.
+/// The end with the larger |z| above kRampZ is trimmed (one end per call: the circle absorbs
+/// part of a ramp, which tilts the residuals of the other end); the caller refits and calls
+/// again. Returns the kept points, or empty when no ramp is significant.
+std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts,
+                                         const CircleFit& fit) {
+  // Measured null distribution of max |z| over both ends and all L, on arcs without ramps
+  // (+-75 deg, noise 0.01 mm, 5 % spikes; 2000 arcs of 800 points, 1000 of 200, 300 of
+  // 3200): 99 % quantile 3.0-3.4, above 4 in 0.1-0.3 % of the profiles (the scan over L acts
+  // like ~4 independent tests per end: 2 x 4 x P(|N| > 4) = 5e-4). The tests' 8-sigma
+  // ramps give z ~ 15, 2-sigma ramps over 35 deg ~ 4-5.
+  constexpr double kRampZ = 4.0;
+  // Fraction of the detected length that is trimmed. Within the first 20 % of the template
+  // the offset is <= 4 % of the ramp's amplitude; those points carry more information than
+  // bias. Measured (seeds disjoint from the tests', ramps of 15/25/35 deg and 2-20 sigma,
+  // and the everything-at-once arc), RMS error over clean-data error: 0.94-0.99 at 0.8,
+  // 0.93-1.07 over 0.75-0.9, up to 1.06 at 1.0 (the whole template) and 1.13 at 0.7.
+  constexpr double kRampTrimFraction = 0.8;
+  const Circle& c = fit.circle;
+  const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
+  if (!(an > 0) || !(fit.sigma > 0)) return {};
+  const double ux = ax / an, uz = az / an;  // apex direction, centre -> sensor
+  auto angle = [&](const Eigen::Vector2d& p) {
+    const double dx = p.x() - c.x, dz = p.y() - c.z;
+    return std::atan2(ux * dz - uz * dx, dx * ux + dz * uz);
+  };
+  struct Item {
+    double t, d;
+    Eigen::Vector3d J;  // d(residual)/d(x_c, z_c, r)
+  };
+  static thread_local std::vector<Item> items;
+  items.clear();
+  items.reserve(pts.size());
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (fit.weights[i] == 0) continue;
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+    const double rho = std::sqrt(dx * dx + dz * dz);
+    if (!(rho > 0)) continue;
+    Item q{angle(pts[i]), rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
+    A.noalias() += q.J * q.J.transpose();
+    b += q.d * q.J;
+    items.push_back(q);
+  }
+  const std::size_t n = items.size();
+  if (n < 60) return {};  // as trimDriftingEnds: < 20 inliers per third of the arc
+  if (!std::is_sorted(items.begin(), items.end(),
+                      [](const Item& x, const Item& y) { return x.t < y.t; }))
+    std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.t < y.t; });
+  const Eigen::LDLT<Eigen::Matrix3d> A_ldlt(A);
+  if (A_ldlt.info() != Eigen::Success) return {};
+  const Eigen::Vector3d Aib = A_ldlt.solve(b);
+  const double span = items.back().t - items.front().t;
+  double best_z[2] = {0, 0}, best_l[2] = {0, 0};  // [0]: the end at larger angle
+  for (int e = 0; e < 2; ++e) {
+    const double t_end = e == 0 ? items.back().t : items.front().t;
+    double S[5] = {0, 0, 0, 0, 0}, D[3] = {0, 0, 0};
+    Eigen::Vector3d C[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                            Eigen::Vector3d::Zero()};
+    for (std::size_t j = 0; j < n; ++j) {
+      const Item& q = items[e == 0 ? n - 1 - j : j];
+      const double s = std::abs(q.t - t_end);
+      if (s > span / 3) break;
+      if (j >= 10 && s > 0) {  // template over the j points nearer the end, L = s
+        const double l1 = 1 / s, l2 = l1 * l1;
+        const double gd = D[0] - 2 * l1 * D[1] + l2 * D[2];
+        const double gg = S[0] - 4 * l1 * S[1] + 6 * l2 * S[2] - 4 * l2 * l1 * S[3] + l2 * l2 * S[4];
+        const Eigen::Vector3d cg = C[0] - 2 * l1 * C[1] + l2 * C[2];
+        const double var = gg - cg.dot(A_ldlt.solve(cg));
+        if (var > 0) {
+          const double z = (gd - cg.dot(Aib)) / (fit.sigma * std::sqrt(var));
+          if (std::abs(z) > std::abs(best_z[e])) best_z[e] = z, best_l[e] = s;
+        }
+      }
+      double sk = 1;
+      for (int k = 0; k < 5; ++k) {
+        S[k] += sk;
+        if (k < 3) D[k] += q.d * sk, C[k] += sk * q.J;
+        sk *= s;
+      }
+    }
+  }
+  const int e = std::abs(best_z[0]) >= std::abs(best_z[1]) ? 0 : 1;
+  if (!(std::abs(best_z[e]) > kRampZ)) return {};
+  const double cut = kRampTrimFraction * best_l[e];
+  const double tlo = items.front().t + (e == 1 ? cut : 0);
+  const double thi = items.back().t - (e == 0 ? cut : 0);
+  // Keep the points (inliers and outliers) inside the retained angular range.
+  std::vector<Eigen::Vector2d> kept;
+  kept.reserve(pts.size());
+  for (const Eigen::Vector2d& p : pts) {
+    const double t = angle(p);
+    if (t >= tlo && t <= thi) kept.push_back(p);
+  }
+  return kept;
+}
+
 }  // namespace
 
 ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
@@ -282,6 +393,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
       why = e.what();
     }
   }
+  const bool direct_ok = ok;
   if (!ok) {
     // Heavy background or range clipping: consensus first, then the Tukey fit on the band.
     const double noise = localNoise(pts);
@@ -295,8 +407,25 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     used = band;
     fit = fitCircle(used, sac, o);
   }
-  // One-sided drifts at the arc ends: drop them and refit until none is left (each refit
-  // absorbs less of the drift, so the next pass sees more of it).
+  // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
+  // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
+  // Two passes serve both ends; the further ones change nothing on the tests' arcs. A ramp
+  // covers at most a third of the arc: trimming that would keep less than two thirds of the
+  // points is not a ramp. Only for a direct fit that was plausible, i.e. a circle known to
+  // be the sphere's: after RANSAC on a mostly-background profile the circle can be wrong, it
+  // shows "ramps" at both ends, and trimming them left r = 1.1-1.2 R circles on 40-point
+  // sphere sections that passed every check below (test MostlyBackgroundIsRejectedNotReported);
+  // the region-mean trimming's refits then expose such a circle, as before.
+  const std::size_t ramp_min_kept = (2 * used.size() + 2) / 3;
+  for (int pass = 0; pass < 4 && !quick_ok && direct_ok; ++pass) {
+    std::vector<Eigen::Vector2d> kept = trimEndRamp(used, fit);
+    if (kept.size() < std::max<std::size_t>(10, ramp_min_kept)) break;
+    used = std::move(kept);
+    fit = fitCircle(used, fit.circle, o);
+  }
+  // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
+  // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
+  // trimming this finds nothing on the tests' arcs (ramps, clipping, everything at once).
   for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
     std::vector<Eigen::Vector2d> kept = trimDriftingEnds(used, fit);
     if (kept.size() < 10) break;
