@@ -156,6 +156,62 @@ bool hyperByNewton(double Muu, double Mvv, double Muv, double Mzu, double Mzv, d
   return a.allFinite();
 }
 
+/// sum w, sum w dx, sum w dz, sum w (dx^2 + dz^2) with d = p - (x0, z0), w = 1 when
+/// weights is null; returns the number of positive weights.
+SPHERECAL_CLONES std::size_t weightedSums(const double* q, const double* weights,
+                                          std::size_t n, double x0, double z0, double* out) {
+  double sw = 0, mx = 0, mz = 0, sq = 0;
+  std::size_t positive = 0;
+  if (weights) {
+#pragma omp simd reduction(+ : sw, mx, mz, sq, positive)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double w = weights[i];
+      const double dx = q[2 * i] - x0, dz = q[2 * i + 1] - z0;
+      positive += w > 0 ? 1 : 0;
+      sw += w;
+      mx += w * dx;
+      mz += w * dz;
+      sq += w * (dx * dx + dz * dz);
+    }
+  } else {
+#pragma omp simd reduction(+ : mx, mz, sq)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = q[2 * i] - x0, dz = q[2 * i + 1] - z0;
+      mx += dx;
+      mz += dz;
+      sq += dx * dx + dz * dz;
+    }
+    sw = static_cast<double>(n);
+    positive = n;
+  }
+  out[0] = sw, out[1] = mx, out[2] = mz, out[3] = sq;
+  return positive;
+}
+
+/// The weighted means of u^2, v^2, uv, zu, zv, zz (z = u^2 + v^2) for the normalized
+/// u = (x - mx) is, v = (z - mz) is, into m.
+SPHERECAL_CLONES void centredMoments(const double* q, const double* weights, std::size_t n,
+                                     double mx, double mz, double is, double* m) {
+  double Muu = 0, Mvv = 0, Muv = 0, Mzu = 0, Mzv = 0, Mzz = 0, sw = 0;
+#pragma omp simd reduction(+ : Muu, Mvv, Muv, Mzu, Mzv, Mzz, sw)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double w = weights ? weights[i] : 1.0;
+    const double u = (q[2 * i] - mx) * is, v = (q[2 * i + 1] - mz) * is;
+    const double uu = u * u, vv = v * v, z = uu + vv;
+    const double wz = w * z;
+    Muu += w * uu;
+    Mvv += w * vv;
+    Muv += w * u * v;
+    Mzu += wz * u;
+    Mzv += wz * v;
+    Mzz += wz * z;
+    sw += w;
+  }
+  const double isw = 1.0 / sw;
+  m[0] = Muu * isw, m[1] = Mvv * isw, m[2] = Muv * isw, m[3] = Mzu * isw, m[4] = Mzv * isw,
+  m[5] = Mzz * isw;
+}
+
 /// The algebraic fits on n points with optional weights (nullptr: all 1); weights are
 /// assumed valid (finite, >= 0). Two passes: weighted centroid and scale, then the moments.
 Circle algebraicFit(const Eigen::Vector2d* p, std::size_t n, AlgebraicFit method,
@@ -164,45 +220,23 @@ Circle algebraicFit(const Eigen::Vector2d* p, std::size_t n, AlgebraicFit method
   // problems well conditioned for any units and offsets. The scale only normalizes, so it
   // may come from the same pass (shifted by the first point against cancellation).
   const double x0 = p[0].x(), z0 = p[0].y();
-  double sw = 0, mx = 0, mz = 0, sq = 0;
-  std::size_t positive = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double w = weights ? weights[i] : 1.0;
-    positive += w > 0;
-    const double dx = p[i].x() - x0, dz = p[i].y() - z0;
-    sw += w;
-    mx += w * dx;
-    mz += w * dz;
-    sq += w * (dx * dx + dz * dz);
-  }
+  double first[4];  // sum w, sum w dx, sum w dz, sum w (dx^2 + dz^2)
+  const std::size_t positive = weightedSums(p->data(), weights, n, x0, z0, first);
   if (positive < 3)
     throw DegenerateData("circle fit: " + std::to_string(positive) +
                          " points with weight > 0, need at least 3");
-  mx /= sw;
-  mz /= sw;
-  const double s2 = sq / sw - (mx * mx + mz * mz);
-  const double spread2 = sq / sw;
+  const double sw = first[0];
+  double mx = first[1] / sw, mz = first[2] / sw;
+  const double s2 = first[3] / sw - (mx * mx + mz * mz);
+  const double spread2 = first[3] / sw;
   if (!(s2 > 1e-24 * spread2) || !(s2 > 0)) throwCollinear(n);
   mx += x0;
   mz += z0;
   const double is = 1.0 / std::sqrt(s2);
   // Moments of Z = (u^2 + v^2, u, v, 1) on the normalized data; Mu = Mv = 0.
-  double Muu = 0, Mvv = 0, Muv = 0, Mzu = 0, Mzv = 0, Mzz = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double w = weights ? weights[i] : 1.0;
-    if (w == 0) continue;
-    const double u = (p[i].x() - mx) * is, v = (p[i].y() - mz) * is;
-    const double uu = u * u, vv = v * v, q = uu + vv;
-    const double wq = w * q;
-    Muu += w * uu;
-    Mvv += w * vv;
-    Muv += w * u * v;
-    Mzu += wq * u;
-    Mzv += wq * v;
-    Mzz += wq * q;
-  }
-  const double isw = 1.0 / sw;
-  Muu *= isw, Mvv *= isw, Muv *= isw, Mzu *= isw, Mzv *= isw, Mzz *= isw;
+  double m[6];
+  centredMoments(p->data(), weights, n, mx, mz, is, m);
+  double Muu = m[0], Mvv = m[1], Muv = m[2], Mzu = m[3], Mzv = m[4], Mzz = m[5];
   const double Mz = Muu + Mvv;  // 1 up to the rounding of the one-pass scale
 
   Eigen::Vector4d a;  // A (u^2 + v^2) + B u + C v + D = 0
@@ -295,22 +329,12 @@ Scratch& scratch() {
   return s;
 }
 
-/// Liu 2021 eq. (8) on |d|, in a reused float buffer (the median only sets tau).
-double medianSigma(const double* d, std::size_t n, std::vector<float>& buf) {
-  buf.resize(n);
-  for (std::size_t i = 0; i < n; ++i) buf[i] = static_cast<float>(std::abs(d[i]));
-  const std::size_t mid = n / 2;
-  std::nth_element(buf.begin(), buf.begin() + mid, buf.end());
-  double med = buf[mid];
-  if (n % 2 == 0) med = 0.5 * (med + *std::max_element(buf.begin(), buf.begin() + mid));
-  return med / 0.6745;
-}
 
 /// The k-th smallest (0-based) of n non-negative floats, whose bit patterns order as their
 /// values: radix selection on the exponent, then the mantissa's top 8 bits, ... (counting
 /// and compaction passes, no data-dependent branches), std::nth_element on the last few
 /// candidates. Exactly the value nth_element would put at k.
-[[maybe_unused]] float selectNonNegative(const float* v, std::size_t n, std::size_t k) {
+float selectNonNegative(const float* v, std::size_t n, std::size_t k) {
   thread_local std::vector<std::uint32_t> cur, next;
   if (cur.size() < n) cur.resize(n), next.resize(n);  // grow only: no refill per call
   std::memcpy(cur.data(), v, n * sizeof(float));
@@ -370,7 +394,7 @@ SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b
 /// ranks sought lie in [guess / 1.2, 1.2 guess), two vectorized counting passes and a
 /// selection among the few values in that bracket find them; otherwise (or guess = 0)
 /// radix selection over all values. The same value either way.
-[[maybe_unused]] double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
+double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
   const std::size_t mid = n / 2;
   const std::size_t first = n % 2 == 0 ? mid - 1 : mid;  // lowest rank needed
   if (guess > 0 && n >= 64) {
@@ -412,7 +436,7 @@ SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b
 }
 
 /// float(|d_i|) into a (n entries) for the median, without keeping d: the same values as
-/// medianSigma's (both round |d| once, to nearest).
+/// absToFloat's (both round |d| once, to nearest).
 SPHERECAL_CLONES void absResidualsFloat(const double* q, std::size_t n, const Circle& c, float* a) {
   const double cx = c.x, cz = c.z, cr = c.r;
 #pragma omp simd
@@ -420,6 +444,12 @@ SPHERECAL_CLONES void absResidualsFloat(const double* q, std::size_t n, const Ci
     const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
     a[i] = static_cast<float>(std::abs(std::sqrt(dx * dx + dz * dz) - cr));
   }
+}
+
+/// float(|d_i|) into a: the median only sets tau.
+SPHERECAL_CLONES void absToFloat(const double* d, std::size_t n, float* a) {
+#pragma omp simd
+  for (std::size_t i = 0; i < n; ++i) a[i] = static_cast<float>(std::abs(d[i]));
 }
 
 /// Geometric distances of all points into d (sqrt is correctly rounded in every lane).
@@ -646,6 +676,31 @@ Sums accumulateAny(bool robust, bool full, const Eigen::Vector2d* p, std::size_t
               : accumulate<false, false>(p, n, c, kind, tau, d_known, w_out);
 }
 
+/// tukeyWeight of each residual, branch-free; returns the number of positive weights.
+SPHERECAL_CLONES std::size_t tukeyWeights(TukeyWeight kind, const double* d, std::size_t n,
+                                          double tau, double* w) {
+  const double itau = 1.0 / tau;
+  std::size_t positive = 0;
+  if (kind == TukeyWeight::Biweight) {
+#pragma omp simd reduction(+ : positive)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double u = d[i] * itau;
+      const double t = std::max(0.0, 1.0 - u * u);
+      w[i] = t * t;
+      positive += t > 0 ? 1 : 0;
+    }
+  } else {
+#pragma omp simd reduction(+ : positive)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double u = std::abs(d[i]) * itau;
+      const double t = std::max(0.0, 1.0 - u * u * u);  // Liu 2021 eq. (7), |d|
+      w[i] = t * t * t;
+      positive += t > 0 ? 1 : 0;
+    }
+  }
+  return positive;
+}
+
 /// Solve M x = -g for symmetric M; false if M is not positive definite.
 bool solveStep(const double* M, const double* g, Eigen::Vector3d& step) {
   Eigen::LLT<Eigen::Matrix3d> llt(toMatrix(M));
@@ -683,7 +738,9 @@ class Fitter {
       return;
     }
     residuals(p_->data(), n_, c, s_.d.data());
-    sigma_ = medianSigma(s_.d.data(), n_, s_.a);
+    if (s_.a.size() < n_) s_.a.resize(n_);
+    absToFloat(s_.d.data(), n_, s_.a.data());
+    sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);
     tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
     d_fresh_ = true;
     moved_ = 0;
@@ -753,12 +810,7 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
       } else {
         residuals(p->data(), n, c, ws.d.data());
       }
-      std::size_t positive = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        ws.w[i] = tukeyWeight(o.weight, ws.d[i], f.tau_);
-        positive += ws.w[i] > 0;
-      }
-      if (positive < 3) break;
+      if (tukeyWeights(o.weight, ws.d.data(), n, f.tau_, ws.w.data()) < 3) break;
       Circle next;
       try {
         next = algebraicFit(p, n, o.start, ws.w.data());
