@@ -24,6 +24,9 @@
 #define SPHERECAL_CLONES
 #endif
 #define SPHERECAL_INLINE inline __attribute__((always_inline))
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(SPHERECAL_NO_CLONES)
+#include <immintrin.h>
+#endif
 
 #include "spherecal/error.h"
 
@@ -375,6 +378,40 @@ SPHERECAL_CLONES float largestBelow(const float* v, std::size_t n, float hi,
   return lo;
 }
 
+/// The v_i in [a, b), in order, into out (room for n + 16 values); returns their number.
+/// Branch-free; with AVX-512 sixteen at a time (compress in a register, then one store:
+/// the memory form of the compress is microcoded on some cores).
+std::size_t compactRangeScalar(const float* v, std::size_t n, float a, float b, float* out) {
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    out[m] = v[i];
+    m += static_cast<std::size_t>((v[i] >= a) & (v[i] < b));
+  }
+  return m;
+}
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(SPHERECAL_NO_CLONES)
+__attribute__((target("avx512f"))) std::size_t compactRange512(const float* v, std::size_t n,
+                                                               float a, float b, float* out) {
+  const __m512 va = _mm512_set1_ps(a), vb = _mm512_set1_ps(b);
+  std::size_t m = 0, i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const __m512 x = _mm512_loadu_ps(v + i);
+    const __mmask16 k = static_cast<__mmask16>(_mm512_cmp_ps_mask(x, va, _CMP_GE_OQ) &
+                                               _mm512_cmp_ps_mask(x, vb, _CMP_LT_OQ));
+    _mm512_storeu_ps(out + m, _mm512_maskz_compress_ps(k, x));
+    m += static_cast<std::size_t>(__builtin_popcount(k));
+  }
+  return m + compactRangeScalar(v + i, n - i, a, b, out + m);
+}
+#endif
+std::size_t compactRange(const float* v, std::size_t n, float a, float b, float* out) {
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(SPHERECAL_NO_CLONES)
+  static const bool avx512 = __builtin_cpu_supports("avx512f");
+  if (avx512) return compactRange512(v, n, a, b, out);
+#endif
+  return compactRangeScalar(v, n, a, b, out);
+}
+
 /// The numbers of v_i below a and below b.
 SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b,
                                  std::size_t& below_a, std::size_t& below_b) {
@@ -403,13 +440,8 @@ double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
     countBelow(buf, n, a, b, below_a, below_b);
     if (below_a <= first && mid < below_b) {
       thread_local std::vector<float> cand;
-      if (cand.size() < n) cand.resize(n);
-      std::size_t m = 0;
-      for (std::size_t i = 0; i < n; ++i) {  // branch-free compaction of [a, b)
-        const float v = buf[i];
-        cand[m] = v;
-        m += static_cast<std::size_t>((v >= a) & (v < b));
-      }
+      if (cand.size() < n + 16) cand.resize(n + 16);
+      const std::size_t m = compactRange(buf, n, a, b, cand.data());
       const std::size_t k = mid - below_a;  // m == below_b - below_a
       std::nth_element(cand.begin(), cand.begin() + k, cand.begin() + m);
       double med = cand[k];
