@@ -192,6 +192,17 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
 /// The end with the larger |z| above kRampZ is trimmed (one end per call: the circle absorbs
 /// part of a ramp, which tilts the residuals of the other end); the caller refits and calls
 /// again. Returns the kept points, or empty when no ramp is significant.
+///
+/// Not a ramp, so nothing is trimmed: the stronger end's |z| peaks at the longest admissible
+/// L (the misfit grows beyond a third of the arc: the template does not fit, and its "length"
+/// is only the search limit) while the other end is significant too. That is a circle pulled
+/// by contamination at both ends (the simulator's end clusters, ~15 % of a short arc each,
+/// scatter inflating sigma ~6x so that all are inliers): trimming one end then left the other
+/// end's cluster to the refit, which absorbed it (paper seed 17, verify profile 23: the
+/// section circle 0.88 mm off, verify residual 0.96 mm). The region-mean trimming below
+/// removes both ends together, as before the ramp step. On one-sided ramps the ramp end's
+/// peak is inside the range and the pinned end is the tilted other end (80 of 160 calls on
+/// the ramp test), so those trims still happen.
 std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts,
                                          const CircleFit& fit) {
   // Measured null distribution of max |z| over both ends and all L, on arcs without ramps
@@ -243,6 +254,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   const Eigen::Vector3d Aib = A_ldlt.solve(b);
   const double span = items.back().t - items.front().t;
   double best_z[2] = {0, 0}, best_l[2] = {0, 0};  // [0]: the end at larger angle
+  double last_l[2] = {0, 0};                         // the longest L scanned
   for (int e = 0; e < 2; ++e) {
     const double t_end = e == 0 ? items.back().t : items.front().t;
     double S[5] = {0, 0, 0, 0, 0}, D[3] = {0, 0, 0};
@@ -261,6 +273,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
         if (var > 0) {
           const double z = (gd - cg.dot(Aib)) / (fit.sigma * std::sqrt(var));
           if (std::abs(z) > std::abs(best_z[e])) best_z[e] = z, best_l[e] = s;
+          last_l[e] = s;
         }
       }
       double sk = 1;
@@ -273,6 +286,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   }
   const int e = std::abs(best_z[0]) >= std::abs(best_z[1]) ? 0 : 1;
   if (!(std::abs(best_z[e]) > kRampZ)) return {};
+  if (best_l[e] >= last_l[e] && std::abs(best_z[1 - e]) > kRampZ) return {};
   const double cut = kRampTrimFraction * best_l[e];
   const double tlo = items.front().t + (e == 1 ? cut : 0);
   const double thi = items.back().t - (e == 0 ? cut : 0);
