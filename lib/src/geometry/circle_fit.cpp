@@ -324,9 +324,15 @@ namespace {
 
 /// Per-thread scratch: no allocation per call once warm (fits run on many threads in batch).
 struct Scratch {
-  std::vector<double> d, w;
+  std::vector<double> d, w, rho;
   std::vector<float> a;
 };
+/// At least n entries; grows only, so alternating sizes (warm subset, all points) do not
+/// refill the buffer on every call.
+template <typename T>
+void grow(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+}
 Scratch& scratch() {
   thread_local Scratch s;
   return s;
@@ -467,14 +473,17 @@ double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
   return med / 0.6745;
 }
 
-/// float(|d_i|) into a (n entries) for the median, without keeping d: the same values as
-/// absToFloat's (both round |d| once, to nearest).
-SPHERECAL_CLONES void absResidualsFloat(const double* q, std::size_t n, const Circle& c, float* a) {
+/// float(|d_i|) into a (n entries) for the median, and the distances |p_i - c| into rho
+/// for the pass that follows at the same circle: the same values as absToFloat's (both
+/// round |d| once, to nearest).
+SPHERECAL_CLONES void absResidualsFloat(const double* q, std::size_t n, const Circle& c, float* a,
+                                        double* rho) {
   const double cx = c.x, cz = c.z, cr = c.r;
 #pragma omp simd
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
-    a[i] = static_cast<float>(std::abs(std::sqrt(dx * dx + dz * dz) - cr));
+    rho[i] = std::sqrt(dx * dx + dz * dz);
+    a[i] = static_cast<float>(std::abs(rho[i] - cr));
   }
 }
 
@@ -608,9 +617,9 @@ Sums accumulate(const Eigen::Vector2d* p, std::size_t n, const Circle& c, TukeyW
 /// zz entries follow from ux^2 + uz^2 = 1: M_zz = M_rr - M_xx. `omp simd` lets the sums
 /// be split into lanes (the only difference from the scalar pass: rounding). Full needs
 /// w_out.
-template <bool Robust, bool Full>
+template <bool Robust, bool Full, bool RhoIn, bool AbsOut>
 SPHERECAL_INLINE Sums passKernel(const double* q, std::size_t n, const Circle& c, double tau,
-                                 double* w_out) {
+                                 double* w_out, const double* rho_in, float* absd_out) {
   const double cx = c.x, cz = c.z, cr = c.r;
   const double itau2 = Robust ? 1.0 / (tau * tau) : 0.0;
   double H0 = 0, H1 = 0, H2 = 0, H4 = 0, H5 = 0, A0 = 0, A1 = 0, A2 = 0, A4 = 0, A5 = 0;
@@ -620,8 +629,9 @@ SPHERECAL_INLINE Sums passKernel(const double* q, std::size_t n, const Circle& c
                            g0, g1, g2, cost, ss, cnt)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = q[2 * i] - cx, dz = q[2 * i + 1] - cz;
-    const double rho = std::sqrt(dx * dx + dz * dz);
+    const double rho = RhoIn ? rho_in[i] : std::sqrt(dx * dx + dz * dz);
     const double d = rho - cr;
+    if (AbsOut) absd_out[i] = static_cast<float>(std::abs(d));
     const bool valid = rho > 0;
     const double inv = 1.0 / rho;  // inf at the centre, masked next
     const double ir = valid ? inv : 0.0;
@@ -680,26 +690,41 @@ SPHERECAL_INLINE Sums passKernel(const double* q, std::size_t n, const Circle& c
 }
 
 /// The vector pass, compiled for AVX-512, AVX2 + FMA and the x86-64 baseline (SSE2) and
-/// picked at load time (target_clones); elsewhere one portable build.
+/// picked at load time (target_clones); elsewhere one portable build. rho_in: the distances
+/// |p_i - c| already known (a residual pass at the same circle): the same values, no sqrt.
+/// absd_out (robust full passes only): float |d_i|, for sigma at this circle.
 SPHERECAL_CLONES Sums passVector(bool robust, bool full, const double* q, std::size_t n,
-                                 const Circle& c, double tau, double* w_out) {
+                                 const Circle& c, double tau, double* w_out,
+                                 const double* rho_in, float* absd_out) {
+  const bool known = rho_in != nullptr;
+  if (robust && full) {
+    if (absd_out)
+      return known ? passKernel<true, true, true, true>(q, n, c, tau, w_out, rho_in, absd_out)
+                   : passKernel<true, true, false, true>(q, n, c, tau, w_out, rho_in, absd_out);
+    return known ? passKernel<true, true, true, false>(q, n, c, tau, w_out, rho_in, nullptr)
+                 : passKernel<true, true, false, false>(q, n, c, tau, w_out, rho_in, nullptr);
+  }
   if (robust)
-    return full ? passKernel<true, true>(q, n, c, tau, w_out)
-                : passKernel<true, false>(q, n, c, tau, w_out);
-  return full ? passKernel<false, true>(q, n, c, tau, w_out)
-              : passKernel<false, false>(q, n, c, tau, w_out);
+    return known ? passKernel<true, false, true, false>(q, n, c, tau, w_out, rho_in, nullptr)
+                 : passKernel<true, false, false, false>(q, n, c, tau, w_out, rho_in, nullptr);
+  if (full)
+    return known ? passKernel<false, true, true, false>(q, n, c, tau, w_out, rho_in, nullptr)
+                 : passKernel<false, true, false, false>(q, n, c, tau, w_out, rho_in, nullptr);
+  return known ? passKernel<false, false, true, false>(q, n, c, tau, w_out, rho_in, nullptr)
+               : passKernel<false, false, false, false>(q, n, c, tau, w_out, rho_in, nullptr);
 }
 
 Sums accumulateAny(bool robust, bool full, const Eigen::Vector2d* p, std::size_t n,
                    const Circle& c, TukeyWeight kind, double tau, const double* d_known,
-                   double* w_out) {
+                   double* w_out, const double* rho_in = nullptr, float* absd_out = nullptr) {
   if (!robust || kind == TukeyWeight::Biweight) {
     if (full && !w_out) {
       thread_local std::vector<double> sink;
       if (sink.size() < n) sink.resize(n);
       w_out = sink.data();
     }
-    return passVector(robust, full, p->data(), n, c, tau, w_out);
+    return passVector(robust, full, p->data(), n, c, tau, w_out, rho_in,
+                      robust && full ? absd_out : nullptr);
   }
   if (robust)
     return full ? accumulate<true, true>(p, n, c, kind, tau, d_known, w_out)
@@ -753,15 +778,19 @@ class Fitter {
  public:
   Fitter(const Eigen::Vector2d* p, std::size_t n, const CircleFitOptions& o)
       : p_(p), n_(n), o_(o), s_(scratch()) {
-    if (s_.d.size() < n) s_.d.resize(n);  // grow only: no refill per call
+    grow(s_.d, n);
   }
 
   /// Liu 2021 eq. (8) at c, floored; sets tau.
   void estimateSigma(const Circle& c) {
     if (o_.geometric && o_.weight == TukeyWeight::Biweight) {
-      // The vector pass recomputes d, so d need not be kept.
-      if (s_.a.size() < n_) s_.a.resize(n_);  // grow only: no refill per call
-      absResidualsFloat(p_->data(), n_, c, s_.a.data());
+      // The vector pass recomputes d from rho, so d need not be kept.
+      grow(s_.a, n_);
+      grow(s_.rho, n_);
+      absResidualsFloat(p_->data(), n_, c, s_.a.data(), s_.rho.data());
+      rho_at_ = c;
+      rho_valid_ = true;
+      absd_valid_ = false;
       sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);  // the last sigma as guess
       tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
       d_fresh_ = false;
@@ -770,13 +799,27 @@ class Fitter {
       return;
     }
     residuals(p_->data(), n_, c, s_.d.data());
-    if (s_.a.size() < n_) s_.a.resize(n_);
+    grow(s_.a, n_);
     absToFloat(s_.d.data(), n_, s_.a.data());
+    absd_valid_ = false;
     sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);
     tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
     d_fresh_ = true;
     moved_ = 0;
     ++sigma_updates_;
+  }
+
+  /// The pass at c: with rho from the residual pass at the same circle when there was one
+  /// (no second sqrt), and for the robust full pass |d| kept for sigmaIsConsistent.
+  Sums pass(bool full, const Circle& c, const double* d_known, double* w_out) {
+    const bool same = rho_valid_ && c.x == rho_at_.x && c.z == rho_at_.z && c.r == rho_at_.r;
+    const bool keep = o_.robust && full && o_.geometric && o_.weight == TukeyWeight::Biweight;
+    if (keep) grow(s_.a, n_);
+    Sums s = accumulateAny(o_.robust, full, p_, n_, c, o_.weight, tau_, d_known, w_out,
+                           same ? s_.rho.data() : nullptr, keep ? s_.a.data() : nullptr);
+    absd_valid_ = keep;
+    if (keep) absd_at_ = c;
+    return s;
   }
 
   /// Sigma (hence tau) is re-estimated in the first kSigmaUpdates iterations, then frozen.
@@ -791,6 +834,13 @@ class Fitter {
     const double eps = std::max(1e-6, kConsistency * o_.tolerance * std::abs(c.r) *
                                           std::sqrt(double(n_)) / std::max(sigma_, 1e-300));
     if (moved_ / 0.6745 <= eps * sigma_) return true;
+    if (absd_valid_) {
+      // The last full pass left |d| at its circle: sigma there, and |d_i| at c differ
+      // from those by at most the move since, which bounds the median's change too.
+      const double there = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);
+      const double gap = std::hypot(c.x - absd_at_.x, c.z - absd_at_.z) + std::abs(c.r - absd_at_.r);
+      if (std::abs(there - sigma_) + gap / 0.6745 <= eps * sigma_) return true;
+    }
     const double old = sigma_, old_tau = tau_;
     estimateSigma(c);
     if (!(std::abs(sigma_ - old) <= eps * std::max(old, 1e-300))) return false;
@@ -810,6 +860,8 @@ class Fitter {
   const CircleFitOptions& o_;
   Scratch& s_;
   double sigma_ = 0, tau_ = 0, moved_ = 0;
+  Circle rho_at_, absd_at_;  // where s_.rho and the |d| in s_.a were taken
+  bool rho_valid_ = false, absd_valid_ = false;
   bool d_fresh_ = false;
   int sigma_updates_ = 0;
 };
@@ -883,7 +935,7 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
       f.d_fresh_ = false;
       const bool newton = o.robust && (f.sigma_updates_ >= kSigmaUpdates || warm);
       const bool full = newton || !o.robust;
-      Sums s = accumulateAny(o.robust, full, p, n, c, o.weight, f.tau_, dk, out.weights.data());
+      Sums s = f.pass(full, c, dk, out.weights.data());
       if (have_prev && s.cost > prev_cost * (1 + 1e-12) + 1e-300 && halvings < 30) {
         // The last step went uphill: back off halfway along it.
         ++halvings;
