@@ -99,9 +99,19 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
     double t, d;
   };
   static thread_local std::vector<Item> items;  // no allocation per call once warm
-  items.clear();
+  if (items.size() < pts.size()) items.resize(pts.size());
+  // The inliers in input order, compacted branch-free (outliers are scattered at random:
+  // a branch per point mispredicts), and whether their angles already come sorted.
   bool sorted = true;
-  items.reserve(pts.size());
+  double last_t = -std::numeric_limits<double>::infinity();
+  std::size_t m = 0;
+  auto keep = [&](double t, double d, double w) {
+    const bool in = w != 0;
+    items[m] = {t, d};
+    sorted &= !in | (t >= last_t);
+    last_t = in ? t : last_t;
+    m += static_cast<std::size_t>(in);
+  };
   std::size_t i = 0;
 #if defined(__SSE2__)
   // Two points per instruction, bit-identical to pseudoAngle and the scalar residual (same
@@ -129,26 +139,22 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
       t = _mm_and_pd(t, _mm_cmpgt_pd(s, zero));
       _mm_store_pd(tt, t);
       _mm_store_pd(dd, _mm_sub_pd(_mm_sqrt_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dz, dz))), cr));
-      for (int h = 0; h < 2; ++h) {
-        if (fit.weights[i + h] == 0) continue;
-        if (!items.empty() && tt[h] < items.back().t) sorted = false;
-        items.push_back({tt[h], dd[h]});
-      }
+      keep(tt[0], dd[0], fit.weights[i]);
+      keep(tt[1], dd[1], fit.weights[i + 1]);
     }
   }
 #endif
   for (; i < pts.size(); ++i) {
-    if (fit.weights[i] == 0) continue;
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
-    const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
-    if (!items.empty() && t < items.back().t) sorted = false;
-    items.push_back({t, std::sqrt(dx * dx + dz * dz) - c.r});
+    keep(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), std::sqrt(dx * dx + dz * dz) - c.r,
+         fit.weights[i]);
   }
-  const std::size_t n = items.size();
+  const std::size_t n = m;
   if (!(fit.sigma > 0)) return {};
   if (double(n) < 60.0 / margin) return margin < 1 ? pts : std::vector<Eigen::Vector2d>{};
   if (!sorted)  // profiles usually come ordered along the line
-    std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
+    std::sort(items.begin(), items.begin() + n,
+              [](const Item& a, const Item& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
   auto significant = [&](std::size_t begin, std::size_t end) {
     double m = 0;
