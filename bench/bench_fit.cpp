@@ -41,7 +41,15 @@ ArcSpec spec(int n, bool spikes) {
   return s;
 }
 
-enum class Method { DirectFit, DirectBest, PaperTukey, LeastSquares, OurModelRansac, PclCircle2D };
+enum class Method {
+  DirectFit,
+  DirectFitOnPoints,
+  DirectBest,
+  PaperTukey,
+  LeastSquares,
+  OurModelRansac,
+  PclCircle2D
+};
 
 /// pcl clouds: XOZ for our model, XOY (x, z stored in x, y) for PCL's Circle2D.
 struct Prepared {
@@ -72,6 +80,13 @@ Circle run(Method m, const Prepared& p, double threshold) {
       CircleFitOptions o;
       o.tuning = 4.0;
       return fitCircle(pts, o).circle;
+    }
+    case Method::DirectFitOnPoints: {
+      // The same fit on points already in memory as (x, z) doubles: the algorithm alone,
+      // like BM_AlgebraicOnly (direct_fit above also copies the PCL cloud into points).
+      CircleFitOptions o;
+      o.tuning = 4.0;
+      return fitCircle(p.arc.points, o).circle;
     }
     case Method::DirectBest:
     case Method::PaperTukey:
@@ -147,6 +162,7 @@ void args(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK_CAPTURE(BM_Fit, direct_fit, Method::DirectFit)->Apply(args);
+BENCHMARK_CAPTURE(BM_Fit, direct_fit_on_points, Method::DirectFitOnPoints)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_best, Method::DirectBest)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_paper, Method::PaperTukey)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_least_squares, Method::LeastSquares)->Apply(args);
