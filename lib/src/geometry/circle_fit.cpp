@@ -434,14 +434,14 @@ SPHERECAL_CLONES void countBelow(const float* v, std::size_t n, float a, float b
 /// Liu 2021 eq. (8) from |d| already in buf (non-negative, finite): median / 0.6745, the
 /// median being the middle value, or the mean of the two middle values for even n.
 /// `guess` > 0, a value believed near the median (the previous iteration's): when the
-/// ranks sought lie in [guess / 1.2, 1.2 guess), two vectorized counting passes and a
+/// ranks sought lie in [guess / spread, spread guess), two vectorized counting passes and a
 /// selection among the few values in that bracket find them; otherwise (or guess = 0)
 /// radix selection over all values. The same value either way.
-double medianOfAbs(float* buf, std::size_t n, double guess = 0) {
+double medianOfAbs(float* buf, std::size_t n, double guess = 0, double spread = 1.2) {
   const std::size_t mid = n / 2;
   const std::size_t first = n % 2 == 0 ? mid - 1 : mid;  // lowest rank needed
   if (guess > 0 && n >= 64) {
-    const float a = static_cast<float>(guess / 1.2), b = static_cast<float>(guess * 1.2);
+    const float a = static_cast<float>(guess / spread), b = static_cast<float>(guess * spread);
     std::size_t below_a = 0, below_b = 0;
     countBelow(buf, n, a, b, below_a, below_b);
     if (below_a <= first && mid < below_b) {
@@ -766,6 +766,9 @@ bool solveStep(const double* M, const double* g, Eigen::Vector3d& step) {
   return step.allFinite();
 }
 
+/// Sigma (eq. 8) is re-estimated in the first kSigmaUpdates iterations, then frozen and
+/// checked at convergence (Fitter::sigmaIsConsistent).
+constexpr int kSigmaUpdates = 3;
 /// Sigma's self-consistency at convergence, relative to the tolerance's own scale: tau
 /// then changes the estimate by about kConsistency * tolerance * r * (the estimate's
 /// standard error in units of sigma / sqrt(n), ~1-3 on arcs). 1.0 let two runs on the same
@@ -791,7 +794,7 @@ class Fitter {
       rho_at_ = c;
       rho_valid_ = true;
       absd_valid_ = false;
-      sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);  // the last sigma as guess
+      sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_, guessSpread());
       tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
       d_fresh_ = false;
       moved_ = 0;
@@ -802,12 +805,20 @@ class Fitter {
     grow(s_.a, n_);
     absToFloat(s_.d.data(), n_, s_.a.data());
     absd_valid_ = false;
-    sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);
+    sigma_ = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_, guessSpread());
     tau_ = o_.tuning * std::max(sigma_, o_.sigma_floor * std::abs(c.r));
     d_fresh_ = true;
     moved_ = 0;
     ++sigma_updates_;
   }
+
+  /// How far the last sigma may be from the next median, as a factor (it only narrows the
+  /// selection; a miss falls back to selecting over all values): in the first iterations
+  /// (or from the warm subset's 100 points, ~10 % standard error) sigma moves by tens of
+  /// percent; once frozen, a new estimate is a consistency check that passes only within
+  /// 0.1 % - 3 % (kConsistency), so 5 % nearly always holds and leaves ~1/4 of the
+  /// candidates (measured: 34 instead of ~130 of 800 with 5 % spikes).
+  double guessSpread() const { return sigma_updates_ >= kSigmaUpdates ? 1.05 : 1.2; }
 
   /// The pass at c: with rho from the residual pass at the same circle when there was one
   /// (no second sqrt), and for the robust full pass |d| kept for sigmaIsConsistent.
@@ -837,7 +848,7 @@ class Fitter {
     if (absd_valid_) {
       // The last full pass left |d| at its circle: sigma there, and |d_i| at c differ
       // from those by at most the move since, which bounds the median's change too.
-      const double there = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_);
+      const double there = medianOfAbs(s_.a.data(), n_, 0.6745 * sigma_, guessSpread());
       const double gap = std::hypot(c.x - absd_at_.x, c.z - absd_at_.z) + std::abs(c.r - absd_at_.r);
       if (std::abs(there - sigma_) + gap / 0.6745 <= eps * sigma_) return true;
     }
@@ -866,7 +877,6 @@ class Fitter {
   int sigma_updates_ = 0;
 };
 
-constexpr int kSigmaUpdates = 3;
 
 
 /// `warm`: c is a converged fit of a decimated subset (fitCircle's warm start), close
