@@ -70,6 +70,21 @@ Prepared prepare(const ArcSpec& s, unsigned seed) {
   return p;
 }
 
+/// PCL RANSAC (1000 iterations) with `model`, then the model's own refinement of the
+/// consensus set: how both SAC rows are run.
+template <typename Model>
+Circle ransacThenOptimize(const Model& model, double threshold) {
+  pcl::RandomSampleConsensus<pcl::PointXYZ> sac(model, threshold);
+  sac.setMaxIterations(1000);
+  sac.computeModel();
+  Eigen::VectorXf c, r;
+  pcl::Indices in;
+  sac.getModelCoefficients(c);
+  sac.getInliers(in);
+  model->optimizeModelCoefficients(in, c, r);
+  return Circle{r[0], r[1], r[2]};
+}
+
 Circle run(Method m, const Prepared& p, double threshold) {
   switch (m) {
     case Method::DirectFit: {
@@ -103,28 +118,11 @@ Circle run(Method m, const Prepared& p, double threshold) {
       CircleFitOptions o;
       o.tuning = 4.0;
       model->setFitOptions(o);
-      pcl::RandomSampleConsensus<pcl::PointXYZ> sac(model, threshold);
-      sac.setMaxIterations(1000);
-      sac.computeModel();
-      Eigen::VectorXf c, r;
-      pcl::Indices in;
-      sac.getModelCoefficients(c);
-      sac.getInliers(in);
-      model->optimizeModelCoefficients(in, c, r);
-      return Circle{r[0], r[1], r[2]};
+      return ransacThenOptimize(model, threshold);
     }
-    case Method::PclCircle2D: {
-      auto model = pcl::make_shared<pcl::SampleConsensusModelCircle2D<pcl::PointXYZ>>(p.xoy);
-      pcl::RandomSampleConsensus<pcl::PointXYZ> sac(model, threshold);
-      sac.setMaxIterations(1000);
-      sac.computeModel();
-      Eigen::VectorXf c, r;
-      pcl::Indices in;
-      sac.getModelCoefficients(c);
-      sac.getInliers(in);
-      model->optimizeModelCoefficients(in, c, r);
-      return Circle{r[0], r[1], r[2]};
-    }
+    case Method::PclCircle2D:
+      return ransacThenOptimize(
+          pcl::make_shared<pcl::SampleConsensusModelCircle2D<pcl::PointXYZ>>(p.xoy), threshold);
   }
   return {};
 }
