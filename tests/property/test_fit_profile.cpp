@@ -198,6 +198,14 @@ TEST(FitProfileRobust, EndClustersAtBothEndsOfAShortArc) {
   }
 }
 
+/// Tolerance for Best on an arc's clean points: 5 sigma of the least-squares prediction,
+/// over the biweight's efficiency at c = 4 (~0.9, taken as 0.85), plus float storage of
+/// the coordinates.
+double bestTolerance(const Arc& arc, const ArcSpec& s) {
+  const Eigen::Matrix3d P = test::predictedCovariance(test::cleanPoints(arc), arc.truth, s.noise);
+  return 5 * std::sqrt(P.diagonal().maxCoeff() / 0.85) + 2e-6 * s.cz;
+}
+
 TEST(FitProfileRobust, HalfBackgroundIsRecoveredBySac) {
   ArcSpec s;
   s.background_fraction = 0.5;
@@ -207,10 +215,7 @@ TEST(FitProfileRobust, HalfBackgroundIsRecoveredBySac) {
     SCOPED_TRACE(seed);
     std::mt19937 rng(200 + seed);
     const Arc arc = makeArc(s, rng);
-    const Eigen::Matrix3d P = test::predictedCovariance(test::cleanPoints(arc), arc.truth, s.noise);
-    // 5 sigma of the LS prediction, over the biweight's efficiency at c = 4 (~0.9), plus
-    // float storage of the coordinates.
-    const double tol = 5 * std::sqrt(P.diagonal().maxCoeff() / 0.85) + 2e-6 * s.cz;
+    const double tol = bestTolerance(arc, s);
     const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::Best);
     EXPECT_NEAR(r.fit.circle.x, s.cx, tol);
     EXPECT_NEAR(r.fit.circle.z, s.cz, tol);
@@ -234,8 +239,7 @@ TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
     SCOPED_TRACE(seed);
     std::mt19937 rng(600 + seed);
     const Arc arc = makeArc(s, rng);
-    const Eigen::Matrix3d P = test::predictedCovariance(test::cleanPoints(arc), arc.truth, s.noise);
-    const double tol = 5 * std::sqrt(P.diagonal().maxCoeff() / 0.85) + 2e-6 * s.cz;
+    const double tol = bestTolerance(arc, s);
     try {
       const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::Best);
       EXPECT_NEAR(r.fit.circle.x, s.cx, tol);
