@@ -16,6 +16,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(SPHERECAL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SPHERECAL_BUILD_BENCH "Build the benchmarks" ON)
 option(SPHERECAL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SPHERECAL_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan + UBSan)" OFF)
+set(SPHERECAL_FUZZ_SECONDS 45 CACHE STRING "How long each fuzz target runs as a ctest test")
 
 if(SPHERECAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -25,6 +27,15 @@ if(SPHERECAL_SANITIZE)
   # frees then mismatches (heap-buffer-overflow in handmade_aligned_free). Keep the choice
   # Debian's PCL was built with.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
+if(SPHERECAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SPHERECAL_FUZZ needs clang (libFuzzer): configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)  # as for SPHERECAL_SANITIZE
 endif()
 # No -march=native: Debian's PCL is built without SIMD flags and a mismatch crashes
 # in Eigen's aligned_free (PCL #5806).
@@ -50,6 +61,10 @@ if(SPHERECAL_BUILD_TESTS)
 endif()
 if(SPHERECAL_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SPHERECAL_FUZZ)
+  enable_testing()
+  add_subdirectory(fuzz)
 endif()
 
 # --- install + export: find_package(spherecal) gives spherecal::spherecal, spherecal::filters

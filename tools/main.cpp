@@ -37,6 +37,21 @@ void StepReporter::done() {
   open_line_ = false;
 }
 
+/// The one stderr line of an error: control characters escaped, and capped. Messages quote
+/// input through quoteInput already (80 characters); this is the backstop for paths and
+/// anything else that reached a message whole.
+std::string oneLine(const std::string& message) {
+  constexpr std::size_t kMaxMessageChars = 2000;
+  std::string out;
+  for (const char c : message) {
+    if (out.size() >= kMaxMessageChars) return out + "...";
+    if (c == '\n') out += "\\n";
+    else if (c == '\r') out += "\\r";
+    else out += c;
+  }
+  return out;
+}
+
 }  // namespace spherecal::cli
 
 int main(int argc, char** argv) {
@@ -67,20 +82,20 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // --help / --version print to stdout and exit 0; usage errors are one line, exit 2.
     if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "spherecal: usage error: " << e.what() << " (see --help)\n";
+    std::cerr << "spherecal: usage error: " << oneLine(e.what()) << " (see --help)\n";
     return 2;
   }
   try {
     for (auto& [sub, run] : commands)
       if (sub->parsed()) return run();
   } catch (const spherecal::Error& e) {
-    std::cerr << "spherecal: error: " << e.what() << '\n';
+    std::cerr << "spherecal: error: " << oneLine(e.what()) << '\n';
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "spherecal: error: " << e.what() << '\n';
+    std::cerr << "spherecal: error: " << oneLine(e.what()) << '\n';
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "spherecal: internal error: " << e.what() << '\n';
+    std::cerr << "spherecal: internal error: " << oneLine(e.what()) << '\n';
     return 1;
   }
   return 1;

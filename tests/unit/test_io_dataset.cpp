@@ -150,12 +150,15 @@ TEST(LoadDataset, CenterSideAutoAndMinus) {
 
 TEST(LoadDataset, MetresAreScaledToMillimetres) {
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "units: mm", "units: m"));
+  // A 15 mm sphere in metres (the manifest's 15.0 would be a 15 m sphere: beyond the
+  // plausible 1 m, see HostileValues).
+  const fs::path m = dir.write(
+      "dataset.yaml", replaced(replaced(kManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015"));
   dir.write("poses.csv", kPoses);
   const Dataset ds = loadDataset(m);
   EXPECT_EQ(ds.units, "m");
   EXPECT_EQ(ds.unit_scale, 1000.0);
-  EXPECT_EQ(ds.sphere_radius, 15000.0);
+  EXPECT_EQ(ds.sphere_radius, 1000.0 * 0.015);
   EXPECT_EQ(*ds.sphere_center, Eigen::Vector3d(0, 0, 150000));
   EXPECT_EQ(ds.samples[1].T_BE.translation(), Eigen::Vector3d(1500, -2500, 3250));
 }

@@ -4,6 +4,7 @@
 /// and what was wrong: `poses.csv:14: quaternion norm 0.93, expected 1`.
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace spherecal {
 
@@ -31,6 +32,17 @@ class IoError : public Error {
 public:
   using Error::Error;
 };
+
+/// At most this many characters of an input value are quoted in a message.
+inline constexpr std::size_t kMaxQuotedChars = 80;
+
+/// `text` as it goes into a message: in single quotes, control characters (newline, NUL,
+/// escape, ...) written as \n, \0, \xNN, and cut after kMaxQuotedChars characters with
+/// "..." so that a message stays one short line whatever the input holds.
+std::string quoteInput(std::string_view text);
+
+/// A number as messages show it: 6 significant digits (%.6g), "1e+06", "nan", "inf".
+std::string messageNumber(double value);
 
 }  // namespace spherecal
 

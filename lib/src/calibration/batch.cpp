@@ -101,7 +101,7 @@ BatchShard parseShard(const std::string& text) {
   if (slash == std::string::npos) throw bad("no '/'");
   auto parse = [&](const std::string& s) -> unsigned {
     if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos)
-      throw bad("'" + s + "' is not a positive integer");
+      throw bad(quoteInput(s) + " is not a positive integer");
     return static_cast<unsigned>(std::stoul(s));
   };
   BatchShard shard;

@@ -4,10 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/io/result.h"
 
 namespace spherecal {
 namespace {
@@ -49,6 +52,17 @@ Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXY
     m.obs.z = section.center.z();
     m.obs.d = section.d;
     m.obs.covariance = section.covariance;
+    // A fit of garbage (e.g. a binary body under an ascii header that happened to parse)
+    // can give a covariance the solver cannot whiten: reject the profile with its reason
+    // here, where the scan is known, rather than fail the whole solve.
+    const Eigen::Matrix3d& c = section.covariance;
+    const bool finite = section.center.allFinite() && std::isfinite(section.d) && c.allFinite();
+    const double scale = finite ? 1e-9 * (1.0 + c.norm()) : 0.0;
+    if (!finite || (c - c.transpose()).norm() > scale ||
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues()(0) < -scale) {
+      m.reason = "degenerate fit: the centre's covariance is not finite and positive semi-definite";
+      return m;
+    }
     m.ok = true;
   } catch (const DegenerateData& e) {
     m.reason = e.what();
@@ -168,6 +182,21 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     solution = solveHandEye(observations, solve_options);
   } catch (const DegenerateData& e) {
     throw DegenerateData(dataset.manifest_path.string() + ": " + e.what());
+  } catch (const InvalidInput& e) {
+    // The solver says "observation k: ..."; name the scan behind observation k instead.
+    std::string what = e.what();
+    const std::string tag = "observation ";
+    std::size_t k = 0, used = 0;
+    if (what.rfind(tag, 0) == 0) {
+      try {
+        k = std::stoul(what.substr(tag.size()), &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+    }
+    if (used > 0 && k < obs_sample.size())
+      what = (dataset.samples[obs_sample[k]].scan_path.string()) + what.substr(tag.size() + used);
+    throw InvalidInput(dataset.manifest_path.string() + ": " + what);
   }
 
   CalibrationResult result;
@@ -221,6 +250,8 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   bool any_verify = false;
   for (const auto& s : dataset.samples) any_verify |= s.role == Role::Verify;
   if (any_verify) result.verify = stats(verify_residuals);
+  // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
+  requireFiniteSolution(result, dataset.manifest_path.string());
   return result;
 }
 

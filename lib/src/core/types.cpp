@@ -22,20 +22,20 @@ std::string sideToString(Side side) {
 Setup parseSetup(const std::string& text, const std::string& what) {
   if (text == "eye-to-hand") return Setup::EyeToHand;
   if (text == "eye-in-hand") return Setup::EyeInHand;
-  throw InvalidInput(what + ": unknown setup '" + text + "', expected eye-to-hand or eye-in-hand");
+  throw InvalidInput(what + ": unknown setup " + quoteInput(text) + ", expected eye-to-hand or eye-in-hand");
 }
 
 Role parseRole(const std::string& text, const std::string& what) {
   if (text == "calibrate") return Role::Calibrate;
   if (text == "verify") return Role::Verify;
-  throw InvalidInput(what + ": unknown role '" + text + "', expected calibrate or verify");
+  throw InvalidInput(what + ": unknown role " + quoteInput(text) + ", expected calibrate or verify");
 }
 
 Side parseSide(const std::string& text, const std::string& what, bool allow_auto) {
   if (text == "+y") return +1;
   if (text == "-y") return -1;
   if (allow_auto && text == "auto") return kSideAuto;
-  throw InvalidInput(what + ": unknown side '" + text + "', expected +y, -y" +
+  throw InvalidInput(what + ": unknown side " + quoteInput(text) + ", expected +y, -y" +
                      (allow_auto ? " or auto" : ""));
 }
 

@@ -16,33 +16,19 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
+#include "spherecal/io/input_file.h"
+#include "yaml_input.h"
 
 namespace spherecal {
 namespace {
 
 namespace fs = std::filesystem;
 
-/// Manifests are a few hundred bytes; anything much larger is not one (isDatasetManifest).
-constexpr std::uintmax_t kMaxManifestBytes = 1 << 20;
-
 std::string trim(const std::string& s) {
   const auto begin = s.find_first_not_of(" \t\r\n");
   if (begin == std::string::npos) return {};
   const auto end = s.find_last_not_of(" \t\r\n");
   return s.substr(begin, end - begin + 1);
-}
-
-/// Whole file into a string. \throws IoError naming `shown` (the path as the user gave it).
-std::string readWholeFile(const fs::path& path, const std::string& shown, const std::string& what) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec))
-    throw IoError(shown + ": cannot read " + what + ": is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(shown + ": cannot open " + what + ": " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError(shown + ": cannot read " + what);
-  return ss.str();
 }
 
 /// Strict number: the whole text is a finite decimal number. Returns false otherwise;
@@ -90,14 +76,14 @@ public:
       if (!allowed.count(key)) {
         std::string list;
         for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        throw InvalidInput(shown_ + ": unknown key '" + prefix + key + "' (expected one of " + list + ")");
+        throw InvalidInput(shown_ + ": unknown key " + quoteInput(prefix + key) + " (expected one of " + list + ")");
       }
     }
   }
 
   YAML::Node map(const YAML::Node& parent, const std::string& key, const std::string& path) const {
     const YAML::Node n = parent[key];
-    if (!n.IsDefined() || n.IsNull()) throw InvalidInput(shown_ + ": missing required key '" + path + "'");
+    if (!n.IsDefined() || n.IsNull()) throw InvalidInput(shown_ + ": missing required key " + quoteInput(path));
     if (!n.IsMap()) fail(path, "expected a map of keys");
     return n;
   }
@@ -112,7 +98,7 @@ public:
 
   std::string scalar(const YAML::Node& parent, const std::string& key, const std::string& path) const {
     std::optional<std::string> s = optionalScalar(parent, key, path);
-    if (!s) throw InvalidInput(shown_ + ": missing required key '" + path + "'");
+    if (!s) throw InvalidInput(shown_ + ": missing required key " + quoteInput(path));
     return *s;
   }
 
@@ -120,8 +106,17 @@ public:
     double v = 0;
     bool not_finite = false;
     if (!parseNumber(text, v, not_finite))
-      fail(path, "'" + text + "' is not " + (not_finite ? "finite" : "a number"));
+      fail(path, quoteInput(text) + " is not " + (not_finite ? "finite" : "a number"));
     return v;
+  }
+
+  /// A length in the manifest's units, returned in mm, |value| <= `limit_mm`.
+  double length(const std::string& text, const std::string& path, double unit_scale, double limit_mm) const {
+    const double mm = unit_scale * number(text, path);
+    if (!(std::abs(mm) <= limit_mm))
+      fail(path, quoteInput(text) + " is outside the plausible range +-" + messageNumber(limit_mm) +
+                     " mm (docs/formats.md, \"Limits\")");
+    return mm;
   }
 
   const std::string& shown() const { return shown_; }
@@ -183,7 +178,7 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
   std::error_code ec;
   if (!fs::exists(ds.poses_path, ec))
     throw IoError(shown + ": poses file not found (poses.file of " + shown_manifest + ")");
-  const std::string text = readWholeFile(ds.poses_path, shown, "poses file");
+  const std::string text = readInputFile(ds.poses_path, "poses file", kMaxPosesBytes, InputText::Yes);
 
   const std::vector<std::string> rotation = rotationColumns(ds.convention);
   std::vector<std::string> required = {"scan", "x", "y", "z"};
@@ -215,14 +210,14 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
         if (name.empty())
           throw InvalidInput(where + "empty column name in the header (column " + std::to_string(i + 1) + ")");
         if (!known)
-          throw InvalidInput(where + "unknown column '" + name + "' for convention " +
+          throw InvalidInput(where + "unknown column " + quoteInput(name) + " for convention " +
                              toString(ds.convention) + ", expected " + expected_list);
         if (!column_index.emplace(name, i).second)
-          throw InvalidInput(where + "column '" + name + "' appears twice in the header");
+          throw InvalidInput(where + "column " + quoteInput(name) + " appears twice in the header");
       }
       for (const std::string& name : required)
         if (!column_index.count(name))
-          throw InvalidInput(where + "missing column '" + name + "' for convention " +
+          throw InvalidInput(where + "missing column " + quoteInput(name) + " for convention " +
                              toString(ds.convention) + ", expected " + expected_list);
       header_fields = fields.size();
       have_header = true;
@@ -237,11 +232,20 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
       const std::string& s = field(name);
       double v = 0;
       bool not_finite = false;
-      if (s.empty()) throw InvalidInput(where + "column '" + name + "': empty, expected a number");
+      if (s.empty()) throw InvalidInput(where + "column " + quoteInput(name) + ": empty, expected a number");
       if (!parseNumber(s, v, not_finite))
-        throw InvalidInput(where + "column '" + name + "': '" + s + "' is not " +
+        throw InvalidInput(where + "column " + quoteInput(name) + ": " + quoteInput(s) + " is not " +
                            (not_finite ? "a finite number" : "a number"));
       return v;
+    };
+
+    auto length = [&](const std::string& name) {
+      const double mm = ds.unit_scale * number(name);
+      if (!(std::abs(mm) <= kMaxLengthMm))
+        throw InvalidInput(where + "column '" + name + "': " + quoteInput(field(name)) +
+                           " is outside the plausible range +-" + messageNumber(kMaxLengthMm) +
+                           " mm (docs/formats.md, \"Limits\")");
+      return mm;
     };
 
     DatasetSample sample;
@@ -249,7 +253,7 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
     sample.scan = field("scan");
     if (sample.scan.empty()) throw InvalidInput(where + "column 'scan': empty, expected a file name");
     sample.scan_path = manifest_dir / sample.scan;
-    const Eigen::Vector3d t_be(number("x"), number("y"), number("z"));
+    const Eigen::Vector3d t_be(length("x"), length("y"), length("z"));
     std::vector<double> values;
     for (const std::string& name : rotation) values.push_back(number(name));
     Eigen::Matrix3d r;
@@ -259,7 +263,7 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
       throw InvalidInput(where + e.what());
     }
     sample.T_BE.linear() = r;
-    sample.T_BE.translation() = ds.unit_scale * t_be;
+    sample.T_BE.translation() = t_be;
     sample.role = Role::Calibrate;
     if (column_index.count("role") && !field("role").empty())
       sample.role = parseRole(field("role"), where + "column 'role'");
@@ -276,17 +280,7 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
 
 Dataset loadDataset(const fs::path& manifest) {
   const std::string shown = manifest.string();
-  std::error_code ec;
-  if (!fs::exists(manifest, ec)) throw IoError(shown + ": manifest not found");
-  const std::string text = readWholeFile(manifest, shown, "manifest");
-
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
-    throw InvalidInput(shown + line + ": YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = detail::loadYamlInput(manifest, "manifest", kMaxManifestBytes);
   if (!root.IsMap()) throw InvalidInput(shown + ": expected a YAML map of keys (spherecal_dataset, setup, ...)");
   const Manifest m(root, shown);
 
@@ -294,7 +288,7 @@ Dataset loadDataset(const fs::path& manifest) {
   ds.manifest_path = manifest;
   try {
     const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
-    if (version != "1") m.fail("spherecal_dataset", "unsupported version '" + version + "', expected 1");
+    if (version != "1") m.fail("spherecal_dataset", "unsupported version " + quoteInput(version) + ", expected 1");
     m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center"});
@@ -308,11 +302,12 @@ Dataset loadDataset(const fs::path& manifest) {
     else if (ds.units == "m")
       ds.unit_scale = 1000.0;
     else
-      m.fail("units", "unknown units '" + ds.units + "', expected mm or m");
+      m.fail("units", "unknown units " + quoteInput(ds.units) + ", expected mm or m");
 
-    const double radius = m.number(m.scalar(sphere, "radius", "sphere.radius"), "sphere.radius");
-    if (!(radius > 0)) m.fail("sphere.radius", "must be > 0, got " + m.scalar(sphere, "radius", "sphere.radius"));
-    ds.sphere_radius = ds.unit_scale * radius;
+    const std::string radius_text = m.scalar(sphere, "radius", "sphere.radius");
+    const double radius = m.length(radius_text, "sphere.radius", ds.unit_scale, kMaxSphereRadiusMm);
+    if (!(radius > 0)) m.fail("sphere.radius", "must be > 0, got " + quoteInput(radius_text));
+    ds.sphere_radius = radius;
 
     const YAML::Node center = sphere["center"];
     if (center.IsDefined() && !center.IsNull()) {
@@ -322,9 +317,9 @@ Dataset loadDataset(const fs::path& manifest) {
       for (std::size_t i = 0; i < 3; ++i) {
         const std::string path = "sphere.center[" + std::to_string(i) + "]";
         if (!center[i].IsScalar()) m.fail(path, "expected a number");
-        c[static_cast<Eigen::Index>(i)] = m.number(center[i].Scalar(), path);
+        c[static_cast<Eigen::Index>(i)] = m.length(center[i].Scalar(), path, ds.unit_scale, kMaxLengthMm);
       }
-      ds.sphere_center = ds.unit_scale * c;
+      ds.sphere_center = c;
     }
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");

@@ -54,7 +54,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   } else if (dataset.units == "m") {
     to_file = 1e-3;
   } else {
-    throw InvalidInput(where + ": units: unknown unit '" + dataset.units + "', expected mm or m");
+    throw InvalidInput(where + ": units: unknown unit " + quoteInput(dataset.units) + ", expected mm or m");
   }
   if (!(dataset.sphere_radius > 0))
     throw InvalidInput(where + ": sphere.radius must be > 0, got " + number(dataset.sphere_radius));

@@ -8,6 +8,7 @@
 #include <Eigen/SVD>
 
 #include "spherecal/error.h"
+#include "spherecal/io/input_file.h"
 
 namespace spherecal {
 namespace {
@@ -22,12 +23,6 @@ constexpr double kOrthonormalTolerance = 1e-6;
 /// is set to 0 (the third then carries the whole rotation about the locked axis). Any value
 /// works for the round trip because the second step recomputes the rest from the first.
 constexpr double kGimbalLockCos = 1e-12;
-
-std::string formatNumber(double value) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", value);
-  return buf;
-}
 
 double rad(double deg) { return deg / kDegPerRad; }
 double deg(double rad) { return rad * kDegPerRad; }
@@ -73,7 +68,7 @@ PoseConvention parsePoseConvention(const std::string& name, const std::string& w
   if (name == "staubli") return PoseConvention::Staubli;
   if (name == "ur") return PoseConvention::Ur;
   if (name == "matrix") return PoseConvention::Matrix;
-  throw InvalidInput(what + ": unknown convention '" + name + "', expected one of " +
+  throw InvalidInput(what + ": unknown convention " + quoteInput(name) + ", expected one of " +
                      conventionNameList());
 }
 
@@ -117,7 +112,19 @@ Eigen::Matrix3d rotationFromValues(PoseConvention convention, const std::vector<
                        " rotation values, got " + std::to_string(values.size()));
   for (std::size_t i = 0; i < values.size(); ++i)
     if (!std::isfinite(values[i]))
-      throw InvalidInput("column '" + columns[i] + "': " + formatNumber(values[i]) + " is not finite");
+      throw InvalidInput("column " + quoteInput(columns[i]) + ": " + messageNumber(values[i]) + " is not finite");
+  // Angles beyond ten turns are garbage, and lose all precision in sin/cos (docs/formats.md,
+  // "Limits"); quaternions and matrices are bounded by their norm/orthonormality checks.
+  const bool degrees = convention == PoseConvention::Kuka || convention == PoseConvention::Fanuc ||
+                       convention == PoseConvention::Staubli;
+  if (degrees || convention == PoseConvention::Ur) {
+    const double limit = degrees ? kMaxAngleDeg : kMaxRotationVectorRad;
+    for (std::size_t i = 0; i < values.size(); ++i)
+      if (!(std::abs(values[i]) <= limit))
+        throw InvalidInput("column " + quoteInput(columns[i]) + ": " + messageNumber(values[i]) +
+                           " is outside the plausible range +-" + messageNumber(limit) +
+                           (degrees ? " deg" : " rad"));
+  }
   const auto& v = values;
   switch (convention) {
     case PoseConvention::Quaternion:
@@ -127,7 +134,7 @@ Eigen::Matrix3d rotationFromValues(PoseConvention convention, const std::vector<
                                           : Eigen::Quaterniond(v[3], v[0], v[1], v[2]);
       const double norm = q.norm();
       if (!(std::abs(norm - 1.0) <= kQuaternionNormTolerance))
-        throw InvalidInput("quaternion norm " + formatNumber(norm) + ", expected 1");
+        throw InvalidInput("quaternion norm " + messageNumber(norm) + ", expected 1");
       q.normalize();
       return q.toRotationMatrix();
     }
@@ -149,9 +156,9 @@ Eigen::Matrix3d rotationFromValues(PoseConvention convention, const std::vector<
       const double off = (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
       if (!(off <= kOrthonormalTolerance))
         throw InvalidInput("rotation matrix not orthonormal: max |R^T R - I| = " +
-                           formatNumber(off) + ", expected <= 1e-06");
+                           messageNumber(off) + ", expected <= 1e-06");
       if (r.determinant() < 0)
-        throw InvalidInput("rotation matrix has determinant " + formatNumber(r.determinant()) +
+        throw InvalidInput("rotation matrix has determinant " + messageNumber(r.determinant()) +
                            ", expected +1 (a reflection, not a rotation)");
       // Project onto the nearest rotation so that downstream math sees an exact one.
       const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);

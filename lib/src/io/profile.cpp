@@ -24,6 +24,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/io/input_file.h"
 
 namespace spherecal {
 namespace {
@@ -40,21 +41,31 @@ constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
 
 struct PcdField {
   std::string name;
-  int size = 0;
+  std::size_t size = 0;
   char type = 0;
-  int count = 1;
+  std::size_t count = 1;
 };
+
+/// A field's COUNT: PCL writes 1 for scalars and up to a few hundred for descriptors
+/// (FPFH 33, VFH 308, SHOT 352); this bound keeps every size computation far from overflow.
+constexpr std::size_t kMaxFieldCount = 1 << 16;
+/// Fields per point: PCL's richest point types have about 20.
+constexpr std::size_t kMaxFields = 1024;
+/// LZF encodes at most 264 output bytes in 3 input bytes (a long back reference), so a block
+/// of c compressed bytes decompresses to at most 88 c: a larger declared size is corrupt,
+/// and nothing is allocated for it.
+constexpr std::size_t kLzfMaxRatio = 88;
+/// Points in one profile: line scanners give at most a few thousand per profile; 2^24 leaves
+/// room for profiles concatenated by other tools.
+constexpr std::size_t kMaxPoints = std::size_t{1} << 24;
 
 struct PcdHeader {
   std::vector<PcdField> fields;
   std::size_t width = 0, height = 1, points = 0;
   std::string data;       ///< ascii | binary | binary_compressed
   std::size_t data_offset = 0;  ///< first byte after the DATA line
-  std::size_t pointBytes() const {
-    std::size_t n = 0;
-    for (const PcdField& f : fields) n += static_cast<std::size_t>(f.size) * static_cast<std::size_t>(f.count);
-    return n;
-  }
+  std::size_t record = 0;  ///< bytes per point record (binary), checked against overflow
+  std::size_t values = 0;  ///< values per point (ascii tokens)
   const PcdField* field(const std::string& name) const {
     for (const PcdField& f : fields)
       if (f.name == name) return &f;
@@ -69,8 +80,10 @@ std::vector<std::string> words(const std::string& line) {
   return out;
 }
 
+/// A header number: decimal digits only, no overflow (2^64 and beyond are refused, not
+/// wrapped: "4294967297" must not read as 1).
 bool parseCount(const std::string& s, std::size_t& out) {
-  if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 12) return false;
+  if (s.empty() || s.size() > 19 || s.find_first_not_of("0123456789") != std::string::npos) return false;
   out = static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
   return true;
 }
@@ -106,8 +119,14 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
       continue;
     } else if (key == "FIELDS" || key == "COLUMNS") {
       if (args.empty()) throw bad("FIELDS is empty");
+      if (args.size() > kMaxFields)
+        throw bad(std::to_string(args.size()) + " fields, at most " + std::to_string(kMaxFields));
       h.fields.clear();
-      for (const std::string& a : args) h.fields.push_back({a, 0, 0, 1});
+      for (const std::string& a : args) {
+        for (const PcdField& f : h.fields)
+          if (f.name == a) throw bad("field " + quoteInput(a) + " appears twice in FIELDS");
+        h.fields.push_back({a, 0, 0, 1});
+      }
       have_fields = true;
     } else if (key == "SIZE") {
       size_words = args;
@@ -118,21 +137,21 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
     } else if (key == "COUNT") {
       count_words = args;
     } else if (key == "WIDTH") {
-      if (args.size() != 1 || !parseCount(args[0], h.width)) throw bad("WIDTH '" + line + "'");
+      if (args.size() != 1 || !parseCount(args[0], h.width)) throw bad("WIDTH " + quoteInput(line));
       have_width = true;
     } else if (key == "HEIGHT") {
-      if (args.size() != 1 || !parseCount(args[0], h.height)) throw bad("HEIGHT '" + line + "'");
+      if (args.size() != 1 || !parseCount(args[0], h.height)) throw bad("HEIGHT " + quoteInput(line));
     } else if (key == "POINTS") {
-      if (args.size() != 1 || !parseCount(args[0], h.points)) throw bad("POINTS '" + line + "'");
+      if (args.size() != 1 || !parseCount(args[0], h.points)) throw bad("POINTS " + quoteInput(line));
       have_points = true;
     } else if (key == "DATA") {
       if (args.size() != 1 || (args[0] != "ascii" && args[0] != "binary" && args[0] != "binary_compressed"))
-        throw bad("DATA must be ascii, binary or binary_compressed, got '" + line + "'");
+        throw bad("DATA must be ascii, binary or binary_compressed, got " + quoteInput(line));
       h.data = args[0];
       h.data_offset = std::min(pos, bytes.size());
       break;
     } else {
-      throw bad("unknown line '" + line + "'");
+      throw bad("unknown line " + quoteInput(line));
     }
   }
   if (!have_fields) throw InvalidInput(not_pcd + " (malformed header: no FIELDS)");
@@ -145,30 +164,42 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
     PcdField& f = h.fields[i];
     std::size_t v = 0;
     if (!parseCount(size_words[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
-      throw bad("SIZE of '" + f.name + "' is '" + size_words[i] + "'");
-    f.size = static_cast<int>(v);
+      throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(size_words[i]));
+    f.size = v;
     if (type_words[i].size() != 1 || std::string("FIU").find(type_words[i][0]) == std::string::npos)
-      throw bad("TYPE of '" + f.name + "' is '" + type_words[i] + "'");
+      throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(type_words[i]));
     f.type = type_words[i][0];
-    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field '" + f.name + "' of size " + size_words[i]);
+    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + size_words[i]);
     if (!count_words.empty()) {
-      if (!parseCount(count_words[i], v) || v == 0) throw bad("COUNT of '" + f.name + "' is '" + count_words[i] + "'");
-      f.count = static_cast<int>(v);
+      if (!parseCount(count_words[i], v) || v == 0 || v > kMaxFieldCount)
+        throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(count_words[i]) + ", expected 1 to " +
+                  std::to_string(kMaxFieldCount));
+      f.count = v;
     }
+    // Bounded above (SIZE <= 8, COUNT <= 2^16, fields <= 1024): no overflow.
+    h.record += f.size * f.count;
+    h.values += f.count;
   }
   if (!have_width) throw bad("no WIDTH");
   if (!have_points) throw bad("no POINTS");  // PCL's reader requires it too
-  if (h.points != h.width * h.height)
-    throw bad("POINTS " + std::to_string(h.points) + " but WIDTH x HEIGHT = " +
-              std::to_string(h.width * h.height));
+  if (h.points > kMaxPoints)
+    throw bad("POINTS " + std::to_string(h.points) + ", at most " + std::to_string(kMaxPoints) +
+              " in one profile (docs/formats.md, \"Limits\")");
+  std::size_t wh = 0;
+  if (!checkedMultiply(h.width, h.height, wh) || h.points != wh)
+    throw bad("POINTS " + std::to_string(h.points) + " but WIDTH x HEIGHT = " + std::to_string(h.width) +
+              " x " + std::to_string(h.height));
   return h;
 }
 
 /// Is the body as long as the header says? (PCL may read past the end or garbage.)
 void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& shown) {
   const std::size_t available = bytes.size() - h.data_offset;
-  const std::size_t expected = h.points * h.pointBytes();
   const std::string pts = std::to_string(h.points) + " points";
+  std::size_t expected = 0;
+  if (!checkedMultiply(h.points, h.record, expected))
+    throw InvalidInput(shown + ": corrupt PCD: the header's " + pts + " x " + std::to_string(h.record) +
+                       " bytes per point overflow");
   if (h.data == "binary") {
     if (available < expected)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
@@ -187,12 +218,24 @@ void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& 
     if (available - 8 < compressed)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available - 8) +
                          " bytes of compressed data, expected " + std::to_string(compressed));
+    if (uncompressed / kLzfMaxRatio > compressed)
+      throw InvalidInput(shown + ": corrupt PCD: " + std::to_string(compressed) +
+                         " bytes of LZF data cannot hold the " + std::to_string(uncompressed) +
+                         " bytes the header (" + pts + ") needs");
+  } else {
+    // ascii: every value takes at least one character and a separator (checked again while
+    // decoded); this bounds what is reserved for the points.
+    std::size_t least = 0;
+    if (!checkedMultiply(h.points, 2 * h.values, least) || available + 1 < least)
+      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
+                         " bytes of ascii point data cannot hold the header's " + pts);
+    if (std::memchr(bytes.data() + h.data_offset, '\0', available) != nullptr)
+      throw InvalidInput(shown + ": NUL byte in the ascii point data");
   }
-  // ascii bodies are checked while they are decoded (decodeAscii).
 }
 
 /// One element of a PCD field, as its TYPE (F, I, U) and SIZE say.
-double readTyped(const char* p, char type, int size) {
+double readTyped(const char* p, char type, std::size_t size) {
   switch (type) {
     case 'F':
       if (size == 4) { float v; std::memcpy(&v, p, 4); return v; }
@@ -231,16 +274,25 @@ Wanted wantedFields(const PcdHeader& h) {
   return w;
 }
 
-/// Appends one point (NaN/inf skipped and counted) in mm.
-void emit(Profile& profile, double x, double z, double intensity, double unit_scale) {
+/// Appends point `index` of the file (NaN/inf skipped and counted) in mm; a coordinate
+/// beyond kMaxLengthMm is refused (garbage or a unit mistake, not a measurement).
+void emit(Profile& profile, double x, double z, double intensity, double unit_scale,
+          const std::string& shown, std::size_t index) {
   if (!std::isfinite(x) || !std::isfinite(z)) {
     ++profile.skipped_nan;
     return;
   }
+  x *= unit_scale;
+  z *= unit_scale;
+  if (!(std::abs(x) <= kMaxLengthMm && std::abs(z) <= kMaxLengthMm))
+    throw InvalidInput(shown + ": point " + std::to_string(index) + ": (x, z) = (" + messageNumber(x) + ", " +
+                       messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
+                       " mm (docs/formats.md, \"Limits\")");
+  if (!std::isfinite(intensity)) intensity = 0;  // a NaN intensity of a valid point: no signal
   pcl::PointXYZI q;
-  q.x = static_cast<float>(x * unit_scale);
+  q.x = static_cast<float>(x);
   q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
-  q.z = static_cast<float>(z * unit_scale);
+  q.z = static_cast<float>(z);
   q.intensity = static_cast<float>(intensity);
   profile.cloud->push_back(q);
 }
@@ -251,10 +303,10 @@ void emit(Profile& profile, double x, double z, double intensity, double unit_sc
 void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::string& shown,
                   const Wanted& w, double unit_scale, Profile& profile) {
   const std::size_t n = h.points;
-  const std::size_t record = h.pointBytes();
+  const std::size_t record = h.record;
   std::vector<std::size_t> prefix(h.fields.size() + 1, 0);  // bytes before field f in a record
   for (std::size_t f = 0; f < h.fields.size(); ++f)
-    prefix[f + 1] = prefix[f] + static_cast<std::size_t>(h.fields[f].size) * h.fields[f].count;
+    prefix[f + 1] = prefix[f] + h.fields[f].size * h.fields[f].count;
 
   const char* base = bytes.data() + h.data_offset;
   std::vector<char> raw;
@@ -273,7 +325,7 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
   // Address of field f's first element for point i.
   const auto at = [&](int f, std::size_t i) {
     const PcdField& field = h.fields[static_cast<std::size_t>(f)];
-    return compressed ? base + n * prefix[f] + i * static_cast<std::size_t>(field.size) * field.count
+    return compressed ? base + n * prefix[f] + i * field.size * field.count
                       : base + i * record + prefix[f];
   };
   const PcdField& fx = h.fields[static_cast<std::size_t>(w.x)];
@@ -285,7 +337,7 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
         w.intensity >= 0 ? readTyped(at(w.intensity, i), h.fields[static_cast<std::size_t>(w.intensity)].type,
                                      h.fields[static_cast<std::size_t>(w.intensity)].size)
                          : 0.0;
-    emit(profile, x, z, intensity, unit_scale);
+    emit(profile, x, z, intensity, unit_scale, shown, i);
   }
 }
 
@@ -296,7 +348,7 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
   std::size_t per_point = 0;
   for (std::size_t f = 0; f < h.fields.size(); ++f) {
     column[f] = per_point;
-    per_point += static_cast<std::size_t>(h.fields[f].count);
+    per_point += h.fields[f].count;
   }
   std::vector<double> values(per_point);
   std::size_t line_no = static_cast<std::size_t>(
@@ -322,7 +374,7 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
         char* parsed_end = nullptr;
         values[k] = std::strtod(token.c_str(), &parsed_end);
         if (parsed_end == token.c_str() || *parsed_end != '\0')
-          throw InvalidInput(shown + ":" + std::to_string(line_no) + ": '" + token + "' is not a number");
+          throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + quoteInput(token) + " is not a number");
       }
       ++k;
       q = token_end;
@@ -333,7 +385,7 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
       throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + std::to_string(k) +
                          " values, expected " + std::to_string(per_point));
     emit(profile, values[column[static_cast<std::size_t>(w.x)]], values[column[static_cast<std::size_t>(w.z)]],
-         w.intensity >= 0 ? values[column[static_cast<std::size_t>(w.intensity)]] : 0.0, unit_scale);
+         w.intensity >= 0 ? values[column[static_cast<std::size_t>(w.intensity)]] : 0.0, unit_scale, shown, got);
     ++got;
   }
   if (got < h.points)
@@ -352,30 +404,22 @@ std::string fieldList(const PcdHeader& h) {
 Profile loadProfile(const fs::path& path, double unit_scale) {
   if (!(unit_scale > 0) || !std::isfinite(unit_scale))
     throw std::invalid_argument("loadProfile: unit_scale must be finite and > 0");
-  const std::string shown = path.string();
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw IoError(shown + ": scan file not found");
-  if (fs::is_directory(path, ec)) throw IoError(shown + ": cannot read scan: is a directory");
-  std::string bytes;
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(shown + ": cannot open scan: " + std::strerror(errno));
-    const auto size = fs::file_size(path, ec);
-    if (ec) throw IoError(shown + ": cannot read scan: " + ec.message());
-    bytes.resize(static_cast<std::size_t>(size));
-    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (in.bad() || static_cast<std::size_t>(in.gcount()) != bytes.size())
-      throw IoError(shown + ": cannot read scan");
-  }
+  // Binary bodies may hold NUL bytes; the header and ascii bodies are checked for them.
+  return parseProfile(readInputFile(path, "scan file", kMaxScanBytes, InputText::No), path.string(), unit_scale);
+}
+
+Profile parseProfile(const std::string& bytes, const std::string& shown, double unit_scale) {
+  if (!(unit_scale > 0) || !std::isfinite(unit_scale))
+    throw std::invalid_argument("parseProfile: unit_scale must be finite and > 0");
 
   const PcdHeader header = parseHeader(bytes, shown);
   for (const char* name : {"x", "z"}) {
     const PcdField* f = header.field(name);
     if (!f)
-      throw InvalidInput(shown + ": no field '" + name + "' (fields: " + fieldList(header) +
+      throw InvalidInput(shown + ": no field " + quoteInput(name) + " (fields: " + fieldList(header) +
                          "), expected float fields x, y, z");
     if (f->type != 'F')
-      throw InvalidInput(shown + ": field '" + name + "' has TYPE " + f->type + ", expected F (float)");
+      throw InvalidInput(shown + ": field " + quoteInput(name) + " has TYPE " + f->type + ", expected F (float)");
   }
   checkBody(header, bytes, shown);
   if (header.points == 0)  // PCL's reader would print "No points to read" and fail

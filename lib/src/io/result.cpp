@@ -20,6 +20,8 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/io/input_file.h"
+#include "yaml_input.h"
 
 namespace spherecal {
 namespace {
@@ -99,7 +101,7 @@ public:
     throw InvalidInput(shown_ + ": " + key + ": " + what);
   }
   [[noreturn]] void missing(const std::string& key) const {
-    throw InvalidInput(shown_ + ": missing required key '" + key + "'");
+    throw InvalidInput(shown_ + ": missing required key " + quoteInput(key));
   }
 
   static bool present(const YAML::Node& parent, const std::string& key) {
@@ -136,7 +138,7 @@ public:
     const double v = std::strtod(s.c_str(), &end);
     if (s.empty() || end == s.c_str() || *end != '\0' || s.find_first_of("xX") != std::string::npos ||
         std::isnan(v))
-      fail(path, "'" + s + "' is not a number");
+      fail(path, quoteInput(s) + " is not a number");
     return v;
   }
   double number(const YAML::Node& parent, const std::string& key, const std::string& path) const {
@@ -146,7 +148,7 @@ public:
   std::size_t count(const YAML::Node& parent, const std::string& key, const std::string& path) const {
     const std::string s = text(parent, key, path);
     if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 18)
-      fail(path, "'" + s + "' is not a non-negative integer");
+      fail(path, quoteInput(s) + " is not a non-negative integer");
     return static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
   }
 
@@ -154,7 +156,7 @@ public:
     const std::string s = text(parent, key, path);
     if (s == "true" || s == "True" || s == "TRUE") return true;
     if (s == "false" || s == "False" || s == "FALSE") return false;
-    fail(path, "'" + s + "' is not true or false");
+    fail(path, quoteInput(s) + " is not true or false");
   }
 
   Eigen::Vector3d vector3(const YAML::Node& n, const std::string& path) const {
@@ -264,38 +266,51 @@ void writeResult(const CalibrationResult& result, const fs::path& path) {
   writeFileAtomic(path, resultToYaml(result));
 }
 
+void requireFiniteSolution(const CalibrationResult& r, const std::string& shown) {
+  const auto fail = [&](const std::string& key) {
+    throw DegenerateData(shown + ": the solution's " + key + " is not finite (the solve diverged; "
+                         "look for absurd poses or a degenerate pose set)");
+  };
+  if (!r.matrix.allFinite()) fail("transform.matrix");
+  if (!r.sphere_center.allFinite()) fail("sphere_center");
+  const auto stats = [&](const ResidualStats& s, const std::string& key) {
+    if (!std::isfinite(s.rms) || !std::isfinite(s.mean) || !std::isfinite(s.max)) fail(key);
+  };
+  stats(r.calibrate, "residuals.calibrate");
+  if (r.verify) stats(*r.verify, "residuals.verify");
+  for (std::size_t i = 0; i < r.samples.size(); ++i) {
+    const SampleResult& s = r.samples[i];
+    // A sample without a centre keeps its .nan values (formats.md); one that took part in
+    // the solve must be finite.
+    if (s.used && (!std::isfinite(s.residual) || !s.center_scanner.allFinite() || !std::isfinite(s.weight)))
+      fail("samples[" + std::to_string(i) + "] (" + quoteInput(s.scan) + ")");
+  }
+  if ((r.loo_mean && !std::isfinite(*r.loo_mean)) || (r.loo_max && !std::isfinite(*r.loo_max)))
+    fail("leave_one_out");
+  for (const auto* v : {&r.sigma_translation_mm, &r.sigma_rotation_deg, &r.sigma_sphere_center_mm})
+    if (*v && !(*v)->allFinite()) fail("uncertainty");
+  if (!std::isfinite(r.condition_number)) fail("condition_number");
+}
+
 CalibrationResult readResult(const fs::path& path) {
   const std::string shown = path.string();
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw IoError(shown + ": calibration result not found");
-  std::ifstream in(path, std::ios::binary);
-  if (!in || fs::is_directory(path, ec)) throw IoError(shown + ": cannot open calibration result: " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-
-  YAML::Node root;
-  try {
-    root = YAML::Load(ss.str());
-  } catch (const YAML::Exception& e) {
-    const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
-    throw InvalidInput(shown + line + ": YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = detail::loadYamlInput(path, "calibration result", kMaxResultBytes);
   if (!root.IsMap()) throw InvalidInput(shown + ": expected a YAML map of keys (spherecal_calibration, ...)");
   const Reader rd(shown);
   CalibrationResult r;
   try {
     const std::string version = rd.text(root, "spherecal_calibration", "spherecal_calibration");
-    if (version != "1") rd.fail("spherecal_calibration", "unsupported version '" + version + "', expected 1");
+    if (version != "1") rd.fail("spherecal_calibration", "unsupported version " + quoteInput(version) + ", expected 1");
     r.setup = parseSetup(rd.text(root, "setup", "setup"), shown + ": setup");
     r.units = rd.text(root, "units", "units");
-    if (r.units != "mm" && r.units != "m") rd.fail("units", "unknown units '" + r.units + "', expected mm or m");
+    if (r.units != "mm" && r.units != "m") rd.fail("units", "unknown units " + quoteInput(r.units) + ", expected mm or m");
 
     const YAML::Node tf = rd.map(root, "transform", "transform");
     if (Reader::present(tf, "parent")) {
       const std::string parent = rd.text(tf, "parent", "transform.parent");
       const std::string expected = r.setup == Setup::EyeToHand ? "base" : "flange";
       if (parent != expected)
-        rd.fail("transform.parent", "'" + parent + "' contradicts setup " + toString(r.setup) +
+        rd.fail("transform.parent", quoteInput(parent) + " contradicts setup " + toString(r.setup) +
                                         " (expected " + expected + ")");
     }
     if (Reader::present(tf, "matrix")) {

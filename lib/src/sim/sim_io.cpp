@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
+#include "spherecal/io/input_file.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/sim/simulator.h"
 
@@ -117,12 +118,10 @@ void writeTruth(const SimTruth& truth, const std::filesystem::path& path) {
 }
 
 SimTruth readTruth(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw IoError(path.string() + ": no such file");
+  const std::string text = readInputFile(path, "truth file", kMaxResultBytes, InputText::Yes);
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path.string());
-  } catch (const YAML::BadFile&) {
-    throw IoError(path.string() + ": cannot read file");
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InvalidInput(path.string() + ": not valid YAML: " + e.what());
   }
@@ -170,7 +169,7 @@ void writeSimulatedDataset(const SimulatedDataset& sim, const std::filesystem::p
   if (units == "m") {
     to_file = 1e-3;
   } else if (units != "mm") {
-    throw InvalidInput("units: unknown unit '" + units + "', expected mm or m");
+    throw InvalidInput("units: unknown unit " + quoteInput(units) + ", expected mm or m");
   }
   if (sim.profiles.size() != sim.dataset.samples.size())
     throw InvalidInput("writeSimulatedDataset: " + std::to_string(sim.profiles.size()) +

@@ -3,6 +3,7 @@
 /// \file One laser profile from a PCD file (ascii, binary, binary_compressed).
 #include <cstddef>
 #include <filesystem>
+#include <string>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -20,7 +21,12 @@ struct Profile {
 /// Load a profile; lengths multiplied by `unit_scale` (1000 for metres).
 /// \throws IoError (missing/unreadable) or InvalidInput (not a PCD, truncated, no x or z
 /// field, no finite point), naming the file.
+/// Only regular files of at most 256 MiB are read (docs/formats.md, "Limits").
 Profile loadProfile(const std::filesystem::path& path, double unit_scale = 1.0);
+
+/// The same, for the bytes of a PCD file already in memory (e.g. received from a scanner's
+/// SDK); `shown` names it in messages. \throws InvalidInput naming `shown`.
+Profile parseProfile(const std::string& bytes, const std::string& shown, double unit_scale = 1.0);
 
 enum class PcdEncoding { Ascii, Binary, BinaryCompressed };
 

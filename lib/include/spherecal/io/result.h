@@ -58,8 +58,13 @@ Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix);
 
 /// YAML text of a result (spec keys first, then extras).
 std::string resultToYaml(const CalibrationResult& result);
-/// Write atomically. \throws IoError.
+/// Write atomically, every value as it is. \throws IoError.
 void writeResult(const CalibrationResult& result, const std::filesystem::path& path);
+/// \throws DegenerateData naming `shown` and the key when the solution (transform, sphere
+/// centre, residual statistics, used samples, leave-one-out, uncertainty, condition number)
+/// holds a NaN or an infinity. calibrate() calls it, so that no such result reaches a file;
+/// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
+void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
 /// Read a result written by writeResult (or by another tool following the spec).
 /// \throws IoError, InvalidInput naming the file and key.
 CalibrationResult readResult(const std::filesystem::path& path);

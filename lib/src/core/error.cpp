@@ -1,0 +1,43 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/error.h"
+
+#include <cstdio>
+
+namespace spherecal {
+
+std::string quoteInput(std::string_view text) {
+  std::string out = "'";
+  std::size_t shown = 0;
+  for (const char ch : text) {
+    if (shown == kMaxQuotedChars) {
+      out += "'...";
+      return out;
+    }
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c == 0) {
+      out += "\\0";
+    } else if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += ch;  // UTF-8 bytes pass through (a cut may split a code point: still one line)
+    }
+    ++shown;
+  }
+  return out + "'";
+}
+
+std::string messageNumber(double value) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", value);
+  return buf;
+}
+
+}  // namespace spherecal
