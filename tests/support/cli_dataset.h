@@ -68,9 +68,10 @@ inline CliResult runCommandIn(const fs::path& cwd, const std::string& command) {
   return r;
 }
 
-/// Runs `spherecal ARGS` with `cwd` as working directory.
+/// Runs `spherecal ARGS` with `cwd` as working directory, for at most 120 s (a hang, such as
+/// a FIFO blocking open(), fails the test instead of stalling the suite: exit 124).
 inline CliResult runIn(const fs::path& cwd, const std::string& args) {
-  return runCommandIn(cwd, shellQuote(SPHERECAL_BIN) + " " + args);
+  return runCommandIn(cwd, "timeout 120 " + shellQuote(SPHERECAL_BIN) + " " + args);
 }
 
 inline std::string fmt(double v) {
