@@ -76,6 +76,17 @@ Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
   return {obs.x, (side < 0 ? -1.0 : 1.0) * obs.d, obs.z};
 }
 
+/// The residual e_i of formats.md as a vector, rotated into the scanner frame (the rigid
+/// part's rotation undone), so that a plot can split it into scanner x, y, z.
+Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix,
+                                      const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
+                                      const Eigen::Vector3d& c) {
+  const Eigen::Vector3d in_parent = matrix.topLeftCorner<3, 3>() * c + matrix.topRightCorner<3, 1>();
+  const Eigen::Matrix3d R = rigidPart(matrix).linear();
+  if (setup == Setup::EyeToHand) return R.transpose() * (in_parent - T_BE * p);
+  return (T_BE.linear() * R).transpose() * (T_BE * in_parent - p);
+}
+
 /// The side that gives the smaller residual for a sample the solver did not decide.
 Side bestSide(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d& p,
               HandEyeObservation obs) {
@@ -108,6 +119,7 @@ SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::V
   obs.side = s.side = bestSide(setup, matrix, p, m.obs);
   s.center_scanner = centerWithSide(obs, s.side);
   s.residual = handEyeResidual(setup, matrix, p, obs);
+  s.residual_vector = residualVectorScanner(setup, matrix, p, sample.T_BE, s.center_scanner);
   return s;
 }
 
@@ -185,6 +197,10 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.condition_number = solution.condition_number;
   result.tool_version = version();
   result.dataset = dataset.manifest_path.string();
+  result.sphere_radius = dataset.sphere_radius;
+  result.pose_convention = toString(dataset.convention);
+  result.acquired = dataset.acquired;
+  result.notes = solution.notes;
 
   // Rows: the solver's figures for the samples it saw, an evaluation with its answer for
   // the rest (verify samples, and calibrate samples whose profile gave no centre).
@@ -209,7 +225,11 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     s.side = solution.sides.at(ks);
     s.center_scanner = centerWithSide(measured[i].obs, s.side);
     s.residual = solution.residuals.at(ks);
+    s.residual_vector = residualVectorScanner(dataset.setup, solution.matrix, solution.sphere_center,
+                                              dataset.samples[i].T_BE, s.center_scanner);
     s.weight = solution.weights.at(ks);
+    if (ks < solution.thresholds_mm.size() && std::isfinite(solution.thresholds_mm[ks]))
+      s.threshold = solution.thresholds_mm[ks];
     s.used = s.weight > 0;
     s.reason = s.used ? "" : solution.reasons.at(ks);
     if (s.used) calibrate_residuals.push_back(s.residual);
@@ -241,6 +261,9 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   CalibrationResult result = calibration;
   result.samples.clear();
   result.dataset = dataset.manifest_path.string();
+  result.sphere_radius = dataset.sphere_radius;
+  result.pose_convention = toString(dataset.convention);
+  result.acquired = dataset.acquired;
   const ProfileSource source = filesOf(dataset);
   std::vector<double> residuals;
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {

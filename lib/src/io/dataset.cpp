@@ -72,6 +72,27 @@ bool parseNumber(const std::string& text, double& value, bool& not_finite) {
   return true;
 }
 
+/// `YYYY-MM-DD`, optionally followed by `THH:MM` or `THH:MM:SS` (ISO 8601, no zone), with
+/// month 1-12, day 1-31, hour < 24, minutes and seconds < 60.
+bool isIsoDate(const std::string& s) {
+  auto digits = [&](std::size_t pos, std::size_t n, int lo, int hi) {
+    if (s.size() < pos + n) return false;
+    int v = 0;
+    for (std::size_t i = pos; i < pos + n; ++i) {
+      if (s[i] < '0' || s[i] > '9') return false;
+      v = 10 * v + (s[i] - '0');
+    }
+    return v >= lo && v <= hi;
+  };
+  if (!(digits(0, 4, 0, 9999) && s.size() >= 10 && s[4] == '-' && digits(5, 2, 1, 12) && s[7] == '-' &&
+        digits(8, 2, 1, 31)))
+    return false;
+  if (s.size() == 10) return true;
+  if (!(s[10] == 'T' && digits(11, 2, 0, 23) && s.size() >= 16 && s[13] == ':' && digits(14, 2, 0, 59)))
+    return false;
+  return s.size() == 16 || (s.size() == 19 && s[16] == ':' && digits(17, 2, 0, 59));
+}
+
 // --- YAML manifest --------------------------------------------------------------------
 
 class Manifest {
@@ -295,7 +316,7 @@ Dataset loadDataset(const fs::path& manifest) {
   try {
     const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
     if (version != "1") m.fail("spherecal_dataset", "unsupported version '" + version + "', expected 1");
-    m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses"});
+    m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center"});
     const YAML::Node poses = m.map(root, "poses", "poses");
@@ -329,6 +350,12 @@ Dataset loadDataset(const fs::path& manifest) {
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
     ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side{+1};
+
+    if (const std::optional<std::string> acquired = m.optionalScalar(root, "acquired", "acquired")) {
+      if (!isIsoDate(*acquired))
+        m.fail("acquired", "'" + *acquired + "' is not a date YYYY-MM-DD (optionally THH:MM[:SS])");
+      ds.acquired = *acquired;
+    }
 
     const std::string file = m.scalar(poses, "file", "poses.file");
     if (file.empty()) m.fail("poses.file", "empty, expected a file name");

@@ -99,6 +99,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     y << "  center: [" << number(c.x()) << ", " << number(c.y()) << ", " << number(c.z()) << "]\n";
   }
   y << "center_side: " << sideToString(dataset.center_side) << '\n';
+  if (dataset.acquired) y << "acquired: " << yamlScalar(*dataset.acquired) << '\n';
   y << "poses:\n";
   y << "  file: " << yamlScalar(poses_file_name) << '\n';
   y << "  convention: " << toString(dataset.convention) << '\n';

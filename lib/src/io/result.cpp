@@ -236,6 +236,8 @@ std::string resultToYaml(const CalibrationResult& r) {
         << ", center_scanner: " << vec(s.center_scanner) << ", residual: " << num(s.residual)
         << ", weight: " << num(s.weight) << ", side: " << sideToString(s.side);
       if (!s.reason.empty()) o << ", reason: " << str(s.reason);
+      if (s.residual_vector) o << ", residual_vector: " << vec(*s.residual_vector);
+      if (s.threshold) o << ", threshold: " << num(*s.threshold);
       o << "}\n";
     }
   }
@@ -257,6 +259,19 @@ std::string resultToYaml(const CalibrationResult& r) {
   o << "condition_number: " << num(r.condition_number) << "\n";
   o << "tool_version: " << (r.tool_version.empty() ? "\"\"" : str(r.tool_version)) << "\n";
   o << "dataset: " << (r.dataset.empty() ? "\"\"" : str(r.dataset)) << "\n";
+  if (r.sphere_radius) o << "sphere_radius: " << num(*r.sphere_radius) << "\n";
+  if (!r.pose_convention.empty()) o << "pose_convention: " << str(r.pose_convention) << "\n";
+  if (r.acquired) o << "acquired: " << str(*r.acquired) << "\n";
+  if (!r.notes.empty()) {
+    o << "notes:\n";
+    for (const std::string& n : r.notes) o << "  - " << str(n) << "\n";
+  }
+  if (!r.models.empty()) {
+    o << "models:                     # leave-one-out per candidate model\n";
+    for (const ModelScore& m : r.models)
+      o << "  - {name: " << str(m.name) << ", loo_mean: " << num(m.loo_mean) << ", loo_max: " << num(m.loo_max)
+        << ", chosen: " << (m.chosen ? "true" : "false") << "}\n";
+  }
   return o.str();
 }
 
@@ -347,6 +362,9 @@ CalibrationResult readResult(const fs::path& path) {
       else
         s.side = s.center_scanner.y() < 0 ? -1 : +1;
       if (Reader::present(n, "reason")) s.reason = rd.text(n, "reason", p + ".reason");
+      if (Reader::present(n, "residual_vector"))
+        s.residual_vector = rd.vector3(n, "residual_vector", p + ".residual_vector");
+      if (Reader::present(n, "threshold")) s.threshold = rd.number(n, "threshold", p + ".threshold");
       r.samples.push_back(s);
     }
 
@@ -372,6 +390,30 @@ CalibrationResult readResult(const fs::path& path) {
       r.condition_number = rd.number(root, "condition_number", "condition_number");
     if (Reader::present(root, "tool_version")) r.tool_version = rd.text(root, "tool_version", "tool_version");
     if (Reader::present(root, "dataset")) r.dataset = rd.text(root, "dataset", "dataset");
+    if (Reader::present(root, "sphere_radius")) r.sphere_radius = rd.number(root, "sphere_radius", "sphere_radius");
+    if (Reader::present(root, "pose_convention"))
+      r.pose_convention = rd.text(root, "pose_convention", "pose_convention");
+    if (Reader::present(root, "acquired")) r.acquired = rd.text(root, "acquired", "acquired");
+    if (Reader::present(root, "notes")) {
+      const YAML::Node notes = root["notes"];
+      if (!notes.IsSequence()) rd.fail("notes", "expected a list");
+      for (std::size_t i = 0; i < notes.size(); ++i)
+        r.notes.push_back(rd.text(notes[i], "notes[" + std::to_string(i) + "]"));
+    }
+    if (Reader::present(root, "models")) {
+      const YAML::Node models = root["models"];
+      if (!models.IsSequence()) rd.fail("models", "expected a list");
+      for (std::size_t i = 0; i < models.size(); ++i) {
+        const std::string p = "models[" + std::to_string(i) + "]";
+        if (!models[i].IsMap()) rd.fail(p, "expected a map of keys");
+        ModelScore m;
+        m.name = rd.text(models[i], "name", p + ".name");
+        m.loo_mean = rd.number(models[i], "loo_mean", p + ".loo_mean");
+        m.loo_max = rd.number(models[i], "loo_max", p + ".loo_max");
+        if (Reader::present(models[i], "chosen")) m.chosen = rd.boolean(models[i], "chosen", p + ".chosen");
+        r.models.push_back(m);
+      }
+    }
   } catch (const YAML::Exception& e) {
     throw InvalidInput(shown + ": " + e.msg);
   }

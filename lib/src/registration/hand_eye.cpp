@@ -599,6 +599,8 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
     sol.residuals.push_back(e);
     const bool in = f.inlier[static_cast<std::size_t>(i)];
     sol.weights.push_back(in ? 1.0 : 0.0);
+    const double s_i = f.s[static_cast<std::size_t>(i)];
+    sol.thresholds_mm.push_back(s_i > 0 ? gate * e / s_i : std::numeric_limits<double>::quiet_NaN());
     if (in) {
       sol.reasons.emplace_back();
     } else {
@@ -712,6 +714,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   for (int i = 0; i < n; ++i) {
     sol.residuals.push_back(r.residuals(i));
     sol.weights.push_back(r.weights(i));
+    sol.thresholds_mm.push_back(reweight ? r.threshold : std::numeric_limits<double>::quiet_NaN());
     sol.reasons.push_back(r.weights(i) > 0
                               ? std::string()
                               : "residual " + fmt(r.residuals(i)) + " mm >= threshold " +

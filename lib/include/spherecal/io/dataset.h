@@ -35,6 +35,8 @@ struct Dataset {
   std::filesystem::path poses_path;
   PoseConvention convention = PoseConvention::Quaternion;
   AlignedVector<DatasetSample> samples;
+  /// Manifest `acquired` (optional): acquisition date, `YYYY-MM-DD[THH:MM[:SS]]` as written.
+  std::optional<std::string> acquired;
 };
 
 /// Load and validate a manifest and its poses CSV (not the scans).

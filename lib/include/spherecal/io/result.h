@@ -28,7 +28,22 @@ struct SampleResult {
   Side side = +1;                 ///< sign used for c_i.y
   double residual = 0;            ///< e_i of formats.md, mm (NaN when not computed)
   double weight = 0;              ///< final solver weight (0 when rejected)
+  /// Extra `residual_vector`: the residual e_i as a vector in the scanner frame (mm), i.e.
+  /// the rotation part of the calibration undone; absent when no centre was measured (and
+  /// in results written before it existed).
+  std::optional<Eigen::Vector3d> residual_vector;
+  /// Extra `threshold`: the rejection threshold this residual was held against, mm (per
+  /// sample for best, whose gate is on whitened residuals); absent when none applied.
+  std::optional<double> threshold;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// Leave-one-out score of one candidate model (extra `models`, written by model selection
+/// when it runs; absent otherwise).
+struct ModelScore {
+  std::string name;
+  double loo_mean = 0, loo_max = 0;  ///< mm
+  bool chosen = false;
 };
 
 struct CalibrationResult {
@@ -51,6 +66,12 @@ struct CalibrationResult {
   double condition_number = 0;              ///< observability figure of the solve
   std::string tool_version;
   std::string dataset;                      ///< manifest path as given
+  std::optional<double> sphere_radius;      ///< extra: the manifest's R, mm
+  std::string pose_convention;              ///< extra: the manifest's poses.convention
+  std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
+  std::vector<std::string> notes;           ///< extra: what the solver decided on its own
+  std::vector<ModelScore> models;           ///< extra: per-model leave-one-out, when present
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
 /// The rigid part: nearest rotation (SVD projection) and translation of `matrix`.

@@ -58,6 +58,10 @@ struct HandEyeSolution {
   std::vector<double> weights;       ///< final weight per observation (0 = rejected)
   std::vector<double> residuals;     ///< e_i per observation, mm
   std::vector<std::string> reasons;  ///< non-empty where weight == 0
+  /// The rejection threshold each residual was held against, mm (best: the chi-square gate
+  /// times the robust scale mapped through that sample's whitening; paper: 2 x mean of
+  /// eq. 12; NaN where none applies: paper-baseline, or a zero residual under best).
+  std::vector<double> thresholds_mm;
   /// Observability: condition number of the Jacobi-scaled normal matrix of the solve at the
   /// solution (best: the linearised whitened problem in rotation, translation[, centre];
   /// paper methods: the weighted design [c_i^T 1]). Scale-free; large = weakly determined.
