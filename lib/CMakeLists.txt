@@ -1,6 +1,6 @@
 # The library is built room by room (static, PIC) so each room and its tests build on their
 # own; spherecal::spherecal is the interface target that links them all.
-set(SPHERECAL_ROOMS core io geometry sample_consensus profile registration sim calibration)
+set(SPHERECAL_ROOMS core io geometry sample_consensus profile registration sim calibration report)
 set(_prev "")
 foreach(room IN LISTS SPHERECAL_ROOMS)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
@@ -36,6 +36,22 @@ target_include_directories(spherecal_registration SYSTEM PUBLIC ${PCL_INCLUDE_DI
 target_link_libraries(spherecal_sim PUBLIC spherecal_io spherecal_geometry PRIVATE yaml-cpp)
 target_link_libraries(spherecal_calibration PUBLIC spherecal_io spherecal_geometry
   spherecal_profile spherecal_registration Threads::Threads PRIVATE yaml-cpp)
+
+# report: HTML pages with Vega 5 plots. The plotting library is Debian's libjs-vega, read
+# when a report is generated (so it follows Debian's updates and stays out of the binary):
+# its folder is found here and compiled in; a missing file is a run-time IoError naming it.
+find_path(SPHERECAL_VEGA_DIR vega-util.min.js PATHS /usr/share/javascript/vega NO_DEFAULT_PATH
+  DOC "folder of Debian's libjs-vega modules (vega-*.min.js), inlined into the reports")
+if(NOT SPHERECAL_VEGA_DIR)
+  message(WARNING "libjs-vega not found (scripts/install-deps installs it): `spherecal report` will "
+                  "fail until /usr/share/javascript/vega exists or SPHERECAL_VEGA_DIR is set at run time")
+  set(_vega_dir /usr/share/javascript/vega)
+else()
+  set(_vega_dir ${SPHERECAL_VEGA_DIR})
+endif()
+target_compile_definitions(spherecal_report PRIVATE SPHERECAL_VEGA_DIR="${_vega_dir}")
+target_link_libraries(spherecal_report PUBLIC spherecal_calibration spherecal_io
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 add_library(spherecal INTERFACE)
 target_link_libraries(spherecal INTERFACE ${_targets})

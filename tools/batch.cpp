@@ -15,6 +15,7 @@
 #include "spherecal/calibration/batch.h"
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/report/report.h"
 
 namespace spherecal::cli {
 namespace {
@@ -48,7 +49,7 @@ void installStopHandlers() {
 }
 
 struct BatchArgs {
-  std::string root, out, shard, method = "best", summary;
+  std::string root, out, shard, method = "best", summary, report;
   std::vector<std::string> merge;
   unsigned jobs = 0;
   bool force = false, quiet = false, no_loo = false;
@@ -197,6 +198,15 @@ int runBatchCommand(const BatchArgs& args) {
               << (g_signal == SIGTERM ? "SIGTERM" : "SIGINT") << ")";
   std::cout << "; " << report.profiles << " profiles in " << rates << "; summary: "
             << summary.string() << '\n';
+  if (!args.report.empty() && !g_stop.load()) {
+    BatchReportOptions report_options;
+    report_options.root = args.root;
+    const BatchReportSummary written = writeBatchReport(summary, args.report, report_options);
+    if (!args.quiet)
+      for (const std::string& w : written.warnings) std::cerr << "batch: report: " << w << '\n';
+    std::cout << "batch: report: " << (fs::path(args.report) / "index.html").string() << " and "
+              << written.reports << " dataset reports\n";
+  }
   if (g_stop.load()) return g_signal == SIGTERM ? kExitSigterm : kExitSigint;
   return report.failed > 0 ? kExitFailedDatasets : 0;
 }
@@ -228,7 +238,8 @@ const CommandRegistrar kRegistrar{
           "Examples:\n"
           "  spherecal batch archive -o out --jobs 2\n"
           "  spherecal batch archive -o out --shard 3/8\n"
-          "  spherecal batch --merge out/summary.shard-*.csv -o out");
+          "  spherecal batch --merge out/summary.shard-*.csv -o out\n"
+          "  spherecal batch archive -o out --report out/report   (index.html + one report each)");
       app.add_option("root", args->root, "folder searched recursively for dataset manifests");
       app.add_option("-o,--output", args->out,
                      "output folder (results + summary.csv); with --merge: folder or .csv file")
@@ -241,6 +252,9 @@ const CommandRegistrar kRegistrar{
           ->check(CLI::IsMember({"best", "paper", "paper-baseline"}));
       app.add_option("--summary", args->summary,
                      "summary CSV path (default OUT/summary.csv, OUT/summary.shard-K-of-N.csv)");
+      app.add_option("--report", args->report,
+                     "also write DIR/index.html (status, residuals, drift against the acquisition "
+                     "date) and one HTML report per dataset (see spherecal report --help)");
       app.add_flag("--force", args->force, "recalibrate datasets whose result is up to date");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `spherecal calibrate MANIFEST -o RESULT.yaml [--method NAME] [--truth TRUTH.yaml]`
+// `spherecal calibrate MANIFEST -o RESULT.yaml [--method NAME] [--truth TRUTH.yaml] [--report R.html]`
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -9,6 +9,7 @@
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
+#include "spherecal/report/report.h"
 #include "spherecal/sim/simulator.h"
 #include "summary.h"
 
@@ -16,7 +17,7 @@ namespace spherecal::cli {
 namespace {
 
 struct CalibrateArgs {
-  std::string manifest, output, method = "best", truth;
+  std::string manifest, output, method = "best", truth, report;
   bool quiet = false, no_loo = false;
 };
 
@@ -36,10 +37,12 @@ int runCalibrate(const CalibrateArgs& args) {
   reporter.done();
   result.dataset = args.manifest;
   if (!args.output.empty()) writeResult(result, args.output);
+  if (!args.report.empty()) writeCalibrationReport(result, &dataset, args.report, {});
 
   printSummary(std::cout, result);
   if (truth) printTruthComparison(std::cout, result, *truth);
   if (!args.output.empty()) std::cout << "result written to " << args.output << '\n';
+  if (!args.report.empty()) std::cout << "report written to " << args.report << '\n';
   return 0;
 }
 
@@ -53,7 +56,9 @@ const CommandRegistrar kRegistrar{
           "joint sphere centre), paper (Tukey circle + reweighted affine LS, Liu 2021),\n"
           "paper-baseline (least-squares circle + affine LS). Lengths in mm.\n"
           "The result is written atomically: an interrupted run leaves no partial file.\n"
-          "Example: spherecal calibrate samples/paper-eye-to-hand/dataset.yaml -o cell.result.yaml");
+          "--report writes the HTML report of `spherecal report` (with the profiles) as well.\n"
+          "Example: spherecal calibrate samples/paper-eye-to-hand/dataset.yaml -o cell.result.yaml\n"
+          "           --report cell.html");
       app.add_option("manifest", args->manifest, "dataset manifest (YAML, formats.md)")
           ->required();
       app.add_option("-o,--output", args->output,
@@ -63,6 +68,8 @@ const CommandRegistrar kRegistrar{
           ->check(CLI::IsMember({"best", "paper", "paper-baseline"}));
       app.add_option("--truth", args->truth,
                      "truth.yaml of a simulated dataset: also print the error versus truth");
+      app.add_option("--report", args->report,
+                     "also write the HTML calibration report (see spherecal report --help)");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
       app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
       return [args] { return runCalibrate(*args); };

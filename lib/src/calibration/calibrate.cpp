@@ -14,15 +14,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-ProfileFitMethod profileMethodFor(HandEyeMethod method) {
-  switch (method) {
-    case HandEyeMethod::PaperBaseline: return ProfileFitMethod::LeastSquares;  // eq. (4)
-    case HandEyeMethod::Paper: return ProfileFitMethod::PaperTukey;            // eq. (6)-(8)
-    case HandEyeMethod::Best: break;
-  }
-  return ProfileFitMethod::Best;
-}
-
 /// What one profile gave: its observation for the solver, or the reason it gave none.
 struct Measured {
   bool ok = false;
@@ -133,6 +124,15 @@ ProfileSource filesOf(const Dataset& dataset) {
 
 }  // namespace
 
+ProfileFitMethod profileFitMethodFor(HandEyeMethod method) {
+  switch (method) {
+    case HandEyeMethod::PaperBaseline: return ProfileFitMethod::LeastSquares;  // eq. (4)
+    case HandEyeMethod::Paper: return ProfileFitMethod::PaperTukey;            // eq. (6)-(8)
+    case HandEyeMethod::Best: break;
+  }
+  return ProfileFitMethod::Best;
+}
+
 CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
   return calibrate(dataset, filesOf(dataset), options);
 }
@@ -140,7 +140,7 @@ CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& op
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
                             const CalibrationOptions& options) {
   const std::size_t n = dataset.samples.size();
-  const ProfileFitMethod fit_method = profileMethodFor(options.method);
+  const ProfileFitMethod fit_method = profileFitMethodFor(options.method);
 
   std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -255,7 +255,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   } catch (const InvalidInput&) {
     // A result from another tool: fit profiles with the default (best) method.
   }
-  const ProfileFitMethod fit_method = profileMethodFor(method);
+  const ProfileFitMethod fit_method = profileFitMethodFor(method);
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
 
   CalibrationResult result = calibration;

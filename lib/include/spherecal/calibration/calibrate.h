@@ -14,6 +14,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include "spherecal/calibration/profile_fit.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/registration/hand_eye.h"
@@ -26,6 +27,10 @@ struct CalibrationOptions {
   /// Called before each profile is processed (index from 0, total, scan name); may be empty.
   std::function<void(std::size_t, std::size_t, const std::string&)> progress;
 };
+
+/// The profile fit each calibration method uses (paper-baseline: least squares, paper: the
+/// paper's Tukey IRLS, best: Best), e.g. to redo a result's fits for a report.
+ProfileFitMethod profileFitMethodFor(HandEyeMethod method);
 
 /// Supplies the profile of sample i (mm, finite points). Lets callers calibrate from
 /// memory (simulator, embedders) instead of PCD files.
