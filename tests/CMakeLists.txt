@@ -30,7 +30,7 @@ spherecal_test(registration spherecal_registration)
 spherecal_test(sim spherecal_sim spherecal_profile)
 spherecal_test(calibration spherecal)
 spherecal_test(cli spherecal)
-spherecal_test(report spherecal_report spherecal_sim)
+spherecal_test(report spherecal_report spherecal_sim z)  # z: the tests decode PNG screenshots
 if(TARGET test_report)
   add_dependencies(test_report spherecal_cli)
 endif()

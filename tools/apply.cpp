@@ -14,7 +14,7 @@ namespace {
 
 struct ApplyArgs {
   std::string calibration, manifest, output, role = "all";
-  bool quiet = false;
+  bool quiet = false, verbose = false;
 };
 
 int runApply(const ApplyArgs& args) {
@@ -22,7 +22,7 @@ int runApply(const ApplyArgs& args) {
   const Dataset dataset = loadDataset(args.manifest);
   ApplyOptions options;
   if (args.role != "all") options.role = parseRole(args.role, "--role");
-  StepReporter reporter(args.quiet);
+  StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, "apply " + scan);
   };
@@ -54,7 +54,10 @@ const CommandRegistrar kRegistrar{
       app.add_option("--role", args->role, "which samples: all | calibrate | verify")
           ->capture_default_str()
           ->check(CLI::IsMember({"all", "calibrate", "verify"}));
-      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
+      app.add_flag("-v,--verbose", args->verbose,
+                   "one progress line per profile (default: one updating line on a terminal, "
+                   "none otherwise)");
       return [args] { return runApply(*args); };
     }};
 

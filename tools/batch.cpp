@@ -55,17 +55,6 @@ struct BatchArgs {
   bool force = false, quiet = false, no_loo = false;
 };
 
-std::string formatDuration(double seconds) {
-  if (!(seconds >= 0) || seconds > 1e8) return "?";
-  const long s = static_cast<long>(seconds + 0.5);
-  char buf[32];
-  if (s >= 3600)
-    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%ld:%02ld", s / 60, s % 60);
-  return buf;
-}
-
 /// Progress on stderr: a redrawn bar on a TTY, otherwise a plain line every few seconds.
 class BatchProgressPrinter {
 public:
@@ -75,7 +64,7 @@ public:
     if (quiet_) return;
     if (p.last && p.last->status == BatchStatus::Failed) {
       clearLine();
-      std::cerr << "failed: " << p.last->dataset << ": " << p.last->message << '\n';
+      std::cerr << "failed: " << printable(p.last->dataset) << ": " << printable(p.last->message) << '\n';
     }
     const bool finished = p.done == p.total;
     if (tty_) {

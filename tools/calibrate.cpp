@@ -18,7 +18,7 @@ namespace {
 
 struct CalibrateArgs {
   std::string manifest, output, method = "best", truth, report;
-  bool quiet = false, no_loo = false;
+  bool quiet = false, verbose = false, no_loo = false;
 };
 
 int runCalibrate(const CalibrateArgs& args) {
@@ -26,7 +26,7 @@ int runCalibrate(const CalibrateArgs& args) {
   CalibrationOptions options;
   options.method = parseHandEyeMethod(args.method);
   options.leave_one_out = !args.no_loo;
-  StepReporter reporter(args.quiet);
+  StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, "fit " + scan);
   };
@@ -71,7 +71,10 @@ const CommandRegistrar kRegistrar{
       app.add_option("--report", args->report,
                      "also write the HTML calibration report (see spherecal report --help)");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
-      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
+      app.add_flag("-v,--verbose", args->verbose,
+                   "one progress line per profile (default: one updating line on a terminal, "
+                   "none otherwise)");
       return [args] { return runCalibrate(*args); };
     }};
 

@@ -2,6 +2,7 @@
 #pragma once
 /// \file Subcommand registry: each tools/<name>.cpp registers itself with a static
 /// CommandRegistrar, so adding a subcommand touches no other file.
+#include <chrono>
 #include <functional>
 #include <string>
 #include <vector>
@@ -30,21 +31,33 @@ struct CommandRegistrar {
   }
 };
 
-/// Progress lines on stderr (`[7/30] fit scans/007.pcd`): redrawn in place on a TTY, one
-/// line each otherwise, nothing with quiet.
+/// Progress of a per-profile job on stderr. On a TTY one line redrawn in place (at most
+/// 10 times a second) with the count, the rate and the ETA:
+/// `fit 7/30 profiles, 412 profiles/s, ETA 0:00  scans/007.pcd`; nothing when stderr is
+/// not a TTY (logs stay clean). `verbose`: one line per step instead (`[7/30] fit
+/// scans/007.pcd`), TTY or not. `quiet`: nothing.
 class StepReporter {
 public:
-  explicit StepReporter(bool quiet);
+  explicit StepReporter(bool quiet, bool verbose = false, std::string unit = "profiles");
   ~StepReporter() { done(); }  ///< also on an exception: the error line starts clean
   StepReporter(const StepReporter&) = delete;
   StepReporter& operator=(const StepReporter&) = delete;
+  /// Step `index` (1-based) of `total` starts; `what` is e.g. "fit scans/007.pcd".
   void step(std::size_t index, std::size_t total, const std::string& what);
   void done();
 
 private:
-  bool quiet_ = false;
-  bool tty_ = false;
+  bool quiet_ = false, verbose_ = false, tty_ = false;
   bool open_line_ = false;
+  std::string unit_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  double last_draw_ = -1;
 };
+
+/// "m:ss" or "h:mm:ss"; "?" for a negative or absurd value (an ETA before any rate).
+std::string formatDuration(double seconds);
+
+/// `text` with control characters (terminal escapes in a crafted scan name) shown as '?'.
+std::string printable(const std::string& text);
 
 }  // namespace spherecal::cli

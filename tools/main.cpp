@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -19,22 +20,54 @@ std::vector<CommandSpec>& commandRegistry() {
   return registry;
 }
 
-StepReporter::StepReporter(bool quiet) : quiet_(quiet), tty_(::isatty(STDERR_FILENO) == 1) {}
+StepReporter::StepReporter(bool quiet, bool verbose, std::string unit)
+    : quiet_(quiet), verbose_(verbose), tty_(::isatty(STDERR_FILENO) == 1), unit_(std::move(unit)) {}
 
 void StepReporter::step(std::size_t index, std::size_t total, const std::string& what) {
   if (quiet_) return;
-  std::string line = "[" + std::to_string(index) + "/" + std::to_string(total) + "] " + what;
-  if (tty_) {
-    std::cerr << "\r\033[K" << line << std::flush;
-    open_line_ = true;
-  } else {
-    std::cerr << line << '\n';
+  if (verbose_) {
+    done();
+    std::cerr << "[" << index << "/" << total << "] " << printable(what) << '\n';
+    return;
   }
+  if (!tty_) return;
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (index > 1 && index < total && elapsed - last_draw_ < 0.1) return;
+  last_draw_ = elapsed;
+  const std::size_t finished = index > 0 ? index - 1 : 0;
+  const double rate = elapsed > 0 && finished > 0 ? finished / elapsed : 0;
+  const double eta = rate > 0 ? double(total - finished) / rate : -1;
+  const std::string verb = what.substr(0, what.find(' '));
+  std::string item = what.size() > verb.size() ? what.substr(verb.size() + 1) : std::string();
+  if (item.size() > 40) item = "..." + item.substr(item.size() - 37);
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s %zu/%zu %s, %.0f %s/s, ETA %s  ", verb.c_str(), index, total,
+                unit_.c_str(), rate, unit_.c_str(), formatDuration(eta).c_str());
+  std::cerr << "\r\033[K" << buf << printable(item) << std::flush;
+  open_line_ = true;
 }
 
 void StepReporter::done() {
   if (open_line_) std::cerr << "\r\033[K" << std::flush;
   open_line_ = false;
+}
+
+std::string formatDuration(double seconds) {
+  if (!(seconds >= 0) || seconds > 1e8) return "?";
+  const long s = static_cast<long>(seconds + 0.5);
+  char buf[32];
+  if (s >= 3600)
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ld:%02ld", s / 60, s % 60);
+  return buf;
+}
+
+std::string printable(const std::string& text) {
+  std::string out = text;
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  return out;
 }
 
 }  // namespace spherecal::cli

@@ -1,0 +1,188 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The report's building blocks without a browser: escaping, the plotting library's
+// loading, the result keys the report reads (and results written before them), the page's
+// sections as present or absent, the manifest's `acquired` date.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "spherecal/error.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+#include "spherecal/report/html.h"
+#include "spherecal/report/report.h"
+#include "support/temp_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using spherecal::test::TempDir;
+
+TEST(ReportHtml, EscapesEveryMarkupCharacter) {
+  EXPECT_EQ(spherecal::htmlEscape("<script>alert(1)</script>.pcd"),
+            "&lt;script&gt;alert(1)&lt;/script&gt;.pcd");
+  EXPECT_EQ(spherecal::htmlEscape("a&b \"c\" 'd'"), "a&amp;b &quot;c&quot; &#39;d&#39;");
+  EXPECT_EQ(spherecal::htmlEscape("scans/000.pcd"), "scans/000.pcd");
+}
+
+TEST(ReportHtml, JsonForScriptCannotCloseTheElementAndParsesToTheSameValue) {
+  const nlohmann::json value = {{"scan", "</script><script>alert(1)</script>"},
+                                {"note", "a & b <!-- c --> \u2028 \u2029 end"},
+                                {"n", 1.5}};
+  const std::string safe = spherecal::jsonForScript(value.dump());
+  EXPECT_EQ(safe.find('<'), std::string::npos);
+  EXPECT_EQ(safe.find('>'), std::string::npos);
+  EXPECT_EQ(safe.find('&'), std::string::npos);
+  EXPECT_EQ(safe.find("\xE2\x80\xA8"), std::string::npos);
+  EXPECT_EQ(safe.find("\xE2\x80\xA9"), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(safe), value);
+}
+
+TEST(ReportHtml, PlotEmbedsItsSpecEscapedWithAnEscapedCaption) {
+  const spherecal::HtmlPage page("t");
+  const std::string fig = page.plot("plot-x", R"({"title": "</script>"})", "caption <b>");
+  EXPECT_NE(fig.find("<script type=\"application/json\">{\"title\": \"\\u003c/script\\u003e\"}</script>"),
+            std::string::npos)
+      << fig;
+  EXPECT_NE(fig.find("<figcaption>caption &lt;b&gt;</figcaption>"), std::string::npos);
+}
+
+TEST(ReportHtml, MissingPlottingLibraryNamesTheFileAndThePackage) {
+  TempDir dir;
+  try {
+    spherecal::vegaScripts(dir.path());
+    FAIL() << "expected IoError";
+  } catch (const spherecal::IoError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find((dir.path() / "vega-util.min.js").string()), std::string::npos) << what;
+    EXPECT_NE(what.find("libjs-vega"), std::string::npos) << what;
+  }
+}
+
+TEST(ReportHtml, InlinedLibraryIsEveryModuleInOrderWithNoScriptEnd) {
+  const std::string js = spherecal::vegaScripts(spherecal::defaultVegaDir());
+  std::size_t last = 0;
+  for (const char* name : {"'vega-util'", "'vega-scale'", "'vega-scenegraph'", "'vega-parser'", "'vega-view'",
+                           "'vega-encode'"}) {
+    const std::size_t at = js.find(name, last);
+    ASSERT_NE(at, std::string::npos) << name;
+    last = at;
+  }
+  // Each inlined module is one <script> element: the only "</script" are our own closings.
+  std::size_t open = 0, close = 0;
+  for (std::size_t p = 0; (p = js.find("<script>", p)) != std::string::npos; ++p) ++open;
+  for (std::size_t p = 0; (p = js.find("</script", p)) != std::string::npos; ++p) ++close;
+  EXPECT_EQ(open, close);
+}
+
+spherecal::CalibrationResult smallResult() {
+  spherecal::CalibrationResult r;
+  r.method = "best";
+  r.matrix.topRightCorner<3, 1>() = Eigen::Vector3d(1600, 650, 1470);
+  r.calibrate = {3, 0.03, 0.025, 0.05};
+  for (int i = 0; i < 4; ++i) {
+    spherecal::SampleResult s;
+    s.scan = "scans/00" + std::to_string(i) + ".pcd";
+    s.used = i != 2;
+    s.reason = i == 2 ? "residual 0.9 mm > threshold 0.2 mm" : "";
+    s.section_radius = 12 + i;
+    s.center_scanner = Eigen::Vector3d(0.1 * i, 5, 1);
+    s.residual = i == 2 ? 0.9 : 0.03;
+    s.weight = s.used ? 1 : 0;
+    r.samples.push_back(s);
+  }
+  return r;
+}
+
+TEST(ReportResultKeys, RoundTripAndOldResultsStillRead) {
+  TempDir dir;
+  spherecal::CalibrationResult r = smallResult();
+  r.samples[0].residual_vector = Eigen::Vector3d(0.01, -0.02, 0.005);
+  r.samples[0].threshold = 0.2;
+  r.sphere_radius = 15;
+  r.pose_convention = "kuka";
+  r.acquired = "2024-03-01";
+  r.notes = {"sphere centre estimated jointly"};
+  r.models = {{"rigid", 0.04, 0.09, true}, {"affine", 0.06, 0.2, false}};
+  spherecal::writeResult(r, dir / "new.result.yaml");
+  const spherecal::CalibrationResult back = spherecal::readResult(dir / "new.result.yaml");
+  ASSERT_TRUE(back.samples[0].residual_vector);
+  EXPECT_EQ(*back.samples[0].residual_vector, *r.samples[0].residual_vector);
+  EXPECT_EQ(back.samples[0].threshold, 0.2);
+  EXPECT_FALSE(back.samples[1].residual_vector);
+  EXPECT_EQ(back.sphere_radius, 15.0);
+  EXPECT_EQ(back.pose_convention, "kuka");
+  EXPECT_EQ(back.acquired, std::optional<std::string>("2024-03-01"));
+  EXPECT_EQ(back.notes, r.notes);
+  ASSERT_EQ(back.models.size(), 2u);
+  EXPECT_EQ(back.models[1].name, "affine");
+  EXPECT_TRUE(back.models[0].chosen);
+  EXPECT_EQ(spherecal::resultToYaml(back), spherecal::resultToYaml(r));
+}
+
+TEST(ReportPage, ResultWithoutTheNewKeysRendersWhatItCanAndSaysWhatIsMissing) {
+  const std::string html = spherecal::renderCalibrationReport(smallResult(), nullptr, {});
+  EXPECT_NE(html.find("id=\"plot-residuals\""), std::string::npos);
+  EXPECT_EQ(html.find("id=\"plot-components\""), std::string::npos);  // no residual vectors
+  EXPECT_EQ(html.find("id=\"plot-radius\""), std::string::npos);      // no sphere radius
+  EXPECT_EQ(html.find("id=\"plot-profiles\""), std::string::npos);    // no dataset
+  EXPECT_EQ(html.find("id=\"plot-models\""), std::string::npos);      // no per-model LOO
+  EXPECT_NE(html.find("id=\"plot-coverage-xy\""), std::string::npos);  // from the result alone
+  EXPECT_NE(html.find("no per-sample residual vectors"), std::string::npos);
+  EXPECT_NE(html.find("--dataset"), std::string::npos);
+  EXPECT_NE(html.find("1 of 4 calibrate samples were not used"), std::string::npos);
+  EXPECT_NE(html.find("@media print"), std::string::npos);
+  // Self-contained: nothing is fetched when the page opens.
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("href=\"http"), std::string::npos);
+}
+
+TEST(ReportPage, ModelComparisonOnlyWhenTheResultHasIt) {
+  spherecal::CalibrationResult r = smallResult();
+  r.sphere_radius = 15;
+  r.models = {{"rigid", 0.04, 0.09, true}, {"rigid + radius", 0.05, 0.1, false}};
+  const std::string html = spherecal::renderCalibrationReport(r, nullptr, {});
+  EXPECT_NE(html.find("id=\"plot-models\""), std::string::npos);
+  EXPECT_NE(html.find("id=\"plot-radius\""), std::string::npos);
+  EXPECT_NE(html.find("chosen model"), std::string::npos);
+}
+
+TEST(ReportPage, CraftedScanNameAppearsOnlyEscaped) {
+  spherecal::CalibrationResult r = smallResult();
+  r.samples[1].scan = "<script>alert(1)</script>.pcd";
+  r.samples[2].reason = "</script><img src=x onerror=alert(2)>";
+  const std::string html = spherecal::renderCalibrationReport(r, nullptr, {});
+  EXPECT_EQ(html.find("<script>alert(1)"), std::string::npos);
+  EXPECT_EQ(html.find("<img src=x"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt;.pcd"), std::string::npos);  // table text
+  EXPECT_NE(html.find("\\u003cscript\\u003ealert(1)"), std::string::npos);              // plot data
+}
+
+std::string manifest(const std::string& extra) {
+  return "spherecal_dataset: 1\nsetup: eye-to-hand\nunits: mm\nsphere:\n  radius: 15\ncenter_side: +y\n" + extra +
+         "poses:\n  file: poses.csv\n  convention: abb\n";
+}
+
+TEST(ReportAcquiredKey, OptionalValidatedAndNamedInErrors) {
+  TempDir dir;
+  dir.write("poses.csv", "scan,x,y,z,qw,qx,qy,qz\nscans/a.pcd,0,0,0,1,0,0,0\n");
+  const fs::path m = dir.write("d.yaml", manifest(""));
+  EXPECT_FALSE(spherecal::loadDataset(m).acquired);
+  for (const std::string ok : {"2024-03-01", "2024-03-01T14:05", "2024-03-01T14:05:59"}) {
+    dir.write("d.yaml", manifest("acquired: " + ok + "\n"));
+    EXPECT_EQ(spherecal::loadDataset(m).acquired, std::optional<std::string>(ok));
+  }
+  for (const std::string bad : {"2024-13-01", "yesterday", "2024-3-1", "2024-03-01T25:00", "2024-03-01 10:00"}) {
+    SCOPED_TRACE(bad);
+    dir.write("d.yaml", manifest("acquired: " + bad + "\n"));
+    try {
+      spherecal::loadDataset(m);
+      FAIL() << "expected InvalidInput";
+    } catch (const spherecal::InvalidInput& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(m.string() + ": acquired:"), std::string::npos) << what;
+    }
+  }
+}
+
+}  // namespace
