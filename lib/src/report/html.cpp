@@ -103,6 +103,7 @@ td.num { text-align: right; }
 .status-failed { color: var(--bad); font-weight: 600; }
 .status-skipped { color: var(--muted); font-weight: 600; }
 figure.plot { margin: 0.6em 0 1.2em; }
+.vega-box svg { max-width: 100%; height: auto; }  /* scales with the window and the page */
 figure.plot figcaption { color: var(--muted); font-size: 0.9em; margin-top: 2px; }
 .plot-error { color: var(--bad); }
 code, .mono { font-family: ui-monospace, "DejaVu Sans Mono", monospace; font-size: 0.92em; }
@@ -127,6 +128,9 @@ const char* const kLoader = R"js(
   function finish() {
     document.documentElement.setAttribute("data-plots-rendered", String(figures.length - failed));
     document.documentElement.setAttribute("data-plots-failed", String(failed));
+    // The plots change the layout once drawn: a link to a section (#profiles) lands again.
+    var target = location.hash && document.getElementById(location.hash.slice(1));
+    if (target) target.scrollIntoView();
   }
   if (!pending) finish();
   figures.forEach(function (fig) {

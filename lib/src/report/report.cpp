@@ -371,7 +371,8 @@ json profileSpec(const std::vector<ProfileView>& views, std::size_t thumb_points
                    {"range", {0, kBig}}, {"zero", false}, {"nice", false}},
                   {{"name", "bz"}, {"type", "linear"}, {"domain", {{"data", "bigwin"}, {"fields", {"z0", "z1"}}}},
                    {"range", {kBig, 0}}, {"zero", false}, {"nice", false}}}},
-      {"axes", {axis("bottom", "bx", "scanner x (mm)", true), axis("left", "bz", "scanner z (mm)", true)}},
+      // No grid: inside a group the grid would span the whole view, not the group.
+      {"axes", {axis("bottom", "bx", "scanner x (mm)"), axis("left", "bz", "scanner z (mm)")}},
       {"marks",
        {{{"type", "group"},  // clips the marks, not the axes
          {"encode", {{"enter", {{"width", {{"value", kBig}}}, {"height", {{"value", kBig}}}, {"clip", {{"value", true}}}}}}},
