@@ -15,6 +15,7 @@
 #include "spherecal/calibration/batch.h"
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/report/html.h"
 #include "spherecal/report/report.h"
 
 namespace spherecal::cli {
@@ -158,6 +159,7 @@ int runBatchCommand(const BatchArgs& args) {
   BatchProgressPrinter printer(args.quiet);
   options.progress = [&printer](const BatchProgress& p) { printer(p); };
 
+  if (!args.report.empty()) vegaScripts(defaultVegaDir());  // fail before the long part
   const std::vector<BatchDataset> datasets = discoverDatasets(args.root, out, shard);
   std::error_code ec;
   fs::create_directories(out, ec);

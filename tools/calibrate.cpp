@@ -9,6 +9,7 @@
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
+#include "spherecal/report/html.h"
 #include "spherecal/report/report.h"
 #include "spherecal/sim/simulator.h"
 #include "summary.h"
@@ -32,6 +33,7 @@ int runCalibrate(const CalibrateArgs& args) {
   };
   std::optional<SimTruth> truth;
   if (!args.truth.empty()) truth = readTruth(args.truth);  // fail before the long part
+  if (!args.report.empty()) vegaScripts(defaultVegaDir());  // the plotting library too
 
   CalibrationResult result = calibrate(dataset, options);
   reporter.done();

@@ -634,7 +634,12 @@ std::string eulerHtml(const CalibrationResult& r, const Dataset* ds, const Eigen
   if (!quaternion) text += radians ? " rad" : " deg";
   std::string name = "rotation in the robot's convention (" + toString(c) + ")";
   if (!conv) name = "Euler angles (not recorded: shown as kuka, R = Rz(a) Ry(b) Rx(c))";
-  return row(name, htmlEscape(text));
+  std::string out = row(name, htmlEscape(text));
+  if (quaternion) {  // quaternion robots (ABB) also show Euler ZYX on their pendants
+    const std::vector<double> zyx = rotationToValues(PoseConvention::Kuka, R);
+    out += row("Euler ZYX (R = Rz Ry Rx), deg", fmtNum(zyx[0]) + ", " + fmtNum(zyx[1]) + ", " + fmtNum(zyx[2]));
+  }
+  return out;
 }
 
 std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
