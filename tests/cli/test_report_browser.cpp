@@ -179,8 +179,25 @@ TEST(ReportBrowser, SampleReportDrawsEveryPlotAndIsNotBlank) {
                           " --report " + q(html) + " --quiet");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("report written to"), std::string::npos);
-  const Page page = load(dir, html);
+  // The page as written, plus a click on thumbnail 5 once the plots are drawn: the enlarged
+  // view must then show profile 5 (same launch: one page, several checks).
+  std::string clicked = readText(html);
+  const std::string click_script = R"(<script>
+var poll = setInterval(function () {
+  if (!document.documentElement.hasAttribute("data-plots-rendered")) return;
+  clearInterval(poll);
+  document.querySelectorAll("g.thumbtitle text")[5].dispatchEvent(new MouseEvent("click", {bubbles: true}));
+  setTimeout(function () {
+    document.documentElement.setAttribute("data-enlarged", document.querySelector("g.bigtitle text").textContent);
+  }, 300);
+}, 50);
+</script></body>)";
+  clicked.replace(clicked.rfind("</body>"), 7, click_script);
+  std::ofstream(dir / "clicked.html", std::ios::binary) << clicked;
+  const Page page = load(dir, dir / "clicked.html");
   expectAllPlotsDrawn(page);
+  EXPECT_NE(page.dom.find("data-enlarged=\"5: scans/005.pcd"), std::string::npos)
+      << "a click on thumbnail 5 did not enlarge it";
   constexpr std::size_t kSamples = 30;  // the sample's poses.csv rows
   EXPECT_EQ(markItems(page.dom, "bars"), kSamples);           // one bar per sample
   EXPECT_EQ(markItems(page.dom, "components"), 3 * kSamples);  // x, y, z per sample
