@@ -21,8 +21,8 @@ struct ReportArgs {
 int runReport(const ReportArgs& args) {
   if (!args.summary.empty()) {
     if (!args.result.empty())
-      throw InvalidInput("report --summary takes no RESULT ('" + args.result +
-                         "'): spherecal report --summary OUT/summary.csv -o DIR");
+      throw InvalidInput("report --summary takes no RESULT (" + quoteInput(args.result) +
+                         "): spherecal report --summary OUT/summary.csv -o DIR");
     BatchReportOptions options;
     options.root = args.root;
     options.reference = args.reference;

@@ -224,8 +224,8 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
     for (const Entry& e : entries)
       if (e.dataset == options.reference) ref = &e;
     if (!ref || !ref->result)
-      throw InvalidInput(summary_csv.string() + ": reference dataset '" + options.reference +
-                         "' is not in the summary with a result");
+      throw InvalidInput(summary_csv.string() + ": reference dataset " + quoteInput(options.reference) +
+                         " is not in the summary with a result");
   } else {
     for (const Entry* e : dated)
       if (e->status != "failed") {
