@@ -14,14 +14,14 @@ namespace {
 
 struct VerifyArgs {
   std::string calibration, manifest, output;
-  bool quiet = false;
+  bool quiet = false, verbose = false;
 };
 
 int runVerify(const VerifyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
   CalibrationOptions options;
-  StepReporter reporter(args.quiet);
+  StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, "fit " + scan);
   };
@@ -51,7 +51,10 @@ const CommandRegistrar kRegistrar{
           ->required();
       app.add_option("manifest", args->manifest, "dataset manifest")->required();
       app.add_option("-o,--output", args->output, "write the per-sample residuals as a result YAML");
-      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
+      app.add_flag("-v,--verbose", args->verbose,
+                   "one progress line per profile (default: one updating line on a terminal, "
+                   "none otherwise)");
       return [args] { return runVerify(*args); };
     }};
 
