@@ -1,6 +1,6 @@
 # The library is built room by room (static, PIC) so each room and its tests build on their
 # own; spherecal::spherecal is the interface target that links them all.
-set(SPHERECAL_ROOMS core io geometry sample_consensus profile registration sim calibration)
+set(SPHERECAL_ROOMS core io vendor geometry sample_consensus profile registration sim calibration)
 set(_prev "")
 foreach(room IN LISTS SPHERECAL_ROOMS)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
@@ -21,6 +21,8 @@ target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(spherecal_io PUBLIC spherecal_core ${PCL_LIBRARIES} PRIVATE yaml-cpp)
 target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+# vendor: what cells produce (robot programs, text profiles); writes datasets through io.
+target_link_libraries(spherecal_vendor PUBLIC spherecal_io PRIVATE yaml-cpp)
 target_link_libraries(spherecal_geometry PUBLIC spherecal_core)
 # The circle fit's passes are `omp simd` loops (no OpenMP runtime); trapping math and errno
 # would keep sqrt and the masked divisions from vectorizing (circle_fit.cpp). No effect on

@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal import -o DIR --poses FILE --radius R --setup S PROFILE...`: profiles and robot
+// positions as a cell stores them -> a dataset of formats.md (dataset.yaml, poses.csv, scans/).
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "command.h"
+#include "spherecal/error.h"
+#include "spherecal/vendor/import.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct ImportArgs {
+  std::vector<std::string> profiles;
+  std::string poses, poses_format = "auto", convention = "quaternion", pairing = "index";
+  std::string setup, side = "auto", units = "mm", profile_units, output;
+  std::string profile_format = "auto", columns, fields, key, delimiter = "auto", encoding = "binary";
+  std::vector<double> center;
+  double radius = 0;
+  std::optional<long> keep_label;
+  bool quiet = false;
+};
+
+std::vector<std::string> splitList(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) out.push_back(item);
+  return out;
+}
+
+int runImport(const ImportArgs& a) {
+  vendor::ImportOptions o;
+  for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
+  o.poses = a.poses;
+  if (a.poses_format != "auto") o.poses_format = vendor::parseRobotProgramFormat(a.poses_format, "--poses-format");
+  o.csv_convention = parsePoseConvention(a.convention, "--convention");
+  o.pairing = vendor::parsePairing(a.pairing, "--pair");
+  o.setup = parseSetup(a.setup, "--setup");
+  o.side = parseSide(a.side, "--side", true);
+  o.units = a.units;
+  o.profile_units = a.profile_units;
+  o.sphere_radius = a.radius;
+  if (!a.center.empty()) {
+    if (a.center.size() != 3) throw InvalidInput("--center: expected 3 numbers X,Y,Z");
+    o.sphere_center = Eigen::Vector3d(a.center[0], a.center[1], a.center[2]);
+  }
+  o.output = a.output;
+  o.keep_label = a.keep_label;
+  o.profile.format = vendor::parseProfileTextFormat(a.profile_format, "--profile-format");
+  if (!a.columns.empty()) o.profile.columns.columns = splitList(a.columns);
+  if (!a.fields.empty()) o.profile.opencv.fields = splitList(a.fields);
+  o.profile.opencv.key = a.key;
+  if (a.delimiter != "auto") {
+    vendor::Delimiter d;
+    if (!vendor::parseDelimiterName(a.delimiter, d))
+      throw InvalidInput("--delimiter: unknown '" + a.delimiter + "', expected auto, comma, semicolon, tab or space");
+    o.profile.columns.delimiter = d;
+  }
+  if (a.encoding == "ascii") o.encoding = PcdEncoding::Ascii;
+  else if (a.encoding == "binary") o.encoding = PcdEncoding::Binary;
+  else if (a.encoding == "binary_compressed") o.encoding = PcdEncoding::BinaryCompressed;
+  else throw InvalidInput("--encoding: unknown '" + a.encoding + "', expected ascii, binary or binary_compressed");
+
+  StepReporter reporter(a.quiet);
+  o.progress = [&reporter](std::size_t i, std::size_t n, const std::string& file) {
+    reporter.step(i + 1, n, "read " + file);
+  };
+  const vendor::ImportReport r = vendor::importDataset(o);
+  reporter.done();
+  std::cout << "imported " << r.samples << " samples (" << r.points << " points, " << r.invalid_points
+            << " invalid";
+  if (o.keep_label) std::cout << ", " << r.dropped_by_label << " of other labels left out";
+  std::cout << ") into " << r.manifest.string() << " (poses.csv convention " << toString(r.convention) << ")\n";
+  if (!r.unused_poses.empty()) {
+    std::cout << r.unused_poses.size() << " positions without a profile were left out:";
+    for (const std::string& n : r.unused_poses) std::cout << ' ' << n;
+    std::cout << '\n';
+  }
+  return 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "import", "Turn vendor profiles and robot programs into a dataset (manifest, poses CSV, PCDs).", 15,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<ImportArgs>();
+      app.footer(
+          "Profiles: OpenCV FileStorage YAML/JSON (.yml .yaml .json; key 'profile', [x, y, z, ...]\n"
+          "or [[x, y, z], ...] or an opencv-matrix) and delimited columns (.csv .txt .xyz .asc; any\n"
+          "delimiter, header row or '# x, z, label' comment or --columns). Folders are expanded to\n"
+          "their profile files in natural order (p2 before p10).\n"
+          "Poses: Fanuc TP listing (.ls: P[i] X,Y,Z mm, W,P,R deg, UF 0 / UT 0), ABB RAPID (.mod\n"
+          ".prg .sys: robtarget [[x,y,z],[q1..q4],...]), KUKA KRL (.dat .src: E6POS/POS/FRAME\n"
+          "{X,Y,Z,A,B,C}), or CSV (header name,x,y,z + the --convention's rotation columns).\n"
+          "Every position must be the flange in the robot base (null tool, base frame).\n"
+          "Writes DIR/dataset.yaml, DIR/poses.csv and DIR/scans/<stem>.pcd, all or nothing: DIR must\n"
+          "not exist (or be empty). Lengths: --units for poses, radius, centre and the dataset;\n"
+          "profiles in --profile-units are scaled to it. docs/import.md has worked examples.\n"
+          "Exit 0 ok, 2 invalid input (message names file and line; nothing written).\n"
+          "Example: spherecal import -o sph --poses calib_sph.ls --pair name --setup eye-in-hand\n"
+          "           --radius 40 --side -y data/Experiments/Sphere");
+      app.add_option("profiles", args->profiles, "profile files or folders")->required();
+      app.add_option("-o,--output", args->output, "dataset folder to create")->required();
+      app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)")->required();
+      app.add_option("--poses-format", args->poses_format, "auto, fanuc-ls, abb-rapid, kuka-krl or csv")
+          ->capture_default_str();
+      app.add_option("--convention", args->convention, "rotation columns of a CSV poses file (formats.md names)")
+          ->capture_default_str();
+      app.add_option("--pair", args->pairing,
+                     "index (i-th profile, natural order, with i-th position) or name (file stem = position "
+                     "name, else same number: p12 <-> P[12])")
+          ->capture_default_str();
+      app.add_option("--setup", args->setup, "eye-to-hand or eye-in-hand")->required();
+      app.add_option("-r,--radius", args->radius, "certified sphere radius (> 0, --units)")->required();
+      app.add_option("--center", args->center, "sphere centre X Y Z when known (p_E or p_B, --units)")
+          ->expected(3)->delimiter(',');
+      app.add_option("--side", args->side, "side of the laser plane holding the centre: +y, -y or auto")
+          ->capture_default_str();
+      app.add_option("--units", args->units, "mm or m: poses, radius, centre and the dataset written")
+          ->capture_default_str();
+      app.add_option("--profile-units", args->profile_units, "mm or m of the profiles (default: --units)");
+      app.add_option("--profile-format", args->profile_format, "auto, opencv or csv")->capture_default_str();
+      app.add_option("--columns", args->columns, "CSV columns, e.g. x,z,label or x,-,z (x y z label intensity -)");
+      app.add_option("--delimiter", args->delimiter, "CSV delimiter: auto, comma, semicolon, tab or space")
+          ->capture_default_str();
+      app.add_option("--key", args->key, "OpenCV node holding the points (default: profile)");
+      app.add_option("--fields", args->fields, "OpenCV values per point, e.g. x,z (default x,y,z)");
+      app.add_option("--keep-label", args->keep_label, "keep only points with this label (CSV label column)");
+      app.add_option("--encoding", args->encoding, "PCD encoding: ascii, binary or binary_compressed")
+          ->capture_default_str();
+      app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
+      return [args] { return runImport(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli
