@@ -1,0 +1,36 @@
+#!/bin/sh
+# HandEyeSync (github.com/GilbertPan97/HandEyeSync): three eye-in-hand sphere sets on a Fanuc
+# robot. Extracts them from a git mirror (never into this repository), imports each with
+# `spherecal import`, calibrates with every method and measures the honest leave-one-out.
+#
+#   bench/realdata/handeyesync.sh MIRROR_GIT_DIR WORK_DIR [BUILD_DIR]
+#
+# MIRROR_GIT_DIR: a bare clone (e.g. /work/.mirror/GilbertPan97+HandEyeSync/repo), or a
+# checkout's .git. WORK_DIR receives raw/ (the extracted files), the datasets and results.
+# The sphere radius is not stored in the set: 40 mm is the authors' default; the centre is
+# on the -y side of the laser plane.
+set -eu
+mirror=$1 work=$2 build=${3:-build}
+bin=$build/bin
+mkdir -p "$work/raw"
+for f in $(git --git-dir="$mirror" ls-tree -r --name-only HEAD |
+           grep -E '^data/(Experiments/Sphere|LeiChi-12\.22/sphere/cam[01])/[^/]*\.(yml|ls)$'); do
+  mkdir -p "$work/raw/$(dirname "$f")"
+  git --git-dir="$mirror" show "HEAD:$f" >"$work/raw/$f"
+done
+set_dir() { case $1 in sphere) echo Experiments/Sphere ;; *) echo "LeiChi-12.22/sphere/$1" ;; esac; }
+set_ls() { case $1 in sphere) echo calib_sph.ls ;; cam0) echo calib_0.ls ;; cam1) echo calib_1.ls ;; esac; }
+manifests=
+for s in sphere cam0 cam1; do
+  raw="$work/raw/data/$(set_dir $s)"
+  rm -rf "$work/$s"
+  "$bin/spherecal" import -q -o "$work/$s" --poses "$raw/$(set_ls $s)" --pair name \
+    --setup eye-in-hand --radius 40 --side -y "$raw"
+  for m in best paper paper-baseline; do
+    "$bin/spherecal" calibrate "$work/$s/dataset.yaml" -o "$work/$s.$m.result.yaml" --method "$m" -q \
+      >"$work/$s.$m.txt" 2>&1 || echo "calibrate $s --method $m failed (exit $?), see $work/$s.$m.txt"
+  done
+  manifests="$manifests $work/$s/dataset.yaml"
+done
+# shellcheck disable=SC2086
+"$bin/realdata_loo" $manifests

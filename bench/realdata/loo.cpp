@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Honest leave-one-out on real hand-eye datasets (issue 10): for each method, hold out every
+// sample in turn (gate-rejected ones included), calibrate on the others with the gate running
+// inside the fold, and predict the held-out sample's sphere centre. The error is formats.md's
+// residual of the held-out sample under the fold's calibration.
+//
+//   realdata_loo DATASET.yaml...
+//
+// Methods: paper-baseline, paper, best (the library's calibrate(), as `spherecal calibrate`),
+// and plain: MSAC + direct robust circle fit (no trimming) into the rigid SE(3) solver.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "plain_fit.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
+#include "spherecal/geometry/section.h"
+#include "spherecal/io/profile.h"
+
+namespace {
+
+using namespace spherecal;
+using Cloud = pcl::PointCloud<pcl::PointXYZI>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// e_i of formats.md for an affine or rigid 4x4 `m` and sphere centre `p`.
+double predictError(Setup setup, const Eigen::Matrix4d& m, const Eigen::Vector3d& p,
+                    const Eigen::Isometry3d& T_BE, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d mc = m.topLeftCorner<3, 3>() * c + m.topRightCorner<3, 1>();
+  if (setup == Setup::EyeInHand) return (T_BE * mc - p).norm();
+  return (mc - T_BE * p).norm();
+}
+
+struct Row {
+  std::string method;
+  std::size_t n = 0, fitted = 0, used_full = 0, folds_failed = 0;
+  std::vector<double> errors;  // one per held-out sample with a centre and a fold solution
+  std::optional<double> printed_mean, printed_max;
+  double full_rms = kNaN;
+};
+
+void print(const std::string& set, const Row& r) {
+  double sum = 0, mx = 0;
+  for (double e : r.errors) {
+    sum += e;
+    mx = std::max(mx, e);
+  }
+  const double mean = r.errors.empty() ? kNaN : sum / static_cast<double>(r.errors.size());
+  std::printf("| %s | %s | %zu | %zu | %zu | %.3f | %.3f | %.3f | %zu | %s | %.3f |\n", set.c_str(),
+              r.method.c_str(), r.n, r.fitted, r.used_full, mean, bench::percentile(r.errors, 0.5), mx,
+              r.folds_failed,
+              r.printed_mean ? (std::to_string(*r.printed_mean).substr(0, 5) + " / " +
+                                std::to_string(*r.printed_max).substr(0, 5)).c_str()
+                             : "-",
+              r.full_rms);
+}
+
+Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, HandEyeMethod method) {
+  Row row;
+  row.method = toString(method);
+  row.n = ds.samples.size();
+  CalibrationOptions opt;
+  opt.method = method;
+  opt.leave_one_out = true;
+  const CalibrationResult full = calibrate(ds, [&](std::size_t i) { return clouds[i]; }, opt);
+  row.printed_mean = full.loo_mean;
+  row.printed_max = full.loo_max;
+  row.full_rms = full.calibrate.rms;
+  for (const SampleResult& s : full.samples) {
+    row.fitted += std::isfinite(s.section_radius);
+    row.used_full += s.used;
+  }
+  opt.leave_one_out = false;
+  for (std::size_t i = 0; i < row.n; ++i) {
+    const SampleResult& held = full.samples[i];
+    if (!std::isfinite(held.center_scanner.x())) continue;  // its profile gave no centre
+    Dataset fold = ds;
+    fold.samples.erase(fold.samples.begin() + static_cast<std::ptrdiff_t>(i));
+    std::vector<std::size_t> map;
+    for (std::size_t j = 0; j < row.n; ++j)
+      if (j != i) map.push_back(j);
+    try {
+      const CalibrationResult r = calibrate(fold, [&](std::size_t k) { return clouds[map[k]]; }, opt);
+      row.errors.push_back(predictError(ds.setup, r.matrix, r.sphere_center, ds.samples[i].T_BE, held.center_scanner));
+    } catch (const DegenerateData&) {
+      ++row.folds_failed;
+    }
+  }
+  return row;
+}
+
+Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds) {
+  Row row;
+  row.method = "plain (MSAC+Tukey, SE(3))";
+  row.n = ds.samples.size();
+  AlignedVector<HandEyeObservation> obs;
+  std::vector<std::size_t> index;  // sample of each observation
+  for (std::size_t i = 0; i < row.n; ++i) {
+    try {
+      const bench::PlainFit f = bench::plainFit(*clouds[i], ds.sphere_radius);
+      const SectionCenter sc = sectionToSphereCenter(f.fit, ds.sphere_radius, +1);
+      HandEyeObservation o;
+      o.x = sc.center.x();
+      o.z = sc.center.z();
+      o.d = sc.d;
+      o.covariance = sc.covariance;
+      o.side = ds.samples[i].side;
+      o.T_BE = ds.samples[i].T_BE;
+      obs.push_back(o);
+      index.push_back(i);
+    } catch (const DegenerateData&) {
+    }
+  }
+  row.fitted = obs.size();
+  HandEyeOptions opt;
+  opt.setup = ds.setup;
+  opt.method = HandEyeMethod::Best;
+  opt.sphere_center = ds.sphere_center;
+  const HandEyeSolution full = solveHandEye(obs, opt);
+  row.printed_mean = full.loo_mean;
+  row.printed_max = full.loo_max;
+  double s2 = 0;
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    if (full.weights[k] > 0) {
+      ++used;
+      s2 += full.residuals[k] * full.residuals[k];
+    }
+  row.used_full = used;
+  row.full_rms = used ? std::sqrt(s2 / static_cast<double>(used)) : kNaN;
+  opt.leave_one_out = false;
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    AlignedVector<HandEyeObservation> fold = obs;
+    fold.erase(fold.begin() + static_cast<std::ptrdiff_t>(k));
+    try {
+      const HandEyeSolution s = solveHandEye(fold, opt);
+      row.errors.push_back(handEyeResidual(ds.setup, s.matrix, s.sphere_center, obs[k]));
+    } catch (const DegenerateData&) {
+      ++row.folds_failed;
+    }
+  }
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: realdata_loo DATASET.yaml...\n";
+    return 2;
+  }
+  std::printf("| set | method | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  try {
+    for (int a = 1; a < argc; ++a) {
+      const Dataset ds = loadDataset(argv[a]);
+      std::vector<Cloud::ConstPtr> clouds;
+      for (const DatasetSample& s : ds.samples) clouds.push_back(loadProfile(s.scan_path, ds.unit_scale).cloud);
+      const std::string set = std::filesystem::path(argv[a]).parent_path().filename().string();
+      for (HandEyeMethod m : {HandEyeMethod::PaperBaseline, HandEyeMethod::Paper, HandEyeMethod::Best})
+        print(set, viaCalibrate(ds, clouds, m));
+      print(set, plain(ds, clouds));
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "realdata_loo: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}
