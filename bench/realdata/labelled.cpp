@@ -1,0 +1,227 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Labelled real profiles (issue 10): the Standard Sphere Seg Dataset V1 of
+// github.com/tangyipeng100/hand_eye_cali_circle_segmentation, 2,255 profiles of a sphere of
+// R = 19.05 mm as CSV x,z,label (label 1 = sphere). Per profile, the in-plane centre error of
+// each method on the WHOLE profile (background included, as a user gives it) against a plain
+// geometric circle fit of the sphere-labelled points alone; the scatter of repeat captures
+// (N_1..N_5 of one position) about their mean; the share of sphere points the fit kept.
+//
+//   realdata_labelled DATASET_ROOT [--radius 19.05]
+//
+// DATASET_ROOT is the extracted data/Standard_sphere_seg_dataset_v1 folder (labelled.sh).
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <fstream>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "plain_fit.h"
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/vendor/import.h"
+#include "spherecal/vendor/profile_text.h"
+
+namespace {
+
+using namespace spherecal;
+namespace fs = std::filesystem;
+constexpr double kBad = 0.1;  // mm: the issue's "off by more than 0.1 mm"
+const char* kMethods[] = {"best", "paper", "plain"};
+constexpr int kNumMethods = 3;
+
+struct Measured {
+  std::string path, group;  // group: folder + position (the N of N_k); empty: no repeats
+  std::string split;        // train | val | test (the dataset's own lists)
+  bool test = false;
+  Eigen::Vector2d ref = Eigen::Vector2d::Zero();
+  std::size_t sphere_points = 0, points = 0;
+  bool ok[kNumMethods] = {false, false, false};
+  Eigen::Vector2d center[kNumMethods];
+  double error[kNumMethods] = {0, 0, 0};
+  std::size_t used[kNumMethods] = {0, 0, 0};
+};
+
+void statsRow(const char* split, const char* method, const std::vector<const Measured*>& ps, int m) {
+  std::vector<double> e;
+  std::size_t failed = 0, bad = 0;
+  for (const Measured* p : ps) {
+    if (!p->ok[m]) {
+      ++failed;
+      continue;
+    }
+    e.push_back(p->error[m]);
+    bad += p->error[m] > kBad;
+  }
+  std::printf("| %s | %s | %zu | %zu | %.4f | %.4f | %.4f | %.4f | %zu |\n", split, method, ps.size(), failed,
+              bench::percentile(e, 0.5), bench::percentile(e, 0.9), bench::percentile(e, 0.99),
+              e.empty() ? NAN : *std::max_element(e.begin(), e.end()), bad + failed);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R]\n";
+    return 2;
+  }
+  double radius = 19.05;
+  for (int a = 2; a + 1 < argc; ++a)
+    if (std::strcmp(argv[a], "--radius") == 0) radius = std::atof(argv[a + 1]);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::recursive_directory_iterator(argv[1]))
+    if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path());
+  std::sort(files.begin(), files.end(),
+            [](const fs::path& a, const fs::path& b) { return vendor::naturalLess(a.string(), b.string()); });
+
+  // The dataset's validation list (lines "/label_out_1/6_2.csv"); test_set/ is the test split.
+  std::set<std::string> val;
+  {
+    std::ifstream in(fs::path(argv[1]) / "val_file.txt");
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (!line.empty()) val.insert(line);
+    }
+  }
+  vendor::ProfileTextOptions read;
+  read.format = vendor::ProfileTextFormat::Columns;
+  read.columns.columns = {"x", "z", "label"};
+  std::vector<Measured> profiles;
+  std::size_t unreadable = 0, few_sphere = 0;
+  for (const fs::path& f : files) {
+    vendor::ProfileText t;
+    try {
+      t = vendor::readProfileText(f, read);
+    } catch (const Error& e) {
+      std::cerr << "skipped: " << e.what() << '\n';
+      ++unreadable;
+      continue;
+    }
+    Measured p;
+    p.path = fs::relative(f, argv[1]).string();
+    p.test = p.path.find("test_set") != std::string::npos;
+    const std::string stem = f.stem().string();
+    // Repeat captures are named N_k or m_N_k (k = 1..5): the group is the folder + "N" or "m_N";
+    // test_N and m_N are distinct positions, not captures of one.
+    const std::size_t us = stem.rfind('_');
+    const std::string base = us == std::string::npos ? "" : stem.substr(0, us);
+    if (!base.empty() && std::isdigit(static_cast<unsigned char>(base.back())) && base.rfind("test", 0) != 0 &&
+        stem.find_first_not_of("0123456789", us + 1) == std::string::npos)
+      p.group = f.parent_path().filename().string() + "/" + base;
+    p.split = p.test ? "test" : val.count("/" + fs::relative(f, argv[1]).string()) ? "val" : "train";
+    std::vector<Eigen::Vector2d> sphere;
+    pcl::PointCloud<pcl::PointXYZI> cloud;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (!std::isfinite(t.x[i]) || !std::isfinite(t.z[i])) continue;
+      pcl::PointXYZI q;
+      q.x = static_cast<float>(t.x[i]);
+      q.y = 0;
+      q.z = static_cast<float>(t.z[i]);
+      q.intensity = 0;
+      cloud.push_back(q);
+      if (t.label[i] == 1) sphere.emplace_back(t.x[i], t.z[i]);
+    }
+    p.points = cloud.size();
+    p.sphere_points = sphere.size();
+    if (sphere.size() < 10) {
+      ++few_sphere;
+      continue;
+    }
+    CircleFitOptions geometric;
+    geometric.robust = false;  // the reference: least-squares geometric fit of the labelled arc
+    try {
+      const CircleFit ref = fitCircle(sphere, geometric);
+      p.ref = {ref.circle.x, ref.circle.z};
+    } catch (const Error&) {
+      ++few_sphere;
+      continue;
+    }
+    for (int m = 0; m < kNumMethods; ++m) {
+      try {
+        if (m == 2) {
+          const bench::PlainFit f2 = bench::plainFit(cloud, radius);
+          p.center[m] = {f2.fit.circle.x, f2.fit.circle.z};
+          p.used[m] = f2.inliers;
+        } else {
+          ProfileFitOptions o;
+          o.method = m == 0 ? ProfileFitMethod::Best : ProfileFitMethod::PaperTukey;
+          o.sphere_radius = radius;
+          const ProfileFitResult r = fitProfile(cloud, o);
+          p.center[m] = {r.fit.circle.x, r.fit.circle.z};
+          p.used[m] = r.used_points;
+        }
+        p.ok[m] = true;
+        p.error[m] = (p.center[m] - p.ref).norm();
+      } catch (const DegenerateData&) {
+      }
+    }
+    profiles.push_back(p);
+  }
+
+  std::vector<const Measured*> all, test, val_test;
+  for (const Measured& p : profiles) {
+    all.push_back(&p);
+    if (p.test) test.push_back(&p);
+    if (p.split != "train") val_test.push_back(&p);
+  }
+  std::printf("%zu CSV files, %zu unreadable, %zu with fewer than 10 sphere points; %zu profiles measured (%zu val, %zu test)\n\n",
+              files.size(), unreadable, few_sphere, profiles.size(), val_test.size() - test.size(), test.size());
+  std::printf("Centre error (mm) against the geometric fit of the sphere-labelled points (failed fits count as bad)\n\n");
+  std::printf("| split | method | profiles | failed | median | p90 | p99 | max | > 0.1 mm |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (int m = 0; m < kNumMethods; ++m) statsRow("test", kMethods[m], test, m);
+  for (int m = 0; m < kNumMethods; ++m) statsRow("val+test", kMethods[m], val_test, m);
+  for (int m = 0; m < kNumMethods; ++m) statsRow("all", kMethods[m], all, m);
+
+  // Repeat captures: distance of each capture's centre from its group's mean centre.
+  std::printf("\nRepeat-capture scatter (mm): distance of each capture's centre from the mean of its position's captures\n\n");
+  std::printf("| method | positions | captures | median | p90 | max |\n|---|---|---|---|---|---|\n");
+  std::map<std::string, std::vector<const Measured*>> groups;
+  for (const Measured& p : profiles)
+    if (!p.group.empty()) groups[p.group].push_back(&p);
+  for (int m = -1; m < kNumMethods; ++m) {
+    std::vector<double> d;
+    std::size_t npos = 0;
+    for (const auto& [g, members] : groups) {
+      std::vector<Eigen::Vector2d> c;
+      for (const Measured* p : members)
+        if (m < 0 || p->ok[m]) c.push_back(m < 0 ? p->ref : p->center[m]);
+      if (c.size() < 2) continue;
+      ++npos;
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (const auto& v : c) mean += v;
+      mean /= static_cast<double>(c.size());
+      for (const auto& v : c) d.push_back((v - mean).norm());
+    }
+    std::printf("| %s | %zu | %zu | %.4f | %.4f | %.4f |\n", m < 0 ? "labelled (reference)" : kMethods[m], npos, d.size(),
+                bench::percentile(d, 0.5), bench::percentile(d, 0.9), d.empty() ? NAN : *std::max_element(d.begin(), d.end()));
+  }
+
+  // Share of the sphere points entering the final fit (used points / sphere-labelled points).
+  std::printf("\nPoints kept: used points of the final fit / sphere-labelled points\n\n");
+  std::printf("| split | method | median kept | profiles kept < 2/3 | bad (> 0.1 mm) | bad with kept < 2/3 |\n|---|---|---|---|---|---|\n");
+  for (const auto& [split, ps] : {std::make_pair("test", &test), std::make_pair("val+test", &val_test),
+                                  std::make_pair("all", &all)}) {
+    for (int m = 0; m < kNumMethods; ++m) {
+      std::vector<double> kept;
+      std::size_t low = 0, bad = 0, bad_low = 0;
+      for (const Measured* p : *ps) {
+        if (!p->ok[m]) continue;
+        const double k = static_cast<double>(p->used[m]) / static_cast<double>(p->sphere_points);
+        kept.push_back(k);
+        low += k < 2.0 / 3.0;
+        if (p->error[m] > kBad) {
+          ++bad;
+          bad_low += k < 2.0 / 3.0;
+        }
+      }
+      std::printf("| %s | %s | %.3f | %zu | %zu | %zu |\n", split, kMethods[m], bench::percentile(kept, 0.5), low, bad, bad_low);
+    }
+  }
+  return 0;
+}
