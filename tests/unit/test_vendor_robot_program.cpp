@@ -1,0 +1,338 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Robot position lists (vendor/robot_program.h): each vendor's Euler/quaternion definition
+// against rotations composed here, write -> read round trips, and every bad-input case
+// (message naming file and line).
+#include <sys/stat.h>
+
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "spherecal/error.h"
+#include "spherecal/vendor/robot_program.h"
+#include "spherecal/vendor/text_input.h"
+#include "support/error_of.h"
+#include "support/temp_dir.h"
+
+namespace spherecal::vendor {
+namespace {
+
+using ::testing::HasSubstr;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+constexpr double kEps = 500 * std::numeric_limits<double>::epsilon();
+
+Eigen::Matrix3d rot(double deg, const Eigen::Vector3d& axis) {
+  return Eigen::AngleAxisd(deg * kDeg, axis).toRotationMatrix();
+}
+const Eigen::Vector3d kX = Eigen::Vector3d::UnitX(), kY = Eigen::Vector3d::UnitY(), kZ = Eigen::Vector3d::UnitZ();
+
+using test::invalidInputOf;
+
+std::string fanucPosition(int n, const std::string& gp1) {
+  return "P[" + std::to_string(n) + "]{\n   GP1:\n\tUF : 0, UT : 0,\t\tCONFIG : 'N U T, 0, 0, -1',\n" + gp1 + "};\n";
+}
+const std::string kXyz = "\tX =   411.912  mm,\tY =   331.036  mm,\tZ =   331.032  mm,\n";
+const std::string kWpr = "\tW =  -177.169 deg,\tP =    -1.812 deg,\tR =   176.443 deg\n";
+std::string fanucProgram(const std::string& positions) {
+  return "/PROG  CALIB\n/ATTR\nOWNER\t\t= MNEDITOR;\n/MN\n   1:J P[1] 100% FINE    ;\n/POS\n" + positions + "/END\n";
+}
+
+// --- conventions, against each vendor's definition --------------------------------------
+
+TEST(VendorFanuc, WprIsRzRyRxAsTheController) {
+  // Fanuc: W, P, R about the fixed X, Y, Z axes in that order: R = Rz(r) Ry(p) Rx(w).
+  const auto t = parseFanucLs(fanucProgram(fanucPosition(1, "\tX = 1 mm, Y = 2 mm, Z = 3 mm,\n\tW = 10 deg, P = 20 deg, R = 30 deg\n")), "a.ls");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].name, "P[1]");
+  EXPECT_EQ(t[0].line, 7);
+  const Eigen::Isometry3d T = t[0].pose();
+  EXPECT_LT((T.linear() - rot(30, kZ) * rot(20, kY) * rot(10, kX)).cwiseAbs().maxCoeff(), kEps);
+  EXPECT_EQ(T.translation(), Eigen::Vector3d(1, 2, 3));
+}
+
+TEST(VendorFanuc, ReadsTheHandEyeSyncLayout) {
+  // As calib_0.ls: a comment in P[..], leading-dot numbers, an extended-axis group GP2.
+  const std::string p = "P[2:\"sphere\"]{\n   GP1:\n\tUF : 0, UT : 0,\t\tCONFIG : 'N U T, 0, 0, 0',\n"
+                        "\tX =  -333.868  mm,\tY =  1579.294  mm,\tZ =   356.614  mm,\n"
+                        "\tW =  -175.389 deg,\tP =   -39.284 deg,\tR =     -.384 deg\n"
+                        "   GP2:\n\tUF : 0, UT : 0,\t\n\tJ1=     6.378 deg\n};\n";
+  const auto t = parseFanucLs(fanucProgram(p), "calib_0.ls");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].name, "P[2]");
+  EXPECT_DOUBLE_EQ(t[0].rotation[2], -0.384);
+  EXPECT_DOUBLE_EQ(t[0].position.x(), -333.868);
+}
+
+TEST(VendorKuka, AbcIsRzRyRx) {
+  // KUKA: A about Z, then B about the new Y, then C about the new X: R = Rz(a) Ry(b) Rx(c).
+  const auto t = parseKukaDat("DEFDAT X\nDECL E6POS XP1={X 1.5,Y -2,Z 3,A 30,B 20,C 10,S 6,T 27,E1 0.0}\nENDDAT\n", "x.dat");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0].line, 2);
+  EXPECT_LT((t[0].pose().linear() - rot(30, kZ) * rot(20, kY) * rot(10, kX)).cwiseAbs().maxCoeff(), kEps);
+}
+
+TEST(VendorKuka, FramePosArraysAndOtherStructures) {
+  const std::string dat =
+      "&ACCESS RVP\nDEFDAT  CAL\n;FOLD positions\nDECL GLOBAL FRAME f1={x 1,y 2,z 3,a 0,b 0,c 0} ; base\n"
+      "DECL FDAT FP1={TOOL_NO 1,BASE_NO 0,IPO_FRAME #BASE,POINT2[] \" \"}\nDECL E6AXIS XHOME={A1 0,A2 -90}\n"
+      "DECL POS p[2]\np[1]={X 4,Y 5,Z 6,A 90,B 0,C 0}\nDECL POS XP2={X 7,Y 8,Z 9,A 0,B 90,C 0}\nENDDAT\n";
+  const auto t = parseKukaDat(dat, "cal.dat");
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t[0].name, "f1");
+  EXPECT_EQ(t[1].name, "p[1]");
+  EXPECT_EQ(t[2].name, "XP2");
+  EXPECT_LT((t[1].pose().linear() - rot(90, kZ)).cwiseAbs().maxCoeff(), kEps);
+}
+
+TEST(VendorAbb, RobtargetQuaternionIsScalarFirst) {
+  // ABB: rot = [q1, q2, q3, q4], q1 the scalar part. Rz(90): q = (cos 45, 0, 0, sin 45).
+  const std::string mod =
+      "MODULE Calib\n  ! comment with robtarget p9:=[[0,0,0],[1,0,0,0]] inside\n"
+      "  CONST robtarget p1:=[[10,20,30],[0.707106781,0,0,0.707106781],[0,0,0,0],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];\n"
+      "  PERS robtarget Target_2:=\n    [[1,2,3],[1,0,0,0],[0,-1,0,1],\n     [9E9,9E9,9E9,9E9,9E9,9E9]];\n"
+      "  VAR robtarget later;\n  PROC go(robtarget t)\n  ENDPROC\nENDMODULE\n";
+  const auto t = parseAbbRapid(mod, "calib.mod");
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[0].name, "p1");
+  EXPECT_EQ(t[0].line, 3);
+  EXPECT_EQ(t[1].name, "Target_2");
+  EXPECT_EQ(t[1].line, 4);
+  // 9 decimals of sqrt(1/2): the matrix is off by ~1e-9 after renormalisation.
+  EXPECT_LT((t[0].pose().linear() - rot(90, kZ)).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_EQ(t[0].pose().translation(), Eigen::Vector3d(10, 20, 30));
+}
+
+TEST(VendorCsv, PosesWithNamesInAnyConvention) {
+  const auto t = parsePoseCsv("# exported\nname;x;y;z;a;b;c\nP1;1;2;3;30;20;10\nP2;4;5;6;0;0;0\n", "p.csv",
+                              PoseConvention::Kuka);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[1].name, "P2");
+  EXPECT_EQ(t[1].line, 4);
+  EXPECT_LT((t[0].pose().linear() - rot(30, kZ) * rot(20, kY) * rot(10, kX)).cwiseAbs().maxCoeff(), kEps);
+}
+
+// --- write -> read round trips --------------------------------------------------------------
+
+std::vector<RobotTarget> randomTargets(unsigned seed, PoseConvention convention) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> pos(-1500, 1500), unit(-1, 1);
+  std::vector<RobotTarget> out;
+  for (int i = 0; i < 12; ++i) {
+    const Eigen::Quaterniond q = Eigen::Quaterniond(unit(rng), unit(rng), unit(rng), unit(rng)).normalized();
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = q.toRotationMatrix();
+    T.translation() = Eigen::Vector3d(pos(rng), pos(rng), pos(rng));
+    out.push_back(RobotTarget::fromPose("p" + std::to_string(i + 1), T, convention));
+  }
+  return out;
+}
+
+/// Largest position and rotation-matrix differences between two target lists, in order.
+std::pair<double, double> maxDiff(const std::vector<RobotTarget>& a, const std::vector<RobotTarget>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double dp = 0, dr = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    dp = std::max(dp, (a[i].pose().translation() - b[i].pose().translation()).cwiseAbs().maxCoeff());
+    dr = std::max(dr, (a[i].pose().linear() - b[i].pose().linear()).cwiseAbs().maxCoeff());
+  }
+  return {dp, dr};
+}
+
+// A value written with d decimals is off by at most 0.5e-d; three angles each off by that
+// turn the matrix by at most their sum (radians), which bounds every entry's change.
+double anglesTol(int decimals) { return 3 * 0.5 * std::pow(10.0, -decimals) * kDeg + kEps; }
+double lengthTol(int decimals) { return 0.5 * std::pow(10.0, -decimals) * (1 + 1e-9); }
+
+TEST(VendorRoundTrip, Fanuc) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
+    const auto in = randomTargets(seed, PoseConvention::Fanuc);
+    const auto out = parseFanucLs(formatFanucLs(in, "CALIB"), "w.ls");
+    const auto [dp, dr] = maxDiff(in, out);
+    EXPECT_LE(dp, lengthTol(3));  // the controller's 3 decimals
+    EXPECT_LE(dr, anglesTol(3));
+    EXPECT_EQ(out[4].name, "P[5]");
+  }
+}
+
+TEST(VendorRoundTrip, Abb) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
+    const auto in = randomTargets(seed, PoseConvention::Quaternion);
+    const auto out = parseAbbRapid(formatAbbRapid(in, "Calib"), "w.mod");
+    const auto [dp, dr] = maxDiff(in, out);
+    EXPECT_LE(dp, lengthTol(3));
+    // Four components off by 0.5e-9 each: the rotation moves by ~4 x 2 x 0.5e-9.
+    EXPECT_LE(dr, 8 * 0.5e-9 + kEps);
+    EXPECT_EQ(out[4].name, "p5");
+  }
+}
+
+TEST(VendorRoundTrip, Kuka) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(seed);
+    const auto in = randomTargets(seed, PoseConvention::Kuka);
+    const auto out = parseKukaDat(formatKukaDat(in, "CALIB"), "w.dat");
+    const auto [dp, dr] = maxDiff(in, out);
+    EXPECT_LE(dp, lengthTol(4));
+    EXPECT_LE(dr, anglesTol(5));
+  }
+}
+
+TEST(VendorRoundTrip, CsvInEveryConventionAndAcrossConventions) {
+  for (PoseConvention c : allPoseConventions()) {
+    SCOPED_TRACE(toString(c));
+    const auto in = randomTargets(7, PoseConvention::Quaternion);  // converted by the writer
+    const auto out = parsePoseCsv(formatPoseCsv(in, c), "w.csv", c);
+    const auto [dp, dr] = maxDiff(in, out);
+    EXPECT_EQ(dp, 0.0);  // shortest round-trip decimals
+    EXPECT_LE(dr, 1e-12);
+  }
+  // A Fanuc program written from ABB targets carries the same poses.
+  const auto abb = randomTargets(8, PoseConvention::Quaternion);
+  EXPECT_LE(maxDiff(abb, parseFanucLs(formatFanucLs(abb, "X"), "w.ls")).second, anglesTol(3));
+}
+
+// --- bad input: file and line in every message --------------------------------------------
+
+TEST(VendorFanucErrors, EachNamesFileAndLine) {
+  struct Case {
+    std::string text, expected;
+  };
+  const std::vector<Case> cases = {
+      {"not a program\n", "a.ls:1: not a Fanuc TP listing"},
+      {"/PROG X\n/MN\n/END\n", "a.ls: Fanuc TP listing without a /POS section"},
+      {"/PROG X\n/POS\n" + fanucPosition(1, kXyz + kWpr), "/POS section without /END"},
+      {fanucProgram(""), "no position in the /POS section"},
+      {fanucProgram(fanucPosition(1, kXyz + "\tW = 1 deg, P = 2 deg\n")), "a.ls:7: P[1]: no R in group GP1"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 1, UT : 0,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UF 1: the position is in user frame 1"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 2,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 2"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 0,\n\tJ1 = 1.0 deg, J2 = 2 deg\n};\n"), "a.ls:10: P[1]: joint representation"},
+      {fanucProgram(fanucPosition(1, "\tX = abc mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1] X: 'abc' is not a number"},
+      {fanucProgram(fanucPosition(1, "\tX = nan mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1] X: 'nan' is not finite"},
+      {fanucProgram(fanucPosition(1, "\tX = 1e9 mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:7: P[1]: x = 1000000000 is absurd"},
+      {fanucProgram(fanucPosition(1, kXyz + "\tW = 1000 deg, P = 2 deg, R = 3 deg\n")), "a.ls:7: P[1]: w = 1000 deg is absurd"},
+      {fanucProgram(fanucPosition(1, "\tX = 1 deg, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1]: X: expected '<number> mm'"},
+      {fanucProgram(fanucPosition(1, kXyz + kWpr) + fanucPosition(1, kXyz + kWpr)), "a.ls:13: position P[1] defined twice (first at line 7)"},
+      {fanucProgram("P[x]{\n};\n"), "a.ls:7: position number 'x' is not an integer"},
+      {fanucProgram("P[1]{\n   GP1:\n" + kXyz), "a.ls:7: P[1]: no closing '};'"},
+      {fanucProgram("garbage\n"), "a.ls:7: expected 'P[n]{' or /END"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.text);
+    EXPECT_THAT(invalidInputOf([&] { parseFanucLs(c.text, "a.ls"); }), HasSubstr(c.expected));
+  }
+}
+
+TEST(VendorAbbErrors, EachNamesFileAndLine) {
+  const std::string tail = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"MODULE M\nENDMODULE\n", "m.mod: RAPID: no 'robtarget name := [...]' declaration"},
+      {"MODULE M\nCONST robtarget a{2}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget array 'a{...}' is not supported"},
+      {"MODULE M\nCONST robtarget a:=[[1,2],[1,0,0,0]" + tail, "m.mod:2: robtarget a: trans has 2 numbers, expected 3"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[0.5,0,0,0]" + tail, "m.mod:2: a: quaternion norm 0.5, expected 1"},
+      {"MODULE M\nCONST robtarget a:=[[1,x,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a trans: 'x' is not a number"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]];\n", "m.mod:2: robtarget a: expected [[x,y,z],[q1,q2,q3,q4]"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "CONST robtarget A:=[[1,2,3],[1,0,0,0]" + tail,
+       "m.mod:3: position A defined twice (first at line 2)"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0],[0,0,0,0]\n", "m.mod:2: robtarget a: unbalanced"},
+      {"MODULE M\nCONST robtarget a:=[[2e7,2,3],[1,0,0,0]" + tail, "m.mod:2: a: x = 20000000 is absurd"},
+  };
+  for (const auto& [text, expected] : cases) {
+    SCOPED_TRACE(text);
+    EXPECT_THAT(invalidInputOf([&] { parseAbbRapid(text, "m.mod"); }), HasSubstr(expected));
+  }
+}
+
+TEST(VendorKukaErrors, EachNamesFileAndLine) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"DEFDAT A\nENDDAT\n", "k.dat: KRL: no Cartesian position"},
+      {"DEFDAT A\nDECL E6AXIS XH={A1 0,A2 1}\nENDDAT\n", "(only 1 joint positions E6AXIS/AXIS"},
+      {"DEFDAT A\nDECL E6POS XP1={X 1,Y 2,Z 3,A 0,B 0}\n", "k.dat:2: XP1: no C component"},
+      {"DEFDAT A\nDECL E6POS XP1={X 1,Y 2,Z q,A 0,B 0,C 0}\n", "k.dat:2: XP1 Z: 'q' is not a number"},
+      {"DEFDAT A\nDECL E6POS XP1={X 1,Y 2,Z 3,A 0,B 0,C 0\n", "k.dat:2: XP1: no closing '}'"},
+      {"DEFDAT A\nDECL E6POS XP1={X 1,Y 2,Z 3,A 0,B 0,C 0}\nDECL E6POS xp1={X 1,Y 2,Z 3,A 0,B 0,C 0}\n",
+       "k.dat:3: position xp1 defined twice (first at line 2)"},
+      {"DEFDAT A\nDECL FRAME F={X 1,Y 2,Z 3,A 0,B 0,C 900}\n", "k.dat:2: F: c = 900 deg is absurd"},
+  };
+  for (const auto& [text, expected] : cases) {
+    SCOPED_TRACE(text);
+    EXPECT_THAT(invalidInputOf([&] { parseKukaDat(text, "k.dat"); }), HasSubstr(expected));
+  }
+}
+
+TEST(VendorCsvErrors, EachNamesFileAndLine) {
+  const PoseConvention q = PoseConvention::Quaternion;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"", "p.csv: empty, expected a header row"},
+      {"x,y,z,qw,qx,qy,qz\n", "p.csv: no pose rows after the header"},
+      {"x,y,z,qw,qx,qy,qz,when\n", "p.csv:1: unknown column 'when'"},
+      {"x,y,z,qw,qx,qy\n", "p.csv:1: missing column 'qz'"},
+      {"x,y,z,qw,qx,qy,qz\n1,2,3,1,0,0\n", "p.csv:2: 6 fields, expected 7"},
+      {"x,y,z,qw,qx,qy,qz\n1,2,inf,1,0,0,0\n", "p.csv:2: column 'z': 'inf' is not finite"},
+      {"x,y,z,qw,qx,qy,qz\n1,2,3,2,0,0,0\n", "p.csv:2: 1: quaternion norm 2, expected 1"},
+      {"name,x,y,z,qw,qx,qy,qz\na,1,2,3,1,0,0,0\na,1,2,3,1,0,0,0\n", "p.csv:3: position a defined twice"},
+  };
+  for (const auto& [text, expected] : cases) {
+    SCOPED_TRACE(text);
+    EXPECT_THAT(invalidInputOf([&] { parsePoseCsv(text, "p.csv", q); }), HasSubstr(expected));
+  }
+}
+
+// --- files --------------------------------------------------------------------------------
+
+TEST(VendorFiles, RefusesNulBytesNonRegularFilesAndOversize) {
+  test::TempDir dir;
+  const auto nul = dir.write("nul.ls", std::string("/PROG X\n/POS\n\0\n", 16));
+  EXPECT_THAT(invalidInputOf([&] { readRobotTargets(nul, RobotProgramFormat::FanucLs); }), HasSubstr("nul.ls:3: NUL byte"));
+  try {
+    readRobotTargets(dir.path(), RobotProgramFormat::FanucLs);
+    ADD_FAILURE() << "a directory was read";
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("is a directory"));
+  }
+  const auto fifo = dir / "fifo.ls";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  try {
+    readRobotTargets(fifo, RobotProgramFormat::FanucLs);
+    ADD_FAILURE() << "a FIFO was read";
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("not a regular file"));
+  }
+  const auto big = dir.write("big.ls", std::string(2000, 'x'));
+  try {
+    readInputText(big, "poses file", 1000);
+    ADD_FAILURE() << "an oversize file was read";
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("2000 bytes, more than the 1000 accepted"));
+  }
+  try {
+    readRobotTargets(dir / "missing.ls", RobotProgramFormat::FanucLs);
+    ADD_FAILURE();
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("missing.ls: poses file not found"));
+  }
+}
+
+TEST(VendorFiles, FormatFromExtensionAndNames) {
+  EXPECT_EQ(robotProgramFormatFromPath("a/CALIB.LS"), RobotProgramFormat::FanucLs);
+  EXPECT_EQ(robotProgramFormatFromPath("a.modx"), RobotProgramFormat::AbbRapid);
+  EXPECT_EQ(robotProgramFormatFromPath("a.dat"), RobotProgramFormat::KukaDat);
+  EXPECT_EQ(robotProgramFormatFromPath("a.csv"), RobotProgramFormat::PoseCsv);
+  EXPECT_FALSE(robotProgramFormatFromPath("a.bin"));
+  for (RobotProgramFormat f : {RobotProgramFormat::FanucLs, RobotProgramFormat::AbbRapid, RobotProgramFormat::KukaDat,
+                               RobotProgramFormat::PoseCsv})
+    EXPECT_EQ(parseRobotProgramFormat(toString(f), "--poses-format"), f);
+  EXPECT_THAT(invalidInputOf([] { parseRobotProgramFormat("yaskawa-jbi", "--poses-format"); }),
+              HasSubstr("--poses-format: unknown pose format 'yaskawa-jbi'"));
+  EXPECT_EQ(lastInteger("P[12]"), 12);
+  EXPECT_EQ(lastInteger("p7_b"), 7);
+  EXPECT_EQ(lastInteger("home"), -1);
+}
+
+}  // namespace
+}  // namespace spherecal::vendor
