@@ -1,0 +1,230 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal import` end to end: a simulated cell written in each vendor's pose format and
+// each profile format is imported, the poses compared with the originals and the dataset
+// calibrated; every bad input exits 2 with one message naming file and line and leaves
+// nothing behind (no output folder, no temporary folder).
+#include <sys/stat.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
+#include "spherecal/sim/simulator.h"
+#include "spherecal/vendor/profile_text.h"
+#include "spherecal/vendor/robot_program.h"
+#include "support/run_cli.h"
+#include "support/temp_dir.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+using test::runCli;
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+/// Everything in `dir` (names), to check that a failed import left nothing.
+std::vector<std::string> listing(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+struct Cell {
+  SimulatedDataset sim;
+  explicit Cell(unsigned seed) {
+    SimConfig c = simPreset("paper");
+    c.n_calibrate = 12;
+    c.n_verify = 0;
+    sim = simulate(c, seed);
+  }
+  std::size_t size() const { return sim.dataset.samples.size(); }
+  vendor::ProfileText profile(std::size_t i) const {
+    vendor::ProfileText p;
+    for (const pcl::PointXYZI& pt : *sim.profiles[i]) {
+      p.x.push_back(pt.x);
+      p.y.push_back(pt.y);
+      p.z.push_back(pt.z);
+      p.intensity.push_back(pt.intensity);
+      p.line.push_back(0);
+    }
+    return p;
+  }
+  std::vector<vendor::RobotTarget> targets(PoseConvention c) const {
+    std::vector<vendor::RobotTarget> t;
+    for (std::size_t i = 0; i < size(); ++i)
+      t.push_back(vendor::RobotTarget::fromPose("p" + std::to_string(i + 1), sim.dataset.samples[i].T_BE, c));
+    return t;
+  }
+  /// Profiles p1..pN in `dir` as OpenCV YAML, JSON or CSV columns.
+  void writeProfiles(const test::TempDir& dir, const std::string& ext) const {
+    for (std::size_t i = 0; i < size(); ++i) {
+      const vendor::ProfileText p = profile(i);
+      const std::string text = ext == "csv" ? vendor::formatColumnsProfile(p, {"x", "y", "z", "intensity"}, ';')
+                                            : vendor::formatOpenCvProfile(p, "profile", ext == "json");
+      dir.write("profiles/p" + std::to_string(i + 1) + "." + ext, text);
+    }
+  }
+};
+
+struct Format {
+  std::string file;
+  PoseConvention convention;
+  std::string text;
+  double length_tol, rotation_tol;  ///< from the decimals each writer keeps (test_vendor_*)
+};
+
+TEST(CliImport, EveryPoseFormatAndProfileFormatRoundTripsAndCalibrates) {
+  const Cell cell(11);
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const std::vector<Format> formats = {
+      {"calib.ls", PoseConvention::Fanuc, vendor::formatFanucLs(cell.targets(PoseConvention::Fanuc), "CALIB"),
+       0.5e-3 * (1 + 1e-9), 3 * 0.5e-3 * kDeg + 1e-12},
+      {"calib.mod", PoseConvention::Quaternion, vendor::formatAbbRapid(cell.targets(PoseConvention::Quaternion), "Calib"),
+       0.5e-3 * (1 + 1e-9), 8 * 0.5e-9 + 1e-12},
+      {"calib.dat", PoseConvention::Kuka, vendor::formatKukaDat(cell.targets(PoseConvention::Kuka), "CALIB"),
+       0.5e-4 * (1 + 1e-9), 3 * 0.5e-5 * kDeg + 1e-12},
+      {"poses.csv", PoseConvention::Staubli, vendor::formatPoseCsv(cell.targets(PoseConvention::Staubli), PoseConvention::Staubli),
+       1e-9, 1e-12},
+  };
+  const std::vector<std::string> profile_exts = {"yml", "json", "csv"};
+  for (std::size_t k = 0; k < formats.size(); ++k) {
+    const Format& f = formats[k];
+    const std::string& ext = profile_exts[k % profile_exts.size()];
+    SCOPED_TRACE(f.file + " + ." + ext);
+    test::TempDir dir;
+    cell.writeProfiles(dir, ext);
+    const fs::path poses = dir.write(f.file, f.text);
+    const std::string pairing = k % 2 ? "name" : "index";  // index: natural order p2 < p10
+    const auto run = runCli("import -q -o " + q(dir / "ds") + " --poses " + q(poses) + " --convention staubli --pair " +
+                            pairing + " --setup eye-to-hand --radius 15 " + q(dir / "profiles"));
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_THAT(run.out, StartsWith("imported 12 samples"));
+    const Dataset ds = loadDataset(dir / "ds" / "dataset.yaml");
+    EXPECT_EQ(ds.convention, f.convention);
+    EXPECT_EQ(ds.center_side, kSideAuto);
+    ASSERT_EQ(ds.samples.size(), cell.size());
+    for (std::size_t i = 0; i < cell.size(); ++i) {
+      EXPECT_EQ(ds.samples[i].scan, "scans/p" + std::to_string(i + 1) + ".pcd");
+      const Eigen::Isometry3d& want = cell.sim.dataset.samples[i].T_BE;
+      EXPECT_LE((ds.samples[i].T_BE.translation() - want.translation()).cwiseAbs().maxCoeff(), f.length_tol);
+      EXPECT_LE((ds.samples[i].T_BE.linear() - want.linear()).cwiseAbs().maxCoeff(), f.rotation_tol);
+    }
+    // The profile went through with its invalid (NaN) points and intensities.
+    const Profile p = loadProfile(ds.samples[3].scan_path);
+    EXPECT_EQ(p.points_in_file, cell.sim.profiles[3]->size());
+    const auto cal = runCli("calibrate -q " + q(dir / "ds" / "dataset.yaml") + " -o " + q(dir / "r.yaml"));
+    EXPECT_EQ(cal.exit_code, 0) << cal.err;
+  }
+}
+
+/// A valid cell of 3 profiles (CSV x,z) and a Fanuc program, for breaking one thing at a time.
+struct Small {
+  test::TempDir dir;
+  Small() {
+    for (int i = 1; i <= 3; ++i) {
+      std::string csv = "x,z\n";
+      for (int k = 0; k < 40; ++k) {
+        const double a = 3.14159265358979323846 * (0.2 + 0.6 * k / 39.0);
+        csv += std::to_string(10 * std::cos(a)) + "," + std::to_string(100 - 10 * std::sin(a)) + "\n";
+      }
+      dir.write("in/p" + std::to_string(i) + ".csv", csv);
+    }
+    std::vector<vendor::RobotTarget> t;
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translation() = Eigen::Vector3d(100.0 * i, 0, 500);
+      t.push_back(vendor::RobotTarget::fromPose("", T, PoseConvention::Fanuc));
+    }
+    dir.write("calib.ls", vendor::formatFanucLs(t, "CALIB"));
+  }
+  std::string args(const std::string& extra = "") const {
+    return "import -q -o " + q(dir / "out") + " --poses " + q(dir / "calib.ls") +
+           " --setup eye-in-hand --radius 12 --side -y " + extra + " " + q(dir / "in");
+  }
+  void expectRefused(const test::CliRun& run, const std::string& message) const {
+    EXPECT_EQ(run.exit_code, 2) << run.err;
+    EXPECT_THAT(run.err, StartsWith("spherecal: error: "));
+    EXPECT_THAT(run.err, HasSubstr(message));
+    EXPECT_EQ(test::lineCount(run.err), 1) << run.err;
+    EXPECT_FALSE(fs::exists(dir / "out"));
+    for (const std::string& name : listing(dir.path())) EXPECT_EQ(name.find(".import-"), std::string::npos) << name;
+  }
+};
+
+TEST(CliImport, ValidSmallCellImports) {
+  Small s;
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  EXPECT_EQ(ds.setup, Setup::EyeInHand);
+  EXPECT_EQ(ds.center_side, -1);
+  EXPECT_DOUBLE_EQ(ds.samples[2].T_BE.translation().x(), 200);
+  EXPECT_EQ(loadProfile(ds.samples[0].scan_path).cloud->size(), 40u);
+}
+
+TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
+  {
+    Small s;  // a pose line broken
+    std::string ls = test::readText(s.dir / "calib.ls");
+    ls.replace(ls.find("X = "), 4, "X = abc");
+    s.dir.write("calib.ls", ls);
+    s.expectRefused(runCli(s.args()), "calib.ls:32: P[1] X: 'abc0.000' is not a number");
+  }
+  {
+    Small s;  // a profile line broken (line 8 of p2.csv)
+    std::string csv = test::readText(s.dir / "in/p2.csv");
+    std::size_t pos = 0;
+    for (int i = 0; i < 7; ++i) pos = csv.find('\n', pos) + 1;
+    csv.insert(pos, "1,2,3\n");
+    s.dir.write("in/p2.csv", csv);
+    s.expectRefused(runCli(s.args()), "p2.csv:8: 3 fields, expected 2 (x,z)");
+  }
+  {
+    Small s;  // a profile with a NUL byte
+    s.dir.write("in/p3.csv", std::string("x,z\n1,2\n\0", 9));
+    s.expectRefused(runCli(s.args()), "p3.csv:3: NUL byte, not a text file (profile)");
+  }
+  {
+    Small s;  // one profile more than positions
+    s.dir.write("in/p4.csv", "x,z\n1,2\n");
+    s.expectRefused(runCli(s.args()), "calib.ls: 3 positions for 4 profiles; pairing by index needs as many");
+    s.expectRefused(runCli(s.args("--pair name")), "p4.csv: no position named 'p4' or numbered 4 in");
+  }
+  {
+    Small s;  // a FIFO among the profiles
+    ASSERT_EQ(::mkfifo((s.dir / "fifo.csv").c_str(), 0600), 0);
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
+                           " --setup eye-in-hand --radius 12 " + q(s.dir / "in/p1.csv") + " " +
+                           q(s.dir / "in/p2.csv") + " " + q(s.dir / "fifo.csv")),
+                    "fifo.csv: cannot read profile: not a regular file");
+  }
+  {
+    Small s;  // options
+    s.expectRefused(runCli(s.args("--units m")), "--units m: fanuc-ls positions are in mm");
+    s.expectRefused(runCli(s.args("--pair sorted")), "--pair: unknown pairing 'sorted'");
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
+                           " --setup eye-in-hand --radius -1 " + q(s.dir / "in")),
+                    "--radius: -1, expected a sphere radius > 0");
+    s.expectRefused(runCli(s.args("--columns x,z,label")), "p1.csv:1: header has 2 columns, --columns names 3");
+  }
+  {
+    Small s;  // an output folder that is not empty stays as it was
+    s.dir.write("out/keep.txt", "mine");
+    const auto run = runCli(s.args());
+    EXPECT_EQ(run.exit_code, 2);
+    EXPECT_THAT(run.err, HasSubstr("out: folder exists and is not empty"));
+    EXPECT_EQ(listing(s.dir / "out"), std::vector<std::string>{"keep.txt"});
+  }
+}
+
+}  // namespace
+}  // namespace spherecal
