@@ -2,6 +2,7 @@
 // `spherecal import -o DIR --poses FILE --radius R --setup S PROFILE...`: profiles and robot
 // positions as a cell stores them -> a dataset of formats.md (dataset.yaml, poses.csv, scans/).
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -13,6 +14,8 @@
 namespace spherecal::cli {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct ImportArgs {
   std::vector<std::string> profiles;
   std::string poses, poses_format = "auto", convention = "quaternion", pairing = "index";
@@ -21,7 +24,7 @@ struct ImportArgs {
   std::vector<double> center;
   double radius = 0;
   std::optional<long> keep_label;
-  bool quiet = false;
+  bool quiet = false, profiles_only = false;
 };
 
 std::vector<std::string> splitList(const std::string& text) {
@@ -34,11 +37,15 @@ std::vector<std::string> splitList(const std::string& text) {
 int runImport(const ImportArgs& a) {
   vendor::ImportOptions o;
   for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
+  if (a.profiles_only != a.poses.empty())
+    throw InvalidInput(a.profiles_only ? "--profiles-only and --poses exclude each other"
+                                       : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
+  if (!a.profiles_only && a.setup.empty()) throw InvalidInput("--setup: required (eye-to-hand or eye-in-hand)");
   o.poses = a.poses;
   if (a.poses_format != "auto") o.poses_format = vendor::parseRobotProgramFormat(a.poses_format, "--poses-format");
   o.csv_convention = parsePoseConvention(a.convention, "--convention");
   o.pairing = vendor::parsePairing(a.pairing, "--pair");
-  o.setup = parseSetup(a.setup, "--setup");
+  if (!a.setup.empty()) o.setup = parseSetup(a.setup, "--setup");
   o.side = parseSide(a.side, "--side", true);
   o.units = a.units;
   o.profile_units = a.profile_units;
@@ -73,7 +80,10 @@ int runImport(const ImportArgs& a) {
   std::cout << "imported " << r.samples << " samples (" << r.points << " points, " << r.invalid_points
             << " invalid";
   if (o.keep_label) std::cout << ", " << r.dropped_by_label << " of other labels left out";
-  std::cout << ") into " << r.manifest.string() << " (poses.csv convention " << toString(r.convention) << ")\n";
+  if (a.profiles_only)
+    std::cout << ") into " << (fs::path(a.output) / "scans").string() << " (profiles only, no dataset)\n";
+  else
+    std::cout << ") into " << r.manifest.string() << " (poses.csv convention " << toString(r.convention) << ")\n";
   if (!r.unused_poses.empty()) {
     std::cout << r.unused_poses.size() << " positions without a profile were left out:";
     for (const std::string& n : r.unused_poses) std::cout << ' ' << n;
@@ -100,10 +110,13 @@ const CommandRegistrar kRegistrar{
           "profiles in --profile-units are scaled to it. docs/import.md has worked examples.\n"
           "Exit 0 ok, 2 invalid input (message names file and line; nothing written).\n"
           "Example: spherecal import -o sph --poses calib_sph.ls --pair name --setup eye-in-hand\n"
-          "           --radius 40 --side -y data/Experiments/Sphere");
+          "           --radius 40 --side -y data/Experiments/Sphere\n"
+          "         spherecal import --profiles-only -o lab --columns x,z,label test_set/label_out_T1");
       app.add_option("profiles", args->profiles, "profile files or folders")->required();
       app.add_option("-o,--output", args->output, "dataset folder to create")->required();
-      app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)")->required();
+      app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)");
+      app.add_flag("--profiles-only", args->profiles_only,
+                   "no poses: write DIR/scans/<stem>.pcd only (e.g. for spherecal fit)");
       app.add_option("--poses-format", args->poses_format, "auto, fanuc-ls, abb-rapid, kuka-krl or csv")
           ->capture_default_str();
       app.add_option("--convention", args->convention, "rotation columns of a CSV poses file (formats.md names)")
@@ -112,8 +125,8 @@ const CommandRegistrar kRegistrar{
                      "index (i-th profile, natural order, with i-th position) or name (file stem = position "
                      "name, else same number: p12 <-> P[12])")
           ->capture_default_str();
-      app.add_option("--setup", args->setup, "eye-to-hand or eye-in-hand")->required();
-      app.add_option("-r,--radius", args->radius, "certified sphere radius (> 0, --units)")->required();
+      app.add_option("--setup", args->setup, "eye-to-hand or eye-in-hand (required with --poses)");
+      app.add_option("-r,--radius", args->radius, "certified sphere radius (> 0, --units; required with --poses)");
       app.add_option("--center", args->center, "sphere centre X Y Z when known (p_E or p_B, --units)")
           ->expected(3)->delimiter(',');
       app.add_option("--side", args->side, "side of the laser plane holding the centre: +y, -y or auto")

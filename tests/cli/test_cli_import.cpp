@@ -171,6 +171,26 @@ TEST(CliImport, ValidSmallCellImports) {
   EXPECT_EQ(loadProfile(ds.samples[0].scan_path).cloud->size(), 40u);
 }
 
+TEST(CliImport, ProfilesOnlyWritesScansForFit) {
+  // As docs/import.md does with the labelled set: CSV x,z,label -> PCDs, the sphere's label kept.
+  test::TempDir dir;
+  std::string csv;
+  for (int k = 0; k < 60; ++k) {
+    const double a = 3.14159265358979323846 * (0.2 + 0.6 * k / 59.0);
+    csv += std::to_string(10 * std::cos(a)) + "," + std::to_string(100 - 10 * std::sin(a)) + ",1\n";
+  }
+  csv += "30,120,0\n31,120,0\n";
+  dir.write("lab/16_1.csv", csv);
+  const auto run = runCli("import -q --profiles-only -o " + q(dir / "out") + " --columns x,z,label --keep-label 1 " +
+                          q(dir / "lab"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("60 points, 0 invalid, 2 of other labels left out"));
+  EXPECT_EQ(listing(dir / "out"), std::vector<std::string>{"scans"});
+  EXPECT_EQ(loadProfile(dir / "out" / "scans" / "16_1.pcd").cloud->size(), 60u);
+  const auto fit = runCli("fit " + q(dir / "out" / "scans" / "16_1.pcd") + " --radius 12 --json");
+  EXPECT_EQ(fit.exit_code, 0) << fit.err;
+}
+
 TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
   {
     Small s;  // a pose line broken
@@ -215,6 +235,12 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
                            " --setup eye-in-hand --radius -1 " + q(s.dir / "in")),
                     "--radius: -1, expected a sphere radius > 0");
     s.expectRefused(runCli(s.args("--columns x,z,label")), "p1.csv:1: header has 2 columns, --columns names 3");
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --setup eye-in-hand --radius 12 " + q(s.dir / "in")),
+                    "--poses: required (or --profiles-only");
+    s.expectRefused(runCli(s.args("--profiles-only")), "--profiles-only and --poses exclude each other");
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") + " --radius 12 " +
+                           q(s.dir / "in")),
+                    "--setup: required");
   }
   {
     Small s;  // an output folder that is not empty stays as it was
