@@ -4,7 +4,9 @@
 // R = 19.05 mm as CSV x,z,label (label 1 = sphere). Per profile, the in-plane centre error of
 // each method on the WHOLE profile (background included, as a user gives it) against a plain
 // geometric circle fit of the sphere-labelled points alone; the scatter of repeat captures
-// (N_1..N_5 of one position) about their mean; the share of sphere points the fit kept.
+// (N_1..N_5 of one position) about their mean; the share of sphere points the fit kept; and
+// whether the real residuals are white (neighbour correlation) and how often Best's end tests
+// (ramp matched filter, region-mean drift) fire on real arcs against white-noise twins.
 //
 //   realdata_labelled DATASET_ROOT [--radius 19.05]
 //
@@ -18,11 +20,13 @@
 #include <iostream>
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "plain_fit.h"
+#include "residual_stats.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/vendor/import.h"
@@ -46,7 +50,63 @@ struct Measured {
   Eigen::Vector2d center[kNumMethods];
   double error[kNumMethods] = {0, 0, 0};
   std::size_t used[kNumMethods] = {0, 0, 0};
+  // Residuals of Best's own circle fit on the sphere-labelled points ([0]), and of the same
+  // fit on white noise at the same angles and sigma ([1]): neighbour correlation, end tests.
+  double lag1[2] = {NAN, NAN}, lag5[2] = {NAN, NAN}, ramp_z[2] = {0, 0};
+  bool drift[2] = {false, false};
 };
+
+/// Best's circle-fit settings (profile_fit.cpp: Hyper, biweight, tuning 4, geometric, 1e-9).
+CircleFitOptions bestCircleOptions() {
+  CircleFitOptions o;
+  o.start = AlgebraicFit::Hyper;
+  o.weight = TukeyWeight::Biweight;
+  o.tuning = 4.0;
+  o.tolerance = 1e-9;
+  return o;
+}
+
+void residualStats(const std::vector<Eigen::Vector2d>& pts, Measured& p, int k) {
+  const CircleFit f = fitCircle(pts, bestCircleOptions());
+  const std::vector<bench::ArcResidual> r = bench::arcResiduals(pts, f);
+  p.lag1[k] = bench::lagCorrelation(r, 1);
+  p.lag5[k] = bench::lagCorrelation(r, 5);
+  p.ramp_z[k] = bench::rampMaxAbsZ(r, f.sigma);
+  p.drift[k] = bench::driftFires(r, f.sigma);
+}
+
+/// The same points' directions about the fitted circle, at radius r + N(0, sigma).
+std::vector<Eigen::Vector2d> whiteNoiseTwin(const std::vector<Eigen::Vector2d>& pts, unsigned seed) {
+  const CircleFit f = fitCircle(pts, bestCircleOptions());
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, f.sigma);
+  const Eigen::Vector2d c(f.circle.x, f.circle.z);
+  std::vector<Eigen::Vector2d> out;
+  for (const Eigen::Vector2d& q : pts) {
+    const Eigen::Vector2d u = (q - c).normalized();
+    out.push_back(c + (f.circle.r + noise(rng)) * u);
+  }
+  return out;
+}
+
+void residualRow(const char* split, const std::vector<const Measured*>& ps) {
+  for (int k = 0; k < 2; ++k) {
+    std::vector<double> l1, l5;
+    std::size_t ramp4 = 0, ramp3 = 0, drift = 0;
+    for (const Measured* p : ps) {
+      if (std::isfinite(p->lag1[k])) l1.push_back(p->lag1[k]);
+      if (std::isfinite(p->lag5[k])) l5.push_back(p->lag5[k]);
+      ramp4 += p->ramp_z[k] > 4;
+      ramp3 += p->ramp_z[k] > 3;
+      drift += p->drift[k];
+    }
+    const double n = static_cast<double>(ps.size());
+    std::printf("| %s | %s | %zu | %.3f | %.3f / %.3f | %.3f | %.1f %% | %.1f %% | %.1f %% |\n", split,
+                k == 0 ? "real (sphere-labelled)" : "white-noise twin", ps.size(), bench::percentile(l1, 0.5),
+                bench::percentile(l1, 0.1), bench::percentile(l1, 0.9), bench::percentile(l5, 0.5),
+                100.0 * double(ramp3) / n, 100.0 * double(ramp4) / n, 100.0 * double(drift) / n);
+  }
+}
 
 void statsRow(const char* split, const char* method, const std::vector<const Measured*>& ps, int m) {
   std::vector<double> e;
@@ -142,6 +202,8 @@ int main(int argc, char** argv) {
       ++few_sphere;
       continue;
     }
+    residualStats(sphere, p, 0);
+    residualStats(whiteNoiseTwin(sphere, static_cast<unsigned>(profiles.size() + 1)), p, 1);
     for (int m = 0; m < kNumMethods; ++m) {
       try {
         if (m == 2) {
@@ -223,5 +285,15 @@ int main(int argc, char** argv) {
       std::printf("| %s | %s | %.3f | %zu | %zu | %zu |\n", split, kMethods[m], bench::percentile(kept, 0.5), low, bad, bad_low);
     }
   }
+
+  // Deliverable 3 of issue 10: are real residuals white, and how often do the end tests fire?
+  std::printf("\nResiduals of Best's circle fit on the sphere-labelled points (inliers, ordered by angle), and of a\n"
+              "white-noise twin (same angles, circle and robust sigma, Gaussian radial noise): lag-1 / lag-5\n"
+              "correlation of neighbouring residuals; share of profiles whose end-ramp matched filter has\n"
+              "max |z| > 3 and > 4 (kRampZ = 4 in profile_fit.cpp) and whose region-mean drift test fires\n\n");
+  std::printf("| split | residuals | profiles | lag-1 corr. median | lag-1 p10 / p90 | lag-5 median | ramp max|z| > 3 | ramp max|z| > 4 | drift test fires |\n"
+              "|---|---|---|---|---|---|---|---|---|\n");
+  residualRow("test", test);
+  residualRow("all", all);
   return 0;
 }
