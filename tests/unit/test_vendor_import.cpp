@@ -1,0 +1,155 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// importDataset (vendor/import.h): natural order, pairing by name and its ambiguities, units,
+// labels, and that a failure leaves nothing behind.
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "spherecal/error.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
+#include "spherecal/vendor/import.h"
+#include "support/error_of.h"
+#include "support/temp_dir.h"
+
+namespace spherecal::vendor {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+using test::invalidInputOf;
+
+const std::string kArc = "x,z,label\n-5,10,1\n0,8,1\n5,10,1\n9,14,0\n";
+
+ImportOptions options(const test::TempDir& dir, const std::string& poses_csv) {
+  ImportOptions o;
+  o.poses = dir.write("poses.csv", poses_csv);
+  o.poses_format = RobotProgramFormat::PoseCsv;
+  o.csv_convention = PoseConvention::Kuka;
+  o.setup = Setup::EyeToHand;
+  o.sphere_radius = 10;
+  o.profiles = {dir / "in"};
+  o.output = dir / "out";
+  return o;
+}
+
+std::vector<std::string> names(const fs::path& dir) {
+  std::vector<std::string> v;
+  for (const auto& e : fs::directory_iterator(dir)) v.push_back(e.path().filename().string());
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+TEST(VendorImport, NaturalOrder) {
+  EXPECT_TRUE(naturalLess("p2", "p10"));
+  EXPECT_FALSE(naturalLess("p10", "p2"));
+  EXPECT_TRUE(naturalLess("p02", "p3"));
+  EXPECT_TRUE(naturalLess("m_4_2", "m_4_10"));
+  EXPECT_TRUE(naturalLess("a", "b"));
+  test::TempDir dir;
+  for (const char* f : {"p10.csv", "p2.csv", "p1.csv", "notes.md"}) dir.write(std::string("in/") + f, kArc);
+  const auto files = expandProfileInputs({dir / "in"});
+  ASSERT_EQ(files.size(), 3u);  // notes.md is not a profile
+  EXPECT_EQ(files[0].filename(), "p1.csv");
+  EXPECT_EQ(files[1].filename(), "p2.csv");
+  EXPECT_EQ(files[2].filename(), "p10.csv");
+  dir.write("other/p2.yml", "profile: [0, 0, 1]\n");
+  EXPECT_THAT(invalidInputOf([&] { expandProfileInputs({dir / "in", dir / "other"}); }),
+              HasSubstr("p2.yml: same file stem as"));
+}
+
+TEST(VendorImport, PairsByNameExactlyThenByNumberAndReportsUnusedPositions) {
+  test::TempDir dir;
+  dir.write("in/home.csv", kArc);
+  dir.write("in/p3.csv", kArc);
+  ImportOptions o = options(dir, "name,x,y,z,a,b,c\nXP3,3,0,0,0,0,0\napproach,9,9,9,0,0,0\nHOME,1,0,0,0,0,0\n");
+  o.pairing = Pairing::Name;
+  o.profile.columns.columns = {"x", "z", "label"};
+  o.keep_label = 1;
+  const ImportReport r = importDataset(o);
+  EXPECT_EQ(r.samples, 2u);
+  EXPECT_EQ(r.points, 6u);
+  EXPECT_EQ(r.dropped_by_label, 2u);
+  EXPECT_THAT(r.unused_poses, ElementsAre("approach"));
+  const Dataset ds = loadDataset(r.manifest);
+  EXPECT_EQ(ds.samples[0].scan, "scans/home.pcd");
+  EXPECT_DOUBLE_EQ(ds.samples[0].T_BE.translation().x(), 1);  // HOME by name, not number
+  EXPECT_DOUBLE_EQ(ds.samples[1].T_BE.translation().x(), 3);  // p3 <-> XP3 by number
+  EXPECT_EQ(ds.convention, PoseConvention::Kuka);
+}
+
+TEST(VendorImport, PairingErrorsLeaveNothing) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"name,x,y,z,a,b,c\nP3,0,0,0,0,0,0\nXP3,0,0,0,0,0,0\n", "positions P3 and XP3 of"},
+      {"name,x,y,z,a,b,c\nP4,0,0,0,0,0,0\n", "p3.csv: no position named 'p3' or numbered 3"},
+      {"name,x,y,z,a,b,c\nP3,0,0,0,0,0,0\n", "position P3 of"},  // claimed by p3 and q3
+  };
+  for (const auto& [poses, expected] : cases) {
+    SCOPED_TRACE(poses);
+    test::TempDir dir;
+    dir.write("in/p3.csv", kArc);
+    dir.write("in/q3.csv", kArc);
+    ImportOptions o = options(dir, poses);
+    o.pairing = Pairing::Name;
+    o.profile.columns.columns = {"x", "z", "label"};
+    EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr(expected));
+    EXPECT_THAT(names(dir.path()), ElementsAre("in", "poses.csv"));
+  }
+}
+
+TEST(VendorImport, UnitsCentreAndProfileScale) {
+  test::TempDir dir;
+  dir.write("in/a.csv", "x,z\n0.001,0.002\n0.003,0.004\n");
+  ImportOptions o = options(dir, "x,y,z,a,b,c\n0.5,0,0,0,0,0\n");
+  o.units = "m";
+  o.sphere_radius = 0.015;
+  o.sphere_center = Eigen::Vector3d(0, 0, 0.15);
+  o.profile_units = "m";
+  o.side = -1;
+  const Dataset ds = loadDataset(importDataset(o).manifest);
+  EXPECT_EQ(ds.units, "m");
+  EXPECT_DOUBLE_EQ(ds.sphere_radius, 15);  // loaded in mm
+  EXPECT_DOUBLE_EQ(ds.sphere_center->z(), 150);
+  EXPECT_DOUBLE_EQ(ds.samples[0].T_BE.translation().x(), 500);
+  EXPECT_EQ(ds.center_side, -1);
+  const Profile p = loadProfile(ds.samples[0].scan_path, ds.unit_scale);
+  EXPECT_NEAR((*p.cloud)[1].z, 4.0, 1e-6);  // 0.004 m as float, read back in mm
+  // Profiles in mm into a dataset in m are scaled down.
+  test::TempDir dir2;
+  dir2.write("in/a.csv", "x,z\n1,2\n3,4\n");
+  ImportOptions o2 = options(dir2, "x,y,z,a,b,c\n0.5,0,0,0,0,0\n");
+  o2.units = "m";
+  o2.profile_units = "mm";
+  o2.sphere_radius = 0.015;
+  const Dataset ds2 = loadDataset(importDataset(o2).manifest);
+  EXPECT_NEAR((*loadProfile(ds2.samples[0].scan_path, ds2.unit_scale).cloud)[1].z, 4.0, 1e-5);
+}
+
+TEST(VendorImport, OptionAndOutputErrors) {
+  test::TempDir dir;
+  dir.write("in/a.csv", "x,z\n1,2\n");
+  ImportOptions o = options(dir, "x,y,z,a,b,c\n0,0,0,0,0,0\n");
+  o.keep_label = 1;
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("a.csv: a label is to be kept (--keep-label) but the profile has no label column"));
+  o.keep_label.reset();
+  o.units = "inch";
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("--units: unknown units 'inch'"));
+  o.units = "mm";
+  o.sphere_center = Eigen::Vector3d(0, std::nan(""), 0);
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("--center: nan is not a sensible coordinate"));
+  o.sphere_center.reset();
+  o.output = dir / "missing" / "out";
+  EXPECT_THROW(importDataset(o), IoError);
+  o.output = dir / "in" / "a.csv";
+  EXPECT_THROW(importDataset(o), IoError);
+  o.output = dir / "out";
+  o.poses_format.reset();
+  o.poses = dir.write("poses.bin", "x");
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("poses.bin: cannot tell the pose format"));
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+}  // namespace
+}  // namespace spherecal::vendor
