@@ -103,7 +103,7 @@ TEST(CliImport, EveryPoseFormatAndProfileFormatRoundTripsAndCalibrates) {
     test::TempDir dir;
     cell.writeProfiles(dir, ext);
     const fs::path poses = dir.write(f.file, f.text);
-    const std::string pairing = k % 2 ? "name" : "index";  // index: natural order p2 < p10
+    const std::string pairing = k % 2 ? "index" : "name";  // Fanuc by number (P[i] - pi); index: p2 < p10
     const auto run = runCli("import -q -o " + q(dir / "ds") + " --poses " + q(poses) + " --convention staubli --pair " +
                             pairing + " --setup eye-to-hand --radius 15 " + q(dir / "profiles"));
     ASSERT_EQ(run.exit_code, 0) << run.err;

@@ -81,6 +81,8 @@ TEST(VendorOpenCvErrors, EachNamesFileAndLine) {
       {"profile: []\n", {}, "p.yml:1: profile: empty list"},
       {"profile: [1, 2]\n", xz, "unknown column 'q'"},
       {"profile: 3\n", {}, "expected a list of numbers or an opencv-matrix"},
+      {"profile: " + std::string(100000, '[') + "\n", {}, "p.yml:1: brackets nested deeper than 32"},
+      {"a: \"[[[[\"\nprofile: [1, 0, 2]\n" + std::string(33, '{'), {}, "p.yml:3: brackets nested deeper than 32"},
   };
   for (const auto& [text, options, expected] : cases) {
     SCOPED_TRACE(text);

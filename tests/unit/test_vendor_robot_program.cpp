@@ -241,6 +241,8 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
        "m.mod:3: position A defined twice (first at line 2)"},
       {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0],[0,0,0,0]\n", "m.mod:2: robtarget a: unbalanced"},
       {"MODULE M\nCONST robtarget a:=[[2e7,2,3],[1,0,0,0]" + tail, "m.mod:2: a: x = 20000000 is absurd"},
+      {"MODULE M\n\nCONST robtarget a:=[[1,2,3],[1,0,0,0]," + std::string(5000, ' ') + "[0,0,0,0],[0]];\n",
+       "m.mod:3: robtarget a: unbalanced '[' ... ']' within 4096 characters"},
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
