@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <string>
@@ -94,16 +95,20 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
   return row;
 }
 
-Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds) {
+/// Circle of one profile for the SE(3) baselines. \throws DegenerateData.
+using CircleOf = std::function<CircleFit(const Cloud&, double sphere_radius)>;
+
+/// `gate`: the solver's chi-square rejection on (as `best`) or off (every sample kept).
+Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const std::string& name,
+          const CircleOf& circleOf, bool gate) {
   Row row;
-  row.method = "plain (MSAC+Tukey, SE(3))";
+  row.method = name + (gate ? "" : ", no gate");
   row.n = ds.samples.size();
   AlignedVector<HandEyeObservation> obs;
   std::vector<std::size_t> index;  // sample of each observation
   for (std::size_t i = 0; i < row.n; ++i) {
     try {
-      const bench::PlainFit f = bench::plainFit(*clouds[i], ds.sphere_radius);
-      const SectionCenter sc = sectionToSphereCenter(f.fit, ds.sphere_radius, +1);
+      const SectionCenter sc = sectionToSphereCenter(circleOf(*clouds[i], ds.sphere_radius), ds.sphere_radius, +1);
       HandEyeObservation o;
       o.x = sc.center.x();
       o.z = sc.center.z();
@@ -121,6 +126,7 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds) {
   opt.setup = ds.setup;
   opt.method = HandEyeMethod::Best;
   opt.sphere_center = ds.sphere_center;
+  if (!gate) opt.outlier_gate = 1e12;  // must be finite; no whitened residual comes near
   const HandEyeSolution full = solveHandEye(obs, opt);
   row.printed_mean = full.loo_mean;
   row.printed_max = full.loo_max;
@@ -164,7 +170,21 @@ int main(int argc, char** argv) {
       const std::string set = std::filesystem::path(argv[a]).parent_path().filename().string();
       for (HandEyeMethod m : {HandEyeMethod::PaperBaseline, HandEyeMethod::Paper, HandEyeMethod::Best})
         print(set, viaCalibrate(ds, clouds, m));
-      print(set, plain(ds, clouds));
+      const CircleOf msac = [](const Cloud& c, double r) { return bench::plainFit(c, r).fit; };
+      // The same without MSAC: the direct robust fit on every point (Liu's tuning 2, Best's 4).
+      auto direct = [](double tuning) -> CircleOf {
+        return [tuning](const Cloud& c, double) {
+          std::vector<Eigen::Vector2d> pts;
+          for (const auto& p : c)
+            if (std::isfinite(p.x) && std::isfinite(p.z)) pts.emplace_back(p.x, p.z);
+          CircleFitOptions o;
+          o.tuning = tuning;
+          return fitCircle(pts, o);
+        };
+      };
+      for (bool gate : {true, false}) print(set, plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
+      print(set, plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
+      for (bool gate : {true, false}) print(set, plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
     }
   } catch (const std::exception& e) {
     std::cerr << "realdata_loo: " << e.what() << '\n';
