@@ -79,7 +79,8 @@ TEST(VendorKuka, FramePosArraysAndOtherStructures) {
   const std::string dat =
       "&ACCESS RVP\nDEFDAT  CAL\n;FOLD positions\nDECL GLOBAL FRAME f1={x 1,y 2,z 3,a 0,b 0,c 0} ; base\n"
       "DECL FDAT FP1={TOOL_NO 1,BASE_NO 0,IPO_FRAME #BASE,POINT2[] \" \"}\nDECL E6AXIS XHOME={A1 0,A2 -90}\n"
-      "DECL POS p[2]\np[1]={X 4,Y 5,Z 6,A 90,B 0,C 0}\nDECL POS XP2={X 7,Y 8,Z 9,A 0,B 90,C 0}\nENDDAT\n";
+      "DECL POS p[2]\np[1]={X 4,Y 5,Z 6,A 90,B 0,C 0}\nDECL POS XP2={X 7,Y 8,Z 9,A 0,B 90,C 0}\n"
+      "$BASE={X 0,Y 0,Z 0,A 0,B 0,C 0}\nPTP {X 1,Y 2,Z 3,A 0,B 0,C 0}\nENDDAT\n";
   const auto t = parseKukaDat(dat, "cal.dat");
   ASSERT_EQ(t.size(), 3u);
   EXPECT_EQ(t[0].name, "f1");
