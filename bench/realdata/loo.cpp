@@ -19,6 +19,7 @@
 
 #include "plain_fit.h"
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
@@ -43,6 +44,14 @@ struct Row {
   std::vector<double> errors;  // one per held-out sample with a centre and a fold solution
   std::optional<double> printed_mean, printed_max;
   double full_rms = kNaN;
+  // Per sample (NaN where not computed): section radius, full-fit weight, honest LOO error.
+  std::vector<double> radius, weight, held;
+  void resize(std::size_t count) {
+    n = count;
+    radius.assign(n, kNaN);
+    weight.assign(n, kNaN);
+    held.assign(n, kNaN);
+  }
 };
 
 void print(const std::string& set, const Row& r) {
@@ -64,7 +73,7 @@ void print(const std::string& set, const Row& r) {
 Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, HandEyeMethod method) {
   Row row;
   row.method = toString(method);
-  row.n = ds.samples.size();
+  row.resize(ds.samples.size());
   CalibrationOptions opt;
   opt.method = method;
   opt.leave_one_out = true;
@@ -72,9 +81,12 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
   row.printed_mean = full.loo_mean;
   row.printed_max = full.loo_max;
   row.full_rms = full.calibrate.rms;
-  for (const SampleResult& s : full.samples) {
+  for (std::size_t i = 0; i < row.n; ++i) {
+    const SampleResult& s = full.samples[i];
     row.fitted += std::isfinite(s.section_radius);
     row.used_full += s.used;
+    row.radius[i] = s.section_radius;
+    row.weight[i] = s.weight;
   }
   opt.leave_one_out = false;
   for (std::size_t i = 0; i < row.n; ++i) {
@@ -88,6 +100,7 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
     try {
       const CalibrationResult r = calibrate(fold, [&](std::size_t k) { return clouds[map[k]]; }, opt);
       row.errors.push_back(predictError(ds.setup, r.matrix, r.sphere_center, ds.samples[i].T_BE, held.center_scanner));
+      row.held[i] = row.errors.back();
     } catch (const DegenerateData&) {
       ++row.folds_failed;
     }
@@ -103,12 +116,14 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
           const CircleOf& circleOf, bool gate) {
   Row row;
   row.method = name + (gate ? "" : ", no gate");
-  row.n = ds.samples.size();
+  row.resize(ds.samples.size());
   AlignedVector<HandEyeObservation> obs;
   std::vector<std::size_t> index;  // sample of each observation
   for (std::size_t i = 0; i < row.n; ++i) {
     try {
-      const SectionCenter sc = sectionToSphereCenter(circleOf(*clouds[i], ds.sphere_radius), ds.sphere_radius, +1);
+      const CircleFit fit = circleOf(*clouds[i], ds.sphere_radius);
+      row.radius[i] = fit.circle.r;
+      const SectionCenter sc = sectionToSphereCenter(fit, ds.sphere_radius, +1);
       HandEyeObservation o;
       o.x = sc.center.x();
       o.z = sc.center.z();
@@ -132,6 +147,7 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
   row.printed_max = full.loo_max;
   double s2 = 0;
   std::size_t used = 0;
+  for (std::size_t k = 0; k < obs.size(); ++k) row.weight[index[k]] = full.weights[k];
   for (std::size_t k = 0; k < obs.size(); ++k)
     if (full.weights[k] > 0) {
       ++used;
@@ -146,6 +162,7 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
     try {
       const HandEyeSolution s = solveHandEye(fold, opt);
       row.errors.push_back(handEyeResidual(ds.setup, s.matrix, s.sphere_center, obs[k]));
+      row.held[index[k]] = row.errors.back();
     } catch (const DegenerateData&) {
       ++row.folds_failed;
     }
@@ -160,16 +177,33 @@ int main(int argc, char** argv) {
     std::cerr << "usage: realdata_loo DATASET.yaml...\n";
     return 2;
   }
-  std::printf("| set | method | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  struct Set {
+    std::string name;
+    std::vector<std::string> scans;
+    std::vector<std::size_t> points, best_used;
+    std::vector<Row> rows;
+  };
+  std::vector<Set> sets;
   try {
     for (int a = 1; a < argc; ++a) {
       const Dataset ds = loadDataset(argv[a]);
+      Set set;
+      set.name = std::filesystem::path(argv[a]).parent_path().filename().string();
       std::vector<Cloud::ConstPtr> clouds;
-      for (const DatasetSample& s : ds.samples) clouds.push_back(loadProfile(s.scan_path, ds.unit_scale).cloud);
-      const std::string set = std::filesystem::path(argv[a]).parent_path().filename().string();
+      for (const DatasetSample& s : ds.samples) {
+        clouds.push_back(loadProfile(s.scan_path, ds.unit_scale).cloud);
+        set.scans.push_back(s.scan);
+        set.points.push_back(clouds.back()->size());
+        ProfileFitOptions o;
+        o.sphere_radius = ds.sphere_radius;
+        try {
+          set.best_used.push_back(fitProfile(*clouds.back(), o).used_points);
+        } catch (const DegenerateData&) {
+          set.best_used.push_back(0);
+        }
+      }
       for (HandEyeMethod m : {HandEyeMethod::PaperBaseline, HandEyeMethod::Paper, HandEyeMethod::Best})
-        print(set, viaCalibrate(ds, clouds, m));
+        set.rows.push_back(viaCalibrate(ds, clouds, m));
       const CircleOf msac = [](const Cloud& c, double r) { return bench::plainFit(c, r).fit; };
       // The same without MSAC: the direct robust fit on every point (Liu's tuning 2, Best's 4).
       auto direct = [](double tuning) -> CircleOf {
@@ -182,9 +216,27 @@ int main(int argc, char** argv) {
           return fitCircle(pts, o);
         };
       };
-      for (bool gate : {true, false}) print(set, plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
-      print(set, plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
-      for (bool gate : {true, false}) print(set, plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
+      for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
+      set.rows.push_back(plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
+      for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
+      sets.push_back(std::move(set));
+    }
+    std::printf("| set | method | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (const Set& set : sets)
+      for (const Row& r : set.rows) print(set.name, r);
+    // Per sample: where the errors come from. Rows 0-2 paper-baseline, paper, best; 3 plain
+    // MSAC + Tukey (gate); 6 direct c = 4 (no gate). Weight 0 = rejected by that method's gate.
+    for (const Set& set : sets) {
+      std::printf("\n%s, per sample: section radius r (mm), full-fit weight w, honest LOO error e (mm)\n\n", set.name.c_str());
+      std::printf("| scan | points | best used | r p-base | r paper | r best | r plain | r direct | w paper | w best | w plain | e p-base | e paper | e best | e plain | e direct no gate |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      const std::vector<Row>& r = set.rows;
+      for (std::size_t i = 0; i < set.scans.size(); ++i)
+        std::printf("| %s | %zu | %zu | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+                    set.scans[i].c_str(), set.points[i], set.best_used[i], r[0].radius[i], r[1].radius[i], r[2].radius[i],
+                    r[3].radius[i], r[6].radius[i], r[1].weight[i], r[2].weight[i], r[3].weight[i], r[0].held[i],
+                    r[1].held[i], r[2].held[i], r[3].held[i], r[6].held[i]);
     }
   } catch (const std::exception& e) {
     std::cerr << "realdata_loo: " << e.what() << '\n';
