@@ -85,7 +85,9 @@ int runImport(const ImportArgs& a) {
   else
     std::cout << ") into " << r.manifest.string() << " (poses.csv convention " << toString(r.convention) << ")\n";
   if (!r.unused_poses.empty()) {
-    std::cout << r.unused_poses.size() << " positions without a profile were left out:";
+    std::cout << r.unused_poses.size()
+              << (r.unused_poses.size() == 1 ? " position without a profile was" : " positions without a profile were")
+              << " left out:";
     for (const std::string& n : r.unused_poses) std::cout << ' ' << n;
     std::cout << '\n';
   }

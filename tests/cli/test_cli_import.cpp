@@ -171,6 +171,17 @@ TEST(CliImport, ValidSmallCellImports) {
   EXPECT_EQ(loadProfile(ds.samples[0].scan_path).cloud->size(), 40u);
 }
 
+TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
+  Small s;
+  fs::remove(s.dir / "in/p2.csv");
+  const auto run = runCli(s.args("--pair name"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("imported 2 samples"));
+  EXPECT_THAT(run.out, HasSubstr("1 position without a profile was left out: P[2]"));
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  EXPECT_DOUBLE_EQ(ds.samples[1].T_BE.translation().x(), 200);  // p3 <-> P[3]
+}
+
 TEST(CliImport, ProfilesOnlyWritesScansForFit) {
   // As docs/import.md does with the labelled set: CSV x,z,label -> PCDs, the sphere's label kept.
   test::TempDir dir;
