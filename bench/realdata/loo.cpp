@@ -1,0 +1,246 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Honest leave-one-out on real hand-eye datasets (issue 10): for each method, hold out every
+// sample in turn (gate-rejected ones included), calibrate on the others with the gate running
+// inside the fold, and predict the held-out sample's sphere centre. The error is formats.md's
+// residual of the held-out sample under the fold's calibration.
+//
+//   realdata_loo DATASET.yaml...
+//
+// Methods: paper-baseline, paper, best (the library's calibrate(), as `spherecal calibrate`),
+// and plain: MSAC + direct robust circle fit (no trimming) into the rigid SE(3) solver.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "plain_fit.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/geometry/section.h"
+#include "spherecal/io/profile.h"
+
+namespace {
+
+using namespace spherecal;
+using Cloud = pcl::PointCloud<pcl::PointXYZI>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// e_i of formats.md for an affine or rigid 4x4 `m` and sphere centre `p`.
+double predictError(Setup setup, const Eigen::Matrix4d& m, const Eigen::Vector3d& p,
+                    const Eigen::Isometry3d& T_BE, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d mc = m.topLeftCorner<3, 3>() * c + m.topRightCorner<3, 1>();
+  if (setup == Setup::EyeInHand) return (T_BE * mc - p).norm();
+  return (mc - T_BE * p).norm();
+}
+
+struct Row {
+  std::string method;
+  std::size_t n = 0, fitted = 0, used_full = 0, folds_failed = 0;
+  std::vector<double> errors;  // one per held-out sample with a centre and a fold solution
+  std::optional<double> printed_mean, printed_max;
+  double full_rms = kNaN;
+  // Per sample (NaN where not computed): section radius, full-fit weight, honest LOO error.
+  std::vector<double> radius, weight, held;
+  void resize(std::size_t count) {
+    n = count;
+    radius.assign(n, kNaN);
+    weight.assign(n, kNaN);
+    held.assign(n, kNaN);
+  }
+};
+
+void print(const std::string& set, const Row& r) {
+  double sum = 0, mx = 0;
+  for (double e : r.errors) {
+    sum += e;
+    mx = std::max(mx, e);
+  }
+  const double mean = r.errors.empty() ? kNaN : sum / static_cast<double>(r.errors.size());
+  std::printf("| %s | %s | %zu | %zu | %zu | %.3f | %.3f | %.3f | %zu | %s | %.3f |\n", set.c_str(),
+              r.method.c_str(), r.n, r.fitted, r.used_full, mean, bench::percentile(r.errors, 0.5), mx,
+              r.folds_failed,
+              r.printed_mean ? (std::to_string(*r.printed_mean).substr(0, 5) + " / " +
+                                std::to_string(*r.printed_max).substr(0, 5)).c_str()
+                             : "-",
+              r.full_rms);
+}
+
+Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, HandEyeMethod method) {
+  Row row;
+  row.method = toString(method);
+  row.resize(ds.samples.size());
+  CalibrationOptions opt;
+  opt.method = method;
+  opt.leave_one_out = true;
+  const CalibrationResult full = calibrate(ds, [&](std::size_t i) { return clouds[i]; }, opt);
+  row.printed_mean = full.loo_mean;
+  row.printed_max = full.loo_max;
+  row.full_rms = full.calibrate.rms;
+  for (std::size_t i = 0; i < row.n; ++i) {
+    const SampleResult& s = full.samples[i];
+    row.fitted += std::isfinite(s.section_radius);
+    row.used_full += s.used;
+    row.radius[i] = s.section_radius;
+    row.weight[i] = s.weight;
+  }
+  opt.leave_one_out = false;
+  for (std::size_t i = 0; i < row.n; ++i) {
+    const SampleResult& held = full.samples[i];
+    if (!std::isfinite(held.center_scanner.x())) continue;  // its profile gave no centre
+    Dataset fold = ds;
+    fold.samples.erase(fold.samples.begin() + static_cast<std::ptrdiff_t>(i));
+    std::vector<std::size_t> map;
+    for (std::size_t j = 0; j < row.n; ++j)
+      if (j != i) map.push_back(j);
+    try {
+      const CalibrationResult r = calibrate(fold, [&](std::size_t k) { return clouds[map[k]]; }, opt);
+      row.errors.push_back(predictError(ds.setup, r.matrix, r.sphere_center, ds.samples[i].T_BE, held.center_scanner));
+      row.held[i] = row.errors.back();
+    } catch (const DegenerateData&) {
+      ++row.folds_failed;
+    }
+  }
+  return row;
+}
+
+/// Circle of one profile for the SE(3) baselines. \throws DegenerateData.
+using CircleOf = std::function<CircleFit(const Cloud&, double sphere_radius)>;
+
+/// `gate`: the solver's chi-square rejection on (as `best`) or off (every sample kept).
+Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const std::string& name,
+          const CircleOf& circleOf, bool gate) {
+  Row row;
+  row.method = name + (gate ? "" : ", no gate");
+  row.resize(ds.samples.size());
+  AlignedVector<HandEyeObservation> obs;
+  std::vector<std::size_t> index;  // sample of each observation
+  for (std::size_t i = 0; i < row.n; ++i) {
+    try {
+      const CircleFit fit = circleOf(*clouds[i], ds.sphere_radius);
+      row.radius[i] = fit.circle.r;
+      const SectionCenter sc = sectionToSphereCenter(fit, ds.sphere_radius, +1);
+      HandEyeObservation o;
+      o.x = sc.center.x();
+      o.z = sc.center.z();
+      o.d = sc.d;
+      o.covariance = sc.covariance;
+      o.side = ds.samples[i].side;
+      o.T_BE = ds.samples[i].T_BE;
+      obs.push_back(o);
+      index.push_back(i);
+    } catch (const DegenerateData&) {
+    }
+  }
+  row.fitted = obs.size();
+  HandEyeOptions opt;
+  opt.setup = ds.setup;
+  opt.method = HandEyeMethod::Best;
+  opt.sphere_center = ds.sphere_center;
+  if (!gate) opt.outlier_gate = 1e12;  // must be finite; no whitened residual comes near
+  const HandEyeSolution full = solveHandEye(obs, opt);
+  row.printed_mean = full.loo_mean;
+  row.printed_max = full.loo_max;
+  double s2 = 0;
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < obs.size(); ++k) row.weight[index[k]] = full.weights[k];
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    if (full.weights[k] > 0) {
+      ++used;
+      s2 += full.residuals[k] * full.residuals[k];
+    }
+  row.used_full = used;
+  row.full_rms = used ? std::sqrt(s2 / static_cast<double>(used)) : kNaN;
+  opt.leave_one_out = false;
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    AlignedVector<HandEyeObservation> fold = obs;
+    fold.erase(fold.begin() + static_cast<std::ptrdiff_t>(k));
+    try {
+      const HandEyeSolution s = solveHandEye(fold, opt);
+      row.errors.push_back(handEyeResidual(ds.setup, s.matrix, s.sphere_center, obs[k]));
+      row.held[index[k]] = row.errors.back();
+    } catch (const DegenerateData&) {
+      ++row.folds_failed;
+    }
+  }
+  return row;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << "usage: realdata_loo DATASET.yaml...\n";
+    return 2;
+  }
+  struct Set {
+    std::string name;
+    std::vector<std::string> scans;
+    std::vector<std::size_t> points, best_used;
+    std::vector<Row> rows;
+  };
+  std::vector<Set> sets;
+  try {
+    for (int a = 1; a < argc; ++a) {
+      const Dataset ds = loadDataset(argv[a]);
+      Set set;
+      set.name = std::filesystem::path(argv[a]).parent_path().filename().string();
+      std::vector<Cloud::ConstPtr> clouds;
+      for (const DatasetSample& s : ds.samples) {
+        clouds.push_back(loadProfile(s.scan_path, ds.unit_scale).cloud);
+        set.scans.push_back(s.scan);
+        set.points.push_back(clouds.back()->size());
+        ProfileFitOptions o;
+        o.sphere_radius = ds.sphere_radius;
+        try {
+          set.best_used.push_back(fitProfile(*clouds.back(), o).used_points);
+        } catch (const DegenerateData&) {
+          set.best_used.push_back(0);
+        }
+      }
+      for (HandEyeMethod m : {HandEyeMethod::PaperBaseline, HandEyeMethod::Paper, HandEyeMethod::Best})
+        set.rows.push_back(viaCalibrate(ds, clouds, m));
+      const CircleOf msac = [](const Cloud& c, double r) { return bench::plainFit(c, r).fit; };
+      // The same without MSAC: the direct robust fit on every point (Liu's tuning 2, Best's 4).
+      auto direct = [](double tuning) -> CircleOf {
+        return [tuning](const Cloud& c, double) {
+          std::vector<Eigen::Vector2d> pts;
+          for (const auto& p : c)
+            if (std::isfinite(p.x) && std::isfinite(p.z)) pts.emplace_back(p.x, p.z);
+          CircleFitOptions o;
+          o.tuning = tuning;
+          return fitCircle(pts, o);
+        };
+      };
+      for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
+      set.rows.push_back(plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
+      for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
+      sets.push_back(std::move(set));
+    }
+    std::printf("| set | method | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for (const Set& set : sets)
+      for (const Row& r : set.rows) print(set.name, r);
+    // Per sample: where the errors come from. Rows 0-2 paper-baseline, paper, best; 3 plain
+    // MSAC + Tukey (gate); 6 direct c = 4 (no gate). Weight 0 = rejected by that method's gate.
+    for (const Set& set : sets) {
+      std::printf("\n%s, per sample: section radius r (mm), full-fit weight w, honest LOO error e (mm)\n\n", set.name.c_str());
+      std::printf("| scan | points | best used | r p-base | r paper | r best | r plain | r direct | w paper | w best | w plain | e p-base | e paper | e best | e plain | e direct no gate |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      const std::vector<Row>& r = set.rows;
+      for (std::size_t i = 0; i < set.scans.size(); ++i)
+        std::printf("| %s | %zu | %zu | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+                    set.scans[i].c_str(), set.points[i], set.best_used[i], r[0].radius[i], r[1].radius[i], r[2].radius[i],
+                    r[3].radius[i], r[6].radius[i], r[1].weight[i], r[2].weight[i], r[3].weight[i], r[0].held[i],
+                    r[1].held[i], r[2].held[i], r[3].held[i], r[6].held[i]);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "realdata_loo: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}
