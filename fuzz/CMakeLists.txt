@@ -1,10 +1,10 @@
 # libFuzzer targets, one per reader (SPHERECAL_FUZZ=ON, clang only; scripts/fuzz builds and
 # runs them). The whole build is instrumented with ASan + UBSan and fuzzer coverage
 # (top-level CMakeLists.txt); each target links libFuzzer's main.
-set(SPHERECAL_FUZZ_TARGETS pcd manifest poses result)
+set(SPHERECAL_FUZZ_TARGETS pcd manifest poses result import)
 foreach(t IN LISTS SPHERECAL_FUZZ_TARGETS)
   add_executable(fuzz_${t} fuzz_${t}.cpp)
-  target_link_libraries(fuzz_${t} PRIVATE spherecal_io)
+  target_link_libraries(fuzz_${t} PRIVATE spherecal_io spherecal_vendor)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
 

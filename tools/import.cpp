@@ -63,13 +63,13 @@ int runImport(const ImportArgs& a) {
   if (a.delimiter != "auto") {
     vendor::Delimiter d;
     if (!vendor::parseDelimiterName(a.delimiter, d))
-      throw InvalidInput("--delimiter: unknown '" + a.delimiter + "', expected auto, comma, semicolon, tab or space");
+      throw InvalidInput("--delimiter: unknown " + quoteInput(a.delimiter) + ", expected auto, comma, semicolon, tab or space");
     o.profile.columns.delimiter = d;
   }
   if (a.encoding == "ascii") o.encoding = PcdEncoding::Ascii;
   else if (a.encoding == "binary") o.encoding = PcdEncoding::Binary;
   else if (a.encoding == "binary_compressed") o.encoding = PcdEncoding::BinaryCompressed;
-  else throw InvalidInput("--encoding: unknown '" + a.encoding + "', expected ascii, binary or binary_compressed");
+  else throw InvalidInput("--encoding: unknown " + quoteInput(a.encoding) + ", expected ascii, binary or binary_compressed");
 
   StepReporter reporter(a.quiet);
   o.progress = [&reporter](std::size_t i, std::size_t n, const std::string& file) {

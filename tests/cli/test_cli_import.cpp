@@ -222,7 +222,7 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
   {
     Small s;  // a profile with a NUL byte
     s.dir.write("in/p3.csv", std::string("x,z\n1,2\n\0", 9));
-    s.expectRefused(runCli(s.args()), "p3.csv:3: NUL byte, not a text file (profile)");
+    s.expectRefused(runCli(s.args()), "p3.csv:3: NUL byte in profile");
   }
   {
     Small s;  // one profile more than positions
@@ -236,7 +236,7 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
     s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
                            " --setup eye-in-hand --radius 12 " + q(s.dir / "in/p1.csv") + " " +
                            q(s.dir / "in/p2.csv") + " " + q(s.dir / "fifo.csv")),
-                    "fifo.csv: cannot read profile: not a regular file");
+                    "fifo.csv: cannot read profile: a FIFO");
   }
   {
     Small s;  // options

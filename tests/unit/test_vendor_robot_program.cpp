@@ -296,7 +296,7 @@ TEST(VendorFiles, RefusesNulBytesNonRegularFilesAndOversize) {
     readRobotTargets(dir.path(), RobotProgramFormat::FanucLs);
     ADD_FAILURE() << "a directory was read";
   } catch (const IoError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("is a directory"));
+    EXPECT_THAT(e.what(), HasSubstr("a directory, expected a regular file"));
   }
   const auto fifo = dir / "fifo.ls";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
@@ -304,14 +304,14 @@ TEST(VendorFiles, RefusesNulBytesNonRegularFilesAndOversize) {
     readRobotTargets(fifo, RobotProgramFormat::FanucLs);
     ADD_FAILURE() << "a FIFO was read";
   } catch (const IoError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("not a regular file"));
+    EXPECT_THAT(e.what(), HasSubstr("a FIFO (named pipe), expected a regular file"));
   }
   const auto big = dir.write("big.ls", std::string(2000, 'x'));
   try {
     readInputText(big, "poses file", 1000);
     ADD_FAILURE() << "an oversize file was read";
-  } catch (const IoError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("2000 bytes, more than the 1000 accepted"));
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), HasSubstr("poses file of 2000 bytes, larger than the 1000 byte limit"));
   }
   try {
     readRobotTargets(dir / "missing.ls", RobotProgramFormat::FanucLs);

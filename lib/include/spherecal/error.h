@@ -41,6 +41,10 @@ inline constexpr std::size_t kMaxQuotedChars = 80;
 /// "..." so that a message stays one short line whatever the input holds.
 std::string quoteInput(std::string_view text);
 
+/// The same without the quotes, for text that is not a value but may carry input (a parser's
+/// own message that echoes what it choked on): escaped and capped at `max_chars`.
+std::string escapeInput(std::string_view text, std::size_t max_chars = 4 * kMaxQuotedChars);
+
 /// A number as messages show it: 6 significant digits (%.6g), "1e+06", "nan", "inf".
 std::string messageNumber(double value);
 

@@ -455,9 +455,9 @@ SummaryTable readSummary(const fs::path& path) {
   SummaryTable table;
   table.header = std::move(records[0]);
   if (table.header.empty() || table.header[0] != "dataset")
-    throw InvalidInput(path.string() + ":1: first column is '" +
-                       (table.header.empty() ? std::string() : table.header[0]) +
-                       "', expected 'dataset' (not a spherecal batch summary)");
+    throw InvalidInput(path.string() + ":1: first column is " +
+                       quoteInput(table.header.empty() ? std::string() : table.header[0]) +
+                       ", expected 'dataset' (not a spherecal batch summary)");
   for (std::size_t r = 1; r < records.size(); ++r) {
     if (records[r].size() != table.header.size())
       throw InvalidInput(path.string() + ":" + std::to_string(record_line[r]) + ": " +

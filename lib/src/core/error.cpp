@@ -5,14 +5,14 @@
 
 namespace spherecal {
 
-std::string quoteInput(std::string_view text) {
-  std::string out = "'";
+namespace {
+
+/// Appends `text` escaped (control characters as \n, \0, \xNN) to `out`, at most
+/// `max_chars` characters of it; returns false when it was cut.
+bool appendEscaped(std::string& out, std::string_view text, std::size_t max_chars) {
   std::size_t shown = 0;
   for (const char ch : text) {
-    if (shown == kMaxQuotedChars) {
-      out += "'...";
-      return out;
-    }
+    if (shown == max_chars) return false;
     const auto c = static_cast<unsigned char>(ch);
     if (c == '\n') {
       out += "\\n";
@@ -31,7 +31,21 @@ std::string quoteInput(std::string_view text) {
     }
     ++shown;
   }
-  return out + "'";
+  return true;
+}
+
+}  // namespace
+
+std::string quoteInput(std::string_view text) {
+  std::string out = "'";
+  const bool whole = appendEscaped(out, text, kMaxQuotedChars);
+  return out + (whole ? "'" : "'...");
+}
+
+std::string escapeInput(std::string_view text, std::size_t max_chars) {
+  std::string out;
+  if (!appendEscaped(out, text, max_chars)) out += "...";
+  return out;
 }
 
 std::string messageNumber(double value) {

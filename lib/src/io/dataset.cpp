@@ -359,7 +359,7 @@ Dataset loadDataset(const fs::path& manifest) {
     loadPoses(ds, manifest.parent_path(), shown, file);
   } catch (const YAML::Exception& e) {
     // Conversion errors inside yaml-cpp (should not happen: we read scalars as text).
-    throw InvalidInput(shown + ": " + e.msg);
+    throw InvalidInput(shown + ": " + escapeInput(e.msg));
   }
   return ds;
 }

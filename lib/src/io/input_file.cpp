@@ -25,7 +25,10 @@ std::string kindOf(fs::file_type type) {
   }
 }
 
-std::string mib(std::uintmax_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
+std::string sizeText(std::uintmax_t bytes) {
+  if (bytes >= (1u << 20) && bytes % (1u << 20) == 0) return std::to_string(bytes >> 20) + " MiB";
+  return std::to_string(bytes) + " byte";
+}
 
 }  // namespace
 
@@ -45,7 +48,7 @@ std::string readInputFile(const fs::path& path, const std::string& what, std::ui
   if (ec) throw IoError(shown + ": cannot read " + what + ": " + ec.message());
   if (size > max_bytes)
     throw InvalidInput(shown + ": " + what + " of " + std::to_string(size) + " bytes, larger than the " +
-                       mib(max_bytes) + " limit (docs/formats.md, \"Limits\")");
+                       sizeText(max_bytes) + " limit (docs/formats.md, \"Limits\")");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(shown + ": cannot open " + what + ": " + std::strerror(errno));
   std::string bytes(static_cast<std::size_t>(size), '\0');

@@ -430,7 +430,7 @@ CalibrationResult readResult(const fs::path& path) {
       }
     }
   } catch (const YAML::Exception& e) {
-    throw InvalidInput(shown + ": " + e.msg);
+    throw InvalidInput(shown + ": " + escapeInput(e.msg));
   }
   return r;
 }

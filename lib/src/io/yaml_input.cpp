@@ -75,7 +75,7 @@ YAML::Node parseYamlInput(const std::string& text, const std::string& shown) {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
-    throw InvalidInput(shown + line + ": YAML syntax error: " + e.msg);
+    throw InvalidInput(shown + line + ": YAML syntax error: " + escapeInput(e.msg));
   }
   TreeCheck{shown}.walk(root, "", 0);
   return root;

@@ -123,7 +123,7 @@ SimTruth readTruth(const std::filesystem::path& path) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw InvalidInput(path.string() + ": not valid YAML: " + e.what());
+    throw InvalidInput(path.string() + ": not valid YAML: " + escapeInput(e.msg));
   }
   const TruthReader r(path);
   if (r.number(r.get(root, "spherecal_truth", "spherecal_truth"), "spherecal_truth") != 1)
