@@ -1,5 +1,5 @@
 file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(spherecal_cli ${_src})
 set_target_properties(spherecal_cli PROPERTIES OUTPUT_NAME spherecal)
-target_link_libraries(spherecal_cli PRIVATE spherecal spherecal_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(spherecal_cli PRIVATE spherecal spherecal_sim spherecal_planning CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS spherecal_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file `spherecal check`: how good a pose set will be, before or after scanning
+/// (docs/planning.md, "What check reports").
+///
+/// \code
+///   spherecal::CellDescription cell = spherecal::loadCell("cell.yaml");
+///   spherecal::Dataset ds = spherecal::loadDataset("dataset.yaml");
+///   spherecal::PoseSetCheck c = spherecal::checkPoseSet(cell, ds, {});
+///   if (c.verdict != spherecal::CheckVerdict::Good) for (auto& f : c.findings) ...
+/// \endcode
+#include <string>
+#include <vector>
+
+#include "spherecal/io/dataset.h"
+#include "spherecal/planning/predict.h"
+
+namespace spherecal {
+
+enum class CheckVerdict { Good, Weak, Degenerate };
+
+struct CheckOptions {
+  /// Weak when the predicted working-volume RMS error exceeds this, mm.
+  double max_error_mm = 0.05;
+  /// Weak when one axis's rotation (or translation / centre) sigma exceeds this many times
+  /// the median of the three (that axis is the weak direction).
+  double max_axis_ratio = 4.0;
+  /// Weak when fewer than this many of the four quarters of the radius band hold a section.
+  int min_band_quarters = 3;
+};
+
+struct CheckFinding {
+  CheckVerdict severity = CheckVerdict::Weak;
+  std::string message;  ///< one line, plain words, with the remedy
+};
+
+struct PoseSetCheck {
+  CheckVerdict verdict = CheckVerdict::Good;
+  std::vector<CheckFinding> findings;       ///< weak and degenerate findings, worst first
+  AlignedVector<PoseGeometry> poses;        ///< per calibrate sample, in manifest order
+  std::vector<std::string> scans;           ///< their scan names
+  AccuracyPrediction prediction;            ///< valid unless degenerate
+  int usable = 0;                           ///< in view, section in the sphere
+  bool estimate_center = true;
+  /// Section radius coverage: [min, max] of the usable sections, mm, and band quarters hit.
+  double section_min = 0, section_max = 0;
+  int band_quarters = 0;
+};
+
+/// Judge the calibrate samples of `dataset` (poses only; no scan is read) with the cell's
+/// nominal transform, field of view and noise. Degenerate sets get the words solveHandEye
+/// (and so `calibrate`) uses. Never throws for a degenerate set: the verdict says it.
+PoseSetCheck checkPoseSet(const CellDescription& cell, const Dataset& dataset,
+                          const CheckOptions& options);
+/// Same for poses given directly (all calibrate; names "pose 1".."pose n").
+PoseSetCheck checkPoseSet(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                          bool estimate_center, const CheckOptions& options);
+
+}  // namespace spherecal

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file `spherecal plan`: design a feasible pose set that minimises the predicted
+/// working-volume error (docs/planning.md, "The optimisation"), write it for the robot, and
+/// simulate given poses for evidence.
+///
+/// \code
+///   spherecal::CellDescription cell = spherecal::loadCell("cell.yaml");
+///   spherecal::PosePlan plan = spherecal::planPoses(cell, 42);
+///   spherecal::writePlan(cell, plan, "plan-out", false);
+/// \endcode
+#include <cstdint>
+#include <filesystem>
+
+#include "spherecal/planning/predict.h"
+#include "spherecal/sim/simulator.h"
+
+namespace spherecal {
+
+struct PlanOptions {
+  int candidates = 3000;  ///< feasible candidate poses drawn before the selection
+  int exchange_passes = 4;
+};
+
+struct PosePlan {
+  AlignedVector<PoseGeometry> poses;
+  AccuracyPrediction prediction;
+  int candidates_drawn = 0, candidates_feasible = 0;
+  std::uint64_t seed = 0;
+};
+
+/// `count` random feasible poses of the cell (uniform over its tilt box and its field of
+/// view, section offsets over the band): the baseline the planner must beat.
+/// \throws DegenerateData when fewer feasible poses exist than asked after many draws.
+AlignedVector<PoseGeometry> randomFeasiblePoses(const CellDescription& cell, int count,
+                                                std::uint64_t seed);
+/// Plan cell.poses poses. Deterministic for (cell, seed, options).
+/// \throws InvalidInput (cell), DegenerateData (too few feasible candidates).
+PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOptions& options = {});
+
+/// Write DIR/poses.csv (cell.convention), DIR/dataset.yaml (ready for `calibrate` once
+/// DIR/scans/NNN.pcd exist), the robot program (DIR/plan.ls, DIR/Plan.mod or
+/// DIR/plan.src + DIR/plan.dat) and DIR/prediction.yaml. The folder is written under a
+/// temporary name and renamed into place: never partial. An existing non-empty DIR is an
+/// error unless `force` (then replaced). \throws IoError, InvalidInput.
+void writePlan(const CellDescription& cell, const PosePlan& plan, const std::filesystem::path& dir,
+               bool force);
+/// The KUKA .src that moves through the .dat's positions (self-contained: it declares them).
+std::string formatKukaSrc(const std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& poses,
+                          const std::string& module);
+/// The ABB module with its robtargets and a main PROC moving through them.
+std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module);
+
+/// Simulate an acquisition at the given (true) flange poses with the simulator's scanner
+/// and robot models of `config` (its transform, sphere, noise): the reported poses carry
+/// the robot's repeatability noise. Deterministic for the seed.
+SimulatedDataset simulateAtPoses(const SimConfig& config, const AlignedVector<Eigen::Isometry3d>& poses,
+                                 std::uint64_t seed);
+
+}  // namespace spherecal

@@ -1,0 +1,185 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal check` (docs/planning.md, "What check reports").
+#include "spherecal/planning/check.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "spherecal/error.h"
+#include "spherecal/registration/hand_eye.h"
+
+namespace spherecal {
+namespace {
+
+std::string num(double v, const char* fmt = "%.3g") {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+const char* kAxis[3] = {"x", "y", "z"};
+
+double median3(const Eigen::Vector3d& v) {
+  double a[3] = {v[0], v[1], v[2]};
+  std::sort(a, a + 3);
+  return a[1];
+}
+
+/// Index of the axis whose sigma exceeds ratio x the median of the three, or -1.
+int weakAxis(const Eigen::Vector3d& sigma, double ratio) {
+  Eigen::Index k;
+  const double mx = sigma.maxCoeff(&k);
+  const double med = median3(sigma);
+  return med > 0 && mx > ratio * med ? static_cast<int>(k) : -1;
+}
+
+std::string others(int k) { return std::string(kAxis[(k + 1) % 3]) + " and " + kAxis[(k + 2) % 3]; }
+
+void add(PoseSetCheck& out, CheckVerdict severity, std::string message) {
+  out.findings.push_back({severity, std::move(message)});
+  if (severity == CheckVerdict::Degenerate) out.verdict = CheckVerdict::Degenerate;
+  else if (out.verdict == CheckVerdict::Good) out.verdict = CheckVerdict::Weak;
+}
+
+PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                 const std::vector<std::string>& names, bool estimate_center, const CheckOptions& options) {
+  PoseSetCheck out;
+  out.estimate_center = estimate_center;
+  out.scans = names;
+  const double R = cell.sphere_radius;
+  AlignedVector<HandEyeObservation> obs;
+  AlignedVector<PoseGeometry> usable;
+  double r_min = R, r_max = 0;
+  bool quarter[4] = {false, false, false, false};
+  int outside_band = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    PoseGeometry g = poseGeometry(cell, poses[i]);
+    out.poses.push_back(g);
+    const std::string who = names[i].rfind("pose ", 0) == 0 ? names[i]
+                                                            : "pose " + std::to_string(i + 1) + " (" + names[i] + ")";
+    if (!g.plane_hits) {
+      add(out, CheckVerdict::Weak, who + ": sphere out of view: the laser plane passes " +
+                                       num(std::abs(g.center_scanner.y()) - R) +
+                                       " mm beyond the sphere; move it toward the scanner's y = 0 plane");
+      continue;
+    }
+    if (!g.in_view) {
+      add(out, CheckVerdict::Weak, who + ": sphere out of view: the lit arc is " + num(-g.view_margin) +
+                                       " mm outside the scanner's field of view (centre x " +
+                                       num(g.center_scanner.x()) + ", z " + num(g.center_scanner.z()) +
+                                       " mm); move it into the measuring range");
+      continue;
+    }
+    usable.push_back(g);
+    const double r = g.section_radius;
+    r_min = std::min(r_min, r);
+    r_max = std::max(r_max, r);
+    const double u = (r / R - cell.band_min) / (cell.band_max - cell.band_min);
+    if (u < 0 || u > 1) ++outside_band;
+    else quarter[std::min(3, static_cast<int>(u * 4))] = true;
+    HandEyeObservation o;
+    o.x = g.center_scanner.x();
+    o.z = g.center_scanner.z();
+    o.d = std::abs(g.center_scanner.y());
+    o.side = g.center_scanner.y() >= 0 ? +1 : -1;
+    const Eigen::Vector3d flip(1, o.side, 1);
+    o.covariance = flip.asDiagonal() * g.center_covariance * flip.asDiagonal();
+    o.T_BE = g.T_BE;
+    obs.push_back(o);
+  }
+  out.usable = static_cast<int>(usable.size());
+  out.section_min = usable.empty() ? 0 : r_min;
+  out.section_max = usable.empty() ? 0 : r_max;
+  out.band_quarters = quarter[0] + quarter[1] + quarter[2] + quarter[3];
+
+  // The solver's own refusals, in its words (calibrate prints the same).
+  HandEyeOptions he;
+  he.setup = cell.setup;
+  he.leave_one_out = false;
+  he.robot_sigma = cell.solver_robot_sigma;
+  if (!estimate_center) he.sphere_center = cell.sphere_center;
+  try {
+    solveHandEye(obs, he);
+  } catch (const DegenerateData& e) {
+    add(out, CheckVerdict::Degenerate, e.what());
+  }
+  out.prediction = predictAccuracy(cell, usable, estimate_center);
+  const AccuracyPrediction& p = out.prediction;
+  if (out.verdict != CheckVerdict::Degenerate && !p.valid)
+    add(out, CheckVerdict::Degenerate,
+        "the poses do not determine the transform (condition number " + num(p.condition_number, "%.3g") + ")");
+
+  if (p.valid) {
+    const int kr = weakAxis(p.sigma_rotation_scanner_deg, options.max_axis_ratio);
+    if (kr >= 0)
+      add(out, CheckVerdict::Weak,
+          std::string("rotation about the scanner's ") + kAxis[kr] + " axis is weakly determined (sigma " +
+              num(p.sigma_rotation_scanner_deg[kr]) + " deg, " + num(median3(p.sigma_rotation_scanner_deg)) +
+              " deg about the others): add poses tilted about " + kAxis[kr] +
+              " by 20 deg or more, with the sphere centres spread across the scanner's " + others(kr));
+    const std::string parent = cell.setup == Setup::EyeToHand ? "base" : "flange";
+    const int kt = weakAxis(p.sigma_translation_mm, options.max_axis_ratio);
+    if (kt >= 0)
+      add(out, CheckVerdict::Weak,
+          "translation along the " + parent + "'s " + kAxis[kt] + " axis is weakly determined (sigma " +
+              num(p.sigma_translation_mm[kt]) + " mm, " + num(median3(p.sigma_translation_mm)) +
+              " mm along the others): add poses tilted about the " + parent + "'s " + others(kt) +
+              " axes by 20 deg or more");
+    if (estimate_center) {
+      const std::string frame = cell.setup == Setup::EyeToHand ? "flange" : "base";
+      const int kp = weakAxis(p.sigma_sphere_center_mm, options.max_axis_ratio);
+      if (kp >= 0)
+        add(out, CheckVerdict::Weak,
+            "sphere centre along the " + frame + "'s " + kAxis[kp] + " axis is weakly determined (sigma " +
+                num(p.sigma_sphere_center_mm[kp]) + " mm): add poses tilted about the " + frame + "'s " +
+                others(kp) + " axes by 20 deg or more");
+    }
+    if (p.working_volume_rms_mm > options.max_error_mm)
+      add(out, CheckVerdict::Weak,
+          "predicted error at the working volume " + num(p.working_volume_rms_mm) + " mm exceeds " +
+              num(options.max_error_mm) + " mm: add poses (spread the tilts and section radii)");
+  }
+  if (!usable.empty() && r_min / R > 0.95)
+    add(out, CheckVerdict::Weak,
+        "sections all near the equator (radii " + num(r_min) + "-" + num(r_max) + " mm of R = " + num(R) +
+            " mm): the centre's offset from the laser plane is poorly known; add poses with the laser plane " +
+            num(0.3 * R) + "-" + num(0.8 * R) + " mm from the sphere centre");
+  else if (!usable.empty() && out.band_quarters < options.min_band_quarters)
+    add(out, CheckVerdict::Weak,
+        "section radii cover " + num(r_min) + "-" + num(r_max) + " mm, " + std::to_string(out.band_quarters) +
+            " of the 4 quarters of the band " + num(cell.band_min * R) + "-" + num(cell.band_max * R) +
+            " mm: add poses with sections across the band");
+  std::stable_sort(out.findings.begin(), out.findings.end(), [](const CheckFinding& a, const CheckFinding& b) {
+    return static_cast<int>(a.severity) > static_cast<int>(b.severity);
+  });
+  return out;
+}
+
+}  // namespace
+
+PoseSetCheck checkPoseSet(const CellDescription& cell_in, const Dataset& dataset, const CheckOptions& options) {
+  if (dataset.setup != cell_in.setup)
+    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
+                       " differs from the cell's " + toString(cell_in.setup));
+  CellDescription cell = cell_in;
+  cell.sphere_radius = dataset.sphere_radius;
+  if (dataset.sphere_center) cell.sphere_center = *dataset.sphere_center;
+  AlignedVector<Eigen::Isometry3d> poses;
+  std::vector<std::string> names;
+  for (const DatasetSample& s : dataset.samples) {
+    if (s.role != Role::Calibrate) continue;
+    poses.push_back(s.T_BE);
+    names.push_back(s.scan);
+  }
+  return run(cell, poses, names, !dataset.sphere_center.has_value(), options);
+}
+
+PoseSetCheck checkPoseSet(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                          bool estimate_center, const CheckOptions& options) {
+  std::vector<std::string> names;
+  for (std::size_t i = 0; i < poses.size(); ++i) names.push_back("pose " + std::to_string(i + 1));
+  return run(cell, poses, names, estimate_center, options);
+}
+
+}  // namespace spherecal

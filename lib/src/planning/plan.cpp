@@ -1,0 +1,358 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal plan`: candidates, selection, output folder, simulation at given poses
+// (docs/planning.md, "The optimisation").
+#include "spherecal/planning/plan.h"
+
+#include <stdlib.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <sstream>
+
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/vendor/robot_program.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kPi = 3.14159265358979323846;
+double rad(double d) { return d * kPi / 180.0; }
+
+using Rng = std::mt19937;
+double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+
+Eigen::Matrix3d expSo3(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  return a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+}
+
+/// One random pose: orientation uniform in the tilt box, sphere centre uniform over the
+/// field of view with the section radius uniform over the band; the position follows.
+Eigen::Isometry3d drawPose(const CellDescription& cell, Rng& rng) {
+  Eigen::Vector3d w;
+  for (int k = 0; k < 3; ++k) w[k] = rad(uniform(rng, -cell.tilt_max_deg[k], cell.tilt_max_deg[k] + 1e-12));
+  const Eigen::Matrix3d R_BE = cell.reference_rotation * expSo3(w);
+  const double R = cell.sphere_radius;
+  const double r = R * uniform(rng, cell.band_min, cell.band_max);
+  const double y = (uniform(rng, 0, 1) < 0.5 ? -1 : 1) * std::sqrt(std::max(0.0, R * R - r * r));
+  const FieldOfView& f = cell.scanner.fov;
+  const double z = uniform(rng, std::min(f.z_near, f.z_far), std::max(f.z_near, f.z_far));
+  double x0, x1;
+  f.xRange(z, x0, x1);
+  const Eigen::Vector3d c(uniform(rng, x0, x1), y, z);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R_BE;
+  if (cell.setup == Setup::EyeToHand)
+    T.translation() = cell.T_nominal * c - R_BE * cell.sphere_center;
+  else
+    T.translation() = cell.sphere_center - R_BE * (cell.T_nominal * c);
+  return T;
+}
+
+AlignedVector<PoseGeometry> feasibleCandidates(const CellDescription& cell, int count, Rng& rng, int& drawn) {
+  AlignedVector<PoseGeometry> out;
+  drawn = 0;
+  const long max_draws = 200L * count + 10000;
+  while (static_cast<int>(out.size()) < count && drawn < max_draws) {
+    ++drawn;
+    PoseGeometry g = poseGeometry(cell, drawPose(cell, rng));
+    if (poseFeasible(cell, g)) out.push_back(g);
+  }
+  return out;
+}
+
+/// trace(M cov_66), cov = A^-1 B A^-1 (with a tiny ridge so that partial sets compare).
+double objective(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& M, double ridge) {
+  const int k = static_cast<int>(A.rows());
+  Eigen::MatrixXd Ar = A;
+  Ar.diagonal().array() += ridge;
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Ar);
+  const Eigen::MatrixXd X = ldlt.solve(Eigen::MatrixXd::Identity(k, k));
+  const Eigen::MatrixXd cov = X * B * X;
+  return (M * cov.topLeftCorner(6, 6)).trace();
+}
+
+Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, double rot_sigma_rad, Rng& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Vector3d dp, w;
+  for (int k = 0; k < 3; ++k) dp[k] = pos_sigma * n(rng);
+  for (int k = 0; k < 3; ++k) w[k] = rot_sigma_rad * n(rng);
+  Eigen::Isometry3d out = pose;
+  out.linear() = expSo3(w) * pose.linear();
+  out.translation() += dp;
+  return out;
+}
+
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+std::string vec(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+
+std::vector<vendor::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
+                                           PoseConvention convention) {
+  std::vector<vendor::RobotTarget> t;
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    t.push_back(vendor::RobotTarget::fromPose(prefix + std::to_string(i + 1), poses[i], convention));
+  return t;
+}
+
+std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
+  const AccuracyPrediction& p = plan.prediction;
+  std::ostringstream y;
+  y << "# Predicted accuracy of this pose set (docs/planning.md): the solver's spread (1 sigma)\n"
+    << "# from the error model, with the cell's noise figures. Not a measurement.\n"
+    << "spherecal_prediction: 1\nsetup: " << toString(cell.setup) << "\nunits: mm\nseed: " << plan.seed
+    << "\nposes: " << plan.poses.size() << "\nestimate_center: " << (cell.estimate_center ? "true" : "false")
+    << "\nworking_volume_rms_mm: " << num(p.working_volume_rms_mm)
+    << "\ncondition_number: " << num(p.condition_number)
+    << "\nsigma_rotation_deg: " << vec(p.sigma_rotation_deg) << "   # about the "
+    << (cell.setup == Setup::EyeToHand ? "base" : "flange") << " axes"
+    << "\nsigma_rotation_scanner_deg: " << vec(p.sigma_rotation_scanner_deg) << "   # about the scanner axes"
+    << "\nsigma_translation_mm: " << vec(p.sigma_translation_mm)
+    << "\nsigma_sphere_center_mm: " << vec(p.sigma_sphere_center_mm)
+    << "\ncandidates: {drawn: " << plan.candidates_drawn << ", feasible: " << plan.candidates_feasible << "}\n"
+    << "samples:\n";
+  for (std::size_t i = 0; i < plan.poses.size(); ++i) {
+    const PoseGeometry& g = plan.poses[i];
+    char name[32];
+    std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
+    y << "  - {scan: " << name << ", section_radius: " << num(g.section_radius)
+      << ", center_scanner: " << vec(g.center_scanner) << ", view_margin_mm: " << num(g.view_margin)
+      << ", incidence_deg: " << num(g.incidence_deg) << ", tilt_deg: "
+      << vec(Eigen::Vector3d(g.tilt_deg[0], g.tilt_deg[1], g.tilt_deg[2])) << "}\n";
+  }
+  return y.str();
+}
+
+}  // namespace
+
+AlignedVector<PoseGeometry> randomFeasiblePoses(const CellDescription& cell, int count, std::uint64_t seed) {
+  validateCell(cell, "cell");
+  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  int drawn = 0;
+  AlignedVector<PoseGeometry> out = feasibleCandidates(cell, count, rng, drawn);
+  if (static_cast<int>(out.size()) < count)
+    throw DegenerateData("cell: only " + std::to_string(out.size()) + " feasible poses in " + std::to_string(drawn) +
+                         " draws; widen the reach, tilt limits or section band");
+  return out;
+}
+
+PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOptions& options) {
+  validateCell(cell, cell.path.empty() ? std::string("cell") : cell.path.string());
+  PosePlan plan;
+  plan.seed = seed;
+  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  const AlignedVector<PoseGeometry> cand = feasibleCandidates(cell, options.candidates, rng, plan.candidates_drawn);
+  plan.candidates_feasible = static_cast<int>(cand.size());
+  const int n = cell.poses;
+  if (static_cast<int>(cand.size()) < std::max(n, 2 * n))
+    throw DegenerateData((cell.path.empty() ? std::string("cell") : cell.path.string()) + ": only " +
+                         std::to_string(cand.size()) + " feasible poses in " + std::to_string(plan.candidates_drawn) +
+                         " draws (need " + std::to_string(2 * n) +
+                         "): widen robot.reach, robot.tilt_max_deg, section_band or max_incidence_deg");
+  const int k = cell.estimate_center ? 9 : 6;
+  AlignedVector<PoseInformation> contrib;
+  for (const PoseGeometry& g : cand) contrib.push_back(poseInformation(cell, g));
+  const Eigen::MatrixXd M = workingVolumeMetric(cell);
+  double scale = 0;
+  for (const PoseInformation& c : contrib) scale += c.a.trace();
+  const double ridge = 1e-9 * scale / contrib.size();
+
+  std::vector<int> chosen;
+  std::vector<char> used(cand.size(), 0);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k), B = Eigen::MatrixXd::Zero(k, k);
+  // Greedy: add the candidate that lowers the predicted working-volume error most.
+  for (int j = 0; j < n; ++j) {
+    int best = -1;
+    double best_f = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < cand.size(); ++c) {
+      if (used[c]) continue;
+      const double f = objective(A + contrib[c].a.topLeftCorner(k, k), B + contrib[c].b.topLeftCorner(k, k), M, ridge);
+      if (f < best_f) best_f = f, best = static_cast<int>(c);
+    }
+    chosen.push_back(best);
+    used[best] = 1;
+    A += contrib[best].a.topLeftCorner(k, k);
+    B += contrib[best].b.topLeftCorner(k, k);
+  }
+  // Exchange (Fedorov): swap a chosen pose for a candidate while that lowers the error.
+  double f_now = objective(A, B, M, ridge);
+  for (int pass = 0; pass < options.exchange_passes; ++pass) {
+    bool improved = false;
+    for (int i = 0; i < n; ++i) {
+      const int out_c = chosen[i];
+      const Eigen::MatrixXd A0 = A - contrib[out_c].a.topLeftCorner(k, k);
+      const Eigen::MatrixXd B0 = B - contrib[out_c].b.topLeftCorner(k, k);
+      int best = -1;
+      double best_f = f_now * (1 - 1e-9);
+      for (std::size_t c = 0; c < cand.size(); ++c) {
+        if (used[c]) continue;
+        const double f = objective(A0 + contrib[c].a.topLeftCorner(k, k), B0 + contrib[c].b.topLeftCorner(k, k), M, ridge);
+        if (f < best_f) best_f = f, best = static_cast<int>(c);
+      }
+      if (best >= 0) {
+        used[out_c] = 0;
+        used[best] = 1;
+        chosen[i] = best;
+        A = A0 + contrib[best].a.topLeftCorner(k, k);
+        B = B0 + contrib[best].b.topLeftCorner(k, k);
+        f_now = best_f;
+        improved = true;
+      }
+    }
+    if (!improved) break;
+  }
+  for (int c : chosen) plan.poses.push_back(cand[c]);
+  plan.prediction = predictAccuracy(cell, plan.poses, cell.estimate_center);
+  if (!plan.prediction.valid)
+    throw DegenerateData("cell: the planned poses do not determine the transform; widen the tilt limits");
+  return plan;
+}
+
+std::string formatKukaSrc(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
+  // The E6POS lines come from the vendor room's writer (one grammar per format).
+  const std::string dat = vendor::formatKukaDat(targetsOf(poses, "XP", PoseConvention::Kuka), module);
+  std::istringstream in(dat);
+  std::ostringstream o;
+  o << "&ACCESS RVP\n&REL 1\nDEF " << module << "( )\n"
+    << ";spherecal plan: move through the poses, take one profile at each (trigger the scan\n"
+    << ";where the WAIT is). Run with $TOOL = $NULLFRAME and $BASE = $ROBROOT: the positions are\n"
+    << ";the flange in the robot base, mm, deg, R = Rz(A) Ry(B) Rx(C). Set S and T for your cell.\n";
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("DECL ", 0) == 0) o << line << '\n';
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    o << "PTP XP" << i + 1 << "\nWAIT SEC 0.5 ;scan " << i << '\n';
+  o << "END\n";
+  return o.str();
+}
+
+std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
+  std::string mod = vendor::formatAbbRapid(targetsOf(poses, "p", PoseConvention::Quaternion), module);
+  std::ostringstream proc;
+  proc << "  ! spherecal plan: move through the poses, take one profile at each (at the WaitTime).\n"
+       << "  ! Set the robconf of each target for your cell.\n  PROC main()\n";
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    proc << "    MoveJ p" << i + 1 << ", v100, fine, tool0\\WObj:=wobj0;\n    WaitTime 0.5;\n";
+  proc << "  ENDPROC\n";
+  const std::size_t at = mod.rfind("ENDMODULE");
+  SPHERECAL_ASSERT(at != std::string::npos);
+  mod.insert(at, proc.str());
+  return mod;
+}
+
+void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path& dir, bool force) {
+  std::error_code ec;
+  if (fs::exists(dir, ec)) {
+    if (!fs::is_directory(dir, ec)) throw InvalidInput(dir.string() + ": exists and is not a folder");
+    if (!fs::is_empty(dir, ec) && !force)
+      throw InvalidInput(dir.string() + ": folder not empty (use --force to replace it)");
+  }
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (const PoseGeometry& g : plan.poses) poses.push_back(g.T_BE);
+  const fs::path abs_out = fs::absolute(dir);
+  std::string tmpl = (abs_out.parent_path() / ("." + abs_out.filename().string() + ".plan-XXXXXX")).string();
+  if (!::mkdtemp(tmpl.data())) throw IoError(dir.string() + ": cannot create a temporary folder beside it");
+  const fs::path tmp = tmpl;
+  try {
+    Dataset ds;
+    ds.setup = cell.setup;
+    ds.units = "mm";
+    ds.unit_scale = 1;
+    ds.sphere_radius = cell.sphere_radius;
+    if (!cell.estimate_center) ds.sphere_center = cell.sphere_center;
+    ds.center_side = +1;
+    ds.convention = cell.convention;
+    for (std::size_t i = 0; i < plan.poses.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
+      DatasetSample s;
+      s.scan = name;
+      s.T_BE = plan.poses[i].T_BE;
+      s.side = plan.poses[i].center_scanner.y() >= 0 ? +1 : -1;
+      ds.samples.push_back(s);
+    }
+    writeDatasetFiles(ds, tmp / "dataset.yaml", "poses.csv");
+    (void)loadDataset(tmp / "dataset.yaml");  // what we wrote must read back
+    if (cell.program == "fanuc-ls")
+      writeFileAtomic(tmp / "plan.ls", vendor::formatFanucLs(targetsOf(poses, "P", PoseConvention::Fanuc), "SPHERECAL_PLAN"));
+    else if (cell.program == "abb-rapid")
+      writeFileAtomic(tmp / "Plan.mod", formatAbbProgram(poses, "SpherecalPlan"));
+    else if (cell.program == "kuka-krl") {
+      writeFileAtomic(tmp / "plan.src", formatKukaSrc(poses, "plan"));
+      writeFileAtomic(tmp / "plan_poses.dat",
+                      vendor::formatKukaDat(targetsOf(poses, "XP", PoseConvention::Kuka), "plan_poses"));
+    }
+    writeFileAtomic(tmp / "prediction.yaml", predictionYaml(cell, plan));
+    fs::create_directory(tmp / "scans");
+    if (fs::exists(dir, ec)) {
+      const fs::path old = tmp.string() + ".old";
+      fs::rename(dir, old);
+      fs::rename(tmp, dir);
+      fs::remove_all(old, ec);
+    } else {
+      fs::rename(tmp, dir);
+    }
+  } catch (const fs::filesystem_error& e) {
+    fs::remove_all(tmp, ec);
+    throw IoError(dir.string() + ": cannot write the plan: " + e.what());
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+}
+
+SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen::Isometry3d>& poses,
+                                 std::uint64_t seed) {
+  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  const double R = cfg.sphere_radius + cfg.radius_certificate_error;
+  SimulatedDataset out;
+  Dataset& ds = out.dataset;
+  ds.setup = cfg.setup;
+  ds.sphere_radius = cfg.sphere_radius;
+  if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
+  ds.center_side = +1;
+  ds.poses_path = "poses.csv";
+  SimTruth& truth = out.truth;
+  truth.setup = cfg.setup;
+  truth.preset = cfg.preset;
+  truth.seed = seed;
+  truth.T_true = cfg.transform;
+  truth.sphere_center = cfg.sphere_center;
+  truth.sphere_radius_true = R;
+  truth.sphere_radius_nominal = cfg.sphere_radius;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Isometry3d& T_BE = poses[i];
+    const Eigen::Vector3d c = cfg.setup == Setup::EyeToHand ? Eigen::Vector3d(cfg.transform.inverse() * (T_BE * cfg.sphere_center))
+                                                            : Eigen::Vector3d((T_BE * cfg.transform).inverse() * cfg.sphere_center);
+    const Side side = c.y() >= 0 ? +1 : -1;
+    char name[32];
+    std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
+    DatasetSample s;
+    s.scan = name;
+    s.scan_path = name;
+    s.T_BE = perturb(T_BE, cfg.robot.position_sigma, rad(cfg.robot.rotation_sigma_deg), rng);
+    s.side = cfg.write_sides ? side : kSideAuto;
+    s.line = static_cast<int>(i) + 2;
+    ds.samples.push_back(s);
+    SimTruth::Sample ts;
+    ts.scan = name;
+    ts.T_BE_true = T_BE;
+    ts.center_scanner = c;
+    ts.section_radius = std::sqrt(std::max(0.0, R * R - c.y() * c.y()));
+    ts.side = side;
+    truth.samples.push_back(ts);
+    const std::uint64_t profile_seed = (static_cast<std::uint64_t>(rng()) << 32) | rng();
+    out.profiles.push_back(simulateProfile(cfg.scanner, c, R, profile_seed));
+  }
+  return out;
+}
+
+}  // namespace spherecal

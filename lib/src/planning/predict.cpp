@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Predicted accuracy of a pose set (docs/planning.md, "The error model").
+#include "spherecal/planning/predict.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+
+#include "spherecal/geometry/section.h"
+
+namespace spherecal {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+double deg(double rad) { return rad * 180.0 / kPi; }
+double rad(double d) { return d * kPi / 180.0; }
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+/// Smallest signed distance of (x, z) inside the field of view (negative outside).
+double fovMargin(const FieldOfView& f, double x, double z) {
+  const double z_lo = std::min(f.z_near, f.z_far), z_hi = std::max(f.z_near, f.z_far);
+  double m = std::min(z - z_lo, z_hi - z);
+  const double zc = std::clamp(z, z_lo, z_hi);
+  double x_min, x_max;
+  f.xRange(zc, x_min, x_max);
+  m = std::min({m, x - x_min, x_max - x});
+  return m;
+}
+
+/// Covariance of the circle (x_c, z_c, r) fitted to the predicted lit arc: sigma^2 (J^T J)^-1
+/// over the pixels that hit it, the range noise growing as 1/cos(incidence) (the simulator's
+/// and Liu 2021 sec. 2.1's model), grazing points (cos i < 0.25) left out as the fit's arc
+/// trimming does.
+bool circleCovariance(const CellDescription& cell, const Eigen::Vector3d& c, double r, Eigen::Matrix3d& cov,
+                      int& count) {
+  const FieldOfView& f = cell.scanner.fov;
+  const double s_t = f.towardSensor().z();
+  const double R = cell.sphere_radius;
+  const double apex_z = c.z() + s_t * r;
+  double x_min, x_max;
+  f.xRange(std::clamp(apex_z, std::min(f.z_near, f.z_far), std::max(f.z_near, f.z_far)), x_min, x_max);
+  const int n = cell.scanner.points;
+  const double step = (x_max - x_min) / (n - 1);
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  count = 0;
+  if (!(step > 0) || !(r > 0)) return false;
+  const int k0 = std::max(0, static_cast<int>(std::ceil((c.x() - r - x_min) / step)));
+  const int k1 = std::min(n - 1, static_cast<int>(std::floor((c.x() + r - x_min) / step)));
+  for (int k = k0; k <= k1; ++k) {
+    const double x = x_min + k * step;
+    const double sphi = (x - c.x()) / r;
+    if (std::abs(sphi) >= 1) continue;
+    const double cphi = std::sqrt(1 - sphi * sphi);
+    const double z = c.z() + s_t * r * cphi;
+    if (fovMargin(f, x, z) < 0) continue;
+    const double cos_i = r * cphi / R;
+    if (cos_i < 0.25) continue;
+    const double sigma_g = cell.scanner.point_sigma / cos_i * cphi;  // along the radius
+    const Eigen::Vector3d j(-sphi, -s_t * cphi, -1.0);
+    info += j * j.transpose() / (sigma_g * sigma_g);
+    ++count;
+  }
+  if (count < 6) return false;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(info);
+  if (!(es.eigenvalues()(0) > 1e-12 * es.eigenvalues()(2))) return false;
+  cov = info.inverse();
+  return true;
+}
+
+}  // namespace
+
+PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& T_BE) {
+  PoseGeometry g;
+  g.T_BE = T_BE;
+  const double R = cell.sphere_radius;
+  Eigen::Matrix3d R_BC;
+  if (cell.setup == Setup::EyeToHand) {
+    g.center_scanner = cell.T_nominal.inverse() * (T_BE * cell.sphere_center);
+    R_BC = cell.T_nominal.linear();
+  } else {
+    g.center_scanner = (T_BE * cell.T_nominal).inverse() * cell.sphere_center;
+    R_BC = T_BE.linear() * cell.T_nominal.linear();
+  }
+  const Eigen::Vector3d& c = g.center_scanner;
+  g.plane_hits = std::abs(c.y()) < R;
+  g.section_radius = g.plane_hits ? std::sqrt(R * R - c.y() * c.y()) : 0.0;
+  const FieldOfView& f = cell.scanner.fov;
+  if (g.plane_hits) {
+    const double r = g.section_radius, s_t = f.towardSensor().z();
+    g.view_margin = std::min({fovMargin(f, c.x(), c.z() + s_t * r), fovMargin(f, c.x() - r, c.z()),
+                              fovMargin(f, c.x() + r, c.z())});
+    g.in_view = g.view_margin >= 0;
+  } else {
+    g.view_margin = -(std::abs(c.y()) - R);
+  }
+  const Eigen::Vector3d to_sensor = R_BC * f.towardSensor();
+  const Eigen::Vector3d facing =
+      cell.setup == Setup::EyeToHand ? Eigen::Vector3d(T_BE.linear() * cell.facing.normalized()) : cell.facing.normalized();
+  g.incidence_deg = deg(std::acos(std::clamp(to_sensor.dot(facing), -1.0, 1.0)));
+  const Eigen::AngleAxisd aa(cell.reference_rotation.transpose() * T_BE.linear());
+  const Eigen::Vector3d w = aa.angle() * aa.axis();
+  for (int k = 0; k < 3; ++k) g.tilt_deg[k] = deg(w[k]);
+  g.in_reach = (T_BE.translation().array() >= cell.reach_min.array()).all() &&
+               (T_BE.translation().array() <= cell.reach_max.array()).all();
+  if (g.plane_hits && g.in_view) {
+    Eigen::Matrix3d cov;
+    if (circleCovariance(cell, c, g.section_radius, cov, g.arc_points)) {
+      CircleFit fit;
+      fit.circle = Circle{c.x(), c.z(), g.section_radius};
+      fit.covariance = cov;
+      g.center_covariance = sectionToSphereCenter(fit, R, c.y() >= 0 ? +1 : -1).covariance;
+    } else {
+      g.in_view = false;  // too few points on the arc to fit
+    }
+  }
+  return g;
+}
+
+bool poseFeasible(const CellDescription& cell, const PoseGeometry& g) {
+  if (!g.plane_hits || !g.in_view || !g.in_reach) return false;
+  const double lever = g.center_scanner.norm();
+  const double margin = 0.5 + cell.nominal_translation_mm + rad(cell.nominal_rotation_deg) * lever;
+  if (g.view_margin < margin) return false;
+  const double u = g.section_radius / cell.sphere_radius;
+  if (u < cell.band_min || u > cell.band_max) return false;
+  if (g.incidence_deg > cell.max_incidence_deg) return false;
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(g.tilt_deg[k]) > cell.tilt_max_deg[k]) return false;
+  return true;
+}
+
+Eigen::Vector3d modelResidual(Setup setup, const Eigen::Isometry3d& T, const Eigen::Vector3d& p,
+                              const Eigen::Vector3d& c, const Eigen::Isometry3d& T_BE) {
+  const Eigen::Matrix3d& Ri = T_BE.linear();
+  const Eigen::Vector3d ti = T_BE.translation();
+  if (setup == Setup::EyeToHand) return T.linear() * c + T.translation() - Ri * p - ti;
+  return T.linear() * c + T.translation() - Ri.transpose() * (p - ti);
+}
+
+Eigen::Matrix<double, 3, 9> modelJacobian(Setup setup, const Eigen::Isometry3d& T, const Eigen::Vector3d& p,
+                                          const Eigen::Vector3d& c, const Eigen::Isometry3d& T_BE) {
+  (void)p;
+  Eigen::Matrix<double, 3, 9> J;
+  J.block<3, 3>(0, 0) = -skew(T.linear() * c);  // d(Exp(w) R c)/dw at w = 0
+  J.block<3, 3>(0, 3).setIdentity();
+  J.block<3, 3>(0, 6) = setup == Setup::EyeToHand ? Eigen::Matrix3d(-T_BE.linear())
+                                                  : Eigen::Matrix3d(-T_BE.linear().transpose());
+  return J;
+}
+
+AlignedVector<Eigen::Vector3d> workingVolumePoints(const CellDescription& cell) {
+  const FieldOfView& f = cell.scanner.fov;
+  AlignedVector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 5; ++i) {
+    const double z = f.z_near + (f.z_far - f.z_near) * i / 4.0;
+    double x0, x1;
+    f.xRange(z, x0, x1);
+    for (int j = 0; j < 5; ++j) pts.emplace_back(x0 + (x1 - x0) * j / 4.0, 0.0, z);
+  }
+  return pts;
+}
+
+double workingVolumeError(const CellDescription& cell, const Eigen::Isometry3d& T_a, const Eigen::Isometry3d& T_b) {
+  double s = 0;
+  const AlignedVector<Eigen::Vector3d> pts = workingVolumePoints(cell);
+  for (const Eigen::Vector3d& x : pts) s += (T_a * x - T_b * x).squaredNorm();
+  return std::sqrt(s / pts.size());
+}
+
+PoseInformation poseInformation(const CellDescription& cell, const PoseGeometry& g) {
+  const Eigen::Isometry3d& T = cell.T_nominal;
+  const Eigen::Matrix<double, 3, 9> J = modelJacobian(cell.setup, T, cell.sphere_center, g.center_scanner, g.T_BE);
+  const Eigen::Matrix3d Cc = T.linear() * g.center_covariance * T.linear().transpose();
+  // Robot repeatability: reported pose = (Exp(w) R_i, t_i + dp), w and dp isotropic (the
+  // simulator's model); its effect on r = R c + t - A_i p - b_i in the model's frame.
+  const double sp2 = cell.position_sigma * cell.position_sigma;
+  const double sw2 = std::pow(rad(cell.rotation_sigma_deg), 2);
+  Eigen::Matrix3d pose_cov;
+  if (cell.setup == Setup::EyeToHand) {
+    const Eigen::Vector3d q = g.T_BE.linear() * cell.sphere_center;
+    pose_cov = sp2 * Eigen::Matrix3d::Identity() + sw2 * skew(q) * skew(q).transpose();
+  } else {
+    const Eigen::Vector3d v = cell.sphere_center - g.T_BE.translation();
+    const Eigen::Matrix3d base = sp2 * Eigen::Matrix3d::Identity() + sw2 * skew(v) * skew(v).transpose();
+    pose_cov = g.T_BE.linear().transpose() * base * g.T_BE.linear();
+  }
+  const double ss2 = cell.solver_robot_sigma * cell.solver_robot_sigma;
+  const Eigen::Matrix3d W = (Cc + ss2 * Eigen::Matrix3d::Identity()).inverse();  // the solver's weight
+  PoseInformation out;
+  out.a = J.transpose() * W * J;
+  out.b = J.transpose() * W * (Cc + pose_cov) * W * J;
+  return out;
+}
+
+Eigen::Matrix<double, 6, 6> workingVolumeMetric(const CellDescription& cell) {
+  Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Zero();
+  const AlignedVector<Eigen::Vector3d> pts = workingVolumePoints(cell);
+  for (const Eigen::Vector3d& x : pts) {
+    Eigen::Matrix<double, 3, 6> G;
+    G.leftCols<3>() = -skew(cell.T_nominal.linear() * x);  // d(Exp(w) R x + t)/dw
+    G.rightCols<3>().setIdentity();
+    M += G.transpose() * G;
+  }
+  return M / static_cast<double>(pts.size());
+}
+
+AccuracyPrediction predictAccuracy(const CellDescription& cell, const AlignedVector<PoseGeometry>& poses,
+                                   bool estimate_center) {
+  AccuracyPrediction out;
+  const int k = estimate_center ? 9 : 6;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k), B = Eigen::MatrixXd::Zero(k, k);
+  const Eigen::Isometry3d& T = cell.T_nominal;
+  int used = 0;
+  for (const PoseGeometry& g : poses) {
+    if (!g.plane_hits || !g.in_view) continue;
+    ++used;
+    const PoseInformation info = poseInformation(cell, g);
+    A += info.a.topLeftCorner(k, k);
+    B += info.b.topLeftCorner(k, k);
+  }
+  if (used < (estimate_center ? 4 : 3)) return out;
+  const Eigen::VectorXd d = A.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd S = d.asDiagonal() * A * d.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);
+  const double lmin = es.eigenvalues()(0), lmax = es.eigenvalues()(k - 1);
+  out.condition_number = lmin > 0 ? lmax / lmin : std::numeric_limits<double>::infinity();
+  if (!(lmin > 1e-12 * lmax)) return out;
+  const Eigen::MatrixXd Ainv = A.inverse();
+  const Eigen::MatrixXd cov = Ainv * B * Ainv;
+  out.covariance.topLeftCorner(k, k) = cov;
+  for (int i = 0; i < 3; ++i) {
+    out.sigma_rotation_deg[i] = deg(std::sqrt(cov(i, i)));
+    out.sigma_translation_mm[i] = std::sqrt(cov(3 + i, 3 + i));
+    if (estimate_center) out.sigma_sphere_center_mm[i] = std::sqrt(cov(6 + i, 6 + i));
+  }
+  const Eigen::Matrix3d rot_c = T.linear().transpose() * cov.topLeftCorner(3, 3) * T.linear();
+  for (int i = 0; i < 3; ++i) out.sigma_rotation_scanner_deg[i] = deg(std::sqrt(rot_c(i, i)));
+  const double s = (workingVolumeMetric(cell) * cov.topLeftCorner(6, 6)).trace();
+  out.working_volume_rms_mm = std::sqrt(s);
+  out.valid = true;
+  return out;
+}
+
+}  // namespace spherecal

@@ -1,0 +1,142 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// planning: `check` flags the degenerate and weak patterns with the words of docs/planning.md
+// and passes good sets.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "spherecal/planning/check.h"
+#include "spherecal/planning/plan.h"
+
+namespace spherecal {
+namespace {
+
+/// The flange pose with orientation R_BE that puts the sphere centre at c (scanner frame)
+/// under the cell's nominal transform.
+Eigen::Isometry3d poseFor(const CellDescription& cell, const Eigen::Matrix3d& R_BE, const Eigen::Vector3d& c) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R_BE;
+  T.translation() = cell.setup == Setup::EyeToHand ? Eigen::Vector3d(cell.T_nominal * c - R_BE * cell.sphere_center)
+                                                   : Eigen::Vector3d(cell.sphere_center - R_BE * (cell.T_nominal * c));
+  return T;
+}
+
+/// Sphere centres spread over the middle of the field of view, |y| = offset.
+Eigen::Vector3d centreAt(const CellDescription& cell, int i, int n, double offset) {
+  const FieldOfView& f = cell.scanner.fov;
+  const double u = (i + 0.5) / n;
+  const double z = f.z_near + (f.z_far - f.z_near) * (0.55 + 0.2 * std::sin(7.0 * u));
+  double x0, x1;
+  f.xRange(z, x0, x1);
+  const double x = 0.5 * (x0 + x1) + 0.2 * (x1 - x0) * std::cos(5.0 * u);
+  return {x, (i % 2 ? 1 : -1) * offset, z};
+}
+
+Eigen::Matrix3d rot(const Eigen::Vector3d& deg) {
+  const Eigen::Vector3d w = deg * (3.14159265358979323846 / 180);
+  return w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
+}
+
+bool mentions(const PoseSetCheck& c, const std::string& words) {
+  for (const CheckFinding& f : c.findings)
+    if (f.message.find(words) != std::string::npos) return true;
+  return false;
+}
+
+std::string all(const PoseSetCheck& c) {
+  std::string s;
+  for (const CheckFinding& f : c.findings) s += f.message + "\n";
+  return s;
+}
+
+class CheckPatterns : public ::testing::TestWithParam<const char*> {
+protected:
+  CellDescription cell = cellFromSimConfig(simPreset(GetParam()));
+};
+
+TEST_P(CheckPatterns, RandomFeasibleAndPlannedSetsPass) {
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    SCOPED_TRACE(seed);
+    AlignedVector<Eigen::Isometry3d> poses;
+    for (const PoseGeometry& g : randomFeasiblePoses(cell, 20, seed)) poses.push_back(g.T_BE);
+    const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+    EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
+    EXPECT_EQ(c.usable, 20);
+    EXPECT_TRUE(c.prediction.valid);
+  }
+  PlanOptions small;
+  small.candidates = 600;
+  AlignedVector<Eigen::Isometry3d> planned;
+  for (const PoseGeometry& g : planPoses(cell, 5, small).poses) planned.push_back(g.T_BE);
+  const PoseSetCheck c = checkPoseSet(cell, planned, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
+}
+
+TEST_P(CheckPatterns, RotationsAboutOneAxisAreRefusedInTheSolversWords) {
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 20; ++i)
+    poses.push_back(poseFor(cell, cell.reference_rotation * rot({0, 0, -40.0 + 4.0 * i}), centreAt(cell, i, 20, 8.0)));
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Degenerate) << all(c);
+  EXPECT_TRUE(mentions(c, "the robot rotations are all about one axis")) << all(c);
+}
+
+TEST_P(CheckPatterns, TranslationsOnlyAreRefused) {
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 20; ++i) poses.push_back(poseFor(cell, cell.reference_rotation, centreAt(cell, i, 20, 4.0 + 0.4 * i)));
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Degenerate) << all(c);
+  EXPECT_TRUE(mentions(c, "the robot rotations are all equal")) << all(c);
+  // With the sphere centre given, translations alone determine the transform.
+  const PoseSetCheck given = checkPoseSet(cell, poses, false, {});
+  EXPECT_NE(given.verdict, CheckVerdict::Degenerate) << all(given);
+}
+
+TEST_P(CheckPatterns, SectionsNearTheEquatorAreWeak) {
+  AlignedVector<Eigen::Isometry3d> poses;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-20, 20);
+  for (int i = 0; i < 20; ++i)
+    poses.push_back(poseFor(cell, cell.reference_rotation * rot({u(rng), u(rng), u(rng)}), centreAt(cell, i, 20, 0.5)));
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
+  EXPECT_TRUE(mentions(c, "sections all near the equator")) << all(c);
+}
+
+TEST_P(CheckPatterns, SphereOutOfViewIsNamed) {
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (const PoseGeometry& g : randomFeasiblePoses(cell, 20, 9)) poses.push_back(g.T_BE);
+  const FieldOfView& f = cell.scanner.fov;
+  // Pose 4: centre beyond the far limit; pose 7: the laser plane misses the sphere.
+  poses[3] = poseFor(cell, poses[3].linear(), Eigen::Vector3d(0, 5, f.z_far + 2 * (f.z_far - f.z_near)));
+  poses[6] = poseFor(cell, poses[6].linear(), Eigen::Vector3d(0, 1.5 * cell.sphere_radius, 0.5 * (f.z_near + f.z_far)));
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
+  EXPECT_EQ(c.usable, 18);
+  EXPECT_TRUE(mentions(c, "pose 4: sphere out of view")) << all(c);
+  EXPECT_TRUE(mentions(c, "pose 7: sphere out of view")) << all(c);
+  // All out of view: nothing to solve, refused.
+  for (auto& p : poses) p = poses[3];
+  EXPECT_EQ(checkPoseSet(cell, poses, true, {}).verdict, CheckVerdict::Degenerate);
+}
+
+TEST_P(CheckPatterns, NarrowTiltsNameTheWeakDirection) {
+  // Tilts of +-1.5 deg (above the solver's 1 deg refusal) with the centre estimated: the
+  // centre cannot be separated well from the translation.
+  AlignedVector<Eigen::Isometry3d> poses;
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-2.5, 2.5);
+  for (int i = 0; i < 20; ++i)
+    poses.push_back(poseFor(cell, cell.reference_rotation * rot({u(rng), u(rng), 30 * u(rng)}),
+                            centreAt(cell, i, 20, 3.0 + 0.45 * i)));
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
+  EXPECT_TRUE(mentions(c, "weakly determined")) << all(c);
+  EXPECT_TRUE(mentions(c, "by 20 deg or more")) << all(c);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothSetups, CheckPatterns, ::testing::Values("paper", "eye-in-hand"),
+                         [](const auto& info) { return std::string(info.param) == "paper" ? "EyeToHand" : "EyeInHand"; });
+
+}  // namespace
+}  // namespace spherecal

@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// planning: the prediction's model Jacobian against central differences, the cell file, the
+// per-pose geometry.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include "spherecal/error.h"
+#include "spherecal/planning/predict.h"
+#include "support/temp_dir.h"
+
+namespace spherecal {
+namespace {
+
+Eigen::Isometry3d randomPose(std::mt19937& rng, double spread) {
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Vector3d w(n(rng), n(rng), n(rng));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)) * spread;
+  return T;
+}
+
+Eigen::Isometry3d leftRotate(const Eigen::Isometry3d& T, const Eigen::Vector3d& w) {
+  Eigen::Isometry3d out = T;
+  out.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * T.linear();
+  return out;
+}
+
+TEST(PlanningModel, JacobianMatchesCentralDifferences) {
+  for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand})
+    for (unsigned seed = 1; seed <= 5; ++seed) {
+      SCOPED_TRACE(toString(setup) + " seed " + std::to_string(seed));
+      std::mt19937 rng(seed);
+      const Eigen::Isometry3d T = randomPose(rng, 500), T_BE = randomPose(rng, 800);
+      const Eigen::Vector3d p = randomPose(rng, 150).translation(), c = randomPose(rng, 50).translation();
+      const Eigen::Matrix<double, 3, 9> J = modelJacobian(setup, T, p, c, T_BE);
+      const double h = 1e-6;
+      for (int k = 0; k < 9; ++k) {
+        Eigen::Matrix<double, 9, 1> e = Eigen::Matrix<double, 9, 1>::Zero();
+        e[k] = h;
+        auto at = [&](double s) {
+          Eigen::Isometry3d Tp = leftRotate(T, s * e.head<3>());
+          Tp.translation() += s * e.segment<3>(3);
+          return modelResidual(setup, Tp, p + s * e.tail<3>(), c, T_BE);
+        };
+        const Eigen::Vector3d fd = (at(1) - at(-1)) / (2 * h);
+        // Central differences: error O(h^2 |r''|) plus rounding 1e-16 |r| / h; |r| ~ 1e3 mm.
+        const double tol = 1e-16 * 2e3 / h * 10 + 1e-6;
+        EXPECT_LT((fd - J.col(k)).norm(), tol) << "column " << k;
+      }
+    }
+}
+
+TEST(PlanningModel, ResidualIsFormatsMdResidual) {
+  std::mt19937 rng(7);
+  const Eigen::Isometry3d T = randomPose(rng, 500), T_BE = randomPose(rng, 800);
+  const Eigen::Vector3d p = randomPose(rng, 150).translation(), c = randomPose(rng, 50).translation();
+  // formats.md: e_i = |T_BC c - T_BE p_E| and |T_BE T_EC c - p_B|.
+  EXPECT_NEAR(modelResidual(Setup::EyeToHand, T, p, c, T_BE).norm(), (T * c - T_BE * p).norm(), 1e-9);
+  EXPECT_NEAR(modelResidual(Setup::EyeInHand, T, p, c, T_BE).norm(), (T_BE * (T * c) - p).norm(), 1e-9);
+}
+
+TEST(PlanningCell, FormatThenLoadGivesTheSameCell) {
+  for (const char* preset : {"paper", "eye-in-hand"}) {
+    SCOPED_TRACE(preset);
+    CellDescription a = cellFromSimConfig(simPreset(preset));
+    a.convention = PoseConvention::Fanuc;
+    a.program = "fanuc-ls";
+    test::TempDir dir;
+    const auto path = dir.path() / "cell.yaml";
+    std::ofstream(path) << formatCell(a);
+    const CellDescription b = loadCell(path);
+    EXPECT_EQ(b.setup, a.setup);
+    EXPECT_EQ(b.program, "fanuc-ls");
+    EXPECT_EQ(b.convention, PoseConvention::Fanuc);
+    EXPECT_LT((b.T_nominal.matrix() - a.T_nominal.matrix()).norm(), 1e-9);
+    EXPECT_LT((b.reference_rotation - a.reference_rotation).norm(), 1e-9);
+    EXPECT_NEAR(b.scanner.fov.z_far, a.scanner.fov.z_far, 1e-12);
+    EXPECT_EQ(b.poses, a.poses);
+  }
+}
+
+TEST(PlanningCell, UnknownKeyAndBadValuesNameTheKey) {
+  const std::string good = formatCell(cellFromSimConfig(simPreset("paper")));
+  struct Case {
+    std::string from, to, expect;
+  };
+  const Case cases[] = {
+      {"section_band:", "section_bnad:", "section_bnad"},
+      {"radius: 15", "radius: -1", "sphere.radius"},
+      {"radius: 15", "radius: abc", "sphere.radius"},
+      {"program: abb-rapid", "program: cobol", "program"},
+      {"setup: eye-to-hand", "setup: eye-on-hand", "setup"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.to);
+    std::string text = good;
+    const auto at = text.find(c.from);
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, c.from.size(), c.to);
+    test::TempDir dir;
+    const auto path = dir.path() / "cell.yaml";
+    std::ofstream(path) << text;
+    try {
+      loadCell(path);
+      FAIL() << "no exception";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(c.expect), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("cell.yaml"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(loadCell("/nonexistent/cell.yaml"), IoError);
+}
+
+TEST(PlanningGeometry, SimulatorPosesAreInViewWithTheirTrueCentres) {
+  for (const char* preset : {"paper", "eye-in-hand"}) {
+    SCOPED_TRACE(preset);
+    const SimConfig cfg = simPreset(preset);
+    const CellDescription cell = cellFromSimConfig(cfg);
+    const SimulatedDataset sim = simulate(cfg, 3);
+    for (const SimTruth::Sample& s : sim.truth.samples) {
+      const PoseGeometry g = poseGeometry(cell, s.T_BE_true);
+      EXPECT_LT((g.center_scanner - s.center_scanner).norm(), 1e-9);
+      EXPECT_NEAR(g.section_radius, s.section_radius, 1e-9);
+      EXPECT_TRUE(g.in_view) << s.scan << " margin " << g.view_margin;
+      EXPECT_GT(g.arc_points, 50);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace spherecal

@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal check MANIFEST --cell CELL.yaml`: judge a pose set before (or after) scanning.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/planning/check.h"
+
+namespace spherecal::cli {
+namespace {
+
+struct CheckArgs {
+  std::string manifest, cell;
+  CheckOptions options;
+  bool quiet = false;
+};
+
+std::string f3(const Eigen::Vector3d& v, const char* fmt = "%.3g") {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, (std::string(fmt) + " " + fmt + " " + fmt).c_str(), v.x(), v.y(), v.z());
+  return buf;
+}
+std::string g(double v, const char* fmt = "%.3g") {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+int runCheck(const CheckArgs& args) {
+  const CellDescription cell = loadCell(args.cell);
+  const Dataset dataset = loadDataset(args.manifest);
+  const PoseSetCheck c = checkPoseSet(cell, dataset, args.options);
+  const double R = dataset.sphere_radius;
+  std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", "
+            << c.poses.size() << " calibrate poses, sphere centre "
+            << (c.estimate_center ? "estimated" : "given") << "), cell " << printable(args.cell) << ":\n";
+  std::cout << "  in view: " << c.usable << " of " << c.poses.size() << " poses\n";
+  std::cout << "  section radii: " << g(c.section_min) << "-" << g(c.section_max) << " mm, "
+            << c.band_quarters << " of 4 quarters of the band " << g(cell.band_min * R) << "-"
+            << g(cell.band_max * R) << " mm\n";
+  const AccuracyPrediction& p = c.prediction;
+  if (p.valid) {
+    const char* parent = dataset.setup == Setup::EyeToHand ? "base" : "flange";
+    std::cout << "  condition number: " << g(p.condition_number) << '\n'
+              << "  predicted sigma, rotation about the scanner's x y z: " << f3(p.sigma_rotation_scanner_deg)
+              << " deg\n"
+              << "  predicted sigma, translation along the " << parent << "'s x y z: "
+              << f3(p.sigma_translation_mm) << " mm\n";
+    if (c.estimate_center)
+      std::cout << "  predicted sigma, sphere centre x y z: " << f3(p.sigma_sphere_center_mm) << " mm\n";
+    std::cout << "  predicted error at the working volume (RMS over the field of view): "
+              << g(p.working_volume_rms_mm) << " mm\n";
+  }
+  if (!args.quiet)
+    for (std::size_t i = 0; i < c.poses.size(); ++i) {
+      const PoseGeometry& q = c.poses[i];
+      std::cout << "    " << printable(c.scans[i]) << ": section " << g(q.section_radius) << " mm, centre "
+                << f3(q.center_scanner, "%.2f") << " mm, " << (q.in_view ? "in view" : "OUT OF VIEW")
+                << ", margin " << g(q.view_margin) << " mm, incidence " << g(q.incidence_deg, "%.0f") << " deg\n";
+    }
+  const char* verdict = c.verdict == CheckVerdict::Good   ? "good"
+                        : c.verdict == CheckVerdict::Weak ? "usable but weak"
+                                                          : "degenerate: calibrate would refuse it";
+  std::cout << "verdict: " << verdict << '\n';
+  for (const CheckFinding& f : c.findings)
+    std::cout << "  " << (f.severity == CheckVerdict::Degenerate ? "refused" : "weak") << ": " << f.message << '\n';
+  if (c.verdict == CheckVerdict::Degenerate) {
+    std::cerr << "spherecal: error: " << printable(args.manifest) << ": " << c.findings.front().message << '\n';
+    return 2;
+  }
+  return c.verdict == CheckVerdict::Weak ? 4 : 0;
+}
+
+const CommandRegistrar kRegistrar{
+    "check", "Judge a pose set before scanning: observability, coverage, predicted accuracy.", 45,
+    [](CLI::App& app) -> RunFn {
+      auto args = std::make_shared<CheckArgs>();
+      app.footer(
+          "Reads the manifest's calibrate poses (the scans need not exist) and predicts the\n"
+          "calibration with the cell's nominal transform, field of view and noise figures\n"
+          "(docs/planning.md). Reports the sphere in view at each pose, the section radii\n"
+          "against the band, the condition number, the predicted standard deviations of the\n"
+          "transform and the predicted error at the working volume, and names each weakly\n"
+          "determined direction with the poses that would fix it.\n"
+          "Exit codes: 0 good; 4 usable but weak (the reasons are printed); 2 invalid input or\n"
+          "degenerate (calibrate would refuse it, same words on stderr); 1 internal failure.\n"
+          "Example: spherecal check cell/dataset.yaml --cell cell.yaml --max-error 0.05");
+      app.add_option("manifest", args->manifest, "dataset manifest (poses only are read)")->required();
+      app.add_option("--cell", args->cell, "cell file (docs/planning.md): nominal transform, field of view, noise")
+          ->required();
+      app.add_option("--max-error", args->options.max_error_mm,
+                     "weak above this predicted working-volume RMS error, mm")
+          ->capture_default_str()
+          ->check(CLI::PositiveNumber);
+      app.add_option("--max-axis-ratio", args->options.max_axis_ratio,
+                     "weak when one axis's sigma exceeds this times the median of the three")
+          ->capture_default_str()
+          ->check(CLI::Range(1.0, 1e6));
+      app.add_flag("-q,--quiet", args->quiet, "no per-pose lines");
+      return [args] { return runCheck(*args); };
+    }};
+
+}  // namespace
+}  // namespace spherecal::cli
