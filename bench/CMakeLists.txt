@@ -11,8 +11,9 @@ foreach(src IN LISTS _benches)
 endforeach()
 # Accuracy benchmarks (bench/accuracy/ -> accuracy_<name>) and real-data benchmarks
 # (bench/realdata/ -> realdata_<name>, README "Real data": the data is fetched, never
-# committed; each program takes the extracted path or dataset manifests as arguments).
-foreach(kind IN ITEMS accuracy realdata)
+# committed; each program takes the extracted path or dataset manifests as arguments) and
+# planning benchmarks (bench/planning/ -> planning_<name>, bench/results/planning.md).
+foreach(kind IN ITEMS accuracy realdata planning)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${kind}/*.cpp)
   foreach(src IN LISTS _src)
     get_filename_component(name ${src} NAME_WE)

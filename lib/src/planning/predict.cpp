@@ -125,10 +125,17 @@ PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& 
 bool poseFeasible(const CellDescription& cell, const PoseGeometry& g) {
   if (!g.plane_hits || !g.in_view || !g.in_reach) return false;
   const double lever = g.center_scanner.norm();
-  const double margin = 0.5 + cell.nominal_translation_mm + rad(cell.nominal_rotation_deg) * lever;
+  // Root sum of squares of the translation and rotation parts (independent errors), plus
+  // 0.5 mm for the arc ends.
+  const double margin = 0.5 + std::hypot(cell.nominal_translation_mm, rad(cell.nominal_rotation_deg) * lever);
   if (g.view_margin < margin) return false;
-  const double u = g.section_radius / cell.sphere_radius;
-  if (u < cell.band_min || u > cell.band_max) return false;
+  // The section radius must stay in the band when the true centre is `margin` off the
+  // nominal one across the laser plane (smaller sections miss the sphere altogether).
+  const double R = cell.sphere_radius, y = std::abs(g.center_scanner.y());
+  const double y_far = y + margin, y_near = std::max(0.0, y - margin);
+  if (y_far >= R) return false;
+  if (std::sqrt(R * R - y_far * y_far) < cell.band_min * R) return false;
+  if (std::sqrt(R * R - y_near * y_near) > cell.band_max * R) return false;
   if (g.incidence_deg > cell.max_incidence_deg) return false;
   for (int k = 0; k < 3; ++k)
     if (std::abs(g.tilt_deg[k]) > cell.tilt_max_deg[k]) return false;

@@ -30,8 +30,10 @@ struct PoseGeometry {
 
 /// Geometry of `T_BE` under the cell's nominal transform and sphere centre.
 PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& T_BE);
-/// True when the pose is usable for planning: in view with the nominal margin, section
-/// radius in the band, incidence, tilt and reach within limits.
+/// True when the pose is usable for planning: in view with the nominal margin (0.5 mm + the root sum
+/// of squares of nominal_translation_mm and nominal_rotation_deg x |c_i|), section radius in the band for
+/// any centre within that margin across the laser plane, incidence, tilt and reach within
+/// limits.
 bool poseFeasible(const CellDescription& cell, const PoseGeometry& g);
 
 /// The model residual of formats.md written as r = R c + t - A p - b (methods-solve.md),
