@@ -66,8 +66,13 @@ TEST_P(CheckPatterns, RandomFeasibleAndPlannedSetsPass) {
   }
   PlanOptions small;
   small.candidates = 600;
+  // A nominal known to 1 mm / 0.3 deg (e.g. from a first calibration) leaves the planner the
+  // whole band; with 3 mm / 1 deg the sections it can guarantee crowd one quarter of it.
+  CellDescription known = cell;
+  known.nominal_translation_mm = 1;
+  known.nominal_rotation_deg = 0.3;
   AlignedVector<Eigen::Isometry3d> planned;
-  for (const PoseGeometry& g : planPoses(cell, 5, small).poses) planned.push_back(g.T_BE);
+  for (const PoseGeometry& g : planPoses(known, 5, small).poses) planned.push_back(g.T_BE);
   const PoseSetCheck c = checkPoseSet(cell, planned, true, {});
   EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
 }

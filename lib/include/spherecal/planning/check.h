@@ -25,8 +25,10 @@ struct CheckOptions {
   /// Weak when one axis's rotation (or translation / centre) sigma exceeds this many times
   /// the median of the three (that axis is the weak direction).
   double max_axis_ratio = 4.0;
-  /// Weak when fewer than this many of the four quarters of the radius band hold a section.
-  int min_band_quarters = 3;
+  /// Weak when fewer than this many of the four quarters of the radius band hold a section
+  /// (2: all sections in one quarter). The prediction weighs the coverage in any case; the
+  /// planner itself keeps away from band edges a nominal transform's error could cross.
+  int min_band_quarters = 2;
 };
 
 struct CheckFinding {
