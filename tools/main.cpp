@@ -95,7 +95,8 @@ int main(int argc, char** argv) {
   CLI::App app{"spherecal: calibrate a line laser profile scanner against a robot with a "
                "precision sphere.\n"
                "Exit codes: 0 success, 2 usage error or invalid input, 1 internal failure\n"
-               "(batch: also 3 when a dataset failed, 130/143 after SIGINT/SIGTERM).",
+               "(batch: also 3 when a dataset failed, 130/143 after SIGINT/SIGTERM; check: also\n"
+               "4 usable but weak).",
                "spherecal"};
   app.set_version_flag("--version", std::string("spherecal ") + spherecal::version());
   app.require_subcommand(1);

@@ -1,0 +1,117 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `spherecal plan` and `spherecal check` end to end: exit codes 0 / 4 / 2, one stderr line,
+// no partial output.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "spherecal/io/dataset.h"
+#include "spherecal/planning/cell.h"
+#include "support/run_cli.h"
+#include "support/temp_dir.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+using test::runCli;
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+class PlanCheckCli : public ::testing::Test {
+protected:
+  void SetUp() override {
+    CellDescription cell = cellFromSimConfig(simPreset("paper"));
+    cell.convention = PoseConvention::Fanuc;
+    cell.program = "fanuc-ls";
+    cell_path = dir.path() / "cell.yaml";
+    std::ofstream(cell_path) << formatCell(cell);
+  }
+  test::TempDir dir;
+  fs::path cell_path;
+};
+
+TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
+  const fs::path out = dir.path() / "plan";
+  const test::CliRun plan = runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed 3 --candidates 800");
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find("planned 20 poses"), std::string::npos) << plan.out;
+  for (const char* f : {"poses.csv", "dataset.yaml", "plan.ls", "prediction.yaml"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const test::CliRun check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(cell_path));
+  EXPECT_EQ(check.exit_code, 0) << check.out << check.err;
+  EXPECT_NE(check.out.find("verdict: good"), std::string::npos) << check.out;
+  EXPECT_NE(check.out.find("predicted error at the working volume"), std::string::npos) << check.out;
+  EXPECT_NE(check.out.find("condition number"), std::string::npos) << check.out;
+  // The same seed gives the same poses.
+  const fs::path again = dir.path() / "again";
+  ASSERT_EQ(runCli("plan " + q(cell_path) + " -o " + q(again) + " --seed 3 --candidates 800").exit_code, 0);
+  EXPECT_EQ(test::readText(out / "poses.csv"), test::readText(again / "poses.csv"));
+  EXPECT_EQ(test::readText(out / "plan.ls"), test::readText(again / "plan.ls"));
+
+  // Weak: a stricter error budget than the prediction meets: exit 4, says why.
+  const test::CliRun weak =
+      runCli("check " + q(out / "dataset.yaml") + " --cell " + q(cell_path) + " --max-error 0.001 -q");
+  EXPECT_EQ(weak.exit_code, 4) << weak.out << weak.err;
+  EXPECT_NE(weak.out.find("verdict: usable but weak"), std::string::npos) << weak.out;
+  EXPECT_NE(weak.out.find("exceeds 0.001 mm"), std::string::npos) << weak.out;
+}
+
+TEST_F(PlanCheckCli, DegenerateSetExitsTwoWithTheSolversWordsOnOneLine) {
+  const fs::path out = dir.path() / "plan";
+  ASSERT_EQ(runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed 1 --candidates 800").exit_code, 0);
+  // Same orientation at every pose, the sphere where the plan put it: translations only.
+  Dataset ds = loadDataset(out / "dataset.yaml");
+  const Eigen::Vector3d p_E = loadCell(cell_path).sphere_center;
+  const Eigen::Matrix3d R0 = ds.samples[0].T_BE.linear();
+  for (DatasetSample& s : ds.samples) {
+    const Eigen::Vector3d q = s.T_BE * p_E;
+    s.T_BE.linear() = R0;
+    s.T_BE.translation() = q - R0 * p_E;
+  }
+  const fs::path bad = dir.path() / "bad" / "dataset.yaml";
+  fs::create_directories(bad.parent_path());
+  writeDatasetFiles(ds, bad, "poses.csv");
+  const test::CliRun r = runCli("check " + q(bad) + " --cell " + q(cell_path));
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_EQ(test::lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("the robot rotations are all equal"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("verdict: degenerate"), std::string::npos) << r.out;
+}
+
+TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
+  const test::CliRun missing = runCli("check " + q(dir.path() / "none.yaml") + " --cell " + q(cell_path));
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_EQ(test::lineCount(missing.err), 1) << missing.err;
+  EXPECT_NE(missing.err.find("none.yaml"), std::string::npos) << missing.err;
+
+  const fs::path bad_cell = dir.path() / "bad.yaml";
+  std::ofstream(bad_cell) << test::readText(cell_path) << "colour: red\n";
+  const fs::path out = dir.path() / "out";
+  const test::CliRun bad = runCli("plan " + q(bad_cell) + " -o " + q(out));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("colour"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(out));
+
+  fs::create_directories(out);
+  std::ofstream(out / "keep.txt") << "x";
+  const test::CliRun busy = runCli("plan " + q(cell_path) + " -o " + q(out) + " --candidates 100");
+  EXPECT_EQ(busy.exit_code, 2);
+  EXPECT_NE(busy.err.find("--force"), std::string::npos) << busy.err;
+  EXPECT_TRUE(fs::exists(out / "keep.txt"));
+  EXPECT_FALSE(fs::exists(out / "poses.csv"));
+}
+
+TEST_F(PlanCheckCli, HelpHasAnExampleAndTheExitCodes) {
+  for (const char* cmd : {"plan", "check"}) {
+    const test::CliRun r = runCli(std::string(cmd) + " --help");
+    EXPECT_EQ(r.exit_code, 0);
+    EXPECT_NE(r.out.find("Example: spherecal " + std::string(cmd)), std::string::npos) << r.out;
+  }
+  EXPECT_NE(runCli("check --help").out.find("4 usable but weak"), std::string::npos);
+  EXPECT_NE(runCli("--help").out.find("4 usable but weak"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace spherecal
