@@ -4,12 +4,15 @@
 // profile fits, best solver) at many noise seeds and scored against the truth; and the
 // predicted standard deviations against the spread over seeds.
 //
-//   planning_evidence [--cells 5] [--noise 10] [--spread 100] [--sample samples/paper-eye-to-hand]
+//   planning_evidence [--cells 5] [--noise 10] [--spread 100] [--randoms 3] [--sample samples/paper-eye-to-hand]
+//   planning_evidence --write-cell PRESET FILE    (the cell file of a simulator preset)
+//   planning_evidence --dump DIR                  (one planned set, simulated, as a dataset)
 //
 // Deterministic: every seed is derived from the loop indices.
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -147,7 +150,11 @@ int main(int argc, char** argv) {
     else if (a == "--spread") n_spread = std::atoi(argv[i + 1]);
     else if (a == "--randoms") randoms = std::atoi(argv[i + 1]);
     else if (a == "--sample") sample = argv[i + 1];
-    else if (a == "--dump") {
+    else if (a == "--write-cell" && i + 2 < argc) {
+      // The cell of a simulator preset as a cell file (samples/cells/).
+      std::ofstream(argv[i + 2]) << formatCell(cellFromSimConfig(simPreset(argv[i + 1])));
+      return 0;
+    } else if (a == "--dump") {
       // Write the planned 20-pose set of cell seed 1 (eye-to-hand), simulated at noise seed 1.
       const SimConfig cfg = simPreset("paper");
       CellDescription cell = cellFromSimConfig(cfg);

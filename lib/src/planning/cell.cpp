@@ -211,7 +211,7 @@ CellDescription loadCell(const std::filesystem::path& path) {
 namespace {
 std::string n17(double v) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::snprintf(buf, sizeof buf, "%.12g", v);
   return buf;
 }
 std::string list(std::initializer_list<double> v) {
