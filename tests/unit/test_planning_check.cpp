@@ -3,6 +3,7 @@
 // and passes good sets.
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <random>
 
 #include "spherecal/planning/check.h"
@@ -25,10 +26,11 @@ Eigen::Isometry3d poseFor(const CellDescription& cell, const Eigen::Matrix3d& R_
 Eigen::Vector3d centreAt(const CellDescription& cell, int i, int n, double offset) {
   const FieldOfView& f = cell.scanner.fov;
   const double u = (i + 0.5) / n;
-  const double z = f.z_near + (f.z_far - f.z_near) * (0.55 + 0.2 * std::sin(7.0 * u));
+  // Deep in the field, where it is widest: a section of radius up to R fits across it.
+  const double z = f.z_near + (f.z_far - f.z_near) * (0.68 + 0.06 * std::sin(7.0 * u));
   double x0, x1;
   f.xRange(z, x0, x1);
-  const double x = 0.5 * (x0 + x1) + 0.2 * (x1 - x0) * std::cos(5.0 * u);
+  const double x = 0.5 * (x0 + x1) + 0.03 * (x1 - x0) * std::cos(5.0 * u);
   return {x, (i % 2 ? 1 : -1) * offset, z};
 }
 
@@ -49,6 +51,14 @@ std::string all(const PoseSetCheck& c) {
   return s;
 }
 
+/// The verdict and findings, as bench/results/planning.md quotes them.
+void info(const std::string& pattern, const PoseSetCheck& c) {
+  const char* v = c.verdict == CheckVerdict::Good ? "good" : c.verdict == CheckVerdict::Weak ? "weak" : "degenerate";
+  std::cout << "[ info ] " << ::testing::UnitTest::GetInstance()->current_test_info()->value_param() << " | "
+            << pattern << " | " << v << " | predicted " << c.prediction.working_volume_rms_mm << " mm | "
+            << c.usable << " in view | " << (c.findings.empty() ? std::string("-") : all(c)) << "\n";
+}
+
 class CheckPatterns : public ::testing::TestWithParam<const char*> {
 protected:
   CellDescription cell = cellFromSimConfig(simPreset(GetParam()));
@@ -60,6 +70,7 @@ TEST_P(CheckPatterns, RandomFeasibleAndPlannedSetsPass) {
     AlignedVector<Eigen::Isometry3d> poses;
     for (const PoseGeometry& g : randomFeasiblePoses(cell, 20, seed)) poses.push_back(g.T_BE);
     const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+    info("random feasible 20, seed " + std::to_string(seed), c);
     EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
     EXPECT_EQ(c.usable, 20);
     EXPECT_TRUE(c.prediction.valid);
@@ -74,6 +85,7 @@ TEST_P(CheckPatterns, RandomFeasibleAndPlannedSetsPass) {
   AlignedVector<Eigen::Isometry3d> planned;
   for (const PoseGeometry& g : planPoses(known, 5, small).poses) planned.push_back(g.T_BE);
   const PoseSetCheck c = checkPoseSet(cell, planned, true, {});
+  info("planned 20", c);
   EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
 }
 
@@ -82,6 +94,8 @@ TEST_P(CheckPatterns, RotationsAboutOneAxisAreRefusedInTheSolversWords) {
   for (int i = 0; i < 20; ++i)
     poses.push_back(poseFor(cell, cell.reference_rotation * rot({0, 0, -40.0 + 4.0 * i}), centreAt(cell, i, 20, 8.0)));
   const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  info("rotations about one axis", c);
+  EXPECT_EQ(c.usable, 20) << all(c);
   EXPECT_EQ(c.verdict, CheckVerdict::Degenerate) << all(c);
   EXPECT_TRUE(mentions(c, "the robot rotations are all about one axis")) << all(c);
 }
@@ -90,10 +104,13 @@ TEST_P(CheckPatterns, TranslationsOnlyAreRefused) {
   AlignedVector<Eigen::Isometry3d> poses;
   for (int i = 0; i < 20; ++i) poses.push_back(poseFor(cell, cell.reference_rotation, centreAt(cell, i, 20, 4.0 + 0.4 * i)));
   const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  info("translations only", c);
+  EXPECT_EQ(c.usable, 20) << all(c);
   EXPECT_EQ(c.verdict, CheckVerdict::Degenerate) << all(c);
   EXPECT_TRUE(mentions(c, "the robot rotations are all equal")) << all(c);
   // With the sphere centre given, translations alone determine the transform.
   const PoseSetCheck given = checkPoseSet(cell, poses, false, {});
+  info("translations only, centre given", given);
   EXPECT_NE(given.verdict, CheckVerdict::Degenerate) << all(given);
 }
 
@@ -104,6 +121,8 @@ TEST_P(CheckPatterns, SectionsNearTheEquatorAreWeak) {
   for (int i = 0; i < 20; ++i)
     poses.push_back(poseFor(cell, cell.reference_rotation * rot({u(rng), u(rng), u(rng)}), centreAt(cell, i, 20, 0.5)));
   const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  info("sections near the equator", c);
+  EXPECT_EQ(c.usable, 20) << all(c);
   EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
   EXPECT_TRUE(mentions(c, "sections all near the equator")) << all(c);
 }
@@ -116,6 +135,7 @@ TEST_P(CheckPatterns, SphereOutOfViewIsNamed) {
   poses[3] = poseFor(cell, poses[3].linear(), Eigen::Vector3d(0, 5, f.z_far + 2 * (f.z_far - f.z_near)));
   poses[6] = poseFor(cell, poses[6].linear(), Eigen::Vector3d(0, 1.5 * cell.sphere_radius, 0.5 * (f.z_near + f.z_far)));
   const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  info("2 of 20 out of view", c);
   EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
   EXPECT_EQ(c.usable, 18);
   EXPECT_TRUE(mentions(c, "pose 4: sphere out of view")) << all(c);
@@ -135,6 +155,8 @@ TEST_P(CheckPatterns, NarrowTiltsNameTheWeakDirection) {
     poses.push_back(poseFor(cell, cell.reference_rotation * rot({u(rng), u(rng), 30 * u(rng)}),
                             centreAt(cell, i, 20, 3.0 + 0.45 * i)));
   const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  info("tilts +-2.5 deg", c);
+  EXPECT_EQ(c.usable, 20) << all(c);
   EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
   EXPECT_TRUE(mentions(c, "weakly determined")) << all(c);
   EXPECT_TRUE(mentions(c, "by 20 deg or more")) << all(c);
