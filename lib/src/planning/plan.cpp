@@ -355,4 +355,15 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
   return out;
 }
 
+std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finiteProfiles(const SimulatedDataset& sim) {
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> out;
+  for (const auto& cloud : sim.profiles) {
+    auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+    for (const pcl::PointXYZI& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
+    out.push_back(f);
+  }
+  return out;
+}
+
 }  // namespace spherecal

@@ -57,4 +57,7 @@ std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, cons
 SimulatedDataset simulateAtPoses(const SimConfig& config, const AlignedVector<Eigen::Isometry3d>& poses,
                                  std::uint64_t seed);
 
+/// The finite points of each simulated profile (what a ProfileSource hands `calibrate`).
+std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finiteProfiles(const SimulatedDataset& sim);
+
 }  // namespace spherecal
