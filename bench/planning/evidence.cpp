@@ -4,7 +4,8 @@
 // profile fits, best solver) at many noise seeds and scored against the truth; and the
 // predicted standard deviations against the spread over seeds.
 //
-//   planning_evidence [--cells 5] [--noise 10] [--spread 100] [--randoms 3] [--sample samples/paper-eye-to-hand]
+//   planning_evidence [--cells 5] [--noise 10] [--spread 100] [--randoms 3] [--preset paper|eye-in-hand]
+//                     [--sample samples/paper-eye-to-hand]      (--spread 0: no spread tables)
 //   planning_evidence --write-cell PRESET FILE    (the cell file of a simulator preset)
 //   planning_evidence --dump DIR                  (one planned set, simulated, as a dataset)
 //
@@ -55,13 +56,7 @@ struct Run {
 
 Run calibrateAt(const SimConfig& cfg, const CellDescription& cell, const Poses& poses, std::uint64_t seed) {
   const SimulatedDataset sim = simulateAtPoses(cfg, poses, seed);
-  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite;
-  for (const auto& cloud : sim.profiles) {
-    auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
-    for (const pcl::PointXYZI& p : *cloud)
-      if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
-    finite.push_back(f);
-  }
+  const auto finite = finiteProfiles(sim);
   CalibrationOptions options;
   options.leave_one_out = false;
   Run r;
@@ -142,7 +137,7 @@ void spread(const char* what, const SimConfig& cfg, const CellDescription& cell,
 
 int main(int argc, char** argv) {
   int cells = 5, noise = 10, n_spread = 100, randoms = 3;
-  std::string sample = "samples/paper-eye-to-hand";
+  std::string sample = "samples/paper-eye-to-hand", only;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--cells") cells = std::atoi(argv[i + 1]);
@@ -150,6 +145,7 @@ int main(int argc, char** argv) {
     else if (a == "--spread") n_spread = std::atoi(argv[i + 1]);
     else if (a == "--randoms") randoms = std::atoi(argv[i + 1]);
     else if (a == "--sample") sample = argv[i + 1];
+    else if (a == "--preset") only = argv[i + 1];
     else if (a == "--write-cell" && i + 2 < argc) {
       // The cell of a simulator preset as a cell file (samples/cells/).
       std::ofstream(argv[i + 2]) << formatCell(cellFromSimConfig(simPreset(argv[i + 1])));
@@ -169,6 +165,7 @@ int main(int argc, char** argv) {
     }
   }
   for (const char* preset : {"paper", "eye-in-hand"}) {
+    if (!only.empty() && only != preset) continue;
     const SimConfig cfg = simPreset(preset);
     const Poses hand = std::string(preset) == "paper" ? samplePoses(sample)
                                                       : [&] {
@@ -209,6 +206,7 @@ int main(int argc, char** argv) {
     std::printf("| mean | %.4f | %.4f | %.4f | %.4f | %.2f | %.2f | %.2f |\n", sum_p20 / cells, sum_p12 / cells,
                 sum_r / cells, sum_h / cells, sum_p20 / sum_r, sum_p12 / sum_r, sum_p20 / sum_h);
 
+    if (n_spread < 2) continue;
     std::printf("\n### %s: predicted sigma vs spread over %d noise seeds (one pose set each; parent-frame axes)\n\n",
                 preset, n_spread);
     std::printf("| pose set | seeds | quantity | predicted x y z | measured x y z | measured / predicted |\n"
