@@ -5,14 +5,16 @@
 #include <memory>
 
 #include "command.h"
+#include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
 #include "spherecal/planning/check.h"
 
 namespace spherecal::cli {
 namespace {
 
 struct CheckArgs {
-  std::string manifest, cell;
+  std::string manifest, cell, calibration;
   CheckOptions options;
   bool quiet = false;
 };
@@ -29,8 +31,17 @@ std::string g(double v, const char* fmt = "%.3g") {
 }
 
 int runCheck(const CheckArgs& args) {
-  const CellDescription cell = loadCell(args.cell);
+  CellDescription cell = loadCell(args.cell);
   const Dataset dataset = loadDataset(args.manifest);
+  if (!args.calibration.empty()) {
+    // A previous calibration is a better nominal than the cell's.
+    const CalibrationResult previous = readResult(args.calibration);
+    if (previous.setup != cell.setup)
+      throw InvalidInput(args.calibration + ": setup " + toString(previous.setup) + " differs from the cell's " +
+                         toString(cell.setup));
+    cell.T_nominal = rigidPart(previous.matrix);
+    cell.sphere_center = previous.sphere_center;
+  }
   const PoseSetCheck c = checkPoseSet(cell, dataset, args.options);
   const double R = dataset.sphere_radius;
   std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", "
@@ -86,10 +97,13 @@ const CommandRegistrar kRegistrar{
           "determined direction with the poses that would fix it.\n"
           "Exit codes: 0 good; 4 usable but weak (the reasons are printed); 2 invalid input or\n"
           "degenerate (calibrate would refuse it, same words on stderr); 1 internal failure.\n"
-          "Example: spherecal check cell/dataset.yaml --cell cell.yaml --max-error 0.05");
+          "Example: spherecal check cell/dataset.yaml --cell cell.yaml --max-error 0.05\n"
+          "         spherecal check week2/dataset.yaml --cell cell.yaml --calibration week1.result.yaml");
       app.add_option("manifest", args->manifest, "dataset manifest (poses only are read)")->required();
       app.add_option("--cell", args->cell, "cell file (docs/planning.md): nominal transform, field of view, noise")
           ->required();
+      app.add_option("--calibration", args->calibration,
+                     "a previous result YAML: its transform and sphere centre replace the cell's nominal ones");
       app.add_option("--max-error", args->options.max_error_mm,
                      "weak above this predicted working-volume RMS error, mm")
           ->capture_default_str()

@@ -103,6 +103,22 @@ TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(out / "poses.csv"));
 }
 
+TEST_F(PlanCheckCli, APreviousCalibrationReplacesTheNominal) {
+  const std::string sample = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand/dataset.yaml";
+  const fs::path result = dir.path() / "sample.result.yaml";
+  ASSERT_EQ(runCli("calibrate '" + sample + "' -o " + q(result) + " -q").exit_code, 0);
+  const test::CliRun r = runCli("check '" + sample + "' --cell " + q(cell_path) + " --calibration " + q(result));
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("in view: 20 of 20 poses"), std::string::npos) << r.out;
+  // A result of the other setup is refused, naming it.
+  CellDescription other = cellFromSimConfig(simPreset("eye-in-hand"));
+  const fs::path other_cell = dir.path() / "eih.yaml";
+  std::ofstream(other_cell) << formatCell(other);
+  const test::CliRun bad = runCli("check '" + sample + "' --cell " + q(other_cell) + " --calibration " + q(result));
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+}
+
 TEST_F(PlanCheckCli, HelpHasAnExampleAndTheExitCodes) {
   for (const char* cmd : {"plan", "check"}) {
     const test::CliRun r = runCli(std::string(cmd) + " --help");
