@@ -282,7 +282,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
     writeDatasetFiles(ds, tmp / "dataset.yaml", "poses.csv");
     (void)loadDataset(tmp / "dataset.yaml");  // what we wrote must read back
     if (cell.program == "fanuc-ls")
-      writeFileAtomic(tmp / "plan.ls", vendor::formatFanucLs(targetsOf(poses, "P", PoseConvention::Fanuc), "SPHERECAL_PLAN"));
+      writeFileAtomic(tmp / "plan.ls", vendor::formatFanucLs(targetsOf(poses, "P", PoseConvention::Fanuc), "PLAN"));
     else if (cell.program == "abb-rapid")
       writeFileAtomic(tmp / "Plan.mod", formatAbbProgram(poses, "SpherecalPlan"));
     else if (cell.program == "kuka-krl") {
