@@ -93,6 +93,7 @@ TEST(PlanningCell, UnknownKeyAndBadValuesNameTheKey) {
       {"radius: 15", "radius: abc", "sphere.radius"},
       {"program: abb-rapid", "program: cobol", "program"},
       {"setup: eye-to-hand", "setup: eye-on-hand", "setup"},
+      {"poses: 20", "poses: 20\nposes: 12", "poses: key given twice"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.to);

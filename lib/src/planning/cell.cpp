@@ -24,9 +24,11 @@ struct Reader {
   }
   void keys(const YAML::Node& node, const std::string& where, std::set<std::string> allowed) const {
     if (!node.IsMap()) fail(where.empty() ? "top level" : where, "expected a map");
+    std::set<std::string> seen;
     for (const auto& kv : node) {
       const std::string k = kv.first.Scalar();
       if (!allowed.count(k)) fail((where.empty() ? "" : where + ".") + k, "unknown key " + quoteInput(k));
+      if (!seen.insert(k).second) fail((where.empty() ? "" : where + ".") + k, "key given twice");
     }
   }
   double number(const YAML::Node& node, const std::string& key) const {
