@@ -211,6 +211,8 @@ TEST(VendorFanucErrors, EachNamesFileAndLine) {
       {fanucProgram(""), "no position in the /POS section"},
       {fanucProgram(fanucPosition(1, kXyz + "\tW = 1 deg, P = 2 deg\n")), "a.ls:7: P[1]: no R in group GP1"},
       {fanucProgram("P[1]{\n   GP1:\n\tUF : 1, UT : 0,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UF 1: the position is in user frame 1"},
+      // Found by fuzz_import (UBSan): a frame number beyond int was cast before the check.
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 9e9,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 9e9: the position is in tool frame 9e9"},
       {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 2,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 2"},
       {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 0,\n\tJ1 = 1.0 deg, J2 = 2 deg\n};\n"), "a.ls:10: P[1]: joint representation"},
       {fanucProgram(fanucPosition(1, "\tX = abc mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1] X: 'abc' is not a number"},
