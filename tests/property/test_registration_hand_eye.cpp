@@ -2,6 +2,7 @@
 // Hand-eye solver on synthetic data with known truth (tests/support/hand_eye_synth.h).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -453,6 +454,45 @@ TEST(HandEye, LeaveOneOutExceedsFitResidualOnNoisyData) {
     EXPECT_GE(*s.loo_max, *s.loo_mean);
     // Per-sample 3-D noise: robot 0.05 + centre ~0.02..0.08 mm per axis: 5 x sqrt(3) x 0.1.
     EXPECT_LT(*s.loo_mean, 5 * std::sqrt(3.0) * 0.1);
+  }
+}
+
+TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
+  // Issue 10: the reported LOO is what re-running the solve without each sample in turn
+  // gives, the samples the full solve rejected included (their large errors count), with
+  // the gate or eq. 11-13 reweighting running inside each fold.
+  for (const HandEyeMethod method :
+       {HandEyeMethod::Best, HandEyeMethod::Paper, HandEyeMethod::PaperBaseline}) {
+    for (const bool given : {true, false}) {
+      SCOPED_TRACE(spherecal::toString(method) + (given ? " centre given" : " centre estimated"));
+      SynthConfig cfg;
+      cfg.setup = SetupKind::EyeToHand;
+      cfg.outlier_samples = 2;
+      cfg.gross_poses = 1;
+      const SynthData d = makeHandEye(cfg, 5);
+      HandEyeOptions o = optionsFor(cfg.setup, method, given ? &d : nullptr);
+      const HandEyeSolution s = spherecal::solveHandEye(d.obs, o);
+      ASSERT_TRUE(s.loo_mean && s.loo_max);
+      o.leave_one_out = false;
+      double sum = 0, mx = 0;
+      for (std::size_t k = 0; k < d.obs.size(); ++k) {
+        spherecal::AlignedVector<spherecal::HandEyeObservation> fold = d.obs;
+        fold.erase(fold.begin() + static_cast<std::ptrdiff_t>(k));
+        const HandEyeSolution f = spherecal::solveHandEye(fold, o);
+        EXPECT_FALSE(f.loo_mean.has_value());
+        spherecal::HandEyeObservation held = d.obs[k];
+        held.side = s.sides[k];
+        const double e = spherecal::handEyeResidual(cfg.setup, f.matrix, f.sphere_center, held);
+        sum += e;
+        mx = std::max(mx, e);
+      }
+      const double mean = sum / static_cast<double>(d.obs.size());
+      // The same solves: equal to rounding.
+      EXPECT_NEAR(*s.loo_mean, mean, 1e-12 * (1 + mean));
+      EXPECT_NEAR(*s.loo_max, mx, 1e-12 * (1 + mx));
+      // The corrupted samples are predicted badly, so the max is at least their size.
+      if (method == HandEyeMethod::Best) EXPECT_GT(*s.loo_max, 0.5 * cfg.outlier_mm);
+    }
   }
 }
 

@@ -632,24 +632,6 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
     sol.sigma_translation_mm = Eigen::Vector3d(sd.segment<3>(3));
     if (estimate_p) sol.sigma_sphere_center_mm = Eigen::Vector3d(sd.tail<3>());
   }
-  // Leave-one-out: warm-started from the full solution, inlier set kept.
-  if (opt.leave_one_out && m - 1 >= minSamples(estimate_p)) {
-    double sum = 0, mx = 0;
-    int count = 0;
-    for (int i = 0; i < n; ++i) {
-      if (!f.inlier[static_cast<std::size_t>(i)]) continue;
-      std::vector<char> mask = f.inlier;
-      mask[static_cast<std::size_t>(i)] = 0;
-      const Rigid xi =
-          refine(pb, mask, f.x, estimate_p, Loss::Squared, 0, opt.max_iterations, nullptr);
-      const double e = residualMm(pb, i, xi);
-      sum += e;
-      mx = std::max(mx, e);
-      ++count;
-    }
-    sol.loo_mean = sum / count;
-    sol.loo_max = mx;
-  }
 }
 
 // --- the paper's methods ----------------------------------------------------------------
@@ -741,31 +723,51 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     }
     sol.sigma_translation_mm = st;
   }
-  if (opt.leave_one_out && used - 1 >= 4) {
-    double sum = 0, mx = 0;
-    int count = 0;
-    for (int i = 0; i < n; ++i) {
-      if (r.weights(i) <= 0) continue;
-      Eigen::VectorXd prior = Eigen::VectorXd::Ones(n);
-      prior(i) = 0;
-      ReweightResult ri;
-      try {
-        solveWith(prior, &ri);
-      } catch (const DegenerateData&) {
-        continue;  // this sample is needed for the affine fit: no LOO figure for it
-      }
-      const double e = (ri.matrix.topLeftCorner<3, 3>() * src.col(i) +
-                        ri.matrix.topRightCorner<3, 1>() - tgt.col(i))
-                           .norm();
-      sum += e;
-      mx = std::max(mx, e);
-      ++count;
+}
+
+/// Leave-one-out as a user would measure it (issue 10): every observation is held out in
+/// turn, the ones the full solve rejected included, and the method's whole solve (start,
+/// robust weights, gate or eq. 11-13 reweighting, automatic sides, sphere centre) runs on
+/// the others; the held-out sample is predicted on the side the full solve gave it. Folds
+/// the solver refuses (too few samples left, degenerate poses) give no figure. Each fold is
+/// a cold solve, so the figure is exactly that of re-running the calibration without the
+/// sample (bench/realdata/loo.cpp); a warm start from the full solution would be cheaper
+/// but can keep the full solve's inlier set and side choices, which is what made the old
+/// figure read low.
+void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                       HandEyeSolution& sol) {
+  const std::size_t n = obs.size();
+  if (n < 2) return;
+  HandEyeOptions fold_options = opt;
+  fold_options.leave_one_out = false;
+  AlignedVector<HandEyeObservation> fold;
+  fold.reserve(n - 1);
+  double sum = 0, mx = 0;
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    fold.clear();
+    for (std::size_t j = 0; j < n; ++j)
+      if (j != k) fold.push_back(obs[j]);
+    HandEyeSolution s;
+    try {
+      if (opt.method == HandEyeMethod::Best)
+        solveBest(fold, fold_options, s);
+      else
+        solvePaper(fold, fold_options, s);
+    } catch (const DegenerateData&) {
+      continue;
     }
-    if (count > 0) {
-      sol.loo_mean = sum / count;
-      sol.loo_max = mx;
-    }
+    HandEyeObservation held = obs[k];
+    if (k < sol.sides.size()) held.side = sol.sides[k];
+    const double e = handEyeResidual(opt.setup, s.matrix, s.sphere_center, held);
+    if (!std::isfinite(e)) continue;
+    sum += e;
+    mx = std::max(mx, e);
+    ++count;
   }
+  if (count == 0) return;
+  sol.loo_mean = sum / static_cast<double>(count);
+  sol.loo_max = mx;
 }
 
 }  // namespace
@@ -797,6 +799,7 @@ HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observatio
     solveBest(observations, options, sol);
   else
     solvePaper(observations, options, sol);
+  if (options.leave_one_out) honestLeaveOneOut(observations, options, sol);
   return sol;
 }
 
