@@ -257,6 +257,54 @@ TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
   RecordProperty("rejected", rejected);
 }
 
+TEST(FitProfilePaper, ImpossibleCircleIsRefusedWithReason) {
+  // Issue 10: the paper's fit has no segmentation. On a profile that is mostly background
+  // its circle is several R wide (or the iteration does not settle); it must be refused
+  // with the reason, as Best's are, never returned.
+  ArcSpec s;
+  s.n = 200;
+  s.background_fraction = 0.7;
+  int refused = 0;
+  for (int seed = 0; seed < 10; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(900 + seed);
+    const Arc arc = makeArc(s, rng);
+    try {
+      const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::PaperTukey);
+      // Accepted: then it is a plausible, converged sphere section.
+      EXPECT_TRUE(r.fit.converged);
+      EXPECT_LE(r.fit.circle.r, 1.2 * 15);
+      EXPECT_GE(2 * r.fit.inliers, r.used_points);
+    } catch (const DegenerateData& e) {
+      ++refused;
+      EXPECT_THAT(e.what(), ::testing::StartsWith("profile fit (paper): "));
+      EXPECT_THAT(e.what(), ::testing::AnyOf(::testing::HasSubstr("1.2 R"),
+                                             ::testing::HasSubstr("did not converge"),
+                                             ::testing::HasSubstr("straight"),
+                                             ::testing::HasSubstr("fit the circle")));
+    }
+  }
+  EXPECT_GT(refused, 0);  // before issue 10 the paper fit returned every one of them
+  // A section wider than the sphere allows, with no background: refused by the radius.
+  ArcSpec wide;
+  wide.r = 25;  // R = 15 below
+  std::mt19937 rng(7);
+  try {
+    fitPoints(makeArc(wide, rng).points, ProfileFitMethod::PaperTukey, 15);
+    ADD_FAILURE() << "a 25 mm section of a 15 mm sphere was accepted";
+  } catch (const DegenerateData& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("implausible for sphere radius 15 mm"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("1.667 R > 1.2 R"));
+  }
+  // A clean arc still fits, converged.
+  ArcSpec clean;
+  std::mt19937 rng2(8);
+  const Arc arc = makeArc(clean, rng2);
+  const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::PaperTukey);
+  EXPECT_TRUE(r.fit.converged);
+  EXPECT_NEAR(r.fit.circle.r, clean.r, 5 * std::sqrt(r.fit.covariance(2, 2)));
+}
+
 TEST(FitProfile, CovarianceMatchesSpreadAndSphereCentre) {
   ArcSpec s;
   s.spike_fraction = 0.05;

@@ -71,6 +71,7 @@ bool sacCircle(const std::vector<Eigen::Vector2d>& pts, double threshold, double
 }
 
 constexpr double kBestTuning = 4.0;
+constexpr int kPaperIterations = 1000;
 
 /// A monotone stand-in for the angle of (x, y) = (along the apex direction, across it) in
 /// (-2, 2], 0 at the apex: cheaper than atan2 and orders points the same way.
@@ -306,6 +307,40 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   return kept;
 }
 
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return std::string(buf);
+}
+
+/// The final circle must be the sphere's: a refit after SAC or trimming can slide onto the
+/// background plate (a straight profile: r grows without bound) or a small cluster, and an
+/// unsegmented fit (the paper's) of a profile with background converges nowhere or onto a
+/// circle several R wide. Such a profile is rejected with the reason, never reported.
+/// `scale`: the extent of the given points; `used`: the points entering the final fit.
+void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R,
+                          const char* method) {
+  const std::string who = std::string("profile fit") + (method ? std::string(" (") + method + ")" : "");
+  if (fit.inliers < 3)
+    throw DegenerateData(who + ": " + std::to_string(fit.inliers) + " inliers left, need at least 3");
+  const Circle& fc = fit.circle;
+  if (!std::isfinite(fc.x) || !std::isfinite(fc.z) || !std::isfinite(fc.r))
+    throw DegenerateData(who + ": the fitted circle is not finite");
+  if (R > 0 && fc.r > 1.2 * R)
+    throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
+                         " mm is implausible for sphere radius " + num(R) + " mm (" +
+                         num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
+  if (!(fc.r < 10 * scale))
+    throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
+                         "x the profile's extent " + num(scale) +
+                         " mm: an almost straight profile, not a sphere section");
+  const double inlier_fraction = double(fit.inliers) / double(used);
+  if (inlier_fraction < 0.5)
+    throw DegenerateData(who + ": only " + std::to_string(fit.inliers) + " of " +
+                         std::to_string(used) +
+                         " points fit the circle (need half): no clear sphere section");
+}
+
 }  // namespace
 
 ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
@@ -348,7 +383,24 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
       o.weight = TukeyWeight::PaperCubic;
       o.tuning = 2.0;
       o.geometric = false;
-      return done(fitCircle(pts, o), pts.size());
+      {
+        // Issue 10: the paper's fit has no segmentation; on a profile with background it
+        // can stop unconverged or on a circle of several R. Refused with the reason, as
+        // Best's final checks (which it shares) refuse theirs.
+        // The reweighted Kasa fit converges linearly (slowly on long real arcs): 50 passes
+        // left 12 of HandEyeSync cam0's 18 plausible sections short of 1e-6; the paper
+        // iterates to convergence, so we allow kPaperIterations before calling it a failure.
+        o.max_iterations = kPaperIterations;
+        CircleFit f = fitCircle(pts, o);
+        if (!f.converged)
+          throw DegenerateData("profile fit (paper): the Tukey iteration did not converge in " +
+                               std::to_string(f.iterations) + " iterations (section radius " +
+                               num(f.circle.r) + " mm" +
+                               (R > 0 ? ", sphere radius " + num(R) + " mm" : std::string()) +
+                               "): no clear sphere section");
+        requireSphereSection(f, pts.size(), spread(pts), R, "paper");
+        return done(std::move(f), pts.size());
+      }
     case ProfileFitMethod::Best:
       break;
   }
@@ -452,31 +504,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     used = std::move(kept);
     fit = fitCircle(used, fit.circle, o);
   }
-  if (fit.inliers < 3)
-    throw DegenerateData("profile fit: " + std::to_string(fit.inliers) +
-                         " inliers left, need at least 3");
-  // The final circle must be the sphere's: the refits after SAC or trimming can slide onto
-  // the background plate (a straight profile: r grows without bound) or a small cluster.
-  // Such a profile is rejected with the reason, never reported.
-  const Circle& fc = fit.circle;
-  auto num = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return std::string(buf);
-  };
-  if (R > 0 && fc.r > 1.2 * R)
-    throw DegenerateData("profile fit: fitted section radius " + num(fc.r) +
-                         " mm is implausible for sphere radius " + num(R) +
-                         " mm (background plate or a straight profile?)");
-  if (!(fc.r < 10 * scale))
-    throw DegenerateData("profile fit: fitted radius " + num(fc.r) + " mm is " +
-                         num(fc.r / scale) + "x the profile's extent " + num(scale) +
-                         " mm: an almost straight profile, not a sphere section");
-  const double inlier_fraction = double(fit.inliers) / double(used.size());
-  if (inlier_fraction < 0.5)
-    throw DegenerateData("profile fit: only " + std::to_string(fit.inliers) + " of " +
-                         std::to_string(used.size()) +
-                         " points fit the circle (need half): no clear sphere section");
+  requireSphereSection(fit, used.size(), scale, R, nullptr);
   ProfileFitResult out = done(std::move(fit), used.size());
   return out;
 }
