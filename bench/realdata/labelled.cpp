@@ -54,6 +54,11 @@ struct Measured {
   // fit on white noise at the same angles and sigma ([1]): neighbour correlation, end tests.
   double lag1[2] = {NAN, NAN}, lag5[2] = {NAN, NAN}, ramp_z[2] = {0, 0};
   bool drift[2] = {false, false};
+  // fitProfile (Best) on the sphere-labelled points alone ([0]) and on the white twin ([1]):
+  // did it cut anything (a false alarm: there is no background and nothing to trim), and
+  // the centre error of that fit against the reference.
+  bool trimmed[2] = {false, false};
+  double alone_error[2] = {NAN, NAN};
 };
 
 /// Best's circle-fit settings (profile_fit.cpp: Hyper, biweight, tuning 4, geometric, 1e-9).
@@ -73,6 +78,24 @@ void residualStats(const std::vector<Eigen::Vector2d>& pts, Measured& p, int k) 
   p.lag5[k] = bench::lagCorrelation(r, 5);
   p.ramp_z[k] = bench::rampMaxAbsZ(r, f.sigma);
   p.drift[k] = bench::driftFires(r, f.sigma);
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  for (const Eigen::Vector2d& q : pts) {
+    pcl::PointXYZI c;
+    c.x = static_cast<float>(q.x());
+    c.y = 0;
+    c.z = static_cast<float>(q.y());
+    c.intensity = 0;
+    cloud.push_back(c);
+  }
+  ProfileFitOptions o;
+  o.sphere_radius = 19.05;
+  try {
+    const ProfileFitResult b = fitProfile(cloud, o);
+    p.trimmed[k] = b.used_points < b.points;
+    p.alone_error[k] = (Eigen::Vector2d(b.fit.circle.x, b.fit.circle.z) - Eigen::Vector2d(f.circle.x, f.circle.z)).norm();
+  } catch (const DegenerateData&) {
+    p.trimmed[k] = true;
+  }
 }
 
 /// The same points' directions about the fitted circle, at radius r + N(0, sigma).
@@ -92,8 +115,11 @@ std::vector<Eigen::Vector2d> whiteNoiseTwin(const std::vector<Eigen::Vector2d>& 
 void residualRow(const char* split, const std::vector<const Measured*>& ps) {
   for (int k = 0; k < 2; ++k) {
     std::vector<double> l1, l5;
-    std::size_t ramp4 = 0, ramp3 = 0, drift = 0;
+    std::size_t ramp4 = 0, ramp3 = 0, drift = 0, trimmed = 0;
+    std::vector<double> alone;
     for (const Measured* p : ps) {
+      trimmed += p->trimmed[k];
+      if (std::isfinite(p->alone_error[k])) alone.push_back(p->alone_error[k]);
       if (std::isfinite(p->lag1[k])) l1.push_back(p->lag1[k]);
       if (std::isfinite(p->lag5[k])) l5.push_back(p->lag5[k]);
       ramp4 += p->ramp_z[k] > 4;
@@ -101,10 +127,11 @@ void residualRow(const char* split, const std::vector<const Measured*>& ps) {
       drift += p->drift[k];
     }
     const double n = static_cast<double>(ps.size());
-    std::printf("| %s | %s | %zu | %.3f | %.3f / %.3f | %.3f | %.1f %% | %.1f %% | %.1f %% |\n", split,
+    std::printf("| %s | %s | %zu | %.3f | %.3f / %.3f | %.3f | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.4f / %.4f |\n", split,
                 k == 0 ? "real (sphere-labelled)" : "white-noise twin", ps.size(), bench::percentile(l1, 0.5),
                 bench::percentile(l1, 0.1), bench::percentile(l1, 0.9), bench::percentile(l5, 0.5),
-                100.0 * double(ramp3) / n, 100.0 * double(ramp4) / n, 100.0 * double(drift) / n);
+                100.0 * double(ramp3) / n, 100.0 * double(ramp4) / n, 100.0 * double(drift) / n,
+                100.0 * double(trimmed) / n, bench::percentile(alone, 0.5), bench::percentile(alone, 0.99));
   }
 }
 
@@ -226,9 +253,10 @@ int main(int argc, char** argv) {
     profiles.push_back(p);
   }
 
-  std::vector<const Measured*> all, test, val_test;
+  std::vector<const Measured*> all, test, val_test, train;
   for (const Measured& p : profiles) {
     all.push_back(&p);
+    if (p.split == "train") train.push_back(&p);
     if (p.test) test.push_back(&p);
     if (p.split != "train") val_test.push_back(&p);
   }
@@ -236,6 +264,7 @@ int main(int argc, char** argv) {
               files.size(), unreadable, few_sphere, profiles.size(), val_test.size() - test.size(), test.size());
   std::printf("Centre error (mm) against the geometric fit of the sphere-labelled points (failed fits count as bad)\n\n");
   std::printf("| split | method | profiles | failed | median | p90 | p99 | max | > 0.1 mm |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (int m = 0; m < kNumMethods; ++m) statsRow("train", kMethods[m], train, m);
   for (int m = 0; m < kNumMethods; ++m) statsRow("test", kMethods[m], test, m);
   for (int m = 0; m < kNumMethods; ++m) statsRow("val+test", kMethods[m], val_test, m);
   for (int m = 0; m < kNumMethods; ++m) statsRow("all", kMethods[m], all, m);
@@ -290,9 +319,13 @@ int main(int argc, char** argv) {
   std::printf("\nResiduals of Best's circle fit on the sphere-labelled points (inliers, ordered by angle), and of a\n"
               "white-noise twin (same angles, circle and robust sigma, Gaussian radial noise): lag-1 / lag-5\n"
               "correlation of neighbouring residuals; share of profiles whose end-ramp matched filter has\n"
-              "max |z| > 3 and > 4 (kRampZ = 4 in profile_fit.cpp) and whose region-mean drift test fires\n\n");
-  std::printf("| split | residuals | profiles | lag-1 corr. median | lag-1 p10 / p90 | lag-5 median | ramp max|z| > 3 | ramp max|z| > 4 | drift test fires |\n"
-              "|---|---|---|---|---|---|---|---|---|\n");
+              "max |z| > 3 and > 4 (kRampZ = 4 in profile_fit.cpp) and whose region-mean drift test fires (white-noise\n"
+              "statistics, as before issue 10); share of profiles that fitProfile (best) cuts when given the\n"
+              "sphere-labelled points alone (no background: every cut is a false alarm), and that fit's centre\n"
+              "error against Best's circle fit of the same points (median / p99, mm)\n\n");
+  std::printf("| split | residuals | profiles | lag-1 corr. median | lag-1 p10 / p90 | lag-5 median | ramp max|z| > 3 | ramp max|z| > 4 | drift test fires | fitProfile cuts | its error median / p99 |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|\n");
+  residualRow("train", train);
   residualRow("test", test);
   residualRow("all", all);
   return 0;

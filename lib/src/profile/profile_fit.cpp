@@ -83,6 +83,32 @@ double pseudoAngle(double x, double y) {
   return y < 0 ? -t : t;
 }  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
 
+/// Real profiles' residuals are not white (issue 10: on the labelled real set neighbouring
+/// residuals correlate at ~0.75 along the arc, 0.19 still at lag 5, about what AR(1) with
+/// rho = 0.75 gives), and a test that takes them as independent overstates its evidence:
+/// with AR(1) residuals the variance of a mean of m of them is (1 + rho) / (1 - rho)
+/// sigma^2 / m for m >> 1. This returns the square root of that factor (>= 1), by which both
+/// end tests widen their standard errors. rho comes from differences only, so that neither
+/// a smooth misfit (the circle tilted by a ramp or end clusters: what the tests look for)
+/// nor sigma inflated by contamination moves it: for AR(1), var(d_i+1 - d_i) =
+/// 2 sigma^2 (1 - rho) and var of the second difference 2 sigma^2 (1 - rho)(3 - rho), so
+/// rho = 3 - (s2 / s1)^2 with s1, s2 their robust sigmas (robustSigma: isolated spikes and
+/// the jumps at cluster edges are ignored); white noise gives ~0, clamped to [0, 0.95].
+/// `d`: residuals in arc order. Measured (bench/results/realdata.md): with it, Best given the
+/// sphere-labelled real arcs alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
+double correlationFactor(const double* d, std::size_t n) {
+  if (n < 40) return 1.0;
+  static thread_local std::vector<double> d1, d2;
+  d1.clear();
+  d2.clear();
+  for (std::size_t i = 0; i + 1 < n; ++i) d1.push_back(d[i + 1] - d[i]);
+  for (std::size_t i = 0; i + 2 < n; ++i) d2.push_back(d[i + 2] - 2 * d[i + 1] + d[i]);
+  const double s1 = robustSigma(d1), s2 = robustSigma(d2);
+  if (!(s1 > 0)) return 1.0;
+  const double rho = std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
+  return std::sqrt((1.0 + rho) / (1.0 - rho));
+}
+
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
 /// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
@@ -91,7 +117,8 @@ double pseudoAngle(double x, double y) {
 /// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
 /// a fit at a coarser tolerance is clearly free of drift.
 std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
-                                              const CircleFit& fit, double margin = 1.0) {
+                                              const CircleFit& fit, double margin = 1.0,
+                                              bool correlated = true) {
   const Circle& c = fit.circle;
   const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
   if (!(an > 0)) return {};
@@ -157,11 +184,18 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
     std::sort(items.begin(), items.begin() + n,
               [](const Item& a, const Item& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
+  double corr = 1.0;  // white-noise thresholds when !correlated
+  if (correlated) {
+    static thread_local std::vector<double> dv;
+    dv.resize(n);
+    for (std::size_t k = 0; k < n; ++k) dv[k] = items[k].d;
+    corr = correlationFactor(dv.data(), n);
+  }
   auto significant = [&](std::size_t begin, std::size_t end) {
     double m = 0;
     for (std::size_t k = begin; k < end; ++k) m += items[k].d;
     m /= static_cast<double>(end - begin);
-    return std::abs(m) > margin * 3.5 * fit.sigma / std::sqrt(double(end - begin)) &&
+    return std::abs(m) > margin * 3.5 * corr * fit.sigma / std::sqrt(double(end - begin)) &&
            std::abs(m) > margin * 0.15 * fit.sigma;
   };
   // The widest outer region (up to a third of the arc) whose mean residual is significant:
@@ -256,6 +290,13 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   if (!std::is_sorted(items.begin(), items.end(),
                       [](const Item& x, const Item& y) { return x.t < y.t; }))
     std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.t < y.t; });
+  double corr;  // correlated residuals: the standard error widened (correlationFactor)
+  {
+    static thread_local std::vector<double> dv;
+    dv.resize(n);
+    for (std::size_t k = 0; k < n; ++k) dv[k] = items[k].d;
+    corr = correlationFactor(dv.data(), n);
+  }
   const Eigen::LDLT<Eigen::Matrix3d> A_ldlt(A);
   if (A_ldlt.info() != Eigen::Success) return {};
   const Eigen::Vector3d Aib = A_ldlt.solve(b);
@@ -278,7 +319,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
         const Eigen::Vector3d cg = C[0] - 2 * l1 * C[1] + l2 * C[2];
         const double var = gg - cg.dot(A_ldlt.solve(cg));
         if (var > 0) {
-          const double z = (gd - cg.dot(Aib)) / (fit.sigma * std::sqrt(var));
+          const double z = (gd - cg.dot(Aib)) / (corr * fit.sigma * std::sqrt(var));
           if (std::abs(z) > std::abs(best_z[e])) best_z[e] = z, best_l[e] = s;
           last_l[e] = s;
         }
@@ -503,6 +544,22 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     if (kept.size() < 10) break;
     used = std::move(kept);
     fit = fitCircle(used, fit.circle, o);
+  }
+  // After RANSAC the circle can be a wrong one through the background plate and a few
+  // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
+  // trimming's refits used to expose it (they slide to an implausible circle). That probe
+  // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
+  // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
+  if (!direct_ok) {
+    std::vector<Eigen::Vector2d> probe = used;
+    CircleFit pf = fit;
+    for (int pass = 0; pass < 6; ++pass) {
+      std::vector<Eigen::Vector2d> kept = trimDriftingEnds(probe, pf, 1.0, false);
+      if (kept.size() < 10) break;
+      probe = std::move(kept);
+      pf = fitCircle(probe, pf.circle, o);
+    }
+    if (probe.size() != used.size()) requireSphereSection(pf, probe.size(), scale, R, nullptr);
   }
   requireSphereSection(fit, used.size(), scale, R, nullptr);
   ProfileFitResult out = done(std::move(fit), used.size());
