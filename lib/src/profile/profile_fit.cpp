@@ -92,8 +92,11 @@ double pseudoAngle(double x, double y) {
 /// a smooth misfit (the circle tilted by a ramp or end clusters: what the tests look for)
 /// nor sigma inflated by contamination moves it: for AR(1), var(d_i+1 - d_i) =
 /// 2 sigma^2 (1 - rho) and var of the second difference 2 sigma^2 (1 - rho)(3 - rho), so
-/// rho = 3 - (s2 / s1)^2 with s1, s2 their robust sigmas (robustSigma: isolated spikes and
-/// the jumps at cluster edges are ignored); white noise gives ~0, clamped to [0, 0.95].
+/// rho = 3 - (s2 / s1)^2 with s1, s2 their rms. Moments, not medians: for independent
+/// residuals of ANY distribution (spikes included) the ratio of the variances is exactly 3,
+/// while the ratio of MAD-based sigmas is not (the simulator's `hard` apex spikes, 45 % of a
+/// band, read rho ~ 0.8 with medians and left end clusters untrimmed). White noise gives
+/// ~0; clamped to [0, 0.95].
 /// `d`: residuals in arc order. Measured (bench/results/realdata.md): with it, Best given the
 /// sphere-labelled real arcs alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
 double correlationFactor(const double* d, std::size_t n) {
@@ -103,7 +106,12 @@ double correlationFactor(const double* d, std::size_t n) {
   d2.clear();
   for (std::size_t i = 0; i + 1 < n; ++i) d1.push_back(d[i + 1] - d[i]);
   for (std::size_t i = 0; i + 2 < n; ++i) d2.push_back(d[i + 2] - 2 * d[i + 1] + d[i]);
-  const double s1 = robustSigma(d1), s2 = robustSigma(d2);
+  auto rms = [](const std::vector<double>& v) {
+    double ss = 0;
+    for (double x : v) ss += x * x;
+    return std::sqrt(ss / static_cast<double>(v.size()));
+  };
+  const double s1 = rms(d1), s2 = rms(d2);
   if (!(s1 > 0)) return 1.0;
   const double rho = std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
   return std::sqrt((1.0 + rho) / (1.0 - rho));
