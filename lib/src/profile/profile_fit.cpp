@@ -71,6 +71,7 @@ bool sacCircle(const std::vector<Eigen::Vector2d>& pts, double threshold, double
 }
 
 constexpr double kBestTuning = 4.0;
+constexpr int kPaperIterations = 1000;
 
 /// A monotone stand-in for the angle of (x, y) = (along the apex direction, across it) in
 /// (-2, 2], 0 at the apex: cheaper than atan2 and orders points the same way.
@@ -82,6 +83,40 @@ double pseudoAngle(double x, double y) {
   return y < 0 ? -t : t;
 }  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
 
+/// Real profiles' residuals are not white (issue 10: on the labelled real set neighbouring
+/// residuals correlate at ~0.75 along the arc, 0.19 still at lag 5, about what AR(1) with
+/// rho = 0.75 gives), and a test that takes them as independent overstates its evidence:
+/// with AR(1) residuals the variance of a mean of m of them is (1 + rho) / (1 - rho)
+/// sigma^2 / m for m >> 1. This returns the square root of that factor (>= 1), by which both
+/// end tests widen their standard errors. rho comes from differences only, so that neither
+/// a smooth misfit (the circle tilted by a ramp or end clusters: what the tests look for)
+/// nor sigma inflated by contamination moves it: for AR(1), var(d_i+1 - d_i) =
+/// 2 sigma^2 (1 - rho) and var of the second difference 2 sigma^2 (1 - rho)(3 - rho), so
+/// rho = 3 - (s2 / s1)^2 with s1, s2 their rms. Moments, not medians: for independent
+/// residuals of ANY distribution (spikes included) the ratio of the variances is exactly 3,
+/// while the ratio of MAD-based sigmas is not (the simulator's `hard` apex spikes, 45 % of a
+/// band, read rho ~ 0.8 with medians and left end clusters untrimmed). White noise gives
+/// ~0; clamped to [0, 0.95].
+/// `d`: residuals in arc order. Measured (bench/results/realdata.md): with it, Best given the
+/// sphere-labelled real arcs alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
+double correlationFactor(const double* d, std::size_t n) {
+  if (n < 40) return 1.0;
+  static thread_local std::vector<double> d1, d2;
+  d1.clear();
+  d2.clear();
+  for (std::size_t i = 0; i + 1 < n; ++i) d1.push_back(d[i + 1] - d[i]);
+  for (std::size_t i = 0; i + 2 < n; ++i) d2.push_back(d[i + 2] - 2 * d[i + 1] + d[i]);
+  auto rms = [](const std::vector<double>& v) {
+    double ss = 0;
+    for (double x : v) ss += x * x;
+    return std::sqrt(ss / static_cast<double>(v.size()));
+  };
+  const double s1 = rms(d1), s2 = rms(d2);
+  if (!(s1 > 0)) return 1.0;
+  const double rho = std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
+  return std::sqrt((1.0 + rho) / (1.0 - rho));
+}
+
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
 /// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
@@ -90,7 +125,8 @@ double pseudoAngle(double x, double y) {
 /// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
 /// a fit at a coarser tolerance is clearly free of drift.
 std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
-                                              const CircleFit& fit, double margin = 1.0) {
+                                              const CircleFit& fit, double margin = 1.0,
+                                              bool correlated = true) {
   const Circle& c = fit.circle;
   const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
   if (!(an > 0)) return {};
@@ -156,11 +192,18 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
     std::sort(items.begin(), items.begin() + n,
               [](const Item& a, const Item& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
+  double corr = 1.0;  // white-noise thresholds when !correlated
+  if (correlated) {
+    static thread_local std::vector<double> dv;
+    dv.resize(n);
+    for (std::size_t k = 0; k < n; ++k) dv[k] = items[k].d;
+    corr = correlationFactor(dv.data(), n);
+  }
   auto significant = [&](std::size_t begin, std::size_t end) {
     double m = 0;
     for (std::size_t k = begin; k < end; ++k) m += items[k].d;
     m /= static_cast<double>(end - begin);
-    return std::abs(m) > margin * 3.5 * fit.sigma / std::sqrt(double(end - begin)) &&
+    return std::abs(m) > margin * 3.5 * corr * fit.sigma / std::sqrt(double(end - begin)) &&
            std::abs(m) > margin * 0.15 * fit.sigma;
   };
   // The widest outer region (up to a third of the arc) whose mean residual is significant:
@@ -255,6 +298,13 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   if (!std::is_sorted(items.begin(), items.end(),
                       [](const Item& x, const Item& y) { return x.t < y.t; }))
     std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.t < y.t; });
+  double corr;  // correlated residuals: the standard error widened (correlationFactor)
+  {
+    static thread_local std::vector<double> dv;
+    dv.resize(n);
+    for (std::size_t k = 0; k < n; ++k) dv[k] = items[k].d;
+    corr = correlationFactor(dv.data(), n);
+  }
   const Eigen::LDLT<Eigen::Matrix3d> A_ldlt(A);
   if (A_ldlt.info() != Eigen::Success) return {};
   const Eigen::Vector3d Aib = A_ldlt.solve(b);
@@ -277,7 +327,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
         const Eigen::Vector3d cg = C[0] - 2 * l1 * C[1] + l2 * C[2];
         const double var = gg - cg.dot(A_ldlt.solve(cg));
         if (var > 0) {
-          const double z = (gd - cg.dot(Aib)) / (fit.sigma * std::sqrt(var));
+          const double z = (gd - cg.dot(Aib)) / (corr * fit.sigma * std::sqrt(var));
           if (std::abs(z) > std::abs(best_z[e])) best_z[e] = z, best_l[e] = s;
           last_l[e] = s;
         }
@@ -304,6 +354,40 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
     if (t >= tlo && t <= thi) kept.push_back(p);
   }
   return kept;
+}
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return std::string(buf);
+}
+
+/// The final circle must be the sphere's: a refit after SAC or trimming can slide onto the
+/// background plate (a straight profile: r grows without bound) or a small cluster, and an
+/// unsegmented fit (the paper's) of a profile with background converges nowhere or onto a
+/// circle several R wide. Such a profile is rejected with the reason, never reported.
+/// `scale`: the extent of the given points; `used`: the points entering the final fit.
+void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R,
+                          const char* method) {
+  const std::string who = std::string("profile fit") + (method ? std::string(" (") + method + ")" : "");
+  if (fit.inliers < 3)
+    throw DegenerateData(who + ": " + std::to_string(fit.inliers) + " inliers left, need at least 3");
+  const Circle& fc = fit.circle;
+  if (!std::isfinite(fc.x) || !std::isfinite(fc.z) || !std::isfinite(fc.r))
+    throw DegenerateData(who + ": the fitted circle is not finite");
+  if (R > 0 && fc.r > 1.2 * R)
+    throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
+                         " mm is implausible for sphere radius " + num(R) + " mm (" +
+                         num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
+  if (!(fc.r < 10 * scale))
+    throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
+                         "x the profile's extent " + num(scale) +
+                         " mm: an almost straight profile, not a sphere section");
+  const double inlier_fraction = double(fit.inliers) / double(used);
+  if (inlier_fraction < 0.5)
+    throw DegenerateData(who + ": only " + std::to_string(fit.inliers) + " of " +
+                         std::to_string(used) +
+                         " points fit the circle (need half): no clear sphere section");
 }
 
 }  // namespace
@@ -348,7 +432,24 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
       o.weight = TukeyWeight::PaperCubic;
       o.tuning = 2.0;
       o.geometric = false;
-      return done(fitCircle(pts, o), pts.size());
+      {
+        // Issue 10: the paper's fit has no segmentation; on a profile with background it
+        // can stop unconverged or on a circle of several R. Refused with the reason, as
+        // Best's final checks (which it shares) refuse theirs.
+        // The reweighted Kasa fit converges linearly (slowly on long real arcs): 50 passes
+        // left 12 of HandEyeSync cam0's 18 plausible sections short of 1e-6; the paper
+        // iterates to convergence, so we allow kPaperIterations before calling it a failure.
+        o.max_iterations = kPaperIterations;
+        CircleFit f = fitCircle(pts, o);
+        if (!f.converged)
+          throw DegenerateData("profile fit (paper): the Tukey iteration did not converge in " +
+                               std::to_string(f.iterations) + " iterations (section radius " +
+                               num(f.circle.r) + " mm" +
+                               (R > 0 ? ", sphere radius " + num(R) + " mm" : std::string()) +
+                               "): no clear sphere section");
+        requireSphereSection(f, pts.size(), spread(pts), R, "paper");
+        return done(std::move(f), pts.size());
+      }
     case ProfileFitMethod::Best:
       break;
   }
@@ -452,31 +553,23 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     used = std::move(kept);
     fit = fitCircle(used, fit.circle, o);
   }
-  if (fit.inliers < 3)
-    throw DegenerateData("profile fit: " + std::to_string(fit.inliers) +
-                         " inliers left, need at least 3");
-  // The final circle must be the sphere's: the refits after SAC or trimming can slide onto
-  // the background plate (a straight profile: r grows without bound) or a small cluster.
-  // Such a profile is rejected with the reason, never reported.
-  const Circle& fc = fit.circle;
-  auto num = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return std::string(buf);
-  };
-  if (R > 0 && fc.r > 1.2 * R)
-    throw DegenerateData("profile fit: fitted section radius " + num(fc.r) +
-                         " mm is implausible for sphere radius " + num(R) +
-                         " mm (background plate or a straight profile?)");
-  if (!(fc.r < 10 * scale))
-    throw DegenerateData("profile fit: fitted radius " + num(fc.r) + " mm is " +
-                         num(fc.r / scale) + "x the profile's extent " + num(scale) +
-                         " mm: an almost straight profile, not a sphere section");
-  const double inlier_fraction = double(fit.inliers) / double(used.size());
-  if (inlier_fraction < 0.5)
-    throw DegenerateData("profile fit: only " + std::to_string(fit.inliers) + " of " +
-                         std::to_string(used.size()) +
-                         " points fit the circle (need half): no clear sphere section");
+  // After RANSAC the circle can be a wrong one through the background plate and a few
+  // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
+  // trimming's refits used to expose it (they slide to an implausible circle). That probe
+  // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
+  // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
+  if (!direct_ok) {
+    std::vector<Eigen::Vector2d> probe = used;
+    CircleFit pf = fit;
+    for (int pass = 0; pass < 6; ++pass) {
+      std::vector<Eigen::Vector2d> kept = trimDriftingEnds(probe, pf, 1.0, false);
+      if (kept.size() < 10) break;
+      probe = std::move(kept);
+      pf = fitCircle(probe, pf.circle, o);
+    }
+    if (probe.size() != used.size()) requireSphereSection(pf, probe.size(), scale, R, nullptr);
+  }
+  requireSphereSection(fit, used.size(), scale, R, nullptr);
   ProfileFitResult out = done(std::move(fit), used.size());
   return out;
 }
