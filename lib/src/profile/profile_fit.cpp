@@ -515,6 +515,15 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     }
   }
   const bool direct_ok = ok;
+  // A refit from an intermediate circle: when that circle diverged (not finite), the profile
+  // gives no centre (DegenerateData, a rejected sample) rather than an invalid-argument error
+  // for the whole run (found by the planning evidence bench, one of 1,800 simulated fits).
+  const auto refit = [&o](const std::vector<Eigen::Vector2d>& points, const Circle& from) {
+    if (!std::isfinite(from.x) || !std::isfinite(from.z) || !std::isfinite(from.r) || !(from.r > 0))
+      throw DegenerateData("profile fit: the fit diverged (circle not finite) on " + std::to_string(points.size()) +
+                           " points");
+    return fitCircle(points, from, o);
+  };
   if (!ok) {
     // Heavy background or range clipping: consensus first, then the Tukey fit on the band.
     const double noise = localNoise(pts);
@@ -526,7 +535,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
                            " points (" + why + "; RANSAC found no consensus at " +
                            std::to_string(threshold) + ")");
     used = band;
-    fit = fitCircle(used, sac, o);
+    fit = refit(used, sac);
   }
   // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
   // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
@@ -542,7 +551,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     std::vector<Eigen::Vector2d> kept = trimEndRamp(used, fit);
     if (kept.size() < std::max<std::size_t>(10, ramp_min_kept)) break;
     used = std::move(kept);
-    fit = fitCircle(used, fit.circle, o);
+    fit = refit(used, fit.circle);
   }
   // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
   // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
@@ -551,7 +560,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
     std::vector<Eigen::Vector2d> kept = trimDriftingEnds(used, fit);
     if (kept.size() < 10) break;
     used = std::move(kept);
-    fit = fitCircle(used, fit.circle, o);
+    fit = refit(used, fit.circle);
   }
   // After RANSAC the circle can be a wrong one through the background plate and a few
   // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
@@ -565,7 +574,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
       std::vector<Eigen::Vector2d> kept = trimDriftingEnds(probe, pf, 1.0, false);
       if (kept.size() < 10) break;
       probe = std::move(kept);
-      pf = fitCircle(probe, pf.circle, o);
+      pf = refit(probe, pf.circle);
     }
     if (probe.size() != used.size()) requireSphereSection(pf, probe.size(), scale, R, nullptr);
   }
