@@ -154,13 +154,16 @@ void statsRow(const char* split, const char* method, const std::vector<const Mea
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R]\n";
+  if (argc < 2 || !fs::is_directory(argv[1])) {
+    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R] [--list PROFILES.csv]\n";
     return 2;
   }
   double radius = 19.05;
-  for (int a = 2; a + 1 < argc; ++a)
+  std::string list_path;  // per-profile figures, for looking at the worst ones
+  for (int a = 2; a + 1 < argc; ++a) {
     if (std::strcmp(argv[a], "--radius") == 0) radius = std::atof(argv[a + 1]);
+    if (std::strcmp(argv[a], "--list") == 0) list_path = argv[a + 1];
+  }
   std::vector<fs::path> files;
   for (const auto& e : fs::recursive_directory_iterator(argv[1]))
     if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path());
@@ -253,6 +256,14 @@ int main(int argc, char** argv) {
     profiles.push_back(p);
   }
 
+  if (!list_path.empty()) {
+    std::ofstream out(list_path);
+    out << "path,split,points,sphere_points,best_error,best_used,paper_error,plain_error,plain_used\n";
+    for (const Measured& p : profiles)
+      out << p.path << ',' << p.split << ',' << p.points << ',' << p.sphere_points << ','
+          << (p.ok[0] ? p.error[0] : NAN) << ',' << p.used[0] << ',' << (p.ok[1] ? p.error[1] : NAN) << ','
+          << (p.ok[2] ? p.error[2] : NAN) << ',' << p.used[2] << '\n';
+  }
   std::vector<const Measured*> all, test, val_test, train;
   for (const Measured& p : profiles) {
     all.push_back(&p);

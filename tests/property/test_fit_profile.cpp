@@ -2,6 +2,8 @@
 // fitProfile on realistic synthetic profiles: the paper's contaminations, one-sided end
 // ramps, range clipping, half background.
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -298,6 +300,55 @@ TEST(FitProfileRobust, CorrelatedNoiseIsNotTrimmed) {
   }
   // Allow 2 of 40 (5 %); measured on the labelled real arcs: 0.0-0.1 % (realdata.md).
   EXPECT_LE(cut, 2);
+}
+
+TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
+  // Issue 10: real residuals correlate (AR(1), rho ~ 0.75) and undulate, so good points near
+  // the ends sit at 2-3 sigma for stretches and tuning 4 down-weights them (weights 0.3-0.6).
+  // The last fit at tuning 5 (ProfileFitOptions::final_tuning) must be closer to the truth
+  // on such arcs than keeping the tuning-4 fit, and change nothing on the decisions: the
+  // same points enter both fits.
+  ArcSpec s;
+  s.half_angle_deg = 60;
+  double e_final = 0, e_off = 0;
+  const int seeds = 40;
+  for (int seed = 0; seed < seeds; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(1500 + seed);
+    std::vector<Eigen::Vector2d> pts = withAr1Noise(s, 0.75, 0.01, rng);
+    // An undulation of 2.5 sigma amplitude and a 40-degree wavelength, random phase.
+    std::uniform_real_distribution<double> phase(0, 2 * M_PI);
+    const double ph = phase(rng);
+    for (Eigen::Vector2d& p : pts) {
+      const Eigen::Vector2d d = p - Eigen::Vector2d(s.cx, s.cz);
+      const double a = std::atan2(d.x(), -d.y());
+      p += d.normalized() * 0.025 * std::sin(a * 180 / M_PI / 40 * 2 * M_PI + ph);
+    }
+    Arc arc;
+    arc.points = pts;
+    ProfileFitOptions o;
+    o.sphere_radius = 15;
+    const ProfileFitResult with = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    o.final_tuning = 0;
+    const ProfileFitResult without = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    EXPECT_EQ(with.used_points, without.used_points);
+    e_final += err2(with.fit.circle, s);
+    e_off += err2(without.fit.circle, s);
+  }
+  const double ratio = std::sqrt(e_final / e_off);
+  RecordProperty("rms_ratio_x1000", static_cast<int>(1000 * ratio));
+  std::printf("final tuning 5 vs 4: RMS centre error ratio %.3f\n", ratio);
+  EXPECT_LT(ratio, 1.0);
+}
+
+TEST(FitProfileRobust, FinalTuningIsValidated) {
+  Arc arc;
+  arc.points = {{0, 10}, {1, 9.95}, {-1, 9.95}, {2, 9.8}};
+  ProfileFitOptions o;
+  o.final_tuning = 1.5;
+  EXPECT_THROW(fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o), InvalidInput);
+  o.final_tuning = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o), InvalidInput);
 }
 
 TEST(FitProfileRobust, StrongRampOnCorrelatedNoiseIsStillTrimmed) {

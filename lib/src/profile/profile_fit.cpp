@@ -356,6 +356,7 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   return kept;
 }
 
+
 std::string num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.4g", v);
@@ -397,6 +398,8 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   if (options.sphere_radius < 0 || !std::isfinite(options.sphere_radius))
     throw InvalidInput("profile fit: sphere radius " + std::to_string(options.sphere_radius) +
                        ", expected >= 0");
+  if (!(options.final_tuning == 0 || (options.final_tuning >= 2 && options.final_tuning <= 20)))
+    throw InvalidInput("profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
   // Branch-free compaction of the finite points (most profiles have few NaN holes).
   std::vector<Eigen::Vector2d> pts(cloud.size());
   std::size_t m = 0;
@@ -577,6 +580,32 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
       pf = refit(probe, pf.circle);
     }
     if (probe.size() != used.size()) requireSphereSection(pf, probe.size(), scale, R, nullptr);
+  }
+  // The final circle: the same Tukey fit with a wider tuning constant, from the decided
+  // circle on the decided points. Real residuals correlate along the arc and undulate (issue
+  // 10), so that good points near the arc ends sit at 2-3 sigma for stretches; tuning 4 gives
+  // them weights 0.3-0.6 and the centre moves with them. Chosen on the labelled real set's
+  // train split (centre error against the geometric fit of the labelled arc, tunings 4, 4.5,
+  // 4.75, 5, 5.25, 5.5): 5 is the smallest with no train profile above 0.1 mm (4: 3 of them,
+  // max 0.143 mm); on the test split p99 0.051 -> 0.022 mm, max 0.061 -> 0.050 mm, median
+  // 0.0079 -> 0.0094 mm; repeat-capture spread p90 0.0068 -> 0.0067 mm; HandEyeSync honest
+  // LOO unchanged within 0.004 mm; simulator true error no worse (bench/results/realdata.md,
+  // accuracy.md). The decisions above stay at tuning 4: they need the sharper rejection.
+  if (options.final_tuning > 0) {
+    CircleFitOptions final_options = o;
+    final_options.tuning = options.final_tuning;
+    // It may only re-weight what the decisions kept, not take up new structure: kept when its
+    // inliers grow by at most 10 % (+5) and its centre moves by less than 5 sigma. On all of
+    // a RANSAC band, 40 sphere points among 760 of a plate otherwise slid onto the plate (r 12
+    // -> 17.7 mm, test MostlyBackgroundIsRejectedNotReported).
+    const Circle& from = fit.circle;
+    if (std::isfinite(from.x) && std::isfinite(from.z) && std::isfinite(from.r) && from.r > 0) {
+      CircleFit wide = fitCircle(used, from, final_options);
+      const double moved = std::hypot(wide.circle.x - from.x, wide.circle.z - from.z);
+      if (wide.inliers <= fit.inliers + fit.inliers / 10 + 5 && moved < 5 * fit.sigma &&
+          std::abs(wide.circle.r - from.r) < 5 * fit.sigma)
+        fit = std::move(wide);
+    }
   }
   requireSphereSection(fit, used.size(), scale, R, nullptr);
   ProfileFitResult out = done(std::move(fit), used.size());

@@ -21,6 +21,11 @@ enum class ProfileFitMethod {
 struct ProfileFitOptions {
   ProfileFitMethod method = ProfileFitMethod::Best;
   double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
+  /// Best: tuning constant (tau = tuning x sigma) of the last biweight fit, on the points the
+  /// trimming and segmentation kept; the decisions themselves use 4. 5 is measured on real
+  /// arcs (profile_fit.cpp, bench/results/realdata.md); 0 keeps the decisions' fit as final.
+  /// Must be 0 or in [2, 20].
+  double final_tuning = 5.0;
 };
 
 struct ProfileFitResult {
