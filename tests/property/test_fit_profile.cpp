@@ -253,7 +253,8 @@ TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
       EXPECT_THAT(e.what(), ::testing::AnyOf(::testing::HasSubstr("implausible"),
                                              ::testing::HasSubstr("straight"),
                                              ::testing::HasSubstr("fit the circle"),
-                                             ::testing::HasSubstr("no circle found")));
+                                             ::testing::HasSubstr("no circle found"),
+                                             ::testing::HasSubstr("exceeds the sphere radius")));
     }
   }
   RecordProperty("rejected", rejected);
@@ -300,6 +301,35 @@ TEST(FitProfileRobust, CorrelatedNoiseIsNotTrimmed) {
   }
   // Allow 2 of 40 (5 %); measured on the labelled real arcs: 0.0-0.1 % (realdata.md).
   EXPECT_LE(cut, 2);
+}
+
+TEST(FitProfileRobust, ArcFacingAwayFromTheOriginIsTrimmedAlike) {
+  // The end tests measure angles from the arc's middle. They used the centre-to-origin
+  // direction, which points at the arc only when the frame's origin is on the sensor's side;
+  // in the labelled real set (z towards the sensor) the angle cut then fell in the middle of
+  // every arc and the "ends" were the apex. Mirrored through the centre's z, the same arc with
+  // a one-sided ramp must give the mirrored circle from the same points.
+  ArcSpec s;
+  s.ramp_deg = 25;
+  s.ramp_amplitude = 0.08;
+  int trimmed = 0;
+  for (int seed = 0; seed < 10; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(1700 + seed);
+    const Arc arc = makeArc(s, rng);
+    Arc mirrored = arc;
+    for (Eigen::Vector2d& p : mirrored.points) p.y() = 2 * s.cz - p.y();
+    const ProfileFitResult a = fitPoints(arc.points, ProfileFitMethod::Best);
+    const ProfileFitResult b = fitPoints(mirrored.points, ProfileFitMethod::Best);
+    trimmed += a.used_points < a.points;
+    EXPECT_EQ(a.used_points, b.used_points);
+    // Within the fits' convergence tolerance (1e-6 relative: ~1e-5 mm), far below the
+    // statistical error (~4e-3 mm) that another set of points would give.
+    EXPECT_NEAR(b.fit.circle.x, a.fit.circle.x, 1e-4);
+    EXPECT_NEAR(b.fit.circle.z, 2 * s.cz - a.fit.circle.z, 1e-4);
+    EXPECT_NEAR(b.fit.circle.r, a.fit.circle.r, 1e-4);
+  }
+  EXPECT_GE(trimmed, 8);  // the ramp is found: the test is about the decisions
 }
 
 TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {

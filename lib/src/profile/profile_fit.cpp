@@ -117,6 +117,31 @@ double correlationFactor(const double* d, std::size_t n) {
   return std::sqrt((1.0 + rho) / (1.0 - rho));
 }
 
+/// The direction angles are measured from: from the circle's centre to the middle of the arc
+/// its inliers cover (the mean of their unit directions), so that angles never wrap inside
+/// the arc and "the ends" of the angle order are the arc's ends. Before, this was the
+/// centre-to-origin direction -c, which points at the arc only when the scanner frame's
+/// origin lies well outside the sphere on the sensor's side. Neither data set we measure has
+/// that: in the labelled real set z grows towards the sensor (the arcs face away from the
+/// origin: the cut fell in the middle of every arc, and both end tests looked at the apex),
+/// and in our simulator the origin is within a few mm of the section centre (957 of the
+/// accuracy bench's fits had their arc on the far side of -c). False when the inliers give
+/// no direction.
+bool arcDirection(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit, double& ux, double& uz) {
+  const Circle& c = fit.circle;
+  double sx = 0, sz = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (fit.weights[i] == 0) continue;
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z, rho = std::sqrt(dx * dx + dz * dz);
+    if (rho > 0) sx += dx / rho, sz += dz / rho;
+  }
+  const double an = std::sqrt(sx * sx + sz * sz);
+  if (!(an > 0) || !std::isfinite(an)) return false;
+  ux = sx / an;
+  uz = sz / an;
+  return true;
+}
+
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
 /// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
@@ -128,9 +153,8 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
                                               const CircleFit& fit, double margin = 1.0,
                                               bool correlated = true) {
   const Circle& c = fit.circle;
-  const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
-  if (!(an > 0)) return {};
-  const double ux = ax / an, uz = az / an;  // apex direction, centre -> sensor
+  double ux = 0, uz = 0;  // the arc's middle direction
+  if (!arcDirection(pts, fit, ux, uz)) return {};
   struct Item {
     double t, d;
   };
@@ -267,9 +291,8 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   // 0.93-1.07 over 0.75-0.9, up to 1.06 at 1.0 (the whole template) and 1.13 at 0.7.
   constexpr double kRampTrimFraction = 0.8;
   const Circle& c = fit.circle;
-  const double ax = -c.x, az = -c.z, an = std::sqrt(ax * ax + az * az);
-  if (!(an > 0) || !(fit.sigma > 0)) return {};
-  const double ux = ax / an, uz = az / an;  // apex direction, centre -> sensor
+  double ux = 0, uz = 0;  // the arc's middle direction
+  if (!(fit.sigma > 0) || !arcDirection(pts, fit, ux, uz)) return {};
   auto angle = [&](const Eigen::Vector2d& p) {
     const double dx = p.x() - c.x, dz = p.y() - c.z;
     return std::atan2(ux * dz - uz * dx, dx * ux + dz * uz);
@@ -380,6 +403,16 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
     throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
                          " mm is implausible for sphere radius " + num(R) + " mm (" +
                          num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
+  // Best: a section of a sphere cannot be wider than the sphere. 3 % of R leaves room for a
+  // certificate that differs from what the scanner sees (a radius offset of size, or a
+  // nominal radius when it is estimated) and 4 standard deviations for the noise. A RANSAC
+  // circle through the background plate and a few sphere points otherwise passed with
+  // r = 1.1-1.2 R (test MostlyBackgroundIsRejectedNotReported).
+  const double sd_r = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
+  if (!method && R > 0 && fc.r > 1.03 * R + 4 * sd_r)
+    throw DegenerateData(who + ": fitted section radius " + num(fc.r) + " mm +- " + num(sd_r) +
+                         " exceeds the sphere radius " + num(R) +
+                         " mm: not a section of the sphere (background plate?)");
   if (!(fc.r < 10 * scale))
     throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
                          "x the profile's extent " + num(scale) +
