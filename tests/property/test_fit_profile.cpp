@@ -332,6 +332,35 @@ TEST(FitProfileRobust, ArcFacingAwayFromTheOriginIsTrimmedAlike) {
   EXPECT_GE(trimmed, 8);  // the ramp is found: the test is about the decisions
 }
 
+TEST(FitProfileRobust, DriftTrimmingKeepsAtLeastHalf) {
+  // Residuals that bow or undulate over the whole arc (a section seen through a wrong model)
+  // make ends look drifting pass after pass; the drift trimming must stop at half of what it
+  // is given, and the ramp step at 2/3 of the points before it: at least a third is kept.
+  // Without the floor: 160-199 of 800 points kept on the undulation, 240-270 on the cubic.
+  ArcSpec s;
+  s.noise = 0.002;
+  struct Shape {
+    double amplitude;
+    double (*f)(double);
+  };
+  const Shape shapes[] = {{0.02, [](double t) { return std::cos(3 * M_PI * t); }},
+                          {0.1, [](double t) { return t * t * t; }}};
+  for (const Shape& shape : shapes) {
+    for (int seed = 0; seed < 5; ++seed) {
+      SCOPED_TRACE(seed);
+      std::mt19937 rng(1800 + seed);
+      std::vector<Eigen::Vector2d> pts = makeArc(s, rng).points;
+      const double half = s.half_angle_deg * M_PI / 180;
+      for (Eigen::Vector2d& p : pts) {
+        const Eigen::Vector2d d = p - Eigen::Vector2d(s.cx, s.cz);
+        p += d.normalized() * shape.amplitude * shape.f(std::atan2(d.x(), -d.y()) / half);
+      }
+      const ProfileFitResult r = fitPoints(pts, ProfileFitMethod::Best);
+      EXPECT_GE(3 * r.used_points, r.points);
+    }
+  }
+}
+
 TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
   // Issue 10: real residuals correlate (AR(1), rho ~ 0.75) and undulate, so good points near
   // the ends sit at 2-3 sigma for stretches and tuning 4 down-weights them (weights 0.3-0.6).

@@ -592,9 +592,15 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
   // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
   // trimming this finds nothing on the tests' arcs (ramps, clipping, everything at once).
+  // A floor on what the drift trimming keeps, half of the points it is given (issue 10: it
+  // had none beyond 10 points, and six passes of up to a third per end can eat an arc whose
+  // residuals bow, e.g. a wrong radius or a scanner scale error). Measured with the floor
+  // (accuracy bench, 20 seeds): `hard` true mean 0.0244 -> 0.0246 mm, the other presets and
+  // the labelled real set unchanged; a 2/3 floor cost `hard` 0.0244 -> 0.0266.
+  const std::size_t drift_floor = (used.size() + 1) / 2;
   for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
     std::vector<Eigen::Vector2d> kept = trimDriftingEnds(used, fit);
-    if (kept.size() < 10) break;
+    if (kept.size() < std::max<std::size_t>(10, drift_floor)) break;
     used = std::move(kept);
     fit = refit(used, fit.circle);
   }
