@@ -271,7 +271,14 @@ SimConfig simPreset(const std::string& name) {
 pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
                                                      const Eigen::Vector3d& center_c,
                                                      double radius, std::uint64_t seed) {
+  return simulateLabelledProfile(s, center_c, radius, seed).cloud;
+}
+
+SimProfile simulateLabelledProfile(const SimScanner& s, const Eigen::Vector3d& center_c,
+                                   double radius, std::uint64_t seed) {
   Rng rng(seed);
+  // The real-scan effects draw from their own stream: the draws above stay where they were.
+  Rng real_rng(seed ^ 0xd1b54a32d192ed03ULL);
   const Eigen::Isometry3d T_SC = scannerFrameToPhysical(s);
   const Eigen::Vector3d c = T_SC * center_c;  // frame S
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -285,7 +292,12 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
 
   std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>> dir(n);
   std::vector<double> range(n, nan), intensity(n, 0.0);
+  std::vector<double> phi_of(n, nan), cos_of(n, 1.0), radial(n, 0.0);  // per sphere hit
+  std::vector<SimLabel> label(n, SimLabel::None);
   std::vector<int> on_sphere;  // pixel indices of visible sphere points, in x order
+  // Correlated residual (Ornstein-Uhlenbeck in arc length u), advanced at every sphere hit.
+  double ou = 0, ou_u = 0;
+  bool ou_started = false;
   for (int k = 0; k < n; ++k) {
     const double a = -half_fan + 2.0 * half_fan * k / (n - 1);
     dir[k] = Eigen::Vector3d(std::sin(a), 0.0, std::cos(a));
@@ -304,6 +316,16 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
                                                           s.noise_incidence_power));
       // Arc angle in the section: 0 at the apex (toward the sensor), +-90 deg at the ends.
       const double phi = std::atan2(p.x() - c.x(), c.z() - p.z()) * 180.0 / kPi;
+      phi_of[k] = phi;
+      cos_of[k] = cos_i;
+      if (s.correlated_sigma > 0) {
+        const double u = r_sec * rad(phi);
+        const double rho = ou_started ? std::exp(-std::abs(u - ou_u) / s.correlation_length) : 0.0;
+        ou = rho * ou + std::sqrt(1.0 - rho * rho) * gauss(real_rng, s.correlated_sigma);
+        ou_u = u;
+        ou_started = true;
+        radial[k] += ou;
+      }
       const double ramp_start = 90.0 - s.ramp_deg;
       if (s.ramp_amplitude != 0 && s.ramp_end * phi > ramp_start) {
         const double u = std::min(1.0, (s.ramp_end * phi - ramp_start) / s.ramp_deg);
@@ -314,12 +336,17 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
         offset += sign * s.spike_amplitude * (1.0 - std::abs(phi) / s.spike_band_deg) *
                   uniform(rng, 0.2, 1.0);
         intensity[k] = 4095.0;  // saturated
+        label[k] = SimLabel::Spike;
       } else {
         intensity[k] = 4095.0 * std::sqrt(cos_i);
+        label[k] = SimLabel::Sphere;
       }
       const double p_drop = cos_i < s.dropout_end_cos ? std::max(s.dropout_prob, s.dropout_end_prob)
                                                       : s.dropout_prob;
-      if (chance(rng, p_drop)) continue;
+      if (chance(rng, p_drop)) {
+        label[k] = SimLabel::None;
+        continue;
+      }
       range[k] = t + offset;
       on_sphere.push_back(k);
     } else if (s.background) {
@@ -331,6 +358,7 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
       if (chance(rng, s.dropout_prob)) continue;
       range[k] = t + gauss(rng, s.noise_sigma / std::max(dir[k].z(), s.noise_cos_floor));
       intensity[k] = 1500.0;
+      label[k] = SimLabel::Background;
     }
   }
   // Outlier clusters at both arc ends (Liu 2021 section 2.1, Fig. 4).
@@ -346,21 +374,90 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
         // Grows toward the very end of the arc.
         const double w = static_cast<double>(count - j) / count;
         range[k] += amp * w + gauss(rng, 0.2 * std::abs(amp));
+        label[k] = SimLabel::EndCluster;
       }
     }
   }
-  auto cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
-  cloud->width = static_cast<std::uint32_t>(n);
-  cloud->height = 1;
-  cloud->is_dense = false;
-  cloud->points.resize(n);
+  // Real-scan effects relative to the lit arc [phi_lo, phi_hi] (every sphere hit, dropped
+  // ones included). Per-profile draws in a fixed order from real_rng.
+  double phi_lo = 1e9, phi_hi = -1e9;
+  for (int k = 0; k < n; ++k)
+    if (std::isfinite(phi_of[k])) {
+      phi_lo = std::min(phi_lo, phi_of[k]);
+      phi_hi = std::max(phi_hi, phi_of[k]);
+    }
+  auto sign = [&real_rng](double p_plus) { return chance(real_rng, p_plus) ? 1.0 : -1.0; };
+  if (s.undulation_amplitude > 0) {
+    const double amp = s.undulation_amplitude * uniform(real_rng, 0.5, 1.5);
+    const double wavelength = s.undulation_wavelength * uniform(real_rng, 0.7, 1.3);
+    const double phase = uniform(real_rng, 0.0, 2.0 * kPi);
+    for (int k = 0; k < n; ++k)
+      if (std::isfinite(phi_of[k])) radial[k] += amp * std::sin(2.0 * kPi * r_sec * rad(phi_of[k]) / wavelength + phase);
+  }
+  for (int end = 0; end < 2 && s.end_ramp_prob > 0; ++end) {
+    if (!chance(real_rng, s.end_ramp_prob)) continue;
+    const double sigma_ln = std::log(s.end_ramp_height_p90 / s.end_ramp_height) / 1.2815515655446004;
+    const double h = sign(s.end_ramp_outward) * s.end_ramp_height * std::exp(gauss(real_rng, sigma_ln));
+    const double L = uniform(real_rng, s.end_ramp_deg_min, s.end_ramp_deg_max);
+    for (int k = 0; k < n; ++k) {
+      if (!std::isfinite(phi_of[k])) continue;
+      const double from_end = end == 0 ? phi_of[k] - phi_lo : phi_hi - phi_of[k];
+      if (from_end < L) radial[k] += h * (1.0 - from_end / L) * (1.0 - from_end / L);
+    }
+  }
+  for (int end = 0; end < 2 && s.end_bump_prob > 0; ++end) {
+    if (!chance(real_rng, s.end_bump_prob)) continue;
+    const double h = sign(s.end_bump_outward) * s.end_bump_height * uniform(real_rng, 0.5, 1.5);
+    const double L = s.end_bump_deg * uniform(real_rng, 0.5, 1.5);
+    for (int k = 0; k < n; ++k) {
+      if (!std::isfinite(phi_of[k])) continue;
+      const double from_end = end == 0 ? phi_of[k] - phi_lo : phi_hi - phi_of[k];
+      if (from_end < L) {
+        radial[k] += h;
+        if (label[k] == SimLabel::Sphere) label[k] = SimLabel::EndBump;
+      }
+    }
+  }
+  // Losses: a depth limit crossing the arc at +-phi_clip, a FOV edge at one side's phi_cut.
+  double clip_z = std::numeric_limits<double>::infinity();
+  if (chance(real_rng, s.depth_clip_prob))
+    clip_z = c.z() - r_sec * std::cos(rad(uniform(real_rng, s.depth_clip_deg_min, s.depth_clip_deg_max)));
+  double cut_phi_lo = -1e9, cut_phi_hi = 1e9;
+  if (chance(real_rng, s.fov_cut_prob)) {
+    const double cut = uniform(real_rng, s.fov_cut_deg_min, s.fov_cut_deg_max);
+    if (chance(real_rng, 0.5)) cut_phi_hi = cut;
+    else cut_phi_lo = -cut;
+  }
+  for (int k = 0; k < n; ++k) {
+    if (!std::isfinite(phi_of[k]) || !std::isfinite(range[k])) continue;
+    if (radial[k] != 0) range[k] -= radial[k] / std::max(cos_of[k], s.noise_cos_floor);
+    const double z = range[k] * dir[k].z();
+    if (z > clip_z || phi_of[k] < cut_phi_lo || phi_of[k] > cut_phi_hi) range[k] = nan;
+  }
+  // The FOV edge also hides the background beyond it.
+  if (cut_phi_lo > -1e9 || cut_phi_hi < 1e9)
+    for (int k = 0; k < n; ++k) {
+      if (label[k] != SimLabel::Background) continue;
+      const double x = range[k] * dir[k].x();
+      if ((cut_phi_hi < 1e9 && x > c.x() + r_sec * std::sin(rad(cut_phi_hi))) ||
+          (cut_phi_lo > -1e9 && x < c.x() + r_sec * std::sin(rad(cut_phi_lo))))
+        range[k] = nan;
+    }
+  SimProfile out;
+  out.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+  pcl::PointCloud<pcl::PointXYZI>& cloud = *out.cloud;
+  cloud.width = static_cast<std::uint32_t>(n);
+  cloud.height = 1;
+  cloud.is_dense = false;
+  cloud.points.resize(n);
   const Eigen::Isometry3d T_CS = T_SC.inverse();
   for (int k = 0; k < n; ++k) {
-    pcl::PointXYZI& pt = cloud->points[k];
+    pcl::PointXYZI& pt = cloud.points[k];
     const Eigen::Vector3d p_s = range[k] * dir[k];
     if (!std::isfinite(range[k]) || p_s.z() < z_min || p_s.z() > z_max) {
       pt.x = pt.y = pt.z = std::numeric_limits<float>::quiet_NaN();
       pt.intensity = 0.0f;
+      label[k] = SimLabel::None;
       continue;
     }
     const Eigen::Vector3d p_c = T_CS * p_s;
@@ -369,7 +466,8 @@ pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
     pt.z = static_cast<float>(p_c.z());
     pt.intensity = static_cast<float>(intensity[k]);
   }
-  return cloud;
+  out.labels = std::move(label);
+  return out;
 }
 
 SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
@@ -470,7 +568,9 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
     ts.gross_pose_error = gross;
     truth.samples.push_back(ts);
 
-    out.profiles.push_back(simulateProfile(cfg.scanner, ts.center_scanner, radius_true, profile_seed));
+    SimProfile profile = simulateLabelledProfile(cfg.scanner, ts.center_scanner, radius_true, profile_seed);
+    out.profiles.push_back(profile.cloud);
+    out.labels.push_back(std::move(profile.labels));
   }
   return out;
 }

@@ -65,6 +65,51 @@ struct SimScanner {
   /// sphere's back, |x - x_c| < background_half_width; seen where the rays miss the sphere.
   bool background = false;
   double background_gap = 6.0, background_half_width = 24.0;
+
+  /// \name Real-scan noise (issue 10), fitted from labelled real profiles
+  /// (bench/results/simulator_noise.md; values and sources in docs/simulator.md). All off by
+  /// default: the presets above keep their output bit for bit. These draw from their own
+  /// random stream (seeded from the profile seed), so switching one on does not move any
+  /// other draw. Offsets are radial (normal to the surface, + away from the sphere's centre),
+  /// applied along the ray as offset / max(cos i, noise_cos_floor).
+  ///@{
+  /// Correlated residual along the arc: a stationary Ornstein-Uhlenbeck process (Gaussian
+  /// process with kernel sigma^2 exp(-|du| / length)) of arc length u, sd correlated_sigma mm.
+  double correlated_sigma = 0.0, correlation_length = 0.3;
+  /// Undulation: a sinusoid of arc length, amplitude uniform in [0.5, 1.5] x
+  /// undulation_amplitude, wavelength uniform in [0.7, 1.3] x undulation_wavelength, random
+  /// phase, per profile.
+  double undulation_amplitude = 0.0, undulation_wavelength = 4.0;
+  /// End ramps: with probability end_ramp_prob per arc end, a radial offset h (1 - s/L)^2
+  /// over the last L degrees (s: angle from the end of the lit arc); |h| log-normal with
+  /// median end_ramp_height and 90th percentile end_ramp_height_p90, outward with probability
+  /// end_ramp_outward; L uniform in [end_ramp_deg_min, end_ramp_deg_max].
+  double end_ramp_prob = 0.0, end_ramp_height = 0.01, end_ramp_height_p90 = 0.03;
+  double end_ramp_outward = 0.5, end_ramp_deg_min = 5.0, end_ramp_deg_max = 20.0;
+  /// End bumps: with probability end_bump_prob per end, the outermost points (end_bump_deg
+  /// degrees, uniform in [0.5, 1.5] x) are offset radially by end_bump_height x uniform
+  /// [0.5, 1.5], outward with probability end_bump_outward. Labelled SimLabel::EndBump.
+  double end_bump_prob = 0.0, end_bump_deg = 3.0, end_bump_height = 0.05, end_bump_outward = 0.5;
+  /// Depth-range clipping: with probability depth_clip_prob per profile, every point farther
+  /// from the sensor than the arc's depth at arc angle phi_clip is lost (NaN), phi_clip uniform
+  /// in [depth_clip_deg_min, depth_clip_deg_max]: as if the sphere stood at the far end of the
+  /// measuring range.
+  double depth_clip_prob = 0.0, depth_clip_deg_min = 40.0, depth_clip_deg_max = 70.0;
+  /// Field-of-view cut: with probability fov_cut_prob per profile, one side (random) of the arc
+  /// beyond arc angle phi_cut (uniform in [fov_cut_deg_min, fov_cut_deg_max]) is lost: the FOV
+  /// edge crosses the arc.
+  double fov_cut_prob = 0.0, fov_cut_deg_min = 20.0, fov_cut_deg_max = 70.0;
+  ///@}
+};
+
+/// What a simulated profile point is (SimulatedDataset::labels, one per pixel).
+enum class SimLabel : std::uint8_t {
+  None = 0,        ///< no point (NaN): no hit, dropout, clipped or cut
+  Sphere = 1,      ///< the sphere's surface with the noise model (correlated, ramps, ...)
+  Spike = 2,       ///< a specular spike near the apex
+  EndCluster = 3,  ///< an end outlier cluster (end_cluster_*)
+  EndBump = 4,     ///< an end bump (end_bump_*)
+  Background = 5,  ///< the fixture plate
 };
 
 /// The robot (mm, degrees). Defaults from a 0.05 mm repeatability class robot.
@@ -108,7 +153,8 @@ struct SimConfig {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-/// Presets: "paper", "clean", "hard", "eye-in-hand" (at least). \throws InvalidInput.
+/// Presets: "paper", "clean", "hard", "eye-in-hand", "real-noise" (the paper cell with the
+/// noise fitted from real arcs). \throws InvalidInput.
 SimConfig simPreset(const std::string& name);
 std::vector<std::string> simPresetNames();
 
@@ -137,7 +183,14 @@ struct SimTruth {
 struct SimulatedDataset {
   Dataset dataset;  ///< reported poses, scan names "scans/NNN.pcd" (relative)
   std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> profiles;  ///< one per sample, mm
+  std::vector<std::vector<SimLabel>> labels;  ///< per profile, per pixel (not written to files)
   SimTruth truth;
+};
+
+/// One simulated profile and what each of its pixels is.
+struct SimProfile {
+  pcl::PointCloud<pcl::PointXYZI>::Ptr cloud;
+  std::vector<SimLabel> labels;  ///< one per pixel of `cloud`
 };
 
 /// Deterministic for a given (config, seed): std::mt19937_64 seeded with `seed`.
@@ -155,6 +208,9 @@ AlignedVector<Eigen::Isometry3d> simulateFreshPoses(const SimConfig& config, std
 pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& scanner,
                                                      const Eigen::Vector3d& center_c,
                                                      double radius, std::uint64_t seed);
+/// The same profile with its per-pixel labels.
+SimProfile simulateLabelledProfile(const SimScanner& scanner, const Eigen::Vector3d& center_c,
+                                   double radius, std::uint64_t seed);
 
 /// T_SC: the reported frame C into the physical frame S (see the file comment).
 Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner);
