@@ -3,7 +3,11 @@
 // configured size, determinism, validation, and the older presets unchanged bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
 #include <cstring>
 #include <map>
 
@@ -12,6 +16,9 @@
 
 namespace spherecal {
 namespace {
+
+/// Float storage of coordinates of |c| < ~200 mm (half an ulp at 256), as test_sim_simulator.
+const double kFloatTol = 256.0 * std::numeric_limits<float>::epsilon();
 
 /// FNV-1a over the bytes of every reported pose and every point (x, y, z, intensity) of a
 /// simulated dataset: any change of any output bit changes it.
@@ -47,6 +54,336 @@ TEST(SimNoisePresets, OlderPresetsKeepTheirOutputBitForBit) {
   }
 }
 #endif
+
+/// The paper cell with every noise and outlier source off, sharp ends (no point with
+/// cos i < 0.3, so the cos floor 0.1 never scales an offset), no background.
+SimConfig quietConfig() {
+  SimConfig cfg = simPreset("paper");
+  SimScanner& s = cfg.scanner;
+  s.noise_sigma = 0;
+  s.dropout_prob = 0;
+  s.dropout_end_prob = 1.0;
+  s.dropout_end_cos = 0.3;
+  s.end_cluster_prob = 0;
+  s.spike_prob = 0;
+  s.ramp_amplitude = 0;
+  s.background = false;
+  cfg.n_calibrate = 20;
+  cfg.n_verify = 0;
+  return cfg;
+}
+
+/// A finite point of a simulated arc: arc angle (deg, 0 at the apex, as the simulator's phi)
+/// and arc length (mm) about the true section centre, and its radial residual (mm).
+struct ArcPoint {
+  double phi = 0, u = 0, residual = 0;
+  SimLabel label = SimLabel::None;
+};
+
+std::vector<ArcPoint> arcPoints(const SimulatedDataset& sim, std::size_t i, const SimScanner& sc) {
+  const SimTruth::Sample& t = sim.truth.samples[i];
+  const double toward_sensor = sc.height_convention ? +1.0 : -1.0;
+  std::vector<ArcPoint> out;
+  const auto& cloud = *sim.profiles[i];
+  for (std::size_t k = 0; k < cloud.size(); ++k) {
+    if (!std::isfinite(cloud[k].x)) continue;
+    const double dx = cloud[k].x - t.center_scanner.x(), dz = cloud[k].z - t.center_scanner.z();
+    ArcPoint a;
+    a.phi = std::atan2(dx, toward_sensor * dz) * 180.0 / M_PI;
+    a.u = t.section_radius * a.phi * M_PI / 180.0;
+    a.residual = std::hypot(dx, dz) - t.section_radius;
+    a.label = sim.labels[i][k];
+    out.push_back(a);
+  }
+  return out;
+}
+
+/// Float storage of coordinates plus the second-order error of applying a section-radial
+/// offset along the ray: the point moves offset / cos i (cos i >= 0.3 in quietConfig), whose
+/// tangential part adds (offset / cos i)^2 sin^2 i / (2 r) to the radius (r >= R sqrt(1 -
+/// 0.9^2) = 6.5 mm, the smallest section).
+double offsetTol(double offset) {
+  const double along_ray = offset / 0.3, r_min = 15.0 * std::sqrt(1 - 0.81);
+  return kFloatTol + along_ray * along_ray / (2 * r_min);
+}
+
+/// Pooled lag-1 correlation and sd of zero-mean residuals (consecutive points of each arc),
+/// and the mean of exp(-du / length) over the same pairs.
+struct Pooled {
+  double corr = 0, sd = 0, expected_corr = 0;
+  std::size_t n = 0;
+};
+
+Pooled pool(const SimConfig& cfg, int seeds, double length) {
+  double sxy = 0, sxx = 0, sexp = 0;
+  std::size_t pairs = 0, n = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const SimulatedDataset sim = simulate(cfg, static_cast<std::uint64_t>(seed));
+    for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+      const std::vector<ArcPoint> a = arcPoints(sim, i, cfg.scanner);
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        sxx += a[k].residual * a[k].residual;
+        ++n;
+        if (k + 1 < a.size()) {
+          sxy += a[k].residual * a[k + 1].residual;
+          sexp += length > 0 ? std::exp(-std::abs(a[k + 1].u - a[k].u) / length) : 0.0;
+          ++pairs;
+        }
+      }
+    }
+  }
+  Pooled p;
+  p.corr = sxy / sxx;
+  p.sd = std::sqrt(sxx / double(n));
+  p.expected_corr = sexp / double(pairs);
+  p.n = n;
+  return p;
+}
+
+/// 5 x the standard error of a lag-1 correlation estimate rho from n points of an AR(1)-like
+/// series: sqrt((1 - rho^2) / n) (Bartlett), inflated for correlated blocks by
+/// (1 + rho) / (1 - rho).
+double corrTol(double rho, std::size_t n) {
+  return 5.0 * std::sqrt((1 - rho * rho) / double(n) * (1 + rho) / (1 - rho));
+}
+/// 5 x the standard error of an sd estimate from n points with lag-1 correlation rho.
+double sdTol(double sigma, double rho, std::size_t n) {
+  const double n_eff = double(n) * (1 - rho) / (1 + rho);
+  return 5.0 * sigma / std::sqrt(2.0 * n_eff);
+}
+
+TEST(SimNoiseCorrelated, OrnsteinUhlenbeckHasItsSdAndCorrelationLength) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.correlated_sigma = 0.01;
+  cfg.scanner.correlation_length = 0.2;
+  const Pooled p = pool(cfg, 3, cfg.scanner.correlation_length);
+  SCOPED_TRACE(p.n);
+  EXPECT_NEAR(p.corr, p.expected_corr, corrTol(p.expected_corr, p.n));
+  EXPECT_NEAR(p.sd, cfg.scanner.correlated_sigma, sdTol(cfg.scanner.correlated_sigma, p.expected_corr, p.n));
+  EXPECT_GT(p.expected_corr, 0.5);  // the pitch (0.04 mm) is well below the length: a real test
+}
+
+TEST(SimNoiseCorrelated, PixelSmoothedNoiseHasItsSdAndNeighbourCorrelation) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.smooth_noise_sigma = 0.02;
+  cfg.scanner.smooth_noise_pixels = 0.8;
+  const Pooled p = pool(cfg, 3, 0);
+  const double expected = std::exp(-1.0 / (4 * 0.8 * 0.8));
+  SCOPED_TRACE(p.n);
+  EXPECT_NEAR(p.corr, expected, corrTol(expected, p.n));
+  EXPECT_NEAR(p.sd, 0.02, sdTol(0.02, expected, p.n));
+}
+
+TEST(SimNoiseCorrelated, ThePresetsNoiseIsTheFittedNotWhite) {
+  // real-noise's correlated parts, about the true circle: lag-1 correlation and sd within the
+  // real arcs' p10-p90 (0.68-0.79 and 0.018-0.033 mm, bench/results/simulator_noise.md).
+  SimConfig cfg = simPreset("real-noise");
+  cfg.scanner.end_ramp_prob = cfg.scanner.end_bump_prob = 0;
+  cfg.scanner.background = false;
+  cfg.scanner.noise_profile_spread = 0;
+  const Pooled p = pool(cfg, 2, 0);
+  EXPECT_GT(p.corr, 0.68);
+  EXPECT_LT(p.corr, 0.79);
+  EXPECT_GT(p.sd, 0.018);
+  EXPECT_LT(p.sd, 0.033);
+}
+
+TEST(SimNoiseUndulation, SinusoidStaysWithinItsAmplitudeRange) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.undulation_amplitude = 0.02;
+  cfg.scanner.undulation_wavelength = 3.0;
+  for (int seed = 1; seed <= 3; ++seed) {
+    const SimulatedDataset sim = simulate(cfg, static_cast<std::uint64_t>(seed));
+    for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+      const std::vector<ArcPoint> a = arcPoints(sim, i, cfg.scanner);
+      double max_abs = 0;
+      for (const ArcPoint& q : a) max_abs = std::max(max_abs, std::abs(q.residual));
+      SCOPED_TRACE(std::to_string(seed) + ":" + std::to_string(i));
+      EXPECT_LE(max_abs, 1.5 * 0.02 + offsetTol(0.03));
+      // An arc of more than 1.3 x 3 mm sees a full period: its peak is the amplitude (>= 0.5 x).
+      if (a.back().u - a.front().u > 4.0) {
+        EXPECT_GE(max_abs, 0.5 * 0.02 - offsetTol(0.03));
+      }
+    }
+  }
+}
+
+TEST(SimNoiseEnds, RampHasItsHeightLengthAndSign) {
+  // Compared pixel by pixel with the ramp-free twin (same seed: the ramp moves no other draw),
+  // whose exact points give each pixel's true arc angle.
+  const SimConfig quiet = quietConfig();
+  const SimulatedDataset twin = simulate(quiet, 5);
+  for (double outward : {1.0, 0.0}) {
+    SimConfig cfg = quiet;
+    SimScanner& s = cfg.scanner;
+    s.end_ramp_prob = 1;
+    s.end_ramp_height = s.end_ramp_height_p90 = 0.05;  // log-normal of zero spread: exact
+    s.end_ramp_outward = outward;
+    s.end_ramp_deg_min = s.end_ramp_deg_max = 10;
+    const double h = outward > 0 ? 0.05 : -0.05;
+    const SimulatedDataset sim = simulate(cfg, 5);
+    for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+      SCOPED_TRACE(std::to_string(outward) + " " + std::to_string(i));
+      const std::vector<ArcPoint> a = arcPoints(sim, i, s), t = arcPoints(twin, i, s);
+      ASSERT_EQ(a.size(), t.size());
+      ASSERT_GT(a.size(), 10u);
+      const double lo = t.front().phi, hi = t.back().phi;
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        const double from_end = std::min(t[k].phi - lo, hi - t[k].phi);
+        const double w = from_end < 10 ? (1 - from_end / 10) * (1 - from_end / 10) : 0.0;
+        EXPECT_NEAR(a[k].residual, h * w, offsetTol(0.05)) << t[k].phi;
+      }
+    }
+  }
+}
+
+TEST(SimNoiseEnds, BumpsAreLabelledAndOffsetAtBothEnds) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.end_bump_prob = 1;
+  cfg.scanner.end_bump_deg = 4;
+  cfg.scanner.end_bump_height = 0.04;
+  cfg.scanner.end_bump_outward = 1;
+  const SimulatedDataset sim = simulate(cfg, 6), twin = simulate(quietConfig(), 6);
+  for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+    SCOPED_TRACE(i);
+    const std::vector<ArcPoint> a = arcPoints(sim, i, cfg.scanner), t = arcPoints(twin, i, cfg.scanner);
+    ASSERT_EQ(a.size(), t.size());
+    const double lo = t.front().phi, hi = t.back().phi;  // the exact twin's angles
+    std::size_t bumps = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      const ArcPoint& q = a[k];
+      const double from_end = std::min(t[k].phi - lo, hi - t[k].phi);
+      if (q.label == SimLabel::EndBump) {
+        ++bumps;
+        EXPECT_LT(from_end, 1.5 * 4 + 1e-6);
+        EXPECT_GE(q.residual, 0.5 * 0.04 - offsetTol(0.06));
+        EXPECT_LE(q.residual, 1.5 * 0.04 + offsetTol(0.06));
+      } else {
+        EXPECT_EQ(q.label, SimLabel::Sphere);
+        EXPECT_GT(from_end, 0.5 * 4 - 1e-6);
+        EXPECT_NEAR(q.residual, 0.0, kFloatTol);
+      }
+    }
+    EXPECT_TRUE(a.front().label == SimLabel::EndBump && a.back().label == SimLabel::EndBump);
+    EXPECT_GT(bumps, 2u);
+  }
+}
+
+TEST(SimNoiseLosses, DepthClipRemovesThePointsBeyondTheClipDepth) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.dropout_end_cos = 0.05;  // lit arcs reach ~85 deg: the clip is what ends them
+  cfg.scanner.depth_clip_prob = 1;
+  cfg.scanner.depth_clip_deg_min = cfg.scanner.depth_clip_deg_max = 50;
+  const SimulatedDataset sim = simulate(cfg, 8);
+  for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+    SCOPED_TRACE(i);
+    const std::vector<ArcPoint> a = arcPoints(sim, i, cfg.scanner);
+    const SimTruth::Sample& t = sim.truth.samples[i];
+    const double toward_sensor = cfg.scanner.height_convention ? +1.0 : -1.0;
+    // The clip is a depth: no point farther from the sensor than the arc at 50 deg.
+    const double limit = t.section_radius * std::cos(50 * M_PI / 180);
+    double deepest = 1e9;
+    for (const auto& p : *sim.profiles[i]) {
+      if (!std::isfinite(p.x)) continue;
+      const double height = toward_sensor * (p.z - t.center_scanner.z());  // toward the sensor
+      EXPECT_GE(height, limit - kFloatTol);
+      deepest = std::min(deepest, height);
+    }
+    EXPECT_LT(deepest, limit + 0.05 * t.section_radius);  // and the arc reaches the clip
+    EXPECT_FALSE(a.empty());
+  }
+}
+
+TEST(SimNoiseLosses, FovCutLimitsOneSideOfTheArc) {
+  SimConfig cfg = quietConfig();
+  cfg.scanner.fov_cut_prob = 1;
+  cfg.scanner.fov_cut_deg_min = cfg.scanner.fov_cut_deg_max = 30;
+  const SimulatedDataset sim = simulate(cfg, 9);
+  int low_side = 0, high_side = 0;
+  for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+    SCOPED_TRACE(i);
+    const std::vector<ArcPoint> a = arcPoints(sim, i, cfg.scanner);
+    ASSERT_FALSE(a.empty());
+    const double lo = a.front().phi, hi = a.back().phi;
+    // One end at most at the cut, the other beyond it (the lit arc reaches 40-70 deg).
+    EXPECT_TRUE((hi <= 30 + 1e-6 && lo < -35) || (lo >= -30 - 1e-6 && hi > 35)) << lo << " " << hi;
+    high_side += hi <= 30 + 1e-6;
+    low_side += lo >= -30 - 1e-6;
+  }
+  EXPECT_GT(low_side, 0);
+  EXPECT_GT(high_side, 0);
+}
+
+TEST(SimNoiseLabels, LabelsMatchThePointsInEveryPreset) {
+  for (const std::string& name : simPresetNames()) {
+    SCOPED_TRACE(name);
+    const SimulatedDataset sim = simulate(simPreset(name), 4);
+    ASSERT_EQ(sim.labels.size(), sim.profiles.size());
+    std::size_t bumps = 0;
+    for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
+      ASSERT_EQ(sim.labels[i].size(), sim.profiles[i]->size());
+      for (std::size_t k = 0; k < sim.labels[i].size(); ++k) {
+        EXPECT_EQ(sim.labels[i][k] == SimLabel::None, !std::isfinite((*sim.profiles[i])[k].x)) << i << ":" << k;
+        bumps += sim.labels[i][k] == SimLabel::EndBump;
+      }
+    }
+    // Only real-noise has end bumps (the other presets do not use the real-scan effects).
+    EXPECT_EQ(bumps > 0, name == "real-noise");
+  }
+}
+
+TEST(SimNoiseDeterminism, RealNoiseIsDeterministicPerSeed) {
+  const SimConfig cfg = simPreset("real-noise");
+  EXPECT_EQ(datasetHash(simulate(cfg, 77)), datasetHash(simulate(cfg, 77)));
+  EXPECT_NE(datasetHash(simulate(cfg, 77)), datasetHash(simulate(cfg, 78)));
+}
+
+TEST(SimNoiseDeterminism, SwitchingARealEffectOnLeavesTheOtherDrawsAlone) {
+  // The real-scan effects have their own stream: a clip only removes points, it moves none.
+  SimConfig cfg = simPreset("paper");
+  const SimulatedDataset a = simulate(cfg, 3);
+  cfg.scanner.depth_clip_prob = 1;
+  const SimulatedDataset b = simulate(cfg, 3);
+  std::size_t removed = 0;
+  for (std::size_t i = 0; i < a.profiles.size(); ++i)
+    for (std::size_t k = 0; k < a.profiles[i]->size(); ++k) {
+      const auto& p = (*a.profiles[i])[k];
+      const auto& q = (*b.profiles[i])[k];
+      if (!std::isfinite(q.x)) {
+        removed += std::isfinite(p.x);
+        continue;
+      }
+      EXPECT_EQ(p.x, q.x);
+      EXPECT_EQ(p.z, q.z);
+    }
+  EXPECT_GT(removed, 0u);
+}
+
+void expectRejected(void (*set)(SimScanner&), const std::string& field) {
+  SimConfig cfg = simPreset("paper");
+  set(cfg.scanner);
+  try {
+    simulate(cfg, 1);
+    ADD_FAILURE() << field << ": no exception";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+  }
+}
+
+TEST(SimNoiseValidation, BadValuesAreRejectedNamingTheField) {
+  expectRejected([](SimScanner& s) { s.correlated_sigma = -0.01; }, "scanner.correlated_sigma");
+  expectRejected([](SimScanner& s) { s.correlation_length = 0; }, "scanner.correlation_length");
+  expectRejected([](SimScanner& s) { s.smooth_noise_sigma = NAN; }, "scanner.smooth_noise_sigma");
+  expectRejected([](SimScanner& s) { s.smooth_noise_pixels = -1; }, "scanner.smooth_noise_pixels");
+  expectRejected([](SimScanner& s) { s.noise_profile_spread = -0.1; }, "scanner.noise_profile_spread");
+  expectRejected([](SimScanner& s) { s.undulation_wavelength = 0; }, "scanner.undulation_wavelength");
+  expectRejected([](SimScanner& s) { s.end_ramp_prob = 1.5; }, "scanner.end_ramp_prob");
+  expectRejected([](SimScanner& s) { s.end_ramp_height_p90 = 0.5 * s.end_ramp_height; }, "scanner.end_ramp_height_p90");
+  expectRejected([](SimScanner& s) { s.end_ramp_deg_min = 30, s.end_ramp_deg_max = 10; }, "scanner.end_ramp_deg_min/max");
+  expectRejected([](SimScanner& s) { s.end_bump_prob = -0.1; }, "scanner.end_bump_prob");
+  expectRejected([](SimScanner& s) { s.depth_clip_deg_max = 120; }, "scanner.depth_clip_deg_min/max");
+  expectRejected([](SimScanner& s) { s.fov_cut_prob = 2; }, "scanner.fov_cut_prob");
+}
 
 }  // namespace
 }  // namespace spherecal

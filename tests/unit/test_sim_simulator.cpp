@@ -257,6 +257,8 @@ TEST(SimScanner, NoiseFreeProfilesAreExactAndOnTheLitSide) {
     sc.spike_prob = 0;
     sc.ramp_amplitude = 0;
     sc.background = false;
+    sc.smooth_noise_sigma = sc.correlated_sigma = sc.undulation_amplitude = 0;  // real-noise
+    sc.end_ramp_prob = sc.end_bump_prob = 0;
     const SimulatedDataset sim = simulate(cfg, 11);
     // The lit arc faces the sensor: z_C below the centre (range) or above it (height).
     const double toward_sensor = sc.height_convention ? +1.0 : -1.0;

@@ -58,6 +58,20 @@ void requireNonNegative(double value, const char* name) {
                        std::to_string(value));
 }
 
+void requireProbability(double value, const char* name) {
+  if (!(value >= 0 && value <= 1))
+    throw InvalidInput(std::string("simulator config: ") + name + " must be in [0, 1], got " +
+                       std::to_string(value));
+}
+
+/// lo <= hi, both in [min, max] (degrees).
+void requireRange(double lo, double hi, double min, double max, const char* name) {
+  if (!(lo >= min && hi <= max && lo <= hi))
+    throw InvalidInput(std::string("simulator config: ") + name + " must satisfy " + std::to_string(min) +
+                       " <= min <= max <= " + std::to_string(max) + ", got " + std::to_string(lo) + " / " +
+                       std::to_string(hi));
+}
+
 void validate(const SimConfig& c) {
   if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
     throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
@@ -84,6 +98,28 @@ void validate(const SimConfig& c) {
     throw InvalidInput("simulator config: offset_max_fraction must be in [0, 1)");
   if (c.robot.gross_errors < 0 || c.robot.gross_errors > c.n_calibrate)
     throw InvalidInput("simulator config: robot.gross_errors must be in [0, n_calibrate]");
+  requireNonNegative(s.smooth_noise_sigma, "scanner.smooth_noise_sigma");
+  requirePositive(s.smooth_noise_pixels, "scanner.smooth_noise_pixels");
+  requireNonNegative(s.correlated_sigma, "scanner.correlated_sigma");
+  requireNonNegative(s.noise_profile_spread, "scanner.noise_profile_spread");
+  requirePositive(s.correlation_length, "scanner.correlation_length");
+  requireNonNegative(s.undulation_amplitude, "scanner.undulation_amplitude");
+  requirePositive(s.undulation_wavelength, "scanner.undulation_wavelength");
+  requireProbability(s.end_ramp_prob, "scanner.end_ramp_prob");
+  requireProbability(s.end_ramp_outward, "scanner.end_ramp_outward");
+  requirePositive(s.end_ramp_height, "scanner.end_ramp_height");
+  if (!(s.end_ramp_height_p90 >= s.end_ramp_height) || !std::isfinite(s.end_ramp_height_p90))
+    throw InvalidInput("simulator config: scanner.end_ramp_height_p90 must be >= end_ramp_height (" +
+                       std::to_string(s.end_ramp_height) + "), got " + std::to_string(s.end_ramp_height_p90));
+  requireRange(s.end_ramp_deg_min, s.end_ramp_deg_max, 0.0, 90.0, "scanner.end_ramp_deg_min/max");
+  requireProbability(s.end_bump_prob, "scanner.end_bump_prob");
+  requireProbability(s.end_bump_outward, "scanner.end_bump_outward");
+  requireNonNegative(s.end_bump_height, "scanner.end_bump_height");
+  requirePositive(s.end_bump_deg, "scanner.end_bump_deg");
+  requireProbability(s.depth_clip_prob, "scanner.depth_clip_prob");
+  requireRange(s.depth_clip_deg_min, s.depth_clip_deg_max, 0.0, 90.0, "scanner.depth_clip_deg_min/max");
+  requireProbability(s.fov_cut_prob, "scanner.fov_cut_prob");
+  requireRange(s.fov_cut_deg_min, s.fov_cut_deg_max, 0.0, 90.0, "scanner.fov_cut_deg_min/max");
   requireNonNegative(c.robot.position_sigma, "robot.position_sigma");
   requireNonNegative(c.robot.rotation_sigma_deg, "robot.rotation_sigma_deg");
 }
@@ -188,6 +224,26 @@ std::vector<double> drawOffsets(const SimConfig& cfg, int n, Rng& rng) {
   return u;
 }
 
+// The real-noise preset's values (fitted: bench/results/simulator_noise.md, docs/simulator.md).
+constexpr int kRealNoisePoints = 670;           // 0.09 mm pixel pitch at z_ref: real spacing
+constexpr double kRealNoiseFov = 60.0;          // mm: the arc does not fill the FOV (real: 150)
+constexpr double kRealNoiseWhite = 0.002;       // mm, white along the ray
+constexpr double kRealNoiseSmooth = 0.020;       // mm, pixel-smoothed part
+constexpr double kRealNoiseSpread = 0.25;       // log-sd of the per-profile noise scale
+constexpr double kRealNoiseSmoothPixels = 0.75; // kernel sd, pixels
+constexpr double kRealNoiseOu = 0.015;          // mm, long-range part
+constexpr double kRealNoiseOuLength = 2.0;      // mm along the arc
+constexpr double kRealRampProb = 0.9;
+constexpr double kRealRampHeight = 0.08, kRealRampHeightP90 = 0.115;  // mm
+constexpr double kRealRampOutward = 0.95;
+constexpr double kRealRampDegMin = 10.0, kRealRampDegMax = 30.0;
+constexpr double kRealBumpProb = 0.99, kRealBumpDeg = 4.0, kRealBumpHeight = 0.0, kRealBumpOutward = 0.9;
+constexpr double kRealEndCos = 0.17;            // cos 80 deg: no signal beyond
+constexpr double kRealDropout = 0.01;
+constexpr double kRealBackgroundGap = 1.0;      // mm
+constexpr double kRealBackgroundHalfWidth = 40.0;
+constexpr double kRealDepthClipProb = 0.0, kRealFovCutProb = 0.0;
+
 SimConfig paperCell() {
   SimConfig c;
   c.preset = "paper";
@@ -222,7 +278,9 @@ Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner) {
   return T;
 }
 
-std::vector<std::string> simPresetNames() { return {"paper", "clean", "hard", "eye-in-hand"}; }
+std::vector<std::string> simPresetNames() {
+  return {"paper", "clean", "hard", "eye-in-hand", "real-noise"};
+}
 
 SimConfig simPreset(const std::string& name) {
   SimConfig c = paperCell();
@@ -263,6 +321,43 @@ SimConfig simPreset(const std::string& name) {
     c.sphere_center = Eigen::Vector3d(1400.0, 300.0, 350.0);  // p_B, sphere on a table
     return c;
   }
+  if (name == "real-noise") {
+    // The paper cell with the noise of real arcs, fitted from the 2,255 labelled real profiles
+    // of the Standard Sphere Seg Dataset V1 (bench/results/simulator_noise.md; each value's
+    // source in docs/simulator.md).
+    c.preset = name;
+    SimScanner& s = c.scanner;
+    s.points = kRealNoisePoints;
+    s.fov_x = kRealNoiseFov;
+    s.noise_sigma = kRealNoiseWhite;
+    s.smooth_noise_sigma = kRealNoiseSmooth;
+    s.smooth_noise_pixels = kRealNoiseSmoothPixels;
+    s.correlated_sigma = kRealNoiseOu;
+    s.correlation_length = kRealNoiseOuLength;
+    s.noise_profile_spread = kRealNoiseSpread;
+    s.end_ramp_prob = kRealRampProb;
+    s.end_ramp_height = kRealRampHeight;
+    s.end_ramp_height_p90 = kRealRampHeightP90;
+    s.end_ramp_outward = kRealRampOutward;
+    s.end_ramp_deg_min = kRealRampDegMin;
+    s.end_ramp_deg_max = kRealRampDegMax;
+    s.end_bump_prob = kRealBumpProb;
+    s.end_bump_deg = kRealBumpDeg;
+    s.end_bump_height = kRealBumpHeight;
+    s.end_bump_outward = kRealBumpOutward;
+    s.dropout_end_cos = kRealEndCos;
+    s.dropout_end_prob = 1.0;
+    s.dropout_prob = kRealDropout;
+    s.end_cluster_prob = 0.0;  // no outliers beyond max(0.1 mm, 6 sigma) on real arcs
+    s.spike_prob = 0.0;
+    s.ramp_amplitude = 0.0;    // the two-sided end ramps replace the one-sided ramp
+    s.background = true;
+    s.background_gap = kRealBackgroundGap;
+    s.background_half_width = kRealBackgroundHalfWidth;
+    s.depth_clip_prob = kRealDepthClipProb;
+    s.fov_cut_prob = kRealFovCutProb;
+    return c;
+  }
   std::string names;
   for (const std::string& n : simPresetNames()) names += (names.empty() ? "" : ", ") + n;
   throw InvalidInput("unknown simulator preset '" + name + "', expected one of " + names);
@@ -292,7 +387,7 @@ SimProfile simulateLabelledProfile(const SimScanner& s, const Eigen::Vector3d& c
 
   std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>> dir(n);
   std::vector<double> range(n, nan), intensity(n, 0.0);
-  std::vector<double> phi_of(n, nan), cos_of(n, 1.0), radial(n, 0.0);  // per sphere hit
+  std::vector<double> phi_of(n, nan), cos_of(n, 1.0), radial(n, 0.0), ou_of(n, 0.0);  // per sphere hit
   std::vector<SimLabel> label(n, SimLabel::None);
   std::vector<int> on_sphere;  // pixel indices of visible sphere points, in x order
   // Correlated residual (Ornstein-Uhlenbeck in arc length u), advanced at every sphere hit.
@@ -317,14 +412,16 @@ SimProfile simulateLabelledProfile(const SimScanner& s, const Eigen::Vector3d& c
       // Arc angle in the section: 0 at the apex (toward the sensor), +-90 deg at the ends.
       const double phi = std::atan2(p.x() - c.x(), c.z() - p.z()) * 180.0 / kPi;
       phi_of[k] = phi;
-      cos_of[k] = cos_i;
+      // Incidence in the laser plane (the section circle's normal): the real-scan offsets are
+      // section-radial, as a circle fit of the profile sees them.
+      cos_of[k] = r_sec > 0 ? std::min(1.0, cos_i * radius / r_sec) : cos_i;
       if (s.correlated_sigma > 0) {
         const double u = r_sec * rad(phi);
         const double rho = ou_started ? std::exp(-std::abs(u - ou_u) / s.correlation_length) : 0.0;
         ou = rho * ou + std::sqrt(1.0 - rho * rho) * gauss(real_rng, s.correlated_sigma);
         ou_u = u;
         ou_started = true;
-        radial[k] += ou;
+        ou_of[k] = ou;
       }
       const double ramp_start = 90.0 - s.ramp_deg;
       if (s.ramp_amplitude != 0 && s.ramp_end * phi > ramp_start) {
@@ -378,14 +475,35 @@ SimProfile simulateLabelledProfile(const SimScanner& s, const Eigen::Vector3d& c
       }
     }
   }
-  // Real-scan effects relative to the lit arc [phi_lo, phi_hi] (every sphere hit, dropped
-  // ones included). Per-profile draws in a fixed order from real_rng.
+  // Real-scan effects relative to the measured arc [phi_lo, phi_hi] (the sphere points left
+  // after dropouts, before clipping and cuts). Per-profile draws in a fixed order from real_rng.
   double phi_lo = 1e9, phi_hi = -1e9;
-  for (int k = 0; k < n; ++k)
-    if (std::isfinite(phi_of[k])) {
-      phi_lo = std::min(phi_lo, phi_of[k]);
-      phi_hi = std::max(phi_hi, phi_of[k]);
+  for (int k : on_sphere) {
+    phi_lo = std::min(phi_lo, phi_of[k]);
+    phi_hi = std::max(phi_hi, phi_of[k]);
+  }
+  // Per-profile scale of the correlated parts (surface finish, exposure vary between captures).
+  const double scale = s.noise_profile_spread > 0 ? std::exp(gauss(real_rng, s.noise_profile_spread)) : 1.0;
+  if (s.correlated_sigma > 0)
+    for (int k = 0; k < n; ++k) radial[k] += scale * ou_of[k];
+  if (s.smooth_noise_sigma > 0) {
+    std::vector<double> white(n);
+    for (double& w : white) w = gauss(real_rng, 1.0);
+    const int half = static_cast<int>(std::ceil(4.0 * s.smooth_noise_pixels));
+    std::vector<double> kernel(2 * half + 1);
+    double norm = 0;
+    for (int j = -half; j <= half; ++j) {
+      kernel[j + half] = std::exp(-0.5 * j * j / (s.smooth_noise_pixels * s.smooth_noise_pixels));
+      norm += kernel[j + half] * kernel[j + half];
     }
+    for (int k = 0; k < n; ++k) {
+      if (!std::isfinite(phi_of[k])) continue;
+      double v = 0;
+      for (int j = -half; j <= half; ++j)
+        if (k + j >= 0 && k + j < n) v += kernel[j + half] * white[k + j];
+      radial[k] += scale * s.smooth_noise_sigma * v / std::sqrt(norm);
+    }
+  }
   auto sign = [&real_rng](double p_plus) { return chance(real_rng, p_plus) ? 1.0 : -1.0; };
   if (s.undulation_amplitude > 0) {
     const double amp = s.undulation_amplitude * uniform(real_rng, 0.5, 1.5);

@@ -70,12 +70,21 @@ struct SimScanner {
   /// (bench/results/simulator_noise.md; values and sources in docs/simulator.md). All off by
   /// default: the presets above keep their output bit for bit. These draw from their own
   /// random stream (seeded from the profile seed), so switching one on does not move any
-  /// other draw. Offsets are radial (normal to the surface, + away from the sphere's centre),
-  /// applied along the ray as offset / max(cos i, noise_cos_floor).
+  /// other draw. Offsets are section-radial (normal to the profile's circle in the laser
+  /// plane, + away from its centre: what a circle fit's residual shows), applied along the ray
+  /// as offset / max(cos i_p, noise_cos_floor), i_p the in-plane incidence angle.
   ///@{
+  /// Short-range correlated residual: white Gaussian per pixel smoothed by a Gaussian kernel
+  /// of smooth_noise_pixels (sd, pixels; the sub-pixel peak detection spreads over
+  /// neighbouring columns), scaled to sd smooth_noise_sigma mm. Neighbour correlation
+  /// exp(-1 / (4 smooth_noise_pixels^2)).
+  double smooth_noise_sigma = 0.0, smooth_noise_pixels = 0.8;
   /// Correlated residual along the arc: a stationary Ornstein-Uhlenbeck process (Gaussian
   /// process with kernel sigma^2 exp(-|du| / length)) of arc length u, sd correlated_sigma mm.
   double correlated_sigma = 0.0, correlation_length = 0.3;
+  /// Both correlated parts (smooth_noise_sigma, correlated_sigma) are scaled per profile by
+  /// exp(N(0, noise_profile_spread)): the noise level varies between captures.
+  double noise_profile_spread = 0.0;
   /// Undulation: a sinusoid of arc length, amplitude uniform in [0.5, 1.5] x
   /// undulation_amplitude, wavelength uniform in [0.7, 1.3] x undulation_wavelength, random
   /// phase, per profile.
