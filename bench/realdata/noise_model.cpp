@@ -379,7 +379,7 @@ void report(const std::vector<ArcStats>& arcs, const std::string& title) {
   row("sphere points", n, "%.0f");
   row("section radius, mm", r, "%.2f");
   row("arc span, deg", span, "%.1f");
-  row("|end angle| from the arc middle, deg", end_angle, "%.1f");
+  row("abs end angle from the arc middle, deg", end_angle, "%.1f");
   row("point spacing along the arc, mm", spacing);
   row("residual sd, mm", sd);
   row("robust sigma (1.4826 MAD), mm", sigma);
@@ -398,10 +398,10 @@ void report(const std::vector<ArcStats>& arcs, const std::string& title) {
   }
   row("undulation amplitude (1-16 mm band, sqrt 2 rms), mm", und_amp);
   row("undulation dominant wavelength, mm", und_wl, "%.2f");
-  row("outlier share (|d| > max(0.1, 6 sigma))", outl);
+  row("outlier share (abs d > max(0.1 mm, 6 sigma))", outl);
   row("end ramp: fitted height h (signed, + outward), mm", ramp_h);
   row("end ramp: best length, deg", ramp_deg, "%.0f");
-  row("end ramp with z > 4 (AR(1)-inflated): |h|, mm", ramp_h_sig);
+  row("end ramp with z > 4 (AR(1)-inflated): abs h, mm", ramp_h_sig);
   row("end ramp with z > 4: length, deg", ramp_deg_sig, "%.0f");
   row("unlabelled continuation: extent, deg", cont_deg, "%.1f");
   row("unlabelled continuation: median residual, mm", cont_dev);
@@ -409,7 +409,7 @@ void report(const std::vector<ArcStats>& arcs, const std::string& title) {
   row("background depth below the apex, R", bg_depth, "%.2f");
   const double na = double(std::max<std::size_t>(1, arcs.size()));
   std::printf("\n| per arc or per end | share |\n|---|---|\n");
-  std::printf("| arcs: issue's ramp filter max |z| > 4 (white sigma, residual_stats.h) | %.1f %% |\n", 100.0 * double(issue_ramp) / na);
+  std::printf("| arcs: issue's ramp filter max abs z > 4 (white sigma, residual_stats.h) | %.1f %% |\n", 100.0 * double(issue_ramp) / na);
   std::printf("| arcs: issue's region-mean drift test fires | %.1f %% |\n", 100.0 * double(issue_drift) / na);
   std::printf("| ramp z > 4 (AR(1)-inflated) | %.1f %% |\n", 100.0 * double(ramp4) / ne);
   std::printf("| of those, outward (h > 0) | %.1f %% |\n", ramp4 ? 100.0 * double(ramp4_pos) / double(ramp4) : NAN);
