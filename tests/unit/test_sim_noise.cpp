@@ -140,12 +140,9 @@ Pooled pool(const SimConfig& cfg, int seeds, double length) {
   return p;
 }
 
-/// 5 x the standard error of a lag-1 correlation estimate rho from n points of an AR(1)-like
-/// series: sqrt((1 - rho^2) / n) (Bartlett), inflated for correlated blocks by
-/// (1 + rho) / (1 - rho).
-double corrTol(double rho, std::size_t n) {
-  return 5.0 * std::sqrt((1 - rho * rho) / double(n) * (1 + rho) / (1 - rho));
-}
+/// 5 x the standard error of a lag-1 correlation estimate from n points of an AR(1) series
+/// with coefficient rho: sqrt((1 - rho^2) / n) (Bartlett's formula).
+double corrTol(double rho, std::size_t n) { return 5.0 * std::sqrt((1 - rho * rho) / double(n)); }
 /// 5 x the standard error of an sd estimate from n points with lag-1 correlation rho.
 double sdTol(double sigma, double rho, std::size_t n) {
   const double n_eff = double(n) * (1 - rho) / (1 + rho);
