@@ -209,3 +209,30 @@ TEST(CliCalibrate, UnwritableOutputIsAnIoError) {
 }
 
 }  // namespace
+
+namespace {
+
+// The real-noise preset (noise fitted from labelled real arcs, docs/simulator.md) through the
+// real executables: simulate writes a dataset that calibrate solves, and the transform is
+// near the truth. Bounds: on real-noise the accuracy bench's best (20 seeds) has translation
+// error 0.052 mm and rotation error 0.137 deg on average; 0.3 mm and 0.45 deg leave a factor
+// of 3 or more for one seed.
+TEST(CliSimulateRealNoise, DatasetCalibratesNearTheTruth) {
+  TempDir tmp;
+  const CliRun sim = runCli("simulate --preset real-noise --seed 3 -o " + q(tmp.path() / "ds"));
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  const CliRun cal = runCli("calibrate " + q(tmp.path() / "ds" / "dataset.yaml") + " -o " +
+                            q(tmp.path() / "r.yaml") + " --quiet");
+  ASSERT_EQ(cal.exit_code, 0) << cal.err;
+  const spherecal::CalibrationResult r = spherecal::readResult(tmp.path() / "r.yaml");
+  const spherecal::SimTruth truth = spherecal::readTruth(tmp.path() / "ds" / "truth.yaml");
+  EXPECT_EQ(truth.preset, "real-noise");
+  const Eigen::Isometry3d est = spherecal::rigidPart(r.matrix);
+  EXPECT_LT((est.translation() - truth.T_true.translation()).norm(), 0.3);
+  const double angle_deg =
+      Eigen::AngleAxisd(est.rotation().transpose() * truth.T_true.rotation()).angle() * 180 / M_PI;
+  EXPECT_LT(angle_deg, 0.45);
+  EXPECT_GE(r.calibrate.count, 15u);  // samples rejected with reasons are few
+}
+
+}  // namespace
