@@ -45,6 +45,7 @@ enum class Method {
   DirectFit,
   DirectFitOnPoints,
   DirectBest,
+  DirectBestNoFinal,  ///< best with ProfileFitOptions::final_tuning = 0 (its cost, side by side)
   PaperTukey,
   LeastSquares,
   OurModelRansac,
@@ -104,11 +105,13 @@ Circle run(Method m, const Prepared& p, double threshold) {
       return fitCircle(p.arc.points, o).circle;
     }
     case Method::DirectBest:
+    case Method::DirectBestNoFinal:
     case Method::PaperTukey:
     case Method::LeastSquares: {
       ProfileFitOptions o;
       o.sphere_radius = 15;
-      o.method = m == Method::DirectBest ? ProfileFitMethod::Best
+      if (m == Method::DirectBestNoFinal) o.final_tuning = 0;
+      o.method = m == Method::DirectBest || m == Method::DirectBestNoFinal ? ProfileFitMethod::Best
                  : m == Method::PaperTukey ? ProfileFitMethod::PaperTukey
                                            : ProfileFitMethod::LeastSquares;
       return fitProfile(*p.xoz, o).fit.circle;
@@ -162,6 +165,7 @@ void args(benchmark::internal::Benchmark* b) {
 BENCHMARK_CAPTURE(BM_Fit, direct_fit, Method::DirectFit)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, direct_fit_on_points, Method::DirectFitOnPoints)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_best, Method::DirectBest)->Apply(args);
+BENCHMARK_CAPTURE(BM_Fit, profile_best_final_tuning_off, Method::DirectBestNoFinal)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_paper, Method::PaperTukey)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, profile_least_squares, Method::LeastSquares)->Apply(args);
 BENCHMARK_CAPTURE(BM_Fit, our_model_pcl_ransac, Method::OurModelRansac)->Apply(args);

@@ -633,6 +633,11 @@ ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
   if (options.final_tuning > 0) {
     CircleFitOptions final_options = o;
     final_options.tuning = options.final_tuning;
+    // No decision depends on this fit: the library's default tolerance (1e-6 relative, the
+    // estimate within a few percent of its standard error of the 1e-9 one) instead of the
+    // decisions' 1e-9. Measured (bench_fit, same run): the final fit at 1e-9 made `best`
+    // 1.8x slower (800 points 21.7 -> 39.8 us).
+    final_options.tolerance = 1e-6;
     // It may only re-weight what the decisions kept, not take up new structure: kept when its
     // inliers grow by at most 10 % (+5) and its centre moves by less than 5 sigma. On all of
     // a RANSAC band, 40 sphere points among 760 of a plate otherwise slid onto the plate (r 12
