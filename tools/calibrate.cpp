@@ -7,6 +7,7 @@
 
 #include "command.h"
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/report/html.h"
@@ -18,7 +19,7 @@ namespace spherecal::cli {
 namespace {
 
 struct CalibrateArgs {
-  std::string manifest, output, method = "best", truth, report;
+  std::string manifest, output, method = "best", model, truth, report;
   bool quiet = false, verbose = false, no_loo = false;
 };
 
@@ -27,6 +28,13 @@ int runCalibrate(const CalibrateArgs& args) {
   CalibrationOptions options;
   options.method = parseHandEyeMethod(args.method);
   options.leave_one_out = !args.no_loo;
+  if (!args.model.empty()) {
+    try {
+      options.model = parseHandEyeModel(args.model);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(std::string("--model: ") + e.what());
+    }
+  }
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, "fit " + scan);
@@ -57,6 +65,10 @@ const CommandRegistrar kRegistrar{
           "Methods: best (default; robust circle + covariance-weighted robust rigid solve with\n"
           "joint sphere centre), paper (Tukey circle + reweighted affine LS, Liu 2021),\n"
           "paper-baseline (least-squares circle + affine LS). Lengths in mm.\n"
+          "Models (method best): rigid, rigid+radius (effective sphere radius), rigid+scale\n"
+          "(scanner x/z scale), affine (the paper's eq. 9-13); each one's honest leave-one-out\n"
+          "goes in the result's `models:`, and the lowest wins unless --model fixes one (a\n"
+          "model with more unknowns must beat the simpler by a margin; docs/formats.md).\n"
           "The result is written atomically: an interrupted run leaves no partial file.\n"
           "--report writes the HTML report of `spherecal report` (with the profiles) as well.\n"
           "Example: spherecal calibrate samples/paper-eye-to-hand/dataset.yaml -o cell.result.yaml\n"
@@ -68,6 +80,9 @@ const CommandRegistrar kRegistrar{
       app.add_option("-m,--method", args->method, "best | paper | paper-baseline")
           ->capture_default_str()
           ->check(CLI::IsMember({"best", "paper", "paper-baseline"}));
+      app.add_option("--model", args->model,
+                     "method best: rigid | rigid+radius | rigid+scale | affine (default: chosen by "
+                     "leave-one-out)");
       app.add_option("--truth", args->truth,
                      "truth.yaml of a simulated dataset: also print the error versus truth");
       app.add_option("--report", args->report,

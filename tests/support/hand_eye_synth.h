@@ -38,6 +38,11 @@ struct SynthConfig {
   double outlier_mm = 3.0;
   int gross_poses = 0;  ///< poses off by gross_mm / gross_deg
   double gross_mm = 10.0, gross_deg = 2.0;
+  /// The scanner sees the sphere with radius R + radius_offset (the probing error of size);
+  /// d is computed with the nominal R, as calibrate() does (rigid+radius tests).
+  double radius_offset = 0.0;
+  /// The scanner reports x / scale_x and z / scale_z (rigid+scale tests).
+  double scale_x = 1.0, scale_z = 1.0;
 };
 
 struct SynthData {
@@ -89,7 +94,7 @@ inline void synthPose(const SynthConfig& cfg, const Eigen::Isometry3d& T, const 
                       Eigen::Isometry3d& T_BE) {
   std::uniform_real_distribution<double> ux(-40, 40), uz(180, 260),
       ur(cfg.min_r_ratio, cfg.max_r_ratio), coin(0, 1);
-  const double R = cfg.sphere_radius;
+  const double R = cfg.sphere_radius + cfg.radius_offset;  // the radius the scanner sees
   r = ur(rng) * R;
   const double d = std::sqrt(R * R - r * r);
   side = cfg.random_sides && coin(rng) < 0.5 ? -1 : +1;
@@ -125,6 +130,10 @@ inline SynthData makeHandEye(const SynthConfig& cfg, unsigned seed) {
     Side side = +1;
     Eigen::Isometry3d T_BE;
     synthPose(cfg, s.T_true, s.p_true, rng, xdz, r, side, T_BE);
+    const double R = cfg.sphere_radius;
+    if (cfg.radius_offset != 0) xdz(1) = std::sqrt(std::max(R * R - r * r, 0.0));
+    xdz(0) /= cfg.scale_x;
+    xdz(2) /= cfg.scale_z;
     HandEyeObservation o;
     o.covariance = synthCovariance(cfg, r, xdz(1));
     if (cfg.noise) {
@@ -137,6 +146,9 @@ inline SynthData makeHandEye(const SynthConfig& cfg, unsigned seed) {
     o.z = xdz(2);
     o.side = side;
     o.T_BE = T_BE;
+    o.r = std::sqrt(std::max(R * R - o.d * o.d, 0.0));  // the r this d came from
+    o.sigma_r = cfg.sigma_r;
+    o.sphere_radius = R;
     s.obs.push_back(o);
     s.true_sides.push_back(side);
   }

@@ -43,6 +43,9 @@ Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXY
     m.obs.z = section.center.z();
     m.obs.d = section.d;
     m.obs.covariance = section.covariance;
+    m.obs.r = fit.fit.circle.r;  // for rigid+radius: d = sqrt(R_eff^2 - r^2)
+    m.obs.sigma_r = std::sqrt(std::max(fit.fit.covariance(2, 2), 0.0));
+    m.obs.sphere_radius = sphere_radius;
     // A fit of garbage (e.g. a binary body under an ascii header that happened to parse)
     // can give a covariance the solver cannot whiten: reject the profile with its reason
     // here, where the scan is known, rather than fail the whole solve.
@@ -189,9 +192,24 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   solve_options.method = options.method;
   solve_options.sphere_center = dataset.sphere_center;
   solve_options.leave_one_out = options.leave_one_out;
+  if (options.method != HandEyeMethod::Best && (options.model || dataset.sphere_radius_estimate))
+    throw InvalidInput(dataset.manifest_path.string() + ": " +
+                       (options.model ? "model " + toString(*options.model)
+                                      : std::string("sphere.radius: estimate")) +
+                       " needs method best (method " + toString(options.method) +
+                       " is the paper's affine solve)");
   HandEyeSolution solution;
+  HandEyeModelSolution models;
   try {
-    solution = solveHandEye(observations, solve_options);
+    if (options.method == HandEyeMethod::Best) {
+      HandEyeModelOptions model_options;
+      model_options.model = options.model;
+      model_options.estimate_radius = dataset.sphere_radius_estimate;
+      models = solveHandEyeModels(observations, solve_options, model_options);
+      solution = models.solution;
+    } else {
+      solution = solveHandEye(observations, solve_options);
+    }
   } catch (const DegenerateData& e) {
     throw DegenerateData(dataset.manifest_path.string() + ": " + e.what());
   } catch (const InvalidInput& e) {
@@ -230,6 +248,19 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   result.notes = solution.notes;
+  if (options.method == HandEyeMethod::Best) {
+    result.model = toString(models.model);
+    result.sphere_radius_effective = models.sphere_radius_effective;
+    result.sphere_radius_effective_sigma = models.sigma_sphere_radius_effective;
+    result.scanner_scale = models.scanner_scale;
+    result.scanner_scale_sigma = models.sigma_scanner_scale;
+    for (const HandEyeModelScore& sc : models.scores)
+      if (sc.available) result.models.push_back({toString(sc.model), sc.loo_mean, sc.loo_max, sc.chosen});
+    // Every centre (verify samples, rows) as the chosen model sees it: d from R_eff.
+    if (models.sphere_radius_effective)
+      for (Measured& m : measured)
+        if (m.ok) m.obs = withSphereRadius(m.obs, *models.sphere_radius_effective);
+  }
 
   // Rows: the solver's figures for the samples it saw, an evaluation with its answer for
   // the rest (verify samples, and calibrate samples whose profile gave no centre).
@@ -288,6 +319,14 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   }
   const ProfileFitMethod fit_method = profileFitMethodFor(method);
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
+  // rigid+radius: the scanner sees the sphere R_eff - R off its certificate; that offset is
+  // the scanner's, so it carries to this dataset's sphere (its estimate, when `estimate`).
+  std::optional<double> effective;
+  if (calibration.sphere_radius_effective) {
+    effective = *calibration.sphere_radius_effective;
+    if (calibration.sphere_radius && !dataset.sphere_radius_estimate)
+      effective = dataset.sphere_radius + (*calibration.sphere_radius_effective - *calibration.sphere_radius);
+  }
 
   CalibrationResult result = calibration;
   result.samples.clear();
@@ -300,7 +339,8 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    const Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method);
+    Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method);
+    if (m.ok && effective) m.obs = withSphereRadius(m.obs, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.matrix, p, sample, m));
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }

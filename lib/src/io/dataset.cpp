@@ -312,7 +312,7 @@ Dataset loadDataset(const fs::path& manifest) {
     if (version != "1") m.fail("spherecal_dataset", "unsupported version " + quoteInput(version) + ", expected 1");
     m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
-    m.checkKeys(sphere, "sphere.", {"radius", "center"});
+    m.checkKeys(sphere, "sphere.", {"radius", "center", "nominal"});
     const YAML::Node poses = m.map(root, "poses", "poses");
     m.checkKeys(poses, "poses.", {"file", "convention"});
 
@@ -325,9 +325,22 @@ Dataset loadDataset(const fs::path& manifest) {
     else
       m.fail("units", "unknown units " + quoteInput(ds.units) + ", expected mm or m");
 
+    // `radius: estimate` (the radius is not known, e.g. HandEyeSync): `nominal` is required
+    // and gives the R the profiles are fitted with; calibrate() estimates the radius.
     const std::string radius_text = m.scalar(sphere, "radius", "sphere.radius");
-    const double radius = m.length(radius_text, "sphere.radius", ds.unit_scale, kMaxSphereRadiusMm);
-    if (!(radius > 0)) m.fail("sphere.radius", "must be > 0, got " + quoteInput(radius_text));
+    const std::optional<std::string> nominal_text = m.optionalScalar(sphere, "nominal", "sphere.nominal");
+    std::string key = "sphere.radius", text = radius_text;
+    if (radius_text == "estimate") {
+      if (!nominal_text)
+        m.fail("sphere.nominal", "required when sphere.radius is 'estimate' (the radius to start from, e.g. nominal: 40)");
+      ds.sphere_radius_estimate = true;
+      key = "sphere.nominal";
+      text = *nominal_text;
+    } else if (nominal_text) {
+      m.fail("sphere.nominal", "only allowed with sphere.radius: estimate (radius is " + quoteInput(radius_text) + ")");
+    }
+    const double radius = m.length(text, key, ds.unit_scale, kMaxSphereRadiusMm);
+    if (!(radius > 0)) m.fail(key, "must be > 0, got " + quoteInput(text));
     ds.sphere_radius = radius;
 
     const YAML::Node center = sphere["center"];

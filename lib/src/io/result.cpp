@@ -274,6 +274,13 @@ std::string resultToYaml(const CalibrationResult& r) {
       o << "  - {name: " << str(m.name) << ", loo_mean: " << num(m.loo_mean) << ", loo_max: " << num(m.loo_max)
         << ", chosen: " << (m.chosen ? "true" : "false") << "}\n";
   }
+  if (!r.model.empty()) o << "model: " << str(r.model) << "\n";
+  if (r.sphere_radius_effective) o << "sphere_radius_effective: " << num(*r.sphere_radius_effective) << "\n";
+  if (r.sphere_radius_effective_sigma)
+    o << "sphere_radius_effective_sigma: " << num(*r.sphere_radius_effective_sigma) << "\n";
+  if (r.scanner_scale) o << "scanner_scale: [" << num((*r.scanner_scale)(0)) << ", " << num((*r.scanner_scale)(1)) << "]\n";
+  if (r.scanner_scale_sigma)
+    o << "scanner_scale_sigma: [" << num((*r.scanner_scale_sigma)(0)) << ", " << num((*r.scanner_scale_sigma)(1)) << "]\n";
   return o.str();
 }
 
@@ -429,6 +436,22 @@ CalibrationResult readResult(const fs::path& path) {
         r.models.push_back(m);
       }
     }
+    if (Reader::present(root, "model")) r.model = rd.text(root, "model", "model");
+    if (Reader::present(root, "sphere_radius_effective")) {
+      r.sphere_radius_effective = rd.number(root, "sphere_radius_effective", "sphere_radius_effective");
+      if (!(*r.sphere_radius_effective > 0)) rd.fail("sphere_radius_effective", "expected a radius > 0");
+    }
+    if (Reader::present(root, "sphere_radius_effective_sigma"))
+      r.sphere_radius_effective_sigma =
+          rd.number(root, "sphere_radius_effective_sigma", "sphere_radius_effective_sigma");
+    const auto pair = [&](const char* key) {
+      const YAML::Node v = root[key];
+      if (!v.IsSequence() || v.size() != 2) rd.fail(key, "expected a list of 2 numbers [s_x, s_z]");
+      const std::string k = key;
+      return Eigen::Vector2d(rd.number(v[0], k + "[0]"), rd.number(v[1], k + "[1]"));
+    };
+    if (Reader::present(root, "scanner_scale")) r.scanner_scale = pair("scanner_scale");
+    if (Reader::present(root, "scanner_scale_sigma")) r.scanner_scale_sigma = pair("scanner_scale_sigma");
   } catch (const YAML::Exception& e) {
     throw InvalidInput(shown + ": " + escapeInput(e.msg));
   }

@@ -31,44 +31,26 @@
 #include <sstream>
 
 #include "spherecal/error.h"
+#include "hand_eye_math.h"
 #include "spherecal/registration/paired_point.h"
 
 namespace spherecal {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-// sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
-constexpr double kMedianWhitenedNorm = 1.5382;
+using namespace detail;  // hand_eye_math.h: fmt, skew, expSO3, median, scaledCondition
 // Cauchy constant for 95 % efficiency under Gaussian noise.
 constexpr double kCauchyC = 2.3849;
 
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 
-std::string fmt(double v, int precision = 3) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(precision);
-  os << v;
-  return os.str();
-}
 
 std::string fmtVec(const Eigen::Vector3d& v) {
   return "[" + fmt(v(0)) + ", " + fmt(v(1)) + ", " + fmt(v(2)) + "]";
 }
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
-  return m;
-}
 
-Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-300) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
 
 Eigen::Vector3d centreWithSide(const HandEyeObservation& o, Side s) {
   return Eigen::Vector3d(o.x, s < 0 ? -o.d : o.d, o.z);
@@ -354,15 +336,6 @@ Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, 
   return x;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t h = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
-  double m = v[h];
-  if (v.size() % 2 == 0)
-    m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
-  return m;
-}
 
 struct RobustFit {
   Rigid x;
@@ -427,14 +400,6 @@ double truncatedCost(const std::vector<double>& s, const std::vector<char>& mask
   return c;
 }
 
-/// Condition number of the Jacobi-scaled normal matrix (scale-free: rad vs mm columns).
-double scaledCondition(const Eigen::MatrixXd& H) {
-  const Eigen::VectorXd dinv = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd Hs = dinv.asDiagonal() * H * dinv.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hs);
-  const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(es.eigenvalues().size() - 1);
-  return lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
-}
 
 // --- validation -------------------------------------------------------------------------
 

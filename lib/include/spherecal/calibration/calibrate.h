@@ -18,12 +18,17 @@
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/registration/hand_eye_models.h"
 
 namespace spherecal {
 
 struct CalibrationOptions {
   HandEyeMethod method = HandEyeMethod::Best;
   bool leave_one_out = true;
+  /// Method best: the model (hand_eye_models.h); empty = chosen by honest leave-one-out
+  /// (rigid when leave_one_out is off). A manifest with `sphere.radius: estimate` uses
+  /// rigid+radius. The paper methods keep the paper's affine and refuse a model.
+  std::optional<HandEyeModel> model;
   /// Called before each profile is processed (index from 0, total, scan name); may be empty.
   std::function<void(std::size_t, std::size_t, const std::string&)> progress;
 };

@@ -29,7 +29,10 @@ struct Dataset {
   Setup setup = Setup::EyeToHand;
   std::string units = "mm";        ///< as written in the manifest
   double unit_scale = 1.0;         ///< file length units -> mm (1 or 1000)
-  double sphere_radius = 0.0;      ///< mm, > 0
+  double sphere_radius = 0.0;      ///< mm, > 0 (the nominal one when estimated)
+  /// Manifest `sphere: {radius: estimate, nominal: R}`: the radius is unknown; profiles are
+  /// fitted with the nominal R and calibrate() estimates it (model rigid+radius).
+  bool sphere_radius_estimate = false;
   std::optional<Eigen::Vector3d> sphere_center;  ///< mm; p_E or p_B, when given
   Side center_side = +1;           ///< manifest center_side (kSideAuto for auto)
   std::filesystem::path poses_path;

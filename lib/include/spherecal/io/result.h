@@ -71,6 +71,15 @@ struct CalibrationResult {
   std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
   std::vector<std::string> notes;           ///< extra: what the solver decided on its own
   std::vector<ModelScore> models;           ///< extra: per-model leave-one-out, when present
+  /// Extra `model`: the hand-eye model behind `matrix` (rigid, rigid+radius, rigid+scale,
+  /// affine; empty in results of the paper methods and of older versions).
+  std::string model;
+  /// Extra `sphere_radius_effective` (+ `_sigma`): R_eff of rigid+radius, mm; verify computes
+  /// centres with it (offset from sphere_radius carried to another sphere).
+  std::optional<double> sphere_radius_effective, sphere_radius_effective_sigma;
+  /// Extra `scanner_scale` (+ `_sigma`): (s_x, s_z) of rigid+scale, already folded into
+  /// matrix as R diag(s_x, 1, s_z).
+  std::optional<Eigen::Vector2d> scanner_scale, scanner_scale_sigma;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Small helpers shared by the hand-eye solvers (hand_eye.cpp, hand_eye_models.cpp); internal.
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace spherecal::detail {
+
+constexpr double kPi = 3.14159265358979323846;
+// sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
+constexpr double kMedianWhitenedNorm = 1.5382;
+
+inline std::string fmt(double v, int precision = 3) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(precision);
+  os << v;
+  return os.str();
+}
+
+inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
+  return m;
+}
+
+inline Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  if (a < 1e-300) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
+  double m = v[h];
+  if (v.size() % 2 == 0)
+    m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
+  return m;
+}
+
+/// Condition number of the Jacobi-scaled normal matrix (scale-free: rad vs mm columns).
+inline double scaledCondition(const Eigen::MatrixXd& H) {
+  const Eigen::VectorXd dinv = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd Hs = dinv.asDiagonal() * H * dinv.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hs);
+  const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(es.eigenvalues().size() - 1);
+  return lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace spherecal::detail

@@ -1,0 +1,535 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Hand-eye models beyond the rigid solve (issue 10, part 3), and their choice by honest
+// leave-one-out.
+//
+// The rigid family shares the rigid solver's noise model and whitening (hand_eye.cpp): with
+// q_i = A_i p + b_i (eye-to-hand A_i = R_i, b_i = t_i; eye-in-hand A_i = R_i^T,
+// b_i = -R_i^T t_i) and the whitening L_i^-1 of S_i = C_i + sigma_robot^2 I, the residual of
+// sample i is r_i = L_i^-1 (c_i(theta) - R^T (q_i - t)), as in Liu 2021 eq. 1-2, with
+//   rigid+radius: c_i = (x_i, s_i sqrt(R_eff^2 - r_i^2), z_i): eq. 3 with the effective
+//     radius R_eff for the certified R. Departure from the paper, which takes R as given:
+//     a laser sees the sphere larger or smaller than its certificate (spot size,
+//     penetration; VDI/VDE 2634-2's probing error of size), and because d_i depends on R
+//     through R / d_i, which varies from section to section, R_eff is separable from the
+//     translation when the section radii spread (checked: its standard deviation must stay
+//     below HandEyeModelOptions::max_radius_sigma_rel x R). The whitening keeps the
+//     nominal-R covariance (the change of sigma_d with R_eff is second order for the
+//     sub-millimetre offsets this model is for).
+//   rigid+scale: c_i = (s_x x_i, s_i d_i, s_z z_i), i.e. the transform is R diag(s_x, 1, s_z):
+//     the part of the paper's affine eq. 9 that a scanner's in-plane calibration error
+//     produces (two unknowns, not six), kept rigid otherwise so that it does not absorb
+//     robot error the way the 12-unknown affine does (Liu 2021 Table 2 shows the affine's
+//     verify error above its calibrate error).
+//   affine: the paper's method itself (eq. 9-13: reweighted affine least squares), run on
+//     the same centres (our circle fits), so that the comparison is between models only.
+// Each extended model starts from the rigid robust solve (inlier set, sides), then runs its
+// own least squares and the same chi-square gate on its own whitened residuals until the
+// inlier set is stable: a fold of the leave-one-out therefore re-runs the gate.
+#include "spherecal/registration/hand_eye_models.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "hand_eye_math.h"
+#include "spherecal/error.h"
+
+namespace spherecal {
+namespace {
+
+using namespace detail;  // hand_eye_math.h: fmt, skew, expSO3, median, scaledCondition
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+
+
+
+
+int extraCount(HandEyeModel m) {
+  return m == HandEyeModel::RigidRadius ? 1 : m == HandEyeModel::RigidScale ? 2 : 0;
+}
+
+// --- the extended rigid problem ------------------------------------------------------------
+
+struct Ext {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero();
+  double radius = 0, sx = 1, sz = 1;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+struct ExtProblem {
+  HandEyeModel model = HandEyeModel::RigidRadius;
+  bool estimate_p = true;
+  int n = 0, k = 0;  // observations, unknowns
+  std::vector<double> x, z, d, r, side;
+  AlignedVector<Eigen::Matrix3d> A, W;
+  AlignedVector<Eigen::Vector3d> b;
+};
+
+ExtProblem buildExt(const AlignedVector<HandEyeObservation>& obs, const std::vector<Side>& sides,
+                    const HandEyeOptions& opt, HandEyeModel model) {
+  ExtProblem pb;
+  pb.model = model;
+  pb.estimate_p = !opt.sphere_center.has_value();
+  pb.n = static_cast<int>(obs.size());
+  pb.k = 6 + (pb.estimate_p ? 3 : 0) + extraCount(model);
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const HandEyeObservation& o = obs[i];
+    const double s = sides[i] < 0 ? -1.0 : 1.0;
+    pb.x.push_back(o.x);
+    pb.z.push_back(o.z);
+    pb.d.push_back(o.d);
+    pb.r.push_back(o.r);
+    pb.side.push_back(s);
+    const Eigen::Matrix3d Ri = o.T_BE.linear();
+    const Eigen::Vector3d ti = o.T_BE.translation();
+    pb.A.push_back(opt.setup == Setup::EyeToHand ? Ri : Eigen::Matrix3d(Ri.transpose()));
+    pb.b.push_back(opt.setup == Setup::EyeToHand ? ti : Eigen::Vector3d(-Ri.transpose() * ti));
+    Eigen::Matrix3d S = o.covariance;
+    if (s < 0) S = flip * S * flip;
+    S += opt.robot_sigma * opt.robot_sigma * Eigen::Matrix3d::Identity();
+    pb.W.push_back(Eigen::LLT<Eigen::Matrix3d>(S).matrixL().solve(Eigen::Matrix3d::Identity()));
+  }
+  return pb;
+}
+
+double dOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
+  if (pb.model != HandEyeModel::RigidRadius) return pb.d[i];
+  const double d2 = x.radius * x.radius - pb.r[i] * pb.r[i];
+  return d2 > 0 ? std::sqrt(d2) : 0.0;
+}
+
+Eigen::Vector3d centreOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
+  return {x.sx * pb.x[i], pb.side[i] * dOf(pb, i, x), x.sz * pb.z[i]};
+}
+
+Eigen::Vector3d targetOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
+  return pb.A[i] * x.p + pb.b[i];
+}
+
+/// Whitened residual of sample i and, when J is given, its Jacobian (3 x k: body rotation,
+/// t, [p], extras).
+Eigen::Vector3d residual(const ExtProblem& pb, std::size_t i, const Ext& x, Eigen::MatrixXd* J) {
+  const Eigen::Vector3d u = x.R.transpose() * (targetOf(pb, i, x) - x.t);
+  const Eigen::Matrix3d& W = pb.W[i];
+  const Eigen::Vector3d res = W * (centreOf(pb, i, x) - u);
+  if (J) {
+    J->resize(3, pb.k);
+    J->block<3, 3>(0, 0) = -W * skew(u);
+    J->block<3, 3>(0, 3) = W * x.R.transpose();
+    int col = 6;
+    if (pb.estimate_p) {
+      J->block<3, 3>(0, 6) = -W * x.R.transpose() * pb.A[i];
+      col = 9;
+    }
+    if (pb.model == HandEyeModel::RigidRadius) {
+      const double d = dOf(pb, i, x);
+      J->col(col) = W * Eigen::Vector3d(0, d > 0 ? pb.side[i] * x.radius / d : 0.0, 0);
+    } else if (pb.model == HandEyeModel::RigidScale) {
+      J->col(col) = W * Eigen::Vector3d(pb.x[i], 0, 0);
+      J->col(col + 1) = W * Eigen::Vector3d(0, 0, pb.z[i]);
+    }
+  }
+  return res;
+}
+
+double normal(const ExtProblem& pb, const std::vector<char>& mask, const Ext& x, Eigen::MatrixXd* H,
+              Eigen::VectorXd* g) {
+  if (H) {
+    H->setZero(pb.k, pb.k);
+    g->setZero(pb.k);
+  }
+  double cost = 0;
+  Eigen::MatrixXd J;
+  for (std::size_t i = 0; i < mask.size(); ++i) {
+    if (!mask[i]) continue;
+    const Eigen::Vector3d r = residual(pb, i, x, H ? &J : nullptr);
+    cost += r.squaredNorm();
+    if (H) {
+      H->noalias() += J.transpose() * J;
+      g->noalias() += J.transpose() * r;
+    }
+  }
+  return cost;
+}
+
+Ext step(const ExtProblem& pb, const Ext& x, const Eigen::VectorXd& d) {
+  Ext y = x;
+  y.R = x.R * expSO3(d.head<3>());
+  y.t += d.segment<3>(3);
+  int col = 6;
+  if (pb.estimate_p) {
+    y.p += d.segment<3>(6);
+    col = 9;
+  }
+  if (pb.model == HandEyeModel::RigidRadius) y.radius += d(col);
+  if (pb.model == HandEyeModel::RigidScale) {
+    y.sx += d(col);
+    y.sz += d(col + 1);
+  }
+  return y;
+}
+
+/// Levenberg-Marquardt least squares on `mask` (a handful of unknowns: dense and exact).
+Ext refine(const ExtProblem& pb, const std::vector<char>& mask, Ext x, int max_iterations, int* iterations) {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  double cost = normal(pb, mask, x, &H, &g);
+  double lambda = 1e-6;
+  for (int it = 0; it < max_iterations; ++it) {
+    ++*iterations;
+    Eigen::MatrixXd Hd = H;
+    Hd.diagonal() += lambda * H.diagonal().cwiseMax(1e-300);
+    const Eigen::VectorXd d = Hd.ldlt().solve(-g);
+    if (!d.allFinite()) break;
+    const double predicted = -g.dot(d) - 0.5 * d.dot(H * d);
+    if (predicted <= 1e-12 * cost) break;
+    const Ext y = step(pb, x, d);
+    const double cy = normal(pb, mask, y, nullptr, nullptr);
+    if (cy <= cost) {
+      const bool flat = cost - cy <= 1e-12 * cost;
+      x = y;
+      cost = normal(pb, mask, x, &H, &g);
+      lambda = std::max(lambda * 0.1, 1e-12);
+      if (flat) break;
+    } else {
+      lambda *= 10;
+      if (lambda > 1e12) break;
+    }
+  }
+  return x;
+}
+
+
+/// The radius offset can only be told from a translation along y through the variation of
+/// dd_i/dR = R / d_i: refuse a radius whose standard deviation is too large, saying why.
+void checkRadius(const ExtProblem& pb, const std::vector<char>& mask, double radius, double sigma,
+                 double limit) {
+  if (std::isfinite(sigma) && sigma <= limit) return;
+  double lo = std::numeric_limits<double>::infinity(), hi = 0, sum = 0, sum2 = 0;
+  int m = 0;
+  for (std::size_t i = 0; i < mask.size(); ++i)
+    if (mask[i]) {
+      lo = std::min(lo, pb.r[i]);
+      hi = std::max(hi, pb.r[i]);
+      sum += pb.r[i];
+      sum2 += pb.r[i] * pb.r[i];
+      ++m;
+    }
+  const double sd = m > 1 ? std::sqrt(std::max(0.0, sum2 / m - (sum / m) * (sum / m))) : 0.0;
+  throw DegenerateData(
+      "the sphere radius cannot be estimated: the section radii spread too little (r from " +
+      fmt(lo) + " to " + fmt(hi) + " mm, sd " + fmt(sd) + " mm over " + std::to_string(m) +
+      " samples), so R_eff (" + fmt(radius) + " mm) has a standard deviation of " +
+      (std::isfinite(sigma) ? fmt(sigma) + " mm" : std::string("infinity")) + " > " + fmt(limit) +
+      " mm; take sections both near the sphere's equator and far from it, or give sphere.radius");
+}
+
+/// Rigid family beyond rigid: start at the rigid robust solution, then least squares and the
+/// chi-square gate on this model's whitened residuals until the inlier set is stable.
+HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                                   HandEyeModel model, const HandEyeModelOptions& mopt,
+                                   const HandEyeSolution& rigid) {
+  const std::size_t n = obs.size();
+  if (model == HandEyeModel::RigidRadius)
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(obs[i].r > 0) || !(obs[i].sphere_radius > 0))
+        throw InvalidInput("observation " + std::to_string(i) +
+                           ": section radius r or sphere radius not given, needed by rigid+radius");
+  const ExtProblem pb = buildExt(obs, rigid.sides, opt, model);
+  Ext x;
+  x.R = rigid.matrix.topLeftCorner<3, 3>();
+  x.t = rigid.matrix.topRightCorner<3, 1>();
+  x.p = rigid.sphere_center;
+  x.radius = n > 0 ? obs[0].sphere_radius : 0;
+  std::vector<char> mask(n, 0);
+  for (std::size_t i = 0; i < n; ++i) mask[i] = rigid.weights[i] > 0;
+  const int need = pb.estimate_p ? 4 : 3;
+  int iterations = 0;
+  x = refine(pb, mask, x, opt.max_iterations, &iterations);
+  std::vector<double> s(n);
+  double scale = 1;
+  for (int loop = 0; loop < 6; ++loop) {
+    for (std::size_t i = 0; i < n; ++i) s[i] = residual(pb, i, x, nullptr).norm();
+    scale = std::max(1.0, median(s) / kMedianWhitenedNorm);
+    std::vector<char> in(n, 0);
+    for (std::size_t i = 0; i < n; ++i) in[i] = s[i] <= opt.outlier_gate * scale;
+    if (in == mask) break;
+    if (std::count(in.begin(), in.end(), 1) < need)
+      throw DegenerateData(toString(model) + ": after the gate, fewer than " + std::to_string(need) +
+                           " samples remain");
+    mask = in;
+    x = refine(pb, mask, x, opt.max_iterations, &iterations);
+  }
+  for (std::size_t i = 0; i < n; ++i) s[i] = residual(pb, i, x, nullptr).norm();
+
+  HandEyeModelSolution out;
+  out.model = model;
+  HandEyeSolution& sol = out.solution;
+  sol.matrix.setIdentity();
+  sol.matrix.topLeftCorner<3, 3>() = x.R * Eigen::Vector3d(x.sx, 1.0, x.sz).asDiagonal();
+  sol.matrix.topRightCorner<3, 1>() = x.t;
+  sol.sphere_center = x.p;
+  sol.sphere_center_estimated = pb.estimate_p;
+  sol.sides = rigid.sides;
+  sol.iterations = iterations;
+  sol.robust_scale = scale;
+  sol.notes = rigid.notes;
+  const double gate = opt.outlier_gate * scale;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double e = (x.R * centreOf(pb, i, x) + x.t - targetOf(pb, i, x)).norm();
+    sol.residuals.push_back(e);
+    sol.weights.push_back(mask[i] ? 1.0 : 0.0);
+    sol.thresholds_mm.push_back(s[i] > 0 ? gate * e / s[i] : kNaN);
+    sol.reasons.push_back(mask[i] ? std::string()
+                                  : "residual " + fmt(e) + " mm > threshold " + fmt(s[i] > 0 ? gate * e / s[i] : 0) +
+                                        " mm (whitened " + fmt(s[i], 2) + " > gate " + fmt(gate, 2) +
+                                        ", model " + toString(model) + ")");
+  }
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  const double chi2 = normal(pb, mask, x, &H, &g);
+  sol.condition_number = scaledCondition(H);
+  const int m = static_cast<int>(std::count(mask.begin(), mask.end(), 1));
+  const int dof = 3 * m - pb.k;
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.k, pb.k, kNaN);
+  if (dof > 0) {
+    cov = chi2 / dof * H.ldlt().solve(Eigen::MatrixXd::Identity(pb.k, pb.k));
+    Eigen::MatrixXd T = Eigen::MatrixXd::Identity(pb.k, pb.k);
+    T.topLeftCorner<3, 3>() = x.R;  // body-frame rotation -> parent-frame axes
+    cov = (T * cov * T.transpose()).eval();
+    const int kp = pb.estimate_p ? 9 : 6;
+    sol.covariance.topLeftCorner(kp, kp) = cov.topLeftCorner(kp, kp);
+    sol.covariance_valid = sol.covariance.allFinite();
+    const Eigen::VectorXd sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+    sol.sigma_rotation_deg = Eigen::Vector3d(sd.head<3>() * 180.0 / kPi);
+    sol.sigma_translation_mm = Eigen::Vector3d(sd.segment<3>(3));
+    if (pb.estimate_p) sol.sigma_sphere_center_mm = Eigen::Vector3d(sd.segment<3>(6));
+  }
+  const int extra = pb.k - extraCount(model);
+  if (model == HandEyeModel::RigidRadius) {
+    const double sigma = dof > 0 ? std::sqrt(std::max(0.0, cov(extra, extra))) : kNaN;
+    checkRadius(pb, mask, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
+    out.sphere_radius_effective = x.radius;
+    out.sigma_sphere_radius_effective = sigma;
+  } else {
+    out.scanner_scale = Eigen::Vector2d(x.sx, x.sz);
+    if (dof > 0)
+      out.sigma_scanner_scale = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(extra, extra))),
+                                                std::sqrt(std::max(0.0, cov(extra + 1, extra + 1))));
+  }
+  return out;
+}
+
+HandEyeSolution solveWith(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt, HandEyeMethod method) {
+  opt.method = method;
+  opt.leave_one_out = false;
+  return solveHandEye(obs, opt);
+}
+
+HandEyeModelSolution solveOne(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                              HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid) {
+  if (model == HandEyeModel::Affine || model == HandEyeModel::Rigid) {
+    HandEyeModelSolution out;
+    out.model = model;
+    out.solution = model == HandEyeModel::Rigid && rigid
+                       ? *rigid
+                       : solveWith(obs, opt, model == HandEyeModel::Rigid ? HandEyeMethod::Best : HandEyeMethod::Paper);
+    return out;
+  }
+  if (rigid) return solveExtended(obs, opt, model, mopt, *rigid);
+  return solveExtended(obs, opt, model, mopt, solveWith(obs, opt, HandEyeMethod::Best));
+}
+
+/// The held-out prediction of a model's solution: formats.md's e_i, d from R_eff.
+double predict(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held) {
+  if (s.sphere_radius_effective) held = withSphereRadius(held, *s.sphere_radius_effective);
+  return handEyeResidual(opt.setup, s.solution.matrix, s.solution.sphere_center, held);
+}
+
+}  // namespace
+
+HandEyeModel parseHandEyeModel(const std::string& name) {
+  for (HandEyeModel m : allHandEyeModels())
+    if (toString(m) == name) return m;
+  throw InvalidInput("unknown model '" + name + "', expected rigid, rigid+radius, rigid+scale or affine");
+}
+
+std::string toString(HandEyeModel model) {
+  switch (model) {
+    case HandEyeModel::RigidRadius: return "rigid+radius";
+    case HandEyeModel::RigidScale: return "rigid+scale";
+    case HandEyeModel::Affine: return "affine";
+    case HandEyeModel::Rigid: break;
+  }
+  return "rigid";
+}
+
+std::vector<HandEyeModel> allHandEyeModels() {
+  return {HandEyeModel::Rigid, HandEyeModel::RigidRadius, HandEyeModel::RigidScale, HandEyeModel::Affine};
+}
+
+HandEyeObservation withSphereRadius(const HandEyeObservation& obs, double R) {
+  if (!(obs.r > 0) || !(obs.sphere_radius > 0) || !(R > 0)) return obs;
+  // sigma_d as sectionToSphereCenter: min(r/d sigma_r, sqrt(2 R sigma_r)), the floor at the
+  // equator; the d row and column of the covariance scale by the ratio of dd/dr.
+  auto gain = [&](double radius, double d) {
+    const double floor = std::sqrt(2.0 * radius * obs.sigma_r);
+    if (!(obs.sigma_r > 0)) return d > 0 ? obs.r / d : 0.0;
+    return (d > 0 ? std::min(obs.r / d * obs.sigma_r, floor) : floor) / obs.sigma_r;
+  };
+  const double d2 = R * R - obs.r * obs.r;
+  HandEyeObservation o = obs;
+  o.d = d2 > 0 ? std::sqrt(d2) : 0.0;
+  o.sphere_radius = R;
+  const double k_old = gain(obs.sphere_radius, obs.d), k_new = gain(R, o.d);
+  if (k_old > 0 && std::isfinite(k_new)) {
+    const double f = k_new / k_old;
+    o.covariance.row(1) *= f;
+    o.covariance.col(1) *= f;
+  }
+  return o;
+}
+
+HandEyeModelSolution solveHandEyeModel(const AlignedVector<HandEyeObservation>& observations,
+                                       const HandEyeOptions& options, HandEyeModel model,
+                                       const HandEyeModelOptions& model_options) {
+  return solveOne(observations, options, model, model_options, nullptr);
+}
+
+HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>& obs,
+                                        const HandEyeOptions& options, const HandEyeModelOptions& mopt) {
+  std::optional<HandEyeModel> fixed = mopt.model;
+  if (mopt.estimate_radius) {
+    if (fixed && *fixed != HandEyeModel::RigidRadius)
+      throw InvalidInput("model " + toString(*fixed) +
+                         " cannot estimate the sphere radius (sphere.radius: estimate needs rigid+radius)");
+    fixed = HandEyeModel::RigidRadius;
+  }
+  const HandEyeSolution rigid = solveWith(obs, options, HandEyeMethod::Best);
+  const std::vector<HandEyeModel> models =
+      options.leave_one_out ? allHandEyeModels() : std::vector<HandEyeModel>{fixed.value_or(HandEyeModel::Rigid)};
+  std::vector<HandEyeModelSolution, Eigen::aligned_allocator<HandEyeModelSolution>> full;
+  std::vector<HandEyeModelScore> scores;
+  for (HandEyeModel m : models) {
+    HandEyeModelScore sc;
+    sc.model = m;
+    try {
+      full.push_back(solveOne(obs, options, m, mopt, &rigid));
+      sc.available = true;
+    } catch (const DegenerateData& e) {
+      if (fixed && m == *fixed) throw DegenerateData(toString(m) + ": " + e.what());
+      full.emplace_back();
+      sc.reason = e.what();
+    } catch (const InvalidInput& e) {
+      if (fixed && m == *fixed) throw;
+      full.emplace_back();
+      sc.reason = e.what();
+    }
+    scores.push_back(sc);
+  }
+
+  // Honest leave-one-out per model: every sample held out in turn (gate-rejected ones too),
+  // the whole solve (rigid robust start, this model's gate) run on the others; one rigid
+  // solve per fold is shared by the rigid family.
+  const std::size_t n = obs.size();
+  if (options.leave_one_out && n >= 2) {
+    for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kNaN);
+    AlignedVector<HandEyeObservation> fold;
+    for (std::size_t k = 0; k < n; ++k) {
+      fold.clear();
+      for (std::size_t j = 0; j < n; ++j)
+        if (j != k) fold.push_back(obs[j]);
+      std::optional<HandEyeSolution> fold_rigid;
+      try {
+        fold_rigid = solveWith(fold, options, HandEyeMethod::Best);
+      } catch (const DegenerateData&) {
+      }
+      for (std::size_t mi = 0; mi < models.size(); ++mi) {
+        if (!scores[mi].available) continue;
+        const HandEyeModel m = models[mi];
+        if (m != HandEyeModel::Affine && !fold_rigid) continue;
+        try {
+          const HandEyeModelSolution s = solveOne(fold, options, m, mopt, fold_rigid ? &*fold_rigid : nullptr);
+          HandEyeObservation held = obs[k];
+          held.side = full[mi].solution.sides.at(k);
+          const double e = predict(options, s, held);
+          if (std::isfinite(e)) scores[mi].fold_errors[k] = e;
+        } catch (const DegenerateData&) {
+        }
+      }
+    }
+    for (HandEyeModelScore& sc : scores) {
+      double sum = 0, mx = 0;
+      int count = 0;
+      for (double e : sc.fold_errors)
+        if (std::isfinite(e)) {
+          sum += e;
+          mx = std::max(mx, e);
+          ++count;
+        }
+      if (count == 0) {
+        if (sc.available) sc.reason = "no fold of the leave-one-out could be solved";
+        sc.available = false;
+        continue;
+      }
+      sc.loo_mean = sum / count;
+      sc.loo_max = mx;
+    }
+  }
+
+  // Choice. Over-fitting guard: models are tried simplest first (rigid; +radius: 1 more
+  // unknown; +scale: 2 more; affine: 12 instead of 6); one replaces the current choice only when, over the
+  // folds both solved, its held-out errors are lower on average by more than margin_se (2)
+  // standard errors of the paired differences (one-sided ~98 % under a normal approximation:
+  // the gain is not fold-to-fold noise) and by at least margin_rel (2 %) of the current mean
+  // (a gain below that is not worth a model the user must carry). Extra unknowns fit noise,
+  // which raises held-out errors, so on data the simpler model explains the extra one
+  // rarely passes: the rigid-data test measures that.
+  std::size_t chosen = 0;
+  if (fixed) {
+    for (std::size_t mi = 0; mi < models.size(); ++mi)
+      if (models[mi] == *fixed) chosen = mi;
+  } else if (options.leave_one_out) {
+    for (std::size_t mi = 1; mi < models.size(); ++mi) {
+      if (!scores[mi].available || !scores[chosen].available) continue;
+      std::vector<double> diff;
+      double base = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const double a = scores[chosen].fold_errors[k], b = scores[mi].fold_errors[k];
+        if (std::isfinite(a) && std::isfinite(b)) {
+          diff.push_back(a - b);
+          base += a;
+        }
+      }
+      if (diff.size() < 3) continue;
+      const double cnt = static_cast<double>(diff.size());
+      double mean = 0, var = 0;
+      for (double v : diff) mean += v / cnt;
+      for (double v : diff) var += (v - mean) * (v - mean) / (cnt - 1);
+      const double se = std::sqrt(var / cnt);
+      if (mean > mopt.margin_se * se && mean > mopt.margin_rel * base / cnt) chosen = mi;
+    }
+  }
+  if (!scores[chosen].available && !full[chosen].solution.residuals.empty()) scores[chosen].available = true;
+  HandEyeModelSolution out = full[chosen];
+  scores[chosen].chosen = true;
+  if (options.leave_one_out && scores[chosen].loo_mean > 0) {
+    out.solution.loo_mean = scores[chosen].loo_mean;
+    out.solution.loo_max = scores[chosen].loo_max;
+  }
+  for (const HandEyeModelScore& sc : scores)
+    if (!sc.available && !sc.reason.empty())
+      out.solution.notes.push_back("model " + toString(sc.model) + " not compared: " + sc.reason);
+  if (options.leave_one_out && !fixed && chosen != 0)
+    out.solution.notes.push_back("model " + toString(models[chosen]) +
+                                 " chosen: its leave-one-out beats the simpler models by more than the guard");
+  out.scores = scores;
+  return out;
+}
+
+}  // namespace spherecal

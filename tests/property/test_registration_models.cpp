@@ -1,0 +1,180 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Model choice by honest leave-one-out (issue 10): each model is chosen on data it explains
+// and not on data the simpler one explains; R_eff and the scales are recovered within 5 x
+// the standard deviation the solver reports (STYLE.md 7: tolerance from the injected noise,
+// through s^2 (J^T J)^-1).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "support/error_of.h"
+#include "support/hand_eye_synth.h"
+#include "spherecal/error.h"
+#include "spherecal/registration/hand_eye_models.h"
+
+namespace spherecal {
+namespace {
+
+using test::makeHandEye;
+using test::SynthConfig;
+using test::SynthData;
+
+HandEyeOptions optionsFor(const SynthConfig& cfg) {
+  HandEyeOptions o;
+  o.setup = cfg.setup;
+  o.robot_sigma = std::max(cfg.robot_sigma, 1e-3);
+  return o;
+}
+
+const HandEyeModelScore& scoreOf(const HandEyeModelSolution& s, HandEyeModel m) {
+  for (const HandEyeModelScore& sc : s.scores)
+    if (sc.model == m) return sc;
+  throw std::logic_error("no score for " + toString(m));
+}
+
+SynthConfig baseConfig(Setup setup) {
+  SynthConfig cfg;
+  cfg.setup = setup;
+  cfg.n = 30;
+  cfg.robot_sigma = 0.01;
+  return cfg;
+}
+
+TEST(HandEyeModels, NamesRoundTripAndABadNameIsNamed) {
+  for (HandEyeModel m : allHandEyeModels()) EXPECT_EQ(parseHandEyeModel(toString(m)), m);
+  try {
+    parseHandEyeModel("rigid+shear");
+    FAIL() << "no throw";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("'rigid+shear'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(HandEyeModels, RadiusOffsetChoosesRigidRadiusAndRecoversTheEffectiveRadius) {
+  for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand})
+    for (unsigned seed : {1u, 2u, 3u}) {
+      SCOPED_TRACE(toString(setup) + " seed " + std::to_string(seed));
+      SynthConfig cfg = baseConfig(setup);
+      cfg.radius_offset = 0.2;  // 10 sigma_r: a probing error of size a laser shows
+      const SynthData data = makeHandEye(cfg, seed);
+      const HandEyeModelSolution s = solveHandEyeModels(data.obs, optionsFor(cfg));
+      EXPECT_EQ(s.model, HandEyeModel::RigidRadius);
+      ASSERT_TRUE(s.sphere_radius_effective && s.sigma_sphere_radius_effective);
+      EXPECT_NEAR(*s.sphere_radius_effective, cfg.sphere_radius + cfg.radius_offset,
+                  5 * *s.sigma_sphere_radius_effective);
+      EXPECT_LT(scoreOf(s, HandEyeModel::RigidRadius).loo_mean, scoreOf(s, HandEyeModel::Rigid).loo_mean);
+      ASSERT_TRUE(s.solution.loo_mean);
+      EXPECT_DOUBLE_EQ(*s.solution.loo_mean, scoreOf(s, HandEyeModel::RigidRadius).loo_mean);
+      EXPECT_TRUE(scoreOf(s, HandEyeModel::RigidRadius).chosen);
+    }
+}
+
+TEST(HandEyeModels, ScannerScaleChoosesRigidScaleAndRecoversIt) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    SynthConfig cfg = baseConfig(spherecal::Setup::EyeToHand);
+    cfg.scale_x = 1.004;  // 0.16 mm over the +-40 mm line, 8 sigma_xz
+    cfg.scale_z = 0.997;  // 0.24 mm across the 80 mm depth range
+    const SynthData data = makeHandEye(cfg, seed);
+    const HandEyeModelSolution s = solveHandEyeModels(data.obs, optionsFor(cfg));
+    EXPECT_EQ(s.model, HandEyeModel::RigidScale);
+    ASSERT_TRUE(s.scanner_scale && s.sigma_scanner_scale);
+    EXPECT_NEAR((*s.scanner_scale)(0), cfg.scale_x, 5 * (*s.sigma_scanner_scale)(0));
+    EXPECT_NEAR((*s.scanner_scale)(1), cfg.scale_z, 5 * (*s.sigma_scanner_scale)(1));
+    // The scale is folded into the matrix: R diag(s_x, 1, s_z).
+    const Eigen::Matrix3d M = s.solution.matrix.topLeftCorner<3, 3>();
+    EXPECT_NEAR(M.col(0).norm(), (*s.scanner_scale)(0), 1e-12);
+    EXPECT_NEAR(M.col(1).norm(), 1.0, 1e-12);
+    EXPECT_NEAR(M.col(2).norm(), (*s.scanner_scale)(1), 1e-12);
+    const Eigen::Vector3d dt = s.solution.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+    for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(dt(a)), 5 * (*s.solution.sigma_translation_mm)(a));
+  }
+}
+
+TEST(HandEyeModels, RigidDataChoosesRigid) {
+  // The over-fitting guard: on data the rigid model explains, no model with more unknowns
+  // is chosen, though their full-set residuals are lower.
+  for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand})
+    for (unsigned seed = 1; seed <= 6; ++seed) {
+      SCOPED_TRACE(toString(setup) + " seed " + std::to_string(seed));
+      const SynthConfig cfg = baseConfig(setup);
+      const SynthData data = makeHandEye(cfg, seed);
+      const HandEyeModelSolution s = solveHandEyeModels(data.obs, optionsFor(cfg));
+      EXPECT_EQ(s.model, HandEyeModel::Rigid);
+      EXPECT_EQ(s.scores.size(), 4u);
+      EXPECT_FALSE(s.sphere_radius_effective.has_value());
+    }
+}
+
+TEST(HandEyeModels, AFixedModelIsKeptAndEveryModelIsStillScored) {
+  const SynthConfig cfg = baseConfig(spherecal::Setup::EyeToHand);
+  const SynthData data = makeHandEye(cfg, 4);
+  HandEyeModelOptions mo;
+  mo.model = HandEyeModel::Affine;
+  const HandEyeModelSolution s = solveHandEyeModels(data.obs, optionsFor(cfg), mo);
+  EXPECT_EQ(s.model, HandEyeModel::Affine);
+  EXPECT_TRUE(scoreOf(s, HandEyeModel::Affine).chosen);
+  EXPECT_FALSE(scoreOf(s, HandEyeModel::Rigid).chosen);
+  for (const HandEyeModelScore& sc : s.scores) EXPECT_GT(sc.loo_mean, 0) << toString(sc.model);
+}
+
+TEST(HandEyeModels, RadiusEstimationRecoversTheRadius) {
+  // The HandEyeSync case: the certificate is unknown; start from a nominal 1 mm off.
+  for (unsigned seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    SynthConfig cfg = baseConfig(spherecal::Setup::EyeInHand);
+    cfg.sphere_radius = 16;     // nominal
+    cfg.radius_offset = -1.0;   // true 15
+    const SynthData data = makeHandEye(cfg, seed);
+    HandEyeModelOptions mo;
+    mo.estimate_radius = true;
+    HandEyeOptions o = optionsFor(cfg);
+    o.leave_one_out = false;
+    const HandEyeModelSolution s = solveHandEyeModels(data.obs, o, mo);
+    EXPECT_EQ(s.model, HandEyeModel::RigidRadius);
+    ASSERT_TRUE(s.sphere_radius_effective);
+    EXPECT_NEAR(*s.sphere_radius_effective, 15.0, 5 * *s.sigma_sphere_radius_effective);
+    const Eigen::Vector3d dt = s.solution.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+    for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(dt(a)), 5 * (*s.solution.sigma_translation_mm)(a));
+  }
+}
+
+TEST(HandEyeModels, RadiusEstimationRefusesSectionsOfOneRadius) {
+  SynthConfig cfg = baseConfig(spherecal::Setup::EyeInHand);
+  cfg.min_r_ratio = cfg.max_r_ratio = 0.6;  // every section at the same distance
+  const SynthData data = makeHandEye(cfg, 7);
+  HandEyeModelOptions mo;
+  mo.estimate_radius = true;
+  try {
+    solveHandEyeModels(data.obs, optionsFor(cfg), mo);
+    FAIL() << "no throw";
+  } catch (const DegenerateData& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("sphere radius cannot be estimated"), std::string::npos) << what;
+    EXPECT_NE(what.find("section radii"), std::string::npos) << what;
+  }
+  // Not fixed: rigid+radius is left out of the comparison with its reason, rigid chosen.
+  const HandEyeModelSolution s = solveHandEyeModels(data.obs, optionsFor(cfg));
+  EXPECT_FALSE(scoreOf(s, HandEyeModel::RigidRadius).available);
+  EXPECT_NE(s.model, HandEyeModel::RigidRadius);
+}
+
+TEST(HandEyeModels, WithSphereRadiusRecomputesDFromR) {
+  HandEyeObservation o;
+  o.r = 12;
+  o.sigma_r = 0.02;
+  o.sphere_radius = 15;
+  o.d = 9;
+  o.covariance(1, 1) = std::pow(12.0 / 9.0 * 0.02, 2);
+  const HandEyeObservation q = withSphereRadius(o, 13);
+  EXPECT_NEAR(q.d, 5.0, 1e-12);
+  EXPECT_NEAR(std::sqrt(q.covariance(1, 1)), 12.0 / 5.0 * 0.02, 1e-12);
+  EXPECT_DOUBLE_EQ(q.sphere_radius, 13);
+  HandEyeObservation unknown = o;
+  unknown.r = 0;
+  EXPECT_DOUBLE_EQ(withSphereRadius(unknown, 13).d, 9);
+}
+
+}  // namespace
+}  // namespace spherecal
