@@ -2,7 +2,13 @@
 // Accuracy benchmark on the simulator (issue 5): for each preset, over N seeds, each method
 // calibrates in memory (no files) and is scored against the ground truth.
 //
-//   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...]
+//   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--systematic MM] [--sigmas]
+//
+// --systematic MM switches the robot's systematic error on (robot.systematic_mm, see
+// docs/simulator.md) in every preset. --sigmas prints, instead of the table, the honesty of
+// `best`'s standard deviations: per preset, the rms over seeds of the normalised errors
+// (estimate - truth) / sigma per axis (translation x, y, z in the parent frame; rotation
+// about its x, y, z: the rotation vector of R_est R_true^T), which should be ~1.
 //
 // Prints a markdown table (bench/results/accuracy.md has the figures and the error budget).
 // Metrics, per seed, then mean over seeds (and max over seeds of the per-seed max):
@@ -30,6 +36,38 @@
 namespace {
 
 using namespace spherecal;
+
+struct Normalised {
+  Eigen::Vector3d t = Eigen::Vector3d::Zero(), rot = Eigen::Vector3d::Zero();
+  bool ok = false;
+};
+
+/// (estimate - truth) / sigma of method best's rigid solve (no leave-one-out: model rigid).
+Normalised normalisedError(const SimConfig& cfg, std::uint64_t seed) {
+  Normalised out;
+  const SimulatedDataset sim = simulate(cfg, seed);
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite;
+  for (const auto& cloud : sim.profiles) {
+    auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+    for (const pcl::PointXYZI& p : *cloud)
+      if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
+    finite.push_back(f);
+  }
+  CalibrationOptions options;
+  options.leave_one_out = false;
+  try {
+    const CalibrationResult res = calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
+    if (!res.sigma_translation_mm || !res.sigma_rotation_deg) return out;
+    const Eigen::Isometry3d est = rigidPart(res.matrix);
+    out.t = (est.translation() - sim.truth.T_true.translation()).cwiseQuotient(*res.sigma_translation_mm);
+    const Eigen::AngleAxisd aa(est.linear() * sim.truth.T_true.linear().transpose());
+    out.rot = (aa.angle() * aa.axis() * 180 / M_PI).cwiseQuotient(*res.sigma_rotation_deg);
+    out.ok = out.t.allFinite() && out.rot.allFinite();
+  } catch (const std::exception& e) {
+    std::cerr << cfg.preset << " seed " << seed << " sigmas: " << e.what() << '\n';
+  }
+  return out;
+}
 
 struct Score {
   double verify_mean = 0, verify_max = 0, true_mean = 0, true_max = 0, dt = 0, drot = 0;
@@ -124,20 +162,55 @@ int main(int argc, char** argv) {
   int n_seeds = 20;
   std::size_t n_fresh = 300;
   std::vector<std::string> presets = spherecal::simPresetNames();
+  double systematic = -1;
+  bool sigmas = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seeds" && i + 1 < argc) {
       n_seeds = std::atoi(argv[++i]);
     } else if (a == "--fresh" && i + 1 < argc) {
       n_fresh = static_cast<std::size_t>(std::atoi(argv[++i]));
+    } else if (a == "--systematic" && i + 1 < argc) {
+      systematic = std::atof(argv[++i]);
+    } else if (a == "--sigmas") {
+      sigmas = true;
     } else if (a == "--presets" && i + 1 < argc) {
       presets.clear();
       std::stringstream ss(argv[++i]);
       for (std::string p; std::getline(ss, p, ',');) presets.push_back(p);
     } else {
-      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b]\n";
+      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas]\n";
       return 2;
     }
+  }
+  auto configOf = [&](const std::string& preset) {
+    spherecal::SimConfig cfg = spherecal::simPreset(preset);
+    if (systematic >= 0) cfg.robot.systematic_mm = systematic;
+    return cfg;
+  };
+  if (sigmas) {
+    std::printf("Normalised errors (estimate - truth) / sigma of best (model rigid), rms over seeds 1..%d; "
+                "robot.systematic_mm %s.\n\n",
+                n_seeds, systematic >= 0 ? std::to_string(systematic).c_str() : "as the preset");
+    std::printf("| preset | ok | t_x | t_y | t_z | rot_x | rot_y | rot_z |\n|---|---|---|---|---|---|---|---|\n");
+    for (const std::string& preset : presets) {
+      const spherecal::SimConfig cfg = configOf(preset);
+      Eigen::Vector3d st = Eigen::Vector3d::Zero(), sr = Eigen::Vector3d::Zero();
+      int ok = 0;
+      for (int seed = 1; seed <= n_seeds; ++seed) {
+        const Normalised e = normalisedError(cfg, static_cast<std::uint64_t>(seed));
+        if (!e.ok) continue;
+        ++ok;
+        st += e.t.cwiseAbs2();
+        sr += e.rot.cwiseAbs2();
+      }
+      st = (st / std::max(ok, 1)).cwiseSqrt();
+      sr = (sr / std::max(ok, 1)).cwiseSqrt();
+      std::printf("| %s | %d/%d | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", preset.c_str(), ok, n_seeds, st(0), st(1),
+                  st(2), sr(0), sr(1), sr(2));
+      std::fflush(stdout);
+    }
+    return 0;
   }
   const std::vector<spherecal::HandEyeMethod> methods = {spherecal::HandEyeMethod::PaperBaseline,
                                                          spherecal::HandEyeMethod::Paper,
@@ -149,7 +222,7 @@ int main(int argc, char** argv) {
   std::printf("| preset | method | ok | verify mean | verify max | true mean | true max | dt | dR | floor mean | floor max |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& preset : presets) {
-    const spherecal::SimConfig cfg = spherecal::simPreset(preset);
+    const spherecal::SimConfig cfg = configOf(preset);
     for (spherecal::HandEyeMethod method : methods) {
       Score sum;
       double worst_true_max = 0, worst_verify_max = 0;
