@@ -114,6 +114,38 @@ TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
   EXPECT_EQ(result.samples.size(), truth.samples.size());
 }
 
+TEST(CliCalibrate, ModelOptionFixesTheModelAndEveryModelIsScored) {
+  TempDir tmp;
+  const auto result_path = tmp / "scale.yaml";
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(result_path) +
+                            " --model rigid+scale --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const spherecal::CalibrationResult result = spherecal::readResult(result_path);
+  EXPECT_EQ(result.model, "rigid+scale");
+  EXPECT_TRUE(result.scanner_scale.has_value());
+  ASSERT_EQ(result.models.size(), 4u);
+  for (const spherecal::ModelScore& m : result.models) EXPECT_EQ(m.chosen, m.name == "rigid+scale") << m.name;
+  // The default chooses by leave-one-out; the bundled sample is rigid (no radius offset or
+  // scale in the simulator's cell).
+  const CliRun def = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "default.yaml") + " --quiet");
+  ASSERT_EQ(def.exit_code, 0) << def.err;
+  EXPECT_EQ(spherecal::readResult(tmp / "default.yaml").model, "rigid");
+}
+
+TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
+  TempDir tmp;
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "r.yaml") +
+                            " --model rigid+shear --quiet");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("--model"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("rigid+shear"), std::string::npos) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "r.yaml"));
+  const CliRun paper = runCli("calibrate " + q(kSample + "/dataset.yaml") + " --method paper --model rigid --quiet");
+  EXPECT_EQ(paper.exit_code, 2);
+  EXPECT_NE(paper.err.find("needs method best"), std::string::npos) << paper.err;
+}
+
 TEST(CliCalibrate, EveryMethodRunsAndVerifyReproducesTheVerifyResiduals) {
   TempDir tmp;
   for (const char* method : {"paper-baseline", "paper", "best"}) {

@@ -136,6 +136,43 @@ TEST(ResultYaml, FullRoundTripIsExact) {
   }
 }
 
+TEST(ResultYaml, ModelExtrasRoundTrip) {
+  std::mt19937 rng(4);
+  CalibrationResult r = fullResult(rng);
+  r.model = "rigid+radius";
+  r.sphere_radius = 40;
+  r.sphere_radius_effective = 40.0 - 1.0 / 3.0;
+  r.sphere_radius_effective_sigma = 0.0123456789;
+  r.scanner_scale = Eigen::Vector2d(1.0 + 1e-9, 1.0 / 3.0);
+  r.scanner_scale_sigma = Eigen::Vector2d(2e-5, 3e-5);
+  r.models = {{"rigid", 0.21, 0.5, false}, {"rigid+radius", 0.19, 0.45, true}};
+  TempDir dir;
+  writeResult(r, dir / "result.yaml");
+  const CalibrationResult back = readResult(dir / "result.yaml");
+  expectSame(r, back);
+  EXPECT_EQ(back.model, "rigid+radius");
+  ASSERT_TRUE(back.sphere_radius_effective && back.sphere_radius_effective_sigma);
+  EXPECT_EQ(*back.sphere_radius_effective, *r.sphere_radius_effective);
+  EXPECT_EQ(*back.sphere_radius_effective_sigma, *r.sphere_radius_effective_sigma);
+  ASSERT_TRUE(back.scanner_scale && back.scanner_scale_sigma);
+  EXPECT_EQ(*back.scanner_scale, *r.scanner_scale);
+  EXPECT_EQ(*back.scanner_scale_sigma, *r.scanner_scale_sigma);
+  ASSERT_EQ(back.models.size(), 2u);
+  EXPECT_TRUE(back.models[1].chosen);
+  EXPECT_EQ(back.models[1].name, "rigid+radius");
+  EXPECT_EQ(resultToYaml(back), resultToYaml(r));
+  // Bad values name the key.
+  std::string text = resultToYaml(r);
+  const std::string bad = dir.path().string() + "/bad.yaml";
+  std::ofstream(bad) << text.replace(text.find("scanner_scale: ["), 16, "scanner_scale: [1, ");
+  try {
+    readResult(bad);
+    FAIL() << "no throw";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("scanner_scale"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ResultYaml, MinimalRoundTrip) {
   CalibrationResult r;  // defaults: no verify, no extras, no samples
   r.matrix(0, 3) = 5;

@@ -255,7 +255,16 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     result.scanner_scale = models.scanner_scale;
     result.scanner_scale_sigma = models.sigma_scanner_scale;
     for (const HandEyeModelScore& sc : models.scores)
-      if (sc.available) result.models.push_back({toString(sc.model), sc.loo_mean, sc.loo_max, sc.chosen});
+      if (sc.available) {
+        ModelScore m;
+        m.name = toString(sc.model);
+        m.loo_mean = sc.loo_mean;
+        m.loo_max = sc.loo_max;
+        m.chosen = sc.chosen;
+        m.sphere_radius_effective = sc.sphere_radius_effective;
+        m.scanner_scale = sc.scanner_scale;
+        result.models.push_back(m);
+      }
     // Every centre (verify samples, rows) as the chosen model sees it: d from R_eff.
     if (models.sphere_radius_effective)
       for (Measured& m : measured)

@@ -270,9 +270,13 @@ std::string resultToYaml(const CalibrationResult& r) {
   }
   if (!r.models.empty()) {
     o << "models:                     # leave-one-out per candidate model\n";
-    for (const ModelScore& m : r.models)
+    for (const ModelScore& m : r.models) {
       o << "  - {name: " << str(m.name) << ", loo_mean: " << num(m.loo_mean) << ", loo_max: " << num(m.loo_max)
-        << ", chosen: " << (m.chosen ? "true" : "false") << "}\n";
+        << ", chosen: " << (m.chosen ? "true" : "false");
+      if (m.sphere_radius_effective) o << ", sphere_radius_effective: " << num(*m.sphere_radius_effective);
+      if (m.scanner_scale) o << ", scanner_scale: [" << num((*m.scanner_scale)(0)) << ", " << num((*m.scanner_scale)(1)) << "]";
+      o << "}\n";
+    }
   }
   if (!r.model.empty()) o << "model: " << str(r.model) << "\n";
   if (r.sphere_radius_effective) o << "sphere_radius_effective: " << num(*r.sphere_radius_effective) << "\n";
@@ -433,6 +437,13 @@ CalibrationResult readResult(const fs::path& path) {
         m.loo_mean = rd.number(models[i], "loo_mean", p + ".loo_mean");
         m.loo_max = rd.number(models[i], "loo_max", p + ".loo_max");
         if (Reader::present(models[i], "chosen")) m.chosen = rd.boolean(models[i], "chosen", p + ".chosen");
+        if (Reader::present(models[i], "sphere_radius_effective"))
+          m.sphere_radius_effective = rd.number(models[i], "sphere_radius_effective", p + ".sphere_radius_effective");
+        if (Reader::present(models[i], "scanner_scale")) {
+          const YAML::Node v = models[i]["scanner_scale"];
+          if (!v.IsSequence() || v.size() != 2) rd.fail(p + ".scanner_scale", "expected a list of 2 numbers [s_x, s_z]");
+          m.scanner_scale = Eigen::Vector2d(rd.number(v[0], p + ".scanner_scale[0]"), rd.number(v[1], p + ".scanner_scale[1]"));
+        }
         r.models.push_back(m);
       }
     }

@@ -578,16 +578,32 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
   // Covariance and observability at the solution (plain least squares on the inliers).
   Mat9 H;
   Vec9 g;
-  const double chi2 = normalEquations(pb, f.inlier, f.x, Loss::Squared, 0, &H, &g);
+  normalEquations(pb, f.inlier, f.x, Loss::Squared, 0, &H, &g);
   const int k = estimate_p ? 9 : 6;
   const int m = countMask(f.inlier);
   const Eigen::MatrixXd Hk = H.topLeftCorner(k, k);
   sol.condition_number = scaledCondition(Hk);
   const int dof = 3 * m - k;
   if (dof > 0) {
-    const double s2 = chi2 / dof;
+    // s^2 (J^T J)^-1, or with the residuals' excess as smooth robot error (issue 10)
+    detail::CovarianceInput in;
+    const Eigen::Matrix3d Rt = f.x.R.transpose();
+    for (int i = 0; i < n; ++i) {
+      const std::size_t si = static_cast<std::size_t>(i);
+      if (!f.inlier[si]) continue;
+      const Eigen::Vector3d u = Rt * (targetPoint(pb, i, f.x.p) - f.x.t);
+      const Eigen::Matrix3d& W = pb.W[si];
+      Eigen::Matrix<double, 3, 9> J;
+      J.block<3, 3>(0, 0) = -W * skew(u);
+      J.block<3, 3>(0, 3) = W * Rt;
+      J.block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+      in.J.push_back(J.leftCols(k));
+      in.r.push_back(W * (pb.c[si] - u));
+      in.G.push_back(detail::robotErrorGain(opt.setup, W, f.x.R, obs[si].T_BE.linear()));
+      in.T_BE.push_back(obs[si].T_BE);
+    }
     Mat9 cov = Mat9::Zero();
-    cov.topLeftCorner(k, k) = s2 * Hk.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
+    cov.topLeftCorner(k, k) = detail::honestCovariance(in);
     Mat9 T = Mat9::Identity();
     T.topLeftCorner<3, 3>() = f.x.R;  // body-frame rotation -> parent-frame axes
     sol.covariance = T * cov * T.transpose();

@@ -55,3 +55,31 @@ inline double scaledCondition(const Eigen::MatrixXd& H) {
 }
 
 }  // namespace spherecal::detail
+
+#include "spherecal/types.h"
+
+namespace spherecal::detail {
+
+/// What the covariance of a hand-eye solve needs per used sample (hand_eye_covariance.cpp).
+struct CovarianceInput {
+  std::vector<Eigen::MatrixXd> J;     ///< 3 x k Jacobian of the whitened residual
+  AlignedVector<Eigen::Vector3d> r;   ///< whitened residual at the solution
+  AlignedVector<Eigen::Matrix3d> G;   ///< d(whitened residual) / d(robot position error, base frame)
+  AlignedVector<Eigen::Isometry3d> T_BE;
+};
+
+/// Covariance of the k unknowns (the Jacobian's order) with the residuals' excess over the
+/// noise model attributed to a smooth pose-dependent robot error; see the .cpp. `excess_out`
+/// (optional): the fitted variance of that error, mm^2 (0 when the residuals show none).
+Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out = nullptr);
+
+/// G of CovarianceInput for the unknown rotation R, whitening W and robot rotation R_i.
+inline Eigen::Matrix3d robotErrorGain(Setup setup, const Eigen::Matrix3d& W, const Eigen::Matrix3d& R,
+                                      const Eigen::Matrix3d& R_i) {
+  // eye-to-hand: q_i = R_i p + t_i, r_i = W (c_i - R^T (q_i - t)): dr/dt_i = -W R^T.
+  // eye-in-hand: q_i = R_i^T (p - t_i): dr/dt_i = W R^T R_i^T.
+  if (setup == Setup::EyeToHand) return -W * R.transpose();
+  return W * R.transpose() * R_i.transpose();
+}
+
+}  // namespace spherecal::detail

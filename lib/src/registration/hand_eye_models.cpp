@@ -292,13 +292,23 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   }
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
-  const double chi2 = normal(pb, mask, x, &H, &g);
+  normal(pb, mask, x, &H, &g);
   sol.condition_number = scaledCondition(H);
   const int m = static_cast<int>(std::count(mask.begin(), mask.end(), 1));
   const int dof = 3 * m - pb.k;
   Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.k, pb.k, kNaN);
   if (dof > 0) {
-    cov = chi2 / dof * H.ldlt().solve(Eigen::MatrixXd::Identity(pb.k, pb.k));
+    // As the rigid solve: s^2 (J^T J)^-1, or the residuals' excess as smooth robot error.
+    detail::CovarianceInput in;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!mask[i]) continue;
+      Eigen::MatrixXd J;
+      in.r.push_back(residual(pb, i, x, &J));
+      in.J.push_back(J);
+      in.G.push_back(robotErrorGain(opt.setup, pb.W[i], x.R, obs[i].T_BE.linear()));
+      in.T_BE.push_back(obs[i].T_BE);
+    }
+    cov = honestCovariance(in);
     Eigen::MatrixXd T = Eigen::MatrixXd::Identity(pb.k, pb.k);
     T.topLeftCorner<3, 3>() = x.R;  // body-frame rotation -> parent-frame axes
     cov = (T * cov * T.transpose()).eval();
@@ -491,6 +501,7 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   // which raises held-out errors, so on data the simpler model explains the extra one
   // rarely passes: the rigid-data test measures that.
   std::size_t chosen = 0;
+  std::vector<std::string> guard_notes;
   if (fixed) {
     for (std::size_t mi = 0; mi < models.size(); ++mi)
       if (models[mi] == *fixed) chosen = mi;
@@ -512,7 +523,13 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
       for (double v : diff) mean += v / cnt;
       for (double v : diff) var += (v - mean) * (v - mean) / (cnt - 1);
       const double se = std::sqrt(var / cnt);
-      if (mean > mopt.margin_se * se && mean > mopt.margin_rel * base / cnt) chosen = mi;
+      const bool wins = mean > mopt.margin_se * se && mean > mopt.margin_rel * base / cnt;
+      guard_notes.push_back("model " + toString(models[mi]) + (wins ? " replaces " : " does not replace ") +
+                            toString(models[chosen]) + ": leave-one-out lower by " + fmt(mean) + " mm = " +
+                            fmt(se > 0 ? mean / se : 0.0, 1) + " standard errors of the fold-wise differences, " +
+                            fmt(100 * mean / (base / cnt), 1) + " % (guard: > " + fmt(mopt.margin_se, 1) +
+                            " and > " + fmt(100 * mopt.margin_rel, 1) + " %)");
+      if (wins) chosen = mi;
     }
   }
   if (!scores[chosen].available && !full[chosen].solution.residuals.empty()) scores[chosen].available = true;
@@ -525,9 +542,11 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   for (const HandEyeModelScore& sc : scores)
     if (!sc.available && !sc.reason.empty())
       out.solution.notes.push_back("model " + toString(sc.model) + " not compared: " + sc.reason);
-  if (options.leave_one_out && !fixed && chosen != 0)
-    out.solution.notes.push_back("model " + toString(models[chosen]) +
-                                 " chosen: its leave-one-out beats the simpler models by more than the guard");
+  for (const std::string& note : guard_notes) out.solution.notes.push_back(note);
+  for (std::size_t mi = 0; mi < models.size(); ++mi) {
+    scores[mi].sphere_radius_effective = full[mi].sphere_radius_effective;
+    scores[mi].scanner_scale = full[mi].scanner_scale;
+  }
   out.scores = scores;
   return out;
 }

@@ -44,6 +44,10 @@ struct ModelScore {
   std::string name;
   double loo_mean = 0, loo_max = 0;  ///< mm
   bool chosen = false;
+  /// Extras of the entry: the model's R_eff (rigid+radius) and [s_x, s_z] (rigid+scale).
+  std::optional<double> sphere_radius_effective;
+  std::optional<Eigen::Vector2d> scanner_scale;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
 struct CalibrationResult {

@@ -50,6 +50,10 @@ struct HandEyeModelScore {
   double loo_mean = 0, loo_max = 0;
   std::vector<double> fold_errors;  ///< per observation; NaN where the fold gave no solution
   bool chosen = false;
+  /// The model's full-set R_eff (rigid+radius) or (s_x, s_z) (rigid+scale).
+  std::optional<double> sphere_radius_effective;
+  std::optional<Eigen::Vector2d> scanner_scale;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
 struct HandEyeModelSolution {

@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The pipeline with hand-eye models (issue 10): a scanner that sees the sphere larger than
+// its certificate gets rigid+radius, the result carries R_eff, verify uses it, apply uses the
+// chosen matrix (scale included), and `sphere.radius: estimate` estimates the radius.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "support/temp_dir.h"
+#include "spherecal/calibration/apply.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/result.h"
+#include "spherecal/sim/simulator.h"
+
+namespace {
+
+using spherecal::CalibrationResult;
+namespace fs = std::filesystem;
+
+/// The clean preset with a radius the scanner sees `offset` mm off its certificate.
+spherecal::SimulatedDataset simulateOffset(double offset, unsigned seed, const fs::path& dir) {
+  spherecal::SimConfig c = spherecal::simPreset("clean");
+  c.radius_certificate_error = offset;
+  spherecal::SimulatedDataset sim = spherecal::simulate(c, seed);
+  spherecal::writeSimulatedDataset(sim, dir, spherecal::PoseConvention::Quaternion,
+                                   spherecal::PcdEncoding::Binary);
+  return sim;
+}
+
+std::string readAll(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(CalibrationModels, RadiusOffsetGivesRigidRadiusAndVerifyUsesIt) {
+  spherecal::test::TempDir dir;
+  const double offset = 0.3;
+  const spherecal::SimulatedDataset sim = simulateOffset(offset, 3, dir.path());
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
+  const CalibrationResult res = spherecal::calibrate(ds, {});
+  EXPECT_EQ(res.model, "rigid+radius");
+  ASSERT_TRUE(res.sphere_radius_effective && res.sphere_radius_effective_sigma);
+  EXPECT_NEAR(*res.sphere_radius_effective, sim.truth.sphere_radius_true, 5 * *res.sphere_radius_effective_sigma);
+  ASSERT_EQ(res.models.size(), 4u);
+  int chosen = 0;
+  for (const spherecal::ModelScore& m : res.models) chosen += m.chosen;
+  EXPECT_EQ(chosen, 1);
+  ASSERT_TRUE(res.loo_mean);
+  // Rows use d = sqrt(R_eff^2 - r^2).
+  for (const spherecal::SampleResult& s : res.samples) {
+    if (!s.used) continue;
+    const double R = *res.sphere_radius_effective;
+    EXPECT_NEAR(std::abs(s.center_scanner.y()), std::sqrt(R * R - s.section_radius * s.section_radius), 1e-9);
+  }
+  // Written and read back, verify computes the centres with R_eff: its residuals are those
+  // of calibrate; without R_eff (the certificate) they are larger.
+  spherecal::writeResult(res, dir / "result.yaml");
+  const CalibrationResult read = spherecal::readResult(dir / "result.yaml");
+  const CalibrationResult ver = spherecal::verifyCalibration(read, ds, {});
+  CalibrationResult certificate = read;
+  certificate.sphere_radius_effective.reset();
+  const CalibrationResult ver_nominal = spherecal::verifyCalibration(certificate, ds, {});
+  ASSERT_TRUE(ver.verify && ver_nominal.verify);
+  EXPECT_LT(ver.verify->mean, ver_nominal.verify->mean);
+  for (std::size_t i = 0; i < res.samples.size(); ++i)
+    if (res.samples[i].used) EXPECT_NEAR(ver.samples[i].residual, res.samples[i].residual, 1e-9);
+}
+
+TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
+  spherecal::test::TempDir dir;
+  simulateOffset(0.0, 4, dir.path());
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
+  spherecal::CalibrationOptions o;
+  o.model = spherecal::HandEyeModel::RigidScale;
+  const CalibrationResult res = spherecal::calibrate(ds, o);
+  EXPECT_EQ(res.model, "rigid+scale");
+  ASSERT_TRUE(res.scanner_scale);
+  const Eigen::Matrix3d M = res.matrix.topLeftCorner<3, 3>();
+  EXPECT_NEAR(M.col(0).norm(), (*res.scanner_scale)(0), 1e-12);
+  EXPECT_NEAR(M.col(2).norm(), (*res.scanner_scale)(1), 1e-12);
+  // apply maps every point through the matrix as written (the scale included).
+  const auto cloud = spherecal::applyCalibration(res, ds, {});
+  ASSERT_FALSE(cloud.empty());
+  const spherecal::Profile first = spherecal::loadProfile(ds.samples[cloud[0].sample].scan_path, 1.0);
+  const pcl::PointXYZI& p0 = first.cloud->points.at(0);
+  const Eigen::Vector4d expect = spherecal::scannerToTarget(ds.setup, res.matrix, ds.samples[cloud[0].sample].T_BE) *
+                                 Eigen::Vector4d(p0.x, p0.y, p0.z, 1);
+  EXPECT_NEAR(cloud[0].x, expect.x(), 1e-3);
+  EXPECT_NEAR(cloud[0].z, expect.z(), 1e-3);
+  o.method = spherecal::HandEyeMethod::Paper;
+  EXPECT_THROW(spherecal::calibrate(ds, o), spherecal::InvalidInput);
+}
+
+TEST(CalibrationModels, ManifestRadiusEstimate) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
+  const std::string text = readAll(dir / "dataset.yaml");
+  const std::regex radius_line("radius: [0-9.eE+-]+");
+  ASSERT_TRUE(std::regex_search(text, radius_line)) << text;
+  const double nominal = sim.truth.sphere_radius_true + 0.5;
+  std::ofstream(dir / "estimate.yaml")
+      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "estimate.yaml");
+  EXPECT_TRUE(ds.sphere_radius_estimate);
+  EXPECT_DOUBLE_EQ(ds.sphere_radius, nominal);
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const CalibrationResult res = spherecal::calibrate(ds, o);
+  EXPECT_EQ(res.model, "rigid+radius");
+  ASSERT_TRUE(res.sphere_radius_effective);
+  EXPECT_NEAR(*res.sphere_radius_effective, sim.truth.sphere_radius_true, 5 * *res.sphere_radius_effective_sigma);
+
+  // Bad manifests name the key.
+  const auto message = [&](const std::string& replacement) {
+    std::ofstream(dir / "bad.yaml") << std::regex_replace(text, radius_line, replacement);
+    try {
+      spherecal::loadDataset(dir / "bad.yaml");
+    } catch (const spherecal::InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message("radius: estimate").find("sphere.nominal: required"), std::string::npos);
+  EXPECT_NE(message("radius: 15\n  nominal: 15").find("sphere.nominal: only allowed"), std::string::npos);
+  EXPECT_NE(message("radius: estimate\n  nominal: -2").find("sphere.nominal"), std::string::npos);
+}
+
+}  // namespace
