@@ -34,3 +34,24 @@ for s in sphere cam0 cam1; do
 done
 # shellcheck disable=SC2086
 "$bin/realdata_loo" $manifests
+# The radius estimated (issue 10): the same sets with `sphere: {radius: estimate, nominal: 40}`;
+# method best, model rigid+radius; the result's honest leave-one-out and R_eff.
+echo
+echo "| set | radius | model | R_eff (mm) | sigma R_eff | honest LOO mean | max |"
+echo "|---|---|---|---|---|---|---|"
+for s in sphere cam0 cam1; do
+  sed 's/^\( *\)radius: .*/\1radius: estimate\
+\1nominal: 40/' "$work/$s/dataset.yaml" >"$work/$s/estimate.yaml"
+  for m in dataset estimate; do
+    out="$work/$s.$m.models.yaml"
+    if "$bin/spherecal" calibrate "$work/$s/$m.yaml" -o "$out" -q >"$work/$s.$m.models.txt" 2>&1; then
+      awk -v set="$s" -v kind="$m" '
+        /^model:/ {model=$2} /^sphere_radius_effective:/ {r=$2} /^sphere_radius_effective_sigma:/ {sr=$2}
+        /^leave_one_out:/ {gsub(/[{},]/, ""); mean=$3; max=$5}
+        END {printf "| %s | %s | %s | %s | %s | %.3f | %.3f |\n", set, (kind == "dataset" ? "40 given" : "estimated"),
+             model, (r == "" ? "-" : sprintf("%.3f", r)), (sr == "" ? "-" : sprintf("%.3f", sr)), mean, max}' "$out"
+    else
+      echo "| $s | $m | failed: $(tail -1 "$work/$s.$m.models.txt") | | | | |"
+    fi
+  done
+done

@@ -44,6 +44,8 @@ struct Row {
   std::vector<double> errors;  // one per held-out sample with a centre and a fold solution
   std::optional<double> printed_mean, printed_max;
   double full_rms = kNaN;
+  std::vector<ModelScore> models;  // method best: each model's honest LOO (the result's `models:`)
+  std::string model;               // and the one chosen
   // Per sample (NaN where not computed): section radius, full-fit weight, honest LOO error.
   std::vector<double> radius, weight, held;
   void resize(std::size_t count) {
@@ -81,6 +83,8 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
   row.printed_mean = full.loo_mean;
   row.printed_max = full.loo_max;
   row.full_rms = full.calibrate.rms;
+  row.models = full.models;
+  row.model = full.model;
   for (std::size_t i = 0; i < row.n; ++i) {
     const SampleResult& s = full.samples[i];
     row.fitted += std::isfinite(s.section_radius);
@@ -225,6 +229,16 @@ int main(int argc, char** argv) {
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const Set& set : sets)
       for (const Row& r : set.rows) print(set.name, r);
+    // Method best's model comparison (each model's honest LOO, gate inside every fold).
+    std::printf("\n| set | model | honest LOO mean | max | R_eff (mm) | s_x, s_z | chosen |\n|---|---|---|---|---|---|---|\n");
+    for (const Set& set : sets)
+      for (const ModelScore& m : set.rows[2].models)
+        std::printf("| %s | %s | %.3f | %.3f | %s | %s | %s |\n", set.name.c_str(), m.name.c_str(), m.loo_mean, m.loo_max,
+                    m.sphere_radius_effective ? std::to_string(*m.sphere_radius_effective).substr(0, 6).c_str() : "-",
+                    m.scanner_scale ? (std::to_string((*m.scanner_scale)(0)).substr(0, 7) + ", " +
+                                       std::to_string((*m.scanner_scale)(1)).substr(0, 7)).c_str()
+                                    : "-",
+                    m.chosen ? "yes" : "");
     // Per sample: where the errors come from. Rows 0-2 paper-baseline, paper, best; 3 plain
     // MSAC + Tukey (gate); 6 direct c = 4 (no gate). Weight 0 = rejected by that method's gate.
     for (const Set& set : sets) {

@@ -70,7 +70,9 @@ TEST(CalibrationModels, RadiusOffsetGivesRigidRadiusAndVerifyUsesIt) {
   ASSERT_TRUE(ver.verify && ver_nominal.verify);
   EXPECT_LT(ver.verify->mean, ver_nominal.verify->mean);
   for (std::size_t i = 0; i < res.samples.size(); ++i)
-    if (res.samples[i].used) EXPECT_NEAR(ver.samples[i].residual, res.samples[i].residual, 1e-9);
+    if (res.samples[i].used) {
+      EXPECT_NEAR(ver.samples[i].residual, res.samples[i].residual, 1e-9);
+    }
 }
 
 TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
@@ -86,7 +88,7 @@ TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
   EXPECT_NEAR(M.col(0).norm(), (*res.scanner_scale)(0), 1e-12);
   EXPECT_NEAR(M.col(2).norm(), (*res.scanner_scale)(1), 1e-12);
   // apply maps every point through the matrix as written (the scale included).
-  const auto cloud = spherecal::applyCalibration(res, ds, {});
+  const auto cloud = spherecal::applyCalibration(res, ds, spherecal::ApplyOptions{});
   ASSERT_FALSE(cloud.empty());
   const spherecal::Profile first = spherecal::loadProfile(ds.samples[cloud[0].sample].scan_path, 1.0);
   const pcl::PointXYZI& p0 = first.cloud->points.at(0);

@@ -464,7 +464,12 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
         const HandEyeModel m = models[mi];
         if (m != HandEyeModel::Affine && !fold_rigid) continue;
         try {
-          const HandEyeModelSolution s = solveOne(fold, options, m, mopt, fold_rigid ? &*fold_rigid : nullptr);
+          // The radius check refuses a full-set estimate; a fold predicts with whatever it
+          // finds, so that every model is scored on the same folds (a fold one model skips
+          // would drop its hardest sample from its mean).
+          HandEyeModelOptions fold_mopt = mopt;
+          fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
+          const HandEyeModelSolution s = solveOne(fold, options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr);
           HandEyeObservation held = obs[k];
           held.side = full[mi].solution.sides.at(k);
           const double e = predict(options, s, held);

@@ -502,7 +502,7 @@ json modelSpec(const CalibrationResult& r) {
                     linearScale("x", json{0, m > 0 ? 1.1 * m : 1.0}, "width", true)};
   spec["axes"] = {axis("bottom", "x", "leave-one-out error (mm): bar mean, tick max", true), axis("left", "y", "model")};
   spec["marks"] = {
-      {{"type", "rect"}, {"name", "models"}, {"from", {{"data", "models"}}},
+      {{"type", "rect"}, {"name", "model-bars"}, {"from", {{"data", "models"}}},
        {"encode", {{"enter", {{"y", {{"scale", "y"}, {"field", "name"}}}, {"height", {{"scale", "y"}, {"band", 1}}},
                               {"x", {{"scale", "x"}, {"value", 0}}}, {"x2", {{"scale", "x"}, {"field", "mean"}}},
                               {"fill", {{"signal", "datum.chosen ? '#1f5fa8' : '#a5b4c4'"}}},

@@ -45,8 +45,8 @@ struct ModelScore {
   double loo_mean = 0, loo_max = 0;  ///< mm
   bool chosen = false;
   /// Extras of the entry: the model's R_eff (rigid+radius) and [s_x, s_z] (rigid+scale).
-  std::optional<double> sphere_radius_effective;
-  std::optional<Eigen::Vector2d> scanner_scale;
+  std::optional<double> sphere_radius_effective = std::nullopt;
+  std::optional<Eigen::Vector2d> scanner_scale = std::nullopt;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
