@@ -6,6 +6,7 @@
 #include <benchmark/benchmark.h>
 
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/registration/paired_point.h"
 #include "support/hand_eye_synth.h"
 
@@ -41,6 +42,27 @@ BENCHMARK(BM_SolveHandEye)
     ->Args({2, 0, 1, 1})
     ->Args({2, 1, 1, 1})
     ->Unit(benchmark::kMicrosecond);
+
+// Method best with model selection (issue 10): every model's honest leave-one-out, as
+// `spherecal calibrate` does by default. args: auto sides.
+void BM_SolveHandEyeModels(benchmark::State& state) {
+  spherecal::test::SynthConfig cfg;
+  cfg.n = 30;
+  cfg.robot_sigma = 0.05;
+  cfg.random_sides = true;
+  cfg.outlier_samples = 3;
+  cfg.gross_poses = 2;
+  spherecal::test::SynthData d = spherecal::test::makeHandEye(cfg, 42);
+  if (state.range(0))
+    for (auto& o : d.obs) o.side = spherecal::kSideAuto;
+  spherecal::HandEyeOptions opt;
+  for (auto _ : state) {
+    spherecal::HandEyeModelSolution s = spherecal::solveHandEyeModels(d.obs, opt);
+    benchmark::DoNotOptimize(s.solution.matrix.data());
+  }
+  state.SetLabel(std::string("best, 4 models +LOO") + (state.range(0) ? " auto sides" : ""));
+}
+BENCHMARK(BM_SolveHandEyeModels)->ArgNames({"auto"})->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_PairedEstimator(benchmark::State& state) {
   spherecal::test::SynthConfig cfg;

@@ -584,7 +584,7 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
   const Eigen::MatrixXd Hk = H.topLeftCorner(k, k);
   sol.condition_number = scaledCondition(Hk);
   const int dof = 3 * m - k;
-  if (dof > 0) {
+  if (dof > 0 && opt.covariance) {
     // s^2 (J^T J)^-1, or with the residuals' excess as smooth robot error (issue 10)
     detail::CovarianceInput in;
     const Eigen::Matrix3d Rt = f.x.R.transpose();
@@ -721,6 +721,7 @@ void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandE
   if (n < 2) return;
   HandEyeOptions fold_options = opt;
   fold_options.leave_one_out = false;
+  fold_options.covariance = false;
   AlignedVector<HandEyeObservation> fold;
   fold.reserve(n - 1);
   double sum = 0, mx = 0;

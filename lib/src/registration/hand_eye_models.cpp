@@ -297,7 +297,9 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   const int m = static_cast<int>(std::count(mask.begin(), mask.end(), 1));
   const int dof = 3 * m - pb.k;
   Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.k, pb.k, kNaN);
-  if (dof > 0) {
+  const bool check_radius =
+      model == HandEyeModel::RigidRadius && std::isfinite(mopt.max_radius_sigma_rel);
+  if (dof > 0 && (opt.covariance || check_radius)) {
     // As the rigid solve: s^2 (J^T J)^-1, or the residuals' excess as smooth robot error.
     detail::CovarianceInput in;
     for (std::size_t i = 0; i < n; ++i) {
@@ -323,7 +325,7 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   const int extra = pb.k - extraCount(model);
   if (model == HandEyeModel::RigidRadius) {
     const double sigma = dof > 0 ? std::sqrt(std::max(0.0, cov(extra, extra))) : kNaN;
-    checkRadius(pb, mask, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
+    if (check_radius) checkRadius(pb, mask, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
     out.sphere_radius_effective = x.radius;
     out.sigma_sphere_radius_effective = sigma;
   } else {
@@ -450,13 +452,15 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   if (options.leave_one_out && n >= 2) {
     for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kNaN);
     AlignedVector<HandEyeObservation> fold;
+    HandEyeOptions fold_options = options;
+    fold_options.covariance = false;  // a fold only predicts
     for (std::size_t k = 0; k < n; ++k) {
       fold.clear();
       for (std::size_t j = 0; j < n; ++j)
         if (j != k) fold.push_back(obs[j]);
       std::optional<HandEyeSolution> fold_rigid;
       try {
-        fold_rigid = solveWith(fold, options, HandEyeMethod::Best);
+        fold_rigid = solveWith(fold, fold_options, HandEyeMethod::Best);
       } catch (const DegenerateData&) {
       }
       for (std::size_t mi = 0; mi < models.size(); ++mi) {
@@ -469,7 +473,8 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
           // would drop its hardest sample from its mean).
           HandEyeModelOptions fold_mopt = mopt;
           fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
-          const HandEyeModelSolution s = solveOne(fold, options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr);
+          const HandEyeModelSolution s =
+              solveOne(fold, fold_options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr);
           HandEyeObservation held = obs[k];
           held.side = full[mi].solution.sides.at(k);
           const double e = predict(options, s, held);

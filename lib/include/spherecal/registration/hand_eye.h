@@ -51,6 +51,9 @@ struct HandEyeOptions {
   /// standard deviation of their spread at least this, else DegenerateData.
   double min_spread_ratio = 0.01;
   int max_iterations = 100;  ///< Levenberg-Marquardt iterations per solve
+  /// Best: compute the covariance and sigma_* (leave-one-out folds turn it off: its
+  /// correlated-error part costs ~0.3 ms per solve).
+  bool covariance = true;
 };
 
 struct HandEyeSolution {
