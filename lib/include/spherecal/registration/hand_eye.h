@@ -77,7 +77,8 @@ struct HandEyeSolution {
   std::optional<Eigen::Vector3d> sigma_translation_mm, sigma_rotation_deg, sigma_sphere_center_mm;
   int iterations = 0;
   /// Best only (covariance_valid): covariance of (rotation vector in rad about the parent
-  /// frame's axes, translation, sphere centre), the solver's s^2 (J^T J)^-1 at the solution;
+  /// frame's axes, translation, sphere centre) at the solution: s^2 (J^T J)^-1, or the sandwich
+  /// with the residuals' excess fitted as smooth robot error (hand_eye_covariance.cpp);
   /// the sphere-centre block is zero when the centre was given. The sigma_* above are the
   /// square roots of its diagonal (rotation in degrees).
   Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();
