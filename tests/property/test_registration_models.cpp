@@ -160,6 +160,37 @@ TEST(HandEyeModels, RadiusEstimationRefusesSectionsOfOneRadius) {
   EXPECT_NE(s.model, HandEyeModel::RigidRadius);
 }
 
+TEST(HandEyeCovariance, SigmasStayHonestWithSmoothRobotError) {
+  // A smooth pose-dependent robot error (0.05 mm scale, above 0.01 mm repeatability) is
+  // mostly absorbed by the unknowns; the reported translation sigmas must still cover the
+  // error: rms of (estimate - truth) / sigma per axis over 60 seeds within 0.7-1.6. On the
+  // simulator's poses the rms is 0.89-1.21 (bench/README.md); on this generator's (random
+  // axes up to 35 deg) it reads 1.13-1.26 eye-to-hand and 1.18-1.46 eye-in-hand (x), against
+  // ~2-2.7 for the plain s^2 (J^T J)^-1 on the simulator: the bound is the worst seen plus 2
+  // standard errors of an rms over 60 draws (~ 1/sqrt(120) = 9 %).
+  for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand}) {
+    SCOPED_TRACE(toString(setup));
+    SynthConfig cfg = baseConfig(setup);
+    cfg.robot_systematic = 0.05;
+    Eigen::Vector3d sum2 = Eigen::Vector3d::Zero();
+    const int seeds = 60;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const SynthData data = makeHandEye(cfg, static_cast<unsigned>(seed));
+      HandEyeOptions o = optionsFor(cfg);
+      o.leave_one_out = false;
+      const HandEyeSolution s = solveHandEye(data.obs, o);
+      ASSERT_TRUE(s.sigma_translation_mm);
+      const Eigen::Vector3d dt = s.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+      sum2 += dt.cwiseQuotient(*s.sigma_translation_mm).cwiseAbs2();
+    }
+    const Eigen::Vector3d rms = (sum2 / seeds).cwiseSqrt();
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_GT(rms(a), 0.7) << "axis " << a;
+      EXPECT_LT(rms(a), 1.6) << "axis " << a;
+    }
+  }
+}
+
 TEST(HandEyeModels, WithSphereRadiusRecomputesDFromR) {
   HandEyeObservation o;
   o.r = 12;

@@ -43,6 +43,10 @@ struct SynthConfig {
   double radius_offset = 0.0;
   /// The scanner reports x / scale_x and z / scale_z (rigid+scale tests).
   double scale_x = 1.0, scale_z = 1.0;
+  /// Smooth pose-dependent robot position error (uncalibrated kinematics), as the simulator's
+  /// robot.systematic_mm: dp = robot_systematic (M w + w^T Q w / 2), w = orientation offset
+  /// / 0.5 rad, M and Q random per seed (honest-sigma tests).
+  double robot_systematic = 0.0;
 };
 
 struct SynthData {
@@ -124,12 +128,29 @@ inline SynthData makeHandEye(const SynthConfig& cfg, unsigned seed) {
   synthTruth(cfg.setup, s.T_true, s.p_true);
   std::mt19937 rng(seed);
   std::normal_distribution<double> n01(0, 1);
+  // The robot's systematic error field, fixed per seed (its own stream).
+  std::mt19937 cell(seed ^ 0x9e3779b9u);
+  Eigen::Matrix3d sys_m, sys_q[3];
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) sys_m(a, b) = n01(cell) / std::sqrt(3.0);
+  for (Eigen::Matrix3d& q : sys_q) {
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) q(a, b) = n01(cell) / std::sqrt(3.0);
+    q = (0.5 * (q + q.transpose())).eval();
+  }
+  const Eigen::Matrix3d nominal = Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX()).toRotationMatrix();
   for (int i = 0; i < cfg.n; ++i) {
     Eigen::Vector3d xdz;
     double r = 0;
     Side side = +1;
     Eigen::Isometry3d T_BE;
     synthPose(cfg, s.T_true, s.p_true, rng, xdz, r, side, T_BE);
+    if (cfg.robot_systematic > 0) {
+      const Eigen::AngleAxisd aa(T_BE.linear() * nominal.transpose());
+      const Eigen::Vector3d w = aa.angle() * aa.axis() / 0.5;
+      const Eigen::Vector3d quad(w.dot(sys_q[0] * w), w.dot(sys_q[1] * w), w.dot(sys_q[2] * w));
+      T_BE.translation() += cfg.robot_systematic * (sys_m * w + 0.5 * quad);
+    }
     const double R = cfg.sphere_radius;
     if (cfg.radius_offset != 0) xdz(1) = std::sqrt(std::max(R * R - r * r, 0.0));
     xdz(0) /= cfg.scale_x;
