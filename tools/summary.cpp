@@ -40,6 +40,18 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
                r.sigma_translation_mm->y(), r.sigma_translation_mm->z())
         << fmt(", rotation %.5f %.5f %.5f deg\n", r.sigma_rotation_deg->x(),
                r.sigma_rotation_deg->y(), r.sigma_rotation_deg->z());
+  if (!r.model.empty()) {
+    out << "model " << r.model;
+    if (r.sphere_radius_effective)
+      out << fmt(", effective sphere radius %.4f", *r.sphere_radius_effective)
+          << (r.sphere_radius_effective_sigma ? fmt(" +- %.4f", *r.sphere_radius_effective_sigma) : std::string()) << " mm";
+    if (r.scanner_scale) out << fmt(", scanner scale s_x %.6f s_z %.6f", (*r.scanner_scale)(0), (*r.scanner_scale)(1));
+    out << '\n';
+    for (const ModelScore& m : r.models)
+      out << "  " << m.name << std::string(m.name.size() < 13 ? 13 - m.name.size() : 0, ' ')
+          << fmt(" leave-one-out mean %.4f  max %.4f mm", m.loo_mean, m.loo_max)
+          << (m.chosen ? "  (chosen)" : "") << '\n';
+  }
   out << fmt("condition number %.3g\n", r.condition_number);
   std::size_t rejected = 0;
   for (const SampleResult& s : r.samples)
