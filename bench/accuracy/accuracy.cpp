@@ -2,8 +2,10 @@
 // Accuracy benchmark on the simulator (issue 5): for each preset, over N seeds, each method
 // calibrates in memory (no files) and is scored against the ground truth.
 //
-//   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--systematic MM] [--sigmas]
+//   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--systematic MM] [--sigmas] [--loo]
 //
+// --loo calibrates as `spherecal calibrate` does by default: with the leave-one-out, so that
+// `best` chooses its model (the table then ends with how often each model was chosen).//
 // --systematic MM switches the robot's systematic error on (robot.systematic_mm, see
 // docs/simulator.md) in every preset. --sigmas prints, instead of the table, the honesty of
 // `best`'s standard deviations: per preset, the rms over seeds of the normalised errors
@@ -100,6 +102,9 @@ std::vector<Eigen::Vector3d> freshCentres(const SimConfig& cfg, std::size_t coun
   return out;
 }
 
+bool g_loo = false;                       // --loo: calibrate as the CLI's default (model choice)
+std::map<std::string, int> g_models;      // model chosen by best, per preset:model
+
 Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::size_t n_fresh) {
   Score s;
   const SimulatedDataset sim = simulate(cfg, seed);
@@ -112,7 +117,7 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
   }
   CalibrationOptions options;
   options.method = method;
-  options.leave_one_out = false;
+  options.leave_one_out = g_loo;
   const std::vector<Eigen::Vector3d> centres = freshCentres(cfg, n_fresh, seed + 1000003);
   try {
     const CalibrationResult res =
@@ -122,6 +127,7 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
       s.verify_max = res.verify->max;
     }
     s.true_mean = trueError(res.matrix, sim.truth.T_true, centres, &s.true_max);
+    if (!res.model.empty()) ++g_models[cfg.preset + ": " + res.model];
     const Eigen::Isometry3d rigid = rigidPart(res.matrix);
     s.dt = (rigid.translation() - sim.truth.T_true.translation()).norm();
     s.drot = Eigen::AngleAxisd(rigid.linear() * sim.truth.T_true.linear().transpose()).angle() * 180 / M_PI;
@@ -172,6 +178,8 @@ int main(int argc, char** argv) {
       n_fresh = static_cast<std::size_t>(std::atoi(argv[++i]));
     } else if (a == "--systematic" && i + 1 < argc) {
       systematic = std::atof(argv[++i]);
+    } else if (a == "--loo") {
+      g_loo = true;
     } else if (a == "--sigmas") {
       sigmas = true;
     } else if (a == "--presets" && i + 1 < argc) {
@@ -179,7 +187,7 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[++i]);
       for (std::string p; std::getline(ss, p, ',');) presets.push_back(p);
     } else {
-      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas]\n";
+      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas] [--loo]\n";
       return 2;
     }
   }
@@ -249,6 +257,11 @@ int main(int argc, char** argv) {
                   sum.dt * k, sum.drot * k, sum.floor_mean * k, sum.floor_max * k);
       std::fflush(stdout);
     }
+  }
+  if (g_loo) {
+    std::printf("\nModels chosen by best:");
+    for (const auto& [key, count] : g_models) std::printf(" %s %d;", key.c_str(), count);
+    std::printf("\n");
   }
   return 0;
 }
