@@ -56,6 +56,7 @@ inline double scaledCondition(const Eigen::MatrixXd& H) {
 
 }  // namespace spherecal::detail
 
+#include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/types.h"
 
 namespace spherecal::detail {
@@ -81,5 +82,18 @@ inline Eigen::Matrix3d robotErrorGain(Setup setup, const Eigen::Matrix3d& W, con
   if (setup == Setup::EyeToHand) return -W * R.transpose();
   return W * R.transpose() * R_i.transpose();
 }
+
+}  // namespace spherecal::detail
+
+namespace spherecal::detail {
+
+/// solveHandEye with `method` and no leave-one-out (hand_eye_models.cpp).
+HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt,
+                                HandEyeMethod method);
+/// One model on `obs`, the rigid family starting from `rigid` (solved here when null).
+HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                                HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid);
+/// formats.md's e_i of a held-out sample under a model's solution (d from its R_eff).
+double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held);
 
 }  // namespace spherecal::detail
