@@ -270,10 +270,21 @@ std::string resultToYaml(const CalibrationResult& r) {
   }
   if (!r.models.empty()) {
     o << "models:                     # leave-one-out per candidate model\n";
-    for (const ModelScore& m : r.models)
+    for (const ModelScore& m : r.models) {
       o << "  - {name: " << str(m.name) << ", loo_mean: " << num(m.loo_mean) << ", loo_max: " << num(m.loo_max)
-        << ", chosen: " << (m.chosen ? "true" : "false") << "}\n";
+        << ", chosen: " << (m.chosen ? "true" : "false");
+      if (m.sphere_radius_effective) o << ", sphere_radius_effective: " << num(*m.sphere_radius_effective);
+      if (m.scanner_scale) o << ", scanner_scale: [" << num((*m.scanner_scale)(0)) << ", " << num((*m.scanner_scale)(1)) << "]";
+      o << "}\n";
+    }
   }
+  if (!r.model.empty()) o << "model: " << str(r.model) << "\n";
+  if (r.sphere_radius_effective) o << "sphere_radius_effective: " << num(*r.sphere_radius_effective) << "\n";
+  if (r.sphere_radius_effective_sigma)
+    o << "sphere_radius_effective_sigma: " << num(*r.sphere_radius_effective_sigma) << "\n";
+  if (r.scanner_scale) o << "scanner_scale: [" << num((*r.scanner_scale)(0)) << ", " << num((*r.scanner_scale)(1)) << "]\n";
+  if (r.scanner_scale_sigma)
+    o << "scanner_scale_sigma: [" << num((*r.scanner_scale_sigma)(0)) << ", " << num((*r.scanner_scale_sigma)(1)) << "]\n";
   return o.str();
 }
 
@@ -426,9 +437,32 @@ CalibrationResult readResult(const fs::path& path) {
         m.loo_mean = rd.number(models[i], "loo_mean", p + ".loo_mean");
         m.loo_max = rd.number(models[i], "loo_max", p + ".loo_max");
         if (Reader::present(models[i], "chosen")) m.chosen = rd.boolean(models[i], "chosen", p + ".chosen");
+        if (Reader::present(models[i], "sphere_radius_effective"))
+          m.sphere_radius_effective = rd.number(models[i], "sphere_radius_effective", p + ".sphere_radius_effective");
+        if (Reader::present(models[i], "scanner_scale")) {
+          const YAML::Node v = models[i]["scanner_scale"];
+          if (!v.IsSequence() || v.size() != 2) rd.fail(p + ".scanner_scale", "expected a list of 2 numbers [s_x, s_z]");
+          m.scanner_scale = Eigen::Vector2d(rd.number(v[0], p + ".scanner_scale[0]"), rd.number(v[1], p + ".scanner_scale[1]"));
+        }
         r.models.push_back(m);
       }
     }
+    if (Reader::present(root, "model")) r.model = rd.text(root, "model", "model");
+    if (Reader::present(root, "sphere_radius_effective")) {
+      r.sphere_radius_effective = rd.number(root, "sphere_radius_effective", "sphere_radius_effective");
+      if (!(*r.sphere_radius_effective > 0)) rd.fail("sphere_radius_effective", "expected a radius > 0");
+    }
+    if (Reader::present(root, "sphere_radius_effective_sigma"))
+      r.sphere_radius_effective_sigma =
+          rd.number(root, "sphere_radius_effective_sigma", "sphere_radius_effective_sigma");
+    const auto pair = [&](const char* key) {
+      const YAML::Node v = root[key];
+      if (!v.IsSequence() || v.size() != 2) rd.fail(key, "expected a list of 2 numbers [s_x, s_z]");
+      const std::string k = key;
+      return Eigen::Vector2d(rd.number(v[0], k + "[0]"), rd.number(v[1], k + "[1]"));
+    };
+    if (Reader::present(root, "scanner_scale")) r.scanner_scale = pair("scanner_scale");
+    if (Reader::present(root, "scanner_scale_sigma")) r.scanner_scale_sigma = pair("scanner_scale_sigma");
   } catch (const YAML::Exception& e) {
     throw InvalidInput(shown + ": " + escapeInput(e.msg));
   }

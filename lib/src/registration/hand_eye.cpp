@@ -31,44 +31,26 @@
 #include <sstream>
 
 #include "spherecal/error.h"
+#include "hand_eye_math.h"
 #include "spherecal/registration/paired_point.h"
 
 namespace spherecal {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-// sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
-constexpr double kMedianWhitenedNorm = 1.5382;
+using namespace detail;  // hand_eye_math.h: fmt, skew, expSO3, median, scaledCondition
 // Cauchy constant for 95 % efficiency under Gaussian noise.
 constexpr double kCauchyC = 2.3849;
 
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 
-std::string fmt(double v, int precision = 3) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(precision);
-  os << v;
-  return os.str();
-}
 
 std::string fmtVec(const Eigen::Vector3d& v) {
   return "[" + fmt(v(0)) + ", " + fmt(v(1)) + ", " + fmt(v(2)) + "]";
 }
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
-  return m;
-}
 
-Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-300) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
 
 Eigen::Vector3d centreWithSide(const HandEyeObservation& o, Side s) {
   return Eigen::Vector3d(o.x, s < 0 ? -o.d : o.d, o.z);
@@ -354,15 +336,6 @@ Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, 
   return x;
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t h = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
-  double m = v[h];
-  if (v.size() % 2 == 0)
-    m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
-  return m;
-}
 
 struct RobustFit {
   Rigid x;
@@ -427,14 +400,6 @@ double truncatedCost(const std::vector<double>& s, const std::vector<char>& mask
   return c;
 }
 
-/// Condition number of the Jacobi-scaled normal matrix (scale-free: rad vs mm columns).
-double scaledCondition(const Eigen::MatrixXd& H) {
-  const Eigen::VectorXd dinv = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd Hs = dinv.asDiagonal() * H * dinv.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hs);
-  const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(es.eigenvalues().size() - 1);
-  return lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
-}
 
 // --- validation -------------------------------------------------------------------------
 
@@ -613,16 +578,32 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
   // Covariance and observability at the solution (plain least squares on the inliers).
   Mat9 H;
   Vec9 g;
-  const double chi2 = normalEquations(pb, f.inlier, f.x, Loss::Squared, 0, &H, &g);
+  normalEquations(pb, f.inlier, f.x, Loss::Squared, 0, &H, &g);
   const int k = estimate_p ? 9 : 6;
   const int m = countMask(f.inlier);
   const Eigen::MatrixXd Hk = H.topLeftCorner(k, k);
   sol.condition_number = scaledCondition(Hk);
   const int dof = 3 * m - k;
-  if (dof > 0) {
-    const double s2 = chi2 / dof;
+  if (dof > 0 && opt.covariance) {
+    // s^2 (J^T J)^-1, or with the residuals' excess as smooth robot error (issue 10)
+    detail::CovarianceInput in;
+    const Eigen::Matrix3d Rt = f.x.R.transpose();
+    for (int i = 0; i < n; ++i) {
+      const std::size_t si = static_cast<std::size_t>(i);
+      if (!f.inlier[si]) continue;
+      const Eigen::Vector3d u = Rt * (targetPoint(pb, i, f.x.p) - f.x.t);
+      const Eigen::Matrix3d& W = pb.W[si];
+      Eigen::Matrix<double, 3, 9> J;
+      J.block<3, 3>(0, 0) = -W * skew(u);
+      J.block<3, 3>(0, 3) = W * Rt;
+      J.block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+      in.J.push_back(J.leftCols(k));
+      in.r.push_back(W * (pb.c[si] - u));
+      in.G.push_back(detail::robotErrorGain(opt.setup, W, f.x.R, obs[si].T_BE.linear()));
+      in.T_BE.push_back(obs[si].T_BE);
+    }
     Mat9 cov = Mat9::Zero();
-    cov.topLeftCorner(k, k) = s2 * Hk.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
+    cov.topLeftCorner(k, k) = detail::honestCovariance(in);
     Mat9 T = Mat9::Identity();
     T.topLeftCorner<3, 3>() = f.x.R;  // body-frame rotation -> parent-frame axes
     sol.covariance = T * cov * T.transpose();
@@ -740,6 +721,7 @@ void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandE
   if (n < 2) return;
   HandEyeOptions fold_options = opt;
   fold_options.leave_one_out = false;
+  fold_options.covariance = false;
   AlignedVector<HandEyeObservation> fold;
   fold.reserve(n - 1);
   double sum = 0, mx = 0;

@@ -17,6 +17,10 @@ struct HandEyeObservation {
   /// Covariance of (x, d, z) (i.e. of the centre with side +1). The y part grows as r -> R.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 1e-4;
   Side side = +1;  ///< +1, -1, or kSideAuto (solver chooses)
+  /// The section circle's radius r_i, its standard deviation, and the sphere radius R that
+  /// gave d (mm). Only the rigid+radius model (hand_eye_models.h) reads them, to recompute
+  /// d = sqrt(R_eff^2 - r^2); 0 = not known (that model is then unavailable).
+  double r = 0, sigma_r = 0, sphere_radius = 0;
   Eigen::Isometry3d T_BE = Eigen::Isometry3d::Identity();
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -47,6 +51,9 @@ struct HandEyeOptions {
   /// standard deviation of their spread at least this, else DegenerateData.
   double min_spread_ratio = 0.01;
   int max_iterations = 100;  ///< Levenberg-Marquardt iterations per solve
+  /// Best: compute the covariance and sigma_* (leave-one-out folds turn it off: its
+  /// correlated-error part costs ~0.3 ms per solve).
+  bool covariance = true;
 };
 
 struct HandEyeSolution {
@@ -70,7 +77,8 @@ struct HandEyeSolution {
   std::optional<Eigen::Vector3d> sigma_translation_mm, sigma_rotation_deg, sigma_sphere_center_mm;
   int iterations = 0;
   /// Best only (covariance_valid): covariance of (rotation vector in rad about the parent
-  /// frame's axes, translation, sphere centre), the solver's s^2 (J^T J)^-1 at the solution;
+  /// frame's axes, translation, sphere centre) at the solution: s^2 (J^T J)^-1, or the sandwich
+  /// with the residuals' excess fitted as smooth robot error (hand_eye_covariance.cpp);
   /// the sphere-centre block is zero when the centre was given. The sigma_* above are the
   /// square roots of its diagonal (rotation in degrees).
   Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();

@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Small helpers shared by the hand-eye solvers (hand_eye.cpp, hand_eye_models.cpp); internal.
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace spherecal::detail {
+
+constexpr double kPi = 3.14159265358979323846;
+// sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
+constexpr double kMedianWhitenedNorm = 1.5382;
+
+inline std::string fmt(double v, int precision = 3) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(precision);
+  os << v;
+  return os.str();
+}
+
+inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;
+  return m;
+}
+
+inline Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  if (a < 1e-300) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
+  double m = v[h];
+  if (v.size() % 2 == 0)
+    m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
+  return m;
+}
+
+/// Condition number of the Jacobi-scaled normal matrix (scale-free: rad vs mm columns).
+inline double scaledCondition(const Eigen::MatrixXd& H) {
+  const Eigen::VectorXd dinv = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd Hs = dinv.asDiagonal() * H * dinv.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hs);
+  const double lo = es.eigenvalues()(0), hi = es.eigenvalues()(es.eigenvalues().size() - 1);
+  return lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace spherecal::detail
+
+#include "spherecal/registration/hand_eye_models.h"
+#include "spherecal/types.h"
+
+namespace spherecal::detail {
+
+/// What the covariance of a hand-eye solve needs per used sample (hand_eye_covariance.cpp).
+struct CovarianceInput {
+  std::vector<Eigen::MatrixXd> J;     ///< 3 x k Jacobian of the whitened residual
+  AlignedVector<Eigen::Vector3d> r;   ///< whitened residual at the solution
+  AlignedVector<Eigen::Matrix3d> G;   ///< d(whitened residual) / d(robot position error, base frame)
+  AlignedVector<Eigen::Isometry3d> T_BE;
+};
+
+/// Covariance of the k unknowns (the Jacobian's order) with the residuals' excess over the
+/// noise model attributed to a smooth pose-dependent robot error; see the .cpp. `excess_out`
+/// (optional): the fitted variance of that error, mm^2 (0 when the residuals show none).
+Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out = nullptr);
+
+/// G of CovarianceInput for the unknown rotation R, whitening W and robot rotation R_i.
+inline Eigen::Matrix3d robotErrorGain(Setup setup, const Eigen::Matrix3d& W, const Eigen::Matrix3d& R,
+                                      const Eigen::Matrix3d& R_i) {
+  // eye-to-hand: q_i = R_i p + t_i, r_i = W (c_i - R^T (q_i - t)): dr/dt_i = -W R^T.
+  // eye-in-hand: q_i = R_i^T (p - t_i): dr/dt_i = W R^T R_i^T.
+  if (setup == Setup::EyeToHand) return -W * R.transpose();
+  return W * R.transpose() * R_i.transpose();
+}
+
+}  // namespace spherecal::detail
+
+namespace spherecal::detail {
+
+/// solveHandEye with `method` and no leave-one-out (hand_eye_models.cpp).
+HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt,
+                                HandEyeMethod method);
+/// One model on `obs`, the rigid family starting from `rigid` (solved here when null).
+HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                                HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid);
+/// formats.md's e_i of a held-out sample under a model's solution (d from its R_eff).
+double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held);
+
+}  // namespace spherecal::detail
