@@ -491,7 +491,9 @@ TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
       EXPECT_NEAR(*s.loo_mean, mean, 1e-12 * (1 + mean));
       EXPECT_NEAR(*s.loo_max, mx, 1e-12 * (1 + mx));
       // The corrupted samples are predicted badly, so the max is at least their size.
-      if (method == HandEyeMethod::Best) EXPECT_GT(*s.loo_max, 0.5 * cfg.outlier_mm);
+      if (method == HandEyeMethod::Best) {
+        EXPECT_GT(*s.loo_max, 0.5 * cfg.outlier_mm);
+      }
     }
   }
 }
