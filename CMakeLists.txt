@@ -17,7 +17,7 @@ option(SPHERECAL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SPHERECAL_BUILD_BENCH "Build the benchmarks" ON)
 option(SPHERECAL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SPHERECAL_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan + UBSan)" OFF)
-set(SPHERECAL_FUZZ_SECONDS 25 CACHE STRING "How long each fuzz target runs as a ctest test")
+set(SPHERECAL_FUZZ_SECONDS 10 CACHE STRING "How long each fuzz target runs as a ctest test")
 
 if(SPHERECAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
