@@ -44,10 +44,8 @@ struct Normalised {
   bool ok = false;
 };
 
-/// (estimate - truth) / sigma of method best's rigid solve (no leave-one-out: model rigid).
-Normalised normalisedError(const SimConfig& cfg, std::uint64_t seed) {
-  Normalised out;
-  const SimulatedDataset sim = simulate(cfg, seed);
+/// The simulated profiles without their NaN pixels, as loadProfile gives them.
+std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finiteProfiles(const SimulatedDataset& sim) {
   std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite;
   for (const auto& cloud : sim.profiles) {
     auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
@@ -55,6 +53,14 @@ Normalised normalisedError(const SimConfig& cfg, std::uint64_t seed) {
       if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
     finite.push_back(f);
   }
+  return finite;
+}
+
+/// (estimate - truth) / sigma of method best's rigid solve (no leave-one-out: model rigid).
+Normalised normalisedError(const SimConfig& cfg, std::uint64_t seed) {
+  Normalised out;
+  const SimulatedDataset sim = simulate(cfg, seed);
+  const std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite = finiteProfiles(sim);
   CalibrationOptions options;
   options.leave_one_out = false;
   try {
@@ -108,13 +114,7 @@ std::map<std::string, int> g_models;      // model chosen by best, per preset:mo
 Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::size_t n_fresh) {
   Score s;
   const SimulatedDataset sim = simulate(cfg, seed);
-  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite;
-  for (const auto& cloud : sim.profiles) {
-    auto f = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
-    for (const pcl::PointXYZI& p : *cloud)
-      if (std::isfinite(p.x) && std::isfinite(p.z)) f->push_back(p);
-    finite.push_back(f);
-  }
+  const std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite = finiteProfiles(sim);
   CalibrationOptions options;
   options.method = method;
   options.leave_one_out = g_loo;
