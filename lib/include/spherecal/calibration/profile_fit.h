@@ -6,6 +6,7 @@
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <pcl/types.h>
 
 #include "spherecal/geometry/circle_fit.h"
 
@@ -29,14 +30,31 @@ struct ProfileFitOptions {
 };
 
 struct ProfileFitResult {
-  CircleFit fit;                  ///< weights refer to `used_points` order of the filtered cloud
+  CircleFit fit;                  ///< weights in the order of `kept`
   std::size_t points = 0;         ///< finite points given
   std::size_t used_points = 0;    ///< after trimming/segmentation, entering the final fit
   std::size_t outliers = 0;       ///< points - inliers
+  /// Indices into the input cloud of the points that entered the final fit (ascending; the
+  /// finite points for the paper's methods), and of those the fit kept as inliers (weight
+  /// > 0): what an embedder colours a cloud with.
+  pcl::Indices kept;
+  pcl::Indices inliers;
 };
 
-/// \throws DegenerateData with the reason (too few points, no circle found, ...).
-ProfileFitResult fitProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud,
-                            const ProfileFitOptions& options);
+/// One profile (a pcl::PointCloud in the scanner frame, laser plane y = 0, fitted in XOZ;
+/// non-finite points skipped) -> the sphere section's circle. Method Best composes the public
+/// pieces: ArcEndTrim (filters/arc_end_trim.h) for the end ramps and drifting ends, and
+/// SACSegmentationTukeyCircle when the direct fit is not plausible (background, clipping),
+/// with fitCircle (geometry/circle_fit.h) between them; an embedder who runs them in the same
+/// order gets the same circle (test EmbedderPipeline).
+/// Instantiated for SPHERECAL_POINT_TYPES; other point types: define PCL_NO_PRECOMPILE.
+/// \throws InvalidInput for bad options; DegenerateData with the reason (too few points, no
+/// circle found, not a section of the sphere, ...).
+template <typename PointT>
+ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileFitOptions& options);
 
 }  // namespace spherecal
+
+#ifdef PCL_NO_PRECOMPILE
+#include "spherecal/calibration/impl/profile_fit.hpp"
+#endif

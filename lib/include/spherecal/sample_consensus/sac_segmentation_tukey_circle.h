@@ -88,6 +88,13 @@ public:
   void setFitOptions(const CircleFitOptions& options);
   const CircleFitOptions& fitOptions() const { return fit_options_; }
 
+  /// How many refinement passes setOptimizeCoefficients(true) runs: 2 (the default: PCL's
+  /// pass over the sample model's inliers, then one over the refined circle's, see below)
+  /// or 1 (PCL's pass alone, as pcl::SACSegmentation does; what fitProfile uses, which
+  /// refits on a wider band itself). \throws std::invalid_argument unless 1 or 2.
+  void setRefinementPasses(int passes);
+  int refinementPasses() const { return refinement_passes_; }
+
   /// The refinement of the last segment() call: `optimized` false with the reason when the
   /// sample model was kept (refinement off, no circle found, the fit failed, or it left the
   /// radius limits); `fit` is the last pass's (weights in the order of its input inliers).
@@ -125,6 +132,7 @@ private:
   void validate() const;
 
   int axis_a_ = 0, axis_b_ = 2;
+  int refinement_passes_ = 2;
   CircleFitOptions fit_options_{};
   TukeyCircleDiagnostics diagnostics_{};
 };

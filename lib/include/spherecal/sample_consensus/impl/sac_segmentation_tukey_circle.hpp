@@ -118,7 +118,8 @@ void SACSegmentationTukeyCircle<PointT>::segment(pcl::PointIndices& inliers,
   // pass over the refined circle's inliers removes it: on half-background profiles (30 seeds)
   // PROSAC's refined error fell from 3.5-4.3 to 1.3-1.7 x the predicted sigma, that of every
   // method, and the methods then agree within 0.11 sigma; a third pass changes nothing.
-  TukeyCircleDiagnostics second = model->optimize(inliers.indices, circle);
+  TukeyCircleDiagnostics second;
+  if (refinement_passes_ > 1) second = model->optimize(inliers.indices, circle);
   if (second.optimized) {
     circle << static_cast<float>(second.fit.circle.x), static_cast<float>(second.fit.circle.z),
         static_cast<float>(second.fit.circle.r);
@@ -140,6 +141,14 @@ void SACSegmentationTukeyCircle<PointT>::segment(pcl::PointIndices& inliers,
     model->selectWithinDistance(circle, threshold_, inliers.indices);
   }
   coefficients.values.assign(circle.data(), circle.data() + circle.size());
+}
+
+template <typename PointT>
+void SACSegmentationTukeyCircle<PointT>::setRefinementPasses(int passes) {
+  if (passes != 1 && passes != 2)
+    throw std::invalid_argument("SACSegmentationTukeyCircle::setRefinementPasses: " +
+                                std::to_string(passes) + ", expected 1 or 2");
+  refinement_passes_ = passes;
 }
 
 template <typename PointT>

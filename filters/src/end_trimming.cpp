@@ -2,7 +2,7 @@
 // Best's arc-end tests (issue 10): the region-mean drift trimming and the end-ramp matched
 // filter, with the residual-correlation factor that widens both and the arc's direction that
 // orders the points.
-#include "end_trimming.h"
+#include "spherecal/filters/detail/end_trimming.h"
 
 #include <algorithm>
 #include <cmath>
@@ -89,18 +89,17 @@ bool arcDirection(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
 
 }  // namespace
 
-namespace profile_detail {
+namespace detail {
 
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
 /// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
-/// region) are dropped. Returns the kept points, or empty when nothing was dropped.
+/// region) are dropped. Returns the positions (into `pts`) of the kept points, or empty when nothing was dropped.
 /// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
 /// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
 /// a fit at a coarser tolerance is clearly free of drift.
-std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts,
-                                              const CircleFit& fit, double margin,
-                                              bool correlated) {
+pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
+                              double margin, bool correlated) {
   const Circle& c = fit.circle;
   double ux = 0, uz = 0;  // the arc's middle direction
   if (!arcDirection(pts, fit, ux, uz)) return {};
@@ -160,7 +159,14 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
   }
   const std::size_t n = m;
   if (!(fit.sigma > 0)) return {};
-  if (double(n) < 60.0 / margin) return margin < 1 ? pts : std::vector<Eigen::Vector2d>{};
+  if (double(n) < 60.0 / margin) {
+    pcl::Indices all;
+    if (margin < 1) {
+      all.resize(pts.size());
+      for (std::size_t k = 0; k < pts.size(); ++k) all[k] = static_cast<pcl::index_t>(k);
+    }
+    return all;
+  }
   if (!sorted)  // profiles usually come ordered along the line
     std::sort(items.begin(), items.begin() + n,
               [](const Item& a, const Item& b) { return a.t < b.t; });
@@ -189,12 +195,12 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
   if (lo == 0 && hi == n) return {};
   // Keep the points (inliers and outliers) inside the retained angular range.
   const double tlo = items[lo].t, thi = items[hi - 1].t;
-  std::vector<Eigen::Vector2d> kept;
+  pcl::Indices kept;
   kept.reserve(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
-    if (t >= tlo && t <= thi) kept.push_back(pts[i]);
+    if (t >= tlo && t <= thi) kept.push_back(static_cast<pcl::index_t>(i));
   }
   return kept;
 }
@@ -213,7 +219,7 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
 /// region containing a ramp stays significant, so that test trimmed ~13 degrees too much.
 /// The end with the larger |z| above kRampZ is trimmed (one end per call: the circle absorbs
 /// part of a ramp, which tilts the residuals of the other end); the caller refits and calls
-/// again. Returns the kept points, or empty when no ramp is significant.
+/// again. Returns the positions of the kept points, or empty when no ramp is significant.
 ///
 /// Not a ramp, so nothing is trimmed: the stronger end's |z| peaks at the longest admissible
 /// L (the misfit grows beyond a third of the arc: the template does not fit, and its "length"
@@ -225,8 +231,7 @@ std::vector<Eigen::Vector2d> trimDriftingEnds(const std::vector<Eigen::Vector2d>
 /// removes both ends together, as before the ramp step. On one-sided ramps the ramp end's
 /// peak is inside the range and the pinned end is the tilted other end (80 of 160 calls on
 /// the ramp test), so those trims still happen.
-std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts,
-                                         const CircleFit& fit) {
+pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit) {
   // Measured null distribution of max |z| over both ends and all L, on arcs without ramps
   // (+-75 deg, noise 0.01 mm, 5 % spikes; 2000 arcs of 800 points, 1000 of 200, 300 of
   // 3200): 99 % quantile 3.0-3.4, above 4 in 0.1-0.3 % of the profiles (the scan over L acts
@@ -319,14 +324,12 @@ std::vector<Eigen::Vector2d> trimEndRamp(const std::vector<Eigen::Vector2d>& pts
   const double tlo = items.front().t + (e == 1 ? cut : 0);
   const double thi = items.back().t - (e == 0 ? cut : 0);
   // Keep the points (inliers and outliers) inside the retained angular range.
-  std::vector<Eigen::Vector2d> kept;
+  pcl::Indices kept;
   kept.reserve(pts.size());
-  for (const Eigen::Vector2d& p : pts) {
-    const double t = angle(p);
-    if (t >= tlo && t <= thi) kept.push_back(p);
-  }
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (const double t = angle(pts[i]); t >= tlo && t <= thi) kept.push_back(static_cast<pcl::index_t>(i));
   return kept;
 }
 
-}  // namespace profile_detail
+}  // namespace detail
 }  // namespace spherecal

@@ -1,0 +1,28 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file Best's arc-end tests on plain points (filters/src/end_trimming.cpp): the numerics
+/// behind ArcEndTrim (arc_end_trim.h). Public only so that impl/arc_end_trim.hpp can be
+/// compiled for other point types (PCL_NO_PRECOMPILE); use ArcEndTrim.
+#include <vector>
+
+#include <Eigen/Core>
+#include <pcl/types.h>
+
+#include "spherecal/geometry/circle_fit.h"
+
+namespace spherecal {
+namespace detail {
+
+/// Trims arc ends whose residuals drift one-sidedly (region-mean test, widened by the
+/// residuals' correlation when `correlated`). `fit.weights[i]` belongs to `pts[i]`. Returns
+/// the positions in `pts` of the kept points (ascending), or empty when nothing was
+/// dropped. `margin` < 1 lowers the thresholds (a non-empty result: "a drift may be there").
+pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
+                              double margin = 1.0, bool correlated = true);
+
+/// One-sided end ramps by a matched filter on the inliers of `fit`; trims one end per call.
+/// The positions of the kept points (ascending), or empty when no ramp is significant.
+pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
+
+}  // namespace detail
+}  // namespace spherecal

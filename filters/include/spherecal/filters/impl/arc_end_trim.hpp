@@ -1,0 +1,64 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "spherecal/error.h"
+#include "spherecal/filters/arc_end_trim.h"
+#include "spherecal/filters/detail/end_trimming.h"
+#include "spherecal/filters/impl/arc_trim.hpp"
+
+namespace spherecal {
+
+template <typename PointT>
+void ArcEndTrim<PointT>::setMargin(double margin) {
+  if (!(margin > 0 && margin <= 1))
+    throw std::invalid_argument("ArcEndTrim::setMargin: " + std::to_string(margin) +
+                                ", expected in (0, 1]");
+  margin_ = margin;
+}
+
+template <typename PointT>
+void ArcEndTrim<PointT>::setAxes(int first, int second) {
+  detail::checkAxes("ArcEndTrim", first, second);
+  axis_a_ = first;
+  axis_b_ = second;
+}
+
+template <typename PointT>
+void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
+  indices.clear();
+  removed_indices_->clear();
+  fired_ = false;
+  const std::size_t n = indices_->size();
+  if (fit_.weights.size() != n)
+    throw InvalidInput("ArcEndTrim: the fit has " + std::to_string(fit_.weights.size()) +
+                       " weights for " + std::to_string(n) + " points (setFit: the fit of the points filtered)");
+  std::vector<Eigen::Vector2d> pts(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const PointT& p = (*input_)[(*indices_)[k]];
+    if (!detail::finitePoint(p.data))
+      throw InvalidInput("ArcEndTrim: point " + std::to_string((*indices_)[k]) + " is not finite");
+    pts[k] = Eigen::Vector2d(p.data[axis_a_], p.data[axis_b_]);
+  }
+  const pcl::Indices kept = test_ == ArcEndTest::Ramp
+                                ? detail::trimEndRamp(pts, fit_)
+                                : detail::trimDriftingEnds(pts, fit_, margin_, correlated_);
+  fired_ = !kept.empty();
+  // kept: ascending positions into indices_ (empty: nothing trimmed, every point kept).
+  std::size_t next = 0;
+  indices.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const bool keep = !fired_ || (next < kept.size() && kept[next] == static_cast<pcl::index_t>(k));
+    if (keep && fired_) ++next;
+    if (keep != negative_)
+      indices.push_back((*indices_)[k]);
+    else if (extract_removed_indices_)
+      removed_indices_->push_back((*indices_)[k]);
+  }
+}
+
+}  // namespace spherecal
+
+#define PCL_INSTANTIATE_ArcEndTrim(T) template class spherecal::ArcEndTrim<T>;

@@ -1,0 +1,235 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file fitProfile's composition of the public pieces (method Best); the numerics it shares
+/// with the other methods are in lib/src/profile/profile_fit.cpp (spherecal::detail below).
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/filters/arc_end_trim.h"
+#include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
+
+namespace spherecal {
+namespace detail {
+
+/// \throws InvalidInput naming the option.
+void validateProfileFitOptions(const ProfileFitOptions& options);
+/// The fits of the paper's methods (no trimming, no segmentation) on the finite points,
+/// `index[i]` the cloud index of `pts[i]`.
+ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, const pcl::Indices& index,
+                                       const ProfileFitOptions& options);
+/// Best's IRLS options for its decisions (tuning 4, tolerance 1e-9).
+CircleFitOptions bestDecisionOptions();
+/// Extent of the points (diagonal of their bounding box).
+double profileSpread(const std::vector<Eigen::Vector2d>& pts);
+/// Noise scale from second differences of z over x-sorted points (no model needed).
+double profileNoise(const std::vector<Eigen::Vector2d>& pts);
+/// Whether a fit is the sphere's by Best's plausibility rules; `clearly`: with room for the
+/// change between tolerances.
+bool plausibleSection(const CircleFit& fit, double sphere_radius, double scale, bool clearly);
+/// The shortcut of a coarse fit (tolerance 1e-6): the fit, and whether it may be kept when
+/// no drift may be there (its self-consistency leaves the decisions' margin intact).
+bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOptions& decisions,
+                     CircleFit& quick);
+/// The margin by which coarseFitUsable's drift check lowers the thresholds.
+constexpr double kCoarseMargin = 0.75;
+/// A refit from an intermediate circle. \throws DegenerateData when that circle diverged.
+CircleFit refitFrom(const std::vector<Eigen::Vector2d>& pts, const Circle& from, const CircleFitOptions& o);
+/// The final wider-tuning fit (ProfileFitOptions::final_tuning), or `fit` when it is off or
+/// not taken.
+CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& pts, CircleFit fit, double final_tuning,
+                        const CircleFitOptions& decisions);
+/// The final circle must be the sphere's (reasons in profile_fit.cpp). `method`: null for
+/// Best, else its name. \throws DegenerateData with the reason.
+void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R, const char* method);
+/// Points of `cloud` at `index`, in the fit plane (x, z).
+template <typename PointT>
+std::vector<Eigen::Vector2d> planePoints(const pcl::PointCloud<PointT>& cloud, const pcl::Indices& index) {
+  std::vector<Eigen::Vector2d> pts(index.size());
+  for (std::size_t k = 0; k < index.size(); ++k) pts[k] = Eigen::Vector2d(cloud[index[k]].x, cloud[index[k]].z);
+  return pts;
+}
+
+}  // namespace detail
+
+template <typename PointT>
+ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileFitOptions& options) {
+  detail::validateProfileFitOptions(options);
+  // Branch-free compaction of the finite points (most profiles have few NaN holes).
+  const auto finite = pcl::make_shared<pcl::Indices>(cloud.size());
+  std::vector<Eigen::Vector2d> pts(cloud.size());
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const PointT& p = cloud[i];
+    pts[m] = Eigen::Vector2d(p.x, p.z);
+    (*finite)[m] = static_cast<pcl::index_t>(i);
+    m += std::isfinite(p.x) && std::isfinite(p.z);
+  }
+  pts.resize(m);
+  finite->resize(m);
+  if (pts.size() < 3)
+    throw DegenerateData("profile fit: " + std::to_string(pts.size()) + " finite points, need at least 3");
+  if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(pts, *finite, options);
+
+  const double R = options.sphere_radius;
+  const CircleFitOptions o = detail::bestDecisionOptions();
+  const double scale = detail::profileSpread(pts);
+  // The filters read the caller's cloud in place.
+  const typename pcl::PointCloud<PointT>::ConstPtr input(&cloud, [](const pcl::PointCloud<PointT>*) {});
+  // One ArcEndTrim run on the cloud indices `on` with their fit: the kept cloud indices;
+  // `fired` false when the test found nothing to trim (then every point is kept).
+  const auto endTrim = [&input](ArcEndTest test, const pcl::Indices& on, const CircleFit& fit, double margin,
+                                bool correlated, bool& fired) {
+    ArcEndTrim<PointT> trim;
+    trim.setInputCloud(input);
+    trim.setIndices(pcl::make_shared<pcl::Indices>(on));
+    trim.setTest(test);
+    trim.setFit(fit);
+    trim.setMargin(margin);
+    trim.setCorrelated(correlated);
+    pcl::Indices kept;
+    trim.filter(kept);
+    fired = trim.fired();
+    return kept;
+  };
+
+  pcl::Indices used;  // cloud indices of the points entering the fits
+  std::vector<Eigen::Vector2d> used_pts;
+  CircleFit fit;
+  // Most profiles need no trimming: a coarse fit clearly plausible and clearly free of drift
+  // is kept (profile_fit.cpp, coarseFitUsable).
+  {
+    CircleFit quick;
+    bool fired = true;
+    if (detail::coarseFitUsable(pts, o, quick) && detail::plausibleSection(quick, R, scale, true))
+      endTrim(ArcEndTest::Drift, *finite, quick, detail::kCoarseMargin, true, fired);
+    if (!fired) {
+      used = *finite;
+      used_pts = pts;
+      fit = std::move(quick);
+    }
+  }
+  const bool quick_ok = !used.empty();  // then trimming at margin 1 would cut nothing
+  bool ok = quick_ok;
+  std::string why;
+  if (!ok) {
+    used = *finite;
+    used_pts = pts;
+    try {
+      fit = fitCircle(used_pts, o);
+      ok = detail::plausibleSection(fit, R, scale, false);
+      if (!ok) why = "the direct fit left too few inliers";
+    } catch (const DegenerateData& e) {
+      why = e.what();
+    }
+  }
+  const bool direct_ok = ok;
+  if (!ok) {
+    // Heavy background or range clipping: consensus first (our Tukey circle model in PCL's
+    // RANSAC, one refinement pass), then the Tukey fit on a generous band of 3 thresholds
+    // around the refined circle: the final fit decides.
+    const double noise = detail::profileNoise(pts);
+    const double threshold = std::max(4.0 * noise, 1e-6 * scale);
+    SACSegmentationTukeyCircle<PointT> seg;
+    seg.setInputCloud(input);
+    seg.setIndices(finite);
+    seg.setMethodType(pcl::SAC_RANSAC);
+    seg.setDistanceThreshold(threshold);
+    if (R > 0) seg.setRadiusLimits(0.02 * R, 1.2 * R);
+    seg.setMaxIterations(2000);
+    seg.setProbability(0.999);
+    seg.setRefinementPasses(1);
+    pcl::PointIndices inliers;
+    pcl::ModelCoefficients coefficients;
+    seg.segment(inliers, coefficients);
+    pcl::Indices band;
+    if (coefficients.values.size() == 3) {
+      const Eigen::VectorXf circle = Eigen::Map<const Eigen::VectorXf>(coefficients.values.data(), 3);
+      std::static_pointer_cast<SampleConsensusModelTukeyCircle<PointT>>(seg.getModel())
+          ->selectWithinDistance(circle, 3.0 * threshold, band);
+    }
+    if (band.size() < 3)
+      throw DegenerateData("profile fit: no circle found in " + std::to_string(pts.size()) + " points (" + why +
+                           "; RANSAC found no consensus at " + std::to_string(threshold) + ")");
+    used = std::move(band);
+    used_pts = detail::planePoints(cloud, used);
+    fit = detail::refitFrom(used_pts, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]}, o);
+  }
+  // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
+  // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
+  // Two passes serve both ends; the further ones change nothing on the tests' arcs. A ramp
+  // covers at most a third of the arc: trimming that would keep less than two thirds of the
+  // points is not a ramp. Only for a direct fit that was plausible, i.e. a circle known to
+  // be the sphere's: after RANSAC on a mostly-background profile the circle can be wrong, it
+  // shows "ramps" at both ends, and trimming them left r = 1.1-1.2 R circles on 40-point
+  // sphere sections that passed every check below (test MostlyBackgroundIsRejectedNotReported);
+  // the region-mean trimming's refits then expose such a circle, as before.
+  const std::size_t ramp_min_kept = (2 * used.size() + 2) / 3;
+  for (int pass = 0; pass < 4 && !quick_ok && direct_ok; ++pass) {
+    bool fired = false;
+    pcl::Indices kept = endTrim(ArcEndTest::Ramp, used, fit, 1.0, true, fired);
+    if (!fired || kept.size() < std::max<std::size_t>(10, ramp_min_kept)) break;
+    used = std::move(kept);
+    used_pts = detail::planePoints(cloud, used);
+    fit = detail::refitFrom(used_pts, fit.circle, o);
+  }
+  // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
+  // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
+  // trimming this finds nothing on the tests' arcs (ramps, clipping, everything at once).
+  // A floor on what the drift trimming keeps, half of the points it is given (issue 10: it
+  // had none beyond 10 points, and six passes of up to a third per end can eat an arc whose
+  // residuals bow, e.g. a wrong radius or a scanner scale error). Measured with the floor
+  // (accuracy bench, 20 seeds): `hard` true mean 0.0244 -> 0.0246 mm, the other presets and
+  // the labelled real set unchanged; a 2/3 floor cost `hard` 0.0244 -> 0.0266.
+  const std::size_t drift_floor = (used.size() + 1) / 2;
+  for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
+    bool fired = false;
+    pcl::Indices kept = endTrim(ArcEndTest::Drift, used, fit, 1.0, true, fired);
+    if (!fired || kept.size() < std::max<std::size_t>(10, drift_floor)) break;
+    used = std::move(kept);
+    used_pts = detail::planePoints(cloud, used);
+    fit = detail::refitFrom(used_pts, fit.circle, o);
+  }
+  // After RANSAC the circle can be a wrong one through the background plate and a few
+  // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
+  // trimming's refits used to expose it (they slide to an implausible circle). That probe
+  // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
+  // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
+  if (!direct_ok) {
+    pcl::Indices probe = used;
+    CircleFit pf = fit;
+    for (int pass = 0; pass < 6; ++pass) {
+      bool fired = false;
+      pcl::Indices kept = endTrim(ArcEndTest::Drift, probe, pf, 1.0, false, fired);
+      if (!fired || kept.size() < 10) break;
+      probe = std::move(kept);
+      pf = detail::refitFrom(detail::planePoints(cloud, probe), pf.circle, o);
+    }
+    if (probe.size() != used.size()) detail::requireSphereSection(pf, probe.size(), scale, R, nullptr);
+  }
+  fit = detail::finalWiderFit(used_pts, std::move(fit), options.final_tuning, o);
+  detail::requireSphereSection(fit, used.size(), scale, R, nullptr);
+  ProfileFitResult res;
+  res.points = pts.size();
+  res.used_points = used.size();
+  res.outliers = res.points - fit.inliers;
+  res.inliers.reserve(fit.inliers);
+  for (std::size_t k = 0; k < used.size(); ++k)
+    if (fit.weights[k] > 0) res.inliers.push_back(used[k]);
+  res.kept = std::move(used);
+  res.fit = std::move(fit);
+  return res;
+}
+
+}  // namespace spherecal
+
+#define PCL_INSTANTIATE_fitProfile(T)                                             \
+  template spherecal::ProfileFitResult spherecal::fitProfile<T>(const pcl::PointCloud<T>&, \
+                                                                const spherecal::ProfileFitOptions&);
