@@ -9,9 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
-#include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
 
 namespace spherecal::cli {
@@ -46,14 +45,12 @@ int runFit(const FitArgs& a) {
   ProfileFitOptions o;
   o.method = method;
   o.sphere_radius = a.radius;
-  ProfileFitResult r;
-  SectionCenter sc;
-  try {
-    r = fitProfile(*profile.cloud, o);
-    sc = sectionToSphereCenter(r.fit, a.radius, side);
-  } catch (const DegenerateData& e) {
-    throw DegenerateData(a.scan + ": " + e.what());
-  }
+  // The calibration's own per-profile step (measure.h): what `calibrate` does with a scan.
+  const ProfileMeasurement m = measureProfile(*profile.cloud, o, Eigen::Isometry3d::Identity(), side);
+  if (!m.ok) throw DegenerateData(a.scan + ": " + m.reason);
+  const ProfileFitResult& r = m.fit;
+  const SectionCenter& sc = m.section;
+  const Eigen::Vector3d center = centerWithSide(m.observation, side);
   const Circle& c = r.fit.circle;
   const Eigen::Vector3d sd = sc.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
   if (a.json) {
@@ -75,7 +72,7 @@ int runFit(const FitArgs& a) {
     j["side"] = a.side;
     j["plane_distance"] = sc.d;
     j["clipped"] = sc.clipped;
-    j["center_scanner"] = {sc.center.x(), sc.center.y(), sc.center.z()};
+    j["center_scanner"] = {center.x(), center.y(), center.z()};
     j["center_sigma"] = {sd.x(), sd.y(), sd.z()};
     std::cout << j.dump(2) << '\n';
     return 0;
@@ -89,8 +86,8 @@ int runFit(const FitArgs& a) {
             << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5)
             << "  iterations " << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)")
             << "\n"
-            << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(sc.center.x())
-            << ", " << fmt(sc.center.y()) << ", " << fmt(sc.center.z()) << "]  sigma ["
+            << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(center.x())
+            << ", " << fmt(center.y()) << ", " << fmt(center.z()) << "]  sigma ["
             << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5) << "]"
             << (sc.clipped ? "  (section radius above R within noise: clipped to the equator)" : "")
             << '\n';

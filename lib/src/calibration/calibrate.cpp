@@ -2,12 +2,13 @@
 #include "spherecal/calibration/calibrate.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
-#include <Eigen/Eigenvalues>
-
+#include "spherecal/calibration/measure.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
+#include "spherecal/filters/radius_band.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/io/result.h"
@@ -17,51 +18,45 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// What one profile gave: its observation for the solver, or the reason it gave none.
-struct Measured {
-  bool ok = false;
-  std::string reason;
-  double section_radius = kNaN;
-  HandEyeObservation obs;
-  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
-};
+using Measured = ProfileMeasurement;
 
 Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXYZI>& cloud,
                  double sphere_radius, ProfileFitMethod method) {
-  Measured m;
-  m.obs.T_BE = sample.T_BE;
-  m.obs.side = sample.side;
-  try {
-    ProfileFitOptions fit_options;
-    fit_options.method = method;
-    fit_options.sphere_radius = sphere_radius;
-    const ProfileFitResult fit = fitProfile(cloud, fit_options);
-    m.section_radius = fit.fit.circle.r;
-    // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
-    const SectionCenter section = sectionToSphereCenter(fit.fit, sphere_radius, +1);
-    m.obs.x = section.center.x();
-    m.obs.z = section.center.z();
-    m.obs.d = section.d;
-    m.obs.covariance = section.covariance;
-    m.obs.r = fit.fit.circle.r;  // for rigid+radius: d = sqrt(R_eff^2 - r^2)
-    m.obs.sigma_r = std::sqrt(std::max(fit.fit.covariance(2, 2), 0.0));
-    m.obs.sphere_radius = sphere_radius;
-    // A fit of garbage (e.g. a binary body under an ascii header that happened to parse)
-    // can give a covariance the solver cannot whiten: reject the profile with its reason
-    // here, where the scan is known, rather than fail the whole solve.
-    const Eigen::Matrix3d& c = section.covariance;
-    const bool finite = section.center.allFinite() && std::isfinite(section.d) && c.allFinite();
-    const double scale = finite ? 1e-9 * (1.0 + c.norm()) : 0.0;
-    if (!finite || (c - c.transpose()).norm() > scale ||
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues()(0) < -scale) {
-      m.reason = "degenerate fit: the centre's covariance is not finite and positive semi-definite";
-      return m;
-    }
-    m.ok = true;
-  } catch (const DegenerateData& e) {
-    m.reason = e.what();
+  ProfileFitOptions fit_options;
+  fit_options.method = method;
+  fit_options.sphere_radius = sphere_radius;
+  return measureProfile(cloud, fit_options, sample.T_BE, sample.side);
+}
+
+std::string shortNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+/// The manifest's section band as RadiusBand sees it, and the per-sample extras.
+struct SectionBandCheck {
+  RadiusBand<pcl::PointXYZI> band;
+  double low = 0, high = 0, R = 0;
+  bool contains(double r) const { return std::isfinite(r) && band.contains(r); }
+  std::string ratioText(double r) const { return shortNumber(r / R); }
+  std::string text() const { return shortNumber(low) + ", " + shortNumber(high); }
+  /// r_over_R and in_band of a row (none when the profile gave no circle).
+  void mark(SampleResult& s, double r) const {
+    if (!std::isfinite(r)) return;
+    s.r_over_R = r / R;
+    s.in_band = contains(r);
   }
-  return m;
+};
+
+SectionBandCheck sectionBandOf(const Dataset& dataset) {
+  SectionBandCheck c;
+  c.low = dataset.section_band_low;
+  c.high = dataset.section_band_high;
+  c.R = dataset.sphere_radius;
+  c.band.setSphereRadius(dataset.sphere_radius);
+  c.band.setBand(c.low, c.high, true);
+  return c;
 }
 
 ResidualStats stats(const std::vector<double>& values) {
@@ -80,36 +75,10 @@ ResidualStats stats(const std::vector<double>& values) {
   return s;
 }
 
-Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
-  return {obs.x, (side < 0 ? -1.0 : 1.0) * obs.d, obs.z};
-}
-
-/// The residual e_i of formats.md as a vector, rotated into the scanner frame (the rigid
-/// part's rotation undone), so that a plot can split it into scanner x, y, z.
-Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix,
-                                      const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
-                                      const Eigen::Vector3d& c) {
-  const Eigen::Vector3d in_parent = matrix.topLeftCorner<3, 3>() * c + matrix.topRightCorner<3, 1>();
-  const Eigen::Matrix3d R = rigidPart(matrix).linear();
-  if (setup == Setup::EyeToHand) return R.transpose() * (in_parent - T_BE * p);
-  return (T_BE.linear() * R).transpose() * (T_BE * in_parent - p);
-}
-
-/// The side that gives the smaller residual for a sample the solver did not decide.
-Side bestSide(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d& p,
-              HandEyeObservation obs) {
-  if (obs.side != kSideAuto) return obs.side;
-  obs.side = +1;
-  const double plus = handEyeResidual(setup, matrix, p, obs);
-  obs.side = -1;
-  const double minus = handEyeResidual(setup, matrix, p, obs);
-  return plus <= minus ? +1 : -1;
-}
-
 /// The per-sample row for a calibration (matrix, p): the side given, or for an undecided one
 /// the side with the smaller residual; a profile that gave no centre keeps its reason.
-SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Vector3d& p,
-                      const DatasetSample& sample, const Measured& m) {
+SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+                      const Eigen::Vector3d& p, const DatasetSample& sample, const Measured& m) {
   SampleResult s;
   s.scan = sample.scan;
   s.role = sample.role;
@@ -123,11 +92,11 @@ SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::V
     s.center_scanner = Eigen::Vector3d::Constant(kNaN);
     return s;
   }
-  HandEyeObservation obs = m.obs;
-  obs.side = s.side = bestSide(setup, matrix, p, m.obs);
-  s.center_scanner = centerWithSide(obs, s.side);
-  s.residual = handEyeResidual(setup, matrix, p, obs);
-  s.residual_vector = residualVectorScanner(setup, matrix, p, sample.T_BE, s.center_scanner);
+  const ObservationEvaluation e = evaluateObservation(setup, matrix, rotation, p, m.observation);
+  s.side = e.side;
+  s.center_scanner = e.center_scanner;
+  s.residual = e.residual;
+  s.residual_vector = e.residual_vector;
   return s;
 }
 
@@ -167,10 +136,18 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     measured[i] = measure(dataset.samples[i], *cloud, dataset.sphere_radius, fit_method);
   }
 
-  // The solver sees the calibrate-role samples that gave a centre.
+  // The section band (RadiusBand, Liu 2021 sec. 2.1; manifest section_band): per sample
+  // whether its fitted r lies in it. paper uses only calibrate samples inside, as the paper
+  // collected only those; best keeps every sample, whose covariance weight already says how
+  // much an equator-near (y ill-determined) or small (short arc) section is worth.
+  const SectionBandCheck band = sectionBandOf(dataset);
+  const bool band_drops = options.method == HandEyeMethod::Paper;
+
+  // The solver sees the calibrate-role samples that gave a centre (paper: in the band).
   AlignedVector<HandEyeObservation> observations;
   std::vector<std::size_t> obs_sample;
-  std::size_t n_calibrate = 0;
+  std::vector<char> out_of_band(n, 0);
+  std::size_t n_calibrate = 0, n_out_of_band = 0;
   std::string first_failure;  // of a calibrate sample: the one worth quoting if all failed
   for (std::size_t i = 0; i < n; ++i) {
     if (dataset.samples[i].role != Role::Calibrate) continue;
@@ -179,12 +156,21 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
       if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
       continue;
     }
-    observations.push_back(measured[i].obs);
+    if (!band.contains(measured[i].section_radius)) {
+      out_of_band[i] = 1;
+      ++n_out_of_band;
+      if (band_drops) continue;
+    }
+    observations.push_back(measured[i].observation);
     obs_sample.push_back(i);
   }
+  const std::string band_text = "section band [" + band.text() + "] R";
   if (observations.empty())
     throw DegenerateData(dataset.manifest_path.string() + ": none of the " +
                          std::to_string(n_calibrate) + " calibrate samples gave a sphere centre" +
+                         (band_drops && n_out_of_band > 0
+                              ? " inside the " + band_text + " (method paper uses only those; manifest key section_band)"
+                              : std::string()) +
                          (first_failure.empty() ? "" : " (first: " + first_failure + ")"));
 
   HandEyeOptions solve_options;
@@ -211,7 +197,12 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
       solution = solveHandEye(observations, solve_options);
     }
   } catch (const DegenerateData& e) {
-    throw DegenerateData(dataset.manifest_path.string() + ": " + e.what());
+    throw DegenerateData(dataset.manifest_path.string() + ": " + e.what() +
+                         (band_drops && n_out_of_band > 0
+                              ? " (method paper uses the " + std::to_string(observations.size()) +
+                                    " calibrate samples inside the " + band_text + "; " +
+                                    std::to_string(n_out_of_band) + " are outside: manifest key section_band)"
+                              : std::string()));
   } catch (const InvalidInput& e) {
     // The solver says "observation k: ..."; name the scan behind observation k instead.
     std::string what = e.what();
@@ -248,6 +239,11 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   result.notes = solution.notes;
+  result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  if (n_out_of_band > 0)
+    result.notes.push_back(std::to_string(n_out_of_band) + " calibrate sample(s) outside the " + band_text +
+                           (band_drops ? ": not used (method paper uses only sections in the band, Liu 2021 sec. 2.1)"
+                                       : ": kept with their covariance weight"));
   if (options.method == HandEyeMethod::Best) {
     result.model = toString(models.model);
     result.sphere_radius_effective = models.sphere_radius_effective;
@@ -268,11 +264,12 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     // Every centre (verify samples, rows) as the chosen model sees it: d from R_eff.
     if (models.sphere_radius_effective)
       for (Measured& m : measured)
-        if (m.ok) m.obs = withSphereRadius(m.obs, *models.sphere_radius_effective);
+        if (m.ok) m.observation = withSphereRadius(m.observation, *models.sphere_radius_effective);
   }
 
   // Rows: the solver's figures for the samples it saw, an evaluation with its answer for
   // the rest (verify samples, and calibrate samples whose profile gave no centre).
+  const Eigen::Matrix3d rotation = rigidPart(solution.matrix).linear();
   std::vector<int> solver_index(n, -1);
   for (std::size_t k = 0; k < obs_sample.size(); ++k) solver_index[obs_sample[k]] = static_cast<int>(k);
   std::vector<double> calibrate_residuals, verify_residuals;
@@ -280,10 +277,14 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   for (std::size_t i = 0; i < n; ++i) {
     const int k = solver_index[i];
     if (k < 0) {
-      result.samples.push_back(evaluate(dataset.setup, solution.matrix, solution.sphere_center,
+      result.samples.push_back(evaluate(dataset.setup, solution.matrix, rotation, solution.sphere_center,
                                         dataset.samples[i], measured[i]));
       if (result.samples.back().role == Role::Verify && measured[i].ok)
         result.samples.back().reason = "verify sample";
+      else if (out_of_band[i])
+        result.samples.back().reason = "section radius " + band.ratioText(measured[i].section_radius) +
+                                       " R outside the " + band_text + " (method paper)";
+      band.mark(result.samples.back(), measured[i].section_radius);
       continue;
     }
     const std::size_t ks = static_cast<std::size_t>(k);
@@ -292,9 +293,9 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     s.role = dataset.samples[i].role;
     s.section_radius = measured[i].section_radius;
     s.side = solution.sides.at(ks);
-    s.center_scanner = centerWithSide(measured[i].obs, s.side);
+    s.center_scanner = centerWithSide(measured[i].observation, s.side);
     s.residual = solution.residuals.at(ks);
-    s.residual_vector = residualVectorScanner(dataset.setup, solution.matrix, solution.sphere_center,
+    s.residual_vector = residualVectorScanner(dataset.setup, solution.matrix, rotation, solution.sphere_center,
                                               dataset.samples[i].T_BE, s.center_scanner);
     s.weight = solution.weights.at(ks);
     if (ks < solution.thresholds_mm.size() && std::isfinite(solution.thresholds_mm[ks]))
@@ -302,6 +303,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     s.used = s.weight > 0;
     s.reason = s.used ? "" : solution.reasons.at(ks);
     if (s.used) calibrate_residuals.push_back(s.residual);
+    band.mark(s, measured[i].section_radius);
     result.samples.push_back(s);
   }
   for (const SampleResult& s : result.samples)
@@ -344,13 +346,17 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   const ProfileSource source = filesOf(dataset);
+  const SectionBandCheck band = sectionBandOf(dataset);
+  result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
+  const Eigen::Matrix3d rotation = rigidPart(calibration.matrix).linear();
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
     Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method);
-    if (m.ok && effective) m.obs = withSphereRadius(m.obs, *effective);
-    result.samples.push_back(evaluate(dataset.setup, calibration.matrix, p, sample, m));
+    if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
+    result.samples.push_back(evaluate(dataset.setup, calibration.matrix, rotation, p, sample, m));
+    band.mark(result.samples.back(), m.section_radius);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }
   result.calibrate = ResidualStats{};

@@ -310,7 +310,8 @@ Dataset loadDataset(const fs::path& manifest) {
   try {
     const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
     if (version != "1") m.fail("spherecal_dataset", "unsupported version " + quoteInput(version) + ", expected 1");
-    m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired"});
+    m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired",
+                          "section_band"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center", "nominal"});
     const YAML::Node poses = m.map(root, "poses", "poses");
@@ -354,6 +355,20 @@ Dataset loadDataset(const fs::path& manifest) {
         c[static_cast<Eigen::Index>(i)] = m.length(center[i].Scalar(), path, ds.unit_scale, kMaxLengthMm);
       }
       ds.sphere_center = c;
+    }
+
+    const YAML::Node band = root["section_band"];
+    if (band.IsDefined() && !band.IsNull()) {
+      if (!band.IsSequence() || band.size() != 2 || !band[0].IsScalar() || !band[1].IsScalar())
+        m.fail("section_band", "expected [low, high], section radii as fractions of the sphere radius");
+      const double low = m.number(band[0].Scalar(), "section_band[0]");
+      const double high = m.number(band[1].Scalar(), "section_band[1]");
+      if (!(low >= 0 && high > low && high <= 1.5))
+        m.fail("section_band", "[" + band[0].Scalar() + ", " + band[1].Scalar() +
+                                   "]: expected 0 <= low < high <= 1.5 (fractions of the sphere radius)");
+      ds.section_band_low = low;
+      ds.section_band_high = high;
+      ds.section_band_given = true;
     }
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");

@@ -240,6 +240,8 @@ std::string resultToYaml(const CalibrationResult& r) {
       if (!s.reason.empty()) o << ", reason: " << str(s.reason);
       if (s.residual_vector) o << ", residual_vector: " << vec(*s.residual_vector);
       if (s.threshold) o << ", threshold: " << num(*s.threshold);
+      if (s.r_over_R) o << ", r_over_R: " << num(*s.r_over_R);
+      if (s.in_band) o << ", in_band: " << (*s.in_band ? "true" : "false");
       o << "}\n";
     }
   }
@@ -285,6 +287,7 @@ std::string resultToYaml(const CalibrationResult& r) {
   if (r.scanner_scale) o << "scanner_scale: [" << num((*r.scanner_scale)(0)) << ", " << num((*r.scanner_scale)(1)) << "]\n";
   if (r.scanner_scale_sigma)
     o << "scanner_scale_sigma: [" << num((*r.scanner_scale_sigma)(0)) << ", " << num((*r.scanner_scale_sigma)(1)) << "]\n";
+  if (r.section_band) o << "section_band: [" << num((*r.section_band)(0)) << ", " << num((*r.section_band)(1)) << "]\n";
   return o.str();
 }
 
@@ -391,6 +394,8 @@ CalibrationResult readResult(const fs::path& path) {
       if (Reader::present(n, "residual_vector"))
         s.residual_vector = rd.vector3(n, "residual_vector", p + ".residual_vector");
       if (Reader::present(n, "threshold")) s.threshold = rd.number(n, "threshold", p + ".threshold");
+      if (Reader::present(n, "r_over_R")) s.r_over_R = rd.number(n, "r_over_R", p + ".r_over_R");
+      if (Reader::present(n, "in_band")) s.in_band = rd.boolean(n, "in_band", p + ".in_band");
       r.samples.push_back(s);
     }
 
@@ -455,13 +460,14 @@ CalibrationResult readResult(const fs::path& path) {
     if (Reader::present(root, "sphere_radius_effective_sigma"))
       r.sphere_radius_effective_sigma =
           rd.number(root, "sphere_radius_effective_sigma", "sphere_radius_effective_sigma");
-    const auto pair = [&](const char* key) {
+    const auto pair = [&](const char* key, const char* shape = "[s_x, s_z]") {
       const YAML::Node v = root[key];
-      if (!v.IsSequence() || v.size() != 2) rd.fail(key, "expected a list of 2 numbers [s_x, s_z]");
+      if (!v.IsSequence() || v.size() != 2) rd.fail(key, std::string("expected a list of 2 numbers ") + shape);
       const std::string k = key;
       return Eigen::Vector2d(rd.number(v[0], k + "[0]"), rd.number(v[1], k + "[1]"));
     };
     if (Reader::present(root, "scanner_scale")) r.scanner_scale = pair("scanner_scale");
+    if (Reader::present(root, "section_band")) r.section_band = pair("section_band", "[low, high]");
     if (Reader::present(root, "scanner_scale_sigma")) r.scanner_scale_sigma = pair("scanner_scale_sigma");
   } catch (const YAML::Exception& e) {
     throw InvalidInput(shown + ": " + escapeInput(e.msg));

@@ -62,6 +62,10 @@ public:
   void setProfileLabels(std::vector<int> labels) { labels_ = std::move(labels); }
   void setAxes(int first, int second);
   void setMinPoints(std::size_t n) { min_points_ = n; }
+  /// Whether a section radius lies in the band (what filter() keeps a profile by): the
+  /// calibration asks this of each sample's fitted radius (calibrate.h, section_band).
+  /// \throws InvalidInput for a relative band without a sphere radius.
+  bool contains(double section_radius) const;
   /// Per profile, from the last filter call, in increasing profile id.
   const std::vector<ProfileRadius>& profiles() const { return profiles_; }
 

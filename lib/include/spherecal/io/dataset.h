@@ -23,6 +23,12 @@ struct DatasetSample {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
+/// Liu 2021 sec. 2.1's optimal section radii: 13-15 mm of a 15 mm sphere (fig. 3: the mean
+/// fit deviation is stable and below 0.025 mm there), as fractions of R. The default of the
+/// manifest key `section_band`.
+constexpr double kPaperSectionBandLow = 13.0 / 15.0;
+constexpr double kPaperSectionBandHigh = 1.0;
+
 /// A parsed, validated dataset. Every length is converted to millimetres on load.
 struct Dataset {
   std::filesystem::path manifest_path;
@@ -38,6 +44,13 @@ struct Dataset {
   std::filesystem::path poses_path;
   PoseConvention convention = PoseConvention::Quaternion;
   AlignedVector<DatasetSample> samples;
+  /// Manifest `section_band: [low, high]` (optional): the band of section radii r / R the
+  /// calibration trusts (RadiusBand on the calibrate path). Method paper uses only calibrate
+  /// samples inside it, as the paper did; best keeps the others with their covariance weight.
+  /// Default: the paper's band.
+  double section_band_low = kPaperSectionBandLow;
+  double section_band_high = kPaperSectionBandHigh;
+  bool section_band_given = false;  ///< the manifest set it
   /// Manifest `acquired` (optional): acquisition date, `YYYY-MM-DD[THH:MM[:SS]]` as written.
   std::optional<std::string> acquired;
 };

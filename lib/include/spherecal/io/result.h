@@ -35,6 +35,11 @@ struct SampleResult {
   /// Extra `threshold`: the rejection threshold this residual was held against, mm (per
   /// sample for best, whose gate is on whitened residuals); absent when none applied.
   std::optional<double> threshold;
+  /// Extras `r_over_R` and `in_band`: the section radius as a fraction of the sphere radius,
+  /// and whether it lies in the result's section_band (absent when the profile gave no
+  /// circle, and in results written before they existed).
+  std::optional<double> r_over_R;
+  std::optional<bool> in_band;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -84,6 +89,9 @@ struct CalibrationResult {
   /// Extra `scanner_scale` (+ `_sigma`): (s_x, s_z) of rigid+scale, already folded into
   /// matrix as R diag(s_x, 1, s_z).
   std::optional<Eigen::Vector2d> scanner_scale, scanner_scale_sigma;
+  /// Extra `section_band: [low, high]`: the band of r / R each sample's in_band refers to
+  /// (the manifest's section_band, by default the paper's 13/15..1).
+  std::optional<Eigen::Vector2d> section_band;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 

@@ -21,6 +21,14 @@ void RadiusBand<PointT>::setSphereRadius(double radius) {
 }
 
 template <typename PointT>
+bool RadiusBand<PointT>::contains(double section_radius) const {
+  if (relative_ && !(sphere_radius_ > 0))
+    throw InvalidInput("RadiusBand: a band relative to the sphere radius needs setSphereRadius");
+  const double scale = relative_ ? sphere_radius_ : 1.0;
+  return section_radius >= low_ * scale && section_radius <= high_ * scale;
+}
+
+template <typename PointT>
 void RadiusBand<PointT>::setBand(double low, double high, bool relative) {
   if (!(low >= 0 && high > low) || !std::isfinite(high))
     throw std::invalid_argument("RadiusBand::setBand: [" + std::to_string(low) + ", " +
@@ -60,7 +68,6 @@ void RadiusBand<PointT>::applyFilter(pcl::Indices& indices) {
     if (detail::finitePoint(p.data))
       groups[profileOf(idx)].emplace_back(p.data[axis_a_], p.data[axis_b_]);
   }
-  const double scale = relative_ ? sphere_radius_ : 1.0;
   std::map<int, bool> keep;
   for (auto& [id, pts] : groups) {
     ProfileRadius pr;
@@ -74,7 +81,7 @@ void RadiusBand<PointT>::applyFilter(pcl::Indices& indices) {
         // an unfittable profile is removed
       }
     }
-    pr.kept = pr.radius >= low_ * scale && pr.radius <= high_ * scale;
+    pr.kept = contains(pr.radius);
     keep[id] = pr.kept;
     profiles_.push_back(pr);
   }

@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+/// \file One sample as the hand-eye solver sees it (a sphere centre with its covariance, the
+/// robot pose, the side), and one sample judged by a calibration (its residual e_i of
+/// formats.md). Shared by the calibration pipeline, `verify` and `fit`.
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "spherecal/geometry/section.h"
+#include "spherecal/registration/hand_eye.h"
+
+namespace spherecal {
+
+/// The observation of one section (Liu 2021 eq. 3): `section` is sectionToSphereCenter of
+/// `fit` for side +1 (its covariance is of (x, d, z); the solver applies `side`, which may
+/// be kSideAuto), `sphere_radius` the R that gave d.
+HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& section, double sphere_radius,
+                                   const Eigen::Isometry3d& T_BE, Side side);
+
+/// Why the solver cannot use `obs` (its centre or covariance is not finite and positive
+/// semi-definite: a fit of garbage that happened to parse), or empty.
+std::string observationDefect(const HandEyeObservation& obs);
+
+/// The centre in the scanner frame for `side` (+1 or -1): (x, side d, z).
+Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side);
+
+/// One observation judged by a calibration (matrix, sphere centre p).
+struct ObservationEvaluation {
+  Side side = +1;                    ///< obs.side, or for kSideAuto the smaller residual's
+  Eigen::Vector3d center_scanner;    ///< centerWithSide(obs, side)
+  double residual = 0;               ///< e_i of formats.md, mm
+  Eigen::Vector3d residual_vector;   ///< e_i as a vector in the scanner frame (see below)
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// The residual e_i as a vector, rotated into the scanner frame (the rotation of the
+/// matrix's rigid part, `rotation`, undone) so that a plot can split it into scanner x, y, z.
+Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+                                      const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
+                                      const Eigen::Vector3d& center);
+
+/// Evaluate `obs` under (matrix, p); `rotation` is the rotation of the matrix's rigid part
+/// (the nearest rotation; the matrix itself for a rigid calibration).
+ObservationEvaluation evaluateObservation(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+                                          const Eigen::Vector3d& p, const HandEyeObservation& obs);
+
+}  // namespace spherecal

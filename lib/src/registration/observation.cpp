@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/registration/observation.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+
+namespace spherecal {
+
+HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& section, double sphere_radius,
+                                   const Eigen::Isometry3d& T_BE, Side side) {
+  HandEyeObservation obs;
+  obs.T_BE = T_BE;
+  obs.side = side;
+  obs.x = section.center.x();
+  obs.z = section.center.z();
+  obs.d = section.d;
+  obs.covariance = section.covariance;
+  obs.r = fit.circle.r;  // for rigid+radius: d = sqrt(R_eff^2 - r^2)
+  obs.sigma_r = std::sqrt(std::max(fit.covariance(2, 2), 0.0));
+  obs.sphere_radius = sphere_radius;
+  return obs;
+}
+
+std::string observationDefect(const HandEyeObservation& obs) {
+  const Eigen::Matrix3d& c = obs.covariance;
+  const bool finite = std::isfinite(obs.x) && std::isfinite(obs.z) && std::isfinite(obs.d) && c.allFinite();
+  const double scale = finite ? 1e-9 * (1.0 + c.norm()) : 0.0;
+  if (!finite || (c - c.transpose()).norm() > scale ||
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues()(0) < -scale)
+    return "degenerate fit: the centre's covariance is not finite and positive semi-definite";
+  return {};
+}
+
+Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
+  return {obs.x, (side < 0 ? -1.0 : 1.0) * obs.d, obs.z};
+}
+
+Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+                                      const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
+                                      const Eigen::Vector3d& c) {
+  const Eigen::Vector3d in_parent = matrix.topLeftCorner<3, 3>() * c + matrix.topRightCorner<3, 1>();
+  if (setup == Setup::EyeToHand) return rotation.transpose() * (in_parent - T_BE * p);
+  return (T_BE.linear() * rotation).transpose() * (T_BE * in_parent - p);
+}
+
+ObservationEvaluation evaluateObservation(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+                                          const Eigen::Vector3d& p, const HandEyeObservation& obs) {
+  ObservationEvaluation e;
+  HandEyeObservation o = obs;
+  if (obs.side == kSideAuto) {
+    // The side that gives the smaller residual, for a sample the solver did not decide.
+    o.side = +1;
+    const double plus = handEyeResidual(setup, matrix, p, o);
+    o.side = -1;
+    const double minus = handEyeResidual(setup, matrix, p, o);
+    o.side = plus <= minus ? +1 : -1;
+  }
+  e.side = o.side;
+  e.center_scanner = centerWithSide(o, e.side);
+  e.residual = handEyeResidual(setup, matrix, p, o);
+  e.residual_vector = residualVectorScanner(setup, matrix, rotation, p, o.T_BE, e.center_scanner);
+  return e;
+}
+
+}  // namespace spherecal

@@ -1,0 +1,160 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The calibrate path made of public pieces (issue 11): an embedder who composes them by hand
+// gets calibrate()'s centres and transform; the section band (RadiusBand) on that path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/measure.h"
+#include "spherecal/error.h"
+#include "spherecal/filters/radius_band.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
+#include "spherecal/io/result.h"
+#include "spherecal/registration/hand_eye_models.h"
+#include "spherecal/registration/observation.h"
+#include "support/temp_dir.h"
+
+namespace spherecal {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kSample = fs::path(SPHERECAL_SOURCE_DIR) / "samples/paper-eye-to-hand/dataset.yaml";
+
+/// The sample's manifest with one more line, in a scratch copy next to the sample's files.
+fs::path manifestWith(const test::TempDir& dir, const std::string& extra) {
+  std::ifstream in(kSample);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const fs::path sample_dir = kSample.parent_path();
+  // Relative paths of the sample resolve against the copy's folder: point them back.
+  const fs::path out = dir / "dataset.yaml";
+  fs::create_directories(dir.path());
+  fs::copy(sample_dir / "poses.csv", dir / "poses.csv");
+  fs::create_directory_symlink(sample_dir / "scans", dir / "scans");
+  std::ofstream(out) << text << extra << "\n";
+  return out;
+}
+
+/// By hand, as an embedder would: every profile through loadProfile, fitProfile (best),
+/// sectionToSphereCenter and makeObservation, then the model solve: the same centres and
+/// transform as calibrate(), bit for bit.
+TEST(EmbedderPipeline, HandComposedCalibrationEqualsCalibrate) {
+  const Dataset ds = loadDataset(kSample);
+  const CalibrationResult lib = calibrate(ds, {});
+  AlignedVector<HandEyeObservation> obs;
+  std::vector<std::size_t> row;
+  for (std::size_t i = 0; i < ds.samples.size(); ++i) {
+    const DatasetSample& s = ds.samples[i];
+    if (s.role != Role::Calibrate) continue;
+    const Profile p = loadProfile(s.scan_path, ds.unit_scale);
+    ProfileFitOptions fo;
+    fo.sphere_radius = ds.sphere_radius;
+    ProfileFitResult fit;
+    SectionCenter section;
+    try {
+      fit = fitProfile(*p.cloud, fo);
+      section = sectionToSphereCenter(fit.fit, ds.sphere_radius, +1);
+    } catch (const DegenerateData&) {
+      continue;  // a rejected profile: calibrate() reports it, the solver never sees it
+    }
+    const HandEyeObservation o = makeObservation(fit.fit, section, ds.sphere_radius, s.T_BE, s.side);
+    ASSERT_TRUE(observationDefect(o).empty());
+    obs.push_back(o);
+    row.push_back(i);
+  }
+  ASSERT_GE(obs.size(), 10u);
+  HandEyeOptions ho;
+  ho.setup = ds.setup;
+  ho.sphere_center = ds.sphere_center;
+  const HandEyeModelSolution sol = solveHandEyeModels(obs, ho);
+  EXPECT_EQ(sol.solution.matrix, lib.matrix);
+  EXPECT_EQ(sol.solution.sphere_center, lib.sphere_center);
+  for (std::size_t k = 0; k < row.size(); ++k) {
+    const SampleResult& s = lib.samples[row[k]];
+    EXPECT_EQ(centerWithSide(obs[k], sol.solution.sides[k]), s.center_scanner) << s.scan;
+    EXPECT_EQ(sol.solution.residuals[k], s.residual) << s.scan;
+  }
+}
+
+TEST(SectionBand, EveryRowCarriesRoverRAndInBandAndTheResultTheBand) {
+  const Dataset ds = loadDataset(kSample);
+  EXPECT_FALSE(ds.section_band_given);
+  const CalibrationResult r = calibrate(ds, {});
+  ASSERT_TRUE(r.section_band);
+  EXPECT_DOUBLE_EQ((*r.section_band)(0), kPaperSectionBandLow);
+  EXPECT_DOUBLE_EQ((*r.section_band)(1), kPaperSectionBandHigh);
+  RadiusBand<pcl::PointXYZI> band;
+  band.setSphereRadius(ds.sphere_radius);
+  band.setBand(kPaperSectionBandLow, kPaperSectionBandHigh, true);
+  int outside = 0;
+  for (const SampleResult& s : r.samples) {
+    if (!std::isfinite(s.section_radius)) continue;
+    ASSERT_TRUE(s.r_over_R && s.in_band) << s.scan;
+    EXPECT_DOUBLE_EQ(*s.r_over_R, s.section_radius / ds.sphere_radius);
+    EXPECT_EQ(*s.in_band, band.contains(s.section_radius));
+    outside += s.role == Role::Calibrate && !*s.in_band;
+  }
+  ASSERT_GT(outside, 0) << "the sample must have calibrate sections outside the paper's band";
+  // best keeps them (covariance weight) and says so.
+  bool noted = false;
+  for (const std::string& n : r.notes) noted |= n.find("kept with their covariance weight") != std::string::npos;
+  EXPECT_TRUE(noted);
+  // The band round-trips through the result file.
+  test::TempDir dir;
+  writeResult(r, dir / "r.yaml");
+  const CalibrationResult back = readResult(dir / "r.yaml");
+  ASSERT_TRUE(back.section_band);
+  EXPECT_EQ(*back.section_band, *r.section_band);
+  EXPECT_EQ(back.samples[0].in_band, r.samples[0].in_band);
+}
+
+TEST(SectionBand, PaperUsesOnlyCalibrateSamplesInsideTheBand) {
+  const Dataset ds = loadDataset(kSample);
+  CalibrationOptions o;
+  o.method = HandEyeMethod::Paper;
+  const CalibrationResult r = calibrate(ds, o);
+  int dropped = 0, used = 0;
+  for (const SampleResult& s : r.samples) {
+    if (s.role != Role::Calibrate || !s.in_band) continue;
+    if (!*s.in_band) {
+      EXPECT_FALSE(s.used) << s.scan;
+      EXPECT_NE(s.reason.find("outside the section band"), std::string::npos) << s.reason;
+      EXPECT_TRUE(std::isfinite(s.residual)) << "a dropped sample is still evaluated";
+      ++dropped;
+    } else {
+      used += s.used;
+    }
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_EQ(r.calibrate.count, static_cast<std::size_t>(used));
+}
+
+TEST(SectionBand, ManifestKeySetsTheBandAndBadValuesAreRefusedByKey) {
+  test::TempDir dir;
+  const Dataset wide = loadDataset(manifestWith(dir, "section_band: [0.0, 1.2]"));
+  EXPECT_TRUE(wide.section_band_given);
+  CalibrationOptions o;
+  o.method = HandEyeMethod::Paper;
+  const CalibrationResult r = calibrate(wide, o);
+  for (const SampleResult& s : r.samples)
+    if (s.in_band) {
+      EXPECT_TRUE(*s.in_band) << s.scan;
+    }
+  for (const std::string bad : {"section_band: [0.9, 0.5]", "section_band: [a, 1]", "section_band: 0.5",
+                                "section_band: [0.1, 0.5, 0.9]", "section_band: [-0.1, 1]"}) {
+    test::TempDir d;
+    try {
+      loadDataset(manifestWith(d, bad));
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("section_band"), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace spherecal

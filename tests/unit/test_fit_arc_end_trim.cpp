@@ -1,0 +1,212 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// ArcEndTrim (best's arc-end tests as a pcl::FilterIndices), the indices fitProfile returns,
+// and fitProfile composed by hand from the public pieces as an embedder would.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#include "spherecal/filters/arc_end_trim.h"
+#define SPHERECAL_ARC_SYNTH_PCL
+#include "support/arc_synth.h"
+
+namespace spherecal {
+namespace {
+
+using test::Arc;
+using test::ArcSpec;
+using test::makeArc;
+
+Arc rampArc(unsigned seed) {
+  ArcSpec s;
+  s.ramp_deg = 25;
+  s.ramp_amplitude = 0.08;
+  std::mt19937 rng(seed);
+  return makeArc(s, rng);
+}
+
+/// Best's decision fit, spelled out as an embedder would (docs/methods-fit.md).
+CircleFitOptions decisionOptions() {
+  CircleFitOptions o;
+  o.start = AlgebraicFit::Hyper;
+  o.robust = true;
+  o.weight = TukeyWeight::Biweight;
+  o.tuning = 4.0;
+  o.geometric = true;
+  o.tolerance = 1e-9;
+  return o;
+}
+
+std::vector<Eigen::Vector2d> planeOf(const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl::Indices& idx) {
+  std::vector<Eigen::Vector2d> p;
+  for (pcl::index_t i : idx) p.emplace_back(cloud[i].x, cloud[i].z);
+  return p;
+}
+
+pcl::Indices allOf(const pcl::PointCloud<pcl::PointXYZ>& cloud) {
+  pcl::Indices idx(cloud.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<pcl::index_t>(i);
+  return idx;
+}
+
+TEST(ArcEndTrim, RampIsCutAtOneEndAndNegativeModeGivesTheRest) {
+  const Arc arc = rampArc(3);
+  const auto cloud = test::toCloud<pcl::PointXYZ>(arc);
+  const pcl::Indices all = allOf(*cloud);
+  const CircleFit fit = fitCircle(planeOf(*cloud, all), decisionOptions());
+  ArcEndTrim<pcl::PointXYZ> trim(true);
+  trim.setInputCloud(cloud);
+  trim.setTest(ArcEndTest::Ramp);
+  trim.setFit(fit);
+  pcl::Indices kept;
+  trim.filter(kept);
+  ASSERT_TRUE(trim.fired());
+  ASSERT_LT(kept.size(), all.size());
+  EXPECT_GT(kept.size(), all.size() / 2);
+  EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+  // The ramp is at the larger-angle end, the last points of the arc: they are the ones cut.
+  EXPECT_EQ(kept.front(), 0);
+  EXPECT_LT(kept.back(), static_cast<pcl::index_t>(all.size()) - 1);
+  const pcl::Indices removed = *trim.getRemovedIndices();
+  EXPECT_EQ(kept.size() + removed.size(), all.size());
+  trim.setNegative(true);
+  pcl::Indices rest;
+  trim.filter(rest);
+  EXPECT_EQ(rest, removed);
+}
+
+TEST(ArcEndTrim, CleanArcKeepsEveryPointAndDoesNotFire) {
+  ArcSpec s;
+  std::mt19937 rng(5);
+  const auto cloud = test::toCloud<pcl::PointXYZ>(makeArc(s, rng));
+  const pcl::Indices all = allOf(*cloud);
+  const CircleFit fit = fitCircle(planeOf(*cloud, all), decisionOptions());
+  for (const ArcEndTest t : {ArcEndTest::Ramp, ArcEndTest::Drift}) {
+    ArcEndTrim<pcl::PointXYZ> trim;
+    trim.setInputCloud(cloud);
+    trim.setTest(t);
+    trim.setFit(fit);
+    pcl::Indices kept;
+    trim.filter(kept);
+    EXPECT_FALSE(trim.fired());
+    EXPECT_EQ(kept, all);
+  }
+}
+
+TEST(ArcEndTrim, BadConfigurationAndInputAreRefused) {
+  ArcEndTrim<pcl::PointXYZ> trim;
+  EXPECT_THROW(trim.setMargin(0), std::invalid_argument);
+  EXPECT_THROW(trim.setMargin(1.5), std::invalid_argument);
+  EXPECT_THROW(trim.setMargin(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
+  EXPECT_THROW(trim.setAxes(0, 0), std::invalid_argument);
+  const Arc arc = rampArc(4);
+  auto cloud = test::toCloud<pcl::PointXYZ>(arc);
+  const CircleFit fit = fitCircle(planeOf(*cloud, allOf(*cloud)), decisionOptions());
+  trim.setInputCloud(cloud);
+  trim.setFit(fit);
+  auto fewer = pcl::make_shared<pcl::Indices>(allOf(*cloud));
+  fewer->pop_back();
+  trim.setIndices(fewer);  // the fit's weights no longer match the points
+  pcl::Indices kept;
+  EXPECT_THROW(trim.filter(kept), InvalidInput);
+  (*cloud)[7].x = std::numeric_limits<float>::quiet_NaN();
+  trim.setIndices(pcl::make_shared<pcl::Indices>(allOf(*cloud)));
+  EXPECT_THROW(trim.filter(kept), InvalidInput);
+}
+
+TEST(FitProfileIndices, KeptAndInliersIndexTheInputCloudAndSkipNaN) {
+  ArcSpec s;
+  s.ramp_deg = 25;
+  s.ramp_amplitude = 0.08;
+  s.background_fraction = 0.3;
+  std::mt19937 rng(11);
+  Arc arc = makeArc(s, rng);
+  auto cloud = test::toCloud<pcl::PointXYZI>(arc);
+  for (std::size_t i = 0; i < cloud->size(); i += 37) (*cloud)[i].z = std::numeric_limits<float>::quiet_NaN();
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  const ProfileFitResult r = fitProfile(*cloud, o);
+  ASSERT_EQ(r.kept.size(), r.used_points);
+  ASSERT_EQ(r.fit.weights.size(), r.kept.size());
+  EXPECT_EQ(r.inliers.size(), r.fit.inliers);
+  EXPECT_TRUE(std::is_sorted(r.kept.begin(), r.kept.end()));
+  EXPECT_TRUE(std::includes(r.kept.begin(), r.kept.end(), r.inliers.begin(), r.inliers.end()));
+  for (pcl::index_t i : r.kept) {
+    ASSERT_GE(i, 0);
+    ASSERT_LT(static_cast<std::size_t>(i), cloud->size());
+    EXPECT_TRUE(std::isfinite((*cloud)[i].z));
+  }
+  // The background plate (the points after the arc's n) lies beyond the sphere: none is kept.
+  EXPECT_EQ(std::count_if(r.kept.begin(), r.kept.end(), [&](pcl::index_t i) { return i >= s.n; }), 0);
+  // The same points as pcl::PointXYZ give the same fit (the template reads x and z only).
+  auto xyz = test::toCloud<pcl::PointXYZ>(arc);
+  for (std::size_t i = 0; i < xyz->size(); i += 37) (*xyz)[i].z = std::numeric_limits<float>::quiet_NaN();
+  const ProfileFitResult rx = fitProfile(*xyz, o);
+  EXPECT_EQ(rx.kept, r.kept);
+  EXPECT_EQ(rx.fit.circle.x, r.fit.circle.x);
+  EXPECT_EQ(rx.fit.circle.r, r.fit.circle.r);
+}
+
+TEST(FitProfileIndices, PaperMethodsKeepEveryFinitePoint) {
+  ArcSpec s;
+  std::mt19937 rng(2);
+  auto cloud = test::toCloud<pcl::PointXYZI>(makeArc(s, rng));
+  (*cloud)[10].x = std::numeric_limits<float>::quiet_NaN();
+  for (const ProfileFitMethod m : {ProfileFitMethod::LeastSquares, ProfileFitMethod::PaperTukey}) {
+    ProfileFitOptions o;
+    o.method = m;
+    o.sphere_radius = 15;
+    const ProfileFitResult r = fitProfile(*cloud, o);
+    ASSERT_EQ(r.kept.size(), cloud->size() - 1);
+    EXPECT_EQ(std::count(r.kept.begin(), r.kept.end(), 10), 0);
+    EXPECT_EQ(r.inliers.size(), r.fit.inliers);
+  }
+}
+
+/// The composition fitProfile documents, run by hand on a profile with an end ramp: the
+/// decision fit, ArcEndTrim ramp passes (one end each, a cut keeping >= 2/3), drift passes
+/// (floor: half), no final wider fit: the same circle, bit for bit, and the same indices.
+TEST(EmbedderPipeline, HandComposedFiltersGiveFitProfilesCircle) {
+  for (unsigned seed : {3u, 8u, 21u}) {
+    const Arc arc = rampArc(seed);
+    const auto cloud = test::toCloud<pcl::PointXYZ>(arc);
+    ProfileFitOptions opt;
+    opt.sphere_radius = 15;
+    opt.final_tuning = 0;
+    const ProfileFitResult lib = fitProfile(*cloud, opt);
+
+    pcl::Indices used = allOf(*cloud);
+    CircleFit fit = fitCircle(planeOf(*cloud, used), decisionOptions());
+    int ramp_cuts = 0;
+    const auto run = [&](ArcEndTest test, std::size_t floor, int passes) {
+      for (int pass = 0; pass < passes; ++pass) {
+        ArcEndTrim<pcl::PointXYZ> trim;
+        trim.setInputCloud(cloud);
+        trim.setIndices(pcl::make_shared<pcl::Indices>(used));
+        trim.setTest(test);
+        trim.setFit(fit);
+        pcl::Indices kept;
+        trim.filter(kept);
+        if (!trim.fired() || kept.size() < std::max<std::size_t>(10, floor)) break;
+        used = kept;
+        fit = fitCircle(planeOf(*cloud, used), fit.circle, decisionOptions());
+        ramp_cuts += test == ArcEndTest::Ramp;
+      }
+    };
+    run(ArcEndTest::Ramp, (2 * used.size() + 2) / 3, 4);
+    run(ArcEndTest::Drift, (used.size() + 1) / 2, 6);
+    EXPECT_GE(ramp_cuts, 1) << "seed " << seed << ": the ramp step must be exercised";
+    EXPECT_EQ(used, lib.kept) << "seed " << seed;
+    EXPECT_EQ(fit.circle.x, lib.fit.circle.x) << "seed " << seed;
+    EXPECT_EQ(fit.circle.z, lib.fit.circle.z) << "seed " << seed;
+    EXPECT_EQ(fit.circle.r, lib.fit.circle.r) << "seed " << seed;
+  }
+}
+
+}  // namespace
+}  // namespace spherecal
