@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "command.h"
 #include "spherecal/calibration/calibrate.h"
@@ -21,6 +22,7 @@ namespace {
 struct CalibrateArgs {
   std::string manifest, output, method = "best", model, truth, report;
   bool quiet = false, verbose = false, no_loo = false;
+  std::optional<double> robot_sigma, outlier_gate;
 };
 
 int runCalibrate(const CalibrateArgs& args) {
@@ -34,6 +36,16 @@ int runCalibrate(const CalibrateArgs& args) {
     } catch (const InvalidInput& e) {
       throw InvalidInput(std::string("--model: ") + e.what());
     }
+  }
+  if (args.robot_sigma) options.hand_eye.robot_sigma = *args.robot_sigma;
+  if (args.outlier_gate) options.hand_eye.outlier_gate = *args.outlier_gate;
+  try {
+    validateCalibrationOptions(options);
+  } catch (const InvalidInput& e) {
+    const std::string what = e.what();
+    throw InvalidInput(what.find("robot_sigma") != std::string::npos    ? "--robot-sigma: " + what
+                       : what.find("outlier_gate") != std::string::npos ? "--gate: " + what
+                                                                         : what);
   }
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
@@ -87,6 +99,12 @@ const CommandRegistrar kRegistrar{
                      "truth.yaml of a simulated dataset: also print the error versus truth");
       app.add_option("--report", args->report,
                      "also write the HTML calibration report (see spherecal report --help)");
+      app.add_option("--robot-sigma", args->robot_sigma,
+                     "method best: robot position noise, mm (one standard deviation; default 0.05), "
+                     "added to every centre's covariance");
+      app.add_option("--gate", args->outlier_gate,
+                     "method best: reject a sample whose whitened residual exceeds this times the "
+                     "robust scale (default 4.03, the 99.9 % chi-square quantile for 3 dof)");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_flag("-v,--verbose", args->verbose,

@@ -72,14 +72,22 @@ void print(const std::string& set, const Row& r) {
               r.full_rms);
 }
 
-Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, HandEyeMethod method) {
+Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, HandEyeMethod method,
+                 const std::string& label = {}) {
   Row row;
-  row.method = toString(method);
+  row.method = label.empty() ? toString(method) : label;
   row.resize(ds.samples.size());
   CalibrationOptions opt;
   opt.method = method;
   opt.leave_one_out = true;
-  const CalibrationResult full = calibrate(ds, [&](std::size_t i) { return clouds[i]; }, opt);
+  CalibrationResult full;
+  try {
+    full = calibrate(ds, [&](std::size_t i) { return clouds[i]; }, opt);
+  } catch (const DegenerateData& e) {
+    // e.g. paper with too few sections in the paper's band: a refusal, reported as such.
+    row.method += " (refused: " + std::string(e.what()).substr(std::string(e.what()).find(": ") + 2) + ")";
+    return row;
+  }
   row.printed_mean = full.loo_mean;
   row.printed_max = full.loo_max;
   row.full_rms = full.calibrate.rms;
@@ -221,6 +229,12 @@ int main(int argc, char** argv) {
         };
       };
       for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
+      // paper without the paper's section band (every calibrate section used), as before
+      // issue 11: the real sets' sections lie mostly outside [13/15, 1] R.
+      Dataset all_sections = ds;
+      all_sections.section_band_low = 0;
+      all_sections.section_band_high = 1.5;
+      set.rows.push_back(viaCalibrate(all_sections, clouds, HandEyeMethod::Paper, "paper, all sections (section_band [0, 1.5])"));
       set.rows.push_back(plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
       for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
       sets.push_back(std::move(set));

@@ -21,8 +21,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 using Measured = ProfileMeasurement;
 
 Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXYZI>& cloud,
-                 double sphere_radius, ProfileFitMethod method) {
-  ProfileFitOptions fit_options;
+                 double sphere_radius, ProfileFitMethod method, const ProfileFitOptions& base) {
+  ProfileFitOptions fit_options = base;
   fit_options.method = method;
   fit_options.sphere_radius = sphere_radius;
   return measureProfile(cloud, fit_options, sample.T_BE, sample.side);
@@ -119,12 +119,18 @@ ProfileFitMethod profileFitMethodFor(HandEyeMethod method) {
   return ProfileFitMethod::Best;
 }
 
+void validateCalibrationOptions(const CalibrationOptions& options) {
+  validateProfileFitOptions(options.profile_fit);
+  validateHandEyeOptions(options.hand_eye);
+}
+
 CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
   return calibrate(dataset, filesOf(dataset), options);
 }
 
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
                             const CalibrationOptions& options) {
+  validateCalibrationOptions(options);
   const std::size_t n = dataset.samples.size();
   const ProfileFitMethod fit_method = profileFitMethodFor(options.method);
 
@@ -133,7 +139,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
     const auto cloud = source(i);
     SPHERECAL_ASSERT(cloud != nullptr);
-    measured[i] = measure(dataset.samples[i], *cloud, dataset.sphere_radius, fit_method);
+    measured[i] = measure(dataset.samples[i], *cloud, dataset.sphere_radius, fit_method, options.profile_fit);
   }
 
   // The section band (RadiusBand, Liu 2021 sec. 2.1; manifest section_band): per sample
@@ -173,7 +179,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
                               : std::string()) +
                          (first_failure.empty() ? "" : " (first: " + first_failure + ")"));
 
-  HandEyeOptions solve_options;
+  HandEyeOptions solve_options = options.hand_eye;
   solve_options.setup = dataset.setup;
   solve_options.method = options.method;
   solve_options.sphere_center = dataset.sphere_center;
@@ -319,6 +325,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
 
 CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
                                     const CalibrationOptions& options) {
+  validateCalibrationOptions(options);
   if (calibration.setup != dataset.setup)
     throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
                        " does not match the calibration's " + toString(calibration.setup));
@@ -353,7 +360,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method);
+    Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method, options.profile_fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.matrix, rotation, p, sample, m));
     band.mark(result.samples.back(), m.section_radius);

@@ -90,8 +90,6 @@ void sphereSection(const CircleFit& fit, std::size_t used, double scale, double 
 
 }  // namespace
 
-namespace detail {
-
 void validateProfileFitOptions(const ProfileFitOptions& options) {
   if (options.sphere_radius < 0 || !std::isfinite(options.sphere_radius))
     throw InvalidInput("profile fit: sphere radius " + std::to_string(options.sphere_radius) +
@@ -99,6 +97,8 @@ void validateProfileFitOptions(const ProfileFitOptions& options) {
   if (!(options.final_tuning == 0 || (options.final_tuning >= 2 && options.final_tuning <= 20)))
     throw InvalidInput("profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
 }
+
+namespace detail {
 
 ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, const pcl::Indices& index,
                                        const ProfileFitOptions& options) {

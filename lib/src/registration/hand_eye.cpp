@@ -404,14 +404,7 @@ double truncatedCost(const std::vector<double>& s, const std::vector<char>& mask
 // --- validation -------------------------------------------------------------------------
 
 void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
-  if (!std::isfinite(opt.robot_sigma) || opt.robot_sigma < 0)
-    throw InvalidInput("hand-eye options: robot_sigma " + fmt(opt.robot_sigma) +
-                       ", expected finite >= 0");
-  if (!std::isfinite(opt.outlier_gate) || opt.outlier_gate <= 0)
-    throw InvalidInput("hand-eye options: outlier_gate " + fmt(opt.outlier_gate) +
-                       ", expected finite > 0");
-  if (opt.sphere_center && !opt.sphere_center->allFinite())
-    throw InvalidInput("hand-eye options: sphere_center is not finite");
+  validateHandEyeOptions(opt);
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const HandEyeObservation& o = obs[i];
     const std::string where = "observation " + std::to_string(i) + ": ";

@@ -29,6 +29,13 @@ struct CalibrationOptions {
   /// (rigid when leave_one_out is off). A manifest with `sphere.radius: estimate` uses
   /// rigid+radius. The paper methods keep the paper's affine and refuse a model.
   std::optional<HandEyeModel> model;
+  /// The profile fit beyond the method's preset (e.g. best's final_tuning). calibrate()
+  /// sets `method` (profileFitMethodFor(method)) and `sphere_radius` (the dataset's R).
+  ProfileFitOptions profile_fit;
+  /// The solver's knobs: robot_sigma, outlier_gate, min_rotation_spread_deg,
+  /// min_spread_ratio, max_iterations, covariance. calibrate() sets `setup` and
+  /// `sphere_center` from the dataset and `method` / `leave_one_out` from the fields above.
+  HandEyeOptions hand_eye;
   /// Called before each profile is processed (index from 0, total, scan name); may be empty.
   std::function<void(std::size_t, std::size_t, const std::string&)> progress;
 };
@@ -41,6 +48,10 @@ ProfileFitMethod profileFitMethodFor(HandEyeMethod method);
 /// memory (simulator, embedders) instead of PCD files.
 using ProfileSource =
     std::function<pcl::PointCloud<pcl::PointXYZI>::ConstPtr(std::size_t sample_index)>;
+
+/// Checks `options` before any profile is read (the profile fit's and the solver's options,
+/// by their own validators). \throws InvalidInput naming the option.
+void validateCalibrationOptions(const CalibrationOptions& options);
 
 /// Calibrate from the dataset's PCD files. A profile that cannot be read throws (IoError /
 /// InvalidInput naming the file); a profile that reads but cannot be fitted is reported as

@@ -41,6 +41,10 @@ struct ProfileFitResult {
   pcl::Indices inliers;
 };
 
+/// \throws InvalidInput naming the option (sphere_radius < 0, final_tuning not 0 or in [2, 20]).
+/// fitProfile calls it; calibrate() calls it once before the first profile.
+void validateProfileFitOptions(const ProfileFitOptions& options);
+
 /// One profile (a pcl::PointCloud in the scanner frame, laser plane y = 0, fitted in XOZ;
 /// non-finite points skipped) -> the sphere section's circle. Method Best composes the public
 /// pieces: ArcEndTrim (filters/arc_end_trim.h) for the end ramps and drifting ends, and

@@ -56,6 +56,10 @@ struct HandEyeOptions {
   bool covariance = true;
 };
 
+/// \throws InvalidInput naming the option (robot_sigma < 0, outlier_gate <= 0, a sphere
+/// centre not finite, ...). solveHandEye and solveHandEyeModels call it.
+void validateHandEyeOptions(const HandEyeOptions& options);
+
 struct HandEyeSolution {
   /// Scanner into base (eye-to-hand) or flange (eye-in-hand); affine for paper methods.
   Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();

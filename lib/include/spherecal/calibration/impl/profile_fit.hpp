@@ -19,8 +19,6 @@
 namespace spherecal {
 namespace detail {
 
-/// \throws InvalidInput naming the option.
-void validateProfileFitOptions(const ProfileFitOptions& options);
 /// The fits of the paper's methods (no trimming, no segmentation) on the finite points,
 /// `index[i]` the cloud index of `pts[i]`.
 ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, const pcl::Indices& index,
@@ -61,7 +59,7 @@ std::vector<Eigen::Vector2d> planePoints(const pcl::PointCloud<PointT>& cloud, c
 
 template <typename PointT>
 ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileFitOptions& options) {
-  detail::validateProfileFitOptions(options);
+  validateProfileFitOptions(options);
   // Branch-free compaction of the finite points (most profiles have few NaN holes).
   const auto finite = pcl::make_shared<pcl::Indices>(cloud.size());
   std::vector<Eigen::Vector2d> pts(cloud.size());

@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// `calibrate --robot-sigma / --gate`: the solver's knobs reach the CLI (issue 11), are
+// checked before any profile is read, and change what the solver does.
+#include <gtest/gtest.h>
+
+#include "spherecal/io/result.h"
+#include "support/run_cli.h"
+
+namespace {
+
+using spherecal::test::CliRun;
+using spherecal::test::lineCount;
+using spherecal::test::runCli;
+using spherecal::test::TempDir;
+
+const std::string kManifest = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand/dataset.yaml";
+
+TEST(CliSolverOptions, BadValuesAreOneLineNamingTheOptionAndWriteNothing) {
+  TempDir tmp;
+  for (const std::string bad : {"--robot-sigma -1", "--gate 0", "--robot-sigma nan"}) {
+    const CliRun run = runCli("calibrate '" + kManifest + "' -o '" + (tmp / "r.yaml").string() + "' -q " + bad);
+    EXPECT_EQ(run.exit_code, 2) << bad;
+    EXPECT_EQ(lineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find(bad.substr(0, bad.find(' '))), std::string::npos) << run.err;
+    EXPECT_FALSE(std::filesystem::exists(tmp / "r.yaml"));
+  }
+}
+
+TEST(CliSolverOptions, RobotSigmaAndGateChangeTheSolve) {
+  TempDir tmp;
+  const auto run = [&](const std::string& extra, const std::string& name) {
+    const CliRun r = runCli("calibrate '" + kManifest + "' --no-loo -q -o '" + (tmp / name).string() + "' " + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return spherecal::readResult(tmp / name);
+  };
+  const spherecal::CalibrationResult def = run("", "def.yaml");
+  const spherecal::CalibrationResult same = run("--robot-sigma 0.05 --gate 4.03", "same.yaml");
+  EXPECT_EQ(def.matrix, same.matrix) << "the defaults are 0.05 mm and 4.03";
+  // A much larger robot noise flattens the centre covariances' weighting: another solve.
+  const spherecal::CalibrationResult loose = run("--robot-sigma 1", "loose.yaml");
+  EXPECT_NE(def.matrix, loose.matrix);
+  // A gate so tight that most samples are rejected leaves fewer used samples.
+  const spherecal::CalibrationResult tight = run("--gate 0.5", "tight.yaml");
+  EXPECT_LT(tight.calibrate.count, def.calibrate.count);
+}
+
+}  // namespace
