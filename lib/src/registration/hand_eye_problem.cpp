@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The prepared hand-eye problem (one model for both setups, whitening), input validation
+// and observability checks. Overview of the solve: hand_eye_solver.h.
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "hand_eye_solver.h"
+#include "spherecal/error.h"
+
+namespace spherecal::detail {
+
+namespace {
+
+std::string fmtVec(const Eigen::Vector3d& v) {
+  return "[" + fmt(v(0)) + ", " + fmt(v(1)) + ", " + fmt(v(2)) + "]";
+}
+
+}  // namespace
+
+Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::vector<Side>& sides,
+                     Setup setup, double robot_sigma) {
+  Problem pb;
+  pb.setup = setup;
+  pb.n = static_cast<int>(obs.size());
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
+  for (int i = 0; i < pb.n; ++i) {
+    const HandEyeObservation& o = obs[static_cast<std::size_t>(i)];
+    const Side s = sides[static_cast<std::size_t>(i)];
+    pb.c.push_back(centreWithSide(o, s));
+    const Eigen::Matrix3d Ri = o.T_BE.linear();
+    const Eigen::Vector3d ti = o.T_BE.translation();
+    if (setup == Setup::EyeToHand) {
+      pb.A.push_back(Ri);
+      pb.b.push_back(ti);
+    } else {
+      pb.A.push_back(Ri.transpose());
+      pb.b.push_back(-Ri.transpose() * ti);
+    }
+    Eigen::Matrix3d S = o.covariance;
+    if (s < 0) S = flip * S * flip;  // covariance given for (x, d, z): y = -d flips y
+    S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
+    Eigen::LLT<Eigen::Matrix3d> llt(S);
+    pb.W.push_back(llt.matrixL().solve(Eigen::Matrix3d::Identity()));
+  }
+  return pb;
+}
+
+Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector3d& p) {
+  return pb.A[static_cast<std::size_t>(i)] * p + pb.b[static_cast<std::size_t>(i)];
+}
+
+double residualMm(const Problem& pb, int i, const Rigid& x) {
+  return (x.R * pb.c[static_cast<std::size_t>(i)] + x.t - targetPoint(pb, i, x.p)).norm();
+}
+
+Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x) {
+  const Eigen::Vector3d u = x.R.transpose() * (targetPoint(pb, i, x.p) - x.t);
+  return pb.W[static_cast<std::size_t>(i)] * (pb.c[static_cast<std::size_t>(i)] - u);
+}
+
+int countMask(const std::vector<char>& mask) {
+  return static_cast<int>(std::count(mask.begin(), mask.end(), 1));
+}
+
+
+// --- observability -----------------------------------------------------------------------
+
+int minSamples(bool estimate_p) { return estimate_p ? 4 : 3; }
+
+void checkObservability(const Problem& pb, const std::vector<char>& mask, bool estimate_p,
+                        const HandEyeOptions& opt, const std::string& context) {
+  const int m = countMask(mask);
+  const int need = minSamples(estimate_p);
+  if (m < need)
+    throw DegenerateData(context + ": " + std::to_string(m) + " usable samples, need at least " +
+                         std::to_string(need) +
+                         (estimate_p ? " (sphere centre estimated: 9 unknowns)"
+                                     : " (sphere centre given: 6 unknowns)"));
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int i = 0; i < pb.n; ++i)
+    if (mask[static_cast<std::size_t>(i)]) mean += pb.c[static_cast<std::size_t>(i)];
+  mean /= m;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < pb.n; ++i)
+    if (mask[static_cast<std::size_t>(i)]) {
+      const Eigen::Vector3d d = pb.c[static_cast<std::size_t>(i)] - mean;
+      cov += d * d.transpose() / m;
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  const Eigen::Vector3d sd = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  if (sd(1) < opt.min_spread_ratio * sd(2) || sd(2) <= 0)
+    throw DegenerateData(context + ": the sphere centres (scanner frame) are nearly collinear " +
+                         "(spread " + fmt(sd(1)) + " across a line of spread " + fmt(sd(2)) +
+                         "); the rotation about that line is undetermined: vary the sphere's " +
+                         "position in the laser plane");
+  if (!estimate_p) return;
+  // p is separable from t only along directions d with A_i d not constant over i:
+  // G = mean (A_i - A_mean)^T (A_i - A_mean); sqrt(eigenvalue) ~ RMS rotation spread (rad).
+  Eigen::Matrix3d Am = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < pb.n; ++i)
+    if (mask[static_cast<std::size_t>(i)]) Am += pb.A[static_cast<std::size_t>(i)] / m;
+  Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < pb.n; ++i)
+    if (mask[static_cast<std::size_t>(i)]) {
+      const Eigen::Matrix3d D = pb.A[static_cast<std::size_t>(i)] - Am;
+      G += D.transpose() * D / m;
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eg(G);
+  const Eigen::Vector3d spread =
+      eg.eigenvalues().cwiseMax(0.0).cwiseSqrt() * (180.0 / kPi / std::sqrt(2.0));
+  const double min_spread = opt.min_rotation_spread_deg;
+  const std::string frame = pb.setup == Setup::EyeToHand ? "flange" : "base";
+  if (spread(2) < min_spread)
+    throw DegenerateData(context + ": the robot rotations are all equal (RMS spread " +
+                         fmt(spread(2), 2) + " deg < " + fmt(min_spread, 2) +
+                         " deg): the sphere centre cannot be separated from the translation; " +
+                         "vary the tool orientation or give sphere.center");
+  if (spread(0) < min_spread) {
+    const Eigen::Vector3d axis = eg.eigenvectors().col(0);
+    throw DegenerateData(context + ": the robot rotations are all about one axis (" + fmtVec(axis) +
+                         " in the " + frame + " frame; spread about other axes " +
+                         fmt(spread(0), 2) + " deg < " + fmt(min_spread, 2) +
+                         " deg): the sphere centre along it cannot be separated from the " +
+                         "translation; rotate about a second axis or give sphere.center");
+  }
+}
+
+// --- validation -------------------------------------------------------------------------
+
+void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
+  if (!std::isfinite(opt.robot_sigma) || opt.robot_sigma < 0)
+    throw InvalidInput("hand-eye options: robot_sigma " + fmt(opt.robot_sigma) +
+                       ", expected finite >= 0");
+  if (!std::isfinite(opt.outlier_gate) || opt.outlier_gate <= 0)
+    throw InvalidInput("hand-eye options: outlier_gate " + fmt(opt.outlier_gate) +
+                       ", expected finite > 0");
+  if (opt.sphere_center && !opt.sphere_center->allFinite())
+    throw InvalidInput("hand-eye options: sphere_center is not finite");
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const HandEyeObservation& o = obs[i];
+    const std::string where = "observation " + std::to_string(i) + ": ";
+    if (!std::isfinite(o.x) || !std::isfinite(o.z) || !std::isfinite(o.d))
+      throw InvalidInput(where + "centre (x, d, z) is not finite");
+    if (o.d < 0) throw InvalidInput(where + "d = " + fmt(o.d) + ", expected >= 0");
+    if (o.side != 1 && o.side != -1 && o.side != kSideAuto)
+      throw InvalidInput(where + "side " + std::to_string(o.side) +
+                         ", expected +1, -1 or auto (0)");
+    if (!o.T_BE.matrix().allFinite()) throw InvalidInput(where + "robot pose is not finite");
+    const Eigen::Matrix3d R = o.T_BE.linear();
+    const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
+    if (orth > 1e-6 || R.determinant() < 0)
+      throw InvalidInput(
+          where + "robot pose rotation is not orthonormal (|R^T R - I| = " + fmt(orth, 9) + ")");
+    const Eigen::Matrix3d& C = o.covariance;
+    if (!C.allFinite() || (C - C.transpose()).norm() > 1e-9 * (1 + C.norm()))
+      throw InvalidInput(where + "centre covariance is not finite and symmetric");
+    const Eigen::Matrix3d S = C + opt.robot_sigma * opt.robot_sigma * Eigen::Matrix3d::Identity();
+    Eigen::LLT<Eigen::Matrix3d> llt(S);
+    if (llt.info() != Eigen::Success || S.diagonal().minCoeff() <= 0)
+      throw InvalidInput(where + "centre covariance (+ robot noise) is not positive definite");
+  }
+}
+
+}  // namespace spherecal::detail
