@@ -378,4 +378,39 @@ TYPED_TEST(PclEstimators, BadInputThrowsAndLeavesMatrix) {
   EXPECT_THROW(rew.setOptions(o), std::invalid_argument);
 }
 
+// The hand-eye solves go through the estimators' value API (hand_eye_estimators.h): it must
+// be the Eigen core bit for bit, also on robot-frame coordinates (~1500 mm), where the PCL
+// overrides' float point storage would not be (the reason the solves do not use them).
+TEST(PclEstimators, ValueApiIsTheEigenCoreBitForBitAtRobotScale) {
+  std::mt19937 rng(11);
+  const Eigen::Matrix4d m = randomRigid(rng);
+  const int n = 12;
+  const Eigen::Matrix3Xd s = randomPoints(rng, n);
+  Eigen::Matrix3Xd t = apply(m, s);
+  t.colwise() += Eigen::Vector3d(1500, -700, 900);
+  std::normal_distribution<double> noise(0, 0.05);
+  for (Eigen::Index i = 0; i < t.size(); ++i) t(i) += noise(rng);
+  t(0, 3) += 4;  // one outlier for the reweighting
+  const Eigen::VectorXd w = Eigen::VectorXd::Ones(n);
+  using P = pcl::PointXYZ;
+  const Eigen::Matrix4d affine =
+      spherecal::TransformationEstimationAffine<P, P, double>().estimate(s, t, w);
+  EXPECT_TRUE(affine == spherecal::estimateAffineWeighted(s, t, w));
+  const Eigen::Matrix4d rigid =
+      spherecal::TransformationEstimationWeightedRigid<P, P, double>().estimate(s, t, w);
+  EXPECT_TRUE(rigid == spherecal::estimateRigidWeighted(s, t, w));
+  const spherecal::ReweightResult a =
+      spherecal::TransformationEstimationReweighted<P, P, double>(PairedModel::Affine)
+          .estimateReweighted(s, t, w);
+  const spherecal::ReweightResult b = spherecal::estimateReweighted(s, t, w, PairedModel::Affine);
+  EXPECT_TRUE(a.matrix == b.matrix);
+  EXPECT_TRUE(a.weights == b.weights);
+  EXPECT_EQ(a.iterations, b.iterations);
+  // Through float points the same fit moves: storage rounding at 1500 mm is ~6e-5 mm.
+  Eigen::Matrix4d via_cloud;
+  spherecal::TransformationEstimationAffine<P, P, double>().estimateRigidTransformation(
+      toCloud<P>(s), toCloud<P>(t), via_cloud);
+  EXPECT_FALSE(via_cloud == affine);
+}
+
 }  // namespace

@@ -3,6 +3,7 @@
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
+#include "hand_eye_estimators.h"
 #include "hand_eye_solver.h"
 #include "spherecal/registration/paired_point.h"
 
@@ -20,7 +21,7 @@ Rigid closedForm(const Problem& pb, const std::vector<char>& mask,
         src.col(k) = pb.c[static_cast<std::size_t>(i)];
         tgt.col(k++) = targetPoint(pb, i, *p_known);
       }
-    const Eigen::Matrix4d T = estimateRigidWeighted(src, tgt, Eigen::VectorXd::Ones(m));
+    const Eigen::Matrix4d T = WeightedRigidEstimator().estimate(src, tgt, Eigen::VectorXd::Ones(m));
     x.R = T.topLeftCorner<3, 3>();
     x.t = T.topRightCorner<3, 1>();
     x.p = *p_known;

@@ -6,6 +6,7 @@
 #include <limits>
 #include <string>
 
+#include "hand_eye_estimators.h"
 #include "hand_eye_solver.h"
 #include "spherecal/error.h"
 #include "spherecal/registration/paired_point.h"
@@ -52,9 +53,9 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   auto solveWith = [&](const Eigen::VectorXd& prior, ReweightResult* out) {
     try {
       if (reweight) {
-        *out = estimateReweighted(src, tgt, prior, PairedModel::Affine);
+        *out = ReweightedEstimator(PairedModel::Affine).estimateReweighted(src, tgt, prior);
       } else {
-        out->matrix = estimateAffineWeighted(src, tgt, prior);
+        out->matrix = AffineEstimator().estimate(src, tgt, prior);
         out->weights = prior;
         out->residuals = pairedResiduals(out->matrix, src, tgt);
       }
