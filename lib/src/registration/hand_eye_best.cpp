@@ -164,19 +164,14 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
   if (dof > 0 && opt.covariance) {
     // s^2 (J^T J)^-1, or with the residuals' excess as smooth robot error (issue 10)
     detail::CovarianceInput in;
-    const Eigen::Matrix3d Rt = f.x.R.transpose();
     for (int i = 0; i < n; ++i) {
       const std::size_t si = static_cast<std::size_t>(i);
       if (!f.inlier[si]) continue;
-      const Eigen::Vector3d u = Rt * (targetPoint(pb, i, f.x.p) - f.x.t);
-      const Eigen::Matrix3d& W = pb.W[si];
       Eigen::Matrix<double, 3, 9> J;
-      J.block<3, 3>(0, 0) = -W * skew(u);
-      J.block<3, 3>(0, 3) = W * Rt;
-      J.block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+      const Eigen::Vector3d r = whitenedJacobian(pb, i, f.x, &J);
       in.J.push_back(J.leftCols(k));
-      in.r.push_back(W * (pb.c[si] - u));
-      in.G.push_back(detail::robotErrorGain(opt.setup, W, f.x.R, obs[si].T_BE.linear()));
+      in.r.push_back(r);
+      in.G.push_back(detail::robotErrorGain(opt.setup, pb.W[si], f.x.R, obs[si].T_BE.linear()));
       in.T_BE.push_back(obs[si].T_BE);
     }
     Mat9 cov = Mat9::Zero();

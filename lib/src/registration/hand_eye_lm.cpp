@@ -24,24 +24,32 @@ double lossWeight(Loss loss, double s2, double k2) {
 
 }  // namespace
 
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x,
+                                 Eigen::Matrix<double, 3, 9>* J) {
+  const std::size_t si = static_cast<std::size_t>(i);
+  const Eigen::Matrix3d Rt = x.R.transpose();
+  const Eigen::Vector3d u = Rt * (targetPoint(pb, i, x.p) - x.t);
+  const Eigen::Matrix3d& W = pb.W[si];
+  if (J) {
+    J->block<3, 3>(0, 0) = -W * skew(u);
+    J->block<3, 3>(0, 3) = W * Rt;
+    J->block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+  }
+  return W * (pb.c[si] - u);
+}
+
 double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
                        double k2, Mat9* H, Vec9* g) {
   if (H) H->setZero();
   if (g) g->setZero();
   double cost = 0;
-  const Eigen::Matrix3d Rt = x.R.transpose();
   for (int i = 0; i < pb.n; ++i) {
     if (!mask[static_cast<std::size_t>(i)]) continue;
-    const Eigen::Vector3d u = Rt * (targetPoint(pb, i, x.p) - x.t);
-    const Eigen::Matrix3d& W = pb.W[static_cast<std::size_t>(i)];
-    const Eigen::Vector3d r = W * (pb.c[static_cast<std::size_t>(i)] - u);
+    Eigen::Matrix<double, 3, 9> J;
+    const Eigen::Vector3d r = whitenedJacobian(pb, i, x, H ? &J : nullptr);
     const double s2 = r.squaredNorm();
     cost += lossValue(loss, s2, k2);
     if (!H) continue;
-    Eigen::Matrix<double, 3, 9> J;
-    J.block<3, 3>(0, 0) = -W * skew(u);
-    J.block<3, 3>(0, 3) = W * Rt;
-    J.block<3, 3>(0, 6) = -W * Rt * pb.A[static_cast<std::size_t>(i)];
     const double w = lossWeight(loss, s2, k2);
     H->noalias() += w * J.transpose() * J;
     g->noalias() += w * J.transpose() * r;

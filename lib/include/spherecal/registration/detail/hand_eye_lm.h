@@ -47,6 +47,12 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
 /// Whitened residual r_i at x.
 Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x);
 
+/// r_i at x and, when J is not null, its 3 x 9 derivative along applyStep's increment (the
+/// LM's analytic Jacobian): dr/dw = -W [u]x, dr/dt = W R^T, dr/dp = -W R^T A_i with
+/// u = R^T (q_i - t).
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x,
+                                 Eigen::Matrix<double, 3, 9>* J);
+
 enum class Loss { Squared, Cauchy };
 
 /// Normal equations (9 x 9, order: body rotation, t, p) of the whitened problem at x with
