@@ -1,6 +1,6 @@
 # The library is built room by room (static, PIC) so each room and its tests build on their
 # own; spherecal::spherecal is the interface target that links them all.
-set(SPHERECAL_ROOMS core io vendor geometry sample_consensus profile registration sim calibration report planning)
+set(SPHERECAL_ROOMS core geometry io vendor sample_consensus profile registration sim calibration report planning)
 set(_prev "")
 foreach(room IN LISTS SPHERECAL_ROOMS)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
@@ -19,7 +19,8 @@ endforeach()
 
 target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
-target_link_libraries(spherecal_io PUBLIC spherecal_core ${PCL_LIBRARIES} PRIVATE yaml-cpp)
+# io reads rotations through geometry/so3.h (nearest rotation); geometry needs only core.
+target_link_libraries(spherecal_io PUBLIC spherecal_core spherecal_geometry ${PCL_LIBRARIES} PRIVATE yaml-cpp)
 target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 # vendor: what cells produce (robot programs, text profiles); writes datasets through io.
 target_link_libraries(spherecal_vendor PUBLIC spherecal_io PRIVATE yaml-cpp)
@@ -33,7 +34,7 @@ endif()
 target_link_libraries(spherecal_sample_consensus PUBLIC spherecal_geometry ${PCL_LIBRARIES})
 target_include_directories(spherecal_sample_consensus SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_profile PUBLIC spherecal_sample_consensus spherecal_filters)
-target_link_libraries(spherecal_registration PUBLIC spherecal_core ${PCL_LIBRARIES})
+target_link_libraries(spherecal_registration PUBLIC spherecal_core spherecal_geometry ${PCL_LIBRARIES})
 target_include_directories(spherecal_registration SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 target_link_libraries(spherecal_sim PUBLIC spherecal_io spherecal_geometry PRIVATE yaml-cpp)
 target_link_libraries(spherecal_calibration PUBLIC spherecal_io spherecal_geometry

@@ -8,12 +8,14 @@
 #include <Eigen/SVD>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/io/input_file.h"
 
 namespace spherecal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+// Not so3.h's degToRad / radToDeg: this file divides and multiplies by 180 / pi (rounding
+// differs in the last bit), and pose files round-trip through these two.
 constexpr double kDegPerRad = 180.0 / kPi;
 /// formats.md: a quaternion whose norm is off by more than this is an error.
 constexpr double kQuaternionNormTolerance = 1e-3;
@@ -160,7 +162,9 @@ Eigen::Matrix3d rotationFromValues(PoseConvention convention, const std::vector<
       if (r.determinant() < 0)
         throw InvalidInput("rotation matrix has determinant " + messageNumber(r.determinant()) +
                            ", expected +1 (a reflection, not a rotation)");
-      // Project onto the nearest rotation so that downstream math sees an exact one.
+      // Project onto the nearest rotation so that downstream math sees an exact one. (U V^T:
+      // reflections are rejected above; so3.h's nearestRotation, U diag(1, 1, +-1) V^T, may
+      // round differently, and pose files must read as before.)
       const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
       return svd.matrixU() * svd.matrixV().transpose();
     }

@@ -15,10 +15,10 @@
 #include <set>
 #include <sstream>
 
-#include <Eigen/SVD>
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/input_file.h"
 #include "yaml_input.h"
@@ -189,14 +189,10 @@ private:
 }  // namespace
 
 Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix) {
-  const Eigen::Matrix3d a = matrix.topLeftCorner<3, 3>();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  // Nearest rotation in the Frobenius sense (orthogonal Procrustes); flip the weakest
-  // direction when U V^T would be a reflection.
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
+  Eigen::Matrix3d R;
+  nearestRotation(matrix.topLeftCorner<3, 3>(), R);  // the assigning form: results as before so3.h
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = svd.matrixU() * d * svd.matrixV().transpose();
+  t.linear() = R;
   t.translation() = matrix.topRightCorner<3, 1>();
   return t;
 }

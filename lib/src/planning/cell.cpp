@@ -10,12 +10,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/io/input_file.h"
 
 namespace spherecal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 struct Reader {
   std::string file;

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/registration/hand_eye.h"
 
 namespace spherecal {
@@ -20,11 +21,7 @@ std::string num(double v, const char* fmt = "%.3g") {
 
 const char* kAxis[3] = {"x", "y", "z"};
 
-double median3(const Eigen::Vector3d& v) {
-  double a[3] = {v[0], v[1], v[2]};
-  std::sort(a, a + 3);
-  return a[1];
-}
+double median3(const Eigen::Vector3d& v) { return median({v[0], v[1], v[2]}); }
 
 /// Index of the axis whose sigma exceeds ratio x the median of the three, or -1.
 int weakAxis(const Eigen::Vector3d& sigma, double ratio) {

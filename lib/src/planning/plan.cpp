@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/vendor/robot_program.h"
@@ -20,8 +21,6 @@ namespace spherecal {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kPi = 3.14159265358979323846;
-double rad(double d) { return d * kPi / 180.0; }
 
 using Rng = std::mt19937;
 double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
@@ -35,7 +34,7 @@ Eigen::Matrix3d expSo3(const Eigen::Vector3d& w) {
 /// field of view with the section radius uniform over the band; the position follows.
 Eigen::Isometry3d drawPose(const CellDescription& cell, Rng& rng) {
   Eigen::Vector3d w;
-  for (int k = 0; k < 3; ++k) w[k] = rad(uniform(rng, -cell.tilt_max_deg[k], cell.tilt_max_deg[k] + 1e-12));
+  for (int k = 0; k < 3; ++k) w[k] = degToRad(uniform(rng, -cell.tilt_max_deg[k], cell.tilt_max_deg[k] + 1e-12));
   const Eigen::Matrix3d R_BE = cell.reference_rotation * expSo3(w);
   const double R = cell.sphere_radius;
   const double r = R * uniform(rng, cell.band_min, cell.band_max);
@@ -338,7 +337,7 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
     DatasetSample s;
     s.scan = name;
     s.scan_path = name;
-    s.T_BE = perturb(T_BE, cfg.robot.position_sigma, rad(cfg.robot.rotation_sigma_deg), rng);
+    s.T_BE = perturb(T_BE, cfg.robot.position_sigma, degToRad(cfg.robot.rotation_sigma_deg), rng);
     s.side = cfg.write_sides ? side : kSideAuto;
     s.line = static_cast<int>(i) + 2;
     ds.samples.push_back(s);

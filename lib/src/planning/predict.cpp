@@ -8,13 +8,11 @@
 #include <Eigen/Eigenvalues>
 
 #include "spherecal/geometry/section.h"
+#include "spherecal/geometry/so3.h"
 
 namespace spherecal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-double deg(double rad) { return rad * 180.0 / kPi; }
-double rad(double d) { return d * kPi / 180.0; }
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -102,10 +100,10 @@ PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& 
   const Eigen::Vector3d to_sensor = R_BC * f.towardSensor();
   const Eigen::Vector3d facing =
       cell.setup == Setup::EyeToHand ? Eigen::Vector3d(T_BE.linear() * cell.facing.normalized()) : cell.facing.normalized();
-  g.incidence_deg = deg(std::acos(std::clamp(to_sensor.dot(facing), -1.0, 1.0)));
+  g.incidence_deg = radToDeg(std::acos(std::clamp(to_sensor.dot(facing), -1.0, 1.0)));
   const Eigen::AngleAxisd aa(cell.reference_rotation.transpose() * T_BE.linear());
   const Eigen::Vector3d w = aa.angle() * aa.axis();
-  for (int k = 0; k < 3; ++k) g.tilt_deg[k] = deg(w[k]);
+  for (int k = 0; k < 3; ++k) g.tilt_deg[k] = radToDeg(w[k]);
   g.in_reach = (T_BE.translation().array() >= cell.reach_min.array()).all() &&
                (T_BE.translation().array() <= cell.reach_max.array()).all();
   if (g.plane_hits && g.in_view) {
@@ -127,7 +125,7 @@ bool poseFeasible(const CellDescription& cell, const PoseGeometry& g) {
   const double lever = g.center_scanner.norm();
   // Root sum of squares of the translation and rotation parts (independent errors), plus
   // 0.5 mm for the arc ends.
-  const double margin = 0.5 + std::hypot(cell.nominal_translation_mm, rad(cell.nominal_rotation_deg) * lever);
+  const double margin = 0.5 + std::hypot(cell.nominal_translation_mm, degToRad(cell.nominal_rotation_deg) * lever);
   if (g.view_margin < margin) return false;
   // The section radius must stay in the band when the true centre is `margin` off the
   // nominal one across the laser plane (smaller sections miss the sphere altogether).
@@ -187,7 +185,7 @@ PoseInformation poseInformation(const CellDescription& cell, const PoseGeometry&
   // Robot repeatability: reported pose = (Exp(w) R_i, t_i + dp), w and dp isotropic (the
   // simulator's model); its effect on r = R c + t - A_i p - b_i in the model's frame.
   const double sp2 = cell.position_sigma * cell.position_sigma;
-  const double sw2 = std::pow(rad(cell.rotation_sigma_deg), 2);
+  const double sw2 = std::pow(degToRad(cell.rotation_sigma_deg), 2);
   Eigen::Matrix3d pose_cov;
   if (cell.setup == Setup::EyeToHand) {
     const Eigen::Vector3d q = g.T_BE.linear() * cell.sphere_center;
@@ -242,12 +240,12 @@ AccuracyPrediction predictAccuracy(const CellDescription& cell, const AlignedVec
   const Eigen::MatrixXd cov = Ainv * B * Ainv;
   out.covariance.topLeftCorner(k, k) = cov;
   for (int i = 0; i < 3; ++i) {
-    out.sigma_rotation_deg[i] = deg(std::sqrt(cov(i, i)));
+    out.sigma_rotation_deg[i] = radToDeg(std::sqrt(cov(i, i)));
     out.sigma_translation_mm[i] = std::sqrt(cov(3 + i, 3 + i));
     if (estimate_center) out.sigma_sphere_center_mm[i] = std::sqrt(cov(6 + i, 6 + i));
   }
   const Eigen::Matrix3d rot_c = T.linear().transpose() * cov.topLeftCorner(3, 3) * T.linear();
-  for (int i = 0; i < 3; ++i) out.sigma_rotation_scanner_deg[i] = deg(std::sqrt(rot_c(i, i)));
+  for (int i = 0; i < 3; ++i) out.sigma_rotation_scanner_deg[i] = radToDeg(std::sqrt(rot_c(i, i)));
   const double s = (workingVolumeMetric(cell) * cov.topLeftCorner(6, 6)).trace();
   out.working_volume_rms_mm = std::sqrt(s);
   out.valid = true;

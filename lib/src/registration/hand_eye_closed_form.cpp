@@ -42,6 +42,9 @@ Rigid closedForm(const Problem& pb, const std::vector<char>& mask,
   }
   const Eigen::VectorXd sol = M.colPivHouseholderQr().solve(rhs);
   const Eigen::Matrix3d Rr = Eigen::Map<const Eigen::Matrix3d>(sol.data());
+  // The same projection as so3.h's nearestRotation, kept inline: through the helper's
+  // assigning form, method best's results on the bundled sample moved in the last bits
+  // (cause not found: in an isolated test the two agree bit for bit).
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(Rr, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
   if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;

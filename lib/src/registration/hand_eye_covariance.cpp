@@ -21,7 +21,6 @@
 // which carries the absorbed part (constant, linear) at the size the visible part implies.
 // When the fit finds no smooth part (sigma_e^2 <= 0), s^2 (J^T J)^-1 as before.
 #include <Eigen/Cholesky>
-#include <Eigen/SVD>
 #include <cmath>
 
 #include "hand_eye_math.h"
@@ -44,10 +43,7 @@ std::vector<Eigen::Matrix<double, 6, 1>> poseFeatures(const AlignedVector<Eigen:
     sum += T.linear();
     mean_t += T.translation() / static_cast<double>(m);
   }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  const Eigen::Matrix3d mean_R = svd.matrixU() * d * svd.matrixV().transpose();
+  const Eigen::Matrix3d mean_R = nearestRotation(sum);
   std::vector<Eigen::Matrix<double, 6, 1>> u(m);
   double sw = 0, st = 0;
   for (std::size_t i = 0; i < m; ++i) {

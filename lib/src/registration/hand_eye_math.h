@@ -9,9 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "spherecal/geometry/so3.h"  // kPi, median
+
 namespace spherecal::detail {
 
-constexpr double kPi = 3.14159265358979323846;
 // sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
 constexpr double kMedianWhitenedNorm = 1.5382;
 
@@ -33,16 +34,6 @@ inline Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
   const double a = w.norm();
   if (a < 1e-300) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-inline double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t h = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h), v.end());
-  double m = v[h];
-  if (v.size() % 2 == 0)
-    m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
-  return m;
 }
 
 /// Condition number of the Jacobi-scaled normal matrix (scale-free: rad vs mm columns).

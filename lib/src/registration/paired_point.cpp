@@ -3,11 +3,11 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <cmath>
 #include <sstream>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 
 namespace spherecal {
 
@@ -119,10 +119,7 @@ Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
                          fmt(std::sqrt(ev(1))) + " vs length " + fmt(std::sqrt(ev(2))) +
                          "), the rotation about their line is undetermined");
   // Umeyama: cross = U S V^T, R = U diag(1, 1, det(U V^T)) V^T (proper rotation).
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(c.cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  const Eigen::Matrix3d R = svd.matrixU() * d * svd.matrixV().transpose();
+  const Eigen::Matrix3d R = nearestRotation(c.cross);
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
   m.topLeftCorner<3, 3>() = R;
   m.topRightCorner<3, 1>() = c.target_mean - R * c.source_mean;

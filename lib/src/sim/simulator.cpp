@@ -9,12 +9,12 @@
 #include <random>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 
 namespace spherecal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-double rad(double deg) { return deg * kPi / 180.0; }
+double rad(double deg) { return degToRad(deg); }
 
 using Rng = std::mt19937_64;
 
