@@ -19,15 +19,9 @@ struct CheckArgs {
   bool quiet = false;
 };
 
+std::string g(double v, const char* fmt = "%.3g") { return formatNumber(v, fmt); }
 std::string f3(const Eigen::Vector3d& v, const char* fmt = "%.3g") {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, (std::string(fmt) + " " + fmt + " " + fmt).c_str(), v.x(), v.y(), v.z());
-  return buf;
-}
-std::string g(double v, const char* fmt = "%.3g") {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
+  return g(v.x(), fmt) + " " + g(v.y(), fmt) + " " + g(v.z(), fmt);
 }
 
 int runCheck(const CheckArgs& args) {

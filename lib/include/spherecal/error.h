@@ -6,6 +6,8 @@
 #include <string>
 #include <string_view>
 
+#include "spherecal/text.h"
+
 namespace spherecal {
 
 /// Base of every spherecal exception.

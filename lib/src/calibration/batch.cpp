@@ -18,6 +18,7 @@
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/io/text.h"
 
 namespace spherecal {
 namespace fs = std::filesystem;
@@ -43,30 +44,8 @@ fs::path withoutTrailingSeparator(const fs::path& p) {
   return p.has_filename() || !p.has_parent_path() ? p : p.parent_path();
 }
 
-std::string formatNumber(double v) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string csvField(const std::string& s) {
-  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) {
-    if (c == '"') q += '"';
-    q += c;
-  }
-  return q + '"';
-}
-
-void appendCsvRow(std::string& out, const std::vector<std::string>& fields) {
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    if (i) out += ',';
-    out += csvField(fields[i]);
-  }
-  out += '\n';
-}
+/// A summary figure: 9 significant digits, "nan" (never "-nan"), "inf", "-inf".
+std::string summaryNumber(double v) { return std::isnan(v) ? "nan" : formatSignificant(v, 9); }
 
 void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.calibrate = result.calibrate;
@@ -363,22 +342,20 @@ std::string summaryToCsv(std::vector<BatchRow> rows) {
     f.push_back(toString(r.status));
     f.push_back(r.message);
     const bool c = r.calibrate.has_value();
-    f.push_back(c ? formatNumber(r.calibrate->rms) : "");
-    f.push_back(c ? formatNumber(r.calibrate->max) : "");
-    f.push_back(c ? formatNumber(r.calibrate->mean) : "");
+    f.push_back(c ? summaryNumber(r.calibrate->rms) : "");
+    f.push_back(c ? summaryNumber(r.calibrate->max) : "");
+    f.push_back(c ? summaryNumber(r.calibrate->mean) : "");
     f.push_back(c ? std::to_string(r.calibrate->count) : "");
     const bool v = r.verify.has_value();
-    f.push_back(v ? formatNumber(r.verify->rms) : "");
-    f.push_back(v ? formatNumber(r.verify->max) : "");
+    f.push_back(v ? summaryNumber(r.verify->rms) : "");
+    f.push_back(v ? summaryNumber(r.verify->max) : "");
     f.push_back(v ? std::to_string(r.verify->count) : "");
-    for (int k = 0; k < 3; ++k) f.push_back(r.translation ? formatNumber((*r.translation)[k]) : "");
-    for (int k = 0; k < 3; ++k) f.push_back(r.rotation_deg ? formatNumber((*r.rotation_deg)[k]) : "");
+    for (int k = 0; k < 3; ++k) f.push_back(r.translation ? summaryNumber((*r.translation)[k]) : "");
+    for (int k = 0; k < 3; ++k) f.push_back(r.rotation_deg ? summaryNumber((*r.rotation_deg)[k]) : "");
     f.push_back(r.method);
     f.push_back(std::to_string(r.profiles));
     f.push_back(r.result);
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3f", r.elapsed_s);
-    f.push_back(buf);
+    f.push_back(formatFixed(r.elapsed_s, 3));
     appendCsvRow(out, f);
   }
   return out;

@@ -3,6 +3,8 @@
 
 #include <cstdio>
 
+#include "spherecal/text.h"
+
 namespace spherecal {
 
 namespace {
@@ -48,10 +50,6 @@ std::string escapeInput(std::string_view text, std::size_t max_chars) {
   return out;
 }
 
-std::string messageNumber(double value) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", value);
-  return buf;
-}
+std::string messageNumber(double value) { return formatSignificant(value, 6); }
 
 }  // namespace spherecal

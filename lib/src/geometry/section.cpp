@@ -10,11 +10,7 @@
 namespace spherecal {
 
 namespace {
-std::string num(double v, const char* fmt = "%.4g") {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
+std::string num(double v, const char* fmt = "%.4g") { return formatNumber(v, fmt); }
 }  // namespace
 
 SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, Side side) {

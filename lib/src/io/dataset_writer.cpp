@@ -8,42 +8,9 @@
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/text.h"
 
 namespace spherecal {
-namespace {
-
-/// Shortest text that reads back to the same double (round trip), no locale.
-std::string number(double value) {
-  char buf[40];
-  for (int precision = 12; precision <= 17; ++precision) {
-    std::snprintf(buf, sizeof buf, "%.*g", precision, value);
-    if (std::strtod(buf, nullptr) == value) break;
-  }
-  return buf;
-}
-
-/// Quote a relative path for YAML only when it needs it.
-std::string yamlScalar(const std::string& text) {
-  if (!text.empty() && text.find_first_of(":#{}[],&*!|>'\"%@` ") == std::string::npos) return text;
-  std::string out = "\"";
-  for (char ch : text) {
-    if (ch == '"' || ch == '\\') out += '\\';
-    out += ch;
-  }
-  return out + "\"";
-}
-
-std::string csvField(const std::string& text) {
-  if (text.find_first_of(",\"\n") == std::string::npos) return text;
-  std::string out = "\"";
-  for (char ch : text) {
-    if (ch == '"') out += '"';
-    out += ch;
-  }
-  return out + "\"";
-}
-
-}  // namespace
 
 void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& manifest_path,
                        const std::string& poses_file_name) {
@@ -57,7 +24,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     throw InvalidInput(where + ": units: unknown unit " + quoteInput(dataset.units) + ", expected mm or m");
   }
   if (!(dataset.sphere_radius > 0))
-    throw InvalidInput(where + ": sphere.radius must be > 0, got " + number(dataset.sphere_radius));
+    throw InvalidInput(where + ": sphere.radius must be > 0, got " + formatRoundTrip(dataset.sphere_radius));
   if (poses_file_name.empty()) throw InvalidInput(where + ": empty poses file name");
 
   bool any_side = false, all_side = true;
@@ -79,8 +46,8 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   csv << '\n';
   for (const DatasetSample& s : dataset.samples) {
     const Eigen::Vector3d t = s.T_BE.translation() * to_file;
-    csv << csvField(s.scan) << ',' << number(t.x()) << ',' << number(t.y()) << ',' << number(t.z());
-    for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) csv << ',' << number(v);
+    csv << csvField(s.scan) << ',' << formatRoundTrip(t.x()) << ',' << formatRoundTrip(t.y()) << ',' << formatRoundTrip(t.z());
+    for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) csv << ',' << formatRoundTrip(v);
     csv << ',' << toString(s.role);
     if (all_side && !dataset.samples.empty()) csv << ',' << sideToString(s.side);
     csv << '\n';
@@ -93,10 +60,10 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   y << "setup: " << toString(dataset.setup) << '\n';
   y << "units: " << dataset.units << '\n';
   y << "sphere:\n";
-  y << "  radius: " << number(dataset.sphere_radius * to_file) << '\n';
+  y << "  radius: " << formatRoundTrip(dataset.sphere_radius * to_file) << '\n';
   if (dataset.sphere_center) {
     const Eigen::Vector3d c = *dataset.sphere_center * to_file;
-    y << "  center: [" << number(c.x()) << ", " << number(c.y()) << ", " << number(c.z()) << "]\n";
+    y << "  center: " << yamlFlowSequence(c, [](double v) { return formatRoundTrip(v); }) << '\n';
   }
   y << "center_side: " << sideToString(dataset.center_side) << '\n';
   if (dataset.acquired) y << "acquired: " << yamlScalar(*dataset.acquired) << '\n';

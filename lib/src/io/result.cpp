@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The calibration result YAML (formats.md, "Calibration result"). Written by hand so that
 // the layout follows the spec (block maps, flow lists) and every double round-trips
-// exactly (shortest of %.15g..%.17g that reads back to the same value); read with yaml-cpp.
+// exactly (io/text.h: yamlNumber, the shortest of %.15g..%.17g that reads back to the same
+// value); read with yaml-cpp.
 #include "spherecal/io/result.h"
 
 #include <cctype>
@@ -21,6 +22,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/input_file.h"
+#include "spherecal/io/text.h"
 #include "yaml_input.h"
 
 namespace spherecal {
@@ -30,65 +32,11 @@ namespace fs = std::filesystem;
 
 // --- writing ---------------------------------------------------------------------------
 
-std::string num(double v) {
-  if (std::isnan(v)) return ".nan";
-  if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
-  char buf[40];
-  for (int precision = 15; precision <= 17; ++precision) {
-    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  return buf;
-}
-
-std::string vec(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
-
-bool looksLikeNonString(const std::string& s) {
-  static const std::set<std::string> kReserved = {"y", "n", "yes", "no", "true", "false", "on", "off", "null", "~"};
-  std::string lower;
-  for (char c : s) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (kReserved.count(lower)) return true;
-  char* end = nullptr;
-  std::strtod(s.c_str(), &end);
-  if (end != s.c_str() && *end == '\0') return true;  // a number
-  return lower == ".nan" || lower == ".inf" || lower == "-.inf" || lower == "+.inf";
-}
-
-/// A YAML scalar for `s`: plain when unambiguous (paths, names), double-quoted otherwise.
-std::string str(const std::string& s) {
-  bool plain = !s.empty() && !looksLikeNonString(s);
-  for (std::size_t i = 0; plain && i < s.size(); ++i) {
-    const char c = s[i];
-    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '/' ||
-                    (i > 0 && (c == '-' || c == '+')) ||
-                    (i == 0 && (c == '-' || c == '+') && s.size() > 1 && std::isalpha(static_cast<unsigned char>(s[1])));
-    plain = ok;
-  }
-  if (plain) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned char>(c));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
+std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, yamlNumber); }
 
 std::string stats(const ResidualStats& s) {
-  return "{count: " + std::to_string(s.count) + ", rms: " + num(s.rms) + ", mean: " + num(s.mean) +
-         ", max: " + num(s.max) + "}";
+  return "{count: " + std::to_string(s.count) + ", rms: " + yamlNumber(s.rms) + ", mean: " + yamlNumber(s.mean) +
+         ", max: " + yamlNumber(s.max) + "}";
 }
 
 // --- reading ---------------------------------------------------------------------------
@@ -211,19 +159,19 @@ std::string resultToYaml(const CalibrationResult& r) {
 
   o << "spherecal_calibration: 1\n";
   o << "setup: " << toString(r.setup) << "\n";
-  o << "units: " << str(r.units) << "\n";
+  o << "units: " << yamlScalar(r.units) << "\n";
   o << "transform:                  # scanner frame into " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
   o << "  parent: " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
   o << "  child: scanner\n";
   o << "  matrix: [";
   for (int i = 0; i < 4; ++i) {
     o << (i ? ", " : "") << "[";
-    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << num(r.matrix(i, j));
+    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << yamlNumber(r.matrix(i, j));
     o << "]";
   }
   o << "]\n";
   o << "  translation: " << vec(t) << "\n";
-  o << "  quaternion: [" << num(q.w()) << ", " << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << "]\n";
+  o << "  quaternion: [" << yamlNumber(q.w()) << ", " << yamlNumber(q.x()) << ", " << yamlNumber(q.y()) << ", " << yamlNumber(q.z()) << "]\n";
   o << "sphere_center: " << vec(r.sphere_center) << "\n";
   o << "residuals:\n";
   o << "  calibrate: " << stats(r.calibrate) << "\n";
@@ -233,23 +181,23 @@ std::string resultToYaml(const CalibrationResult& r) {
   } else {
     o << "samples:\n";
     for (const SampleResult& s : r.samples) {
-      o << "  - {scan: " << str(s.scan) << ", role: " << toString(s.role)
-        << ", used: " << (s.used ? "true" : "false") << ", section_radius: " << num(s.section_radius)
-        << ", center_scanner: " << vec(s.center_scanner) << ", residual: " << num(s.residual)
-        << ", weight: " << num(s.weight) << ", side: " << sideToString(s.side);
-      if (!s.reason.empty()) o << ", reason: " << str(s.reason);
+      o << "  - {scan: " << yamlScalar(s.scan) << ", role: " << toString(s.role)
+        << ", used: " << (s.used ? "true" : "false") << ", section_radius: " << yamlNumber(s.section_radius)
+        << ", center_scanner: " << vec(s.center_scanner) << ", residual: " << yamlNumber(s.residual)
+        << ", weight: " << yamlNumber(s.weight) << ", side: " << sideToString(s.side);
+      if (!s.reason.empty()) o << ", reason: " << yamlScalar(s.reason);
       if (s.residual_vector) o << ", residual_vector: " << vec(*s.residual_vector);
-      if (s.threshold) o << ", threshold: " << num(*s.threshold);
+      if (s.threshold) o << ", threshold: " << yamlNumber(*s.threshold);
       o << "}\n";
     }
   }
   // Extras (formats.md: readers ignore keys they don't know).
-  o << "method: " << (r.method.empty() ? "\"\"" : str(r.method)) << "\n";
+  o << "method: " << (r.method.empty() ? "\"\"" : yamlScalar(r.method)) << "\n";
   o << "sphere_center_estimated: " << (r.sphere_center_estimated ? "true" : "false") << "\n";
   if (r.loo_mean || r.loo_max) {
     o << "leave_one_out: {";
-    if (r.loo_mean) o << "mean: " << num(*r.loo_mean);
-    if (r.loo_max) o << (r.loo_mean ? ", " : "") << "max: " << num(*r.loo_max);
+    if (r.loo_mean) o << "mean: " << yamlNumber(*r.loo_mean);
+    if (r.loo_max) o << (r.loo_mean ? ", " : "") << "max: " << yamlNumber(*r.loo_max);
     o << "}\n";
   }
   if (r.sigma_translation_mm || r.sigma_rotation_deg || r.sigma_sphere_center_mm) {
@@ -258,33 +206,33 @@ std::string resultToYaml(const CalibrationResult& r) {
     if (r.sigma_rotation_deg) o << "  rotation_deg: " << vec(*r.sigma_rotation_deg) << "\n";
     if (r.sigma_sphere_center_mm) o << "  sphere_center_mm: " << vec(*r.sigma_sphere_center_mm) << "\n";
   }
-  o << "condition_number: " << num(r.condition_number) << "\n";
-  o << "tool_version: " << (r.tool_version.empty() ? "\"\"" : str(r.tool_version)) << "\n";
-  o << "dataset: " << (r.dataset.empty() ? "\"\"" : str(r.dataset)) << "\n";
-  if (r.sphere_radius) o << "sphere_radius: " << num(*r.sphere_radius) << "\n";
-  if (!r.pose_convention.empty()) o << "pose_convention: " << str(r.pose_convention) << "\n";
-  if (r.acquired) o << "acquired: " << str(*r.acquired) << "\n";
+  o << "condition_number: " << yamlNumber(r.condition_number) << "\n";
+  o << "tool_version: " << (r.tool_version.empty() ? "\"\"" : yamlScalar(r.tool_version)) << "\n";
+  o << "dataset: " << (r.dataset.empty() ? "\"\"" : yamlScalar(r.dataset)) << "\n";
+  if (r.sphere_radius) o << "sphere_radius: " << yamlNumber(*r.sphere_radius) << "\n";
+  if (!r.pose_convention.empty()) o << "pose_convention: " << yamlScalar(r.pose_convention) << "\n";
+  if (r.acquired) o << "acquired: " << yamlScalar(*r.acquired) << "\n";
   if (!r.notes.empty()) {
     o << "notes:\n";
-    for (const std::string& n : r.notes) o << "  - " << str(n) << "\n";
+    for (const std::string& n : r.notes) o << "  - " << yamlScalar(n) << "\n";
   }
   if (!r.models.empty()) {
     o << "models:                     # leave-one-out per candidate model\n";
     for (const ModelScore& m : r.models) {
-      o << "  - {name: " << str(m.name) << ", loo_mean: " << num(m.loo_mean) << ", loo_max: " << num(m.loo_max)
+      o << "  - {name: " << yamlScalar(m.name) << ", loo_mean: " << yamlNumber(m.loo_mean) << ", loo_max: " << yamlNumber(m.loo_max)
         << ", chosen: " << (m.chosen ? "true" : "false");
-      if (m.sphere_radius_effective) o << ", sphere_radius_effective: " << num(*m.sphere_radius_effective);
-      if (m.scanner_scale) o << ", scanner_scale: [" << num((*m.scanner_scale)(0)) << ", " << num((*m.scanner_scale)(1)) << "]";
+      if (m.sphere_radius_effective) o << ", sphere_radius_effective: " << yamlNumber(*m.sphere_radius_effective);
+      if (m.scanner_scale) o << ", scanner_scale: [" << yamlNumber((*m.scanner_scale)(0)) << ", " << yamlNumber((*m.scanner_scale)(1)) << "]";
       o << "}\n";
     }
   }
-  if (!r.model.empty()) o << "model: " << str(r.model) << "\n";
-  if (r.sphere_radius_effective) o << "sphere_radius_effective: " << num(*r.sphere_radius_effective) << "\n";
+  if (!r.model.empty()) o << "model: " << yamlScalar(r.model) << "\n";
+  if (r.sphere_radius_effective) o << "sphere_radius_effective: " << yamlNumber(*r.sphere_radius_effective) << "\n";
   if (r.sphere_radius_effective_sigma)
-    o << "sphere_radius_effective_sigma: " << num(*r.sphere_radius_effective_sigma) << "\n";
-  if (r.scanner_scale) o << "scanner_scale: [" << num((*r.scanner_scale)(0)) << ", " << num((*r.scanner_scale)(1)) << "]\n";
+    o << "sphere_radius_effective_sigma: " << yamlNumber(*r.sphere_radius_effective_sigma) << "\n";
+  if (r.scanner_scale) o << "scanner_scale: [" << yamlNumber((*r.scanner_scale)(0)) << ", " << yamlNumber((*r.scanner_scale)(1)) << "]\n";
   if (r.scanner_scale_sigma)
-    o << "scanner_scale_sigma: [" << num((*r.scanner_scale_sigma)(0)) << ", " << num((*r.scanner_scale_sigma)(1)) << "]\n";
+    o << "scanner_scale_sigma: [" << yamlNumber((*r.scanner_scale_sigma)(0)) << ", " << yamlNumber((*r.scanner_scale_sigma)(1)) << "]\n";
   return o.str();
 }
 
@@ -356,7 +304,7 @@ CalibrationResult readResult(const fs::path& path) {
       Eigen::Quaterniond q(rd.number(qn[0], "transform.quaternion[0]"), rd.number(qn[1], "transform.quaternion[1]"),
                            rd.number(qn[2], "transform.quaternion[2]"), rd.number(qn[3], "transform.quaternion[3]"));
       if (!(std::abs(q.norm() - 1.0) <= 1e-3))
-        rd.fail("transform.quaternion", "norm " + num(q.norm()) + ", expected 1");
+        rd.fail("transform.quaternion", "norm " + yamlNumber(q.norm()) + ", expected 1");
       r.matrix.setIdentity();
       r.matrix.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
       r.matrix.topRightCorner<3, 1>() = rd.vector3(tf, "translation", "transform.translation");

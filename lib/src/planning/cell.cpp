@@ -11,6 +11,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
+#include "spherecal/io/text.h"
 
 namespace spherecal {
 namespace {
@@ -211,15 +212,11 @@ CellDescription loadCell(const std::filesystem::path& path) {
 }
 
 namespace {
-std::string n17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.12g", v);
-  return buf;
-}
+std::string n17(double v) { return formatSignificant(v, 12); }
 std::string list(std::initializer_list<double> v) {
-  std::string s = "[";
-  for (double x : v) s += (s.size() > 1 ? ", " : "") + n17(x);
-  return s + "]";
+  std::vector<std::string> items;
+  for (double x : v) items.push_back(n17(x));
+  return yamlFlowSequence(items);
 }
 std::string quat(const Eigen::Matrix3d& r) {
   const Eigen::Quaterniond q(r);

@@ -8,15 +8,12 @@
 
 #include "spherecal/error.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/text.h"
 
 namespace spherecal {
 namespace {
 
-std::string num(double v, const char* fmt = "%.3g") {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
+std::string num(double v) { return formatSignificant(v, 3); }
 
 const char* kAxis[3] = {"x", "y", "z"};
 
@@ -108,7 +105,7 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
   const AccuracyPrediction& p = out.prediction;
   if (out.verdict != CheckVerdict::Degenerate && !p.valid)
     add(out, CheckVerdict::Degenerate,
-        "the poses do not determine the transform (condition number " + num(p.condition_number, "%.3g") + ")");
+        "the poses do not determine the transform (condition number " + num(p.condition_number) + ")");
 
   if (p.valid) {
     const int kr = weakAxis(p.sigma_rotation_scanner_deg, options.max_axis_ratio);

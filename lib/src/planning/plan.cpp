@@ -14,6 +14,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/text.h"
 #include "spherecal/vendor/robot_program.h"
 
 namespace spherecal {
@@ -88,12 +89,8 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, doubl
   return out;
 }
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-std::string vec(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+std::string num(double v) { return formatSignificant(v, 6); }
+std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, num); }
 
 std::vector<vendor::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
                                            PoseConvention convention) {

@@ -74,11 +74,7 @@ constexpr double kBestTuning = 4.0;
 constexpr int kPaperIterations = 1000;
 
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return std::string(buf);
-}
+std::string num(double v) { return formatSignificant(v, 4); }
 
 /// The final circle must be the sphere's: a refit after SAC or trimming can slide onto the
 /// background plate (a straight profile: r grows without bound) or a small cluster, and an

@@ -9,19 +9,15 @@
 #include <string>
 #include <vector>
 
+#include "spherecal/text.h"
+
 namespace spherecal::detail {
 
 constexpr double kPi = 3.14159265358979323846;
 // sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
 constexpr double kMedianWhitenedNorm = 1.5382;
 
-inline std::string fmt(double v, int precision = 3) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(precision);
-  os << v;
-  return os.str();
-}
+inline std::string fmt(double v, int precision = 3) { return formatFixed(v, precision); }
 
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;

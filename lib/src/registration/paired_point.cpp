@@ -46,12 +46,7 @@ Centred centre(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
   return c;
 }
 
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(4);
-  os << v;
-  return os.str();
-}
+std::string fmt(double v) { return formatSignificant(v, 4); }
 
 }  // namespace
 

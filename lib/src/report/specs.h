@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spherecal/text.h"
+
 namespace spherecal::detail {
 
 using json = nlohmann::json;
@@ -22,10 +24,7 @@ inline json jround(double v, double quantum) {
 
 /// printf-formatted number; "–" for NaN/inf.
 inline std::string fmtNum(double v, const char* format = "%.4f") {
-  if (!std::isfinite(v)) return "\u2013";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
+  return std::isfinite(v) ? formatNumber(v, format) : "\u2013";
 }
 
 /// A spec skeleton: width, height, padding, SVG-friendly defaults.

@@ -9,31 +9,23 @@
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/io/text.h"
 #include "spherecal/sim/simulator.h"
 
 namespace spherecal {
 namespace {
 
-/// Exact (round-trip) decimal text of a double.
-std::string num(double value) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", value);
-  return buf;
-}
+/// Exact decimal text of a double: always 17 significant digits (the pinned truth files).
+std::string num(double value) { return formatNumber(value, "%.17g"); }
 
-std::string vec(const Eigen::Vector3d& v) {
-  return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
-}
+std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, num); }
 
 std::string matrix(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d m = T.matrix();
-  std::string out = "[";
-  for (int r = 0; r < 4; ++r) {
-    out += r ? ", [" : "[";
-    for (int c = 0; c < 4; ++c) out += (c ? ", " : "") + num(m(r, c));
-    out += "]";
-  }
-  return out + "]";
+  std::vector<std::string> rows;
+  for (int r = 0; r < 4; ++r)
+    rows.push_back(yamlFlowSequence({num(m(r, 0)), num(m(r, 1)), num(m(r, 2)), num(m(r, 3))}));
+  return yamlFlowSequence(rows);
 }
 
 class TruthReader {

@@ -1,0 +1,19 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Numbers as text for messages, in the core room so that every room can use them (io's
+// text toolkit, spherecal/io/text.h, builds on these for files). Thread-safe, no locale:
+// printf in the "C" locale, which the library never changes.
+#include <string>
+
+namespace spherecal {
+
+/// `value` as printf writes it with `format`, a single double conversion ("%.4g", "%.3f").
+std::string formatNumber(double value, const char* format);
+
+/// `decimals` digits after the point (printf "%.*f", as std::fixed streams it).
+std::string formatFixed(double value, int decimals);
+
+/// `digits` significant digits (printf "%.*g", as an ostream's default notation streams it).
+std::string formatSignificant(double value, int digits);
+
+}  // namespace spherecal

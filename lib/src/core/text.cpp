@@ -1,0 +1,29 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/text.h"
+
+#include <cstdio>
+
+namespace spherecal {
+namespace {
+
+template <class... Args>
+std::string printed(const char* format, Args... args) {
+  char buf[64];
+  const int n = std::snprintf(buf, sizeof buf, format, args...);
+  if (n < 0) return std::string();
+  if (static_cast<std::size_t>(n) < sizeof buf) return std::string(buf, static_cast<std::size_t>(n));
+  std::string out(static_cast<std::size_t>(n) + 1, '\0');  // e.g. "%.3f" of 1e300
+  std::snprintf(&out[0], out.size(), format, args...);
+  out.resize(static_cast<std::size_t>(n));
+  return out;
+}
+
+}  // namespace
+
+std::string formatNumber(double value, const char* format) { return printed(format, value); }
+
+std::string formatFixed(double value, int decimals) { return printed("%.*f", decimals, value); }
+
+std::string formatSignificant(double value, int digits) { return printed("%.*g", digits, value); }
+
+}  // namespace spherecal
