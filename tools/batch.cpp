@@ -121,7 +121,7 @@ int runMerge(const BatchArgs& args) {
     throw InvalidInput("batch --merge takes summaries, not a ROOT ('" + args.root +
                        "'): spherecal batch --merge S1.csv S2.csv ... -o OUT");
   std::vector<fs::path> inputs(args.merge.begin(), args.merge.end());
-  const SummaryTable merged = mergeSummaries(inputs);
+  const SummaryTable merged = mergeSummaries(inputs, "--merge");
   fs::path target = args.out;
   if (target.extension() != ".csv") target = target / "summary.csv";
   if (target.has_parent_path()) fs::create_directories(target.parent_path());
@@ -142,7 +142,7 @@ int runMerge(const BatchArgs& args) {
 int runBatchCommand(const BatchArgs& args) {
   if (!args.merge.empty()) return runMerge(args);
   if (args.root.empty()) throw InvalidInput("batch: ROOT is required (or --merge SUMMARY...)");
-  const BatchShard shard = args.shard.empty() ? BatchShard{} : parseShard(args.shard);
+  const BatchShard shard = args.shard.empty() ? BatchShard{} : parseShard(args.shard, "--shard");
   const fs::path out = args.out;
   fs::path summary = args.summary;
   if (summary.empty())

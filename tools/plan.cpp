@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal plan CELL.yaml -o DIR`: design a feasible pose set with the lowest predicted error.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include "command.h"
+#include "spherecal/error.h"
 #include "spherecal/planning/plan.h"
 
 namespace spherecal::cli {
@@ -25,6 +27,10 @@ int runPlan(const PlanArgs& args) {
     validateCell(cell, "--poses");
   }
   const PosePlan plan = planPoses(cell, args.seed, args.options);
+  // The library refuses a non-empty folder in its own words; the CLI names its option.
+  std::error_code ec;
+  if (!args.force && std::filesystem::is_directory(args.output, ec) && !std::filesystem::is_empty(args.output, ec))
+    throw InvalidInput(args.output + ": folder not empty (use --force to replace it)");
   writePlan(cell, plan, args.output, args.force);
   const AccuracyPrediction& p = plan.prediction;
   char buf[512];

@@ -250,7 +250,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) throw InvalidInput(dir.string() + ": exists and is not a folder");
     if (!fs::is_empty(dir, ec) && !force)
-      throw InvalidInput(dir.string() + ": folder not empty (use --force to replace it)");
+      throw InvalidInput(dir.string() + ": folder not empty (writePlan replaces it only when forced)");
   }
   AlignedVector<Eigen::Isometry3d> poses;
   for (const PoseGeometry& g : plan.poses) poses.push_back(g.T_BE);
@@ -317,14 +317,8 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
   if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
   ds.center_side = +1;
   ds.poses_path = "poses.csv";
+  out.truth = simTruthHeader(cfg, seed);
   SimTruth& truth = out.truth;
-  truth.setup = cfg.setup;
-  truth.preset = cfg.preset;
-  truth.seed = seed;
-  truth.T_true = cfg.transform;
-  truth.sphere_center = cfg.sphere_center;
-  truth.sphere_radius_true = R;
-  truth.sphere_radius_nominal = cfg.sphere_radius;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     const Eigen::Isometry3d& T_BE = poses[i];
     const Eigen::Vector3d c = cfg.setup == Setup::EyeToHand ? Eigen::Vector3d(cfg.transform.inverse() * (T_BE * cfg.sphere_center))

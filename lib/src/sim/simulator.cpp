@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Simulator core: presets, robot poses, line-profiler ray casting. Assumptions and their
-// sources: docs/simulator.md.
+// Simulator core: robot poses, line-profiler ray casting, the dataset (presets and config
+// validation: sim_config.cpp). Assumptions and their sources: docs/simulator.md.
 #include "spherecal/sim/simulator.h"
 
 #include <algorithm>
@@ -8,13 +8,20 @@
 #include <limits>
 #include <random>
 
+#include "sim_internal.h"
 #include "spherecal/error.h"
 
 namespace spherecal {
-namespace {
+namespace detail {
 
 constexpr double kPi = 3.14159265358979323846;
 double rad(double deg) { return deg * kPi / 180.0; }
+
+}  // namespace detail
+namespace {
+
+using detail::kPi;
+using detail::rad;
 
 using Rng = std::mt19937_64;
 
@@ -45,85 +52,6 @@ Eigen::Vector3d randomUnit(Rng& rng) {
   if (v.norm() < 1e-12) return Eigen::Vector3d::UnitX();
   return v.normalized();
 }
-
-void requirePositive(double value, const char* name) {
-  if (!(value > 0) || !std::isfinite(value))
-    throw InvalidInput(std::string("simulator config: ") + name + " must be > 0, got " +
-                       std::to_string(value));
-}
-
-void requireNonNegative(double value, const char* name) {
-  if (!(value >= 0) || !std::isfinite(value))
-    throw InvalidInput(std::string("simulator config: ") + name + " must be >= 0, got " +
-                       std::to_string(value));
-}
-
-void requireProbability(double value, const char* name) {
-  if (!(value >= 0 && value <= 1))
-    throw InvalidInput(std::string("simulator config: ") + name + " must be in [0, 1], got " +
-                       std::to_string(value));
-}
-
-/// lo <= hi, both in [min, max] (degrees).
-void requireRange(double lo, double hi, double min, double max, const char* name) {
-  if (!(lo >= min && hi <= max && lo <= hi))
-    throw InvalidInput(std::string("simulator config: ") + name + " must satisfy " + std::to_string(min) +
-                       " <= min <= max <= " + std::to_string(max) + ", got " + std::to_string(lo) + " / " +
-                       std::to_string(hi));
-}
-
-void validate(const SimConfig& c) {
-  if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
-    throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
-                       std::to_string(c.n_calibrate) + " + " + std::to_string(c.n_verify) + ")");
-  if (c.n_calibrate + c.n_verify > 999)
-    throw InvalidInput("simulator config: at most 999 samples (scans/NNN.pcd), got " +
-                       std::to_string(c.n_calibrate + c.n_verify));
-  const SimScanner& s = c.scanner;
-  if (s.points < 3) throw InvalidInput("simulator config: scanner.points must be >= 3");
-  requirePositive(s.reference_distance, "scanner.reference_distance");
-  requirePositive(s.z_half_range, "scanner.z_half_range");
-  requirePositive(s.fov_x, "scanner.fov_x");
-  requireNonNegative(s.noise_sigma, "scanner.noise_sigma");
-  requirePositive(s.noise_cos_floor, "scanner.noise_cos_floor");
-  if (s.z_half_range >= s.reference_distance)
-    throw InvalidInput("simulator config: scanner.z_half_range must be < reference_distance");
-  requirePositive(c.sphere_radius, "sphere_radius");
-  requirePositive(c.sphere_radius + c.radius_certificate_error, "true sphere radius");
-  if (c.sphere_radius + c.radius_certificate_error >= 2 * s.z_half_range)
-    throw InvalidInput("simulator config: the sphere (radius " + std::to_string(c.sphere_radius) +
-                       ") does not fit the scanner's Z range (2 x " +
-                       std::to_string(s.z_half_range) + ")");
-  if (!(c.offset_max_fraction >= 0 && c.offset_max_fraction < 1))
-    throw InvalidInput("simulator config: offset_max_fraction must be in [0, 1)");
-  if (c.robot.gross_errors < 0 || c.robot.gross_errors > c.n_calibrate)
-    throw InvalidInput("simulator config: robot.gross_errors must be in [0, n_calibrate]");
-  requireNonNegative(s.smooth_noise_sigma, "scanner.smooth_noise_sigma");
-  requirePositive(s.smooth_noise_pixels, "scanner.smooth_noise_pixels");
-  requireNonNegative(s.correlated_sigma, "scanner.correlated_sigma");
-  requireNonNegative(s.noise_profile_spread, "scanner.noise_profile_spread");
-  requirePositive(s.correlation_length, "scanner.correlation_length");
-  requireNonNegative(s.undulation_amplitude, "scanner.undulation_amplitude");
-  requirePositive(s.undulation_wavelength, "scanner.undulation_wavelength");
-  requireProbability(s.end_ramp_prob, "scanner.end_ramp_prob");
-  requireProbability(s.end_ramp_outward, "scanner.end_ramp_outward");
-  requirePositive(s.end_ramp_height, "scanner.end_ramp_height");
-  if (!(s.end_ramp_height_p90 >= s.end_ramp_height) || !std::isfinite(s.end_ramp_height_p90))
-    throw InvalidInput("simulator config: scanner.end_ramp_height_p90 must be >= end_ramp_height (" +
-                       std::to_string(s.end_ramp_height) + "), got " + std::to_string(s.end_ramp_height_p90));
-  requireRange(s.end_ramp_deg_min, s.end_ramp_deg_max, 0.0, 90.0, "scanner.end_ramp_deg_min/max");
-  requireProbability(s.end_bump_prob, "scanner.end_bump_prob");
-  requireProbability(s.end_bump_outward, "scanner.end_bump_outward");
-  requireNonNegative(s.end_bump_height, "scanner.end_bump_height");
-  requirePositive(s.end_bump_deg, "scanner.end_bump_deg");
-  requireProbability(s.depth_clip_prob, "scanner.depth_clip_prob");
-  requireRange(s.depth_clip_deg_min, s.depth_clip_deg_max, 0.0, 90.0, "scanner.depth_clip_deg_min/max");
-  requireProbability(s.fov_cut_prob, "scanner.fov_cut_prob");
-  requireRange(s.fov_cut_deg_min, s.fov_cut_deg_max, 0.0, 90.0, "scanner.fov_cut_deg_min/max");
-  requireNonNegative(c.robot.position_sigma, "robot.position_sigma");
-  requireNonNegative(c.robot.rotation_sigma_deg, "robot.rotation_sigma_deg");
-}
-
 /// tan of the half fan angle: the X field of view is quoted at the reference distance.
 double tanHalfFan(const SimScanner& s) { return 0.5 * s.fov_x / s.reference_distance; }
 
@@ -223,50 +151,6 @@ std::vector<double> drawOffsets(const SimConfig& cfg, int n, Rng& rng) {
   std::shuffle(u.begin(), u.end(), rng);
   return u;
 }
-
-// The real-noise preset's values (fitted: bench/results/simulator_noise.md, docs/simulator.md).
-constexpr int kRealNoisePoints = 670;           // 0.09 mm pixel pitch at z_ref: real spacing
-constexpr double kRealNoiseFov = 60.0;          // mm: the arc does not fill the FOV (real: 150)
-constexpr double kRealNoiseWhite = 0.002;       // mm, white along the ray
-constexpr double kRealNoiseSmooth = 0.020;       // mm, pixel-smoothed part
-constexpr double kRealNoiseSpread = 0.25;       // log-sd of the per-profile noise scale
-constexpr double kRealNoiseSmoothPixels = 0.75; // kernel sd, pixels
-constexpr double kRealNoiseOu = 0.015;          // mm, long-range part
-constexpr double kRealNoiseOuLength = 2.0;      // mm along the arc
-constexpr double kRealRampProb = 0.9;
-constexpr double kRealRampHeight = 0.08, kRealRampHeightP90 = 0.115;  // mm
-constexpr double kRealRampOutward = 0.95;
-constexpr double kRealRampDegMin = 10.0, kRealRampDegMax = 30.0;
-constexpr double kRealBumpProb = 0.99, kRealBumpDeg = 4.0, kRealBumpHeight = 0.0, kRealBumpOutward = 0.9;
-constexpr double kRealEndCos = 0.17;            // cos 80 deg: no signal beyond
-constexpr double kRealDropout = 0.01;
-constexpr double kRealBackgroundGap = 1.0;      // mm
-constexpr double kRealBackgroundHalfWidth = 40.0;
-constexpr double kRealDepthClipProb = 0.0, kRealFovCutProb = 0.0;
-
-SimConfig paperCell() {
-  SimConfig c;
-  c.preset = "paper";
-  c.setup = Setup::EyeToHand;
-  c.scanner.height_convention = true;  // Keyence reports height (z toward the head)
-  // Liu 2021 section 3: T_BC printed as [[0.7191 -0.0057 0.6916 1667.784] [0.7177 -0.0088
-  // 0.7143 668.698] [0.0018 -0.9704 0 1471.907]] (an affine estimate, not orthonormal: its
-  // first and third columns are nearly parallel). Nearby proper rotation: keep the third
-  // column's direction and y_C = -z_B, complete right-handed (the (2,1) entry flips sign).
-  const Eigen::Vector3d col3 = Eigen::Vector3d(0.6916, 0.7143, 0.0).normalized();
-  const Eigen::Vector3d col2(0, 0, -1);
-  const Eigen::Vector3d col1 = col2.cross(col3);
-  c.transform.setIdentity();
-  c.transform.linear().col(0) = col1;
-  c.transform.linear().col(1) = col2;
-  c.transform.linear().col(2) = col3;
-  c.transform.translation() = Eigen::Vector3d(1667.784, 668.698, 1471.907);
-  c.sphere_center = Eigen::Vector3d(0.0, 25.0, 145.0);  // 150 mm stem, tilted ~10 deg
-  // robot.systematic_mm stays 0: the issue asks for repeatability-class robot noise; see
-  // docs/simulator.md for what 0.05 mm of systematic robot error does to every method.
-  return c;
-}
-
 }  // namespace
 
 Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner) {
@@ -276,91 +160,6 @@ Eigen::Isometry3d scannerFrameToPhysical(const SimScanner& scanner) {
     T.translation() = Eigen::Vector3d(0, 0, scanner.reference_distance);
   }
   return T;
-}
-
-std::vector<std::string> simPresetNames() {
-  return {"paper", "clean", "hard", "eye-in-hand", "real-noise"};
-}
-
-SimConfig simPreset(const std::string& name) {
-  SimConfig c = paperCell();
-  if (name == "paper") return c;
-  if (name == "clean") {
-    c.preset = name;
-    c.scanner.noise_sigma = 0.002;
-    c.scanner.dropout_prob = 0.005;
-    c.scanner.dropout_end_prob = 0.1;
-    c.scanner.end_cluster_prob = 0.0;
-    c.scanner.spike_prob = 0.0;
-    c.scanner.ramp_amplitude = 0.0;
-    return c;
-  }
-  if (name == "hard") {
-    c.preset = name;
-    c.scanner.noise_sigma = 0.008;
-    c.scanner.end_cluster_points = 25;
-    c.scanner.end_cluster_amplitude = 0.8;
-    c.scanner.spike_prob = 0.45;
-    c.scanner.spike_amplitude = 0.6;
-    c.scanner.ramp_amplitude = 0.03;
-    c.scanner.dropout_prob = 0.03;
-    c.scanner.background = true;
-    c.robot.gross_errors = 2;
-    c.radius_certificate_error = 0.005;
-    return c;
-  }
-  if (name == "eye-in-hand") {
-    c.preset = name;
-    c.setup = Setup::EyeInHand;
-    c.scanner.height_convention = false;  // a range-convention head, to exercise both signs
-    // Scanner on a bracket: emitter 60 mm off the flange axis, 120 mm along it, looking along
-    // the flange z axis and turned 15 deg about it. T_EC = T_ES here (C = S).
-    c.transform.setIdentity();
-    c.transform.linear() = Eigen::AngleAxisd(rad(15.0), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    c.transform.translation() = Eigen::Vector3d(0.0, 60.0, 120.0);
-    c.sphere_center = Eigen::Vector3d(1400.0, 300.0, 350.0);  // p_B, sphere on a table
-    return c;
-  }
-  if (name == "real-noise") {
-    // The paper cell with the noise of real arcs, fitted from the 2,255 labelled real profiles
-    // of the Standard Sphere Seg Dataset V1 (bench/results/simulator_noise.md; each value's
-    // source in docs/simulator.md).
-    c.preset = name;
-    SimScanner& s = c.scanner;
-    s.points = kRealNoisePoints;
-    s.fov_x = kRealNoiseFov;
-    s.noise_sigma = kRealNoiseWhite;
-    s.smooth_noise_sigma = kRealNoiseSmooth;
-    s.smooth_noise_pixels = kRealNoiseSmoothPixels;
-    s.correlated_sigma = kRealNoiseOu;
-    s.correlation_length = kRealNoiseOuLength;
-    s.noise_profile_spread = kRealNoiseSpread;
-    s.end_ramp_prob = kRealRampProb;
-    s.end_ramp_height = kRealRampHeight;
-    s.end_ramp_height_p90 = kRealRampHeightP90;
-    s.end_ramp_outward = kRealRampOutward;
-    s.end_ramp_deg_min = kRealRampDegMin;
-    s.end_ramp_deg_max = kRealRampDegMax;
-    s.end_bump_prob = kRealBumpProb;
-    s.end_bump_deg = kRealBumpDeg;
-    s.end_bump_height = kRealBumpHeight;
-    s.end_bump_outward = kRealBumpOutward;
-    s.dropout_end_cos = kRealEndCos;
-    s.dropout_end_prob = 1.0;
-    s.dropout_prob = kRealDropout;
-    s.end_cluster_prob = 0.0;  // no outliers beyond max(0.1 mm, 6 sigma) on real arcs
-    s.spike_prob = 0.0;
-    s.ramp_amplitude = 0.0;    // the two-sided end ramps replace the one-sided ramp
-    s.background = true;
-    s.background_gap = kRealBackgroundGap;
-    s.background_half_width = kRealBackgroundHalfWidth;
-    s.depth_clip_prob = kRealDepthClipProb;
-    s.fov_cut_prob = kRealFovCutProb;
-    return c;
-  }
-  std::string names;
-  for (const std::string& n : simPresetNames()) names += (names.empty() ? "" : ", ") + n;
-  throw InvalidInput("unknown simulator preset '" + name + "', expected one of " + names);
 }
 
 pcl::PointCloud<pcl::PointXYZI>::Ptr simulateProfile(const SimScanner& s,
@@ -589,7 +388,7 @@ SimProfile simulateLabelledProfile(const SimScanner& s, const Eigen::Vector3d& c
 }
 
 SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
-  validate(cfg);
+  detail::validateSimConfig(cfg);
   Rng rng(seed);
   const int n = cfg.n_calibrate + cfg.n_verify;
   const double radius_true = cfg.sphere_radius + cfg.radius_certificate_error;
@@ -607,14 +406,8 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
   ds.poses_path = "poses.csv";
   ds.convention = PoseConvention::Quaternion;
 
+  out.truth = simTruthHeader(cfg, seed);
   SimTruth& truth = out.truth;
-  truth.setup = cfg.setup;
-  truth.preset = cfg.preset;
-  truth.seed = seed;
-  truth.T_true = cfg.transform;
-  truth.sphere_center = cfg.sphere_center;
-  truth.sphere_radius_true = radius_true;
-  truth.sphere_radius_nominal = cfg.sphere_radius;
 
   const std::vector<double> offsets = drawOffsets(cfg, n, rng);
   std::vector<int> gross_idx(cfg.n_calibrate);
@@ -695,7 +488,7 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
 
 AlignedVector<Eigen::Isometry3d> simulateFreshPoses(const SimConfig& cfg, std::size_t count,
                                                     std::uint64_t seed) {
-  validate(cfg);
+  detail::validateSimConfig(cfg);
   Rng rng(seed);
   const double radius_true = cfg.sphere_radius + cfg.radius_certificate_error;
   AlignedVector<Eigen::Isometry3d> poses;

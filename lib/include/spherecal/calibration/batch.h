@@ -43,8 +43,9 @@ struct BatchShard {
   unsigned count = 1;  ///< N >= 1
   bool contains(const std::string& relative_path) const;
 };
-/// Parse "K/N" (1 <= K <= N). \throws InvalidInput naming `text`.
-BatchShard parseShard(const std::string& text);
+/// Parse "K/N" (1 <= K <= N). \throws InvalidInput naming `what` and `text` ("shard 3/2: K
+/// out of range ..."; the CLI passes its option's name).
+BatchShard parseShard(const std::string& text, const std::string& what = "shard");
 
 /// One dataset of a batch.
 struct BatchDataset {
@@ -148,7 +149,8 @@ struct SummaryTable {
 SummaryTable readSummary(const std::filesystem::path& path);
 /// Join shard summaries: same header required, rows sorted by dataset; a dataset present in
 /// two inputs throws InvalidInput naming both. \throws IoError, InvalidInput.
-SummaryTable mergeSummaries(const std::vector<std::filesystem::path>& paths);
+SummaryTable mergeSummaries(const std::vector<std::filesystem::path>& paths,
+                            const std::string& what = "merging summaries");
 std::string summaryTableToCsv(const SummaryTable& table);
 
 }  // namespace spherecal

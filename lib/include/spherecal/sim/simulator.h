@@ -189,6 +189,10 @@ struct SimTruth {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
+/// The truth of a dataset simulated from `config` with `seed`, before its samples: setup,
+/// preset, seed, transform, sphere centre, true radius (nominal + certificate error).
+SimTruth simTruthHeader(const SimConfig& config, std::uint64_t seed);
+
 struct SimulatedDataset {
   Dataset dataset;  ///< reported poses, scan names "scans/NNN.pcd" (relative)
   std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> profiles;  ///< one per sample, mm

@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Batch: finding the dataset manifests under a root, sharding them, and what is up to date.
+#include "spherecal/calibration/batch.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/text.h"
+
+namespace spherecal {
+namespace fs = std::filesystem;
+
+namespace {
+
+bool hasYamlExtension(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext == ".yaml" || ext == ".yml";
+}
+
+/// `p` without a trailing separator, so lexically_relative works on "archive/".
+fs::path withoutTrailingSeparator(const fs::path& p) {
+  return p.has_filename() || !p.has_parent_path() ? p : p.parent_path();
+}
+}  // namespace
+
+std::uint64_t fnv1a64(std::string_view text) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+bool BatchShard::contains(const std::string& relative_path) const {
+  return count <= 1 || fnv1a64(relative_path) % count == index - 1;
+}
+
+BatchShard parseShard(const std::string& text, const std::string& what) {
+  const auto slash = text.find('/');
+  auto bad = [&](const std::string& why) {
+    return InvalidInput(what + " " + text + ": " + why + " (expected K/N with 1 <= K <= N, e.g. 2/8)");
+  };
+  if (slash == std::string::npos) throw bad("no '/'");
+  auto parse = [&](const std::string& s) -> unsigned {
+    if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos)
+      throw bad(quoteInput(s) + " is not a positive integer");
+    return static_cast<unsigned>(std::stoul(s));
+  };
+  BatchShard shard;
+  shard.index = parse(text.substr(0, slash));
+  shard.count = parse(text.substr(slash + 1));
+  if (shard.count == 0) throw bad("N must be at least 1");
+  if (shard.index < 1 || shard.index > shard.count) throw bad("K out of range");
+  return shard;
+}
+
+bool looksLikeDatasetManifest(const fs::path& path) {
+  if (isDatasetManifest(path)) return true;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::string line;
+  std::size_t bytes = 0;
+  while (bytes < 65536 && std::getline(in, line)) {
+    bytes += line.size() + 1;
+    if (line.rfind("spherecal_dataset", 0) != 0) continue;
+    const auto colon = line.find_first_not_of(" \t", 17);
+    if (colon != std::string::npos && line[colon] == ':') return true;
+  }
+  return false;
+}
+
+std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path& out,
+                                           const BatchShard& shard) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec))
+    throw IoError(root.string() + ": not a directory (batch ROOT)");
+  const fs::path base = withoutTrailingSeparator(root);
+  const bool out_exists = fs::exists(out, ec);
+
+  std::vector<BatchDataset> found;
+  fs::recursive_directory_iterator it(root, fs::directory_options::skip_permission_denied, ec);
+  if (ec) throw IoError(root.string() + ": cannot list: " + ec.message());
+  for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) throw IoError(root.string() + ": cannot list: " + ec.message());
+    const fs::directory_entry& entry = *it;
+    std::error_code e2;
+    if (entry.is_directory(e2) && !entry.is_symlink(e2)) {
+      if (out_exists && fs::equivalent(entry.path(), out, e2)) it.disable_recursion_pending();
+      continue;
+    }
+    if (!hasYamlExtension(entry.path()) || !entry.is_regular_file(e2)) continue;
+    const std::string rel = entry.path().lexically_relative(base).generic_string();
+    if (!shard.contains(rel)) continue;
+    if (!looksLikeDatasetManifest(entry.path())) continue;
+    BatchDataset d;
+    d.relative = rel;
+    d.manifest = entry.path();
+    const fs::path rel_path(rel);
+    d.result = out / rel_path.parent_path() / (rel_path.stem().string() + ".result.yaml");
+    found.push_back(std::move(d));
+  }
+  std::sort(found.begin(), found.end(),
+            [](const BatchDataset& a, const BatchDataset& b) { return a.relative < b.relative; });
+  std::map<fs::path, std::string> owner;
+  for (BatchDataset& d : found) {
+    auto [pos, inserted] = owner.emplace(d.result, d.relative);
+    if (!inserted)
+      d.collision = "result path " + d.result.string() + " is also the result of " + pos->second +
+                    " (rename one manifest)";
+  }
+  return found;
+}
+
+bool isResultUpToDate(const Dataset& dataset, const fs::path& result) {
+  std::error_code ec;
+  const fs::file_time_type t_result = fs::last_write_time(result, ec);
+  if (ec) return false;
+  auto older = [&](const fs::path& input) {
+    std::error_code e;
+    const fs::file_time_type t = fs::last_write_time(input, e);
+    return !e && t < t_result;
+  };
+  if (!older(dataset.manifest_path) || !older(dataset.poses_path)) return false;
+  for (const DatasetSample& s : dataset.samples)
+    if (!older(s.scan_path)) return false;
+  return true;
+}
+
+std::size_t removeStaleTemporaries(const std::vector<BatchDataset>& datasets,
+                                   const fs::path& summary) {
+  std::map<fs::path, std::set<std::string>> prefixes;  // dir -> ".NAME.tmp."
+  for (const BatchDataset& d : datasets)
+    prefixes[d.result.parent_path()].insert("." + d.result.filename().string() + ".tmp.");
+  prefixes[summary.parent_path()].insert("." + summary.filename().string() + ".tmp.");
+  std::size_t removed = 0;
+  for (const auto& [dir, names] : prefixes) {
+    std::error_code ec;
+    fs::directory_iterator it(dir.empty() ? fs::path(".") : dir, ec);
+    if (ec) continue;  // not created yet: nothing stale
+    for (; it != fs::directory_iterator(); it.increment(ec)) {
+      if (ec) break;
+      const std::string name = it->path().filename().string();
+      if (name.empty() || name[0] != '.') continue;
+      const auto tmp = name.find(".tmp.");
+      if (tmp == std::string::npos) continue;
+      if (!names.count(name.substr(0, tmp + 5))) continue;
+      std::error_code e2;
+      if (fs::remove(it->path(), e2)) ++removed;
+    }
+  }
+  return removed;
+}
+}  // namespace spherecal

@@ -1,0 +1,186 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Batch: the summary CSV (columns, writing, reading back, merging shards).
+#include "spherecal/calibration/batch.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/text.h"
+
+namespace spherecal {
+namespace fs = std::filesystem;
+
+namespace {
+
+/// A summary figure: 9 significant digits, "nan" (never "-nan"), "inf", "-inf".
+std::string summaryNumber(double v) { return std::isnan(v) ? "nan" : formatSignificant(v, 9); }
+}  // namespace
+
+const std::vector<std::string>& summaryColumns() {
+  static const std::vector<std::string> columns = {
+      "dataset", "status", "message", "rms",  "max",     "mean",     "count",
+      "verify_rms", "verify_max", "verify_count", "tx", "ty", "tz", "rx", "ry", "rz",
+      "method", "profiles", "result", "elapsed_s"};
+  return columns;
+}
+
+std::string summaryToCsv(std::vector<BatchRow> rows) {
+  std::sort(rows.begin(), rows.end(),
+            [](const BatchRow& a, const BatchRow& b) { return a.dataset < b.dataset; });
+  std::string out;
+  appendCsvRow(out, summaryColumns());
+  for (const BatchRow& r : rows) {
+    std::vector<std::string> f;
+    f.reserve(summaryColumns().size());
+    f.push_back(r.dataset);
+    f.push_back(toString(r.status));
+    f.push_back(r.message);
+    const bool c = r.calibrate.has_value();
+    f.push_back(c ? summaryNumber(r.calibrate->rms) : "");
+    f.push_back(c ? summaryNumber(r.calibrate->max) : "");
+    f.push_back(c ? summaryNumber(r.calibrate->mean) : "");
+    f.push_back(c ? std::to_string(r.calibrate->count) : "");
+    const bool v = r.verify.has_value();
+    f.push_back(v ? summaryNumber(r.verify->rms) : "");
+    f.push_back(v ? summaryNumber(r.verify->max) : "");
+    f.push_back(v ? std::to_string(r.verify->count) : "");
+    for (int k = 0; k < 3; ++k) f.push_back(r.translation ? summaryNumber((*r.translation)[k]) : "");
+    for (int k = 0; k < 3; ++k) f.push_back(r.rotation_deg ? summaryNumber((*r.rotation_deg)[k]) : "");
+    f.push_back(r.method);
+    f.push_back(std::to_string(r.profiles));
+    f.push_back(r.result);
+    f.push_back(formatFixed(r.elapsed_s, 3));
+    appendCsvRow(out, f);
+  }
+  return out;
+}
+
+void writeSummary(const std::vector<BatchRow>& rows, const fs::path& path) {
+  if (path.has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(path.parent_path(), ec);
+  }
+  writeFileAtomic(path, summaryToCsv(rows));
+}
+
+SummaryTable readSummary(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path.string() + ": cannot open summary");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+
+  std::vector<std::vector<std::string>> records;
+  std::vector<int> record_line;
+  std::vector<std::string> record;
+  std::string field;
+  bool quoted = false, field_started = false;
+  int line = 1, start_line = 1;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"') {
+        if (i + 1 < text.size() && text[i + 1] == '"') {
+          field += '"';
+          ++i;
+        } else {
+          quoted = false;
+        }
+      } else {
+        if (c == '\n') ++line;
+        field += c;
+      }
+      continue;
+    }
+    if (c == '"' && field.empty() && !field_started) {
+      quoted = true;
+      field_started = true;
+    } else if (c == ',') {
+      record.push_back(std::move(field));
+      field.clear();
+      field_started = false;
+    } else if (c == '\n' || c == '\r') {
+      if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
+      record.push_back(std::move(field));
+      field.clear();
+      field_started = false;
+      if (!(record.size() == 1 && record[0].empty())) {
+        records.push_back(std::move(record));
+        record_line.push_back(start_line);
+      }
+      record.clear();
+      ++line;
+      start_line = line;
+    } else {
+      field += c;
+      field_started = true;
+    }
+  }
+  if (quoted) throw InvalidInput(path.string() + ":" + std::to_string(start_line) + ": unterminated quoted field");
+  if (field_started || !record.empty()) {
+    record.push_back(std::move(field));
+    records.push_back(std::move(record));
+    record_line.push_back(start_line);
+  }
+  if (records.empty()) throw InvalidInput(path.string() + ": empty summary (no header row)");
+  SummaryTable table;
+  table.header = std::move(records[0]);
+  if (table.header.empty() || table.header[0] != "dataset")
+    throw InvalidInput(path.string() + ":1: first column is " +
+                       quoteInput(table.header.empty() ? std::string() : table.header[0]) +
+                       ", expected 'dataset' (not a spherecal batch summary)");
+  for (std::size_t r = 1; r < records.size(); ++r) {
+    if (records[r].size() != table.header.size())
+      throw InvalidInput(path.string() + ":" + std::to_string(record_line[r]) + ": " +
+                         std::to_string(records[r].size()) + " fields, expected " +
+                         std::to_string(table.header.size()) + " (as in the header)");
+    table.rows.push_back(std::move(records[r]));
+  }
+  return table;
+}
+
+SummaryTable mergeSummaries(const std::vector<fs::path>& paths, const std::string& what) {
+  if (paths.empty()) throw InvalidInput(what + ": no summary given");
+  SummaryTable merged;
+  std::map<std::string, std::string> seen;  // dataset -> summary path
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    SummaryTable t = readSummary(paths[i]);
+    if (i == 0) {
+      merged.header = t.header;
+    } else if (t.header != merged.header) {
+      throw InvalidInput(paths[i].string() + ":1: header differs from " + paths[0].string() +
+                         "'s (summaries from different spherecal versions?)");
+    }
+    for (auto& row : t.rows) {
+      auto [pos, inserted] = seen.emplace(row[0], paths[i].string());
+      if (!inserted)
+        throw InvalidInput(what + ": dataset " + row[0] + " is in both " + pos->second + " and " +
+                           paths[i].string() + " (overlapping shards?)");
+      merged.rows.push_back(std::move(row));
+    }
+  }
+  std::sort(merged.rows.begin(), merged.rows.end(),
+            [](const std::vector<std::string>& a, const std::vector<std::string>& b) {
+              return a[0] < b[0];
+            });
+  return merged;
+}
+
+std::string summaryTableToCsv(const SummaryTable& table) {
+  std::string out;
+  appendCsvRow(out, table.header);
+  for (const auto& row : table.rows) appendCsvRow(out, row);
+  return out;
+}
+
+}  // namespace spherecal

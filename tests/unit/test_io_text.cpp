@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The text toolkit (spherecal/text.h, spherecal/io/text.h): the exact text every writer relies on.
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "spherecal/io/text.h"
+
+namespace spherecal {
+namespace {
+
+TEST(IoText, MessageNumbersArePrintfs) {
+  EXPECT_EQ(formatNumber(3.14159, "%.4g"), "3.142");
+  EXPECT_EQ(formatNumber(2.5, "%.1f"), "2.5");
+  EXPECT_EQ(formatFixed(-0.00049, 3), "-0.000");
+  EXPECT_EQ(formatFixed(1e300, 2).size(), 304u);  // longer than any fixed buffer
+  EXPECT_EQ(formatSignificant(123456789.0, 4), "1.235e+08");
+  EXPECT_EQ(formatSignificant(std::numeric_limits<double>::infinity(), 6), "inf");
+}
+
+TEST(IoText, RoundTripIsShortestThatReadsBack) {
+  EXPECT_EQ(formatRoundTrip(0.1), "0.1");
+  EXPECT_EQ(formatRoundTrip(0.1, 15), "0.1");
+  EXPECT_EQ(formatRoundTrip(1.0 / 3.0), "0.3333333333333333");
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1e4, 1e4);
+  for (int i = 0; i < 1000; ++i) {
+    const double v = u(rng);
+    SCOPED_TRACE(i);
+    EXPECT_EQ(std::strtod(formatRoundTrip(v).c_str(), nullptr), v);
+    EXPECT_EQ(std::strtod(yamlNumber(v).c_str(), nullptr), v);
+  }
+}
+
+TEST(IoText, YamlNumbersAndScalars) {
+  EXPECT_EQ(yamlNumber(std::nan("")), ".nan");
+  EXPECT_EQ(yamlNumber(-std::numeric_limits<double>::infinity()), "-.inf");
+  EXPECT_EQ(yamlScalar("scans/000.pcd"), "scans/000.pcd");
+  EXPECT_EQ(yamlScalar(""), "\"\"");
+  EXPECT_EQ(yamlScalar("yes"), "\"yes\"");
+  EXPECT_EQ(yamlScalar("12"), "\"12\"");
+  EXPECT_EQ(yamlScalar("a b: \"c\"\n\x01"), "\"a b: \\\"c\\\"\\n\\x01\"");
+  EXPECT_EQ(yamlFlowSequence({"1", "2", "3"}), "[1, 2, 3]");
+  EXPECT_EQ(yamlFlowSequence(std::vector<std::string>{}), "[]");
+  EXPECT_EQ(yamlFlowSequence(Eigen::Vector3d(0.5, -1, 2), yamlNumber), "[0.5, -1, 2]");
+}
+
+TEST(IoText, CsvFieldsFollowRfc4180) {
+  EXPECT_EQ(csvField("plain"), "plain");
+  EXPECT_EQ(csvField("a,b"), "\"a,b\"");
+  EXPECT_EQ(csvField("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(csvField("two\nlines"), "\"two\nlines\"");
+  EXPECT_EQ(csvField("cr\r"), "\"cr\r\"");
+  std::string row;
+  appendCsvRow(row, {"a", "b,c", ""});
+  EXPECT_EQ(row, "a,\"b,c\",\n");
+}
+
+}  // namespace
+}  // namespace spherecal
