@@ -56,6 +56,9 @@ int runImport(const ImportArgs& a) {
   }
   o.output = a.output;
   o.keep_label = a.keep_label;
+  o.names = {"--units", "--profile-units", "--radius", "--center", "--keep-label"};
+  o.profile.opencv.key_name = "--key";
+  o.profile.columns.columns_name = "--columns";
   o.profile.format = vendor::parseProfileTextFormat(a.profile_format, "--profile-format");
   if (!a.columns.empty()) o.profile.columns.columns = splitList(a.columns);
   if (!a.fields.empty()) o.profile.opencv.fields = splitList(a.fields);

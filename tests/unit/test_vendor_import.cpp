@@ -132,13 +132,13 @@ TEST(VendorImport, OptionAndOutputErrors) {
   dir.write("in/a.csv", "x,z\n1,2\n");
   ImportOptions o = options(dir, "x,y,z,a,b,c\n0,0,0,0,0,0\n");
   o.keep_label = 1;
-  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("a.csv: a label is to be kept (--keep-label) but the profile has no label column"));
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("a.csv: a label is to be kept (keep_label) but the profile has no label column"));
   o.keep_label.reset();
   o.units = "inch";
-  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("--units: unknown units 'inch'"));
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("units: unknown units 'inch'"));
   o.units = "mm";
   o.sphere_center = Eigen::Vector3d(0, std::nan(""), 0);
-  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("--center: nan is not a sensible coordinate"));
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr("sphere_center: nan is not a sensible coordinate"));
   o.sphere_center.reset();
   o.output = dir / "missing" / "out";
   EXPECT_THROW(importDataset(o), IoError);

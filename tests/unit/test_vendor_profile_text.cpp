@@ -112,7 +112,7 @@ TEST(VendorColumns, HeaderlessHeaderCommentHeaderAndDelimiters) {
 
 TEST(VendorColumnsErrors, EachNamesFileAndLine) {
   const std::vector<std::tuple<std::string, ColumnsOptions, std::string>> cases = {
-      {"1,2,3\n", {}, "p.csv:1: 3 columns and no header: name them (--columns x,y,z or x,z,label"},
+      {"1,2,3\n", {}, "p.csv:1: 3 columns and no header: name them (columns x,y,z or x,z,label"},
       {"x,z\n1,2\n3\n", {}, "p.csv:3: 1 fields, expected 2 (x,z)"},
       {"x,z\n1,2\n3,q\n", {}, "p.csv:3: z: 'q' is not a number"},
       {"x,z\n1,2\n3,inf\n", {}, "p.csv:3: z: 'inf' is not finite"},
@@ -123,7 +123,7 @@ TEST(VendorColumnsErrors, EachNamesFileAndLine) {
       {"x,y\n1,2\n", {}, "p.csv:1: columns 'x,y' lack x or z"},
       {"x,x,z\n1,2,3\n", {}, "p.csv:1: column 'x' named twice"},
       {"# nothing\n\n", {}, "p.csv: no points in the profile"},
-      {"x,z\n1,2\n", named({"x", "z", "label"}), "p.csv:1: header has 2 columns, --columns names 3"},
+      {"x,z\n1,2\n", named({"x", "z", "label"}), "p.csv:1: header has 2 columns, columns names 3"},
       {"x,z\n\"1,2\n", {}, "p.csv:2: unterminated quoted field"},
   };
   for (const auto& [text, options, expected] : cases) {
