@@ -15,6 +15,7 @@
 #include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/text.h"
 #include "spherecal/vendor/robot_program.h"
 
 namespace spherecal {
@@ -87,12 +88,8 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, doubl
   return out;
 }
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-std::string vec(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]"; }
+std::string num(double v) { return formatSignificant(v, 6); }
+std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, num); }
 
 std::vector<vendor::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
                                            PoseConvention convention) {
@@ -252,7 +249,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) throw InvalidInput(dir.string() + ": exists and is not a folder");
     if (!fs::is_empty(dir, ec) && !force)
-      throw InvalidInput(dir.string() + ": folder not empty (use --force to replace it)");
+      throw InvalidInput(dir.string() + ": folder not empty (writePlan replaces it only when forced)");
   }
   AlignedVector<Eigen::Isometry3d> poses;
   for (const PoseGeometry& g : plan.poses) poses.push_back(g.T_BE);
@@ -319,14 +316,8 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
   if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
   ds.center_side = +1;
   ds.poses_path = "poses.csv";
+  out.truth = simTruthHeader(cfg, seed);
   SimTruth& truth = out.truth;
-  truth.setup = cfg.setup;
-  truth.preset = cfg.preset;
-  truth.seed = seed;
-  truth.T_true = cfg.transform;
-  truth.sphere_center = cfg.sphere_center;
-  truth.sphere_radius_true = R;
-  truth.sphere_radius_nominal = cfg.sphere_radius;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     const Eigen::Isometry3d& T_BE = poses[i];
     const Eigen::Vector3d c = cfg.setup == Setup::EyeToHand ? Eigen::Vector3d(cfg.transform.inverse() * (T_BE * cfg.sphere_center))
