@@ -10,9 +10,12 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
   endif()
   add_library(spherecal_${room} STATIC ${_src})
   set_target_properties(spherecal_${room} PROPERTIES EXPORT_NAME ${room})
+  # Each room has its own include root (include/<room>/spherecal/...): a room sees only its
+  # own headers and those of the rooms it links, so a wrong-way include fails to build.
   target_include_directories(spherecal_${room} PUBLIC
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include/${room}>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  install(DIRECTORY include/${room}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   target_compile_features(spherecal_${room} PUBLIC cxx_std_17)
   list(APPEND _targets spherecal_${room})
 endforeach()
@@ -68,4 +71,3 @@ install(TARGETS spherecal ${_targets} EXPORT spherecalTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -30,11 +30,7 @@ ProfileFitMethod parseMethod(const std::string& text) {
                      "', expected least-squares, paper or best");
 }
 
-std::string fmt(double v, int prec = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-  return buf;
-}
+std::string fmt(double v, int prec = 4) { return formatFixed(v, prec); }
 
 int runFit(const FitArgs& a) {
   if (!(a.radius > 0) || !std::isfinite(a.radius))

@@ -2,7 +2,6 @@
 #include "spherecal/calibration/calibrate.h"
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include "spherecal/calibration/measure.h"
@@ -28,11 +27,7 @@ Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXY
   return measureProfile(cloud, fit_options, sample.T_BE, sample.side);
 }
 
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g", v);
-  return buf;
-}
+std::string shortNumber(double v) { return formatSignificant(v, 4); }
 
 /// The manifest's section band as RadiusBand sees it, and the per-sample extras.
 struct SectionBandCheck {

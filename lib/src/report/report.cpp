@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/poses.h"
 #include "spherecal/report/html.h"
@@ -78,10 +79,7 @@ std::string statsRow(const std::string& name, const ResidualStats& s) {
 Eigen::Vector3d rotationSpreadDeg(const Dataset& ds) {
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   for (const DatasetSample& s : ds.samples) sum += s.T_BE.linear();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sum, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  const Eigen::Matrix3d mean = svd.matrixU() * d * svd.matrixV().transpose();
+  const Eigen::Matrix3d mean = nearestRotation(sum);  // the chordal mean rotation
   Eigen::Vector3d acc = Eigen::Vector3d::Zero();
   for (const DatasetSample& s : ds.samples) {
     const Eigen::AngleAxisd aa(s.T_BE.linear() * mean.transpose());

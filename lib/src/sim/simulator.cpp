@@ -20,7 +20,7 @@ double rad(double deg) { return degToRad(deg); }
 }  // namespace detail
 namespace {
 
-using detail::kPi;
+
 using detail::rad;
 
 using Rng = std::mt19937_64;
