@@ -192,7 +192,7 @@ void BM_CentreVsRadius(benchmark::State& state) {
     o.sphere_radius = R;
     try {
       const ProfileFitResult r = fitProfile(*test::toCloud<pcl::PointXYZI>(a), o);
-      const SectionCenter c = sectionToSphereCenter(r.fit, R, +1);
+      const SectionCenter c = sectionToSphereCenter(r.fit, R, Side::Plus);
       const Eigen::Vector3d truth(s.cx, std::sqrt(R * R - s.r * s.r), s.cz);
       e += (c.center - truth).squaredNorm();
       ey += std::pow(c.center.y() - truth.y(), 2);

@@ -71,7 +71,7 @@ void BM_PairedEstimator(benchmark::State& state) {
   Eigen::Matrix3Xd src(3, cfg.n), tgt(3, cfg.n);
   for (int i = 0; i < cfg.n; ++i) {
     const auto& o = d.obs[static_cast<std::size_t>(i)];
-    src.col(i) = Eigen::Vector3d(o.x, o.side * o.d, o.z);
+    src.col(i) = Eigen::Vector3d(o.x, spherecal::sign(o.side) * o.d, o.z);
     tgt.col(i) = o.T_BE * d.p_true;
   }
   const Eigen::VectorXd w = Eigen::VectorXd::Ones(cfg.n);

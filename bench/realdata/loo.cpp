@@ -135,7 +135,7 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
     try {
       const CircleFit fit = circleOf(*clouds[i], ds.sphere_radius);
       row.radius[i] = fit.circle.r;
-      const SectionCenter sc = sectionToSphereCenter(fit, ds.sphere_radius, +1);
+      const SectionCenter sc = sectionToSphereCenter(fit, ds.sphere_radius, Side::Plus);
       HandEyeObservation o;
       o.x = sc.center.x();
       o.z = sc.center.z();

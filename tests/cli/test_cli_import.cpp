@@ -166,7 +166,7 @@ TEST(CliImport, ValidSmallCellImports) {
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
   EXPECT_EQ(ds.setup, Setup::EyeInHand);
-  EXPECT_EQ(ds.center_side, -1);
+  EXPECT_EQ(ds.center_side, Side::Minus);
   EXPECT_DOUBLE_EQ(ds.samples[2].T_BE.translation().x(), 200);
   EXPECT_EQ(loadProfile(ds.samples[0].scan_path).cloud->size(), 40u);
 }

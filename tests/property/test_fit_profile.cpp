@@ -493,7 +493,7 @@ TEST(FitProfile, CovarianceMatchesSpreadAndSphereCentre) {
     std::mt19937 rng(3000 + seed);
     const Arc arc = makeArc(s, rng);
     const ProfileFitResult r = fitPoints(arc.points, ProfileFitMethod::Best, R);
-    const SectionCenter c = sectionToSphereCenter(r.fit, R, +1);
+    const SectionCenter c = sectionToSphereCenter(r.fit, R, Side::Plus);
     const Eigen::Vector3d truth(s.cx, std::sqrt(R * R - s.r * s.r), s.cz);
     e.row(seed) = (c.center - truth).transpose();
     mean_cov += c.covariance / seeds;

@@ -327,7 +327,7 @@ TEST(HandEye, DegeneratePoseSetsThrowWithExplanation) {
     spherecal::test::synthTruth(setup, T, p);
     for (std::size_t i = 0; i < d.obs.size(); ++i) {
       auto& o = d.obs[i];
-      const Eigen::Vector3d c(o.x, o.side * o.d, o.z);
+      const Eigen::Vector3d c(o.x, spherecal::sign(o.side) * o.d, o.z);
       const Eigen::Matrix3d Ri =
           Eigen::AngleAxisd(0.05 * static_cast<double>(i), axis).toRotationMatrix();
       o.T_BE.linear() =
@@ -347,7 +347,7 @@ TEST(HandEye, DegeneratePoseSetsThrowWithExplanation) {
       o.x = -30 + 2.0 * static_cast<double>(i);
       o.z = 200 + 1.0 * static_cast<double>(i);
       o.d = 8;
-      o.side = +1;
+      o.side = spherecal::Side::Plus;
     }
     m = degenerateMessage(
         [&] { spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::Best, &d)); });
@@ -356,7 +356,7 @@ TEST(HandEye, DegeneratePoseSetsThrowWithExplanation) {
     d = makeHandEye(cfg, 5);
     for (auto& o : d.obs) {
       o.d = 8;
-      o.side = +1;
+      o.side = spherecal::Side::Plus;
     }
     m = degenerateMessage([&] {
       spherecal::solveHandEye(d.obs, optionsFor(setup, HandEyeMethod::PaperBaseline, &d));
@@ -392,7 +392,7 @@ TEST(HandEye, BadInputThrowsInvalidInputNamingObservation) {
   obs[1].covariance(0, 0) = -1;
   expectInvalid(obs, o, "observation 1: centre covariance");
   obs = d.obs;
-  obs[3].side = 2;
+  obs[3].side = static_cast<spherecal::Side>(2);  // not an enumerator: the check must catch it
   expectInvalid(obs, o, "observation 3: side 2");
   HandEyeOptions bad = o;
   bad.robot_sigma = -0.1;

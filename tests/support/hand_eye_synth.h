@@ -101,9 +101,9 @@ inline void synthPose(const SynthConfig& cfg, const Eigen::Isometry3d& T, const 
   const double R = cfg.sphere_radius + cfg.radius_offset;  // the radius the scanner sees
   r = ur(rng) * R;
   const double d = std::sqrt(R * R - r * r);
-  side = cfg.random_sides && coin(rng) < 0.5 ? -1 : +1;
+  side = cfg.random_sides && coin(rng) < 0.5 ? Side::Minus : Side::Plus;
   xdz = Eigen::Vector3d(ux(rng), d, uz(rng));
-  const Eigen::Vector3d c(xdz(0), side * d, xdz(2));
+  const Eigen::Vector3d c(xdz(0), sign(side) * d, xdz(2));
   const Eigen::Matrix3d nominal =
       (Eigen::AngleAxisd(3.14159265358979323846, Eigen::Vector3d::UnitX())).toRotationMatrix();
   T_BE = Eigen::Isometry3d::Identity();
@@ -142,7 +142,7 @@ inline SynthData makeHandEye(const SynthConfig& cfg, unsigned seed) {
   for (int i = 0; i < cfg.n; ++i) {
     Eigen::Vector3d xdz;
     double r = 0;
-    Side side = +1;
+    Side side = Side::Plus;
     Eigen::Isometry3d T_BE;
     synthPose(cfg, s.T_true, s.p_true, rng, xdz, r, side, T_BE);
     if (cfg.robot_systematic > 0) {
@@ -212,7 +212,7 @@ inline double predictionError(const SynthConfig& cfg, const Eigen::Matrix4d& mat
     HandEyeObservation o;
     Eigen::Vector3d xdz;
     double r = 0;
-    Side side = +1;
+    Side side = Side::Plus;
     synthPose(cfg, T, p, rng, xdz, r, side, o.T_BE);
     o.x = xdz(0);
     o.d = xdz(1);

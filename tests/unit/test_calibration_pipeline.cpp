@@ -57,7 +57,7 @@ TEST(EmbedderPipeline, HandComposedCalibrationEqualsCalibrate) {
     SectionCenter section;
     try {
       fit = fitProfile(*p.cloud, fo);
-      section = sectionToSphereCenter(fit.fit, ds.sphere_radius, +1);
+      section = sectionToSphereCenter(fit.fit, ds.sphere_radius, Side::Plus);
     } catch (const DegenerateData&) {
       continue;  // a rejected profile: calibrate() reports it, the solver never sees it
     }

@@ -188,8 +188,8 @@ CircleFit fitWith(const Circle& c, double var_r, double var_x = 1e-6) {
 TEST(SectionToSphereCenter, Equation3AndItsSigns) {
   const double R = 15;
   const CircleFit f = fitWith({2, 100, 9}, 1e-6);
-  const SectionCenter plus = sectionToSphereCenter(f, R, +1);
-  const SectionCenter minus = sectionToSphereCenter(f, R, -1);
+  const SectionCenter plus = sectionToSphereCenter(f, R, Side::Plus);
+  const SectionCenter minus = sectionToSphereCenter(f, R, Side::Minus);
   EXPECT_DOUBLE_EQ(plus.d, 12.0);
   EXPECT_EQ(plus.center, Eigen::Vector3d(2, 12, 100));
   EXPECT_EQ(minus.center, Eigen::Vector3d(2, -12, 100));
@@ -201,7 +201,7 @@ TEST(SectionToSphereCenter, CovarianceIsTheLinearPropagation) {
   for (double r : {3.0, 9.0, 13.5, 14.5}) {
     SCOPED_TRACE(r);
     const CircleFit f = fitWith({2, 100, r}, sr * sr);
-    const SectionCenter c = sectionToSphereCenter(f, R, +1);
+    const SectionCenter c = sectionToSphereCenter(f, R, Side::Plus);
     // Numerical Jacobian of y(r).
     const double h = 1e-6;
     const double dy = (std::sqrt(R * R - (r + h) * (r + h)) - std::sqrt(R * R - (r - h) * (r - h))) / (2 * h);
@@ -218,7 +218,7 @@ TEST(SectionToSphereCenter, RadiusAboveRWithinNoiseIsClipped) {
   const double R = 15, sr = 0.1;
   for (double r : {15.0, 15.05, 15.0 + 2.99 * sr}) {
     SCOPED_TRACE(r);
-    const SectionCenter c = sectionToSphereCenter(fitWith({1, 2, r}, sr * sr), R, -1);
+    const SectionCenter c = sectionToSphereCenter(fitWith({1, 2, r}, sr * sr), R, Side::Minus);
     EXPECT_EQ(c.d, 0.0);
     EXPECT_EQ(c.clipped, r > R);
     EXPECT_NEAR(c.sigma_d, std::sqrt(2 * R * sr), 1e-12);  // second-order spread, finite
@@ -226,20 +226,20 @@ TEST(SectionToSphereCenter, RadiusAboveRWithinNoiseIsClipped) {
     EXPECT_GT(c.covariance(1, 1), 0);
   }
   // Just below R the linearization diverges; the floor keeps it finite and continuous.
-  const SectionCenter near = sectionToSphereCenter(fitWith({1, 2, R - 1e-9}, sr * sr), R, 1);
+  const SectionCenter near = sectionToSphereCenter(fitWith({1, 2, R - 1e-9}, sr * sr), R, Side::Plus);
   EXPECT_LE(near.sigma_d, std::sqrt(2 * R * sr) + 1e-12);
 }
 
 TEST(SectionToSphereCenter, RadiusClearlyAboveRIsRejectedWithTheReason) {
   try {
-    sectionToSphereCenter(fitWith({1, 2, 15.8}, 0.15 * 0.15), 15, +1);
+    sectionToSphereCenter(fitWith({1, 2, 15.8}, 0.15 * 0.15), 15, Side::Plus);
     FAIL();
   } catch (const DegenerateData& e) {
     EXPECT_THAT(e.what(), HasSubstr("section radius 15.8 mm exceeds sphere radius 15 mm by 5.3 sigma"));
   }
-  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 15.0 + 1e-6}, 0.0), 15, +1), DegenerateData);
-  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 5}, 0.01), 0, +1), DegenerateData);
-  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 5}, 0.01), 15, 0), InvalidInput);
+  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 15.0 + 1e-6}, 0.0), 15, Side::Plus), DegenerateData);
+  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 5}, 0.01), 0, Side::Plus), DegenerateData);
+  EXPECT_THROW(sectionToSphereCenter(fitWith({1, 2, 5}, 0.01), 15, Side::Auto), InvalidInput);
 }
 
 }  // namespace

@@ -85,7 +85,7 @@ TEST(LoadDataset, SpecExample) {
   EXPECT_EQ(ds.sphere_radius, 15.0);
   ASSERT_TRUE(ds.sphere_center.has_value());
   EXPECT_EQ(*ds.sphere_center, Eigen::Vector3d(0, 0, 150));
-  EXPECT_EQ(ds.center_side, +1);
+  EXPECT_EQ(ds.center_side, Side::Plus);
   EXPECT_EQ(ds.convention, PoseConvention::Quaternion);
   EXPECT_EQ(ds.manifest_path, m);
   EXPECT_EQ(ds.poses_path, dir.path() / "poses.csv");
@@ -95,7 +95,7 @@ TEST(LoadDataset, SpecExample) {
   EXPECT_EQ(ds.samples[0].line, 2);
   EXPECT_EQ(ds.samples[1].line, 3);
   EXPECT_EQ(ds.samples[0].role, Role::Calibrate);
-  EXPECT_EQ(ds.samples[0].side, +1);
+  EXPECT_EQ(ds.samples[0].side, Side::Plus);
   EXPECT_EQ(ds.samples[0].T_BE.translation(), Eigen::Vector3d(100, 200, 300));
   EXPECT_LT((ds.samples[0].T_BE.linear() - Eigen::Matrix3d::Identity()).norm(), kTol);
   Eigen::Matrix3d rz90;
@@ -121,17 +121,17 @@ TEST(LoadDataset, OptionalKeysColumnsOrderCommentsAndSides) {
   const Dataset ds = loadDataset(m);
   EXPECT_EQ(ds.setup, Setup::EyeInHand);
   EXPECT_FALSE(ds.sphere_center.has_value());
-  EXPECT_EQ(ds.center_side, +1);  // default +y
+  EXPECT_EQ(ds.center_side, Side::Plus);  // default +y
   ASSERT_EQ(ds.samples.size(), 2u);
   EXPECT_EQ(ds.samples[0].line, 4);
   EXPECT_EQ(ds.samples[0].role, Role::Verify);
-  EXPECT_EQ(ds.samples[0].side, -1);
+  EXPECT_EQ(ds.samples[0].side, Side::Minus);
   EXPECT_EQ(ds.samples[0].scan_path, dir.path() / "sub/a.pcd");
   EXPECT_EQ(ds.samples[0].T_BE.translation(), Eigen::Vector3d(1, 2, 3));
   EXPECT_EQ(ds.samples[1].line, 7);
   EXPECT_EQ(ds.samples[1].scan, "b,c.pcd");
   EXPECT_EQ(ds.samples[1].role, Role::Calibrate);
-  EXPECT_EQ(ds.samples[1].side, +1);
+  EXPECT_EQ(ds.samples[1].side, Side::Plus);
   EXPECT_EQ(ds.samples[1].T_BE.translation(), Eigen::Vector3d(4, 5, 6));
 }
 
@@ -142,7 +142,7 @@ TEST(LoadDataset, CenterSideAutoAndMinus) {
     const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "center_side: +y", "center_side: " + side));
     dir.write("poses.csv", kPoses);
     const Dataset ds = loadDataset(m);
-    const Side expected = side == "auto" ? kSideAuto : -1;
+    const Side expected = side == "auto" ? kSideAuto : Side::Minus;
     EXPECT_EQ(ds.center_side, expected);
     EXPECT_EQ(ds.samples[0].side, expected);
   }

@@ -63,7 +63,7 @@ CalibrationResult fullResult(std::mt19937& rng) {
     s.reason = i == 4 ? "rejected: residual 3.2 > 5 sigma, {bad}" : (s.role == Role::Verify ? "verify sample" : "");
     s.section_radius = i == 1 ? kNaN : randomAwkward(rng);
     s.center_scanner << randomAwkward(rng), randomAwkward(rng), randomAwkward(rng);
-    s.side = i % 2 ? -1 : +1;
+    s.side = i % 2 ? Side::Minus : Side::Plus;
     s.residual = i == 1 ? kNaN : randomAwkward(rng);
     s.weight = i == 4 ? 0.0 : randomAwkward(rng);
     r.samples.push_back(s);
@@ -261,8 +261,8 @@ TEST(ResultYaml, ReadsHandWrittenSpecExample) {
   EXPECT_TRUE(r.samples[0].used);
   EXPECT_EQ(r.samples[0].section_radius, 14.2);
   EXPECT_EQ(r.samples[0].center_scanner, Eigen::Vector3d(1.5, 5.3, 200.25));
-  EXPECT_EQ(r.samples[0].side, +1);  // from the sign of center_scanner.y
-  EXPECT_EQ(r.samples[1].side, -1);
+  EXPECT_EQ(r.samples[0].side, Side::Plus);  // from the sign of center_scanner.y
+  EXPECT_EQ(r.samples[1].side, Side::Minus);
   EXPECT_EQ(r.samples[1].role, Role::Verify);
   EXPECT_FALSE(r.samples[1].used);
   EXPECT_EQ(r.samples[1].weight, 0.0);

@@ -113,7 +113,7 @@ TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
     for (std::size_t i = 0; i < ds.samples.size(); ++i) {
       EXPECT_LT((ds.samples[i].T_BE.translation() - plan.poses[i].T_BE.translation()).norm(), 1e-9);
       EXPECT_LT(angleDeg(ds.samples[i].T_BE.linear(), plan.poses[i].T_BE.linear()), 1e-9);
-      EXPECT_EQ(ds.samples[i].side, plan.poses[i].center_scanner.y() >= 0 ? +1 : -1);
+      EXPECT_EQ(ds.samples[i].side, plan.poses[i].center_scanner.y() >= 0 ? Side::Plus : Side::Minus);
     }
     EXPECT_TRUE(fs::exists(out / "prediction.yaml"));
     EXPECT_TRUE(fs::is_directory(out / "scans"));

@@ -123,7 +123,7 @@ TEST(SimTruth, TrueCentresSatisfyTheModelWithTruePoses) {
         const double R = t.sphere_radius_true;
         EXPECT_NEAR(s.section_radius, std::sqrt(R * R - s.center_scanner.y() * s.center_scanner.y()),
                     kModelTolMm);
-        EXPECT_EQ(s.side, s.center_scanner.y() >= 0 ? +1 : -1) << s.scan;
+        EXPECT_EQ(s.side, s.center_scanner.y() >= 0 ? Side::Plus : Side::Minus) << s.scan;
       }
     }
   }
@@ -199,7 +199,7 @@ TEST(SimRobot, OrientationsVaryByTensOfDegreesAndOffsetsSpanTheRange) {
       min_u = std::min(min_u, u);
       max_u = std::max(max_u, u);
       near_eq += u < 0.1;
-      plus += s.side > 0;
+      plus += s.side == Side::Plus;
     }
     EXPECT_GT(max_angle * 180 / M_PI, 30.0);
     EXPECT_LT(min_u, 0.1);

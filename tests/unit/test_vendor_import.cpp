@@ -107,13 +107,13 @@ TEST(VendorImport, UnitsCentreAndProfileScale) {
   o.sphere_radius = 0.015;
   o.sphere_center = Eigen::Vector3d(0, 0, 0.15);
   o.profile_units = "m";
-  o.side = -1;
+  o.side = Side::Minus;
   const Dataset ds = loadDataset(importDataset(o).manifest);
   EXPECT_EQ(ds.units, "m");
   EXPECT_DOUBLE_EQ(ds.sphere_radius, 15);  // loaded in mm
   EXPECT_DOUBLE_EQ(ds.sphere_center->z(), 150);
   EXPECT_DOUBLE_EQ(ds.samples[0].T_BE.translation().x(), 500);
-  EXPECT_EQ(ds.center_side, -1);
+  EXPECT_EQ(ds.center_side, Side::Minus);
   const Profile p = loadProfile(ds.samples[0].scan_path, ds.unit_scale);
   EXPECT_NEAR((*p.cloud)[1].z, 4.0, 1e-6);  // 0.004 m as float, read back in mm
   // Profiles in mm into a dataset in m are scaled down.

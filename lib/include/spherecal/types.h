@@ -24,9 +24,15 @@ enum class Setup {
 /// Whether a sample is used for the solve or only to check it.
 enum class Role { Calibrate, Verify };
 
-/// Side of the laser plane holding the sphere centre: +1 (+y), -1 (-y), 0 (decide from data).
-using Side = int;
-constexpr Side kSideAuto = 0;
+/// Side of the laser plane holding the sphere centre: Plus (+y), Minus (-y), or Auto (decide
+/// from data). The enumerator values are the sign of the centre's y for the decided sides.
+enum class Side { Minus = -1, Auto = 0, Plus = +1 };
+constexpr Side kSideAuto = Side::Auto;  ///< the same as Side::Auto (older spelling)
+
+/// The sign of a decided side: +1.0 for Side::Plus, -1.0 for Side::Minus. Side::Auto has no
+/// sign (a side must be decided first, e.g. by the solver); for it, or for a value outside the
+/// enumerators, it throws std::logic_error: passing one is a bug in the caller, not bad input.
+double sign(Side side);
 
 std::string toString(Setup setup);    ///< "eye-to-hand" | "eye-in-hand"
 std::string toString(Role role);      ///< "calibrate" | "verify"

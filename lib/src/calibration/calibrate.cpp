@@ -88,7 +88,7 @@ SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::M
   s.weight = 0;
   if (!m.ok) {
     s.reason = m.reason;
-    s.side = sample.side == kSideAuto ? +1 : sample.side;
+    s.side = sample.side == kSideAuto ? Side::Plus : sample.side;
     s.center_scanner = Eigen::Vector3d::Constant(kNaN);
     return s;
   }

@@ -14,7 +14,7 @@ ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, 
     m.fit = fitProfile(cloud, options);
     m.section_radius = m.fit.fit.circle.r;
     // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
-    m.section = sectionToSphereCenter(m.fit.fit, options.sphere_radius, +1);
+    m.section = sectionToSphereCenter(m.fit.fit, options.sphere_radius, Side::Plus);
     m.observation = makeObservation(m.fit.fit, m.section, options.sphere_radius, T_BE, side);
     // A fit of garbage (e.g. a binary body under an ascii header that happened to parse) can
     // give a covariance the solver cannot whiten: rejected here, where the scan is known,

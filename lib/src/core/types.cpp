@@ -14,9 +14,16 @@ std::string toString(Setup setup) {
 std::string toString(Role role) { return role == Role::Calibrate ? "calibrate" : "verify"; }
 
 std::string sideToString(Side side) {
-  if (side > 0) return "+y";
-  if (side < 0) return "-y";
+  if (side == Side::Plus) return "+y";
+  if (side == Side::Minus) return "-y";
   return "auto";
+}
+
+double sign(Side side) {
+  if (side == Side::Plus) return +1.0;
+  if (side == Side::Minus) return -1.0;
+  throw std::logic_error("spherecal internal error: sign of side " + std::to_string(static_cast<int>(side)) +
+                         " (only Side::Plus and Side::Minus have one)");
 }
 
 Setup parseSetup(const std::string& text, const std::string& what) {
@@ -32,8 +39,8 @@ Role parseRole(const std::string& text, const std::string& what) {
 }
 
 Side parseSide(const std::string& text, const std::string& what, bool allow_auto) {
-  if (text == "+y") return +1;
-  if (text == "-y") return -1;
+  if (text == "+y") return Side::Plus;
+  if (text == "-y") return Side::Minus;
   if (allow_auto && text == "auto") return kSideAuto;
   throw InvalidInput(what + ": unknown side " + quoteInput(text) + ", expected +y, -y" +
                      (allow_auto ? " or auto" : ""));

@@ -14,8 +14,8 @@ std::string num(double v, const char* fmt = "%.4g") { return formatNumber(v, fmt
 }  // namespace
 
 SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, Side side) {
-  if (side != 1 && side != -1)
-    throw InvalidInput("section to sphere centre: side " + std::to_string(side) +
+  if (side != Side::Plus && side != Side::Minus)
+    throw InvalidInput("section to sphere centre: side " + std::to_string(static_cast<int>(side)) +
                        ", expected +1 (+y) or -1 (-y)");
   if (!(sphere_radius > 0) || !std::isfinite(sphere_radius))
     throw DegenerateData("section to sphere centre: sphere radius " + num(sphere_radius) +
@@ -50,7 +50,7 @@ SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, 
     const double lin = out.d > 0 ? c.r / out.d * sigma_r : sigma_d_floor;
     out.sigma_d = std::min(lin, sigma_d_floor);
   }
-  const double s = side;
+  const double s = sign(side);
   out.center = Eigen::Vector3d(c.x, s * out.d, c.z);
   // Jacobian of (x, y, z) wrt (x_c, z_c, r): y = s d, dd/dr = -r/d, replaced by
   // -sigma_d/sigma_r where the floor applies, so that var(y) = sigma_d^2 consistently.

@@ -372,7 +372,7 @@ Dataset loadDataset(const fs::path& manifest) {
     }
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
-    ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side{+1};
+    ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side::Plus;
 
     if (const std::optional<std::string> acquired = m.optionalScalar(root, "acquired", "acquired")) {
       if (!isIsoDate(*acquired))

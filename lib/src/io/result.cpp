@@ -333,7 +333,7 @@ CalibrationResult readResult(const fs::path& path) {
       if (Reader::present(n, "side"))
         s.side = parseSide(rd.text(n, "side", p + ".side"), shown + ": " + p + ".side", false);
       else
-        s.side = s.center_scanner.y() < 0 ? -1 : +1;
+        s.side = s.center_scanner.y() < 0 ? Side::Minus : Side::Plus;
       if (Reader::present(n, "reason")) s.reason = rd.text(n, "reason", p + ".reason");
       if (Reader::present(n, "residual_vector"))
         s.residual_vector = rd.vector3(n, "residual_vector", p + ".residual_vector");

@@ -76,8 +76,8 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
     o.x = g.center_scanner.x();
     o.z = g.center_scanner.z();
     o.d = std::abs(g.center_scanner.y());
-    o.side = g.center_scanner.y() >= 0 ? +1 : -1;
-    const Eigen::Vector3d flip(1, o.side, 1);
+    o.side = g.center_scanner.y() >= 0 ? Side::Plus : Side::Minus;
+    const Eigen::Vector3d flip(1, sign(o.side), 1);
     o.covariance = flip.asDiagonal() * g.center_covariance * flip.asDiagonal();
     o.T_BE = g.T_BE;
     obs.push_back(o);

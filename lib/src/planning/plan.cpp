@@ -264,7 +264,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
     ds.unit_scale = 1;
     ds.sphere_radius = cell.sphere_radius;
     if (!cell.estimate_center) ds.sphere_center = cell.sphere_center;
-    ds.center_side = +1;
+    ds.center_side = Side::Plus;
     ds.convention = cell.convention;
     for (std::size_t i = 0; i < plan.poses.size(); ++i) {
       char name[32];
@@ -272,7 +272,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
       DatasetSample s;
       s.scan = name;
       s.T_BE = plan.poses[i].T_BE;
-      s.side = plan.poses[i].center_scanner.y() >= 0 ? +1 : -1;
+      s.side = plan.poses[i].center_scanner.y() >= 0 ? Side::Plus : Side::Minus;
       ds.samples.push_back(s);
     }
     writeDatasetFiles(ds, tmp / "dataset.yaml", "poses.csv");
@@ -314,7 +314,7 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
   ds.setup = cfg.setup;
   ds.sphere_radius = cfg.sphere_radius;
   if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
-  ds.center_side = +1;
+  ds.center_side = Side::Plus;
   ds.poses_path = "poses.csv";
   out.truth = simTruthHeader(cfg, seed);
   SimTruth& truth = out.truth;
@@ -322,7 +322,7 @@ SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen
     const Eigen::Isometry3d& T_BE = poses[i];
     const Eigen::Vector3d c = cfg.setup == Setup::EyeToHand ? Eigen::Vector3d(cfg.transform.inverse() * (T_BE * cfg.sphere_center))
                                                             : Eigen::Vector3d((T_BE * cfg.transform).inverse() * cfg.sphere_center);
-    const Side side = c.y() >= 0 ? +1 : -1;
+    const Side side = c.y() >= 0 ? Side::Plus : Side::Minus;
     char name[32];
     std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
     DatasetSample s;

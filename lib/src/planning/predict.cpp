@@ -112,7 +112,7 @@ PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& 
       CircleFit fit;
       fit.circle = Circle{c.x(), c.z(), g.section_radius};
       fit.covariance = cov;
-      g.center_covariance = sectionToSphereCenter(fit, R, c.y() >= 0 ? +1 : -1).covariance;
+      g.center_covariance = sectionToSphereCenter(fit, R, c.y() >= 0 ? Side::Plus : Side::Minus).covariance;
     } else {
       g.in_view = false;  // too few points on the arc to fit
     }

@@ -51,7 +51,7 @@ double handEyeResidual(Setup setup, const Eigen::Matrix4d& matrix,
     if (setup == Setup::EyeToHand) return (mc - obs.T_BE * sphere_center).norm();
     return (obs.T_BE * mc - sphere_center).norm();
   };
-  if (obs.side == kSideAuto) return std::min(one(+1), one(-1));
+  if (obs.side == kSideAuto) return std::min(one(Side::Plus), one(Side::Minus));
   return one(obs.side);
 }
 

@@ -42,13 +42,13 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
     RobustFit f = robustFit(sc.pb, first_mask, nullptr, opt, "automatic sides");
     for (int round = 0; round < 8; ++round) {
       bool changed = false;
-      const Problem plus = buildProblem(obs, std::vector<Side>(static_cast<std::size_t>(n), +1),
+      const Problem plus = buildProblem(obs, std::vector<Side>(static_cast<std::size_t>(n), Side::Plus),
                                         opt.setup, opt.robot_sigma);
       for (int i : autos) {
-        const Eigen::Vector3d cp = centreWithSide(obs[static_cast<std::size_t>(i)], +1);
-        const Eigen::Vector3d cm = centreWithSide(obs[static_cast<std::size_t>(i)], -1);
+        const Eigen::Vector3d cp = centreWithSide(obs[static_cast<std::size_t>(i)], Side::Plus);
+        const Eigen::Vector3d cm = centreWithSide(obs[static_cast<std::size_t>(i)], Side::Minus);
         const Eigen::Vector3d q = targetPoint(plus, i, f.x.p);
-        const Side s = (f.x.R * cp + f.x.t - q).norm() <= (f.x.R * cm + f.x.t - q).norm() ? +1 : -1;
+        const Side s = (f.x.R * cp + f.x.t - q).norm() <= (f.x.R * cm + f.x.t - q).norm() ? Side::Plus : Side::Minus;
         if (s != sides[static_cast<std::size_t>(i)]) changed = true;
         sides[static_cast<std::size_t>(i)] = s;
       }
@@ -77,7 +77,7 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
     const int want =
         std::max(minSamples(!opt.sphere_center) + 3, count + static_cast<int>(autos.size()) / 3);
     std::vector<Side> sides = base;
-    for (int i : autos) sides[static_cast<std::size_t>(i)] = +1;
+    for (int i : autos) sides[static_cast<std::size_t>(i)] = Side::Plus;
     for (std::size_t k = 0; k < by_d.size() && count < want; ++k, ++count)
       mask[static_cast<std::size_t>(by_d[k])] = 1;
     try {
@@ -88,13 +88,13 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
       // the small-d subset alone is too weak: rely on the global starts below
     }
   }
-  for (const Side start : {+1, -1}) {
+  for (const Side start : {Side::Plus, Side::Minus}) {
     std::vector<Side> sides = base;
     for (int i : autos) sides[static_cast<std::size_t>(i)] = start;
     try {
       results.push_back(alternate(sides, all));
     } catch (const DegenerateData&) {
-      if (start == -1 && results.empty()) throw;
+      if (start == Side::Minus && results.empty()) throw;
     }
   }
   double best_scale = std::numeric_limits<double>::infinity();

@@ -80,7 +80,7 @@ ExtProblem buildExt(const AlignedVector<HandEyeObservation>& obs, const std::vec
   const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const HandEyeObservation& o = obs[i];
-    const double s = sides[i] < 0 ? -1.0 : 1.0;
+    const double s = sign(sides[i]);
     pb.x.push_back(o.x);
     pb.z.push_back(o.z);
     pb.d.push_back(o.d);

@@ -40,7 +40,7 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
       pb.b.push_back(-Ri.transpose() * ti);
     }
     Eigen::Matrix3d S = o.covariance;
-    if (s < 0) S = flip * S * flip;  // covariance given for (x, d, z): y = -d flips y
+    if (s == Side::Minus) S = flip * S * flip;  // covariance given for (x, d, z): y = -d flips y
     S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
     Eigen::LLT<Eigen::Matrix3d> llt(S);
     pb.W.push_back(llt.matrixL().solve(Eigen::Matrix3d::Identity()));
@@ -138,8 +138,8 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
     if (!std::isfinite(o.x) || !std::isfinite(o.z) || !std::isfinite(o.d))
       throw InvalidInput(where + "centre (x, d, z) is not finite");
     if (o.d < 0) throw InvalidInput(where + "d = " + fmt(o.d) + ", expected >= 0");
-    if (o.side != 1 && o.side != -1 && o.side != kSideAuto)
-      throw InvalidInput(where + "side " + std::to_string(o.side) +
+    if (o.side != Side::Plus && o.side != Side::Minus && o.side != Side::Auto)
+      throw InvalidInput(where + "side " + std::to_string(static_cast<int>(o.side)) +
                          ", expected +1, -1 or auto (0)");
     if (!o.T_BE.matrix().allFinite()) throw InvalidInput(where + "robot pose is not finite");
     const Eigen::Matrix3d R = o.T_BE.linear();

@@ -34,7 +34,7 @@ std::string observationDefect(const HandEyeObservation& obs) {
 }
 
 Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
-  return {obs.x, (side < 0 ? -1.0 : 1.0) * obs.d, obs.z};
+  return {obs.x, sign(side) * obs.d, obs.z};
 }
 
 Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
@@ -51,11 +51,11 @@ ObservationEvaluation evaluateObservation(Setup setup, const Eigen::Matrix4d& ma
   HandEyeObservation o = obs;
   if (obs.side == kSideAuto) {
     // The side that gives the smaller residual, for a sample the solver did not decide.
-    o.side = +1;
+    o.side = Side::Plus;
     const double plus = handEyeResidual(setup, matrix, p, o);
-    o.side = -1;
+    o.side = Side::Minus;
     const double minus = handEyeResidual(setup, matrix, p, o);
-    o.side = plus <= minus ? +1 : -1;
+    o.side = plus <= minus ? Side::Plus : Side::Minus;
   }
   e.side = o.side;
   e.center_scanner = centerWithSide(o, e.side);

@@ -20,7 +20,6 @@ double rad(double deg) { return degToRad(deg); }
 }  // namespace detail
 namespace {
 
-using detail::kPi;
 using detail::rad;
 
 using Rng = std::mt19937_64;
@@ -402,7 +401,7 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
   ds.unit_scale = 1.0;
   ds.sphere_radius = cfg.sphere_radius;
   if (cfg.write_sphere_center) ds.sphere_center = cfg.sphere_center;
-  ds.center_side = cfg.write_sides ? +1 : kSideAuto;
+  ds.center_side = cfg.write_sides ? Side::Plus : kSideAuto;
   ds.poses_path = "poses.csv";
   ds.convention = PoseConvention::Quaternion;
 
@@ -443,8 +442,8 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
 
   for (int i = 0; i < n; ++i) {
     // Side in the reported frame C; y_S = +-y_C depending on the z convention.
-    const Side side = chance(rng, 0.5) ? +1 : -1;
-    const double y_c = side * offsets[i] * radius_true;
+    const Side side = chance(rng, 0.5) ? Side::Plus : Side::Minus;
+    const double y_c = sign(side) * offsets[i] * radius_true;
     const double y_s = (T_SC.linear() * Eigen::Vector3d(0, y_c, 0)).y();
     const PoseDraw draw = drawPose(cfg, radius_true, y_s, rng);
     const bool gross = std::find(gross_idx.begin(), gross_idx.end(), i) != gross_idx.end();

@@ -32,6 +32,6 @@ struct ProfileMeasurement {
 /// \throws InvalidInput for bad options (as fitProfile).
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
                                   const Eigen::Isometry3d& T_BE = Eigen::Isometry3d::Identity(),
-                                  Side side = +1);
+                                  Side side = Side::Plus);
 
 }  // namespace spherecal

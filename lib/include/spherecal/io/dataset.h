@@ -40,7 +40,7 @@ struct Dataset {
   /// fitted with the nominal R and calibrate() estimates it (model rigid+radius).
   bool sphere_radius_estimate = false;
   std::optional<Eigen::Vector3d> sphere_center;  ///< mm; p_E or p_B, when given
-  Side center_side = +1;           ///< manifest center_side (kSideAuto for auto)
+  Side center_side = Side::Plus;   ///< manifest center_side (kSideAuto for auto)
   std::filesystem::path poses_path;
   PoseConvention convention = PoseConvention::Quaternion;
   AlignedVector<DatasetSample> samples;

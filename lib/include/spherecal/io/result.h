@@ -25,7 +25,7 @@ struct SampleResult {
   std::string reason;             ///< why not used (empty when used, or "verify sample")
   double section_radius = 0;      ///< r, mm (NaN when the profile could not be fitted)
   Eigen::Vector3d center_scanner = Eigen::Vector3d::Zero();  ///< c_i, mm
-  Side side = +1;                 ///< sign used for c_i.y
+  Side side = Side::Plus;         ///< sign used for c_i.y
   double residual = 0;            ///< e_i of formats.md, mm (NaN when not computed)
   double weight = 0;              ///< final solver weight (0 when rejected)
   /// Extra `residual_vector`: the residual e_i as a vector in the scanner frame (mm), i.e.

@@ -16,7 +16,7 @@ struct HandEyeObservation {
   double d = 0;         ///< |y| of the sphere centre, sqrt(R^2 - r^2) >= 0, mm
   /// Covariance of (x, d, z) (i.e. of the centre with side +1). The y part grows as r -> R.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 1e-4;
-  Side side = +1;  ///< +1, -1, or kSideAuto (solver chooses)
+  Side side = Side::Plus;  ///< Plus, Minus, or Auto (solver chooses)
   /// The section circle's radius r_i, its standard deviation, and the sphere radius R that
   /// gave d (mm). Only the rigid+radius model (hand_eye_models.h) reads them, to recompute
   /// d = sqrt(R_eff^2 - r^2); 0 = not known (that model is then unavailable).

@@ -22,12 +22,13 @@ HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& se
 /// semi-definite: a fit of garbage that happened to parse), or empty.
 std::string observationDefect(const HandEyeObservation& obs);
 
-/// The centre in the scanner frame for `side` (+1 or -1): (x, side d, z).
+/// The centre in the scanner frame for a decided `side` (Plus or Minus): (x, sign(side) d, z).
+/// \throws std::logic_error for Side::Auto (decide the side first, e.g. evaluateObservation).
 Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side);
 
 /// One observation judged by a calibration (matrix, sphere centre p).
 struct ObservationEvaluation {
-  Side side = +1;                    ///< obs.side, or for kSideAuto the smaller residual's
+  Side side = Side::Plus;            ///< obs.side, or for kSideAuto the smaller residual's
   Eigen::Vector3d center_scanner;    ///< centerWithSide(obs, side)
   double residual = 0;               ///< e_i of formats.md, mm
   Eigen::Vector3d residual_vector;   ///< e_i as a vector in the scanner frame (see below)

@@ -181,7 +181,7 @@ struct SimTruth {
     Eigen::Isometry3d T_BE_true = Eigen::Isometry3d::Identity();
     Eigen::Vector3d center_scanner = Eigen::Vector3d::Zero();  ///< true c_i (frame C)
     double section_radius = 0;                                  ///< sqrt(R_true^2 - y^2)
-    Side side = +1;
+    Side side = Side::Plus;
     bool gross_pose_error = false;
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
