@@ -65,7 +65,7 @@ TEST(ArcEndTrim, RampIsCutAtOneEndAndNegativeModeGivesTheRest) {
   trim.setFit(fit);
   pcl::Indices kept;
   trim.filter(kept);
-  ASSERT_TRUE(trim.fired());
+  ASSERT_TRUE(trim.getFired());
   ASSERT_LT(kept.size(), all.size());
   EXPECT_GT(kept.size(), all.size() / 2);
   EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
@@ -93,7 +93,7 @@ TEST(ArcEndTrim, CleanArcKeepsEveryPointAndDoesNotFire) {
     trim.setFit(fit);
     pcl::Indices kept;
     trim.filter(kept);
-    EXPECT_FALSE(trim.fired());
+    EXPECT_FALSE(trim.getFired());
     EXPECT_EQ(kept, all);
   }
 }
@@ -192,7 +192,7 @@ TEST(EmbedderPipeline, HandComposedFiltersGiveFitProfilesCircle) {
         trim.setFit(fit);
         pcl::Indices kept;
         trim.filter(kept);
-        if (!trim.fired() || kept.size() < std::max<std::size_t>(10, floor)) break;
+        if (!trim.getFired() || kept.size() < std::max<std::size_t>(10, floor)) break;
         used = kept;
         fit = fitCircle(planeOf(*cloud, used), fit.circle, decisionOptions());
         ramp_cuts += test == ArcEndTest::Ramp;

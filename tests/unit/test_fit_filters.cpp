@@ -91,7 +91,7 @@ TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
   trim.filter(kept);
   // Equal angular spacing: 60 % of the points remain.
   EXPECT_NEAR(double(kept.size()), 0.6 * s.n, 3.0);
-  EXPECT_NEAR(trim.circle().r, s.r, 1e-4 * s.r);  // float storage
+  EXPECT_NEAR(trim.getCircle().r, s.r, 1e-4 * s.r);  // float storage
   EXPECT_THROW(trim.setEndFraction(0.5), std::invalid_argument);
   EXPECT_THROW(trim.setMaxAngleFromApex(0), std::invalid_argument);
   EXPECT_THROW(trim.setApexBand(-1), std::invalid_argument);
@@ -145,12 +145,12 @@ TYPED_TEST(FitFilters, RadiusBandKeepsTheRowsInTheBand) {
   band.setSphereRadius(R);
   pcl::Indices kept;
   band.filter(kept);
-  ASSERT_EQ(band.profiles().size(), radii.size());
+  ASSERT_EQ(band.getProfiles().size(), radii.size());
   std::size_t expected = 0;
   for (std::size_t i = 0; i < radii.size(); ++i) {
     const bool in = radii[i] >= kRadiusBandLow * R && radii[i] <= kRadiusBandHigh * R;
-    EXPECT_EQ(band.profiles()[i].kept, in) << radii[i];
-    EXPECT_NEAR(band.profiles()[i].radius, radii[i], 1e-2 * radii[i]);
+    EXPECT_EQ(band.getProfiles()[i].kept, in) << radii[i];
+    EXPECT_NEAR(band.getProfiles()[i].radius, radii[i], 1e-2 * radii[i]);
     expected += in ? 200 : 0;
   }
   EXPECT_EQ(kept.size(), expected);
@@ -162,7 +162,7 @@ TYPED_TEST(FitFilters, RadiusBandKeepsTheRowsInTheBand) {
   band.setProfileLabels(labels);
   band.filter(kept);
   EXPECT_EQ(kept.size(), 400u);
-  EXPECT_EQ(band.profiles()[1].profile, 11);
+  EXPECT_EQ(band.getProfiles()[1].profile, 11);
   band.setNegative(true);
   band.filter(kept);
   EXPECT_EQ(kept.size(), 600u);

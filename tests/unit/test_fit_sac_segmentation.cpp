@@ -144,7 +144,7 @@ TYPED_TEST(TukeyCircleSegmentation, HalfBackgroundProfileWithEverySacMethod) {
       seg.segment(inliers, c);
       EXPECT_TRUE(isMethod(seg, m.method));
       ASSERT_EQ(c.values.size(), 3u);
-      EXPECT_TRUE(seg.diagnostics().optimized) << seg.diagnostics().reason;
+      EXPECT_TRUE(seg.getDiagnostics().optimized) << seg.getDiagnostics().reason;
       EXPECT_NEAR(c.values[0], s.cx, tol[0]);
       EXPECT_NEAR(c.values[1], s.cz, tol[1]);
       EXPECT_NEAR(c.values[2], s.r, tol[2]);
@@ -184,7 +184,7 @@ TYPED_TEST(TukeyCircleSegmentation, RefinementBeatsTheSampleModelOnAverage) {
         pcl::ModelCoefficients c;
         seg.segment(inliers, c);
         ASSERT_EQ(c.values.size(), 3u);
-        EXPECT_EQ(seg.diagnostics().optimized, refine) << seg.diagnostics().reason;
+        EXPECT_EQ(seg.getDiagnostics().optimized, refine) << seg.getDiagnostics().reason;
         (refine ? sum_refined : sum_sample) += centreError(c, arc.truth);
       }
     }
@@ -333,8 +333,8 @@ TYPED_TEST(TukeyCircleSegmentation, IndicesAndRadiusLimitsChooseTheCircle) {
   ASSERT_EQ(c.values.size(), 3u);
   EXPECT_GE(c.values[2], 10.0f);
   EXPECT_LE(c.values[2], 15.0f);
-  EXPECT_FALSE(excluded.diagnostics().optimized);
-  EXPECT_THAT(excluded.diagnostics().reason,
+  EXPECT_FALSE(excluded.getDiagnostics().optimized);
+  EXPECT_THAT(excluded.getDiagnostics().reason,
               ::testing::HasSubstr("outside the radius limits [10, 15]"));
   // Its inliers are the stretch of B that a circle of r >= 10 osculates: within 2 tau of B
   // (r = 5) for 2 sqrt(4 tau / (1/5 - 1/10)) = 2.2 mm of B's 13 mm (measured: 121 of 800).
@@ -374,7 +374,7 @@ TYPED_TEST(TukeyCircleSegmentation, DegenerateInputGivesAnEmptyResult) {
       EXPECT_TRUE(inliers.indices.empty());
       EXPECT_TRUE(c.values.empty());
       EXPECT_EQ(c.header.frame_id, "scanner");
-      EXPECT_FALSE(seg.diagnostics().optimized);
+      EXPECT_FALSE(seg.getDiagnostics().optimized);
     }
   }
 }
@@ -416,9 +416,9 @@ TYPED_TEST(TukeyCircleSegmentation, BadConfigurationThrowsNamingIt) {
   CircleFitOptions bad;
   bad.tuning = -1;
   EXPECT_THROW(seg.setFitOptions(bad), std::invalid_argument);
-  EXPECT_EQ(seg.fitOptions().tuning, CircleFitOptions{}.tuning);  // unchanged
-  EXPECT_EQ(seg.firstAxis(), 0);
-  EXPECT_EQ(seg.secondAxis(), 2);
+  EXPECT_EQ(seg.getFitOptions().tuning, CircleFitOptions{}.tuning);  // unchanged
+  EXPECT_EQ(seg.getFirstAxis(), 0);
+  EXPECT_EQ(seg.getSecondAxis(), 2);
   // SACMODEL_CIRCLE2D is what the model reports, and accepted.
   EXPECT_EQ(seg.getModelType(), pcl::SACMODEL_CIRCLE2D);
 }
@@ -453,15 +453,15 @@ TYPED_TEST(TukeyCircleSegmentation, SettingsReachTheModelAndTheMethod) {
   EXPECT_NEAR(c.values[0], s.cx, tol[0]);
   EXPECT_NEAR(c.values[1], s.cz, tol[1]);
   EXPECT_NEAR(c.values[2], s.r, tol[2]);
-  EXPECT_TRUE(seg.diagnostics().optimized);
-  EXPECT_GT(seg.diagnostics().fit.iterations, 0);
+  EXPECT_TRUE(seg.getDiagnostics().optimized);
+  EXPECT_GT(seg.getDiagnostics().fit.iterations, 0);
   const auto model =
       std::dynamic_pointer_cast<SampleConsensusModelTukeyCircle<TypeParam>>(seg.getModel());
   ASSERT_TRUE(model);
-  EXPECT_EQ(model->firstAxis(), 0);
-  EXPECT_EQ(model->secondAxis(), 1);
-  EXPECT_EQ(model->fitOptions().weight, TukeyWeight::PaperCubic);
-  EXPECT_EQ(model->fitOptions().tuning, 3.0);
+  EXPECT_EQ(model->getFirstAxis(), 0);
+  EXPECT_EQ(model->getSecondAxis(), 1);
+  EXPECT_EQ(model->getFitOptions().weight, TukeyWeight::PaperCubic);
+  EXPECT_EQ(model->getFitOptions().tuning, 3.0);
   double rmin = 0, rmax = 0;
   model->getRadiusLimits(rmin, rmax);
   EXPECT_EQ(rmin, 2.0);

@@ -25,7 +25,7 @@ enum class ArcEndTest {
 /// robust sigma, widened by the residuals' lag correlation (real arcs correlate at ~0.75:
 /// bench/results/realdata.md) unless setCorrelated(false). A point is kept (inlier or not)
 /// when its angle lies inside the retained range. Nothing significant: every point is kept
-/// and fired() is false.
+/// and getFired() is false.
 ///
 /// This is what `fitProfile` (method best) composes: filter, refit on the kept points, and
 /// filter again while the test fires.
@@ -39,7 +39,7 @@ enum class ArcEndTest {
 ///   ramp.setFit(fit);
 ///   pcl::Indices kept;
 ///   ramp.filter(kept);
-///   if (ramp.fired()) { /* refit on kept, filter again */ }
+///   if (ramp.getFired()) { /* refit on kept, filter again */ }
 /// \endcode
 ///
 /// Negative mode returns the trimmed points. Non-finite points are not allowed: the fit has
@@ -57,24 +57,24 @@ public:
   }
 
   void setTest(ArcEndTest test) { test_ = test; }
-  ArcEndTest test() const { return test_; }
+  ArcEndTest getTest() const { return test_; }
   /// The circle fit of the points to filter, weights in their order.
   void setFit(const CircleFit& fit) { fit_ = fit; }
-  const CircleFit& fit() const { return fit_; }
+  const CircleFit& getFit() const { return fit_; }
   /// Drift test only: thresholds times `margin` (and the 60-inlier minimum divided by it).
-  /// With margin < 1, fired() means "a drift may be there" (fitProfile's check that a coarse
+  /// With margin < 1, getFired() means "a drift may be there" (fitProfile's check that a coarse
   /// fit is clearly free of drift). \throws std::invalid_argument unless 0 < margin <= 1.
   void setMargin(double margin);
-  double margin() const { return margin_; }
+  double getMargin() const { return margin_; }
   /// Widen the standard errors by the residuals' lag correlation (default true).
   void setCorrelated(bool correlated) { correlated_ = correlated; }
-  bool correlated() const { return correlated_; }
+  bool getCorrelated() const { return correlated_; }
   /// Plane axes as indices into (x, y, z); default (0, 2), the laser plane.
   /// \throws std::invalid_argument unless two different indices in 0..2.
   void setAxes(int first, int second);
   /// Whether the last filter call's test fired (something to trim, or with margin < 1 a
   /// drift that may be there).
-  bool fired() const { return fired_; }
+  bool getFired() const { return fired_; }
 
 protected:
   using Base::indices_;

@@ -46,23 +46,23 @@ public:
 
   /// \throws std::invalid_argument unless 0 < degrees <= 180.
   void setMaxAngleFromApex(double degrees);
-  double maxAngleFromApex() const { return max_angle_deg_; }
+  double getMaxAngleFromApex() const { return max_angle_deg_; }
   /// \throws std::invalid_argument unless 0 <= fraction < 0.5.
   void setEndFraction(double fraction);
-  double endFraction() const { return end_fraction_; }
+  double getEndFraction() const { return end_fraction_; }
   void setMode(ArcTrimMode mode) { mode_ = mode; }
-  ArcTrimMode mode() const { return mode_; }
+  ArcTrimMode getMode() const { return mode_; }
   /// Half-width of the band around the apex to drop, degrees (0: none). \throws
   /// std::invalid_argument when negative or >= 90.
   void setApexBand(double degrees);
-  double apexBand() const { return apex_band_deg_; }
+  double getApexBand() const { return apex_band_deg_; }
   void setCircle(const Circle& circle);
   void clearCircle() { has_circle_ = false; }
   /// \throws std::invalid_argument unless two different indices in 0..2.
   void setAxes(int first, int second);
   void setSensorOrigin(const Eigen::Vector2d& origin) { sensor_ = origin; }
   /// The circle used by the last filter call.
-  const Circle& circle() const { return circle_; }
+  const Circle& getCircle() const { return circle_; }
 
 protected:
   using Base::indices_;

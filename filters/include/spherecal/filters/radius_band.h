@@ -54,7 +54,7 @@ public:
 
   /// \throws std::invalid_argument unless R > 0.
   void setSphereRadius(double radius);
-  double sphereRadius() const { return sphere_radius_; }
+  double getSphereRadius() const { return sphere_radius_; }
   /// Band [low, high]; relative: times the sphere radius. \throws std::invalid_argument
   /// unless 0 <= low < high.
   void setBand(double low, double high, bool relative);
@@ -67,7 +67,7 @@ public:
   /// \throws InvalidInput for a relative band without a sphere radius.
   bool contains(double section_radius) const;
   /// Per profile, from the last filter call, in increasing profile id.
-  const std::vector<ProfileRadius>& profiles() const { return profiles_; }
+  const std::vector<ProfileRadius>& getProfiles() const { return profiles_; }
 
 protected:
   using Base::indices_;

@@ -69,13 +69,13 @@ public:
   /// Plane axes as indices into (x, y, z): default (0, 2). \throws std::invalid_argument
   /// unless 0 <= a, b <= 2 and a != b.
   void setAxes(int first, int second);
-  int firstAxis() const { return axis_a_; }
-  int secondAxis() const { return axis_b_; }
+  int getFirstAxis() const { return axis_a_; }
+  int getSecondAxis() const { return axis_b_; }
 
   /// Options of the IRLS in optimizeModelCoefficients (start is ignored: the given model is
   /// the start). \throws std::invalid_argument for tuning <= 0 or max_iterations < 0.
   void setFitOptions(const CircleFitOptions& options);
-  const CircleFitOptions& fitOptions() const { return fit_options_; }
+  const CircleFitOptions& getFitOptions() const { return fit_options_; }
 
   /// Where optimizeModelCoefficients reports its outcome (not owned; nullptr: nowhere).
   void setDiagnosticsSink(TukeyCircleDiagnostics* sink) { diagnostics_ = sink; }

@@ -41,7 +41,7 @@ namespace spherecal {
 ///   arc's ends; after the second pass the methods agree to ~0.1 sigma), and returns the
 ///   inliers of the final circle. A refined circle outside the radius limits is not taken:
 ///   the sample model and its inliers are returned, as without refinement.
-///   diagnostics() says whether the refinement was taken, and why not.
+///   getDiagnostics() says whether the refinement was taken, and why not.
 ///
 /// Results: fewer than 3 points (after setIndices), or no valid sample model (all points
 /// collinear or coincident, every circle outside the radius limits), give PCL's empty result:
@@ -79,26 +79,26 @@ public:
   /// Plane axes as indices into (x, y, z), as SampleConsensusModelTukeyCircle::setAxes:
   /// default (0, 2). \throws std::invalid_argument unless 0 <= a, b <= 2 and a != b.
   void setAxes(int first, int second);
-  int firstAxis() const { return axis_a_; }
-  int secondAxis() const { return axis_b_; }
+  int getFirstAxis() const { return axis_a_; }
+  int getSecondAxis() const { return axis_b_; }
 
   /// Options of the refinement (weight kind, tuning c in tau = c sigma, geometric stage,
   /// iterations), as SampleConsensusModelTukeyCircle::setFitOptions. \throws
   /// std::invalid_argument for tuning <= 0, max_iterations < 0 or tolerance <= 0.
   void setFitOptions(const CircleFitOptions& options);
-  const CircleFitOptions& fitOptions() const { return fit_options_; }
+  const CircleFitOptions& getFitOptions() const { return fit_options_; }
 
   /// How many refinement passes setOptimizeCoefficients(true) runs: 2 (the default: PCL's
   /// pass over the sample model's inliers, then one over the refined circle's, see below)
   /// or 1 (PCL's pass alone, as pcl::SACSegmentation does; what fitProfile uses, which
   /// refits on a wider band itself). \throws std::invalid_argument unless 1 or 2.
   void setRefinementPasses(int passes);
-  int refinementPasses() const { return refinement_passes_; }
+  int getRefinementPasses() const { return refinement_passes_; }
 
   /// The refinement of the last segment() call: `optimized` false with the reason when the
   /// sample model was kept (refinement off, no circle found, the fit failed, or it left the
   /// radius limits); `fit` is the last pass's (weights in the order of its input inliers).
-  const TukeyCircleDiagnostics& diagnostics() const { return diagnostics_; }
+  const TukeyCircleDiagnostics& getDiagnostics() const { return diagnostics_; }
 
   /// \throws std::invalid_argument for no input cloud, an index outside it, a model type
   ///   other than pcl::SACMODEL_CIRCLE2D, an unknown method type, a threshold that is not

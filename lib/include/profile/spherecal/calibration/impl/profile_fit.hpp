@@ -94,7 +94,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
     trim.setCorrelated(correlated);
     pcl::Indices kept;
     trim.filter(kept);
-    fired = trim.fired();
+    fired = trim.getFired();
     return kept;
   };
 
