@@ -20,25 +20,7 @@ namespace spherecal {
 
 namespace {
 
-/// Noise scale independent of any model: a profile is a function z(x) along the line, so
-/// second differences of z over x-sorted points are ~ sqrt(6) sigma where the arc is
-/// smooth; their median ignores the steep ends and the jumps to the background.
-double localNoise(const std::vector<Eigen::Vector2d>& pts) {
-  std::vector<Eigen::Vector2d> s = pts;
-  std::sort(s.begin(), s.end(),
-            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x(); });
-  std::vector<double> dd;
-  dd.reserve(s.size());
-  for (std::size_t i = 1; i + 1 < s.size(); ++i)
-    dd.push_back(s[i - 1].y() - 2 * s[i].y() + s[i + 1].y());
-  return robustSigma(dd) / std::sqrt(6.0);
-}
 
-double spread(const std::vector<Eigen::Vector2d>& pts) {
-  Eigen::Vector2d lo = pts.front(), hi = pts.front();
-  for (const Eigen::Vector2d& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-  return (hi - lo).norm();
-}
 
 constexpr double kBestTuning = 4.0;
 constexpr int kPaperIterations = 1000;
@@ -46,42 +28,6 @@ constexpr int kPaperIterations = 1000;
 
 std::string num(double v) { return formatSignificant(v, 4); }
 
-/// The final circle must be the sphere's: a refit after SAC or trimming can slide onto the
-/// background plate (a straight profile: r grows without bound) or a small cluster, and an
-/// unsegmented fit (the paper's) of a profile with background converges nowhere or onto a
-/// circle several R wide. Such a profile is rejected with the reason, never reported.
-/// `scale`: the extent of the given points; `used`: the points entering the final fit.
-void sphereSection(const CircleFit& fit, std::size_t used, double scale, double R, const char* method) {
-  const std::string who = std::string("profile fit") + (method ? std::string(" (") + method + ")" : "");
-  if (fit.inliers < 3)
-    throw DegenerateData(who + ": " + std::to_string(fit.inliers) + " inliers left, need at least 3");
-  const Circle& fc = fit.circle;
-  if (!std::isfinite(fc.x) || !std::isfinite(fc.z) || !std::isfinite(fc.r))
-    throw DegenerateData(who + ": the fitted circle is not finite");
-  if (R > 0 && fc.r > 1.2 * R)
-    throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
-                         " mm is implausible for sphere radius " + num(R) + " mm (" +
-                         num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
-  // Best: a section of a sphere cannot be wider than the sphere. 3 % of R leaves room for a
-  // certificate that differs from what the scanner sees (a radius offset of size, or a
-  // nominal radius when it is estimated) and 4 standard deviations for the noise. A RANSAC
-  // circle through the background plate and a few sphere points otherwise passed with
-  // r = 1.1-1.2 R (test MostlyBackgroundIsRejectedNotReported).
-  const double sd_r = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
-  if (!method && R > 0 && fc.r > 1.03 * R + 4 * sd_r)
-    throw DegenerateData(who + ": fitted section radius " + num(fc.r) + " mm +- " + num(sd_r) +
-                         " exceeds the sphere radius " + num(R) +
-                         " mm: not a section of the sphere (background plate?)");
-  if (!(fc.r < 10 * scale))
-    throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
-                         "x the profile's extent " + num(scale) +
-                         " mm: an almost straight profile, not a sphere section");
-  const double inlier_fraction = double(fit.inliers) / double(used);
-  if (inlier_fraction < 0.5)
-    throw DegenerateData(who + ": only " + std::to_string(fit.inliers) + " of " +
-                         std::to_string(used) +
-                         " points fit the circle (need half): no clear sphere section");
-}
 
 
 }  // namespace
@@ -133,7 +79,7 @@ ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, 
                          std::to_string(f.iterations) + " iterations (section radius " + num(f.circle.r) + " mm" +
                          (R > 0 ? ", sphere radius " + num(R) + " mm" : std::string()) +
                          "): no clear sphere section");
-  requireSphereSection(f, pts.size(), spread(pts), R, "paper");
+  requireSphereSection(f, pts.size(), profileSpread(pts), R, "paper");
   return done(std::move(f));
 }
 
@@ -151,9 +97,25 @@ CircleFitOptions bestDecisionOptions() {
   return o;
 }
 
-double profileSpread(const std::vector<Eigen::Vector2d>& pts) { return spread(pts); }
+double profileSpread(const std::vector<Eigen::Vector2d>& pts) {
+  Eigen::Vector2d lo = pts.front(), hi = pts.front();
+  for (const Eigen::Vector2d& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return (hi - lo).norm();
+}
 
-double profileNoise(const std::vector<Eigen::Vector2d>& pts) { return localNoise(pts); }
+/// Noise scale independent of any model: a profile is a function z(x) along the line, so
+/// second differences of z over x-sorted points are ~ sqrt(6) sigma where the arc is
+/// smooth; their median ignores the steep ends and the jumps to the background.
+double profileNoise(const std::vector<Eigen::Vector2d>& pts) {
+  std::vector<Eigen::Vector2d> s = pts;
+  std::sort(s.begin(), s.end(),
+            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x(); });
+  std::vector<double> dd;
+  dd.reserve(s.size());
+  for (std::size_t i = 1; i + 1 < s.size(); ++i)
+    dd.push_back(s[i - 1].y() - 2 * s[i].y() + s[i + 1].y());
+  return robustSigma(dd) / std::sqrt(6.0);
+}
 
 bool plausibleSection(const CircleFit& f, double R, double scale, bool clearly) {
   const double inlier_fraction = double(f.inliers) / double(f.weights.size());
@@ -234,8 +196,41 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
   return fit;
 }
 
+/// The final circle must be the sphere's: a refit after SAC or trimming can slide onto the
+/// background plate (a straight profile: r grows without bound) or a small cluster, and an
+/// unsegmented fit (the paper's) of a profile with background converges nowhere or onto a
+/// circle several R wide. Such a profile is rejected with the reason, never reported.
+/// `scale`: the extent of the given points; `used`: the points entering the final fit.
 void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R, const char* method) {
-  sphereSection(fit, used, scale, R, method);
+  const std::string who = std::string("profile fit") + (method ? std::string(" (") + method + ")" : "");
+  if (fit.inliers < 3)
+    throw DegenerateData(who + ": " + std::to_string(fit.inliers) + " inliers left, need at least 3");
+  const Circle& fc = fit.circle;
+  if (!std::isfinite(fc.x) || !std::isfinite(fc.z) || !std::isfinite(fc.r))
+    throw DegenerateData(who + ": the fitted circle is not finite");
+  if (R > 0 && fc.r > 1.2 * R)
+    throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
+                         " mm is implausible for sphere radius " + num(R) + " mm (" +
+                         num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
+  // Best: a section of a sphere cannot be wider than the sphere. 3 % of R leaves room for a
+  // certificate that differs from what the scanner sees (a radius offset of size, or a
+  // nominal radius when it is estimated) and 4 standard deviations for the noise. A RANSAC
+  // circle through the background plate and a few sphere points otherwise passed with
+  // r = 1.1-1.2 R (test MostlyBackgroundIsRejectedNotReported).
+  const double sd_r = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
+  if (!method && R > 0 && fc.r > 1.03 * R + 4 * sd_r)
+    throw DegenerateData(who + ": fitted section radius " + num(fc.r) + " mm +- " + num(sd_r) +
+                         " exceeds the sphere radius " + num(R) +
+                         " mm: not a section of the sphere (background plate?)");
+  if (!(fc.r < 10 * scale))
+    throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
+                         "x the profile's extent " + num(scale) +
+                         " mm: an almost straight profile, not a sphere section");
+  const double inlier_fraction = double(fit.inliers) / double(used);
+  if (inlier_fraction < 0.5)
+    throw DegenerateData(who + ": only " + std::to_string(fit.inliers) + " of " +
+                         std::to_string(used) +
+                         " points fit the circle (need half): no clear sphere section");
 }
 
 }  // namespace detail
