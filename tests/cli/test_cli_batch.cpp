@@ -1,24 +1,19 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal batch` end to end: a tree with good and broken datasets, resume, --force,
-// --jobs 2 == --jobs 1, --shard coverage and --merge, SIGKILL / SIGINT / SIGTERM, and the
-// summary CSV library functions.
+// --jobs 2 == --jobs 1, --shard coverage and --merge, and the summary CSV library functions
+// (SIGKILL / SIGINT / SIGTERM: test_cli_batch_signals.cpp).
 #include <gtest/gtest.h>
-
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <fstream>
 #include <map>
 #include <set>
-#include <thread>
 
 #include "spherecal/calibration/batch.h"
 #include "spherecal/error.h"
 #include "spherecal/io/result.h"
 #include "spherecal/sim/simulator.h"
+#include "support/batch_tree.h"
 #include "support/run_cli.h"
 
 namespace {
@@ -29,159 +24,9 @@ using spherecal::test::CliRun;
 using spherecal::test::readText;
 using spherecal::test::runCli;
 using spherecal::test::TempDir;
+using namespace spherecal::test::batch;  // NOLINT(google-build-using-namespace): the tree helpers
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
-
-void writeText(const fs::path& p, const std::string& text) {
-  fs::create_directories(p.parent_path());
-  std::ofstream(p, std::ios::binary) << text;
-}
-
-/// Small simulated datasets (8 profiles of 200 points) so the suite stays fast. Simulated
-/// once per preset and seed, then copied.
-const fs::path& baseDataset(const std::string& preset, std::uint64_t seed) {
-  static TempDir cache;
-  static std::map<std::string, fs::path> made;
-  const std::string key = preset + "-" + std::to_string(seed);
-  auto it = made.find(key);
-  if (it != made.end()) return it->second;
-  spherecal::SimConfig config = spherecal::simPreset(preset);
-  config.n_calibrate = 8;
-  config.n_verify = 2;
-  config.scanner.points = 200;
-  const spherecal::SimulatedDataset sim = spherecal::simulate(config, seed);
-  const fs::path dir = cache / key;
-  spherecal::writeSimulatedDataset(sim, dir, spherecal::PoseConvention::Quaternion,
-                                   spherecal::PcdEncoding::Binary);
-  return made.emplace(key, dir).first->second;
-}
-
-/// Copy a simulated dataset to `dir` (manifest renamed to `manifest_name`).
-fs::path addDataset(const fs::path& dir, const std::string& manifest_name = "dataset.yaml",
-                    const std::string& preset = "clean", std::uint64_t seed = 1) {
-  fs::create_directories(dir);
-  fs::copy(baseDataset(preset, seed), dir, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
-  if (manifest_name != "dataset.yaml") fs::rename(dir / "dataset.yaml", dir / manifest_name);
-  return dir / manifest_name;
-}
-
-/// Every data line of poses.csv gets the rotation of the first (pure translations).
-void sameRotation(const fs::path& poses) {
-  std::ifstream in(poses);
-  std::string line;
-  std::vector<std::vector<std::string>> rows;
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  in.close();
-  const auto& header = rows.at(0);
-  std::ofstream out(poses);
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    for (std::size_t c = 0; c < rows[r].size(); ++c) {
-      const bool rot = header[c] == "qw" || header[c] == "qx" || header[c] == "qy" || header[c] == "qz";
-      out << (c ? "," : "") << (r > 1 && rot ? rows[1][c] : rows[r][c]);
-    }
-    out << '\n';
-  }
-}
-
-/// Expected status and a fragment of the message, per dataset.
-struct Expect {
-  std::string status, message_part;
-};
-
-/// The tree of the issue: good datasets and each kind of bad input.
-std::map<std::string, Expect> makeTree(const fs::path& root) {
-  std::map<std::string, Expect> e;
-  addDataset(root / "cell_a/2024-01");
-  e["cell_a/2024-01/dataset.yaml"] = {"ok", ""};
-  addDataset(root / "cell_a/2024-02", "session.yml", "clean", 2);
-  e["cell_a/2024-02/session.yml"] = {"ok", ""};
-  addDataset(root / "cell_b", "dataset.yaml", "eye-in-hand", 3);
-  e["cell_b/dataset.yaml"] = {"ok", ""};
-  addDataset(root / "top", "top.yaml", "clean", 4);
-  e["top/top.yaml"] = {"ok", ""};
-
-  // Broken YAML (still recognisable by its key): failed, not silently ignored.
-  writeText(root / "broken/yaml/dataset.yaml", "spherecal_dataset: 1\nsetup: [eye-to-hand\n");
-  e["broken/yaml/dataset.yaml"] = {"failed", "dataset.yaml"};
-  // Unknown key.
-  fs::path m = addDataset(root / "broken/unknown_key");
-  std::ofstream(m, std::ios::app) << "colour: blue\n";
-  e["broken/unknown_key/dataset.yaml"] = {"failed", "colour"};
-  // Missing poses CSV.
-  m = addDataset(root / "broken/missing_poses");
-  fs::remove(m.parent_path() / "poses.csv");
-  e["broken/missing_poses/dataset.yaml"] = {"failed", "poses.csv"};
-  // A PCD that is not one.
-  m = addDataset(root / "broken/bad_pcd");
-  writeText(m.parent_path() / "scans/000.pcd", "this is not a point cloud\n");
-  e["broken/bad_pcd/dataset.yaml"] = {"failed", "000.pcd"};
-  // A missing scan.
-  m = addDataset(root / "broken/missing_scan");
-  fs::remove(m.parent_path() / "scans/001.pcd");
-  e["broken/missing_scan/dataset.yaml"] = {"failed", "001.pcd"};
-  // A bad CSV row.
-  m = addDataset(root / "broken/bad_row");
-  {
-    std::string text = readText(m.parent_path() / "poses.csv");
-    const auto second_line = text.find('\n') + 1;
-    const auto comma = text.find(',', second_line);
-    text.insert(comma + 1, "x");  // the x column becomes "x<number>"
-    writeText(m.parent_path() / "poses.csv", text);
-  }
-  e["broken/bad_row/dataset.yaml"] = {"failed", "poses.csv:2"};
-  // Degenerate poses: one rotation for all samples, sphere centre unknown.
-  m = addDataset(root / "broken/degenerate");
-  sameRotation(m.parent_path() / "poses.csv");
-  e["broken/degenerate/dataset.yaml"] = {"failed", "dataset.yaml"};
-
-  // Not datasets: other YAML files are ignored.
-  writeText(root / "notes/other.yaml", "foo: 1\n");
-  writeText(root / "notes/readme.txt", "spherecal_dataset: 1\n");
-  return e;
-}
-
-std::size_t column(const SummaryTable& t, const std::string& name) {
-  for (std::size_t i = 0; i < t.header.size(); ++i)
-    if (t.header[i] == name) return i;
-  ADD_FAILURE() << "no column " << name;
-  return 0;
-}
-
-/// dataset -> row, without the timing column.
-std::map<std::string, std::vector<std::string>> rowsByDataset(const SummaryTable& t) {
-  const std::size_t elapsed = column(t, "elapsed_s");
-  std::map<std::string, std::vector<std::string>> out;
-  for (auto row : t.rows) {
-    row.erase(row.begin() + static_cast<long>(elapsed));
-    out[row[0]] = row;
-  }
-  return out;
-}
-
-std::vector<fs::path> filesUnder(const fs::path& dir, const std::string& suffix) {
-  std::vector<fs::path> out;
-  if (!fs::exists(dir)) return out;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
-      out.push_back(e.path());
-  }
-  return out;
-}
-
-std::vector<fs::path> temporariesUnder(const fs::path& dir) {
-  std::vector<fs::path> out;
-  if (!fs::exists(dir)) return out;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.path().filename().string().find(".tmp.") != std::string::npos) out.push_back(e.path());
-  return out;
-}
 
 TEST(CliBatch, TreeWithBrokenDatasetsGivesTheRightSummaryAndExitCode) {
   TempDir dir;
@@ -284,15 +129,6 @@ TEST(CliBatch, RerunSkipsUpToDateResultsAndForceRecalibrates) {
   EXPECT_NE(run.out.find("1 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
 }
 
-std::map<std::string, Expect> makeGoodTree(const fs::path& root, int n) {
-  std::map<std::string, Expect> e;
-  for (int i = 0; i < n; ++i) {
-    const std::string rel = "site" + std::to_string(i % 3) + "/run" + std::to_string(i);
-    addDataset(root / rel, "dataset.yaml", i % 4 == 3 ? "eye-in-hand" : "clean", 1 + i % 3);
-    e[rel + "/dataset.yaml"] = {"ok", ""};
-  }
-  return e;
-}
 
 TEST(CliBatch, JobsTwoEqualsJobsOne) {
   TempDir dir;
@@ -413,116 +249,6 @@ TEST(CliBatch, UsageErrors) {
 }
 
 /// Starts the binary in the background (stdout/stderr to files); returns its pid.
-pid_t spawnCli(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(SPHERECAL_BIN));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(SPHERECAL_BIN, argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int waitExit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-/// Waits until at least `n` results exist under `out` (or the process ended).
-std::size_t waitForResults(const fs::path& out, std::size_t n, pid_t pid) {
-  for (int i = 0; i < 120000; ++i) {
-    std::size_t count = 0;
-    std::error_code ec;
-    for (fs::recursive_directory_iterator it(out, ec), end; !ec && it != end; it.increment(ec)) {
-      const std::string name = it->path().filename().string();
-      if (name.size() > 12 && name.compare(name.size() - 12, 12, ".result.yaml") == 0) ++count;
-    }
-    if (count >= n) return count;
-    int status;
-    if (::waitpid(pid, &status, WNOHANG) == pid) return count;
-    std::this_thread::sleep_for(std::chrono::microseconds(500));
-  }
-  return 0;
-}
-
-constexpr int kKillTreeSize = 30;
-
-TEST(CliBatch, SigkillMidRunThenRerunLosesNothingAndLeavesNoPartialFile) {
-  TempDir dir;
-  const fs::path root = dir / "archive", out = dir / "out", ref = dir / "ref";
-  makeGoodTree(root, kKillTreeSize);
-  ASSERT_EQ(runCli("batch " + q(root) + " -o " + q(ref) + " --quiet").exit_code, 0);
-
-  for (std::size_t kill_after : {1u, 5u}) {
-    SCOPED_TRACE("kill after " + std::to_string(kill_after) + " results");
-    fs::remove_all(out);
-    const pid_t pid = spawnCli({"batch", root.string(), "-o", out.string(), "--jobs", "2"}, dir / "log");
-    const std::size_t at_kill = waitForResults(out, kill_after, pid);
-    ::kill(pid, SIGKILL);
-    EXPECT_EQ(waitExit(pid), 128 + SIGKILL) << "the batch ended before it could be killed";
-    EXPECT_LT(at_kill, static_cast<std::size_t>(kKillTreeSize));
-    // Every file with a final name parses: no partial result.
-    const std::size_t finished = filesUnder(out, ".result.yaml").size();
-    for (const fs::path& r : filesUnder(out, ".result.yaml")) {
-      SCOPED_TRACE(r.string());
-      EXPECT_NO_THROW(spherecal::readResult(r));
-      EXPECT_EQ(readText(r), readText(ref / r.lexically_relative(out)));
-    }
-    if (fs::exists(out / "summary.csv")) {
-      EXPECT_NO_THROW(spherecal::readSummary(out / "summary.csv"));
-    }
-
-    const CliRun rerun = runCli("batch " + q(root) + " -o " + q(out) + " --jobs 2 --quiet");
-    EXPECT_EQ(rerun.exit_code, 0) << rerun.err;
-    const auto results = filesUnder(out, ".result.yaml");
-    EXPECT_EQ(results.size(), static_cast<std::size_t>(kKillTreeSize));
-    for (const fs::path& r : results)
-      EXPECT_EQ(readText(r), readText(ref / r.lexically_relative(out))) << r;
-    EXPECT_TRUE(temporariesUnder(out).empty());
-    const SummaryTable t = spherecal::readSummary(out / "summary.csv");
-    EXPECT_EQ(t.rows.size(), static_cast<std::size_t>(kKillTreeSize));
-    // What finished before the kill is not redone.
-    std::size_t skipped = 0;
-    for (const auto& row : t.rows) skipped += row[1] == "skipped";
-    EXPECT_EQ(skipped, finished);
-    EXPECT_GE(finished, at_kill);
-  }
-}
-
-TEST(CliBatch, SigintAndSigtermFinishInFlightAndWriteTheSummary) {
-  TempDir dir;
-  const fs::path root = dir / "archive";
-  makeGoodTree(root, kKillTreeSize);
-  for (int sig : {SIGINT, SIGTERM}) {
-    SCOPED_TRACE(sig == SIGINT ? "SIGINT" : "SIGTERM");
-    const fs::path out = dir / ("out" + std::to_string(sig));
-    const pid_t pid = spawnCli({"batch", root.string(), "-o", out.string(), "--jobs", "2", "--quiet"},
-                               dir / "log");
-    waitForResults(out, 2, pid);
-    ::kill(pid, sig);
-    const int code = waitExit(pid);
-    EXPECT_EQ(code, sig == SIGINT ? 130 : 143) << readText(dir / "log");
-    const std::string log = readText(dir / "log");
-    EXPECT_NE(log.find(sig == SIGINT ? "interrupted by SIGINT" : "interrupted by SIGTERM"), std::string::npos) << log;
-    const SummaryTable t = spherecal::readSummary(out / "summary.csv");
-    EXPECT_GE(t.rows.size(), 2u);
-    EXPECT_LT(t.rows.size(), static_cast<std::size_t>(kKillTreeSize));
-    // Every listed dataset finished (in flight ones included) and has its result.
-    for (const auto& row : t.rows) {
-      EXPECT_EQ(row[1], "ok") << row[0];
-      EXPECT_NO_THROW(spherecal::readResult(out / row[column(t, "result")])) << row[0];
-    }
-    EXPECT_EQ(filesUnder(out, ".result.yaml").size(), t.rows.size());
-  }
-}
-
 TEST(BatchSummary, CsvQuotingRoundTrips) {
   spherecal::BatchRow r;
   r.dataset = "b/with,comma.yaml";
