@@ -249,7 +249,7 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    EXPECT_THAT(invalidInputOf([&] { parseAbbRapid(text, "m.mod"); }), HasSubstr(expected));
+    EXPECT_THAT(invalidInputOf([&, &text = text] { parseAbbRapid(text, "m.mod"); }), HasSubstr(expected));
   }
 }
 
@@ -266,7 +266,7 @@ TEST(VendorKukaErrors, EachNamesFileAndLine) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    EXPECT_THAT(invalidInputOf([&] { parseKukaDat(text, "k.dat"); }), HasSubstr(expected));
+    EXPECT_THAT(invalidInputOf([&, &text = text] { parseKukaDat(text, "k.dat"); }), HasSubstr(expected));
   }
 }
 
@@ -284,7 +284,7 @@ TEST(VendorCsvErrors, EachNamesFileAndLine) {
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);
-    EXPECT_THAT(invalidInputOf([&] { parsePoseCsv(text, "p.csv", q); }), HasSubstr(expected));
+    EXPECT_THAT(invalidInputOf([&, &text = text] { parsePoseCsv(text, "p.csv", q); }), HasSubstr(expected));
   }
 }
 
