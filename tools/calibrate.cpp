@@ -41,11 +41,11 @@ int runCalibrate(const CalibrateArgs& args) {
   if (args.outlier_gate) options.hand_eye.outlier_gate = *args.outlier_gate;
   try {
     validateCalibrationOptions(options);
-  } catch (const InvalidInput& e) {
-    const std::string what = e.what();
-    throw InvalidInput(what.find("robot_sigma") != std::string::npos    ? "--robot-sigma: " + what
-                       : what.find("outlier_gate") != std::string::npos ? "--gate: " + what
-                                                                         : what);
+  } catch (const InvalidOption& e) {  // name the option as this command spells it
+    const std::string& f = e.field();
+    const char* flag = f == "robot_sigma" ? "--robot-sigma" : f == "outlier_gate" ? "--gate" : nullptr;
+    if (!flag) throw;
+    throw InvalidInput(std::string(flag) + ": " + e.what());
   }
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
@@ -59,7 +59,11 @@ int runCalibrate(const CalibrateArgs& args) {
   reporter.done();
   result.dataset = args.manifest;
   if (!args.output.empty()) writeResult(result, args.output);
-  if (!args.report.empty()) writeCalibrationReport(result, &dataset, args.report, {});
+  if (!args.report.empty()) {
+    ReportOptions report_options;
+    report_options.dataset_hint = "--dataset MANIFEST";  // as `spherecal report` takes it
+    writeCalibrationReport(result, &dataset, args.report, report_options);
+  }
 
   printSummary(std::cout, result);
   if (truth) printTruthComparison(std::cout, result, *truth);

@@ -40,7 +40,9 @@ int runReport(const ReportArgs& args) {
   const CalibrationResult result = readResult(args.result);
   std::optional<Dataset> dataset;
   if (!args.dataset.empty()) dataset = loadDataset(args.dataset);
-  writeCalibrationReport(result, dataset ? &*dataset : nullptr, args.output, {});
+  ReportOptions options;
+  options.dataset_hint = "--dataset MANIFEST";
+  writeCalibrationReport(result, dataset ? &*dataset : nullptr, args.output, options);
   std::cout << "report written to " << args.output << '\n';
   return 0;
 }

@@ -208,5 +208,43 @@ TEST(EmbedderPipeline, HandComposedFiltersGiveFitProfilesCircle) {
   }
 }
 
+/// fitProfile's shortcut for most profiles, composed by hand: the decision fit at the coarse
+/// tolerance 1e-6, then ArcEndTrim's drift test at margin 0.75 (methods-fit.md); when it
+/// trims nothing that fit is the answer, bit for bit, with every point kept. fitProfile runs
+/// the filter's test on the points it holds (no second gather): this pins the two together.
+TEST(EmbedderPipeline, HandComposedShortcutGivesFitProfilesCircle) {
+  int shortcut = 0;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    std::mt19937 rng(seed);
+    const Arc arc = makeArc(ArcSpec{}, rng);
+    const auto cloud = test::toCloud<pcl::PointXYZ>(arc);
+    ProfileFitOptions opt;
+    opt.sphere_radius = 15;
+    opt.final_tuning = 0;
+    const ProfileFitResult lib = fitProfile(*cloud, opt);
+
+    const pcl::Indices all = allOf(*cloud);
+    CircleFitOptions coarse = decisionOptions();
+    coarse.tolerance = 1e-6;
+    const CircleFit quick = fitCircle(planeOf(*cloud, all), coarse);
+    ArcEndTrim<pcl::PointXYZ> trim;
+    trim.setInputCloud(cloud);
+    trim.setIndices(pcl::make_shared<pcl::Indices>(all));
+    trim.setTest(ArcEndTest::Drift);
+    trim.setFit(quick);
+    trim.setMargin(0.75);
+    pcl::Indices kept;
+    trim.filter(kept);
+    if (trim.getFired()) continue;  // then fitProfile decides at 1e-9 (the test above)
+    ++shortcut;
+    EXPECT_EQ(kept, all) << "seed " << seed;
+    EXPECT_EQ(lib.kept, all) << "seed " << seed;
+    EXPECT_EQ(lib.fit.circle.x, quick.circle.x) << "seed " << seed;
+    EXPECT_EQ(lib.fit.circle.z, quick.circle.z) << "seed " << seed;
+    EXPECT_EQ(lib.fit.circle.r, quick.circle.r) << "seed " << seed;
+  }
+  EXPECT_GE(shortcut, 6) << "clean arcs must mostly take the shortcut";
+}
+
 }  // namespace
 }  // namespace spherecal

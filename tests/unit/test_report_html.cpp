@@ -129,7 +129,14 @@ TEST(ReportPage, ResultWithoutTheNewKeysRendersWhatItCanAndSaysWhatIsMissing) {
   EXPECT_EQ(html.find("id=\"plot-models\""), std::string::npos);      // no per-model LOO
   EXPECT_NE(html.find("id=\"plot-coverage-xy\""), std::string::npos);  // from the result alone
   EXPECT_NE(html.find("no per-sample residual vectors"), std::string::npos);
-  EXPECT_NE(html.find("--dataset"), std::string::npos);
+  // What is missing is asked for in the library's words; a front end gives its own spelling.
+  EXPECT_EQ(html.find("--dataset"), std::string::npos);
+  EXPECT_NE(html.find("give <code>the dataset manifest</code> to plot r/R"), std::string::npos);
+  spherecal::ReportOptions cli;
+  cli.dataset_hint = "--dataset <MANIFEST>";
+  const std::string cli_html = spherecal::renderCalibrationReport(smallResult(), nullptr, cli);
+  EXPECT_NE(cli_html.find("need the scans: give <code>--dataset &lt;MANIFEST&gt;</code>."), std::string::npos);
+  EXPECT_EQ(cli_html.find("the dataset manifest"), std::string::npos);
   EXPECT_NE(html.find("1 of 4 calibrate samples were not used"), std::string::npos);
   EXPECT_NE(html.find("@media print"), std::string::npos);
   // Self-contained: nothing is fetched when the page opens.

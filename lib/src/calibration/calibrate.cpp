@@ -30,28 +30,23 @@ Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXY
 std::string shortNumber(double v) { return formatSignificant(v, 4); }
 
 /// The manifest's section band as RadiusBand sees it, and the per-sample extras.
-struct SectionBandCheck {
-  RadiusBand<pcl::PointXYZI> band;
-  double low = 0, high = 0, R = 0;
-  bool contains(double r) const { return std::isfinite(r) && band.contains(r); }
-  std::string ratioText(double r) const { return shortNumber(r / R); }
-  std::string text() const { return shortNumber(low) + ", " + shortNumber(high); }
-  /// r_over_R and in_band of a row (none when the profile gave no circle).
-  void mark(SampleResult& s, double r) const {
-    if (!std::isfinite(r)) return;
-    s.r_over_R = r / R;
-    s.in_band = contains(r);
-  }
-};
+using SectionBand = RadiusBand<pcl::PointXYZI>;
 
-SectionBandCheck sectionBandOf(const Dataset& dataset) {
-  SectionBandCheck c;
-  c.low = dataset.section_band_low;
-  c.high = dataset.section_band_high;
-  c.R = dataset.sphere_radius;
-  c.band.setSphereRadius(dataset.sphere_radius);
-  c.band.setBand(c.low, c.high, true);
-  return c;
+/// The dataset's section band (manifest `section_band`, relative to the sphere radius).
+SectionBand sectionBandOf(const Dataset& dataset) {
+  SectionBand band;
+  band.setSphereRadius(dataset.sphere_radius);
+  band.setBand(dataset.section_band_low, dataset.section_band_high, true);
+  return band;
+}
+
+bool inBand(const SectionBand& band, double r) { return std::isfinite(r) && band.contains(r); }
+
+/// r_over_R and in_band of a row (none when the profile gave no circle).
+void markBand(const SectionBand& band, SampleResult& s, double r) {
+  if (!std::isfinite(r)) return;
+  s.r_over_R = r / band.getSphereRadius();
+  s.in_band = band.contains(r);
 }
 
 ResidualStats stats(const std::vector<double>& values) {
@@ -141,7 +136,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   // whether its fitted r lies in it. paper uses only calibrate samples inside, as the paper
   // collected only those; best keeps every sample, whose covariance weight already says how
   // much an equator-near (y ill-determined) or small (short arc) section is worth.
-  const SectionBandCheck band = sectionBandOf(dataset);
+  const SectionBand band = sectionBandOf(dataset);
   const bool band_drops = options.method == HandEyeMethod::Paper;
 
   // The solver sees the calibrate-role samples that gave a centre (paper: in the band).
@@ -157,7 +152,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
       if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
       continue;
     }
-    if (!band.contains(measured[i].section_radius)) {
+    if (!inBand(band, measured[i].section_radius)) {
       out_of_band[i] = 1;
       ++n_out_of_band;
       if (band_drops) continue;
@@ -165,7 +160,8 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     observations.push_back(measured[i].observation);
     obs_sample.push_back(i);
   }
-  const std::string band_text = "section band [" + band.text() + "] R";
+  const std::string band_text =
+      "section band [" + shortNumber(band.getBandLow()) + ", " + shortNumber(band.getBandHigh()) + "] R";
   if (observations.empty())
     throw DegenerateData(dataset.manifest_path.string() + ": none of the " +
                          std::to_string(n_calibrate) + " calibrate samples gave a sphere centre" +
@@ -283,9 +279,10 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
       if (result.samples.back().role == Role::Verify && measured[i].ok)
         result.samples.back().reason = "verify sample";
       else if (out_of_band[i])
-        result.samples.back().reason = "section radius " + band.ratioText(measured[i].section_radius) +
+        result.samples.back().reason = "section radius " +
+                                       shortNumber(measured[i].section_radius / band.getSphereRadius()) +
                                        " R outside the " + band_text + " (method paper)";
-      band.mark(result.samples.back(), measured[i].section_radius);
+      markBand(band, result.samples.back(), measured[i].section_radius);
       continue;
     }
     const std::size_t ks = static_cast<std::size_t>(k);
@@ -304,7 +301,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     s.used = s.weight > 0;
     s.reason = s.used ? "" : solution.reasons.at(ks);
     if (s.used) calibrate_residuals.push_back(s.residual);
-    band.mark(s, measured[i].section_radius);
+    markBand(band, s, measured[i].section_radius);
     result.samples.push_back(s);
   }
   for (const SampleResult& s : result.samples)
@@ -348,7 +345,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   const ProfileSource source = filesOf(dataset);
-  const SectionBandCheck band = sectionBandOf(dataset);
+  const SectionBand band = sectionBandOf(dataset);
   result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = rigidPart(calibration.matrix).linear();
@@ -358,7 +355,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
     Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method, options.profile_fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.matrix, rotation, p, sample, m));
-    band.mark(result.samples.back(), m.section_radius);
+    markBand(band, result.samples.back(), m.section_radius);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }
   result.calibrate = ResidualStats{};

@@ -15,6 +15,7 @@
 #include "spherecal/error.h"
 #include "spherecal/types.h"
 #include "spherecal/calibration/impl/profile_fit.hpp"
+#include "spherecal/filters/detail/end_trimming.h"
 
 namespace spherecal {
 
@@ -34,24 +35,36 @@ std::string num(double v) { return formatSignificant(v, 4); }
 
 void validateProfileFitOptions(const ProfileFitOptions& options) {
   if (options.sphere_radius < 0 || !std::isfinite(options.sphere_radius))
-    throw InvalidInput("profile fit: sphere radius " + std::to_string(options.sphere_radius) +
-                       ", expected >= 0");
+    throw InvalidOption("sphere_radius",
+                        "profile fit: sphere radius " + std::to_string(options.sphere_radius) + ", expected >= 0");
   if (!(options.final_tuning == 0 || (options.final_tuning >= 2 && options.final_tuning <= 20)))
-    throw InvalidInput("profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
+    throw InvalidOption("final_tuning",
+                        "profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
 }
 
 namespace detail {
 
-ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, const pcl::Indices& index,
+pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>& weights) {
+  SPHERECAL_ASSERT(index.size() == weights.size());
+  pcl::Indices in(index.size());
+  std::size_t m = 0;
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    in[m] = index[k];
+    m += weights[k] > 0;
+  }
+  in.resize(m);
+  return in;
+}
+
+ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, pcl::Indices index,
                                        const ProfileFitOptions& options) {
   const double R = options.sphere_radius;
   auto done = [&](CircleFit fit) {
     ProfileFitResult res;
     res.points = res.used_points = pts.size();
     res.outliers = res.points - fit.inliers;
-    res.kept = index;
-    for (std::size_t k = 0; k < index.size(); ++k)
-      if (fit.weights[k] > 0) res.inliers.push_back(index[k]);
+    res.inliers = inlierIndices(index, fit.weights);
+    res.kept = std::move(index);
     res.fit = std::move(fit);
     return res;
   };
@@ -149,6 +162,15 @@ bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOpt
   } catch (const DegenerateData&) {
     return false;  // decided at 1e-9, with the reason
   }
+}
+
+bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& quick) {
+  // ArcEndTrim's drift test (the same function, so the same decision bit for bit: test
+  // EmbedderPipeline.HandComposedFiltersGiveFitProfilesCircle composes the filter) on the
+  // points held already: through the filter they were gathered from the cloud again and the
+  // fit copied, ~30 instructions per point on the path most profiles take, for a decision
+  // that keeps every point (issue 11's bench_fit A/B).
+  return !trimDriftingEnds(pts, quick, kCoarseMargin, true).empty();
 }
 
 CircleFit refitFrom(const std::vector<Eigen::Vector2d>& points, const Circle& from, const CircleFitOptions& o) {

@@ -12,19 +12,25 @@ namespace spherecal {
 void validateHandEyeOptions(const HandEyeOptions& opt) {
   using detail::fmt;
   if (!std::isfinite(opt.robot_sigma) || opt.robot_sigma < 0)
-    throw InvalidInput("hand-eye options: robot_sigma " + fmt(opt.robot_sigma) + ", expected finite >= 0");
+    throw InvalidOption("robot_sigma",
+                        "hand-eye options: robot_sigma " + fmt(opt.robot_sigma) + ", expected finite >= 0");
   if (!std::isfinite(opt.outlier_gate) || opt.outlier_gate <= 0)
-    throw InvalidInput("hand-eye options: outlier_gate " + fmt(opt.outlier_gate) + ", expected finite > 0");
+    throw InvalidOption("outlier_gate",
+                        "hand-eye options: outlier_gate " + fmt(opt.outlier_gate) + ", expected finite > 0");
   if (opt.sphere_center && !opt.sphere_center->allFinite())
-    throw InvalidInput("hand-eye options: sphere_center is not finite");
+    throw InvalidOption("sphere_center", "hand-eye options: sphere_center is not finite");
   if (!std::isfinite(opt.min_rotation_spread_deg) || opt.min_rotation_spread_deg < 0)
-    throw InvalidInput("hand-eye options: min_rotation_spread_deg " + fmt(opt.min_rotation_spread_deg) +
-                       ", expected finite >= 0");
+    throw InvalidOption("min_rotation_spread_deg",
+                        "hand-eye options: min_rotation_spread_deg " + fmt(opt.min_rotation_spread_deg) +
+                            ", expected finite >= 0");
   if (!(opt.min_spread_ratio >= 0 && opt.min_spread_ratio < 1))
-    throw InvalidInput("hand-eye options: min_spread_ratio " + fmt(opt.min_spread_ratio) + ", expected in [0, 1)");
+    throw InvalidOption("min_spread_ratio",
+                        "hand-eye options: min_spread_ratio " + fmt(opt.min_spread_ratio) +
+                            ", expected in [0, 1)");
   if (opt.max_iterations < 1)
-    throw InvalidInput("hand-eye options: max_iterations " + std::to_string(opt.max_iterations) +
-                       ", expected >= 1");
+    throw InvalidOption("max_iterations",
+                        "hand-eye options: max_iterations " + std::to_string(opt.max_iterations) +
+                            ", expected >= 1");
 }
 
 }  // namespace spherecal

@@ -248,6 +248,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   if (ds) views = profileViews(r, *ds);
   const std::string name = !r.dataset.empty() ? r.dataset : ds ? ds->manifest_path.string() : std::string("calibration");
   HtmlPage page(options.title.empty() ? "Calibration report: " + name : options.title);
+  const std::string hint = "<code>" + htmlEscape(options.dataset_hint) + "</code>";
 
   std::string& b = page.body;
   if (!options.back_link.empty()) b += "<nav><a href=\"" + htmlEscape(options.back_link) + "\">&larr; index</a></nav>\n";
@@ -285,8 +286,8 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                    "paper's best band (yellow, lower half) and RadiusBand's default (blue, upper half); dashed: the "
                    "simulated sphere-centre error (um, right axis) versus r/R from bench/results/fit.md.");
   else
-    b += "<p class=\"note\">The sphere radius is not in this result (written before spherecal recorded it): give "
-         "--dataset to plot r/R.</p>\n";
+    b += "<p class=\"note\">The sphere radius is not in this result (written before spherecal recorded it): give " +
+         hint + " to plot r/R.</p>\n";
 
   b += "<h2 id=\"profiles\">Profiles</h2>\n";
   if (views && !views->empty()) {
@@ -297,7 +298,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                        "fit. Click a thumbnail to enlarge it below (all points up to " +
                        std::to_string(kEnlargedPoints) + ", mm).");
   } else {
-    b += "<p class=\"note\">Per-profile panels need the scans: run <code>spherecal report RESULT --dataset MANIFEST</code>.</p>\n";
+    b += "<p class=\"note\">Per-profile panels need the scans: give " + hint + ".</p>\n";
   }
 
   b += "<h2 id=\"coverage\">Pose coverage</h2>\n";
@@ -309,7 +310,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
     const std::string glyph_text =
         glyphs ? std::string("; grey strokes (") + fmtNum(glyph, "%.0f") + " mm): the " +
                      (r.setup == Setup::EyeToHand ? "flange z axis" : "scanner z axis (viewing direction)")
-               : std::string(" (give --dataset to see the orientations)");
+               : " (give " + hint + " to see the orientations)";
     b += "<div class=\"grid\">\n";
     b += page.plot("plot-coverage-xy", projectionSpec(cov, 0, 1, glyphs).dump(), what + ", top view (x, y)" + glyph_text + ".");
     b += page.plot("plot-coverage-xz", projectionSpec(cov, 0, 2, glyphs).dump(), what + ", front view (x, z), mm.");
@@ -319,7 +320,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
       b += "<p class=\"note\">Flange orientation spread (RMS about base x, y, z, relative to the mean): " +
            vec3(rotationSpreadDeg(*ds), "%.1f") + " deg.</p>\n";
   } else {
-    b += "<p class=\"note\">Eye-in-hand: the positions need the robot poses: give --dataset.</p>\n";
+    b += "<p class=\"note\">Eye-in-hand: the positions need the robot poses: give " + hint + ".</p>\n";
   }
 
   if (!r.models.empty()) {

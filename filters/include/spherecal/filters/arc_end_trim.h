@@ -42,8 +42,8 @@ enum class ArcEndTest {
 ///   if (ramp.getFired()) { /* refit on kept, filter again */ }
 /// \endcode
 ///
-/// Negative mode returns the trimmed points. Non-finite points are not allowed: the fit has
-/// none (applyFilter throws InvalidInput naming the index).
+/// Negative mode returns the trimmed points. Points not finite on the two axes are not
+/// allowed: the fit has none (applyFilter throws InvalidInput naming the index).
 template <typename PointT>
 class ArcEndTrim : public pcl::FilterIndices<PointT> {
 public:
@@ -84,7 +84,7 @@ protected:
   using Base::extract_removed_indices_;
 
   /// \throws InvalidInput when the fit's weights do not match the points, or a point is not
-  /// finite.
+  /// finite on the two axes.
   void applyFilter(pcl::Indices& indices) override;
 
 private:

@@ -58,6 +58,9 @@ public:
   /// Band [low, high]; relative: times the sphere radius. \throws std::invalid_argument
   /// unless 0 <= low < high.
   void setBand(double low, double high, bool relative);
+  double getBandLow() const { return low_; }
+  double getBandHigh() const { return high_; }
+  bool getBandRelative() const { return relative_; }
   /// One label per input point (size must match the cloud at filter time); empty: rows.
   void setProfileLabels(std::vector<int> labels) { labels_ = std::move(labels); }
   void setAxes(int first, int second);

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "spherecal/text.h"
 
@@ -20,6 +21,18 @@ public:
 class InvalidInput : public Error {
 public:
   using Error::Error;
+};
+
+/// An option (a field of an options struct) is out of range. field() names the field as the
+/// struct spells it ("robot_sigma", "final_tuning"), so that a front end can name the option
+/// in its own spelling (the CLI's --robot-sigma) without reading the message.
+class InvalidOption : public InvalidInput {
+public:
+  InvalidOption(std::string field, const std::string& what) : InvalidInput(what), field_(std::move(field)) {}
+  const std::string& field() const noexcept { return field_; }
+
+private:
+  std::string field_;
 };
 
 /// The input is well formed but carries too little information for the requested job

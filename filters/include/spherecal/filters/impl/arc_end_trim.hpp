@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -35,18 +37,41 @@ void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
   if (fit_.weights.size() != n)
     throw InvalidInput("ArcEndTrim: the fit has " + std::to_string(fit_.weights.size()) +
                        " weights for " + std::to_string(n) + " points (setFit: the fit of the points filtered)");
+  // Gathered branch-free; a non-finite point is looked up only when there is one. Only the
+  // two axes of the fit plane are read (the fit has no other).
   std::vector<Eigen::Vector2d> pts(n);
+  const int a = axis_a_, b = axis_b_;
+  const PointT* cloud = input_->points.data();
+  const pcl::index_t* index = indices_->data();
+  double* out = pts.data()->data();
+  bool finite = true;
   for (std::size_t k = 0; k < n; ++k) {
-    const PointT& p = (*input_)[(*indices_)[k]];
-    if (!detail::finitePoint(p.data))
-      throw InvalidInput("ArcEndTrim: point " + std::to_string((*indices_)[k]) + " is not finite");
-    pts[k] = Eigen::Vector2d(p.data[axis_a_], p.data[axis_b_]);
+    const float* d = cloud[index[k]].data;
+    const float u = d[a], v = d[b];
+    finite &= (std::abs(u) <= std::numeric_limits<float>::max()) & (std::abs(v) <= std::numeric_limits<float>::max());
+    out[2 * k] = u;
+    out[2 * k + 1] = v;
   }
+  if (!finite)
+    for (const pcl::index_t i : *indices_) {
+      const float* d = (*input_)[i].data;
+      if (!(std::isfinite(d[a]) && std::isfinite(d[b])))
+        throw InvalidInput("ArcEndTrim: point " + std::to_string(i) + " is not finite");
+    }
   const pcl::Indices kept = test_ == ArcEndTest::Ramp
                                 ? detail::trimEndRamp(pts, fit_)
                                 : detail::trimDriftingEnds(pts, fit_, margin_, correlated_);
   fired_ = !kept.empty();
   // kept: ascending positions into indices_ (empty: nothing trimmed, every point kept).
+  if (!negative_ && !extract_removed_indices_) {  // the common case, without a test per point
+    if (!fired_) {
+      indices = *indices_;
+      return;
+    }
+    indices.resize(kept.size());
+    for (std::size_t j = 0; j < kept.size(); ++j) indices[j] = (*indices_)[kept[j]];
+    return;
+  }
   std::size_t next = 0;
   indices.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {

@@ -29,14 +29,14 @@ struct ReportOptions {
   std::size_t thumbnail_points = 160;
   std::string title;               ///< empty: "Calibration report: <dataset>"
   std::string back_link;           ///< non-empty: a link "back to the index" (relative URL)
+  /// How the page asks for the dataset where a section needs it (no dataset given): the
+  /// front end's spelling, e.g. the CLI's "--dataset MANIFEST". The default names none.
+  std::string dataset_hint = "the dataset manifest";
 };
 
-/// How each point of one profile was used, as far as fitProfile exposes it (the fitted
-/// circle, its sigma, the number of points kept): `kept` is the angular window about the
-/// fitted centre holding `used_points` points with the most points near the circle (the
-/// trimming removes arc ends, and a consensus step far-away points); inside it a point with
-/// |d| < tuning x sigma is an inlier (weight > 0), otherwise an outlier. Exact indices will
-/// replace this when fitProfile returns them.
+/// How each point of one profile was used, from the indices fitProfile returns: an inlier
+/// (weight > 0 in the final fit), an outlier (kept for the fit, weight 0) or trimmed (not
+/// kept: an arc end, a point far from the consensus circle, a non-finite point).
 enum class PointClass { Inlier, Outlier, Trimmed };
 
 struct ProfileView {

@@ -21,7 +21,7 @@ namespace detail {
 
 /// The fits of the paper's methods (no trimming, no segmentation) on the finite points,
 /// `index[i]` the cloud index of `pts[i]`.
-ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, const pcl::Indices& index,
+ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, pcl::Indices index,
                                        const ProfileFitOptions& options);
 /// Best's IRLS options for its decisions (tuning 4, tolerance 1e-9).
 CircleFitOptions bestDecisionOptions();
@@ -38,6 +38,9 @@ bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOpt
                      CircleFit& quick);
 /// The margin by which coarseFitUsable's drift check lowers the thresholds.
 constexpr double kCoarseMargin = 0.75;
+/// Whether ArcEndTrim's drift test at kCoarseMargin finds a drift under the coarse fit of
+/// `pts` (then the shortcut is not taken).
+bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& quick);
 /// A refit from an intermediate circle. \throws DegenerateData when that circle diverged.
 CircleFit refitFrom(const std::vector<Eigen::Vector2d>& pts, const Circle& from, const CircleFitOptions& o);
 /// The final wider-tuning fit (ProfileFitOptions::final_tuning), or `fit` when it is off or
@@ -47,6 +50,8 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& pts, CircleFit fit, 
 /// The final circle must be the sphere's (reasons in profile_fit.cpp). `method`: null for
 /// Best, else its name. \throws DegenerateData with the reason.
 void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R, const char* method);
+/// The entries of `index` whose weight is non-zero (branch-free: outliers are scattered).
+pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>& weights);
 /// Points of `cloud` at `index`, in the fit plane (x, z).
 template <typename PointT>
 std::vector<Eigen::Vector2d> planePoints(const pcl::PointCloud<PointT>& cloud, const pcl::Indices& index) {
@@ -74,7 +79,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   finite->resize(m);
   if (pts.size() < 3)
     throw DegenerateData("profile fit: " + std::to_string(pts.size()) + " finite points, need at least 3");
-  if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(pts, *finite, options);
+  if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(pts, std::move(*finite), options);
 
   const double R = options.sphere_radius;
   const CircleFitOptions o = detail::bestDecisionOptions();
@@ -83,45 +88,49 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   const typename pcl::PointCloud<PointT>::ConstPtr input(&cloud, [](const pcl::PointCloud<PointT>*) {});
   // One ArcEndTrim run on the cloud indices `on` with their fit: the kept cloud indices;
   // `fired` false when the test found nothing to trim (then every point is kept).
-  const auto endTrim = [&input](ArcEndTest test, const pcl::Indices& on, const CircleFit& fit, double margin,
+  const auto endTrim = [&input](ArcEndTest test, const pcl::IndicesPtr& on, const CircleFit& fit, double margin,
                                 bool correlated, bool& fired) {
     ArcEndTrim<PointT> trim;
     trim.setInputCloud(input);
-    trim.setIndices(pcl::make_shared<pcl::Indices>(on));
+    trim.setIndices(on);
     trim.setTest(test);
     trim.setFit(fit);
     trim.setMargin(margin);
     trim.setCorrelated(correlated);
-    pcl::Indices kept;
-    trim.filter(kept);
+    const auto kept = pcl::make_shared<pcl::Indices>();
+    trim.filter(*kept);
     fired = trim.getFired();
     return kept;
   };
 
-  pcl::Indices used;  // cloud indices of the points entering the fits
-  std::vector<Eigen::Vector2d> used_pts;
+  // The cloud indices of the points entering the fits and those points (shared with
+  // `finite` / `pts` until a step trims: no copies on the common path).
+  pcl::IndicesPtr used;
+  std::vector<Eigen::Vector2d> trimmed_pts;
+  const std::vector<Eigen::Vector2d>* used_pts = &pts;
+  const auto setUsed = [&](pcl::IndicesPtr indices) {
+    used = std::move(indices);
+    trimmed_pts = detail::planePoints(cloud, *used);
+    used_pts = &trimmed_pts;
+  };
   CircleFit fit;
   // Most profiles need no trimming: a coarse fit clearly plausible and clearly free of drift
   // is kept (profile_fit.cpp, coarseFitUsable).
   {
     CircleFit quick;
-    bool fired = true;
-    if (detail::coarseFitUsable(pts, o, quick) && detail::plausibleSection(quick, R, scale, true))
-      endTrim(ArcEndTest::Drift, *finite, quick, detail::kCoarseMargin, true, fired);
-    if (!fired) {
-      used = *finite;
-      used_pts = pts;
+    if (detail::coarseFitUsable(pts, o, quick) && detail::plausibleSection(quick, R, scale, true) &&
+        !detail::coarseFitDrifts(pts, quick)) {
+      used = finite;
       fit = std::move(quick);
     }
   }
-  const bool quick_ok = !used.empty();  // then trimming at margin 1 would cut nothing
+  const bool quick_ok = used != nullptr;  // then trimming at margin 1 would cut nothing
   bool ok = quick_ok;
   std::string why;
   if (!ok) {
-    used = *finite;
-    used_pts = pts;
+    used = finite;
     try {
-      fit = fitCircle(used_pts, o);
+      fit = fitCircle(pts, o);
       ok = detail::plausibleSection(fit, R, scale, false);
       if (!ok) why = "the direct fit left too few inliers";
     } catch (const DegenerateData& e) {
@@ -147,18 +156,17 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
     pcl::PointIndices inliers;
     pcl::ModelCoefficients coefficients;
     seg.segment(inliers, coefficients);
-    pcl::Indices band;
+    const auto band = pcl::make_shared<pcl::Indices>();
     if (coefficients.values.size() == 3) {
       const Eigen::VectorXf circle = Eigen::Map<const Eigen::VectorXf>(coefficients.values.data(), 3);
       std::static_pointer_cast<SampleConsensusModelTukeyCircle<PointT>>(seg.getModel())
-          ->selectWithinDistance(circle, 3.0 * threshold, band);
+          ->selectWithinDistance(circle, 3.0 * threshold, *band);
     }
-    if (band.size() < 3)
+    if (band->size() < 3)
       throw DegenerateData("profile fit: no circle found in " + std::to_string(pts.size()) + " points (" + why +
                            "; RANSAC found no consensus at " + std::to_string(threshold) + ")");
-    used = std::move(band);
-    used_pts = detail::planePoints(cloud, used);
-    fit = detail::refitFrom(used_pts, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]}, o);
+    setUsed(band);
+    fit = detail::refitFrom(*used_pts, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]}, o);
   }
   // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
   // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
@@ -169,14 +177,13 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   // shows "ramps" at both ends, and trimming them left r = 1.1-1.2 R circles on 40-point
   // sphere sections that passed every check below (test MostlyBackgroundIsRejectedNotReported);
   // the region-mean trimming's refits then expose such a circle, as before.
-  const std::size_t ramp_min_kept = (2 * used.size() + 2) / 3;
+  const std::size_t ramp_min_kept = (2 * used->size() + 2) / 3;
   for (int pass = 0; pass < 4 && !quick_ok && direct_ok; ++pass) {
     bool fired = false;
-    pcl::Indices kept = endTrim(ArcEndTest::Ramp, used, fit, 1.0, true, fired);
-    if (!fired || kept.size() < std::max<std::size_t>(10, ramp_min_kept)) break;
-    used = std::move(kept);
-    used_pts = detail::planePoints(cloud, used);
-    fit = detail::refitFrom(used_pts, fit.circle, o);
+    pcl::IndicesPtr kept = endTrim(ArcEndTest::Ramp, used, fit, 1.0, true, fired);
+    if (!fired || kept->size() < std::max<std::size_t>(10, ramp_min_kept)) break;
+    setUsed(std::move(kept));
+    fit = detail::refitFrom(*used_pts, fit.circle, o);
   }
   // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
   // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
@@ -186,14 +193,13 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   // residuals bow, e.g. a wrong radius or a scanner scale error). Measured with the floor
   // (accuracy bench, 20 seeds): `hard` true mean 0.0244 -> 0.0246 mm, the other presets and
   // the labelled real set unchanged; a 2/3 floor cost `hard` 0.0244 -> 0.0266.
-  const std::size_t drift_floor = (used.size() + 1) / 2;
+  const std::size_t drift_floor = (used->size() + 1) / 2;
   for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
     bool fired = false;
-    pcl::Indices kept = endTrim(ArcEndTest::Drift, used, fit, 1.0, true, fired);
-    if (!fired || kept.size() < std::max<std::size_t>(10, drift_floor)) break;
-    used = std::move(kept);
-    used_pts = detail::planePoints(cloud, used);
-    fit = detail::refitFrom(used_pts, fit.circle, o);
+    pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, used, fit, 1.0, true, fired);
+    if (!fired || kept->size() < std::max<std::size_t>(10, drift_floor)) break;
+    setUsed(std::move(kept));
+    fit = detail::refitFrom(*used_pts, fit.circle, o);
   }
   // After RANSAC the circle can be a wrong one through the background plate and a few
   // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
@@ -201,27 +207,25 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
   // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
   if (!direct_ok) {
-    pcl::Indices probe = used;
+    pcl::IndicesPtr probe = used;
     CircleFit pf = fit;
     for (int pass = 0; pass < 6; ++pass) {
       bool fired = false;
-      pcl::Indices kept = endTrim(ArcEndTest::Drift, probe, pf, 1.0, false, fired);
-      if (!fired || kept.size() < 10) break;
+      pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, probe, pf, 1.0, false, fired);
+      if (!fired || kept->size() < 10) break;
       probe = std::move(kept);
-      pf = detail::refitFrom(detail::planePoints(cloud, probe), pf.circle, o);
+      pf = detail::refitFrom(detail::planePoints(cloud, *probe), pf.circle, o);
     }
-    if (probe.size() != used.size()) detail::requireSphereSection(pf, probe.size(), scale, R, nullptr);
+    if (probe->size() != used->size()) detail::requireSphereSection(pf, probe->size(), scale, R, nullptr);
   }
-  fit = detail::finalWiderFit(used_pts, std::move(fit), options.final_tuning, o);
-  detail::requireSphereSection(fit, used.size(), scale, R, nullptr);
+  fit = detail::finalWiderFit(*used_pts, std::move(fit), options.final_tuning, o);
+  detail::requireSphereSection(fit, used->size(), scale, R, nullptr);
   ProfileFitResult res;
   res.points = pts.size();
-  res.used_points = used.size();
+  res.used_points = used->size();
   res.outliers = res.points - fit.inliers;
-  res.inliers.reserve(fit.inliers);
-  for (std::size_t k = 0; k < used.size(); ++k)
-    if (fit.weights[k] > 0) res.inliers.push_back(used[k]);
-  res.kept = std::move(used);
+  res.inliers = detail::inlierIndices(*used, fit.weights);
+  res.kept = std::move(*used);  // `finite` may share it: no longer read
   res.fit = std::move(fit);
   return res;
 }
