@@ -40,6 +40,18 @@ void validateProfileFitOptions(const ProfileFitOptions& options) {
   if (!(options.final_tuning == 0 || (options.final_tuning >= 2 && options.final_tuning <= 20)))
     throw InvalidOption("final_tuning",
                         "profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
+  if (options.arc_trim) {
+    const ArcTrimOptions& t = *options.arc_trim;
+    if (options.method != ProfileFitMethod::Best)
+      throw InvalidOption("arc_trim",
+                          "profile fit: arc_trim applies to method best only (the paper's fits trim nothing)");
+    if (!(t.max_angle_from_apex_deg > 0 && t.max_angle_from_apex_deg <= 180))
+      throw InvalidOption("arc_trim", "profile fit: arc_trim max_angle_from_apex_deg " +
+                                          num(t.max_angle_from_apex_deg) + ", expected in (0, 180]");
+    if (!(t.apex_band_deg >= 0 && t.apex_band_deg < 90 && t.apex_band_deg < t.max_angle_from_apex_deg))
+      throw InvalidOption("arc_trim", "profile fit: arc_trim apex_band_deg " + num(t.apex_band_deg) +
+                                          ", expected in [0, 90) and below max_angle_from_apex_deg");
+  }
 }
 
 namespace detail {

@@ -2,6 +2,7 @@
 #pragma once
 /// \file One laser profile -> circle of the sphere section: filters, optional SAC for
 /// profiles with background, robust circle fit. Used by the calibration pipeline and `fit`.
+#include <optional>
 #include <string>
 
 #include <pcl/point_cloud.h>
@@ -19,6 +20,17 @@ enum class ProfileFitMethod {
   Best,          ///< robust: trimming, SAC when needed, biweight IRLS, geometric refinement
 };
 
+/// An angular cut of the arc about the section circle (ArcTrim, filters/arc_trim.h): keep the
+/// points within max_angle_from_apex_deg of the apex (the direction from the circle's centre
+/// to the scanner origin) and, with apex_band_deg > 0, drop those within that of the apex
+/// (a specular spike). Off by default: on real arcs no decision of Best needs it (the
+/// arc-end tests find the bad ends), but a cell whose scanner is known to be unreliable
+/// beyond some angle, or to glint at the apex, can say so.
+struct ArcTrimOptions {
+  double max_angle_from_apex_deg = 70.0;  ///< (0, 180]
+  double apex_band_deg = 0.0;             ///< [0, 90); 0: no band
+};
+
 struct ProfileFitOptions {
   ProfileFitMethod method = ProfileFitMethod::Best;
   double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
@@ -27,6 +39,9 @@ struct ProfileFitOptions {
   /// arcs (profile_fit.cpp, bench/results/realdata.md); 0 keeps the decisions' fit as final.
   /// Must be 0 or in [2, 20].
   double final_tuning = 5.0;
+  /// Best only: ArcTrim on the points kept so far, about the first plausible circle, then a
+  /// refit; the arc-end tests run after it. Unset: no angular cut.
+  std::optional<ArcTrimOptions> arc_trim;
 };
 
 struct ProfileFitResult {
@@ -41,13 +56,15 @@ struct ProfileFitResult {
   pcl::Indices inliers;
 };
 
-/// \throws InvalidInput naming the option (sphere_radius < 0, final_tuning not 0 or in [2, 20]).
+/// \throws InvalidOption naming the field (sphere_radius < 0, final_tuning not 0 or in
+/// [2, 20], arc_trim out of range or set for a method other than Best).
 /// fitProfile calls it; calibrate() calls it once before the first profile.
 void validateProfileFitOptions(const ProfileFitOptions& options);
 
 /// One profile (a pcl::PointCloud in the scanner frame, laser plane y = 0, fitted in XOZ;
 /// non-finite points skipped) -> the sphere section's circle. Method Best composes the public
-/// pieces: ArcEndTrim (filters/arc_end_trim.h) for the end ramps and drifting ends, and
+/// pieces: ArcTrim when options.arc_trim is set, ArcEndTrim (filters/arc_end_trim.h) for the
+/// end ramps and drifting ends, and
 /// SACSegmentationTukeyCircle when the direct fit is not plausible (background, clipping),
 /// with fitCircle (geometry/circle_fit.h) between them; an embedder who runs them in the same
 /// order gets the same circle (test EmbedderPipeline).

@@ -14,6 +14,7 @@
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
+#include "spherecal/filters/arc_trim.h"
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
 
 namespace spherecal {
@@ -124,7 +125,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
       fit = std::move(quick);
     }
   }
-  const bool quick_ok = used != nullptr;  // then trimming at margin 1 would cut nothing
+  bool quick_ok = used != nullptr;  // then trimming at margin 1 would cut nothing
   bool ok = quick_ok;
   std::string why;
   if (!ok) {
@@ -167,6 +168,26 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
                            "; RANSAC found no consensus at " + std::to_string(threshold) + ")");
     setUsed(band);
     fit = detail::refitFrom(*used_pts, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]}, o);
+  }
+  // The user's angular cut (options.arc_trim, off by default) about the circle found so far;
+  // after a cut the arc-end tests run on what is left, as for any trimmed arc.
+  if (options.arc_trim) {
+    ArcTrim<PointT> trim;
+    trim.setInputCloud(input);
+    trim.setIndices(used);
+    trim.setCircle(fit.circle);
+    trim.setMaxAngleFromApex(options.arc_trim->max_angle_from_apex_deg);
+    trim.setApexBand(options.arc_trim->apex_band_deg);
+    const auto kept = pcl::make_shared<pcl::Indices>();
+    trim.filter(*kept);
+    if (kept->size() < used->size()) {
+      if (kept->size() < 10)
+        throw DegenerateData("profile fit: the arc trim (arc_trim) left " + std::to_string(kept->size()) +
+                             " of " + std::to_string(used->size()) + " points, need at least 10");
+      setUsed(kept);
+      fit = detail::refitFrom(*used_pts, fit.circle, o);
+      quick_ok = false;
+    }
   }
   // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
   // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).

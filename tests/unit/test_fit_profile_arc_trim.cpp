@@ -1,0 +1,108 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// fitProfile's opt-in angular cut (ProfileFitOptions::arc_trim -> ArcTrim): what it keeps,
+// the accuracy on what is left, and its option errors.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/error.h"
+#define SPHERECAL_ARC_SYNTH_PCL
+#include "support/arc_synth.h"
+
+namespace spherecal {
+namespace {
+
+using test::Arc;
+using test::ArcSpec;
+using test::makeArc;
+
+/// Angle (degrees) of cloud point i from the apex of the true circle (towards the origin).
+double degFromApex(const Arc& arc, std::size_t i) {
+  const Eigen::Vector2d& p = arc.points[i];
+  const double a = std::atan2(p.y() - arc.truth.z, p.x() - arc.truth.x) - arc.apex_angle;
+  return std::abs(std::remainder(a, 2 * M_PI)) * 180 / M_PI;
+}
+
+TEST(FitProfileArcTrim, KeepsTheWindowAndDropsTheApexBand) {
+  ArcSpec s;  // lit arc: apex +- 75 deg
+  s.apex_band_deg = 3;  // specular spikes within 3 deg of the apex
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  o.arc_trim = ArcTrimOptions{40.0, 4.0};
+  double e2 = 0;
+  const int seeds = 20;
+  for (int seed = 0; seed < seeds; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(300 + seed);
+    const Arc arc = makeArc(s, rng);
+    const ProfileFitResult r = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    ASSERT_GT(r.kept.size(), 0u);
+    // The window is placed about the circle found before the cut (not the truth): allow
+    // the angle that circle's error subtends (sub-degree here).
+    for (const pcl::index_t i : r.kept) {
+      const double d = degFromApex(arc, static_cast<std::size_t>(i));
+      EXPECT_LE(d, 40.5);
+      EXPECT_GE(d, 3.5);
+    }
+    // Points uniform in angle over +-75 deg: the window (4..40 deg either side) holds ~48 %.
+    EXPECT_NEAR(double(r.kept.size()) / double(arc.points.size()), 36.0 / 75.0, 0.06);
+    e2 += std::pow(r.fit.circle.x - s.cx, 2) + std::pow(r.fit.circle.z - s.cz, 2);
+  }
+  // Centre error within noise: 0.01 mm noise on ~380 points of a 72-degree window gives a
+  // centre sd of a few um; 5x that as the rms bound.
+  EXPECT_LT(std::sqrt(e2 / seeds), 0.02);
+}
+
+TEST(FitProfileArcTrim, UnsetCutsNothing) {
+  std::mt19937 rng(5);
+  const Arc arc = makeArc(ArcSpec{}, rng);
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  const ProfileFitResult plain = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+  o.arc_trim = ArcTrimOptions{180.0, 0.0};  // a window holding every point: no cut
+  const ProfileFitResult wide = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+  EXPECT_EQ(plain.kept, wide.kept);
+  EXPECT_EQ(plain.fit.circle.x, wide.fit.circle.x);
+  EXPECT_EQ(plain.fit.circle.r, wide.fit.circle.r);
+}
+
+TEST(FitProfileArcTrim, BadOptionsAndTooNarrowWindowsAreRefused) {
+  std::mt19937 rng(6);
+  ArcSpec s;
+  s.n = 100;
+  const auto cloud = test::toCloud<pcl::PointXYZI>(makeArc(s, rng));
+  const auto fieldOf = [&](const ProfileFitOptions& o) -> std::string {
+    try {
+      fitProfile(*cloud, o);
+    } catch (const InvalidOption& e) {
+      return e.field();
+    }
+    return "(accepted)";
+  };
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  o.arc_trim = ArcTrimOptions{0.0, 0.0};
+  EXPECT_EQ(fieldOf(o), "arc_trim");
+  o.arc_trim = ArcTrimOptions{30.0, 30.0};  // the band would drop the whole window
+  EXPECT_EQ(fieldOf(o), "arc_trim");
+  o.arc_trim = ArcTrimOptions{30.0, -1.0};
+  EXPECT_EQ(fieldOf(o), "arc_trim");
+  o.arc_trim = ArcTrimOptions{30.0, 0.0};
+  o.method = ProfileFitMethod::PaperTukey;  // the paper's fits trim nothing
+  EXPECT_EQ(fieldOf(o), "arc_trim");
+  o.method = ProfileFitMethod::Best;
+  EXPECT_EQ(fieldOf(o), "(accepted)");
+  // 100 points over 150 degrees: a 3-degree window keeps ~4, too few to fit.
+  o.arc_trim = ArcTrimOptions{3.0, 0.0};
+  try {
+    fitProfile(*cloud, o);
+    ADD_FAILURE() << "a 6-degree window of 100 points was fitted";
+  } catch (const DegenerateData& e) {
+    EXPECT_NE(std::string(e.what()).find("arc_trim"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace spherecal
