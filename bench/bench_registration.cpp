@@ -31,7 +31,7 @@ void BM_SolveHandEye(benchmark::State& state) {
   opt.leave_one_out = state.range(2) != 0;
   for (auto _ : state) {
     spherecal::HandEyeSolution s = spherecal::solveHandEye(d.obs, opt);
-    benchmark::DoNotOptimize(s.matrix.data());
+    benchmark::DoNotOptimize(s.transform.matrix().data());
   }
   state.SetLabel(spherecal::toString(opt.method) + (state.range(1) ? " p given" : " p estimated") +
                  (state.range(2) ? " +LOO" : "") + (state.range(3) ? " auto sides" : ""));
@@ -58,7 +58,7 @@ void BM_SolveHandEyeModels(benchmark::State& state) {
   spherecal::HandEyeOptions opt;
   for (auto _ : state) {
     spherecal::HandEyeModelSolution s = spherecal::solveHandEyeModels(d.obs, opt);
-    benchmark::DoNotOptimize(s.solution.matrix.data());
+    benchmark::DoNotOptimize(s.solution.transform.matrix().data());
   }
   state.SetLabel(std::string("best, 4 models +LOO") + (state.range(0) ? " auto sides" : ""));
 }

@@ -33,7 +33,7 @@ int runCheck(const CheckArgs& args) {
     if (previous.setup != cell.setup)
       throw InvalidInput(args.calibration + ": setup " + toString(previous.setup) + " differs from the cell's " +
                          toString(cell.setup));
-    cell.T_nominal = rigidPart(previous.matrix);
+    cell.T_nominal = previous.transform.rigidPart();
     cell.sphere_center = previous.sphere_center;
   }
   const PoseSetCheck c = checkPoseSet(cell, dataset, args.options);

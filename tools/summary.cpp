@@ -24,9 +24,9 @@ void printStats(std::ostream& out, const char* name, const ResidualStats& s) {
 void printSummary(std::ostream& out, const CalibrationResult& r) {
   out << "method " << r.method << ", " << toString(r.setup) << ", transform scanner -> "
       << (r.setup == Setup::EyeToHand ? "base" : "flange") << " (mm):\n";
+  const Eigen::Matrix4d& M = r.transform.matrix();
   for (int i = 0; i < 4; ++i)
-    out << fmt("  [%12.6f %12.6f %12.6f", r.matrix(i, 0), r.matrix(i, 1), r.matrix(i, 2))
-        << fmt(" %12.4f]\n", r.matrix(i, 3));
+    out << fmt("  [%12.6f %12.6f %12.6f", M(i, 0), M(i, 1), M(i, 2)) << fmt(" %12.4f]\n", M(i, 3));
   out << "sphere centre " << (r.setup == Setup::EyeToHand ? "p_E" : "p_B")
       << (r.sphere_center_estimated ? " (estimated)" : " (given)")
       << fmt(": %.4f %.4f %.4f mm\n", r.sphere_center.x(), r.sphere_center.y(), r.sphere_center.z());
@@ -67,7 +67,7 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
 }
 
 void printTruthComparison(std::ostream& out, const CalibrationResult& r, const SimTruth& truth) {
-  const Eigen::Isometry3d est = rigidPart(r.matrix);
+  const Eigen::Isometry3d est = r.transform.rigidPart();
   const Eigen::Vector3d dt = est.translation() - truth.T_true.translation();
   const double angle_deg =
       Eigen::AngleAxisd(est.linear() * truth.T_true.linear().transpose()).angle() * 180.0 / M_PI;
@@ -79,9 +79,9 @@ void printTruthComparison(std::ostream& out, const CalibrationResult& r, const S
     const Eigen::Vector4d c(s.center_scanner.x(), s.center_scanner.y(), s.center_scanner.z(), 1);
     Eigen::Vector3d e;
     if (truth.setup == Setup::EyeToHand)
-      e = (r.matrix * c).head<3>() - (T_true * c).head<3>();
+      e = (r.transform.matrix() * c).head<3>() - (T_true * c).head<3>();
     else
-      e = s.T_BE_true.linear() * ((r.matrix * c).head<3>() - (T_true * c).head<3>());
+      e = s.T_BE_true.linear() * ((r.transform.matrix() * c).head<3>() - (T_true * c).head<3>());
     sum += e.norm();
     max = std::max(max, e.norm());
   }

@@ -66,7 +66,7 @@ Normalised normalisedError(const SimConfig& cfg, std::uint64_t seed) {
   try {
     const CalibrationResult res = calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
     if (!res.sigma_translation_mm || !res.sigma_rotation_deg) return out;
-    const Eigen::Isometry3d est = rigidPart(res.matrix);
+    const Eigen::Isometry3d est = res.transform.rigidPart();
     out.t = (est.translation() - sim.truth.T_true.translation()).cwiseQuotient(*res.sigma_translation_mm);
     const Eigen::AngleAxisd aa(est.linear() * sim.truth.T_true.linear().transpose());
     out.rot = (aa.angle() * aa.axis() * 180 / M_PI).cwiseQuotient(*res.sigma_rotation_deg);
@@ -83,11 +83,11 @@ struct Score {
   bool ok = false;
 };
 
-double trueError(const Eigen::Matrix4d& m, const Eigen::Isometry3d& truth,
+double trueError(const ScannerTransform& transform, const Eigen::Isometry3d& truth,
                  const std::vector<Eigen::Vector3d>& centres, double* max_out) {
   double sum = 0, mx = 0;
   for (const Eigen::Vector3d& c : centres) {
-    const Eigen::Vector3d est = m.topLeftCorner<3, 3>() * c + m.topRightCorner<3, 1>();
+    const Eigen::Vector3d est = transform.apply(c);
     const double e = (est - truth * c).norm();
     sum += e;
     mx = std::max(mx, e);
@@ -126,9 +126,9 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
       s.verify_mean = res.verify->mean;
       s.verify_max = res.verify->max;
     }
-    s.true_mean = trueError(res.matrix, sim.truth.T_true, centres, &s.true_max);
+    s.true_mean = trueError(res.transform, sim.truth.T_true, centres, &s.true_max);
     if (!res.model.empty()) ++g_models[cfg.preset + ": " + res.model];
-    const Eigen::Isometry3d rigid = rigidPart(res.matrix);
+    const Eigen::Isometry3d rigid = res.transform.rigidPart();
     s.dt = (rigid.translation() - sim.truth.T_true.translation()).norm();
     s.drot = Eigen::AngleAxisd(rigid.linear() * sim.truth.T_true.linear().transpose()).angle() * 180 / M_PI;
     s.ok = true;
@@ -155,7 +155,7 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
   he.leave_one_out = false;
   try {
     const HandEyeSolution sol = solveHandEye(obs, he);
-    s.floor_mean = trueError(sol.matrix, sim.truth.T_true, centres, &s.floor_max);
+    s.floor_mean = trueError(sol.transform, sim.truth.T_true, centres, &s.floor_max);
   } catch (const std::exception& e) {
     std::cerr << cfg.preset << " seed " << seed << " floor " << toString(method) << ": " << e.what() << '\n';
   }

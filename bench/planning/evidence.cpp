@@ -62,7 +62,7 @@ Run calibrateAt(const SimConfig& cfg, const CellDescription& cell, const Poses& 
   Run r;
   try {
     const CalibrationResult res = calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
-    const Eigen::Isometry3d T = rigidPart(res.matrix);
+    const Eigen::Isometry3d T = res.transform.rigidPart();
     r.error = workingVolumeError(cell, T, cfg.transform);
     const Eigen::AngleAxisd aa(T.linear() * cfg.transform.linear().transpose());  // left, parent axes
     r.rot = aa.angle() * aa.axis() * 180 / kPi;

@@ -31,9 +31,9 @@ using Cloud = pcl::PointCloud<pcl::PointXYZI>;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// e_i of formats.md for an affine or rigid 4x4 `m` and sphere centre `p`.
-double predictError(Setup setup, const Eigen::Matrix4d& m, const Eigen::Vector3d& p,
+double predictError(Setup setup, const ScannerTransform& transform, const Eigen::Vector3d& p,
                     const Eigen::Isometry3d& T_BE, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d mc = m.topLeftCorner<3, 3>() * c + m.topRightCorner<3, 1>();
+  const Eigen::Vector3d mc = transform.apply(c);
   if (setup == Setup::EyeInHand) return (T_BE * mc - p).norm();
   return (mc - T_BE * p).norm();
 }
@@ -111,7 +111,7 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
       if (j != i) map.push_back(j);
     try {
       const CalibrationResult r = calibrate(fold, [&](std::size_t k) { return clouds[map[k]]; }, opt);
-      row.errors.push_back(predictError(ds.setup, r.matrix, r.sphere_center, ds.samples[i].T_BE, held.center_scanner));
+      row.errors.push_back(predictError(ds.setup, r.transform, r.sphere_center, ds.samples[i].T_BE, held.center_scanner));
       row.held[i] = row.errors.back();
     } catch (const DegenerateData&) {
       ++row.folds_failed;
@@ -173,7 +173,7 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
     fold.erase(fold.begin() + static_cast<std::ptrdiff_t>(k));
     try {
       const HandEyeSolution s = solveHandEye(fold, opt);
-      row.errors.push_back(handEyeResidual(ds.setup, s.matrix, s.sphere_center, obs[k]));
+      row.errors.push_back(handEyeResidual(ds.setup, s.transform, s.sphere_center, obs[k]));
       row.held[index[k]] = row.errors.back();
     } catch (const DegenerateData&) {
       ++row.folds_failed;

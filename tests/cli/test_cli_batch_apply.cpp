@@ -51,7 +51,7 @@ Fixture makeFixture(const TempDir& dir, const std::string& preset, std::uint64_t
   spherecal::CalibrationResult cal;
   cal.setup = truth.setup;
   cal.method = "best";
-  cal.matrix = truth.T_true.matrix();
+  cal.transform = spherecal::ScannerTransform::rigid(truth.T_true);
   cal.sphere_center = truth.sphere_center;
   f.calibration = dir / "true.result.yaml";
   spherecal::writeResult(cal, f.calibration);

@@ -99,7 +99,7 @@ TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
   EXPECT_EQ(result.method, "best");
   ASSERT_TRUE(result.sigma_translation_mm.has_value());
   ASSERT_TRUE(result.sigma_rotation_deg.has_value());
-  const Eigen::Isometry3d est = spherecal::rigidPart(result.matrix);
+  const Eigen::Isometry3d est = result.transform.rigidPart();
   const Eigen::Vector3d dt = est.translation() - truth.T_true.translation();
   for (int k = 0; k < 3; ++k) {
     SCOPED_TRACE(k);
@@ -259,7 +259,7 @@ TEST(CliSimulateRealNoise, DatasetCalibratesNearTheTruth) {
   const spherecal::CalibrationResult r = spherecal::readResult(tmp.path() / "r.yaml");
   const spherecal::SimTruth truth = spherecal::readTruth(tmp.path() / "ds" / "truth.yaml");
   EXPECT_EQ(truth.preset, "real-noise");
-  const Eigen::Isometry3d est = spherecal::rigidPart(r.matrix);
+  const Eigen::Isometry3d est = r.transform.rigidPart();
   EXPECT_LT((est.translation() - truth.T_true.translation()).norm(), 0.3);
   const double angle_deg =
       Eigen::AngleAxisd(est.rotation().transpose() * truth.T_true.rotation()).angle() * 180 / M_PI;

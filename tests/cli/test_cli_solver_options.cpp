@@ -35,10 +35,10 @@ TEST(CliSolverOptions, RobotSigmaAndGateChangeTheSolve) {
   };
   const spherecal::CalibrationResult def = run("", "def.yaml");
   const spherecal::CalibrationResult same = run("--robot-sigma 0.05 --gate 4.03", "same.yaml");
-  EXPECT_EQ(def.matrix, same.matrix) << "the defaults are 0.05 mm and 4.03";
+  EXPECT_EQ(def.transform.matrix(), same.transform.matrix()) << "the defaults are 0.05 mm and 4.03";
   // A much larger robot noise flattens the centre covariances' weighting: another solve.
   const spherecal::CalibrationResult loose = run("--robot-sigma 1", "loose.yaml");
-  EXPECT_NE(def.matrix, loose.matrix);
+  EXPECT_NE(def.transform.matrix(), loose.transform.matrix());
   // A gate so tight that most samples are rejected leaves fewer used samples.
   const spherecal::CalibrationResult tight = run("--gate 0.5", "tight.yaml");
   EXPECT_LT(tight.calibrate.count, def.calibrate.count);

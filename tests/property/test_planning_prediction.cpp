@@ -33,7 +33,7 @@ TEST_P(PredictionVsSimulator, WorkingVolumeErrorMatchesThePrediction) {
     CalibrationOptions options;
     options.leave_one_out = false;
     const CalibrationResult res = calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
-    const double e = workingVolumeError(cell, rigidPart(res.matrix), cfg.transform);
+    const double e = workingVolumeError(cell, res.transform.rigidPart(), cfg.transform);
     sum2 += e * e;
     ++done;
   }

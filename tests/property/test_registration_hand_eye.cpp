@@ -33,8 +33,8 @@ HandEyeOptions optionsFor(SetupKind setup, HandEyeMethod method, const SynthData
   return o;
 }
 
-double relErr(const Eigen::Matrix4d& m, const Eigen::Isometry3d& t) {
-  return (m - t.matrix()).norm() / t.matrix().norm();
+double relErr(const spherecal::ScannerTransform& m, const Eigen::Isometry3d& t) {
+  return (m.matrix() - t.matrix()).norm() / t.matrix().norm();
 }
 
 bool contains(const std::string& s, const std::string& part) {
@@ -59,7 +59,7 @@ TEST(HandEye, NoiseFreeRecoversTransformBothSetupsAllMethods) {
           const SynthData d = makeHandEye(cfg, seed);
           const HandEyeSolution s =
               spherecal::solveHandEye(d.obs, optionsFor(setup, method, given ? &d : nullptr));
-          EXPECT_LT(relErr(s.matrix, d.T_true), kExactRel);
+          EXPECT_LT(relErr(s.transform, d.T_true), kExactRel);
           EXPECT_LT((s.sphere_center - d.p_true).norm() / d.p_true.norm(), kExactRel);
           EXPECT_EQ(s.sphere_center_estimated, !given);
           ASSERT_EQ(s.residuals.size(), d.obs.size());
@@ -89,12 +89,12 @@ TEST(HandEye, ResidualsMatchHandEyeResidual) {
       const SynthData d = makeHandEye(cfg, 17);
       const HandEyeSolution s = spherecal::solveHandEye(d.obs, optionsFor(setup, method, nullptr));
       for (std::size_t i = 0; i < d.obs.size(); ++i) {
-        const double e = spherecal::handEyeResidual(setup, s.matrix, s.sphere_center, d.obs[i]);
+        const double e = spherecal::handEyeResidual(setup, s.transform, s.sphere_center, d.obs[i]);
         EXPECT_NEAR(e, s.residuals[i], 1e-12 * (1 + e)) << i;
         // With kSideAuto the residual is that of the better side: never larger.
         spherecal::HandEyeObservation a = d.obs[i];
         a.side = spherecal::kSideAuto;
-        EXPECT_LE(spherecal::handEyeResidual(setup, s.matrix, s.sphere_center, a), e);
+        EXPECT_LE(spherecal::handEyeResidual(setup, s.transform, s.sphere_center, a), e);
       }
     }
   }
@@ -124,7 +124,7 @@ TEST(HandEye, AutoSideRecoversSidesAndTransform) {
           }
         }
         if (!noisy) {
-          EXPECT_LT(relErr(s.matrix, d.T_true), kExactRel);
+          EXPECT_LT(relErr(s.transform, d.T_true), kExactRel);
         }
       }
     }
@@ -155,10 +155,11 @@ TEST(HandEye, ErrorsAreWithinReportedCovarianceOverSeeds) {
         const HandEyeSolution s = spherecal::solveHandEye(d.obs, o);
         ASSERT_TRUE(s.covariance_valid);
         Eigen::Matrix<double, 9, 1> e;
-        const Eigen::Matrix3d dR = d.T_true.linear() * s.matrix.topLeftCorner<3, 3>().transpose();
+        const Eigen::Isometry3d T = s.transform.isometry();  // best: rigid
+        const Eigen::Matrix3d dR = d.T_true.linear() * T.linear().transpose();
         const Eigen::AngleAxisd aa(dR);
         e.head<3>() = aa.angle() * aa.axis();
-        e.segment<3>(3) = d.T_true.translation() - s.matrix.topRightCorner<3, 1>();
+        e.segment<3>(3) = d.T_true.translation() - T.translation();
         e.tail<3>() = d.p_true - s.sphere_center;
         const Eigen::MatrixXd C = s.covariance.topLeftCorner(k, k);
         const Eigen::VectorXd ek = e.head(k);
@@ -209,7 +210,7 @@ TEST(HandEye, WithOutliersBestBeatsPaperBeatsBaseline) {
           const HandEyeSolution s =
               spherecal::solveHandEye(d.obs, optionsFor(setup, methods[m], given ? &d : nullptr));
           e[m] =
-              spherecal::test::predictionError(cfg, s.matrix, s.sphere_center, 200, 9000 + seed);
+              spherecal::test::predictionError(cfg, s.transform, s.sphere_center, 200, 9000 + seed);
           err[m] += e[m] / seeds;
           if (methods[m] == HandEyeMethod::Best) {
             for (int i : d.corrupted) {
@@ -257,9 +258,9 @@ TEST(HandEye, CovarianceWeightingUsesThePoorlyKnownY) {
       const HandEyeSolution a = spherecal::solveHandEye(d.obs, o);
       const HandEyeSolution b = spherecal::solveHandEye(iso, o);
       const double ea =
-          spherecal::test::predictionError(cfg, a.matrix, a.sphere_center, 200, 7000 + seed);
+          spherecal::test::predictionError(cfg, a.transform, a.sphere_center, 200, 7000 + seed);
       const double eb =
-          spherecal::test::predictionError(cfg, b.matrix, b.sphere_center, 200, 7000 + seed);
+          spherecal::test::predictionError(cfg, b.transform, b.sphere_center, 200, 7000 + seed);
       weighted += ea / seeds;
       isotropic += eb / seeds;
       if (ea < eb) ++wins;
@@ -426,10 +427,10 @@ TEST(HandEye, MovingTheBaseMovesTheAnswer) {
     // Both are converged optima of the same problem: agreement to the LM tolerance.
     const double tol = 1e-8 * d.T_true.matrix().norm();
     if (setup == SetupKind::EyeToHand) {
-      EXPECT_LT((b.matrix - G.matrix() * a.matrix).norm(), tol);
+      EXPECT_LT((b.transform.matrix() - G.matrix() * a.transform.matrix()).norm(), tol);
       EXPECT_LT((b.sphere_center - a.sphere_center).norm(), tol);
     } else {
-      EXPECT_LT((b.matrix - a.matrix).norm(), tol);
+      EXPECT_LT((b.transform.matrix() - a.transform.matrix()).norm(), tol);
       EXPECT_LT((b.sphere_center - G * a.sphere_center).norm(), tol);
     }
     EXPECT_EQ(a.weights, b.weights);
@@ -482,7 +483,7 @@ TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
         EXPECT_FALSE(f.loo_mean.has_value());
         spherecal::HandEyeObservation held = d.obs[k];
         held.side = s.sides[k];
-        const double e = spherecal::handEyeResidual(cfg.setup, f.matrix, f.sphere_center, held);
+        const double e = spherecal::handEyeResidual(cfg.setup, f.transform, f.sphere_center, held);
         sum += e;
         mx = std::max(mx, e);
       }

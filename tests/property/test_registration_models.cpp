@@ -83,11 +83,12 @@ TEST(HandEyeModels, ScannerScaleChoosesRigidScaleAndRecoversIt) {
     EXPECT_NEAR((*s.scanner_scale)(0), cfg.scale_x, 5 * (*s.sigma_scanner_scale)(0));
     EXPECT_NEAR((*s.scanner_scale)(1), cfg.scale_z, 5 * (*s.sigma_scanner_scale)(1));
     // The scale is folded into the matrix: R diag(s_x, 1, s_z).
-    const Eigen::Matrix3d M = s.solution.matrix.topLeftCorner<3, 3>();
+    EXPECT_FALSE(s.solution.transform.isRigid()) << "R diag(s) is affine";
+    const Eigen::Matrix3d M = s.solution.transform.matrix().topLeftCorner<3, 3>();
     EXPECT_NEAR(M.col(0).norm(), (*s.scanner_scale)(0), 1e-12);
     EXPECT_NEAR(M.col(1).norm(), 1.0, 1e-12);
     EXPECT_NEAR(M.col(2).norm(), (*s.scanner_scale)(1), 1e-12);
-    const Eigen::Vector3d dt = s.solution.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+    const Eigen::Vector3d dt = s.solution.transform.matrix().topRightCorner<3, 1>() - data.T_true.translation();
     for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(dt(a)), 5 * (*s.solution.sigma_translation_mm)(a));
   }
 }
@@ -135,7 +136,8 @@ TEST(HandEyeModels, RadiusEstimationRecoversTheRadius) {
     EXPECT_EQ(s.model, HandEyeModel::RigidRadius);
     ASSERT_TRUE(s.sphere_radius_effective);
     EXPECT_NEAR(*s.sphere_radius_effective, 15.0, 5 * *s.sigma_sphere_radius_effective);
-    const Eigen::Vector3d dt = s.solution.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+    ASSERT_TRUE(s.solution.transform.isRigid()) << "R_eff changes d, not the rotation";
+    const Eigen::Vector3d dt = s.solution.transform.isometry().translation() - data.T_true.translation();
     for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(dt(a)), 5 * (*s.solution.sigma_translation_mm)(a));
   }
 }
@@ -180,7 +182,7 @@ TEST(HandEyeCovariance, SigmasStayHonestWithSmoothRobotError) {
       o.leave_one_out = false;
       const HandEyeSolution s = solveHandEye(data.obs, o);
       ASSERT_TRUE(s.sigma_translation_mm);
-      const Eigen::Vector3d dt = s.matrix.topRightCorner<3, 1>() - data.T_true.translation();
+      const Eigen::Vector3d dt = s.transform.matrix().topRightCorner<3, 1>() - data.T_true.translation();
       sum2 += dt.cwiseQuotient(*s.sigma_translation_mm).cwiseAbs2();
     }
     const Eigen::Vector3d rms = (sum2 / seeds).cwiseSqrt();

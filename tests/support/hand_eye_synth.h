@@ -201,7 +201,7 @@ inline SynthData makeHandEye(const SynthConfig& cfg, unsigned seed) {
 /// Mean formats.md residual of a solution over `count` fresh, exact poses of the same
 /// setup: the prediction error a user would see on new data (noise-free, so it measures the
 /// calibration error only).
-inline double predictionError(const SynthConfig& cfg, const Eigen::Matrix4d& matrix,
+inline double predictionError(const SynthConfig& cfg, const ScannerTransform& transform,
                               const Eigen::Vector3d& sphere_center, int count, unsigned seed) {
   Eigen::Isometry3d T;
   Eigen::Vector3d p;
@@ -218,7 +218,7 @@ inline double predictionError(const SynthConfig& cfg, const Eigen::Matrix4d& mat
     o.d = xdz(1);
     o.z = xdz(2);
     o.side = side;
-    sum += handEyeResidual(cfg.setup, matrix, sphere_center, o);
+    sum += handEyeResidual(cfg.setup, transform, sphere_center, o);
   }
   return sum / count;
 }

@@ -76,7 +76,7 @@ TYPED_TEST(TransformProfileTest, MapsScannerPointsIntoTheTargetFrame) {
 
       CalibrationResult cal;
       cal.setup = setup;
-      cal.matrix = M.matrix();
+      cal.transform = spherecal::ScannerTransform::rigid(M);
       const pcl::PointCloud<PointT> out = spherecal::transformProfile(profile, cal, T_BE);
       ASSERT_EQ(out.size(), profile.size());
       EXPECT_EQ(out.width, profile.width);
@@ -106,11 +106,11 @@ TEST(ScannerToTarget, SatisfiesTheCalibrationModel) {
   const Eigen::Isometry3d M = randomPose(rng, 500), T_BE = randomPose(rng, 500);
   const Eigen::Vector3d c(3, 4, 120);
   const Eigen::Vector3d p_E = T_BE.inverse() * (M * c);
-  const Eigen::Vector4d got_e = spherecal::scannerToTarget(Setup::EyeToHand, M.matrix(), T_BE) *
+  const Eigen::Vector4d got_e = spherecal::scannerToTarget(Setup::EyeToHand, spherecal::ScannerTransform::rigid(M), T_BE) *
                                 c.homogeneous();
   EXPECT_LT((got_e.head<3>() - p_E).norm(), 1e3 * std::numeric_limits<double>::epsilon() * 1e3);
   const Eigen::Vector3d p_B = T_BE * (M * c);
-  const Eigen::Vector4d got_b = spherecal::scannerToTarget(Setup::EyeInHand, M.matrix(), T_BE) *
+  const Eigen::Vector4d got_b = spherecal::scannerToTarget(Setup::EyeInHand, spherecal::ScannerTransform::rigid(M), T_BE) *
                                 c.homogeneous();
   EXPECT_LT((got_b.head<3>() - p_B).norm(), 1e3 * std::numeric_limits<double>::epsilon() * 1e3);
   EXPECT_EQ(spherecal::applyTargetFrame(Setup::EyeToHand), "flange");
@@ -156,7 +156,7 @@ spherecal::SimConfig noiseOnlyConfig(const std::string& preset) {
 CalibrationResult trueCalibration(const spherecal::SimTruth& truth) {
   CalibrationResult cal;
   cal.setup = truth.setup;
-  cal.matrix = truth.T_true.matrix();
+  cal.transform = spherecal::ScannerTransform::rigid(truth.T_true);
   cal.sphere_center = truth.sphere_center;
   cal.method = "truth";
   return cal;
@@ -221,7 +221,9 @@ TEST(ApplyCalibration, TrueCalibrationPutsPointsOnTheTrueSphere) {
 
       // 3. The check can fail: a calibration 0.5 mm off moves the points off the sphere.
       CalibrationResult off = cal;
-      off.matrix(0, 3) += 0.5;
+      Eigen::Isometry3d shifted = cal.transform.isometry();
+      shifted.translation().x() += 0.5;
+      off.transform = spherecal::ScannerTransform::rigid(shifted);
       const auto moved = spherecal::applyCalibration(off, true_poses, source);
       EXPECT_GT(maxSphereDistance(moved, truth.sphere_center, truth.sphere_radius_true), scan_bound);
     }

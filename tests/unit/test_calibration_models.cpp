@@ -84,7 +84,8 @@ TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
   const CalibrationResult res = spherecal::calibrate(ds, o);
   EXPECT_EQ(res.model, "rigid+scale");
   ASSERT_TRUE(res.scanner_scale);
-  const Eigen::Matrix3d M = res.matrix.topLeftCorner<3, 3>();
+  EXPECT_FALSE(res.transform.isRigid()) << "R diag(s) is not a rotation";
+  const Eigen::Matrix3d M = res.transform.matrix().topLeftCorner<3, 3>();
   EXPECT_NEAR(M.col(0).norm(), (*res.scanner_scale)(0), 1e-12);
   EXPECT_NEAR(M.col(2).norm(), (*res.scanner_scale)(1), 1e-12);
   // apply maps every point through the matrix as written (the scale included).
@@ -92,7 +93,7 @@ TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
   ASSERT_FALSE(cloud.empty());
   const spherecal::Profile first = spherecal::loadProfile(ds.samples[cloud[0].sample].scan_path, 1.0);
   const pcl::PointXYZI& p0 = first.cloud->points.at(0);
-  const Eigen::Vector4d expect = spherecal::scannerToTarget(ds.setup, res.matrix, ds.samples[cloud[0].sample].T_BE) *
+  const Eigen::Vector4d expect = spherecal::scannerToTarget(ds.setup, res.transform, ds.samples[cloud[0].sample].T_BE) *
                                  Eigen::Vector4d(p0.x, p0.y, p0.z, 1);
   EXPECT_NEAR(cloud[0].x, expect.x(), 1e-3);
   EXPECT_NEAR(cloud[0].z, expect.z(), 1e-3);

@@ -71,7 +71,8 @@ TEST(EmbedderPipeline, HandComposedCalibrationEqualsCalibrate) {
   ho.setup = ds.setup;
   ho.sphere_center = ds.sphere_center;
   const HandEyeModelSolution sol = solveHandEyeModels(obs, ho);
-  EXPECT_EQ(sol.solution.matrix, lib.matrix);
+  EXPECT_EQ(sol.solution.transform.matrix(), lib.transform.matrix());
+  EXPECT_EQ(sol.solution.transform.kind(), lib.transform.kind());
   EXPECT_EQ(sol.solution.sphere_center, lib.sphere_center);
   for (std::size_t k = 0; k < row.size(); ++k) {
     const SampleResult& s = lib.samples[row[k]];

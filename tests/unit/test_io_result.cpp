@@ -46,9 +46,10 @@ CalibrationResult fullResult(std::mt19937& rng) {
   r.units = "mm";
   r.method = "best";
   const Eigen::Quaterniond q = Eigen::Quaterniond(0.3, -0.5, 0.7, 0.1).normalized();
-  r.matrix.setIdentity();
-  r.matrix.topLeftCorner<3, 3>() = q.toRotationMatrix();
-  r.matrix.topRightCorner<3, 1>() << 0.1, -123.456789012345678, 1e-300;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = q.toRotationMatrix();
+  T.translation() << 0.1, -123.456789012345678, 1e-300;
+  r.transform = ScannerTransform::rigid(T);
   r.sphere_center << randomAwkward(rng), 1.0 / 3.0, -0.0;
   r.sphere_center_estimated = true;
   r.calibrate = {20, 0.1 + 0.2, 2.0 / 7.0, 1e30};
@@ -84,7 +85,8 @@ void expectSame(const CalibrationResult& a, const CalibrationResult& b) {
   EXPECT_EQ(a.units, b.units);
   EXPECT_EQ(a.method, b.method);
   for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) EXPECT_TRUE(same(a.matrix(i, j), b.matrix(i, j))) << i << "," << j;
+    for (int j = 0; j < 4; ++j)
+      EXPECT_TRUE(same(a.transform.matrix()(i, j), b.transform.matrix()(i, j))) << i << "," << j;
   EXPECT_TRUE(same(a.sphere_center, b.sphere_center));
   EXPECT_EQ(std::signbit(a.sphere_center.z()), std::signbit(b.sphere_center.z()));
   EXPECT_EQ(a.sphere_center_estimated, b.sphere_center_estimated);
@@ -131,6 +133,7 @@ TEST(ResultYaml, FullRoundTripIsExact) {
     writeResult(r, p);
     const CalibrationResult back = readResult(p);
     expectSame(r, back);
+    EXPECT_TRUE(back.transform.isRigid()) << "method best, no model: rigid";
     // and the text is a fixed point
     EXPECT_EQ(resultToYaml(back), resultToYaml(r));
   }
@@ -175,7 +178,9 @@ TEST(ResultYaml, ModelExtrasRoundTrip) {
 
 TEST(ResultYaml, MinimalRoundTrip) {
   CalibrationResult r;  // defaults: no verify, no extras, no samples
-  r.matrix(0, 3) = 5;
+  Eigen::Affine3d A = Eigen::Affine3d::Identity();
+  A.translation().x() = 5;
+  r.transform = ScannerTransform::affine(A);
   TempDir dir;
   writeResult(r, dir / "r.yaml");
   expectSame(r, readResult(dir / "r.yaml"));
@@ -200,10 +205,10 @@ TEST(ResultYaml, SpecKeysAndLayout) {
   EXPECT_EQ(y["transform"]["matrix"].size(), 4u);
   EXPECT_EQ(y["transform"]["matrix"][3][3].as<double>(), 1.0);
   // translation and quaternion agree with the matrix
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(y["transform"]["translation"][i].as<double>(), r.matrix(i, 3));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(y["transform"]["translation"][i].as<double>(), r.transform.matrix()(i, 3));
   const YAML::Node qn = y["transform"]["quaternion"];
   const Eigen::Quaterniond q(qn[0].as<double>(), qn[1].as<double>(), qn[2].as<double>(), qn[3].as<double>());
-  EXPECT_LT((q.toRotationMatrix() - r.matrix.topLeftCorner<3, 3>()).cwiseAbs().maxCoeff(), kTol);
+  EXPECT_LT((q.toRotationMatrix() - r.transform.matrix().topLeftCorner<3, 3>()).cwiseAbs().maxCoeff(), kTol);
   EXPECT_GE(q.w(), 0.0);
   // flow style for lists and per-sample maps, as in the spec
   EXPECT_THAT(text, HasSubstr("  matrix: [["));
@@ -249,7 +254,8 @@ TEST(ResultYaml, ReadsHandWrittenSpecExample) {
   EXPECT_EQ(r.setup, Setup::EyeToHand);
   Eigen::Matrix4d m;
   m << 0, -1, 0, 100.5, 1, 0, 0, -20, 0, 0, 1, 300, 0, 0, 0, 1;
-  EXPECT_EQ(r.matrix, m);
+  EXPECT_EQ(r.transform.matrix(), m);
+  EXPECT_FALSE(r.transform.isRigid()) << "no method: no claim of rigidity";
   EXPECT_EQ(r.sphere_center, Eigen::Vector3d(0, 0, 150));
   EXPECT_EQ(r.calibrate.count, 20u);
   EXPECT_EQ(r.calibrate.rms, 0.05);
@@ -279,7 +285,8 @@ TEST(ResultYaml, TranslationQuaternionWithoutMatrix) {
   const CalibrationResult r = readResult(dir.write("tq.yaml", text));
   Eigen::Matrix4d m;
   m << 0, -1, 0, 100.5, 1, 0, 0, -20, 0, 0, 1, 300, 0, 0, 0, 1;
-  EXPECT_LT((r.matrix - m).cwiseAbs().maxCoeff(), kTol * 300);
+  EXPECT_LT((r.transform.matrix() - m).cwiseAbs().maxCoeff(), kTol * 300);
+  EXPECT_TRUE(r.transform.isRigid()) << "a quaternion is a rotation";
 }
 
 std::string without(std::string text, const std::string& from, const std::string& to = "") {
@@ -324,6 +331,48 @@ TEST(ResultYaml, ReadErrorsNameTheKey) {
     }
   }
   EXPECT_THROW(readResult(dir / "missing.yaml"), IoError);
+}
+
+TEST(ResultYaml, TransformKindFollowsMethodAndModel) {
+  TempDir dir;
+  struct Case {
+    std::string extras;
+    bool rigid;
+  };
+  const std::vector<Case> cases = {
+      {"method: best\n", true},           {"method: best\nmodel: rigid\n", true},
+      {"method: best\nmodel: rigid+radius\n", true}, {"method: best\nmodel: rigid+scale\n", false},
+      {"method: best\nmodel: affine\n", false}, {"method: paper\n", false},
+      {"method: paper-baseline\n", false}, {"method: other-tool\n", false},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(cases[i].extras);
+    const CalibrationResult r = readResult(dir.write("k" + std::to_string(i) + ".yaml", kSpecExample + cases[i].extras));
+    EXPECT_EQ(r.transform.isRigid(), cases[i].rigid);
+    Eigen::Matrix4d m;
+    m << 0, -1, 0, 100.5, 1, 0, 0, -20, 0, 0, 1, 300, 0, 0, 0, 1;
+    EXPECT_EQ(r.transform.matrix(), m) << "either kind keeps the numbers";
+  }
+}
+
+TEST(ResultYaml, RigidClaimWithoutRotationIsRefused) {
+  TempDir dir;
+  // method best (model rigid) with a 3x3 block scaled by 1.01: not what a rigid solve writes.
+  const std::string text =
+      without(kSpecExample, "[1, 0, 0, -20]", "[1.01, 0, 0, -20]") + "method: best\nmodel: rigid\n";
+  const fs::path p = dir.write("scaled.yaml", text);
+  try {
+    readResult(p);
+    FAIL() << "no throw";
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), HasSubstr(p.string() + ": transform.matrix (method 'best', model 'rigid')"));
+    EXPECT_THAT(e.what(), HasSubstr("expected a rigid motion"));
+  }
+  // The same numbers as model rigid+scale are an affine calibration, read as they are.
+  const std::string scaled = without(kSpecExample, "[1, 0, 0, -20]", "[1.01, 0, 0, -20]") + "method: best\nmodel: rigid+scale\n";
+  const CalibrationResult r = readResult(dir.write("scale.yaml", scaled));
+  EXPECT_FALSE(r.transform.isRigid());
+  EXPECT_EQ(r.transform.matrix()(1, 0), 1.01);
 }
 
 TEST(ResultYaml, WriteIsAtomicAndFailsCleanly) {

@@ -78,7 +78,7 @@ TEST(ReportHtml, InlinedLibraryIsEveryModuleInOrderWithNoScriptEnd) {
 spherecal::CalibrationResult smallResult() {
   spherecal::CalibrationResult r;
   r.method = "best";
-  r.matrix.topRightCorner<3, 1>() = Eigen::Vector3d(1600, 650, 1470);
+  r.transform = spherecal::ScannerTransform::rigid(Eigen::Isometry3d(Eigen::Translation3d(1600, 650, 1470)));
   r.calibrate = {3, 0.03, 0.025, 0.05};
   for (int i = 0; i < 4; ++i) {
     spherecal::SampleResult s;

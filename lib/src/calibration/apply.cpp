@@ -20,12 +20,12 @@ std::string applyTargetFrame(Setup setup) {
   return setup == Setup::EyeToHand ? "flange" : "base";
 }
 
-Eigen::Matrix4d scannerToTarget(Setup setup, const Eigen::Matrix4d& calibration_matrix,
+Eigen::Matrix4d scannerToTarget(Setup setup, const ScannerTransform& calibration,
                                 const Eigen::Isometry3d& T_BE) {
   // eye-to-hand: T_BC c = T_BE p_E, so flange coordinates are T_BE^-1 T_BC c;
   // eye-in-hand: base coordinates are T_BE T_EC c (formats.md, "Frames and the two setups").
-  if (setup == Setup::EyeToHand) return T_BE.inverse(Eigen::Isometry).matrix() * calibration_matrix;
-  return T_BE.matrix() * calibration_matrix;
+  if (setup == Setup::EyeToHand) return T_BE.inverse(Eigen::Isometry).matrix() * calibration.matrix();
+  return T_BE.matrix() * calibration.matrix();
 }
 
 pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
@@ -34,7 +34,7 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
   if (calibration.setup != dataset.setup)
     throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
                        " does not match the calibration's " + toString(calibration.setup));
-  if (!calibration.matrix.allFinite())
+  if (!calibration.transform.matrix().allFinite())
     throw InvalidInput("calibration " + calibration.dataset + ": transform has non-finite entries");
   std::vector<std::size_t> selected;
   for (std::size_t i = 0; i < dataset.samples.size(); ++i)
@@ -52,7 +52,7 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
     const pcl::PointCloud<pcl::PointXYZI>::ConstPtr profile = source(i);
     SPHERECAL_ASSERT(profile != nullptr);
     const pcl::PointCloud<pcl::PointXYZI> moved =
-        transformProfile(*profile, scannerToTarget(calibration.setup, calibration.matrix, sample.T_BE));
+        transformProfile(*profile, scannerToTarget(calibration.setup, calibration.transform, sample.T_BE));
     cloud.reserve(cloud.size() + moved.size());
     for (const pcl::PointXYZI& p : moved.points) {
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;

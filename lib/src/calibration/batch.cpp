@@ -36,7 +36,7 @@ double secondsSince(Clock::time_point t0) {
 void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.calibrate = result.calibrate;
   row.verify = result.verify;
-  const Eigen::Isometry3d rigid = rigidPart(result.matrix);
+  const Eigen::Isometry3d rigid = result.transform.rigidPart();
   row.translation = rigid.translation();
   const Eigen::AngleAxisd aa(rigid.linear());
   row.rotation_deg = aa.axis() * (aa.angle() * kDegPerRad);

@@ -70,9 +70,9 @@ ResidualStats stats(const std::vector<double>& values) {
   return s;
 }
 
-/// The per-sample row for a calibration (matrix, p): the side given, or for an undecided one
-/// the side with the smaller residual; a profile that gave no centre keeps its reason.
-SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+/// The per-sample row for a calibration (transform, p): the side given, or for an undecided
+/// one the side with the smaller residual; a profile that gave no centre keeps its reason.
+SampleResult evaluate(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                       const Eigen::Vector3d& p, const DatasetSample& sample, const Measured& m) {
   SampleResult s;
   s.scan = sample.scan;
@@ -87,7 +87,7 @@ SampleResult evaluate(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::M
     s.center_scanner = Eigen::Vector3d::Constant(kNaN);
     return s;
   }
-  const ObservationEvaluation e = evaluateObservation(setup, matrix, rotation, p, m.observation);
+  const ObservationEvaluation e = evaluateObservation(setup, transform, rotation, p, m.observation);
   s.side = e.side;
   s.center_scanner = e.center_scanner;
   s.residual = e.residual;
@@ -225,7 +225,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.setup = dataset.setup;
   result.units = "mm";
   result.method = toString(options.method);
-  result.matrix = solution.matrix;
+  result.transform = solution.transform;
   result.sphere_center = solution.sphere_center;
   result.sphere_center_estimated = solution.sphere_center_estimated;
   result.loo_mean = solution.loo_mean;
@@ -270,7 +270,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
 
   // Rows: the solver's figures for the samples it saw, an evaluation with its answer for
   // the rest (verify samples, and calibrate samples whose profile gave no centre).
-  const Eigen::Matrix3d rotation = rigidPart(solution.matrix).linear();
+  const Eigen::Matrix3d rotation = solution.transform.rigidPart().linear();
   std::vector<int> solver_index(n, -1);
   for (std::size_t k = 0; k < obs_sample.size(); ++k) solver_index[obs_sample[k]] = static_cast<int>(k);
   std::vector<double> calibrate_residuals, verify_residuals;
@@ -278,7 +278,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   for (std::size_t i = 0; i < n; ++i) {
     const int k = solver_index[i];
     if (k < 0) {
-      result.samples.push_back(evaluate(dataset.setup, solution.matrix, rotation, solution.sphere_center,
+      result.samples.push_back(evaluate(dataset.setup, solution.transform, rotation, solution.sphere_center,
                                         dataset.samples[i], measured[i]));
       if (result.samples.back().role == Role::Verify && measured[i].ok)
         result.samples.back().reason = "verify sample";
@@ -296,7 +296,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     s.side = solution.sides.at(ks);
     s.center_scanner = centerWithSide(measured[i].observation, s.side);
     s.residual = solution.residuals.at(ks);
-    s.residual_vector = residualVectorScanner(dataset.setup, solution.matrix, rotation, solution.sphere_center,
+    s.residual_vector = residualVectorScanner(dataset.setup, solution.transform, rotation, solution.sphere_center,
                                               dataset.samples[i].T_BE, s.center_scanner);
     s.weight = solution.weights.at(ks);
     if (ks < solution.thresholds_mm.size() && std::isfinite(solution.thresholds_mm[ks]))
@@ -351,13 +351,13 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   const SectionBandCheck band = sectionBandOf(dataset);
   result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
-  const Eigen::Matrix3d rotation = rigidPart(calibration.matrix).linear();
+  const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
     Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method, options.profile_fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
-    result.samples.push_back(evaluate(dataset.setup, calibration.matrix, rotation, p, sample, m));
+    result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, sample, m));
     band.mark(result.samples.back(), m.section_radius);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }

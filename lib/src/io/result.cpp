@@ -19,7 +19,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
-#include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
@@ -137,21 +136,22 @@ private:
 }  // namespace
 
 Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix) {
-  Eigen::Matrix3d R;
-  nearestRotation(matrix.topLeftCorner<3, 3>(), R);  // the assigning form: results as before so3.h
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = R;
-  t.translation() = matrix.topRightCorner<3, 1>();
-  return t;
+  return ScannerTransform::affine(Eigen::Affine3d(matrix)).rigidPart();
+}
+
+ScannerTransform::Kind resultTransformKind(const std::string& method, const std::string& model) {
+  const bool rigid = method == "best" && (model.empty() || model == "rigid" || model == "rigid+radius");
+  return rigid ? ScannerTransform::Kind::Rigid : ScannerTransform::Kind::Affine;
 }
 
 std::string resultToYaml(const CalibrationResult& r) {
   std::ostringstream o;
-  const Eigen::Isometry3d rigid = rigidPart(r.matrix);
+  const Eigen::Matrix4d& matrix = r.transform.matrix();  // the YAML boundary
+  const Eigen::Isometry3d rigid = r.transform.rigidPart();
   Eigen::Quaterniond q(rigid.linear());
   q.normalize();
   if (q.w() < 0) q.coeffs() = -q.coeffs();
-  const Eigen::Vector3d t = r.matrix.topRightCorner<3, 1>();
+  const Eigen::Vector3d t = matrix.topRightCorner<3, 1>();
 
   o << "spherecal_calibration: 1\n";
   o << "setup: " << toString(r.setup) << "\n";
@@ -162,7 +162,7 @@ std::string resultToYaml(const CalibrationResult& r) {
   o << "  matrix: [";
   for (int i = 0; i < 4; ++i) {
     o << (i ? ", " : "") << "[";
-    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << yamlNumber(r.matrix(i, j));
+    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << yamlNumber(matrix(i, j));
     o << "]";
   }
   o << "]\n";
@@ -244,7 +244,7 @@ void requireFiniteSolution(const CalibrationResult& r, const std::string& shown)
     throw DegenerateData(shown + ": the solution's " + key + " is not finite (the solve diverged; "
                          "look for absurd poses or a degenerate pose set)");
   };
-  if (!r.matrix.allFinite()) fail("transform.matrix");
+  if (!r.transform.matrix().allFinite()) fail("transform.matrix");
   if (!r.sphere_center.allFinite()) fail("sphere_center");
   const auto stats = [&](const ResidualStats& s, const std::string& key) {
     if (!std::isfinite(s.rms) || !std::isfinite(s.mean) || !std::isfinite(s.max)) fail(key);
@@ -286,6 +286,9 @@ CalibrationResult readResult(const fs::path& path) {
         rd.fail("transform.parent", quoteInput(parent) + " contradicts setup " + toString(r.setup) +
                                         " (expected " + expected + ")");
     }
+    // The matrix is classified once method and model are read (resultTransformKind).
+    Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+    bool from_quaternion = false;
     if (Reader::present(tf, "matrix")) {
       const YAML::Node m = tf["matrix"];
       if (!m.IsSequence() || m.size() != 4) rd.fail("transform.matrix", "expected 4 rows of 4 numbers");
@@ -293,7 +296,7 @@ CalibrationResult readResult(const fs::path& path) {
         const std::string row = "transform.matrix[" + std::to_string(i) + "]";
         if (!m[i].IsSequence() || m[i].size() != 4) rd.fail(row, "expected 4 numbers");
         for (std::size_t j = 0; j < 4; ++j)
-          r.matrix(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+          matrix(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
               rd.number(m[i][j], row + "[" + std::to_string(j) + "]");
       }
     } else if (Reader::present(tf, "translation") && Reader::present(tf, "quaternion")) {
@@ -304,9 +307,9 @@ CalibrationResult readResult(const fs::path& path) {
                            rd.number(qn[2], "transform.quaternion[2]"), rd.number(qn[3], "transform.quaternion[3]"));
       if (!(std::abs(q.norm() - 1.0) <= 1e-3))
         rd.fail("transform.quaternion", "norm " + yamlNumber(q.norm()) + ", expected 1");
-      r.matrix.setIdentity();
-      r.matrix.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
-      r.matrix.topRightCorner<3, 1>() = rd.vector3(tf, "translation", "transform.translation");
+      matrix.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
+      matrix.topRightCorner<3, 1>() = rd.vector3(tf, "translation", "transform.translation");
+      from_quaternion = true;
     } else {
       rd.missing("transform.matrix");
     }
@@ -397,6 +400,13 @@ CalibrationResult readResult(const fs::path& path) {
       }
     }
     if (Reader::present(root, "model")) r.model = rd.text(root, "model", "model");
+    // A quaternion defines a rotation whatever the method; a matrix is of the kind method and
+    // model say, and one said to be rigid must be.
+    r.transform = from_quaternion
+                      ? ScannerTransform::rigid(Eigen::Isometry3d(matrix))
+                      : ScannerTransform::fromMatrix(matrix, resultTransformKind(r.method, r.model),
+                                                     shown + ": transform.matrix (method " + quoteInput(r.method) +
+                                                         ", model " + quoteInput(r.model) + ")");
     if (Reader::present(root, "sphere_radius_effective")) {
       r.sphere_radius_effective = rd.number(root, "sphere_radius_effective", "sphere_radius_effective");
       if (!(*r.sphere_radius_effective > 0)) rd.fail("sphere_radius_effective", "expected a radius > 0");

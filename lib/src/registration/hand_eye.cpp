@@ -43,11 +43,11 @@ HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observatio
   return sol;
 }
 
-double handEyeResidual(Setup setup, const Eigen::Matrix4d& matrix,
+double handEyeResidual(Setup setup, const ScannerTransform& transform,
                        const Eigen::Vector3d& sphere_center, const HandEyeObservation& obs) {
   auto one = [&](Side s) {
     const Eigen::Vector3d c = centreWithSide(obs, s);
-    const Eigen::Vector3d mc = matrix.topLeftCorner<3, 3>() * c + matrix.topRightCorner<3, 1>();
+    const Eigen::Vector3d mc = transform.apply(c);
     if (setup == Setup::EyeToHand) return (mc - obs.T_BE * sphere_center).norm();
     return (obs.T_BE * mc - sphere_center).norm();
   };

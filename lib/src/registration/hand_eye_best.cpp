@@ -128,9 +128,10 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
     f = robustFit(pb, all, nullptr, opt, std::to_string(n) + " samples");
   }
   sol.sides = sides;
-  sol.matrix.setIdentity();
-  sol.matrix.topLeftCorner<3, 3>() = f.x.R;
-  sol.matrix.topRightCorner<3, 1>() = f.x.t;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = f.x.R;
+  T.translation() = f.x.t;
+  sol.transform = ScannerTransform::rigid(T);
   sol.sphere_center = f.x.p;
   sol.sphere_center_estimated = estimate_p;
   sol.iterations = f.iterations;

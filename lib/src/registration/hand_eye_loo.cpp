@@ -43,7 +43,7 @@ void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandE
     }
     HandEyeObservation held = obs[k];
     if (k < sol.sides.size()) held.side = sol.sides[k];
-    const double e = handEyeResidual(opt.setup, s.matrix, s.sphere_center, held);
+    const double e = handEyeResidual(opt.setup, s.transform, s.sphere_center, held);
     if (!std::isfinite(e)) continue;
     sum += e;
     mx = std::max(mx, e);

@@ -243,8 +243,10 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
                            ": section radius r or sphere radius not given, needed by rigid+radius");
   const ExtProblem pb = buildExt(obs, rigid.sides, opt, model);
   Ext x;
-  x.R = rigid.matrix.topLeftCorner<3, 3>();
-  x.t = rigid.matrix.topRightCorner<3, 1>();
+  SPHERECAL_ASSERT(rigid.transform.isRigid());  // best's solve: the start of every extension
+  const Eigen::Isometry3d T_rigid = rigid.transform.isometry();
+  x.R = T_rigid.linear();
+  x.t = T_rigid.translation();
   x.p = rigid.sphere_center;
   x.radius = n > 0 ? obs[0].sphere_radius : 0;
   std::vector<char> mask(n, 0);
@@ -271,9 +273,13 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   HandEyeModelSolution out;
   out.model = model;
   HandEyeSolution& sol = out.solution;
-  sol.matrix.setIdentity();
-  sol.matrix.topLeftCorner<3, 3>() = x.R * Eigen::Vector3d(x.sx, 1.0, x.sz).asDiagonal();
-  sol.matrix.topRightCorner<3, 1>() = x.t;
+  // rigid+scale's R diag(s_x, 1, s_z) is no rotation: affine (scanner_transform.h); under
+  // rigid+radius s = 1 and the product is R bit for bit.
+  Eigen::Affine3d A = Eigen::Affine3d::Identity();
+  A.linear() = x.R * Eigen::Vector3d(x.sx, 1.0, x.sz).asDiagonal();
+  A.translation() = x.t;
+  sol.transform = model == HandEyeModel::RigidScale ? ScannerTransform::affine(A)
+                                                    : ScannerTransform::rigid(Eigen::Isometry3d(A.matrix()));
   sol.sphere_center = x.p;
   sol.sphere_center_estimated = pb.estimate_p;
   sol.sides = rigid.sides;
@@ -365,7 +371,7 @@ HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, co
 /// The held-out prediction of a model's solution: formats.md's e_i, d from R_eff.
 double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held) {
   if (s.sphere_radius_effective) held = withSphereRadius(held, *s.sphere_radius_effective);
-  return handEyeResidual(opt.setup, s.solution.matrix, s.solution.sphere_center, held);
+  return handEyeResidual(opt.setup, s.solution.transform, s.solution.sphere_center, held);
 }
 
 

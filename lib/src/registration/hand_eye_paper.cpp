@@ -65,7 +65,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   };
   ReweightResult r;
   solveWith(Eigen::VectorXd::Ones(n), &r);
-  sol.matrix = r.matrix;
+  sol.transform = ScannerTransform::affine(Eigen::Affine3d(r.matrix));  // eq. 9-10's 3x4
   sol.sphere_center = p;
   sol.sphere_center_estimated = !opt.sphere_center;
   sol.sides = sides;

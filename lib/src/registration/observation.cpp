@@ -37,30 +37,30 @@ Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
   return {obs.x, sign(side) * obs.d, obs.z};
 }
 
-Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+Eigen::Vector3d residualVectorScanner(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                                       const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
                                       const Eigen::Vector3d& c) {
-  const Eigen::Vector3d in_parent = matrix.topLeftCorner<3, 3>() * c + matrix.topRightCorner<3, 1>();
+  const Eigen::Vector3d in_parent = transform.apply(c);
   if (setup == Setup::EyeToHand) return rotation.transpose() * (in_parent - T_BE * p);
   return (T_BE.linear() * rotation).transpose() * (T_BE * in_parent - p);
 }
 
-ObservationEvaluation evaluateObservation(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+ObservationEvaluation evaluateObservation(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                                           const Eigen::Vector3d& p, const HandEyeObservation& obs) {
   ObservationEvaluation e;
   HandEyeObservation o = obs;
   if (obs.side == kSideAuto) {
     // The side that gives the smaller residual, for a sample the solver did not decide.
     o.side = Side::Plus;
-    const double plus = handEyeResidual(setup, matrix, p, o);
+    const double plus = handEyeResidual(setup, transform, p, o);
     o.side = Side::Minus;
-    const double minus = handEyeResidual(setup, matrix, p, o);
+    const double minus = handEyeResidual(setup, transform, p, o);
     o.side = plus <= minus ? Side::Plus : Side::Minus;
   }
   e.side = o.side;
   e.center_scanner = centerWithSide(o, e.side);
-  e.residual = handEyeResidual(setup, matrix, p, o);
-  e.residual_vector = residualVectorScanner(setup, matrix, rotation, p, o.T_BE, e.center_scanner);
+  e.residual = handEyeResidual(setup, transform, p, o);
+  e.residual_vector = residualVectorScanner(setup, transform, rotation, p, o.T_BE, e.center_scanner);
   return e;
 }
 

@@ -79,10 +79,10 @@ std::string column(const SummaryTable& t, const std::vector<std::string>& row, c
 }
 
 json driftSpec(const std::vector<const Entry*>& dated, const Entry& ref, bool rotation) {
-  const Eigen::Isometry3d T_ref = rigidPart(ref.result->matrix);
+  const Eigen::Isometry3d T_ref = ref.result->transform.rigidPart();
   json rows = json::array();
   for (const Entry* e : dated) {
-    const Eigen::Isometry3d T = rigidPart(e->result->matrix);
+    const Eigen::Isometry3d T = e->result->transform.rigidPart();
     if (rotation) {
       const double angle = Eigen::AngleAxisd(T.linear() * T_ref.linear().transpose()).angle() * kRadToDeg;
       const double sigma = e->result->sigma_rotation_deg ? e->result->sigma_rotation_deg->maxCoeff() : NAN;
@@ -271,7 +271,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
       cal = fmtNum(e.result->calibrate.rms) + " / " + fmtNum(e.result->calibrate.max);
       if (e.result->verify) ver = fmtNum(e.result->verify->rms) + " / " + fmtNum(e.result->verify->max);
       if (ref && ref->result) {
-        const Eigen::Isometry3d T = rigidPart(e.result->matrix), R = rigidPart(ref->result->matrix);
+        const Eigen::Isometry3d T = e.result->transform.rigidPart(), R = ref->result->transform.rigidPart();
         dt = fmtNum((T.translation() - R.translation()).norm());
         da = fmtNum(Eigen::AngleAxisd(T.linear() * R.linear().transpose()).angle() * kRadToDeg, "%.5f");
       }

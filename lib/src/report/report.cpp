@@ -130,7 +130,7 @@ std::vector<Warning> warnings(const CalibrationResult& r, const Dataset* ds, std
     w.push_back({r.verify->rms > 4 * r.calibrate.rms,
                  "The verify residuals (rms " + fmtNum(r.verify->rms) + " mm) are more than twice the calibrate residuals (rms " +
                      fmtNum(r.calibrate.rms) + " mm): the calibration does not generalise to the verify poses."});
-  const Eigen::Matrix3d A = r.matrix.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d A = r.transform.matrix().topLeftCorner<3, 3>();
   const double ortho = (A.transpose() * A - Eigen::Matrix3d::Identity()).norm();
   if (ortho > 1e-6)
     w.push_back({false, "The transform is affine, not rigid (|A^T A - I| = " + fmtNum(ortho, "%.2g") +
@@ -184,7 +184,7 @@ std::string eulerHtml(const CalibrationResult& r, const Dataset* ds, const Eigen
 }
 
 std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
-  const Eigen::Isometry3d rigid = rigidPart(r.matrix);
+  const Eigen::Isometry3d rigid = r.transform.rigidPart();
   Eigen::Quaterniond q(rigid.linear());
   q.normalize();
   if (q.w() < 0) q.coeffs() = -q.coeffs();
@@ -212,7 +212,7 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
        ", mm)</caption>\n";
   for (int i = 0; i < 4; ++i) {
     h += "<tr>";
-    for (int j = 0; j < 4; ++j) h += "<td>" + fmtNum(r.matrix(i, j), j == 3 ? "%.4f" : "%.7f") + "</td>";
+    for (int j = 0; j < 4; ++j) h += "<td>" + fmtNum(r.transform.matrix()(i, j), j == 3 ? "%.4f" : "%.7f") + "</td>";
     h += "</tr>\n";
   }
   h += "</table>\n<table><tr><th>residuals (mm)</th><th>count</th><th>rms</th><th>mean</th><th>max</th></tr>\n";

@@ -173,7 +173,7 @@ json radiusSpec(const CalibrationResult& r, double R) {
 
 AlignedVector<CoveragePoint> coverage(const CalibrationResult& r, const Dataset* ds, double* glyph) {
   AlignedVector<CoveragePoint> pts;
-  const Eigen::Isometry3d T = rigidPart(r.matrix);
+  const Eigen::Isometry3d T = r.transform.rigidPart();
   const bool with_poses = ds && ds->samples.size() == r.samples.size();
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     const SampleResult& s = r.samples[i];

@@ -13,8 +13,9 @@
 ///   spherecal::writeAppliedCloud(cloud, "d/cloud.pcd");
 /// \endcode
 ///
-/// The calibration's full `matrix` is used, as solved: rigid for `best`, the affine 3x4 for
-/// the paper methods (their documented model). Lengths in mm, as in CalibrationResult.
+/// The calibration's full `transform` is used, as solved: rigid for `best`, the affine 3x4
+/// for the paper methods (their documented model) and models rigid+scale / affine; its 4x4
+/// meets PCL here. Lengths in mm, as in CalibrationResult.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -46,8 +47,9 @@ struct EIGEN_ALIGN16 PointXYZIS {
 std::string applyTargetFrame(Setup setup);
 
 /// The map from scanner coordinates to the target frame for one robot pose:
-/// eye-to-hand `T_BE^-1 * M` (M = T_BC), eye-in-hand `T_BE * M` (M = T_EC). `M` may be affine.
-Eigen::Matrix4d scannerToTarget(Setup setup, const Eigen::Matrix4d& calibration_matrix,
+/// eye-to-hand `T_BE^-1 * M` (M = T_BC), eye-in-hand `T_BE * M` (M = T_EC), as the 4x4 PCL
+/// takes. `M` may be affine.
+Eigen::Matrix4d scannerToTarget(Setup setup, const ScannerTransform& calibration,
                                 const Eigen::Isometry3d& T_BE);
 
 /// `profile` (scanner frame) mapped by `scanner_to_target` (in double), every other field

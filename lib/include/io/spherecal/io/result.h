@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "spherecal/geometry/scanner_transform.h"
 #include "spherecal/types.h"
 
 namespace spherecal {
@@ -59,9 +60,11 @@ struct CalibrationResult {
   Setup setup = Setup::EyeToHand;
   std::string units = "mm";
   std::string method;                       ///< paper-baseline | paper | best
-  /// Scanner into base (eye-to-hand) or flange (eye-in-hand). An affine 3x4 for the paper
-  /// methods (not necessarily orthonormal), rigid for `best`.
-  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  /// Scanner into base (eye-to-hand) or flange (eye-in-hand), the YAML's `transform`: rigid
+  /// for `best` with model rigid or rigid+radius, affine otherwise (the paper methods' 3x4,
+  /// models rigid+scale and affine; scanner_transform.h says why). readResult takes the kind
+  /// from `method` and `model`.
+  ScannerTransform transform;
   Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();
   bool sphere_center_estimated = false;
   ResidualStats calibrate;
@@ -80,14 +83,14 @@ struct CalibrationResult {
   std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
   std::vector<std::string> notes;           ///< extra: what the solver decided on its own
   std::vector<ModelScore> models;           ///< extra: per-model leave-one-out, when present
-  /// Extra `model`: the hand-eye model behind `matrix` (rigid, rigid+radius, rigid+scale,
+  /// Extra `model`: the hand-eye model behind `transform` (rigid, rigid+radius, rigid+scale,
   /// affine; empty in results of the paper methods and of older versions).
   std::string model;
   /// Extra `sphere_radius_effective` (+ `_sigma`): R_eff of rigid+radius, mm; verify computes
   /// centres with it (offset from sphere_radius carried to another sphere).
   std::optional<double> sphere_radius_effective, sphere_radius_effective_sigma;
   /// Extra `scanner_scale` (+ `_sigma`): (s_x, s_z) of rigid+scale, already folded into
-  /// matrix as R diag(s_x, 1, s_z).
+  /// `transform` (affine) as R diag(s_x, 1, s_z).
   std::optional<Eigen::Vector2d> scanner_scale, scanner_scale_sigma;
   /// Extra `section_band: [low, high]`: the band of r / R each sample's in_band refers to
   /// (the manifest's section_band, by default the paper's 13/15..1).
@@ -95,8 +98,14 @@ struct CalibrationResult {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-/// The rigid part: nearest rotation (SVD projection) and translation of `matrix`.
+/// The rigid part of a raw 4x4 (a matrix from elsewhere; a result's is
+/// `transform.rigidPart()`): nearest rotation (SVD projection) and translation.
 Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix);
+
+/// The kind of transform a result of `method` and `model` holds: rigid for method best with
+/// model rigid, rigid+radius or none (results older than models), affine for everything
+/// else (paper methods, rigid+scale, affine, an unknown or absent method).
+ScannerTransform::Kind resultTransformKind(const std::string& method, const std::string& model);
 
 /// YAML text of a result (spec keys first, then extras).
 std::string resultToYaml(const CalibrationResult& result);
@@ -107,8 +116,10 @@ void writeResult(const CalibrationResult& result, const std::filesystem::path& p
 /// holds a NaN or an infinity. calibrate() calls it, so that no such result reaches a file;
 /// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
 void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
-/// Read a result written by writeResult (or by another tool following the spec).
-/// \throws IoError, InvalidInput naming the file and key.
+/// Read a result written by writeResult (or by another tool following the spec). The
+/// transform's kind is resultTransformKind(method, model); `translation` + `quaternion`
+/// alone give a rigid one. \throws IoError, InvalidInput naming the file and key (among
+/// them a transform.matrix that method and model say is rigid but is not a rotation).
 CalibrationResult readResult(const std::filesystem::path& path);
 
 }  // namespace spherecal

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "spherecal/geometry/scanner_transform.h"
 #include "spherecal/types.h"
 
 namespace spherecal {
@@ -61,8 +62,9 @@ struct HandEyeOptions {
 void validateHandEyeOptions(const HandEyeOptions& options);
 
 struct HandEyeSolution {
-  /// Scanner into base (eye-to-hand) or flange (eye-in-hand); affine for paper methods.
-  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  /// Scanner into base (eye-to-hand) or flange (eye-in-hand): rigid for best, affine for
+  /// the paper methods (and models rigid+scale, affine: hand_eye_models.h).
+  ScannerTransform transform;
   Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();
   bool sphere_center_estimated = false;
   std::vector<Side> sides;           ///< sign chosen per observation
@@ -99,9 +101,9 @@ struct HandEyeSolution {
 HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observations,
                              const HandEyeOptions& options);
 
-/// e_i of formats.md for a given matrix/sphere centre; side from obs.side, and for
+/// e_i of formats.md for a given transform/sphere centre; side from obs.side, and for
 /// kSideAuto the smaller residual of the two signs.
-double handEyeResidual(Setup setup, const Eigen::Matrix4d& matrix,
+double handEyeResidual(Setup setup, const ScannerTransform& transform,
                        const Eigen::Vector3d& sphere_center, const HandEyeObservation& obs);
 
 }  // namespace spherecal

@@ -35,15 +35,15 @@ struct ObservationEvaluation {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-/// The residual e_i as a vector, rotated into the scanner frame (the rotation of the
-/// matrix's rigid part, `rotation`, undone) so that a plot can split it into scanner x, y, z.
-Eigen::Vector3d residualVectorScanner(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+/// The residual e_i as a vector, rotated into the scanner frame (`rotation`, that of
+/// transform.rigidPart(), undone) so that a plot can split it into scanner x, y, z.
+Eigen::Vector3d residualVectorScanner(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                                       const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
                                       const Eigen::Vector3d& center);
 
-/// Evaluate `obs` under (matrix, p); `rotation` is the rotation of the matrix's rigid part
-/// (the nearest rotation; the matrix itself for a rigid calibration).
-ObservationEvaluation evaluateObservation(Setup setup, const Eigen::Matrix4d& matrix, const Eigen::Matrix3d& rotation,
+/// Evaluate `obs` under (transform, p); `rotation` is the rotation of transform.rigidPart()
+/// (the nearest rotation, for every kind).
+ObservationEvaluation evaluateObservation(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                                           const Eigen::Vector3d& p, const HandEyeObservation& obs);
 
 }  // namespace spherecal

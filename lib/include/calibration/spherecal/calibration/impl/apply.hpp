@@ -31,7 +31,7 @@ template <typename PointT>
 pcl::PointCloud<PointT> transformProfile(const pcl::PointCloud<PointT>& profile,
                                          const CalibrationResult& calibration,
                                          const Eigen::Isometry3d& T_BE) {
-  return transformProfile(profile, scannerToTarget(calibration.setup, calibration.matrix, T_BE));
+  return transformProfile(profile, scannerToTarget(calibration.setup, calibration.transform, T_BE));
 }
 
 }  // namespace spherecal
