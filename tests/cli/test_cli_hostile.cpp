@@ -9,6 +9,19 @@
 
 #include "support/cli_dataset.h"
 
+// g++ defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang says so through
+// __has_feature (the sanitizer pass builds with clang).
+#if defined(__SANITIZE_ADDRESS__)
+#define SPHERECAL_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SPHERECAL_TEST_ASAN 1
+#endif
+#endif
+#ifndef SPHERECAL_TEST_ASAN
+#define SPHERECAL_TEST_ASAN 0
+#endif
+
 namespace spherecal {
 namespace {
 
@@ -84,7 +97,7 @@ TEST_F(CliHostileInput, CompressedBodyCannotDeclareMoreThanItsBytesBack) {
   const std::string fields = "FIELDS x y z a b c d e\nSIZE 8 8 8 8 8 8 8 8\nTYPE F F F F F F F F\n";
   const std::string body = u32(100) + u32(static_cast<std::uint32_t>(points * 64)) + std::string(100, 'x');
   spit(ds_.dir / "bad.pcd", pcd(fields, points, "binary_compressed", body));
-#if defined(__SANITIZE_ADDRESS__)
+#if SPHERECAL_TEST_ASAN  // ASan reserves terabytes of shadow address space: no ulimit -v
   const std::string limit;
 #else
   const std::string limit = "ulimit -v 400000 && ";  // 400 MB: far below what an allocation would need
