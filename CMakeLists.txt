@@ -40,6 +40,11 @@ endif()
 # No -march=native: Debian's PCL is built without SIMD flags and a mismatch crashes
 # in Eigen's aligned_free (PCL #5806).
 add_compile_options(-Wall -Wextra)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # clang names every `#pragma omp simd` loop it did not vectorize (-Wpass-failed); at the
+  # sanitizer and fuzz builds' -O1 that is each of them, every build: noise, not a finding.
+  add_compile_options(-Wno-pass-failed)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation filters registration)

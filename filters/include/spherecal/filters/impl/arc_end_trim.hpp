@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -48,7 +47,7 @@ void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
   for (std::size_t k = 0; k < n; ++k) {
     const float* d = cloud[index[k]].data;
     const float u = d[a], v = d[b];
-    finite &= (std::abs(u) <= std::numeric_limits<float>::max()) & (std::abs(v) <= std::numeric_limits<float>::max());
+    finite &= std::isfinite(double(u) + double(v));  // NaN or inf in either (no overflow in double)
     out[2 * k] = u;
     out[2 * k + 1] = v;
   }

@@ -11,7 +11,7 @@ namespace spherecal {
 
 namespace detail {
 inline bool finitePoint(const float* d) {
-  return std::isfinite(d[0]) & std::isfinite(d[1]) & std::isfinite(d[2]);  // no branch per point
+  return std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2]);
 }
 inline double wrapAngle(double a) {
   while (a > M_PI) a -= 2 * M_PI;
