@@ -61,7 +61,7 @@ int runCalibrate(const CalibrateArgs& args) {
   if (!args.output.empty()) writeResult(result, args.output);
   if (!args.report.empty()) {
     ReportOptions report_options;
-    report_options.dataset_hint = "--dataset MANIFEST";  // as `spherecal report` takes it
+    report_options.dataset_hint = kReportDatasetHint;
     writeCalibrationReport(result, &dataset, args.report, report_options);
   }
 

@@ -25,6 +25,10 @@ struct CommandSpec {
 
 std::vector<CommandSpec>& commandRegistry();
 
+/// How the report pages ask for the dataset (ReportOptions::dataset_hint): the spelling of
+/// `spherecal report`'s option, for every command that writes a report.
+inline constexpr const char* kReportDatasetHint = "--dataset MANIFEST";
+
 struct CommandRegistrar {
   CommandRegistrar(std::string name, std::string description, int order, SetupFn setup) {
     commandRegistry().push_back({std::move(name), std::move(description), order, std::move(setup)});

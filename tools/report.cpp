@@ -41,7 +41,7 @@ int runReport(const ReportArgs& args) {
   std::optional<Dataset> dataset;
   if (!args.dataset.empty()) dataset = loadDataset(args.dataset);
   ReportOptions options;
-  options.dataset_hint = "--dataset MANIFEST";
+  options.dataset_hint = kReportDatasetHint;
   writeCalibrationReport(result, dataset ? &*dataset : nullptr, args.output, options);
   std::cout << "report written to " << args.output << '\n';
   return 0;

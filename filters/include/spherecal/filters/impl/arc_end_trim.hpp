@@ -36,41 +36,19 @@ void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
   if (fit_.weights.size() != n)
     throw InvalidInput("ArcEndTrim: the fit has " + std::to_string(fit_.weights.size()) +
                        " weights for " + std::to_string(n) + " points (setFit: the fit of the points filtered)");
-  // Gathered branch-free; a non-finite point is looked up only when there is one. Only the
-  // two axes of the fit plane are read (the fit has no other).
+  // Only the two axes of the fit plane are read (the fit has no other).
   std::vector<Eigen::Vector2d> pts(n);
-  const int a = axis_a_, b = axis_b_;
-  const PointT* cloud = input_->points.data();
-  const pcl::index_t* index = indices_->data();
-  double* out = pts.data()->data();
-  bool finite = true;
   for (std::size_t k = 0; k < n; ++k) {
-    const float* d = cloud[index[k]].data;
-    const float u = d[a], v = d[b];
-    finite &= std::isfinite(double(u) + double(v));  // NaN or inf in either (no overflow in double)
-    out[2 * k] = u;
-    out[2 * k + 1] = v;
+    const float* d = (*input_)[(*indices_)[k]].data;
+    if (!(std::isfinite(d[axis_a_]) && std::isfinite(d[axis_b_])))
+      throw InvalidInput("ArcEndTrim: point " + std::to_string((*indices_)[k]) + " is not finite");
+    pts[k] = Eigen::Vector2d(d[axis_a_], d[axis_b_]);
   }
-  if (!finite)
-    for (const pcl::index_t i : *indices_) {
-      const float* d = (*input_)[i].data;
-      if (!(std::isfinite(d[a]) && std::isfinite(d[b])))
-        throw InvalidInput("ArcEndTrim: point " + std::to_string(i) + " is not finite");
-    }
   const pcl::Indices kept = test_ == ArcEndTest::Ramp
                                 ? detail::trimEndRamp(pts, fit_)
                                 : detail::trimDriftingEnds(pts, fit_, margin_, correlated_);
   fired_ = !kept.empty();
   // kept: ascending positions into indices_ (empty: nothing trimmed, every point kept).
-  if (!negative_ && !extract_removed_indices_) {  // the common case, without a test per point
-    if (!fired_) {
-      indices = *indices_;
-      return;
-    }
-    indices.resize(kept.size());
-    for (std::size_t j = 0; j < kept.size(); ++j) indices[j] = (*indices_)[kept[j]];
-    return;
-  }
   std::size_t next = 0;
   indices.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
