@@ -4,10 +4,11 @@
 // inside the fold, and predict the held-out sample's sphere centre. The error is formats.md's
 // residual of the held-out sample under the fold's calibration.
 //
-//   realdata_loo DATASET.yaml...
+//   realdata_loo [--diagnostics] DATASET.yaml...
 //
 // Methods: paper-baseline, paper, best (the library's calibrate(), as `spherecal calibrate`),
 // and plain: MSAC + direct robust circle fit (no trimming) into the rigid SE(3) solver.
+// --diagnostics adds variants that say where best's figure comes from (addDiagnostics).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -182,11 +183,65 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
   return row;
 }
 
+/// --diagnostics: where best's honest LOO comes from on a set. Best's own circles (fitProfile)
+/// into the same SE(3) solve as the plain baselines, which reproduces best when the fit is all
+/// that differs; the same with the opt-in ArcTrim cut; with a floor on each circle's sigma_r
+/// (a systematic radius error: it weights down d = sqrt(R^2 - r^2) where r is near R); and
+/// with the sphere radius fixed at other values than the dataset's (R_eff of the sections).
+void addDiagnostics(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const CircleOf& direct4,
+                    std::vector<Row>& rows) {
+  auto best = [](std::optional<ArcTrimOptions> trim, double floor_r) -> CircleOf {
+    return [trim, floor_r](const Cloud& c, double r) {
+      ProfileFitOptions o;
+      o.sphere_radius = r;
+      o.arc_trim = trim;
+      CircleFit f = fitProfile(c, o).fit;
+      f.covariance(2, 2) += floor_r * floor_r;
+      return f;
+    };
+  };
+  auto fmt = [](double v, int digits) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.*f", digits, v);
+    return std::string(b);
+  };
+  rows.push_back(plain(ds, clouds, "best circles, SE(3)", best(std::nullopt, 0), true));
+  for (double apex : {70.0, 60.0, 50.0}) {
+    ArcTrimOptions t;
+    t.max_angle_from_apex_deg = apex;
+    rows.push_back(plain(ds, clouds, "best circles + arc_trim " + fmt(apex, 0) + " deg, SE(3)", best(t, 0), true));
+  }
+  for (double floor_r : {0.02, 0.05, 0.1, 0.2})
+    rows.push_back(plain(ds, clouds, "best circles, sigma_r floor " + fmt(floor_r, 2) + " mm", best(std::nullopt, floor_r), true));
+  for (double floor_r : {0.05, 0.2}) {
+    const CircleOf floored = [floor_r, direct4](const Cloud& c, double r) {
+      CircleFit f = direct4(c, r);
+      f.covariance(2, 2) += floor_r * floor_r;
+      return f;
+    };
+    rows.push_back(plain(ds, clouds, "direct Tukey c=4, sigma_r floor " + fmt(floor_r, 2) + " mm", floored, true));
+  }
+  for (double radius : {39.3, 39.5, 39.7, 39.9, 40.1}) {
+    Dataset fixed = ds;
+    fixed.sphere_radius = radius;
+    rows.push_back(plain(fixed, clouds, "best circles, R fixed " + fmt(radius, 1), best(std::nullopt, 0), true));
+    rows.push_back(plain(fixed, clouds, "direct Tukey c=4, R fixed " + fmt(radius, 1), direct4, true));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::cerr << "usage: realdata_loo DATASET.yaml...\n";
+  std::vector<std::string> manifests;
+  bool diagnostics = false;
+  for (int a = 1; a < argc; ++a) {
+    if (std::string(argv[a]) == "--diagnostics")
+      diagnostics = true;
+    else
+      manifests.push_back(argv[a]);
+  }
+  if (manifests.empty()) {
+    std::cerr << "usage: realdata_loo [--diagnostics] DATASET.yaml...\n";
     return 2;
   }
   struct Set {
@@ -194,13 +249,14 @@ int main(int argc, char** argv) {
     std::vector<std::string> scans;
     std::vector<std::size_t> points, best_used;
     std::vector<Row> rows;
+    std::vector<Row> diagnostics;  // --diagnostics: the variants below, not methods
   };
   std::vector<Set> sets;
   try {
-    for (int a = 1; a < argc; ++a) {
-      const Dataset ds = loadDataset(argv[a]);
+    for (const std::string& manifest : manifests) {
+      const Dataset ds = loadDataset(manifest);
       Set set;
-      set.name = std::filesystem::path(argv[a]).parent_path().filename().string();
+      set.name = std::filesystem::path(manifest).parent_path().filename().string();
       std::vector<Cloud::ConstPtr> clouds;
       for (const DatasetSample& s : ds.samples) {
         clouds.push_back(loadProfile(s.scan_path, ds.unit_scale).cloud);
@@ -237,6 +293,7 @@ int main(int argc, char** argv) {
       set.rows.push_back(viaCalibrate(all_sections, clouds, HandEyeMethod::Paper, "paper, all sections (section_band [0, 1.5])"));
       set.rows.push_back(plain(ds, clouds, "direct Tukey c=2, SE(3)", direct(2.0), false));
       for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "direct Tukey c=4, SE(3)", direct(4.0), gate));
+      if (diagnostics) addDiagnostics(ds, clouds, direct(4.0), set.diagnostics);
       sets.push_back(std::move(set));
     }
     std::printf("| set | method | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
@@ -265,6 +322,14 @@ int main(int argc, char** argv) {
                     set.scans[i].c_str(), set.points[i], set.best_used[i], r[0].radius[i], r[1].radius[i], r[2].radius[i],
                     r[3].radius[i], r[6].radius[i], r[1].weight[i], r[2].weight[i], r[3].weight[i], r[0].held[i],
                     r[1].held[i], r[2].held[i], r[3].held[i], r[6].held[i]);
+    }
+    if (diagnostics) {
+      std::printf("\nDiagnostics (--diagnostics): variants of the SE(3) baseline, not methods; the fixed-radius rows\n"
+                  "choose R on the data they are scored on, so they are not honest LOO of a method\n\n");
+      std::printf("| set | variant | samples | fitted | used (full fit) | honest LOO mean | median | max | failed folds | LOO in result (mean / max) | full-fit rms |\n");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+      for (const Set& set : sets)
+        for (const Row& r : set.diagnostics) print(set.name, r);
     }
   } catch (const std::exception& e) {
     std::cerr << "realdata_loo: " << e.what() << '\n';
