@@ -59,6 +59,11 @@ struct Measured {
   // the centre error of that fit against the reference.
   bool trimmed[2] = {false, false};
   double alone_error[2] = {NAN, NAN};
+  // fitProfile (Best) on the sphere-labelled points alone: Best's estimator on the reference's
+  // points, so |best(whole) - this| is what segmentation costs and |this - ref| what Best's
+  // robust weighting costs against the least-squares reference.
+  bool alone_ok = false;
+  Eigen::Vector2d alone_center = Eigen::Vector2d::Zero();
 };
 
 /// Best's circle-fit settings (profile_fit.cpp: Hyper, biweight, tuning 4, geometric, 1e-9).
@@ -93,6 +98,10 @@ void residualStats(const std::vector<Eigen::Vector2d>& pts, Measured& p, int k) 
     const ProfileFitResult b = fitProfile(cloud, o);
     p.trimmed[k] = b.used_points < b.points;
     p.alone_error[k] = (Eigen::Vector2d(b.fit.circle.x, b.fit.circle.z) - Eigen::Vector2d(f.circle.x, f.circle.z)).norm();
+    if (k == 0) {
+      p.alone_ok = true;
+      p.alone_center = {b.fit.circle.x, b.fit.circle.z};
+    }
   } catch (const DegenerateData&) {
     p.trimmed[k] = true;
   }
@@ -258,11 +267,12 @@ int main(int argc, char** argv) {
 
   if (!list_path.empty()) {
     std::ofstream out(list_path);
-    out << "path,split,points,sphere_points,best_error,best_used,paper_error,plain_error,plain_used\n";
+    out << "path,split,points,sphere_points,best_error,best_used,paper_error,plain_error,plain_used,best_segmentation_error\n";
     for (const Measured& p : profiles)
       out << p.path << ',' << p.split << ',' << p.points << ',' << p.sphere_points << ','
           << (p.ok[0] ? p.error[0] : NAN) << ',' << p.used[0] << ',' << (p.ok[1] ? p.error[1] : NAN) << ','
-          << (p.ok[2] ? p.error[2] : NAN) << ',' << p.used[2] << '\n';
+          << (p.ok[2] ? p.error[2] : NAN) << ',' << p.used[2] << ','
+          << (p.ok[0] && p.alone_ok ? (p.center[0] - p.alone_center).norm() : NAN) << '\n';
   }
   std::vector<const Measured*> all, test, val_test, train;
   for (const Measured& p : profiles) {
@@ -324,6 +334,23 @@ int main(int argc, char** argv) {
       }
       std::printf("| %s | %s | %.3f | %zu | %zu | %zu |\n", split, kMethods[m], bench::percentile(kept, 0.5), low, bad, bad_low);
     }
+  }
+
+  // Best's error split in two: which points (segmentation) and how they are weighted (estimator).
+  std::printf("\nBest's centre error split (mm): segmentation = |best on the whole profile - best on the\n"
+              "sphere-labelled points alone|; estimator = |best on the labelled points - the least-squares reference|\n\n");
+  std::printf("| split | part | profiles | median | p90 | p99 | max | > 0.05 mm |\n|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [split, ps] : {std::make_pair("train", &train), std::make_pair("test", &test), std::make_pair("all", &all)}) {
+    std::vector<double> seg, est;
+    for (const Measured* p : *ps) {
+      if (!p->alone_ok) continue;
+      if (p->ok[0]) seg.push_back((p->center[0] - p->alone_center).norm());
+      est.push_back((p->alone_center - p->ref).norm());
+    }
+    for (const auto& [part, v] : {std::make_pair("segmentation", &seg), std::make_pair("estimator", &est)})
+      std::printf("| %s | %s | %zu | %.4f | %.4f | %.4f | %.4f | %zu |\n", split, part, v->size(), bench::percentile(*v, 0.5),
+                  bench::percentile(*v, 0.9), bench::percentile(*v, 0.99), v->empty() ? NAN : *std::max_element(v->begin(), v->end()),
+                  static_cast<std::size_t>(std::count_if(v->begin(), v->end(), [](double e) { return e > 0.05; })));
   }
 
   // Deliverable 3 of issue 10: are real residuals white, and how often do the end tests fire?

@@ -300,6 +300,29 @@ int main(int argc, char** argv) {
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const Set& set : sets)
       for (const Row& r : set.rows) print(set.name, r);
+    // Is best's difference from each baseline more than the folds' scatter? Paired by held-out
+    // sample (both errors finite): mean of e_best - e_other and its standard error.
+    std::printf("\n| set | best vs | paired samples | best / other (mean) | mean of e_best - e_other | its standard error | t |\n"
+                "|---|---|---|---|---|---|---|\n");
+    for (const Set& set : sets)
+      for (std::size_t k = 0; k < set.rows.size(); ++k) {
+        if (k == 2) continue;
+        std::vector<double> d;
+        double sb = 0, so = 0;
+        for (std::size_t i = 0; i < set.scans.size(); ++i)
+          if (std::isfinite(set.rows[2].held[i]) && std::isfinite(set.rows[k].held[i])) {
+            d.push_back(set.rows[2].held[i] - set.rows[k].held[i]);
+            sb += set.rows[2].held[i];
+            so += set.rows[k].held[i];
+          }
+        if (d.size() < 2) continue;
+        double mean = 0, var = 0;
+        for (double v : d) mean += v / static_cast<double>(d.size());
+        for (double v : d) var += (v - mean) * (v - mean) / static_cast<double>(d.size() - 1);
+        const double se = std::sqrt(var / static_cast<double>(d.size()));
+        std::printf("| %s | %s | %zu | %.3f | %+.4f | %.4f | %+.2f |\n", set.name.c_str(), set.rows[k].method.c_str(), d.size(),
+                    sb / so, mean, se, se > 0 ? mean / se : 0.0);
+      }
     // Method best's model comparison (each model's honest LOO, gate inside every fold).
     std::printf("\n| set | model | honest LOO mean | max | R_eff (mm) | s_x, s_z | chosen |\n|---|---|---|---|---|---|---|\n");
     for (const Set& set : sets)
