@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -78,6 +79,36 @@ TEST(FitProfileArcTrim, UnsetCutsNothing) {
   EXPECT_EQ(plain.fit.circle.r, wide.fit.circle.r);
 }
 
+// A frame whose origin lies behind the arc (z growing towards the sensor, as in the labelled
+// real set of issue 10): the same arc moved by -2 c, so the lit side faces away from (0, 0).
+// By default the cut keeps the unlit side and refuses the profile, saying why; with the
+// sensor's position given it keeps what the unmoved arc keeps.
+TEST(FitProfileArcTrim, SensorOriginPlacesTheApex) {
+  std::mt19937 rng(7);
+  ArcSpec s;
+  const Arc arc = makeArc(s, rng);
+  const Eigen::Vector2d shift(-2 * s.cx, -2 * s.cz);
+  Arc moved = arc;
+  for (Eigen::Vector2d& p : moved.points) p += shift;
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  o.arc_trim = ArcTrimOptions{40.0, 0.0};
+  const ProfileFitResult ref = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+  try {
+    fitProfile(*test::toCloud<pcl::PointXYZI>(moved), o);
+    ADD_FAILURE() << "the unlit side was accepted";
+  } catch (const DegenerateData& e) {
+    EXPECT_NE(std::string(e.what()).find("sensor_origin"), std::string::npos) << e.what();
+  }
+  o.arc_trim->sensor_origin = shift;
+  const ProfileFitResult r = fitProfile(*test::toCloud<pcl::PointXYZI>(moved), o);
+  // The moved cloud rounds to float differently: a point at either window edge may flip.
+  EXPECT_NEAR(static_cast<double>(r.kept.size()), static_cast<double>(ref.kept.size()), 2.0);
+  EXPECT_NEAR(r.fit.circle.x - shift.x(), ref.fit.circle.x, 1e-3);
+  EXPECT_NEAR(r.fit.circle.z - shift.y(), ref.fit.circle.z, 1e-3);
+  EXPECT_NEAR(r.fit.circle.r, ref.fit.circle.r, 1e-3);
+}
+
 TEST(FitProfileArcTrim, BadOptionsAndTooNarrowWindowsAreRefused) {
   std::mt19937 rng(6);
   ArcSpec s;
@@ -96,6 +127,8 @@ TEST(FitProfileArcTrim, BadOptionsAndTooNarrowWindowsAreRefused) {
   o.arc_trim = ArcTrimOptions{0.0, 0.0};
   EXPECT_EQ(fieldOf(o), "arc_trim");
   o.arc_trim = ArcTrimOptions{30.0, 30.0};  // the band would drop the whole window
+  EXPECT_EQ(fieldOf(o), "arc_trim");
+  o.arc_trim = ArcTrimOptions{30.0, 0.0, Eigen::Vector2d(NAN, 0.0)};
   EXPECT_EQ(fieldOf(o), "arc_trim");
   o.arc_trim = ArcTrimOptions{30.0, -1.0};
   EXPECT_EQ(fieldOf(o), "arc_trim");

@@ -51,6 +51,9 @@ void validateProfileFitOptions(const ProfileFitOptions& options) {
     if (!(t.apex_band_deg >= 0 && t.apex_band_deg < 90 && t.apex_band_deg < t.max_angle_from_apex_deg))
       throw InvalidOption("arc_trim", "profile fit: arc_trim apex_band_deg " + num(t.apex_band_deg) +
                                           ", expected in [0, 90) and below max_angle_from_apex_deg");
+    if (!t.sensor_origin.allFinite())
+      throw InvalidOption("arc_trim", "profile fit: arc_trim sensor_origin (" + num(t.sensor_origin.x()) + ", " +
+                                          num(t.sensor_origin.y()) + ") is not finite");
   }
 }
 

@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include <Eigen/Core>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/types.h>
@@ -22,13 +23,19 @@ enum class ProfileFitMethod {
 
 /// An angular cut of the arc about the section circle (ArcTrim, filters/arc_trim.h): keep the
 /// points within max_angle_from_apex_deg of the apex (the direction from the circle's centre
-/// to the scanner origin) and, with apex_band_deg > 0, drop those within that of the apex
+/// towards sensor_origin) and, with apex_band_deg > 0, drop those within that of the apex
 /// (a specular spike). Off by default: on real arcs no decision of Best needs it (the
-/// arc-end tests find the bad ends), but a cell whose scanner is known to be unreliable
-/// beyond some angle, or to glint at the apex, can say so.
+/// arc-end tests find the bad ends; measured to cost accuracy on real sets, docs/methods-fit.md),
+/// but a cell whose scanner is known to be unreliable beyond some angle, or to glint at the
+/// apex, can say so.
 struct ArcTrimOptions {
   double max_angle_from_apex_deg = 70.0;  ///< (0, 180]
   double apex_band_deg = 0.0;             ///< [0, 90); 0: no band
+  /// (x, z) of the sensor in the profile's frame, scan units: the lit arc faces it. The
+  /// default, the frame's origin, suits scanners whose origin is the sensor; a frame whose z
+  /// grows towards the sensor (the origin behind the arc) must say where the sensor is, or
+  /// the cut keeps the unlit side, i.e. nothing. Finite.
+  Eigen::Vector2d sensor_origin = Eigen::Vector2d::Zero();
 };
 
 struct ProfileFitOptions {

@@ -178,12 +178,14 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
     trim.setCircle(fit.circle);
     trim.setMaxAngleFromApex(options.arc_trim->max_angle_from_apex_deg);
     trim.setApexBand(options.arc_trim->apex_band_deg);
+    trim.setSensorOrigin(options.arc_trim->sensor_origin);
     const auto kept = pcl::make_shared<pcl::Indices>();
     trim.filter(*kept);
     if (kept->size() < used->size()) {
       if (kept->size() < 10)
         throw DegenerateData("profile fit: the arc trim (arc_trim) left " + std::to_string(kept->size()) +
-                             " of " + std::to_string(used->size()) + " points, need at least 10");
+                             " of " + std::to_string(used->size()) +
+                             " points, need at least 10 (is arc_trim.sensor_origin on the lit side of the arc?)");
       setUsed(kept);
       fit = detail::refitFrom(*used_pts, fit.circle, o);
       quick_ok = false;
