@@ -8,7 +8,10 @@
 // whether the real residuals are white (neighbour correlation) and how often Best's end tests
 // (ramp matched filter, region-mean drift) fire on real arcs against white-noise twins.
 //
-//   realdata_labelled DATASET_ROOT [--radius 19.05]
+//   realdata_labelled DATASET_ROOT [--radius 19.05] [--list PROFILES.csv] [--arc-trim DEG]
+//
+// --arc-trim: method best with ProfileFitOptions::arc_trim (max angle from the apex, DEG; the
+// apex +z, towards this set's sensor).
 //
 // DATASET_ROOT is the extracted data/Standard_sphere_seg_dataset_v1 folder (labelled.sh).
 #include <algorithm>
@@ -164,13 +167,21 @@ void statsRow(const char* split, const char* method, const std::vector<const Mea
 
 int main(int argc, char** argv) {
   if (argc < 2 || !fs::is_directory(argv[1])) {
-    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R] [--list PROFILES.csv]\n";
+    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R] [--list PROFILES.csv] [--arc-trim DEG]\n";
     return 2;
   }
   double radius = 19.05;
+  std::optional<ArcTrimOptions> arc_trim;  // --arc-trim DEG: best with ProfileFitOptions::arc_trim
   std::string list_path;  // per-profile figures, for looking at the worst ones
   for (int a = 2; a + 1 < argc; ++a) {
     if (std::strcmp(argv[a], "--radius") == 0) radius = std::atof(argv[a + 1]);
+    if (std::strcmp(argv[a], "--arc-trim") == 0) {
+      arc_trim = ArcTrimOptions{};
+      arc_trim->max_angle_from_apex_deg = std::atof(argv[a + 1]);
+      // This set's z grows towards the sensor (the arcs face +z, away from the origin): the
+      // sensor far along +z, so the apex is +z from every centre.
+      arc_trim->sensor_origin = Eigen::Vector2d(0.0, 1e4);
+    }
     if (std::strcmp(argv[a], "--list") == 0) list_path = argv[a + 1];
   }
   std::vector<fs::path> files;
@@ -253,6 +264,7 @@ int main(int argc, char** argv) {
           ProfileFitOptions o;
           o.method = m == 0 ? ProfileFitMethod::Best : ProfileFitMethod::PaperTukey;
           o.sphere_radius = radius;
+          if (m == 0) o.arc_trim = arc_trim;
           const ProfileFitResult r = fitProfile(cloud, o);
           p.center[m] = {r.fit.circle.x, r.fit.circle.z};
           p.used[m] = r.used_points;

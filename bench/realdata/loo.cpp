@@ -206,11 +206,16 @@ void addDiagnostics(const Dataset& ds, const std::vector<Cloud::ConstPtr>& cloud
     return std::string(b);
   };
   rows.push_back(plain(ds, clouds, "best circles, SE(3)", best(std::nullopt, 0), true));
-  for (double apex : {70.0, 60.0, 50.0}) {
-    ArcTrimOptions t;
-    t.max_angle_from_apex_deg = apex;
-    rows.push_back(plain(ds, clouds, "best circles + arc_trim " + fmt(apex, 0) + " deg, SE(3)", best(t, 0), true));
-  }
+  // The cut's apex towards the frame's origin (the default), and towards +z (a sensor far along
+  // +z: the arcs of these sets face +z, and the origin lies up to ~60 deg off their middle).
+  for (bool up : {false, true})
+    for (double apex : {80.0, 70.0, 60.0}) {
+      ArcTrimOptions t;
+      t.max_angle_from_apex_deg = apex;
+      if (up) t.sensor_origin = Eigen::Vector2d(0.0, 1e4);
+      rows.push_back(plain(ds, clouds, "best circles + arc_trim " + fmt(apex, 0) + " deg" + (up ? " about +z" : "") + ", SE(3)",
+                           best(t, 0), true));
+    }
   for (double floor_r : {0.02, 0.05, 0.1, 0.2})
     rows.push_back(plain(ds, clouds, "best circles, sigma_r floor " + fmt(floor_r, 2) + " mm", best(std::nullopt, floor_r), true));
   for (double floor_r : {0.05, 0.2}) {
