@@ -8,10 +8,11 @@
 // whether the real residuals are white (neighbour correlation) and how often Best's end tests
 // (ramp matched filter, region-mean drift) fire on real arcs against white-noise twins.
 //
-//   realdata_labelled DATASET_ROOT [--radius 19.05] [--list PROFILES.csv] [--arc-trim DEG]
+//   realdata_labelled DATASET_ROOT [--radius 19.05] [--list PROFILES.csv] [--arc-trim DEG] [--end-margin DEG]
 //
 // --arc-trim: method best with ProfileFitOptions::arc_trim (max angle from the apex, DEG; the
-// apex +z, towards this set's sensor).
+// apex +z, towards this set's sensor). --end-margin: best's circle refitted without the last
+// DEG of its arc at each end (a diagnostic, end_margin.h).
 //
 // DATASET_ROOT is the extracted data/Standard_sphere_seg_dataset_v1 folder (labelled.sh).
 #include <algorithm>
@@ -28,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "end_margin.h"
 #include "plain_fit.h"
 #include "residual_stats.h"
 #include "spherecal/calibration/profile_fit.h"
@@ -167,10 +169,11 @@ void statsRow(const char* split, const char* method, const std::vector<const Mea
 
 int main(int argc, char** argv) {
   if (argc < 2 || !fs::is_directory(argv[1])) {
-    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R] [--list PROFILES.csv] [--arc-trim DEG]\n";
+    std::cerr << "usage: realdata_labelled DATASET_ROOT [--radius R] [--list PROFILES.csv] [--arc-trim DEG] [--end-margin DEG]\n";
     return 2;
   }
   double radius = 19.05;
+  double end_margin = 0;  // --end-margin DEG: best refitted without DEG at each arc end (end_margin.h)
   std::optional<ArcTrimOptions> arc_trim;  // --arc-trim DEG: best with ProfileFitOptions::arc_trim
   std::string list_path;  // per-profile figures, for looking at the worst ones
   for (int a = 2; a + 1 < argc; ++a) {
@@ -183,6 +186,7 @@ int main(int argc, char** argv) {
       arc_trim->sensor_origin = Eigen::Vector2d(0.0, 1e4);
     }
     if (std::strcmp(argv[a], "--list") == 0) list_path = argv[a + 1];
+    if (std::strcmp(argv[a], "--end-margin") == 0) end_margin = std::atof(argv[a + 1]);
   }
   std::vector<fs::path> files;
   for (const auto& e : fs::recursive_directory_iterator(argv[1]))
@@ -267,6 +271,10 @@ int main(int argc, char** argv) {
           if (m == 0) o.arc_trim = arc_trim;
           const ProfileFitResult r = fitProfile(cloud, o);
           p.center[m] = {r.fit.circle.x, r.fit.circle.z};
+          if (m == 0 && end_margin > 0) {
+            const CircleFit e = bench::withEndMargin(cloud, r, end_margin);
+            p.center[m] = {e.circle.x, e.circle.z};
+          }
           p.used[m] = r.used_points;
         }
         p.ok[m] = true;

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "end_margin.h"
 #include "plain_fit.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/calibration/profile_fit.h"
@@ -187,7 +188,8 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
 /// into the same SE(3) solve as the plain baselines, which reproduces best when the fit is all
 /// that differs; the same with the opt-in ArcTrim cut; with a floor on each circle's sigma_r
 /// (a systematic radius error: it weights down d = sqrt(R^2 - r^2) where r is near R); and
-/// with the sphere radius fixed at other values than the dataset's (R_eff of the sections).
+/// with the sphere radius fixed at other values than the dataset's (R_eff of the sections);
+/// and refitted without the last degrees of each arc end (end_margin.h).
 void addDiagnostics(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const CircleOf& direct4,
                     std::vector<Row>& rows) {
   auto best = [](std::optional<ArcTrimOptions> trim, double floor_r) -> CircleOf {
@@ -216,6 +218,14 @@ void addDiagnostics(const Dataset& ds, const std::vector<Cloud::ConstPtr>& cloud
       rows.push_back(plain(ds, clouds, "best circles + arc_trim " + fmt(apex, 0) + " deg" + (up ? " about +z" : "") + ", SE(3)",
                            best(t, 0), true));
     }
+  for (double margin : {1.0, 2.0, 5.0}) {
+    const CircleOf trimmed = [margin](const Cloud& c, double r) {
+      ProfileFitOptions o;
+      o.sphere_radius = r;
+      return bench::withEndMargin(c, fitProfile(c, o), margin);
+    };
+    rows.push_back(plain(ds, clouds, "best circles, end margin " + fmt(margin, 0) + " deg", trimmed, true));
+  }
   for (double floor_r : {0.02, 0.05, 0.1, 0.2})
     rows.push_back(plain(ds, clouds, "best circles, sigma_r floor " + fmt(floor_r, 2) + " mm", best(std::nullopt, floor_r), true));
   for (double floor_r : {0.05, 0.2}) {
