@@ -9,6 +9,7 @@
 // Methods: paper-baseline, paper, best (the library's calibrate(), as `spherecal calibrate`),
 // and plain: MSAC + direct robust circle fit (no trimming) into the rigid SE(3) solver.
 // --diagnostics adds variants that say where best's figure comes from (addDiagnostics).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -25,6 +26,7 @@
 #include "spherecal/error.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/registration/observation.h"
 
 namespace {
 
@@ -50,6 +52,11 @@ struct Row {
   std::string model;               // and the one chosen
   // Per sample (NaN where not computed): section radius, full-fit weight, honest LOO error.
   std::vector<double> radius, weight, held;
+  // Per held-out sample with a fold covariance (best's solver): e^T S^-1 e with S the
+  // prediction's covariance (the fold's 9x9 parameter covariance propagated, plus the
+  // held-out centre's covariance and the robot noise), and sqrt(trace S) split in parts.
+  std::vector<double> z2, sd_param, sd_noise, checked_error;
+  std::vector<char> checked_rejected;  // the full fit's gate rejected that sample
   void resize(std::size_t count) {
     n = count;
     radius.assign(n, kNaN);
@@ -122,6 +129,67 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
   return row;
 }
 
+/// Are the fold's standard deviations honest on the held-out sample? The residual in the
+/// solver's frame (eye-in-hand: flange, e = R c + t - T_BE^-1 p; eye-to-hand: base,
+/// e = R c + t - T_BE p), its Jacobian in (rotation vector about the parent's axes,
+/// translation, sphere centre), and S = J C J^T + R S_c R^T + robot_sigma^2 I.
+void predictionCheck(Setup setup, const HandEyeSolution& s, const HandEyeObservation& o, double robot_sigma, Row& row) {
+  const Eigen::Isometry3d T = s.transform.isometry();
+  const Eigen::Matrix3d R = T.linear();
+  const Eigen::Vector3d c = centerWithSide(o, o.side == Side::Auto ? Side::Plus : o.side);
+  const Eigen::Vector3d q = R * c;
+  const Eigen::Matrix3d A = setup == Setup::EyeInHand ? Eigen::Matrix3d(o.T_BE.linear().transpose())
+                                                      : Eigen::Matrix3d(o.T_BE.linear());
+  const Eigen::Vector3d b = setup == Setup::EyeInHand ? Eigen::Vector3d(-o.T_BE.linear().transpose() * o.T_BE.translation())
+                                                      : Eigen::Vector3d(o.T_BE.translation());
+  const Eigen::Vector3d e = q + T.translation() - A * s.sphere_center - b;
+  Eigen::Matrix<double, 3, 9> J;
+  Eigen::Matrix3d qx;
+  qx << 0, -q.z(), q.y(), q.z(), 0, -q.x(), -q.y(), q.x(), 0;
+  J.block<3, 3>(0, 0) = -qx;
+  J.block<3, 3>(0, 3) = Eigen::Matrix3d::Identity();
+  J.block<3, 3>(0, 6) = -A;
+  Eigen::Matrix3d Sc = o.covariance;
+  if (o.side == Side::Minus) {
+    const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
+    Sc = flip * Sc * flip;
+  }
+  const Eigen::Matrix3d Sp = J * s.covariance * J.transpose();
+  const Eigen::Matrix3d Sn = R * Sc * R.transpose() + robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d S = Sp + Sn;
+  row.z2.push_back(e.dot(S.ldlt().solve(e)));
+  row.checked_error.push_back(e.norm());
+  row.sd_param.push_back(std::sqrt(Sp.trace()));
+  row.sd_noise.push_back(std::sqrt(Sn.trace()));
+}
+
+/// One row of the sigma check (predictionCheck).
+void checkRow(const std::string& set, const Row& r) {
+  // All held-out samples, then those the full fit's gate kept (a rejected one is an outlier
+  // of the model, so its error is not what a standard deviation describes).
+  const bool any_rejected = std::find(r.checked_rejected.begin(), r.checked_rejected.end(), 1) != r.checked_rejected.end();
+  for (const bool kept_only : {false, true}) {
+    if (kept_only && !any_rejected) break;
+    std::vector<double> z2;
+    double e2 = 0, s2 = 0, p = 0, n = 0;
+    for (std::size_t i = 0; i < r.z2.size(); ++i) {
+      if (kept_only && r.checked_rejected[i]) continue;
+      z2.push_back(r.z2[i] / 3);
+      e2 += r.checked_error[i] * r.checked_error[i];
+      s2 += r.sd_param[i] * r.sd_param[i] + r.sd_noise[i] * r.sd_noise[i];
+      p += r.sd_param[i];
+      n += r.sd_noise[i];
+    }
+    if (z2.empty()) continue;
+    double mz = 0;
+    for (double v : z2) mz += v / static_cast<double>(z2.size());
+    const double m = static_cast<double>(z2.size());
+    std::printf("| %s | %s | %s | %zu | %.2f | %.2f | %.2f | %.3f, %.3f |\n", set.c_str(), r.method.c_str(),
+                kept_only ? "kept by the gate" : "all", z2.size(), mz, bench::percentile(z2, 0.5), std::sqrt(e2 / s2), p / m,
+                n / m);
+  }
+}
+
 /// Circle of one profile for the SE(3) baselines. \throws DegenerateData.
 using CircleOf = std::function<CircleFit(const Cloud&, double sphere_radius)>;
 
@@ -177,6 +245,10 @@ Row plain(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, const s
       const HandEyeSolution s = solveHandEye(fold, opt);
       row.errors.push_back(handEyeResidual(ds.setup, s.transform, s.sphere_center, obs[k]));
       row.held[index[k]] = row.errors.back();
+      if (s.covariance_valid && s.transform.isRigid()) {
+        predictionCheck(ds.setup, s, obs[k], opt.robot_sigma, row);
+        row.checked_rejected.push_back(full.weights[k] == 0);
+      }
     } catch (const DegenerateData&) {
       ++row.folds_failed;
     }
@@ -338,6 +410,17 @@ int main(int argc, char** argv) {
         std::printf("| %s | %s | %zu | %.3f | %+.4f | %.4f | %+.2f |\n", set.name.c_str(), set.rows[k].method.c_str(), d.size(),
                     sb / so, mean, se, se > 0 ? mean / se : 0.0);
       }
+    // The fold's own standard deviations against the held-out error (the SE(3) rows: best's
+    // solver with the honest covariance). Honest: mean e^T S^-1 e / 3 near 1.
+    std::printf("\n| set | method | held-out samples | n | mean e'S^-1e / 3 | median / 3 | rms e / rms sqrt(tr S) | mean sqrt(tr) parameters, noise (mm) |\n"
+                "|---|---|---|---|---|---|---|---|\n");
+    for (const Set& set : sets)
+      for (const Row& r : set.rows)
+        if (!r.z2.empty()) checkRow(set.name, r);
+    // best's own circles in the same solve (reproduces best): with --diagnostics.
+    for (const Set& set : sets)
+      for (const Row& r : set.diagnostics)
+        if (r.method == "best circles, SE(3)" && !r.z2.empty()) checkRow(set.name, r);
     // Method best's model comparison (each model's honest LOO, gate inside every fold).
     std::printf("\n| set | model | honest LOO mean | max | R_eff (mm) | s_x, s_z | chosen |\n|---|---|---|---|---|---|---|\n");
     for (const Set& set : sets)
