@@ -50,7 +50,12 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
     for (const ModelScore& m : r.models)
       out << "  " << m.name << std::string(m.name.size() < 13 ? 13 - m.name.size() : 0, ' ')
           << fmt(" leave-one-out mean %.4f  max %.4f mm", m.loo_mean, m.loo_max)
-          << (m.chosen ? "  (chosen)" : "") << '\n';
+          << (m.chosen ? "  (chosen)" : "")
+          // What the richer models saw, even when not chosen: a sphere radius or scanner scale
+          // far from nominal is worth checking in the cell (certificate, scanner calibration).
+          << (m.sphere_radius_effective ? fmt("  R_eff %.3f mm", *m.sphere_radius_effective) : std::string())
+          << (m.scanner_scale ? fmt("  s_x %.5f s_z %.5f", (*m.scanner_scale)(0), (*m.scanner_scale)(1)) : std::string())
+          << '\n';
   }
   out << fmt("condition number %.3g\n", r.condition_number);
   std::size_t rejected = 0;

@@ -2,6 +2,7 @@
 // End-to-end CLI tests of `spherecal calibrate` / `verify` and the global options.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -130,6 +131,35 @@ TEST(CliCalibrate, ModelOptionFixesTheModelAndEveryModelIsScored) {
   const CliRun def = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "default.yaml") + " --quiet");
   ASSERT_EQ(def.exit_code, 0) << def.err;
   EXPECT_EQ(spherecal::readResult(tmp / "default.yaml").model, "rigid");
+}
+
+// The summary's model list says what the richer models saw even when rigid is chosen: a
+// radius or scale far from nominal is the user's hint to check the sphere or the scanner.
+TEST(CliCalibrate, SummaryListsEachModelsRadiusAndScale) {
+  TempDir tmp;
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "r.yaml"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const spherecal::CalibrationResult result = spherecal::readResult(tmp / "r.yaml");
+  ASSERT_EQ(result.models.size(), 4u);
+  for (const spherecal::ModelScore& m : result.models) {
+    SCOPED_TRACE(m.name);
+    const std::size_t at = run.out.find("  " + m.name + " ");
+    ASSERT_NE(at, std::string::npos) << run.out;
+    const std::string line = run.out.substr(at, run.out.find('\n', at) - at);
+    char expect[64];
+    if (m.sphere_radius_effective) {
+      std::snprintf(expect, sizeof expect, "R_eff %.3f mm", *m.sphere_radius_effective);
+      EXPECT_NE(line.find(expect), std::string::npos) << line;
+    } else {
+      EXPECT_EQ(line.find("R_eff"), std::string::npos) << line;
+    }
+    if (m.scanner_scale) {
+      std::snprintf(expect, sizeof expect, "s_x %.5f s_z %.5f", (*m.scanner_scale)(0), (*m.scanner_scale)(1));
+      EXPECT_NE(line.find(expect), std::string::npos) << line;
+    }
+  }
+  EXPECT_TRUE(result.models[1].sphere_radius_effective.has_value());  // rigid+radius
+  EXPECT_TRUE(result.models[2].scanner_scale.has_value());            // rigid+scale
 }
 
 TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
