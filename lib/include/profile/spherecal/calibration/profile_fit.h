@@ -25,7 +25,8 @@ enum class ProfileFitMethod {
 /// points within max_angle_from_apex_deg of the apex (the direction from the circle's centre
 /// towards sensor_origin) and, with apex_band_deg > 0, drop those within that of the apex
 /// (a specular spike). Off by default: on real arcs no decision of Best needs it (the
-/// arc-end tests find the bad ends; measured to cost accuracy on real sets, docs/methods-fit.md),
+/// arc-end tests find the bad ends; on real sets a 70-degree cut helps some and costs one 28 %,
+/// docs/methods-fit.md),
 /// but a cell whose scanner is known to be unreliable beyond some angle, or to glint at the
 /// apex, can say so.
 struct ArcTrimOptions {
