@@ -280,6 +280,7 @@ void addDiagnostics(const Dataset& ds, const std::vector<Cloud::ConstPtr>& cloud
     return std::string(b);
   };
   rows.push_back(plain(ds, clouds, "best circles, SE(3)", best(std::nullopt, 0), true));
+  rows.push_back(plain(ds, clouds, "best circles, SE(3)", best(std::nullopt, 0), false));  // does the gate earn its place?
   // The cut's apex towards the frame's origin (the default), and towards +z (a sensor far along
   // +z: the arcs of these sets face +z, and the origin lies up to ~60 deg off their middle).
   for (bool up : {false, true})
