@@ -136,7 +136,8 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
 void predictionCheck(Setup setup, const HandEyeSolution& s, const HandEyeObservation& o, double robot_sigma, Row& row) {
   const Eigen::Isometry3d T = s.transform.isometry();
   const Eigen::Matrix3d R = T.linear();
-  const Eigen::Vector3d c = centerWithSide(o, o.side == Side::Auto ? Side::Plus : o.side);
+  const Side side = o.side == Side::Auto ? Side::Plus : o.side;  // these sets state their side
+  const Eigen::Vector3d c = centerWithSide(o, side);
   const Eigen::Vector3d q = R * c;
   const Eigen::Matrix3d A = setup == Setup::EyeInHand ? Eigen::Matrix3d(o.T_BE.linear().transpose())
                                                       : Eigen::Matrix3d(o.T_BE.linear());
@@ -149,11 +150,7 @@ void predictionCheck(Setup setup, const HandEyeSolution& s, const HandEyeObserva
   J.block<3, 3>(0, 0) = -qx;
   J.block<3, 3>(0, 3) = Eigen::Matrix3d::Identity();
   J.block<3, 3>(0, 6) = -A;
-  Eigen::Matrix3d Sc = o.covariance;
-  if (o.side == Side::Minus) {
-    const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
-    Sc = flip * Sc * flip;
-  }
+  const Eigen::Matrix3d Sc = covarianceWithSide(o, side);
   const Eigen::Matrix3d Sp = J * s.covariance * J.transpose();
   const Eigen::Matrix3d Sn = R * Sc * R.transpose() + robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d S = Sp + Sn;

@@ -10,7 +10,6 @@
 
 namespace spherecal {
 
-using detail::centreWithSide;
 
 HandEyeMethod parseHandEyeMethod(const std::string& name) {
   if (name == "paper-baseline") return HandEyeMethod::PaperBaseline;
@@ -46,7 +45,7 @@ HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observatio
 double handEyeResidual(Setup setup, const ScannerTransform& transform,
                        const Eigen::Vector3d& sphere_center, const HandEyeObservation& obs) {
   auto one = [&](Side s) {
-    const Eigen::Vector3d c = centreWithSide(obs, s);
+    const Eigen::Vector3d c = centerWithSide(obs, s);
     const Eigen::Vector3d mc = transform.apply(c);
     if (setup == Setup::EyeToHand) return (mc - obs.T_BE * sphere_center).norm();
     return (obs.T_BE * mc - sphere_center).norm();

@@ -45,8 +45,8 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
       const Problem plus = buildProblem(obs, std::vector<Side>(static_cast<std::size_t>(n), Side::Plus),
                                         opt.setup, opt.robot_sigma);
       for (int i : autos) {
-        const Eigen::Vector3d cp = centreWithSide(obs[static_cast<std::size_t>(i)], Side::Plus);
-        const Eigen::Vector3d cm = centreWithSide(obs[static_cast<std::size_t>(i)], Side::Minus);
+        const Eigen::Vector3d cp = centerWithSide(obs[static_cast<std::size_t>(i)], Side::Plus);
+        const Eigen::Vector3d cm = centerWithSide(obs[static_cast<std::size_t>(i)], Side::Minus);
         const Eigen::Vector3d q = targetPoint(plus, i, f.x.p);
         const Side s = (f.x.R * cp + f.x.t - q).norm() <= (f.x.R * cm + f.x.t - q).norm() ? Side::Plus : Side::Minus;
         if (s != sides[static_cast<std::size_t>(i)]) changed = true;

@@ -37,6 +37,7 @@
 
 #include "hand_eye_math.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/observation.h"  // covarianceWithSide
 
 namespace spherecal {
 namespace {
@@ -77,7 +78,6 @@ ExtProblem buildExt(const AlignedVector<HandEyeObservation>& obs, const std::vec
   pb.estimate_p = !opt.sphere_center.has_value();
   pb.n = static_cast<int>(obs.size());
   pb.k = 6 + (pb.estimate_p ? 3 : 0) + extraCount(model);
-  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const HandEyeObservation& o = obs[i];
     const double s = sign(sides[i]);
@@ -90,8 +90,7 @@ ExtProblem buildExt(const AlignedVector<HandEyeObservation>& obs, const std::vec
     const Eigen::Vector3d ti = o.T_BE.translation();
     pb.A.push_back(opt.setup == Setup::EyeToHand ? Ri : Eigen::Matrix3d(Ri.transpose()));
     pb.b.push_back(opt.setup == Setup::EyeToHand ? ti : Eigen::Vector3d(-Ri.transpose() * ti));
-    Eigen::Matrix3d S = o.covariance;
-    if (s < 0) S = flip * S * flip;
+    Eigen::Matrix3d S = covarianceWithSide(o, sides[i]);
     S += opt.robot_sigma * opt.robot_sigma * Eigen::Matrix3d::Identity();
     pb.W.push_back(Eigen::LLT<Eigen::Matrix3d>(S).matrixL().solve(Eigen::Matrix3d::Identity()));
   }

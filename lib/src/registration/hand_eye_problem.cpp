@@ -25,11 +25,10 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
   Problem pb;
   pb.setup = setup;
   pb.n = static_cast<int>(obs.size());
-  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
   for (int i = 0; i < pb.n; ++i) {
     const HandEyeObservation& o = obs[static_cast<std::size_t>(i)];
     const Side s = sides[static_cast<std::size_t>(i)];
-    pb.c.push_back(centreWithSide(o, s));
+    pb.c.push_back(centerWithSide(o, s));
     const Eigen::Matrix3d Ri = o.T_BE.linear();
     const Eigen::Vector3d ti = o.T_BE.translation();
     if (setup == Setup::EyeToHand) {
@@ -39,8 +38,7 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
       pb.A.push_back(Ri.transpose());
       pb.b.push_back(-Ri.transpose() * ti);
     }
-    Eigen::Matrix3d S = o.covariance;
-    if (s == Side::Minus) S = flip * S * flip;  // covariance given for (x, d, z): y = -d flips y
+    Eigen::Matrix3d S = covarianceWithSide(o, s);
     S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
     Eigen::LLT<Eigen::Matrix3d> llt(S);
     pb.W.push_back(llt.matrixL().solve(Eigen::Matrix3d::Identity()));

@@ -31,13 +31,9 @@
 #include "spherecal/error.h"
 #include "spherecal/registration/detail/hand_eye_lm.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/registration/observation.h"  // centerWithSide, covarianceWithSide
 
 namespace spherecal::detail {
-
-inline Eigen::Vector3d centreWithSide(const HandEyeObservation& o, Side s) {
-  SPHERECAL_ASSERT(s == Side::Plus || s == Side::Minus);  // callers pass decided sides
-  return Eigen::Vector3d(o.x, s == Side::Minus ? -o.d : o.d, o.z);
-}
 
 // --- the prepared problem (hand_eye_problem.cpp) ------------------------------------------
 

@@ -37,6 +37,12 @@ Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side) {
   return {obs.x, sign(side) * obs.d, obs.z};
 }
 
+Eigen::Matrix3d covarianceWithSide(const HandEyeObservation& obs, Side side) {
+  if (sign(side) > 0) return obs.covariance;
+  const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
+  return flip * obs.covariance * flip;
+}
+
 Eigen::Vector3d residualVectorScanner(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
                                       const Eigen::Vector3d& p, const Eigen::Isometry3d& T_BE,
                                       const Eigen::Vector3d& c) {

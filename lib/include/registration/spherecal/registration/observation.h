@@ -25,6 +25,9 @@ std::string observationDefect(const HandEyeObservation& obs);
 /// The centre in the scanner frame for a decided `side` (Plus or Minus): (x, sign(side) d, z).
 /// \throws std::logic_error for Side::Auto (decide the side first, e.g. evaluateObservation).
 Eigen::Vector3d centerWithSide(const HandEyeObservation& obs, Side side);
+/// The covariance of centerWithSide(obs, side): obs.covariance is of (x, d, z), and y = -d
+/// flips the sign of y's row and column for Side::Minus. \throws std::logic_error for Auto.
+Eigen::Matrix3d covarianceWithSide(const HandEyeObservation& obs, Side side);
 
 /// One observation judged by a calibration (matrix, sphere centre p).
 struct ObservationEvaluation {
