@@ -166,8 +166,8 @@ TEST(HandEyeCovariance, SigmasStayHonestWithSmoothRobotError) {
   // A smooth pose-dependent robot error (0.05 mm scale, above 0.01 mm repeatability) is
   // mostly absorbed by the unknowns; the reported translation sigmas must still cover the
   // error: rms of (estimate - truth) / sigma per axis over 60 seeds within 0.7-1.6. On the
-  // simulator's poses the rms is 0.89-1.21 (bench/README.md); on this generator's (random
-  // axes up to 35 deg) it reads 1.13-1.26 eye-to-hand and 1.18-1.46 eye-in-hand (x), against
+  // simulator's poses the rms is 0.88-1.22 (1000 seeds, bench/README.md); on this generator's
+  // (random axes up to 35 deg) it reads 1.10-1.22 eye-to-hand and 1.18-1.46 eye-in-hand (x), against
   // ~2-2.7 for the plain s^2 (J^T J)^-1 on the simulator: the bound is the worst seen plus 2
   // standard errors of an rms over 60 draws (~ 1/sqrt(120) = 9 %).
   for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand}) {

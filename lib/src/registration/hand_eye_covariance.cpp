@@ -13,7 +13,8 @@
 // second-order polynomial kernel, k(u_i, u_j) = c + (1 + u_i.u_j / 2)^2 - 1, u = (orientation
 // offset from the mean / its RMS, position offset from the mean / its RMS): every smooth error
 // up to second order in the pose (linear, quadratic), each order as large as the pose spread
-// makes it, plus a constant offset c as large as the varying part (below). Its variance sigma_e^2 is fitted by moments to what the residuals do show:
+// makes it, plus a constant offset c 1.5 times as large as the varying part (below). Its
+// variance sigma_e^2 is fitted by moments to what the residuals do show:
 // with the white part's scale s_w^2 (the stated robot noise may cover a smooth error's
 // visible part): E[r r^T] = s_w^2 Q + sigma_e^2 Q G K G^T Q, Q = I - P the residual maker,
 // least squares over the entries. The covariance of the unknowns is then the sandwich
@@ -81,10 +82,14 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   if (dof <= 0) return Eigen::MatrixXd::Constant(k, k, std::numeric_limits<double>::quiet_NaN());
   // Kernel over the samples (a 3m x 3m covariance of the three position components): the
   // varying part V = (1 + u_i.u_j / 2)^2 - 1 (linear and quadratic in the pose) plus a
-  // constant part as large as V's mean variance at the samples (a robot's absolute error has
-  // an offset part of the size of its variation: base and tool frame errors). The constant
-  // part is invisible in the residuals (the translation absorbs it); its size is this
-  // assumption, measured on the simulator (bench/README.md, "Honest sigmas").
+  // constant part kConstantShare times V's mean variance at the samples (a robot's absolute
+  // error has an offset part at least the size of its variation: base and tool frame errors).
+  // The constant part is invisible in the residuals (the translation absorbs it), so its size
+  // is an assumption the data cannot check; it is calibrated on the simulator (1000 seeds,
+  // robot.systematic_mm 0.05 and 0.1; bench/README.md, "Honest sigmas"): 1 leaves t_z at 1.30
+  // at 0.1 mm, 2 brings t_x down to 0.82 at 0.05 mm, 1.5 keeps every axis in 0.88-1.22. On
+  // the real sets the fitted smooth part is small beside the white excess, and the real-data
+  // check of the sigmas does not move.
   const std::vector<Eigen::Matrix<double, 6, 1>> u = poseFeatures(in.T_BE);
   Eigen::MatrixXd V(m, m);
   for (std::size_t i = 0; i < m; ++i)
@@ -92,7 +97,8 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
       const double a = 1.0 + 0.5 * u[i].dot(u[j]);
       V(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = a * a - 1.0;
     }
-  const double constant = V.diagonal().mean();
+  constexpr double kConstantShare = 1.5;
+  const double constant = kConstantShare * V.diagonal().mean();
   Eigen::MatrixXd K = Eigen::MatrixXd::Zero(rows, rows);
   for (std::size_t i = 0; i < m; ++i)
     for (std::size_t j = 0; j < m; ++j)
