@@ -3,9 +3,13 @@
 // calibrates in memory (no files) and is scored against the ground truth.
 //
 //   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--systematic MM] [--sigmas] [--loo]
+//                     [--per-seed FILE.csv]
 //
 // --loo calibrates as `spherecal calibrate` does by default: with the leave-one-out, so that
-// `best` chooses its model (the table then ends with how often each model was chosen).//
+// `best` chooses its model (the table then ends with how often each model was chosen).
+// --per-seed FILE.csv also writes every (preset, method, seed) row of the table's metrics, so
+// that two builds can be compared seed by seed (paired differences; bench/README.md).
+//
 // --systematic MM switches the robot's systematic error on (robot.systematic_mm, see
 // docs/simulator.md) in every preset. --sigmas prints, instead of the table, the honesty of
 // `best`'s standard deviations: per preset, the rms over seeds of the normalised errors
@@ -27,6 +31,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -170,6 +175,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> presets = spherecal::simPresetNames();
   double systematic = -1;
   bool sigmas = false;
+  std::string per_seed_path;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seeds" && i + 1 < argc) {
@@ -182,12 +188,15 @@ int main(int argc, char** argv) {
       g_loo = true;
     } else if (a == "--sigmas") {
       sigmas = true;
+    } else if (a == "--per-seed" && i + 1 < argc) {
+      per_seed_path = argv[++i];
     } else if (a == "--presets" && i + 1 < argc) {
       presets.clear();
       std::stringstream ss(argv[++i]);
       for (std::string p; std::getline(ss, p, ',');) presets.push_back(p);
     } else {
-      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas] [--loo]\n";
+      std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas] [--loo]"
+                   " [--per-seed FILE.csv]\n";
       return 2;
     }
   }
@@ -220,6 +229,15 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> per_seed(nullptr, &std::fclose);
+  if (!per_seed_path.empty()) {
+    per_seed.reset(std::fopen(per_seed_path.c_str(), "w"));
+    if (!per_seed) {
+      std::cerr << "accuracy_accuracy: cannot write " << per_seed_path << '\n';
+      return 2;
+    }
+    std::fprintf(per_seed.get(), "preset,method,seed,ok,verify_mean,verify_max,true_mean,true_max\n");
+  }
   const std::vector<spherecal::HandEyeMethod> methods = {spherecal::HandEyeMethod::PaperBaseline,
                                                          spherecal::HandEyeMethod::Paper,
                                                          spherecal::HandEyeMethod::Best};
@@ -237,6 +255,10 @@ int main(int argc, char** argv) {
       int ok = 0;
       for (int seed = 1; seed <= n_seeds; ++seed) {
         const Score s = run(cfg, static_cast<std::uint64_t>(seed), method, n_fresh);
+        if (per_seed)
+          std::fprintf(per_seed.get(), "%s,%s,%d,%d,%.9g,%.9g,%.9g,%.9g\n", preset.c_str(),
+                       spherecal::toString(method).c_str(), seed, s.ok ? 1 : 0, s.verify_mean, s.verify_max,
+                       s.true_mean, s.true_max);
         if (!s.ok) continue;
         ++ok;
         sum.verify_mean += s.verify_mean;
