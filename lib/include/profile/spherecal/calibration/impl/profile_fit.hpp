@@ -13,6 +13,7 @@
 
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
+#include "spherecal/text.h"
 #include "spherecal/filters/arc_end_trim.h"
 #include "spherecal/filters/arc_trim.h"
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
@@ -39,6 +40,9 @@ bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOpt
                      CircleFit& quick);
 /// The margin by which coarseFitUsable's drift check lowers the thresholds.
 constexpr double kCoarseMargin = 0.75;
+/// The largest residual scale, in units of the points' noise (profileNoise), that a circle
+/// found by the consensus retry may have (fitProfile: measured margins there).
+constexpr double kRetryNoiseRatio = 1.3;
 /// Whether ArcEndTrim's drift test at kCoarseMargin finds a drift under the coarse fit of
 /// `pts` (then the shortcut is not taken).
 bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& quick);
@@ -138,11 +142,11 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
       why = e.what();
     }
   }
-  const bool direct_ok = ok;
-  if (!ok) {
-    // Heavy background or range clipping: consensus first (our Tukey circle model in PCL's
-    // RANSAC, one refinement pass), then the Tukey fit on a generous band of 3 thresholds
-    // around the refined circle: the final fit decides.
+  bool direct_ok = ok;
+  // Consensus (our Tukey circle model in PCL's RANSAC, one refinement pass), then the Tukey
+  // fit on a generous band of 3 thresholds around the refined circle: the final fit decides.
+  // For heavy background or range clipping, where the direct fit is not plausible.
+  const auto consensus = [&]() {
     const double noise = detail::profileNoise(pts);
     const double threshold = std::max(4.0 * noise, 1e-6 * scale);
     SACSegmentationTukeyCircle<PointT> seg;
@@ -168,81 +172,127 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
                            "; RANSAC found no consensus at " + std::to_string(threshold) + ")");
     setUsed(band);
     fit = detail::refitFrom(*used_pts, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]}, o);
-  }
-  // The user's angular cut (options.arc_trim, off by default) about the circle found so far;
-  // after a cut the arc-end tests run on what is left, as for any trimmed arc.
-  if (options.arc_trim) {
-    ArcTrim<PointT> trim;
-    trim.setInputCloud(input);
-    trim.setIndices(used);
-    trim.setCircle(fit.circle);
-    trim.setMaxAngleFromApex(options.arc_trim->max_angle_from_apex_deg);
-    trim.setApexBand(options.arc_trim->apex_band_deg);
-    trim.setSensorOrigin(options.arc_trim->sensor_origin);
-    const auto kept = pcl::make_shared<pcl::Indices>();
-    trim.filter(*kept);
-    if (kept->size() < used->size()) {
-      if (kept->size() < 10)
-        throw DegenerateData("profile fit: the arc trim (arc_trim) left " + std::to_string(kept->size()) +
-                             " of " + std::to_string(used->size()) +
-                             " points, need at least 10 (is arc_trim.sensor_origin on the lit side of the arc?)");
-      setUsed(kept);
-      fit = detail::refitFrom(*used_pts, fit.circle, o);
-      quick_ok = false;
+  };
+  if (!direct_ok) consensus();
+  // Everything after the circle is found: the user's cut, the arc-end tests, the final fit and
+  // its checks. \throws DegenerateData when the circle they end on is not the sphere's.
+  const auto finish = [&]() {
+    // The user's angular cut (options.arc_trim, off by default) about the circle found so far;
+    // after a cut the arc-end tests run on what is left, as for any trimmed arc.
+    if (options.arc_trim) {
+      ArcTrim<PointT> trim;
+      trim.setInputCloud(input);
+      trim.setIndices(used);
+      trim.setCircle(fit.circle);
+      trim.setMaxAngleFromApex(options.arc_trim->max_angle_from_apex_deg);
+      trim.setApexBand(options.arc_trim->apex_band_deg);
+      trim.setSensorOrigin(options.arc_trim->sensor_origin);
+      const auto kept = pcl::make_shared<pcl::Indices>();
+      trim.filter(*kept);
+      if (kept->size() < used->size()) {
+        if (kept->size() < 10)
+          throw DegenerateData("profile fit: the arc trim (arc_trim) left " + std::to_string(kept->size()) +
+                               " of " + std::to_string(used->size()) +
+                               " points, need at least 10 (is arc_trim.sensor_origin on the lit side of the arc?)");
+        setUsed(kept);
+        fit = detail::refitFrom(*used_pts, fit.circle, o);
+        quick_ok = false;
+      }
     }
-  }
-  // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
-  // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
-  // Two passes serve both ends; the further ones change nothing on the tests' arcs. A ramp
-  // covers at most a third of the arc: trimming that would keep less than two thirds of the
-  // points is not a ramp. Only for a direct fit that was plausible, i.e. a circle known to
-  // be the sphere's: after RANSAC on a mostly-background profile the circle can be wrong, it
-  // shows "ramps" at both ends, and trimming them left r = 1.1-1.2 R circles on 40-point
-  // sphere sections that passed every check below (test MostlyBackgroundIsRejectedNotReported);
-  // the region-mean trimming's refits then expose such a circle, as before.
-  const std::size_t ramp_min_kept = (2 * used->size() + 2) / 3;
-  for (int pass = 0; pass < 4 && !quick_ok && direct_ok; ++pass) {
-    bool fired = false;
-    pcl::IndicesPtr kept = endTrim(ArcEndTest::Ramp, used, fit, 1.0, true, fired);
-    if (!fired || kept->size() < std::max<std::size_t>(10, ramp_min_kept)) break;
-    setUsed(std::move(kept));
-    fit = detail::refitFrom(*used_pts, fit.circle, o);
-  }
-  // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
-  // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
-  // trimming this finds nothing on the tests' arcs (ramps, clipping, everything at once).
-  // A floor on what the drift trimming keeps, half of the points it is given (issue 10: it
-  // had none beyond 10 points, and six passes of up to a third per end can eat an arc whose
-  // residuals bow, e.g. a wrong radius or a scanner scale error). Measured with the floor
-  // (accuracy bench, 20 seeds): `hard` true mean 0.0244 -> 0.0246 mm, the other presets and
-  // the labelled real set unchanged; a 2/3 floor cost `hard` 0.0244 -> 0.0266.
-  const std::size_t drift_floor = (used->size() + 1) / 2;
-  for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
-    bool fired = false;
-    pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, used, fit, 1.0, true, fired);
-    if (!fired || kept->size() < std::max<std::size_t>(10, drift_floor)) break;
-    setUsed(std::move(kept));
-    fit = detail::refitFrom(*used_pts, fit.circle, o);
-  }
-  // After RANSAC the circle can be a wrong one through the background plate and a few
-  // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
-  // trimming's refits used to expose it (they slide to an implausible circle). That probe
-  // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
-  // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
-  if (!direct_ok) {
-    pcl::IndicesPtr probe = used;
-    CircleFit pf = fit;
-    for (int pass = 0; pass < 6; ++pass) {
+    // One-sided end ramps: trim the detected ramp (one end per pass) and refit from the
+    // untrimmed circle (measured: the same result as a fresh Hyper start, fewer iterations).
+    // Two passes serve both ends; the further ones change nothing on the tests' arcs. A ramp
+    // covers at most a third of the arc: trimming that would keep less than two thirds of the
+    // points is not a ramp. Only for a direct fit that was plausible, i.e. a circle known to
+    // be the sphere's: after RANSAC on a mostly-background profile the circle can be wrong, it
+    // shows "ramps" at both ends, and trimming them left r = 1.1-1.2 R circles on 40-point
+    // sphere sections that passed every check below (test MostlyBackgroundIsRejectedNotReported);
+    // the region-mean trimming's refits then expose such a circle, as before.
+    const std::size_t ramp_min_kept = (2 * used->size() + 2) / 3;
+    for (int pass = 0; pass < 4 && !quick_ok && direct_ok; ++pass) {
       bool fired = false;
-      pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, probe, pf, 1.0, false, fired);
-      if (!fired || kept->size() < 10) break;
-      probe = std::move(kept);
-      pf = detail::refitFrom(detail::planePoints(cloud, *probe), pf.circle, o);
+      pcl::IndicesPtr kept = endTrim(ArcEndTest::Ramp, used, fit, 1.0, true, fired);
+      if (!fired || kept->size() < std::max<std::size_t>(10, ramp_min_kept)) break;
+      setUsed(std::move(kept));
+      fit = detail::refitFrom(*used_pts, fit.circle, o);
     }
-    if (probe->size() != used->size()) detail::requireSphereSection(pf, probe->size(), scale, R, nullptr);
+    // Other one-sided drifts at the arc ends: drop them and refit until none is left (each
+    // refit absorbs less of the drift, so the next pass sees more of it). After the ramp
+    // trimming this finds nothing on the tests' arcs (ramps, clipping, everything at once).
+    // A floor on what the drift trimming keeps, half of the points it is given (issue 10: it
+    // had none beyond 10 points, and six passes of up to a third per end can eat an arc whose
+    // residuals bow, e.g. a wrong radius or a scanner scale error). Measured with the floor
+    // (accuracy bench, 20 seeds): `hard` true mean 0.0244 -> 0.0246 mm, the other presets and
+    // the labelled real set unchanged; a 2/3 floor cost `hard` 0.0244 -> 0.0266.
+    const std::size_t drift_floor = (used->size() + 1) / 2;
+    for (int pass = 0; pass < 6 && !quick_ok; ++pass) {
+      bool fired = false;
+      pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, used, fit, 1.0, true, fired);
+      if (!fired || kept->size() < std::max<std::size_t>(10, drift_floor)) break;
+      setUsed(std::move(kept));
+      fit = detail::refitFrom(*used_pts, fit.circle, o);
+    }
+    // After RANSAC the circle can be a wrong one through the background plate and a few
+    // sphere points (test MostlyBackgroundIsRejectedNotReported); the white-noise drift
+    // trimming's refits used to expose it (they slide to an implausible circle). That probe
+    // still runs, but only as a check: its cuts are not kept (on real arcs the white-noise
+    // thresholds fire on ~69 % of good arcs), its failure rejects the profile.
+    if (!direct_ok) {
+      pcl::IndicesPtr probe = used;
+      CircleFit pf = fit;
+      for (int pass = 0; pass < 6; ++pass) {
+        bool fired = false;
+        pcl::IndicesPtr kept = endTrim(ArcEndTest::Drift, probe, pf, 1.0, false, fired);
+        if (!fired || kept->size() < 10) break;
+        probe = std::move(kept);
+        pf = detail::refitFrom(detail::planePoints(cloud, *probe), pf.circle, o);
+      }
+      if (probe->size() != used->size()) detail::requireSphereSection(pf, probe->size(), scale, R, nullptr);
+    }
+    fit = detail::finalWiderFit(*used_pts, std::move(fit), options.final_tuning, o);
+    detail::requireSphereSection(fit, used->size(), scale, R, nullptr);
+  };
+  if (!direct_ok) {
+    finish();
+  } else {
+    try {
+      finish();
+    } catch (const DegenerateData& e) {
+      // The direct fit was plausible but the decisions ended on a circle that is not the
+      // sphere's: with a background plate under a small section the direct fit can sweep
+      // through both (r near 1.2 R over nearly all points) and the trimming then slides
+      // onto the plate (the simulator's `hard` preset: ~4 % of its profiles were refused
+      // this way). Consensus then gets its chance, as when the direct fit is implausible
+      // from the start; a profile it cannot save is refused with both reasons.
+      const std::string direct_why = e.what();
+      why = "the direct fit ended on a circle that is not the sphere's";
+      used = finite;
+      used_pts = &pts;
+      quick_ok = false;
+      direct_ok = false;
+      try {
+        consensus();
+        finish();
+        // A circle found this way must fit its points to their noise: on the simulator's
+        // `hard` profiles the retry's right circles have a residual scale of 0.60-1.06 times
+        // the noise of their points (161 of 166 retries over seeds 1-200), the wrong ones
+        // (1.5-10 mm off) 1.58-3.59 times. The direct path has no such test (real residuals
+        // correlate, and their scale is ~2x what second differences show).
+        const double noise = detail::profileNoise(*used_pts);
+        if (noise > 0 && fit.sigma > detail::kRetryNoiseRatio * noise)
+          throw DegenerateData("profile fit: the consensus circle's residual scale " + formatSignificant(fit.sigma, 3) +
+                               " mm is " + formatSignificant(fit.sigma / noise, 3) + " times the noise of its " +
+                               std::to_string(used->size()) + " points (" + formatSignificant(noise, 3) +
+                               " mm; at most " + formatSignificant(detail::kRetryNoiseRatio, 2) +
+                               "): not the sphere's circle");
+      } catch (const DegenerateData& e2) {
+        std::string again = e2.what();
+        const std::string prefix = "profile fit: ";
+        if (again.compare(0, prefix.size(), prefix) == 0) again.erase(0, prefix.size());
+        throw DegenerateData(direct_why + "; by consensus: " + again);
+      }
+    }
   }
-  fit = detail::finalWiderFit(*used_pts, std::move(fit), options.final_tuning, o);
-  detail::requireSphereSection(fit, used->size(), scale, R, nullptr);
   ProfileFitResult res;
   res.points = pts.size();
   res.used_points = used->size();
