@@ -162,6 +162,20 @@ TEST(CliCalibrate, SummaryListsEachModelsRadiusAndScale) {
   EXPECT_TRUE(result.models[2].scanner_scale.has_value());            // rigid+scale
 }
 
+TEST(CliCalibrate, NoLooWritesNoModelTable) {
+  // Without the leave-one-out no model is scored: the result has no `models` table (it read
+  // loo_mean 0 before, a figure nobody measured) and the summary no leave-one-out line.
+  TempDir tmp;
+  const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "r.yaml") + " --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const spherecal::CalibrationResult result = spherecal::readResult(tmp / "r.yaml");
+  EXPECT_TRUE(result.models.empty());
+  EXPECT_EQ(result.model, "rigid");
+  EXPECT_FALSE(result.loo_mean.has_value());
+  EXPECT_EQ(run.out.find("leave-one-out"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("model rigid\n"), std::string::npos) << run.out;
+}
+
 TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
   TempDir tmp;
   const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "r.yaml") +

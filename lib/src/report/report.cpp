@@ -194,6 +194,7 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
   h += row("method", htmlEscape(r.method.empty() ? "unknown" : r.method));
   for (const ModelScore& m : r.models)
     if (m.chosen) h += row("chosen model", htmlEscape(m.name));
+  if (r.models.empty() && !r.model.empty()) h += row("model", htmlEscape(r.model) + " (not compared: no leave-one-out)");
   h += row("transform", "scanner &rarr; " + parentFrame(r) + " (T_" + (r.setup == Setup::EyeToHand ? "BC" : "EC") + "), mm");
   h += row("translation (mm)", vec3(rigid.translation()));
   if (r.sigma_translation_mm) h += row("σ translation (mm)", vec3(*r.sigma_translation_mm));
