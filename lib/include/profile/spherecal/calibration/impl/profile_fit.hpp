@@ -13,10 +13,10 @@
 
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
-#include "spherecal/text.h"
 #include "spherecal/filters/arc_end_trim.h"
 #include "spherecal/filters/arc_trim.h"
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
+#include "spherecal/text.h"
 
 namespace spherecal {
 namespace detail {
@@ -261,8 +261,8 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
       // The direct fit was plausible but the decisions ended on a circle that is not the
       // sphere's: with a background plate under a small section the direct fit can sweep
       // through both (r near 1.2 R over nearly all points) and the trimming then slides
-      // onto the plate (the simulator's `hard` preset: ~4 % of its profiles were refused
-      // this way). Consensus then gets its chance, as when the direct fit is implausible
+      // onto the plate (the simulator's `hard` preset: 2.8 % of its profiles, 166 of 6,000,
+      // were refused this way). Consensus then gets its chance, as when the direct fit is implausible
       // from the start; a profile it cannot save is refused with both reasons.
       const std::string direct_why = e.what();
       why = "the direct fit ended on a circle that is not the sphere's";
