@@ -3,12 +3,14 @@
 // calibrates in memory (no files) and is scored against the ground truth.
 //
 //   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--systematic MM] [--sigmas] [--loo]
-//                     [--per-seed FILE.csv]
+//                     [--per-seed FILE.csv] [--final-tuning T]
 //
 // --loo calibrates as `spherecal calibrate` does by default: with the leave-one-out, so that
 // `best` chooses its model (the table then ends with how often each model was chosen).
 // --per-seed FILE.csv also writes every (preset, method, seed) row of the table's metrics, so
 // that two builds can be compared seed by seed (paired differences; bench/README.md).
+// --final-tuning T sets ProfileFitOptions::final_tuning (0: best's tuning-4 fit, no final
+// wider fit) for the table's runs.
 //
 // --systematic MM switches the robot's systematic error on (robot.systematic_mm, see
 // docs/simulator.md) in every preset. --sigmas prints, instead of the table, the honesty of
@@ -114,6 +116,7 @@ std::vector<Eigen::Vector3d> freshCentres(const SimConfig& cfg, std::size_t coun
 }
 
 bool g_loo = false;                       // --loo: calibrate as the CLI's default (model choice)
+double g_final_tuning = -1;               // --final-tuning: < 0 keeps the library's default
 std::map<std::string, int> g_models;      // model chosen by best, per preset:model
 
 Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::size_t n_fresh) {
@@ -121,6 +124,7 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
   const SimulatedDataset sim = simulate(cfg, seed);
   const std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> finite = finiteProfiles(sim);
   CalibrationOptions options;
+  if (g_final_tuning >= 0) options.profile_fit.final_tuning = g_final_tuning;
   options.method = method;
   options.leave_one_out = g_loo;
   const std::vector<Eigen::Vector3d> centres = freshCentres(cfg, n_fresh, seed + 1000003);
@@ -190,13 +194,15 @@ int main(int argc, char** argv) {
       sigmas = true;
     } else if (a == "--per-seed" && i + 1 < argc) {
       per_seed_path = argv[++i];
+    } else if (a == "--final-tuning" && i + 1 < argc) {
+      g_final_tuning = std::atof(argv[++i]);
     } else if (a == "--presets" && i + 1 < argc) {
       presets.clear();
       std::stringstream ss(argv[++i]);
       for (std::string p; std::getline(ss, p, ',');) presets.push_back(p);
     } else {
       std::cerr << "usage: accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b] [--systematic MM] [--sigmas] [--loo]"
-                   " [--per-seed FILE.csv]\n";
+                   " [--per-seed FILE.csv] [--final-tuning T]\n";
       return 2;
     }
   }
