@@ -154,6 +154,18 @@ TEST(ReportPage, ModelComparisonOnlyWhenTheResultHasIt) {
   EXPECT_NE(html.find("chosen model"), std::string::npos);
 }
 
+TEST(ReportPage, ModelWithoutComparisonIsNamedAsNotCompared) {
+  // calibrate --no-loo: a model but no `models` table; the page names the model and says why
+  // there is no comparison (it showed no model at all before).
+  spherecal::CalibrationResult r = smallResult();
+  r.model = "rigid";
+  r.models.clear();
+  const std::string html = spherecal::renderCalibrationReport(r, nullptr, {});
+  EXPECT_NE(html.find("rigid (not compared: no leave-one-out)"), std::string::npos);
+  EXPECT_EQ(html.find("id=\"plot-models\""), std::string::npos);
+  EXPECT_EQ(html.find("chosen model"), std::string::npos);
+}
+
 TEST(ReportPage, CraftedScanNameAppearsOnlyEscaped) {
   spherecal::CalibrationResult r = smallResult();
   r.samples[1].scan = "<script>alert(1)</script>.pcd";

@@ -249,8 +249,9 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
     result.scanner_scale_sigma = models.sigma_scanner_scale;
     // The table is the leave-one-out's (docs/formats.md, `models`): without it no model was
     // scored, and a 0 mm error would read as a measured one.
-    for (const HandEyeModelScore& sc : models.scores)
-      if (sc.available && options.leave_one_out) {
+    if (options.leave_one_out)
+      for (const HandEyeModelScore& sc : models.scores) {
+        if (!sc.available) continue;
         ModelScore m;
         m.name = toString(sc.model);
         m.loo_mean = sc.loo_mean;

@@ -10,7 +10,6 @@
 
 namespace spherecal {
 
-
 HandEyeMethod parseHandEyeMethod(const std::string& name) {
   if (name == "paper-baseline") return HandEyeMethod::PaperBaseline;
   if (name == "paper") return HandEyeMethod::Paper;

@@ -88,8 +88,8 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   // is an assumption the data cannot check; it is calibrated on the simulator (1000 seeds,
   // robot.systematic_mm 0.05 and 0.1; bench/README.md, "Honest sigmas"): 1 leaves t_z at 1.30
   // at 0.1 mm, 2 brings t_x down to 0.82 at 0.05 mm, 1.5 keeps every axis in 0.88-1.22. On
-  // the real sets the fitted smooth part is small beside the white excess, and the real-data
-  // check of the sigmas does not move.
+  // the real HandEyeSync sets it moves the held-out check towards honest (mean e'S^-1e / 3 of
+  // the gate-kept samples 1.28 / 2.24 / 1.48 -> 1.05 / 1.78 / 1.10; bench/results/realdata.md).
   const std::vector<Eigen::Matrix<double, 6, 1>> u = poseFeatures(in.T_BE);
   Eigen::MatrixXd V(m, m);
   for (std::size_t i = 0; i < m; ++i)

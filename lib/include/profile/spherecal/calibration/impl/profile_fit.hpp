@@ -276,8 +276,10 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
         // A circle found this way must fit its points to their noise: on the simulator's
         // `hard` profiles the retry's right circles have a residual scale of 0.60-1.06 times
         // the noise of their points (161 of 166 retries over seeds 1-200), the wrong ones
-        // (1.5-10 mm off) 1.58-3.59 times. The direct path has no such test (real residuals
-        // correlate, and their scale is ~2x what second differences show).
+        // (1.5-10 mm off) 1.58-3.59 times. The direct path has no such test: real arcs' fits
+        // read 0.86-3.7 (median 2.1) on the labelled set and 2.3-9.0 (median 4.3) on
+        // HandEyeSync (correlated residuals, undulations). So on real data the retry would
+        // refuse as before; it rescues only arcs whose noise is white (bench/README.md).
         const double noise = detail::profileNoise(*used_pts);
         if (noise > 0 && fit.sigma > detail::kRetryNoiseRatio * noise)
           throw DegenerateData("profile fit: the consensus circle's residual scale " + formatSignificant(fit.sigma, 3) +
