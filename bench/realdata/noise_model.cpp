@@ -4,6 +4,7 @@
 //
 //   realdata_noise_model DATASET_ROOT [--radius 19.05]          real labelled profiles
 //   realdata_noise_model --sim PRESET [--seeds 10]              simulated (label = truth)
+//   realdata_noise_model --decided-rho DATASET.yaml...           the profiles of datasets
 //
 // DATASET_ROOT: the extracted data/Standard_sphere_seg_dataset_v1 (bench/realdata/noise_model.sh).
 // Per arc (label-1 points, ordered by angle about a geometric least-squares circle fit of
@@ -15,6 +16,8 @@
 // end angles, cut ends (arc at the profile's first/last point: FOV; followed by a gap: clip),
 // point spacing and the background. With --sim, the same on simulated profiles, plus the
 // centre error of `best` and of the plain MSAC + geometric baseline against the true centre.
+// All three modes: the lag-1 residual correlation of best's decided circle on the whole
+// profile, which decides its final wider fit (profile_fit.cpp, finalWiderFit).
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -32,7 +35,10 @@
 #include "residual_stats.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
+#include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/geometry/circle_fit.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/sim/simulator.h"
 #include "spherecal/vendor/import.h"
 #include "spherecal/vendor/profile_text.h"
@@ -162,6 +168,53 @@ void report(const std::vector<ArcStats>& arcs, const std::string& title) {
   std::printf("\n\n");
 }
 
+/// The lag-1 residual correlation (detail::residualCorrelation) of best's decided circle
+/// (final_tuning 0) on the whole profile, as fitProfile sees it: what finalWiderFit reads.
+/// NaN when best refuses the profile.
+template <typename PointT>
+double decidedRho(const pcl::PointCloud<PointT>& cloud, double radius) {
+  ProfileFitOptions o;
+  o.sphere_radius = radius;
+  o.final_tuning = 0;
+  try {
+    const ProfileFitResult b = fitProfile(cloud, o);
+    std::vector<Eigen::Vector2d> pts;
+    pts.reserve(b.kept.size());
+    for (const pcl::index_t k : b.kept) pts.emplace_back(cloud[k].x, cloud[k].z);
+    return detail::residualCorrelation(pts, b.fit);
+  } catch (const DegenerateData&) {
+    return NAN;
+  }
+}
+
+void rhoReport(const std::string& what, const std::vector<double>& rho) {
+  std::printf("Lag-1 residual correlation of best's decided circle (final_tuning 0), %s: %zu fits\n\n", what.c_str(),
+              rho.size());
+  std::printf("| p1 | p5 | p10 | median | p90 | p99 | < 0.2 | < 0.3 | < 0.4 | < 0.5 |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  auto below = [&](double t) {
+    return rho.empty() ? NAN : 100.0 * double(std::count_if(rho.begin(), rho.end(), [t](double r) { return r < t; })) / double(rho.size());
+  };
+  std::printf("| %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.1f %% | %.1f %% | %.1f %% | %.1f %% |\n\n", bench::percentile(rho, 0.01),
+              bench::percentile(rho, 0.05), bench::percentile(rho, 0.1), bench::percentile(rho, 0.5), bench::percentile(rho, 0.9),
+              bench::percentile(rho, 0.99), below(0.2), below(0.3), below(0.4), below(0.5));
+}
+
+/// --decided-rho: the same on the profiles of datasets (e.g. HandEyeSync, imported).
+int runDatasets(const std::vector<std::string>& manifests) {
+  for (const std::string& m : manifests) {
+    const Dataset ds = loadDataset(m);
+    std::vector<double> rho;
+    std::size_t refused = 0;
+    for (const auto& s : ds.samples) {
+      const double r = decidedRho(*loadProfile(s.scan_path, ds.unit_scale).cloud, ds.sphere_radius);
+      if (std::isfinite(r)) rho.push_back(r);
+      else ++refused;
+    }
+    rhoReport(m + " (" + std::to_string(refused) + " refused)", rho);
+  }
+  return 0;
+}
+
 int runReal(const fs::path& root, double radius) {
   std::vector<fs::path> files;
   for (const auto& e : fs::recursive_directory_iterator(root))
@@ -172,6 +225,7 @@ int runReal(const fs::path& root, double radius) {
   read.format = vendor::ProfileTextFormat::Columns;
   read.columns.columns = {"x", "z", "label"};
   std::vector<ArcStats> arcs;
+  std::vector<double> rho;
   std::size_t skipped = 0;
   for (const fs::path& f : files) {
     vendor::ProfileText t;
@@ -182,21 +236,28 @@ int runReal(const fs::path& root, double radius) {
       continue;
     }
     std::vector<Point> prof;
+    pcl::PointCloud<pcl::PointXYZ> whole;
     for (std::size_t i = 0; i < t.size(); ++i)
-      if (std::isfinite(t.x[i]) && std::isfinite(t.z[i])) prof.push_back({t.x[i], t.z[i], t.label[i] == 1});
+      if (std::isfinite(t.x[i]) && std::isfinite(t.z[i])) {
+        prof.push_back({t.x[i], t.z[i], t.label[i] == 1});
+        whole.push_back(pcl::PointXYZ(float(t.x[i]), 0.f, float(t.z[i])));
+      }
+    const double r = decidedRho(whole, radius);
+    if (std::isfinite(r)) rho.push_back(r);
     ArcStats a;
     if (measure(prof, radius, a)) arcs.push_back(a);
     else ++skipped;
   }
   std::printf("%zu CSV files, %zu not measured (unreadable or < 30 sphere points)\n\n", files.size(), skipped);
   report(arcs, "real labelled profiles (" + root.filename().string() + ")");
+  rhoReport("whole real profiles", rho);
   return 0;
 }
 
 int runSim(const std::string& preset, int seeds) {
   const SimConfig cfg = simPreset(preset);
   std::vector<ArcStats> arcs;
-  std::vector<double> err_best, err_plain, kept_best;
+  std::vector<double> err_best, err_plain, kept_best, rho;
   double worst = -1;
   std::string worst_at;
   std::size_t fail_best = 0, fail_plain = 0, profiles = 0;
@@ -223,6 +284,8 @@ int runSim(const std::string& preset, int seeds) {
           measure(prof, sim.truth.sphere_radius_true, a))
         arcs.push_back(a);
       const Eigen::Vector2d truth(sim.truth.samples[i].center_scanner.x(), sim.truth.samples[i].center_scanner.z());
+      const double r = decidedRho(cloud, cfg.sphere_radius);
+      if (std::isfinite(r)) rho.push_back(r);
       try {
         ProfileFitOptions o;
         o.sphere_radius = cfg.sphere_radius;
@@ -263,6 +326,8 @@ int runSim(const std::string& preset, int seeds) {
                 static_cast<long>(std::count_if(e->begin(), e->end(), [](double v) { return v > 1.0; })));
   std::printf("\nbest: used points / sphere points median %.3f, p10 %.3f; worst best profile: %.3f mm at %s\n",
               bench::percentile(kept_best, 0.5), bench::percentile(kept_best, 0.1), worst, worst_at.c_str());
+  std::printf("\n");
+  rhoReport("simulated profiles, preset " + preset, rho);
   return 0;
 }
 
@@ -276,9 +341,12 @@ int main(int argc, char** argv) {
         if (std::strcmp(argv[a], "--seeds") == 0) seeds = std::atoi(argv[a + 1]);
       return runSim(argv[2], seeds);
     }
+    if (argc >= 3 && std::strcmp(argv[1], "--decided-rho") == 0)
+      return runDatasets(std::vector<std::string>(argv + 2, argv + argc));
     if (argc < 2 || argv[1][0] == '-') {
       std::cerr << "usage: realdata_noise_model DATASET_ROOT [--radius R]\n"
-                   "       realdata_noise_model --sim PRESET [--seeds N]\n";
+                   "       realdata_noise_model --sim PRESET [--seeds N]\n"
+                   "       realdata_noise_model --decided-rho DATASET.yaml...\n";
       return 2;
     }
     double radius = 19.05;

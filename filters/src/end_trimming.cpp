@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -32,8 +33,9 @@ double pseudoAngle(double x, double y) {
 /// residuals correlate at ~0.75 along the arc, 0.19 still at lag 5, about what AR(1) with
 /// rho = 0.75 gives), and a test that takes them as independent overstates its evidence:
 /// with AR(1) residuals the variance of a mean of m of them is (1 + rho) / (1 - rho)
-/// sigma^2 / m for m >> 1. This returns the square root of that factor (>= 1), by which both
-/// end tests widen their standard errors. rho comes from differences only, so that neither
+/// sigma^2 / m for m >> 1. lagCorrelation estimates rho; correlationFactor returns the square
+/// root of that factor (>= 1), by which both end tests widen their standard errors, and
+/// finalWiderFit (profile_fit.cpp) reads rho itself. rho comes from differences only, so that neither
 /// a smooth misfit (the circle tilted by a ramp or end clusters: what the tests look for)
 /// nor sigma inflated by contamination moves it: for AR(1), var(d_i+1 - d_i) =
 /// 2 sigma^2 (1 - rho) and var of the second difference 2 sigma^2 (1 - rho)(3 - rho), so
@@ -41,24 +43,29 @@ double pseudoAngle(double x, double y) {
 /// residuals of ANY distribution (spikes included) the ratio of the variances is exactly 3,
 /// while the ratio of MAD-based sigmas is not (the simulator's `hard` apex spikes, 45 % of a
 /// band, read rho ~ 0.8 with medians and left end clusters untrimmed). White noise gives
-/// ~0; clamped to [0, 0.95].
+/// ~0; clamped to [0, 0.95]; 0 below 40 residuals (lagCorrelation).
 /// `d`: residuals in arc order. Measured (bench/results/realdata.md): with it, Best given the
 /// sphere-labelled real arcs alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
+double lagCorrelation(const double* d, std::size_t n) {
+  if (n < 40) return 0.0;
+  // Sums in one pass each, no buffers (finalWiderFit calls this on every profile).
+  double ss1 = 0, ss2 = 0;
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    const double d1 = d[i + 1] - d[i];
+    ss1 += d1 * d1;
+  }
+  for (std::size_t i = 0; i + 2 < n; ++i) {
+    const double d2 = d[i + 2] - 2 * d[i + 1] + d[i];
+    ss2 += d2 * d2;
+  }
+  const double s1 = std::sqrt(ss1 / static_cast<double>(n - 1)), s2 = std::sqrt(ss2 / static_cast<double>(n - 2));
+  if (!(s1 > 0)) return 0.0;
+  return std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
+}
+
+/// sqrt((1 + rho) / (1 - rho)) with rho = lagCorrelation(d, n).
 double correlationFactor(const double* d, std::size_t n) {
-  if (n < 40) return 1.0;
-  static thread_local std::vector<double> d1, d2;
-  d1.clear();
-  d2.clear();
-  for (std::size_t i = 0; i + 1 < n; ++i) d1.push_back(d[i + 1] - d[i]);
-  for (std::size_t i = 0; i + 2 < n; ++i) d2.push_back(d[i + 2] - 2 * d[i + 1] + d[i]);
-  auto rms = [](const std::vector<double>& v) {
-    double ss = 0;
-    for (double x : v) ss += x * x;
-    return std::sqrt(ss / static_cast<double>(v.size()));
-  };
-  const double s1 = rms(d1), s2 = rms(d2);
-  if (!(s1 > 0)) return 1.0;
-  const double rho = std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
+  const double rho = lagCorrelation(d, n);
   return std::sqrt((1.0 + rho) / (1.0 - rho));
 }
 
@@ -329,6 +336,47 @@ pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFi
   for (std::size_t i = 0; i < pts.size(); ++i)
     if (const double t = angle(pts[i]); t >= tlo && t <= thi) kept.push_back(static_cast<pcl::index_t>(i));
   return kept;
+}
+
+double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit) {
+  const Circle& c = fit.circle;
+  static thread_local std::vector<double> dv;  // no allocation per call once warm
+  dv.resize(pts.size());
+  // The inliers' residuals in input order, and whether that order runs along the arc: the
+  // direction from the centre turns the same way from each inlier to the next. Profiles
+  // come ordered along the laser line, so the common path needs no angle and no sort.
+  std::size_t m = 0;
+  double px = 0, pz = 0;
+  int turn = 0;
+  bool ordered = true;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (fit.weights[i] == 0) continue;
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+    dv[m] = std::sqrt(dx * dx + dz * dz) - c.r;
+    if (m > 0) {
+      const double cross = px * dz - pz * dx;
+      const int s = (cross > 0) - (cross < 0);
+      if (turn == 0) turn = s;
+      ordered &= s == 0 || s == turn;
+    }
+    px = dx;
+    pz = dz;
+    ++m;
+  }
+  if (!ordered) {  // shuffled input: order by angle about the arc's middle direction
+    double ux = 0, uz = 0;
+    if (!arcDirection(pts, fit, ux, uz)) return 0.0;
+    static thread_local std::vector<std::pair<double, double>> items;  // (angle, residual)
+    items.clear();
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (fit.weights[i] == 0) continue;
+      const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+      items.emplace_back(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), std::sqrt(dx * dx + dz * dz) - c.r);
+    }
+    std::sort(items.begin(), items.end());
+    for (std::size_t k = 0; k < items.size(); ++k) dv[k] = items[k].second;
+  }
+  return lagCorrelation(dv.data(), m);
 }
 
 }  // namespace detail

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // fitProfile on realistic synthetic profiles: the paper's contaminations, one-sided end
 // ramps, range clipping, half background.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -11,6 +12,7 @@
 
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
+#include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/geometry/section.h"
 #define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
@@ -390,6 +392,89 @@ TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
   RecordProperty("rms_ratio_x1000", static_cast<int>(1000 * ratio));
   std::printf("final tuning 5 vs 4: RMS centre error ratio %.3f\n", ratio);
   EXPECT_LT(ratio, 1.0);
+}
+
+TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
+  // The wider final tuning is there for correlated residuals; on white noise it only lets
+  // more contamination in (the simulator's eye-in-hand preset lost 1.2 % of its true max to
+  // it). So it is taken in proportion to the lag-1 correlation: none at rho <= 0.2, in full
+  // at rho >= 0.35. White arcs with spikes and end clusters must give the tuning-4 fit bit
+  // for bit, AR(1) arcs at rho 0.75 (real arcs: 0.95 on the labelled set) the wider one.
+  ArcSpec white;
+  white.spike_fraction = 0.02;
+  white.end_cluster_fraction = 0.03;
+  ArcSpec correlated;
+  for (int seed = 0; seed < 20; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(2100 + seed);
+    Arc arc = makeArc(white, rng);
+    ProfileFitOptions o;
+    o.sphere_radius = 15;
+    const ProfileFitResult w5 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    o.final_tuning = 0;
+    const ProfileFitResult w0 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    EXPECT_EQ(w5.fit.circle.x, w0.fit.circle.x);
+    EXPECT_EQ(w5.fit.circle.z, w0.fit.circle.z);
+    EXPECT_EQ(w5.fit.circle.r, w0.fit.circle.r);
+    arc.points = withAr1Noise(correlated, 0.75, 0.01, rng);
+    o.final_tuning = 5;
+    const ProfileFitResult c5 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    o.final_tuning = 0;
+    const ProfileFitResult c0 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    EXPECT_NE(c5.fit.circle.r, c0.fit.circle.r);
+    EXPECT_EQ(c5.used_points, c0.used_points);  // the decisions are the same
+  }
+}
+
+TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
+  // detail::residualCorrelation, which decides the final tuning: rho from first and second
+  // differences of the inliers' residuals in arc order. What the decision needs: AR(1) at
+  // 0.75 must read above 0.35 (the full wider tuning) and white noise, spikes included (for
+  // independent residuals of any distribution the variance ratio is exactly 3), below 0.2
+  // (none). The estimator is noisy and reads low: over 200 seeds of 800 points, AR(1) 0.75
+  // reads 0.68 +- 0.075 and white noise 0.02 +- 0.03 (both about the fitted circle; scratch
+  // probe), so the per-seed bounds are 4.4 and 6 sd away and the means' bounds over 20
+  // seeds (sd 0.017 and 0.007) more than 4.
+  ArcSpec s;
+  ArcSpec spiky;
+  spiky.spike_fraction = 0.05;
+  double sum_ar = 0, sum_white = 0;
+  const int seeds = 20;
+  for (int seed = 0; seed < seeds; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(2200 + seed);
+    const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
+    const double r_ar = detail::residualCorrelation(ar, fitCircle(ar));
+    EXPECT_GT(r_ar, 0.35);
+    sum_ar += r_ar;
+    const std::vector<Eigen::Vector2d> w = makeArc(spiky, rng).points;
+    const double r_w = detail::residualCorrelation(w, fitCircle(w));
+    EXPECT_LT(r_w, 0.2);
+    sum_white += r_w;
+  }
+  // Input in any order reads the same: a shuffled profile is put in arc order first.
+  {
+    std::mt19937 rng(2250);
+    const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
+    const CircleFit fit = fitCircle(ar);
+    std::vector<std::size_t> perm(ar.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::vector<Eigen::Vector2d> shuffled;
+    CircleFit shuffled_fit = fit;
+    for (std::size_t i = 0; i < perm.size(); ++i) {
+      shuffled.push_back(ar[perm[i]]);
+      shuffled_fit.weights[i] = fit.weights[perm[i]];
+    }
+    EXPECT_DOUBLE_EQ(detail::residualCorrelation(shuffled, shuffled_fit), detail::residualCorrelation(ar, fit));
+  }
+  EXPECT_NEAR(sum_ar / seeds, 0.68, 0.07);
+  EXPECT_LT(sum_white / seeds, 0.05);
+  ArcSpec few;
+  few.n = 39;
+  std::mt19937 rng(2300);
+  const std::vector<Eigen::Vector2d> ar = withAr1Noise(few, 0.75, 0.01, rng);
+  EXPECT_EQ(detail::residualCorrelation(ar, fitCircle(ar)), 0.0);
 }
 
 TEST(FitProfileRobust, FinalTuningIsValidated) {

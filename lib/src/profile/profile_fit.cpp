@@ -210,9 +210,25 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
   // 0.0079 -> 0.0094 mm; repeat-capture spread p90 0.0068 -> 0.0067 mm; HandEyeSync honest
   // LOO unchanged within 0.004 mm; simulator true error no worse (bench/results/realdata.md,
   // accuracy.md). The decisions above stay at tuning 4: they need the sharper rejection.
+  //
+  // The reason is the residuals' correlation, so the wider tuning is taken in proportion to
+  // it: in full when the decided circle's residuals correlate at lag 1 (rho, the end tests'
+  // estimator: detail::residualCorrelation) by kWideTuningRhoFull or more, not at all at
+  // kWideTuningRhoNone or less (the decided fit is final), linearly between. On white noise a
+  // wider tuning only lets more contamination in: the simulator's eye-in-hand preset (white
+  // noise, end clusters, spikes) lost 1.2 % of its mean true max and 3.2 % of its verify
+  // mean to tuning 5, against the tuning-4 fit (200 paired seeds, t 2.4 and 2.2;
+  // bench/README.md, "Session 8"). Measured rho of best's decided circle on whole profiles
+  // (`realdata_noise_model`, bench/README.md "Session 9"): real arcs 0.398-0.95 (all 2,255
+  // labelled profiles 0.95; HandEyeSync 0.40-0.95, one Sphere profile below 0.42), white
+  // simulator presets (paper, clean, hard, eye-in-hand; 20 seeds) median 0.001-0.017, p99
+  // 0.15-0.25.
   if (!(final_tuning > 0)) return fit;
+  const double rho = residualCorrelation(used, fit);
+  const double share = std::clamp((rho - kWideTuningRhoNone) / (kWideTuningRhoFull - kWideTuningRhoNone), 0.0, 1.0);
+  if (!(share > 0)) return fit;
   CircleFitOptions final_options = o;
-  final_options.tuning = final_tuning;
+  final_options.tuning = o.tuning + share * (final_tuning - o.tuning);
   // No decision depends on this fit: the library's default tolerance (1e-6 relative, the
   // estimate within a few percent of its standard error of the 1e-9 one) instead of the
   // decisions' 1e-9. Measured (bench_fit, same run): the final fit at 1e-9 made `best`

@@ -24,5 +24,12 @@ pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const Cir
 /// The positions of the kept points (ascending), or empty when no ramp is significant.
 pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
 
+/// The lag-1 correlation of the residuals of `fit`'s inliers (weight != 0) in arc order,
+/// from their first and second differences (robust to contamination and to a smooth misfit;
+/// end_trimming.cpp): ~0 for white noise, 0.68 +- 0.075 for AR(1) at 0.75 (the estimator
+/// reads low), 0.95 on the labelled real arcs; in [0, 0.95]; 0 below 40 inliers. Points in
+/// any order (a shuffled profile is ordered by angle first).
+double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
+
 }  // namespace detail
 }  // namespace spherecal

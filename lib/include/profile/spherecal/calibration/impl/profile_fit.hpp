@@ -48,8 +48,14 @@ constexpr double kRetryNoiseRatio = 1.3;
 bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& quick);
 /// A refit from an intermediate circle. \throws DegenerateData when that circle diverged.
 CircleFit refitFrom(const std::vector<Eigen::Vector2d>& pts, const Circle& from, const CircleFitOptions& o);
-/// The final wider-tuning fit (ProfileFitOptions::final_tuning), or `fit` when it is off or
-/// not taken.
+/// The residual correlation (lag 1, detail::residualCorrelation) at and below which the final
+/// fit keeps the decisions' tuning, and at and above which it takes final_tuning in full
+/// (linearly between): profile_fit.cpp, finalWiderFit.
+constexpr double kWideTuningRhoNone = 0.2;
+constexpr double kWideTuningRhoFull = 0.35;
+/// The final wider-tuning fit (ProfileFitOptions::final_tuning, in proportion to the
+/// residuals' correlation), or `fit` when it is off, the residuals are white or it is not
+/// taken.
 CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& pts, CircleFit fit, double final_tuning,
                         const CircleFitOptions& decisions);
 /// The final circle must be the sphere's (reasons in profile_fit.cpp). `method`: null for
