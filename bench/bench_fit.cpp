@@ -18,6 +18,7 @@
 #include <pcl/sample_consensus/sac_model_circle.h>
 
 #include "spherecal/calibration/profile_fit.h"
+#include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
 #include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
@@ -178,19 +179,17 @@ void BM_AlgebraicOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_AlgebraicOnly)->Arg(800)->Arg(3200)->Unit(benchmark::kMicrosecond);
 
-/// Sphere-centre error vs r/R: R = 15 mm, noise 0.01 mm, point spacing fixed along the line
-/// (n = 800 r/R points on a lit arc of +-75 degrees), Best fit + eq. (3).
 /// The residual correlation that decides best's final wider fit (profile_fit.cpp,
 /// finalWiderFit), alone: what the decision costs on every profile best fits.
 void BM_ResidualCorrelation(benchmark::State& state) {
   const Prepared p = prepare(spec(static_cast<int>(state.range(0)), false), 30000);
-  CircleFitOptions o;
-  o.tuning = 4.0;
-  const CircleFit fit = fitCircle(p.arc.points, o);
+  const CircleFit fit = fitCircle(p.arc.points, detail::bestDecisionOptions());
   for (auto _ : state) benchmark::DoNotOptimize(detail::residualCorrelation(p.arc.points, fit));
 }
 BENCHMARK(BM_ResidualCorrelation)->Arg(800)->Arg(3200)->Unit(benchmark::kMicrosecond);
 
+/// Sphere-centre error vs r/R: R = 15 mm, noise 0.01 mm, point spacing fixed along the line
+/// (n = 800 r/R points on a lit arc of +-75 degrees), Best fit + eq. (3).
 void BM_CentreVsRadius(benchmark::State& state) {
   const double R = 15, rho = state.range(0) / 100.0;
   ArcSpec s = spec(std::max(20, static_cast<int>(std::lround(800 * rho))), true);

@@ -187,16 +187,19 @@ double decidedRho(const pcl::PointCloud<PointT>& cloud, double radius) {
   }
 }
 
-void rhoReport(const std::string& what, const std::vector<double>& rho) {
-  std::printf("Lag-1 residual correlation of best's decided circle (final_tuning 0), %s: %zu fits\n\n", what.c_str(),
-              rho.size());
-  std::printf("| p1 | p5 | p10 | median | p90 | p99 | < 0.2 | < 0.3 | < 0.4 | < 0.5 |\n|---|---|---|---|---|---|---|---|---|---|\n");
+void rhoReport(const std::string& what, const std::vector<double>& rho, std::size_t refused) {
+  std::printf("Lag-1 residual correlation of best's decided circle (final_tuning 0), %s: %zu fits, %zu refused\n\n",
+              what.c_str(), rho.size(), refused);
+  std::printf("| min | p1 | p10 | median | p90 | p99 | max | < 0.2 (none) | < 0.35 (not in full) |\n"
+              "|---|---|---|---|---|---|---|---|---|\n");
   auto below = [&](double t) {
     return rho.empty() ? NAN : 100.0 * double(std::count_if(rho.begin(), rho.end(), [t](double r) { return r < t; })) / double(rho.size());
   };
-  std::printf("| %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.1f %% | %.1f %% | %.1f %% | %.1f %% |\n\n", bench::percentile(rho, 0.01),
-              bench::percentile(rho, 0.05), bench::percentile(rho, 0.1), bench::percentile(rho, 0.5), bench::percentile(rho, 0.9),
-              bench::percentile(rho, 0.99), below(0.2), below(0.3), below(0.4), below(0.5));
+  const double lo = rho.empty() ? NAN : *std::min_element(rho.begin(), rho.end());
+  const double hi = rho.empty() ? NAN : *std::max_element(rho.begin(), rho.end());
+  std::printf("| %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.1f %% | %.1f %% |\n\n", lo, bench::percentile(rho, 0.01),
+              bench::percentile(rho, 0.1), bench::percentile(rho, 0.5), bench::percentile(rho, 0.9), bench::percentile(rho, 0.99), hi,
+              below(0.2), below(0.35));
 }
 
 /// --decided-rho: the same on the profiles of datasets (e.g. HandEyeSync, imported).
@@ -210,7 +213,7 @@ int runDatasets(const std::vector<std::string>& manifests) {
       if (std::isfinite(r)) rho.push_back(r);
       else ++refused;
     }
-    rhoReport(m + " (" + std::to_string(refused) + " refused)", rho);
+    rhoReport(m, rho, refused);
   }
   return 0;
 }
@@ -226,7 +229,7 @@ int runReal(const fs::path& root, double radius) {
   read.columns.columns = {"x", "z", "label"};
   std::vector<ArcStats> arcs;
   std::vector<double> rho;
-  std::size_t skipped = 0;
+  std::size_t skipped = 0, refused = 0;
   for (const fs::path& f : files) {
     vendor::ProfileText t;
     try {
@@ -244,13 +247,14 @@ int runReal(const fs::path& root, double radius) {
       }
     const double r = decidedRho(whole, radius);
     if (std::isfinite(r)) rho.push_back(r);
+    else ++refused;
     ArcStats a;
     if (measure(prof, radius, a)) arcs.push_back(a);
     else ++skipped;
   }
   std::printf("%zu CSV files, %zu not measured (unreadable or < 30 sphere points)\n\n", files.size(), skipped);
   report(arcs, "real labelled profiles (" + root.filename().string() + ")");
-  rhoReport("whole real profiles", rho);
+  rhoReport("whole real profiles", rho, refused);
   return 0;
 }
 
@@ -258,6 +262,7 @@ int runSim(const std::string& preset, int seeds) {
   const SimConfig cfg = simPreset(preset);
   std::vector<ArcStats> arcs;
   std::vector<double> err_best, err_plain, kept_best, rho;
+  std::size_t rho_refused = 0;
   double worst = -1;
   std::string worst_at;
   std::size_t fail_best = 0, fail_plain = 0, profiles = 0;
@@ -286,6 +291,7 @@ int runSim(const std::string& preset, int seeds) {
       const Eigen::Vector2d truth(sim.truth.samples[i].center_scanner.x(), sim.truth.samples[i].center_scanner.z());
       const double r = decidedRho(cloud, cfg.sphere_radius);
       if (std::isfinite(r)) rho.push_back(r);
+      else ++rho_refused;
       try {
         ProfileFitOptions o;
         o.sphere_radius = cfg.sphere_radius;
@@ -327,7 +333,7 @@ int runSim(const std::string& preset, int seeds) {
   std::printf("\nbest: used points / sphere points median %.3f, p10 %.3f; worst best profile: %.3f mm at %s\n",
               bench::percentile(kept_best, 0.5), bench::percentile(kept_best, 0.1), worst, worst_at.c_str());
   std::printf("\n");
-  rhoReport("simulated profiles, preset " + preset, rho);
+  rhoReport("simulated profiles, preset " + preset, rho, rho_refused);
   return 0;
 }
 

@@ -12,6 +12,8 @@
 
 #include <Eigen/Cholesky>
 
+#include "spherecal/error.h"
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -43,11 +45,11 @@ double pseudoAngle(double x, double y) {
 /// residuals of ANY distribution (spikes included) the ratio of the variances is exactly 3,
 /// while the ratio of MAD-based sigmas is not (the simulator's `hard` apex spikes, 45 % of a
 /// band, read rho ~ 0.8 with medians and left end clusters untrimmed). White noise gives
-/// ~0; clamped to [0, 0.95]; 0 below 40 residuals (lagCorrelation).
-/// `d`: residuals in arc order. Measured (bench/results/realdata.md): with it, Best given the
-/// sphere-labelled real arcs alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
+/// ~0; clamped to [0, 0.95]; 0 below kMinCorrelationResiduals residuals.
+/// `d`: residuals in arc order.
+constexpr std::size_t kMinCorrelationResiduals = 40;
 double lagCorrelation(const double* d, std::size_t n) {
-  if (n < 40) return 0.0;
+  if (n < kMinCorrelationResiduals) return 0.0;
   // Sums in one pass each, no buffers (finalWiderFit calls this on every profile).
   double ss1 = 0, ss2 = 0;
   for (std::size_t i = 0; i + 1 < n; ++i) {
@@ -63,7 +65,9 @@ double lagCorrelation(const double* d, std::size_t n) {
   return std::clamp(3.0 - (s2 * s2) / (s1 * s1), 0.0, 0.95);
 }
 
-/// sqrt((1 + rho) / (1 - rho)) with rho = lagCorrelation(d, n).
+/// sqrt((1 + rho) / (1 - rho)) with rho = lagCorrelation(d, n): the end tests' widening.
+/// Measured (bench/results/realdata.md): with it, Best given the sphere-labelled real arcs
+/// alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
 double correlationFactor(const double* d, std::size_t n) {
   const double rho = lagCorrelation(d, n);
   return std::sqrt((1.0 + rho) / (1.0 - rho));
@@ -339,12 +343,14 @@ pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFi
 }
 
 double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit) {
+  SPHERECAL_ASSERT(fit.weights.size() == pts.size());
   const Circle& c = fit.circle;
   static thread_local std::vector<double> dv;  // no allocation per call once warm
   dv.resize(pts.size());
   // The inliers' residuals in input order, and whether that order runs along the arc: the
-  // direction from the centre turns the same way from each inlier to the next. Profiles
-  // come ordered along the laser line, so the common path needs no angle and no sort.
+  // direction from the centre turns the same way from each inlier to the next (which proves
+  // the order for arcs under 180 degrees, what a sensor sees of a sphere). Profiles come
+  // ordered along the laser line, so the common path needs no angle and no sort.
   std::size_t m = 0;
   double px = 0, pz = 0;
   int turn = 0;
@@ -363,6 +369,7 @@ double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const Circle
     pz = dz;
     ++m;
   }
+  if (m < kMinCorrelationResiduals) return 0.0;
   if (!ordered) {  // shuffled input: order by angle about the arc's middle direction
     double ux = 0, uz = 0;
     if (!arcDirection(pts, fit, ux, uz)) return 0.0;
@@ -373,7 +380,8 @@ double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const Circle
       const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
       items.emplace_back(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), std::sqrt(dx * dx + dz * dz) - c.r);
     }
-    std::sort(items.begin(), items.end());
+    std::sort(items.begin(), items.end(),
+              [](const std::pair<double, double>& a, const std::pair<double, double>& b) { return a.first < b.first; });
     for (std::size_t k = 0; k < items.size(); ++k) dv[k] = items[k].second;
   }
   return lagCorrelation(dv.data(), m);

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "spherecal/calibration/profile_fit.h"
+#include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
 #include "spherecal/error.h"
 #include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/geometry/section.h"
@@ -396,14 +397,25 @@ TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
 
 TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
   // The wider final tuning is there for correlated residuals; on white noise it only lets
-  // more contamination in (the simulator's eye-in-hand preset lost 1.2 % of its true max to
-  // it). So it is taken in proportion to the lag-1 correlation: none at rho <= 0.2, in full
-  // at rho >= 0.35. White arcs with spikes and end clusters must give the tuning-4 fit bit
-  // for bit, AR(1) arcs at rho 0.75 (real arcs: 0.95 on the labelled set) the wider one.
+  // more contamination in (on the simulator's white presets the tuning-4 circle is better:
+  // bench/README.md, "Session 9"). So it is taken in proportion to the lag-1 correlation:
+  // none at rho <= 0.2, in full at rho >= 0.35. White arcs with spikes and end clusters must
+  // give the tuning-4 fit bit for bit; AR(1) arcs at rho 0.75 (real arcs: 0.95 on the
+  // labelled set) exactly the tuning-5 refit that finalWiderFit makes of the decided circle
+  // on the decided points. A narrower final tuning (3) is taken in full on white arcs.
   ArcSpec white;
   white.spike_fraction = 0.02;
   white.end_cluster_fraction = 0.03;
   ArcSpec correlated;
+  const auto refit = [](const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitResult& decided, double tuning) {
+    std::vector<Eigen::Vector2d> used;  // the cloud's float coordinates, as fitProfile reads them
+    for (const pcl::index_t k : decided.kept) used.emplace_back(cloud[k].x, cloud[k].z);
+    CircleFitOptions o = detail::bestDecisionOptions();
+    o.tuning = tuning;
+    o.tolerance = 1e-6;  // finalWiderFit's
+    return fitCircle(used, decided.fit.circle, o).circle;
+  };
+  int narrowed = 0;
   for (int seed = 0; seed < 20; ++seed) {
     SCOPED_TRACE(seed);
     std::mt19937 rng(2100 + seed);
@@ -416,65 +428,81 @@ TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
     EXPECT_EQ(w5.fit.circle.x, w0.fit.circle.x);
     EXPECT_EQ(w5.fit.circle.z, w0.fit.circle.z);
     EXPECT_EQ(w5.fit.circle.r, w0.fit.circle.r);
+    o.final_tuning = 3;
+    const ProfileFitResult w3 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    narrowed += w3.fit.circle.r != w0.fit.circle.r;
     arc.points = withAr1Noise(correlated, 0.75, 0.01, rng);
+    const auto cloud = test::toCloud<pcl::PointXYZI>(arc);
     o.final_tuning = 5;
-    const ProfileFitResult c5 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
+    const ProfileFitResult c5 = fitProfile(*cloud, o);
     o.final_tuning = 0;
-    const ProfileFitResult c0 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
-    EXPECT_NE(c5.fit.circle.r, c0.fit.circle.r);
-    EXPECT_EQ(c5.used_points, c0.used_points);  // the decisions are the same
+    const ProfileFitResult c0 = fitProfile(*cloud, o);
+    ASSERT_EQ(c5.kept, c0.kept);  // the decisions are the same
+    const Circle expected = refit(*cloud, c0, 5.0);
+    EXPECT_EQ(c5.fit.circle.x, expected.x);
+    EXPECT_EQ(c5.fit.circle.z, expected.z);
+    EXPECT_EQ(c5.fit.circle.r, expected.r);
   }
+  EXPECT_GE(narrowed, 18);  // the tuning-3 fit differs from the tuning-4 one
 }
 
 TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
   // detail::residualCorrelation, which decides the final tuning: rho from first and second
-  // differences of the inliers' residuals in arc order. What the decision needs: AR(1) at
-  // 0.75 must read above 0.35 (the full wider tuning) and white noise, spikes included (for
-  // independent residuals of any distribution the variance ratio is exactly 3), below 0.2
-  // (none). The estimator is noisy and reads low: over 200 seeds of 800 points, AR(1) 0.75
-  // reads 0.68 +- 0.075 and white noise 0.02 +- 0.03 (both about the fitted circle; scratch
-  // probe), so the per-seed bounds are 4.4 and 6 sd away and the means' bounds over 20
-  // seeds (sd 0.017 and 0.007) more than 4.
+  // differences of the inliers' residuals in arc order, about best's decided circle (tuning
+  // 4). What the decision needs: AR(1) at 0.75 must read above 0.35 (the full wider tuning),
+  // white noise below 0.2 (none). Over 200 seeds of 800 points (scratch probe, tuning 4)
+  // AR(1) 0.75 reads 0.743 +- 0.072 and white noise 0.019 +- 0.028, so the per-seed bounds
+  // are 5.4 and 6.5 sd away and the means' over 20 seeds (sd 0.016 and 0.006) 3.7 and 5.
+  // Spikes (0.2-1 mm, 5 %) get weight 0 at tuning 4; with every point weighted 1 they enter
+  // the moments, whose ratio is exactly 3 for independent residuals of any distribution.
   ArcSpec s;
   ArcSpec spiky;
   spiky.spike_fraction = 0.05;
+  const CircleFitOptions decided = detail::bestDecisionOptions();
   double sum_ar = 0, sum_white = 0;
   const int seeds = 20;
   for (int seed = 0; seed < seeds; ++seed) {
     SCOPED_TRACE(seed);
     std::mt19937 rng(2200 + seed);
     const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
-    const double r_ar = detail::residualCorrelation(ar, fitCircle(ar));
+    const double r_ar = detail::residualCorrelation(ar, fitCircle(ar, decided));
     EXPECT_GT(r_ar, 0.35);
     sum_ar += r_ar;
     const std::vector<Eigen::Vector2d> w = makeArc(spiky, rng).points;
-    const double r_w = detail::residualCorrelation(w, fitCircle(w));
+    CircleFit fit = fitCircle(w, decided);
+    const double r_w = detail::residualCorrelation(w, fit);
     EXPECT_LT(r_w, 0.2);
     sum_white += r_w;
+    std::fill(fit.weights.begin(), fit.weights.end(), 1.0);
+    EXPECT_LT(detail::residualCorrelation(w, fit), 0.2);
   }
-  // Input in any order reads the same: a shuffled profile is put in arc order first.
+  // Input in any order reads the same: a shuffled profile is put in arc order first, and a
+  // reversed one is in order already.
   {
     std::mt19937 rng(2250);
     const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
-    const CircleFit fit = fitCircle(ar);
+    const CircleFit fit = fitCircle(ar, decided);
+    const double in_order = detail::residualCorrelation(ar, fit);
     std::vector<std::size_t> perm(ar.size());
     for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
     std::shuffle(perm.begin(), perm.end(), rng);
-    std::vector<Eigen::Vector2d> shuffled;
-    CircleFit shuffled_fit = fit;
+    std::vector<Eigen::Vector2d> shuffled, reversed(ar.rbegin(), ar.rend());
+    CircleFit shuffled_fit = fit, reversed_fit = fit;
     for (std::size_t i = 0; i < perm.size(); ++i) {
       shuffled.push_back(ar[perm[i]]);
       shuffled_fit.weights[i] = fit.weights[perm[i]];
+      reversed_fit.weights[i] = fit.weights[perm.size() - 1 - i];
     }
-    EXPECT_DOUBLE_EQ(detail::residualCorrelation(shuffled, shuffled_fit), detail::residualCorrelation(ar, fit));
+    EXPECT_DOUBLE_EQ(detail::residualCorrelation(shuffled, shuffled_fit), in_order);
+    EXPECT_NEAR(detail::residualCorrelation(reversed, reversed_fit), in_order, 1e-12);
   }
-  EXPECT_NEAR(sum_ar / seeds, 0.68, 0.07);
+  EXPECT_NEAR(sum_ar / seeds, 0.74, 0.06);
   EXPECT_LT(sum_white / seeds, 0.05);
   ArcSpec few;
   few.n = 39;
   std::mt19937 rng(2300);
   const std::vector<Eigen::Vector2d> ar = withAr1Noise(few, 0.75, 0.01, rng);
-  EXPECT_EQ(detail::residualCorrelation(ar, fitCircle(ar)), 0.0);
+  EXPECT_EQ(detail::residualCorrelation(ar, fitCircle(ar, decided)), 0.0);
 }
 
 TEST(FitProfileRobust, FinalTuningIsValidated) {

@@ -215,18 +215,21 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
   // it: in full when the decided circle's residuals correlate at lag 1 (rho, the end tests'
   // estimator: detail::residualCorrelation) by kWideTuningRhoFull or more, not at all at
   // kWideTuningRhoNone or less (the decided fit is final), linearly between. On white noise a
-  // wider tuning only lets more contamination in: the simulator's eye-in-hand preset (white
-  // noise, end clusters, spikes) lost 1.2 % of its mean true max and 3.2 % of its verify
-  // mean to tuning 5, against the tuning-4 fit (200 paired seeds, t 2.4 and 2.2;
-  // bench/README.md, "Session 8"). Measured rho of best's decided circle on whole profiles
-  // (`realdata_noise_model`, bench/README.md "Session 9"): real arcs 0.398-0.95 (all 2,255
-  // labelled profiles 0.95; HandEyeSync 0.40-0.95, one Sphere profile below 0.42), white
-  // simulator presets (paper, clean, hard, eye-in-hand; 20 seeds) median 0.001-0.017, p99
-  // 0.15-0.25.
+  // wider tuning only lets more contamination in: on the simulator's white presets the
+  // tuning-4 circle is better (200 paired seeds against tuning 5 everywhere: eye-in-hand
+  // verify mean -1.6 %, t -5.0, true max -0.8 %, t -1.9; paper true mean -1.2 %, t -3.0;
+  // bench/README.md, "Session 9"). Measured rho of best's decided circle on whole profiles
+  // (`realdata_noise_model`): every real profile 0.39 or more (the 2,255 labelled ones 0.79-0.95,
+  // p1 0.95; HandEyeSync 0.39-0.95), white simulator presets (paper, clean, hard, eye-in-hand; 20
+  // seeds) median 0.001-0.017, p99 0.15-0.25. A final_tuning below the decisions' (a
+  // narrower last fit) is a choice that needs no correlation: it is taken in full.
   if (!(final_tuning > 0)) return fit;
-  const double rho = residualCorrelation(used, fit);
-  const double share = std::clamp((rho - kWideTuningRhoNone) / (kWideTuningRhoFull - kWideTuningRhoNone), 0.0, 1.0);
-  if (!(share > 0)) return fit;
+  double share = 1.0;
+  if (final_tuning > o.tuning) {
+    const double rho = residualCorrelation(used, fit);
+    share = std::clamp((rho - kWideTuningRhoNone) / (kWideTuningRhoFull - kWideTuningRhoNone), 0.0, 1.0);
+    if (!(share > 0)) return fit;
+  }
   CircleFitOptions final_options = o;
   final_options.tuning = o.tuning + share * (final_tuning - o.tuning);
   // No decision depends on this fit: the library's default tolerance (1e-6 relative, the

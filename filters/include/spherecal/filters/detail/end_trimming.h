@@ -26,8 +26,8 @@ pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFi
 
 /// The lag-1 correlation of the residuals of `fit`'s inliers (weight != 0) in arc order,
 /// from their first and second differences (robust to contamination and to a smooth misfit;
-/// end_trimming.cpp): ~0 for white noise, 0.68 +- 0.075 for AR(1) at 0.75 (the estimator
-/// reads low), 0.95 on the labelled real arcs; in [0, 0.95]; 0 below 40 inliers. Points in
+/// end_trimming.cpp): ~0 for white noise, 0.74 +- 0.07 for AR(1) at 0.75 (800 points about a
+/// tuning-4 fit), 0.95 on most labelled real arcs; in [0, 0.95]; 0 below 40 inliers. Points in
 /// any order (a shuffled profile is ordered by angle first).
 double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
 

@@ -45,9 +45,10 @@ struct ProfileFitOptions {
   /// Best: tuning constant (tau = tuning x sigma) of the last biweight fit, on the points the
   /// trimming and segmentation kept; the decisions themselves use 4. 5 is measured on real
   /// arcs (profile_fit.cpp, bench/results/realdata.md); 0 keeps the decisions' fit as final.
-  /// Taken in proportion to the residuals' lag-1 correlation rho: in full at rho >= 0.35
-  /// (every real arc measured), not at all at rho <= 0.2 (white noise: the decisions' fit
-  /// is final), linearly between. Must be 0 or in [2, 20].
+  /// A wider tuning (> 4) is taken in proportion to the residuals' lag-1 correlation rho: in
+  /// full at rho >= 0.35 (every real arc measured), not at all at rho <= 0.2 (white noise:
+  /// the decisions' fit is final), linearly between; a narrower one (< 4) in full. Must be
+  /// 0 or in [2, 20].
   double final_tuning = 5.0;
   /// Best only: ArcTrim on the points kept so far, about the first plausible circle, then a
   /// refit; the arc-end tests run after it. Unset: no angular cut.
