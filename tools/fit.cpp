@@ -64,6 +64,10 @@ int runFit(const FitArgs& a) {
     j["sigma"] = r.fit.sigma;
     j["iterations"] = r.fit.iterations;
     j["converged"] = r.fit.converged;
+    // Best's final-fit decision (null for the paper's methods, JSON has no NaN).
+    const auto orNull = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    j["residual_correlation"] = orNull(r.residual_correlation);
+    j["final_tuning"] = orNull(r.final_tuning);
     j["sphere_radius"] = a.radius;
     j["side"] = a.side;
     j["plane_distance"] = sc.d;
@@ -81,7 +85,12 @@ int runFit(const FitArgs& a) {
             << "\n"
             << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5)
             << "  iterations " << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)")
-            << "\n"
+            << "\n";
+  if (std::isfinite(r.final_tuning))
+    std::cout << "final fit at tuning " << fmt(r.final_tuning, 2) << " (residual correlation "
+              << (std::isfinite(r.residual_correlation) ? fmt(r.residual_correlation, 3) : std::string("not read"))
+              << "; 4: the decisions' circle)\n";
+  std::cout
             << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(center.x())
             << ", " << fmt(center.y()) << ", " << fmt(center.z()) << "]  sigma ["
             << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5) << "]"

@@ -17,6 +17,7 @@ namespace {
 using spherecal::test::runCli;
 using spherecal::test::TempDir;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
@@ -50,11 +51,22 @@ TEST(CliFit, JsonHasTheSpecKeysAndTheTruth) {
   EXPECT_LT(j["inliers"].get<int>(), s.n);
   EXPECT_GT(j["rms"].get<double>(), 0.5 * s.noise);
   EXPECT_LT(j["rms"].get<double>(), 2.0 * s.noise);
+  // Best's final-fit decision: white noise, so the decisions' tuning-4 circle is reported.
+  EXPECT_LT(j["residual_correlation"].get<double>(), 0.2);
+  EXPECT_EQ(j["final_tuning"].get<double>(), 4.0);
   // Human summary.
   const auto human = runCli("fit " + q(dir / "scan.pcd") + " --radius 15 --method paper");
   EXPECT_EQ(human.exit_code, 0) << human.err;
   EXPECT_THAT(human.out, HasSubstr("section radius"));
   EXPECT_THAT(human.out, HasSubstr("sphere centre (+y"));
+  EXPECT_THAT(human.out, Not(HasSubstr("final fit at tuning")));  // best's only
+  const auto best = runCli("fit " + q(dir / "scan.pcd") + " --radius 15");
+  EXPECT_THAT(best.out, HasSubstr("final fit at tuning 4.00 (residual correlation 0."));
+  const auto paper = runCli("fit " + q(dir / "scan.pcd") + " --radius 15 --method paper --json");
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  const nlohmann::json pj = nlohmann::json::parse(paper.out);
+  EXPECT_TRUE(pj["residual_correlation"].is_null());
+  EXPECT_TRUE(pj["final_tuning"].is_null());
 }
 
 TEST(CliFit, ErrorsExitTwoWithTheCulprit) {

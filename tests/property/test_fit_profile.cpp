@@ -428,9 +428,16 @@ TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
     EXPECT_EQ(w5.fit.circle.x, w0.fit.circle.x);
     EXPECT_EQ(w5.fit.circle.z, w0.fit.circle.z);
     EXPECT_EQ(w5.fit.circle.r, w0.fit.circle.r);
+    // The decision is reported: the correlation read and the tuning of the reported circle.
+    EXPECT_LE(w5.residual_correlation, 0.2);
+    EXPECT_EQ(w5.final_tuning, 4.0);
+    EXPECT_TRUE(std::isnan(w0.residual_correlation));  // final_tuning 0: not read
+    EXPECT_EQ(w0.final_tuning, 4.0);
     o.final_tuning = 3;
     const ProfileFitResult w3 = fitProfile(*test::toCloud<pcl::PointXYZI>(arc), o);
     narrowed += w3.fit.circle.r != w0.fit.circle.r;
+    EXPECT_TRUE(std::isnan(w3.residual_correlation));  // a narrower tuning needs no correlation
+    EXPECT_EQ(w3.final_tuning, w3.fit.circle.r != w0.fit.circle.r ? 3.0 : 4.0);
     arc.points = withAr1Noise(correlated, 0.75, 0.01, rng);
     const auto cloud = test::toCloud<pcl::PointXYZI>(arc);
     o.final_tuning = 5;
@@ -442,6 +449,8 @@ TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
     EXPECT_EQ(c5.fit.circle.x, expected.x);
     EXPECT_EQ(c5.fit.circle.z, expected.z);
     EXPECT_EQ(c5.fit.circle.r, expected.r);
+    EXPECT_GE(c5.residual_correlation, 0.35);
+    EXPECT_EQ(c5.final_tuning, 5.0);
   }
   EXPECT_GE(narrowed, 18);  // the tuning-3 fit differs from the tuning-4 one
 }

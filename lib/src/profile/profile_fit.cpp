@@ -199,7 +199,9 @@ CircleFit refitFrom(const std::vector<Eigen::Vector2d>& points, const Circle& fr
 }
 
 CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit, double final_tuning,
-                        const CircleFitOptions& o) {
+                        const CircleFitOptions& o, double& rho, double& tuning) {
+  rho = std::numeric_limits<double>::quiet_NaN();
+  tuning = o.tuning;
   // The final circle: the same Tukey fit with a wider tuning constant, from the decided
   // circle on the decided points. Real residuals correlate along the arc and undulate (issue
   // 10), so that good points near the arc ends sit at 2-3 sigma for stretches; tuning 4 gives
@@ -226,7 +228,7 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
   if (!(final_tuning > 0)) return fit;
   double share = 1.0;
   if (final_tuning > o.tuning) {
-    const double rho = residualCorrelation(used, fit);
+    rho = residualCorrelation(used, fit);
     share = std::clamp((rho - kWideTuningRhoNone) / (kWideTuningRhoFull - kWideTuningRhoNone), 0.0, 1.0);
     if (!(share > 0)) return fit;
   }
@@ -246,8 +248,10 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
     CircleFit wide = fitCircle(used, from, final_options);
     const double moved = std::hypot(wide.circle.x - from.x, wide.circle.z - from.z);
     if (wide.inliers <= fit.inliers + fit.inliers / 10 + 5 && moved < 5 * fit.sigma &&
-        std::abs(wide.circle.r - from.r) < 5 * fit.sigma)
+        std::abs(wide.circle.r - from.r) < 5 * fit.sigma) {
+      tuning = final_options.tuning;
       return wide;
+    }
   }
   return fit;
 }

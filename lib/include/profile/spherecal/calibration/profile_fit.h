@@ -2,6 +2,7 @@
 #pragma once
 /// \file One laser profile -> circle of the sphere section: filters, optional SAC for
 /// profiles with background, robust circle fit. Used by the calibration pipeline and `fit`.
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -65,6 +66,12 @@ struct ProfileFitResult {
   /// > 0): what an embedder colours a cloud with.
   pcl::Indices kept;
   pcl::Indices inliers;
+  /// Best: the lag-1 correlation of the decided circle's inlier residuals that set the final
+  /// fit's tuning (NaN when it was not read: final_tuning 0 or below 4), and the tuning the
+  /// reported circle was fitted at (4: the decisions' circle kept). NaN for the paper's
+  /// methods.
+  double residual_correlation = std::numeric_limits<double>::quiet_NaN();
+  double final_tuning = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// \throws InvalidOption naming the field (sphere_radius < 0, final_tuning not 0 or in

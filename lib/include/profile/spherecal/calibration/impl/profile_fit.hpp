@@ -4,6 +4,7 @@
 /// with the other methods are in lib/src/profile/profile_fit.cpp (spherecal::detail below).
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -55,9 +56,9 @@ constexpr double kWideTuningRhoNone = 0.2;
 constexpr double kWideTuningRhoFull = 0.35;
 /// The final wider-tuning fit (ProfileFitOptions::final_tuning, in proportion to the
 /// residuals' correlation), or `fit` when it is off, the residuals are white or it is not
-/// taken.
+/// taken. `rho`: the correlation read (NaN when none was), `tuning`: the returned circle's.
 CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& pts, CircleFit fit, double final_tuning,
-                        const CircleFitOptions& decisions);
+                        const CircleFitOptions& decisions, double& rho, double& tuning);
 /// The final circle must be the sphere's (reasons in profile_fit.cpp). `method`: null for
 /// Best, else its name. \throws DegenerateData with the reason.
 void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, double R, const char* method);
@@ -125,6 +126,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
     used_pts = &trimmed_pts;
   };
   CircleFit fit;
+  double rho = std::numeric_limits<double>::quiet_NaN(), tuning = o.tuning;  // the final fit's
   // Most profiles need no trimming: a coarse fit clearly plausible and clearly free of drift
   // is kept (profile_fit.cpp, coarseFitUsable).
   {
@@ -255,7 +257,7 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
       }
       if (probe->size() != used->size()) detail::requireSphereSection(pf, probe->size(), scale, R, nullptr);
     }
-    fit = detail::finalWiderFit(*used_pts, std::move(fit), options.final_tuning, o);
+    fit = detail::finalWiderFit(*used_pts, std::move(fit), options.final_tuning, o, rho, tuning);
     detail::requireSphereSection(fit, used->size(), scale, R, nullptr);
   };
   if (!direct_ok) {
@@ -308,6 +310,8 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
   res.inliers = detail::inlierIndices(*used, fit.weights);
   res.kept = std::move(*used);  // `finite` may share it: no longer read
   res.fit = std::move(fit);
+  res.residual_correlation = rho;
+  res.final_tuning = tuning;
   return res;
 }
 
