@@ -90,8 +90,7 @@ int runFit(const FitArgs& a) {
     std::cout << "final fit at tuning " << fmt(r.final_tuning, 2) << " (residual correlation "
               << (std::isfinite(r.residual_correlation) ? fmt(r.residual_correlation, 3) : std::string("not read"))
               << "; 4: the decisions' circle)\n";
-  std::cout
-            << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(center.x())
+  std::cout << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(center.x())
             << ", " << fmt(center.y()) << ", " << fmt(center.z()) << "]  sigma ["
             << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5) << "]"
             << (sc.clipped ? "  (section radius above R within noise: clipped to the equator)" : "")

@@ -35,7 +35,6 @@
 #include "residual_stats.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
-#include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/geometry/circle_fit.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
@@ -168,27 +167,22 @@ void report(const std::vector<ArcStats>& arcs, const std::string& title) {
   std::printf("\n\n");
 }
 
-/// The lag-1 residual correlation (detail::residualCorrelation) of best's decided circle
-/// (final_tuning 0) on the whole profile, as fitProfile sees it: what finalWiderFit reads.
-/// NaN when best refuses the profile.
+/// The lag-1 residual correlation of best's decided circle on the whole profile, as
+/// fitProfile reports it (ProfileFitResult::residual_correlation: what its final wider fit
+/// read). NaN when best refuses the profile.
 template <typename PointT>
 double decidedRho(const pcl::PointCloud<PointT>& cloud, double radius) {
   ProfileFitOptions o;
   o.sphere_radius = radius;
-  o.final_tuning = 0;
   try {
-    const ProfileFitResult b = fitProfile(cloud, o);
-    std::vector<Eigen::Vector2d> pts;
-    pts.reserve(b.kept.size());
-    for (const pcl::index_t k : b.kept) pts.emplace_back(cloud[k].x, cloud[k].z);
-    return detail::residualCorrelation(pts, b.fit);
+    return fitProfile(cloud, o).residual_correlation;
   } catch (const DegenerateData&) {
     return NAN;
   }
 }
 
 void rhoReport(const std::string& what, const std::vector<double>& rho, std::size_t refused) {
-  std::printf("Lag-1 residual correlation of best's decided circle (final_tuning 0), %s: %zu fits, %zu refused\n\n",
+  std::printf("Lag-1 residual correlation of best's decided circle, %s: %zu fits, %zu refused\n\n",
               what.c_str(), rho.size(), refused);
   std::printf("| min | p1 | p10 | median | p90 | p99 | max | < 0.2 (none) | < 0.35 (not in full) |\n"
               "|---|---|---|---|---|---|---|---|---|\n");
@@ -289,13 +283,11 @@ int runSim(const std::string& preset, int seeds) {
           measure(prof, sim.truth.sphere_radius_true, a))
         arcs.push_back(a);
       const Eigen::Vector2d truth(sim.truth.samples[i].center_scanner.x(), sim.truth.samples[i].center_scanner.z());
-      const double r = decidedRho(cloud, cfg.sphere_radius);
-      if (std::isfinite(r)) rho.push_back(r);
-      else ++rho_refused;
       try {
         ProfileFitOptions o;
         o.sphere_radius = cfg.sphere_radius;
         const ProfileFitResult b = fitProfile(cloud, o);
+        rho.push_back(b.residual_correlation);
         err_best.push_back((Eigen::Vector2d(b.fit.circle.x, b.fit.circle.z) - truth).norm());
         if (err_best.back() > worst) {
           worst = err_best.back();
@@ -306,6 +298,7 @@ int runSim(const std::string& preset, int seeds) {
         if (sphere_points) kept_best.push_back(double(b.used_points) / double(sphere_points));
       } catch (const DegenerateData&) {
         ++fail_best;
+        ++rho_refused;
       }
       try {
         const bench::PlainFit p = bench::plainFit(cloud, cfg.sphere_radius);

@@ -370,7 +370,7 @@ double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const Circle
     ++m;
   }
   if (m < kMinCorrelationResiduals) return 0.0;
-  if (!ordered) {  // shuffled input: order by angle about the arc's middle direction
+  if (!ordered) {  // shuffled input: the residuals above, reordered by angle about the arc's middle
     double ux = 0, uz = 0;
     if (!arcDirection(pts, fit, ux, uz)) return 0.0;
     static thread_local std::vector<std::pair<double, double>> items;  // (angle, residual)
@@ -378,7 +378,7 @@ double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const Circle
     for (std::size_t i = 0; i < pts.size(); ++i) {
       if (fit.weights[i] == 0) continue;
       const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
-      items.emplace_back(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), std::sqrt(dx * dx + dz * dz) - c.r);
+      items.emplace_back(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), dv[items.size()]);
     }
     std::sort(items.begin(), items.end(),
               [](const std::pair<double, double>& a, const std::pair<double, double>& b) { return a.first < b.first; });
