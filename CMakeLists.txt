@@ -18,6 +18,9 @@ option(SPHERECAL_BUILD_BENCH "Build the benchmarks" ON)
 option(SPHERECAL_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SPHERECAL_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan + UBSan)" OFF)
 set(SPHERECAL_FUZZ_SECONDS 10 CACHE STRING "How long each fuzz target runs as a ctest test")
+# The Python module (python/, `import spherecal`): on when Python 3's development files and
+# pybind11 are found (Debian: python3-dev, pybind11-dev); OFF skips it.
+option(SPHERECAL_PYTHON "Build the Python module (pybind11) when Python 3 and pybind11 are found" ON)
 
 if(SPHERECAL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -66,6 +69,10 @@ if(SPHERECAL_BUILD_TESTS)
 endif()
 if(SPHERECAL_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SPHERECAL_PYTHON AND NOT SPHERECAL_FUZZ AND NOT SPHERECAL_SANITIZE
+   AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
 endif()
 if(SPHERECAL_FUZZ)
   enable_testing()
