@@ -315,7 +315,7 @@ Dataset loadDataset(const fs::path& manifest) {
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center", "nominal"});
     const YAML::Node poses = m.map(root, "poses", "poses");
-    m.checkKeys(poses, "poses.", {"file", "convention"});
+    m.checkKeys(poses, "poses.", {"file", "convention", "tool", "frame"});
 
     ds.setup = parseSetup(m.scalar(root, "setup", "setup"), shown + ": setup");
     ds.units = m.scalar(root, "units", "units");
@@ -384,6 +384,11 @@ Dataset loadDataset(const fs::path& manifest) {
     if (file.empty()) m.fail("poses.file", "empty, expected a file name");
     ds.convention = parsePoseConvention(m.scalar(poses, "convention", "poses.convention"),
                                         shown + ": poses.convention");
+    for (const char* key : {"tool", "frame"})
+      if (const std::optional<std::string> v = m.optionalScalar(poses, key, std::string("poses.") + key)) {
+        if (v->empty()) m.fail(std::string("poses.") + key, "empty, expected the name of a frame");
+        (key[0] == 't' ? ds.pose_tool : ds.pose_frame) = *v;
+      }
     loadPoses(ds, manifest.parent_path(), shown, file);
   } catch (const YAML::Exception& e) {
     // Conversion errors inside yaml-cpp (should not happen: we read scalars as text).

@@ -70,6 +70,8 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   y << "poses:\n";
   y << "  file: " << yamlScalar(poses_file_name) << '\n';
   y << "  convention: " << toString(dataset.convention) << '\n';
+  if (!dataset.pose_tool.empty()) y << "  tool: " << yamlScalar(dataset.pose_tool) << '\n';
+  if (!dataset.pose_frame.empty()) y << "  frame: " << yamlScalar(dataset.pose_frame) << '\n';
   writeFileAtomic(manifest_path, y.str());
 }
 

@@ -43,6 +43,10 @@ struct Dataset {
   Side center_side = Side::Plus;   ///< manifest center_side (kSideAuto for auto)
   std::filesystem::path poses_path;
   PoseConvention convention = PoseConvention::Quaternion;
+  /// Manifest `poses.tool` / `poses.frame` (optional, spherecal import writes them): the poses
+  /// are the TCP of this tool ("UTOOL 4") in this user frame ("UFRAME 1"), not the flange in
+  /// the base. Empty: the flange / the base. T_BE, T_EC and p_E / p_B then refer to them.
+  std::string pose_tool, pose_frame;
   AlignedVector<DatasetSample> samples;
   /// Manifest `section_band: [low, high]` (optional): the band of section radii r / R the
   /// calibration trusts (RadiusBand on the calibrate path). Method paper uses only calibrate
