@@ -1,6 +1,6 @@
 # The library is built room by room (static, PIC) so each room and its tests build on their
 # own; spherecal::spherecal is the interface target that links them all.
-set(SPHERECAL_ROOMS core geometry io vendor sample_consensus profile registration sim calibration report planning)
+set(SPHERECAL_ROOMS core geometry io vendor sample_consensus profile registration sim calibration report planning json)
 set(_prev "")
 foreach(room IN LISTS SPHERECAL_ROOMS)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
@@ -62,6 +62,10 @@ target_link_libraries(spherecal_report PUBLIC spherecal_calibration spherecal_io
 # planning: pose-set design and checks (`plan`, `check`); nothing but tools depends on it.
 target_link_libraries(spherecal_planning PUBLIC spherecal_registration spherecal_geometry spherecal_sim
   spherecal_vendor spherecal_io PRIVATE yaml-cpp)
+
+# json: the `fit --json` object, shared by the CLI and the Python module (python/).
+target_link_libraries(spherecal_json PUBLIC spherecal_calibration
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 
 add_library(spherecal INTERFACE)
 target_link_libraries(spherecal INTERFACE ${_targets})

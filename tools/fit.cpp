@@ -6,12 +6,11 @@
 #include <iostream>
 #include <memory>
 
-#include <nlohmann/json.hpp>
-
 #include "command.h"
 #include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/json/fit_json.h"
 
 namespace spherecal::cli {
 namespace {
@@ -49,32 +48,8 @@ int runFit(const FitArgs& a) {
   const Eigen::Vector3d center = centerWithSide(m.observation, side);
   const Circle& c = r.fit.circle;
   const Eigen::Vector3d sd = sc.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
-  if (a.json) {
-    nlohmann::json j;
-    j["scan"] = a.scan;
-    j["method"] = a.method;
-    j["points"] = r.points;
-    j["used_points"] = r.used_points;
-    j["inliers"] = r.fit.inliers;
-    j["outliers"] = r.outliers;
-    j["section_radius"] = c.r;
-    j["section_radius_sigma"] = std::sqrt(std::max(r.fit.covariance(2, 2), 0.0));
-    j["circle_center"] = {c.x, c.z};
-    j["rms"] = r.fit.rms;
-    j["sigma"] = r.fit.sigma;
-    j["iterations"] = r.fit.iterations;
-    j["converged"] = r.fit.converged;
-    // Best's final-fit decision (null for the paper's methods, JSON has no NaN).
-    const auto orNull = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
-    j["residual_correlation"] = orNull(r.residual_correlation);
-    j["final_tuning"] = orNull(r.final_tuning);
-    j["sphere_radius"] = a.radius;
-    j["side"] = a.side;
-    j["plane_distance"] = sc.d;
-    j["clipped"] = sc.clipped;
-    j["center_scanner"] = {center.x(), center.y(), center.z()};
-    j["center_sigma"] = {sd.x(), sd.y(), sd.z()};
-    std::cout << j.dump(2) << '\n';
+  if (a.json) {  // the library's serialiser, shared with the Python module
+    std::cout << fitJson(m, {a.scan, a.method, a.radius, side}) << '\n';
     return 0;
   }
   std::cout << "scan: " << a.scan << "  (method " << a.method << ")\n"
