@@ -1,0 +1,164 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""calibrate against `spherecal calibrate`'s result YAML, byte for byte; in memory; errors."""
+import csv
+
+import numpy as np
+import pytest
+
+import spherecal
+from conftest import SAMPLE, cli_error, run_cli
+
+
+def cli_result(tmp_path, manifest, *extra):
+    out = tmp_path / "cli.result.yaml"
+    run_cli("calibrate", manifest, "-o", out, "-q", *extra)
+    return out.read_bytes()
+
+
+def module_result(tmp_path, cal):
+    out = tmp_path / "module.result.yaml"
+    cal.to_yaml(out)
+    return out.read_bytes()
+
+
+def test_sample_equals_cli_result_yaml(tmp_path):
+    manifest = str(SAMPLE / "dataset.yaml")
+    want = cli_result(tmp_path, manifest)
+    cal = spherecal.calibrate(manifest)
+    assert module_result(tmp_path, cal) == want
+    assert cal.yaml().encode() == want
+    # reading the CLI's file back gives the same numbers, bit for bit
+    back = spherecal.load_result(tmp_path / "cli.result.yaml")
+    np.testing.assert_array_equal(back.matrix, cal.matrix)
+    assert back.yaml().encode() == want
+    assert cal.rigid and cal.matrix.shape == (4, 4) and cal.setup == "eye-to-hand"
+    assert len(cal.residuals) == 30 and cal.residual_array.shape == (30,)
+    assert [m["name"] for m in cal.models] == ["rigid", "rigid+radius", "rigid+scale", "affine"]
+    assert sum(m["chosen"] for m in cal.models) == 1
+    assert set(cal.sigmas) == {"translation_mm", "rotation_deg", "sphere_center_mm"}
+    np.testing.assert_array_equal(np.sqrt(np.diag(cal.covariance))[3:6], cal.sigmas["translation_mm"])
+    unused = [s for s in cal.residuals if not s.used]
+    assert all(s.reason for s in unused)
+
+
+@pytest.mark.parametrize("extra,kwargs", [
+    (["--method", "paper"], dict(method="paper")),
+    (["--robot-sigma", "0.05", "--no-loo"], dict(robot_sigma=0.05, leave_one_out=False)),
+    (["--model", "rigid+radius", "--gate", "3.5"], dict(model="rigid+radius", gate=3.5)),
+])
+def test_options_equal_the_cli(tmp_path, extra, kwargs):
+    manifest = str(SAMPLE / "dataset.yaml")
+    assert module_result(tmp_path, spherecal.calibrate(manifest, **kwargs)) == cli_result(tmp_path, manifest, *extra)
+
+
+@pytest.mark.parametrize("key", [("paper", 7), ("eye-in-hand", 3)])
+def test_simulator_seeds_equal_the_cli(tmp_path, sim_dirs, key):
+    manifest = str(sim_dirs[key] / "dataset.yaml")
+    assert module_result(tmp_path, spherecal.calibrate(manifest)) == cli_result(tmp_path, manifest)
+
+
+def read_samples(manifest_dir):
+    rows = []
+    with open(manifest_dir / "poses.csv", newline="") as f:
+        lines = [ln for ln in f if ln.strip() and not ln.lstrip().startswith("#")]
+    for row in csv.DictReader(lines):
+        values = [float(row[k]) for k in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+        points = spherecal.load_profile(manifest_dir / row["scan"])
+        extra = {"scan": row["scan"], "role": row.get("role") or "calibrate"}
+        if row.get("side"):
+            extra["side"] = row["side"]
+        rows.append((points, values, extra))
+    return rows
+
+
+def test_in_memory_calibrate_equals_the_manifest(tmp_path):
+    manifest = str(SAMPLE / "dataset.yaml")
+    ref = spherecal.calibrate(manifest)
+    samples = read_samples(SAMPLE)
+    cal = spherecal.calibrate_samples(samples, setup="eye-to-hand", radius=15.0, convention="abb",
+                                      center_side="+y", dataset=manifest)
+    assert cal.yaml() == ref.yaml()
+    # poses as 4x4 matrices from pose_from: the same
+    as_matrix = [(p, spherecal.pose_from(v, "abb"), e) for p, v, e in samples]
+    assert spherecal.calibrate_samples(as_matrix, "eye-to-hand", 15.0, dataset=manifest).yaml() == ref.yaml()
+
+
+def test_simulate_in_memory(tmp_path, cli):
+    sim = spherecal.simulate("paper", 7)
+    assert len(sim.profiles) == 30 and sim.profiles[0].dtype == np.float32
+    truth = sim.truth
+    assert truth["transform"].shape == (4, 4) and truth["seed"] == 7
+    # written, it is the CLI's dataset file for file
+    sim.write(tmp_path / "py")
+    cli("simulate", "--preset", "paper", "--seed", 7, "-o", tmp_path / "cli", "-q")
+    for name in ["dataset.yaml", "poses.csv", "truth.yaml", "scans/000.pcd", "scans/029.pcd"]:
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    # calibrated in memory it finds the truth within the noise
+    cal = sim.calibrate()
+    err = np.abs(cal.matrix[:3, 3] - truth["transform"][:3, 3])
+    assert (err < 5 * cal.sigmas["translation_mm"] + 0.01).all(), (err, cal.sigmas)
+    cal2 = spherecal.calibrate_samples(sim.samples(), sim.setup, sim.sphere_radius, center_side="+y")
+    assert cal2.yaml() == cal.yaml()
+
+
+def test_apply_maps_profiles_into_the_flange():
+    manifest = SAMPLE / "dataset.yaml"
+    cal = spherecal.calibrate(str(manifest), leave_one_out=False)
+    rows = read_samples(SAMPLE)
+    pts, values, _ = rows[4]
+    T_BE = spherecal.pose_from(values, "abb")
+    got = spherecal.apply(cal, pts, values, convention="abb")
+    q = np.c_[pts[:, 0], np.zeros(len(pts)), pts[:, 2], np.ones(len(pts))].astype(np.float64)
+    want = (np.linalg.inv(T_BE) @ cal.matrix @ q.T).T[:, :3]  # eye-to-hand: scanner -> base -> flange
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    # a sample's centre c_i, mapped by the same matrices, lies its residual e_i from p_E
+    s = cal.residuals[4]
+    c = (np.linalg.inv(T_BE) @ cal.matrix @ np.r_[s.center_scanner, 1.0])[:3]
+    assert abs(np.linalg.norm(c - cal.sphere_center) - s.residual) < 1e-9
+
+
+def test_calibrate_errors_carry_the_cli_message(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((SAMPLE / "dataset.yaml").read_text().replace("radius:", "radus:"))
+    (tmp_path / "poses.csv").write_text((SAMPLE / "poses.csv").read_text())
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.calibrate(bad)
+    assert str(e.value) == cli_error("calibrate", bad, "-o", tmp_path / "x.yaml")
+    missing = tmp_path / "none.yaml"
+    with pytest.raises(spherecal.IoError) as e:
+        spherecal.calibrate(missing)
+    assert str(e.value) == cli_error("calibrate", missing)
+    manifest = SAMPLE / "dataset.yaml"
+    with pytest.raises(ValueError) as e:
+        spherecal.calibrate(manifest, robot_sigma=-1)
+    assert str(e.value) == cli_error("calibrate", manifest, "--robot-sigma", "-1")
+    with pytest.raises(ValueError) as e:
+        spherecal.calibrate(manifest, model="quadratic")
+    assert str(e.value) == cli_error("calibrate", manifest, "--model", "quadratic")
+    with pytest.raises(spherecal.InvalidInputError, match=r"^samples\[0\]: pose: quaternion norm 2, expected 1"):
+        spherecal.calibrate_samples([(np.zeros((3, 3)), [0, 0, 0, 2, 0, 0, 0])], "eye-to-hand", 15)
+
+
+def test_pose_conventions_round_trip():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=4)
+    T = spherecal.pose_from([10, -20, 30, *(q / np.linalg.norm(q))], "quaternion")
+    for conv in spherecal.pose_conventions():
+        values = spherecal.pose_to(T, conv)
+        assert len(values) == 3 + len(spherecal.rotation_columns(conv))
+        np.testing.assert_allclose(spherecal.pose_from(values, conv), T, atol=1e-12)
+    with pytest.raises(spherecal.InvalidInputError, match="quaternion norm"):
+        spherecal.pose_from([0, 0, 0, 1, 1, 0, 0], "abb")
+    with pytest.raises(spherecal.InvalidInputError, match="convention: unknown"):
+        spherecal.pose_from([0, 0, 0, 1, 0, 0, 0], "abc")
+
+
+def test_report_writes_the_html(tmp_path):
+    cal = spherecal.calibrate(str(SAMPLE / "dataset.yaml"), leave_one_out=False)
+    out = tmp_path / "r.html"
+    try:
+        spherecal.report(cal, out, dataset=SAMPLE / "dataset.yaml")
+    except spherecal.IoError as e:  # no libjs-vega (scripts/install-deps installs it)
+        pytest.skip(str(e))
+    text = out.read_text()
+    assert text.startswith("<!DOCTYPE html>") or "<html" in text[:200]
