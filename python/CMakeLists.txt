@@ -27,13 +27,17 @@ set_target_properties(spherecal_python PROPERTIES
   OUTPUT_NAME _spherecal
   LIBRARY_OUTPUT_DIRECTORY ${_pkg})
 target_link_libraries(spherecal_python PRIVATE spherecal spherecal_sim)
-# The package's pure-Python part beside the extension, copied at build time (edits show up
-# on the next build).
+# The package's pure-Python part beside the extension, copied whenever a source changes.
 set(_py_files __init__.py __init__.pyi py.typed)
+set(_copied "")
 foreach(f IN LISTS _py_files)
-  add_custom_command(TARGET spherecal_python POST_BUILD
-    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/spherecal/${f} ${_pkg}/${f})
+  add_custom_command(OUTPUT ${_pkg}/${f}
+    COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/spherecal/${f} ${_pkg}/${f}
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/spherecal/${f})
+  list(APPEND _copied ${_pkg}/${f})
 endforeach()
+add_custom_target(spherecal_python_files ALL DEPENDS ${_copied})
+add_dependencies(spherecal_python spherecal_python_files)
 
 # Where Debian's python3 imports it: /usr/lib/python3/dist-packages for prefix /usr,
 # <prefix>/lib/python3.X/dist-packages otherwise (/usr/local: on Debian's default sys.path).

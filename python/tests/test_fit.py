@@ -167,3 +167,17 @@ def test_threads_fit_in_parallel_with_the_same_results():
     for t in threads:
         t.join()
     assert out[0] == ref and out[1] == ref
+
+
+def test_stub_and_help_name_every_public_name():
+    import inspect
+    import pathlib
+    import pydoc
+    stub = (pathlib.Path(spherecal.__file__).parent / "__init__.pyi").read_text()
+    for name in spherecal.__all__:
+        assert f"def {name}(" in stub or f"class {name}" in stub or f"{name}:" in stub, name
+        obj = getattr(spherecal, name)
+        if callable(obj) and not isinstance(obj, type):
+            assert inspect.getdoc(obj), name
+    text = pydoc.render_doc(spherecal, renderer=pydoc.plaintext)
+    assert "fit_profile" in text and "calibrate_samples" in text and "spherecal fit --json" in text
