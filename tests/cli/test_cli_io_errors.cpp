@@ -172,18 +172,26 @@ TEST_F(CliIoErrors, ScanWithoutZField) {
   expectRejected(ds_.dir, {"scans/001.pcd", "no field 'z'"});
 }
 
+// Issue 28: a valid PCD without a finite point is a rejected sample, not invalid input.
+void expectSampleRejected(const fs::path& dir, const std::string& line) {
+  const CliResult r = runIn(dir, "calibrate dataset.yaml -o out.result.yaml --quiet --no-loo");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr(line));
+  EXPECT_TRUE(fs::exists(dir / "out.result.yaml"));
+}
+
 TEST_F(CliIoErrors, ScanAllNaN) {
   pcl::PointCloud<pcl::PointXYZ> nans;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int i = 0; i < 50; ++i) nans.push_back(pcl::PointXYZ(nan, nan, nan));
   nans.is_dense = false;
   writeProfile(nans, ds_.dir / "scans/004.pcd", PcdEncoding::BinaryCompressed);
-  expectRejected(ds_.dir, {"scans/004.pcd", "no finite point"});
+  expectSampleRejected(ds_.dir, "scans/004.pcd: no finite point (50 points in the file, all NaN or inf)");
 }
 
 TEST_F(CliIoErrors, ScanEmpty) {
   writeProfile(pcl::PointCloud<pcl::PointXYZ>(), ds_.dir / "scans/004.pcd", PcdEncoding::Ascii);
-  expectRejected(ds_.dir, {"scans/004.pcd", "no finite point"});
+  expectSampleRejected(ds_.dir, "scans/004.pcd: no finite point (0 points in the file)");
 }
 
 // PCL's own converter: its ascii, binary and binary_compressed outputs load identically.

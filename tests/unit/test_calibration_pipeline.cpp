@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <string>
 
 #include "spherecal/calibration/calibrate.h"
@@ -177,6 +178,83 @@ TEST(SectionBand, ManifestKeySetsTheBandAndBadValuesAreRefusedByKey) {
       EXPECT_NE(std::string(e.what()).find("section_band"), std::string::npos) << e.what();
     }
   }
+}
+
+// Issue 28: a scan with no finite point, or too few for a circle, is a rejected sample with
+// its reason, as a failed fit is; the calibration goes on with the rest.
+TEST(UnusableScan, EmptyOrTinyProfileIsMeasuredAsRejectedWithItsReason) {
+  ProfileFitOptions fo;
+  fo.sphere_radius = 15;
+  pcl::PointCloud<pcl::PointXYZI> cloud;
+  const ProfileMeasurement none = measureProfile(cloud, fo);
+  EXPECT_FALSE(none.ok);
+  EXPECT_EQ(none.reason, "no finite point");
+  for (int n = 1; n <= 2; ++n) {
+    SCOPED_TRACE(n);
+    pcl::PointXYZI p;
+    p.x = static_cast<float>(n);
+    p.y = 0;
+    p.z = 80;
+    cloud.push_back(p);
+    const ProfileMeasurement few = measureProfile(cloud, fo);
+    EXPECT_FALSE(few.ok);
+    EXPECT_NE(few.reason.find("too few points for a circle: " + std::to_string(n) + " finite point"),
+              std::string::npos)
+        << few.reason;
+    EXPECT_FALSE(std::isfinite(few.section_radius));
+  }
+}
+
+TEST(UnusableScan, AllNanScanIsARejectedSampleAndTooManyStillRefuse) {
+  const Dataset ds = loadDataset(kSample);
+  // From files: one calibrate scan replaced by an all-NaN PCD (a profiler's missed trigger).
+  test::TempDir dir;
+  const fs::path manifest = manifestWith(dir, "");
+  fs::remove(dir / "scans");
+  fs::create_directory_symlink(kSample.parent_path() / "scans", dir / "orig");
+  fs::create_directory(dir / "scans");
+  std::size_t blank = ds.samples.size();
+  for (std::size_t i = 0; i < ds.samples.size(); ++i) {
+    const fs::path name = fs::path(ds.samples[i].scan).filename();
+    if (blank == ds.samples.size() && ds.samples[i].role == Role::Calibrate) {
+      blank = i;
+      pcl::PointCloud<pcl::PointXYZ> nans;
+      const float nan = std::numeric_limits<float>::quiet_NaN();
+      for (int k = 0; k < 800; ++k) nans.push_back(pcl::PointXYZ(nan, nan, nan));
+      nans.is_dense = false;
+      writeProfile(nans, dir / "scans" / name, PcdEncoding::Binary);
+    } else {
+      fs::create_symlink(dir / "orig" / name, dir / "scans" / name);
+    }
+  }
+  ASSERT_LT(blank, ds.samples.size());
+  CalibrationOptions o;
+  o.leave_one_out = false;
+  const Dataset with_blank = loadDataset(manifest);
+  const CalibrationResult r = calibrate(with_blank, o);
+  const SampleResult& s = r.samples.at(blank);
+  EXPECT_FALSE(s.used);
+  EXPECT_EQ(s.weight, 0);
+  EXPECT_EQ(s.reason, "no finite point (800 points in the file, all NaN or inf)");
+  EXPECT_FALSE(std::isfinite(s.section_radius));
+  const CalibrationResult full = calibrate(ds, o);
+  EXPECT_EQ(r.calibrate.count + 1, full.calibrate.count);
+  // verify reports it the same way.
+  const CalibrationResult v = verifyCalibration(full, with_blank, o);
+  EXPECT_FALSE(v.samples.at(blank).used);
+  EXPECT_EQ(v.samples.at(blank).reason, s.reason);
+  EXPECT_EQ(v.verify->count + 1, verifyCalibration(full, ds, o).verify->count);
+
+  // From memory: every calibrate profile but three empty: too few samples remain.
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
+  int kept = 0;
+  for (const DatasetSample& d : ds.samples) {
+    const bool keep = d.role == Role::Calibrate && kept < 3;
+    kept += keep;
+    clouds.push_back(keep ? loadProfile(d.scan_path, ds.unit_scale).cloud
+                          : pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>());
+  }
+  EXPECT_THROW(calibrate(ds, [&](std::size_t i) { return clouds[i]; }, o), DegenerateData);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <pcl/exceptions.h>
 #include <pcl/io/pcd_io.h>
 
+#include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/profile.h"
@@ -73,9 +74,9 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
 
 pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
                                              const Dataset& dataset, const ApplyOptions& options) {
+  // A scan without a finite point adds no point (calibrate rejects its sample).
   const ProfileSource from_files = [&dataset](std::size_t i) {
-    Profile p = loadProfile(dataset.samples[i].scan_path, dataset.unit_scale);
-    return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(p.cloud);
+    return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale).cloud;
   };
   return applyCalibration(calibration, dataset, from_files, options);
 }

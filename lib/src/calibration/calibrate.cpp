@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
 
 #include "spherecal/calibration/measure.h"
@@ -22,12 +23,22 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using Measured = ProfileMeasurement;
 
-Measured measure(const DatasetSample& sample, const pcl::PointCloud<pcl::PointXYZI>& cloud,
-                 double sphere_radius, ProfileFitMethod method, const ProfileFitOptions& base) {
+/// The scan of sample i: its points, or none and why (a rejected sample, issue 28).
+using ScanSource = std::function<ScanProfile(std::size_t sample_index)>;
+
+Measured measure(const DatasetSample& sample, const ScanProfile& scan, double sphere_radius,
+                 ProfileFitMethod method, const ProfileFitOptions& base) {
+  if (!scan.unusable.empty()) {  // handled as a failed fit
+    Measured m;
+    m.observation.T_BE = sample.T_BE;
+    m.observation.side = sample.side;
+    m.reason = scan.unusable;
+    return m;
+  }
   ProfileFitOptions fit_options = base;
   fit_options.method = method;
   fit_options.sphere_radius = sphere_radius;
-  return measureProfile(cloud, fit_options, sample.T_BE, sample.side);
+  return measureProfile(*scan.cloud, fit_options, sample.T_BE, sample.side);
 }
 
 std::string shortNumber(double v) { return formatSignificant(v, 4); }
@@ -93,11 +104,18 @@ SampleResult evaluate(Setup setup, const ScannerTransform& transform, const Eige
   return s;
 }
 
-/// Profiles from the dataset's PCD files.
-ProfileSource filesOf(const Dataset& dataset) {
-  return [&dataset](std::size_t i) {
-    Profile p = loadProfile(dataset.samples[i].scan_path, dataset.unit_scale);
-    return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(p.cloud);
+/// Profiles from the dataset's PCD files; a valid PCD without a finite point is unusable.
+ScanSource filesOf(const Dataset& dataset) {
+  return [&dataset](std::size_t i) { return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale); };
+}
+
+/// Profiles from a caller's source (an empty cloud is measured as "no finite point").
+ScanSource scansOf(const ProfileSource& source) {
+  return [&source](std::size_t i) {
+    ScanProfile scan;
+    scan.cloud = source(i);
+    SPHERECAL_ASSERT(scan.cloud != nullptr);
+    return scan;
   };
 }
 
@@ -233,12 +251,9 @@ void validateCalibrationOptions(const CalibrationOptions& options) {
   validateHandEyeOptions(options.hand_eye);
 }
 
-CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
-  return calibrate(dataset, filesOf(dataset), options);
-}
+namespace {
 
-CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
-                            const CalibrationOptions& options) {
+CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
   validateCalibrationOptions(options);
   const std::size_t n = dataset.samples.size();
   const ProfileFitMethod fit_method = profileFitMethodFor(options.method);
@@ -246,9 +261,7 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
-    const auto cloud = source(i);
-    SPHERECAL_ASSERT(cloud != nullptr);
-    measured[i] = measure(dataset.samples[i], *cloud, dataset.sphere_radius, fit_method, options.profile_fit);
+    measured[i] = measure(dataset.samples[i], source(i), dataset.sphere_radius, fit_method, options.profile_fit);
   }
 
   // The section band (RadiusBand, Liu 2021 sec. 2.1; manifest section_band): per sample
@@ -371,6 +384,8 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   result.sphere_radius = dataset.sphere_radius;
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
+  result.pose_tool = dataset.pose_tool;
+  result.pose_frame = dataset.pose_frame;
   result.notes = solution.notes;
   result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (n_out_of_band > 0)
@@ -483,6 +498,17 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   return result;
 }
 
+}  // namespace
+
+CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
+  return calibrateScans(dataset, filesOf(dataset), options);
+}
+
+CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
+                            const CalibrationOptions& options) {
+  return calibrateScans(dataset, scansOf(source), options);
+}
+
 CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
                                     const CalibrationOptions& options) {
   validateCalibrationOptions(options);
@@ -512,7 +538,9 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   result.sphere_radius = dataset.sphere_radius;
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
-  const ProfileSource source = filesOf(dataset);
+  result.pose_tool = dataset.pose_tool;
+  result.pose_frame = dataset.pose_frame;
+  const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
   result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
@@ -520,7 +548,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    Measured m = measure(sample, *source(i), dataset.sphere_radius, fit_method, options.profile_fit);
+    Measured m = measure(sample, source(i), dataset.sphere_radius, fit_method, options.profile_fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, sample, m));
     markBand(band, result.samples.back(), m.section_radius);

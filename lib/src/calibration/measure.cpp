@@ -1,15 +1,43 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "spherecal/calibration/measure.h"
 
+#include <pcl/memory.h>
+
 #include "spherecal/error.h"
+#include "spherecal/io/profile.h"
 
 namespace spherecal {
+
+ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale) {
+  ScanProfile scan;
+  try {
+    scan.cloud = loadProfile(path, unit_scale).cloud;
+  } catch (const InvalidInput& e) {
+    // parseProfile's one refusal of a well-formed file (io/profile.h): "<file>: no finite
+    // point (...)". Everything else (not a PCD, truncated, no x field) stays an error.
+    const std::string what = e.what();
+    const std::string shown = path.string() + ": ";
+    if (what.rfind(shown + "no finite point", 0) != 0) throw;
+    scan.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+    scan.unusable = what.substr(shown.size());
+  }
+  return scan;
+}
 
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
                                   const Eigen::Isometry3d& T_BE, Side side) {
   ProfileMeasurement m;
   m.observation.T_BE = T_BE;
   m.observation.side = side;
+  if (cloud.empty()) {
+    m.reason = "no finite point";
+    return m;
+  }
+  if (cloud.size() < 3) {
+    m.reason = "too few points for a circle: " + std::to_string(cloud.size()) + " finite point" +
+               (cloud.size() == 1 ? "" : "s") + ", need at least 3";
+    return m;
+  }
   try {
     m.fit = fitProfile(cloud, options);
     m.section_radius = m.fit.fit.circle.r;

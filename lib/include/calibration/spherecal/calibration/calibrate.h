@@ -73,10 +73,11 @@ using ProfileSource =
 void validateCalibrationOptions(const CalibrationOptions& options);
 
 /// Calibrate from the dataset's PCD files. A profile that cannot be read throws (IoError /
-/// InvalidInput naming the file); a profile that reads but cannot be fitted is reported as
-/// a rejected sample with its reason. \throws DegenerateData when the usable samples cannot
-/// determine the transform, ImplausibleCalibration when the solution fails the plausibility
-/// test (options.check_plausibility).
+/// InvalidInput naming the file); a profile that reads but cannot be fitted, or holds no
+/// finite point or too few for a circle, is reported as a rejected sample with its reason.
+/// \throws DegenerateData when the usable samples cannot determine the transform,
+/// ImplausibleCalibration when the solution fails the plausibility test
+/// (options.check_plausibility).
 CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options);
 /// Same, with profiles from `source`.
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,

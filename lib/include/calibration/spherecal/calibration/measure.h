@@ -3,6 +3,7 @@
 /// \file One profile measured for the hand-eye solve: the section circle (fitProfile), the
 /// sphere centre (eq. 3) and the solver's observation, or the reason it gave none. What
 /// `calibrate`, `verify` and `fit` do with each profile.
+#include <filesystem>
 #include <limits>
 #include <string>
 
@@ -26,9 +27,23 @@ struct ProfileMeasurement {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
+/// A dataset's scan as calibration reads it (issue 28): the finite points (mm, scanner
+/// frame), or none with `unusable` saying why when the file is a valid PCD without a finite
+/// point (a profiler writes one whenever the sphere is not seen: shadow, out of range, a
+/// missed trigger). Such a scan is a rejected sample, not an invalid dataset.
+struct ScanProfile {
+  pcl::PointCloud<pcl::PointXYZI>::ConstPtr cloud;  ///< never null; empty when `unusable`
+  std::string unusable;  ///< e.g. "no finite point (800 points in the file, all NaN or inf)"
+};
+
+/// loadProfile, except that a readable PCD without a finite point gives an empty cloud and
+/// its reason. \throws IoError / InvalidInput as loadProfile for a file that is not a valid PCD.
+ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale);
+
 /// Fit `cloud` with `options` (options.sphere_radius > 0 is R), turn the circle into the
 /// sphere centre and the observation with pose `T_BE` and `side` (+1, -1 or kSideAuto).
-/// A profile that cannot give a centre is returned with ok = false and its reason.
+/// A profile that cannot give a centre is returned with ok = false and its reason (an empty
+/// cloud: "no finite point"; fewer than 3 points: "too few points for a circle ...").
 /// \throws InvalidInput for bad options (as fitProfile).
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
                                   const Eigen::Isometry3d& T_BE = Eigen::Isometry3d::Identity(),
