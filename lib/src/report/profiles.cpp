@@ -2,6 +2,7 @@
 // The report's per-profile panels: the profile fit redone on each scan, each point classed
 // by the indices fitProfile returns (kept, inliers).
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/measure.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/io/profile.h"
@@ -21,10 +22,15 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   std::vector<ProfileView> views;
   views.reserve(dataset.samples.size());
   for (const DatasetSample& sample : dataset.samples) {
-    const Profile profile = loadProfile(sample.scan_path, dataset.unit_scale);
+    const ScanProfile profile = loadScanProfile(sample.scan_path, dataset.unit_scale);
     ProfileView v;
     v.scan = sample.scan;
     v.points = profile.cloud->size();
+    if (!profile.unusable.empty()) {  // a rejected sample: a PCD without a finite point
+      v.reason = profile.unusable;
+      views.push_back(std::move(v));
+      continue;
+    }
     v.x.reserve(v.points);
     v.z.reserve(v.points);
     for (const pcl::PointXYZI& p : *profile.cloud) {
