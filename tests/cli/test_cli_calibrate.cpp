@@ -323,6 +323,46 @@ TEST_F(CliCalibrateDegenerate, NoCalibrateProfileFitsQuotesACalibrateSample) {
   EXPECT_NE(run.err.find("(first: " + first_calibrate + ": "), std::string::npos) << run.err;
 }
 
+// Issue 28: a profiler writes a scan without a finite point whenever the sphere is not seen
+// (triangulation shadow, out of range, a missed trigger). It is a rejected sample with its
+// reason in the summary, the result and the report; calibrate, verify and batch go on.
+TEST_F(CliCalibrateDegenerate, AllNanScanIsARejectedSampleInCalibrateVerifyAndBatch) {
+  const std::filesystem::path ds = tmp_.path() / "ds";
+  std::ostringstream pcd;
+  pcd << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 800\nHEIGHT 1\nPOINTS 800\nDATA ascii\n";
+  for (int k = 0; k < 800; ++k) pcd << "nan nan nan\n";
+  std::ofstream(ds / "scans/002.pcd") << pcd.str();
+  const std::string reason = "no finite point (800 points in the file, all NaN or inf)";
+  const CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(result_) + " --report " +
+                            q(tmp_.path() / "r.html") + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("scans/002.pcd: " + reason), std::string::npos) << run.out;
+  const spherecal::CalibrationResult r = spherecal::readResult(result_);
+  ASSERT_GT(r.samples.size(), 2u);
+  EXPECT_EQ(r.samples[2].scan, "scans/002.pcd");
+  EXPECT_FALSE(r.samples[2].used);
+  EXPECT_EQ(r.samples[2].reason, reason);
+  EXPECT_NE(readText(tmp_.path() / "r.html").find(reason), std::string::npos);
+
+  const CliRun verify = runCli("verify " + q(result_) + " " + q(ds / "dataset.yaml") + " -o " +
+                               q(tmp_.path() / "v.yaml") + " --quiet");
+  ASSERT_EQ(verify.exit_code, 0) << verify.err;
+  EXPECT_EQ(spherecal::readResult(tmp_.path() / "v.yaml").samples.at(2).reason, reason);
+
+  const CliRun batch = runCli("batch " + q(tmp_.path() / "ds") + " -o " + q(tmp_.path() / "out") + " --quiet --no-loo");
+  ASSERT_EQ(batch.exit_code, 0) << batch.err;
+  EXPECT_NE(readText(tmp_.path() / "out/summary.csv").find("dataset.yaml,ok"), std::string::npos)
+      << readText(tmp_.path() / "out/summary.csv");
+  EXPECT_EQ(spherecal::readResult(tmp_.path() / "out/dataset.result.yaml").samples.at(2).reason, reason);
+
+  // Not a PCD at all is still invalid input: exit 2, one line naming the file.
+  std::ofstream(ds / "scans/002.pcd") << "garbage\n";
+  const CliRun bad = runCli("calibrate " + q(ds / "dataset.yaml") + " --quiet --no-loo");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_EQ(lineCount(bad.err), 1) << bad.err;
+  EXPECT_NE(bad.err.find("scans/002.pcd"), std::string::npos) << bad.err;
+}
+
 TEST(CliCalibrate, UnwritableOutputIsAnIoError) {
   const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") +
                             " -o /nonexistent-dir/x.result.yaml --quiet --no-loo");
