@@ -162,3 +162,25 @@ def test_report_writes_the_html(tmp_path):
         pytest.skip(str(e))
     text = out.read_text()
     assert text.startswith("<!DOCTYPE html>") or "<html" in text[:200]
+
+
+def test_implausible_calibration_raises_with_the_failed_result(tmp_path):
+    # every calibrate pose paired with the next sample's profile: the CLI's exit 5
+    lines = (SAMPLE / "poses.csv").read_text().splitlines()
+    cols = lines[0].split(",")
+    rows = [r.split(",") for r in lines[1:] if r.strip() and not r.startswith("#")]
+    scans = [r[cols.index("scan")] for r in rows]
+    for i, r in enumerate(rows):
+        r[cols.index("scan")] = str(SAMPLE / (scans[(i + 1) % 20] if i < 20 else scans[i]))
+    (tmp_path / "poses.csv").write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
+    manifest = tmp_path / "dataset.yaml"
+    manifest.write_text((SAMPLE / "dataset.yaml").read_text())
+    out = tmp_path / "cli.result.yaml"
+    p = run_cli("calibrate", manifest, "-o", out, "-q", check=False)
+    assert p.returncode == 5
+    with pytest.raises(spherecal.ImplausibleCalibrationError) as e:
+        spherecal.calibrate(manifest)
+    suffix = f" (result written to {out}, marked failed)"
+    assert "spherecal: error: " + str(e.value) + suffix == p.stderr.strip()
+    assert e.value.calibration.status == "failed"
+    assert e.value.calibration.yaml().encode() == out.read_bytes()
