@@ -39,10 +39,10 @@ def arcs(count, n=800, seed=20000):
 
 
 def per_call_us(profiles, seconds=1.0, repeats=5):
-    """Best of `repeats` runs of at least `seconds` each, in microseconds per call."""
-    best = math.inf
+    """Best of `repeats` runs of at least `seconds` each: (wall, CPU) microseconds per call."""
+    best = (math.inf, math.inf)
     for _ in range(repeats):
-        calls, start = 0, time.perf_counter()
+        calls, start, cpu = 0, time.perf_counter(), time.thread_time()
         while True:
             for p in profiles:
                 spherecal.fit_profile(p, 15.0)
@@ -50,18 +50,20 @@ def per_call_us(profiles, seconds=1.0, repeats=5):
             elapsed = time.perf_counter() - start
             if elapsed >= seconds:
                 break
-        best = min(best, elapsed / calls * 1e6)
+        run = (elapsed / calls * 1e6, (time.thread_time() - cpu) / calls * 1e6)
+        best = min(best, run, key=lambda r: r[1])
     return best
 
 
 def bench_fit_us(path):
-    """bench_fit's profile_best on 800 points without spikes (microseconds, real time)."""
+    """bench_fit's profile_best on 800 points without spikes: median (real, CPU) microseconds."""
     out = subprocess.run([path, "--benchmark_filter=BM_Fit/profile_best/n:800/spikes:0$",
                           "--benchmark_format=json", "--benchmark_repetitions=5",
                           "--benchmark_report_aggregates_only=true"],
                          capture_output=True, text=True, check=True).stdout
     rows = json.loads(out)["benchmarks"]
-    return next(b["real_time"] for b in rows if b.get("aggregate_name") == "median")
+    med = next(b for b in rows if b.get("aggregate_name") == "median")
+    return med["real_time"], med["cpu_time"]
 
 
 def rss_kib():
@@ -82,10 +84,11 @@ def main():
           f"load average {os.getloadavg()[0]:.2f}")
 
     # 1. call overhead
-    py_us = per_call_us(profiles)
-    c_us = bench_fit_us(a.bench_fit) if os.path.exists(a.bench_fit) else float("nan")
-    print(f"fit_profile, 800 points, best: {py_us:.1f} us per call; bench_fit profile_best "
-          f"{c_us:.1f} us; ratio {py_us / c_us:.3f} (target <= 1.2)")
+    py_wall, py_cpu = per_call_us(profiles)
+    c_wall, c_cpu = bench_fit_us(a.bench_fit) if os.path.exists(a.bench_fit) else (math.nan, math.nan)
+    print(f"fit_profile, 800 points, best: {py_cpu:.1f} us CPU ({py_wall:.1f} wall) per call; bench_fit "
+          f"profile_best {c_cpu:.1f} us CPU ({c_wall:.1f} wall); ratio {py_cpu / c_cpu:.3f} CPU, "
+          f"{py_wall / c_wall:.3f} wall (target <= 1.2)")
 
     # 2. memory over many calls (masks and the dict read each time)
     samples = []
