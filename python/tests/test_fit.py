@@ -181,3 +181,26 @@ def test_stub_and_help_name_every_public_name():
             assert inspect.getdoc(obj), name
     text = pydoc.render_doc(spherecal, renderer=pydoc.plaintext)
     assert "fit_profile" in text and "calibrate_samples" in text and "spherecal fit --json" in text
+
+
+def test_float_arrays_are_read_in_place():
+    import tracemalloc
+    # a 100,000-point arc, 2.4 MB as float64: a numpy-level copy would show in tracemalloc
+    # (numpy reports its buffers); the masks (100 kB each) are the only arrays made
+    t = np.linspace(-1.2, 1.2, 100_000)
+    pts = np.c_[4 + 12 * np.sin(t), np.zeros_like(t), 120 - 12 * np.cos(t)]
+    for arr in (pts, pts[:, ::2], np.asfortranarray(pts)):
+        tracemalloc.start()
+        fit = spherecal.fit_profile(arr, 15, method="least-squares")
+        mask = fit.inlier_mask
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert peak < 400_000, peak
+        assert mask.all()
+    o3d = pytest.importorskip("open3d", reason="open3d does not import (python3-open3d)")
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    tracemalloc.start()
+    spherecal.fit_profile(pcd, 15, method="least-squares")
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 400_000, peak
