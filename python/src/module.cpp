@@ -69,8 +69,11 @@ void readRows(const py::buffer_info& info, double unit_scale, const std::string&
   const auto* base = static_cast<const char*>(info.ptr);
   const py::ssize_t n = info.shape[0], s0 = info.strides[0], s1 = info.strides[1];
   const py::ssize_t zcol = info.shape[1] == 3 ? 2 : 1;
-  auto& cloud = *out.cloud;
-  cloud.reserve(static_cast<std::size_t>(n));
+  // Written in place (resized once, trimmed at the end): push_back per point cost more than
+  // the reading.
+  auto& pts = out.cloud->points;
+  pts.resize(static_cast<std::size_t>(n));
+  std::size_t k = 0;
   bool identity = true;
   for (py::ssize_t i = 0; i < n; ++i) {
     const char* row = base + i * s0;
@@ -81,8 +84,8 @@ void readRows(const py::buffer_info& info, double unit_scale, const std::string&
     if (!std::isfinite(x) || !std::isfinite(z)) {
       if (identity) {  // from here on the cloud's points and the rows differ
         identity = false;
-        out.index.resize(cloud.size());
-        for (std::size_t k = 0; k < cloud.size(); ++k) out.index[k] = static_cast<std::uint32_t>(k);
+        out.index.resize(k);
+        for (std::size_t j = 0; j < k; ++j) out.index[j] = static_cast<std::uint32_t>(j);
       }
       continue;
     }
@@ -92,14 +95,14 @@ void readRows(const py::buffer_info& info, double unit_scale, const std::string&
       throw InvalidInput(shown + ": point " + std::to_string(i) + ": (x, z) = (" + messageNumber(x) + ", " +
                          messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
                          " mm (docs/formats.md, \"Limits\")");
-    pcl::PointXYZI q;
+    pcl::PointXYZI& q = pts[k++];
     q.x = static_cast<float>(x);
     q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
     q.z = static_cast<float>(z);
     q.intensity = 0.0f;
-    cloud.push_back(q);
     if (!identity) out.index.push_back(static_cast<std::uint32_t>(i));
   }
+  pts.resize(k);
 }
 
 }  // namespace
