@@ -21,11 +21,23 @@ struct ImportArgs {
   std::string poses, poses_format = "auto", convention = "quaternion", pairing = "index";
   std::string setup, side = "auto", units = "mm", profile_units, output;
   std::string profile_format = "auto", columns, fields, key, delimiter = "auto", encoding = "binary";
-  std::vector<double> center;
+  std::vector<double> center, tool, user_frame;
+  std::string config;
   double radius = 0;
   std::optional<long> keep_label;
-  bool quiet = false, profiles_only = false;
+  bool quiet = false, profiles_only = false, keep_frames = false, list_poses = false;
 };
+
+/// What the poses written are, for the user: "TCP of UTOOL 4 in the base".
+std::string relativeTo(const vendor::ImportReport& r) {
+  return (r.tool.empty() ? std::string("flange") : "TCP of " + r.tool) + " in " +
+         (r.frame.empty() ? std::string("the base") : r.frame);
+}
+
+void printFrames(const vendor::ImportReport& r) {
+  for (const std::string& f : r.removed) std::cout << "removed " << printable(f) << '\n';
+  std::cout << "poses are the " << printable(relativeTo(r)) << '\n';
+}
 
 std::vector<std::string> splitList(const std::string& text) {
   std::vector<std::string> out;
@@ -37,6 +49,25 @@ std::vector<std::string> splitList(const std::string& text) {
 int runImport(const ImportArgs& a) {
   vendor::ImportOptions o;
   for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
+  o.tool = a.tool;
+  o.user_frame = a.user_frame;
+  o.config = a.config;
+  o.keep_frames = a.keep_frames;
+  if (a.list_poses) {
+    if (a.poses.empty()) throw InvalidInput("--list-poses: needs --poses");
+    o.poses = a.poses;
+    if (a.poses_format != "auto") o.poses_format = vendor::parseRobotProgramFormat(a.poses_format, "--poses-format");
+    o.csv_convention = parsePoseConvention(a.convention, "--convention");
+    const vendor::ImportReport r = vendor::inspectPoses(o);
+    for (const std::string& n : r.notes) std::cerr << "import: " << printable(n) << '\n';
+    std::cout << r.samples << " positions in " << a.poses << " (convention " << toString(r.convention) << ")\n";
+    for (const std::string& f : r.frames_found) std::cout << "frames " << printable(f) << '\n';
+    if (!r.refusal.empty()) throw InvalidInput(r.refusal);
+    printFrames(r);
+    return 0;
+  }
+  if (a.profiles.empty()) throw InvalidInput("profiles: required (files or folders)");
+  if (a.output.empty()) throw InvalidInput("--output: required");
   if (a.profiles_only != a.poses.empty())
     throw InvalidInput(a.profiles_only ? "--profiles-only and --poses exclude each other"
                                        : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
@@ -89,6 +120,10 @@ int runImport(const ImportArgs& a) {
     std::cout << ") into " << (fs::path(a.output) / "scans").string() << " (profiles only, no dataset)\n";
   else
     std::cout << ") into " << r.manifest.string() << " (poses.csv convention " << toString(r.convention) << ")\n";
+  if (!a.profiles_only) {
+    for (const std::string& f : r.frames_found) std::cout << "frames " << printable(f) << '\n';
+    printFrames(r);
+  }
   if (!r.unused_poses.empty()) {
     std::cout << r.unused_poses.size()
               << (r.unused_poses.size() == 1 ? " position without a profile was" : " positions without a profile were")
@@ -113,16 +148,19 @@ const CommandRegistrar kRegistrar{
           ".prg .sys: robtarget [[x,y,z],[q1..q4],...]), KUKA KRL (.dat .src: E6POS/POS/FRAME\n"
           "{X,Y,Z,A,B,C}), or CSV (header name,x,y,z + the --convention's rotation columns;\n"
           "without a header: x,y,z + those columns in formats.md's order, e.g. x y z w p r for fanuc).\n"
-          "Every position must be the flange in the robot base (null tool, base frame).\n"
+          "Positions are the TCP of a tool in a user frame: constant frames are kept (the manifest\n"
+          "records them, the result is relative to them); --tool / --user-frame, ABB tooldata /\n"
+          "wobjdata of the module and KUKA --config $config.dat remove them (flange in base).\n"
           "Writes DIR/dataset.yaml, DIR/poses.csv and DIR/scans/<stem>.pcd, all or nothing: DIR must\n"
           "not exist (or be empty). Lengths: --units for poses, radius, centre and the dataset;\n"
           "profiles in --profile-units are scaled to it. docs/import.md has worked examples.\n"
           "Exit 0 ok, 2 invalid input (message names file and line; nothing written).\n"
           "Example: spherecal import -o sph --poses calib_sph.ls --pair name --setup eye-in-hand\n"
           "           --radius 40 --side -y data/Experiments/Sphere\n"
-          "         spherecal import --profiles-only -o lab --columns x,z,label test_set/label_out_T1");
-      app.add_option("profiles", args->profiles, "profile files or folders")->required();
-      app.add_option("-o,--output", args->output, "dataset folder to create")->required();
+          "         spherecal import --profiles-only -o lab --columns x,z,label test_set/label_out_T1\n"
+          "         spherecal import --list-poses --poses calib_c0.ls");
+      app.add_option("profiles", args->profiles, "profile files or folders (required unless --list-poses)");
+      app.add_option("-o,--output", args->output, "dataset folder to create (required unless --list-poses)");
       app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)");
       app.add_flag("--profiles-only", args->profiles_only,
                    "no poses: write DIR/scans/<stem>.pcd only (e.g. for spherecal fit)");
@@ -152,6 +190,18 @@ const CommandRegistrar kRegistrar{
       app.add_option("--keep-label", args->keep_label, "keep only points with this label (CSV label column)");
       app.add_option("--encoding", args->encoding, "PCD encoding: ascii, binary or binary_compressed")
           ->capture_default_str();
+      app.add_option("--tool", args->tool,
+                     "TCP of the positions' tool in the flange, x,y,z + the program's rotation (Fanuc w,p,r, KUKA "
+                     "a,b,c deg, ABB q1..q4): removed, poses become the flange's")
+          ->delimiter(',');
+      app.add_option("--user-frame", args->user_frame,
+                     "the positions' user frame / work object / base in the robot base, same layout: removed")
+          ->delimiter(',');
+      app.add_option("--config", args->config, "KUKA $config.dat defining the TOOL_DATA[n] / BASE_DATA[n] of the FDATs");
+      app.add_flag("--keep-frames", args->keep_frames,
+                   "keep frames the program defines (result relative to the TCP / user frame)");
+      app.add_flag("--list-poses", args->list_poses,
+                   "read --poses only: print the count and the frames found, write nothing");
       app.add_flag("-q,--quiet", args->quiet, "no progress lines on stderr");
       return [args] { return runImport(*args); };
     }};

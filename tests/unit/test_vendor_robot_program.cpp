@@ -42,6 +42,13 @@ std::string fanucProgram(const std::string& positions) {
   return "/PROG  CALIB\n/ATTR\nOWNER\t\t= MNEDITOR;\n/MN\n   1:J P[1] 100% FINE    ;\n/POS\n" + positions + "/END\n";
 }
 
+/// A program's notes, one a line.
+std::string allNotes(const RobotProgram& p) {
+  std::string out;
+  for (const std::string& n : p.notes) out += n + "\n";
+  return out;
+}
+
 // --- conventions, against each vendor's definition --------------------------------------
 
 TEST(VendorFanuc, WprIsRzRyRxAsTheController) {
@@ -88,6 +95,119 @@ TEST(VendorKuka, FramePosArraysAndOtherStructures) {
   EXPECT_EQ(t[1].name, "p[1]");
   EXPECT_EQ(t[2].name, "XP2");
   EXPECT_LT((t[1].pose().linear() - rot(90, kZ)).cwiseAbs().maxCoeff(), kEps);
+}
+
+TEST(VendorFanuc, FramesRxKeysExtraGroupsAndJointPositionsAsControllersWriteThem) {
+  // A position with a tool and user frame, RX..RR keys, E1 in GP1 and groups GP2..GP4 (a
+  // cell with a rail and positioners), then a joint position: the first is read with its
+  // frames, the second skipped with a note.
+  const std::string gp = "   GP2:\n\tUF : 1, UT : 4,\t\n\tJ1=     0.000  mm\n   GP3:\n\tUF : 1, UT : 4,\t\n\tJ1= 2 deg\n";
+  const std::string p1 = "P[1:\"approach\"]{\n   GP1:\n\tUF : 1, UT : 4,\t\tCONFIG : 'N U T, 0, 0, 0',\n"
+                         "\tRX =   10.000  mm,\tRY =  -20.500  mm,\tRZ =   30.000  mm,\n"
+                         "\tRW =   90.000 deg,\tRP =      .000 deg,\tRR =     .000 deg,\n\tE1=  -345.000  mm\n" + gp + "};\n";
+  const std::string p2 = "P[2]{\n   GP1:\n\tUF : 1, UT : 4,\n\tJ1=  1.0 deg,\tJ2= 2.0 deg,\tJ3= 3.0 deg,\n"
+                         "\tJ4=  1.0 deg,\tJ5= 2.0 deg,\tJ6= 3.0 deg\n};\n";
+  const RobotProgram p = parseRobotProgram(fanucProgram(p1 + p2), "a.ls", RobotProgramFormat::FanucLs);
+  ASSERT_EQ(p.targets.size(), 1u);
+  EXPECT_EQ(p.targets[0].name, "P[1]");
+  EXPECT_EQ(p.targets[0].tool, "UTOOL 4");
+  EXPECT_EQ(p.targets[0].frame, "UFRAME 1");
+  EXPECT_EQ(p.targets[0].position, Eigen::Vector3d(10, -20.5, 30));
+  EXPECT_LT((p.targets[0].pose().linear() - rot(90, kX)).cwiseAbs().maxCoeff(), kEps);
+  ASSERT_EQ(p.notes.size(), 2u);
+  EXPECT_THAT(p.notes[0], HasSubstr("1 joint position (J1..) skipped: P[2]"));
+  EXPECT_THAT(p.notes[1], HasSubstr("RX..RR read as X..R"));
+  EXPECT_TRUE(isNullFrame("UTOOL 0") && isNullFrame("uframe 0") && isNullFrame("TOOL0") && isNullFrame("$NULLFRAME"));
+  EXPECT_FALSE(isNullFrame("UTOOL 4") || isNullFrame("tool1") || isNullFrame(""));
+}
+
+TEST(VendorAbb, ArraysSizedByConstantsMultiLineCommentedOutAndTheFramesOfTheMoves) {
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  const std::string mod =
+      "MODULE Cell\n"                                                                   // 1
+      "  LOCAL CONST num nPts := 2;\n"                                                  // 2
+      "  ! CONST robtarget pOld:=[[1,2,3],[1,0,0,0]" + v + ";\n"                        // 3
+      "  PERS robtarget pArr{nPts} :=\n"                                                // 4
+      "  [\n"                                                                           // 5
+      "    [[10,0,0],[1,0,0,0]" + v + ",\n"                                             // 6
+      "    [[20,0,0],[0.707106781,0,0,0.707106781]" + v + "\n"                          // 7
+      "  ];\n"                                                                          // 8
+      "  PERS robtarget pSlots{3}:=[[[30,0,0],[1,0,0,0]" + v + ",[[0,0,0],[0,0,0,0]" + v + ",[[0,0,0],[0,0,0,0]" + v + "];\n"  // 9
+      "  CONST robtarget pOne:=\n    [[1,2,3],\n     [1,0,0,0]" + v + ";\n"           // 10-12
+      "  CONST jointtarget jHome:=[[0,0,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n"          // 13
+      "  PERS tooldata tScan:=[TRUE,[[0,0,120],[1,0,0,0]],[1.5,[0,0,50],[1,0,0,0],0,0,0]];\n"  // 14
+      "  PERS wobjdata wCell:=[FALSE,TRUE,\"\",[[1000,0,0],[0.707106781,0,0,0.707106781]],[[0,50,0],[1,0,0,0]]];\n"  // 15
+      "  PROC run()\n"
+      "    FOR i FROM 1 TO nPts DO\n      MoveL pArr{i}, v100, fine, tScan\\WObj:=wCell;\n    ENDFOR\n"
+      "    MoveJ pOne, v100, z10, tScan\\WObj:=wCell;\n"
+      "    ! MoveJ pOne, v100, z10, tool0;\n"
+      "  ENDPROC\nENDMODULE\n";
+  const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
+  ASSERT_EQ(p.targets.size(), 4u);
+  EXPECT_EQ(p.targets[0].name, "pArr{1}");
+  EXPECT_EQ(p.targets[0].line, 6);
+  EXPECT_EQ(p.targets[1].name, "pArr{2}");
+  EXPECT_EQ(p.targets[1].line, 7);
+  EXPECT_EQ(p.targets[1].position, Eigen::Vector3d(20, 0, 0));
+  EXPECT_EQ(p.targets[2].name, "pSlots{1}");
+  EXPECT_EQ(p.targets[3].name, "pOne");
+  EXPECT_EQ(p.targets[3].line, 10);
+  for (int k : {0, 1, 3}) {
+    EXPECT_EQ(p.targets[k].tool, "tScan") << k;
+    EXPECT_EQ(p.targets[k].frame, "wCell") << k;
+  }
+  EXPECT_EQ(p.targets[2].tool, "");  // moved by no instruction of the module
+  ASSERT_NE(p.tool("TSCAN"), nullptr);
+  EXPECT_EQ(p.tool("tScan")->line, 14);
+  EXPECT_LT((p.tool("tScan")->pose.translation() - Eigen::Vector3d(0, 0, 120)).norm(), kEps);
+  ASSERT_NE(p.frame("wCell"), nullptr);
+  // uframe * oframe: oframe's (0, 50, 0) turned by the uframe's Rz(90) -> (-50, 0, 0).
+  EXPECT_LT((p.frame("wCell")->pose.translation() - Eigen::Vector3d(950, 0, 0)).norm(), 1e-6);
+  EXPECT_TRUE(p.frame("wCell")->unusable.empty());
+  const std::string notes = allNotes(p);
+  EXPECT_THAT(notes, HasSubstr("2 robtarget values with a zero quaternion (never assigned) skipped: pSlots{2}, pSlots{3}"));
+  EXPECT_THAT(notes, HasSubstr("1 jointtarget value skipped"));
+  EXPECT_THAT(notes, HasSubstr("1 robtarget is used by no move of this module (tool and work object unstated): pSlots{1}"));
+}
+
+TEST(VendorKuka, ConfigFrameTablesAreFramesAndTheFdatNamesAPointsToolAndBase) {
+  // A $CONFIG data list: TOOL_DATA / BASE_DATA and the other FRAME variables are frames, the
+  // E6POS a position; a program's points name their tool and base in the FDAT beside them.
+  const std::string config =
+      "DEFDAT $CONFIG\nDECL FRAME TOOL_DATA[16]\nTOOL_DATA[1]={X 0.0,Y 0.0,Z 780.0,A 0.0,B 0.0,C 0.0}\n"
+      "TOOL_DATA[2]={X 10,Y 0,Z 0,A 90,B 0,C 0}\nDECL FRAME BASE_DATA[32]\nBASE_DATA[2]={X 500,Y 0,Z 0,A 0,B 0,C 0}\n"
+      "DECL FRAME REF_PT[16]\nREF_PT[1]={X 1,Y 2,Z 3,A 0,B 0,C 0}\nFRAME TOOL_CORR={X 0.0,Y 0.0,Z 0.0,A 0.0,B 0.0,C 0.0}\n"
+      "E6AXIS XHOME={A1 0.0,A2 -90.0,A3 90.0,A4 0.0,A5 0.0,A6 0.0}\nDECL E6POS Casa={X 1850.0,Y 0.0,Z 1115.0,A 180.0,B 0.0,C 180.0}\n"
+      "ENDDAT\n";
+  const RobotProgram c = parseRobotProgram(config, "$config.dat", RobotProgramFormat::KukaDat);
+  ASSERT_EQ(c.targets.size(), 1u);
+  EXPECT_EQ(c.targets[0].name, "Casa");
+  ASSERT_EQ(c.tools.size(), 2u);
+  EXPECT_EQ(c.tools[1].name, "TOOL_DATA[2]");
+  EXPECT_EQ(c.tools[1].line, 4);
+  ASSERT_NE(c.frame("base_data[2]"), nullptr);
+  EXPECT_EQ(c.frame("BASE_DATA[2]")->pose.translation(), Eigen::Vector3d(500, 0, 0));
+  const std::string notes = allNotes(c);
+  EXPECT_THAT(notes, HasSubstr("1 joint position (E6AXIS/AXIS) skipped"));
+  EXPECT_THAT(notes, HasSubstr("4 frame table elements (TOOL_DATA[n], BASE_DATA[n], ...) read as frames"));
+  EXPECT_THAT(notes, HasSubstr("1 FRAME variable of a system data list skipped"));
+  // Without positions, a configuration still reads when asked to.
+  EXPECT_NO_THROW(parseRobotProgram("DEFDAT $CONFIG\nTOOL_DATA[1]={X 0,Y 0,Z 1,A 0,B 0,C 0}\nENDDAT\n", "c.dat",
+                                    RobotProgramFormat::KukaDat, PoseConvention::Kuka, false));
+  const std::string dat =
+      "DEFDAT CELL\nDECL E6POS XP1={X 1,Y 2,Z 3,A 0,B 0,C 0,S 2,T 10,E1 0.0}\n"
+      "DECL FDAT FP1={TOOL_NO 2,BASE_NO 0,IPO_FRAME #BASE,POINT2[] \" \"}\n"
+      "DECL E6POS XP2={X 1,Y 2,Z 3,A 0,B 0,C 0}\nDECL FDAT FP2={TOOL_NO 0,BASE_NO 2,IPO_FRAME #TCP}\n"
+      "DECL POS pMid={X 1,Y 2,Z 3,A 0,B 0,C 0}\nENDDAT\n";
+  const RobotProgram p = parseRobotProgram(dat, "cell.dat", RobotProgramFormat::KukaDat);
+  ASSERT_EQ(p.targets.size(), 3u);
+  EXPECT_EQ(p.targets[0].tool, "TOOL_DATA[2]");
+  EXPECT_EQ(p.targets[0].frame, "$NULLFRAME");
+  EXPECT_FALSE(p.targets[0].external_tcp);
+  EXPECT_EQ(p.targets[1].tool, "$NULLFRAME");
+  EXPECT_EQ(p.targets[1].frame, "BASE_DATA[2]");
+  EXPECT_TRUE(p.targets[1].external_tcp);
+  EXPECT_EQ(p.targets[2].tool, "");
 }
 
 TEST(VendorAbb, RobtargetQuaternionIsScalarFirst) {
@@ -254,13 +374,13 @@ TEST(VendorFanucErrors, EachNamesFileAndLine) {
       {"not a program\n", "a.ls:1: not a Fanuc TP listing"},
       {"/PROG X\n/MN\n/END\n", "a.ls: Fanuc TP listing without a /POS section"},
       {"/PROG X\n/POS\n" + fanucPosition(1, kXyz + kWpr), "/POS section without /END"},
-      {fanucProgram(""), "no position in the /POS section"},
+      {fanucProgram(""), "no Cartesian position in the /POS section"},
       {fanucProgram(fanucPosition(1, kXyz + "\tW = 1 deg, P = 2 deg\n")), "a.ls:7: P[1]: no R in group GP1"},
-      {fanucProgram("P[1]{\n   GP1:\n\tUF : 1, UT : 0,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UF 1: the position is in user frame 1"},
       // Found by fuzz_import (UBSan): a frame number beyond int was cast before the check.
-      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 9e9,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 9e9: the position is in tool frame 9e9"},
-      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 2,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 2"},
-      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 0,\n\tJ1 = 1.0 deg, J2 = 2 deg\n};\n"), "a.ls:10: P[1]: joint representation"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 9e9,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UT 9e9: expected a frame number 0..999"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : -1, UT : 2,\n" + kXyz + kWpr + "};\n"), "a.ls:9: P[1]: UF -1: expected a frame number"},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 0,\n\tJ1 = 1.0 deg, J2 = 2 deg\n};\n"), "(only 1 joint positions J1.."},
+      {fanucProgram("P[1]{\n   GP1:\n\tUF : 0, UT : 0,\n\tJ1 = 1.0 deg,\n" + kXyz + kWpr + "};\n"), "a.ls:7: P[1]: both joint (J1..) and Cartesian"},
       {fanucProgram(fanucPosition(1, "\tX = abc mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1] X: 'abc' is not a number"},
       {fanucProgram(fanucPosition(1, "\tX = nan mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:10: P[1] X: 'nan' is not finite"},
       {fanucProgram(fanucPosition(1, "\tX = 1e9 mm, Y = 1 mm, Z = 1 mm,\n" + kWpr)), "a.ls:7: P[1]: x = 1000000000 is absurd"},
@@ -281,7 +401,16 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
   const std::string tail = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"MODULE M\nENDMODULE\n", "m.mod: RAPID: no 'robtarget name := [...]' declaration"},
-      {"MODULE M\nCONST robtarget a{2}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget array 'a{...}' is not supported"},
+      {"MODULE M\nCONST robtarget a{2}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];\n",
+       "m.mod:2: robtarget a{2}: 1 values, expected 2"},
+      {"MODULE M\nCONST robtarget a{n}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a{n}: the size is neither a number"},
+      {"MODULE M\nCONST robtarget a{2,2}:=[[[1,2,3],[1,0,0,0]" + tail, "more than one dimension"},
+      {"MODULE M\nCONST num n:=2;\nCONST robtarget a{n}:=[\n[[1,2,3],[1,0,0,0]" + tail.substr(0, tail.size() - 3) + "],\n[[1,2,3],[2,0,0,0]" + tail.substr(0, tail.size() - 3) + "]];\n",
+       "m.mod:5: a{2}: quaternion norm 2, expected 1"},
+      {"MODULE M\nPERS tooldata t:=[TRUE,[[0,0,1],[1,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail,
+       "m.mod:2: tooldata t: tframe rot has 3 numbers, expected 4"},
+      {"MODULE M\nPERS wobjdata w:=[maybe,TRUE,\"\",[[0,0,0],[1,0,0,0]],[[0,0,0],[1,0,0,0]]];\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail,
+       "m.mod:2: wobjdata w: robhold: expected TRUE or FALSE, got 'maybe'"},
       {"MODULE M\nCONST robtarget a:=[[1,2],[1,0,0,0]" + tail, "m.mod:2: robtarget a: trans has 2 numbers, expected 3"},
       {"MODULE M\nCONST robtarget a:=[[1,2,3],[0.5,0,0,0]" + tail, "m.mod:2: a: quaternion norm 0.5, expected 1"},
       {"MODULE M\nCONST robtarget a:=[[1,x,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a trans: 'x' is not a number"},
