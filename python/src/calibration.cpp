@@ -254,21 +254,21 @@ py::dict truthDict(const SimTruth& t) {
 
 void registerSample(py::module_& m) {
   py::class_<SampleResult>(m, "Sample", "One row of a result's `samples:` (docs/formats.md): a profile's residual and fate.")
-      .def_readonly("scan", &SampleResult::scan)
+      .def_readonly("scan", &SampleResult::scan, "the scan as written in the poses CSV (or the sample's name)")
       .def_property_readonly("role", [](const SampleResult& s) { return toString(s.role); }, "calibrate or verify")
       .def_readonly("used", &SampleResult::used, "took part in the solve")
       .def_readonly("reason", &SampleResult::reason, "why not used ('' when used)")
       .def_readonly("section_radius", &SampleResult::section_radius, "r, mm (nan: no circle)")
       .def_property_readonly("center_scanner", [](const SampleResult& s) { return toVector(s.center_scanner); }, "c_i, mm")
-      .def_property_readonly("side", [](const SampleResult& s) { return sideToString(s.side); })
+      .def_property_readonly("side", [](const SampleResult& s) { return sideToString(s.side); }, "+y or -y: the sign used for c_i.y")
       .def_readonly("residual", &SampleResult::residual, "e_i, mm (nan when not computed)")
       .def_readonly("weight", &SampleResult::weight, "final solver weight (0 when rejected)")
       .def_property_readonly("residual_vector", [](const SampleResult& s) { return optVec(s.residual_vector); },
                              "e_i as a vector in the scanner frame, mm (None without a centre)")
       .def_property_readonly("threshold", [](const SampleResult& s) { return opt(s.threshold); },
                              "the rejection threshold the residual was held against, mm")
-      .def_property_readonly("r_over_R", [](const SampleResult& s) { return opt(s.r_over_R); })
-      .def_property_readonly("in_band", [](const SampleResult& s) { return opt(s.in_band); })
+      .def_property_readonly("r_over_R", [](const SampleResult& s) { return opt(s.r_over_R); }, "the section radius as a fraction of the sphere radius")
+      .def_property_readonly("in_band", [](const SampleResult& s) { return opt(s.in_band); }, "r / R lies in the section band")
       .def("__repr__", [](const SampleResult& s) {
         return "<spherecal.Sample " + s.scan + " " + toString(s.role) + (s.used ? " used" : " unused") +
                " residual " + formatFixed(s.residual, 4) + (s.reason.empty() ? "" : " (" + s.reason + ")") + ">";
@@ -285,16 +285,16 @@ void registerCalibrationClass(py::module_& m) {
                              "True when matrix is a rigid motion (method best, models rigid / rigid+radius)")
       .def_property_readonly("rigid_matrix", [](const Calibration& c) { return toArray(c.r->transform.rigidPart().matrix()); },
                              "4x4: the nearest rigid motion (the matrix itself when rigid)")
-      .def_property_readonly("setup", [](const Calibration& c) { return toString(c.r->setup); })
-      .def_property_readonly("method", [](const Calibration& c) { return c.r->method; })
+      .def_property_readonly("setup", [](const Calibration& c) { return toString(c.r->setup); }, "eye-to-hand or eye-in-hand")
+      .def_property_readonly("method", [](const Calibration& c) { return c.r->method; }, "best, paper or paper-baseline")
       .def_property_readonly("model", [](const Calibration& c) { return c.r->model; }, "best's model ('' for paper)")
       .def_property_readonly("status", [](const Calibration& c) { return c.r->status; }, "ok or failed")
-      .def_property_readonly("failure", [](const Calibration& c) { return c.r->failure; })
-      .def_property_readonly("dataset", [](const Calibration& c) { return c.r->dataset; })
-      .def_property_readonly("notes", [](const Calibration& c) { return c.r->notes; })
+      .def_property_readonly("failure", [](const Calibration& c) { return c.r->failure; }, "why a calibration was refused ('' when ok)")
+      .def_property_readonly("dataset", [](const Calibration& c) { return c.r->dataset; }, "the manifest path as given (the result's dataset:)")
+      .def_property_readonly("notes", [](const Calibration& c) { return c.r->notes; }, "what the solver decided on its own, in words")
       .def_property_readonly("sphere_center", [](const Calibration& c) { return toVector(c.r->sphere_center); },
                              "p_E (eye-to-hand) or p_B (eye-in-hand), mm")
-      .def_property_readonly("sphere_center_estimated", [](const Calibration& c) { return c.r->sphere_center_estimated; })
+      .def_property_readonly("sphere_center_estimated", [](const Calibration& c) { return c.r->sphere_center_estimated; }, "True when the manifest gave no sphere.center")
       .def_property_readonly("sigmas", [](const Calibration& c) {
         py::dict d;
         d["translation_mm"] = optVec(c.r->sigma_translation_mm);
@@ -335,7 +335,7 @@ void registerCalibrationClass(py::module_& m) {
         d["mean"] = *c.r->loo_mean;
         d["max"] = opt(c.r->loo_max);
         return d;
-      })
+      }, "{mean, max}: each sample's prediction error when left out of the solve, mm (None: not run)")
       .def_property_readonly("models", [](const Calibration& c) {
         py::list l;
         for (const ModelScore& s : c.r->models) {
@@ -350,10 +350,10 @@ void registerCalibrationClass(py::module_& m) {
         }
         return l;
       }, "best's candidate models with their honest leave-one-out (mm) and which was chosen")
-      .def_property_readonly("condition_number", [](const Calibration& c) { return c.r->condition_number; })
-      .def_property_readonly("sphere_radius", [](const Calibration& c) { return opt(c.r->sphere_radius); })
-      .def_property_readonly("sphere_radius_effective", [](const Calibration& c) { return opt(c.r->sphere_radius_effective); })
-      .def_property_readonly("scanner_scale", [](const Calibration& c) { return optVec2(c.r->scanner_scale); })
+      .def_property_readonly("condition_number", [](const Calibration& c) { return c.r->condition_number; }, "observability figure of the solve (large: poorly conditioned poses)")
+      .def_property_readonly("sphere_radius", [](const Calibration& c) { return opt(c.r->sphere_radius); }, "the manifest's sphere radius R, mm")
+      .def_property_readonly("sphere_radius_effective", [](const Calibration& c) { return opt(c.r->sphere_radius_effective); }, "model rigid+radius: the effective radius R_eff, mm (None otherwise)")
+      .def_property_readonly("scanner_scale", [](const Calibration& c) { return optVec2(c.r->scanner_scale); }, "model rigid+scale: [s_x, s_z] (None otherwise)")
       .def_property_readonly("robot_noise", [](const Calibration& c) -> py::object {
         if (!c.r->robot_noise) return py::none();
         const RobotNoiseRecord& n = *c.r->robot_noise;
@@ -365,7 +365,7 @@ void registerCalibrationClass(py::module_& m) {
         d["dof"] = n.dof;
         d["profile_scale"] = n.profile_scale;
         return d;
-      })
+      }, "best: the robot noise model the solve's whitening used (docs/formats.md, robot_noise)")
       .def_property_readonly("plausibility", [](const Calibration& c) -> py::object {
         if (!c.r->plausibility) return py::none();
         const PlausibilityRecord& p = *c.r->plausibility;
@@ -376,7 +376,7 @@ void registerCalibrationClass(py::module_& m) {
         d["bound"] = p.bound_mm;
         d["passed"] = p.passed;
         return d;
-      })
+      }, "best: the plausibility test {chi2, dof, limit, bound, passed} (docs/formats.md)")
       .def("to_yaml", [](const Calibration& c, py::object path) {
         const std::string p = fspath(path);
         py::gil_scoped_release nogil;
@@ -427,8 +427,8 @@ void registerSimulate(py::module_& m) {
   py::class_<SimData>(m, "SimulatedDataset",
                       "A simulated dataset in memory (`spherecal simulate`): reported poses, profiles,\n"
                       "per-point labels and the ground truth.")
-      .def_property_readonly("setup", [](const SimData& s) { return toString(s.sim->dataset.setup); })
-      .def_property_readonly("sphere_radius", [](const SimData& s) { return s.sim->dataset.sphere_radius; })
+      .def_property_readonly("setup", [](const SimData& s) { return toString(s.sim->dataset.setup); }, "eye-to-hand or eye-in-hand")
+      .def_property_readonly("sphere_radius", [](const SimData& s) { return s.sim->dataset.sphere_radius; }, "the nominal radius written to the manifest, mm")
       .def_property_readonly("sphere_center", [](const SimData& s) -> py::object {
         return s.sim->dataset.sphere_center ? py::object(toVector(*s.sim->dataset.sphere_center)) : py::object(py::none());
       }, "the manifest's sphere centre (None: estimated)")
@@ -436,17 +436,17 @@ void registerSimulate(py::module_& m) {
         std::vector<std::string> v;
         for (const DatasetSample& d : s.sim->dataset.samples) v.push_back(d.scan);
         return v;
-      })
+      }, "the scans' names as in the poses CSV")
       .def_property_readonly("roles", [](const SimData& s) {
         std::vector<std::string> v;
         for (const DatasetSample& d : s.sim->dataset.samples) v.push_back(toString(d.role));
         return v;
-      })
+      }, "calibrate or verify, per sample")
       .def_property_readonly("sides", [](const SimData& s) {
         std::vector<std::string> v;
         for (const DatasetSample& d : s.sim->dataset.samples) v.push_back(sideToString(d.side));
         return v;
-      })
+      }, "+y, -y or auto, per sample")
       .def_property_readonly("poses", [](const SimData& s) {
         py::list l;
         for (const DatasetSample& d : s.sim->dataset.samples) l.append(toArray(d.T_BE.matrix()));

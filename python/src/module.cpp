@@ -358,8 +358,8 @@ void registerFit(py::module_& m) {
                              "RMS of the inliers' distances to the circle")
       .def_property_readonly("sigma", [](const FitResult& f) { return f.m.fit.fit.sigma; },
                              "the robust noise estimate of the last iteration")
-      .def_property_readonly("iterations", [](const FitResult& f) { return f.m.fit.fit.iterations; })
-      .def_property_readonly("converged", [](const FitResult& f) { return f.m.fit.fit.converged; })
+      .def_property_readonly("iterations", [](const FitResult& f) { return f.m.fit.fit.iterations; }, "iterations of the final fit")
+      .def_property_readonly("converged", [](const FitResult& f) { return f.m.fit.fit.converged; }, "the final fit converged")
       .def_property_readonly("residual_correlation", [](const FitResult& f) { return orNone(f.m.fit.residual_correlation); },
                              "best: the residuals' correlation along the arc that set the final tuning (None otherwise)")
       .def_property_readonly("final_tuning", [](const FitResult& f) { return orNone(f.m.fit.final_tuning); },

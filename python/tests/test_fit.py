@@ -204,3 +204,10 @@ def test_float_arrays_are_read_in_place():
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 400_000, peak
+
+
+def test_every_attribute_has_a_docstring():
+    missing = [f"{c}.{n}" for c in ("FitResult", "Calibration", "Sample", "SimulatedDataset")
+               for n, v in vars(getattr(spherecal, c)).items()
+               if not n.startswith("_") and not (getattr(v, "__doc__", None) or "").strip()]
+    assert missing == []
