@@ -23,11 +23,12 @@ void printStats(std::ostream& out, const char* name, const ResidualStats& s) {
 
 void printSummary(std::ostream& out, const CalibrationResult& r) {
   out << "method " << r.method << ", " << toString(r.setup) << ", transform scanner -> "
-      << (r.setup == Setup::EyeToHand ? "base" : "flange") << " (mm):\n";
+      << transformParentName(r) << " (mm):\n";
   const Eigen::Matrix4d& M = r.transform.matrix();
   for (int i = 0; i < 4; ++i)
     out << fmt("  [%12.6f %12.6f %12.6f", M(i, 0), M(i, 1), M(i, 2)) << fmt(" %12.4f]\n", M(i, 3));
   out << "sphere centre " << (r.setup == Setup::EyeToHand ? "p_E" : "p_B")
+      << (r.pose_tool.empty() && r.pose_frame.empty() ? "" : " in " + sphereCenterFrameName(r))
       << (r.sphere_center_estimated ? " (estimated)" : " (given)")
       << fmt(": %.4f %.4f %.4f mm\n", r.sphere_center.x(), r.sphere_center.y(), r.sphere_center.z());
   out << "residuals:\n";

@@ -210,6 +210,8 @@ std::string resultToYaml(const CalibrationResult& r) {
   if (r.sphere_radius) o << "sphere_radius: " << yamlNumber(*r.sphere_radius) << "\n";
   if (!r.pose_convention.empty()) o << "pose_convention: " << yamlScalar(r.pose_convention) << "\n";
   if (r.acquired) o << "acquired: " << yamlScalar(*r.acquired) << "\n";
+  if (!r.pose_tool.empty()) o << "pose_tool: " << yamlScalar(r.pose_tool) << "\n";
+  if (!r.pose_frame.empty()) o << "pose_frame: " << yamlScalar(r.pose_frame) << "\n";
   if (!r.notes.empty()) {
     o << "notes:\n";
     for (const std::string& n : r.notes) o << "  - " << yamlScalar(n) << "\n";
@@ -274,6 +276,16 @@ void requireFiniteSolution(const CalibrationResult& r, const std::string& shown)
   for (const auto* v : {&r.sigma_translation_mm, &r.sigma_rotation_deg, &r.sigma_sphere_center_mm})
     if (*v && !(*v)->allFinite()) fail("uncertainty");
   if (!std::isfinite(r.condition_number)) fail("condition_number");
+}
+
+std::string transformParentName(const CalibrationResult& r) {
+  if (r.setup == Setup::EyeToHand) return r.pose_frame.empty() ? "base" : r.pose_frame;
+  return r.pose_tool.empty() ? "flange" : "TCP of " + r.pose_tool;
+}
+
+std::string sphereCenterFrameName(const CalibrationResult& r) {
+  if (r.setup == Setup::EyeToHand) return r.pose_tool.empty() ? "flange" : "TCP of " + r.pose_tool;
+  return r.pose_frame.empty() ? "base" : r.pose_frame;
 }
 
 CalibrationResult readResult(const fs::path& path) {
@@ -383,6 +395,8 @@ CalibrationResult readResult(const fs::path& path) {
     if (Reader::present(root, "pose_convention"))
       r.pose_convention = rd.text(root, "pose_convention", "pose_convention");
     if (Reader::present(root, "acquired")) r.acquired = rd.text(root, "acquired", "acquired");
+    if (Reader::present(root, "pose_tool")) r.pose_tool = rd.text(root, "pose_tool", "pose_tool");
+    if (Reader::present(root, "pose_frame")) r.pose_frame = rd.text(root, "pose_frame", "pose_frame");
     if (Reader::present(root, "notes")) {
       const YAML::Node notes = root["notes"];
       if (!notes.IsSequence()) rd.fail("notes", "expected a list");

@@ -48,9 +48,7 @@ constexpr double kHighCondition = 1e3;  // scaled condition number of the solve
 constexpr std::size_t kFewSamples = 12;
 constexpr double kMinRotationSpreadDeg = 5.0;  // RMS about an axis, for a well-posed solve
 
-std::string parentFrame(const CalibrationResult& r) {
-  return r.setup == Setup::EyeToHand ? "base" : "flange";
-}
+std::string parentFrame(const CalibrationResult& r) { return transformParentName(r); }
 
 std::optional<double> sphereRadius(const CalibrationResult& r, const Dataset* ds) {
   if (r.sphere_radius) return r.sphere_radius;
@@ -195,7 +193,7 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
   for (const ModelScore& m : r.models)
     if (m.chosen) h += row("chosen model", htmlEscape(m.name));
   if (r.models.empty() && !r.model.empty()) h += row("model", htmlEscape(r.model) + " (not compared: no leave-one-out)");
-  h += row("transform", "scanner &rarr; " + parentFrame(r) + " (T_" + (r.setup == Setup::EyeToHand ? "BC" : "EC") + "), mm");
+  h += row("transform", "scanner &rarr; " + htmlEscape(parentFrame(r)) + " (T_" + (r.setup == Setup::EyeToHand ? "BC" : "EC") + "), mm");
   h += row("translation (mm)", vec3(rigid.translation()));
   if (r.sigma_translation_mm) h += row("σ translation (mm)", vec3(*r.sigma_translation_mm));
   h += row("quaternion (qw, qx, qy, qz)", fmtNum(q.w(), "%.6f") + ", " + fmtNum(q.x(), "%.6f") + ", " + fmtNum(q.y(), "%.6f") +
@@ -209,7 +207,7 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
   if (auto R = sphereRadius(r, ds)) h += row("sphere radius R (mm)", fmtNum(*R));
   h += row("condition number", fmtNum(r.condition_number, "%.3g"));
   if (r.acquired) h += row("acquired", htmlEscape(*r.acquired));
-  h += "</table></div><div>\n<table class=\"matrix\"><caption class=\"note\">matrix (scanner &rarr; " + parentFrame(r) +
+  h += "</table></div><div>\n<table class=\"matrix\"><caption class=\"note\">matrix (scanner &rarr; " + htmlEscape(parentFrame(r)) +
        ", mm)</caption>\n";
   for (int i = 0; i < 4; ++i) {
     h += "<tr>";

@@ -100,6 +100,9 @@ struct CalibrationResult {
   std::optional<double> sphere_radius;      ///< extra: the manifest's R, mm
   std::string pose_convention;              ///< extra: the manifest's poses.convention
   std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
+  /// Extras `pose_tool` / `pose_frame`: the manifest's poses.tool / poses.frame (the poses were
+  /// the TCP of this tool in this user frame); empty: the flange / the base.
+  std::string pose_tool, pose_frame;
   std::vector<std::string> notes;           ///< extra: what the solver decided on its own
   std::vector<ModelScore> models;           ///< extra: per-model leave-one-out, when present
   /// Extra `model`: the hand-eye model behind `transform` (rigid, rigid+radius, rigid+scale,
@@ -141,6 +144,12 @@ void writeResult(const CalibrationResult& result, const std::filesystem::path& p
 /// holds a NaN or an infinity. calibrate() calls it, so that no such result reaches a file;
 /// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
 void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
+/// What `transform` maps the scanner into, in words: "base" or "flange", or with the poses'
+/// frames "UFRAME 1" (eye-to-hand) and "TCP of UTOOL 4" (eye-in-hand).
+std::string transformParentName(const CalibrationResult& result);
+/// The frame of `sphere_center`: "flange" / "TCP of UTOOL 4" (p_E), "base" / "UFRAME 1" (p_B).
+std::string sphereCenterFrameName(const CalibrationResult& result);
+
 /// Read a result written by writeResult (or by another tool following the spec). The
 /// transform's kind is resultTransformKind(method, model); `translation` + `quaternion`
 /// alone give a rigid one. \throws IoError, InvalidInput naming the file and key (among
