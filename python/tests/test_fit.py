@@ -211,3 +211,15 @@ def test_every_attribute_has_a_docstring():
                for n, v in vars(getattr(spherecal, c)).items()
                if not n.startswith("_") and not (getattr(v, "__doc__", None) or "").strip()]
     assert missing == []
+
+
+def test_stub_signatures_match_the_module():
+    import ast
+    import pathlib
+    import re
+    tree = ast.parse((pathlib.Path(spherecal.__file__).parent / "__init__.pyi").read_text())
+    stub = {n.name: [a.arg for a in n.args.args] for n in tree.body if isinstance(n, ast.FunctionDef)}
+    for name, args in stub.items():
+        first = getattr(spherecal, name).__doc__.splitlines()[0]  # pybind11's "name(a: T, b: T = ...) -> R"
+        runtime = re.findall(r"(\w+): ", first[first.index("(") + 1:first.rindex(")")])
+        assert runtime == args, (name, runtime, args)
