@@ -42,6 +42,12 @@ int runCheck(const CheckArgs& args) {
             << c.poses.size() << " calibrate poses, sphere centre "
             << (c.estimate_center ? "estimated" : "given") << "), cell " << printable(args.cell) << ":\n";
   std::cout << "  in view: " << c.usable << " of " << c.poses.size() << " poses\n";
+  if (c.visibility_checked)
+    std::cout << "  receiver visibility: " << c.shadowed << " of " << c.poses.size()
+              << " poses in the receiver's shadow (less than " << g(100 * cell.scanner.min_visible)
+              << " % of the lit arc seen)\n";
+  else
+    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver)\n";
   std::cout << "  section radii: " << g(c.section_min) << "-" << g(c.section_max) << " mm, "
             << c.band_quarters << " of 4 quarters of the band " << g(cell.band_min * R) << "-"
             << g(cell.band_max * R) << " mm\n";
@@ -63,7 +69,11 @@ int runCheck(const CheckArgs& args) {
       const PoseGeometry& q = c.poses[i];
       std::cout << "    " << printable(c.scans[i]) << ": section " << g(q.section_radius) << " mm, centre "
                 << f3(q.center_scanner, "%.2f") << " mm, " << (q.in_view ? "in view" : "OUT OF VIEW")
-                << ", margin " << g(q.view_margin) << " mm, incidence " << g(q.incidence_deg, "%.0f") << " deg\n";
+                << ", margin " << g(q.view_margin) << " mm, incidence " << g(q.incidence_deg, "%.0f") << " deg"
+                << (c.visibility_checked ? ", " + g(100 * q.visible_fraction, "%.0f") + " % seen" +
+                                               (q.shadowed ? " (SHADOW)" : "")
+                                         : std::string())
+                << '\n';
     }
   const char* verdict = c.verdict == CheckVerdict::Good   ? "good"
                         : c.verdict == CheckVerdict::Weak ? "usable but weak"

@@ -44,6 +44,26 @@ int runPlan(const PlanArgs& args) {
                 p.sigma_rotation_scanner_deg.y(), p.sigma_rotation_scanner_deg.z(), p.sigma_translation_mm.x(),
                 p.sigma_translation_mm.y(), p.sigma_translation_mm.z());
   std::cout << buf;
+  if (!plan.random_rms_mm.empty()) {
+    const double med = sortedQuantile(plan.random_rms_mm, 0.5);
+    std::snprintf(buf, sizeof buf,
+                  "  random feasible sets of %zu poses (%zu drawn under the same rules): predicted %.3g mm median, "
+                  "10-90 %% %.3g-%.3g mm; the plan's is %.2fx the median\n",
+                  plan.poses.size(), plan.random_rms_mm.size(), med, sortedQuantile(plan.random_rms_mm, 0.1),
+                  sortedQuantile(plan.random_rms_mm, 0.9), p.working_volume_rms_mm / med);
+    std::cout << buf;
+  }
+  if (cell.scanner.receiver) {
+    const Eigen::Vector3d& q = *cell.scanner.receiver;
+    std::snprintf(buf, sizeof buf,
+                  "  receiver visibility: checked (receiver at %.4g %.4g %.4g mm in the scanner frame; every planned "
+                  "pose's lit arc at least %.0f %% seen)\n",
+                  q.x(), q.y(), q.z(), 100 * cell.scanner.min_visible);
+    std::cout << buf;
+  } else {
+    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver): poses in the "
+                 "triangulation shadow are possible\n";
+  }
   return 0;
 }
 

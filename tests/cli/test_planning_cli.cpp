@@ -36,6 +36,11 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   const test::CliRun plan = runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed 3 --candidates 800");
   ASSERT_EQ(plan.exit_code, 0) << plan.err;
   EXPECT_NE(plan.out.find("planned 20 poses"), std::string::npos) << plan.out;
+  // What planning bought, and the receiver's visibility (the simulator's receiver is in the cell).
+  EXPECT_NE(plan.out.find("random feasible sets of 20 poses (50 drawn under the same rules): predicted"),
+            std::string::npos)
+      << plan.out;
+  EXPECT_NE(plan.out.find("receiver visibility: checked"), std::string::npos) << plan.out;
   for (const char* f : {"poses.csv", "dataset.yaml", "plan.ls", "prediction.yaml"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   const test::CliRun check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(cell_path));
@@ -43,6 +48,20 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_NE(check.out.find("verdict: good"), std::string::npos) << check.out;
   EXPECT_NE(check.out.find("predicted error at the working volume"), std::string::npos) << check.out;
   EXPECT_NE(check.out.find("condition number"), std::string::npos) << check.out;
+  EXPECT_NE(check.out.find("receiver visibility: 0 of 20 poses in the receiver's shadow"), std::string::npos)
+      << check.out;
+  // A cell that does not give the receiver: both commands say visibility was not checked.
+  std::string text = test::readText(cell_path);
+  const std::size_t at = text.find("  receiver: ");
+  ASSERT_NE(at, std::string::npos) << text;
+  text.erase(at, text.find('\n', at) + 1 - at);
+  const fs::path blind = dir.path() / "blind.yaml";
+  std::ofstream(blind) << text;
+  const test::CliRun blind_plan = runCli("plan " + q(blind) + " -o " + q(dir.path() / "blind") + " --candidates 300");
+  ASSERT_EQ(blind_plan.exit_code, 0) << blind_plan.err;
+  EXPECT_NE(blind_plan.out.find("receiver visibility: not checked"), std::string::npos) << blind_plan.out;
+  const test::CliRun blind_check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(blind) + " -q");
+  EXPECT_NE(blind_check.out.find("receiver visibility: not checked"), std::string::npos) << blind_check.out;
   // The same seed gives the same poses.
   const fs::path again = dir.path() / "again";
   ASSERT_EQ(runCli("plan " + q(cell_path) + " -o " + q(again) + " --seed 3 --candidates 800").exit_code, 0);

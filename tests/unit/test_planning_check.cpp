@@ -69,7 +69,11 @@ TEST_P(CheckPatterns, RandomFeasibleAndPlannedSetsPass) {
     SCOPED_TRACE(seed);
     AlignedVector<Eigen::Isometry3d> poses;
     for (const PoseGeometry& g : randomFeasiblePoses(cell, 20, seed)) poses.push_back(g.T_BE);
-    const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+    // Random feasible sets' predicted errors spread about 2x (0.030-0.055 mm on paper with the
+    // receiver's visibility): nothing but the error limit may flag one, so it is raised here.
+    CheckOptions loose;
+    loose.max_error_mm = 0.1;
+    const PoseSetCheck c = checkPoseSet(cell, poses, true, loose);
     info("random feasible 20, seed " + std::to_string(seed), c);
     EXPECT_EQ(c.verdict, CheckVerdict::Good) << all(c);
     EXPECT_EQ(c.usable, 20);
@@ -160,6 +164,85 @@ TEST_P(CheckPatterns, NarrowTiltsNameTheWeakDirection) {
   EXPECT_EQ(c.verdict, CheckVerdict::Weak) << all(c);
   EXPECT_TRUE(mentions(c, "weakly determined")) << all(c);
   EXPECT_TRUE(mentions(c, "by 20 deg or more")) << all(c);
+}
+
+// Issue 28: a triangulation profiler's receiver sits off the laser plane (here 70 mm along -y
+// of a range-convention head, C = S), so a sphere centre on its side of the plane turns the lit
+// arc away from it. The issue's pose: centre (-0.40, -10.51, 74.1) mm with R 15.
+class ReceiverShadow : public ::testing::Test {
+protected:
+  static SimConfig scene() {
+    SimConfig cfg = simPreset("clean");
+    cfg.scanner.height_convention = false;
+    cfg.scanner.receiver_y = -70;
+    return cfg;
+  }
+  SimConfig cfg = scene();
+  CellDescription cell = cellFromSimConfig(cfg);
+  const Eigen::Vector3d shadow_centre{-0.40, -10.51, 74.1};
+};
+
+TEST_F(ReceiverShadow, TheIssuesPoseIsInTheShadowOfPlanCheckAndTheSimulator) {
+  ASSERT_TRUE(cell.scanner.receiver);
+  EXPECT_TRUE(cell.scanner.receiver->isApprox(Eigen::Vector3d(0, -70, 0)));
+  const Eigen::Isometry3d shadow = poseFor(cell, cell.reference_rotation, shadow_centre);
+  const Eigen::Vector3d mirrored_centre(shadow_centre.x(), -shadow_centre.y(), shadow_centre.z());
+  const Eigen::Isometry3d mirrored = poseFor(cell, cell.reference_rotation, mirrored_centre);
+  const PoseGeometry g = poseGeometry(cell, shadow);
+  EXPECT_TRUE(g.shadowed);
+  EXPECT_LT(g.visible_fraction, 0.05);
+  EXPECT_FALSE(poseFeasible(cell, g));
+  const PoseGeometry m = poseGeometry(cell, mirrored);
+  EXPECT_FALSE(m.shadowed);
+  EXPECT_DOUBLE_EQ(m.visible_fraction, 1.0);
+  // The simulator agrees: no finite point in the shadow, the whole arc on the other side.
+  const SimulatedDataset sim = simulateAtPoses(cfg, {shadow, mirrored}, 1);
+  const auto finite = finiteProfiles(sim);
+  EXPECT_EQ(finite[0]->size(), 0u);
+  EXPECT_GT(static_cast<double>(finite[1]->size()), 0.9 * m.arc_points);
+  // Without a receiver in the cell the same pose is not flagged, and check says so.
+  CellDescription blind = cell;
+  blind.scanner.receiver.reset();
+  EXPECT_FALSE(poseGeometry(blind, shadow).shadowed);
+
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (const PoseGeometry& p : randomFeasiblePoses(cell, 20, 3)) poses.push_back(p.T_BE);
+  poses.push_back(shadow);
+  const PoseSetCheck c = checkPoseSet(cell, poses, true, {});
+  EXPECT_TRUE(c.visibility_checked);
+  EXPECT_EQ(c.shadowed, 1) << all(c);
+  EXPECT_EQ(c.usable, 20) << all(c);
+  EXPECT_TRUE(mentions(c, "pose 21: in the receiver's shadow")) << all(c);
+  EXPECT_TRUE(mentions(c, "on the receiver's side of the laser plane")) << all(c);
+  EXPECT_TRUE(mentions(c, "other side of the laser plane (scanner y > 0)")) << all(c);
+  const PoseSetCheck b = checkPoseSet(blind, poses, true, {});
+  EXPECT_FALSE(b.visibility_checked);
+  EXPECT_EQ(b.shadowed, 0);
+}
+
+TEST_F(ReceiverShadow, ASceneLikeTheIssuesPlansTwentyVisiblePoses) {
+  PlanOptions quick;
+  quick.candidates = 800;
+  const PosePlan plan = planPoses(cell, 1, quick);
+  ASSERT_EQ(plan.poses.size(), 20u);
+  AlignedVector<Eigen::Isometry3d> poses;
+  for (const PoseGeometry& g : plan.poses) {
+    EXPECT_FALSE(g.shadowed);
+    EXPECT_GE(g.visible_fraction, cell.scanner.min_visible);
+    poses.push_back(g.T_BE);
+  }
+  // Every planned pose gives the simulator a profile with most of its predicted points.
+  const SimulatedDataset sim = simulateAtPoses(cfg, poses, 2);
+  const auto finite = finiteProfiles(sim);
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    EXPECT_GT(static_cast<double>(finite[i]->size()), 0.7 * plan.poses[i].arc_points) << "pose " << i + 1;
+  // A planner blind to the receiver puts some of its poses in the shadow of this scene.
+  CellDescription blind = cell;
+  blind.scanner.receiver.reset();
+  int shadowed = 0;
+  for (const PoseGeometry& g : planPoses(blind, 1, quick).poses) shadowed += poseGeometry(cell, g.T_BE).shadowed;
+  std::cout << "[ info ] blind plan: " << shadowed << " of 20 poses in the receiver's shadow\n";
+  EXPECT_GT(shadowed, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(BothSetups, CheckPatterns, ::testing::Values("paper", "eye-in-hand"),

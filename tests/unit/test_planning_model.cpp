@@ -5,6 +5,9 @@
 
 #include <fstream>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "spherecal/error.h"
 #include "spherecal/planning/predict.h"
@@ -79,6 +82,53 @@ TEST(PlanningCell, FormatThenLoadGivesTheSameCell) {
     EXPECT_LT((b.reference_rotation - a.reference_rotation).norm(), 1e-9);
     EXPECT_NEAR(b.scanner.fov.z_far, a.scanner.fov.z_far, 1e-12);
     EXPECT_EQ(b.poses, a.poses);
+    ASSERT_TRUE(a.scanner.receiver && b.scanner.receiver);
+    EXPECT_LT((*b.scanner.receiver - *a.scanner.receiver).norm(), 1e-9);
+    EXPECT_DOUBLE_EQ(b.scanner.min_visible, a.scanner.min_visible);
+  }
+}
+
+// Issue 28: the receiver as a position in C or as the triangulation baseline from the emitter.
+TEST(PlanningCell, ReceiverIsAPositionOrABaseline) {
+  std::string text = formatCell(cellFromSimConfig(simPreset("paper")));
+  const std::size_t at = text.find("  receiver: ");
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, text.find('\n', at) + 1 - at);
+  const std::size_t mv = text.find("  min_visible: ");
+  ASSERT_NE(mv, std::string::npos);
+  text.erase(mv, text.find('\n', mv) + 1 - mv);
+  const std::string anchor = "  noise: ";
+  auto withReceiver = [&](const std::string& line) {
+    std::string t = text;
+    t.insert(t.find(anchor), line + "\n");
+    return t;
+  };
+  test::TempDir dir;
+  const auto path = dir.path() / "cell.yaml";
+  std::ofstream(path) << text;
+  EXPECT_FALSE(loadCell(path).scanner.receiver);
+  std::ofstream(path) << withReceiver("  receiver: {baseline: 60, direction: [0, -2, 0], emitter: [0, 0, 5]}");
+  const CellDescription c = loadCell(path);
+  ASSERT_TRUE(c.scanner.receiver);
+  EXPECT_TRUE(c.scanner.receiver->isApprox(Eigen::Vector3d(0, -60, 5)));
+  std::ofstream(path) << withReceiver("  receiver: [1, -30, 2]\n  min_visible: 0.5");
+  EXPECT_TRUE(loadCell(path).scanner.receiver->isApprox(Eigen::Vector3d(1, -30, 2)));
+  EXPECT_DOUBLE_EQ(loadCell(path).scanner.min_visible, 0.5);
+  for (const auto& [bad, key] : std::vector<std::pair<std::string, std::string>>{
+           {"  receiver: {baseline: 0, direction: [0, 1, 0]}", "scanner.receiver.baseline"},
+           {"  receiver: {baseline: 30, direction: [0, 0, 0]}", "scanner.receiver.direction"},
+           {"  receiver: {baseline: 30}", "scanner.receiver"},
+           {"  receiver: [0, 30]", "scanner.receiver"},
+           {"  receiver: {baseline: 30, direction: [0, 1, 0], angle: 3}", "scanner.receiver.angle"},
+           {"  min_visible: 1.5", "scanner.min_visible"}}) {
+    SCOPED_TRACE(bad);
+    std::ofstream(path) << withReceiver(bad);
+    try {
+      loadCell(path);
+      ADD_FAILURE() << "accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -93,6 +93,9 @@ void validateCell(const CellDescription& c, const std::string& what) {
   if (!(f.x_near_max > f.x_near_min && f.x_far_max > f.x_far_min)) bad("scanner", "x ranges must have min < max");
   if (c.scanner.points < 3) bad("scanner.points", std::to_string(c.scanner.points) + ", expected >= 3");
   if (!(c.scanner.point_sigma > 0)) bad("scanner.noise", "expected > 0 mm");
+  if (c.scanner.receiver && !c.scanner.receiver->allFinite()) bad("scanner.receiver", "expected finite numbers");
+  if (!(c.scanner.min_visible > 0 && c.scanner.min_visible <= 1))
+    bad("scanner.min_visible", messageNumber(c.scanner.min_visible) + ", expected in (0, 1]");
   if (!(c.position_sigma >= 0 && c.rotation_sigma_deg >= 0 && c.solver_robot_sigma >= 0))
     bad("robot", "noise figures must be >= 0");
   if (!(c.band_min >= 0 && c.band_min < c.band_max && c.band_max <= 1))
@@ -143,7 +146,7 @@ CellDescription loadCell(const std::filesystem::path& path) {
 
   const YAML::Node sc = root["scanner"];
   if (!sc) rd.fail("scanner", "missing");
-  rd.keys(sc, "scanner", {"near", "far", "points", "noise"});
+  rd.keys(sc, "scanner", {"near", "far", "points", "noise", "receiver", "min_visible"});
   for (const char* which : {"near", "far"}) {
     const YAML::Node n = sc[which];
     const std::string key = std::string("scanner.") + which;
@@ -160,6 +163,24 @@ CellDescription loadCell(const std::filesystem::path& path) {
   }
   if (sc["points"]) c.scanner.points = static_cast<int>(rd.number(sc["points"], "scanner.points"));
   if (sc["noise"]) c.scanner.point_sigma = rd.number(sc["noise"], "scanner.noise");
+  if (const YAML::Node rc = sc["receiver"]) {
+    // Either the receiver's position in C, or the triangulation baseline from the emitter.
+    if (rc.IsSequence()) {
+      c.scanner.receiver = rd.vec(rc, "scanner.receiver", 3);
+    } else {
+      rd.keys(rc, "scanner.receiver", {"baseline", "direction", "emitter"});
+      if (!rc["baseline"] || !rc["direction"])
+        rd.fail("scanner.receiver", "expected [x, y, z] or {baseline: mm, direction: [dx, dy, dz], emitter: [x, y, z]}");
+      const double length = rd.number(rc["baseline"], "scanner.receiver.baseline");
+      if (!(length > 0)) rd.fail("scanner.receiver.baseline", messageNumber(length) + ", expected > 0 mm");
+      const Eigen::Vector3d dir = rd.vec(rc["direction"], "scanner.receiver.direction", 3);
+      if (!(dir.norm() > 0)) rd.fail("scanner.receiver.direction", "must not be zero");
+      const Eigen::Vector3d emitter =
+          rc["emitter"] ? Eigen::Vector3d(rd.vec(rc["emitter"], "scanner.receiver.emitter", 3)) : Eigen::Vector3d::Zero();
+      c.scanner.receiver = Eigen::Vector3d(emitter + length * dir.normalized());
+    }
+  }
+  if (sc["min_visible"]) c.scanner.min_visible = rd.number(sc["min_visible"], "scanner.min_visible");
 
   const YAML::Node nm = root["nominal"];
   if (!nm) rd.fail("nominal", "missing (the scanner-to-robot transform, good to a few mm and degrees)");
@@ -235,6 +256,10 @@ std::string formatCell(const CellDescription& c) {
     << "\nscanner:\n  near: {z: " << n17(f.z_near) << ", x: " << list({f.x_near_min, f.x_near_max}) << "}"
     << "\n  far: {z: " << n17(f.z_far) << ", x: " << list({f.x_far_min, f.x_far_max}) << "}"
     << "\n  points: " << c.scanner.points << "\n  noise: " << n17(c.scanner.point_sigma)
+    << (c.scanner.receiver ? "\n  receiver: " + list({c.scanner.receiver->x(), c.scanner.receiver->y(),
+                                                       c.scanner.receiver->z()})
+                           : std::string())
+    << "\n  min_visible: " << n17(c.scanner.min_visible)
     << "\nnominal:\n  translation: " << list({t.x(), t.y(), t.z()}) << "\n  quaternion: " << quat(c.T_nominal.linear())
     << "\n  uncertainty: {translation_mm: " << n17(c.nominal_translation_mm)
     << ", rotation_deg: " << n17(c.nominal_rotation_deg) << "}"
@@ -265,6 +290,8 @@ CellDescription cellFromSimConfig(const SimConfig& cfg) {
   c.scanner.fov.x_far_min = -zf * t, c.scanner.fov.x_far_max = zf * t;
   c.scanner.points = s.points;
   c.scanner.point_sigma = s.noise_sigma;
+  // The simulator's receiver (SimScanner::receiver_y, receiver_z, frame S) in frame C.
+  c.scanner.receiver = Eigen::Vector3d(scannerFrameToPhysical(s).inverse() * Eigen::Vector3d(0, s.receiver_y, s.receiver_z));
   c.T_nominal = cfg.transform;
   c.position_sigma = cfg.robot.position_sigma;
   c.rotation_sigma_deg = cfg.robot.rotation_sigma_deg;

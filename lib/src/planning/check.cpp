@@ -36,11 +36,33 @@ void add(PoseSetCheck& out, CheckVerdict severity, std::string message) {
   else if (out.verdict == CheckVerdict::Good) out.verdict = CheckVerdict::Weak;
 }
 
+/// The shadow finding of one pose: what the receiver sees and the fix (the centre on the
+/// other side of the laser plane, or nearer it), each checked with the visibility model.
+std::string shadowMessage(const CellDescription& cell, const std::string& who, const PoseGeometry& g) {
+  const Eigen::Vector3d& c = g.center_scanner;
+  const Eigen::Vector3d& q = *cell.scanner.receiver;
+  const bool receiver_side = (c.y() >= 0) == (q.y() >= 0);
+  const Eigen::Vector3d mirrored(c.x(), -c.y(), c.z());
+  const bool other_side_ok = visibleArcFraction(cell, mirrored) >= cell.scanner.min_visible;
+  const double nearer = shadowFreeOffset(cell, c);
+  const std::string y_text = "y " + num(c.y()) + " mm";
+  std::string fix;
+  if (other_side_ok) fix = std::string("put the sphere centre on the other side of the laser plane (scanner y ") +
+                           (c.y() >= 0 ? "< 0" : "> 0") + ")";
+  if (nearer > 0) fix += (fix.empty() ? "bring the sphere centre within " : ", or within ") + num(nearer) + " mm of it";
+  fix = fix.empty() ? std::string("move the sphere elsewhere in the field of view")
+                    : fix + " (tilt or move the flange to shift it there)";
+  return who + ": in the receiver's shadow: the receiver sees " + num(100 * g.visible_fraction) +
+         " % of the lit arc, " + num(100 * cell.scanner.min_visible) + " % needed (sphere centre " + y_text +
+         (receiver_side ? ", on the receiver's side of the laser plane" : "") + "): " + fix;
+}
+
 PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                  const std::vector<std::string>& names, bool estimate_center, const CheckOptions& options) {
   PoseSetCheck out;
   out.estimate_center = estimate_center;
   out.scans = names;
+  out.visibility_checked = cell.scanner.receiver.has_value();
   const double R = cell.sphere_radius;
   AlignedVector<HandEyeObservation> obs;
   AlignedVector<PoseGeometry> usable;
@@ -57,6 +79,11 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
                                        num(std::abs(g.center_scanner.y()) - R) +
                                        " mm beyond the sphere; move it toward the scanner's y = 0 plane");
       continue;
+    }
+    if (g.shadowed && g.view_margin >= 0) {
+      add(out, CheckVerdict::Weak, shadowMessage(cell, who, g));
+      ++out.shadowed;
+      if (!g.in_view) continue;  // too few points seen to fit: out of the prediction
     }
     if (!g.in_view) {
       add(out, CheckVerdict::Weak, who + ": sphere out of view: the lit arc is " + num(-g.view_margin) +

@@ -113,21 +113,40 @@ std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
     << "\nsigma_rotation_scanner_deg: " << vec(p.sigma_rotation_scanner_deg) << "   # about the scanner axes"
     << "\nsigma_translation_mm: " << vec(p.sigma_translation_mm)
     << "\nsigma_sphere_center_mm: " << vec(p.sigma_sphere_center_mm)
-    << "\ncandidates: {drawn: " << plan.candidates_drawn << ", feasible: " << plan.candidates_feasible << "}\n"
-    << "samples:\n";
+    << "\ncandidates: {drawn: " << plan.candidates_drawn << ", feasible: " << plan.candidates_feasible << "}\n";
+  if (!plan.random_rms_mm.empty())
+    y << "random_sets: {count: " << plan.random_rms_mm.size() << ", working_volume_rms_mm: {p10: "
+      << num(sortedQuantile(plan.random_rms_mm, 0.1)) << ", median: " << num(sortedQuantile(plan.random_rms_mm, 0.5))
+      << ", p90: " << num(sortedQuantile(plan.random_rms_mm, 0.9))
+      << "}}   # random feasible sets of as many poses, same candidates\n";
+  if (cell.scanner.receiver)
+    y << "receiver: " << vec(*cell.scanner.receiver) << "   # scanner frame; every arc seen >= "
+      << num(cell.scanner.min_visible) << "\n";
+  else
+    y << "receiver: none   # visibility not checked (the cell gives no scanner.receiver)\n";
+  y << "samples:\n";
   for (std::size_t i = 0; i < plan.poses.size(); ++i) {
     const PoseGeometry& g = plan.poses[i];
     char name[32];
     std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
     y << "  - {scan: " << name << ", section_radius: " << num(g.section_radius)
       << ", center_scanner: " << vec(g.center_scanner) << ", view_margin_mm: " << num(g.view_margin)
-      << ", incidence_deg: " << num(g.incidence_deg) << ", tilt_deg: "
+      << ", incidence_deg: " << num(g.incidence_deg) << ", visible_fraction: " << num(g.visible_fraction)
+      << ", arc_points: " << g.arc_points << ", tilt_deg: "
       << vec(Eigen::Vector3d(g.tilt_deg[0], g.tilt_deg[1], g.tilt_deg[2])) << "}\n";
   }
   return y.str();
 }
 
 }  // namespace
+
+double sortedQuantile(const std::vector<double>& v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const double at = std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1);
+  const std::size_t i = static_cast<std::size_t>(at);
+  const double t = at - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] + t * (v[i + 1] - v[i]) : v[i];
+}
 
 AlignedVector<PoseGeometry> randomFeasiblePoses(const CellDescription& cell, int count, std::uint64_t seed) {
   validateCell(cell, "cell");
@@ -207,6 +226,22 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
   }
   for (int c : chosen) plan.poses.push_back(cand[c]);
   plan.prediction = predictAccuracy(cell, plan.poses, cell.estimate_center);
+  // Random sets of the same size from the same feasible candidates: the baseline the user
+  // sees next to the plan (its own stream, so the plan does not depend on it).
+  Rng pick(static_cast<std::uint32_t>(seed ^ (seed >> 32)) ^ 0x9e3779b9u);
+  std::vector<int> order(cand.size());
+  for (std::size_t c = 0; c < cand.size(); ++c) order[c] = static_cast<int>(c);
+  for (int set = 0; set < options.random_sets; ++set) {
+    Eigen::MatrixXd Ar = Eigen::MatrixXd::Zero(k, k), Br = Eigen::MatrixXd::Zero(k, k);
+    for (int j = 0; j < n; ++j) {  // partial Fisher-Yates: n distinct candidates
+      std::swap(order[j], order[j + std::uniform_int_distribution<int>(0, static_cast<int>(cand.size()) - 1 - j)(pick)]);
+      Ar += contrib[order[j]].a.topLeftCorner(k, k);
+      Br += contrib[order[j]].b.topLeftCorner(k, k);
+    }
+    const double f = objective(Ar, Br, M, ridge);
+    if (std::isfinite(f) && f >= 0) plan.random_rms_mm.push_back(std::sqrt(f));
+  }
+  std::sort(plan.random_rms_mm.begin(), plan.random_rms_mm.end());
   if (!plan.prediction.valid)
     throw DegenerateData("cell: the planned poses do not determine the transform; widen the tilt limits");
   return plan;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <Eigen/Eigenvalues>
 
@@ -31,12 +32,21 @@ double fovMargin(const FieldOfView& f, double x, double z) {
   return m;
 }
 
-/// Covariance of the circle (x_c, z_c, r) fitted to the predicted lit arc: sigma^2 (J^T J)^-1
-/// over the pixels that hit it, the range noise growing as 1/cos(incidence) (the simulator's
-/// and Liu 2021 sec. 2.1's model), grazing points (cos i < 0.25) left out as the fit's arc
-/// trimming does.
-bool circleCovariance(const CellDescription& cell, const Eigen::Vector3d& c, double r, Eigen::Matrix3d& cov,
-                      int& count) {
+/// One pixel of the predicted lit arc: position in the laser plane, arc angle phi (sin, cos),
+/// incidence, and whether the receiver sees it.
+struct ArcPixel {
+  double x, z, sphi, cphi, cos_i;
+  bool seen;
+};
+
+/// Calls `visit` for each pixel of the lit arc of the section of radius r through a sphere
+/// centred at c (frame C): the fan's `points` spread over the x range at the apex depth,
+/// rays along the view axis, pixels outside the field of view or grazing (cos i < 0.25, as
+/// the fit's arc trimming) left out. A pixel is seen when the surface normal there faces the
+/// receiver (for one sphere: the line to the receiver is not blocked by it), the simulator's
+/// test (simulator.cpp).
+template <typename Visit>
+void forArcPixels(const CellDescription& cell, const Eigen::Vector3d& c, double r, Visit visit) {
   const FieldOfView& f = cell.scanner.fov;
   const double s_t = f.towardSensor().z();
   const double R = cell.sphere_radius;
@@ -45,25 +55,44 @@ bool circleCovariance(const CellDescription& cell, const Eigen::Vector3d& c, dou
   f.xRange(std::clamp(apex_z, std::min(f.z_near, f.z_far), std::max(f.z_near, f.z_far)), x_min, x_max);
   const int n = cell.scanner.points;
   const double step = (x_max - x_min) / (n - 1);
-  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
-  count = 0;
-  if (!(step > 0) || !(r > 0)) return false;
+  if (!(step > 0) || !(r > 0)) return;
+  const std::optional<Eigen::Vector3d>& receiver = cell.scanner.receiver;
   const int k0 = std::max(0, static_cast<int>(std::ceil((c.x() - r - x_min) / step)));
   const int k1 = std::min(n - 1, static_cast<int>(std::floor((c.x() + r - x_min) / step)));
   for (int k = k0; k <= k1; ++k) {
-    const double x = x_min + k * step;
-    const double sphi = (x - c.x()) / r;
-    if (std::abs(sphi) >= 1) continue;
-    const double cphi = std::sqrt(1 - sphi * sphi);
-    const double z = c.z() + s_t * r * cphi;
-    if (fovMargin(f, x, z) < 0) continue;
-    const double cos_i = r * cphi / R;
-    if (cos_i < 0.25) continue;
-    const double sigma_g = cell.scanner.point_sigma / cos_i * cphi;  // along the radius
-    const Eigen::Vector3d j(-sphi, -s_t * cphi, -1.0);
+    ArcPixel px;
+    px.x = x_min + k * step;
+    px.sphi = (px.x - c.x()) / r;
+    if (std::abs(px.sphi) >= 1) continue;
+    px.cphi = std::sqrt(1 - px.sphi * px.sphi);
+    px.z = c.z() + s_t * r * px.cphi;
+    if (fovMargin(f, px.x, px.z) < 0) continue;
+    px.cos_i = r * px.cphi / R;
+    if (px.cos_i < 0.25) continue;
+    px.seen = true;
+    if (receiver) {
+      const Eigen::Vector3d p(px.x, 0.0, px.z);
+      px.seen = (p - c).dot(*receiver - p) > 0;
+    }
+    visit(px);
+  }
+}
+
+/// Covariance of the circle (x_c, z_c, r) fitted to the predicted lit arc: sigma^2 (J^T J)^-1
+/// over the pixels of forArcPixels the receiver sees, the range noise growing as
+/// 1/cos(incidence) (the simulator's and Liu 2021 sec. 2.1's model).
+bool circleCovariance(const CellDescription& cell, const Eigen::Vector3d& c, double r, Eigen::Matrix3d& cov,
+                      int& count) {
+  const double s_t = cell.scanner.fov.towardSensor().z();
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  count = 0;
+  forArcPixels(cell, c, r, [&](const ArcPixel& px) {
+    if (!px.seen) return;
+    const double sigma_g = cell.scanner.point_sigma / px.cos_i * px.cphi;  // along the radius
+    const Eigen::Vector3d j(-px.sphi, -s_t * px.cphi, -1.0);
     info += j * j.transpose() / (sigma_g * sigma_g);
     ++count;
-  }
+  });
   if (count < 6) return false;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(info);
   if (!(es.eigenvalues()(0) > 1e-12 * es.eigenvalues()(2))) return false;
@@ -71,7 +100,35 @@ bool circleCovariance(const CellDescription& cell, const Eigen::Vector3d& c, dou
   return true;
 }
 
+double sectionRadius(double R, double y) { return std::abs(y) < R ? std::sqrt(R * R - y * y) : 0.0; }
+
 }  // namespace
+
+double visibleArcFraction(const CellDescription& cell, const Eigen::Vector3d& c) {
+  const double r = sectionRadius(cell.sphere_radius, c.y());
+  if (!(r > 0)) return 0;
+  if (!cell.scanner.receiver) return 1;
+  int lit = 0, seen = 0;
+  forArcPixels(cell, c, r, [&](const ArcPixel& px) {
+    ++lit;
+    seen += px.seen;
+  });
+  return lit > 0 ? static_cast<double>(seen) / lit : 0.0;
+}
+
+double shadowFreeOffset(const CellDescription& cell, const Eigen::Vector3d& c) {
+  const double need = cell.scanner.min_visible;
+  const double y = std::abs(c.y()), side = c.y() >= 0 ? 1.0 : -1.0;
+  auto fraction = [&](double offset) { return visibleArcFraction(cell, Eigen::Vector3d(c.x(), side * offset, c.z())); };
+  if (fraction(y) >= need) return y;
+  if (fraction(0) < need) return 0;
+  double lo = 0, hi = y;  // fraction(lo) >= need > fraction(hi)
+  for (int i = 0; i < 40 && hi - lo > 1e-3; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (fraction(mid) >= need ? lo : hi) = mid;
+  }
+  return lo;
+}
 
 PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& T_BE) {
   PoseGeometry g;
@@ -107,6 +164,8 @@ PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& 
   g.in_reach = (T_BE.translation().array() >= cell.reach_min.array()).all() &&
                (T_BE.translation().array() <= cell.reach_max.array()).all();
   if (g.plane_hits && g.in_view) {
+    g.visible_fraction = visibleArcFraction(cell, c);
+    g.shadowed = g.visible_fraction < cell.scanner.min_visible;
     Eigen::Matrix3d cov;
     if (circleCovariance(cell, c, g.section_radius, cov, g.arc_points)) {
       CircleFit fit;
@@ -127,6 +186,14 @@ bool poseFeasible(const CellDescription& cell, const PoseGeometry& g) {
   // 0.5 mm for the arc ends.
   const double margin = 0.5 + std::hypot(cell.nominal_translation_mm, degToRad(cell.nominal_rotation_deg) * lever);
   if (g.view_margin < margin) return false;
+  // The receiver must see the arc with the centre `margin` toward it across the laser plane
+  // too (the side that deepens the shadow).
+  if (g.shadowed) return false;
+  if (cell.scanner.receiver) {
+    const double toward = cell.scanner.receiver->y() >= 0 ? 1.0 : -1.0;
+    const Eigen::Vector3d shifted = g.center_scanner + Eigen::Vector3d(0, toward * margin, 0);
+    if (visibleArcFraction(cell, shifted) < cell.scanner.min_visible) return false;
+  }
   // The section radius must stay in the band when the true centre is `margin` off the
   // nominal one across the laser plane (smaller sections miss the sphere altogether).
   const double R = cell.sphere_radius, y = std::abs(g.center_scanner.y());

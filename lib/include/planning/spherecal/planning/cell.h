@@ -37,6 +37,13 @@ struct PlanScanner {
   FieldOfView fov;
   int points = 800;            ///< points per profile across the fan (any depth)
   double point_sigma = 0.006;  ///< range noise at normal incidence, mm
+  /// The receiver (the triangulation camera) in frame C, mm (cell key `scanner.receiver`). A
+  /// point of the lit arc is seen only where the sphere's surface faces it: for a lone sphere,
+  /// exactly where the line from the point to the receiver is not blocked by the sphere.
+  /// Unset: visibility is not checked (and plan and check say so).
+  std::optional<Eigen::Vector3d> receiver;
+  /// Fraction of the lit arc the receiver must see for a pose to be used (`scanner.min_visible`).
+  double min_visible = 0.8;
 };
 
 struct CellDescription {

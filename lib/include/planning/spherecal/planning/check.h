@@ -43,6 +43,10 @@ struct PoseSetCheck {
   std::vector<std::string> scans;           ///< their scan names
   AccuracyPrediction prediction;            ///< valid unless degenerate
   int usable = 0;                           ///< in view, section in the sphere
+  /// The cell gives a receiver (scanner.receiver): poses in its shadow are findings. False:
+  /// receiver visibility was not checked.
+  bool visibility_checked = false;
+  int shadowed = 0;                         ///< poses in the receiver's shadow
   bool estimate_center = true;
   /// Section radius coverage: [min, max] of the usable sections, mm, and band quarters hit.
   double section_min = 0, section_max = 0;

@@ -11,6 +11,7 @@
 /// \endcode
 #include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "spherecal/planning/predict.h"
 #include "spherecal/sim/simulator.h"
@@ -20,6 +21,7 @@ namespace spherecal {
 struct PlanOptions {
   int candidates = 3000;  ///< feasible candidate poses drawn before the selection
   int exchange_passes = 4;
+  int random_sets = 50;   ///< random feasible sets the plan is compared with (0: none)
 };
 
 struct PosePlan {
@@ -27,7 +29,13 @@ struct PosePlan {
   AccuracyPrediction prediction;
   int candidates_drawn = 0, candidates_feasible = 0;
   std::uint64_t seed = 0;
+  /// Predicted working-volume RMS error (mm) of random sets of as many poses drawn from the
+  /// same feasible candidates (the same rules), ascending: what planning bought.
+  std::vector<double> random_rms_mm;
 };
+
+/// The q-quantile (0..1, linear between order statistics) of sorted `v`; NaN when empty.
+double sortedQuantile(const std::vector<double>& v, double q);
 
 /// `count` random feasible poses of the cell (uniform over its tilt box and its field of
 /// view, section offsets over the band): the baseline the planner must beat.

@@ -23,7 +23,11 @@ struct PoseGeometry {
   double incidence_deg = 0;    ///< see CellDescription::facing
   double tilt_deg[3] = {0, 0, 0};  ///< about the reference flange axes
   bool in_reach = false;
-  int arc_points = 0;          ///< predicted points on the lit arc
+  int arc_points = 0;          ///< predicted points on the lit arc that the receiver sees
+  /// Receiver visibility (scanner.receiver): the fraction of the lit arc's pixels (in view,
+  /// not grazing) the receiver sees; 1 without a receiver (not checked).
+  double visible_fraction = 1;
+  bool shadowed = false;       ///< visible_fraction < scanner.min_visible: the triangulation shadow
   Eigen::Matrix3d center_covariance = Eigen::Matrix3d::Zero();  ///< of c_i, mm^2
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -32,9 +36,19 @@ struct PoseGeometry {
 PoseGeometry poseGeometry(const CellDescription& cell, const Eigen::Isometry3d& T_BE);
 /// True when the pose is usable for planning: in view with the nominal margin (0.5 mm + the root sum
 /// of squares of nominal_translation_mm and nominal_rotation_deg x |c_i|), section radius in the band for
-/// any centre within that margin across the laser plane, incidence, tilt and reach within
-/// limits.
+/// any centre within that margin across the laser plane, the receiver seeing at least
+/// scanner.min_visible of the lit arc with the centre that margin toward it across the plane,
+/// incidence, tilt and reach within limits.
 bool poseFeasible(const CellDescription& cell, const PoseGeometry& g);
+
+/// The fraction of the lit arc of the section through a sphere centred at `c` (frame C) that
+/// the cell's receiver sees: pixels in view and not grazing (cos i >= 0.25), a pixel seen
+/// when the surface there faces the receiver. 1 without a receiver; 0 when the plane misses.
+double visibleArcFraction(const CellDescription& cell, const Eigen::Vector3d& c);
+/// For a centre in the receiver's shadow: the largest distance |y| from the laser plane, on
+/// the same side and at the same x and z, at which the receiver sees scanner.min_visible of
+/// the arc (0 when none does, |c.y| when not shadowed). The fix `check` names.
+double shadowFreeOffset(const CellDescription& cell, const Eigen::Vector3d& c);
 
 /// The model residual of formats.md written as r = R c + t - A p - b (methods-solve.md),
 /// and its Jacobian with respect to (left rotation vector about the parent frame's axes,
