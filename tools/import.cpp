@@ -21,8 +21,8 @@ struct ImportArgs {
   std::string poses, poses_format = "auto", convention = "quaternion", pairing = "index";
   std::string setup, side = "auto", units = "mm", profile_units, output;
   std::string profile_format = "auto", columns, fields, key, delimiter = "auto", encoding = "binary";
-  std::vector<double> center, tool, user_frame;
-  std::string config;
+  std::vector<double> center;
+  std::string config, tool, user_frame;
   double radius = 0;
   std::optional<long> keep_label;
   bool quiet = false, profiles_only = false, keep_frames = false, list_poses = false;
@@ -46,11 +46,30 @@ std::vector<std::string> splitList(const std::string& text) {
   return out;
 }
 
+/// "x,y,z,w,p,r" -> numbers; the count is checked against the program's convention later.
+std::vector<double> numberList(const std::string& text, const std::string& option) {
+  std::vector<double> out;
+  if (text.empty()) return out;
+  for (const std::string& item : splitList(text)) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size() || !std::isfinite(v))
+      throw InvalidInput(option + ": " + quoteInput(item) + " is not a number (expected x,y,z and the rotation, comma-separated)");
+    out.push_back(v);
+  }
+  return out;
+}
+
 int runImport(const ImportArgs& a) {
   vendor::ImportOptions o;
   for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
-  o.tool = a.tool;
-  o.user_frame = a.user_frame;
+  o.tool = numberList(a.tool, "--tool");
+  o.user_frame = numberList(a.user_frame, "--user-frame");
   o.config = a.config;
   o.keep_frames = a.keep_frames;
   if (a.list_poses) {
@@ -192,11 +211,9 @@ const CommandRegistrar kRegistrar{
           ->capture_default_str();
       app.add_option("--tool", args->tool,
                      "TCP of the positions' tool in the flange, x,y,z + the program's rotation (Fanuc w,p,r, KUKA "
-                     "a,b,c deg, ABB q1..q4): removed, poses become the flange's")
-          ->delimiter(',');
+                     "a,b,c deg, ABB q1..q4): removed, poses become the flange's");
       app.add_option("--user-frame", args->user_frame,
-                     "the positions' user frame / work object / base in the robot base, same layout: removed")
-          ->delimiter(',');
+                     "the positions' user frame / work object / base in the robot base, same layout: removed");
       app.add_option("--config", args->config, "KUKA $config.dat defining the TOOL_DATA[n] / BASE_DATA[n] of the FDATs");
       app.add_flag("--keep-frames", args->keep_frames,
                    "keep frames the program defines (result relative to the TCP / user frame)");

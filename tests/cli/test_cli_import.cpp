@@ -6,6 +6,9 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -14,6 +17,7 @@
 
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/io/result.h"
 #include "spherecal/sim/simulator.h"
 #include "spherecal/vendor/profile_text.h"
 #include "spherecal/vendor/robot_program.h"
@@ -124,6 +128,138 @@ TEST(CliImport, EveryPoseFormatAndProfileFormatRoundTripsAndCalibrates) {
     const auto cal = runCli("calibrate -q " + q(dir / "ds" / "dataset.yaml") + " -o " + q(dir / "r.yaml"));
     EXPECT_EQ(cal.exit_code, 0) << cal.err;
   }
+}
+
+// --- frames -------------------------------------------------------------------------------
+
+/// A tool (T_E_TCP) and a user frame (T_B_U) of a cell, and their x,y,z,w,p,r for --tool.
+struct CellFrames {
+  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity(), user = Eigen::Isometry3d::Identity();
+  CellFrames() {
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    tool.translation() = Eigen::Vector3d(5, -10, 120);
+    tool.linear() = (Eigen::AngleAxisd(30 * kDeg, Eigen::Vector3d::UnitZ()) *
+                     Eigen::AngleAxisd(10 * kDeg, Eigen::Vector3d::UnitX())).toRotationMatrix();
+    user.translation() = Eigen::Vector3d(800, -200, 50);
+    user.linear() = Eigen::AngleAxisd(90 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  }
+  static std::string values(const Eigen::Isometry3d& T, PoseConvention c) {
+    const vendor::RobotTarget t = vendor::RobotTarget::fromPose("", T, c);
+    std::string out;
+    for (int k = 0; k < 3; ++k) out += (k ? "," : "") + std::to_string(t.position[k]);
+    for (double v : t.rotation) out += "," + std::to_string(v);
+    return out;
+  }
+  /// The cell's flange poses as the TCP of `tool` in `user` (what the controller records).
+  std::vector<vendor::RobotTarget> targets(const Cell& cell, PoseConvention c) const {
+    std::vector<vendor::RobotTarget> t;
+    for (std::size_t i = 0; i < cell.size(); ++i)
+      t.push_back(vendor::RobotTarget::fromPose("p" + std::to_string(i + 1),
+                                                user.inverse() * cell.sim.dataset.samples[i].T_BE * tool, c));
+    return t;
+  }
+};
+
+std::string replaceAll(std::string s, const std::string& from, const std::string& to) {
+  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
+  return s;
+}
+
+TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceGiven) {
+  // Fanuc positions of the TCP of UTOOL 4 in UFRAME 2: kept, the eye-to-hand calibration is
+  // the scanner in UFRAME 2 and the sphere centre in the TCP frame; with --tool and
+  // --user-frame the poses are the flange in the base and the calibration is the plain one.
+  const Cell cell(11);
+  const CellFrames f;
+  test::TempDir dir;
+  cell.writeProfiles(dir, "yml");
+  const std::string ls = replaceAll(vendor::formatFanucLs(f.targets(cell, PoseConvention::Fanuc), "CALIB"),
+                                    "UF : 0, UT : 0", "UF : 2, UT : 4");
+  const fs::path poses = dir.write("calib.ls", ls);
+  const std::string common = " --poses " + q(poses) + " --setup eye-to-hand --radius 15 " + q(dir / "profiles");
+  const auto kept = runCli("import -q -o " + q(dir / "tcp") + common);
+  ASSERT_EQ(kept.exit_code, 0) << kept.err;
+  EXPECT_THAT(kept.out, HasSubstr("frames UTOOL 4 / UFRAME 2: 12 positions (P[1], P[2], P[3], P[4], ... P[12])"));
+  EXPECT_THAT(kept.out, HasSubstr("poses are the TCP of UTOOL 4 in UFRAME 2"));
+  const Dataset tcp = loadDataset(dir / "tcp" / "dataset.yaml");
+  EXPECT_EQ(tcp.pose_tool, "UTOOL 4");
+  EXPECT_EQ(tcp.pose_frame, "UFRAME 2");
+  const auto removed = runCli("import -q -o " + q(dir / "flange") + common + " --tool " +
+                              CellFrames::values(f.tool, PoseConvention::Fanuc) + " --user-frame " +
+                              CellFrames::values(f.user, PoseConvention::Fanuc));
+  ASSERT_EQ(removed.exit_code, 0) << removed.err;
+  EXPECT_THAT(removed.out, HasSubstr("removed tool UTOOL 4 (--tool)"));
+  EXPECT_THAT(removed.out, HasSubstr("poses are the flange in the base"));
+  const Dataset flange = loadDataset(dir / "flange" / "dataset.yaml");
+  EXPECT_TRUE(flange.pose_tool.empty() && flange.pose_frame.empty());
+  // Fanuc keeps 3 decimals of mm and deg: the poses carry that rounding, through the lever of
+  // the frames (|t_U| + |t_tool| + the cell's reach, < 2 m) for the angles.
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const double kRound = 0.5e-3, kLever = 2000;
+  const double pose_tol = 3 * kRound + 3 * kRound * kDeg * kLever;
+  for (std::size_t i = 0; i < cell.size(); ++i) {
+    const Eigen::Isometry3d& want = cell.sim.dataset.samples[i].T_BE;
+    EXPECT_LE((flange.samples[i].T_BE.translation() - want.translation()).norm(), pose_tol) << i;
+  }
+  const auto cal_tcp = runCli("calibrate -q --no-loo " + q(dir / "tcp" / "dataset.yaml") + " -o " + q(dir / "tcp.yaml"));
+  ASSERT_EQ(cal_tcp.exit_code, 0) << cal_tcp.err;
+  EXPECT_THAT(cal_tcp.out, HasSubstr("transform scanner -> UFRAME 2 (mm)"));
+  EXPECT_THAT(cal_tcp.out, HasSubstr("sphere centre p_E in TCP of UTOOL 4"));
+  const auto cal_flange = runCli("calibrate -q --no-loo " + q(dir / "flange" / "dataset.yaml") + " -o " + q(dir / "flange.yaml"));
+  ASSERT_EQ(cal_flange.exit_code, 0) << cal_flange.err;
+  EXPECT_THAT(cal_flange.out, HasSubstr("transform scanner -> base (mm)"));
+  const CalibrationResult a = readResult(dir / "tcp.yaml"), b = readResult(dir / "flange.yaml");
+  EXPECT_EQ(a.pose_tool, "UTOOL 4");
+  EXPECT_EQ(a.pose_frame, "UFRAME 2");
+  // The same calibration re-expressed: T_BC = T_BU T_UC and p_E = T_tool p_TCP, to the
+  // rounding of one pose (the fits are the same; only the poses' decimals differ).
+  const Eigen::Isometry3d T_BC_a = f.user * a.transform.rigidPart(), T_BC_b = b.transform.rigidPart();
+  EXPECT_LE((T_BC_a.translation() - T_BC_b.translation()).norm(), pose_tol);
+  EXPECT_LE((T_BC_a.linear() - T_BC_b.linear()).cwiseAbs().maxCoeff(), pose_tol / kLever);
+  EXPECT_LE((f.tool * a.sphere_center - b.sphere_center).norm(), pose_tol);
+}
+
+TEST(CliImport, KukaFramesFromConfigDatAreRemoved) {
+  // A KRL data list whose points' FDATs name TOOL_DATA[3] and BASE_DATA[1]; $config.dat
+  // defines them: with --config the poses are the flange in the base, without, they are kept.
+  const Cell cell(11);
+  const CellFrames f;
+  test::TempDir dir;
+  cell.writeProfiles(dir, "csv");
+  std::string dat = vendor::formatKukaDat(f.targets(cell, PoseConvention::Kuka), "CALIB");
+  for (std::size_t i = 1; i <= cell.size(); ++i) {
+    const std::string decl = "DECL E6POS p" + std::to_string(i) + "=";
+    const std::size_t at = dat.find(decl);
+    ASSERT_NE(at, std::string::npos) << decl;
+    const std::size_t eol = dat.find('\n', at);
+    dat.insert(eol + 1, "DECL FDAT Fp" + std::to_string(i) + "={TOOL_NO 3,BASE_NO 1,IPO_FRAME #BASE,POINT2[] \" \"}\n");
+  }
+  dat = replaceAll(dat, "DECL E6POS p", "DECL E6POS Xp");
+  const fs::path poses = dir.write("calib.dat", dat);
+  auto krl = [](const Eigen::Isometry3d& T) {
+    const std::string v = CellFrames::values(T, PoseConvention::Kuka);
+    std::vector<std::string> n;
+    std::stringstream in(v);
+    for (std::string x; std::getline(in, x, ',');) n.push_back(x);
+    return "{X " + n[0] + ",Y " + n[1] + ",Z " + n[2] + ",A " + n[3] + ",B " + n[4] + ",C " + n[5] + "}";
+  };
+  const fs::path config = dir.write("$config.dat", "DEFDAT $CONFIG\nDECL FRAME TOOL_DATA[16]\nTOOL_DATA[3]=" + krl(f.tool) +
+                                                       "\nDECL FRAME BASE_DATA[32]\nBASE_DATA[1]=" + krl(f.user) + "\nENDDAT\n");
+  const std::string common = " --poses " + q(poses) + " --pair name --setup eye-to-hand --radius 15 " + q(dir / "profiles");
+  const auto kept = runCli("import -q -o " + q(dir / "kept") + common);
+  ASSERT_EQ(kept.exit_code, 0) << kept.err;
+  EXPECT_THAT(kept.out, HasSubstr("poses are the TCP of TOOL_DATA[3] in BASE_DATA[1]"));
+  const auto run = runCli("import -q -o " + q(dir / "ds") + common + " --config " + q(config));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("removed tool TOOL_DATA[3] (line 3 of --config)"));
+  EXPECT_THAT(run.out, HasSubstr("removed frame BASE_DATA[1] (line 5 of --config)"));
+  EXPECT_THAT(run.out, HasSubstr("poses are the flange in the base"));
+  const Dataset ds = loadDataset(dir / "ds" / "dataset.yaml");
+  // std::to_string's 6 decimals of the frames, KUKA's 4 (mm) and 5 (deg) of the poses.
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const double tol = 3 * 0.5e-4 + 3 * 0.5e-5 * kDeg * 2000;
+  for (std::size_t i = 0; i < cell.size(); ++i)
+    EXPECT_LE((ds.samples[i].T_BE.translation() - cell.sim.dataset.samples[i].T_BE.translation()).norm(), tol) << i;
 }
 
 /// A valid cell of 3 profiles (CSV x,z) and a Fanuc program, for breaking one thing at a time.
@@ -245,6 +381,29 @@ TEST(CliImport, ProfilesOnlyWritesScansForFit) {
   EXPECT_EQ(loadProfile(dir / "out" / "scans" / "16_1.pcd").cloud->size(), 60u);
   const auto fit = runCli("fit " + q(dir / "out" / "scans" / "16_1.pcd") + " --radius 12 --json");
   EXPECT_EQ(fit.exit_code, 0) << fit.err;
+}
+
+TEST(CliImport, MixedFramesAreRefusedWithThePositionsNamed) {
+  Small s;
+  std::ifstream in(s.poses);
+  std::string ls((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t second = ls.find("P[2]{");
+  ASSERT_NE(second, std::string::npos);
+  ls = ls.substr(0, second) + replaceAll(ls.substr(second), "UF : 0, UT : 0", "UF : 0, UT : 2");
+  ls = replaceAll(ls, "UF : 0, UT : 0", "UF : 0, UT : 1");
+  s.poses = s.dir.write("mixed.ls", ls);
+  s.expectRefused(runCli(s.args()), "mixed.ls: positions in different frames, which one calibration cannot mix: TCP of "
+                                    "UTOOL 1 in the base: 1 position (P[1]); TCP of UTOOL 2 in the base: 2 positions "
+                                    "(P[2], P[3])");
+  s.expectRefused(runCli(s.args("--tool 0,0,100,0,0,0")),
+                  "--tool gives one frame, but the positions are in several: UTOOL 1: 1 position (P[1]); UTOOL 2");
+  s.expectRefused(runCli(s.args("--tool 0,0,100,0,0")), "--tool: 5 numbers, expected 6 (x,y,z,w,p,r of convention fanuc");
+  // --list-poses names the frames found before the refusal.
+  const auto list = runCli("import --list-poses --poses " + q(s.poses));
+  EXPECT_EQ(list.exit_code, 2);
+  EXPECT_THAT(list.out, HasSubstr("3 positions in "));
+  EXPECT_THAT(list.out, HasSubstr("frames UTOOL 2 / UFRAME 0: 2 positions (P[2], P[3])"));
+  EXPECT_THAT(list.err, HasSubstr("positions in different frames"));
 }
 
 TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
