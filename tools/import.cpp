@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <sstream>
 
@@ -22,7 +23,8 @@ struct ImportArgs {
   std::string setup, side = "auto", units = "mm", profile_units, output;
   std::string profile_format = "auto", columns, fields, key, delimiter = "auto", encoding = "binary";
   std::vector<double> center;
-  std::string config, tool, user_frame;
+  std::string config;
+  std::vector<std::string> tool, user_frame;
   double radius = 0;
   std::optional<long> keep_label;
   bool quiet = false, profiles_only = false, keep_frames = false, list_poses = false;
@@ -68,8 +70,23 @@ std::vector<double> numberList(const std::string& text, const std::string& optio
 int runImport(const ImportArgs& a) {
   vendor::ImportOptions o;
   for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
-  o.tool = numberList(a.tool, "--tool");
-  o.user_frame = numberList(a.user_frame, "--user-frame");
+  // --tool X,Y,Z,... (every position's tool) or --tool NAME=X,Y,Z,... (the tool the program
+  // calls NAME; repeated for several), the same for --user-frame.
+  auto frames = [](const std::vector<std::string>& given, const std::string& option, std::vector<double>& all,
+                   std::map<std::string, std::vector<double>>& named) {
+    for (const std::string& g : given) {
+      const std::size_t eq = g.find('=');
+      if (eq == std::string::npos) {
+        if (!all.empty()) throw InvalidInput(option + ": given twice without a name (NAME=x,y,z,... for each of several)");
+        all = numberList(g, option);
+        if (all.empty()) throw InvalidInput(option + ": empty, expected x,y,z and the rotation");
+      } else if (!named.emplace(g.substr(0, eq), numberList(g.substr(eq + 1), option + " " + g.substr(0, eq))).second) {
+        throw InvalidInput(option + ": " + quoteInput(g.substr(0, eq)) + " given twice");
+      }
+    }
+  };
+  frames(a.tool, "--tool", o.tool, o.named_tools);
+  frames(a.user_frame, "--user-frame", o.user_frame, o.named_frames);
   o.config = a.config;
   o.keep_frames = a.keep_frames;
   if (a.list_poses) {
@@ -210,10 +227,14 @@ const CommandRegistrar kRegistrar{
       app.add_option("--encoding", args->encoding, "PCD encoding: ascii, binary or binary_compressed")
           ->capture_default_str();
       app.add_option("--tool", args->tool,
-                     "TCP of the positions' tool in the flange, x,y,z + the program's rotation (Fanuc w,p,r, KUKA "
-                     "a,b,c deg, ABB q1..q4): removed, poses become the flange's");
+                     "[NAME=]X,Y,Z,R1,R2,R3[,R4]: TCP of the positions' tool (or of the tool the program calls NAME, "
+                     "e.g. 'UTOOL 2' or 2, tWeld; repeatable) in the flange, the program's rotation (Fanuc w,p,r, "
+                     "KUKA a,b,c deg, ABB q1..q4): removed, poses become the flange's")
+          ->allow_extra_args(false);
       app.add_option("--user-frame", args->user_frame,
-                     "the positions' user frame / work object / base in the robot base, same layout: removed");
+                     "[NAME=]X,Y,Z,...: the positions' user frame / work object / base in the robot base, same "
+                     "layout (repeatable with names): removed")
+          ->allow_extra_args(false);
       app.add_option("--config", args->config, "KUKA $config.dat defining the TOOL_DATA[n] / BASE_DATA[n] of the FDATs");
       app.add_flag("--keep-frames", args->keep_frames,
                    "keep frames the program defines (result relative to the TCP / user frame)");

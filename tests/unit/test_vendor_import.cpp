@@ -133,6 +133,80 @@ TEST(VendorImport, PairsByNameExactlyThenByNumberAndReportsUnusedPositions) {
   EXPECT_EQ(ds.convention, PoseConvention::Kuka);
 }
 
+// --- frames -------------------------------------------------------------------------------
+
+Eigen::Isometry3d pose(double x, double y, double z, double rz_deg) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  T.linear() = Eigen::AngleAxisd(rz_deg * 3.14159265358979323846 / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return T;
+}
+
+TEST(VendorImport, MixedFramesAreConvertedWhenEveryFrameIsDefined) {
+  // Two tools and a work object of the module itself: each robtarget becomes the flange in
+  // the base, wobj * target * tool^-1 (the TCP of its tool in its work object).
+  test::TempDir dir;
+  for (int i = 1; i <= 3; ++i) dir.write("in/p" + std::to_string(i) + ".csv", kArc);
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  ImportOptions o = options(dir, "");
+  o.poses = dir.write("cell.mod",
+                      "MODULE Cell\n"
+                      "  PERS tooldata tA:=[TRUE,[[0,0,100],[1,0,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];\n"
+                      "  PERS tooldata tB:=[TRUE,[[0,50,0],[0.707106781,0,0,0.707106781]],[1,[0,0,1],[1,0,0,0],0,0,0]];\n"
+                      "  PERS wobjdata wT:=[FALSE,TRUE,\"\",[[1000,0,0],[1,0,0,0]],[[0,0,0],[1,0,0,0]]];\n"
+                      "  CONST robtarget p1:=[[10,0,0],[1,0,0,0]" + v + ";\n"
+                      "  CONST robtarget p2:=[[20,0,0],[1,0,0,0]" + v + ";\n"
+                      "  CONST robtarget p3:=[[30,0,0],[1,0,0,0]" + v + ";\n"
+                      "  PROC go()\n    MoveL p1, v100, fine, tA\\WObj:=wT;\n    MoveL p2, v100, fine, tB\\WObj:=wT;\n"
+                      "    MoveJ p3, v100, fine, tool0;\n  ENDPROC\nENDMODULE\n");
+  o.poses_format.reset();
+  o.profile.columns.columns = {"x", "z", "label"};
+  const ImportReport r = importDataset(o);
+  EXPECT_THAT(r.removed, ElementsAre("frame wT (line 4 of the program)", "tool tA (line 2 of the program)",
+                                     "tool tB (line 3 of the program)"));
+  EXPECT_TRUE(r.tool.empty() && r.frame.empty());
+  const Dataset ds = loadDataset(r.manifest);
+  EXPECT_TRUE(ds.pose_tool.empty() && ds.pose_frame.empty());
+  const Eigen::Isometry3d want[3] = {pose(1000, 0, 0, 0) * pose(10, 0, 0, 0) * pose(0, 0, 100, 0).inverse(),
+                                     pose(1000, 0, 0, 0) * pose(20, 0, 0, 0) * pose(0, 50, 0, 90).inverse(),
+                                     pose(30, 0, 0, 0)};
+  // The module's 9 quaternion decimals: 0.5e-9 per component, over the tool's 50 mm lever.
+  const double tol = 1e-9 * 100;
+  for (int i = 0; i < 3; ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_LE((ds.samples[i].T_BE.translation() - want[i].translation()).norm(), tol);
+    EXPECT_LE((ds.samples[i].T_BE.linear() - want[i].linear()).cwiseAbs().maxCoeff(), tol);
+  }
+}
+
+TEST(VendorImport, FanucToolsGivenByNumberConvertMixedTools) {
+  test::TempDir dir;
+  for (int i = 1; i <= 2; ++i) dir.write("in/p" + std::to_string(i) + ".csv", kArc);
+  const std::string xyzwpr = "\tX = 10.000 mm, Y = 0.000 mm, Z = 0.000 mm,\n\tW = 0.000 deg, P = 0.000 deg, R = 0.000 deg\n};\n";
+  ImportOptions o = options(dir, "");
+  o.poses = dir.write("two.ls", "/PROG TWO\n/MN\n/POS\nP[1]{\n   GP1:\n\tUF : 3, UT : 1,\n" + xyzwpr +
+                                    "P[2]{\n   GP1:\n\tUF : 3, UT : 2,\n" + xyzwpr + "/END\n");
+  o.poses_format.reset();
+  o.profile.columns.columns = {"x", "z", "label"};
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }),
+              HasSubstr("two.ls: positions in different frames, which one calibration cannot mix: TCP of UTOOL 1 in "
+                        "UFRAME 3: 1 position (P[1]); TCP of UTOOL 2 in UFRAME 3: 1 position (P[2])"));
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  o.named_tools = {{"1", {0, 0, 100, 0, 0, 0}}, {"UTOOL 2", {0, 0, 200, 0, 0, 0}}};
+  const ImportReport r = importDataset(o);
+  EXPECT_EQ(r.tool, "");
+  EXPECT_EQ(r.frame, "UFRAME 3");  // the user frame stays: the result is relative to it
+  const Dataset ds = loadDataset(r.manifest);
+  EXPECT_EQ(ds.pose_frame, "UFRAME 3");
+  EXPECT_LE((ds.samples[0].T_BE.translation() - Eigen::Vector3d(10, 0, -100)).norm(), 1e-12);
+  EXPECT_LE((ds.samples[1].T_BE.translation() - Eigen::Vector3d(10, 0, -200)).norm(), 1e-12);
+  o.output = dir / "out2";
+  o.named_tools.clear();
+  o.tool = {0, 0, 100, 0, 0};
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }),
+              HasSubstr("--tool: 5 numbers, expected 6 (x,y,z,w,p,r of convention fanuc, the program's)"));
+}
+
 TEST(VendorImport, PairingErrorsLeaveNothing) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"name,x,y,z,a,b,c\nP3,0,0,0,0,0,0\nXP3,0,0,0,0,0,0\n", "positions P3 and XP3 of"},
