@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <vector>
 
 #include "command.h"
 #include "spherecal/error.h"
@@ -17,6 +18,7 @@ struct SimulateArgs {
   std::uint64_t seed = 1;
   int n_calibrate = -1, n_verify = -1;
   bool force = false, given_center = false, quiet = false;
+  std::vector<double> receiver;  ///< --receiver Y,Z (frame S, mm); empty: the preset's
 };
 
 PcdEncoding parseEncoding(const std::string& text) {
@@ -44,6 +46,10 @@ int runSimulate(const SimulateArgs& args) {
   if (args.n_verify >= 0) cfg.n_verify = args.n_verify;
   cfg.robot.gross_errors = std::min(cfg.robot.gross_errors, cfg.n_calibrate);
   cfg.write_sphere_center = args.given_center;
+  if (!args.receiver.empty()) {
+    cfg.scanner.receiver_y = args.receiver.at(0);
+    cfg.scanner.receiver_z = args.receiver.at(1);
+  }
 
   const fs::path dir = args.output;
   std::error_code ec;
@@ -111,6 +117,12 @@ const CommandRegistrar kRegistrar{
           ->check(CLI::NonNegativeNumber);
       app.add_flag("--given-center", args->given_center,
                    "write the true sphere centre to the manifest (default: omitted, estimated)");
+      app.add_option("--receiver", args->receiver,
+                     "receiver (camera) at (0, Y, Z) in the physical scanner frame, mm, as Y,Z (preset: "
+                     "30,0); a point is seen only where the sphere faces it (e.g. -70,0: the triangulation "
+                     "shadow of issue 28)")
+          ->expected(2)
+          ->delimiter(',');
       app.add_flag("--force", args->force, "write into a non-empty directory");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       return [args] { return runSimulate(*args); };
