@@ -8,14 +8,18 @@
 //                     [--sample samples/paper-eye-to-hand]      (--spread 0: no spread tables)
 //   planning_evidence --write-cell PRESET FILE    (the cell file of a simulator preset)
 //   planning_evidence --dump DIR                  (one planned set, simulated, as a dataset)
+//   planning_evidence [--cells 3] [--noise 10] [--randoms 3] --grid MM,DEG
+//                     (issue 28: planned vs random over bands, tilt limits and noise, nominal MM / DEG)
 //
 // Deterministic: every seed is derived from the loop indices.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "spherecal/calibration/calibrate.h"
@@ -133,6 +137,69 @@ void spread(const char* what, const SimConfig& cfg, const CellDescription& cell,
   std::fflush(stdout);
 }
 
+/// Issue 28's grid: planned against random feasible sets over section bands, tilt limits and
+/// noise (clean or paper-like), a nominal transform good to `nominal_mm` / `nominal_deg`
+/// (declared as such), the simulator's receiver in the cell. One markdown row per grid cell.
+void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_deg) {
+  std::printf("\n### Planned vs random, nominal %.3g mm / %.3g deg, %d cells x %d noise seeds, %d random sets per cell\n\n",
+              nominal_mm, nominal_deg, cells, noise, randoms);
+  std::printf("| noise | band (R) | tilt (deg) | planned 20 | random feasible 20 | planned / random | cells planned worse "
+              "| simulator's sampler 20 | planned / sampler | cells planned worse | planned r/R | predicted planned / "
+              "random median |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const char* preset : {"clean", "paper"})
+    for (const auto& band : {std::pair<double, double>(0.30, 0.95), std::pair<double, double>(0.60, 0.99)})
+      for (const double tilt : {15.0, 45.0}) {
+        const SimConfig cfg = simPreset(preset);
+        double sum_p = 0, sum_r = 0, sum_s = 0, pred_p = 0, pred_r = 0, r_lo = 1, r_hi = 0;
+        int worse = 0, worse_s = 0, done = 0;
+        // The simulator's own random sampler with the cell's band and tilt (the issue's
+        // baseline): its poses know nothing of the margin, the receiver or the incidence.
+        SimConfig sampler = cfg;
+        sampler.robot.orientation_spread_deg = tilt;
+        sampler.offset_min_fraction = std::sqrt(1 - band.second * band.second);
+        sampler.offset_max_fraction = std::sqrt(1 - band.first * band.first);
+        sampler.near_equator = 0;
+        for (int c = 1; c <= cells; ++c) {
+          CellDescription cell = cellFromSimConfig(cfg);
+          cell.T_nominal = nominalOf(cfg.transform, nominal_mm, nominal_deg, 7919u * c);
+          cell.nominal_translation_mm = nominal_mm, cell.nominal_rotation_deg = nominal_deg;
+          cell.band_min = band.first, cell.band_max = band.second;
+          cell.tilt_max_deg = Eigen::Vector3d(tilt, tilt, 60);
+          cell.poses = 20;
+          const std::uint64_t base = 100000ull * c;
+          PosePlan plan;
+          try {
+            plan = planPoses(cell, c);
+          } catch (const Error& e) {
+            std::fprintf(stderr, "%s band %.2f-%.2f tilt %.0f cell %d: %s\n", preset, band.first, band.second, tilt, c,
+                         e.what());
+            continue;
+          }
+          for (const PoseGeometry& g : plan.poses) {
+            r_lo = std::min(r_lo, g.section_radius / cell.sphere_radius);
+            r_hi = std::max(r_hi, g.section_radius / cell.sphere_radius);
+          }
+          const double ep = meanError(cfg, cell, posesOf(plan.poses), noise, base + 1000);
+          double er = 0;
+          for (int j = 0; j < randoms; ++j)
+            er += meanError(cfg, cell, posesOf(randomFeasiblePoses(cell, 20, base + 50 + j)), noise, base + 3000 + 100 * j);
+          er /= randoms;
+          Poses drawn;
+          for (const SimTruth::Sample& t : simulate(sampler, base + 77).truth.samples)
+            if (t.role == Role::Calibrate) drawn.push_back(t.T_BE_true);
+          const double es = meanError(cfg, cell, drawn, noise, base + 6000);
+          sum_p += ep, sum_r += er, sum_s += es, worse += ep > er, worse_s += ep > es, ++done;
+          pred_p += plan.prediction.working_volume_rms_mm;
+          pred_r += sortedQuantile(plan.random_rms_mm, 0.5);
+        }
+        std::printf("| %s | %.2f-%.2f | %.0f | %.4f | %.4f | %.2f | %d of %d | %.4f | %.2f | %d of %d | %.2f-%.2f | "
+                    "%.4f / %.4f |\n",
+                    preset, band.first, band.second, tilt, sum_p / done, sum_r / done, sum_p / sum_r, worse, done,
+                    sum_s / done, sum_p / sum_s, worse_s, done, r_lo, r_hi, pred_p / done, pred_r / done);
+        std::fflush(stdout);
+      }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -146,7 +213,16 @@ int main(int argc, char** argv) {
     else if (a == "--randoms") randoms = std::atoi(argv[i + 1]);
     else if (a == "--sample") sample = argv[i + 1];
     else if (a == "--preset") only = argv[i + 1];
-    else if (a == "--write-cell" && i + 2 < argc) {
+    else if (a == "--grid") {
+      // --grid NOMINAL_MM,NOMINAL_DEG (after --cells/--noise/--randoms): issue 28's grid only.
+      double mm = 1, deg = 0.3;
+      if (std::sscanf(argv[i + 1], "%lf,%lf", &mm, &deg) != 2) {
+        std::fprintf(stderr, "--grid expects MM,DEG\n");
+        return 2;
+      }
+      grid(cells, noise, randoms, mm, deg);
+      return 0;
+    } else if (a == "--write-cell" && i + 2 < argc) {
       // The cell of a simulator preset as a cell file (samples/cells/).
       std::ofstream(argv[i + 2]) << formatCell(cellFromSimConfig(simPreset(argv[i + 1])));
       return 0;
