@@ -184,3 +184,24 @@ def test_implausible_calibration_raises_with_the_failed_result(tmp_path):
     assert "spherecal: error: " + str(e.value) + suffix == p.stderr.strip()
     assert e.value.calibration.status == "failed"
     assert e.value.calibration.yaml().encode() == out.read_bytes()
+
+
+def test_pose_from_reads_every_convention_as_the_csv_reader(tmp_path):
+    # the simulator writes one dataset per convention; calibrating its CSV rows through
+    # pose_from in memory gives the manifest's result: the same poses, bit for bit
+    sim = spherecal.simulate("paper", 11, n_calibrate=12, n_verify=2)
+    for conv in spherecal.pose_conventions():
+        d = tmp_path / conv
+        sim.write(d, convention=conv)
+        manifest = str(d / "dataset.yaml")
+        rot = spherecal.rotation_columns(conv)
+        samples = []
+        with open(d / "poses.csv", newline="") as f:
+            for row in csv.DictReader(ln for ln in f if ln.strip() and not ln.startswith("#")):
+                values = [float(row[k]) for k in ["x", "y", "z", *rot]]
+                samples.append((spherecal.load_profile(d / row["scan"]), values,
+                                {"scan": row["scan"], "role": row["role"], "side": row["side"]}))
+        ref = spherecal.calibrate(manifest, leave_one_out=False)
+        mem = spherecal.calibrate_samples(samples, sim.setup, sim.sphere_radius, convention=conv,
+                                          dataset=manifest, leave_one_out=False)
+        assert mem.yaml() == ref.yaml(), conv
