@@ -3,6 +3,7 @@
 // simulator preset, seed by seed.
 //
 //   build/bin/accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b,...] [--robot-sigmas s1,s2,...]
+//                                  [--eye-in-hand] [--variants estimated]
 //
 // Variants of method best (calibrate() with leave-one-out, i.e. the default with its model
 // choice): `estimated` (the default: robot sigma and the circle-fit covariance scale from the
@@ -14,6 +15,11 @@
 // honesty: z-rms of (estimate - truth) / reported sigma per axis of translation and rotation
 // (1 when the reported sigmas are right), over the seeds.
 // --robot-sigmas overrides the presets' robot position noise (each value a separate row).
+// --eye-in-hand moves each preset's head, noise and robot errors onto the eye-in-hand preset's
+// cell (its setup, bracket, sphere and range convention): `paper-cell` eye-in-hand, etc.
+// --variants estimated skips `sigma-only` (the default and `given` alone; faster).
+// --ablate bow|spikes|linearity|ends switches one of the head's error sources off (which one
+// makes paper-cell's sigmas low: the bow, bench/README.md "Honest sigmas over the presets").
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
@@ -82,39 +88,66 @@ int main(int argc, char** argv) {
   std::size_t fresh_count = 300;
   std::vector<std::string> presets = simPresetNames();
   std::vector<double> robot_sigmas;  // empty: the presets' own
+  bool eye_in_hand = false, default_only = false;
+  std::string ablate;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seeds" && i + 1 < argc) seeds = std::stoi(argv[++i]);
     else if (a == "--fresh" && i + 1 < argc) fresh_count = std::stoul(argv[++i]);
     else if (a == "--presets" && i + 1 < argc) presets = bench::splitList(argv[++i]);
+    else if (a == "--eye-in-hand") eye_in_hand = true;
+    else if (a == "--ablate" && i + 1 < argc) ablate = argv[++i];
+    else if (a == "--variants" && i + 1 < argc && std::string(argv[i + 1]) == "estimated") {
+      default_only = true;
+      ++i;
+    }
     else if (a == "--robot-sigmas" && i + 1 < argc)
       for (const std::string& s : bench::splitList(argv[++i])) robot_sigmas.push_back(std::stod(s));
     else {
-      std::cerr << "usage: accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b] [--robot-sigmas s1,s2]\n";
+      std::cerr << "usage: accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b] [--robot-sigmas s1,s2] "
+                   "[--eye-in-hand] [--variants estimated] [--ablate bow|spikes|linearity|ends]\n";
       return 2;
     }
   }
+  if (!ablate.empty() && ablate != "bow" && ablate != "spikes" && ablate != "linearity" && ablate != "ends") {
+    std::cerr << "accuracy_noise_model: --ablate " << ablate << ": expected bow, spikes, linearity or ends\n";
+    return 2;
+  }
   if (robot_sigmas.empty()) robot_sigmas.push_back(-1);
   std::printf("| preset | robot sigma (sim) | variant | true error mean (mm) | / given | t vs given | sigma_r estimated "
-              "(mean) | fit-cov scale (median) | z-rms t x/y/z | z-rms rot x/y/z | seeds |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "(mean) | fit-cov scale (median) | z-rms t x/y/z | z-rms rot x/y/z | mean z t x/y/z | seeds |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& preset : presets) {
     for (const double rs : robot_sigmas) {
       std::vector<Run> runs[kV];
       double sim_sigma = 0;
       for (int seed = 1; seed <= seeds; ++seed) {
         SimConfig cfg = simPreset(preset);
+        if (eye_in_hand) {
+          const SimConfig eih = simPreset("eye-in-hand");
+          cfg.setup = eih.setup;
+          cfg.transform = eih.transform;
+          cfg.sphere_center = eih.sphere_center;
+          cfg.scanner.height_convention = eih.scanner.height_convention;
+          cfg.preset += " (eye-in-hand)";
+        }
         if (rs >= 0) cfg.robot.position_sigma = rs;
+        if (ablate == "bow") cfg.scanner.bow = 0;
+        if (ablate == "spikes") cfg.scanner.spike_prob = 0;
+        if (ablate == "linearity") cfg.scanner.linearity_z = cfg.scanner.linearity_x = 0;
+        if (ablate == "ends") cfg.scanner.end_cluster_points = 0;
         sim_sigma = cfg.robot.position_sigma;
         const SimulatedDataset sim = simulate(cfg, static_cast<std::uint64_t>(seed));
         const auto finite = test::finiteProfiles(sim);
         const auto fresh = bench::freshCentres(cfg, fresh_count, 1000000 + static_cast<std::uint64_t>(seed));
-        for (int v = 0; v < kV; ++v) runs[v].push_back(runOne(sim, finite, fresh, kVariants[v]));
+        for (int v = 0; v < kV; ++v)
+          runs[v].push_back(default_only && v != 0 && v != kV - 1 ? Run{} : runOne(sim, finite, fresh, kVariants[v]));
       }
       for (int v = 0; v < kV; ++v) {
+        if (default_only && v != 0) continue;
         double sum = 0, base = 0, sig = 0;
         std::vector<double> diff, scales;
-        Eigen::Vector3d zt2 = Eigen::Vector3d::Zero(), zr2 = Eigen::Vector3d::Zero();
+        Eigen::Vector3d zt2 = Eigen::Vector3d::Zero(), zr2 = Eigen::Vector3d::Zero(), zt1 = Eigen::Vector3d::Zero();
         int n = 0, nz = 0;
         for (int s = 0; s < seeds; ++s) {
           const Run& r = runs[v][static_cast<std::size_t>(s)];
@@ -128,6 +161,7 @@ int main(int argc, char** argv) {
           diff.push_back(r.true_mean - g.true_mean);
           if (r.z_ok) {
             zt2 += r.zt.cwiseAbs2();
+            zt1 += r.zt;
             zr2 += r.zr.cwiseAbs2();
             ++nz;
           }
@@ -139,9 +173,11 @@ int main(int argc, char** argv) {
         const double se = std::sqrt(var / n);
         std::sort(scales.begin(), scales.end());
         const Eigen::Vector3d zt = (zt2 / std::max(nz, 1)).cwiseSqrt(), zr = (zr2 / std::max(nz, 1)).cwiseSqrt();
-        std::printf("| %s | %.3f | %s | %.4f | %.3f | %+.1f | %.3f | %.3g | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | %d |\n",
-                    preset.c_str(), sim_sigma, kVariants[v].name, sum / n, sum / base, se > 0 ? md / se : 0.0, sig / n,
-                    scales[scales.size() / 2], zt(0), zt(1), zt(2), zr(0), zr(1), zr(2), n);
+        const Eigen::Vector3d zm = zt1 / std::max(nz, 1);  // a bias common to the seeds shows here
+        std::printf("| %s | %.3f | %s | %.4f | %.3f | %+.1f | %.3f | %.3g | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | "
+                    "%+.2f / %+.2f / %+.2f | %d |\n",
+                    (eye_in_hand ? preset + " (eye-in-hand)" : preset).c_str(), sim_sigma, kVariants[v].name, sum / n, sum / base, se > 0 ? md / se : 0.0, sig / n,
+                    scales[scales.size() / 2], zt(0), zt(1), zt(2), zr(0), zr(1), zr(2), zm(0), zm(1), zm(2), n);
       }
     }
   }

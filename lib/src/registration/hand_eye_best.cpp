@@ -174,6 +174,8 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
       in.r.push_back(r);
       in.G.push_back(detail::robotErrorGain(opt.setup, pb.W[si], f.x.R, obs[si].T_BE.linear()));
       in.T_BE.push_back(obs[si].T_BE);
+      in.c.push_back(pb.c[si]);
+      in.W.push_back(pb.W[si]);
     }
     Mat9 cov = Mat9::Zero();
     cov.topLeftCorner(k, k) = detail::honestCovariance(in);

@@ -21,7 +21,11 @@
 //   (J^T J)^-1 J^T (s_w^2 I + sigma_e^2 G K G^T) J (J^T J)^-1,
 // which carries the absorbed part (constant, linear) at the size the visible part implies.
 // When the fit finds no smooth part (sigma_e^2 <= 0), s^2 (J^T J)^-1 as before.
+// A second smooth component, the head's error over its field of view (a kernel over the
+// measured centres in the scanner frame), is fitted beside it (issue 23); all scales >= 0.
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "hand_eye_math.h"
@@ -60,6 +64,48 @@ std::vector<Eigen::Matrix<double, 6, 1>> poseFeatures(const AlignedVector<Eigen:
   return u;
 }
 
+/// Non-negative least squares of r r^T ~ sum_k s_k M_k over the entries (M_k symmetric):
+/// every subset of components is solved by its normal equations and the feasible one that
+/// explains most of the residuals' second moment wins (few components: exhaustive is exact).
+/// All scales 0 except the first (r'r / tr M_0) when nothing else is feasible.
+std::vector<double> nonNegativeMoments(const std::vector<Eigen::MatrixXd>& M, const Eigen::VectorXd& r) {
+  const std::size_t n = M.size();
+  Eigen::MatrixXd A(n, n);
+  Eigen::VectorXd y(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    y(static_cast<Eigen::Index>(a)) = r.dot(M[a] * r);
+    for (std::size_t b = 0; b < n; ++b)
+      A(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = (M[a].array() * M[b].array()).sum();
+  }
+  std::vector<double> best(n, 0.0);
+  const double tr0 = M[0].trace();
+  if (tr0 > 0) best[0] = std::max(0.0, y(0) / tr0);
+  double best_gain = best[0] * y(0);
+  for (unsigned set = 1; set < (1u << n); ++set) {
+    std::vector<Eigen::Index> idx;
+    for (std::size_t a = 0; a < n; ++a)
+      if (set & (1u << a)) idx.push_back(static_cast<Eigen::Index>(a));
+    const Eigen::Index k = static_cast<Eigen::Index>(idx.size());
+    Eigen::MatrixXd As(k, k);
+    Eigen::VectorXd ys(k);
+    for (Eigen::Index a = 0; a < k; ++a) {
+      ys(a) = y(idx[static_cast<std::size_t>(a)]);
+      for (Eigen::Index b = 0; b < k; ++b) As(a, b) = A(idx[static_cast<std::size_t>(a)], idx[static_cast<std::size_t>(b)]);
+    }
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(As);
+    if (lu.rank() < k) continue;
+    const Eigen::VectorXd s = lu.solve(ys);
+    if ((s.array() < 0).any()) continue;
+    const double gain = s.dot(ys);  // the drop of the objective |r r^T - sum s M|^2
+    if (gain > best_gain) {
+      best_gain = gain;
+      std::fill(best.begin(), best.end(), 0.0);
+      for (Eigen::Index a = 0; a < k; ++a) best[static_cast<std::size_t>(idx[static_cast<std::size_t>(a)])] = s(a);
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
@@ -78,7 +124,6 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   const Eigen::MatrixXd H = J.transpose() * J;
   const Eigen::MatrixXd Hinv = H.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
   const double dof = static_cast<double>(rows - k);
-  const double chi2 = r.squaredNorm();
   if (dof <= 0) return Eigen::MatrixXd::Constant(k, k, std::numeric_limits<double>::quiet_NaN());
   // Kernel over the samples (a 3m x 3m covariance of the three position components): the
   // varying part V = (1 + u_i.u_j / 2)^2 - 1 (linear and quadratic in the pose) plus a
@@ -105,29 +150,51 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
       K.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * j)) =
           (constant + V(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))) * Eigen::Matrix3d::Identity();
   const Eigen::MatrixXd GKG = G * K * G.transpose();
-  const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(rows, rows) - J * Hinv * J.transpose();
-  const Eigen::MatrixXd M = Q * GKG * Q;
-  // Both scales fitted to the residuals' second moments, E[r r^T] = s_w^2 Q + s_e^2 M
-  // (least squares over the entries; Q r = r): the white part's scale is not known either,
-  // since the stated robot noise may cover a smooth error's visible part.
-  const double aa = dof, ab = M.trace(), bb = (M.array() * M.array()).sum();
-  const double ay = chi2, by = r.dot(M * r);
-  double sw = chi2 / dof, se = 0;
-  const double det = aa * bb - ab * ab;
-  if (det > 0) {
-    sw = (bb * ay - ab * by) / det;
-    se = (aa * by - ab * ay) / det;
-    if (se < 0) {
-      se = 0;
-      sw = chi2 / dof;
-    } else if (sw < 0) {
-      sw = 0;
-      se = by / bb;
+  // The head's own smooth error over its field of view (linearity along z and x, the laser
+  // line's bow): an error of the measured centre that is a smooth function of where the
+  // centre lies in the scanner frame, whatever the pose. Same polynomial kernel over the
+  // centres (each axis over its RMS about the mean), with no constant part: a constant
+  // offset of the head is the scanner frame's definition, not an error of the transform.
+  // Measured 2026-12-23 (bench/README.md, "Honest sigmas over the presets"): paper-cell's
+  // rotation z-rms 1.46 / 1.49 -> 1.30 / 1.34 (100 seeds), the other presets and HandEyeSync's
+  // held-out check within noise. What it cannot carry: the parts of a head error the rigid
+  // unknowns absorb whole (its offset, its rotation-like part) and the bow's common-mode bias.
+  Eigen::MatrixXd WKW;
+  const bool head_kernel = in.c.size() == m && in.W.size() == m;
+  if (head_kernel) {
+    Eigen::Vector3d mean_c = Eigen::Vector3d::Zero(), rms = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& c : in.c) mean_c += c / static_cast<double>(m);
+    for (const Eigen::Vector3d& c : in.c) rms += (c - mean_c).cwiseAbs2() / static_cast<double>(m);
+    rms = rms.cwiseSqrt();
+    std::vector<Eigen::Vector3d> uc(m);
+    for (std::size_t i = 0; i < m; ++i)
+      for (int a = 0; a < 3; ++a) uc[i](a) = rms(a) > 0 ? (in.c[i](a) - mean_c(a)) / rms(a) : 0.0;
+    Eigen::MatrixXd Ws = Eigen::MatrixXd::Zero(rows, rows), Ks = Eigen::MatrixXd::Zero(rows, rows);
+    for (std::size_t i = 0; i < m; ++i) {
+      const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
+      Ws.block<3, 3>(o, o) = in.W[i];
+      for (std::size_t j = 0; j < m; ++j) {
+        const double a = 1.0 + 0.5 * uc[i].dot(uc[j]);
+        Ks.block<3, 3>(o, static_cast<Eigen::Index>(3 * j)) = (a * a - 1.0) * Eigen::Matrix3d::Identity();
+      }
     }
+    WKW = Ws * Ks * Ws.transpose();
   }
+  const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(rows, rows) - J * Hinv * J.transpose();
+  // The scales fitted to the residuals' second moments, E[r r^T] = s_w^2 Q + sum_c s_c^2 Q K_c Q
+  // (least squares over the entries, every scale >= 0; Q r = r): the white part's scale is not
+  // known either, since the stated robot noise may cover a smooth error's visible part.
+  std::vector<Eigen::MatrixXd> comp;
+  comp.push_back(Q);
+  comp.push_back(Q * GKG * Q);
+  if (head_kernel) comp.push_back(Q * WKW * Q);
+  const std::vector<double> scale = nonNegativeMoments(comp, r);
+  const double sw = scale[0], se = scale[1], ss = head_kernel ? scale[2] : 0.0;
   if (excess_out) *excess_out = se;
   const Eigen::MatrixXd B = Hinv * J.transpose();
-  return B * (sw * Eigen::MatrixXd::Identity(rows, rows) + se * GKG) * B.transpose();
+  Eigen::MatrixXd S = sw * Eigen::MatrixXd::Identity(rows, rows) + se * GKG;
+  if (ss > 0) S += ss * WKW;
+  return B * S * B.transpose();
 }
 
 }  // namespace spherecal::detail

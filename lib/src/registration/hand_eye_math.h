@@ -53,11 +53,14 @@ struct CovarianceInput {
   AlignedVector<Eigen::Vector3d> r;   ///< whitened residual at the solution
   AlignedVector<Eigen::Matrix3d> G;   ///< d(whitened residual) / d(robot position error, base frame)
   AlignedVector<Eigen::Isometry3d> T_BE;
+  AlignedVector<Eigen::Vector3d> c;   ///< measured sphere centre, scanner frame (mm)
+  AlignedVector<Eigen::Matrix3d> W;   ///< d(whitened residual) / d(measured centre) (the whitening)
 };
 
 /// Covariance of the k unknowns (the Jacobian's order) with the residuals' excess over the
-/// noise model attributed to a smooth pose-dependent robot error; see the .cpp. `excess_out`
-/// (optional): the fitted variance of that error, mm^2 (0 when the residuals show none).
+/// noise model attributed to a smooth pose-dependent robot error and a smooth error of the
+/// head over its field of view; see the .cpp. `excess_out` (optional): the fitted variance of
+/// the robot's smooth error, mm^2 (0 when the residuals show none).
 Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out = nullptr);
 
 /// G of CovarianceInput for the unknown rotation R, whitening W and robot rotation R_i.

@@ -315,6 +315,8 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
       in.J.push_back(J);
       in.G.push_back(robotErrorGain(opt.setup, pb.W[i], x.R, obs[i].T_BE.linear()));
       in.T_BE.push_back(obs[i].T_BE);
+      in.c.push_back(centreOf(pb, i, x));
+      in.W.push_back(pb.W[i]);
     }
     cov = honestCovariance(in);
     Eigen::MatrixXd T = Eigen::MatrixXd::Identity(pb.k, pb.k);
