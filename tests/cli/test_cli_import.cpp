@@ -208,6 +208,11 @@ TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceG
   const auto cal_flange = runCli("calibrate -q --no-loo " + q(dir / "flange" / "dataset.yaml") + " -o " + q(dir / "flange.yaml"));
   ASSERT_EQ(cal_flange.exit_code, 0) << cal_flange.err;
   EXPECT_THAT(cal_flange.out, HasSubstr("transform scanner -> base (mm)"));
+  const auto report = runCli("report -q " + q(dir / "tcp.yaml") + " -o " + q(dir / "tcp.html"));
+  ASSERT_EQ(report.exit_code, 0) << report.err;
+  std::ifstream html_in(dir / "tcp.html");
+  const std::string html((std::istreambuf_iterator<char>(html_in)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(html, HasSubstr("scanner &rarr; UFRAME 2 (T_BC)"));
   const CalibrationResult a = readResult(dir / "tcp.yaml"), b = readResult(dir / "flange.yaml");
   EXPECT_EQ(a.pose_tool, "UTOOL 4");
   EXPECT_EQ(a.pose_frame, "UFRAME 2");
