@@ -180,7 +180,7 @@ const CommandRegistrar kRegistrar{
           "delimiter, header row or '# x, z, label' comment or --columns). Folders are expanded to\n"
           "their profile files, and the whole list (files given one by one too) is taken in natural\n"
           "order (p2 before p10), so that a shell glob cannot mis-pair --pair index.\n"
-          "Poses: Fanuc TP listing (.ls: P[i] X,Y,Z mm, W,P,R deg, UF 0 / UT 0), ABB RAPID (.mod\n"
+          "Poses: Fanuc TP listing (.ls: P[i] X,Y,Z mm, W,P,R deg, UF / UT), ABB RAPID (.mod\n"
           ".prg .sys: robtarget [[x,y,z],[q1..q4],...]), KUKA KRL (.dat .src: E6POS/POS/FRAME\n"
           "{X,Y,Z,A,B,C}), or CSV (header name,x,y,z + the --convention's rotation columns;\n"
           "without a header: x,y,z + those columns in formats.md's order, e.g. x y z w p r for fanuc).\n"
@@ -194,7 +194,9 @@ const CommandRegistrar kRegistrar{
           "Example: spherecal import -o sph --poses calib_sph.ls --pair name --setup eye-in-hand\n"
           "           --radius 40 --side -y data/Experiments/Sphere\n"
           "         spherecal import --profiles-only -o lab --columns x,z,label test_set/label_out_T1\n"
-          "         spherecal import --list-poses --poses calib_c0.ls");
+          "         spherecal import --list-poses --poses calib_c0.ls\n"
+          "         spherecal import -o c0 --poses calib_c0.ls --tool=-1.5,0,182,0,0,90 --setup eye-in-hand\n"
+          "           --radius 40 camera0");
       app.add_option("profiles", args->profiles, "profile files or folders (required unless --list-poses)");
       app.add_option("-o,--output", args->output, "dataset folder to create (required unless --list-poses)");
       app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)");
