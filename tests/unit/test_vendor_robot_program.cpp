@@ -137,13 +137,16 @@ TEST(VendorAbb, ArraysSizedByConstantsMultiLineCommentedOutAndTheFramesOfTheMove
       "  CONST jointtarget jHome:=[[0,0,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n"          // 13
       "  PERS tooldata tScan:=[TRUE,[[0,0,120],[1,0,0,0]],[1.5,[0,0,50],[1,0,0,0],0,0,0]];\n"  // 14
       "  PERS wobjdata wCell:=[FALSE,TRUE,\"\",[[1000,0,0],[0.707106781,0,0,0.707106781]],[[0,50,0],[1,0,0,0]]];\n"  // 15
+      "  PERS robtarget pRead:=[[5,0,0],[1,0,0,0]" + v + ";\n"                         // 16
+      "  CONST robtarget pOff:=[[6,0,0],[1,0,0,0]" + v + ";\n"                         // 17
       "  PROC run()\n"
       "    FOR i FROM 1 TO nPts DO\n      MoveL pArr{i}, v100, fine, tScan\\WObj:=wCell;\n    ENDFOR\n"
       "    MoveJ pOne, v100, z10, tScan\\WObj:=wCell;\n"
+      "    pRead := CRobT(\\Tool:=tScan\\WObj:=wCell);\n    MoveL Offs(pOff, 0, 0, 10), v100, fine, tScan\\WObj:=wCell;\n"
       "    ! MoveJ pOne, v100, z10, tool0;\n"
       "  ENDPROC\nENDMODULE\n";
   const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
-  ASSERT_EQ(p.targets.size(), 4u);
+  ASSERT_EQ(p.targets.size(), 6u);
   EXPECT_EQ(p.targets[0].name, "pArr{1}");
   EXPECT_EQ(p.targets[0].line, 6);
   EXPECT_EQ(p.targets[1].name, "pArr{2}");
@@ -152,7 +155,7 @@ TEST(VendorAbb, ArraysSizedByConstantsMultiLineCommentedOutAndTheFramesOfTheMove
   EXPECT_EQ(p.targets[2].name, "pSlots{1}");
   EXPECT_EQ(p.targets[3].name, "pOne");
   EXPECT_EQ(p.targets[3].line, 10);
-  for (int k : {0, 1, 3}) {
+  for (int k : {0, 1, 3, 4, 5}) {  // pRead through CRobT, pOff through Offs
     EXPECT_EQ(p.targets[k].tool, "tScan") << k;
     EXPECT_EQ(p.targets[k].frame, "wCell") << k;
   }
