@@ -179,6 +179,28 @@ TEST(VendorImport, MixedFramesAreConvertedWhenEveryFrameIsDefined) {
   }
 }
 
+TEST(VendorImport, AStationaryToolIsRefusedAndInspectPosesSaysWhy) {
+  test::TempDir dir;
+  dir.write("in/p1.csv", kArc);
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  ImportOptions o = options(dir, "");
+  o.poses = dir.write("fix.mod", "MODULE Fix\n  PERS tooldata tFix:=[FALSE,[[500,0,0],[1,0,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];\n"
+                                 "  CONST robtarget p1:=[[10,0,0],[1,0,0,0]" + v + ";\n"
+                                 "  PROC go()\n    MoveL p1, v100, fine, tFix;\n  ENDPROC\nENDMODULE\n");
+  o.poses_format.reset();
+  o.profile.columns.columns = {"x", "z", "label"};
+  const std::string why = "fix.mod:3: p1: tool tFix (line 2 of the program) cannot be kept or removed: robhold "
+                          "FALSE: a stationary tool";
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr(why));
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  const ImportReport listed = inspectPoses(o);
+  EXPECT_EQ(listed.samples, 1u);
+  EXPECT_THAT(listed.frames_found, ElementsAre("tFix / wobj0: 1 position (p1)"));
+  EXPECT_THAT(listed.refusal, HasSubstr(why));
+  o.keep_frames = true;  // not a constant frame of the flange either: the TCP does not move with it
+  EXPECT_THAT(invalidInputOf([&] { importDataset(o); }), HasSubstr(why));
+}
+
 TEST(VendorImport, FanucToolsGivenByNumberConvertMixedTools) {
   test::TempDir dir;
   for (int i = 1; i <= 2; ++i) dir.write("in/p" + std::to_string(i) + ".csv", kArc);
