@@ -8,8 +8,9 @@
 //                     [--sample samples/paper-eye-to-hand]      (--spread 0: no spread tables)
 //   planning_evidence --write-cell PRESET FILE    (the cell file of a simulator preset)
 //   planning_evidence --dump DIR                  (one planned set, simulated, as a dataset)
-//   planning_evidence [--cells 3] [--noise 10] [--randoms 3] --grid MM,DEG
-//                     (issue 28: planned vs random over bands, tilt limits and noise, nominal MM / DEG)
+//   planning_evidence [--cells 3] [--noise 10] [--randoms 3] --grid MM,DEG[,DECLARED_MM,DECLARED_DEG]
+//                     (issue 28: planned vs random over bands, tilt limits and noise, the nominal
+//                     MM / DEG off the truth, its uncertainty declared as such or as given)
 //
 // Deterministic: every seed is derived from the loop indices.
 #include <algorithm>
@@ -78,14 +79,24 @@ Run calibrateAt(const SimConfig& cfg, const CellDescription& cell, const Poses& 
   return r;
 }
 
-double meanError(const SimConfig& cfg, const CellDescription& cell, const Poses& poses, int n, std::uint64_t base) {
+/// The true working-volume error at each of n noise seeds (NaN where the calibration failed).
+std::vector<double> errorsAt(const SimConfig& cfg, const CellDescription& cell, const Poses& poses, int n,
+                             std::uint64_t base) {
+  std::vector<double> e;
+  for (int m = 0; m < n; ++m) e.push_back(calibrateAt(cfg, cell, poses, base + m).error);
+  return e;
+}
+
+double meanOf(const std::vector<double>& e) {
   double s = 0;
   int k = 0;
-  for (int m = 0; m < n; ++m) {
-    const Run r = calibrateAt(cfg, cell, poses, base + m);
-    if (std::isfinite(r.error)) s += r.error, ++k;
-  }
+  for (double v : e)
+    if (std::isfinite(v)) s += v, ++k;
   return k ? s / k : NAN;
+}
+
+double meanError(const SimConfig& cfg, const CellDescription& cell, const Poses& poses, int n, std::uint64_t base) {
+  return meanOf(errorsAt(cfg, cell, poses, n, base));
 }
 
 /// Poses of a dataset's calibrate samples, TRUE (from the truth file) when given.
@@ -140,18 +151,22 @@ void spread(const char* what, const SimConfig& cfg, const CellDescription& cell,
 /// Issue 28's grid: planned against random feasible sets over section bands, tilt limits and
 /// noise (clean or paper-like), a nominal transform good to `nominal_mm` / `nominal_deg`
 /// (declared as such), the simulator's receiver in the cell. One markdown row per grid cell.
-void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_deg) {
-  std::printf("\n### Planned vs random, nominal %.3g mm / %.3g deg, %d cells x %d noise seeds, %d random sets per cell\n\n",
-              nominal_mm, nominal_deg, cells, noise, randoms);
+void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_deg, double declared_mm,
+          double declared_deg) {
+  std::printf("\n### Planned vs random, nominal %.3g mm / %.3g deg off (declared %.3g mm / %.3g deg), %d cells x %d "
+              "noise seeds, %d random sets per cell\n\n",
+              nominal_mm, nominal_deg, declared_mm, declared_deg, cells, noise, randoms);
   std::printf("| noise | band (R) | tilt (deg) | planned 20 | random feasible 20 | planned / random | cells planned worse "
               "| simulator's sampler 20 | planned / sampler | cells planned worse | planned r/R | predicted planned / "
-              "random median |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "random median | single calibrations planned worse (worst ratio) |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* preset : {"clean", "paper"})
     for (const auto& band : {std::pair<double, double>(0.30, 0.95), std::pair<double, double>(0.60, 0.99)})
       for (const double tilt : {15.0, 45.0}) {
         const SimConfig cfg = simPreset(preset);
         double sum_p = 0, sum_r = 0, sum_s = 0, pred_p = 0, pred_r = 0, r_lo = 1, r_hi = 0;
-        int worse = 0, worse_s = 0, done = 0;
+        int worse = 0, worse_s = 0, done = 0, single_pairs = 0, single_worse = 0;
+        double single_worst = 0;
         // The simulator's own random sampler with the cell's band and tilt (the issue's
         // baseline): its poses know nothing of the margin, the receiver or the incidence.
         SimConfig sampler = cfg;
@@ -162,7 +177,7 @@ void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_d
         for (int c = 1; c <= cells; ++c) {
           CellDescription cell = cellFromSimConfig(cfg);
           cell.T_nominal = nominalOf(cfg.transform, nominal_mm, nominal_deg, 7919u * c);
-          cell.nominal_translation_mm = nominal_mm, cell.nominal_rotation_deg = nominal_deg;
+          cell.nominal_translation_mm = declared_mm, cell.nominal_rotation_deg = declared_deg;
           cell.band_min = band.first, cell.band_max = band.second;
           cell.tilt_max_deg = Eigen::Vector3d(tilt, tilt, 60);
           cell.poses = 20;
@@ -179,10 +194,22 @@ void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_d
             r_lo = std::min(r_lo, g.section_radius / cell.sphere_radius);
             r_hi = std::max(r_hi, g.section_radius / cell.sphere_radius);
           }
-          const double ep = meanError(cfg, cell, posesOf(plan.poses), noise, base + 1000);
+          const std::vector<double> eps = errorsAt(cfg, cell, posesOf(plan.poses), noise, base + 1000);
+          const double ep = meanOf(eps);
           double er = 0;
-          for (int j = 0; j < randoms; ++j)
-            er += meanError(cfg, cell, posesOf(randomFeasiblePoses(cell, 20, base + 50 + j)), noise, base + 3000 + 100 * j);
+          for (int j = 0; j < randoms; ++j) {
+            const std::vector<double> ers =
+                errorsAt(cfg, cell, posesOf(randomFeasiblePoses(cell, 20, base + 50 + j)), noise, base + 3000 + 100 * j);
+            er += meanOf(ers);
+            // Single acquisitions paired by seed index: how often one planned calibration
+            // comes out worse than one random one (the issue compared seed by seed).
+            for (int m = 0; m < noise; ++m)
+              if (std::isfinite(eps[m]) && std::isfinite(ers[m])) {
+                ++single_pairs;
+                single_worse += eps[m] > ers[m];
+                single_worst = std::max(single_worst, eps[m] / ers[m]);
+              }
+          }
           er /= randoms;
           Poses drawn;
           for (const SimTruth::Sample& t : simulate(sampler, base + 77).truth.samples)
@@ -193,9 +220,10 @@ void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_d
           pred_r += sortedQuantile(plan.random_rms_mm, 0.5);
         }
         std::printf("| %s | %.2f-%.2f | %.0f | %.4f | %.4f | %.2f | %d of %d | %.4f | %.2f | %d of %d | %.2f-%.2f | "
-                    "%.4f / %.4f |\n",
+                    "%.4f / %.4f | %d of %d (%.1fx) |\n",
                     preset, band.first, band.second, tilt, sum_p / done, sum_r / done, sum_p / sum_r, worse, done,
-                    sum_s / done, sum_p / sum_s, worse_s, done, r_lo, r_hi, pred_p / done, pred_r / done);
+                    sum_s / done, sum_p / sum_s, worse_s, done, r_lo, r_hi, pred_p / done, pred_r / done, single_worse,
+                    single_pairs, single_worst);
         std::fflush(stdout);
       }
 }
@@ -215,12 +243,16 @@ int main(int argc, char** argv) {
     else if (a == "--preset") only = argv[i + 1];
     else if (a == "--grid") {
       // --grid NOMINAL_MM,NOMINAL_DEG (after --cells/--noise/--randoms): issue 28's grid only.
-      double mm = 1, deg = 0.3;
-      if (std::sscanf(argv[i + 1], "%lf,%lf", &mm, &deg) != 2) {
-        std::fprintf(stderr, "--grid expects MM,DEG\n");
+      // MM,DEG[,DECLARED_MM,DECLARED_DEG]: the nominal's true error and the uncertainty the
+      // cell declares (default: the same).
+      double mm = 1, deg = 0.3, dmm = -1, ddeg = -1;
+      const int got = std::sscanf(argv[i + 1], "%lf,%lf,%lf,%lf", &mm, &deg, &dmm, &ddeg);
+      if (got != 2 && got != 4) {
+        std::fprintf(stderr, "--grid expects MM,DEG or MM,DEG,DECLARED_MM,DECLARED_DEG\n");
         return 2;
       }
-      grid(cells, noise, randoms, mm, deg);
+      if (got == 2) dmm = mm, ddeg = deg;
+      grid(cells, noise, randoms, mm, deg, dmm, ddeg);
       return 0;
     } else if (a == "--write-cell" && i + 2 < argc) {
       // The cell of a simulator preset as a cell file (samples/cells/).
