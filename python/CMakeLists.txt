@@ -29,7 +29,8 @@ set_target_properties(spherecal_python PROPERTIES
   OUTPUT_NAME _spherecal
   LIBRARY_OUTPUT_DIRECTORY ${_pkg})
 target_link_libraries(spherecal_python PRIVATE spherecal spherecal_sim)
-# The static libraries' symbols stay inside the module (only PyInit__spherecal is exported).
+# The static libraries' symbols stay inside the module (PyInit__spherecal and a few weak
+# libstdc++ template instances are exported).
 target_link_options(spherecal_python PRIVATE -Wl,--exclude-libs,ALL)
 # The package's pure-Python part beside the extension, copied whenever a source changes.
 set(_py_files __init__.py __init__.pyi py.typed)
