@@ -57,7 +57,13 @@ install(TARGETS spherecal_python LIBRARY DESTINATION ${SPHERECAL_PYTHON_INSTALL_
 list(TRANSFORM _py_files PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/spherecal/)
 install(FILES ${_py_files} DESTINATION ${SPHERECAL_PYTHON_INSTALL_DIR}/spherecal)
 
-if(SPHERECAL_BUILD_TESTS)
+# The suite needs pytest and numpy (python3-pytest, python3-numpy; Open3D's test skips itself).
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest, numpy"
+  RESULT_VARIABLE _py_test_deps OUTPUT_QUIET ERROR_QUIET)
+if(SPHERECAL_BUILD_TESTS AND NOT _py_test_deps EQUAL 0)
+  message(WARNING "spherecal: the Python tests are not registered: ${Python3_EXECUTABLE} cannot import "
+                  "pytest and numpy (scripts/install-deps installs python3-pytest, python3-numpy)")
+elseif(SPHERECAL_BUILD_TESTS)
   add_test(NAME python_module
     COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 300
