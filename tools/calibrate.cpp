@@ -21,7 +21,7 @@ namespace {
 
 struct CalibrateArgs {
   std::string manifest, output, method = "best", model, truth, report;
-  bool quiet = false, verbose = false, no_loo = false;
+  bool quiet = false, verbose = false, no_loo = false, robot_rotation = false;
   std::optional<double> robot_sigma, outlier_gate, max_robot_sigma;
 };
 
@@ -45,6 +45,7 @@ int runCalibrate(const CalibrateArgs& args) {
     options.hand_eye.estimate_robot_sigma = false;
   }
   if (args.max_robot_sigma) options.hand_eye.max_robot_sigma = *args.max_robot_sigma;
+  options.hand_eye.estimate_robot_rotation = args.robot_rotation;
   if (args.outlier_gate) options.hand_eye.outlier_gate = *args.outlier_gate;
   try {
     validateCalibrationOptions(options);
@@ -132,6 +133,9 @@ const CommandRegistrar kRegistrar{
       app.add_option("--max-robot-sigma", args->max_robot_sigma,
                      "largest plausible robot position error, mm per axis (default 1): residuals that "
                      "need more are refused as an implausible calibration (exit 5)");
+      app.add_flag("--estimate-robot-rotation", args->robot_rotation,
+                   "method best: also estimate the robot's orientation noise (deg) where the poses "
+                   "separate it from position noise; off by default (bench/README.md, \"Orientation noise\")");
       app.add_option("--gate", args->outlier_gate,
                      "method best: reject a sample whose whitened residual exceeds this times the "
                      "robust scale (default 4.03, the 99.9 % chi-square quantile for 3 dof)");

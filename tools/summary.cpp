@@ -63,6 +63,8 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
     out << fmt("noise model: robot %.4f mm per axis", r.robot_noise->sigma_mm)
         << (r.robot_noise->estimated ? fmt(" (estimated), circle-fit sigmas x %.3g", r.robot_noise->profile_scale)
                                      : std::string(" (given)"))
+        << (r.robot_noise->rotation_sigma_deg ? fmt(", orientation %.4f deg", *r.robot_noise->rotation_sigma_deg)
+                                              : std::string())
         << '\n';
   if (r.plausibility)
     out << fmt("plausibility: chi-square %.1f, limit %.1f", r.plausibility->chi2, r.plausibility->limit)

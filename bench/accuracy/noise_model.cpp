@@ -8,7 +8,9 @@
 // Variants of method best (calibrate() with leave-one-out, i.e. the default with its model
 // choice): `estimated` (the default: robot sigma and the circle-fit covariance scale from the
 // residuals), `sigma-only` (robot sigma estimated, fit covariances as the fits say), `given`
-// (--robot-sigma 0.05, the default before issue 23). Per preset: mean true error over fresh
+// (--robot-sigma 0.05, the default before issue 23), `+ orientation` (the default with the
+// robot's orientation noise as a third component, HandEyeOptions::estimate_robot_rotation).
+// Per preset: mean true error over fresh
 // poses (the distance between the sphere centre predicted with the estimated and with the
 // true transform), each variant paired against `given` (mean ratio, t of the seed-wise
 // differences), the estimated robot sigma against the simulator's, and the uncertainty's
@@ -17,7 +19,8 @@
 // --robot-sigmas overrides the presets' robot position noise (each value a separate row).
 // --eye-in-hand moves each preset's head, noise and robot errors onto the eye-in-hand preset's
 // cell (its setup, bracket, sphere and range convention): `paper-cell` eye-in-hand, etc.
-// --variants estimated skips `sigma-only` (the default and `given` alone; faster).
+// --variants estimated skips `sigma-only` and `+ orientation` (the default and `given` alone).
+// --rotation-sigma D sets the robot's orientation noise, deg per axis (the presets': 0.003).
 // --ablate bow|spikes|linearity|ends switches one of the head's error sources off (which one
 // makes paper-cell's sigmas low: the bow, bench/README.md "Honest sigmas over the presets").
 #include <Eigen/Geometry>
@@ -40,14 +43,17 @@ namespace {
 
 struct Variant {
   const char* name;
-  bool estimate, scale;
+  bool estimate, scale, rotation;
 };
-const Variant kVariants[] = {{"estimated", true, true}, {"sigma-only", true, false}, {"given 0.05", false, false}};
-constexpr int kV = 3;
+const Variant kVariants[] = {{"estimated", true, true, false},
+                             {"sigma-only", true, false, false},
+                             {"+ orientation", true, true, true},
+                             {"given 0.05", false, false, false}};
+constexpr int kV = 4;
 
 struct Run {
   bool ok = false;
-  double true_mean = 0, sigma = 0, scale = 1;
+  double true_mean = 0, sigma = 0, scale = 1, rotation = 0;
   Eigen::Vector3d zt = Eigen::Vector3d::Zero(), zr = Eigen::Vector3d::Zero();
   bool z_ok = false;
 };
@@ -58,6 +64,7 @@ Run runOne(const SimulatedDataset& sim, const std::vector<pcl::PointCloud<pcl::P
   CalibrationOptions o;
   o.hand_eye.estimate_robot_sigma = v.estimate;
   o.hand_eye.estimate_profile_scale = v.scale;
+  o.hand_eye.estimate_robot_rotation = v.rotation;
   o.hand_eye.robot_sigma = 0.05;
   try {
     const CalibrationResult res = calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, o);
@@ -65,6 +72,7 @@ Run runOne(const SimulatedDataset& sim, const std::vector<pcl::PointCloud<pcl::P
     if (res.robot_noise) {
       r.sigma = res.robot_noise->sigma_mm;
       r.scale = res.robot_noise->profile_scale;
+      r.rotation = res.robot_noise->rotation_sigma_deg.value_or(0.0);
     }
     if (res.sigma_translation_mm && res.sigma_rotation_deg) {
       const Eigen::Isometry3d est = res.transform.rigidPart();
@@ -90,6 +98,7 @@ int main(int argc, char** argv) {
   std::vector<double> robot_sigmas;  // empty: the presets' own
   bool eye_in_hand = false, default_only = false;
   std::string ablate;
+  double rotation_sigma = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seeds" && i + 1 < argc) seeds = std::stoi(argv[++i]);
@@ -97,6 +106,7 @@ int main(int argc, char** argv) {
     else if (a == "--presets" && i + 1 < argc) presets = bench::splitList(argv[++i]);
     else if (a == "--eye-in-hand") eye_in_hand = true;
     else if (a == "--ablate" && i + 1 < argc) ablate = argv[++i];
+    else if (a == "--rotation-sigma" && i + 1 < argc) rotation_sigma = std::stod(argv[++i]);
     else if (a == "--variants" && i + 1 < argc && std::string(argv[i + 1]) == "estimated") {
       default_only = true;
       ++i;
@@ -105,7 +115,7 @@ int main(int argc, char** argv) {
       for (const std::string& s : bench::splitList(argv[++i])) robot_sigmas.push_back(std::stod(s));
     else {
       std::cerr << "usage: accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b] [--robot-sigmas s1,s2] "
-                   "[--eye-in-hand] [--variants estimated] [--ablate bow|spikes|linearity|ends]\n";
+                   "[--eye-in-hand] [--variants estimated] [--ablate bow|spikes|linearity|ends] [--rotation-sigma D]\n";
       return 2;
     }
   }
@@ -115,8 +125,8 @@ int main(int argc, char** argv) {
   }
   if (robot_sigmas.empty()) robot_sigmas.push_back(-1);
   std::printf("| preset | robot sigma (sim) | variant | true error mean (mm) | / given | t vs given | sigma_r estimated "
-              "(mean) | fit-cov scale (median) | z-rms t x/y/z | z-rms rot x/y/z | mean z t x/y/z | seeds |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "(mean) | fit-cov scale (median) | z-rms t x/y/z | z-rms rot x/y/z | mean z t x/y/z | orientation read (deg, mean) | seeds |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& preset : presets) {
     for (const double rs : robot_sigmas) {
       std::vector<Run> runs[kV];
@@ -132,6 +142,7 @@ int main(int argc, char** argv) {
           cfg.preset += " (eye-in-hand)";
         }
         if (rs >= 0) cfg.robot.position_sigma = rs;
+        if (rotation_sigma >= 0) cfg.robot.rotation_sigma_deg = rotation_sigma;
         if (ablate == "bow") cfg.scanner.bow = 0;
         if (ablate == "spikes") cfg.scanner.spike_prob = 0;
         if (ablate == "linearity") cfg.scanner.linearity_z = cfg.scanner.linearity_x = 0;
@@ -145,7 +156,7 @@ int main(int argc, char** argv) {
       }
       for (int v = 0; v < kV; ++v) {
         if (default_only && v != 0) continue;
-        double sum = 0, base = 0, sig = 0;
+        double sum = 0, base = 0, sig = 0, rot = 0;
         std::vector<double> diff, scales;
         Eigen::Vector3d zt2 = Eigen::Vector3d::Zero(), zr2 = Eigen::Vector3d::Zero(), zt1 = Eigen::Vector3d::Zero();
         int n = 0, nz = 0;
@@ -157,6 +168,7 @@ int main(int argc, char** argv) {
           sum += r.true_mean;
           base += g.true_mean;
           sig += r.sigma;
+          rot += r.rotation;
           scales.push_back(r.scale);
           diff.push_back(r.true_mean - g.true_mean);
           if (r.z_ok) {
@@ -175,9 +187,9 @@ int main(int argc, char** argv) {
         const Eigen::Vector3d zt = (zt2 / std::max(nz, 1)).cwiseSqrt(), zr = (zr2 / std::max(nz, 1)).cwiseSqrt();
         const Eigen::Vector3d zm = zt1 / std::max(nz, 1);  // a bias common to the seeds shows here
         std::printf("| %s | %.3f | %s | %.4f | %.3f | %+.1f | %.3f | %.3g | %.2f / %.2f / %.2f | %.2f / %.2f / %.2f | "
-                    "%+.2f / %+.2f / %+.2f | %d |\n",
+                    "%+.2f / %+.2f / %+.2f | %.4f | %d |\n",
                     (eye_in_hand ? preset + " (eye-in-hand)" : preset).c_str(), sim_sigma, kVariants[v].name, sum / n, sum / base, se > 0 ? md / se : 0.0, sig / n,
-                    scales[scales.size() / 2], zt(0), zt(1), zt(2), zr(0), zr(1), zr(2), zm(0), zm(1), zm(2), n);
+                    scales[scales.size() / 2], zt(0), zt(1), zt(2), zr(0), zr(1), zr(2), zm(0), zm(1), zm(2), rot / n, n);
       }
     }
   }

@@ -54,3 +54,24 @@ TEST(CliSolverOptions, RobotSigmaAndGateChangeTheSolve) {
 }
 
 }  // namespace
+
+// --estimate-robot-rotation (issue 23): off by default, nothing reported; on, the bundled
+// sample's poses (eye-to-hand, the sphere ~147 mm off the flange) separate the orientation
+// component, which the result file and the summary report; it reads back from the file.
+TEST(CliSolverOptions, EstimateRobotRotationIsReportedWhenAsked) {
+  TempDir tmp;
+  const CliRun off = runCli("calibrate '" + kManifest + "' --no-loo -q -o '" + (tmp / "off.yaml").string() + "'");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  const spherecal::CalibrationResult r_off = spherecal::readResult(tmp / "off.yaml");
+  ASSERT_TRUE(r_off.robot_noise);
+  EXPECT_FALSE(r_off.robot_noise->rotation_sigma_deg);
+  EXPECT_EQ(off.out.find("orientation"), std::string::npos) << off.out;
+  const CliRun on = runCli("calibrate '" + kManifest + "' --no-loo --estimate-robot-rotation -o '" +
+                           (tmp / "on.yaml").string() + "'");
+  ASSERT_EQ(on.exit_code, 0) << on.err;
+  const spherecal::CalibrationResult r_on = spherecal::readResult(tmp / "on.yaml");
+  ASSERT_TRUE(r_on.robot_noise && r_on.robot_noise->rotation_sigma_deg) << on.out;
+  EXPECT_GE(*r_on.robot_noise->rotation_sigma_deg, 0.0);
+  EXPECT_LT(*r_on.robot_noise->rotation_sigma_deg, 1.0);  // a 0.02 mm class robot, not degrees
+  EXPECT_NE(on.out.find("orientation"), std::string::npos) << on.out;
+}

@@ -72,6 +72,39 @@ TEST(RobotNoise, VarianceComponentRecoversTheSimulatorsRobotSigma) {
   }
 }
 
+// The robot's orientation noise as a third component (HandEyeOptions::estimate_robot_rotation):
+// eye-to-hand with the sphere ~147 mm off the flange, orientation noise 0.02 deg (0.05 mm at
+// the lever) beside 0.01 mm of position noise. 30 samples give 81 degrees of freedom shared by
+// three components, so one seed's estimate scatters by ~0.15 relative; the mean of 12 seeds
+// by ~0.045. Bound: 4 standard errors plus 5 % for the gate and the linearisation. Off (the
+// default), the component is not estimated and nothing is reported.
+TEST(RobotNoise, OrientationComponentRecoversTheSimulatorsRotationSigma) {
+  const int seeds = 12;
+  const double rot = 0.02;
+  double sum = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    SimConfig cfg = simPreset("paper");
+    cfg.robot.position_sigma = 0.01;
+    cfg.robot.rotation_sigma_deg = rot;
+    cfg.n_calibrate = 30;
+    cfg.n_verify = 0;
+    const SimulatedDataset sim = simulate(cfg, 900 + seed);
+    CalibrationOptions o;
+    o.hand_eye.estimate_robot_rotation = true;
+    const CalibrationResult r = calibrateSim(sim, sim.dataset, o);
+    ASSERT_TRUE(r.robot_noise && r.robot_noise->rotation_sigma_deg) << "seed " << seed;
+    sum += *r.robot_noise->rotation_sigma_deg / rot;
+    if (seed == 1) {
+      const CalibrationResult off = calibrateSim(sim, sim.dataset);
+      ASSERT_TRUE(off.robot_noise);
+      EXPECT_FALSE(off.robot_noise->rotation_sigma_deg);
+    }
+  }
+  const double mean = sum / seeds;
+  std::printf("[ info     ] orientation estimate / truth %.3f\n", mean);
+  EXPECT_NEAR(mean, 1.0, 4 * 0.15 / std::sqrt(seeds) + 0.05);
+}
+
 TEST(RobotNoise, AGivenRobotSigmaIsUsedAsGiven) {
   SimConfig cfg = simPreset("paper");
   cfg.robot.position_sigma = 0.2;

@@ -466,13 +466,21 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   if (any_verify) result.verify = stats(verify_residuals);
   if (solution.robot_noise) {
     const RobotNoiseEstimate& rn = *solution.robot_noise;
-    result.robot_noise = RobotNoiseRecord{rn.sigma_mm, rn.estimated, rn.prior_mm, rn.samples, rn.dof, rn.profile_scale};
+    result.robot_noise = RobotNoiseRecord{rn.sigma_mm, rn.estimated, rn.prior_mm, rn.samples, rn.dof, rn.profile_scale, {}};
+    if (rn.rotation_observable) result.robot_noise->rotation_sigma_deg = rn.rotation_sigma_deg;
     result.notes.push_back(
         rn.estimated ? "noise estimated from the residuals: robot position " + shortNumber(rn.sigma_mm) +
                            " mm per axis, circle-fit centre uncertainty x " + shortNumber(rn.profile_scale) + " (" +
                            std::to_string(rn.samples) + " samples, " + std::to_string(rn.dof) + " degrees of freedom" +
                            (rn.at_zero ? "; the profile fits' own uncertainty explains the residuals" : "") + ")"
                      : "robot position noise " + shortNumber(rn.sigma_mm) + " mm per axis, as given (not estimated)");
+    if (rn.rotation_observable)
+      result.notes.push_back("robot orientation noise estimated: " + shortNumber(rn.rotation_sigma_deg) +
+                             " deg per axis (its lever arm, the sphere centre from the flange, turns it into "
+                             "centre error)");
+    else if (rn.estimated && options.hand_eye.estimate_robot_rotation)
+      result.notes.push_back("robot orientation noise not estimated: these poses do not separate it from position "
+                             "noise (the two estimates would correlate above 0.9); position noise carries it");
   }
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());

@@ -238,7 +238,9 @@ std::string resultToYaml(const CalibrationResult& r) {
     o << "robot_noise: {sigma: " << yamlNumber(r.robot_noise->sigma_mm)
       << ", estimated: " << (r.robot_noise->estimated ? "true" : "false") << ", prior: " << yamlNumber(r.robot_noise->prior_mm)
       << ", samples: " << r.robot_noise->samples << ", dof: " << r.robot_noise->dof
-      << ", profile_scale: " << yamlNumber(r.robot_noise->profile_scale) << "}\n";
+      << ", profile_scale: " << yamlNumber(r.robot_noise->profile_scale)
+      << (r.robot_noise->rotation_sigma_deg ? ", rotation_sigma: " + yamlNumber(*r.robot_noise->rotation_sigma_deg) : std::string())
+      << "}\n";
   if (r.plausibility)
     o << "plausibility: {chi2: " << yamlNumber(r.plausibility->chi2) << ", dof: " << r.plausibility->dof
       << ", limit: " << yamlNumber(r.plausibility->limit) << ", bound: " << yamlNumber(r.plausibility->bound_mm)
@@ -462,6 +464,8 @@ CalibrationResult readResult(const fs::path& path) {
       if (Reader::present(m, "samples")) n.samples = count(m, "samples", "robot_noise.samples");
       if (Reader::present(m, "dof")) n.dof = count(m, "dof", "robot_noise.dof");
       if (Reader::present(m, "profile_scale")) n.profile_scale = rd.number(m, "profile_scale", "robot_noise.profile_scale");
+      if (Reader::present(m, "rotation_sigma"))
+        n.rotation_sigma_deg = rd.number(m, "rotation_sigma", "robot_noise.rotation_sigma");
       r.robot_noise = n;
     }
     if (Reader::present(root, "plausibility")) {

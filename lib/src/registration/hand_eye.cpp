@@ -42,7 +42,7 @@ HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observatio
   // leave-one-out folds reuse the full set's estimate.
   const RobotNoiseEstimate noise = estimateRobotNoise(observations, options);
   const HandEyeOptions used = detail::withRobotNoise(options, noise);
-  const AlignedVector<HandEyeObservation> scaled = detail::withProfileScale(observations, noise.profile_scale);
+  const AlignedVector<HandEyeObservation> scaled = detail::withNoiseModel(observations, noise);
   detail::solveBest(scaled, used, sol);
   if (used.leave_one_out) detail::honestLeaveOneOut(scaled, used, sol);
   sol.robot_noise = noise;

@@ -21,7 +21,7 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   // The noise model once, from the rigid solve (issue 23); every model and fold uses it.
   const RobotNoiseEstimate noise = estimateRobotNoise(given_obs, given);
   const HandEyeOptions options = detail::withRobotNoise(given, noise);
-  const AlignedVector<HandEyeObservation> obs = detail::withProfileScale(given_obs, noise.profile_scale);
+  const AlignedVector<HandEyeObservation> obs = detail::withNoiseModel(given_obs, noise);
   std::optional<HandEyeModel> fixed = mopt.model;
   if (mopt.estimate_radius) {
     if (fixed && *fixed != HandEyeModel::RigidRadius)

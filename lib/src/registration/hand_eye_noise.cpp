@@ -29,33 +29,60 @@ namespace {
 /// singular for a perfect simulated arc); far below any profile noise (>= 0.005 mm).
 constexpr double kSigmaFloor = 1e-3;
 
-/// The two variance components at fixed residuals: S_i = kappa2 C_i + s2 I. Iterated
+/// The variance components at fixed residuals: S_i = sum_k s_k M_ik (k: the circle fits' C_i,
+/// the robot's position I, its orientation Z_i = |l_i|^2 I - l_i l_i^T). Iterated
 /// maximum-likelihood fixed point (each component multiplied by the ratio of its quadratic
 /// form to its expectation; Foerstner's / Koch's iteration), with the REML-style correction
-/// c = dof / 3m for the k unknowns. Both stay >= 0; a component the data do not need
-/// shrinks toward 0.
-void solveVarianceComponents(const AlignedVector<Eigen::Vector3d>& u, const AlignedVector<Eigen::Matrix3d>& C,
-                             int dof, bool estimate_kappa, double& kappa2, double& s2) {
+/// c = dof / 3m for the k unknowns. `active[k]` false keeps s_k as given. All stay >= 0; a
+/// component the data do not need shrinks toward 0.
+void solveVarianceComponents(const AlignedVector<Eigen::Vector3d>& u,
+                             const std::vector<AlignedVector<Eigen::Matrix3d>>& M, int dof,
+                             const std::vector<char>& active, std::vector<double>& s) {
   const double c = static_cast<double>(dof) / (3.0 * static_cast<double>(u.size()));
-  if (estimate_kappa) kappa2 = std::max(kappa2, 1e-6);
-  s2 = std::max(s2, kSigmaFloor * kSigmaFloor);
+  const std::size_t K = M.size();
   for (int it = 0; it < 500; ++it) {
-    double a = 0, b = 0, d = 0, e = 0;
+    std::vector<double> q(K, 0.0), t(K, 0.0);
     for (std::size_t i = 0; i < u.size(); ++i) {
-      const Eigen::Matrix3d S = kappa2 * C[i] + s2 * Eigen::Matrix3d::Identity();
+      Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+      for (std::size_t k = 0; k < K; ++k) S += s[k] * M[k][i];
       const Eigen::Matrix3d Si = S.inverse();
       const Eigen::Vector3d w = Si * u[i];
-      a += w.dot(C[i] * w);
-      b += (Si * C[i]).trace();
-      d += w.squaredNorm();
-      e += Si.trace();
+      for (std::size_t k = 0; k < K; ++k) {
+        q[k] += w.dot(M[k][i] * w);
+        t[k] += (Si * M[k][i]).trace();
+      }
     }
-    const double k_next = estimate_kappa ? kappa2 * a / (c * b) : kappa2, s_next = s2 * d / (c * e);
-    const bool settled = std::abs(k_next - kappa2) <= 1e-6 * kappa2 && std::abs(s_next - s2) <= 1e-6 * s2;
-    kappa2 = k_next;
-    s2 = std::max(s_next, 1e-12);
+    bool settled = true;
+    for (std::size_t k = 0; k < K; ++k) {
+      if (!active[k]) continue;
+      const double next = std::max(s[k] * q[k] / (c * t[k]), 1e-12);
+      settled = settled && std::abs(next - s[k]) <= 1e-6 * s[k];
+      s[k] = next;
+    }
     if (settled) break;
   }
+}
+
+/// Z = |l|^2 I - l l^T: the covariance of w x l for a unit isotropic rotation error w.
+Eigen::Matrix3d leverCovariance(const Eigen::Vector3d& l) {
+  return l.squaredNorm() * Eigen::Matrix3d::Identity() - l * l.transpose();
+}
+
+/// Correlation of the position and orientation components' estimates from the Fisher
+/// information F_ab = 1/2 sum_i tr(S_i^-1 M_a S_i^-1 M_b) over the three components.
+double componentCorrelation(const std::vector<AlignedVector<Eigen::Matrix3d>>& M, const std::vector<double>& s) {
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < M[0].size(); ++i) {
+    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+    for (std::size_t k = 0; k < 3; ++k) S += s[k] * M[k][i];
+    const Eigen::Matrix3d Si = S.inverse();
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        F(a, b) += 0.5 * (Si * M[static_cast<std::size_t>(a)][i] * Si * M[static_cast<std::size_t>(b)][i]).trace();
+  }
+  const Eigen::Matrix3d Cov = F.completeOrthogonalDecomposition().pseudoInverse();
+  const double d = Cov(1, 1) * Cov(2, 2);
+  return d > 0 ? Cov(1, 2) / std::sqrt(d) : 1.0;
 }
 
 /// The residual of observation i under a solution, in the scanner frame (formats.md's e_i
@@ -87,10 +114,13 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
   const std::vector<char> all(static_cast<std::size_t>(n), 1);
   bool any_auto = false;
   for (const HandEyeObservation& ob : obs) any_auto |= ob.side == kSideAuto;
-  double sigma = std::max(options.robot_sigma, kSigmaFloor), kappa = 1;
+  double sigma = std::max(options.robot_sigma, kSigmaFloor), kappa = 1, rot2 = 0;  // rot2: rad^2
+  bool rot_on = false;
+  AlignedVector<Eigen::Vector3d> levers(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
   for (int it = 1; it <= 12; ++it) {
     o.robot_sigma = std::max(sigma, kSigmaFloor);
-    const AlignedVector<HandEyeObservation> scaled = detail::withProfileScale(obs, kappa);
+    const AlignedVector<HandEyeObservation> scaled =
+        detail::withRotationNoise(detail::withProfileScale(obs, kappa), levers, rot_on ? rot2 : 0.0);
     detail::Problem pb;
     detail::RobustFit f;
     std::vector<Side> sides;
@@ -104,13 +134,29 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
       pb = detail::buildProblem(scaled, sides, o.setup, o.robot_sigma);
       f = detail::robustFit(pb, all, nullptr, o, std::to_string(n) + " samples");
     }
+    // Lever arms at this solution: the sphere centre minus the flange origin, scanner frame
+    // (eye-to-hand: the flange origin is t_i in the base; eye-in-hand: the flange frame's
+    // origin), stored in the side +1 convention of HandEyeObservation::covariance.
+    for (int i = 0; i < n; ++i) {
+      const std::size_t si = static_cast<std::size_t>(i);
+      const Eigen::Vector3d flange = o.setup == Setup::EyeToHand
+                                         ? Eigen::Vector3d(f.x.R.transpose() * (obs[si].T_BE.translation() - f.x.t))
+                                         : Eigen::Vector3d(-f.x.R.transpose() * f.x.t);
+      Eigen::Vector3d l = pb.c[si] - flange;
+      if (sides[si] == Side::Minus) l.y() = -l.y();
+      levers[si] = l;
+    }
     AlignedVector<Eigen::Vector3d> u;
-    AlignedVector<Eigen::Matrix3d> C;
+    std::vector<AlignedVector<Eigen::Matrix3d>> M(3);
     for (int i = 0; i < n; ++i) {
       const std::size_t si = static_cast<std::size_t>(i);
       if (!f.inlier[si]) continue;
       u.push_back(pb.c[si] - f.x.R.transpose() * (detail::targetPoint(pb, i, f.x.p) - f.x.t));
-      C.push_back(covarianceWithSide(obs[si], sides[si]));
+      M[0].push_back(covarianceWithSide(obs[si], sides[si]));
+      M[1].push_back(Eigen::Matrix3d::Identity());
+      HandEyeObservation lo;
+      lo.covariance = leverCovariance(levers[si]);
+      M[2].push_back(covarianceWithSide(lo, sides[si]));
     }
     const int dof = 3 * static_cast<int>(u.size()) - k;
     // No redundancy, or a gate so tight that a minority is left (a variance read off the
@@ -124,21 +170,41 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
       }
       break;
     }
+    if (it == 1 && options.estimate_robot_rotation) {
+      // Orientation noise only where the pose set separates it from position noise: the two
+      // components' estimates correlate at most 0.9 (Fisher information at equal shares),
+      // i.e. at least 19 % of the information on the orientation component is its own.
+      double l2 = 0;
+      for (const Eigen::Matrix3d& Z : M[2]) l2 += 0.5 * Z.trace() / static_cast<double>(M[2].size());
+      if (l2 > 0) {
+        const std::vector<double> start = {kappa * kappa, sigma * sigma, sigma * sigma / l2};
+        rot_on = std::abs(componentCorrelation(M, start)) <= 0.9;
+        if (rot_on) rot2 = 0.5 * sigma * sigma / l2;
+      }
+    }
     est.iterations = it;
     est.samples = static_cast<int>(u.size());
     est.dof = dof;
-    double k2 = kappa * kappa, s2 = sigma * sigma;
-    solveVarianceComponents(u, C, dof, options.estimate_profile_scale, k2, s2);
-    const double next = std::sqrt(s2), next_kappa = std::sqrt(k2);
+    std::vector<double> comp = {std::max(kappa * kappa, options.estimate_profile_scale ? 1e-6 : 0.0),
+                                std::max(sigma * sigma, kSigmaFloor * kSigmaFloor), rot_on ? rot2 : 0.0};
+    solveVarianceComponents(u, M, dof, {options.estimate_profile_scale ? char(1) : char(0), 1, rot_on ? char(1) : char(0)}, comp);
+    const double next = std::sqrt(comp[1]), next_kappa = std::sqrt(comp[0]), next_rot = comp[2];
     const bool settled = std::abs(next - sigma) <= 0.005 * std::max(next, sigma) + 1e-6 &&
-                         std::abs(next_kappa - kappa) <= 0.005 * std::max(next_kappa, kappa);
+                         std::abs(next_kappa - kappa) <= 0.005 * std::max(next_kappa, kappa) &&
+                         std::abs(std::sqrt(next_rot) - std::sqrt(rot2)) <= 0.005 * std::sqrt(std::max(next_rot, rot2)) + 1e-9;
     sigma = next;
     kappa = next_kappa;
+    if (rot_on) rot2 = next_rot;
     if (settled) break;
   }
   est.at_zero = sigma < kSigmaFloor;
   est.sigma_mm = est.at_zero ? 0.0 : sigma;
   est.profile_scale = kappa;
+  est.rotation_observable = rot_on;
+  if (rot_on && rot2 > 1e-12) {
+    est.rotation_sigma_deg = std::sqrt(rot2) * 180.0 / kPi;
+    est.lever_mm = levers;
+  }
   return est;
 }
 
@@ -149,6 +215,20 @@ AlignedVector<HandEyeObservation> withProfileScale(const AlignedVector<HandEyeOb
   if (scale != 1)
     for (HandEyeObservation& o : out) o.covariance *= scale * scale;
   return out;
+}
+
+AlignedVector<HandEyeObservation> withRotationNoise(const AlignedVector<HandEyeObservation>& obs,
+                                                    const AlignedVector<Eigen::Vector3d>& levers, double rot2) {
+  AlignedVector<HandEyeObservation> out = obs;
+  if (rot2 > 0 && levers.size() == obs.size())
+    for (std::size_t i = 0; i < out.size(); ++i) out[i].covariance += rot2 * leverCovariance(levers[i]);
+  return out;
+}
+
+AlignedVector<HandEyeObservation> withNoiseModel(const AlignedVector<HandEyeObservation>& obs,
+                                                 const RobotNoiseEstimate& noise) {
+  const double r = noise.rotation_sigma_deg * kPi / 180.0;
+  return withRotationNoise(withProfileScale(obs, noise.profile_scale), noise.lever_mm, r * r);
 }
 
 HandEyeOptions withRobotNoise(const HandEyeOptions& opt, const RobotNoiseEstimate& noise) {

@@ -84,6 +84,13 @@ RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rig
 HandEyeOptions withRobotNoise(const HandEyeOptions& opt, const RobotNoiseEstimate& noise);
 /// `obs` with every centre covariance scaled by scale^2 (the estimated profile-noise scale).
 AlignedVector<HandEyeObservation> withProfileScale(const AlignedVector<HandEyeObservation>& obs, double scale);
+/// The observations with rot2 (rad^2) x (|l|^2 I - l l^T) added to each centre covariance
+/// (levers: side +1 convention, RobotNoiseEstimate::lever_mm); unchanged when rot2 is 0.
+AlignedVector<HandEyeObservation> withRotationNoise(const AlignedVector<HandEyeObservation>& obs,
+                                                    const AlignedVector<Eigen::Vector3d>& levers, double rot2);
+/// The observations under an estimated noise model: the fits' scale and the orientation part.
+AlignedVector<HandEyeObservation> withNoiseModel(const AlignedVector<HandEyeObservation>& obs,
+                                                 const RobotNoiseEstimate& noise);
 
 // --- the methods ------------------------------------------------------------------------
 

@@ -65,6 +65,9 @@ struct RobotNoiseRecord {
   /// `profile_scale`: the factor on the circle fits' centre standard deviations the residuals
   /// call for (1: as the fits say; > 1: the fits' white-noise covariance reads low).
   double profile_scale = 1;
+  /// `rotation_sigma` (deg per axis), written when the orientation component was estimated
+  /// (calibrate --estimate-robot-rotation and the poses separate it); absent otherwise.
+  std::optional<double> rotation_sigma_deg;
 };
 
 /// Extra `plausibility`: the chi-square test of the residuals against the largest plausible

@@ -51,6 +51,11 @@ struct HandEyeOptions {
   /// With estimate_robot_sigma: also estimate the scale of the circle fits' centre
   /// covariances (RobotNoiseEstimate::profile_scale); false keeps them as the fits say.
   bool estimate_profile_scale = true;
+  /// With estimate_robot_sigma: also estimate the robot's orientation noise as a third
+  /// component where the pose set separates it (RobotNoiseEstimate::rotation_sigma_deg).
+  /// Off by default: on HandEyeSync it made the honest leave-one-out worse (bench/README.md,
+  /// "Orientation noise"); it helps where orientation noise dominates a long lever arm.
+  bool estimate_robot_rotation = false;
   /// Plausibility bound (mm, per axis): the largest robot position error sd a calibration
   /// may need. testPlausibility() refuses residuals that need more (robot_error_bound).
   double max_robot_sigma = 1.0;
@@ -87,6 +92,16 @@ struct RobotNoiseEstimate {
   /// deviations (C_i -> scale^2 C_i) that the residuals call for. Real arcs' residuals
   /// correlate along the arc, so a white-noise fit covariance reads low (scale > 1).
   double profile_scale = 1;
+  /// The third variance component: the robot's orientation noise (deg per axis, about the
+  /// flange), which moves the sphere centre by its lever arm. 0 when not observable.
+  double rotation_sigma_deg = 0;
+  /// Did the pose set separate orientation from position noise? Observable when the
+  /// correlation of the two components' estimates (Fisher information) is at most 0.9.
+  bool rotation_observable = false;
+  /// Each observation's lever arm, mm, scanner frame, side +1 convention (the sphere centre
+  /// minus the flange origin): the orientation component adds rotation_sigma^2 (|l|^2 I -
+  /// l l^T) to its centre covariance. Empty when rotation_sigma_deg is 0.
+  AlignedVector<Eigen::Vector3d> lever_mm;
 };
 
 /// Is a solution explained by plausible noise? (testPlausibility, issue 23.)
