@@ -42,6 +42,13 @@ const Decision kDecisions[] = {
     {"outlier gate 4.03 (off: no gate)", [](CalibrationOptions& o) { o.hand_eye.outlier_gate = 1e9; }},
     {"model choice by guarded LOO (off: rigid)", [](CalibrationOptions& o) { o.model = HandEyeModel::Rigid; }},
     {"final wider fit (off: final_tuning 0)", [](CalibrationOptions& o) { o.profile_fit.final_tuning = 0; }},
+    // Every sample weighted alike: a robot sigma so large that C_i + sigma^2 I is isotropic
+    // and equal for all (the gate works on the robust scale, so it still gates).
+    {"covariance weighting (off: isotropic, robot sigma 1000 mm)",
+     [](CalibrationOptions& o) {
+       o.hand_eye.estimate_robot_sigma = false;
+       o.hand_eye.robot_sigma = 1000;
+     }},
 };
 constexpr int kD = sizeof(kDecisions) / sizeof(kDecisions[0]);
 
