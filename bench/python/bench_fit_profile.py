@@ -104,18 +104,24 @@ def main():
     # 3. two threads against one (the GIL is released in the fit)
     work = profiles * 400  # 6,400 fits
 
+    cpu = []  # per worker thread: CPU seconds spent
+
     def run(items):
+        start = time.thread_time()
         for p in items:
             spherecal.fit_profile(p, 15.0)
+        cpu.append(time.thread_time() - start)
 
     def rate(k, worker):
         parts = [work[i::k] for i in range(k)]
         jobs = [worker(target=run, args=(p,)) for p in parts]
+        cpu.clear()
         start = time.perf_counter()
         for j in jobs:
             j.start()
         for j in jobs:
             j.join()
+        rate.overlap = sum(cpu) / (time.perf_counter() - start)  # > 1: the threads ran at once
         return len(work) / (time.perf_counter() - start)
 
     # Two processes share nothing: beside them, two threads show whether the GIL (rather than
@@ -123,8 +129,10 @@ def main():
     fork = multiprocessing.get_context("fork")
     for _ in range(3):
         one, two = rate(1, threading.Thread), rate(2, threading.Thread)
+        overlap = rate.overlap  # CPU seconds of both threads per wall second
         procs = rate(2, fork.Process)
         print(f"throughput: 1 thread {one:.0f} fits/s, 2 threads {two:.0f} fits/s ({two / one:.2f}x), "
+              f"threads' CPU per wall second {overlap:.2f}; "
               f"2 processes {procs:.0f} fits/s ({procs / one:.2f}x); load average {os.getloadavg()[0]:.2f}, "
               f"{os.cpu_count()} cores")
 

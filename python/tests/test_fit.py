@@ -2,6 +2,7 @@
 """fit_profile against `spherecal fit --json`, masks, inputs (numpy, Open3D, paths), errors."""
 import json
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -223,3 +224,33 @@ def test_stub_signatures_match_the_module():
         first = getattr(spherecal, name).__doc__.splitlines()[0]  # pybind11's "name(a: T, b: T = ...) -> R"
         runtime = re.findall(r"(\w+): ", first[first.index("(") + 1:first.rindex(")")])
         assert runtime == args, (name, runtime, args)
+
+
+def test_the_gil_is_released_during_the_fit():
+    # A pure-Python thread notes the time while one long fit (~0.3 s) runs. Were the GIL held
+    # for the call, nothing could preempt it: the thread could run only in the switch intervals
+    # (5 ms) at either end, never in the middle half of the call, however loaded the host.
+    t = np.linspace(-1.2, 1.2, 1_000_000)
+    pts = np.c_[4 + 12 * np.sin(t), np.zeros_like(t), 120 - 12 * np.cos(t)]
+    stamps, done = [], threading.Event()
+
+    def clock():
+        i = 0
+        while not done.is_set():
+            i += 1
+            if i % 1000 == 0:  # a stamp every ~50 us keeps the list small
+                stamps.append(time.perf_counter())
+
+    th = threading.Thread(target=clock)
+    th.start()
+    try:
+        while not stamps:
+            pass
+        start = time.perf_counter()
+        spherecal.fit_profile(pts, 15, method="least-squares")
+        end = time.perf_counter()
+    finally:
+        done.set()
+        th.join()
+    lo, hi = start + 0.25 * (end - start), end - 0.25 * (end - start)
+    assert any(lo < s < hi for s in stamps)
