@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `spherecal check MANIFEST --cell CELL.yaml`: judge a pose set before (or after) scanning.
+// `spherecal check MANIFEST [--cell CELL.yaml]`: judge a pose set before (or after) scanning.
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -24,7 +24,44 @@ std::string f3(const Eigen::Vector3d& v, const char* fmt = "%.3g") {
   return g(v.x(), fmt) + " " + g(v.y(), fmt) + " " + g(v.z(), fmt);
 }
 
+/// The verdict and findings on stdout; the exit code (0 good, 4 weak, 2 degenerate with the
+/// first finding on stderr).
+int verdictExit(CheckVerdict v, const std::vector<CheckFinding>& findings, const std::string& manifest,
+                const char* label) {
+  const char* verdict = v == CheckVerdict::Good   ? "good"
+                        : v == CheckVerdict::Weak ? "usable but weak"
+                                                  : "degenerate: calibrate would refuse it";
+  std::cout << label << verdict << '\n';
+  for (const CheckFinding& f : findings)
+    std::cout << "  " << (f.severity == CheckVerdict::Degenerate ? "refused" : "weak") << ": " << f.message << '\n';
+  if (v == CheckVerdict::Degenerate) {
+    std::cerr << "spherecal: error: " << printable(manifest) << ": " << findings.front().message << '\n';
+    return 2;
+  }
+  return v == CheckVerdict::Weak ? 4 : 0;
+}
+
+/// `check MANIFEST` with no cell: what the poses alone determine (issue 24).
+int runPosesAlone(const CheckArgs& args) {
+  if (!args.calibration.empty()) throw InvalidInput("--calibration needs --cell (it replaces the cell's nominal)");
+  const Dataset dataset = loadDataset(args.manifest);
+  const PoseOnlyCheck c = checkPosesAlone(dataset, args.options);
+  const char* frame = dataset.setup == Setup::EyeToHand ? "flange" : "base";
+  std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", " << c.poses
+            << " calibrate poses, sphere centre " << (c.estimate_center ? "estimated" : "given")
+            << "), poses alone (no cell):\n";
+  std::cout << "  rotation spread (RMS) about the principal axes of the " << frame << " frame: "
+            << f3(c.rotation_spread_deg) << " deg\n";
+  for (int k = 0; k < 3; ++k)
+    std::cout << "    axis " << k + 1 << ": [" << f3(c.rotation_axes.col(k), "%.3f") << "]\n";
+  std::cout << "  flange position spread (principal standard deviations): " << f3(c.position_spread_mm) << " mm\n";
+  std::cout << "  a cell file (--cell, docs/planning.md) would add: the sphere in the field of view at each pose, "
+               "the section radii against the band, receiver visibility, and the predicted accuracy in mm\n";
+  return verdictExit(c.verdict, c.findings, args.manifest, "verdict (poses alone): ");
+}
+
 int runCheck(const CheckArgs& args) {
+  if (args.cell.empty()) return runPosesAlone(args);
   CellDescription cell = loadCell(args.cell);
   const Dataset dataset = loadDataset(args.manifest);
   if (!args.calibration.empty()) {
@@ -75,17 +112,7 @@ int runCheck(const CheckArgs& args) {
                                          : std::string())
                 << '\n';
     }
-  const char* verdict = c.verdict == CheckVerdict::Good   ? "good"
-                        : c.verdict == CheckVerdict::Weak ? "usable but weak"
-                                                          : "degenerate: calibrate would refuse it";
-  std::cout << "verdict: " << verdict << '\n';
-  for (const CheckFinding& f : c.findings)
-    std::cout << "  " << (f.severity == CheckVerdict::Degenerate ? "refused" : "weak") << ": " << f.message << '\n';
-  if (c.verdict == CheckVerdict::Degenerate) {
-    std::cerr << "spherecal: error: " << printable(args.manifest) << ": " << c.findings.front().message << '\n';
-    return 2;
-  }
-  return c.verdict == CheckVerdict::Weak ? 4 : 0;
+  return verdictExit(c.verdict, c.findings, args.manifest, "verdict: ");
 }
 
 const CommandRegistrar kRegistrar{
@@ -101,11 +128,15 @@ const CommandRegistrar kRegistrar{
           "determined direction with the poses that would fix it.\n"
           "Exit codes: 0 good; 4 usable but weak (the reasons are printed); 2 invalid input or\n"
           "degenerate (calibrate would refuse it, same words on stderr); 1 internal failure.\n"
+          "Without --cell: what the poses alone determine (rotation spread per axis, flange\n"
+          "position spread, repeated poses, the degenerate patterns calibrate refuses).\n"
           "Example: spherecal check cell/dataset.yaml --cell cell.yaml --max-error 0.05\n"
+          "         spherecal check cell/dataset.yaml\n"
           "         spherecal check week2/dataset.yaml --cell cell.yaml --calibration week1.result.yaml");
       app.add_option("manifest", args->manifest, "dataset manifest (poses only are read)")->required();
-      app.add_option("--cell", args->cell, "cell file (docs/planning.md): nominal transform, field of view, noise")
-          ->required();
+      app.add_option("--cell", args->cell,
+                     "cell file (docs/planning.md): nominal transform, field of view, noise; without it, "
+                     "only what the poses alone determine (rotation spread, repeats, degenerate patterns)");
       app.add_option("--calibration", args->calibration,
                      "a previous result YAML: its transform and sphere centre replace the cell's nominal ones");
       app.add_option("--max-error", args->options.max_error_mm,

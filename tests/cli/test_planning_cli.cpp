@@ -98,6 +98,32 @@ TEST_F(PlanCheckCli, DegenerateSetExitsTwoWithTheSolversWordsOnOneLine) {
   EXPECT_NE(r.out.find("verdict: degenerate"), std::string::npos) << r.out;
 }
 
+// `check MANIFEST` with no --cell (issue 24): what the poses alone determine, what a cell
+// would add, and the documented exit codes.
+TEST_F(PlanCheckCli, CheckRunsWithoutACell) {
+  const fs::path out = dir.path() / "plan";
+  ASSERT_EQ(runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed 1 --candidates 800").exit_code, 0);
+  const test::CliRun r = runCli("check " + q(out / "dataset.yaml"));
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("poses alone (no cell)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rotation spread (RMS)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("a cell file (--cell, docs/planning.md) would add"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("verdict (poses alone): good"), std::string::npos) << r.out;
+  Dataset ds = loadDataset(out / "dataset.yaml");
+  const Eigen::Matrix3d R0 = ds.samples[0].T_BE.linear();
+  for (DatasetSample& s : ds.samples) s.T_BE.linear() = R0;  // one orientation: degenerate
+  const fs::path bad = dir.path() / "bad" / "dataset.yaml";
+  fs::create_directories(bad.parent_path());
+  writeDatasetFiles(ds, bad, "poses.csv");
+  const test::CliRun d = runCli("check " + q(bad));
+  EXPECT_EQ(d.exit_code, 2) << d.out << d.err;
+  EXPECT_EQ(test::lineCount(d.err), 1) << d.err;
+  EXPECT_NE(d.err.find("the robot rotations are all equal"), std::string::npos) << d.err;
+  const test::CliRun c = runCli("check " + q(bad) + " --calibration x.yaml");
+  EXPECT_EQ(c.exit_code, 2) << c.err;
+  EXPECT_NE(c.err.find("--calibration needs --cell"), std::string::npos) << c.err;
+}
+
 TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
   const test::CliRun missing = runCli("check " + q(dir.path() / "none.yaml") + " --cell " + q(cell_path));
   EXPECT_EQ(missing.exit_code, 2);

@@ -118,6 +118,62 @@ TEST_P(CheckPatterns, TranslationsOnlyAreRefused) {
   EXPECT_NE(given.verdict, CheckVerdict::Degenerate) << all(given);
 }
 
+/// A dataset of calibrate samples at these poses (no scans), as `check MANIFEST` reads it.
+Dataset datasetOf(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses) {
+  Dataset ds;
+  ds.setup = cell.setup;
+  ds.sphere_radius = cell.sphere_radius;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    DatasetSample s;
+    s.scan = "scans/" + std::to_string(i) + ".pcd";
+    s.T_BE = poses[i];
+    ds.samples.push_back(s);
+  }
+  return ds;
+}
+
+std::string all(const PoseOnlyCheck& c) {
+  std::string s;
+  for (const CheckFinding& f : c.findings) s += f.message + "\n";
+  return s;
+}
+
+// `check` without a cell (issue 24): the poses alone. The rotation patterns calibrate refuses
+// are refused in its words; a good set passes; a repeated pose is named.
+TEST_P(CheckPatterns, PosesAloneJudgeTheRotationsAndRepeats) {
+  AlignedVector<Eigen::Isometry3d> good;
+  for (const PoseGeometry& g : randomFeasiblePoses(cell, 20, 1)) good.push_back(g.T_BE);
+  const PoseOnlyCheck ok = checkPosesAlone(datasetOf(cell, good), {});
+  EXPECT_EQ(ok.verdict, CheckVerdict::Good) << all(ok);
+  EXPECT_EQ(ok.poses, 20);
+  EXPECT_GT(ok.rotation_spread_deg(0), 1.0);
+
+  AlignedVector<Eigen::Isometry3d> one_axis, same;
+  for (int i = 0; i < 20; ++i) {
+    one_axis.push_back(poseFor(cell, cell.reference_rotation * rot({0, 0, -40.0 + 4.0 * i}), centreAt(cell, i, 20, 8.0)));
+    same.push_back(poseFor(cell, cell.reference_rotation, centreAt(cell, i, 20, 4.0 + 0.4 * i)));
+  }
+  const PoseOnlyCheck c1 = checkPosesAlone(datasetOf(cell, one_axis), {});
+  EXPECT_EQ(c1.verdict, CheckVerdict::Degenerate) << all(c1);
+  ASSERT_FALSE(c1.findings.empty());
+  EXPECT_NE(c1.findings.front().message.find("the robot rotations are all about one axis"), std::string::npos) << all(c1);
+  const PoseOnlyCheck c2 = checkPosesAlone(datasetOf(cell, same), {});
+  EXPECT_EQ(c2.verdict, CheckVerdict::Degenerate) << all(c2);
+  EXPECT_NE(all(c2).find("the robot rotations are all equal"), std::string::npos) << all(c2);
+  Dataset given = datasetOf(cell, same);
+  given.sphere_center = cell.sphere_center;  // translations alone then determine it
+  EXPECT_NE(checkPosesAlone(given, {}).verdict, CheckVerdict::Degenerate);
+
+  AlignedVector<Eigen::Isometry3d> repeated = good;
+  repeated[7] = repeated[3];
+  const PoseOnlyCheck c3 = checkPosesAlone(datasetOf(cell, repeated), {});
+  EXPECT_EQ(c3.verdict, CheckVerdict::Weak) << all(c3);
+  EXPECT_NE(all(c3).find("scans/7.pcd repeats the pose of scans/3.pcd"), std::string::npos) << all(c3);
+  const PoseOnlyCheck few = checkPosesAlone(datasetOf(cell, AlignedVector<Eigen::Isometry3d>(good.begin(), good.begin() + 3)), {});
+  EXPECT_EQ(few.verdict, CheckVerdict::Degenerate) << all(few);
+  EXPECT_NE(all(few).find("3 calibrate poses, need at least 4"), std::string::npos) << all(few);
+}
+
 TEST_P(CheckPatterns, SectionsNearTheEquatorAreWeak) {
   AlignedVector<Eigen::Isometry3d> poses;
   std::mt19937 rng(3);

@@ -2,6 +2,8 @@
 // `spherecal check` (docs/planning.md, "What check reports").
 #include "spherecal/planning/check.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +11,7 @@
 #include "spherecal/error.h"
 #include "spherecal/geometry/so3.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/registration/pose_spread.h"
 #include "spherecal/text.h"
 
 namespace spherecal {
@@ -177,6 +180,15 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
   return out;
 }
 
+/// The calibrate samples' poses and scan names, in manifest order.
+void calibratePoses(const Dataset& dataset, AlignedVector<Eigen::Isometry3d>& poses, std::vector<std::string>& names) {
+  for (const DatasetSample& s : dataset.samples) {
+    if (s.role != Role::Calibrate) continue;
+    poses.push_back(s.T_BE);
+    names.push_back(s.scan);
+  }
+}
+
 }  // namespace
 
 PoseSetCheck checkPoseSet(const CellDescription& cell_in, const Dataset& dataset, const CheckOptions& options) {
@@ -188,11 +200,7 @@ PoseSetCheck checkPoseSet(const CellDescription& cell_in, const Dataset& dataset
   if (dataset.sphere_center) cell.sphere_center = *dataset.sphere_center;
   AlignedVector<Eigen::Isometry3d> poses;
   std::vector<std::string> names;
-  for (const DatasetSample& s : dataset.samples) {
-    if (s.role != Role::Calibrate) continue;
-    poses.push_back(s.T_BE);
-    names.push_back(s.scan);
-  }
+  calibratePoses(dataset, poses, names);
   return run(cell, poses, names, !dataset.sphere_center.has_value(), options);
 }
 
@@ -201,6 +209,71 @@ PoseSetCheck checkPoseSet(const CellDescription& cell, const AlignedVector<Eigen
   std::vector<std::string> names;
   for (std::size_t i = 0; i < poses.size(); ++i) names.push_back("pose " + std::to_string(i + 1));
   return run(cell, poses, names, estimate_center, options);
+}
+
+PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& options) {
+  PoseOnlyCheck out;
+  out.estimate_center = !dataset.sphere_center.has_value();
+  AlignedVector<Eigen::Isometry3d> poses;
+  std::vector<std::string> names;
+  calibratePoses(dataset, poses, names);
+  out.poses = static_cast<int>(poses.size());
+  const auto add = [&](CheckVerdict v, const std::string& message) {
+    out.findings.push_back({v, message});
+    if (static_cast<int>(v) > static_cast<int>(out.verdict)) out.verdict = v;
+  };
+  const int need = out.estimate_center ? 4 : 3;  // the solve's minimum (9 or 6 unknowns)
+  if (out.poses < need)
+    add(CheckVerdict::Degenerate, std::to_string(out.poses) + " calibrate poses, need at least " + std::to_string(need) +
+                                      (out.estimate_center ? " (sphere centre estimated: 9 unknowns)"
+                                                           : " (sphere centre given: 6 unknowns)"));
+  if (!poses.empty()) {
+    const RotationSpread rs = rotationSpread(poses, dataset.setup);
+    out.rotation_spread_deg = rs.spread_deg;
+    out.rotation_axes = rs.axes;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Isometry3d& T : poses) mean += T.translation() / static_cast<double>(poses.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Eigen::Isometry3d& T : poses)
+      cov += (T.translation() - mean) * (T.translation() - mean).transpose() / static_cast<double>(poses.size());
+    out.position_spread_mm =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    const std::string frame = dataset.setup == Setup::EyeToHand ? "flange" : "base";
+    const double min_spread = HandEyeOptions{}.min_rotation_spread_deg;
+    const Eigen::Vector3d a = rs.axes.col(0);
+    const std::string axis = "[" + num(a.x()) + ", " + num(a.y()) + ", " + num(a.z()) + "]";
+    if (out.estimate_center && out.poses >= 2) {
+      if (rs.spread_deg(2) < min_spread)
+        add(CheckVerdict::Degenerate, "the robot rotations are all equal (RMS spread " + num(rs.spread_deg(2)) +
+                                          " deg < " + num(min_spread) +
+                                          " deg): the sphere centre cannot be separated from the translation; "
+                                          "vary the tool orientation or give sphere.center");
+      else if (rs.spread_deg(0) < min_spread)
+        add(CheckVerdict::Degenerate, "the robot rotations are all about one axis (" + axis + " in the " + frame +
+                                          " frame; spread about other axes " + num(rs.spread_deg(0)) + " deg < " +
+                                          num(min_spread) +
+                                          " deg): the sphere centre along it cannot be separated from the "
+                                          "translation; rotate about a second axis or give sphere.center");
+      else if (rs.spread_deg(0) * options.max_axis_ratio < rs.spread_deg(2))
+        add(CheckVerdict::Weak, "the rotations spread " + num(rs.spread_deg(0)) + " deg about " + axis + " (" +
+                                    frame + " frame) against " + num(rs.spread_deg(2)) +
+                                    " deg about the best axis: the sphere centre along it is weakly determined; "
+                                    "add poses tilted about that axis");
+    }
+    for (std::size_t i = 0; i < poses.size(); ++i)
+      for (std::size_t j = 0; j < i; ++j) {
+        const Eigen::AngleAxisd d(poses[i].linear() * poses[j].linear().transpose());
+        if ((poses[i].translation() - poses[j].translation()).norm() <= 0.01 && d.angle() * 180 / kPi <= 0.001) {
+          add(CheckVerdict::Weak, names[i] + " repeats the pose of " + names[j] +
+                                      ": it adds a repeat capture, no geometry (move it elsewhere)");
+          j = i;  // one finding per repeated pose
+        }
+      }
+  }
+  std::stable_sort(out.findings.begin(), out.findings.end(), [](const CheckFinding& x, const CheckFinding& y) {
+    return static_cast<int>(x.severity) > static_cast<int>(y.severity);
+  });
+  return out;
 }
 
 }  // namespace spherecal

@@ -9,6 +9,7 @@
 
 #include "hand_eye_solver.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/pose_spread.h"
 
 namespace spherecal::detail {
 
@@ -95,20 +96,13 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
                          "); the rotation about that line is undetermined: vary the sphere's " +
                          "position in the laser plane");
   if (!estimate_p) return;
-  // p is separable from t only along directions d with A_i d not constant over i:
-  // G = mean (A_i - A_mean)^T (A_i - A_mean); sqrt(eigenvalue) ~ RMS rotation spread (rad).
-  Eigen::Matrix3d Am = Eigen::Matrix3d::Zero();
+  // p is separable from t only along directions d with A_i d not constant over i
+  // (rotationSpread: sqrt(eigenvalue) ~ RMS rotation spread, rad).
+  AlignedVector<Eigen::Matrix3d> used;
   for (int i = 0; i < pb.n; ++i)
-    if (mask[static_cast<std::size_t>(i)]) Am += pb.A[static_cast<std::size_t>(i)] / m;
-  Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
-  for (int i = 0; i < pb.n; ++i)
-    if (mask[static_cast<std::size_t>(i)]) {
-      const Eigen::Matrix3d D = pb.A[static_cast<std::size_t>(i)] - Am;
-      G += D.transpose() * D / m;
-    }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eg(G);
-  const Eigen::Vector3d spread =
-      eg.eigenvalues().cwiseMax(0.0).cwiseSqrt() * (180.0 / kPi / std::sqrt(2.0));
+    if (mask[static_cast<std::size_t>(i)]) used.push_back(pb.A[static_cast<std::size_t>(i)]);
+  const RotationSpread rs = rotationSpread(used);
+  const Eigen::Vector3d spread = rs.spread_deg;
   const double min_spread = opt.min_rotation_spread_deg;
   const std::string frame = pb.setup == Setup::EyeToHand ? "flange" : "base";
   if (spread(2) < min_spread)
@@ -117,7 +111,7 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
                          " deg): the sphere centre cannot be separated from the translation; " +
                          "vary the tool orientation or give sphere.center");
   if (spread(0) < min_spread) {
-    const Eigen::Vector3d axis = eg.eigenvectors().col(0);
+    const Eigen::Vector3d axis = rs.axes.col(0);
     throw DegenerateData(context + ": the robot rotations are all about one axis (" + fmtVec(axis) +
                          " in the " + frame + " frame; spread about other axes " +
                          fmt(spread(0), 2) + " deg < " + fmt(min_spread, 2) +

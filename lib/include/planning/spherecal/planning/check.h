@@ -62,4 +62,29 @@ PoseSetCheck checkPoseSet(const CellDescription& cell, const Dataset& dataset,
 PoseSetCheck checkPoseSet(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                           bool estimate_center, const CheckOptions& options);
 
+/// What the poses alone determine, with no cell (`spherecal check MANIFEST` without --cell,
+/// issue 24): how the rotations spread about each axis (what separates the sphere centre
+/// from the translation), how the flange positions spread, repeated poses, and the
+/// degenerate patterns calibrate refuses. What a cell would add (the sphere in view, section
+/// radii, receiver visibility, predicted accuracy in mm) is not judged.
+struct PoseOnlyCheck {
+  CheckVerdict verdict = CheckVerdict::Good;
+  std::vector<CheckFinding> findings;  ///< worst first
+  int poses = 0;                       ///< calibrate poses
+  bool estimate_center = true;
+  /// rotationSpread of the calibrate poses: RMS spread about the principal axes (ascending,
+  /// deg) and the axes (columns; flange frame eye-to-hand, base eye-in-hand).
+  Eigen::Vector3d rotation_spread_deg = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d rotation_axes = Eigen::Matrix3d::Identity();
+  /// Principal standard deviations of the flange positions, ascending, mm.
+  Eigen::Vector3d position_spread_mm = Eigen::Vector3d::Zero();
+};
+
+/// Judge the calibrate poses of `dataset` alone. Degenerate: fewer poses than the unknowns
+/// need, or rotations calibrate refuses (HandEyeOptions::min_rotation_spread_deg, the same
+/// words). Weak: a rotation axis spread less than 1 / options.max_axis_ratio of the best axis
+/// (the sphere centre along it is that many times worse determined, the same ratio rule as
+/// the cell check's sigmas), or a pose repeated (within 0.01 mm and 0.001 deg of another).
+PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& options);
+
 }  // namespace spherecal

@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include "spherecal/registration/pose_spread.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "spherecal/geometry/so3.h"  // kPi
+
+namespace spherecal {
+
+RotationSpread rotationSpread(const AlignedVector<Eigen::Matrix3d>& A) {
+  RotationSpread out;
+  if (A.empty()) return out;
+  const double m = static_cast<double>(A.size());
+  Eigen::Matrix3d mean = Eigen::Matrix3d::Zero();
+  for (const Eigen::Matrix3d& a : A) mean += a / m;
+  Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+  for (const Eigen::Matrix3d& a : A) G += (a - mean).transpose() * (a - mean) / m;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(G);
+  out.spread_deg = es.eigenvalues().cwiseMax(0.0).cwiseSqrt() * (180.0 / kPi / std::sqrt(2.0));
+  out.axes = es.eigenvectors();
+  return out;
+}
+
+RotationSpread rotationSpread(const AlignedVector<Eigen::Isometry3d>& T_BE, Setup setup) {
+  AlignedVector<Eigen::Matrix3d> A;
+  for (const Eigen::Isometry3d& T : T_BE)
+    A.push_back(setup == Setup::EyeToHand ? Eigen::Matrix3d(T.linear()) : Eigen::Matrix3d(T.linear().transpose()));
+  return rotationSpread(A);
+}
+
+}  // namespace spherecal
