@@ -304,6 +304,13 @@ void registerCalibrationClass(py::module_& m) {
       }, "one-sigma uncertainty: translation_mm, rotation_deg (about the parent's x, y, z), sphere_center_mm")
       .def_property_readonly("covariance", [](const Calibration& c) -> py::object {
         const CalibrationResult& r = *c.r;
+        if (r.covariance) {  // the solve's own, rotation rows and columns turned into degrees
+          Eigen::Matrix<double, 9, 9> cov = *r.covariance;
+          const double deg = 180.0 / 3.14159265358979323846;
+          cov.topRows<3>() *= deg;
+          cov.leftCols<3>() *= deg;
+          return toArray(cov);
+        }
         if (!r.sigma_translation_mm || !r.sigma_rotation_deg || !r.sigma_sphere_center_mm) return py::none();
         Eigen::Matrix<double, 9, 9> cov = Eigen::Matrix<double, 9, 9>::Zero();
         for (int i = 0; i < 3; ++i) {
@@ -312,9 +319,10 @@ void registerCalibrationClass(py::module_& m) {
           cov(6 + i, 6 + i) = std::pow((*r.sigma_sphere_center_mm)[i], 2);
         }
         return toArray(cov);
-      }, "9x9 DIAGONAL covariance of (rotation deg about x, y, z; translation mm; sphere centre mm):\n"
-         "the squares of `sigmas`. The result file carries standard deviations only, so the\n"
-         "off-diagonal terms are zero here, not estimated. None without sigmas.")
+      }, "9x9 covariance of (rotation deg about the parent's x, y, z; translation mm; sphere\n"
+         "centre mm), the solve's own with its off-diagonal terms. A result read back with\n"
+         "load_result carries standard deviations only: then the squares of `sigmas` on the\n"
+         "diagonal (off-diagonal zero, not estimated). None without sigmas.")
       .def_property_readonly("residuals", [](const Calibration& c) { return c.r->samples; },
                              "per sample (the result's samples:, in CSV order): Sample objects with the\n"
                              "residual, weight, used and the reason a sample was not used")

@@ -37,6 +37,16 @@ def test_sample_equals_cli_result_yaml(tmp_path):
     assert sum(m["chosen"] for m in cal.models) == 1
     assert set(cal.sigmas) == {"translation_mm", "rotation_deg", "sphere_center_mm"}
     np.testing.assert_array_equal(np.sqrt(np.diag(cal.covariance))[3:6], cal.sigmas["translation_mm"])
+    # the solve's own covariance: symmetric, correlated (rotation and translation are), and
+    # its diagonal is the sigmas in their units; a result read back has the diagonal only
+    cov = cal.covariance
+    np.testing.assert_allclose(cov, cov.T, rtol=1e-12, atol=1e-15)
+    assert np.count_nonzero(cov - np.diag(np.diag(cov))) > 0
+    np.testing.assert_allclose(np.sqrt(np.diag(cov))[0:3], cal.sigmas["rotation_deg"], rtol=1e-12)
+    np.testing.assert_allclose(np.sqrt(np.diag(cov))[6:9], cal.sigmas["sphere_center_mm"], rtol=1e-12)
+    back_cov = back.covariance
+    np.testing.assert_array_equal(back_cov, np.diag(np.diag(back_cov)))
+    np.testing.assert_allclose(np.diag(back_cov), np.diag(cov), rtol=1e-12)
     unused = [s for s in cal.residuals if not s.used]
     assert all(s.reason for s in unused)
 

@@ -378,6 +378,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   result.sigma_translation_mm = solution.sigma_translation_mm;
   result.sigma_rotation_deg = solution.sigma_rotation_deg;
   result.sigma_sphere_center_mm = solution.sigma_sphere_center_mm;
+  if (solution.covariance_valid) result.covariance = solution.covariance;
   result.condition_number = solution.condition_number;
   result.tool_version = version();
   result.dataset = dataset.manifest_path.string();

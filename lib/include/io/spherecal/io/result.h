@@ -97,6 +97,11 @@ struct CalibrationResult {
   std::optional<Eigen::Vector3d> sigma_translation_mm;
   std::optional<Eigen::Vector3d> sigma_rotation_deg;  ///< about base/flange x, y, z
   std::optional<Eigen::Vector3d> sigma_sphere_center_mm;
+  /// In memory only, not in the result file (readResult leaves it empty): the solve's 9 x 9
+  /// covariance whose diagonal gives the sigma_* above, in the order rotation vector (rad,
+  /// about the parent frame's axes), translation (mm), sphere centre (mm; zero rows when the
+  /// centre was given). Empty when the method or the solve gives none.
+  std::optional<Eigen::Matrix<double, 9, 9>> covariance;
   double condition_number = 0;              ///< observability figure of the solve
   std::string tool_version;
   std::string dataset;                      ///< manifest path as given
