@@ -12,14 +12,13 @@ ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale
   ScanProfile scan;
   try {
     scan.cloud = loadProfile(path, unit_scale).cloud;
-  } catch (const InvalidInput& e) {
-    // parseProfile's one refusal of a well-formed file (io/profile.h): "<file>: no finite
-    // point (...)". Everything else (not a PCD, truncated, no x field) stays an error.
+  } catch (const EmptyProfile& e) {
+    // The one refusal of a well-formed file (io/profile.h): a rejected sample, not a bad
+    // file. Everything else (not a PCD, truncated, no x field) stays an error.
     const std::string what = e.what();
     const std::string shown = path.string() + ": ";
-    if (what.rfind(shown + "no finite point", 0) != 0) throw;
     scan.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
-    scan.unusable = what.substr(shown.size());
+    scan.unusable = what.rfind(shown, 0) == 0 ? what.substr(shown.size()) : what;
   }
   return scan;
 }

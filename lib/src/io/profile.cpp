@@ -423,7 +423,7 @@ Profile parseProfile(const std::string& bytes, const std::string& shown, double 
   }
   checkBody(header, bytes, shown);
   if (header.points == 0)  // PCL's reader would print "No points to read" and fail
-    throw InvalidInput(shown + ": no finite point (0 points in the file)");
+    throw EmptyProfile(shown + ": no finite point (0 points in the file)");
 
   const Wanted wanted = wantedFields(header);
   Profile profile;
@@ -436,7 +436,7 @@ Profile parseProfile(const std::string& bytes, const std::string& shown, double 
   else
     decodeBinary(header, bytes, shown, wanted, unit_scale, profile);
   if (profile.cloud->empty())
-    throw InvalidInput(shown + ": no finite point (" + std::to_string(header.points) +
+    throw EmptyProfile(shown + ": no finite point (" + std::to_string(header.points) +
                        " points in the file, all NaN or inf)");
   profile.cloud->width = static_cast<std::uint32_t>(profile.cloud->size());
   profile.cloud->height = 1;

@@ -8,6 +8,8 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include "spherecal/error.h"
+
 namespace spherecal {
 
 struct Profile {
@@ -18,9 +20,17 @@ struct Profile {
   bool has_intensity = false;
 };
 
+/// A well-formed profile file with no finite point: the scanner saw nothing (shadow, out of
+/// range, a missed trigger). Callers that measure many scans take it as a rejected sample
+/// (calibration/measure.h, loadScanProfile); every other InvalidInput is a bad file.
+class EmptyProfile : public InvalidInput {
+public:
+  using InvalidInput::InvalidInput;
+};
+
 /// Load a profile; lengths multiplied by `unit_scale` (1000 for metres).
-/// \throws IoError (missing/unreadable) or InvalidInput (not a PCD, truncated, no x or z
-/// field, no finite point), naming the file.
+/// \throws IoError (missing/unreadable), EmptyProfile (no finite point) or InvalidInput (not
+/// a PCD, truncated, no x or z field), naming the file.
 /// Only regular files of at most 256 MiB are read (docs/formats.md, "Limits").
 Profile loadProfile(const std::filesystem::path& path, double unit_scale = 1.0);
 
