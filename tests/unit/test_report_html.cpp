@@ -126,7 +126,7 @@ TEST(ReportResultKeys, NoiseModelPlausibilityAndStatusRoundTrip) {
   // Issue 23's keys: written, read back, and a failed calibration's page says so first.
   TempDir dir;
   spherecal::CalibrationResult r = smallResult();
-  r.robot_noise = spherecal::RobotNoiseRecord{0.21, true, 0.05, 17, 42, 3.5};
+  r.robot_noise = spherecal::RobotNoiseRecord{0.21, true, 0.05, 17, 42, 3.5, {}};
   r.plausibility = spherecal::PlausibilityRecord{120.5, 76.1, 1.0, 42, false};
   r.status = "failed";
   r.failure = "implausible calibration (rms 7.7 mm): pairing order";
