@@ -407,7 +407,10 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
       {"MODULE M\nCONST robtarget a{2}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];\n",
        "m.mod:2: robtarget a{2}: 1 values, expected 2"},
       {"MODULE M\nCONST robtarget a{n}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a{n}: the size is neither a number"},
-      {"MODULE M\nCONST robtarget a{2,2}:=[[[1,2,3],[1,0,0,0]" + tail, "more than one dimension"},
+      {"MODULE M\nCONST robtarget a{2,2}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a: array size '2,2': arrays of more than one dimension"},
+      // Found by fuzz_import: a size spanning lines was quoted raw, and the message had two.
+      {"MODULE M\nPERS robtarget t{E,0,1\nT, [1]]}:=[[[1,2,3],[1,0,0,0]" + tail,
+       "m.mod:2: robtarget t: array size 'E,0,1\\nT, [1]]': arrays of more than one dimension"},
       {"MODULE M\nCONST num n:=2;\nCONST robtarget a{n}:=[\n[[1,2,3],[1,0,0,0]" + tail.substr(0, tail.size() - 3) + "],\n[[1,2,3],[2,0,0,0]" + tail.substr(0, tail.size() - 3) + "]];\n",
        "m.mod:5: a{2}: quaternion norm 2, expected 1"},
       {"MODULE M\nPERS tooldata t:=[TRUE,[[0,0,1],[1,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail,
