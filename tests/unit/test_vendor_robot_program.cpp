@@ -406,7 +406,9 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
       {"MODULE M\nENDMODULE\n", "m.mod: RAPID: no 'robtarget name := [...]' declaration"},
       {"MODULE M\nCONST robtarget a{2}:=[[[1,2,3],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];\n",
        "m.mod:2: robtarget a{2}: 1 values, expected 2"},
-      {"MODULE M\nCONST robtarget a{n}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a{n}: the size is neither a number"},
+      {"MODULE M\nCONST robtarget a{n}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a: array size 'n' is neither a number"},
+      // Found by fuzz_import: the size's raw text in the message broke it over two lines.
+      {"MODULE M\nCONST robtarget b{X \n={0}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget b: array size 'X \\n={0' is neither"},
       {"MODULE M\nCONST robtarget a{2,2}:=[[[1,2,3],[1,0,0,0]" + tail, "m.mod:2: robtarget a: array size '2,2': arrays of more than one dimension"},
       // Found by fuzz_import: a size spanning lines was quoted raw, and the message had two.
       {"MODULE M\nPERS robtarget t{E,0,1\nT, [1]]}:=[[[1,2,3],[1,0,0,0]" + tail,
