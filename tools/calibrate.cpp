@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "command.h"
+#include "spherecal/calibration/option_flags.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
@@ -51,10 +52,7 @@ int runCalibrate(const CalibrateArgs& args) {
     validateCalibrationOptions(options);
   } catch (const InvalidOption& e) {  // name the option as this command spells it
     const std::string& f = e.field();
-    const char* flag = f == "robot_sigma"       ? "--robot-sigma"
-                       : f == "outlier_gate"    ? "--gate"
-                       : f == "max_robot_sigma" ? "--max-robot-sigma"
-                                                : nullptr;
+    const char* flag = calibrateOptionFlag(f);
     if (!flag) throw;
     throw InvalidInput(std::string(flag) + ": " + e.what());
   }

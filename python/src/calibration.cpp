@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 
 #include "common.h"
+#include "spherecal/calibration/option_flags.h"
 #include "spherecal/calibration/apply.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
@@ -91,10 +92,7 @@ CalibrationOptions makeOptions(const std::string& method, const std::optional<st
     validateCalibrationOptions(options);
   } catch (const InvalidOption& e) {
     const std::string& f = e.field();
-    const char* flag = f == "robot_sigma"       ? "--robot-sigma"
-                       : f == "outlier_gate"    ? "--gate"
-                       : f == "max_robot_sigma" ? "--max-robot-sigma"
-                                                : nullptr;
+    const char* flag = calibrateOptionFlag(f);
     if (!flag) throw;
     throw InvalidInput(std::string(flag) + ": " + e.what());
   }
