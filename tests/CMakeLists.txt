@@ -52,3 +52,9 @@ add_test(NAME embed_sample
     -DWORK_DIR=${PROJECT_BINARY_DIR}/embed-test
     -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sample.cmake)
 set_tests_properties(embed_sample PROPERTIES LABELS embed TIMEOUT 900)
+
+# docs/batch.md's Slurm job array (scripts/slurm/batch.sbatch) on a one-node cluster on
+# localhost, started by the script; exit 77 (Slurm or munge cannot run here) shows as skipped.
+add_test(NAME slurm_array
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_array_test.sh $<TARGET_FILE:spherecal_cli>)
+set_tests_properties(slurm_array PROPERTIES LABELS slurm SKIP_RETURN_CODE 77 TIMEOUT 180)
