@@ -7,12 +7,9 @@
 
 #include <cmath>
 
-#include <pcl/exceptions.h>
-#include <pcl/io/pcd_io.h>
-
 #include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
-#include "spherecal/io/atomic_file.h"
+#include "spherecal/io/pcd_writer.h"
 #include "spherecal/io/profile.h"
 
 namespace spherecal {
@@ -83,16 +80,7 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
 
 void writeAppliedCloud(const pcl::PointCloud<PointXYZIS>& cloud, const std::filesystem::path& path) {
   if (cloud.empty()) throw InvalidInput(path.string() + ": no point to write");
-  replaceFileAtomic(path, [&](const std::filesystem::path& tmp) {
-    pcl::PCDWriter writer;
-    int rc = -1;
-    try {
-      rc = writer.writeBinary(tmp.string(), cloud);
-    } catch (const pcl::PCLException& e) {
-      throw IoError(path.string() + ": cannot write PCD: " + e.detailedMessage());
-    }
-    if (rc != 0) throw IoError(path.string() + ": cannot write PCD (PCL error " + std::to_string(rc) + ")");
-  });
+  writePcd(cloud, path, PcdEncoding::Binary);  // the bytes pcl::PCDWriter::writeBinary writes
 }
 
 }  // namespace spherecal

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // PCD profiles (formats.md, "Scans"). The file is read once; the header is parsed and
 // checked here and the body decoded from the same bytes (ascii, binary, and
-// binary_compressed through PCL's LZF decoder), so that a bad file gives one precise
+// binary_compressed through the LZF decoder of io/lzf.h), so that a bad file gives one precise
 // InvalidInput naming the file (and line), and a good one costs one read: PCL's reader
 // would read the file a second time (mmap) and re-parse the header, about a third of the
 // load time in batch runs (bench/README.md).
@@ -18,13 +18,10 @@
 #include <sstream>
 #include <vector>
 
-#include <pcl/exceptions.h>
-#include <pcl/io/lzf.h>
-#include <pcl/io/pcd_io.h>
-
 #include "spherecal/error.h"
-#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/input_file.h"
+#include "spherecal/io/lzf.h"
+#include "spherecal/io/pcd_writer.h"
 
 namespace spherecal {
 namespace {
@@ -34,10 +31,9 @@ namespace fs = std::filesystem;
 /// A PCD header is a few hundred bytes; this bounds the search for the DATA line.
 constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
 
-// Reading uses no PCL reader (only its LZF decoder), so nothing is printed. PCL's writer
-// reports its rare failures through pcl::console as well as its return code; that level is
-// process-global, so a library must not flip it per call (a data race between threads): the
-// spherecal CLI silences pcl::console once at start, embedders choose for their process.
+// Neither reading nor writing goes through PCL's io library (io/pcd_writer.h writes the bytes
+// its PCDWriter would), so nothing is printed through pcl::console, and the executable does
+// not load libpcl_io and the VTK libraries it needs.
 
 struct PcdField {
   std::string name;
@@ -315,8 +311,8 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
     std::uint32_t compressed_size = 0;
     std::memcpy(&compressed_size, base, 4);
     raw.resize(n * record);
-    const unsigned got = pcl::lzfDecompress(base + 8, compressed_size, raw.data(),
-                                            static_cast<unsigned>(raw.size()));
+    const unsigned got = detail::lzfDecompress(base + 8, compressed_size, raw.data(),
+                                               static_cast<unsigned>(raw.size()));
     if (got != raw.size())
       throw InvalidInput(shown + ": corrupt PCD: the LZF block decompresses to " + std::to_string(got) +
                          " bytes, expected " + std::to_string(raw.size()));
@@ -453,25 +449,9 @@ void writeProfile(const pcl::PointCloud<PointT>& cloud, const fs::path& path, Pc
   std::error_code ec;
   const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   if (!fs::is_directory(dir, ec)) throw IoError(shown + ": cannot write profile: no such directory");
-  replaceFileAtomic(path, [&](const fs::path& tmp) {
-    int rc = -1;
-    try {
-      pcl::PCDWriter writer;
-      switch (encoding) {
-        // 9 significant digits: a float survives the text round trip exactly.
-        case PcdEncoding::Ascii: rc = writer.writeASCII(tmp.string(), cloud, 9); break;
-        case PcdEncoding::Binary: rc = writer.writeBinary(tmp.string(), cloud); break;
-        case PcdEncoding::BinaryCompressed:
-          // PCL cannot compress an empty cloud; an empty binary body is equivalent.
-          rc = cloud.empty() ? writer.writeBinary(tmp.string(), cloud)
-                             : writer.writeBinaryCompressed(tmp.string(), cloud);
-          break;
-      }
-    } catch (const pcl::PCLException& e) {
-      throw IoError(shown + ": cannot write profile: " + e.detailedMessage());
-    }
-    if (rc != 0) throw IoError(shown + ": cannot write profile (PCL writer returned " + std::to_string(rc) + ")");
-  });
+  // binary_compressed of an empty cloud: an empty binary body is equivalent (what this wrote
+  // when it went through PCL's writer, which cannot compress an empty cloud).
+  writePcd(cloud, path, cloud.empty() && encoding == PcdEncoding::BinaryCompressed ? PcdEncoding::Binary : encoding);
 }
 
 template void writeProfile<pcl::PointXYZ>(const pcl::PointCloud<pcl::PointXYZ>&, const fs::path&, PcdEncoding);
