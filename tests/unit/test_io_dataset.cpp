@@ -212,6 +212,20 @@ TEST(LoadDatasetErrors, YamlSyntaxErrorHasLine) {
   expectManifestError("spherecal_dataset: 1\n  setup: x\n", {"dataset.yaml:2: YAML syntax error"});
 }
 
+TEST(LoadDatasetErrors, PosesFileNameWithNewlinesStaysOneLine) {
+  // fuzz_manifest found it: a YAML flow scalar folds blank lines into newlines, and the
+  // "poses file not found" message quoted the path raw, two lines on stderr.
+  TempDir dir;
+  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "  file: poses.csv", "  file: \"pos\\n\\nes.csv\""));
+  try {
+    loadDataset(m);
+    FAIL() << "no throw";
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("pos\\n\\nes.csv: poses file not found"));
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+  }
+}
+
 TEST(LoadDatasetErrors, NotAMap) {
   expectManifestError("- 1\n- 2\n", {"dataset.yaml", "map"});
   expectManifestError("", {"dataset.yaml", "map"});

@@ -40,6 +40,15 @@ TEST(QuoteInput, ControlCharactersAreEscapedSoTheMessageStaysOneLine) {
   EXPECT_EQ(quoteInput(std::string("a\nb\rc\td\0e\x1b", 10)), "'a\\nb\\rc\\td\\0e\\x1b'");
 }
 
+TEST(ErrorMessage, EveryExceptionIsOneLineWhateverWentIntoIt) {
+  // The message is escaped on construction, not cut, and already escaped text is unchanged.
+  EXPECT_STREQ(IoError("/d/pos\n\nes.csv: not found").what(), "/d/pos\\n\\nes.csv: not found");
+  EXPECT_STREQ(InvalidOption("robot_sigma", "a\tb").what(), "a\\tb");
+  EXPECT_EQ(oneLineMessage("x\\n"), "x\\n");
+  const std::string long_text(10 * kMaxQuotedChars, 'z');
+  EXPECT_EQ(std::string(DegenerateData(long_text).what()), long_text);
+}
+
 TEST(QuoteInput, LongTextIsCutAfterTheLimitWithAnEllipsis) {
   const std::string q = quoteInput(std::string(kMaxQuotedChars, 'x'));
   EXPECT_EQ(q, "'" + std::string(kMaxQuotedChars, 'x') + "'");

@@ -50,6 +50,13 @@ std::string escapeInput(std::string_view text, std::size_t max_chars) {
   return out;
 }
 
+std::string oneLineMessage(std::string_view message) {
+  std::string out;
+  out.reserve(message.size());
+  appendEscaped(out, message, message.size());
+  return out;
+}
+
 std::string messageNumber(double value) { return formatSignificant(value, 6); }
 
 }  // namespace spherecal

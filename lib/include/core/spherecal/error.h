@@ -11,10 +11,17 @@
 
 namespace spherecal {
 
-/// Base of every spherecal exception.
+/// `message` with its control characters (newline, NUL, escape, ...) written as \n, \0,
+/// \xNN and nothing cut: what every spherecal exception's what() holds, so that a message
+/// is one line even when it names a path or a value that carries a newline.
+std::string oneLineMessage(std::string_view message);
+
+/// Base of every spherecal exception. The message is made one line on construction
+/// (oneLineMessage), whatever text went into it.
 class Error : public std::runtime_error {
 public:
-  using std::runtime_error::runtime_error;
+  explicit Error(const std::string& what) : std::runtime_error(oneLineMessage(what)) {}
+  explicit Error(const char* what) : std::runtime_error(oneLineMessage(what)) {}
 };
 
 /// The input (file content, argument, option) is malformed or out of range.
