@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <memory>
 
@@ -92,6 +93,13 @@ int main(int argc, char** argv) {
   // PCL's own console messages would add lines to our one-line errors (we report failures
   // ourselves, with file and reason).
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  // `spherecal --version` alone (how scripts probe the tool) is answered before every
+  // subcommand's options are built and without CLI11's exception path; the same line CLI11
+  // prints for it below.
+  if (argc == 2 && std::strcmp(argv[1], "--version") == 0) {
+    std::cout << "spherecal " << spherecal::version() << '\n';
+    return 0;
+  }
   CLI::App app{"spherecal: calibrate a line laser profile scanner against a robot with a "
                "precision sphere.\n"
                "Exit codes: 0 success, 2 usage error or invalid input, 1 internal failure\n"
