@@ -45,7 +45,7 @@ cleanup() {
     kill -KILL "${pids[i]}" 2>/dev/null
   done
   wait 2>/dev/null
-  [ -n "${KEEP:-}" ] && echo "kept $tmp" || rm -rf "$tmp"
+  if [ -n "${KEEP:-}" ]; then echo "kept $tmp (KEEP set)"; else rm -rf "$tmp"; fi
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
