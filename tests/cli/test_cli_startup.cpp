@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // What the executable loads (issue 24, start like a Unix tool): the shared objects the
-// dynamic loader maps for `spherecal --version`, read from LD_DEBUG=libs. PCL's io library
+// dynamic loader maps for `spherecal --version` and a `fit`, read from LD_DEBUG=libs. PCL's io library
 // (and the VTK it needs) and the template-heavy PCL libraries stay out; only libpcl_common
 // of PCL is loaded. No timing is asserted here (bench/startup/run.sh measures it).
 #include <cstdlib>
@@ -37,13 +37,18 @@ std::string loaderTrace(const std::string& args) {
 }
 
 TEST(CliStartup, LoadsNeitherVtkNorPclIo) {
-  const std::string trace = loaderTrace("--version");
-  ASSERT_THAT(trace, HasSubstr("libpcl_common"));  // the trace is there and names libraries
-  for (const char* lib : {"libvtk", "libpcl_io", "libpcl_segmentation", "libpcl_features", "libpcl_filters",
-                          "libpcl_sample_consensus", "libpcl_search", "libpcl_kdtree", "libpcl_octree",
-                          "libboost_", "libOpenNI"}) {
-    SCOPED_TRACE(lib);
-    EXPECT_THAT(trace, Not(HasSubstr(lib)));
+  const std::string fit = std::string("fit '") + SPHERECAL_SOURCE_DIR +
+                          "/samples/paper-eye-to-hand/scans/000.pcd' --radius 15";
+  for (const std::string& args : {std::string("--version"), fit}) {
+    SCOPED_TRACE(args);
+    const std::string trace = loaderTrace(args);
+    ASSERT_THAT(trace, HasSubstr("libpcl_common"));  // the trace is there and names libraries
+    for (const char* lib : {"libvtk", "libpcl_io", "libpcl_segmentation", "libpcl_features", "libpcl_filters",
+                            "libpcl_sample_consensus", "libpcl_search", "libpcl_kdtree", "libpcl_octree",
+                            "libboost_", "libOpenNI"}) {
+      SCOPED_TRACE(lib);
+      EXPECT_THAT(trace, Not(HasSubstr(lib)));
+    }
   }
 }
 
