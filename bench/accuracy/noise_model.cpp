@@ -23,6 +23,8 @@
 // --rotation-sigma D sets the robot's orientation noise, deg per axis (the presets': 0.003).
 // --ablate bow|spikes|linearity|ends switches one of the head's error sources off (which one
 // makes paper-cell's sigmas low: the bow, bench/README.md "Honest sigmas over the presets").
+// --unstated-bow keeps the bow but drops the manifest's `scanner` key (the head's stated bow,
+// the floor of the uncertainty's bow term): the sigmas then rest on what the residuals show.
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
@@ -98,6 +100,7 @@ int main(int argc, char** argv) {
   std::vector<double> robot_sigmas;  // empty: the presets' own
   bool eye_in_hand = false, default_only = false;
   std::string ablate;
+  bool unstated_bow = false;
   double rotation_sigma = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -106,6 +109,7 @@ int main(int argc, char** argv) {
     else if (a == "--presets" && i + 1 < argc) presets = bench::splitList(argv[++i]);
     else if (a == "--eye-in-hand") eye_in_hand = true;
     else if (a == "--ablate" && i + 1 < argc) ablate = argv[++i];
+    else if (a == "--unstated-bow") unstated_bow = true;
     else if (a == "--rotation-sigma" && i + 1 < argc) rotation_sigma = std::stod(argv[++i]);
     else if (a == "--variants" && i + 1 < argc && std::string(argv[i + 1]) == "estimated") {
       default_only = true;
@@ -115,7 +119,7 @@ int main(int argc, char** argv) {
       for (const std::string& s : bench::splitList(argv[++i])) robot_sigmas.push_back(std::stod(s));
     else {
       std::cerr << "usage: accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b] [--robot-sigmas s1,s2] "
-                   "[--eye-in-hand] [--variants estimated] [--ablate bow|spikes|linearity|ends] [--rotation-sigma D]\n";
+                   "[--eye-in-hand] [--variants estimated] [--ablate bow|spikes|linearity|ends] [--unstated-bow] [--rotation-sigma D]\n";
       return 2;
     }
   }
@@ -148,7 +152,8 @@ int main(int argc, char** argv) {
         if (ablate == "linearity") cfg.scanner.linearity_z = cfg.scanner.linearity_x = 0;
         if (ablate == "ends") cfg.scanner.end_cluster_points = 0;
         sim_sigma = cfg.robot.position_sigma;
-        const SimulatedDataset sim = simulate(cfg, static_cast<std::uint64_t>(seed));
+        SimulatedDataset sim = simulate(cfg, static_cast<std::uint64_t>(seed));
+        if (unstated_bow) sim.dataset.scanner.reset();
         const auto finite = test::finiteProfiles(sim);
         const auto fresh = bench::freshCentres(cfg, fresh_count, 1000000 + static_cast<std::uint64_t>(seed));
         for (int v = 0; v < kV; ++v)

@@ -9,6 +9,8 @@
 #include <string>
 
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/measure.h"
+#include "spherecal/registration/observation.h"
 #include "spherecal/error.h"
 #include "spherecal/sim/simulator.h"
 #include "support/sim_profiles.h"
@@ -117,6 +119,69 @@ TEST(RobotNoise, AGivenRobotSigmaIsUsedAsGiven) {
   EXPECT_FALSE(r.robot_noise->estimated);
   EXPECT_EQ(r.robot_noise->sigma_mm, 0.07);
   EXPECT_TRUE(std::any_of(r.notes.begin(), r.notes.end(), [](const std::string& n) { return contains(n, "as given"); }));
+}
+
+// bowResponse's model of a laser-line bow against the simulator's bowed sheet (SimScanner::
+// bow: a ray's y grows as bow x^2 / (z_ref z tan^2 half-fan)), noise-free, for sections on
+// both sides and off the field's middle: the measured centre moves by kappa (C_y / r f_x,
+// -f_r, C_y / r f_z), kappa = bow / (z_ref z tan^2 half-fan) at the arc's mean range. The
+// model drops the range factor's variation along the arc (+-r / z ~ 15 %): tolerance 25 %.
+TEST(Bow, TheCircleFitsResponsePredictsTheSimulatorsBowShift) {
+  SimScanner s;
+  s.noise_sigma = 0;
+  s.dropout_prob = 0;
+  s.dropout_end_prob = 0;
+  s.ramp_amplitude = 0;
+  s.spike_prob = 0;
+  s.end_cluster_prob = 0;
+  const double R = 15, tan_h = s.fov_x / 2 / s.reference_distance;
+  ProfileFitOptions fo;
+  fo.sphere_radius = R;
+  for (const Eigen::Vector3d& c : {Eigen::Vector3d(0, 6, 90), Eigen::Vector3d(5, -8, 88), Eigen::Vector3d(-4, 3, 92)}) {
+    SCOPED_TRACE("centre " + std::to_string(c.x()) + " " + std::to_string(c.y()) + " " + std::to_string(c.z()));
+    const Side side = c.y() > 0 ? Side::Plus : Side::Minus;
+    SimScanner flat = s, bowed = s;
+    bowed.bow = 0.2;
+    const ProfileMeasurement m0 = measureProfile(*simulateProfile(flat, c, R, 7), fo, Eigen::Isometry3d::Identity(), side);
+    const ProfileMeasurement m1 = measureProfile(*simulateProfile(bowed, c, R, 7), fo, Eigen::Isometry3d::Identity(), side);
+    ASSERT_TRUE(m0.ok && m1.ok) << m0.reason << m1.reason;
+    const double sy = c.y() > 0 ? 1.0 : -1.0;
+    const Eigen::Vector3d moved(m1.observation.x - m0.observation.x, sy * (m1.observation.d - m0.observation.d),
+                                m1.observation.z - m0.observation.z);
+    const Eigen::Vector3d f = m0.observation.bow_response;
+    const double r = m0.observation.r, kappa = bowed.bow / (s.reference_distance * (c.z() - r) * tan_h * tan_h);
+    const Eigen::Vector3d predicted = kappa * Eigen::Vector3d(c.y() / r * f(0), -f(2), c.y() / r * f(1));
+    EXPECT_GT(moved.norm(), 1e-3);  // the bow moves the centre measurably (0.2 mm bow)
+    EXPECT_LT((moved - predicted).norm(), 0.25 * moved.norm()) << "moved " << moved.transpose() << ", predicted "
+                                                                << predicted.transpose();
+  }
+}
+
+// The head's stated bow (manifest scanner: {bow, fov_x}) is the floor of the bow term's scale:
+// the sigmas never narrow, and widen where the residuals saw less of the bow than stated (on
+// some seeds they see more, and the stated bow then changes nothing); the result says so.
+TEST(Bow, AStatedBowWidensTheSigmasAndIsNoted) {
+  int widened = 0;
+  for (std::uint64_t seed = 11; seed <= 14; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const SimulatedDataset sim = simulate(simPreset("paper-cell"), seed);
+    ASSERT_TRUE(sim.dataset.scanner);
+    EXPECT_DOUBLE_EQ(sim.dataset.scanner->bow_mm, simPreset("paper-cell").scanner.bow);
+    Dataset without = sim.dataset;
+    without.scanner.reset();
+    const CalibrationResult with_bow = calibrateSim(sim, sim.dataset);
+    const CalibrationResult plain = calibrateSim(sim, without);
+    EXPECT_EQ(with_bow.transform.matrix(), plain.transform.matrix());  // the estimate is untouched
+    ASSERT_TRUE(with_bow.sigma_translation_mm && plain.sigma_translation_mm);
+    const Eigen::Vector3d sw = *with_bow.sigma_translation_mm, sp = *plain.sigma_translation_mm;
+    for (int a = 0; a < 3; ++a) EXPECT_GE(sw(a), sp(a) * (1 - 1e-9));
+    widened += sw.norm() > (1 + 1e-6) * sp.norm();
+    bool noted = false;
+    for (const std::string& n : with_bow.notes) noted |= contains(n, "stated laser-line bow: 0.05 mm over a 32 mm field");
+    EXPECT_TRUE(noted);
+    for (const std::string& n : plain.notes) EXPECT_FALSE(contains(n, "laser-line bow")) << n;
+  }
+  EXPECT_GE(widened, 1);  // seed 12: the residuals saw no bow
 }
 
 TEST(Plausibility, ACorrectDatasetPassesEvenWithANoisyRobot) {

@@ -148,6 +148,32 @@ TEST(LoadDataset, CenterSideAutoAndMinus) {
   }
 }
 
+TEST(LoadDataset, ScannerBowAndFieldOfViewInTheManifestUnits) {
+  TempDir dir;
+  dir.write("poses.csv", kPoses);
+  const Dataset none = loadDataset(dir.write("dataset.yaml", kManifest));
+  EXPECT_FALSE(none.scanner);
+  const Dataset mm = loadDataset(dir.write("dataset.yaml", std::string(kManifest) + "scanner: {bow: 0.05, fov_x: 32}\n"));
+  ASSERT_TRUE(mm.scanner);
+  EXPECT_EQ(mm.scanner->bow_mm, 0.05);
+  EXPECT_EQ(mm.scanner->fov_x_mm, 32.0);
+  const Dataset m = loadDataset(dir.write(
+      "dataset.yaml", replaced(replaced(kManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015") +
+                          "scanner:\n  bow: 0.00005\n  fov_x: 0.032\n"));
+  ASSERT_TRUE(m.scanner);
+  EXPECT_NEAR(m.scanner->bow_mm, 0.05, 1e-12);
+  EXPECT_NEAR(m.scanner->fov_x_mm, 32.0, 1e-12);
+}
+
+TEST(LoadDatasetErrors, ScannerKeysAreCheckedAndNamed) {
+  const std::string base(kManifest);
+  expectManifestError(base + "scanner: {bow: 0.05}\n", {"dataset.yaml", "scanner.fov_x", "missing"});
+  expectManifestError(base + "scanner: {bow: -0.05, fov_x: 32}\n", {"dataset.yaml: scanner.bow: must be >= 0"});
+  expectManifestError(base + "scanner: {bow: 0.05, fov_x: 0}\n", {"dataset.yaml: scanner.fov_x: must be > 0"});
+  expectManifestError(base + "scanner: {bow: 0.05, fov_x: 32, linearity: 1}\n", {"dataset.yaml: unknown key 'scanner.linearity'"});
+  expectManifestError(base + "scanner: 3\n", {"dataset.yaml: scanner:", "expected a map"});
+}
+
 TEST(LoadDataset, MetresAreScaledToMillimetres) {
   TempDir dir;
   // A 15 mm sphere in metres (the manifest's 15.0 would be a 15 m sphere: beyond the

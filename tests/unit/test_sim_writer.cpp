@@ -179,6 +179,26 @@ TEST(SimTruthFile, BadFilesThrowNamingFileAndKey) {
   }
 }
 
+TEST(DatasetWriter, AHeadWithABowStatesItInTheManifestAndItReadsBack) {
+  ScratchDir dir;
+  SimConfig cfg = simPreset("paper-cell");
+  cfg.n_calibrate = 6;
+  cfg.n_verify = 0;
+  const Dataset ds = simulate(cfg, 3).dataset;
+  ASSERT_TRUE(ds.scanner);
+  for (const char* units : {"mm", "m"}) {
+    Dataset out = ds;
+    out.units = units;
+    out.unit_scale = std::string(units) == "m" ? 1000.0 : 1.0;
+    writeDatasetFiles(out, dir.path() / "dataset.yaml", "poses.csv");
+    const Dataset back = loadDataset(dir.path() / "dataset.yaml");
+    ASSERT_TRUE(back.scanner) << units;
+    EXPECT_NEAR(back.scanner->bow_mm, ds.scanner->bow_mm, 1e-12) << units;
+    EXPECT_NEAR(back.scanner->fov_x_mm, ds.scanner->fov_x_mm, 1e-9) << units;
+  }
+  EXPECT_FALSE(simulate(smallConfig("clean"), 2).dataset.scanner);  // no bow, no key
+}
+
 TEST(DatasetWriter, RejectsUnknownUnitsAndMixedSides) {
   ScratchDir dir;
   Dataset ds = simulate(smallConfig("clean"), 2).dataset;

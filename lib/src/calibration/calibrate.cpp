@@ -324,6 +324,10 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   solve_options.method = options.method;
   solve_options.sphere_center = dataset.sphere_center;
   solve_options.leave_one_out = options.leave_one_out;
+  if (dataset.scanner) {
+    const double half = dataset.scanner->fov_x_mm / 2;
+    solve_options.bow_curvature_sd = std::max(solve_options.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));
+  }
   if (options.method != HandEyeMethod::Best && (options.model || dataset.sphere_radius_estimate))
     throw InvalidInput(dataset.manifest_path.string() + ": " +
                        (options.model ? "model " + toString(*options.model)
@@ -483,6 +487,10 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
       result.notes.push_back("robot orientation noise not estimated: these poses do not separate it from position "
                              "noise (the two estimates would correlate above 0.9); position noise carries it");
   }
+  if (dataset.scanner && solution.covariance_valid)
+    result.notes.push_back("uncertainty carries the head's stated laser-line bow: " + shortNumber(dataset.scanner->bow_mm) +
+                           " mm over a " + shortNumber(dataset.scanner->fov_x_mm) +
+                           " mm field (manifest scanner), the part the rigid unknowns absorb included");
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
 

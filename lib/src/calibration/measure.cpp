@@ -43,6 +43,10 @@ ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, 
     // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
     m.section = sectionToSphereCenter(m.fit.fit, options.sphere_radius, Side::Plus);
     m.observation = makeObservation(m.fit.fit, m.section, options.sphere_radius, T_BE, side);
+    std::vector<Eigen::Vector2d> arc;
+    arc.reserve(m.fit.inliers.size());
+    for (const auto i : m.fit.inliers) arc.emplace_back(cloud[static_cast<std::size_t>(i)].x, cloud[static_cast<std::size_t>(i)].z);
+    m.observation.bow_response = bowResponse(m.fit.fit.circle, arc);
     // A fit of garbage (e.g. a binary body under an ascii header that happened to parse) can
     // give a covariance the solver cannot whiten: rejected here, where the scan is known,
     // rather than failing the whole solve.

@@ -311,7 +311,7 @@ Dataset loadDataset(const fs::path& manifest) {
     const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
     if (version != "1") m.fail("spherecal_dataset", "unsupported version " + quoteInput(version) + ", expected 1");
     m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired",
-                          "section_band"});
+                          "section_band", "scanner"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center", "nominal"});
     const YAML::Node poses = m.map(root, "poses", "poses");
@@ -369,6 +369,18 @@ Dataset loadDataset(const fs::path& manifest) {
       ds.section_band_low = low;
       ds.section_band_high = high;
       ds.section_band_given = true;
+    }
+
+    const YAML::Node scanner = root["scanner"];
+    if (scanner.IsDefined() && !scanner.IsNull()) {
+      if (!scanner.IsMap()) m.fail("scanner", "expected a map {bow: mm, fov_x: mm}");
+      m.checkKeys(scanner, "scanner.", {"bow", "fov_x"});
+      Dataset::ScannerSpec spec;
+      spec.bow_mm = m.length(m.scalar(scanner, "bow", "scanner.bow"), "scanner.bow", ds.unit_scale, kMaxSphereRadiusMm);
+      if (!(spec.bow_mm >= 0)) m.fail("scanner.bow", "must be >= 0 (the bow's size; its sign is not needed), got " + messageNumber(spec.bow_mm / ds.unit_scale));
+      spec.fov_x_mm = m.length(m.scalar(scanner, "fov_x", "scanner.fov_x"), "scanner.fov_x", ds.unit_scale, kMaxLengthMm);
+      if (!(spec.fov_x_mm > 0)) m.fail("scanner.fov_x", "must be > 0, got " + messageNumber(spec.fov_x_mm / ds.unit_scale));
+      ds.scanner = spec;
     }
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");

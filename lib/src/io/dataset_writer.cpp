@@ -66,6 +66,9 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     y << "  center: " << yamlFlowSequence(c, [](double v) { return formatRoundTrip(v); }) << '\n';
   }
   y << "center_side: " << sideToString(dataset.center_side) << '\n';
+  if (dataset.scanner)
+    y << "scanner: {bow: " << formatRoundTrip(dataset.scanner->bow_mm * to_file)
+      << ", fov_x: " << formatRoundTrip(dataset.scanner->fov_x_mm * to_file) << "}\n";
   if (dataset.acquired) y << "acquired: " << yamlScalar(*dataset.acquired) << '\n';
   y << "poses:\n";
   y << "  file: " << yamlScalar(poses_file_name) << '\n';

@@ -176,7 +176,10 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
       in.T_BE.push_back(obs[si].T_BE);
       in.c.push_back(pb.c[si]);
       in.W.push_back(pb.W[si]);
+      in.r_section.push_back(obs[si].r);
+      in.bow.push_back(obs[si].bow_response);
     }
+    in.bow_prior = opt.bow_curvature_sd;
     Mat9 cov = Mat9::Zero();
     cov.topLeftCorner(k, k) = detail::honestCovariance(in);
     Mat9 T = Mat9::Identity();

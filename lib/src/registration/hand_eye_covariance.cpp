@@ -106,6 +106,13 @@ std::vector<double> nonNegativeMoments(const std::vector<Eigen::MatrixXd>& M, co
   return best;
 }
 
+/// The move of one measured centre (scanner frame) per unit bow curvature: bow_response f of
+/// its circle fit, scaled by C_y / r for the in-plane part (observation.h, bowResponse).
+Eigen::Vector3d bowSensitivity(const Eigen::Vector3d& c, double r, const Eigen::Vector3d& f) {
+  const double g = r > 0 ? c.y() / r : 0.0;
+  return Eigen::Vector3d(g * f(0), -f(2), g * f(1));
+}
+
 }  // namespace
 
 Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
@@ -180,6 +187,17 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
     }
     WKW = Ws * Ks * Ws.transpose();
   }
+  // The laser line's bow (bowSensitivity): one unknown curvature moves every centre by a known
+  // pattern, whose common-mode part the rigid unknowns absorb and whose varying part the
+  // residuals show; its scale is fitted with the others and its whole pattern enters the
+  // sandwich, so the absorbed part is carried at the size the visible part implies.
+  Eigen::VectorXd bow;
+  const bool bow_term = head_kernel && in.r_section.size() == m && in.bow.size() == m;
+  if (bow_term) {
+    bow = Eigen::VectorXd::Zero(rows);
+    for (std::size_t i = 0; i < m; ++i)
+      bow.segment<3>(static_cast<Eigen::Index>(3 * i)) = in.W[i] * bowSensitivity(in.c[i], in.r_section[i], in.bow[i]);
+  }
   const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(rows, rows) - J * Hinv * J.transpose();
   // The scales fitted to the residuals' second moments, E[r r^T] = s_w^2 Q + sum_c s_c^2 Q K_c Q
   // (least squares over the entries, every scale >= 0; Q r = r): the white part's scale is not
@@ -188,12 +206,21 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   comp.push_back(Q);
   comp.push_back(Q * GKG * Q);
   if (head_kernel) comp.push_back(Q * WKW * Q);
+  if (bow_term) {
+    const Eigen::VectorXd qb = Q * bow;
+    comp.push_back(qb * qb.transpose());
+  }
   const std::vector<double> scale = nonNegativeMoments(comp, r);
   const double sw = scale[0], se = scale[1], ss = head_kernel ? scale[2] : 0.0;
+  // The stated bow (HandEyeOptions::bow_curvature_sd) as the floor of the fitted scale: the
+  // data rarely see a bow (on paper-cell 5-8 % of its pattern is visible, the rest absorbed),
+  // so without it the common-mode part is carried only at the size the visible part shows.
+  const double sb = bow_term ? std::max(scale[3], in.bow_prior * in.bow_prior) : 0.0;
   if (excess_out) *excess_out = se;
   const Eigen::MatrixXd B = Hinv * J.transpose();
   Eigen::MatrixXd S = sw * Eigen::MatrixXd::Identity(rows, rows) + se * GKG;
   if (ss > 0) S += ss * WKW;
+  if (sb > 0) S += sb * bow * bow.transpose();
   return B * S * B.transpose();
 }
 

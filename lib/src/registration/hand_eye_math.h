@@ -55,6 +55,9 @@ struct CovarianceInput {
   AlignedVector<Eigen::Isometry3d> T_BE;
   AlignedVector<Eigen::Vector3d> c;   ///< measured sphere centre, scanner frame (mm)
   AlignedVector<Eigen::Matrix3d> W;   ///< d(whitened residual) / d(measured centre) (the whitening)
+  AlignedVector<Eigen::Vector3d> bow;  ///< HandEyeObservation::bow_response per sample; empty: no bow term
+  std::vector<double> r_section;      ///< section circle radius r_i (mm), 0 = unknown
+  double bow_prior = 0;               ///< HandEyeOptions::bow_curvature_sd
 };
 
 /// Covariance of the k unknowns (the Jacobian's order) with the residuals' excess over the

@@ -317,7 +317,10 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
       in.T_BE.push_back(obs[i].T_BE);
       in.c.push_back(centreOf(pb, i, x));
       in.W.push_back(pb.W[i]);
+      in.r_section.push_back(obs[i].r);
+      in.bow.push_back(obs[i].bow_response);
     }
+    in.bow_prior = opt.bow_curvature_sd;
     cov = honestCovariance(in);
     Eigen::MatrixXd T = Eigen::MatrixXd::Identity(pb.k, pb.k);
     T.topLeftCorner<3, 3>() = x.R;  // body-frame rotation -> parent-frame axes

@@ -14,6 +14,9 @@ void validateHandEyeOptions(const HandEyeOptions& opt) {
   if (!std::isfinite(opt.robot_sigma) || opt.robot_sigma < 0)
     throw InvalidOption("robot_sigma",
                         "hand-eye options: robot_sigma " + fmt(opt.robot_sigma) + ", expected finite >= 0");
+  if (!std::isfinite(opt.bow_curvature_sd) || opt.bow_curvature_sd < 0)
+    throw InvalidOption("bow_curvature_sd", "hand-eye options: bow_curvature_sd " + fmt(opt.bow_curvature_sd) +
+                                                " must be finite and >= 0 (mm^-1)");
   if (!std::isfinite(opt.max_robot_sigma) || opt.max_robot_sigma <= 0)
     throw InvalidOption("max_robot_sigma", "hand-eye options: max_robot_sigma " + fmt(opt.max_robot_sigma) +
                                                ", expected finite > 0");

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 namespace spherecal {
@@ -21,6 +22,24 @@ HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& se
   obs.sigma_r = std::sqrt(std::max(fit.covariance(2, 2), 0.0));
   obs.sphere_radius = sphere_radius;
   return obs;
+}
+
+Eigen::Vector3d bowResponse(const Circle& circle, const std::vector<Eigen::Vector2d>& points) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  const Eigen::Vector2d c(circle.x, circle.z);
+  for (const Eigen::Vector2d& p : points) {
+    const Eigen::Vector2d d = p - c;
+    const double len = d.norm();
+    if (!(len > 0)) continue;
+    const Eigen::Vector3d n(d.x() / len, d.y() / len, 1.0);
+    A += n * n.transpose();
+    b += n * (p.x() * p.x());
+  }
+  if (points.size() < 3) return Eigen::Vector3d::Zero();
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+  const Eigen::Vector3d f = ldlt.solve(b);
+  return f.allFinite() ? f : Eigen::Vector3d::Zero();
 }
 
 std::string observationDefect(const HandEyeObservation& obs) {

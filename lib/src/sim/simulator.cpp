@@ -541,6 +541,8 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
   ds.center_side = cfg.write_sides ? Side::Plus : kSideAuto;
   ds.poses_path = "poses.csv";
   ds.convention = PoseConvention::Quaternion;
+  // A head with a bow says so, as its datasheet would (formats.md, manifest `scanner`).
+  if (cfg.scanner.bow != 0) ds.scanner = Dataset::ScannerSpec{std::abs(cfg.scanner.bow), cfg.scanner.fov_x};
 
   out.truth = simTruthHeader(cfg, seed);
   SimTruth& truth = out.truth;

@@ -55,6 +55,14 @@ struct Dataset {
   double section_band_low = kPaperSectionBandLow;
   double section_band_high = kPaperSectionBandHigh;
   bool section_band_given = false;  ///< the manifest set it
+  /// Manifest `scanner: {bow: mm, fov_x: mm}` (optional): the head's stated laser-line bow
+  /// (how far the line lies out of its plane at the field's edges) and its X field of view
+  /// at the same range, from its datasheet. The uncertainty then carries what a bow of that
+  /// size does to the transform (HandEyeOptions::bow_curvature_sd), which no residual shows.
+  struct ScannerSpec {
+    double bow_mm = 0, fov_x_mm = 0;
+  };
+  std::optional<ScannerSpec> scanner;
   /// Manifest `acquired` (optional): acquisition date, `YYYY-MM-DD[THH:MM[:SS]]` as written.
   std::optional<std::string> acquired;
 };

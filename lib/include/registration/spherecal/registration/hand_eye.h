@@ -22,6 +22,11 @@ struct HandEyeObservation {
   /// gave d (mm). Only the rigid+radius model (hand_eye_models.h) reads them, to recompute
   /// d = sqrt(R_eff^2 - r^2); 0 = not known (that model is then unavailable).
   double r = 0, sigma_r = 0, sphere_radius = 0;
+  /// How this section's circle fit answers a laser-line bow: the change of (x_c, z_c, r) when
+  /// each inlier moves radially by x_j^2 (mm per mm^-1 of bow curvature; bowResponse in
+  /// observation.h). Zero = not known (centres-only input): the uncertainty then carries no
+  /// bow term for the sample. Only the uncertainty reads it.
+  Eigen::Vector3d bow_response = Eigen::Vector3d::Zero();
   Eigen::Isometry3d T_BE = Eigen::Isometry3d::Identity();
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -56,6 +61,12 @@ struct HandEyeOptions {
   /// Off by default: on HandEyeSync it made the honest leave-one-out worse (bench/README.md,
   /// "Orientation noise"); it helps where orientation noise dominates a long lever arm.
   bool estimate_robot_rotation = false;
+  /// Standard uncertainty of the laser line's bow curvature kappa (mm^-1; the sheet lies
+  /// kappa x^2 out of the plane the head reports): the uncertainty then carries the bias a
+  /// bow of that size leaves in the transform, the part the rigid unknowns absorb included,
+  /// which no residual shows. 0: only what the residuals show of a bow. calibrate() sets it
+  /// from the manifest's `scanner: {bow, fov_x}` (bow / (fov_x / 2)^2).
+  double bow_curvature_sd = 0;
   /// Plausibility bound (mm, per axis): the largest robot position error sd a calibration
   /// may need. testPlausibility() refuses residuals that need more (robot_error_bound).
   double max_robot_sigma = 1.0;

@@ -18,6 +18,14 @@ namespace spherecal {
 HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& section, double sphere_radius,
                                    const Eigen::Isometry3d& T_BE, Side side);
 
+/// HandEyeObservation::bow_response of a circle fitted to `points` (x, z): the linear response
+/// (dx_c, dz_c, dr) of the fit to radial offsets x_j^2 of its points, unweighted least squares
+/// over the unit radial directions. A bowed laser sheet lifts a hit at x by kappa x^2 out of
+/// the plane the head reports (SimScanner::bow), and a hit lifted by dy lies dy C_y / r
+/// farther from the section's axis, so a bow kappa moves the measured centre by
+/// kappa (C_y / r f_x, -f_r, C_y / r f_z) whatever the side. Zero for fewer than 3 points.
+Eigen::Vector3d bowResponse(const Circle& circle, const std::vector<Eigen::Vector2d>& points);
+
 /// Why the solver cannot use `obs` (its centre or covariance is not finite and positive
 /// semi-definite: a fit of garbage that happened to parse), or empty.
 std::string observationDefect(const HandEyeObservation& obs);
