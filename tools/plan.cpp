@@ -53,6 +53,11 @@ int runPlan(const PlanArgs& args) {
                   sortedQuantile(plan.random_rms_mm, 0.9), p.working_volume_rms_mm / med);
     std::cout << buf;
   }
+  if (cell.program != "none" && (!cell.tool_name.empty() || !cell.frame_name.empty())) {
+    std::cout << "  program: the moves are the TCP of " << (cell.tool_name.empty() ? "the flange" : cell.tool_name)
+              << " in " << (cell.frame_name.empty() ? "the base" : cell.frame_name)
+              << " (the cell's tool / user_frame; poses.csv and dataset.yaml stay flange in base)\n";
+  }
   if (cell.scanner.receiver) {
     const Eigen::Vector3d& q = *cell.scanner.receiver;
     std::snprintf(buf, sizeof buf,

@@ -3,9 +3,11 @@
 // per-pose geometry.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -85,6 +87,58 @@ TEST(PlanningCell, FormatThenLoadGivesTheSameCell) {
     ASSERT_TRUE(a.scanner.receiver && b.scanner.receiver);
     EXPECT_LT((*b.scanner.receiver - *a.scanner.receiver).norm(), 1e-9);
     EXPECT_DOUBLE_EQ(b.scanner.min_visible, a.scanner.min_visible);
+  }
+}
+
+// Issue 29: the program's tool and user frame, named as the program names them, the pose in
+// the program's convention (as import's --tool / --user-frame).
+TEST(PlanningCell, ToolAndUserFrameAreNamedAsTheProgramNamesThem) {
+  const std::string good = formatCell(cellFromSimConfig(simPreset("paper")));
+  test::TempDir dir;
+  const auto path = dir.path() / "cell.yaml";
+  auto load = [&](const std::string& program, const std::string& extra) {
+    std::string text = good;
+    const std::string from = "program: abb-rapid";
+    text.replace(text.find(from), from.size(), "program: " + program + "\n" + extra);
+    std::ofstream(path) << text;
+    return loadCell(path);
+  };
+  const CellDescription f =
+      load("fanuc-ls", "tool: {name: ut 4, pose: [1.5, 0, 182, 0, 0, 90]}\nuser_frame: {name: 1, pose: [500, -200, 30, 0, 0, 30]}");
+  EXPECT_EQ(f.tool_name, "UTOOL 4");
+  EXPECT_EQ(f.frame_name, "UFRAME 1");
+  EXPECT_LT((f.T_tool.translation() - Eigen::Vector3d(1.5, 0, 182)).norm(), 1e-12);
+  EXPECT_LT((f.T_tool.linear() - Eigen::AngleAxisd(std::acos(-1.0) / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix()).norm(), 1e-12);
+  EXPECT_LT((f.T_frame.linear() - Eigen::AngleAxisd(std::acos(-1.0) / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix()).norm(), 1e-12);
+  // formatCell writes them back (the pose in the program's convention).
+  std::ofstream(path) << formatCell(f);
+  const CellDescription g = loadCell(path);
+  EXPECT_EQ(g.tool_name, "UTOOL 4");
+  EXPECT_EQ(g.frame_name, "UFRAME 1");
+  EXPECT_LT((g.T_tool.matrix() - f.T_tool.matrix()).norm(), 1e-9);
+  EXPECT_LT((g.T_frame.matrix() - f.T_frame.matrix()).norm(), 1e-9);
+  EXPECT_EQ(load("kuka-krl", "tool: {name: \"tool_data[3]\", pose: [0, 0, 100, 0, 0, 0]}").tool_name, "TOOL_DATA[3]");
+  const CellDescription k = load("kuka-krl", "user_frame: {name: 2, pose: [0, 0, 100, 0, 0, 0]}");
+  EXPECT_EQ(k.frame_name, "BASE_DATA[2]");
+  std::ofstream(path) << formatCell(k);  // the brackets are quoted in the flow map
+  EXPECT_EQ(loadCell(path).frame_name, "BASE_DATA[2]");
+  EXPECT_EQ(load("abb-rapid", "tool: {name: tScanner, pose: [0, 0, 100, 1, 0, 0, 0]}").tool_name, "tScanner");
+  for (const auto& [program, extra, expect] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"fanuc-ls", "tool: {name: UTOOL 0, pose: [0, 0, 0, 0, 0, 0]}", "tool.name: UTOOL 0 is the flange"},
+           {"fanuc-ls", "tool: {name: tWeld, pose: [0, 0, 0, 0, 0, 0]}", "expected a Fanuc UTOOL number"},
+           {"fanuc-ls", "tool: {name: 4, pose: [0, 0, 100, 1, 0, 0, 0]}", "expected 6 numbers (x, y, z, w, p, r"},
+           {"fanuc-ls", "tool: {name: 4}", "tool: needs name and pose"},
+           {"kuka-krl", "user_frame: {name: \"BASE_DATA[x]\", pose: [0, 0, 0, 0, 0, 0]}", "expected a KUKA BASE_DATA number"},
+           {"abb-rapid", "user_frame: {name: wobj0, pose: [0, 0, 0, 1, 0, 0, 0]}", "wobj0 is the robot base"},
+           {"abb-rapid", "tool: {name: t1, pose: [0, 0, 0, 0.5, 0, 0, 0]}", "tool.pose"},
+           {"none", "tool: {name: t1, pose: [0, 0, 0, 1, 0, 0, 0]}", "needs a robot program"}}) {
+    SCOPED_TRACE(extra);
+    try {
+      load(program, extra);
+      ADD_FAILURE() << "accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+    }
   }
 }
 

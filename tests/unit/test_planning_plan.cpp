@@ -132,6 +132,73 @@ TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
   }
 }
 
+// Issue 29: the programs are written with the cell's tool and user frame; read back and with
+// those frames removed (import's T_frame P T_tool^-1) they are the planned flange poses.
+TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePoses) {
+  struct FramedCase {
+    ProgramCase pc;
+    std::string tool, frame, comment;
+  };
+  const FramedCase cases[] = {
+      {{"fanuc-ls", PoseConvention::Fanuc, {"plan.ls"}, vendor::RobotProgramFormat::FanucLs, 0.5e-3, 3 * 0.5e-3},
+       "UTOOL 4", "UFRAME 1", "! TCP of UTOOL 4 in UFRAME 1 ;"},
+      {{"abb-rapid", PoseConvention::Quaternion, {"Plan.mod"}, vendor::RobotProgramFormat::AbbRapid, 0.5e-3, 1e-6},
+       "tScanner", "wobjCell", "! TCP of tScanner in wobjCell:"},
+      {{"kuka-krl", PoseConvention::Kuka, {"plan.src", "plan_poses.dat"}, vendor::RobotProgramFormat::KukaDat, 0.5e-4,
+        3 * 0.5e-5},
+       "TOOL_DATA[4]", "BASE_DATA[2]", "TCP of TOOL_DATA[4] in BASE_DATA[2]"},
+  };
+  CellDescription cell = cellFromSimConfig(simPreset("paper"));
+  cell.poses = 8;
+  const PosePlan plan = planPoses(cell, 1, quick());
+  cell.T_tool.translation() = Eigen::Vector3d(1.5, -2, 182);
+  cell.T_tool.linear() = Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  cell.T_frame.translation() = Eigen::Vector3d(500, -200, 30);
+  cell.T_frame.linear() = Eigen::AngleAxisd(kPi / 6, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  for (const FramedCase& fc : cases) {
+    SCOPED_TRACE(fc.pc.program);
+    cell.program = fc.pc.program;
+    cell.convention = fc.pc.convention;
+    cell.tool_name = fc.tool;
+    cell.frame_name = fc.frame;
+    test::TempDir dir;
+    const fs::path out = dir.path() / "plan";
+    writePlan(cell, plan, out, false);
+    // The manifest stays flange in base.
+    const Dataset ds = loadDataset(out / "dataset.yaml");
+    EXPECT_TRUE(ds.pose_tool.empty() && ds.pose_frame.empty());
+    EXPECT_LT((ds.samples[0].T_BE.translation() - plan.poses[0].T_BE.translation()).norm(), 1e-9);
+    for (const std::string& f : fc.pc.files) {
+      SCOPED_TRACE(f);
+      EXPECT_NE(test::readText(out / f).find(fc.comment), std::string::npos) << test::readText(out / f);
+      const vendor::RobotProgram prog = vendor::readRobotProgram(out / f, fc.pc.format);
+      ASSERT_EQ(prog.targets.size(), plan.poses.size());
+      Eigen::Isometry3d T_tool = cell.T_tool, T_frame = cell.T_frame;
+      if (fc.pc.format == vendor::RobotProgramFormat::AbbRapid) {
+        // The module declares the tool and work object: import removes them without options.
+        ASSERT_TRUE(prog.tool(fc.tool) && prog.frame(fc.frame));
+        EXPECT_TRUE(prog.tool(fc.tool)->unusable.empty() && prog.frame(fc.frame)->unusable.empty());
+        T_tool = prog.tool(fc.tool)->pose;
+        T_frame = prog.frame(fc.frame)->pose;
+      }
+      for (std::size_t i = 0; i < prog.targets.size(); ++i) {
+        const vendor::RobotTarget& t = prog.targets[i];
+        EXPECT_EQ(t.tool, fc.tool) << i;
+        EXPECT_EQ(t.frame, fc.frame) << i;
+        const Eigen::Isometry3d T_BE = T_frame * t.pose() * T_tool.inverse();
+        // Rounding: the target's position, its rotation times the tool's lever, and (ABB) the
+        // tooldata's and wobjdata's positions (3 decimals) and quaternions (9) times the lever.
+        const bool abb = fc.pc.format == vendor::RobotProgramFormat::AbbRapid;
+        const double tol = std::sqrt(3.0) * fc.pc.position_tol +
+                           fc.pc.angle_tol_deg * kPi / 180 * cell.T_tool.translation().norm() +
+                           (abb ? 2 * std::sqrt(3.0) * 0.5e-3 + 4 * 0.5e-9 * (t.position.norm() + 200) : 0);
+        EXPECT_LT((T_BE.translation() - plan.poses[i].T_BE.translation()).norm(), tol) << i;
+        EXPECT_LT(angleDeg(T_BE.linear(), plan.poses[i].T_BE.linear()), 3 * fc.pc.angle_tol_deg + 1e-6) << i;
+      }
+    }
+  }
+}
+
 TEST(PlanFolder, KukaSrcMovesThroughItsPositionsInOrder) {
   AlignedVector<Eigen::Isometry3d> poses(3, Eigen::Isometry3d::Identity());
   for (int i = 0; i < 3; ++i) poses[i].translation() = Eigen::Vector3d(100.0 * i, 1, 2);

@@ -13,10 +13,18 @@
 #include "spherecal/geometry/so3.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/vendor/robot_program.h"
+#include "spherecal/vendor/text_input.h"
 
 namespace spherecal {
 namespace {
 
+/// The program's rotation convention (the numbers of `tool` / `user_frame`, as import's --tool).
+PoseConvention programConvention(const std::string& program) {
+  return program == "fanuc-ls" ? PoseConvention::Fanuc
+         : program == "kuka-krl" ? PoseConvention::Kuka
+                                 : PoseConvention::Quaternion;
+}
 
 struct Reader {
   std::string file;
@@ -80,6 +88,68 @@ Eigen::Vector3d FieldOfView::towardSensor() const {
   return Eigen::Vector3d(0, 0, z_near < z_far ? -1.0 : 1.0);
 }
 
+std::string programFrameName(const std::string& program, const std::string& name, bool is_tool,
+                             const std::string& what) {
+  const std::string n = vendor::trimBlanks(name);
+  const std::string lower = vendor::toLowerAscii(n);
+  auto number = [&](const std::string& digits) -> long {
+    if (digits.empty() || digits.size() > 3 || digits.find_first_not_of("0123456789") != std::string::npos)
+      return -1;
+    return std::stol(digits);
+  };
+  auto strip = [&](std::initializer_list<const char*> prefixes, const char* suffix) -> std::string {
+    for (const char* p : prefixes) {
+      const std::string ps = p;
+      if (lower.rfind(ps, 0) == 0) {
+        std::string rest = vendor::trimBlanks(lower.substr(ps.size()));
+        if (*suffix) {
+          if (rest.empty() || rest.back() != *suffix) return std::string();
+          rest.pop_back();
+        }
+        return vendor::trimBlanks(rest);
+      }
+    }
+    return *suffix ? std::string() : lower;
+  };
+  if (program == "fanuc-ls") {
+    const long k = number(strip(is_tool ? std::initializer_list<const char*>{"utool", "ut"}
+                                        : std::initializer_list<const char*>{"uframe", "uf"},
+                                ""));
+    if (k < 0 || k > 999)
+      throw InvalidInput(what + ": " + quoteInput(n) + ", expected a Fanuc " + (is_tool ? "UTOOL" : "UFRAME") +
+                         " number 1..999 (\"4\" or \"" + (is_tool ? "UTOOL" : "UFRAME") + " 4\")");
+    if (k == 0)
+      throw InvalidInput(what + ": " + (is_tool ? "UTOOL 0 is the flange" : "UFRAME 0 is the robot base") +
+                         ": leave the key out");
+    return (is_tool ? "UTOOL " : "UFRAME ") + std::to_string(k);
+  }
+  if (program == "kuka-krl") {
+    const char* table = is_tool ? "TOOL_DATA" : "BASE_DATA";
+    std::string digits = strip({is_tool ? "tool_data[" : "base_data["}, "]");
+    if (digits.empty() && lower.find('[') == std::string::npos) digits = lower;
+    const long k = number(digits);
+    if (k < 0 || k > 999)
+      throw InvalidInput(what + ": " + quoteInput(n) + ", expected a KUKA " + table + " number 1..999 (\"4\" or \"" +
+                         table + "[4]\")");
+    if (k == 0)
+      throw InvalidInput(what + ": " + (is_tool ? "TOOL_NO 0 is the flange" : "BASE_NO 0 is the robot base") +
+                         ": leave the key out");
+    return std::string(table) + "[" + std::to_string(k) + "]";
+  }
+  if (program == "abb-rapid") {
+    const bool ident = !n.empty() && n.size() <= 32 && std::isalpha(static_cast<unsigned char>(n[0])) &&
+                       n.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_") ==
+                           std::string::npos;
+    if (!ident)
+      throw InvalidInput(what + ": " + quoteInput(n) + ", expected a RAPID identifier (a letter, then letters, digits, _; 32 at most)");
+    if (vendor::isNullFrame(n))
+      throw InvalidInput(what + ": " + n + " is the " + (is_tool ? "flange" : "robot base") + ": leave the key out");
+    return n;
+  }
+  throw InvalidInput(what + ": needs a robot program (program: fanuc-ls, abb-rapid or kuka-krl), not " +
+                     quoteInput(program));
+}
+
 void validateCell(const CellDescription& c, const std::string& what) {
   auto bad = [&](const std::string& key, const std::string& msg) {
     throw InvalidInput(what + ": " + key + ": " + msg);
@@ -109,6 +179,19 @@ void validateCell(const CellDescription& c, const std::string& what) {
   if (!(c.nominal_translation_mm >= 0 && c.nominal_rotation_deg >= 0)) bad("nominal.uncertainty", "expected >= 0");
   if (c.program != "fanuc-ls" && c.program != "abb-rapid" && c.program != "kuka-krl" && c.program != "none")
     bad("program", quoteInput(c.program) + ", expected fanuc-ls, abb-rapid, kuka-krl or none");
+  for (const bool is_tool : {true, false}) {
+    const std::string& name = is_tool ? c.tool_name : c.frame_name;
+    const Eigen::Isometry3d& T = is_tool ? c.T_tool : c.T_frame;
+    const std::string key = is_tool ? "tool" : "user_frame";
+    if (name.empty()) {
+      if (!T.isApprox(Eigen::Isometry3d::Identity(), 1e-12)) bad(key, "a pose without a name");
+      continue;
+    }
+    if (programFrameName(c.program, name, is_tool, what + ": " + key + ".name") != name)
+      bad(key + ".name", quoteInput(name) + " is not written as the program names it (" +
+                             programFrameName(c.program, name, is_tool, what + ": " + key + ".name") + ")");
+    if (!T.matrix().allFinite() || T.translation().norm() > kMaxLengthMm) bad(key + ".pose", "not a sensible pose");
+  }
 }
 
 CellDescription loadCell(const std::filesystem::path& path) {
@@ -121,7 +204,7 @@ CellDescription loadCell(const std::filesystem::path& path) {
     throw InvalidInput(path.string() + ": YAML: " + e.msg);
   }
   rd.keys(root, "", {"spherecal_cell", "setup", "sphere", "scanner", "nominal", "robot", "section_band",
-                     "max_incidence_deg", "poses", "convention", "program"});
+                     "max_incidence_deg", "poses", "convention", "program", "tool", "user_frame"});
   if (!root["spherecal_cell"] || rd.text(root["spherecal_cell"], "spherecal_cell") != "1")
     rd.fail("spherecal_cell", "missing or not 1");
   CellDescription c;
@@ -228,6 +311,39 @@ CellDescription loadCell(const std::filesystem::path& path) {
               : c.convention == PoseConvention::Quaternion ? "abb-rapid"
                                                             : "none";
   if (root["program"]) c.program = rd.text(root["program"], "program");
+  // The program's tool and user frame: a name as the program calls it and the pose (the TCP
+  // in the flange, the frame in the base) in the program's convention, as import's --tool.
+  for (const bool is_tool : {true, false}) {
+    const std::string key = is_tool ? "tool" : "user_frame";
+    const YAML::Node n = root[key];
+    if (!n) continue;
+    rd.keys(n, key, {"name", "pose"});
+    if (!n["name"] || !n["pose"]) rd.fail(key, "needs name and pose ({name: .., pose: [x, y, z, ...]})");
+    (is_tool ? c.tool_name : c.frame_name) =
+        programFrameName(c.program, rd.text(n["name"], key + ".name"), is_tool, path.string() + ": " + key + ".name");
+    const PoseConvention conv = programConvention(c.program);
+    const std::vector<std::string> rot = rotationColumns(conv);
+    std::string layout = "x, y, z";
+    for (const std::string& r : rot) layout += ", " + r;
+    const YAML::Node pn = n["pose"];
+    if (!pn.IsSequence() || pn.size() != 3 + rot.size())
+      rd.fail(key + ".pose", "expected " + std::to_string(3 + rot.size()) + " numbers (" + layout + ": program " +
+                                 c.program + "'s convention " + toString(conv) + ")");
+    vendor::RobotTarget t;
+    t.convention = conv;
+    for (std::size_t i = 0; i < pn.size(); ++i) {
+      const double v = rd.number(pn[i], key + ".pose[" + std::to_string(i) + "]");
+      if (i < 3)
+        t.position[static_cast<Eigen::Index>(i)] = v;
+      else
+        t.rotation.push_back(v);
+    }
+    try {
+      (is_tool ? c.T_tool : c.T_frame) = t.pose();
+    } catch (const InvalidInput& e) {
+      rd.fail(key + ".pose", e.what());
+    }
+  }
   validateCell(c, path.string());
   return c;
 }
@@ -271,6 +387,16 @@ std::string formatCell(const CellDescription& c) {
     << "\n  solver_sigma: " << n17(c.solver_robot_sigma)
     << "\nsection_band: " << list({c.band_min, c.band_max}) << "\nmax_incidence_deg: " << n17(c.max_incidence_deg)
     << "\nposes: " << c.poses << "\nconvention: " << toString(c.convention) << "\nprogram: " << c.program << "\n";
+  for (const bool is_tool : {true, false}) {
+    const std::string& name = is_tool ? c.tool_name : c.frame_name;
+    if (name.empty()) continue;
+    const vendor::RobotTarget t =
+        vendor::RobotTarget::fromPose(name, is_tool ? c.T_tool : c.T_frame, programConvention(c.program));
+    std::vector<std::string> v = {n17(t.position.x()), n17(t.position.y()), n17(t.position.z())};
+    for (double r : t.rotation) v.push_back(n17(r));
+    y << (is_tool ? "tool" : "user_frame") << ": {name: " << yamlScalar(name) << ", pose: " << yamlFlowSequence(v)
+      << "}\n";
+  }
   return y.str();
 }
 

@@ -247,36 +247,92 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
   return plan;
 }
 
-std::string formatKukaSrc(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
+std::vector<vendor::RobotTarget> programTargets(const CellDescription& cell,
+                                                const AlignedVector<Eigen::Isometry3d>& poses,
+                                                const std::string& prefix, PoseConvention convention) {
+  // The moves are the TCP of the cell's tool in its user frame: T_frame^-1 T_BE T_tool.
+  AlignedVector<Eigen::Isometry3d> moved;
+  for (const Eigen::Isometry3d& T_BE : poses) moved.push_back(cell.T_frame.inverse() * T_BE * cell.T_tool);
+  std::vector<vendor::RobotTarget> t = targetsOf(moved, prefix, convention);
+  for (vendor::RobotTarget& x : t) {
+    x.tool = cell.tool_name;
+    x.frame = cell.frame_name;
+  }
+  return t;
+}
+
+std::string formatKukaSrc(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                          const std::string& module) {
   // The E6POS lines come from the vendor room's writer (one grammar per format).
-  const std::string dat = vendor::formatKukaDat(targetsOf(poses, "XP", PoseConvention::Kuka), module);
+  const std::string dat = vendor::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), module);
   std::istringstream in(dat);
   std::ostringstream o;
   o << "&ACCESS RVP\n&REL 1\nDEF " << module << "( )\n"
-    << ";spherecal plan: move through the poses, take one profile at each (trigger the scan\n"
-    << ";where the WAIT is). Run with $TOOL = $NULLFRAME and $BASE = $ROBROOT: the positions are\n"
-    << ";the flange in the robot base, mm, deg, R = Rz(A) Ry(B) Rx(C). Set S and T for your cell.\n";
+    << ";spherecal plan: move through the poses, take one profile at each (trigger the scan\n";
+  if (cell.tool_name.empty() && cell.frame_name.empty()) {
+    o << ";where the WAIT is). Run with $TOOL = $NULLFRAME and $BASE = $ROBROOT: the positions are\n"
+      << ";the flange in the robot base, mm, deg, R = Rz(A) Ry(B) Rx(C). Set S and T for your cell.\n";
+  } else {
+    const std::string tool = cell.tool_name.empty() ? "$NULLFRAME" : cell.tool_name;
+    const std::string base = cell.frame_name.empty() ? "$NULLFRAME" : cell.frame_name;
+    o << ";where the WAIT is). The positions are the TCP of " << (cell.tool_name.empty() ? "the flange" : tool)
+      << " in " << (cell.frame_name.empty() ? "the robot base" : base) << ",\n"
+      << ";mm, deg, R = Rz(A) Ry(B) Rx(C), converted from the planned flange poses with the cell\n"
+      << ";file's values of " << tool << " and " << base << ": check them against the controller's.\n"
+      << ";Set S and T for your cell.\n";
+  }
   std::string line;
   while (std::getline(in, line))
     if (line.rfind("DECL ", 0) == 0) o << line << '\n';
+  if (!cell.tool_name.empty() || !cell.frame_name.empty())
+    o << "$TOOL = " << (cell.tool_name.empty() ? "$NULLFRAME" : cell.tool_name) << "\n$BASE = "
+      << (cell.frame_name.empty() ? "$NULLFRAME" : cell.frame_name) << "\n";
   for (std::size_t i = 0; i < poses.size(); ++i)
     o << "PTP XP" << i + 1 << "\nWAIT SEC 0.5 ;scan " << i << '\n';
   o << "END\n";
   return o.str();
 }
 
-std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
-  std::string mod = vendor::formatAbbRapid(targetsOf(poses, "p", PoseConvention::Quaternion), module);
+std::string formatAbbProgram(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                             const std::string& module) {
+  std::string mod = vendor::formatAbbRapid(programTargets(cell, poses, "p", PoseConvention::Quaternion), module);
+  const std::string tool = cell.tool_name.empty() ? "tool0" : cell.tool_name;
+  const std::string wobj = cell.frame_name.empty() ? "wobj0" : cell.frame_name;
   std::ostringstream proc;
+  // The cell's tool and work object, declared here so that the module says what its targets
+  // are in (import reads them back to the flange in the base).
+  auto pose = [](const Eigen::Isometry3d& T) {
+    const Eigen::Quaterniond q(T.linear());
+    char b[256];
+    std::snprintf(b, sizeof b, "[[%.3f,%.3f,%.3f],[%.9f,%.9f,%.9f,%.9f]]", T.translation().x(), T.translation().y(),
+                  T.translation().z(), q.w(), q.x(), q.y(), q.z());
+    return std::string(b);
+  };
+  if (!cell.tool_name.empty() || !cell.frame_name.empty())
+    proc << "  ! The cell file's tool / work object; where the controller defines them already, check\n"
+         << "  ! they agree.\n";
+  if (!cell.tool_name.empty())
+    proc << "  PERS tooldata " << tool << ":=[TRUE," << pose(cell.T_tool)
+         << ",[1,[0,0,1],[1,0,0,0],0,0,0]];  ! set the load for your tool\n";
+  if (!cell.frame_name.empty())
+    proc << "  PERS wobjdata " << wobj << ":=[FALSE,TRUE,\"\"," << pose(cell.T_frame) << ",[[0,0,0],[1,0,0,0]]];\n";
   proc << "  ! spherecal plan: move through the poses, take one profile at each (at the WaitTime).\n"
        << "  ! Set the robconf of each target for your cell.\n  PROC main()\n";
   for (std::size_t i = 0; i < poses.size(); ++i)
-    proc << "    MoveJ p" << i + 1 << ", v100, fine, tool0\\WObj:=wobj0;\n    WaitTime 0.5;\n";
+    proc << "    MoveJ p" << i + 1 << ", v100, fine, " << tool << "\\WObj:=" << wobj << ";\n    WaitTime 0.5;\n";
   proc << "  ENDPROC\n";
   const std::size_t at = mod.rfind("ENDMODULE");
   SPHERECAL_ASSERT(at != std::string::npos);
   mod.insert(at, proc.str());
   return mod;
+}
+
+std::string formatKukaSrc(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
+  return formatKukaSrc(CellDescription{}, poses, module);
+}
+
+std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
+  return formatAbbProgram(CellDescription{}, poses, module);
 }
 
 void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path& dir, bool force) {
@@ -313,13 +369,14 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
     writeDatasetFiles(ds, tmp / "dataset.yaml", "poses.csv");
     (void)loadDataset(tmp / "dataset.yaml");  // what we wrote must read back
     if (cell.program == "fanuc-ls")
-      writeFileAtomic(tmp / "plan.ls", vendor::formatFanucLs(targetsOf(poses, "P", PoseConvention::Fanuc), "PLAN"));
+      writeFileAtomic(tmp / "plan.ls",
+                      vendor::formatFanucLs(programTargets(cell, poses, "P", PoseConvention::Fanuc), "PLAN"));
     else if (cell.program == "abb-rapid")
-      writeFileAtomic(tmp / "Plan.mod", formatAbbProgram(poses, "SpherecalPlan"));
+      writeFileAtomic(tmp / "Plan.mod", formatAbbProgram(cell, poses, "SpherecalPlan"));
     else if (cell.program == "kuka-krl") {
-      writeFileAtomic(tmp / "plan.src", formatKukaSrc(poses, "plan"));
+      writeFileAtomic(tmp / "plan.src", formatKukaSrc(cell, poses, "plan"));
       writeFileAtomic(tmp / "plan_poses.dat",
-                      vendor::formatKukaDat(targetsOf(poses, "XP", PoseConvention::Kuka), "plan_poses"));
+                      vendor::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), "plan_poses"));
     }
     writeFileAtomic(tmp / "prediction.yaml", predictionYaml(cell, plan));
     fs::create_directory(tmp / "scans");

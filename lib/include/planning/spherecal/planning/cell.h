@@ -77,8 +77,23 @@ struct CellDescription {
   PoseConvention convention = PoseConvention::Quaternion;
   /// "fanuc-ls", "abb-rapid", "kuka-krl" or "none" (default from the convention).
   std::string program = "abb-rapid";
+  /// The tool and user frame the program's moves are written in (cell keys `tool` and
+  /// `user_frame`; docs/planning.md): the moves are the TCP of `tool_name` (T_tool, the TCP in
+  /// the flange) in `frame_name` (T_frame, the user frame / work object / base in the robot
+  /// base), i.e. T_frame^-1 T_BE T_tool. Names as the program calls them ("UTOOL 4" /
+  /// "UFRAME 1", "TOOL_DATA[4]" / "BASE_DATA[1]", RAPID identifiers); empty: the flange / the
+  /// base. poses.csv and dataset.yaml stay flange in base.
+  std::string tool_name, frame_name;
+  Eigen::Isometry3d T_tool = Eigen::Isometry3d::Identity(), T_frame = Eigen::Isometry3d::Identity();
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
+
+/// The program's name of a tool (`is_tool`) or user frame for `program` ("fanuc-ls": "4",
+/// "UT 4" or "UTOOL 4" -> "UTOOL 4"; "kuka-krl": "4" or "TOOL_DATA[4]" -> "TOOL_DATA[4]",
+/// "BASE_DATA[n]" for frames; "abb-rapid": a RAPID identifier). \throws InvalidInput naming
+/// `what` (number 0, tool0 / wobj0: that is the flange / base, give no key).
+std::string programFrameName(const std::string& program, const std::string& name, bool is_tool,
+                             const std::string& what);
 
 /// Read a cell file. \throws IoError, InvalidInput naming the file and key.
 CellDescription loadCell(const std::filesystem::path& path);

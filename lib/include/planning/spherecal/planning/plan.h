@@ -58,6 +58,14 @@ std::string formatKukaSrc(const std::vector<Eigen::Isometry3d, Eigen::aligned_al
                           const std::string& module);
 /// The ABB module with its robtargets and a main PROC moving through them.
 std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module);
+/// The same with the cell's tool and user frame (CellDescription::tool_name, frame_name): the
+/// positions are the TCP of that tool in that frame, T_frame^-1 T_BE T_tool, and the comments
+/// (ABB: the tooldata / wobjdata declarations and the moves' tool and \WObj; KUKA: the FDATs and
+/// $TOOL / $BASE) say so. `poses` are flange in base.
+std::string formatKukaSrc(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                          const std::string& module);
+std::string formatAbbProgram(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
+                             const std::string& module);
 
 /// Simulate an acquisition at the given (true) flange poses with the simulator's scanner
 /// and robot models of `config` (its transform, sphere, noise): the reported poses carry
