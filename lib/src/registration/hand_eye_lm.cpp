@@ -22,6 +22,22 @@ double lossWeight(Loss loss, double s2, double k2) {
   return loss == Loss::Squared ? 1.0 : 1.0 / (1.0 + s2 / k2);
 }
 
+/// H += w J^T J for a 3 x 9 J, one triangle mirrored. The same arithmetic, bit for bit, as
+/// Eigen's `H.noalias() += w * J.transpose() * J` (its GEMM kernel at depth 3: each entry
+/// summed over the 3 rows in order from zero, then scaled by w and added), at a tenth of the
+/// cost: the kernel's packing dominated the leave-one-out (bench/README.md, 2026-12-23).
+void addWeightedGram(const Eigen::Matrix<double, 3, 9>& J, double w, Mat9& H) {
+  for (int j = 0; j < 9; ++j)
+    for (int i = 0; i <= j; ++i) {
+      double acc = 0.0;
+      acc += J(0, i) * J(0, j);
+      acc += J(1, i) * J(1, j);
+      acc += J(2, i) * J(2, j);
+      H(i, j) += w * acc;
+      if (i != j) H(j, i) = H(i, j);
+    }
+}
+
 }  // namespace
 
 Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x,
@@ -51,7 +67,7 @@ double normalEquations(const Problem& pb, const std::vector<char>& mask, const R
     cost += lossValue(loss, s2, k2);
     if (!H) continue;
     const double w = lossWeight(loss, s2, k2);
-    H->noalias() += w * J.transpose() * J;
+    addWeightedGram(J, w, *H);
     g->noalias() += w * J.transpose() * r;
   }
   return cost;

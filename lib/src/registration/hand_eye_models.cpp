@@ -150,7 +150,18 @@ double normal(const ExtProblem& pb, const std::vector<char>& mask, const Ext& x,
     const Eigen::Vector3d r = residual(pb, i, x, H ? &J : nullptr);
     cost += r.squaredNorm();
     if (H) {
-      H->noalias() += J.transpose() * J;
+      // H += J^T J, one triangle mirrored: the arithmetic of Eigen's product at depth 3 (each
+      // entry summed over the 3 rows in order from zero, then added), bit for bit, without
+      // its GEMM packing (bench/README.md, 2026-12-23).
+      for (Eigen::Index b = 0; b < pb.k; ++b)
+        for (Eigen::Index a = 0; a <= b; ++a) {
+          double acc = 0.0;
+          acc += J(0, a) * J(0, b);
+          acc += J(1, a) * J(1, b);
+          acc += J(2, a) * J(2, b);
+          (*H)(a, b) += acc;
+          if (a != b) (*H)(b, a) = (*H)(a, b);
+        }
       g->noalias() += J.transpose() * r;
     }
   }
