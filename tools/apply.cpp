@@ -8,6 +8,7 @@
 #include "spherecal/calibration/apply.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
+#include "summary.h"
 
 namespace spherecal::cli {
 namespace {
@@ -20,6 +21,7 @@ struct ApplyArgs {
 int runApply(const ApplyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
+  requireSameFrames(calibration, dataset, args.calibration, args.manifest);
   ApplyOptions options;
   if (args.role != "all") options.role = parseRole(args.role, "--role");
   StepReporter reporter(args.quiet, args.verbose);
@@ -32,12 +34,16 @@ int runApply(const ApplyArgs& args) {
   std::set<std::uint32_t> samples;
   for (const PointXYZIS& p : cloud.points) samples.insert(p.sample);
   std::cout << cloud.size() << " points from " << samples.size() << " profiles, "
-            << applyTargetFrame(dataset.setup) << " frame, mm, written to " << args.output << '\n';
+            << (dataset.pose_tool.empty() && dataset.pose_frame.empty()
+                    ? applyTargetFrame(dataset.setup)
+                    : dataset.setup == Setup::EyeToHand ? poseToolName(dataset.pose_tool)
+                                                        : poseFrameName(dataset.pose_frame))
+            << " frame, mm, written to " << args.output << '\n';
   return 0;
 }
 
 const CommandRegistrar kRegistrar{
-    "apply", "Bring a dataset's profiles into the flange or base frame with a calibration.", 40,
+    "apply", "Bring a dataset's profiles into the flange (TCP) or base (user) frame with a calibration.", 40,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<ApplyArgs>();
       app.footer(
@@ -46,6 +52,9 @@ const CommandRegistrar kRegistrar{
           "frame for eye-in-hand, p_B = T_BE T_EC p. Coordinates in mm whatever the dataset's\n"
           "units. Fields: x y z intensity (0 when the scans have none) sample (0-based row of the\n"
           "profile in the poses CSV). Only finite points. Binary PCD, written atomically.\n"
+          "Poses of a TCP in a user frame (the manifest's poses.tool / poses.frame): the cloud is\n"
+          "in that TCP's frame (eye-to-hand) or that user frame (eye-in-hand), and the calibration\n"
+          "must be relative to the same tool and frame (its pose_tool / pose_frame).\n"
           "Exit codes: 0 ok, 2 usage error or invalid input, 1 internal failure.\n"
           "Example: spherecal apply cell.result.yaml session/dataset.yaml -o session.pcd");
       app.add_option("calibration", args->calibration, "calibration result YAML")->required();

@@ -9,6 +9,7 @@
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/planning/check.h"
+#include "summary.h"
 
 namespace spherecal::cli {
 namespace {
@@ -46,7 +47,8 @@ int runPosesAlone(const CheckArgs& args) {
   if (!args.calibration.empty()) throw InvalidInput("--calibration needs --cell (it replaces the cell's nominal)");
   const Dataset dataset = loadDataset(args.manifest);
   const PoseOnlyCheck c = checkPosesAlone(dataset, args.options);
-  const char* frame = dataset.setup == Setup::EyeToHand ? "flange" : "base";
+  const std::string frame =
+      dataset.setup == Setup::EyeToHand ? poseToolName(dataset.pose_tool) : poseFrameName(dataset.pose_frame);
   std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", " << c.poses
             << " calibrate poses, sphere centre " << (c.estimate_center ? "estimated" : "given")
             << "), poses alone (no cell):\n";
@@ -54,7 +56,11 @@ int runPosesAlone(const CheckArgs& args) {
             << f3(c.rotation_spread_deg) << " deg\n";
   for (int k = 0; k < 3; ++k)
     std::cout << "    axis " << k + 1 << ": [" << f3(c.rotation_axes.col(k), "%.3f") << "]\n";
-  std::cout << "  flange position spread (principal standard deviations): " << f3(c.position_spread_mm) << " mm\n";
+  if (!dataset.pose_tool.empty() || !dataset.pose_frame.empty())
+    std::cout << "  poses: the " << poseToolName(dataset.pose_tool) << " in the " << poseFrameName(dataset.pose_frame)
+              << " (the manifest's poses.tool / poses.frame)\n";
+  std::cout << "  " << (dataset.pose_tool.empty() ? std::string("flange") : poseToolName(dataset.pose_tool))
+            << " position spread (principal standard deviations): " << f3(c.position_spread_mm) << " mm\n";
   std::cout << "  a cell file (--cell, docs/planning.md) would add: the sphere in the field of view at each pose, "
                "the section radii against the band, receiver visibility, and the predicted accuracy in mm\n";
   return verdictExit(c.verdict, c.findings, args.manifest, "verdict (poses alone): ");
@@ -63,7 +69,20 @@ int runPosesAlone(const CheckArgs& args) {
 int runCheck(const CheckArgs& args) {
   if (args.cell.empty()) return runPosesAlone(args);
   CellDescription cell = loadCell(args.cell);
-  const Dataset dataset = loadDataset(args.manifest);
+  Dataset dataset = loadDataset(args.manifest);
+  // The cell's geometry is the flange in the base: poses of a TCP in a user frame are converted
+  // with the cell's tool and user_frame when they name the manifest's (as plan writes them).
+  if (!dataset.pose_tool.empty() || !dataset.pose_frame.empty()) {
+    if (dataset.pose_tool != cell.tool_name || dataset.pose_frame != cell.frame_name)
+      throw InvalidInput(args.manifest + ": the poses are the " + poseToolName(dataset.pose_tool) + " in the " +
+                         poseFrameName(dataset.pose_frame) + " (poses.tool / poses.frame), but " + args.cell +
+                         " names " + (cell.tool_name.empty() ? std::string("no tool") : "tool " + cell.tool_name) +
+                         " and " + (cell.frame_name.empty() ? std::string("no user_frame") : "user_frame " + cell.frame_name) +
+                         ": give the cell the same tool and user_frame (with their values) to check these poses");
+    for (DatasetSample& s : dataset.samples) s.T_BE = cell.T_frame * s.T_BE * cell.T_tool.inverse();
+    dataset.pose_tool.clear();
+    dataset.pose_frame.clear();
+  }
   if (!args.calibration.empty()) {
     // A previous calibration is a better nominal than the cell's.
     const CalibrationResult previous = readResult(args.calibration);
@@ -72,12 +91,34 @@ int runCheck(const CheckArgs& args) {
                          toString(cell.setup));
     cell.T_nominal = previous.transform.rigidPart();
     cell.sphere_center = previous.sphere_center;
+    // A calibration relative to a TCP / user frame becomes the flange's / base's with the
+    // cell's values of the same tool and frame.
+    if (!previous.pose_tool.empty() || !previous.pose_frame.empty()) {
+      if (previous.pose_tool != cell.tool_name || previous.pose_frame != cell.frame_name)
+        throw InvalidInput(args.calibration + ": the calibration is relative to the " + poseToolName(previous.pose_tool) +
+                           " in the " + poseFrameName(previous.pose_frame) + " (pose_tool / pose_frame), but " +
+                           args.cell + " names " +
+                           (cell.tool_name.empty() ? std::string("no tool") : "tool " + cell.tool_name) + " and " +
+                           (cell.frame_name.empty() ? std::string("no user_frame") : "user_frame " + cell.frame_name));
+      if (cell.setup == Setup::EyeToHand) {
+        cell.T_nominal = cell.T_frame * cell.T_nominal;
+        cell.sphere_center = cell.T_tool * cell.sphere_center;
+      } else {
+        cell.T_nominal = cell.T_tool * cell.T_nominal;
+        cell.sphere_center = cell.T_frame * cell.sphere_center;
+      }
+    }
   }
   const PoseSetCheck c = checkPoseSet(cell, dataset, args.options);
   const double R = dataset.sphere_radius;
   std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", "
             << c.poses.size() << " calibrate poses, sphere centre "
             << (c.estimate_center ? "estimated" : "given") << "), cell " << printable(args.cell) << ":\n";
+  if (!cell.tool_name.empty() || !cell.frame_name.empty())
+    std::cout << "  poses: converted to the flange in the base with the cell's "
+              << (cell.tool_name.empty() ? std::string("") : "tool " + cell.tool_name)
+              << (cell.tool_name.empty() || cell.frame_name.empty() ? "" : " and ")
+              << (cell.frame_name.empty() ? std::string("") : "user_frame " + cell.frame_name) << '\n';
   std::cout << "  in view: " << c.usable << " of " << c.poses.size() << " poses\n";
   if (c.visibility_checked)
     std::cout << "  receiver visibility: " << c.shadowed << " of " << c.poses.size()
@@ -130,6 +171,8 @@ const CommandRegistrar kRegistrar{
           "degenerate (calibrate would refuse it, same words on stderr); 1 internal failure.\n"
           "Without --cell: what the poses alone determine (rotation spread per axis, flange\n"
           "position spread, repeated poses, the degenerate patterns calibrate refuses).\n"
+          "Poses of a TCP in a user frame (manifest poses.tool / poses.frame) are named so; with\n"
+          "--cell, the cell's tool and user_frame must name them and convert them to the flange.\n"
           "Example: spherecal check cell/dataset.yaml --cell cell.yaml --max-error 0.05\n"
           "         spherecal check cell/dataset.yaml\n"
           "         spherecal check week2/dataset.yaml --cell cell.yaml --calibration week1.result.yaml");

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <string>
 
+#include "spherecal/error.h"
+
 namespace spherecal::cli {
 namespace {
 
@@ -20,6 +22,19 @@ void printStats(std::ostream& out, const char* name, const ResidualStats& s) {
 }
 
 }  // namespace
+
+std::string poseToolName(const std::string& tool) { return tool.empty() ? "flange" : "TCP of " + tool; }
+std::string poseFrameName(const std::string& frame) { return frame.empty() ? "base" : frame; }
+
+void requireSameFrames(const CalibrationResult& r, const Dataset& d, const std::string& calibration,
+                       const std::string& manifest) {
+  if (r.pose_tool == d.pose_tool && r.pose_frame == d.pose_frame) return;
+  throw InvalidInput(calibration + ": the calibration is relative to the " + poseToolName(r.pose_tool) + " in the " +
+                     poseFrameName(r.pose_frame) + " (pose_tool / pose_frame), but " + manifest +
+                     "'s poses are the " + poseToolName(d.pose_tool) + " in the " + poseFrameName(d.pose_frame) +
+                     " (poses.tool / poses.frame): import both with the same tool and frame (docs/import.md, "
+                     "\"Frames\")");
+}
 
 void printSummary(std::ostream& out, const CalibrationResult& r) {
   out << "method " << r.method << ", " << toString(r.setup) << ", transform scanner -> "

@@ -20,6 +20,7 @@ struct VerifyArgs {
 int runVerify(const VerifyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
+  requireSameFrames(calibration, dataset, args.calibration, args.manifest);
   CalibrationOptions options;
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
@@ -29,7 +30,11 @@ int runVerify(const VerifyArgs& args) {
   reporter.done();
   result.dataset = args.manifest;
   if (!args.output.empty()) writeResult(result, args.output);
-  std::cout << "calibration " << args.calibration << " on " << args.manifest << ":\n";
+  std::cout << "calibration " << args.calibration << " on " << args.manifest;
+  if (!calibration.pose_tool.empty() || !calibration.pose_frame.empty())
+    std::cout << " (scanner -> " << transformParentName(calibration) << ", sphere centre in "
+              << sphereCenterFrameName(calibration) << ")";
+  std::cout << ":\n";
   const ResidualStats& s = *result.verify;
   std::cout << "  " << s.count << " samples evaluated, rms " << s.rms << "  mean " << s.mean
             << "  max " << s.max << " mm\n";

@@ -30,6 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
+using ::testing::Not;
 using test::runCli;
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -165,6 +166,16 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
   return s;
 }
 
+/// The cell's profiles and its poses as a Fanuc listing of the TCP of UTOOL 4 in UFRAME 2, in
+/// `dir`: the import arguments after `-o DIR` (eye-to-hand, R 15).
+std::string writeTcpInUframe2(const Cell& cell, const CellFrames& f, const test::TempDir& dir) {
+  cell.writeProfiles(dir, "yml");
+  const std::string ls = replaceAll(vendor::formatFanucLs(f.targets(cell, PoseConvention::Fanuc), "CALIB"),
+                                    "UF : 0, UT : 0", "UF : 2, UT : 4");
+  const fs::path poses = dir.write("calib.ls", ls);
+  return " --poses " + q(poses) + " --setup eye-to-hand --radius 15 " + q(dir / "profiles");
+}
+
 TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceGiven) {
   // Fanuc positions of the TCP of UTOOL 4 in UFRAME 2: kept, the eye-to-hand calibration is
   // the scanner in UFRAME 2 and the sphere centre in the TCP frame; with --tool and
@@ -172,11 +183,7 @@ TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceG
   const Cell cell(11);
   const CellFrames f;
   test::TempDir dir;
-  cell.writeProfiles(dir, "yml");
-  const std::string ls = replaceAll(vendor::formatFanucLs(f.targets(cell, PoseConvention::Fanuc), "CALIB"),
-                                    "UF : 0, UT : 0", "UF : 2, UT : 4");
-  const fs::path poses = dir.write("calib.ls", ls);
-  const std::string common = " --poses " + q(poses) + " --setup eye-to-hand --radius 15 " + q(dir / "profiles");
+  const std::string common = writeTcpInUframe2(cell, f, dir);
   const auto kept = runCli("import -q -o " + q(dir / "tcp") + common);
   ASSERT_EQ(kept.exit_code, 0) << kept.err;
   EXPECT_THAT(kept.out, HasSubstr("frames UTOOL 4 / UFRAME 2: 12 positions (P[1], P[2], P[3], P[4], ... P[12])"));
@@ -222,6 +229,56 @@ TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceG
   EXPECT_LE((T_BC_a.translation() - T_BC_b.translation()).norm(), pose_tol);
   EXPECT_LE((T_BC_a.linear() - T_BC_b.linear()).cwiseAbs().maxCoeff(), pose_tol / kLever);
   EXPECT_LE((f.tool * a.sphere_center - b.sphere_center).norm(), pose_tol);
+}
+
+TEST(CliImport, ApplyVerifyCheckAndReportNameTheTcpAndUserFrame) {
+  // Issue 29: a result relative to the TCP of UTOOL 4 in UFRAME 2 is named so by every command
+  // that shows it, and is refused on poses of another frame.
+  const Cell cell(11);
+  const CellFrames f;
+  test::TempDir dir;
+  const std::string common = writeTcpInUframe2(cell, f, dir);
+  ASSERT_EQ(runCli("import -q -o " + q(dir / "tcp") + common).exit_code, 0);
+  ASSERT_EQ(runCli("import -q -o " + q(dir / "flange") + common + " --tool " +
+                   CellFrames::values(f.tool, PoseConvention::Fanuc) + " --user-frame " +
+                   CellFrames::values(f.user, PoseConvention::Fanuc))
+                .exit_code,
+            0);
+  const fs::path tcp = dir / "tcp" / "dataset.yaml", flange = dir / "flange" / "dataset.yaml";
+  ASSERT_EQ(runCli("calibrate -q --no-loo " + q(tcp) + " -o " + q(dir / "tcp.yaml")).exit_code, 0);
+
+  const auto apply = runCli("apply -q " + q(dir / "tcp.yaml") + " " + q(tcp) + " -o " + q(dir / "tcp.pcd"));
+  ASSERT_EQ(apply.exit_code, 0) << apply.err;
+  EXPECT_THAT(apply.out, HasSubstr("profiles, TCP of UTOOL 4 frame, mm"));
+  const auto verify = runCli("verify -q " + q(dir / "tcp.yaml") + " " + q(tcp));
+  ASSERT_EQ(verify.exit_code, 0) << verify.err;
+  EXPECT_THAT(verify.out, HasSubstr("(scanner -> UFRAME 2, sphere centre in TCP of UTOOL 4):"));
+  // A calibration relative to the TCP does not map flange poses (nor the reverse).
+  for (const std::string& cmd : {"apply -q " + q(dir / "tcp.yaml") + " " + q(flange) + " -o " + q(dir / "bad.pcd"),
+                                 "verify -q " + q(dir / "tcp.yaml") + " " + q(flange)}) {
+    SCOPED_TRACE(cmd);
+    const auto bad = runCli(cmd);
+    EXPECT_EQ(bad.exit_code, 2);
+    EXPECT_THAT(bad.err, HasSubstr("tcp.yaml: the calibration is relative to the TCP of UTOOL 4 in the UFRAME 2 "
+                                   "(pose_tool / pose_frame), but "));
+    EXPECT_THAT(bad.err, HasSubstr("'s poses are the flange in the base (poses.tool / poses.frame)"));
+    EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+    EXPECT_FALSE(fs::exists(dir / "bad.pcd"));
+  }
+  const auto check = runCli("check " + q(tcp));
+  EXPECT_THAT(check.out, HasSubstr("poses: the TCP of UTOOL 4 in the UFRAME 2 (the manifest's poses.tool / poses.frame)"));
+  EXPECT_THAT(check.out, HasSubstr("about the principal axes of the TCP of UTOOL 4 frame"));
+  EXPECT_THAT(check.out, HasSubstr("TCP of UTOOL 4 position spread"));
+  EXPECT_THAT(check.out, Not(HasSubstr("flange")));
+  const auto report = runCli("report -q " + q(dir / "tcp.yaml") + " --dataset " + q(tcp) + " -o " + q(dir / "tcp.html"));
+  ASSERT_EQ(report.exit_code, 0) << report.err;
+  const std::string html = test::readText(dir / "tcp.html");
+  EXPECT_THAT(html, HasSubstr("scanner &rarr; UFRAME 2 (T_BC)"));
+  EXPECT_THAT(html, HasSubstr("sphere centre p_E in TCP of UTOOL 4 (mm)"));
+  EXPECT_THAT(html, HasSubstr("Sphere centres in UFRAME 2"));
+  EXPECT_THAT(html, HasSubstr("TCP of UTOOL 4 orientation spread (RMS about UFRAME 2 x, y, z"));
+  EXPECT_THAT(html, HasSubstr("UFRAME 2 x (mm)"));
+  EXPECT_THAT(html, Not(HasSubstr("robot base frame")));
 }
 
 TEST(CliImport, KukaFramesFromConfigDatAreRemoved) {

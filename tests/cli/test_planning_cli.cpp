@@ -3,6 +3,8 @@
 // no partial output.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include "spherecal/io/dataset.h"
@@ -74,6 +76,72 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_EQ(weak.exit_code, 4) << weak.out << weak.err;
   EXPECT_NE(weak.out.find("verdict: usable but weak"), std::string::npos) << weak.out;
   EXPECT_NE(weak.out.find("exceeds 0.001 mm"), std::string::npos) << weak.out;
+}
+
+// Issue 29: plan writes its program with the cell's tool and user frame; import reads it back
+// (the frames kept, or removed with their values) to the planned flange poses, and check
+// converts kept frames with the cell's values.
+TEST_F(PlanCheckCli, ProgramInTheCellsToolAndUserFrameRoundTripsThroughImport) {
+  std::string text = test::readText(cell_path);
+  text += "tool: {name: UTOOL 4, pose: [1.5, -2, 182, 0, 0, 90]}\n"
+          "user_frame: {name: UFRAME 1, pose: [500, -200, 30, 5, -3, 30]}\n";
+  const fs::path framed = dir.path() / "framed.yaml";
+  std::ofstream(framed) << text;
+  const fs::path out = dir.path() / "plan";
+  const test::CliRun plan = runCli("plan " + q(framed) + " -o " + q(out) + " --seed 3 --poses 12 --candidates 400");
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find("program: the moves are the TCP of UTOOL 4 in UFRAME 1"), std::string::npos) << plan.out;
+  const std::string ls = test::readText(out / "plan.ls");
+  EXPECT_NE(ls.find("UFRAME_NUM=1 ;"), std::string::npos) << ls;
+  EXPECT_NE(ls.find("UTOOL_NUM=4 ;"), std::string::npos) << ls;
+  EXPECT_NE(ls.find("! TCP of UTOOL 4 in UFRAME 1 ;"), std::string::npos) << ls;
+  EXPECT_NE(ls.find("UF : 1, UT : 4,"), std::string::npos) << ls;
+  EXPECT_EQ(ls.find("UF : 0"), std::string::npos) << ls;
+  const Dataset planned = loadDataset(out / "dataset.yaml");
+  EXPECT_TRUE(planned.pose_tool.empty() && planned.pose_frame.empty());
+
+  const test::CliRun list = runCli("import --list-poses --poses " + q(out / "plan.ls"));
+  EXPECT_EQ(list.exit_code, 0) << list.err;
+  EXPECT_NE(list.out.find("frames UTOOL 4 / UFRAME 1: 12 positions"), std::string::npos) << list.out;
+  // Profiles to pair with (arcs of a 15 mm sphere; only the poses matter here).
+  for (int i = 0; i < 12; ++i) {
+    std::string csv = "x,z\n";
+    for (int k = 0; k < 40; ++k) {
+      const double a = 3.14159265358979323846 * (0.2 + 0.6 * k / 39.0);
+      csv += std::to_string(10 * std::cos(a)) + "," + std::to_string(100 - 10 * std::sin(a)) + "\n";
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "in/p%02d.csv", i);
+    fs::create_directories(dir.path() / "in");
+    std::ofstream(dir.path() / name) << csv;
+  }
+  const std::string common = " --poses " + q(out / "plan.ls") + " --setup eye-to-hand --radius 15 " + q(dir.path() / "in");
+  const test::CliRun removed = runCli("import -q -o " + q(dir.path() / "flange") + common +
+                                      " --tool 1.5,-2,182,0,0,90 --user-frame 500,-200,30,5,-3,30");
+  ASSERT_EQ(removed.exit_code, 0) << removed.err;
+  const Dataset back = loadDataset(dir.path() / "flange" / "dataset.yaml");
+  ASSERT_EQ(back.samples.size(), planned.samples.size());
+  // Fanuc's 3 decimals of mm and deg, the angles through the lever of the tool and frame
+  // (|t| < 3 m here).
+  const double kRound = 0.5e-3, kLever = 3000, kDeg = 3.14159265358979323846 / 180;
+  for (std::size_t i = 0; i < back.samples.size(); ++i)
+    EXPECT_LT((back.samples[i].T_BE.translation() - planned.samples[i].T_BE.translation()).norm(),
+              std::sqrt(3.0) * kRound + 3 * kRound * kDeg * kLever)
+        << i;
+  // Kept frames: check converts them with the cell's values (the same cell), and refuses a
+  // cell that does not name them.
+  ASSERT_EQ(runCli("import -q -o " + q(dir.path() / "tcp") + common).exit_code, 0);
+  const test::CliRun check = runCli("check -q " + q(dir.path() / "tcp" / "dataset.yaml") + " --cell " + q(framed));
+  EXPECT_NE(check.out.find("poses: converted to the flange in the base with the cell's tool UTOOL 4 and user_frame UFRAME 1"),
+            std::string::npos)
+      << check.out << check.err;
+  EXPECT_NE(check.out.find("in view: 12 of 12 poses"), std::string::npos) << check.out;
+  const test::CliRun unframed = runCli("check -q " + q(dir.path() / "tcp" / "dataset.yaml") + " --cell " + q(cell_path));
+  EXPECT_EQ(unframed.exit_code, 2);
+  EXPECT_NE(unframed.err.find("the poses are the TCP of UTOOL 4 in the UFRAME 1 (poses.tool / poses.frame), but "),
+            std::string::npos)
+      << unframed.err;
+  EXPECT_EQ(test::lineCount(unframed.err), 1) << unframed.err;
 }
 
 TEST_F(PlanCheckCli, DegenerateSetExitsTwoWithTheSolversWordsOnOneLine) {

@@ -49,6 +49,14 @@ constexpr std::size_t kFewSamples = 12;
 constexpr double kMinRotationSpreadDeg = 5.0;  // RMS about an axis, for a well-posed solve
 
 std::string parentFrame(const CalibrationResult& r) { return transformParentName(r); }
+/// What the poses are of and in (the result's pose_tool / pose_frame): "flange" or "TCP of
+/// UTOOL 4"; "base" or "UFRAME 1".
+std::string poseTool(const CalibrationResult& r) { return r.pose_tool.empty() ? "flange" : "TCP of " + r.pose_tool; }
+std::string poseFrame(const CalibrationResult& r) { return r.pose_frame.empty() ? "base" : r.pose_frame; }
+std::string capitalised(std::string s) {
+  if (!s.empty() && s[0] >= 'a' && s[0] <= 'z') s[0] = static_cast<char>(s[0] - 'a' + 'A');
+  return s;
+}
 
 std::optional<double> sphereRadius(const CalibrationResult& r, const Dataset* ds) {
   if (r.sphere_radius) return r.sphere_radius;
@@ -136,8 +144,9 @@ std::vector<Warning> warnings(const CalibrationResult& r, const Dataset* ds, std
   if (ds && ds->samples.size() >= 3) {
     const Eigen::Vector3d spread = rotationSpreadDeg(*ds);
     if (spread.minCoeff() < kMinRotationSpreadDeg)
-      w.push_back({false, "The flange orientations vary little about one axis (RMS spread " + vec3(spread, "%.1f") +
-                              " deg about base x, y, z): the rotation about it is weakly determined."});
+      w.push_back({false, "The " + htmlEscape(poseTool(r)) + " orientations vary little about one axis (RMS spread " +
+                              vec3(spread, "%.1f") + " deg about " + htmlEscape(poseFrame(r)) +
+                              " x, y, z): the rotation about it is weakly determined."});
   }
   if (views) {
     std::size_t failed = 0;
@@ -200,7 +209,9 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
                                                ", " + fmtNum(q.z(), "%.6f"));
   h += eulerHtml(r, ds, rigid.linear());
   if (r.sigma_rotation_deg) h += row("σ rotation (deg, about " + parentFrame(r) + " x, y, z)", vec3(*r.sigma_rotation_deg, "%.5f"));
-  h += row(std::string("sphere centre ") + (r.setup == Setup::EyeToHand ? "p_E" : "p_B") + " (mm)",
+  h += row(std::string("sphere centre ") + (r.setup == Setup::EyeToHand ? "p_E" : "p_B") +
+               (r.pose_tool.empty() && r.pose_frame.empty() ? std::string() : " in " + htmlEscape(sphereCenterFrameName(r))) +
+               " (mm)",
            vec3(r.sphere_center) + (r.sphere_center_estimated ? " (estimated)" : " (given)"));
   if (r.sigma_sphere_center_mm && r.sphere_center_estimated)
     h += row("σ sphere centre (mm)", vec3(*r.sigma_sphere_center_mm));
@@ -308,18 +319,20 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   const AlignedVector<CoveragePoint> cov = coverage(r, ds, &glyph);
   const bool glyphs = ds != nullptr;
   if (!cov.empty()) {
-    const std::string what = r.setup == Setup::EyeToHand ? "Sphere centres in the robot base frame" : "Scanner positions in the robot base frame";
+    const std::string in_frame = r.pose_frame.empty() ? std::string("the robot base frame") : htmlEscape(r.pose_frame);
+    const std::string what = r.setup == Setup::EyeToHand ? "Sphere centres in " + in_frame : "Scanner positions in " + in_frame;
     const std::string glyph_text =
         glyphs ? std::string("; grey strokes (") + fmtNum(glyph, "%.0f") + " mm): the " +
-                     (r.setup == Setup::EyeToHand ? "flange z axis" : "scanner z axis (viewing direction)")
+                     (r.setup == Setup::EyeToHand ? htmlEscape(poseTool(r)) + " z axis" : "scanner z axis (viewing direction)")
                : " (give " + hint + " to see the orientations)";
     b += "<div class=\"grid\">\n";
-    b += page.plot("plot-coverage-xy", projectionSpec(cov, 0, 1, glyphs).dump(), what + ", top view (x, y)" + glyph_text + ".");
-    b += page.plot("plot-coverage-xz", projectionSpec(cov, 0, 2, glyphs).dump(), what + ", front view (x, z), mm.");
-    b += page.plot("plot-coverage-yz", projectionSpec(cov, 1, 2, glyphs).dump(), what + ", side view (y, z), mm.");
+    b += page.plot("plot-coverage-xy", projectionSpec(cov, 0, 1, glyphs, poseFrame(r)).dump(), what + ", top view (x, y)" + glyph_text + ".");
+    b += page.plot("plot-coverage-xz", projectionSpec(cov, 0, 2, glyphs, poseFrame(r)).dump(), what + ", front view (x, z), mm.");
+    b += page.plot("plot-coverage-yz", projectionSpec(cov, 1, 2, glyphs, poseFrame(r)).dump(), what + ", side view (y, z), mm.");
     b += "</div>\n";
     if (ds && ds->samples.size() >= 3)
-      b += "<p class=\"note\">Flange orientation spread (RMS about base x, y, z, relative to the mean): " +
+      b += "<p class=\"note\">" + htmlEscape(capitalised(poseTool(r))) + " orientation spread (RMS about " +
+           htmlEscape(poseFrame(r)) + " x, y, z, relative to the mean): " +
            vec3(rotationSpreadDeg(*ds), "%.1f") + " deg.</p>\n";
   } else {
     b += "<p class=\"note\">Eye-in-hand: the positions need the robot poses: give " + hint + ".</p>\n";

@@ -48,6 +48,8 @@ struct CoveragePoint {
 /// The coverage points; `glyph`: the length of the orientation glyphs (mm).
 AlignedVector<CoveragePoint> coverage(const CalibrationResult& r, const Dataset* ds, double* glyph);
 /// One projection (base axes `a`, `b`) of the coverage points.
-json projectionSpec(const AlignedVector<CoveragePoint>& pts, int a, int b, bool glyphs);
+/// `frame` names the axes' frame: "base", or the user frame the poses are in ("UFRAME 1").
+json projectionSpec(const AlignedVector<CoveragePoint>& pts, int a, int b, bool glyphs,
+                    const std::string& frame = "base");
 
 }  // namespace spherecal::detail

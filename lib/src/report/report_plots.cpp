@@ -209,7 +209,7 @@ AlignedVector<CoveragePoint> coverage(const CalibrationResult& r, const Dataset*
   return pts;
 }
 
-json projectionSpec(const AlignedVector<CoveragePoint>& pts, int a, int b, bool glyphs) {
+json projectionSpec(const AlignedVector<CoveragePoint>& pts, int a, int b, bool glyphs, const std::string& frame) {
   static const char* const kName[] = {"x", "y", "z"};
   double lo_a = 1e300, hi_a = -1e300, lo_b = 1e300, hi_b = -1e300;
   json rows = json::array();
@@ -230,8 +230,8 @@ json projectionSpec(const AlignedVector<CoveragePoint>& pts, int a, int b, bool 
   spec["data"] = {{{"name", "poses"}, {"values", rows}}};
   spec["scales"] = {linearScale("a", json{ca - h, ca + h}, "width", false, false),
                     linearScale("b", json{cb - h, cb + h}, "height", false, false), statusScale()};
-  spec["axes"] = {axis("bottom", "a", std::string("base ") + kName[a] + " (mm)", true),
-                  axis("left", "b", std::string("base ") + kName[b] + " (mm)", true)};
+  spec["axes"] = {axis("bottom", "a", frame + " " + kName[a] + " (mm)", true),
+                  axis("left", "b", frame + " " + kName[b] + " (mm)", true)};
   for (json& ax : spec["axes"]) ax["tickCount"] = 5;
   json marks = json::array();
   if (glyphs)
