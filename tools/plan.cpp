@@ -83,6 +83,8 @@ const CommandRegistrar kRegistrar{
           "(whole, via a temporary folder): poses.csv in the cell's convention, dataset.yaml ready\n"
           "for `calibrate` once scans/NNN.pcd exist, the robot program (plan.ls, Plan.mod or\n"
           "plan.src + plan_poses.dat) and prediction.yaml. Deterministic for a seed.\n"
+          "With the cell's `tool` / `user_frame` the program's moves are the TCP of that tool in\n"
+          "that frame (its comments say so; import reads them back to the flange poses).\n"
           "Example: spherecal plan cell.yaml -o plan-1 --seed 1 --poses 20");
       app.add_option("cell", args->cell, "cell file (docs/planning.md)")->required();
       app.add_option("-o,--output", args->output, "output folder (must not exist or be empty)")->required();

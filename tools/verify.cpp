@@ -51,6 +51,8 @@ const CommandRegistrar kRegistrar{
           "Every sample of MANIFEST (whatever its role) is fitted and its residual e_i\n"
           "(formats.md) computed with the given calibration. The sphere centre is the\n"
           "manifest's sphere.center when given, else the calibration's. Lengths in mm.\n"
+          "A calibration relative to a TCP / user frame (pose_tool / pose_frame) needs a manifest\n"
+          "whose poses are in the same (poses.tool / poses.frame).\n"
           "Example: spherecal verify cell.result.yaml week2/dataset.yaml");
       app.add_option("calibration", args->calibration, "calibration result YAML")
           ->required();
