@@ -108,7 +108,7 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
 }
 
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-               HandEyeSolution& sol) {
+               HandEyeSolution& sol, bool predict_only) {
   const int n = static_cast<int>(obs.size());
   const bool estimate_p = !opt.sphere_center.has_value();
   const std::vector<char> all(static_cast<std::size_t>(n), 1);
@@ -142,6 +142,7 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
     sol.residuals.push_back(e);
     const bool in = f.inlier[static_cast<std::size_t>(i)];
     sol.weights.push_back(in ? 1.0 : 0.0);
+    if (predict_only) continue;
     const double s_i = f.s[static_cast<std::size_t>(i)];
     sol.thresholds_mm.push_back(s_i > 0 ? gate * e / s_i : std::numeric_limits<double>::quiet_NaN());
     if (in) {
@@ -153,6 +154,7 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
                             " mm (whitened " + fmt(s, 2) + " > gate " + fmt(gate, 2) + ")");
     }
   }
+  if (predict_only) return;
   // Covariance and observability at the solution (plain least squares on the inliers).
   Mat9 H;
   Vec9 g;

@@ -35,7 +35,7 @@ void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandE
     HandEyeSolution s;
     try {
       if (opt.method == HandEyeMethod::Best)
-        solveBest(fold, fold_options, s);
+        solveBest(fold, fold_options, s, true);  // predicts only
       else
         solvePaper(fold, fold_options, s);
     } catch (const DegenerateData&) {

@@ -79,12 +79,17 @@ inline Eigen::Matrix3d robotErrorGain(Setup setup, const Eigen::Matrix3d& W, con
 
 namespace spherecal::detail {
 
-/// solveHandEye with `method` and no leave-one-out (hand_eye_models.cpp).
+/// solveHandEye with `method` and no leave-one-out (hand_eye_models.cpp). `predict_only` (a
+/// leave-one-out fold): the same transform, sphere centre, sides and weights bit for bit,
+/// without what only a reported solution needs (solveBest's predict_only).
 HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt,
-                                HandEyeMethod method);
-/// One model on `obs`, the rigid family starting from `rigid` (solved here when null).
+                                HandEyeMethod method, bool predict_only = false);
+/// One model on `obs`, the rigid family starting from `rigid` (solved here when null); the
+/// affine model takes `rigid`'s automatic sides (method best's on the same `obs` and `opt`)
+/// instead of choosing them again. `predict_only`: as solveWithMethod.
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                                HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid);
+                                HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
+                                bool predict_only = false);
 /// formats.md's e_i of a held-out sample under a model's solution (d from its R_eff).
 double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held);
 

@@ -13,7 +13,7 @@ namespace spherecal {
 
 using detail::fmt;
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
 HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>& given_obs,
@@ -37,8 +37,12 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   for (HandEyeModel m : models) {
     HandEyeModelScore sc;
     sc.model = m;
+    // rigid+scale's covariance matters only when it is chosen (then it is solved again with
+    // it, below, to the same bits); rigid+radius needs its own for the radius check.
+    HandEyeOptions model_options = options;
+    if (m == HandEyeModel::RigidScale && !fixed) model_options.covariance = false;
     try {
-      full.push_back(detail::solveModel(obs, options, m, mopt, &rigid));
+      full.push_back(detail::solveModel(obs, model_options, m, mopt, &rigid));
       sc.available = true;
     } catch (const DegenerateData& e) {
       if (fixed && m == *fixed) throw DegenerateData(toString(m) + ": " + e.what());
@@ -57,7 +61,7 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   // solve per fold is shared by the rigid family.
   const std::size_t n = obs.size();
   if (options.leave_one_out && n >= 2) {
-    for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kNaN);
+    for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kMissing);
     AlignedVector<HandEyeObservation> fold;
     HandEyeOptions fold_options = options;
     fold_options.covariance = false;  // a fold only predicts
@@ -67,7 +71,7 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
         if (j != k) fold.push_back(obs[j]);
       std::optional<HandEyeSolution> fold_rigid;
       try {
-        fold_rigid = detail::solveWithMethod(fold, fold_options, HandEyeMethod::Best);
+        fold_rigid = detail::solveWithMethod(fold, fold_options, HandEyeMethod::Best, true);
       } catch (const DegenerateData&) {
       }
       for (std::size_t mi = 0; mi < models.size(); ++mi) {
@@ -81,7 +85,7 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
           HandEyeModelOptions fold_mopt = mopt;
           fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
           const HandEyeModelSolution s =
-              detail::solveModel(fold, fold_options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr);
+              detail::solveModel(fold, fold_options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr, true);
           HandEyeObservation held = obs[k];
           held.side = full[mi].solution.sides.at(k);
           const double e = detail::predictHeldOut(options, s, held);
@@ -149,6 +153,8 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
       if (wins) chosen = mi;
     }
   }
+  if (models[chosen] == HandEyeModel::RigidScale && !fixed && options.covariance && scores[chosen].available)
+    full[chosen] = detail::solveModel(obs, options, models[chosen], mopt, &rigid);
   if (!scores[chosen].available && !full[chosen].solution.residuals.empty()) scores[chosen].available = true;
   HandEyeModelSolution out = full[chosen];
   scores[chosen].chosen = true;

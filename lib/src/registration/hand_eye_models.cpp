@@ -36,6 +36,7 @@
 #include <sstream>
 
 #include "hand_eye_math.h"
+#include "hand_eye_solver.h"
 #include "spherecal/error.h"
 #include "spherecal/registration/observation.h"  // covarianceWithSide
 
@@ -244,7 +245,7 @@ void checkRadius(const ExtProblem& pb, const std::vector<char>& mask, double rad
 /// chi-square gate on this model's whitened residuals until the inlier set is stable.
 HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                    HandEyeModel model, const HandEyeModelOptions& mopt,
-                                   const HandEyeSolution& rigid) {
+                                   const HandEyeSolution& rigid, bool predict_only) {
   const std::size_t n = obs.size();
   if (model == HandEyeModel::RigidRadius)
     for (std::size_t i = 0; i < n; ++i)
@@ -296,6 +297,19 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   sol.iterations = iterations;
   sol.robust_scale = scale;
   sol.notes = rigid.notes;
+  const int extra = pb.k - extraCount(model);
+  const bool check_radius =
+      model == HandEyeModel::RigidRadius && std::isfinite(mopt.max_radius_sigma_rel);
+  if (predict_only && !opt.covariance && !check_radius) {
+    // A fold predicts with the transform, centre and R_eff alone.
+    if (model == HandEyeModel::RigidRadius) {
+      out.sphere_radius_effective = x.radius;
+      out.sigma_sphere_radius_effective = kNaN;
+    } else {
+      out.scanner_scale = Eigen::Vector2d(x.sx, x.sz);
+    }
+    return out;
+  }
   const double gate = opt.outlier_gate * scale;
   for (std::size_t i = 0; i < n; ++i) {
     const double e = (x.R * centreOf(pb, i, x) + x.t - targetOf(pb, i, x)).norm();
@@ -314,8 +328,6 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   const int m = static_cast<int>(std::count(mask.begin(), mask.end(), 1));
   const int dof = 3 * m - pb.k;
   Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.k, pb.k, kNaN);
-  const bool check_radius =
-      model == HandEyeModel::RigidRadius && std::isfinite(mopt.max_radius_sigma_rel);
   if (dof > 0 && (opt.covariance || check_radius)) {
     // As the rigid solve: s^2 (J^T J)^-1, or the residuals' excess as smooth robot error.
     detail::CovarianceInput in;
@@ -344,7 +356,6 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
     sol.sigma_translation_mm = Eigen::Vector3d(sd.segment<3>(3));
     if (pb.estimate_p) sol.sigma_sphere_center_mm = Eigen::Vector3d(sd.segment<3>(6));
   }
-  const int extra = pb.k - extraCount(model);
   if (model == HandEyeModel::RigidRadius) {
     const double sigma = dof > 0 ? std::sqrt(std::max(0.0, cov(extra, extra))) : kNaN;
     if (check_radius) checkRadius(pb, mask, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
@@ -363,24 +374,51 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
 
 namespace detail {
 
-HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt, HandEyeMethod method) {
+HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt, HandEyeMethod method,
+                                bool predict_only) {
   opt.method = method;
   opt.leave_one_out = false;
-  return solveHandEye(obs, opt);
+  if (!predict_only || method != HandEyeMethod::Best) return solveHandEye(obs, opt);
+  // solveHandEye's path for method best, with solveBest's predict_only.
+  validate(obs, opt);
+  HandEyeSolution sol;
+  const RobotNoiseEstimate noise = estimateRobotNoise(obs, opt);
+  const HandEyeOptions used = withRobotNoise(opt, noise);
+  const AlignedVector<HandEyeObservation> scaled = withNoiseModel(obs, noise);
+  solveBest(scaled, used, sol, true);
+  sol.robot_noise = noise;
+  return sol;
 }
 
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                              HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid) {
+                              HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
+                              bool predict_only) {
+  if (model == HandEyeModel::Affine && rigid) {
+    // solveHandEye's path for method paper, with best's sides: `rigid` was solved on these
+    // observations with these options, and solveBest's estimateRobotNoise / withNoiseModel are
+    // the identity under options whose noise is already estimated (withRobotNoise), so the
+    // sides chooseSides would give here are rigid's, bit for bit.
+    HandEyeOptions popt = opt;
+    popt.method = HandEyeMethod::Paper;
+    popt.leave_one_out = false;
+    validate(obs, popt);
+    HandEyeModelSolution out;
+    out.model = model;
+    solvePaper(obs, popt, out.solution, &rigid->sides);
+    return out;
+  }
   if (model == HandEyeModel::Affine || model == HandEyeModel::Rigid) {
     HandEyeModelSolution out;
     out.model = model;
     out.solution = model == HandEyeModel::Rigid && rigid
                        ? *rigid
-                       : solveWithMethod(obs, opt, model == HandEyeModel::Rigid ? HandEyeMethod::Best : HandEyeMethod::Paper);
+                       : solveWithMethod(obs, opt, model == HandEyeModel::Rigid ? HandEyeMethod::Best : HandEyeMethod::Paper,
+                                         predict_only);
     return out;
   }
-  if (rigid) return solveExtended(obs, opt, model, mopt, *rigid);
-  return solveExtended(obs, opt, model, mopt, solveWithMethod(obs, opt, HandEyeMethod::Best));
+  if (rigid) return solveExtended(obs, opt, model, mopt, *rigid, predict_only);
+  return solveExtended(obs, opt, model, mopt, solveWithMethod(obs, opt, HandEyeMethod::Best, predict_only),
+                       predict_only);
 }
 
 /// The held-out prediction of a model's solution: formats.md's e_i, d from R_eff.

@@ -14,7 +14,7 @@
 namespace spherecal::detail {
 
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                HandEyeSolution& sol) {
+                HandEyeSolution& sol, const std::vector<Side>* given_sides) {
   const int n = static_cast<int>(obs.size());
   const bool reweight = opt.method == HandEyeMethod::Paper;
   const std::string name = toString(opt.method);
@@ -31,7 +31,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     any_auto |= o.side == kSideAuto;
   }
   if (any_auto) {
-    sides = chooseSides(obs, opt).sides;
+    sides = given_sides ? *given_sides : chooseSides(obs, opt).sides;
     sol.notes.push_back("automatic sides chosen with the rigid robust solve (method best)");
   }
   const Problem pb = buildProblem(obs, sides, opt.setup, opt.robot_sigma);

@@ -102,10 +102,14 @@ struct SideChoice {
 
 /// Sides for kSideAuto observations (hand_eye_best.cpp).
 SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
+/// `predict_only` (a leave-one-out fold): only what a prediction needs (transform, sphere
+/// centre, sides, residuals, weights); no reasons, thresholds, condition number or covariance.
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-               HandEyeSolution& sol);
+               HandEyeSolution& sol, bool predict_only = false);
+/// `sides`: the automatic sides already chosen by solveBest on the same observations and
+/// options (chooseSides is deterministic: the same sides bit for bit); null: chosen here.
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                HandEyeSolution& sol);
+                HandEyeSolution& sol, const std::vector<Side>* sides = nullptr);
 void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                        HandEyeSolution& sol);
 
