@@ -174,6 +174,15 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
       const vendor::RobotProgram prog = vendor::readRobotProgram(out / f, fc.pc.format);
       ASSERT_EQ(prog.targets.size(), plan.poses.size());
       Eigen::Isometry3d T_tool = cell.T_tool, T_frame = cell.T_frame;
+      if (fc.pc.format == vendor::RobotProgramFormat::KukaDat) {
+        // plan_frames.dat holds them as a $config.dat does (import --config).
+        const vendor::RobotProgram frames =
+            vendor::readRobotProgram(out / "plan_frames.dat", fc.pc.format, PoseConvention::Quaternion, false);
+        EXPECT_TRUE(frames.targets.empty());
+        ASSERT_TRUE(frames.tool(fc.tool) && frames.frame(fc.frame));
+        EXPECT_LT((frames.tool(fc.tool)->pose.translation() - cell.T_tool.translation()).norm(), 1e-4);
+        EXPECT_LT(angleDeg(frames.frame(fc.frame)->pose.linear(), cell.T_frame.linear()), 1e-4);
+      }
       if (fc.pc.format == vendor::RobotProgramFormat::AbbRapid) {
         // The module declares the tool and work object: import removes them without options.
         ASSERT_TRUE(prog.tool(fc.tool) && prog.frame(fc.frame));

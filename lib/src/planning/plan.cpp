@@ -331,6 +331,29 @@ std::string formatKukaSrc(const AlignedVector<Eigen::Isometry3d>& poses, const s
   return formatKukaSrc(CellDescription{}, poses, module);
 }
 
+namespace {
+/// The cell's TOOL_DATA[n] / BASE_DATA[n] as a $config.dat holds them, for `import --config`.
+std::string formatKukaFrames(const CellDescription& cell) {
+  std::ostringstream o;
+  o << "&ACCESS RVP\n&REL 1\nDEFDAT  PLAN_FRAMES\n"
+    << ";The cell file's tool and base of plan.src / plan_poses.dat, as R1/System/$config.dat holds\n"
+    << ";them: for `spherecal import --poses plan_poses.dat --config plan_frames.dat` (the flange\n"
+    << ";poses again). Not for the controller: check its own $config.dat agrees.\n";
+  for (const bool is_tool : {true, false}) {
+    const std::string& name = is_tool ? cell.tool_name : cell.frame_name;
+    if (name.empty()) continue;
+    const vendor::RobotTarget t =
+        vendor::RobotTarget::fromPose(name, is_tool ? cell.T_tool : cell.T_frame, PoseConvention::Kuka);
+    char b[320];
+    std::snprintf(b, sizeof b, "%s={X %.4f,Y %.4f,Z %.4f,A %.5f,B %.5f,C %.5f}\n", name.c_str(), t.position.x(),
+                  t.position.y(), t.position.z(), t.rotation[0], t.rotation[1], t.rotation[2]);
+    o << (is_tool ? "DECL FRAME TOOL_DATA[16]\n" : "DECL FRAME BASE_DATA[32]\n") << b;
+  }
+  o << "ENDDAT\n";
+  return o.str();
+}
+}  // namespace
+
 std::string formatAbbProgram(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& module) {
   return formatAbbProgram(CellDescription{}, poses, module);
 }
@@ -377,6 +400,8 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
       writeFileAtomic(tmp / "plan.src", formatKukaSrc(cell, poses, "plan"));
       writeFileAtomic(tmp / "plan_poses.dat",
                       vendor::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), "plan_poses"));
+      if (!cell.tool_name.empty() || !cell.frame_name.empty())
+        writeFileAtomic(tmp / "plan_frames.dat", formatKukaFrames(cell));
     }
     writeFileAtomic(tmp / "prediction.yaml", predictionYaml(cell, plan));
     fs::create_directory(tmp / "scans");

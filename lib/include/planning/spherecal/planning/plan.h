@@ -48,7 +48,8 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
 
 /// Write DIR/poses.csv (cell.convention), DIR/dataset.yaml (ready for `calibrate` once
 /// DIR/scans/NNN.pcd exist), the robot program (DIR/plan.ls, DIR/Plan.mod or
-/// DIR/plan.src + DIR/plan.dat) and DIR/prediction.yaml. The folder is written under a
+/// DIR/plan.src + DIR/plan_poses.dat, + DIR/plan_frames.dat with the cell's KUKA tool / base)
+/// and DIR/prediction.yaml. The folder is written under a
 /// temporary name and renamed into place: never partial. An existing non-empty DIR is an
 /// error unless `force` (then replaced). \throws IoError, InvalidInput.
 void writePlan(const CellDescription& cell, const PosePlan& plan, const std::filesystem::path& dir,
