@@ -54,7 +54,7 @@ int runPlan(const PlanArgs& args) {
     std::cout << buf;
   }
   if (cell.program != "none" && (!cell.tool_name.empty() || !cell.frame_name.empty())) {
-    std::cout << "  program: the moves are the TCP of " << (cell.tool_name.empty() ? "the flange" : cell.tool_name)
+    std::cout << "  program: the moves are the " << (cell.tool_name.empty() ? "flange" : "TCP of " + cell.tool_name)
               << " in " << (cell.frame_name.empty() ? "the base" : cell.frame_name)
               << " (the cell's tool / user_frame; poses.csv and dataset.yaml stay flange in base)\n";
   }

@@ -206,6 +206,22 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
       }
     }
   }
+
+  // A user frame alone: the flange in that frame.
+  cell.program = "fanuc-ls";
+  cell.convention = PoseConvention::Fanuc;
+  cell.tool_name.clear();
+  cell.T_tool.setIdentity();
+  cell.frame_name = "UFRAME 3";
+  test::TempDir dir;
+  writePlan(cell, plan, dir.path() / "plan", false);
+  const std::string ls = test::readText(dir.path() / "plan" / "plan.ls");
+  EXPECT_NE(ls.find("! Flange in UFRAME 3 ;"), std::string::npos) << ls;
+  EXPECT_NE(ls.find("UF : 3, UT : 0,"), std::string::npos) << ls;
+  const std::vector<vendor::RobotTarget> t = vendor::readRobotTargets(dir.path() / "plan" / "plan.ls", vendor::RobotProgramFormat::FanucLs);
+  ASSERT_EQ(t.size(), plan.poses.size());
+  EXPECT_LT(((cell.T_frame * t[0].pose()).translation() - plan.poses[0].T_BE.translation()).norm(),
+            std::sqrt(3.0) * 0.5e-3 + 3 * 0.5e-3 * kPi / 180 * 3000);
 }
 
 TEST(PlanFolder, KukaSrcMovesThroughItsPositionsInOrder) {

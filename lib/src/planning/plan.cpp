@@ -275,7 +275,7 @@ std::string formatKukaSrc(const CellDescription& cell, const AlignedVector<Eigen
   } else {
     const std::string tool = cell.tool_name.empty() ? "$NULLFRAME" : cell.tool_name;
     const std::string base = cell.frame_name.empty() ? "$NULLFRAME" : cell.frame_name;
-    o << ";where the WAIT is). The positions are the TCP of " << (cell.tool_name.empty() ? "the flange" : tool)
+    o << ";where the WAIT is). The positions are the " << (cell.tool_name.empty() ? "flange" : "TCP of " + tool)
       << " in " << (cell.frame_name.empty() ? "the robot base" : base) << ",\n"
       << ";mm, deg, R = Rz(A) Ry(B) Rx(C), converted from the planned flange poses with the cell\n"
       << ";file's values of " << tool << " and " << base << ": check them against the controller's.\n"
