@@ -11,6 +11,7 @@
 #include "support/error_of.h"
 #include "support/hand_eye_synth.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/detail/fold_threads.h"
 #include "spherecal/registration/hand_eye_models.h"
 
 namespace spherecal {
@@ -106,6 +107,33 @@ TEST(HandEyeModels, RigidDataChoosesRigid) {
       EXPECT_EQ(s.scores.size(), 4u);
       EXPECT_FALSE(s.sphere_radius_effective.has_value());
     }
+}
+
+TEST(HandEyeModels, FoldsOnThreadsGiveTheSameFiguresBitForBit) {
+  // batch runs the folds of a dataset on its spare workers (issue 24): every fold's error,
+  // the means and the choice must not depend on the thread count.
+  for (unsigned seed : {1u, 2u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    SynthConfig cfg = baseConfig(Setup::EyeToHand);
+    cfg.scale_x = 1.004;
+    const SynthData data = makeHandEye(cfg, seed);
+    detail::setFoldThreads(1);
+    const HandEyeModelSolution one = solveHandEyeModels(data.obs, optionsFor(cfg));
+    detail::setFoldThreads(3);
+    const HandEyeModelSolution three = solveHandEyeModels(data.obs, optionsFor(cfg));
+    detail::setFoldThreads(1);
+    EXPECT_EQ(one.model, three.model);
+    ASSERT_EQ(one.scores.size(), three.scores.size());
+    for (std::size_t m = 0; m < one.scores.size(); ++m) {
+      ASSERT_EQ(one.scores[m].fold_errors.size(), three.scores[m].fold_errors.size());
+      for (std::size_t k = 0; k < one.scores[m].fold_errors.size(); ++k) {
+        const double a = one.scores[m].fold_errors[k], b = three.scores[m].fold_errors[k];
+        EXPECT_TRUE(a == b || (std::isnan(a) && std::isnan(b))) << "model " << m << " fold " << k;
+      }
+      EXPECT_EQ(one.scores[m].loo_mean, three.scores[m].loo_mean);
+      EXPECT_EQ(one.scores[m].loo_max, three.scores[m].loo_max);
+    }
+  }
 }
 
 TEST(HandEyeModels, AFixedModelIsKeptAndEveryModelIsStillScored) {

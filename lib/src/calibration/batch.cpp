@@ -21,6 +21,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/registration/detail/fold_threads.h"
 
 namespace spherecal {
 namespace fs = std::filesystem;
@@ -117,6 +118,13 @@ BatchReport runBatch(const std::vector<BatchDataset>& datasets, const fs::path& 
   const std::size_t n = datasets.size();
   unsigned jobs = options.jobs ? options.jobs : std::thread::hardware_concurrency();
   if (jobs == 0) jobs = 1;
+  // Fewer datasets than workers: the spare ones run the leave-one-out folds of each dataset
+  // (same figures: detail/fold_threads.h); restored on return.
+  struct FoldThreads {
+    unsigned saved = detail::foldThreads();
+    ~FoldThreads() { detail::setFoldThreads(saved); }
+  } fold_threads_guard;
+  if (n > 0 && jobs > n) detail::setFoldThreads(static_cast<unsigned>(jobs / n));
   if (jobs > n) jobs = static_cast<unsigned>(std::max<std::size_t>(n, 1));
 
   std::vector<std::optional<BatchRow>> rows(n);

@@ -1,20 +1,31 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The choice among the hand-eye models (issue 10): each model's honest leave-one-out on the
 // dataset itself, and the over-fitting guard. The models: hand_eye_models.cpp.
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <thread>
 
 #include "hand_eye_math.h"
 #include "hand_eye_solver.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/detail/fold_threads.h"
 #include "spherecal/registration/hand_eye_models.h"
 
 namespace spherecal {
 
 using detail::fmt;
 namespace {
-constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+std::atomic<unsigned> g_fold_threads{1};
 }  // namespace
+
+namespace detail {
+void setFoldThreads(unsigned threads) { g_fold_threads = threads ? threads : 1; }
+unsigned foldThreads() { return g_fold_threads; }
+}  // namespace detail
 
 HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>& given_obs,
                                         const HandEyeOptions& given, const HandEyeModelOptions& mopt) {
@@ -61,11 +72,10 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
   // solve per fold is shared by the rigid family.
   const std::size_t n = obs.size();
   if (options.leave_one_out && n >= 2) {
-    for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kMissing);
-    AlignedVector<HandEyeObservation> fold;
+    for (HandEyeModelScore& sc : scores) sc.fold_errors.assign(n, kNaN);
     HandEyeOptions fold_options = options;
     fold_options.covariance = false;  // a fold only predicts
-    for (std::size_t k = 0; k < n; ++k) {
+    auto runFold = [&](std::size_t k, AlignedVector<HandEyeObservation>& fold) {
       fold.clear();
       for (std::size_t j = 0; j < n; ++j)
         if (j != k) fold.push_back(obs[j]);
@@ -93,6 +103,32 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
         } catch (const DegenerateData&) {
         }
       }
+    };
+    const unsigned threads = static_cast<unsigned>(std::min<std::size_t>(detail::foldThreads(), n));
+    if (threads <= 1) {
+      AlignedVector<HandEyeObservation> fold;
+      for (std::size_t k = 0; k < n; ++k) runFold(k, fold);
+    } else {
+      // Folds on several threads, each into its own slot; an error other than a refused
+      // fold is rethrown for the lowest fold, as the serial loop would have.
+      std::vector<std::exception_ptr> errors(n);
+      std::atomic<std::size_t> next{0};
+      auto worker = [&] {
+        AlignedVector<HandEyeObservation> fold;
+        for (std::size_t k; (k = next.fetch_add(1)) < n;) {
+          try {
+            runFold(k, fold);
+          } catch (...) {
+            errors[k] = std::current_exception();
+          }
+        }
+      };
+      std::vector<std::thread> pool;
+      for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+      worker();
+      for (std::thread& t : pool) t.join();
+      for (const std::exception_ptr& e : errors)
+        if (e) std::rethrow_exception(e);
     }
     for (HandEyeModelScore& sc : scores) {
       double sum = 0, mx = 0;
