@@ -20,6 +20,12 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
   list(APPEND _targets spherecal_${room})
 endforeach()
 
+# scripts/build --cli builds with CMAKE_UNITY_BUILD (README command 1: the PCL headers are
+# parsed once per batch of files instead of once per file). A file whose file-local names
+# clash with a neighbour's is compiled alone.
+set_source_files_properties(src/registration/hand_eye_model_choice.cpp src/planning/plan.cpp src/report/report.cpp
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+
 target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
 # io reads rotations through geometry/so3.h (nearest rotation); geometry needs only core.
