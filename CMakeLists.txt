@@ -20,6 +20,10 @@ option(SPHERECAL_FUZZ "Build the libFuzzer targets of fuzz/ (clang; implies ASan
 set(SPHERECAL_FUZZ_SECONDS 10 CACHE STRING "How long each fuzz target runs as a ctest test")
 # The Python module (python/, `import spherecal`): on when Python 3's development files and
 # pybind11 are found (Debian: python3-dev, pybind11-dev); OFF skips it.
+# The library's rooms as unity builds (several .cpp per compiler run, the PCL headers parsed
+# once per batch): README command 1 (scripts/build --cli) and the sanitizer/fuzz build use it;
+# the default build keeps one file per run, so a missing include still fails somewhere.
+option(SPHERECAL_UNITY "Build the library's rooms as unity builds" OFF)
 option(SPHERECAL_PYTHON "Build the Python module (pybind11) when Python 3 and pybind11 are found" ON)
 
 if(SPHERECAL_SANITIZE)

@@ -17,12 +17,14 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   install(DIRECTORY include/${room}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   target_compile_features(spherecal_${room} PUBLIC cxx_std_17)
+  if(SPHERECAL_UNITY)
+    set_target_properties(spherecal_${room} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+  endif()
   list(APPEND _targets spherecal_${room})
 endforeach()
 
-# scripts/build --cli builds with CMAKE_UNITY_BUILD (README command 1: the PCL headers are
-# parsed once per batch of files instead of once per file). A file whose file-local names
-# clash with a neighbour's is compiled alone.
+# SPHERECAL_UNITY (top CMakeLists.txt): a file whose file-local names clash with a
+# neighbour's in one unity file is compiled alone.
 set_source_files_properties(src/registration/hand_eye_model_choice.cpp src/planning/plan.cpp src/report/report.cpp
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 

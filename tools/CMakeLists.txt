@@ -1,7 +1,6 @@
 file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(spherecal_cli ${_src})
-# Each subcommand's file registers itself through a file-local kRegistrar: not a unity build.
-set_target_properties(spherecal_cli PROPERTIES OUTPUT_NAME spherecal UNITY_BUILD OFF)
+set_target_properties(spherecal_cli PROPERTIES OUTPUT_NAME spherecal)
 target_link_libraries(spherecal_cli PRIVATE spherecal spherecal_sim spherecal_planning CLI11::CLI11 nlohmann_json::nlohmann_json)
 # Start-up (issue 24): the library's interface names every PCL component (embedders get PCL
 # whole), but the executable records only the shared libraries it calls into, so that it
