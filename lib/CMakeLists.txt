@@ -23,11 +23,6 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
   list(APPEND _targets spherecal_${room})
 endforeach()
 
-# SPHERECAL_UNITY (top CMakeLists.txt): a file whose file-local names clash with a
-# neighbour's in one unity file is compiled alone.
-set_source_files_properties(src/registration/hand_eye_model_choice.cpp src/planning/plan.cpp src/report/report.cpp
-                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
-
 target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
 # io reads rotations through geometry/so3.h (nearest rotation); geometry needs only core.

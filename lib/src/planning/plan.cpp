@@ -88,8 +88,8 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, doubl
   return out;
 }
 
-std::string num(double v) { return formatSignificant(v, 6); }
-std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, num); }
+std::string sig6(double v) { return formatSignificant(v, 6); }
+std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, sig6); }
 
 std::vector<vendor::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
                                            PoseConvention convention) {
@@ -106,8 +106,8 @@ std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
     << "# from the error model, with the cell's noise figures. Not a measurement.\n"
     << "spherecal_prediction: 1\nsetup: " << toString(cell.setup) << "\nunits: mm\nseed: " << plan.seed
     << "\nposes: " << plan.poses.size() << "\nestimate_center: " << (cell.estimate_center ? "true" : "false")
-    << "\nworking_volume_rms_mm: " << num(p.working_volume_rms_mm)
-    << "\ncondition_number: " << num(p.condition_number)
+    << "\nworking_volume_rms_mm: " << sig6(p.working_volume_rms_mm)
+    << "\ncondition_number: " << sig6(p.condition_number)
     << "\nsigma_rotation_deg: " << vec(p.sigma_rotation_deg) << "   # about the "
     << (cell.setup == Setup::EyeToHand ? "base" : "flange") << " axes"
     << "\nsigma_rotation_scanner_deg: " << vec(p.sigma_rotation_scanner_deg) << "   # about the scanner axes"
@@ -116,12 +116,12 @@ std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
     << "\ncandidates: {drawn: " << plan.candidates_drawn << ", feasible: " << plan.candidates_feasible << "}\n";
   if (!plan.random_rms_mm.empty())
     y << "random_sets: {count: " << plan.random_rms_mm.size() << ", working_volume_rms_mm: {p10: "
-      << num(sortedQuantile(plan.random_rms_mm, 0.1)) << ", median: " << num(sortedQuantile(plan.random_rms_mm, 0.5))
-      << ", p90: " << num(sortedQuantile(plan.random_rms_mm, 0.9))
+      << sig6(sortedQuantile(plan.random_rms_mm, 0.1)) << ", median: " << sig6(sortedQuantile(plan.random_rms_mm, 0.5))
+      << ", p90: " << sig6(sortedQuantile(plan.random_rms_mm, 0.9))
       << "}}   # random feasible sets of as many poses, same candidates\n";
   if (cell.scanner.receiver)
     y << "receiver: " << vec(*cell.scanner.receiver) << "   # scanner frame; every arc seen >= "
-      << num(cell.scanner.min_visible) << "\n";
+      << sig6(cell.scanner.min_visible) << "\n";
   else
     y << "receiver: none   # visibility not checked (the cell gives no scanner.receiver)\n";
   y << "samples:\n";
@@ -129,9 +129,9 @@ std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
     const PoseGeometry& g = plan.poses[i];
     char name[32];
     std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
-    y << "  - {scan: " << name << ", section_radius: " << num(g.section_radius)
-      << ", center_scanner: " << vec(g.center_scanner) << ", view_margin_mm: " << num(g.view_margin)
-      << ", incidence_deg: " << num(g.incidence_deg) << ", visible_fraction: " << num(g.visible_fraction)
+    y << "  - {scan: " << name << ", section_radius: " << sig6(g.section_radius)
+      << ", center_scanner: " << vec(g.center_scanner) << ", view_margin_mm: " << sig6(g.view_margin)
+      << ", incidence_deg: " << sig6(g.incidence_deg) << ", visible_fraction: " << sig6(g.visible_fraction)
       << ", arc_points: " << g.arc_points << ", tilt_deg: "
       << vec(Eigen::Vector3d(g.tilt_deg[0], g.tilt_deg[1], g.tilt_deg[2])) << "}\n";
   }

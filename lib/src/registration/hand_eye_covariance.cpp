@@ -212,9 +212,10 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   }
   const std::vector<double> scale = nonNegativeMoments(comp, r);
   const double sw = scale[0], se = scale[1], ss = head_kernel ? scale[2] : 0.0;
-  // The stated bow (HandEyeOptions::bow_curvature_sd) as the floor of the fitted scale: the
-  // data rarely see a bow (on paper-cell 5-8 % of its pattern is visible, the rest absorbed),
-  // so without it the common-mode part is carried only at the size the visible part shows.
+  // The stated bow (HandEyeOptions::bow_curvature_sd) as the floor of the fitted scale: most of
+  // the pattern is absorbed (9 % of its squared norm stays visible on HandEyeSync's cam0), so
+  // the fitted scale is noisy, and alone it left paper-cell's eye-in-hand cell at 1.30 / 1.44
+  // z-rms on two axes (bench/README.md, "The bow in the uncertainty").
   const double sb = bow_term ? std::max(scale[3], in.bow_prior * in.bow_prior) : 0.0;
   if (excess_out) *excess_out = se;
   const Eigen::MatrixXd B = Hinv * J.transpose();

@@ -16,6 +16,8 @@ namespace spherecal::detail {
 
 // sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
 constexpr double kMedianWhitenedNorm = 1.5382;
+/// A value not computed (a fold that failed, a sigma without degrees of freedom).
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 inline std::string fmt(double v, int precision = 3) { return formatFixed(v, precision); }
 

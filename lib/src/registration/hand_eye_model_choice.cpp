@@ -18,7 +18,7 @@ namespace spherecal {
 
 using detail::fmt;
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+using detail::kNaN;
 std::atomic<unsigned> g_fold_threads{1};
 }  // namespace
 

@@ -44,7 +44,6 @@ namespace spherecal {
 namespace {
 
 using namespace detail;  // hand_eye_math.h: fmt, skew, expSO3, median, scaledCondition
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 
 

@@ -25,6 +25,7 @@ HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& se
 }
 
 Eigen::Vector3d bowResponse(const Circle& circle, const std::vector<Eigen::Vector2d>& points) {
+  if (points.size() < 3) return Eigen::Vector3d::Zero();
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
   const Eigen::Vector2d c(circle.x, circle.z);
@@ -36,7 +37,6 @@ Eigen::Vector3d bowResponse(const Circle& circle, const std::vector<Eigen::Vecto
     A += n * n.transpose();
     b += n * (p.x() * p.x());
   }
-  if (points.size() < 3) return Eigen::Vector3d::Zero();
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
   const Eigen::Vector3d f = ldlt.solve(b);
   return f.allFinite() ? f : Eigen::Vector3d::Zero();

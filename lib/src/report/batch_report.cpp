@@ -11,6 +11,7 @@
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/report/html.h"
 #include "spherecal/report/report.h"
+#include "report_internal.h"
 #include "specs.h"
 
 namespace spherecal {
@@ -25,7 +26,7 @@ using detail::linearScale;
 using detail::topLegend;
 using detail::vegaSpec;
 
-constexpr double kRadToDeg = 57.295779513082320876798;
+using detail::kRadToDeg;
 
 /// Percent-encoding of a relative path for an href (RFC 3986 unreserved characters and '/'
 /// stay), so a dataset named `a#b` or `<x>` links to its file and cannot break the markup.

@@ -39,7 +39,7 @@ using detail::radiusSpec;
 using detail::residualSpec;
 using detail::sampleStatus;
 
-constexpr double kRadToDeg = 57.295779513082320876798;
+using detail::kRadToDeg;
 
 // Thresholds of the plain-words warnings.
 constexpr double kNearEquator = 0.95;   // r/R above: the centre's y is poorly determined

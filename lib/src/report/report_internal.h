@@ -18,6 +18,7 @@ namespace spherecal::detail {
 
 // Points per profile in the enlarged view (evenly subsampled beyond; the file stays small).
 constexpr std::size_t kEnlargedPoints = 800;
+inline constexpr double kRadToDeg = 57.295779513082320876798;
 
 /// A sample's status as the plots and the table name it: calibrate, rejected, verify, no centre.
 inline std::string sampleStatus(const SampleResult& s) {
