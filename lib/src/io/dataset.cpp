@@ -9,10 +9,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
@@ -20,6 +22,15 @@
 #include "yaml_input.h"
 
 namespace spherecal {
+
+SensorKind parseSensorKind(const std::string& name, const std::string& what) {
+  if (name == "profile") return SensorKind::Profile;
+  if (name == "cloud") return SensorKind::Cloud;
+  throw InvalidInput(what + ": unknown sensor " + quoteInput(name) + ", expected profile or cloud");
+}
+
+std::string toString(SensorKind sensor) { return sensor == SensorKind::Cloud ? "cloud" : "profile"; }
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -192,6 +203,45 @@ std::string joinColumns(const std::vector<std::string>& columns) {
   return s;
 }
 
+/// Columns of a centres-only poses CSV (docs/formats.md, "Measured centres"): the centre in
+/// the sensor frame, and optionally its standard deviations or its covariance's upper triangle.
+const std::vector<std::string> kCentreColumns = {"cx", "cy", "cz"};
+const std::vector<std::string> kSigmaColumns = {"sx", "sy", "sz"};
+const std::vector<std::string> kCovarianceColumns = {"cxx", "cxy", "cxz", "cyy", "cyz", "czz"};
+
+bool contains(const std::vector<std::string>& list, const std::string& name) {
+  return std::find(list.begin(), list.end(), name) != list.end();
+}
+
+/// The row's stated centre covariance (mm^2) from its sigma or covariance columns, checked.
+Eigen::Matrix3d centreCovariance(const std::function<double(const std::string&)>& number, bool sigmas,
+                                 double unit_scale, const std::string& where) {
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  const double s2 = unit_scale * unit_scale;
+  if (sigmas) {
+    for (int k = 0; k < 3; ++k) {
+      const std::string& name = kSigmaColumns[static_cast<std::size_t>(k)];
+      const double sd = number(name);
+      if (!(sd >= 0))
+        throw InvalidInput(where + "column " + quoteInput(name) + ": " + messageNumber(sd) +
+                           " is negative, expected a standard deviation >= 0");
+      c(k, k) = s2 * sd * sd;
+    }
+    return c;
+  }
+  const int index[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+  for (std::size_t k = 0; k < 6; ++k) {
+    const double v = s2 * number(kCovarianceColumns[k]);
+    c(index[k][0], index[k][1]) = c(index[k][1], index[k][0]) = v;
+  }
+  // Positive semi-definite up to rounding of the written digits (relative 1e-9 of its size).
+  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues()(0);
+  if (smallest < -1e-9 * c.norm())
+    throw InvalidInput(where + "columns cxx..czz: the covariance is not positive semi-definite (smallest eigenvalue " +
+                       messageNumber(smallest / s2) + ")");
+  return c;
+}
+
 void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& shown_manifest,
                const std::string& poses_file) {
   ds.poses_path = manifest_dir / poses_file;
@@ -204,7 +254,8 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
   const std::vector<std::string> rotation = rotationColumns(ds.convention);
   std::vector<std::string> required = {"scan", "x", "y", "z"};
   required.insert(required.end(), rotation.begin(), rotation.end());
-  const std::string expected_list = joinColumns(required) + " (optional: role, side)";
+  std::string expected_list = joinColumns(required) + " (optional: role, side)";
+  bool sigma_columns = false, covariance_columns = false;
 
   std::map<std::string, std::size_t> column_index;  // name -> position in the row
   std::size_t header_fields = 0;
@@ -224,12 +275,26 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
     if (!splitCsvLine(line, fields)) throw InvalidInput(where + "unterminated quoted field");
 
     if (!have_header) {
+      // A centre column makes the file centres-only: its rows carry the measured centres
+      // and no scans (docs/formats.md, "Measured centres").
+      for (const std::string& name : fields) ds.centres_only = ds.centres_only || contains(kCentreColumns, name);
+      if (ds.centres_only) {
+        required.erase(required.begin());  // no scan
+        required.insert(required.end(), kCentreColumns.begin(), kCentreColumns.end());
+        expected_list = joinColumns(required) + " (optional: role, name, and sx,sy,sz or cxx,cxy,cxz,cyy,cyz,czz)";
+      }
       for (std::size_t i = 0; i < fields.size(); ++i) {
         const std::string& name = fields[i];
-        const bool known = std::find(required.begin(), required.end(), name) != required.end() ||
-                           name == "role" || name == "side";
+        const bool centre_extra = contains(kSigmaColumns, name) || contains(kCovarianceColumns, name) || name == "name";
+        const bool known = contains(required, name) || name == "role" || (ds.centres_only ? centre_extra : name == "side");
         if (name.empty())
           throw InvalidInput(where + "empty column name in the header (column " + std::to_string(i + 1) + ")");
+        if (ds.centres_only && name == "scan")
+          throw InvalidInput(where + "column 'scan' beside the centre columns cx, cy, cz: a dataset has either scans "
+                                     "or measured centres, not both");
+        if (ds.centres_only && name == "side")
+          throw InvalidInput(where + "column 'side' beside the centre columns cx, cy, cz: a measured centre's cy "
+                                     "already says on which side it lies");
         if (!known)
           throw InvalidInput(where + "unknown column " + quoteInput(name) + " for convention " +
                              toString(ds.convention) + ", expected " + expected_list);
@@ -240,6 +305,23 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
         if (!column_index.count(name))
           throw InvalidInput(where + "missing column " + quoteInput(name) + " for convention " +
                              toString(ds.convention) + ", expected " + expected_list);
+      if (ds.centres_only) {
+        // The uncertainty columns come as a whole set: sx,sy,sz or all of cxx..czz, not both.
+        auto whole = [&](const std::vector<std::string>& set) {
+          std::size_t present = 0;
+          for (const std::string& name : set) present += column_index.count(name);
+          if (present > 0 && present < set.size())
+            for (const std::string& name : set)
+              if (!column_index.count(name))
+                throw InvalidInput(where + "missing column " + quoteInput(name) + " (the columns " +
+                                   joinColumns(set) + " come together)");
+          return present == set.size();
+        };
+        sigma_columns = whole(kSigmaColumns);
+        covariance_columns = whole(kCovarianceColumns);
+        if (sigma_columns && covariance_columns)
+          throw InvalidInput(where + "columns sx,sy,sz and cxx..czz both given: state the centre's uncertainty one way");
+      }
       header_fields = fields.size();
       have_header = true;
       continue;
@@ -271,9 +353,20 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
 
     DatasetSample sample;
     sample.line = line_no;
-    sample.scan = field("scan");
-    if (sample.scan.empty()) throw InvalidInput(where + "column 'scan': empty, expected a file name");
-    sample.scan_path = manifest_dir / sample.scan;
+    if (ds.centres_only) {
+      sample.scan = column_index.count("name") && !field("name").empty()
+                        ? field("name")
+                        : fs::path(poses_file).filename().string() + ":" + std::to_string(line_no);
+      sample.centre = Eigen::Vector3d(length("cx"), length("cy"), length("cz"));
+      if (sigma_columns || covariance_columns) {
+        sample.centre_covariance = centreCovariance(number, sigma_columns, ds.unit_scale, where);
+        sample.centre_covariance_given = true;
+      }
+    } else {
+      sample.scan = field("scan");
+      if (sample.scan.empty()) throw InvalidInput(where + "column 'scan': empty, expected a file name");
+      sample.scan_path = manifest_dir / sample.scan;
+    }
     const Eigen::Vector3d t_be(length("x"), length("y"), length("z"));
     std::vector<double> values;
     for (const std::string& name : rotation) values.push_back(number(name));
@@ -289,6 +382,7 @@ void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& sho
     if (column_index.count("role") && !field("role").empty())
       sample.role = parseRole(field("role"), where + "column 'role'");
     sample.side = ds.center_side;
+    if (ds.centres_only) sample.side = Side::Plus;  // the centre's cy carries the side
     if (column_index.count("side") && !field("side").empty())
       sample.side = parseSide(field("side"), where + "column 'side'", false);
     ds.samples.push_back(sample);
@@ -311,7 +405,7 @@ Dataset loadDataset(const fs::path& manifest) {
     const std::string version = m.scalar(root, "spherecal_dataset", "spherecal_dataset");
     if (version != "1") m.fail("spherecal_dataset", "unsupported version " + quoteInput(version) + ", expected 1");
     m.checkKeys(root, "", {"spherecal_dataset", "setup", "units", "sphere", "center_side", "poses", "acquired",
-                          "section_band", "scanner"});
+                          "section_band", "scanner", "sensor"});
     const YAML::Node sphere = m.map(root, "sphere", "sphere");
     m.checkKeys(sphere, "sphere.", {"radius", "center", "nominal"});
     const YAML::Node poses = m.map(root, "poses", "poses");
@@ -382,6 +476,9 @@ Dataset loadDataset(const fs::path& manifest) {
       if (!(spec.fov_x_mm > 0)) m.fail("scanner.fov_x", "must be > 0, got " + messageNumber(spec.fov_x_mm / ds.unit_scale));
       ds.scanner = spec;
     }
+
+    if (const std::optional<std::string> sensor = m.optionalScalar(root, "sensor", "sensor"))
+      ds.sensor = parseSensorKind(*sensor, shown + ": sensor");
 
     const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
     ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side::Plus;

@@ -36,20 +36,41 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     throw InvalidInput(where + ": some samples have a side and others not; a side column " +
                        "must be given for every row");
 
+  // A centres-only dataset states a covariance on every row or on none (one header).
+  std::size_t with_covariance = 0;
+  for (const DatasetSample& s : dataset.samples) with_covariance += s.centre_covariance_given ? 1 : 0;
+  const bool centres = dataset.centres_only;
+  const bool covariance = centres && with_covariance > 0;
+  if (covariance && with_covariance != dataset.samples.size())
+    throw InvalidInput(where + ": some centres state a covariance and others not; the columns cxx..czz " +
+                       "must be given for every row");
+
   // Poses CSV first, so a manifest never points at a missing file.
   const std::vector<std::string> rot_cols = rotationColumns(dataset.convention);
+  const bool side_column = !centres && all_side && !dataset.samples.empty();
   std::ostringstream csv;
-  csv << "scan,x,y,z";
+  csv << (centres ? "name,x,y,z" : "scan,x,y,z");
   for (const std::string& col : rot_cols) csv << ',' << col;
+  if (centres) csv << ",cx,cy,cz";
+  if (covariance) csv << ",cxx,cxy,cxz,cyy,cyz,czz";
   csv << ",role";
-  if (all_side && !dataset.samples.empty()) csv << ",side";
+  if (side_column) csv << ",side";
   csv << '\n';
   for (const DatasetSample& s : dataset.samples) {
     const Eigen::Vector3d t = s.T_BE.translation() * to_file;
     csv << csvField(s.scan) << ',' << formatRoundTrip(t.x()) << ',' << formatRoundTrip(t.y()) << ',' << formatRoundTrip(t.z());
     for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) csv << ',' << formatRoundTrip(v);
+    if (centres) {
+      const Eigen::Vector3d c = s.centre * to_file;
+      csv << ',' << formatRoundTrip(c.x()) << ',' << formatRoundTrip(c.y()) << ',' << formatRoundTrip(c.z());
+    }
+    if (covariance) {
+      const Eigen::Matrix3d& c = s.centre_covariance;
+      for (const double v : {c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2)})
+        csv << ',' << formatRoundTrip(v * to_file * to_file);
+    }
     csv << ',' << toString(s.role);
-    if (all_side && !dataset.samples.empty()) csv << ',' << sideToString(s.side);
+    if (side_column) csv << ',' << sideToString(s.side);
     csv << '\n';
   }
   const std::filesystem::path poses_path = manifest_path.parent_path() / poses_file_name;
@@ -66,6 +87,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     y << "  center: " << yamlFlowSequence(c, [](double v) { return formatRoundTrip(v); }) << '\n';
   }
   y << "center_side: " << sideToString(dataset.center_side) << '\n';
+  if (dataset.sensor != SensorKind::Profile) y << "sensor: " << toString(dataset.sensor) << '\n';
   if (dataset.scanner)
     y << "scanner: {bow: " << formatRoundTrip(dataset.scanner->bow_mm * to_file)
       << ", fov_x: " << formatRoundTrip(dataset.scanner->fov_x_mm * to_file) << "}\n";

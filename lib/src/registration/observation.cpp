@@ -24,6 +24,23 @@ HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& se
   return obs;
 }
 
+HandEyeObservation makeCentreObservation(const Eigen::Vector3d& centre, const Eigen::Matrix3d& covariance,
+                                         const Eigen::Isometry3d& T_BE) {
+  HandEyeObservation obs;
+  obs.T_BE = T_BE;
+  // The solver keeps d = |y| >= 0 and applies the side; a centre below the plane y = 0 is
+  // side Minus with its covariance's y row and column flipped (covarianceWithSide undoes it).
+  obs.side = centre.y() < 0 ? Side::Minus : Side::Plus;
+  obs.x = centre.x();
+  obs.d = std::abs(centre.y());
+  obs.z = centre.z();
+  obs.covariance = covariance;
+  obs.covariance = covarianceWithSide(obs, obs.side);
+  obs.r = obs.sigma_r = obs.sphere_radius = 0;
+  obs.bow_response = Eigen::Vector3d::Zero();
+  return obs;
+}
+
 Eigen::Vector3d bowResponse(const Circle& circle, const std::vector<Eigen::Vector2d>& points) {
   if (points.size() < 3) return Eigen::Vector3d::Zero();
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();

@@ -12,14 +12,29 @@
 
 namespace spherecal {
 
+/// What measured the sphere (manifest key `sensor`): a line-laser profile per scan (the
+/// default), or a 3D cloud of the sphere per scan (RGB-D, structured light, stereo).
+enum class SensorKind { Profile, Cloud };
+/// "profile" | "cloud"; anything else throws InvalidInput naming `what`.
+SensorKind parseSensorKind(const std::string& name, const std::string& what);
+std::string toString(SensorKind sensor);  ///< "profile" | "cloud"
+
 /// One row of the poses CSV.
 struct DatasetSample {
-  std::string scan;                  ///< as written in the CSV (relative to the manifest)
-  std::filesystem::path scan_path;   ///< resolved against the manifest's folder
+  /// As written in the CSV (relative to the manifest). A centres-only row has no scan: this
+  /// is its label, the CSV's `name` column or else "POSES_FILE:LINE" (e.g. "poses.csv:3").
+  std::string scan;
+  std::filesystem::path scan_path;   ///< resolved against the manifest's folder; empty for a centre
   Eigen::Isometry3d T_BE = Eigen::Isometry3d::Identity();  ///< flange into base, mm
   Role role = Role::Calibrate;
   Side side = kSideAuto;             ///< the row's `side`, else the manifest's center_side
   int line = 0;                      ///< 1-based line number in the CSV, for messages
+  /// Centres-only dataset (Dataset::centres_only): the sphere centre measured in the sensor
+  /// frame (columns cx, cy, cz), mm, and its covariance, mm^2 (columns sx, sy, sz as standard
+  /// deviations, or cxx, cxy, cxz, cyy, cyz, czz), when the row states one.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d centre_covariance = Eigen::Matrix3d::Zero();
+  bool centre_covariance_given = false;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -41,6 +56,10 @@ struct Dataset {
   bool sphere_radius_estimate = false;
   std::optional<Eigen::Vector3d> sphere_center;  ///< mm; p_E or p_B, when given
   Side center_side = Side::Plus;   ///< manifest center_side (kSideAuto for auto)
+  SensorKind sensor = SensorKind::Profile;  ///< manifest `sensor` (default profile)
+  /// The poses CSV carries the measured centres (columns cx, cy, cz) and there are no scans:
+  /// calibration skips measurement and solves on DatasetSample::centre.
+  bool centres_only = false;
   std::filesystem::path poses_path;
   PoseConvention convention = PoseConvention::Quaternion;
   /// Manifest `poses.tool` / `poses.frame` (optional, spherecal import writes them): the poses
@@ -76,7 +95,9 @@ Dataset loadDataset(const std::filesystem::path& manifest);
 bool isDatasetManifest(const std::filesystem::path& path);
 
 /// Write a dataset (manifest + poses CSV) in the given convention and units; used by the
-/// simulator. Poses are given in mm and scaled to `dataset.units`. Scans are not written.
+/// simulator. Poses are given in mm and scaled to `dataset.units`. Scans are not written. A
+/// centres-only dataset gets columns cx, cy, cz (and cxx ... czz when its rows state a
+/// covariance: all of them or none) instead of scan; `sensor` is written when not profile.
 void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& manifest_path,
                        const std::string& poses_file_name);
 

@@ -18,6 +18,15 @@ namespace spherecal {
 HandEyeObservation makeObservation(const CircleFit& fit, const SectionCenter& section, double sphere_radius,
                                    const Eigen::Isometry3d& T_BE, Side side);
 
+/// The observation of a sphere centre measured directly in the sensor frame (a sphere fitted
+/// to a 3D cloud, or a centre the sensor's software reports): `centre` (mm) with its 3x3
+/// `covariance` (mm^2) at pose `T_BE`. No section: r = sigma_r = sphere_radius = 0 (model
+/// rigid+radius is unavailable) and a zero bow_response. The side is the sign of the centre's
+/// y, d = |y| and the covariance is stored for (x, d, z), so that centerWithSide(obs, obs.side)
+/// and covarianceWithSide(obs, obs.side) give `centre` and `covariance` back exactly.
+HandEyeObservation makeCentreObservation(const Eigen::Vector3d& centre, const Eigen::Matrix3d& covariance,
+                                         const Eigen::Isometry3d& T_BE);
+
 /// HandEyeObservation::bow_response of a circle fitted to `points` (x, z): the linear response
 /// (dx_c, dz_c, dr) of the fit to radial offsets x_j^2 of its points, unweighted least squares
 /// over the unit radial directions. A bowed laser sheet lifts a hit at x by kappa x^2 out of
