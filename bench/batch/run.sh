@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Throughput and peak memory of `spherecal batch` (issue 6 benchmark).
+# Throughput and peak memory of `spherecal batch` (bench/results/batch.md).
 # Usage: bench/batch/run.sh [BUILD_DIR=build] [COUNT=1000] [EXTRA batch options...]
 # Builds ascii and binary archives of COUNT datasets x 30 profiles under $TMPDIR, then runs
 # `batch --force` with --jobs 1 and --jobs 2 on each, and prints a markdown table: wall

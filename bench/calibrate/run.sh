@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Process wall time and peak memory of `spherecal calibrate` on a 30-sample dataset
-# (issue 4 benchmark). Usage: bench/calibrate/run.sh [BUILD_DIR] [RUNS]
+# (bench/README.md, "spherecal calibrate, whole process"). Usage: bench/calibrate/run.sh [BUILD_DIR] [RUNS]
 # Prints one line per method: median wall time over RUNS runs and the max peak RSS.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -1,14 +1,14 @@
 #!/bin/sh
-# Issue 29: `spherecal import` on 14 real robot program files from public controller backups
+# `spherecal import` on 14 real robot program files from public controller backups
 # and cell projects (5 Fanuc TP listings, 5 ABB RAPID modules, 4 KUKA KRL data lists). The
 # files are extracted from git mirrors into a temporary folder, never into this repository
 # (their licences are unclear).
 #
 #   bench/import/real_programs.sh [--build BUILD_DIR] MIRROR_GIT_DIR...
 #
-# MIRROR_GIT_DIR: bare clones as the fetch tool leaves them (/work/.mirror/OWNER+NAME/repo),
-# or checkouts' .git; the repository is told by the OWNER+NAME folder (or OWNER/NAME in the
-# remote URL). Files of repositories not given are reported as "not given".
+# MIRROR_GIT_DIR: bare clones (git clone --bare https://github.com/OWNER/NAME), or checkouts'
+# .git; the repository is told by an OWNER+NAME folder in the path or by OWNER/NAME in the
+# remote URL. Files of repositories not given are reported as "not given".
 #
 # For each file: `spherecal import --list-poses` (the real import's reading and frame
 # resolution, nothing written) prints the positions and the frames found, or the refusal;

@@ -5,7 +5,7 @@
 #
 #   bench/realdata/handeyesync.sh MIRROR_GIT_DIR WORK_DIR [BUILD_DIR]
 #
-# MIRROR_GIT_DIR: a bare clone (e.g. /work/.mirror/GilbertPan97+HandEyeSync/repo), or a
+# MIRROR_GIT_DIR: a bare clone (git clone --bare https://github.com/GilbertPan97/HandEyeSync), or a
 # checkout's .git. WORK_DIR receives raw/ (the extracted files), the datasets and results.
 # The sphere radius is not stored in the set: 40 mm is the authors' default; the centre is
 # on the -y side of the laser plane.
@@ -34,7 +34,7 @@ for s in sphere cam0 cam1; do
 done
 # shellcheck disable=SC2086
 "$bin/realdata_loo" $manifests
-# The radius estimated (issue 10): the same sets with `sphere: {radius: estimate, nominal: 40}`;
+# The radius estimated: the same sets with `sphere: {radius: estimate, nominal: 40}`;
 # method best, model rigid+radius; the result's honest leave-one-out and R_eff.
 echo
 echo "| set | radius | model | R_eff (mm) | sigma R_eff | honest LOO mean | max |"

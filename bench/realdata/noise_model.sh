@@ -1,5 +1,5 @@
 #!/bin/sh
-# The simulator's real-scan noise model (issue 10, bench/results/simulator_noise.md): measures
+# The simulator's real-scan noise model (bench/results/simulator_noise.md): measures
 # the labelled real arcs of the Standard Sphere Seg Dataset V1
 # (github.com/tangyipeng100/hand_eye_cali_circle_segmentation; extracted from a git mirror
 # into WORK_DIR, never into this repository), then the same statistics on simulated arcs of

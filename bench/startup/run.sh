@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Whole-process wall time of the three start-up cases of issue 24: `spherecal --version`,
+# Whole-process wall time of three start-up cases: `spherecal --version`,
 # `spherecal fit` of one 800-point binary PCD and `calibrate` of the bundled sample.
 # Usage: bench/startup/run.sh [BIN] [RUNS]   (BIN defaults to build/bin/spherecal, RUNS to 20)
 # Prints the median wall ms over RUNS runs after 3 warm-up runs (each run timed from spawn
