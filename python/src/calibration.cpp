@@ -71,10 +71,11 @@ py::dict statsDict(const ResidualStats& s) {
 /// messages (tools/calibrate.cpp names the options as the command spells them).
 CalibrationOptions makeOptions(const std::string& method, const std::optional<std::string>& model,
                                std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                               std::optional<double> gate, bool leave_one_out) {
+                               std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
   CalibrationOptions options;
   options.method = parseHandEyeMethod(method);
   options.leave_one_out = leave_one_out;
+  options.hand_eye.estimate_robot_rotation = estimate_robot_rotation;  // --estimate-robot-rotation
   if (model) {
     try {
       options.model = parseHandEyeModel(*model);
@@ -128,14 +129,14 @@ Calibration runCalibration(const Dataset& dataset, const ProfileSource* source, 
 
 Calibration calibrateManifest(py::object manifest, const std::string& method, std::optional<std::string> model,
                               std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                              std::optional<double> gate, bool leave_one_out) {
+                              std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
   const std::string shown = fspath(manifest);
   Dataset dataset;
   {
     py::gil_scoped_release nogil;
     dataset = loadDataset(shown);
   }
-  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out);
+  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
   return runCalibration(dataset, nullptr, options, shown);
 }
 
@@ -212,9 +213,9 @@ Calibration calibrateSamples(py::sequence samples, const std::string& setup, dou
                              const std::string& center_side, const std::string& units, const std::string& method,
                              std::optional<std::string> model, std::optional<double> robot_sigma,
                              std::optional<double> max_robot_sigma, std::optional<double> gate, bool leave_one_out,
-                             const std::string& dataset_name) {
+                             bool estimate_robot_rotation, const std::string& dataset_name) {
   const MemoryDataset md = memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units);
-  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out);
+  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
   const ProfileSource source = [&md](std::size_t i) { return md.clouds.at(i); };
   return runCalibration(md.dataset, &source, options, dataset_name);
 }
@@ -370,6 +371,7 @@ void registerCalibrationClass(py::module_& m) {
         d["samples"] = n.samples;
         d["dof"] = n.dof;
         d["profile_scale"] = n.profile_scale;
+        d["rotation_sigma"] = opt(n.rotation_sigma_deg);  // deg; None unless estimated
         return d;
       }, "best: the robot noise model the solve's whitening used (docs/formats.md, robot_noise)")
       .def_property_readonly("plausibility", [](const Calibration& c) -> py::object {
@@ -488,8 +490,9 @@ void registerSimulate(py::module_& m) {
       }, "[(points, pose 4x4, {scan, role, side}), ...]: what calibrate_samples takes")
       .def("calibrate", [](const SimData& s, const std::string& method, std::optional<std::string> model,
                            std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                           std::optional<double> gate, bool leave_one_out) {
-        const CalibrationOptions o = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out);
+                           std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
+        const CalibrationOptions o = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out,
+                                                 estimate_robot_rotation);
         const auto sim = s.sim;
         const ProfileSource source = [sim](std::size_t i) -> pcl::PointCloud<pcl::PointXYZI>::ConstPtr {
           return sim->profiles.at(i);
@@ -497,6 +500,7 @@ void registerSimulate(py::module_& m) {
         return runCalibration(sim->dataset, &source, o, "");
       }, py::arg("method") = "best", py::arg("model") = py::none(), py::arg("robot_sigma") = py::none(),
          py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(), py::arg("leave_one_out") = true,
+         py::arg("estimate_robot_rotation") = false,
          "Calibrate from the profiles in memory (the poses as simulated, not rounded to a CSV).")
       .def("write", [](const SimData& s, py::object dir, const std::string& convention, const std::string& encoding,
                        const std::string& units) {
@@ -541,7 +545,7 @@ void registerCalibration(py::module_& m) {
   registerSimulate(m);
   m.def("calibrate", &calibrateManifest, py::arg("manifest"), py::arg("method") = "best",
         py::arg("model") = py::none(), py::arg("robot_sigma") = py::none(), py::arg("max_robot_sigma") = py::none(),
-        py::arg("gate") = py::none(), py::arg("leave_one_out") = true,
+        py::arg("gate") = py::none(), py::arg("leave_one_out") = true, py::arg("estimate_robot_rotation") = false,
         R"doc(Calibrate a dataset manifest, as `spherecal calibrate MANIFEST` does (the same library calls,
 so to_yaml() writes the CLI's result file byte for byte).
 
@@ -549,6 +553,8 @@ method: "best" (default), "paper" or "paper-baseline". model (best): "rigid", "r
 "rigid+scale" or "affine" (default: chosen by leave-one-out). robot_sigma: the robot's position
 noise in mm (default: estimated from the data). max_robot_sigma: the plausibility bound (default
 1 mm). gate: best's outlier gate (default 4.03). leave_one_out=False is `--no-loo`.
+estimate_robot_rotation=True is `--estimate-robot-rotation` (the robot's orientation noise as its
+own component; robot_noise["rotation_sigma"] then gives it in deg when the poses separate it).
 The GIL is released during the fits and the solve.
 Raises InvalidInputError / IoError / DegenerateDataError with the CLI's message, and
 ImplausibleCalibrationError (the CLI's exit 5) whose .calibration is the failed result.)doc");
@@ -556,7 +562,7 @@ ImplausibleCalibrationError (the CLI's exit 5) whose .calibration is the failed 
         py::arg("convention") = "quaternion", py::arg("sphere_center") = py::none(), py::arg("center_side") = "+y",
         py::arg("units") = "mm", py::arg("method") = "best", py::arg("model") = py::none(),
         py::arg("robot_sigma") = py::none(), py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(),
-        py::arg("leave_one_out") = true, py::arg("dataset") = "",
+        py::arg("leave_one_out") = true, py::arg("estimate_robot_rotation") = false, py::arg("dataset") = "",
         R"doc(Calibrate from samples in memory, for scans that never touch disk: the manifest's fields as
 arguments and one (points, pose) or (points, pose, {"scan", "role", "side"}) per sample (or a
 dict with those keys and "points", "pose"). points as for fit_profile; pose a 4x4 T_BE or

@@ -55,6 +55,7 @@ def test_sample_equals_cli_result_yaml(tmp_path):
     (["--method", "paper"], dict(method="paper")),
     (["--robot-sigma", "0.05", "--no-loo"], dict(robot_sigma=0.05, leave_one_out=False)),
     (["--model", "rigid+radius", "--gate", "3.5"], dict(model="rigid+radius", gate=3.5)),
+    (["--estimate-robot-rotation"], dict(estimate_robot_rotation=True)),
 ])
 def test_options_equal_the_cli(tmp_path, extra, kwargs):
     manifest = str(SAMPLE / "dataset.yaml")
@@ -65,6 +66,21 @@ def test_options_equal_the_cli(tmp_path, extra, kwargs):
 def test_simulator_seeds_equal_the_cli(tmp_path, sim_dirs, key):
     manifest = str(sim_dirs[key] / "dataset.yaml")
     assert module_result(tmp_path, spherecal.calibrate(manifest)) == cli_result(tmp_path, manifest)
+
+
+def test_robot_rotation_sigma_is_the_result_files(tmp_path):
+    manifest = str(SAMPLE / "dataset.yaml")
+    assert spherecal.calibrate(manifest).robot_noise["rotation_sigma"] is None
+    cal = spherecal.calibrate(manifest, estimate_robot_rotation=True)
+    sigma = cal.robot_noise["rotation_sigma"]
+    assert sigma is not None and sigma >= 0
+    path = tmp_path / "rr.yaml"
+    cal.to_yaml(path)
+    assert spherecal.load_result(path).robot_noise["rotation_sigma"] == sigma
+    samples = read_samples(SAMPLE)
+    mem = spherecal.calibrate_samples(samples, "eye-to-hand", 15.0, convention="abb", dataset=manifest,
+                                      estimate_robot_rotation=True)
+    assert mem.yaml() == cal.yaml()
 
 
 def read_samples(manifest_dir):
