@@ -256,7 +256,8 @@ double readTyped(const char* p, char type, std::size_t size) {
 
 /// The fields a profile needs: index into header.fields, or -1.
 struct Wanted {
-  int x = -1, z = -1, intensity = -1;
+  int x = -1, y = -1, z = -1, intensity = -1;
+  bool keep_y = false;  ///< a 3D cloud (loadCloud); a profile's y is ignored
 };
 
 Wanted wantedFields(const PcdHeader& h) {
@@ -264,6 +265,7 @@ Wanted wantedFields(const PcdHeader& h) {
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
     const std::string& name = h.fields[i].name;
     if (name == "x") w.x = static_cast<int>(i);
+    if (name == "y") w.y = static_cast<int>(i);
     if (name == "z") w.z = static_cast<int>(i);
     if (name == "intensity") w.intensity = static_cast<int>(i);
   }
@@ -272,22 +274,24 @@ Wanted wantedFields(const PcdHeader& h) {
 
 /// Appends point `index` of the file (NaN/inf skipped and counted) in mm; a coordinate
 /// beyond kMaxLengthMm is refused (garbage or a unit mistake, not a measurement).
-void emit(Profile& profile, double x, double z, double intensity, double unit_scale,
+void emit(Profile& profile, bool keep_y, double x, double y, double z, double intensity, double unit_scale,
           const std::string& shown, std::size_t index) {
-  if (!std::isfinite(x) || !std::isfinite(z)) {
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
     ++profile.skipped_nan;
     return;
   }
   x *= unit_scale;
+  y *= unit_scale;
   z *= unit_scale;
-  if (!(std::abs(x) <= kMaxLengthMm && std::abs(z) <= kMaxLengthMm))
-    throw InvalidInput(shown + ": point " + std::to_string(index) + ": (x, z) = (" + messageNumber(x) + ", " +
+  if (!(std::abs(x) <= kMaxLengthMm && std::abs(z) <= kMaxLengthMm && std::abs(y) <= kMaxLengthMm))
+    throw InvalidInput(shown + ": point " + std::to_string(index) + (keep_y ? ": (x, y, z) = (" : ": (x, z) = (") +
+                       messageNumber(x) + ", " + (keep_y ? messageNumber(y) + ", " : std::string()) +
                        messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
                        " mm (docs/formats.md, \"Limits\")");
   if (!std::isfinite(intensity)) intensity = 0;  // a NaN intensity of a valid point: no signal
   pcl::PointXYZI q;
   q.x = static_cast<float>(x);
-  q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
+  q.y = static_cast<float>(y);  // formats.md: a profile's y is ignored (0 here), a cloud's kept
   q.z = static_cast<float>(z);
   q.intensity = static_cast<float>(intensity);
   profile.cloud->push_back(q);
@@ -329,11 +333,14 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
   for (std::size_t i = 0; i < n; ++i) {
     const double x = readTyped(at(w.x, i), fx.type, fx.size);
     const double z = readTyped(at(w.z, i), fz.type, fz.size);
+    const double y = w.keep_y ? readTyped(at(w.y, i), h.fields[static_cast<std::size_t>(w.y)].type,
+                                          h.fields[static_cast<std::size_t>(w.y)].size)
+                              : 0.0;
     const double intensity =
         w.intensity >= 0 ? readTyped(at(w.intensity, i), h.fields[static_cast<std::size_t>(w.intensity)].type,
                                      h.fields[static_cast<std::size_t>(w.intensity)].size)
                          : 0.0;
-    emit(profile, x, z, intensity, unit_scale, shown, i);
+    emit(profile, w.keep_y, x, y, z, intensity, unit_scale, shown, i);
   }
 }
 
@@ -380,7 +387,8 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
     if (k != per_point)
       throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + std::to_string(k) +
                          " values, expected " + std::to_string(per_point));
-    emit(profile, values[column[static_cast<std::size_t>(w.x)]], values[column[static_cast<std::size_t>(w.z)]],
+    emit(profile, w.keep_y, values[column[static_cast<std::size_t>(w.x)]],
+         w.keep_y ? values[column[static_cast<std::size_t>(w.y)]] : 0.0, values[column[static_cast<std::size_t>(w.z)]],
          w.intensity >= 0 ? values[column[static_cast<std::size_t>(w.intensity)]] : 0.0, unit_scale, shown, got);
     ++got;
   }
@@ -397,19 +405,13 @@ std::string fieldList(const PcdHeader& h) {
 
 }  // namespace
 
-Profile loadProfile(const fs::path& path, double unit_scale) {
-  if (!(unit_scale > 0) || !std::isfinite(unit_scale))
-    throw std::invalid_argument("loadProfile: unit_scale must be finite and > 0");
-  // Binary bodies may hold NUL bytes; the header and ascii bodies are checked for them.
-  return parseProfile(readInputFile(path, "scan file", kMaxScanBytes, InputText::No), path.string(), unit_scale);
-}
+namespace {
 
-Profile parseProfile(const std::string& bytes, const std::string& shown, double unit_scale) {
-  if (!(unit_scale > 0) || !std::isfinite(unit_scale))
-    throw std::invalid_argument("parseProfile: unit_scale must be finite and > 0");
-
+/// A profile (keep_y false: y ignored, as formats.md says) or a 3D cloud (y kept, required).
+Profile parsePcd(const std::string& bytes, const std::string& shown, double unit_scale, bool keep_y) {
   const PcdHeader header = parseHeader(bytes, shown);
-  for (const char* name : {"x", "z"}) {
+  for (const char* name : {"x", "y", "z"}) {
+    if (!keep_y && std::string(name) == "y") continue;
     const PcdField* f = header.field(name);
     if (!f)
       throw InvalidInput(shown + ": no field " + quoteInput(name) + " (fields: " + fieldList(header) +
@@ -421,7 +423,8 @@ Profile parseProfile(const std::string& bytes, const std::string& shown, double 
   if (header.points == 0)  // PCL's reader would print "No points to read" and fail
     throw EmptyProfile(shown + ": no finite point (0 points in the file)");
 
-  const Wanted wanted = wantedFields(header);
+  Wanted wanted = wantedFields(header);
+  wanted.keep_y = keep_y;
   Profile profile;
   profile.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
   profile.points_in_file = header.points;
@@ -438,6 +441,34 @@ Profile parseProfile(const std::string& bytes, const std::string& shown, double 
   profile.cloud->height = 1;
   profile.cloud->is_dense = true;
   return profile;
+}
+
+void checkScale(double unit_scale, const char* who) {
+  if (!(unit_scale > 0) || !std::isfinite(unit_scale))
+    throw std::invalid_argument(std::string(who) + ": unit_scale must be finite and > 0");
+}
+
+}  // namespace
+
+Profile loadProfile(const fs::path& path, double unit_scale) {
+  checkScale(unit_scale, "loadProfile");
+  // Binary bodies may hold NUL bytes; the header and ascii bodies are checked for them.
+  return parseProfile(readInputFile(path, "scan file", kMaxScanBytes, InputText::No), path.string(), unit_scale);
+}
+
+Profile parseProfile(const std::string& bytes, const std::string& shown, double unit_scale) {
+  checkScale(unit_scale, "parseProfile");
+  return parsePcd(bytes, shown, unit_scale, false);
+}
+
+Profile loadCloud(const fs::path& path, double unit_scale) {
+  checkScale(unit_scale, "loadCloud");
+  return parseCloud(readInputFile(path, "scan file", kMaxScanBytes, InputText::No), path.string(), unit_scale);
+}
+
+Profile parseCloud(const std::string& bytes, const std::string& shown, double unit_scale) {
+  checkScale(unit_scale, "parseCloud");
+  return parsePcd(bytes, shown, unit_scale, true);
 }
 
 template <typename PointT>

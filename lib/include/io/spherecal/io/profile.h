@@ -38,6 +38,13 @@ Profile loadProfile(const std::filesystem::path& path, double unit_scale = 1.0);
 /// SDK); `shown` names it in messages. \throws InvalidInput naming `shown`.
 Profile parseProfile(const std::string& bytes, const std::string& shown, double unit_scale = 1.0);
 
+/// A 3D cloud of the sphere (a `sensor: cloud` dataset's scan, docs/formats.md): as
+/// loadProfile, but y is kept and the file needs float fields x, y and z (other fields, e.g.
+/// rgb, are ignored). Points with a non-finite coordinate are dropped and counted.
+Profile loadCloud(const std::filesystem::path& path, double unit_scale = 1.0);
+/// loadCloud for bytes in memory. \throws InvalidInput naming `shown`.
+Profile parseCloud(const std::string& bytes, const std::string& shown, double unit_scale = 1.0);
+
 enum class PcdEncoding { Ascii, Binary, BinaryCompressed };
 
 /// Write atomically (temporary file renamed into place). \throws IoError.
