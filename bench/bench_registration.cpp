@@ -43,7 +43,7 @@ BENCHMARK(BM_SolveHandEye)
     ->Args({2, 1, 1, 1})
     ->Unit(benchmark::kMicrosecond);
 
-// Method best with model selection (issue 10): every model's honest leave-one-out, as
+// Method best with model selection: every model's honest leave-one-out, as
 // `spherecal calibrate` does by default. args: auto sides.
 void BM_SolveHandEyeModels(benchmark::State& state) {
   spherecal::test::SynthConfig cfg;

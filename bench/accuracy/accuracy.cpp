@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Accuracy benchmark on the simulator (issue 5): for each preset, over N seeds, each method
+// Accuracy benchmark on the simulator: for each preset, over N seeds, each method
 // calibrates in memory (no files) and is scored against the ground truth.
 //
 //   accuracy_accuracy [--seeds N] [--fresh M] [--presets a,b,...] [--methods a,b,...] [--systematic MM]
 //                     [--sigmas] [--loo] [--per-seed FILE.csv] [--final-tuning T]
 //
-// --presets defaults to every preset (simPresetNames(): the five older ones, then issue 23's
-// small-ball, clutter, robot-error, paper-cell); --methods to every method: the library's
-// paper-baseline, paper and best (through calibrate()), and issue 23's floor (plain_pipeline.h):
+// --presets defaults to every preset (simPresetNames(): the five older ones, then the
+// described cells small-ball, clutter, robot-error, paper-cell); --methods to every method: the library's
+// paper-baseline, paper and best (through calibrate()), and the plain floor (plain_pipeline.h):
 // `plain` (plain circles, plain solve) and the two crossed ones, `best-circles+plain-solve`
 // (best's profile fits, measureProfile, in the plain solve) and `plain-circles+best-solve`
 // (the plain circles in best's solve, solveHandEyeModels as calibrate() calls it). So

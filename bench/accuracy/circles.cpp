@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The circle half of issue 23's comparison: per simulated profile, best's profile fit
+// The circle half of the comparison with the plain pipeline: per simulated profile, best's profile fit
 // (measureProfile, as calibrate runs it) and the plain circle (plain_pipeline.h) against the
 // true section, over seeds 1..N.
 //

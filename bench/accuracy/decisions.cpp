@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Issue 23: the leave-one-source-out table. Each default decision of method best switched off
+// The leave-one-source-out table. Each default decision of method best switched off
 // on its own, paired against the default on every source:
 //   simulator presets: true error over fresh poses, paired seed by seed;
 //   real datasets (--manifests): nested leave-one-out (every calibrate sample held out in

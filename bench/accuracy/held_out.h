@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Held-out measures shared by the accuracy benches (issue 23): the true error of a
+// Held-out measures shared by the accuracy benches: the true error of a
 // calibration over fresh simulated poses, and the nested leave-one-out of a whole calibration
 // (every calibrate sample held out in turn, the calibration with all its decisions rerun on
 // the rest, that sample's residual).

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Issue 23: the model choice with known error rates. Simulations whose truth is rigid, and
+// The model choice with known error rates. Simulations whose truth is rigid, and
 // whose truth has the errors real heads show (an effective sphere radius off its certificate,
 // a scanner scale in the laser plane), calibrated with the default choice and with every model
 // fixed; then the choice measured by nested leave-one-out (the whole calibration, choice

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Issue 23: the noise model estimated from the data against the assumed one, on every
+// The noise model estimated from the data against the assumed one, on every
 // simulator preset, seed by seed.
 //
 //   build/bin/accuracy_noise_model [--seeds N] [--fresh M] [--presets a,b,...] [--robot-sigmas s1,s2,...]
@@ -8,7 +8,7 @@
 // Variants of method best (calibrate() with leave-one-out, i.e. the default with its model
 // choice): `estimated` (the default: robot sigma and the circle-fit covariance scale from the
 // residuals), `sigma-only` (robot sigma estimated, fit covariances as the fits say), `given`
-// (--robot-sigma 0.05, the default before issue 23), `+ orientation` (the default with the
+// (--robot-sigma 0.05: the noise stated, not estimated), `+ orientation` (the default with the
 // robot's orientation noise as a third component, HandEyeOptions::estimate_robot_rotation).
 // Per preset: mean true error over fresh
 // poses (the distance between the sphere centre predicted with the estimated and with the

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The plain pipeline of issue 23, the floor `best` must beat (bench only): per profile, drop
+// The plain pipeline, the floor `best` must beat (bench only): per profile, drop
 // the points not connected to the arc and fit a robust circle on all the rest; per dataset,
 // the rigid least-squares solve with the sphere centre estimated. No end trimming, no gate,
 // no weighting, no model choice.
@@ -38,7 +38,7 @@
 
 namespace spherecal::bench {
 
-constexpr double kPlainBand = 0.1;         ///< MSAC inlier band, mm (issue 23: "0.1 mm band")
+constexpr double kPlainBand = 0.1;         ///< MSAC inlier band, mm (the floor's stated "0.1 mm band")
 constexpr int kPlainIterations = 1000;     ///< MSAC iterations
 constexpr double kLinkPixels = 10.0;       ///< connectivity: gaps up to 10 pixels' spacing
 constexpr double kPlainTuning = 4.685;     ///< Tukey biweight, 95 % Gaussian efficiency

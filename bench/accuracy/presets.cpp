@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// What each simulator preset produces, measured against its description (issue 23;
-// docs/simulator.md, "Presets from descriptions"): over seeds 1..N, every profile and pose.
+// What each simulator preset produces, measured against its description
+// (docs/simulator.md, "Presets from descriptions"): over seeds 1..N, every profile and pose.
 //
 //   accuracy_presets [--seeds N] [--presets a,b,...]
 //

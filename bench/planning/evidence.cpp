@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Evidence for issue 13 (bench/results/planning.md): planned vs random feasible vs the
+// Evidence for pose planning (bench/results/planning.md): planned vs random feasible vs the
 // bundled sample's pose set, each calibrated through the whole pipeline (simulated profiles,
 // profile fits, best solver) at many noise seeds and scored against the truth; and the
 // predicted standard deviations against the spread over seeds.
@@ -9,7 +9,7 @@
 //   planning_evidence --write-cell PRESET FILE    (the cell file of a simulator preset)
 //   planning_evidence --dump DIR                  (one planned set, simulated, as a dataset)
 //   planning_evidence [--cells 3] [--noise 10] [--randoms 3] --grid MM,DEG[,DECLARED_MM,DECLARED_DEG]
-//                     (issue 28: planned vs random over bands, tilt limits and noise, the nominal
+//                     (the grid: planned vs random over bands, tilt limits and noise, the nominal
 //                     MM / DEG off the truth, its uncertainty declared as such or as given)
 //
 // Deterministic: every seed is derived from the loop indices.
@@ -148,7 +148,7 @@ void spread(const char* what, const SimConfig& cfg, const CellDescription& cell,
   std::fflush(stdout);
 }
 
-/// Issue 28's grid: planned against random feasible sets over section bands, tilt limits and
+/// The grid: planned against random feasible sets over section bands, tilt limits and
 /// noise (clean or paper-like), a nominal transform good to `nominal_mm` / `nominal_deg`
 /// (declared as such), the simulator's receiver in the cell. One markdown row per grid cell.
 void grid(int cells, int noise, int randoms, double nominal_mm, double nominal_deg, double declared_mm,
@@ -242,7 +242,7 @@ int main(int argc, char** argv) {
     else if (a == "--sample") sample = argv[i + 1];
     else if (a == "--preset") only = argv[i + 1];
     else if (a == "--grid") {
-      // --grid NOMINAL_MM,NOMINAL_DEG (after --cells/--noise/--randoms): issue 28's grid only.
+      // --grid NOMINAL_MM,NOMINAL_DEG (after --cells/--noise/--randoms): the grid only.
       // MM,DEG[,DECLARED_MM,DECLARED_DEG]: the nominal's true error and the uncertainty the
       // cell declares (default: the same).
       double mm = 1, deg = 0.3, dmm = -1, ddeg = -1;

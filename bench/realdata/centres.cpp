@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Issue 23: the solve's decisions on real measured centres. Reads
+// The solve's decisions on real measured centres. Reads
 // experiment/experiment_0430/eye_calib_64.txt of github.com/Ssz990220/Kinematic_Param_Calibration
 // (64 poses of an ABB IRB4600: per pose "k[x,y,z][qw,qx,qy,qz]" of the flange in mm, a line of
 // joint angles, and "[cx, cy, cz]", the ball centre measured by a 3D camera), extracted from a
-// git mirror (never committed):
+// git mirror (never committed; MIRROR and WORK as in bench/README.md, "Real data"):
 //
-//   git --git-dir=MIRROR show HEAD:experiment/experiment_0430/eye_calib_64.txt > /tmp/eye_calib_64.txt
-//   build/bin/realdata_centres /tmp/eye_calib_64.txt
+//   git --git-dir=MIRROR show HEAD:experiment/experiment_0430/eye_calib_64.txt > WORK/eye_calib_64.txt
+//   build/bin/realdata_centres WORK/eye_calib_64.txt
 //
 // The set states neither the setup nor the camera's length unit, so every hypothesis (setup
 // eye-in-hand / eye-to-hand, centres in mm / cm / m) is solved with the library's rigid robust

@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// A diagnostic of the real-data benches (session 7, issue 10): best's circle refitted without
+// A diagnostic of the real-data benches: best's circle refitted without
 // the last `margin_deg` of its arc at each end (angles about best's circle, from the inliers'
 // extreme directions; biweight at best's final tuning 5 from best's circle). It asks whether
 // the arcs' outermost points (the end bumps) are what separates best from the labelled
-// reference; bench/README.md, "Session 7", has the answer (not a rule of best).
+// reference; bench/results/realdata.md, "End margin", has the answer (not a rule of best).
 #include <algorithm>
 #include <cmath>
 #include <vector>

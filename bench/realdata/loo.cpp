@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Honest leave-one-out on real hand-eye datasets (issue 10): for each method, hold out every
+// Honest leave-one-out on real hand-eye datasets: for each method, hold out every
 // sample in turn (gate-rejected ones included), calibrate on the others with the gate running
 // inside the fold, and predict the held-out sample's sphere centre. The error is formats.md's
 // residual of the held-out sample under the fold's calibration.
@@ -133,8 +133,8 @@ Row viaCalibrate(const Dataset& ds, const std::vector<Cloud::ConstPtr>& clouds, 
 /// solver's frame (eye-in-hand: flange, e = R c + t - T_BE^-1 p; eye-to-hand: base,
 /// e = R c + t - T_BE p), its Jacobian in (rotation vector about the parent's axes,
 /// translation, sphere centre), and S = J C J^T + kappa^2 R S_c R^T + sigma_r^2 I (the fold's noise model).
-/// The noise terms are the fold's own noise model (issue 23: estimated robot sigma and
-/// circle-fit covariance scale, or the given robot sigma).
+/// The noise terms are the fold's own noise model (estimated robot sigma and circle-fit
+/// covariance scale, or the given robot sigma).
 void predictionCheck(Setup setup, const HandEyeSolution& s, const HandEyeObservation& o, Row& row) {
   const double robot_sigma = s.robot_noise ? s.robot_noise->sigma_mm : 0.0;
   const double fit_scale = s.robot_noise ? s.robot_noise->profile_scale : 1.0;
@@ -374,8 +374,8 @@ int main(int argc, char** argv) {
         };
       };
       for (bool gate : {true, false}) set.rows.push_back(plain(ds, clouds, "plain (MSAC+Tukey, SE(3))", msac, gate));
-      // paper without the paper's section band (every calibrate section used), as before
-      // issue 11: the real sets' sections lie mostly outside [13/15, 1] R.
+      // paper without the paper's section band (every calibrate section used): the real sets'
+      // sections lie mostly outside [13/15, 1] R, so the banded paper method refuses them.
       Dataset all_sections = ds;
       all_sections.section_band_low = 0;
       all_sections.section_band_high = 1.5;

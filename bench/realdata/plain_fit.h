@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The plain robust baseline of issue 10, shared by the real-data benches: MSAC with our Tukey
+// The plain robust baseline, shared by the real-data benches: MSAC with our Tukey
 // circle model (no trimming, no ramp or drift filters), then the library's direct robust fit
 // (Hyper start, biweight IRLS, geometric refinement) on the MSAC inliers.
 #include <algorithm>

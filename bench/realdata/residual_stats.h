@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Statistics of a fitted arc's residuals for the real-data benches (issue 10, deliverable 3):
+// Statistics of a fitted arc's residuals for the real-data benches:
 // the neighbour correlation, and the two end tests of fitProfile's Best pipeline recomputed
 // from their definitions in lib/src/profile/profile_fit.cpp (not called: they are internal):
 // the end-ramp matched filter (trimEndRamp: max |z| over both ends and every template length)
