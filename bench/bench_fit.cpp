@@ -19,7 +19,7 @@
 
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
-#include "spherecal/filters/detail/end_trimming.h"
+#include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
 #define SPHERECAL_ARC_SYNTH_PCL
@@ -184,7 +184,7 @@ BENCHMARK(BM_AlgebraicOnly)->Arg(800)->Arg(3200)->Unit(benchmark::kMicrosecond);
 void BM_ResidualCorrelation(benchmark::State& state) {
   const Prepared p = prepare(spec(static_cast<int>(state.range(0)), false), 30000);
   const CircleFit fit = fitCircle(p.arc.points, detail::bestDecisionOptions());
-  for (auto _ : state) benchmark::DoNotOptimize(detail::residualCorrelation(p.arc.points, fit));
+  for (auto _ : state) benchmark::DoNotOptimize(residualCorrelation(p.arc.points, fit));
 }
 BENCHMARK(BM_ResidualCorrelation)->Arg(800)->Arg(3200)->Unit(benchmark::kMicrosecond);
 

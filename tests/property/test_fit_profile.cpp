@@ -13,7 +13,7 @@
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
 #include "spherecal/error.h"
-#include "spherecal/filters/detail/end_trimming.h"
+#include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"
 #define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
@@ -516,7 +516,7 @@ TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
 }
 
 TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
-  // detail::residualCorrelation, which decides the final tuning: rho from first and second
+  // residualCorrelation, which decides the final tuning: rho from first and second
   // differences of the inliers' residuals in arc order, about best's decided circle (tuning
   // 4). What the decision needs: AR(1) at 0.75 must read above 0.35 (the full wider tuning),
   // white noise below 0.2 (none). Over 200 seeds of 800 points (scratch probe, tuning 4)
@@ -534,16 +534,16 @@ TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
     SCOPED_TRACE(seed);
     std::mt19937 rng(2200 + seed);
     const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
-    const double r_ar = detail::residualCorrelation(ar, fitCircle(ar, decided));
+    const double r_ar = residualCorrelation(ar, fitCircle(ar, decided));
     EXPECT_GT(r_ar, 0.35);
     sum_ar += r_ar;
     const std::vector<Eigen::Vector2d> w = makeArc(spiky, rng).points;
     CircleFit fit = fitCircle(w, decided);
-    const double r_w = detail::residualCorrelation(w, fit);
+    const double r_w = residualCorrelation(w, fit);
     EXPECT_LT(r_w, 0.2);
     sum_white += r_w;
     std::fill(fit.weights.begin(), fit.weights.end(), 1.0);
-    EXPECT_LT(detail::residualCorrelation(w, fit), 0.2);
+    EXPECT_LT(residualCorrelation(w, fit), 0.2);
   }
   // Input in any order reads the same: a shuffled profile is put in arc order first, and a
   // reversed one is in order already.
@@ -551,7 +551,7 @@ TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
     std::mt19937 rng(2250);
     const std::vector<Eigen::Vector2d> ar = withAr1Noise(s, 0.75, 0.01, rng);
     const CircleFit fit = fitCircle(ar, decided);
-    const double in_order = detail::residualCorrelation(ar, fit);
+    const double in_order = residualCorrelation(ar, fit);
     std::vector<std::size_t> perm(ar.size());
     for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
     std::shuffle(perm.begin(), perm.end(), rng);
@@ -562,8 +562,8 @@ TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
       shuffled_fit.weights[i] = fit.weights[perm[i]];
       reversed_fit.weights[i] = fit.weights[perm.size() - 1 - i];
     }
-    EXPECT_DOUBLE_EQ(detail::residualCorrelation(shuffled, shuffled_fit), in_order);
-    EXPECT_NEAR(detail::residualCorrelation(reversed, reversed_fit), in_order, 1e-12);
+    EXPECT_DOUBLE_EQ(residualCorrelation(shuffled, shuffled_fit), in_order);
+    EXPECT_NEAR(residualCorrelation(reversed, reversed_fit), in_order, 1e-12);
   }
   EXPECT_NEAR(sum_ar / seeds, 0.74, 0.06);
   EXPECT_LT(sum_white / seeds, 0.05);
@@ -571,7 +571,7 @@ TEST(FitProfileRobust, ResidualCorrelationReadsAr1AndIgnoresSpikes) {
   few.n = 39;
   std::mt19937 rng(2300);
   const std::vector<Eigen::Vector2d> ar = withAr1Noise(few, 0.75, 0.01, rng);
-  EXPECT_EQ(detail::residualCorrelation(ar, fitCircle(ar, decided)), 0.0);
+  EXPECT_EQ(residualCorrelation(ar, fitCircle(ar, decided)), 0.0);
 }
 
 TEST(FitProfileRobust, FinalTuningIsValidated) {

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Best's arc-end tests (issue 10): the region-mean drift trimming and the end-ramp matched
+// Best's arc-end tests: the region-mean drift trimming and the end-ramp matched
 // filter, with the residual-correlation factor that widens both and the arc's direction that
 // orders the points.
-#include "spherecal/filters/detail/end_trimming.h"
+#include "spherecal/geometry/arc_ends.h"
 
 #include <algorithm>
 #include <cmath>
@@ -100,7 +100,6 @@ bool arcDirection(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
 
 }  // namespace
 
-namespace detail {
 
 /// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
 /// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
@@ -109,7 +108,7 @@ namespace detail {
 /// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
 /// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
 /// a fit at a coarser tolerance is clearly free of drift.
-pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
+PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
                               double margin, bool correlated) {
   const Circle& c = fit.circle;
   double ux = 0, uz = 0;  // the arc's middle direction
@@ -171,10 +170,10 @@ pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const Cir
   const std::size_t n = m;
   if (!(fit.sigma > 0)) return {};
   if (double(n) < 60.0 / margin) {
-    pcl::Indices all;
+    PointPositions all;
     if (margin < 1) {
       all.resize(pts.size());
-      for (std::size_t k = 0; k < pts.size(); ++k) all[k] = static_cast<pcl::index_t>(k);
+      for (std::size_t k = 0; k < pts.size(); ++k) all[k] = static_cast<std::int32_t>(k);
     }
     return all;
   }
@@ -206,12 +205,12 @@ pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const Cir
   if (lo == 0 && hi == n) return {};
   // Keep the points (inliers and outliers) inside the retained angular range.
   const double tlo = items[lo].t, thi = items[hi - 1].t;
-  pcl::Indices kept;
+  PointPositions kept;
   kept.reserve(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
-    if (t >= tlo && t <= thi) kept.push_back(static_cast<pcl::index_t>(i));
+    if (t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
   }
   return kept;
 }
@@ -242,7 +241,7 @@ pcl::Indices trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const Cir
 /// removes both ends together, as before the ramp step. On one-sided ramps the ramp end's
 /// peak is inside the range and the pinned end is the tilted other end (80 of 160 calls on
 /// the ramp test), so those trims still happen.
-pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit) {
+PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit) {
   // Measured null distribution of max |z| over both ends and all L, on arcs without ramps
   // (+-75 deg, noise 0.01 mm, 5 % spikes; 2000 arcs of 800 points, 1000 of 200, 300 of
   // 3200): 99 % quantile 3.0-3.4, above 4 in 0.1-0.3 % of the profiles (the scan over L acts
@@ -335,10 +334,10 @@ pcl::Indices trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFi
   const double tlo = items.front().t + (e == 1 ? cut : 0);
   const double thi = items.back().t - (e == 0 ? cut : 0);
   // Keep the points (inliers and outliers) inside the retained angular range.
-  pcl::Indices kept;
+  PointPositions kept;
   kept.reserve(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i)
-    if (const double t = angle(pts[i]); t >= tlo && t <= thi) kept.push_back(static_cast<pcl::index_t>(i));
+    if (const double t = angle(pts[i]); t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
   return kept;
 }
 
@@ -387,5 +386,4 @@ double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const Circle
   return lagCorrelation(dv.data(), m);
 }
 
-}  // namespace detail
 }  // namespace spherecal

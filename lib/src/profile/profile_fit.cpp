@@ -15,7 +15,7 @@
 #include "spherecal/error.h"
 #include "spherecal/types.h"
 #include "spherecal/calibration/impl/profile_fit.hpp"
-#include "spherecal/filters/detail/end_trimming.h"
+#include "spherecal/geometry/arc_ends.h"
 
 namespace spherecal {
 
@@ -71,15 +71,15 @@ pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>&
   return in;
 }
 
-ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, pcl::Indices index,
-                                       const ProfileFitOptions& options) {
+ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const ProfileFitOptions& options) {
+  const std::vector<Eigen::Vector2d>& pts = points.xz;
   const double R = options.sphere_radius;
   auto done = [&](CircleFit fit) {
     ProfileFitResult res;
     res.points = res.used_points = pts.size();
     res.outliers = res.points - fit.inliers;
-    res.inliers = inlierIndices(index, fit.weights);
-    res.kept = std::move(index);
+    res.inliers = inlierIndices(points.index, fit.weights);
+    res.kept = points.index;
     res.fit = std::move(fit);
     return res;
   };
@@ -94,7 +94,7 @@ ProfileFitResult fitProfileUnsegmented(const std::vector<Eigen::Vector2d>& pts, 
   o.robust = true;
   o.weight = TukeyWeight::PaperCubic;
   o.tuning = 2.0;
-  // Issue 10: the paper's fit has no segmentation; on a profile with background it
+  // The paper's fit has no segmentation; on a profile with background it
   // can stop unconverged or on a circle of several R. Refused with the reason, as
   // Best's final checks (which it shares) refuse theirs.
   // The reweighted Kasa fit converges linearly (slowly on long real arcs): 50 passes
@@ -264,7 +264,7 @@ bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& q
   // EmbedderPipeline.HandComposedFiltersGiveFitProfilesCircle composes the filter) on the
   // points held already: through the filter they were gathered from the cloud again and the
   // fit copied, ~30 instructions per point on the path most profiles take, for a decision
-  // that keeps every point (issue 11's bench_fit A/B).
+  // that keeps every point (bench/README.md, bench_fit A/B).
   return !trimDriftingEnds(pts, quick, kCoarseMargin, true).empty();
 }
 
@@ -295,12 +295,12 @@ CircleFit finalWiderFit(const std::vector<Eigen::Vector2d>& used, CircleFit fit,
   //
   // The reason is the residuals' correlation, so the wider tuning is taken in proportion to
   // it: in full when the decided circle's residuals correlate at lag 1 (rho, the end tests'
-  // estimator: detail::residualCorrelation) by kWideTuningRhoFull or more, not at all at
+  // estimator: residualCorrelation) by kWideTuningRhoFull or more, not at all at
   // kWideTuningRhoNone or less (the decided fit is final), linearly between. On white noise a
   // wider tuning only lets more contamination in: on the simulator's white presets the
   // tuning-4 circle is better (200 paired seeds against tuning 5 everywhere: eye-in-hand
   // verify mean -1.6 %, t -5.0, true max -0.8 %, t -1.9; paper true mean -1.2 %, t -3.0;
-  // bench/README.md, "Session 9"). Measured rho of best's decided circle on whole profiles
+  // bench/README.md, final tuning). Measured rho of best's decided circle on whole profiles
   // (`realdata_noise_model`): every real profile 0.39 or more (the 2,255 labelled ones 0.79-0.95,
   // p1 0.95; HandEyeSync 0.39-0.95), white simulator presets (paper, clean, hard, eye-in-hand; 20
   // seeds) median 0.001-0.017, p99 0.15-0.25. A final_tuning below the decisions' (a
@@ -377,4 +377,5 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
 
 }  // namespace spherecal
 
+PCL_INSTANTIATE(extractProfilePoints, SPHERECAL_POINT_TYPES)
 PCL_INSTANTIATE(fitProfile, SPHERECAL_POINT_TYPES)

@@ -3,14 +3,17 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
-#include "spherecal/filters/detail/end_trimming.h"
 #include "spherecal/filters/impl/arc_trim.hpp"
+#include "spherecal/geometry/arc_ends.h"
 
 namespace spherecal {
+
+static_assert(std::is_same<pcl::Indices, PointPositions>::value, "positions are cloud indices' type");
 
 template <typename PointT>
 void ArcEndTrim<PointT>::setMargin(double margin) {
@@ -45,8 +48,8 @@ void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
     pts[k] = Eigen::Vector2d(d[axis_a_], d[axis_b_]);
   }
   const pcl::Indices kept = test_ == ArcEndTest::Ramp
-                                ? detail::trimEndRamp(pts, fit_)
-                                : detail::trimDriftingEnds(pts, fit_, margin_, correlated_);
+                                ? trimEndRamp(pts, fit_)
+                                : trimDriftingEnds(pts, fit_, margin_, correlated_);
   fired_ = !kept.empty();
   // kept: ascending positions into indices_ (empty: nothing trimmed, every point kept).
   std::size_t next = 0;

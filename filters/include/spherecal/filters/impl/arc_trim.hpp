@@ -6,17 +6,13 @@
 
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_trim.h"
+#include "spherecal/geometry/arc_ends.h"
 
 namespace spherecal {
 
 namespace detail {
 inline bool finitePoint(const float* d) {
   return std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2]);
-}
-inline double wrapAngle(double a) {
-  while (a > M_PI) a -= 2 * M_PI;
-  while (a <= -M_PI) a += 2 * M_PI;
-  return a;
 }
 inline void checkAxes(const char* who, int a, int b) {
   if (a < 0 || a > 2 || b < 0 || b > 2 || a == b)
@@ -83,22 +79,18 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
       throw DegenerateData(std::string("ArcTrim: cannot find the profile's circle: ") + e.what());
     }
   }
-  const Eigen::Vector2d c(circle_.x, circle_.z);
-  const double apex = std::atan2(sensor_.y() - c.y(), sensor_.x() - c.x());
-  const double deg = M_PI / 180.0;
-  double lo = -max_angle_deg_ * deg, hi = max_angle_deg_ * deg;
+  ArcCut cut = arcCutAboutApex(circle_, sensor_, max_angle_deg_, apex_band_deg_);
   if (mode_ == ArcTrimMode::ArcFraction) {
     double tmin = M_PI, tmax = -M_PI;
     for (const Eigen::Vector2d& p : pts) {
-      const double t = detail::wrapAngle(std::atan2(p.y() - c.y(), p.x() - c.x()) - apex);
+      const double t = cut.angle(p.x(), p.y());
       tmin = std::min(tmin, t);
       tmax = std::max(tmax, t);
     }
     const double span = tmax - tmin;
-    lo = tmin + end_fraction_ * span;
-    hi = tmax - end_fraction_ * span;
+    cut.lo = tmin + end_fraction_ * span;
+    cut.hi = tmax - end_fraction_ * span;
   }
-  const double band = apex_band_deg_ * deg;
   indices.reserve(indices_->size());
   for (const pcl::index_t idx : *indices_) {
     const PointT& p = (*input_)[idx];
@@ -106,9 +98,7 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
       if (extract_removed_indices_) removed_indices_->push_back(idx);
       continue;
     }
-    const double t = detail::wrapAngle(
-        std::atan2(p.data[axis_b_] - c.y(), p.data[axis_a_] - c.x()) - apex);
-    const bool keep = t >= lo && t <= hi && !(band > 0 && std::abs(t) < band);
+    const bool keep = cut.keeps(p.data[axis_a_], p.data[axis_b_]);
     if (keep != negative_)
       indices.push_back(idx);
     else if (extract_removed_indices_)

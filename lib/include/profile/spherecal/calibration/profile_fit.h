@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <pcl/point_cloud.h>
@@ -74,27 +75,48 @@ struct ProfileFitResult {
   double final_tuning = std::numeric_limits<double>::quiet_NaN();
 };
 
+/// One profile's points in the fit plane, extracted once from the cloud (extractProfilePoints):
+/// the one representation every stage of fitProfile reads (docs/methods-fit.md, "Stages").
+/// Stages select points by their positions here; `index` maps a position back to the cloud.
+struct ProfilePoints {
+  std::vector<Eigen::Vector2d> xz;  ///< (x, z) of the points finite on both, in cloud order
+  pcl::Indices index;               ///< index[k]: the cloud index of xz[k]
+};
+
+/// The points of `cloud` finite in x and z, as (x, z) in double (exact: the floats widened),
+/// with their cloud indices. Instantiated for SPHERECAL_POINT_TYPES.
+template <typename PointT>
+ProfilePoints extractProfilePoints(const pcl::PointCloud<PointT>& cloud);
+
 /// \throws InvalidOption naming the field (sphere_radius < 0, final_tuning not 0 or in
 /// [2, 20], arc_trim out of range or set for a method other than Best).
 /// fitProfile calls it; calibrate() calls it once before the first profile.
 void validateProfileFitOptions(const ProfileFitOptions& options);
 
 /// One profile (a pcl::PointCloud in the scanner frame, laser plane y = 0, fitted in XOZ;
-/// non-finite points skipped) -> the sphere section's circle. Method Best composes the public
-/// pieces: ArcTrim when options.arc_trim is set, ArcEndTrim (filters/arc_end_trim.h) for the
-/// end ramps and drifting ends, and
-/// SACSegmentationTukeyCircle when the direct fit is not plausible (background, clipping, or a
-/// residual scale the noise between neighbours does not explain: clutter over the field of
-/// view, where the consensus then runs at that noise; docs/methods-fit.md "Clutter") or
-/// when the steps after a plausible one end on a circle the checks refuse (then the steps run
-/// again from the consensus circle, which must fit its points to their noise),
-/// with fitCircle (geometry/circle_fit.h) between them; an embedder who runs them in the same
-/// order gets the same circle (test EmbedderPipeline).
+/// non-finite points skipped) -> the sphere section's circle: extractProfilePoints, then
+/// fitProfilePoints. Method Best runs named stages over those points: the direct fit (a
+/// coarse fit kept when clearly plausible and free of drift, else fitCircle), the consensus
+/// (SACSegmentationTukeyCircle) when the direct fit is not plausible (background, clipping, or
+/// a residual scale the noise between neighbours does not explain: clutter over the field of
+/// view, where the consensus then runs at that noise; docs/methods-fit.md "Clutter") or when
+/// the stages after a plausible one end on a circle the checks refuse (then they run again
+/// from the consensus circle, which must fit its points to their noise), the trims (ArcTrim's
+/// cut when options.arc_trim is set, then the arc-end tests of geometry/arc_ends.h that
+/// ArcEndTrim runs as a filter), the final wider fit and the section checks. An embedder who
+/// runs the public filters in the same order on the cloud gets the same circle (test
+/// EmbedderPipeline).
 /// Instantiated for SPHERECAL_POINT_TYPES; other point types: define PCL_NO_PRECOMPILE.
 /// \throws InvalidInput for bad options; DegenerateData with the reason (too few points, no
 /// circle found, not a section of the sphere, ...).
 template <typename PointT>
 ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileFitOptions& options);
+
+/// fitProfile on points already extracted (what fitProfile runs after extractProfilePoints):
+/// the stages direct fit, consensus, trims, final fit and section checks
+/// (docs/methods-fit.md, "Stages"). Indices in the result are `points.index` entries.
+/// \throws as fitProfile.
+ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitOptions& options);
 
 }  // namespace spherecal
 
