@@ -4,7 +4,7 @@
 set(SPHERECAL_FUZZ_TARGETS pcd manifest poses result import)
 foreach(t IN LISTS SPHERECAL_FUZZ_TARGETS)
   add_executable(fuzz_${t} fuzz_${t}.cpp)
-  target_link_libraries(fuzz_${t} PRIVATE spherecal_io spherecal_vendor)
+  target_link_libraries(fuzz_${t} PRIVATE spherecal_io spherecal_cell_io)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
 

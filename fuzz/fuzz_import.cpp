@@ -10,14 +10,14 @@
 
 #include "fuzz_support.h"
 #include "spherecal/io/poses.h"
-#include "spherecal/vendor/profile_text.h"
-#include "spherecal/vendor/robot_program.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/profile_text.h"
+#include "spherecal/cell_io/robot_program.h"
+#include "spherecal/cell_io/text_input.h"
 
 namespace {
 
 using namespace spherecal;
-using namespace spherecal::vendor;
+using namespace spherecal::cell_io;
 
 void checkTargets(const std::vector<RobotTarget>& targets) {
   for (const RobotTarget& t : targets) {

@@ -1,6 +1,6 @@
 # The library is built room by room (static, PIC) so each room and its tests build on their
 # own; spherecal::spherecal is the interface target that links them all.
-set(SPHERECAL_ROOMS core geometry io vendor sample_consensus profile registration sim calibration report planning json)
+set(SPHERECAL_ROOMS core geometry io cell_io sample_consensus profile registration sim calibration report planning json)
 set(_prev "")
 foreach(room IN LISTS SPHERECAL_ROOMS)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${room}/*.cpp)
@@ -28,8 +28,8 @@ target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VE
 # io reads rotations through geometry/so3.h (nearest rotation); geometry needs only core.
 target_link_libraries(spherecal_io PUBLIC spherecal_core spherecal_geometry ${PCL_LIBRARIES} PRIVATE yaml-cpp)
 target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
-# vendor: what cells produce (robot programs, text profiles); writes datasets through io.
-target_link_libraries(spherecal_vendor PUBLIC spherecal_io PRIVATE yaml-cpp)
+# cell_io: what cells produce and read (robot programs, text profiles); writes datasets through io.
+target_link_libraries(spherecal_cell_io PUBLIC spherecal_io PRIVATE yaml-cpp)
 target_link_libraries(spherecal_geometry PUBLIC spherecal_core)
 # The circle fit's passes are `omp simd` loops (no OpenMP runtime); trapping math and errno
 # would keep sqrt and the masked divisions from vectorizing (circle_fit.cpp). No effect on
@@ -64,7 +64,7 @@ target_link_libraries(spherecal_report PUBLIC spherecal_calibration spherecal_io
 
 # planning: pose-set design and checks (`plan`, `check`); nothing but tools depends on it.
 target_link_libraries(spherecal_planning PUBLIC spherecal_registration spherecal_geometry spherecal_sim
-  spherecal_vendor spherecal_io PRIVATE yaml-cpp)
+  spherecal_cell_io spherecal_io PRIVATE yaml-cpp)
 
 # json: the `fit --json` object, shared by the CLI and the Python module (python/).
 target_link_libraries(spherecal_json PUBLIC spherecal_calibration

@@ -25,7 +25,7 @@ function(spherecal_test room)
 endfunction()
 
 spherecal_test(io spherecal_io)
-spherecal_test(vendor spherecal_vendor)
+spherecal_test(cell_io spherecal_cell_io)
 spherecal_test(fit spherecal_profile)
 spherecal_test(registration spherecal_registration)
 spherecal_test(sim spherecal_sim spherecal_profile)

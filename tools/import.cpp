@@ -10,7 +10,7 @@
 
 #include "command.h"
 #include "spherecal/error.h"
-#include "spherecal/vendor/import.h"
+#include "spherecal/cell_io/import.h"
 
 namespace spherecal::cli {
 namespace {
@@ -31,12 +31,12 @@ struct ImportArgs {
 };
 
 /// What the poses written are, for the user: "TCP of UTOOL 4 in the base".
-std::string relativeTo(const vendor::ImportReport& r) {
+std::string relativeTo(const cell_io::ImportReport& r) {
   return (r.tool.empty() ? std::string("flange") : "TCP of " + r.tool) + " in " +
          (r.frame.empty() ? std::string("the base") : r.frame);
 }
 
-void printFrames(const vendor::ImportReport& r) {
+void printFrames(const cell_io::ImportReport& r) {
   for (const std::string& f : r.removed) std::cout << "removed " << printable(f) << '\n';
   std::cout << "poses are the " << printable(relativeTo(r)) << '\n';
 }
@@ -68,7 +68,7 @@ std::vector<double> numberList(const std::string& text, const std::string& optio
 }
 
 int runImport(const ImportArgs& a) {
-  vendor::ImportOptions o;
+  cell_io::ImportOptions o;
   for (const std::string& p : a.profiles) o.profiles.emplace_back(p);
   // --tool X,Y,Z,... (every position's tool) or --tool NAME=X,Y,Z,... (the tool the program
   // calls NAME; repeated for several), the same for --user-frame.
@@ -92,9 +92,9 @@ int runImport(const ImportArgs& a) {
   if (a.list_poses) {
     if (a.poses.empty()) throw InvalidInput("--list-poses: needs --poses");
     o.poses = a.poses;
-    if (a.poses_format != "auto") o.poses_format = vendor::parseRobotProgramFormat(a.poses_format, "--poses-format");
+    if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
     o.csv_convention = parsePoseConvention(a.convention, "--convention");
-    const vendor::ImportReport r = vendor::inspectPoses(o);
+    const cell_io::ImportReport r = cell_io::inspectPoses(o);
     for (const std::string& n : r.notes) std::cerr << "import: " << printable(n) << '\n';
     std::cout << r.samples << " positions in " << a.poses << " (convention " << toString(r.convention) << ")\n";
     for (const std::string& f : r.frames_found) std::cout << "frames " << printable(f) << '\n';
@@ -109,9 +109,9 @@ int runImport(const ImportArgs& a) {
                                        : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
   if (!a.profiles_only && a.setup.empty()) throw InvalidInput("--setup: required (eye-to-hand or eye-in-hand)");
   o.poses = a.poses;
-  if (a.poses_format != "auto") o.poses_format = vendor::parseRobotProgramFormat(a.poses_format, "--poses-format");
+  if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
   o.csv_convention = parsePoseConvention(a.convention, "--convention");
-  o.pairing = vendor::parsePairing(a.pairing, "--pair");
+  o.pairing = cell_io::parsePairing(a.pairing, "--pair");
   if (!a.setup.empty()) o.setup = parseSetup(a.setup, "--setup");
   o.side = parseSide(a.side, "--side", true);
   o.units = a.units;
@@ -126,13 +126,13 @@ int runImport(const ImportArgs& a) {
   o.names = {"--units", "--profile-units", "--radius", "--center", "--keep-label"};
   o.profile.opencv.key_name = "--key";
   o.profile.columns.columns_name = "--columns";
-  o.profile.format = vendor::parseProfileTextFormat(a.profile_format, "--profile-format");
+  o.profile.format = cell_io::parseProfileTextFormat(a.profile_format, "--profile-format");
   if (!a.columns.empty()) o.profile.columns.columns = splitList(a.columns);
   if (!a.fields.empty()) o.profile.opencv.fields = splitList(a.fields);
   o.profile.opencv.key = a.key;
   if (a.delimiter != "auto") {
-    vendor::Delimiter d;
-    if (!vendor::parseDelimiterName(a.delimiter, d))
+    cell_io::Delimiter d;
+    if (!cell_io::parseDelimiterName(a.delimiter, d))
       throw InvalidInput("--delimiter: unknown " + quoteInput(a.delimiter) + ", expected auto, comma, semicolon, tab or space");
     o.profile.columns.delimiter = d;
   }
@@ -145,7 +145,7 @@ int runImport(const ImportArgs& a) {
   o.progress = [&reporter](std::size_t i, std::size_t n, const std::string& file) {
     reporter.step(i + 1, n, "read " + file);
   };
-  const vendor::ImportReport r = vendor::importDataset(o);
+  const cell_io::ImportReport r = cell_io::importDataset(o);
   reporter.done();
   // Not progress: what import decided that was not asked for (e.g. the natural order).
   for (const std::string& n : r.notes) std::cerr << "import: " << printable(n) << '\n';

@@ -21,8 +21,8 @@
 #include "spherecal/error.h"
 #include "spherecal/geometry/circle_fit.h"
 #include "spherecal/sim/simulator.h"
-#include "spherecal/vendor/import.h"
-#include "spherecal/vendor/profile_text.h"
+#include "spherecal/cell_io/import.h"
+#include "spherecal/cell_io/profile_text.h"
 
 
 namespace spherecal::bench::noise {

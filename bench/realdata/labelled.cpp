@@ -34,8 +34,8 @@
 #include "residual_stats.h"
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
-#include "spherecal/vendor/import.h"
-#include "spherecal/vendor/profile_text.h"
+#include "spherecal/cell_io/import.h"
+#include "spherecal/cell_io/profile_text.h"
 
 namespace {
 
@@ -192,7 +192,7 @@ int main(int argc, char** argv) {
   for (const auto& e : fs::recursive_directory_iterator(argv[1]))
     if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path());
   std::sort(files.begin(), files.end(),
-            [](const fs::path& a, const fs::path& b) { return vendor::naturalLess(a.string(), b.string()); });
+            [](const fs::path& a, const fs::path& b) { return cell_io::naturalLess(a.string(), b.string()); });
 
   // The dataset's validation list (lines "/label_out_1/6_2.csv"); test_set/ is the test split.
   std::set<std::string> val;
@@ -203,15 +203,15 @@ int main(int argc, char** argv) {
       if (!line.empty()) val.insert(line);
     }
   }
-  vendor::ProfileTextOptions read;
-  read.format = vendor::ProfileTextFormat::Columns;
+  cell_io::ProfileTextOptions read;
+  read.format = cell_io::ProfileTextFormat::Columns;
   read.columns.columns = {"x", "z", "label"};
   std::vector<Measured> profiles;
   std::size_t unreadable = 0, few_sphere = 0;
   for (const fs::path& f : files) {
-    vendor::ProfileText t;
+    cell_io::ProfileText t;
     try {
-      t = vendor::readProfileText(f, read);
+      t = cell_io::readProfileText(f, read);
     } catch (const Error& e) {
       std::cerr << "skipped: " << e.what() << '\n';
       ++unreadable;

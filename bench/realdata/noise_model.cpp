@@ -39,8 +39,8 @@
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/sim/simulator.h"
-#include "spherecal/vendor/import.h"
-#include "spherecal/vendor/profile_text.h"
+#include "spherecal/cell_io/import.h"
+#include "spherecal/cell_io/profile_text.h"
 
 namespace {
 
@@ -217,17 +217,17 @@ int runReal(const fs::path& root, double radius) {
   for (const auto& e : fs::recursive_directory_iterator(root))
     if (e.is_regular_file() && e.path().extension() == ".csv") files.push_back(e.path());
   std::sort(files.begin(), files.end(),
-            [](const fs::path& a, const fs::path& b) { return vendor::naturalLess(a.string(), b.string()); });
-  vendor::ProfileTextOptions read;
-  read.format = vendor::ProfileTextFormat::Columns;
+            [](const fs::path& a, const fs::path& b) { return cell_io::naturalLess(a.string(), b.string()); });
+  cell_io::ProfileTextOptions read;
+  read.format = cell_io::ProfileTextFormat::Columns;
   read.columns.columns = {"x", "z", "label"};
   std::vector<ArcStats> arcs;
   std::vector<double> rho;
   std::size_t skipped = 0, refused = 0;
   for (const fs::path& f : files) {
-    vendor::ProfileText t;
+    cell_io::ProfileText t;
     try {
-      t = vendor::readProfileText(f, read);
+      t = cell_io::readProfileText(f, read);
     } catch (const Error& e) {
       ++skipped;
       continue;

@@ -19,8 +19,8 @@
 #include "spherecal/io/profile.h"
 #include "spherecal/io/result.h"
 #include "spherecal/sim/simulator.h"
-#include "spherecal/vendor/profile_text.h"
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/profile_text.h"
+#include "spherecal/cell_io/robot_program.h"
 #include "support/run_cli.h"
 #include "support/temp_dir.h"
 
@@ -52,8 +52,8 @@ struct Cell {
     sim = simulate(c, seed);
   }
   std::size_t size() const { return sim.dataset.samples.size(); }
-  vendor::ProfileText profile(std::size_t i) const {
-    vendor::ProfileText p;
+  cell_io::ProfileText profile(std::size_t i) const {
+    cell_io::ProfileText p;
     for (const pcl::PointXYZI& pt : *sim.profiles[i]) {
       p.x.push_back(pt.x);
       p.y.push_back(pt.y);
@@ -63,18 +63,18 @@ struct Cell {
     }
     return p;
   }
-  std::vector<vendor::RobotTarget> targets(PoseConvention c) const {
-    std::vector<vendor::RobotTarget> t;
+  std::vector<cell_io::RobotTarget> targets(PoseConvention c) const {
+    std::vector<cell_io::RobotTarget> t;
     for (std::size_t i = 0; i < size(); ++i)
-      t.push_back(vendor::RobotTarget::fromPose("p" + std::to_string(i + 1), sim.dataset.samples[i].T_BE, c));
+      t.push_back(cell_io::RobotTarget::fromPose("p" + std::to_string(i + 1), sim.dataset.samples[i].T_BE, c));
     return t;
   }
   /// Profiles p1..pN in `dir` as OpenCV YAML, JSON or CSV columns.
   void writeProfiles(const test::TempDir& dir, const std::string& ext) const {
     for (std::size_t i = 0; i < size(); ++i) {
-      const vendor::ProfileText p = profile(i);
-      const std::string text = ext == "csv" ? vendor::formatColumnsProfile(p, {"x", "y", "z", "intensity"}, ';')
-                                            : vendor::formatOpenCvProfile(p, "profile", ext == "json");
+      const cell_io::ProfileText p = profile(i);
+      const std::string text = ext == "csv" ? cell_io::formatColumnsProfile(p, {"x", "y", "z", "intensity"}, ';')
+                                            : cell_io::formatOpenCvProfile(p, "profile", ext == "json");
       dir.write("profiles/p" + std::to_string(i + 1) + "." + ext, text);
     }
   }
@@ -84,20 +84,20 @@ struct Format {
   std::string file;
   PoseConvention convention;
   std::string text;
-  double length_tol, rotation_tol;  ///< from the decimals each writer keeps (test_vendor_*)
+  double length_tol, rotation_tol;  ///< from the decimals each writer keeps (test_cell_io_*)
 };
 
 TEST(CliImport, EveryPoseFormatAndProfileFormatRoundTripsAndCalibrates) {
   const Cell cell(11);
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
   const std::vector<Format> formats = {
-      {"calib.ls", PoseConvention::Fanuc, vendor::formatFanucLs(cell.targets(PoseConvention::Fanuc), "CALIB"),
+      {"calib.ls", PoseConvention::Fanuc, cell_io::formatFanucLs(cell.targets(PoseConvention::Fanuc), "CALIB"),
        0.5e-3 * (1 + 1e-9), 3 * 0.5e-3 * kDeg + 1e-12},
-      {"calib.mod", PoseConvention::Quaternion, vendor::formatAbbRapid(cell.targets(PoseConvention::Quaternion), "Calib"),
+      {"calib.mod", PoseConvention::Quaternion, cell_io::formatAbbRapid(cell.targets(PoseConvention::Quaternion), "Calib"),
        0.5e-3 * (1 + 1e-9), 8 * 0.5e-9 + 1e-12},
-      {"calib.dat", PoseConvention::Kuka, vendor::formatKukaDat(cell.targets(PoseConvention::Kuka), "CALIB"),
+      {"calib.dat", PoseConvention::Kuka, cell_io::formatKukaDat(cell.targets(PoseConvention::Kuka), "CALIB"),
        0.5e-4 * (1 + 1e-9), 3 * 0.5e-5 * kDeg + 1e-12},
-      {"poses.csv", PoseConvention::Staubli, vendor::formatPoseCsv(cell.targets(PoseConvention::Staubli), PoseConvention::Staubli),
+      {"poses.csv", PoseConvention::Staubli, cell_io::formatPoseCsv(cell.targets(PoseConvention::Staubli), PoseConvention::Staubli),
        1e-9, 1e-12},
   };
   const std::vector<std::string> profile_exts = {"yml", "json", "csv"};
@@ -145,17 +145,17 @@ struct CellFrames {
     user.linear() = Eigen::AngleAxisd(90 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   }
   static std::string values(const Eigen::Isometry3d& T, PoseConvention c) {
-    const vendor::RobotTarget t = vendor::RobotTarget::fromPose("", T, c);
+    const cell_io::RobotTarget t = cell_io::RobotTarget::fromPose("", T, c);
     std::string out;
     for (int k = 0; k < 3; ++k) out += (k ? "," : "") + std::to_string(t.position[k]);
     for (double v : t.rotation) out += "," + std::to_string(v);
     return out;
   }
   /// The cell's flange poses as the TCP of `tool` in `user` (what the controller records).
-  std::vector<vendor::RobotTarget> targets(const Cell& cell, PoseConvention c) const {
-    std::vector<vendor::RobotTarget> t;
+  std::vector<cell_io::RobotTarget> targets(const Cell& cell, PoseConvention c) const {
+    std::vector<cell_io::RobotTarget> t;
     for (std::size_t i = 0; i < cell.size(); ++i)
-      t.push_back(vendor::RobotTarget::fromPose("p" + std::to_string(i + 1),
+      t.push_back(cell_io::RobotTarget::fromPose("p" + std::to_string(i + 1),
                                                 user.inverse() * cell.sim.dataset.samples[i].T_BE * tool, c));
     return t;
   }
@@ -170,7 +170,7 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
 /// `dir`: the import arguments after `-o DIR` (eye-to-hand, R 15).
 std::string writeTcpInUframe2(const Cell& cell, const CellFrames& f, const test::TempDir& dir) {
   cell.writeProfiles(dir, "yml");
-  const std::string ls = replaceAll(vendor::formatFanucLs(f.targets(cell, PoseConvention::Fanuc), "CALIB"),
+  const std::string ls = replaceAll(cell_io::formatFanucLs(f.targets(cell, PoseConvention::Fanuc), "CALIB"),
                                     "UF : 0, UT : 0", "UF : 2, UT : 4");
   const fs::path poses = dir.write("calib.ls", ls);
   return " --poses " + q(poses) + " --setup eye-to-hand --radius 15 " + q(dir / "profiles");
@@ -288,7 +288,7 @@ TEST(CliImport, KukaFramesFromConfigDatAreRemoved) {
   const CellFrames f;
   test::TempDir dir;
   cell.writeProfiles(dir, "csv");
-  std::string dat = vendor::formatKukaDat(f.targets(cell, PoseConvention::Kuka), "CALIB");
+  std::string dat = cell_io::formatKukaDat(f.targets(cell, PoseConvention::Kuka), "CALIB");
   for (std::size_t i = 1; i <= cell.size(); ++i) {
     const std::string decl = "DECL E6POS p" + std::to_string(i) + "=";
     const std::size_t at = dat.find(decl);
@@ -336,13 +336,13 @@ struct Small {
       }
       dir.write("in/p" + std::to_string(i) + ".csv", csv);
     }
-    std::vector<vendor::RobotTarget> t;
+    std::vector<cell_io::RobotTarget> t;
     for (int i = 0; i < 3; ++i) {
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translation() = Eigen::Vector3d(100.0 * i, 0, 500);
-      t.push_back(vendor::RobotTarget::fromPose("", T, PoseConvention::Fanuc));
+      t.push_back(cell_io::RobotTarget::fromPose("", T, PoseConvention::Fanuc));
     }
-    dir.write("calib.ls", vendor::formatFanucLs(t, "CALIB"));
+    dir.write("calib.ls", cell_io::formatFanucLs(t, "CALIB"));
   }
   fs::path poses = dir / "calib.ls";
   /// The import command; `profiles` empty: the folder in/.

@@ -9,11 +9,11 @@
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
-#include "spherecal/vendor/import.h"
+#include "spherecal/cell_io/import.h"
 #include "support/error_of.h"
 #include "support/temp_dir.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -301,4 +301,4 @@ TEST(VendorImport, OptionAndOutputErrors) {
 }
 
 }  // namespace
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

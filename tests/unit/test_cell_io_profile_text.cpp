@@ -8,11 +8,11 @@
 #include <gtest/gtest.h>
 
 #include "spherecal/error.h"
-#include "spherecal/vendor/profile_text.h"
+#include "spherecal/cell_io/profile_text.h"
 #include "support/error_of.h"
 #include "support/temp_dir.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 namespace {
 
 using ::testing::ElementsAre;
@@ -165,4 +165,4 @@ TEST(VendorProfileText, RoundTripsAndFileReading) {
 }
 
 }  // namespace
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

@@ -13,12 +13,12 @@
 #include <gtest/gtest.h>
 
 #include "spherecal/error.h"
-#include "spherecal/vendor/robot_program.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/robot_program.h"
+#include "spherecal/cell_io/text_input.h"
 #include "support/error_of.h"
 #include "support/temp_dir.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 namespace {
 
 using ::testing::HasSubstr;
@@ -541,4 +541,4 @@ TEST(VendorFiles, FormatFromExtensionAndNames) {
 }
 
 }  // namespace
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

@@ -8,7 +8,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/planning/plan.h"
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 #include "support/temp_dir.h"
 
 namespace spherecal {
@@ -85,15 +85,15 @@ struct ProgramCase {
   const char* program;
   PoseConvention convention;
   std::vector<std::string> files;
-  vendor::RobotProgramFormat format;
+  cell_io::RobotProgramFormat format;
   double position_tol, angle_tol_deg;  ///< half a unit of the writer's last decimal (x 3 axes)
 };
 
 TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
   const ProgramCase cases[] = {
-      {"fanuc-ls", PoseConvention::Fanuc, {"plan.ls"}, vendor::RobotProgramFormat::FanucLs, 0.5e-3, 3 * 0.5e-3},
-      {"abb-rapid", PoseConvention::Quaternion, {"Plan.mod"}, vendor::RobotProgramFormat::AbbRapid, 0.5e-3, 1e-6},
-      {"kuka-krl", PoseConvention::Kuka, {"plan.src", "plan_poses.dat"}, vendor::RobotProgramFormat::KukaDat, 0.5e-4,
+      {"fanuc-ls", PoseConvention::Fanuc, {"plan.ls"}, cell_io::RobotProgramFormat::FanucLs, 0.5e-3, 3 * 0.5e-3},
+      {"abb-rapid", PoseConvention::Quaternion, {"Plan.mod"}, cell_io::RobotProgramFormat::AbbRapid, 0.5e-3, 1e-6},
+      {"kuka-krl", PoseConvention::Kuka, {"plan.src", "plan_poses.dat"}, cell_io::RobotProgramFormat::KukaDat, 0.5e-4,
        3 * 0.5e-5},
   };
   CellDescription cell = cellFromSimConfig(simPreset("paper"));
@@ -120,8 +120,8 @@ TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
     for (const std::string& f : pc.files) {
       SCOPED_TRACE(f);
       // The format import picks from the extension, and its parser.
-      ASSERT_EQ(vendor::robotProgramFormatFromPath(out / f), pc.format);
-      const std::vector<vendor::RobotTarget> t = vendor::readRobotTargets(out / f, pc.format);
+      ASSERT_EQ(cell_io::robotProgramFormatFromPath(out / f), pc.format);
+      const std::vector<cell_io::RobotTarget> t = cell_io::readRobotTargets(out / f, pc.format);
       ASSERT_EQ(t.size(), plan.poses.size());
       for (std::size_t i = 0; i < t.size(); ++i) {
         const Eigen::Isometry3d T = t[i].pose();
@@ -140,11 +140,11 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
     std::string tool, frame, comment;
   };
   const FramedCase cases[] = {
-      {{"fanuc-ls", PoseConvention::Fanuc, {"plan.ls"}, vendor::RobotProgramFormat::FanucLs, 0.5e-3, 3 * 0.5e-3},
+      {{"fanuc-ls", PoseConvention::Fanuc, {"plan.ls"}, cell_io::RobotProgramFormat::FanucLs, 0.5e-3, 3 * 0.5e-3},
        "UTOOL 4", "UFRAME 1", "! TCP of UTOOL 4 in UFRAME 1 ;"},
-      {{"abb-rapid", PoseConvention::Quaternion, {"Plan.mod"}, vendor::RobotProgramFormat::AbbRapid, 0.5e-3, 1e-6},
+      {{"abb-rapid", PoseConvention::Quaternion, {"Plan.mod"}, cell_io::RobotProgramFormat::AbbRapid, 0.5e-3, 1e-6},
        "tScanner", "wobjCell", "! TCP of tScanner in wobjCell:"},
-      {{"kuka-krl", PoseConvention::Kuka, {"plan.src", "plan_poses.dat"}, vendor::RobotProgramFormat::KukaDat, 0.5e-4,
+      {{"kuka-krl", PoseConvention::Kuka, {"plan.src", "plan_poses.dat"}, cell_io::RobotProgramFormat::KukaDat, 0.5e-4,
         3 * 0.5e-5},
        "TOOL_DATA[4]", "BASE_DATA[2]", "TCP of TOOL_DATA[4] in BASE_DATA[2]"},
   };
@@ -171,19 +171,19 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
     for (const std::string& f : fc.pc.files) {
       SCOPED_TRACE(f);
       EXPECT_NE(test::readText(out / f).find(fc.comment), std::string::npos) << test::readText(out / f);
-      const vendor::RobotProgram prog = vendor::readRobotProgram(out / f, fc.pc.format);
+      const cell_io::RobotProgram prog = cell_io::readRobotProgram(out / f, fc.pc.format);
       ASSERT_EQ(prog.targets.size(), plan.poses.size());
       Eigen::Isometry3d T_tool = cell.T_tool, T_frame = cell.T_frame;
-      if (fc.pc.format == vendor::RobotProgramFormat::KukaDat) {
+      if (fc.pc.format == cell_io::RobotProgramFormat::KukaDat) {
         // plan_frames.dat holds them as a $config.dat does (import --config).
-        const vendor::RobotProgram frames =
-            vendor::readRobotProgram(out / "plan_frames.dat", fc.pc.format, PoseConvention::Quaternion, false);
+        const cell_io::RobotProgram frames =
+            cell_io::readRobotProgram(out / "plan_frames.dat", fc.pc.format, PoseConvention::Quaternion, false);
         EXPECT_TRUE(frames.targets.empty());
         ASSERT_TRUE(frames.tool(fc.tool) && frames.frame(fc.frame));
         EXPECT_LT((frames.tool(fc.tool)->pose.translation() - cell.T_tool.translation()).norm(), 1e-4);
         EXPECT_LT(angleDeg(frames.frame(fc.frame)->pose.linear(), cell.T_frame.linear()), 1e-4);
       }
-      if (fc.pc.format == vendor::RobotProgramFormat::AbbRapid) {
+      if (fc.pc.format == cell_io::RobotProgramFormat::AbbRapid) {
         // The module declares the tool and work object: import removes them without options.
         ASSERT_TRUE(prog.tool(fc.tool) && prog.frame(fc.frame));
         EXPECT_TRUE(prog.tool(fc.tool)->unusable.empty() && prog.frame(fc.frame)->unusable.empty());
@@ -191,13 +191,13 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
         T_frame = prog.frame(fc.frame)->pose;
       }
       for (std::size_t i = 0; i < prog.targets.size(); ++i) {
-        const vendor::RobotTarget& t = prog.targets[i];
+        const cell_io::RobotTarget& t = prog.targets[i];
         EXPECT_EQ(t.tool, fc.tool) << i;
         EXPECT_EQ(t.frame, fc.frame) << i;
         const Eigen::Isometry3d T_BE = T_frame * t.pose() * T_tool.inverse();
         // Rounding: the target's position, its rotation times the tool's lever, and (ABB) the
         // tooldata's and wobjdata's positions (3 decimals) and quaternions (9) times the lever.
-        const bool abb = fc.pc.format == vendor::RobotProgramFormat::AbbRapid;
+        const bool abb = fc.pc.format == cell_io::RobotProgramFormat::AbbRapid;
         const double tol = std::sqrt(3.0) * fc.pc.position_tol +
                            fc.pc.angle_tol_deg * kPi / 180 * cell.T_tool.translation().norm() +
                            (abb ? 2 * std::sqrt(3.0) * 0.5e-3 + 4 * 0.5e-9 * (t.position.norm() + 200) : 0);
@@ -218,7 +218,7 @@ TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePos
   const std::string ls = test::readText(dir.path() / "plan" / "plan.ls");
   EXPECT_NE(ls.find("! Flange in UFRAME 3 ;"), std::string::npos) << ls;
   EXPECT_NE(ls.find("UF : 3, UT : 0,"), std::string::npos) << ls;
-  const std::vector<vendor::RobotTarget> t = vendor::readRobotTargets(dir.path() / "plan" / "plan.ls", vendor::RobotProgramFormat::FanucLs);
+  const std::vector<cell_io::RobotTarget> t = cell_io::readRobotTargets(dir.path() / "plan" / "plan.ls", cell_io::RobotProgramFormat::FanucLs);
   ASSERT_EQ(t.size(), plan.poses.size());
   EXPECT_LT(((cell.T_frame * t[0].pose()).translation() - plan.poses[0].T_BE.translation()).norm(),
             std::sqrt(3.0) * 0.5e-3 + 3 * 0.5e-3 * kPi / 180 * 3000);
@@ -236,7 +236,7 @@ TEST(PlanFolder, KukaSrcMovesThroughItsPositionsInOrder) {
     EXPECT_GT(p, src.find("DECL E6POS XP3"));  // declarations first, as KRL requires
     at = p;
   }
-  const std::vector<vendor::RobotTarget> t = vendor::parseKukaDat(src, "plan.src");
+  const std::vector<cell_io::RobotTarget> t = cell_io::parseKukaDat(src, "plan.src");
   ASSERT_EQ(t.size(), 3u);
   EXPECT_EQ(t[2].name, "XP3");
 }

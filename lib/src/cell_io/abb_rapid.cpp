@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // ABB RAPID module: robtarget declarations, read and written.
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 
 #include <algorithm>
 #include <cctype>
@@ -10,10 +10,10 @@
 #include <sstream>
 
 #include "spherecal/error.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 #include "robot_program_internal.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 using namespace detail;
 
@@ -525,4 +525,4 @@ std::string formatAbbRapid(const std::vector<RobotTarget>& targets, const std::s
   return o.str();
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

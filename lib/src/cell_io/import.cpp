@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // importDataset: vendor profiles + robot positions -> dataset.yaml, poses.csv, scans/*.pcd.
-// The only vendor source that sees PCL (to write the PCDs through io).
-#include "spherecal/vendor/import.h"
+// The only cell_io source that sees PCL (to write the PCDs through io).
+#include "spherecal/cell_io/import.h"
 
 #include <stdlib.h>
 
@@ -18,9 +18,9 @@
 #include "spherecal/error.h"
 #include "spherecal/io/text.h"
 #include "spherecal/io/dataset.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -566,4 +566,4 @@ ImportReport importDataset(const ImportOptions& o) {
   return report;
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

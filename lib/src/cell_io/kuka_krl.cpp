@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // KUKA KRL data list: E6POS/POS/FRAME positions, read and written.
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 
 #include <algorithm>
 #include <cctype>
@@ -10,10 +10,10 @@
 #include <sstream>
 
 #include "spherecal/error.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 #include "robot_program_internal.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 using namespace detail;
 
@@ -249,4 +249,4 @@ std::string formatKukaDat(const std::vector<RobotTarget>& targets, const std::st
   return o.str();
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

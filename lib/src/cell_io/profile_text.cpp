@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Profiles as text: OpenCV FileStorage YAML/JSON and delimited columns, readers and writers.
-#include "spherecal/vendor/profile_text.h"
+#include "spherecal/cell_io/profile_text.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +13,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/text.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -382,4 +382,4 @@ std::string formatColumnsProfile(const ProfileText& p, const std::vector<std::st
   return o.str();
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Robot programs: formats by name and extension, RobotTarget, the shared checks, the pose CSV
 // reader and writer, readRobotTargets (Fanuc: fanuc_ls.cpp, ABB: abb_rapid.cpp, KUKA: kuka_krl.cpp).
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 
 #include <algorithm>
 #include <cctype>
@@ -13,10 +13,10 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/text.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 #include "robot_program_internal.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 namespace fs = std::filesystem;
 
@@ -328,4 +328,4 @@ std::vector<RobotTarget> readRobotTargets(const fs::path& path, RobotProgramForm
   return readRobotProgram(path, format, csv_convention).targets;
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

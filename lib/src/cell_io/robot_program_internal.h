@@ -1,15 +1,15 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Private to the vendor room: the helpers that the robot program readers and writers share
+// Private to the cell_io room: the helpers that the robot program readers and writers share
 // (robot_program.cpp, fanuc_ls.cpp, abb_rapid.cpp, kuka_krl.cpp).
 #include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
 
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 
-namespace spherecal::vendor::detail {
+namespace spherecal::cell_io::detail {
 
 /// A position's name goes into messages and pairs with profile file names: a real one is a
 /// short identifier (RAPID and KRL allow 32 characters), never holds control characters.
@@ -51,4 +51,4 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
 /// The rotation of `t` in `convention`'s values.
 std::vector<double> valuesIn(const RobotTarget& t, PoseConvention convention);
 
-}  // namespace spherecal::vendor::detail
+}  // namespace spherecal::cell_io::detail

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -14,7 +14,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 namespace fs = std::filesystem;
 
@@ -88,9 +88,9 @@ long lastInteger(const std::string& name) {
   return std::strtol(digits.c_str(), nullptr, 10);
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 Delimiter detectDelimiter(const std::string& line) {
   Delimiter d;
@@ -164,4 +164,4 @@ bool splitDelimited(const std::string& line, const Delimiter& delimiter,
   return true;
 }
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

@@ -13,8 +13,8 @@
 #include "spherecal/geometry/so3.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
-#include "spherecal/vendor/robot_program.h"
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/robot_program.h"
+#include "spherecal/cell_io/text_input.h"
 
 namespace spherecal {
 namespace {
@@ -90,8 +90,8 @@ Eigen::Vector3d FieldOfView::towardSensor() const {
 
 std::string programFrameName(const std::string& program, const std::string& name, bool is_tool,
                              const std::string& what) {
-  const std::string n = vendor::trimBlanks(name);
-  const std::string lower = vendor::toLowerAscii(n);
+  const std::string n = cell_io::trimBlanks(name);
+  const std::string lower = cell_io::toLowerAscii(n);
   auto number = [&](const std::string& digits) -> long {
     if (digits.empty() || digits.size() > 3 || digits.find_first_not_of("0123456789") != std::string::npos)
       return -1;
@@ -101,12 +101,12 @@ std::string programFrameName(const std::string& program, const std::string& name
     for (const char* p : prefixes) {
       const std::string ps = p;
       if (lower.rfind(ps, 0) == 0) {
-        std::string rest = vendor::trimBlanks(lower.substr(ps.size()));
+        std::string rest = cell_io::trimBlanks(lower.substr(ps.size()));
         if (*suffix) {
           if (rest.empty() || rest.back() != *suffix) return std::string();
           rest.pop_back();
         }
-        return vendor::trimBlanks(rest);
+        return cell_io::trimBlanks(rest);
       }
     }
     return *suffix ? std::string() : lower;
@@ -142,7 +142,7 @@ std::string programFrameName(const std::string& program, const std::string& name
                            std::string::npos;
     if (!ident)
       throw InvalidInput(what + ": " + quoteInput(n) + ", expected a RAPID identifier (a letter, then letters, digits, _; 32 at most)");
-    if (vendor::isNullFrame(n))
+    if (cell_io::isNullFrame(n))
       throw InvalidInput(what + ": " + n + " is the " + (is_tool ? "flange" : "robot base") + ": leave the key out");
     return n;
   }
@@ -329,7 +329,7 @@ CellDescription loadCell(const std::filesystem::path& path) {
     if (!pn.IsSequence() || pn.size() != 3 + rot.size())
       rd.fail(key + ".pose", "expected " + std::to_string(3 + rot.size()) + " numbers (" + layout + ": program " +
                                  c.program + "'s convention " + toString(conv) + ")");
-    vendor::RobotTarget t;
+    cell_io::RobotTarget t;
     t.convention = conv;
     for (std::size_t i = 0; i < pn.size(); ++i) {
       const double v = rd.number(pn[i], key + ".pose[" + std::to_string(i) + "]");
@@ -390,8 +390,8 @@ std::string formatCell(const CellDescription& c) {
   for (const bool is_tool : {true, false}) {
     const std::string& name = is_tool ? c.tool_name : c.frame_name;
     if (name.empty()) continue;
-    const vendor::RobotTarget t =
-        vendor::RobotTarget::fromPose(name, is_tool ? c.T_tool : c.T_frame, programConvention(c.program));
+    const cell_io::RobotTarget t =
+        cell_io::RobotTarget::fromPose(name, is_tool ? c.T_tool : c.T_frame, programConvention(c.program));
     std::vector<std::string> v = {n17(t.position.x()), n17(t.position.y()), n17(t.position.z())};
     for (double r : t.rotation) v.push_back(n17(r));
     y << (is_tool ? "tool" : "user_frame") << ": {name: " << yamlScalar(name) << ", pose: " << yamlFlowSequence(v)

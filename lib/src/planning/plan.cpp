@@ -16,7 +16,7 @@
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/text.h"
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/robot_program.h"
 
 namespace spherecal {
 namespace {
@@ -91,11 +91,11 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, doubl
 std::string sig6(double v) { return formatSignificant(v, 6); }
 std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, sig6); }
 
-std::vector<vendor::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
+std::vector<cell_io::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
                                            PoseConvention convention) {
-  std::vector<vendor::RobotTarget> t;
+  std::vector<cell_io::RobotTarget> t;
   for (std::size_t i = 0; i < poses.size(); ++i)
-    t.push_back(vendor::RobotTarget::fromPose(prefix + std::to_string(i + 1), poses[i], convention));
+    t.push_back(cell_io::RobotTarget::fromPose(prefix + std::to_string(i + 1), poses[i], convention));
   return t;
 }
 
@@ -247,14 +247,14 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
   return plan;
 }
 
-std::vector<vendor::RobotTarget> programTargets(const CellDescription& cell,
+std::vector<cell_io::RobotTarget> programTargets(const CellDescription& cell,
                                                 const AlignedVector<Eigen::Isometry3d>& poses,
                                                 const std::string& prefix, PoseConvention convention) {
   // The moves are the TCP of the cell's tool in its user frame: T_frame^-1 T_BE T_tool.
   AlignedVector<Eigen::Isometry3d> moved;
   for (const Eigen::Isometry3d& T_BE : poses) moved.push_back(cell.T_frame.inverse() * T_BE * cell.T_tool);
-  std::vector<vendor::RobotTarget> t = targetsOf(moved, prefix, convention);
-  for (vendor::RobotTarget& x : t) {
+  std::vector<cell_io::RobotTarget> t = targetsOf(moved, prefix, convention);
+  for (cell_io::RobotTarget& x : t) {
     x.tool = cell.tool_name;
     x.frame = cell.frame_name;
   }
@@ -264,7 +264,7 @@ std::vector<vendor::RobotTarget> programTargets(const CellDescription& cell,
 std::string formatKukaSrc(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                           const std::string& module) {
   // The E6POS lines come from the vendor room's writer (one grammar per format).
-  const std::string dat = vendor::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), module);
+  const std::string dat = cell_io::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), module);
   std::istringstream in(dat);
   std::ostringstream o;
   o << "&ACCESS RVP\n&REL 1\nDEF " << module << "( )\n"
@@ -295,7 +295,7 @@ std::string formatKukaSrc(const CellDescription& cell, const AlignedVector<Eigen
 
 std::string formatAbbProgram(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                              const std::string& module) {
-  std::string mod = vendor::formatAbbRapid(programTargets(cell, poses, "p", PoseConvention::Quaternion), module);
+  std::string mod = cell_io::formatAbbRapid(programTargets(cell, poses, "p", PoseConvention::Quaternion), module);
   const std::string tool = cell.tool_name.empty() ? "tool0" : cell.tool_name;
   const std::string wobj = cell.frame_name.empty() ? "wobj0" : cell.frame_name;
   std::ostringstream proc;
@@ -342,8 +342,8 @@ std::string formatKukaFrames(const CellDescription& cell) {
   for (const bool is_tool : {true, false}) {
     const std::string& name = is_tool ? cell.tool_name : cell.frame_name;
     if (name.empty()) continue;
-    const vendor::RobotTarget t =
-        vendor::RobotTarget::fromPose(name, is_tool ? cell.T_tool : cell.T_frame, PoseConvention::Kuka);
+    const cell_io::RobotTarget t =
+        cell_io::RobotTarget::fromPose(name, is_tool ? cell.T_tool : cell.T_frame, PoseConvention::Kuka);
     char b[320];
     std::snprintf(b, sizeof b, "%s={X %.4f,Y %.4f,Z %.4f,A %.5f,B %.5f,C %.5f}\n", name.c_str(), t.position.x(),
                   t.position.y(), t.position.z(), t.rotation[0], t.rotation[1], t.rotation[2]);
@@ -393,13 +393,13 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
     (void)loadDataset(tmp / "dataset.yaml");  // what we wrote must read back
     if (cell.program == "fanuc-ls")
       writeFileAtomic(tmp / "plan.ls",
-                      vendor::formatFanucLs(programTargets(cell, poses, "P", PoseConvention::Fanuc), "PLAN"));
+                      cell_io::formatFanucLs(programTargets(cell, poses, "P", PoseConvention::Fanuc), "PLAN"));
     else if (cell.program == "abb-rapid")
       writeFileAtomic(tmp / "Plan.mod", formatAbbProgram(cell, poses, "SpherecalPlan"));
     else if (cell.program == "kuka-krl") {
       writeFileAtomic(tmp / "plan.src", formatKukaSrc(cell, poses, "plan"));
       writeFileAtomic(tmp / "plan_poses.dat",
-                      vendor::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), "plan_poses"));
+                      cell_io::formatKukaDat(programTargets(cell, poses, "XP", PoseConvention::Kuka), "plan_poses"));
       if (!cell.tool_name.empty() || !cell.frame_name.empty())
         writeFileAtomic(tmp / "plan_frames.dat", formatKukaFrames(cell));
     }

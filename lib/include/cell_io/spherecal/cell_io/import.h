@@ -8,15 +8,15 @@
 /// temporary folder is removed and nothing is left behind.
 ///
 /// \code
-///   spherecal::vendor::ImportOptions o;
+///   spherecal::cell_io::ImportOptions o;
 ///   o.profiles = {"data/Experiments/Sphere"};          // p1.yml .. p15.yml
 ///   o.poses = "data/Experiments/Sphere/calib_sph.ls";  // Fanuc P[1] .. P[15]
-///   o.pairing = spherecal::vendor::Pairing::Name;
+///   o.pairing = spherecal::cell_io::Pairing::Name;
 ///   o.setup = spherecal::Setup::EyeInHand;
 ///   o.sphere_radius = 40;
 ///   o.side = Side::Minus;
 ///   o.output = "sphere-dataset";
-///   spherecal::vendor::ImportReport r = spherecal::vendor::importDataset(o);
+///   spherecal::cell_io::ImportReport r = spherecal::cell_io::importDataset(o);
 /// \endcode
 #include <cstddef>
 #include <filesystem>
@@ -31,10 +31,10 @@
 #include "spherecal/io/poses.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/types.h"
-#include "spherecal/vendor/profile_text.h"
-#include "spherecal/vendor/robot_program.h"
+#include "spherecal/cell_io/profile_text.h"
+#include "spherecal/cell_io/robot_program.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 /// How profile files find their robot position.
 enum class Pairing {
@@ -138,4 +138,4 @@ bool naturalLess(const std::string& a, const std::string& b);
 /// line), DegenerateData never (the dataset is not solved here).
 ImportReport importDataset(const ImportOptions& options);
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

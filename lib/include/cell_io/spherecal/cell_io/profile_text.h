@@ -5,7 +5,7 @@
 /// optional label and intensity columns). One grammar per format, reader and writer.
 ///
 /// \code
-///   using namespace spherecal::vendor;
+///   using namespace spherecal::cell_io;
 ///   ProfileText p = readProfileText("p1.yml", {});   // OpenCV, key "profile", [x, y, z, ...]
 ///   ColumnsOptions c;  c.columns = {"x", "z", "label"};
 ///   ProfileText q = readProfileText("16_1.csv", {ProfileTextFormat::Columns, {}, c});
@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "spherecal/vendor/text_input.h"
+#include "spherecal/cell_io/text_input.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 /// Points of one profile, in the file's length unit; NaN where the file marks an invalid
 /// point (nan, .nan). Vectors are empty when the file has no such column.
@@ -76,4 +76,4 @@ std::string formatOpenCvProfile(const ProfileText& profile, const std::string& k
 std::string formatColumnsProfile(const ProfileText& profile, const std::vector<std::string>& columns,
                                  char delimiter = ',');
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

@@ -14,7 +14,7 @@
 /// BASE_DATA[n] of a $config.dat), with which import converts to T_BE (docs/import.md).
 ///
 /// \code
-///   using namespace spherecal::vendor;
+///   using namespace spherecal::cell_io;
 ///   std::vector<RobotTarget> t = readRobotTargets("calib.ls", RobotProgramFormat::FanucLs);
 ///   Eigen::Isometry3d T_BE = t[0].pose();          // mm
 ///   std::string abb = formatAbbRapid(t, "Calib");  // the same poses as a RAPID module
@@ -28,7 +28,7 @@
 
 #include "spherecal/io/poses.h"
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 enum class RobotProgramFormat {
   FanucLs,   ///< Fanuc TP listing: P[i]{ GP1: UF, UT, X..Z mm, W, P, R deg }
@@ -132,4 +132,4 @@ RobotProgram readRobotProgram(const std::filesystem::path& path, RobotProgramFor
 std::vector<RobotTarget> readRobotTargets(const std::filesystem::path& path, RobotProgramFormat format,
                                           PoseConvention csv_convention = PoseConvention::Quaternion);
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io

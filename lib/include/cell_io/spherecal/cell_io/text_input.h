@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 /// Input files larger than this are refused: a profile of 1e5 points in text is ~4 MB, a robot
 /// program of 10,000 positions ~2 MB; the YAML reader holds a node per number in memory.
@@ -52,9 +52,9 @@ std::string toLowerAscii(std::string text);
 /// The last run of decimal digits in `name` ("P[12]" -> 12, "p7_b" -> 7), or -1 when none.
 long lastInteger(const std::string& name);
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io
 
-namespace spherecal::vendor {
+namespace spherecal::cell_io {
 
 /// Field separator of a delimited text (CSV/TXT): one character, or whitespace runs.
 struct Delimiter {
@@ -72,4 +72,4 @@ bool parseDelimiterName(const std::string& name, Delimiter& out);
 bool splitDelimited(const std::string& line, const Delimiter& delimiter,
                     std::vector<std::string>& fields);
 
-}  // namespace spherecal::vendor
+}  // namespace spherecal::cell_io
