@@ -42,7 +42,7 @@ int verdictExit(CheckVerdict v, const std::vector<CheckFinding>& findings, const
   return v == CheckVerdict::Weak ? 4 : 0;
 }
 
-/// `check MANIFEST` with no cell: what the poses alone determine (issue 24).
+/// `check MANIFEST` with no cell: what the poses alone determine.
 int runPosesAlone(const CheckArgs& args) {
   if (!args.calibration.empty()) throw InvalidInput("--calibration needs --cell (it replaces the cell's nominal)");
   const Dataset dataset = loadDataset(args.manifest);

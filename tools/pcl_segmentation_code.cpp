@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The executable's own copy of the PCL templates the library derives from (issue 24, start
-// like a Unix tool). The library's classes are PCL's (SACSegmentationTukeyCircle is a
+// The executable's own copy of the PCL templates the library derives from, so that it starts
+// like a Unix tool. The library's classes are PCL's (SACSegmentationTukeyCircle is a
 // pcl::SACSegmentation, ArcEndTrim a pcl::FilterIndices), and Debian's PCL compiles these
 // templates into libpcl_segmentation and libpcl_filters, which load libpcl_features,
 // libpcl_sample_consensus, search, kdtree, octree and ml: about 190,000 symbol relocations,

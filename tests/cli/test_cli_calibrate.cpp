@@ -116,7 +116,7 @@ TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
   EXPECT_EQ(result.samples.size(), truth.samples.size());
 }
 
-// Issue 23: the sample's scans renamed 1_line.pcd .. 30_line.pcd and listed in a shell glob's
+// The sample's scans renamed 1_line.pcd .. 30_line.pcd and listed in a shell glob's
 // lexical order (1, 10, 11, ..., 2, 20, ...) against poses in acquisition order: the
 // calibration is refused as implausible (exit 5, one stderr line naming the pairing), and the
 // result is still written, marked failed, for the report.
@@ -323,7 +323,7 @@ TEST_F(CliCalibrateDegenerate, NoCalibrateProfileFitsQuotesACalibrateSample) {
   EXPECT_NE(run.err.find("(first: " + first_calibrate + ": "), std::string::npos) << run.err;
 }
 
-// Issue 28: a profiler writes a scan without a finite point whenever the sphere is not seen
+// A profiler writes a scan without a finite point whenever the sphere is not seen
 // (triangulation shadow, out of range, a missed trigger). It is a rejected sample with its
 // reason in the summary, the result and the report; calibrate, verify and batch go on.
 TEST_F(CliCalibrateDegenerate, AllNanScanIsARejectedSampleInCalibrateVerifyAndBatch) {

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Hostile input (issue 14): what fuzzing and a careless user found, each case through the real
+// Hostile input: what fuzzing and a careless user found, each case through the real
 // executable. The contract: exit 2, one stderr line "spherecal: error: " naming the file and
 // the culprit, no output file, and no crash, hang or unbounded allocation on the way.
 #include <sys/stat.h>

@@ -172,7 +172,7 @@ TEST_F(CliIoErrors, ScanWithoutZField) {
   expectRejected(ds_.dir, {"scans/001.pcd", "no field 'z'"});
 }
 
-// Issue 28: a valid PCD without a finite point is a rejected sample, not invalid input.
+// A valid PCD without a finite point is a rejected sample, not invalid input.
 void expectSampleRejected(const fs::path& dir, const std::string& line) {
   const CliResult r = runIn(dir, "calibrate dataset.yaml -o out.result.yaml --quiet --no-loo");
   EXPECT_EQ(r.exit_code, 0) << r.err;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `calibrate --robot-sigma / --gate`: the solver's knobs reach the CLI (issue 11), are
+// `calibrate --robot-sigma / --gate`: the solver's knobs reach the CLI, are
 // checked before any profile is read, and change what the solver does.
 #include <gtest/gtest.h>
 
@@ -36,7 +36,7 @@ TEST(CliSolverOptions, RobotSigmaAndGateChangeTheSolve) {
   const spherecal::CalibrationResult def = run("", "def.yaml");
   const spherecal::CalibrationResult same = run("--gate 4.03", "same.yaml");
   EXPECT_EQ(def.transform.matrix(), same.transform.matrix()) << "the default gate is 4.03";
-  // The default estimates the robot noise (issue 23); --robot-sigma overrides it.
+  // The default estimates the robot noise; --robot-sigma overrides it.
   ASSERT_TRUE(def.robot_noise && def.robot_noise->estimated);
   EXPECT_GT(def.robot_noise->sigma_mm, 0.005);  // the sample's robot: 0.02 mm per axis
   EXPECT_LT(def.robot_noise->sigma_mm, 0.04);
@@ -55,7 +55,7 @@ TEST(CliSolverOptions, RobotSigmaAndGateChangeTheSolve) {
 
 }  // namespace
 
-// --estimate-robot-rotation (issue 23): off by default, nothing reported; on, the bundled
+// --estimate-robot-rotation: off by default, nothing reported; on, the bundled
 // sample's poses (eye-to-hand, the sphere ~147 mm off the flange) separate the orientation
 // component, which the result file and the summary report; it reads back from the file.
 TEST(CliSolverOptions, EstimateRobotRotationIsReportedWhenAsked) {

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// What the executable loads (issue 24, start like a Unix tool): the shared objects the
+// What the executable loads (it must start like a Unix tool): the shared objects the
 // dynamic loader maps for `spherecal --version` and a `fit`, read from LD_DEBUG=libs. PCL's io library
 // (and the VTK it needs) and the template-heavy PCL libraries stay out; only libpcl_common
 // of PCL is loaded. No timing is asserted here (bench/startup/run.sh measures it).

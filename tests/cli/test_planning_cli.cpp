@@ -78,7 +78,7 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_NE(weak.out.find("exceeds 0.001 mm"), std::string::npos) << weak.out;
 }
 
-// Issue 29: plan writes its program with the cell's tool and user frame; import reads it back
+// plan writes its program with the cell's tool and user frame; import reads it back
 // (the frames kept, or removed with their values) to the planned flange poses, and check
 // converts kept frames with the cell's values.
 TEST_F(PlanCheckCli, ProgramInTheCellsToolAndUserFrameRoundTripsThroughImport) {
@@ -166,7 +166,7 @@ TEST_F(PlanCheckCli, DegenerateSetExitsTwoWithTheSolversWordsOnOneLine) {
   EXPECT_NE(r.out.find("verdict: degenerate"), std::string::npos) << r.out;
 }
 
-// `check MANIFEST` with no --cell (issue 24): what the poses alone determine, what a cell
+// `check MANIFEST` with no --cell: what the poses alone determine, what a cell
 // would add, and the documented exit codes.
 TEST_F(PlanCheckCli, CheckRunsWithoutACell) {
   const fs::path out = dir.path() / "plan";

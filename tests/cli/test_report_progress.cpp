@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Progress of calibrate / apply (issue 12): on a terminal one updating line with count,
+// Progress of calibrate / apply: on a terminal one updating line with count,
 // rate and ETA; no per-profile lines unless --verbose; --quiet silences it. The terminal
 // is a pseudo-terminal from util-linux `script`.
 #include <gtest/gtest.h>

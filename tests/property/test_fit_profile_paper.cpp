@@ -25,7 +25,7 @@ using test::fitPoints;
 using test::makeArc;
 
 TEST(FitProfilePaper, ImpossibleCircleIsRefusedWithReason) {
-  // Issue 10: the paper's fit has no segmentation. On a profile that is mostly background
+  // The paper's fit has no segmentation. On a profile that is mostly background
   // its circle is several R wide (or the iteration does not settle); it must be refused
   // with the reason, as Best's are, never returned.
   ArcSpec s;
@@ -51,7 +51,7 @@ TEST(FitProfilePaper, ImpossibleCircleIsRefusedWithReason) {
                                              ::testing::HasSubstr("fit the circle")));
     }
   }
-  EXPECT_GT(refused, 0);  // before issue 10 the paper fit returned every one of them
+  EXPECT_GT(refused, 0);  // a fit without the check would return every one of them
   // A section wider than the sphere allows, with no background: refused by the radius.
   ArcSpec wide;
   wide.r = 25;  // R = 15 below

@@ -459,7 +459,7 @@ TEST(HandEye, LeaveOneOutExceedsFitResidualOnNoisyData) {
 }
 
 TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
-  // Issue 10: the reported LOO is what re-running the solve without each sample in turn
+  // The reported LOO is what re-running the solve without each sample in turn
   // gives, the samples the full solve rejected included (their large errors count), with
   // the gate or eq. 11-13 reweighting running inside each fold.
   for (const HandEyeMethod method :
@@ -477,7 +477,7 @@ TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
       o.leave_one_out = false;
       spherecal::AlignedVector<spherecal::HandEyeObservation> all = d.obs;
       if (method == HandEyeMethod::Best) {
-        // The folds reuse the full set's noise estimate (issue 23), not their own.
+        // The folds reuse the full set's noise estimate, not their own.
         ASSERT_TRUE(s.robot_noise && s.robot_noise->estimated);
         o.robot_sigma = std::max(s.robot_noise->sigma_mm, 1e-3);  // the whitening's floor
         o.estimate_robot_sigma = false;
@@ -510,7 +510,7 @@ TEST(HandEye, LeaveOneOutHoldsOutEverySampleIncludingRejected) {
 
 }  // namespace
 
-// --- the noise model estimated from the data (issue 23) ------------------------------------
+// --- the noise model estimated from the data ----------------------------------------------
 
 TEST(HandEyeNoise, BothVarianceComponentsAreRecovered) {
   // The centres carry 3x the noise their covariance claims (C_i handed over as C_i / 9, as a

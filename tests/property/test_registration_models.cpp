@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Model choice by honest leave-one-out (issue 10): each model is chosen on data it explains
+// Model choice by honest leave-one-out: each model is chosen on data it explains
 // and not on data the simpler one explains; R_eff and the scales are recovered within 5 x
 // the standard deviation the solver reports (STYLE.md 7: tolerance from the injected noise,
 // through s^2 (J^T J)^-1).
@@ -110,7 +110,7 @@ TEST(HandEyeModels, RigidDataChoosesRigid) {
 }
 
 TEST(HandEyeModels, FoldsOnThreadsGiveTheSameFiguresBitForBit) {
-  // batch runs the folds of a dataset on its spare workers (issue 24): every fold's error,
+  // batch runs the folds of a dataset on its spare workers: every fold's error,
   // the means and the choice must not depend on the thread count.
   for (unsigned seed : {1u, 2u}) {
     SCOPED_TRACE("seed " + std::to_string(seed));

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The pipeline with hand-eye models (issue 10): a scanner that sees the sphere larger than
+// The pipeline with hand-eye models: a scanner that sees the sphere larger than
 // its certificate gets rigid+radius, the result carries R_eff, verify uses it, apply uses the
 // chosen matrix (scale included), and `sphere.radius: estimate` estimates the radius.
 #include <gtest/gtest.h>
@@ -136,7 +136,7 @@ TEST(CalibrationModels, ManifestRadiusEstimate) {
   EXPECT_NE(message("radius: estimate\n  nominal: -2").find("sphere.nominal"), std::string::npos);
 }
 
-// Issue 23: the choice is made inside each fold of a nested leave-one-out, as a user's run
+// The choice is made inside each fold of a nested leave-one-out, as a user's run
 // makes it, and it must not flip there: rigid truth keeps rigid in every fold; an effective
 // radius 1.3 % off the certificate (HandEyeSync's R_eff reads 39.45-39.95 mm for 40) gives
 // rigid+radius in every fold that has a held-out centre (accuracy_model_choice: 100 and 99 of

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Nuisance parameters estimated from the data, and the plausibility refusal (issue 23): the
+// Nuisance parameters estimated from the data, and the plausibility refusal: the
 // robot's position noise recovered as a variance component on the simulator; wrongly paired
 // poses, a wrong pose convention and a wrong side refused as implausible, with the cause named.
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The calibrate path made of public pieces (issue 11): an embedder who composes them by hand
+// The calibrate path made of public pieces: an embedder who composes them by hand
 // gets calibrate()'s centres and transform; the section band (RadiusBand) on that path.
 #include <gtest/gtest.h>
 
@@ -136,7 +136,7 @@ TEST(SectionBand, PaperUsesOnlyCalibrateSamplesInsideTheBand) {
 }
 
 TEST(SectionBand, PaperRefusesTooFewInBandSamplesForItsAffineAndNamesTheFix) {
-  // Issue 23: the sample has 10 calibrate sections in [0.8667, 1] R, exactly what the affine
+  // The sample has 10 calibrate sections in [0.8667, 1] R, exactly what the affine
   // with the sphere centre estimated (15 unknowns) needs; a narrower band leaves fewer, and
   // paper then refuses (it returned 0.3-31 mm true error with exit 0) where best calibrates.
   test::TempDir dir;
@@ -180,7 +180,7 @@ TEST(SectionBand, ManifestKeySetsTheBandAndBadValuesAreRefusedByKey) {
   }
 }
 
-// Issue 28: a scan with no finite point, or too few for a circle, is a rejected sample with
+// A scan with no finite point, or too few for a circle, is a rejected sample with
 // its reason, as a failed fit is; the calibration goes on with the rest.
 TEST(UnusableScan, EmptyOrTinyProfileIsMeasuredAsRejectedWithItsReason) {
   ProfileFitOptions fo;

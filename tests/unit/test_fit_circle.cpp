@@ -19,7 +19,7 @@ using test::ArcSpec;
 using test::makeArc;
 using ::testing::HasSubstr;
 
-constexpr double kExact = 1e-9;  // issue 3: noise-free arcs exact to 1e-9 relative
+constexpr double kExact = 1e-9;  // noise-free arcs: exact to 1e-9 relative
 
 void expectExact(const Circle& got, const Circle& truth) {
   const double scale = std::max({truth.r, std::abs(truth.x), std::abs(truth.z)});

@@ -80,7 +80,7 @@ TEST(FitProfileArcTrim, UnsetCutsNothing) {
 }
 
 // A frame whose origin lies behind the arc (z growing towards the sensor, as in the labelled
-// real set of issue 10): the same arc moved by -2 c, so the lit side faces away from (0, 0).
+// real set of bench/README.md, "Real data"): the same arc moved by -2 c, so the lit side faces away from (0, 0).
 // By default the cut keeps the unlit side and refuses the profile, saying why; with the
 // sensor's position given it keeps what the unmoved arc keeps.
 TEST(FitProfileArcTrim, SensorOriginPlacesTheApex) {

@@ -138,7 +138,7 @@ std::string all(const PoseOnlyCheck& c) {
   return s;
 }
 
-// `check` without a cell (issue 24): the poses alone. The rotation patterns calibrate refuses
+// `check` without a cell: the poses alone. The rotation patterns calibrate refuses
 // are refused in its words; a good set passes; a repeated pose is named.
 TEST_P(CheckPatterns, PosesAloneJudgeTheRotationsAndRepeats) {
   AlignedVector<Eigen::Isometry3d> good;
@@ -222,7 +222,7 @@ TEST_P(CheckPatterns, NarrowTiltsNameTheWeakDirection) {
   EXPECT_TRUE(mentions(c, "by 20 deg or more")) << all(c);
 }
 
-// Issue 28: a triangulation profiler's receiver sits off the laser plane (here 70 mm along -y
+// A triangulation profiler's receiver sits off the laser plane (here 70 mm along -y
 // of a range-convention head, C = S), so a sphere centre on its side of the plane turns the lit
 // arc away from it. The issue's pose: centre (-0.40, -10.51, 74.1) mm with R 15.
 class ReceiverShadow : public ::testing::Test {

@@ -90,7 +90,7 @@ TEST(PlanningCell, FormatThenLoadGivesTheSameCell) {
   }
 }
 
-// Issue 29: the program's tool and user frame, named as the program names them, the pose in
+// The program's tool and user frame, named as the program names them, the pose in
 // the program's convention (as import's --tool / --user-frame).
 TEST(PlanningCell, ToolAndUserFrameAreNamedAsTheProgramNamesThem) {
   const std::string good = formatCell(cellFromSimConfig(simPreset("paper")));
@@ -142,7 +142,7 @@ TEST(PlanningCell, ToolAndUserFrameAreNamedAsTheProgramNamesThem) {
   }
 }
 
-// Issue 28: the receiver as a position in C or as the triangulation baseline from the emitter.
+// The receiver as a position in C or as the triangulation baseline from the emitter.
 TEST(PlanningCell, ReceiverIsAPositionOrABaseline) {
   std::string text = formatCell(cellFromSimConfig(simPreset("paper")));
   const std::size_t at = text.find("  receiver: ");

@@ -123,7 +123,8 @@ TEST(ReportResultKeys, RoundTripAndOldResultsStillRead) {
 }
 
 TEST(ReportResultKeys, NoiseModelPlausibilityAndStatusRoundTrip) {
-  // Issue 23's keys: written, read back, and a failed calibration's page says so first.
+  // The robot-noise, plausibility and status keys: written, read back, and a failed
+  // calibration's page says so first.
   TempDir dir;
   spherecal::CalibrationResult r = smallResult();
   r.robot_noise = spherecal::RobotNoiseRecord{0.21, true, 0.05, 17, 42, 3.5, {}};

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The simulator's fitted real-scan noise model (issue 10): each effect present with its
+// The simulator's fitted real-scan noise model: each effect present with its
 // configured size, determinism, validation, and the older presets unchanged bit for bit.
 #include <gtest/gtest.h>
 
@@ -57,9 +57,9 @@ TEST(SimNoisePresets, OlderPresetsKeepTheirOutputBitForBit) {
                 {"eye-in-hand", 0x4a5b237f77177158ULL}});
 }
 
-// Pinned when issue 23's parameters were added (real-noise's value is that of the build before
-// them: its files at seeds 7 and 42 were compared byte for byte), and the new presets as
-// written then: a change of any of them must be deliberate.
+// Pinned: real-noise's value is its output without the head-error and clutter parameters (its
+// files at seeds 7 and 42 compared byte for byte), and the described presets' as they are
+// defined: a change of any of them must be deliberate.
 TEST(SimNoisePresets, RealNoiseAndTheDescribedPresetsKeepTheirOutputBitForBit) {
   expectPinned({{"real-noise", 0xee7f615d0f36ca91ULL},
                 {"small-ball", 0x2b9b715c51a858f9ULL},
@@ -370,7 +370,7 @@ TEST(SimNoiseDeterminism, SwitchingARealEffectOnLeavesTheOtherDrawsAlone) {
   EXPECT_GT(removed, 0u);
 }
 
-// Issue 23: the head's systematic errors (linearity, bow) and clutter.
+// The head's systematic errors (linearity, bow) and clutter.
 
 /// Per pixel of every profile: the reported (x, z) of `a` minus that of its twin `b` (same
 /// seed, the effect off), where both are finite.

@@ -380,7 +380,7 @@ TEST(SimFreshPoses, CentresFallInsideTheMeasuringRange) {
   }
 }
 
-// Issue 23's presets, built from descriptions of cells we have not seen: each produces what
+// The presets built from descriptions of cells we have not seen: each produces what
 // its description promises (docs/simulator.md, "Presets from descriptions").
 
 /// Points of the sphere's arc in profile i (every label but None, Background and Clutter).

@@ -115,7 +115,7 @@ TEST(SimWriter, EyeInHandWithGivenCentreAndAutoSides) {
 }
 
 TEST(SimWriter, ClutteredProfilesWriteAllTheirPointsAndLoadBack) {
-  // A cluttered profile has more points than pixels (issue 23); the PCD keeps every one.
+  // A cluttered profile has more points than pixels; the PCD keeps every one.
   SimConfig cfg = smallConfig("clutter");
   cfg.scanner.clutter_prob = 1;
   const SimulatedDataset sim = simulate(cfg, 5);

@@ -27,7 +27,7 @@ struct ProfileMeasurement {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-/// A dataset's scan as calibration reads it (issue 28): the finite points (mm, scanner
+/// A dataset's scan as calibration reads it: the finite points (mm, scanner
 /// frame), or none with `unusable` saying why when the file is a valid PCD without a finite
 /// point (a profiler writes one whenever the sphere is not seen: shadow, out of range, a
 /// missed trigger). Such a scan is a rejected sample, not an invalid dataset.

@@ -62,8 +62,8 @@ PoseSetCheck checkPoseSet(const CellDescription& cell, const Dataset& dataset,
 PoseSetCheck checkPoseSet(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                           bool estimate_center, const CheckOptions& options);
 
-/// What the poses alone determine, with no cell (`spherecal check MANIFEST` without --cell,
-/// issue 24): how the rotations spread about each axis (what separates the sphere centre
+/// What the poses alone determine, with no cell (`spherecal check MANIFEST` without --cell):
+/// how the rotations spread about each axis (what separates the sphere centre
 /// from the translation), how the flange positions spread, repeated poses, and the
 /// degenerate patterns calibrate refuses. What a cell would add (the sphere in view, section
 /// radii, receiver visibility, predicted accuracy in mm) is not judged.

@@ -66,7 +66,7 @@ struct SimScanner {
   bool background = false;
   double background_gap = 6.0, background_half_width = 24.0;
 
-  /// \name Real-scan noise (issue 10), fitted from labelled real profiles
+  /// \name Real-scan noise, fitted from labelled real profiles
   /// (bench/results/simulator_noise.md; values and sources in docs/simulator.md). All off by
   /// default: the presets above keep their output bit for bit. These draw from their own
   /// random stream (seeded from the profile seed), so switching one on does not move any
@@ -110,7 +110,7 @@ struct SimScanner {
   double fov_cut_prob = 0.0, fov_cut_deg_min = 20.0, fov_cut_deg_max = 70.0;
   ///@}
 
-  /// \name Head systematic errors and clutter (issue 23; docs/simulator.md). All off by
+  /// \name Head systematic errors and clutter (docs/simulator.md). All off by
   /// default, so every older preset keeps its output bit for bit; each draws from its own
   /// random stream, so switching one on moves no other draw.
   ///@{
@@ -192,7 +192,7 @@ struct SimConfig {
 };
 
 /// Presets: "paper", "clean", "hard", "eye-in-hand", "real-noise" (the paper cell with the
-/// noise fitted from real arcs), and from descriptions of cells we have not seen (issue 23):
+/// noise fitted from real arcs), and from descriptions of cells we have not seen:
 /// "small-ball" (R 12.7 mm, eye-in-hand, white noise), "clutter" (small-ball with scattered
 /// points), "robot-error" (small-ball with 0.1-0.5 mm pose-dependent robot error and gross
 /// poses), "paper-cell" (Liu 2021's cell from its text and figures). \throws InvalidInput.
