@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Profile fitting: time per profile and accuracy relative to the KCR (Cramer-Rao) bound,
-// side by side on the same generated arcs (issue 3), and the sphere-centre error versus
+// side by side on the same generated arcs, and the sphere-centre error versus
 // the section radius r/R that sets RadiusBand's default band.
 //
 //   bench_fit --benchmark_counters_tabular=true

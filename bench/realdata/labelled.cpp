@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Labelled real profiles (issue 10): the Standard Sphere Seg Dataset V1 of
+// Labelled real profiles: the Standard Sphere Seg Dataset V1 of
 // github.com/tangyipeng100/hand_eye_cali_circle_segmentation, 2,255 profiles of a sphere of
 // R = 19.05 mm as CSV x,z,label (label 1 = sphere). Per profile, the in-plane centre error of
 // each method on the WHOLE profile (background included, as a user gives it) against a plain
@@ -373,7 +373,7 @@ int main(int argc, char** argv) {
                   static_cast<std::size_t>(std::count_if(v->begin(), v->end(), [](double e) { return e > 0.05; })));
   }
 
-  // Deliverable 3 of issue 10: are real residuals white, and how often do the end tests fire?
+  // Are real residuals white, and how often do the end tests (calibrated on white noise) fire?
   std::printf("\nResiduals of Best's circle fit on the sphere-labelled points (inliers, ordered by angle), and of a\n"
               "white-noise twin (same angles, circle and robust sigma, Gaussian radial noise): lag-1 / lag-5\n"
               "correlation of neighbouring residuals; share of profiles whose end-ramp matched filter has\n"

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The noise of real laser-profile arcs, measured the same way on the labelled real profiles
-// and on simulated ones (issue 10, part 2: fit the simulator's noise model to real scans).
+// and on simulated ones, to fit the simulator's noise model to real scans.
 //
 //   realdata_noise_model DATASET_ROOT [--radius 19.05]          real labelled profiles
 //   realdata_noise_model --sim PRESET [--seeds 10]              simulated (label = truth)

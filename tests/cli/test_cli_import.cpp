@@ -232,7 +232,7 @@ TEST(CliImport, ConstantToolAndUserFrameGiveTheTcpsCalibrationAndTheFlangesOnceG
 }
 
 TEST(CliImport, ApplyVerifyCheckAndReportNameTheTcpAndUserFrame) {
-  // Issue 29: a result relative to the TCP of UTOOL 4 in UFRAME 2 is named so by every command
+  // A result relative to the TCP of UTOOL 4 in UFRAME 2 is named so by every command
   // that shows it, and is refused on poses of another frame.
   const Cell cell(11);
   const CellFrames f;

@@ -223,7 +223,7 @@ TEST(FitProfileRobust, HalfBackgroundIsRecoveredBySac) {
   }
 }
 
-/// Issue 23, clutter: points scattered uniformly over the scanner's field of view (a fan of
+/// Clutter: points scattered uniformly over the scanner's field of view (a fan of
 /// +-20 degrees, ranges cz +- 40 mm), up to twice the arc's points, merged with the arc in
 /// fan-angle order as a scanner delivers them. RANSAC on the arc alone finds it; so must the fit:
 /// the centre and radius within the arc's own tolerance (5 sigma of the clean-point prediction).
@@ -285,7 +285,7 @@ TEST(FitProfileRobust, LocalNoiseIgnoresScatteredPoints) {
 
 TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
   // 40 sphere points among 760 of the background plate (the simulator's `hard` verify
-  // profiles): the refits used to slide onto the plate and report r = 10^2..10^4 mm. Each
+  // profiles): a refit that slides onto the plate reports r = 10^2..10^4 mm. Each
   // profile must either give the sphere's circle or be rejected with a reason.
   ArcSpec s;
   s.n = 40;
@@ -316,7 +316,7 @@ TEST(FitProfileRobust, MostlyBackgroundIsRejectedNotReported) {
 }
 
 /// Radial AR(1) noise (correlation rho between neighbours along the arc, marginal std
-/// sigma), what the labelled real profiles show (issue 10: rho ~ 0.75).
+/// sigma), what the labelled real profiles show (rho ~ 0.75).
 std::vector<Eigen::Vector2d> withAr1Noise(const ArcSpec& s, double rho, double sigma, std::mt19937& rng,
                                           double ramp_deg = 0, double ramp_amplitude = 0) {
   ArcSpec clean = s;
@@ -340,8 +340,8 @@ std::vector<Eigen::Vector2d> withAr1Noise(const ArcSpec& s, double rho, double s
 }
 
 TEST(FitProfileRobust, CorrelatedNoiseIsNotTrimmed) {
-  // Issue 10: the end tests were calibrated on white noise and fired on most real arcs,
-  // whose residuals correlate at ~0.75; Best then cut 60-80 % of good arcs. On AR(1) arcs
+  // End tests calibrated on white noise fire on most real arcs, whose residuals correlate at
+  // ~0.75, and cut 60-80 % of good arcs. On AR(1) arcs
   // with no ramp the correlation-widened tests must keep the whole arc (false alarms rare),
   // and the circle must agree with the plain fit of all points.
   ArcSpec s;
@@ -417,7 +417,7 @@ TEST(FitProfileRobust, DriftTrimmingKeepsAtLeastHalf) {
 }
 
 TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
-  // Issue 10: real residuals correlate (AR(1), rho ~ 0.75) and undulate, so good points near
+  // Real residuals correlate (AR(1), rho ~ 0.75) and undulate, so good points near
   // the ends sit at 2-3 sigma for stretches and tuning 4 down-weights them (weights 0.3-0.6).
   // The last fit at tuning 5 (ProfileFitOptions::final_tuning) must be closer to the truth
   // on such arcs than keeping the tuning-4 fit, and change nothing on the decisions: the
@@ -458,7 +458,7 @@ TEST(FitProfileRobust, FinalWiderTuningHelpsOnUndulatingArcs) {
 TEST(FitProfileRobust, FinalWiderTuningOnlyWhereResidualsCorrelate) {
   // The wider final tuning is there for correlated residuals; on white noise it only lets
   // more contamination in (on the simulator's white presets the tuning-4 circle is better:
-  // bench/README.md, "Session 9"). So it is taken in proportion to the lag-1 correlation:
+  // bench/README.md, "The final wider fit only where residuals correlate"). So it is taken in proportion to the lag-1 correlation:
   // none at rho <= 0.2, in full at rho >= 0.35. White arcs with spikes and end clusters must
   // give the tuning-4 fit bit for bit; AR(1) arcs at rho 0.75 (real arcs: 0.95 on the
   // labelled set) exactly the tuning-5 refit that finalWiderFit makes of the decided circle

@@ -47,8 +47,8 @@ TEST(ProfilePoints, ExtractionKeepsPointsFiniteInXAndZWithTheirCloudIndices) {
 }
 
 /// A point whose y is not finite is a point of the profile (y is ignored, formats.md): the arc
-/// cut keeps it like any other, as the fits before and after the cut do. ArcTrim used to drop
-/// it as not finite while the stages kept it.
+/// cut keeps it like any other, as the fits before and after the cut do: ArcTrim must not drop
+/// it as not finite while the stages keep it.
 TEST(ProfilePoints, ArcCutKeepsPointsWhoseYIsNotFinite) {
   ArcSpec s;
   std::mt19937 rng(17);

@@ -132,7 +132,7 @@ TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
   }
 }
 
-// Issue 29: the programs are written with the cell's tool and user frame; read back and with
+// The programs are written with the cell's tool and user frame; read back and with
 // those frames removed (import's T_frame P T_tool^-1) they are the planned flange poses.
 TEST(PlanFolder, ProgramsInTheCellsToolAndUserFrameReadBackToThePlannedFlangePoses) {
   struct FramedCase {
