@@ -33,7 +33,8 @@ int runApply(const ApplyArgs& args) {
   writeAppliedCloud(cloud, args.output);
   std::set<std::uint32_t> samples;
   for (const PointXYZIS& p : cloud.points) samples.insert(p.sample);
-  std::cout << cloud.size() << " points from " << samples.size() << " profiles, "
+  std::cout << cloud.size() << " points from " << samples.size()
+            << (dataset.centres_only ? " measured centres (one point each), " : " profiles, ")
             << (dataset.pose_tool.empty() && dataset.pose_frame.empty()
                     ? applyTargetFrame(dataset.setup)
                     : dataset.setup == Setup::EyeToHand ? poseToolName(dataset.pose_tool)
@@ -55,6 +56,8 @@ const CommandRegistrar kRegistrar{
           "Poses of a TCP in a user frame (the manifest's poses.tool / poses.frame): the cloud is\n"
           "in that TCP's frame (eye-to-hand) or that user frame (eye-in-hand), and the calibration\n"
           "must be relative to the same tool and frame (its pose_tool / pose_frame).\n"
+          "A centres-only dataset (docs/formats.md, \"Measured centres\") has no profiles: each\n"
+          "measured centre becomes one point, so the cloud is the centres in the target frame.\n"
           "Exit codes: 0 ok, 2 usage error or invalid input, 1 internal failure.\n"
           "Example: spherecal apply cell.result.yaml session/dataset.yaml -o session.pcd");
       app.add_option("calibration", args->calibration, "calibration result YAML")->required();

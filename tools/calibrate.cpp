@@ -58,7 +58,7 @@ int runCalibrate(const CalibrateArgs& args) {
   }
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
-    reporter.step(i + 1, n, "fit " + scan);
+    reporter.step(i + 1, n, (dataset.centres_only ? "centre " : "fit ") + scan);
   };
   std::optional<SimTruth> truth;
   if (!args.truth.empty()) truth = readTruth(args.truth);  // fail before the long part

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "command.h"
+#include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/sim/simulator.h"
@@ -17,7 +18,7 @@ struct SimulateArgs {
   std::string preset = "paper", output, convention = "quaternion", encoding = "binary", units = "mm";
   std::uint64_t seed = 1;
   int n_calibrate = -1, n_verify = -1;
-  bool force = false, given_center = false, quiet = false;
+  bool force = false, given_center = false, quiet = false, centres = false;
   std::vector<double> receiver;  ///< --receiver Y,Z (frame S, mm); empty: the preset's
 };
 
@@ -59,9 +60,26 @@ int runSimulate(const SimulateArgs& args) {
       throw InvalidInput(args.output + ": directory is not empty (use --force to write into it)");
   }
 
-  const SimulatedDataset sim = simulate(cfg, args.seed);
-  if (!args.quiet) std::cerr << "writing " << sim.profiles.size() << " profiles to " << args.output << '\n';
-  writeSimulatedDataset(sim, dir, convention, encoding, args.units);
+  SimulatedDataset sim = simulate(cfg, args.seed);
+  if (args.centres) {
+    // Centres-only (docs/simulator.md): the simulated profiles measured as calibrate measures
+    // them (method best), each centre with its fit covariance; a sensor that reports the centre
+    // knows its side, so rows get their true side.
+    for (std::size_t i = 0; i < sim.dataset.samples.size(); ++i) sim.dataset.samples[i].side = sim.truth.samples[i].side;
+    const MeasuredCentres m =
+        measureCentres(sim.dataset, [&sim](std::size_t i) { return sim.profiles[i]; }, CalibrationOptions{});
+    for (const std::string& r : m.rejected) std::cerr << "left out " << r << '\n';
+    Dataset ds = m.dataset;
+    ds.units = args.units;
+    ds.convention = convention;
+    fs::create_directories(dir);
+    writeTruth(sim.truth, dir / "truth.yaml");
+    writeDatasetFiles(ds, dir / "dataset.yaml", "poses.csv");
+    if (!args.quiet) std::cerr << "wrote " << ds.samples.size() << " measured centres to " << args.output << '\n';
+  } else {
+    if (!args.quiet) std::cerr << "writing " << sim.profiles.size() << " profiles to " << args.output << '\n';
+    writeSimulatedDataset(sim, dir, convention, encoding, args.units);
+  }
   // The written dataset must load: a failure here is a bug of ours, not bad input.
   try {
     loadDataset(dir / "dataset.yaml");
@@ -123,6 +141,9 @@ const CommandRegistrar kRegistrar{
                      "shadow of issue 28)")
           ->expected(2)
           ->delimiter(',');
+      app.add_flag("--centres", args->centres,
+                   "write a centres-only dataset instead of scans: each simulated profile measured "
+                   "(method best), its centre and fit covariance in poses.csv (docs/simulator.md)");
       app.add_flag("--force", args->force, "write into a non-empty directory");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       return [args] { return runSimulate(*args); };

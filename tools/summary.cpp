@@ -76,8 +76,9 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
   out << fmt("condition number %.3g\n", r.condition_number);
   if (r.robot_noise)
     out << fmt("noise model: robot %.4f mm per axis", r.robot_noise->sigma_mm)
-        << (r.robot_noise->estimated ? fmt(" (estimated), circle-fit sigmas x %.3g", r.robot_noise->profile_scale)
-                                     : std::string(" (given)"))
+        << (!r.robot_noise->estimated ? std::string(" (given)")
+            : r.centres_only          ? std::string(" (estimated; with the measured centres' noise, see the notes)")
+                                      : fmt(" (estimated), circle-fit sigmas x %.3g", r.robot_noise->profile_scale))
         << (r.robot_noise->rotation_sigma_deg ? fmt(", orientation %.4f deg", *r.robot_noise->rotation_sigma_deg)
                                               : std::string())
         << '\n';

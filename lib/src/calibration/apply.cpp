@@ -7,6 +7,8 @@
 
 #include <cmath>
 
+#include <pcl/memory.h>
+
 #include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
 #include "spherecal/io/pcd_writer.h"
@@ -71,9 +73,18 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
 
 pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
                                              const Dataset& dataset, const ApplyOptions& options) {
-  // A scan without a finite point adds no point (calibrate rejects its sample).
+  // A scan without a finite point adds no point (calibrate rejects its sample). A
+  // centres-only dataset has no scans: each measured centre is its sample's one point, so
+  // the cloud shows the centres in the target frame (for the setup's fixed sphere: one
+  // cluster whose spread is the residuals).
   const ProfileSource from_files = [&dataset](std::size_t i) {
-    return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale).cloud;
+    if (!dataset.centres_only) return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale).cloud;
+    auto centre = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+    pcl::PointXYZI p;
+    p.getVector3fMap() = dataset.samples[i].centre.cast<float>();
+    p.intensity = 0.f;
+    centre->push_back(p);
+    return pcl::PointCloud<pcl::PointXYZI>::ConstPtr(centre);
   };
   return applyCalibration(calibration, dataset, from_files, options);
 }

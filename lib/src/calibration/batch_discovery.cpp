@@ -134,6 +134,7 @@ bool isResultUpToDate(const Dataset& dataset, const fs::path& result) {
     return !e && t < t_result;
   };
   if (!older(dataset.manifest_path) || !older(dataset.poses_path)) return false;
+  if (dataset.centres_only) return true;  // its centres are in the poses CSV: no scans
   for (const DatasetSample& s : dataset.samples)
     if (!older(s.scan_path)) return false;
   return true;

@@ -41,6 +41,30 @@ Measured measure(const DatasetSample& sample, const ScanProfile& scan, double sp
   return measureProfile(*scan.cloud, fit_options, sample.T_BE, sample.side);
 }
 
+/// A centres-only dataset's row (docs/formats.md, "Measured centres"): the centre as the
+/// solver's observation, no section. A row without a stated covariance gets a zero one: all
+/// of its noise is then the one isotropic variance the solve estimates (see calibrateScans).
+Measured measureCentre(const DatasetSample& sample) {
+  Measured m;
+  m.observation = makeCentreObservation(sample.centre, sample.centre_covariance, sample.T_BE);
+  m.reason = observationDefect(m.observation);
+  m.ok = m.reason.empty();
+  return m;
+}
+
+/// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan.
+Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source,
+                       ProfileFitMethod method, const ProfileFitOptions& base) {
+  if (dataset.centres_only) return measureCentre(dataset.samples[i]);
+  return measure(dataset.samples[i], source(i), dataset.sphere_radius, method, base);
+}
+
+bool statesCovariance(const Dataset& dataset) {
+  for (const DatasetSample& s : dataset.samples)
+    if (s.centre_covariance_given) return true;
+  return false;
+}
+
 std::string shortNumber(double v) { return formatSignificant(v, 4); }
 
 /// The manifest's section band as RadiusBand sees it, and the per-sample extras.
@@ -176,7 +200,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset,
   const std::size_t n = dataset.samples.size();
   std::vector<long long> numbers;
   for (const DatasetSample& d : dataset.samples) numbers.push_back(nameNumber(d.scan));
-  const bool numbered = std::find(numbers.begin(), numbers.end(), -1) == numbers.end();
+  // A centres-only row holds its centre and its pose: they cannot be paired wrongly.
+  const bool numbered = !dataset.centres_only && std::find(numbers.begin(), numbers.end(), -1) == numbers.end();
   if (numbered && !std::is_sorted(numbers.begin(), numbers.end())) {
     std::vector<std::size_t> order(n);
     for (std::size_t j = 0; j < n; ++j) order[j] = j;
@@ -206,8 +231,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset,
     attempt(std::string("units (poses in ") + (k > 1 ? "m read as mm" : "mm read as m") + ": check units)",
             std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt);
   }
-  bool fixed_side = false;
-  for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto;
+  bool fixed_side = false;  // a measured centre's side is the sign of its y, not a setting
+  for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !dataset.centres_only;
   if (fixed_side) {
     alt = obs;
     for (HandEyeObservation& o : alt) o.side = kSideAuto;
@@ -261,7 +286,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
-    measured[i] = measure(dataset.samples[i], source(i), dataset.sphere_radius, fit_method, options.profile_fit);
+    measured[i] = measureSample(dataset, i, source, fit_method, options.profile_fit);
   }
 
   // The section band (RadiusBand, Liu 2021 sec. 2.1; manifest section_band): per sample
@@ -269,7 +294,8 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   // collected only those; best keeps every sample, whose covariance weight already says how
   // much an equator-near (y ill-determined) or small (short arc) section is worth.
   const SectionBand band = sectionBandOf(dataset);
-  const bool band_drops = options.method == HandEyeMethod::Paper;
+  // A measured centre has no section: the band does not apply to it.
+  const bool band_drops = options.method == HandEyeMethod::Paper && !dataset.centres_only;
 
   // The solver sees the calibrate-role samples that gave a centre (paper: in the band).
   AlignedVector<HandEyeObservation> observations;
@@ -284,7 +310,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
       if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
       continue;
     }
-    if (!inBand(band, measured[i].section_radius)) {
+    if (!dataset.centres_only && !inBand(band, measured[i].section_radius)) {
       out_of_band[i] = 1;
       ++n_out_of_band;
       if (band_drops) continue;
@@ -309,6 +335,11 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   if (options.method == HandEyeMethod::Paper) {
     const int k = unknownsOf(true, "", !dataset.sphere_center);
     const int need = (2 * k + 2) / 3;
+    if (static_cast<int>(observations.size()) < need && dataset.centres_only)
+      throw DegenerateData(dataset.manifest_path.string() + ": method paper has " +
+                           std::to_string(observations.size()) + " calibrate centres, its affine solve (" +
+                           std::to_string(k) + " unknowns) needs at least " + std::to_string(need) +
+                           " (twice as many equations as unknowns); use method best");
     if (static_cast<int>(observations.size()) < need)
       throw DegenerateData(dataset.manifest_path.string() + ": method paper has " +
                            std::to_string(observations.size()) + " calibrate samples inside the " + band_text +
@@ -327,6 +358,20 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   if (dataset.scanner) {
     const double half = dataset.scanner->fov_x_mm / 2;
     solve_options.bow_curvature_sd = std::max(solve_options.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));
+  }
+  if (dataset.centres_only) {
+    // Centres-only (docs/formats.md, "Measured centres"): no section radii, so neither the
+    // effective radius (d_i = sqrt(R_eff^2 - r_i^2)) nor an unknown sphere radius exists.
+    if (options.model == HandEyeModel::RigidRadius || dataset.sphere_radius_estimate)
+      throw InvalidInput(dataset.manifest_path.string() + ": " +
+                         (dataset.sphere_radius_estimate ? std::string("sphere.radius: estimate")
+                                                         : std::string("model rigid+radius")) +
+                         " needs sections (scans): a measured centre carries no section radius; use model "
+                         "rigid, rigid+scale or affine");
+    // Without a stated covariance a centre's noise is one isotropic variance, estimated as the
+    // robot's position component (isotropic in the sensor frame is isotropic in the base
+    // frame: the two are one component); no fit covariance is there to scale.
+    if (!statesCovariance(dataset)) solve_options.estimate_profile_scale = false;
   }
   if (options.method != HandEyeMethod::Best && (options.model || dataset.sphere_radius_estimate))
     throw InvalidInput(dataset.manifest_path.string() + ": " +
@@ -392,7 +437,8 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   result.pose_tool = dataset.pose_tool;
   result.pose_frame = dataset.pose_frame;
   result.notes = solution.notes;
-  result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  result.centres_only = dataset.centres_only;
+  if (!dataset.centres_only) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (n_out_of_band > 0)
     result.notes.push_back(std::to_string(n_out_of_band) + " calibrate sample(s) outside the " + band_text +
                            (band_drops ? ": not used (method paper uses only sections in the band, Liu 2021 sec. 2.1)"
@@ -473,9 +519,14 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     const RobotNoiseEstimate& rn = *solution.robot_noise;
     result.robot_noise = RobotNoiseRecord{rn.sigma_mm, rn.estimated, rn.prior_mm, rn.samples, rn.dof, rn.profile_scale, {}};
     if (rn.rotation_observable) result.robot_noise->rotation_sigma_deg = rn.rotation_sigma_deg;
+    // What the second component scales: the circle fits' covariances, a centres-only dataset's
+    // stated ones, or nothing (centres without a stated covariance: one isotropic component).
+    const std::string scaled = !dataset.centres_only ? ", circle-fit centre uncertainty x " + shortNumber(rn.profile_scale)
+                               : statesCovariance(dataset) ? ", stated centre covariance x " + shortNumber(rn.profile_scale)
+                                                           : std::string(", holding all of the centres' noise as they state no covariance");
     result.notes.push_back(
         rn.estimated ? "noise estimated from the residuals: robot position " + shortNumber(rn.sigma_mm) +
-                           " mm per axis, circle-fit centre uncertainty x " + shortNumber(rn.profile_scale) + " (" +
+                           " mm per axis" + scaled + " (" +
                            std::to_string(rn.samples) + " samples, " + std::to_string(rn.dof) + " degrees of freedom" +
                            (rn.at_zero ? "; the profile fits' own uncertainty explains the residuals" : "") + ")"
                      : "robot position noise " + shortNumber(rn.sigma_mm) + " mm per axis, as given (not estimated)");
@@ -526,6 +577,33 @@ CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
   return calibrateScans(dataset, scansOf(source), options);
 }
 
+MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& source, const CalibrationOptions& options) {
+  validateCalibrationOptions(options);
+  if (dataset.centres_only) return {dataset, {}};
+  MeasuredCentres out;
+  out.dataset = dataset;
+  out.dataset.centres_only = true;
+  out.dataset.samples.clear();
+  const ScanSource scans = scansOf(source);
+  const ProfileFitMethod method = profileFitMethodFor(options.method);
+  for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
+    const DatasetSample& sample = dataset.samples[i];
+    if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
+    const Measured m = measure(sample, scans(i), dataset.sphere_radius, method, options.profile_fit);
+    if (!m.ok || sample.side == kSideAuto) {
+      out.rejected.push_back(sample.scan + ": " + (m.ok ? "side auto (a measured centre states its side)" : m.reason));
+      continue;
+    }
+    DatasetSample row = sample;
+    row.scan_path.clear();
+    row.centre = centerWithSide(m.observation, sample.side);
+    row.centre_covariance = covarianceWithSide(m.observation, sample.side);
+    row.centre_covariance_given = true;
+    out.dataset.samples.push_back(row);
+  }
+  return out;
+}
+
 CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
                                     const CalibrationOptions& options) {
   validateCalibrationOptions(options);
@@ -559,13 +637,15 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   result.pose_frame = dataset.pose_frame;
   const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
-  result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  result.centres_only = dataset.centres_only;
+  result.section_band.reset();
+  if (!dataset.centres_only) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    Measured m = measure(sample, source(i), dataset.sphere_radius, fit_method, options.profile_fit);
+    Measured m = measureSample(dataset, i, source, fit_method, options.profile_fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, sample, m));
     markBand(band, result.samples.back(), m.section_radius);

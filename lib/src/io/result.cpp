@@ -233,6 +233,7 @@ std::string resultToYaml(const CalibrationResult& r) {
   if (r.scanner_scale) o << "scanner_scale: [" << yamlNumber((*r.scanner_scale)(0)) << ", " << yamlNumber((*r.scanner_scale)(1)) << "]\n";
   if (r.scanner_scale_sigma)
     o << "scanner_scale_sigma: [" << yamlNumber((*r.scanner_scale_sigma)(0)) << ", " << yamlNumber((*r.scanner_scale_sigma)(1)) << "]\n";
+  if (r.centres_only) o << "input: centres\n";
   if (r.section_band) o << "section_band: [" << yamlNumber((*r.section_band)(0)) << ", " << yamlNumber((*r.section_band)(1)) << "]\n";
   if (r.robot_noise)
     o << "robot_noise: {sigma: " << yamlNumber(r.robot_noise->sigma_mm)
@@ -449,6 +450,11 @@ CalibrationResult readResult(const fs::path& path) {
     };
     if (Reader::present(root, "scanner_scale")) r.scanner_scale = pair("scanner_scale");
     if (Reader::present(root, "section_band")) r.section_band = pair("section_band", "[low, high]");
+    if (Reader::present(root, "input")) {
+      const std::string input = rd.text(root, "input", "input");
+      if (input != "centres") rd.fail("input", quoteInput(input) + ": expected centres (absent for scans)");
+      r.centres_only = true;
+    }
     if (Reader::present(root, "scanner_scale_sigma")) r.scanner_scale_sigma = pair("scanner_scale_sigma");
     const auto count = [&](const YAML::Node& m, const char* key, const std::string& path) {
       const double v = rd.number(m, key, path);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ctime>
 #include <map>
+#include <vector>
 
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
@@ -45,12 +46,17 @@ std::string urlPath(const std::string& path) {
   return out;
 }
 
-/// Newest modification time of the dataset's scans, as an ISO date-time (UTC).
+/// Newest modification time of the dataset's scans (of its poses CSV for a centres-only
+/// one, which holds the measurements), as an ISO date-time (UTC).
 std::optional<std::string> scansDate(const Dataset& ds) {
   std::optional<fs::file_time_type> newest;
-  for (const DatasetSample& s : ds.samples) {
+  std::vector<fs::path> inputs;
+  if (ds.centres_only) inputs.push_back(ds.poses_path);
+  for (const DatasetSample& s : ds.samples)
+    if (!ds.centres_only) inputs.push_back(s.scan_path);
+  for (const fs::path& input : inputs) {
     std::error_code ec;
-    const fs::file_time_type t = fs::last_write_time(s.scan_path, ec);
+    const fs::file_time_type t = fs::last_write_time(input, ec);
     if (!ec && (!newest || t > *newest)) newest = t;
   }
   if (!newest) return std::nullopt;

@@ -20,6 +20,7 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   options.method = profileFitMethodFor(method);
   options.sphere_radius = dataset.sphere_radius;
   std::vector<ProfileView> views;
+  if (dataset.centres_only) return views;  // measured centres: no scans to redo
   views.reserve(dataset.samples.size());
   for (const DatasetSample& sample : dataset.samples) {
     const ScanProfile profile = loadScanProfile(sample.scan_path, dataset.unit_scale);

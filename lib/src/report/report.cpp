@@ -255,7 +255,7 @@ std::string sampleTable(const CalibrationResult& r, std::optional<double> R) {
 std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* ds, const ReportOptions& options) {
   const std::optional<double> R = sphereRadius(r, ds);
   std::optional<std::vector<ProfileView>> views;
-  if (ds) views = profileViews(r, *ds);
+  if (ds && !ds->centres_only) views = profileViews(r, *ds);
   const std::string name = !r.dataset.empty() ? r.dataset : ds ? ds->manifest_path.string() : std::string("calibration");
   HtmlPage page(options.title.empty() ? "Calibration report: " + name : options.title);
   const std::string hint = "<code>" + htmlEscape(options.dataset_hint) + "</code>";
@@ -293,7 +293,10 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                    "(depth), mm. A y-dominated error is the signature of sections near the equator (r close to R).");
 
   b += "<h2 id=\"radius\">Section radius</h2>\n";
-  if (R)
+  if (r.centres_only)
+    b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no sections, so there is no section "
+         "radius to plot.</p>\n";
+  else if (R)
     b += page.plot("plot-radius", radiusSpec(r, *R).dump(),
                    "Residual (mm) against the section radius r/R of each sample (crosses at 0: no centre), over the "
                    "paper's best band (yellow, lower half) and RadiusBand's default (blue, upper half); dashed: the "
@@ -303,7 +306,10 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
          hint + " to plot r/R.</p>\n";
 
   b += "<h2 id=\"profiles\">Profiles</h2>\n";
-  if (views && !views->empty()) {
+  if (r.centres_only) {
+    b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no scans, so there are no profile "
+         "panels; the residuals and the pose coverage above and below are those of the centres.</p>\n";
+  } else if (views && !views->empty()) {
     b += page.plot("plot-profiles", profileSpec(*views, options.thumbnail_points).dump(),
                    "Each profile in the laser plane (scanner x right, z up; thumbnails subsampled to " +
                        std::to_string(options.thumbnail_points) +

@@ -11,6 +11,7 @@
 #include <functional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -82,6 +83,19 @@ CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& op
 /// Same, with profiles from `source`.
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
                             const CalibrationOptions& options);
+
+/// A profile dataset turned into a centres-only one (docs/formats.md, "Measured centres").
+struct MeasuredCentres {
+  Dataset dataset;                    ///< centres_only, each row's centre and covariance stated
+  std::vector<std::string> rejected;  ///< "scan: reason" of each sample left out
+};
+
+/// Each sample's profile from `source`, measured as calibrate() measures it with
+/// `options.method`: its centre (the row's side applied) and the fit's covariance become the
+/// row. A sample whose profile gives no centre, or whose side is auto (a measured centre
+/// states its side), is left out and listed in `rejected`. Used by `simulate --centres`.
+MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& source,
+                               const CalibrationOptions& options);
 
 /// Residuals of an existing calibration on a dataset (the `verify` command): every sample
 /// is evaluated; the result carries the given calibration with fresh residual statistics

@@ -125,6 +125,9 @@ struct CalibrationResult {
   /// Extra `section_band: [low, high]`: the band of r / R each sample's in_band refers to
   /// (the manifest's section_band, by default the paper's 13/15..1).
   std::optional<Eigen::Vector2d> section_band;
+  /// Extra `input: centres`: solved from a centres-only dataset (measured centres, no scans,
+  /// so no section radii, profiles or section band); absent for scans.
+  bool centres_only = false;
   std::optional<RobotNoiseRecord> robot_noise;    ///< extra `robot_noise`
   std::optional<PlausibilityRecord> plausibility; ///< extra `plausibility`
   /// Extra `status`: "ok", or "failed" for a calibration the plausibility test refused; the
