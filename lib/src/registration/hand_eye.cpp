@@ -29,23 +29,42 @@ std::string toString(HandEyeMethod method) {
   return "best";
 }
 
+namespace detail {
+
+Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
+  Prepared pr;
+  pr.noise = estimateRobotNoise(obs, opt);
+  pr.options = withRobotNoise(opt, pr.noise);
+  pr.obs = withNoiseModel(obs, pr.noise);
+  return pr;
+}
+
+HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides) {
+  HandEyeSolution sol;
+  if (method == HandEyeMethod::Best)
+    solveBest(obs, opt, sol, predict_only);
+  else
+    solvePaper(obs, opt, method, sol, sides);
+  return sol;
+}
+
+}  // namespace detail
+
 HandEyeSolution solveHandEye(const AlignedVector<HandEyeObservation>& observations,
                              const HandEyeOptions& options) {
   detail::validate(observations, options);
-  HandEyeSolution sol;
   if (options.method != HandEyeMethod::Best) {
-    detail::solvePaper(observations, options, sol);
-    if (options.leave_one_out) detail::honestLeaveOneOut(observations, options, sol);
+    HandEyeSolution sol = detail::solveMethod(observations, options, options.method, false);
+    if (options.leave_one_out) detail::honestLeaveOneOut(observations, options, options.method, sol);
     return sol;
   }
   // The robot noise first (from the data unless given), then every solve with it: the
   // leave-one-out folds reuse the full set's estimate.
-  const RobotNoiseEstimate noise = estimateRobotNoise(observations, options);
-  const HandEyeOptions used = detail::withRobotNoise(options, noise);
-  const AlignedVector<HandEyeObservation> scaled = detail::withNoiseModel(observations, noise);
-  detail::solveBest(scaled, used, sol);
-  if (used.leave_one_out) detail::honestLeaveOneOut(scaled, used, sol);
-  sol.robot_noise = noise;
+  const detail::Prepared pr = detail::prepare(observations, options);
+  HandEyeSolution sol = detail::solveMethod(pr.obs, pr.options, HandEyeMethod::Best, false);
+  if (pr.options.leave_one_out) detail::honestLeaveOneOut(pr.obs, pr.options, HandEyeMethod::Best, sol);
+  sol.robot_noise = pr.noise;
   return sol;
 }
 

@@ -1,19 +1,19 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Levenberg-Marquardt on SE(3) x R^3 with analytic Jacobians, and the robust (Cauchy IRLS
-// + chi-square gate) rigid fit built on it. Overview: hand_eye_solver.h.
+// The one Levenberg-Marquardt of the hand-eye solve, on SE(3) x R^3 [x the extras], with
+// analytic Jacobians and IRLS for the robust (Cauchy) stage. Every method and model runs
+// through refine(): the rigid robust start, its gate, the extended models (hand_eye_models.h).
+// The rigid model's system is a fixed 9 x 9 (p pinned when given), the extended models' a
+// dynamic one of unknowns(); both are one template. Overview: hand_eye_solver.h.
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
-#include <string>
+#include <type_traits>
 
 #include "hand_eye_solver.h"
 
 namespace spherecal::detail {
 
 namespace {
-
-// Cauchy constant for 95 % efficiency under Gaussian noise.
-constexpr double kCauchyC = 2.3849;
 
 double lossValue(Loss loss, double s2, double k2) {
   return loss == Loss::Squared ? s2 : k2 * std::log1p(s2 / k2);
@@ -22,13 +22,15 @@ double lossWeight(Loss loss, double s2, double k2) {
   return loss == Loss::Squared ? 1.0 : 1.0 / (1.0 + s2 / k2);
 }
 
-/// H += w J^T J for a 3 x 9 J, one triangle mirrored. The same arithmetic, bit for bit, as
+/// H += w J^T J for a 3-row J, one triangle mirrored. The same arithmetic, bit for bit, as
 /// Eigen's `H.noalias() += w * J.transpose() * J` (its GEMM kernel at depth 3: each entry
 /// summed over the 3 rows in order from zero, then scaled by w and added), at a tenth of the
 /// cost: the kernel's packing dominated the leave-one-out (bench/README.md, 2026-12-23).
-void addWeightedGram(const Eigen::Matrix<double, 3, 9>& J, double w, Mat9& H) {
-  for (int j = 0; j < 9; ++j)
-    for (int i = 0; i <= j; ++i) {
+template <class JacT, class MatT>
+void addWeightedGram(const JacT& J, double w, MatT& H) {
+  const Eigen::Index k = J.cols();
+  for (Eigen::Index j = 0; j < k; ++j)
+    for (Eigen::Index i = 0; i <= j; ++i) {
       double acc = 0.0;
       acc += J(0, i) * J(0, j);
       acc += J(1, i) * J(1, j);
@@ -38,31 +40,55 @@ void addWeightedGram(const Eigen::Matrix<double, 3, 9>& J, double w, Mat9& H) {
     }
 }
 
-}  // namespace
+/// d_i(R_eff) = sqrt(R_eff^2 - r_i^2) (0 below the section radius).
+double depthAt(const Problem& pb, std::size_t i, double radius) {
+  const double d2 = radius * radius - pb.r[i] * pb.r[i];
+  return d2 > 0 ? std::sqrt(d2) : 0.0;
+}
 
-Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x,
-                                 Eigen::Matrix<double, 3, 9>* J) {
+/// r_i and its Jacobian with R^T as `Rt`: the rigid model's materialised, the extended
+/// models' Eigen's lazy transpose. The two forms round differently in the last bit, and each
+/// keeps the figures its model has published (bench/README.md).
+template <class JacT, class RtT>
+Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, const RtT& Rt, JacT* J) {
   const std::size_t si = static_cast<std::size_t>(i);
-  const Eigen::Matrix3d Rt = x.R.transpose();
   const Eigen::Vector3d u = Rt * (targetPoint(pb, i, x.p) - x.t);
   const Eigen::Matrix3d& W = pb.W[si];
   if (J) {
-    J->block<3, 3>(0, 0) = -W * skew(u);
-    J->block<3, 3>(0, 3) = W * Rt;
-    J->block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+    if constexpr (JacT::ColsAtCompileTime == Eigen::Dynamic) J->resize(3, pb.unknowns());
+    J->template block<3, 3>(0, 0) = -W * skew(u);
+    J->template block<3, 3>(0, 3) = W * Rt;
+    if (pb.pColumns()) J->template block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+    const int col = pb.extraColumn();
+    if (pb.extra == Extra::Radius) {
+      const double d = depthAt(pb, si, x.radius);
+      J->col(col) = W * Eigen::Vector3d(0, d > 0 ? pb.side[si] * x.radius / d : 0.0, 0);
+    } else if (pb.extra == Extra::Scale) {
+      J->col(col) = W * Eigen::Vector3d(pb.c[si].x(), 0, 0);
+      J->col(col + 1) = W * Eigen::Vector3d(0, 0, pb.c[si].z());
+    }
   }
-  return W * (pb.c[si] - u);
+  return W * (modelCentre(pb, i, x) - u);
 }
 
-double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
-                       double k2, Mat9* H, Vec9* g) {
-  if (H) H->setZero();
-  if (g) g->setZero();
+template <class JacT>
+Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, JacT* J) {
+  if (pb.extra == Extra::None) return residualAndJacobian(pb, i, x, Eigen::Matrix3d(x.R.transpose()), J);
+  return residualAndJacobian(pb, i, x, x.R.transpose(), J);
+}
+
+template <class MatT, class VecT>
+double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
+                           double k2, MatT* H, VecT* g) {
+  using JacT = std::conditional_t<MatT::ColsAtCompileTime == 9, Jac9, Eigen::MatrixXd>;
+  const Eigen::Index k = pb.extra == Extra::None ? 9 : pb.unknowns();
+  if (H) H->setZero(k, k);
+  if (g) g->setZero(k);
   double cost = 0;
+  JacT J;
   for (int i = 0; i < pb.n; ++i) {
     if (!mask[static_cast<std::size_t>(i)]) continue;
-    Eigen::Matrix<double, 3, 9> J;
-    const Eigen::Vector3d r = whitenedJacobian(pb, i, x, H ? &J : nullptr);
+    const Eigen::Vector3d r = residualAndJacobian(pb, i, x, H ? &J : nullptr);
     const double s2 = r.squaredNorm();
     cost += lossValue(loss, s2, k2);
     if (!H) continue;
@@ -73,46 +99,45 @@ double normalEquations(const Problem& pb, const std::vector<char>& mask, const R
   return cost;
 }
 
-Rigid applyStep(const Rigid& x, const Vec9& d) {
-  Rigid y;
-  y.R = x.R * expSO3(d.head<3>());
-  y.t = x.t + d.segment<3>(3);
-  y.p = x.p + d.tail<3>();
-  return y;
-}
-
-Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, bool estimate_p,
-             Loss loss, double k, int max_iterations, int* iterations) {
+template <class MatT, class VecT>
+Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
+                 int max_iterations, int* iterations) {
   const double k2 = k * k;
+  const bool pin_p = !pb.estimate_p && pb.pColumns();  // the rigid 9 x 9 with p given
+  // Stopping rules. The rigid model also stops on a step at rounding level and never on the
+  // first step's flat gain; the extended models stop on a flat gain alone. Taking the rigid
+  // rules for the extensions moves their results by ~1e-11 mm (docs/methods-solve.md).
+  const bool rigid_rules = pb.extra == Extra::None;
   Rigid x = x0;
-  Mat9 H;
-  Vec9 g;
-  double cost = normalEquations(pb, mask, x, loss, k2, &H, &g);
+  MatT H;
+  VecT g;
+  double cost = normalEquationsImpl(pb, mask, x, loss, k2, &H, &g);
   double lambda = 1e-6;
   for (int it = 0; it < max_iterations; ++it) {
     if (iterations) ++*iterations;
-    Mat9 Hd = H;
-    for (int j = 0; j < 9; ++j) Hd(j, j) += lambda * H(j, j);
-    Vec9 rhs = -g;
-    if (!estimate_p) {
-      Hd.block<3, 6>(6, 0).setZero();
-      Hd.block<6, 3>(0, 6).setZero();
-      Hd.block<3, 3>(6, 6).setIdentity();
-      rhs.tail<3>().setZero();
+    MatT Hd = H;
+    Hd.diagonal() += lambda * H.diagonal().cwiseMax(1e-300);
+    VecT rhs = -g;
+    if (pin_p) {
+      Hd.template block<3, 6>(6, 0).setZero();
+      Hd.template block<6, 3>(0, 6).setZero();
+      Hd.template block<3, 3>(6, 6).setIdentity();
+      rhs.template segment<3>(6).setZero();
     }
-    const Vec9 d = Hd.ldlt().solve(rhs);
+    const VecT d = Hd.ldlt().solve(rhs);
     if (!d.allFinite()) break;
     // Predicted decrease of the (IRLS-)quadratic model below 1e-12 of the cost: converged.
     const double predicted = -g.dot(d) - 0.5 * d.dot(H * d);
     if (predicted <= 1e-12 * cost) break;
-    const Rigid y = applyStep(x, d);
-    Mat9 Hy;
-    Vec9 gy;
-    const double cy = normalEquations(pb, mask, y, loss, k2, &Hy, &gy);
+    const Rigid y = applyStep(pb, x, d);
+    MatT Hy;
+    VecT gy;
+    const double cy = normalEquationsImpl(pb, mask, y, loss, k2, &Hy, &gy);
     const double scale = 1.0 + x.t.norm() + x.p.norm();
     // Converged: the step is at rounding level, or an accepted step gained < 1e-12 of the
     // cost (noisy data), which moves the solution far less than its standard deviation.
-    const bool tiny = d.head<3>().norm() < 1e-13 && d.tail<6>().norm() < 1e-13 * scale;
+    const bool tiny =
+        rigid_rules && d.template head<3>().norm() < 1e-13 && d.tail(d.size() - 3).norm() < 1e-13 * scale;
     if (cy <= cost) {
       const bool flat = cost - cy <= 1e-12 * cost;
       x = y;
@@ -120,7 +145,7 @@ Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, 
       g = gy;
       cost = cy;
       lambda = std::max(lambda * 0.1, 1e-12);
-      if (tiny || (flat && it > 0)) break;
+      if (tiny || (flat && (it > 0 || !rigid_rules))) break;
     } else {
       if (tiny) break;
       lambda *= 10;
@@ -130,48 +155,43 @@ Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, 
   return x;
 }
 
-std::vector<double> whitenedNorms(const Problem& pb, const Rigid& x) {
-  std::vector<double> s(static_cast<std::size_t>(pb.n));
-  for (int i = 0; i < pb.n; ++i) s[static_cast<std::size_t>(i)] = whitened(pb, i, x).norm();
-  return s;
+}  // namespace
+
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, Jac9* J) {
+  return residualAndJacobian(pb, i, x, J);
+}
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, Eigen::MatrixXd* J) {
+  return residualAndJacobian(pb, i, x, J);
 }
 
-double robustScale(const std::vector<double>& s, const std::vector<char>& mask) {
-  std::vector<double> v;
-  for (std::size_t i = 0; i < s.size(); ++i)
-    if (mask[i]) v.push_back(s[i]);
-  // Floor 1: never call a sample an outlier for residuals its stated covariance explains.
-  return std::max(1.0, median(v) / kMedianWhitenedNorm);
+double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
+                       double k2, Mat9* H, Vec9* g) {
+  return normalEquationsImpl(pb, mask, x, loss, k2, H, g);
+}
+double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
+                       double k2, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  return normalEquationsImpl(pb, mask, x, loss, k2, H, g);
 }
 
-RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rigid* x0,
-                    const HandEyeOptions& opt, const std::string& context) {
-  const bool estimate_p = !opt.sphere_center.has_value();
-  checkObservability(pb, prior, estimate_p, opt, context);
-  RobustFit f;
-  f.x = x0 ? *x0 : closedForm(pb, prior, opt.sphere_center);
-  for (int pass = 0; pass < 2; ++pass) {
-    f.scale = robustScale(whitenedNorms(pb, f.x), prior);
-    f.x = refine(pb, prior, f.x, estimate_p, Loss::Cauchy, kCauchyC * f.scale, opt.max_iterations,
-                 &f.iterations);
+Rigid applyStep(const Problem& pb, const Rigid& x, const Eigen::Ref<const Eigen::VectorXd>& d) {
+  Rigid y = x;
+  y.R = x.R * expSO3(d.head<3>());
+  y.t = x.t + d.segment<3>(3);
+  if (pb.pColumns()) y.p = x.p + d.segment<3>(6);
+  const int col = pb.extraColumn();
+  if (pb.extra == Extra::Radius) y.radius = x.radius + d(col);
+  if (pb.extra == Extra::Scale) {
+    y.sx = x.sx + d(col);
+    y.sz = x.sz + d(col + 1);
   }
-  f.s = whitenedNorms(pb, f.x);
-  f.scale = robustScale(f.s, prior);
-  const double gate = opt.outlier_gate * f.scale;
-  f.inlier = prior;
-  for (int loop = 0; loop < 6; ++loop) {
-    std::vector<char> in(prior.size(), 0);
-    for (std::size_t i = 0; i < in.size(); ++i) in[i] = prior[i] && f.s[i] <= gate;
-    if (loop > 0 && in == f.inlier) break;
-    f.inlier = in;
-    const int rejected = countMask(prior) - countMask(in);
-    checkObservability(pb, in, estimate_p, opt,
-                       context + ", after rejecting " + std::to_string(rejected) + " outliers");
-    f.x =
-        refine(pb, f.inlier, f.x, estimate_p, Loss::Squared, 0, opt.max_iterations, &f.iterations);
-    f.s = whitenedNorms(pb, f.x);
-  }
-  return f;
+  return y;
+}
+
+Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
+             int max_iterations, int* iterations) {
+  if (pb.extra == Extra::None)
+    return refineImpl<Mat9, Vec9>(pb, mask, x0, loss, k, max_iterations, iterations);
+  return refineImpl<Eigen::MatrixXd, Eigen::VectorXd>(pb, mask, x0, loss, k, max_iterations, iterations);
 }
 
 }  // namespace spherecal::detail

@@ -1,57 +1,112 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Honest leave-one-out of a hand-eye solve. Overview: hand_eye_solver.h.
+// The one honest leave-one-out of the hand-eye solve: the fold runner every method and model
+// goes through, on threads. Overview: hand_eye_solver.h.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
+#include <thread>
 
 #include "hand_eye_solver.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/detail/fold_threads.h"
 
 namespace spherecal::detail {
 
+namespace {
+std::atomic<unsigned> g_fold_threads{1};
+}  // namespace
+
+void setFoldThreads(unsigned threads) { g_fold_threads = threads ? threads : 1; }
+unsigned foldThreads() { return g_fold_threads; }
+
 /// Leave-one-out as a user would measure it (issue 10): every observation is held out in
-/// turn, the ones the full solve rejected included, and the method's whole solve (start,
-/// robust weights, gate or eq. 11-13 reweighting, automatic sides, sphere centre) runs on
-/// the others; the held-out sample is predicted on the side the full solve gave it. Folds
-/// the solver refuses (too few samples left, degenerate poses) give no figure. Each fold is
-/// a cold solve, so the figure is exactly that of re-running the calibration without the
-/// sample (bench/realdata/loo.cpp); a warm start from the full solution would be cheaper
-/// but can keep the full solve's inlier set and side choices, which is what made the old
-/// figure read low.
+/// turn, the ones the full solve rejected included, and the whole solve (start, robust
+/// weights, gate or eq. 11-13 reweighting, automatic sides, sphere centre) runs on the
+/// others. Each fold is a cold solve, so the figure is exactly that of re-running the
+/// calibration without the sample (bench/realdata/loo.cpp); a warm start from the full
+/// solution would be cheaper but can keep the full solve's inlier set and side choices,
+/// which makes the figure read low. Folds run on foldThreads() threads, each into its own
+/// slot, so the figures do not depend on the thread count.
+void forEachFold(const AlignedVector<HandEyeObservation>& obs,
+                 const std::function<void(std::size_t, const AlignedVector<HandEyeObservation>&)>& fold) {
+  const std::size_t n = obs.size();
+  auto run = [&](std::size_t k, AlignedVector<HandEyeObservation>& rest) {
+    rest.clear();
+    for (std::size_t j = 0; j < n; ++j)
+      if (j != k) rest.push_back(obs[j]);
+    fold(k, rest);
+  };
+  const unsigned threads = static_cast<unsigned>(std::min<std::size_t>(foldThreads(), n));
+  if (threads <= 1) {
+    AlignedVector<HandEyeObservation> rest;
+    rest.reserve(n);
+    for (std::size_t k = 0; k < n; ++k) run(k, rest);
+    return;
+  }
+  // An error other than a refused fold is rethrown for the lowest fold, as the serial loop
+  // would have.
+  std::vector<std::exception_ptr> errors(n);
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    AlignedVector<HandEyeObservation> rest;
+    rest.reserve(n);
+    for (std::size_t k; (k = next.fetch_add(1)) < n;) {
+      try {
+        run(k, rest);
+      } catch (...) {
+        errors[k] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+bool foldFigures(const std::vector<double>& errors, double& mean, double& max) {
+  double sum = 0, mx = 0;
+  int count = 0;
+  for (double e : errors)
+    if (std::isfinite(e)) {
+      sum += e;
+      mx = std::max(mx, e);
+      ++count;
+    }
+  if (count == 0) return false;
+  mean = sum / count;
+  max = mx;
+  return true;
+}
+
+/// One method's folds: the held-out sample is predicted on the side the full solve gave it;
+/// folds the solver refuses (too few samples left, degenerate poses) give no figure.
 void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                       HandEyeSolution& sol) {
+                       HandEyeMethod method, HandEyeSolution& sol) {
   const std::size_t n = obs.size();
   if (n < 2) return;
   HandEyeOptions fold_options = opt;
   fold_options.leave_one_out = false;
   fold_options.covariance = false;
-  AlignedVector<HandEyeObservation> fold;
-  fold.reserve(n - 1);
-  double sum = 0, mx = 0;
-  std::size_t count = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    fold.clear();
-    for (std::size_t j = 0; j < n; ++j)
-      if (j != k) fold.push_back(obs[j]);
+  std::vector<double> errors(n, kNaN);
+  forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
     HandEyeSolution s;
     try {
-      if (opt.method == HandEyeMethod::Best)
-        solveBest(fold, fold_options, s, true);  // predicts only
-      else
-        solvePaper(fold, fold_options, s);
+      s = solveMethod(fold, fold_options, method, true);
     } catch (const DegenerateData&) {
-      continue;
+      return;
     }
     HandEyeObservation held = obs[k];
     if (k < sol.sides.size()) held.side = sol.sides[k];
-    const double e = handEyeResidual(opt.setup, s.transform, s.sphere_center, held);
-    if (!std::isfinite(e)) continue;
-    sum += e;
-    mx = std::max(mx, e);
-    ++count;
-  }
-  if (count == 0) return;
-  sol.loo_mean = sum / static_cast<double>(count);
-  sol.loo_max = mx;
+    errors[k] = handEyeResidual(opt.setup, s.transform, s.sphere_center, held);
+  });
+  double mean = 0, max = 0;
+  if (!foldFigures(errors, mean, max)) return;
+  sol.loo_mean = mean;
+  sol.loo_max = max;
 }
 
 }  // namespace spherecal::detail

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Small helpers shared by the hand-eye solvers (hand_eye.cpp, hand_eye_models.cpp); internal.
+// Small helpers shared by the pieces of the hand-eye solver (hand_eye_solver.h); internal.
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -16,6 +16,8 @@ namespace spherecal::detail {
 
 // sqrt(median of chi-square with 3 dof = 2.366): median whitened norm of a consistent sample.
 constexpr double kMedianWhitenedNorm = 1.5382;
+// Cauchy constant for 95 % efficiency under Gaussian noise.
+constexpr double kCauchyC = 2.3849;
 /// A value not computed (a fold that failed, a sigma without degrees of freedom).
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -81,14 +83,10 @@ inline Eigen::Matrix3d robotErrorGain(Setup setup, const Eigen::Matrix3d& W, con
 
 namespace spherecal::detail {
 
-/// solveHandEye with `method` and no leave-one-out (hand_eye_models.cpp). `predict_only` (a
-/// leave-one-out fold): the same transform, sphere centre, sides and weights bit for bit,
-/// without what only a reported solution needs (solveBest's predict_only).
-HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt,
-                                HandEyeMethod method, bool predict_only = false);
-/// One model on `obs`, the rigid family starting from `rigid` (solved here when null); the
-/// affine model takes `rigid`'s automatic sides (method best's on the same `obs` and `opt`)
-/// instead of choosing them again. `predict_only`: as solveWithMethod.
+/// One model on `obs` under options whose noise model is in (prepare): the rigid family
+/// starts from `rigid` (method best's solve on the same `obs` and `opt`; required for the
+/// rigid family, null only for affine when it could not be solved); affine takes its
+/// automatic sides instead of choosing them again. `predict_only`: as solveMethod.
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                 HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
                                 bool predict_only = false);

@@ -23,9 +23,10 @@
 //   affine: the paper's method itself (eq. 9-13: reweighted affine least squares), run on
 //     the same centres (our circle fits), so that the comparison is between models only.
 // The choice among them by leave-one-out: hand_eye_model_choice.cpp.
-// Each extended model starts from the rigid robust solve (inlier set, sides), then runs its
-// own least squares and the same chi-square gate on its own whitened residuals until the
-// inlier set is stable: a fold of the leave-one-out therefore re-runs the gate.
+// Each extended model is the one problem (detail/hand_eye_lm.h) with its extra unknowns: it
+// starts from the rigid robust solve (inlier set, sides), then runs the one LM and the same
+// chi-square gate on its own whitened residuals until the inlier set is stable
+// (extendedFit): a fold of the leave-one-out therefore re-runs the gate.
 #include "spherecal/registration/hand_eye_models.h"
 
 #include <Eigen/Cholesky>
@@ -43,182 +44,11 @@
 namespace spherecal {
 namespace {
 
-using namespace detail;  // hand_eye_math.h: fmt, skew, expSO3, median, scaledCondition
-
-
-
-
-
-int extraCount(HandEyeModel m) {
-  return m == HandEyeModel::RigidRadius ? 1 : m == HandEyeModel::RigidScale ? 2 : 0;
-}
-
-// --- the extended rigid problem ------------------------------------------------------------
-
-struct Ext {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero();
-  double radius = 0, sx = 1, sz = 1;
-  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
-};
-
-struct ExtProblem {
-  HandEyeModel model = HandEyeModel::RigidRadius;
-  bool estimate_p = true;
-  int n = 0, k = 0;  // observations, unknowns
-  std::vector<double> x, z, d, r, side;
-  AlignedVector<Eigen::Matrix3d> A, W;
-  AlignedVector<Eigen::Vector3d> b;
-};
-
-ExtProblem buildExt(const AlignedVector<HandEyeObservation>& obs, const std::vector<Side>& sides,
-                    const HandEyeOptions& opt, HandEyeModel model) {
-  ExtProblem pb;
-  pb.model = model;
-  pb.estimate_p = !opt.sphere_center.has_value();
-  pb.n = static_cast<int>(obs.size());
-  pb.k = 6 + (pb.estimate_p ? 3 : 0) + extraCount(model);
-  for (std::size_t i = 0; i < obs.size(); ++i) {
-    const HandEyeObservation& o = obs[i];
-    const double s = sign(sides[i]);
-    pb.x.push_back(o.x);
-    pb.z.push_back(o.z);
-    pb.d.push_back(o.d);
-    pb.r.push_back(o.r);
-    pb.side.push_back(s);
-    const Eigen::Matrix3d Ri = o.T_BE.linear();
-    const Eigen::Vector3d ti = o.T_BE.translation();
-    pb.A.push_back(opt.setup == Setup::EyeToHand ? Ri : Eigen::Matrix3d(Ri.transpose()));
-    pb.b.push_back(opt.setup == Setup::EyeToHand ? ti : Eigen::Vector3d(-Ri.transpose() * ti));
-    Eigen::Matrix3d S = covarianceWithSide(o, sides[i]);
-    S += opt.robot_sigma * opt.robot_sigma * Eigen::Matrix3d::Identity();
-    pb.W.push_back(Eigen::LLT<Eigen::Matrix3d>(S).matrixL().solve(Eigen::Matrix3d::Identity()));
-  }
-  return pb;
-}
-
-double dOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
-  if (pb.model != HandEyeModel::RigidRadius) return pb.d[i];
-  const double d2 = x.radius * x.radius - pb.r[i] * pb.r[i];
-  return d2 > 0 ? std::sqrt(d2) : 0.0;
-}
-
-Eigen::Vector3d centreOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
-  return {x.sx * pb.x[i], pb.side[i] * dOf(pb, i, x), x.sz * pb.z[i]};
-}
-
-Eigen::Vector3d targetOf(const ExtProblem& pb, std::size_t i, const Ext& x) {
-  return pb.A[i] * x.p + pb.b[i];
-}
-
-/// Whitened residual of sample i and, when J is given, its Jacobian (3 x k: body rotation,
-/// t, [p], extras).
-Eigen::Vector3d residual(const ExtProblem& pb, std::size_t i, const Ext& x, Eigen::MatrixXd* J) {
-  const Eigen::Vector3d u = x.R.transpose() * (targetOf(pb, i, x) - x.t);
-  const Eigen::Matrix3d& W = pb.W[i];
-  const Eigen::Vector3d res = W * (centreOf(pb, i, x) - u);
-  if (J) {
-    J->resize(3, pb.k);
-    J->block<3, 3>(0, 0) = -W * skew(u);
-    J->block<3, 3>(0, 3) = W * x.R.transpose();
-    int col = 6;
-    if (pb.estimate_p) {
-      J->block<3, 3>(0, 6) = -W * x.R.transpose() * pb.A[i];
-      col = 9;
-    }
-    if (pb.model == HandEyeModel::RigidRadius) {
-      const double d = dOf(pb, i, x);
-      J->col(col) = W * Eigen::Vector3d(0, d > 0 ? pb.side[i] * x.radius / d : 0.0, 0);
-    } else if (pb.model == HandEyeModel::RigidScale) {
-      J->col(col) = W * Eigen::Vector3d(pb.x[i], 0, 0);
-      J->col(col + 1) = W * Eigen::Vector3d(0, 0, pb.z[i]);
-    }
-  }
-  return res;
-}
-
-double normal(const ExtProblem& pb, const std::vector<char>& mask, const Ext& x, Eigen::MatrixXd* H,
-              Eigen::VectorXd* g) {
-  if (H) {
-    H->setZero(pb.k, pb.k);
-    g->setZero(pb.k);
-  }
-  double cost = 0;
-  Eigen::MatrixXd J;
-  for (std::size_t i = 0; i < mask.size(); ++i) {
-    if (!mask[i]) continue;
-    const Eigen::Vector3d r = residual(pb, i, x, H ? &J : nullptr);
-    cost += r.squaredNorm();
-    if (H) {
-      // H += J^T J, one triangle mirrored: the arithmetic of Eigen's product at depth 3 (each
-      // entry summed over the 3 rows in order from zero, then added), bit for bit, without
-      // its GEMM packing (bench/README.md, 2026-12-23).
-      for (Eigen::Index b = 0; b < pb.k; ++b)
-        for (Eigen::Index a = 0; a <= b; ++a) {
-          double acc = 0.0;
-          acc += J(0, a) * J(0, b);
-          acc += J(1, a) * J(1, b);
-          acc += J(2, a) * J(2, b);
-          (*H)(a, b) += acc;
-          if (a != b) (*H)(b, a) = (*H)(a, b);
-        }
-      g->noalias() += J.transpose() * r;
-    }
-  }
-  return cost;
-}
-
-Ext step(const ExtProblem& pb, const Ext& x, const Eigen::VectorXd& d) {
-  Ext y = x;
-  y.R = x.R * expSO3(d.head<3>());
-  y.t += d.segment<3>(3);
-  int col = 6;
-  if (pb.estimate_p) {
-    y.p += d.segment<3>(6);
-    col = 9;
-  }
-  if (pb.model == HandEyeModel::RigidRadius) y.radius += d(col);
-  if (pb.model == HandEyeModel::RigidScale) {
-    y.sx += d(col);
-    y.sz += d(col + 1);
-  }
-  return y;
-}
-
-/// Levenberg-Marquardt least squares on `mask` (a handful of unknowns: dense and exact).
-Ext refine(const ExtProblem& pb, const std::vector<char>& mask, Ext x, int max_iterations, int* iterations) {
-  Eigen::MatrixXd H;
-  Eigen::VectorXd g;
-  double cost = normal(pb, mask, x, &H, &g);
-  double lambda = 1e-6;
-  for (int it = 0; it < max_iterations; ++it) {
-    ++*iterations;
-    Eigen::MatrixXd Hd = H;
-    Hd.diagonal() += lambda * H.diagonal().cwiseMax(1e-300);
-    const Eigen::VectorXd d = Hd.ldlt().solve(-g);
-    if (!d.allFinite()) break;
-    const double predicted = -g.dot(d) - 0.5 * d.dot(H * d);
-    if (predicted <= 1e-12 * cost) break;
-    const Ext y = step(pb, x, d);
-    const double cy = normal(pb, mask, y, nullptr, nullptr);
-    if (cy <= cost) {
-      const bool flat = cost - cy <= 1e-12 * cost;
-      x = y;
-      cost = normal(pb, mask, x, &H, &g);
-      lambda = std::max(lambda * 0.1, 1e-12);
-      if (flat) break;
-    } else {
-      lambda *= 10;
-      if (lambda > 1e12) break;
-    }
-  }
-  return x;
-}
-
+using namespace detail;  // hand_eye_math.h: fmt, kNaN, scaledCondition
 
 /// The radius offset can only be told from a translation along y through the variation of
 /// dd_i/dR = R / d_i: refuse a radius whose standard deviation is too large, saying why.
-void checkRadius(const ExtProblem& pb, const std::vector<char>& mask, double radius, double sigma,
+void checkRadius(const Problem& pb, const std::vector<char>& mask, double radius, double sigma,
                  double limit) {
   if (std::isfinite(sigma) && sigma <= limit) return;
   double lo = std::numeric_limits<double>::infinity(), hi = 0, sum = 0, sum2 = 0;
@@ -240,8 +70,27 @@ void checkRadius(const ExtProblem& pb, const std::vector<char>& mask, double rad
       " mm; take sections both near the sphere's equator and far from it, or give sphere.radius");
 }
 
-/// Rigid family beyond rigid: start at the rigid robust solution, then least squares and the
-/// chi-square gate on this model's whitened residuals until the inlier set is stable.
+/// The extended model's covariance (body rotation, t, [p], extras) turned to the parent
+/// frame's rotation axes, into `sol`'s sigmas; returned whole for the extras' sigmas.
+Eigen::MatrixXd extendedCovariance(const Problem& pb, const RobustFit& f, const AlignedVector<HandEyeObservation>& obs,
+                                   const HandEyeOptions& opt, HandEyeSolution& sol) {
+  const int k = pb.unknowns();
+  Eigen::MatrixXd cov = honestCovariance(covarianceInput(pb, f.inlier, f.x, obs, opt));
+  Eigen::MatrixXd T = Eigen::MatrixXd::Identity(k, k);
+  T.topLeftCorner<3, 3>() = f.x.R;  // body-frame rotation -> parent-frame axes
+  cov = (T * cov * T.transpose()).eval();
+  const int kp = pb.estimate_p ? 9 : 6;
+  sol.covariance.topLeftCorner(kp, kp) = cov.topLeftCorner(kp, kp);
+  sol.covariance_valid = sol.covariance.allFinite();
+  const Eigen::VectorXd sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
+  sol.sigma_rotation_deg = Eigen::Vector3d(sd.head<3>() * 180.0 / kPi);
+  sol.sigma_translation_mm = Eigen::Vector3d(sd.segment<3>(3));
+  if (pb.estimate_p) sol.sigma_sphere_center_mm = Eigen::Vector3d(sd.segment<3>(6));
+  return cov;
+}
+
+/// Rigid family beyond rigid: the problem with the model's extras, from the rigid robust
+/// solution (extendedFit), and its report.
 HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                    HandEyeModel model, const HandEyeModelOptions& mopt,
                                    const HandEyeSolution& rigid, bool predict_only) {
@@ -251,34 +100,19 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
       if (!(obs[i].r > 0) || !(obs[i].sphere_radius > 0))
         throw InvalidInput("observation " + std::to_string(i) +
                            ": section radius r or sphere radius not given, needed by rigid+radius");
-  const ExtProblem pb = buildExt(obs, rigid.sides, opt, model);
-  Ext x;
+  const Extra extra = model == HandEyeModel::RigidRadius ? Extra::Radius : Extra::Scale;
+  const Problem pb = buildProblem(obs, rigid.sides, opt.setup, opt.robot_sigma, !opt.sphere_center, extra);
   SPHERECAL_ASSERT(rigid.transform.isRigid());  // best's solve: the start of every extension
   const Eigen::Isometry3d T_rigid = rigid.transform.isometry();
-  x.R = T_rigid.linear();
-  x.t = T_rigid.translation();
-  x.p = rigid.sphere_center;
-  x.radius = n > 0 ? obs[0].sphere_radius : 0;
-  std::vector<char> mask(n, 0);
-  for (std::size_t i = 0; i < n; ++i) mask[i] = rigid.weights[i] > 0;
-  const int need = pb.estimate_p ? 4 : 3;
-  int iterations = 0;
-  x = refine(pb, mask, x, opt.max_iterations, &iterations);
-  std::vector<double> s(n);
-  double scale = 1;
-  for (int loop = 0; loop < 6; ++loop) {
-    for (std::size_t i = 0; i < n; ++i) s[i] = residual(pb, i, x, nullptr).norm();
-    scale = std::max(1.0, median(s) / kMedianWhitenedNorm);
-    std::vector<char> in(n, 0);
-    for (std::size_t i = 0; i < n; ++i) in[i] = s[i] <= opt.outlier_gate * scale;
-    if (in == mask) break;
-    if (std::count(in.begin(), in.end(), 1) < need)
-      throw DegenerateData(toString(model) + ": after the gate, fewer than " + std::to_string(need) +
-                           " samples remain");
-    mask = in;
-    x = refine(pb, mask, x, opt.max_iterations, &iterations);
-  }
-  for (std::size_t i = 0; i < n; ++i) s[i] = residual(pb, i, x, nullptr).norm();
+  Rigid x0;
+  x0.R = T_rigid.linear();
+  x0.t = T_rigid.translation();
+  x0.p = rigid.sphere_center;
+  x0.radius = n > 0 ? obs[0].sphere_radius : 0;
+  std::vector<char> prior(n, 0);
+  for (std::size_t i = 0; i < n; ++i) prior[i] = rigid.weights[i] > 0;
+  const RobustFit f = extendedFit(pb, prior, x0, opt, toString(model));
+  const Rigid& x = f.x;
 
   HandEyeModelSolution out;
   out.model = model;
@@ -293,12 +127,11 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
   sol.sphere_center = x.p;
   sol.sphere_center_estimated = pb.estimate_p;
   sol.sides = rigid.sides;
-  sol.iterations = iterations;
-  sol.robust_scale = scale;
+  sol.iterations = f.iterations;
+  sol.robust_scale = f.scale;
   sol.notes = rigid.notes;
-  const int extra = pb.k - extraCount(model);
-  const bool check_radius =
-      model == HandEyeModel::RigidRadius && std::isfinite(mopt.max_radius_sigma_rel);
+  const int col = pb.extraColumn();
+  const bool check_radius = model == HandEyeModel::RigidRadius && std::isfinite(mopt.max_radius_sigma_rel);
   if (predict_only && !opt.covariance && !check_radius) {
     // A fold predicts with the transform, centre and R_eff alone.
     if (model == HandEyeModel::RigidRadius) {
@@ -309,62 +142,24 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
     }
     return out;
   }
-  const double gate = opt.outlier_gate * scale;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double e = (x.R * centreOf(pb, i, x) + x.t - targetOf(pb, i, x)).norm();
-    sol.residuals.push_back(e);
-    sol.weights.push_back(mask[i] ? 1.0 : 0.0);
-    sol.thresholds_mm.push_back(s[i] > 0 ? gate * e / s[i] : kNaN);
-    sol.reasons.push_back(mask[i] ? std::string()
-                                  : "residual " + fmt(e) + " mm > threshold " + fmt(s[i] > 0 ? gate * e / s[i] : 0) +
-                                        " mm (whitened " + fmt(s[i], 2) + " > gate " + fmt(gate, 2) +
-                                        ", model " + toString(model) + ")");
-  }
+  reportGate(pb, f, opt.outlier_gate * f.scale, false, toString(model), sol);
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
-  normal(pb, mask, x, &H, &g);
+  normalEquations(pb, f.inlier, x, Loss::Squared, 0, &H, &g);
   sol.condition_number = scaledCondition(H);
-  const int m = static_cast<int>(std::count(mask.begin(), mask.end(), 1));
-  const int dof = 3 * m - pb.k;
-  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.k, pb.k, kNaN);
-  if (dof > 0 && (opt.covariance || check_radius)) {
-    // As the rigid solve: s^2 (J^T J)^-1, or the residuals' excess as smooth robot error.
-    detail::CovarianceInput in;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!mask[i]) continue;
-      Eigen::MatrixXd J;
-      in.r.push_back(residual(pb, i, x, &J));
-      in.J.push_back(J);
-      in.G.push_back(robotErrorGain(opt.setup, pb.W[i], x.R, obs[i].T_BE.linear()));
-      in.T_BE.push_back(obs[i].T_BE);
-      in.c.push_back(centreOf(pb, i, x));
-      in.W.push_back(pb.W[i]);
-      in.r_section.push_back(obs[i].r);
-      in.bow.push_back(obs[i].bow_response);
-    }
-    in.bow_prior = opt.bow_curvature_sd;
-    cov = honestCovariance(in);
-    Eigen::MatrixXd T = Eigen::MatrixXd::Identity(pb.k, pb.k);
-    T.topLeftCorner<3, 3>() = x.R;  // body-frame rotation -> parent-frame axes
-    cov = (T * cov * T.transpose()).eval();
-    const int kp = pb.estimate_p ? 9 : 6;
-    sol.covariance.topLeftCorner(kp, kp) = cov.topLeftCorner(kp, kp);
-    sol.covariance_valid = sol.covariance.allFinite();
-    const Eigen::VectorXd sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
-    sol.sigma_rotation_deg = Eigen::Vector3d(sd.head<3>() * 180.0 / kPi);
-    sol.sigma_translation_mm = Eigen::Vector3d(sd.segment<3>(3));
-    if (pb.estimate_p) sol.sigma_sphere_center_mm = Eigen::Vector3d(sd.segment<3>(6));
-  }
+  const int dof = 3 * countMask(f.inlier) - pb.unknowns();
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Constant(pb.unknowns(), pb.unknowns(), kNaN);
+  // As the rigid solve: s^2 (J^T J)^-1, or the residuals' excess as smooth robot error.
+  if (dof > 0 && (opt.covariance || check_radius)) cov = extendedCovariance(pb, f, obs, opt, sol);
+  auto sdOf = [&](int j) { return std::sqrt(std::max(0.0, cov(j, j))); };
   if (model == HandEyeModel::RigidRadius) {
-    const double sigma = dof > 0 ? std::sqrt(std::max(0.0, cov(extra, extra))) : kNaN;
-    if (check_radius) checkRadius(pb, mask, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
+    const double sigma = dof > 0 ? sdOf(col) : kNaN;
+    if (check_radius) checkRadius(pb, f.inlier, x.radius, sigma, mopt.max_radius_sigma_rel * x.radius);
     out.sphere_radius_effective = x.radius;
     out.sigma_sphere_radius_effective = sigma;
   } else {
     out.scanner_scale = Eigen::Vector2d(x.sx, x.sz);
-    if (dof > 0)
-      out.sigma_scanner_scale = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(extra, extra))),
-                                                std::sqrt(std::max(0.0, cov(extra + 1, extra + 1))));
+    if (dof > 0) out.sigma_scanner_scale = Eigen::Vector2d(sdOf(col), sdOf(col + 1));
   }
   return out;
 }
@@ -373,51 +168,24 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
 
 namespace detail {
 
-HandEyeSolution solveWithMethod(const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt, HandEyeMethod method,
-                                bool predict_only) {
-  opt.method = method;
-  opt.leave_one_out = false;
-  if (!predict_only || method != HandEyeMethod::Best) return solveHandEye(obs, opt);
-  // solveHandEye's path for method best, with solveBest's predict_only.
-  validate(obs, opt);
-  HandEyeSolution sol;
-  const RobotNoiseEstimate noise = estimateRobotNoise(obs, opt);
-  const HandEyeOptions used = withRobotNoise(opt, noise);
-  const AlignedVector<HandEyeObservation> scaled = withNoiseModel(obs, noise);
-  solveBest(scaled, used, sol, true);
-  sol.robot_noise = noise;
-  return sol;
-}
-
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                              HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
-                              bool predict_only) {
-  if (model == HandEyeModel::Affine && rigid) {
-    // solveHandEye's path for method paper, with best's sides: `rigid` was solved on these
-    // observations with these options, and solveBest's estimateRobotNoise / withNoiseModel are
-    // the identity under options whose noise is already estimated (withRobotNoise), so the
-    // sides chooseSides would give here are rigid's, bit for bit.
-    HandEyeOptions popt = opt;
-    popt.method = HandEyeMethod::Paper;
-    popt.leave_one_out = false;
-    validate(obs, popt);
-    HandEyeModelSolution out;
-    out.model = model;
-    solvePaper(obs, popt, out.solution, &rigid->sides);
-    return out;
+                                HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
+                                bool predict_only) {
+  if (model == HandEyeModel::RigidRadius || model == HandEyeModel::RigidScale) {
+    SPHERECAL_ASSERT(rigid);
+    return solveExtended(obs, opt, model, mopt, *rigid, predict_only);
   }
-  if (model == HandEyeModel::Affine || model == HandEyeModel::Rigid) {
-    HandEyeModelSolution out;
-    out.model = model;
-    out.solution = model == HandEyeModel::Rigid && rigid
-                       ? *rigid
-                       : solveWithMethod(obs, opt, model == HandEyeModel::Rigid ? HandEyeMethod::Best : HandEyeMethod::Paper,
-                                         predict_only);
-    return out;
+  HandEyeModelSolution out;
+  out.model = model;
+  if (model == HandEyeModel::Rigid) {
+    SPHERECAL_ASSERT(rigid);
+    out.solution = *rigid;
+  } else {
+    // Method paper with best's sides: `rigid` was solved on these observations with these
+    // options, so the sides chooseSides would give here are rigid's, bit for bit.
+    out.solution = solveMethod(obs, opt, HandEyeMethod::Paper, predict_only, rigid ? &rigid->sides : nullptr);
   }
-  if (rigid) return solveExtended(obs, opt, model, mopt, *rigid, predict_only);
-  return solveExtended(obs, opt, model, mopt, solveWithMethod(obs, opt, HandEyeMethod::Best, predict_only),
-                       predict_only);
+  return out;
 }
 
 /// The held-out prediction of a model's solution: formats.md's e_i, d from R_eff.
@@ -426,9 +194,7 @@ double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, 
   return handEyeResidual(opt.setup, s.solution.transform, s.solution.sphere_center, held);
 }
 
-
 }  // namespace detail
-
 
 HandEyeModel parseHandEyeModel(const std::string& name) {
   for (HandEyeModel m : allHandEyeModels())
@@ -475,7 +241,20 @@ HandEyeObservation withSphereRadius(const HandEyeObservation& obs, double R) {
 HandEyeModelSolution solveHandEyeModel(const AlignedVector<HandEyeObservation>& observations,
                                        const HandEyeOptions& options, HandEyeModel model,
                                        const HandEyeModelOptions& model_options) {
-  return detail::solveModel(observations, options, model, model_options, nullptr);
+  detail::validate(observations, options);
+  if (model == HandEyeModel::Affine) {
+    HandEyeModelSolution out;
+    out.model = model;
+    out.solution = detail::solveMethod(observations, options, HandEyeMethod::Paper, false);
+    return out;
+  }
+  // The rigid start under the estimated noise model; an extension then runs on the
+  // observations and options as given.
+  const detail::Prepared pr = detail::prepare(observations, options);
+  HandEyeSolution rigid = detail::solveMethod(pr.obs, pr.options, HandEyeMethod::Best, false);
+  rigid.robot_noise = pr.noise;
+  if (model == HandEyeModel::Rigid) return detail::solveModel(pr.obs, pr.options, model, model_options, &rigid);
+  return detail::solveModel(observations, options, model, model_options, &rigid);
 }
 
 }  // namespace spherecal

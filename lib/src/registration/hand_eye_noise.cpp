@@ -111,9 +111,6 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
   o.estimate_robot_sigma = false;
   const int n = static_cast<int>(obs.size());
   const int k = options.sphere_center ? 6 : 9;
-  const std::vector<char> all(static_cast<std::size_t>(n), 1);
-  bool any_auto = false;
-  for (const HandEyeObservation& ob : obs) any_auto |= ob.side == kSideAuto;
   double sigma = std::max(options.robot_sigma, kSigmaFloor), kappa = 1, rot2 = 0;  // rot2: rad^2
   bool rot_on = false;
   AlignedVector<Eigen::Vector3d> levers(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
@@ -121,19 +118,10 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
     o.robot_sigma = std::max(sigma, kSigmaFloor);
     const AlignedVector<HandEyeObservation> scaled =
         detail::withRotationNoise(detail::withProfileScale(obs, kappa), levers, rot_on ? rot2 : 0.0);
-    detail::Problem pb;
-    detail::RobustFit f;
-    std::vector<Side> sides;
-    if (any_auto) {
-      detail::SideChoice sc = detail::chooseSides(scaled, o);
-      pb = std::move(sc.pb);
-      f = std::move(sc.fit);
-      sides = std::move(sc.sides);
-    } else {
-      for (const HandEyeObservation& ob : obs) sides.push_back(ob.side);
-      pb = detail::buildProblem(scaled, sides, o.setup, o.robot_sigma);
-      f = detail::robustFit(pb, all, nullptr, o, std::to_string(n) + " samples");
-    }
+    const detail::SideChoice sc = detail::rigidStart(scaled, o);
+    const detail::Problem& pb = sc.pb;
+    const detail::RobustFit& f = sc.fit;
+    const std::vector<Side>& sides = sc.sides;
     // Lever arms at this solution: the sphere centre minus the flange origin, scanner frame
     // (eye-to-hand: the flange origin is t_i in the base; eye-in-hand: the flange frame's
     // origin), stored in the side +1 convention of HandEyeObservation::covariance.
@@ -245,7 +233,6 @@ PlausibilityTest testPlausibility(const AlignedVector<HandEyeObservation>& obs, 
   PlausibilityTest t;
   t.bound_mm = max_robot_sigma;
   t.total = static_cast<int>(obs.size());
-  const double b2 = max_robot_sigma * max_robot_sigma;
   // A sample agrees with the solution when its own statistic (3 dof) is within the 99.9 %
   // quantile; that count does not depend on the solve's gate (--gate).
   const double one_limit = boost::math::quantile(boost::math::chi_squared(3), 0.999);
@@ -253,7 +240,7 @@ PlausibilityTest testPlausibility(const AlignedVector<HandEyeObservation>& obs, 
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const Side side = i < sol.sides.size() ? sol.sides[i] : obs[i].side;
     const Eigen::Vector3d e = scannerResidual(setup, sol, obs[i], side);
-    const Eigen::Matrix3d S = covarianceWithSide(obs[i], side) + b2 * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d S = detail::withRobotTerm(covarianceWithSide(obs[i], side), max_robot_sigma);
     const double q = e.dot(S.ldlt().solve(e));
     if (q <= one_limit) ++agree;
     if (i >= sol.weights.size() || !(sol.weights[i] > 0)) continue;

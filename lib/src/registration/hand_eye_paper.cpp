@@ -13,11 +13,11 @@
 
 namespace spherecal::detail {
 
-void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
                 HandEyeSolution& sol, const std::vector<Side>* given_sides) {
   const int n = static_cast<int>(obs.size());
-  const bool reweight = opt.method == HandEyeMethod::Paper;
-  const std::string name = toString(opt.method);
+  const bool reweight = method == HandEyeMethod::Paper;
+  const std::string name = toString(method);
   const std::vector<char> all(static_cast<std::size_t>(n), 1);
   if (n < 4)
     throw DegenerateData(name + ": " + std::to_string(n) +
@@ -34,7 +34,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     sides = given_sides ? *given_sides : chooseSides(obs, opt).sides;
     sol.notes.push_back("automatic sides chosen with the rigid robust solve (method best)");
   }
-  const Problem pb = buildProblem(obs, sides, opt.setup, opt.robot_sigma);
+  const Problem pb = buildProblem(obs, sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
   Eigen::Vector3d p;
   if (opt.sphere_center) {
     p = *opt.sphere_center;

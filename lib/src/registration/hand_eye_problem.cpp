@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The prepared hand-eye problem (one model for both setups, whitening), input validation
-// and observability checks. Overview of the solve: hand_eye_solver.h.
+// The prepared hand-eye problem (one model for both setups and every extra unknown,
+// whitening), input validation and observability checks. Overview: hand_eye_solver.h.
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -21,15 +21,25 @@ std::string fmtVec(const Eigen::Vector3d& v) {
 
 }  // namespace
 
+Eigen::Matrix3d withRobotTerm(const Eigen::Matrix3d& C, double robot_sigma) {
+  Eigen::Matrix3d S = C;
+  S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
+  return S;
+}
+
 Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::vector<Side>& sides,
-                     Setup setup, double robot_sigma) {
+                     Setup setup, double robot_sigma, bool estimate_p, Extra extra) {
   Problem pb;
   pb.setup = setup;
   pb.n = static_cast<int>(obs.size());
+  pb.estimate_p = estimate_p;
+  pb.extra = extra;
   for (int i = 0; i < pb.n; ++i) {
     const HandEyeObservation& o = obs[static_cast<std::size_t>(i)];
     const Side s = sides[static_cast<std::size_t>(i)];
     pb.c.push_back(centerWithSide(o, s));
+    pb.side.push_back(sign(s));
+    pb.r.push_back(o.r);
     const Eigen::Matrix3d Ri = o.T_BE.linear();
     const Eigen::Vector3d ti = o.T_BE.translation();
     if (setup == Setup::EyeToHand) {
@@ -39,9 +49,7 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
       pb.A.push_back(Ri.transpose());
       pb.b.push_back(-Ri.transpose() * ti);
     }
-    Eigen::Matrix3d S = covarianceWithSide(o, s);
-    S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
-    Eigen::LLT<Eigen::Matrix3d> llt(S);
+    Eigen::LLT<Eigen::Matrix3d> llt(withRobotTerm(covarianceWithSide(o, s), robot_sigma));
     pb.W.push_back(llt.matrixL().solve(Eigen::Matrix3d::Identity()));
   }
   return pb;
@@ -51,19 +59,34 @@ Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector3d& p) 
   return pb.A[static_cast<std::size_t>(i)] * p + pb.b[static_cast<std::size_t>(i)];
 }
 
+Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x) {
+  const std::size_t si = static_cast<std::size_t>(i);
+  const Eigen::Vector3d& c = pb.c[si];
+  switch (pb.extra) {
+    case Extra::None:
+      break;
+    case Extra::Radius: {
+      const double d2 = x.radius * x.radius - pb.r[si] * pb.r[si];
+      return {x.sx * c.x(), pb.side[si] * (d2 > 0 ? std::sqrt(d2) : 0.0), x.sz * c.z()};
+    }
+    case Extra::Scale:
+      return {x.sx * c.x(), c.y(), x.sz * c.z()};
+  }
+  return c;
+}
+
 double residualMm(const Problem& pb, int i, const Rigid& x) {
-  return (x.R * pb.c[static_cast<std::size_t>(i)] + x.t - targetPoint(pb, i, x.p)).norm();
+  return (x.R * modelCentre(pb, i, x) + x.t - targetPoint(pb, i, x.p)).norm();
 }
 
 Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x) {
   const Eigen::Vector3d u = x.R.transpose() * (targetPoint(pb, i, x.p) - x.t);
-  return pb.W[static_cast<std::size_t>(i)] * (pb.c[static_cast<std::size_t>(i)] - u);
+  return pb.W[static_cast<std::size_t>(i)] * (modelCentre(pb, i, x) - u);
 }
 
 int countMask(const std::vector<char>& mask) {
   return static_cast<int>(std::count(mask.begin(), mask.end(), 1));
 }
-
 
 // --- observability -----------------------------------------------------------------------
 
@@ -142,7 +165,7 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
     const Eigen::Matrix3d& C = o.covariance;
     if (!C.allFinite() || (C - C.transpose()).norm() > 1e-9 * (1 + C.norm()))
       throw InvalidInput(where + "centre covariance is not finite and symmetric");
-    const Eigen::Matrix3d S = C + opt.robot_sigma * opt.robot_sigma * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d S = withRobotTerm(C, opt.robot_sigma);
     Eigen::LLT<Eigen::Matrix3d> llt(S);
     if (llt.info() != Eigen::Success || S.diagonal().minCoeff() <= 0)
       throw InvalidInput(where + "centre covariance (+ robot noise) is not positive definite");

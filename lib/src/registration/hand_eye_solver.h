@@ -1,13 +1,21 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The rigid hand-eye solve, in pieces (internal):
-//   hand_eye_problem.cpp      the prepared problem, validation, observability
+// The hand-eye solver, in pieces (internal). One problem, one loop, one leave-one-out:
+//   hand_eye_problem.cpp      the prepared problem (optional extras: R_eff, scale), the one
+//                             place the robot's sigma^2 I enters, validation, observability
+//   hand_eye_lm.cpp           the one Levenberg-Marquardt (normal equations, step, refine)
+//   hand_eye_robust.cpp       the robust rigid fit (Cauchy IRLS + chi-square gate), the
+//                             extended models' gate, and the side choice built on it
 //   hand_eye_closed_form.cpp  the closed-form start
-//   hand_eye_lm.cpp           Levenberg-Marquardt (normal equations, step, refine), robust fit
-//   hand_eye_best.cpp         method best: side choice, solveBest (+ covariance)
+//   hand_eye_report.cpp       what a reported solution adds: gate reasons, covariance
+//   hand_eye_best.cpp         method best
 //   hand_eye_paper.cpp        methods paper-baseline / paper (Liu 2021 eq. 9-13)
-//   hand_eye_loo.cpp          honest leave-one-out
-//   hand_eye.cpp              the public entry points
+//   hand_eye_models.cpp       models rigid+radius / rigid+scale (the problem with extras)
+//   hand_eye_model_choice.cpp the models' comparison by leave-one-out
+//   hand_eye_loo.cpp          the one leave-one-out (folds, on threads)
+//   hand_eye_noise.cpp        the noise model estimated from the data, plausibility
+//   hand_eye.cpp              the public entry points and solveMethod (a method = a
+//                             configuration: which start, which gate, which report)
 //
 // Model: detail/hand_eye_lm.h; |R c_i + t - q_i| is formats.md's e_i in both setups
 // (eye-in-hand: |R_i (.)| = |.|).
@@ -19,10 +27,11 @@
 // moves.
 //
 // Solver choice: a hand-written Levenberg-Marquardt on SE(3) x R^3 with analytic Jacobians
-// and IRLS for the robust (Cauchy) stage, instead of Ceres. The problem has 6-9 parameters
+// and IRLS for the robust (Cauchy) stage, instead of Ceres. The problem has 6-11 parameters
 // and ~30 3-vector residuals; building a ceres::Problem costs more than solving it, and we
 // re-solve n + 1 times for leave-one-out and up to 3 x 6 times for automatic sides. The
 // Eigen LM takes ~10 microseconds per solve (bench/results/registration.md).
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,7 +47,7 @@ namespace spherecal::detail {
 // --- the prepared problem (hand_eye_problem.cpp) ------------------------------------------
 
 Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector3d& p);  ///< q_i
-double residualMm(const Problem& pb, int i, const Rigid& x);  ///< |R c_i + t - q_i|
+double residualMm(const Problem& pb, int i, const Rigid& x);  ///< |R c_i(theta) + t - q_i|
 int countMask(const std::vector<char>& mask);
 int minSamples(bool estimate_p);
 /// Throws DegenerateData when `mask` cannot determine the unknowns. `context` starts the
@@ -56,10 +65,7 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
 Rigid closedForm(const Problem& pb, const std::vector<char>& mask,
                  const std::optional<Eigen::Vector3d>& p_known);
 
-// --- Levenberg-Marquardt and the robust fit (hand_eye_lm.cpp) ----------------------------
-
-Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, bool estimate_p,
-             Loss loss, double k, int max_iterations, int* iterations);
+// --- the gates (hand_eye_robust.cpp) -----------------------------------------------------
 
 struct RobustFit {
   Rigid x;
@@ -70,12 +76,39 @@ struct RobustFit {
 };
 
 std::vector<double> whitenedNorms(const Problem& pb, const Rigid& x);
+/// Median whitened norm over `mask` / its expectation for a consistent sample, floored at 1.
 double robustScale(const std::vector<double>& s, const std::vector<char>& mask);
 /// Robust rigid solve on the samples in `prior`: closed form (or x0), Cauchy IRLS on the
 /// whitened residuals (scale from their median), then a chi-square gate and plain least
 /// squares on the inliers, repeated until the inlier set is stable.
 RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rigid* x0,
                     const HandEyeOptions& opt, const std::string& context);
+/// A problem with extras from the rigid robust solution: least squares on its inliers, then
+/// the same chi-square gate on this problem's own whitened residuals (scale re-read from all
+/// samples each round) until the inlier set is stable. `name` starts the refusal message.
+RobustFit extendedFit(const Problem& pb, const std::vector<char>& prior, const Rigid& x0,
+                      const HandEyeOptions& opt, const std::string& name);
+
+struct SideChoice {
+  std::vector<Side> sides;
+  RobustFit fit;
+  Problem pb;
+};
+
+/// The rigid robust start of method best: sides as given, or chosen for kSideAuto
+/// observations (chooseSides), and the robust fit on them.
+SideChoice rigidStart(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
+SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
+
+// --- what a reported solution adds (hand_eye_report.cpp) ---------------------------------
+
+/// Residuals (mm) and weights of `f` into `sol`; unless `predict_only`, the gate's threshold
+/// and the reason per rejected sample (`model`: appended to the reason when not empty).
+void reportGate(const Problem& pb, const RobustFit& f, double gate, bool predict_only, const std::string& model,
+                HandEyeSolution& sol);
+/// The inliers' Jacobians, residuals and gains for honestCovariance, in the problem's order.
+CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask, const Rigid& x,
+                                const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
 
 // --- nuisance parameters (hand_eye_noise.cpp) ------------------------------------------
 
@@ -92,25 +125,40 @@ AlignedVector<HandEyeObservation> withRotationNoise(const AlignedVector<HandEyeO
 AlignedVector<HandEyeObservation> withNoiseModel(const AlignedVector<HandEyeObservation>& obs,
                                                  const RobotNoiseEstimate& noise);
 
+/// The problem's facts under the noise model every solve of one dataset shares: estimated
+/// once (method best; the paper methods take robot_sigma as given), then fixed for the full
+/// solve, the models and every fold.
+struct Prepared {
+  RobotNoiseEstimate noise;
+  HandEyeOptions options;  ///< withRobotNoise: the estimate in, estimation off
+  AlignedVector<HandEyeObservation> obs;  ///< withNoiseModel
+};
+Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
+
 // --- the methods ------------------------------------------------------------------------
 
-struct SideChoice {
-  std::vector<Side> sides;
-  RobustFit fit;
-  Problem pb;
-};
-
-/// Sides for kSideAuto observations (hand_eye_best.cpp).
-SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
 /// `predict_only` (a leave-one-out fold): only what a prediction needs (transform, sphere
 /// centre, sides, residuals, weights); no reasons, thresholds, condition number or covariance.
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                HandEyeSolution& sol, bool predict_only = false);
 /// `sides`: the automatic sides already chosen by solveBest on the same observations and
 /// options (chooseSides is deterministic: the same sides bit for bit); null: chosen here.
-void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
                 HandEyeSolution& sol, const std::vector<Side>* sides = nullptr);
+/// One method on options whose noise model is already in (prepare), no leave-one-out.
+HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
+                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides = nullptr);
+
+// --- the one leave-one-out (hand_eye_loo.cpp) -------------------------------------------
+
+/// Calls fold(k, obs without k) for every k, on foldThreads() threads (each fold writes only
+/// its own slot k); an error other than DegenerateData is rethrown for the lowest fold.
+void forEachFold(const AlignedVector<HandEyeObservation>& obs,
+                 const std::function<void(std::size_t, const AlignedVector<HandEyeObservation>&)>& fold);
+/// Mean and max of the finite fold errors, in fold order; false when none is finite.
+bool foldFigures(const std::vector<double>& errors, double& mean, double& max);
+/// Honest leave-one-out of one method into sol.loo_mean / loo_max.
 void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                       HandEyeSolution& sol);
+                       HandEyeMethod method, HandEyeSolution& sol);
 
 }  // namespace spherecal::detail

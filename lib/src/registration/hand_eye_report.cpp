@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// What a reported hand-eye solution adds to a prediction, for every configuration of the
+// solver: the residuals with the gate's thresholds and reasons, and the covariance's inputs.
+// Overview: hand_eye_solver.h.
+#include <limits>
+#include <string>
+
+#include "hand_eye_solver.h"
+
+namespace spherecal::detail {
+
+void reportGate(const Problem& pb, const RobustFit& f, double gate, bool predict_only, const std::string& model,
+                HandEyeSolution& sol) {
+  const std::string suffix = model.empty() ? ")" : ", model " + model + ")";
+  for (int i = 0; i < pb.n; ++i) {
+    const std::size_t si = static_cast<std::size_t>(i);
+    const double e = residualMm(pb, i, f.x);
+    sol.residuals.push_back(e);
+    const bool in = f.inlier[si];
+    sol.weights.push_back(in ? 1.0 : 0.0);
+    if (predict_only) continue;
+    const double s = f.s[si];
+    sol.thresholds_mm.push_back(s > 0 ? gate * e / s : std::numeric_limits<double>::quiet_NaN());
+    if (in) {
+      sol.reasons.emplace_back();
+    } else {
+      const double thr_mm = s > 0 ? gate * e / s : 0;
+      sol.reasons.push_back("residual " + fmt(e) + " mm > threshold " + fmt(thr_mm) + " mm (whitened " + fmt(s, 2) +
+                            " > gate " + fmt(gate, 2) + suffix);
+    }
+  }
+}
+
+CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask, const Rigid& x,
+                                const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
+  // The rigid model's 9 columns lose p's when it is given; with extras the columns are the
+  // problem's unknowns already.
+  const int k = pb.extra == Extra::None ? (pb.estimate_p ? 9 : 6) : pb.unknowns();
+  CovarianceInput in;
+  for (int i = 0; i < pb.n; ++i) {
+    const std::size_t si = static_cast<std::size_t>(i);
+    if (!mask[si]) continue;
+    if (pb.extra == Extra::None) {
+      Jac9 J;
+      in.r.push_back(whitenedJacobian(pb, i, x, &J));
+      in.J.push_back(J.leftCols(k));
+    } else {
+      Eigen::MatrixXd J;
+      in.r.push_back(whitenedJacobian(pb, i, x, &J));
+      in.J.push_back(J);
+    }
+    in.G.push_back(robotErrorGain(opt.setup, pb.W[si], x.R, obs[si].T_BE.linear()));
+    in.T_BE.push_back(obs[si].T_BE);
+    in.c.push_back(modelCentre(pb, i, x));
+    in.W.push_back(pb.W[si]);
+    in.r_section.push_back(obs[si].r);
+    in.bow.push_back(obs[si].bow_response);
+  }
+  in.bow_prior = opt.bow_curvature_sd;
+  return in;
+}
+
+}  // namespace spherecal::detail
