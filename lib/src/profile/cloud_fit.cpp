@@ -1,0 +1,312 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The cloud's sphere fit (calibration/cloud_fit.h): background planes, clusters, RANSAC with
+// the Tukey sphere model, the IRLS at the certified radius and with a free radius, and the
+// classification of the points that are not on the sphere.
+#include "spherecal/calibration/cloud_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+#include <pcl/impl/instantiate.hpp>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/sample_consensus/ransac.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include "spherecal/calibration/impl/cloud_fit.hpp"
+#include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
+#include "spherecal/sample_consensus/sac_model_tukey_sphere.h"
+#include "spherecal/types.h"
+
+namespace spherecal {
+
+void validateCloudFitOptions(const CloudFitOptions& o) {
+  const auto bad = [](const char* field, const std::string& what) {
+    throw InvalidOption(field, std::string("cloud fit: ") + field + " " + what);
+  };
+  if (!(o.sphere_radius > 0) || !std::isfinite(o.sphere_radius))
+    bad("sphere_radius", messageNumber(o.sphere_radius) + ", expected a sphere radius > 0");
+  if (!(o.radius_tolerance > 0 && o.radius_tolerance < 1))
+    bad("radius_tolerance", messageNumber(o.radius_tolerance) + ", expected in (0, 1)");
+  if (!(o.band > 0 && o.band < 1)) bad("band", messageNumber(o.band) + ", expected in (0, 1)");
+  if (o.max_planes < 0) bad("max_planes", std::to_string(o.max_planes) + ", expected >= 0");
+  if (o.max_segmentation_points < 100)
+    bad("max_segmentation_points", std::to_string(o.max_segmentation_points) + ", expected >= 100");
+  if (o.max_ransac_iterations < 1)
+    bad("max_ransac_iterations", std::to_string(o.max_ransac_iterations) + ", expected >= 1");
+  if (o.min_inliers < 5) bad("min_inliers", std::to_string(o.min_inliers) + ", expected >= 5");
+  if (!o.sensor_origin.allFinite()) bad("sensor_origin", "is not finite");
+  if (!(o.fit.tuning > 0) || !std::isfinite(o.fit.tuning) || o.fit.max_iterations < 0 || !(o.fit.tolerance > 0))
+    bad("fit", "needs tuning > 0, max_iterations >= 0 and tolerance > 0");
+}
+
+std::string CloudFitResult::summary() const {
+  std::string s = std::to_string(fit.inliers) + " of " + std::to_string(points) + " points on the sphere";
+  s += ", " + std::to_string(planes) + (planes == 1 ? " plane (" : " planes (") + std::to_string(plane_points) +
+       " points)";
+  s += ", " + std::to_string(mixed_pixels) + " mixed pixels, " + std::to_string(outliers) + " outliers, " +
+       std::to_string(clutter) + " clutter; cap half-angle " + formatFixed(cap_half_angle_deg, 1) + " deg";
+  return s;
+}
+
+namespace detail {
+namespace {
+
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+Eigen::Vector3d at(const Cloud& c, pcl::index_t i) {
+  const pcl::PointXYZ& p = c[static_cast<std::size_t>(i)];
+  return {p.x, p.y, p.z};
+}
+
+/// Largest-eigenvalue spread of points: 2 sqrt(lambda_max) is a disc's radius.
+double patchExtent(const Cloud& c, const pcl::Indices& idx) {
+  if (idx.size() < 3) return 0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const pcl::index_t i : idx) mean += at(c, i);
+  mean /= static_cast<double>(idx.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const pcl::index_t i : idx) {
+    const Eigen::Vector3d v = at(c, i) - mean;
+    C.noalias() += v * v.transpose();
+  }
+  C /= static_cast<double>(idx.size());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C, Eigen::EigenvaluesOnly);
+  return 2.0 * std::sqrt(std::max(eig.eigenvalues()(2), 0.0));
+}
+
+struct Plane {
+  Eigen::Vector4d coefficients;  ///< n.x + d = 0, |n| = 1
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// The best RANSAC sphere among the clusters: coefficients and its inlier count.
+struct Candidate {
+  Eigen::VectorXf coefficients;
+  std::size_t inliers = 0;
+};
+
+std::vector<Eigen::Vector3d> positions(const Cloud& c, const pcl::Indices& idx) {
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(idx.size());
+  for (const pcl::index_t i : idx) pts.push_back(at(c, i));
+  return pts;
+}
+
+/// Euclidean clusters of `idx` (largest first), each of at least min_size points.
+std::vector<pcl::PointIndices> clustersOf(const Cloud::ConstPtr& cloud, const pcl::Indices& idx, double tolerance,
+                                          std::size_t min_size) {
+  auto shared = pcl::make_shared<pcl::Indices>(idx);
+  auto tree = pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+  tree->setInputCloud(cloud, shared);
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(tolerance);
+  ec.setMinClusterSize(static_cast<pcl::uindex_t>(min_size));
+  ec.setMaxClusterSize(std::numeric_limits<pcl::uindex_t>::max());
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(cloud);
+  ec.setIndices(shared);
+  std::vector<pcl::PointIndices> out;
+  ec.extract(out);
+  return out;
+}
+
+pcl::Indices largestCluster(const Cloud::ConstPtr& cloud, const pcl::Indices& idx, double tolerance,
+                            std::size_t min_size) {
+  std::vector<pcl::PointIndices> c = clustersOf(cloud, idx, tolerance, min_size);
+  return c.empty() ? pcl::Indices{} : std::move(c.front().indices);
+}
+
+pcl::Indices withinBand(const Cloud& c, const Sphere& s, double band) {
+  pcl::Indices out;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const double d = (at(c, static_cast<pcl::index_t>(i)) - s.center).norm() - s.r;
+    if (std::abs(d) <= band) out.push_back(static_cast<pcl::index_t>(i));
+  }
+  return out;
+}
+
+}  // namespace
+
+CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices& original, const CloudFitOptions& o) {
+  const Cloud& cloud = *finite;
+  const double R = o.sphere_radius;
+  const double band = o.band * R;
+  CloudFitResult res;
+  res.points = cloud.size();
+  if (cloud.empty()) throw DegenerateData("no finite point");
+  if (cloud.size() < o.min_inliers)
+    throw DegenerateData("too few points for a sphere: " + std::to_string(cloud.size()) + " finite point" +
+                         (cloud.size() == 1 ? "" : "s") + ", need at least " + std::to_string(o.min_inliers));
+
+  // A regular subsample for the segmentation (deterministic: every k-th point).
+  const std::size_t stride = (cloud.size() + o.max_segmentation_points - 1) / o.max_segmentation_points;
+  auto remaining = pcl::make_shared<pcl::Indices>();
+  for (std::size_t i = 0; i < cloud.size(); i += stride) remaining->push_back(static_cast<pcl::index_t>(i));
+  const std::size_t min_seg = std::max<std::size_t>(5, o.min_inliers / stride);
+  // A fifth of R joins neighbours on the sphere at any sampling dense enough to fit it (the
+  // subsample's spacing grows as sqrt(stride) on a surface), and parts objects set apart.
+  const double cluster_tolerance = 0.2 * R * std::sqrt(static_cast<double>(stride));
+
+  // Background planes: the largest plane left, while its inliers span more than R.
+  pcl::AlignedVector<Plane> planes;
+  for (int k = 0; k < o.max_planes && remaining->size() >= min_seg; ++k) {
+    pcl::SACSegmentation<pcl::PointXYZ> seg;
+    seg.setModelType(pcl::SACMODEL_PLANE);
+    seg.setMethodType(pcl::SAC_RANSAC);
+    seg.setDistanceThreshold(band);
+    seg.setMaxIterations(1000);
+    seg.setOptimizeCoefficients(true);
+    seg.setInputCloud(finite);
+    seg.setIndices(remaining);
+    pcl::PointIndices inl;
+    pcl::ModelCoefficients coeffs;
+    seg.segment(inl, coeffs);
+    if (inl.indices.size() < min_seg || coeffs.values.size() != 4) break;
+    // A background plane is a surface: a tenth of what is left at least (a slab through
+    // scattered clutter is not), spanning more than R (a patch of the sphere is not).
+    // A background plane is a surface: its largest connected piece (a slab through
+    // scattered objects is not one) holds a tenth of what is left at least and spans more
+    // than R (a patch of the sphere within the band does not).
+    const pcl::Indices piece = largestCluster(finite, inl.indices, cluster_tolerance, min_seg);
+    if (10 * piece.size() < remaining->size() || !(patchExtent(cloud, piece) > R)) break;
+    Plane p;
+    p.coefficients = Eigen::Vector4f(coeffs.values[0], coeffs.values[1], coeffs.values[2], coeffs.values[3]).cast<double>();
+    p.coefficients /= p.coefficients.head<3>().norm();
+    planes.push_back(p);
+    pcl::Indices keep;
+    std::vector<pcl::index_t> sorted = piece;
+    std::sort(sorted.begin(), sorted.end());
+    std::set_difference(remaining->begin(), remaining->end(), sorted.begin(), sorted.end(), std::back_inserter(keep));
+    *remaining = std::move(keep);
+  }
+  res.planes = static_cast<int>(planes.size());
+
+  // Clusters of what is left.
+  const std::vector<pcl::PointIndices> clusters =
+      remaining->size() >= min_seg ? clustersOf(finite, *remaining, cluster_tolerance, min_seg)
+                                   : std::vector<pcl::PointIndices>{};
+  // Sphere RANSAC in each cluster (largest first), radius limited to R (1 +- tolerance).
+  Candidate best;
+  for (const pcl::PointIndices& cl : clusters) {
+    ++res.clusters;
+    auto model = pcl::make_shared<SampleConsensusModelTukeySphere<pcl::PointXYZ>>(finite, cl.indices);
+    model->setRadiusLimits(R * (1 - o.radius_tolerance), R * (1 + o.radius_tolerance));
+    pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, band);
+    ransac.setMaxIterations(o.max_ransac_iterations);
+    if (!ransac.computeModel()) continue;
+    Eigen::VectorXf coeffs;
+    ransac.getModelCoefficients(coeffs);
+    pcl::Indices inl;
+    ransac.getInliers(inl);
+    if (inl.size() > best.inliers) {
+      best.inliers = inl.size();
+      best.coefficients = coeffs;
+    }
+  }
+  if (best.inliers < min_seg)
+    throw DegenerateData("no sphere of radius " + messageNumber(R) + " +- " +
+                         formatFixed(100 * o.radius_tolerance, 0) + " % found: " + std::to_string(res.clusters) +
+                         " cluster" + (res.clusters == 1 ? "" : "s") + " searched after " +
+                         std::to_string(res.planes) + " background plane" + (res.planes == 1 ? "" : "s") +
+                         ", best " + std::to_string(best.inliers) + " of " + std::to_string(remaining->size()) +
+                         " sampled points within " + messageNumber(band) + " of a sphere, need " +
+                         std::to_string(min_seg));
+
+  // The IRLS at the certified radius on every point within the band, twice (the second
+  // band about the refined sphere), then the free radius from it on the same candidates.
+  Sphere s;
+  s.center = Eigen::Vector3d(best.coefficients[0], best.coefficients[1], best.coefficients[2]);
+  s.r = R;
+  SphereFitOptions fixed = o.fit;
+  fixed.fixed_radius = R;
+  pcl::Indices cand;
+  for (int round = 0; round < 2; ++round) {
+    cand = withinBand(cloud, s, band);
+    if (cand.size() < o.min_inliers)
+      throw DegenerateData("the sphere found holds " + std::to_string(cand.size()) + " points within " +
+                           messageNumber(band) + " of its surface, need at least " + std::to_string(o.min_inliers));
+    res.fit = fitSphere(positions(cloud, cand), s, fixed);
+    s = res.fit.sphere;
+  }
+  res.candidates = cand.size();
+  if (res.fit.inliers < o.min_inliers)
+    throw DegenerateData("the sphere's fit kept " + std::to_string(res.fit.inliers) + " inliers, need at least " +
+                         std::to_string(o.min_inliers));
+  SphereFitOptions free_options = o.fit;
+  free_options.fixed_radius = 0;
+  const std::vector<Eigen::Vector3d> cand_pts = positions(cloud, cand);
+  res.free = fitSphere(cand_pts, res.fit.sphere, free_options);
+  const double r_free = res.free.sphere.r;
+  if (!(std::abs(r_free - R) <= o.radius_tolerance * R))
+    throw DegenerateData("no sphere of radius " + messageNumber(R) + " +- " +
+                         formatFixed(100 * o.radius_tolerance, 0) + " %: the sphere segmented has radius " +
+                         messageNumber(r_free) + " (free fit of " + std::to_string(res.free.inliers) + " points)");
+
+  // Classify every point.
+  std::vector<char> on_sphere(cloud.size(), 0);
+  for (std::size_t k = 0; k < cand.size(); ++k)
+    if (res.fit.weights[k] > 0) {
+      on_sphere[static_cast<std::size_t>(cand[k])] = 1;
+      res.inliers.push_back(original[static_cast<std::size_t>(cand[k])]);
+    }
+  res.outliers = res.candidates - res.fit.inliers;
+  const Eigen::Vector3d c = res.fit.sphere.center;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (on_sphere[i]) continue;
+    const Eigen::Vector3d p = at(cloud, static_cast<pcl::index_t>(i));
+    bool plane = false;
+    for (const Plane& pl : planes) plane = plane || std::abs(pl.coefficients.head<3>().dot(p) + pl.coefficients(3)) <= band;
+    if (plane) {
+      ++res.plane_points;
+      continue;
+    }
+    // The ray from the sensor through p: its distance to the centre near R (the silhouette)
+    // and p not in front of the sphere's nearest point along it.
+    const Eigen::Vector3d ray = p - o.sensor_origin;
+    const double len = ray.norm();
+    if (len > 0) {
+      const Eigen::Vector3d u = ray / len;
+      const double along = (c - o.sensor_origin).dot(u);
+      const double miss = ((c - o.sensor_origin) - along * u).norm();
+      if (std::abs(miss - R) <= band && len >= along - R) {
+        ++res.mixed_pixels;
+        continue;
+      }
+    }
+    if (std::abs((p - c).norm() - R) > band) ++res.clutter;
+  }
+  // Cap covered: the 95th percentile of the angles to the inliers' mean direction.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> dirs;
+  for (std::size_t k = 0; k < cand.size(); ++k)
+    if (res.fit.weights[k] > 0) {
+      const Eigen::Vector3d v = (cand_pts[k] - c).normalized();
+      dirs.push_back(v);
+      mean += v;
+    }
+  if (mean.norm() > 0) {
+    mean.normalize();
+    std::vector<double> ang;
+    ang.reserve(dirs.size());
+    for (const Eigen::Vector3d& v : dirs) ang.push_back(radToDeg(std::acos(std::clamp(v.dot(mean), -1.0, 1.0))));
+    const std::size_t q = std::min(ang.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(ang.size())));
+    std::nth_element(ang.begin(), ang.begin() + static_cast<std::ptrdiff_t>(q), ang.end());
+    res.cap_half_angle_deg = ang[q];
+  }
+  return res;
+}
+
+}  // namespace detail
+}  // namespace spherecal
+
+PCL_INSTANTIATE(fitCloud, SPHERECAL_POINT_TYPES)
