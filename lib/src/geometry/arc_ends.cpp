@@ -98,29 +98,19 @@ bool arcDirection(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
   return true;
 }
 
-}  // namespace
+/// An inlier's angle (pseudoAngle about the arc's middle direction) and residual.
+struct AngleResidual {
+  double t, d;
+};
 
-
-/// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
-/// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
-/// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
-/// region) are dropped. Returns the positions (into `pts`) of the kept points, or empty when nothing was dropped.
-/// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
-/// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
-/// a fit at a coarser tolerance is clearly free of drift.
-PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
-                              double margin, bool correlated) {
+/// The inliers of `fit` (weight != 0) as (angle, residual) in input order, into `items`
+/// (room for every point); their count, and in `sorted` whether the angles come ascending.
+std::size_t angleResiduals(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit, double ux, double uz,
+                           AngleResidual* items, bool& sorted) {
   const Circle& c = fit.circle;
-  double ux = 0, uz = 0;  // the arc's middle direction
-  if (!arcDirection(pts, fit, ux, uz)) return {};
-  struct Item {
-    double t, d;
-  };
-  static thread_local std::vector<Item> items;  // no allocation per call once warm
-  if (items.size() < pts.size()) items.resize(pts.size());
   // The inliers in input order, compacted branch-free (outliers are scattered at random:
   // a branch per point mispredicts), and whether their angles already come sorted.
-  bool sorted = true;
+  sorted = true;
   double last_t = -std::numeric_limits<double>::infinity();
   std::size_t m = 0;
   auto keep = [&](double t, double d, double w) {
@@ -167,7 +157,87 @@ PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const C
     keep(pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx), std::sqrt(dx * dx + dz * dz) - c.r,
          fit.weights[i]);
   }
-  const std::size_t n = m;
+  return m;
+}
+
+/// The positions of the points (inliers and outliers) whose angle about `c` from (ux, uz)
+/// lies in [tlo, thi].
+PointPositions keepAngleRange(const std::vector<Eigen::Vector2d>& pts, const Circle& c, double ux, double uz,
+                              double tlo, double thi) {
+  PointPositions kept;
+  kept.reserve(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
+    const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
+    if (t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
+  }
+  return kept;
+}
+
+/// trimEndRamp's view of an inlier: angle, residual and d(residual)/d(x_c, z_c, r).
+struct RampItem {
+  double t, d;
+  Eigen::Vector3d J;
+};
+
+/// The template's scan over one end of `items` (sorted by angle; `upper`: the end at larger
+/// angle): the largest |z| with its length L, and the longest L scanned. `A_ldlt`, `Aib`: the
+/// circle's normal equations and A^-1 b; `scale`: the widened sigma.
+struct RampScan {
+  double best_z = 0, best_l = 0, last_l = 0;
+};
+RampScan scanRampEnd(const std::vector<RampItem>& items, bool upper, const Eigen::LDLT<Eigen::Matrix3d>& A_ldlt,
+                     const Eigen::Vector3d& Aib, double scale) {
+  RampScan out;
+  const std::size_t n = items.size();
+  const double span = items.back().t - items.front().t;
+  const double t_end = upper ? items.back().t : items.front().t;
+  double S[5] = {0, 0, 0, 0, 0}, D[3] = {0, 0, 0};
+  Eigen::Vector3d C[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  for (std::size_t j = 0; j < n; ++j) {
+    const RampItem& q = items[upper ? n - 1 - j : j];
+    const double s = std::abs(q.t - t_end);
+    if (s > span / 3) break;
+    if (j >= 10 && s > 0) {  // template over the j points nearer the end, L = s
+      const double l1 = 1 / s, l2 = l1 * l1;
+      const double gd = D[0] - 2 * l1 * D[1] + l2 * D[2];
+      const double gg = S[0] - 4 * l1 * S[1] + 6 * l2 * S[2] - 4 * l2 * l1 * S[3] + l2 * l2 * S[4];
+      const Eigen::Vector3d cg = C[0] - 2 * l1 * C[1] + l2 * C[2];
+      const double var = gg - cg.dot(A_ldlt.solve(cg));
+      if (var > 0) {
+        const double z = (gd - cg.dot(Aib)) / (scale * std::sqrt(var));
+        if (std::abs(z) > std::abs(out.best_z)) out.best_z = z, out.best_l = s;
+        out.last_l = s;
+      }
+    }
+    double sk = 1;
+    for (int k = 0; k < 5; ++k) {
+      S[k] += sk;
+      if (k < 3) D[k] += q.d * sk, C[k] += sk * q.J;
+      sk *= s;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+/// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
+/// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
+/// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
+/// region) are dropped. Returns the positions (into `pts`) of the kept points, or empty when nothing was dropped.
+/// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
+/// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
+/// a fit at a coarser tolerance is clearly free of drift.
+PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
+                              double margin, bool correlated) {
+  const Circle& c = fit.circle;
+  double ux = 0, uz = 0;  // the arc's middle direction
+  if (!arcDirection(pts, fit, ux, uz)) return {};
+  static thread_local std::vector<AngleResidual> items;  // no allocation per call once warm
+  if (items.size() < pts.size()) items.resize(pts.size());
+  bool sorted = true;
+  const std::size_t n = angleResiduals(pts, fit, ux, uz, items.data(), sorted);
   if (!(fit.sigma > 0)) return {};
   if (double(n) < 60.0 / margin) {
     PointPositions all;
@@ -179,7 +249,7 @@ PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const C
   }
   if (!sorted)  // profiles usually come ordered along the line
     std::sort(items.begin(), items.begin() + n,
-              [](const Item& a, const Item& b) { return a.t < b.t; });
+              [](const AngleResidual& a, const AngleResidual& b) { return a.t < b.t; });
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
   double corr = 1.0;  // white-noise thresholds when !correlated
   if (correlated) {
@@ -204,17 +274,8 @@ PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const C
     if (significant(n - j, n)) hi = n - j;
   if (lo == 0 && hi == n) return {};
   // Keep the points (inliers and outliers) inside the retained angular range.
-  const double tlo = items[lo].t, thi = items[hi - 1].t;
-  PointPositions kept;
-  kept.reserve(pts.size());
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
-    const double t = pseudoAngle(dx * ux + dz * uz, ux * dz - uz * dx);
-    if (t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
-  }
-  return kept;
+  return keepAngleRange(pts, c, ux, uz, items[lo].t, items[hi - 1].t);
 }
-
 
 /// One-sided end ramps (real profiles drift smoothly away from the circle over the last
 /// 20-30 degrees of an end): a matched filter on the inliers of `fit`. For each end and
@@ -261,11 +322,7 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
     const double dx = p.x() - c.x, dz = p.y() - c.z;
     return std::atan2(ux * dz - uz * dx, dx * ux + dz * uz);
   };
-  struct Item {
-    double t, d;
-    Eigen::Vector3d J;  // d(residual)/d(x_c, z_c, r)
-  };
-  static thread_local std::vector<Item> items;
+  static thread_local std::vector<RampItem> items;
   items.clear();
   items.reserve(pts.size());
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
@@ -275,7 +332,7 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double rho = std::sqrt(dx * dx + dz * dz);
     if (!(rho > 0)) continue;
-    Item q{angle(pts[i]), rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
+    RampItem q{angle(pts[i]), rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
     A.noalias() += q.J * q.J.transpose();
     b += q.d * q.J;
     items.push_back(q);
@@ -283,8 +340,8 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
   const std::size_t n = items.size();
   if (n < 60) return {};  // as trimDriftingEnds: < 20 inliers per third of the arc
   if (!std::is_sorted(items.begin(), items.end(),
-                      [](const Item& x, const Item& y) { return x.t < y.t; }))
-    std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.t < y.t; });
+                      [](const RampItem& x, const RampItem& y) { return x.t < y.t; }))
+    std::sort(items.begin(), items.end(), [](const RampItem& x, const RampItem& y) { return x.t < y.t; });
   double corr;  // correlated residuals: the standard error widened (correlationFactor)
   {
     static thread_local std::vector<double> dv;
@@ -295,38 +352,11 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
   const Eigen::LDLT<Eigen::Matrix3d> A_ldlt(A);
   if (A_ldlt.info() != Eigen::Success) return {};
   const Eigen::Vector3d Aib = A_ldlt.solve(b);
-  const double span = items.back().t - items.front().t;
-  double best_z[2] = {0, 0}, best_l[2] = {0, 0};  // [0]: the end at larger angle
-  double last_l[2] = {0, 0};                         // the longest L scanned
-  for (int e = 0; e < 2; ++e) {
-    const double t_end = e == 0 ? items.back().t : items.front().t;
-    double S[5] = {0, 0, 0, 0, 0}, D[3] = {0, 0, 0};
-    Eigen::Vector3d C[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
-                            Eigen::Vector3d::Zero()};
-    for (std::size_t j = 0; j < n; ++j) {
-      const Item& q = items[e == 0 ? n - 1 - j : j];
-      const double s = std::abs(q.t - t_end);
-      if (s > span / 3) break;
-      if (j >= 10 && s > 0) {  // template over the j points nearer the end, L = s
-        const double l1 = 1 / s, l2 = l1 * l1;
-        const double gd = D[0] - 2 * l1 * D[1] + l2 * D[2];
-        const double gg = S[0] - 4 * l1 * S[1] + 6 * l2 * S[2] - 4 * l2 * l1 * S[3] + l2 * l2 * S[4];
-        const Eigen::Vector3d cg = C[0] - 2 * l1 * C[1] + l2 * C[2];
-        const double var = gg - cg.dot(A_ldlt.solve(cg));
-        if (var > 0) {
-          const double z = (gd - cg.dot(Aib)) / (corr * fit.sigma * std::sqrt(var));
-          if (std::abs(z) > std::abs(best_z[e])) best_z[e] = z, best_l[e] = s;
-          last_l[e] = s;
-        }
-      }
-      double sk = 1;
-      for (int k = 0; k < 5; ++k) {
-        S[k] += sk;
-        if (k < 3) D[k] += q.d * sk, C[k] += sk * q.J;
-        sk *= s;
-      }
-    }
-  }
+  // [0]: the end at larger angle, [1]: the other.
+  const RampScan ends[2] = {scanRampEnd(items, true, A_ldlt, Aib, corr * fit.sigma),
+                            scanRampEnd(items, false, A_ldlt, Aib, corr * fit.sigma)};
+  const double best_z[2] = {ends[0].best_z, ends[1].best_z}, best_l[2] = {ends[0].best_l, ends[1].best_l};
+  const double last_l[2] = {ends[0].last_l, ends[1].last_l};
   const int e = std::abs(best_z[0]) >= std::abs(best_z[1]) ? 0 : 1;
   if (!(std::abs(best_z[e]) > kRampZ)) return {};
   if (best_l[e] >= last_l[e] && std::abs(best_z[1 - e]) > kRampZ) return {};
