@@ -5,8 +5,14 @@
 // joint angles, and "[cx, cy, cz]", the ball centre measured by a 3D camera), extracted from a
 // git mirror (never committed; MIRROR and WORK as in bench/README.md, "Real data"):
 //
-//   git --git-dir=MIRROR show HEAD:experiment/experiment_0430/eye_calib_64.txt > WORK/eye_calib_64.txt
-//   build/bin/realdata_centres WORK/eye_calib_64.txt
+//   build/bin/realdata_centres MIRROR [-o WORK/abb-centres]
+//
+// (or the extracted eye_calib_64.txt instead of MIRROR). With -o it is also the converter:
+// WORK/abb-centres/dataset.yaml + poses.csv, a centres-only dataset (docs/formats.md,
+// "Measured centres") of the plausible hypothesis, eye-in-hand in mm, for `spherecal calibrate`.
+// Last, the honest leave-one-out over all 64 poses (each fold solved without its pose, the pose
+// predicted) of calibrate() on that dataset (method best, model rigid) against the plain floor,
+// unweighted SE(3) least squares with the sphere centre estimated (bench/accuracy/plain_pipeline.h).
 //
 // The set states neither the setup nor the camera's length unit, so every hypothesis (setup
 // eye-in-hand / eye-to-hand, centres in mm / cm / m) is solved with the library's rigid robust
@@ -15,16 +21,23 @@
 // ask for, the honest leave-one-out of every model and the guard's choice, and the same with
 // the old fixed robot sigma (0.05 mm) and with the gate off.
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "../accuracy/plain_pipeline.h"
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/io/dataset.h"
 #include "spherecal/registration/hand_eye.h"
 #include "spherecal/registration/hand_eye_models.h"
+#include "spherecal/registration/observation.h"
 
 using namespace spherecal;
 
@@ -42,9 +55,30 @@ std::vector<double> numbers(const std::string& s) {
   return v;
 }
 
-std::vector<Pose> readSet(const char* path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(std::string(path) + ": cannot open");
+constexpr const char* kSetPath = "experiment/experiment_0430/eye_calib_64.txt";
+
+/// The set's text: `path` itself, or from a git mirror (a directory) at HEAD.
+std::string readText(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::string text;
+  if (fs::is_directory(path)) {
+    const std::string cmd = "git --git-dir='" + path + "' show HEAD:" + kSetPath;
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    if (!pipe) throw std::runtime_error(cmd + ": cannot run");
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
+    if (::pclose(pipe) != 0) throw std::runtime_error(cmd + ": failed");
+    return text;
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<Pose> readSet(const std::string& path) {
+  std::istringstream in(readText(path));
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);)
     if (l.find('[') != std::string::npos) lines.push_back(l);
@@ -52,7 +86,7 @@ std::vector<Pose> readSet(const char* path) {
   for (std::size_t i = 0; i + 2 < lines.size(); i += 3) {
     const std::vector<double> a = numbers(lines[i]), c = numbers(lines[i + 2]);
     if (a.size() != 8 || c.size() != 3)
-      throw std::runtime_error(std::string(path) + ": pose " + std::to_string(i / 3 + 1) + ": unexpected layout");
+      throw std::runtime_error(path + ": pose " + std::to_string(i / 3 + 1) + ": unexpected layout");
     Pose p;  // a[0] is the pose number
     p.T_BE.translation() = Eigen::Vector3d(a[1], a[2], a[3]);
     p.T_BE.linear() = Eigen::Quaterniond(a[4], a[5], a[6], a[7]).normalized().toRotationMatrix();
@@ -78,11 +112,73 @@ AlignedVector<HandEyeObservation> observations(const std::vector<Pose>& poses, d
   return obs;
 }
 
+/// The plausible hypothesis as a centres-only dataset: eye-in-hand, mm, one row per pose. The
+/// set does not state its ball's radius; a centres-only solve never uses it, and the manifest's
+/// required sphere.radius is written as kUnstatedRadiusMm.
+constexpr double kUnstatedRadiusMm = 20;
+Dataset centresDataset(const std::vector<Pose>& poses, const std::filesystem::path& manifest) {
+  Dataset ds;
+  ds.manifest_path = manifest;
+  ds.setup = Setup::EyeInHand;
+  ds.sphere_radius = kUnstatedRadiusMm;
+  ds.sensor = SensorKind::Cloud;  // a 3D camera measured the centres
+  ds.centres_only = true;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    DatasetSample s;
+    s.scan = "pose " + std::to_string(i + 1);
+    s.T_BE = poses[i].T_BE;
+    s.centre = poses[i].centre;
+    ds.samples.push_back(s);
+  }
+  return ds;
+}
+
+struct Summary {
+  double mean = 0, median = 0, max = 0;
+};
+Summary summarise(std::vector<double> v) {
+  Summary s;
+  for (double x : v) s.mean += x / static_cast<double>(v.size()), s.max = std::max(s.max, x);
+  std::sort(v.begin(), v.end());
+  s.median = v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  return s;
+}
+
+/// Honest leave-one-out of calibrate() (best, model rigid) and of the plain floor on `ds`.
+void leaveOneOut(const Dataset& ds) {
+  CalibrationOptions best;
+  best.model = HandEyeModel::Rigid;
+  best.leave_one_out = false;
+  best.check_plausibility = false;  // a fold is judged by its prediction, not refused
+  std::vector<double> e_best, e_plain;
+  for (std::size_t k = 0; k < ds.samples.size(); ++k) {
+    Dataset fold = ds;
+    fold.samples.erase(fold.samples.begin() + static_cast<std::ptrdiff_t>(k));
+    const DatasetSample& out = ds.samples[k];
+    const CalibrationResult r = calibrate(fold, best);
+    e_best.push_back((out.T_BE * r.transform.apply(out.centre) - r.sphere_center).norm());
+    AlignedVector<HandEyeObservation> obs;
+    for (const DatasetSample& s : fold.samples) obs.push_back(makeCentreObservation(s.centre, s.centre_covariance, s.T_BE));
+    const bench::PlainSolution p = bench::plainSolve(Setup::EyeInHand, obs);
+    e_plain.push_back((out.T_BE * (p.transform * out.centre) - p.sphere_center).norm());
+  }
+  const Summary b = summarise(e_best), p = summarise(e_plain);
+  int better = 0;
+  for (std::size_t k = 0; k < e_best.size(); ++k) better += e_best[k] < e_plain[k];
+  std::printf("\nHonest leave-one-out over all %zu poses (mm):\n\n", ds.samples.size());
+  std::printf("| solve | mean | median | max |\n|---|---|---|---|\n");
+  std::printf("| calibrate (best, rigid) | %.3f | %.3f | %.3f |\n", b.mean, b.median, b.max);
+  std::printf("| plain SE(3) least squares | %.3f | %.3f | %.3f |\n", p.mean, p.median, p.max);
+  std::printf("\nbest / plain mean %.3f; best lower on %d of %zu folds\n", b.mean / p.mean, better, e_best.size());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::cerr << "usage: realdata_centres eye_calib_64.txt\n";
+  std::string output;
+  if (argc == 4 && std::string(argv[2]) == "-o") output = argv[3];
+  if (argc != 2 && output.empty()) {
+    std::cerr << "usage: realdata_centres MIRROR|eye_calib_64.txt [-o DIR]\n";
     return 2;
   }
   std::vector<Pose> poses;
@@ -153,6 +249,20 @@ int main(int argc, char** argv) {
         std::printf("| %s | refused: %s |\n", v.name, e.what());
       }
     }
+  }
+  try {
+    const std::filesystem::path manifest =
+        output.empty() ? std::filesystem::path("abb-centres.yaml") : std::filesystem::path(output) / "dataset.yaml";
+    const Dataset ds = centresDataset(poses, manifest);
+    if (!output.empty()) {
+      std::filesystem::create_directories(output);
+      writeDatasetFiles(ds, manifest, "poses.csv");
+      std::printf("\nwrote %s (%zu measured centres, eye-in-hand, mm)\n", manifest.string().c_str(), ds.samples.size());
+    }
+    leaveOneOut(ds);
+  } catch (const std::exception& e) {
+    std::cerr << e.what() << '\n';
+    return 1;
   }
   return 0;
 }

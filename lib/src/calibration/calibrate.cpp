@@ -437,6 +437,10 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   result.pose_tool = dataset.pose_tool;
   result.pose_frame = dataset.pose_frame;
   result.notes = solution.notes;
+  if (dataset.centres_only)  // the solver's reason names an observation; the dataset's is simpler
+    for (std::string& note : result.notes)
+      if (note.rfind("model rigid+radius not compared", 0) == 0)
+        note = "model rigid+radius not compared: measured centres carry no section radius";
   result.centres_only = dataset.centres_only;
   if (!dataset.centres_only) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (n_out_of_band > 0)

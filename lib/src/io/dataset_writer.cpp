@@ -86,7 +86,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     const Eigen::Vector3d c = *dataset.sphere_center * to_file;
     y << "  center: " << yamlFlowSequence(c, [](double v) { return formatRoundTrip(v); }) << '\n';
   }
-  y << "center_side: " << sideToString(dataset.center_side) << '\n';
+  if (!centres) y << "center_side: " << sideToString(dataset.center_side) << '\n';  // a centre's cy is its side
   if (dataset.sensor != SensorKind::Profile) y << "sensor: " << toString(dataset.sensor) << '\n';
   if (dataset.scanner)
     y << "scanner: {bow: " << formatRoundTrip(dataset.scanner->bow_mm * to_file)
