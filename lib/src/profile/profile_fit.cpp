@@ -31,6 +31,26 @@ std::string num(double v) { return formatSignificant(v, 4); }
 
 
 
+/// localNoise's neighbour choice: the point nearest to s[i] among the ranks [lo, hi] at a
+/// distance > 0 and, with `u`, on the other side of s[i] (u . v < 0); ties go to the lowest
+/// rank, as a scan in rank order with a strict < finds. `s` is sorted by x, so a direction is
+/// left once the x gap alone exceeds the best distance found (exact: d >= dx^2 in floating
+/// point too). -1 when there is none.
+int nearestInWindow(const std::vector<Eigen::Vector2d>& s, int i, int lo, int hi, const Eigen::Vector2d* u) {
+  const Eigen::Vector2d& p = s[i];
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int step = -1; step <= 1; step += 2) {
+    for (int j = i + step; j >= lo && j <= hi; j += step) {
+      const Eigen::Vector2d v = s[j] - p;
+      if (v.x() * v.x() > best_d) break;
+      const double d = v.squaredNorm();
+      if (d > 0 && (!u || u->dot(v) < 0) && (d < best_d || (d == best_d && j < best))) best_d = d, best = j;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 void validateProfileFitOptions(const ProfileFitOptions& options) {
@@ -197,21 +217,10 @@ double localNoise(const std::vector<Eigen::Vector2d>& pts) {
   for (int i = 0; i < n; i += stride) {
     const Eigen::Vector2d& p = s[i];
     const int lo = std::max(0, i - kLocalRanks), hi = std::min(n - 1, i + kLocalRanks);
-    int a = -1;
-    double da = std::numeric_limits<double>::infinity();
-    for (int j = lo; j <= hi; ++j) {
-      const double d = (s[j] - p).squaredNorm();
-      if (j != i && d > 0 && d < da) da = d, a = j;
-    }
+    const int a = nearestInWindow(s, i, lo, hi, nullptr);
     if (a < 0) continue;
     const Eigen::Vector2d u = s[a] - p;
-    int b = -1;
-    double db = std::numeric_limits<double>::infinity();
-    for (int j = lo; j <= hi; ++j) {
-      const Eigen::Vector2d v = s[j] - p;
-      const double d = v.squaredNorm();
-      if (j != i && d > 0 && u.dot(v) < 0 && d < db) db = d, b = j;
-    }
+    const int b = nearestInWindow(s, i, lo, hi, &u);
     if (b < 0) continue;
     const Eigen::Vector2d chord = s[b] - s[a];
     const double len = chord.norm();
