@@ -4,10 +4,14 @@
 // from the injected noise.
 #include <cmath>
 #include <random>
+#include <string>
+
+#include <pcl/memory.h>
 
 #include <gtest/gtest.h>
 
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/error.h"
 
 namespace spherecal {
 namespace {
@@ -112,6 +116,40 @@ TEST(CentresKnownTruth, PaperMethodsSolveTheAffineOnCentres) {
     EXPECT_LT(fittedRms(ds, truth, r), 5 * sigma * std::sqrt(15.0 / kPoses));
     for (const SampleResult& s : r.samples) EXPECT_FALSE(s.in_band.has_value());
   }
+}
+
+TEST(CentresKnownTruth, PaperNeedsTwiceItsUnknownsInEquations) {
+  Truth truth;
+  Dataset ds = centresDataset(8, Eigen::Vector3d::Constant(0.05), false, truth);
+  ds.samples.resize(9);  // 27 equations < 2 x 15 unknowns
+  CalibrationOptions o;
+  o.method = HandEyeMethod::Paper;
+  try {
+    calibrate(ds, o);
+    ADD_FAILURE() << "no exception";
+  } catch (const DegenerateData& e) {
+    EXPECT_NE(std::string(e.what()).find("9 calibrate centres"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("use method best"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MeasureCentres, AutoSideAndFailedProfilesAreListedNotDropped) {
+  Dataset ds;
+  ds.manifest_path = "d.yaml";
+  ds.sphere_radius = 15;
+  for (int i = 0; i < 2; ++i) {
+    DatasetSample s;
+    s.scan = "scans/00" + std::to_string(i) + ".pcd";
+    s.side = i == 0 ? Side::Plus : kSideAuto;
+    ds.samples.push_back(s);
+  }
+  const auto empty = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+  const MeasuredCentres m = measureCentres(ds, [&](std::size_t) { return empty; }, {});
+  EXPECT_TRUE(m.dataset.centres_only);
+  EXPECT_TRUE(m.dataset.samples.empty());
+  ASSERT_EQ(m.rejected.size(), 2u);
+  EXPECT_EQ(m.rejected[0], "scans/000.pcd: no finite point");
+  EXPECT_NE(m.rejected[1].find("scans/001.pcd: "), std::string::npos);
 }
 
 }  // namespace
