@@ -24,6 +24,10 @@ set(SPHERECAL_FUZZ_SECONDS 10 CACHE STRING "How long each fuzz target runs as a 
 # once per batch): README command 1 (scripts/build --cli) and the sanitizer/fuzz build use it;
 # the default build keeps one file per run, so a missing include still fails somewhere.
 option(SPHERECAL_UNITY "Build the library's rooms as unity builds" OFF)
+# The test executables as unity builds (8 test files per compiler run: GoogleTest, Eigen and
+# PCL headers parsed once per batch instead of once per file, which is most of a test file's
+# compile time). scripts/build turns it on for the full build, so CI and developers share it.
+option(SPHERECAL_UNITY_TESTS "Build the test executables as unity builds" OFF)
 option(SPHERECAL_PYTHON "Build the Python module (pybind11) when Python 3 and pybind11 are found" ON)
 
 if(SPHERECAL_SANITIZE)

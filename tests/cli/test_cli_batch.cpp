@@ -26,7 +26,7 @@ using spherecal::test::runCli;
 using spherecal::test::TempDir;
 using namespace spherecal::test::batch;  // NOLINT(google-build-using-namespace): the tree helpers
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 TEST(CliBatch, TreeWithBrokenDatasetsGivesTheRightSummaryAndExitCode) {
   TempDir dir;

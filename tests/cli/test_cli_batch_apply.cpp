@@ -22,7 +22,7 @@ using spherecal::test::readText;
 using spherecal::test::runCli;
 using spherecal::test::TempDir;
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 struct Fixture {
   spherecal::SimConfig config;

@@ -21,7 +21,7 @@ using spherecal::test::readText;
 using spherecal::test::runCli;
 using spherecal::test::TempDir;
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 /// The first ```sh block after `heading` in `markdown`.
 std::string shellBlockAfter(const std::string& markdown, const std::string& heading) {

@@ -29,7 +29,7 @@ using spherecal::test::runCli;
 using spherecal::test::TempDir;
 using namespace spherecal::test::batch;  // NOLINT(google-build-using-namespace): the tree helpers
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 pid_t spawnCli(const std::vector<std::string>& args, const fs::path& log) {
   const pid_t pid = ::fork();

@@ -22,7 +22,7 @@ using spherecal::test::TempDir;
 
 const std::string kSample = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand";
 
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 std::vector<std::string> splitCsv(const std::string& line) {
   std::vector<std::string> out;

@@ -19,7 +19,7 @@ using spherecal::test::TempDir;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 TEST(CliFit, JsonHasTheSpecKeysAndTheTruth) {
   TempDir dir;

@@ -33,7 +33,7 @@ using ::testing::StartsWith;
 using ::testing::Not;
 using test::runCli;
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 /// Everything in `dir` (names), to check that a failed import left nothing.
 std::vector<std::string> listing(const fs::path& dir) {

@@ -18,7 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::runCli;
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+using spherecal::test::q;
 
 class PlanCheckCli : public ::testing::Test {
 protected:

@@ -28,11 +28,7 @@ using spherecal::test::TempDir;
 const std::string kSample = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand";
 const char* const kCrafted = "<script>alert(1)</script>.pcd";
 
-std::string q(const fs::path& p) {
-  std::string s = "'";
-  for (char c : p.string()) s += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return s + "'";
-}
+using spherecal::test::q;
 
 bool haveChromium() { return std::system("command -v chromium >/dev/null 2>&1") == 0; }
 

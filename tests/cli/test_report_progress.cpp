@@ -17,10 +17,10 @@ using spherecal::test::readText;
 using spherecal::test::runCli;
 using spherecal::test::TempDir;
 
-const std::string kSample = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand";
+const std::string kSampleDir = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand";
 constexpr int kProfiles = 30;  // the sample's poses.csv rows
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using spherecal::test::q;
 
 /// Run spherecal with stdout and stderr on a pseudo-terminal; returns what it printed.
 std::string onTerminal(const TempDir& dir, const std::string& args) {
@@ -38,7 +38,7 @@ bool haveScript() { return std::system("command -v script >/dev/null 2>&1") == 0
 
 TEST(ReportProgress, NoPerProfileLinesOffATerminalUnlessVerbose) {
   TempDir dir;
-  const std::string base = "calibrate " + q(kSample + "/dataset.yaml") + " -o " + q((dir / "r.yaml").string()) + " --no-loo";
+  const std::string base = "calibrate " + q(kSampleDir + "/dataset.yaml") + " -o " + q((dir / "r.yaml").string()) + " --no-loo";
   CliRun run = runCli(base);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_TRUE(run.err.empty()) << run.err;
@@ -54,7 +54,7 @@ TEST(ReportProgress, OneUpdatingLineWithRateAndEtaOnATerminal) {
   if (!haveScript()) GTEST_SKIP() << "util-linux script not installed";
   TempDir dir;
   const std::string calibrate =
-      "calibrate " + q(kSample + "/dataset.yaml") + " -o " + q((dir / "r.yaml").string()) + " --no-loo";
+      "calibrate " + q(kSampleDir + "/dataset.yaml") + " -o " + q((dir / "r.yaml").string()) + " --no-loo";
   std::string tty = onTerminal(dir, calibrate);
   EXPECT_NE(tty.find("\r\033[Kfit 1/30 profiles"), std::string::npos) << tty;
   EXPECT_NE(tty.find("profiles/s, ETA "), std::string::npos) << tty;
@@ -62,7 +62,7 @@ TEST(ReportProgress, OneUpdatingLineWithRateAndEtaOnATerminal) {
   EXPECT_NE(tty.find("result written to"), std::string::npos);  // the result still printed
   tty = onTerminal(dir, calibrate + " --quiet");
   EXPECT_EQ(tty.find("profiles/s"), std::string::npos) << tty;
-  tty = onTerminal(dir, "apply " + q((dir / "r.yaml").string()) + " " + q(kSample + "/dataset.yaml") + " -o " +
+  tty = onTerminal(dir, "apply " + q((dir / "r.yaml").string()) + " " + q(kSampleDir + "/dataset.yaml") + " -o " +
                             q((dir / "c.pcd").string()));
   EXPECT_NE(tty.find("\r\033[Kapply 1/30 profiles"), std::string::npos) << tty;
   EXPECT_NE(tty.find("ETA "), std::string::npos) << tty;

@@ -17,10 +17,8 @@
 
 #include "spherecal/geometry/circle_fit.h"
 
-#ifdef SPHERECAL_ARC_SYNTH_PCL
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#endif
 
 namespace spherecal::test {
 
@@ -160,7 +158,6 @@ inline Eigen::Matrix3d predictedCovariance(const std::vector<Eigen::Vector2d>& p
   return sigma * sigma * JtJ.inverse();
 }
 
-#ifdef SPHERECAL_ARC_SYNTH_PCL
 /// The arc as a laser profile in the scanner frame (y = 0).
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr toCloud(const Arc& a) {
@@ -174,6 +171,5 @@ typename pcl::PointCloud<PointT>::Ptr toCloud(const Arc& a) {
   }
   return cloud;
 }
-#endif
 
 }  // namespace spherecal::test

@@ -21,6 +21,14 @@ struct CliRun {
 
 
 
+/// `p` quoted for the shell (single quotes; a ' inside is closed, escaped and reopened), for
+/// the argument strings runCli pastes.
+inline std::string q(const std::filesystem::path& p) {
+  std::string s = "'";
+  for (char c : p.string()) s += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return s + "'";
+}
+
 /// Runs `SPHERECAL_BIN args` through the shell (args are pasted as given: quote them).
 inline CliRun runCli(const std::string& args) {
   static int counter = 0;

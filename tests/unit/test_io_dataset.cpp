@@ -27,7 +27,7 @@ constexpr double kTol = 500 * std::numeric_limits<double>::epsilon();
 
 using TempDir = spherecal::test::TempDir;
 
-const char* kManifest = R"(spherecal_dataset: 1
+const char* kDatasetManifest = R"(spherecal_dataset: 1
 setup: eye-to-hand
 units: mm
 sphere:
@@ -52,7 +52,7 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 
 /// Writes the manifest and poses, loads, and expects `E` with every `parts` in the message.
 template <typename E>
-void expectError(const std::string& manifest, const std::string& poses,
+void expectDatasetError(const std::string& manifest, const std::string& poses,
                  const std::vector<std::string>& parts) {
   TempDir dir;
   const fs::path m = dir.write("dataset.yaml", manifest);
@@ -68,15 +68,15 @@ void expectError(const std::string& manifest, const std::string& poses,
 }
 
 void expectManifestError(const std::string& manifest, const std::vector<std::string>& parts) {
-  expectError<InvalidInput>(manifest, kPoses, parts);
+  expectDatasetError<InvalidInput>(manifest, kPoses, parts);
 }
 void expectPosesError(const std::string& poses, const std::vector<std::string>& parts) {
-  expectError<InvalidInput>(kManifest, poses, parts);
+  expectDatasetError<InvalidInput>(kDatasetManifest, poses, parts);
 }
 
 TEST(LoadDataset, SpecExample) {
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", kManifest);
+  const fs::path m = dir.write("dataset.yaml", kDatasetManifest);
   dir.write("poses.csv", kPoses);
   const Dataset ds = loadDataset(m);
   EXPECT_EQ(ds.setup, Setup::EyeToHand);
@@ -106,7 +106,7 @@ TEST(LoadDataset, SpecExample) {
 
 TEST(LoadDataset, OptionalKeysColumnsOrderCommentsAndSides) {
   TempDir dir;
-  std::string manifest = replaced(kManifest, "  center: [0.0, 0.0, 150.0]\n", "");
+  std::string manifest = replaced(kDatasetManifest, "  center: [0.0, 0.0, 150.0]\n", "");
   manifest = replaced(manifest, "center_side: +y\n", "");
   manifest = replaced(manifest, "setup: eye-to-hand", "setup: eye-in-hand");
   const fs::path m = dir.write("sub/dataset.yaml", manifest);
@@ -139,7 +139,7 @@ TEST(LoadDataset, CenterSideAutoAndMinus) {
   for (const std::string side : {"auto", "-y"}) {
     SCOPED_TRACE(side);
     TempDir dir;
-    const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "center_side: +y", "center_side: " + side));
+    const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "center_side: +y", "center_side: " + side));
     dir.write("poses.csv", kPoses);
     const Dataset ds = loadDataset(m);
     const Side expected = side == "auto" ? kSideAuto : Side::Minus;
@@ -151,14 +151,14 @@ TEST(LoadDataset, CenterSideAutoAndMinus) {
 TEST(LoadDataset, ScannerBowAndFieldOfViewInTheManifestUnits) {
   TempDir dir;
   dir.write("poses.csv", kPoses);
-  const Dataset none = loadDataset(dir.write("dataset.yaml", kManifest));
+  const Dataset none = loadDataset(dir.write("dataset.yaml", kDatasetManifest));
   EXPECT_FALSE(none.scanner);
-  const Dataset mm = loadDataset(dir.write("dataset.yaml", std::string(kManifest) + "scanner: {bow: 0.05, fov_x: 32}\n"));
+  const Dataset mm = loadDataset(dir.write("dataset.yaml", std::string(kDatasetManifest) + "scanner: {bow: 0.05, fov_x: 32}\n"));
   ASSERT_TRUE(mm.scanner);
   EXPECT_EQ(mm.scanner->bow_mm, 0.05);
   EXPECT_EQ(mm.scanner->fov_x_mm, 32.0);
   const Dataset m = loadDataset(dir.write(
-      "dataset.yaml", replaced(replaced(kManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015") +
+      "dataset.yaml", replaced(replaced(kDatasetManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015") +
                           "scanner:\n  bow: 0.00005\n  fov_x: 0.032\n"));
   ASSERT_TRUE(m.scanner);
   EXPECT_NEAR(m.scanner->bow_mm, 0.05, 1e-12);
@@ -166,7 +166,7 @@ TEST(LoadDataset, ScannerBowAndFieldOfViewInTheManifestUnits) {
 }
 
 TEST(LoadDatasetErrors, ScannerKeysAreCheckedAndNamed) {
-  const std::string base(kManifest);
+  const std::string base(kDatasetManifest);
   expectManifestError(base + "scanner: {bow: 0.05}\n", {"dataset.yaml", "scanner.fov_x", "missing"});
   expectManifestError(base + "scanner: {bow: -0.05, fov_x: 32}\n", {"dataset.yaml: scanner.bow: must be >= 0"});
   expectManifestError(base + "scanner: {bow: 0.05, fov_x: 0}\n", {"dataset.yaml: scanner.fov_x: must be > 0"});
@@ -179,7 +179,7 @@ TEST(LoadDataset, MetresAreScaledToMillimetres) {
   // A 15 mm sphere in metres (the manifest's 15.0 would be a 15 m sphere: beyond the
   // plausible 1 m, see HostileValues).
   const fs::path m = dir.write(
-      "dataset.yaml", replaced(replaced(kManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015"));
+      "dataset.yaml", replaced(replaced(kDatasetManifest, "units: mm", "units: m"), "radius: 15.0", "radius: 0.015"));
   dir.write("poses.csv", kPoses);
   const Dataset ds = loadDataset(m);
   EXPECT_EQ(ds.units, "m");
@@ -207,7 +207,7 @@ TEST(LoadDataset, EveryConventionRoundTrips) {
       row += std::string(",") + buf;
     }
     TempDir dir;
-    const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "convention: abb", "convention: " + toString(c)));
+    const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "convention: abb", "convention: " + toString(c)));
     dir.write("poses.csv", header + "\n" + row + "\n");
     const Dataset ds = loadDataset(m);
     EXPECT_EQ(ds.convention, c);
@@ -215,7 +215,7 @@ TEST(LoadDataset, EveryConventionRoundTrips) {
   }
   // Aliases in the manifest
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "convention: abb", "convention: yaskawa"));
+  const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "convention: abb", "convention: yaskawa"));
   dir.write("poses.csv", "scan,x,y,z,w,p,r\ns.pcd,0,0,0,0,0,90\n");
   EXPECT_EQ(loadDataset(m).convention, PoseConvention::Fanuc);
 }
@@ -233,7 +233,7 @@ TEST(LoadDatasetErrors, MissingManifest) {
 }
 
 TEST(LoadDatasetErrors, YamlSyntaxErrorHasLine) {
-  expectManifestError(replaced(kManifest, "  radius: 15.0", "  radius: [15.0"), {"dataset.yaml:", "YAML syntax error"});
+  expectManifestError(replaced(kDatasetManifest, "  radius: 15.0", "  radius: [15.0"), {"dataset.yaml:", "YAML syntax error"});
   expectManifestError("spherecal_dataset: 1\nsetup: eye-to-hand\nunits: {mm\n", {"dataset.yaml:", "YAML syntax error"});
   expectManifestError("spherecal_dataset: 1\n  setup: x\n", {"dataset.yaml:2: YAML syntax error"});
 }
@@ -242,7 +242,7 @@ TEST(LoadDatasetErrors, PosesFileNameWithNewlinesStaysOneLine) {
   // fuzz_manifest found it: a YAML flow scalar folds blank lines into newlines, and the
   // "poses file not found" message quoted the path raw, two lines on stderr.
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "  file: poses.csv", "  file: \"pos\\n\\nes.csv\""));
+  const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "  file: poses.csv", "  file: \"pos\\n\\nes.csv\""));
   try {
     loadDataset(m);
     FAIL() << "no throw";
@@ -258,48 +258,48 @@ TEST(LoadDatasetErrors, NotAMap) {
 }
 
 TEST(LoadDatasetErrors, UnknownKeysAtAnyLevel) {
-  expectManifestError(replaced(kManifest, "  radius:", "  radus:"), {"dataset.yaml: unknown key 'sphere.radus'"});
-  expectManifestError(std::string(kManifest) + "colour: red\n", {"dataset.yaml: unknown key 'colour'"});
-  expectManifestError(replaced(kManifest, "  file:", "  fle:"), {"dataset.yaml: unknown key 'poses.fle'"});
+  expectManifestError(replaced(kDatasetManifest, "  radius:", "  radus:"), {"dataset.yaml: unknown key 'sphere.radus'"});
+  expectManifestError(std::string(kDatasetManifest) + "colour: red\n", {"dataset.yaml: unknown key 'colour'"});
+  expectManifestError(replaced(kDatasetManifest, "  file:", "  fle:"), {"dataset.yaml: unknown key 'poses.fle'"});
 }
 
 TEST(LoadDatasetErrors, MissingRequiredKeys) {
-  expectManifestError(replaced(kManifest, "spherecal_dataset: 1\n", ""), {"dataset.yaml", "'spherecal_dataset'", "missing"});
-  expectManifestError(replaced(kManifest, "setup: eye-to-hand\n", ""), {"dataset.yaml: missing required key 'setup'"});
-  expectManifestError(replaced(kManifest, "units: mm\n", ""), {"dataset.yaml: missing required key 'units'"});
-  expectManifestError(replaced(kManifest, "  radius: 15.0\n", ""), {"dataset.yaml: missing required key 'sphere.radius'"});
-  expectManifestError(replaced(kManifest, "  file: poses.csv\n", ""), {"dataset.yaml: missing required key 'poses.file'"});
-  expectManifestError(replaced(kManifest, "  convention: abb\n", ""), {"dataset.yaml: missing required key 'poses.convention'"});
-  expectManifestError(replaced(replaced(kManifest, "  file: poses.csv\n", ""), "  convention: abb\n", ""),
+  expectManifestError(replaced(kDatasetManifest, "spherecal_dataset: 1\n", ""), {"dataset.yaml", "'spherecal_dataset'", "missing"});
+  expectManifestError(replaced(kDatasetManifest, "setup: eye-to-hand\n", ""), {"dataset.yaml: missing required key 'setup'"});
+  expectManifestError(replaced(kDatasetManifest, "units: mm\n", ""), {"dataset.yaml: missing required key 'units'"});
+  expectManifestError(replaced(kDatasetManifest, "  radius: 15.0\n", ""), {"dataset.yaml: missing required key 'sphere.radius'"});
+  expectManifestError(replaced(kDatasetManifest, "  file: poses.csv\n", ""), {"dataset.yaml: missing required key 'poses.file'"});
+  expectManifestError(replaced(kDatasetManifest, "  convention: abb\n", ""), {"dataset.yaml: missing required key 'poses.convention'"});
+  expectManifestError(replaced(replaced(kDatasetManifest, "  file: poses.csv\n", ""), "  convention: abb\n", ""),
                       {"dataset.yaml: missing required key 'poses'"});
 }
 
 TEST(LoadDatasetErrors, WrongVersion) {
-  expectManifestError(replaced(kManifest, "spherecal_dataset: 1", "spherecal_dataset: 2"),
+  expectManifestError(replaced(kDatasetManifest, "spherecal_dataset: 1", "spherecal_dataset: 2"),
                       {"dataset.yaml: spherecal_dataset:", "'2'", "expected 1"});
 }
 
 TEST(LoadDatasetErrors, UnknownEnumValues) {
-  expectManifestError(replaced(kManifest, "eye-to-hand", "eye_to_hand"), {"dataset.yaml: setup", "'eye_to_hand'"});
-  expectManifestError(replaced(kManifest, "units: mm", "units: cm"), {"dataset.yaml: units", "'cm'"});
-  expectManifestError(replaced(kManifest, "convention: abb", "convention: abc"), {"dataset.yaml: poses.convention", "'abc'"});
-  expectManifestError(replaced(kManifest, "center_side: +y", "center_side: up"), {"dataset.yaml: center_side", "'up'"});
+  expectManifestError(replaced(kDatasetManifest, "eye-to-hand", "eye_to_hand"), {"dataset.yaml: setup", "'eye_to_hand'"});
+  expectManifestError(replaced(kDatasetManifest, "units: mm", "units: cm"), {"dataset.yaml: units", "'cm'"});
+  expectManifestError(replaced(kDatasetManifest, "convention: abb", "convention: abc"), {"dataset.yaml: poses.convention", "'abc'"});
+  expectManifestError(replaced(kDatasetManifest, "center_side: +y", "center_side: up"), {"dataset.yaml: center_side", "'up'"});
 }
 
 TEST(LoadDatasetErrors, SphereValues) {
-  expectManifestError(replaced(kManifest, "radius: 15.0", "radius: 0"), {"dataset.yaml: sphere.radius", "> 0"});
-  expectManifestError(replaced(kManifest, "radius: 15.0", "radius: -3"), {"dataset.yaml: sphere.radius", "> 0", "-3"});
-  expectManifestError(replaced(kManifest, "radius: 15.0", "radius: big"), {"dataset.yaml: sphere.radius", "'big' is not a number"});
-  expectManifestError(replaced(kManifest, "radius: 15.0", "radius: .nan"), {"dataset.yaml: sphere.radius", "not finite"});
-  expectManifestError(replaced(kManifest, "[0.0, 0.0, 150.0]", "[0.0, 150.0]"), {"dataset.yaml: sphere.center", "3 numbers"});
-  expectManifestError(replaced(kManifest, "[0.0, 0.0, 150.0]", "[0.0, x, 150.0]"), {"dataset.yaml: sphere.center[1]", "'x'"});
+  expectManifestError(replaced(kDatasetManifest, "radius: 15.0", "radius: 0"), {"dataset.yaml: sphere.radius", "> 0"});
+  expectManifestError(replaced(kDatasetManifest, "radius: 15.0", "radius: -3"), {"dataset.yaml: sphere.radius", "> 0", "-3"});
+  expectManifestError(replaced(kDatasetManifest, "radius: 15.0", "radius: big"), {"dataset.yaml: sphere.radius", "'big' is not a number"});
+  expectManifestError(replaced(kDatasetManifest, "radius: 15.0", "radius: .nan"), {"dataset.yaml: sphere.radius", "not finite"});
+  expectManifestError(replaced(kDatasetManifest, "[0.0, 0.0, 150.0]", "[0.0, 150.0]"), {"dataset.yaml: sphere.center", "3 numbers"});
+  expectManifestError(replaced(kDatasetManifest, "[0.0, 0.0, 150.0]", "[0.0, x, 150.0]"), {"dataset.yaml: sphere.center[1]", "'x'"});
 }
 
 // --- poses CSV errors ------------------------------------------------------------------
 
 TEST(LoadDatasetErrors, PosesFileMissing) {
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "file: poses.csv", "file: robot/poses.csv"));
+  const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "file: poses.csv", "file: robot/poses.csv"));
   try {
     loadDataset(m);
     FAIL() << "no throw";
@@ -349,7 +349,7 @@ TEST(LoadDatasetErrors, BadRotations) {
                        std::to_string(k) + "," + std::to_string(k) + "\n",
                    {"poses.csv:2: quaternion norm 0.93, expected 1"});
   TempDir dir;
-  const fs::path m = dir.write("dataset.yaml", replaced(kManifest, "convention: abb", "convention: matrix"));
+  const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "convention: abb", "convention: matrix"));
   dir.write("poses.csv", "scan,x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33\ns.pcd,0,0,0,1,0,0,0,1,0,0,0,1.01\n");
   try {
     loadDataset(m);
@@ -368,7 +368,7 @@ TEST(LoadDatasetErrors, BadRoleAndSide) {
 
 TEST(IsDatasetManifest, RecognisesOnlyManifests) {
   TempDir dir;
-  EXPECT_TRUE(isDatasetManifest(dir.write("a.yaml", kManifest)));
+  EXPECT_TRUE(isDatasetManifest(dir.write("a.yaml", kDatasetManifest)));
   EXPECT_TRUE(isDatasetManifest(dir.write("b.yml", "spherecal_dataset: 2\n")));  // a manifest, if a bad one
   EXPECT_FALSE(isDatasetManifest(dir.write("r.yaml", "spherecal_calibration: 1\nsetup: eye-to-hand\n")));
   EXPECT_FALSE(isDatasetManifest(dir.write("l.yaml", "- spherecal_dataset\n")));
@@ -376,7 +376,7 @@ TEST(IsDatasetManifest, RecognisesOnlyManifests) {
   EXPECT_FALSE(isDatasetManifest(dir.write("s.yaml", "spherecal_dataset: [1\n")));
   EXPECT_FALSE(isDatasetManifest(dir.write("x.pcd", std::string("\0\x01\xff spherecal_dataset", 22))));
   EXPECT_FALSE(isDatasetManifest(dir.write("h.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS spherecal_dataset\n")));
-  EXPECT_TRUE(isDatasetManifest(dir.write("long.yaml", std::string(600, '#') + "\n# pad\n" + kManifest)));
+  EXPECT_TRUE(isDatasetManifest(dir.write("long.yaml", std::string(600, '#') + "\n# pad\n" + kDatasetManifest)));
   EXPECT_FALSE(isDatasetManifest(dir.path() / "missing.yaml"));
   EXPECT_FALSE(isDatasetManifest(dir.path()));
 }

@@ -115,8 +115,8 @@ pcl::PointCloud<PointT> randomCloud(std::size_t rows, std::size_t cols, unsigned
 
 template <typename PointT>
 class PcdWriter : public ::testing::Test {};
-using PointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI, PointMixed>;
-TYPED_TEST_SUITE(PcdWriter, PointTypes);
+using WriterPointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI, PointMixed>;
+TYPED_TEST_SUITE(PcdWriter, WriterPointTypes);
 
 TYPED_TEST(PcdWriter, EveryEncodingMatchesPcl) {
   TempDir dir;

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"  // kPi
 #include "spherecal/io/poses.h"
 
 namespace spherecal {
@@ -17,12 +18,11 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kPi = 3.14159265358979323846;
 // Each conversion is a handful of trig calls and 3x3 products: errors of a few hundred ulp
 // at most on unit-magnitude entries.
-constexpr double kTol = 500 * std::numeric_limits<double>::epsilon();
+constexpr double kPoseTol = 500 * std::numeric_limits<double>::epsilon();
 // Range checks on angles in degrees: pi/2 converted to degrees may round past 90.
-constexpr double kDegTol = 180 * kTol;
+constexpr double kDegTol = 180 * kPoseTol;
 
 double maxAbsDiff(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return (a - b).cwiseAbs().maxCoeff();
@@ -120,10 +120,10 @@ TEST(PoseConventions, SingleAxisHandDerived) {
   };
   for (const Case& k : cases) {
     SCOPED_TRACE(k.name);
-    EXPECT_LT(maxAbsDiff(rotationFromValues(k.c, k.v), k.expected), kTol);
+    EXPECT_LT(maxAbsDiff(rotationFromValues(k.c, k.v), k.expected), kPoseTol);
   }
   EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Ur, {0, 0, 0}),
-                       Eigen::Matrix3d::Identity()), kTol);
+                       Eigen::Matrix3d::Identity()), kPoseTol);
 }
 
 // Compositions computed independently with Eigen::AngleAxis products; the order matters,
@@ -131,22 +131,22 @@ TEST(PoseConventions, SingleAxisHandDerived) {
 TEST(PoseConventions, ComposedAgainstAngleAxis) {
   const double a = 30, b = -20, c = 110;
   EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Kuka, {a, b, c}),
-                       aa(a, kZ) * aa(b, kY) * aa(c, kX)), kTol);
+                       aa(a, kZ) * aa(b, kY) * aa(c, kX)), kPoseTol);
   // fanuc columns w, p, r: R = Rz(r) Ry(p) Rx(w)
   EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Fanuc, {a, b, c}),
-                       aa(c, kZ) * aa(b, kY) * aa(a, kX)), kTol);
+                       aa(c, kZ) * aa(b, kY) * aa(a, kX)), kPoseTol);
   EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Staubli, {a, b, c}),
-                       aa(a, kX) * aa(b, kY) * aa(c, kZ)), kTol);
+                       aa(a, kX) * aa(b, kY) * aa(c, kZ)), kPoseTol);
   const Eigen::Vector3d axis = Eigen::Vector3d(1, -2, 0.5).normalized();
   const double angle = 2.1;
   const Eigen::Matrix3d expected = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   const Eigen::Vector3d rv = angle * axis;
-  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Ur, {rv.x(), rv.y(), rv.z()}), expected), kTol);
+  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Ur, {rv.x(), rv.y(), rv.z()}), expected), kPoseTol);
   const Eigen::Quaterniond q(expected);
-  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Quaternion, {q.w(), q.x(), q.y(), q.z()}), expected), kTol);
-  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::QuaternionXyzw, {q.x(), q.y(), q.z(), q.w()}), expected), kTol);
+  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Quaternion, {q.w(), q.x(), q.y(), q.z()}), expected), kPoseTol);
+  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::QuaternionXyzw, {q.x(), q.y(), q.z(), q.w()}), expected), kPoseTol);
   // -q is the same rotation
-  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Quaternion, {-q.w(), -q.x(), -q.y(), -q.z()}), expected), kTol);
+  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Quaternion, {-q.w(), -q.x(), -q.y(), -q.z()}), expected), kPoseTol);
   // The kuka and staubli orders differ for the same numbers.
   EXPECT_GT(maxAbsDiff(rotationFromValues(PoseConvention::Kuka, {a, b, c}),
                        rotationFromValues(PoseConvention::Staubli, {a, b, c})), 0.1);
@@ -161,7 +161,7 @@ TEST(PoseConventions, RoundTripRandom) {
         SCOPED_TRACE("seed " + std::to_string(seed) + " i " + std::to_string(i) + " " + toString(c));
         const std::vector<double> v = rotationToValues(c, r);
         ASSERT_EQ(v.size(), rotationColumns(c).size());
-        EXPECT_LT(maxAbsDiff(rotationFromValues(c, v), r), kTol);
+        EXPECT_LT(maxAbsDiff(rotationFromValues(c, v), r), kPoseTol);
       }
       // Euler ranges: middle angle within [-90, 90], others within [-180, 180].
       for (PoseConvention c : {PoseConvention::Kuka, PoseConvention::Fanuc, PoseConvention::Staubli}) {
@@ -173,7 +173,7 @@ TEST(PoseConventions, RoundTripRandom) {
       const std::vector<double> q = rotationToValues(PoseConvention::Quaternion, r);
       EXPECT_GE(q[0], 0.0);
       const std::vector<double> rv = rotationToValues(PoseConvention::Ur, r);
-      EXPECT_LE(Eigen::Vector3d(rv[0], rv[1], rv[2]).norm(), kPi + kTol);
+      EXPECT_LE(Eigen::Vector3d(rv[0], rv[1], rv[2]).norm(), kPi + kPoseTol);
     }
   }
 }
@@ -185,7 +185,7 @@ TEST(PoseConventions, RoundTripSmallAndHalfTurn) {
          {Eigen::Matrix3d(Eigen::Matrix3d::Identity()), aa(1e-9, Eigen::Vector3d(1, 2, 3).normalized()),
           aa(180, kX), aa(180, kY), aa(180, kZ), aa(180, Eigen::Vector3d(1, 1, 0).normalized()),
           aa(-179.9999, Eigen::Vector3d(0, 1, 1).normalized())}) {
-      EXPECT_LT(maxAbsDiff(rotationFromValues(c, rotationToValues(c, r)), r), kTol);
+      EXPECT_LT(maxAbsDiff(rotationFromValues(c, rotationToValues(c, r)), r), kPoseTol);
     }
   }
 }
@@ -201,18 +201,18 @@ TEST(PoseConventions, GimbalLock) {
           const std::vector<double> v = rotationToValues(c, zyx);
           for (double x : v) EXPECT_TRUE(std::isfinite(x));
           EXPECT_LE(std::abs(v[1]), 90.0 + kDegTol);
-          EXPECT_LT(maxAbsDiff(rotationFromValues(c, v), zyx), kTol);
+          EXPECT_LT(maxAbsDiff(rotationFromValues(c, v), zyx), kPoseTol);
         }
         const std::vector<double> v = rotationToValues(PoseConvention::Staubli, xyz);
         EXPECT_LE(std::abs(v[1]), 90.0 + kDegTol);
-        EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Staubli, v), xyz), kTol);
+        EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Staubli, v), xyz), kPoseTol);
       }
     }
   }
   // Exactly locked, hand-written: Ry(90); the triple must be finite and map back.
   const std::vector<double> v = rotationToValues(PoseConvention::Kuka, handRy90());
   EXPECT_NEAR(v[1], 90.0, 1e-9);
-  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Kuka, v), handRy90()), kTol);
+  EXPECT_LT(maxAbsDiff(rotationFromValues(PoseConvention::Kuka, v), handRy90()), kPoseTol);
 }
 
 TEST(PoseConventions, QuaternionNorm) {
@@ -228,9 +228,9 @@ TEST(PoseConventions, QuaternionNorm) {
   EXPECT_THROW(rotationFromValues(PoseConvention::Quaternion, {0, 0, 0, 0}), InvalidInput);
   // Within 1e-3: renormalised to an exact rotation.
   const Eigen::Matrix3d r = rotationFromValues(PoseConvention::Quaternion, {1.0009, 0, 0, 0});
-  EXPECT_LT(maxAbsDiff(r, Eigen::Matrix3d::Identity()), kTol);
+  EXPECT_LT(maxAbsDiff(r, Eigen::Matrix3d::Identity()), kPoseTol);
   const Eigen::Matrix3d r2 = rotationFromValues(PoseConvention::Quaternion, {0.9991 * std::sqrt(0.5), 0, 0, 0.9991 * std::sqrt(0.5)});
-  EXPECT_LT(maxAbsDiff(r2, handRz90()), kTol);
+  EXPECT_LT(maxAbsDiff(r2, handRz90()), kPoseTol);
 }
 
 TEST(PoseConventions, MatrixChecks) {
@@ -249,8 +249,8 @@ TEST(PoseConventions, MatrixChecks) {
   }
   // Within 1e-6 (1e-7 perturbation): accepted and projected onto a rotation.
   const Eigen::Matrix3d r = rotationFromValues(PoseConvention::Matrix, {0, -1, 0, 1 + 1e-7, 0, 0, 0, 0, 1});
-  EXPECT_LT((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), kTol);
-  EXPECT_NEAR(r.determinant(), 1.0, kTol);
+  EXPECT_LT((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), kPoseTol);
+  EXPECT_NEAR(r.determinant(), 1.0, kPoseTol);
   EXPECT_LT(maxAbsDiff(r, handRz90()), 1e-7);
 }
 

@@ -30,14 +30,14 @@ using ::testing::HasSubstr;
 
 using TempDir = spherecal::test::TempDir;
 
-std::string readBytes(const fs::path& p) {
+std::string readProfileBytes(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
 }
 
-const float kNaN = std::numeric_limits<float>::quiet_NaN();
+const float kNaNf = std::numeric_limits<float>::quiet_NaN();
 
 template <typename PointT>
 PointT makePoint(float x, float y, float z, float intensity) {
@@ -59,7 +59,7 @@ pcl::PointCloud<PointT> arcCloud(std::size_t rows, std::size_t cols, std::size_t
   for (std::size_t i = 0; i < n; ++i) {
     const double t = 0.3 + 2.5 * static_cast<double>(i) / static_cast<double>(n);
     if (i % 17 == 5) {
-      cloud.push_back(makePoint<PointT>(kNaN, kNaN, kNaN, kNaN));
+      cloud.push_back(makePoint<PointT>(kNaNf, kNaNf, kNaNf, kNaNf));
       ++nan_count;
     } else {
       cloud.push_back(makePoint<PointT>(static_cast<float>(3.0 + 14.0 * std::cos(t)), 0.3f,
@@ -75,8 +75,8 @@ pcl::PointCloud<PointT> arcCloud(std::size_t rows, std::size_t cols, std::size_t
 
 template <typename PointT>
 class ProfileIo : public ::testing::Test {};
-using PointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI>;
-TYPED_TEST_SUITE(ProfileIo, PointTypes);
+using ProfilePointTypes = ::testing::Types<pcl::PointXYZ, pcl::PointXYZI>;
+TYPED_TEST_SUITE(ProfileIo, ProfilePointTypes);
 
 constexpr bool kHasIntensity(const pcl::PointXYZ*) { return false; }
 constexpr bool kHasIntensity(const pcl::PointXYZI*) { return true; }
@@ -285,7 +285,7 @@ TEST(ProfileIoErrors, TruncatedBinary) {
   TempDir dir;
   const fs::path full = dir / "full.pcd";
   ASSERT_EQ(pcl::io::savePCDFileBinary(full.string(), smallArc(200)), 0);
-  const std::string bytes = readBytes(full);
+  const std::string bytes = readProfileBytes(full);
   expectBad<InvalidInput>(dir.write("cut.pcd", bytes.substr(0, bytes.size() - 100)), {"truncated"});
   expectBad<InvalidInput>(dir.write("cut1.pcd", bytes.substr(0, bytes.size() - 1)), {"truncated"});
 }
@@ -294,7 +294,7 @@ TEST(ProfileIoErrors, TruncatedCompressed) {
   TempDir dir;
   const fs::path full = dir / "full.pcd";
   ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(full.string(), smallArc(200)), 0);
-  const std::string bytes = readBytes(full);
+  const std::string bytes = readProfileBytes(full);
   expectBad<InvalidInput>(dir.write("cut.pcd", bytes.substr(0, bytes.size() - 50)), {"truncated"});
   const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
   expectBad<InvalidInput>(dir.write("cut2.pcd", bytes.substr(0, data + 3)), {"truncated"});
@@ -304,7 +304,7 @@ TEST(ProfileIoErrors, CorruptCompressedStream) {
   TempDir dir;
   const fs::path full = dir / "full.pcd";
   ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(full.string(), smallArc(200)), 0);
-  std::string bytes = readBytes(full);
+  std::string bytes = readProfileBytes(full);
   const std::size_t data = bytes.find("DATA binary_compressed\n") + 23;
   // Overwrite the LZF stream (sizes intact) with back-references far before its start:
   // the decoder must fail, and we must say so once, without PCL printing.
@@ -316,7 +316,7 @@ TEST(ProfileIoErrors, TruncatedAscii) {
   TempDir dir;
   const fs::path full = dir / "full.pcd";
   ASSERT_EQ(pcl::io::savePCDFileASCII(full.string(), smallArc(200)), 0);
-  const std::string bytes = readBytes(full);
+  const std::string bytes = readProfileBytes(full);
   // drop the last 3 lines (and cut the one before in half: wrong value count)
   std::size_t cut = bytes.size() - 1;
   for (int i = 0; i < 3; ++i) cut = bytes.rfind('\n', cut - 1);
@@ -339,7 +339,7 @@ TEST(ProfileIoErrors, MissingOrNonFloatFields) {
 TEST(ProfileIoErrors, NoFinitePoint) {
   TempDir dir;
   pcl::PointCloud<pcl::PointXYZ> nans;
-  for (int i = 0; i < 10; ++i) nans.push_back({kNaN, kNaN, kNaN});
+  for (int i = 0; i < 10; ++i) nans.push_back({kNaNf, kNaNf, kNaNf});
   nans.is_dense = false;
   for (int enc = 0; enc < 3; ++enc) {
     SCOPED_TRACE(enc);

@@ -22,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-constexpr double kTol = 500 * std::numeric_limits<double>::epsilon();
-const double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kResultTol = 500 * std::numeric_limits<double>::epsilon();
+const double kResultNaN = std::numeric_limits<double>::quiet_NaN();
 
 using TempDir = spherecal::test::TempDir;
 
@@ -62,17 +62,17 @@ CalibrationResult fullResult(std::mt19937& rng) {
     s.role = i % 3 == 2 ? Role::Verify : Role::Calibrate;
     s.used = i % 3 != 2 && i != 4;
     s.reason = i == 4 ? "rejected: residual 3.2 > 5 sigma, {bad}" : (s.role == Role::Verify ? "verify sample" : "");
-    s.section_radius = i == 1 ? kNaN : randomAwkward(rng);
+    s.section_radius = i == 1 ? kResultNaN : randomAwkward(rng);
     s.center_scanner << randomAwkward(rng), randomAwkward(rng), randomAwkward(rng);
     s.side = i % 2 ? Side::Minus : Side::Plus;
-    s.residual = i == 1 ? kNaN : randomAwkward(rng);
+    s.residual = i == 1 ? kResultNaN : randomAwkward(rng);
     s.weight = i == 4 ? 0.0 : randomAwkward(rng);
     r.samples.push_back(s);
   }
   r.loo_mean = 0.123456789;
   r.loo_max = std::numeric_limits<double>::infinity();
   r.sigma_translation_mm = Eigen::Vector3d(1e-3, 2e-3, randomAwkward(rng));
-  r.sigma_rotation_deg = Eigen::Vector3d(kNaN, 0.5, 0.25);
+  r.sigma_rotation_deg = Eigen::Vector3d(kResultNaN, 0.5, 0.25);
   r.sigma_sphere_center_mm = Eigen::Vector3d(0.01, 0.02, 0.03);
   r.condition_number = 12345.678901234567;
   r.tool_version = "0.1.0";
@@ -208,7 +208,7 @@ TEST(ResultYaml, SpecKeysAndLayout) {
   for (int i = 0; i < 3; ++i) EXPECT_EQ(y["transform"]["translation"][i].as<double>(), r.transform.matrix()(i, 3));
   const YAML::Node qn = y["transform"]["quaternion"];
   const Eigen::Quaterniond q(qn[0].as<double>(), qn[1].as<double>(), qn[2].as<double>(), qn[3].as<double>());
-  EXPECT_LT((q.toRotationMatrix() - r.transform.matrix().topLeftCorner<3, 3>()).cwiseAbs().maxCoeff(), kTol);
+  EXPECT_LT((q.toRotationMatrix() - r.transform.matrix().topLeftCorner<3, 3>()).cwiseAbs().maxCoeff(), kResultTol);
   EXPECT_GE(q.w(), 0.0);
   // flow style for lists and per-sample maps, as in the spec
   EXPECT_THAT(text, HasSubstr("  matrix: [["));
@@ -285,7 +285,7 @@ TEST(ResultYaml, TranslationQuaternionWithoutMatrix) {
   const CalibrationResult r = readResult(dir.write("tq.yaml", text));
   Eigen::Matrix4d m;
   m << 0, -1, 0, 100.5, 1, 0, 0, -20, 0, 0, 1, 300, 0, 0, 0, 1;
-  EXPECT_LT((r.transform.matrix() - m).cwiseAbs().maxCoeff(), kTol * 300);
+  EXPECT_LT((r.transform.matrix() - m).cwiseAbs().maxCoeff(), kResultTol * 300);
   EXPECT_TRUE(r.transform.isRigid()) << "a quaternion is a rotation";
 }
 
@@ -402,14 +402,14 @@ TEST(RigidPart, NearestRotation) {
     m.topLeftCorner<3, 3>() = r * (Eigen::Matrix3d::Identity() + s);
     m.topRightCorner<3, 1>() << n(rng), n(rng), n(rng);
     const Eigen::Isometry3d t = rigidPart(m);
-    EXPECT_LT((t.linear() - r).cwiseAbs().maxCoeff(), 100 * kTol);
-    EXPECT_NEAR(t.linear().determinant(), 1.0, kTol);
+    EXPECT_LT((t.linear() - r).cwiseAbs().maxCoeff(), 100 * kResultTol);
+    EXPECT_NEAR(t.linear().determinant(), 1.0, kResultTol);
     EXPECT_EQ(t.translation(), Eigen::Vector3d(m.topRightCorner<3, 1>()));
   }
   // A reflection is mapped to a proper rotation.
   Eigen::Matrix4d refl = Eigen::Matrix4d::Identity();
   refl(2, 2) = -1;
-  EXPECT_NEAR(rigidPart(refl).linear().determinant(), 1.0, kTol);
+  EXPECT_NEAR(rigidPart(refl).linear().determinant(), 1.0, kResultTol);
 }
 
 }  // namespace

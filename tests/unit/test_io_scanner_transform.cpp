@@ -21,7 +21,7 @@ using ::testing::HasSubstr;
 using Kind = ScannerTransform::Kind;
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
-const double kNaN = std::numeric_limits<double>::quiet_NaN();
+const double kMatrixNaN = std::numeric_limits<double>::quiet_NaN();
 
 Eigen::Isometry3d randomRigid(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
@@ -174,7 +174,7 @@ TEST(ScannerTransform, FromMatrixChecksARigidClaim) {
   EXPECT_NO_THROW((void)ScannerTransform::fromMatrix(rounded, Kind::Rigid, "t"));
   // Not finite: kept for the consumers' finiteness checks.
   Eigen::Matrix4d nan = Eigen::Matrix4d::Identity();
-  nan(0, 3) = kNaN;
+  nan(0, 3) = kMatrixNaN;
   EXPECT_FALSE(ScannerTransform::fromMatrix(nan, Kind::Rigid, "t").matrix().allFinite());
   // An affine claim takes any numbers.
   EXPECT_NO_THROW((void)ScannerTransform::fromMatrix(reflection, Kind::Affine, "t"));

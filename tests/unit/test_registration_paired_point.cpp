@@ -17,7 +17,7 @@ using spherecal::PairedModel;
 
 // Exact data in a ~500 mm volume: double rounding leaves ~1e-16 relative per operation;
 // the solves amplify it by the condition of the point spread (< 1e3 here).
-constexpr double kExactRel = 1e-10;
+constexpr double kPairedExactRel = 1e-10;
 
 Eigen::Matrix4d randomRigid(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
@@ -55,7 +55,7 @@ TEST(PairedPoint, AffineRecoversExactAffine) {
     const Eigen::Matrix3Xd s = randomPoints(rng, 10);
     const Eigen::Matrix4d est =
         spherecal::estimateAffineWeighted(s, apply(m, s), Eigen::VectorXd::Ones(10));
-    EXPECT_LT(relErr(est, m), kExactRel);
+    EXPECT_LT(relErr(est, m), kPairedExactRel);
   }
 }
 
@@ -67,8 +67,8 @@ TEST(PairedPoint, RigidRecoversExactRigidWithProperRotation) {
     const Eigen::Matrix3Xd s = randomPoints(rng, 6);
     const Eigen::Matrix4d est =
         spherecal::estimateRigidWeighted(s, apply(m, s), Eigen::VectorXd::Ones(6));
-    EXPECT_LT(relErr(est, m), kExactRel);
-    EXPECT_NEAR((est.topLeftCorner<3, 3>().determinant()), 1.0, kExactRel);
+    EXPECT_LT(relErr(est, m), kPairedExactRel);
+    EXPECT_NEAR((est.topLeftCorner<3, 3>().determinant()), 1.0, kPairedExactRel);
   }
 }
 
@@ -80,8 +80,8 @@ TEST(PairedPoint, RigidNeverReturnsReflection) {
   t.row(1) *= -1;
   const Eigen::Matrix4d est = spherecal::estimateRigidWeighted(s, t, Eigen::VectorXd::Ones(8));
   const Eigen::Matrix3d R = est.topLeftCorner<3, 3>();
-  EXPECT_NEAR(R.determinant(), 1.0, kExactRel);
-  EXPECT_LT((R * R.transpose() - Eigen::Matrix3d::Identity()).norm(), kExactRel);
+  EXPECT_NEAR(R.determinant(), 1.0, kPairedExactRel);
+  EXPECT_LT((R * R.transpose() - Eigen::Matrix3d::Identity()).norm(), kPairedExactRel);
 }
 
 TEST(PairedPoint, ZeroWeightIgnoresOutlierAndWeightScaleDoesNotMatter) {
@@ -95,13 +95,13 @@ TEST(PairedPoint, ZeroWeightIgnoresOutlierAndWeightScaleDoesNotMatter) {
     Eigen::VectorXd w = Eigen::VectorXd::Ones(9);
     w(4) = 0;
     const Eigen::Matrix4d a = spherecal::estimatePaired(model, s, t, w);
-    EXPECT_LT(relErr(a, m), kExactRel);
+    EXPECT_LT(relErr(a, m), kPairedExactRel);
     std::uniform_real_distribution<double> u(0.5, 2);
     for (int i = 0; i < 9; ++i) w(i) *= u(rng);
     const Eigen::Matrix4d b = spherecal::estimatePaired(model, s, t, w);
     const Eigen::Matrix4d c = spherecal::estimatePaired(model, s, t, 1e3 * w);
-    EXPECT_LT(relErr(b, m), kExactRel);
-    EXPECT_LT(relErr(c, b), kExactRel);
+    EXPECT_LT(relErr(b, m), kPairedExactRel);
+    EXPECT_LT(relErr(c, b), kPairedExactRel);
   }
 }
 
@@ -122,7 +122,7 @@ TEST(PairedPoint, WeightedRigidMatchesDuplicatedPoints) {
     SCOPED_TRACE(spherecal::toString(model));
     EXPECT_LT(relErr(spherecal::estimatePaired(model, s, t, w),
                      spherecal::estimatePaired(model, s2, t2, Eigen::VectorXd::Ones(8))),
-              kExactRel);
+              kPairedExactRel);
   }
 }
 
@@ -177,7 +177,7 @@ TEST(PairedPoint, DegenerateSpreadThrows) {
   } catch (const spherecal::DegenerateData& e) {
     EXPECT_NE(std::string(e.what()).find("coplanar"), std::string::npos) << e.what();
   }
-  EXPECT_LT(relErr(spherecal::estimateRigidWeighted(plane, apply(m, plane), w), m), kExactRel);
+  EXPECT_LT(relErr(spherecal::estimateRigidWeighted(plane, apply(m, plane), w), m), kPairedExactRel);
   Eigen::Matrix3Xd line(3, 5);
   for (int i = 0; i < 5; ++i) line.col(i) = Eigen::Vector3d(1, 2, 3) * i;
   try {
@@ -266,7 +266,7 @@ TEST(Reweighted, ExactDataKeepsAllWeights) {
   const Eigen::Matrix3Xd s = randomPoints(rng, 12);
   const spherecal::ReweightResult r =
       spherecal::estimateReweighted(s, apply(m, s), Eigen::VectorXd::Ones(12), PairedModel::Affine);
-  EXPECT_LT(relErr(r.matrix, m), kExactRel);
+  EXPECT_LT(relErr(r.matrix, m), kPairedExactRel);
   EXPECT_TRUE(r.converged);
   EXPECT_EQ((r.weights.array() > 0).count(), 12);
 }
