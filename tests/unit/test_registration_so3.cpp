@@ -34,9 +34,6 @@ TEST(So3, NearestRotationIsProperAndKeepsRotations) {
     // Orthonormal and proper to rounding: a few ulps per entry of the 3x3 products.
     EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 32 * kEps);
     EXPECT_NEAR(R.determinant(), 1.0, 32 * kEps);
-    Eigen::Matrix3d R2;
-    spherecal::nearestRotation(m, R2);  // the assigning form: the same rotation
-    EXPECT_LE((R2 - R).norm(), 32 * kEps);
     // A rotation is its own nearest rotation.
     const Eigen::Matrix3d Q =
         Eigen::AngleAxisd(n(rng), Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized()).toRotationMatrix();

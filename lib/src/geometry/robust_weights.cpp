@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "spherecal/geometry/circle_fit.h"
+#include "spherecal/geometry/so3.h"  // median
 
 namespace spherecal {
 
@@ -33,13 +34,7 @@ double tukeyWeightDerivative(TukeyWeight kind, double residual, double tau) {
 double robustSigma(std::vector<double>& residuals) {
   if (residuals.empty()) return 0.0;
   for (double& r : residuals) r = std::abs(r);
-  const std::size_t mid = residuals.size() / 2;
-  std::nth_element(residuals.begin(), residuals.begin() + mid, residuals.end());
-  double med = residuals[mid];
-  if (residuals.size() % 2 == 0) {
-    med = 0.5 * (med + *std::max_element(residuals.begin(), residuals.begin() + mid));
-  }
-  return med / 0.6745;  // Liu 2021 eq. (8)
+  return median(residuals) / 0.6745;  // Liu 2021 eq. (8)
 }
 
 }  // namespace spherecal

@@ -42,13 +42,7 @@ Rigid closedForm(const Problem& pb, const std::vector<char>& mask,
   }
   const Eigen::VectorXd sol = M.colPivHouseholderQr().solve(rhs);
   const Eigen::Matrix3d Rr = Eigen::Map<const Eigen::Matrix3d>(sol.data());
-  // The same projection as so3.h's nearestRotation, kept inline: through the helper's
-  // assigning form, method best's results on the bundled sample moved in the last bits
-  // (cause not found: in an isolated test the two agree bit for bit).
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(Rr, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  x.R = svd.matrixU() * d * svd.matrixV().transpose();
+  x.R = nearestRotation(Rr);
   Eigen::MatrixXd N(3 * m, 6);
   k = 0;
   for (int i = 0; i < pb.n; ++i) {

@@ -95,6 +95,43 @@ Eigen::Vector3d scannerResidual(Setup setup, const HandEyeSolution& sol, const H
   return sol.transform.rigidPart().linear().transpose() * e;
 }
 
+/// Lever arms at a solution: the sphere centre minus the flange origin, scanner frame
+/// (eye-to-hand: the flange origin is t_i in the base; eye-in-hand: the flange frame's
+/// origin), stored in the side +1 convention of HandEyeObservation::covariance.
+AlignedVector<Eigen::Vector3d> leverArms(const AlignedVector<HandEyeObservation>& obs, const detail::SideChoice& sc,
+                                         Setup setup) {
+  const detail::RobustFit& f = sc.fit;
+  AlignedVector<Eigen::Vector3d> levers(obs.size());
+  for (std::size_t si = 0; si < obs.size(); ++si) {
+    const Eigen::Vector3d flange = setup == Setup::EyeToHand
+                                       ? Eigen::Vector3d(f.x.R.transpose() * (obs[si].T_BE.translation() - f.x.t))
+                                       : Eigen::Vector3d(-f.x.R.transpose() * f.x.t);
+    Eigen::Vector3d l = sc.pb.c[si] - flange;
+    if (sc.sides[si] == Side::Minus) l.y() = -l.y();
+    levers[si] = l;
+  }
+  return levers;
+}
+
+/// The inliers' unwhitened residuals u_i and the three components' matrices M_k,i (the fits'
+/// C_i, the robot's I, the orientation's lever term) for solveVarianceComponents.
+void varianceTerms(const AlignedVector<HandEyeObservation>& obs, const detail::SideChoice& sc,
+                   const AlignedVector<Eigen::Vector3d>& levers, AlignedVector<Eigen::Vector3d>& u,
+                   std::vector<AlignedVector<Eigen::Matrix3d>>& M) {
+  const detail::Problem& pb = sc.pb;
+  const detail::RobustFit& f = sc.fit;
+  for (int i = 0; i < pb.n; ++i) {
+    const std::size_t si = static_cast<std::size_t>(i);
+    if (!f.inlier[si]) continue;
+    u.push_back(pb.c[si] - f.x.R.transpose() * (detail::targetPoint(pb, i, f.x.p) - f.x.t));
+    M[0].push_back(covarianceWithSide(obs[si], sc.sides[si]));
+    M[1].push_back(Eigen::Matrix3d::Identity());
+    HandEyeObservation lo;
+    lo.covariance = leverCovariance(levers[si]);
+    M[2].push_back(covarianceWithSide(lo, sc.sides[si]));
+  }
+}
+
 }  // namespace
 
 RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options) {
@@ -119,33 +156,10 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
     const AlignedVector<HandEyeObservation> scaled =
         detail::withRotationNoise(detail::withProfileScale(obs, kappa), levers, rot_on ? rot2 : 0.0);
     const detail::SideChoice sc = detail::rigidStart(scaled, o);
-    const detail::Problem& pb = sc.pb;
-    const detail::RobustFit& f = sc.fit;
-    const std::vector<Side>& sides = sc.sides;
-    // Lever arms at this solution: the sphere centre minus the flange origin, scanner frame
-    // (eye-to-hand: the flange origin is t_i in the base; eye-in-hand: the flange frame's
-    // origin), stored in the side +1 convention of HandEyeObservation::covariance.
-    for (int i = 0; i < n; ++i) {
-      const std::size_t si = static_cast<std::size_t>(i);
-      const Eigen::Vector3d flange = o.setup == Setup::EyeToHand
-                                         ? Eigen::Vector3d(f.x.R.transpose() * (obs[si].T_BE.translation() - f.x.t))
-                                         : Eigen::Vector3d(-f.x.R.transpose() * f.x.t);
-      Eigen::Vector3d l = pb.c[si] - flange;
-      if (sides[si] == Side::Minus) l.y() = -l.y();
-      levers[si] = l;
-    }
+    levers = leverArms(obs, sc, o.setup);
     AlignedVector<Eigen::Vector3d> u;
     std::vector<AlignedVector<Eigen::Matrix3d>> M(3);
-    for (int i = 0; i < n; ++i) {
-      const std::size_t si = static_cast<std::size_t>(i);
-      if (!f.inlier[si]) continue;
-      u.push_back(pb.c[si] - f.x.R.transpose() * (detail::targetPoint(pb, i, f.x.p) - f.x.t));
-      M[0].push_back(covarianceWithSide(obs[si], sides[si]));
-      M[1].push_back(Eigen::Matrix3d::Identity());
-      HandEyeObservation lo;
-      lo.covariance = leverCovariance(levers[si]);
-      M[2].push_back(covarianceWithSide(lo, sides[si]));
-    }
+    varianceTerms(obs, sc, levers, u, M);
     const int dof = 3 * static_cast<int>(u.size()) - k;
     // No redundancy, or a gate so tight that a minority is left (a variance read off the
     // smallest residuals only would shrink, tighten the gate and shrink again): keep the

@@ -13,6 +13,36 @@
 
 namespace spherecal::detail {
 
+namespace {
+
+/// Observability and translation uncertainty of the weighted linear solve (per output row).
+void linearSolveUncertainty(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& tgt, const ReweightResult& r,
+                            HandEyeSolution& sol) {
+  const int n = static_cast<int>(src.cols());
+  Eigen::MatrixXd X(n, 4);
+  X << src.transpose(), Eigen::VectorXd::Ones(n);
+  const Eigen::MatrixXd N = X.transpose() * r.weights.asDiagonal() * X;
+  sol.condition_number = scaledCondition(N);
+  const int used = static_cast<int>((r.weights.array() > 0).count());
+  if (used > 4) {
+    const Eigen::Matrix4d Ninv = N.ldlt().solve(Eigen::Matrix4d::Identity());
+    Eigen::Vector3d st;
+    for (int row = 0; row < 3; ++row) {
+      double ss = 0;
+      for (int i = 0; i < n; ++i) {
+        const double e =
+            r.matrix.row(row).head<3>().dot(src.col(i)) + r.matrix(row, 3) - tgt(row, i);
+        ss += r.weights(i) * e * e;
+      }
+      // weights sum to n: sum w e^2 / (used - 4) estimates the per-unit-weight variance
+      st(row) = std::sqrt(ss / (used - 4) * Ninv(3, 3));
+    }
+    sol.sigma_translation_mm = st;
+  }
+}
+
+}  // namespace
+
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
                 HandEyeSolution& sol, const std::vector<Side>* given_sides) {
   const int n = static_cast<int>(obs.size());
@@ -79,27 +109,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
                               : "residual " + fmt(r.residuals(i)) + " mm >= threshold " +
                                     fmt(r.threshold) + " mm (2 x mean, Liu 2021 eq. 12)");
   }
-  // Observability and translation uncertainty of the weighted linear solve (per output row).
-  Eigen::MatrixXd X(n, 4);
-  X << src.transpose(), Eigen::VectorXd::Ones(n);
-  const Eigen::MatrixXd N = X.transpose() * r.weights.asDiagonal() * X;
-  sol.condition_number = scaledCondition(N);
-  const int used = static_cast<int>((r.weights.array() > 0).count());
-  if (used > 4) {
-    const Eigen::Matrix4d Ninv = N.ldlt().solve(Eigen::Matrix4d::Identity());
-    Eigen::Vector3d st;
-    for (int row = 0; row < 3; ++row) {
-      double ss = 0;
-      for (int i = 0; i < n; ++i) {
-        const double e =
-            r.matrix.row(row).head<3>().dot(src.col(i)) + r.matrix(row, 3) - tgt(row, i);
-        ss += r.weights(i) * e * e;
-      }
-      // weights sum to n: sum w e^2 / (used - 4) estimates the per-unit-weight variance
-      st(row) = std::sqrt(ss / (used - 4) * Ninv(3, 3));
-    }
-    sol.sigma_translation_mm = st;
-  }
+  linearSolveUncertainty(src, tgt, r, sol);
 }
 
 }  // namespace spherecal::detail

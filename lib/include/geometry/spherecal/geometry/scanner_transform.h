@@ -121,10 +121,8 @@ public:
   /// (not bit for bit); it is what the result's quaternion, the reports and the residual
   /// vectors' frame use, the same way for every kind.
   Eigen::Isometry3d rigidPart() const {
-    Eigen::Matrix3d R;
-    nearestRotation(matrix_.topLeftCorner<3, 3>(), R);  // the assigning form: results as before so3.h
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = R;
+    T.linear() = nearestRotation(matrix_.topLeftCorner<3, 3>());
     T.translation() = matrix_.topRightCorner<3, 1>();
     return T;
   }

@@ -23,33 +23,15 @@ inline double degToRad(double deg) { return deg * kPi / 180.0; }
 /// rad x 180 / pi (in this order: callers' results depend on it).
 inline double radToDeg(double rad) { return rad * 180.0 / kPi; }
 
-namespace detail {
-/// m = U S V^T; D = diag(1, 1, det(U V^T)).
-inline Eigen::JacobiSVD<Eigen::Matrix3d> procrustesFactors(const Eigen::Matrix3d& m, Eigen::Matrix3d& D) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  D.setIdentity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
-  return svd;
-}
-}  // namespace detail
-
 /// The rotation nearest to `m` in the Frobenius sense (orthogonal Procrustes, also Umeyama's
 /// rotation when `m` is a cross-covariance): m = U S V^T, R = U diag(1, 1, det(U V^T)) V^T,
-/// i.e. the weakest direction flipped when U V^T would be a reflection. det R = +1.
+/// i.e. the weakest direction flipped when U V^T would be a reflection. det R = +1. The one
+/// projection onto SO(3) of the project.
 inline Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
-  Eigen::Matrix3d D;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd = detail::procrustesFactors(m, D);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
   return svd.matrixU() * D * svd.matrixV().transpose();
-}
-
-/// The same rotation, assigned to `out`. Not always the same bits: Eigen evaluates an
-/// assigned product (`R = U D V^T`) along another path than a constructed one (`Matrix3d R =
-/// U D V^T`, the overload above), and the two differ in the last bit for most inputs. Callers
-/// whose results predate this header keep the form they had.
-inline void nearestRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d& out) {
-  Eigen::Matrix3d D;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd = detail::procrustesFactors(m, D);
-  out = svd.matrixU() * D * svd.matrixV().transpose();
 }
 
 /// Median of `v` (the mean of the two middle values for an even size); 0 when empty.
