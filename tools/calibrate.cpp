@@ -107,6 +107,8 @@ const CommandRegistrar kRegistrar{
           "(scanner x/z scale), affine (the paper's eq. 9-13); each one's honest leave-one-out\n"
           "goes in the result's `models:`, and the lowest wins unless --model fixes one (a\n"
           "model with more unknowns must beat the simpler by a margin; docs/formats.md).\n"
+          "A centres-only manifest (poses CSV with cx,cy,cz and no scans, docs/formats.md\n"
+          "\"Measured centres\") skips the circle fits; rigid+radius needs sections and is refused.\n"
           "The result is written atomically: an interrupted run leaves no partial file.\n"
           "--report writes the HTML report of `spherecal report` (with the profiles) as well.\n"
           "Example: spherecal calibrate samples/paper-eye-to-hand/dataset.yaml -o cell.result.yaml\n"
