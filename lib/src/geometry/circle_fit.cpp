@@ -215,6 +215,70 @@ class Fitter {
 
 
 
+/// Liu 2021 eq. (6)-(8): reweighted algebraic fits from `c` (robust, not geometric). Returns
+/// the iterations run; `converged` when the change fell below the tolerance with sigma
+/// consistent.
+int algebraicIrls(Fitter& f, const Eigen::Vector2d* p, std::size_t n, Circle& c, const CircleFitOptions& o,
+                  bool& converged) {
+  Scratch& ws = f.s_;
+  int iterations = 0;
+  ws.w.resize(n);
+  for (; iterations < o.max_iterations; ++iterations) {
+    if (iterations < kSigmaUpdates) {
+      f.estimateSigma(c);
+    } else {
+      residualsOf(p->data(), n, c, ws.d.data());
+    }
+    if (tukeyWeightsOf(o.weight, ws.d.data(), n, f.tau_, ws.w.data()) < 3) break;
+    Circle next;
+    try {
+      next = algebraicFit(p, n, o.start, ws.w.data());
+    } catch (const DegenerateData&) {
+      break;  // the weighted core became degenerate: keep the last good circle
+    }
+    const double change = relChange(next, c);
+    f.noteMove(next, c);
+    c = next;
+    if (change < o.tolerance && f.sigmaIsConsistent(c)) {
+      converged = true;
+      ++iterations;
+      break;
+    }
+  }
+  return iterations;
+}
+
+/// The result's counts, RMS, sigma and covariance from the pass `s` at the final circle:
+/// unweighted sigma^2 (J^T J)^-1, Tukey-weighted the M-estimator sandwich (fitCircle's doc).
+void fillFromPass(CircleFit& out, const Sums& s, double sigma, bool robust, std::size_t n) {
+  // The pass counts the points with weight > 0 (a point at the centre has weight 0).
+  out.inliers = robust ? s.inliers : n;
+  const double m = static_cast<double>(out.inliers);
+  out.rms = s.inliers > 0 ? std::sqrt(s.ss / double(s.inliers)) : 0.0;
+  const double dof = m > 3 ? m / (m - 3) : 1.0;
+  if (!robust) {
+    std::fill(out.weights.begin(), out.weights.end(), 1.0);
+    out.sigma = m > 3 ? std::sqrt(s.ss / (m - 3)) : 0.0;
+    Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
+      out.covariance = out.sigma * out.sigma * ldlt.solve(Eigen::Matrix3d::Identity());
+  } else {
+    out.sigma = sigma;
+    Eigen::LLT<Eigen::Matrix3d> llt(toMatrix(s.A));
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    if (llt.info() == Eigen::Success) {
+      const Eigen::Matrix3d Ai = llt.solve(Eigen::Matrix3d::Identity());
+      cov = dof * Ai * toMatrix(s.B) * Ai;
+    }
+    if (!cov.allFinite()) {
+      // Too few points in the Tukey core for the sandwich: sigma^2 (J^T W J)^-1.
+      Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
+      cov = sigma * sigma * ldlt.solve(Eigen::Matrix3d::Identity());
+    }
+    if (cov.allFinite()) out.covariance = 0.5 * (cov + cov.transpose());
+  }
+}
+
 /// `warm`: c is a converged fit of a decimated subset (fitCircle's warm start), close
 /// enough for Newton steps from the first pass.
 CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const CircleFitOptions& o,
@@ -231,32 +295,7 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
   Scratch& ws = f.s_;
   int iterations = 0;
   bool converged = !o.robust && !o.geometric;  // a closed-form fit is converged by definition
-  if (o.robust && !o.geometric) {
-    // Liu 2021 eq. (6)-(8): reweighted algebraic fits.
-    ws.w.resize(n);
-    for (; iterations < o.max_iterations; ++iterations) {
-      if (iterations < kSigmaUpdates) {
-        f.estimateSigma(c);
-      } else {
-        residualsOf(p->data(), n, c, ws.d.data());
-      }
-      if (tukeyWeightsOf(o.weight, ws.d.data(), n, f.tau_, ws.w.data()) < 3) break;
-      Circle next;
-      try {
-        next = algebraicFit(p, n, o.start, ws.w.data());
-      } catch (const DegenerateData&) {
-        break;  // the weighted core became degenerate: keep the last good circle
-      }
-      const double change = relChange(next, c);
-      f.noteMove(next, c);
-      c = next;
-      if (change < o.tolerance && f.sigmaIsConsistent(c)) {
-        converged = true;
-        ++iterations;
-        break;
-      }
-    }
-  }
+  if (o.robust && !o.geometric) iterations = algebraicIrls(f, p, n, c, o, converged);
   // The result's fields come from the pass at the final circle, or at the circle before
   // the last step when that step was below the tolerance (its effect on weights, RMS and
   // covariance is of that order).
@@ -329,33 +368,7 @@ CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const Circl
   if (o.robust && f.sigma_updates_ == 0) f.estimateSigma(c);
   if (!have_last)
     last = accumulateAny(o.robust, true, p, n, c, o.weight, f.tau_, nullptr, out.weights.data());
-  const Sums& s = last;
-  // The pass counts the points with weight > 0 (a point at the centre has weight 0).
-  out.inliers = o.robust ? s.inliers : n;
-  const double m = static_cast<double>(out.inliers);
-  out.rms = s.inliers > 0 ? std::sqrt(s.ss / double(s.inliers)) : 0.0;
-  const double dof = m > 3 ? m / (m - 3) : 1.0;
-  if (!o.robust) {
-    std::fill(out.weights.begin(), out.weights.end(), 1.0);
-    out.sigma = m > 3 ? std::sqrt(s.ss / (m - 3)) : 0.0;
-    Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive())
-      out.covariance = out.sigma * out.sigma * ldlt.solve(Eigen::Matrix3d::Identity());
-  } else {
-    out.sigma = f.sigma_;
-    Eigen::LLT<Eigen::Matrix3d> llt(toMatrix(s.A));
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    if (llt.info() == Eigen::Success) {
-      const Eigen::Matrix3d Ai = llt.solve(Eigen::Matrix3d::Identity());
-      cov = dof * Ai * toMatrix(s.B) * Ai;
-    }
-    if (!cov.allFinite()) {
-      // Too few points in the Tukey core for the sandwich: sigma^2 (J^T W J)^-1.
-      Eigen::LDLT<Eigen::Matrix3d> ldlt(toMatrix(s.H));
-      cov = f.sigma_ * f.sigma_ * ldlt.solve(Eigen::Matrix3d::Identity());
-    }
-    if (cov.allFinite()) out.covariance = 0.5 * (cov + cov.transpose());
-  }
+  fillFromPass(out, last, f.sigma_, o.robust, n);
   out.iterations = iterations;
   out.converged = converged;
   return out;
