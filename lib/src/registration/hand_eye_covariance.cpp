@@ -113,10 +113,25 @@ Eigen::Vector3d bowSensitivity(const Eigen::Vector3d& c, double r, const Eigen::
   return Eigen::Vector3d(g * f(0), -f(2), g * f(1));
 }
 
-/// The robot's smooth error kernel K over the samples (3m x 3m).
-Eigen::MatrixXd poseKernel(const CovarianceInput& in) {
+}  // namespace
+
+Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
   const std::size_t m = in.J.size();
+  const Eigen::Index k = m ? in.J[0].cols() : 0;
   const Eigen::Index rows = static_cast<Eigen::Index>(3 * m);
+  if (excess_out) *excess_out = 0;
+  Eigen::MatrixXd J(rows, k), G = Eigen::MatrixXd::Zero(rows, rows);
+  Eigen::VectorXd r(rows);
+  for (std::size_t i = 0; i < m; ++i) {
+    const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
+    J.middleRows(o, 3) = in.J[i];
+    r.segment<3>(o) = in.r[i];
+    G.block<3, 3>(o, o) = in.G[i];
+  }
+  const Eigen::MatrixXd H = J.transpose() * J;
+  const Eigen::MatrixXd Hinv = H.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
+  const double dof = static_cast<double>(rows - k);
+  if (dof <= 0) return Eigen::MatrixXd::Constant(k, k, std::numeric_limits<double>::quiet_NaN());
   // Kernel over the samples (a 3m x 3m covariance of the three position components): the
   // varying part V = (1 + u_i.u_j / 2)^2 - 1 (linear and quadratic in the pose) plus a
   // constant part kConstantShare times V's mean variance at the samples (a robot's absolute
@@ -141,64 +156,37 @@ Eigen::MatrixXd poseKernel(const CovarianceInput& in) {
     for (std::size_t j = 0; j < m; ++j)
       K.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * j)) =
           (constant + V(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))) * Eigen::Matrix3d::Identity();
-  return K;
-}
-
-// The head's own smooth error over its field of view (linearity along z and x, the laser
-// line's bow): an error of the measured centre that is a smooth function of where the
-// centre lies in the scanner frame, whatever the pose. Same polynomial kernel over the
-// centres (each axis over its RMS about the mean), with no constant part: a constant
-// offset of the head is the scanner frame's definition, not an error of the transform.
-// Measured 2026-12-23 (bench/README.md, "Honest sigmas over the presets"): paper-cell's
-// rotation z-rms 1.46 / 1.49 -> 1.30 / 1.34 (100 seeds), the other presets and HandEyeSync's
-// held-out check within noise. What it cannot carry: the parts of a head error the rigid
-// unknowns absorb whole (its offset, its rotation-like part) and the bow's common-mode bias.
-Eigen::MatrixXd headKernel(const CovarianceInput& in) {
-  const std::size_t m = in.J.size();
-  const Eigen::Index rows = static_cast<Eigen::Index>(3 * m);
-  Eigen::Vector3d mean_c = Eigen::Vector3d::Zero(), rms = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& c : in.c) mean_c += c / static_cast<double>(m);
-  for (const Eigen::Vector3d& c : in.c) rms += (c - mean_c).cwiseAbs2() / static_cast<double>(m);
-  rms = rms.cwiseSqrt();
-  std::vector<Eigen::Vector3d> uc(m);
-  for (std::size_t i = 0; i < m; ++i)
-    for (int a = 0; a < 3; ++a) uc[i](a) = rms(a) > 0 ? (in.c[i](a) - mean_c(a)) / rms(a) : 0.0;
-  Eigen::MatrixXd Ws = Eigen::MatrixXd::Zero(rows, rows), Ks = Eigen::MatrixXd::Zero(rows, rows);
-  for (std::size_t i = 0; i < m; ++i) {
-    const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
-    Ws.block<3, 3>(o, o) = in.W[i];
-    for (std::size_t j = 0; j < m; ++j) {
-      const double a = 1.0 + 0.5 * uc[i].dot(uc[j]);
-      Ks.block<3, 3>(o, static_cast<Eigen::Index>(3 * j)) = (a * a - 1.0) * Eigen::Matrix3d::Identity();
-    }
-  }
-  const Eigen::MatrixXd WKW = Ws * Ks * Ws.transpose();
-  return WKW;
-}
-
-}  // namespace
-
-Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
-  const std::size_t m = in.J.size();
-  const Eigen::Index k = m ? in.J[0].cols() : 0;
-  const Eigen::Index rows = static_cast<Eigen::Index>(3 * m);
-  if (excess_out) *excess_out = 0;
-  Eigen::MatrixXd J(rows, k), G = Eigen::MatrixXd::Zero(rows, rows);
-  Eigen::VectorXd r(rows);
-  for (std::size_t i = 0; i < m; ++i) {
-    const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
-    J.middleRows(o, 3) = in.J[i];
-    r.segment<3>(o) = in.r[i];
-    G.block<3, 3>(o, o) = in.G[i];
-  }
-  const Eigen::MatrixXd H = J.transpose() * J;
-  const Eigen::MatrixXd Hinv = H.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
-  const double dof = static_cast<double>(rows - k);
-  if (dof <= 0) return Eigen::MatrixXd::Constant(k, k, std::numeric_limits<double>::quiet_NaN());
-  const Eigen::MatrixXd K = poseKernel(in);
   const Eigen::MatrixXd GKG = G * K * G.transpose();
+  // The head's own smooth error over its field of view (linearity along z and x, the laser
+  // line's bow): an error of the measured centre that is a smooth function of where the
+  // centre lies in the scanner frame, whatever the pose. Same polynomial kernel over the
+  // centres (each axis over its RMS about the mean), with no constant part: a constant
+  // offset of the head is the scanner frame's definition, not an error of the transform.
+  // Measured 2026-12-23 (bench/README.md, "Honest sigmas over the presets"): paper-cell's
+  // rotation z-rms 1.46 / 1.49 -> 1.30 / 1.34 (100 seeds), the other presets and HandEyeSync's
+  // held-out check within noise. What it cannot carry: the parts of a head error the rigid
+  // unknowns absorb whole (its offset, its rotation-like part) and the bow's common-mode bias.
+  Eigen::MatrixXd WKW;
   const bool head_kernel = in.c.size() == m && in.W.size() == m;
-  const Eigen::MatrixXd WKW = head_kernel ? headKernel(in) : Eigen::MatrixXd();
+  if (head_kernel) {
+    Eigen::Vector3d mean_c = Eigen::Vector3d::Zero(), rms = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& c : in.c) mean_c += c / static_cast<double>(m);
+    for (const Eigen::Vector3d& c : in.c) rms += (c - mean_c).cwiseAbs2() / static_cast<double>(m);
+    rms = rms.cwiseSqrt();
+    std::vector<Eigen::Vector3d> uc(m);
+    for (std::size_t i = 0; i < m; ++i)
+      for (int a = 0; a < 3; ++a) uc[i](a) = rms(a) > 0 ? (in.c[i](a) - mean_c(a)) / rms(a) : 0.0;
+    Eigen::MatrixXd Ws = Eigen::MatrixXd::Zero(rows, rows), Ks = Eigen::MatrixXd::Zero(rows, rows);
+    for (std::size_t i = 0; i < m; ++i) {
+      const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
+      Ws.block<3, 3>(o, o) = in.W[i];
+      for (std::size_t j = 0; j < m; ++j) {
+        const double a = 1.0 + 0.5 * uc[i].dot(uc[j]);
+        Ks.block<3, 3>(o, static_cast<Eigen::Index>(3 * j)) = (a * a - 1.0) * Eigen::Matrix3d::Identity();
+      }
+    }
+    WKW = Ws * Ks * Ws.transpose();
+  }
   // The laser line's bow (bowSensitivity): one unknown curvature moves every centre by a known
   // pattern, whose common-mode part the rigid unknowns absorb and whose varying part the
   // residuals show; its scale is fitted with the others and its whole pattern enters the
