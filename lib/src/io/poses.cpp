@@ -162,11 +162,8 @@ Eigen::Matrix3d rotationFromValues(PoseConvention convention, const std::vector<
       if (r.determinant() < 0)
         throw InvalidInput("rotation matrix has determinant " + messageNumber(r.determinant()) +
                            ", expected +1 (a reflection, not a rotation)");
-      // Project onto the nearest rotation so that downstream math sees an exact one. (U V^T:
-      // reflections are rejected above; so3.h's nearestRotation, U diag(1, 1, +-1) V^T, may
-      // round differently, and pose files must read as before.)
-      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
-      return svd.matrixU() * svd.matrixV().transpose();
+      // Project onto the nearest rotation so that downstream math sees an exact one.
+      return nearestRotation(r);
     }
   }
   SPHERECAL_ASSERT(false);
