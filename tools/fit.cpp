@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// `spherecal fit SCAN.pcd --radius R [--side +y|-y] [--method M] [--json]`: one profile ->
-// circle, section radius, sphere centre with standard deviations.
+// `spherecal fit SCAN.pcd --radius R [--side +y|-y] [--method M] [--sensor S] [--json]`: one
+// profile -> circle, section radius, sphere centre with standard deviations; one 3D cloud ->
+// the segmented sphere, its centre with standard deviations and a free-radius fit.
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "command.h"
 #include "spherecal/calibration/measure.h"
@@ -16,7 +18,7 @@ namespace spherecal::cli {
 namespace {
 
 struct FitArgs {
-  std::string scan, side = "+y", method = "best";
+  std::string scan, side = "+y", method = "best", sensor = "auto";
   double radius = 0;
   bool json = false;
 };
@@ -31,9 +33,50 @@ ProfileFitMethod parseMethod(const std::string& text) {
 
 std::string fmt(double v, int prec = 4) { return formatFixed(v, prec); }
 
+/// The cloud, when the scan is one: --sensor cloud, or auto and a finite point off y = 0.
+/// Auto falls back to the profile reader (and its messages) for anything else.
+std::optional<Profile> cloudOf(const FitArgs& a) {
+  if (a.sensor == "profile") return std::nullopt;
+  if (a.sensor == "cloud") return loadCloud(a.scan);
+  if (a.sensor != "auto")
+    throw InvalidInput("--sensor: unknown sensor '" + a.sensor + "', expected profile, cloud or auto");
+  try {
+    Profile p = loadCloud(a.scan);
+    if (looksLikeCloud(p)) return p;
+  } catch (const Error&) {
+  }
+  return std::nullopt;
+}
+
+int runCloudFit(const FitArgs& a, const Profile& scan) {
+  CloudFitOptions o;
+  o.sphere_radius = a.radius;
+  const ProfileMeasurement m = measureCloud(*scan.cloud, o);
+  if (!m.ok) throw DegenerateData(a.scan + ": " + m.reason);
+  if (a.json) {
+    std::cout << cloudFitJson(m, {a.scan, a.method, a.radius, Side::Plus}) << '\n';
+    return 0;
+  }
+  const CloudFitResult& r = *m.cloud;
+  const Eigen::Vector3d c = r.fit.sphere.center;
+  const Eigen::Vector3d sd = r.fit.covariance.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt();
+  std::cout << "scan: " << a.scan << "  (3D cloud)\n"
+            << "points: " << r.summary() << "\n"
+            << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5) << "  iterations "
+            << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)") << "\n"
+            << "sphere centre (R " << fmt(a.radius, 3) << "): [" << fmt(c.x()) << ", " << fmt(c.y()) << ", "
+            << fmt(c.z()) << "]  sigma [" << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5)
+            << "]\n"
+            << "free radius " << fmt(r.free.sphere.r) << " +- "
+            << fmt(std::sqrt(std::max(r.free.covariance(3, 3), 0.0)), 5) << "  centre [" << fmt(r.free.sphere.center.x())
+            << ", " << fmt(r.free.sphere.center.y()) << ", " << fmt(r.free.sphere.center.z()) << "]\n";
+  return 0;
+}
+
 int runFit(const FitArgs& a) {
   if (!(a.radius > 0) || !std::isfinite(a.radius))
     throw InvalidInput("--radius: " + fmt(a.radius) + ", expected a sphere radius > 0");
+  if (const std::optional<Profile> cloud = cloudOf(a)) return runCloudFit(a, *cloud);
   const Side side = parseSide(a.side, "--side", false);
   const ProfileFitMethod method = parseMethod(a.method);
   const Profile profile = loadProfile(a.scan);
@@ -84,13 +127,19 @@ const CommandRegistrar kRegistrar{
           "Methods: least-squares (Kasa, the paper's baseline eq. 4), paper (Kasa + Tukey IRLS with\n"
           "the printed weight, eq. 6-8), best (robust: Hyper + biweight geometric IRLS, RANSAC on\n"
           "background-heavy profiles, drifting arc ends trimmed). docs/methods-fit.md has details.\n"
+          "A 3D cloud (a finite point off y = 0, or --sensor cloud) is segmented instead: background\n"
+          "planes and clutter set aside, the sphere of radius R +- 15 % found by RANSAC and fitted by\n"
+          "Tukey IRLS at R (centre and sigma) and with a free radius; --side and --method do not apply.\n"
           "Exit 0 ok, 2 invalid input or no circle (message on stderr).\n"
-          "Example: spherecal fit scans/003.pcd --radius 15 --side -y --json");
+          "Example: spherecal fit scans/003.pcd --radius 15 --side -y --json\n"
+          "         spherecal fit clouds/000.pcd --radius 75 --sensor cloud");
       app.add_option("scan", args->scan, "profile PCD file")->required();
       app.add_option("-r,--radius", args->radius, "sphere radius R (> 0, scan units)")->required();
       app.add_option("--side", args->side, "side of the laser plane holding the centre: +y or -y")
           ->capture_default_str();
       app.add_option("--method", args->method, "least-squares, paper or best")->capture_default_str();
+      app.add_option("--sensor", args->sensor, "profile, cloud, or auto (a cloud has points off y = 0)")
+          ->capture_default_str();
       app.add_flag("--json", args->json, "one JSON object on stdout");
       return [args] { return runFit(*args); };
     }};

@@ -17,6 +17,11 @@
 #include <pcl/impl/pcl_base.hpp>
 #include <pcl/filters/impl/filter_indices.hpp>
 #include <pcl/segmentation/impl/sac_segmentation.hpp>
+#include <pcl/segmentation/impl/extract_clusters.hpp>
+#include <pcl/search/impl/kdtree.hpp>
+#include <pcl/search/impl/search.hpp>
+#include <pcl/search/impl/organized.hpp>
+#include <pcl/kdtree/impl/kdtree_flann.hpp>
 
 #include "spherecal/types.h"
 
@@ -25,3 +30,10 @@
 PCL_INSTANTIATE(PCLBase, SPHERECAL_POINT_TYPES)
 PCL_INSTANTIATE(SACSegmentation, SPHERECAL_POINT_TYPES)
 PCL_INSTANTIATE(FilterIndices, SPHERECAL_POINT_TYPES)
+// fitCloud's clustering (calibration/cloud_fit.h): Euclidean clusters over a k-d tree.
+PCL_INSTANTIATE(EuclideanClusterExtraction, (pcl::PointXYZ))
+PCL_INSTANTIATE(extractEuclideanClusters, (pcl::PointXYZ))
+PCL_INSTANTIATE(Search, (pcl::PointXYZ))
+PCL_INSTANTIATE(KdTree, (pcl::PointXYZ))
+PCL_INSTANTIATE(KdTreeFLANN, (pcl::PointXYZ))
+PCL_INSTANTIATE(OrganizedNeighbor, (pcl::PointXYZ))

@@ -26,6 +26,10 @@ using Measured = ProfileMeasurement;
 /// The scan of sample i: its points, or none and why (a rejected sample, issue 28).
 using ScanSource = std::function<ScanProfile(std::size_t sample_index)>;
 
+/// A centres-only dataset, or one of 3D clouds: each sample is a measured centre stating its
+/// side, with no section (the section band does not apply).
+bool measuresCentres(const Dataset& dataset) { return dataset.centres_only || dataset.sensor == SensorKind::Cloud; }
+
 Measured measure(const DatasetSample& sample, const ScanProfile& scan, double sphere_radius,
                  ProfileFitMethod method, const ProfileFitOptions& base) {
   if (!scan.unusable.empty()) {  // handled as a failed fit
@@ -52,10 +56,12 @@ Measured measureCentre(const DatasetSample& sample) {
   return m;
 }
 
-/// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan.
+/// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan (a
+/// 3D cloud's sphere for `sensor: cloud`).
 Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source,
                        ProfileFitMethod method, const ProfileFitOptions& base) {
   if (dataset.centres_only) return measureCentre(dataset.samples[i]);
+  if (dataset.sensor == SensorKind::Cloud) return measureCloudScan(source(i), dataset.sphere_radius, dataset.samples[i].T_BE);
   return measure(dataset.samples[i], source(i), dataset.sphere_radius, method, base);
 }
 
@@ -130,7 +136,9 @@ SampleResult evaluate(Setup setup, const ScannerTransform& transform, const Eige
 
 /// Profiles from the dataset's PCD files; a valid PCD without a finite point is unusable.
 ScanSource filesOf(const Dataset& dataset) {
-  return [&dataset](std::size_t i) { return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale); };
+  return [&dataset](std::size_t i) {
+    return loadScan(dataset.samples[i].scan_path, dataset.unit_scale, dataset.sensor);
+  };
 }
 
 /// Profiles from a caller's source (an empty cloud is measured as "no finite point").
@@ -232,7 +240,7 @@ std::vector<std::string> likelyCauses(const Dataset& dataset,
             std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt);
   }
   bool fixed_side = false;  // a measured centre's side is the sign of its y, not a setting
-  for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !dataset.centres_only;
+  for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !measuresCentres(dataset);
   if (fixed_side) {
     alt = obs;
     for (HandEyeObservation& o : alt) o.side = kSideAuto;
@@ -295,7 +303,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   // much an equator-near (y ill-determined) or small (short arc) section is worth.
   const SectionBand band = sectionBandOf(dataset);
   // A measured centre has no section: the band does not apply to it.
-  const bool band_drops = options.method == HandEyeMethod::Paper && !dataset.centres_only;
+  const bool band_drops = options.method == HandEyeMethod::Paper && !measuresCentres(dataset);
 
   // The solver sees the calibrate-role samples that gave a centre (paper: in the band).
   AlignedVector<HandEyeObservation> observations;
@@ -310,7 +318,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
       if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
       continue;
     }
-    if (!dataset.centres_only && !inBand(band, measured[i].section_radius)) {
+    if (!measuresCentres(dataset) && !inBand(band, measured[i].section_radius)) {
       out_of_band[i] = 1;
       ++n_out_of_band;
       if (band_drops) continue;

@@ -8,10 +8,14 @@
 
 namespace spherecal {
 
-ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale) {
+namespace {
+
+/// `load`'s cloud, or none and why for a well-formed file without a finite point.
+template <typename Load>
+ScanProfile loadUsable(const std::filesystem::path& path, Load load) {
   ScanProfile scan;
   try {
-    scan.cloud = loadProfile(path, unit_scale).cloud;
+    scan.cloud = load().cloud;
   } catch (const EmptyProfile& e) {
     // The one refusal of a well-formed file (io/profile.h): a rejected sample, not a bad
     // file. Everything else (not a PCD, truncated, no x field) stays an error.
@@ -21,6 +25,55 @@ ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale
     scan.unusable = what.rfind(shown, 0) == 0 ? what.substr(shown.size()) : what;
   }
   return scan;
+}
+
+}  // namespace
+
+ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale) {
+  return loadUsable(path, [&] { return loadProfile(path, unit_scale); });
+}
+
+ScanProfile loadScan(const std::filesystem::path& path, double unit_scale, SensorKind sensor) {
+  if (sensor == SensorKind::Profile) return loadScanProfile(path, unit_scale);
+  return loadUsable(path, [&] { return loadCloud(path, unit_scale); });
+}
+
+bool looksLikeCloud(const Profile& scan) {
+  if (scan.cloud->empty()) return false;
+  const float y0 = (*scan.cloud)[0].y;
+  for (const pcl::PointXYZI& p : *scan.cloud)
+    if (p.y != y0) return true;
+  return false;
+}
+
+ProfileMeasurement measureCloud(const pcl::PointCloud<pcl::PointXYZI>& cloud, const CloudFitOptions& options,
+                                const Eigen::Isometry3d& T_BE) {
+  validateCloudFitOptions(options);
+  ProfileMeasurement m;
+  m.observation.T_BE = T_BE;
+  m.observation.side = Side::Plus;
+  try {
+    m.cloud = fitCloud(cloud, options);
+    const SphereFit& f = m.cloud->fit;
+    m.observation = makeCentreObservation(f.sphere.center, f.covariance.topLeftCorner<3, 3>(), T_BE);
+    m.reason = observationDefect(m.observation);
+    m.ok = m.reason.empty();
+  } catch (const DegenerateData& e) {
+    m.reason = e.what();
+  }
+  return m;
+}
+
+ProfileMeasurement measureCloudScan(const ScanProfile& scan, double sphere_radius, const Eigen::Isometry3d& T_BE) {
+  if (!scan.unusable.empty()) {
+    ProfileMeasurement m;
+    m.observation.T_BE = T_BE;
+    m.reason = scan.unusable;
+    return m;
+  }
+  CloudFitOptions o;
+  o.sphere_radius = sphere_radius;
+  return measureCloud(*scan.cloud, o, T_BE);
 }
 
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,

@@ -49,4 +49,38 @@ std::string fitJson(const ProfileMeasurement& m, const FitJsonContext& ctx, int 
   return j.dump(indent);
 }
 
+std::string cloudFitJson(const ProfileMeasurement& m, const FitJsonContext& ctx, int indent) {
+  SPHERECAL_ASSERT(m.ok && m.cloud);
+  const CloudFitResult& r = *m.cloud;
+  const auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+  const auto sdOf = [](const Eigen::Matrix4d& c) {
+    return Eigen::Vector3d(c.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt());
+  };
+  nlohmann::json j;
+  j["scan"] = ctx.scan.empty() ? nlohmann::json(nullptr) : nlohmann::json(ctx.scan);
+  j["sensor"] = "cloud";
+  j["sphere_radius"] = ctx.sphere_radius;
+  j["points"] = r.points;
+  j["planes"] = r.planes;
+  j["plane_points"] = r.plane_points;
+  j["clusters"] = r.clusters;
+  j["candidates"] = r.candidates;
+  j["inliers"] = r.fit.inliers;
+  j["outliers"] = r.outliers;
+  j["mixed_pixels"] = r.mixed_pixels;
+  j["clutter"] = r.clutter;
+  j["cap_half_angle_deg"] = r.cap_half_angle_deg;
+  j["center_scanner"] = vec(r.fit.sphere.center);
+  j["center_sigma"] = vec(sdOf(r.fit.covariance));
+  j["rms"] = r.fit.rms;
+  j["sigma"] = r.fit.sigma;
+  j["iterations"] = r.fit.iterations;
+  j["converged"] = r.fit.converged;
+  j["free_radius"] = r.free.sphere.r;
+  j["free_radius_sigma"] = std::sqrt(std::max(r.free.covariance(3, 3), 0.0));
+  j["free_center"] = vec(r.free.sphere.center);
+  j["free_center_sigma"] = vec(sdOf(r.free.covariance));
+  return j.dump(indent);
+}
+
 }  // namespace spherecal

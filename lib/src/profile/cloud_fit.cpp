@@ -247,6 +247,13 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
   const std::vector<Eigen::Vector3d> cand_pts = positions(cloud, cand);
   res.free = fitSphere(cand_pts, res.fit.sphere, free_options);
   const double r_free = res.free.sphere.r;
+  const double sd_free = std::sqrt(std::max(res.free.covariance(3, 3), 0.0));
+  // The points must fix a sphere's size to the tolerance (a patch far smaller than the sphere,
+  // e.g. metres read as millimetres, fits any large radius).
+  if (!(sd_free <= o.radius_tolerance * R))
+    throw DegenerateData("the points do not fix a sphere of radius " + messageNumber(R) + ": free radius " +
+                         messageNumber(r_free) + " +- " + messageNumber(sd_free) + " (1 sd) over " +
+                         std::to_string(res.free.inliers) + " points: a patch too small for that sphere (check the units)");
   if (!(std::abs(r_free - R) <= o.radius_tolerance * R))
     throw DegenerateData("no sphere of radius " + messageNumber(R) + " +- " +
                          formatFixed(100 * o.radius_tolerance, 0) + " %: the sphere segmented has radius " +

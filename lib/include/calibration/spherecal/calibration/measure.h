@@ -5,12 +5,16 @@
 /// `calibrate`, `verify` and `fit` do with each profile.
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include "spherecal/calibration/cloud_fit.h"
 #include "spherecal/calibration/profile_fit.h"
+#include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/registration/observation.h"
 
@@ -24,6 +28,9 @@ struct ProfileMeasurement {
   ProfileFitResult fit;            ///< valid when section_radius is finite
   SectionCenter section;           ///< for side +1 (y = +d), valid when ok
   HandEyeObservation observation;  ///< valid when ok
+  /// A 3D cloud's sphere fit (measureCloud), when the scan was one; `fit` and `section` are
+  /// then unused and section_radius is NaN (a cloud has no section).
+  std::optional<CloudFitResult> cloud;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -39,6 +46,27 @@ struct ScanProfile {
 /// loadProfile, except that a readable PCD without a finite point gives an empty cloud and
 /// its reason. \throws IoError / InvalidInput as loadProfile for a file that is not a valid PCD.
 ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale);
+
+/// A dataset's scan as its `sensor` says: loadScanProfile for a profile, else the 3D cloud
+/// (io's loadCloud: y kept), a cloud without a finite point being unusable likewise.
+ScanProfile loadScan(const std::filesystem::path& path, double unit_scale, SensorKind sensor);
+
+/// One 3D cloud of the sphere measured (a `sensor: cloud` dataset's scan, `spherecal fit` on
+/// a cloud): fitCloud at options.sphere_radius, and the centre at the certified radius with
+/// its covariance as the observation at pose `T_BE` (makeCentreObservation: the side is the
+/// centre's). A cloud where no sphere of that radius is found is returned with ok = false and
+/// fitCloud's reason. \throws InvalidInput for bad options.
+ProfileMeasurement measureCloud(const pcl::PointCloud<pcl::PointXYZI>& cloud, const CloudFitOptions& options,
+                                const Eigen::Isometry3d& T_BE = Eigen::Isometry3d::Identity());
+
+/// measureCloud of a dataset's scan with the default CloudFitOptions at `sphere_radius`; an
+/// unusable scan (loadScan) is returned with ok = false and its reason.
+ProfileMeasurement measureCloudScan(const ScanProfile& scan, double sphere_radius, const Eigen::Isometry3d& T_BE);
+
+/// Whether a scan read with its y (loadCloud) is a 3D cloud rather than a laser profile: its
+/// finite points do not all share one y (a profile's y is 0, or a constant such as an encoder
+/// position, and ignored: formats.md). Used by `spherecal fit` when no sensor is given.
+bool looksLikeCloud(const Profile& scan_with_y);
 
 /// Fit `cloud` with `options` (options.sphere_radius > 0 is R), turn the circle into the
 /// sphere centre and the observation with pose `T_BE` and `side` (+1, -1 or kSideAuto).

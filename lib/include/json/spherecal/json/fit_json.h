@@ -28,4 +28,11 @@ struct FitJsonContext {
 /// `indent` < 0: one line. Needs `measurement.ok`. \throws std::logic_error when not ok.
 std::string fitJson(const ProfileMeasurement& measurement, const FitJsonContext& context, int indent = 2);
 
+/// The object of `spherecal fit` on a 3D cloud (measurement.cloud set, measureCloud):
+/// `sensor` "cloud", the centre at the certified radius with its standard deviations, the
+/// free-radius fit, and what the segmentation found (formats.md, "Command-line contract").
+/// `context.method` and `context.side` are not used. Needs `measurement.ok` and a cloud.
+/// \throws std::logic_error otherwise.
+std::string cloudFitJson(const ProfileMeasurement& measurement, const FitJsonContext& context, int indent = 2);
+
 }  // namespace spherecal

@@ -84,8 +84,9 @@ struct CloudFitResult {
 
 /// Segment and fit the sphere of radius options.sphere_radius in `cloud` (NaN points skipped).
 /// \throws DegenerateData with the reason when no sphere of the certified radius is found
-/// (too few points, no cluster holding one, a free radius outside the tolerance, a singular
-/// fit); InvalidInput for bad options.
+/// (too few points, no cluster holding one, a free radius outside the tolerance or not fixed
+/// to it by the points (1 sd above radius_tolerance R), a singular fit); InvalidInput for bad
+/// options.
 template <typename PointT>
 CloudFitResult fitCloud(const pcl::PointCloud<PointT>& cloud, const CloudFitOptions& options);
 
