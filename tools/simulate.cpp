@@ -138,7 +138,7 @@ const CommandRegistrar kRegistrar{
       app.add_option("--receiver", args->receiver,
                      "receiver (camera) at (0, Y, Z) in the physical scanner frame, mm, as Y,Z (preset: "
                      "30,0); a point is seen only where the sphere faces it (e.g. -70,0: the triangulation "
-                     "shadow of issue 28)")
+                     "shadow)")
           ->expected(2)
           ->delimiter(',');
       app.add_flag("--centres", args->centres,

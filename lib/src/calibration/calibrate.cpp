@@ -23,7 +23,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using Measured = ProfileMeasurement;
 
-/// The scan of sample i: its points, or none and why (a rejected sample, issue 28).
+/// The scan of sample i: its points, or none and why (a rejected sample).
 using ScanSource = std::function<ScanProfile(std::size_t sample_index)>;
 
 /// A centres-only dataset, or one of 3D clouds: each sample is a measured centre stating its
@@ -335,7 +335,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
                               ? " inside the " + band_text + " (method paper uses only those; manifest key section_band)"
                               : std::string()) +
                          (first_failure.empty() ? "" : " (first: " + first_failure + ")"));
-  // Redundancy (issue 23): the paper's affine solve is refused unless its equations number
+  // Redundancy: the paper's affine solve is refused unless its equations number
   // at least twice its unknowns (3 m >= 2 k: as many residual degrees of freedom as
   // unknowns, so that the fit has something to be checked against). With the sphere centre
   // estimated k = 15 (m >= 10), given k = 12 (m >= 8). Below that it returned errors of
@@ -557,7 +557,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
 
-  // Plausibility (issue 23): residuals that no robot within max_robot_sigma explains mean
+  // Plausibility: residuals that no robot within max_robot_sigma explains mean
   // the inputs disagree (pairing, convention, side, units, radius), not a noisy cell.
   AlignedVector<HandEyeObservation> tested = observations;
   if (models.sphere_radius_effective)

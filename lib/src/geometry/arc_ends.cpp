@@ -31,7 +31,7 @@ double pseudoAngle(double x, double y) {
   return y < 0 ? -t : t;
 }  // biweight, Gaussian efficiency ~0.9 (bench: fit.md)
 
-/// Real profiles' residuals are not white (issue 10: on the labelled real set neighbouring
+/// Real profiles' residuals are not white (on the labelled real set neighbouring
 /// residuals correlate at ~0.75 along the arc, 0.19 still at lag 5, about what AR(1) with
 /// rho = 0.75 gives), and a test that takes them as independent overstates its evidence:
 /// with AR(1) residuals the variance of a mean of m of them is (1 + rho) / (1 - rho)
@@ -67,7 +67,7 @@ double lagCorrelation(const double* d, std::size_t n) {
 
 /// sqrt((1 + rho) / (1 - rho)) with rho = lagCorrelation(d, n): the end tests' widening.
 /// Measured (bench/results/realdata.md): with it, Best given the sphere-labelled real arcs
-/// alone cuts 0.0-0.1 % of them (was 66.6 % on the train split).
+/// alone cuts 0.0-0.1 % of them (66.6 % of the train split without it).
 double correlationFactor(const double* d, std::size_t n) {
   const double rho = lagCorrelation(d, n);
   return std::sqrt((1.0 + rho) / (1.0 - rho));

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Honest standard deviations of a hand-eye solve (issue 10, part 4).
+// Honest standard deviations of a hand-eye solve.
 //
 // s^2 (J^T J)^-1 treats the residuals' excess over the noise model as white noise. A robot's
 // uncalibrated kinematics is not white: its position error is a smooth function of the pose,
@@ -22,7 +22,7 @@
 // which carries the absorbed part (constant, linear) at the size the visible part implies.
 // When the fit finds no smooth part (sigma_e^2 <= 0), s^2 (J^T J)^-1 as before.
 // A second smooth component, the head's error over its field of view (a kernel over the
-// measured centres in the scanner frame), is fitted beside it (issue 23); all scales >= 0.
+// measured centres in the scanner frame), is fitted beside it; all scales >= 0.
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>

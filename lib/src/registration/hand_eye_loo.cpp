@@ -20,7 +20,7 @@ std::atomic<unsigned> g_fold_threads{1};
 void setFoldThreads(unsigned threads) { g_fold_threads = threads ? threads : 1; }
 unsigned foldThreads() { return g_fold_threads; }
 
-/// Leave-one-out as a user would measure it (issue 10): every observation is held out in
+/// Leave-one-out as a user would measure it: every observation is held out in
 /// turn, the ones the full solve rejected included, and the whole solve (start, robust
 /// weights, gate or eq. 11-13 reweighting, automatic sides, sphere centre) runs on the
 /// others. Each fold is a cold solve, so the figure is exactly that of re-running the

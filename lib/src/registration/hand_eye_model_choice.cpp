@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The choice among the hand-eye models (issue 10): each model's honest leave-one-out on the
+// The choice among the hand-eye models: each model's honest leave-one-out on the
 // dataset itself (the one fold runner, hand_eye_loo.cpp), and the over-fitting guard. The
 // models: hand_eye_models.cpp.
 #include <algorithm>
@@ -135,7 +135,7 @@ std::size_t guardedChoice(const std::vector<HandEyeModel>& models, const std::ve
 
 HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>& given_obs,
                                         const HandEyeOptions& given, const HandEyeModelOptions& mopt) {
-  // The noise model once, from the rigid solve (issue 23); every model and fold uses it.
+  // The noise model once, from the rigid solve; every model and fold uses it.
   const detail::Prepared pr = detail::prepare(given_obs, given);
   const HandEyeOptions& options = pr.options;
   const AlignedVector<HandEyeObservation>& obs = pr.obs;

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Hand-eye models beyond the rigid solve (issue 10, part 3), and their choice by honest
+// Hand-eye models beyond the rigid solve, and their choice by honest
 // leave-one-out.
 //
 // The rigid family shares the rigid solver's noise model and whitening (hand_eye.cpp): with

@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Nuisance parameters of the solve estimated from the dataset (issue 23): the robot's position
+// Nuisance parameters of the solve estimated from the dataset: the robot's position
 // noise and the circle fits' covariance scale as variance components, and the plausibility
 // test of a finished solution.
 //
 // Noise model: cov(e_i) = kappa^2 C_i + sigma_r^2 I in the scanner frame, C_i from the circle
 // fit (Liu 2021 eq. 3 propagated), sigma_r the robot. Liu 2021 takes the robot as
-// exact; the rigid solve before issue 23 took sigma_r from the user (default 0.05 mm). A robot
+// exact, and a fixed sigma_r from the user (such as 0.05 mm) is a guess about the cell. A robot
 // whose real error is 0.2-0.4 mm then makes the whitening trust the scanner-side y of each
 // sample far too much, and weights the wrong samples down; and real arcs' residuals correlate
 // along the arc, so the fits' white-noise C_i read low. Both components are estimated by

@@ -42,7 +42,7 @@ json profileSpec(const std::vector<ProfileView>& views, std::size_t thumb_points
   for (std::size_t k = 0; k < views.size(); ++k) {
     const ProfileView& v = views[k];
     if (v.fitted && first_fitted < 0) first_fitted = static_cast<int>(k);
-    // A scan without a finite point (a rejected sample, issue 28) draws an empty panel.
+    // A scan without a finite point (a rejected sample) draws an empty panel.
     float x_lo = v.x.empty() ? 0.0f : v.x.front(), x_hi = x_lo, z_lo = v.z.empty() ? 0.0f : v.z.front(), z_hi = z_lo;
     for (std::size_t i = 0; i < v.x.size(); ++i) {
       x_lo = std::min(x_lo, v.x[i]), x_hi = std::max(x_hi, v.x[i]);

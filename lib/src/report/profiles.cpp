@@ -47,8 +47,7 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
       v.rms = fit.fit.rms;
       v.used_points = fit.used_points;
       v.inliers = fit.fit.inliers;
-      // Exact classes from the fit's cloud indices (before issue 11 they were guessed from
-      // an angular window holding used_points points).
+      // Exact classes from the fit's cloud indices, not guessed from an angular window.
       v.cls.assign(v.points, PointClass::Trimmed);
       for (const pcl::index_t i : fit.kept) v.cls[static_cast<std::size_t>(i)] = PointClass::Outlier;
       for (const pcl::index_t i : fit.inliers) v.cls[static_cast<std::size_t>(i)] = PointClass::Inlier;

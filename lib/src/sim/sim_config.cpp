@@ -153,7 +153,7 @@ SimConfig paperCell() {
   return c;
 }
 
-// The issue-23 presets: cells described in words (issue 23), not fitted to any data we have.
+// The presets from descriptions: cells described in words, not fitted to any data we have.
 // Each value's source is in docs/simulator.md ("Presets from descriptions").
 //
 // small-ball: eye-in-hand line-laser scans of a sphere of R 12.7 mm (a 1-inch ball), 300-460

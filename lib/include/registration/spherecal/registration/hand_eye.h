@@ -115,7 +115,7 @@ struct RobotNoiseEstimate {
   AlignedVector<Eigen::Vector3d> lever_mm;
 };
 
-/// Is a solution explained by plausible noise? (testPlausibility, issue 23.)
+/// Is a solution explained by plausible noise? (testPlausibility.)
 struct PlausibilityTest {
   double bound_mm = 0;  ///< robot error sd allowed (HandEyeOptions::max_robot_sigma)
   double chi2 = 0;      ///< sum of e_i' (C_i + bound^2 I)^-1 e_i over the used samples

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-/// \file Hand-eye models beyond the rigid solve, compared by honest leave-one-out (issue 10).
+/// \file Hand-eye models beyond the rigid solve, compared by honest leave-one-out.
 ///
 /// | model          | unknowns beyond (R, t[, p])            | paper                       |
 /// |----------------|----------------------------------------|-----------------------------|
