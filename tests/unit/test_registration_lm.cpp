@@ -222,7 +222,9 @@ TEST_P(HandEyeLm, RefineLowersTheCostFromAPerturbedStart) {
   // optimum is 3 n - k; the start is ~1 mm off, i.e. far above it.
   EXPECT_LT(after, before);
   EXPECT_LT(after, 5.0 * (3 * c.pb.n));
-  if (!c.pb.estimate_p) EXPECT_EQ(y.p, c.x.p);  // a given centre stays where it is
+  if (!c.pb.estimate_p) {
+    EXPECT_EQ(y.p, c.x.p);  // a given centre stays where it is
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryConfiguration, HandEyeLm,
