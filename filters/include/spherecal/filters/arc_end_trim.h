@@ -8,7 +8,7 @@
 
 namespace spherecal {
 
-/// Which arc-end test ArcEndTrim runs (docs/methods-fit.md, "Arc ends").
+/// Which arc-end test ArcEndTrim runs (docs/methods-fit.md, "Where an arc's ends are").
 enum class ArcEndTest {
   /// One-sided end ramp by a matched filter (template (1 - s/L)^2 against the circle's
   /// linearized model); trims the stronger end only, one end per call (refit and call again).
