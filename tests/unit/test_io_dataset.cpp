@@ -252,6 +252,22 @@ TEST(LoadDatasetErrors, PosesFileNameWithNewlinesStaysOneLine) {
   }
 }
 
+TEST(LoadDatasetErrors, PosesFileNameTooLongIsSaidShortly) {
+  // fuzz_manifest: a 100,000-character poses.file gave a 2 kB "not found" message quoting it.
+  TempDir dir;
+  const std::string name(100000, 'a');
+  const fs::path m = dir.write("dataset.yaml", replaced(kDatasetManifest, "  file: poses.csv", "  file: " + name));
+  try {
+    loadDataset(m);
+    FAIL() << "no throw";
+  } catch (const InvalidInput& e) {
+    const std::string what = e.what();
+    EXPECT_THAT(what, HasSubstr("dataset.yaml: poses.file: file name too long ('aaaa"));
+    EXPECT_THAT(what, HasSubstr("... (100000 characters)')"));
+    EXPECT_LT(what.size(), 80u + 2 * m.string().size() + 80u) << what.size();
+  }
+}
+
 TEST(LoadDatasetErrors, NotAMap) {
   expectManifestError("- 1\n- 2\n", {"dataset.yaml", "map"});
   expectManifestError("", {"dataset.yaml", "map"});

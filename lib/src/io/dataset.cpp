@@ -242,8 +242,21 @@ Eigen::Matrix3d centreCovariance(const std::function<double(const std::string&)>
   return c;
 }
 
+/// `name` cut to its first 80 characters for a message ("..." and the full length after it).
+std::string shortName(const std::string& name) {
+  constexpr std::size_t kShown = 80;
+  if (name.size() <= kShown) return name;
+  return name.substr(0, kShown) + "... (" + std::to_string(name.size()) + " characters)";
+}
+
 void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& shown_manifest,
                const std::string& poses_file) {
+  // POSIX limits: NAME_MAX 255 bytes per component, PATH_MAX 4096 for the whole path. Beyond
+  // them no file can exist, and quoting the name whole would bury the reason.
+  bool too_long = poses_file.size() >= 4096;
+  for (const fs::path& part : fs::path(poses_file)) too_long = too_long || part.native().size() > 255;
+  if (too_long)
+    throw InvalidInput(shown_manifest + ": poses.file: file name too long ('" + shortName(poses_file) + "')");
   ds.poses_path = manifest_dir / poses_file;
   const std::string shown = ds.poses_path.string();
   std::error_code ec;
