@@ -22,7 +22,6 @@
 #include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace {

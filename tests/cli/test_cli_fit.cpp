@@ -8,7 +8,6 @@
 #include <nlohmann/json.hpp>
 #include <pcl/io/pcd_io.h>
 
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 #include "support/run_cli.h"
 

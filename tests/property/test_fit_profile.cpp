@@ -15,7 +15,6 @@
 #include "spherecal/error.h"
 #include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 #include "support/fit_points.h"
 

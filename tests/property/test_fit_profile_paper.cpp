@@ -12,7 +12,6 @@
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/section.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 #include "support/fit_points.h"
 

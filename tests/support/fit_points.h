@@ -6,7 +6,6 @@
 #include <Eigen/Core>
 
 #include "spherecal/calibration/profile_fit.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal::test {

@@ -12,7 +12,6 @@
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {

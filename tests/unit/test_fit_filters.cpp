@@ -10,7 +10,6 @@
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_trim.h"
 #include "spherecal/filters/radius_band.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {

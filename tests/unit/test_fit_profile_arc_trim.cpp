@@ -11,7 +11,6 @@
 
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {

@@ -10,7 +10,6 @@
 #include "spherecal/calibration/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/arc_ends.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {

@@ -12,7 +12,6 @@
 #include <pcl/sample_consensus/ransac.h>
 
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {

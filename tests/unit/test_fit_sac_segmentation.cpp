@@ -19,7 +19,6 @@
 #include <pcl/sample_consensus/rransac.h>
 
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
-#define SPHERECAL_ARC_SYNTH_PCL
 #include "support/arc_synth.h"
 
 namespace spherecal {
