@@ -17,8 +17,8 @@
 #include <pcl/sample_consensus/ransac.h>
 #include <pcl/sample_consensus/sac_model_circle.h>
 
-#include "spherecal/calibration/profile_fit.h"
-#include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
+#include "spherecal/profile/profile_fit.h"
+#include "spherecal/profile/impl/profile_fit.hpp"  // detail::bestDecisionOptions
 #include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"

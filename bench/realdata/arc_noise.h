@@ -17,7 +17,7 @@
 
 #include "plain_fit.h"
 #include "residual_stats.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/circle_fit.h"
 #include "spherecal/sim/simulator.h"

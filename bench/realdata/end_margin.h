@@ -12,7 +12,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/geometry/circle_fit.h"
 
 namespace spherecal::bench {

@@ -32,7 +32,7 @@
 #include "end_margin.h"
 #include "plain_fit.h"
 #include "residual_stats.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/cell_io/import.h"
 #include "spherecal/cell_io/profile_text.h"

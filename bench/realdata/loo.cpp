@@ -22,7 +22,7 @@
 #include "end_margin.h"
 #include "plain_fit.h"
 #include "spherecal/calibration/calibrate.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"

@@ -33,7 +33,7 @@
 #include "arc_noise.h"
 #include "plain_fit.h"
 #include "residual_stats.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/circle_fit.h"
 #include "spherecal/io/dataset.h"

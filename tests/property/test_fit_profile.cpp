@@ -10,8 +10,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "spherecal/calibration/profile_fit.h"
-#include "spherecal/calibration/impl/profile_fit.hpp"  // detail::bestDecisionOptions
+#include "spherecal/profile/profile_fit.h"
+#include "spherecal/profile/impl/profile_fit.hpp"  // detail::bestDecisionOptions
 #include "spherecal/error.h"
 #include "spherecal/geometry/arc_ends.h"
 #include "spherecal/geometry/section.h"

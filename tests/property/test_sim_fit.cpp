@@ -8,7 +8,7 @@
 #include <string>
 #include <utility>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/sim/simulator.h"
 

@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "support/arc_synth.h"
 
 namespace spherecal::test {

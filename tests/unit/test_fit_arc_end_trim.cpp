@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
 #include "support/arc_synth.h"

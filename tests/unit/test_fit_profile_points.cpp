@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/arc_ends.h"
 #include "support/arc_synth.h"

@@ -10,7 +10,7 @@
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/ransac.h>
 
-#include "spherecal/calibration/cloud_fit.h"
+#include "spherecal/profile/cloud_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/sphere_fit.h"
 #include "spherecal/sample_consensus/sac_model_tukey_sphere.h"

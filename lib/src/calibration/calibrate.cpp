@@ -9,7 +9,7 @@
 #include <limits>
 
 #include "spherecal/calibration/measure.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/radius_band.h"
 #include "spherecal/geometry/section.h"

@@ -2,7 +2,7 @@
 // The cloud's sphere fit (calibration/cloud_fit.h): background planes, clusters, RANSAC with
 // the Tukey sphere model, the IRLS at the certified radius and with a free radius, and the
 // classification of the points that are not on the sphere.
-#include "spherecal/calibration/cloud_fit.h"
+#include "spherecal/profile/cloud_fit.h"
 
 #include <algorithm>
 #include <cmath>
@@ -21,7 +21,7 @@
 #include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
-#include "spherecal/calibration/impl/cloud_fit.hpp"
+#include "spherecal/profile/impl/cloud_fit.hpp"
 #include "spherecal/error.h"
 #include "spherecal/geometry/so3.h"
 #include "spherecal/sample_consensus/sac_model_tukey_sphere.h"

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/types.h"
-#include "spherecal/calibration/impl/profile_fit.hpp"
+#include "spherecal/profile/impl/profile_fit.hpp"
 #include "spherecal/geometry/arc_ends.h"
 
 namespace spherecal {

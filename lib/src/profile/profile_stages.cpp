@@ -15,8 +15,8 @@
 #include <pcl/PointIndices.h>
 #include <pcl/point_types.h>
 
-#include "spherecal/calibration/impl/profile_fit.hpp"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/impl/profile_fit.hpp"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/arc_ends.h"
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"

@@ -3,7 +3,7 @@
 // by the indices fitProfile returns (kept, inliers).
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/calibration/measure.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/report/report.h"

@@ -16,7 +16,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/registration/hand_eye.h"

@@ -11,8 +11,8 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include "spherecal/calibration/cloud_fit.h"
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/cloud_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/geometry/section.h"

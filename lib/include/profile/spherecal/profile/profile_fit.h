@@ -121,5 +121,5 @@ ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitO
 }  // namespace spherecal
 
 #ifdef PCL_NO_PRECOMPILE
-#include "spherecal/calibration/impl/profile_fit.hpp"
+#include "spherecal/profile/impl/profile_fit.hpp"
 #endif

@@ -93,5 +93,5 @@ CloudFitResult fitCloud(const pcl::PointCloud<PointT>& cloud, const CloudFitOpti
 }  // namespace spherecal
 
 #ifdef PCL_NO_PRECOMPILE
-#include "spherecal/calibration/impl/cloud_fit.hpp"
+#include "spherecal/profile/impl/cloud_fit.hpp"
 #endif

@@ -4,7 +4,7 @@
 
 #include <pcl/memory.h>
 
-#include "spherecal/calibration/cloud_fit.h"
+#include "spherecal/profile/cloud_fit.h"
 
 namespace spherecal {
 namespace detail {

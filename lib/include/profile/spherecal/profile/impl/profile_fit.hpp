@@ -7,7 +7,7 @@
 #include <vector>
 
 
-#include "spherecal/calibration/profile_fit.h"
+#include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 
 namespace spherecal {
