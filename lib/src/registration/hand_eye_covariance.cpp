@@ -29,6 +29,7 @@
 #include <cmath>
 
 #include "hand_eye_math.h"
+#include "spherecal/registration/detail/kernel_sandwich.h"
 
 namespace spherecal::detail {
 
@@ -115,18 +116,72 @@ Eigen::Vector3d bowSensitivity(const Eigen::Vector3d& c, double r, const Eigen::
 
 }  // namespace
 
+// (D K)'s entries have one non-zero term, D_i(a, c) k_ij; entry (3i+a, 3j+b) of X sums
+// three, x_c = D_i(a, c) k_ij D_j(b, c), in the order Eigen 3.4's GEMM kernel does with SSE2
+// (2 doubles a packet, 4 x 4 register blocks, no FMA, the depth in one panel): in order from
+// zero, except the 2 rows of its one-packet block (rows 4 floor(3m/4) and the next, when 3m mod
+// 4 >= 2) in the columns of its 4-column panels, which add the even and the odd depth indices
+// below the 8-peeled depth apart, then the two, then the rest. Any other configuration (kernel,
+// blocking from the cache sizes) takes the dense products themselves; the unit test compares
+// both on random blocks. Entries that are exactly zero may differ in sign only.
+Eigen::MatrixXd kernelSandwich(const AlignedVector<Eigen::Matrix3d>& D, const Eigen::MatrixXd& k) {
+  const Eigen::Index m = k.rows(), n = 3 * m;
+  using Traits = Eigen::internal::gebp_traits<double, double>;
+  Eigen::Index kc = n, mc = n, nc = n;
+  Eigen::internal::computeProductBlockingSizes<double, double, 1>(kc, mc, nc, Eigen::Index(1));
+  const bool emulated = Eigen::internal::packet_traits<double>::size == 2 && Traits::mr == 4 && Traits::nr == 4 &&
+                        kc >= n && (mc >= n || mc % 4 == 0) && (nc >= n || nc % 4 == 0);
+#ifdef EIGEN_VECTORIZE_FMA
+  constexpr bool kFma = true;
+#else
+  constexpr bool kFma = false;
+#endif
+  if (!emulated || kFma) {
+    Eigen::MatrixXd Dm = Eigen::MatrixXd::Zero(n, n), K(n, n);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      Dm.block<3, 3>(3 * i, 3 * i) = D[static_cast<std::size_t>(i)];
+      for (Eigen::Index j = 0; j < m; ++j) K.block<3, 3>(3 * i, 3 * j) = k(i, j) * Eigen::Matrix3d::Identity();
+    }
+    return Dm * K * Dm.transpose();
+  }
+  const Eigen::Index split_row = n / 4 * 4, split_col = n / 4 * 4, peeled = n & ~Eigen::Index(7);
+  const bool split = n - split_row >= 2;
+  Eigen::MatrixXd X(n, n);
+  for (Eigen::Index j = 0; j < m; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const Eigen::Matrix3d& Di = D[static_cast<std::size_t>(i)];
+      const Eigen::Matrix3d& Dj = D[static_cast<std::size_t>(j)];
+      const double kij = k(i, j);
+      for (int b = 0; b < 3; ++b)
+        for (int a = 0; a < 3; ++a) {
+          const Eigen::Index row = 3 * i + a, col = 3 * j + b;
+          double x[3];
+          for (int c = 0; c < 3; ++c) x[c] = (Di(a, c) * kij) * Dj(b, c);
+          double acc = 0.0;
+          int c = 0;
+          if (split && row >= split_row && row < split_row + 2 && col < split_col) {
+            double even = 0.0, odd = 0.0;
+            for (; c < 3 && 3 * j + c < peeled; ++c) ((3 * j + c) % 2 ? odd : even) += x[c];
+            acc = even + odd;
+          }
+          for (; c < 3; ++c) acc += x[c];
+          X(row, col) = acc;
+        }
+    }
+  return X;
+}
+
 Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
   const std::size_t m = in.J.size();
   const Eigen::Index k = m ? in.J[0].cols() : 0;
   const Eigen::Index rows = static_cast<Eigen::Index>(3 * m);
   if (excess_out) *excess_out = 0;
-  Eigen::MatrixXd J(rows, k), G = Eigen::MatrixXd::Zero(rows, rows);
+  Eigen::MatrixXd J(rows, k);
   Eigen::VectorXd r(rows);
   for (std::size_t i = 0; i < m; ++i) {
     const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
     J.middleRows(o, 3) = in.J[i];
     r.segment<3>(o) = in.r[i];
-    G.block<3, 3>(o, o) = in.G[i];
   }
   const Eigen::MatrixXd H = J.transpose() * J;
   const Eigen::MatrixXd Hinv = H.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
@@ -151,12 +206,8 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
     }
   constexpr double kConstantShare = 1.5;
   const double constant = kConstantShare * V.diagonal().mean();
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(rows, rows);
-  for (std::size_t i = 0; i < m; ++i)
-    for (std::size_t j = 0; j < m; ++j)
-      K.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * j)) =
-          (constant + V(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))) * Eigen::Matrix3d::Identity();
-  const Eigen::MatrixXd GKG = G * K * G.transpose();
+  // G K G^T with G = diag(G_i) and K = (constant + V) (x) I_3.
+  const Eigen::MatrixXd GKG = kernelSandwich(in.G, (constant + V.array()).matrix());
   // The head's own smooth error over its field of view (linearity along z and x, the laser
   // line's bow): an error of the measured centre that is a smooth function of where the
   // centre lies in the scanner frame, whatever the pose. Same polynomial kernel over the
@@ -176,16 +227,13 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
     std::vector<Eigen::Vector3d> uc(m);
     for (std::size_t i = 0; i < m; ++i)
       for (int a = 0; a < 3; ++a) uc[i](a) = rms(a) > 0 ? (in.c[i](a) - mean_c(a)) / rms(a) : 0.0;
-    Eigen::MatrixXd Ws = Eigen::MatrixXd::Zero(rows, rows), Ks = Eigen::MatrixXd::Zero(rows, rows);
-    for (std::size_t i = 0; i < m; ++i) {
-      const Eigen::Index o = static_cast<Eigen::Index>(3 * i);
-      Ws.block<3, 3>(o, o) = in.W[i];
+    Eigen::MatrixXd Kc(m, m);
+    for (std::size_t i = 0; i < m; ++i)
       for (std::size_t j = 0; j < m; ++j) {
         const double a = 1.0 + 0.5 * uc[i].dot(uc[j]);
-        Ks.block<3, 3>(o, static_cast<Eigen::Index>(3 * j)) = (a * a - 1.0) * Eigen::Matrix3d::Identity();
+        Kc(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = a * a - 1.0;
       }
-    }
-    WKW = Ws * Ks * Ws.transpose();
+    WKW = kernelSandwich(in.W, Kc);  // W K_c W^T, W = diag(W_i), K_c (x) I_3
   }
   // The laser line's bow (bowSensitivity): one unknown curvature moves every centre by a known
   // pattern, whose common-mode part the rigid unknowns absorb and whose varying part the
