@@ -187,6 +187,21 @@ TYPED_TEST(TukeySphereModel, RansacThenTukeyOptimizeFindsTheSphereAmongClutter) 
   EXPECT_FLOAT_EQ(refined[3], static_cast<float>(R));
 }
 
+/// fitCloud of `pts` at R, its centre checked against the truth c within 5 sd of the
+/// prediction from the sphere's own points `sphere` (noise sigma along the rays).
+CloudFitResult fitSphereCloudNearTruth(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& sphere,
+                                       const Eigen::Vector3d& c, double R, double sigma) {
+  CloudFitOptions o;
+  o.sphere_radius = R;
+  const CloudFitResult r = fitCloud(*test::toCloud<pcl::PointXYZ>(pts), o);
+  Sphere truth;
+  truth.center = c;
+  truth.r = R;
+  const Eigen::Matrix3d C = predictedCentreCovariance(sphere, truth, sigma);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.fit.sphere.center(j), c(j), 5 * std::sqrt(C(j, j))) << "axis " << j;
+  return r;
+}
+
 TEST(FitCloud, FindsTheSphereBeforeABackgroundPlaneWithClutterAndMixedPixels) {
   const double R = 37.5, sigma = 0.5;
   for (unsigned seed = 1; seed <= 3; ++seed) {
@@ -216,14 +231,7 @@ TEST(FitCloud, FindsTheSphereBeforeABackgroundPlaneWithClutterAndMixedPixels) {
       const double depth_plane = 1000 / ray.z();
       pts.push_back(ray * (rim.norm() + t(rng) * (depth_plane - rim.norm())));
     }
-    CloudFitOptions o;
-    o.sphere_radius = R;
-    const CloudFitResult r = fitCloud(*test::toCloud<pcl::PointXYZ>(pts), o);
-    Sphere truth;
-    truth.center = c;
-    truth.r = R;
-    const Eigen::Matrix3d C = predictedCentreCovariance(sphere, truth, sigma);
-    for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.fit.sphere.center(j), c(j), 5 * std::sqrt(C(j, j))) << "axis " << j;
+    const CloudFitResult r = fitSphereCloudNearTruth(pts, sphere, c, R, sigma);
     EXPECT_EQ(r.planes, 1);
     EXPECT_GT(r.plane_points, plane.size() * 9 / 10);
     EXPECT_GE(r.mixed_pixels, static_cast<std::size_t>(mixed) * 8 / 10);
@@ -232,6 +240,43 @@ TEST(FitCloud, FindsTheSphereBeforeABackgroundPlaneWithClutterAndMixedPixels) {
     EXPECT_NEAR(r.free.sphere.r, R, 5 * std::sqrt(r.free.covariance(3, 3)));
     EXPECT_NEAR(r.cap_half_angle_deg, 75 * 0.95, 5);
     EXPECT_EQ(r.inliers.size(), r.fit.inliers);
+  }
+}
+
+/// A ball whose front a plate slices: the plate's band holds a ring of the ball connected to
+/// the plate, so the plate's removal leaves the ball as two pieces (its tip and its back
+/// part), and a card that a sphere at the radius limit fits as a flat cap holds more RANSAC
+/// inliers than either piece (the geometry of a real RGB-D scene where the ball sits in front
+/// of a marker plate).
+std::vector<Eigen::Vector3d> fitSphereSlicedBallScene(const Eigen::Vector3d& c, double R, double sigma,
+                                                      std::mt19937& rng, std::vector<Eigen::Vector3d>* ball) {
+  *ball = test::sphereCap(c, R, 3000, 75, sigma, rng);
+  std::vector<Eigen::Vector3d> pts = *ball;
+  std::normal_distribution<double> noise(0, sigma);
+  std::uniform_real_distribution<double> u(-5 * R, 5 * R), v(0, 1.5 * R);
+  const double plate = c.z() - 0.7 * R;                             // through the ball's front
+  const double hole = std::sqrt(R * R - 0.49 * R * R) + 0.15 * R;  // a gap below the clusters' link
+  for (int k = 0; k < 13000;) {
+    const Eigen::Vector3d p(c.x() + u(rng), c.y() + u(rng), plate + noise(rng));
+    if (std::hypot(p.x() - c.x(), p.y() - c.y()) < hole) continue;
+    pts.push_back(p), ++k;
+  }
+  for (int k = 0; k < 3000; ++k)
+    pts.push_back(Eigen::Vector3d(c.x() + 2.5 * R + v(rng), c.y() + v(rng), c.z() + 2.5 * R + noise(rng)));
+  return pts;
+}
+
+TEST(FitCloud, ABallSlicedByAPlateIsFoundFromItsPieces) {
+  const double R = 40, sigma = 0.5;
+  for (unsigned seed = 1; seed <= 3; ++seed) {
+    SCOPED_TRACE(seed);
+    std::mt19937 rng(seed);
+    const Eigen::Vector3d c(20, -10, 600);
+    std::vector<Eigen::Vector3d> ball;
+    const std::vector<Eigen::Vector3d> pts = fitSphereSlicedBallScene(c, R, sigma, rng, &ball);
+    const CloudFitResult r = fitSphereCloudNearTruth(pts, ball, c, R, sigma);
+    EXPECT_GE(r.clusters, 3u);  // the ball's two pieces and the card
+    EXPECT_GT(r.fit.inliers, ball.size() * 9 / 10);
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -89,10 +90,18 @@ struct Plane {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
-/// The best RANSAC sphere among the clusters: coefficients and its inlier count.
+/// One cluster's RANSAC sphere: its centre and its inlier count in the subsample.
 struct Candidate {
-  Eigen::VectorXf coefficients;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
   std::size_t inliers = 0;
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// A candidate refined on the whole cloud: the fit at the certified radius and the points
+/// within the band of it that the fit was made on.
+struct Refined {
+  SphereFit fit;
+  pcl::Indices candidates;
 };
 
 std::vector<Eigen::Vector3d> positions(const Cloud& c, const pcl::Indices& idx) {
@@ -196,7 +205,8 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
       remaining->size() >= min_seg ? clustersOf(finite, *remaining, cluster_tolerance, min_seg)
                                    : std::vector<pcl::PointIndices>{};
   // Sphere RANSAC in each cluster (largest first), radius limited to R (1 +- tolerance).
-  Candidate best;
+  pcl::AlignedVector<Candidate> found;
+  std::size_t most = 0;
   for (const pcl::PointIndices& cl : clusters) {
     ++res.clusters;
     auto model = pcl::make_shared<SampleConsensusModelTukeySphere<pcl::PointXYZ>>(finite, cl.indices);
@@ -208,36 +218,58 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     ransac.getModelCoefficients(coeffs);
     pcl::Indices inl;
     ransac.getInliers(inl);
-    if (inl.size() > best.inliers) {
-      best.inliers = inl.size();
-      best.coefficients = coeffs;
-    }
+    most = std::max(most, inl.size());
+    if (inl.size() < min_seg) continue;
+    Candidate c;
+    c.center = Eigen::Vector3d(coeffs[0], coeffs[1], coeffs[2]);
+    c.inliers = inl.size();
+    found.push_back(c);
   }
-  if (best.inliers < min_seg)
+  if (found.empty())
     throw DegenerateData("no sphere of radius " + messageNumber(R) + " +- " +
                          formatFixed(100 * o.radius_tolerance, 0) + " % found: " + std::to_string(res.clusters) +
                          " cluster" + (res.clusters == 1 ? "" : "s") + " searched after " +
                          std::to_string(res.planes) + " background plane" + (res.planes == 1 ? "" : "s") +
-                         ", best " + std::to_string(best.inliers) + " of " + std::to_string(remaining->size()) +
+                         ", best " + std::to_string(most) + " of " + std::to_string(remaining->size()) +
                          " sampled points within " + messageNumber(band) + " of a sphere, need " +
                          std::to_string(min_seg));
 
-  // The IRLS at the certified radius on every point within the band, twice (the second
-  // band about the refined sphere), then the free radius from it on the same candidates.
-  Sphere s;
-  s.center = Eigen::Vector3d(best.coefficients[0], best.coefficients[1], best.coefficients[2]);
-  s.r = R;
+  // Each cluster's sphere only proposes a centre: the IRLS at the certified radius on every
+  // point of the whole cloud within the band, twice (the second band about the refined
+  // sphere), and the candidate whose fit keeps the most inliers is the sphere. The whole
+  // cloud, because a background plane cut at the band may have taken part of the sphere with
+  // it (a plane facing the sensor through the sphere's front), leaving the rest of the sphere
+  // as clusters whose own spheres are wrong.
   SphereFitOptions fixed = o.fit;
   fixed.fixed_radius = R;
-  pcl::Indices cand;
-  for (int round = 0; round < 2; ++round) {
-    cand = withinBand(cloud, s, band);
-    if (cand.size() < o.min_inliers)
-      throw DegenerateData("the sphere found holds " + std::to_string(cand.size()) + " points within " +
-                           messageNumber(band) + " of its surface, need at least " + std::to_string(o.min_inliers));
-    res.fit = fitSphere(positions(cloud, cand), s, fixed);
-    s = res.fit.sphere;
+  const auto refine = [&](const Eigen::Vector3d& start) {
+    Sphere s;
+    s.center = start;
+    s.r = R;
+    Refined out;
+    for (int round = 0; round < 2; ++round) {
+      out.candidates = withinBand(cloud, s, band);
+      if (out.candidates.size() < o.min_inliers)
+        throw DegenerateData("the sphere found holds " + std::to_string(out.candidates.size()) + " points within " +
+                             messageNumber(band) + " of its surface, need at least " + std::to_string(o.min_inliers));
+      out.fit = fitSphere(positions(cloud, out.candidates), s, fixed);
+      s = out.fit.sphere;
+    }
+    return out;
+  };
+  std::optional<Refined> chosen;
+  std::string why;
+  for (const Candidate& c : found) {
+    try {
+      Refined r = refine(c.center);
+      if (!chosen || r.fit.inliers > chosen->fit.inliers) chosen = std::move(r);
+    } catch (const DegenerateData& e) {
+      if (why.empty()) why = e.what();
+    }
   }
+  if (!chosen) throw DegenerateData(why);
+  res.fit = std::move(chosen->fit);
+  const pcl::Indices cand = std::move(chosen->candidates);
   res.candidates = cand.size();
   if (res.fit.inliers < o.min_inliers)
     throw DegenerateData("the sphere's fit kept " + std::to_string(res.fit.inliers) + " inliers, need at least " +
