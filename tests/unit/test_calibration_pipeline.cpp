@@ -82,6 +82,51 @@ TEST(EmbedderPipeline, HandComposedCalibrationEqualsCalibrate) {
   }
 }
 
+/// The dataset's facts reach the fit and the solver from the Dataset: handEyeOptionsFor and
+/// profileFitOptionsFor take setup, sphere centre, radius and the head's bow from it and the
+/// settings from the options, and the embedder's pipeline above is what calibrate() runs.
+TEST(OptionsAndFacts, TheDatasetOwnsTheFactsAndTheOptionsTheSettings) {
+  Dataset ds = loadDataset(kSample);
+  ds.setup = Setup::EyeInHand;
+  ds.sphere_center = Eigen::Vector3d(1, 2, 3);
+  ds.scanner = Dataset::ScannerSpec{};
+  ds.scanner->bow_mm = 0.02;
+  ds.scanner->fov_x_mm = 100;
+  CalibrationOptions o;
+  o.method = HandEyeMethod::Paper;
+  o.leave_one_out = false;
+  o.hand_eye.robot_sigma = 0.25;
+  o.hand_eye.bow_curvature_sd = 1e-7;
+  o.profile_fit.final_tuning = 6;
+  const HandEyeOptions h = handEyeOptionsFor(ds, o);
+  EXPECT_EQ(h.setup, Setup::EyeInHand);
+  EXPECT_EQ(*h.sphere_center, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(h.method, HandEyeMethod::Paper);
+  EXPECT_FALSE(h.leave_one_out);
+  EXPECT_EQ(h.robot_sigma, 0.25);
+  EXPECT_EQ(h.bow_curvature_sd, 0.02 / (50.0 * 50.0));  // the manifest's, larger than the setting
+  const ProfileFitOptions f = profileFitOptionsFor(ds, o);
+  EXPECT_EQ(f.method, ProfileFitMethod::PaperTukey);
+  EXPECT_EQ(f.sphere_radius, ds.sphere_radius);
+  EXPECT_EQ(f.final_tuning, 6);
+  EXPECT_EQ(profileFitOptionsFor(ds, o, HandEyeMethod::Best).method, ProfileFitMethod::Best);
+}
+
+/// A setting that the chosen method's fit refuses is refused once, up front, by the options'
+/// validator (before: it passed there and failed at the first profile).
+TEST(OptionsAndFacts, ASettingTheMethodsFitRefusesIsRefusedBeforeAnyProfile) {
+  CalibrationOptions o;
+  o.profile_fit.arc_trim = ArcTrimOptions{};
+  EXPECT_NO_THROW(validateCalibrationOptions(o));
+  o.method = HandEyeMethod::Paper;
+  try {
+    validateCalibrationOptions(o);
+    FAIL() << "arc_trim with method paper was accepted";
+  } catch (const InvalidOption& e) {
+    EXPECT_EQ(e.field(), "arc_trim");
+  }
+}
+
 TEST(SectionBand, EveryRowCarriesRoverRAndInBandAndTheResultTheBand) {
   const Dataset ds = loadDataset(kSample);
   EXPECT_FALSE(ds.section_band_given);

@@ -30,8 +30,8 @@ using ScanSource = std::function<ScanProfile(std::size_t sample_index)>;
 /// side, with no section (the section band does not apply).
 bool measuresCentres(const Dataset& dataset) { return dataset.centres_only || dataset.sensor == SensorKind::Cloud; }
 
-Measured measure(const DatasetSample& sample, const ScanProfile& scan, double sphere_radius,
-                 ProfileFitMethod method, const ProfileFitOptions& base) {
+/// One sample's scan fitted with `fit` (validated once for the dataset).
+Measured measure(const DatasetSample& sample, const ScanProfile& scan, const ProfileFitOptions& fit) {
   if (!scan.unusable.empty()) {  // handled as a failed fit
     Measured m;
     m.observation.T_BE = sample.T_BE;
@@ -39,10 +39,7 @@ Measured measure(const DatasetSample& sample, const ScanProfile& scan, double sp
     m.reason = scan.unusable;
     return m;
   }
-  ProfileFitOptions fit_options = base;
-  fit_options.method = method;
-  fit_options.sphere_radius = sphere_radius;
-  return measureProfile(*scan.cloud, fit_options, sample.T_BE, sample.side);
+  return detail::measureProfileChecked(*scan.cloud, fit, sample.T_BE, sample.side);
 }
 
 /// A centres-only dataset's row (docs/formats.md, "Measured centres"): the centre as the
@@ -58,11 +55,10 @@ Measured measureCentre(const DatasetSample& sample) {
 
 /// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan (a
 /// 3D cloud's sphere for `sensor: cloud`).
-Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source,
-                       ProfileFitMethod method, const ProfileFitOptions& base) {
+Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source, const ProfileFitOptions& fit) {
   if (dataset.centres_only) return measureCentre(dataset.samples[i]);
   if (dataset.sensor == SensorKind::Cloud) return measureCloudScan(source(i), dataset.sphere_radius, dataset.samples[i].T_BE);
-  return measure(dataset.samples[i], source(i), dataset.sphere_radius, method, base);
+  return measure(dataset.samples[i], source(i), fit);
 }
 
 bool statesCovariance(const Dataset& dataset) {
@@ -280,8 +276,42 @@ ProfileFitMethod profileFitMethodFor(HandEyeMethod method) {
 }
 
 void validateCalibrationOptions(const CalibrationOptions& options) {
-  validateProfileFitOptions(options.profile_fit);
-  validateHandEyeOptions(options.hand_eye);
+  ProfileFitOptions fit;
+  static_cast<ProfileFitSettings&>(fit) = options.profile_fit;
+  fit.method = profileFitMethodFor(options.method);
+  validateProfileFitOptions(fit);
+  validateHandEyeSettings(options.hand_eye);
+}
+
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options,
+                                       HandEyeMethod method) {
+  ProfileFitOptions fit;
+  static_cast<ProfileFitSettings&>(fit) = options.profile_fit;
+  fit.method = profileFitMethodFor(method);
+  fit.sphere_radius = dataset.sphere_radius;
+  return fit;
+}
+
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options) {
+  return profileFitOptionsFor(dataset, options, options.method);
+}
+
+HandEyeOptions handEyeOptionsFor(const Dataset& dataset, const CalibrationOptions& options) {
+  HandEyeOptions solve;
+  static_cast<HandEyeSettings&>(solve) = options.hand_eye;
+  solve.setup = dataset.setup;
+  solve.sphere_center = dataset.sphere_center;
+  solve.method = options.method;
+  solve.leave_one_out = options.leave_one_out;
+  if (dataset.scanner) {
+    const double half = dataset.scanner->fov_x_mm / 2;
+    solve.bow_curvature_sd = std::max(solve.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));
+  }
+  // Centres without a stated covariance: a centre's noise is one isotropic variance,
+  // estimated as the robot's position component (isotropic in the sensor frame is isotropic
+  // in the base frame: the two are one component); no fit covariance is there to scale.
+  if (dataset.centres_only && !statesCovariance(dataset)) solve.estimate_profile_scale = false;
+  return solve;
 }
 
 namespace {
@@ -289,12 +319,13 @@ namespace {
 CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
   validateCalibrationOptions(options);
   const std::size_t n = dataset.samples.size();
-  const ProfileFitMethod fit_method = profileFitMethodFor(options.method);
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
+  validateProfileFitOptions(fit);
 
   std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
-    measured[i] = measureSample(dataset, i, source, fit_method, options.profile_fit);
+    measured[i] = measureSample(dataset, i, source, fit);
   }
 
   // The section band (RadiusBand, Liu 2021 sec. 2.1; manifest section_band): per sample
@@ -358,15 +389,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
                            "in the band (spherecal plan), or use method best, which uses every sample");
   }
 
-  HandEyeOptions solve_options = options.hand_eye;
-  solve_options.setup = dataset.setup;
-  solve_options.method = options.method;
-  solve_options.sphere_center = dataset.sphere_center;
-  solve_options.leave_one_out = options.leave_one_out;
-  if (dataset.scanner) {
-    const double half = dataset.scanner->fov_x_mm / 2;
-    solve_options.bow_curvature_sd = std::max(solve_options.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));
-  }
+  const HandEyeOptions solve_options = handEyeOptionsFor(dataset, options);
   if (dataset.centres_only) {
     // Centres-only (docs/formats.md, "Measured centres"): no section radii, so neither the
     // effective radius (d_i = sqrt(R_eff^2 - r_i^2)) nor an unknown sphere radius exists.
@@ -376,10 +399,6 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
                                                          : std::string("model rigid+radius")) +
                          " needs sections (scans): a measured centre carries no section radius; use model "
                          "rigid, rigid+scale or affine");
-    // Without a stated covariance a centre's noise is one isotropic variance, estimated as the
-    // robot's position component (isotropic in the sensor frame is isotropic in the base
-    // frame: the two are one component); no fit covariance is there to scale.
-    if (!statesCovariance(dataset)) solve_options.estimate_profile_scale = false;
   }
   if (options.method != HandEyeMethod::Best && (options.model || dataset.sphere_radius_estimate))
     throw InvalidInput(dataset.manifest_path.string() + ": " +
@@ -597,11 +616,12 @@ MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& sour
   out.dataset.centres_only = true;
   out.dataset.samples.clear();
   const ScanSource scans = scansOf(source);
-  const ProfileFitMethod method = profileFitMethodFor(options.method);
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
+  validateProfileFitOptions(fit);
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    const Measured m = measure(sample, scans(i), dataset.sphere_radius, method, options.profile_fit);
+    const Measured m = measure(sample, scans(i), fit);
     if (!m.ok || sample.side == kSideAuto) {
       out.rejected.push_back(sample.scan + ": " + (m.ok ? "side auto (a measured centre states its side)" : m.reason));
       continue;
@@ -628,7 +648,8 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   } catch (const InvalidInput&) {
     // A result from another tool: fit profiles with the default (best) method.
   }
-  const ProfileFitMethod fit_method = profileFitMethodFor(method);
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options, method);
+  validateProfileFitOptions(fit);
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
   // rigid+radius: the scanner sees the sphere R_eff - R off its certificate; that offset is
   // the scanner's, so it carries to this dataset's sphere (its estimate, when `estimate`).
@@ -657,7 +678,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    Measured m = measureSample(dataset, i, source, fit_method, options.profile_fit);
+    Measured m = measureSample(dataset, i, source, fit);
     if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
     result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, sample, m));
     markBand(band, result.samples.back(), m.section_radius);

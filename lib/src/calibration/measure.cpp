@@ -78,6 +78,13 @@ ProfileMeasurement measureCloudScan(const ScanProfile& scan, double sphere_radiu
 
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
                                   const Eigen::Isometry3d& T_BE, Side side) {
+  validateProfileFitOptions(options);
+  return detail::measureProfileChecked(cloud, options, T_BE, side);
+}
+
+ProfileMeasurement detail::measureProfileChecked(const pcl::PointCloud<pcl::PointXYZI>& cloud,
+                                                 const ProfileFitOptions& options, const Eigen::Isometry3d& T_BE,
+                                                 Side side) {
   ProfileMeasurement m;
   m.observation.T_BE = T_BE;
   m.observation.side = side;
@@ -91,7 +98,7 @@ ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, 
     return m;
   }
   try {
-    m.fit = fitProfile(cloud, options);
+    m.fit = detail::fitProfilePointsChecked(extractProfilePoints(cloud), options);
     m.section_radius = m.fit.fit.circle.r;
     // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
     m.section = sectionToSphereCenter(m.fit.fit, options.sphere_radius, Side::Plus);

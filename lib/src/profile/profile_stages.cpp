@@ -348,6 +348,10 @@ ProfileFitResult BestFit::run() {
 
 ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitOptions& options) {
   validateProfileFitOptions(options);
+  return detail::fitProfilePointsChecked(points, options);
+}
+
+ProfileFitResult detail::fitProfilePointsChecked(const ProfilePoints& points, const ProfileFitOptions& options) {
   SPHERECAL_ASSERT(points.xz.size() == points.index.size());
   if (points.xz.size() < 3)
     throw DegenerateData("profile fit: " + std::to_string(points.xz.size()) + " finite points, need at least 3");

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The one check of HandEyeOptions (the solvers call it first; calibrate() before any profile).
+// The one check of the solver's settings and options (the solvers call it first; calibrate()
+// checks the settings before any profile).
 #include <cmath>
 #include <string>
 
@@ -9,7 +10,7 @@
 
 namespace spherecal {
 
-void validateHandEyeOptions(const HandEyeOptions& opt) {
+void validateHandEyeSettings(const HandEyeSettings& opt) {
   using detail::fmt;
   if (!std::isfinite(opt.robot_sigma) || opt.robot_sigma < 0)
     throw InvalidOption("robot_sigma",
@@ -23,8 +24,6 @@ void validateHandEyeOptions(const HandEyeOptions& opt) {
   if (!std::isfinite(opt.outlier_gate) || opt.outlier_gate <= 0)
     throw InvalidOption("outlier_gate",
                         "hand-eye options: outlier_gate " + fmt(opt.outlier_gate) + ", expected finite > 0");
-  if (opt.sphere_center && !opt.sphere_center->allFinite())
-    throw InvalidOption("sphere_center", "hand-eye options: sphere_center is not finite");
   if (!std::isfinite(opt.min_rotation_spread_deg) || opt.min_rotation_spread_deg < 0)
     throw InvalidOption("min_rotation_spread_deg",
                         "hand-eye options: min_rotation_spread_deg " + fmt(opt.min_rotation_spread_deg) +
@@ -37,6 +36,12 @@ void validateHandEyeOptions(const HandEyeOptions& opt) {
     throw InvalidOption("max_iterations",
                         "hand-eye options: max_iterations " + std::to_string(opt.max_iterations) +
                             ", expected >= 1");
+}
+
+void validateHandEyeOptions(const HandEyeOptions& opt) {
+  validateHandEyeSettings(opt);
+  if (opt.sphere_center && !opt.sphere_center->allFinite())
+    throw InvalidOption("sphere_center", "hand-eye options: sphere_center is not finite");
 }
 
 }  // namespace spherecal

@@ -16,9 +16,8 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   } catch (const InvalidInput&) {
     // A result from another tool or an older one: show the default fit.
   }
-  ProfileFitOptions options;
-  options.method = profileFitMethodFor(method);
-  options.sphere_radius = dataset.sphere_radius;
+  // The fit calibrate() made with the default settings (a result does not keep them).
+  const ProfileFitOptions options = profileFitOptionsFor(dataset, CalibrationOptions{}, method);
   std::vector<ProfileView> views;
   if (dataset.centres_only) return views;  // measured centres: no scans to redo
   views.reserve(dataset.samples.size());

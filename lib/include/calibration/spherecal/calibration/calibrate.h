@@ -24,6 +24,10 @@
 
 namespace spherecal {
 
+/// What a user chooses for a calibration. The problem's facts (setup, a known sphere centre,
+/// the sphere radius, each sample's side and role) are the Dataset's and are read from it;
+/// none of them is a field here, and calibrate() writes into nothing it is given (it builds
+/// the fit's and the solver's options once: profileFitOptionsFor, handEyeOptionsFor).
 struct CalibrationOptions {
   HandEyeMethod method = HandEyeMethod::Best;
   bool leave_one_out = true;
@@ -31,13 +35,12 @@ struct CalibrationOptions {
   /// (rigid when leave_one_out is off). A manifest with `sphere.radius: estimate` uses
   /// rigid+radius. The paper methods keep the paper's affine and refuse a model.
   std::optional<HandEyeModel> model;
-  /// The profile fit beyond the method's preset (e.g. best's final_tuning). calibrate()
-  /// sets `method` (profileFitMethodFor(method)) and `sphere_radius` (the dataset's R).
-  ProfileFitOptions profile_fit;
-  /// The solver's knobs: robot_sigma, outlier_gate, min_rotation_spread_deg,
-  /// min_spread_ratio, max_iterations, covariance. calibrate() sets `setup` and
-  /// `sphere_center` from the dataset and `method` / `leave_one_out` from the fields above.
-  HandEyeOptions hand_eye;
+  /// The profile fit's settings (e.g. best's final_tuning); the fit's method follows
+  /// `method` (profileFitMethodFor) and its radius is the dataset's.
+  ProfileFitSettings profile_fit;
+  /// The solver's settings: robot_sigma, outlier_gate, min_rotation_spread_deg,
+  /// min_spread_ratio, max_iterations, covariance, ...
+  HandEyeSettings hand_eye;
   /// Called before each profile is processed (index from 0, total, scan name); may be empty.
   std::function<void(std::size_t, std::size_t, const std::string&)> progress;
   /// Refuse a calibration whose residuals no plausible robot error explains
@@ -69,9 +72,23 @@ ProfileFitMethod profileFitMethodFor(HandEyeMethod method);
 using ProfileSource =
     std::function<pcl::PointCloud<pcl::PointXYZI>::ConstPtr(std::size_t sample_index)>;
 
-/// Checks `options` before any profile is read (the profile fit's and the solver's options,
-/// by their own validators). \throws InvalidInput naming the option.
+/// Checks `options` before any profile is read (the profile fit's and the solver's settings,
+/// by their own validators, the fit's for the method's fit). \throws InvalidOption naming the
+/// option. calibrate(), measureCentres() and verifyCalibration() call it once, first.
 void validateCalibrationOptions(const CalibrationOptions& options);
+
+/// The options every profile of `dataset` is fitted with under `options` (and `method`, when
+/// it is not options.method: verify fits as the calibration did): the settings, the
+/// method's fit (profileFitMethodFor) and the dataset's sphere radius.
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options);
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options,
+                                       HandEyeMethod method);
+
+/// The options `dataset` is solved with under `options`: the settings, the dataset's setup
+/// and given sphere centre, the larger of the settings' and the manifest's laser-line bow,
+/// options.method and options.leave_one_out. Measured centres that state no covariance have
+/// no fit covariance to scale, so estimate_profile_scale is off for them.
+HandEyeOptions handEyeOptionsFor(const Dataset& dataset, const CalibrationOptions& options);
 
 /// Calibrate from the dataset's PCD files. A profile that cannot be read throws (IoError /
 /// InvalidInput naming the file); a profile that reads but cannot be fitted, or holds no

@@ -72,9 +72,16 @@ bool looksLikeCloud(const Profile& scan_with_y);
 /// sphere centre and the observation with pose `T_BE` and `side` (+1, -1 or kSideAuto).
 /// A profile that cannot give a centre is returned with ok = false and its reason (an empty
 /// cloud: "no finite point"; fewer than 3 points: "too few points for a circle ...").
-/// \throws InvalidInput for bad options (as fitProfile).
+/// \throws InvalidOption for bad options (validateProfileFitOptions).
 ProfileMeasurement measureProfile(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
                                   const Eigen::Isometry3d& T_BE = Eigen::Isometry3d::Identity(),
                                   Side side = Side::Plus);
+
+namespace detail {
+/// measureProfile for options the caller has validated (validateProfileFitOptions): what
+/// calibrate() runs per profile after checking its options once for the dataset.
+ProfileMeasurement measureProfileChecked(const pcl::PointCloud<pcl::PointXYZI>& cloud, const ProfileFitOptions& options,
+                                         const Eigen::Isometry3d& T_BE, Side side);
+}  // namespace detail
 
 }  // namespace spherecal

@@ -41,9 +41,9 @@ struct ArcTrimOptions {
   Eigen::Vector2d sensor_origin = Eigen::Vector2d::Zero();
 };
 
-struct ProfileFitOptions {
-  ProfileFitMethod method = ProfileFitMethod::Best;
-  double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
+/// The fit's knobs: what a user tunes (CalibrationOptions::profile_fit holds only these; the
+/// method follows the calibration method and the radius is the dataset's fact).
+struct ProfileFitSettings {
   /// Best: tuning constant (tau = tuning x sigma) of the last biweight fit, on the points the
   /// trimming and segmentation kept; the decisions themselves use 4. 5 is measured on real
   /// arcs (profile_fit.cpp, bench/results/realdata.md); 0 keeps the decisions' fit as final.
@@ -55,6 +55,15 @@ struct ProfileFitOptions {
   /// Best only: ArcTrim on the points kept so far, about the first plausible circle, then a
   /// refit; the arc-end tests run after it. Unset: no angular cut.
   std::optional<ArcTrimOptions> arc_trim;
+};
+
+/// One fit's options: the settings, the method and the sphere's radius.
+struct ProfileFitOptions : ProfileFitSettings {
+  ProfileFitOptions() = default;
+  /// `{method, R}`, the settings at their defaults (fitProfile(cloud, {ProfileFitMethod::Best, R})).
+  ProfileFitOptions(ProfileFitMethod fit_method, double radius) : method(fit_method), sphere_radius(radius) {}
+  ProfileFitMethod method = ProfileFitMethod::Best;
+  double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
 };
 
 struct ProfileFitResult {
@@ -89,8 +98,9 @@ template <typename PointT>
 ProfilePoints extractProfilePoints(const pcl::PointCloud<PointT>& cloud);
 
 /// \throws InvalidOption naming the field (sphere_radius < 0, final_tuning not 0 or in
-/// [2, 20], arc_trim out of range or set for a method other than Best).
-/// fitProfile calls it; calibrate() calls it once before the first profile.
+/// [2, 20], arc_trim out of range or set for a method other than Best). fitProfile and
+/// fitProfilePoints call it; calibrate() once, before the first profile, and then fits
+/// through detail::fitProfilePointsChecked.
 void validateProfileFitOptions(const ProfileFitOptions& options);
 
 /// One profile (a pcl::PointCloud in the scanner frame, laser plane y = 0, fitted in XOZ;
@@ -117,6 +127,12 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
 /// (docs/methods-fit.md, "Stages"). Indices in the result are `points.index` entries.
 /// \throws as fitProfile.
 ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitOptions& options);
+
+namespace detail {
+/// fitProfilePoints for options the caller has validated (validateProfileFitOptions): the
+/// per-profile path of calibrate(), which checks its options once for the whole dataset.
+ProfileFitResult fitProfilePointsChecked(const ProfilePoints& points, const ProfileFitOptions& options);
+}  // namespace detail
 
 }  // namespace spherecal
 

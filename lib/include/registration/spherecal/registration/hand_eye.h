@@ -39,11 +39,11 @@ enum class HandEyeMethod {
 HandEyeMethod parseHandEyeMethod(const std::string& name);  ///< throws InvalidInput
 std::string toString(HandEyeMethod method);
 
-struct HandEyeOptions {
-  Setup setup = Setup::EyeToHand;
-  HandEyeMethod method = HandEyeMethod::Best;
-  std::optional<Eigen::Vector3d> sphere_center;  ///< p_E / p_B when known; else estimated
-  bool leave_one_out = true;                     ///< compute the LOO error
+/// The solver's knobs: what a user tunes. The problem's facts (setup, a known sphere centre)
+/// and the choices made per call (method, leave-one-out) are HandEyeOptions' own fields, so
+/// that a front end that holds only settings (CalibrationOptions::hand_eye) has no fact to be
+/// overwritten: calibrate() takes those from the dataset (docs/architecture.md, "Who owns a fact").
+struct HandEyeSettings {
   /// Isotropic robot position noise (standard deviation, same length unit as the
   /// observations; 0.05 = a 0.05 mm class robot). Added to every centre's covariance.
   /// With estimate_robot_sigma (method best) it is only the starting value.
@@ -64,8 +64,8 @@ struct HandEyeOptions {
   /// Standard uncertainty of the laser line's bow curvature kappa (mm^-1; the sheet lies
   /// kappa x^2 out of the plane the head reports): the uncertainty then carries the bias a
   /// bow of that size leaves in the transform, the part the rigid unknowns absorb included,
-  /// which no residual shows. 0: only what the residuals show of a bow. calibrate() sets it
-  /// from the manifest's `scanner: {bow, fov_x}` (bow / (fov_x / 2)^2).
+  /// which no residual shows. 0: only what the residuals show of a bow. calibrate() solves
+  /// with the larger of this and the manifest's `scanner: {bow, fov_x}` (bow / (fov_x / 2)^2).
   double bow_curvature_sd = 0;
   /// Plausibility bound (mm, per axis): the largest robot position error sd a calibration
   /// may need. testPlausibility() refuses residuals that need more (robot_error_bound).
@@ -85,8 +85,19 @@ struct HandEyeOptions {
   bool covariance = true;
 };
 
-/// \throws InvalidInput naming the option (robot_sigma < 0, outlier_gate <= 0, a sphere
-/// centre not finite, ...). solveHandEye and solveHandEyeModels call it.
+/// One solve's options: the settings, the problem's facts and the call's choices.
+struct HandEyeOptions : HandEyeSettings {
+  Setup setup = Setup::EyeToHand;                ///< fact: which frame the sphere is fixed in
+  std::optional<Eigen::Vector3d> sphere_center;  ///< fact: p_E / p_B when known; else estimated
+  HandEyeMethod method = HandEyeMethod::Best;
+  bool leave_one_out = true;  ///< compute the LOO error
+};
+
+/// \throws InvalidOption naming the setting (robot_sigma < 0, outlier_gate <= 0, ...).
+void validateHandEyeSettings(const HandEyeSettings& settings);
+
+/// validateHandEyeSettings, and a given sphere centre finite. solveHandEye and
+/// solveHandEyeModels call it. \throws InvalidOption naming the field.
 void validateHandEyeOptions(const HandEyeOptions& options);
 
 /// The robot position noise the solve used, and how it was found (HandEyeSolution::robot_noise).
