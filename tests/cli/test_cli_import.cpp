@@ -415,6 +415,18 @@ TEST(CliImport, HeaderlessPoseTextInTheConventionsColumnOrder) {
   EXPECT_LE((ds.samples[1].T_BE.linear() - rz90).cwiseAbs().maxCoeff(), 1e-12);  // r is the 6th column
 }
 
+TEST(CliImport, PoseValuesAreWrittenAsTheSourceGaveThem) {
+  // The rotation is not derived again from the matrix: -2.821 stays -2.821 (from the matrix it
+  // reads -2.8209999999999997), and every value reads back to the same double.
+  Small s;
+  s.poses = s.dir.write("poses.txt", "0.1 0 500 -2.821 1.7 33.3\n100 0 500 0 0 90\n200.3 0 500 179.9 -0.01 0\n");
+  const auto run = runCli(s.args("--convention fanuc"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string csv = test::readText(s.dir / "out" / "poses.csv");
+  EXPECT_THAT(csv, HasSubstr("scans/p1.pcd,0.1,0,500,-2.821,1.7,33.3,calibrate\n")) << csv;
+  EXPECT_THAT(csv, HasSubstr("scans/p3.pcd,200.3,0,500,179.9,-0.01,0,calibrate\n")) << csv;
+}
+
 TEST(CliImport, HeaderlessPoseTextOfTheWrongColumnCountIsRefused) {
   Small s;
   s.poses = s.dir.write("poses.txt", "0 0 500 0 0 0\n100 0 500 0 0 0\n200 0 500 0 0\n");

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The text toolkit (spherecal/text.h, spherecal/io/text.h): the exact text every writer relies on.
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -21,18 +23,43 @@ TEST(IoText, MessageNumbersArePrintfs) {
   EXPECT_EQ(formatSignificant(std::numeric_limits<double>::infinity(), 6), "inf");
 }
 
-TEST(IoText, RoundTripIsShortestThatReadsBack) {
-  EXPECT_EQ(formatRoundTrip(0.1), "0.1");
-  EXPECT_EQ(formatRoundTrip(0.1, 15), "0.1");
-  EXPECT_EQ(formatRoundTrip(1.0 / 3.0), "0.3333333333333333");
+TEST(IoText, ShortestReadsBackWithFewestDigits) {
+  EXPECT_EQ(formatShortest(0.1), "0.1");
+  EXPECT_EQ(formatShortest(-2.821), "-2.821");
+  EXPECT_EQ(formatShortest(1.0 / 3.0), "0.3333333333333333");
+  EXPECT_EQ(formatShortest(100000.0), "100000");  // plain where %.17g is plain
+  EXPECT_EQ(formatShortest(0.0001), "0.0001");
+  EXPECT_EQ(formatShortest(1.5e-5), "1.5e-05");
+  EXPECT_EQ(formatShortest(1e17), "1e+17");
+  EXPECT_EQ(formatShortest(0.0), "0");
+  EXPECT_EQ(formatShortest(-0.0), "-0");
+  EXPECT_EQ(formatShortest(std::numeric_limits<double>::lowest()), "-1.7976931348623157e+308");
+  EXPECT_EQ(formatShortest(std::numeric_limits<double>::denorm_min()), "5e-324");
+  EXPECT_EQ(formatShortest(-std::numeric_limits<double>::infinity()), "-inf");
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1e4, 1e4);
   for (int i = 0; i < 1000; ++i) {
     const double v = u(rng);
     SCOPED_TRACE(i);
-    EXPECT_EQ(std::strtod(formatRoundTrip(v).c_str(), nullptr), v);
-    EXPECT_EQ(std::strtod(yamlNumber(v).c_str(), nullptr), v);
+    const std::string text = formatShortest(v);
+    EXPECT_EQ(std::strtod(text.c_str(), nullptr), v);
+    EXPECT_EQ(yamlNumber(v), text);
+    // Fewest digits: correctly rounded to one digit fewer, it reads back to another double.
+    const int digits = static_cast<int>(std::count_if(text.begin(), text.end(), ::isdigit));
+    if (std::abs(v) >= 1 && digits > 1)
+      EXPECT_NE(std::strtod(formatSignificant(v, digits - 1).c_str(), nullptr), v) << text;
   }
+}
+
+TEST(IoText, CsvLinesSplitOnTheDelimiter) {
+  std::vector<std::string> f;
+  ASSERT_TRUE(splitCsvLine(" a , \"b,c\" ,\"say \"\"hi\"\"\",", f));
+  EXPECT_EQ(f, (std::vector<std::string>{"a", "b,c", "say \"hi\"", ""}));
+  ASSERT_TRUE(splitCsvLine("1;\"2;3\";x\r", f, ';'));
+  EXPECT_EQ(f, (std::vector<std::string>{"1", "2;3", "x"}));
+  ASSERT_TRUE(splitCsvLine("\"ab\"c d", f));
+  EXPECT_EQ(f, (std::vector<std::string>{"abcd"}));
+  EXPECT_FALSE(splitCsvLine("a,\"open", f));
 }
 
 TEST(IoText, YamlNumbersAndScalars) {

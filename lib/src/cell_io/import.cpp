@@ -143,7 +143,7 @@ Eigen::Isometry3d givenFrame(const std::vector<double>& v, PoseConvention conven
   t.convention = convention;
   t.rotation.assign(v.begin() + 3, v.end());
   for (double x : v)
-    if (!std::isfinite(x) || std::abs(x) > kMaxAbsLength) throw InvalidInput(what + ": " + formatRoundTrip(x) + " is not a sensible value");
+    if (!std::isfinite(x) || std::abs(x) > kMaxAbsLength) throw InvalidInput(what + ": " + formatShortest(x) + " is not a sensible value");
   try {
     return t.pose();
   } catch (const InvalidInput& e) {
@@ -183,6 +183,7 @@ std::vector<std::string> framesFound(const std::vector<RobotTarget>& targets) {
 
 struct ResolvedFrames {
   Poses poses;  ///< per selected target: what the dataset holds (file units)
+  std::vector<bool> as_written;  ///< per selected target: no frame applied, poses[i] == its pose()
   std::string tool, frame;
   std::vector<std::string> removed;
 };
@@ -287,6 +288,7 @@ ResolvedFrames resolveFrames(const RobotProgram& program, const RobotProgram* co
                                                                             : "the base";
     kept_labels.emplace_back(tool_label + " in " + frame_label, t.name);
     r.poses.push_back(cf.T * t.pose() * ct.T.inverse());
+    r.as_written.push_back(ct.T.matrix() == Eigen::Matrix4d::Identity() && cf.T.matrix() == Eigen::Matrix4d::Identity());
     if (r.poses.size() == 1) {
       r.tool = ct.kept;
       r.frame = cf.kept;
@@ -467,11 +469,11 @@ ImportReport importDataset(const ImportOptions& o) {
       unitScale(o.profile_units.empty() ? o.units : o.profile_units, o.names.profile_units) / unit_scale;
   const bool profiles_only = o.poses.empty();
   if (!profiles_only && (!(o.sphere_radius > 0) || !std::isfinite(o.sphere_radius) || o.sphere_radius > kMaxAbsLength))
-    throw InvalidInput(o.names.radius + ": " + formatRoundTrip(o.sphere_radius) + ", expected a sphere radius > 0");
+    throw InvalidInput(o.names.radius + ": " + formatShortest(o.sphere_radius) + ", expected a sphere radius > 0");
   if (o.sphere_center)
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite((*o.sphere_center)[k]) || std::abs((*o.sphere_center)[k]) > kMaxAbsLength)
-        throw InvalidInput(o.names.center + ": " + formatRoundTrip((*o.sphere_center)[k]) + " is not a sensible coordinate");
+        throw InvalidInput(o.names.center + ": " + formatShortest((*o.sphere_center)[k]) + " is not a sensible coordinate");
   checkOutput(o.output);
 
   // 1. Read and check everything.
@@ -533,6 +535,12 @@ ImportReport importDataset(const ImportOptions& o) {
     }
     s.T_BE = frames.poses[i];
     s.T_BE.translation() *= unit_scale;
+    // The source's own numbers where the pose is theirs and the columns are the same.
+    const RobotTarget& t = targets[paired[i]];
+    if (frames.as_written[i] && t.convention == ds.convention) {
+      s.pose_values = {t.position.x(), t.position.y(), t.position.z()};
+      s.pose_values.insert(s.pose_values.end(), t.rotation.begin(), t.rotation.end());
+    }
     s.side = kSideAuto;
     ds.samples.push_back(s);
   }

@@ -65,7 +65,7 @@ double value(const std::string& token, const std::string& where, const std::stri
     throw InvalidInput(where + field + ": " + quoteInput(t) + " is not " + (not_finite ? "finite" : "a number"));
   }
   if ((field == "x" || field == "y" || field == "z") && std::abs(v) > kMaxAbsLength)
-    throw InvalidInput(where + field + ": " + t + " is absurd (|value| > " + formatRoundTrip(kMaxAbsLength) + ")");
+    throw InvalidInput(where + field + ": " + t + " is absurd (|value| > " + formatShortest(kMaxAbsLength) + ")");
   if (field == "label" && (v != std::floor(v) || std::abs(v) > 1e9))
     throw InvalidInput(where + "label: " + quoteInput(t) + " is not an integer class");
   return v;
@@ -311,7 +311,7 @@ ProfileText columns(const std::string& text, const std::string& shown, const Col
   return p;
 }
 
-std::string nanOr(double v) { return std::isnan(v) ? ".Nan" : formatRoundTrip(v); }
+std::string nanOr(double v) { return std::isnan(v) ? ".Nan" : formatShortest(v); }
 
 }  // namespace
 
@@ -373,7 +373,7 @@ std::string formatColumnsProfile(const ProfileText& p, const std::vector<std::st
       if (c == "x") o << nanOr(p.x[i]);
       else if (c == "y") o << (p.y.empty() ? "0" : nanOr(p.y[i]));
       else if (c == "z") o << nanOr(p.z[i]);
-      else if (c == "intensity") o << (p.intensity.empty() ? "0" : formatRoundTrip(p.intensity[i]));
+      else if (c == "intensity") o << (p.intensity.empty() ? "0" : formatShortest(p.intensity[i]));
       else if (c == "label") o << (p.label.empty() ? 0 : p.label[i]);
       else SPHERECAL_ASSERT(false);
     }

@@ -58,15 +58,15 @@ void checkTarget(const RobotTarget& t, const std::string& where) {
   static const char* kAxes[] = {"x", "y", "z"};
   for (int i = 0; i < 3; ++i)
     if (std::abs(t.position[i]) > kMaxAbsLength)
-      throw InvalidInput(where + t.name + ": " + kAxes[i] + " = " + formatRoundTrip(t.position[i]) +
-                         " is absurd (|value| > " + formatRoundTrip(kMaxAbsLength) + ")");
+      throw InvalidInput(where + t.name + ": " + kAxes[i] + " = " + formatShortest(t.position[i]) +
+                         " is absurd (|value| > " + formatShortest(kMaxAbsLength) + ")");
   if (t.convention != PoseConvention::Quaternion && t.convention != PoseConvention::QuaternionXyzw &&
       t.convention != PoseConvention::Matrix && t.convention != PoseConvention::Ur) {
     const std::vector<std::string> cols = rotationColumns(t.convention);
     for (std::size_t i = 0; i < t.rotation.size(); ++i)
       if (std::abs(t.rotation[i]) > kMaxAbsAngleDeg)
-        throw InvalidInput(where + t.name + ": " + cols[i] + " = " + formatRoundTrip(t.rotation[i]) +
-                           " deg is absurd (|angle| > " + formatRoundTrip(kMaxAbsAngleDeg) + ")");
+        throw InvalidInput(where + t.name + ": " + cols[i] + " = " + formatShortest(t.rotation[i]) +
+                           " deg is absurd (|angle| > " + formatShortest(kMaxAbsAngleDeg) + ")");
   }
   try {
     (void)t.pose();
@@ -277,9 +277,9 @@ std::string formatPoseCsv(const std::vector<RobotTarget>& targets, PoseConventio
   for (const std::string& c : rotationColumns(convention)) o << ',' << c;
   o << '\n';
   for (const RobotTarget& t : targets) {
-    o << csvField(t.name) << ',' << formatRoundTrip(t.position.x()) << ',' << formatRoundTrip(t.position.y()) << ','
-      << formatRoundTrip(t.position.z());
-    for (double v : valuesIn(t, convention)) o << ',' << formatRoundTrip(v);
+    o << csvField(t.name) << ',' << formatShortest(t.position.x()) << ',' << formatShortest(t.position.y()) << ','
+      << formatShortest(t.position.z());
+    for (double v : valuesIn(t, convention)) o << ',' << formatShortest(v);
     o << '\n';
   }
   return o.str();

@@ -13,6 +13,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
+#include "spherecal/io/text.h"
 
 namespace spherecal::cell_io {
 
@@ -133,35 +134,7 @@ bool splitDelimited(const std::string& line, const Delimiter& delimiter,
     for (std::string w; in >> w;) fields.push_back(w);
     return true;
   }
-  std::string field;
-  bool quoted = false, was_quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char ch = line[i];
-    if (quoted) {
-      if (ch == '"') {
-        if (i + 1 < line.size() && line[i + 1] == '"') {
-          field += '"';
-          ++i;
-        } else {
-          quoted = false;
-        }
-      } else {
-        field += ch;
-      }
-    } else if (ch == '"' && trimBlanks(field).empty()) {
-      quoted = was_quoted = true;
-      field.clear();
-    } else if (ch == delimiter.ch) {
-      fields.push_back(was_quoted ? field : trimBlanks(field));
-      field.clear();
-      was_quoted = false;
-    } else if (!was_quoted) {
-      field += ch;
-    }
-  }
-  if (quoted) return false;
-  fields.push_back(was_quoted ? field : trimBlanks(field));
-  return true;
+  return splitCsvLine(line, fields, delimiter.ch);
 }
 
 }  // namespace spherecal::cell_io

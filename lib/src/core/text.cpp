@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "spherecal/text.h"
 
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 
 namespace spherecal {
@@ -25,5 +27,14 @@ std::string formatNumber(double value, const char* format) { return printed(form
 std::string formatFixed(double value, int decimals) { return printed("%.*f", decimals, value); }
 
 std::string formatSignificant(double value, int digits) { return printed("%.*g", digits, value); }
+
+std::string formatShortest(double value) {
+  const double magnitude = std::fabs(value);
+  const bool plain = magnitude == 0 || (magnitude >= 1e-4 && magnitude < 1e17);
+  char buf[64];  // the longest shortest form, "-2.2250738585072014e-308" or 17 digits and a point
+  const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, value,
+                                               plain ? std::chars_format::fixed : std::chars_format::scientific);
+  return std::string(buf, r.ptr);
+}
 
 }  // namespace spherecal

@@ -19,6 +19,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
+#include "spherecal/io/text.h"
 #include "yaml_input.h"
 
 namespace spherecal {
@@ -159,43 +160,6 @@ private:
 };
 
 // --- CSV ------------------------------------------------------------------------------
-
-/// Split one CSV line on commas; fields may be double-quoted ("a,b", "" for a quote).
-/// Returns false on an unterminated quote.
-bool splitCsvLine(const std::string& line, std::vector<std::string>& fields) {
-  fields.clear();
-  std::string field;
-  bool quoted = false, was_quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char ch = line[i];
-    if (quoted) {
-      if (ch == '"') {
-        if (i + 1 < line.size() && line[i + 1] == '"') {
-          field += '"';
-          ++i;
-        } else {
-          quoted = false;
-        }
-      } else {
-        field += ch;
-      }
-    } else if (ch == '"' && trim(field).empty()) {
-      quoted = was_quoted = true;
-      field.clear();
-    } else if (ch == ',') {
-      fields.push_back(was_quoted ? field : trim(field));
-      field.clear();
-      was_quoted = false;
-    } else if (was_quoted) {
-      if (ch != ' ' && ch != '\t' && ch != '\r') field += ch;  // text after a closing quote
-    } else {
-      field += ch;
-    }
-  }
-  if (quoted) return false;
-  fields.push_back(was_quoted ? field : trim(field));
-  return true;
-}
 
 std::string joinColumns(const std::vector<std::string>& columns) {
   std::string s;

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// writeDatasetFiles: a manifest and its poses CSV per formats.md, in any pose convention.
+// writeDatasetFiles: a manifest and its poses CSV per formats.md, in any pose convention;
+// numbers through formatShortest, the manifest through YamlWriter.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 
 namespace spherecal {
 
@@ -24,7 +26,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     throw InvalidInput(where + ": units: unknown unit " + quoteInput(dataset.units) + ", expected mm or m");
   }
   if (!(dataset.sphere_radius > 0))
-    throw InvalidInput(where + ": sphere.radius must be > 0, got " + formatRoundTrip(dataset.sphere_radius));
+    throw InvalidInput(where + ": sphere.radius must be > 0, got " + formatShortest(dataset.sphere_radius));
   if (poses_file_name.empty()) throw InvalidInput(where + ": empty poses file name");
 
   bool any_side = false, all_side = true;
@@ -57,17 +59,26 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   if (side_column) csv << ",side";
   csv << '\n';
   for (const DatasetSample& s : dataset.samples) {
-    const Eigen::Vector3d t = s.T_BE.translation() * to_file;
-    csv << csvField(s.scan) << ',' << formatRoundTrip(t.x()) << ',' << formatRoundTrip(t.y()) << ',' << formatRoundTrip(t.z());
-    for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) csv << ',' << formatRoundTrip(v);
+    std::vector<double> pose = s.pose_values;
+    if (pose.empty()) {
+      const Eigen::Vector3d t = s.T_BE.translation() * to_file;
+      pose = {t.x(), t.y(), t.z()};
+      for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) pose.push_back(v);
+    } else if (pose.size() != 3 + rot_cols.size()) {
+      throw InvalidInput(where + ": " + s.scan + ": " + std::to_string(pose.size()) + " pose values, expected " +
+                         std::to_string(3 + rot_cols.size()) + " (x, y, z and convention " +
+                         toString(dataset.convention) + "'s columns)");
+    }
+    csv << csvField(s.scan);
+    for (double v : pose) csv << ',' << formatShortest(v);
     if (centres) {
       const Eigen::Vector3d c = s.centre * to_file;
-      csv << ',' << formatRoundTrip(c.x()) << ',' << formatRoundTrip(c.y()) << ',' << formatRoundTrip(c.z());
+      csv << ',' << formatShortest(c.x()) << ',' << formatShortest(c.y()) << ',' << formatShortest(c.z());
     }
     if (covariance) {
       const Eigen::Matrix3d& c = s.centre_covariance;
       for (const double v : {c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2)})
-        csv << ',' << formatRoundTrip(v * to_file * to_file);
+        csv << ',' << formatShortest(v * to_file * to_file);
     }
     csv << ',' << toString(s.role);
     if (side_column) csv << ',' << sideToString(s.side);
@@ -76,27 +87,28 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   const std::filesystem::path poses_path = manifest_path.parent_path() / poses_file_name;
   writeFileAtomic(poses_path, csv.str());
 
-  std::ostringstream y;
-  y << "spherecal_dataset: 1\n";
-  y << "setup: " << toString(dataset.setup) << '\n';
-  y << "units: " << dataset.units << '\n';
-  y << "sphere:\n";
-  y << "  radius: " << formatRoundTrip(dataset.sphere_radius * to_file) << '\n';
-  if (dataset.sphere_center) {
-    const Eigen::Vector3d c = *dataset.sphere_center * to_file;
-    y << "  center: " << yamlFlowSequence(c, [](double v) { return formatRoundTrip(v); }) << '\n';
-  }
-  if (!centres) y << "center_side: " << sideToString(dataset.center_side) << '\n';  // a centre's cy is its side
-  if (dataset.sensor != SensorKind::Profile) y << "sensor: " << toString(dataset.sensor) << '\n';
+  YamlWriter y;
+  y.integer("spherecal_dataset", 1);
+  y.text("setup", toString(dataset.setup));
+  y.text("units", dataset.units);
+  y.begin("sphere");
+  y.number("radius", dataset.sphere_radius * to_file);
+  if (dataset.sphere_center) y.value("center", yamlNumbers(Eigen::Vector3d(*dataset.sphere_center * to_file)));
+  y.end();
+  if (!centres) y.text("center_side", sideToString(dataset.center_side));  // a centre's cy is its side
+  if (dataset.sensor != SensorKind::Profile) y.text("sensor", toString(dataset.sensor));
   if (dataset.scanner)
-    y << "scanner: {bow: " << formatRoundTrip(dataset.scanner->bow_mm * to_file)
-      << ", fov_x: " << formatRoundTrip(dataset.scanner->fov_x_mm * to_file) << "}\n";
-  if (dataset.acquired) y << "acquired: " << yamlScalar(*dataset.acquired) << '\n';
-  y << "poses:\n";
-  y << "  file: " << yamlScalar(poses_file_name) << '\n';
-  y << "  convention: " << toString(dataset.convention) << '\n';
-  if (!dataset.pose_tool.empty()) y << "  tool: " << yamlScalar(dataset.pose_tool) << '\n';
-  if (!dataset.pose_frame.empty()) y << "  frame: " << yamlScalar(dataset.pose_frame) << '\n';
+    y.value("scanner", YamlFlowMap()
+                           .number("bow", dataset.scanner->bow_mm * to_file)
+                           .number("fov_x", dataset.scanner->fov_x_mm * to_file)
+                           .str());
+  if (dataset.acquired) y.text("acquired", *dataset.acquired);
+  y.begin("poses");
+  y.text("file", poses_file_name);
+  y.text("convention", toString(dataset.convention));
+  if (!dataset.pose_tool.empty()) y.text("tool", dataset.pose_tool);
+  if (!dataset.pose_frame.empty()) y.text("frame", dataset.pose_frame);
+  y.end();
   writeFileAtomic(manifest_path, y.str());
 }
 

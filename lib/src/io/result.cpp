@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The calibration result YAML (formats.md, "Calibration result"). Written by hand so that
-// the layout follows the spec (block maps, flow lists) and every double round-trips
-// exactly (io/text.h: yamlNumber, the shortest of %.15g..%.17g that reads back to the same
-// value); read with yaml-cpp.
+// The calibration result YAML (formats.md, "Calibration result"). Written through
+// YamlWriter so that the layout follows the spec (block maps, flow lists) and every double
+// round-trips exactly (yamlNumber: the shortest text that reads back to the same value);
+// read with yaml-cpp.
 #include "spherecal/io/result.h"
 
 #include <cctype>
@@ -22,6 +22,7 @@
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 #include "yaml_input.h"
 
 namespace spherecal {
@@ -31,11 +32,8 @@ namespace fs = std::filesystem;
 
 // --- writing ---------------------------------------------------------------------------
 
-std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, yamlNumber); }
-
 std::string stats(const ResidualStats& s) {
-  return "{count: " + std::to_string(s.count) + ", rms: " + yamlNumber(s.rms) + ", mean: " + yamlNumber(s.mean) +
-         ", max: " + yamlNumber(s.max) + "}";
+  return YamlFlowMap().integer("count", s.count).number("rms", s.rms).number("mean", s.mean).number("max", s.max).str();
 }
 
 // --- reading ---------------------------------------------------------------------------
@@ -145,110 +143,115 @@ ScannerTransform::Kind resultTransformKind(const std::string& method, const std:
 }
 
 std::string resultToYaml(const CalibrationResult& r) {
-  std::ostringstream o;
   const Eigen::Matrix4d& matrix = r.transform.matrix();  // the YAML boundary
   const Eigen::Isometry3d rigid = r.transform.rigidPart();
   Eigen::Quaterniond q(rigid.linear());
   q.normalize();
   if (q.w() < 0) q.coeffs() = -q.coeffs();
   const Eigen::Vector3d t = matrix.topRightCorner<3, 1>();
+  const std::string parent = r.setup == Setup::EyeToHand ? "base" : "flange";
+  const auto pair = [](const Eigen::Vector2d& v) { return yamlNumbers({v(0), v(1)}); };
 
-  o << "spherecal_calibration: 1\n";
-  o << "setup: " << toString(r.setup) << "\n";
-  o << "units: " << yamlScalar(r.units) << "\n";
-  o << "transform:                  # scanner frame into " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
-  o << "  parent: " << (r.setup == Setup::EyeToHand ? "base" : "flange") << "\n";
-  o << "  child: scanner\n";
-  o << "  matrix: [";
-  for (int i = 0; i < 4; ++i) {
-    o << (i ? ", " : "") << "[";
-    for (int j = 0; j < 4; ++j) o << (j ? ", " : "") << yamlNumber(matrix(i, j));
-    o << "]";
-  }
-  o << "]\n";
-  o << "  translation: " << vec(t) << "\n";
-  o << "  quaternion: [" << yamlNumber(q.w()) << ", " << yamlNumber(q.x()) << ", " << yamlNumber(q.y()) << ", " << yamlNumber(q.z()) << "]\n";
-  o << "sphere_center: " << vec(r.sphere_center) << "\n";
-  o << "residuals:\n";
-  o << "  calibrate: " << stats(r.calibrate) << "\n";
-  if (r.verify) o << "  verify: " << stats(*r.verify) << "\n";
+  YamlWriter y(28);
+  y.integer("spherecal_calibration", 1);
+  y.text("setup", toString(r.setup));
+  y.text("units", r.units);
+  y.begin("transform", "scanner frame into " + parent);
+  y.text("parent", parent);
+  y.text("child", "scanner");
+  std::vector<std::string> rows;
+  for (int i = 0; i < 4; ++i) rows.push_back(yamlNumbers({matrix(i, 0), matrix(i, 1), matrix(i, 2), matrix(i, 3)}));
+  y.value("matrix", yamlFlowSequence(rows));
+  y.value("translation", yamlNumbers(t));
+  y.value("quaternion", yamlNumbers({q.w(), q.x(), q.y(), q.z()}));
+  y.end();
+  y.value("sphere_center", yamlNumbers(r.sphere_center));
+  y.begin("residuals");
+  y.value("calibrate", stats(r.calibrate));
+  if (r.verify) y.value("verify", stats(*r.verify));
+  y.end();
   if (r.samples.empty()) {
-    o << "samples: []\n";
+    y.value("samples", "[]");
   } else {
-    o << "samples:\n";
+    y.begin("samples");
     for (const SampleResult& s : r.samples) {
-      o << "  - {scan: " << yamlScalar(s.scan) << ", role: " << toString(s.role)
-        << ", used: " << (s.used ? "true" : "false") << ", section_radius: " << yamlNumber(s.section_radius)
-        << ", center_scanner: " << vec(s.center_scanner) << ", residual: " << yamlNumber(s.residual)
-        << ", weight: " << yamlNumber(s.weight) << ", side: " << sideToString(s.side);
-      if (!s.reason.empty()) o << ", reason: " << yamlScalar(s.reason);
-      if (s.residual_vector) o << ", residual_vector: " << vec(*s.residual_vector);
-      if (s.threshold) o << ", threshold: " << yamlNumber(*s.threshold);
-      if (s.r_over_R) o << ", r_over_R: " << yamlNumber(*s.r_over_R);
-      if (s.in_band) o << ", in_band: " << (*s.in_band ? "true" : "false");
-      o << "}\n";
+      YamlFlowMap m;
+      m.text("scan", s.scan).text("role", toString(s.role)).flag("used", s.used);
+      m.number("section_radius", s.section_radius).value("center_scanner", yamlNumbers(s.center_scanner));
+      m.number("residual", s.residual).number("weight", s.weight).text("side", sideToString(s.side));
+      if (!s.reason.empty()) m.text("reason", s.reason);
+      if (s.residual_vector) m.value("residual_vector", yamlNumbers(*s.residual_vector));
+      if (s.threshold) m.number("threshold", *s.threshold);
+      if (s.r_over_R) m.number("r_over_R", *s.r_over_R);
+      if (s.in_band) m.flag("in_band", *s.in_band);
+      y.item(m.str());
     }
+    y.end();
   }
   // Extras (formats.md: readers ignore keys they don't know).
-  o << "method: " << (r.method.empty() ? "\"\"" : yamlScalar(r.method)) << "\n";
-  o << "sphere_center_estimated: " << (r.sphere_center_estimated ? "true" : "false") << "\n";
+  y.text("method", r.method);
+  y.flag("sphere_center_estimated", r.sphere_center_estimated);
   if (r.loo_mean || r.loo_max) {
-    o << "leave_one_out: {";
-    if (r.loo_mean) o << "mean: " << yamlNumber(*r.loo_mean);
-    if (r.loo_max) o << (r.loo_mean ? ", " : "") << "max: " << yamlNumber(*r.loo_max);
-    o << "}\n";
+    YamlFlowMap m;
+    if (r.loo_mean) m.number("mean", *r.loo_mean);
+    if (r.loo_max) m.number("max", *r.loo_max);
+    y.value("leave_one_out", m.str());
   }
   if (r.sigma_translation_mm || r.sigma_rotation_deg || r.sigma_sphere_center_mm) {
-    o << "uncertainty:                # one standard deviation\n";
-    if (r.sigma_translation_mm) o << "  translation_mm: " << vec(*r.sigma_translation_mm) << "\n";
-    if (r.sigma_rotation_deg) o << "  rotation_deg: " << vec(*r.sigma_rotation_deg) << "\n";
-    if (r.sigma_sphere_center_mm) o << "  sphere_center_mm: " << vec(*r.sigma_sphere_center_mm) << "\n";
+    y.begin("uncertainty", "one standard deviation");
+    if (r.sigma_translation_mm) y.value("translation_mm", yamlNumbers(*r.sigma_translation_mm));
+    if (r.sigma_rotation_deg) y.value("rotation_deg", yamlNumbers(*r.sigma_rotation_deg));
+    if (r.sigma_sphere_center_mm) y.value("sphere_center_mm", yamlNumbers(*r.sigma_sphere_center_mm));
+    y.end();
   }
-  o << "condition_number: " << yamlNumber(r.condition_number) << "\n";
-  o << "tool_version: " << (r.tool_version.empty() ? "\"\"" : yamlScalar(r.tool_version)) << "\n";
-  o << "dataset: " << (r.dataset.empty() ? "\"\"" : yamlScalar(r.dataset)) << "\n";
-  if (r.sphere_radius) o << "sphere_radius: " << yamlNumber(*r.sphere_radius) << "\n";
-  if (!r.pose_convention.empty()) o << "pose_convention: " << yamlScalar(r.pose_convention) << "\n";
-  if (r.acquired) o << "acquired: " << yamlScalar(*r.acquired) << "\n";
-  if (!r.pose_tool.empty()) o << "pose_tool: " << yamlScalar(r.pose_tool) << "\n";
-  if (!r.pose_frame.empty()) o << "pose_frame: " << yamlScalar(r.pose_frame) << "\n";
+  y.number("condition_number", r.condition_number);
+  y.text("tool_version", r.tool_version);
+  y.text("dataset", r.dataset);
+  if (r.sphere_radius) y.number("sphere_radius", *r.sphere_radius);
+  if (!r.pose_convention.empty()) y.text("pose_convention", r.pose_convention);
+  if (r.acquired) y.text("acquired", *r.acquired);
+  if (!r.pose_tool.empty()) y.text("pose_tool", r.pose_tool);
+  if (!r.pose_frame.empty()) y.text("pose_frame", r.pose_frame);
   if (!r.notes.empty()) {
-    o << "notes:\n";
-    for (const std::string& n : r.notes) o << "  - " << yamlScalar(n) << "\n";
+    y.begin("notes");
+    for (const std::string& n : r.notes) y.item(yamlScalar(n));
+    y.end();
   }
   if (!r.models.empty()) {
-    o << "models:                     # leave-one-out per candidate model\n";
-    for (const ModelScore& m : r.models) {
-      o << "  - {name: " << yamlScalar(m.name) << ", loo_mean: " << yamlNumber(m.loo_mean) << ", loo_max: " << yamlNumber(m.loo_max)
-        << ", chosen: " << (m.chosen ? "true" : "false");
-      if (m.sphere_radius_effective) o << ", sphere_radius_effective: " << yamlNumber(*m.sphere_radius_effective);
-      if (m.scanner_scale) o << ", scanner_scale: [" << yamlNumber((*m.scanner_scale)(0)) << ", " << yamlNumber((*m.scanner_scale)(1)) << "]";
-      o << "}\n";
+    y.begin("models", "leave-one-out per candidate model");
+    for (const ModelScore& s : r.models) {
+      YamlFlowMap m;
+      m.text("name", s.name).number("loo_mean", s.loo_mean).number("loo_max", s.loo_max).flag("chosen", s.chosen);
+      if (s.sphere_radius_effective) m.number("sphere_radius_effective", *s.sphere_radius_effective);
+      if (s.scanner_scale) m.value("scanner_scale", pair(*s.scanner_scale));
+      y.item(m.str());
     }
+    y.end();
   }
-  if (!r.model.empty()) o << "model: " << yamlScalar(r.model) << "\n";
-  if (r.sphere_radius_effective) o << "sphere_radius_effective: " << yamlNumber(*r.sphere_radius_effective) << "\n";
-  if (r.sphere_radius_effective_sigma)
-    o << "sphere_radius_effective_sigma: " << yamlNumber(*r.sphere_radius_effective_sigma) << "\n";
-  if (r.scanner_scale) o << "scanner_scale: [" << yamlNumber((*r.scanner_scale)(0)) << ", " << yamlNumber((*r.scanner_scale)(1)) << "]\n";
-  if (r.scanner_scale_sigma)
-    o << "scanner_scale_sigma: [" << yamlNumber((*r.scanner_scale_sigma)(0)) << ", " << yamlNumber((*r.scanner_scale_sigma)(1)) << "]\n";
-  if (r.centres_only) o << "input: centres\n";
-  if (r.section_band) o << "section_band: [" << yamlNumber((*r.section_band)(0)) << ", " << yamlNumber((*r.section_band)(1)) << "]\n";
-  if (r.robot_noise)
-    o << "robot_noise: {sigma: " << yamlNumber(r.robot_noise->sigma_mm)
-      << ", estimated: " << (r.robot_noise->estimated ? "true" : "false") << ", prior: " << yamlNumber(r.robot_noise->prior_mm)
-      << ", samples: " << r.robot_noise->samples << ", dof: " << r.robot_noise->dof
-      << ", profile_scale: " << yamlNumber(r.robot_noise->profile_scale)
-      << (r.robot_noise->rotation_sigma_deg ? ", rotation_sigma: " + yamlNumber(*r.robot_noise->rotation_sigma_deg) : std::string())
-      << "}\n";
-  if (r.plausibility)
-    o << "plausibility: {chi2: " << yamlNumber(r.plausibility->chi2) << ", dof: " << r.plausibility->dof
-      << ", limit: " << yamlNumber(r.plausibility->limit) << ", bound: " << yamlNumber(r.plausibility->bound_mm)
-      << ", passed: " << (r.plausibility->passed ? "true" : "false") << "}\n";
-  o << "status: " << yamlScalar(r.status) << "\n";
-  if (!r.failure.empty()) o << "failure: " << yamlScalar(r.failure) << "\n";
-  return o.str();
+  if (!r.model.empty()) y.text("model", r.model);
+  if (r.sphere_radius_effective) y.number("sphere_radius_effective", *r.sphere_radius_effective);
+  if (r.sphere_radius_effective_sigma) y.number("sphere_radius_effective_sigma", *r.sphere_radius_effective_sigma);
+  if (r.scanner_scale) y.value("scanner_scale", pair(*r.scanner_scale));
+  if (r.scanner_scale_sigma) y.value("scanner_scale_sigma", pair(*r.scanner_scale_sigma));
+  if (r.centres_only) y.text("input", "centres");
+  if (r.section_band) y.value("section_band", pair(*r.section_band));
+  if (r.robot_noise) {
+    const RobotNoiseRecord& n = *r.robot_noise;
+    YamlFlowMap m;
+    m.number("sigma", n.sigma_mm).flag("estimated", n.estimated).number("prior", n.prior_mm);
+    m.integer("samples", n.samples).integer("dof", n.dof).number("profile_scale", n.profile_scale);
+    if (n.rotation_sigma_deg) m.number("rotation_sigma", *n.rotation_sigma_deg);
+    y.value("robot_noise", m.str());
+  }
+  if (r.plausibility) {
+    const PlausibilityRecord& p = *r.plausibility;
+    YamlFlowMap m;
+    m.number("chi2", p.chi2).integer("dof", p.dof).number("limit", p.limit).number("bound", p.bound_mm);
+    y.value("plausibility", m.flag("passed", p.passed).str());
+  }
+  y.text("status", r.status);
+  if (!r.failure.empty()) y.text("failure", r.failure);
+  return y.str();
 }
 
 void writeResult(const CalibrationResult& result, const fs::path& path) {

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "spherecal/io/text.h"
 
+#include "spherecal/io/yaml_writer.h"
+
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -23,19 +25,10 @@ bool looksLikeNonString(const std::string& s) {
 
 }  // namespace
 
-std::string formatRoundTrip(double value, int min_digits) {
-  std::string text;
-  for (int digits = min_digits; digits <= 17; ++digits) {
-    text = formatSignificant(value, digits);
-    if (std::strtod(text.c_str(), nullptr) == value) break;
-  }
-  return text;
-}
-
 std::string yamlNumber(double value) {
   if (std::isnan(value)) return ".nan";
   if (std::isinf(value)) return value > 0 ? ".inf" : "-.inf";
-  return formatRoundTrip(value, 15);
+  return formatShortest(value);
 }
 
 std::string yamlScalar(const std::string& s) {
@@ -48,26 +41,7 @@ std::string yamlScalar(const std::string& s) {
     plain = ok;
   }
   if (plain) return s;
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          static const char kHex[] = "0123456789abcdef";
-          out += "\\x";
-          out += kHex[static_cast<unsigned char>(c) >> 4];
-          out += kHex[static_cast<unsigned char>(c) & 0xf];
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
+  return yamlQuoted(s);
 }
 
 std::string yamlFlowSequence(const std::vector<std::string>& items) {
@@ -96,6 +70,46 @@ void appendCsvRow(std::string& out, const std::vector<std::string>& fields) {
     out += csvField(fields[i]);
   }
   out += '\n';
+}
+
+bool splitCsvLine(const std::string& line, std::vector<std::string>& fields, char delimiter) {
+  const auto trim = [](const std::string& s) {
+    const auto begin = s.find_first_not_of(" \t\r\n");
+    if (begin == std::string::npos) return std::string();
+    return s.substr(begin, s.find_last_not_of(" \t\r\n") - begin + 1);
+  };
+  fields.clear();
+  std::string field;
+  bool quoted = false, was_quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    if (quoted) {
+      if (ch == '"') {
+        if (i + 1 < line.size() && line[i + 1] == '"') {
+          field += '"';
+          ++i;
+        } else {
+          quoted = false;
+        }
+      } else {
+        field += ch;
+      }
+    } else if (ch == '"' && trim(field).empty()) {
+      quoted = was_quoted = true;
+      field.clear();
+    } else if (ch == delimiter) {
+      fields.push_back(was_quoted ? field : trim(field));
+      field.clear();
+      was_quoted = false;
+    } else if (was_quoted) {
+      if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') field += ch;  // text after a closing quote
+    } else {
+      field += ch;
+    }
+  }
+  if (quoted) return false;
+  fields.push_back(was_quoted ? field : trim(field));
+  return true;
 }
 
 }  // namespace spherecal

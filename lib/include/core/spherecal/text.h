@@ -16,4 +16,9 @@ std::string formatFixed(double value, int decimals);
 /// `digits` significant digits (printf "%.*g", as an ostream's default notation streams it).
 std::string formatSignificant(double value, int digits);
 
+/// The one number policy of files: the fewest significant digits that read back (strtod) to
+/// exactly `value` (std::to_chars), in plain decimals where printf's "%.17g" would use them
+/// (1e-4 <= |value| < 1e17, and 0), else as "1.5e-05"; "nan", "inf", "-inf". No locale.
+std::string formatShortest(double value);
+
 }  // namespace spherecal

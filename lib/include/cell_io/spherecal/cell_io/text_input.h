@@ -67,7 +67,8 @@ Delimiter detectDelimiter(const std::string& line);
 /// "," ";" "tab" "space" (blank runs) or "auto" (empty optional). \throws InvalidInput.
 bool parseDelimiterName(const std::string& name, Delimiter& out);
 
-/// Split one line; fields are trimmed; a field may be double-quoted ("a,b", "" for a quote).
+/// Split one line: blank runs for a whitespace delimiter, else splitCsvLine (io/text.h: fields
+/// trimmed, double-quoted "a,b" with "" for a quote).
 /// Returns false on an unterminated quote.
 bool splitDelimited(const std::string& line, const Delimiter& delimiter,
                     std::vector<std::string>& fields);

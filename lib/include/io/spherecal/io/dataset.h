@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -35,6 +36,10 @@ struct DatasetSample {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   Eigen::Matrix3d centre_covariance = Eigen::Matrix3d::Zero();
   bool centre_covariance_given = false;
+  /// When not empty: the pose as its source wrote it, x, y, z (the manifest's units) and the
+  /// rotation columns of Dataset::convention, for writeDatasetFiles to write instead of values
+  /// derived again from T_BE (an imported -2.821 stays -2.821, not -2.8209999999999997).
+  std::vector<double> pose_values;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The io room's text toolkit: numbers that read back exactly, CSV fields (RFC 4180) and YAML
-// scalars and flow sequences, for every writer of files (result, dataset, simulator truth,
-// batch summary, plan, vendor programs). Message numbers: spherecal/text.h, which this extends.
+// The io room's text toolkit: numbers that read back exactly, CSV fields (RFC 4180, written
+// and split) and YAML scalars and flow sequences, for every writer and CSV reader of files
+// (result, dataset, simulator truth, batch summary, plan, cell programs). Numbers:
+// spherecal/text.h, which this extends; YAML documents: spherecal/io/yaml_writer.h.
 #include <functional>
 #include <string>
 #include <vector>
@@ -13,11 +14,7 @@
 
 namespace spherecal {
 
-/// The shortest of printf's "%.{min_digits}g" .. "%.17g" that reads back (strtod) to exactly
-/// `value`; no locale. nan/inf as printf writes them ("nan", "-inf").
-std::string formatRoundTrip(double value, int min_digits = 12);
-
-/// A YAML 1.2 float: formatRoundTrip(value, 15), or .nan, .inf, -.inf.
+/// A YAML 1.2 float: formatShortest(value) (spherecal/text.h), or .nan, .inf, -.inf.
 std::string yamlNumber(double value);
 
 /// A YAML scalar for `text`: plain when it cannot be read as anything but this string (paths,
@@ -36,5 +33,11 @@ std::string csvField(const std::string& text);
 
 /// Appends `fields` (each through csvField), comma-separated, and "\n".
 void appendCsvRow(std::string& out, const std::vector<std::string>& fields);
+
+/// Splits one CSV line into `fields` on `delimiter` (RFC 4180 quoting: "a,b", "" for a quote).
+/// Unquoted fields lose surrounding blanks (space, tab, CR, LF); a quoted one is kept as
+/// quoted, with any text after its closing quote appended but blanks there dropped. Returns
+/// false when a quoted field is not closed by the end of `line` (`fields` then undefined).
+bool splitCsvLine(const std::string& line, std::vector<std::string>& fields, char delimiter = ',');
 
 }  // namespace spherecal
