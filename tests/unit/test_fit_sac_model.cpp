@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // SampleConsensusModelTukeyCircle on its own and inside PCL's estimators.
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -12,7 +13,9 @@
 #include <pcl/sample_consensus/ransac.h>
 
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
+#include "spherecal/sample_consensus/sac_model_tukey_sphere.h"
 #include "support/arc_synth.h"
+#include "support/error_of.h"
 
 namespace spherecal {
 namespace {
@@ -68,11 +71,18 @@ TYPED_TEST(TukeyCircleModel, ThreePointsGiveTheirCircumcircle) {
   }
   EXPECT_EQ(model.getModelType(), pcl::SACMODEL_CIRCLE2D);
   EXPECT_EQ(model.getClassName(), "SampleConsensusModelTukeyCircle");
-  EXPECT_THROW(model.setAxes(0, 0), std::invalid_argument);
-  EXPECT_THROW(model.setAxes(0, 3), std::invalid_argument);
-  CircleFitOptions bad;
-  bad.tuning = 0;
-  EXPECT_THROW(model.setFitOptions(bad), std::invalid_argument);
+  EXPECT_EQ(test::optionFieldOf([&] { model.setAxes(0, 0); }), "setAxes");
+  EXPECT_EQ(test::optionFieldOf([&] { model.setAxes(0, 3); }), "setAxes");
+  const auto fitField = [&](auto change) {
+    CircleFitOptions o;
+    change(o);
+    return test::optionFieldOf([&] { model.setFitOptions(o); });
+  };
+  EXPECT_EQ(fitField([](CircleFitOptions&) {}), "(accepted)");
+  EXPECT_EQ(fitField([](CircleFitOptions& o) { o.tuning = 0; }), "tuning");
+  EXPECT_EQ(fitField([](CircleFitOptions& o) { o.tuning = std::numeric_limits<double>::infinity(); }), "tuning");
+  EXPECT_EQ(fitField([](CircleFitOptions& o) { o.max_iterations = -1; }), "max_iterations");
+  EXPECT_EQ(fitField([](CircleFitOptions& o) { o.tolerance = 0; }), "tolerance");
 }
 
 TYPED_TEST(TukeyCircleModel, EveryRandomSampleOfAnArcIsFiniteOrRejected) {
@@ -202,6 +212,31 @@ TYPED_TEST(TukeyCircleModel, OptimizeKeepsTheInputOnFailure) {
   for (const TypeParam& p : proj) EXPECT_NEAR(std::hypot(p.x - 4.0, p.z - 120.0), 12.0, 1e-4);
   std::set<pcl::index_t> some{0, 5, 9};
   EXPECT_TRUE(model.doSamplesVerifyModel(some, in, 1.0));
+}
+
+// The sphere model shares setFitOptions' checks and projectPoints with the circle
+// (SampleConsensusModelTukey); its own fixed_radius check too.
+template <typename PointT>
+class TukeySphereSetters : public ::testing::Test {};
+TYPED_TEST_SUITE(TukeySphereSetters, PointTypes);
+
+TYPED_TEST(TukeySphereSetters, BadOptionsAndModelsAreInvalidOptionsNamingTheField) {
+  const auto cloud = cloudOf<TypeParam>({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}});
+  SampleConsensusModelTukeySphere<TypeParam> model(cloud);
+  const auto fitField = [&](auto change) {
+    SphereFitOptions o;
+    change(o);
+    return test::optionFieldOf([&] { model.setFitOptions(o); });
+  };
+  EXPECT_EQ(fitField([](SphereFitOptions&) {}), "(accepted)");
+  EXPECT_EQ(fitField([](SphereFitOptions& o) { o.tuning = -1; }), "tuning");
+  EXPECT_EQ(fitField([](SphereFitOptions& o) { o.max_iterations = -1; }), "max_iterations");
+  EXPECT_EQ(fitField([](SphereFitOptions& o) { o.tolerance = 0; }), "tolerance");
+  EXPECT_EQ(fitField([](SphereFitOptions& o) { o.fixed_radius = -2; }), "fixed_radius");
+  EXPECT_EQ(fitField([](SphereFitOptions& o) { o.fixed_radius = std::nan(""); }), "fixed_radius");
+  pcl::PointCloud<TypeParam> projected;
+  const Eigen::VectorXf no_sphere = Eigen::Vector4f(0, 0, 0, -1);
+  EXPECT_EQ(test::optionFieldOf([&] { model.projectPoints({0, 1}, no_sphere, projected); }), "model_coefficients");
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <pcl/sample_consensus/rransac.h>
 
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
+#include "support/error_of.h"
 #include "support/arc_synth.h"
 
 namespace spherecal {
@@ -381,7 +382,7 @@ TYPED_TEST(TukeyCircleSegmentation, DegenerateInputGivesAnEmptyResult) {
 TYPED_TEST(TukeyCircleSegmentation, BadConfigurationThrowsNamingIt) {
   std::mt19937 rng(1);
   const auto cloud = test::toCloud<TypeParam>(makeArc(ArcSpec{}, rng));
-  const auto expectThrow = [&](const char* what, auto&& change) {
+  const auto expectThrow = [&](const char* what, const char* setter, auto&& change) {
     SCOPED_TRACE(what);
     SACSegmentationTukeyCircle<TypeParam> seg;
     configure(seg, pcl::SAC_RANSAC, 3 * ArcSpec{}.noise);
@@ -392,29 +393,32 @@ TYPED_TEST(TukeyCircleSegmentation, BadConfigurationThrowsNamingIt) {
     try {
       seg.segment(inliers, c);
       ADD_FAILURE() << "no exception";
-    } catch (const std::invalid_argument& e) {
+    } catch (const InvalidOption& e) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr(what));
+      EXPECT_EQ(e.field(), setter);
+      EXPECT_THAT(e.what(), ::testing::HasSubstr(setter));
     }
   };
   using Seg = SACSegmentationTukeyCircle<TypeParam>;
-  expectThrow("no input cloud", [](Seg& s) { s.setInputCloud(nullptr); });
-  expectThrow("model type 0", [](Seg& s) { s.setModelType(pcl::SACMODEL_PLANE); });
-  expectThrow("method type 9", [](Seg& s) { s.setMethodType(9); });
-  expectThrow("distance threshold 0", [](Seg& s) { s.setDistanceThreshold(0); });
-  expectThrow("distance threshold nan", [](Seg& s) { s.setDistanceThreshold(std::nan("")); });
-  expectThrow("radius limits [5, 1]", [](Seg& s) { s.setRadiusLimits(5, 1); });
-  expectThrow("probability 0,", [](Seg& s) { s.setProbability(0); });
-  expectThrow("max iterations 0", [](Seg& s) { s.setMaxIterations(0); });
-  expectThrow("index 800 at position 1", [](Seg& s) {
+  expectThrow("no input cloud", "setInputCloud", [](Seg& s) { s.setInputCloud(nullptr); });
+  expectThrow("model type 0", "setModelType", [](Seg& s) { s.setModelType(pcl::SACMODEL_PLANE); });
+  expectThrow("method type 9", "setMethodType", [](Seg& s) { s.setMethodType(9); });
+  expectThrow("distance threshold 0", "setDistanceThreshold", [](Seg& s) { s.setDistanceThreshold(0); });
+  expectThrow("distance threshold nan", "setDistanceThreshold", [](Seg& s) { s.setDistanceThreshold(std::nan("")); });
+  expectThrow("radius limits [5, 1]", "setRadiusLimits", [](Seg& s) { s.setRadiusLimits(5, 1); });
+  expectThrow("probability 0,", "setProbability", [](Seg& s) { s.setProbability(0); });
+  expectThrow("max iterations 0", "setMaxIterations", [](Seg& s) { s.setMaxIterations(0); });
+  expectThrow("index 800 at position 1", "setIndices", [](Seg& s) {
     s.setIndices(pcl::IndicesPtr(new pcl::Indices{0, 800}));
   });
   // The model's own setters validate the model options.
   Seg seg;
-  EXPECT_THROW(seg.setAxes(1, 1), std::invalid_argument);
-  EXPECT_THROW(seg.setAxes(0, 3), std::invalid_argument);
+  EXPECT_EQ(test::optionFieldOf([&] { seg.setAxes(1, 1); }), "setAxes");
+  EXPECT_EQ(test::optionFieldOf([&] { seg.setAxes(0, 3); }), "setAxes");
   CircleFitOptions bad;
   bad.tuning = -1;
-  EXPECT_THROW(seg.setFitOptions(bad), std::invalid_argument);
+  EXPECT_EQ(test::optionFieldOf([&] { seg.setFitOptions(bad); }), "tuning");
+  EXPECT_EQ(test::optionFieldOf([&] { seg.setRefinementPasses(3); }), "setRefinementPasses");
   EXPECT_EQ(seg.getFitOptions().tuning, CircleFitOptions{}.tuning);  // unchanged
   EXPECT_EQ(seg.getFirstAxis(), 0);
   EXPECT_EQ(seg.getSecondAxis(), 2);

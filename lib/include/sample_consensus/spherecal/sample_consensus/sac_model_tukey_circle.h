@@ -2,22 +2,16 @@
 #pragma once
 /// \file A circle in the laser plane as a PCL sample consensus model, refined by the Tukey
 /// IRLS of Liu 2021 eq. (6)-(8).
-#include <string>
-
 #include <pcl/memory.h>
 #include <pcl/sample_consensus/model_types.h>
-#include <pcl/sample_consensus/sac_model.h>
 
 #include "spherecal/geometry/circle_fit.h"
+#include "spherecal/sample_consensus/sac_model_tukey.h"
 
 namespace spherecal {
 
 /// Outcome of the last optimizeModelCoefficients call written to a user-supplied sink.
-struct TukeyCircleDiagnostics {
-  bool optimized = false;   ///< false: the input coefficients were kept
-  std::string reason;       ///< why, when not optimized
-  CircleFit fit;            ///< the full fit when optimized (weights in `inliers` order)
-};
+using TukeyCircleDiagnostics = TukeyDiagnostics<CircleFit>;
 
 /// SampleConsensusModelTukeyCircle: a circle in a coordinate plane of the points, by
 /// default the scanner's laser plane XOZ (axes 0 and 2).
@@ -40,24 +34,21 @@ struct TukeyCircleDiagnostics {
 ///
 /// \code
 ///   auto model = pcl::make_shared<spherecal::SampleConsensusModelTukeyCircle<pcl::PointXYZ>>(cloud);
-///   pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, 0.05);
-///   ransac.computeModel();
-///   Eigen::VectorXf coeffs, refined;
-///   ransac.getModelCoefficients(coeffs);
-///   pcl::Indices inliers;
-///   ransac.getInliers(inliers);
-///   model->optimizeModelCoefficients(inliers, coeffs, refined);
+///   pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, 0.05);  // mm
+///   ransac.computeModel();  // then refine: SampleConsensusModelTukey's example
 /// \endcode
+///
+/// The distance overrides, projectPoints and optimizeModelCoefficients are
+/// SampleConsensusModelTukey's (sac_model_tukey.h), shared with the sphere.
 ///
 /// Thread safety: as PCL's models (one estimator per thread); the const methods do not
 /// modify the model.
 template <typename PointT>
-class SampleConsensusModelTukeyCircle : public pcl::SampleConsensusModel<PointT> {
+class SampleConsensusModelTukeyCircle
+    : public SampleConsensusModelTukey<PointT, SampleConsensusModelTukeyCircle<PointT>, CircleFit> {
 public:
-  using Base = pcl::SampleConsensusModel<PointT>;
-  using PointCloud = typename Base::PointCloud;
-  using PointCloudPtr = typename Base::PointCloudPtr;
-  using PointCloudConstPtr = typename Base::PointCloudConstPtr;
+  using Base = SampleConsensusModelTukey<PointT, SampleConsensusModelTukeyCircle<PointT>, CircleFit>;
+  using PointCloudConstPtr = typename Base::PointCloudConstPtr;  // PointCloud and PointCloudPtr: Base's
   using Ptr = pcl::shared_ptr<SampleConsensusModelTukeyCircle<PointT>>;
   using ConstPtr = pcl::shared_ptr<const SampleConsensusModelTukeyCircle<PointT>>;
 
@@ -66,62 +57,41 @@ public:
                                   bool random = false);
   ~SampleConsensusModelTukeyCircle() override = default;
 
-  /// Plane axes as indices into (x, y, z): default (0, 2). \throws std::invalid_argument
-  /// unless 0 <= a, b <= 2 and a != b.
+  /// Plane axes as indices into (x, y, z): default (0, 2). \throws InvalidOption (field
+  /// "setAxes") unless 0 <= a, b <= 2 and a != b.
   void setAxes(int first, int second);
   int getFirstAxis() const { return axis_a_; }
   int getSecondAxis() const { return axis_b_; }
 
   /// Options of the IRLS in optimizeModelCoefficients (start is ignored: the given model is
-  /// the start). \throws std::invalid_argument for tuning <= 0 or max_iterations < 0.
+  /// the start). \throws InvalidOption naming the field ("tuning", "max_iterations",
+  /// "tolerance") for tuning <= 0, max_iterations < 0 or tolerance <= 0.
   void setFitOptions(const CircleFitOptions& options);
   const CircleFitOptions& getFitOptions() const { return fit_options_; }
 
-  /// Where optimizeModelCoefficients reports its outcome (not owned; nullptr: nowhere).
-  void setDiagnosticsSink(TukeyCircleDiagnostics* sink) { diagnostics_ = sink; }
-
-  /// The value-returning form of optimizeModelCoefficients.
-  TukeyCircleDiagnostics optimize(const pcl::Indices& inliers,
-                                  const Eigen::VectorXf& model_coefficients) const;
-
   bool computeModelCoefficients(const pcl::Indices& samples,
                                 Eigen::VectorXf& model_coefficients) const override;
-  void optimizeModelCoefficients(const pcl::Indices& inliers,
-                                 const Eigen::VectorXf& model_coefficients,
-                                 Eigen::VectorXf& optimized_coefficients) const override;
-  void getDistancesToModel(const Eigen::VectorXf& model_coefficients,
-                           std::vector<double>& distances) const override;
-  void selectWithinDistance(const Eigen::VectorXf& model_coefficients, const double threshold,
-                            pcl::Indices& inliers) override;
-  std::size_t countWithinDistance(const Eigen::VectorXf& model_coefficients,
-                                  const double threshold) const override;
-  void projectPoints(const pcl::Indices& inliers, const Eigen::VectorXf& model_coefficients,
-                     PointCloud& projected_points, bool copy_data_fields = true) const override;
-  bool doSamplesVerifyModel(const std::set<pcl::index_t>& indices,
-                            const Eigen::VectorXf& model_coefficients,
-                            const double threshold) const override;
   pcl::SacModel getModelType() const override { return pcl::SACMODEL_CIRCLE2D; }
 
 protected:
-  using Base::error_sqr_dists_;
-  using Base::indices_;
   using Base::input_;
-  using Base::model_name_;
-  using Base::model_size_;
-  using Base::radius_max_;
-  using Base::radius_min_;
   using Base::sample_size_;
 
-  bool isModelValid(const Eigen::VectorXf& model_coefficients) const override;
   bool isSampleGood(const pcl::Indices& samples) const override;
 
 private:
+  friend Base;
+
+  // The hooks SampleConsensusModelTukey calls (sac_model_tukey.h).
   double distance(const PointT& p, const Eigen::VectorXf& m) const;
-  Eigen::Vector2d planar(const PointT& p) const { return {p.data[axis_a_], p.data[axis_b_]}; }
+  Eigen::Vector2d point(const PointT& p) const { return {p.data[axis_a_], p.data[axis_b_]}; }
+  void project(PointT& q, const Eigen::VectorXf& m) const;
+  void fitFinite(const std::vector<Eigen::Vector2d>& pts, const Eigen::VectorXf& m,
+                 TukeyCircleDiagnostics& out) const;
+  static Eigen::VectorXf coefficients(const CircleFit& fit);
 
   int axis_a_ = 0, axis_b_ = 2;
   CircleFitOptions fit_options_{};
-  TukeyCircleDiagnostics* diagnostics_ = nullptr;
 };
 
 }  // namespace spherecal

@@ -2,22 +2,16 @@
 #pragma once
 /// \file A sphere as a PCL sample consensus model (derived from pcl::SampleConsensusModelSphere,
 /// sac_model_sphere.hpp), refined by the Tukey IRLS of Liu 2021 eq. (6)-(8) (geometry/sphere_fit.h).
-#include <string>
-
 #include <pcl/memory.h>
 #include <pcl/sample_consensus/model_types.h>
-#include <pcl/sample_consensus/sac_model.h>
 
 #include "spherecal/geometry/sphere_fit.h"
+#include "spherecal/sample_consensus/sac_model_tukey.h"
 
 namespace spherecal {
 
 /// Outcome of the last optimizeModelCoefficients call written to a user-supplied sink.
-struct TukeySphereDiagnostics {
-  bool optimized = false;  ///< false: the input coefficients were kept
-  std::string reason;      ///< why, when not optimized
-  SphereFit fit;           ///< the full fit when optimized (weights in `inliers` order)
-};
+using TukeySphereDiagnostics = TukeyDiagnostics<SphereFit>;
 
 /// SampleConsensusModelTukeySphere: a sphere in 3D.
 ///
@@ -37,24 +31,21 @@ struct TukeySphereDiagnostics {
 ///
 /// \code
 ///   auto model = pcl::make_shared<spherecal::SampleConsensusModelTukeySphere<pcl::PointXYZ>>(cloud);
-///   model->setRadiusLimits(0.9 * R, 1.1 * R);
+///   model->setRadiusLimits(0.9 * R, 1.1 * R);  // that sphere only
 ///   pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, 0.1 * R);
-///   ransac.computeModel();
-///   Eigen::VectorXf coeffs, refined;
-///   ransac.getModelCoefficients(coeffs);
-///   pcl::Indices inliers;
-///   ransac.getInliers(inliers);
-///   model->optimizeModelCoefficients(inliers, coeffs, refined);
+///   ransac.computeModel();  // then refine: SampleConsensusModelTukey's example
 /// \endcode
+///
+/// The distance overrides, projectPoints and optimizeModelCoefficients are
+/// SampleConsensusModelTukey's (sac_model_tukey.h), shared with the circle.
 ///
 /// Thread safety: as PCL's models (one estimator per thread).
 template <typename PointT>
-class SampleConsensusModelTukeySphere : public pcl::SampleConsensusModel<PointT> {
+class SampleConsensusModelTukeySphere
+    : public SampleConsensusModelTukey<PointT, SampleConsensusModelTukeySphere<PointT>, SphereFit> {
 public:
-  using Base = pcl::SampleConsensusModel<PointT>;
-  using PointCloud = typename Base::PointCloud;
-  using PointCloudPtr = typename Base::PointCloudPtr;
-  using PointCloudConstPtr = typename Base::PointCloudConstPtr;
+  using Base = SampleConsensusModelTukey<PointT, SampleConsensusModelTukeySphere<PointT>, SphereFit>;
+  using PointCloudConstPtr = typename Base::PointCloudConstPtr;  // PointCloud and PointCloudPtr: Base's
   using Ptr = pcl::shared_ptr<SampleConsensusModelTukeySphere<PointT>>;
   using ConstPtr = pcl::shared_ptr<const SampleConsensusModelTukeySphere<PointT>>;
 
@@ -63,48 +54,31 @@ public:
   ~SampleConsensusModelTukeySphere() override = default;
 
   /// Options of the IRLS in optimizeModelCoefficients (fixed_radius > 0 holds r there).
-  /// \throws std::invalid_argument for tuning <= 0, max_iterations < 0 or fixed_radius < 0.
+  /// \throws InvalidOption naming the field ("tuning", "max_iterations", "tolerance",
+  /// "fixed_radius") for tuning <= 0, max_iterations < 0, tolerance <= 0 or fixed_radius < 0.
   void setFitOptions(const SphereFitOptions& options);
   const SphereFitOptions& getFitOptions() const { return fit_options_; }
 
-  /// Where optimizeModelCoefficients reports its outcome (not owned; nullptr: nowhere).
-  void setDiagnosticsSink(TukeySphereDiagnostics* sink) { diagnostics_ = sink; }
-
-  /// The value-returning form of optimizeModelCoefficients.
-  TukeySphereDiagnostics optimize(const pcl::Indices& inliers, const Eigen::VectorXf& model_coefficients) const;
-
   bool computeModelCoefficients(const pcl::Indices& samples, Eigen::VectorXf& model_coefficients) const override;
-  void optimizeModelCoefficients(const pcl::Indices& inliers, const Eigen::VectorXf& model_coefficients,
-                                 Eigen::VectorXf& optimized_coefficients) const override;
-  void getDistancesToModel(const Eigen::VectorXf& model_coefficients, std::vector<double>& distances) const override;
-  void selectWithinDistance(const Eigen::VectorXf& model_coefficients, const double threshold,
-                            pcl::Indices& inliers) override;
-  std::size_t countWithinDistance(const Eigen::VectorXf& model_coefficients, const double threshold) const override;
-  void projectPoints(const pcl::Indices& inliers, const Eigen::VectorXf& model_coefficients,
-                     PointCloud& projected_points, bool copy_data_fields = true) const override;
-  bool doSamplesVerifyModel(const std::set<pcl::index_t>& indices, const Eigen::VectorXf& model_coefficients,
-                            const double threshold) const override;
   pcl::SacModel getModelType() const override { return pcl::SACMODEL_SPHERE; }
 
 protected:
-  using Base::error_sqr_dists_;
-  using Base::indices_;
   using Base::input_;
-  using Base::model_name_;
-  using Base::model_size_;
-  using Base::radius_max_;
-  using Base::radius_min_;
   using Base::sample_size_;
 
-  bool isModelValid(const Eigen::VectorXf& model_coefficients) const override;
   bool isSampleGood(const pcl::Indices& samples) const override;
 
 private:
+  friend Base;
+
+  // The hooks SampleConsensusModelTukey calls (sac_model_tukey.h).
   double distance(const PointT& p, const Eigen::VectorXf& m) const;
-  static Eigen::Vector3d position(const PointT& p) { return {p.x, p.y, p.z}; }
+  static Eigen::Vector3d point(const PointT& p) { return {p.x, p.y, p.z}; }
+  static void project(PointT& q, const Eigen::VectorXf& m);
+  void fitFinite(const std::vector<Eigen::Vector3d>& pts, const Eigen::VectorXf& m, TukeySphereDiagnostics& out) const;
+  static Eigen::VectorXf coefficients(const SphereFit& fit);
 
   SphereFitOptions fit_options_{};
-  TukeySphereDiagnostics* diagnostics_ = nullptr;
 };
 
 }  // namespace spherecal

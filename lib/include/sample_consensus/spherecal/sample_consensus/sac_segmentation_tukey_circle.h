@@ -46,7 +46,7 @@ namespace spherecal {
 /// Results: fewer than 3 points (after setIndices), or no valid sample model (all points
 /// collinear or coincident, every circle outside the radius limits), give PCL's empty result:
 /// no inliers, no coefficients (when a method ran, PCL logs that it found none). A wrong
-/// configuration throws std::invalid_argument.
+/// configuration throws InvalidOption, whose field() names the setter of the wrong value.
 ///
 /// \code
 ///   spherecal::SACSegmentationTukeyCircle<pcl::PointXYZ> seg;
@@ -77,21 +77,21 @@ public:
   explicit SACSegmentationTukeyCircle(bool random = false);
 
   /// Plane axes as indices into (x, y, z), as SampleConsensusModelTukeyCircle::setAxes:
-  /// default (0, 2). \throws std::invalid_argument unless 0 <= a, b <= 2 and a != b.
+  /// default (0, 2). \throws InvalidOption ("setAxes") unless 0 <= a, b <= 2 and a != b.
   void setAxes(int first, int second);
   int getFirstAxis() const { return axis_a_; }
   int getSecondAxis() const { return axis_b_; }
 
   /// Options of the refinement (weight kind, tuning c in tau = c sigma, geometric stage,
   /// iterations), as SampleConsensusModelTukeyCircle::setFitOptions. \throws
-  /// std::invalid_argument for tuning <= 0, max_iterations < 0 or tolerance <= 0.
+  /// InvalidOption naming the field for tuning <= 0, max_iterations < 0 or tolerance <= 0.
   void setFitOptions(const CircleFitOptions& options);
   const CircleFitOptions& getFitOptions() const { return fit_options_; }
 
   /// How many refinement passes setOptimizeCoefficients(true) runs: 2 (the default: PCL's
   /// pass over the sample model's inliers, then one over the refined circle's, see below)
   /// or 1 (PCL's pass alone, as pcl::SACSegmentation does; what fitProfile uses, which
-  /// refits on a wider band itself). \throws std::invalid_argument unless 1 or 2.
+  /// refits on a wider band itself). \throws InvalidOption ("setRefinementPasses") unless 1 or 2.
   void setRefinementPasses(int passes);
   int getRefinementPasses() const { return refinement_passes_; }
 
@@ -100,7 +100,7 @@ public:
   /// radius limits); `fit` is the last pass's (weights in the order of its input inliers).
   const TukeyCircleDiagnostics& getDiagnostics() const { return diagnostics_; }
 
-  /// \throws std::invalid_argument for no input cloud, an index outside it, a model type
+  /// \throws InvalidOption, field() the setter, for no input cloud, an index outside it, a model type
   ///   other than pcl::SACMODEL_CIRCLE2D, an unknown method type, a threshold that is not
   ///   positive and finite, radius limits with min > max or NaN, a probability outside
   ///   (0, 1], or max_iterations < 1 other than -1.

@@ -2,12 +2,13 @@
 #pragma once
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 
+#include "spherecal/error.h"
 #include "spherecal/sample_consensus/sac_segmentation_tukey_circle.h"
 
 namespace spherecal {
@@ -34,15 +35,16 @@ void SACSegmentationTukeyCircle<PointT>::setFitOptions(const CircleFitOptions& o
 
 template <typename PointT>
 void SACSegmentationTukeyCircle<PointT>::validate() const {
-  const auto fail = [](std::ostream& what) {
-    throw std::invalid_argument("SACSegmentationTukeyCircle::segment: " +
-                                static_cast<std::ostringstream&>(what).str());
+  // field(): the setter that set the value.
+  const auto fail = [](const char* setter, std::ostream& what) {
+    throw InvalidOption(setter,
+                        "SACSegmentationTukeyCircle::segment: " + static_cast<std::ostringstream&>(what).str());
   };
   std::ostringstream m;
-  if (!input_) fail(m << "no input cloud (setInputCloud)");
+  if (!input_) fail("setInputCloud", m << "no input cloud (setInputCloud)");
   if (model_type_ != pcl::SACMODEL_CIRCLE2D)
-    fail(m << "model type " << model_type_ << ", expected pcl::SACMODEL_CIRCLE2D ("
-           << pcl::SACMODEL_CIRCLE2D << "): the model is always the Tukey circle");
+    fail("setModelType", m << "model type " << model_type_ << ", expected pcl::SACMODEL_CIRCLE2D ("
+           << pcl::SACMODEL_CIRCLE2D << "): the model is always the Tukey circle (setModelType)");
   switch (method_type_) {
     case pcl::SAC_RANSAC:
     case pcl::SAC_LMEDS:
@@ -53,25 +55,25 @@ void SACSegmentationTukeyCircle<PointT>::validate() const {
     case pcl::SAC_PROSAC:
       break;
     default:
-      fail(m << "method type " << method_type_ << ", expected one of pcl::SAC_RANSAC ("
-             << pcl::SAC_RANSAC << ") .. pcl::SAC_PROSAC (" << pcl::SAC_PROSAC << ")");
+      fail("setMethodType", m << "method type " << method_type_ << ", expected one of pcl::SAC_RANSAC ("
+             << pcl::SAC_RANSAC << ") .. pcl::SAC_PROSAC (" << pcl::SAC_PROSAC << ") (setMethodType)");
   }
   if (!(threshold_ > 0) || !std::isfinite(threshold_))
-    fail(m << "distance threshold " << threshold_
+    fail("setDistanceThreshold", m << "distance threshold " << threshold_
            << ", expected > 0 and finite (setDistanceThreshold)");
   if (std::isnan(radius_min_) || std::isnan(radius_max_) || radius_min_ > radius_max_)
-    fail(m << "radius limits [" << radius_min_ << ", " << radius_max_
+    fail("setRadiusLimits", m << "radius limits [" << radius_min_ << ", " << radius_max_
            << "], expected min <= max (setRadiusLimits)");
   if (!(probability_ > 0 && probability_ <= 1))
-    fail(m << "probability " << probability_ << ", expected in (0, 1] (setProbability)");
+    fail("setProbability", m << "probability " << probability_ << ", expected in (0, 1] (setProbability)");
   if (max_iterations_ < 1 && max_iterations_ != -1)
-    fail(m << "max iterations " << max_iterations_
+    fail("setMaxIterations", m << "max iterations " << max_iterations_
            << ", expected >= 1, or -1 for the method's default (setMaxIterations)");
   if (indices_ && !fake_indices_) {
     const auto n = static_cast<pcl::index_t>(input_->size());
     for (std::size_t i = 0; i < indices_->size(); ++i)
       if ((*indices_)[i] < 0 || (*indices_)[i] >= n)
-        fail(m << "index " << (*indices_)[i] << " at position " << i
+        fail("setIndices", m << "index " << (*indices_)[i] << " at position " << i
                << " of setIndices is outside the cloud of " << n << " points");
   }
 }
@@ -146,8 +148,8 @@ void SACSegmentationTukeyCircle<PointT>::segment(pcl::PointIndices& inliers,
 template <typename PointT>
 void SACSegmentationTukeyCircle<PointT>::setRefinementPasses(int passes) {
   if (passes != 1 && passes != 2)
-    throw std::invalid_argument("SACSegmentationTukeyCircle::setRefinementPasses: " +
-                                std::to_string(passes) + ", expected 1 or 2");
+    throw InvalidOption("setRefinementPasses",
+                        "SACSegmentationTukeyCircle::setRefinementPasses: " + std::to_string(passes) + ", expected 1 or 2");
   refinement_passes_ = passes;
 }
 
