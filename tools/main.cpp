@@ -133,9 +133,6 @@ int main(int argc, char** argv) {
   } catch (const spherecal::Error& e) {
     std::cerr << "spherecal: error: " << oneLine(e.what()) << '\n';
     return 2;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "spherecal: error: " << oneLine(e.what()) << '\n';
-    return 2;
   } catch (const std::exception& e) {
     std::cerr << "spherecal: internal error: " << oneLine(e.what()) << '\n';
     return 1;

@@ -524,8 +524,6 @@ PYBIND11_MODULE(_spherecal, m) {
       PyErr_SetString(e.io, sp::cliMessage(x.what()).c_str());
     } catch (const spherecal::Error& x) {
       PyErr_SetString(e.error, sp::cliMessage(x.what()).c_str());
-    } catch (const std::invalid_argument& x) {  // a setter's check (STYLE.md 4): invalid input
-      PyErr_SetString(e.invalid_input, sp::cliMessage(x.what()).c_str());
     }
   });
   sp::registerFit(m);

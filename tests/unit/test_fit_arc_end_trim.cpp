@@ -12,6 +12,7 @@
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
+#include "support/error_of.h"
 #include "support/arc_synth.h"
 
 namespace spherecal {
@@ -99,10 +100,10 @@ TEST(ArcEndTrim, CleanArcKeepsEveryPointAndDoesNotFire) {
 
 TEST(ArcEndTrim, BadConfigurationAndInputAreRefused) {
   ArcEndTrim<pcl::PointXYZ> trim;
-  EXPECT_THROW(trim.setMargin(0), std::invalid_argument);
-  EXPECT_THROW(trim.setMargin(1.5), std::invalid_argument);
-  EXPECT_THROW(trim.setMargin(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
-  EXPECT_THROW(trim.setAxes(0, 0), std::invalid_argument);
+  for (const double margin : {0.0, 1.5, std::numeric_limits<double>::quiet_NaN()})
+    EXPECT_EQ(test::optionFieldOf([&] { trim.setMargin(margin); }), "setMargin") << margin;
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setAxes(0, 0); }), "setAxes");
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setMargin(0.5); }), "(accepted)");
   const Arc arc = rampArc(4);
   auto cloud = test::toCloud<pcl::PointXYZ>(arc);
   const CircleFit fit = fitCircle(planeOf(*cloud, allOf(*cloud)), decisionOptions());

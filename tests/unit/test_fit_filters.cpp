@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // ArcTrim and RadiusBand: PCL FilterIndices semantics and the geometry of the cuts.
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -10,6 +11,7 @@
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_trim.h"
 #include "spherecal/filters/radius_band.h"
+#include "support/error_of.h"
 #include "support/arc_synth.h"
 
 namespace spherecal {
@@ -91,10 +93,11 @@ TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
   // Equal angular spacing: 60 % of the points remain.
   EXPECT_NEAR(double(kept.size()), 0.6 * s.n, 3.0);
   EXPECT_NEAR(trim.getCircle().r, s.r, 1e-4 * s.r);  // float storage
-  EXPECT_THROW(trim.setEndFraction(0.5), std::invalid_argument);
-  EXPECT_THROW(trim.setMaxAngleFromApex(0), std::invalid_argument);
-  EXPECT_THROW(trim.setApexBand(-1), std::invalid_argument);
-  EXPECT_THROW(trim.setAxes(1, 1), std::invalid_argument);
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setEndFraction(0.5); }), "setEndFraction");
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setMaxAngleFromApex(0); }), "setMaxAngleFromApex");
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setApexBand(-1); }), "setApexBand");
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setAxes(1, 1); }), "setAxes");
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setCircle(Circle{0, 0, 0}); }), "setCircle");
 }
 
 TYPED_TEST(FitFilters, ArcTrimOfCollinearPointsNamesTheProblem) {
@@ -172,8 +175,10 @@ TYPED_TEST(FitFilters, RadiusBandKeepsTheRowsInTheBand) {
   } catch (const InvalidInput& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("3 profile labels for 1000 points"));
   }
-  EXPECT_THROW(band.setBand(3, 2, true), std::invalid_argument);
-  EXPECT_THROW(band.setSphereRadius(0), std::invalid_argument);
+  EXPECT_EQ(test::optionFieldOf([&] { band.setBand(3, 2, true); }), "setBand");
+  EXPECT_EQ(test::optionFieldOf([&] { band.setBand(0, std::numeric_limits<double>::infinity(), true); }), "setBand");
+  EXPECT_EQ(test::optionFieldOf([&] { band.setSphereRadius(0); }), "setSphereRadius");
+  EXPECT_EQ(test::optionFieldOf([&] { band.setSphereRadius(std::nan("")); }), "setSphereRadius");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "spherecal/error.h"
 #include "spherecal/registration/paired_point.h"
 #include "spherecal/registration/transformation_estimation_paired.h"
+#include "support/error_of.h"
 
 namespace {
 
@@ -375,7 +376,12 @@ TYPED_TEST(PclEstimators, BadInputThrowsAndLeavesMatrix) {
   spherecal::TransformationEstimationReweighted<P, P> rew;
   spherecal::ReweightOptions o;
   o.max_iterations = -1;
-  EXPECT_THROW(rew.setOptions(o), std::invalid_argument);
+  EXPECT_EQ(spherecal::test::optionFieldOf([&] { rew.setOptions(o); }), "max_iterations");
+  o.max_iterations = 5;
+  o.tolerance = std::nan("");
+  EXPECT_EQ(spherecal::test::optionFieldOf([&] { rew.setOptions(o); }), "tolerance");
+  o.tolerance = 1e-9;
+  EXPECT_EQ(spherecal::test::optionFieldOf([&] { rew.setOptions(o); }), "(accepted)");
 }
 
 // The hand-eye solves go through the estimators' value API (hand_eye_estimators.h): it must

@@ -445,7 +445,8 @@ Profile parsePcd(const std::string& bytes, const std::string& shown, double unit
 
 void checkScale(double unit_scale, const char* who) {
   if (!(unit_scale > 0) || !std::isfinite(unit_scale))
-    throw std::invalid_argument(std::string(who) + ": unit_scale must be finite and > 0");
+    throw InvalidOption("unit_scale", std::string(who) + ": unit_scale " + messageNumber(unit_scale) +
+                                          ", expected finite and > 0");
 }
 
 }  // namespace

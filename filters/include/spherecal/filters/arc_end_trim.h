@@ -63,14 +63,14 @@ public:
   const CircleFit& getFit() const { return fit_; }
   /// Drift test only: thresholds times `margin` (and the 60-inlier minimum divided by it).
   /// With margin < 1, getFired() means "a drift may be there" (fitProfile's check that a coarse
-  /// fit is clearly free of drift). \throws std::invalid_argument unless 0 < margin <= 1.
+  /// fit is clearly free of drift). \throws InvalidOption ("setMargin") unless 0 < margin <= 1.
   void setMargin(double margin);
   double getMargin() const { return margin_; }
   /// Widen the standard errors by the residuals' lag correlation (default true).
   void setCorrelated(bool correlated) { correlated_ = correlated; }
   bool getCorrelated() const { return correlated_; }
   /// Plane axes as indices into (x, y, z); default (0, 2), the laser plane.
-  /// \throws std::invalid_argument unless two different indices in 0..2.
+  /// \throws InvalidOption ("setAxes") unless two different indices in 0..2.
   void setAxes(int first, int second);
   /// Whether the last filter call's test fired (something to trim, or with margin < 1 a
   /// drift that may be there).

@@ -44,21 +44,22 @@ public:
     this->filter_name_ = "ArcTrim";
   }
 
-  /// \throws std::invalid_argument unless 0 < degrees <= 180.
+  /// \throws InvalidOption ("setMaxAngleFromApex") unless 0 < degrees <= 180.
   void setMaxAngleFromApex(double degrees);
   double getMaxAngleFromApex() const { return max_angle_deg_; }
-  /// \throws std::invalid_argument unless 0 <= fraction < 0.5.
+  /// \throws InvalidOption ("setEndFraction") unless 0 <= fraction < 0.5.
   void setEndFraction(double fraction);
   double getEndFraction() const { return end_fraction_; }
   void setMode(ArcTrimMode mode) { mode_ = mode; }
   ArcTrimMode getMode() const { return mode_; }
   /// Half-width of the band around the apex to drop, degrees (0: none). \throws
-  /// std::invalid_argument when negative or >= 90.
+  /// InvalidOption ("setApexBand") when negative or >= 90.
   void setApexBand(double degrees);
   double getApexBand() const { return apex_band_deg_; }
+  /// \throws InvalidOption ("setCircle") unless finite with r > 0.
   void setCircle(const Circle& circle);
   void clearCircle() { has_circle_ = false; }
-  /// \throws std::invalid_argument unless two different indices in 0..2.
+  /// \throws InvalidOption ("setAxes") unless two different indices in 0..2.
   void setAxes(int first, int second);
   void setSensorOrigin(const Eigen::Vector2d& origin) { sensor_ = origin; }
   /// The circle used by the last filter call.

@@ -52,11 +52,11 @@ public:
     this->filter_name_ = "RadiusBand";
   }
 
-  /// \throws std::invalid_argument unless R > 0.
+  /// \throws InvalidOption ("setSphereRadius") unless R > 0 and finite.
   void setSphereRadius(double radius);
   double getSphereRadius() const { return sphere_radius_; }
-  /// Band [low, high]; relative: times the sphere radius. \throws std::invalid_argument
-  /// unless 0 <= low < high.
+  /// Band [low, high]; relative: times the sphere radius. \throws InvalidOption
+  /// ("setBand") unless 0 <= low < high, finite.
   void setBand(double low, double high, bool relative);
   double getBandLow() const { return low_; }
   double getBandHigh() const { return high_; }

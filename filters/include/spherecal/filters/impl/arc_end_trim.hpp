@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <cmath>
-#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -18,8 +17,7 @@ static_assert(std::is_same<pcl::Indices, PointPositions>::value, "positions are 
 template <typename PointT>
 void ArcEndTrim<PointT>::setMargin(double margin) {
   if (!(margin > 0 && margin <= 1))
-    throw std::invalid_argument("ArcEndTrim::setMargin: " + std::to_string(margin) +
-                                ", expected in (0, 1]");
+    throw InvalidOption("setMargin", "ArcEndTrim::setMargin: " + messageNumber(margin) + ", expected in (0, 1]");
   margin_ = margin;
 }
 

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
 #include "spherecal/error.h"
@@ -16,40 +15,39 @@ inline bool finitePoint(const float* d) {
 }
 inline void checkAxes(const char* who, int a, int b) {
   if (a < 0 || a > 2 || b < 0 || b > 2 || a == b)
-    throw std::invalid_argument(std::string(who) + "::setAxes: axes (" + std::to_string(a) +
-                                ", " + std::to_string(b) +
-                                "), expected two different indices in 0..2 (x, y, z)");
+    throw InvalidOption("setAxes", std::string(who) + "::setAxes: axes (" + std::to_string(a) + ", " +
+                                       std::to_string(b) + "), expected two different indices in 0..2 (x, y, z)");
 }
 }  // namespace detail
 
 template <typename PointT>
 void ArcTrim<PointT>::setMaxAngleFromApex(double degrees) {
   if (!(degrees > 0 && degrees <= 180))
-    throw std::invalid_argument("ArcTrim::setMaxAngleFromApex: " + std::to_string(degrees) +
-                                " degrees, expected in (0, 180]");
+    throw InvalidOption("setMaxAngleFromApex", "ArcTrim::setMaxAngleFromApex: " + messageNumber(degrees) +
+                                                   " degrees, expected in (0, 180]");
   max_angle_deg_ = degrees;
 }
 
 template <typename PointT>
 void ArcTrim<PointT>::setEndFraction(double fraction) {
   if (!(fraction >= 0 && fraction < 0.5))
-    throw std::invalid_argument("ArcTrim::setEndFraction: " + std::to_string(fraction) +
-                                ", expected in [0, 0.5)");
+    throw InvalidOption("setEndFraction",
+                        "ArcTrim::setEndFraction: " + messageNumber(fraction) + ", expected in [0, 0.5)");
   end_fraction_ = fraction;
 }
 
 template <typename PointT>
 void ArcTrim<PointT>::setApexBand(double degrees) {
   if (!(degrees >= 0 && degrees < 90))
-    throw std::invalid_argument("ArcTrim::setApexBand: " + std::to_string(degrees) +
-                                " degrees, expected in [0, 90)");
+    throw InvalidOption("setApexBand",
+                        "ArcTrim::setApexBand: " + messageNumber(degrees) + " degrees, expected in [0, 90)");
   apex_band_deg_ = degrees;
 }
 
 template <typename PointT>
 void ArcTrim<PointT>::setCircle(const Circle& circle) {
   if (!std::isfinite(circle.x) || !std::isfinite(circle.z) || !(circle.r > 0))
-    throw std::invalid_argument("ArcTrim::setCircle: not a finite circle with r > 0");
+    throw InvalidOption("setCircle", "ArcTrim::setCircle: not a finite circle with r > 0");
   circle_ = circle;
   has_circle_ = true;
 }

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <limits>
 #include <map>
-#include <stdexcept>
 #include <string>
 
 #include "spherecal/error.h"
@@ -15,8 +14,8 @@ namespace spherecal {
 template <typename PointT>
 void RadiusBand<PointT>::setSphereRadius(double radius) {
   if (!(radius > 0) || !std::isfinite(radius))
-    throw std::invalid_argument("RadiusBand::setSphereRadius: " + std::to_string(radius) +
-                                ", expected > 0");
+    throw InvalidOption("setSphereRadius",
+                        "RadiusBand::setSphereRadius: " + messageNumber(radius) + ", expected > 0 and finite");
   sphere_radius_ = radius;
 }
 
@@ -31,8 +30,8 @@ bool RadiusBand<PointT>::contains(double section_radius) const {
 template <typename PointT>
 void RadiusBand<PointT>::setBand(double low, double high, bool relative) {
   if (!(low >= 0 && high > low) || !std::isfinite(high))
-    throw std::invalid_argument("RadiusBand::setBand: [" + std::to_string(low) + ", " +
-                                std::to_string(high) + "], expected 0 <= low < high");
+    throw InvalidOption("setBand", "RadiusBand::setBand: [" + messageNumber(low) + ", " + messageNumber(high) +
+                                       "], expected 0 <= low < high, finite");
   low_ = low;
   high_ = high;
   relative_ = relative;

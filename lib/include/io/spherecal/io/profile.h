@@ -30,8 +30,8 @@ public:
 
 /// Load a profile; lengths multiplied by `unit_scale` (1000 for metres).
 /// \throws IoError (missing/unreadable), EmptyProfile (no finite point) or InvalidInput (not
-/// a PCD, truncated, no x or z field), naming the file.
-/// Only regular files of at most 256 MiB are read (docs/formats.md, "Limits").
+/// a PCD, truncated, no x or z field), naming the file; InvalidOption ("unit_scale") unless
+/// unit_scale is finite and > 0. Only regular files of at most 256 MiB are read (docs/formats.md, "Limits").
 Profile loadProfile(const std::filesystem::path& path, double unit_scale = 1.0);
 
 /// The same, for the bytes of a PCD file already in memory (e.g. received from a scanner's

@@ -141,7 +141,8 @@ public:
 
   void setModel(PairedModel model) { model_ = model; }
   PairedModel getModel() const { return model_; }
-  /// \throws std::invalid_argument unless max_iterations >= 0 and tolerance >= 0 (finite).
+  /// \throws InvalidOption naming the field unless max_iterations >= 0 and tolerance >= 0
+  /// (finite).
   void setOptions(const ReweightOptions& options);
   const ReweightOptions& getOptions() const { return options_; }
 

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
 #include "spherecal/error.h"
@@ -130,11 +129,11 @@ template <typename PointSource, typename PointTarget, typename Scalar>
 void TransformationEstimationReweighted<PointSource, PointTarget, Scalar>::setOptions(
     const ReweightOptions& options) {
   if (options.max_iterations < 0)
-    throw std::invalid_argument("TransformationEstimationReweighted: max_iterations " +
-                                std::to_string(options.max_iterations) + ", expected >= 0");
+    throw InvalidOption("max_iterations", "TransformationEstimationReweighted::setOptions: max_iterations " +
+                                              std::to_string(options.max_iterations) + ", expected >= 0");
   if (!std::isfinite(options.tolerance) || options.tolerance < 0)
-    throw std::invalid_argument("TransformationEstimationReweighted: tolerance " +
-                                std::to_string(options.tolerance) + ", expected finite >= 0");
+    throw InvalidOption("tolerance", "TransformationEstimationReweighted::setOptions: tolerance " +
+                                         messageNumber(options.tolerance) + ", expected finite >= 0");
   options_ = options;
 }
 
