@@ -80,58 +80,24 @@ SummaryTable readSummary(const fs::path& path) {
   buffer << in.rdbuf();
   const std::string text = buffer.str();
 
+  // One record per line, or over several where a quoted field holds a line break.
   std::vector<std::vector<std::string>> records;
   std::vector<int> record_line;
-  std::vector<std::string> record;
-  std::string field;
-  bool quoted = false, field_started = false;
-  int line = 1, start_line = 1;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    const char c = text[i];
-    if (quoted) {
-      if (c == '"') {
-        if (i + 1 < text.size() && text[i + 1] == '"') {
-          field += '"';
-          ++i;
-        } else {
-          quoted = false;
-        }
-      } else {
-        if (c == '\n') ++line;
-        field += c;
-      }
-      continue;
-    }
-    if (c == '"' && field.empty() && !field_started) {
-      quoted = true;
-      field_started = true;
-    } else if (c == ',') {
-      record.push_back(std::move(field));
-      field.clear();
-      field_started = false;
-    } else if (c == '\n' || c == '\r') {
-      if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
-      record.push_back(std::move(field));
-      field.clear();
-      field_started = false;
-      if (!(record.size() == 1 && record[0].empty())) {
-        records.push_back(std::move(record));
-        record_line.push_back(start_line);
-      }
-      record.clear();
-      ++line;
-      start_line = line;
-    } else {
-      field += c;
-      field_started = true;
-    }
-  }
-  if (quoted) throw InvalidInput(path.string() + ":" + std::to_string(start_line) + ": unterminated quoted field");
-  if (field_started || !record.empty()) {
-    record.push_back(std::move(field));
-    records.push_back(std::move(record));
+  std::istringstream lines(text);
+  std::string line, record;
+  std::vector<std::string> fields;
+  bool open = false;
+  int line_no = 0, start_line = 1;
+  while (std::getline(lines, line)) {
+    ++line_no;
+    record = open ? record + "\n" + line : line;
+    if (!open) start_line = line_no;
+    open = !splitCsvLine(record, fields);
+    if (open || (fields.size() == 1 && fields[0].empty())) continue;  // an open quote, or a blank line
+    records.push_back(fields);
     record_line.push_back(start_line);
   }
+  if (open) throw InvalidInput(path.string() + ":" + std::to_string(start_line) + ": unterminated quoted field");
   if (records.empty()) throw InvalidInput(path.string() + ": empty summary (no header row)");
   SummaryTable table;
   table.header = std::move(records[0]);
