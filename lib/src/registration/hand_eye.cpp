@@ -40,12 +40,13 @@ Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpti
 }
 
 HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides) {
+                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides,
+                            const Eigen::Vector3d* closed_form_p) {
   HandEyeSolution sol;
   if (method == HandEyeMethod::Best)
     solveBest(obs, opt, sol, predict_only);
   else
-    solvePaper(obs, opt, method, sol, sides);
+    solvePaper(obs, opt, method, sol, sides, closed_form_p, predict_only);
   return sol;
 }
 

@@ -8,9 +8,16 @@
 namespace spherecal::detail {
 
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-               HandEyeSolution& sol, bool predict_only) {
+               HandEyeSolution& sol, bool predict_only, std::optional<Eigen::Vector3d>* closed_form_p) {
   const bool estimate_p = !opt.sphere_center.has_value();
   SideChoice sc = rigidStart(obs, opt);
+  if (closed_form_p) {
+    // rigidStart's robust fit on every sample from the closed form, sides as given: the centre
+    // solvePaper starts from. After chooseSides the fit kept may have started elsewhere.
+    bool given = true;
+    for (const HandEyeObservation& o : obs) given &= o.side != kSideAuto;
+    *closed_form_p = given ? sc.fit.closed_form_p : std::nullopt;
+  }
   const Problem& pb = sc.pb;
   const RobustFit& f = sc.fit;
   sol.sides = sc.sides;

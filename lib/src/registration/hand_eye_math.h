@@ -86,10 +86,11 @@ namespace spherecal::detail {
 /// One model on `obs` under options whose noise model is in (prepare): the rigid family
 /// starts from `rigid` (method best's solve on the same `obs` and `opt`; required for the
 /// rigid family, null only for affine when it could not be solved); affine takes its
-/// automatic sides instead of choosing them again. `predict_only`: as solveMethod.
+/// automatic sides instead of choosing them again, and `closed_form_p` (solveBest's, on the
+/// same `obs` and `opt`) as its sphere centre when given. `predict_only`: as solveMethod.
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                 HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
-                                bool predict_only = false);
+                                bool predict_only = false, const Eigen::Vector3d* closed_form_p = nullptr);
 /// formats.md's e_i of a held-out sample under a model's solution (d from its R_eff).
 double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held);
 

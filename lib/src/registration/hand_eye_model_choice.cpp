@@ -65,8 +65,11 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
     std::optional<HandEyeSolution> fold_rigid;
+    std::optional<Eigen::Vector3d> fold_p;  // the rigid closed form's centre, shared with affine
     try {
-      fold_rigid = detail::solveMethod(fold, fold_options, HandEyeMethod::Best, true);
+      HandEyeSolution s;
+      detail::solveBest(fold, fold_options, s, true, &fold_p);
+      fold_rigid = std::move(s);
     } catch (const DegenerateData&) {
     }
     for (std::size_t mi = 0; mi < models.size(); ++mi) {
@@ -74,8 +77,9 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
       const HandEyeModel m = models[mi];
       if (m != HandEyeModel::Affine && !fold_rigid) continue;
       try {
-        const HandEyeModelSolution s =
-            detail::solveModel(fold, fold_options, m, fold_mopt, fold_rigid ? &*fold_rigid : nullptr, true);
+        const HandEyeModelSolution s = detail::solveModel(fold, fold_options, m, fold_mopt,
+                                                          fold_rigid ? &*fold_rigid : nullptr, true,
+                                                          fold_p ? &*fold_p : nullptr);
         HandEyeObservation held = obs[k];
         held.side = full[mi].solution.sides.at(k);
         const double e = detail::predictHeldOut(options, s, held);

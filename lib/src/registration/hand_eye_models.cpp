@@ -170,7 +170,7 @@ namespace detail {
 
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                 HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
-                                bool predict_only) {
+                                bool predict_only, const Eigen::Vector3d* closed_form_p) {
   if (model == HandEyeModel::RigidRadius || model == HandEyeModel::RigidScale) {
     SPHERECAL_ASSERT(rigid);
     return solveExtended(obs, opt, model, mopt, *rigid, predict_only);
@@ -183,7 +183,8 @@ HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, co
   } else {
     // Method paper with best's sides: `rigid` was solved on these observations with these
     // options, so the sides chooseSides would give here are rigid's, bit for bit.
-    out.solution = solveMethod(obs, opt, HandEyeMethod::Paper, predict_only, rigid ? &rigid->sides : nullptr);
+    out.solution =
+        solveMethod(obs, opt, HandEyeMethod::Paper, predict_only, rigid ? &rigid->sides : nullptr, closed_form_p);
   }
   return out;
 }

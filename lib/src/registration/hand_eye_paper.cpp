@@ -44,7 +44,8 @@ void linearSolveUncertainty(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd&
 }  // namespace
 
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
-                HandEyeSolution& sol, const std::vector<Side>* given_sides) {
+                HandEyeSolution& sol, const std::vector<Side>* given_sides, const Eigen::Vector3d* closed_form_p,
+                bool predict_only) {
   const int n = static_cast<int>(obs.size());
   const bool reweight = method == HandEyeMethod::Paper;
   const std::string name = toString(method);
@@ -70,7 +71,7 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     p = *opt.sphere_center;
   } else {
     checkObservability(pb, all, true, opt, name + ", sphere centre estimation");
-    p = closedForm(pb, all, std::nullopt).p;
+    p = closed_form_p ? *closed_form_p : closedForm(pb, all, std::nullopt).p;
     sol.notes.push_back(
         "sphere centre not given: estimated first with the rigid closed form "
         "(relaxed linear solve projected onto SO(3)), then held fixed");
@@ -103,13 +104,14 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   for (int i = 0; i < n; ++i) {
     sol.residuals.push_back(r.residuals(i));
     sol.weights.push_back(r.weights(i));
+    if (predict_only) continue;
     sol.thresholds_mm.push_back(reweight ? r.threshold : std::numeric_limits<double>::quiet_NaN());
     sol.reasons.push_back(r.weights(i) > 0
                               ? std::string()
                               : "residual " + fmt(r.residuals(i)) + " mm >= threshold " +
                                     fmt(r.threshold) + " mm (2 x mean, Liu 2021 eq. 12)");
   }
-  linearSolveUncertainty(src, tgt, r, sol);
+  if (!predict_only) linearSolveUncertainty(src, tgt, r, sol);
 }
 
 }  // namespace spherecal::detail

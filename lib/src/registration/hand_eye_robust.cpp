@@ -73,6 +73,7 @@ RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rig
   checkObservability(pb, prior, estimate_p, opt, context);
   RobustFit f;
   f.x = x0 ? *x0 : closedForm(pb, prior, opt.sphere_center);
+  if (!x0 && estimate_p) f.closed_form_p = f.x.p;
   for (int pass = 0; pass < 2; ++pass) {
     f.scale = robustScale(whitenedNorms(pb, f.x), prior);
     f.x = refine(pb, prior, f.x, Loss::Cauchy, kCauchyC * f.scale, opt.max_iterations, &f.iterations);

@@ -69,6 +69,7 @@ Rigid closedForm(const Problem& pb, const std::vector<char>& mask,
 
 struct RobustFit {
   Rigid x;
+  std::optional<Eigen::Vector3d> closed_form_p;  // the closed-form start's sphere centre (x0 null, p estimated)
   std::vector<char> inlier;
   std::vector<double> s;  // whitened residual norms, every observation
   double scale = 1;
@@ -139,15 +140,24 @@ Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpti
 
 /// `predict_only` (a leave-one-out fold): only what a prediction needs (transform, sphere
 /// centre, sides, residuals, weights); no reasons, thresholds, condition number or covariance.
+/// `closed_form_p` (optional): set to the rigid closed form's sphere centre on all samples
+/// when the robust fit started from it (every side given, centre estimated), else reset.
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-               HandEyeSolution& sol, bool predict_only = false);
+               HandEyeSolution& sol, bool predict_only = false,
+               std::optional<Eigen::Vector3d>* closed_form_p = nullptr);
 /// `sides`: the automatic sides already chosen by solveBest on the same observations and
 /// options (chooseSides is deterministic: the same sides bit for bit); null: chosen here.
+/// `closed_form_p`: solveBest's closed_form_p on the same observations and options, the
+/// centre this method would compute first (the same closedForm on the same problem); null:
+/// computed here. `predict_only`: as solveBest (no reasons, thresholds, condition number,
+/// translation sigmas).
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
-                HandEyeSolution& sol, const std::vector<Side>* sides = nullptr);
+                HandEyeSolution& sol, const std::vector<Side>* sides = nullptr,
+                const Eigen::Vector3d* closed_form_p = nullptr, bool predict_only = false);
 /// One method on options whose noise model is already in (prepare), no leave-one-out.
 HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides = nullptr);
+                            HandEyeMethod method, bool predict_only, const std::vector<Side>* sides = nullptr,
+                            const Eigen::Vector3d* closed_form_p = nullptr);
 
 // --- the one leave-one-out (hand_eye_loo.cpp) -------------------------------------------
 
