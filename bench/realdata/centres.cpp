@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "../accuracy/plain_pipeline.h"
+#include "loo_folds.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/registration/hand_eye.h"
@@ -146,22 +147,8 @@ Summary summarise(std::vector<double> v) {
 
 /// Honest leave-one-out of calibrate() (best, model rigid) and of the plain floor on `ds`.
 void leaveOneOut(const Dataset& ds) {
-  CalibrationOptions best;
-  best.model = HandEyeModel::Rigid;
-  best.leave_one_out = false;
-  best.check_plausibility = false;  // a fold is judged by its prediction, not refused
-  std::vector<double> e_best, e_plain;
-  for (std::size_t k = 0; k < ds.samples.size(); ++k) {
-    Dataset fold = ds;
-    fold.samples.erase(fold.samples.begin() + static_cast<std::ptrdiff_t>(k));
-    const DatasetSample& out = ds.samples[k];
-    const CalibrationResult r = calibrate(fold, best);
-    e_best.push_back((out.T_BE * r.transform.apply(out.centre) - r.sphere_center).norm());
-    AlignedVector<HandEyeObservation> obs;
-    for (const DatasetSample& s : fold.samples) obs.push_back(makeCentreObservation(s.centre, s.centre_covariance, s.T_BE));
-    const bench::PlainSolution p = bench::plainSolve(Setup::EyeInHand, obs);
-    e_plain.push_back((out.T_BE * (p.transform * out.centre) - p.sphere_center).norm());
-  }
+  const std::vector<double> e_best = bench::looCalibrateRigid(ds);
+  const std::vector<double> e_plain = bench::looPlainEyeInHand(ds);
   const Summary b = summarise(e_best), p = summarise(e_plain);
   int better = 0;
   for (std::size_t k = 0; k < e_best.size(); ++k) better += e_best[k] < e_plain[k];
