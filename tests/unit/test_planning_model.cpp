@@ -82,11 +82,16 @@ TEST(PlanningCell, FormatThenLoadGivesTheSameCell) {
     EXPECT_EQ(b.convention, PoseConvention::Fanuc);
     EXPECT_LT((b.T_nominal.matrix() - a.T_nominal.matrix()).norm(), 1e-9);
     EXPECT_LT((b.reference_rotation - a.reference_rotation).norm(), 1e-9);
-    EXPECT_NEAR(b.scanner.fov.z_far, a.scanner.fov.z_far, 1e-12);
+    // Numbers are written to read back to the same doubles (the rotations pass a quaternion).
+    EXPECT_EQ(b.scanner.fov.z_far, a.scanner.fov.z_far);
+    EXPECT_EQ(b.scanner.fov.x_near_min, a.scanner.fov.x_near_min);
+    EXPECT_EQ(b.T_nominal.translation(), a.T_nominal.translation());
+    EXPECT_EQ(b.sphere_center, a.sphere_center);
+    EXPECT_EQ(b.reach_max, a.reach_max);
     EXPECT_EQ(b.poses, a.poses);
     ASSERT_TRUE(a.scanner.receiver && b.scanner.receiver);
-    EXPECT_LT((*b.scanner.receiver - *a.scanner.receiver).norm(), 1e-9);
-    EXPECT_DOUBLE_EQ(b.scanner.min_visible, a.scanner.min_visible);
+    EXPECT_EQ(*b.scanner.receiver, *a.scanner.receiver);
+    EXPECT_EQ(b.scanner.min_visible, a.scanner.min_visible);
   }
 }
 

@@ -5,6 +5,8 @@
 
 #include <fstream>
 
+#include <yaml-cpp/yaml.h>
+
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/planning/plan.h"
@@ -115,7 +117,11 @@ TEST(PlanFolder, ManifestPosesAndProgramsReadBackToThePlannedPoses) {
       EXPECT_LT(angleDeg(ds.samples[i].T_BE.linear(), plan.poses[i].T_BE.linear()), 1e-9);
       EXPECT_EQ(ds.samples[i].side, plan.poses[i].center_scanner.y() >= 0 ? Side::Plus : Side::Minus);
     }
-    EXPECT_TRUE(fs::exists(out / "prediction.yaml"));
+    // The prediction's numbers read back to the planned doubles.
+    const YAML::Node prediction = YAML::LoadFile((out / "prediction.yaml").string());
+    EXPECT_EQ(prediction["working_volume_rms_mm"].as<double>(), plan.prediction.working_volume_rms_mm);
+    EXPECT_EQ(prediction["sigma_translation_mm"][2].as<double>(), plan.prediction.sigma_translation_mm.z());
+    EXPECT_EQ(prediction["samples"][3]["incidence_deg"].as<double>(), plan.poses[3].incidence_deg);
     EXPECT_TRUE(fs::is_directory(out / "scans"));
     for (const std::string& f : pc.files) {
       SCOPED_TRACE(f);

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <set>
-#include <sstream>
 
 #include <yaml-cpp/yaml.h>
 
@@ -13,6 +12,7 @@
 #include "spherecal/geometry/so3.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 #include "spherecal/cell_io/robot_program.h"
 #include "spherecal/cell_io/text_input.h"
 
@@ -349,53 +349,63 @@ CellDescription loadCell(const std::filesystem::path& path) {
 }
 
 namespace {
-std::string n17(double v) { return formatSignificant(v, 12); }
-std::string list(std::initializer_list<double> v) {
-  std::vector<std::string> items;
-  for (double x : v) items.push_back(n17(x));
-  return yamlFlowSequence(items);
-}
-std::string quat(const Eigen::Matrix3d& r) {
+std::string quaternion(const Eigen::Matrix3d& r) {
   const Eigen::Quaterniond q(r);
-  return list({q.w(), q.x(), q.y(), q.z()});
+  return yamlNumbers({q.w(), q.x(), q.y(), q.z()});
 }
 }  // namespace
 
 std::string formatCell(const CellDescription& c) {
   const FieldOfView& f = c.scanner.fov;
-  const Eigen::Vector3d& t = c.T_nominal.translation();
-  std::ostringstream y;
-  y << "spherecal_cell: 1\nsetup: " << toString(c.setup) << "\nsphere:\n  radius: " << n17(c.sphere_radius)
-    << "\n  center: " << list({c.sphere_center.x(), c.sphere_center.y(), c.sphere_center.z()})
-    << "\n  estimate_center: " << (c.estimate_center ? "true" : "false")
-    << "\n  facing: " << list({c.facing.x(), c.facing.y(), c.facing.z()})
-    << "\nscanner:\n  near: {z: " << n17(f.z_near) << ", x: " << list({f.x_near_min, f.x_near_max}) << "}"
-    << "\n  far: {z: " << n17(f.z_far) << ", x: " << list({f.x_far_min, f.x_far_max}) << "}"
-    << "\n  points: " << c.scanner.points << "\n  noise: " << n17(c.scanner.point_sigma)
-    << (c.scanner.receiver ? "\n  receiver: " + list({c.scanner.receiver->x(), c.scanner.receiver->y(),
-                                                       c.scanner.receiver->z()})
-                           : std::string())
-    << "\n  min_visible: " << n17(c.scanner.min_visible)
-    << "\nnominal:\n  translation: " << list({t.x(), t.y(), t.z()}) << "\n  quaternion: " << quat(c.T_nominal.linear())
-    << "\n  uncertainty: {translation_mm: " << n17(c.nominal_translation_mm)
-    << ", rotation_deg: " << n17(c.nominal_rotation_deg) << "}"
-    << "\nrobot:\n  reach:\n    min: " << list({c.reach_min.x(), c.reach_min.y(), c.reach_min.z()})
-    << "\n    max: " << list({c.reach_max.x(), c.reach_max.y(), c.reach_max.z()})
-    << "\n  reference: {quaternion: " << quat(c.reference_rotation) << "}"
-    << "\n  tilt_max_deg: " << list({c.tilt_max_deg.x(), c.tilt_max_deg.y(), c.tilt_max_deg.z()})
-    << "\n  position_sigma: " << n17(c.position_sigma) << "\n  rotation_sigma_deg: " << n17(c.rotation_sigma_deg)
-    << "\n  solver_sigma: " << n17(c.solver_robot_sigma)
-    << "\nsection_band: " << list({c.band_min, c.band_max}) << "\nmax_incidence_deg: " << n17(c.max_incidence_deg)
-    << "\nposes: " << c.poses << "\nconvention: " << toString(c.convention) << "\nprogram: " << c.program << "\n";
+  YamlWriter y;
+  y.integer("spherecal_cell", 1);
+  y.text("setup", toString(c.setup));
+  y.begin("sphere");
+  y.number("radius", c.sphere_radius);
+  y.value("center", yamlNumbers(c.sphere_center));
+  y.flag("estimate_center", c.estimate_center);
+  y.value("facing", yamlNumbers(c.facing));
+  y.end();
+  y.begin("scanner");
+  y.value("near", YamlFlowMap().number("z", f.z_near).value("x", yamlNumbers({f.x_near_min, f.x_near_max})).str());
+  y.value("far", YamlFlowMap().number("z", f.z_far).value("x", yamlNumbers({f.x_far_min, f.x_far_max})).str());
+  y.integer("points", c.scanner.points);
+  y.number("noise", c.scanner.point_sigma);
+  if (c.scanner.receiver) y.value("receiver", yamlNumbers(*c.scanner.receiver));
+  y.number("min_visible", c.scanner.min_visible);
+  y.end();
+  y.begin("nominal");
+  y.value("translation", yamlNumbers(Eigen::Vector3d(c.T_nominal.translation())));
+  y.value("quaternion", quaternion(c.T_nominal.linear()));
+  y.value("uncertainty", YamlFlowMap()
+                             .number("translation_mm", c.nominal_translation_mm)
+                             .number("rotation_deg", c.nominal_rotation_deg)
+                             .str());
+  y.end();
+  y.begin("robot");
+  y.begin("reach");
+  y.value("min", yamlNumbers(c.reach_min));
+  y.value("max", yamlNumbers(c.reach_max));
+  y.end();
+  y.value("reference", YamlFlowMap().value("quaternion", quaternion(c.reference_rotation)).str());
+  y.value("tilt_max_deg", yamlNumbers(c.tilt_max_deg));
+  y.number("position_sigma", c.position_sigma);
+  y.number("rotation_sigma_deg", c.rotation_sigma_deg);
+  y.number("solver_sigma", c.solver_robot_sigma);
+  y.end();
+  y.value("section_band", yamlNumbers({c.band_min, c.band_max}));
+  y.number("max_incidence_deg", c.max_incidence_deg);
+  y.integer("poses", c.poses);
+  y.text("convention", toString(c.convention));
+  y.text("program", c.program);
   for (const bool is_tool : {true, false}) {
     const std::string& name = is_tool ? c.tool_name : c.frame_name;
     if (name.empty()) continue;
     const cell_io::RobotTarget t =
         cell_io::RobotTarget::fromPose(name, is_tool ? c.T_tool : c.T_frame, programConvention(c.program));
-    std::vector<std::string> v = {n17(t.position.x()), n17(t.position.y()), n17(t.position.z())};
-    for (double r : t.rotation) v.push_back(n17(r));
-    y << (is_tool ? "tool" : "user_frame") << ": {name: " << yamlScalar(name) << ", pose: " << yamlFlowSequence(v)
-      << "}\n";
+    std::vector<double> pose = {t.position.x(), t.position.y(), t.position.z()};
+    pose.insert(pose.end(), t.rotation.begin(), t.rotation.end());
+    y.value(is_tool ? "tool" : "user_frame", YamlFlowMap().text("name", name).value("pose", yamlNumbers(pose)).str());
   }
   return y.str();
 }

@@ -16,6 +16,7 @@
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 #include "spherecal/cell_io/robot_program.h"
 
 namespace spherecal {
@@ -88,9 +89,6 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& pose, double pos_sigma, doubl
   return out;
 }
 
-std::string sig6(double v) { return formatSignificant(v, 6); }
-std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, sig6); }
-
 std::vector<cell_io::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3d>& poses, const std::string& prefix,
                                            PoseConvention convention) {
   std::vector<cell_io::RobotTarget> t;
@@ -101,40 +99,52 @@ std::vector<cell_io::RobotTarget> targetsOf(const AlignedVector<Eigen::Isometry3
 
 std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
   const AccuracyPrediction& p = plan.prediction;
-  std::ostringstream y;
-  y << "# Predicted accuracy of this pose set (docs/planning.md): the solver's spread (1 sigma)\n"
-    << "# from the error model, with the cell's noise figures. Not a measurement.\n"
-    << "spherecal_prediction: 1\nsetup: " << toString(cell.setup) << "\nunits: mm\nseed: " << plan.seed
-    << "\nposes: " << plan.poses.size() << "\nestimate_center: " << (cell.estimate_center ? "true" : "false")
-    << "\nworking_volume_rms_mm: " << sig6(p.working_volume_rms_mm)
-    << "\ncondition_number: " << sig6(p.condition_number)
-    << "\nsigma_rotation_deg: " << vec(p.sigma_rotation_deg) << "   # about the "
-    << (cell.setup == Setup::EyeToHand ? "base" : "flange") << " axes"
-    << "\nsigma_rotation_scanner_deg: " << vec(p.sigma_rotation_scanner_deg) << "   # about the scanner axes"
-    << "\nsigma_translation_mm: " << vec(p.sigma_translation_mm)
-    << "\nsigma_sphere_center_mm: " << vec(p.sigma_sphere_center_mm)
-    << "\ncandidates: {drawn: " << plan.candidates_drawn << ", feasible: " << plan.candidates_feasible << "}\n";
-  if (!plan.random_rms_mm.empty())
-    y << "random_sets: {count: " << plan.random_rms_mm.size() << ", working_volume_rms_mm: {p10: "
-      << sig6(sortedQuantile(plan.random_rms_mm, 0.1)) << ", median: " << sig6(sortedQuantile(plan.random_rms_mm, 0.5))
-      << ", p90: " << sig6(sortedQuantile(plan.random_rms_mm, 0.9))
-      << "}}   # random feasible sets of as many poses, same candidates\n";
+  YamlWriter y(0, 3);
+  y.comment("Predicted accuracy of this pose set (docs/planning.md): the solver's spread (1 sigma)");
+  y.comment("from the error model, with the cell's noise figures. Not a measurement.");
+  y.integer("spherecal_prediction", 1);
+  y.text("setup", toString(cell.setup));
+  y.text("units", "mm");
+  y.value("seed", std::to_string(plan.seed));
+  y.integer("poses", static_cast<long long>(plan.poses.size()));
+  y.flag("estimate_center", cell.estimate_center);
+  y.number("working_volume_rms_mm", p.working_volume_rms_mm);
+  y.number("condition_number", p.condition_number);
+  y.value("sigma_rotation_deg", yamlNumbers(p.sigma_rotation_deg),
+          std::string("about the ") + (cell.setup == Setup::EyeToHand ? "base" : "flange") + " axes");
+  y.value("sigma_rotation_scanner_deg", yamlNumbers(p.sigma_rotation_scanner_deg), "about the scanner axes");
+  y.value("sigma_translation_mm", yamlNumbers(p.sigma_translation_mm));
+  y.value("sigma_sphere_center_mm", yamlNumbers(p.sigma_sphere_center_mm));
+  y.value("candidates",
+          YamlFlowMap().integer("drawn", plan.candidates_drawn).integer("feasible", plan.candidates_feasible).str());
+  if (!plan.random_rms_mm.empty()) {
+    const YamlFlowMap rms = YamlFlowMap()
+                                .number("p10", sortedQuantile(plan.random_rms_mm, 0.1))
+                                .number("median", sortedQuantile(plan.random_rms_mm, 0.5))
+                                .number("p90", sortedQuantile(plan.random_rms_mm, 0.9));
+    y.value("random_sets",
+            YamlFlowMap().integer("count", static_cast<long long>(plan.random_rms_mm.size()))
+                .value("working_volume_rms_mm", rms.str())
+                .str(),
+            "random feasible sets of as many poses, same candidates");
+  }
   if (cell.scanner.receiver)
-    y << "receiver: " << vec(*cell.scanner.receiver) << "   # scanner frame; every arc seen >= "
-      << sig6(cell.scanner.min_visible) << "\n";
+    y.value("receiver", yamlNumbers(*cell.scanner.receiver),
+            "scanner frame; every arc seen >= " + yamlNumber(cell.scanner.min_visible));
   else
-    y << "receiver: none   # visibility not checked (the cell gives no scanner.receiver)\n";
-  y << "samples:\n";
+    y.value("receiver", "none", "visibility not checked (the cell gives no scanner.receiver)");
+  y.begin("samples");
   for (std::size_t i = 0; i < plan.poses.size(); ++i) {
     const PoseGeometry& g = plan.poses[i];
     char name[32];
     std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
-    y << "  - {scan: " << name << ", section_radius: " << sig6(g.section_radius)
-      << ", center_scanner: " << vec(g.center_scanner) << ", view_margin_mm: " << sig6(g.view_margin)
-      << ", incidence_deg: " << sig6(g.incidence_deg) << ", visible_fraction: " << sig6(g.visible_fraction)
-      << ", arc_points: " << g.arc_points << ", tilt_deg: "
-      << vec(Eigen::Vector3d(g.tilt_deg[0], g.tilt_deg[1], g.tilt_deg[2])) << "}\n";
+    YamlFlowMap m;
+    m.text("scan", name).number("section_radius", g.section_radius).value("center_scanner", yamlNumbers(g.center_scanner));
+    m.number("view_margin_mm", g.view_margin).number("incidence_deg", g.incidence_deg);
+    m.number("visible_fraction", g.visible_fraction).integer("arc_points", g.arc_points);
+    y.item(m.value("tilt_deg", yamlNumbers({g.tilt_deg[0], g.tilt_deg[1], g.tilt_deg[2]})).str());
   }
+  y.end();
   return y.str();
 }
 
