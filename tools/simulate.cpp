@@ -20,7 +20,34 @@ struct SimulateArgs {
   int n_calibrate = -1, n_verify = -1;
   bool force = false, given_center = false, quiet = false, centres = false;
   std::vector<double> receiver;  ///< --receiver Y,Z (frame S, mm); empty: the preset's
+  std::string sensor;            ///< --sensor profile|cloud; empty: the preset's
+  std::vector<int> resolution;   ///< --resolution W,H (depth camera); empty: the preset's
+  std::vector<double> fov, range_noise;  ///< --fov X,Y (deg), --range-noise A,B (mm, mm/m^2)
 };
+
+/// The preset for --preset / --sensor: --sensor cloud alone is the depth-camera preset; a
+/// sensor that is not the preset's is refused (a line-laser cell has no camera, and back).
+SimConfig presetFor(const SimulateArgs& args, bool preset_given) {
+  if (!args.sensor.empty()) parseSensorKind(args.sensor, "--sensor");
+  const bool cloud_wanted = args.sensor == "cloud";
+  SimConfig cfg = simPreset(cloud_wanted && !preset_given ? std::string("depth-camera") : args.preset);
+  if (!args.sensor.empty() && (cfg.sensor == SensorKind::Cloud) != cloud_wanted)
+    throw InvalidInput("--sensor " + args.sensor + ": preset " + cfg.preset + " is a " +
+                       (cfg.sensor == SensorKind::Cloud ? "depth-camera" : "line-laser") + " cell");
+  const bool cloud = cfg.sensor == SensorKind::Cloud;
+  const char* camera_option = !args.resolution.empty() ? "--resolution"
+                              : !args.fov.empty()      ? "--fov"
+                              : !args.range_noise.empty() ? "--range-noise" : nullptr;
+  if (!cloud && camera_option)
+    throw InvalidInput(std::string(camera_option) + ": a depth-camera option, preset " + cfg.preset +
+                       " is a line-laser cell (use --sensor cloud)");
+  if (cloud && !args.receiver.empty())
+    throw InvalidInput("--receiver: a line-laser option, preset " + cfg.preset + " is a depth-camera cell");
+  if (!args.resolution.empty()) cfg.camera.width = args.resolution.at(0), cfg.camera.height = args.resolution.at(1);
+  if (!args.fov.empty()) cfg.camera.fov_x_deg = args.fov.at(0), cfg.camera.fov_y_deg = args.fov.at(1);
+  if (!args.range_noise.empty()) cfg.camera.noise_a = args.range_noise.at(0), cfg.camera.noise_b = args.range_noise.at(1);
+  return cfg;
+}
 
 PcdEncoding parseEncoding(const std::string& text) {
   if (text == "ascii") return PcdEncoding::Ascii;
@@ -36,9 +63,9 @@ std::string row(const Eigen::Matrix4d& m, int r) {
   return buf;
 }
 
-int runSimulate(const SimulateArgs& args) {
+int runSimulate(const SimulateArgs& args, bool preset_given) {
   namespace fs = std::filesystem;
-  SimConfig cfg = simPreset(args.preset);
+  SimConfig cfg = presetFor(args, preset_given);
   const PoseConvention convention = parsePoseConvention(args.convention, "--convention");
   const PcdEncoding encoding = parseEncoding(args.encoding);
   if (args.units != "mm" && args.units != "m")
@@ -61,6 +88,8 @@ int runSimulate(const SimulateArgs& args) {
   }
 
   SimulatedDataset sim = simulate(cfg, args.seed);
+  if (args.centres && cfg.sensor == SensorKind::Cloud)
+    throw InvalidInput("--centres: preset " + cfg.preset + " writes clouds; --centres measures line-laser profiles");
   if (args.centres) {
     // Centres-only (docs/simulator.md): the simulated profiles measured as calibrate measures
     // them (method best), each centre with its fit covariance; a sensor that reports the centre
@@ -77,7 +106,9 @@ int runSimulate(const SimulateArgs& args) {
     writeDatasetFiles(ds, dir / "dataset.yaml", "poses.csv");
     if (!args.quiet) std::cerr << "wrote " << ds.samples.size() << " measured centres to " << args.output << '\n';
   } else {
-    if (!args.quiet) std::cerr << "writing " << sim.profiles.size() << " profiles to " << args.output << '\n';
+    if (!args.quiet)
+      std::cerr << "writing " << sim.profiles.size() << (cfg.sensor == SensorKind::Cloud ? " clouds" : " profiles")
+                << " to " << args.output << '\n';
     writeSimulatedDataset(sim, dir, convention, encoding, args.units);
   }
   // The written dataset must load: a failure here is a bug of ours, not bad input.
@@ -101,14 +132,16 @@ int runSimulate(const SimulateArgs& args) {
   return 0;
 }
 
-std::string presetList() {
+std::string joined(const std::vector<std::string>& names) {
   std::string out;
-  for (const std::string& n : simPresetNames()) out += (out.empty() ? "" : ", ") + n;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
   return out;
 }
+std::string presetList() { return joined(simPresetNames()) + ", " + joined(simCloudPresetNames()); }
+std::string cloudPresetList() { return joined(simCloudPresetNames()); }
 
 const CommandRegistrar kRegistrar{
-    "simulate", "Simulate a dataset (robot, sphere, line scanner) with its ground truth.", 50,
+    "simulate", "Simulate a dataset (robot, sphere, line scanner or depth camera) with its ground truth.", 50,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<SimulateArgs>();
       app.footer(
@@ -116,9 +149,24 @@ const CommandRegistrar kRegistrar{
           "DIR/truth.yaml (true transform, sphere centre and radius, true flange poses and\n"
           "per-sample sections, always in mm). Deterministic for a given preset and seed.\n"
           "Presets: " + presetList() + " (docs/simulator.md lists every parameter and its source).\n"
+          "Depth camera (--sensor cloud, presets " + cloudPresetList() + "): DIR/scans/NNN.pcd are\n"
+          "organised x y z clouds (NaN where no depth) and the manifest says sensor: cloud.\n"
           "Each file is written atomically; DIR must be empty or missing unless --force.\n"
           "Example: spherecal simulate --preset paper --seed 42 -o sim/paper-42");
-      app.add_option("--preset", args->preset, "simulator preset")->capture_default_str();
+      CLI::Option* preset = app.add_option("--preset", args->preset, "simulator preset")->capture_default_str();
+      app.add_option("--sensor", args->sensor,
+                     "profile (line laser) or cloud (depth camera; alone: --preset depth-camera); default: the "
+                     "preset's");
+      app.add_option("--resolution", args->resolution, "depth camera: image width,height in pixels (preset: 320,240)")
+          ->expected(2)
+          ->delimiter(',');
+      app.add_option("--fov", args->fov, "depth camera: field of view across x,y in degrees (preset: 58,45)")
+          ->expected(2)
+          ->delimiter(',');
+      app.add_option("--range-noise", args->range_noise,
+                     "depth camera: range noise sd = A + B (z / 1 m)^2 mm, as A,B (preset: 1,1.6)")
+          ->expected(2)
+          ->delimiter(',');
       app.add_option("--seed", args->seed, "random seed")->capture_default_str();
       app.add_option("-o,--output", args->output, "output directory")->required();
       app.add_option("--convention", args->convention,
@@ -146,7 +194,7 @@ const CommandRegistrar kRegistrar{
                    "(method best), its centre and fit covariance in poses.csv (docs/simulator.md)");
       app.add_flag("--force", args->force, "write into a non-empty directory");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
-      return [args] { return runSimulate(*args); };
+      return [args, preset] { return runSimulate(*args, preset->count() > 0); };
     }};
 
 }  // namespace

@@ -40,15 +40,8 @@ void requireRange(double lo, double hi, double min, double max, const char* name
                        std::to_string(hi));
 }
 
-}  // namespace
-
-void validateSimConfig(const SimConfig& c) {
-  if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
-    throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
-                       std::to_string(c.n_calibrate) + " + " + std::to_string(c.n_verify) + ")");
-  if (c.n_calibrate + c.n_verify > 999)
-    throw InvalidInput("simulator config: at most 999 samples (scans/NNN.pcd), got " +
-                       std::to_string(c.n_calibrate + c.n_verify));
+/// The line profiler's settings and what depends on them (sphere size, section offsets).
+void validateScanner(const SimConfig& c) {
   const SimScanner& s = c.scanner;
   if (s.points < 3) throw InvalidInput("simulator config: scanner.points must be >= 3");
   requirePositive(s.reference_distance, "scanner.reference_distance");
@@ -100,6 +93,70 @@ void validateSimConfig(const SimConfig& c) {
                        std::to_string(s.bow));
   requireProbability(s.clutter_prob, "scanner.clutter_prob");
   requireRange(s.clutter_ratio_min, s.clutter_ratio_max, 0.0, kMaxClutterRatio, "scanner.clutter_ratio_min/max");
+}
+
+/// Largest image side, pixels (a cloud stays a few million points at most).
+constexpr int kMaxCameraPixels = 4096;
+/// Largest field of view, degrees (a pinhole camera's rays stay in front of it).
+constexpr double kMaxCameraFovDeg = 150.0;
+/// Largest table tilt, degrees (a table seen edge-on is not a surface the camera measures).
+constexpr double kMaxTableTiltDeg = 80.0;
+/// Most boxes on the table.
+constexpr int kMaxBoxes = 50;
+
+/// The depth camera's settings (SimDepthCamera) and the sphere's place in its view.
+void validateDepthCamera(const SimConfig& c) {
+  const SimDepthCamera& d = c.camera;
+  if (d.width < 8 || d.width > kMaxCameraPixels || d.height < 8 || d.height > kMaxCameraPixels)
+    throw InvalidInput("simulator config: camera.width and camera.height must be in [8, " +
+                       std::to_string(kMaxCameraPixels) + "] pixels, got " + std::to_string(d.width) + " x " +
+                       std::to_string(d.height));
+  requireRange(d.fov_x_deg, d.fov_x_deg, 1.0, kMaxCameraFovDeg, "camera.fov_x_deg");
+  requireRange(d.fov_y_deg, d.fov_y_deg, 1.0, kMaxCameraFovDeg, "camera.fov_y_deg");
+  requirePositive(d.min_range, "camera.min_range");
+  requirePositive(d.max_range - d.min_range, "camera.max_range - camera.min_range");
+  requireNonNegative(d.noise_a, "camera.noise_a");
+  requireNonNegative(d.noise_b, "camera.noise_b");
+  requireProbability(d.mixed_pixel_prob, "camera.mixed_pixel_prob");
+  requireNonNegative(d.table_gap, "camera.table_gap");
+  requireRange(d.table_tilt_deg, d.table_tilt_deg, 0.0, kMaxTableTiltDeg, "camera.table_tilt_deg");
+  if (d.clutter_boxes < 0 || d.clutter_boxes > kMaxBoxes)
+    throw InvalidInput("simulator config: camera.clutter_boxes must be in [0, " + std::to_string(kMaxBoxes) +
+                       "], got " + std::to_string(d.clutter_boxes));
+  requirePositive(d.box_size_min, "camera.box_size_min");
+  requireRange(d.box_size_min, d.box_size_max, d.box_size_min, 1e4, "camera.box_size_min/max");
+  requireProbability(d.speckle_prob, "camera.speckle_prob");
+  if (c.scanner.height_convention)
+    throw InvalidInput("simulator config: a depth camera reports depth (range convention): "
+                       "scanner.height_convention must be false");
+  requirePositive(c.sphere_radius, "sphere_radius");
+  requirePositive(c.sphere_radius + c.radius_certificate_error, "true sphere radius");
+  const double r = c.sphere_radius + c.radius_certificate_error;
+  // The whole sphere inside the measured depths, and its silhouette inside the image.
+  requireRange(d.sphere_range_min, d.sphere_range_max, d.min_range + r, d.max_range - r,
+               "camera.sphere_range_min/max (within min_range + R and max_range - R)");
+  const double h = 0.5 * rad(std::min(d.fov_x_deg, d.fov_y_deg));
+  if (!(d.sphere_range_min * std::tan(h) > r / std::cos(h)))
+    throw InvalidInput("simulator config: the sphere (radius " + std::to_string(r) + ") does not fit the camera's "
+                       "view at camera.sphere_range_min " + std::to_string(d.sphere_range_min) + " mm");
+  if (c.robot.gross_errors < 0 || c.robot.gross_errors > c.n_calibrate)
+    throw InvalidInput("simulator config: robot.gross_errors must be in [0, n_calibrate]");
+}
+
+}  // namespace
+
+void validateSimConfig(const SimConfig& c) {
+  if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
+    throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
+                       std::to_string(c.n_calibrate) + " + " + std::to_string(c.n_verify) + ")");
+  if (c.n_calibrate + c.n_verify > 999)
+    throw InvalidInput("simulator config: at most 999 samples (scans/NNN.pcd), got " +
+                       std::to_string(c.n_calibrate + c.n_verify));
+  if (c.sensor == SensorKind::Cloud) {
+    validateDepthCamera(c);
+  } else {
+    validateScanner(c);
+  }
   requireNonNegative(c.robot.position_sigma, "robot.position_sigma");
   requireNonNegative(c.robot.rotation_sigma_deg, "robot.rotation_sigma_deg");
 }
@@ -239,13 +296,66 @@ SimConfig paperCellFromText() {
   return c;
 }
 
+// The depth-camera presets (docs/simulator.md, "Depth camera (sensor cloud)"): a QVGA
+// structured-light camera, an 80 mm ball; the cells are assumed, not described anywhere.
+constexpr double kDepthBallRadius = 40.0;  // mm: an 80 mm calibration ball
+constexpr double kDepthStem = 150.0;       // mm, flange to sphere centre (eye-to-hand)
+
+/// depth-camera: the camera fixed in the cell, 1.5 m in front of the robot and 0.9 m up,
+/// looking back at it 20 deg down and turned 10 deg; the ball on a stem on the flange.
+SimConfig depthCameraCell() {
+  SimConfig c;
+  c.preset = "depth-camera";
+  c.sensor = SensorKind::Cloud;
+  c.setup = Setup::EyeToHand;
+  c.scanner.height_convention = false;
+  c.write_sides = false;  // a cloud's centre has no side to state
+  c.sphere_radius = kDepthBallRadius;
+  const Eigen::Vector3d view =
+      Eigen::AngleAxisd(rad(10.0), Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(-std::cos(rad(20.0)), 0, -std::sin(rad(20.0)));
+  const Eigen::Vector3d x = view.cross(Eigen::Vector3d::UnitZ()).normalized();  // image right
+  c.transform.setIdentity();
+  c.transform.linear().col(0) = x;
+  c.transform.linear().col(1) = view.cross(x);  // image down
+  c.transform.linear().col(2) = view;
+  c.transform.translation() = Eigen::Vector3d(1500.0, 100.0, 900.0);
+  c.sphere_center = Eigen::Vector3d(0.0, 0.0, kDepthStem);
+  return c;
+}
+
+/// depth-camera-in-hand: the camera on a bracket (80 mm off the flange axis, 60 mm along it,
+/// turned 30 deg about it), looking down at the ball on a stand on the table.
+SimConfig depthCameraInHandCell() {
+  SimConfig c = depthCameraCell();
+  c.preset = "depth-camera-in-hand";
+  c.setup = Setup::EyeInHand;
+  c.transform.setIdentity();
+  c.transform.linear() = Eigen::AngleAxisd(rad(30.0), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  c.transform.translation() = Eigen::Vector3d(0.0, 80.0, 60.0);
+  c.sphere_center = Eigen::Vector3d(900.0, 200.0, 100.0);  // p_B
+  return c;
+}
+
 }  // namespace
+
+namespace detail {
+
+std::optional<SimConfig> depthCameraPreset(const std::string& name) {
+  if (name == "depth-camera") return depthCameraCell();
+  if (name == "depth-camera-in-hand") return depthCameraInHandCell();
+  return std::nullopt;
+}
+
+}  // namespace detail
+
+std::vector<std::string> simCloudPresetNames() { return {"depth-camera", "depth-camera-in-hand"}; }
 
 std::vector<std::string> simPresetNames() {
   return {"paper", "clean", "hard", "eye-in-hand", "real-noise", "small-ball", "clutter", "robot-error", "paper-cell"};
 }
 
 SimConfig simPreset(const std::string& name) {
+  if (std::optional<SimConfig> cloud = detail::depthCameraPreset(name)) return *cloud;
   SimConfig c = paperCell();
   if (name == "paper") return c;
   if (name == "clean") {
@@ -342,6 +452,7 @@ SimConfig simPreset(const std::string& name) {
   if (name == "paper-cell") return paperCellFromText();
   std::string names;
   for (const std::string& n : simPresetNames()) names += (names.empty() ? "" : ", ") + n;
+  for (const std::string& n : simCloudPresetNames()) names += ", " + n;
   throw InvalidInput("unknown simulator preset '" + name + "', expected one of " + names);
 }
 

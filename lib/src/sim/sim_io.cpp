@@ -6,6 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "sim_internal.h"
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/atomic_file.h"
@@ -173,7 +174,9 @@ void writeSimulatedDataset(const SimulatedDataset& sim, const std::filesystem::p
   // Scans, then poses + manifest, then truth: a manifest only appears once its scans exist.
   for (std::size_t i = 0; i < sim.profiles.size(); ++i) {
     const std::filesystem::path path = dir / sim.dataset.samples[i].scan;
-    if (to_file == 1.0) {
+    if (sim.dataset.sensor == SensorKind::Cloud) {
+      detail::writeDepthCloud(*sim.profiles[i], path, encoding, to_file);  // x y z
+    } else if (to_file == 1.0) {
       writeProfile(*sim.profiles[i], path, encoding);
     } else {
       pcl::PointCloud<pcl::PointXYZI> scaled = *sim.profiles[i];

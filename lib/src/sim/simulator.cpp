@@ -149,9 +149,10 @@ Eigen::Matrix3d nominalRotation(const SimConfig& cfg) {
   return Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
 }
 
-PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
+/// The TRUE pose that puts the sphere centre at `c_s` (frame S): nominal orientation, then
+/// roll about the view axis and tilt (drawn from `rng`).
+PoseDraw poseForCentre(const SimConfig& cfg, const Eigen::Vector3d& c_s, Rng& rng) {
   const Eigen::Isometry3d T_SC = scannerFrameToPhysical(cfg.scanner);
-  const Eigen::Vector3d c_s = sampleCenterS(cfg, radius, y_s, rng);
   const double roll = rad(uniform(rng, -cfg.robot.roll_spread_deg, cfg.robot.roll_spread_deg));
   const Eigen::Matrix3d tilt = randomTilt(rng, cfg.robot.orientation_spread_deg);
   PoseDraw out;
@@ -179,6 +180,14 @@ PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
     out.T_BE_true = T_BS * T_ES.inverse();
   }
   return out;
+}
+
+/// A pose with the sphere centre drawn where the sensor sees it whole: the line profiler's
+/// measuring range at offset |y| = y_s, or the depth camera's field of view.
+PoseDraw drawPose(const SimConfig& cfg, double radius, double y_s, Rng& rng) {
+  if (cfg.sensor == SensorKind::Cloud)
+    return poseForCentre(cfg, detail::sampleCameraCentre(cfg.camera, radius, cfg.spread_fraction, rng), rng);
+  return poseForCentre(cfg, sampleCenterS(cfg, radius, y_s, rng), rng);
 }
 
 /// Offsets |y| / R: stratified over [min, max], the first `near_equator` within
@@ -541,6 +550,8 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
   ds.center_side = cfg.write_sides ? Side::Plus : kSideAuto;
   ds.poses_path = "poses.csv";
   ds.convention = PoseConvention::Quaternion;
+  ds.sensor = cfg.sensor;
+  const bool cloud = cfg.sensor == SensorKind::Cloud;
   // A head with a bow says so, as its datasheet would (formats.md, manifest `scanner`).
   if (cfg.scanner.bow != 0) ds.scanner = Dataset::ScannerSpec{std::abs(cfg.scanner.bow), cfg.scanner.fov_x};
 
@@ -617,9 +628,15 @@ SimulatedDataset simulate(const SimConfig& cfg, std::uint64_t seed) {
     ts.section_radius = std::sqrt(std::max(0.0, radius_true * radius_true - y_c * y_c));
     ts.side = side;
     ts.gross_pose_error = gross;
+    if (cloud) {
+      // A cloud has no section; its centre's side is where the centre is (formats.md).
+      ts.section_radius = radius_true;
+      ts.side = ts.center_scanner.y() < 0 ? Side::Minus : Side::Plus;
+    }
     truth.samples.push_back(ts);
 
-    SimProfile profile = simulateProfileOfHead(cfg.scanner, head, ts.center_scanner, radius_true, profile_seed);
+    SimProfile profile = cloud ? simulateDepthCloud(cfg.camera, ts.center_scanner, radius_true, profile_seed)
+                               : simulateProfileOfHead(cfg.scanner, head, ts.center_scanner, radius_true, profile_seed);
     out.profiles.push_back(profile.cloud);
     out.labels.push_back(std::move(profile.labels));
   }

@@ -29,6 +29,7 @@
 
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/sim/depth_camera.h"
 
 namespace spherecal {
 
@@ -144,7 +145,9 @@ enum class SimLabel : std::uint8_t {
   EndCluster = 3,  ///< an end outlier cluster (end_cluster_*)
   EndBump = 4,     ///< an end bump (end_bump_*)
   Background = 5,  ///< the fixture plate
-  Clutter = 6,     ///< a scattered point (clutter_*): ambient light, multipath
+  Clutter = 6,     ///< a scattered point (clutter_*): ambient light, multipath; a depth
+                   ///< camera's box or speckle
+  Mixed = 7,       ///< a depth camera's mixed pixel at the sphere's silhouette
 };
 
 /// The robot (mm, degrees). Defaults from a 0.05 mm repeatability class robot.
@@ -169,7 +172,11 @@ struct SimConfig {
   Setup setup = Setup::EyeToHand;
   int n_calibrate = 20, n_verify = 10;
 
+  /// What measures the sphere: the line profiler `scanner`, or (SensorKind::Cloud) the depth
+  /// camera `camera`, whose clouds make a `sensor: cloud` dataset (depth_camera.h).
+  SensorKind sensor = SensorKind::Profile;
   SimScanner scanner;
+  SimDepthCamera camera;
   SimRobot robot;
   double sphere_radius = 15.0;             ///< nominal (certified), written to the manifest
   double radius_certificate_error = 0.0;   ///< true radius = nominal + this
@@ -195,9 +202,14 @@ struct SimConfig {
 /// noise fitted from real arcs), and from descriptions of cells we have not seen:
 /// "small-ball" (R 12.7 mm, eye-in-hand, white noise), "clutter" (small-ball with scattered
 /// points), "robot-error" (small-ball with 0.1-0.5 mm pose-dependent robot error and gross
-/// poses), "paper-cell" (Liu 2021's cell from its text and figures). \throws InvalidInput.
+/// poses), "paper-cell" (Liu 2021's cell from its text and figures); the depth-camera presets
+/// (simCloudPresetNames) too. \throws InvalidInput.
 SimConfig simPreset(const std::string& name);
+/// The line-laser presets (SensorKind::Profile).
 std::vector<std::string> simPresetNames();
+/// The depth-camera presets (SensorKind::Cloud): "depth-camera" (eye-to-hand: the camera fixed
+/// in the cell, the sphere on the flange), "depth-camera-in-hand" (the camera on the flange).
+std::vector<std::string> simCloudPresetNames();
 
 /// Ground truth of one simulated dataset (always in mm).
 struct SimTruth {
@@ -227,7 +239,9 @@ SimTruth simTruthHeader(const SimConfig& config, std::uint64_t seed);
 
 struct SimulatedDataset {
   Dataset dataset;  ///< reported poses, scan names "scans/NNN.pcd" (relative)
-  std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> profiles;  ///< one per sample, mm
+  /// One per sample, mm: a profile, or for SensorKind::Cloud the depth camera's organised cloud
+  /// (NaN where no depth; intensity 0; written as x y z).
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::Ptr> profiles;
   std::vector<std::vector<SimLabel>> labels;  ///< per profile, per pixel (not written to files)
   SimTruth truth;
 };
@@ -237,6 +251,13 @@ struct SimProfile {
   pcl::PointCloud<pcl::PointXYZI>::Ptr cloud;
   std::vector<SimLabel> labels;  ///< one per pixel of `cloud`
 };
+
+/// One depth-camera cloud (depth_camera.h) of a sphere of radius `radius` centred at
+/// `center_c` (frame C, mm), organised width x height, with a label per pixel (Sphere,
+/// Mixed, Background for the table, Clutter for boxes and speckle, None for no depth). Each
+/// effect draws from its own stream of `seed`. Used by simulate() for SensorKind::Cloud.
+SimProfile simulateDepthCloud(const SimDepthCamera& camera, const Eigen::Vector3d& center_c, double radius,
+                              std::uint64_t seed);
 
 /// Deterministic for a given (config, seed): std::mt19937_64 seeded with `seed`.
 /// \throws InvalidInput for an inconsistent config (named field).
