@@ -176,6 +176,21 @@ TEST(ProfileIoMisc, DoubleFieldsAndExtraFields) {
   EXPECT_EQ(loadProfile(q).cloud->size(), 1u);
 }
 
+// Header words are split at any of the classic locale's white-space characters, runs of them
+// and leading or trailing ones included (CRLF files, tab-aligned headers).
+TEST(ProfileIoMisc, HeaderWordsSplitAtEveryAsciiWhiteSpace) {
+  TempDir dir;
+  const fs::path p = dir.write("ws.pcd",
+                               "  VERSION\t0.7 \r\nFIELDS x\t\ty \v z\fintensity\r\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                               "COUNT 1 1 1 1\nWIDTH \t 2\nHEIGHT 1\t\nPOINTS 2\nDATA ascii \r\n1 0 2 5\n3 0 4 6\n");
+  const Profile prof = loadProfile(p);
+  ASSERT_EQ(prof.cloud->size(), 2u);
+  EXPECT_TRUE(prof.has_intensity);
+  EXPECT_EQ((*prof.cloud)[1].x, 3.0f);
+  EXPECT_EQ((*prof.cloud)[1].z, 4.0f);
+  EXPECT_EQ((*prof.cloud)[1].intensity, 6.0f);
+}
+
 // Mixed field sizes and a multi-element field in the binary encodings: binary_compressed
 // stores each field's values for all points in turn, so offsets depend on every field.
 TEST(ProfileIoMisc, MixedFieldSizesInBinaryEncodingsWrittenByPcl) {

@@ -15,7 +15,6 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <sstream>
 #include <vector>
 
 #include "spherecal/error.h"
@@ -70,9 +69,20 @@ struct PcdHeader {
 };
 
 std::vector<std::string> words(const std::string& line) {
-  std::istringstream in(line);
+  // The words `istringstream >> std::string` gives in the classic locale (its six ASCII
+  // white-space characters), without a stream per header line.
+  auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r'; };
   std::vector<std::string> out;
-  for (std::string w; in >> w;) out.push_back(w);
+  for (std::size_t i = 0; i < line.size();) {
+    if (space(line[i])) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j < line.size() && !space(line[j])) ++j;
+    out.emplace_back(line, i, j - i);
+    i = j;
+  }
   return out;
 }
 
