@@ -20,9 +20,8 @@ struct CheckArgs {
   bool quiet = false;
 };
 
-std::string g(double v, const char* fmt = "%.3g") { return formatNumber(v, fmt); }
 std::string f3(const Eigen::Vector3d& v, const char* fmt = "%.3g") {
-  return g(v.x(), fmt) + " " + g(v.y(), fmt) + " " + g(v.z(), fmt);
+  return formatNumber(v.x(), fmt) + " " + formatNumber(v.y(), fmt) + " " + formatNumber(v.z(), fmt);
 }
 
 /// The verdict and findings on stdout; the exit code (0 good, 4 weak, 2 degenerate with the
@@ -122,17 +121,17 @@ int runCheck(const CheckArgs& args) {
   std::cout << "  in view: " << c.usable << " of " << c.poses.size() << " poses\n";
   if (c.visibility_checked)
     std::cout << "  receiver visibility: " << c.shadowed << " of " << c.poses.size()
-              << " poses in the receiver's shadow (less than " << g(100 * cell.scanner.min_visible)
+              << " poses in the receiver's shadow (less than " << formatNumber(100 * cell.scanner.min_visible, "%.3g")
               << " % of the lit arc seen)\n";
   else
     std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver)\n";
-  std::cout << "  section radii: " << g(c.section_min) << "-" << g(c.section_max) << " mm, "
-            << c.band_quarters << " of 4 quarters of the band " << g(cell.band_min * R) << "-"
-            << g(cell.band_max * R) << " mm\n";
+  std::cout << "  section radii: " << formatNumber(c.section_min, "%.3g") << "-" << formatNumber(c.section_max, "%.3g") << " mm, "
+            << c.band_quarters << " of 4 quarters of the band " << formatNumber(cell.band_min * R, "%.3g") << "-"
+            << formatNumber(cell.band_max * R, "%.3g") << " mm\n";
   const AccuracyPrediction& p = c.prediction;
   if (p.valid) {
     const char* parent = dataset.setup == Setup::EyeToHand ? "base" : "flange";
-    std::cout << "  condition number: " << g(p.condition_number) << '\n'
+    std::cout << "  condition number: " << formatNumber(p.condition_number, "%.3g") << '\n'
               << "  predicted sigma, rotation about the scanner's x y z: " << f3(p.sigma_rotation_scanner_deg)
               << " deg\n"
               << "  predicted sigma, translation along the " << parent << "'s x y z: "
@@ -140,15 +139,15 @@ int runCheck(const CheckArgs& args) {
     if (c.estimate_center)
       std::cout << "  predicted sigma, sphere centre x y z: " << f3(p.sigma_sphere_center_mm) << " mm\n";
     std::cout << "  predicted error at the working volume (RMS over the field of view): "
-              << g(p.working_volume_rms_mm) << " mm\n";
+              << formatNumber(p.working_volume_rms_mm, "%.3g") << " mm\n";
   }
   if (!args.quiet)
     for (std::size_t i = 0; i < c.poses.size(); ++i) {
       const PoseGeometry& q = c.poses[i];
-      std::cout << "    " << printable(c.scans[i]) << ": section " << g(q.section_radius) << " mm, centre "
+      std::cout << "    " << printable(c.scans[i]) << ": section " << formatNumber(q.section_radius, "%.3g") << " mm, centre "
                 << f3(q.center_scanner, "%.2f") << " mm, " << (q.in_view ? "in view" : "OUT OF VIEW")
-                << ", margin " << g(q.view_margin) << " mm, incidence " << g(q.incidence_deg, "%.0f") << " deg"
-                << (c.visibility_checked ? ", " + g(100 * q.visible_fraction, "%.0f") + " % seen" +
+                << ", margin " << formatNumber(q.view_margin, "%.3g") << " mm, incidence " << formatNumber(q.incidence_deg, "%.0f") << " deg"
+                << (c.visibility_checked ? ", " + formatNumber(100 * q.visible_fraction, "%.0f") + " % seen" +
                                                (q.shadowed ? " (SHADOW)" : "")
                                          : std::string())
                 << '\n';

@@ -31,7 +31,6 @@ ProfileFitMethod parseMethod(const std::string& text) {
                      "', expected least-squares, paper or best");
 }
 
-std::string fmt(double v, int prec = 4) { return formatFixed(v, prec); }
 
 /// The cloud, when the scan is one: --sensor cloud, or auto and a finite point off y = 0.
 /// Auto falls back to the profile reader (and its messages) for anything else.
@@ -62,20 +61,20 @@ int runCloudFit(const FitArgs& a, const Profile& scan) {
   const Eigen::Vector3d sd = r.fit.covariance.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt();
   std::cout << "scan: " << a.scan << "  (3D cloud)\n"
             << "points: " << r.summary() << "\n"
-            << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5) << "  iterations "
+            << "fit rms " << formatFixed(r.fit.rms, 5) << "  robust sigma " << formatFixed(r.fit.sigma, 5) << "  iterations "
             << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)") << "\n"
-            << "sphere centre (R " << fmt(a.radius, 3) << "): [" << fmt(c.x()) << ", " << fmt(c.y()) << ", "
-            << fmt(c.z()) << "]  sigma [" << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5)
+            << "sphere centre (R " << formatFixed(a.radius, 3) << "): [" << formatFixed(c.x(), 4) << ", " << formatFixed(c.y(), 4) << ", "
+            << formatFixed(c.z(), 4) << "]  sigma [" << formatFixed(sd.x(), 5) << ", " << formatFixed(sd.y(), 5) << ", " << formatFixed(sd.z(), 5)
             << "]\n"
-            << "free radius " << fmt(r.free.sphere.r) << " +- "
-            << fmt(std::sqrt(std::max(r.free.covariance(3, 3), 0.0)), 5) << "  centre [" << fmt(r.free.sphere.center.x())
-            << ", " << fmt(r.free.sphere.center.y()) << ", " << fmt(r.free.sphere.center.z()) << "]\n";
+            << "free radius " << formatFixed(r.free.sphere.r, 4) << " +- "
+            << formatFixed(std::sqrt(std::max(r.free.covariance(3, 3), 0.0)), 5) << "  centre [" << formatFixed(r.free.sphere.center.x(), 4)
+            << ", " << formatFixed(r.free.sphere.center.y(), 4) << ", " << formatFixed(r.free.sphere.center.z(), 4) << "]\n";
   return 0;
 }
 
 int runFit(const FitArgs& a) {
   if (!(a.radius > 0) || !std::isfinite(a.radius))
-    throw InvalidInput("--radius: " + fmt(a.radius) + ", expected a sphere radius > 0");
+    throw InvalidInput("--radius: " + formatFixed(a.radius, 4) + ", expected a sphere radius > 0");
   if (const std::optional<Profile> cloud = cloudOf(a)) return runCloudFit(a, *cloud);
   const Side side = parseSide(a.side, "--side", false);
   const ProfileFitMethod method = parseMethod(a.method);
@@ -98,19 +97,19 @@ int runFit(const FitArgs& a) {
   std::cout << "scan: " << a.scan << "  (method " << a.method << ")\n"
             << "points: " << r.points << " finite, " << r.used_points << " in the final fit, "
             << r.fit.inliers << " inliers, " << r.outliers << " outliers\n"
-            << "circle (x, z): (" << fmt(c.x) << ", " << fmt(c.z) << ")  section radius "
-            << fmt(c.r) << " +- " << fmt(std::sqrt(std::max(r.fit.covariance(2, 2), 0.0)), 5)
+            << "circle (x, z): (" << formatFixed(c.x, 4) << ", " << formatFixed(c.z, 4) << ")  section radius "
+            << formatFixed(c.r, 4) << " +- " << formatFixed(std::sqrt(std::max(r.fit.covariance(2, 2), 0.0)), 5)
             << "\n"
-            << "fit rms " << fmt(r.fit.rms, 5) << "  robust sigma " << fmt(r.fit.sigma, 5)
+            << "fit rms " << formatFixed(r.fit.rms, 5) << "  robust sigma " << formatFixed(r.fit.sigma, 5)
             << "  iterations " << r.fit.iterations << (r.fit.converged ? "" : " (NOT converged)")
             << "\n";
   if (std::isfinite(r.final_tuning))
-    std::cout << "final fit at tuning " << fmt(r.final_tuning, 2) << " (residual correlation "
-              << (std::isfinite(r.residual_correlation) ? fmt(r.residual_correlation, 3) : std::string("not read"))
+    std::cout << "final fit at tuning " << formatFixed(r.final_tuning, 2) << " (residual correlation "
+              << (std::isfinite(r.residual_correlation) ? formatFixed(r.residual_correlation, 3) : std::string("not read"))
               << "; 4: the decisions' circle)\n";
-  std::cout << "sphere centre (" << a.side << ", R " << fmt(a.radius, 3) << "): [" << fmt(center.x())
-            << ", " << fmt(center.y()) << ", " << fmt(center.z()) << "]  sigma ["
-            << fmt(sd.x(), 5) << ", " << fmt(sd.y(), 5) << ", " << fmt(sd.z(), 5) << "]"
+  std::cout << "sphere centre (" << a.side << ", R " << formatFixed(a.radius, 3) << "): [" << formatFixed(center.x(), 4)
+            << ", " << formatFixed(center.y(), 4) << ", " << formatFixed(center.z(), 4) << "]  sigma ["
+            << formatFixed(sd.x(), 5) << ", " << formatFixed(sd.y(), 5) << ", " << formatFixed(sd.z(), 5) << "]"
             << (sc.clipped ? "  (section radius above R within noise: clipped to the equator)" : "")
             << '\n';
   return 0;

@@ -10,7 +10,6 @@
 namespace spherecal {
 
 namespace {
-std::string num(double v, const char* fmt = "%.4g") { return formatNumber(v, fmt); }
 }  // namespace
 
 SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, Side side) {
@@ -18,12 +17,12 @@ SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, 
     throw InvalidInput("section to sphere centre: side " + std::to_string(static_cast<int>(side)) +
                        ", expected +1 (+y) or -1 (-y)");
   if (!(sphere_radius > 0) || !std::isfinite(sphere_radius))
-    throw DegenerateData("section to sphere centre: sphere radius " + num(sphere_radius) +
+    throw DegenerateData("section to sphere centre: sphere radius " + formatNumber(sphere_radius, "%.4g") +
                          ", expected > 0");
   const Circle& c = fit.circle;
   if (!(c.r > 0) || !std::isfinite(c.r) || !std::isfinite(c.x) || !std::isfinite(c.z))
-    throw DegenerateData("section to sphere centre: section circle (" + num(c.x) + ", " +
-                         num(c.z) + ", r " + num(c.r) + ") is not a finite circle");
+    throw DegenerateData("section to sphere centre: section circle (" + formatNumber(c.x, "%.4g") + ", " +
+                         formatNumber(c.z, "%.4g") + ", r " + formatNumber(c.r, "%.4g") + ") is not a finite circle");
   const double R = sphere_radius;
   const double var_r = std::max(fit.covariance(2, 2), 0.0);
   const double sigma_r = std::sqrt(var_r);
@@ -31,11 +30,11 @@ SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, 
   const double excess = c.r - R;
   // r above R is allowed within 3 sigma_r (plus rounding) and clipped to the equator.
   if (excess > 3.0 * sigma_r + 1e-12 * R) {
-    throw DegenerateData("section radius " + num(c.r) + " mm exceeds sphere radius " + num(R) +
+    throw DegenerateData("section radius " + formatNumber(c.r, "%.4g") + " mm exceeds sphere radius " + formatNumber(R, "%.4g") +
                          " mm by " +
-                         (sigma_r > 0 ? num(excess / sigma_r, "%.1f") + " sigma"
+                         (sigma_r > 0 ? formatNumber(excess / sigma_r, "%.1f") + " sigma"
                                       : std::string("more than rounding (sigma_r = 0)")) +
-                         " (sigma_r " + num(sigma_r) + " mm)");
+                         " (sigma_r " + formatNumber(sigma_r, "%.4g") + " mm)");
   }
   // Second-order floor of the spread of d: d^2 = R^2 - r^2 has std 2 r sigma_r, so near
   // the equator d is of order sqrt(2 R sigma_r) even where the linearized r/d sigma_r

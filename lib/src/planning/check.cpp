@@ -17,7 +17,6 @@
 namespace spherecal {
 namespace {
 
-std::string num(double v) { return formatSignificant(v, 3); }
 
 const char* kAxis[3] = {"x", "y", "z"};
 
@@ -48,15 +47,15 @@ std::string shadowMessage(const CellDescription& cell, const std::string& who, c
   const Eigen::Vector3d mirrored(c.x(), -c.y(), c.z());
   const bool other_side_ok = visibleArcFraction(cell, mirrored) >= cell.scanner.min_visible;
   const double nearer = shadowFreeOffset(cell, c);
-  const std::string y_text = "y " + num(c.y()) + " mm";
+  const std::string y_text = "y " + formatSignificant(c.y(), 3) + " mm";
   std::string fix;
   if (other_side_ok) fix = std::string("put the sphere centre on the other side of the laser plane (scanner y ") +
                            (c.y() >= 0 ? "< 0" : "> 0") + ")";
-  if (nearer > 0) fix += (fix.empty() ? "bring the sphere centre within " : ", or within ") + num(nearer) + " mm of it";
+  if (nearer > 0) fix += (fix.empty() ? "bring the sphere centre within " : ", or within ") + formatSignificant(nearer, 3) + " mm of it";
   fix = fix.empty() ? std::string("move the sphere elsewhere in the field of view")
                     : fix + " (tilt or move the flange to shift it there)";
-  return who + ": in the receiver's shadow: the receiver sees " + num(100 * g.visible_fraction) +
-         " % of the lit arc, " + num(100 * cell.scanner.min_visible) + " % needed (sphere centre " + y_text +
+  return who + ": in the receiver's shadow: the receiver sees " + formatSignificant(100 * g.visible_fraction, 3) +
+         " % of the lit arc, " + formatSignificant(100 * cell.scanner.min_visible, 3) + " % needed (sphere centre " + y_text +
          (receiver_side ? ", on the receiver's side of the laser plane" : "") + "): " + fix;
 }
 
@@ -79,7 +78,7 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
                                                             : "pose " + std::to_string(i + 1) + " (" + names[i] + ")";
     if (!g.plane_hits) {
       add(out, CheckVerdict::Weak, who + ": sphere out of view: the laser plane passes " +
-                                       num(std::abs(g.center_scanner.y()) - R) +
+                                       formatSignificant(std::abs(g.center_scanner.y()) - R, 3) +
                                        " mm beyond the sphere; move it toward the scanner's y = 0 plane");
       continue;
     }
@@ -89,9 +88,9 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
       if (!g.in_view) continue;  // too few points seen to fit: out of the prediction
     }
     if (!g.in_view) {
-      add(out, CheckVerdict::Weak, who + ": sphere out of view: the lit arc is " + num(-g.view_margin) +
+      add(out, CheckVerdict::Weak, who + ": sphere out of view: the lit arc is " + formatSignificant(-g.view_margin, 3) +
                                        " mm outside the scanner's field of view (centre x " +
-                                       num(g.center_scanner.x()) + ", z " + num(g.center_scanner.z()) +
+                                       formatSignificant(g.center_scanner.x(), 3) + ", z " + formatSignificant(g.center_scanner.z(), 3) +
                                        " mm); move it into the measuring range");
       continue;
     }
@@ -132,14 +131,14 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
   const AccuracyPrediction& p = out.prediction;
   if (out.verdict != CheckVerdict::Degenerate && !p.valid)
     add(out, CheckVerdict::Degenerate,
-        "the poses do not determine the transform (condition number " + num(p.condition_number) + ")");
+        "the poses do not determine the transform (condition number " + formatSignificant(p.condition_number, 3) + ")");
 
   if (p.valid) {
     const int kr = weakAxis(p.sigma_rotation_scanner_deg, options.max_axis_ratio);
     if (kr >= 0)
       add(out, CheckVerdict::Weak,
           std::string("rotation about the scanner's ") + kAxis[kr] + " axis is weakly determined (sigma " +
-              num(p.sigma_rotation_scanner_deg[kr]) + " deg, " + num(median3(p.sigma_rotation_scanner_deg)) +
+              formatSignificant(p.sigma_rotation_scanner_deg[kr], 3) + " deg, " + formatSignificant(median3(p.sigma_rotation_scanner_deg), 3) +
               " deg about the others): add poses tilted about " + kAxis[kr] +
               " by 20 deg or more, with the sphere centres spread across the scanner's " + others(kr));
     const std::string parent = cell.setup == Setup::EyeToHand ? "base" : "flange";
@@ -147,7 +146,7 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
     if (kt >= 0)
       add(out, CheckVerdict::Weak,
           "translation along the " + parent + "'s " + kAxis[kt] + " axis is weakly determined (sigma " +
-              num(p.sigma_translation_mm[kt]) + " mm, " + num(median3(p.sigma_translation_mm)) +
+              formatSignificant(p.sigma_translation_mm[kt], 3) + " mm, " + formatSignificant(median3(p.sigma_translation_mm), 3) +
               " mm along the others): add poses tilted about the " + parent + "'s " + others(kt) +
               " axes by 20 deg or more");
     if (estimate_center) {
@@ -156,23 +155,23 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
       if (kp >= 0)
         add(out, CheckVerdict::Weak,
             "sphere centre along the " + frame + "'s " + kAxis[kp] + " axis is weakly determined (sigma " +
-                num(p.sigma_sphere_center_mm[kp]) + " mm): add poses tilted about the " + frame + "'s " +
+                formatSignificant(p.sigma_sphere_center_mm[kp], 3) + " mm): add poses tilted about the " + frame + "'s " +
                 others(kp) + " axes by 20 deg or more");
     }
     if (p.working_volume_rms_mm > options.max_error_mm)
       add(out, CheckVerdict::Weak,
-          "predicted error at the working volume " + num(p.working_volume_rms_mm) + " mm exceeds " +
-              num(options.max_error_mm) + " mm: add poses (spread the tilts and section radii)");
+          "predicted error at the working volume " + formatSignificant(p.working_volume_rms_mm, 3) + " mm exceeds " +
+              formatSignificant(options.max_error_mm, 3) + " mm: add poses (spread the tilts and section radii)");
   }
   if (!usable.empty() && r_min / R > 0.95)
     add(out, CheckVerdict::Weak,
-        "sections all near the equator (radii " + num(r_min) + "-" + num(r_max) + " mm of R = " + num(R) +
+        "sections all near the equator (radii " + formatSignificant(r_min, 3) + "-" + formatSignificant(r_max, 3) + " mm of R = " + formatSignificant(R, 3) +
             " mm): the centre's offset from the laser plane is poorly known; add poses with the laser plane " +
-            num(0.3 * R) + "-" + num(0.8 * R) + " mm from the sphere centre");
+            formatSignificant(0.3 * R, 3) + "-" + formatSignificant(0.8 * R, 3) + " mm from the sphere centre");
   else if (!usable.empty() && out.band_quarters < options.min_band_quarters)
     add(out, CheckVerdict::Weak,
-        "section radii cover " + num(r_min) + "-" + num(r_max) + " mm, " + std::to_string(out.band_quarters) +
-            " of the 4 quarters of the band " + num(cell.band_min * R) + "-" + num(cell.band_max * R) +
+        "section radii cover " + formatSignificant(r_min, 3) + "-" + formatSignificant(r_max, 3) + " mm, " + std::to_string(out.band_quarters) +
+            " of the 4 quarters of the band " + formatSignificant(cell.band_min * R, 3) + "-" + formatSignificant(cell.band_max * R, 3) +
             " mm: add poses with sections across the band");
   std::stable_sort(out.findings.begin(), out.findings.end(), [](const CheckFinding& a, const CheckFinding& b) {
     return static_cast<int>(a.severity) > static_cast<int>(b.severity);
@@ -245,22 +244,22 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
                                   : (dataset.pose_frame.empty() ? std::string("base") : dataset.pose_frame);
     const double min_spread = HandEyeOptions{}.min_rotation_spread_deg;
     const Eigen::Vector3d a = rs.axes.col(0);
-    const std::string axis = "[" + num(a.x()) + ", " + num(a.y()) + ", " + num(a.z()) + "]";
+    const std::string axis = "[" + formatSignificant(a.x(), 3) + ", " + formatSignificant(a.y(), 3) + ", " + formatSignificant(a.z(), 3) + "]";
     if (out.estimate_center && out.poses >= 2) {
       if (rs.spread_deg(2) < min_spread)
-        add(CheckVerdict::Degenerate, "the robot rotations are all equal (RMS spread " + num(rs.spread_deg(2)) +
-                                          " deg < " + num(min_spread) +
+        add(CheckVerdict::Degenerate, "the robot rotations are all equal (RMS spread " + formatSignificant(rs.spread_deg(2), 3) +
+                                          " deg < " + formatSignificant(min_spread, 3) +
                                           " deg): the sphere centre cannot be separated from the translation; "
                                           "vary the tool orientation or give sphere.center");
       else if (rs.spread_deg(0) < min_spread)
         add(CheckVerdict::Degenerate, "the robot rotations are all about one axis (" + axis + " in the " + frame +
-                                          " frame; spread about other axes " + num(rs.spread_deg(0)) + " deg < " +
-                                          num(min_spread) +
+                                          " frame; spread about other axes " + formatSignificant(rs.spread_deg(0), 3) + " deg < " +
+                                          formatSignificant(min_spread, 3) +
                                           " deg): the sphere centre along it cannot be separated from the "
                                           "translation; rotate about a second axis or give sphere.center");
       else if (rs.spread_deg(0) * options.max_axis_ratio < rs.spread_deg(2))
-        add(CheckVerdict::Weak, "the rotations spread " + num(rs.spread_deg(0)) + " deg about " + axis + " (" +
-                                    frame + " frame) against " + num(rs.spread_deg(2)) +
+        add(CheckVerdict::Weak, "the rotations spread " + formatSignificant(rs.spread_deg(0), 3) + " deg about " + axis + " (" +
+                                    frame + " frame) against " + formatSignificant(rs.spread_deg(2), 3) +
                                     " deg about the best axis: the sphere centre along it is weakly determined; "
                                     "add poses tilted about that axis");
     }

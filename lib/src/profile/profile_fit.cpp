@@ -27,7 +27,6 @@ constexpr double kBestTuning = 4.0;
 constexpr int kPaperIterations = 1000;
 
 
-std::string num(double v) { return formatSignificant(v, 4); }
 
 
 
@@ -59,7 +58,7 @@ void validateProfileFitOptions(const ProfileFitOptions& options) {
                         "profile fit: sphere radius " + std::to_string(options.sphere_radius) + ", expected >= 0");
   if (!(options.final_tuning == 0 || (options.final_tuning >= 2 && options.final_tuning <= 20)))
     throw InvalidOption("final_tuning",
-                        "profile fit: final_tuning " + num(options.final_tuning) + ", expected 0 or 2..20");
+                        "profile fit: final_tuning " + formatSignificant(options.final_tuning, 4) + ", expected 0 or 2..20");
   if (options.arc_trim) {
     const ArcTrimOptions& t = *options.arc_trim;
     if (options.method != ProfileFitMethod::Best)
@@ -67,13 +66,13 @@ void validateProfileFitOptions(const ProfileFitOptions& options) {
                           "profile fit: arc_trim applies to method best only (the paper's fits trim nothing)");
     if (!(t.max_angle_from_apex_deg > 0 && t.max_angle_from_apex_deg <= 180))
       throw InvalidOption("arc_trim", "profile fit: arc_trim max_angle_from_apex_deg " +
-                                          num(t.max_angle_from_apex_deg) + ", expected in (0, 180]");
+                                          formatSignificant(t.max_angle_from_apex_deg, 4) + ", expected in (0, 180]");
     if (!(t.apex_band_deg >= 0 && t.apex_band_deg < 90 && t.apex_band_deg < t.max_angle_from_apex_deg))
-      throw InvalidOption("arc_trim", "profile fit: arc_trim apex_band_deg " + num(t.apex_band_deg) +
+      throw InvalidOption("arc_trim", "profile fit: arc_trim apex_band_deg " + formatSignificant(t.apex_band_deg, 4) +
                                           ", expected in [0, 90) and below max_angle_from_apex_deg");
     if (!t.sensor_origin.allFinite())
-      throw InvalidOption("arc_trim", "profile fit: arc_trim sensor_origin (" + num(t.sensor_origin.x()) + ", " +
-                                          num(t.sensor_origin.y()) + ") is not finite");
+      throw InvalidOption("arc_trim", "profile fit: arc_trim sensor_origin (" + formatSignificant(t.sensor_origin.x(), 4) + ", " +
+                                          formatSignificant(t.sensor_origin.y(), 4) + ") is not finite");
   }
 }
 
@@ -124,8 +123,8 @@ ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const Profil
   CircleFit f = fitCircle(pts, o);
   if (!f.converged)
     throw DegenerateData("profile fit (paper): the Tukey iteration did not converge in " +
-                         std::to_string(f.iterations) + " iterations (section radius " + num(f.circle.r) + " mm" +
-                         (R > 0 ? ", sphere radius " + num(R) + " mm" : std::string()) +
+                         std::to_string(f.iterations) + " iterations (section radius " + formatSignificant(f.circle.r, 4) + " mm" +
+                         (R > 0 ? ", sphere radius " + formatSignificant(R, 4) + " mm" : std::string()) +
                          "): no clear sphere section");
   requireSphereSection(f, pts.size(), profileSpread(pts), R, "paper");
   return done(std::move(f));
@@ -358,9 +357,9 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
   if (!std::isfinite(fc.x) || !std::isfinite(fc.z) || !std::isfinite(fc.r))
     throw DegenerateData(who + ": the fitted circle is not finite");
   if (R > 0 && fc.r > 1.2 * R)
-    throw DegenerateData(who + ": fitted section radius " + num(fc.r) +
-                         " mm is implausible for sphere radius " + num(R) + " mm (" +
-                         num(fc.r / R) + " R > 1.2 R: background plate or a straight profile?)");
+    throw DegenerateData(who + ": fitted section radius " + formatSignificant(fc.r, 4) +
+                         " mm is implausible for sphere radius " + formatSignificant(R, 4) + " mm (" +
+                         formatSignificant(fc.r / R, 4) + " R > 1.2 R: background plate or a straight profile?)");
   // Best: a section of a sphere cannot be wider than the sphere. 3 % of R leaves room for a
   // certificate that differs from what the scanner sees (a radius offset of size, or a
   // nominal radius when it is estimated) and 4 standard deviations for the noise. A RANSAC
@@ -368,12 +367,12 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
   // r = 1.1-1.2 R (test MostlyBackgroundIsRejectedNotReported).
   const double sd_r = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
   if (!method && R > 0 && fc.r > 1.03 * R + 4 * sd_r)
-    throw DegenerateData(who + ": fitted section radius " + num(fc.r) + " mm +- " + num(sd_r) +
-                         " exceeds the sphere radius " + num(R) +
+    throw DegenerateData(who + ": fitted section radius " + formatSignificant(fc.r, 4) + " mm +- " + formatSignificant(sd_r, 4) +
+                         " exceeds the sphere radius " + formatSignificant(R, 4) +
                          " mm: not a section of the sphere (background plate?)");
   if (!(fc.r < 10 * scale))
-    throw DegenerateData(who + ": fitted radius " + num(fc.r) + " mm is " + num(fc.r / scale) +
-                         "x the profile's extent " + num(scale) +
+    throw DegenerateData(who + ": fitted radius " + formatSignificant(fc.r, 4) + " mm is " + formatSignificant(fc.r / scale, 4) +
+                         "x the profile's extent " + formatSignificant(scale, 4) +
                          " mm: an almost straight profile, not a sphere section");
   const double inlier_fraction = double(fit.inliers) / double(used);
   if (inlier_fraction < 0.5)

@@ -46,7 +46,6 @@ Centred centre(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
   return c;
 }
 
-std::string sig4(double v) { return formatSignificant(v, 4); }
 
 }  // namespace
 
@@ -68,7 +67,7 @@ void checkPairedInput(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& ta
     if (!target.col(i).allFinite())
       throw InvalidInput(what + ": target point " + std::to_string(i) + " is not finite");
     if (!std::isfinite(weights(i)) || weights(i) < 0)
-      throw InvalidInput(what + ": weight " + std::to_string(i) + " is " + sig4(weights(i)) +
+      throw InvalidInput(what + ": weight " + std::to_string(i) + " is " + formatSignificant(weights(i), 4) +
                          ", expected finite and >= 0");
   }
   if (!(weights.sum() > 0))
@@ -88,7 +87,7 @@ Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
   const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
   if (std::sqrt(ev(0)) <= kMinSpreadRatio * std::sqrt(ev(2)))
     throw DegenerateData("affine estimation: source points are coplanar (thickness " +
-                         sig4(std::sqrt(ev(0))) + " vs extent " + sig4(std::sqrt(ev(2))) +
+                         formatSignificant(std::sqrt(ev(0)), 4) + " vs extent " + formatSignificant(std::sqrt(ev(2)), 4) +
                          "), the affine map out of their plane is undetermined");
   // Liu 2021 eq. (10) on centred data: A = (sum w t~ s~^T)(sum w s~ s~^T)^-1, t = t_mean - A
   // s_mean.
@@ -111,7 +110,7 @@ Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
   const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
   if (std::sqrt(ev(1)) <= kMinSpreadRatio * std::sqrt(ev(2)))
     throw DegenerateData("rigid estimation: source points are collinear (width " +
-                         sig4(std::sqrt(ev(1))) + " vs length " + sig4(std::sqrt(ev(2))) +
+                         formatSignificant(std::sqrt(ev(1)), 4) + " vs length " + formatSignificant(std::sqrt(ev(2)), 4) +
                          "), the rotation about their line is undetermined");
   // Umeyama: cross = U S V^T, R = U diag(1, 1, det(U V^T)) V^T (proper rotation).
   const Eigen::Matrix3d R = nearestRotation(c.cross);
