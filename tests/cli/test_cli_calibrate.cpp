@@ -279,6 +279,14 @@ protected:
     // The previous result is untouched: nothing partial, nothing lost.
     EXPECT_EQ(readText(result_), "old result\n");
   }
+  /// Rewrites ds/scans/NAME as an ascii PCD of `n` copies of the point line `point`.
+  void writeRepeatedScan(const std::string& name, int n, const std::string& point) const {
+    std::ostringstream pcd;
+    pcd << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH " << n << "\nHEIGHT 1\nPOINTS " << n
+        << "\nDATA ascii\n";
+    for (int k = 0; k < n; ++k) pcd << point << "\n";
+    std::ofstream(tmp_.path() / "ds" / "scans" / name) << pcd.str();
+  }
   TempDir tmp_;
   std::filesystem::path result_ = tmp_.path() / "ds.result.yaml";
 };
@@ -328,10 +336,7 @@ TEST_F(CliCalibrateDegenerate, NoCalibrateProfileFitsQuotesACalibrateSample) {
 // reason in the summary, the result and the report; calibrate, verify and batch go on.
 TEST_F(CliCalibrateDegenerate, AllNanScanIsARejectedSampleInCalibrateVerifyAndBatch) {
   const std::filesystem::path ds = tmp_.path() / "ds";
-  std::ostringstream pcd;
-  pcd << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 800\nHEIGHT 1\nPOINTS 800\nDATA ascii\n";
-  for (int k = 0; k < 800; ++k) pcd << "nan nan nan\n";
-  std::ofstream(ds / "scans/002.pcd") << pcd.str();
+  writeRepeatedScan("002.pcd", 800, "nan nan nan");
   const std::string reason = "no finite point (800 points in the file, all NaN or inf)";
   const CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(result_) + " --report " +
                             q(tmp_.path() / "r.html") + " --quiet --no-loo");
@@ -361,6 +366,21 @@ TEST_F(CliCalibrateDegenerate, AllNanScanIsARejectedSampleInCalibrateVerifyAndBa
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_EQ(lineCount(bad.err), 1) << bad.err;
   EXPECT_NE(bad.err.find("scans/002.pcd"), std::string::npos) << bad.err;
+}
+
+// A scan whose points all coincide (a fuzzing case) is a rejected sample saying so; it used
+// to abort the calibration with the consensus's "distance threshold 0" setter message.
+TEST_F(CliCalibrateDegenerate, CoincidentPointsScanIsARejectedSampleNamingIt) {
+  const std::filesystem::path ds = tmp_.path() / "ds";
+  writeRepeatedScan("002.pcd", 60, "1.5 0 100");
+  const std::string reason = "profile fit: all 60 points coincide at (x, z) = (1.5, 100) mm: no arc";
+  const CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(result_) + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("scans/002.pcd: " + reason), std::string::npos) << run.out;
+  const spherecal::CalibrationResult r = spherecal::readResult(result_);
+  ASSERT_GT(r.samples.size(), 2u);
+  EXPECT_FALSE(r.samples[2].used);
+  EXPECT_EQ(r.samples[2].reason, reason);
 }
 
 TEST(CliCalibrate, UnwritableOutputIsAnIoError) {

@@ -98,4 +98,27 @@ TEST(CliFit, ErrorsExitTwoWithTheCulprit) {
   EXPECT_THAT(help.out, HasSubstr("Example: spherecal fit"));
 }
 
+// All points of a profile at one point of the laser plane (a fuzzing case): every method
+// says so, naming the file, instead of the consensus's "distance threshold 0" setter message.
+TEST(CliFit, CoincidentPointsAreNoArcInTheFilesTerms) {
+  TempDir dir;
+  pcl::PointCloud<pcl::PointXYZ> same, cloud;
+  for (int k = 0; k < 50; ++k) same.push_back(pcl::PointXYZ(1.5f, 0.0f, 100.0f));
+  for (int k = 0; k < 50; ++k) cloud.push_back(pcl::PointXYZ(1.5f, 2.0f, 100.0f));
+  ASSERT_EQ(pcl::io::savePCDFileBinary((dir / "same.pcd").string(), same), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinary((dir / "same_cloud.pcd").string(), cloud), 0);
+  for (const char* method : {"best", "paper", "least-squares"}) {
+    SCOPED_TRACE(method);
+    const auto run = runCli("fit " + q(dir / "same.pcd") + " --radius 15 --json --method " + method);
+    EXPECT_EQ(run.exit_code, 2);
+    EXPECT_TRUE(run.out.empty()) << run.out;
+    EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+    EXPECT_THAT(run.err, HasSubstr("same.pcd: profile fit: all 50 points coincide at (x, z) = (1.5, 100) mm: no arc"));
+    EXPECT_THAT(run.err, Not(HasSubstr("threshold")));
+  }
+  const auto sphere = runCli("fit " + q(dir / "same_cloud.pcd") + " --radius 15 --sensor cloud");
+  EXPECT_EQ(sphere.exit_code, 2);
+  EXPECT_THAT(sphere.err, HasSubstr("same_cloud.pcd: all 50 points coincide at (1.5, 2, 100) mm: no sphere"));
+}
+
 }  // namespace

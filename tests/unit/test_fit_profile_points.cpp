@@ -45,6 +45,23 @@ TEST(ProfilePoints, ExtractionKeepsPointsFiniteInXAndZWithTheirCloudIndices) {
   EXPECT_EQ(p.xz[2], Eigen::Vector2d(double(0.1f), double(-0.3f)));  // the floats, widened exactly
 }
 
+// A profile whose points all coincide in the plane (the same point, or points that differ in
+// y only) holds no arc: every method refuses it in those words, before a stage derives a
+// threshold of 0 from its spread and noise.
+TEST(ProfilePoints, CoincidentPointsAreRefusedAsNoArcByEveryMethod) {
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (int k = 0; k < 50; ++k) cloud.push_back(pcl::PointXYZ(1.5f, 0.01f * k, 100.0f));
+  for (const ProfileFitMethod m : {ProfileFitMethod::Best, ProfileFitMethod::PaperTukey, ProfileFitMethod::LeastSquares}) {
+    SCOPED_TRACE(static_cast<int>(m));
+    try {
+      fitProfile(cloud, ProfileFitOptions(m, 15));
+      ADD_FAILURE() << "50 coincident points fitted";
+    } catch (const DegenerateData& e) {
+      EXPECT_STREQ(e.what(), "profile fit: all 50 points coincide at (x, z) = (1.5, 100) mm: no arc");
+    }
+  }
+}
+
 /// A point whose y is not finite is a point of the profile (y is ignored, formats.md): the arc
 /// cut keeps it like any other, as the fits before and after the cut do: ArcTrim must not drop
 /// it as not finite while the stages keep it.

@@ -323,5 +323,19 @@ TEST(FitCloud, ACloudWithoutTheCertifiedSphereIsRefusedWithItsReason) {
   EXPECT_THROW(fitCloud(few, o), InvalidOption);
 }
 
+// Every point the same: refused as that, not by a RANSAC or a threshold made 0 by the data.
+TEST(FitCloud, CoincidentPointsAreRefusedAsNoSphere) {
+  CloudFitOptions o;
+  o.sphere_radius = 40;
+  pcl::PointCloud<pcl::PointXYZ> same;
+  for (int k = 0; k < 500; ++k) same.push_back(pcl::PointXYZ(1.5f, 2, 700));
+  try {
+    fitCloud(same, o);
+    FAIL() << "500 coincident points fitted";
+  } catch (const DegenerateData& e) {
+    EXPECT_STREQ(e.what(), "all 500 points coincide at (1.5, 2, 700) mm: no sphere");
+  }
+}
+
 }  // namespace
 }  // namespace spherecal

@@ -156,6 +156,12 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
   if (cloud.size() < o.min_inliers)
     throw DegenerateData("too few points for a sphere: " + std::to_string(cloud.size()) + " finite point" +
                          (cloud.size() == 1 ? "" : "s") + ", need at least " + std::to_string(o.min_inliers));
+  const pcl::PointXYZ& first = cloud.front();
+  if (std::all_of(cloud.begin(), cloud.end(), [&first](const pcl::PointXYZ& p) {
+        return p.x == first.x && p.y == first.y && p.z == first.z;
+      }))
+    throw DegenerateData("all " + std::to_string(cloud.size()) + " points coincide at (" + messageNumber(first.x) +
+                         ", " + messageNumber(first.y) + ", " + messageNumber(first.z) + ") mm: no sphere");
 
   // A regular subsample for the segmentation (deterministic: every k-th point).
   const std::size_t stride = (cloud.size() + o.max_segmentation_points - 1) / o.max_segmentation_points;

@@ -184,7 +184,7 @@ void BestFit::consensus() {
   }
   if (band.size() < 3)
     throw DegenerateData("profile fit: no circle found in " + std::to_string(points_.xz.size()) + " points (" +
-                         why_ + "; RANSAC found no consensus at " + std::to_string(threshold) + ")");
+                         why_ + "; RANSAC found no consensus within " + messageNumber(threshold) + " mm)");
   select(std::move(band));
   fit_ = detail::refitFrom(used_xz_, Circle{coefficients.values[0], coefficients.values[1], coefficients.values[2]},
                            o_);
@@ -355,6 +355,12 @@ ProfileFitResult detail::fitProfilePointsChecked(const ProfilePoints& points, co
   SPHERECAL_ASSERT(points.xz.size() == points.index.size());
   if (points.xz.size() < 3)
     throw DegenerateData("profile fit: " + std::to_string(points.xz.size()) + " finite points, need at least 3");
+  // Every stage scales its thresholds by the points' spread and noise, both 0 here: say what
+  // the profile is rather than which threshold it made 0.
+  const Eigen::Vector2d& first = points.xz.front();
+  if (std::all_of(points.xz.begin(), points.xz.end(), [&first](const Eigen::Vector2d& p) { return p == first; }))
+    throw DegenerateData("profile fit: all " + std::to_string(points.xz.size()) + " points coincide at (x, z) = (" +
+                         messageNumber(first.x()) + ", " + messageNumber(first.y()) + ") mm: no arc");
   if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(points, options);
   return BestFit(points, options).run();
 }
