@@ -160,6 +160,19 @@ TEST(SimTruthFile, RoundTripIsExact) {
   EXPECT_EQ(gross, 2);
 }
 
+TEST(SimTruthFile, NamesThatNeedQuotesReadBack) {
+  SimulatedDataset sim = simulate(smallConfig("hard"), 13);
+  sim.truth.preset = "my cell: #2";
+  sim.truth.samples[0].scan = "scans/a, b [1].pcd";
+  sim.truth.samples[1].scan = "yes";
+  ScratchDir dir;
+  writeTruth(sim.truth, dir.path() / "truth.yaml");
+  const SimTruth t = readTruth(dir.path() / "truth.yaml");
+  EXPECT_EQ(t.preset, "my cell: #2");
+  EXPECT_EQ(t.samples[0].scan, "scans/a, b [1].pcd");
+  EXPECT_EQ(t.samples[1].scan, "yes");
+}
+
 TEST(SimTruthFile, BadFilesThrowNamingFileAndKey) {
   ScratchDir dir;
   EXPECT_THROW(readTruth(dir.path() / "missing.yaml"), IoError);

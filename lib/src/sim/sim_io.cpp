@@ -11,21 +11,16 @@
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 #include "spherecal/sim/simulator.h"
 
 namespace spherecal {
 namespace {
 
-/// Exact decimal text of a double: always 17 significant digits (the pinned truth files).
-std::string num(double value) { return formatNumber(value, "%.17g"); }
-
-std::string vec(const Eigen::Vector3d& v) { return yamlFlowSequence(v, num); }
-
 std::string matrix(const Eigen::Isometry3d& T) {
   const Eigen::Matrix4d m = T.matrix();
   std::vector<std::string> rows;
-  for (int r = 0; r < 4; ++r)
-    rows.push_back(yamlFlowSequence({num(m(r, 0)), num(m(r, 1)), num(m(r, 2)), num(m(r, 3))}));
+  for (int r = 0; r < 4; ++r) rows.push_back(yamlNumbers({m(r, 0), m(r, 1), m(r, 2), m(r, 3)}));
   return yamlFlowSequence(rows);
 }
 
@@ -81,32 +76,37 @@ private:
 }  // namespace
 
 void writeTruth(const SimTruth& truth, const std::filesystem::path& path) {
-  std::ostringstream y;
   const bool e2h = truth.setup == Setup::EyeToHand;
-  y << "# Ground truth of a simulated spherecal dataset (written by spherecal simulate).\n";
-  y << "# Lengths in mm whatever the dataset's units. Poses: TRUE flange poses (the CSV holds\n";
-  y << "# the REPORTED ones, with robot noise and gross errors).\n";
-  y << "spherecal_truth: 1\n";
-  y << "setup: " << toString(truth.setup) << '\n';
-  y << "units: mm\n";
-  y << "preset: " << truth.preset << '\n';
-  y << "seed: " << truth.seed << '\n';
-  y << "transform:\n";
-  y << "  parent: " << (e2h ? "base" : "flange") << "\n  child: scanner\n";
-  y << "  matrix: " << matrix(truth.T_true) << '\n';
-  y << "sphere_center: " << vec(truth.sphere_center) << "  # " << (e2h ? "p_E" : "p_B") << '\n';
-  y << "sphere_radius_true: " << num(truth.sphere_radius_true) << '\n';
-  y << "sphere_radius_nominal: " << num(truth.sphere_radius_nominal) << '\n';
-  y << "samples:\n";
+  YamlWriter y;
+  y.comment("Ground truth of a simulated spherecal dataset (written by spherecal simulate).");
+  y.comment("Lengths in mm whatever the dataset's units. Poses: TRUE flange poses (the CSV holds");
+  y.comment("the REPORTED ones, with robot noise and gross errors).");
+  y.integer("spherecal_truth", 1);
+  y.text("setup", toString(truth.setup));
+  y.text("units", "mm");
+  y.text("preset", truth.preset);
+  y.value("seed", std::to_string(truth.seed));
+  y.begin("transform");
+  y.text("parent", e2h ? "base" : "flange");
+  y.text("child", "scanner");
+  y.value("matrix", matrix(truth.T_true));
+  y.end();
+  y.value("sphere_center", yamlNumbers(truth.sphere_center), e2h ? "p_E" : "p_B");
+  y.number("sphere_radius_true", truth.sphere_radius_true);
+  y.number("sphere_radius_nominal", truth.sphere_radius_nominal);
+  y.begin("samples");
   for (const SimTruth::Sample& s : truth.samples) {
-    y << "  - scan: " << s.scan << '\n';
-    y << "    role: " << toString(s.role) << '\n';
-    y << "    T_BE_true: " << matrix(s.T_BE_true) << '\n';
-    y << "    center_scanner: " << vec(s.center_scanner) << '\n';
-    y << "    section_radius: " << num(s.section_radius) << '\n';
-    y << "    side: \"" << sideToString(s.side) << "\"\n";
-    y << "    gross_pose_error: " << (s.gross_pose_error ? "true" : "false") << '\n';
+    y.beginItem();
+    y.text("scan", s.scan);
+    y.text("role", toString(s.role));
+    y.value("T_BE_true", matrix(s.T_BE_true));
+    y.value("center_scanner", yamlNumbers(s.center_scanner));
+    y.number("section_radius", s.section_radius);
+    y.value("side", yamlQuoted(sideToString(s.side)));
+    y.flag("gross_pose_error", s.gross_pose_error);
+    y.end();
   }
+  y.end();
   writeFileAtomic(path, y.str());
 }
 
