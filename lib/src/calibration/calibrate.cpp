@@ -469,7 +469,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
       if (note.rfind("model rigid+radius not compared", 0) == 0)
         note = "model rigid+radius not compared: measured centres carry no section radius";
   result.centres_only = dataset.centres_only;
-  if (!dataset.centres_only) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (n_out_of_band > 0)
     result.notes.push_back(std::to_string(n_out_of_band) + " calibrate sample(s) outside the " + band_text +
                            (band_drops ? ": not used (method paper uses only sections in the band, Liu 2021 sec. 2.1)"
@@ -672,7 +672,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   const SectionBand band = sectionBandOf(dataset);
   result.centres_only = dataset.centres_only;
   result.section_band.reset();
-  if (!dataset.centres_only) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The report's per-profile panels: the profile fit redone on each scan, each point classed
-// by the indices fitProfile returns (kept, inliers).
+// The report's per-scan panels: the profile fit redone on each scan, each point classed by
+// the indices fitProfile returns (kept, inliers); for a 3D cloud, fitCloud redone and the
+// cloud seen along the sensor's y with the sphere's outline.
+#include <cmath>
+
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/calibration/measure.h"
 #include "spherecal/profile/profile_fit.h"
@@ -9,6 +12,51 @@
 #include "spherecal/report/report.h"
 
 namespace spherecal {
+namespace {
+
+/// How far about a fitted sphere a cloud's panel reaches, in sphere radii.
+constexpr double kCloudViewRadii = 2.5;
+
+/// A `sensor: cloud` scan redone as calibrate() measures it (measureCloudScan at the
+/// certified radius): its finite points in the sensor's (x, z), the sphere's outline in that
+/// view (centre x, z; radius R), the fit's inliers, and every other point (planes, clutter,
+/// mixed pixels, candidates given weight 0) as "trimmed": fitCloud keeps no index of its
+/// candidates, so no point is shown as an outlier.
+ProfileView cloudView(const DatasetSample& sample, const Dataset& dataset) {
+  const ScanProfile scan = loadScan(sample.scan_path, dataset.unit_scale, SensorKind::Cloud);
+  ProfileView v;
+  v.scan = sample.scan;
+  const ProfileMeasurement m = measureCloudScan(scan, dataset.sphere_radius, sample.T_BE);
+  std::vector<char> inlier(scan.cloud->size(), 0);
+  if (m.cloud) {
+    const SphereFit& f = m.cloud->fit;
+    v.fitted = true;
+    v.cx = f.sphere.center.x();
+    v.cz = f.sphere.center.z();
+    v.r = f.sphere.r;
+    v.rms = f.rms;
+    v.used_points = m.cloud->candidates;
+    v.inliers = m.cloud->inliers.size();
+    for (const pcl::index_t i : m.cloud->inliers) inlier[static_cast<std::size_t>(i)] = 1;
+  }
+  v.reason = m.ok ? std::string() : m.reason;
+  // A fitted cloud is shown about its sphere (points within kCloudViewRadii R of the
+  // outline's centre in this view): the background would otherwise fill the panel and the
+  // thumbnails' subsampling would keep few points of the ball.
+  const double reach = kCloudViewRadii * v.r;
+  for (std::size_t i = 0; i < scan.cloud->size(); ++i) {
+    const pcl::PointXYZI& p = (*scan.cloud)[i];
+    if (v.fitted && std::hypot(p.x - v.cx, p.z - v.cz) > reach) continue;
+    v.x.push_back(p.x);
+    v.z.push_back(p.z);
+    v.cls.push_back(inlier[i] ? PointClass::Inlier : PointClass::Trimmed);
+  }
+  v.points = v.x.size();
+  return v;
+}
+
+}  // namespace
+
 std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dataset& dataset) {
   HandEyeMethod method = HandEyeMethod::Best;
   try {
@@ -21,6 +69,10 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   std::vector<ProfileView> views;
   if (dataset.centres_only) return views;  // measured centres: no scans to redo
   views.reserve(dataset.samples.size());
+  if (dataset.sensor == SensorKind::Cloud) {
+    for (const DatasetSample& sample : dataset.samples) views.push_back(cloudView(sample, dataset));
+    return views;
+  }
   for (const DatasetSample& sample : dataset.samples) {
     const ScanProfile profile = loadScanProfile(sample.scan_path, dataset.unit_scale);
     ProfileView v;

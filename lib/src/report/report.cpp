@@ -293,7 +293,11 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                    "(depth), mm. A y-dominated error is the signature of sections near the equator (r close to R).");
 
   b += "<h2 id=\"radius\">Section radius</h2>\n";
-  if (r.centres_only)
+  const bool clouds = ds && ds->sensor == SensorKind::Cloud;
+  if (clouds)
+    b += "<p class=\"note\">3D clouds (sensor: cloud): each scan is a sphere fitted whole, with no section, so there "
+         "is no section radius to plot.</p>\n";
+  else if (r.centres_only)
     b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no sections, so there is no section "
          "radius to plot.</p>\n";
   else if (R)
@@ -309,6 +313,15 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   if (r.centres_only) {
     b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no scans, so there are no profile "
          "panels; the residuals and the pose coverage above and below are those of the centres.</p>\n";
+  } else if (clouds && views && !views->empty()) {
+    b += page.plot("plot-profiles", profileSpec(*views, options.thumbnail_points).dump(),
+                   "Each 3D cloud seen along the sensor's y axis (x right, z up), within 2.5 sphere radii of the fitted "
+                   "sphere's centre in that view (thumbnails subsampled to " +
+                       std::to_string(options.thumbnail_points) +
+                       " points) with the outline of the sphere fitted at the certified radius (orange): its inliers, "
+                       "and as trimmed every point off the sphere (background planes, clutter, mixed pixels). Click a "
+                       "thumbnail to enlarge it below (all points up to " +
+                       std::to_string(kEnlargedPoints) + ", mm).");
   } else if (views && !views->empty()) {
     b += page.plot("plot-profiles", profileSpec(*views, options.thumbnail_points).dump(),
                    "Each profile in the laser plane (scanner x right, z up; thumbnails subsampled to " +
