@@ -21,8 +21,6 @@ constexpr double kCauchyC = 2.3849;
 /// A value not computed (a fold that failed, a sigma without degrees of freedom).
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-inline std::string fmt(double v, int precision = 3) { return formatFixed(v, precision); }
-
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
   m << 0, -v(2), v(1), v(2), 0, -v(0), -v(1), v(0), 0;

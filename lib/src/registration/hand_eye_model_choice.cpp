@@ -15,7 +15,6 @@ namespace spherecal {
 
 namespace {
 
-using detail::fmt;
 using detail::kNaN;
 using ModelSolutions = std::vector<HandEyeModelSolution, Eigen::aligned_allocator<HandEyeModelSolution>>;
 
@@ -126,10 +125,10 @@ std::size_t guardedChoice(const std::vector<HandEyeModel>& models, const std::ve
     const double se = std::sqrt(var / cnt);
     const bool wins = mean > mopt.margin_se * se && mean > mopt.margin_rel * base / cnt;
     notes.push_back("model " + toString(models[mi]) + (wins ? " replaces " : " does not replace ") +
-                    toString(models[chosen]) + ": leave-one-out lower by " + fmt(mean) + " mm = " +
-                    fmt(se > 0 ? mean / se : 0.0, 1) + " standard errors of the fold-wise differences, " +
-                    fmt(100 * mean / (base / cnt), 1) + " % (guard: > " + fmt(mopt.margin_se, 1) + " and > " +
-                    fmt(100 * mopt.margin_rel, 1) + " %)");
+                    toString(models[chosen]) + ": leave-one-out lower by " + formatFixed(mean, 3) + " mm = " +
+                    formatFixed(se > 0 ? mean / se : 0.0, 1) + " standard errors of the fold-wise differences, " +
+                    formatFixed(100 * mean / (base / cnt), 1) + " % (guard: > " + formatFixed(mopt.margin_se, 1) + " and > " +
+                    formatFixed(100 * mopt.margin_rel, 1) + " %)");
     if (wins) chosen = mi;
   }
   return chosen;

@@ -64,9 +64,9 @@ void checkRadius(const Problem& pb, const std::vector<char>& mask, double radius
   const double sd = m > 1 ? std::sqrt(std::max(0.0, sum2 / m - (sum / m) * (sum / m))) : 0.0;
   throw DegenerateData(
       "the sphere radius cannot be estimated: the section radii spread too little (r from " +
-      fmt(lo) + " to " + fmt(hi) + " mm, sd " + fmt(sd) + " mm over " + std::to_string(m) +
-      " samples), so R_eff (" + fmt(radius) + " mm) has a standard deviation of " +
-      (std::isfinite(sigma) ? fmt(sigma) + " mm" : std::string("infinity")) + " > " + fmt(limit) +
+      formatFixed(lo, 3) + " to " + formatFixed(hi, 3) + " mm, sd " + formatFixed(sd, 3) + " mm over " + std::to_string(m) +
+      " samples), so R_eff (" + formatFixed(radius, 3) + " mm) has a standard deviation of " +
+      (std::isfinite(sigma) ? formatFixed(sigma, 3) + " mm" : std::string("infinity")) + " > " + formatFixed(limit, 3) +
       " mm; take sections both near the sphere's equator and far from it, or give sphere.radius");
 }
 

@@ -262,11 +262,10 @@ PlausibilityTest testPlausibility(const AlignedVector<HandEyeObservation>& obs, 
     ++t.used;
   }
   t.dof = 3 * t.used - unknowns;
-  using detail::fmt;
   if (2 * agree < t.total) {
     t.plausible = false;
     t.reason = "only " + std::to_string(agree) + " of " + std::to_string(t.total) +
-               " samples agree with the solution within the largest plausible robot error (" + fmt(max_robot_sigma) +
+               " samples agree with the solution within the largest plausible robot error (" + formatFixed(max_robot_sigma, 3) +
                " mm per axis; a consistent dataset has a majority that agrees)";
   }
   if (t.dof > 0) {
@@ -274,8 +273,8 @@ PlausibilityTest testPlausibility(const AlignedVector<HandEyeObservation>& obs, 
     if (t.chi2 > t.limit) {
       t.plausible = false;
       if (!t.reason.empty()) t.reason += "; ";
-      t.reason += "the residuals need more than the largest plausible robot error (" + fmt(max_robot_sigma) +
-                  " mm per axis): chi-square " + fmt(t.chi2, 1) + " > " + fmt(t.limit, 1) +
+      t.reason += "the residuals need more than the largest plausible robot error (" + formatFixed(max_robot_sigma, 3) +
+                  " mm per axis): chi-square " + formatFixed(t.chi2, 1) + " > " + formatFixed(t.limit, 1) +
                   " (99.9 % quantile, " + std::to_string(t.dof) + " degrees of freedom)";
     }
   }

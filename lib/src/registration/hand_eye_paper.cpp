@@ -108,8 +108,8 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     sol.thresholds_mm.push_back(reweight ? r.threshold : std::numeric_limits<double>::quiet_NaN());
     sol.reasons.push_back(r.weights(i) > 0
                               ? std::string()
-                              : "residual " + fmt(r.residuals(i)) + " mm >= threshold " +
-                                    fmt(r.threshold) + " mm (2 x mean, Liu 2021 eq. 12)");
+                              : "residual " + formatFixed(r.residuals(i), 3) + " mm >= threshold " +
+                                    formatFixed(r.threshold, 3) + " mm (2 x mean, Liu 2021 eq. 12)");
   }
   if (!predict_only) linearSolveUncertainty(src, tgt, r, sol);
 }

@@ -16,7 +16,7 @@ namespace spherecal::detail {
 namespace {
 
 std::string fmtVec(const Eigen::Vector3d& v) {
-  return "[" + fmt(v(0)) + ", " + fmt(v(1)) + ", " + fmt(v(2)) + "]";
+  return "[" + formatFixed(v(0), 3) + ", " + formatFixed(v(1), 3) + ", " + formatFixed(v(2), 3) + "]";
 }
 
 }  // namespace
@@ -115,7 +115,7 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
   const Eigen::Vector3d sd = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
   if (sd(1) < opt.min_spread_ratio * sd(2) || sd(2) <= 0)
     throw DegenerateData(context + ": the sphere centres (scanner frame) are nearly collinear " +
-                         "(spread " + fmt(sd(1)) + " across a line of spread " + fmt(sd(2)) +
+                         "(spread " + formatFixed(sd(1), 3) + " across a line of spread " + formatFixed(sd(2), 3) +
                          "); the rotation about that line is undetermined: vary the sphere's " +
                          "position in the laser plane");
   if (!estimate_p) return;
@@ -130,14 +130,14 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
   const std::string frame = pb.setup == Setup::EyeToHand ? "flange" : "base";
   if (spread(2) < min_spread)
     throw DegenerateData(context + ": the robot rotations are all equal (RMS spread " +
-                         fmt(spread(2), 2) + " deg < " + fmt(min_spread, 2) +
+                         formatFixed(spread(2), 2) + " deg < " + formatFixed(min_spread, 2) +
                          " deg): the sphere centre cannot be separated from the translation; " +
                          "vary the tool orientation or give sphere.center");
   if (spread(0) < min_spread) {
     const Eigen::Vector3d axis = rs.axes.col(0);
     throw DegenerateData(context + ": the robot rotations are all about one axis (" + fmtVec(axis) +
                          " in the " + frame + " frame; spread about other axes " +
-                         fmt(spread(0), 2) + " deg < " + fmt(min_spread, 2) +
+                         formatFixed(spread(0), 2) + " deg < " + formatFixed(min_spread, 2) +
                          " deg): the sphere centre along it cannot be separated from the " +
                          "translation; rotate about a second axis or give sphere.center");
   }
@@ -152,7 +152,7 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
     const std::string where = "observation " + std::to_string(i) + ": ";
     if (!std::isfinite(o.x) || !std::isfinite(o.z) || !std::isfinite(o.d))
       throw InvalidInput(where + "centre (x, d, z) is not finite");
-    if (o.d < 0) throw InvalidInput(where + "d = " + fmt(o.d) + ", expected >= 0");
+    if (o.d < 0) throw InvalidInput(where + "d = " + formatFixed(o.d, 3) + ", expected >= 0");
     if (o.side != Side::Plus && o.side != Side::Minus && o.side != Side::Auto)
       throw InvalidInput(where + "side " + std::to_string(static_cast<int>(o.side)) +
                          ", expected +1, -1 or auto (0)");
@@ -161,7 +161,7 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
     const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
     if (orth > 1e-6 || R.determinant() < 0)
       throw InvalidInput(
-          where + "robot pose rotation is not orthonormal (|R^T R - I| = " + fmt(orth, 9) + ")");
+          where + "robot pose rotation is not orthonormal (|R^T R - I| = " + formatFixed(orth, 9) + ")");
     const Eigen::Matrix3d& C = o.covariance;
     if (!C.allFinite() || (C - C.transpose()).norm() > 1e-9 * (1 + C.norm()))
       throw InvalidInput(where + "centre covariance is not finite and symmetric");

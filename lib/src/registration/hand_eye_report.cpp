@@ -25,8 +25,8 @@ void reportGate(const Problem& pb, const RobustFit& f, double gate, bool predict
       sol.reasons.emplace_back();
     } else {
       const double thr_mm = s > 0 ? gate * e / s : 0;
-      sol.reasons.push_back("residual " + fmt(e) + " mm > threshold " + fmt(thr_mm) + " mm (whitened " + fmt(s, 2) +
-                            " > gate " + fmt(gate, 2) + suffix);
+      sol.reasons.push_back("residual " + formatFixed(e, 3) + " mm > threshold " + formatFixed(thr_mm, 3) + " mm (whitened " + formatFixed(s, 2) +
+                            " > gate " + formatFixed(gate, 2) + suffix);
     }
   }
 }
