@@ -34,7 +34,9 @@ int runApply(const ApplyArgs& args) {
   std::set<std::uint32_t> samples;
   for (const PointXYZIS& p : cloud.points) samples.insert(p.sample);
   std::cout << cloud.size() << " points from " << samples.size()
-            << (dataset.centres_only ? " measured centres (one point each), " : " profiles, ")
+            << (dataset.centres_only                 ? " measured centres (one point each), "
+                : dataset.sensor == SensorKind::Cloud ? " clouds, "
+                                                      : " profiles, ")
             << (dataset.pose_tool.empty() && dataset.pose_frame.empty()
                     ? applyTargetFrame(dataset.setup)
                     : dataset.setup == Setup::EyeToHand ? poseToolName(dataset.pose_tool)

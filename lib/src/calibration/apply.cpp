@@ -78,7 +78,8 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
   // the cloud shows the centres in the target frame (for the setup's fixed sphere: one
   // cluster whose spread is the residuals).
   const ProfileSource from_files = [&dataset](std::size_t i) {
-    if (!dataset.centres_only) return loadScanProfile(dataset.samples[i].scan_path, dataset.unit_scale).cloud;
+    // A 3D cloud keeps its y (loadScan by the dataset's sensor); a profile's y is ignored.
+    if (!dataset.centres_only) return loadScan(dataset.samples[i].scan_path, dataset.unit_scale, dataset.sensor).cloud;
     auto centre = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
     pcl::PointXYZI p;
     p.getVector3fMap() = dataset.samples[i].centre.cast<float>();
