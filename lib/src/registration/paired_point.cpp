@@ -75,10 +75,11 @@ void checkPairedInput(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& ta
                        " weights are zero, expected a positive sum");
 }
 
-Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
-                                       const Eigen::Matrix3Xd& target,
-                                       const Eigen::VectorXd& weights) {
-  checkPairedInput(source, target, weights, "affine estimation");
+namespace {
+
+/// estimateAffineWeighted / estimateRigidWeighted on input already checked (checkPairedInput).
+Eigen::Matrix4d affineChecked(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                              const Eigen::VectorXd& weights) {
   const Centred c = centre(source, target, weights);
   if (c.positive < 4)
     throw DegenerateData("affine estimation: " + std::to_string(c.positive) +
@@ -98,10 +99,8 @@ Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
   return m;
 }
 
-Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
-                                      const Eigen::Matrix3Xd& target,
-                                      const Eigen::VectorXd& weights) {
-  checkPairedInput(source, target, weights, "rigid estimation");
+Eigen::Matrix4d rigidChecked(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                             const Eigen::VectorXd& weights) {
   const Centred c = centre(source, target, weights);
   if (c.positive < 3)
     throw DegenerateData("rigid estimation: " + std::to_string(c.positive) +
@@ -118,6 +117,27 @@ Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
   m.topLeftCorner<3, 3>() = R;
   m.topRightCorner<3, 1>() = c.target_mean - R * c.source_mean;
   return m;
+}
+
+Eigen::Matrix4d pairedChecked(PairedModel model, const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                              const Eigen::VectorXd& weights) {
+  return model == PairedModel::Affine ? affineChecked(source, target, weights) : rigidChecked(source, target, weights);
+}
+
+}  // namespace
+
+Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
+                                       const Eigen::Matrix3Xd& target,
+                                       const Eigen::VectorXd& weights) {
+  checkPairedInput(source, target, weights, "affine estimation");
+  return affineChecked(source, target, weights);
+}
+
+Eigen::Matrix4d estimateRigidWeighted(const Eigen::Matrix3Xd& source,
+                                      const Eigen::Matrix3Xd& target,
+                                      const Eigen::VectorXd& weights) {
+  checkPairedInput(source, target, weights, "rigid estimation");
+  return rigidChecked(source, target, weights);
 }
 
 Eigen::Matrix4d estimatePaired(PairedModel model, const Eigen::Matrix3Xd& source,
@@ -182,7 +202,9 @@ ReweightResult estimateReweighted(const Eigen::Matrix3Xd& source, const Eigen::M
     }
     Eigen::Matrix4d m;
     try {
-      m = estimatePaired(model, source, target, w);
+      // paperReweight's weights pass checkPairedInput by construction (finite, in [0, n],
+      // at least `needed` positive), the points were checked above.
+      m = pairedChecked(model, source, target, w);
     } catch (const DegenerateData&) {
       return r;  // the surviving pairs are degenerate: keep the previous solution
     }
