@@ -2,6 +2,9 @@
 // `spherecal batch ROOT -o OUT [--jobs N] [--shard K/N] [--method NAME] [--force] [--quiet]`
 // `spherecal batch --merge SUMMARY... -o OUT`
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <atomic>
 #include <chrono>
@@ -150,6 +153,14 @@ int runBatchCommand(const BatchArgs& args) {
                                        std::to_string(shard.count) + ".csv")
                               : out / "summary.csv";
 
+  // Many datasets in one process: keep freed heap for the next solve. glibc's default returns
+  // the heap's top to the system once 128 KiB of it is free, which the solver's 3m x 3m
+  // temporaries free after every full solve; a 20 x 30 batch then took 4,600 page faults
+  // instead of 620 and ~10 % more CPU (bench/README.md, "Batch: where the instructions go").
+  // Peak memory is unchanged: what is kept is reused.
+#ifdef __GLIBC__
+  mallopt(M_TRIM_THRESHOLD, 32 << 20);
+#endif
   BatchOptions options;
   options.jobs = args.jobs;
   options.method = parseHandEyeMethod(args.method);
