@@ -8,6 +8,8 @@
 #include <functional>
 #include <limits>
 
+#include <pcl/memory.h>
+
 #include "spherecal/calibration/measure.h"
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
@@ -67,8 +69,6 @@ bool statesCovariance(const Dataset& dataset) {
   return false;
 }
 
-std::string shortNumber(double v) { return formatSignificant(v, 4); }
-
 /// The manifest's section band as RadiusBand sees it, and the per-sample extras.
 using SectionBand = RadiusBand<pcl::PointXYZI>;
 
@@ -80,13 +80,41 @@ SectionBand sectionBandOf(const Dataset& dataset) {
   return band;
 }
 
-bool inBand(const SectionBand& band, double r) { return std::isfinite(r) && band.contains(r); }
+/// The section band run as RadiusBand's filter over the samples' sections: one point per
+/// sample that gave a circle (its centre in the laser plane), labelled by the sample, judged
+/// at its fitted radius. 1 for a sample whose section lies in the band.
+std::vector<char> inBandSamples(SectionBand band,
+                                const std::vector<ProfileMeasurement, Eigen::aligned_allocator<ProfileMeasurement>>& measured) {
+  auto sections = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+  std::vector<int> labels;
+  std::vector<double> radii(measured.size(), kNaN);
+  for (std::size_t i = 0; i < measured.size(); ++i) {
+    if (!std::isfinite(measured[i].section_radius)) continue;
+    pcl::PointXYZI p;
+    p.x = static_cast<float>(measured[i].fit.fit.circle.x);
+    p.y = 0.f;
+    p.z = static_cast<float>(measured[i].fit.fit.circle.z);
+    p.intensity = 0.f;
+    sections->push_back(p);
+    labels.push_back(static_cast<int>(i));
+    radii[i] = measured[i].section_radius;
+  }
+  std::vector<char> in(measured.size(), 0);
+  if (sections->empty()) return in;
+  band.setInputCloud(sections);
+  band.setProfileLabels(labels);
+  band.setSectionRadii(radii);
+  pcl::Indices kept;
+  band.filter(kept);
+  for (const pcl::index_t k : kept) in[static_cast<std::size_t>(labels[static_cast<std::size_t>(k)])] = 1;
+  return in;
+}
 
 /// r_over_R and in_band of a row (none when the profile gave no circle).
-void markBand(const SectionBand& band, SampleResult& s, double r) {
+void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band) {
   if (!std::isfinite(r)) return;
   s.r_over_R = r / band.getSphereRadius();
-  s.in_band = band.contains(r);
+  s.in_band = in_band;
 }
 
 ResidualStats stats(const std::vector<double>& values) {
@@ -193,7 +221,7 @@ std::vector<std::string> likelyCauses(const Dataset& dataset,
       const HandEyeSolution s = solveHandEye(alt, opt);
       const PlausibilityTest t = testPlausibility(alt, s, opt.setup, opt.max_robot_sigma, unknownsOf(false, "", estimate_p));
       if (t.plausible)
-        found.push_back(cause + ": " + fix + " calibrates at rms " + shortNumber(usedRms(s)) + " mm");
+        found.push_back(cause + ": " + fix + " calibrates at rms " + formatSignificant(usedRms(s), 4) + " mm");
     } catch (const Error&) {
       // that alternative does not solve either: not the cause
     }
@@ -248,8 +276,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset,
     const PlausibilityTest t = testPlausibility(obs, s.solution, opt.setup, opt.max_robot_sigma,
                                                 unknownsOf(false, "rigid+radius", estimate_p));
     if (t.plausible && s.sphere_radius_effective)
-      found.push_back("sphere radius: the data fit a sphere of radius " + shortNumber(*s.sphere_radius_effective) +
-                      " mm (model rigid+radius, rms " + shortNumber(usedRms(s.solution)) + " mm): check sphere.radius");
+      found.push_back("sphere radius: the data fit a sphere of radius " + formatSignificant(*s.sphere_radius_effective, 4) +
+                      " mm (model rigid+radius, rms " + formatSignificant(usedRms(s.solution), 4) + " mm): check sphere.radius");
   } catch (const Error&) {
   }
   if (found.empty()) {
@@ -333,6 +361,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   // collected only those; best keeps every sample, whose covariance weight already says how
   // much an equator-near (y ill-determined) or small (short arc) section is worth.
   const SectionBand band = sectionBandOf(dataset);
+  const std::vector<char> in_band = inBandSamples(band, measured);
   // A measured centre has no section: the band does not apply to it.
   const bool band_drops = options.method == HandEyeMethod::Paper && !measuresCentres(dataset);
 
@@ -349,7 +378,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
       if (first_failure.empty()) first_failure = dataset.samples[i].scan + ": " + measured[i].reason;
       continue;
     }
-    if (!measuresCentres(dataset) && !inBand(band, measured[i].section_radius)) {
+    if (!measuresCentres(dataset) && !in_band[i]) {
       out_of_band[i] = 1;
       ++n_out_of_band;
       if (band_drops) continue;
@@ -358,7 +387,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     obs_sample.push_back(i);
   }
   const std::string band_text =
-      "section band [" + shortNumber(band.getBandLow()) + ", " + shortNumber(band.getBandHigh()) + "] R";
+      "section band [" + formatSignificant(band.getBandLow(), 4) + ", " + formatSignificant(band.getBandHigh(), 4) + "] R";
   if (observations.empty())
     throw DegenerateData(dataset.manifest_path.string() + ": none of the " +
                          std::to_string(n_calibrate) + " calibrate samples gave a sphere centre" +
@@ -516,9 +545,9 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
         result.samples.back().reason = "verify sample";
       else if (out_of_band[i])
         result.samples.back().reason = "section radius " +
-                                       shortNumber(measured[i].section_radius / band.getSphereRadius()) +
+                                       formatSignificant(measured[i].section_radius / band.getSphereRadius(), 4) +
                                        " R outside the " + band_text + " (method paper)";
-      markBand(band, result.samples.back(), measured[i].section_radius);
+      markBand(band, result.samples.back(), measured[i].section_radius, in_band[i]);
       continue;
     }
     const std::size_t ks = static_cast<std::size_t>(k);
@@ -537,7 +566,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     s.used = s.weight > 0;
     s.reason = s.used ? "" : solution.reasons.at(ks);
     if (s.used) calibrate_residuals.push_back(s.residual);
-    markBand(band, s, measured[i].section_radius);
+    markBand(band, s, measured[i].section_radius, in_band[i]);
     result.samples.push_back(s);
   }
   for (const SampleResult& s : result.samples)
@@ -552,17 +581,17 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     if (rn.rotation_observable) result.robot_noise->rotation_sigma_deg = rn.rotation_sigma_deg;
     // What the second component scales: the circle fits' covariances, a centres-only dataset's
     // stated ones, or nothing (centres without a stated covariance: one isotropic component).
-    const std::string scaled = !dataset.centres_only ? ", circle-fit centre uncertainty x " + shortNumber(rn.profile_scale)
-                               : statesCovariance(dataset) ? ", stated centre covariance x " + shortNumber(rn.profile_scale)
+    const std::string scaled = !dataset.centres_only ? ", circle-fit centre uncertainty x " + formatSignificant(rn.profile_scale, 4)
+                               : statesCovariance(dataset) ? ", stated centre covariance x " + formatSignificant(rn.profile_scale, 4)
                                                            : std::string(", holding all of the centres' noise as they state no covariance");
     result.notes.push_back(
-        rn.estimated ? "noise estimated from the residuals: robot position " + shortNumber(rn.sigma_mm) +
+        rn.estimated ? "noise estimated from the residuals: robot position " + formatSignificant(rn.sigma_mm, 4) +
                            " mm per axis" + scaled + " (" +
                            std::to_string(rn.samples) + " samples, " + std::to_string(rn.dof) + " degrees of freedom" +
                            (rn.at_zero ? "; the profile fits' own uncertainty explains the residuals" : "") + ")"
-                     : "robot position noise " + shortNumber(rn.sigma_mm) + " mm per axis, as given (not estimated)");
+                     : "robot position noise " + formatSignificant(rn.sigma_mm, 4) + " mm per axis, as given (not estimated)");
     if (rn.rotation_observable)
-      result.notes.push_back("robot orientation noise estimated: " + shortNumber(rn.rotation_sigma_deg) +
+      result.notes.push_back("robot orientation noise estimated: " + formatSignificant(rn.rotation_sigma_deg, 4) +
                              " deg per axis (its lever arm, the sphere centre from the flange, turns it into "
                              "centre error)");
     else if (rn.estimated && options.hand_eye.estimate_robot_rotation)
@@ -570,8 +599,8 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
                              "noise (the two estimates would correlate above 0.9); position noise carries it");
   }
   if (dataset.scanner && solution.covariance_valid)
-    result.notes.push_back("uncertainty carries the head's stated laser-line bow: " + shortNumber(dataset.scanner->bow_mm) +
-                           " mm over a " + shortNumber(dataset.scanner->fov_x_mm) +
+    result.notes.push_back("uncertainty carries the head's stated laser-line bow: " + formatSignificant(dataset.scanner->bow_mm, 4) +
+                           " mm over a " + formatSignificant(dataset.scanner->fov_x_mm, 4) +
                            " mm field (manifest scanner), the part the rigid unknowns absorb included");
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
@@ -590,7 +619,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     for (const std::string& c : likelyCauses(dataset, measured, observations, solve_options))
       causes += (causes.empty() ? "" : "; ") + c;
     result.status = "failed";
-    result.failure = "implausible calibration (rms " + shortNumber(result.calibrate.rms) + " mm): " + test.reason +
+    result.failure = "implausible calibration (rms " + formatSignificant(result.calibrate.rms, 4) + " mm): " + test.reason +
                      ". Likely causes: " + causes;
     throw ImplausibleCalibration(dataset.manifest_path.string() + ": " + result.failure, result);
   }
@@ -675,13 +704,18 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
-  for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
-    const DatasetSample& sample = dataset.samples[i];
-    if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
-    Measured m = measureSample(dataset, i, source, fit);
-    if (m.ok && effective) m.observation = withSphereRadius(m.observation, *effective);
-    result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, sample, m));
-    markBand(band, result.samples.back(), m.section_radius);
+  const std::size_t n = dataset.samples.size();
+  std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (options.progress) options.progress(i, n, dataset.samples[i].scan);
+    measured[i] = measureSample(dataset, i, source, fit);
+    if (measured[i].ok && effective) measured[i].observation = withSphereRadius(measured[i].observation, *effective);
+  }
+  const std::vector<char> in_band = inBandSamples(band, measured);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Measured& m = measured[i];
+    result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, dataset.samples[i], m));
+    markBand(band, result.samples.back(), m.section_radius, in_band[i]);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }
   result.calibrate = ResidualStats{};
