@@ -138,6 +138,28 @@ typename pcl::PointCloud<PointT>::Ptr stack(const std::vector<double>& radii, in
   return c;
 }
 
+/// Radii fitted elsewhere (setSectionRadii): each row is judged by its given radius, not by
+/// a circle of its own; a row without a radius (NaN, or past the list) is removed.
+TYPED_TEST(FitFilters, RadiusBandJudgesByGivenSectionRadii) {
+  const double R = 15;
+  auto cloud = stack<TypeParam>({2.0, 6.0, 9.0, 12.0}, 50, R);
+  RadiusBand<TypeParam> band(true);
+  band.setInputCloud(cloud);
+  band.setSphereRadius(R);
+  // The given radii say the opposite of the rows' own circles for rows 0 and 1.
+  band.setSectionRadii({9.0, 2.0, std::numeric_limits<double>::quiet_NaN()});
+  pcl::Indices kept;
+  band.filter(kept);
+  ASSERT_EQ(band.getProfiles().size(), 4u);
+  EXPECT_TRUE(band.getProfiles()[0].kept);
+  EXPECT_FALSE(band.getProfiles()[1].kept);
+  EXPECT_FALSE(band.getProfiles()[2].kept);  // NaN
+  EXPECT_FALSE(band.getProfiles()[3].kept);  // no entry
+  EXPECT_EQ(band.getProfiles()[0].radius, 9.0);
+  EXPECT_EQ(kept.size(), 50u);
+  EXPECT_EQ(band.getRemovedIndices()->size(), 150u);
+}
+
 TYPED_TEST(FitFilters, RadiusBandKeepsTheRowsInTheBand) {
   const double R = 15;
   const std::vector<double> radii{2.0, 6.0, 9.0, 12.0, 14.9};

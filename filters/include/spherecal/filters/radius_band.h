@@ -65,6 +65,11 @@ public:
   void setProfileLabels(std::vector<int> labels) { labels_ = std::move(labels); }
   void setAxes(int first, int second);
   void setMinPoints(std::size_t n) { min_points_ = n; }
+  /// The section radius of each profile, fitted elsewhere (radii[k] for profile id k, e.g.
+  /// by fitProfile): filter() then judges each profile by it and fits no circle (a profile
+  /// without an entry, or with NaN, is removed). Empty (the default): filter() fits them.
+  /// This is how calibrate() runs the band over its samples' sections.
+  void setSectionRadii(std::vector<double> radii) { radii_ = std::move(radii); }
   /// Whether a section radius lies in the band (what filter() keeps a profile by): the
   /// calibration asks this of each sample's fitted radius (calibrate.h, section_band).
   /// \throws InvalidInput for a relative band without a sphere radius.
@@ -87,6 +92,7 @@ private:
   double low_ = kRadiusBandLow, high_ = kRadiusBandHigh;
   bool relative_ = true;
   std::vector<int> labels_;
+  std::vector<double> radii_;
   int axis_a_ = 0, axis_b_ = 2;
   std::size_t min_points_ = 10;
   std::vector<ProfileRadius> profiles_;

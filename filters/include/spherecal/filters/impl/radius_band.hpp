@@ -73,14 +73,16 @@ void RadiusBand<PointT>::applyFilter(pcl::Indices& indices) {
     pr.profile = id;
     pr.points = pts.size();
     pr.radius = std::numeric_limits<double>::quiet_NaN();
-    if (pts.size() >= std::max<std::size_t>(min_points_, 3)) {
+    if (!radii_.empty()) {  // given: judged by it, nothing fitted
+      if (id >= 0 && static_cast<std::size_t>(id) < radii_.size()) pr.radius = radii_[static_cast<std::size_t>(id)];
+    } else if (pts.size() >= std::max<std::size_t>(min_points_, 3)) {
       try {
         pr.radius = fitCircle(pts).circle.r;
       } catch (const Error&) {
         // an unfittable profile is removed
       }
     }
-    pr.kept = contains(pr.radius);
+    pr.kept = std::isfinite(pr.radius) && contains(pr.radius);
     keep[id] = pr.kept;
     profiles_.push_back(pr);
   }
