@@ -325,6 +325,19 @@ void evaluate(const std::string& git_dir, const CloudSet& set, const std::filesy
   std::printf("\nR %.1f -> %.1f mm moves the centres by %.2f mm on average (camera frame [%.2f, %.2f, %.2f]); "
               "the part that is not one constant (rms about the mean) is %.3f mm\n",
               kCertifiedRadiusMm, r_alt, mean.norm(), mean.x(), mean.y(), mean.z(), std::sqrt(var));
+  // The same from the fits' d centre / d R at 75 mm (first order).
+  Eigen::Vector3d pmean = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> pred;
+  for (std::size_t i : use)
+    pred.push_back(clouds[i].at.at(kCertifiedRadiusMm).cloud->fit.center_radius_derivative * (r_alt - kCertifiedRadiusMm));
+  for (const Eigen::Vector3d& s : pred) pmean += s / static_cast<double>(pred.size());
+  double pvar = 0, miss = 0;
+  for (std::size_t k = 0; k < pred.size(); ++k)
+    pvar += (pred[k] - pmean).squaredNorm() / static_cast<double>(pred.size()),
+        miss = std::max(miss, (pred[k] - shift[k]).norm());
+  std::printf("predicted by each fit's d centre / d R: [%.2f, %.2f, %.2f] on average, %.3f mm rms varying; "
+              "largest miss of a refit %.3f mm\n",
+              pmean.x(), pmean.y(), pmean.z(), std::sqrt(pvar), miss);
 }
 
 }  // namespace

@@ -93,6 +93,63 @@ TEST(FitSphere, KnownTruthWithinTheNoisesPrediction) {
   }
 }
 
+TEST(FitSphere, CentreRadiusDerivativeMatchesFiniteDifferences) {
+  std::mt19937 rng(11);
+  const double R = 30;
+  const std::vector<Eigen::Vector3d> pts = test::sphereCap(Eigen::Vector3d(10, -5, 500), R, 2000, 70, 0.2, rng);
+  for (const bool robust : {false, true}) {
+    SCOPED_TRACE(robust ? "biweight" : "least squares");
+    SphereFitOptions o;
+    o.fixed_radius = R;
+    o.robust = robust;
+    o.tolerance = 1e-13;
+    // The derivative holds tau; so does this check: tau = tuning sigma_floor R, the floor above
+    // the noise's MAD (0.2), so that tau moves only as R does (a share h / R). With tau from
+    // the MAD of each refit the difference quotient reads ~0.3 % longer on this cap.
+    o.sigma_floor = 2 * 0.2 / R;
+    const SphereFit f = fitSphere(pts, fitSphereAlgebraic(pts), o);
+    const double h = 1e-4 * R;
+    SphereFitOptions up = o, down = o;
+    up.fixed_radius = R + h;
+    down.fixed_radius = R - h;
+    const Eigen::Vector3d fd =
+        (fitSphere(pts, f.sphere, up).sphere.center - fitSphere(pts, f.sphere, down).sphere.center) / (2 * h);
+    // The refits' convergence (tolerance R each, over 2h), the central difference's h^2 term,
+    // and for the biweight tau's share h / R (ten times it, of the derivative's length).
+    const double tol = 2 * o.tolerance * R / (2 * h) + (h / R) * (h / R) +
+                       (robust ? 10 * (h / R) * f.center_radius_derivative.norm() : 0.0);
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(f.center_radius_derivative(j), fd(j), tol) << "axis " << j;
+  }
+}
+
+TEST(FitSphere, CentreRadiusDerivativeIsAlongTheViewForACapAndZeroForTheWholeSphere) {
+  std::mt19937 rng(12);
+  const double R = 30;
+  const int n = 4000;
+  const Eigen::Vector3d c(0, 0, 600);
+  for (const double alpha : {60.0, 75.0, 180.0}) {
+    SCOPED_TRACE(alpha);
+    const std::vector<Eigen::Vector3d> pts = test::sphereCap(c, R, n, alpha, 0.05, rng);
+    SphereFitOptions o;
+    o.fixed_radius = R;
+    const SphereFit f = fitSphere(pts, fitSphereAlgebraic(pts), o);
+    // Least squares on a cap uniform in cos(theta) up to alpha: dc/dR = -(sum u u^T)^-1 sum u,
+    // i.e. m1 / m2 away from the viewer, m1 = E cos = (1 + cos a) / 2,
+    // m2 = E cos^2 = (1 + cos a + cos^2 a) / 3; 0 for the whole sphere (m1 = 0).
+    const double ca = std::cos(alpha * M_PI / 180.0);
+    const double m1 = (1 + ca) / 2, m2 = (1 + ca + ca * ca) / 3;
+    // Sample means of quantities bounded by 1: 5 sd is at most 5 / sqrt(n) of the ratio's
+    // scale (1 / m2 for the sums).
+    const double tol = 5 / std::sqrt(static_cast<double>(n)) / m2;
+    EXPECT_NEAR(f.center_radius_derivative.z(), m1 / m2, tol);
+    EXPECT_NEAR(f.center_radius_derivative.x(), 0.0, tol);
+    EXPECT_NEAR(f.center_radius_derivative.y(), 0.0, tol);
+  }
+  SphereFitOptions free_o;
+  const std::vector<Eigen::Vector3d> pts = test::sphereCap(c, R, 500, 70, 0.05, rng);
+  EXPECT_EQ(fitSphere(pts, fitSphereAlgebraic(pts), free_o).center_radius_derivative, Eigen::Vector3d::Zero());
+}
+
 TEST(FitSphere, OutliersBeyondTauLeaveTheFitAlone) {
   std::mt19937 rng(7);
   Sphere truth;

@@ -191,6 +191,9 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
   reweigh(f.sphere);
   // Covariance (sandwich) over the fitted parameters.
   Eigen::Matrix4d A = Eigen::Matrix4d::Zero(), B = Eigen::Matrix4d::Zero(), JtWJ = Eigen::Matrix4d::Zero();
+  // The exact Hessian of sum rho(d_i) over the centre: A's Gauss-Newton block plus
+  // psi(d_i) (I - u_i u_i^T) / |p_i - c| from the direction's own change.
+  Eigen::Matrix3d curvature = Eigen::Matrix3d::Zero();
   double ss = 0, sw = 0;
   f.inliers = 0;
   double sum2 = 0;
@@ -203,6 +206,8 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
     const double dpsi = o.robust ? w[i] + tukeyWeightDerivative(o.weight, d[i], tau) * d[i] : 1.0;
     A.noalias() += dpsi * j * j.transpose();
     B.noalias() += psi * psi * j * j.transpose();
+    const double rho = (pts[i] - f.sphere.center).norm();
+    if (rho > 0) curvature.noalias() += psi / rho * (Eigen::Matrix3d::Identity() - j.head<3>() * j.head<3>().transpose());
     JtWJ.noalias() += w[i] * j * j.transpose();
     ss += w[i] * d[i] * d[i];
     sw += w[i];
@@ -228,6 +233,14 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
   }
   f.covariance.setZero();
   f.covariance.topLeftCorner(m, m) = C;
+  if (fixed) {
+    // F(c, R) = sum psi(d_i) dd_i/dc = 0 at the solution, dd_i/dR = -1: dc/dR = -H^-1 dF/dR
+    // with H = dF/dc and dF/dR = -sum psi'(d_i) dd_i/dc, which is A's (centre, radius) block.
+    const Eigen::Matrix3d H = A.topLeftCorner<3, 3>() + curvature;
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(H);
+    const Eigen::Vector3d dF_dR = A.topRightCorner<3, 1>();
+    if (ldlt.info() == Eigen::Success) f.center_radius_derivative = -ldlt.solve(dF_dR);
+  }
   if (!f.covariance.allFinite() || !f.sphere.center.allFinite())
     throw DegenerateData("sphere fit: the fit diverged to a non-finite sphere");
   return f;

@@ -52,6 +52,12 @@ struct SphereFit {
   std::size_t inliers = 0;      ///< points with weight > 0
   double rms = 0;               ///< RMS geometric distance of the inliers
   double sigma = 0;             ///< robust noise estimate (eq. 8) of the last iteration
+  /// At a fixed radius: d centre / d R, how the fitted centre moves per unit of the radius
+  /// it is held at (implicit function theorem on the stationarity of sum rho(d_i) at the
+  /// solution, tau held). Zero for a full sphere; for a cap seen from one side it points away
+  /// from the cap, about 1.3-1.5 times as long as the radius change (a radius error moves a
+  /// partial view's centre along the view). Zero for a free-radius fit.
+  Eigen::Vector3d center_radius_derivative = Eigen::Vector3d::Zero();
   int iterations = 0;
   bool converged = false;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
@@ -74,7 +80,8 @@ Sphere fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std:
 /// every iteration when robust (Liu 2021 eq. 6-8 on the sphere's residuals).
 /// Covariance: the M-estimator sandwich n / (n - k) A^-1 B A^-1, A = sum psi'(d_i) J_i J_i^T,
 /// B = sum psi(d_i)^2 J_i J_i^T, psi(d) = w(d) d, k = 3 or 4 parameters (as fitCircle); when A
-/// is not positive definite, sigma^2 (J^T W J)^-1. Thread-safe.
+/// is not positive definite, sigma^2 (J^T W J)^-1. At a fixed radius also
+/// SphereFit::center_radius_derivative. Thread-safe.
 /// \throws DegenerateData for fewer than k + 1 points or a singular problem (all points at
 /// one spot); InvalidInput for a non-finite point or bad options.
 SphereFit fitSphere(const std::vector<Eigen::Vector3d>& points, const Sphere& start, const SphereFitOptions& options);
