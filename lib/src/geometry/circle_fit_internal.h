@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 /// \file Private to the geometry room: what the circle fit's translation units share
-/// (circle_fit.cpp: checks and the IRLS driver; algebraic_fit.cpp: Kasa/Taubin/Hyper;
+/// (circle_fit.cpp: checks and the warm start; circle_irls.cpp: the IRLS driver; algebraic_fit.cpp: Kasa/Taubin/Hyper;
 /// order_statistics.cpp: the median of eq. 8; circle_passes.cpp: the vectorized passes).
 #include <cstddef>
 #include <vector>
@@ -67,6 +67,12 @@ void residualsOf(const double* q, std::size_t n, const Circle& c, double* d);
 double relChange(const Circle& a, const Circle& b);
 /// Solve M x = -g for symmetric M; false if M is not positive definite.
 bool solveStep(const double* M, const double* g, Eigen::Vector3d& step);
+
+/// The fit from circle c (circle_irls.cpp): the IRLS of `o` and the result's fields; `warm`:
+/// c is a converged fit of a decimated subset (fitCircle's warm start), close enough for
+/// Newton steps from the first pass, and its sigma starts the iteration.
+CircleFit fitFrom(const Eigen::Vector2d* p, std::size_t n, Circle c, const CircleFitOptions& o,
+                  const CircleFit* warm = nullptr);
 
 }  // namespace circle_detail
 }  // namespace spherecal

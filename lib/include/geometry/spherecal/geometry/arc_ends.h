@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-/// \file The arc-end statistics of a circle fit (lib/src/geometry/arc_ends.cpp): the
+/// \file The arc-end statistics of a circle fit (lib/src/geometry/arc_ends.cpp, arc_order.cpp): the
 /// region-mean drift test, the end-ramp matched filter and the residuals' lag correlation
 /// that widens both. fitProfile's trim stage runs them on its plane points; ArcEndTrim
 /// (filters/arc_end_trim.h) is the same test as a pcl::FilterIndices.
@@ -30,7 +30,7 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
 
 /// The lag-1 correlation of the residuals of `fit`'s inliers (weight != 0) in arc order,
 /// from their first and second differences (robust to contamination and to a smooth misfit;
-/// arc_ends.cpp): ~0 for white noise, 0.74 +- 0.07 for AR(1) at 0.75 (800 points about a
+/// arc_order.cpp): ~0 for white noise, 0.74 +- 0.07 for AR(1) at 0.75 (800 points about a
 /// tuning-4 fit), 0.95 on most labelled real arcs; in [0, 0.95]; 0 below 40 inliers. Points in
 /// any order (a shuffled profile is ordered by angle first).
 double residualCorrelation(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
