@@ -144,14 +144,8 @@ pcl::Indices withinBand(const Cloud& c, const Sphere& s, double band) {
   return out;
 }
 
-}  // namespace
-
-CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices& original, const CloudFitOptions& o) {
-  const Cloud& cloud = *finite;
-  const double R = o.sphere_radius;
-  const double band = o.band * R;
-  CloudFitResult res;
-  res.points = cloud.size();
+/// The points' own refusals: none, fewer than the fit needs, or all at one point.
+void checkCloudPoints(const Cloud& cloud, const CloudFitOptions& o) {
   if (cloud.empty()) throw DegenerateData("no finite point");
   if (cloud.size() < o.min_inliers)
     throw DegenerateData("too few points for a sphere: " + std::to_string(cloud.size()) + " finite point" +
@@ -162,19 +156,36 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
       }))
     throw DegenerateData("all " + std::to_string(cloud.size()) + " points coincide at (" + messageNumber(first.x) +
                          ", " + messageNumber(first.y) + ", " + messageNumber(first.z) + ") mm: no sphere");
+}
 
-  // A regular subsample for the segmentation (deterministic: every k-th point).
+/// The regular subsample the segmentation runs on (deterministic: every k-th point) and the
+/// sizes derived from its stride.
+struct Subsample {
+  pcl::IndicesPtr remaining = pcl::make_shared<pcl::Indices>();  // not yet set aside
+  std::size_t min_seg = 0;                                        // a segment's least size
+  double cluster_tolerance = 0;
+};
+
+Subsample subsampleOf(const Cloud& cloud, const CloudFitOptions& o) {
+  Subsample s;
   const std::size_t stride = (cloud.size() + o.max_segmentation_points - 1) / o.max_segmentation_points;
-  auto remaining = pcl::make_shared<pcl::Indices>();
-  for (std::size_t i = 0; i < cloud.size(); i += stride) remaining->push_back(static_cast<pcl::index_t>(i));
-  const std::size_t min_seg = std::max<std::size_t>(5, o.min_inliers / stride);
+  for (std::size_t i = 0; i < cloud.size(); i += stride) s.remaining->push_back(static_cast<pcl::index_t>(i));
+  s.min_seg = std::max<std::size_t>(5, o.min_inliers / stride);
   // A fifth of R joins neighbours on the sphere at any sampling dense enough to fit it (the
   // subsample's spacing grows as sqrt(stride) on a surface), and parts objects set apart.
-  const double cluster_tolerance = 0.2 * R * std::sqrt(static_cast<double>(stride));
+  s.cluster_tolerance = 0.2 * o.sphere_radius * std::sqrt(static_cast<double>(stride));
+  return s;
+}
 
-  // Background planes: the largest plane left, while its inliers span more than R.
+/// Background planes, set aside from s.remaining: the largest plane left, while it is a
+/// surface: its largest connected piece (a slab through scattered objects is not one) holds
+/// a tenth of what is left at least and spans more than R (a patch of the sphere within the
+/// band does not).
+pcl::AlignedVector<Plane> removeBackgroundPlanes(const Cloud::ConstPtr& finite, Subsample& s, double band,
+                                                 const CloudFitOptions& o) {
   pcl::AlignedVector<Plane> planes;
-  for (int k = 0; k < o.max_planes && remaining->size() >= min_seg; ++k) {
+  pcl::Indices& remaining = *s.remaining;
+  for (int k = 0; k < o.max_planes && remaining.size() >= s.min_seg; ++k) {
     pcl::SACSegmentation<pcl::PointXYZ> seg;
     seg.setModelType(pcl::SACMODEL_PLANE);
     seg.setMethodType(pcl::SAC_RANSAC);
@@ -182,18 +193,13 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     seg.setMaxIterations(1000);
     seg.setOptimizeCoefficients(true);
     seg.setInputCloud(finite);
-    seg.setIndices(remaining);
+    seg.setIndices(s.remaining);
     pcl::PointIndices inl;
     pcl::ModelCoefficients coeffs;
     seg.segment(inl, coeffs);
-    if (inl.indices.size() < min_seg || coeffs.values.size() != 4) break;
-    // A background plane is a surface: a tenth of what is left at least (a slab through
-    // scattered clutter is not), spanning more than R (a patch of the sphere is not).
-    // A background plane is a surface: its largest connected piece (a slab through
-    // scattered objects is not one) holds a tenth of what is left at least and spans more
-    // than R (a patch of the sphere within the band does not).
-    const pcl::Indices piece = largestCluster(finite, inl.indices, cluster_tolerance, min_seg);
-    if (10 * piece.size() < remaining->size() || !(patchExtent(cloud, piece) > R)) break;
+    if (inl.indices.size() < s.min_seg || coeffs.values.size() != 4) break;
+    const pcl::Indices piece = largestCluster(finite, inl.indices, s.cluster_tolerance, s.min_seg);
+    if (10 * piece.size() < remaining.size() || !(patchExtent(*finite, piece) > o.sphere_radius)) break;
     Plane p;
     p.coefficients = Eigen::Vector4f(coeffs.values[0], coeffs.values[1], coeffs.values[2], coeffs.values[3]).cast<double>();
     p.coefficients /= p.coefficients.head<3>().norm();
@@ -201,16 +207,20 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     pcl::Indices keep;
     std::vector<pcl::index_t> sorted = piece;
     std::sort(sorted.begin(), sorted.end());
-    std::set_difference(remaining->begin(), remaining->end(), sorted.begin(), sorted.end(), std::back_inserter(keep));
-    *remaining = std::move(keep);
+    std::set_difference(remaining.begin(), remaining.end(), sorted.begin(), sorted.end(), std::back_inserter(keep));
+    remaining = std::move(keep);
   }
-  res.planes = static_cast<int>(planes.size());
+  return planes;
+}
 
-  // Clusters of what is left.
+/// Sphere RANSAC in each cluster of what is left (largest first), radius limited to
+/// R (1 +- tolerance): the centres proposed; counts the clusters into res.
+pcl::AlignedVector<Candidate> proposeCentres(const Cloud::ConstPtr& finite, const Subsample& s, double band,
+                                             const CloudFitOptions& o, CloudFitResult& res) {
+  const double R = o.sphere_radius;
   const std::vector<pcl::PointIndices> clusters =
-      remaining->size() >= min_seg ? clustersOf(finite, *remaining, cluster_tolerance, min_seg)
-                                   : std::vector<pcl::PointIndices>{};
-  // Sphere RANSAC in each cluster (largest first), radius limited to R (1 +- tolerance).
+      s.remaining->size() >= s.min_seg ? clustersOf(finite, *s.remaining, s.cluster_tolerance, s.min_seg)
+                                       : std::vector<pcl::PointIndices>{};
   pcl::AlignedVector<Candidate> found;
   std::size_t most = 0;
   for (const pcl::PointIndices& cl : clusters) {
@@ -225,7 +235,7 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     pcl::Indices inl;
     ransac.getInliers(inl);
     most = std::max(most, inl.size());
-    if (inl.size() < min_seg) continue;
+    if (inl.size() < s.min_seg) continue;
     Candidate c;
     c.center = Eigen::Vector3d(coeffs[0], coeffs[1], coeffs[2]);
     c.inliers = inl.size();
@@ -236,16 +246,21 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
                          formatFixed(100 * o.radius_tolerance, 0) + " % found: " + std::to_string(res.clusters) +
                          " cluster" + (res.clusters == 1 ? "" : "s") + " searched after " +
                          std::to_string(res.planes) + " background plane" + (res.planes == 1 ? "" : "s") +
-                         ", best " + std::to_string(most) + " of " + std::to_string(remaining->size()) +
+                         ", best " + std::to_string(most) + " of " + std::to_string(s.remaining->size()) +
                          " sampled points within " + messageNumber(band) + " of a sphere, need " +
-                         std::to_string(min_seg));
+                         std::to_string(s.min_seg));
+  return found;
+}
 
-  // Each cluster's sphere only proposes a centre: the IRLS at the certified radius on every
-  // point of the whole cloud within the band, twice (the second band about the refined
-  // sphere), and the candidate whose fit keeps the most inliers is the sphere. The whole
-  // cloud, because a background plane cut at the band may have taken part of the sphere with
-  // it (a plane facing the sensor through the sphere's front), leaving the rest of the sphere
-  // as clusters whose own spheres are wrong.
+/// Each cluster's sphere only proposes a centre: the IRLS at the certified radius on every
+/// point of the whole cloud within the band, twice (the second band about the refined
+/// sphere), and the candidate whose fit keeps the most inliers is the sphere. The whole
+/// cloud, because a background plane cut at the band may have taken part of the sphere with
+/// it (a plane facing the sensor through the sphere's front), leaving the rest of the sphere
+/// as clusters whose own spheres are wrong.
+Refined chooseSphere(const Cloud& cloud, const pcl::AlignedVector<Candidate>& found, double band,
+                     const CloudFitOptions& o) {
+  const double R = o.sphere_radius;
   SphereFitOptions fixed = o.fit;
   fixed.fixed_radius = R;
   const auto refine = [&](const Eigen::Vector3d& start) {
@@ -274,30 +289,31 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     }
   }
   if (!chosen) throw DegenerateData(why);
-  res.fit = std::move(chosen->fit);
-  const pcl::Indices cand = std::move(chosen->candidates);
-  res.candidates = cand.size();
-  if (res.fit.inliers < o.min_inliers)
-    throw DegenerateData("the sphere's fit kept " + std::to_string(res.fit.inliers) + " inliers, need at least " +
-                         std::to_string(o.min_inliers));
-  SphereFitOptions free_options = o.fit;
-  free_options.fixed_radius = 0;
-  const std::vector<Eigen::Vector3d> cand_pts = positions(cloud, cand);
-  res.free = fitSphere(cand_pts, res.fit.sphere, free_options);
-  const double r_free = res.free.sphere.r;
-  const double sd_free = std::sqrt(std::max(res.free.covariance(3, 3), 0.0));
-  // The points must fix a sphere's size to the tolerance (a patch far smaller than the sphere,
-  // e.g. metres read as millimetres, fits any large radius).
+  return std::move(*chosen);
+}
+
+/// The points must fix a sphere's size to the tolerance (a patch far smaller than the sphere,
+/// e.g. metres read as millimetres, fits any large radius), and that size must be R's.
+void checkFreeRadius(const SphereFit& free, const CloudFitOptions& o) {
+  const double R = o.sphere_radius;
+  const double r_free = free.sphere.r;
+  const double sd_free = std::sqrt(std::max(free.covariance(3, 3), 0.0));
   if (!(sd_free <= o.radius_tolerance * R))
     throw DegenerateData("the points do not fix a sphere of radius " + messageNumber(R) + ": free radius " +
                          messageNumber(r_free) + " +- " + messageNumber(sd_free) + " (1 sd) over " +
-                         std::to_string(res.free.inliers) + " points: a patch too small for that sphere (check the units)");
+                         std::to_string(free.inliers) + " points: a patch too small for that sphere (check the units)");
   if (!(std::abs(r_free - R) <= o.radius_tolerance * R))
     throw DegenerateData("no sphere of radius " + messageNumber(R) + " +- " +
                          formatFixed(100 * o.radius_tolerance, 0) + " %: the sphere segmented has radius " +
-                         messageNumber(r_free) + " (free fit of " + std::to_string(res.free.inliers) + " points)");
+                         messageNumber(r_free) + " (free fit of " + std::to_string(free.inliers) + " points)");
+}
 
-  // Classify every point.
+/// Every point not on the sphere as a plane point, a mixed pixel or clutter; the sphere's
+/// inliers into res.inliers (indices of the original cloud).
+void classifyPoints(const Cloud& cloud, const pcl::Indices& original, const pcl::Indices& cand,
+                    const pcl::AlignedVector<Plane>& planes, double band, const CloudFitOptions& o,
+                    CloudFitResult& res) {
+  const double R = o.sphere_radius;
   std::vector<char> on_sphere(cloud.size(), 0);
   for (std::size_t k = 0; k < cand.size(); ++k)
     if (res.fit.weights[k] > 0) {
@@ -330,10 +346,15 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     }
     if (std::abs((p - c).norm() - R) > band) ++res.clutter;
   }
-  // Cap covered: the 95th percentile of the angles to the inliers' mean direction.
+}
+
+/// The cap covered: the 95th percentile of the angles to the inliers' mean direction
+/// (res.cap_half_angle_deg, left as it is when the inliers give no direction).
+void capCovered(const std::vector<Eigen::Vector3d>& cand_pts, CloudFitResult& res) {
+  const Eigen::Vector3d c = res.fit.sphere.center;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> dirs;
-  for (std::size_t k = 0; k < cand.size(); ++k)
+  for (std::size_t k = 0; k < cand_pts.size(); ++k)
     if (res.fit.weights[k] > 0) {
       const Eigen::Vector3d v = (cand_pts[k] - c).normalized();
       dirs.push_back(v);
@@ -348,6 +369,34 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
     std::nth_element(ang.begin(), ang.begin() + static_cast<std::ptrdiff_t>(q), ang.end());
     res.cap_half_angle_deg = ang[q];
   }
+}
+
+}  // namespace
+
+CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices& original, const CloudFitOptions& o) {
+  const Cloud& cloud = *finite;
+  const double band = o.band * o.sphere_radius;
+  CloudFitResult res;
+  res.points = cloud.size();
+  checkCloudPoints(cloud, o);
+  Subsample s = subsampleOf(cloud, o);
+  const pcl::AlignedVector<Plane> planes = removeBackgroundPlanes(finite, s, band, o);
+  res.planes = static_cast<int>(planes.size());
+  const pcl::AlignedVector<Candidate> found = proposeCentres(finite, s, band, o, res);
+  Refined chosen = chooseSphere(cloud, found, band, o);
+  res.fit = std::move(chosen.fit);
+  const pcl::Indices cand = std::move(chosen.candidates);
+  res.candidates = cand.size();
+  if (res.fit.inliers < o.min_inliers)
+    throw DegenerateData("the sphere's fit kept " + std::to_string(res.fit.inliers) + " inliers, need at least " +
+                         std::to_string(o.min_inliers));
+  SphereFitOptions free_options = o.fit;
+  free_options.fixed_radius = 0;
+  const std::vector<Eigen::Vector3d> cand_pts = positions(cloud, cand);
+  res.free = fitSphere(cand_pts, res.fit.sphere, free_options);
+  checkFreeRadius(res.free, o);
+  classifyPoints(cloud, original, cand, planes, band, o, res);
+  capCovered(cand_pts, res);
   return res;
 }
 
