@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // PCD profiles (formats.md, "Scans"). The file is read once; the header is parsed and
-// checked here and the body decoded from the same bytes (ascii, binary, and
+// checked (pcd_header.cpp) and the body decoded here from the same bytes (ascii, binary, and
 // binary_compressed through the LZF decoder of io/lzf.h), so that a bad file gives one precise
 // InvalidInput naming the file (and line), and a good one costs one read: PCL's reader
 // would read the file a second time (mmap) and re-parse the header, about a third of the
@@ -17,228 +17,27 @@
 #include <limits>
 #include <vector>
 
+#include "pcd_header.h"
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/lzf.h"
 #include "spherecal/io/pcd_writer.h"
 
 namespace spherecal {
+
+using pcd_detail::PcdField;
+using pcd_detail::PcdHeader;
+using pcd_detail::checkBody;
+using pcd_detail::fieldList;
+using pcd_detail::parseHeader;
+
 namespace {
 
 namespace fs = std::filesystem;
 
-/// A PCD header is a few hundred bytes; this bounds the search for the DATA line.
-constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
-
 // Neither reading nor writing goes through PCL's io library (io/pcd_writer.h writes the bytes
 // its PCDWriter would), so nothing is printed through pcl::console, and the executable does
 // not load libpcl_io and the VTK libraries it needs.
-
-struct PcdField {
-  std::string name;
-  std::size_t size = 0;
-  char type = 0;
-  std::size_t count = 1;
-};
-
-/// A field's COUNT: PCL writes 1 for scalars and up to a few hundred for descriptors
-/// (FPFH 33, VFH 308, SHOT 352); this bound keeps every size computation far from overflow.
-constexpr std::size_t kMaxFieldCount = 1 << 16;
-/// Fields per point: PCL's richest point types have about 20.
-constexpr std::size_t kMaxFields = 1024;
-/// LZF encodes at most 264 output bytes in 3 input bytes (a long back reference), so a block
-/// of c compressed bytes decompresses to at most 88 c: a larger declared size is corrupt,
-/// and nothing is allocated for it.
-constexpr std::size_t kLzfMaxRatio = 88;
-/// Points in one profile: line scanners give at most a few thousand per profile; 2^24 leaves
-/// room for profiles concatenated by other tools.
-constexpr std::size_t kMaxPoints = std::size_t{1} << 24;
-
-struct PcdHeader {
-  std::vector<PcdField> fields;
-  std::size_t width = 0, height = 1, points = 0;
-  std::string data;       ///< ascii | binary | binary_compressed
-  std::size_t data_offset = 0;  ///< first byte after the DATA line
-  std::size_t record = 0;  ///< bytes per point record (binary), checked against overflow
-  std::size_t values = 0;  ///< values per point (ascii tokens)
-  const PcdField* field(const std::string& name) const {
-    for (const PcdField& f : fields)
-      if (f.name == name) return &f;
-    return nullptr;
-  }
-};
-
-std::vector<std::string> words(const std::string& line) {
-  // The words `istringstream >> std::string` gives in the classic locale (its six ASCII
-  // white-space characters), without a stream per header line.
-  auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r'; };
-  std::vector<std::string> out;
-  for (std::size_t i = 0; i < line.size();) {
-    if (space(line[i])) {
-      ++i;
-      continue;
-    }
-    std::size_t j = i;
-    while (j < line.size() && !space(line[j])) ++j;
-    out.emplace_back(line, i, j - i);
-    i = j;
-  }
-  return out;
-}
-
-/// A header number: decimal digits only, no overflow (2^64 and beyond are refused, not
-/// wrapped: "4294967297" must not read as 1).
-bool parseCount(const std::string& s, std::size_t& out) {
-  if (s.empty() || s.size() > 19 || s.find_first_not_of("0123456789") != std::string::npos) return false;
-  out = static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
-  return true;
-}
-
-/// Parse and check the header. `shown` is the path as given, for messages.
-PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
-  const std::string not_pcd = shown + ": not a PCD file";
-  PcdHeader h;
-  std::size_t pos = 0;
-  bool seen_any = false, have_fields = false, have_size = false, have_type = false,
-       have_width = false, have_points = false;
-  std::vector<std::string> size_words, type_words, count_words;
-  for (;;) {
-    if (pos >= bytes.size() || pos > kMaxHeaderBytes)
-      throw InvalidInput(seen_any ? not_pcd + " (header has no DATA line)" : not_pcd);
-    std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos) eol = bytes.size();
-    std::string line = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
-    if (line.find('\0') != std::string::npos) throw InvalidInput(not_pcd);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::vector<std::string> w = words(line);
-    if (w.empty() || w[0][0] == '#') continue;
-    const std::string& key = w[0];
-    const std::vector<std::string> args(w.begin() + 1, w.end());
-    if (!seen_any && key != "VERSION" && key != "FIELDS" && key != "COLUMNS")
-      throw InvalidInput(not_pcd);
-    seen_any = true;
-    auto bad = [&](const std::string& what) {
-      return InvalidInput(not_pcd + " (malformed header: " + what + ")");
-    };
-    if (key == "VERSION" || key == "VIEWPOINT") {
-      continue;
-    } else if (key == "FIELDS" || key == "COLUMNS") {
-      if (args.empty()) throw bad("FIELDS is empty");
-      if (args.size() > kMaxFields)
-        throw bad(std::to_string(args.size()) + " fields, at most " + std::to_string(kMaxFields));
-      h.fields.clear();
-      for (const std::string& a : args) {
-        for (const PcdField& f : h.fields)
-          if (f.name == a) throw bad("field " + quoteInput(a) + " appears twice in FIELDS");
-        h.fields.push_back({a, 0, 0, 1});
-      }
-      have_fields = true;
-    } else if (key == "SIZE") {
-      size_words = args;
-      have_size = true;
-    } else if (key == "TYPE") {
-      type_words = args;
-      have_type = true;
-    } else if (key == "COUNT") {
-      count_words = args;
-    } else if (key == "WIDTH") {
-      if (args.size() != 1 || !parseCount(args[0], h.width)) throw bad("WIDTH " + quoteInput(line));
-      have_width = true;
-    } else if (key == "HEIGHT") {
-      if (args.size() != 1 || !parseCount(args[0], h.height)) throw bad("HEIGHT " + quoteInput(line));
-    } else if (key == "POINTS") {
-      if (args.size() != 1 || !parseCount(args[0], h.points)) throw bad("POINTS " + quoteInput(line));
-      have_points = true;
-    } else if (key == "DATA") {
-      if (args.size() != 1 || (args[0] != "ascii" && args[0] != "binary" && args[0] != "binary_compressed"))
-        throw bad("DATA must be ascii, binary or binary_compressed, got " + quoteInput(line));
-      h.data = args[0];
-      h.data_offset = std::min(pos, bytes.size());
-      break;
-    } else {
-      throw bad("unknown line " + quoteInput(line));
-    }
-  }
-  if (!have_fields) throw InvalidInput(not_pcd + " (malformed header: no FIELDS)");
-  const std::size_t n = h.fields.size();
-  auto bad = [&](const std::string& what) { return InvalidInput(not_pcd + " (malformed header: " + what + ")"); };
-  if (!have_size || size_words.size() != n) throw bad("SIZE needs one entry per field");
-  if (!have_type || type_words.size() != n) throw bad("TYPE needs one entry per field");
-  if (!count_words.empty() && count_words.size() != n) throw bad("COUNT needs one entry per field");
-  for (std::size_t i = 0; i < n; ++i) {
-    PcdField& f = h.fields[i];
-    std::size_t v = 0;
-    if (!parseCount(size_words[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
-      throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(size_words[i]));
-    f.size = v;
-    if (type_words[i].size() != 1 || std::string("FIU").find(type_words[i][0]) == std::string::npos)
-      throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(type_words[i]));
-    f.type = type_words[i][0];
-    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + size_words[i]);
-    if (!count_words.empty()) {
-      if (!parseCount(count_words[i], v) || v == 0 || v > kMaxFieldCount)
-        throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(count_words[i]) + ", expected 1 to " +
-                  std::to_string(kMaxFieldCount));
-      f.count = v;
-    }
-    // Bounded above (SIZE <= 8, COUNT <= 2^16, fields <= 1024): no overflow.
-    h.record += f.size * f.count;
-    h.values += f.count;
-  }
-  if (!have_width) throw bad("no WIDTH");
-  if (!have_points) throw bad("no POINTS");  // PCL's reader requires it too
-  if (h.points > kMaxPoints)
-    throw bad("POINTS " + std::to_string(h.points) + ", at most " + std::to_string(kMaxPoints) +
-              " in one profile (docs/formats.md, \"Limits\")");
-  std::size_t wh = 0;
-  if (!checkedMultiply(h.width, h.height, wh) || h.points != wh)
-    throw bad("POINTS " + std::to_string(h.points) + " but WIDTH x HEIGHT = " + std::to_string(h.width) +
-              " x " + std::to_string(h.height));
-  return h;
-}
-
-/// Is the body as long as the header says? (PCL may read past the end or garbage.)
-void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& shown) {
-  const std::size_t available = bytes.size() - h.data_offset;
-  const std::string pts = std::to_string(h.points) + " points";
-  std::size_t expected = 0;
-  if (!checkedMultiply(h.points, h.record, expected))
-    throw InvalidInput(shown + ": corrupt PCD: the header's " + pts + " x " + std::to_string(h.record) +
-                       " bytes per point overflow");
-  if (h.data == "binary") {
-    if (available < expected)
-      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
-                         " bytes of binary point data, the header (" + pts + ") needs " +
-                         std::to_string(expected));
-  } else if (h.data == "binary_compressed") {
-    if (h.points == 0) return;
-    if (available < 8)
-      throw InvalidInput(shown + ": truncated PCD: compressed block header missing");
-    std::uint32_t compressed = 0, uncompressed = 0;
-    std::memcpy(&compressed, bytes.data() + h.data_offset, 4);
-    std::memcpy(&uncompressed, bytes.data() + h.data_offset + 4, 4);
-    if (uncompressed != expected)
-      throw InvalidInput(shown + ": corrupt PCD: compressed block holds " + std::to_string(uncompressed) +
-                         " bytes, the header (" + pts + ") needs " + std::to_string(expected));
-    if (available - 8 < compressed)
-      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available - 8) +
-                         " bytes of compressed data, expected " + std::to_string(compressed));
-    if (uncompressed / kLzfMaxRatio > compressed)
-      throw InvalidInput(shown + ": corrupt PCD: " + std::to_string(compressed) +
-                         " bytes of LZF data cannot hold the " + std::to_string(uncompressed) +
-                         " bytes the header (" + pts + ") needs");
-  } else {
-    // ascii: every value takes at least one character and a separator (checked again while
-    // decoded); this bounds what is reserved for the points.
-    std::size_t least = 0;
-    if (!checkedMultiply(h.points, 2 * h.values, least) || available + 1 < least)
-      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
-                         " bytes of ascii point data cannot hold the header's " + pts);
-    if (std::memchr(bytes.data() + h.data_offset, '\0', available) != nullptr)
-      throw InvalidInput(shown + ": NUL byte in the ascii point data");
-  }
-}
 
 /// One element of a PCD field, as its TYPE (F, I, U) and SIZE say.
 double readTyped(const char* p, char type, std::size_t size) {
@@ -407,11 +206,6 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
                        std::to_string(h.points) + " points present");
 }
 
-std::string fieldList(const PcdHeader& h) {
-  std::string s;
-  for (const PcdField& f : h.fields) s += (s.empty() ? "" : " ") + f.name;
-  return s;
-}
 
 }  // namespace
 

@@ -1,0 +1,239 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The PCD header (formats.md, "Scans"; pcd_header.h): its lines read, its fields' SIZE, TYPE
+// and COUNT resolved, and the body's length checked against it, each problem one message
+// naming the file.
+#include "pcd_header.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "spherecal/error.h"
+#include "spherecal/io/input_file.h"
+
+namespace spherecal {
+namespace pcd_detail {
+namespace {
+
+/// A PCD header is a few hundred bytes; this bounds the search for the DATA line.
+constexpr std::size_t kMaxHeaderBytes = 64 * 1024;
+
+/// A field's COUNT: PCL writes 1 for scalars and up to a few hundred for descriptors
+/// (FPFH 33, VFH 308, SHOT 352); this bound keeps every size computation far from overflow.
+constexpr std::size_t kMaxFieldCount = 1 << 16;
+/// Fields per point: PCL's richest point types have about 20.
+constexpr std::size_t kMaxFields = 1024;
+/// LZF encodes at most 264 output bytes in 3 input bytes (a long back reference), so a block
+/// of c compressed bytes decompresses to at most 88 c: a larger declared size is corrupt,
+/// and nothing is allocated for it.
+constexpr std::size_t kLzfMaxRatio = 88;
+/// Points in one profile: line scanners give at most a few thousand per profile; 2^24 leaves
+/// room for profiles concatenated by other tools.
+constexpr std::size_t kMaxPoints = std::size_t{1} << 24;
+
+std::vector<std::string> words(const std::string& line) {
+  // The words `istringstream >> std::string` gives in the classic locale (its six ASCII
+  // white-space characters), without a stream per header line.
+  auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r'; };
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < line.size();) {
+    if (space(line[i])) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j < line.size() && !space(line[j])) ++j;
+    out.emplace_back(line, i, j - i);
+    i = j;
+  }
+  return out;
+}
+
+/// A header number: decimal digits only, no overflow (2^64 and beyond are refused, not
+/// wrapped: "4294967297" must not read as 1).
+bool parseCount(const std::string& s, std::size_t& out) {
+  if (s.empty() || s.size() > 19 || s.find_first_not_of("0123456789") != std::string::npos) return false;
+  out = static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
+  return true;
+}
+
+InvalidInput malformed(const std::string& not_pcd, const std::string& what) {
+  return InvalidInput(not_pcd + " (malformed header: " + what + ")");
+}
+
+/// What the header's lines say, up to DATA, before they are checked against each other.
+struct HeaderLines {
+  PcdHeader h;
+  std::vector<std::string> size_words, type_words, count_words;
+  bool have_fields = false, have_size = false, have_type = false, have_width = false, have_points = false;
+};
+
+HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd) {
+  HeaderLines l;
+  PcdHeader& h = l.h;
+  std::size_t pos = 0;
+  bool seen_any = false;
+  for (;;) {
+    if (pos >= bytes.size() || pos > kMaxHeaderBytes)
+      throw InvalidInput(seen_any ? not_pcd + " (header has no DATA line)" : not_pcd);
+    std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) eol = bytes.size();
+    std::string line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    if (line.find('\0') != std::string::npos) throw InvalidInput(not_pcd);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::vector<std::string> w = words(line);
+    if (w.empty() || w[0][0] == '#') continue;
+    const std::string& key = w[0];
+    const std::vector<std::string> args(w.begin() + 1, w.end());
+    if (!seen_any && key != "VERSION" && key != "FIELDS" && key != "COLUMNS")
+      throw InvalidInput(not_pcd);
+    seen_any = true;
+    const auto bad = [&not_pcd](const std::string& what) { return malformed(not_pcd, what); };
+    if (key == "VERSION" || key == "VIEWPOINT") {
+      continue;
+    } else if (key == "FIELDS" || key == "COLUMNS") {
+      if (args.empty()) throw bad("FIELDS is empty");
+      if (args.size() > kMaxFields)
+        throw bad(std::to_string(args.size()) + " fields, at most " + std::to_string(kMaxFields));
+      h.fields.clear();
+      for (const std::string& a : args) {
+        for (const PcdField& f : h.fields)
+          if (f.name == a) throw bad("field " + quoteInput(a) + " appears twice in FIELDS");
+        h.fields.push_back({a, 0, 0, 1});
+      }
+      l.have_fields = true;
+    } else if (key == "SIZE") {
+      l.size_words = args;
+      l.have_size = true;
+    } else if (key == "TYPE") {
+      l.type_words = args;
+      l.have_type = true;
+    } else if (key == "COUNT") {
+      l.count_words = args;
+    } else if (key == "WIDTH") {
+      if (args.size() != 1 || !parseCount(args[0], h.width)) throw bad("WIDTH " + quoteInput(line));
+      l.have_width = true;
+    } else if (key == "HEIGHT") {
+      if (args.size() != 1 || !parseCount(args[0], h.height)) throw bad("HEIGHT " + quoteInput(line));
+    } else if (key == "POINTS") {
+      if (args.size() != 1 || !parseCount(args[0], h.points)) throw bad("POINTS " + quoteInput(line));
+      l.have_points = true;
+    } else if (key == "DATA") {
+      if (args.size() != 1 || (args[0] != "ascii" && args[0] != "binary" && args[0] != "binary_compressed"))
+        throw bad("DATA must be ascii, binary or binary_compressed, got " + quoteInput(line));
+      h.data = args[0];
+      h.data_offset = std::min(pos, bytes.size());
+      break;
+    } else {
+      throw bad("unknown line " + quoteInput(line));
+    }
+  }
+  return l;
+}
+
+/// Each field's SIZE, TYPE and COUNT from their lines; the record and value counts.
+void resolveFields(HeaderLines& l, const std::string& not_pcd) {
+  PcdHeader& h = l.h;
+  const std::size_t n = h.fields.size();
+  const auto bad = [&not_pcd](const std::string& what) { return malformed(not_pcd, what); };
+  if (!l.have_size || l.size_words.size() != n) throw bad("SIZE needs one entry per field");
+  if (!l.have_type || l.type_words.size() != n) throw bad("TYPE needs one entry per field");
+  if (!l.count_words.empty() && l.count_words.size() != n) throw bad("COUNT needs one entry per field");
+  for (std::size_t i = 0; i < n; ++i) {
+    PcdField& f = h.fields[i];
+    std::size_t v = 0;
+    if (!parseCount(l.size_words[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
+      throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(l.size_words[i]));
+    f.size = v;
+    if (l.type_words[i].size() != 1 || std::string("FIU").find(l.type_words[i][0]) == std::string::npos)
+      throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(l.type_words[i]));
+    f.type = l.type_words[i][0];
+    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + l.size_words[i]);
+    if (!l.count_words.empty()) {
+      if (!parseCount(l.count_words[i], v) || v == 0 || v > kMaxFieldCount)
+        throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(l.count_words[i]) + ", expected 1 to " +
+                  std::to_string(kMaxFieldCount));
+      f.count = v;
+    }
+    // Bounded above (SIZE <= 8, COUNT <= 2^16, fields <= 1024): no overflow.
+    h.record += f.size * f.count;
+    h.values += f.count;
+  }
+}
+
+}  // namespace
+
+PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
+  const std::string not_pcd = shown + ": not a PCD file";
+  HeaderLines l = readHeaderLines(bytes, not_pcd);
+  if (!l.have_fields) throw InvalidInput(not_pcd + " (malformed header: no FIELDS)");
+  resolveFields(l, not_pcd);
+  PcdHeader& h = l.h;
+  const auto bad = [&not_pcd](const std::string& what) { return malformed(not_pcd, what); };
+  if (!l.have_width) throw bad("no WIDTH");
+  if (!l.have_points) throw bad("no POINTS");  // PCL's reader requires it too
+  if (h.points > kMaxPoints)
+    throw bad("POINTS " + std::to_string(h.points) + ", at most " + std::to_string(kMaxPoints) +
+              " in one profile (docs/formats.md, \"Limits\")");
+  std::size_t wh = 0;
+  if (!checkedMultiply(h.width, h.height, wh) || h.points != wh)
+    throw bad("POINTS " + std::to_string(h.points) + " but WIDTH x HEIGHT = " + std::to_string(h.width) +
+              " x " + std::to_string(h.height));
+  return std::move(l.h);
+}
+
+/// Is the body as long as the header says? (PCL may read past the end or garbage.)
+void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& shown) {
+  const std::size_t available = bytes.size() - h.data_offset;
+  const std::string pts = std::to_string(h.points) + " points";
+  std::size_t expected = 0;
+  if (!checkedMultiply(h.points, h.record, expected))
+    throw InvalidInput(shown + ": corrupt PCD: the header's " + pts + " x " + std::to_string(h.record) +
+                       " bytes per point overflow");
+  if (h.data == "binary") {
+    if (available < expected)
+      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
+                         " bytes of binary point data, the header (" + pts + ") needs " +
+                         std::to_string(expected));
+  } else if (h.data == "binary_compressed") {
+    if (h.points == 0) return;
+    if (available < 8)
+      throw InvalidInput(shown + ": truncated PCD: compressed block header missing");
+    std::uint32_t compressed = 0, uncompressed = 0;
+    std::memcpy(&compressed, bytes.data() + h.data_offset, 4);
+    std::memcpy(&uncompressed, bytes.data() + h.data_offset + 4, 4);
+    if (uncompressed != expected)
+      throw InvalidInput(shown + ": corrupt PCD: compressed block holds " + std::to_string(uncompressed) +
+                         " bytes, the header (" + pts + ") needs " + std::to_string(expected));
+    if (available - 8 < compressed)
+      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available - 8) +
+                         " bytes of compressed data, expected " + std::to_string(compressed));
+    if (uncompressed / kLzfMaxRatio > compressed)
+      throw InvalidInput(shown + ": corrupt PCD: " + std::to_string(compressed) +
+                         " bytes of LZF data cannot hold the " + std::to_string(uncompressed) +
+                         " bytes the header (" + pts + ") needs");
+  } else {
+    // ascii: every value takes at least one character and a separator (checked again while
+    // decoded); this bounds what is reserved for the points.
+    std::size_t least = 0;
+    if (!checkedMultiply(h.points, 2 * h.values, least) || available + 1 < least)
+      throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
+                         " bytes of ascii point data cannot hold the header's " + pts);
+    if (std::memchr(bytes.data() + h.data_offset, '\0', available) != nullptr)
+      throw InvalidInput(shown + ": NUL byte in the ascii point data");
+  }
+}
+
+std::string fieldList(const PcdHeader& h) {
+  std::string s;
+  for (const PcdField& f : h.fields) s += (s.empty() ? "" : " ") + f.name;
+  return s;
+}
+
+}  // namespace pcd_detail
+}  // namespace spherecal
