@@ -2,7 +2,9 @@
 // A 3D-cloud dataset (sensor: cloud, the simulator's depth camera) through every command on
 // the real binary: calibrate, verify, apply (the clouds keep their y: in the flange frame the
 // ball's points lie on the sphere about p_E), check without a cell, batch and report.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <regex>
 #include <string>
 
@@ -75,6 +77,23 @@ TEST(CliCloudDataset, EveryCommandRunsOnClouds) {
   const test::CliRun bat = test::runCli("batch " + test::q(root) + " -o " + test::q(out) + " --quiet --no-loo");
   ASSERT_EQ(bat.exit_code, 0) << bat.err;
   EXPECT_THAT(test::readText(out / "summary.csv"), HasSubstr("cell/dataset.yaml,ok,"));
+}
+
+TEST(CliCloudDataset, RigidRadiusIsRefusedInOneLineNamingTheModel) {
+  test::TempDir dir;
+  const auto sim = dir.path() / "cell";
+  ASSERT_EQ(test::runCli("simulate --preset depth-camera --seed 3 --calibrate 8 --verify 0 --resolution 120,90 -q -o " +
+                         test::q(sim))
+                .exit_code,
+            0);
+  const auto result = dir.path() / "r.yaml";
+  const test::CliRun cal =
+      test::runCli("calibrate " + test::q(sim / "dataset.yaml") + " --model rigid+radius -q -o " + test::q(result));
+  EXPECT_EQ(cal.exit_code, 2);
+  EXPECT_THAT(cal.err, HasSubstr("no section radius (a measured centre, such as a 3D cloud's sphere fit, has none)"));
+  EXPECT_THAT(cal.err, HasSubstr("use model rigid, rigid+scale or affine"));
+  EXPECT_EQ(std::count(cal.err.begin(), cal.err.end(), '\n'), 1) << cal.err;
+  EXPECT_FALSE(std::filesystem::exists(result));
 }
 
 }  // namespace

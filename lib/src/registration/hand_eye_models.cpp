@@ -99,7 +99,9 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
     for (std::size_t i = 0; i < n; ++i)
       if (!(obs[i].r > 0) || !(obs[i].sphere_radius > 0))
         throw InvalidInput("observation " + std::to_string(i) +
-                           ": section radius r or sphere radius not given, needed by rigid+radius");
+                           (obs[i].r > 0 ? ": sphere radius not given, needed by rigid+radius"
+                                         : ": no section radius (a measured centre, such as a 3D cloud's sphere fit, "
+                                           "has none), needed by rigid+radius: use model rigid, rigid+scale or affine"));
   const Extra extra = model == HandEyeModel::RigidRadius ? Extra::Radius : Extra::Scale;
   const Problem pb = buildProblem(obs, rigid.sides, opt.setup, opt.robot_sigma, !opt.sphere_center, extra);
   SPHERECAL_ASSERT(rigid.transform.isRigid());  // best's solve: the start of every extension
