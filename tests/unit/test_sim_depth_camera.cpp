@@ -103,6 +103,25 @@ TEST(DepthCamera, TableAndSpeckleAloneAreRefusedAsNoSphere) {
   EXPECT_THROW(fitCloud(*p.cloud, fit), DegenerateData);
 }
 
+TEST(DepthCamera, DepthsOutsideTheRangeAreClipped) {
+  SimDepthCamera cam;
+  cam.max_range = 1000.0;  // the tilted table reaches ~1170 mm behind a ball at 700 mm
+  const SimProfile p = simulateDepthCloud(cam, Eigen::Vector3d(0.0, 0.0, 700.0), kDepthCamRadius, 8);
+  std::size_t clipped = 0;
+  for (std::size_t k = 0; k < p.cloud->size(); ++k) {
+    const pcl::PointXYZI& q = p.cloud->points[k];
+    if (!std::isfinite(q.z)) {
+      ++clipped;
+      EXPECT_EQ(p.labels[k], SimLabel::None);
+      continue;
+    }
+    EXPECT_GE(q.z, cam.min_range);
+    EXPECT_LE(q.z, cam.max_range);
+  }
+  EXPECT_GT(clipped, p.cloud->size() / 10);
+  EXPECT_FALSE(p.cloud->is_dense);
+}
+
 TEST(DepthCamera, PresetMakesACloudDatasetWithTruth) {
   for (const std::string& name : simCloudPresetNames()) {
     SCOPED_TRACE(name);
