@@ -1,0 +1,116 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// An implausible calibration's likely causes (pairing order, pose direction and convention,
+// units, side, sphere radius), each checked by solving again with the cause undone.
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "calibrate_internal.h"
+#include "spherecal/error.h"
+#include "spherecal/registration/hand_eye_models.h"
+
+namespace spherecal::calibrate_internal {
+namespace {
+
+/// The last run of digits in a file name's stem, or -1 when it has none.
+long long nameNumber(const std::string& scan) {
+  const std::string stem = std::filesystem::path(scan).stem().string();
+  std::size_t end = stem.size();
+  while (end > 0 && !std::isdigit(static_cast<unsigned char>(stem[end - 1]))) --end;
+  std::size_t begin = end;
+  while (begin > 0 && std::isdigit(static_cast<unsigned char>(stem[begin - 1]))) --begin;
+  if (begin == end || end - begin > 15) return -1;
+  return std::stoll(stem.substr(begin, end - begin));
+}
+
+}  // namespace
+
+/// What an implausible calibration's likely causes are, each checked where the data allow
+/// it by solving again (rigid, method best) with the cause undone: the wording says which
+/// change makes the residuals plausible, or that none of the checked ones does.
+std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
+                                      const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt) {
+  opt.method = HandEyeMethod::Best;
+  opt.leave_one_out = false;
+  opt.covariance = false;
+  const bool estimate_p = !opt.sphere_center.has_value();
+  std::vector<std::string> found, checked;
+  auto attempt = [&](const std::string& cause, const std::string& fix, const AlignedVector<HandEyeObservation>& alt) {
+    checked.push_back(cause);
+    try {
+      const HandEyeSolution s = solveHandEye(alt, opt);
+      const PlausibilityTest t = testPlausibility(alt, s, opt.setup, opt.max_robot_sigma, unknownsOf(false, "", estimate_p));
+      if (t.plausible)
+        found.push_back(cause + ": " + fix + " calibrates at rms " + formatSignificant(usedRms(s), 4) + " mm");
+    } catch (const Error&) {
+      // that alternative does not solve either: not the cause
+    }
+  };
+  // Pairing: scans listed out of their names' numeric order (a shell glob puts 10_x before
+  // 1_x), poses paired by position.
+  // Re-paired: pose row j (with its role) goes with the scan whose name is j-th by number.
+  const std::size_t n = dataset.samples.size();
+  std::vector<long long> numbers;
+  for (const DatasetSample& d : dataset.samples) numbers.push_back(nameNumber(d.scan));
+  // A centres-only row holds its centre and its pose: they cannot be paired wrongly.
+  const bool numbered = !dataset.centres_only && std::find(numbers.begin(), numbers.end(), -1) == numbers.end();
+  if (numbered && !std::is_sorted(numbers.begin(), numbers.end())) {
+    std::vector<std::size_t> order(n);
+    for (std::size_t j = 0; j < n; ++j) order[j] = j;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return numbers[a] < numbers[b]; });
+    AlignedVector<HandEyeObservation> alt;
+    for (std::size_t j = 0; j < n; ++j) {
+      const Measured& m = measured[order[j]];
+      if (dataset.samples[j].role != Role::Calibrate || !m.ok) continue;
+      alt.push_back(m.observation);
+      alt.back().T_BE = dataset.samples[j].T_BE;  // the pose and the side of row j
+      alt.back().side = dataset.samples[j].side;
+    }
+    attempt("pairing order (the scans are listed out of their names' numeric order)",
+            "pairing the poses with the scans in name order", alt);
+  }
+  AlignedVector<HandEyeObservation> alt = obs;
+  for (HandEyeObservation& o : alt) o.T_BE = o.T_BE.inverse();
+  attempt("pose direction (the poses may be flange-from-base, or the convention's frame order reversed)",
+          "inverting every pose", alt);
+  alt = obs;
+  for (HandEyeObservation& o : alt) o.T_BE.linear().transposeInPlace();
+  attempt("pose convention (angle order or rotation sense: check poses.convention)",
+          "transposing every pose's rotation", alt);
+  for (const double k : {1000.0, 0.001}) {
+    alt = obs;
+    for (HandEyeObservation& o : alt) o.T_BE.translation() *= k;
+    attempt(std::string("units (poses in ") + (k > 1 ? "m read as mm" : "mm read as m") + ": check units)",
+            std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt);
+  }
+  bool fixed_side = false;  // a measured centre's side is the sign of its y, not a setting
+  for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !measuresCentres(dataset);
+  if (fixed_side) {
+    alt = obs;
+    for (HandEyeObservation& o : alt) o.side = kSideAuto;
+    attempt("side (center_side fixes the sign of y)", "center_side: auto", alt);
+  }
+  checked.push_back("sphere radius");
+  try {
+    const HandEyeModelSolution s = solveHandEyeModel(obs, opt, HandEyeModel::RigidRadius);
+    const PlausibilityTest t = testPlausibility(obs, s.solution, opt.setup, opt.max_robot_sigma,
+                                                unknownsOf(false, "rigid+radius", estimate_p));
+    if (t.plausible && s.sphere_radius_effective)
+      found.push_back("sphere radius: the data fit a sphere of radius " + formatSignificant(*s.sphere_radius_effective, 4) +
+                      " mm (model rigid+radius, rms " + formatSignificant(usedRms(s.solution), 4) + " mm): check sphere.radius");
+  } catch (const Error&) {
+  }
+  if (found.empty()) {
+    std::string list;
+    for (const std::string& c : checked) {
+      const std::string name = c.substr(0, c.find(" ("));
+      if (list.find(name) == std::string::npos) list += (list.empty() ? "" : ", ") + name;
+    }
+    found.push_back("none of the checked causes (" + list +
+                    ") alone explains it: check the robot convention, the pairing of scans with poses and the setup");
+  }
+  return found;
+}
+
+
+}  // namespace spherecal::calibrate_internal

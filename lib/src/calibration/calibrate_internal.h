@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// What calibrate.cpp's stages share with the files beside it (calibrate_samples.cpp: the
+// samples measured, the band, the rows; calibrate_causes.cpp: an implausible calibration's
+// likely causes; calibrate_verify.cpp: measureCentres and verifyCalibration). Not installed.
+#include <cstddef>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <pcl/point_types.h>
+
+#include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/measure.h"
+#include "spherecal/filters/radius_band.h"
+
+namespace spherecal::calibrate_internal {
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+using Measured = ProfileMeasurement;
+using MeasuredList = std::vector<Measured, Eigen::aligned_allocator<Measured>>;
+
+/// The scan of sample i: its points, or none and why (a rejected sample).
+using ScanSource = std::function<ScanProfile(std::size_t sample_index)>;
+
+/// The manifest's section band as RadiusBand sees it.
+using SectionBand = RadiusBand<pcl::PointXYZI>;
+
+/// A centres-only dataset, or one of 3D clouds: each sample is a measured centre stating its
+/// side, with no section (the section band does not apply).
+inline bool measuresCentres(const Dataset& dataset) {
+  return dataset.centres_only || dataset.sensor == SensorKind::Cloud;
+}
+
+/// One sample's scan fitted with `fit` (validated once for the dataset).
+Measured measure(const DatasetSample& sample, const ScanProfile& scan, const ProfileFitOptions& fit);
+/// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan (a
+/// 3D cloud's sphere for `sensor: cloud`).
+Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source, const ProfileFitOptions& fit);
+/// Whether any row of a centres-only dataset states its covariance.
+bool statesCovariance(const Dataset& dataset);
+/// The dataset's section band (manifest `section_band`, relative to the sphere radius).
+SectionBand sectionBandOf(const Dataset& dataset);
+/// 1 for each sample whose section lies in `band` (RadiusBand's filter over the sections).
+std::vector<char> inBandSamples(SectionBand band, const MeasuredList& measured);
+/// r_over_R and in_band of a row (none when the profile gave no circle).
+void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band);
+/// count, mean, rms and max of `values`.
+ResidualStats stats(const std::vector<double>& values);
+/// The row of a sample the solver did not see, under (transform, p).
+SampleResult evaluate(Setup setup, const ScannerTransform& transform, const Eigen::Matrix3d& rotation,
+                      const Eigen::Vector3d& p, const DatasetSample& sample, const Measured& m);
+/// Scans from the dataset's PCD files / from a caller's source.
+ScanSource filesOf(const Dataset& dataset);
+ScanSource scansOf(const ProfileSource& source);
+/// Unknowns of a solve (rotation, translation, the sphere centre when estimated, extras).
+int unknownsOf(bool affine, const std::string& model, bool estimate_p);
+/// RMS of the residuals of the samples a solution used.
+double usedRms(const HandEyeSolution& s);
+/// An implausible calibration's likely causes, each checked by solving again with it undone.
+std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
+                                      const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt);
+
+}  // namespace spherecal::calibrate_internal

@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// A calibration's options: the settings checked once, and the fit's and the solver's options
+// built once per dataset from the settings and the dataset's facts (docs/architecture.md,
+// "Who owns a fact").
+#include <algorithm>
+
+#include "calibrate_internal.h"
+#include "spherecal/calibration/calibrate.h"
+
+namespace spherecal {
+
+ProfileFitMethod profileFitMethodFor(HandEyeMethod method) {
+  switch (method) {
+    case HandEyeMethod::PaperBaseline: return ProfileFitMethod::LeastSquares;  // eq. (4)
+    case HandEyeMethod::Paper: return ProfileFitMethod::PaperTukey;            // eq. (6)-(8)
+    case HandEyeMethod::Best: break;
+  }
+  return ProfileFitMethod::Best;
+}
+
+void validateCalibrationOptions(const CalibrationOptions& options) {
+  ProfileFitOptions fit;
+  static_cast<ProfileFitSettings&>(fit) = options.profile_fit;
+  fit.method = profileFitMethodFor(options.method);
+  validateProfileFitOptions(fit);
+  validateHandEyeSettings(options.hand_eye);
+}
+
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options,
+                                       HandEyeMethod method) {
+  ProfileFitOptions fit;
+  static_cast<ProfileFitSettings&>(fit) = options.profile_fit;
+  fit.method = profileFitMethodFor(method);
+  fit.sphere_radius = dataset.sphere_radius;
+  return fit;
+}
+
+ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options) {
+  return profileFitOptionsFor(dataset, options, options.method);
+}
+
+HandEyeOptions handEyeOptionsFor(const Dataset& dataset, const CalibrationOptions& options) {
+  HandEyeOptions solve;
+  static_cast<HandEyeSettings&>(solve) = options.hand_eye;
+  solve.setup = dataset.setup;
+  solve.sphere_center = dataset.sphere_center;
+  solve.method = options.method;
+  solve.leave_one_out = options.leave_one_out;
+  if (dataset.scanner) {
+    const double half = dataset.scanner->fov_x_mm / 2;
+    solve.bow_curvature_sd = std::max(solve.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));
+  }
+  // Centres without a stated covariance: a centre's noise is one isotropic variance,
+  // estimated as the robot's position component (isotropic in the sensor frame is isotropic
+  // in the base frame: the two are one component); no fit covariance is there to scale.
+  if (dataset.centres_only && !calibrate_internal::statesCovariance(dataset)) solve.estimate_profile_scale = false;
+  return solve;
+}
+
+}  // namespace spherecal

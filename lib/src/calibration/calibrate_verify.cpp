@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// measureCentres (a profile dataset measured into a centres-only one) and verifyCalibration
+// (an existing calibration's residuals on a dataset: `spherecal verify`).
+#include "calibrate_internal.h"
+#include "spherecal/error.h"
+#include "spherecal/registration/observation.h"
+
+namespace spherecal {
+
+MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& source, const CalibrationOptions& options) {
+  using namespace calibrate_internal;
+  validateCalibrationOptions(options);
+  if (dataset.centres_only) return {dataset, {}};
+  MeasuredCentres out;
+  out.dataset = dataset;
+  out.dataset.centres_only = true;
+  out.dataset.samples.clear();
+  const ScanSource scans = scansOf(source);
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
+  validateProfileFitOptions(fit);
+  for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
+    const DatasetSample& sample = dataset.samples[i];
+    if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
+    const Measured m = measure(sample, scans(i), fit);
+    if (!m.ok || sample.side == kSideAuto) {
+      out.rejected.push_back(sample.scan + ": " + (m.ok ? "side auto (a measured centre states its side)" : m.reason));
+      continue;
+    }
+    DatasetSample row = sample;
+    row.scan_path.clear();
+    row.centre = centerWithSide(m.observation, sample.side);
+    row.centre_covariance = covarianceWithSide(m.observation, sample.side);
+    row.centre_covariance_given = true;
+    out.dataset.samples.push_back(row);
+  }
+  return out;
+}
+
+CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
+                                    const CalibrationOptions& options) {
+  using namespace calibrate_internal;
+  validateCalibrationOptions(options);
+  if (calibration.setup != dataset.setup)
+    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
+                       " does not match the calibration's " + toString(calibration.setup));
+  HandEyeMethod method = options.method;
+  try {
+    method = parseHandEyeMethod(calibration.method);
+  } catch (const InvalidInput&) {
+    // A result from another tool: fit profiles with the default (best) method.
+  }
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options, method);
+  validateProfileFitOptions(fit);
+  const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
+  // rigid+radius: the scanner sees the sphere R_eff - R off its certificate; that offset is
+  // the scanner's, so it carries to this dataset's sphere (its estimate, when `estimate`).
+  std::optional<double> effective;
+  if (calibration.sphere_radius_effective) {
+    effective = *calibration.sphere_radius_effective;
+    if (calibration.sphere_radius && !dataset.sphere_radius_estimate)
+      effective = dataset.sphere_radius + (*calibration.sphere_radius_effective - *calibration.sphere_radius);
+  }
+
+  CalibrationResult result = calibration;
+  result.samples.clear();
+  result.dataset = dataset.manifest_path.string();
+  result.sphere_radius = dataset.sphere_radius;
+  result.pose_convention = toString(dataset.convention);
+  result.acquired = dataset.acquired;
+  result.pose_tool = dataset.pose_tool;
+  result.pose_frame = dataset.pose_frame;
+  const ScanSource source = filesOf(dataset);
+  const SectionBand band = sectionBandOf(dataset);
+  result.centres_only = dataset.centres_only;
+  result.section_band.reset();
+  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
+  std::vector<double> residuals;
+  const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
+  const std::size_t n = dataset.samples.size();
+  std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (options.progress) options.progress(i, n, dataset.samples[i].scan);
+    measured[i] = measureSample(dataset, i, source, fit);
+    if (measured[i].ok && effective) measured[i].observation = withSphereRadius(measured[i].observation, *effective);
+  }
+  const std::vector<char> in_band = inBandSamples(band, measured);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Measured& m = measured[i];
+    result.samples.push_back(evaluate(dataset.setup, calibration.transform, rotation, p, dataset.samples[i], m));
+    markBand(band, result.samples.back(), m.section_radius, in_band[i]);
+    if (m.ok) residuals.push_back(result.samples.back().residual);
+  }
+  result.calibrate = ResidualStats{};
+  result.verify = stats(residuals);
+  return result;
+}
+
+}  // namespace spherecal
