@@ -184,12 +184,7 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
   if (solution.covariance_valid) result.covariance = solution.covariance;
   result.condition_number = solution.condition_number;
   result.tool_version = version();
-  result.dataset = dataset.manifest_path.string();
-  result.sphere_radius = dataset.sphere_radius;
-  result.pose_convention = toString(dataset.convention);
-  result.acquired = dataset.acquired;
-  result.pose_tool = dataset.pose_tool;
-  result.pose_frame = dataset.pose_frame;
+  setDatasetFacts(result, dataset);
   result.notes = solution.notes;
   if (dataset.centres_only)  // the solver's reason names an observation; the dataset's is simpler
     for (std::string& note : result.notes)

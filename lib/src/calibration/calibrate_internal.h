@@ -47,6 +47,9 @@ SectionBand sectionBandOf(const Dataset& dataset);
 std::vector<char> inBandSamples(SectionBand band, const MeasuredList& measured);
 /// r_over_R and in_band of a row (none when the profile gave no circle).
 void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band);
+/// The dataset's facts a result records: its manifest, sphere radius, pose convention,
+/// acquisition date, tool and user frame.
+void setDatasetFacts(CalibrationResult& result, const Dataset& dataset);
 /// count, mean, rms and max of `values`.
 ResidualStats stats(const std::vector<double>& values);
 /// The row of a sample the solver did not see, under (transform, p).

@@ -96,6 +96,15 @@ void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band) 
   s.in_band = in_band;
 }
 
+void setDatasetFacts(CalibrationResult& result, const Dataset& dataset) {
+  result.dataset = dataset.manifest_path.string();
+  result.sphere_radius = dataset.sphere_radius;
+  result.pose_convention = toString(dataset.convention);
+  result.acquired = dataset.acquired;
+  result.pose_tool = dataset.pose_tool;
+  result.pose_frame = dataset.pose_frame;
+}
+
 ResidualStats stats(const std::vector<double>& values) {
   ResidualStats s;
   double sum = 0, sum2 = 0;

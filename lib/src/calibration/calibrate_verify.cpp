@@ -63,12 +63,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
 
   CalibrationResult result = calibration;
   result.samples.clear();
-  result.dataset = dataset.manifest_path.string();
-  result.sphere_radius = dataset.sphere_radius;
-  result.pose_convention = toString(dataset.convention);
-  result.acquired = dataset.acquired;
-  result.pose_tool = dataset.pose_tool;
-  result.pose_frame = dataset.pose_frame;
+  setDatasetFacts(result, dataset);
   const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
   result.centres_only = dataset.centres_only;
