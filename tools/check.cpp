@@ -60,8 +60,13 @@ int runPosesAlone(const CheckArgs& args) {
               << " (the manifest's poses.tool / poses.frame)\n";
   std::cout << "  " << (dataset.pose_tool.empty() ? std::string("flange") : poseToolName(dataset.pose_tool))
             << " position spread (principal standard deviations): " << f3(c.position_spread_mm) << " mm\n";
-  std::cout << "  a cell file (--cell, docs/planning.md) would add: the sphere in the field of view at each pose, "
-               "the section radii against the band, receiver visibility, and the predicted accuracy in mm\n";
+  if (dataset.centres_only || dataset.sensor == SensorKind::Cloud)
+    std::cout << "  a cell file (--cell, docs/planning.md) models a line scanner: its field of view, section band and "
+                 "predicted accuracy are a line scanner's, not those of this dataset's "
+              << (dataset.centres_only ? "measured centres" : "3D clouds") << "\n";
+  else
+    std::cout << "  a cell file (--cell, docs/planning.md) would add: the sphere in the field of view at each pose, "
+                 "the section radii against the band, receiver visibility, and the predicted accuracy in mm\n";
   return verdictExit(c.verdict, c.findings, args.manifest, "verdict (poses alone): ");
 }
 

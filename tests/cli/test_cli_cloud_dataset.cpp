@@ -72,6 +72,7 @@ TEST(CliCloudDataset, EveryCommandRunsOnClouds) {
   const test::CliRun chk = test::runCli("check " + manifest);
   EXPECT_EQ(chk.exit_code, 0) << chk.err;
   EXPECT_THAT(chk.out, HasSubstr("verdict"));
+  EXPECT_THAT(chk.out, HasSubstr("models a line scanner"));  // a cell's prediction is not a cloud's
 
   const auto out = dir.path() / "batch";
   const test::CliRun bat = test::runCli("batch " + test::q(root) + " -o " + test::q(out) + " --quiet --no-loo");
@@ -90,7 +91,9 @@ TEST(CliCloudDataset, RigidRadiusIsRefusedInOneLineNamingTheModel) {
   const test::CliRun cal =
       test::runCli("calibrate " + test::q(sim / "dataset.yaml") + " --model rigid+radius -q -o " + test::q(result));
   EXPECT_EQ(cal.exit_code, 2);
-  EXPECT_THAT(cal.err, HasSubstr("no section radius (a measured centre, such as a 3D cloud's sphere fit, has none)"));
+  // Refused before any cloud is fitted, in the dataset's words.
+  EXPECT_THAT(cal.err, HasSubstr("model rigid+radius needs sections (laser profiles): a 3D cloud's sphere fit carries no "
+                                 "section radius"));
   EXPECT_THAT(cal.err, HasSubstr("use model rigid, rigid+scale or affine"));
   EXPECT_EQ(std::count(cal.err.begin(), cal.err.end(), '\n'), 1) << cal.err;
   EXPECT_FALSE(std::filesystem::exists(result));

@@ -100,18 +100,26 @@ void checkSolvable(const Dataset& dataset, const Selection& sel, const Calibrati
                            " are outside the band. Widen the manifest's section_band, plan poses with sections "
                            "in the band (spherecal plan), or use method best, which uses every sample");
   }
-  // Centres-only (docs/formats.md, "Measured centres"): no section radii, so neither the
-  // effective radius (d_i = sqrt(R_eff^2 - r_i^2)) nor an unknown sphere radius exists.
-  if (dataset.centres_only && (options.model == HandEyeModel::RigidRadius || dataset.sphere_radius_estimate))
-    throw InvalidInput(dataset.manifest_path.string() + ": " +
-                       (dataset.sphere_radius_estimate ? std::string("sphere.radius: estimate")
-                                                       : std::string("model rigid+radius")) +
-                       " needs sections (scans): a measured centre carries no section radius; use model "
-                       "rigid, rigid+scale or affine");
   if (options.method != HandEyeMethod::Best && (options.model || dataset.sphere_radius_estimate))
     throw InvalidInput(dataset.manifest_path.string() + ": " +
                        (options.model ? "model " + toString(*options.model) : std::string("sphere.radius: estimate")) +
                        " needs method best (method " + toString(options.method) + " is the paper's affine solve)");
+}
+
+/// What the input allows before any scan is read: measured centres and 3D clouds have no
+/// section radii, so neither the effective radius (d_i = sqrt(R_eff^2 - r_i^2)) nor an unknown
+/// sphere radius exists (docs/formats.md, "Measured centres", "3D clouds").
+/// \throws InvalidInput naming the manifest and the model.
+void checkModelForInput(const Dataset& dataset, const CalibrationOptions& options) {
+  if (!measuresCentres(dataset) || !(options.model == HandEyeModel::RigidRadius || dataset.sphere_radius_estimate))
+    return;
+  throw InvalidInput(dataset.manifest_path.string() + ": " +
+                     (dataset.sphere_radius_estimate ? std::string("sphere.radius: estimate")
+                                                     : std::string("model rigid+radius")) +
+                     (dataset.centres_only
+                          ? " needs sections (scans): a measured centre carries no section radius"
+                          : " needs sections (laser profiles): a 3D cloud's sphere fit carries no section radius") +
+                     "; use model rigid, rigid+scale or affine");
 }
 
 /// The solver's "observation k: ..." with the scan behind observation k named instead.
@@ -186,10 +194,11 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
   result.tool_version = version();
   setDatasetFacts(result, dataset);
   result.notes = solution.notes;
-  if (dataset.centres_only)  // the solver's reason names an observation; the dataset's is simpler
+  if (measuresCentres(dataset))  // the solver's reason names an observation; the dataset's is simpler
     for (std::string& note : result.notes)
       if (note.rfind("model rigid+radius not compared", 0) == 0)
-        note = "model rigid+radius not compared: measured centres carry no section radius";
+        note = dataset.centres_only ? "model rigid+radius not compared: measured centres carry no section radius"
+                                    : "model rigid+radius not compared: 3D clouds' sphere fits carry no section radius";
   result.centres_only = dataset.centres_only;
   if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (sel.n_out_of_band > 0)
@@ -331,6 +340,7 @@ void checkPlausible(CalibrationResult& result, const Dataset& dataset, const Mea
 /// calibrate(): the stages in order (docs/architecture.md, the data flow).
 CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
   validateCalibrationOptions(options);
+  checkModelForInput(dataset, options);
   const std::size_t n = dataset.samples.size();
   const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
   validateProfileFitOptions(fit);
