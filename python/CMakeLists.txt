@@ -24,7 +24,7 @@ message(STATUS "spherecal: Python module for ${Python3_EXECUTABLE} (${Python3_VE
 set(_pkg ${CMAKE_BINARY_DIR}/python/spherecal)
 # NO_EXTRAS: no LTO (its serial link took minutes on the shared 2-core host) and no strip
 # (profiles name the module's functions); visibility stays hidden.
-pybind11_add_module(spherecal_python MODULE NO_EXTRAS src/module.cpp src/calibration.cpp)
+pybind11_add_module(spherecal_python MODULE NO_EXTRAS src/module.cpp src/fit.cpp src/calibration.cpp)
 set_target_properties(spherecal_python PROPERTIES
   OUTPUT_NAME _spherecal
   LIBRARY_OUTPUT_DIRECTORY ${_pkg})

@@ -39,10 +39,6 @@ ResultPtr share(CalibrationResult&& result) {
   return std::allocate_shared<CalibrationResult>(Eigen::aligned_allocator<CalibrationResult>(), std::move(result));
 }
 
-std::string fspath(py::handle obj) {
-  return py::str(py::module_::import("os").attr("fspath")(obj)).cast<std::string>();
-}
-
 py::object optVec(const std::optional<Eigen::Vector3d>& v) {
   return v ? py::object(toVector(*v)) : py::object(py::none());
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-/// \file What the module's two translation units share: numpy/Open3D points into a PCL
-/// cloud, poses from Python objects, and the module's exceptions.
+/// \file What the module's translation units (module.cpp, fit.cpp, calibration.cpp) share:
+/// numpy/Open3D points into a PCL cloud, poses from Python objects, and the module's exceptions.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -64,6 +64,11 @@ const Exceptions& exceptions();
 /// at 2000 characters (tools/main.cpp's oneLine).
 std::string cliMessage(const std::string& what);
 
+/// A str or os.PathLike (a file to read), and its os.fspath.
+bool isPath(py::handle obj);
+std::string fspath(py::handle obj);
+
+void registerFit(py::module_& m);  // fit.cpp
 void registerCalibration(py::module_& m);
 
 }  // namespace spherecal::python
