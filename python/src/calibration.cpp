@@ -270,11 +270,9 @@ void registerSample(py::module_& m) {
       });
 }
 
-void registerCalibrationClass(py::module_& m) {
-  py::class_<Calibration>(m, "Calibration",
-                          "A calibration result: what `spherecal calibrate` writes (docs/formats.md,\n"
-                          "\"Calibration result\"). Lengths in mm. to_yaml() writes the CLI's file.")
-      .def_property_readonly("matrix", [](const Calibration& c) { return toArray(c.r->transform.matrix()); },
+/// The calibration's solution: transform, setup, method, sphere centre and their uncertainty.
+void registerCalibrationSolution(py::class_<Calibration>& cls) {
+  cls.def_property_readonly("matrix", [](const Calibration& c) { return toArray(c.r->transform.matrix()); },
                              "4x4: scanner into base (eye-to-hand) or flange (eye-in-hand), with any scale")
       .def_property_readonly("rigid", [](const Calibration& c) { return c.r->transform.isRigid(); },
                              "True when matrix is a rigid motion (method best, models rigid / rigid+radius)")
@@ -317,8 +315,12 @@ void registerCalibrationClass(py::module_& m) {
       }, "9x9 covariance of (rotation deg about the parent's x, y, z; translation mm; sphere\n"
          "centre mm), the solve's own with its off-diagonal terms. A result read back with\n"
          "load_result carries standard deviations only: then the squares of `sigmas` on the\n"
-         "diagonal (off-diagonal zero, not estimated). None without sigmas.")
-      .def_property_readonly("residuals", [](const Calibration& c) { return c.r->samples; },
+         "diagonal (off-diagonal zero, not estimated). None without sigmas.");
+}
+
+/// The residuals, leave-one-out figures and models, and the result's methods (to_yaml, ...).
+void registerCalibrationResiduals(py::class_<Calibration>& cls) {
+  cls.def_property_readonly("residuals", [](const Calibration& c) { return c.r->samples; },
                              "per sample (the result's samples:, in CSV order): Sample objects with the\n"
                              "residual, weight, used and the reason a sample was not used")
       .def_property_readonly("residual_array", [](const Calibration& c) {
@@ -393,7 +395,14 @@ void registerCalibrationClass(py::module_& m) {
                ", calibrate rms " + formatFixed(r.calibrate.rms, 4) + " mm over " + std::to_string(r.calibrate.count) +
                " samples, status " + r.status + ">";
       });
+}
 
+void registerCalibrationClass(py::module_& m) {
+  py::class_<Calibration> cls(m, "Calibration",
+                          "A calibration result: what `spherecal calibrate` writes (docs/formats.md,\n"
+                          "\"Calibration result\"). Lengths in mm. to_yaml() writes the CLI's file.");
+  registerCalibrationSolution(cls);
+  registerCalibrationResiduals(cls);
   m.def("load_result", [](py::object path) {
         const std::string p = fspath(path);
         CalibrationResult r;
@@ -427,11 +436,9 @@ py::array_t<double> applyPy(const Calibration& c, py::handle points, py::handle 
   return out;
 }
 
-void registerSimulate(py::module_& m) {
-  py::class_<SimData>(m, "SimulatedDataset",
-                      "A simulated dataset in memory (`spherecal simulate`): reported poses, profiles,\n"
-                      "per-point labels and the ground truth.")
-      .def_property_readonly("setup", [](const SimData& s) { return toString(s.sim->dataset.setup); }, "eye-to-hand or eye-in-hand")
+/// The simulated dataset's manifest facts, poses, profiles and labels.
+void registerSimulatedData(py::class_<SimData>& cls) {
+  cls.def_property_readonly("setup", [](const SimData& s) { return toString(s.sim->dataset.setup); }, "eye-to-hand or eye-in-hand")
       .def_property_readonly("sphere_radius", [](const SimData& s) { return s.sim->dataset.sphere_radius; }, "the nominal radius written to the manifest, mm")
       .def_property_readonly("sphere_center", [](const SimData& s) -> py::object {
         return s.sim->dataset.sphere_center ? py::object(toVector(*s.sim->dataset.sphere_center)) : py::object(py::none());
@@ -469,8 +476,12 @@ void registerSimulate(py::module_& m) {
           l.append(a);
         }
         return l;
-      }, "per profile, per pixel: 0 none, 1 sphere, 2 spike, 3 end cluster, 4 end bump, 5 background, 6 clutter")
-      .def_property_readonly("truth", [](const SimData& s) { return truthDict(s.sim->truth); },
+      }, "per profile, per pixel: 0 none, 1 sphere, 2 spike, 3 end cluster, 4 end bump, 5 background, 6 clutter");
+}
+
+/// Its truth, and the dataset as samples or calibrated in memory.
+void registerSimulatedUse(py::class_<SimData>& cls) {
+  cls.def_property_readonly("truth", [](const SimData& s) { return truthDict(s.sim->truth); },
                              "the ground truth: transform (4x4), sphere_center, radii, per-sample true poses and centres")
       .def("samples", [](const SimData& s) {
         py::list l;
@@ -512,7 +523,14 @@ void registerSimulate(py::module_& m) {
         writeSimulatedDataset(*s.sim, d, c, e, units);
       }, py::arg("dir"), py::arg("convention") = "quaternion", py::arg("encoding") = "binary", py::arg("units") = "mm",
          "Write dataset.yaml, poses.csv, scans/ and truth.yaml into `dir`, as `spherecal simulate` does.");
+}
 
+void registerSimulate(py::module_& m) {
+  py::class_<SimData> cls(m, "SimulatedDataset",
+                      "A simulated dataset in memory (`spherecal simulate`): reported poses, profiles,\n"
+                      "per-point labels and the ground truth.");
+  registerSimulatedData(cls);
+  registerSimulatedUse(cls);
   m.def("simulate", [](const std::string& preset, std::uint64_t seed, std::optional<int> n_calibrate,
                        std::optional<int> n_verify, bool given_center) {
         SimConfig cfg = simPreset(preset);
