@@ -129,32 +129,32 @@ Sphere fitSphereAlgebraic(const std::vector<Eigen::Vector3d>& points, const std:
   return s;
 }
 
-SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start, const SphereFitOptions& o) {
-  checkOptions(o);
-  checkFinite(pts);
-  const bool fixed = o.fixed_radius > 0;
-  const int k = fixed ? 3 : 4;
-  const std::size_t n = pts.size();
-  if (n < static_cast<std::size_t>(k + 1))
-    throw DegenerateData("sphere fit: " + std::to_string(n) + " points, need at least " + std::to_string(k + 1));
-  SphereFit f;
-  f.sphere = start;
-  if (fixed) f.sphere.r = o.fixed_radius;
-  if (!f.sphere.center.allFinite() || !(f.sphere.r > 0))
-    throw InvalidInput("sphere fit: the start is not a finite sphere with r > 0");
-  std::vector<double> w(n, 1.0), d;
+namespace {
+
+/// The IRLS state at the current sphere: residuals, Tukey weights and tau.
+struct Reweighted {
+  std::vector<double> w, d;
   double tau = 0;
-  const auto reweigh = [&](const Sphere& s) {
-    d = sphereResiduals(pts, s);
-    std::vector<double> a = d;
-    f.sigma = robustSigma(a);  // Liu 2021 eq. (8)
-    tau = o.tuning * std::max(f.sigma, o.sigma_floor * s.r);
-    for (std::size_t i = 0; i < n; ++i) w[i] = o.robust ? tukeyWeight(o.weight, d[i], tau) : 1.0;
-  };
+};
+
+/// Residuals, sigma (Liu 2021 eq. 8, into f.sigma), tau and the weights at s.
+void reweigh(const std::vector<Eigen::Vector3d>& pts, const Sphere& s, const SphereFitOptions& o, SphereFit& f,
+             Reweighted& r) {
+  r.d = sphereResiduals(pts, s);
+  std::vector<double> a = r.d;
+  f.sigma = robustSigma(a);  // Liu 2021 eq. (8)
+  r.tau = o.tuning * std::max(f.sigma, o.sigma_floor * s.r);
+  for (std::size_t i = 0; i < pts.size(); ++i) r.w[i] = o.robust ? tukeyWeight(o.weight, r.d[i], r.tau) : 1.0;
+}
+
+/// The iterations from f.sphere: reweighed, then one Levenberg-Marquardt step on the weighted
+/// cost (the radius held when `fixed`); f.iterations and f.converged.
+void iterate(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o, bool fixed, SphereFit& f,
+             Reweighted& r) {
   double lambda = 1e-6;
   for (f.iterations = 0; f.iterations < o.max_iterations; ++f.iterations) {
-    reweigh(f.sphere);
-    const Normal ne = normalAt(pts, f.sphere, w);
+    reweigh(pts, f.sphere, o, f, r);
+    const Normal ne = normalAt(pts, f.sphere, r.w);
     Eigen::Matrix4d H = ne.JtJ;
     if (fixed) H.row(3).setZero(), H.col(3).setZero(), H(3, 3) = 1.0;
     Eigen::Vector4d g = ne.Jtd;
@@ -169,7 +169,7 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
       if (!step.allFinite()) break;
       next.center = f.sphere.center + step.head<3>();
       next.r = fixed ? f.sphere.r : f.sphere.r + step(3);
-      if (next.r > 0 && costAt(pts, next, w) <= ne.cost) {
+      if (next.r > 0 && costAt(pts, next, r.w) <= ne.cost) {
         improved = true;
         lambda = std::max(lambda / 10, 1e-12);
       } else {
@@ -188,7 +188,12 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
       break;
     }
   }
-  reweigh(f.sphere);
+}
+
+/// At the final weights: the inliers, RMS and weights, the sandwich covariance over the k
+/// fitted parameters (3 at a fixed radius, else 4) and, at a fixed radius, d centre / d R.
+void describeFit(const std::vector<Eigen::Vector3d>& pts, const SphereFitOptions& o, bool fixed, int k,
+                 const Reweighted& r, SphereFit& f) {
   // Covariance (sandwich) over the fitted parameters.
   Eigen::Matrix4d A = Eigen::Matrix4d::Zero(), B = Eigen::Matrix4d::Zero(), JtWJ = Eigen::Matrix4d::Zero();
   // The exact Hessian of sum rho(d_i) over the centre: A's Gauss-Newton block plus
@@ -197,22 +202,22 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
   double ss = 0, sw = 0;
   f.inliers = 0;
   double sum2 = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!(w[i] > 0)) continue;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (!(r.w[i] > 0)) continue;
     ++f.inliers;
-    sum2 += d[i] * d[i];
+    sum2 += r.d[i] * r.d[i];
     const Eigen::Vector4d j = sphereResidualGradient(pts[i], f.sphere);
-    const double psi = w[i] * d[i];
-    const double dpsi = o.robust ? w[i] + tukeyWeightDerivative(o.weight, d[i], tau) * d[i] : 1.0;
+    const double psi = r.w[i] * r.d[i];
+    const double dpsi = o.robust ? r.w[i] + tukeyWeightDerivative(o.weight, r.d[i], r.tau) * r.d[i] : 1.0;
     A.noalias() += dpsi * j * j.transpose();
     B.noalias() += psi * psi * j * j.transpose();
     const double rho = (pts[i] - f.sphere.center).norm();
     if (rho > 0) curvature.noalias() += psi / rho * (Eigen::Matrix3d::Identity() - j.head<3>() * j.head<3>().transpose());
-    JtWJ.noalias() += w[i] * j * j.transpose();
-    ss += w[i] * d[i] * d[i];
-    sw += w[i];
+    JtWJ.noalias() += r.w[i] * j * j.transpose();
+    ss += r.w[i] * r.d[i] * r.d[i];
+    sw += r.w[i];
   }
-  f.weights = w;
+  f.weights = r.w;
   f.rms = f.inliers > 0 ? std::sqrt(sum2 / static_cast<double>(f.inliers)) : 0.0;
   if (f.inliers < static_cast<std::size_t>(k + 1))
     throw DegenerateData("sphere fit: " + std::to_string(f.inliers) + " inliers, need at least " +
@@ -243,6 +248,28 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start
   }
   if (!f.covariance.allFinite() || !f.sphere.center.allFinite())
     throw DegenerateData("sphere fit: the fit diverged to a non-finite sphere");
+}
+
+}  // namespace
+
+SphereFit fitSphere(const std::vector<Eigen::Vector3d>& pts, const Sphere& start, const SphereFitOptions& o) {
+  checkOptions(o);
+  checkFinite(pts);
+  const bool fixed = o.fixed_radius > 0;
+  const int k = fixed ? 3 : 4;
+  const std::size_t n = pts.size();
+  if (n < static_cast<std::size_t>(k + 1))
+    throw DegenerateData("sphere fit: " + std::to_string(n) + " points, need at least " + std::to_string(k + 1));
+  SphereFit f;
+  f.sphere = start;
+  if (fixed) f.sphere.r = o.fixed_radius;
+  if (!f.sphere.center.allFinite() || !(f.sphere.r > 0))
+    throw InvalidInput("sphere fit: the start is not a finite sphere with r > 0");
+  Reweighted r;
+  r.w.assign(n, 1.0);
+  iterate(pts, o, fixed, f, r);
+  reweigh(pts, f.sphere, o, f, r);
+  describeFit(pts, o, fixed, k, r, f);
   return f;
 }
 
