@@ -46,8 +46,9 @@ TEST(IoText, ShortestReadsBackWithFewestDigits) {
     EXPECT_EQ(yamlNumber(v), text);
     // Fewest digits: correctly rounded to one digit fewer, it reads back to another double.
     const int digits = static_cast<int>(std::count_if(text.begin(), text.end(), ::isdigit));
-    if (std::abs(v) >= 1 && digits > 1)
+    if (std::abs(v) >= 1 && digits > 1) {
       EXPECT_NE(std::strtod(formatSignificant(v, digits - 1).c_str(), nullptr), v) << text;
+    }
   }
 }
 
