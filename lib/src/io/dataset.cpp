@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The dataset manifest and its poses CSV (formats.md, "Dataset manifest" and "Poses").
+// The dataset manifest (formats.md, "Dataset manifest"): its keys read and checked, in the
+// manifest's units, then its poses CSV (dataset_poses.cpp).
 #include "spherecal/io/dataset.h"
 
 #include <algorithm>
@@ -7,16 +8,13 @@
 #include <cstdint>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <fstream>
-#include <functional>
-#include <map>
 #include <set>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
 #include <yaml-cpp/yaml.h>
 
+#include "dataset_internal.h"
 #include "spherecal/error.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/text.h"
@@ -32,19 +30,8 @@ SensorKind parseSensorKind(const std::string& name, const std::string& what) {
 
 std::string toString(SensorKind sensor) { return sensor == SensorKind::Cloud ? "cloud" : "profile"; }
 
-namespace {
+namespace dataset_detail {
 
-namespace fs = std::filesystem;
-
-std::string trim(const std::string& s) {
-  const auto begin = s.find_first_not_of(" \t\r\n");
-  if (begin == std::string::npos) return {};
-  const auto end = s.find_last_not_of(" \t\r\n");
-  return s.substr(begin, end - begin + 1);
-}
-
-/// Strict number: the whole text is a finite decimal number. Returns false otherwise;
-/// `not_finite` tells a NaN/inf spelling from garbage.
 bool parseNumber(const std::string& text, double& value, bool& not_finite) {
   not_finite = false;
   if (text.empty()) return false;
@@ -69,6 +56,12 @@ bool parseNumber(const std::string& text, double& value, bool& not_finite) {
   value = v;
   return true;
 }
+
+}  // namespace dataset_detail
+
+namespace {
+
+namespace fs = std::filesystem;
 
 /// `YYYY-MM-DD`, optionally followed by `THH:MM` or `THH:MM:SS` (ISO 8601, no zone), with
 /// month 1-12, day 1-31, hour < 24, minutes and seconds < 60.
@@ -138,7 +131,7 @@ public:
   double number(const std::string& text, const std::string& path) const {
     double v = 0;
     bool not_finite = false;
-    if (!parseNumber(text, v, not_finite))
+    if (!dataset_detail::parseNumber(text, v, not_finite))
       fail(path, quoteInput(text) + " is not " + (not_finite ? "finite" : "a number"));
     return v;
   }
@@ -159,213 +152,105 @@ private:
   std::string shown_;
 };
 
-// --- CSV ------------------------------------------------------------------------------
-
-std::string joinColumns(const std::vector<std::string>& columns) {
-  std::string s;
-  for (const std::string& c : columns) s += (s.empty() ? "" : ",") + c;
-  return s;
+void readManifestUnits(const Manifest& m, const YAML::Node& root, Dataset& ds) {
+  ds.units = m.scalar(root, "units", "units");
+  if (ds.units == "mm")
+    ds.unit_scale = 1.0;
+  else if (ds.units == "m")
+    ds.unit_scale = 1000.0;
+  else
+    m.fail("units", "unknown units " + quoteInput(ds.units) + ", expected mm or m");
 }
 
-/// Columns of a centres-only poses CSV (docs/formats.md, "Measured centres"): the centre in
-/// the sensor frame, and optionally its standard deviations or its covariance's upper triangle.
-const std::vector<std::string> kCentreColumns = {"cx", "cy", "cz"};
-const std::vector<std::string> kSigmaColumns = {"sx", "sy", "sz"};
-const std::vector<std::string> kCovarianceColumns = {"cxx", "cxy", "cxz", "cyy", "cyz", "czz"};
-
-bool contains(const std::vector<std::string>& list, const std::string& name) {
-  return std::find(list.begin(), list.end(), name) != list.end();
-}
-
-/// The row's stated centre covariance (mm^2) from its sigma or covariance columns, checked.
-Eigen::Matrix3d centreCovariance(const std::function<double(const std::string&)>& number, bool sigmas,
-                                 double unit_scale, const std::string& where) {
-  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-  const double s2 = unit_scale * unit_scale;
-  if (sigmas) {
-    for (int k = 0; k < 3; ++k) {
-      const std::string& name = kSigmaColumns[static_cast<std::size_t>(k)];
-      const double sd = number(name);
-      if (!(sd >= 0))
-        throw InvalidInput(where + "column " + quoteInput(name) + ": " + messageNumber(sd) +
-                           " is negative, expected a standard deviation >= 0");
-      c(k, k) = s2 * sd * sd;
-    }
-    return c;
+/// The sphere's radius (or `estimate` from a nominal) and its centre when known, in mm.
+void readManifestSphere(const Manifest& m, const YAML::Node& sphere, Dataset& ds) {
+  // `radius: estimate` (the radius is not known, e.g. HandEyeSync): `nominal` is required
+  // and gives the R the profiles are fitted with; calibrate() estimates the radius.
+  const std::string radius_text = m.scalar(sphere, "radius", "sphere.radius");
+  const std::optional<std::string> nominal_text = m.optionalScalar(sphere, "nominal", "sphere.nominal");
+  std::string key = "sphere.radius", text = radius_text;
+  if (radius_text == "estimate") {
+    if (!nominal_text)
+      m.fail("sphere.nominal", "required when sphere.radius is 'estimate' (the radius to start from, e.g. nominal: 40)");
+    ds.sphere_radius_estimate = true;
+    key = "sphere.nominal";
+    text = *nominal_text;
+  } else if (nominal_text) {
+    m.fail("sphere.nominal", "only allowed with sphere.radius: estimate (radius is " + quoteInput(radius_text) + ")");
   }
-  const int index[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-  for (std::size_t k = 0; k < 6; ++k) {
-    const double v = s2 * number(kCovarianceColumns[k]);
-    c(index[k][0], index[k][1]) = c(index[k][1], index[k][0]) = v;
+  const double radius = m.length(text, key, ds.unit_scale, kMaxSphereRadiusMm);
+  if (!(radius > 0)) m.fail(key, "must be > 0, got " + quoteInput(text));
+  ds.sphere_radius = radius;
+
+  const YAML::Node center = sphere["center"];
+  if (center.IsDefined() && !center.IsNull()) {
+    if (!center.IsSequence() || center.size() != 3)
+      m.fail("sphere.center", "expected a list of 3 numbers [x, y, z]");
+    Eigen::Vector3d c;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const std::string path = "sphere.center[" + std::to_string(i) + "]";
+      if (!center[i].IsScalar()) m.fail(path, "expected a number");
+      c[static_cast<Eigen::Index>(i)] = m.length(center[i].Scalar(), path, ds.unit_scale, kMaxLengthMm);
+    }
+    ds.sphere_center = c;
   }
-  // Positive semi-definite up to rounding of the written digits (relative 1e-9 of its size).
-  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues()(0);
-  if (smallest < -1e-9 * c.norm())
-    throw InvalidInput(where + "columns cxx..czz: the covariance is not positive semi-definite (smallest eigenvalue " +
-                       messageNumber(smallest / s2) + ")");
-  return c;
 }
 
-/// `name` cut to its first 80 characters for a message ("..." and the full length after it).
-std::string shortName(const std::string& name) {
-  constexpr std::size_t kShown = 80;
-  if (name.size() <= kShown) return name;
-  return name.substr(0, kShown) + "... (" + std::to_string(name.size()) + " characters)";
+void readManifestSectionBand(const Manifest& m, const YAML::Node& root, Dataset& ds) {
+  const YAML::Node band = root["section_band"];
+  if (!band.IsDefined() || band.IsNull()) return;
+  if (!band.IsSequence() || band.size() != 2 || !band[0].IsScalar() || !band[1].IsScalar())
+    m.fail("section_band", "expected [low, high], section radii as fractions of the sphere radius");
+  const double low = m.number(band[0].Scalar(), "section_band[0]");
+  const double high = m.number(band[1].Scalar(), "section_band[1]");
+  if (!(low >= 0 && high > low && high <= 1.5))
+    m.fail("section_band", "[" + band[0].Scalar() + ", " + band[1].Scalar() +
+                               "]: expected 0 <= low < high <= 1.5 (fractions of the sphere radius)");
+  ds.section_band_low = low;
+  ds.section_band_high = high;
+  ds.section_band_given = true;
 }
 
-void loadPoses(Dataset& ds, const fs::path& manifest_dir, const std::string& shown_manifest,
-               const std::string& poses_file) {
-  // POSIX limits: NAME_MAX 255 bytes per component, PATH_MAX 4096 for the whole path. Beyond
-  // them no file can exist, and quoting the name whole would bury the reason.
-  bool too_long = poses_file.size() >= 4096;
-  for (const fs::path& part : fs::path(poses_file)) too_long = too_long || part.native().size() > 255;
-  if (too_long)
-    throw InvalidInput(shown_manifest + ": poses.file: file name too long ('" + shortName(poses_file) + "')");
-  ds.poses_path = manifest_dir / poses_file;
-  const std::string shown = ds.poses_path.string();
-  std::error_code ec;
-  if (!fs::exists(ds.poses_path, ec))
-    throw IoError(shown + ": poses file not found (poses.file of " + shown_manifest + ")");
-  const std::string text = readInputFile(ds.poses_path, "poses file", kMaxPosesBytes, InputText::Yes);
+void readManifestScanner(const Manifest& m, const YAML::Node& root, Dataset& ds) {
+  const YAML::Node scanner = root["scanner"];
+  if (!scanner.IsDefined() || scanner.IsNull()) return;
+  if (!scanner.IsMap()) m.fail("scanner", "expected a map {bow: mm, fov_x: mm}");
+  m.checkKeys(scanner, "scanner.", {"bow", "fov_x"});
+  Dataset::ScannerSpec spec;
+  spec.bow_mm = m.length(m.scalar(scanner, "bow", "scanner.bow"), "scanner.bow", ds.unit_scale, kMaxSphereRadiusMm);
+  if (!(spec.bow_mm >= 0)) m.fail("scanner.bow", "must be >= 0 (the bow's size; its sign is not needed), got " + messageNumber(spec.bow_mm / ds.unit_scale));
+  spec.fov_x_mm = m.length(m.scalar(scanner, "fov_x", "scanner.fov_x"), "scanner.fov_x", ds.unit_scale, kMaxLengthMm);
+  if (!(spec.fov_x_mm > 0)) m.fail("scanner.fov_x", "must be > 0, got " + messageNumber(spec.fov_x_mm / ds.unit_scale));
+  ds.scanner = spec;
+}
 
-  const std::vector<std::string> rotation = rotationColumns(ds.convention);
-  std::vector<std::string> required = {"scan", "x", "y", "z"};
-  required.insert(required.end(), rotation.begin(), rotation.end());
-  std::string expected_list = joinColumns(required) + " (optional: role, side)";
-  bool sigma_columns = false, covariance_columns = false;
+/// The sensor, the centre's side and the acquisition date, each optional.
+void readManifestContext(const Manifest& m, const YAML::Node& root, Dataset& ds) {
+  if (const std::optional<std::string> sensor = m.optionalScalar(root, "sensor", "sensor"))
+    ds.sensor = parseSensorKind(*sensor, m.shown() + ": sensor");
 
-  std::map<std::string, std::size_t> column_index;  // name -> position in the row
-  std::size_t header_fields = 0;
-  bool have_header = false;
+  const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
+  ds.center_side = side ? parseSide(*side, m.shown() + ": center_side", true) : Side::Plus;
 
-  std::istringstream in(text);
-  std::string line;
-  std::vector<std::string> fields;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 BOM
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
-    const std::string where = shown + ":" + std::to_string(line_no) + ": ";
-    if (!splitCsvLine(line, fields)) throw InvalidInput(where + "unterminated quoted field");
-
-    if (!have_header) {
-      // A centre column makes the file centres-only: its rows carry the measured centres
-      // and no scans (docs/formats.md, "Measured centres").
-      for (const std::string& name : fields) ds.centres_only = ds.centres_only || contains(kCentreColumns, name);
-      if (ds.centres_only) {
-        required.erase(required.begin());  // no scan
-        required.insert(required.end(), kCentreColumns.begin(), kCentreColumns.end());
-        expected_list = joinColumns(required) + " (optional: role, name, and sx,sy,sz or cxx,cxy,cxz,cyy,cyz,czz)";
-      }
-      for (std::size_t i = 0; i < fields.size(); ++i) {
-        const std::string& name = fields[i];
-        const bool centre_extra = contains(kSigmaColumns, name) || contains(kCovarianceColumns, name) || name == "name";
-        const bool known = contains(required, name) || name == "role" || (ds.centres_only ? centre_extra : name == "side");
-        if (name.empty())
-          throw InvalidInput(where + "empty column name in the header (column " + std::to_string(i + 1) + ")");
-        if (ds.centres_only && name == "scan")
-          throw InvalidInput(where + "column 'scan' beside the centre columns cx, cy, cz: a dataset has either scans "
-                                     "or measured centres, not both");
-        if (ds.centres_only && name == "side")
-          throw InvalidInput(where + "column 'side' beside the centre columns cx, cy, cz: a measured centre's cy "
-                                     "already says on which side it lies");
-        if (!known)
-          throw InvalidInput(where + "unknown column " + quoteInput(name) + " for convention " +
-                             toString(ds.convention) + ", expected " + expected_list);
-        if (!column_index.emplace(name, i).second)
-          throw InvalidInput(where + "column " + quoteInput(name) + " appears twice in the header");
-      }
-      for (const std::string& name : required)
-        if (!column_index.count(name))
-          throw InvalidInput(where + "missing column " + quoteInput(name) + " for convention " +
-                             toString(ds.convention) + ", expected " + expected_list);
-      if (ds.centres_only) {
-        // The uncertainty columns come as a whole set: sx,sy,sz or all of cxx..czz, not both.
-        auto whole = [&](const std::vector<std::string>& set) {
-          std::size_t present = 0;
-          for (const std::string& name : set) present += column_index.count(name);
-          if (present > 0 && present < set.size())
-            for (const std::string& name : set)
-              if (!column_index.count(name))
-                throw InvalidInput(where + "missing column " + quoteInput(name) + " (the columns " +
-                                   joinColumns(set) + " come together)");
-          return present == set.size();
-        };
-        sigma_columns = whole(kSigmaColumns);
-        covariance_columns = whole(kCovarianceColumns);
-        if (sigma_columns && covariance_columns)
-          throw InvalidInput(where + "columns sx,sy,sz and cxx..czz both given: state the centre's uncertainty one way");
-      }
-      header_fields = fields.size();
-      have_header = true;
-      continue;
-    }
-
-    if (fields.size() != header_fields)
-      throw InvalidInput(where + std::to_string(fields.size()) + " fields, expected " +
-                         std::to_string(header_fields) + " as in the header");
-    auto field = [&](const std::string& name) -> const std::string& { return fields[column_index.at(name)]; };
-    auto number = [&](const std::string& name) {
-      const std::string& s = field(name);
-      double v = 0;
-      bool not_finite = false;
-      if (s.empty()) throw InvalidInput(where + "column " + quoteInput(name) + ": empty, expected a number");
-      if (!parseNumber(s, v, not_finite))
-        throw InvalidInput(where + "column " + quoteInput(name) + ": " + quoteInput(s) + " is not " +
-                           (not_finite ? "a finite number" : "a number"));
-      return v;
-    };
-
-    auto length = [&](const std::string& name) {
-      const double mm = ds.unit_scale * number(name);
-      if (!(std::abs(mm) <= kMaxLengthMm))
-        throw InvalidInput(where + "column '" + name + "': " + quoteInput(field(name)) +
-                           " is outside the plausible range +-" + messageNumber(kMaxLengthMm) +
-                           " mm (docs/formats.md, \"Limits\")");
-      return mm;
-    };
-
-    DatasetSample sample;
-    sample.line = line_no;
-    if (ds.centres_only) {
-      sample.scan = column_index.count("name") && !field("name").empty()
-                        ? field("name")
-                        : fs::path(poses_file).filename().string() + ":" + std::to_string(line_no);
-      sample.centre = Eigen::Vector3d(length("cx"), length("cy"), length("cz"));
-      if (sigma_columns || covariance_columns) {
-        sample.centre_covariance = centreCovariance(number, sigma_columns, ds.unit_scale, where);
-        sample.centre_covariance_given = true;
-      }
-    } else {
-      sample.scan = field("scan");
-      if (sample.scan.empty()) throw InvalidInput(where + "column 'scan': empty, expected a file name");
-      sample.scan_path = manifest_dir / sample.scan;
-    }
-    const Eigen::Vector3d t_be(length("x"), length("y"), length("z"));
-    std::vector<double> values;
-    for (const std::string& name : rotation) values.push_back(number(name));
-    Eigen::Matrix3d r;
-    try {
-      r = rotationFromValues(ds.convention, values);
-    } catch (const InvalidInput& e) {
-      throw InvalidInput(where + e.what());
-    }
-    sample.T_BE.linear() = r;
-    sample.T_BE.translation() = t_be;
-    sample.role = Role::Calibrate;
-    if (column_index.count("role") && !field("role").empty())
-      sample.role = parseRole(field("role"), where + "column 'role'");
-    sample.side = ds.center_side;
-    if (ds.centres_only) sample.side = Side::Plus;  // the centre's cy carries the side
-    if (column_index.count("side") && !field("side").empty())
-      sample.side = parseSide(field("side"), where + "column 'side'", false);
-    ds.samples.push_back(sample);
+  if (const std::optional<std::string> acquired = m.optionalScalar(root, "acquired", "acquired")) {
+    if (!isIsoDate(*acquired))
+      m.fail("acquired", quoteInput(*acquired) + " is not a date YYYY-MM-DD (optionally THH:MM[:SS])");
+    ds.acquired = *acquired;
   }
-  if (!have_header) throw InvalidInput(shown + ": empty, expected a header row " + expected_list);
-  if (ds.samples.empty()) throw InvalidInput(shown + ": no pose rows after the header");
+}
+
+/// The `poses` map's convention and frames; returns its `file`.
+std::string readManifestPoses(const Manifest& m, const YAML::Node& poses, Dataset& ds) {
+  const std::string file = m.scalar(poses, "file", "poses.file");
+  if (file.empty()) m.fail("poses.file", "empty, expected a file name");
+  ds.convention = parsePoseConvention(m.scalar(poses, "convention", "poses.convention"),
+                                      m.shown() + ": poses.convention");
+  for (const char* key : {"tool", "frame"})
+    if (const std::optional<std::string> v = m.optionalScalar(poses, key, std::string("poses.") + key)) {
+      if (v->empty()) m.fail(std::string("poses.") + key, "empty, expected the name of a frame");
+      (key[0] == 't' ? ds.pose_tool : ds.pose_frame) = *v;
+    }
+  return file;
 }
 
 }  // namespace
@@ -389,93 +274,13 @@ Dataset loadDataset(const fs::path& manifest) {
     m.checkKeys(poses, "poses.", {"file", "convention", "tool", "frame"});
 
     ds.setup = parseSetup(m.scalar(root, "setup", "setup"), shown + ": setup");
-    ds.units = m.scalar(root, "units", "units");
-    if (ds.units == "mm")
-      ds.unit_scale = 1.0;
-    else if (ds.units == "m")
-      ds.unit_scale = 1000.0;
-    else
-      m.fail("units", "unknown units " + quoteInput(ds.units) + ", expected mm or m");
-
-    // `radius: estimate` (the radius is not known, e.g. HandEyeSync): `nominal` is required
-    // and gives the R the profiles are fitted with; calibrate() estimates the radius.
-    const std::string radius_text = m.scalar(sphere, "radius", "sphere.radius");
-    const std::optional<std::string> nominal_text = m.optionalScalar(sphere, "nominal", "sphere.nominal");
-    std::string key = "sphere.radius", text = radius_text;
-    if (radius_text == "estimate") {
-      if (!nominal_text)
-        m.fail("sphere.nominal", "required when sphere.radius is 'estimate' (the radius to start from, e.g. nominal: 40)");
-      ds.sphere_radius_estimate = true;
-      key = "sphere.nominal";
-      text = *nominal_text;
-    } else if (nominal_text) {
-      m.fail("sphere.nominal", "only allowed with sphere.radius: estimate (radius is " + quoteInput(radius_text) + ")");
-    }
-    const double radius = m.length(text, key, ds.unit_scale, kMaxSphereRadiusMm);
-    if (!(radius > 0)) m.fail(key, "must be > 0, got " + quoteInput(text));
-    ds.sphere_radius = radius;
-
-    const YAML::Node center = sphere["center"];
-    if (center.IsDefined() && !center.IsNull()) {
-      if (!center.IsSequence() || center.size() != 3)
-        m.fail("sphere.center", "expected a list of 3 numbers [x, y, z]");
-      Eigen::Vector3d c;
-      for (std::size_t i = 0; i < 3; ++i) {
-        const std::string path = "sphere.center[" + std::to_string(i) + "]";
-        if (!center[i].IsScalar()) m.fail(path, "expected a number");
-        c[static_cast<Eigen::Index>(i)] = m.length(center[i].Scalar(), path, ds.unit_scale, kMaxLengthMm);
-      }
-      ds.sphere_center = c;
-    }
-
-    const YAML::Node band = root["section_band"];
-    if (band.IsDefined() && !band.IsNull()) {
-      if (!band.IsSequence() || band.size() != 2 || !band[0].IsScalar() || !band[1].IsScalar())
-        m.fail("section_band", "expected [low, high], section radii as fractions of the sphere radius");
-      const double low = m.number(band[0].Scalar(), "section_band[0]");
-      const double high = m.number(band[1].Scalar(), "section_band[1]");
-      if (!(low >= 0 && high > low && high <= 1.5))
-        m.fail("section_band", "[" + band[0].Scalar() + ", " + band[1].Scalar() +
-                                   "]: expected 0 <= low < high <= 1.5 (fractions of the sphere radius)");
-      ds.section_band_low = low;
-      ds.section_band_high = high;
-      ds.section_band_given = true;
-    }
-
-    const YAML::Node scanner = root["scanner"];
-    if (scanner.IsDefined() && !scanner.IsNull()) {
-      if (!scanner.IsMap()) m.fail("scanner", "expected a map {bow: mm, fov_x: mm}");
-      m.checkKeys(scanner, "scanner.", {"bow", "fov_x"});
-      Dataset::ScannerSpec spec;
-      spec.bow_mm = m.length(m.scalar(scanner, "bow", "scanner.bow"), "scanner.bow", ds.unit_scale, kMaxSphereRadiusMm);
-      if (!(spec.bow_mm >= 0)) m.fail("scanner.bow", "must be >= 0 (the bow's size; its sign is not needed), got " + messageNumber(spec.bow_mm / ds.unit_scale));
-      spec.fov_x_mm = m.length(m.scalar(scanner, "fov_x", "scanner.fov_x"), "scanner.fov_x", ds.unit_scale, kMaxLengthMm);
-      if (!(spec.fov_x_mm > 0)) m.fail("scanner.fov_x", "must be > 0, got " + messageNumber(spec.fov_x_mm / ds.unit_scale));
-      ds.scanner = spec;
-    }
-
-    if (const std::optional<std::string> sensor = m.optionalScalar(root, "sensor", "sensor"))
-      ds.sensor = parseSensorKind(*sensor, shown + ": sensor");
-
-    const std::optional<std::string> side = m.optionalScalar(root, "center_side", "center_side");
-    ds.center_side = side ? parseSide(*side, shown + ": center_side", true) : Side::Plus;
-
-    if (const std::optional<std::string> acquired = m.optionalScalar(root, "acquired", "acquired")) {
-      if (!isIsoDate(*acquired))
-        m.fail("acquired", quoteInput(*acquired) + " is not a date YYYY-MM-DD (optionally THH:MM[:SS])");
-      ds.acquired = *acquired;
-    }
-
-    const std::string file = m.scalar(poses, "file", "poses.file");
-    if (file.empty()) m.fail("poses.file", "empty, expected a file name");
-    ds.convention = parsePoseConvention(m.scalar(poses, "convention", "poses.convention"),
-                                        shown + ": poses.convention");
-    for (const char* key : {"tool", "frame"})
-      if (const std::optional<std::string> v = m.optionalScalar(poses, key, std::string("poses.") + key)) {
-        if (v->empty()) m.fail(std::string("poses.") + key, "empty, expected the name of a frame");
-        (key[0] == 't' ? ds.pose_tool : ds.pose_frame) = *v;
-      }
-    loadPoses(ds, manifest.parent_path(), shown, file);
+    readManifestUnits(m, root, ds);
+    readManifestSphere(m, sphere, ds);
+    readManifestSectionBand(m, root, ds);
+    readManifestScanner(m, root, ds);
+    readManifestContext(m, root, ds);
+    const std::string file = readManifestPoses(m, poses, ds);
+    dataset_detail::loadPoses(ds, manifest.parent_path(), shown, file);
   } catch (const YAML::Exception& e) {
     // Conversion errors inside yaml-cpp (should not happen: we read scalars as text).
     throw InvalidInput(shown + ": " + escapeInput(e.msg));
