@@ -46,8 +46,6 @@ std::string stripRapidComments(const std::string& text) {
 
 namespace {
 
-bool isIdent(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
-
 /// Reads the declarations `<type> NAME[{size}] := <aggregate>` of one data type.
 class RapidScanner {
  public:
@@ -68,11 +66,11 @@ class RapidScanner {
     std::vector<Decl> out;
     for (std::size_t pos = lower_.find(type); pos != std::string::npos; pos = lower_.find(type, pos + 1)) {
       const std::size_t after = pos + type.size();
-      if ((pos > 0 && isIdent(lower_[pos - 1])) || (after < lower_.size() && isIdent(lower_[after]))) continue;
+      if ((pos > 0 && rapidIdentChar(lower_[pos - 1])) || (after < lower_.size() && rapidIdentChar(lower_[after]))) continue;
       const int line_no = lineOf(pos);
       std::size_t p = skipBlanks(after);
       const std::size_t name_begin = p;
-      while (p < text_.size() && isIdent(text_[p])) ++p;
+      while (p < text_.size() && rapidIdentChar(text_[p])) ++p;
       Decl d;
       d.name = text_.substr(name_begin, p - name_begin);
       d.line = line_no;
@@ -164,10 +162,10 @@ class RapidScanner {
     const std::string type = "num";
     for (std::size_t pos = lower_.find(type); pos != std::string::npos; pos = lower_.find(type, pos + 1)) {
       const std::size_t after = pos + type.size();
-      if ((pos > 0 && isIdent(lower_[pos - 1])) || (after < lower_.size() && isIdent(lower_[after]))) continue;
+      if ((pos > 0 && rapidIdentChar(lower_[pos - 1])) || (after < lower_.size() && rapidIdentChar(lower_[after]))) continue;
       std::size_t p = skipBlanks(after);
       const std::size_t name_begin = p;
-      while (p < text_.size() && isIdent(text_[p])) ++p;
+      while (p < text_.size() && rapidIdentChar(text_[p])) ++p;
       Decl d;
       d.name = text_.substr(name_begin, p - name_begin);
       p = skipBlanks(p);
@@ -250,145 +248,22 @@ RobotTarget rapidTarget(const std::string& agg, const std::string& name, int lin
   return target;
 }
 
-/// Statements of moves (MoveL p10, v100, fine, tool1\WObj:=wobj1;) and what they use: the
-/// tool is the argument carrying `\WObj:=` (its first part), else an argument naming a
-/// tooldata of the module or tool0; the work object is `\WObj:=`'s, else wobj0. Moves whose
-/// tool cannot be told this way (a procedure's own parameters) are not counted.
-struct MoveUse {
-  std::string target, tool, wobj;
+/// What the robtargets of a module are: the targets (into `program`), each array element's
+/// array (element name -> array name, lower case) and every robtarget and array name.
+struct RapidTargets {
+  std::map<std::string, std::string> array_of;
+  std::set<std::string> names;
 };
 
-std::vector<MoveUse> moveUses(const std::string& text, const std::set<std::string>& targets,
-                              const std::set<std::string>& tools) {
-  std::vector<MoveUse> out;
-  std::string stmt;
-  bool in_string = false;
-  // `p10 := CRobT(\Tool:=tGrip\WObj:=wCell);`: the position read in those frames (the
-  // work object wobj0 when \WObj is omitted; without \Tool, the active tool: not known).
-  auto crobtUse = [&](const std::string& whole) {
-    const std::string lower = toLowerAscii(whole);
-    const std::size_t assign = lower.find(":=");
-    const std::size_t call = lower.find("crobt", assign == std::string::npos ? 0 : assign);
-    if (assign == std::string::npos || call == std::string::npos) return;
-    if (trimBlanks(lower.substr(assign + 2, call - assign - 2)) != "") return;
-    std::size_t b = assign;
-    while (b > 0 && std::isspace(static_cast<unsigned char>(whole[b - 1]))) --b;
-    std::size_t e = b;
-    while (b > 0 && isIdent(whole[b - 1])) --b;
-    const std::string target = toLowerAscii(whole.substr(b, e - b));
-    if (!targets.count(target)) return;
-    const std::size_t open = whole.find('(', call), close = whole.rfind(')');
-    if (open == std::string::npos || close == std::string::npos || close < open) return;
-    MoveUse u;
-    u.target = target;
-    u.wobj = "wobj0";
-    for (const std::string& piece : splitTopLevel(whole.substr(open + 1, close - open - 1), '\\')) {
-      const std::size_t eq = piece.find(":=");
-      if (eq == std::string::npos) continue;
-      const std::string key = toLowerAscii(trimBlanks(piece.substr(0, eq)));
-      const std::string value = trimBlanks(piece.substr(eq + 2));
-      if (key == "tool") u.tool = value;
-      if (key == "wobj") u.wobj = value;
-    }
-    if (u.tool.empty() || !std::all_of(u.tool.begin(), u.tool.end(), isIdent)) return;
-    out.push_back(u);
-  };
-  auto flush = [&] {
-    // The statement after any compound header before it ("FOR i FROM 1 TO n DO MoveL ...").
-    static const char* kPrefixes[] = {"move", "search", "trigg", "arc", "cap", "spot"};
-    const std::string whole = stmt;
-    stmt.clear();
-    std::string s, instr;
-    std::size_t p = 0;
-    for (std::size_t b = 0; b < whole.size(); ++b) {
-      if (!std::isalpha(static_cast<unsigned char>(whole[b])) || (b > 0 && (isIdent(whole[b - 1]) || whole[b - 1] == '.')))
-        continue;
-      std::size_t e = b;
-      while (e < whole.size() && isIdent(whole[e])) ++e;
-      const std::string word = toLowerAscii(whole.substr(b, e - b));
-      bool motion = false;
-      for (const char* k : kPrefixes) motion |= word.rfind(k, 0) == 0;
-      if (motion) {
-        s = whole.substr(b);
-        instr = word;
-        p = e - b;
-        break;
-      }
-      b = e;
-    }
-    if (instr.empty()) {
-      crobtUse(whole);
-      return;
-    }
-    if (instr == "moveabsj" || instr == "moveextj") return;
-    const std::vector<std::string> args = splitTopLevel(s.substr(p), ',');
-    std::vector<std::string> used;
-    for (const std::string& a : args) {
-      std::string id = trimBlanks(a);
-      // Offs(p10, 0, 0, 50) and RelTool(p10, ...) move relative to p10, in the same frames.
-      const std::string lower_id = toLowerAscii(id);
-      if ((lower_id.rfind("offs(", 0) == 0 || lower_id.rfind("reltool(", 0) == 0) && id.back() == ')') {
-        const std::size_t open = id.find('(');
-        id = trimBlanks(splitTopLevel(id.substr(open + 1, id.size() - open - 2), ',')[0]);
-      }
-      const std::size_t brace = id.find('{');
-      if (brace != std::string::npos && id.back() == '}') id = id.substr(0, brace);  // targets{i}
-      if (targets.count(toLowerAscii(id))) used.push_back(toLowerAscii(id));
-    }
-    if (used.empty()) return;
-    MoveUse u;
-    u.wobj = "wobj0";
-    std::string named_tool;
-    for (const std::string& a : args) {
-      const std::vector<std::string> pieces = splitTopLevel(a, '\\');
-      const std::string first = trimBlanks(pieces[0]);
-      if (tools.count(toLowerAscii(first)) && named_tool.empty()) named_tool = first;
-      for (std::size_t k = 1; k < pieces.size(); ++k) {
-        const std::string piece = trimBlanks(pieces[k]);
-        const std::size_t assign = piece.find(":=");
-        if (assign != std::string::npos && toLowerAscii(trimBlanks(piece.substr(0, assign))) == "wobj") {
-          u.wobj = trimBlanks(piece.substr(assign + 2));
-          u.tool = first;
-        }
-      }
-    }
-    if (u.tool.empty()) u.tool = named_tool;
-    if (u.tool.empty() || !std::isalpha(static_cast<unsigned char>(u.tool[0])) ||
-        !std::all_of(u.tool.begin(), u.tool.end(), isIdent))
-      return;
-    for (const std::string& t : used) {
-      u.target = t;
-      out.push_back(u);
-    }
-  };
-  for (char c : text) {
-    if (c == '"') in_string = !in_string;
-    if (c == ';' && !in_string) {
-      flush();
-      continue;
-    }
-    stmt += c == '\n' ? ' ' : c;
-  }
-  return out;
-}
-
-}  // namespace
-
-namespace detail {
-
-RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, bool require_targets) {
-  const std::string text = stripRapidComments(raw);
-  RobotProgram program;
+RapidTargets rapidRobtargets(RapidScanner& scan, const std::map<std::string, long>& constants,
+                             const std::string& shown, RobotProgram& program) {
+  RapidTargets r;
   std::map<std::string, int> seen;
-  RapidScanner scan(text, shown);
-  const std::map<std::string, long> constants = scan.numConstants();
-  std::map<std::string, std::string> array_of;  // element name (lower) -> array name (lower)
-  std::set<std::string> names;                  // robtargets and arrays, lower case
-  std::vector<std::string> unset;               // all-zero values
+  std::vector<std::string> unset;  // all-zero values
   for (const RapidScanner::Decl& d : scan.declarations("robtarget", constants)) {
     if (d.aggregate.empty() && d.size < 0) continue;
     if (d.aggregate.empty()) continue;  // an array without a value
-    names.insert(toLowerAscii(d.name));
+    r.names.insert(toLowerAscii(d.name));
     // RAPID's value of a robtarget never assigned is all zeros, a zero quaternion included
     // (PERS arrays filled at run time keep it in their unused elements): no pose, skipped.
     auto add = [&](RobotTarget t) {
@@ -421,18 +296,18 @@ RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, b
         throw InvalidInput(at(shown, line_k) + "robtarget " + name + ": expected [[x,y,z],[q1,q2,q3,q4],...], got " +
                            quoteInput(e.substr(0, 60)));
       add(rapidTarget(e.substr(1, e.size() - 2), name, line_k, shown));
-      array_of[toLowerAscii(name)] = toLowerAscii(d.name);
+      r.array_of[toLowerAscii(name)] = toLowerAscii(d.name);
     }
   }
   if (!unset.empty())
     program.notes.push_back(std::to_string(unset.size()) + " robtarget value" + (unset.size() == 1 ? "" : "s") +
                             " with a zero quaternion (never assigned) skipped: " + joinNames(unset, 4));
-  std::size_t joints = 0;
-  for (const RapidScanner::Decl& d : scan.declarations("jointtarget", constants))
-    if (!d.aggregate.empty()) joints += d.size > 0 ? static_cast<std::size_t>(d.size) : 1;
-  if (joints)
-    program.notes.push_back(std::to_string(joints) + " jointtarget value" + (joints == 1 ? "" : "s") +
-                            " skipped (joint positions, no Cartesian pose)");
+  return r;
+}
+
+/// The module's tooldata and wobjdata (into `program.tools` / `program.frames`).
+void rapidFrameData(RapidScanner& scan, const std::map<std::string, long>& constants, const std::string& shown,
+                    RobotProgram& program) {
   for (const RapidScanner::Decl& d : scan.declarations("tooldata", constants)) {
     if (d.aggregate.empty() || d.size >= 0) continue;
     const std::string where = at(shown, d.line) + "tooldata " + d.name;
@@ -463,16 +338,19 @@ RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, b
       f.unusable = "moved by mechanical unit " + ufmec + " (ufprog FALSE or ufmec set)";
     program.frames.push_back(f);
   }
-  // Tool and work object of each robtarget from the moves that use it (arrays: any element).
+}
+
+/// Tool and work object of each robtarget from the moves that use it (arrays: any element).
+void rapidTargetFrames(const std::string& text, const RapidTargets& found, RobotProgram& program) {
   std::map<std::string, std::set<std::pair<std::string, std::string>>> used;
   std::set<std::string> tool_names = {"tool0"};
   for (const FrameDefinition& f : program.tools) tool_names.insert(toLowerAscii(f.name));
-  for (const MoveUse& u : moveUses(text, names, tool_names)) used[u.target].insert({u.tool, u.wobj});
+  for (const RapidMoveUse& u : rapidMoveUses(text, found.names, tool_names)) used[u.target].insert({u.tool, u.wobj});
   std::vector<std::string> ambiguous, unused;
   for (RobotTarget& t : program.targets) {
     const std::string key = toLowerAscii(t.name);
-    const auto arr = array_of.find(key);
-    const auto it = used.find(arr == array_of.end() ? key : arr->second);
+    const auto arr = found.array_of.find(key);
+    const auto it = used.find(arr == found.array_of.end() ? key : arr->second);
     if (it == used.end()) {
       unused.push_back(t.name);
     } else if (it->second.size() > 1) {
@@ -489,6 +367,28 @@ RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, b
   if (!unused.empty() && unused.size() < program.targets.size())
     program.notes.push_back(std::to_string(unused.size()) + " robtarget" + (unused.size() == 1 ? " is" : "s are") +
                             " used by no move of this module (tool and work object unstated): " + joinNames(unused));
+}
+
+}  // namespace
+
+namespace detail {
+
+bool rapidIdentChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, bool require_targets) {
+  const std::string text = stripRapidComments(raw);
+  RobotProgram program;
+  RapidScanner scan(text, shown);
+  const std::map<std::string, long> constants = scan.numConstants();
+  const RapidTargets found = rapidRobtargets(scan, constants, shown, program);
+  std::size_t joints = 0;
+  for (const RapidScanner::Decl& d : scan.declarations("jointtarget", constants))
+    if (!d.aggregate.empty()) joints += d.size > 0 ? static_cast<std::size_t>(d.size) : 1;
+  if (joints)
+    program.notes.push_back(std::to_string(joints) + " jointtarget value" + (joints == 1 ? "" : "s") +
+                            " skipped (joint positions, no Cartesian pose)");
+  rapidFrameData(scan, constants, shown, program);
+  rapidTargetFrames(text, found, program);
   if (program.targets.empty() && require_targets)
     throw InvalidInput(shown + ": RAPID: no 'robtarget name := [...]' declaration");
   return program;

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Private to the cell_io room: the helpers that the robot program readers and writers share
-// (robot_program.cpp, fanuc_ls.cpp, abb_rapid.cpp, kuka_krl.cpp).
+// (robot_program.cpp, fanuc_ls.cpp, abb_rapid.cpp, abb_rapid_moves.cpp, kuka_krl.cpp).
 #include <cstddef>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,23 @@ std::string joinNames(const std::vector<std::string>& names, std::size_t max = 8
 RobotProgram fanucLsProgram(const std::string& text, const std::string& shown, bool require_targets);
 RobotProgram abbRapidProgram(const std::string& text, const std::string& shown, bool require_targets);
 RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, bool require_targets);
+
+/// A RAPID identifier's character: letter, digit or '_' (abb_rapid.cpp).
+bool rapidIdentChar(char c);
+
+/// A robtarget a RAPID statement moves to or reads (lower case), with the tool and work
+/// object it does so with.
+struct RapidMoveUse {
+  std::string target, tool, wobj;
+};
+
+/// Statements of moves (MoveL p10, v100, fine, tool1\WObj:=wobj1;) and what they use: the
+/// tool is the argument carrying `\WObj:=` (its first part), else an argument naming a
+/// tooldata of `tools` (lower case) or tool0; the work object is `\WObj:=`'s, else wobj0.
+/// Moves whose tool cannot be told this way (a procedure's own parameters) are not counted
+/// (abb_rapid_moves.cpp).
+std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::set<std::string>& targets,
+                                        const std::set<std::string>& tools);
 
 /// The rotation of `t` in `convention`'s values.
 std::vector<double> valuesIn(const RobotTarget& t, PoseConvention convention);
