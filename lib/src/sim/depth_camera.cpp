@@ -28,7 +28,7 @@ constexpr double kBoxClearance = 10.0;
 /// How far beyond that clearance a box may stand, mm (on the table, around the sphere).
 constexpr double kBoxSpread = 250.0;
 
-double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+using detail::uniform;
 
 struct Box {
   Eigen::Matrix3d axes;    ///< columns: the box's axes in C

@@ -28,4 +28,9 @@ Eigen::Vector3d sampleCameraCentre(const SimDepthCamera& camera, double radius, 
 void writeDepthCloud(const pcl::PointCloud<pcl::PointXYZI>& cloud, const std::filesystem::path& path,
                      PcdEncoding encoding, double to_file);
 
+/// A uniform draw in [lo, hi) (the simulator's and the depth camera's).
+inline double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
 }  // namespace spherecal::detail

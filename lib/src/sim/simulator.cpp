@@ -25,9 +25,7 @@ using detail::rad;
 
 using Rng = std::mt19937_64;
 
-double uniform(Rng& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
-}
+using detail::uniform;
 double gauss(Rng& rng, double sigma) {
   return sigma > 0 ? std::normal_distribution<double>(0.0, sigma)(rng) : 0.0;
 }
