@@ -199,8 +199,6 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
       if (note.rfind("model rigid+radius not compared", 0) == 0)
         note = dataset.centres_only ? "model rigid+radius not compared: measured centres carry no section radius"
                                     : "model rigid+radius not compared: 3D clouds' sphere fits carry no section radius";
-  result.centres_only = dataset.centres_only;
-  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   if (sel.n_out_of_band > 0)
     result.notes.push_back(std::to_string(sel.n_out_of_band) + " calibrate sample(s) outside the " + sel.band_text +
                            (sel.band_drops ? ": not used (method paper uses only sections in the band, Liu 2021 sec. 2.1)"
@@ -339,11 +337,9 @@ void checkPlausible(CalibrationResult& result, const Dataset& dataset, const Mea
 
 /// calibrate(): the stages in order (docs/architecture.md, the data flow).
 CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
-  validateCalibrationOptions(options);
+  const ProfileFitOptions fit = checkedFitOptions(dataset, options);
   checkModelForInput(dataset, options);
   const std::size_t n = dataset.samples.size();
-  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
-  validateProfileFitOptions(fit);
   MeasuredList measured(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);

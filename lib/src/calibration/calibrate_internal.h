@@ -47,8 +47,13 @@ SectionBand sectionBandOf(const Dataset& dataset);
 std::vector<char> inBandSamples(SectionBand band, const MeasuredList& measured);
 /// r_over_R and in_band of a row (none when the profile gave no circle).
 void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band);
+/// The options every profile of `dataset` is fitted with (profileFitOptionsFor), checked
+/// once together with the solver's settings: what validateCalibrationOptions checks, with the
+/// dataset's radius. \throws InvalidOption naming the option.
+ProfileFitOptions checkedFitOptions(const Dataset& dataset, const CalibrationOptions& options);
 /// The dataset's facts a result records: its manifest, sphere radius, pose convention,
-/// acquisition date, tool and user frame.
+/// acquisition date, tool and user frame, whether it holds measured centres, and the section
+/// band when its samples have sections.
 void setDatasetFacts(CalibrationResult& result, const Dataset& dataset);
 /// count, mean, rms and max of `values`.
 ResidualStats stats(const std::vector<double>& values);

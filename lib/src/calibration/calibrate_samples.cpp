@@ -96,6 +96,13 @@ void markBand(const SectionBand& band, SampleResult& s, double r, bool in_band) 
   s.in_band = in_band;
 }
 
+ProfileFitOptions checkedFitOptions(const Dataset& dataset, const CalibrationOptions& options) {
+  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
+  validateProfileFitOptions(fit);
+  validateHandEyeSettings(options.hand_eye);
+  return fit;
+}
+
 void setDatasetFacts(CalibrationResult& result, const Dataset& dataset) {
   result.dataset = dataset.manifest_path.string();
   result.sphere_radius = dataset.sphere_radius;
@@ -103,6 +110,9 @@ void setDatasetFacts(CalibrationResult& result, const Dataset& dataset) {
   result.acquired = dataset.acquired;
   result.pose_tool = dataset.pose_tool;
   result.pose_frame = dataset.pose_frame;
+  result.centres_only = dataset.centres_only;
+  result.section_band.reset();
+  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
 }
 
 ResidualStats stats(const std::vector<double>& values) {

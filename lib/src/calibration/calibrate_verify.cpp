@@ -9,15 +9,13 @@ namespace spherecal {
 
 MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& source, const CalibrationOptions& options) {
   using namespace calibrate_internal;
-  validateCalibrationOptions(options);
+  const ProfileFitOptions fit = checkedFitOptions(dataset, options);
   if (dataset.centres_only) return {dataset, {}};
   MeasuredCentres out;
   out.dataset = dataset;
   out.dataset.centres_only = true;
   out.dataset.samples.clear();
   const ScanSource scans = scansOf(source);
-  const ProfileFitOptions fit = profileFitOptionsFor(dataset, options);
-  validateProfileFitOptions(fit);
   for (std::size_t i = 0; i < dataset.samples.size(); ++i) {
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(i, dataset.samples.size(), sample.scan);
@@ -66,9 +64,6 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   setDatasetFacts(result, dataset);
   const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
-  result.centres_only = dataset.centres_only;
-  result.section_band.reset();
-  if (!measuresCentres(dataset)) result.section_band = Eigen::Vector2d(dataset.section_band_low, dataset.section_band_high);
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   const std::size_t n = dataset.samples.size();
