@@ -60,6 +60,19 @@ TEST(CalibrationModels, RadiusOffsetGivesRigidRadiusAndVerifyUsesIt) {
     const double R = *res.sphere_radius_effective;
     EXPECT_NEAR(std::abs(s.center_scanner.y()), std::sqrt(R * R - s.section_radius * s.section_radius), 1e-9);
   }
+  // Every row's residual is the one at R_eff: the solver's e_i (calibrate samples, gated ones
+  // included) and the evaluation's (verify samples) equal the residual vector recomputed from
+  // the row's centre, whose d comes from R_eff (centresAtSolvedRadius). Samples whose section
+  // exceeds the manifest's radius gave no centre (the fit refuses them before R_eff exists).
+  std::size_t rows = 0;
+  for (const spherecal::SampleResult& s : res.samples) {
+    if (!s.center_scanner.allFinite()) continue;  // no centre: a section above the manifest's R
+    ASSERT_TRUE(s.residual_vector) << s.scan;
+    EXPECT_NEAR(s.residual, s.residual_vector->norm(), 1e-9) << s.scan;
+    ++rows;
+  }
+  ASSERT_TRUE(res.verify);
+  EXPECT_GE(rows, res.calibrate.count + res.verify->count);
   // Written and read back, verify computes the centres with R_eff: its residuals are those
   // of calibrate; without R_eff (the certificate) they are larger.
   spherecal::writeResult(res, dir / "result.yaml");

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <utility>
 
 #include <pcl/memory.h>
 
@@ -171,6 +172,25 @@ Solved solveSelected(const Dataset& dataset, const Selection& sel, const Calibra
   return out;
 }
 
+/// The centres at the solved radius: when the model estimated an effective sphere radius
+/// (rigid+radius), every measured centre as that model sees it, d_i = sqrt(R_eff^2 - r_i^2)
+/// with its covariance (withSphereRadius), else as measured. The one place the solution's
+/// R_eff meets the centres: the rows and the plausibility test read these. The solve's input
+/// (Selection::observations, at the manifest's radius) stays as solved.
+struct SolvedCentres {
+  MeasuredList measured;                           ///< every sample
+  AlignedVector<HandEyeObservation> observations;  ///< the solver's samples (Selection::obs_sample)
+};
+
+SolvedCentres centresAtSolvedRadius(MeasuredList measured, const Selection& sel, const Solved& solved) {
+  centresAtRadius(measured, solved.models.sphere_radius_effective);
+  SolvedCentres out;
+  out.observations.reserve(sel.obs_sample.size());
+  for (const std::size_t i : sel.obs_sample) out.observations.push_back(measured[i].observation);
+  out.measured = std::move(measured);
+  return out;
+}
+
 /// The result's calibration and provenance: the transform, sphere centre, leave-one-out,
 /// sigmas and covariance, the dataset's facts, the solver's notes and, for method best, the
 /// chosen model and the leave-one-out's model table.
@@ -315,19 +335,18 @@ void addNoiseNotes(CalibrationResult& result, const Dataset& dataset, const Cali
 /// Plausibility: residuals that no robot within max_robot_sigma explains mean the inputs
 /// disagree (pairing, convention, side, units, radius), not a noisy cell. Records the test;
 /// \throws ImplausibleCalibration (with the likely causes) when it fails and is checked.
-void checkPlausible(CalibrationResult& result, const Dataset& dataset, const MeasuredList& measured,
+/// The test reads the centres at the solved radius; the likely causes solve the solver's input
+/// again (the manifest's radius) with each cause undone, re-pairing from `centres.measured`.
+void checkPlausible(CalibrationResult& result, const Dataset& dataset, const SolvedCentres& centres,
                     const Selection& sel, const CalibrationOptions& options, const HandEyeOptions& solve_options,
-                    const Solved& solved) {
-  AlignedVector<HandEyeObservation> tested = sel.observations;
-  if (solved.models.sphere_radius_effective)
-    for (HandEyeObservation& o : tested) o = withSphereRadius(o, *solved.models.sphere_radius_effective);
+                    const HandEyeSolution& solution) {
   const PlausibilityTest test =
-      testPlausibility(tested, solved.solution, dataset.setup, solve_options.max_robot_sigma,
+      testPlausibility(centres.observations, solution, dataset.setup, solve_options.max_robot_sigma,
                        unknownsOf(options.method != HandEyeMethod::Best, result.model, !dataset.sphere_center));
   result.plausibility = PlausibilityRecord{test.chi2, test.limit, test.bound_mm, std::max(test.dof, 0), test.plausible};
   if (test.plausible || !options.check_plausibility) return;
   std::string causes;
-  for (const std::string& c : likelyCauses(dataset, measured, sel.observations, solve_options))
+  for (const std::string& c : likelyCauses(dataset, centres.measured, sel.observations, solve_options))
     causes += (causes.empty() ? "" : "; ") + c;
   result.status = "failed";
   result.failure = "implausible calibration (rms " + formatSignificant(result.calibrate.rms, 4) + " mm): " + test.reason +
@@ -350,16 +369,13 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   checkSolvable(dataset, sel, options);
   const HandEyeOptions solve_options = handEyeOptionsFor(dataset, options);
   const Solved solved = solveSelected(dataset, sel, options, solve_options);
+  const SolvedCentres centres = centresAtSolvedRadius(std::move(measured), sel, solved);
   CalibrationResult result = resultOf(dataset, sel, options, solved);
-  // Every centre (verify samples, rows) as the chosen model sees it: d from R_eff.
-  if (solved.models.sphere_radius_effective)
-    for (Measured& m : measured)
-      if (m.ok) m.observation = withSphereRadius(m.observation, *solved.models.sphere_radius_effective);
-  addRows(result, dataset, measured, sel, band, solved.solution);
+  addRows(result, dataset, centres.measured, sel, band, solved.solution);
   addNoiseNotes(result, dataset, options, solved.solution);
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
-  checkPlausible(result, dataset, measured, sel, options, solve_options, solved);
+  checkPlausible(result, dataset, centres, sel, options, solve_options, solved.solution);
   return result;
 }
 

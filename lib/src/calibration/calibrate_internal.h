@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,10 @@ Measured measure(const DatasetSample& sample, const ScanProfile& scan, const Pro
 /// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan (a
 /// 3D cloud's sphere for `sensor: cloud`).
 Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source, const ProfileFitOptions& fit);
+/// Every centre that was measured seen on a sphere of `radius` (withSphereRadius: d_i =
+/// sqrt(radius^2 - r_i^2), its covariance with it); none: as measured. calibrate applies the
+/// solved R_eff through it once (centresAtSolvedRadius), verify a calibration's.
+void centresAtRadius(MeasuredList& measured, const std::optional<double>& radius);
 /// Whether any row of a centres-only dataset states its covariance.
 bool statesCovariance(const Dataset& dataset);
 /// The dataset's section band (manifest `section_band`, relative to the sphere radius).

@@ -8,6 +8,7 @@
 
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
+#include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/registration/observation.h"
 
 namespace spherecal::calibrate_internal {
@@ -44,6 +45,12 @@ Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& 
   if (dataset.centres_only) return measureCentre(dataset.samples[i]);
   if (dataset.sensor == SensorKind::Cloud) return measureCloudScan(source(i), dataset.sphere_radius, dataset.samples[i].T_BE);
   return measure(dataset.samples[i], source(i), fit);
+}
+
+void centresAtRadius(MeasuredList& measured, const std::optional<double>& radius) {
+  if (!radius) return;
+  for (Measured& m : measured)
+    if (m.ok) m.observation = withSphereRadius(m.observation, *radius);
 }
 
 bool statesCovariance(const Dataset& dataset) {

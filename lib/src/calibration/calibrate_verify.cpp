@@ -67,12 +67,12 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   const std::size_t n = dataset.samples.size();
-  std::vector<Measured, Eigen::aligned_allocator<Measured>> measured(n);
+  MeasuredList measured(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
     measured[i] = measureSample(dataset, i, source, fit);
-    if (measured[i].ok && effective) measured[i].observation = withSphereRadius(measured[i].observation, *effective);
   }
+  centresAtRadius(measured, effective);
   const std::vector<char> in_band = inBandSamples(band, measured);
   for (std::size_t i = 0; i < n; ++i) {
     const Measured& m = measured[i];
