@@ -33,7 +33,7 @@ namespace detail {
 
 Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
   Prepared pr;
-  pr.noise = estimateRobotNoise(obs, opt);
+  pr.noise = estimateNoise(obs, opt);
   pr.options = withRobotNoise(opt, pr.noise);
   pr.obs = withNoiseModel(obs, pr.noise);
   return pr;

@@ -88,8 +88,9 @@ void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandE
                        HandEyeMethod method, HandEyeSolution& sol) {
   const std::size_t n = obs.size();
   if (n < 2) return;
+  // A fold only predicts: no covariance. It cannot nest a leave-one-out: leave_one_out is read
+  // by the entry points alone, never by solveMethod.
   HandEyeOptions fold_options = opt;
-  fold_options.leave_one_out = false;
   fold_options.covariance = false;
   std::vector<double> errors(n, kNaN);
   forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {

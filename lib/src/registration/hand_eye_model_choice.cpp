@@ -138,6 +138,7 @@ std::size_t guardedChoice(const std::vector<HandEyeModel>& models, const std::ve
 
 HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>& given_obs,
                                         const HandEyeOptions& given, const HandEyeModelOptions& mopt) {
+  detail::validate(given_obs, given);
   // The noise model once, from the rigid solve; every model and fold uses it.
   const detail::Prepared pr = detail::prepare(given_obs, given);
   const HandEyeOptions& options = pr.options;

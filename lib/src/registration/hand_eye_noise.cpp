@@ -136,16 +136,20 @@ void varianceTerms(const AlignedVector<HandEyeObservation>& obs, const detail::S
 
 RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options) {
   detail::validate(obs, options);
+  return detail::estimateNoise(obs, options);
+}
+
+namespace detail {
+
+RobotNoiseEstimate estimateNoise(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options) {
   RobotNoiseEstimate est;
   est.prior_mm = options.robot_sigma;
   est.sigma_mm = options.robot_sigma;
   if (!options.estimate_robot_sigma) return est;
   est.estimated = true;
+  // Each round's rigid start reads the setup, the sphere centre, robot_sigma, the gate and the
+  // iterations (rigidStart): the caller's, but robot_sigma, which is the round's.
   HandEyeOptions o = options;
-  o.method = HandEyeMethod::Best;
-  o.leave_one_out = false;
-  o.covariance = false;
-  o.estimate_robot_sigma = false;
   const int n = static_cast<int>(obs.size());
   const int k = options.sphere_center ? 6 : 9;
   double sigma = std::max(options.robot_sigma, kSigmaFloor), kappa = 1, rot2 = 0;  // rot2: rad^2
@@ -154,8 +158,8 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
   for (int it = 1; it <= 12; ++it) {
     o.robot_sigma = std::max(sigma, kSigmaFloor);
     const AlignedVector<HandEyeObservation> scaled =
-        detail::withRotationNoise(detail::withProfileScale(obs, kappa), levers, rot_on ? rot2 : 0.0);
-    const detail::SideChoice sc = detail::rigidStart(scaled, o);
+        withRotationNoise(withProfileScale(obs, kappa), levers, rot_on ? rot2 : 0.0);
+    const SideChoice sc = rigidStart(scaled, o);
     levers = leverArms(obs, sc, o.setup);
     AlignedVector<Eigen::Vector3d> u;
     std::vector<AlignedVector<Eigen::Matrix3d>> M(3);
@@ -209,8 +213,6 @@ RobotNoiseEstimate estimateRobotNoise(const AlignedVector<HandEyeObservation>& o
   }
   return est;
 }
-
-namespace detail {
 
 AlignedVector<HandEyeObservation> withProfileScale(const AlignedVector<HandEyeObservation>& obs, double scale) {
   AlignedVector<HandEyeObservation> out = obs;

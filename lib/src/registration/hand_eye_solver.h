@@ -113,6 +113,8 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
 
 // --- nuisance parameters (hand_eye_noise.cpp) ------------------------------------------
 
+/// estimateRobotNoise on observations and options already checked (validate): prepare's.
+RobotNoiseEstimate estimateNoise(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
 /// `opt` with robot_sigma set to the estimate (floored for the whitening) and the estimate
 /// switched off, for every solve that follows it.
 HandEyeOptions withRobotNoise(const HandEyeOptions& opt, const RobotNoiseEstimate& noise);
@@ -134,6 +136,7 @@ struct Prepared {
   HandEyeOptions options;  ///< withRobotNoise: the estimate in, estimation off
   AlignedVector<HandEyeObservation> obs;  ///< withNoiseModel
 };
+/// On observations and options the entry point checked (validate, once per call).
 Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
 
 // --- the methods ------------------------------------------------------------------------
