@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Nuisance parameters estimated from the data, and the plausibility refusal: the
 // robot's position noise recovered as a variance component on the simulator; wrongly paired
-// poses, a wrong pose convention and a wrong side refused as implausible, with the cause named.
+// poses, a wrong pose convention, a wrong side and a wrong sphere radius refused as
+// implausible, with the cause named.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -27,9 +28,9 @@ CalibrationResult calibrateSim(const SimulatedDataset& sim, const Dataset& datas
 }
 
 /// The implausibility message of calibrating `dataset` (fails the test when it calibrates).
-std::string refusal(const SimulatedDataset& sim, const Dataset& dataset) {
+std::string refusal(const SimulatedDataset& sim, const Dataset& dataset, const CalibrationOptions& o = {}) {
   try {
-    const CalibrationResult r = calibrateSim(sim, dataset);
+    const CalibrationResult r = calibrateSim(sim, dataset, o);
     ADD_FAILURE() << "calibrated at rms " << r.calibrate.rms << " mm";
   } catch (const ImplausibleCalibration& e) {
     EXPECT_EQ(e.result().status, "failed");
@@ -217,6 +218,41 @@ TEST(Plausibility, WronglyPairedPosesAreRefusedAndThePairingNamed) {
   EXPECT_TRUE(contains(what, "implausible calibration")) << what;
   EXPECT_TRUE(contains(what, "pairing order")) << what;
   EXPECT_TRUE(contains(what, "calibrates at rms")) << what;
+  // The control of the radius test below: the manifest's radius is right, so it is not named.
+  EXPECT_FALSE(contains(what, "sphere radius")) << what;
+  EXPECT_FALSE(contains(what, "sphere.radius")) << what;
+}
+
+/// The number that follows `marker` in `what` (NaN when the marker is missing).
+double numberAfter(const std::string& what, const std::string& marker) {
+  const std::size_t at = what.find(marker);
+  return at == std::string::npos ? std::nan("") : std::stod(what.substr(at + marker.size()));
+}
+
+TEST(Plausibility, AWrongSphereRadiusIsRefusedAndTheRadiusNamed) {
+  // The manifest's radius 10 % over the sphere's (16.5 mm for 15): every centre's d_i =
+  // sqrt(R^2 - r_i^2) is off by a different amount, which model rigid cannot absorb. The
+  // likely cause's rigid+radius solve, tested on the centres at its own R_eff, explains it,
+  // and its R_eff is the sphere's: within 5 of the standard deviations the message reports,
+  // plus half a unit of the last of the 4 significant digits it prints.
+  for (const unsigned seed : {1u, 2u}) {
+    SCOPED_TRACE("paper seed " + std::to_string(seed));
+    const SimulatedDataset sim = simulate(simPreset("paper"), seed);
+    const double truth = sim.dataset.sphere_radius;
+    Dataset wrong = sim.dataset;
+    wrong.sphere_radius = 1.1 * truth;
+    CalibrationOptions o;
+    o.model = HandEyeModel::Rigid;
+    const std::string what = refusal(sim, wrong, o);
+    EXPECT_TRUE(contains(what, "sphere radius (the manifest's sphere.radius, 16.5 mm, looks wrong")) << what;
+    EXPECT_TRUE(contains(what, "model rigid+radius calibrates at rms")) << what;
+    const double r_eff = numberAfter(what, "the data fit a sphere of radius ");
+    const double sd = numberAfter(what, " mm (sd ");
+    ASSERT_TRUE(std::isfinite(r_eff) && std::isfinite(sd) && sd > 0) << what;
+    const double printed = 0.5 * std::pow(10.0, std::floor(std::log10(r_eff)) - 3);
+    EXPECT_NEAR(r_eff, truth, 5 * sd + printed) << what;
+    EXPECT_FALSE(contains(what, "none of the checked causes")) << what;
+  }
 }
 
 TEST(Plausibility, AWrongPoseConventionIsRefused) {

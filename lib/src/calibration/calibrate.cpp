@@ -23,6 +23,18 @@
 namespace spherecal {
 
 namespace calibrate_internal {
+
+// calibrate_internal.h says what it is; calibrateScans and likelyCauses call it.
+SolvedCentres centresAtSolvedRadius(MeasuredList measured, const std::vector<std::size_t>& obs_sample,
+                                    const std::optional<double>& radius) {
+  centresAtRadius(measured, radius);
+  SolvedCentres out;
+  out.observations.reserve(obs_sample.size());
+  for (const std::size_t i : obs_sample) out.observations.push_back(measured[i].observation);
+  out.measured = std::move(measured);
+  return out;
+}
+
 namespace {
 
 /// The samples the solver sees: the calibrate-role ones that gave a centre (method paper:
@@ -172,25 +184,6 @@ Solved solveSelected(const Dataset& dataset, const Selection& sel, const Calibra
   return out;
 }
 
-/// The centres at the solved radius: when the model estimated an effective sphere radius
-/// (rigid+radius), every measured centre as that model sees it, d_i = sqrt(R_eff^2 - r_i^2)
-/// with its covariance (withSphereRadius), else as measured. The one place the solution's
-/// R_eff meets the centres: the rows and the plausibility test read these. The solve's input
-/// (Selection::observations, at the manifest's radius) stays as solved.
-struct SolvedCentres {
-  MeasuredList measured;                           ///< every sample
-  AlignedVector<HandEyeObservation> observations;  ///< the solver's samples (Selection::obs_sample)
-};
-
-SolvedCentres centresAtSolvedRadius(MeasuredList measured, const Selection& sel, const Solved& solved) {
-  centresAtRadius(measured, solved.models.sphere_radius_effective);
-  SolvedCentres out;
-  out.observations.reserve(sel.obs_sample.size());
-  for (const std::size_t i : sel.obs_sample) out.observations.push_back(measured[i].observation);
-  out.measured = std::move(measured);
-  return out;
-}
-
 /// The result's calibration and provenance: the transform, sphere centre, leave-one-out,
 /// sigmas and covariance, the dataset's facts, the solver's notes and, for method best, the
 /// chosen model and the leave-one-out's model table.
@@ -336,17 +329,17 @@ void addNoiseNotes(CalibrationResult& result, const Dataset& dataset, const Cali
 /// disagree (pairing, convention, side, units, radius), not a noisy cell. Records the test;
 /// \throws ImplausibleCalibration (with the likely causes) when it fails and is checked.
 /// The test reads the centres at the solved radius; the likely causes solve the solver's input
-/// again (the manifest's radius) with each cause undone, re-pairing from `centres.measured`.
-void checkPlausible(CalibrationResult& result, const Dataset& dataset, const SolvedCentres& centres,
-                    const Selection& sel, const CalibrationOptions& options, const HandEyeOptions& solve_options,
-                    const HandEyeSolution& solution) {
+/// again at the manifest's radius (`measured`, also re-paired) with each cause undone.
+void checkPlausible(CalibrationResult& result, const Dataset& dataset, const MeasuredList& measured,
+                    const SolvedCentres& centres, const Selection& sel, const CalibrationOptions& options,
+                    const HandEyeOptions& solve_options, const HandEyeSolution& solution) {
   const PlausibilityTest test =
       testPlausibility(centres.observations, solution, dataset.setup, solve_options.max_robot_sigma,
                        unknownsOf(options.method != HandEyeMethod::Best, result.model, !dataset.sphere_center));
   result.plausibility = PlausibilityRecord{test.chi2, test.limit, test.bound_mm, std::max(test.dof, 0), test.plausible};
   if (test.plausible || !options.check_plausibility) return;
   std::string causes;
-  for (const std::string& c : likelyCauses(dataset, centres.measured, sel.observations, solve_options))
+  for (const std::string& c : likelyCauses(dataset, measured, sel.observations, sel.obs_sample, solve_options))
     causes += (causes.empty() ? "" : "; ") + c;
   result.status = "failed";
   result.failure = "implausible calibration (rms " + formatSignificant(result.calibrate.rms, 4) + " mm): " + test.reason +
@@ -369,13 +362,14 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   checkSolvable(dataset, sel, options);
   const HandEyeOptions solve_options = handEyeOptionsFor(dataset, options);
   const Solved solved = solveSelected(dataset, sel, options, solve_options);
-  const SolvedCentres centres = centresAtSolvedRadius(std::move(measured), sel, solved);
+  // A copy: the likely causes start again from the manifest's radius.
+  const SolvedCentres centres = centresAtSolvedRadius(measured, sel.obs_sample, solved.models.sphere_radius_effective);
   CalibrationResult result = resultOf(dataset, sel, options, solved);
   addRows(result, dataset, centres.measured, sel, band, solved.solution);
   addNoiseNotes(result, dataset, options, solved.solution);
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
-  checkPlausible(result, dataset, centres, sel, options, solve_options, solved.solution);
+  checkPlausible(result, dataset, measured, centres, sel, options, solve_options, solved.solution);
   return result;
 }
 

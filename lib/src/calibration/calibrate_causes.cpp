@@ -3,7 +3,10 @@
 // units, side, sphere radius), each checked by solving again with the cause undone.
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
+#include <optional>
+#include <utility>
 
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
@@ -23,13 +26,41 @@ long long nameNumber(const std::string& scan) {
   return std::stoll(stem.substr(begin, end - begin));
 }
 
+/// The radius cause: model rigid+radius solved on the solver's input, its plausibility tested
+/// on the centres at its own R_eff (centresAtSolvedRadius: its residuals are theirs, not those
+/// at the manifest's radius); the wording when that explains the residuals, else none.
+std::optional<std::string> radiusCause(const Dataset& dataset, const MeasuredList& measured,
+                                       const AlignedVector<HandEyeObservation>& obs,
+                                       const std::vector<std::size_t>& obs_sample, const HandEyeOptions& opt) {
+  try {
+    const HandEyeModelSolution s = solveHandEyeModel(obs, opt, HandEyeModel::RigidRadius);
+    if (!s.sphere_radius_effective) return std::nullopt;
+    const AlignedVector<HandEyeObservation> at =
+        centresAtSolvedRadius(measured, obs_sample, s.sphere_radius_effective).observations;
+    const PlausibilityTest t = testPlausibility(at, s.solution, opt.setup, opt.max_robot_sigma,
+                                                unknownsOf(false, "rigid+radius", !opt.sphere_center.has_value()));
+    if (!t.plausible) return std::nullopt;
+    const double sd = s.sigma_sphere_radius_effective.value_or(std::nan(""));
+    return "sphere radius (the manifest's sphere.radius, " + formatSignificant(dataset.sphere_radius, 4) +
+           " mm, looks wrong: check the sphere's certificate and the manifest's units): the data fit a sphere of radius " +
+           formatSignificant(*s.sphere_radius_effective, 4) + " mm" +
+           (std::isfinite(sd) ? " (sd " + formatSignificant(sd, 2) + " mm)" : std::string()) +
+           ", with which model rigid+radius calibrates at rms " + formatSignificant(usedRms(s.solution), 4) + " mm";
+  } catch (const Error&) {
+    return std::nullopt;  // rigid+radius does not solve either (or R_eff is ill-determined): not the cause
+  }
+}
+
 }  // namespace
 
 /// What an implausible calibration's likely causes are, each checked where the data allow
-/// it by solving again (rigid, method best) with the cause undone: the wording says which
-/// change makes the residuals plausible, or that none of the checked ones does.
+/// it by solving again (rigid, method best; the radius: rigid+radius) with the cause undone,
+/// from the centres at the manifest's radius, and each solve tested on the centres it solved:
+/// the wording says which change makes the residuals plausible, or that none of the checked
+/// ones does.
 std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
-                                      const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt) {
+                                      const AlignedVector<HandEyeObservation>& obs,
+                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt) {
   opt.method = HandEyeMethod::Best;
   opt.leave_one_out = false;
   opt.covariance = false;
@@ -90,15 +121,11 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
     for (HandEyeObservation& o : alt) o.side = kSideAuto;
     attempt("side (center_side fixes the sign of y)", "center_side: auto", alt);
   }
-  checked.push_back("sphere radius");
-  try {
-    const HandEyeModelSolution s = solveHandEyeModel(obs, opt, HandEyeModel::RigidRadius);
-    const PlausibilityTest t = testPlausibility(obs, s.solution, opt.setup, opt.max_robot_sigma,
-                                                unknownsOf(false, "rigid+radius", estimate_p));
-    if (t.plausible && s.sphere_radius_effective)
-      found.push_back("sphere radius: the data fit a sphere of radius " + formatSignificant(*s.sphere_radius_effective, 4) +
-                      " mm (model rigid+radius, rms " + formatSignificant(usedRms(s.solution), 4) + " mm): check sphere.radius");
-  } catch (const Error&) {
+  // A measured centre has no section radius: the sphere's radius does not enter it.
+  if (!measuresCentres(dataset)) {
+    checked.push_back("sphere radius");
+    if (std::optional<std::string> radius = radiusCause(dataset, measured, obs, obs_sample, opt))
+      found.push_back(std::move(*radius));
   }
   if (found.empty()) {
     std::string list;

@@ -44,6 +44,18 @@ Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& 
 /// sqrt(radius^2 - r_i^2), its covariance with it); none: as measured. calibrate applies the
 /// solved R_eff through it once (centresAtSolvedRadius), verify a calibration's.
 void centresAtRadius(MeasuredList& measured, const std::optional<double>& radius);
+/// The centres at a solved radius: every measured centre as a model with effective sphere
+/// radius `radius` (rigid+radius's R_eff) sees it, d_i = sqrt(R_eff^2 - r_i^2) with its
+/// covariance (centresAtRadius), else as measured; `observations` are those of the samples
+/// `obs_sample` (the solver's, in its order). The one place a solution's R_eff meets the
+/// centres: calibrate's rows and plausibility test read them, and the likely causes test their
+/// rigid+radius solve on them.
+struct SolvedCentres {
+  MeasuredList measured;                           ///< every sample
+  AlignedVector<HandEyeObservation> observations;  ///< the solver's samples
+};
+SolvedCentres centresAtSolvedRadius(MeasuredList measured, const std::vector<std::size_t>& obs_sample,
+                                    const std::optional<double>& radius);
 /// Whether any row of a centres-only dataset states its covariance.
 bool statesCovariance(const Dataset& dataset);
 /// The dataset's section band (manifest `section_band`, relative to the sphere radius).
@@ -72,8 +84,11 @@ ScanSource scansOf(const ProfileSource& source);
 int unknownsOf(bool affine, const std::string& model, bool estimate_p);
 /// RMS of the residuals of the samples a solution used.
 double usedRms(const HandEyeSolution& s);
-/// An implausible calibration's likely causes, each checked by solving again with it undone.
+/// An implausible calibration's likely causes, each checked by solving again with it undone,
+/// from the centres at the manifest's radius: `measured` (every sample) and `obs`, the
+/// solver's input (measured[obs_sample[k]].observation).
 std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
-                                      const AlignedVector<HandEyeObservation>& obs, HandEyeOptions opt);
+                                      const AlignedVector<HandEyeObservation>& obs,
+                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt);
 
 }  // namespace spherecal::calibrate_internal
