@@ -24,6 +24,10 @@ function(spherecal_test room)
     SPHERECAL_BIN="$<TARGET_FILE:spherecal_cli>"
     SPHERECAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SPHERECAL_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(SPHERECAL_SANITIZE OR SPHERECAL_FUZZ)
+    # the instrumented executable takes PCL's templates from PCL's libraries (tools/CMakeLists.txt)
+    target_compile_definitions(test_${room} PRIVATE SPHERECAL_CLI_LOADS_PCL=1)
+  endif()
   gtest_discover_tests(test_${room} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${room})
 endfunction()
 
@@ -55,6 +59,20 @@ add_test(NAME embed_sample
     -DWORK_DIR=${PROJECT_BINARY_DIR}/embed-test
     -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sample.cmake)
 set_tests_properties(embed_sample PROPERTIES LABELS embed TIMEOUT 900)
+
+# The release executable under Valgrind's memcheck (tests/memcheck/memcheck_cli.sh): every
+# command on the sample and simulated sets, every reader on the fuzz seeds. Exit 77
+# (valgrind missing) shows as skipped. Not in the instrumented builds: ASan and memcheck do
+# not mix.
+if(NOT (SPHERECAL_SANITIZE OR SPHERECAL_FUZZ))
+  foreach(group IN ITEMS commands readers)
+    add_test(NAME memcheck_${group}
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memcheck/memcheck_cli.sh ${group} $<TARGET_FILE:spherecal_cli>
+        ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/memcheck-${group})
+    # COST: started first, so that the two long runs overlap the rest of the suite under -j2
+    set_tests_properties(memcheck_${group} PROPERTIES LABELS memcheck SKIP_RETURN_CODE 77 TIMEOUT 900 COST 1000)
+  endforeach()
+endif()
 
 # docs/batch.md's Slurm job array (scripts/slurm/batch.sbatch) on a one-node cluster on
 # localhost, started by the script; exit 77 (Slurm or munge cannot run here) shows as skipped.

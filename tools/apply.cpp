@@ -45,7 +45,7 @@ int runApply(const ApplyArgs& args) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kApplyCommand{
     "apply", "Bring a dataset's profiles into the flange (TCP) or base (user) frame with a calibration.", 40,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<ApplyArgs>();

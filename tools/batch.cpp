@@ -213,7 +213,7 @@ int runBatchCommand(const BatchArgs& args) {
   return report.failed > 0 ? kExitFailedDatasets : 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kBatchCommand{
     "batch", "Calibrate every dataset under a folder, in parallel, resumable, shardable.", 60,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<BatchArgs>();

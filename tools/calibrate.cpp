@@ -94,7 +94,7 @@ int runCalibrate(const CalibrateArgs& args) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kCalibrateCommand{
     "calibrate",
     "Solve the scanner-to-robot transform from a dataset (the main job).", 10,
     [](CLI::App& app) -> RunFn {

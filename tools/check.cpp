@@ -160,7 +160,7 @@ int runCheck(const CheckArgs& args) {
   return verdictExit(c.verdict, c.findings, args.manifest, "verdict: ");
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kCheckCommand{
     "check", "Judge a pose set before scanning: observability, coverage, predicted accuracy.", 45,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<CheckArgs>();

@@ -115,7 +115,7 @@ int runFit(const FitArgs& a) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kFitCommand{
     "fit", "Fit one profile: circle, section radius, sphere centre, outliers.", 20,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<FitArgs>();

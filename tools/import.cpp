@@ -170,7 +170,7 @@ int runImport(const ImportArgs& a) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kImportCommand{
     "import", "Turn vendor profiles and robot programs into a dataset (manifest, poses CSV, PCDs).", 15,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<ImportArgs>();

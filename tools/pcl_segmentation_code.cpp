@@ -10,7 +10,8 @@
 // embedders are unchanged: they keep linking PCL's libraries.
 //
 // SACSegmentation::initSACModel / initSAC name every model and method a plain
-// SACSegmentation can run; those are in pcl_sample_consensus_code.cpp.
+// SACSegmentation can run; those are in pcl_sample_consensus_code.cpp and
+// pcl_sample_consensus_ellipse_code.cpp.
 #include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
 

@@ -72,7 +72,7 @@ int runPlan(const PlanArgs& args) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kPlanCommand{
     "plan", "Design the calibration poses from a cell description (before the robot moves).", 44,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<PlanArgs>();

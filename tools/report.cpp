@@ -47,7 +47,7 @@ int runReport(const ReportArgs& args) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kReportCommand{
     "report", "Write a calibration report (one self-contained HTML file), or a batch index.", 35,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<ReportArgs>();

@@ -140,7 +140,7 @@ std::string joined(const std::vector<std::string>& names) {
 std::string presetList() { return joined(simPresetNames()) + ", " + joined(simCloudPresetNames()); }
 std::string cloudPresetList() { return joined(simCloudPresetNames()); }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kSimulateCommand{
     "simulate", "Simulate a dataset (robot, sphere, line scanner or depth camera) with its ground truth.", 50,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<SimulateArgs>();

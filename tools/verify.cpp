@@ -43,7 +43,7 @@ int runVerify(const VerifyArgs& args) {
   return 0;
 }
 
-const CommandRegistrar kRegistrar{
+const CommandRegistrar kVerifyCommand{
     "verify", "Residuals of an existing calibration on another dataset (all its samples).", 30,
     [](CLI::App& app) -> RunFn {
       auto args = std::make_shared<VerifyArgs>();

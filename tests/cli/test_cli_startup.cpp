@@ -37,6 +37,9 @@ std::string loaderTrace(const std::string& args) {
 }
 
 TEST(CliStartup, LoadsNeitherVtkNorPclIo) {
+#ifdef SPHERECAL_CLI_LOADS_PCL
+  GTEST_SKIP() << "the sanitizer build's executable links PCL's libraries (tools/CMakeLists.txt)";
+#endif
   const std::string fit = std::string("fit '") + SPHERECAL_SOURCE_DIR +
                           "/samples/paper-eye-to-hand/scans/000.pcd' --radius 15";
   for (const std::string& args : {std::string("--version"), fit}) {
