@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -80,6 +81,11 @@ namespace detail {
 
 pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>& weights) {
   SPHERECAL_ASSERT(index.size() == weights.size());
+  // Most fits weigh every point (least squares always): then the inliers are `index`, one
+  // copy instead of the compaction (a counting pass that vectorizes).
+  std::size_t zero = 0;
+  for (const double w : weights) zero += !(w > 0);
+  if (zero == 0) return index;
   pcl::Indices in(index.size());
   std::size_t m = 0;
   for (std::size_t k = 0; k < index.size(); ++k) {
@@ -90,7 +96,8 @@ pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>&
   return in;
 }
 
-ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const ProfileFitOptions& options) {
+ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const ProfileFitOptions& options,
+                                       pcl::Indices* own_index) {
   const std::vector<Eigen::Vector2d>& pts = points.xz;
   const double R = options.sphere_radius;
   auto done = [&](CircleFit fit) {
@@ -98,7 +105,10 @@ ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const Profil
     res.points = res.used_points = pts.size();
     res.outliers = res.points - fit.inliers;
     res.inliers = inlierIndices(points.index, fit.weights);
-    res.kept = points.index;
+    if (own_index)
+      res.kept = std::move(*own_index);  // points.index, given up by the caller: read no more
+    else
+      res.kept = points.index;
     res.fit = std::move(fit);
     return res;
   };

@@ -29,7 +29,9 @@ namespace {
 /// points.xz; every point until a stage trims) and the circle fitted to that selection.
 class BestFit {
 public:
-  BestFit(const ProfilePoints& points, const ProfileFitOptions& options);
+  /// `own_index`: null, or &points.index when the caller gives it up (run() moves it into
+  /// `kept` when every point is kept).
+  BestFit(const ProfilePoints& points, const ProfileFitOptions& options, pcl::Indices* own_index);
   ProfileFitResult run();
 
 private:
@@ -51,6 +53,7 @@ private:
   void narrow(const PointPositions& kept);
 
   const ProfilePoints& points_;
+  pcl::Indices* const own_index_;
   const ProfileFitOptions& options_;
   const CircleFitOptions o_ = detail::bestDecisionOptions();
   const double R_;
@@ -68,8 +71,9 @@ private:
   double tuning_;
 };
 
-BestFit::BestFit(const ProfilePoints& points, const ProfileFitOptions& options)
+BestFit::BestFit(const ProfilePoints& points, const ProfileFitOptions& options, pcl::Indices* own_index)
     : points_(points),
+      own_index_(own_index),
       options_(options),
       R_(options.sphere_radius),
       scale_(detail::profileSpread(points.xz)),
@@ -331,7 +335,9 @@ ProfileFitResult BestFit::run() {
   res.points = points_.xz.size();
   res.used_points = usedCount();
   res.outliers = res.points - fit_.inliers;
-  if (all_) {
+  if (all_ && own_index_) {
+    res.kept = std::move(*own_index_);  // points_.index, given up by the caller: read no more
+  } else if (all_) {
     res.kept = points_.index;
   } else {
     res.kept.resize(used_.size());
@@ -351,7 +357,16 @@ ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitO
   return detail::fitProfilePointsChecked(points, options);
 }
 
-ProfileFitResult detail::fitProfilePointsChecked(const ProfilePoints& points, const ProfileFitOptions& options) {
+ProfileFitResult fitProfilePoints(ProfilePoints&& points, const ProfileFitOptions& options) {
+  validateProfileFitOptions(options);
+  return detail::fitProfilePointsChecked(std::move(points), options);
+}
+
+namespace {
+
+/// The stages on `points`; `own_index`: null, or &points.index when the caller gives it up.
+ProfileFitResult fitCheckedPoints(const ProfilePoints& points, const ProfileFitOptions& options,
+                                  pcl::Indices* own_index) {
   SPHERECAL_ASSERT(points.xz.size() == points.index.size());
   if (points.xz.size() < 3)
     throw DegenerateData("profile fit: " + std::to_string(points.xz.size()) + " finite points, need at least 3");
@@ -361,8 +376,18 @@ ProfileFitResult detail::fitProfilePointsChecked(const ProfilePoints& points, co
   if (std::all_of(points.xz.begin(), points.xz.end(), [&first](const Eigen::Vector2d& p) { return p == first; }))
     throw DegenerateData("profile fit: all " + std::to_string(points.xz.size()) + " points coincide at (x, z) = (" +
                          messageNumber(first.x()) + ", " + messageNumber(first.y()) + ") mm: no arc");
-  if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(points, options);
-  return BestFit(points, options).run();
+  if (options.method != ProfileFitMethod::Best) return detail::fitProfileUnsegmented(points, options, own_index);
+  return BestFit(points, options, own_index).run();
+}
+
+}  // namespace
+
+ProfileFitResult detail::fitProfilePointsChecked(const ProfilePoints& points, const ProfileFitOptions& options) {
+  return fitCheckedPoints(points, options, nullptr);
+}
+
+ProfileFitResult detail::fitProfilePointsChecked(ProfilePoints&& points, const ProfileFitOptions& options) {
+  return fitCheckedPoints(points, options, &points.index);
 }
 
 }  // namespace spherecal

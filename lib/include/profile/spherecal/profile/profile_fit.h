@@ -127,11 +127,15 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
 /// (docs/methods-fit.md, "Stages"). Indices in the result are `points.index` entries.
 /// \throws as fitProfile.
 ProfileFitResult fitProfilePoints(const ProfilePoints& points, const ProfileFitOptions& options);
+/// The same on points the caller gives up (fitProfile's own extraction): the result's `kept`
+/// takes `points.index` over instead of a copy when the stages keep every point.
+ProfileFitResult fitProfilePoints(ProfilePoints&& points, const ProfileFitOptions& options);
 
 namespace detail {
 /// fitProfilePoints for options the caller has validated (validateProfileFitOptions): the
 /// per-profile path of calibrate(), which checks its options once for the whole dataset.
 ProfileFitResult fitProfilePointsChecked(const ProfilePoints& points, const ProfileFitOptions& options);
+ProfileFitResult fitProfilePointsChecked(ProfilePoints&& points, const ProfileFitOptions& options);
 }  // namespace detail
 
 }  // namespace spherecal

@@ -14,7 +14,9 @@ namespace spherecal {
 namespace detail {
 
 /// The fits of the paper's methods (no trimming, no segmentation) on all the points.
-ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const ProfileFitOptions& options);
+/// `own_index`: null, or &points.index when the caller gives it up (moved into `kept`).
+ProfileFitResult fitProfileUnsegmented(const ProfilePoints& points, const ProfileFitOptions& options,
+                                       pcl::Indices* own_index);
 /// Best's IRLS options for its decisions (tuning 4, tolerance 1e-9).
 CircleFitOptions bestDecisionOptions();
 /// Extent of the points (diagonal of their bounding box).
@@ -84,15 +86,26 @@ pcl::Indices inlierIndices(const pcl::Indices& index, const std::vector<double>&
 
 template <typename PointT>
 ProfilePoints extractProfilePoints(const pcl::PointCloud<PointT>& cloud) {
-  // Branch-free compaction of the finite points (most profiles have few NaN holes).
+  // The points up to the first non-finite one are copied in place (every point, on most
+  // profiles: no store waits for the count); from there a branch-free compaction.
   ProfilePoints points;
-  points.xz.resize(cloud.size());
-  points.index.resize(cloud.size());
-  std::size_t m = 0;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
+  const std::size_t n = cloud.size();
+  points.xz.resize(n);
+  points.index.resize(n);
+  Eigen::Vector2d* xz = points.xz.data();
+  pcl::index_t* index = points.index.data();
+  std::size_t i = 0;
+  for (; i < n; ++i) {
     const PointT& p = cloud[i];
-    points.xz[m] = Eigen::Vector2d(p.x, p.z);
-    points.index[m] = static_cast<pcl::index_t>(i);
+    if (!(std::isfinite(p.x) && std::isfinite(p.z))) break;
+    xz[i] = Eigen::Vector2d(p.x, p.z);
+    index[i] = static_cast<pcl::index_t>(i);
+  }
+  std::size_t m = i;
+  for (; i < n; ++i) {
+    const PointT& p = cloud[i];
+    xz[m] = Eigen::Vector2d(p.x, p.z);
+    index[m] = static_cast<pcl::index_t>(i);
     m += std::isfinite(p.x) && std::isfinite(p.z);
   }
   points.xz.resize(m);
