@@ -226,7 +226,7 @@ CellDescription cellFromSimConfig(const SimConfig& cfg) {
   c.T_nominal = cfg.transform;
   c.position_sigma = cfg.robot.position_sigma;
   c.rotation_sigma_deg = cfg.robot.rotation_sigma_deg;
-  // The simulator's nominal orientation (simulator.cpp, nominalRotation) and its spread.
+  // The simulator's nominal orientation (sim_poses.cpp, nominalRotation) and its spread.
   const Eigen::Isometry3d T_SC = scannerFrameToPhysical(s);
   const double spread = cfg.robot.orientation_spread_deg;
   if (cfg.setup == Setup::EyeToHand) {

@@ -44,7 +44,7 @@ struct ArcPixel {
 /// rays along the view axis, pixels outside the field of view or grazing (cos i < 0.25, as
 /// the fit's arc trimming) left out. A pixel is seen when the surface normal there faces the
 /// receiver (for one sphere: the line to the receiver is not blocked by it), the simulator's
-/// test (simulator.cpp).
+/// test (line_scanner.cpp).
 template <typename Visit>
 void forArcPixels(const CellDescription& cell, const Eigen::Vector3d& c, double r, Visit visit) {
   const FieldOfView& f = cell.scanner.fov;
