@@ -24,10 +24,12 @@ set(SPHERECAL_FUZZ_SECONDS 10 CACHE STRING "How long each fuzz target runs as a 
 # once per batch): README command 1 (scripts/build --cli) and the sanitizer/fuzz build use it;
 # the default build keeps one file per run, so a missing include still fails somewhere.
 option(SPHERECAL_UNITY "Build the library's rooms as unity builds" OFF)
-# The test executables as unity builds (8 test files per compiler run: GoogleTest, Eigen and
-# PCL headers parsed once per batch instead of once per file, which is most of a test file's
-# compile time). scripts/build turns it on for the full build, so CI and developers share it.
+# The test executables as unity builds (up to 16 test files per compiler run: GoogleTest, Eigen
+# and PCL headers parsed once per batch instead of once per file, which is most of a test
+# file's compile time; 16 against 8 took the four largest test executables from 164 to 135 s
+# of CPU, 2026-12-24). scripts/build turns it on for the full build, so CI and developers share it.
 option(SPHERECAL_UNITY_TESTS "Build the test executables as unity builds" OFF)
+set(SPHERECAL_UNITY_TESTS_BATCH 16 CACHE STRING "Test files per compiler run when SPHERECAL_UNITY_TESTS is on")
 option(SPHERECAL_PYTHON "Build the Python module (pybind11) when Python 3 and pybind11 are found" ON)
 
 if(SPHERECAL_SANITIZE)

@@ -18,7 +18,7 @@ function(spherecal_test room)
   target_link_libraries(test_${room} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock)
   target_include_directories(test_${room} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(SPHERECAL_UNITY_TESTS)
-    set_target_properties(test_${room} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+    set_target_properties(test_${room} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${SPHERECAL_UNITY_TESTS_BATCH})
   endif()
   target_compile_definitions(test_${room} PRIVATE
     SPHERECAL_BIN="$<TARGET_FILE:spherecal_cli>"

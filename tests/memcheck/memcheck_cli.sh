@@ -70,9 +70,22 @@ done
 for f in "$src"/fuzz/corpus/manifest/*; do
   run "manifest-$(basename "$f")" 0,2,5 calibrate "$f" -o "$work/m-$(basename "$f").yaml" -q
 done
+# import's seeds through the reader their name says (profiles, or robot positions), the
+# regressions through both.
 for f in "$src"/fuzz/corpus/import/*; do
-  run "profiles-$(basename "$f")" 0,2 import -o "$work/import-$(basename "$f")" --profiles-only "$f"
-  run "poses-$(basename "$f")" 0,2 import --list-poses --poses "$f"
+  b=$(basename "$f")
+  case $b in
+    poses-*|*.mod|*.ls|*.dat) kinds=poses ;;
+    columns*|opencv*) kinds=profiles ;;
+    *) kinds="profiles poses" ;;
+  esac
+  for k in $kinds; do
+    if [ "$k" = profiles ]; then
+      run "profiles-$b" 0,2 import -o "$work/import-$b" --profiles-only "$f"
+    else
+      run "poses-$b" 0,2 import --list-poses --poses "$f"
+    fi
+  done
 done
 }
 case $group in
