@@ -17,11 +17,13 @@ namespace spherecal {
 void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& manifest_path,
                        const std::string& poses_file_name) {
   const std::string where = manifest_path.string();
-  double to_file = 1.0;  // mm -> file units
+  // mm -> file units by division: 25.4 mm is written 0.0254 (the quotient correctly rounded),
+  // where * 1e-3 wrote 0.025400000000000002 and read back 25.400000000000002.
+  double per_file_unit = 1.0;
   if (dataset.units == "mm") {
-    to_file = 1.0;
+    per_file_unit = 1.0;
   } else if (dataset.units == "m") {
-    to_file = 1e-3;
+    per_file_unit = 1000.0;
   } else {
     throw InvalidInput(where + ": units: unknown unit " + quoteInput(dataset.units) + ", expected mm or m");
   }
@@ -61,7 +63,7 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   for (const DatasetSample& s : dataset.samples) {
     std::vector<double> pose = s.pose_values;
     if (pose.empty()) {
-      const Eigen::Vector3d t = s.T_BE.translation() * to_file;
+      const Eigen::Vector3d t = s.T_BE.translation() / per_file_unit;
       pose = {t.x(), t.y(), t.z()};
       for (double v : rotationToValues(dataset.convention, s.T_BE.linear())) pose.push_back(v);
     } else if (pose.size() != 3 + rot_cols.size()) {
@@ -72,13 +74,13 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
     csv << csvField(s.scan);
     for (double v : pose) csv << ',' << formatShortest(v);
     if (centres) {
-      const Eigen::Vector3d c = s.centre * to_file;
+      const Eigen::Vector3d c = s.centre / per_file_unit;
       csv << ',' << formatShortest(c.x()) << ',' << formatShortest(c.y()) << ',' << formatShortest(c.z());
     }
     if (covariance) {
       const Eigen::Matrix3d& c = s.centre_covariance;
       for (const double v : {c(0, 0), c(0, 1), c(0, 2), c(1, 1), c(1, 2), c(2, 2)})
-        csv << ',' << formatShortest(v * to_file * to_file);
+        csv << ',' << formatShortest(v / per_file_unit / per_file_unit);
     }
     csv << ',' << toString(s.role);
     if (side_column) csv << ',' << sideToString(s.side);
@@ -92,15 +94,15 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   y.text("setup", toString(dataset.setup));
   y.text("units", dataset.units);
   y.begin("sphere");
-  y.number("radius", dataset.sphere_radius * to_file);
-  if (dataset.sphere_center) y.value("center", yamlNumbers(Eigen::Vector3d(*dataset.sphere_center * to_file)));
+  y.number("radius", dataset.sphere_radius / per_file_unit);
+  if (dataset.sphere_center) y.value("center", yamlNumbers(Eigen::Vector3d(*dataset.sphere_center / per_file_unit)));
   y.end();
   if (!centres) y.text("center_side", sideToString(dataset.center_side));  // a centre's cy is its side
   if (dataset.sensor != SensorKind::Profile) y.text("sensor", toString(dataset.sensor));
   if (dataset.scanner)
     y.value("scanner", YamlFlowMap()
-                           .number("bow", dataset.scanner->bow_mm * to_file)
-                           .number("fov_x", dataset.scanner->fov_x_mm * to_file)
+                           .number("bow", dataset.scanner->bow_mm / per_file_unit)
+                           .number("fov_x", dataset.scanner->fov_x_mm / per_file_unit)
                            .str());
   if (dataset.acquired) y.text("acquired", *dataset.acquired);
   y.begin("poses");
