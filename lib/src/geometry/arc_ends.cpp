@@ -25,6 +25,24 @@ using arc_detail::keepAngleRange;
 
 namespace {
 
+/// Sorts [first, last) ascending by `.t` with std::sort's result: input already ascending is
+/// left as it is; strictly descending input is reversed (its keys are distinct, so there is
+/// exactly one ascending order, the one std::sort makes too); anything else (ties, NaN, a
+/// mixed order) goes to std::sort. Profiles come ordered along the line, so their inliers'
+/// angles run one way or the other: the reversal replaces an n log n sort by n steps (measured,
+/// callgrind, `batch` of 20 x 30 paper profiles: the two end tests' sorts were 40 M of the
+/// fit's 943 M instructions).
+template <typename It>
+void sortByAngle(It first, It last, bool ascending) {
+  if (ascending || first == last) return;
+  bool descending = true;
+  for (It k = first; descending && k + 1 != last; ++k) descending = k->t > (k + 1)->t;
+  if (descending)
+    std::reverse(first, last);
+  else
+    std::sort(first, last, [](const auto& a, const auto& b) { return a.t < b.t; });
+}
+
 /// trimEndRamp's view of an inlier: angle, residual and d(residual)/d(x_c, z_c, r).
 struct RampItem {
   double t, d;
@@ -98,9 +116,7 @@ PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const C
     }
     return all;
   }
-  if (!sorted)  // profiles usually come ordered along the line
-    std::sort(items.begin(), items.begin() + n,
-              [](const AngleResidual& a, const AngleResidual& b) { return a.t < b.t; });
+  sortByAngle(items.begin(), items.begin() + n, sorted);  // profiles usually come ordered along the line
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
   double corr = 1.0;  // white-noise thresholds when !correlated
   if (correlated) {
@@ -176,23 +192,28 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
   static thread_local std::vector<RampItem> items;
   items.clear();
   items.reserve(pts.size());
+  // Each point's angle as computed here (NaN: not computed), for the cut at the end: the same
+  // call on the same point, so the same value, and no second atan2 per inlier.
+  static thread_local std::vector<double> angle_of;
+  angle_of.resize(pts.size());
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < pts.size(); ++i) {
+    angle_of[i] = std::numeric_limits<double>::quiet_NaN();
     if (fit.weights[i] == 0) continue;
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double rho = std::sqrt(dx * dx + dz * dz);
     if (!(rho > 0)) continue;
     RampItem q{angle(pts[i]), rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
+    angle_of[i] = q.t;
     A.noalias() += q.J * q.J.transpose();
     b += q.d * q.J;
     items.push_back(q);
   }
   const std::size_t n = items.size();
   if (n < 60) return {};  // as trimDriftingEnds: < 20 inliers per third of the arc
-  if (!std::is_sorted(items.begin(), items.end(),
-                      [](const RampItem& x, const RampItem& y) { return x.t < y.t; }))
-    std::sort(items.begin(), items.end(), [](const RampItem& x, const RampItem& y) { return x.t < y.t; });
+  sortByAngle(items.begin(), items.end(),
+              std::is_sorted(items.begin(), items.end(), [](const RampItem& x, const RampItem& y) { return x.t < y.t; }));
   double corr;  // correlated residuals: the standard error widened (correlationFactor)
   {
     static thread_local std::vector<double> dv;
@@ -217,8 +238,11 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
   // Keep the points (inliers and outliers) inside the retained angular range.
   PointPositions kept;
   kept.reserve(pts.size());
-  for (std::size_t i = 0; i < pts.size(); ++i)
-    if (const double t = angle(pts[i]); t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    double t = angle_of[i];
+    if (std::isnan(t)) t = angle(pts[i]);
+    if (t >= tlo && t <= thi) kept.push_back(static_cast<std::int32_t>(i));
+  }
   return kept;
 }
 
