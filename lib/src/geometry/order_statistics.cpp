@@ -61,7 +61,7 @@ SPHERECAL_CLONES float largestBelow(const float* v, std::size_t n, float hi,
 
 /// The v_i in [a, b), in order, into out (room for n + 16 values); returns their number.
 /// Branch-free; with AVX-512 sixteen at a time (compress in a register, then one store:
-/// the memory form of the compress is microcoded on some cores).
+/// the memory form of the compress is microcoded on some cores), with AVX2 eight.
 std::size_t compactRangeScalar(const float* v, std::size_t n, float a, float b, float* out) {
   std::size_t m = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -84,11 +84,44 @@ __attribute__((target("avx512f"))) std::size_t compactRange512(const float* v, s
   }
   return m + compactRangeScalar(v + i, n - i, a, b, out + m);
 }
+/// With AVX2 eight at a time: the lanes' mask picks a permutation that moves the selected
+/// lanes, in order, to the front (kCompress8), then one store. The same values in the same
+/// order as the scalar loop (the median needs only the values). Measured (callgrind, which
+/// has no AVX-512, 2026-12-24: `batch` of 20 x 30 paper profiles): medianOfAbs 106 M -> 46 M.
+struct Compress8 {
+  alignas(32) std::uint32_t lane[256][8];
+};
+constexpr Compress8 makeCompress8() {
+  Compress8 t{};
+  for (unsigned m = 0; m < 256; ++m) {
+    unsigned k = 0;
+    for (unsigned j = 0; j < 8; ++j)
+      if (m & (1u << j)) t.lane[m][k++] = j;
+    for (; k < 8; ++k) t.lane[m][k] = 0;
+  }
+  return t;
+}
+constexpr Compress8 kCompress8 = makeCompress8();
+__attribute__((target("avx2,popcnt"))) std::size_t compactRange256(const float* v, std::size_t n, float a,
+                                                                   float b, float* out) {
+  const __m256 va = _mm256_set1_ps(a), vb = _mm256_set1_ps(b);
+  std::size_t m = 0, i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256 x = _mm256_loadu_ps(v + i);
+    const int k = _mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(x, va, _CMP_GE_OQ), _mm256_cmp_ps(x, vb, _CMP_LT_OQ)));
+    const __m256i perm = _mm256_load_si256(reinterpret_cast<const __m256i*>(kCompress8.lane[k]));
+    _mm256_storeu_ps(out + m, _mm256_permutevar8x32_ps(x, perm));
+    m += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
+  }
+  return m + compactRangeScalar(v + i, n - i, a, b, out + m);
+}
 #endif
 std::size_t compactRange(const float* v, std::size_t n, float a, float b, float* out) {
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(SPHERECAL_NO_CLONES)
   static const bool avx512 = __builtin_cpu_supports("avx512f");
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
   if (avx512) return compactRange512(v, n, a, b, out);
+  if (avx2) return compactRange256(v, n, a, b, out);
 #endif
   return compactRangeScalar(v, n, a, b, out);
 }
