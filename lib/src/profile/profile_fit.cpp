@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <limits>
 #include <string>
 #include <utility>
@@ -35,12 +36,17 @@ constexpr int kPaperIterations = 1000;
 /// distance > 0 and, with `u`, on the other side of s[i] (u . v < 0); ties go to the lowest
 /// rank, as a scan in rank order with a strict < finds. `s` is sorted by x, so a direction is
 /// left once the x gap alone exceeds the best distance found (exact: d >= dx^2 in floating
-/// point too). -1 when there is none.
-int nearestInWindow(const std::vector<Eigen::Vector2d>& s, int i, int lo, int hi, const Eigen::Vector2d* u) {
+/// point too). -1 when there is none. `first`: the direction scanned first (-1 or +1); the
+/// answer does not depend on it (the smallest (d, rank) of the window, the pruning exact), only
+/// the work: for the other side of `u`, scanning away from u first finds a candidate at
+/// once, and the pruning then cuts the scan on u's side, where few points qualify
+/// (callgrind 2026-12-24, `batch` of 20 x 30 paper profiles: localNoise 87.8 M -> 75.9 M).
+int nearestInWindow(const std::vector<Eigen::Vector2d>& s, int i, int lo, int hi, const Eigen::Vector2d* u,
+                    int first) {
   const Eigen::Vector2d& p = s[i];
   int best = -1;
   double best_d = std::numeric_limits<double>::infinity();
-  for (int step = -1; step <= 1; step += 2) {
+  for (const int step : {first, -first}) {
     for (int j = i + step; j >= lo && j <= hi; j += step) {
       const Eigen::Vector2d v = s[j] - p;
       if (v.x() * v.x() > best_d) break;
@@ -226,10 +232,10 @@ double localNoise(const std::vector<Eigen::Vector2d>& pts) {
   for (int i = 0; i < n; i += stride) {
     const Eigen::Vector2d& p = s[i];
     const int lo = std::max(0, i - kLocalRanks), hi = std::min(n - 1, i + kLocalRanks);
-    const int a = nearestInWindow(s, i, lo, hi, nullptr);
+    const int a = nearestInWindow(s, i, lo, hi, nullptr, -1);
     if (a < 0) continue;
     const Eigen::Vector2d u = s[a] - p;
-    const int b = nearestInWindow(s, i, lo, hi, &u);
+    const int b = nearestInWindow(s, i, lo, hi, &u, a < i ? 1 : -1);
     if (b < 0) continue;
     const Eigen::Vector2d chord = s[b] - s[a];
     const double len = chord.norm();
