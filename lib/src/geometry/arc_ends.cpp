@@ -55,12 +55,11 @@ struct RampItem {
 struct RampScan {
   double best_z = 0, best_l = 0, last_l = 0;
 };
-RampScan scanRampEnd(const std::vector<RampItem>& items, bool upper, const Eigen::LDLT<Eigen::Matrix3d>& A_ldlt,
+RampScan scanRampEnd(const RampItem* items, std::size_t n, bool upper, const Eigen::LDLT<Eigen::Matrix3d>& A_ldlt,
                      const Eigen::Vector3d& Aib, double scale) {
   RampScan out;
-  const std::size_t n = items.size();
-  const double span = items.back().t - items.front().t;
-  const double t_end = upper ? items.back().t : items.front().t;
+  const double span = items[n - 1].t - items[0].t;
+  const double t_end = upper ? items[n - 1].t : items[0].t;
   double S[5] = {0, 0, 0, 0, 0}, D[3] = {0, 0, 0};
   Eigen::Vector3d C[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   for (std::size_t j = 0; j < n; ++j) {
@@ -189,31 +188,41 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
     const double dx = p.x() - c.x, dz = p.y() - c.z;
     return std::atan2(ux * dz - uz * dx, dx * ux + dz * uz);
   };
-  static thread_local std::vector<RampItem> items;
-  items.clear();
-  items.reserve(pts.size());
+  static thread_local std::vector<RampItem> item_store;  // grows only: no allocation per call once warm
+  static thread_local std::vector<double> angle_store;
+  if (item_store.size() < pts.size()) item_store.resize(pts.size()), angle_store.resize(pts.size());
+  RampItem* const items = item_store.data();
   // Each point's angle as computed here (NaN: not computed), for the cut at the end: the same
   // call on the same point, so the same value, and no second atan2 per inlier.
-  static thread_local std::vector<double> angle_of;
-  angle_of.resize(pts.size());
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  double* const angle_of = angle_store.data();
+  std::size_t n = 0;
+  bool ascending = true;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     angle_of[i] = std::numeric_limits<double>::quiet_NaN();
     if (fit.weights[i] == 0) continue;
     const double dx = pts[i].x() - c.x, dz = pts[i].y() - c.z;
     const double rho = std::sqrt(dx * dx + dz * dz);
     if (!(rho > 0)) continue;
-    RampItem q{angle(pts[i]), rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
-    angle_of[i] = q.t;
-    A.noalias() += q.J * q.J.transpose();
-    b += q.d * q.J;
-    items.push_back(q);
+    const double t = angle(pts[i]);
+    ascending &= n == 0 || !(t < items[n - 1].t);  // std::is_sorted's test
+    items[n++] = RampItem{t, rho - c.r, Eigen::Vector3d(-dx / rho, -dz / rho, -1.0)};
+    angle_of[i] = t;
   }
-  const std::size_t n = items.size();
   if (n < 60) return {};  // as trimDriftingEnds: < 20 inliers per third of the arc
-  sortByAngle(items.begin(), items.end(),
-              std::is_sorted(items.begin(), items.end(), [](const RampItem& x, const RampItem& y) { return x.t < y.t; }));
+  // The normal equations A = sum J J^T and b = sum d J of the inliers in input order, as
+  // scalars and in a loop of their own (the atan2 call above would spill them per point): the
+  // same products summed in the same order as Eigen's A += J J^T, b += d J (A symmetric:
+  // J_k J_l = J_l J_k; J_2 = -1 exactly).
+  double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double j0 = items[k].J.x(), j1 = items[k].J.y(), d = items[k].d;
+    a00 += j0 * j0, a01 += j0 * j1, a02 += j0 * -1.0, a11 += j1 * j1, a12 += j1 * -1.0, a22 += -1.0 * -1.0;
+    b0 += d * j0, b1 += d * j1, b2 += d * -1.0;
+  }
+  sortByAngle(items, items + n, ascending);
+  Eigen::Matrix3d A;
+  A << a00, a01, a02, a01, a11, a12, a02, a12, a22;
+  const Eigen::Vector3d b(b0, b1, b2);
   double corr;  // correlated residuals: the standard error widened (correlationFactor)
   {
     static thread_local std::vector<double> dv;
@@ -225,16 +234,16 @@ PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const Circle
   if (A_ldlt.info() != Eigen::Success) return {};
   const Eigen::Vector3d Aib = A_ldlt.solve(b);
   // [0]: the end at larger angle, [1]: the other.
-  const RampScan ends[2] = {scanRampEnd(items, true, A_ldlt, Aib, corr * fit.sigma),
-                            scanRampEnd(items, false, A_ldlt, Aib, corr * fit.sigma)};
+  const RampScan ends[2] = {scanRampEnd(items, n, true, A_ldlt, Aib, corr * fit.sigma),
+                            scanRampEnd(items, n, false, A_ldlt, Aib, corr * fit.sigma)};
   const double best_z[2] = {ends[0].best_z, ends[1].best_z}, best_l[2] = {ends[0].best_l, ends[1].best_l};
   const double last_l[2] = {ends[0].last_l, ends[1].last_l};
   const int e = std::abs(best_z[0]) >= std::abs(best_z[1]) ? 0 : 1;
   if (!(std::abs(best_z[e]) > kRampZ)) return {};
   if (best_l[e] >= last_l[e] && std::abs(best_z[1 - e]) > kRampZ) return {};
   const double cut = kRampTrimFraction * best_l[e];
-  const double tlo = items.front().t + (e == 1 ? cut : 0);
-  const double thi = items.back().t - (e == 0 ? cut : 0);
+  const double tlo = items[0].t + (e == 1 ? cut : 0);
+  const double thi = items[n - 1].t - (e == 0 ? cut : 0);
   // Keep the points (inliers and outliers) inside the retained angular range.
   PointPositions kept;
   kept.reserve(pts.size());
