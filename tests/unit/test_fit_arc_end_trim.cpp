@@ -12,6 +12,7 @@
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_end_trim.h"
+#include "spherecal/geometry/arc_ends.h"
 #include "support/error_of.h"
 #include "support/arc_synth.h"
 
@@ -96,6 +97,33 @@ TEST(ArcEndTrim, CleanArcKeepsEveryPointAndDoesNotFire) {
     EXPECT_FALSE(trim.getFired());
     EXPECT_EQ(kept, all);
   }
+}
+
+// driftsAtEnds is trimDriftingEnds' decision without the positions: the same answer on clean,
+// ramped, clipped, shuffled and short arcs (short ones: the "too few inliers" branch at
+// margin < 1), at both margins fitProfile uses and without the correlation widening.
+TEST(ArcEndTrim, DriftsAtEndsIsTrimDriftingEndsNotEmpty) {
+  int fired = 0, calm = 0;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    SCOPED_TRACE(seed);
+    ArcSpec s;
+    s.n = seed % 4 == 0 ? 70 : 400;
+    s.ramp_deg = seed % 3 == 0 ? 0 : 25;
+    s.ramp_amplitude = seed % 2 == 0 ? 0.08 : 0.03;
+    s.clip_deg = seed % 5 == 0 ? 10 : 0;
+    s.shuffle = seed % 6 == 0;
+    std::mt19937 rng(seed);
+    const Arc arc = makeArc(s, rng);
+    const CircleFit fit = fitCircle(arc.points, decisionOptions());
+    for (const double margin : {0.5, 0.8, 1.0})
+      for (const bool correlated : {true, false}) {
+        const bool drifts = driftsAtEnds(arc.points, fit, margin, correlated);
+        EXPECT_EQ(drifts, !trimDriftingEnds(arc.points, fit, margin, correlated).empty());
+        (drifts ? fired : calm) += 1;
+      }
+  }
+  EXPECT_GT(fired, 0);  // both answers occur
+  EXPECT_GT(calm, 0);
 }
 
 TEST(ArcEndTrim, BadConfigurationAndInputAreRefused) {

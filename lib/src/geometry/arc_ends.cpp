@@ -88,32 +88,27 @@ RampScan scanRampEnd(const RampItem* items, std::size_t n, bool upper, const Eig
   return out;
 }
 
-}  // namespace
+/// trimDriftingEnds' decision: nothing dropped, every point kept (a test at margin < 1 with
+/// too few inliers: "may drift"), or the points at angles [tlo, thi] about (ux, uz) kept.
+struct DriftCut {
+  enum Kind { kNone, kAll, kRange } kind = kNone;
+  double ux = 0, uz = 0, tlo = 0, thi = 0;
+};
 
-/// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
-/// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
-/// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
-/// region) are dropped. Returns the positions (into `pts`) of the kept points, or empty when nothing was dropped.
-/// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
-/// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
-/// a fit at a coarser tolerance is clearly free of drift.
-PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
-                              double margin, bool correlated) {
-  const Circle& c = fit.circle;
-  double ux = 0, uz = 0;  // the arc's middle direction
-  if (!arcDirection(pts, fit, ux, uz)) return {};
+/// trimDriftingEnds (below) up to gathering the kept points.
+DriftCut driftCut(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit, double margin, bool correlated) {
+  DriftCut cut;
+  double& ux = cut.ux;  // the arc's middle direction
+  double& uz = cut.uz;
+  if (!arcDirection(pts, fit, ux, uz)) return cut;
   static thread_local std::vector<AngleResidual> items;  // no allocation per call once warm
   if (items.size() < pts.size()) items.resize(pts.size());
   bool sorted = true;
   const std::size_t n = angleResiduals(pts, fit, ux, uz, items.data(), sorted);
-  if (!(fit.sigma > 0)) return {};
+  if (!(fit.sigma > 0)) return cut;
   if (double(n) < 60.0 / margin) {
-    PointPositions all;
-    if (margin < 1) {
-      all.resize(pts.size());
-      for (std::size_t k = 0; k < pts.size(); ++k) all[k] = static_cast<std::int32_t>(k);
-    }
-    return all;
+    if (margin < 1) cut.kind = DriftCut::kAll;
+    return cut;
   }
   sortByAngle(items.begin(), items.begin() + n, sorted);  // profiles usually come ordered along the line
   const std::size_t seg = std::max<std::size_t>(10, n / 40);
@@ -138,9 +133,38 @@ PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const C
     if (significant(0, j)) lo = j;
   for (std::size_t j = seg; j <= n / 3; j += seg)
     if (significant(n - j, n)) hi = n - j;
-  if (lo == 0 && hi == n) return {};
+  if (lo == 0 && hi == n) return cut;
   // Keep the points (inliers and outliers) inside the retained angular range.
-  return keepAngleRange(pts, c, ux, uz, items[lo].t, items[hi - 1].t);
+  cut.kind = DriftCut::kRange;
+  cut.tlo = items[lo].t;
+  cut.thi = items[hi - 1].t;
+  return cut;
+}
+
+}  // namespace
+
+/// Trims arc ends whose residuals drift one-sidedly (the smooth ramps of real profiles):
+/// the inliers, ordered by angle, are cut into segments; from each end, segments whose mean
+/// residual is significant (> 3.5 standard errors and > sigma/6 over the widest such outer
+/// region) are dropped. Returns the positions (into `pts`) of the kept points, or empty when nothing was dropped.
+/// `margin` <= 1 scales both significance thresholds (and the 60-inlier minimum up): with
+/// margin < 1 a non-empty result means "a drift is or may be there", used to decide whether
+/// a fit at a coarser tolerance is clearly free of drift.
+PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
+                              double margin, bool correlated) {
+  const DriftCut cut = driftCut(pts, fit, margin, correlated);
+  if (cut.kind == DriftCut::kNone) return {};
+  if (cut.kind == DriftCut::kRange) return keepAngleRange(pts, fit.circle, cut.ux, cut.uz, cut.tlo, cut.thi);
+  PointPositions all(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k) all[k] = static_cast<std::int32_t>(k);
+  return all;
+}
+
+/// trimDriftingEnds' result is not empty: kAll keeps every point (pts is not empty: it gave an
+/// arc direction), kRange at least the inliers at items[lo] and items[hi - 1] (keepAngleRange
+/// computes their angles bit for bit as angleResiduals did, and lo < hi).
+bool driftsAtEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit, double margin, bool correlated) {
+  return driftCut(pts, fit, margin, correlated).kind != DriftCut::kNone;
 }
 
 /// One-sided end ramps (real profiles drift smoothly away from the circle over the last

@@ -284,12 +284,12 @@ bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOpt
 }
 
 bool coarseFitDrifts(const std::vector<Eigen::Vector2d>& pts, const CircleFit& quick) {
-  // ArcEndTrim's drift test (the same function, so the same decision bit for bit: test
+  // ArcEndTrim's drift test (the same decision bit for bit, trimDriftingEnds' core: test
   // EmbedderPipeline.HandComposedFiltersGiveFitProfilesCircle composes the filter) on the
   // points held already: through the filter they were gathered from the cloud again and the
   // fit copied, ~30 instructions per point on the path most profiles take, for a decision
   // that keeps every point (bench/README.md, bench_fit A/B).
-  return !trimDriftingEnds(pts, quick, kCoarseMargin, true).empty();
+  return driftsAtEnds(pts, quick, kCoarseMargin, true);
 }
 
 CircleFit refitFrom(const std::vector<Eigen::Vector2d>& points, const Circle& from, const CircleFitOptions& o) {

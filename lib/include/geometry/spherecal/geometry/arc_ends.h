@@ -24,6 +24,12 @@ using PointPositions = std::vector<std::int32_t>;
 PointPositions trimDriftingEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
                                 double margin = 1.0, bool correlated = true);
 
+/// Whether trimDriftingEnds(pts, fit, margin, correlated) would return a non-empty result,
+/// without gathering the kept positions: the same decision, bit for bit (fitProfile's test of
+/// its coarse fit needs only that).
+bool driftsAtEnds(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit, double margin = 1.0,
+                  bool correlated = true);
+
 /// One-sided end ramps by a matched filter on the inliers of `fit`; trims one end per call.
 /// The positions of the kept points (ascending), or empty when no ramp is significant.
 PointPositions trimEndRamp(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit);
