@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <initializer_list>
 #include <limits>
 #include <string>
 #include <utility>
@@ -36,23 +35,40 @@ constexpr int kPaperIterations = 1000;
 /// distance > 0 and, with `u`, on the other side of s[i] (u . v < 0); ties go to the lowest
 /// rank, as a scan in rank order with a strict < finds. `s` is sorted by x, so a direction is
 /// left once the x gap alone exceeds the best distance found (exact: d >= dx^2 in floating
-/// point too). -1 when there is none. `first`: the direction scanned first (-1 or +1); the
+/// point too). -1 when there is none. `up_first`: the higher ranks are scanned first; the
 /// answer does not depend on it (the smallest (d, rank) of the window, the pruning exact), only
 /// the work: for the other side of `u`, scanning away from u first finds a candidate at
 /// once, and the pruning then cuts the scan on u's side, where few points qualify
-/// (callgrind 2026-12-24, `batch` of 20 x 30 paper profiles: localNoise 87.8 M -> 75.9 M).
-int nearestInWindow(const std::vector<Eigen::Vector2d>& s, int i, int lo, int hi, const Eigen::Vector2d* u,
-                    int first) {
-  const Eigen::Vector2d& p = s[i];
+/// (callgrind 2026-12-24, `batch` of 20 x 30 paper profiles: localNoise 87.8 M -> 75.9 M; the
+/// search templated on u and unrolled into its two directions: -> 62.8 M).
+/// WithU: the search on the other side of `u` (else u is not read).
+template <bool WithU>
+int nearestInWindow(const std::vector<Eigen::Vector2d>& s, int i, int lo, int hi, const Eigen::Vector2d& u,
+                    bool up_first) {
+  const Eigen::Vector2d p = s[i];
   int best = -1;
   double best_d = std::numeric_limits<double>::infinity();
-  for (const int step : {first, -first}) {
-    for (int j = i + step; j >= lo && j <= hi; j += step) {
-      const Eigen::Vector2d v = s[j] - p;
-      if (v.x() * v.x() > best_d) break;
-      const double d = v.squaredNorm();
-      if (d > 0 && (!u || u->dot(v) < 0) && (d < best_d || (d == best_d && j < best))) best_d = d, best = j;
+  auto consider = [&](int j) {  // false: the x gap alone exceeds best_d, leave this direction
+    const Eigen::Vector2d v = s[j] - p;
+    if (v.x() * v.x() > best_d) return false;
+    const double d = v.squaredNorm();
+    if (d > 0 && (!WithU || u.dot(v) < 0) && (d < best_d || (d == best_d && j < best))) best_d = d, best = j;
+    return true;
+  };
+  auto up = [&] {
+    for (int j = i + 1; j <= hi && consider(j); ++j) {
     }
+  };
+  auto down = [&] {
+    for (int j = i - 1; j >= lo && consider(j); --j) {
+    }
+  };
+  if (up_first) {
+    up();
+    down();
+  } else {
+    down();
+    up();
   }
   return best;
 }
@@ -232,10 +248,10 @@ double localNoise(const std::vector<Eigen::Vector2d>& pts) {
   for (int i = 0; i < n; i += stride) {
     const Eigen::Vector2d& p = s[i];
     const int lo = std::max(0, i - kLocalRanks), hi = std::min(n - 1, i + kLocalRanks);
-    const int a = nearestInWindow(s, i, lo, hi, nullptr, -1);
+    const int a = nearestInWindow<false>(s, i, lo, hi, p, false);
     if (a < 0) continue;
     const Eigen::Vector2d u = s[a] - p;
-    const int b = nearestInWindow(s, i, lo, hi, &u, a < i ? 1 : -1);
+    const int b = nearestInWindow<true>(s, i, lo, hi, u, a < i);
     if (b < 0) continue;
     const Eigen::Vector2d chord = s[b] - s[a];
     const double len = chord.norm();
