@@ -150,20 +150,27 @@ DriftCut driftCut(const std::vector<Eigen::Vector2d>& pts, const CircleFit& fit,
     for (std::size_t k = 0; k < n; ++k) dv[k] = items[k].d;
     corr = correlationFactor(dv.data(), n);
   }
-  auto significant = [&](std::size_t begin, std::size_t end) {
-    double m = 0;
-    for (std::size_t k = begin; k < end; ++k) m += items[k].d;
-    m /= static_cast<double>(end - begin);
-    return std::abs(m) > margin * 3.5 * corr * fit.sigma / std::sqrt(double(end - begin)) &&
+  // Whether the residuals summing to `sum` over `count` points have a significant mean.
+  auto significant = [&](double sum, std::size_t count) {
+    const double m = sum / static_cast<double>(count);
+    return std::abs(m) > margin * 3.5 * corr * fit.sigma / std::sqrt(double(count)) &&
            std::abs(m) > margin * 0.15 * fit.sigma;
   };
   // The widest outer region (up to a third of the arc) whose mean residual is significant:
-  // a ramp's gentle start is invisible per segment but not over the whole region.
-  std::size_t lo = 0, hi = n;
-  for (std::size_t j = seg; j <= n / 3; j += seg)
-    if (significant(0, j)) lo = j;
-  for (std::size_t j = seg; j <= n / 3; j += seg)
-    if (significant(n - j, n)) hi = n - j;
+  // a ramp's gentle start is invisible per segment but not over the whole region. Each sum
+  // runs from the region's first point up; the lower regions share their start, so one
+  // running sum serves them all (the same additions in the same order).
+  std::size_t lo = 0, hi = n, summed = 0;
+  double low_sum = 0;
+  for (std::size_t j = seg; j <= n / 3; j += seg) {
+    for (; summed < j; ++summed) low_sum += items[summed].d;
+    if (significant(low_sum, j)) lo = j;
+  }
+  for (std::size_t j = seg; j <= n / 3; j += seg) {
+    double sum = 0;
+    for (std::size_t k = n - j; k < n; ++k) sum += items[k].d;
+    if (significant(sum, j)) hi = n - j;
+  }
   if (lo == 0 && hi == n) return cut;
   // Keep the points (inliers and outliers) inside the retained angular range.
   cut.kind = DriftCut::kRange;
