@@ -41,12 +41,12 @@ Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpti
 
 HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                             HandEyeMethod method, bool predict_only, const std::vector<Side>* sides,
-                            const Eigen::Vector3d* closed_form_p) {
+                            const Eigen::Vector3d* closed_form_p, const Problem* problem) {
   HandEyeSolution sol;
   if (method == HandEyeMethod::Best)
     solveBest(obs, opt, sol, predict_only);
   else
-    solvePaper(obs, opt, method, sol, sides, closed_form_p, predict_only);
+    solvePaper(obs, opt, method, sol, sides, closed_form_p, predict_only, problem);
   return sol;
 }
 

@@ -8,7 +8,8 @@
 namespace spherecal::detail {
 
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
-               HandEyeSolution& sol, bool predict_only, std::optional<Eigen::Vector3d>* closed_form_p) {
+               HandEyeSolution& sol, bool predict_only, std::optional<Eigen::Vector3d>* closed_form_p,
+               Problem* problem) {
   const bool estimate_p = !opt.sphere_center.has_value();
   SideChoice sc = rigidStart(obs, opt);
   if (closed_form_p) {
@@ -30,6 +31,7 @@ void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOption
   sol.iterations = f.iterations;
   sol.robust_scale = f.scale;
   reportGate(pb, f, opt.outlier_gate * f.scale, predict_only, "", sol);
+  if (problem) *problem = pb;
   if (predict_only) return;
   // Covariance and observability at the solution (plain least squares on the inliers).
   Mat9 H;

@@ -22,22 +22,35 @@ double lossWeight(Loss loss, double s2, double k2) {
   return loss == Loss::Squared ? 1.0 : 1.0 / (1.0 + s2 / k2);
 }
 
-/// H += w J^T J for a 3-row J, one triangle mirrored. The same arithmetic, bit for bit, as
-/// Eigen's `H.noalias() += w * J.transpose() * J` (its GEMM kernel at depth 3: each entry
-/// summed over the 3 rows in order from zero, then scaled by w and added), at a tenth of the
-/// cost: the kernel's packing dominated the leave-one-out (bench/README.md, 2026-12-23).
+/// H += w J^T J for a 3-row J, the upper triangle only (mirrorUpper completes it). The same
+/// arithmetic, bit for bit, as Eigen's `H.noalias() += w * J.transpose() * J` (its GEMM kernel
+/// at depth 3: each entry summed over the 3 rows in order from zero, then scaled by w and
+/// added), at a tenth of the cost: the kernel's packing dominated the leave-one-out
+/// (bench/README.md, 2026-12-23). The lower triangle is only ever a copy of the upper, so
+/// mirroring once after the last sample gives the bits mirroring after each one did.
 template <class JacT, class MatT>
 void addWeightedGram(const JacT& J, double w, MatT& H) {
   const Eigen::Index k = J.cols();
-  for (Eigen::Index j = 0; j < k; ++j)
+  const double* Jd = J.data();  // column-major, 3 rows
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const double* cj = Jd + 3 * j;
+    const double a0 = cj[0], a1 = cj[1], a2 = cj[2];
+    double* Hj = &H(0, j);
     for (Eigen::Index i = 0; i <= j; ++i) {
+      const double* ci = Jd + 3 * i;
       double acc = 0.0;
-      acc += J(0, i) * J(0, j);
-      acc += J(1, i) * J(1, j);
-      acc += J(2, i) * J(2, j);
-      H(i, j) += w * acc;
-      if (i != j) H(j, i) = H(i, j);
+      acc += ci[0] * a0;
+      acc += ci[1] * a1;
+      acc += ci[2] * a2;
+      Hj[i] += w * acc;
     }
+  }
+}
+
+template <class MatT>
+void mirrorUpper(MatT& H) {
+  for (Eigen::Index j = 0; j < H.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i) H(j, i) = H(i, j);
 }
 
 /// d_i(R_eff) = sqrt(R_eff^2 - r_i^2) (0 below the section radius).
@@ -77,15 +90,14 @@ Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, Ja
   return residualAndJacobian(pb, i, x, x.R.transpose(), J);
 }
 
-template <class MatT, class VecT>
+/// `J`: the caller's buffer for each sample's Jacobian (the dynamic one keeps its storage).
+template <class MatT, class VecT, class JacT>
 double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
-                           double k2, MatT* H, VecT* g) {
-  using JacT = std::conditional_t<MatT::ColsAtCompileTime == 9, Jac9, Eigen::MatrixXd>;
+                           double k2, MatT* H, VecT* g, JacT& J) {
   const Eigen::Index k = pb.extra == Extra::None ? 9 : pb.unknowns();
   if (H) H->setZero(k, k);
   if (g) g->setZero(k);
   double cost = 0;
-  JacT J;
   for (int i = 0; i < pb.n; ++i) {
     if (!mask[static_cast<std::size_t>(i)]) continue;
     const Eigen::Vector3d r = residualAndJacobian(pb, i, x, H ? &J : nullptr);
@@ -96,12 +108,35 @@ double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, con
     addWeightedGram(J, w, *H);
     g->noalias() += w * J.transpose() * r;
   }
+  if (H) mirrorUpper(*H);
   return cost;
 }
 
+template <class MatT>
+using JacOf = std::conditional_t<MatT::ColsAtCompileTime == 9, Jac9, Eigen::MatrixXd>;
+
+template <class MatT, class VecT>
+double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
+                           double k2, MatT* H, VecT* g) {
+  JacOf<MatT> J;
+  return normalEquationsImpl(pb, mask, x, loss, k2, H, g, J);
+}
+
+/// The normal equations at x: what refineImpl carries from one iteration to the next.
+template <class MatT, class VecT>
+struct LmPoint {
+  double cost = 0;
+  MatT H;
+  VecT g;
+};
+
+/// `start` (optional): the normal equations at x0 under this mask, loss and k, from an earlier
+/// refine that ended at x0 (`end`): used instead of evaluating them again, the same bits.
+/// `end` (optional): set to the normal equations at the result.
 template <class MatT, class VecT>
 Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
-                 int max_iterations, int* iterations) {
+                 int max_iterations, int* iterations, const LmPoint<MatT, VecT>* start = nullptr,
+                 LmPoint<MatT, VecT>* end = nullptr) {
   const double k2 = k * k;
   const bool pin_p = !pb.estimate_p && pb.pColumns();  // the rigid 9 x 9 with p given
   // Stopping rules. The rigid model also stops on a step at rounding level and never on the
@@ -109,30 +144,41 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
   // rules for the extensions moves their results by ~1e-11 mm (docs/methods-solve.md).
   const bool rigid_rules = pb.extra == Extra::None;
   Rigid x = x0;
-  MatT H;
-  VecT g;
-  double cost = normalEquationsImpl(pb, mask, x, loss, k2, &H, &g);
+  // Every buffer lives across the iterations (the dynamic ones keep their storage): the
+  // same evaluations into the same sizes.
+  JacOf<MatT> J;
+  LmPoint<MatT, VecT> at, next;
+  MatT Hd;
+  VecT rhs, d, Hdd;
+  Eigen::LDLT<MatT> ldlt(pb.extra == Extra::None ? 9 : pb.unknowns());
+  if (start)
+    at = *start;
+  else
+    at.cost = normalEquationsImpl(pb, mask, x, loss, k2, &at.H, &at.g, J);
+  const MatT& H = at.H;
+  const VecT& g = at.g;
   double lambda = 1e-6;
   for (int it = 0; it < max_iterations; ++it) {
     if (iterations) ++*iterations;
-    MatT Hd = H;
+    Hd = H;
     Hd.diagonal() += lambda * H.diagonal().cwiseMax(1e-300);
-    VecT rhs = -g;
+    rhs = -g;
     if (pin_p) {
       Hd.template block<3, 6>(6, 0).setZero();
       Hd.template block<6, 3>(0, 6).setZero();
       Hd.template block<3, 3>(6, 6).setIdentity();
       rhs.template segment<3>(6).setZero();
     }
-    const VecT d = Hd.ldlt().solve(rhs);
+    ldlt.compute(Hd);
+    d = ldlt.solve(rhs);
     if (!d.allFinite()) break;
     // Predicted decrease of the (IRLS-)quadratic model below 1e-12 of the cost: converged.
-    const double predicted = -g.dot(d) - 0.5 * d.dot(H * d);
-    if (predicted <= 1e-12 * cost) break;
+    Hdd.noalias() = H * d;
+    const double predicted = -g.dot(d) - 0.5 * d.dot(Hdd);
+    if (predicted <= 1e-12 * at.cost) break;
     const Rigid y = applyStep(pb, x, d);
-    MatT Hy;
-    VecT gy;
-    const double cy = normalEquationsImpl(pb, mask, y, loss, k2, &Hy, &gy);
+    next.cost = normalEquationsImpl(pb, mask, y, loss, k2, &next.H, &next.g, J);
+    const double cy = next.cost, cost = at.cost;
     const double scale = 1.0 + x.t.norm() + x.p.norm();
     // Converged: the step is at rounding level, or an accepted step gained < 1e-12 of the
     // cost (noisy data), which moves the solution far less than its standard deviation.
@@ -141,9 +187,7 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
     if (cy <= cost) {
       const bool flat = cost - cy <= 1e-12 * cost;
       x = y;
-      H = Hy;
-      g = gy;
-      cost = cy;
+      std::swap(at, next);
       lambda = std::max(lambda * 0.1, 1e-12);
       if (tiny || (flat && (it > 0 || !rigid_rules))) break;
     } else {
@@ -152,6 +196,7 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
       if (lambda > 1e12) break;
     }
   }
+  if (end) *end = at;
   return x;
 }
 
@@ -185,6 +230,24 @@ Rigid applyStep(const Problem& pb, const Rigid& x, const Eigen::Ref<const Eigen:
     y.sz = x.sz + d(col + 1);
   }
   return y;
+}
+
+Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
+                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end) {
+  SPHERECAL_ASSERT(pb.extra == Extra::None);
+  LmPoint<Mat9, Vec9> s, e;
+  if (start) {
+    s.cost = start->cost;
+    s.H = start->H;
+    s.g = start->g;
+  }
+  const Rigid x = refineImpl<Mat9, Vec9>(pb, mask, x0, loss, k, max_iterations, iterations, start ? &s : nullptr, end ? &e : nullptr);
+  if (end) {
+    end->cost = e.cost;
+    end->H = e.H;
+    end->g = e.g;
+  }
+  return x;
 }
 
 Rigid refine(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,

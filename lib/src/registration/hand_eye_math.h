@@ -44,6 +44,7 @@ inline double scaledCondition(const Eigen::MatrixXd& H) {
 
 }  // namespace spherecal::detail
 
+#include "spherecal/registration/detail/hand_eye_lm.h"  // Problem
 #include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/types.h"
 
@@ -86,9 +87,12 @@ namespace spherecal::detail {
 /// rigid family, null only for affine when it could not be solved); affine takes its
 /// automatic sides instead of choosing them again, and `closed_form_p` (solveBest's, on the
 /// same `obs` and `opt`) as its sphere centre when given. `predict_only`: as solveMethod.
+/// `rigid_pb` (optional, with `rigid`): the problem solveBest solved for `rigid` (its
+/// `problem`), which every model's own problem starts from instead of building it again.
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                 HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
-                                bool predict_only = false, const Eigen::Vector3d* closed_form_p = nullptr);
+                                bool predict_only = false, const Eigen::Vector3d* closed_form_p = nullptr,
+                                const Problem* rigid_pb = nullptr);
 /// formats.md's e_i of a held-out sample under a model's solution (d from its R_eff).
 double predictHeldOut(const HandEyeOptions& opt, const HandEyeModelSolution& s, HandEyeObservation held);
 

@@ -65,9 +65,10 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
     std::optional<HandEyeSolution> fold_rigid;
     std::optional<Eigen::Vector3d> fold_p;  // the rigid closed form's centre, shared with affine
+    detail::Problem fold_pb;                // the rigid problem, every model's start
     try {
       HandEyeSolution s;
-      detail::solveBest(fold, fold_options, s, true, &fold_p);
+      detail::solveBest(fold, fold_options, s, true, &fold_p, &fold_pb);
       fold_rigid = std::move(s);
     } catch (const DegenerateData&) {
     }
@@ -78,7 +79,7 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
       try {
         const HandEyeModelSolution s = detail::solveModel(fold, fold_options, m, fold_mopt,
                                                           fold_rigid ? &*fold_rigid : nullptr, true,
-                                                          fold_p ? &*fold_p : nullptr);
+                                                          fold_p ? &*fold_p : nullptr, fold_rigid ? &fold_pb : nullptr);
         HandEyeObservation held = obs[k];
         held.side = full[mi].solution.sides.at(k);
         const double e = detail::predictHeldOut(options, s, held);

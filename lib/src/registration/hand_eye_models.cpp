@@ -93,7 +93,7 @@ Eigen::MatrixXd extendedCovariance(const Problem& pb, const RobustFit& f, const 
 /// solution (extendedFit), and its report.
 HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                    HandEyeModel model, const HandEyeModelOptions& mopt,
-                                   const HandEyeSolution& rigid, bool predict_only) {
+                                   const HandEyeSolution& rigid, bool predict_only, const Problem* rigid_pb) {
   const std::size_t n = obs.size();
   if (model == HandEyeModel::RigidRadius)
     for (std::size_t i = 0; i < n; ++i)
@@ -103,7 +103,9 @@ HandEyeModelSolution solveExtended(const AlignedVector<HandEyeObservation>& obs,
                                          : ": no section radius (a measured centre, such as a 3D cloud's sphere fit, "
                                            "has none), needed by rigid+radius: use model rigid, rigid+scale or affine"));
   const Extra extra = model == HandEyeModel::RigidRadius ? Extra::Radius : Extra::Scale;
-  const Problem pb = buildProblem(obs, rigid.sides, opt.setup, opt.robot_sigma, !opt.sphere_center, extra);
+  // The rigid problem with the extras (buildProblem's every other field does not depend on them).
+  Problem pb = rigid_pb ? *rigid_pb : buildProblem(obs, rigid.sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
+  pb.extra = extra;
   SPHERECAL_ASSERT(rigid.transform.isRigid());  // best's solve: the start of every extension
   const Eigen::Isometry3d T_rigid = rigid.transform.isometry();
   Rigid x0;
@@ -172,10 +174,11 @@ namespace detail {
 
 HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                                 HandEyeModel model, const HandEyeModelOptions& mopt, const HandEyeSolution* rigid,
-                                bool predict_only, const Eigen::Vector3d* closed_form_p) {
+                                bool predict_only, const Eigen::Vector3d* closed_form_p, const Problem* rigid_pb) {
+  SPHERECAL_ASSERT(!rigid_pb || (rigid && rigid_pb->extra == Extra::None));
   if (model == HandEyeModel::RigidRadius || model == HandEyeModel::RigidScale) {
     SPHERECAL_ASSERT(rigid);
-    return solveExtended(obs, opt, model, mopt, *rigid, predict_only);
+    return solveExtended(obs, opt, model, mopt, *rigid, predict_only, rigid_pb);
   }
   HandEyeModelSolution out;
   out.model = model;
@@ -186,7 +189,8 @@ HandEyeModelSolution solveModel(const AlignedVector<HandEyeObservation>& obs, co
     // Method paper with best's sides: `rigid` was solved on these observations with these
     // options, so the sides chooseSides would give here are rigid's, bit for bit.
     out.solution =
-        solveMethod(obs, opt, HandEyeMethod::Paper, predict_only, rigid ? &rigid->sides : nullptr, closed_form_p);
+        solveMethod(obs, opt, HandEyeMethod::Paper, predict_only, rigid ? &rigid->sides : nullptr, closed_form_p,
+                    rigid_pb);
   }
   return out;
 }

@@ -45,7 +45,7 @@ void linearSolveUncertainty(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd&
 
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
                 HandEyeSolution& sol, const std::vector<Side>* given_sides, const Eigen::Vector3d* closed_form_p,
-                bool predict_only) {
+                bool predict_only, const Problem* problem) {
   const int n = static_cast<int>(obs.size());
   const bool reweight = method == HandEyeMethod::Paper;
   const std::string name = toString(method);
@@ -65,7 +65,9 @@ void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     sides = given_sides ? *given_sides : chooseSides(obs, opt).sides;
     sol.notes.push_back("automatic sides chosen with the rigid robust solve (method best)");
   }
-  const Problem pb = buildProblem(obs, sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
+  SPHERECAL_ASSERT(!problem || (problem->n == n && problem->extra == Extra::None));
+  const Problem built = problem ? Problem() : buildProblem(obs, sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
+  const Problem& pb = problem ? *problem : built;
   Eigen::Vector3d p;
   if (opt.sphere_center) {
     p = *opt.sphere_center;

@@ -34,6 +34,13 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
   pb.n = static_cast<int>(obs.size());
   pb.estimate_p = estimate_p;
   pb.extra = extra;
+  const std::size_t n = obs.size();
+  pb.c.reserve(n);
+  pb.side.reserve(n);
+  pb.r.reserve(n);
+  pb.A.reserve(n);
+  pb.b.reserve(n);
+  pb.W.reserve(n);
   for (int i = 0; i < pb.n; ++i) {
     const HandEyeObservation& o = obs[static_cast<std::size_t>(i)];
     const Side s = sides[static_cast<std::size_t>(i)];

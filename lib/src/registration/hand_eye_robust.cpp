@@ -74,9 +74,15 @@ RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rig
   RobustFit f;
   f.x = x0 ? *x0 : closedForm(pb, prior, opt.sphere_center);
   if (!x0 && estimate_p) f.closed_form_p = f.x.p;
+  // The second pass re-reads the scale at the first's result; when it is the same (both at the
+  // floor 1, often), its refine starts from the normal equations the first ended at.
+  RigidLmPoint end;
   for (int pass = 0; pass < 2; ++pass) {
-    f.scale = robustScale(whitenedNorms(pb, f.x), prior);
-    f.x = refine(pb, prior, f.x, Loss::Cauchy, kCauchyC * f.scale, opt.max_iterations, &f.iterations);
+    const double scale = robustScale(whitenedNorms(pb, f.x), prior);
+    const bool same = pass > 0 && scale == f.scale;
+    f.scale = scale;
+    f.x = refineRigid(pb, prior, f.x, Loss::Cauchy, kCauchyC * f.scale, opt.max_iterations, &f.iterations,
+                      same ? &end : nullptr, pass == 0 ? &end : nullptr);
   }
   f.s = whitenedNorms(pb, f.x);
   f.scale = robustScale(f.s, prior);

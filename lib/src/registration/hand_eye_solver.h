@@ -57,6 +57,21 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
 /// \throws InvalidInput naming the option or observation.
 void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt);
 
+// --- the rigid LM's end point (hand_eye_lm.cpp) --------------------------------------------
+
+/// The normal equations of the rigid problem at a refine's result: cost, H, g.
+struct RigidLmPoint {
+  double cost = 0;
+  Mat9 H;
+  Vec9 g;
+};
+/// refine on the rigid problem (pb.extra None). `start` (optional): the normal equations at x0
+/// under this mask, loss and k, from an earlier refine that ended at x0 (its `end`): used
+/// instead of evaluating them again (the same bits). `end` (optional): set to those at the
+/// result.
+Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
+                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end);
+
 // --- closed form (hand_eye_closed_form.cpp) ---------------------------------------------
 
 /// Rigid closed form. p given: weighted Umeyama of c_i -> q_i. p unknown: relaxed linear
@@ -145,22 +160,28 @@ Prepared prepare(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpti
 /// centre, sides, residuals, weights); no reasons, thresholds, condition number or covariance.
 /// `closed_form_p` (optional): set to the rigid closed form's sphere centre on all samples
 /// when the robust fit started from it (every side given, centre estimated), else reset.
+/// `problem` (optional): set to the rigid problem solved (buildProblem on `obs` with the
+/// solution's sides and `opt`'s setup, robot sigma and centre), for the models that follow.
 void solveBest(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                HandEyeSolution& sol, bool predict_only = false,
-               std::optional<Eigen::Vector3d>* closed_form_p = nullptr);
+               std::optional<Eigen::Vector3d>* closed_form_p = nullptr, Problem* problem = nullptr);
 /// `sides`: the automatic sides already chosen by solveBest on the same observations and
 /// options (chooseSides is deterministic: the same sides bit for bit); null: chosen here.
 /// `closed_form_p`: solveBest's closed_form_p on the same observations and options, the
 /// centre this method would compute first (the same closedForm on the same problem); null:
 /// computed here. `predict_only`: as solveBest (no reasons, thresholds, condition number,
-/// translation sigmas).
+/// translation sigmas). `problem`: solveBest's problem on the same observations and options
+/// when `sides` is its solution's (the problem buildProblem gives here, bit for bit); null:
+/// built here.
 void solvePaper(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, HandEyeMethod method,
                 HandEyeSolution& sol, const std::vector<Side>* sides = nullptr,
-                const Eigen::Vector3d* closed_form_p = nullptr, bool predict_only = false);
+                const Eigen::Vector3d* closed_form_p = nullptr, bool predict_only = false,
+                const Problem* problem = nullptr);
 /// One method on options whose noise model is already in (prepare), no leave-one-out.
+/// `sides`, `closed_form_p`, `problem`: as solvePaper's (method paper / paper-baseline).
 HandEyeSolution solveMethod(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                             HandEyeMethod method, bool predict_only, const std::vector<Side>* sides = nullptr,
-                            const Eigen::Vector3d* closed_form_p = nullptr);
+                            const Eigen::Vector3d* closed_form_p = nullptr, const Problem* problem = nullptr);
 
 // --- the one leave-one-out (hand_eye_loo.cpp) -------------------------------------------
 

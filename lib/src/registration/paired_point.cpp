@@ -31,21 +31,68 @@ Centred centre(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
   const double sum = weights.sum();
   c.source_mean = source * weights / sum;
   c.target_mean = target * weights / sum;
-  c.source_cov.setZero();
-  c.cross.setZero();
+  // The sums of Eigen's `cov += w * s * s^T` (its outer product: entry (a, b) adds
+  // (w s_a) s_b) in locals, the source covariance's lower triangle only: its readers (the
+  // eigen solver, LDLT) read nothing else; the upper is mirrored for completeness.
+  double cov[3][3] = {}, cross[3][3] = {};  // [col][row]
   for (Eigen::Index i = 0; i < source.cols(); ++i) {
-    if (weights(i) <= 0) continue;
+    const double w = weights(i);
+    if (w <= 0) continue;
     ++c.positive;
     const Eigen::Vector3d s = source.col(i) - c.source_mean;
     const Eigen::Vector3d t = target.col(i) - c.target_mean;
-    c.source_cov += weights(i) * s * s.transpose();
-    c.cross += weights(i) * t * s.transpose();
+    const double ws[3] = {w * s(0), w * s(1), w * s(2)};
+    const double wt[3] = {w * t(0), w * t(1), w * t(2)};
+    for (int b = 0; b < 3; ++b) {
+      for (int a = b; a < 3; ++a) cov[b][a] += ws[a] * s(b);
+      for (int a = 0; a < 3; ++a) cross[b][a] += wt[a] * s(b);
+    }
   }
-  c.source_cov /= sum;
-  c.cross /= sum;
+  for (int b = 0; b < 3; ++b)
+    for (int a = 0; a < 3; ++a) {
+      c.source_cov(a, b) = (a >= b ? cov[b][a] : cov[a][b]) / sum;
+      c.cross(a, b) = cross[b][a] / sum;
+    }
   return c;
 }
 
+// The spread checks below decide on the eigenvalues of the source covariance C (l0 <= l1 <=
+// l2, l2 <= tr C), computed by a 3 x 3 eigen solve for the message. Most calls pass by a wide
+// margin, which the invariants prove without it: l0 >= 4 det C / tr^2 (l1 l2 <= tr^2 / 4) and
+// l1 >= e2 / (3 l2) (e2, the sum of the principal 2 x 2 minors, <= 3 l1 l2). With det C >= 1e-6
+// tr^3 (e2 >= 1e-6 tr^2) the ratio l0 / l2 (l1 / l2) is >= 4e-6 (3.3e-7), far above the
+// threshold's 1e-12 and the rounding of C, det or e2 (~1e-14 tr^3); below, NaN or tr <= 0 the
+// eigen solve decides as before. Reads C's lower triangle only.
+constexpr double kSpreadProof = 1e-6;
+
+double lowerTrace(const Eigen::Matrix3d& C) { return C(0, 0) + C(1, 1) + C(2, 2); }
+
+bool provesThick(const Eigen::Matrix3d& C) {
+  const double tr = lowerTrace(C);
+  const double det = C(0, 0) * (C(1, 1) * C(2, 2) - C(2, 1) * C(2, 1)) -
+                     C(1, 0) * (C(1, 0) * C(2, 2) - C(2, 1) * C(2, 0)) +
+                     C(2, 0) * (C(1, 0) * C(2, 1) - C(1, 1) * C(2, 0));
+  return tr > 0 && std::isfinite(tr) && det >= kSpreadProof * tr * tr * tr;
+}
+
+bool provesWide(const Eigen::Matrix3d& C) {
+  const double tr = lowerTrace(C);
+  const double e2 = (C(0, 0) * C(1, 1) - C(1, 0) * C(1, 0)) + (C(0, 0) * C(2, 2) - C(2, 0) * C(2, 0)) +
+                    (C(1, 1) * C(2, 2) - C(2, 1) * C(2, 1));
+  return tr > 0 && std::isfinite(tr) && e2 >= kSpreadProof * tr * tr;
+}
+
+/// Throws DegenerateData (`head` small " vs " large `tail`) when sqrt(l_lo) <= kMinSpreadRatio
+/// sqrt(l_2) for C's eigenvalues; the eigen solve runs only when `proven` (provesThick /
+/// provesWide) does not already exclude it.
+void checkSpread(const Eigen::Matrix3d& C, bool proven, int lo, const char* head, const char* vs, const char* tail) {
+  if (proven) return;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
+  if (std::sqrt(ev(lo)) <= kMinSpreadRatio * std::sqrt(ev(2)))
+    throw DegenerateData(head + formatSignificant(std::sqrt(ev(lo)), 4) + vs + formatSignificant(std::sqrt(ev(2)), 4) +
+                         tail);
+}
 
 }  // namespace
 
@@ -84,12 +131,9 @@ Eigen::Matrix4d affineChecked(const Eigen::Matrix3Xd& source, const Eigen::Matri
   if (c.positive < 4)
     throw DegenerateData("affine estimation: " + std::to_string(c.positive) +
                          " point pairs with positive weight, need at least 4 (12 unknowns)");
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.source_cov);
-  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
-  if (std::sqrt(ev(0)) <= kMinSpreadRatio * std::sqrt(ev(2)))
-    throw DegenerateData("affine estimation: source points are coplanar (thickness " +
-                         formatSignificant(std::sqrt(ev(0)), 4) + " vs extent " + formatSignificant(std::sqrt(ev(2)), 4) +
-                         "), the affine map out of their plane is undetermined");
+  checkSpread(c.source_cov, provesThick(c.source_cov), 0,
+              "affine estimation: source points are coplanar (thickness ", " vs extent ",
+              "), the affine map out of their plane is undetermined");
   // Liu 2021 eq. (10) on centred data: A = (sum w t~ s~^T)(sum w s~ s~^T)^-1, t = t_mean - A
   // s_mean.
   const Eigen::Matrix3d A = c.source_cov.ldlt().solve(c.cross.transpose()).transpose();
@@ -105,12 +149,8 @@ Eigen::Matrix4d rigidChecked(const Eigen::Matrix3Xd& source, const Eigen::Matrix
   if (c.positive < 3)
     throw DegenerateData("rigid estimation: " + std::to_string(c.positive) +
                          " point pairs with positive weight, need at least 3");
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.source_cov);
-  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
-  if (std::sqrt(ev(1)) <= kMinSpreadRatio * std::sqrt(ev(2)))
-    throw DegenerateData("rigid estimation: source points are collinear (width " +
-                         formatSignificant(std::sqrt(ev(1)), 4) + " vs length " + formatSignificant(std::sqrt(ev(2)), 4) +
-                         "), the rotation about their line is undetermined");
+  checkSpread(c.source_cov, provesWide(c.source_cov), 1, "rigid estimation: source points are collinear (width ",
+              " vs length ", "), the rotation about their line is undetermined");
   // Umeyama: cross = U S V^T, R = U diag(1, 1, det(U V^T)) V^T (proper rotation).
   const Eigen::Matrix3d R = nearestRotation(c.cross);
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
