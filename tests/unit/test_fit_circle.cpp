@@ -128,6 +128,45 @@ TEST(FitCircle, WeightedAlgebraicHonoursZeroWeights) {
     expectExact(fitCircleAlgebraic(arc.points, m, w), arc.truth);
 }
 
+// CircleFitSeries shares fitCircle's warm start between tolerances: each fit is bit for bit
+// fitCircle's at that tolerance (warm-started 800-point arcs, cold 150-point ones, a tolerance
+// above the warm start's own 1e-4, in any order) and throws as fitCircle does.
+TEST(FitCircle, SeriesAtSeveralTolerancesIsFitCircleAtEach) {
+  CircleFitOptions o;
+  o.start = AlgebraicFit::Hyper;
+  o.weight = TukeyWeight::Biweight;
+  o.tuning = 4.0;
+  o.geometric = true;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    SCOPED_TRACE(seed);
+    ArcSpec s;
+    s.n = seed % 3 == 0 ? 150 : 800;
+    s.spike_fraction = 0.05;
+    std::mt19937 rng(seed);
+    const Arc arc = makeArc(s, rng);
+    CircleFitSeries series(arc.points, o);
+    for (const double tol : {1e-6, 1e-9, 1e-3, 1e-9}) {
+      CircleFitOptions at = o;
+      at.tolerance = tol;
+      const CircleFit a = series.fit(tol), b = fitCircle(arc.points, at);
+      EXPECT_EQ(a.circle.x, b.circle.x);
+      EXPECT_EQ(a.circle.z, b.circle.z);
+      EXPECT_EQ(a.circle.r, b.circle.r);
+      EXPECT_EQ(a.sigma, b.sigma);
+      EXPECT_EQ(a.rms, b.rms);
+      EXPECT_EQ(a.inliers, b.inliers);
+      EXPECT_EQ(a.iterations, b.iterations);
+      EXPECT_EQ(a.converged, b.converged);
+      EXPECT_EQ(a.weights, b.weights);
+      for (int k = 0; k < 9; ++k) EXPECT_EQ(a.covariance(k), b.covariance(k));
+    }
+  }
+  const std::vector<Eigen::Vector2d> two = {{0, 0}, {1, 1}}, three = {{0, 0}, {1, 1}, {2, 0}};
+  CircleFitSeries few(two, o), bad_option(three, o);
+  EXPECT_THROW(few.fit(1e-6), DegenerateData);
+  EXPECT_THROW(bad_option.fit(0), InvalidInput);
+}
+
 TEST(FitCircle, BadInputNamesTheCulprit) {
   std::vector<Eigen::Vector2d> two{{0, 0}, {1, 1}};
   try {

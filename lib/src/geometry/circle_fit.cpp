@@ -81,6 +81,8 @@ void checkOptions(const CircleFitOptions& o) {
 constexpr std::size_t kWarmPoints = 100;
 constexpr double kWarmTolerance = 1e-4;  // ~ the subset's own statistical error, relative
 
+double warmTolerance(const CircleFitOptions& o) { return std::max(o.tolerance, kWarmTolerance); }
+
 bool warmFit(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& o,
              CircleFit& warm) {
   const std::size_t n = points.size();
@@ -90,7 +92,7 @@ bool warmFit(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions&
   sub.clear();
   for (std::size_t i = stride / 2; i < n; i += stride) sub.push_back(points[i]);
   CircleFitOptions wo = o;
-  wo.tolerance = std::max(o.tolerance, kWarmTolerance);
+  wo.tolerance = warmTolerance(o);
   try {
     warm = fitFrom(sub.data(), sub.size(), algebraicFit(sub.data(), sub.size(), o.start, nullptr),
                    wo);
@@ -110,6 +112,22 @@ CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const CircleFitO
     return fitFrom(points.data(), points.size(), warm.circle, options, &warm);
   return fitFrom(points.data(), points.size(),
                  algebraicFit(points.data(), points.size(), options.start, nullptr), options);
+}
+
+CircleFit CircleFitSeries::fit(double tolerance) {
+  // fitCircle's steps; the warm start depends on the options only through warmTolerance, so
+  // one made at the same warm tolerance is the one fitCircle would make now.
+  CircleFitOptions o = options_;
+  o.tolerance = tolerance;
+  checkPoints(points_);
+  checkOptions(o);
+  if (warm_tolerance_ != warmTolerance(o)) {
+    warm_ = CircleFit();
+    warm_ok_ = warmFit(points_, o, warm_);
+    warm_tolerance_ = warmTolerance(o);
+  }
+  if (warm_ok_) return fitFrom(points_.data(), points_.size(), warm_.circle, o, &warm_);
+  return fitFrom(points_.data(), points_.size(), algebraicFit(points_.data(), points_.size(), o.start, nullptr), o);
 }
 
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const Circle& initial,

@@ -273,8 +273,7 @@ bool plausibleSection(const CircleFit& f, double R, double scale, bool clearly) 
   return f.circle.r < 10 * m * scale;  // an almost straight "arc": background dominated
 }
 
-bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOptions& decisions,
-                     CircleFit& quick) {
+bool coarseFitUsable(CircleFitSeries& fits, std::size_t points, CircleFit& quick) {
   // Most profiles need no trimming: fit at the default tolerance 1e-6 (already ~1e-9 r
   // after its last Newton step, the estimate within a few percent of its standard error of
   // the 1e-9 one; bench/results/fit.md) and keep that fit when it is clearly plausible and
@@ -285,13 +284,13 @@ bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOpt
   // its standard error. Statistic / threshold moves by ~3 eps at most, so the shortcut is
   // taken only for 3 eps <= 1 - kMargin. Otherwise everything below runs at 1e-9 from the
   // start, exactly as without this shortcut.
-  // (fitProfile then runs the drift test at kCoarseMargin on it.)
+  // (fitProfile then runs the drift test at kCoarseMargin on it.) `fits`: the decisions'
+  // fits of the points, so that the fit at 1e-9 reuses this one's warm start.
   static_assert(kCoarseMargin > 0 && kCoarseMargin < 1, "a margin lowers the thresholds");
   try {
-    CircleFitOptions coarse = decisions;
-    coarse.tolerance = 1e-6;
-    quick = fitCircle(pts, coarse);
-    const double eps = std::max(1e-6, coarse.tolerance * quick.circle.r * std::sqrt(double(pts.size())) /
+    constexpr double kCoarseTolerance = 1e-6;
+    quick = fits.fit(kCoarseTolerance);
+    const double eps = std::max(1e-6, kCoarseTolerance * quick.circle.r * std::sqrt(double(points)) /
                                           std::max(quick.sigma, 1e-300));
     return quick.converged && 3 * eps <= 1 - kCoarseMargin;
   } catch (const DegenerateData&) {

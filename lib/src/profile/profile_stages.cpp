@@ -131,9 +131,10 @@ bool BestFit::explained(const CircleFit& f) {
 /// sphere). Returns whether that refusal is pending (`why_` says it).
 bool BestFit::directFit() {
   selectAll();
+  CircleFitSeries fits(points_.xz, o_);  // the coarse fit and the decisions' share a warm start
   {
     CircleFit quick;
-    if (detail::coarseFitUsable(points_.xz, o_, quick) && detail::plausibleSection(quick, R_, scale_, true) &&
+    if (detail::coarseFitUsable(fits, points_.xz.size(), quick) && detail::plausibleSection(quick, R_, scale_, true) &&
         explained(quick) && !detail::coarseFitDrifts(points_.xz, quick)) {
       fit_ = std::move(quick);
       quick_ok_ = direct_ok_ = true;
@@ -141,7 +142,7 @@ bool BestFit::directFit() {
     }
   }
   try {
-    fit_ = fitCircle(points_.xz, o_);
+    fit_ = fits.fit(o_.tolerance);
     direct_ok_ = detail::plausibleSection(fit_, R_, scale_, false);
     if (!direct_ok_) {
       why_ = "the direct fit left too few inliers";

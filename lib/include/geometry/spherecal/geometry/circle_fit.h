@@ -72,6 +72,24 @@ CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const CircleFitO
 /// Same, starting from `initial` instead of an algebraic fit (used by the SAC model).
 CircleFit fitCircle(const std::vector<Eigen::Vector2d>& points, const Circle& initial,
                     const CircleFitOptions& options);
+/// fitCircle(points, options) at several tolerances on the same points, sharing the warm
+/// start it makes (a fit of every k-th point at tolerance max(tolerance, 1e-4)): a coarse fit
+/// followed by a fine one (fitProfile's shortcut) fits the subset once. fit(t) returns and
+/// throws exactly what fitCircle(points, options with tolerance t) does. `points` must outlive
+/// the object; not thread-safe (one per thread, as it is one per profile).
+class CircleFitSeries final {
+public:
+  CircleFitSeries(const std::vector<Eigen::Vector2d>& points, const CircleFitOptions& options)
+      : points_(points), options_(options) {}
+  CircleFit fit(double tolerance);
+
+private:
+  const std::vector<Eigen::Vector2d>& points_;
+  CircleFitOptions options_;
+  double warm_tolerance_ = -1;  // the warm start's tolerance; < 0: not tried yet
+  bool warm_ok_ = false;
+  CircleFit warm_;
+};
 /// Geometric distances |p_i - c| - r (signed: > 0 outside).
 std::vector<double> circleResiduals(const std::vector<Eigen::Vector2d>& points, const Circle& c);
 

@@ -53,10 +53,10 @@ constexpr double kClutterNoiseRatio = 10.0;
 /// Whether a fit is the sphere's by Best's plausibility rules; `clearly`: with room for the
 /// change between tolerances.
 bool plausibleSection(const CircleFit& fit, double sphere_radius, double scale, bool clearly);
-/// The shortcut of a coarse fit (tolerance 1e-6): the fit, and whether it may be kept when
-/// no drift may be there (its self-consistency leaves the decisions' margin intact).
-bool coarseFitUsable(const std::vector<Eigen::Vector2d>& pts, const CircleFitOptions& decisions,
-                     CircleFit& quick);
+/// The shortcut of a coarse fit (tolerance 1e-6) from `fits` (the decisions' fits of the
+/// `points` points): the fit, and whether it may be kept when no drift may be there (its
+/// self-consistency leaves the decisions' margin intact).
+bool coarseFitUsable(CircleFitSeries& fits, std::size_t points, CircleFit& quick);
 /// The margin by which coarseFitUsable's drift check lowers the thresholds.
 constexpr double kCoarseMargin = 0.75;
 /// The largest residual scale, in units of the points' noise (profileNoise), that a circle
