@@ -48,15 +48,19 @@ double pseudoAngle(double x, double y) {
 constexpr std::size_t kMinCorrelationResiduals = 40;
 double lagCorrelation(const double* d, std::size_t n) {
   if (n < kMinCorrelationResiduals) return 0.0;
-  // Sums in one pass each, no buffers (finalWiderFit calls this on every profile).
+  // Both sums in one pass, no buffers (finalWiderFit calls this on every profile); each is
+  // accumulated in index order, as by a loop of its own.
   double ss1 = 0, ss2 = 0;
-  for (std::size_t i = 0; i + 1 < n; ++i) {
+  std::size_t i = 0;
+  for (; i + 2 < n; ++i) {
     const double d1 = d[i + 1] - d[i];
     ss1 += d1 * d1;
-  }
-  for (std::size_t i = 0; i + 2 < n; ++i) {
     const double d2 = d[i + 2] - 2 * d[i + 1] + d[i];
     ss2 += d2 * d2;
+  }
+  for (; i + 1 < n; ++i) {
+    const double d1 = d[i + 1] - d[i];
+    ss1 += d1 * d1;
   }
   const double s1 = std::sqrt(ss1 / static_cast<double>(n - 1)), s2 = std::sqrt(ss2 / static_cast<double>(n - 2));
   if (!(s1 > 0)) return 0.0;
