@@ -5,6 +5,9 @@
 // The rigid model's system is a fixed 9 x 9 (p pinned when given), the extended models' a
 // dynamic one of unknowns(); both are one template. Overview: hand_eye_solver.h.
 #include <Eigen/Cholesky>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
@@ -32,6 +35,37 @@ template <class JacT, class MatT>
 void addWeightedGram(const JacT& J, double w, MatT& H) {
   const Eigen::Index k = J.cols();
   const double* Jd = J.data();  // column-major, 3 rows
+#ifdef __SSE2__
+  // Two entries of a column at once, each lane the scalar loop's operations in its order
+  // (packed IEEE multiplies and adds round as the scalar ones do): J's rows copied out
+  // contiguous so that entries i, i + 1 load as one pair; the diagonal entry alone.
+  constexpr Eigen::Index kMaxCols = 16;
+  SPHERECAL_ASSERT(k <= kMaxCols);
+  double rows[3][kMaxCols];
+  for (Eigen::Index i = 0; i < k; ++i)
+    for (int r = 0; r < 3; ++r) rows[r][i] = Jd[3 * i + r];
+  const __m128d wv = _mm_set1_pd(w);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const double* cj = Jd + 3 * j;
+    const __m128d a0 = _mm_set1_pd(cj[0]), a1 = _mm_set1_pd(cj[1]), a2 = _mm_set1_pd(cj[2]);
+    double* Hj = &H(0, j);
+    Eigen::Index i = 0;
+    for (; i + 1 <= j; i += 2) {
+      __m128d acc = _mm_setzero_pd();
+      acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(rows[0] + i), a0));
+      acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(rows[1] + i), a1));
+      acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(rows[2] + i), a2));
+      _mm_storeu_pd(Hj + i, _mm_add_pd(_mm_loadu_pd(Hj + i), _mm_mul_pd(wv, acc)));
+    }
+    if (i == j) {
+      double acc = 0.0;
+      acc += rows[0][i] * cj[0];
+      acc += rows[1][i] * cj[1];
+      acc += rows[2][i] * cj[2];
+      Hj[i] += w * acc;
+    }
+  }
+#else
   for (Eigen::Index j = 0; j < k; ++j) {
     const double* cj = Jd + 3 * j;
     const double a0 = cj[0], a1 = cj[1], a2 = cj[2];
@@ -45,6 +79,7 @@ void addWeightedGram(const JacT& J, double w, MatT& H) {
       Hj[i] += w * acc;
     }
   }
+#endif
 }
 
 template <class MatT>
@@ -70,8 +105,17 @@ Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, co
   if (J) {
     if constexpr (JacT::ColsAtCompileTime == Eigen::Dynamic) J->resize(3, pb.unknowns());
     J->template block<3, 3>(0, 0) = -W * skew(u);
-    J->template block<3, 3>(0, 3) = W * Rt;
-    if (pb.pColumns()) J->template block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+    if constexpr (std::is_same_v<RtT, Eigen::Matrix3d>) {
+      // The rigid model's W R^T once: -(B A) is -W R^T A bit for bit (Eigen evaluates the
+      // latter's inner product into a plain 3 x 3; negation is exact). Not so with the
+      // extended models' lazy transpose (both checked on 2e6 random triples, 2026-12-24).
+      const Eigen::Matrix3d B = W * Rt;
+      J->template block<3, 3>(0, 3) = B;
+      if (pb.pColumns()) J->template block<3, 3>(0, 6) = -(B * pb.A[si]);
+    } else {
+      J->template block<3, 3>(0, 3) = W * Rt;
+      if (pb.pColumns()) J->template block<3, 3>(0, 6) = -W * Rt * pb.A[si];
+    }
     const int col = pb.extraColumn();
     if (pb.extra == Extra::Radius) {
       const double d = depthAt(pb, si, x.radius);
@@ -81,7 +125,7 @@ Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, co
       J->col(col + 1) = W * Eigen::Vector3d(0, 0, pb.c[si].z());
     }
   }
-  return W * (modelCentre(pb, i, x) - u);
+  return W * (modelCentreInline(pb, i, x) - u);
 }
 
 template <class JacT>

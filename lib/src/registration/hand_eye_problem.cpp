@@ -62,25 +62,7 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
   return pb;
 }
 
-Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector3d& p) {
-  return pb.A[static_cast<std::size_t>(i)] * p + pb.b[static_cast<std::size_t>(i)];
-}
-
-Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x) {
-  const std::size_t si = static_cast<std::size_t>(i);
-  const Eigen::Vector3d& c = pb.c[si];
-  switch (pb.extra) {
-    case Extra::None:
-      break;
-    case Extra::Radius: {
-      const double d2 = x.radius * x.radius - pb.r[si] * pb.r[si];
-      return {x.sx * c.x(), pb.side[si] * (d2 > 0 ? std::sqrt(d2) : 0.0), x.sz * c.z()};
-    }
-    case Extra::Scale:
-      return {x.sx * c.x(), c.y(), x.sz * c.z()};
-  }
-  return c;
-}
+Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x) { return modelCentreInline(pb, i, x); }
 
 double residualMm(const Problem& pb, int i, const Rigid& x) {
   return (x.R * modelCentre(pb, i, x) + x.t - targetPoint(pb, i, x.p)).norm();
@@ -88,7 +70,7 @@ double residualMm(const Problem& pb, int i, const Rigid& x) {
 
 Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x) {
   const Eigen::Vector3d u = x.R.transpose() * (targetPoint(pb, i, x.p) - x.t);
-  return pb.W[static_cast<std::size_t>(i)] * (modelCentre(pb, i, x) - u);
+  return pb.W[static_cast<std::size_t>(i)] * (modelCentreInline(pb, i, x) - u);
 }
 
 int countMask(const std::vector<char>& mask) {

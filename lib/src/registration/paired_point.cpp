@@ -186,18 +186,20 @@ Eigen::Matrix4d estimatePaired(PairedModel model, const Eigen::Matrix3Xd& source
                                       : estimateRigidWeighted(source, target, weights);
 }
 
-Eigen::VectorXd pairedResiduals(const Eigen::Matrix4d& matrix, const Eigen::Matrix3Xd& source,
-                                const Eigen::Matrix3Xd& target) {
-  Eigen::VectorXd e(source.cols());
+namespace {
+
+/// pairedResiduals into `e` (sized already: estimateReweighted's iterations keep its storage).
+void pairedResidualsInto(const Eigen::Matrix4d& matrix, const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                         Eigen::VectorXd& e) {
   for (Eigen::Index i = 0; i < source.cols(); ++i)
     e(i) = (matrix.topLeftCorner<3, 3>() * source.col(i) + matrix.topRightCorner<3, 1>() -
             target.col(i))
                .norm();
-  return e;
 }
 
-Eigen::VectorXd paperReweight(const Eigen::VectorXd& residuals, const Eigen::VectorXd& prior,
-                              double floor, double* threshold) {
+/// paperReweight into `w` (any size before).
+void paperReweightInto(const Eigen::VectorXd& residuals, const Eigen::VectorXd& prior, double floor,
+                       double* threshold, Eigen::VectorXd& w) {
   SPHERECAL_ASSERT(residuals.size() == prior.size());
   int n = 0;
   double sum_e = 0;
@@ -210,12 +212,27 @@ Eigen::VectorXd paperReweight(const Eigen::VectorXd& residuals, const Eigen::Vec
   const double mean = sum_e / n;
   const double thr = 2 * mean;  // Liu 2021 eq. (12): threshold 2 e_mean
   if (threshold) *threshold = thr;
-  Eigen::VectorXd w = prior;
+  w = prior;
   if (mean > floor)
     for (Eigen::Index i = 0; i < w.size(); ++i)
       w(i) = (prior(i) > 0 && residuals(i) < thr) ? prior(i) * (thr - residuals(i)) / thr : 0.0;
   const double s = w.sum();
   if (s > 0) w *= n / s;  // eq. (13): W = n w / sum w
+}
+
+}  // namespace
+
+Eigen::VectorXd pairedResiduals(const Eigen::Matrix4d& matrix, const Eigen::Matrix3Xd& source,
+                                const Eigen::Matrix3Xd& target) {
+  Eigen::VectorXd e(source.cols());
+  pairedResidualsInto(matrix, source, target, e);
+  return e;
+}
+
+Eigen::VectorXd paperReweight(const Eigen::VectorXd& residuals, const Eigen::VectorXd& prior,
+                              double floor, double* threshold) {
+  Eigen::VectorXd w;
+  paperReweightInto(residuals, prior, floor, threshold, w);
   return w;
 }
 
@@ -230,9 +247,10 @@ ReweightResult estimateReweighted(const Eigen::Matrix3Xd& source, const Eigen::M
   r.weights = prior * (double((prior.array() > 0).count()) / prior.sum());
   r.matrix = estimatePaired(model, source, target, r.weights);
   r.residuals = pairedResiduals(r.matrix, source, target);
+  Eigen::VectorXd w;  // the iterations' weights: one buffer, swapped with r.weights on success
   for (int it = 0; it < options.max_iterations; ++it) {
     double thr = 0;
-    const Eigen::VectorXd w = paperReweight(r.residuals, prior, floor, &thr);
+    paperReweightInto(r.residuals, prior, floor, &thr, w);
     r.threshold = thr;
     if ((w.array() > 0).count() < needed) return r;  // would be degenerate: keep previous
     const double change = (w - r.weights).cwiseAbs().maxCoeff();
@@ -248,9 +266,9 @@ ReweightResult estimateReweighted(const Eigen::Matrix3Xd& source, const Eigen::M
     } catch (const DegenerateData&) {
       return r;  // the surviving pairs are degenerate: keep the previous solution
     }
-    r.weights = w;
+    r.weights.swap(w);
     r.matrix = m;
-    r.residuals = pairedResiduals(m, source, target);
+    pairedResidualsInto(m, source, target, r.residuals);
     r.iterations = it + 1;
     if (change <= options.tolerance) {
       r.converged = true;
