@@ -6,9 +6,9 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -35,11 +35,12 @@ constexpr std::size_t kLzfMaxRatio = 88;
 /// room for profiles concatenated by other tools.
 constexpr std::size_t kMaxPoints = std::size_t{1} << 24;
 
-std::vector<std::string> words(const std::string& line) {
-  // The words `istringstream >> std::string` gives in the classic locale (its six ASCII
-  // white-space characters), without a stream per header line.
+/// The words of `line` that `istringstream >> std::string` gives in the classic locale (its
+/// six ASCII white-space characters), as views into `line`, in `out` (cleared first; reused
+/// from line to line, so a header costs no allocation per line).
+void words(std::string_view line, std::vector<std::string_view>& out) {
   auto space = [](char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r'; };
-  std::vector<std::string> out;
+  out.clear();
   for (std::size_t i = 0; i < line.size();) {
     if (space(line[i])) {
       ++i;
@@ -47,17 +48,21 @@ std::vector<std::string> words(const std::string& line) {
     }
     std::size_t j = i;
     while (j < line.size() && !space(line[j])) ++j;
-    out.emplace_back(line, i, j - i);
+    out.push_back(line.substr(i, j - i));
     i = j;
   }
-  return out;
 }
 
 /// A header number: decimal digits only, no overflow (2^64 and beyond are refused, not
 /// wrapped: "4294967297" must not read as 1).
-bool parseCount(const std::string& s, std::size_t& out) {
-  if (s.empty() || s.size() > 19 || s.find_first_not_of("0123456789") != std::string::npos) return false;
-  out = static_cast<std::size_t>(std::strtoull(s.c_str(), nullptr, 10));
+bool parseCount(std::string_view s, std::size_t& out) {
+  if (s.empty() || s.size() > 19) return false;
+  std::size_t v = 0;  // at most 19 digits: below 10^19 < 2^64, no overflow
+  for (const char c : s) {
+    if (c < '0' || c > '9') return false;
+    v = v * 10 + static_cast<std::size_t>(c - '0');
+  }
+  out = v;
   return true;
 }
 
@@ -68,28 +73,31 @@ InvalidInput malformed(const std::string& not_pcd, const std::string& what) {
 /// What the header's lines say, up to DATA, before they are checked against each other.
 struct HeaderLines {
   PcdHeader h;
-  std::vector<std::string> size_words, type_words, count_words;
+  std::vector<std::string_view> size_words, type_words, count_words;  ///< views into the file's bytes
   bool have_fields = false, have_size = false, have_type = false, have_width = false, have_points = false;
 };
 
 HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd) {
   HeaderLines l;
   PcdHeader& h = l.h;
+  const std::string_view all(bytes);
+  std::vector<std::string_view> w;
   std::size_t pos = 0;
   bool seen_any = false;
   for (;;) {
     if (pos >= bytes.size() || pos > kMaxHeaderBytes)
       throw InvalidInput(seen_any ? not_pcd + " (header has no DATA line)" : not_pcd);
-    std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos) eol = bytes.size();
-    std::string line = bytes.substr(pos, eol - pos);
+    std::size_t eol = all.find('\n', pos);
+    if (eol == std::string_view::npos) eol = bytes.size();
+    std::string_view line = all.substr(pos, eol - pos);
     pos = eol + 1;
-    if (line.find('\0') != std::string::npos) throw InvalidInput(not_pcd);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::vector<std::string> w = words(line);
+    if (line.find('\0') != std::string_view::npos) throw InvalidInput(not_pcd);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    words(line, w);
     if (w.empty() || w[0][0] == '#') continue;
-    const std::string& key = w[0];
-    const std::vector<std::string> args(w.begin() + 1, w.end());
+    const std::string_view key = w[0];
+    const std::size_t n_args = w.size() - 1;
+    const auto args_begin = w.begin() + 1;
     if (!seen_any && key != "VERSION" && key != "FIELDS" && key != "COLUMNS")
       throw InvalidInput(not_pcd);
     seen_any = true;
@@ -97,36 +105,36 @@ HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd
     if (key == "VERSION" || key == "VIEWPOINT") {
       continue;
     } else if (key == "FIELDS" || key == "COLUMNS") {
-      if (args.empty()) throw bad("FIELDS is empty");
-      if (args.size() > kMaxFields)
-        throw bad(std::to_string(args.size()) + " fields, at most " + std::to_string(kMaxFields));
+      if (n_args == 0) throw bad("FIELDS is empty");
+      if (n_args > kMaxFields)
+        throw bad(std::to_string(n_args) + " fields, at most " + std::to_string(kMaxFields));
       h.fields.clear();
-      for (const std::string& a : args) {
+      for (auto a = args_begin; a != w.end(); ++a) {
         for (const PcdField& f : h.fields)
-          if (f.name == a) throw bad("field " + quoteInput(a) + " appears twice in FIELDS");
-        h.fields.push_back({a, 0, 0, 1});
+          if (f.name == *a) throw bad("field " + quoteInput(*a) + " appears twice in FIELDS");
+        h.fields.push_back({std::string(*a), 0, 0, 1});
       }
       l.have_fields = true;
     } else if (key == "SIZE") {
-      l.size_words = args;
+      l.size_words.assign(args_begin, w.end());
       l.have_size = true;
     } else if (key == "TYPE") {
-      l.type_words = args;
+      l.type_words.assign(args_begin, w.end());
       l.have_type = true;
     } else if (key == "COUNT") {
-      l.count_words = args;
+      l.count_words.assign(args_begin, w.end());
     } else if (key == "WIDTH") {
-      if (args.size() != 1 || !parseCount(args[0], h.width)) throw bad("WIDTH " + quoteInput(line));
+      if (n_args != 1 || !parseCount(w[1], h.width)) throw bad("WIDTH " + quoteInput(line));
       l.have_width = true;
     } else if (key == "HEIGHT") {
-      if (args.size() != 1 || !parseCount(args[0], h.height)) throw bad("HEIGHT " + quoteInput(line));
+      if (n_args != 1 || !parseCount(w[1], h.height)) throw bad("HEIGHT " + quoteInput(line));
     } else if (key == "POINTS") {
-      if (args.size() != 1 || !parseCount(args[0], h.points)) throw bad("POINTS " + quoteInput(line));
+      if (n_args != 1 || !parseCount(w[1], h.points)) throw bad("POINTS " + quoteInput(line));
       l.have_points = true;
     } else if (key == "DATA") {
-      if (args.size() != 1 || (args[0] != "ascii" && args[0] != "binary" && args[0] != "binary_compressed"))
+      if (n_args != 1 || (w[1] != "ascii" && w[1] != "binary" && w[1] != "binary_compressed"))
         throw bad("DATA must be ascii, binary or binary_compressed, got " + quoteInput(line));
-      h.data = args[0];
+      h.data = std::string(w[1]);
       h.data_offset = std::min(pos, bytes.size());
       break;
     } else {
@@ -150,10 +158,10 @@ void resolveFields(HeaderLines& l, const std::string& not_pcd) {
     if (!parseCount(l.size_words[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
       throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(l.size_words[i]));
     f.size = v;
-    if (l.type_words[i].size() != 1 || std::string("FIU").find(l.type_words[i][0]) == std::string::npos)
+    if (l.type_words[i].size() != 1 || std::string_view("FIU").find(l.type_words[i][0]) == std::string_view::npos)
       throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(l.type_words[i]));
     f.type = l.type_words[i][0];
-    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + l.size_words[i]);
+    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + std::string(l.size_words[i]));
     if (!l.count_words.empty()) {
       if (!parseCount(l.count_words[i], v) || v == 0 || v > kMaxFieldCount)
         throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(l.count_words[i]) + ", expected 1 to " +
@@ -190,15 +198,15 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
 /// Is the body as long as the header says? (PCL may read past the end or garbage.)
 void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& shown) {
   const std::size_t available = bytes.size() - h.data_offset;
-  const std::string pts = std::to_string(h.points) + " points";
+  const auto pts = [&h] { return std::to_string(h.points) + " points"; };  // for messages only
   std::size_t expected = 0;
   if (!checkedMultiply(h.points, h.record, expected))
-    throw InvalidInput(shown + ": corrupt PCD: the header's " + pts + " x " + std::to_string(h.record) +
+    throw InvalidInput(shown + ": corrupt PCD: the header's " + pts() + " x " + std::to_string(h.record) +
                        " bytes per point overflow");
   if (h.data == "binary") {
     if (available < expected)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
-                         " bytes of binary point data, the header (" + pts + ") needs " +
+                         " bytes of binary point data, the header (" + pts() + ") needs " +
                          std::to_string(expected));
   } else if (h.data == "binary_compressed") {
     if (h.points == 0) return;
@@ -209,21 +217,21 @@ void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& 
     std::memcpy(&uncompressed, bytes.data() + h.data_offset + 4, 4);
     if (uncompressed != expected)
       throw InvalidInput(shown + ": corrupt PCD: compressed block holds " + std::to_string(uncompressed) +
-                         " bytes, the header (" + pts + ") needs " + std::to_string(expected));
+                         " bytes, the header (" + pts() + ") needs " + std::to_string(expected));
     if (available - 8 < compressed)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available - 8) +
                          " bytes of compressed data, expected " + std::to_string(compressed));
     if (uncompressed / kLzfMaxRatio > compressed)
       throw InvalidInput(shown + ": corrupt PCD: " + std::to_string(compressed) +
                          " bytes of LZF data cannot hold the " + std::to_string(uncompressed) +
-                         " bytes the header (" + pts + ") needs");
+                         " bytes the header (" + pts() + ") needs");
   } else {
     // ascii: every value takes at least one character and a separator (checked again while
     // decoded); this bounds what is reserved for the points.
     std::size_t least = 0;
     if (!checkedMultiply(h.points, 2 * h.values, least) || available + 1 < least)
       throw InvalidInput(shown + ": truncated PCD: " + std::to_string(available) +
-                         " bytes of ascii point data cannot hold the header's " + pts);
+                         " bytes of ascii point data cannot hold the header's " + pts());
     if (std::memchr(bytes.data() + h.data_offset, '\0', available) != nullptr)
       throw InvalidInput(shown + ": NUL byte in the ascii point data");
   }
