@@ -157,9 +157,13 @@ int runBatchCommand(const BatchArgs& args) {
   // the heap's top to the system once 128 KiB of it is free, which the solver's 3m x 3m
   // temporaries free after every full solve; a 20 x 30 batch then took 4,600 page faults
   // instead of 620 and ~10 % more CPU (bench/README.md, "Batch: where the instructions go").
-  // Peak memory is unchanged: what is kept is reused.
+  // Peak memory is unchanged: what is kept is reused. Blocks up to 32 MiB come from the heap,
+  // not from mmap: with --jobs 2 glibc mmapped and unmapped every 3m x 3m temporary of a
+  // 100-sample solve (1.6 M page faults and 40 % of the CPU on 300 datasets of 100 profiles;
+  // bench/README.md, "Batch: page faults of large datasets").
 #ifdef __GLIBC__
   mallopt(M_TRIM_THRESHOLD, 32 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
 #endif
   BatchOptions options;
   options.jobs = args.jobs;

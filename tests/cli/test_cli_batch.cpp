@@ -3,6 +3,7 @@
 // --jobs 2 == --jobs 1, --shard coverage and --merge, and the summary CSV library functions
 // (SIGKILL / SIGINT / SIGTERM: test_cli_batch_signals.cpp).
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <chrono>
 #include <fstream>
@@ -151,6 +152,41 @@ TEST(CliBatch, JobsTwoEqualsJobsOne) {
     SCOPED_TRACE(r.string());
     const fs::path other = dir / "out2" / r.lexically_relative(dir / "out1");
     EXPECT_EQ(readText(r), readText(other));
+  }
+}
+
+/// Minor page faults of the children waited for so far (the shell and what it ran).
+long childMinorFaults() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return u.ru_minflt;
+}
+
+// Regression: batch set M_TRIM_THRESHOLD, which also froze glibc's mmap threshold at 128 KiB,
+// so every 3m x 3m temporary of a 100-sample solve was mmapped and unmapped again: ~5,000
+// page faults per dataset (1.6 M on 300 datasets, 40 % of the CPU). With the threshold raised
+// a dataset costs a few faults; the process itself ~2,000.
+TEST(CliBatch, LargeDatasetsDoNotFaultTheirTemporariesInAgain) {
+#if defined(SPHERECAL_CLI_INSTRUMENTED) || !defined(__GLIBC__)
+  GTEST_SKIP() << "the executable does not allocate through glibc's malloc here";
+#endif
+  TempDir dir;
+  spherecal::SimConfig config = spherecal::simPreset("clean");
+  config.n_calibrate = 100;
+  config.n_verify = 0;
+  config.scanner.points = 100;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(config, 3);
+  for (int k = 0; k < 4; ++k)
+    spherecal::writeSimulatedDataset(sim, dir / "archive" / ("d" + std::to_string(k)),
+                                     spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  for (const char* jobs : {"1", "2"}) {
+    SCOPED_TRACE(std::string("--jobs ") + jobs);
+    const long before = childMinorFaults();
+    const CliRun run = runCli("batch " + q(dir / "archive") + " -o " + q(dir / "out") + " --jobs " + jobs +
+                              " --force --quiet");
+    const long faults = childMinorFaults() - before;
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_LT(faults, 10000) << "4 datasets of 100 profiles";
   }
 }
 
