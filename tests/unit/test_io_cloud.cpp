@@ -3,7 +3,10 @@
 // an RGB-D camera's rgba are skipped, NaN points dropped and counted, and a file without y
 // is refused naming the file and the field.
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -47,6 +50,54 @@ TEST(IoCloud, RefusesAnImplausibleY) {
   const std::string bytes = std::string(kRgbdHeader) + "0 1e30 0.8 0\n0 0 0.8 0\n0 0 0.8 0\n";
   EXPECT_THAT(test::invalidInputOf([&] { parseCloud(bytes, "c.pcd"); }),
               HasSubstr("c.pcd: point 0: (x, y, z) = (0, 1e+30, 0.8) mm, outside the plausible range"));
+}
+
+// The decoder's two binary loops (every wanted field a 4-byte float; any other layout through
+// the per-value type switch) give the same bits: the same points (values exact in float) as
+// F4 and as F8 fields behind a 3-element field, NaN and inf skipped alike, the same scaling.
+std::string binaryPcd(bool doubles, const std::vector<float>& xyzi) {
+  const std::size_t n = xyzi.size() / 4;
+  const char* s = doubles ? "8" : "4";
+  std::string b = std::string("VERSION 0.7\nFIELDS normal x y z intensity\nSIZE 4 ") + s + " " + s + " " + s + " " + s +
+                  "\nTYPE F F F F F\nCOUNT 3 1 1 1 1\nWIDTH " + std::to_string(n) + "\nHEIGHT 1\nPOINTS " +
+                  std::to_string(n) + "\nDATA binary\n";
+  for (std::size_t i = 0; i < n; ++i) {
+    const float normal[3] = {0.25f, -1.0f, 7.0f};
+    b.append(reinterpret_cast<const char*>(normal), sizeof normal);
+    for (std::size_t k = 0; k < 4; ++k) {
+      const double d = xyzi[4 * i + k];
+      const float f = xyzi[4 * i + k];
+      b.append(doubles ? reinterpret_cast<const char*>(&d) : reinterpret_cast<const char*>(&f), doubles ? 8 : 4);
+    }
+  }
+  return b;
+}
+
+TEST(IoCloud, FloatAndTypedBinaryLoopsAgreeBitForBit) {
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  const std::vector<float> xyzi = {1.1f, 0.3f, 2.7f, 5,   nan, 0,    1,    2,   -3.3f, 1e-3f, 14.9f, nan,
+                                   0.1f, inf, 0.2f, 3,   7.7f, -0.f, 10.0f, 0.5f, 2.2f,  nan,   3.3f,  9};
+  for (const double scale : {1.0, 1e-3, 1000.0, 25.4}) {
+    for (const bool cloud : {false, true}) {
+      SCOPED_TRACE(std::to_string(scale) + (cloud ? " cloud" : " profile"));
+      const auto parse = [&](bool doubles) {
+        const std::string bytes = binaryPcd(doubles, xyzi);
+        return cloud ? parseCloud(bytes, "b.pcd", scale) : parseProfile(bytes, "b.pcd", scale);
+      };
+      const Profile f = parse(false), d = parse(true);
+      ASSERT_EQ(f.cloud->size(), d.cloud->size());
+      EXPECT_EQ(f.cloud->size(), cloud ? 3u : 5u);
+      EXPECT_EQ(f.skipped_nan, d.skipped_nan);
+      EXPECT_EQ(f.cloud->size() + f.skipped_nan, 6u);
+      for (std::size_t i = 0; i < f.cloud->size(); ++i)
+        EXPECT_EQ(std::memcmp(&(*f.cloud)[i], &(*d.cloud)[i], sizeof(pcl::PointXYZI)), 0) << "point " << i;
+    }
+  }
+  // A point beyond the plausible range: the same message from both loops.
+  const std::vector<float> far = {1, 2, 3e30f, 4};
+  for (const bool doubles : {false, true})
+    EXPECT_THAT(test::invalidInputOf([&] { parseCloud(binaryPcd(doubles, far), "far.pcd"); }),
+                HasSubstr("far.pcd: point 0: (x, y, z) = (1, 2, 3e+30) mm, outside"));
 }
 
 }  // namespace

@@ -39,6 +39,8 @@ namespace fs = std::filesystem;
 // its PCDWriter would), so nothing is printed through pcl::console, and the executable does
 // not load libpcl_io and the VTK libraries it needs.
 
+using PointVector = decltype(pcl::PointCloud<pcl::PointXYZI>::points);
+
 /// One element of a PCD field, as its TYPE (F, I, U) and SIZE say.
 double readTyped(const char* p, char type, std::size_t size) {
   switch (type) {
@@ -81,29 +83,93 @@ Wanted wantedFields(const PcdHeader& h) {
   return w;
 }
 
-/// Appends point `index` of the file (NaN/inf skipped and counted) in mm; a coordinate
-/// beyond kMaxLengthMm is refused (garbage or a unit mistake, not a measurement).
-void emit(Profile& profile, bool keep_y, double x, double y, double z, double intensity, double unit_scale,
-          const std::string& shown, std::size_t index) {
+/// The refusal of a point beyond kMaxLengthMm (x, y, z already scaled to mm); out of line, so
+/// that emit's common path stays small enough to inline in the decode loops.
+[[noreturn]] __attribute__((noinline, cold)) void throwImplausible(bool keep_y, double x, double y, double z,
+                                                                   const std::string& shown, std::size_t index) {
+  throw InvalidInput(shown + ": point " + std::to_string(index) + (keep_y ? ": (x, y, z) = (" : ": (x, z) = (") +
+                     messageNumber(x) + ", " + (keep_y ? messageNumber(y) + ", " : std::string()) +
+                     messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
+                     " mm (docs/formats.md, \"Limits\")");
+}
+
+/// Appends point `index` of the file to `points` (NaN/inf skipped and counted in `skipped`)
+/// in mm; a coordinate beyond kMaxLengthMm is refused (garbage or a unit mistake, not a
+/// measurement).
+inline void emit(PointVector& points, std::size_t& skipped, bool keep_y, double x, double y, double z,
+                 double intensity, double unit_scale, const std::string& shown, std::size_t index) {
   if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
-    ++profile.skipped_nan;
+    ++skipped;
     return;
   }
   x *= unit_scale;
   y *= unit_scale;
   z *= unit_scale;
   if (!(std::abs(x) <= kMaxLengthMm && std::abs(z) <= kMaxLengthMm && std::abs(y) <= kMaxLengthMm))
-    throw InvalidInput(shown + ": point " + std::to_string(index) + (keep_y ? ": (x, y, z) = (" : ": (x, z) = (") +
-                       messageNumber(x) + ", " + (keep_y ? messageNumber(y) + ", " : std::string()) +
-                       messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
-                       " mm (docs/formats.md, \"Limits\")");
+    throwImplausible(keep_y, x, y, z, shown, index);
   if (!std::isfinite(intensity)) intensity = 0;  // a NaN intensity of a valid point: no signal
-  pcl::PointXYZI q;
-  q.x = static_cast<float>(x);
-  q.y = static_cast<float>(y);  // formats.md: a profile's y is ignored (0 here), a cloud's kept
-  q.z = static_cast<float>(z);
-  q.intensity = static_cast<float>(intensity);
-  profile.cloud->push_back(q);
+  // formats.md: a profile's y is ignored (0 here), a cloud's kept. Straight into the points
+  // (reserved by parsePcd), which sets width and height once at the end.
+  points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z),
+                      static_cast<float>(intensity));
+}
+
+/// Where one field's first element lies for every point: first + i * stride.
+struct FieldColumn {
+  const char* first = nullptr;
+  std::size_t stride = 0;
+  char type = 0;
+  std::size_t size = 0;
+  bool isFloat32() const { return type == 'F' && size == 4; }
+  double read(std::size_t i) const { return readTyped(first + i * stride, type, size); }
+};
+
+/// The wanted fields as columns; a field not wanted (y of a profile) or absent (intensity)
+/// is read as 0.
+struct WantedColumns {
+  FieldColumn x, y, z, intensity;
+  bool keep_y = false, has_intensity = false;
+  /// Each wanted field is F of SIZE 4 (what PCL and the simulator write): no type switch.
+  bool allFloat32() const {
+    return x.isFloat32() && z.isFloat32() && (!keep_y || y.isFloat32()) && (!has_intensity || intensity.isFloat32());
+  }
+};
+
+/// The common layout: every wanted field a 4-byte float; the choices (y kept, intensity
+/// present) fixed per instantiation, so the loop is a few loads, checks and one store.
+template <bool KeepY, bool HasIntensity>
+void decodeFloat32(const WantedColumns& c, std::size_t n, const std::string& shown, double unit_scale,
+                   Profile& profile) {
+  PointVector& points = profile.cloud->points;
+  std::size_t skipped = 0;
+  const FieldColumn x_col = c.x, y_col = c.y, z_col = c.z, i_col = c.intensity;  // locals: kept in registers
+  const auto load = [](const FieldColumn& col, std::size_t i) {
+    float v;
+    std::memcpy(&v, col.first + i * col.stride, 4);
+    return static_cast<double>(v);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = load(x_col, i);
+    const double z = load(z_col, i);
+    const double y = KeepY ? load(y_col, i) : 0.0;
+    const double intensity = HasIntensity ? load(i_col, i) : 0.0;
+    emit(points, skipped, KeepY, x, y, z, intensity, unit_scale, shown, i);
+  }
+  profile.skipped_nan += skipped;
+}
+
+/// Any other layout: each value through readTyped.
+void decodeTyped(const WantedColumns& c, std::size_t n, const std::string& shown, double unit_scale, Profile& profile) {
+  PointVector& points = profile.cloud->points;
+  std::size_t skipped = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = c.x.read(i);
+    const double z = c.z.read(i);
+    const double y = c.keep_y ? c.y.read(i) : 0.0;
+    const double intensity = c.has_intensity ? c.intensity.read(i) : 0.0;
+    emit(points, skipped, c.keep_y, x, y, z, intensity, unit_scale, shown, i);
+  }
+  profile.skipped_nan += skipped;
 }
 
 /// binary and binary_compressed bodies. binary is an array of packed point records;
@@ -113,10 +179,6 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
                   const Wanted& w, double unit_scale, Profile& profile) {
   const std::size_t n = h.points;
   const std::size_t record = h.record;
-  std::vector<std::size_t> prefix(h.fields.size() + 1, 0);  // bytes before field f in a record
-  for (std::size_t f = 0; f < h.fields.size(); ++f)
-    prefix[f + 1] = prefix[f] + h.fields[f].size * h.fields[f].count;
-
   const char* base = bytes.data() + h.data_offset;
   std::vector<char> raw;
   const bool compressed = h.data == "binary_compressed";
@@ -131,26 +193,32 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
                          " bytes, expected " + std::to_string(raw.size()));
     base = raw.data();
   }
-  // Address of field f's first element for point i.
-  const auto at = [&](int f, std::size_t i) {
+  // Field f's first element for point i: packed records, or (compressed) one array per field.
+  const auto column = [&](int f) {
+    FieldColumn c;
+    if (f < 0) return c;
+    std::size_t before = 0;  // bytes before field f in a record
+    for (std::size_t g = 0; g < static_cast<std::size_t>(f); ++g) before += h.fields[g].size * h.fields[g].count;
     const PcdField& field = h.fields[static_cast<std::size_t>(f)];
-    return compressed ? base + n * prefix[f] + i * field.size * field.count
-                      : base + i * record + prefix[f];
+    c.first = compressed ? base + n * before : base + before;
+    c.stride = compressed ? field.size * field.count : record;
+    c.type = field.type;
+    c.size = field.size;
+    return c;
   };
-  const PcdField& fx = h.fields[static_cast<std::size_t>(w.x)];
-  const PcdField& fz = h.fields[static_cast<std::size_t>(w.z)];
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = readTyped(at(w.x, i), fx.type, fx.size);
-    const double z = readTyped(at(w.z, i), fz.type, fz.size);
-    const double y = w.keep_y ? readTyped(at(w.y, i), h.fields[static_cast<std::size_t>(w.y)].type,
-                                          h.fields[static_cast<std::size_t>(w.y)].size)
-                              : 0.0;
-    const double intensity =
-        w.intensity >= 0 ? readTyped(at(w.intensity, i), h.fields[static_cast<std::size_t>(w.intensity)].type,
-                                     h.fields[static_cast<std::size_t>(w.intensity)].size)
-                         : 0.0;
-    emit(profile, w.keep_y, x, y, z, intensity, unit_scale, shown, i);
-  }
+  WantedColumns c;
+  c.keep_y = w.keep_y;
+  c.has_intensity = w.intensity >= 0;
+  c.x = column(w.x);
+  c.z = column(w.z);
+  if (c.keep_y) c.y = column(w.y);
+  c.intensity = column(w.intensity);
+  if (!c.allFloat32())
+    decodeTyped(c, n, shown, unit_scale, profile);
+  else if (c.keep_y)
+    (c.has_intensity ? decodeFloat32<true, true> : decodeFloat32<true, false>)(c, n, shown, unit_scale, profile);
+  else
+    (c.has_intensity ? decodeFloat32<false, true> : decodeFloat32<false, false>)(c, n, shown, unit_scale, profile);
 }
 
 /// ascii body: one line per point, one token per field element; checked while decoded.
@@ -196,7 +264,7 @@ void decodeAscii(const PcdHeader& h, const std::string& bytes, const std::string
     if (k != per_point)
       throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + std::to_string(k) +
                          " values, expected " + std::to_string(per_point));
-    emit(profile, w.keep_y, values[column[static_cast<std::size_t>(w.x)]],
+    emit(profile.cloud->points, profile.skipped_nan, w.keep_y, values[column[static_cast<std::size_t>(w.x)]],
          w.keep_y ? values[column[static_cast<std::size_t>(w.y)]] : 0.0, values[column[static_cast<std::size_t>(w.z)]],
          w.intensity >= 0 ? values[column[static_cast<std::size_t>(w.intensity)]] : 0.0, unit_scale, shown, got);
     ++got;
