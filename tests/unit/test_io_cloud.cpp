@@ -3,7 +3,10 @@
 // an RGB-D camera's rgba are skipped, NaN points dropped and counted, and a file without y
 // is refused naming the file and the field.
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <random>
 #include <limits>
 #include <string>
 #include <vector>
@@ -98,6 +101,43 @@ TEST(IoCloud, FloatAndTypedBinaryLoopsAgreeBitForBit) {
   for (const bool doubles : {false, true})
     EXPECT_THAT(test::invalidInputOf([&] { parseCloud(binaryPcd(doubles, far), "far.pcd"); }),
                 HasSubstr("far.pcd: point 0: (x, y, z) = (1, 2, 3e+30) mm, outside"));
+}
+
+// Ascii tokens (std::from_chars first, strtod for the rest) give the bits of the same values
+// as strtod reads them, written as 8-byte binary floats: every print format, signs, hex,
+// subnormals, nan and inf.
+TEST(IoCloud, AsciiTokensReadAsStrtodReadsThem) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> coord(-1500, 1500);
+  std::vector<std::string> tokens = {"+1.5", "0x1.8p+3", "-0", "1e-310", "4.9e-324", ".5", "7.", "1E2", "-2.5e+01"};
+  const char* formats[] = {"%.17g", "%.3f", "%.9e", "%g", "%.1f", "%+.6g"};
+  char buf[64];
+  for (int i = 0; i < 3000; ++i) {
+    std::snprintf(buf, sizeof buf, formats[i % 6], coord(rng));
+    tokens.emplace_back(buf);
+  }
+  tokens.insert(tokens.begin() + 12, {"nan", "-inf", "1e999"});
+  while (tokens.size() % 3) tokens.emplace_back("1");
+  const std::size_t n = tokens.size() / 3;
+  const std::string head = "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                           std::to_string(n) + "\nHEIGHT 1\nPOINTS " + std::to_string(n) + "\nDATA ";
+  std::string ascii = head, binary = head;
+  ascii.replace(ascii.find("SIZE 8 8 8"), 10, "SIZE 4 4 4");
+  ascii += "ascii\n";
+  binary += "binary\n";
+  for (std::size_t i = 0; i < tokens.size(); ++i) {
+    ascii += tokens[i] + (i % 3 == 2 ? "\n" : " ");
+    const double d = std::strtod(tokens[i].c_str(), nullptr);
+    binary.append(reinterpret_cast<const char*>(&d), sizeof d);
+  }
+  for (const double scale : {1.0, 1e-3}) {
+    const Profile a = parseCloud(ascii, "a.pcd", scale), b = parseCloud(binary, "b.pcd", scale);
+    ASSERT_EQ(a.cloud->size(), b.cloud->size());
+    EXPECT_EQ(a.skipped_nan, b.skipped_nan);
+    EXPECT_EQ(a.skipped_nan, 1u);  // the row of nan, -inf and 1e999
+    for (std::size_t i = 0; i < a.cloud->size(); ++i)
+      ASSERT_EQ(std::memcmp(&(*a.cloud)[i], &(*b.cloud)[i], sizeof(pcl::PointXYZI)), 0) << "point " << i;
+  }
 }
 
 }  // namespace
