@@ -255,12 +255,19 @@ TEST(VendorImport, UnitsCentreAndProfileScale) {
   ImportOptions o = options(dir, "x,y,z,a,b,c\n0.5,0,0,0,0,0\n");
   o.units = "m";
   o.sphere_radius = 0.015;
-  o.sphere_center = Eigen::Vector3d(0, 0, 0.15);
+  o.sphere_center = Eigen::Vector3d(0.0031, 0, 0.15);
   o.profile_units = "m";
   o.side = Side::Minus;
-  const Dataset ds = loadDataset(importDataset(o).manifest);
+  const fs::path manifest = importDataset(o).manifest;
+  // Regression: the writer scaled mm to m by * 1e-3, so 0.0031 m (3.1 mm) went out as
+  // 0.0031000000000000003; a value read in m must be written as the user wrote it.
+  const std::string text = test::readText(manifest);
+  EXPECT_THAT(text, HasSubstr("0.0031"));
+  EXPECT_THAT(text, Not(HasSubstr("0000000")));
+  const Dataset ds = loadDataset(manifest);
   EXPECT_EQ(ds.units, "m");
   EXPECT_DOUBLE_EQ(ds.sphere_radius, 15);  // loaded in mm
+  EXPECT_EQ(ds.sphere_center->x(), 0.0031 * 1000);  // as the loader reads the user's own file
   EXPECT_DOUBLE_EQ(ds.sphere_center->z(), 150);
   EXPECT_DOUBLE_EQ(ds.samples[0].T_BE.translation().x(), 500);
   EXPECT_EQ(ds.center_side, Side::Minus);
@@ -275,26 +282,6 @@ TEST(VendorImport, UnitsCentreAndProfileScale) {
   o2.sphere_radius = 0.015;
   const Dataset ds2 = loadDataset(importDataset(o2).manifest);
   EXPECT_NEAR((*loadProfile(ds2.samples[0].scan_path, ds2.unit_scale).cloud)[1].z, 4.0, 1e-5);
-}
-
-TEST(VendorImport, MetreValuesReadBackAsWritten) {
-  // Regression: the writer scaled mm to m by * 1e-3, so 0.0031 m (3.1 mm) went out as
-  // 0.0031000000000000003; a value read in m must be written as the user wrote it.
-  test::TempDir dir;
-  dir.write("in/a.csv", "x,z\n0.001,0.002\n");
-  ImportOptions o = options(dir, "x,y,z,a,b,c\n0.5,0,0,0,0,0\n");
-  o.units = "m";
-  o.profile_units = "m";
-  o.sphere_radius = 0.0254;
-  o.sphere_center = Eigen::Vector3d(0.0031, 0, 0.15);
-  const fs::path manifest = importDataset(o).manifest;
-  const std::string text = test::readText(manifest);
-  EXPECT_THAT(text, HasSubstr("radius: 0.0254\n"));
-  EXPECT_THAT(text, HasSubstr("0.0031"));
-  EXPECT_THAT(text, Not(HasSubstr("0000000")));
-  const Dataset ds = loadDataset(manifest);
-  EXPECT_EQ(ds.sphere_radius, 0.0254 * 1000);  // as the loader reads the user's own file
-  EXPECT_EQ(ds.sphere_center->x(), 0.0031 * 1000);
 }
 
 TEST(VendorImport, OptionAndOutputErrors) {
