@@ -60,7 +60,19 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io sample_consensus segmentation filters registration)
+set(_spherecal_pcl_components common io sample_consensus segmentation filters registration)
+# README command 1 builds the executable from PCL's headers alone when libpcl-dev is not
+# installed (cmake/PCLHeaders.cmake); this option takes that path even when it is (its test).
+option(SPHERECAL_PCL_FROM_HEADERS "Use PCL's headers and libpcl_common alone, even with libpcl-dev installed" OFF)
+if(NOT SPHERECAL_PCL_FROM_HEADERS)
+  find_package(PCL 1.10 QUIET COMPONENTS ${_spherecal_pcl_components})
+endif()
+if(SPHERECAL_PCL_FROM_HEADERS OR (NOT PCL_FOUND AND NOT PCL_DIR))
+  # No libpcl-dev at all: PCL's headers alone, for the executable (README command 1).
+  include(cmake/PCLHeaders.cmake)
+elseif(NOT PCL_FOUND)
+  find_package(PCL 1.10 REQUIRED COMPONENTS ${_spherecal_pcl_components})  # says why
+endif()
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -90,11 +102,15 @@ if(SPHERECAL_FUZZ)
 endif()
 
 # --- install + export: find_package(spherecal) gives spherecal::spherecal, spherecal::filters
-install(EXPORT spherecalTargets NAMESPACE spherecal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
-configure_package_config_file(cmake/spherecalConfig.cmake.in
-  ${CMAKE_BINARY_DIR}/spherecalConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
-write_basic_package_version_file(${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
-  COMPATIBILITY SameMinorVersion)
-install(FILES ${CMAKE_BINARY_DIR}/spherecalConfig.cmake ${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+# (not with PCL's headers alone: an embedder needs libpcl-dev's CMake package, which the
+# installed spherecalConfig.cmake finds)
+if(NOT SPHERECAL_PCL_HEADERS_ONLY)
+  install(EXPORT spherecalTargets NAMESPACE spherecal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+  configure_package_config_file(cmake/spherecalConfig.cmake.in
+    ${CMAKE_BINARY_DIR}/spherecalConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+  write_basic_package_version_file(${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_BINARY_DIR}/spherecalConfig.cmake ${CMAKE_BINARY_DIR}/spherecalConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherecal)
+endif()

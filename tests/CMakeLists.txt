@@ -61,6 +61,13 @@ add_test(NAME embed_sample
     -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sample.cmake)
 set_tests_properties(embed_sample PROPERTIES LABELS embed TIMEOUT 900)
 
+# README command 1's build from PCL's headers alone (cmake/PCLHeaders.cmake), forced on the
+# installed headers: configures and compiles, refuses the tests and a folder without headers.
+add_test(NAME pcl_headers_only
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/setup/pcl_headers_only.sh ${PROJECT_SOURCE_DIR}
+    ${PROJECT_BINARY_DIR}/pcl-headers-only-test)
+set_tests_properties(pcl_headers_only PROPERTIES LABELS setup TIMEOUT 600)
+
 # The release executable under Valgrind's memcheck (tests/memcheck/memcheck_cli.sh): every
 # command on the sample and simulated sets, every reader on the fuzz seeds. Exit 77
 # (valgrind missing) shows as skipped. Not in the instrumented builds: ASan and memcheck do
