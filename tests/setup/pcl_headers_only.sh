@@ -2,7 +2,7 @@
 # README command 1's build path: PCL's headers alone, without libpcl-dev's CMake package
 # (cmake/PCLHeaders.cmake; scripts/install-deps --build takes the headers into .deps/pcl).
 # Forced with SPHERECAL_PCL_FROM_HEADERS on the installed headers, it must configure the
-# executable's build and compile PCL's headers (the filters room); refuse the tests with a
+# executable's build and compile PCL's headers (filters.cpp); refuse the tests with a
 # message that says what to install; and refuse a folder without PCL's headers.
 #   pcl_headers_only.sh SOURCE_DIR WORK_DIR
 set -euo pipefail
@@ -18,13 +18,22 @@ cmake -S "$src" -B "$work/cli" "${gen[@]}" "${cli[@]}" >"$work/cli.log" 2>&1 || 
 grep -q "PCL [0-9.]*: headers from $headers/pcl-1\.[0-9]*, library .*libpcl_common\.so" "$work/cli.log" \
   || { cat "$work/cli.log"; fail "no 'headers from' status line"; }
 grep -q -- "-fPIC" "$work/cli/compile_commands.json" || fail "-fPIC not passed (libpcl-dev's targets pass it)"
-cmake --build "$work/cli" -j2 --target spherecal_filters >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; fail "build"; }
-if cmake -S "$src" -B "$work/tests" "${gen[@]}" -DSPHERECAL_PCL_FROM_HEADERS=ON -DSPHERECAL_PCL_HEADERS="$headers" \
-     -DSPHERECAL_BUILD_TESTS=ON >"$work/tests.log" 2>&1; then fail "tests configured without libpcl-dev's package"; fi
+# One PCL-including object (filters.cpp: PCL's point cloud and filter headers), not its room's
+# dependencies.
+if [ ${#gen[@]} -gt 0 ]; then
+  build=(ninja -C "$work/cli" filters/CMakeFiles/spherecal_filters.dir/src/filters.cpp.o)
+else
+  build=(make -C "$work/cli/filters" src/filters.cpp.o)
+fi
+"${build[@]}" >"$work/build.log" 2>&1 || { tail -30 "$work/build.log"; fail "compile"; }
+# The refusals reconfigure the same directory (no second compiler detection).
+if cmake -S "$src" -B "$work/cli" -DSPHERECAL_BUILD_TESTS=ON >"$work/tests.log" 2>&1; then
+  fail "tests configured without libpcl-dev's package"
+fi
 said "only the executable builds. Run scripts/install-deps" "$work/tests.log" || { cat "$work/tests.log"; fail "message"; }
 mkdir -p "$work/empty"
-if cmake -S "$src" -B "$work/none" "${gen[@]}" "${cli[@]}" -DSPHERECAL_PCL_HEADERS="$work/empty" >"$work/none.log" 2>&1; then
+if cmake -S "$src" -B "$work/cli" -DSPHERECAL_BUILD_TESTS=OFF -DSPHERECAL_PCL_HEADERS="$work/empty" >"$work/none.log" 2>&1; then
   fail "configured without any PCL headers"
 fi
 said "PCL not found: neither libpcl-dev's CMake package" "$work/none.log" || { cat "$work/none.log"; fail "message"; }
-echo "ok: configured and compiled from $headers alone; tests and an empty folder refused"
+echo "ok: configured and compiled filters.cpp from $headers alone; tests and an empty folder refused"
