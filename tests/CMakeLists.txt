@@ -5,6 +5,11 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SPHERECAL_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+# The test files' own code (fixtures, assertions, data set-up) is compiled at -O1: the library
+# and the executable they test keep the build type's flags (-O3 in Release). IEEE arithmetic is
+# the same at either level (SSE2, no fast-math, no FMA), so expected values do not change.
+# test_fit's unity batch: 36.5 s -> 23.1 s of CPU (2026-12-24); empty keeps the build type's.
+set(SPHERECAL_TEST_CODE_OPT "-O1" CACHE STRING "Optimisation flag for the test executables' own files")
 
 function(spherecal_test room)
   file(GLOB _src CONFIGURE_DEPENDS
@@ -17,6 +22,9 @@ function(spherecal_test room)
   add_executable(test_${room} ${_src})
   target_link_libraries(test_${room} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock)
   target_include_directories(test_${room} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(SPHERECAL_TEST_CODE_OPT)
+    target_compile_options(test_${room} PRIVATE ${SPHERECAL_TEST_CODE_OPT})
+  endif()
   if(SPHERECAL_UNITY_TESTS)
     set_target_properties(test_${room} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${SPHERECAL_UNITY_TESTS_BATCH})
   endif()
