@@ -29,6 +29,11 @@ set_target_properties(spherecal_python PROPERTIES
   OUTPUT_NAME _spherecal
   LIBRARY_OUTPUT_DIRECTORY ${_pkg})
 target_link_libraries(spherecal_python PRIVATE spherecal spherecal_sim)
+if(SPHERECAL_UNITY OR SPHERECAL_UNITY_TESTS)
+  # Its three files as one compiler run (pybind11, Eigen and PCL headers parsed once): 36.2 ->
+  # 18.5 s of CPU (2026-12-24, g++ 12 -O3).
+  set_target_properties(spherecal_python PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+endif()
 # The static libraries' symbols stay inside the module (PyInit__spherecal and a few weak
 # libstdc++ template instances are exported).
 target_link_options(spherecal_python PRIVATE -Wl,--exclude-libs,ALL)
