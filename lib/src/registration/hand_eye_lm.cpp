@@ -125,7 +125,7 @@ Eigen::Vector3d residualAndJacobian(const Problem& pb, int i, const Rigid& x, co
       J->col(col + 1) = W * Eigen::Vector3d(0, 0, pb.c[si].z());
     }
   }
-  return W * (modelCentreInline(pb, i, x) - u);
+  return W * (modelCentre(pb, i, x) - u);
 }
 
 template <class JacT>

@@ -62,15 +62,13 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
   return pb;
 }
 
-Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x) { return modelCentreInline(pb, i, x); }
-
 double residualMm(const Problem& pb, int i, const Rigid& x) {
   return (x.R * modelCentre(pb, i, x) + x.t - targetPoint(pb, i, x.p)).norm();
 }
 
 Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x) {
   const Eigen::Vector3d u = x.R.transpose() * (targetPoint(pb, i, x.p) - x.t);
-  return pb.W[static_cast<std::size_t>(i)] * (modelCentreInline(pb, i, x) - u);
+  return pb.W[static_cast<std::size_t>(i)] * (modelCentre(pb, i, x) - u);
 }
 
 int countMask(const std::vector<char>& mask) {

@@ -31,7 +31,6 @@
 // and ~30 3-vector residuals; building a ceres::Problem costs more than solving it, and we
 // re-solve n + 1 times for leave-one-out and up to 3 x 6 times for automatic sides. The
 // Eigen LM takes ~10 microseconds per solve (bench/results/registration.md).
-#include <cmath>
 #include <functional>
 #include <optional>
 #include <string>
@@ -50,22 +49,6 @@ namespace spherecal::detail {
 /// q_i = A_i p + b_i (inline: the LM's every evaluation calls it per sample).
 inline Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector3d& p) {
   return pb.A[static_cast<std::size_t>(i)] * p + pb.b[static_cast<std::size_t>(i)];
-}
-/// modelCentre (detail/hand_eye_lm.h), inline for the LM's per-sample loops.
-inline Eigen::Vector3d modelCentreInline(const Problem& pb, int i, const Rigid& x) {
-  const std::size_t si = static_cast<std::size_t>(i);
-  const Eigen::Vector3d& c = pb.c[si];
-  switch (pb.extra) {
-    case Extra::None:
-      break;
-    case Extra::Radius: {
-      const double d2 = x.radius * x.radius - pb.r[si] * pb.r[si];
-      return {x.sx * c.x(), pb.side[si] * (d2 > 0 ? std::sqrt(d2) : 0.0), x.sz * c.z()};
-    }
-    case Extra::Scale:
-      return {x.sx * c.x(), c.y(), x.sz * c.z()};
-  }
-  return c;
 }
 double residualMm(const Problem& pb, int i, const Rigid& x);  ///< |R c_i(theta) + t - q_i|
 int countMask(const std::vector<char>& mask);

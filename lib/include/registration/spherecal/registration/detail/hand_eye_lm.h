@@ -14,6 +14,8 @@
 /// (hand_eye_models.h) make it (x_i, s_i sqrt(R_eff^2 - r_i^2), z_i) (Extra::Radius, eq. 3
 /// with R_eff) or (s_x x_i, s_i d_i, s_z z_i) (Extra::Scale).
 #include <Eigen/Core>
+#include <cmath>
+#include <cstddef>
 #include <vector>
 
 #include "spherecal/registration/hand_eye.h"
@@ -70,7 +72,22 @@ Problem buildProblem(const AlignedVector<HandEyeObservation>& obs, const std::ve
                      Setup setup, double robot_sigma, bool estimate_p, Extra extra = Extra::None);
 
 /// c_i(theta): the centre the model predicts from the measurement (scanner frame, mm).
-Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x);
+/// Inline: the LM evaluates it per sample at every iteration.
+inline Eigen::Vector3d modelCentre(const Problem& pb, int i, const Rigid& x) {
+  const std::size_t si = static_cast<std::size_t>(i);
+  const Eigen::Vector3d& c = pb.c[si];
+  switch (pb.extra) {
+    case Extra::None:
+      break;
+    case Extra::Radius: {
+      const double d2 = x.radius * x.radius - pb.r[si] * pb.r[si];
+      return {x.sx * c.x(), pb.side[si] * (d2 > 0 ? std::sqrt(d2) : 0.0), x.sz * c.z()};
+    }
+    case Extra::Scale:
+      return {x.sx * c.x(), c.y(), x.sz * c.z()};
+  }
+  return c;
+}
 
 /// Whitened residual r_i at x.
 Eigen::Vector3d whitened(const Problem& pb, int i, const Rigid& x);
