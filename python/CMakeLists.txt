@@ -30,8 +30,9 @@ set_target_properties(spherecal_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${_pkg})
 target_link_libraries(spherecal_python PRIVATE spherecal spherecal_sim)
 if(SPHERECAL_UNITY OR SPHERECAL_UNITY_TESTS)
-  # Its three files as one compiler run (pybind11, Eigen and PCL headers parsed once): 36.2 ->
-  # 18.5 s of CPU (2026-12-24, g++ 12 -O3).
+  # Its three files as one compiler run (pybind11, Eigen and PCL headers parsed once): their
+  # compile steps 36.2 s (a4e2a5e's CI dry run) -> 26.3 s (826a30f's; 18.6 s compiled alone),
+  # bench/setup/ninja-times.sh BUILD python.dir.
   set_target_properties(spherecal_python PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 endif()
 # The static libraries' symbols stay inside the module (PyInit__spherecal and a few weak

@@ -8,7 +8,8 @@ set(SPHERECAL_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
 # The test files' own code (fixtures, assertions, data set-up) is compiled at -O1: the library
 # and the executable they test keep the build type's flags (-O3 in Release). IEEE arithmetic is
 # the same at either level (SSE2, no fast-math, no FMA), so expected values do not change.
-# test_fit's unity batch: 36.5 s -> 23.1 s of CPU (2026-12-24); empty keeps the build type's.
+# The nine test batches' compile steps: 214.5 s (d77d448's CI dry run) -> 157.9 s (a4e2a5e, a
+# clean build), bench/setup/ninja-times.sh BUILD tests/CMakeFiles. Empty keeps the build type's.
 set(SPHERECAL_TEST_CODE_OPT "-O1" CACHE STRING "Optimisation flag for the test executables' own files")
 
 function(spherecal_test room)
