@@ -19,6 +19,14 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
   target_compile_features(spherecal_${room} PUBLIC cxx_std_17)
   if(SPHERECAL_UNITY)
     set_target_properties(spherecal_${room} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+    # *_xyzi.cpp: instantiations for pcl::PointXYZI the executable does not use, kept in
+    # objects of their own so that it does not link them (a static library's objects are
+    # linked only where used; a unity batch is one object).
+    set(_xyzi ${_src})
+    list(FILTER _xyzi INCLUDE REGEX "_xyzi\\.cpp$")
+    if(_xyzi)
+      set_source_files_properties(${_xyzi} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    endif()
   endif()
   list(APPEND _targets spherecal_${room})
 endforeach()

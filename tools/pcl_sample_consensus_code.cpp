@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The SAC methods and models pcl::SACSegmentation can create, for SPHERECAL_POINT_TYPES,
-// compiled into the executable so that it does not load libpcl_sample_consensus (see
-// pcl_segmentation_code.cpp). The 3D ellipse is in pcl_sample_consensus_ellipse_code.cpp:
-// as one file these took 70 s of CPU to compile, the longest of the build (2026-12-24,
-// g++ 12 -O3), and as two of about 35 s each they compile side by side.
+// The SAC methods and models pcl::SACSegmentation can create, for pcl::PointXYZ (the one point
+// type the executable segments in: profile_stages.cpp, cloud_fit.cpp), compiled into the
+// executable so that it does not load libpcl_sample_consensus (see pcl_segmentation_code.cpp).
+// The 3D ellipse is in pcl_sample_consensus_ellipse_code.cpp, so that the two compile side by
+// side: 27 s and 36 s of CPU (g++ 12 -O3, 2026-12-24 at PointXYZ alone; for PointXYZ and
+// PointXYZI they took 33 s and 42 s).
 #include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
 
@@ -24,21 +25,19 @@
 #include <pcl/sample_consensus/impl/sac_model_sphere.hpp>
 #include <pcl/sample_consensus/impl/sac_model_stick.hpp>
 
-#include "spherecal/types.h"
-
-PCL_INSTANTIATE(LeastMedianSquares, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(MaximumLikelihoodSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(MEstimatorSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(ProgressiveSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(RandomSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(RandomizedMEstimatorSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(RandomizedRandomSampleConsensus, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelCircle2D, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelCircle3D, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelLine, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelParallelLine, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelParallelPlane, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelPerpendicularPlane, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelPlane, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelSphere, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SampleConsensusModelStick, SPHERECAL_POINT_TYPES)
+PCL_INSTANTIATE(LeastMedianSquares, (pcl::PointXYZ))
+PCL_INSTANTIATE(MaximumLikelihoodSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(MEstimatorSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(ProgressiveSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(RandomSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(RandomizedMEstimatorSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(RandomizedRandomSampleConsensus, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelCircle2D, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelCircle3D, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelLine, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelParallelLine, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelParallelPlane, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelPerpendicularPlane, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelPlane, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelSphere, (pcl::PointXYZ))
+PCL_INSTANTIATE(SampleConsensusModelStick, (pcl::PointXYZ))

@@ -29,7 +29,10 @@
 // PCLBase too: every PCL library exports it, and the linker would take it from the first
 // one on the command line (libpcl_segmentation), keeping that one loaded.
 PCL_INSTANTIATE(PCLBase, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(SACSegmentation, SPHERECAL_POINT_TYPES)
+// SACSegmentation for pcl::PointXYZ only: the library's PointXYZI segmentation is an object of
+// its own (lib/src/sample_consensus/sac_segmentation_tukey_circle_xyzi.cpp) the executable
+// does not link.
+PCL_INSTANTIATE(SACSegmentation, (pcl::PointXYZ))
 PCL_INSTANTIATE(FilterIndices, SPHERECAL_POINT_TYPES)
 // fitCloud's clustering (calibration/cloud_fit.h): Euclidean clusters over a k-d tree.
 PCL_INSTANTIATE(EuclideanClusterExtraction, (pcl::PointXYZ))
