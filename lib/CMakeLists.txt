@@ -33,8 +33,17 @@ endforeach()
 
 target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
-# io reads rotations through geometry/so3.h (nearest rotation); geometry needs only core.
-target_link_libraries(spherecal_io PUBLIC spherecal_core spherecal_geometry ${PCL_LIBRARIES} PRIVATE yaml-cpp)
+# io reads rotations through geometry's header-only so3.h and scanner_transform.h and calls
+# nothing compiled in geometry, so it links geometry's headers alone: a build of the readers
+# alone (scripts/test's sanitizer pass and fuzz targets) does not compile the fits.
+add_library(spherecal_geometry_headers INTERFACE)
+set_target_properties(spherecal_geometry_headers PROPERTIES EXPORT_NAME geometry_headers)
+target_include_directories(spherecal_geometry_headers INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include/geometry>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(spherecal_geometry_headers INTERFACE spherecal_core)
+list(APPEND _targets spherecal_geometry_headers)
+target_link_libraries(spherecal_io PUBLIC spherecal_core spherecal_geometry_headers ${PCL_LIBRARIES} PRIVATE yaml-cpp)
 target_include_directories(spherecal_io SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 # cell_io: what cells produce and read (robot programs, text profiles); writes datasets through io.
 target_link_libraries(spherecal_cell_io PUBLIC spherecal_io PRIVATE yaml-cpp)
