@@ -20,6 +20,8 @@ foreach(t IN LISTS SPHERECAL_FUZZ_TARGETS)
     COMMAND fuzz_${t} -max_total_time=${SPHERECAL_FUZZ_SECONDS} -timeout=10 -rss_limit_mb=2048
       -dict=${CMAKE_CURRENT_SOURCE_DIR}/dict/${t}.dict -artifact_prefix=${_artifacts}/${t}-
       -print_final_stats=1 ${_corpus} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t})
-  set_tests_properties(fuzz_${t} PROPERTIES LABELS fuzz TIMEOUT 600
+  # COST: the fuzz runs start before the short suites scripts/test runs beside them, which
+  # then fill the core a fifth run leaves idle.
+  set_tests_properties(fuzz_${t} PROPERTIES LABELS fuzz TIMEOUT 600 COST ${SPHERECAL_FUZZ_SECONDS}
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;UBSAN_OPTIONS=print_stacktrace=1")
 endforeach()
