@@ -7,6 +7,11 @@ if(SPHERECAL_SANITIZE OR SPHERECAL_FUZZ)
   # sanitizers (134 s of CPU under clang ASan, 2026-12-24).
   list(REMOVE_ITEM _src ${_pcl_code})
 endif()
+# PCL's own template code: g++ 12 reads pcl::SampleConsensusModelLine::optimizeModelCoefficients'
+# covariance matrix as maybe uninitialised (computeCovarianceMatrix leaves it untouched for
+# empty indices, which compute3DCentroid has excluded just before); silenced there only.
+set_source_files_properties(${_pcl_code} PROPERTIES
+  COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 add_executable(spherecal_cli ${_src})
 set_target_properties(spherecal_cli PROPERTIES OUTPUT_NAME spherecal)
 target_link_libraries(spherecal_cli PRIVATE spherecal spherecal_sim spherecal_planning CLI11::CLI11 nlohmann_json::nlohmann_json)
