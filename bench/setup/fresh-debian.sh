@@ -6,7 +6,7 @@
 #       the host's apt sources (bookworm, bookworm-updates, bookworm-security), apt-get
 #       upgrade, ca-certificates, a policy-rc.d that keeps daemons from starting in the
 #       chroot; then apt-get clean, the package lists removed, and the root packed as TARBALL.
-#   bench/setup/fresh-debian.sh run [--pristine TARBALL] CHROOT REPO [COMMIT]
+#   bench/setup/fresh-debian.sh run [--pristine TARBALL] [--command2] CHROOT REPO [COMMIT]
 #       With --pristine, CHROOT is deleted and unpacked afresh from TARBALL (so no package
 #       cache or list survives from an earlier run). It refuses a CHROOT that already has
 #       build-essential or cached .debs. Clones COMMIT (default HEAD) of REPO through a bare
@@ -14,8 +14,10 @@
 #         1. README command 1 exactly as README.md prints it at COMMIT (section "Set-up: two
 #            commands", first code block), traced with bash -x so that its three commands'
 #            start times split it into apt, build and calibration;
-#         2. the apt part of README command 2, `scripts/install-deps` (the full list), on top.
-#       Command 2's scripts/test is not run here. Downloads come from MIRROR over the network.
+#         2. the apt part of README command 2, `scripts/install-deps` (the full list), on top;
+#            with --command2, README command 2 whole, as README.md prints it (its apt part and
+#            scripts/test, split by the trace like command 1), under the build lock.
+#       Downloads come from MIRROR over the network.
 #       Logs and summary.md go to CHROOT.results/ next to CHROOT. Command 1 runs under the
 #       build lock, $SPHERECAL_BUILD_LOCK (default /tmp/spherecal-build.lock), taken untimed.
 # Needs root, debootstrap (prepare), and the host's /usr/bin/time, git, tar, findmnt.
@@ -160,7 +162,9 @@ row() {  # label start end loadlog extra
 
 report() {  # root results sha cmd1 cmd2
   local out=$2 l1 l2 s1 b1 c1 e1 t1 s2 e2 ll=$2/load.log
-  mapfile -t l1 <"$out/command1.log.load"; mapfile -t l2 <"$out/install-deps.log.load"
+  local log2=$out/install-deps.log whole2=0 a2
+  if [ -f "$out/command2.log" ]; then log2=$out/command2.log; whole2=1; fi
+  mapfile -t l1 <"$out/command1.log.load"; mapfile -t l2 <"$log2.load"
   s1=${l1[2]}; e1=${l1[3]}; s2=${l2[2]}; e2=${l2[3]}
   b1=$(trace_time "$out/command1.log" 'scripts/build --cli')
   c1=$(trace_time "$out/command1.log" 'build/bin/spherecal calibrate')
@@ -169,7 +173,7 @@ report() {  # root results sha cmd1 cmd2
   {
     echo "commit: $3; measured $(date -u +%F) on $(nproc) cores; root: $(cat "$1/etc/spherecal-fresh-root")"
     echo "command 1: \`$4\`"
-    echo "command 2 (apt part run): \`$5\`"
+    if [ "$whole2" = 1 ]; then echo "command 2 (run whole): \`$5\`"; else echo "command 2 (apt part run): \`$5\`"; fi
     echo
     echo "| step | wall | 1-min load at start -> end | mean 1-min load |"
     echo "|---|---|---|---|"
@@ -177,18 +181,33 @@ report() {  # root results sha cmd1 cmd2
     row "command 1, build (\`scripts/build --cli\`)" "$b1" "$c1" "$ll" ""
     row "command 1, calibrate" "$c1" "$e1" "$ll" ""
     row "command 1, total" "$s1" "$e1" "$ll" " ($(mmss "$t1")); /usr/bin/time: $(cat "$out/command1.log.time")"
-    row "command 2, apt (\`scripts/install-deps\`, on top)" "$s2" "$e2" "$ll" " ($(mmss "$(secs "$s2" "$e2")")); /usr/bin/time: $(cat "$out/install-deps.log.time")"
+    if [ "$whole2" = 1 ]; then
+      a2=$(trace_time "$log2" 'scripts/test')
+      [ -n "$a2" ] || die "could not split command 2 from its trace ($log2)"
+      row "command 2, apt (\`scripts/install-deps\`, on top)" "$s2" "$a2" "$ll" ""
+      row "command 2, \`scripts/test\`" "$a2" "$e2" "$ll" " ($(mmss "$(secs "$a2" "$e2")"))"
+      row "command 2, total" "$s2" "$e2" "$ll" " ($(mmss "$(secs "$s2" "$e2")")); /usr/bin/time: $(cat "$log2.time")"
+    else
+      row "command 2, apt (\`scripts/install-deps\`, on top)" "$s2" "$e2" "$ll" " ($(mmss "$(secs "$s2" "$e2")")); /usr/bin/time: $(cat "$log2.time")"
+    fi
     echo
-    echo "uptime load averages (1, 5, 15 min): command 1 ${l1[0]} before, ${l1[1]} after; command 2's apt ${l2[0]} before, ${l2[1]} after"
+    echo "uptime load averages (1, 5, 15 min): command 1 ${l1[0]} before, ${l1[1]} after; command 2 ${l2[0]} before, ${l2[1]} after"
     echo "command 1 apt: $(apt_line "$out/command1.log" '^Need to get'); $(apt_line "$out/command1.log" '^Fetched'); $(apt_line "$out/command1.log" 'newly installed')"
-    echo "command 2 apt: $(apt_line "$out/install-deps.log" '^Need to get'); $(apt_line "$out/install-deps.log" '^Fetched'); $(apt_line "$out/install-deps.log" 'newly installed')"
+    echo "command 2 apt: $(apt_line "$log2" '^Need to get'); $(apt_line "$log2" '^Fetched'); $(apt_line "$log2" 'newly installed')"
+    if [ "$whole2" = 1 ]; then echo "command 2 tests: $(grep -E 'tests passed|done in' "$log2" | tr '\n' ';' | sed 's/;$//')"; fi
   } | tee "$out/summary.md"
 }
 
 run() {
-  local tarball="" root repo commit sha out cmd1 cmd2 sampler
-  if [ "${1:-}" = --pristine ]; then tarball=$2; shift 2; fi
-  [ $# -ge 2 ] || die "usage: $0 run [--pristine TARBALL] CHROOT REPO [COMMIT]"
+  local tarball="" whole2=0 root repo commit sha out cmd1 cmd2 sampler
+  while :; do
+    case "${1:-}" in
+      --pristine) tarball=$2; shift 2 ;;
+      --command2) whole2=1; shift ;;
+      *) break ;;
+    esac
+  done
+  [ $# -ge 2 ] || die "usage: $0 run [--pristine TARBALL] [--command2] CHROOT REPO [COMMIT]"
   root=$(realpath -m "$1"); repo=$2; commit=${3:-HEAD}
   sha=$(git -C "$repo" rev-parse --verify "$commit^{commit}")
   [ -z "$tarball" ] || unpack "$tarball" "$root"
@@ -211,9 +230,14 @@ run() {
   flock 9
   echo "fresh-debian: $sha in $root; command 1 ..." >&2
   step "command 1" "$root" "$out/command1.log" "$cmd1"
-  flock -u 9
-  echo "fresh-debian: command 2's scripts/install-deps ..." >&2
-  step "scripts/install-deps" "$root" "$out/install-deps.log" "scripts/install-deps"
+  if [ "$whole2" = 1 ]; then
+    echo "fresh-debian: command 2 ..." >&2
+    step "command 2" "$root" "$out/command2.log" "$cmd2"
+  else
+    flock -u 9
+    echo "fresh-debian: command 2's scripts/install-deps ..." >&2
+    step "scripts/install-deps" "$root" "$out/install-deps.log" "scripts/install-deps"
+  fi
   kill "$sampler"
   umount_all "$root"
   trap - EXIT
