@@ -32,6 +32,12 @@ mount_all() {
   local root=$1
   mount -t proc proc "$root/proc"
   mount -t sysfs sys "$root/sys"
+  # The host's cgroup hierarchies: without them slurmd cannot initialise its cgroup plugin and
+  # the Slurm test of command 2 reports "skipped".
+  if mountpoint -q /sys/fs/cgroup; then
+    mount --rbind /sys/fs/cgroup "$root/sys/fs/cgroup"
+    mount --make-rslave "$root/sys/fs/cgroup"
+  fi
   mount --rbind /dev "$root/dev"
   mount --make-rslave "$root/dev"
 }
