@@ -4,9 +4,10 @@
 // pcl::SACSegmentation, ArcEndTrim a pcl::FilterIndices), and Debian's PCL compiles these
 // templates into libpcl_segmentation and libpcl_filters, which load libpcl_features,
 // libpcl_sample_consensus, search, kdtree, octree and ml: about 190,000 symbol relocations,
-// most of the executable's start-up. Instantiated here from PCL's own impl headers for
-// SPHERECAL_POINT_TYPES, the executable links none of them (-Wl,--as-needed,
-// tools/CMakeLists.txt); the code is the same, so are the results. The library and its
+// most of the executable's start-up. Instantiated here from PCL's own impl headers (PCLBase
+// and FilterIndices for SPHERECAL_POINT_TYPES; the segmentation and clustering for
+// pcl::PointXYZ, the one type the executable segments in), the executable links none of them
+// (-Wl,--as-needed, tools/CMakeLists.txt); the code is the same, so are the results. The library and its
 // embedders are unchanged: they keep linking PCL's libraries.
 //
 // SACSegmentation::initSACModel / initSAC name every model and method a plain

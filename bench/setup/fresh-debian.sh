@@ -144,7 +144,8 @@ in_chroot() {
 }
 
 # "scripts/build --cli" in the trace: start time of the first traced line whose command starts with $2.
-trace_time() { grep -m1 -E "^\+ T=[0-9.]+ $2" "$1" | sed -E 's/^\+ T=([0-9.]+) .*/\1/'; }
+# Empty when there is no such line (|| true: so that the callers' checks report it, not pipefail).
+trace_time() { grep -m1 -E "^\+ T=[0-9.]+ $2" "$1" | sed -E 's/^\+ T=([0-9.]+) .*/\1/' || true; }
 secs() { awk -v a="$1" -v b="$2" 'BEGIN { printf (b - a < 10 ? "%.2f" : "%.1f"), b - a }'; }
 mmss() { awk -v s="$1" 'BEGIN { printf "%d min %02d s", int(s / 60), int(s % 60 + 0.5) }'; }
 apt_line() { grep -m1 -E "$2" "$1" | sed 's/^ *//' || echo "(none)"; }
@@ -253,5 +254,5 @@ run() {
 case "${1:-}" in
   prepare) shift; [ $# -ge 1 ] || die "usage: $0 prepare TARBALL [MIRROR]"; prepare "$@" ;;
   run) shift; run "$@" ;;
-  *) die "usage: $0 prepare TARBALL [MIRROR] | $0 run [--pristine TARBALL] CHROOT REPO [COMMIT]" ;;
+  *) die "usage: $0 prepare TARBALL [MIRROR] | $0 run [--pristine TARBALL] [--command2] CHROOT REPO [COMMIT]" ;;
 esac
