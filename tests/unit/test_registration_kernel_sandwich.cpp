@@ -2,9 +2,11 @@
 // The honest covariance's kernel sandwich (spherecal/registration/detail/kernel_sandwich.h)
 // against the dense products it replaces, bit for bit: random blocks and kernels of 1 to 72
 // samples (every remainder of 3m by 8, one and two row blocks of Eigen's kernel), including the
-// rows and columns where that kernel orders the sum differently.
+// rows and columns where that kernel orders the sum differently; and the residual-maker
+// sandwich Q X Q against the dense products, to rounding.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <random>
 #include <string>
@@ -44,6 +46,38 @@ TEST(KernelSandwich, EqualsTheDenseProductsBitForBit) {
       EXPECT_EQ(differ, 0);
     }
   }
+}
+
+// Q X Q by the low-rank form against (Q * X) * Q with Q = I - J (J^T J)^-1 J^T formed
+// densely: k = 6, 9, 10, 11 unknowns (the models' sizes), 3 to 100 samples, X symmetric with
+// a large part Q removes (a constant and a linear pattern, as the robot kernel's are) beside
+// a small one it keeps. Rounding bound: a few hundred ulps of X's largest entry.
+TEST(ResidualSandwich, EqualsTheDenseProductsToRounding) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  for (int k : {6, 9, 10, 11})
+    for (int m : {4, 5, 10, 30, 100}) {
+      const Eigen::Index n = 3 * m;
+      if (n <= k) continue;
+      SCOPED_TRACE("k " + std::to_string(k) + ", m " + std::to_string(m));
+      Eigen::MatrixXd J(n, k);
+      for (Eigen::Index e = 0; e < J.size(); ++e) J(e) = normal(rng) * (e % 3 == 0 ? 100.0 : 1.0);
+      const Eigen::MatrixXd Hinv = (J.transpose() * J).ldlt().solve(Eigen::MatrixXd::Identity(k, k));
+      const Eigen::MatrixXd JH = J * Hinv;
+      Eigen::MatrixXd A(n, 3);
+      for (Eigen::Index e = 0; e < A.size(); ++e) A(e) = normal(rng);
+      const Eigen::MatrixXd big = J.leftCols(2) * J.leftCols(2).transpose();  // absorbed by Q
+      const Eigen::MatrixXd X = 1e3 * big + A * A.transpose();
+      const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(n, n) - JH * J.transpose();
+      const Eigen::MatrixXd dense = Q * X * Q;
+      const Eigen::MatrixXd fast = spherecal::detail::residualSandwich(X, J, JH);
+      ASSERT_EQ(fast.rows(), n);
+      ASSERT_EQ(fast.cols(), n);
+      const double scale = X.cwiseAbs().maxCoeff();
+      EXPECT_LE((fast - dense).cwiseAbs().maxCoeff(), 1e-13 * scale);
+      // Q r = r for a residual vector: the sandwich's kept part is what Q keeps.
+      EXPECT_LE((Q * fast - fast).cwiseAbs().maxCoeff(), 1e-13 * scale);
+    }
 }
 
 }  // namespace

@@ -75,8 +75,10 @@ std::vector<double> nonNegativeMoments(const std::vector<Eigen::MatrixXd>& M, co
   Eigen::VectorXd y(n);
   for (std::size_t a = 0; a < n; ++a) {
     y(static_cast<Eigen::Index>(a)) = r.dot(M[a] * r);
-    for (std::size_t b = 0; b < n; ++b)
-      A(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = (M[a].array() * M[b].array()).sum();
+    // Symmetric: the entrywise products are the same either way round, so is their sum.
+    for (std::size_t b = 0; b <= a; ++b)
+      A(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) =
+          A(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(a)) = (M[a].array() * M[b].array()).sum();
   }
   std::vector<double> best(n, 0.0);
   const double tr0 = M[0].trace();
@@ -171,6 +173,18 @@ Eigen::MatrixXd kernelSandwich(const AlignedVector<Eigen::Matrix3d>& D, const Ei
   return X;
 }
 
+// Q X Q = X - P X - X P + P X P with P = J JH^T: with E = X JH (= X P's factor) and
+// F = JH^T E (P X P = J F J^T, F symmetric), Q X Q = X - E J^T - J E^T + J F J^T
+// = X - Y J^T - J Y^T for Y = E - J F / 2.
+Eigen::MatrixXd residualSandwich(const Eigen::MatrixXd& X, const Eigen::MatrixXd& J, const Eigen::MatrixXd& JH) {
+  const Eigen::MatrixXd E = X * JH;
+  const Eigen::MatrixXd Y = E - 0.5 * (J * (JH.transpose() * E));
+  Eigen::MatrixXd out = X;
+  out.noalias() -= Y * J.transpose();
+  out.noalias() -= J * Y.transpose();
+  return out;
+}
+
 Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) {
   const std::size_t m = in.J.size();
   const Eigen::Index k = m ? in.J[0].cols() : 0;
@@ -246,14 +260,19 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
     for (std::size_t i = 0; i < m; ++i)
       bow.segment<3>(static_cast<Eigen::Index>(3 * i)) = in.W[i] * bowSensitivity(in.c[i], in.r_section[i], in.bow[i]);
   }
-  const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(rows, rows) - J * Hinv * J.transpose();
+  // Q = I - J Hinv J^T, the residual maker; its sandwiches Q X Q by residualSandwich in
+  // O((3m)^2 k): the dense products Q * X * Q, O((3m)^3), were 11 % of a batch at 30 samples
+  // and most of it at 100 (bench/README.md, "The covariance's residual sandwiches").
+  const Eigen::MatrixXd JH = J * Hinv;
+  Eigen::MatrixXd Q = -(JH * J.transpose());
+  Q.diagonal().array() += 1.0;
   // The scales fitted to the residuals' second moments, E[r r^T] = s_w^2 Q + sum_c s_c^2 Q K_c Q
   // (least squares over the entries, every scale >= 0; Q r = r): the white part's scale is not
   // known either, since the stated robot noise may cover a smooth error's visible part.
   std::vector<Eigen::MatrixXd> comp;
   comp.push_back(Q);
-  comp.push_back(Q * GKG * Q);
-  if (head_kernel) comp.push_back(Q * WKW * Q);
+  comp.push_back(residualSandwich(GKG, J, JH));
+  if (head_kernel) comp.push_back(residualSandwich(WKW, J, JH));
   if (bow_term) {
     const Eigen::VectorXd qb = Q * bow;
     comp.push_back(qb * qb.transpose());
@@ -266,7 +285,7 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   // z-rms on two axes (bench/README.md, "The bow in the uncertainty").
   const double sb = bow_term ? std::max(scale[3], in.bow_prior * in.bow_prior) : 0.0;
   if (excess_out) *excess_out = se;
-  const Eigen::MatrixXd B = Hinv * J.transpose();
+  const Eigen::MatrixXd B = JH.transpose();
   Eigen::MatrixXd S = sw * Eigen::MatrixXd::Identity(rows, rows) + se * GKG;
   if (ss > 0) S += ss * WKW;
   if (sb > 0) S += sb * bow * bow.transpose();
