@@ -176,11 +176,12 @@ struct LmPoint {
 
 /// `start` (optional): the normal equations at x0 under this mask, loss and k, from an earlier
 /// refine that ended at x0 (`end`): used instead of evaluating them again, the same bits.
-/// `end` (optional): set to the normal equations at the result.
+/// `end` (optional): set to the normal equations at the result. `tol`: the relative decrease
+/// that counts as converged (robustFit's Cauchy passes take a looser one).
 template <class MatT, class VecT>
 Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
                  int max_iterations, int* iterations, const LmPoint<MatT, VecT>* start = nullptr,
-                 LmPoint<MatT, VecT>* end = nullptr) {
+                 LmPoint<MatT, VecT>* end = nullptr, double tol = 1e-12) {
   const double k2 = k * k;
   const bool pin_p = !pb.estimate_p && pb.pColumns();  // the rigid 9 x 9 with p given
   // Stopping rules. The rigid model also stops on a step at rounding level and never on the
@@ -216,10 +217,10 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
     ldlt.compute(Hd);
     d = ldlt.solve(rhs);
     if (!d.allFinite()) break;
-    // Predicted decrease of the (IRLS-)quadratic model below 1e-12 of the cost: converged.
+    // Predicted decrease of the (IRLS-)quadratic model below tol (1e-12) of the cost: converged.
     Hdd.noalias() = H * d;
     const double predicted = -g.dot(d) - 0.5 * d.dot(Hdd);
-    if (predicted <= 1e-12 * at.cost) break;
+    if (predicted <= tol * at.cost) break;
     const Rigid y = applyStep(pb, x, d);
     next.cost = normalEquationsImpl(pb, mask, y, loss, k2, &next.H, &next.g, J);
     const double cy = next.cost, cost = at.cost;
@@ -229,7 +230,7 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
     const bool tiny =
         rigid_rules && d.template head<3>().norm() < 1e-13 && d.tail(d.size() - 3).norm() < 1e-13 * scale;
     if (cy <= cost) {
-      const bool flat = cost - cy <= 1e-12 * cost;
+      const bool flat = cost - cy <= tol * cost;
       x = y;
       std::swap(at, next);
       lambda = std::max(lambda * 0.1, 1e-12);
@@ -277,7 +278,7 @@ Rigid applyStep(const Problem& pb, const Rigid& x, const Eigen::Ref<const Eigen:
 }
 
 Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
-                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end) {
+                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end, double tol) {
   SPHERECAL_ASSERT(pb.extra == Extra::None);
   LmPoint<Mat9, Vec9> s, e;
   if (start) {
@@ -285,7 +286,7 @@ Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid&
     s.H = start->H;
     s.g = start->g;
   }
-  const Rigid x = refineImpl<Mat9, Vec9>(pb, mask, x0, loss, k, max_iterations, iterations, start ? &s : nullptr, end ? &e : nullptr);
+  const Rigid x = refineImpl<Mat9, Vec9>(pb, mask, x0, loss, k, max_iterations, iterations, start ? &s : nullptr, end ? &e : nullptr, tol);
   if (end) {
     end->cost = e.cost;
     end->H = e.H;

@@ -12,6 +12,14 @@ namespace spherecal::detail {
 
 namespace {
 
+/// Where the Cauchy passes stop: a predicted (or accepted) decrease below this fraction of the
+/// cost. They only choose the robust scale and, through the gate, the first inlier set; the
+/// least squares on the inliers after them runs to refine's 1e-12, and its result is the
+/// solution. 1e-8 instead of 1e-12 saves 6 % of a batch; the gate thresholds move by at most
+/// 1.5e-4 of their value, no inlier set changed on any preset or real set (1e-6 changed one
+/// fold's; bench/README.md, "The robust stage's tolerance").
+constexpr double kRobustStageTolerance = 1e-8;
+
 /// Score to compare fits with different sides: truncated quadratic of the whitened residuals.
 double truncatedCost(const std::vector<double>& s, const std::vector<char>& mask, double cap) {
   double c = 0;
@@ -82,7 +90,7 @@ RobustFit robustFit(const Problem& pb, const std::vector<char>& prior, const Rig
     const bool same = pass > 0 && scale == f.scale;
     f.scale = scale;
     f.x = refineRigid(pb, prior, f.x, Loss::Cauchy, kCauchyC * f.scale, opt.max_iterations, &f.iterations,
-                      same ? &end : nullptr, pass == 0 ? &end : nullptr);
+                      same ? &end : nullptr, pass == 0 ? &end : nullptr, kRobustStageTolerance);
   }
   f.s = whitenedNorms(pb, f.x);
   f.scale = robustScale(f.s, prior);

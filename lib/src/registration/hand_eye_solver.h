@@ -73,7 +73,8 @@ struct RigidLmPoint {
 /// instead of evaluating them again (the same bits). `end` (optional): set to those at the
 /// result.
 Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
-                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end);
+                  int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end,
+                  double tol = 1e-12);
 
 // --- closed form (hand_eye_closed_form.cpp) ---------------------------------------------
 
