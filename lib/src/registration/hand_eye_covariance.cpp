@@ -173,7 +173,7 @@ Eigen::MatrixXd kernelSandwich(const AlignedVector<Eigen::Matrix3d>& D, const Ei
   return X;
 }
 
-// Q X Q = X - P X - X P + P X P with P = J JH^T: with E = X JH (= X P's factor) and
+// Q X Q = X - P X - X P + P X P with P = J JH^T: with E = X JH (X P = E J^T) and
 // F = JH^T E (P X P = J F J^T, F symmetric), Q X Q = X - E J^T - J E^T + J F J^T
 // = X - Y J^T - J Y^T for Y = E - J F / 2.
 Eigen::MatrixXd residualSandwich(const Eigen::MatrixXd& X, const Eigen::MatrixXd& J, const Eigen::MatrixXd& JH) {
@@ -261,8 +261,9 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
       bow.segment<3>(static_cast<Eigen::Index>(3 * i)) = in.W[i] * bowSensitivity(in.c[i], in.r_section[i], in.bow[i]);
   }
   // Q = I - J Hinv J^T, the residual maker; its sandwiches Q X Q by residualSandwich in
-  // O((3m)^2 k): the dense products Q * X * Q, O((3m)^3), were 11 % of a batch at 30 samples
-  // and most of it at 100 (bench/README.md, "The covariance's residual sandwiches").
+  // O((3m)^2 k): the dense products Q * X * Q, O((3m)^3), were 12 % of a batch's instructions
+  // at 30 samples and 28 % of its CPU time at 100 (bench/README.md, "The covariance's
+  // residual sandwiches").
   const Eigen::MatrixXd JH = J * Hinv;
   Eigen::MatrixXd Q = -(JH * J.transpose());
   Q.diagonal().array() += 1.0;
