@@ -149,6 +149,39 @@ TEST(CalibrationModels, ManifestRadiusEstimate) {
   EXPECT_NE(message("radius: estimate\n  nominal: -2").find("sphere.nominal"), std::string::npos);
 }
 
+// A nominal below the radius the scanner sees (here 1 % below the truth, inside the fit's
+// 3 % plausibility): the sections above the nominal are the equator's, the ones that tell
+// R_eff best. They are kept (centre on the equator at the nominal, placed at R_eff by
+// rigid+radius), not refused as sections wider than the sphere; refusing them biased R_eff
+// low (bench/README.md, "A nominal radius below the sphere's").
+TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
+  const std::string text = readAll(dir / "dataset.yaml");
+  const std::regex radius_line("radius: [0-9.eE+-]+");
+  const double nominal = 0.99 * sim.truth.sphere_radius_true;
+  std::ofstream(dir / "estimate.yaml")
+      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "estimate.yaml");
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const CalibrationResult res = spherecal::calibrate(ds, o);
+  int above = 0;
+  for (const spherecal::SampleResult& s : res.samples) {
+    EXPECT_EQ(s.reason.find("exceeds"), std::string::npos) << s.scan << ": " << s.reason;
+    above += s.section_radius > nominal;
+  }
+  EXPECT_GT(above, 0) << "no section above the nominal: the case is not exercised";
+  ASSERT_TRUE(res.sphere_radius_effective && res.sphere_radius_effective_sigma);
+  EXPECT_NEAR(*res.sphere_radius_effective, sim.truth.sphere_radius_true, 5 * *res.sphere_radius_effective_sigma);
+  // The same sections against a certified radius are still refused.
+  std::ofstream(dir / "given.yaml") << std::regex_replace(text, radius_line, "radius: " + std::to_string(nominal));
+  const CalibrationResult given = spherecal::calibrate(spherecal::loadDataset(dir / "given.yaml"), o);
+  int refused = 0;
+  for (const spherecal::SampleResult& s : given.samples) refused += s.reason.find("exceeds sphere radius") != std::string::npos;
+  EXPECT_GT(refused, 0);
+}
+
 // The choice is made inside each fold of a nested leave-one-out, as a user's run
 // makes it, and it must not flip there: rigid truth keeps rigid in every fold; an effective
 // radius 1.3 % off the certificate (HandEyeSync's R_eff reads 39.45-39.95 mm for 40) gives

@@ -32,6 +32,7 @@ ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const Calibration
   static_cast<ProfileFitSettings&>(fit) = options.profile_fit;
   fit.method = profileFitMethodFor(method);
   fit.sphere_radius = dataset.sphere_radius;
+  fit.sphere_radius_nominal = dataset.sphere_radius_estimate;
   return fit;
 }
 

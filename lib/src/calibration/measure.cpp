@@ -101,7 +101,13 @@ ProfileMeasurement detail::measureProfileChecked(const pcl::PointCloud<pcl::Poin
     m.fit = detail::fitProfilePointsChecked(extractProfilePoints(cloud), options);
     m.section_radius = m.fit.fit.circle.r;
     // Side +1 here: the covariance of (x, d, z) is what the solver wants; it applies the side.
-    m.section = sectionToSphereCenter(m.fit.fit, options.sphere_radius, Side::Plus);
+    // A nominal radius being estimated is no bound: a section above it lies on the equator
+    // at the nominal (the refusal below R + 3 sigma_r is for a certified radius), and the
+    // fit's own check (r <= 1.03 R + 4 sigma_r) still refuses what is no section at all.
+    const double r = m.fit.fit.circle.r;
+    const bool above_nominal = options.sphere_radius_nominal && r > options.sphere_radius;
+    m.section = sectionToSphereCenter(m.fit.fit, above_nominal ? r : options.sphere_radius, Side::Plus);
+    m.section.clipped |= above_nominal;
     m.observation = makeObservation(m.fit.fit, m.section, options.sphere_radius, T_BE, side);
     std::vector<Eigen::Vector2d> arc;
     arc.reserve(m.fit.inliers.size());

@@ -64,6 +64,10 @@ struct ProfileFitOptions : ProfileFitSettings {
   ProfileFitOptions(ProfileFitMethod fit_method, double radius) : method(fit_method), sphere_radius(radius) {}
   ProfileFitMethod method = ProfileFitMethod::Best;
   double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
+  /// sphere_radius is a nominal the calibration estimates (manifest `radius: estimate`): a
+  /// section above it (within the fit's own 3 % plausibility) is kept, its centre on the
+  /// equator (d = 0), instead of refused; rigid+radius places it at R_eff.
+  bool sphere_radius_nominal = false;
 };
 
 struct ProfileFitResult {
