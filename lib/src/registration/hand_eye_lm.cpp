@@ -181,7 +181,7 @@ struct LmPoint {
 template <class MatT, class VecT>
 Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
                  int max_iterations, int* iterations, const LmPoint<MatT, VecT>* start = nullptr,
-                 LmPoint<MatT, VecT>* end = nullptr, double tol = 1e-12) {
+                 LmPoint<MatT, VecT>* end = nullptr, double tol = kRefineTolerance) {
   const double k2 = k * k;
   const bool pin_p = !pb.estimate_p && pb.pColumns();  // the rigid 9 x 9 with p given
   // Stopping rules. The rigid model also stops on a step at rounding level and never on the
@@ -217,7 +217,7 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
     ldlt.compute(Hd);
     d = ldlt.solve(rhs);
     if (!d.allFinite()) break;
-    // Predicted decrease of the (IRLS-)quadratic model below tol (1e-12) of the cost: converged.
+    // Predicted decrease of the (IRLS-)quadratic model below tol of the cost: converged.
     Hdd.noalias() = H * d;
     const double predicted = -g.dot(d) - 0.5 * d.dot(Hdd);
     if (predicted <= tol * at.cost) break;
@@ -225,7 +225,7 @@ Rigid refineImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& 
     next.cost = normalEquationsImpl(pb, mask, y, loss, k2, &next.H, &next.g, J);
     const double cy = next.cost, cost = at.cost;
     const double scale = 1.0 + x.t.norm() + x.p.norm();
-    // Converged: the step is at rounding level, or an accepted step gained < 1e-12 of the
+    // Converged: the step is at rounding level, or an accepted step gained < tol of the
     // cost (noisy data), which moves the solution far less than its standard deviation.
     const bool tiny =
         rigid_rules && d.template head<3>().norm() < 1e-13 && d.tail(d.size() - 3).norm() < 1e-13 * scale;

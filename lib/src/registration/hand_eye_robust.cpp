@@ -14,7 +14,7 @@ namespace {
 
 /// Where the Cauchy passes stop: a predicted (or accepted) decrease below this fraction of the
 /// cost. They only choose the robust scale and, through the gate, the first inlier set; the
-/// least squares on the inliers after them runs to refine's 1e-12, and its result is the
+/// least squares on the inliers after them runs to kRefineTolerance (1e-12), and its result is the
 /// solution. 1e-8 instead of 1e-12 saves 6 % of a batch; the gate thresholds move by at most
 /// 1.5e-4 of their value, no inlier set changed on any preset or real set (1e-6 changed one
 /// fold's; bench/README.md, "The robust stage's tolerance").

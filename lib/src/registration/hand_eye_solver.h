@@ -62,6 +62,9 @@ void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions
 
 // --- the rigid LM's end point (hand_eye_lm.cpp) --------------------------------------------
 
+/// refine's convergence: a predicted or accepted decrease below this fraction of the cost.
+constexpr double kRefineTolerance = 1e-12;
+
 /// The normal equations of the rigid problem at a refine's result: cost, H, g.
 struct RigidLmPoint {
   double cost = 0;
@@ -72,9 +75,10 @@ struct RigidLmPoint {
 /// under this mask, loss and k, from an earlier refine that ended at x0 (its `end`): used
 /// instead of evaluating them again (the same bits). `end` (optional): set to those at the
 /// result.
+/// `tol`: the relative decrease that counts as converged (kRefineTolerance for every solution).
 Rigid refineRigid(const Problem& pb, const std::vector<char>& mask, const Rigid& x0, Loss loss, double k,
                   int max_iterations, int* iterations, const RigidLmPoint* start, RigidLmPoint* end,
-                  double tol = 1e-12);
+                  double tol = kRefineTolerance);
 
 // --- closed form (hand_eye_closed_form.cpp) ---------------------------------------------
 

@@ -66,7 +66,8 @@ struct ProfileFitOptions : ProfileFitSettings {
   double sphere_radius = 0;  ///< mm; > 0 enables radius sanity checks (r <= R within noise)
   /// sphere_radius is a nominal the calibration estimates (manifest `radius: estimate`): a
   /// section above it (within the fit's own 3 % plausibility) is kept, its centre on the
-  /// equator (d = 0), instead of refused; rigid+radius places it at R_eff.
+  /// equator (d = 0), instead of refused; rigid+radius places it at R_eff. Read where the
+  /// section becomes a sphere centre (calibrate's measurement), not by fitProfile.
   bool sphere_radius_nominal = false;
 };
 
