@@ -155,6 +155,45 @@ TEST(CliBatch, JobsTwoEqualsJobsOne) {
   }
 }
 
+// runBatch writes the results on a thread of its own: a result that cannot be written still
+// fails its row alone (with the reason, no result file), the rows stay in input order and the
+// progress callback sees every dataset once.
+TEST(CliBatch, AResultThatCannotBeWrittenFailsItsRowOnly) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  for (const char* name : {"a", "b", "c", "d"}) addDataset(root / name);
+  writeText(out / "b", "a file where b's result folder must go\n");
+  const std::vector<spherecal::BatchDataset> datasets = spherecal::discoverDatasets(root, out);
+  ASSERT_EQ(datasets.size(), 4u);
+  spherecal::BatchOptions options;
+  options.jobs = 2;
+  options.leave_one_out = false;
+  std::vector<std::size_t> done;
+  options.progress = [&](const spherecal::BatchProgress& p) { done.push_back(p.done); };
+  const spherecal::BatchReport report = spherecal::runBatch(datasets, out, options);
+  EXPECT_EQ(done, (std::vector<std::size_t>{1, 2, 3, 4}));
+  ASSERT_EQ(report.rows.size(), 4u);
+  EXPECT_EQ(report.ok, 3u);
+  EXPECT_EQ(report.failed, 1u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const spherecal::BatchRow& row = report.rows[i];
+    SCOPED_TRACE(row.dataset);
+    EXPECT_EQ(row.dataset, datasets[i].relative);
+    EXPECT_GT(row.elapsed_s, 0.0);
+    if (row.dataset == "b/dataset.yaml") {
+      EXPECT_EQ(row.status, spherecal::BatchStatus::Failed);
+      EXPECT_NE(row.message.find((out / "b").string() + ": cannot create directory"), std::string::npos)
+          << row.message;
+      EXPECT_TRUE(row.result.empty());
+      EXPECT_EQ(row.profiles, 10u);
+    } else {
+      EXPECT_EQ(row.status, spherecal::BatchStatus::Ok) << row.message;
+      EXPECT_TRUE(fs::is_regular_file(out / row.result)) << row.result;
+    }
+  }
+  EXPECT_TRUE(temporariesUnder(out).empty());
+}
+
 /// Minor page faults of the children waited for so far (the shell and what it ran).
 long childMinorFaults() {
   rusage u{};

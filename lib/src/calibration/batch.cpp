@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <exception>
 #include <fstream>
 #include <map>
@@ -44,6 +46,21 @@ void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.method = result.method;
 }
 
+/// `row` as failed with `message`. A result left from an earlier run no longer matches this
+/// dataset: the summary and OUT must agree, so a failed dataset has no result file.
+void failRow(BatchRow& row, const std::string& message, const BatchDataset& dataset) {
+  BatchRow failed;
+  failed.dataset = row.dataset;
+  failed.status = BatchStatus::Failed;
+  failed.message = message;
+  failed.profiles = row.profiles;
+  row = std::move(failed);
+  if (dataset.collision.empty()) {
+    std::error_code ignored;
+    fs::remove(dataset.result, ignored);
+  }
+}
+
 }  // namespace
 std::string toString(BatchStatus status) {
   switch (status) {
@@ -54,10 +71,19 @@ std::string toString(BatchStatus status) {
   return "failed";
 }
 
-BatchRow processDataset(const BatchDataset& dataset, const fs::path& out,
-                        const BatchOptions& options) {
-  const Clock::time_point t0 = Clock::now();
+namespace {
+
+/// A dataset calibrated but not yet written: its row (ok, failed or skipped) and, for ok, the
+/// result's YAML. Splitting the two lets runBatch write on its own thread.
+struct Computed {
   BatchRow row;
+  std::string yaml;  ///< the result to write (ok rows only)
+};
+
+Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const BatchOptions& options) {
+  const Clock::time_point t0 = Clock::now();
+  Computed c;
+  BatchRow& row = c.row;
   row.dataset = dataset.relative;
   row.status = BatchStatus::Failed;
   const std::string result_rel = dataset.result.lexically_relative(out).generic_string();
@@ -79,37 +105,50 @@ BatchRow processDataset(const BatchDataset& dataset, const fs::path& out,
         row.message = "up to date";
         row.result = result_rel;
         row.elapsed_s = secondsSince(t0);
-        return row;
+        return c;
       }
     }
     CalibrationOptions calibration_options;
     calibration_options.method = options.method;
     calibration_options.leave_one_out = options.leave_one_out;
     const CalibrationResult result = calibrate(ds, calibration_options);
-    std::error_code ec;
-    fs::create_directories(dataset.result.parent_path(), ec);
-    if (ec)
-      throw IoError(dataset.result.parent_path().string() + ": cannot create directory: " + ec.message());
-    writeResult(result, dataset.result);
+    c.yaml = resultToYaml(result);
     fillFromResult(row, result);
     row.status = BatchStatus::Ok;
     row.result = result_rel;
   } catch (const std::exception& e) {
-    BatchRow failed;
-    failed.dataset = row.dataset;
-    failed.status = BatchStatus::Failed;
-    failed.message = e.what();
-    failed.profiles = row.profiles;
-    row = std::move(failed);
-    // A result left from an earlier run no longer matches this dataset: the summary and
-    // OUT must agree, so a failed dataset has no result file.
-    if (dataset.collision.empty()) {
-      std::error_code ignored;
-      fs::remove(dataset.result, ignored);
-    }
+    failRow(row, e.what(), dataset);
   }
   row.elapsed_s = secondsSince(t0);
-  return row;
+  return c;
+}
+
+/// Write an ok row's result (atomically: temporary, fsync, rename); a failure to write makes
+/// the row failed. Adds the time taken to the row's elapsed_s.
+void commitDataset(const BatchDataset& dataset, Computed& c) {
+  if (c.row.status != BatchStatus::Ok) return;
+  const Clock::time_point t0 = Clock::now();
+  try {
+    std::error_code ec;
+    fs::create_directories(dataset.result.parent_path(), ec);
+    if (ec)
+      throw IoError(dataset.result.parent_path().string() + ": cannot create directory: " + ec.message());
+    writeFileAtomic(dataset.result, c.yaml);
+  } catch (const std::exception& e) {
+    const double elapsed = c.row.elapsed_s;
+    failRow(c.row, e.what(), dataset);
+    c.row.elapsed_s = elapsed;
+  }
+  c.row.elapsed_s += secondsSince(t0);
+}
+
+}  // namespace
+
+BatchRow processDataset(const BatchDataset& dataset, const fs::path& out,
+                        const BatchOptions& options) {
+  Computed c = computeDataset(dataset, out, options);
+  commitDataset(dataset, c);
+  return std::move(c.row);
 }
 
 BatchReport runBatch(const std::vector<BatchDataset>& datasets, const fs::path& out,
@@ -129,43 +168,71 @@ BatchReport runBatch(const std::vector<BatchDataset>& datasets, const fs::path& 
 
   std::vector<std::optional<BatchRow>> rows(n);
   std::atomic<std::size_t> next{0};
-  std::mutex mutex;
   BatchProgress progress;
   progress.total = n;
   std::exception_ptr callback_error;
 
-  auto worker = [&] {
-    for (;;) {
-      if (options.stop && options.stop->load()) return;
-      const std::size_t i = next.fetch_add(1);
-      if (i >= n) return;
-      BatchRow row = processDataset(datasets[i], out, options);
-      std::lock_guard<std::mutex> lock(mutex);
-      rows[i] = std::move(row);
-      const BatchRow& r = *rows[i];
-      ++progress.done;
-      if (r.status == BatchStatus::Ok) ++progress.ok;
-      if (r.status == BatchStatus::Failed) ++progress.failed;
-      if (r.status == BatchStatus::Skipped) ++progress.skipped;
-      else progress.profiles += r.profiles;
-      progress.elapsed_s = secondsSince(t0);
-      progress.last = &r;
-      if (options.progress && !callback_error) {
-        try {
-          options.progress(progress);
-        } catch (...) {
-          callback_error = std::current_exception();
-        }
+  // The workers calibrate; one writer thread writes the results, records the rows and reports
+  // progress. A result's fsync waits on the disk, not the CPU: on the workers it left ~9 % of
+  // the cores idle (bench/README.md, "Writing results off the workers"). At most `jobs`
+  // results wait to be written, so memory stays flat however slow the disk.
+  std::mutex mutex;
+  std::condition_variable ready, room;
+  std::deque<std::pair<std::size_t, Computed>> queue;
+  unsigned running = jobs;
+  auto record = [&](std::size_t i, BatchRow row) {
+    rows[i] = std::move(row);
+    const BatchRow& r = *rows[i];
+    ++progress.done;
+    if (r.status == BatchStatus::Ok) ++progress.ok;
+    if (r.status == BatchStatus::Failed) ++progress.failed;
+    if (r.status == BatchStatus::Skipped) ++progress.skipped;
+    else progress.profiles += r.profiles;
+    progress.elapsed_s = secondsSince(t0);
+    progress.last = &r;
+    if (options.progress && !callback_error) {
+      try {
+        options.progress(progress);
+      } catch (...) {
+        callback_error = std::current_exception();
       }
     }
   };
-  if (jobs <= 1) {
-    worker();
-  } else {
+  auto writer = [&] {
+    for (;;) {
+      std::unique_lock<std::mutex> lock(mutex);
+      ready.wait(lock, [&] { return !queue.empty() || running == 0; });
+      if (queue.empty()) return;
+      std::pair<std::size_t, Computed> item = std::move(queue.front());
+      queue.pop_front();
+      room.notify_one();
+      lock.unlock();
+      commitDataset(datasets[item.first], item.second);
+      lock.lock();
+      record(item.first, std::move(item.second.row));
+    }
+  };
+  auto worker = [&] {
+    for (;;) {
+      if (options.stop && options.stop->load()) break;
+      const std::size_t i = next.fetch_add(1);
+      if (i >= n) break;
+      Computed c = computeDataset(datasets[i], out, options);
+      std::unique_lock<std::mutex> lock(mutex);
+      room.wait(lock, [&] { return queue.size() < jobs; });
+      queue.emplace_back(i, std::move(c));
+      ready.notify_one();
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    if (--running == 0) ready.notify_one();
+  };
+  {
+    std::thread writing(writer);
     std::vector<std::thread> threads;
     threads.reserve(jobs);
     for (unsigned j = 0; j < jobs; ++j) threads.emplace_back(worker);
     for (std::thread& t : threads) t.join();
+    writing.join();
   }
   if (callback_error) std::rethrow_exception(callback_error);
 

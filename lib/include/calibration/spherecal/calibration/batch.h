@@ -128,7 +128,8 @@ struct BatchReport {
 BatchRow processDataset(const BatchDataset& dataset, const std::filesystem::path& out,
                         const BatchOptions& options);
 
-/// Run `processDataset` over `datasets` on `options.jobs` threads. Rows are in input order
+/// Run `processDataset` over `datasets` on `options.jobs` threads, the results written by one
+/// more thread (a result's fsync then overlaps the next calibration). Rows are in input order
 /// whatever the scheduling, so the output does not depend on `jobs`.
 BatchReport runBatch(const std::vector<BatchDataset>& datasets, const std::filesystem::path& out,
                      const BatchOptions& options);
