@@ -77,6 +77,24 @@ TEST(ReadInputFile, RefusesWhatIsNotARegularFile) {
               HasSubstr("none: scan file not found"));
 }
 
+// The checks run on the opened descriptor (open, fstat, read): symbolic links are followed,
+// a dangling one is "not found", a loop and a path through a file say what the OS said.
+TEST(ReadInputFile, FollowsLinksAndNamesWhatTheOsRefused) {
+  TempDir dir;
+  const fs::path target = dir.write("scan.pcd", "bytes");
+  fs::create_symlink(target, dir / "link.pcd");
+  EXPECT_EQ(readInputFile(dir / "link.pcd", "scan file", 100, InputText::No), "bytes");
+  fs::create_symlink(dir / "gone.pcd", dir / "dangling.pcd");
+  EXPECT_THAT(messageOf<IoError>([&] { readInputFile(dir / "dangling.pcd", "scan file", 100, InputText::No); }),
+              HasSubstr("dangling.pcd: scan file not found"));
+  fs::create_symlink(dir / "loop_b", dir / "loop_a");
+  fs::create_symlink(dir / "loop_a", dir / "loop_b");
+  EXPECT_THAT(messageOf<IoError>([&] { readInputFile(dir / "loop_a", "scan file", 100, InputText::No); }),
+              HasSubstr("loop_a: cannot read scan file: Too many levels of symbolic links"));
+  EXPECT_THAT(messageOf<IoError>([&] { readInputFile(target / "x", "scan file", 100, InputText::No); }),
+              HasSubstr("scan.pcd/x: scan file not found"));
+}
+
 TEST(ReadInputFile, SizeLimitIsInclusive) {
   TempDir dir;
   const fs::path p = dir.write("f.txt", std::string(100, 'a'));

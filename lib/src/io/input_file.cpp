@@ -1,10 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "spherecal/io/input_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
 #include <limits>
 
 #include "spherecal/error.h"
@@ -14,15 +17,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string kindOf(fs::file_type type) {
-  switch (type) {
-    case fs::file_type::directory: return "a directory";
-    case fs::file_type::fifo: return "a FIFO (named pipe)";
-    case fs::file_type::character: return "a character device";
-    case fs::file_type::block: return "a block device";
-    case fs::file_type::socket: return "a socket";
-    default: return "not a regular file";
-  }
+std::string kindOf(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO (named pipe)";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
 }
 
 std::string sizeText(std::uintmax_t bytes) {
@@ -37,24 +38,38 @@ std::string readInputFile(const fs::path& path, const std::string& what, std::ui
   const std::string shown = path.string();
   if (shown.find('\0') != std::string::npos)  // the OS would see the name cut at the NUL
     throw InvalidInput(quoteInput(shown) + ": NUL byte in the " + what + "'s file name");
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);  // follows symbolic links
-  if (st.type() == fs::file_type::not_found) throw IoError(shown + ": " + what + " not found");
-  if (ec) throw IoError(shown + ": cannot read " + what + ": " + ec.message());
-  if (st.type() != fs::file_type::regular)
-    throw IoError(shown + ": cannot read " + what + ": " + kindOf(st.type()) +
-                  ", expected a regular file");
-  const std::uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw IoError(shown + ": cannot read " + what + ": " + ec.message());
+  // open, fstat, read, close: one descriptor for the checks and the bytes (a batch reads
+  // 30 scans per dataset: stat, stat and a stream's set-up per file were measurable). O_NONBLOCK:
+  // opening a FIFO must not wait for a writer before fstat refuses it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT || err == ENOTDIR) throw IoError(shown + ": " + what + " not found");
+    if (err == EACCES || err == EPERM) throw IoError(shown + ": cannot open " + what + ": " + std::strerror(err));
+    throw IoError(shown + ": cannot read " + what + ": " + std::strerror(err));
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw IoError(shown + ": cannot read " + what + ": " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    throw IoError(shown + ": cannot read " + what + ": " + kindOf(st.st_mode) + ", expected a regular file");
+  const auto size = static_cast<std::uintmax_t>(st.st_size);
   if (size > max_bytes)
     throw InvalidInput(shown + ": " + what + " of " + std::to_string(size) + " bytes, larger than the " +
                        sizeText(max_bytes) + " limit (docs/formats.md, \"Limits\")");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(shown + ": cannot open " + what + ": " + std::strerror(errno));
   std::string bytes(static_cast<std::size_t>(size), '\0');
-  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (in.bad() || static_cast<std::size_t>(in.gcount()) != bytes.size())
-    throw IoError(shown + ": cannot read " + what + " (changed while being read?)");
+  std::size_t got = 0;
+  while (got < bytes.size()) {
+    const ssize_t r = ::read(fd, bytes.data() + got, bytes.size() - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw IoError(shown + ": cannot read " + what + ": " + std::strerror(errno));
+    if (r == 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  if (got != bytes.size()) throw IoError(shown + ": cannot read " + what + " (changed while being read?)");
   if (text == InputText::Yes) rejectNul(bytes, shown, what);
   return bytes;
 }
