@@ -45,11 +45,13 @@ void addWeightedGram(const JacT& J, double w, MatT& H) {
   for (Eigen::Index i = 0; i < k; ++i)
     for (int r = 0; r < 3; ++r) rows[r][i] = Jd[3 * i + r];
   const __m128d wv = _mm_set1_pd(w);
+#pragma GCC unroll 16
   for (Eigen::Index j = 0; j < k; ++j) {
     const double* cj = Jd + 3 * j;
     const __m128d a0 = _mm_set1_pd(cj[0]), a1 = _mm_set1_pd(cj[1]), a2 = _mm_set1_pd(cj[2]);
     double* Hj = &H(0, j);
     Eigen::Index i = 0;
+#pragma GCC unroll 8
     for (; i + 1 <= j; i += 2) {
       __m128d acc = _mm_setzero_pd();
       acc = _mm_add_pd(acc, _mm_mul_pd(_mm_loadu_pd(rows[0] + i), a0));
