@@ -182,6 +182,45 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   EXPECT_GT(refused, 0);
 }
 
+// After `sphere.radius: estimate`, sphere_radius is a nominal: R_eff - nominal is the
+// nominal's error, not the scanner's offset, so verify on a certified sphere takes the
+// certificate as it is (carrying the difference put a 2 % nominal error into every centre:
+// bench/README.md, "Verify after a radius estimate"). The flag survives the result file.
+TEST(CalibrationModels, VerifyAfterARadiusEstimateTakesACertifiedSphereAsItIs) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
+  const std::string text = readAll(dir / "dataset.yaml");
+  const std::regex radius_line("radius: [0-9.eE+-]+");
+  const double nominal = 0.98 * sim.truth.sphere_radius_true;
+  std::ofstream(dir / "estimate.yaml")
+      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const spherecal::Dataset certified = spherecal::loadDataset(dir / "dataset.yaml");
+  const CalibrationResult estimated = spherecal::calibrate(spherecal::loadDataset(dir / "estimate.yaml"), o);
+  EXPECT_TRUE(estimated.sphere_radius_estimated);
+  ASSERT_TRUE(estimated.sphere_radius_effective && estimated.sphere_radius_effective_sigma);
+  spherecal::writeResult(estimated, dir / "estimated.result.yaml");
+  const CalibrationResult read = spherecal::readResult(dir / "estimated.result.yaml");
+  EXPECT_TRUE(read.sphere_radius_estimated);
+  const CalibrationResult given = spherecal::calibrate(certified, o);
+  EXPECT_FALSE(given.sphere_radius_estimated);
+
+  const double rms_given = spherecal::verifyCalibration(given, certified, {}).verify.value().rms;
+  const double rms_estimated = spherecal::verifyCalibration(read, certified, {}).verify.value().rms;
+  // The old rule on the same result: certificate + (R_eff - nominal).
+  CalibrationResult carried = read;
+  carried.sphere_radius_estimated = false;
+  const double rms_carried = spherecal::verifyCalibration(carried, certified, {}).verify.value().rms;
+  // The two calibrations differ by R_eff's error (a few sigma) in the centres' d, which moves
+  // the transform along y by about as much: within that of the certified calibration's rms.
+  const double d_reff = std::abs(*estimated.sphere_radius_effective - sim.truth.sphere_radius_true);
+  EXPECT_LT(d_reff, 5 * *estimated.sphere_radius_effective_sigma);
+  EXPECT_LT(rms_estimated, rms_given + 5 * *estimated.sphere_radius_effective_sigma) << rms_given;
+  // The case is exercised: carrying the nominal's 2 % (0.3 mm here) is far off.
+  EXPECT_GT(rms_carried, rms_given + 0.5 * (sim.truth.sphere_radius_true - nominal)) << rms_carried;
+}
+
 // The choice is made inside each fold of a nested leave-one-out, as a user's run
 // makes it, and it must not flip there: rigid truth keeps rigid in every fold; an effective
 // radius 1.3 % off the certificate (HandEyeSync's R_eff reads 39.45-39.95 mm for 40) gives

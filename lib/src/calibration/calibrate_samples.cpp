@@ -113,6 +113,7 @@ ProfileFitOptions checkedFitOptions(const Dataset& dataset, const CalibrationOpt
 void setDatasetFacts(CalibrationResult& result, const Dataset& dataset) {
   result.dataset = dataset.manifest_path.string();
   result.sphere_radius = dataset.sphere_radius;
+  result.sphere_radius_estimated = dataset.sphere_radius_estimate;
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   result.pose_tool = dataset.pose_tool;

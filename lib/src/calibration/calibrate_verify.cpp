@@ -52,11 +52,17 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
   // rigid+radius: the scanner sees the sphere R_eff - R off its certificate; that offset is
   // the scanner's, so it carries to this dataset's sphere (its estimate, when `estimate`).
+  // A calibration that estimated the radius had a nominal, not a certificate: R_eff - nominal
+  // is then mostly the nominal's error, no scanner offset, so a certified sphere here is taken
+  // as it is (carrying it put a 2 % low nominal's 0.3 mm into every centre: verify rms 1.37
+  // instead of 0.066 mm, paper seed 1).
   std::optional<double> effective;
   if (calibration.sphere_radius_effective) {
     effective = *calibration.sphere_radius_effective;
     if (calibration.sphere_radius && !dataset.sphere_radius_estimate)
-      effective = dataset.sphere_radius + (*calibration.sphere_radius_effective - *calibration.sphere_radius);
+      effective = calibration.sphere_radius_estimated
+                      ? std::optional<double>()
+                      : dataset.sphere_radius + (*calibration.sphere_radius_effective - *calibration.sphere_radius);
   }
 
   CalibrationResult result = calibration;

@@ -215,6 +215,8 @@ void readResultProvenance(const Reader& rd, const YAML::Node& root, CalibrationR
   if (Reader::present(root, "tool_version")) r.tool_version = rd.text(root, "tool_version", "tool_version");
   if (Reader::present(root, "dataset")) r.dataset = rd.text(root, "dataset", "dataset");
   if (Reader::present(root, "sphere_radius")) r.sphere_radius = rd.number(root, "sphere_radius", "sphere_radius");
+  if (Reader::present(root, "sphere_radius_estimated"))
+    r.sphere_radius_estimated = rd.boolean(root, "sphere_radius_estimated", "sphere_radius_estimated");
   if (Reader::present(root, "pose_convention"))
     r.pose_convention = rd.text(root, "pose_convention", "pose_convention");
   if (Reader::present(root, "acquired")) r.acquired = rd.text(root, "acquired", "acquired");

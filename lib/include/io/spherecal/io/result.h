@@ -106,6 +106,10 @@ struct CalibrationResult {
   std::string tool_version;
   std::string dataset;                      ///< manifest path as given
   std::optional<double> sphere_radius;      ///< extra: the manifest's R, mm
+  /// Extra `sphere_radius_estimated: true`: the manifest's sphere.radius was `estimate`, so
+  /// sphere_radius is its nominal (a start, not a certificate) and sphere_radius_effective the
+  /// estimate of the sphere as the scanner saw it.
+  bool sphere_radius_estimated = false;
   std::string pose_convention;              ///< extra: the manifest's poses.convention
   std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
   /// Extras `pose_tool` / `pose_frame`: the manifest's poses.tool / poses.frame (the poses were
@@ -117,7 +121,8 @@ struct CalibrationResult {
   /// affine; empty in results of the paper methods and of older versions).
   std::string model;
   /// Extra `sphere_radius_effective` (+ `_sigma`): R_eff of rigid+radius, mm; verify computes
-  /// centres with it (offset from sphere_radius carried to another sphere).
+  /// centres with it (offset from a certified sphere_radius carried to another sphere; after
+  /// sphere_radius_estimated, a certified verify sphere is taken as it is).
   std::optional<double> sphere_radius_effective, sphere_radius_effective_sigma;
   /// Extra `scanner_scale` (+ `_sigma`): (s_x, s_z) of rigid+scale, already folded into
   /// `transform` (affine) as R diag(s_x, 1, s_z).
