@@ -231,3 +231,18 @@ def test_pose_from_reads_every_convention_as_the_csv_reader(tmp_path):
         mem = spherecal.calibrate_samples(samples, sim.setup, sim.sphere_radius, convention=conv,
                                           dataset=manifest, leave_one_out=False)
         assert mem.yaml() == ref.yaml(), conv
+
+
+def test_radius_estimate_is_flagged_as_in_the_result_file(tmp_path):
+    text = (SAMPLE / "dataset.yaml").read_text()
+    assert "  radius: 15\n" in text
+    manifest = tmp_path / "estimate.yaml"
+    manifest.write_text(text.replace("  radius: 15\n", "  radius: estimate\n  nominal: 14.7\n"))
+    for name in ("poses.csv", "scans"):
+        (tmp_path / name).symlink_to(SAMPLE / name)
+    cal = spherecal.calibrate(str(manifest))
+    assert cal.sphere_radius_estimated
+    assert cal.sphere_radius == 14.7
+    assert module_result(tmp_path, cal) == cli_result(tmp_path, manifest)
+    assert b"sphere_radius_estimated: true\n" in module_result(tmp_path, cal)
+    assert not spherecal.calibrate(str(SAMPLE / "dataset.yaml")).sphere_radius_estimated
