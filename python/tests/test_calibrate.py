@@ -243,6 +243,7 @@ def test_radius_estimate_is_flagged_as_in_the_result_file(tmp_path):
     cal = spherecal.calibrate(str(manifest))
     assert cal.sphere_radius_estimated
     assert cal.sphere_radius == 14.7
-    assert module_result(tmp_path, cal) == cli_result(tmp_path, manifest)
-    assert b"sphere_radius_estimated: true\n" in module_result(tmp_path, cal)
+    written = module_result(tmp_path, cal)
+    assert written == cli_result(tmp_path, manifest)
+    assert b"sphere_radius_estimated: true\n" in written
     assert not spherecal.calibrate(str(SAMPLE / "dataset.yaml")).sphere_radius_estimated

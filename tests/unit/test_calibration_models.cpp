@@ -40,6 +40,20 @@ std::string readAll(const fs::path& p) {
   return ss.str();
 }
 
+/// The `radius: R` line of a written dataset manifest.
+const std::regex& radiusLine() {
+  static const std::regex line("radius: [0-9.eE+-]+");
+  return line;
+}
+
+/// DIR/NAME: DIR/dataset.yaml with its radius line replaced by `replacement`.
+fs::path withRadius(const fs::path& dir, const std::string& name, const std::string& replacement) {
+  std::ofstream(dir / name) << std::regex_replace(readAll(dir / "dataset.yaml"), radiusLine(), replacement);
+  return dir / name;
+}
+
+std::string estimateFrom(double nominal) { return "radius: estimate\n  nominal: " + std::to_string(nominal); }
+
 TEST(CalibrationModels, RadiusOffsetGivesRigidRadiusAndVerifyUsesIt) {
   spherecal::test::TempDir dir;
   const double offset = 0.3;
@@ -119,12 +133,9 @@ TEST(CalibrationModels, ManifestRadiusEstimate) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
   const std::string text = readAll(dir / "dataset.yaml");
-  const std::regex radius_line("radius: [0-9.eE+-]+");
-  ASSERT_TRUE(std::regex_search(text, radius_line)) << text;
+  ASSERT_TRUE(std::regex_search(text, radiusLine())) << text;
   const double nominal = sim.truth.sphere_radius_true + 0.5;
-  std::ofstream(dir / "estimate.yaml")
-      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
-  const spherecal::Dataset ds = spherecal::loadDataset(dir / "estimate.yaml");
+  const spherecal::Dataset ds = spherecal::loadDataset(withRadius(dir.path(), "estimate.yaml", estimateFrom(nominal)));
   EXPECT_TRUE(ds.sphere_radius_estimate);
   EXPECT_DOUBLE_EQ(ds.sphere_radius, nominal);
   spherecal::CalibrationOptions o;
@@ -136,9 +147,8 @@ TEST(CalibrationModels, ManifestRadiusEstimate) {
 
   // Bad manifests name the key.
   const auto message = [&](const std::string& replacement) {
-    std::ofstream(dir / "bad.yaml") << std::regex_replace(text, radius_line, replacement);
     try {
-      spherecal::loadDataset(dir / "bad.yaml");
+      spherecal::loadDataset(withRadius(dir.path(), "bad.yaml", replacement));
     } catch (const spherecal::InvalidInput& e) {
       return std::string(e.what());
     }
@@ -157,12 +167,8 @@ TEST(CalibrationModels, ManifestRadiusEstimate) {
 TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
-  const std::string text = readAll(dir / "dataset.yaml");
-  const std::regex radius_line("radius: [0-9.eE+-]+");
   const double nominal = 0.99 * sim.truth.sphere_radius_true;
-  std::ofstream(dir / "estimate.yaml")
-      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
-  const spherecal::Dataset ds = spherecal::loadDataset(dir / "estimate.yaml");
+  const spherecal::Dataset ds = spherecal::loadDataset(withRadius(dir.path(), "estimate.yaml", estimateFrom(nominal)));
   spherecal::CalibrationOptions o;
   o.leave_one_out = false;
   const CalibrationResult res = spherecal::calibrate(ds, o);
@@ -175,8 +181,8 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   ASSERT_TRUE(res.sphere_radius_effective && res.sphere_radius_effective_sigma);
   EXPECT_NEAR(*res.sphere_radius_effective, sim.truth.sphere_radius_true, 5 * *res.sphere_radius_effective_sigma);
   // The same sections against a certified radius are still refused.
-  std::ofstream(dir / "given.yaml") << std::regex_replace(text, radius_line, "radius: " + std::to_string(nominal));
-  const CalibrationResult given = spherecal::calibrate(spherecal::loadDataset(dir / "given.yaml"), o);
+  const CalibrationResult given =
+      spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "given.yaml", "radius: " + std::to_string(nominal))), o);
   int refused = 0;
   for (const spherecal::SampleResult& s : given.samples) refused += s.reason.find("exceeds sphere radius") != std::string::npos;
   EXPECT_GT(refused, 0);
@@ -189,15 +195,12 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
 TEST(CalibrationModels, VerifyAfterARadiusEstimateTakesACertifiedSphereAsItIs) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
-  const std::string text = readAll(dir / "dataset.yaml");
-  const std::regex radius_line("radius: [0-9.eE+-]+");
   const double nominal = 0.98 * sim.truth.sphere_radius_true;
-  std::ofstream(dir / "estimate.yaml")
-      << std::regex_replace(text, radius_line, "radius: estimate\n  nominal: " + std::to_string(nominal));
   spherecal::CalibrationOptions o;
   o.leave_one_out = false;
   const spherecal::Dataset certified = spherecal::loadDataset(dir / "dataset.yaml");
-  const CalibrationResult estimated = spherecal::calibrate(spherecal::loadDataset(dir / "estimate.yaml"), o);
+  const CalibrationResult estimated =
+      spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "estimate.yaml", estimateFrom(nominal))), o);
   EXPECT_TRUE(estimated.sphere_radius_estimated);
   ASSERT_TRUE(estimated.sphere_radius_effective && estimated.sphere_radius_effective_sigma);
   spherecal::writeResult(estimated, dir / "estimated.result.yaml");

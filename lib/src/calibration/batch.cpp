@@ -46,14 +46,16 @@ void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.method = result.method;
 }
 
-/// `row` as failed with `message`. A result left from an earlier run no longer matches this
-/// dataset: the summary and OUT must agree, so a failed dataset has no result file.
+/// `row` as failed with `message` (its dataset, profiles and time kept). A result left from an
+/// earlier run no longer matches this dataset: the summary and OUT must agree, so a failed
+/// dataset has no result file.
 void failRow(BatchRow& row, const std::string& message, const BatchDataset& dataset) {
   BatchRow failed;
   failed.dataset = row.dataset;
   failed.status = BatchStatus::Failed;
   failed.message = message;
   failed.profiles = row.profiles;
+  failed.elapsed_s = row.elapsed_s;
   row = std::move(failed);
   if (dataset.collision.empty()) {
     std::error_code ignored;
@@ -135,9 +137,7 @@ void commitDataset(const BatchDataset& dataset, Computed& c) {
       throw IoError(dataset.result.parent_path().string() + ": cannot create directory: " + ec.message());
     writeFileAtomic(dataset.result, c.yaml);
   } catch (const std::exception& e) {
-    const double elapsed = c.row.elapsed_s;
     failRow(c.row, e.what(), dataset);
-    c.row.elapsed_s = elapsed;
   }
   c.row.elapsed_s += secondsSince(t0);
 }
