@@ -188,11 +188,23 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   EXPECT_GT(refused, 0);
 }
 
-// After `sphere.radius: estimate`, sphere_radius is a nominal: R_eff - nominal is the
-// nominal's error, not the scanner's offset, so verify on a certified sphere takes the
-// certificate as it is (carrying the difference put a 2 % nominal error into every centre:
-// bench/README.md, "Verify after a radius estimate"). The flag survives the result file.
-TEST(CalibrationModels, VerifyAfterARadiusEstimateTakesACertifiedSphereAsItIs) {
+/// The radius a verify result placed its centres at, from a sample well inside it: r^2 + d^2.
+double radiusUsed(const CalibrationResult& v) {
+  for (const spherecal::SampleResult& s : v.samples)
+    if (s.reason.empty() && std::isfinite(s.section_radius) && s.center_scanner.y() != 0) {
+      const double R = std::hypot(s.section_radius, s.center_scanner.y());
+      if (s.section_radius < 0.8 * R) return R;
+    }
+  return std::nan("");
+}
+
+// After `sphere.radius: estimate`, sphere_radius is a nominal: R_eff - nominal holds the
+// nominal's own error, not only the scanner's offset. Verify on a certified sphere within
+// kSeenRadiusTolerance of R_eff (the sphere the calibration saw) evaluates it at R_eff;
+// carrying the difference put the nominal's 2 % into every centre (bench/README.md, "Verify
+// after a radius estimate"). A certified sphere further off is another one, and the
+// difference is carried as after a certificate. The flag survives the result file.
+TEST(CalibrationModels, VerifyAfterARadiusEstimateSeesTheSameSphereAtItsEstimate) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
   const double nominal = 0.98 * sim.truth.sphere_radius_true;
@@ -222,6 +234,14 @@ TEST(CalibrationModels, VerifyAfterARadiusEstimateTakesACertifiedSphereAsItIs) {
   EXPECT_LT(rms_estimated, rms_given + 5 * *estimated.sphere_radius_effective_sigma) << rms_given;
   // The case is exercised: carrying the nominal's 2 % (0.3 mm here) is far off.
   EXPECT_GT(rms_carried, rms_given + 0.5 * (sim.truth.sphere_radius_true - nominal)) << rms_carried;
+  // The radius the centres were placed at (to rounding: sqrt of r^2 + d^2 well off the equator).
+  const double R_eff = *read.sphere_radius_effective, R = sim.truth.sphere_radius_true;
+  EXPECT_NEAR(radiusUsed(spherecal::verifyCalibration(read, certified, {})), R_eff, 1e-9 * R);
+  // Another sphere, certified 10 % smaller (beyond the tolerance): the difference carried.
+  const spherecal::Dataset other =
+      spherecal::loadDataset(withRadius(dir.path(), "other.yaml", "radius: " + std::to_string(0.9 * R)));
+  EXPECT_NEAR(radiusUsed(spherecal::verifyCalibration(read, other, {})),
+              other.sphere_radius + (R_eff - *read.sphere_radius), 1e-9 * R);
 }
 
 // The choice is made inside each fold of a nested leave-one-out, as a user's run

@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // measureCentres (a profile dataset measured into a centres-only one) and verifyCalibration
 // (an existing calibration's residuals on a dataset: `spherecal verify`).
+#include <cmath>
+
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
+#include "spherecal/profile/profile_fit.h"  // kSeenRadiusTolerance
 #include "spherecal/registration/observation.h"
 
 namespace spherecal {
@@ -50,19 +53,18 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   const ProfileFitOptions fit = profileFitOptionsFor(dataset, options, method);
   validateProfileFitOptions(fit);
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
-  // rigid+radius: the scanner sees the sphere R_eff - R off its certificate; that offset is
-  // the scanner's, so it carries to this dataset's sphere (its estimate, when `estimate`).
-  // A calibration that estimated the radius had a nominal, not a certificate: R_eff - nominal
-  // is then mostly the nominal's error, no scanner offset, so a certified sphere here is taken
-  // as it is (carrying it put a 2 % low nominal's 0.3 mm into every centre: verify rms 1.37
-  // instead of 0.066 mm, paper seed 1).
-  std::optional<double> effective;
-  if (calibration.sphere_radius_effective) {
-    effective = *calibration.sphere_radius_effective;
-    if (calibration.sphere_radius && !dataset.sphere_radius_estimate)
-      effective = calibration.sphere_radius_estimated
-                      ? std::optional<double>()
-                      : dataset.sphere_radius + (*calibration.sphere_radius_effective - *calibration.sphere_radius);
+  // rigid+radius: R_eff is the sphere as this scanner sees it. After a certified R, R_eff - R
+  // is the scanner's offset and carries to this dataset's sphere (its estimate, when
+  // `estimate`). After `estimate` the calibration's R was a nominal and R_eff - nominal holds
+  // the nominal's own error too: a certified sphere within kSeenRadiusTolerance of R_eff is
+  // the sphere that calibration saw, taken at R_eff; one further off is another sphere, and
+  // the difference is carried as for a certificate (bench/README.md, "Verify after a radius
+  // estimate").
+  std::optional<double> effective = calibration.sphere_radius_effective;
+  if (effective && calibration.sphere_radius && !dataset.sphere_radius_estimate) {
+    const bool seen_here = calibration.sphere_radius_estimated &&
+                           std::abs(dataset.sphere_radius - *effective) <= kSeenRadiusTolerance * *effective;
+    if (!seen_here) *effective = dataset.sphere_radius + (*effective - *calibration.sphere_radius);
   }
 
   CalibrationResult result = calibration;

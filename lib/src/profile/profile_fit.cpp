@@ -397,7 +397,7 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
   // circle through the background plate and a few sphere points otherwise passed with
   // r = 1.1-1.2 R (test MostlyBackgroundIsRejectedNotReported).
   const double sd_r = std::sqrt(std::max(0.0, fit.covariance(2, 2)));
-  if (!method && R > 0 && fc.r > 1.03 * R + 4 * sd_r)
+  if (!method && R > 0 && fc.r > (1 + kSeenRadiusTolerance) * R + 4 * sd_r)
     throw DegenerateData(who + ": fitted section radius " + formatSignificant(fc.r, 4) + " mm +- " + formatSignificant(sd_r, 4) +
                          " exceeds the sphere radius " + formatSignificant(R, 4) +
                          " mm: not a section of the sphere (background plate?)");

@@ -121,8 +121,9 @@ struct CalibrationResult {
   /// affine; empty in results of the paper methods and of older versions).
   std::string model;
   /// Extra `sphere_radius_effective` (+ `_sigma`): R_eff of rigid+radius, mm; verify computes
-  /// centres with it (offset from a certified sphere_radius carried to another sphere; after
-  /// sphere_radius_estimated, a certified verify sphere is taken as it is).
+  /// centres with it (offset from sphere_radius carried to another sphere; after
+  /// sphere_radius_estimated, a certified sphere within kSeenRadiusTolerance of it is the same
+  /// one, evaluated at R_eff).
   std::optional<double> sphere_radius_effective, sphere_radius_effective_sigma;
   /// Extra `scanner_scale` (+ `_sigma`): (s_x, s_z) of rigid+scale, already folded into
   /// `transform` (affine) as R diag(s_x, 1, s_z).

@@ -57,6 +57,12 @@ struct ProfileFitSettings {
   std::optional<ArcTrimOptions> arc_trim;
 };
 
+/// How far the radius a scanner sees may lie above the sphere's certificate or nominal, as a
+/// fraction of it (a radius offset of size; a nominal being estimated): best's bound on a
+/// section radius, r <= (1 + this) R + 4 sd(r), and verify's test of whether a certified sphere
+/// is the one a `radius: estimate` calibration saw at R_eff.
+inline constexpr double kSeenRadiusTolerance = 0.03;
+
 /// One fit's options: the settings, the method and the sphere's radius.
 struct ProfileFitOptions : ProfileFitSettings {
   ProfileFitOptions() = default;
