@@ -4,6 +4,7 @@
 // chosen matrix (scale included), and `sphere.radius: estimate` estimates the radius.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <regex>
@@ -197,6 +198,40 @@ double radiusUsed(const CalibrationResult& v) {
     }
   return std::nan("");
 }
+
+// The nominal is where the radius estimate starts, not what it finds: each section's depth
+// and its covariance, the noise estimate and the rigid start are taken at the radius solved
+// at, so the calibration runs again at R_eff until R_eff stays within 0.1 sd of it. Before,
+// a nominal 0.5 mm high read R_eff 0.0059 mm low here (11 sd of the fixed point's sd) while
+// one 2 % low read it 0.0001 mm low (bench/README.md, "The radius estimate at its fixed
+// point"). Each run stops within about 0.15 sd of the fixed point (0.1 sd step, contraction
+// <= 0.6 per round), so the two agree to 0.5 sd.
+TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = simulateOffset(0.0, 5, dir.path());
+  const double R = sim.truth.sphere_radius_true;
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const double low = 0.98 * R, high = R + 0.5;
+  const CalibrationResult a =
+      spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "low.yaml", estimateFrom(low))), o);
+  const CalibrationResult b =
+      spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "high.yaml", estimateFrom(high))), o);
+  ASSERT_TRUE(a.sphere_radius_effective && a.sphere_radius_effective_sigma);
+  ASSERT_TRUE(b.sphere_radius_effective && b.sphere_radius_effective_sigma);
+  const double sd = std::max(*a.sphere_radius_effective_sigma, *b.sphere_radius_effective_sigma);
+  EXPECT_NEAR(*a.sphere_radius_effective, *b.sphere_radius_effective, 0.5 * sd);
+  EXPECT_NEAR(*b.sphere_radius_effective, R, 4 * *b.sphere_radius_effective_sigma);
+  // The result still states the manifest's nominal, and says the rounds it took.
+  EXPECT_DOUBLE_EQ(a.sphere_radius.value_or(0), low);
+  EXPECT_DOUBLE_EQ(b.sphere_radius.value_or(0), high);
+  bool noted = false;
+  for (const std::string& n : b.notes) noted |= n.find("sphere radius estimated at its fixed point") != std::string::npos;
+  EXPECT_TRUE(noted);
+  // The rows are the last solve's: their centres sit at R_eff.
+  EXPECT_NEAR(radiusUsed(b), *b.sphere_radius_effective, 1e-9 * R);
+}
+
 
 // After `sphere.radius: estimate`, sphere_radius is a nominal: R_eff - nominal holds the
 // nominal's own error, not only the scanner's offset. Verify on a certified sphere within

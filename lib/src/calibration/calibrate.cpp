@@ -7,7 +7,10 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <optional>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include <pcl/memory.h>
 
@@ -373,16 +376,97 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   return result;
 }
 
+/// `source` with each scan kept after its first load: the radius estimate's later rounds
+/// measure the same scans again (a scan that failed to load is asked for again, and fails
+/// the same way).
+ScanSource cached(const ScanSource& source, std::vector<std::optional<ScanProfile>>& store) {
+  return [&source, &store](std::size_t i) {
+    if (!store[i]) store[i] = source(i);
+    return *store[i];
+  };
+}
+
+/// `sphere.radius: estimate`: when the estimate rejects the nominal (kNominalZ), the whole
+/// calibration again at the nominal R_eff until R_eff stays within kRadiusStep standard
+/// deviations of the nominal it was solved at, at most kRadiusRounds times. The nominal sets
+/// more than the start: each section's depth d = sqrt(R^2 - r^2) and its covariance (dd/dr =
+/// -r/d, steep at the equator) are taken at it, and so are the robot noise estimate, the
+/// rigid start and its gate, so a nominal off the sphere pulls R_eff towards itself (the
+/// paper preset, nominal 2 % high, read 14.964 mm for 15). The fixed point R_eff(N) = N does
+/// not depend on where it starts (bench/README.md, "The radius estimate at its fixed
+/// point"). The result keeps the manifest's nominal as `sphere_radius` (docs/formats.md) and
+/// says the rounds in a note.
+CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSource& source,
+                                            const CalibrationOptions& options) {
+  constexpr int kRadiusRounds = 8;
+  // A tenth of a standard deviation: the iteration contracts by 0.3-0.6 per round on the
+  // presets, so what it stops short of the fixed point is of the same order, far inside sd.
+  constexpr double kRadiusStep = 0.1;
+  // The first solve is kept when its estimate does not reject the nominal (|R_eff - N| <= 2
+  // sd, a two-sided test at about 95 %): a nominal the data cannot tell from R_eff sets
+  // nothing the estimate would correct, and a poorly determined R_eff (HandEyeSync cam0: sd
+  // 0.32 mm, 0.6 sd from its nominal) would only wander along its own uncertainty.
+  constexpr double kNominalZ = 2.0;
+  std::vector<std::optional<ScanProfile>> store(dataset.samples.size());
+  const ScanSource scans = cached(source, store);
+  Dataset at = dataset;
+  CalibrationResult result = calibrateScans(at, scans, options);
+  CalibrationOptions again = options;
+  again.progress = nullptr;  // the scans were reported once
+  std::string trail, failure;
+  int rounds = 0;
+  bool settled = false;
+  for (; rounds < kRadiusRounds; ++rounds) {
+    const std::optional<double> r = result.sphere_radius_effective, sd = result.sphere_radius_effective_sigma;
+    if (!r || !std::isfinite(*r) || !(*r > 0)) break;
+    if (sd && std::abs(*r - at.sphere_radius) <= (rounds == 0 ? kNominalZ : kRadiusStep) * *sd) {
+      settled = true;
+      break;
+    }
+    const double solved_at = at.sphere_radius;
+    at.sphere_radius = *r;
+    try {
+      CalibrationResult next = calibrateScans(at, scans, again);
+      result = std::move(next);
+    } catch (const Error& e) {
+      failure = "solving again at " + formatFixed(*r, 4) + " mm failed (" + e.what() +
+                "), so the result is the solve at " + formatFixed(solved_at, 4) + " mm";
+      break;
+    }
+    trail += (trail.empty() ? "" : ", ") + formatFixed(*r, 4);
+  }
+  result.sphere_radius = dataset.sphere_radius;
+  if (!trail.empty() || !failure.empty()) {
+    std::string note = "sphere radius estimated at its fixed point from the nominal " +
+                       formatFixed(dataset.sphere_radius, 4) + " mm";
+    if (!trail.empty()) note += ", solved again at each estimate (" + trail + " mm)";
+    if (!failure.empty())
+      note += "; " + failure;
+    else
+      note += settled ? " until it moved less than " + formatFixed(kRadiusStep, 1) + " sd"
+                      : " for " + std::to_string(kRadiusRounds) + " rounds, without settling to " +
+                            formatFixed(kRadiusStep, 1) + " sd";
+    result.notes.push_back(note);
+  }
+  return result;
+}
+
+CalibrationResult calibrateAny(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
+  if (dataset.sphere_radius_estimate && options.method == HandEyeMethod::Best)
+    return calibrateEstimatingRadius(dataset, source, options);
+  return calibrateScans(dataset, source, options);
+}
+
 }  // namespace
 }  // namespace calibrate_internal
 
 CalibrationResult calibrate(const Dataset& dataset, const CalibrationOptions& options) {
-  return calibrate_internal::calibrateScans(dataset, calibrate_internal::filesOf(dataset), options);
+  return calibrate_internal::calibrateAny(dataset, calibrate_internal::filesOf(dataset), options);
 }
 
 CalibrationResult calibrate(const Dataset& dataset, const ProfileSource& source,
                             const CalibrationOptions& options) {
-  return calibrate_internal::calibrateScans(dataset, calibrate_internal::scansOf(source), options);
+  return calibrate_internal::calibrateAny(dataset, calibrate_internal::scansOf(source), options);
 }
 
 }  // namespace spherecal
