@@ -228,8 +228,16 @@ TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
   bool noted = false;
   for (const std::string& n : b.notes) noted |= n.find("sphere radius estimated at its fixed point") != std::string::npos;
   EXPECT_TRUE(noted);
-  // The rows are the last solve's: their centres sit at R_eff.
+  // The rows are the last solve's: their centres sit at R_eff. Their r_over_R stays a
+  // fraction of sphere_radius, the nominal (docs/formats.md), as does the band.
   EXPECT_NEAR(radiusUsed(b), *b.sphere_radius_effective, 1e-9 * R);
+  int rows = 0;
+  for (const spherecal::SampleResult& s : b.samples)
+    if (s.r_over_R) {
+      EXPECT_DOUBLE_EQ(*s.r_over_R, s.section_radius / high) << s.scan;
+      ++rows;
+    }
+  EXPECT_GT(rows, 0);
 }
 
 

@@ -350,8 +350,11 @@ void checkPlausible(CalibrationResult& result, const Dataset& dataset, const Mea
   throw ImplausibleCalibration(dataset.manifest_path.string() + ": " + result.failure, result);
 }
 
-/// calibrate(): the stages in order (docs/architecture.md, the data flow).
-CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options) {
+/// calibrate(): the stages in order (docs/architecture.md, the data flow). `band_radius`: the
+/// radius the section band and each row's r_over_R are taken against, when not the
+/// dataset's (a radius estimate's later rounds: the manifest's nominal, as `sphere_radius`).
+CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& source, const CalibrationOptions& options,
+                                 std::optional<double> band_radius = std::nullopt) {
   const ProfileFitOptions fit = checkedFitOptions(dataset, options);
   checkModelForInput(dataset, options);
   const std::size_t n = dataset.samples.size();
@@ -360,7 +363,8 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
     if (options.progress) options.progress(i, n, dataset.samples[i].scan);
     measured[i] = measureSample(dataset, i, source, fit);
   }
-  const SectionBand band = sectionBandOf(dataset);
+  SectionBand band = sectionBandOf(dataset);
+  if (band_radius) band.setSphereRadius(*band_radius);
   const Selection sel = selectSamples(dataset, measured, band, options.method);
   checkSolvable(dataset, sel, options);
   const HandEyeOptions solve_options = handEyeOptionsFor(dataset, options);
@@ -426,7 +430,7 @@ CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSo
     const double solved_at = at.sphere_radius;
     at.sphere_radius = *r;
     try {
-      CalibrationResult next = calibrateScans(at, scans, again);
+      CalibrationResult next = calibrateScans(at, scans, again, dataset.sphere_radius);
       result = std::move(next);
     } catch (const Error& e) {
       failure = "solving again at " + formatFixed(*r, 4) + " mm failed (" + e.what() +
