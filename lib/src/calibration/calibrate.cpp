@@ -422,8 +422,9 @@ CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSo
   bool settled = false;
   for (; rounds < kRadiusRounds; ++rounds) {
     const std::optional<double> r = result.sphere_radius_effective, sd = result.sphere_radius_effective_sigma;
-    if (!r || !std::isfinite(*r) || !(*r > 0)) break;
-    if (sd && std::abs(*r - at.sphere_radius) <= (rounds == 0 ? kNominalZ : kRadiusStep) * *sd) {
+    // Without a finite sd there is no scale to judge the nominal or a step by: no rounds.
+    if (!r || !std::isfinite(*r) || !(*r > 0) || !sd || !std::isfinite(*sd) || !(*sd > 0)) break;
+    if (std::abs(*r - at.sphere_radius) <= (rounds == 0 ? kNominalZ : kRadiusStep) * *sd) {
       settled = true;
       break;
     }
