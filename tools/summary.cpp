@@ -61,8 +61,13 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
     if (r.sphere_radius_effective)
       out << fmt(", effective sphere radius %.4f", *r.sphere_radius_effective)
           << (r.sphere_radius_effective_sigma ? fmt(" +- %.4f", *r.sphere_radius_effective_sigma) : std::string()) << " mm";
+    if (r.sphere_radius_effective && r.sphere_radius_estimated && r.sphere_radius)
+      out << fmt(" (estimated, nominal %.4f mm)", *r.sphere_radius);
     if (r.scanner_scale) out << fmt(", scanner scale s_x %.6f s_z %.6f", (*r.scanner_scale)(0), (*r.scanner_scale)(1));
     out << '\n';
+    // The radius estimate's rounds (calibrate: a nominal the estimate rejects is replaced).
+    for (const std::string& note : r.notes)
+      if (note.rfind("sphere radius estimated at its fixed point", 0) == 0) out << "  " << note << '\n';
     for (const ModelScore& m : r.models)
       out << "  " << m.name << std::string(m.name.size() < 13 ? 13 - m.name.size() : 0, ' ')
           << fmt(" leave-one-out mean %.4f  max %.4f mm", m.loo_mean, m.loo_max)

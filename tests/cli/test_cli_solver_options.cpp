@@ -3,6 +3,11 @@
 // checked before any profile is read, and change what the solver does.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include "spherecal/io/result.h"
 #include "support/run_cli.h"
 
@@ -75,3 +80,39 @@ TEST(CliSolverOptions, EstimateRobotRotationIsReportedWhenAsked) {
   EXPECT_LT(*r_on.robot_noise->rotation_sigma_deg, 1.0);  // a 0.02 mm class robot, not degrees
   EXPECT_NE(on.out.find("orientation"), std::string::npos) << on.out;
 }
+
+namespace {
+
+// `sphere.radius: estimate` from a nominal 2 % above the bundled sample's 15 mm sphere: the
+// estimate rejects it, calibrate runs again at R_eff, and the summary says both the nominal
+// and the rounds (the result's note); the result still states the nominal as sphere_radius.
+TEST(CliSolverOptions, ARadiusEstimateSaysItsNominalAndItsRounds) {
+  TempDir tmp;
+  const std::filesystem::path sample = std::filesystem::path(kManifest).parent_path();
+  std::filesystem::copy(sample, tmp / "ds", std::filesystem::copy_options::recursive);
+  const std::filesystem::path manifest = tmp / "ds" / "dataset.yaml";
+  std::string text;
+  {
+    std::ifstream in(manifest);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  const std::string given = "radius: 15\n";
+  ASSERT_NE(text.find(given), std::string::npos) << text;
+  text.replace(text.find(given), given.size(), "radius: estimate\n  nominal: 15.3\n");
+  std::ofstream(manifest) << text;
+  const CliRun run = runCli("calibrate '" + manifest.string() + "' --no-loo -o '" + (tmp / "r.yaml").string() + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("(estimated, nominal 15.3000 mm)"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("sphere radius estimated at its fixed point from the nominal 15.3000 mm"), std::string::npos)
+      << run.out;
+  const spherecal::CalibrationResult r = spherecal::readResult(tmp / "r.yaml");
+  ASSERT_TRUE(r.sphere_radius && r.sphere_radius_effective && r.sphere_radius_effective_sigma);
+  EXPECT_EQ(*r.sphere_radius, 15.3);
+  EXPECT_TRUE(r.sphere_radius_estimated);
+  // The sample's sphere is 15 mm: the estimate lands there, not near the nominal.
+  EXPECT_NEAR(*r.sphere_radius_effective, 15.0, 5 * *r.sphere_radius_effective_sigma);
+}
+
+}  // namespace
