@@ -246,4 +246,11 @@ def test_radius_estimate_is_flagged_as_in_the_result_file(tmp_path):
     written = module_result(tmp_path, cal)
     assert written == cli_result(tmp_path, manifest)
     assert b"sphere_radius_estimated: true\n" in written
-    assert not spherecal.calibrate(str(SAMPLE / "dataset.yaml")).sphere_radius_estimated
+    # 2 % below the sample's 15 mm sphere: the estimate rejects the nominal and the
+    # calibration runs again at it, the last run's radius said as sphere_radius_solved_at.
+    assert cal.sphere_radius_solved_at is not None
+    assert abs(cal.sphere_radius_solved_at - cal.sphere_radius_effective) < 0.01
+    assert b"sphere_radius_solved_at: " in written
+    certified = spherecal.calibrate(str(SAMPLE / "dataset.yaml"))
+    assert not certified.sphere_radius_estimated
+    assert certified.sphere_radius_solved_at is None

@@ -222,9 +222,30 @@ TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
   const double sd = std::max(*a.sphere_radius_effective_sigma, *b.sphere_radius_effective_sigma);
   EXPECT_NEAR(*a.sphere_radius_effective, *b.sphere_radius_effective, 0.5 * sd);
   EXPECT_NEAR(*b.sphere_radius_effective, R, 4 * *b.sphere_radius_effective_sigma);
-  // The result still states the manifest's nominal, and says the rounds it took.
+  // The result still states the manifest's nominal, and says the rounds it took and the
+  // radius of the last one (within 0.1 sd of its R_eff: the rule that stopped them), which
+  // the result file keeps.
   EXPECT_DOUBLE_EQ(a.sphere_radius.value_or(0), low);
   EXPECT_DOUBLE_EQ(b.sphere_radius.value_or(0), high);
+  ASSERT_TRUE(b.sphere_radius_solved_at);
+  EXPECT_NEAR(*b.sphere_radius_solved_at, *b.sphere_radius_effective, 0.1 * *b.sphere_radius_effective_sigma);
+  spherecal::writeResult(b, dir / "high.result.yaml");
+  EXPECT_EQ(spherecal::readResult(dir / "high.result.yaml").sphere_radius_solved_at, b.sphere_radius_solved_at);
+  const auto refused = [&](const std::string& from, const std::string& to) {
+    std::string text = readAll(dir / "high.result.yaml");
+    text.replace(text.find(from), from.size(), to);
+    std::ofstream(dir / "bad.result.yaml") << text;
+    try {
+      spherecal::readResult(dir / "bad.result.yaml");
+    } catch (const spherecal::InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(refused("sphere_radius_solved_at: ", "sphere_radius_solved_at: -").find("sphere_radius_solved_at: expected a radius > 0"),
+            std::string::npos);
+  EXPECT_NE(refused("sphere_radius_estimated: true", "sphere_radius_estimated: false").find("only written with"),
+            std::string::npos);
   bool noted = false;
   for (const std::string& n : b.notes) noted |= n.find("sphere radius estimated at its fixed point") != std::string::npos;
   EXPECT_TRUE(noted);

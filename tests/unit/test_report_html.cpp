@@ -4,10 +4,14 @@
 // sections as present or absent, the manifest's `acquired` date.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
@@ -240,6 +244,51 @@ TEST(ReportAcquiredKey, OptionalValidatedAndNamedInErrors) {
       EXPECT_NE(what.find(m.string() + ": acquired:"), std::string::npos) << what;
     }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// A radius estimate from a nominal 4 % below the bundled sample's 15 mm sphere: at 14.4 mm
+// the profile fit refuses the sections wider than 1.03 x 14.4 + 4 sd (the equator's); the
+// calibration's later rounds ran at R_eff, where they are sections. The report redoes the
+// fits at the radius the calibration last ran at (sphere_radius_solved_at), so it shows them
+// fitted, as the calibration used them; at the nominal it would show them refused.
+TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
+  TempDir tmp;
+  const fs::path sample = fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand";
+  fs::copy(sample, tmp / "ds", fs::copy_options::recursive);
+  const fs::path manifest = tmp / "ds" / "dataset.yaml";
+  std::string text;
+  {
+    std::ifstream in(manifest);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string given = "radius: 15\n";
+  ASSERT_NE(text.find(given), std::string::npos);
+  text.replace(text.find(given), given.size(), "radius: estimate\n  nominal: 14.4\n");
+  std::ofstream(manifest) << text;
+  const spherecal::Dataset ds = spherecal::loadDataset(manifest);
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const spherecal::CalibrationResult res = spherecal::calibrate(ds, o);
+  ASSERT_TRUE(res.sphere_radius_solved_at && res.sphere_radius_effective);
+  EXPECT_NEAR(*res.sphere_radius_effective, 15.0, 0.01);
+  // scans/000.pcd: its section (14.85 mm) is wider than the nominal's bound.
+  const auto view = [&](const spherecal::CalibrationResult& r) {
+    for (const spherecal::ProfileView& v : spherecal::profileViews(r, ds))
+      if (v.scan == "scans/000.pcd") return v;
+    return spherecal::ProfileView{};
+  };
+  bool used = false;
+  for (const spherecal::SampleResult& s : res.samples) used |= s.scan == "scans/000.pcd" && s.used;
+  EXPECT_TRUE(used);
+  EXPECT_TRUE(view(res).fitted) << view(res).reason;
+  spherecal::CalibrationResult at_nominal = res;
+  at_nominal.sphere_radius_solved_at.reset();
+  EXPECT_FALSE(view(at_nominal).fitted);
+  EXPECT_NE(view(at_nominal).reason.find("exceeds the sphere radius 14.4"), std::string::npos) << view(at_nominal).reason;
 }
 
 }  // namespace

@@ -418,6 +418,7 @@ CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSo
   CalibrationOptions again = options;
   again.progress = nullptr;  // the scans were reported once
   std::string trail, failure;
+  double result_at = dataset.sphere_radius;  // the radius `result` was calibrated at
   int rounds = 0;
   bool settled = false;
   for (; rounds < kRadiusRounds; ++rounds) {
@@ -428,19 +429,20 @@ CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSo
       settled = true;
       break;
     }
-    const double solved_at = at.sphere_radius;
     at.sphere_radius = *r;
     try {
       CalibrationResult next = calibrateScans(at, scans, again, dataset.sphere_radius);
       result = std::move(next);
+      result_at = at.sphere_radius;
     } catch (const Error& e) {
       failure = "solving again at " + formatFixed(*r, 4) + " mm failed (" + e.what() +
-                "), so the result is the solve at " + formatFixed(solved_at, 4) + " mm";
+                "), so the result is the solve at " + formatFixed(result_at, 4) + " mm";
       break;
     }
     trail += (trail.empty() ? "" : ", ") + formatFixed(*r, 4);
   }
   result.sphere_radius = dataset.sphere_radius;
+  if (result_at != dataset.sphere_radius) result.sphere_radius_solved_at = result_at;
   if (!trail.empty() || !failure.empty()) {
     std::string note = "sphere radius estimated at its fixed point from the nominal " +
                        formatFixed(dataset.sphere_radius, 4) + " mm";

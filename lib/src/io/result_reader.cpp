@@ -217,6 +217,13 @@ void readResultProvenance(const Reader& rd, const YAML::Node& root, CalibrationR
   if (Reader::present(root, "sphere_radius")) r.sphere_radius = rd.number(root, "sphere_radius", "sphere_radius");
   if (Reader::present(root, "sphere_radius_estimated"))
     r.sphere_radius_estimated = rd.boolean(root, "sphere_radius_estimated", "sphere_radius_estimated");
+  if (Reader::present(root, "sphere_radius_solved_at")) {
+    const double v = rd.number(root, "sphere_radius_solved_at", "sphere_radius_solved_at");
+    if (!(v > 0) || !std::isfinite(v)) rd.fail("sphere_radius_solved_at", "expected a radius > 0 (mm), got " + formatSignificant(v, 6));
+    if (!r.sphere_radius_estimated)
+      rd.fail("sphere_radius_solved_at", "only written with sphere_radius_estimated: true");
+    r.sphere_radius_solved_at = v;
+  }
   if (Reader::present(root, "pose_convention"))
     r.pose_convention = rd.text(root, "pose_convention", "pose_convention");
   if (Reader::present(root, "acquired")) r.acquired = rd.text(root, "acquired", "acquired");

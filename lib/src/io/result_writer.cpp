@@ -82,6 +82,7 @@ void writeResultProvenance(YamlWriter& y, const CalibrationResult& r) {
   y.text("dataset", r.dataset);
   if (r.sphere_radius) y.number("sphere_radius", *r.sphere_radius);
   if (r.sphere_radius_estimated) y.flag("sphere_radius_estimated", true);
+  if (r.sphere_radius_solved_at) y.number("sphere_radius_solved_at", *r.sphere_radius_solved_at);
   if (!r.pose_convention.empty()) y.text("pose_convention", r.pose_convention);
   if (r.acquired) y.text("acquired", *r.acquired);
   if (!r.pose_tool.empty()) y.text("pose_tool", r.pose_tool);

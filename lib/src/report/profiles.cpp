@@ -64,8 +64,11 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   } catch (const InvalidInput&) {
     // A result from another tool or an older one: show the default fit.
   }
-  // The fit calibrate() made with the default settings (a result does not keep them).
-  const ProfileFitOptions options = profileFitOptionsFor(dataset, CalibrationOptions{}, method);
+  // The fit calibrate() made with the default settings (a result does not keep them), at
+  // the radius it last ran at (a radius estimate's rounds: sphere_radius_solved_at).
+  Dataset fitted = dataset;
+  if (result.sphere_radius_solved_at) fitted.sphere_radius = *result.sphere_radius_solved_at;
+  const ProfileFitOptions options = profileFitOptionsFor(fitted, CalibrationOptions{}, method);
   std::vector<ProfileView> views;
   if (dataset.centres_only) return views;  // measured centres: no scans to redo
   views.reserve(dataset.samples.size());

@@ -110,6 +110,11 @@ struct CalibrationResult {
   /// sphere_radius is its nominal (a start, not a certificate) and sphere_radius_effective the
   /// estimate of the sphere as the scanner saw it.
   bool sphere_radius_estimated = false;
+  /// Extra `sphere_radius_solved_at`: after sphere_radius_estimated, when the estimate rejected
+  /// the nominal and the calibration ran again at it, the radius of the last run: the profiles
+  /// were fitted and the sections placed at it (report redoes the fits there). Absent: at
+  /// sphere_radius.
+  std::optional<double> sphere_radius_solved_at;
   std::string pose_convention;              ///< extra: the manifest's poses.convention
   std::optional<std::string> acquired;      ///< extra: the manifest's acquisition date
   /// Extras `pose_tool` / `pose_frame`: the manifest's poses.tool / poses.frame (the poses were
