@@ -189,6 +189,32 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   EXPECT_GT(refused, 0);
 }
 
+// The sd of R_eff when a section lies within the depth floor of the equator (d below
+// sqrt(2 R sigma_r), where d's spread stops shrinking but dd/dR = R / d keeps growing): the
+// covariance's map takes such a section's slope at the floor. Paper preset seed 13 from a
+// nominal 0.2 % high: R_eff 0.0016 mm off read sd 0.00017, 9.7 sd; with the cap 1.9 sd
+// (bench/README.md, "The sd of R_eff at the equator"). A sound sd keeps |z| below 4 but for
+// 1 in 16,000.
+TEST(CalibrationModels, TheRadiusSdHoldsWhenASectionSitsAtTheEquator) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("paper"), 13);
+  spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  const double R = sim.truth.sphere_radius_true;
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const CalibrationResult res =
+      spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "est.yaml", estimateFrom(1.002 * R))), o);
+  ASSERT_TRUE(res.sphere_radius_effective && res.sphere_radius_effective_sigma);
+  // The case is exercised: a used section within the floor of R_eff's equator.
+  bool at_equator = false;
+  for (const spherecal::SampleResult& s : res.samples)
+    if (s.used && std::isfinite(s.section_radius))
+      at_equator |= std::abs(s.center_scanner.y()) < 0.3;
+  EXPECT_TRUE(at_equator);
+  EXPECT_LT(std::abs(*res.sphere_radius_effective - R), 4 * *res.sphere_radius_effective_sigma)
+      << *res.sphere_radius_effective << " +- " << *res.sphere_radius_effective_sigma;
+}
+
 /// The radius a verify result placed its centres at, from a sample well inside it: r^2 + d^2.
 double radiusUsed(const CalibrationResult& v) {
   for (const spherecal::SampleResult& s : v.samples)

@@ -286,7 +286,13 @@ Eigen::MatrixXd honestCovariance(const CovarianceInput& in, double* excess_out) 
   // z-rms on two axes (bench/README.md, "The bow in the uncertainty").
   const double sb = bow_term ? std::max(scale[3], in.bow_prior * in.bow_prior) : 0.0;
   if (excess_out) *excess_out = se;
-  const Eigen::MatrixXd B = JH.transpose();
+  Eigen::MatrixXd B = JH.transpose();
+  if (in.J_map.size() == m) {
+    Eigen::MatrixXd Jm(rows, k);
+    for (std::size_t i = 0; i < m; ++i) Jm.middleRows(static_cast<Eigen::Index>(3 * i), 3) = in.J_map[i];
+    const Eigen::MatrixXd Hm = Jm.transpose() * Jm;
+    B = Hm.ldlt().solve(Jm.transpose());
+  }
   Eigen::MatrixXd S = sw * Eigen::MatrixXd::Identity(rows, rows) + se * GKG;
   if (ss > 0) S += ss * WKW;
   if (sb > 0) S += sb * bow * bow.transpose();

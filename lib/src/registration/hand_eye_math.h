@@ -61,6 +61,10 @@ struct CovarianceInput {
   AlignedVector<Eigen::Vector3d> bow;  ///< HandEyeObservation::bow_response per sample; empty: no bow term
   std::vector<double> r_section;      ///< section circle radius r_i (mm), 0 = unknown
   double bow_prior = 0;               ///< HandEyeOptions::bow_curvature_sd
+  /// Optional, per sample: the Jacobian that maps the residuals' covariance to the unknowns'
+  /// when it is not J (rigid+radius near the equator; covarianceInput says why). The scales
+  /// are fitted through J's residual maker either way.
+  std::vector<Eigen::MatrixXd> J_map;
 };
 
 /// Covariance of the k unknowns (the Jacobian's order) with the residuals' excess over the

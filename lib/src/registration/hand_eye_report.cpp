@@ -2,6 +2,7 @@
 // What a reported hand-eye solution adds to a prediction, for every configuration of the
 // solver: the residuals with the gate's thresholds and reasons, and the covariance's inputs.
 // Overview: hand_eye_solver.h.
+#include <cmath>
 #include <limits>
 #include <string>
 
@@ -37,6 +38,7 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
   // problem's unknowns already.
   const int k = pb.extra == Extra::None ? (pb.estimate_p ? 9 : 6) : pb.unknowns();
   CovarianceInput in;
+  bool capped = false;
   for (int i = 0; i < pb.n; ++i) {
     const std::size_t si = static_cast<std::size_t>(i);
     if (!mask[si]) continue;
@@ -48,6 +50,22 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
       Eigen::MatrixXd J;
       in.r.push_back(whitenedJacobian(pb, i, x, &J));
       in.J.push_back(J);
+      if (pb.extra == Extra::Radius) {
+        // dd/dR = R / d grows without bound towards the equator, while d's own spread stops
+        // at sqrt(2 R sigma_r) (sectionToSphereCenter's floor): a section with d below the
+        // floor tells R no better than one at the floor, so the map to the unknowns takes
+        // its slope there, R / floor. The scales are still fitted through J itself (its
+        // residual maker is what the residuals are).
+        const double sr = obs[si].sigma_r, R = x.radius, r = obs[si].r;
+        const double d2 = R * R - r * r, d = d2 > 0 ? std::sqrt(d2) : 0.0;
+        const double floor = sr > 0 ? std::sqrt(2.0 * R * sr) : 0.0;
+        Eigen::MatrixXd Jm = J;
+        if (floor > 0 && d > 0 && d < floor) {
+          Jm.col(pb.extraColumn()) *= d / floor;
+          capped = true;
+        }
+        in.J_map.push_back(Jm);
+      }
     }
     in.G.push_back(robotErrorGain(opt.setup, pb.W[si], x.R, obs[si].T_BE.linear()));
     in.T_BE.push_back(obs[si].T_BE);
@@ -57,6 +75,7 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
     in.bow.push_back(obs[si].bow_response);
   }
   in.bow_prior = opt.bow_curvature_sd;
+  if (!capped) in.J_map.clear();  // J maps as it is: the covariance as before, bit for bit
   return in;
 }
 
