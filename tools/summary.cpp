@@ -67,7 +67,7 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
     out << '\n';
     // The radius estimate's rounds (calibrate: a nominal the estimate rejects is replaced).
     for (const std::string& note : r.notes)
-      if (note.rfind("sphere radius estimated at its fixed point", 0) == 0) out << "  " << note << '\n';
+      if (note.rfind(kRadiusRoundsNote, 0) == 0) out << "  " << note << '\n';
     for (const ModelScore& m : r.models)
       out << "  " << m.name << std::string(m.name.size() < 13 ? 13 - m.name.size() : 0, ' ')
           << fmt(" leave-one-out mean %.4f  max %.4f mm", m.loo_mean, m.loo_max)

@@ -359,6 +359,7 @@ void registerCalibrationResiduals(py::class_<Calibration>& cls) {
       .def_property_readonly("sphere_radius", [](const Calibration& c) { return opt(c.r->sphere_radius); }, "the manifest's sphere radius R, mm")
       .def_property_readonly("sphere_radius_estimated", [](const Calibration& c) { return c.r->sphere_radius_estimated; }, "True when the manifest's sphere.radius was estimate (sphere_radius is then its nominal)")
       .def_property_readonly("sphere_radius_solved_at", [](const Calibration& c) { return opt(c.r->sphere_radius_solved_at); }, "after a radius estimate that ran again at its estimate: the radius of the last run, mm (None otherwise)")
+      .def_property_readonly("sphere_radius_effective_sigma", [](const Calibration& c) { return opt(c.r->sphere_radius_effective_sigma); }, "model rigid+radius: the standard deviation of R_eff, mm (None otherwise)")
       .def_property_readonly("sphere_radius_effective", [](const Calibration& c) { return opt(c.r->sphere_radius_effective); }, "model rigid+radius: the effective radius R_eff, mm (None otherwise)")
       .def_property_readonly("scanner_scale", [](const Calibration& c) { return optVec2(c.r->scanner_scale); }, "model rigid+scale: [s_x, s_z] (None otherwise)")
       .def_property_readonly("robot_noise", [](const Calibration& c) -> py::object {

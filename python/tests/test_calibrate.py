@@ -249,7 +249,8 @@ def test_radius_estimate_is_flagged_as_in_the_result_file(tmp_path):
     # 2 % below the sample's 15 mm sphere: the estimate rejects the nominal and the
     # calibration runs again at it, the last run's radius said as sphere_radius_solved_at.
     assert cal.sphere_radius_solved_at is not None
-    assert abs(cal.sphere_radius_solved_at - cal.sphere_radius_effective) < 0.01
+    # the rule that stopped the rounds: the last one moved R_eff less than 0.1 sd
+    assert abs(cal.sphere_radius_solved_at - cal.sphere_radius_effective) <= 0.1 * cal.sphere_radius_effective_sigma
     assert b"sphere_radius_solved_at: " in written
     certified = spherecal.calibrate(str(SAMPLE / "dataset.yaml"))
     assert not certified.sphere_radius_estimated

@@ -105,7 +105,8 @@ TEST(CliSolverOptions, ARadiusEstimateSaysItsNominalAndItsRounds) {
   const CliRun run = runCli("calibrate '" + manifest.string() + "' --no-loo -o '" + (tmp / "r.yaml").string() + "'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("(estimated, nominal 15.3000 mm)"), std::string::npos) << run.out;
-  EXPECT_NE(run.out.find("sphere radius estimated at its fixed point from the nominal 15.3000 mm"), std::string::npos)
+  EXPECT_NE(run.out.find(std::string(spherecal::kRadiusRoundsNote) + "the nominal 15.3000 mm was rejected"),
+            std::string::npos)
       << run.out;
   const spherecal::CalibrationResult r = spherecal::readResult(tmp / "r.yaml");
   ASSERT_TRUE(r.sphere_radius && r.sphere_radius_effective && r.sphere_radius_effective_sigma);

@@ -14,8 +14,10 @@
 #include "support/temp_dir.h"
 #include "spherecal/calibration/apply.h"
 #include "spherecal/calibration/calibrate.h"
+#include "spherecal/calibration/measure.h"
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/io/result.h"
 #include "spherecal/sim/simulator.h"
 
@@ -189,12 +191,12 @@ TEST(CalibrationModels, RadiusEstimateKeepsSectionsAboveTheNominal) {
   EXPECT_GT(refused, 0);
 }
 
-// The sd of R_eff when a section lies within the depth floor of the equator (d below
-// sqrt(2 R sigma_r), where d's spread stops shrinking but dd/dR = R / d keeps growing): the
-// covariance's map takes such a section's slope at the floor. Paper preset seed 13 from a
-// nominal 0.2 % high: R_eff 0.0016 mm off read sd 0.00017, 9.7 sd; with the cap 1.9 sd
-// (bench/README.md, "The sd of R_eff at the equator"). A sound sd keeps |z| below 4 but for
-// 1 in 16,000.
+// The sd of R_eff when a section lies where d's sd is floored (sectionToSphereCenter: at
+// sqrt(2 N sigma_r), reached at d* = r sigma_r / floor) while dd/dR = R / d keeps growing:
+// the covariance's map caps such a section's slope where the floor begins. Paper preset seed
+// 13 from a nominal 0.2 % high: R_eff 0.0016 mm off read sd 0.00017, 9.7 sd; with the cap
+// 2.6 sd (bench/README.md, "The sd of R_eff at the equator"). A sound sd keeps |z| below 4
+// but for 1 in 16,000.
 TEST(CalibrationModels, TheRadiusSdHoldsWhenASectionSitsAtTheEquator) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("paper"), 13);
@@ -205,12 +207,23 @@ TEST(CalibrationModels, TheRadiusSdHoldsWhenASectionSitsAtTheEquator) {
   const CalibrationResult res =
       spherecal::calibrate(spherecal::loadDataset(withRadius(dir.path(), "est.yaml", estimateFrom(1.002 * R))), o);
   ASSERT_TRUE(res.sphere_radius_effective && res.sphere_radius_effective_sigma);
-  // The case is exercised: a used section within the floor of R_eff's equator.
-  bool at_equator = false;
-  for (const spherecal::SampleResult& s : res.samples)
-    if (s.used && std::isfinite(s.section_radius))
-      at_equator |= std::abs(s.center_scanner.y()) < 0.3;
-  EXPECT_TRUE(at_equator);
+  ASSERT_TRUE(res.sphere_radius_solved_at);  // 1.002 R was rejected: the rounds ran
+  // The case is exercised: a used section whose d at R_eff lies below its own d*, the depth
+  // where its d sd reaches the floor (sigma_r from measuring the profile again).
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "est.yaml");
+  const spherecal::ProfileFitOptions fit = spherecal::profileFitOptionsFor(ds, o);
+  int floored = 0;
+  for (std::size_t i = 0; i < res.samples.size(); ++i) {
+    const spherecal::SampleResult& s = res.samples[i];
+    const double d = std::abs(s.center_scanner.y());
+    if (!s.used || !(d > 0) || d > 1) continue;
+    const spherecal::ProfileMeasurement m = spherecal::measureProfile(
+        *spherecal::loadProfile(ds.samples[i].scan_path, ds.unit_scale).cloud, fit, ds.samples[i].T_BE, spherecal::Side::Plus);
+    ASSERT_TRUE(m.ok) << s.scan << ": " << m.reason;
+    const double sr = m.observation.sigma_r, floor = std::sqrt(2 * *res.sphere_radius_solved_at * sr);
+    floored += d < s.section_radius * sr / floor;
+  }
+  EXPECT_GT(floored, 0) << "no section below d*: the cap is not exercised";
   EXPECT_LT(std::abs(*res.sphere_radius_effective - R), 4 * *res.sphere_radius_effective_sigma)
       << *res.sphere_radius_effective << " +- " << *res.sphere_radius_effective_sigma;
 }
@@ -259,6 +272,7 @@ TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
   EXPECT_EQ(spherecal::readResult(dir / "high.result.yaml").sphere_radius_solved_at, b.sphere_radius_solved_at);
   const auto refused = [&](const std::string& from, const std::string& to) {
     std::string text = readAll(dir / "high.result.yaml");
+    if (text.find(from) == std::string::npos) return "'" + from + "' not in the result";
     text.replace(text.find(from), from.size(), to);
     std::ofstream(dir / "bad.result.yaml") << text;
     try {
@@ -272,9 +286,13 @@ TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
             std::string::npos);
   EXPECT_NE(refused("sphere_radius_estimated: true", "sphere_radius_estimated: false").find("only written with"),
             std::string::npos);
-  bool noted = false;
-  for (const std::string& n : b.notes) noted |= n.find("sphere radius estimated at its fixed point") != std::string::npos;
-  EXPECT_TRUE(noted);
+  // Both nominals were rejected, so both ran again (the case is exercised), and say so.
+  for (const CalibrationResult* r : {&a, &b}) {
+    EXPECT_TRUE(r->sphere_radius_solved_at);
+    bool noted = false;
+    for (const std::string& n : r->notes) noted |= n.rfind(spherecal::kRadiusRoundsNote, 0) == 0;
+    EXPECT_TRUE(noted);
+  }
   // The rows are the last solve's: their centres sit at R_eff. Their r_over_R stays a
   // fraction of sphere_radius, the nominal (docs/formats.md), as does the band.
   EXPECT_NEAR(radiusUsed(b), *b.sphere_radius_effective, 1e-9 * R);
@@ -286,7 +304,6 @@ TEST(CalibrationModels, TheRadiusEstimateDoesNotDependOnTheNominal) {
     }
   EXPECT_GT(rows, 0);
 }
-
 
 // After `sphere.radius: estimate`, sphere_radius is a nominal: R_eff - nominal holds the
 // nominal's own error, not only the scanner's offset. Verify on a certified sphere within
@@ -311,6 +328,13 @@ TEST(CalibrationModels, VerifyAfterARadiusEstimateSeesTheSameSphereAtItsEstimate
   const CalibrationResult given = spherecal::calibrate(certified, o);
   EXPECT_FALSE(given.sphere_radius_estimated);
 
+  // Verify's result is of the certified dataset: no radius rounds of its own, so it does not
+  // keep the calibration's sphere_radius_solved_at, and its file reads back.
+  ASSERT_TRUE(read.sphere_radius_solved_at);
+  const CalibrationResult verified = spherecal::verifyCalibration(read, certified, {});
+  EXPECT_FALSE(verified.sphere_radius_solved_at);
+  spherecal::writeResult(verified, dir / "verified.result.yaml");
+  EXPECT_NO_THROW(spherecal::readResult(dir / "verified.result.yaml"));
   const double rms_given = spherecal::verifyCalibration(given, certified, {}).verify.value().rms;
   const double rms_estimated = spherecal::verifyCalibration(read, certified, {}).verify.value().rms;
   // The old rule on the same result: certificate + (R_eff - nominal).

@@ -274,7 +274,8 @@ TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
   o.leave_one_out = false;
   const spherecal::CalibrationResult res = spherecal::calibrate(ds, o);
   ASSERT_TRUE(res.sphere_radius_solved_at && res.sphere_radius_effective);
-  EXPECT_NEAR(*res.sphere_radius_effective, 15.0, 0.01);
+  ASSERT_TRUE(res.sphere_radius_effective_sigma);
+  EXPECT_NEAR(*res.sphere_radius_effective, 15.0, 5 * *res.sphere_radius_effective_sigma);
   // scans/000.pcd: its section (14.85 mm) is wider than the nominal's bound.
   const auto view = [&](const spherecal::CalibrationResult& r) {
     for (const spherecal::ProfileView& v : spherecal::profileViews(r, ds))
@@ -289,6 +290,12 @@ TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
   at_nominal.sphere_radius_solved_at.reset();
   EXPECT_FALSE(view(at_nominal).fitted);
   EXPECT_NE(view(at_nominal).reason.find("exceeds the sphere radius 14.4"), std::string::npos) << view(at_nominal).reason;
+  // verify on the same `estimate` manifest fits its profiles at R_eff too: it evaluates every
+  // sample, none refused as wider than the nominal allows (at 14.4: 8 of the 30).
+  const spherecal::CalibrationResult v = spherecal::verifyCalibration(res, ds, o);
+  ASSERT_TRUE(v.verify);
+  EXPECT_EQ(v.verify->count, ds.samples.size());
+  EXPECT_EQ(v.sphere_radius_solved_at, res.sphere_radius_effective);
 }
 
 }  // namespace

@@ -383,8 +383,8 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
 /// `source` with each scan kept after its first load: the radius estimate's later rounds
 /// measure the same scans again (a scan that failed to load is asked for again, and fails
 /// the same way).
-ScanSource cached(const ScanSource& source, std::vector<std::optional<ScanProfile>>& store) {
-  return [&source, &store](std::size_t i) {
+ScanSource cached(ScanSource source, std::vector<std::optional<ScanProfile>>& store) {
+  return [source = std::move(source), &store](std::size_t i) {
     if (!store[i]) store[i] = source(i);
     return *store[i];
   };
@@ -398,8 +398,8 @@ ScanSource cached(const ScanSource& source, std::vector<std::optional<ScanProfil
 /// rigid start and its gate, so a nominal off the sphere pulls R_eff towards itself (the
 /// paper preset, nominal 2 % high, read 14.964 mm for 15). The fixed point R_eff(N) = N does
 /// not depend on where it starts (bench/README.md, "The radius estimate at its fixed
-/// point"). The result keeps the manifest's nominal as `sphere_radius` (docs/formats.md) and
-/// says the rounds in a note.
+/// point"). The result keeps the manifest's nominal as `sphere_radius` (docs/formats.md),
+/// the last run's radius as `sphere_radius_solved_at`, and says the rounds in a note.
 CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSource& source,
                                             const CalibrationOptions& options) {
   constexpr int kRadiusRounds = 8;
@@ -417,42 +417,44 @@ CalibrationResult calibrateEstimatingRadius(const Dataset& dataset, const ScanSo
   CalibrationResult result = calibrateScans(at, scans, options);
   CalibrationOptions again = options;
   again.progress = nullptr;  // the scans were reported once
-  std::string trail, failure;
-  double result_at = dataset.sphere_radius;  // the radius `result` was calibrated at
+  std::string trail;         // the radii solved at after the nominal
+  std::string stop;          // why the rounds ended short of settling
   int rounds = 0;
-  bool settled = false;
-  for (; rounds < kRadiusRounds; ++rounds) {
+  for (;;) {
     const std::optional<double> r = result.sphere_radius_effective, sd = result.sphere_radius_effective_sigma;
-    // Without a finite sd there is no scale to judge the nominal or a step by: no rounds.
-    if (!r || !std::isfinite(*r) || !(*r > 0) || !sd || !std::isfinite(*sd) || !(*sd > 0)) break;
-    if (std::abs(*r - at.sphere_radius) <= (rounds == 0 ? kNominalZ : kRadiusStep) * *sd) {
-      settled = true;
+    // Without a finite sd there is no scale to judge the nominal or a step by.
+    if (!r || !std::isfinite(*r) || !(*r > 0) || !sd || !std::isfinite(*sd) || !(*sd > 0)) {
+      if (rounds > 0) stop = "the last solve gave R_eff no finite sd";
       break;
     }
+    if (std::abs(*r - at.sphere_radius) <= (rounds == 0 ? kNominalZ : kRadiusStep) * *sd) break;
+    if (rounds == kRadiusRounds) {
+      stop = "it had not moved less than " + formatFixed(kRadiusStep, 1) + " sd after " +
+             std::to_string(kRadiusRounds) + " rounds";
+      break;
+    }
+    const double solved_at = at.sphere_radius;
     at.sphere_radius = *r;
     try {
       CalibrationResult next = calibrateScans(at, scans, again, dataset.sphere_radius);
       result = std::move(next);
-      result_at = at.sphere_radius;
     } catch (const Error& e) {
-      failure = "solving again at " + formatFixed(*r, 4) + " mm failed (" + e.what() +
-                "), so the result is the solve at " + formatFixed(result_at, 4) + " mm";
+      at.sphere_radius = solved_at;
+      stop = "solving again at " + formatFixed(*r, 4) + " mm failed (" + e.what() + ")";
       break;
     }
+    ++rounds;
     trail += (trail.empty() ? "" : ", ") + formatFixed(*r, 4);
   }
   result.sphere_radius = dataset.sphere_radius;
-  if (result_at != dataset.sphere_radius) result.sphere_radius_solved_at = result_at;
-  if (!trail.empty() || !failure.empty()) {
-    std::string note = "sphere radius estimated at its fixed point from the nominal " +
-                       formatFixed(dataset.sphere_radius, 4) + " mm";
-    if (!trail.empty()) note += ", solved again at each estimate (" + trail + " mm)";
-    if (!failure.empty())
-      note += "; " + failure;
-    else
-      note += settled ? " until it moved less than " + formatFixed(kRadiusStep, 1) + " sd"
-                      : " for " + std::to_string(kRadiusRounds) + " rounds, without settling to " +
-                            formatFixed(kRadiusStep, 1) + " sd";
+  if (at.sphere_radius != dataset.sphere_radius) result.sphere_radius_solved_at = at.sphere_radius;
+  if (rounds > 0 || !stop.empty()) {
+    std::string note = std::string(kRadiusRoundsNote) + "the nominal " + formatFixed(dataset.sphere_radius, 4) +
+                       " mm was rejected (R_eff more than " + formatFixed(kNominalZ, 0) + " sd from it)";
+    if (rounds > 0) note += ", solved again at each estimate (" + trail + " mm)";
+    note += stop.empty() ? " until it moved less than " + formatFixed(kRadiusStep, 1) + " sd"
+                         : "; stopped: " + stop + ", so the result is the solve at " +
+                               formatFixed(at.sphere_radius, 4) + " mm";
     result.notes.push_back(note);
   }
   return result;

@@ -114,6 +114,7 @@ void setDatasetFacts(CalibrationResult& result, const Dataset& dataset) {
   result.dataset = dataset.manifest_path.string();
   result.sphere_radius = dataset.sphere_radius;
   result.sphere_radius_estimated = dataset.sphere_radius_estimate;
+  result.sphere_radius_solved_at.reset();  // set by the radius rounds, or verify, for this dataset
   result.pose_convention = toString(dataset.convention);
   result.acquired = dataset.acquired;
   result.pose_tool = dataset.pose_tool;

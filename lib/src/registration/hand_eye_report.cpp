@@ -51,18 +51,25 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
       in.r.push_back(whitenedJacobian(pb, i, x, &J));
       in.J.push_back(J);
       if (pb.extra == Extra::Radius) {
-        // dd/dR = R / d grows without bound towards the equator, while d's own spread stops
-        // at sqrt(2 R sigma_r) (sectionToSphereCenter's floor): a section with d below the
-        // floor tells R no better than one at the floor, so the map to the unknowns takes
-        // its slope there, R / floor. The scales are still fitted through J itself (its
-        // residual maker is what the residuals are).
-        const double sr = obs[si].sigma_r, R = x.radius, r = obs[si].r;
-        const double d2 = R * R - r * r, d = d2 > 0 ? std::sqrt(d2) : 0.0;
-        const double floor = sr > 0 ? std::sqrt(2.0 * R * sr) : 0.0;
+        // A section cannot tell R better than its own radius r does: a change of R by sigma_r
+        // moves the model's d by (R / d) sigma_r, about d's own sd r sigma_r / d while that is
+        // linear. Towards the equator sectionToSphereCenter floors d's sd at sqrt(2 N sigma_r)
+        // (N: the radius the observation was made at), where R / d keeps growing; there the
+        // map to the unknowns takes the slope at most floor / sigma_r, which meets the linear
+        // one where the floor begins. The scales are still fitted through J itself, whose
+        // residual maker is what the residuals are.
+        const HandEyeObservation& o = obs[si];
+        const double r = pb.r[si], R = x.radius, d2 = R * R - r * r;
+        const double d = d2 > 0 ? std::sqrt(d2) : 0.0;  // the Jacobian's (depthAt)
         Eigen::MatrixXd Jm = J;
-        if (floor > 0 && d > 0 && d < floor) {
-          Jm.col(pb.extraColumn()) *= d / floor;
-          capped = true;
+        if (o.sigma_r > 0 && o.sphere_radius > 0 && r > 0 && d > 0) {
+          const double floor = std::sqrt(2.0 * o.sphere_radius * o.sigma_r);
+          const bool floored = !(o.d > 0) || r / o.d * o.sigma_r >= floor;
+          const double f = d * floor / (r * o.sigma_r);
+          if (floored && f < 1) {
+            Jm.col(pb.extraColumn()) *= f;
+            capped = true;
+          }
         }
         in.J_map.push_back(Jm);
       }

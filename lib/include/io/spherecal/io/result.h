@@ -78,6 +78,10 @@ struct PlausibilityRecord {
   bool passed = true;                        ///< `passed`
 };
 
+/// How the note on a radius estimate's rounds begins (`sphere.radius: estimate` whose estimate
+/// rejected the nominal; docs/formats.md, `sphere.nominal`): what the summary looks for.
+inline constexpr const char* kRadiusRoundsNote = "sphere radius estimate: ";
+
 struct CalibrationResult {
   Setup setup = Setup::EyeToHand;
   std::string units = "mm";
