@@ -53,10 +53,9 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   // A dataset with `radius: estimate` is placed at the calibration's R_eff (below), and its
   // profiles are fitted there too, as calibrate's rounds fit them: at its own nominal the
   // fit would refuse sections wider than 1.03 x the nominal that R_eff keeps.
-  Dataset fitted = dataset;
+  ProfileFitOptions fit = profileFitOptionsFor(dataset, options, method);
   if (dataset.sphere_radius_estimate && calibration.sphere_radius_effective)
-    fitted.sphere_radius = *calibration.sphere_radius_effective;
-  const ProfileFitOptions fit = profileFitOptionsFor(fitted, options, method);
+    fit.sphere_radius = *calibration.sphere_radius_effective;
   validateProfileFitOptions(fit);
   const Eigen::Vector3d p = dataset.sphere_center.value_or(calibration.sphere_center);
   // rigid+radius: R_eff is the sphere as this scanner sees it. After a certified R, R_eff - R
@@ -76,7 +75,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   CalibrationResult result = calibration;
   result.samples.clear();
   setDatasetFacts(result, dataset);
-  if (fitted.sphere_radius != dataset.sphere_radius) result.sphere_radius_solved_at = fitted.sphere_radius;
+  if (fit.sphere_radius != dataset.sphere_radius) result.sphere_radius_solved_at = fit.sphere_radius;
   const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
   std::vector<double> residuals;

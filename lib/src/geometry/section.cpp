@@ -36,19 +36,13 @@ SectionCenter sectionToSphereCenter(const CircleFit& fit, double sphere_radius, 
                                       : std::string("more than rounding (sigma_r = 0)")) +
                          " (sigma_r " + formatNumber(sigma_r, "%.4g") + " mm)");
   }
-  // Second-order floor of the spread of d: d^2 = R^2 - r^2 has std 2 r sigma_r, so near
-  // the equator d is of order sqrt(2 R sigma_r) even where the linearized r/d sigma_r
-  // diverges.
-  const double sigma_d_floor = std::sqrt(2.0 * R * sigma_r);
   if (excess >= 0) {
     out.clipped = excess > 0;
     out.d = 0;
-    out.sigma_d = sigma_d_floor;
   } else {
     out.d = std::sqrt((R - c.r) * (R + c.r));
-    const double lin = out.d > 0 ? c.r / out.d * sigma_r : sigma_d_floor;
-    out.sigma_d = std::min(lin, sigma_d_floor);
   }
+  out.sigma_d = sectionDepthSd(c.r, out.d, R, sigma_r);
   const double s = sign(side);
   out.center = Eigen::Vector3d(c.x, s * out.d, c.z);
   // Jacobian of (x, y, z) wrt (x_c, z_c, r): y = s d, dd/dr = -r/d, replaced by

@@ -38,6 +38,7 @@
 
 #include "hand_eye_math.h"
 #include "hand_eye_solver.h"
+#include "spherecal/geometry/section.h"
 #include "spherecal/error.h"
 #include "spherecal/registration/observation.h"  // covarianceWithSide
 
@@ -225,12 +226,11 @@ std::vector<HandEyeModel> allHandEyeModels() {
 
 HandEyeObservation withSphereRadius(const HandEyeObservation& obs, double R) {
   if (!(obs.r > 0) || !(obs.sphere_radius > 0) || !(R > 0)) return obs;
-  // sigma_d as sectionToSphereCenter: min(r/d sigma_r, sqrt(2 R sigma_r)), the floor at the
-  // equator; the d row and column of the covariance scale by the ratio of dd/dr.
+  // sigma_d as sectionToSphereCenter (sectionDepthSd, the floor at the equator); the d row
+  // and column of the covariance scale by the ratio of dd/dr.
   auto gain = [&](double radius, double d) {
-    const double floor = std::sqrt(2.0 * radius * obs.sigma_r);
     if (!(obs.sigma_r > 0)) return d > 0 ? obs.r / d : 0.0;
-    return (d > 0 ? std::min(obs.r / d * obs.sigma_r, floor) : floor) / obs.sigma_r;
+    return sectionDepthSd(obs.r, d, radius, obs.sigma_r) / obs.sigma_r;
   };
   const double d2 = R * R - obs.r * obs.r;
   HandEyeObservation o = obs;

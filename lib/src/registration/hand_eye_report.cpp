@@ -7,6 +7,7 @@
 #include <string>
 
 #include "hand_eye_solver.h"
+#include "spherecal/geometry/section.h"
 
 namespace spherecal::detail {
 
@@ -63,8 +64,8 @@ CovarianceInput covarianceInput(const Problem& pb, const std::vector<char>& mask
         const double d = d2 > 0 ? std::sqrt(d2) : 0.0;  // the Jacobian's (depthAt)
         Eigen::MatrixXd Jm = J;
         if (o.sigma_r > 0 && o.sphere_radius > 0 && r > 0 && d > 0) {
-          const double floor = std::sqrt(2.0 * o.sphere_radius * o.sigma_r);
-          const bool floored = !(o.d > 0) || r / o.d * o.sigma_r >= floor;
+          const double floor = sectionDepthFloor(o.sphere_radius, o.sigma_r);
+          const bool floored = sectionDepthSd(r, o.d, o.sphere_radius, o.sigma_r) == floor;
           const double f = d * floor / (r * o.sigma_r);
           if (floored && f < 1) {
             Jm.col(pb.extraColumn()) *= f;

@@ -66,9 +66,8 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   }
   // The fit calibrate() made with the default settings (a result does not keep them), at
   // the radius it last ran at (a radius estimate's rounds: sphere_radius_solved_at).
-  Dataset fitted = dataset;
-  if (result.sphere_radius_solved_at) fitted.sphere_radius = *result.sphere_radius_solved_at;
-  const ProfileFitOptions options = profileFitOptionsFor(fitted, CalibrationOptions{}, method);
+  ProfileFitOptions options = profileFitOptionsFor(dataset, CalibrationOptions{}, method);
+  if (result.sphere_radius_solved_at) options.sphere_radius = *result.sphere_radius_solved_at;
   std::vector<ProfileView> views;
   if (dataset.centres_only) return views;  // measured centres: no scans to redo
   views.reserve(dataset.samples.size());
