@@ -7,8 +7,10 @@ fold's prediction error. Prints the result's own leave-one-out next to this one.
 Folds whose calibrate fails give no figure (their count is printed).
 
   bench/calibrate/outside_loo.py BIN DATASET.yaml [FOLDS.json]
+  bench/calibrate/outside_loo.py --paired A.json B.json
 
 FOLDS.json (optional): the per-fold errors, in sample order, for paired comparisons.
+--paired: mean and standard error of B - A over the folds both solved.
 Needs python3-yaml (Debian). Writes outside-loo-*.{csv,yaml} next to the manifest.
 """
 import csv
@@ -26,7 +28,17 @@ def calibrate(binary, manifest, out):
                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode == 0
 
 
+def paired(a_path, b_path):
+    a, b = json.load(open(a_path)), json.load(open(b_path))
+    d = [y - x for x, y in zip(a, b) if x is not None and y is not None]
+    se = statistics.stdev(d) / len(d) ** 0.5
+    print(f"{b_path} - {a_path}: {statistics.mean(d):+.4f} +- {se:.4f} mm over {len(d)} folds (mean +- standard error)")
+
+
 def main():
+    if sys.argv[1] == "--paired":
+        paired(sys.argv[2], sys.argv[3])
+        return
     binary, manifest = sys.argv[1], sys.argv[2]
     folds_out = sys.argv[3] if len(sys.argv) > 3 else None
     here = os.path.dirname(os.path.abspath(manifest))
