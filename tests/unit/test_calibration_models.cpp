@@ -216,7 +216,7 @@ TEST(CalibrationModels, TheRadiusSdHoldsWhenASectionSitsAtTheEquator) {
   for (std::size_t i = 0; i < res.samples.size(); ++i) {
     const spherecal::SampleResult& s = res.samples[i];
     const double d = std::abs(s.center_scanner.y());
-    if (!s.used || !(d > 0) || d > 1) continue;
+    if (!s.used || !(d > 0) || d > 1) continue;  // d* is ~0.1 mm here: measure only the few near it
     const spherecal::ProfileMeasurement m = spherecal::measureProfile(
         *spherecal::loadProfile(ds.samples[i].scan_path, ds.unit_scale).cloud, fit, ds.samples[i].T_BE, spherecal::Side::Plus);
     ASSERT_TRUE(m.ok) << s.scan << ": " << m.reason;
