@@ -2,6 +2,7 @@
 // `spherecal calibrate MANIFEST -o RESULT.yaml [--method NAME] [--truth TRUTH.yaml] [--report R.html]`
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -28,6 +29,25 @@ struct CalibrateArgs {
 
 /// Exit code of a calibration refused as implausible (README, "Exit codes").
 constexpr int kExitImplausible = 5;
+
+/// Where a refused calibration's result goes: RESULT's name with ".failed" before its
+/// extension (cell.result.yaml -> cell.result.failed.yaml), so that RESULT itself is never a
+/// refused solve and a good one there from an earlier run is kept (formats.md, exit 5).
+std::filesystem::path failedPath(const std::filesystem::path& output) {
+  std::filesystem::path p = output;
+  p.replace_filename(output.stem().string() + ".failed" + output.extension().string());
+  return p;
+}
+
+/// An output whose directory is missing (or not a directory) fails before the calibration,
+/// and so before any other output is written: a run that exits 2 leaves no file behind.
+void requireOutputDirectory(const std::string& output) {
+  if (output.empty()) return;
+  const std::filesystem::path dir = std::filesystem::absolute(output).parent_path();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw IoError(output + ": cannot create file: directory " + dir.string() + " does not exist");
+}
 
 int runCalibrate(const CalibrateArgs& args) {
   const Dataset dataset = loadDataset(args.manifest);
@@ -63,9 +83,11 @@ int runCalibrate(const CalibrateArgs& args) {
   std::optional<SimTruth> truth;
   if (!args.truth.empty()) truth = readTruth(args.truth);  // fail before the long part
   if (!args.report.empty()) vegaScripts(defaultVegaDir());  // the plotting library too
+  requireOutputDirectory(args.output);                      // and the outputs' folders
+  requireOutputDirectory(args.report);
 
   CalibrationResult result;
-  std::string refused;  // an implausible calibration: written, marked failed, exit 5
+  std::string refused;  // an implausible calibration: exit 5, its result beside RESULT
   try {
     result = calibrate(dataset, options);
   } catch (const ImplausibleCalibration& e) {
@@ -74,17 +96,27 @@ int runCalibrate(const CalibrateArgs& args) {
   }
   reporter.done();
   result.dataset = args.manifest;
-  if (!args.output.empty()) writeResult(result, args.output);
+  // The report first and RESULT last: a RESULT on disk means that every output was written.
   if (!args.report.empty()) {
     ReportOptions report_options;
     report_options.dataset_hint = kReportDatasetHint;
     writeCalibrationReport(result, &dataset, args.report, report_options);
   }
   if (!refused.empty()) {
-    std::cerr << "spherecal: error: " << oneLine(refused)
-              << (args.output.empty() ? std::string() : " (result written to " + args.output + ", marked failed)")
-              << '\n';
+    std::string where;
+    if (!args.output.empty()) {
+      const std::filesystem::path failed = failedPath(args.output);
+      writeResult(result, failed);
+      where = " (" + args.output + " not written; the refused result, marked failed, is in " + failed.string() + ")";
+    }
+    std::cerr << "spherecal: error: " << oneLine(refused) << where << '\n';
     return kExitImplausible;
+  }
+  if (!args.output.empty()) {
+    writeResult(result, args.output);
+    // A refused result of an earlier run for this RESULT is out of date now.
+    std::error_code ec;
+    std::filesystem::remove(failedPath(args.output), ec);
   }
 
   printSummary(std::cout, result);

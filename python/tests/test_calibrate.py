@@ -206,10 +206,12 @@ def test_implausible_calibration_raises_with_the_failed_result(tmp_path):
     assert p.returncode == 5
     with pytest.raises(spherecal.ImplausibleCalibrationError) as e:
         spherecal.calibrate(manifest)
-    suffix = f" (result written to {out}, marked failed)"
+    failed = tmp_path / "cli.result.failed.yaml"
+    suffix = f" ({out} not written; the refused result, marked failed, is in {failed})"
     assert "spherecal: error: " + str(e.value) + suffix == p.stderr.strip()
     assert e.value.calibration.status == "failed"
-    assert e.value.calibration.yaml().encode() == out.read_bytes()
+    assert not out.exists()
+    assert e.value.calibration.yaml().encode() == failed.read_bytes()
 
 
 def test_pose_from_reads_every_convention_as_the_csv_reader(tmp_path):

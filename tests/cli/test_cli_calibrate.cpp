@@ -118,8 +118,9 @@ TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
 
 // The sample's scans renamed 1_line.pcd .. 30_line.pcd and listed in a shell glob's
 // lexical order (1, 10, 11, ..., 2, 20, ...) against poses in acquisition order: the
-// calibration is refused as implausible (exit 5, one stderr line naming the pairing), and the
-// result is still written, marked failed, for the report.
+// calibration is refused as implausible (exit 5, one stderr line naming the pairing). The
+// refused result goes to r.failed.yaml, marked failed, for the report; r.yaml is not written, and
+// a good r.yaml of an earlier run stays as it was.
 TEST(CliCalibrate, WronglyPairedScansAreRefusedAsImplausibleWithExit5) {
   TempDir tmp;
   std::filesystem::create_directories(tmp / "scans");
@@ -143,13 +144,15 @@ TEST(CliCalibrate, WronglyPairedScansAreRefusedAsImplausibleWithExit5) {
   }
   std::ifstream manifest(kSample + "/dataset.yaml");
   std::ofstream(tmp / "dataset.yaml") << manifest.rdbuf();
+  std::ofstream(tmp / "r.yaml") << "an earlier run's result\n";
   const CliRun run = runCli("calibrate " + q(tmp / "dataset.yaml") + " -o " + q(tmp / "r.yaml") + " -q");
   EXPECT_EQ(run.exit_code, 5) << run.err;
   EXPECT_EQ(lineCount(run.err), 1) << run.err;
   EXPECT_NE(run.err.find("implausible calibration"), std::string::npos) << run.err;
   EXPECT_NE(run.err.find("pairing order"), std::string::npos) << run.err;
-  EXPECT_NE(run.err.find("marked failed"), std::string::npos) << run.err;
-  const spherecal::CalibrationResult r = spherecal::readResult(tmp / "r.yaml");
+  EXPECT_NE(run.err.find("not written; the refused result, marked failed, is in"), std::string::npos) << run.err;
+  EXPECT_EQ(readText(tmp / "r.yaml"), "an earlier run's result\n");
+  const spherecal::CalibrationResult r = spherecal::readResult(tmp / "r.failed.yaml");
   EXPECT_EQ(r.status, "failed");
   EXPECT_NE(r.failure.find("pairing order"), std::string::npos);
   ASSERT_TRUE(r.plausibility);
@@ -160,6 +163,12 @@ TEST(CliCalibrate, WronglyPairedScansAreRefusedAsImplausibleWithExit5) {
                               " -q --max-robot-sigma 50");
   EXPECT_EQ(loose.exit_code, 0) << loose.err;
   EXPECT_EQ(spherecal::readResult(tmp / "l.yaml").status, "ok");
+  // A success at r.yaml removes the refused result an earlier run left beside it.
+  const CliRun fixed = runCli("calibrate " + q(tmp / "dataset.yaml") + " -o " + q(tmp / "r.yaml") +
+                              " -q --max-robot-sigma 50");
+  EXPECT_EQ(fixed.exit_code, 0) << fixed.err;
+  EXPECT_EQ(spherecal::readResult(tmp / "r.yaml").status, "ok");
+  EXPECT_FALSE(std::filesystem::exists(tmp / "r.failed.yaml"));
 }
 
 TEST(CliCalibrate, ModelOptionFixesTheModelAndEveryModelIsScored) {

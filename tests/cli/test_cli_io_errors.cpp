@@ -45,6 +45,21 @@ TEST_F(CliIoErrors, ValidDatasetCalibrates) {
   EXPECT_TRUE(fs::exists(ds_.dir / "out.result.yaml"));
 }
 
+// An output whose folder is missing fails before the calibration: exit 2, and neither the
+// result nor the report is left behind (the report's folder was checked only after the
+// result had been written).
+TEST_F(CliIoErrors, AnOutputInAMissingFolderLeavesNoOtherOutput) {
+  const CliResult r = runIn(ds_.dir, "calibrate dataset.yaml -o out.result.yaml --report nodir/r.html --quiet");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("nodir/r.html: cannot create file"));
+  EXPECT_FALSE(fs::exists(ds_.dir / "out.result.yaml"));
+  const CliResult o = runIn(ds_.dir, "calibrate dataset.yaml -o nodir/out.result.yaml --report r.html --quiet");
+  EXPECT_EQ(o.exit_code, 2) << o.err;
+  EXPECT_THAT(o.err, HasSubstr("nodir/out.result.yaml: cannot create file"));
+  EXPECT_FALSE(fs::exists(ds_.dir / "r.html"));
+}
+
 TEST_F(CliIoErrors, MissingManifest) { expectRejected(ds_.dir, {"nope.yaml"}, "nope.yaml"); }
 
 TEST_F(CliIoErrors, YamlSyntaxError) {
