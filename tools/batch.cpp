@@ -174,7 +174,13 @@ int runBatchCommand(const BatchArgs& args) {
   BatchProgressPrinter printer(args.quiet);
   options.progress = [&printer](const BatchProgress& p) { printer(p); };
 
-  if (!args.report.empty()) vegaScripts(defaultVegaDir());  // fail before the long part
+  if (!args.report.empty()) {
+    vegaScripts(defaultVegaDir());  // fail before the long part, as its folder does
+    std::error_code rec;
+    fs::create_directories(args.report, rec);
+    if (!fs::is_directory(args.report))
+      throw IoError(args.report + ": cannot create the report folder" + (rec ? ": " + rec.message() : std::string()));
+  }
   const std::vector<BatchDataset> datasets = discoverDatasets(args.root, out, shard);
   std::error_code ec;
   fs::create_directories(out, ec);

@@ -314,6 +314,39 @@ TEST(ReportBrowser, BatchIndexWithDriftAndLinks) {
   EXPECT_NE(readText(out / "report" / "2024/cell/dataset.html").find("href=\"../../index.html\""), std::string::npos);
 }
 
+// A --reference not in the summary, or a report folder through a file, fails before any page
+// (and, for batch, before any dataset) is written: the per-dataset pages were written first.
+TEST(ReportCli, ABadReferenceOrReportFolderWritesNothing) {
+  TempDir dir;
+  const fs::path root = dir / "archive";
+  spherecal::SimConfig config = spherecal::simPreset("paper");
+  config.n_calibrate = 8;
+  config.n_verify = 0;
+  config.scanner.points = 200;
+  for (const std::string name : {"a", "b"})
+    spherecal::writeSimulatedDataset(spherecal::simulate(config, name == "a" ? 1 : 2), root / name,
+                                     spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  std::ofstream(dir / "afile") << "a file, not a folder\n";
+  auto run = runCli("batch " + q(root) + " -o " + q(dir / "out1") + " --report " + q(dir / "afile" / "rep") +
+                    " --quiet --no-loo");
+  EXPECT_EQ(run.exit_code, 2) << run.err;
+  EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "out1" / "summary.csv"));
+  EXPECT_FALSE(fs::exists(dir / "out1" / "a"));
+  run = runCli("batch " + q(root) + " -o " + q(dir / "out") + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = runCli("report --summary " + q(dir / "out" / "summary.csv") + " -o " + q(dir / "rep") +
+               " --reference nosuch.yaml");
+  EXPECT_EQ(run.exit_code, 2) << run.err;
+  EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("reference dataset 'nosuch.yaml' is not in the summary"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "rep"));
+  run = runCli("report --summary " + q(dir / "out" / "summary.csv") + " -o " + q(dir / "rep") +
+               " --reference a/dataset.yaml");
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(fs::exists(dir / "rep" / "index.html"));
+}
+
 TEST(ReportCli, ErrorsAreOneLineExitTwoAndNoFile) {
   TempDir dir;
   auto run = runCli("report " + q(dir / "missing.result.yaml") + " -o " + q(dir / "x.html"));

@@ -161,6 +161,30 @@ json rmsSpec(const std::vector<const Entry*>& dated) {
   return spec;
 }
 
+/// The report's folder, made now: a path through a file (or one that cannot be made) fails
+/// before any page is written.
+void requireReportDirectory(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir))
+    throw IoError(dir.string() + ": cannot create the report folder" + (ec ? ": " + ec.message() : std::string()));
+}
+
+/// The error of a --reference that is not a dataset of the summary with a readable result,
+/// thrown before any page is written (the drift section checks it again once the pages are).
+void requireReference(const SummaryTable& table, const fs::path& base, const fs::path& summary_csv,
+                      const std::string& reference) {
+  for (const auto& row : table.rows) {
+    if (column(table, row, "dataset") != reference) continue;
+    const std::string result = column(table, row, "result");
+    if (result.empty() || column(table, row, "status") == "failed") break;
+    readResult(base / result);  // its own error names the file
+    return;
+  }
+  throw InvalidInput(summary_csv.string() + ": reference dataset " + quoteInput(reference) +
+                     " is not in the summary with a result");
+}
+
 }  // namespace
 
 BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path& dir, const BatchReportOptions& options) {
@@ -168,6 +192,8 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   const fs::path vega_dir = options.report.vega_dir.empty() ? defaultVegaDir() : options.report.vega_dir;
   const std::string vega_check = vegaScripts(vega_dir);  // fail before writing anything
   const fs::path base = summary_csv.parent_path();
+  if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
+  requireReportDirectory(dir);
   BatchReportSummary summary;
   summary.datasets = table.rows.size();
 
