@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -261,6 +262,11 @@ TEST(CliCalibrate, EveryMethodRunsAndVerifyReproducesTheVerifyResiduals) {
     ASSERT_EQ(verify.exit_code, 0) << verify.err;
     const spherecal::CalibrationResult checked = spherecal::readResult(tmp / "verify.yaml");
     ASSERT_EQ(checked.samples.size(), result.samples.size());
+    // Nothing was calibrated on in verify's result: no rms, not a perfect 0.
+    EXPECT_EQ(checked.calibrate.count, 0u);
+    EXPECT_TRUE(std::isnan(checked.calibrate.rms) && std::isnan(checked.calibrate.max));
+    ASSERT_TRUE(checked.verify.has_value());
+    EXPECT_EQ(checked.verify->count, result.samples.size());
     for (std::size_t i = 0; i < result.samples.size(); ++i) {
       if (result.samples[i].role != spherecal::Role::Verify) continue;
       SCOPED_TRACE(result.samples[i].scan);

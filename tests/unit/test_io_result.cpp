@@ -313,6 +313,8 @@ TEST(ResultYaml, ReadErrorsNameTheKey) {
       {without(without(kSpecExample, "  matrix: [[0, -1, 0, 100.5], [1, 0, 0, -20], [0, 0, 1, 300], [0, 0, 0, 1]]\n"),
                "  translation: [100.5, -20, 300]\n"), "missing required key 'transform.matrix'"},
       {without(kSpecExample, "[0, 0, 0, 1]]", "[0, 0, 1]]"), "transform.matrix[3]"},
+      // With the contract's keys alone (no method: read as affine) the last row is checked too.
+      {without(kSpecExample, "[0, 0, 0, 1]]", "[0, 0, 0, 2]]"), "transform.matrix[3]: [0, 0, 0, 2], expected [0, 0, 0, 1]"},
       {without(kSpecExample, "residual: 0.07", "residual: x"), "samples[1].residual: 'x' is not a number"},
       {without(kSpecExample, "{scan: scans/001.pcd, ", "{"), "missing required key 'samples[1].scan'"},
       {without(kSpecExample, "used: true", "used: maybe"), "samples[0].used"},

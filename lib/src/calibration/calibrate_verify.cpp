@@ -2,6 +2,7 @@
 // measureCentres (a profile dataset measured into a centres-only one) and verifyCalibration
 // (an existing calibration's residuals on a dataset: `spherecal verify`).
 #include <cmath>
+#include <limits>
 
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
@@ -94,7 +95,10 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
     markBand(band, result.samples.back(), m.section_radius, in_band[i]);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }
+  // Every sample is evaluated as a verify sample: none was calibrated on here. The count 0
+  // has no rms, mean or max, and 0 would read as a perfect fit (formats.md).
   result.calibrate = ResidualStats{};
+  result.calibrate.rms = result.calibrate.mean = result.calibrate.max = std::numeric_limits<double>::quiet_NaN();
   result.verify = stats(residuals);
   return result;
 }

@@ -150,6 +150,12 @@ Eigen::Matrix4d readResultMatrix(const Reader& rd, const YAML::Node& root, Setup
         matrix(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
             rd.number(m[i][j], row + "[" + std::to_string(j) + "]");
     }
+    // Whatever the kind (a result with the contract's keys alone reads as affine), a 4 x 4 of
+    // a rigid or affine map ends in [0, 0, 0, 1]: anything else is not a transform.
+    if ((matrix.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+      rd.fail("transform.matrix[3]", "[" + yamlNumber(matrix(3, 0)) + ", " + yamlNumber(matrix(3, 1)) + ", " +
+                                         yamlNumber(matrix(3, 2)) + ", " + yamlNumber(matrix(3, 3)) +
+                                         "], expected [0, 0, 0, 1]");
   } else if (Reader::present(tf, "translation") && Reader::present(tf, "quaternion")) {
     // A writer that gives only translation + quaternion still defines the transform.
     const YAML::Node qn = tf["quaternion"];
