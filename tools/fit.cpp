@@ -32,7 +32,7 @@ ProfileFitMethod parseMethod(const std::string& text) {
 }
 
 
-/// The cloud, when the scan is one: --sensor cloud, or auto and a finite point off y = 0.
+/// The cloud, when the scan is one: --sensor cloud, or auto and a y spread (looksLikeCloud).
 /// Auto falls back to the profile reader (and its messages) for anything else.
 std::optional<Profile> cloudOf(const FitArgs& a) {
   if (a.sensor == "profile") return std::nullopt;
@@ -126,7 +126,7 @@ const CommandRegistrar kFitCommand{
           "Methods: least-squares (Kasa, the paper's baseline eq. 4), paper (Kasa + Tukey IRLS with\n"
           "the printed weight, eq. 6-8), best (robust: Hyper + biweight geometric IRLS, RANSAC on\n"
           "background-heavy profiles, drifting arc ends trimmed). docs/methods-fit.md has details.\n"
-          "A 3D cloud (a finite point off y = 0, or --sensor cloud) is segmented instead: background\n"
+          "A 3D cloud (y spread >= a tenth of the x or z spread, or --sensor cloud) is segmented instead: background\n"
           "planes and clutter set aside, the sphere of radius R +- 15 % found by RANSAC and fitted by\n"
           "Tukey IRLS at R (centre and sigma) and with a free radius; --side and --method do not apply.\n"
           "Exit 0 ok, 2 invalid input or no circle (message on stderr).\n"
@@ -137,7 +137,7 @@ const CommandRegistrar kFitCommand{
       app.add_option("--side", args->side, "side of the laser plane holding the centre: +y or -y")
           ->capture_default_str();
       app.add_option("--method", args->method, "least-squares, paper or best")->capture_default_str();
-      app.add_option("--sensor", args->sensor, "profile, cloud, or auto (a cloud has points off y = 0)")
+      app.add_option("--sensor", args->sensor, "profile, cloud, or auto (a cloud spreads in y; a profile's small y is ignored)")
           ->capture_default_str();
       app.add_flag("--json", args->json, "one JSON object on stdout");
       return [args] { return runFit(*args); };

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal fit` on a 3D cloud (real binary, real PCD files): detected without --sensor, the
 // centre within the injected noise's prediction, the JSON's keys; a cloud holding no sphere
-// of the certified radius refused with one line and exit 2.
+// of the certified radius refused with one line and exit 2. A profile whose y is noisy or
+// tilted stays a profile (formats.md: y is ignored).
 #include <cmath>
 #include <random>
 
@@ -54,6 +55,36 @@ TEST(CliCloudFit, FitsACloudBeforeAPlaneAndRefusesAWrongBall) {
   const test::CliRun bad = test::runCli("fit " + test::q(path) + " --radius 37.5 --sensor lidar");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_THAT(bad.err, HasSubstr("--sensor: unknown sensor 'lidar'"));
+}
+
+// formats.md: a scan's y "is expected to be 0 and is ignored". A bundled profile with y noise
+// of 0.01 mm, a tilt of 1 deg about z and one stray point 50 mm off the plane is still a
+// profile without --sensor: the section keys, and the side as given (any y off the first
+// point's made it a 3D cloud, whose centre ignored --side).
+TEST(CliCloudFit, AProfileWithNoisyOrTiltedYStaysAProfile) {
+  test::TempDir dir;
+  const std::string scan = std::string(SPHERECAL_SOURCE_DIR) + "/samples/paper-eye-to-hand/scans/004.pcd";
+  const Profile p = loadCloud(scan);
+  std::mt19937 rng(9);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  pcl::PointCloud<pcl::PointXYZI> cloud = *p.cloud;
+  for (pcl::PointXYZI& q : cloud) q.y = noise(rng) + std::tan(1.0f * 3.14159265f / 180.0f) * q.x;
+  cloud[cloud.size() / 2].y = 50.0f;
+  const auto path = dir.path() / "noisy_y.pcd";
+  writeProfile(cloud, path, PcdEncoding::Binary);
+  for (const std::string side : {"+y", "-y"}) {
+    SCOPED_TRACE(side);
+    const test::CliRun run = test::runCli("fit " + test::q(path) + " --radius 15 --side " + side + " --json");
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    const nlohmann::json j = nlohmann::json::parse(run.out);
+    EXPECT_TRUE(j.contains("section_radius")) << run.out;
+    EXPECT_TRUE(j.contains("circle_center")) << run.out;
+    const test::CliRun plain = test::runCli("fit " + test::q(scan) + " --radius 15 --side " + side + " --json");
+    ASSERT_EQ(plain.exit_code, 0) << plain.err;
+    // y is ignored: the same fit as the file with y = 0.
+    EXPECT_EQ(j["center_scanner"], nlohmann::json::parse(plain.out)["center_scanner"]);
+    EXPECT_EQ(j["center_scanner"][1].get<double>() > 0, side == "+y");
+  }
 }
 
 }  // namespace
