@@ -10,6 +10,8 @@ scanner:
   far: {z: 100, x: [-20, 20]}
   points: 800
   noise: 0.006
+  receiver: [0, 30, 0]
+  min_visible: 0.8
 nominal:
   translation: [0, 60, 120]
   quaternion: [0.991444861374, 0, 0, 0.13052619222]

@@ -10,6 +10,8 @@ scanner:
   far: {z: -20, x: [-20, 20]}
   points: 800
   noise: 0.006
+  receiver: [0, -30, 80]
+  min_visible: 0.8
 nominal:
   translation: [1667.784, 668.698, 1471.907]
   quaternion: [0.655444554463, -0.655444554463, 0.265315728943, -0.265315728943]
