@@ -22,7 +22,7 @@ struct ImportArgs {
   std::string poses, poses_format = "auto", convention = "quaternion", pairing = "index";
   std::string setup, side = "auto", units = "mm", profile_units, output;
   std::string profile_format = "auto", columns, fields, key, delimiter = "auto", encoding = "binary";
-  std::vector<double> center;
+  std::string center;  // "X,Y,Z": one token, so that a positional after it is not taken for a 4th value
   std::string config;
   std::vector<std::string> tool, user_frame;
   double radius = 0;
@@ -49,7 +49,8 @@ std::vector<std::string> splitList(const std::string& text) {
 }
 
 /// "x,y,z,w,p,r" -> numbers; the count is checked against the program's convention later.
-std::vector<double> numberList(const std::string& text, const std::string& option) {
+std::vector<double> numberList(const std::string& text, const std::string& option,
+                               const char* expected = "x,y,z and the rotation, comma-separated") {
   std::vector<double> out;
   if (text.empty()) return out;
   for (const std::string& item : splitList(text)) {
@@ -61,7 +62,7 @@ std::vector<double> numberList(const std::string& text, const std::string& optio
       used = 0;
     }
     if (used == 0 || used != item.size() || !std::isfinite(v))
-      throw InvalidInput(option + ": " + quoteInput(item) + " is not a number (expected x,y,z and the rotation, comma-separated)");
+      throw InvalidInput(option + ": " + quoteInput(item) + " is not a number (expected " + expected + ")");
     out.push_back(v);
   }
   return out;
@@ -118,8 +119,9 @@ int runImport(const ImportArgs& a) {
   o.profile_units = a.profile_units;
   o.sphere_radius = a.radius;
   if (!a.center.empty()) {
-    if (a.center.size() != 3) throw InvalidInput("--center: expected 3 numbers X,Y,Z");
-    o.sphere_center = Eigen::Vector3d(a.center[0], a.center[1], a.center[2]);
+    const std::vector<double> xyz = numberList(a.center, "--center", "X,Y,Z");
+    if (xyz.size() != 3) throw InvalidInput("--center: expected 3 numbers X,Y,Z, got " + quoteInput(a.center));
+    o.sphere_center = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
   }
   o.output = a.output;
   o.keep_label = a.keep_label;
@@ -212,8 +214,7 @@ const CommandRegistrar kImportCommand{
           ->capture_default_str();
       app.add_option("--setup", args->setup, "eye-to-hand or eye-in-hand (required with --poses)");
       app.add_option("-r,--radius", args->radius, "certified sphere radius (> 0, --units; required with --poses)");
-      app.add_option("--center", args->center, "sphere centre X Y Z when known (p_E or p_B, --units)")
-          ->expected(3)->delimiter(',');
+      app.add_option("--center", args->center, "sphere centre X,Y,Z when known (p_E or p_B, --units)");
       app.add_option("--side", args->side, "side of the laser plane holding the centre: +y, -y or auto")
           ->capture_default_str();
       app.add_option("--units", args->units, "mm or m: poses, radius, centre and the dataset written")

@@ -371,6 +371,20 @@ TEST(CliImport, ValidSmallCellImports) {
   EXPECT_EQ(loadProfile(ds.samples[0].scan_path).cloud->size(), 40u);
 }
 
+// --center X,Y,Z just before the profiles' folder (docs/import.md's synopsis puts options
+// first): one value, not three that took the folder for a 4th. Bad values are named.
+TEST(CliImport, CenterBeforeTheProfilesIsOneValue) {
+  Small s;
+  const auto run = runCli(s.args("--center 0,25,145"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  ASSERT_TRUE(ds.sphere_center.has_value());
+  EXPECT_EQ(*ds.sphere_center, Eigen::Vector3d(0, 25, 145));
+  Small bad;
+  bad.expectRefused(runCli(bad.args("--center 0,25")), "--center: expected 3 numbers X,Y,Z, got '0,25'");
+  bad.expectRefused(runCli(bad.args("--center 0,x,145")), "--center: 'x' is not a number (expected X,Y,Z)");
+}
+
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
   Small s;
   fs::remove(s.dir / "in/p2.csv");
