@@ -189,7 +189,7 @@ const CommandRegistrar kCheckCommand{
       app.add_option("--max-error", args->options.max_error_mm,
                      "weak above this predicted working-volume RMS error, mm")
           ->capture_default_str()
-          ->check(CLI::PositiveNumber);
+          ->check(numberAbove(0, false));
       app.add_option("--max-axis-ratio", args->options.max_axis_ratio,
                      "weak when one axis's sigma exceeds this times the median of the three")
           ->capture_default_str()

@@ -58,6 +58,20 @@ private:
   double last_draw_ = -1;
 };
 
+/// CLI11's PositiveNumber / NonNegativeNumber, with a message that says the bound and the
+/// value ("must be > 0, got '0'") instead of their range to the largest double.
+inline CLI::Validator numberAbove(double bound, bool inclusive) {
+  const std::string rule = std::string(inclusive ? ">= " : "> ") + (bound == 0 ? "0" : std::to_string(bound));
+  return CLI::Validator(
+      [bound, inclusive, rule](std::string& text) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(text, v)) return "'" + text + "' is not a number";
+        if (!(inclusive ? v >= bound : v > bound)) return "must be " + rule + ", got '" + text + "'";
+        return std::string();
+      },
+      "NUMBER " + rule);
+}
+
 /// "m:ss" or "h:mm:ss"; "?" for a negative or absurd value (an ETA before any rate).
 std::string formatDuration(double seconds);
 

@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
                "precision sphere.\n"
                "Exit codes: 0 success, 2 usage error or invalid input, 1 internal failure\n"
                "(batch: also 3 when a dataset failed, 130/143 after SIGINT/SIGTERM; check: also\n"
-               "4 usable but weak; calibrate: also 5 implausible calibration, result marked failed).",
+               "4 usable but weak; calibrate: also 5 implausible calibration, its result in STEM.failed.yaml).",
                "spherecal"};
   app.set_version_flag("--version", std::string("spherecal ") + spherecal::version());
   app.require_subcommand(1);
@@ -119,6 +119,21 @@ int main(int argc, char** argv) {
     commands.emplace_back(sub, spec.setup(*sub));
   }
 
+  // A first word that is neither an option nor a command: say so (CLI11 would report "A
+  // subcommand is required", as if none had been given).
+  if (argc >= 2 && argv[1][0] != '-') {
+    bool known = false;
+    std::string names;
+    for (const CommandSpec& spec : registry) {
+      known |= spec.name == argv[1];
+      names += (names.empty() ? "" : ", ") + spec.name;
+    }
+    if (!known) {
+      std::cerr << "spherecal: usage error: unknown command " << printable(spherecal::quoteInput(argv[1])) << " (commands: " << names
+                << "; see --help)\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -178,9 +178,9 @@ const CommandRegistrar kSimulateCommand{
       app.add_option("--units", args->units, "length units of poses and scans: mm or m")
           ->capture_default_str();
       app.add_option("--calibrate", args->n_calibrate, "number of calibrate samples (preset: 20)")
-          ->check(CLI::NonNegativeNumber);
+          ->check(numberAbove(0, true));
       app.add_option("--verify", args->n_verify, "number of verify samples (preset: 10)")
-          ->check(CLI::NonNegativeNumber);
+          ->check(numberAbove(0, true));
       app.add_flag("--given-center", args->given_center,
                    "write the true sphere centre to the manifest (default: omitted, estimated)");
       app.add_option("--receiver", args->receiver,

@@ -235,5 +235,22 @@ TEST_F(CliHostileInput, ResultFilesAreReadDefensively) {
   EXPECT_THAT(fifo.err, HasSubstr("FIFO"));
 }
 
+// Usage errors are one short line that says what is wrong: a bound CLI11 printed as a range to
+// the largest double (330 characters) and a mistyped command read "A subcommand is required".
+TEST(CliUsage, ErrorsSayTheBoundAndTheUnknownCommand) {
+  const fs::path here = fs::current_path();
+  const CliResult bound = runIn(here, "simulate --preset paper -o x --calibrate -1");
+  EXPECT_EQ(bound.exit_code, 2);
+  EXPECT_EQ(bound.err, "spherecal: usage error: --calibrate: must be >= 0, got '-1' (see --help)\n");
+  const CliResult word = runIn(here, "simulate --preset paper -o x --calibrate many");
+  EXPECT_EQ(word.exit_code, 2);
+  EXPECT_THAT(word.err, HasSubstr("--calibrate: 'many' is not a number"));
+  const CliResult unknown = runIn(here, "calibrat dataset.yaml");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_THAT(unknown.err, HasSubstr("spherecal: usage error: unknown command 'calibrat' (commands: calibrate, "));
+  EXPECT_EQ(std::count(unknown.err.begin(), unknown.err.end(), '\n'), 1) << unknown.err;
+  EXPECT_FALSE(fs::exists(here / "x"));
+}
+
 }  // namespace
 }  // namespace spherecal
