@@ -360,6 +360,14 @@ TEST(ReportCli, ErrorsAreOneLineExitTwoAndNoFile) {
             0);
   run = runCli("report " + q(dir / "s.result.yaml") + " -o " + q(dir / "y.html"));
   EXPECT_EQ(run.exit_code, 0) << run.err;
+  // A dataset of the other setup is refused, as apply and verify refuse it (it was drawn).
+  ASSERT_EQ(runCli("simulate --preset eye-in-hand --seed 2 --calibrate 6 --verify 0 -q -o " + q(dir / "eih")).exit_code, 0);
+  run = runCli("report " + q(dir / "s.result.yaml") + " --dataset " + q(dir / "eih" / "dataset.yaml") + " -o " +
+               q(dir / "w.html"));
+  EXPECT_EQ(run.exit_code, 2) << run.err;
+  EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("setup eye-in-hand does not match the calibration's eye-to-hand"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "w.html"));
   ::setenv("SPHERECAL_VEGA_DIR", (dir / "novega").c_str(), 1);  // inherited by the child
   run = runCli("report " + q(dir / "s.result.yaml") + " -o " + q(dir / "z.html"));
   ::unsetenv("SPHERECAL_VEGA_DIR");

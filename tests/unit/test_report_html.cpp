@@ -229,11 +229,13 @@ TEST(ReportAcquiredKey, OptionalValidatedAndNamedInErrors) {
   dir.write("poses.csv", "scan,x,y,z,qw,qx,qy,qz\nscans/a.pcd,0,0,0,1,0,0,0\n");
   const fs::path m = dir.write("d.yaml", manifest(""));
   EXPECT_FALSE(spherecal::loadDataset(m).acquired);
-  for (const std::string ok : {"2024-03-01", "2024-03-01T14:05", "2024-03-01T14:05:59"}) {
+  for (const std::string ok : {"2024-03-01", "2024-03-01T14:05", "2024-03-01T14:05:59", "2024-02-29", "2000-02-29"}) {
     dir.write("d.yaml", manifest("acquired: " + ok + "\n"));
     EXPECT_EQ(spherecal::loadDataset(m).acquired, std::optional<std::string>(ok));
   }
-  for (const std::string bad : {"2024-13-01", "yesterday", "2024-3-1", "2024-03-01T25:00", "2024-03-01 10:00"}) {
+  // A day the month does not have is no date either (2024-02-30, 2024-04-31: accepted before).
+  for (const std::string bad : {"2024-13-01", "yesterday", "2024-3-1", "2024-03-01T25:00", "2024-03-01 10:00",
+                                "2024-02-30", "2023-02-29", "1900-02-29", "2024-04-31"}) {
     SCOPED_TRACE(bad);
     dir.write("d.yaml", manifest("acquired: " + bad + "\n"));
     try {

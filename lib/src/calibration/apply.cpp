@@ -31,9 +31,7 @@ Eigen::Matrix4d scannerToTarget(Setup setup, const ScannerTransform& calibration
 pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibration,
                                              const Dataset& dataset, const ProfileSource& source,
                                              const ApplyOptions& options) {
-  if (calibration.setup != dataset.setup)
-    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
-                       " does not match the calibration's " + toString(calibration.setup));
+  requireMatchingSetup(calibration, dataset);
   if (!calibration.transform.matrix().allFinite())
     throw InvalidInput("calibration " + calibration.dataset + ": transform has non-finite entries");
   std::vector<std::size_t> selected;

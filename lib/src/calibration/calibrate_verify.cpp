@@ -42,9 +42,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
                                     const CalibrationOptions& options) {
   using namespace calibrate_internal;
   validateCalibrationOptions(options);
-  if (calibration.setup != dataset.setup)
-    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
-                       " does not match the calibration's " + toString(calibration.setup));
+  requireMatchingSetup(calibration, dataset);
   HandEyeMethod method = options.method;
   try {
     method = parseHandEyeMethod(calibration.method);

@@ -78,6 +78,11 @@ bool isIsoDate(const std::string& s) {
   if (!(digits(0, 4, 0, 9999) && s.size() >= 10 && s[4] == '-' && digits(5, 2, 1, 12) && s[7] == '-' &&
         digits(8, 2, 1, 31)))
     return false;
+  // A day the month has (Gregorian leap years): 2024-02-30 and 2023-02-29 are not dates.
+  const int year = std::stoi(s.substr(0, 4)), month = std::stoi(s.substr(5, 2)), day = std::stoi(s.substr(8, 2));
+  const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+  constexpr int kDays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  if (day > kDays[month - 1] + (month == 2 && leap ? 1 : 0)) return false;
   if (s.size() == 10) return true;
   if (!(s[10] == 'T' && digits(11, 2, 0, 23) && s.size() >= 16 && s[13] == ':' && digits(14, 2, 0, 59)))
     return false;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "spherecal/error.h"
+#include "spherecal/io/dataset.h"
 
 namespace spherecal {
 
@@ -18,6 +19,12 @@ Eigen::Isometry3d rigidPart(const Eigen::Matrix4d& matrix) {
 ScannerTransform::Kind resultTransformKind(const std::string& method, const std::string& model) {
   const bool rigid = method == "best" && (model.empty() || model == "rigid" || model == "rigid+radius");
   return rigid ? ScannerTransform::Kind::Rigid : ScannerTransform::Kind::Affine;
+}
+
+void requireMatchingSetup(const CalibrationResult& calibration, const Dataset& dataset) {
+  if (calibration.setup != dataset.setup)
+    throw InvalidInput(dataset.manifest_path.string() + ": setup " + toString(dataset.setup) +
+                       " does not match the calibration's " + toString(calibration.setup));
 }
 
 void requireFiniteSolution(const CalibrationResult& r, const std::string& shown) {

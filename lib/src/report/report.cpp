@@ -253,6 +253,7 @@ std::string sampleTable(const CalibrationResult& r, std::optional<double> R) {
 }  // namespace
 
 std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* ds, const ReportOptions& options) {
+  if (ds) requireMatchingSetup(r, *ds);  // its profiles and centres are drawn with r's transform
   const std::optional<double> R = sphereRadius(r, ds);
   std::optional<std::vector<ProfileView>> views;
   if (ds && !ds->centres_only) views = profileViews(r, *ds);

@@ -170,6 +170,10 @@ void writeResult(const CalibrationResult& result, const std::filesystem::path& p
 /// holds a NaN or an infinity. calibrate() calls it, so that no such result reaches a file;
 /// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
 void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
+struct Dataset;
+/// \throws InvalidInput naming the manifest when `dataset`'s setup is not the calibration's
+/// (apply, verify and the report evaluate a calibration on a dataset of its own setup only).
+void requireMatchingSetup(const CalibrationResult& calibration, const Dataset& dataset);
 /// What `transform` maps the scanner into, in words: "base" or "flange", or with the poses'
 /// frames "UFRAME 1" (eye-to-hand) and "TCP of UTOOL 4" (eye-in-hand).
 std::string transformParentName(const CalibrationResult& result);
