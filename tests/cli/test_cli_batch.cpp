@@ -130,6 +130,25 @@ TEST(CliBatch, RerunSkipsUpToDateResultsAndForceRecalibrates) {
   run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet --method paper-baseline --no-loo");
   EXPECT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("1 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
+  // The root spelled another way is the same archive: still up to date.
+  run = runCli("batch " + q(root.string() + "/.") + " -o " + q(out) + " --quiet --method paper-baseline --no-loo");
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 3 skipped"), std::string::npos) << run.out;
+  // Results without leave-one-out are not those of a default run, which computes them; they
+  // are then up to date for it.
+  run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet --method paper-baseline");
+  EXPECT_NE(run.out.find("3 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  EXPECT_TRUE(spherecal::readResult(out / "a/dataset.result.yaml").loo_mean.has_value());
+  run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet --method paper-baseline");
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 3 skipped"), std::string::npos) << run.out;
+  // Another archive with the same layout and older files (a restore that kept the times):
+  // OUT's results are another manifest's, so they are not up to date.
+  const fs::path other = dir / "other";
+  fs::copy(root, other, fs::copy_options::recursive);
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(other))
+    fs::last_write_time(e.path(), fs::last_write_time(out / "a/dataset.result.yaml") - std::chrono::hours(1));
+  run = runCli("batch " + q(other) + " -o " + q(out) + " --quiet --method paper-baseline");
+  EXPECT_NE(run.out.find("3 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  EXPECT_EQ(fs::path(spherecal::readResult(out / "a/dataset.result.yaml").dataset), other / "a/dataset.yaml");
 }
 
 
@@ -283,6 +302,32 @@ TEST(CliBatch, ShardsCoverEveryDatasetOnceAndMergeToTheFullSummary) {
   std::set<std::string> after_set;
   for (const auto& d : after) after_set.insert(d.relative);
   for (const auto& d : before) EXPECT_TRUE(after_set.count(d.relative)) << d.relative;
+}
+
+// x.yaml and x.yml in one folder share a result path. In different shards each shard saw only
+// its own and both wrote the one result; now the second in path order fails in its shard, as
+// in one unsharded run.
+TEST(CliBatch, AStemClashIsFoundWhateverShardsTheManifestsFallIn) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  writeText(root / "clash/dataset.yaml", "spherecal_dataset: 1\n");
+  writeText(root / "clash/dataset.yml", "spherecal_dataset: 1\n");
+  writeText(root / "clash/notes.yml", "not a manifest\n");
+  unsigned n = 2;
+  while (spherecal::fnv1a64("clash/dataset.yaml") % n == spherecal::fnv1a64("clash/dataset.yml") % n) ++n;
+  std::map<std::string, std::string> collision;
+  for (unsigned k = 1; k <= n; ++k)
+    for (const spherecal::BatchDataset& d : spherecal::discoverDatasets(root, out, spherecal::BatchShard{k, n}))
+      collision[d.relative] = d.collision;
+  ASSERT_EQ(collision.size(), 2u);
+  EXPECT_EQ(collision["clash/dataset.yaml"], "");
+  EXPECT_NE(collision["clash/dataset.yml"].find("is also the result of clash/dataset.yaml"), std::string::npos)
+      << collision["clash/dataset.yml"];
+  // And unsharded, the same.
+  const auto all = spherecal::discoverDatasets(root, out);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].collision, "");
+  EXPECT_EQ(all[1].collision, collision["clash/dataset.yml"]);
 }
 
 TEST(CliBatch, RemovesStaleTemporariesOfItsOwnFilesOnly) {

@@ -82,6 +82,20 @@ struct Computed {
   std::string yaml;  ///< the result to write (ok rows only)
 };
 
+/// Whether `existing` is what this run would compute for `ds`, as far as its inputs' times do
+/// not tell: made from this manifest (not another dataset's result at the same path: a
+/// restored or swapped archive, a manifest renamed in a stem clash), for its setup, by this
+/// method, with leave-one-out figures exactly when this run computes them.
+bool sameRun(const CalibrationResult& existing, const Dataset& ds, const std::string& method, bool leave_one_out) {
+  auto where = [](const fs::path& p) {
+    std::error_code ec;
+    const fs::path a = fs::absolute(p, ec);
+    return (ec ? p : a).lexically_normal();
+  };
+  return existing.method == method && existing.setup == ds.setup &&
+         where(existing.dataset) == where(ds.manifest_path) && existing.loo_mean.has_value() == leave_one_out;
+}
+
 Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const BatchOptions& options) {
   const Clock::time_point t0 = Clock::now();
   Computed c;
@@ -101,7 +115,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
       } catch (const Error&) {
         // An unreadable result is recomputed.
       }
-      if (existing && existing->method == method) {
+      if (existing && sameRun(*existing, ds, method, options.leave_one_out)) {
         fillFromResult(row, *existing);
         row.status = BatchStatus::Skipped;
         row.message = "up to date";

@@ -114,12 +114,36 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
   }
   std::sort(found.begin(), found.end(),
             [](const BatchDataset& a, const BatchDataset& b) { return a.relative < b.relative; });
-  std::map<fs::path, std::string> owner;
-  for (BatchDataset& d : found) {
-    auto [pos, inserted] = owner.emplace(d.result, d.relative);
-    if (!inserted)
-      d.collision = "result path " + d.result.string() + " is also the result of " + pos->second +
-                    " (rename one manifest)";
+  // Two manifests in one folder with one stem (x.yaml, x.yml) share a result path: the first in
+  // path order keeps it, the others fail, as in one unsharded run. The other one may be in
+  // another shard, so each folder holding a dataset of this shard is listed for its siblings
+  // (one folder at a time: memory stays that of the datasets found).
+  for (std::size_t first = 0; first < found.size();) {
+    const fs::path dir = found[first].manifest.parent_path();
+    std::size_t last = first;
+    while (last < found.size() && found[last].manifest.parent_path() == dir) ++last;
+    std::map<std::string, std::vector<fs::path>> by_stem;  // YAML files of `dir` by stem
+    std::error_code e3;
+    for (fs::directory_iterator sib(dir, e3); !e3 && sib != fs::directory_iterator(); sib.increment(e3)) {
+      std::error_code e4;
+      if (hasYamlExtension(sib->path()) && sib->is_regular_file(e4)) by_stem[sib->path().stem().string()].push_back(sib->path());
+    }
+    for (std::size_t k = first; k < last; ++k) {
+      BatchDataset& d = found[k];
+      std::vector<fs::path>& group = by_stem[d.manifest.stem().string()];
+      if (group.size() < 2) continue;
+      std::sort(group.begin(), group.end(), [&](const fs::path& a, const fs::path& b) {
+        return a.lexically_relative(base).generic_string() < b.lexically_relative(base).generic_string();
+      });
+      for (const fs::path& other : group) {
+        if (other.filename() == d.manifest.filename()) break;  // d is the first manifest: it keeps the result
+        if (!looksLikeDatasetManifest(other)) continue;
+        d.collision = "result path " + d.result.string() + " is also the result of " +
+                      other.lexically_relative(base).generic_string() + " (rename one manifest)";
+        break;
+      }
+    }
+    first = last;
   }
   return found;
 }
