@@ -14,7 +14,7 @@ namespace spherecal::cli {
 namespace {
 
 struct ReportArgs {
-  std::string result, dataset, output, summary, root, reference;
+  std::string result, dataset, output, summary, root, reference, results;
   bool no_dataset_reports = false, quiet = false;
 };
 
@@ -25,6 +25,7 @@ int runReport(const ReportArgs& args) {
                          "): spherecal report --summary OUT/summary.csv -o DIR");
     BatchReportOptions options;
     options.root = args.root;
+    options.results = args.results;
     options.reference = args.reference;
     options.dataset_reports = !args.no_dataset_reports;
     const BatchReportSummary s = writeBatchReport(args.summary, args.output, options);
@@ -35,8 +36,8 @@ int runReport(const ReportArgs& args) {
     return 0;
   }
   if (args.result.empty()) throw InvalidInput("report: RESULT is required (or --summary SUMMARY.csv)");
-  if (!args.root.empty() || !args.reference.empty() || args.no_dataset_reports)
-    throw InvalidInput("report: --root, --reference and --no-dataset-reports go with --summary");
+  if (!args.root.empty() || !args.results.empty() || !args.reference.empty() || args.no_dataset_reports)
+    throw InvalidInput("report: --root, --results, --reference and --no-dataset-reports go with --summary");
   const CalibrationResult result = readResult(args.result);
   std::optional<Dataset> dataset;
   if (!args.dataset.empty()) dataset = loadDataset(args.dataset);
@@ -73,6 +74,9 @@ const CommandRegistrar kReportCommand{
       app.add_option("--root", args->root,
                      "with --summary: the batch ROOT (finds the manifests; default: each result's "
                      "`dataset` path)");
+      app.add_option("--results", args->results,
+                     "with --summary: the batch OUT its result paths are relative to (default: the "
+                     "summary's folder; give it for a summary written with batch --summary FILE)");
       app.add_option("--reference", args->reference,
                      "with --summary: dataset (as in the summary) the drift is measured from "
                      "(default: the earliest)");

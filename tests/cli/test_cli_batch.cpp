@@ -283,6 +283,19 @@ TEST(CliBatch, ShardsCoverEveryDatasetOnceAndMergeToTheFullSummary) {
     EXPECT_EQ(merge.exit_code, 3) << merge.err;  // the merged summary has a failed row
     EXPECT_EQ(rowsByDataset(spherecal::readSummary(dir / "merged/summary.csv")),
               rowsByDataset(spherecal::readSummary(dir / "full/summary.csv")));
+    if (n == 3) {
+      // A row of no batch's status (an edited summary) is refused, not counted as nothing.
+      const fs::path s1 = out / "summary.shard-1-of-3.csv";
+      SummaryTable t1 = spherecal::readSummary(s1);
+      if (!t1.rows.empty()) {
+        t1.rows[0][1] = "weird";
+        writeText(dir / "weird.csv", spherecal::summaryTableToCsv(t1));
+        const CliRun weird = runCli("batch --merge " + q(dir / "weird.csv") + " -o " + q(dir / "m3.csv"));
+        EXPECT_EQ(weird.exit_code, 2);
+        EXPECT_NE(weird.err.find("status 'weird', expected ok, failed or skipped"), std::string::npos) << weird.err;
+        EXPECT_FALSE(fs::exists(dir / "m3.csv"));
+      }
+    }
     if (n > 1) {
       // The same shard twice overlaps: refused, naming the dataset and both files.
       const std::string s1 = q(out / ("summary.shard-1-of-" + std::to_string(n) + ".csv"));

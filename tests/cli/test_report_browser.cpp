@@ -345,6 +345,16 @@ TEST(ReportCli, ABadReferenceOrReportFolderWritesNothing) {
                " --reference a/dataset.yaml");
   EXPECT_EQ(run.exit_code, 0) << run.err;
   EXPECT_TRUE(fs::exists(dir / "rep" / "index.html"));
+  // A summary written outside OUT (--summary FILE): the results are still found in OUT.
+  run = runCli("batch " + q(root) + " -o " + q(dir / "out2") + " --summary " + q(dir / "elsewhere.csv") +
+               " --report " + q(dir / "rep2") + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
+  EXPECT_TRUE(fs::exists(dir / "rep2" / "a" / "dataset.html"));
+  run = runCli("report --summary " + q(dir / "elsewhere.csv") + " --results " + q(dir / "out2") + " -o " +
+               q(dir / "rep3"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
 }
 
 TEST(ReportCli, ErrorsAreOneLineExitTwoAndNoFile) {

@@ -127,7 +127,14 @@ SummaryTable mergeSummaries(const std::vector<fs::path>& paths, const std::strin
       throw InvalidInput(paths[i].string() + ":1: header differs from " + paths[0].string() +
                          "'s (summaries from different spherecal versions?)");
     }
+    const auto status = std::find(t.header.begin(), t.header.end(), "status");
+    if (status == t.header.end()) throw InvalidInput(paths[i].string() + ":1: no column 'status'");
+    const std::size_t sc = static_cast<std::size_t>(status - t.header.begin());
     for (auto& row : t.rows) {
+      // The merged counts are of these three: a row of any other status is no batch's.
+      if (row[sc] != "ok" && row[sc] != "failed" && row[sc] != "skipped")
+        throw InvalidInput(paths[i].string() + ": dataset " + row[0] + ": status " + quoteInput(row[sc]) +
+                           ", expected ok, failed or skipped");
       auto [pos, inserted] = seen.emplace(row[0], paths[i].string());
       if (!inserted)
         throw InvalidInput(what + ": dataset " + row[0] + " is in both " + pos->second + " and " +

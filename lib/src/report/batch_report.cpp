@@ -191,7 +191,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   const SummaryTable table = readSummary(summary_csv);
   const fs::path vega_dir = options.report.vega_dir.empty() ? defaultVegaDir() : options.report.vega_dir;
   const std::string vega_check = vegaScripts(vega_dir);  // fail before writing anything
-  const fs::path base = summary_csv.parent_path();
+  const fs::path base = options.results.empty() ? summary_csv.parent_path() : options.results;
   if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
   requireReportDirectory(dir);
   BatchReportSummary summary;

@@ -75,6 +75,9 @@ struct BatchReportOptions {
   /// Folder the summary's `dataset` paths are relative to (batch ROOT), to find the
   /// manifests for dates and profiles; empty: each result's `dataset` key as written.
   std::filesystem::path root;
+  /// Folder the summary's `result` paths are relative to (batch OUT); empty: the summary's
+  /// own folder, which is OUT unless the summary was written elsewhere (`--summary FILE`).
+  std::filesystem::path results;
 };
 
 struct BatchReportSummary {
