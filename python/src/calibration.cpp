@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 
 #include "common.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/calibration/option_flags.h"
 #include "spherecal/calibration/apply.h"
 #include "spherecal/calibration/calibrate.h"
@@ -145,7 +146,8 @@ struct MemoryDataset {
 
 MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, double radius,
                             const std::string& convention, std::optional<Eigen::Vector3d> sphere_center,
-                            const std::string& center_side, const std::string& units) {
+                            const std::string& center_side, const std::string& units,
+                            const std::string& dataset_name) {
   MemoryDataset md;
   Dataset& ds = md.dataset;
   ds.setup = parseSetup(setup, "setup");
@@ -162,7 +164,8 @@ MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, doub
   }
   ds.center_side = parseSide(center_side, "center_side", true);
   ds.convention = parsePoseConvention(convention, "convention");
-  ds.manifest_path = "";
+  // Messages name the dataset as `dataset` gives it, else as this function (not ": ...").
+  ds.manifest_path = dataset_name.empty() ? "calibrate_samples" : dataset_name;
   const std::size_t n = py::len(samples);
   for (std::size_t i = 0; i < n; ++i) {
     const std::string where = "samples[" + std::to_string(i) + "]";
@@ -197,7 +200,13 @@ MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, doub
     s.T_BE = poseFromObject(pose, ds.convention, ds.unit_scale, where + ": pose");
     if (extra.contains("role")) s.role = parseRole(py::str(extra["role"]), where + ": role");
     s.side = extra.contains("side") ? parseSide(py::str(extra["side"]), where + ": side", false) : ds.center_side;
-    md.clouds.push_back(inputPointsScaled(points, where + ": points", ds.unit_scale).cloud);
+    try {
+      md.clouds.push_back(inputPointsScaled(points, where + ": points", ds.unit_scale).cloud);
+    } catch (const EmptyProfile&) {
+      // As a scan without a finite point in calibrate(manifest): a rejected sample with its
+      // reason, not an invalid dataset.
+      md.clouds.push_back(pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>());
+    }
     ds.samples.push_back(s);
   }
   if (ds.samples.empty()) throw InvalidInput("samples: no samples");
@@ -210,7 +219,7 @@ Calibration calibrateSamples(py::sequence samples, const std::string& setup, dou
                              std::optional<std::string> model, std::optional<double> robot_sigma,
                              std::optional<double> max_robot_sigma, std::optional<double> gate, bool leave_one_out,
                              bool estimate_robot_rotation, const std::string& dataset_name) {
-  const MemoryDataset md = memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units);
+  const MemoryDataset md = memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units, dataset_name);
   const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
   const ProfileSource source = [&md](std::size_t i) { return md.clouds.at(i); };
   return runCalibration(md.dataset, &source, options, dataset_name);
@@ -551,7 +560,11 @@ void registerSimulate(py::module_& m) {
         py::arg("n_verify") = py::none(), py::arg("given_center") = false,
         "A simulated dataset with its truth, in memory; the arguments are `spherecal simulate`'s\n"
         "(--preset, --seed, --calibrate, --verify, --given-center). simulate_presets() lists presets.");
-  m.def("simulate_presets", &simPresetNames, "The simulator's preset names.");
+  m.def("simulate_presets", [] {
+    std::vector<std::string> names = simPresetNames();
+    for (const std::string& n : simCloudPresetNames()) names.push_back(n);
+    return names;
+  }, "The simulator's preset names: the laser-profile presets, then the depth-camera ones.");
 }
 
 }  // namespace

@@ -80,6 +80,12 @@ std::unique_ptr<FitResult> fitProfilePy(py::object points, double radius, const 
     shown = fspath(points);
     out->ctx.scan = name ? *name : shown;
     py::gil_scoped_release nogil;
+    // `spherecal fit` takes a scan whose y spreads for a 3D cloud (looksLikeCloud); this fits
+    // profiles only, so such a scan is refused rather than fitted as its projection.
+    if (looksLikeCloud(loadCloud(shown)))
+      throw InvalidInput(shown + ": a 3D cloud (its y spreads over at least a tenth of its x or z spread), not a "
+                         "laser profile: fit it with `spherecal fit " + shown + " --sensor cloud`, or calibrate "
+                         "a manifest with sensor: cloud");
     Profile p = loadProfile(shown);
     out->rows = p.cloud->size();
     cloud = p.cloud;
@@ -215,7 +221,9 @@ void registerFit(py::module_& m) {
 
 points: an (N, 3) array (x, y, z in the scanner frame; y is ignored) or (N, 2) array (x, z),
   float32 or float64 (read in place, any strides), an open3d.geometry.PointCloud, or the path
-  of a PCD file (read as `spherecal fit` reads it). Rows with a non-finite x or z are skipped.
+  of a PCD file (read as `spherecal fit` reads it; a file `spherecal fit` takes for a 3D cloud
+  is refused: this fits profiles). An array's y is ignored, whatever its spread. Rows with a
+  non-finite x or z are skipped.
   Points are held as float32, as a PCD stores them.
 radius: the sphere radius R (> 0, the points' units).
 side: "+y", "-y" (the side of the laser plane holding the centre) or "auto" (center_scanner

@@ -158,7 +158,7 @@ InputPoints inputPointsScaled(py::handle points, const std::string& shown, doubl
       readRows<double>(info, unit_scale, shown, out);
   }
   if (out.cloud->empty())
-    throw InvalidInput(shown + ": no finite point (" + std::to_string(out.rows) + " points" +
+    throw EmptyProfile(shown + ": no finite point (" + std::to_string(out.rows) + " points" +
                        (out.rows ? ", all NaN or inf)" : ")"));
   out.cloud->width = static_cast<std::uint32_t>(out.cloud->size());
   out.cloud->height = 1;

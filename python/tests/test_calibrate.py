@@ -257,3 +257,33 @@ def test_radius_estimate_is_flagged_as_in_the_result_file(tmp_path):
     certified = spherecal.calibrate(str(SAMPLE / "dataset.yaml"))
     assert not certified.sphere_radius_estimated
     assert certified.sphere_radius_solved_at is None
+
+
+def test_a_sample_without_a_finite_point_is_rejected_not_the_dataset(tmp_path):
+    # as calibrate(manifest) rejects a scan without a finite point (README): the sample is
+    # unused with its reason, the others calibrate; messages name the dataset, never ": ..."
+    samples = read_samples(SAMPLE)
+    p, v, e = samples[5]
+    samples[5] = (np.full((3, 3), np.nan), v, e)
+    cal = spherecal.calibrate_samples(samples, setup="eye-to-hand", radius=15.0, convention="abb",
+                                      center_side="+y")
+    row = cal.residuals[5]
+    assert not row.used and "no finite point" in row.reason
+    full = spherecal.calibrate_samples(read_samples(SAMPLE), setup="eye-to-hand", radius=15.0,
+                                       convention="abb", center_side="+y")
+    assert sum(r.used for r in cal.residuals) == sum(r.used for r in full.residuals) - 1
+    with pytest.raises(spherecal.DegenerateDataError) as e:
+        spherecal.calibrate_samples(read_samples(SAMPLE)[:3], setup="eye-to-hand", radius=15.0,
+                                    convention="abb")
+    assert str(e.value).startswith("calibrate_samples: "), str(e.value)
+
+
+def test_presets_list_every_preset_and_fit_profile_refuses_a_cloud(tmp_path):
+    presets = spherecal.simulate_presets()
+    assert "paper" in presets and "depth-camera" in presets and "depth-camera-in-hand" in presets
+    sim = spherecal.simulate("depth-camera", 1, n_calibrate=2, n_verify=0)
+    sim.write(tmp_path / "cam")
+    scan = sorted((tmp_path / "cam" / "scans").iterdir())[0]
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.fit_profile(str(scan), radius=40)
+    assert "a 3D cloud" in str(e.value) and "--sensor cloud" in str(e.value)

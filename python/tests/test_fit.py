@@ -180,6 +180,11 @@ def test_stub_and_help_name_every_public_name():
         obj = getattr(spherecal, name)
         if callable(obj) and not isinstance(obj, type):
             assert inspect.getdoc(obj), name
+    # and every public attribute of the classes (three of Calibration's were missing)
+    for c in ("FitResult", "Calibration", "Sample", "SimulatedDataset"):
+        for n in vars(getattr(spherecal, c)):
+            if not n.startswith("_"):
+                assert f"def {n}(" in stub or f"    {n}: " in stub, f"{c}.{n}"
     text = pydoc.render_doc(spherecal, renderer=pydoc.plaintext)
     assert "fit_profile" in text and "calibrate_samples" in text and "spherecal fit --json" in text
 
