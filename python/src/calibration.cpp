@@ -604,7 +604,8 @@ With the scans' points and the CSV's poses this equals calibrate(manifest).)doc"
         py::arg("convention") = "quaternion",
         "One profile into the flange (eye-to-hand) or base (eye-in-hand) frame, as `spherecal apply`:\n"
         "points as for fit_profile (in the laser plane, y = 0), pose the sample's T_BE (4x4 or values\n"
-        "in `convention`). Returns (N, 3) float64, computed in double; rows skipped as non-finite are nan.");
+        "in `convention`). Returns (N, 3) float64, computed in double; rows skipped as non-finite are nan\n"
+        "(points without any finite row raise InvalidInputError, as fit_profile does).");
   m.def("report", [](const Calibration& c, py::object path, py::object dataset) {
         const std::string out = fspath(path);
         std::optional<Dataset> ds;

@@ -187,6 +187,13 @@ Eigen::Isometry3d poseFromObject(py::handle pose, PoseConvention convention, dou
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) m(r, c) = a.at(r, c);
     m.topRightCorner<3, 1>() *= unit_scale;
+    // The value form's checks (the CSV reader's): finite, and the position within the limits.
+    if (!m.allFinite()) throw InvalidInput(shown + ": the 4x4 matrix has a non-finite entry");
+    const char* names[3] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i)
+      if (!(std::abs(m(i, 3)) <= kMaxLengthMm))
+        throw InvalidInput(shown + ": " + names[i] + ": " + messageNumber(m(i, 3)) + " mm is outside the plausible range +-" +
+                           messageNumber(kMaxLengthMm) + " mm (docs/formats.md, \"Limits\")");
     return ScannerTransform::fromMatrix(m, ScannerTransform::Kind::Rigid, shown).isometry();
   }
   const std::vector<std::string> columns = rotationColumns(convention);
@@ -258,6 +265,7 @@ orthonormal matrix, angle limits). x, y, z are multiplied by unit_scale (1000 fo
 A 4x4 rigid matrix is accepted as it is. docs/formats.md, "Robot pose conventions".)doc");
   m.def("pose_to", [](const Eigen::Matrix4d& T, const std::string& convention) {
         const PoseConvention c = parsePoseConvention(convention, "convention");
+        if (!T.allFinite()) throw InvalidInput("matrix: the 4x4 matrix has a non-finite entry");
         const Eigen::Isometry3d iso = ScannerTransform::fromMatrix(T, ScannerTransform::Kind::Rigid, "pose").isometry();
         std::vector<double> v = {iso.translation().x(), iso.translation().y(), iso.translation().z()};
         for (const double r : rotationToValues(c, iso.linear())) v.push_back(r);

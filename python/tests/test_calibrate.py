@@ -287,3 +287,15 @@ def test_presets_list_every_preset_and_fit_profile_refuses_a_cloud(tmp_path):
     with pytest.raises(spherecal.InvalidInputError) as e:
         spherecal.fit_profile(str(scan), radius=40)
     assert "a 3D cloud" in str(e.value) and "--sensor cloud" in str(e.value)
+
+
+def test_a_4x4_pose_gets_the_value_forms_checks():
+    for bad in (np.full((4, 4), np.nan), np.array([[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])):
+        with pytest.raises(spherecal.InvalidInputError):
+            spherecal.pose_from(bad)
+    with pytest.raises(spherecal.InvalidInputError):
+        spherecal.pose_to(np.full((4, 4), np.nan))
+    cal = spherecal.calibrate(str(SAMPLE / "dataset.yaml"), leave_one_out=False)
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.apply(cal, np.zeros((3, 3)), np.full((4, 4), np.nan))
+    assert str(e.value).startswith("pose: ")
