@@ -197,7 +197,7 @@ int runBatchCommand(const BatchArgs& args) {
   installStopHandlers();
   const BatchReport report = runBatch(datasets, out, options);
   printer.done();
-  writeSummary(report.rows, summary);
+  writeSummaryKeeping(report.rows, report.not_started_datasets, summary);
 
   char rates[128];
   std::snprintf(rates, sizeof rates, "%.1f s (%.1f datasets/s, %.0f profiles/s)", report.elapsed_s,

@@ -384,6 +384,36 @@ TEST(CliBatch, UsageErrors) {
 }
 
 /// Starts the binary in the background (stdout/stderr to files); returns its pid.
+// An interrupted run's summary keeps the previous summary's rows of the datasets it did not
+// start (their results are untouched); before, a second interrupted run dropped them, 4 of 20
+// rows left while all 20 results stood.
+TEST(BatchSummary, AnInterruptedRunKeepsThePreviousRowsOfWhatItDidNotStart) {
+  TempDir dir;
+  const fs::path path = dir / "summary.csv";
+  auto row = [](const std::string& d, double rms) {
+    spherecal::BatchRow r;
+    r.dataset = d;
+    r.status = spherecal::BatchStatus::Ok;
+    r.calibrate = spherecal::ResidualStats{};
+    r.calibrate->rms = rms;
+    return r;
+  };
+  spherecal::writeSummary({row("a", 1), row("b", 2), row("c", 3)}, path);
+  spherecal::writeSummaryKeeping({row("b", 20)}, {"a", "c"}, path);
+  const SummaryTable t = spherecal::readSummary(path);
+  ASSERT_EQ(t.rows.size(), 3u);
+  EXPECT_EQ(t.rows[0][0], "a");
+  EXPECT_EQ(t.rows[0][3], "1");
+  EXPECT_EQ(t.rows[1][3], "20");  // the dataset it ran: its new row
+  EXPECT_EQ(t.rows[2][0], "c");
+  // A dataset not started that the previous summary did not have has no row (it never ran);
+  // nothing to keep without a previous summary.
+  spherecal::writeSummaryKeeping({row("b", 20)}, {"d"}, path);
+  EXPECT_EQ(spherecal::readSummary(path).rows.size(), 1u);
+  spherecal::writeSummaryKeeping({row("b", 20)}, {"a"}, dir / "new.csv");
+  EXPECT_EQ(spherecal::readSummary(dir / "new.csv").rows.size(), 1u);
+}
+
 TEST(BatchSummary, CsvQuotingRoundTrips) {
   spherecal::BatchRow r;
   r.dataset = "b/with,comma.yaml";

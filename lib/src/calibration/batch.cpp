@@ -252,12 +252,13 @@ BatchReport runBatch(const std::vector<BatchDataset>& datasets, const fs::path& 
 
   BatchReport report;
   report.rows.reserve(n);
-  for (auto& r : rows) {
-    if (!r) {
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!rows[i]) {
       ++report.not_started;
+      report.not_started_datasets.push_back(datasets[i].relative);
       continue;
     }
-    report.rows.push_back(std::move(*r));
+    report.rows.push_back(std::move(*rows[i]));
   }
   report.ok = progress.ok;
   report.failed = progress.failed;

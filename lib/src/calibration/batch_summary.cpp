@@ -34,11 +34,14 @@ const std::vector<std::string>& summaryColumns() {
   return columns;
 }
 
-std::string summaryToCsv(std::vector<BatchRow> rows) {
+namespace {
+
+/// The summary's table of `rows`, sorted by dataset.
+SummaryTable summaryTableOf(std::vector<BatchRow> rows) {
   std::sort(rows.begin(), rows.end(),
             [](const BatchRow& a, const BatchRow& b) { return a.dataset < b.dataset; });
-  std::string out;
-  appendCsvRow(out, summaryColumns());
+  SummaryTable t;
+  t.header = summaryColumns();
   for (const BatchRow& r : rows) {
     std::vector<std::string> f;
     f.reserve(summaryColumns().size());
@@ -60,10 +63,14 @@ std::string summaryToCsv(std::vector<BatchRow> rows) {
     f.push_back(std::to_string(r.profiles));
     f.push_back(r.result);
     f.push_back(formatFixed(r.elapsed_s, 3));
-    appendCsvRow(out, f);
+    t.rows.push_back(std::move(f));
   }
-  return out;
+  return t;
 }
+
+}  // namespace
+
+std::string summaryToCsv(std::vector<BatchRow> rows) { return summaryTableToCsv(summaryTableOf(std::move(rows))); }
 
 void writeSummary(const std::vector<BatchRow>& rows, const fs::path& path) {
   if (path.has_parent_path()) {
@@ -71,6 +78,28 @@ void writeSummary(const std::vector<BatchRow>& rows, const fs::path& path) {
     fs::create_directories(path.parent_path(), ec);
   }
   writeFileAtomic(path, summaryToCsv(rows));
+}
+
+void writeSummaryKeeping(const std::vector<BatchRow>& rows, const std::vector<std::string>& not_started,
+                         const fs::path& path) {
+  SummaryTable table = summaryTableOf(rows);
+  std::error_code ec;
+  if (!not_started.empty() && fs::exists(path, ec)) {
+    try {
+      const SummaryTable previous = readSummary(path);
+      if (previous.header == table.header) {
+        const std::set<std::string> wanted(not_started.begin(), not_started.end());
+        for (const auto& row : previous.rows)
+          if (wanted.count(row[0])) table.rows.push_back(row);
+        std::sort(table.rows.begin(), table.rows.end(),
+                  [](const std::vector<std::string>& a, const std::vector<std::string>& b) { return a[0] < b[0]; });
+      }
+    } catch (const Error&) {
+      // An unreadable previous summary keeps nothing; the next full run rewrites it.
+    }
+  }
+  if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
+  writeFileAtomic(path, summaryTableToCsv(table));
 }
 
 SummaryTable readSummary(const fs::path& path) {

@@ -117,6 +117,7 @@ struct BatchReport {
   std::vector<BatchRow> rows;  ///< finished datasets, in the order of the input list
   std::size_t ok = 0, failed = 0, skipped = 0;
   std::size_t not_started = 0;  ///< left out because `stop` was set
+  std::vector<std::string> not_started_datasets;  ///< their relative paths, in input order
   std::size_t profiles = 0;     ///< profiles of calibrated (ok or failed) datasets
   double elapsed_s = 0;
   bool interrupted() const { return not_started > 0; }
@@ -140,6 +141,12 @@ const std::vector<std::string>& summaryColumns();
 std::string summaryToCsv(std::vector<BatchRow> rows);
 /// Write atomically. \throws IoError.
 void writeSummary(const std::vector<BatchRow>& rows, const std::filesystem::path& path);
+/// writeSummary of an interrupted run: the datasets it did not start (`not_started`) keep
+/// their rows of the summary already at `path` (their result files were not touched), so
+/// that an interruption does not drop what earlier runs did from the summary. A previous
+/// summary that cannot be read, or of other columns, keeps nothing. \throws IoError.
+void writeSummaryKeeping(const std::vector<BatchRow>& rows, const std::vector<std::string>& not_started,
+                         const std::filesystem::path& path);
 
 /// A summary as text fields (what --merge needs: values are copied, not re-formatted).
 struct SummaryTable {
