@@ -70,7 +70,11 @@ CalibrationOptions makeOptions(const std::string& method, const std::optional<st
                                std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
                                std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
   CalibrationOptions options;
-  options.method = parseHandEyeMethod(method);
+  try {
+    options.method = parseHandEyeMethod(method);
+  } catch (const InvalidInput& e) {  // named as the CLI's option, as --model below
+    throw InvalidInput(std::string("--method: ") + e.what());
+  }
   options.leave_one_out = leave_one_out;
   options.hand_eye.estimate_robot_rotation = estimate_robot_rotation;  // --estimate-robot-rotation
   if (model) {
@@ -179,12 +183,20 @@ MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, doub
       points = extra["points"];
       pose = extra["pose"];
     } else {
+      const std::string type = py::str(py::type::of(item).attr("__name__"));
+      if (!py::isinstance<py::sequence>(item) || py::isinstance<py::str>(item))
+        throw InvalidInput(where + ": expected (points, pose), (points, pose, {scan, role, side}) or a dict, got " + type);
       py::sequence t = item.cast<py::sequence>();
       if (py::len(t) < 2 || py::len(t) > 3)
         throw InvalidInput(where + ": expected (points, pose) or (points, pose, {scan, role, side})");
       points = t[0];
       pose = t[1];
-      if (py::len(t) == 3) extra = t[2].cast<py::dict>();
+      if (py::len(t) == 3) {
+        if (!py::isinstance<py::dict>(t[2]))
+          throw InvalidInput(where + ": the third item must be a dict {scan, role, side}, got " +
+                             std::string(py::str(py::type::of(t[2]).attr("__name__"))));
+        extra = t[2].cast<py::dict>();
+      }
     }
     for (const auto& kv : extra) {
       const std::string k = py::str(kv.first);

@@ -299,3 +299,17 @@ def test_a_4x4_pose_gets_the_value_forms_checks():
     with pytest.raises(spherecal.InvalidInputError) as e:
         spherecal.apply(cal, np.zeros((3, 3)), np.full((4, 4), np.nan))
     assert str(e.value).startswith("pose: ")
+
+
+def test_bad_sample_items_and_options_are_named():
+    for bad, words in (([5], "samples[0]: expected (points, pose)"),
+                       ([(np.zeros((3, 3)), np.eye(4), 5)], "samples[0]: the third item must be a dict")):
+        with pytest.raises(spherecal.InvalidInputError) as e:
+            spherecal.calibrate_samples(bad, "eye-to-hand", 15.0)
+        assert words in str(e.value), str(e.value)
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.calibrate(str(SAMPLE / "dataset.yaml"), method="foo")
+    assert str(e.value).startswith("--method: unknown method 'foo'")
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.simulate("paper", 1, n_verify=-1)
+    assert "n_verify must be >= 0, got -1" in str(e.value)

@@ -146,9 +146,9 @@ void validateDepthCamera(const SimConfig& c) {
 }  // namespace
 
 void validateSimConfig(const SimConfig& c) {
-  if (c.n_calibrate < 0 || c.n_verify < 0 || c.n_calibrate + c.n_verify == 0)
-    throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got " +
-                       std::to_string(c.n_calibrate) + " + " + std::to_string(c.n_verify) + ")");
+  if (c.n_calibrate < 0) throw InvalidInput("simulator config: n_calibrate must be >= 0, got " + std::to_string(c.n_calibrate));
+  if (c.n_verify < 0) throw InvalidInput("simulator config: n_verify must be >= 0, got " + std::to_string(c.n_verify));
+  if (c.n_calibrate + c.n_verify == 0) throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got 0 + 0)");
   if (c.n_calibrate + c.n_verify > 999)
     throw InvalidInput("simulator config: at most 999 samples (scans/NNN.pcd), got " +
                        std::to_string(c.n_calibrate + c.n_verify));
