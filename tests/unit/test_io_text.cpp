@@ -71,6 +71,13 @@ TEST(IoText, YamlNumbersAndScalars) {
   EXPECT_EQ(yamlScalar("yes"), "\"yes\"");
   EXPECT_EQ(yamlScalar("12"), "\"12\"");
   EXPECT_EQ(yamlScalar("a b: \"c\"\n\x01"), "\"a b: \\\"c\\\"\\n\\x01\"");
+  // Files are UTF-8: well-formed sequences are kept, any other byte (a Latin-1 path; an
+  // overlong form; a surrogate; a truncated sequence) becomes \xNN, so the file stays valid.
+  EXPECT_EQ(yamlScalar("caf\xc3\xa9/\xf0\x9f\x99\x82"), "\"caf\xc3\xa9/\xf0\x9f\x99\x82\"");
+  EXPECT_EQ(yamlScalar("lat\xe9/d"), "\"lat\\xe9/d\"");
+  EXPECT_EQ(yamlScalar("\xc0\x80"), "\"\\xc0\\x80\"");
+  EXPECT_EQ(yamlScalar("\xed\xa0\x80"), "\"\\xed\\xa0\\x80\"");
+  EXPECT_EQ(yamlScalar("a\xe2\x82"), "\"a\\xe2\\x82\"");
   EXPECT_EQ(yamlFlowSequence({"1", "2", "3"}), "[1, 2, 3]");
   EXPECT_EQ(yamlFlowSequence(std::vector<std::string>{}), "[]");
   EXPECT_EQ(yamlFlowSequence(Eigen::Vector3d(0.5, -1, 2), yamlNumber), "[0.5, -1, 2]");
