@@ -51,8 +51,8 @@ int runPosesAlone(const CheckArgs& args) {
   std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", " << c.poses
             << " calibrate poses, sphere centre " << (c.estimate_center ? "estimated" : "given")
             << "), poses alone (no cell):\n";
-  std::cout << "  rotation spread (RMS) about the principal axes of the " << frame << " frame: "
-            << f3(c.rotation_spread_deg) << " deg\n";
+  std::cout << "  rotation spread (RMS) about the axes perpendicular to each principal axis of the " << frame
+            << " frame: " << f3(c.rotation_spread_deg) << " deg\n";
   for (int k = 0; k < 3; ++k)
     std::cout << "    axis " << k + 1 << ": [" << f3(c.rotation_axes.col(k), "%.3f") << "]\n";
   if (!dataset.pose_tool.empty() || !dataset.pose_frame.empty())
@@ -90,6 +90,9 @@ int runCheck(const CheckArgs& args) {
   if (!args.calibration.empty()) {
     // A previous calibration is a better nominal than the cell's.
     const CalibrationResult previous = readResult(args.calibration);
+    if (previous.status == "failed")  // formats.md: do not use a refused calibration's transform
+      throw InvalidInput(args.calibration + ": the calibration was refused (status: failed); give an accepted one, "
+                         "or none to use the cell's nominal");
     if (previous.setup != cell.setup)
       throw InvalidInput(args.calibration + ": setup " + toString(previous.setup) + " differs from the cell's " +
                          toString(cell.setup));
@@ -117,7 +120,8 @@ int runCheck(const CheckArgs& args) {
   const double R = dataset.sphere_radius;
   std::cout << "pose set " << printable(args.manifest) << " (" << toString(dataset.setup) << ", "
             << c.poses.size() << " calibrate poses, sphere centre "
-            << (c.estimate_center ? "estimated" : "given") << "), cell " << printable(args.cell) << ":\n";
+            << (c.estimate_center ? "estimated" : "given") << "), cell " << printable(args.cell)
+            << (args.calibration.empty() ? std::string() : ", nominal transform from " + printable(args.calibration)) << ":\n";
   if (!cell.tool_name.empty() || !cell.frame_name.empty())
     std::cout << "  poses: converted to the flange in the base with the cell's "
               << (cell.tool_name.empty() ? std::string("") : "tool " + cell.tool_name)

@@ -45,6 +45,12 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_NE(plan.out.find("receiver visibility: checked"), std::string::npos) << plan.out;
   for (const char* f : {"poses.csv", "dataset.yaml", "plan.ls", "prediction.yaml"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
+  // The manifest keeps the band the poses were planned for (calibrate used its default).
+  const Dataset planned = loadDataset(out / "dataset.yaml");
+  const CellDescription cell_read = loadCell(cell_path);
+  EXPECT_TRUE(planned.section_band_given);
+  EXPECT_EQ(planned.section_band_low, cell_read.band_min);
+  EXPECT_EQ(planned.section_band_high, cell_read.band_max);
   const test::CliRun check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(cell_path));
   EXPECT_EQ(check.exit_code, 0) << check.out << check.err;
   EXPECT_NE(check.out.find("verdict: good"), std::string::npos) << check.out;
@@ -230,6 +236,15 @@ TEST_F(PlanCheckCli, APreviousCalibrationReplacesTheNominal) {
   const test::CliRun bad = runCli("check '" + sample + "' --cell " + q(other_cell) + " --calibration " + q(result));
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
+  EXPECT_NE(r.out.find("nominal transform from"), std::string::npos) << r.out;
+  // A refused calibration's transform is not used (formats.md: status failed).
+  std::string text = test::readText(result);
+  text.replace(text.find("status: ok"), 10, "status: failed");
+  std::ofstream(dir.path() / "failed.result.yaml") << text;
+  const test::CliRun failed =
+      runCli("check '" + sample + "' --cell " + q(cell_path) + " --calibration " + q(dir.path() / "failed.result.yaml"));
+  EXPECT_EQ(failed.exit_code, 2) << failed.out;
+  EXPECT_NE(failed.err.find("the calibration was refused (status: failed)"), std::string::npos) << failed.err;
 }
 
 TEST_F(PlanCheckCli, HelpHasAnExampleAndTheExitCodes) {

@@ -164,6 +164,19 @@ TEST_P(CheckPatterns, PosesAloneJudgeTheRotationsAndRepeats) {
   given.sphere_center = cell.sphere_center;  // translations alone then determine it
   EXPECT_NE(checkPosesAlone(given, {}).verdict, CheckVerdict::Degenerate);
 
+  // Rotations +-30 deg about the flange's z and +-4 deg about its x: mostly about z, so the
+  // centre along z is weak and the fix is tilts about x and y (the message said "spread 2.8
+  // deg about z; add poses tilted about that axis", the opposite).
+  AlignedVector<Eigen::Isometry3d> about_z;
+  for (int i = 0; i < 12; ++i)
+    about_z.push_back(poseFor(cell, cell.reference_rotation * rot({(i % 2 ? 4.0 : -4.0), 0, -30.0 + 60.0 * i / 11}),
+                              centreAt(cell, i, 12, 8.0)));
+  const PoseOnlyCheck cz = checkPosesAlone(datasetOf(cell, about_z), {});
+  EXPECT_EQ(cz.verdict, CheckVerdict::Weak) << all(cz);
+  EXPECT_NE(all(cz).find("the rotations are mostly about"), std::string::npos) << all(cz);
+  EXPECT_NE(all(cz).find("add poses tilted about axes perpendicular to it"), std::string::npos) << all(cz);
+  EXPECT_GT(std::abs(cz.rotation_axes.col(0).dot(Eigen::Vector3d::UnitZ())), 0.99) << cz.rotation_axes;
+
   AlignedVector<Eigen::Isometry3d> repeated = good;
   repeated[7] = repeated[3];
   const PoseOnlyCheck c3 = checkPosesAlone(datasetOf(cell, repeated), {});

@@ -99,6 +99,8 @@ void writeDatasetFiles(const Dataset& dataset, const std::filesystem::path& mani
   y.end();
   if (!centres) y.text("center_side", sideToString(dataset.center_side));  // a centre's cy is its side
   if (dataset.sensor != SensorKind::Profile) y.text("sensor", toString(dataset.sensor));
+  if (dataset.section_band_given)  // a band the dataset was planned for (plan): calibrate keeps to it
+    y.value("section_band", yamlNumbers(std::vector<double>{dataset.section_band_low, dataset.section_band_high}));
   if (dataset.scanner)
     y.value("scanner", YamlFlowMap()
                            .number("bow", dataset.scanner->bow_mm / per_file_unit)

@@ -258,10 +258,14 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
                                           " deg): the sphere centre along it cannot be separated from the "
                                           "translation; rotate about a second axis or give sphere.center");
       else if (rs.spread_deg(0) * options.max_axis_ratio < rs.spread_deg(2))
-        add(CheckVerdict::Weak, "the rotations spread " + formatSignificant(rs.spread_deg(0), 3) + " deg about " + axis + " (" +
-                                    frame + " frame) against " + formatSignificant(rs.spread_deg(2), 3) +
-                                    " deg about the best axis: the sphere centre along it is weakly determined; "
-                                    "add poses tilted about that axis");
+        // spread_deg(k): the RMS rotation about the axes perpendicular to principal axis k (a
+        // rotation about a moves nothing along a), so the smallest is that of the axis the
+        // rotations are mostly about.
+        add(CheckVerdict::Weak, "the rotations are mostly about " + axis + " (" + frame + " frame): about the axes "
+                                    "perpendicular to it they spread " + formatSignificant(rs.spread_deg(0), 3) +
+                                    " deg, against " + formatSignificant(rs.spread_deg(2), 3) +
+                                    " deg for the best axis, so the sphere centre along it is weakly determined; "
+                                    "add poses tilted about axes perpendicular to it");
     }
     for (std::size_t i = 0; i < poses.size(); ++i)
       for (std::size_t j = 0; j < i; ++j) {

@@ -204,6 +204,10 @@ Dataset planDataset(const CellDescription& cell, const PosePlan& plan) {
   if (!cell.estimate_center) ds.sphere_center = cell.sphere_center;
   ds.center_side = Side::Plus;
   ds.convention = cell.convention;
+  // The band the poses were planned for, so that calibrate (and method paper) use it.
+  ds.section_band_low = cell.band_min;
+  ds.section_band_high = cell.band_max;
+  ds.section_band_given = true;
   for (std::size_t i = 0; i < plan.poses.size(); ++i) {
     char name[32];
     std::snprintf(name, sizeof name, "scans/%03zu.pcd", i);
