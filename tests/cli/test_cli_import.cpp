@@ -267,7 +267,7 @@ TEST(CliImport, ApplyVerifyCheckAndReportNameTheTcpAndUserFrame) {
   }
   const auto check = runCli("check " + q(tcp));
   EXPECT_THAT(check.out, HasSubstr("poses: the TCP of UTOOL 4 in the UFRAME 2 (the manifest's poses.tool / poses.frame)"));
-  EXPECT_THAT(check.out, HasSubstr("about the principal axes of the TCP of UTOOL 4 frame"));
+  EXPECT_THAT(check.out, HasSubstr("each principal axis of the TCP of UTOOL 4 frame"));
   EXPECT_THAT(check.out, HasSubstr("TCP of UTOOL 4 position spread"));
   EXPECT_THAT(check.out, Not(HasSubstr("flange")));
   const auto report = runCli("report -q " + q(dir / "tcp.yaml") + " --dataset " + q(tcp) + " -o " + q(dir / "tcp.html"));
