@@ -173,6 +173,29 @@ TEST(VendorAbb, ArraysSizedByConstantsMultiLineCommentedOutAndTheFramesOfTheMove
   EXPECT_THAT(notes, HasSubstr("1 robtarget is used by no move of this module (tool and work object unstated): pSlots{1}"));
 }
 
+// A tool declared in another module (tooldata in the system module, the usual set-up) is
+// still the move's tool: before, such targets read as unstated, so TCP poses went into the
+// calibration as flange poses without a word. Speed and zone data are not taken for one.
+TEST(VendorAbb, AToolDeclaredInAnotherModuleIsTheMovesTool) {
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  const std::string mod =
+      "MODULE Cell\n"
+      "  CONST robtarget p1:=[[1,2,3],[1,0,0,0]" + v + ";\n"
+      "  CONST robtarget p2:=[[4,5,6],[1,0,0,0]" + v + ";\n"
+      "  CONST robtarget p3:=[[7,8,9],[1,0,0,0]" + v + ";\n"
+      "  PROC run()\n"
+      "    MoveL p1, v100, fine, tGrip;\n"
+      "    MoveJ p2, v1000, z10, tGrip \\TLoad:=load1;\n"
+      "    MoveL p3, v100, z10;\n"
+      "  ENDPROC\nENDMODULE\n";
+  const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
+  ASSERT_EQ(p.targets.size(), 3u);
+  EXPECT_EQ(p.targets[0].tool, "tGrip");
+  EXPECT_EQ(p.targets[0].frame, "wobj0");
+  EXPECT_EQ(p.targets[1].tool, "tGrip");
+  EXPECT_EQ(p.targets[2].tool, "");  // "z10" is a zone, no tool
+}
+
 TEST(VendorKuka, ConfigFrameTablesAreFramesAndTheFdatNamesAPointsToolAndBase) {
   // A $CONFIG data list: TOOL_DATA / BASE_DATA and the other FRAME variables are frames, the
   // E6POS a position; a program's points name their tool and base in the FDAT beside them.

@@ -124,6 +124,18 @@ void addStatementUses(const std::string& whole, const std::set<std::string>& tar
     }
   }
   if (u.tool.empty()) u.tool = named_tool;
+  // A tool declared in another module (the usual set-up: tooldata in the system module) is not
+  // in `tools`: it is the move's last argument (Tool, before \WObj, \TLoad...), when that is a
+  // plain name and no target, speed or zone. Left out, the target read as the flange's.
+  if (u.tool.empty() && !args.empty()) {
+    const std::string last = trimBlanks(splitTopLevel(args.back(), '\\')[0]);
+    const std::string lower = toLowerAscii(last);
+    const bool data_name =
+        lower == "fine" || lower == "vmax" ||
+        ((lower[0] == 'v' || lower[0] == 'z') && lower.size() > 1 &&
+         std::all_of(lower.begin() + 1, lower.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }));
+    if (!last.empty() && !targets.count(lower) && !data_name) u.tool = last;
+  }
   if (u.tool.empty() || !std::isalpha(static_cast<unsigned char>(u.tool[0])) ||
       !std::all_of(u.tool.begin(), u.tool.end(), rapidIdentChar))
     return;
