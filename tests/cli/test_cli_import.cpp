@@ -385,6 +385,15 @@ TEST(CliImport, CenterBeforeTheProfilesIsOneValue) {
   bad.expectRefused(runCli(bad.args("--center 0,x,145")), "--center: 'x' is not a number (expected X,Y,Z)");
 }
 
+// A frame given by name that no position is of (a typo, another program's UTOOL) is refused
+// naming the positions' frames: it was silently ignored. The same frame twice is refused too.
+TEST(CliImport, ANamedFrameNoPositionIsOfIsRefused) {
+  Small s;
+  s.expectRefused(runCli(s.args("--tool 3=0,0,100,0,0,0")), "--tool utool 3=...: no position is of tool utool 3");
+  Small twice;
+  twice.expectRefused(runCli(twice.args("--tool tA=0,0,1,0,0,0 --tool ta=0,0,2,0,0,0")), "is given twice");
+}
+
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
   Small s;
   fs::remove(s.dir / "in/p2.csv");

@@ -81,6 +81,8 @@ NamedFrames namedFrames(const std::map<std::string, std::vector<double>>& given,
     if (!key.empty() && key.find_first_not_of("0123456789") == std::string::npos)
       key = (tools ? "utool " : "uframe ") + std::to_string(std::stol(key.substr(0, 6)));
     if (key.empty()) throw InvalidInput(option + ": empty frame name before '='");
+    if (out.count(key))  // tA and ta, or 3 and UTOOL 3: one frame given twice
+      throw InvalidInput(option + " " + name + ": the frame " + key + " is given twice");
     out[key] = givenFrame(values, c, option + " " + name);
   }
   return out;
@@ -188,6 +190,23 @@ ResolvedFrames resolveFrames(const RobotProgram& program, const RobotProgram* co
   };
   if (tool) one(given_tools, "--tool");
   if (user) one(given_frames, "--user-frame");
+  // A frame given by name that no position is of is a typo or the wrong program: refused, as
+  // a nameless --tool on positions of the flange is.
+  auto usedByName = [&](const NamedFrames& named, bool is_tool, const char* option) {
+    std::set<std::string> of;
+    std::string list;
+    for (std::size_t j : which) {
+      const std::string n = is_tool ? program.targets[j].tool : program.targets[j].frame;
+      if (of.insert(toLowerAscii(n)).second) list += (list.empty() ? "" : ", ") + (n.empty() ? std::string("unstated") : n);
+    }
+    for (const auto& entry : named)
+      if (!of.count(entry.first))
+        throw InvalidInput(shown + ": " + option + " " + entry.first + "=...: no position is of " +
+                           (is_tool ? "tool " : "frame ") + entry.first + " (the positions' " +
+                           (is_tool ? "tools: " : "frames: ") + list + ")");
+  };
+  usedByName(named_tools, true, "--tool");
+  usedByName(named_frames, false, "--user-frame");
   const std::vector<std::string> groups = groupLines(kept_labels);
   if (groups.size() > 1) {
     std::string list;
