@@ -15,6 +15,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "spherecal/calibration/measure.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/profile.h"
 #include "spherecal/io/result.h"
@@ -392,6 +393,22 @@ TEST(CliImport, ANamedFrameNoPositionIsOfIsRefused) {
   s.expectRefused(runCli(s.args("--tool 3=0,0,100,0,0,0")), "--tool utool 3=...: no position is of tool utool 3");
   Small twice;
   twice.expectRefused(runCli(twice.args("--tool tA=0,0,1,0,0,0 --tool ta=0,0,2,0,0,0")), "is given twice");
+}
+
+// A profile whose every point is nan (the sphere not seen) is imported, not refused: its scan
+// then reads as a rejected sample with its reason, and the other profiles keep their pairing.
+TEST(CliImport, AProfileWithoutAFinitePointIsKeptForCalibrateToReject) {
+  Small s;
+  std::string nan = "x,z\n";
+  for (int k = 0; k < 40; ++k) nan += "nan,nan\n";
+  s.dir.write("in/p2.csv", nan);
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  ASSERT_EQ(ds.samples.size(), 3u);
+  EXPECT_DOUBLE_EQ(ds.samples[2].T_BE.translation().x(), 200);
+  const ScanProfile unseen = loadScanProfile(ds.samples[1].scan_path, 1.0);
+  EXPECT_NE(unseen.unusable.find("no finite point"), std::string::npos) << unseen.unusable;
 }
 
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {

@@ -77,7 +77,6 @@ TEST(VendorOpenCvErrors, EachNamesFileAndLine) {
       {"profile: [[1, 2, 3], [4, 5]]\n", {}, "p.yml:1: profile[1]: expected a point of 3 numbers"},
       {"profile: {rows: 2, cols: 3, dt: d, data: [1, 2, 3]}\n", {}, "opencv-matrix data has 3 values, expected rows x cols x channels = 6"},
       {"profile: {rows: 0, cols: 3, data: []}\n", {}, "opencv-matrix 'rows' must be a positive integer"},
-      {"profile: [.nan, 0, .nan]\n", {}, "p.yml: no finite point in the profile"},
       {"profile: []\n", {}, "p.yml:1: profile: empty list"},
       {"profile: [1, 2]\n", xz, "unknown column 'q'"},
       {"profile: 3\n", {}, "expected a list of numbers or an opencv-matrix"},
@@ -88,6 +87,10 @@ TEST(VendorOpenCvErrors, EachNamesFileAndLine) {
     SCOPED_TRACE(text);
     EXPECT_THAT(invalidInputOf([&, &o = options, &t = text] { openCv(t, o); }), HasSubstr(expected));
   }
+  // Every point nan: the sphere not seen, a profile still (calibrate rejects its sample).
+  const auto unseen = openCv("profile: [.nan, 0, .nan]\n", {});
+  ASSERT_EQ(unseen.size(), 1u);
+  EXPECT_TRUE(std::isnan(unseen.x[0]));
 }
 
 TEST(VendorColumns, HeaderlessHeaderCommentHeaderAndDelimiters) {

@@ -95,11 +95,11 @@ void addPoint(ProfileText& p, const std::vector<std::string>& fields, const std:
   p.line.push_back(line);
 }
 
+/// A profile without points is no export; one whose every point is nan is a capture where the
+/// sphere was not seen, kept (as its NaN points) so that calibrate rejects that sample with its
+/// reason and the pairing of the others by index is kept (formats.md: not an error).
 void checkNotEmpty(const ProfileText& p, const std::string& shown) {
   if (p.size() == 0) throw InvalidInput(shown + ": no points in the profile");
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if (std::isfinite(p.x[i]) && std::isfinite(p.z[i])) return;
-  throw InvalidInput(shown + ": no finite point in the profile (every x or z is nan)");
 }
 
 // --- OpenCV FileStorage --------------------------------------------------------------------
