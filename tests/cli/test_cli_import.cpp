@@ -411,6 +411,22 @@ TEST(CliImport, AProfileWithoutAFinitePointIsKeptForCalibrateToReject) {
   EXPECT_NE(unseen.unusable.find("no finite point"), std::string::npos) << unseen.unusable;
 }
 
+// -o DIR/ with a trailing slash: the folder DIR, new or empty (a new one read as a missing
+// parent; an empty one failed after reading everything).
+TEST(CliImport, AnOutputWithATrailingSlashIsTheFolder) {
+  for (const bool exists : {false, true}) {
+    SCOPED_TRACE(exists ? "empty folder" : "new folder");
+    Small s;
+    if (exists) fs::create_directories(s.dir / "out");
+    std::string cmd = s.args();
+    const std::string out = q(s.dir / "out");
+    cmd.replace(cmd.find(out), out.size(), q((s.dir / "out").string() + "/"));
+    const auto run = runCli(cmd);
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_TRUE(fs::exists(s.dir / "out" / "dataset.yaml"));
+  }
+}
+
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
   Small s;
   fs::remove(s.dir / "in/p2.csv");

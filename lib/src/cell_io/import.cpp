@@ -369,7 +369,12 @@ void writeImportedFolder(const ImportOptions& o, const Dataset& ds,
 
 }  // namespace
 
-ImportReport importDataset(const ImportOptions& o) {
+ImportReport importDataset(const ImportOptions& given) {
+  // "out/" is the folder out: without the trailing separator its parent is the parent and the
+  // temporary folder beside it is a sibling (with it, both read one level too deep).
+  ImportOptions o = given;
+  while (!o.output.empty() && !o.output.has_filename() && o.output.has_parent_path() && o.output != o.output.root_path())
+    o.output = o.output.parent_path();
   const double unit_scale = unitScale(o.units, o.names.units);
   const double profile_scale =
       unitScale(o.profile_units.empty() ? o.units : o.profile_units, o.names.profile_units) / unit_scale;
