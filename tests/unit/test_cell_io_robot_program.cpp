@@ -469,6 +469,8 @@ TEST(VendorKukaErrors, EachNamesFileAndLine) {
       {"DEFDAT A\nDECL E6POS XP1={X 1,Y 2,Z 3,A 0,B 0,C 0}\nDECL E6POS xp1={X 1,Y 2,Z 3,A 0,B 0,C 0}\n",
        "k.dat:3: position xp1 defined twice (first at line 2)"},
       {"DEFDAT A\nDECL FRAME F={X 1,Y 2,Z 3,A 0,B 0,C 900}\n", "k.dat:2: F: c = 900 deg is absurd"},
+      // The last of two X won before; Fanuc's reader refused the same.
+      {"DEFDAT A\nDECL E6POS XP1={X 100,Y 2,Z 3,A 0,B 0,C 30,X 5}\n", "k.dat:2: XP1: 'x' given twice"},
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);

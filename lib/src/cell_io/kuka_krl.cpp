@@ -103,6 +103,8 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
       if (it.empty()) continue;
       const std::size_t sp = it.find_first_of(" \t");
       const std::string key = toLowerAscii(sp == std::string::npos ? it : it.substr(0, sp));
+      if (fields.count(key))  // {X 100, ..., X 5}: which one the controller takes is not ours to guess
+        throw InvalidInput(at(shown, line_no) + name + ": " + quoteInput(key) + " given twice");
       fields[key] = sp == std::string::npos ? "" : trimBlanks(it.substr(sp));
     }
     if (type == "fdat") {
