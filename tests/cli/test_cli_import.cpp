@@ -427,6 +427,24 @@ TEST(CliImport, AnOutputWithATrailingSlashIsTheFolder) {
   }
 }
 
+// The dataset reader's limits are checked on import's inputs, naming them: they were met when
+// the written dataset was read back, and the message named import's temporary folder.
+TEST(CliImport, LimitsAreCheckedOnTheInputsNotOnTheDatasetWritten) {
+  Small big;
+  std::string cmd = big.args();
+  cmd.replace(cmd.find("--radius 12"), 11, "--radius 2000");
+  big.expectRefused(runCli(cmd), "--radius: 2000 is above the plausible sphere radius of 1000");
+  Small far;
+  far.dir.write("poses.csv", "x,y,z,rx,ry,rz\n0.1,0,0.5,0,0,0\n5000,0,0.5,0,0,0\n0.3,0,0.5,0,0,0\n");
+  far.poses = far.dir / "poses.csv";
+  std::string ur = far.args("--convention ur --units m --profile-units mm");
+  ur.replace(ur.find("--radius 12"), 11, "--radius 0.012");
+  far.expectRefused(runCli(ur), "poses.csv:3: ");
+  const auto run = runCli(ur);
+  EXPECT_THAT(run.err, HasSubstr("is outside the plausible range +-1e+06 mm"));
+  EXPECT_THAT(run.err, Not(HasSubstr(".import-")));
+}
+
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
   Small s;
   fs::remove(s.dir / "in/p2.csv");

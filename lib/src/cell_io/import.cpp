@@ -18,6 +18,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/text.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/input_file.h"
 #include "spherecal/cell_io/text_input.h"
 #include "import_internal.h"
 
@@ -282,6 +283,7 @@ namespace {
 void checkImportTargets(const ImportOptions& o, bool profiles_only) {
   if (!profiles_only && (!(o.sphere_radius > 0) || !std::isfinite(o.sphere_radius) || o.sphere_radius > kMaxAbsLength))
     throw InvalidInput(o.names.radius + ": " + formatShortest(o.sphere_radius) + ", expected a sphere radius > 0");
+
   if (o.sphere_center)
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite((*o.sphere_center)[k]) || std::abs((*o.sphere_center)[k]) > kMaxAbsLength)
@@ -386,6 +388,13 @@ ImportReport importDataset(const ImportOptions& given) {
   if (!profiles_only && format != RobotProgramFormat::PoseCsv && o.units != "mm")
     throw InvalidInput(o.names.units + " " + o.units + ": " + toString(format) + " positions are in mm; use " +
                        o.names.units + " mm (and " + o.names.profile_units + " for profiles in m)");
+  // The manifest reader's limit, here rather than on the dataset written (its message named
+  // import's temporary folder); after the units' own checks, which explain a radius in the
+  // wrong unit better.
+  if (!profiles_only && !(o.sphere_radius * unit_scale <= kMaxSphereRadiusMm))
+    throw InvalidInput(o.names.radius + ": " + formatShortest(o.sphere_radius) + " is above the plausible sphere radius of " +
+                       formatShortest(kMaxSphereRadiusMm / unit_scale) + " (" + formatShortest(kMaxSphereRadiusMm) +
+                       " mm; docs/formats.md, \"Limits\")");
   const RobotProgram program = profiles_only ? RobotProgram{} : readRobotProgram(o.poses, format, o.csv_convention);
   const std::optional<RobotProgram> config = readConfig(o, format);
   const std::vector<RobotTarget>& targets = program.targets;
@@ -397,6 +406,18 @@ ImportReport importDataset(const ImportOptions& given) {
       profiles_only ? ResolvedFrames{}
                     : resolveFrames(program, config ? &*config : nullptr, o, conventionOf(format, o.csv_convention),
                                     paired, o.poses.string());
+  // The poses CSV reader's limit, checked here on the source's line (it named import's
+  // temporary folder when the dataset written was read back).
+  for (std::size_t k = 0; k < frames.poses.size(); ++k) {
+    const Eigen::Vector3d t = frames.poses[k].translation() * unit_scale;
+    if (!(t.cwiseAbs().maxCoeff() <= kMaxAbsLength)) {
+      const RobotTarget& target = targets[paired[k]];
+      throw InvalidInput(o.poses.string() + ":" + std::to_string(target.line) + ": " + target.name + ": position (" +
+                         formatShortest(t.x()) + ", " + formatShortest(t.y()) + ", " + formatShortest(t.z()) +
+                         ") mm is outside the plausible range +-" + messageNumber(kMaxAbsLength) +
+                         " mm (docs/formats.md, \"Limits\"; --units?)");
+    }
+  }
 
   ImportReport report;
   report.notes = program.notes;
