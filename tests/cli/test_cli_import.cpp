@@ -445,6 +445,18 @@ TEST(CliImport, LimitsAreCheckedOnTheInputsNotOnTheDatasetWritten) {
   EXPECT_THAT(run.err, Not(HasSubstr(".import-")));
 }
 
+// A hidden file in the profiles' folder is no profile (it sorted first, and index pairing
+// shifted every position by one).
+TEST(CliImport, HiddenFilesInTheFolderAreNotProfiles) {
+  Small s;
+  fs::copy_file(s.dir / "in" / "p1.csv", s.dir / "in" / ".p0.csv");
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  ASSERT_EQ(ds.samples.size(), 3u);
+  EXPECT_EQ(ds.samples[0].scan, "scans/p1.pcd");
+}
+
 TEST(CliImport, PairingByNameReportsPositionsWithoutProfile) {
   Small s;
   fs::remove(s.dir / "in/p2.csv");

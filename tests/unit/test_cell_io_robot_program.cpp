@@ -452,6 +452,8 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
       {"MODULE M\nCONST robtarget a:=[[2e7,2,3],[1,0,0,0]" + tail, "m.mod:2: a: x = 20000000 is absurd"},
       {"MODULE M\n\nCONST robtarget a:=[[1,2,3],[1,0,0,0]," + std::string(5000, ' ') + "[0,0,0,0],[0]];\n",
        "m.mod:3: robtarget a: unbalanced '[' ... ']' within 4096 characters"},
+      // A module cut short (no ENDMODULE) was read as if whole.
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail, "m.mod: RAPID: MODULE without ENDMODULE (truncated file?)"},
   };
   for (const auto& [text, expected] : cases) {
     SCOPED_TRACE(text);

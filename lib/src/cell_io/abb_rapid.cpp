@@ -391,6 +391,23 @@ RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, b
   rapidTargetFrames(text, found, program);
   if (program.targets.empty() && require_targets)
     throw InvalidInput(shown + ": RAPID: no 'robtarget name := [...]' declaration");
+  // A module that opens and never closes was cut short (a partial copy off the controller):
+  // its last declarations may be cut too. Refused, as a Fanuc listing without /END is; checked
+  // last, so that a defect of what it holds is named first.
+  bool opens = false, closes = false;
+  for (std::size_t b = 0; b < text.size();) {
+    if (!rapidIdentChar(text[b])) {
+      ++b;
+      continue;
+    }
+    std::size_t e = b;
+    while (e < text.size() && rapidIdentChar(text[e])) ++e;
+    const std::string word = toLowerAscii(text.substr(b, e - b));
+    opens |= word == "module";
+    closes |= word == "endmodule";
+    b = e;
+  }
+  if (opens && !closes) throw InvalidInput(shown + ": RAPID: MODULE without ENDMODULE (truncated file?)");
   return program;
 }
 

@@ -217,8 +217,11 @@ ProfileFiles profileFiles(const std::vector<fs::path>& inputs) {
     std::error_code ec;
     if (fs::is_directory(in, ec)) {
       std::vector<fs::path> found;
+      // Hidden files (.p4.csv: an editor's or a sync tool's copy) are no profiles: taken, one
+      // would sort first and shift every pairing by index.
       for (const fs::directory_entry& e : fs::directory_iterator(in, ec))
-        if (isProfileFile(e.path()) && e.is_regular_file(ec)) found.push_back(e.path());
+        if (e.path().filename().string().rfind('.', 0) != 0 && isProfileFile(e.path()) && e.is_regular_file(ec))
+          found.push_back(e.path());
       if (ec) throw IoError(in.string() + ": cannot list the folder: " + ec.message());
       if (found.empty())
         throw IoError(in.string() + ": no profile file in the folder (.yml .yaml .json .csv .txt .xyz .asc)");
