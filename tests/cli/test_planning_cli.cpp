@@ -2,6 +2,7 @@
 // `spherecal plan` and `spherecal check` end to end: exit codes 0 / 4 / 2, one stderr line,
 // no partial output.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdio>
@@ -45,6 +46,14 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_NE(plan.out.find("receiver visibility: checked"), std::string::npos) << plan.out;
   for (const char* f : {"poses.csv", "dataset.yaml", "plan.ls", "prediction.yaml"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
+  // The folder has a plain mkdir's mode under the umask (it was mkdtemp's 0700).
+  {
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    struct stat st {};
+    ASSERT_EQ(::stat(out.c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0777 & ~mask);
+  }
   // The manifest keeps the band the poses were planned for (calibrate used its default).
   const Dataset planned = loadDataset(out / "dataset.yaml");
   const CellDescription cell_read = loadCell(cell_path);

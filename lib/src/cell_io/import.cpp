@@ -16,6 +16,7 @@
 #include <pcl/point_types.h>
 
 #include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/text.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/input_file.h"
@@ -347,10 +348,7 @@ Dataset importedDataset(const ImportOptions& o, double unit_scale, PoseConventio
 /// Writes into a temporary folder beside the output, checks it, renames it into place.
 void writeImportedFolder(const ImportOptions& o, const Dataset& ds,
                          const std::vector<pcl::PointCloud<pcl::PointXYZI>>& clouds, bool profiles_only) {
-  const fs::path abs_out = fs::absolute(o.output);
-  std::string tmpl = (abs_out.parent_path() / ("." + abs_out.filename().string() + ".import-XXXXXX")).string();
-  if (!::mkdtemp(tmpl.data())) throw IoError(o.output.string() + ": cannot create a temporary folder beside it");
-  const fs::path tmp = tmpl;
+  const fs::path tmp = makeTemporaryFolderBeside(o.output, "import");
   try {
     fs::create_directory(tmp / "scans");
     for (std::size_t i = 0; i < clouds.size(); ++i) writeProfile(clouds[i], tmp / ds.samples[i].scan, o.encoding);

@@ -2,6 +2,7 @@
 #include "spherecal/io/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -67,6 +68,16 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& conte
     }
     if (::close(fd) != 0) throw IoError(path.string() + ": close failed: " + std::strerror(errno));
   });
+}
+
+std::filesystem::path makeTemporaryFolderBeside(const std::filesystem::path& target, const std::string& tag) {
+  const std::filesystem::path abs = std::filesystem::absolute(target);
+  std::string tmpl = (abs.parent_path() / ("." + abs.filename().string() + "." + tag + "-XXXXXX")).string();
+  if (!::mkdtemp(tmpl.data())) throw IoError(target.string() + ": cannot create a temporary folder beside it");
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::chmod(tmpl.c_str(), 0777 & ~mask);
+  return tmpl;
 }
 
 }  // namespace spherecal

@@ -247,10 +247,7 @@ void writePlan(const CellDescription& cell, const PosePlan& plan, const fs::path
   }
   AlignedVector<Eigen::Isometry3d> poses;
   for (const PoseGeometry& g : plan.poses) poses.push_back(g.T_BE);
-  const fs::path abs_out = fs::absolute(dir);
-  std::string tmpl = (abs_out.parent_path() / ("." + abs_out.filename().string() + ".plan-XXXXXX")).string();
-  if (!::mkdtemp(tmpl.data())) throw IoError(dir.string() + ": cannot create a temporary folder beside it");
-  const fs::path tmp = tmpl;
+  const fs::path tmp = makeTemporaryFolderBeside(dir, "plan");
   try {
     const Dataset ds = planDataset(cell, plan);
     writeDatasetFiles(ds, tmp / "dataset.yaml", "poses.csv");

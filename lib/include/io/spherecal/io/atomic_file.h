@@ -16,4 +16,9 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& conte
 void replaceFileAtomic(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path&)>& write);
 
+/// A new empty folder beside `target` (`.NAME.TAG-XXXXXX`), for a whole folder written and then
+/// renamed into place, with the mode a plain mkdir gives under the process's umask (mkdtemp's
+/// 0700 would become the output's). \throws IoError naming `target`.
+std::filesystem::path makeTemporaryFolderBeside(const std::filesystem::path& target, const std::string& tag);
+
 }  // namespace spherecal
