@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal check MANIFEST [--cell CELL.yaml]`: judge a pose set before (or after) scanning.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -74,6 +75,13 @@ int runCheck(const CheckArgs& args) {
   if (args.cell.empty()) return runPosesAlone(args);
   CellDescription cell = loadCell(args.cell);
   Dataset dataset = loadDataset(args.manifest);
+  // The cell's sphere sets the sections and the view: a certified radius that is not the cell's
+  // means one of the two files is another cell's (every pose read out of view, radii "0-0 mm").
+  if (!dataset.sphere_radius_estimate &&
+      std::abs(dataset.sphere_radius - cell.sphere_radius) > 1e-3 * cell.sphere_radius)
+    throw InvalidInput(args.manifest + ": sphere radius " + formatSignificant(dataset.sphere_radius, 6) + " mm, but " +
+                       args.cell + "'s is " + formatSignificant(cell.sphere_radius, 6) +
+                       " mm: give the dataset and the cell of the same sphere");
   // The cell's geometry is the flange in the base: poses of a TCP in a user frame are converted
   // with the cell's tool and user_frame when they name the manifest's (as plan writes them).
   if (!dataset.pose_tool.empty() || !dataset.pose_frame.empty()) {

@@ -246,6 +246,15 @@ TEST_F(PlanCheckCli, APreviousCalibrationReplacesTheNominal) {
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
   EXPECT_NE(r.out.find("nominal transform from"), std::string::npos) << r.out;
+  // A manifest of another sphere than the cell's is named, not read as every pose out of view.
+  std::string other_radius = test::readText(sample);
+  other_radius.replace(other_radius.find("radius: 15"), 10, "radius: 25");
+  std::ofstream(dir.path() / "r25.yaml") << other_radius;
+  fs::copy_file(fs::path(sample).parent_path() / "poses.csv", dir.path() / "poses.csv",
+                fs::copy_options::overwrite_existing);
+  const test::CliRun mismatch = runCli("check " + q(dir.path() / "r25.yaml") + " --cell " + q(cell_path));
+  EXPECT_EQ(mismatch.exit_code, 2) << mismatch.out;
+  EXPECT_NE(mismatch.err.find("sphere radius 25 mm, but"), std::string::npos) << mismatch.err;
   // A refused calibration's transform is not used (formats.md: status failed).
   std::string text = test::readText(result);
   text.replace(text.find("status: ok"), 10, "status: failed");
