@@ -182,6 +182,10 @@ TEST_P(CheckPatterns, PosesAloneJudgeTheRotationsAndRepeats) {
   const PoseOnlyCheck c3 = checkPosesAlone(datasetOf(cell, repeated), {});
   EXPECT_EQ(c3.verdict, CheckVerdict::Weak) << all(c3);
   EXPECT_NE(all(c3).find("scans/7.pcd repeats the pose of scans/3.pcd"), std::string::npos) << all(c3);
+  // With a cell, the same finding (it was made without a cell only).
+  const PoseSetCheck with_cell = checkPoseSet(cell, repeated, true, {});
+  EXPECT_NE(all(with_cell).find("pose 8 repeats the pose of pose 4"), std::string::npos) << all(with_cell);
+  EXPECT_NE(with_cell.verdict, CheckVerdict::Good);
   const PoseOnlyCheck few = checkPosesAlone(datasetOf(cell, AlignedVector<Eigen::Isometry3d>(good.begin(), good.begin() + 3)), {});
   EXPECT_EQ(few.verdict, CheckVerdict::Degenerate) << all(few);
   EXPECT_NE(all(few).find("3 calibrate poses, need at least 4"), std::string::npos) << all(few);

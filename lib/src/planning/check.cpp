@@ -59,6 +59,22 @@ std::string shadowMessage(const CellDescription& cell, const std::string& who, c
          (receiver_side ? ", on the receiver's side of the laser plane" : "") + "): " + fix;
 }
 
+/// One finding per pose that repeats an earlier one within 0.01 mm and 0.001 deg: a repeat
+/// capture, no geometry. The same words with and without a cell.
+std::vector<std::string> repeatedPoses(const AlignedVector<Eigen::Isometry3d>& poses, const std::vector<std::string>& names) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      const Eigen::AngleAxisd d(poses[i].linear() * poses[j].linear().transpose());
+      if ((poses[i].translation() - poses[j].translation()).norm() <= 0.01 && d.angle() * 180 / kPi <= 0.001) {
+        out.push_back(names[i] + " repeats the pose of " + names[j] +
+                      ": it adds a repeat capture, no geometry (move it elsewhere)");
+        break;
+      }
+    }
+  return out;
+}
+
 PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometry3d>& poses,
                  const std::vector<std::string>& names, bool estimate_center, const CheckOptions& options) {
   PoseSetCheck out;
@@ -115,6 +131,7 @@ PoseSetCheck run(const CellDescription& cell, const AlignedVector<Eigen::Isometr
   out.section_min = usable.empty() ? 0 : r_min;
   out.section_max = usable.empty() ? 0 : r_max;
   out.band_quarters = quarter[0] + quarter[1] + quarter[2] + quarter[3];
+  for (const std::string& r : repeatedPoses(poses, names)) add(out, CheckVerdict::Weak, r);
 
   // The solver's own refusals, in its words (calibrate prints the same).
   HandEyeOptions he;
@@ -267,15 +284,7 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
                                     " deg for the best axis, so the sphere centre along it is weakly determined; "
                                     "add poses tilted about axes perpendicular to it");
     }
-    for (std::size_t i = 0; i < poses.size(); ++i)
-      for (std::size_t j = 0; j < i; ++j) {
-        const Eigen::AngleAxisd d(poses[i].linear() * poses[j].linear().transpose());
-        if ((poses[i].translation() - poses[j].translation()).norm() <= 0.01 && d.angle() * 180 / kPi <= 0.001) {
-          add(CheckVerdict::Weak, names[i] + " repeats the pose of " + names[j] +
-                                      ": it adds a repeat capture, no geometry (move it elsewhere)");
-          j = i;  // one finding per repeated pose
-        }
-      }
+    for (const std::string& r : repeatedPoses(poses, names)) add(CheckVerdict::Weak, r);
   }
   std::stable_sort(out.findings.begin(), out.findings.end(), [](const CheckFinding& x, const CheckFinding& y) {
     return static_cast<int>(x.severity) > static_cast<int>(y.severity);
