@@ -134,6 +134,9 @@ TEST(PlanningCell, ToolAndUserFrameAreNamedAsTheProgramNamesThem) {
            {"fanuc-ls", "tool: {name: 4, pose: [0, 0, 100, 1, 0, 0, 0]}", "expected 6 numbers (x, y, z, w, p, r"},
            {"fanuc-ls", "tool: {name: 4}", "tool: needs name and pose"},
            {"kuka-krl", "user_frame: {name: \"BASE_DATA[x]\", pose: [0, 0, 0, 0, 0, 0]}", "expected a KUKA BASE_DATA number"},
+           // Past the controller's tables (plan_frames.dat declared TOOL_DATA[16], then wrote [17]).
+           {"kuka-krl", "tool: {name: 17, pose: [0, 0, 100, 0, 0, 0]}", "expected a KUKA TOOL_DATA number 1..16"},
+           {"kuka-krl", "user_frame: {name: 40, pose: [0, 0, 100, 0, 0, 0]}", "expected a KUKA BASE_DATA number 1..32"},
            {"abb-rapid", "user_frame: {name: wobj0, pose: [0, 0, 0, 1, 0, 0, 0]}", "wobj0 is the robot base"},
            {"abb-rapid", "tool: {name: t1, pose: [0, 0, 0, 0.5, 0, 0, 0]}", "tool.pose"},
            {"none", "tool: {name: t1, pose: [0, 0, 0, 1, 0, 0, 0]}", "needs a robot program"}}) {

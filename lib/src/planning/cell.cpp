@@ -77,9 +77,12 @@ std::string programFrameName(const std::string& program, const std::string& name
     std::string digits = strip({is_tool ? "tool_data[" : "base_data["}, "]");
     if (digits.empty() && lower.find('[') == std::string::npos) digits = lower;
     const long k = number(digits);
-    if (k < 0 || k > 999)
-      throw InvalidInput(what + ": " + quoteInput(n) + ", expected a KUKA " + table + " number 1..999 (\"4\" or \"" +
-                         table + "[4]\")");
+    // The controller's tables (and the $config.dat plan writes): TOOL_DATA[16], BASE_DATA[32].
+    const long last = is_tool ? 16 : 32;
+    if (k < 0 || k > last)
+      throw InvalidInput(what + ": " + quoteInput(n) + ", expected a KUKA " + table + " number 1.." + std::to_string(last) +
+                         " (\"4\" or \"" + table + "[4]\"; the controller declares " + table + "[" +
+                         std::to_string(last) + "])");
     if (k == 0)
       throw InvalidInput(what + ": " + (is_tool ? "TOOL_NO 0 is the flange" : "BASE_NO 0 is the robot base") +
                          ": leave the key out");
