@@ -79,6 +79,11 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   EXPECT_NE(blind_plan.out.find("receiver visibility: not checked"), std::string::npos) << blind_plan.out;
   const test::CliRun blind_check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(blind) + " -q");
   EXPECT_NE(blind_check.out.find("receiver visibility: not checked"), std::string::npos) << blind_check.out;
+  // Fewer candidates than twice the poses: named as the option, not as a cell too narrow.
+  const test::CliRun few = runCli("plan " + q(cell_path) + " -o " + q(dir.path() / "few") + " --candidates 39");
+  EXPECT_EQ(few.exit_code, 2) << few.out;
+  EXPECT_NE(few.err.find("--candidates 39: at least twice the poses planned (2 x 20 = 40)"), std::string::npos) << few.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "few"));
   // The same seed gives the same poses.
   const fs::path again = dir.path() / "again";
   ASSERT_EQ(runCli("plan " + q(cell_path) + " -o " + q(again) + " --seed 3 --candidates 800").exit_code, 0);

@@ -173,6 +173,19 @@ TEST(PlanningCell, ReceiverIsAPositionOrABaseline) {
   const CellDescription c = loadCell(path);
   ASSERT_TRUE(c.scanner.receiver);
   EXPECT_TRUE(c.scanner.receiver->isApprox(Eigen::Vector3d(0, -60, 5)));
+  {
+    std::string text = withReceiver("  receiver: [1, -30, 2]");
+    const std::size_t at = text.find("  points: ");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "  points: 800.5");
+    std::ofstream(path) << text;
+    try {
+      loadCell(path);
+      ADD_FAILURE() << "800.5 points accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("scanner.points: 800.5, expected a whole number"), std::string::npos) << e.what();
+    }
+  }
   std::ofstream(path) << withReceiver("  receiver: [1, -30, 2]\n  min_visible: 0.5");
   EXPECT_TRUE(loadCell(path).scanner.receiver->isApprox(Eigen::Vector3d(1, -30, 2)));
   EXPECT_DOUBLE_EQ(loadCell(path).scanner.min_visible, 0.5);
@@ -181,6 +194,8 @@ TEST(PlanningCell, ReceiverIsAPositionOrABaseline) {
            {"  receiver: {baseline: 30, direction: [0, 0, 0]}", "scanner.receiver.direction"},
            {"  receiver: {baseline: 30}", "scanner.receiver"},
            {"  receiver: [0, 30]", "scanner.receiver"},
+           {"  receiver: [0, 0, 0]", "scanner.receiver: [0, 0, 0] is the emitter"},  // accepted before
+
            {"  receiver: {baseline: 30, direction: [0, 1, 0], angle: 3}", "scanner.receiver.angle"},
            {"  min_visible: 1.5", "scanner.min_visible"}}) {
     SCOPED_TRACE(bad);

@@ -100,12 +100,19 @@ void readCellScanner(const Reader& rd, const YAML::Node& root, CellDescription& 
       c.scanner.fov.z_far = z, c.scanner.fov.x_far_min = x[0], c.scanner.fov.x_far_max = x[1];
     }
   }
-  if (sc["points"]) c.scanner.points = static_cast<int>(rd.number(sc["points"], "scanner.points"));
+  if (sc["points"]) {
+    const double points = rd.number(sc["points"], "scanner.points");
+    if (points != std::floor(points)) rd.fail("scanner.points", messageNumber(points) + ", expected a whole number");
+    c.scanner.points = static_cast<int>(points);
+  }
   if (sc["noise"]) c.scanner.point_sigma = rd.number(sc["noise"], "scanner.noise");
   if (const YAML::Node rc = sc["receiver"]) {
     // Either the receiver's position in C, or the triangulation baseline from the emitter.
     if (rc.IsSequence()) {
       c.scanner.receiver = rd.vec(rc, "scanner.receiver", 3);
+      // At the emitter (the origin of C) there is no baseline, as the map form's baseline 0.
+      if (!(c.scanner.receiver->norm() > 0))
+        rd.fail("scanner.receiver", "[0, 0, 0] is the emitter: the receiver sits a baseline away from it");
     } else {
       rd.keys(rc, "scanner.receiver", {"baseline", "direction", "emitter"});
       if (!rc["baseline"] || !rc["direction"])

@@ -209,6 +209,10 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
   validateCell(cell, cell.path.empty() ? std::string("cell") : cell.path.string());
   PosePlan plan;
   plan.seed = seed;
+  // The exchange picks among at least twice the poses it keeps.
+  if (options.candidates < 2 * cell.poses)
+    throw InvalidInput("--candidates " + std::to_string(options.candidates) + ": at least twice the poses planned (2 x " +
+                       std::to_string(cell.poses) + " = " + std::to_string(2 * cell.poses) + ")");
   Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
   const AlignedVector<PoseGeometry> cand = feasibleCandidates(cell, options.candidates, rng, plan.candidates_drawn);
   plan.candidates_feasible = static_cast<int>(cand.size());
@@ -217,7 +221,9 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
     throw DegenerateData((cell.path.empty() ? std::string("cell") : cell.path.string()) + ": only " +
                          std::to_string(cand.size()) + " feasible poses in " + std::to_string(plan.candidates_drawn) +
                          " draws (need " + std::to_string(2 * n) +
-                         "): widen robot.reach, robot.tilt_max_deg, section_band or max_incidence_deg");
+                         "): widen robot.reach, robot.tilt_max_deg, section_band or max_incidence_deg, lower "
+                         "nominal.uncertainty (every pose keeps the sphere that far inside the view), or check "
+                         "scanner.receiver (a pose it cannot see is not feasible)");
   AlignedVector<PoseInformation> contrib;
   for (const PoseGeometry& g : cand) contrib.push_back(poseInformation(cell, g));
   double scale = 0;
