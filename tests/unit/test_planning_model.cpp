@@ -221,6 +221,10 @@ TEST(PlanningCell, UnknownKeyAndBadValuesNameTheKey) {
       {"program: abb-rapid", "program: cobol", "program"},
       {"setup: eye-to-hand", "setup: eye-on-hand", "setup"},
       {"poses: 20", "poses: 20\nposes: 12", "poses: key given twice"},
+      // Each named by its own key (they said "robot: noise figures must be >= 0",
+      // "nominal.uncertainty: expected >= 0", "scanner: x ranges must have min < max").
+      {"position_sigma: ", "position_sigma: -", "robot.position_sigma: -"},
+      {"translation_mm: ", "translation_mm: -", "nominal.uncertainty.translation_mm: -"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.to);

@@ -112,14 +112,17 @@ void validateCell(const CellDescription& c, const std::string& what) {
   if (!(std::abs(f.z_far - f.z_near) > 2 * c.sphere_radius))
     bad("scanner", "the z range |far.z - near.z| = " + messageNumber(std::abs(f.z_far - f.z_near)) +
                        " mm must exceed the sphere's diameter " + messageNumber(2 * c.sphere_radius));
-  if (!(f.x_near_max > f.x_near_min && f.x_far_max > f.x_far_min)) bad("scanner", "x ranges must have min < max");
+  if (!(f.x_near_max > f.x_near_min)) bad("scanner.near.x", "[" + messageNumber(f.x_near_min) + ", " + messageNumber(f.x_near_max) + "], expected min < max");
+  if (!(f.x_far_max > f.x_far_min)) bad("scanner.far.x", "[" + messageNumber(f.x_far_min) + ", " + messageNumber(f.x_far_max) + "], expected min < max");
   if (c.scanner.points < 3) bad("scanner.points", std::to_string(c.scanner.points) + ", expected >= 3");
   if (!(c.scanner.point_sigma > 0)) bad("scanner.noise", "expected > 0 mm");
   if (c.scanner.receiver && !c.scanner.receiver->allFinite()) bad("scanner.receiver", "expected finite numbers");
   if (!(c.scanner.min_visible > 0 && c.scanner.min_visible <= 1))
     bad("scanner.min_visible", messageNumber(c.scanner.min_visible) + ", expected in (0, 1]");
-  if (!(c.position_sigma >= 0 && c.rotation_sigma_deg >= 0 && c.solver_robot_sigma >= 0))
-    bad("robot", "noise figures must be >= 0");
+  for (const auto& [key, v] : {std::pair<const char*, double>{"robot.position_sigma", c.position_sigma},
+                                {"robot.rotation_sigma_deg", c.rotation_sigma_deg},
+                                {"robot.solver_sigma", c.solver_robot_sigma}})
+    if (!(v >= 0)) bad(key, messageNumber(v) + ", expected >= 0");
   if (!(c.band_min >= 0 && c.band_min < c.band_max && c.band_max <= 1))
     bad("section_band", "expected 0 <= min < max <= 1 (fractions of the radius)");
   if (c.poses < 4 || c.poses > 999) bad("poses", std::to_string(c.poses) + ", expected 4..999");
@@ -128,7 +131,10 @@ void validateCell(const CellDescription& c, const std::string& what) {
     bad("robot.tilt_max_deg", "expected 0..180 deg per axis");
   if (!(c.max_incidence_deg > 0 && c.max_incidence_deg <= 180)) bad("max_incidence_deg", "expected (0, 180]");
   if (!(c.facing.norm() > 0)) bad("sphere.facing", "must not be zero");
-  if (!(c.nominal_translation_mm >= 0 && c.nominal_rotation_deg >= 0)) bad("nominal.uncertainty", "expected >= 0");
+  if (!(c.nominal_translation_mm >= 0))
+    bad("nominal.uncertainty.translation_mm", messageNumber(c.nominal_translation_mm) + ", expected >= 0");
+  if (!(c.nominal_rotation_deg >= 0))
+    bad("nominal.uncertainty.rotation_deg", messageNumber(c.nominal_rotation_deg) + ", expected >= 0");
   if (c.program != "fanuc-ls" && c.program != "abb-rapid" && c.program != "kuka-krl" && c.program != "none")
     bad("program", quoteInput(c.program) + ", expected fanuc-ls, abb-rapid, kuka-krl or none");
   for (const bool is_tool : {true, false}) {
