@@ -135,7 +135,13 @@ int runCheck(const CheckArgs& args) {
               << (cell.tool_name.empty() ? std::string("") : "tool " + cell.tool_name)
               << (cell.tool_name.empty() || cell.frame_name.empty() ? "" : " and ")
               << (cell.frame_name.empty() ? std::string("") : "user_frame " + cell.frame_name) << '\n';
-  std::cout << "  in view: " << c.usable << " of " << c.poses.size() << " poses\n";
+  // In view: the sphere's section inside the field of view; a pose in the receiver's shadow is
+  // in view (its margin >= 0) but not usable, and the visibility line counts it.
+  std::size_t in_view = 0;
+  for (const PoseGeometry& q : c.poses) in_view += q.plane_hits && q.view_margin >= 0 ? 1 : 0;
+  std::cout << "  in view: " << in_view << " of " << c.poses.size() << " poses";
+  if (static_cast<std::size_t>(c.usable) != in_view) std::cout << " (" << c.usable << " usable)";
+  std::cout << '\n';
   if (c.visibility_checked)
     std::cout << "  receiver visibility: " << c.shadowed << " of " << c.poses.size()
               << " poses in the receiver's shadow (less than " << formatNumber(100 * cell.scanner.min_visible, "%.3g")
@@ -162,7 +168,8 @@ int runCheck(const CheckArgs& args) {
     for (std::size_t i = 0; i < c.poses.size(); ++i) {
       const PoseGeometry& q = c.poses[i];
       std::cout << "    " << printable(c.scans[i]) << ": section " << formatNumber(q.section_radius, "%.3g") << " mm, centre "
-                << f3(q.center_scanner, "%.2f") << " mm, " << (q.in_view ? "in view" : "OUT OF VIEW")
+                << f3(q.center_scanner, "%.2f") << " mm, "
+                << (q.in_view ? "in view" : q.plane_hits && q.view_margin >= 0 ? "in view, too little seen" : "OUT OF VIEW")
                 << ", margin " << formatNumber(q.view_margin, "%.3g") << " mm, incidence " << formatNumber(q.incidence_deg, "%.0f") << " deg"
                 << (c.visibility_checked ? ", " + formatNumber(100 * q.visible_fraction, "%.0f") + " % seen" +
                                                (q.shadowed ? " (SHADOW)" : "")

@@ -270,6 +270,20 @@ TEST_F(PlanCheckCli, APreviousCalibrationReplacesTheNominal) {
   EXPECT_NE(failed.err.find("the calibration was refused (status: failed)"), std::string::npos) << failed.err;
 }
 
+// A pose in the receiver's shadow is in view (its margin >= 0), not "OUT OF VIEW": the in-view
+// count keeps it and says how many are usable; a pose seen too little to fit says so.
+TEST_F(PlanCheckCli, AShadowedPoseIsInViewNotOutOfView) {
+  const std::string cells = std::string(SPHERECAL_SOURCE_DIR) + "/samples/cells/eye-in-hand.cell.yaml";
+  ASSERT_EQ(runCli("plan '" + cells + "' -o " + q(dir.path() / "eih") + " --seed 1 --candidates 300").exit_code, 0);
+  std::string text = test::readText(cells);
+  text.replace(text.find("receiver: [0, 30, 0]"), 20, "receiver: [0, -70, 0]");
+  std::ofstream(dir.path() / "shadow.yaml") << text;
+  const test::CliRun r = runCli("check " + q(dir.path() / "eih" / "dataset.yaml") + " --cell " + q(dir.path() / "shadow.yaml"));
+  EXPECT_NE(r.out.find("in view: 20 of 20 poses ("), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("in view, too little seen"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("OUT OF VIEW"), std::string::npos) << r.out;
+}
+
 TEST_F(PlanCheckCli, HelpHasAnExampleAndTheExitCodes) {
   for (const char* cmd : {"plan", "check"}) {
     const test::CliRun r = runCli(std::string(cmd) + " --help");
