@@ -127,6 +127,7 @@ int runImport(const ImportArgs& a) {
   o.keep_label = a.keep_label;
   o.names = {"--units", "--profile-units", "--radius", "--center", "--keep-label"};
   o.profile.opencv.key_name = "--key";
+  o.profile.opencv.fields_name = "--fields";
   o.profile.columns.columns_name = "--columns";
   o.profile.format = cell_io::parseProfileTextFormat(a.profile_format, "--profile-format");
   if (!a.columns.empty()) o.profile.columns.columns = splitList(a.columns);

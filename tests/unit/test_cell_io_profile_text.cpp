@@ -87,6 +87,10 @@ TEST(VendorOpenCvErrors, EachNamesFileAndLine) {
     SCOPED_TRACE(text);
     EXPECT_THAT(invalidInputOf([&, &o = options, &t = text] { openCv(t, o); }), HasSubstr(expected));
   }
+  // x, z pairs whose count is a multiple of 3, read as x, y, z: the "y" spreads as x and z do,
+  // refused with the fix (it was read as 8 points with y up to 190 mm).
+  EXPECT_THAT(invalidInputOf([] { openCv("profile: [-10, 190, -5, 185, 0, 180, 5, 185, 10, 190, 12, 195]\n", {}); }),
+              HasSubstr("give fields x,z"));
   // Every point nan: the sphere not seen, a profile still (calibrate rejects its sample).
   const auto unseen = openCv("profile: [.nan, 0, .nan]\n", {});
   ASSERT_EQ(unseen.size(), 1u);

@@ -213,6 +213,22 @@ ProfileText openCv(const std::string& raw, const std::string& shown, const OpenC
       }
     } else {
       flat(node, 3);
+      // A flat list with no --fields reads as x, y, z triples. A profile's y is 0 (the laser
+      // plane): a "y" that spreads like x and z means the list held something else (x, z
+      // pairs whose count is a multiple of 3), which would otherwise be read without a word.
+      if (options.fields.empty() && !p.y.empty()) {
+        const auto spread = [](const std::vector<double>& v) {
+          double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+          for (double x : v)
+            if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+          return hi >= lo ? hi - lo : 0.0;
+        };
+        const double sy = spread(p.y), sxz = std::max(spread(p.x), spread(p.z));
+        if (sy > 0.1 * sxz)
+          throw InvalidInput(where + "read as x, y, z triples its y spreads " + formatShortest(sy) +
+                             " (x or z " + formatShortest(sxz) + "), but a profile's y is 0: if the list holds x, z "
+                             "pairs, give " + options.fields_name + " x,z");
+      }
     }
   } else if (node.IsMap() && node["data"]) {  // !!opencv-matrix {rows, cols, dt, data}
     auto count = [&](const char* k) -> std::size_t {

@@ -42,6 +42,7 @@ struct OpenCvOptions {
   /// (default for 3 values) or {"x","z"} (default for 2); names as in ColumnsOptions.
   std::vector<std::string> fields;
   std::string key_name = "key";  ///< how messages name `key` (the CLI: its option)
+  std::string fields_name = "fields";  ///< how messages name `fields` (the CLI: its option)
 };
 
 struct ColumnsOptions {
