@@ -78,6 +78,9 @@ TEST(VendorOpenCvErrors, EachNamesFileAndLine) {
       {"profile: {rows: 2, cols: 3, dt: d, data: [1, 2, 3]}\n", {}, "opencv-matrix data has 3 values, expected rows x cols x channels = 6"},
       {"profile: {rows: 0, cols: 3, data: []}\n", {}, "opencv-matrix 'rows' must be a positive integer"},
       {"profile: []\n", {}, "p.yml:1: profile: empty list"},
+      // yaml-cpp kept the first key and the first document without a word.
+      {"profile: [1, 0, 2]\nprofile: [3, 0, 4]\n", {}, "p.yml:2: profile: key given twice"},
+      {"profile: [1, 0, 2]\n---\nprofile: [3, 0, 4]\n", {}, "p.yml: 2 YAML documents, expected one profile"},
       {"profile: [1, 2]\n", xz, "unknown column 'q'"},
       {"profile: 3\n", {}, "expected a list of numbers or an opencv-matrix"},
       {"profile: " + std::string(100000, '[') + "\n", {}, "p.yml:1: brackets nested deeper than 32"},

@@ -153,6 +153,22 @@ ProfileText openCv(const std::string& raw, const std::string& shown, const OpenC
                        ": YAML/JSON syntax error: " + escapeInput(e.msg));
   }
   if (!root.IsMap()) throw InvalidInput(shown + ": expected an OpenCV FileStorage map of keys (profile: [...])");
+  // yaml-cpp keeps the first of two equal keys and reads one document: a second `profile:` or a
+  // second document (`---`) would be dropped without a word.
+  {
+    std::set<std::string> seen;
+    for (const auto& kv : root)
+      if (kv.first.IsScalar() && !seen.insert(kv.first.Scalar()).second)
+        throw InvalidInput(at(shown, kv.first.Mark().line + 1) + escapeInput(kv.first.Scalar(), kMaxQuotedChars) +
+                           ": key given twice");
+    std::size_t documents = 0;
+    try {
+      documents = YAML::LoadAll(text).size();
+    } catch (const YAML::Exception&) {
+    }
+    if (documents > 1)
+      throw InvalidInput(shown + ": " + std::to_string(documents) + " YAML documents, expected one profile");
+  }
   auto isPoints = [](const YAML::Node& n) { return (n.IsSequence() && n.size() > 0) || (n.IsMap() && n["data"]); };
   std::string key = options.key;
   if (key.empty()) {
