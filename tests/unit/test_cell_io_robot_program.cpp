@@ -505,6 +505,9 @@ TEST(VendorCsvErrors, EachNamesFileAndLine) {
     SCOPED_TRACE(text);
     EXPECT_THAT(invalidInputOf([&, &text = text] { parsePoseCsv(text, "p.csv", q); }), HasSubstr(expected));
   }
+  // UR's rotation vector (radians) gets the 720 deg limit too (20 rad = 1146 deg was accepted).
+  EXPECT_THAT(invalidInputOf([] { parsePoseCsv("x,y,z,rx,ry,rz\n1,2,3,20,0,0\n", "p.csv", PoseConvention::Ur); }),
+              HasSubstr("rotation vector of 1145.9"));
   // A 4 x 4 homogeneous matrix (16 numbers) is not the matrix convention's x, y, z, r11..r33.
   EXPECT_THAT(invalidInputOf([] { parsePoseCsv("1 0 0 5 0 1 0 6 0 0 1 7 0 0 0 1\n", "m.txt", PoseConvention::Matrix); }),
               HasSubstr("m.txt:1: 16 fields, expected 12 (x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33 of convention "

@@ -68,6 +68,14 @@ void checkTarget(const RobotTarget& t, const std::string& where) {
         throw InvalidInput(where + t.name + ": " + cols[i] + " = " + formatShortest(t.rotation[i]) +
                            " deg is absurd (|angle| > " + formatShortest(kMaxAbsAngleDeg) + ")");
   }
+  // UR's rotation vector is in radians: its angle (the norm) has the same 720 deg limit.
+  if (t.convention == PoseConvention::Ur && t.rotation.size() == 3) {
+    const double deg = std::sqrt(t.rotation[0] * t.rotation[0] + t.rotation[1] * t.rotation[1] +
+                                 t.rotation[2] * t.rotation[2]) * 180.0 / 3.14159265358979323846;
+    if (deg > kMaxAbsAngleDeg)
+      throw InvalidInput(where + t.name + ": rotation vector of " + formatShortest(deg) + " deg is absurd (|angle| > " +
+                         formatShortest(kMaxAbsAngleDeg) + ")");
+  }
   try {
     (void)t.pose();
   } catch (const InvalidInput& e) {
