@@ -109,6 +109,8 @@ int runImport(const ImportArgs& a) {
     throw InvalidInput(a.profiles_only ? "--profiles-only and --poses exclude each other"
                                        : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
   if (!a.profiles_only && a.setup.empty()) throw InvalidInput("--setup: required (eye-to-hand or eye-in-hand)");
+  // Not given reads as 0 (its default), which the radius check would call "0, expected > 0".
+  if (!a.profiles_only && a.radius == 0) throw InvalidInput("--radius: required (the certified sphere radius, --units)");
   o.poses = a.poses;
   if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
   o.csv_convention = parsePoseConvention(a.convention, "--convention");

@@ -616,6 +616,10 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
     s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") + " --radius 12 " +
                            q(s.dir / "in")),
                     "--setup: required");
+    // Left out, the radius is named as required (it read "--radius: 0, expected a sphere radius > 0").
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
+                           " --setup eye-in-hand " + q(s.dir / "in")),
+                    "--radius: required");
   }
   {
     Small s;  // an output folder that is not empty stays as it was
