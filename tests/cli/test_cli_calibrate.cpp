@@ -277,6 +277,23 @@ TEST(CliCalibrate, EveryMethodRunsAndVerifyReproducesTheVerifyResiduals) {
   }
 }
 
+// verify -o on a manifest that gives sphere.center: the result holds that centre, the one its
+// residuals were computed with (it wrote the calibration's estimate, marked estimated).
+TEST(CliCalibrate, VerifyWritesTheCentreItEvaluatedWith) {
+  TempDir tmp;
+  ASSERT_EQ(runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cal.yaml") + " -q --no-loo").exit_code, 0);
+  std::string manifest = readText(kSample + "/dataset.yaml");
+  manifest.replace(manifest.find("  radius: 15"), 12, "  radius: 15\n  center: [0, 25, 145]");
+  std::ofstream(tmp / "given.yaml") << manifest;
+  std::filesystem::copy_file(kSample + "/poses.csv", tmp / "poses.csv");
+  std::filesystem::create_directory_symlink(kSample + "/scans", tmp / "scans");
+  const CliRun run = runCli("verify " + q(tmp / "cal.yaml") + " " + q(tmp / "given.yaml") + " -o " + q(tmp / "v.yaml") + " -q");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const spherecal::CalibrationResult v = spherecal::readResult(tmp / "v.yaml");
+  EXPECT_EQ(v.sphere_center, Eigen::Vector3d(0, 25, 145));
+  EXPECT_FALSE(v.sphere_center_estimated);
+}
+
 class CliCalibrateDegenerate : public ::testing::Test {
 protected:
   void SetUp() override {

@@ -74,6 +74,13 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   CalibrationResult result = calibration;
   result.samples.clear();
   setDatasetFacts(result, dataset);
+  // The centre the residuals were evaluated with: the dataset's when it gives one (it wrote
+  // the calibration's estimate beside residuals computed with the manifest's).
+  result.sphere_center = p;
+  if (dataset.sphere_center) {
+    result.sphere_center_estimated = false;
+    result.sigma_sphere_center_mm.reset();
+  }
   if (fit.sphere_radius != dataset.sphere_radius) result.sphere_radius_solved_at = fit.sphere_radius;
   const ScanSource source = filesOf(dataset);
   const SectionBand band = sectionBandOf(dataset);
