@@ -146,6 +146,8 @@ void validateDepthCamera(const SimConfig& c) {
 }  // namespace
 
 void validateSimConfig(const SimConfig& c) {
+  if (!std::isfinite(c.scanner.receiver_y) || !std::isfinite(c.scanner.receiver_z))
+    throw InvalidInput("simulator config: scanner.receiver (y, z) must be finite numbers");
   if (c.n_calibrate < 0) throw InvalidInput("simulator config: n_calibrate must be >= 0, got " + std::to_string(c.n_calibrate));
   if (c.n_verify < 0) throw InvalidInput("simulator config: n_verify must be >= 0, got " + std::to_string(c.n_verify));
   if (c.n_calibrate + c.n_verify == 0) throw InvalidInput("simulator config: n_calibrate + n_verify must be > 0 (got 0 + 0)");
