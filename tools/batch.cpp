@@ -176,10 +176,7 @@ int runBatchCommand(const BatchArgs& args) {
 
   if (!args.report.empty()) {
     vegaScripts(defaultVegaDir());  // fail before the long part, as its folder does
-    std::error_code rec;
-    fs::create_directories(args.report, rec);
-    if (!fs::is_directory(args.report))
-      throw IoError(args.report + ": cannot create the report folder" + (rec ? ": " + rec.message() : std::string()));
+    makeReportFolder(args.report);
   }
   const std::vector<BatchDataset> datasets = discoverDatasets(args.root, out, shard);
   std::error_code ec;

@@ -251,12 +251,13 @@ TEST(CliUsage, ErrorsSayTheBoundAndTheUnknownCommand) {
   EXPECT_EQ(std::count(unknown.err.begin(), unknown.err.end(), '\n'), 1) << unknown.err;
   EXPECT_FALSE(fs::exists(here / "x"));
   // A negative seed wrapped to 2^64 - 5 and a NaN receiver was ignored; both wrote a dataset.
-  const CliResult seed = runIn(here, "simulate --preset paper -o x --seed -5");
-  EXPECT_EQ(seed.exit_code, 2);
-  EXPECT_THAT(seed.err, HasSubstr("--seed: must be >= 0, got '-5'"));
-  const CliResult nan = runIn(here, "simulate --preset paper -o x --receiver 0,nan");
-  EXPECT_EQ(nan.exit_code, 2);
-  EXPECT_THAT(nan.err, HasSubstr("receiver (y, z) must be finite"));
+  for (const auto& [option, words] : std::vector<std::pair<std::string, std::string>>{
+           {"--seed -5", "--seed: must be >= 0, got '-5'"}, {"--receiver 0,nan", "receiver (y, z) must be finite"}}) {
+    SCOPED_TRACE(option);
+    const CliResult r = runIn(here, "simulate --preset paper -o x " + option);
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_THAT(r.err, HasSubstr(words));
+  }
   EXPECT_FALSE(fs::exists(here / "x"));
 }
 

@@ -16,6 +16,7 @@
 
 #include "spherecal/report/report.h"
 #include "spherecal/sim/simulator.h"
+#include "support/batch_tree.h"
 #include "support/run_cli.h"
 
 namespace {
@@ -319,13 +320,8 @@ TEST(ReportBrowser, BatchIndexWithDriftAndLinks) {
 TEST(ReportCli, ABadReferenceOrReportFolderWritesNothing) {
   TempDir dir;
   const fs::path root = dir / "archive";
-  spherecal::SimConfig config = spherecal::simPreset("paper");
-  config.n_calibrate = 8;
-  config.n_verify = 0;
-  config.scanner.points = 200;
-  for (const std::string name : {"a", "b"})
-    spherecal::writeSimulatedDataset(spherecal::simulate(config, name == "a" ? 1 : 2), root / name,
-                                     spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  spherecal::test::batch::addDataset(root / "a", "dataset.yaml", "paper", 1);
+  spherecal::test::batch::addDataset(root / "b", "dataset.yaml", "paper", 2);
   std::ofstream(dir / "afile") << "a file, not a folder\n";
   auto run = runCli("batch " + q(root) + " -o " + q(dir / "out1") + " --report " + q(dir / "afile" / "rep") +
                     " --quiet --no-loo");

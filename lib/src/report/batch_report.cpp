@@ -161,13 +161,9 @@ json rmsSpec(const std::vector<const Entry*>& dated) {
   return spec;
 }
 
-/// The report's folder, made now: a path through a file (or one that cannot be made) fails
-/// before any page is written.
-void requireReportDirectory(const fs::path& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (!fs::is_directory(dir))
-    throw IoError(dir.string() + ": cannot create the report folder" + (ec ? ": " + ec.message() : std::string()));
+InvalidInput referenceNotFound(const fs::path& summary_csv, const std::string& reference) {
+  return InvalidInput(summary_csv.string() + ": reference dataset " + quoteInput(reference) +
+                      " is not in the summary with a result");
 }
 
 /// The error of a --reference that is not a dataset of the summary with a readable result,
@@ -181,11 +177,17 @@ void requireReference(const SummaryTable& table, const fs::path& base, const fs:
     readResult(base / result);  // its own error names the file
     return;
   }
-  throw InvalidInput(summary_csv.string() + ": reference dataset " + quoteInput(reference) +
-                     " is not in the summary with a result");
+  throw referenceNotFound(summary_csv, reference);
 }
 
 }  // namespace
+
+void makeReportFolder(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir))
+    throw IoError(dir.string() + ": cannot create the report folder" + (ec ? ": " + ec.message() : std::string()));
+}
 
 BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path& dir, const BatchReportOptions& options) {
   const SummaryTable table = readSummary(summary_csv);
@@ -193,7 +195,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   const std::string vega_check = vegaScripts(vega_dir);  // fail before writing anything
   const fs::path base = options.results.empty() ? summary_csv.parent_path() : options.results;
   if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
-  requireReportDirectory(dir);
+  makeReportFolder(dir);
   BatchReportSummary summary;
   summary.datasets = table.rows.size();
 
@@ -256,9 +258,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   if (!options.reference.empty()) {
     for (const Entry& e : entries)
       if (e.dataset == options.reference) ref = &e;
-    if (!ref || !ref->result)
-      throw InvalidInput(summary_csv.string() + ": reference dataset " + quoteInput(options.reference) +
-                         " is not in the summary with a result");
+    if (!ref || !ref->result) throw referenceNotFound(summary_csv, options.reference);
   } else {
     for (const Entry* e : dated)
       if (e->status != "failed") {

@@ -86,6 +86,11 @@ struct BatchReportSummary {
   std::vector<std::string> warnings;  ///< datasets whose report could not be made, and why
 };
 
+/// Makes the batch report's folder `dir` (and its parents). \throws IoError when it cannot be
+/// made (a path through a file): writeBatchReport calls it before any page, `batch --report`
+/// before any dataset.
+void makeReportFolder(const std::filesystem::path& dir);
+
 /// Write `dir/index.html` (status, residuals, links, drift plots) and, unless disabled,
 /// `dir/<dataset path>.html` per dataset with a result, from a batch summary CSV (results
 /// resolved relative to the summary's folder). A dataset whose report fails is listed with
