@@ -31,16 +31,6 @@ ScanProfile loadUsable(const std::filesystem::path& path, Load load) {
   return scan;
 }
 
-/// The spread of `v` from its 5th to its 95th percentile (a few stray points do not set it).
-double centralSpread(std::vector<float>& v) {
-  if (v.empty()) return 0;
-  const std::size_t lo = v.size() / 20, hi = v.size() - 1 - v.size() / 20;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(lo), v.end());
-  const float a = v[lo];
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(hi), v.end());
-  return static_cast<double>(v[hi]) - static_cast<double>(a);
-}
-
 }  // namespace
 
 ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale) {
@@ -53,13 +43,9 @@ ScanProfile loadScan(const std::filesystem::path& path, double unit_scale, Senso
 }
 
 bool looksLikeCloud(const Profile& scan) {
-  std::vector<float> x, y, z;
-  for (const pcl::PointXYZI& p : *scan.cloud) {
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
-    x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
-  }
-  const double sy = centralSpread(y);
-  return sy > 0 && sy >= kCloudSpreadRatio * std::max(centralSpread(x), centralSpread(z));
+  std::vector<double> x, y, z;
+  for (const pcl::PointXYZI& p : *scan.cloud) x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
+  return ySpreadsOutOfPlane(x, y, z);
 }
 
 ProfileMeasurement measureCloud(const pcl::PointCloud<pcl::PointXYZI>& cloud, const CloudFitOptions& options,

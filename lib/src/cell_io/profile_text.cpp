@@ -11,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spherecal/error.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/io/text.h"
 
 namespace spherecal::cell_io {
@@ -242,19 +243,9 @@ ProfileText openCv(const std::string& raw, const std::string& shown, const OpenC
       // A flat list with no --fields reads as x, y, z triples. A profile's y is 0 (the laser
       // plane): a "y" that spreads like x and z means the list held something else (x, z
       // pairs whose count is a multiple of 3), which would otherwise be read without a word.
-      if (options.fields.empty() && !p.y.empty()) {
-        const auto spread = [](const std::vector<double>& v) {
-          double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-          for (double x : v)
-            if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
-          return hi >= lo ? hi - lo : 0.0;
-        };
-        const double sy = spread(p.y), sxz = std::max(spread(p.x), spread(p.z));
-        if (sy > 0.1 * sxz)
-          throw InvalidInput(where + "read as x, y, z triples its y spreads " + formatShortest(sy) +
-                             " (x or z " + formatShortest(sxz) + "), but a profile's y is 0: if the list holds x, z "
-                             "pairs, give " + options.fields_name + " x,z");
-      }
+      if (options.fields.empty() && !p.y.empty() && ySpreadsOutOfPlane(p.x, p.y, p.z))
+        throw InvalidInput(where + "read as x, y, z triples its y spreads like x or z, but a profile's y is 0: "
+                           "if the list holds x, z pairs, give " + options.fields_name + " x,z");
     }
   } else if (node.IsMap() && node["data"]) {  // !!opencv-matrix {rows, cols, dt, data}
     auto count = [&](const char* k) -> std::size_t {

@@ -372,4 +372,27 @@ void writeProfile(const pcl::PointCloud<PointT>& cloud, const fs::path& path, Pc
 template void writeProfile<pcl::PointXYZ>(const pcl::PointCloud<pcl::PointXYZ>&, const fs::path&, PcdEncoding);
 template void writeProfile<pcl::PointXYZI>(const pcl::PointCloud<pcl::PointXYZI>&, const fs::path&, PcdEncoding);
 
+namespace {
+
+/// The spread of `v` from its 5th to its 95th percentile (a few stray points do not set it).
+double centralSpread(std::vector<double>& v) {
+  if (v.empty()) return 0;
+  const std::size_t lo = v.size() / 20, hi = v.size() - 1 - v.size() / 20;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(lo), v.end());
+  const double a = v[lo];
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(hi), v.end());
+  return v[hi] - a;
+}
+
+}  // namespace
+
+bool ySpreadsOutOfPlane(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z) {
+  std::vector<double> fx, fy, fz;
+  for (std::size_t i = 0; i < x.size() && i < y.size() && i < z.size(); ++i)
+    if (std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]))
+      fx.push_back(x[i]), fy.push_back(y[i]), fz.push_back(z[i]);
+  const double sy = centralSpread(fy);
+  return sy > 0 && sy >= kCloudSpreadRatio * std::max(centralSpread(fx), centralSpread(fz));
+}
+
 }  // namespace spherecal

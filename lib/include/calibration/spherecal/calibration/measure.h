@@ -63,15 +63,8 @@ ProfileMeasurement measureCloud(const pcl::PointCloud<pcl::PointXYZI>& cloud, co
 /// unusable scan (loadScan) is returned with ok = false and its reason.
 ProfileMeasurement measureCloudScan(const ScanProfile& scan, double sphere_radius, const Eigen::Isometry3d& T_BE);
 
-/// A 3D cloud's y spread (5th to 95th percentile) against the larger of its x and z spreads:
-/// a sphere seen by a depth camera spans y about as it spans x (ratio ~1); a laser profile's
-/// y is 0, a constant such as an encoder position, noise or a small tilt of the plane, and is
-/// ignored (formats.md): a tenth is a tilt of 5.7 deg, far above noise and far below a cloud.
-inline constexpr double kCloudSpreadRatio = 0.1;
-
-/// Whether a scan read with its y (loadCloud) is a 3D cloud rather than a laser profile: the
-/// spread of its finite points' y is at least kCloudSpreadRatio of their x or z spread. Used
-/// by `spherecal fit` when no sensor is given.
+/// Whether a scan read with its y (loadCloud) is a 3D cloud rather than a laser profile
+/// (ySpreadsOutOfPlane, io/profile.h). Used by `spherecal fit` when no sensor is given.
 bool looksLikeCloud(const Profile& scan_with_y);
 
 /// Fit `cloud` with `options` (options.sphere_radius > 0 is R), turn the circle into the

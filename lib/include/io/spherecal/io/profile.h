@@ -3,6 +3,7 @@
 /// \file One laser profile from a PCD file (ascii, binary, binary_compressed).
 #include <cstddef>
 #include <filesystem>
+#include <vector>
 #include <string>
 
 #include <pcl/point_cloud.h>
@@ -44,6 +45,17 @@ Profile parseProfile(const std::string& bytes, const std::string& shown, double 
 Profile loadCloud(const std::filesystem::path& path, double unit_scale = 1.0);
 /// loadCloud for bytes in memory. \throws InvalidInput naming `shown`.
 Profile parseCloud(const std::string& bytes, const std::string& shown, double unit_scale = 1.0);
+
+/// A 3D cloud's y spread (5th to 95th percentile) against the larger of its x and z spreads:
+/// a sphere seen by a depth camera spans y about as it spans x (ratio ~1); a laser profile's
+/// y is 0, a constant such as an encoder position, noise or a small tilt of the plane, and is
+/// ignored (formats.md): a tenth is a tilt of 5.7 deg, far above noise and far below a cloud.
+inline constexpr double kCloudSpreadRatio = 0.1;
+
+/// Whether points (x[i], y[i], z[i]; rows with a non-finite value skipped) leave the laser
+/// plane: their y spread is at least kCloudSpreadRatio of their x or z spread (the rule of
+/// `spherecal fit`'s cloud detection and of import's flat OpenCV lists).
+bool ySpreadsOutOfPlane(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z);
 
 enum class PcdEncoding { Ascii, Binary, BinaryCompressed };
 
