@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal simulate --preset NAME --seed N -o DIR`: a dataset with ground truth.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <set>
 #include <memory>
 #include <vector>
 
@@ -24,6 +27,31 @@ struct SimulateArgs {
   std::vector<int> resolution;   ///< --resolution W,H (depth camera); empty: the preset's
   std::vector<double> fov, range_noise;  ///< --fov X,Y (deg), --range-noise A,B (mm, mm/m^2)
 };
+
+/// With --force: the scans an earlier run wrote into DIR/scans (simulate's names, NNN.pcd)
+/// that this run's manifest does not list (it wrote fewer samples, or measured centres), so
+/// that DIR holds one dataset, not this one and the rest of another. Other files are left.
+std::size_t removeStaleScans(const std::filesystem::path& dir, const Dataset& written, bool centres) {
+  std::set<std::string> listed;
+  if (!centres)
+    for (const DatasetSample& s : written.samples) listed.insert(std::filesystem::path(s.scan).lexically_normal().string());
+  std::error_code ec;
+  const std::filesystem::path scans = dir / "scans";
+  if (!std::filesystem::is_directory(scans, ec)) return 0;
+  std::vector<std::filesystem::path> stale;
+  for (const std::filesystem::directory_entry& e : std::filesystem::directory_iterator(scans, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() < 7 || name.compare(name.size() - 4, 4, ".pcd") != 0) continue;
+    bool digits = true;
+    for (std::size_t k = 0; k + 4 < name.size(); ++k) digits &= std::isdigit(static_cast<unsigned char>(name[k])) != 0;
+    if (!digits || !e.is_regular_file(ec)) continue;
+    if (!listed.count((std::filesystem::path("scans") / name).string())) stale.push_back(e.path());
+  }
+  if (ec) throw IoError(scans.string() + ": cannot list: " + ec.message());
+  for (const std::filesystem::path& p : stale)
+    if (!std::filesystem::remove(p, ec) && ec) throw IoError(p.string() + ": cannot remove a scan of an earlier run: " + ec.message());
+  return stale.size();
+}
 
 /// The preset for --preset / --sensor: --sensor cloud alone is the depth-camera preset; a
 /// sensor that is not the preset's is refused (a line-laser cell has no camera, and back).
@@ -117,6 +145,10 @@ int runSimulate(const SimulateArgs& args, bool preset_given) {
   } catch (const Error& e) {
     throw std::logic_error(std::string("written dataset does not load: ") + e.what());
   }
+  if (args.force) {
+    const std::size_t removed = removeStaleScans(dir, sim.dataset, args.centres);
+    if (removed && !args.quiet) std::cerr << "removed " << removed << " scans of an earlier run from " << (dir / "scans").string() << '\n';
+  }
 
   const bool e2h = cfg.setup == Setup::EyeToHand;
   std::cout << "dataset: " << (dir / "dataset.yaml").string() << '\n'
@@ -151,7 +183,8 @@ const CommandRegistrar kSimulateCommand{
           "Presets: " + presetList() + " (docs/simulator.md lists every parameter and its source).\n"
           "Depth camera (--sensor cloud, presets " + cloudPresetList() + "): DIR/scans/NNN.pcd are\n"
           "organised x y z clouds (NaN where no depth) and the manifest says sensor: cloud.\n"
-          "Each file is written atomically; DIR must be empty or missing unless --force.\n"
+          "Each file is written atomically; DIR must be empty or missing unless --force, which\n"
+          "also removes the scans/NNN.pcd of an earlier run that this dataset does not list.\n"
           "Example: spherecal simulate --preset paper --seed 42 -o sim/paper-42");
       CLI::Option* preset = app.add_option("--preset", args->preset, "simulator preset")->capture_default_str();
       app.add_option("--sensor", args->sensor,

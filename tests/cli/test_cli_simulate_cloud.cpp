@@ -2,8 +2,11 @@
 // `spherecal simulate --sensor cloud` (the depth camera) on the real binary: the dataset's
 // manifest and clouds, then `calibrate --truth` with the true error within the injected
 // noise's prediction; bad camera values and a sensor the preset lacks: exit 2, one line, no
-// output directory.
+// output directory; --force over an earlier run.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <regex>
 #include <string>
 
@@ -82,6 +85,34 @@ TEST(CliSimulateCloud, BadCameraValuesAreRefusedWithOneLine) {
     EXPECT_THAT(run.err, HasSubstr(says));
     EXPECT_FALSE(std::filesystem::exists(out));
   }
+}
+
+// --force over an earlier, larger run: the scans the new manifest does not list used to stay
+// in scans/ (25 + 10 samples, then 5 + 5: 25 of 35 left over), so a folder import or a glob
+// read another run's profiles. They are removed, the user's own files are not.
+TEST(CliSimulate, ForceRemovesTheScansOfAnEarlierRun) {
+  namespace fs = std::filesystem;
+  test::TempDir dir;
+  const fs::path out = dir.path() / "sim";
+  ASSERT_EQ(test::runCli("simulate --calibrate 25 --verify 10 -q -o " + test::q(out)).exit_code, 0);
+  std::ofstream(out / "scans" / "notes.txt") << "mine\n";
+  std::ofstream(out / "scans" / "mine.pcd") << "mine\n";
+  const test::CliRun again = test::runCli("simulate --calibrate 5 --verify 5 --force -o " + test::q(out));
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.err, HasSubstr("removed 25 scans of an earlier run"));
+  std::vector<std::string> names;
+  for (const fs::directory_entry& e : fs::directory_iterator(out / "scans")) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  std::vector<std::string> expect;
+  for (int i = 0; i < 10; ++i) expect.push_back("00" + std::to_string(i) + ".pcd");
+  expect.push_back("mine.pcd");
+  expect.push_back("notes.txt");
+  EXPECT_EQ(names, expect);
+  // Centres only: no scan is listed, so every scan of the profile run goes.
+  const test::CliRun centres = test::runCli("simulate --centres --force -q -o " + test::q(out));
+  ASSERT_EQ(centres.exit_code, 0) << centres.err;
+  EXPECT_FALSE(fs::exists(out / "scans" / "000.pcd"));
+  EXPECT_TRUE(fs::exists(out / "scans" / "notes.txt"));
 }
 
 }  // namespace
