@@ -148,13 +148,23 @@ struct MemoryDataset {
   std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
 };
 
+/// Whether points read with their y (inputPointsScaled's keep_y) spread out of the laser plane
+/// (ySpreadsOutOfPlane, the rule `spherecal fit` tells a 3D cloud by).
+bool spreadsOutOfPlane(const InputPoints& with_y) {
+  if (with_y.columns != 3) return false;
+  std::vector<double> x, y, z;
+  for (const pcl::PointXYZI& p : *with_y.cloud) x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
+  return ySpreadsOutOfPlane(x, y, z);
+}
+
 MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, double radius,
                             const std::string& convention, std::optional<Eigen::Vector3d> sphere_center,
                             const std::string& center_side, const std::string& units,
-                            const std::string& dataset_name) {
+                            const std::string& dataset_name, const std::string& sensor) {
   MemoryDataset md;
   Dataset& ds = md.dataset;
   ds.setup = parseSetup(setup, "setup");
+  ds.sensor = parseSensorKind(sensor, "sensor");
   if (units != "mm" && units != "m") throw InvalidInput("units: unknown units " + quoteInput(units) + ", expected mm or m");
   ds.units = units;
   ds.unit_scale = units == "m" ? 1000.0 : 1.0;
@@ -213,7 +223,20 @@ MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, doub
     if (extra.contains("role")) s.role = parseRole(py::str(extra["role"]), where + ": role");
     s.side = extra.contains("side") ? parseSide(py::str(extra["side"]), where + ": side", false) : ds.center_side;
     try {
-      md.clouds.push_back(inputPointsScaled(points, where + ": points", ds.unit_scale).cloud);
+      const std::string shown = where + ": points";
+      const InputPoints with_y = inputPointsScaled(points, shown, ds.unit_scale, true);
+      if (ds.sensor == SensorKind::Cloud) {
+        if (with_y.columns != 3)
+          throw InvalidInput(shown + ": a 3D cloud (sensor \"cloud\") needs an (N, 3) array of x, y, z, got (N, 2)");
+        md.clouds.push_back(with_y.cloud);
+      } else {
+        // A 3D cloud given as a profile was fitted as its projection on the laser plane: an
+        // "implausible calibration" with residuals of 200 mm, not a reason.
+        if (spreadsOutOfPlane(with_y))
+          throw InvalidInput(shown + ": a 3D cloud (its y spreads over at least a tenth of its x or z spread), "
+                                     "not a laser profile: pass sensor=\"cloud\"");
+        md.clouds.push_back(inputPointsScaled(points, shown, ds.unit_scale).cloud);
+      }
     } catch (const EmptyProfile&) {
       // As a scan without a finite point in calibrate(manifest): a rejected sample with its
       // reason, not an invalid dataset.
@@ -230,8 +253,9 @@ Calibration calibrateSamples(py::sequence samples, const std::string& setup, dou
                              const std::string& center_side, const std::string& units, const std::string& method,
                              std::optional<std::string> model, std::optional<double> robot_sigma,
                              std::optional<double> max_robot_sigma, std::optional<double> gate, bool leave_one_out,
-                             bool estimate_robot_rotation, const std::string& dataset_name) {
-  const MemoryDataset md = memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units, dataset_name);
+                             bool estimate_robot_rotation, const std::string& dataset_name, const std::string& sensor) {
+  const MemoryDataset md =
+      memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units, dataset_name, sensor);
   const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
   const ProfileSource source = [&md](std::size_t i) { return md.clouds.at(i); };
   return runCalibration(md.dataset, &source, options, dataset_name);
@@ -605,12 +629,16 @@ ImplausibleCalibrationError (the CLI's exit 5) whose .calibration is the failed 
         py::arg("units") = "mm", py::arg("method") = "best", py::arg("model") = py::none(),
         py::arg("robot_sigma") = py::none(), py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(),
         py::arg("leave_one_out") = true, py::arg("estimate_robot_rotation") = false, py::arg("dataset") = "",
+        py::arg("sensor") = "profile",
         R"doc(Calibrate from samples in memory, for scans that never touch disk: the manifest's fields as
 arguments and one (points, pose) or (points, pose, {"scan", "role", "side"}) per sample (or a
 dict with those keys and "points", "pose"). points as for fit_profile; pose a 4x4 T_BE or
 [x, y, z, rotation values...] in `convention`. setup: "eye-to-hand" or "eye-in-hand"; radius
 the sphere's (units); sphere_center None: estimated; center_side "+y", "-y" or "auto"; units
-"mm" or "m". Other arguments as calibrate(); `dataset` is written as the result's dataset.
+"mm" or "m". sensor: "profile" (line-laser profiles in the laser plane, y ignored; a sample
+whose y spreads over a tenth of its x or z spread is refused as a 3D cloud) or "cloud" (depth
+camera clouds, (N, 3) x, y, z: the sphere fitted in 3D, as a manifest with sensor: cloud).
+Other arguments as calibrate(); `dataset` is written as the result's dataset.
 With the scans' points and the CSV's poses this equals calibrate(manifest).)doc");
   m.def("apply", &applyPy, py::arg("calibration"), py::arg("points"), py::arg("pose"),
         py::arg("convention") = "quaternion",

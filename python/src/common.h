@@ -23,6 +23,7 @@ namespace py = pybind11;
 struct InputPoints {
   pcl::PointCloud<pcl::PointXYZI>::Ptr cloud;
   std::size_t rows = 0;              ///< rows of the input (masks have this length)
+  int columns = 3;                   ///< 3 (x, y, z) or 2 (x, z)
   std::vector<std::uint32_t> index;  ///< input row of each cloud point; empty: the identity
 };
 
@@ -33,8 +34,10 @@ struct InputPoints {
 /// Call with the GIL held; the conversion itself runs without it.
 /// \throws InvalidInput naming `shown`.
 InputPoints inputPoints(py::handle points, const std::string& shown);
-/// The same with lengths times `unit_scale` (1000 for metres).
-InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale);
+/// The same with lengths times `unit_scale` (1000 for metres). `keep_y`: an N x 3 array's y is
+/// kept (finite, within the limits, else the row is skipped as a non-finite one), for a 3D
+/// cloud or for telling one from a profile (ySpreadsOutOfPlane); an N x 2 array gives y = 0.
+InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale, bool keep_y = false);
 
 /// A read-only (N, 3) float32 view of a cloud's x, y, z (strided over PCL's points, no copy);
 /// the array keeps the cloud alive.

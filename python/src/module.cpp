@@ -58,10 +58,11 @@ std::string shapeText(const py::buffer_info& info) {
 /// Reads rows of a 2-D float buffer into `out` (mm), as io/profile.cpp's emit does for a PCD's
 /// points: non-finite x or z skipped, beyond kMaxLengthMm refused, y = 0, intensity 0.
 template <typename T>
-void readRows(const py::buffer_info& info, double unit_scale, const std::string& shown, InputPoints& out) {
+void readRows(const py::buffer_info& info, double unit_scale, bool keep_y, const std::string& shown, InputPoints& out) {
   const auto* base = static_cast<const char*>(info.ptr);
   const py::ssize_t n = info.shape[0], s0 = info.strides[0], s1 = info.strides[1];
   const py::ssize_t zcol = info.shape[1] == 3 ? 2 : 1;
+  keep_y = keep_y && info.shape[1] == 3;
   // Written in place (resized once, trimmed at the end): push_back per point cost more than
   // the reading.
   auto& pts = out.cloud->points;
@@ -70,11 +71,12 @@ void readRows(const py::buffer_info& info, double unit_scale, const std::string&
   bool identity = true;
   for (py::ssize_t i = 0; i < n; ++i) {
     const char* row = base + i * s0;
-    T xv, zv;
+    T xv, yv = 0, zv;
     std::memcpy(&xv, row, sizeof(T));
+    if (keep_y) std::memcpy(&yv, row + s1, sizeof(T));
     std::memcpy(&zv, row + zcol * s1, sizeof(T));
-    double x = static_cast<double>(xv), z = static_cast<double>(zv);
-    if (!std::isfinite(x) || !std::isfinite(z)) {
+    double x = static_cast<double>(xv), y = static_cast<double>(yv), z = static_cast<double>(zv);
+    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
       if (identity) {  // from here on the cloud's points and the rows differ
         identity = false;
         out.index.resize(k);
@@ -83,14 +85,19 @@ void readRows(const py::buffer_info& info, double unit_scale, const std::string&
       continue;
     }
     x *= unit_scale;
+    y *= unit_scale;
     z *= unit_scale;
     if (!(std::abs(x) <= kMaxLengthMm && std::abs(z) <= kMaxLengthMm))
       throw InvalidInput(shown + ": point " + std::to_string(i) + ": (x, z) = (" + messageNumber(x) + ", " +
                          messageNumber(z) + ") mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
                          " mm (docs/formats.md, \"Limits\")");
+    if (!(std::abs(y) <= kMaxLengthMm))
+      throw InvalidInput(shown + ": point " + std::to_string(i) + ": y = " + messageNumber(y) +
+                         " mm, outside the plausible range +-" + messageNumber(kMaxLengthMm) +
+                         " mm (docs/formats.md, \"Limits\")");
     pcl::PointXYZI& q = pts[k++];
     q.x = static_cast<float>(x);
-    q.y = 0.0f;  // formats.md: points are in the laser plane, y is ignored
+    q.y = static_cast<float>(y);  // 0 unless keep_y (formats.md: a profile's y is ignored)
     q.z = static_cast<float>(z);
     q.intensity = 0.0f;
     if (!identity) out.index.push_back(static_cast<std::uint32_t>(i));
@@ -120,7 +127,7 @@ std::string cliMessage(const std::string& what) {
   return out;
 }
 
-InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale) {
+InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale, bool keep_y) {
   py::object obj = py::reinterpret_borrow<py::object>(points);
   // open3d.geometry.PointCloud: its `points` (Vector3dVector) exports a float64 N x 3 buffer.
   if (!py::isinstance<py::buffer>(obj) && py::hasattr(obj, "points")) obj = obj.attr("points");
@@ -149,13 +156,14 @@ InputPoints inputPointsScaled(py::handle points, const std::string& shown, doubl
                        shapeText(info));
   InputPoints out;
   out.rows = static_cast<std::size_t>(info.shape[0]);
+  out.columns = static_cast<int>(info.shape[1]);
   out.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
   {
     py::gil_scoped_release nogil;  // `obj` and `info` keep the buffer alive
     if (floatSize(info) == 4)
-      readRows<float>(info, unit_scale, shown, out);
+      readRows<float>(info, unit_scale, keep_y, shown, out);
     else
-      readRows<double>(info, unit_scale, shown, out);
+      readRows<double>(info, unit_scale, keep_y, shown, out);
   }
   if (out.cloud->empty())
     throw EmptyProfile(shown + ": no finite point (" + std::to_string(out.rows) + " points" +

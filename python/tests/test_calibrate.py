@@ -313,3 +313,43 @@ def test_bad_sample_items_and_options_are_named():
     with pytest.raises(spherecal.InvalidInputError) as e:
         spherecal.simulate("paper", 1, n_verify=-1)
     assert "n_verify must be >= 0, got -1" in str(e.value)
+
+
+def read_ascii_cloud(path):
+    """x, y, z of an ascii PCD as an (N, 3) float32 array (NaN rows kept)."""
+    lines = path.read_text().splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("DATA")) + 1
+    return np.array([[float(v) for v in ln.split()[:3]] for ln in lines[start:] if ln.strip()], dtype=np.float32)
+
+
+def test_calibrate_samples_takes_3d_clouds_with_sensor_cloud(tmp_path):
+    # 3D clouds were fitted as their projection on the laser plane: an implausible calibration
+    # with residuals of ~200 mm, no reason given.
+    d = tmp_path / "cam"
+    run_cli("simulate", "--sensor", "cloud", "--seed", 3, "--calibrate", 8, "--verify", 0, "--resolution", "160,120",
+            "--encoding", "ascii", "-q", "-o", d)
+    manifest = str(d / "dataset.yaml")
+    ref = spherecal.calibrate(manifest)
+    samples = []
+    with open(d / "poses.csv", newline="") as f:
+        lines = [ln for ln in f if ln.strip() and not ln.lstrip().startswith("#")]
+    for row in csv.DictReader(lines):
+        values = [float(row[k]) for k in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+        samples.append((read_ascii_cloud(d / row["scan"]), values, {"scan": row["scan"]}))
+    mem = spherecal.calibrate_samples(samples, ref.setup, 40.0, sensor="cloud", dataset=manifest)
+    assert mem.yaml() == ref.yaml()
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.calibrate_samples(samples, ref.setup, 40.0)
+    assert str(e.value).startswith("samples[0]: points: a 3D cloud") and 'sensor="cloud"' in str(e.value)
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.calibrate_samples([(p[:, [0, 2]], v) for p, v, _ in samples], ref.setup, 40.0, sensor="cloud")
+    assert "needs an (N, 3) array" in str(e.value)
+    with pytest.raises(spherecal.InvalidInputError) as e:
+        spherecal.calibrate_samples(samples, ref.setup, 40.0, sensor="camera")
+    assert str(e.value).startswith("sensor"), str(e.value)
+    # A profile with a little y noise is still a profile (y is ignored).
+    prof = read_samples(SAMPLE)
+    noisy = [(np.column_stack([p[:, 0], 0.01 * np.random.default_rng(1).standard_normal(len(p)), p[:, 2]]), v, e)
+             for p, v, e in prof]
+    assert spherecal.calibrate_samples(noisy, "eye-to-hand", 15.0, convention="abb").yaml() == \
+        spherecal.calibrate_samples(prof, "eye-to-hand", 15.0, convention="abb").yaml()
