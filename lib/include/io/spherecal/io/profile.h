@@ -50,6 +50,8 @@ Profile parseCloud(const std::string& bytes, const std::string& shown, double un
 /// a sphere seen by a depth camera spans y about as it spans x (ratio ~1); a laser profile's
 /// y is 0, a constant such as an encoder position, noise or a small tilt of the plane, and is
 /// ignored (formats.md): a tenth is a tilt of 5.7 deg, far above noise and far below a cloud.
+/// Real clouds (lixiny's depth-camera sets, `realdata_clouds`, 2026-12-25): 0.99-1.17 over the
+/// 50 cropped ones, 0.72-1.09 over 10 uncropped ones with their background.
 inline constexpr double kCloudSpreadRatio = 0.1;
 
 /// Whether points (x[i], y[i], z[i]; rows with a non-finite value skipped) leave the laser
