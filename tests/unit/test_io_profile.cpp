@@ -374,5 +374,87 @@ TEST(ProfileIoErrors, NoFinitePoint) {
                           {"no finite point"});
 }
 
+// PCL's PCLPointCloud2 writer (PCDWriter::writeBinary / writeBinaryCompressed of a blob, as
+// ROS's pointcloud_to_pcd saves) names each gap of a padded point `_`: PointXYZI gives
+// `FIELDS x y z _ intensity _`, which was refused as a field named twice; in a compressed
+// block the padding has no bytes. Read as PCL reads them: the same points, bit for bit.
+TEST(ProfileIoMisc, PaddingFieldsOfPclsBlobWriterAreSkipped) {
+  TempDir dir;
+  std::size_t nan_count = 0;
+  const pcl::PointCloud<pcl::PointXYZI> cloud = arcCloud<pcl::PointXYZI>(1, 200, nan_count);
+  pcl::PCLPointCloud2 blob;
+  pcl::toPCLPointCloud2(cloud, blob);
+  for (const int mode : {0, 1, 2}) {
+    SCOPED_TRACE(mode);
+    const fs::path p = dir / ("pad" + std::to_string(mode) + ".pcd");
+    pcl::PCDWriter writer;
+    const int rc = mode == 0   ? writer.writeASCII(p.string(), blob)
+                   : mode == 1 ? writer.writeBinary(p.string(), blob)
+                               : writer.writeBinaryCompressed(p.string(), blob);
+    ASSERT_EQ(rc, 0);
+    if (mode == 1) {
+      ASSERT_THAT(readProfileBytes(p), HasSubstr("FIELDS x y z _ intensity _"));
+    }
+    const Profile prof = loadProfile(p);
+    pcl::PointCloud<pcl::PointXYZI> ref;
+    ASSERT_EQ(pcl::io::loadPCDFile(p.string(), ref), 0);
+    std::size_t k = 0;
+    for (const pcl::PointXYZI& q : ref) {
+      if (!std::isfinite(q.x) || !std::isfinite(q.z)) continue;
+      ASSERT_LT(k, prof.cloud->size());
+      const pcl::PointXYZI& r = (*prof.cloud)[k++];
+      EXPECT_EQ(r.x, q.x);
+      EXPECT_EQ(r.z, q.z);
+      EXPECT_EQ(r.intensity, q.intensity);
+    }
+    EXPECT_EQ(k, prof.cloud->size());
+    EXPECT_EQ(prof.skipped_nan, nan_count);
+  }
+}
+
+// Headers of old archives and other tools that PCL's reader takes, each with the same three
+// points: refused before with "no WIDTH", "SIZE needs one entry per field", "DATA must be
+// ...", "TYPE of ...", "COUNT of ...", "WIDTH '...'" or a bare "not a PCD file" (the BOM);
+// MSVC's NaN spellings were "not a number".
+TEST(ProfileIoMisc, OldAndLenientHeadersReadAsPclReadsThem) {
+  TempDir dir;
+  const std::string pts = "1 0 2\n3 0 4\n5 0 6\n";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"no-width-height", "VERSION .5\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 3\nDATA ascii\n" + pts},
+      {"columns", "COLUMNS x y z\nPOINTS 3\nDATA ascii\n" + pts},
+      {"data-upper", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nPOINTS 3\nDATA ASCII\n" + pts},
+      {"type-lower", "FIELDS x y z\nSIZE 4 4 4\nTYPE f f f\nWIDTH 3\nPOINTS 3\nDATA ascii\n" + pts},
+      {"comment", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3 # points\nPOINTS 3\nDATA ascii\n" + pts},
+      {"count-0", "FIELDS x y z w\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 0\nWIDTH 3\nPOINTS 3\nDATA ascii\n" + pts},
+      {"bom", "\xEF\xBB\xBFVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nPOINTS 3\nDATA ascii\n" + pts},
+      {"pad-ascii", "FIELDS x _ z _\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 2\nWIDTH 3\nPOINTS 3\nDATA ascii\n"
+                    "1 9 2 9 9\n3 9 4 9 9\n5 9 6 9 9\n"},
+  };
+  for (const auto& [name, text] : files) {
+    SCOPED_TRACE(name);
+    const Profile prof = loadProfile(dir.write(name + ".pcd", text));
+    ASSERT_EQ(prof.cloud->size(), 3u);
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_EQ((*prof.cloud)[i].x, static_cast<float>(1 + 2 * i));
+      EXPECT_EQ((*prof.cloud)[i].z, static_cast<float>(2 + 2 * i));
+    }
+  }
+  const Profile msvc = loadProfile(dir.write(
+      "msvc.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 5\nPOINTS 5\nDATA ascii\n1 0 2\n1.#QNAN 0 1.#QNAN\n"
+                  "-1.#IND 0 3\n1.#INF 0 -1.#INF\n1.#QNAN0 0 5\n"));
+  EXPECT_EQ(msvc.cloud->size(), 1u);
+  EXPECT_EQ(msvc.skipped_nan, 4u);
+  // Still refused: HEIGHT without WIDTH (PCL too), a named field twice, a lone SIZE, and a
+  // token that only looks like MSVC's.
+  expectBad<InvalidInput>(dir.write("hw.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nHEIGHT 1\nPOINTS 3\nDATA ascii\n" + pts),
+                          {"no WIDTH"});
+  expectBad<InvalidInput>(dir.write("xx.pcd", "FIELDS x x z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nPOINTS 3\nDATA ascii\n" + pts),
+                          {"field 'x' appears twice"});
+  expectBad<InvalidInput>(dir.write("sz.pcd", "FIELDS x y z\nSIZE 4 4 4\nWIDTH 3\nPOINTS 3\nDATA ascii\n" + pts),
+                          {"TYPE needs one entry per field"});
+  expectBad<InvalidInput>(dir.write("nan.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n2.#QNAN 0 1\n"),
+                          {"'2.#QNAN' is not a number"});
+}
+
 }  // namespace
 }  // namespace spherecal

@@ -74,7 +74,8 @@ InvalidInput malformed(const std::string& not_pcd, const std::string& what) {
 struct HeaderLines {
   PcdHeader h;
   std::vector<std::string_view> size_words, type_words, count_words;  ///< views into the file's bytes
-  bool have_fields = false, have_size = false, have_type = false, have_width = false, have_points = false;
+  bool have_fields = false, have_size = false, have_type = false, have_width = false, have_height = false,
+       have_points = false;
 };
 
 HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd) {
@@ -82,7 +83,8 @@ HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd
   PcdHeader& h = l.h;
   const std::string_view all(bytes);
   std::vector<std::string_view> w;
-  std::size_t pos = 0;
+  // A UTF-8 byte-order mark (Windows editors write one), as the poses CSV allows it.
+  std::size_t pos = all.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
   bool seen_any = false;
   for (;;) {
     if (pos >= bytes.size() || pos > kMaxHeaderBytes)
@@ -95,6 +97,12 @@ HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     words(line, w);
     if (w.empty() || w[0][0] == '#') continue;
+    // A comment after the values (`WIDTH 800 # rows`): PCL's reader stops at the value too.
+    for (std::size_t k = 1; k < w.size(); ++k)
+      if (w[k][0] == '#') {
+        w.resize(k);
+        break;
+      }
     const std::string_view key = w[0];
     const std::size_t n_args = w.size() - 1;
     const auto args_begin = w.begin() + 1;
@@ -110,8 +118,11 @@ HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd
         throw bad(std::to_string(n_args) + " fields, at most " + std::to_string(kMaxFields));
       h.fields.clear();
       for (auto a = args_begin; a != w.end(); ++a) {
-        for (const PcdField& f : h.fields)
-          if (f.name == *a) throw bad("field " + quoteInput(*a) + " appears twice in FIELDS");
+        // `_` is padding, as many times as the layout needs: PCL's PCLPointCloud2 writer names
+        // each gap in a point (x y z _ intensity _ for PointXYZI) so.
+        if (*a != "_")
+          for (const PcdField& f : h.fields)
+            if (f.name == *a) throw bad("field " + quoteInput(*a) + " appears twice in FIELDS");
         h.fields.push_back({std::string(*a), 0, 0, 1});
       }
       l.have_fields = true;
@@ -128,13 +139,16 @@ HeaderLines readHeaderLines(const std::string& bytes, const std::string& not_pcd
       l.have_width = true;
     } else if (key == "HEIGHT") {
       if (n_args != 1 || !parseCount(w[1], h.height)) throw bad("HEIGHT " + quoteInput(line));
+      l.have_height = true;
     } else if (key == "POINTS") {
       if (n_args != 1 || !parseCount(w[1], h.points)) throw bad("POINTS " + quoteInput(line));
       l.have_points = true;
     } else if (key == "DATA") {
-      if (n_args != 1 || (w[1] != "ascii" && w[1] != "binary" && w[1] != "binary_compressed"))
+      std::string data = n_args == 1 ? std::string(w[1]) : std::string();
+      for (char& c : data) c = static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);  // `DATA ASCII` too
+      if (data != "ascii" && data != "binary" && data != "binary_compressed")
         throw bad("DATA must be ascii, binary or binary_compressed, got " + quoteInput(line));
-      h.data = std::string(w[1]);
+      h.data = data;
       h.data_offset = std::min(pos, bytes.size());
       break;
     } else {
@@ -149,27 +163,37 @@ void resolveFields(HeaderLines& l, const std::string& not_pcd) {
   PcdHeader& h = l.h;
   const std::size_t n = h.fields.size();
   const auto bad = [&not_pcd](const std::string& what) { return malformed(not_pcd, what); };
-  if (!l.have_size || l.size_words.size() != n) throw bad("SIZE needs one entry per field");
-  if (!l.have_type || l.type_words.size() != n) throw bad("TYPE needs one entry per field");
+  // Neither SIZE nor TYPE (old COLUMNS headers): every field a 4-byte float, as PCL reads them.
+  const bool old_floats = !l.have_size && !l.have_type;
+  if (!old_floats && (!l.have_size || l.size_words.size() != n)) throw bad("SIZE needs one entry per field");
+  if (!old_floats && (!l.have_type || l.type_words.size() != n)) throw bad("TYPE needs one entry per field");
   if (!l.count_words.empty() && l.count_words.size() != n) throw bad("COUNT needs one entry per field");
   for (std::size_t i = 0; i < n; ++i) {
     PcdField& f = h.fields[i];
     std::size_t v = 0;
-    if (!parseCount(l.size_words[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
-      throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(l.size_words[i]));
+    const std::string_view size_word = old_floats ? std::string_view("4") : l.size_words[i];
+    const std::string_view type_word = old_floats ? std::string_view("F") : l.type_words[i];
+    if (!parseCount(size_word, v) || (v != 1 && v != 2 && v != 4 && v != 8))
+      throw bad("SIZE of " + quoteInput(f.name) + " is " + quoteInput(size_word));
     f.size = v;
-    if (l.type_words[i].size() != 1 || std::string_view("FIU").find(l.type_words[i][0]) == std::string_view::npos)
-      throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(l.type_words[i]));
-    f.type = l.type_words[i][0];
-    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + std::string(l.size_words[i]));
+    // `f` as `F`: PCL reads the type letter either way.
+    const char type = type_word.size() == 1 && type_word[0] >= 'a' && type_word[0] <= 'z'
+                          ? static_cast<char>(type_word[0] - 'a' + 'A')
+                          : (type_word.empty() ? '\0' : type_word[0]);
+    if (type_word.size() != 1 || std::string_view("FIU").find(type) == std::string_view::npos)
+      throw bad("TYPE of " + quoteInput(f.name) + " is " + quoteInput(type_word));
+    f.type = type;
+    if (f.type == 'F' && f.size != 4 && f.size != 8) throw bad("float field " + quoteInput(f.name) + " of size " + std::string(size_word));
     if (!l.count_words.empty()) {
-      if (!parseCount(l.count_words[i], v) || v == 0 || v > kMaxFieldCount)
-        throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(l.count_words[i]) + ", expected 1 to " +
+      // COUNT 0: a field with no values (no bytes, no tokens), as PCL drops it.
+      if (!parseCount(l.count_words[i], v) || v > kMaxFieldCount)
+        throw bad("COUNT of " + quoteInput(f.name) + " is " + quoteInput(l.count_words[i]) + ", expected 0 to " +
                   std::to_string(kMaxFieldCount));
       f.count = v;
     }
     // Bounded above (SIZE <= 8, COUNT <= 2^16, fields <= 1024): no overflow.
     h.record += f.size * f.count;
+    if (f.name != "_") h.compressed_record += f.size * f.count;
     h.values += f.count;
   }
 }
@@ -183,8 +207,12 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown) {
   resolveFields(l, not_pcd);
   PcdHeader& h = l.h;
   const auto bad = [&not_pcd](const std::string& what) { return malformed(not_pcd, what); };
-  if (!l.have_width) throw bad("no WIDTH");
   if (!l.have_points) throw bad("no POINTS");  // PCL's reader requires it too
+  // Neither WIDTH nor HEIGHT (PCD before v0.7): POINTS in one row, as PCL reads it.
+  if (!l.have_width && !l.have_height)
+    h.width = h.points, h.height = 1;
+  else if (!l.have_width)
+    throw bad("no WIDTH (HEIGHT " + std::to_string(h.height) + " is given)");
   if (h.points > kMaxPoints)
     throw bad("POINTS " + std::to_string(h.points) + ", at most " + std::to_string(kMaxPoints) +
               " in one profile (docs/formats.md, \"Limits\")");
@@ -215,6 +243,9 @@ void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& 
     std::uint32_t compressed = 0, uncompressed = 0;
     std::memcpy(&compressed, bytes.data() + h.data_offset, 4);
     std::memcpy(&uncompressed, bytes.data() + h.data_offset + 4, 4);
+    // The block holds every field but the `_` padding (PCL's layout, reader and writer).
+    if (!checkedMultiply(h.points, h.compressed_record, expected))
+      throw InvalidInput(shown + ": corrupt PCD: the header's " + pts() + " overflow");
     if (uncompressed != expected)
       throw InvalidInput(shown + ": corrupt PCD: compressed block holds " + std::to_string(uncompressed) +
                          " bytes, the header (" + pts() + ") needs " + std::to_string(expected));

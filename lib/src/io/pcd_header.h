@@ -22,10 +22,12 @@ struct PcdHeader {
   std::string data;       ///< ascii | binary | binary_compressed
   std::size_t data_offset = 0;  ///< first byte after the DATA line
   std::size_t record = 0;  ///< bytes per point record (binary), checked against overflow
+  std::size_t compressed_record = 0;  ///< the same without the `_` padding (binary_compressed)
   std::size_t values = 0;  ///< values per point (ascii tokens)
+  /// The field called `name` (one with COUNT 0 has no values: none).
   const PcdField* field(const std::string& name) const {
     for (const PcdField& f : fields)
-      if (f.name == name) return &f;
+      if (f.name == name && f.count > 0) return &f;
     return nullptr;
   }
 };

@@ -76,6 +76,7 @@ Wanted wantedFields(const PcdHeader& h) {
   Wanted w;
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
     const std::string& name = h.fields[i].name;
+    if (h.fields[i].count == 0) continue;  // no values (PcdHeader::field)
     if (name == "x") w.x = static_cast<int>(i);
     if (name == "y") w.y = static_cast<int>(i);
     if (name == "z") w.z = static_cast<int>(i);
@@ -186,7 +187,7 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
   if (compressed) {
     std::uint32_t compressed_size = 0;
     std::memcpy(&compressed_size, base, 4);
-    raw.resize(n * record);
+    raw.resize(n * h.compressed_record);
     const unsigned got = detail::lzfDecompress(base + 8, compressed_size, raw.data(),
                                                static_cast<unsigned>(raw.size()));
     if (got != raw.size())
@@ -199,7 +200,9 @@ void decodeBinary(const PcdHeader& h, const std::string& bytes, const std::strin
     FieldColumn c;
     if (f < 0) return c;
     std::size_t before = 0;  // bytes before field f in a record
-    for (std::size_t g = 0; g < static_cast<std::size_t>(f); ++g) before += h.fields[g].size * h.fields[g].count;
+    for (std::size_t g = 0; g < static_cast<std::size_t>(f); ++g)
+      if (!compressed || h.fields[g].name != "_")  // the compressed block has no `_` padding
+        before += h.fields[g].size * h.fields[g].count;
     const PcdField& field = h.fields[static_cast<std::size_t>(f)];
     c.first = compressed ? base + n * before : base + before;
     c.stride = compressed ? field.size * field.count : record;
@@ -233,6 +236,20 @@ double asciiNumber(const char* begin, const char* end, const std::string& shown,
   if (r.ec == std::errc() && r.ptr == end && std::isfinite(value)) return value;
   // strtod stops at the first blank; the token must be all number.
   const std::string token(begin, end);
+  // Old MSVC runtimes printed NaN and infinity as 1.#QNAN, -1.#IND, 1.#INF (with digits after
+  // under %f: 1.#QNAN0): invalid points in ascii archives from Windows. PCL reads them as 1.
+  if (const std::size_t hash = token.find(".#"); hash != std::string::npos) {
+    std::size_t k = hash + 2, letters = k;
+    while (letters < token.size() && token[letters] >= 'A' && token[letters] <= 'Z') ++letters;
+    const std::string word = token.substr(k, letters - k);
+    std::size_t digits = letters;
+    while (digits < token.size() && token[digits] >= '0' && token[digits] <= '9') ++digits;
+    const std::string head = token.substr(0, hash);
+    if (digits == token.size() && (head == "1" || head == "-1" || head == "+1")) {
+      if (word == "QNAN" || word == "SNAN" || word == "IND") return std::numeric_limits<double>::quiet_NaN();
+      if (word == "INF") return head == "-1" ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::infinity();
+    }
+  }
   char* parsed_end = nullptr;
   value = std::strtod(token.c_str(), &parsed_end);
   if (parsed_end == token.c_str() || *parsed_end != '\0')
