@@ -152,6 +152,67 @@ TEST(CliBatch, RerunSkipsUpToDateResultsAndForceRecalibrates) {
 }
 
 
+/// The summary's rows without elapsed_s (wall time), by dataset.
+std::map<std::string, std::vector<std::string>> rowsWithoutTime(const fs::path& summary) {
+  const SummaryTable t = spherecal::readSummary(summary);
+  const std::size_t e = column(t, "elapsed_s");
+  std::map<std::string, std::vector<std::string>> out;
+  for (std::vector<std::string> r : t.rows) {
+    r.erase(r.begin() + static_cast<std::ptrdiff_t>(e));
+    out[r[0]] = r;
+  }
+  return out;
+}
+
+// A re-run read every up-to-date result back to rebuild its row: 93 % of a re-run, which took
+// longer than calibrating the archive without leave-one-out (docs/batch.md). The row record
+// beside each result (.NAME.row) gives the same row, and is believed only for the result it
+// was made with, under the same run key.
+TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  addDataset(root / "a");
+  addDataset(root / "b", "dataset.yaml", "clean", 2);
+  const std::string cmd = "batch " + q(root) + " -o " + q(out) + " --quiet --no-loo";
+  ASSERT_EQ(runCli(cmd).exit_code, 0);
+  const fs::path result = out / "a/dataset.result.yaml", record = out / "a/.dataset.result.yaml.row";
+  ASSERT_TRUE(fs::exists(record));
+  ASSERT_TRUE(fs::exists(out / "b/.dataset.result.yaml.row"));
+  CliRun run = runCli(cmd);
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
+  const auto from_records = rowsWithoutTime(out / "summary.csv");
+  // Without the records the rows come from the results: the same rows, and the records are
+  // written again.
+  fs::remove(record);
+  fs::remove(out / "b/.dataset.result.yaml.row");
+  run = runCli(cmd);
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
+  EXPECT_EQ(rowsWithoutTime(out / "summary.csv"), from_records);
+  EXPECT_TRUE(fs::exists(record));
+  // A result edited after its record (another size): the record is not believed.
+  std::string text = readText(result);
+  const std::size_t at = text.find("rms: ", text.find("calibrate: {"));
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, text.find(',', at) - at, "rms: 0.5");
+  writeText(result, text);
+  run = runCli(cmd);
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
+  EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.5");
+  // A malformed record is not believed either.
+  writeText(record, "spherecal-batch-row 1\tjunk\n");
+  run = runCli(cmd);
+  EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.5");
+  // Another run key (a default run after --no-loo): recalibrated, as without records, and a
+  // failing dataset loses its record with its result.
+  run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet");
+  EXPECT_NE(run.out.find("2 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  fs::remove(root / "a/poses.csv");
+  run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet");
+  EXPECT_NE(run.out.find("0 ok, 1 failed, 1 skipped"), std::string::npos) << run.out;
+  EXPECT_FALSE(fs::exists(result));
+  EXPECT_FALSE(fs::exists(record));
+}
+
 TEST(CliBatch, JobsTwoEqualsJobsOne) {
   TempDir dir;
   const fs::path root = dir / "archive";
@@ -350,13 +411,15 @@ TEST(CliBatch, RemovesStaleTemporariesOfItsOwnFilesOnly) {
   // Leftovers of a SIGKILLed run (hidden temporaries of atomic writes), and files that are
   // not ours to remove.
   writeText(out / "a/.dataset.result.yaml.tmp.999999.0", "spherecal_calibration: 1\nsetu");
+  writeText(out / "a/..dataset.result.yaml.row.tmp.999999.1", "spherecal-batch-row 1\t");
   writeText(out / ".summary.csv.tmp.999999.3", "dataset,sta");
   writeText(out / "a/.other.yaml.tmp.1.0", "keep");
   writeText(out / "a/notes.tmp.txt", "keep");
   const CliRun run = runCli("batch " + q(root) + " -o " + q(out) + " --no-loo");
   EXPECT_EQ(run.exit_code, 0) << run.err;
-  EXPECT_NE(run.err.find("removed 2 stale temporary"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("removed 3 stale temporary"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(out / "a/.dataset.result.yaml.tmp.999999.0"));
+  EXPECT_FALSE(fs::exists(out / "a/..dataset.result.yaml.row.tmp.999999.1"));
   EXPECT_FALSE(fs::exists(out / ".summary.csv.tmp.999999.3"));
   EXPECT_TRUE(fs::exists(out / "a/.other.yaml.tmp.1.0"));
   EXPECT_TRUE(fs::exists(out / "a/notes.tmp.txt"));

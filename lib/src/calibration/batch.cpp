@@ -4,18 +4,23 @@
 #include "spherecal/calibration/batch.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdio>
 #include <deque>
 #include <exception>
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
+
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 
@@ -46,6 +51,151 @@ void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.method = result.method;
 }
 
+/// What makes a result this run's: its method, setup, manifest (absolute: another archive's
+/// result at the same relative path, or a manifest renamed in a stem clash, is not) and
+/// whether it has leave-one-out figures (a --no-loo result is not a default run's).
+struct RunKey {
+  std::string method, setup, manifest;
+  bool leave_one_out = false;
+  bool operator==(const RunKey& o) const {
+    return method == o.method && setup == o.setup && manifest == o.manifest && leave_one_out == o.leave_one_out;
+  }
+};
+
+fs::path absoluteNormal(const fs::path& p) {
+  std::error_code ec;
+  const fs::path a = fs::absolute(p, ec);
+  return (ec ? p : a).lexically_normal();
+}
+
+// The row record: a result's summary row and run key in one line, beside the result as
+// .NAME.row, with the result's size and mtime (ns) when it was made. A re-run over an
+// archive already done took longer than calibrating it without leave-one-out (2,000
+// datasets: 6.0-6.5 s against 5.2 s), 93 % of it yaml-cpp parsing each 14.5 KB result to
+// rebuild its row (callgrind, 36 M instructions a result). The record is only a cache: any
+// mismatch (no record, another size or mtime, another key, a malformed line) and the result
+// is read as before. Numbers are written with 17 significant digits, so they read back to
+// the same doubles; the result's YAML round-trips its numbers too, so the row is the one
+// reading the result gives (test BatchRowRecord.SkippedRowsAreTheResultsRows).
+constexpr const char* kRowRecordTag = "spherecal-batch-row 1";
+
+fs::path rowRecordPath(const fs::path& result) {
+  return result.parent_path() / ("." + result.filename().string() + ".row");
+}
+
+struct FileStamp {
+  std::uintmax_t size = 0;
+  long long mtime = 0;  ///< last_write_time's ticks (ns)
+  bool operator==(const FileStamp& o) const { return size == o.size && mtime == o.mtime; }
+};
+
+std::optional<FileStamp> stampOf(const fs::path& p) {
+  std::error_code ec;
+  FileStamp s;
+  s.size = fs::file_size(p, ec);
+  if (ec) return std::nullopt;
+  const fs::file_time_type t = fs::last_write_time(p, ec);
+  if (ec) return std::nullopt;
+  s.mtime = static_cast<long long>(t.time_since_epoch().count());
+  return s;
+}
+
+std::string exactNumber(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string statsField(const std::optional<ResidualStats>& s) {
+  if (!s) return "-";
+  return std::to_string(s->count) + " " + exactNumber(s->rms) + " " + exactNumber(s->mean) + " " + exactNumber(s->max);
+}
+
+std::string vectorField(const std::optional<Eigen::Vector3d>& v) {
+  if (!v) return "-";
+  return exactNumber(v->x()) + " " + exactNumber(v->y()) + " " + exactNumber(v->z());
+}
+
+/// Writes the row record of `result` (already written) for `row` made under `key`. A record
+/// that cannot be written is left out: the next run reads the result instead.
+void writeRowRecord(const fs::path& result, const BatchRow& row, const RunKey& key) {
+  const std::optional<FileStamp> stamp = stampOf(result);
+  if (!stamp || key.manifest.find_first_of("\t\n\r") != std::string::npos) return;
+  const std::string line = std::string(kRowRecordTag) + "\t" + std::to_string(stamp->size) + "\t" +
+                           std::to_string(stamp->mtime) + "\t" + key.method + "\t" + key.setup + "\t" +
+                           (key.leave_one_out ? "1" : "0") + "\t" + statsField(row.calibrate) + "\t" +
+                           statsField(row.verify) + "\t" + vectorField(row.translation) + "\t" +
+                           vectorField(row.rotation_deg) + "\t" + key.manifest + "\n";
+  // Renamed into place, not synced: a record lost or cut short by a crash only makes the next
+  // run read the result (the stamp check catches any record that is not the result's), and
+  // an fsync per dataset cost 4 % of a batch (2,000 x 30, --jobs 2: 8.67 -> 9.1 s).
+  const fs::path path = rowRecordPath(result);
+  static std::atomic<unsigned> counter{0};
+  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) +
+                                             "." + std::to_string(counter++));
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << line;
+    if (!f.flush()) {
+      std::error_code ignored;
+      fs::remove(tmp, ignored);
+      return;
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) fs::remove(tmp, ec);
+}
+
+bool parseStats(const std::string& text, std::optional<ResidualStats>& out) {
+  if (text == "-") return out.reset(), true;
+  std::istringstream in(text);
+  ResidualStats s;
+  if (!(in >> s.count >> s.rms >> s.mean >> s.max) || !(in >> std::ws).eof()) return false;
+  out = s;
+  return true;
+}
+
+bool parseVector(const std::string& text, std::optional<Eigen::Vector3d>& out) {
+  if (text == "-") return out.reset(), true;
+  std::istringstream in(text);
+  Eigen::Vector3d v;
+  if (!(in >> v.x() >> v.y() >> v.z()) || !(in >> std::ws).eof()) return false;
+  out = v;
+  return true;
+}
+
+/// The row of `result` from its record when the record is the result's as it is now and
+/// was made under `key`; else false (`row` untouched).
+bool rowFromRecord(const fs::path& result, const RunKey& key, BatchRow& row) {
+  std::ifstream in(rowRecordPath(result), std::ios::binary);
+  std::string line;
+  if (!in || !std::getline(in, line)) return false;
+  std::vector<std::string> f;
+  for (std::size_t start = 0;;) {
+    const std::size_t tab = line.find('\t', start);
+    f.push_back(line.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
+    if (tab == std::string::npos) break;
+    start = tab + 1;
+  }
+  if (f.size() != 11 || f[0] != kRowRecordTag) return false;
+  const std::optional<FileStamp> now = stampOf(result);
+  if (!now || std::to_string(now->size) != f[1] || std::to_string(now->mtime) != f[2]) return false;
+  if (!(RunKey{f[3], f[4], f[10], f[5] == "1"} == key) || (f[5] != "0" && f[5] != "1")) return false;
+  BatchRow r = row;
+  if (!parseStats(f[6], r.calibrate) || !parseStats(f[7], r.verify) || !parseVector(f[8], r.translation) ||
+      !parseVector(f[9], r.rotation_deg))
+    return false;
+  r.method = key.method;
+  row = std::move(r);
+  return true;
+}
+
+void removeRowRecord(const fs::path& result) {
+  std::error_code ignored;
+  fs::remove(rowRecordPath(result), ignored);
+}
+
 /// `row` as failed with `message` (its dataset, profiles and time kept). A result left from an
 /// earlier run no longer matches this dataset: the summary and OUT must agree, so a failed
 /// dataset has no result file.
@@ -60,6 +210,7 @@ void failRow(BatchRow& row, const std::string& message, const BatchDataset& data
   if (dataset.collision.empty()) {
     std::error_code ignored;
     fs::remove(dataset.result, ignored);
+    removeRowRecord(dataset.result);
   }
 }
 
@@ -80,20 +231,18 @@ namespace {
 struct Computed {
   BatchRow row;
   std::string yaml;  ///< the result to write (ok rows only)
+  RunKey key;        ///< ok rows: what the result was made under, for its row record
 };
 
 /// Whether `existing` is what this run would compute for `ds`, as far as its inputs' times do
 /// not tell: made from this manifest (not another dataset's result at the same path: a
 /// restored or swapped archive, a manifest renamed in a stem clash), for its setup, by this
 /// method, with leave-one-out figures exactly when this run computes them.
-bool sameRun(const CalibrationResult& existing, const Dataset& ds, const std::string& method, bool leave_one_out) {
-  auto where = [](const fs::path& p) {
-    std::error_code ec;
-    const fs::path a = fs::absolute(p, ec);
-    return (ec ? p : a).lexically_normal();
-  };
-  return existing.method == method && existing.setup == ds.setup &&
-         where(existing.dataset) == where(ds.manifest_path) && existing.loo_mean.has_value() == leave_one_out;
+RunKey keyOf(const CalibrationResult& r) {
+  return RunKey{r.method, toString(r.setup), absoluteNormal(r.dataset).string(), r.loo_mean.has_value()};
+}
+RunKey keyOf(const Dataset& ds, const std::string& method, bool leave_one_out) {
+  return RunKey{method, toString(ds.setup), absoluteNormal(ds.manifest_path).string(), leave_one_out};
 }
 
 Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const BatchOptions& options) {
@@ -109,14 +258,22 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     row.profiles = ds.samples.size();
     const std::string method = toString(options.method);
     if (!options.force && isResultUpToDate(ds, dataset.result)) {
-      std::optional<CalibrationResult> existing;
-      try {
-        existing = readResult(dataset.result);
-      } catch (const Error&) {
-        // An unreadable result is recomputed.
+      const RunKey key = keyOf(ds, method, options.leave_one_out);
+      bool same = rowFromRecord(dataset.result, key, row);
+      if (!same) {
+        std::optional<CalibrationResult> existing;
+        try {
+          existing = readResult(dataset.result);
+        } catch (const Error&) {
+          // An unreadable result is recomputed.
+        }
+        same = existing && keyOf(*existing) == key;
+        if (same) {
+          fillFromResult(row, *existing);
+          writeRowRecord(dataset.result, row, key);  // the next run reads the record
+        }
       }
-      if (existing && sameRun(*existing, ds, method, options.leave_one_out)) {
-        fillFromResult(row, *existing);
+      if (same) {
         row.status = BatchStatus::Skipped;
         row.message = "up to date";
         row.result = result_rel;
@@ -129,6 +286,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     calibration_options.leave_one_out = options.leave_one_out;
     const CalibrationResult result = calibrate(ds, calibration_options);
     c.yaml = resultToYaml(result);
+    c.key = keyOf(result);
     fillFromResult(row, result);
     row.status = BatchStatus::Ok;
     row.result = result_rel;
@@ -149,7 +307,9 @@ void commitDataset(const BatchDataset& dataset, Computed& c) {
     fs::create_directories(dataset.result.parent_path(), ec);
     if (ec)
       throw IoError(dataset.result.parent_path().string() + ": cannot create directory: " + ec.message());
+    removeRowRecord(dataset.result);  // an old record must never describe the new result
     writeFileAtomic(dataset.result, c.yaml);
+    writeRowRecord(dataset.result, c.row, c.key);
   } catch (const std::exception& e) {
     failRow(c.row, e.what(), dataset);
   }

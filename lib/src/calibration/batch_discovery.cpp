@@ -167,8 +167,11 @@ bool isResultUpToDate(const Dataset& dataset, const fs::path& result) {
 std::size_t removeStaleTemporaries(const std::vector<BatchDataset>& datasets,
                                    const fs::path& summary) {
   std::map<fs::path, std::set<std::string>> prefixes;  // dir -> ".NAME.tmp."
-  for (const BatchDataset& d : datasets)
+  for (const BatchDataset& d : datasets) {
     prefixes[d.result.parent_path()].insert("." + d.result.filename().string() + ".tmp.");
+    // its row record's (batch.cpp, .NAME.row)
+    prefixes[d.result.parent_path()].insert(".." + d.result.filename().string() + ".row.tmp.");
+  }
   prefixes[summary.parent_path()].insert("." + summary.filename().string() + ".tmp.");
   std::size_t removed = 0;
   for (const auto& [dir, names] : prefixes) {
