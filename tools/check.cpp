@@ -147,7 +147,7 @@ int runCheck(const CheckArgs& args) {
               << " poses in the receiver's shadow (less than " << formatNumber(100 * cell.scanner.min_visible, "%.3g")
               << " % of the lit arc seen)\n";
   else
-    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver)\n";
+    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver; min_visible is not applied)\n";
   std::cout << "  section radii: " << formatNumber(c.section_min, "%.3g") << "-" << formatNumber(c.section_max, "%.3g") << " mm, "
             << c.band_quarters << " of 4 quarters of the band " << formatNumber(cell.band_min * R, "%.3g") << "-"
             << formatNumber(cell.band_max * R, "%.3g") << " mm\n";

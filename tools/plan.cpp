@@ -66,7 +66,7 @@ int runPlan(const PlanArgs& args) {
                   q.x(), q.y(), q.z(), 100 * cell.scanner.min_visible);
     std::cout << buf;
   } else {
-    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver): poses in the "
+    std::cout << "  receiver visibility: not checked (the cell gives no scanner.receiver; min_visible is not applied): poses in the "
                  "triangulation shadow are possible\n";
   }
   return 0;

@@ -76,9 +76,13 @@ TEST_F(PlanCheckCli, PlanThenCheckIsGood) {
   std::ofstream(blind) << text;
   const test::CliRun blind_plan = runCli("plan " + q(blind) + " -o " + q(dir.path() / "blind") + " --candidates 300");
   ASSERT_EQ(blind_plan.exit_code, 0) << blind_plan.err;
-  EXPECT_NE(blind_plan.out.find("receiver visibility: not checked"), std::string::npos) << blind_plan.out;
+  // The cell's min_visible is said to go unused (it was silently ignored).
+  EXPECT_NE(blind_plan.out.find("receiver visibility: not checked (the cell gives no scanner.receiver; min_visible is "
+                                "not applied)"),
+            std::string::npos)
+      << blind_plan.out;
   const test::CliRun blind_check = runCli("check " + q(out / "dataset.yaml") + " --cell " + q(blind) + " -q");
-  EXPECT_NE(blind_check.out.find("receiver visibility: not checked"), std::string::npos) << blind_check.out;
+  EXPECT_NE(blind_check.out.find("min_visible is not applied"), std::string::npos) << blind_check.out;
   // Fewer candidates than twice the poses: named as the option, not as a cell too narrow.
   const test::CliRun few = runCli("plan " + q(cell_path) + " -o " + q(dir.path() / "few") + " --candidates 39");
   EXPECT_EQ(few.exit_code, 2) << few.out;

@@ -63,7 +63,7 @@ std::string predictionYaml(const CellDescription& cell, const PosePlan& plan) {
     y.value("receiver", yamlNumbers(*cell.scanner.receiver),
             "scanner frame; every arc seen >= " + yamlNumber(cell.scanner.min_visible));
   else
-    y.value("receiver", "none", "visibility not checked (the cell gives no scanner.receiver)");
+    y.value("receiver", "none", "visibility not checked (the cell gives no scanner.receiver; min_visible is not applied)");
   y.begin("samples");
   for (std::size_t i = 0; i < plan.poses.size(); ++i) {
     const PoseGeometry& g = plan.poses[i];
