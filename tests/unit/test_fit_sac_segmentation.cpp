@@ -379,6 +379,47 @@ TYPED_TEST(TukeyCircleSegmentation, DegenerateInputGivesAnEmptyResult) {
   }
 }
 
+// A scanner's cloud with its missing points NaN (is_dense false): MSAC found no circle at all
+// (PCL scores a NaN distance as NaN), the other methods found it (an embedding review,
+// 2026-12-25). Every method now finds the arc, its inliers are finite points of the input,
+// and the caller's indices are as they were.
+TYPED_TEST(TukeyCircleSegmentation, NaNPointsAreLeftOutForEveryMethod) {
+  const ArcSpec s;
+  std::mt19937 rng(31);
+  const Arc arc = makeArc(s, rng);
+  const auto cloud = test::toCloud<TypeParam>(arc);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < cloud->size(); i += 3) (*cloud)[i].x = (*cloud)[i].z = nan;
+  cloud->is_dense = false;
+  const Eigen::Vector3d tol = refinedTolerance(arc, s.noise);
+  for (const int method : {pcl::SAC_RANSAC, pcl::SAC_MSAC, pcl::SAC_LMEDS, pcl::SAC_PROSAC, pcl::SAC_MLESAC}) {
+    for (const bool with_indices : {false, true}) {
+      SCOPED_TRACE(testing::Message() << "method " << method << (with_indices ? ", every point as indices" : ""));
+      SACSegmentationTukeyCircle<TypeParam> seg;
+      configure(seg, method, 3 * s.noise);
+      seg.setInputCloud(cloud);
+      pcl::IndicesPtr given;
+      if (with_indices) {
+        given.reset(new pcl::Indices(cloud->size()));
+        for (std::size_t i = 0; i < cloud->size(); ++i) (*given)[i] = static_cast<pcl::index_t>(i);
+        seg.setIndices(given);
+      }
+      pcl::PointIndices inliers;
+      pcl::ModelCoefficients c;
+      seg.segment(inliers, c);
+      ASSERT_EQ(c.values.size(), 3u);
+      EXPECT_NEAR(c.values[0], arc.truth.x, tol[0]);
+      EXPECT_NEAR(c.values[1], arc.truth.z, tol[1]);
+      EXPECT_NEAR(c.values[2], arc.truth.r, tol[2]);
+      EXPECT_GT(inliers.indices.size(), cloud->size() / 2);
+      for (const pcl::index_t i : inliers.indices) ASSERT_TRUE(std::isfinite((*cloud)[static_cast<std::size_t>(i)].x));
+      if (with_indices) {
+        EXPECT_EQ(seg.getIndices(), given);
+      }
+    }
+  }
+}
+
 TYPED_TEST(TukeyCircleSegmentation, BadConfigurationThrowsNamingIt) {
   std::mt19937 rng(1);
   const auto cloud = test::toCloud<TypeParam>(makeArc(ArcSpec{}, rng));

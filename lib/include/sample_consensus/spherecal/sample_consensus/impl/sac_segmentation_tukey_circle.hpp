@@ -89,6 +89,35 @@ void SACSegmentationTukeyCircle<PointT>::segment(pcl::PointIndices& inliers,
   diagnostics_ = TukeyCircleDiagnostics{};
   diagnostics_.reason = optimize_coefficients_ ? "segment() found no circle"
                                                : "refinement off (setOptimizeCoefficients)";
+  // Every method runs on the points finite in the plane's two axes: a scanner's cloud marks
+  // missing points NaN (is_dense false), and PCL's MSAC scores a NaN distance as NaN and so
+  // never accepts a model (an embedding review, 2026-12-25: a sample scan with 316 of 800
+  // points NaN gave MSAC no circle, RANSAC 428 inliers). Inlier indices still index input_.
+  // The caller's indices are restored on return.
+  struct RestoreIndices {
+    SACSegmentationTukeyCircle& s;
+    decltype(SACSegmentationTukeyCircle::indices_) indices;
+    bool fake;
+    ~RestoreIndices() { s.indices_ = indices, s.fake_indices_ = fake; }
+  } restore{*this, indices_, fake_indices_};
+  {
+    const auto finite = [this](pcl::index_t i) {
+      const PointT& p = (*input_)[static_cast<std::size_t>(i)];
+      return std::isfinite(p.data[axis_a_]) && std::isfinite(p.data[axis_b_]);
+    };
+    const bool all = !indices_ || fake_indices_;
+    const std::size_t given = all ? input_->size() : indices_->size();
+    auto kept = pcl::make_shared<pcl::Indices>();
+    kept->reserve(given);
+    for (std::size_t k = 0; k < given; ++k) {
+      const pcl::index_t i = all ? static_cast<pcl::index_t>(k) : (*indices_)[k];
+      if (finite(i)) kept->push_back(i);
+    }
+    if (kept->size() < given) {
+      indices_ = kept;
+      fake_indices_ = false;
+    }
+  }
   // PROSAC reads its first 3 indices unchecked; below 3 there is no sample for any method.
   const std::size_t n = indices_ && !fake_indices_ ? indices_->size() : input_->size();
   if (n < detail::kCircleSampleSize) {
