@@ -7,6 +7,8 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/calibration/measure.h"
@@ -300,6 +302,38 @@ TEST(UnusableScan, AllNanScanIsARejectedSampleAndTooManyStillRefuse) {
                           : pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>());
   }
   EXPECT_THROW(calibrate(ds, [&](std::size_t i) { return clouds[i]; }, o), DegenerateData);
+}
+
+// README ("Embedding"): calls on different data are safe from several threads. Four threads
+// measure every sample scan (each thread all of them, in its own order) and three calibrate
+// the bundled sample at once; each gives the serial bits.
+TEST(CalibrationPipeline, ConcurrentCallsGiveTheSerialResults) {
+  const Dataset ds = loadDataset(kSample);
+  const ProfileFitOptions fit = profileFitOptionsFor(ds, CalibrationOptions{});
+  const auto circle = [&fit](const pcl::PointCloud<pcl::PointXYZI>& c) {
+    const Circle k = measureProfile(c, fit).fit.fit.circle;
+    return Eigen::Vector3d(k.x, k.z, k.r);
+  };
+  std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
+  for (const DatasetSample& s : ds.samples) clouds.push_back(loadProfile(s.scan_path).cloud);
+  std::vector<Eigen::Vector3d> serial;
+  for (const auto& c : clouds) serial.push_back(circle(*c));
+  const std::string serial_yaml = resultToYaml(calibrate(ds, {}));
+  std::vector<std::vector<Eigen::Vector3d>> got(4, std::vector<Eigen::Vector3d>(clouds.size()));
+  std::vector<std::string> yaml(3);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t)
+    threads.emplace_back([&, t] {
+      for (std::size_t k = 0; k < clouds.size(); ++k) {
+        const std::size_t i = (k + 7 * t) % clouds.size();  // each thread starts elsewhere
+        got[t][i] = circle(*clouds[i]);
+      }
+    });
+  for (std::size_t t = 0; t < yaml.size(); ++t) threads.emplace_back([&, t] { yaml[t] = resultToYaml(calibrate(ds, {})); });
+  for (std::thread& th : threads) th.join();
+  for (const auto& g : got)
+    for (std::size_t i = 0; i < clouds.size(); ++i) EXPECT_EQ(g[i], serial[i]) << ds.samples[i].scan;
+  for (const std::string& y : yaml) EXPECT_EQ(y, serial_yaml);
 }
 
 }  // namespace

@@ -42,7 +42,7 @@ std::string vegaScripts(const std::filesystem::path& vega_dir);
 /// a Vega spec (JSON text) embedded as `<script type="application/json">` and drawn with
 /// the SVG renderer into a `<figure class="plot">` with its caption.
 struct HtmlPage {
-  explicit HtmlPage(std::string title) : title(std::move(title)) {}
+  explicit HtmlPage(std::string page_title) : title(std::move(page_title)) {}
   /// The HTML of a figure for `spec_json` (escaped here), to be placed into `body`.
   /// `id` must be unique in the page and made of [a-z0-9-].
   std::string plot(const std::string& id, const std::string& spec_json, const std::string& caption,
