@@ -198,10 +198,24 @@ TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
   run = runCli(cmd);
   EXPECT_NE(run.out.find("0 ok, 0 failed, 2 skipped"), std::string::npos) << run.out;
   EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.5");
+  // An edit of the same length with the mtime put back (touch -r; a rewrite within one tick
+  // of a coarse-mtime file system): size and mtime agree, the ctime does not.
+  {
+    const fs::file_time_type t = fs::last_write_time(result);
+    std::string same_length = readText(result);
+    const std::size_t at5 = same_length.find("rms: 0.5,");
+    ASSERT_NE(at5, std::string::npos);
+    same_length.replace(at5, 9, "rms: 0.7,");
+    ASSERT_EQ(runCli(cmd).exit_code, 0);  // the record now describes the 0.5 file
+    writeText(result, same_length);
+    fs::last_write_time(result, t);
+    run = runCli(cmd);
+    EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.7");
+  }
   // A malformed record is not believed either.
   writeText(record, "spherecal-batch-row 1\tjunk\n");
   run = runCli(cmd);
-  EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.5");
+  EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.7");
   // Another run key (a default run after --no-loo): recalibrated, as without records, and a
   // failing dataset loses its record with its result.
   run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet");
@@ -415,9 +429,14 @@ TEST(CliBatch, RemovesStaleTemporariesOfItsOwnFilesOnly) {
   writeText(out / ".summary.csv.tmp.999999.3", "dataset,sta");
   writeText(out / "a/.other.yaml.tmp.1.0", "keep");
   writeText(out / "a/notes.tmp.txt", "keep");
+  // A stem holding ".tmp." itself: its temporaries were missed (the name was cut at its first
+  // ".tmp.").
+  addDataset(root / "t", "x.tmp.y.yaml");
+  writeText(out / "t/.x.tmp.y.result.yaml.tmp.999999.2", "spherecal_calibration: 1\n");
   const CliRun run = runCli("batch " + q(root) + " -o " + q(out) + " --no-loo");
   EXPECT_EQ(run.exit_code, 0) << run.err;
-  EXPECT_NE(run.err.find("removed 3 stale temporary"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("removed 4 stale temporary"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(out / "t/.x.tmp.y.result.yaml.tmp.999999.2"));
   EXPECT_FALSE(fs::exists(out / "a/.dataset.result.yaml.tmp.999999.0"));
   EXPECT_FALSE(fs::exists(out / "a/..dataset.result.yaml.row.tmp.999999.1"));
   EXPECT_FALSE(fs::exists(out / ".summary.csv.tmp.999999.3"));

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -13,6 +14,7 @@
 #include <deque>
 #include <exception>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -20,6 +22,7 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -69,41 +72,64 @@ fs::path absoluteNormal(const fs::path& p) {
 }
 
 // The row record: a result's summary row and run key in one line, beside the result as
-// .NAME.row, with the result's size and mtime (ns) when it was made. A re-run over an
-// archive already done took longer than calibrating it without leave-one-out (2,000
+// .NAME.row, with the result's stamp (size, mtime, ctime, inode) when it was made. A re-run
+// over an archive already done took longer than calibrating it without leave-one-out (2,000
 // datasets: 6.0-6.5 s against 5.2 s), 93 % of it yaml-cpp parsing each 14.5 KB result to
 // rebuild its row (callgrind, 36 M instructions a result). The record is only a cache: any
-// mismatch (no record, another size or mtime, another key, a malformed line) and the result
-// is read as before. Numbers are written with 17 significant digits, so they read back to
-// the same doubles; the result's YAML round-trips its numbers too, so the row is the one
-// reading the result gives (test BatchRowRecord.SkippedRowsAreTheResultsRows).
-constexpr const char* kRowRecordTag = "spherecal-batch-row 1";
+// mismatch (no record, another stamp, another key, a malformed line, a result that cannot
+// be read) and the result is read as before. The key holds the result's `dataset` as the
+// result has it and is resolved as the result's is (relative to the working directory), so
+// both ways agree; a path the result's YAML cannot hold byte for byte (not UTF-8, a tab or
+// line break) gets no record. Numbers are written by std::to_chars (shortest round trip, no
+// locale), as the result's YAML writes them, so the row is the one reading the result gives
+// (test CliBatch.RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult).
+constexpr const char* kRowRecordTag = "spherecal-batch-row 2";
 
 fs::path rowRecordPath(const fs::path& result) {
   return result.parent_path() / ("." + result.filename().string() + ".row");
 }
 
+/// What identifies one version of a file: a rewrite, rename into place, copy or chmod changes
+/// its ctime or inode even where it keeps size and mtime (touch -r, a coarse-mtime file system).
 struct FileStamp {
-  std::uintmax_t size = 0;
-  long long mtime = 0;  ///< last_write_time's ticks (ns)
-  bool operator==(const FileStamp& o) const { return size == o.size && mtime == o.mtime; }
+  long long size = 0, mtime = 0, ctime = 0, inode = 0, device = 0;
+  bool operator==(const FileStamp& o) const {
+    return size == o.size && mtime == o.mtime && ctime == o.ctime && inode == o.inode && device == o.device;
+  }
+  std::string text() const {
+    return std::to_string(size) + " " + std::to_string(mtime) + " " + std::to_string(ctime) + " " +
+           std::to_string(inode) + " " + std::to_string(device);
+  }
 };
 
 std::optional<FileStamp> stampOf(const fs::path& p) {
-  std::error_code ec;
+  struct stat st;
+  if (::stat(p.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return std::nullopt;
   FileStamp s;
-  s.size = fs::file_size(p, ec);
-  if (ec) return std::nullopt;
-  const fs::file_time_type t = fs::last_write_time(p, ec);
-  if (ec) return std::nullopt;
-  s.mtime = static_cast<long long>(t.time_since_epoch().count());
+  s.size = static_cast<long long>(st.st_size);
+  s.mtime = static_cast<long long>(st.st_mtim.tv_sec) * 1000000000LL + st.st_mtim.tv_nsec;
+  s.ctime = static_cast<long long>(st.st_ctim.tv_sec) * 1000000000LL + st.st_ctim.tv_nsec;
+  s.inode = static_cast<long long>(st.st_ino);
+  s.device = static_cast<long long>(st.st_dev);
   return s;
+}
+
+bool wellFormedUtf8(const std::string& text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    const std::size_t len = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (len == 0 || i + len > text.size()) return false;
+    for (std::size_t k = 1; k < len; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
+    i += len;
+  }
+  return true;
 }
 
 std::string exactNumber(double v) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 std::string statsField(const std::optional<ResidualStats>& s) {
@@ -116,16 +142,37 @@ std::string vectorField(const std::optional<Eigen::Vector3d>& v) {
   return exactNumber(v->x()) + " " + exactNumber(v->y()) + " " + exactNumber(v->z());
 }
 
-/// Writes the row record of `result` (already written) for `row` made under `key`. A record
-/// that cannot be written is left out: the next run reads the result instead.
-void writeRowRecord(const fs::path& result, const BatchRow& row, const RunKey& key) {
-  const std::optional<FileStamp> stamp = stampOf(result);
-  if (!stamp || key.manifest.find_first_of("\t\n\r") != std::string::npos) return;
-  const std::string line = std::string(kRowRecordTag) + "\t" + std::to_string(stamp->size) + "\t" +
-                           std::to_string(stamp->mtime) + "\t" + key.method + "\t" + key.setup + "\t" +
-                           (key.leave_one_out ? "1" : "0") + "\t" + statsField(row.calibrate) + "\t" +
+/// The space-separated words of `text`, each read by std::from_chars as T (no locale).
+template <typename T>
+bool readWords(const std::string& text, std::initializer_list<T*> out) {
+  const char* p = text.data();
+  const char* const end = p + text.size();
+  for (T* v : out) {
+    if (p != text.data()) {
+      if (p == end || *p != ' ') return false;
+      ++p;
+    }
+    const std::from_chars_result r = std::from_chars(p, end, *v);
+    if (r.ec != std::errc() || r.ptr == p) return false;
+    p = r.ptr;
+  }
+  return p == end;
+}
+
+/// The result's `dataset` with the rest of its run key, as the record keeps them.
+struct RecordKey {
+  std::string method, setup, dataset;  ///< dataset: as the result has it
+  bool leave_one_out = false;
+};
+
+/// Writes the row record for `row` of the result at `result` whose stamp is `stamp`, made
+/// under `key`. A record that cannot be written is left out: the next run reads the result.
+void writeRowRecord(const fs::path& result, const FileStamp& stamp, const BatchRow& row, const RecordKey& key) {
+  if (key.dataset.find_first_of("\t\n\r") != std::string::npos || !wellFormedUtf8(key.dataset)) return;
+  const std::string line = std::string(kRowRecordTag) + "\t" + stamp.text() + "\t" + key.method + "\t" + key.setup +
+                           "\t" + (key.leave_one_out ? "1" : "0") + "\t" + statsField(row.calibrate) + "\t" +
                            statsField(row.verify) + "\t" + vectorField(row.translation) + "\t" +
-                           vectorField(row.rotation_deg) + "\t" + key.manifest + "\n";
+                           vectorField(row.rotation_deg) + "\t" + key.dataset + "\n";
   // Renamed into place, not synced: a record lost or cut short by a crash only makes the next
   // run read the result (the stamp check catches any record that is not the result's), and
   // an fsync per dataset cost 4 % of a batch (2,000 x 30, --jobs 2: 8.67 -> 9.1 s).
@@ -149,24 +196,25 @@ void writeRowRecord(const fs::path& result, const BatchRow& row, const RunKey& k
 
 bool parseStats(const std::string& text, std::optional<ResidualStats>& out) {
   if (text == "-") return out.reset(), true;
-  std::istringstream in(text);
   ResidualStats s;
-  if (!(in >> s.count >> s.rms >> s.mean >> s.max) || !(in >> std::ws).eof()) return false;
+  const std::size_t sp = text.find(' ');
+  if (sp == std::string::npos || !readWords<std::size_t>(text.substr(0, sp), {&s.count}) ||
+      !readWords<double>(text.substr(sp + 1), {&s.rms, &s.mean, &s.max}))
+    return false;
   out = s;
   return true;
 }
 
 bool parseVector(const std::string& text, std::optional<Eigen::Vector3d>& out) {
   if (text == "-") return out.reset(), true;
-  std::istringstream in(text);
   Eigen::Vector3d v;
-  if (!(in >> v.x() >> v.y() >> v.z()) || !(in >> std::ws).eof()) return false;
+  if (!readWords<double>(text, {&v.x(), &v.y(), &v.z()})) return false;
   out = v;
   return true;
 }
 
-/// The row of `result` from its record when the record is the result's as it is now and
-/// was made under `key`; else false (`row` untouched).
+/// The row of `result` from its record when the record is the result's as it is now (same
+/// stamp, still readable) and was made under `key`; else false (`row` untouched).
 bool rowFromRecord(const fs::path& result, const RunKey& key, BatchRow& row) {
   std::ifstream in(rowRecordPath(result), std::ios::binary);
   std::string line;
@@ -178,13 +226,14 @@ bool rowFromRecord(const fs::path& result, const RunKey& key, BatchRow& row) {
     if (tab == std::string::npos) break;
     start = tab + 1;
   }
-  if (f.size() != 11 || f[0] != kRowRecordTag) return false;
+  if (f.size() != 10 || f[0] != kRowRecordTag || (f[4] != "0" && f[4] != "1")) return false;
   const std::optional<FileStamp> now = stampOf(result);
-  if (!now || std::to_string(now->size) != f[1] || std::to_string(now->mtime) != f[2]) return false;
-  if (!(RunKey{f[3], f[4], f[10], f[5] == "1"} == key) || (f[5] != "0" && f[5] != "1")) return false;
+  if (!now || now->text() != f[1]) return false;
+  if (!(RunKey{f[2], f[3], absoluteNormal(f[9]).string(), f[4] == "1"} == key)) return false;
+  if (!std::ifstream(result, std::ios::binary)) return false;  // unreadable now: recomputed, as before
   BatchRow r = row;
-  if (!parseStats(f[6], r.calibrate) || !parseStats(f[7], r.verify) || !parseVector(f[8], r.translation) ||
-      !parseVector(f[9], r.rotation_deg))
+  if (!parseStats(f[5], r.calibrate) || !parseStats(f[6], r.verify) || !parseVector(f[7], r.translation) ||
+      !parseVector(f[8], r.rotation_deg))
     return false;
   r.method = key.method;
   row = std::move(r);
@@ -231,7 +280,7 @@ namespace {
 struct Computed {
   BatchRow row;
   std::string yaml;  ///< the result to write (ok rows only)
-  RunKey key;        ///< ok rows: what the result was made under, for its row record
+  RecordKey key;     ///< ok rows: what the result was made under, for its row record
 };
 
 /// Whether `existing` is what this run would compute for `ds`, as far as its inputs' times do
@@ -240,6 +289,9 @@ struct Computed {
 /// method, with leave-one-out figures exactly when this run computes them.
 RunKey keyOf(const CalibrationResult& r) {
   return RunKey{r.method, toString(r.setup), absoluteNormal(r.dataset).string(), r.loo_mean.has_value()};
+}
+RecordKey recordKeyOf(const CalibrationResult& r) {
+  return RecordKey{r.method, toString(r.setup), r.dataset, r.loo_mean.has_value()};
 }
 RunKey keyOf(const Dataset& ds, const std::string& method, bool leave_one_out) {
   return RunKey{method, toString(ds.setup), absoluteNormal(ds.manifest_path).string(), leave_one_out};
@@ -261,6 +313,8 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
       const RunKey key = keyOf(ds, method, options.leave_one_out);
       bool same = rowFromRecord(dataset.result, key, row);
       if (!same) {
+        // The stamp before and after the read: a record describes the file that was read.
+        const std::optional<FileStamp> before = stampOf(dataset.result);
         std::optional<CalibrationResult> existing;
         try {
           existing = readResult(dataset.result);
@@ -270,7 +324,8 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
         same = existing && keyOf(*existing) == key;
         if (same) {
           fillFromResult(row, *existing);
-          writeRowRecord(dataset.result, row, key);  // the next run reads the record
+          if (before && stampOf(dataset.result) == before)
+            writeRowRecord(dataset.result, *before, row, recordKeyOf(*existing));  // the next run reads it
         }
       }
       if (same) {
@@ -286,7 +341,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     calibration_options.leave_one_out = options.leave_one_out;
     const CalibrationResult result = calibrate(ds, calibration_options);
     c.yaml = resultToYaml(result);
-    c.key = keyOf(result);
+    c.key = recordKeyOf(result);
     fillFromResult(row, result);
     row.status = BatchStatus::Ok;
     row.result = result_rel;
@@ -309,7 +364,13 @@ void commitDataset(const BatchDataset& dataset, Computed& c) {
       throw IoError(dataset.result.parent_path().string() + ": cannot create directory: " + ec.message());
     removeRowRecord(dataset.result);  // an old record must never describe the new result
     writeFileAtomic(dataset.result, c.yaml);
-    writeRowRecord(dataset.result, c.row, c.key);
+    // The record describes the file only if it is still ours (no other writer replaced it
+    // since the rename): its bytes are the YAML written, before and after the stamp.
+    if (const std::optional<FileStamp> stamp = stampOf(dataset.result)) {
+      std::ifstream in(dataset.result, std::ios::binary);
+      std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (bytes == c.yaml && stampOf(dataset.result) == stamp) writeRowRecord(dataset.result, *stamp, c.row, c.key);
+    }
   } catch (const std::exception& e) {
     failRow(c.row, e.what(), dataset);
   }

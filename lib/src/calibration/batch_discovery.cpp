@@ -182,9 +182,11 @@ std::size_t removeStaleTemporaries(const std::vector<BatchDataset>& datasets,
       if (ec) break;
       const std::string name = it->path().filename().string();
       if (name.empty() || name[0] != '.') continue;
-      const auto tmp = name.find(".tmp.");
-      if (tmp == std::string::npos) continue;
-      if (!names.count(name.substr(0, tmp + 5))) continue;
+      // One of our prefixes, whole (a stem holding ".tmp." itself, x.tmp.y.yaml, was missed
+      // when the name was cut at its first ".tmp.").
+      bool ours = false;
+      for (const std::string& prefix : names) ours |= name.compare(0, prefix.size(), prefix) == 0;
+      if (!ours) continue;
       std::error_code e2;
       if (fs::remove(it->path(), e2)) ++removed;
     }
