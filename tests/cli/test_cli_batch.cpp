@@ -227,6 +227,31 @@ TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
   EXPECT_FALSE(fs::exists(record));
 }
 
+// Two archives with one layout, each run with a relative ROOT from its own folder into one
+// OUT: the results named their manifest relative ("A/a/dataset.yaml"), which the second run
+// resolved against its own folder, so the other archive's results passed as up to date and
+// its figures were kept (found by a review, 2026-12-25). Manifests are absolute now.
+TEST(CliBatch, ARelativeRootFromAnotherFolderIsAnotherArchive) {
+  TempDir dir;
+  const fs::path out = dir / "out";
+  addDataset(dir / "x/A/a");
+  addDataset(dir / "y/A/a", "dataset.yaml", "clean", 2);
+  struct Cwd {
+    fs::path saved = fs::current_path();
+    ~Cwd() { fs::current_path(saved); }
+  } restore;
+  fs::current_path(dir / "x");
+  CliRun run = runCli("batch A -o " + q(out) + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(fs::path(spherecal::readResult(out / "a/dataset.result.yaml").dataset), dir / "x/A/a/dataset.yaml");
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(dir / "y"))
+    fs::last_write_time(e.path(), fs::last_write_time(out / "a/dataset.result.yaml") - std::chrono::hours(1));
+  fs::current_path(dir / "y");
+  run = runCli("batch A -o " + q(out) + " --quiet --no-loo");
+  EXPECT_NE(run.out.find("1 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  EXPECT_EQ(fs::path(spherecal::readResult(out / "a/dataset.result.yaml").dataset), dir / "y/A/a/dataset.yaml");
+}
+
 TEST(CliBatch, JobsTwoEqualsJobsOne) {
   TempDir dir;
   const fs::path root = dir / "archive";

@@ -107,7 +107,11 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
     if (!looksLikeDatasetManifest(entry.path())) continue;
     BatchDataset d;
     d.relative = rel;
-    d.manifest = entry.path();
+    // Absolute: the result's `dataset:` names it so, and a later run from another folder
+    // compares it so (a relative one was resolved against the new working directory, so
+    // another archive at the same relative path passed for this one's results).
+    d.manifest = fs::absolute(entry.path(), e2).lexically_normal();
+    if (e2) d.manifest = entry.path();
     const fs::path rel_path(rel);
     d.result = out / rel_path.parent_path() / (rel_path.stem().string() + ".result.yaml");
     found.push_back(std::move(d));
