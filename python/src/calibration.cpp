@@ -148,13 +148,13 @@ struct MemoryDataset {
   std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
 };
 
-/// Whether points read with their y (inputPointsScaled's keep_y) spread out of the laser plane
-/// (ySpreadsOutOfPlane, the rule `spherecal fit` tells a 3D cloud by).
-bool spreadsOutOfPlane(const InputPoints& with_y) {
-  if (with_y.columns != 3) return false;
-  std::vector<double> x, y, z;
-  for (const pcl::PointXYZI& p : *with_y.cloud) x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
-  return ySpreadsOutOfPlane(x, y, z);
+/// Whether points read with YColumn::Report spread out of the laser plane (ySpreadsOutOfPlane,
+/// the rule `spherecal fit` tells a 3D cloud by).
+bool spreadsOutOfPlane(const InputPoints& in) {
+  if (in.y.size() != in.cloud->size()) return false;  // an (N, 2) array: no y
+  std::vector<double> x, z;
+  for (const pcl::PointXYZI& p : *in.cloud) x.push_back(p.x), z.push_back(p.z);
+  return ySpreadsOutOfPlane(x, in.y, z);
 }
 
 MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, double radius,
@@ -224,19 +224,16 @@ MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, doub
     s.side = extra.contains("side") ? parseSide(py::str(extra["side"]), where + ": side", false) : ds.center_side;
     try {
       const std::string shown = where + ": points";
-      const InputPoints with_y = inputPointsScaled(points, shown, ds.unit_scale, true);
-      if (ds.sensor == SensorKind::Cloud) {
-        if (with_y.columns != 3)
-          throw InvalidInput(shown + ": a 3D cloud (sensor \"cloud\") needs an (N, 3) array of x, y, z, got (N, 2)");
-        md.clouds.push_back(with_y.cloud);
-      } else {
-        // A 3D cloud given as a profile was fitted as its projection on the laser plane: an
-        // "implausible calibration" with residuals of 200 mm, not a reason.
-        if (spreadsOutOfPlane(with_y))
-          throw InvalidInput(shown + ": a 3D cloud (its y spreads over at least a tenth of its x or z spread), "
-                                     "not a laser profile: pass sensor=\"cloud\"");
-        md.clouds.push_back(inputPointsScaled(points, shown, ds.unit_scale).cloud);
-      }
+      const bool cloud = ds.sensor == SensorKind::Cloud;
+      InputPoints in = inputPointsScaled(points, shown, ds.unit_scale, cloud ? YColumn::Keep : YColumn::Report);
+      if (cloud && in.columns != 3)
+        throw InvalidInput(shown + ": a 3D cloud (sensor \"cloud\") needs an (N, 3) array of x, y, z, got (N, 2)");
+      // A 3D cloud given as a profile was fitted as its projection on the laser plane: an
+      // "implausible calibration" with residuals of 200 mm, not a reason.
+      if (!cloud && spreadsOutOfPlane(in))
+        throw InvalidInput(shown + ": a 3D cloud (its y spreads over at least a tenth of its x or z spread), "
+                                   "not a laser profile: pass sensor=\"cloud\"");
+      md.clouds.push_back(std::move(in.cloud));
     } catch (const EmptyProfile&) {
       // As a scan without a finite point in calibrate(manifest): a rejected sample with its
       // reason, not an invalid dataset.

@@ -25,6 +25,14 @@ struct InputPoints {
   std::size_t rows = 0;              ///< rows of the input (masks have this length)
   int columns = 3;                   ///< 3 (x, y, z) or 2 (x, z)
   std::vector<std::uint32_t> index;  ///< input row of each cloud point; empty: the identity
+  std::vector<double> y;             ///< YColumn::Report: each cloud point's y (mm, any value)
+};
+
+/// What inputPointsScaled does with an N x 3 array's y (an N x 2 array has none: y = 0).
+enum class YColumn {
+  Ignore,  ///< y = 0 (formats.md: a profile's y is ignored)
+  Keep,    ///< the cloud's y (a 3D cloud): finite and within the limits, else the row is skipped or refused as x and z are
+  Report,  ///< y = 0 in the cloud, and each point's y as given in InputPoints::y (telling a cloud from a profile)
 };
 
 /// `points`: an N x 3 (x, y, z; y ignored) or N x 2 (x, z) array of float32 / float64 (read in
@@ -34,10 +42,9 @@ struct InputPoints {
 /// Call with the GIL held; the conversion itself runs without it.
 /// \throws InvalidInput naming `shown`.
 InputPoints inputPoints(py::handle points, const std::string& shown);
-/// The same with lengths times `unit_scale` (1000 for metres). `keep_y`: an N x 3 array's y is
-/// kept (finite, within the limits, else the row is skipped as a non-finite one), for a 3D
-/// cloud or for telling one from a profile (ySpreadsOutOfPlane); an N x 2 array gives y = 0.
-InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale, bool keep_y = false);
+/// The same with lengths times `unit_scale` (1000 for metres) and `y` as YColumn says.
+InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale,
+                              YColumn y = YColumn::Ignore);
 
 /// A read-only (N, 3) float32 view of a cloud's x, y, z (strided over PCL's points, no copy);
 /// the array keeps the cloud alive.

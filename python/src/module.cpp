@@ -58,11 +58,13 @@ std::string shapeText(const py::buffer_info& info) {
 /// Reads rows of a 2-D float buffer into `out` (mm), as io/profile.cpp's emit does for a PCD's
 /// points: non-finite x or z skipped, beyond kMaxLengthMm refused, y = 0, intensity 0.
 template <typename T>
-void readRows(const py::buffer_info& info, double unit_scale, bool keep_y, const std::string& shown, InputPoints& out) {
+void readRows(const py::buffer_info& info, double unit_scale, YColumn y_column, const std::string& shown,
+              InputPoints& out) {
   const auto* base = static_cast<const char*>(info.ptr);
   const py::ssize_t n = info.shape[0], s0 = info.strides[0], s1 = info.strides[1];
   const py::ssize_t zcol = info.shape[1] == 3 ? 2 : 1;
-  keep_y = keep_y && info.shape[1] == 3;
+  const bool has_y = info.shape[1] == 3;
+  const bool keep_y = has_y && y_column == YColumn::Keep, report_y = has_y && y_column == YColumn::Report;
   // Written in place (resized once, trimmed at the end): push_back per point cost more than
   // the reading.
   auto& pts = out.cloud->points;
@@ -73,9 +75,9 @@ void readRows(const py::buffer_info& info, double unit_scale, bool keep_y, const
     const char* row = base + i * s0;
     T xv, yv = 0, zv;
     std::memcpy(&xv, row, sizeof(T));
-    if (keep_y) std::memcpy(&yv, row + s1, sizeof(T));
+    if (keep_y || report_y) std::memcpy(&yv, row + s1, sizeof(T));
     std::memcpy(&zv, row + zcol * s1, sizeof(T));
-    double x = static_cast<double>(xv), y = static_cast<double>(yv), z = static_cast<double>(zv);
+    double x = static_cast<double>(xv), y = keep_y ? static_cast<double>(yv) : 0.0, z = static_cast<double>(zv);
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
       if (identity) {  // from here on the cloud's points and the rows differ
         identity = false;
@@ -100,6 +102,7 @@ void readRows(const py::buffer_info& info, double unit_scale, bool keep_y, const
     q.y = static_cast<float>(y);  // 0 unless keep_y (formats.md: a profile's y is ignored)
     q.z = static_cast<float>(z);
     q.intensity = 0.0f;
+    if (report_y) out.y.push_back(static_cast<double>(yv) * unit_scale);
     if (!identity) out.index.push_back(static_cast<std::uint32_t>(i));
   }
   pts.resize(k);
@@ -127,7 +130,7 @@ std::string cliMessage(const std::string& what) {
   return out;
 }
 
-InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale, bool keep_y) {
+InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale, YColumn y_column) {
   py::object obj = py::reinterpret_borrow<py::object>(points);
   // open3d.geometry.PointCloud: its `points` (Vector3dVector) exports a float64 N x 3 buffer.
   if (!py::isinstance<py::buffer>(obj) && py::hasattr(obj, "points")) obj = obj.attr("points");
@@ -161,9 +164,9 @@ InputPoints inputPointsScaled(py::handle points, const std::string& shown, doubl
   {
     py::gil_scoped_release nogil;  // `obj` and `info` keep the buffer alive
     if (floatSize(info) == 4)
-      readRows<float>(info, unit_scale, keep_y, shown, out);
+      readRows<float>(info, unit_scale, y_column, shown, out);
     else
-      readRows<double>(info, unit_scale, keep_y, shown, out);
+      readRows<double>(info, unit_scale, y_column, shown, out);
   }
   if (out.cloud->empty())
     throw EmptyProfile(shown + ": no finite point (" + std::to_string(out.rows) + " points" +

@@ -353,3 +353,9 @@ def test_calibrate_samples_takes_3d_clouds_with_sensor_cloud(tmp_path):
              for p, v, e in prof]
     assert spherecal.calibrate_samples(noisy, "eye-to-hand", 15.0, convention="abb").yaml() == \
         spherecal.calibrate_samples(prof, "eye-to-hand", 15.0, convention="abb").yaml()
+    # Nor does a y that is NaN or beyond the limits: a profile's y is ignored, so only the
+    # cloud test reads it (the first version of the test refused 1e9 and dropped NaN rows).
+    ref = spherecal.calibrate_samples(prof, "eye-to-hand", 15.0, convention="abb").yaml()
+    for bad_y in (np.nan, 1e9):
+        odd = [(np.column_stack([p[:, 0], np.full(len(p), bad_y), p[:, 2]]), v, e) for p, v, e in prof]
+        assert spherecal.calibrate_samples(odd, "eye-to-hand", 15.0, convention="abb").yaml() == ref
