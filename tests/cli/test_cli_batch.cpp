@@ -212,10 +212,13 @@ TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
     run = runCli(cmd);
     EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.7");
   }
-  // A malformed record is not believed either.
-  writeText(record, "spherecal-batch-row 1\tjunk\n");
+  // A malformed record is not believed either: the result is read (the row stays its 0.7)
+  // and the record written again. (The row alone cannot tell: the record held 0.7 too.)
+  writeText(record, "spherecal-batch-row 2\tjunk\n");
   run = runCli(cmd);
   EXPECT_EQ(rowsWithoutTime(out / "summary.csv").at("a/dataset.yaml")[3], "0.7");
+  EXPECT_NE(readText(record), "spherecal-batch-row 2\tjunk\n");
+  EXPECT_EQ(readText(record).rfind("spherecal-batch-row 2\t", 0), 0u) << readText(record);
   // Another run key (a default run after --no-loo): recalibrated, as without records, and a
   // failing dataset loses its record with its result.
   run = runCli("batch " + q(root) + " -o " + q(out) + " --quiet");

@@ -163,6 +163,8 @@ bool readWords(const std::string& text, std::initializer_list<T*> out) {
 struct RecordKey {
   std::string method, setup, dataset;  ///< dataset: as the result has it
   bool leave_one_out = false;
+  /// The run key it stands for: `dataset` resolved as a result's is (absolute, normal).
+  RunKey resolved() const { return RunKey{method, setup, absoluteNormal(dataset).string(), leave_one_out}; }
 };
 
 /// Writes the row record for `row` of the result at `result` whose stamp is `stamp`, made
@@ -229,7 +231,7 @@ bool rowFromRecord(const fs::path& result, const RunKey& key, BatchRow& row) {
   if (f.size() != 10 || f[0] != kRowRecordTag || (f[4] != "0" && f[4] != "1")) return false;
   const std::optional<FileStamp> now = stampOf(result);
   if (!now || now->text() != f[1]) return false;
-  if (!(RunKey{f[2], f[3], absoluteNormal(f[9]).string(), f[4] == "1"} == key)) return false;
+  if (!(RecordKey{f[2], f[3], f[9], f[4] == "1"}.resolved() == key)) return false;
   if (!std::ifstream(result, std::ios::binary)) return false;  // unreadable now: recomputed, as before
   BatchRow r = row;
   if (!parseStats(f[5], r.calibrate) || !parseStats(f[6], r.verify) || !parseVector(f[7], r.translation) ||
@@ -287,9 +289,6 @@ struct Computed {
 /// not tell: made from this manifest (not another dataset's result at the same path: a
 /// restored or swapped archive, a manifest renamed in a stem clash), for its setup, by this
 /// method, with leave-one-out figures exactly when this run computes them.
-RunKey keyOf(const CalibrationResult& r) {
-  return RunKey{r.method, toString(r.setup), absoluteNormal(r.dataset).string(), r.loo_mean.has_value()};
-}
 RecordKey recordKeyOf(const CalibrationResult& r) {
   return RecordKey{r.method, toString(r.setup), r.dataset, r.loo_mean.has_value()};
 }
@@ -321,7 +320,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
         } catch (const Error&) {
           // An unreadable result is recomputed.
         }
-        same = existing && keyOf(*existing) == key;
+        same = existing && recordKeyOf(*existing).resolved() == key;
         if (same) {
           fillFromResult(row, *existing);
           if (before && stampOf(dataset.result) == before)
