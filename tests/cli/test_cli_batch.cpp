@@ -230,6 +230,21 @@ TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
   EXPECT_FALSE(fs::exists(record));
 }
 
+// A manifest path the result's YAML cannot hold byte for byte gets no row record, or the record
+// and the result would name different manifests. An overlong sequence (C0 AF, a disguised
+// '/') is not UTF-8 for the YAML writer, which writes it \xC0\xAF; a looser check (lead and
+// continuation bytes only) took it for UTF-8.
+TEST(CliBatch, NoRowRecordForAPathTheResultCannotHold) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  addDataset(root / "ok");
+  addDataset(root / std::string("over\xC0\xAFlong"));
+  ASSERT_EQ(runCli("batch " + q(root) + " -o " + q(out) + " --quiet --no-loo").exit_code, 0);
+  EXPECT_TRUE(fs::exists(out / "ok/.dataset.result.yaml.row"));
+  EXPECT_TRUE(fs::exists(out / std::string("over\xC0\xAFlong") / "dataset.result.yaml"));
+  EXPECT_FALSE(fs::exists(out / std::string("over\xC0\xAFlong") / ".dataset.result.yaml.row"));
+}
+
 // Two archives with one layout, each run with a relative ROOT from its own folder into one
 // OUT: the results named their manifest relative ("A/a/dataset.yaml"), which the second run
 // resolved against its own folder, so the other archive's results passed as up to date and

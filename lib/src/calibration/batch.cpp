@@ -31,6 +31,7 @@
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/text.h"
+#include "spherecal/io/yaml_writer.h"
 #include "spherecal/registration/detail/fold_threads.h"
 
 namespace spherecal {
@@ -114,18 +115,6 @@ std::optional<FileStamp> stampOf(const fs::path& p) {
   return s;
 }
 
-bool wellFormedUtf8(const std::string& text) {
-  for (std::size_t i = 0; i < text.size();) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    const std::size_t len = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-    if (len == 0 || i + len > text.size()) return false;
-    for (std::size_t k = 1; k < len; ++k)
-      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return false;
-    i += len;
-  }
-  return true;
-}
-
 std::string exactNumber(double v) {
   char buf[40];
   const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, v);
@@ -170,7 +159,7 @@ struct RecordKey {
 /// Writes the row record for `row` of the result at `result` whose stamp is `stamp`, made
 /// under `key`. A record that cannot be written is left out: the next run reads the result.
 void writeRowRecord(const fs::path& result, const FileStamp& stamp, const BatchRow& row, const RecordKey& key) {
-  if (key.dataset.find_first_of("\t\n\r") != std::string::npos || !wellFormedUtf8(key.dataset)) return;
+  if (key.dataset.find_first_of("\t\n\r") != std::string::npos || !isWellFormedUtf8(key.dataset)) return;
   const std::string line = std::string(kRowRecordTag) + "\t" + stamp.text() + "\t" + key.method + "\t" + key.setup +
                            "\t" + (key.leave_one_out ? "1" : "0") + "\t" + statsField(row.calibrate) + "\t" +
                            statsField(row.verify) + "\t" + vectorField(row.translation) + "\t" +

@@ -30,6 +30,15 @@ std::size_t utf8Length(const std::string& text, std::size_t i) {
 
 }  // namespace
 
+bool isWellFormedUtf8(const std::string& text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const std::size_t len = utf8Length(text, i);
+    if (len == 0) return false;
+    i += len;
+  }
+  return true;
+}
+
 std::string yamlQuoted(const std::string& text) {
   std::string out = "\"";
   for (std::size_t i = 0; i < text.size(); ++i) {

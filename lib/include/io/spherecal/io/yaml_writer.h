@@ -28,6 +28,9 @@ std::string yamlBool(bool value);
 
 /// A double-quoted YAML scalar, whatever `text` holds (\" \\ \n \t \r \xNN escapes).
 std::string yamlQuoted(const std::string& text);
+/// Whether `text` is well-formed UTF-8 throughout (RFC 3629), so yamlQuoted keeps its bytes:
+/// a byte that is not is written as \xNN, which a YAML reader reads back as another character.
+bool isWellFormedUtf8(const std::string& text);
 
 /// A flow sequence of numbers, each through yamlNumber: "[1, 0.5, -2]".
 std::string yamlNumbers(std::initializer_list<double> values);
