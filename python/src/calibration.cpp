@@ -148,15 +148,6 @@ struct MemoryDataset {
   std::vector<pcl::PointCloud<pcl::PointXYZI>::ConstPtr> clouds;
 };
 
-/// Whether points read with YColumn::Report spread out of the laser plane (ySpreadsOutOfPlane,
-/// the rule `spherecal fit` tells a 3D cloud by).
-bool spreadsOutOfPlane(const InputPoints& in) {
-  if (in.y.size() != in.cloud->size()) return false;  // an (N, 2) array: no y
-  std::vector<double> x, z;
-  for (const pcl::PointXYZI& p : *in.cloud) x.push_back(p.x), z.push_back(p.z);
-  return ySpreadsOutOfPlane(x, in.y, z);
-}
-
 MemoryDataset memoryDataset(py::sequence samples, const std::string& setup, double radius,
                             const std::string& convention, std::optional<Eigen::Vector3d> sphere_center,
                             const std::string& center_side, const std::string& units,

@@ -45,6 +45,9 @@ InputPoints inputPoints(py::handle points, const std::string& shown);
 /// The same with lengths times `unit_scale` (1000 for metres) and `y` as YColumn says.
 InputPoints inputPointsScaled(py::handle points, const std::string& shown, double unit_scale,
                               YColumn y = YColumn::Ignore);
+/// Whether points read with YColumn::Report spread out of the laser plane (ySpreadsOutOfPlane,
+/// io/profile.h: the rule `spherecal fit` tells a 3D cloud by); an (N, 2) array never does.
+bool spreadsOutOfPlane(const InputPoints& in);
 
 /// A read-only (N, 3) float32 view of a cloud's x, y, z (strided over PCL's points, no copy);
 /// the array keeps the cloud alive.

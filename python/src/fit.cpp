@@ -92,7 +92,14 @@ std::unique_ptr<FitResult> fitProfilePy(py::object points, double radius, const 
   } else {
     shown = name ? *name : std::string("points");
     if (name) out->ctx.scan = *name;
-    InputPoints in = inputPoints(points, shown);
+    InputPoints in = inputPointsScaled(points, shown, 1.0, YColumn::Report);
+    // As a PCD path above: an array whose y spreads is a 3D cloud (a depth camera's, an
+    // Open3D scene), and its projection on the laser plane fits a circle that means nothing.
+    if (spreadsOutOfPlane(in))
+      throw InvalidInput(shown + ": a 3D cloud (its y spreads over at least a tenth of its x or z spread), not a "
+                         "laser profile (a profile's y is 0): give its x and z as an (N, 2) array to fit the "
+                         "projection, or fit the cloud with `spherecal fit FILE --sensor cloud` or "
+                         "calibrate_samples(..., sensor=\"cloud\")");
     out->rows = in.rows;
     out->index = std::move(in.index);
     cloud = in.cloud;
@@ -221,9 +228,10 @@ void registerFit(py::module_& m) {
 
 points: an (N, 3) array (x, y, z in the scanner frame; y is ignored) or (N, 2) array (x, z),
   float32 or float64 (read in place, any strides), an open3d.geometry.PointCloud, or the path
-  of a PCD file (read as `spherecal fit` reads it; a file `spherecal fit` takes for a 3D cloud
-  is refused: this fits profiles). An array's y is ignored, whatever its spread. Rows with a
-  non-finite x or z are skipped.
+  of a PCD file (read as `spherecal fit` reads it). Points that `spherecal fit` takes for a 3D
+  cloud (y spreading over at least a tenth of the x or z spread) are refused, as an array or
+  a file: this fits profiles (an (N, 2) array of x, z fits a projection on purpose). Rows
+  with a non-finite x or z are skipped.
   Points are held as float32, as a PCD stores them.
 radius: the sphere radius R (> 0, the points' units).
 side: "+y", "-y" (the side of the laser plane holding the centre) or "auto" (center_scanner

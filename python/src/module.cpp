@@ -181,6 +181,13 @@ InputPoints inputPoints(py::handle points, const std::string& shown) {
   return inputPointsScaled(points, shown, 1.0);
 }
 
+bool spreadsOutOfPlane(const InputPoints& in) {
+  if (in.y.size() != in.cloud->size()) return false;  // an (N, 2) array: no y
+  std::vector<double> x, z;
+  for (const pcl::PointXYZI& p : *in.cloud) x.push_back(p.x), z.push_back(p.z);
+  return ySpreadsOutOfPlane(x, in.y, z);
+}
+
 Eigen::Isometry3d poseFromObject(py::handle pose, PoseConvention convention, double unit_scale,
                                  const std::string& shown) {
   py::array_t<double, py::array::forcecast> a;

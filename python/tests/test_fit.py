@@ -93,6 +93,28 @@ def test_open3d_point_cloud_gives_the_fit_of_its_array():
     np.testing.assert_array_equal(np.asarray(pcd.points)[b.inlier_mask], pts[a.inlier_mask])
 
 
+def test_an_array_whose_y_spreads_is_refused_as_a_3d_cloud():
+    pts = spherecal.load_profile(str(SAMPLE / "scans" / "009.pcd")).astype(np.float64)
+    ref = spherecal.fit_profile(pts, 15).to_dict()
+    # y that stays in the laser plane (a constant, a little noise, NaN) is ignored as before
+    rng = np.random.default_rng(7)
+    spread = np.ptp(pts[:, 0])
+    for y in (5.0, rng.normal(0, 0.01 * spread, len(pts)), np.nan):
+        moved = pts.copy()
+        moved[:, 1] = y
+        assert spherecal.fit_profile(moved, 15).to_dict() == ref
+    # the same x, z spread over y as wide as x (a surface, as a depth camera sees one): refused,
+    # as `spherecal fit` would take it for a cloud; its x, z as an (N, 2) array fit as before
+    cloud = pts.copy()
+    cloud[:, 1] = rng.uniform(-spread / 2, spread / 2, len(pts))
+    with pytest.raises(spherecal.InvalidInputError, match=r"^wide: a 3D cloud .*\(N, 2\) array.*sensor=\"cloud\""):
+        spherecal.fit_profile(cloud, 15, name="wide")
+    assert spherecal.fit_profile(cloud[:, [0, 2]], 15).to_dict() == ref
+    o3d = pytest.importorskip("open3d", reason="open3d does not import (python3-open3d)")
+    with pytest.raises(spherecal.InvalidInputError, match=r"^points: a 3D cloud"):
+        spherecal.fit_profile(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud)), 15)
+
+
 def test_side_auto_and_covariances():
     path = str(SAMPLE / "scans" / "003.pcd")
     plus = spherecal.fit_profile(path, 15, side="+y")
