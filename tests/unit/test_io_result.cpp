@@ -15,6 +15,7 @@
 #include "support/temp_dir.h"
 #include "spherecal/error.h"
 #include "spherecal/io/result.h"
+#include "spherecal/text.h"
 
 namespace spherecal {
 namespace {
@@ -275,6 +276,66 @@ TEST(ResultYaml, ReadsHandWrittenSpecExample) {
   EXPECT_EQ(r.method, "");
   EXPECT_FALSE(r.loo_mean.has_value());
   EXPECT_FALSE(r.sigma_translation_mm.has_value());
+}
+
+/// A result whose lengths are written in `unit` (mm: as in kSpecExample; m: each / 1000),
+/// with extras of every kind of length.
+std::string resultIn(const std::string& unit) {
+  const double k = unit == "m" ? 1e-3 : 1.0;
+  auto n = [&](double v) { return formatShortest(v * k); };
+  return "spherecal_calibration: 1\nsetup: eye-to-hand\nunits: " + unit +
+         "\nmethod: best\ntransform:\n  matrix: [[0, -1, 0, " + n(100.5) + "], [1, 0, 0, " + n(-20) +
+         "], [0, 0, 1, " + n(300) + "], [0, 0, 0, 1]]\nsphere_center: [0, " + n(12.5) + ", " + n(150) +
+         "]\nresiduals:\n  calibrate: {count: 20, rms: " + n(0.05) + ", mean: " + n(0.04) + ", max: " + n(0.11) +
+         "}\n  verify: {count: 10, rms: " + n(0.06) + ", mean: " + n(0.05) + ", max: " + n(0.12) +
+         "}\nsamples:\n  - {scan: scans/000.pcd, role: calibrate, used: true, section_radius: " + n(14.2) +
+         ", center_scanner: [" + n(1.5) + ", " + n(5.3) + ", " + n(200.25) + "], residual: " + n(0.03) +
+         ", weight: 0.9, residual_vector: [" + n(0.01) + ", " + n(0.02) + ", " + n(-0.02) + "], threshold: " + n(0.3) +
+         ", r_over_R: 0.95, in_band: true}\nleave_one_out: {mean: " + n(0.07) + ", max: " + n(0.2) +
+         "}\nuncertainty:\n  translation_mm: [0.01, 0.02, 0.03]\n  rotation_deg: [0.1, 0.2, 0.3]\n"
+         "  sphere_center_mm: [0.04, 0.05, 0.06]\nsphere_radius: " + n(15) +
+         "\nmodels:\n  - {name: rigid, loo_mean: " + n(0.07) + ", loo_max: " + n(0.2) +
+         ", chosen: true}\n  - {name: rigid+radius, loo_mean: " + n(0.08) + ", loo_max: " + n(0.25) +
+         ", chosen: false, sphere_radius_effective: " + n(14.98) + "}\nmodel: rigid\nrobot_noise: {sigma: " +
+         n(0.022) + ", estimated: true, prior: " + n(0.05) + ", samples: 20, dof: 51}\nplausibility: {chi2: 40.5, dof: 51, "
+         "limit: 84.0, bound: " + n(1) + ", passed: true}\n";
+}
+
+TEST(ResultYaml, AResultInMetresIsReadInMillimetres) {
+  TempDir dir;
+  const CalibrationResult mm = readResult(dir.write("mm.yaml", resultIn("mm")));
+  const CalibrationResult m = readResult(dir.write("m.yaml", resultIn("m")));
+  EXPECT_EQ(m.units, "mm");
+  auto near = [](double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(b)); };
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) EXPECT_TRUE(near(m.transform.matrix()(i, j), mm.transform.matrix()(i, j))) << i << j;
+  EXPECT_TRUE(m.transform.isRigid());
+  EXPECT_TRUE(m.sphere_center.isApprox(mm.sphere_center, 1e-14));
+  for (auto [a, b] : {std::pair{m.calibrate, mm.calibrate}, std::pair{*m.verify, *mm.verify}}) {
+    EXPECT_EQ(a.count, b.count);
+    EXPECT_TRUE(near(a.rms, b.rms) && near(a.mean, b.mean) && near(a.max, b.max));
+  }
+  const SampleResult &a = m.samples.at(0), &b = mm.samples.at(0);
+  EXPECT_TRUE(near(a.section_radius, b.section_radius));
+  EXPECT_TRUE(a.center_scanner.isApprox(b.center_scanner, 1e-14));
+  EXPECT_TRUE(near(a.residual, b.residual));
+  EXPECT_TRUE(a.residual_vector->isApprox(*b.residual_vector, 1e-14));
+  EXPECT_TRUE(near(*a.threshold, *b.threshold));
+  EXPECT_EQ(*a.r_over_R, 0.95);
+  EXPECT_EQ(a.weight, 0.9);
+  EXPECT_TRUE(near(*m.loo_mean, *mm.loo_mean) && near(*m.loo_max, *mm.loo_max));
+  EXPECT_TRUE(near(*m.sphere_radius, 15));
+  // keys that name their unit are read as they say
+  EXPECT_EQ(*m.sigma_translation_mm, *mm.sigma_translation_mm);
+  EXPECT_EQ(*m.sigma_sphere_center_mm, *mm.sigma_sphere_center_mm);
+  EXPECT_EQ(*m.sigma_rotation_deg, *mm.sigma_rotation_deg);
+  ASSERT_EQ(m.models.size(), 2u);
+  EXPECT_TRUE(near(m.models[1].loo_mean, mm.models[1].loo_mean) && near(m.models[1].loo_max, mm.models[1].loo_max));
+  EXPECT_TRUE(near(*m.models[1].sphere_radius_effective, 14.98));
+  EXPECT_TRUE(near(m.robot_noise->sigma_mm, 0.022) && near(m.robot_noise->prior_mm, 0.05));
+  EXPECT_EQ(m.robot_noise->samples, 20);
+  EXPECT_TRUE(near(m.plausibility->bound_mm, 1));
+  EXPECT_EQ(m.plausibility->chi2, 40.5);
 }
 
 TEST(ResultYaml, TranslationQuaternionWithoutMatrix) {

@@ -311,6 +311,45 @@ void readResultChecks(const Reader& rd, const YAML::Node& root, CalibrationResul
   if (Reader::present(root, "failure")) r.failure = rd.text(root, "failure", "failure");
 }
 
+/// A result written in metres (`units: m`, every length in the file in m) as the same result
+/// in mm, the unit every reader of CalibrationResult works in: each length times 1000;
+/// ratios, angles, weights, counts and chi-square as they are, and so the keys that name
+/// their unit (uncertainty's translation_mm and sphere_center_mm).
+void toMillimetres(CalibrationResult& r) {
+  constexpr double k = 1000.0;
+  auto stats = [&](ResidualStats& s) { s.rms *= k, s.mean *= k, s.max *= k; };
+  auto opt = [&](auto& v) {
+    if (v) *v *= k;
+  };
+  Eigen::Matrix4d m = r.transform.matrix();
+  m.topRightCorner<3, 1>() *= k;
+  r.transform = r.transform.isRigid() ? ScannerTransform::rigid(Eigen::Isometry3d(m))
+                                      : ScannerTransform::affine(Eigen::Affine3d(m));
+  r.sphere_center *= k;
+  stats(r.calibrate);
+  if (r.verify) stats(*r.verify);
+  for (SampleResult& s : r.samples) {
+    s.section_radius *= k;
+    s.center_scanner *= k;
+    s.residual *= k;
+    opt(s.residual_vector);
+    opt(s.threshold);
+  }
+  opt(r.loo_mean);
+  opt(r.loo_max);
+  opt(r.sphere_radius);
+  opt(r.sphere_radius_solved_at);
+  opt(r.sphere_radius_effective);
+  opt(r.sphere_radius_effective_sigma);
+  for (ModelScore& sc : r.models) {
+    sc.loo_mean *= k, sc.loo_max *= k;
+    opt(sc.sphere_radius_effective);
+  }
+  if (r.robot_noise) r.robot_noise->sigma_mm *= k, r.robot_noise->prior_mm *= k;
+  if (r.plausibility) r.plausibility->bound_mm *= k;
+  r.units = "mm";
+}
+
 }  // namespace
 
 CalibrationResult readResult(const fs::path& path) {
@@ -355,6 +394,7 @@ CalibrationResult readResult(const fs::path& path) {
                                                          ", model " + quoteInput(r.model) + ")");
     readResultModelExtras(rd, root, r);
     readResultChecks(rd, root, r);
+    if (r.units == "m") toMillimetres(r);
   } catch (const YAML::Exception& e) {
     throw InvalidInput(shown + ": " + escapeInput(e.msg));
   }
