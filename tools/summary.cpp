@@ -17,8 +17,11 @@ std::string fmt(const char* format, double a, double b = 0, double c = 0, double
 }
 
 void printStats(std::ostream& out, const char* name, const ResidualStats& s) {
-  out << "  " << name << ": " << s.count << " samples, "
-      << fmt("rms %.4f  mean %.4f  max %.4f mm\n", s.rms, s.mean, s.max);
+  out << "  " << name << ": " << s.count << " samples, ";
+  if (s.count == 0)
+    out << "none usable (no rms, mean or max)\n";
+  else
+    out << fmt("rms %.4f  mean %.4f  max %.4f mm\n", s.rms, s.mean, s.max);
 }
 
 }  // namespace

@@ -363,6 +363,25 @@ TEST_F(CliCalibrateDegenerate, NoCalibrateProfileFitsQuotesACalibrateSample) {
   EXPECT_NE(run.err.find("(first: " + first_calibrate + ": "), std::string::npos) << run.err;
 }
 
+// Verify samples that all fail have no rms, mean or max: the result says NaN and the summary
+// "none usable", not 0 (which reads as a perfect fit).
+TEST_F(CliCalibrateDegenerate, VerifySamplesThatAllFailHaveNoFigures) {
+  for (int k = 20; k < 30; ++k) writeRepeatedScan(std::to_string(k).insert(0, "0") + ".pcd", 50, "nan nan nan");
+  const CliRun run = runCli("calibrate " + q(tmp_.path() / "ds" / "dataset.yaml") + " -o " + q(result_) + " --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("verify: 0 samples, none usable (no rms, mean or max)"), std::string::npos) << run.out;
+  const spherecal::CalibrationResult r = spherecal::readResult(result_);
+  ASSERT_TRUE(r.verify.has_value());
+  EXPECT_EQ(r.verify->count, 0u);
+  EXPECT_TRUE(std::isnan(r.verify->rms) && std::isnan(r.verify->mean) && std::isnan(r.verify->max));
+  EXPECT_NE(readText(result_).find("verify: {count: 0, rms: .nan, mean: .nan, max: .nan}"), std::string::npos);
+  // verify -o on the same dataset: its verify block has the same rule
+  const CliRun verify = runCli("verify " + q(result_) + " " + q(tmp_.path() / "ds" / "dataset.yaml") + " -o " +
+                               q(tmp_.path() / "v.yaml") + " --quiet");
+  ASSERT_EQ(verify.exit_code, 0) << verify.err;
+  EXPECT_EQ(spherecal::readResult(tmp_.path() / "v.yaml").verify->count, 20u);
+}
+
 // A profiler writes a scan without a finite point whenever the sphere is not seen
 // (triangulation shadow, out of range, a missed trigger). It is a rejected sample with its
 // reason in the summary, the result and the report; calibrate, verify and batch go on.

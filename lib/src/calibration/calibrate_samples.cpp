@@ -3,6 +3,7 @@
 // over them, the rows of the samples the solver did not see, and the residual statistics.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <pcl/memory.h>
 
@@ -136,6 +137,8 @@ ResidualStats stats(const std::vector<double>& values) {
   if (s.count > 0) {
     s.mean = sum / static_cast<double>(s.count);
     s.rms = std::sqrt(sum2 / static_cast<double>(s.count));
+  } else {  // no rms, mean or max: 0 would read as a perfect fit (formats.md)
+    s.rms = s.mean = s.max = std::numeric_limits<double>::quiet_NaN();
   }
   return s;
 }

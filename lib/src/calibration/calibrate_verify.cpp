@@ -100,10 +100,9 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
     markBand(band, result.samples.back(), m.section_radius, in_band[i]);
     if (m.ok) residuals.push_back(result.samples.back().residual);
   }
-  // Every sample is evaluated as a verify sample: none was calibrated on here. The count 0
-  // has no rms, mean or max, and 0 would read as a perfect fit (formats.md).
-  result.calibrate = ResidualStats{};
-  result.calibrate.rms = result.calibrate.mean = result.calibrate.max = std::numeric_limits<double>::quiet_NaN();
+  // Every sample is evaluated as a verify sample: none was calibrated on here (count 0, no
+  // figures).
+  result.calibrate = stats({});
   result.verify = stats(residuals);
   return result;
 }

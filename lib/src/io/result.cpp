@@ -35,7 +35,8 @@ void requireFiniteSolution(const CalibrationResult& r, const std::string& shown)
   if (!r.transform.matrix().allFinite()) fail("transform.matrix");
   if (!r.sphere_center.allFinite()) fail("sphere_center");
   const auto stats = [&](const ResidualStats& s, const std::string& key) {
-    if (!std::isfinite(s.rms) || !std::isfinite(s.mean) || !std::isfinite(s.max)) fail(key);
+    // count 0: no figures, .nan by design (formats.md)
+    if (s.count > 0 && (!std::isfinite(s.rms) || !std::isfinite(s.mean) || !std::isfinite(s.max))) fail(key);
   };
   stats(r.calibrate, "residuals.calibrate");
   if (r.verify) stats(*r.verify, "residuals.verify");

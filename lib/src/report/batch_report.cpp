@@ -142,7 +142,7 @@ json rmsSpec(const std::vector<const Entry*>& dated) {
   json rows = json::array();
   for (const Entry* e : dated) {
     rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", "calibrate rms"}, {"value", e->result->calibrate.rms}});
-    if (e->result->verify)
+    if (e->result->verify && e->result->verify->count > 0)
       rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", "verify rms"}, {"value", e->result->verify->rms}});
   }
   json spec = vegaSpec(1000, 180);
