@@ -219,6 +219,17 @@ TEST(ReportPage, CraftedScanNameAppearsOnlyEscaped) {
   EXPECT_NE(html.find("\\u003cscript\\u003ealert(1)"), std::string::npos);              // plot data
 }
 
+TEST(ReportPage, NamesThatAreNotUtf8AreDrawnNotAnInternalError) {
+  // A Latin-1 scan name (a result from an old archive, raw bytes): the plots' JSON threw in
+  // nlohmann's strict dump, and report / calibrate --report / batch --report exited 1.
+  spherecal::CalibrationResult r = smallResult();
+  r.samples[1].scan = "scans/caf\xe9.pcd";
+  r.pose_frame = "UFRAME \xff";
+  std::string html;
+  ASSERT_NO_THROW(html = spherecal::renderCalibrationReport(r, nullptr, {}));
+  EXPECT_NE(html.find("scans/caf\xef\xbf\xbd.pcd"), std::string::npos);  // U+FFFD in the plot data
+}
+
 std::string manifest(const std::string& extra) {
   return "spherecal_dataset: 1\nsetup: eye-to-hand\nunits: mm\nsphere:\n  radius: 15\ncenter_side: +y\n" + extra +
          "poses:\n  file: poses.csv\n  convention: abb\n";

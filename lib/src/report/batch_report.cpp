@@ -24,6 +24,7 @@ using detail::fmtNum;
 using detail::jnum;
 using detail::json;
 using detail::linearScale;
+using detail::specText;
 using detail::topLegend;
 using detail::vegaSpec;
 
@@ -278,13 +279,13 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   if (ref && dated.size() >= 1) {
     b += "<p>Reference: <b>" + htmlEscape(ref->dataset) + "</b>" + (ref->date ? " (" + htmlEscape(*ref->date) + ")" : "") +
          ". A jump that exceeds its error bars marks when the cell moved.</p>\n";
-    b += page.plot("plot-drift-t", driftSpec(dated, *ref, false).dump(),
+    b += page.plot("plot-drift-t", specText(driftSpec(dated, *ref, false)),
                    "Translation of each calibration minus the reference's, per component (mm), against the acquisition "
                    "date; bars: one standard deviation of that calibration.");
-    b += page.plot("plot-drift-r", driftSpec(dated, *ref, true).dump(),
+    b += page.plot("plot-drift-r", specText(driftSpec(dated, *ref, true)),
                    "Rotation angle between each calibration and the reference (deg) against the date; bars: the largest "
                    "of that calibration's rotation standard deviations (about x, y, z).");
-    b += page.plot("plot-drift-rms", rmsSpec(dated).dump(),
+    b += page.plot("plot-drift-rms", specText(rmsSpec(dated)),
                    "Residual rms of each calibration (calibrate and verify samples, mm) against the date.");
   } else {
     b += "<p class=\"note\">No dataset has both a result and a date: nothing to plot.</p>\n";

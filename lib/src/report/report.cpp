@@ -22,6 +22,7 @@ namespace {
 using detail::axis;
 using detail::fmtNum;
 using detail::jnum;
+using detail::specText;
 using detail::jround;
 using detail::json;
 using detail::linearScale;
@@ -282,14 +283,14 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   b += summaryHtml(r, ds);
 
   b += "<h2 id=\"residuals\">Residuals per sample</h2>\n";
-  b += page.plot("plot-residuals", residualSpec(r, R).dump(),
+  b += page.plot("plot-residuals", specText(residualSpec(r, R)),
                  "Residual e_i = |predicted - measured sphere centre| (mm) per sample, by status; black ticks: the "
                  "threshold each residual was held against (ticks clipped at the top lie above the range shown). Hover "
                  "a bar for the scan and the reason of a rejection; pale full-height bars: no centre measured.");
   bool vectors = false;
   for (const SampleResult& s : r.samples) vectors |= s.residual_vector.has_value();
   if (vectors)
-    b += page.plot("plot-components", componentSpec(r).dump(),
+    b += page.plot("plot-components", specText(componentSpec(r)),
                    "The residual vector split in scanner x (along the laser line), y (across the laser plane) and z "
                    "(depth), mm. A y-dominated error is the signature of sections near the equator (r close to R).");
 
@@ -302,7 +303,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
     b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no sections, so there is no section "
          "radius to plot.</p>\n";
   else if (R)
-    b += page.plot("plot-radius", radiusSpec(r, *R).dump(),
+    b += page.plot("plot-radius", specText(radiusSpec(r, *R)),
                    "Residual (mm) against the section radius r/R of each sample (crosses at 0: no centre), over the "
                    "paper's best band (yellow, lower half) and RadiusBand's default (blue, upper half); dashed: the "
                    "simulated sphere-centre error (um, right axis) versus r/R from bench/results/fit.md.");
@@ -315,7 +316,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
     b += "<p class=\"note\">Measured centres (input: centres): the dataset holds no scans, so there are no profile "
          "panels; the residuals and the pose coverage above and below are those of the centres.</p>\n";
   } else if (clouds && views && !views->empty()) {
-    b += page.plot("plot-profiles", profileSpec(*views, options.thumbnail_points).dump(),
+    b += page.plot("plot-profiles", specText(profileSpec(*views, options.thumbnail_points)),
                    "Each 3D cloud seen along the sensor's y axis (x right, z up), within 2.5 sphere radii of the fitted "
                    "sphere's centre in that view (thumbnails subsampled to " +
                        std::to_string(options.thumbnail_points) +
@@ -324,7 +325,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                        "thumbnail to enlarge it below (all points up to " +
                        std::to_string(kEnlargedPoints) + ", mm).");
   } else if (views && !views->empty()) {
-    b += page.plot("plot-profiles", profileSpec(*views, options.thumbnail_points).dump(),
+    b += page.plot("plot-profiles", specText(profileSpec(*views, options.thumbnail_points)),
                    "Each profile in the laser plane (scanner x right, z up; thumbnails subsampled to " +
                        std::to_string(options.thumbnail_points) +
                        " points) with the fitted circle (orange): inliers, outliers (weight 0) and points trimmed before the "
@@ -346,9 +347,9 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
                      (r.setup == Setup::EyeToHand ? htmlEscape(poseTool(r)) + " z axis" : "scanner z axis (viewing direction)")
                : " (give " + hint + " to see the orientations)";
     b += "<div class=\"grid\">\n";
-    b += page.plot("plot-coverage-xy", projectionSpec(cov, 0, 1, glyphs, poseFrame(r)).dump(), what + ", top view (x, y)" + glyph_text + ".");
-    b += page.plot("plot-coverage-xz", projectionSpec(cov, 0, 2, glyphs, poseFrame(r)).dump(), what + ", front view (x, z), mm.");
-    b += page.plot("plot-coverage-yz", projectionSpec(cov, 1, 2, glyphs, poseFrame(r)).dump(), what + ", side view (y, z), mm.");
+    b += page.plot("plot-coverage-xy", specText(projectionSpec(cov, 0, 1, glyphs, poseFrame(r))), what + ", top view (x, y)" + glyph_text + ".");
+    b += page.plot("plot-coverage-xz", specText(projectionSpec(cov, 0, 2, glyphs, poseFrame(r))), what + ", front view (x, z), mm.");
+    b += page.plot("plot-coverage-yz", specText(projectionSpec(cov, 1, 2, glyphs, poseFrame(r))), what + ", side view (y, z), mm.");
     b += "</div>\n";
     if (ds && ds->samples.size() >= 3)
       b += "<p class=\"note\">" + htmlEscape(capitalised(poseTool(r))) + " orientation spread (RMS about " +
@@ -360,7 +361,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
 
   if (!r.models.empty()) {
     b += "<h2 id=\"models\">Model comparison</h2>\n";
-    b += page.plot("plot-models", modelSpec(r).dump(),
+    b += page.plot("plot-models", specText(modelSpec(r)),
                    "Leave-one-out prediction error of each candidate model (mm; bar: mean, tick: max); dark: the chosen model.");
   }
 

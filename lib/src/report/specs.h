@@ -27,6 +27,11 @@ inline std::string fmtNum(double v, const char* format = "%.4f") {
   return std::isfinite(v) ? formatNumber(v, format) : "\u2013";
 }
 
+/// A spec as JSON text for HtmlPage::plot. Bytes that are not UTF-8 (a Latin-1 file or folder
+/// name, a result's raw scan name) become U+FFFD, as a browser shows them: the strict default
+/// threw, and the report failed as an internal error.
+inline std::string specText(const json& spec) { return spec.dump(-1, ' ', false, json::error_handler_t::replace); }
+
 /// A spec skeleton: width, height, padding, SVG-friendly defaults.
 inline json vegaSpec(int width, int height) {
   return json{{"$schema", "https://vega.github.io/schema/vega/v5.json"},
