@@ -6,6 +6,7 @@
 #include <limits>
 #include <random>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <gmock/gmock.h>
@@ -449,6 +450,22 @@ TEST(ResultYaml, WriteIsAtomicAndFailsCleanly) {
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(dir / "")) (void)e, ++files;
   EXPECT_EQ(files, 1u);
+  // a FIFO, a folder or a device is not replaced by a file (as root, -o /dev/null was)
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  fs::create_directory(dir / "folder");
+  for (const auto& [target, kind] : {std::pair{dir / "fifo", "a FIFO"}, std::pair{dir / "folder", "a folder"},
+                                     std::pair{fs::path("/dev/null"), "a device"}}) {
+    try {
+      writeResult(r, target);
+      ADD_FAILURE() << target << ": no throw";
+    } catch (const IoError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(target.string() + ": not a regular file (" + kind + ")"));
+    }
+  }
+  EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  fs::create_symlink(dir / "r.yaml", dir / "link.yaml");
+  writeResult(r, dir / "link.yaml");  // a link to a regular file: written as before
 }
 
 TEST(RigidPart, NearestRotation) {

@@ -35,6 +35,14 @@ void syncFile(const std::filesystem::path& path) {
 
 void replaceFileAtomic(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path&)>& write) {
+  // The rename would put a file where a device, FIFO, socket or folder was (-o /dev/null
+  // replaced the device node when run as root): only a regular file (or a link to one) is replaced.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    throw IoError(path.string() + ": not a regular file (" +
+                  (S_ISDIR(st.st_mode) ? "a folder" : S_ISFIFO(st.st_mode) ? "a FIFO"
+                   : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device" : "a socket or special file") +
+                  "), not replaced: give the path of a file to write");
   const std::filesystem::path tmp = temporaryBeside(path);
   try {
     write(tmp);
