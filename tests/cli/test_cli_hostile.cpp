@@ -217,6 +217,13 @@ TEST_F(CliHostileInput, DuplicateKeysAndFieldsAreErrors) {
   expectRejected(ds_.dir, {"dataset.yaml:6: duplicate key 'sphere.radius'"});
   spit(ds_.dir / "bad.pcd", pcd("FIELDS x y z x\nSIZE 4 4 4 4\nTYPE F F F U\n", 1, "ascii", "1 2 3 4\n"));
   expectFitRejected(ds_.dir / "bad.pcd", {"field 'x' appears twice in FIELDS"});
+  // A second YAML document: yaml-cpp read the first only, and the keys after `---` were
+  // dropped without a word (found by a spec-conformance review). A leading `---` is one document.
+  spit(ds_.dir / "dataset.yaml", ds_.manifest() + "---\nsetup: eye-in-hand\n");
+  expectRejected(ds_.dir, {"dataset.yaml: 2 YAML documents (separated by --- lines), expected one"});
+  spit(ds_.dir / "dataset.yaml", "%YAML 1.2\n---\n" + ds_.manifest());
+  const CliResult one = runIn(ds_.dir, "calibrate dataset.yaml --quiet --no-loo");
+  EXPECT_EQ(one.exit_code, 0) << one.err;
 }
 
 // Results are inputs too (verify, apply, report): the same defences.

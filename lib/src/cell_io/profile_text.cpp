@@ -162,21 +162,7 @@ ProfileText openCv(const std::string& raw, const std::string& shown, const OpenC
       if (kv.first.IsScalar() && !seen.insert(kv.first.Scalar()).second)
         throw InvalidInput(at(shown, kv.first.Mark().line + 1) + escapeInput(kv.first.Scalar(), kMaxQuotedChars) +
                            ": key given twice");
-    // Counted on the text: yaml-cpp's LoadAll does not return on some malformed input (found by
-    // fuzz_import). A document is the content before the first `---` line, if any, and each
-    // `---` line after it; `%` directives and `#` comments are no content.
-    std::size_t documents = 0, markers = 0;
-    bool content_first = false;
-    std::istringstream lines(text);
-    for (std::string line; std::getline(lines, line);) {
-      if (line.compare(0, 3, "---") == 0 && (line.size() == 3 || std::isspace(static_cast<unsigned char>(line[3])))) {
-        ++markers;
-      } else if (markers == 0 && !content_first) {
-        const std::size_t b = line.find_first_not_of(" \t\r");
-        content_first = b != std::string::npos && line[b] != '%' && line[b] != '#';
-      }
-    }
-    documents = markers + (content_first ? 1 : 0);
+    const std::size_t documents = yamlDocumentCount(text);
     if (documents > 1)
       throw InvalidInput(shown + ": " + std::to_string(documents) + " YAML documents, expected one profile");
   }

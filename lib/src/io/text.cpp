@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <string_view>
 #include <set>
 
 namespace spherecal {
@@ -110,6 +111,25 @@ bool splitCsvLine(const std::string& line, std::vector<std::string>& fields, cha
   if (quoted) return false;
   fields.push_back(was_quoted ? field : trim(field));
   return true;
+}
+
+std::size_t yamlDocumentCount(const std::string& text) {
+  std::size_t markers = 0;
+  bool content_first = false;
+  std::size_t begin = 0;
+  while (begin <= text.size()) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    const std::string_view line(text.data() + begin, end - begin);
+    if (line.compare(0, 3, "---") == 0 && (line.size() == 3 || std::isspace(static_cast<unsigned char>(line[3])))) {
+      ++markers;
+    } else if (markers == 0 && !content_first) {
+      const std::size_t b = line.find_first_not_of(" \t\r");
+      content_first = b != std::string_view::npos && line[b] != '%' && line[b] != '#';
+    }
+    begin = end + 1;
+  }
+  return markers + (content_first ? 1 : 0);
 }
 
 }  // namespace spherecal
