@@ -3,6 +3,8 @@
 #include <iostream>
 #include <memory>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "command.h"
 #include "spherecal/calibration/apply.h"
@@ -42,6 +44,18 @@ int runApply(const ApplyArgs& args) {
                     : dataset.setup == Setup::EyeToHand ? poseToolName(dataset.pose_tool)
                                                         : poseFrameName(dataset.pose_frame))
             << " frame, mm, written to " << args.output << '\n';
+  // A selected scan that gave no point is named (a scan of NaN points only: the sphere not
+  // seen), never dropped without a word.
+  std::vector<std::string> empty;
+  for (std::size_t i = 0; i < dataset.samples.size(); ++i)
+    if ((!options.role || dataset.samples[i].role == *options.role) && !samples.count(static_cast<std::uint32_t>(i)))
+      empty.push_back(dataset.samples[i].scan);
+  if (!empty.empty()) {
+    std::cout << empty.size() << (empty.size() == 1 ? " scan" : " scans") << " without a finite point, so nothing of "
+              << (empty.size() == 1 ? "it" : "them") << " in the cloud:";
+    for (const std::string& scan : empty) std::cout << ' ' << scan;
+    std::cout << '\n';
+  }
   return 0;
 }
 

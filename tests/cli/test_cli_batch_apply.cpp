@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <set>
 
@@ -112,6 +113,23 @@ TEST(CliApply, TrueCalibrationPutsTheCloudOnTheTrueSphere) {
     for (const auto& p : vcloud.points)
       EXPECT_EQ(f.sim.dataset.samples.at(p.sample).role, spherecal::Role::Verify) << p.sample;
   }
+}
+
+// A scan without a finite point (the sphere not seen) gives nothing to the cloud, and apply says
+// which (it counted one profile fewer without naming it; found by a spec-conformance review).
+TEST(CliApply, AScanWithoutAFinitePointIsNamed) {
+  TempDir dir;
+  const Fixture f = makeFixture(dir, "clean", 22);
+  const std::string scan = f.sim.dataset.samples.at(3).scan;
+  std::ofstream(f.manifest.parent_path() / scan)
+      << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\nnan nan nan\nnan nan nan\n";
+  const CliRun run = runCli("apply " + q(f.calibration) + " " + q(f.manifest) + " -o " + q(dir / "cloud.pcd") + " --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find(" from " + std::to_string(f.sim.dataset.samples.size() - 1) + " profiles"), std::string::npos)
+      << run.out;
+  EXPECT_NE(run.out.find("1 scan without a finite point, so nothing of it in the cloud: " + scan + "\n"),
+            std::string::npos)
+      << run.out;
 }
 
 TEST(CliApply, InvalidInputIsOneLineExitTwoAndNoFile) {
