@@ -23,6 +23,9 @@ int runReport(const ReportArgs& args) {
     if (!args.result.empty())
       throw InvalidInput("report --summary takes no RESULT (" + quoteInput(args.result) +
                          "): spherecal report --summary OUT/summary.csv -o DIR");
+    if (!args.dataset.empty())
+      throw InvalidInput("report --summary takes no --dataset (each row's manifest is found from its result, or "
+                         "under --root)");
     BatchReportOptions options;
     options.root = args.root;
     options.results = args.results;
@@ -39,6 +42,8 @@ int runReport(const ReportArgs& args) {
   if (!args.root.empty() || !args.results.empty() || !args.reference.empty() || args.no_dataset_reports)
     throw InvalidInput("report: --root, --results, --reference and --no-dataset-reports go with --summary");
   const CalibrationResult result = readResult(args.result);
+  // A transform with a NaN was drawn as an identity rotation, without a warning.
+  requireFiniteSolution(result, args.result);
   std::optional<Dataset> dataset;
   if (!args.dataset.empty()) dataset = loadDataset(args.dataset);
   ReportOptions options;
@@ -60,7 +65,7 @@ const CommandRegistrar kReportCommand{
           "fitted circle (click to enlarge). Plots by Vega 5, inlined from Debian's libjs-vega\n"
           "(/usr/share/javascript/vega; SPHERECAL_VEGA_DIR overrides). Lengths in mm.\n"
           "--summary: an index over a batch (status, residuals, links to one report per dataset\n"
-          "written beside it as DIR/<dataset path>.html, drift of the transform against the\n"
+          "written beside it as DIR/a/b/NAME.html for ROOT/a/b/NAME.yaml, drift of the transform against the\n"
           "manifests' `acquired` date, else the scans' modification time).\n"
           "Files are written atomically. Exit codes: 0 ok, 2 usage error or invalid input.\n"
           "Examples:\n"

@@ -353,6 +353,56 @@ TEST(ReportCli, ABadReferenceOrReportFolderWritesNothing) {
   EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
 }
 
+// Summary rows and options the index cannot trust (found by a report review): a dataset path
+// leaving ROOT wrote its page outside the report folder; ROOT/index.yaml's page was overwritten
+// by the index; --results / --root that are no folder and --dataset with --summary were
+// accepted (exit 0); a result whose transform has a NaN was drawn as an identity rotation.
+TEST(ReportCli, TheIndexWritesOnlyInsideItsFolderAndRefusesWhatItCannotUse) {
+  TempDir dir;
+  const fs::path root = dir / "archive";
+  spherecal::test::batch::addDataset(root, "index.yaml", "paper", 1);
+  spherecal::test::batch::addDataset(root / "b", "dataset.yaml", "paper", 2);
+  auto run = runCli("batch " + q(root) + " -o " + q(dir / "out") + " --report " + q(dir / "rep") + " --quiet --no-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
+  EXPECT_TRUE(fs::exists(dir / "rep" / "index.dataset.html"));
+  const std::string index = readText(dir / "rep" / "index.html");
+  EXPECT_NE(index.find("href=\"index.dataset.html\""), std::string::npos);
+  // the scans' times are UTC and say so, else a browser reads them as its local time
+  const std::size_t date = index.find("\"date\":\"2");
+  ASSERT_NE(date, std::string::npos);
+  EXPECT_EQ(index.substr(date + 8 + 19, 2), "Z\"") << index.substr(date, 40);
+  // an edited summary whose rows leave ROOT
+  std::string csv = readText(dir / "out" / "summary.csv");
+  const std::size_t at = csv.find("b/dataset.yaml,");
+  ASSERT_NE(at, std::string::npos) << csv;
+  csv.replace(at, std::string("b/dataset.yaml").size(), "../../escaped/dataset.yaml");
+  std::ofstream(dir / "out" / "edited.csv") << csv;
+  run = runCli("report --summary " + q(dir / "out" / "edited.csv") + " -o " + q(dir / "rep2"));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("'../../escaped/dataset.yaml' is not a path inside ROOT"), std::string::npos) << run.err;
+  EXPECT_NE(run.out.find("and 1 dataset reports"), std::string::npos) << run.out;
+  EXPECT_FALSE(fs::exists(dir / "escaped"));
+  EXPECT_FALSE(fs::exists(dir.path().parent_path() / "escaped"));
+  for (const std::string& bad : {std::string(" --results ") + q(dir / "nosuch"), std::string(" --root ") + q(dir / "nosuch"),
+                                 std::string(" --dataset ") + q(root / "index.yaml")}) {
+    run = runCli("report --summary " + q(dir / "out" / "summary.csv") + " -o " + q(dir / "rep3") + bad);
+    EXPECT_EQ(run.exit_code, 2) << bad << ": " << run.err;
+    EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+  }
+  EXPECT_FALSE(fs::exists(dir / "rep3" / "index.html"));
+  // a transform with a NaN
+  std::string result = readText(dir / "out" / "index.result.yaml");
+  const std::size_t m = result.find("matrix: [[");
+  ASSERT_NE(m, std::string::npos);
+  result.replace(m + 10, result.find(',', m) - (m + 10), ".nan");
+  std::ofstream(dir / "nan.result.yaml") << result;
+  run = runCli("report " + q(dir / "nan.result.yaml") + " -o " + q(dir / "nan.html"));
+  EXPECT_EQ(run.exit_code, 2) << run.err;
+  EXPECT_NE(run.err.find("transform.matrix is not finite"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "nan.html"));
+}
+
 TEST(ReportCli, ErrorsAreOneLineExitTwoAndNoFile) {
   TempDir dir;
   auto run = runCli("report " + q(dir / "missing.result.yaml") + " -o " + q(dir / "x.html"));

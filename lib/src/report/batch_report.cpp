@@ -49,6 +49,18 @@ std::string urlPath(const std::string& path) {
 
 /// Newest modification time of the dataset's scans (of its poses CSV for a centres-only
 /// one, which holds the measurements), as an ISO date-time (UTC).
+/// A date as the plots' UTC scale reads it: a date-time without a zone (the manifest's
+/// `acquired: 2024-05-01T10:00`, the scans' UTC time) gets `Z`, else a browser parses it as
+/// its own local time and the point moves with the viewer's time zone. Dates alone are UTC
+/// already (ECMAScript), and a stated zone is kept.
+std::string utcDate(const std::string& date) {
+  const std::size_t t = date.find('T');
+  if (t == std::string::npos) return date;
+  const std::string time = date.substr(t + 1);
+  if (time.find_first_of("Zz+-") != std::string::npos) return date;
+  return date + "Z";
+}
+
 std::optional<std::string> scansDate(const Dataset& ds) {
   std::optional<fs::file_time_type> newest;
   std::vector<fs::path> inputs;
@@ -94,14 +106,14 @@ json driftSpec(const std::vector<const Entry*>& dated, const Entry& ref, bool ro
     if (rotation) {
       const double angle = Eigen::AngleAxisd(T.linear() * T_ref.linear().transpose()).angle() * kRadToDeg;
       const double sigma = e->result->sigma_rotation_deg ? e->result->sigma_rotation_deg->maxCoeff() : NAN;
-      rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", "angle"}, {"value", angle},
+      rows.push_back({{"date", utcDate(*e->date)}, {"dataset", e->dataset}, {"series", "angle"}, {"value", angle},
                       {"lo", jnum(angle - sigma)}, {"hi", jnum(angle + sigma)}});
     } else {
       static const char* const kSeries[] = {"dx", "dy", "dz"};
       const Eigen::Vector3d d = T.translation() - T_ref.translation();
       for (int k = 0; k < 3; ++k) {
         const double sigma = e->result->sigma_translation_mm ? (*e->result->sigma_translation_mm)[k] : NAN;
-        rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", kSeries[k]}, {"value", d[k]},
+        rows.push_back({{"date", utcDate(*e->date)}, {"dataset", e->dataset}, {"series", kSeries[k]}, {"value", d[k]},
                         {"lo", jnum(d[k] - sigma)}, {"hi", jnum(d[k] + sigma)}});
       }
     }
@@ -142,9 +154,9 @@ json driftSpec(const std::vector<const Entry*>& dated, const Entry& ref, bool ro
 json rmsSpec(const std::vector<const Entry*>& dated) {
   json rows = json::array();
   for (const Entry* e : dated) {
-    rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", "calibrate rms"}, {"value", e->result->calibrate.rms}});
+    rows.push_back({{"date", utcDate(*e->date)}, {"dataset", e->dataset}, {"series", "calibrate rms"}, {"value", e->result->calibrate.rms}});
     if (e->result->verify && e->result->verify->count > 0)
-      rows.push_back({{"date", *e->date}, {"dataset", e->dataset}, {"series", "verify rms"}, {"value", e->result->verify->rms}});
+      rows.push_back({{"date", utcDate(*e->date)}, {"dataset", e->dataset}, {"series", "verify rms"}, {"value", e->result->verify->rms}});
   }
   json spec = vegaSpec(1000, 180);
   spec["data"] = {{{"name", "rms"}, {"values", rows}, {"format", {{"parse", {{"date", "date"}}}}}}};
@@ -181,6 +193,22 @@ void requireReference(const SummaryTable& table, const fs::path& base, const fs:
   throw referenceNotFound(summary_csv, reference);
 }
 
+/// A dataset's report inside the report folder: its path relative to ROOT with .html for the
+/// manifest's extension; `index.html` is the index, so a ROOT/index.yaml is index.dataset.html.
+/// A summary row that is not such a path (absolute, or with a `..`: an edited summary) would
+/// write outside the folder and is refused.
+fs::path datasetReportPath(const std::string& dataset) {
+  const fs::path p(dataset);
+  bool up = false;
+  for (const fs::path& part : p) up |= part == "..";
+  if (p.empty() || p.has_root_path() || up)
+    throw InvalidInput("the summary's dataset " + quoteInput(dataset) +
+                       " is not a path inside ROOT, so its report would be written outside the report folder: not written");
+  fs::path rel = fs::path(p).replace_extension(".html");
+  if (rel == "index.html") rel = "index.dataset.html";
+  return rel;
+}
+
 }  // namespace
 
 void makeReportFolder(const fs::path& dir) {
@@ -194,6 +222,9 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   const SummaryTable table = readSummary(summary_csv);
   const fs::path vega_dir = options.report.vega_dir.empty() ? defaultVegaDir() : options.report.vega_dir;
   const std::string vega_check = vegaScripts(vega_dir);  // fail before writing anything
+  for (const auto& [option, folder] : {std::pair{"--results", options.results}, std::pair{"--root", options.root}})
+    if (!folder.empty() && !fs::is_directory(folder))
+      throw InvalidInput(std::string(option) + " " + quoteInput(folder.string()) + ": not a folder");
   const fs::path base = options.results.empty() ? summary_csv.parent_path() : options.results;
   if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
   makeReportFolder(dir);
@@ -211,6 +242,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
     if (!e.result_rel.empty() && e.status != "failed") {
       try {
         e.result = readResult(base / e.result_rel);
+        requireFiniteSolution(*e.result, (base / e.result_rel).string());
         const fs::path manifest = !options.root.empty() ? options.root / e.dataset : fs::path(e.result->dataset);
         if (!manifest.empty()) {
           try {
@@ -228,7 +260,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
           if (e.date) e.date_source = "scans";
         }
         if (options.dataset_reports) {
-          fs::path rel = fs::path(e.dataset).replace_extension(".html");
+          fs::path rel = datasetReportPath(e.dataset);
           const fs::path out = dir / rel;
           ReportOptions ro = options.report;
           ro.vega_dir = vega_dir;
