@@ -100,6 +100,43 @@ TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
   EXPECT_EQ(test::optionFieldOf([&] { trim.setCircle(Circle{0, 0, 0}); }), "setCircle");
 }
 
+// Found by a review against PCL's filters: an arc across +-180 deg from the apex (the sensor
+// beyond the centre) read as the whole circle and kept its ends; a cloud with no finite point
+// reported no removed index (PassThrough reports all); an index outside the cloud was read.
+TYPED_TEST(FitFilters, ArcTrimByFractionAcrossTheBackAllNaNAndBadIndices) {
+  ArcSpec s;
+  s.noise = 0;
+  s.half_angle_deg = 50;
+  s.n = 1001;
+  std::mt19937 rng(2);
+  const test::Arc arc = test::makeArc(s, rng);
+  auto cloud = test::toCloud<TypeParam>(arc);
+  ArcTrim<TypeParam> trim(true);
+  trim.setInputCloud(cloud);
+  trim.setMode(ArcTrimMode::ArcFraction);
+  trim.setEndFraction(0.2);
+  pcl::Indices front;
+  trim.filter(front);
+  // The sensor at the far side: the arc's middle is 180 deg from the apex.
+  trim.setSensorOrigin(Eigen::Vector2d(2 * s.cx, 2 * s.cz));
+  pcl::Indices back;
+  trim.filter(back);
+  EXPECT_NEAR(double(back.size()), 0.6 * s.n, 3.0);
+  EXPECT_EQ(back, front);  // the same middle 60 % of the arc
+  // Nothing finite: every point is removed, and removed indices say so.
+  auto nan = pcl::make_shared<pcl::PointCloud<TypeParam>>(*cloud);
+  for (auto& p : nan->points) p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
+  trim.setInputCloud(nan);
+  pcl::Indices none;
+  trim.filter(none);
+  EXPECT_TRUE(none.empty());
+  EXPECT_EQ(trim.getRemovedIndices()->size(), nan->size());
+  // An index outside the cloud is named, not read.
+  trim.setInputCloud(cloud);
+  trim.setIndices(pcl::make_shared<pcl::Indices>(pcl::Indices{0, 1, 2, 5000}));
+  EXPECT_EQ(test::optionFieldOf([&] { trim.filter(none); }), "setIndices");
+}
+
 TYPED_TEST(FitFilters, ArcTrimOfCollinearPointsNamesTheProblem) {
   typename pcl::PointCloud<TypeParam>::Ptr line(new pcl::PointCloud<TypeParam>);
   for (int i = 0; i < 10; ++i) {

@@ -33,6 +33,7 @@ void ArcEndTrim<PointT>::applyFilter(pcl::Indices& indices) {
   indices.clear();
   removed_indices_->clear();
   fired_ = false;
+  detail::checkIndices("ArcEndTrim", input_, indices_);
   const std::size_t n = indices_->size();
   if (fit_.weights.size() != n)
     throw InvalidInput("ArcEndTrim: the fit has " + std::to_string(fit_.weights.size()) +

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "spherecal/error.h"
 #include "spherecal/filters/arc_trim.h"
@@ -12,6 +14,17 @@ namespace spherecal {
 namespace detail {
 inline bool finitePoint(const float* d) {
   return std::isfinite(d[0]) && std::isfinite(d[1]) && std::isfinite(d[2]);
+}
+/// Throws InvalidOption("setIndices") naming the first index outside `input` (PCL's filters
+/// read out of range; the segmentation, SACSegmentationTukeyCircle, refuses them so too).
+template <typename CloudPtr, typename IndicesPtr>
+void checkIndices(const char* who, const CloudPtr& input, const IndicesPtr& indices) {
+  const auto n = static_cast<pcl::index_t>(input->size());
+  for (std::size_t i = 0; i < indices->size(); ++i)
+    if ((*indices)[i] < 0 || (*indices)[i] >= n)
+      throw InvalidOption("setIndices", std::string(who) + ": index " + std::to_string((*indices)[i]) + " at position " +
+                                            std::to_string(i) + " of setIndices is outside the cloud of " +
+                                            std::to_string(n) + " points");
 }
 inline void checkAxes(const char* who, int a, int b) {
   if (a < 0 || a > 2 || b < 0 || b > 2 || a == b)
@@ -63,6 +76,7 @@ template <typename PointT>
 void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
   indices.clear();
   removed_indices_->clear();
+  detail::checkIndices("ArcTrim", input_, indices_);
   std::vector<Eigen::Vector2d> pts;
   pts.reserve(indices_->size());
   for (const pcl::index_t idx : *indices_) {
@@ -70,7 +84,10 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
     if (detail::finitePoint(p.data)) pts.emplace_back(p.data[axis_a_], p.data[axis_b_]);
   }
   if (!has_circle_) {
-    if (pts.empty()) return;  // nothing finite: everything is removed below
+    if (pts.empty()) {  // nothing finite: every point is removed
+      if (extract_removed_indices_) *removed_indices_ = *indices_;
+      return;
+    }
     try {
       circle_ = fitCircle(pts).circle;
     } catch (const DegenerateData& e) {
@@ -78,17 +95,29 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
     }
   }
   ArcCut cut = arcCutAboutApex(circle_, sensor_, max_angle_deg_, apex_band_deg_);
+  // ArcFraction: the arc's extent on the circle is the complement of the largest angular gap
+  // between its points (min/max of the wrapped angles took an arc across +-180 deg from the
+  // apex, the sensor beyond the centre, for the full circle and kept its ends); kept: within
+  // (1 - 2 f) of its half-extent about its middle.
+  double mid = 0, half = 0;
   if (mode_ == ArcTrimMode::ArcFraction) {
-    double tmin = M_PI, tmax = -M_PI;
-    for (const Eigen::Vector2d& p : pts) {
-      const double t = cut.angle(p.x(), p.y());
-      tmin = std::min(tmin, t);
-      tmax = std::max(tmax, t);
-    }
-    const double span = tmax - tmin;
-    cut.lo = tmin + end_fraction_ * span;
-    cut.hi = tmax - end_fraction_ * span;
+    std::vector<double> t;
+    t.reserve(pts.size());
+    for (const Eigen::Vector2d& p : pts) t.push_back(cut.angle(p.x(), p.y()));
+    std::sort(t.begin(), t.end());
+    std::size_t after = 0;  // the first point after the largest gap
+    double gap = t.front() + 2 * M_PI - t.back();
+    for (std::size_t k = 1; k < t.size(); ++k)
+      if (t[k] - t[k - 1] > gap) gap = t[k] - t[k - 1], after = k;
+    const double span = 2 * M_PI - gap;
+    mid = t[after] + span / 2;
+    half = span / 2 - end_fraction_ * span;
   }
+  auto keeps = [&](double a, double b) {
+    if (mode_ != ArcTrimMode::ArcFraction) return cut.keeps(a, b);
+    const double t = cut.angle(a, b);
+    return std::abs(wrapAngle(t - mid)) <= half && !(cut.band > 0 && std::abs(t) < cut.band);
+  };
   indices.reserve(indices_->size());
   for (const pcl::index_t idx : *indices_) {
     const PointT& p = (*input_)[idx];
@@ -96,7 +125,7 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
       if (extract_removed_indices_) removed_indices_->push_back(idx);
       continue;
     }
-    const bool keep = cut.keeps(p.data[axis_a_], p.data[axis_b_]);
+    const bool keep = keeps(p.data[axis_a_], p.data[axis_b_]);
     if (keep != negative_)
       indices.push_back(idx);
     else if (extract_removed_indices_)

@@ -49,6 +49,7 @@ void RadiusBand<PointT>::applyFilter(pcl::Indices& indices) {
   indices.clear();
   removed_indices_->clear();
   profiles_.clear();
+  detail::checkIndices("RadiusBand", input_, indices_);
   if (relative_ && !(sphere_radius_ > 0))
     throw InvalidInput("RadiusBand: a band relative to the sphere radius needs setSphereRadius");
   const bool labelled = !labels_.empty();
