@@ -24,6 +24,9 @@ int runApply(const ApplyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
   requireSameFrames(calibration, dataset, args.calibration, args.manifest);
+  NamedInputs inputs = datasetInputs(dataset);
+  inputs.emplace_back("the calibration", args.calibration);
+  refuseInputAsOutput("-o", args.output, inputs);
   ApplyOptions options;
   if (args.role != "all") options.role = parseRole(args.role, "--role");
   StepReporter reporter(args.quiet, args.verbose);

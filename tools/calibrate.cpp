@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal calibrate MANIFEST -o RESULT.yaml [--method NAME] [--truth TRUTH.yaml] [--report R.html]`
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -47,6 +51,10 @@ void requireOutputDirectory(const std::string& output) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec))
     throw IoError(output + ": cannot create file: directory " + dir.string() + " does not exist");
+  // Checked before the report is written: a RESULT that cannot be created after it left the
+  // report behind with exit 2.
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw IoError(output + ": cannot create file: " + std::strerror(errno) + " (directory " + dir.string() + ")");
 }
 
 int runCalibrate(const CalibrateArgs& args) {
@@ -85,6 +93,11 @@ int runCalibrate(const CalibrateArgs& args) {
   if (!args.report.empty()) vegaScripts(defaultVegaDir());  // the plotting library too
   requireOutputDirectory(args.output);                      // and the outputs' folders
   requireOutputDirectory(args.report);
+  NamedInputs inputs = datasetInputs(dataset);
+  if (!args.truth.empty()) inputs.emplace_back("the truth file", args.truth);
+  refuseInputAsOutput("-o", args.output, inputs);
+  refuseInputAsOutput("--report", args.report, inputs);
+  if (!args.output.empty() && !args.report.empty()) refuseInputAsOutput("--report", args.report, {{"RESULT", args.output}});
 
   CalibrationResult result;
   std::string refused;  // an implausible calibration: exit 5, its result beside RESULT

@@ -46,6 +46,9 @@ int runReport(const ReportArgs& args) {
   requireFiniteSolution(result, args.result);
   std::optional<Dataset> dataset;
   if (!args.dataset.empty()) dataset = loadDataset(args.dataset);
+  NamedInputs inputs = dataset ? datasetInputs(*dataset) : NamedInputs{};
+  inputs.emplace_back("the calibration", args.result);
+  refuseInputAsOutput("-o", args.output, inputs);
   ReportOptions options;
   options.dataset_hint = kReportDatasetHint;
   writeCalibrationReport(result, dataset ? &*dataset : nullptr, args.output, options);

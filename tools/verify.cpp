@@ -21,6 +21,9 @@ int runVerify(const VerifyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
   requireSameFrames(calibration, dataset, args.calibration, args.manifest);
+  NamedInputs inputs = datasetInputs(dataset);
+  inputs.emplace_back("the calibration", args.calibration);
+  refuseInputAsOutput("-o", args.output, inputs);
   CalibrationOptions options;
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
@@ -36,8 +39,11 @@ int runVerify(const VerifyArgs& args) {
               << sphereCenterFrameName(calibration) << ")";
   std::cout << ":\n";
   const ResidualStats& s = *result.verify;
-  std::cout << "  " << s.count << " samples evaluated, rms " << s.rms << "  mean " << s.mean
-            << "  max " << s.max << " mm\n";
+  if (s.count == 0)
+    std::cout << "  0 samples evaluated: none gave a centre (no rms, mean or max)\n";
+  else
+    std::cout << "  " << s.count << " samples evaluated, rms " << s.rms << "  mean " << s.mean << "  max " << s.max
+              << " mm\n";
   for (const SampleResult& r : result.samples)
     if (!r.reason.empty()) std::cout << "  " << r.scan << " not evaluated: " << r.reason << '\n';
   return 0;

@@ -323,6 +323,37 @@ protected:
   std::filesystem::path result_ = tmp_.path() / "ds.result.yaml";
 };
 
+// An output that is one of the command's inputs is refused before anything is written:
+// calibrate -o dataset.yaml replaced the manifest with its result, report -o RESULT replaced
+// the calibration with HTML (found by the spec-conformance and report reviews).
+TEST_F(CliCalibrateDegenerate, AnOutputThatIsAnInputIsRefused) {
+  const std::filesystem::path ds = tmp_.path() / "ds";
+  const std::string manifest = readText(ds / "dataset.yaml"), poses = readText(ds / "poses.csv");
+  for (const std::string& out : {std::string("-o ") + q(ds / "dataset.yaml"), std::string("-o ") + q(ds / "poses.csv"),
+                                 std::string("-o ") + q(ds / "." / "scans" / "000.pcd"),
+                                 std::string("-o ") + q(result_) + " --report " + q(ds / "dataset.yaml"),
+                                 std::string("-o ") + q(result_) + " --report " + q(result_)}) {
+    const CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " " + out + " --quiet --no-loo");
+    EXPECT_EQ(run.exit_code, 2) << out << ": " << run.out;
+    EXPECT_EQ(lineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find("an input of this command: give another path (nothing was written)"), std::string::npos)
+        << run.err;
+  }
+  EXPECT_EQ(readText(ds / "dataset.yaml"), manifest);
+  EXPECT_EQ(readText(ds / "poses.csv"), poses);
+  EXPECT_EQ(readText(result_), "old result\n");
+  ASSERT_EQ(runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(result_) + " --quiet --no-loo").exit_code, 0);
+  const std::string result = readText(result_);
+  for (const std::string& cmd : {"verify " + q(result_) + " " + q(ds / "dataset.yaml") + " -o " + q(result_),
+                                 "apply " + q(result_) + " " + q(ds / "dataset.yaml") + " -o " + q(ds / "scans" / "001.pcd"),
+                                 "report " + q(result_) + " -o " + q(result_)}) {
+    const CliRun run = runCli(cmd);
+    EXPECT_EQ(run.exit_code, 2) << cmd << ": " << run.out;
+    EXPECT_NE(run.err.find("an input of this command"), std::string::npos) << run.err;
+  }
+  EXPECT_EQ(readText(result_), result);
+}
+
 TEST_F(CliCalibrateDegenerate, TooFewSamples) {
   rewritePoses(tmp_.path() / "ds", 2, false);
   expectRefused("sample");
