@@ -459,6 +459,17 @@ TEST(CliBatch, AStemClashIsFoundWhateverShardsTheManifestsFallIn) {
   ASSERT_EQ(all.size(), 2u);
   EXPECT_EQ(all[0].collision, "");
   EXPECT_EQ(all[1].collision, collision["clash/dataset.yml"]);
+  // A relative ROOT: the same (the message named no manifest, and which one failed was not
+  // path order; found by a report review).
+  const fs::path cwd = fs::current_path();
+  fs::current_path(dir.path());
+  const auto relative = spherecal::discoverDatasets("archive", "out");
+  fs::current_path(cwd);
+  ASSERT_EQ(relative.size(), 2u);
+  EXPECT_EQ(relative[0].relative, "clash/dataset.yaml");
+  EXPECT_EQ(relative[0].collision, "");
+  EXPECT_NE(relative[1].collision.find("is also the result of clash/dataset.yaml (rename"), std::string::npos)
+      << relative[1].collision;
 }
 
 TEST(CliBatch, RemovesStaleTemporariesOfItsOwnFilesOnly) {

@@ -122,6 +122,12 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
   // path order keeps it, the others fail, as in one unsharded run. The other one may be in
   // another shard, so each folder holding a dataset of this shard is listed for its siblings
   // (one folder at a time: memory stays that of the datasets found).
+  // The manifests are absolute: their siblings are named against the absolute ROOT (against a
+  // relative one lexically_relative gave "", the message lost the other's name, and the order
+  // was not path order).
+  std::error_code e_abs;
+  fs::path abs_base = fs::absolute(base, e_abs).lexically_normal();
+  if (e_abs) abs_base = base;
   for (std::size_t first = 0; first < found.size();) {
     const fs::path dir = found[first].manifest.parent_path();
     std::size_t last = first;
@@ -137,13 +143,13 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
       std::vector<fs::path>& group = by_stem[d.manifest.stem().string()];
       if (group.size() < 2) continue;
       std::sort(group.begin(), group.end(), [&](const fs::path& a, const fs::path& b) {
-        return a.lexically_relative(base).generic_string() < b.lexically_relative(base).generic_string();
+        return a.lexically_relative(abs_base).generic_string() < b.lexically_relative(abs_base).generic_string();
       });
       for (const fs::path& other : group) {
         if (other.filename() == d.manifest.filename()) break;  // d is the first manifest: it keeps the result
         if (!looksLikeDatasetManifest(other)) continue;
         d.collision = "result path " + d.result.string() + " is also the result of " +
-                      other.lexically_relative(base).generic_string() + " (rename one manifest)";
+                      other.lexically_relative(abs_base).generic_string() + " (rename one manifest)";
         break;
       }
     }
