@@ -15,6 +15,7 @@
 
 #include "support/temp_dir.h"
 #include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/result.h"
 #include "spherecal/text.h"
 
@@ -466,6 +467,15 @@ TEST(ResultYaml, WriteIsAtomicAndFailsCleanly) {
   EXPECT_TRUE(fs::is_character_file("/dev/null"));
   fs::create_symlink(dir / "r.yaml", dir / "link.yaml");
   writeResult(r, dir / "link.yaml");  // a link to a regular file: written as before
+  // Names of 229-255 bytes are legal and written (their temporary was too long for a name);
+  // two of them alike in their first 211 bytes keep temporaries of their own.
+  const std::string a = std::string(240, 'a') + "1.result.yaml", b = std::string(240, 'a') + "2.result.yaml";
+  ASSERT_EQ(a.size(), 253u);
+  writeResult(r, dir / a);
+  EXPECT_EQ(readResult(dir / a).method, "paper");
+  EXPECT_LE(temporaryPrefix(dir / a).size() + 21, 255u);
+  EXPECT_NE(temporaryPrefix(dir / a), temporaryPrefix(dir / b));
+  EXPECT_EQ(temporaryPrefix(dir / "r.yaml"), ".r.yaml.tmp.");
 }
 
 TEST(RigidPart, NearestRotation) {

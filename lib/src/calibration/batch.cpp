@@ -169,8 +169,8 @@ void writeRowRecord(const fs::path& result, const FileStamp& stamp, const BatchR
   // an fsync per dataset cost 4 % of a batch (2,000 x 30, --jobs 2: 8.67 -> 9.1 s).
   const fs::path path = rowRecordPath(result);
   static std::atomic<unsigned> counter{0};
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()) +
-                                             "." + std::to_string(counter++));
+  const fs::path tmp =
+      path.parent_path() / (temporaryPrefix(path) + std::to_string(::getpid()) + "." + std::to_string(counter++));
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     f << line;

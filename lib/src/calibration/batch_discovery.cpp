@@ -176,13 +176,13 @@ bool isResultUpToDate(const Dataset& dataset, const fs::path& result) {
 
 std::size_t removeStaleTemporaries(const std::vector<BatchDataset>& datasets,
                                    const fs::path& summary) {
-  std::map<fs::path, std::set<std::string>> prefixes;  // dir -> ".NAME.tmp."
+  std::map<fs::path, std::set<std::string>> prefixes;  // dir -> ".NAME.tmp." (temporaryPrefix)
   for (const BatchDataset& d : datasets) {
-    prefixes[d.result.parent_path()].insert("." + d.result.filename().string() + ".tmp.");
+    prefixes[d.result.parent_path()].insert(temporaryPrefix(d.result));
     // its row record's (batch.cpp, .NAME.row)
-    prefixes[d.result.parent_path()].insert(".." + d.result.filename().string() + ".row.tmp.");
+    prefixes[d.result.parent_path()].insert(temporaryPrefix(d.result.parent_path() / ("." + d.result.filename().string() + ".row")));
   }
-  prefixes[summary.parent_path()].insert("." + summary.filename().string() + ".tmp.");
+  prefixes[summary.parent_path()].insert(temporaryPrefix(summary));
   std::size_t removed = 0;
   for (const auto& [dir, names] : prefixes) {
     std::error_code ec;

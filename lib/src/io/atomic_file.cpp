@@ -7,7 +7,10 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
+#include <functional>
+#include <string>
 #include <system_error>
 
 #include "spherecal/error.h"
@@ -19,8 +22,7 @@ std::filesystem::path temporaryBeside(const std::filesystem::path& path) {
   static std::atomic<unsigned> counter{0};
   // Hidden, unique per process and call; a leftover (after SIGKILL) is never mistaken for a
   // result because it does not carry the final name.
-  return path.parent_path() / ("." + path.filename().string() + ".tmp." +
-                               std::to_string(::getpid()) + "." + std::to_string(counter++));
+  return path.parent_path() / (temporaryPrefix(path) + std::to_string(::getpid()) + "." + std::to_string(counter++));
 }
 
 void syncFile(const std::filesystem::path& path) {
@@ -32,6 +34,17 @@ void syncFile(const std::filesystem::path& path) {
 }
 
 }  // namespace
+
+std::string temporaryPrefix(const std::filesystem::path& path) {
+  constexpr std::size_t kNameMax = 255, kSuffixMax = 21;  // "PID.N": 10 digits, '.', 10 digits
+  const std::string name = path.filename().string();
+  std::string prefix = "." + name + ".tmp.";
+  if (prefix.size() + kSuffixMax <= kNameMax) return prefix;
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016zx", std::hash<std::string>{}(name));
+  const std::size_t keep = kNameMax - kSuffixMax - (1 + 1 + 16 + 5);  // '.', '~', hash, ".tmp."
+  return "." + name.substr(0, keep) + "~" + hash + ".tmp.";
+}
 
 void replaceFileAtomic(const std::filesystem::path& path,
                        const std::function<void(const std::filesystem::path&)>& write) {

@@ -11,6 +11,12 @@ namespace spherecal {
 /// never a partial one, whatever happens to the process. \throws IoError.
 void writeFileAtomic(const std::filesystem::path& path, const std::string& content);
 
+/// The hidden prefix of `path`'s temporaries, ".NAME.tmp."; each temporary adds "PID.N" (at
+/// most 21 bytes). A NAME too long for both within a file name's 255 bytes is cut, and a hash
+/// of the whole NAME keeps the prefix its own: a legal name of 229-255 bytes could not be
+/// written, its temporary being too long. The batch's stale-temporary cleanup matches these.
+std::string temporaryPrefix(const std::filesystem::path& path);
+
 /// Same, for writers that need a file name (e.g. PCL's writers): `write(tmp_path)` must
 /// create tmp_path; it is renamed over `path` on success and removed on failure.
 void replaceFileAtomic(const std::filesystem::path& path,
