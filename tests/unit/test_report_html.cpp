@@ -268,6 +268,52 @@ namespace {
 // calibration's later rounds ran at R_eff, where they are sections. The report redoes the
 // fits at the radius the calibration last ran at (sphere_radius_solved_at), so it shows them
 // fitted, as the calibration used them; at the nominal it would show them refused.
+// Found by a report review: verify -o's evaluation read as a failed calibration ("10 of 10
+// calibrate samples were not used", every bar "rejected"); another dataset, or scans changed
+// since, were drawn beside the result without a word; a frame name was escaped twice.
+TEST(ReportPage, EvaluationsMismatchedDatasetsChangedScansAndFrameNames) {
+  spherecal::CalibrationResult ev = smallResult();
+  ev.calibrate = {0, std::nan(""), std::nan(""), std::nan("")};
+  ev.verify = spherecal::ResidualStats{4, 0.3, 0.25, 0.9};
+  for (auto& smp : ev.samples) smp.used = false, smp.reason.clear();
+  ev.pose_frame = "UFRAME <i>1</i> & x";
+  const std::string html = spherecal::renderCalibrationReport(ev, nullptr, {});
+  EXPECT_NE(html.find("An evaluation (verify -o)"), std::string::npos);
+  EXPECT_EQ(html.find("calibrate samples were not used"), std::string::npos);
+  EXPECT_EQ(html.find("samples determine the transform"), std::string::npos);
+  EXPECT_EQ(html.find("\"status\":\"rejected\""), std::string::npos);
+  EXPECT_NE(html.find("UFRAME &lt;i&gt;1&lt;/i&gt; &amp; x"), std::string::npos);
+  EXPECT_EQ(html.find("&amp;lt;"), std::string::npos);
+  EXPECT_EQ(html.find("&amp;amp;"), std::string::npos);
+
+  TempDir tmp;
+  fs::copy(fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand", tmp / "ds", fs::copy_options::recursive);
+  const spherecal::Dataset ds = spherecal::loadDataset(tmp / "ds" / "dataset.yaml");
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  spherecal::CalibrationResult res = spherecal::calibrate(ds, o);
+  EXPECT_EQ(spherecal::renderCalibrationReport(res, &ds, {}).find("refit to another section radius"), std::string::npos);
+  // another dataset: refused
+  spherecal::CalibrationResult fewer = res;
+  fewer.samples.pop_back();
+  EXPECT_THROW(spherecal::renderCalibrationReport(fewer, &ds, {}), spherecal::InvalidInput);
+  spherecal::CalibrationResult renamed = res;
+  renamed.samples[3].scan = "scans/elsewhere.pcd";
+  try {
+    spherecal::renderCalibrationReport(renamed, &ds, {});
+    ADD_FAILURE() << "no throw";
+  } catch (const spherecal::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("sample 3 is 'scans/003.pcd', the result's is 'scans/elsewhere.pcd'"),
+              std::string::npos) << e.what();
+  }
+  // a scan that is not the one calibrated on: a warning naming it
+  spherecal::CalibrationResult moved = res;
+  moved.samples[5].section_radius -= 1.0;
+  const std::string warned = spherecal::renderCalibrationReport(moved, &ds, {});
+  EXPECT_NE(warned.find("1 profile(s) refit to another section radius than the result&#39;s"), std::string::npos);
+  EXPECT_NE(warned.find(res.samples[5].scan), std::string::npos);
+}
+
 TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
   TempDir tmp;
   const fs::path sample = fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand";

@@ -38,6 +38,7 @@ using detail::profileSpec;
 using detail::projectionSpec;
 using detail::radiusSpec;
 using detail::residualSpec;
+using detail::isEvaluation;
 using detail::sampleStatus;
 
 using detail::kRadToDeg;
@@ -113,12 +114,16 @@ std::vector<Warning> warnings(const CalibrationResult& r, const Dataset* ds, std
       pole += s.section_radius / *R < kNearPole;
     }
   }
-  if (used < calib)
+  const bool evaluation = isEvaluation(r);
+  if (evaluation)
+    w.push_back({false, "An evaluation (verify -o): the calibration was solved on another dataset and every sample here "
+                        "is a verify sample; nothing was calibrated on these."});
+  if (used < calib && !evaluation)
     w.push_back({used * 4 < calib * 3, std::to_string(calib - used) + " of " + std::to_string(calib) +
                                            " calibrate samples were not used (reasons in the sample table)."});
   if (no_centre > 0)
     w.push_back({false, std::to_string(no_centre) + " profile(s) gave no sphere centre (the fit failed; reasons in the sample table)."});
-  if (used < kFewSamples)
+  if (used < kFewSamples && !evaluation)
     w.push_back({used < 6, "Only " + std::to_string(used) + " samples determine the transform; 20-30 well spread poses are recommended."});
   if (equator > 0)
     w.push_back({false, std::to_string(equator) + " section(s) were cut near the sphere's equator (r/R > " + fmtNum(kNearEquator, "%.2f") +
@@ -145,14 +150,34 @@ std::vector<Warning> warnings(const CalibrationResult& r, const Dataset* ds, std
   if (ds && ds->samples.size() >= 3) {
     const Eigen::Vector3d spread = rotationSpreadDeg(*ds);
     if (spread.minCoeff() < kMinRotationSpreadDeg)
-      w.push_back({false, "The " + htmlEscape(poseTool(r)) + " orientations vary little about one axis (RMS spread " +
-                              vec3(spread, "%.1f") + " deg about " + htmlEscape(poseFrame(r)) +
+      w.push_back({false, "The " + poseTool(r) + " orientations vary little about one axis (RMS spread " +
+                              vec3(spread, "%.1f") + " deg about " + poseFrame(r) +
                               " x, y, z): the rotation about it is weakly determined."});
   }
   if (views) {
     std::size_t failed = 0;
     for (const ProfileView& v : *views) failed += !v.fitted;
     if (failed > 0) w.push_back({false, std::to_string(failed) + " profile(s) could not be fitted when redone for this report."});
+    // The refit of a scan the calibration saw gives its section radius (the same file, fit and
+    // radius: the same bits; an older version's fit within its noise). Beyond 5 standard
+    // errors of r (its inliers' rms * sqrt(2 / n)) the file is not the one calibrated on.
+    std::vector<std::string> changed;
+    for (std::size_t i = 0; i < views->size() && i < r.samples.size(); ++i) {
+      const ProfileView& v = (*views)[i];
+      const double was = r.samples[i].section_radius;
+      if (!v.fitted || !std::isfinite(was) || v.inliers == 0) continue;
+      const double se = v.rms * std::sqrt(2.0 / static_cast<double>(v.inliers));
+      if (std::abs(v.r - was) > 5 * se + 1e-9 * was)
+        changed.push_back(v.scan + " (r " + fmtNum(v.r, "%.3f") + " mm now, " + fmtNum(was, "%.3f") + " mm in the result)");
+    }
+    if (!changed.empty()) {
+      std::string list;
+      for (std::size_t k = 0; k < changed.size() && k < 5; ++k) list += (k ? "; " : "") + changed[k];
+      if (changed.size() > 5) list += "; and " + std::to_string(changed.size() - 5) + " more";
+      w.push_back({true, std::to_string(changed.size()) + " profile(s) refit to another section radius than the result's: "
+                         "the scans changed since the calibration, or the dataset is not the one calibrated (" +
+                         list + ")."});
+    }
   }
   bool vectors = false;
   for (const SampleResult& s : r.samples) vectors |= s.residual_vector.has_value();
@@ -211,7 +236,7 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
   h += eulerHtml(r, ds, rigid.linear());
   if (r.sigma_rotation_deg) h += row("σ rotation (deg, about " + parentFrame(r) + " x, y, z)", vec3(*r.sigma_rotation_deg, "%.5f"));
   h += row(std::string("sphere centre ") + (r.setup == Setup::EyeToHand ? "p_E" : "p_B") +
-               (r.pose_tool.empty() && r.pose_frame.empty() ? std::string() : " in " + htmlEscape(sphereCenterFrameName(r))) +
+               (r.pose_tool.empty() && r.pose_frame.empty() ? std::string() : " in " + sphereCenterFrameName(r)) +
                " (mm)",
            vec3(r.sphere_center) + (r.sphere_center_estimated ? " (estimated)" : " (given)"));
   if (r.sigma_sphere_center_mm && r.sphere_center_estimated)
@@ -242,7 +267,7 @@ std::string sampleTable(const CalibrationResult& r, std::optional<double> R) {
   for (std::size_t i = 0; i < r.samples.size(); ++i) {
     const SampleResult& s = r.samples[i];
     h += "<tr><td class=\"num\">" + std::to_string(i) + "</td><td class=\"mono\">" + htmlEscape(s.scan) + "</td><td>" +
-         htmlEscape(toString(s.role)) + "</td><td>" + htmlEscape(sampleStatus(s)) + "</td><td class=\"num\">" +
+         htmlEscape(toString(s.role)) + "</td><td>" + htmlEscape(sampleStatus(s, isEvaluation(r))) + "</td><td class=\"num\">" +
          fmtNum(s.section_radius, "%.3f") + "</td><td class=\"num\">" +
          (R && *R > 0 ? fmtNum(s.section_radius / *R, "%.3f") : "\u2013") + "</td><td class=\"num\">" +
          fmtNum(s.residual) + "</td><td class=\"num\">" + (s.threshold ? fmtNum(*s.threshold) : "\u2013") +
@@ -255,6 +280,19 @@ std::string sampleTable(const CalibrationResult& r, std::optional<double> R) {
 
 std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* ds, const ReportOptions& options) {
   if (ds) requireMatchingSetup(r, *ds);  // its profiles and centres are drawn with r's transform
+  // Profiles and poses are paired with the result's samples by position: another dataset's
+  // were drawn beside this result's residuals without a word.
+  if (ds) {
+    const std::string shown = ds->manifest_path.string();
+    if (ds->samples.size() != r.samples.size())
+      throw InvalidInput(shown + ": " + std::to_string(ds->samples.size()) + " samples, the calibration's result has " +
+                         std::to_string(r.samples.size()) + ": not the dataset it was calibrated (or verified) on");
+    for (std::size_t i = 0; i < r.samples.size(); ++i)
+      if (ds->samples[i].scan != r.samples[i].scan)
+        throw InvalidInput(shown + ": sample " + std::to_string(i) + " is " + quoteInput(ds->samples[i].scan) +
+                           ", the result's is " + quoteInput(r.samples[i].scan) +
+                           ": not the dataset it was calibrated (or verified) on");
+  }
   const std::optional<double> R = sphereRadius(r, ds);
   std::optional<std::vector<ProfileView>> views;
   if (ds && !ds->centres_only) views = profileViews(r, *ds);
@@ -340,12 +378,13 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   const AlignedVector<CoveragePoint> cov = coverage(r, ds, &glyph);
   const bool glyphs = ds != nullptr;
   if (!cov.empty()) {
-    const std::string in_frame = r.pose_frame.empty() ? std::string("the robot base frame") : htmlEscape(r.pose_frame);
+    // Captions are text (HtmlPage::plot escapes them): nothing escaped here.
+    const std::string in_frame = r.pose_frame.empty() ? std::string("the robot base frame") : r.pose_frame;
     const std::string what = r.setup == Setup::EyeToHand ? "Sphere centres in " + in_frame : "Scanner positions in " + in_frame;
     const std::string glyph_text =
         glyphs ? std::string("; grey strokes (") + fmtNum(glyph, "%.0f") + " mm): the " +
-                     (r.setup == Setup::EyeToHand ? htmlEscape(poseTool(r)) + " z axis" : "scanner z axis (viewing direction)")
-               : " (give " + hint + " to see the orientations)";
+                     (r.setup == Setup::EyeToHand ? poseTool(r) + " z axis" : "scanner z axis (viewing direction)")
+               : " (give " + options.dataset_hint + " to see the orientations)";
     b += "<div class=\"grid\">\n";
     b += page.plot("plot-coverage-xy", specText(projectionSpec(cov, 0, 1, glyphs, poseFrame(r))), what + ", top view (x, y)" + glyph_text + ".");
     b += page.plot("plot-coverage-xz", specText(projectionSpec(cov, 0, 2, glyphs, poseFrame(r))), what + ", front view (x, z), mm.");

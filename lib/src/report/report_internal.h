@@ -20,10 +20,15 @@ namespace spherecal::detail {
 constexpr std::size_t kEnlargedPoints = 800;
 inline constexpr double kRadToDeg = 57.295779513082320876798;
 
-/// A sample's status as the plots and the table name it: calibrate, rejected, verify, no centre.
-inline std::string sampleStatus(const SampleResult& s) {
+/// Whether `r` is `verify -o`'s evaluation of a calibration on another dataset (formats.md:
+/// no sample calibrated on, `calibrate` of count 0, every sample evaluated in `verify`).
+inline bool isEvaluation(const CalibrationResult& r) { return r.calibrate.count == 0 && r.verify.has_value(); }
+
+/// A sample's status as the plots and the table name it: calibrate, rejected, verify, no centre
+/// (in an evaluation every sample with a centre is a verify sample, whatever its role).
+inline std::string sampleStatus(const SampleResult& s, bool evaluation = false) {
   if (!std::isfinite(s.residual)) return "no centre";
-  if (s.role == Role::Verify) return "verify";
+  if (s.role == Role::Verify || evaluation) return "verify";
   return s.used ? "calibrate" : "rejected";
 }
 

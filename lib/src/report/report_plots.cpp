@@ -26,7 +26,7 @@ json samplesData(const CalibrationResult& r, std::optional<double> R) {
     const SampleResult& s = r.samples[i];
     rows.push_back({{"i", i},
                     {"scan", s.scan},
-                    {"status", sampleStatus(s)},
+                    {"status", sampleStatus(s, isEvaluation(r))},
                     {"residual", jnum(s.residual)},
                     {"threshold", s.threshold ? jnum(*s.threshold) : json(nullptr)},
                     {"rr", R && *R > 0 ? jnum(s.section_radius / *R) : json(nullptr)},
@@ -89,7 +89,7 @@ json componentSpec(const CalibrationResult& r) {
       const double v = (*s.residual_vector)[k];
       if (!std::isfinite(v)) continue;
       m = std::max(m, std::abs(v));
-      rows.push_back({{"i", i}, {"scan", s.scan}, {"axis", kAxes[k]}, {"value", v}, {"status", sampleStatus(s)}});
+      rows.push_back({{"i", i}, {"scan", s.scan}, {"axis", kAxes[k]}, {"value", v}, {"status", sampleStatus(s, isEvaluation(r))}});
     }
   }
   if (!(m > 0)) m = 1;
@@ -180,7 +180,7 @@ AlignedVector<CoveragePoint> coverage(const CalibrationResult& r, const Dataset*
     CoveragePoint c;
     c.i = i;
     c.scan = s.scan;
-    c.status = sampleStatus(s);
+    c.status = sampleStatus(s, isEvaluation(r));
     Eigen::Vector3d axis_dir = Eigen::Vector3d::Zero();
     if (r.setup == Setup::EyeToHand) {
       // The sphere centre in the base frame: where the robot put it (T_BE p_E), else where
