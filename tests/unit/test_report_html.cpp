@@ -314,6 +314,28 @@ TEST(ReportPage, EvaluationsMismatchedDatasetsChangedScansAndFrameNames) {
   EXPECT_NE(warned.find(res.samples[5].scan), std::string::npos);
 }
 
+// A radius estimate showed its rejected nominal as "sphere radius R" and drew r/R against it;
+// the noise model, the plausibility test and rigid+scale's scale were not shown (report review).
+TEST(ReportPage, RadiusEstimateNoiseModelAndPlausibilityAreShown) {
+  spherecal::CalibrationResult r = smallResult();
+  r.sphere_radius = 15.3;
+  r.sphere_radius_estimated = true;
+  r.sphere_radius_effective = 15.0001;
+  r.sphere_radius_effective_sigma = 0.0009;
+  r.sphere_radius_solved_at = 15.0;
+  r.robot_noise = spherecal::RobotNoiseRecord{0.0224, true, 0.05, 30, 81, 1.0, std::nullopt};
+  r.plausibility = spherecal::PlausibilityRecord{40.5, 84.0, 1.0, 51, true};
+  r.scanner_scale = Eigen::Vector2d(0.9991, 1.0003);
+  const std::string html = spherecal::renderCalibrationReport(r, nullptr, {});
+  EXPECT_NE(html.find("estimated R_eff 15.0001 &plusmn; 0.0009; nominal 15.3000 (a start, not a certificate); "
+                      "sections placed at 15.0000"), std::string::npos);
+  EXPECT_EQ(html.find("sphere radius R (mm)"), std::string::npos);
+  EXPECT_NE(html.find("0.0224 estimated from the residuals (30 samples, 81 degrees of freedom; prior 0.0500)"),
+            std::string::npos);
+  EXPECT_NE(html.find("passed: chi-square 40.5 against 84.0 (99.9 %, 51 dof)"), std::string::npos);
+  EXPECT_NE(html.find("0.999100, 1.000300 (rigid+scale"), std::string::npos);
+}
+
 TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
   TempDir tmp;
   const fs::path sample = fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand";

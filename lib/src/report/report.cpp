@@ -60,7 +60,14 @@ std::string capitalised(std::string s) {
   return s;
 }
 
+/// The radius the sections were placed at, for r/R: the certified one; after `sphere.radius:
+/// estimate`, the radius of the last run (sphere_radius_solved_at) or the estimate R_eff, not
+/// the nominal (a start the estimate may have rejected).
 std::optional<double> sphereRadius(const CalibrationResult& r, const Dataset* ds) {
+  if (r.sphere_radius_estimated) {
+    if (r.sphere_radius_solved_at) return r.sphere_radius_solved_at;
+    if (r.sphere_radius_effective) return r.sphere_radius_effective;
+  }
   if (r.sphere_radius) return r.sphere_radius;
   if (ds) return ds->sphere_radius;
   return std::nullopt;
@@ -241,7 +248,39 @@ std::string summaryHtml(const CalibrationResult& r, const Dataset* ds) {
            vec3(r.sphere_center) + (r.sphere_center_estimated ? " (estimated)" : " (given)"));
   if (r.sigma_sphere_center_mm && r.sphere_center_estimated)
     h += row("σ sphere centre (mm)", vec3(*r.sigma_sphere_center_mm));
-  if (auto R = sphereRadius(r, ds)) h += row("sphere radius R (mm)", fmtNum(*R));
+  const auto effective = [&] {
+    return fmtNum(*r.sphere_radius_effective) +
+           (r.sphere_radius_effective_sigma ? " &plusmn; " + fmtNum(*r.sphere_radius_effective_sigma) : std::string());
+  };
+  if (r.sphere_radius_estimated && r.sphere_radius) {
+    h += row("sphere radius (mm)", (r.sphere_radius_effective ? "estimated R_eff " + effective() + "; " : std::string()) +
+                                       "nominal " + fmtNum(*r.sphere_radius) + " (a start, not a certificate)" +
+                                       (r.sphere_radius_solved_at ? "; sections placed at " + fmtNum(*r.sphere_radius_solved_at)
+                                                                  : std::string()));
+  } else if (auto R = sphereRadius(r, ds)) {
+    h += row("sphere radius R (mm)", fmtNum(*R) + (r.sphere_radius_effective ? "; as the scanner sees it (rigid+radius) R_eff " +
+                                                                                   effective()
+                                                                             : std::string()));
+  }
+  if (r.scanner_scale)
+    h += row("scanner scale (s_x, s_z)", fmtNum(r.scanner_scale->x(), "%.6f") + ", " + fmtNum(r.scanner_scale->y(), "%.6f") +
+                                             " (rigid+scale, in the matrix)");
+  if (r.robot_noise) {
+    const RobotNoiseRecord& n = *r.robot_noise;
+    h += row("robot noise (mm per axis)",
+             fmtNum(n.sigma_mm) + (n.estimated ? " estimated from the residuals (" + std::to_string(n.samples) + " samples, " +
+                                                     std::to_string(n.dof) + " degrees of freedom; prior " + fmtNum(n.prior_mm) + ")"
+                                               : " as given") +
+                 (n.rotation_sigma_deg ? "; orientation " + fmtNum(*n.rotation_sigma_deg, "%.4f") + " deg" : std::string()) +
+                 (n.profile_scale != 1 ? "; circle-fit uncertainty x " + fmtNum(n.profile_scale, "%.3g") : std::string()));
+  }
+  if (r.plausibility) {
+    const PlausibilityRecord& t = *r.plausibility;
+    h += row("plausibility", std::string(t.passed ? "passed" : "<b>failed</b>") + ": chi-square " + fmtNum(t.chi2, "%.1f") +
+                                 (t.dof > 0 ? " against " + fmtNum(t.limit, "%.1f") + " (99.9 %, " + std::to_string(t.dof) + " dof)"
+                                            : std::string()) +
+                                 " at the largest plausible robot error " + fmtNum(t.bound_mm, "%.3f") + " mm");
+  }
   h += row("condition number", fmtNum(r.condition_number, "%.3g"));
   if (r.acquired) h += row("acquired", htmlEscape(*r.acquired));
   h += "</table></div><div>\n<table class=\"matrix\"><caption class=\"note\">matrix (scanner &rarr; " + htmlEscape(parentFrame(r)) +
