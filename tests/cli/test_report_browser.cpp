@@ -313,6 +313,12 @@ TEST(ReportBrowser, BatchIndexWithDriftAndLinks) {
   EXPECT_TRUE(fs::exists(dir / "again" / "index.html"));
   EXPECT_FALSE(fs::exists(dir / "again" / "2024"));
   EXPECT_NE(readText(out / "report" / "2024/cell/dataset.html").find("href=\"../../index.html\""), std::string::npos);
+  // The pages share one plotting library beside the index (each inlined 450 kB of it) and
+  // still draw every plot from the folder, offline.
+  const std::string dataset_html = readText(out / "report" / "2024/cell/dataset.html");
+  EXPECT_NE(dataset_html.find("<script src=\"../../vega.js\"></script>"), std::string::npos);
+  EXPECT_EQ(dataset_html.find("__spherecalVega['vega-util'] = e"), std::string::npos);
+  expectAllPlotsDrawn(load(dir, out / "report" / "2024/cell/dataset.html"));
 }
 
 // A --reference not in the summary, or a report folder through a file, fails before any page

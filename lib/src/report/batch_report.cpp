@@ -193,6 +193,9 @@ void requireReference(const SummaryTable& table, const fs::path& base, const fs:
   throw referenceNotFound(summary_csv, reference);
 }
 
+/// The plotting library the batch report's pages share, in the report folder.
+constexpr const char* kSharedVega = "vega.js";
+
 /// A dataset's report inside the report folder: its path relative to ROOT with .html for the
 /// manifest's extension; `index.html` is the index, so a ROOT/index.yaml is index.dataset.html.
 /// A summary row that is not such a path (absolute, or with a `..`: an edited summary) would
@@ -221,13 +224,16 @@ void makeReportFolder(const fs::path& dir) {
 BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path& dir, const BatchReportOptions& options) {
   const SummaryTable table = readSummary(summary_csv);
   const fs::path vega_dir = options.report.vega_dir.empty() ? defaultVegaDir() : options.report.vega_dir;
-  const std::string vega_check = vegaScripts(vega_dir);  // fail before writing anything
+  const std::string vega_library = vegaLibrary(vega_dir);  // fail before writing anything
   for (const auto& [option, folder] : {std::pair{"--results", options.results}, std::pair{"--root", options.root}})
     if (!folder.empty() && !fs::is_directory(folder))
       throw InvalidInput(std::string(option) + " " + quoteInput(folder.string()) + ": not a folder");
   const fs::path base = options.results.empty() ? summary_csv.parent_path() : options.results;
   if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
   makeReportFolder(dir);
+  // One copy of the plotting library for the index and every page (each inlined 450 kB of it:
+  // 200 datasets wrote 196 MB).
+  writeFileAtomic(dir / kSharedVega, vega_library);
   BatchReportSummary summary;
   summary.datasets = table.rows.size();
 
@@ -267,6 +273,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
           std::string up;
           for (std::size_t depth = std::distance(rel.begin(), rel.end()); depth > 1; --depth) up += "../";
           ro.back_link = up + "index.html";
+          ro.vega_src = up + kSharedVega;
           ro.title = "Calibration report: " + e.dataset;
           std::error_code ec;
           fs::create_directories(out.parent_path(), ec);
@@ -354,6 +361,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw IoError(dir.string() + ": cannot create the report folder: " + ec.message());
+  page.vega_src = kSharedVega;
   writeFileAtomic(dir / "index.html", page.render(vega_dir));
   return summary;
 }

@@ -202,25 +202,45 @@ fs::path defaultVegaDir() {
   return SPHERECAL_VEGA_DIR;
 }
 
-std::string vegaScripts(const fs::path& dir) {
-  std::string out = "<script>var __spherecalVega = {};</script>\n";
+namespace {
+
+/// The runtime's parts in load order, each a script's JavaScript (vegaScripts wraps each in a
+/// `<script>` element, vegaLibrary joins them into one file).
+std::vector<std::string> vegaParts(const fs::path& dir) {
+  std::vector<std::string> parts = {"var __spherecalVega = {};"};
   for (const VegaModule& m : kVegaModules) {
     const std::string code = scriptSafe(readLibraryFile(dir / (std::string(m.file) + ".min.js")));
     // A local AMD define: the UMD header calls define(deps, factory); dependencies are the
     // modules already loaded. `exports` and `module` are shadowed so no CommonJS branch runs.
-    out += "<script>(function(){var exports, module, define = function (deps, factory) {"
-           "var e = {}; factory.apply(null, deps.map(function (d) { return d === 'exports' ? e : "
-           "__spherecalVega[d]; })); __spherecalVega['";
-    out += m.name;
-    out += "'] = e; }; define.amd = true;\n";
-    out += code;
-    out += "\n})();</script>\n";
+    std::string part =
+        "(function(){var exports, module, define = function (deps, factory) {"
+        "var e = {}; factory.apply(null, deps.map(function (d) { return d === 'exports' ? e : "
+        "__spherecalVega[d]; })); __spherecalVega['";
+    part += m.name;
+    part += "'] = e; }; define.amd = true;\n";
+    part += code;
+    part += "\n})();";
+    parts.push_back(std::move(part));
   }
   // As the upstream `vega` bundle (vega/index.js): one namespace, transforms registered.
-  out += "<script>var vega = {}; Object.keys(__spherecalVega).forEach(function (k) { "
-         "Object.assign(vega, __spherecalVega[k]); }); Object.assign(vega.transforms, "
-         "__spherecalVega['vega-transforms'], __spherecalVega['vega-view-transforms'], "
-         "__spherecalVega['vega-encode']);</script>\n";
+  parts.push_back("var vega = {}; Object.keys(__spherecalVega).forEach(function (k) { "
+                  "Object.assign(vega, __spherecalVega[k]); }); Object.assign(vega.transforms, "
+                  "__spherecalVega['vega-transforms'], __spherecalVega['vega-view-transforms'], "
+                  "__spherecalVega['vega-encode']);");
+  return parts;
+}
+
+}  // namespace
+
+std::string vegaScripts(const fs::path& dir) {
+  std::string out;
+  for (const std::string& part : vegaParts(dir)) out += "<script>" + part + "</script>\n";
+  return out;
+}
+
+std::string vegaLibrary(const fs::path& dir) {
+  std::string out;
+  for (const std::string& part : vegaParts(dir)) out += part + "\n";
   return out;
 }
 
@@ -234,7 +254,9 @@ std::string HtmlPage::plot(const std::string& id, const std::string& spec_json, 
 }
 
 std::string HtmlPage::render(const fs::path& vega_dir) const {
-  const std::string scripts = vegaScripts(vega_dir);  // first: fail before building the rest
+  // first: fail before building the rest
+  const std::string scripts =
+      vega_src.empty() ? vegaScripts(vega_dir) : "<script src=\"" + htmlEscape(vega_src) + "\"></script>\n";
   std::string out = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
                     "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
                     "<meta name=\"generator\" content=\"spherecal\">\n<title>" +

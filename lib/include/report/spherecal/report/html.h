@@ -37,6 +37,10 @@ std::filesystem::path defaultVegaDir();
 /// object as the upstream bundle does (transforms registered). About 450 kB.
 /// \throws IoError naming the missing file and the package (apt-get install libjs-vega).
 std::string vegaScripts(const std::filesystem::path& vega_dir);
+/// The same runtime as one JavaScript file, for pages that share it (HtmlPage::vega_src): a
+/// batch report's pages load one copy beside the index instead of 450 kB each.
+/// \throws IoError as vegaScripts.
+std::string vegaLibrary(const std::filesystem::path& vega_dir);
 
 /// One self-contained page: `body` is trusted HTML (escape what goes into it); each plot is
 /// a Vega spec (JSON text) embedded as `<script type="application/json">` and drawn with
@@ -52,6 +56,9 @@ struct HtmlPage {
 
   std::string title;
   std::string body;
+  /// Non-empty: the plotting library is loaded from this relative URL (a file vegaLibrary
+  /// wrote) instead of inlined; the page then needs that file beside it.
+  std::string vega_src;
 };
 
 }  // namespace spherecal

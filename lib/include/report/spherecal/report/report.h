@@ -29,6 +29,9 @@ struct ReportOptions {
   std::size_t thumbnail_points = 160;
   std::string title;               ///< empty: "Calibration report: <dataset>"
   std::string back_link;           ///< non-empty: a link "back to the index" (relative URL)
+  /// Non-empty: load the plotting library from this relative URL (HtmlPage::vega_src) instead
+  /// of inlining it; the batch report's pages share one copy.
+  std::string vega_src;
   /// How the page asks for the dataset where a section needs it (no dataset given): the
   /// front end's spelling, e.g. the CLI's "--dataset MANIFEST". The default names none.
   std::string dataset_hint = "the dataset manifest";
