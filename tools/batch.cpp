@@ -211,6 +211,7 @@ int runBatchCommand(const BatchArgs& args) {
     BatchReportOptions report_options;
     report_options.root = args.root;
     report_options.results = out;  // the summary's result paths are relative to OUT wherever it is
+    report_options.jobs = args.jobs;
     const BatchReportSummary written = writeBatchReport(summary, args.report, report_options);
     if (!args.quiet)
       for (const std::string& w : written.warnings) std::cerr << "batch: report: " << w << '\n';

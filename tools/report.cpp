@@ -16,6 +16,7 @@ namespace {
 struct ReportArgs {
   std::string result, dataset, output, summary, root, reference, results;
   bool no_dataset_reports = false, quiet = false;
+  unsigned jobs = 0;
 };
 
 int runReport(const ReportArgs& args) {
@@ -31,6 +32,7 @@ int runReport(const ReportArgs& args) {
     options.results = args.results;
     options.reference = args.reference;
     options.dataset_reports = !args.no_dataset_reports;
+    options.jobs = args.jobs;
     const BatchReportSummary s = writeBatchReport(args.summary, args.output, options);
     if (!args.quiet)
       for (const std::string& w : s.warnings) std::cerr << "report: " << w << '\n';
@@ -39,8 +41,8 @@ int runReport(const ReportArgs& args) {
     return 0;
   }
   if (args.result.empty()) throw InvalidInput("report: RESULT is required (or --summary SUMMARY.csv)");
-  if (!args.root.empty() || !args.results.empty() || !args.reference.empty() || args.no_dataset_reports)
-    throw InvalidInput("report: --root, --results, --reference and --no-dataset-reports go with --summary");
+  if (!args.root.empty() || !args.results.empty() || !args.reference.empty() || args.no_dataset_reports || args.jobs)
+    throw InvalidInput("report: --root, --results, --reference, --no-dataset-reports and --jobs go with --summary");
   const CalibrationResult result = readResult(args.result);
   // A transform with a NaN was drawn as an identity rotation, without a warning.
   requireFiniteSolution(result, args.result);
@@ -90,6 +92,8 @@ const CommandRegistrar kReportCommand{
                      "(default: the earliest)");
       app.add_flag("--no-dataset-reports", args->no_dataset_reports,
                    "with --summary: only the index, no per-dataset reports");
+      app.add_option("-j,--jobs", args->jobs, "with --summary: threads writing the dataset reports (default: number of cores)")
+          ->check(CLI::Range(1u, 1024u));
       app.add_flag("-q,--quiet", args->quiet, "no warnings on stderr");
       return [args] { return runReport(*args); };
     }};

@@ -397,6 +397,15 @@ TEST(ReportCli, TheIndexWritesOnlyInsideItsFolderAndRefusesWhatItCannotUse) {
     EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
   }
   EXPECT_FALSE(fs::exists(dir / "rep3" / "index.html"));
+  // The pages are written on several threads; one gives the same files.
+  run = runCli("report --summary " + q(dir / "out" / "summary.csv") + " -o " + q(dir / "rep1") + " --jobs 1");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = runCli("report --summary " + q(dir / "out" / "summary.csv") + " -o " + q(dir / "rep4") + " --jobs 3");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  for (const char* page : {"index.html", "index.dataset.html", "b/dataset.html", "vega.js"})
+    EXPECT_EQ(readText(dir / "rep1" / page), readText(dir / "rep4" / page)) << page;
+  run = runCli("report " + q(dir / "out" / "index.result.yaml") + " -o " + q(dir / "one.html") + " --jobs 2");
+  EXPECT_EQ(run.exit_code, 2) << run.err;
   // a transform with a NaN
   std::string result = readText(dir / "out" / "index.result.yaml");
   const std::size_t m = result.find("matrix: [[");

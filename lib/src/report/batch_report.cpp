@@ -2,10 +2,13 @@
 // The batch index: one row per dataset of a batch summary, links to each dataset's report,
 // and the drift of the transform against the acquisition date.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <exception>
 #include <map>
+#include <thread>
 #include <vector>
 
 #include "spherecal/error.h"
@@ -237,56 +240,79 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
   BatchReportSummary summary;
   summary.datasets = table.rows.size();
 
-  std::vector<Entry> entries;
-  for (const auto& row : table.rows) {
+  // One entry per row: its result, date and page. The pages (a refit of every profile) are
+  // most of the time and independent of each other: they are written on `jobs` threads, each
+  // taking the next row; entries, warnings and counts are then read in row order.
+  auto build = [&](const std::vector<std::string>& row) {
     Entry e;
     e.dataset = column(table, row, "dataset");
     e.status = column(table, row, "status");
     e.message = column(table, row, "message");
     e.result_rel = column(table, row, "result");
     std::optional<Dataset> ds;
-    if (!e.result_rel.empty() && e.status != "failed") {
-      try {
-        e.result = readResult(base / e.result_rel);
-        requireFiniteSolution(*e.result, (base / e.result_rel).string());
-        const fs::path manifest = !options.root.empty() ? options.root / e.dataset : fs::path(e.result->dataset);
-        if (!manifest.empty()) {
-          try {
-            ds = loadDataset(manifest);
-          } catch (const Error& err) {
-            e.report_error = std::string("dataset not loaded (no profiles or orientations): ") + err.what();
-          }
+    if (e.result_rel.empty() || e.status == "failed") return e;
+    try {
+      e.result = readResult(base / e.result_rel);
+      requireFiniteSolution(*e.result, (base / e.result_rel).string());
+      const fs::path manifest = !options.root.empty() ? options.root / e.dataset : fs::path(e.result->dataset);
+      if (!manifest.empty()) {
+        try {
+          ds = loadDataset(manifest);
+        } catch (const Error& err) {
+          e.report_error = std::string("dataset not loaded (no profiles or orientations): ") + err.what();
         }
-        if (e.result->acquired) {
-          e.date = e.result->acquired, e.date_source = "manifest";
-        } else if (ds && ds->acquired) {
-          e.date = ds->acquired, e.date_source = "manifest";
-        } else if (ds) {
-          e.date = scansDate(*ds);
-          if (e.date) e.date_source = "scans";
-        }
-        if (options.dataset_reports) {
-          fs::path rel = datasetReportPath(e.dataset);
-          const fs::path out = dir / rel;
-          ReportOptions ro = options.report;
-          ro.vega_dir = vega_dir;
-          std::string up;
-          for (std::size_t depth = std::distance(rel.begin(), rel.end()); depth > 1; --depth) up += "../";
-          ro.back_link = up + "index.html";
-          ro.vega_src = up + kSharedVega;
-          ro.title = "Calibration report: " + e.dataset;
-          std::error_code ec;
-          fs::create_directories(out.parent_path(), ec);
-          writeCalibrationReport(*e.result, ds ? &*ds : nullptr, out, ro);
-          e.report_rel = rel.generic_string();
-          ++summary.reports;
-        }
-      } catch (const Error& err) {
-        e.report_error = err.what();
       }
-      if (!e.report_error.empty()) summary.warnings.push_back(e.dataset + ": " + e.report_error);
+      if (e.result->acquired) {
+        e.date = e.result->acquired, e.date_source = "manifest";
+      } else if (ds && ds->acquired) {
+        e.date = ds->acquired, e.date_source = "manifest";
+      } else if (ds) {
+        e.date = scansDate(*ds);
+        if (e.date) e.date_source = "scans";
+      }
+      if (options.dataset_reports) {
+        fs::path rel = datasetReportPath(e.dataset);
+        const fs::path out = dir / rel;
+        ReportOptions ro = options.report;
+        ro.vega_dir = vega_dir;
+        std::string up;
+        for (std::size_t depth = std::distance(rel.begin(), rel.end()); depth > 1; --depth) up += "../";
+        ro.back_link = up + "index.html";
+        ro.vega_src = up + kSharedVega;
+        ro.title = "Calibration report: " + e.dataset;
+        std::error_code ec;
+        fs::create_directories(out.parent_path(), ec);
+        writeCalibrationReport(*e.result, ds ? &*ds : nullptr, out, ro);
+        e.report_rel = rel.generic_string();
+      }
+    } catch (const Error& err) {
+      e.report_error = err.what();
     }
-    entries.push_back(std::move(e));
+    return e;
+  };
+  std::vector<Entry> entries(table.rows.size());
+  std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> failures(table.rows.size());
+  auto work = [&] {
+    for (std::size_t i; (i = next++) < table.rows.size();) {
+      try {
+        entries[i] = build(table.rows[i]);
+      } catch (...) {  // not an input error (those are the entry's report_error): rethrown below
+        failures[i] = std::current_exception();
+      }
+    }
+  };
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t threads = std::min<std::size_t>(options.jobs > 0 ? options.jobs : hw, std::max<std::size_t>(1, table.rows.size()));
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& f : failures)
+    if (f) std::rethrow_exception(f);
+  for (const Entry& e : entries) {
+    if (!e.report_rel.empty()) ++summary.reports;
+    if (!e.report_error.empty()) summary.warnings.push_back(e.dataset + ": " + e.report_error);
   }
 
   // Drift: the datasets with a result and a date, in date order, against the reference.

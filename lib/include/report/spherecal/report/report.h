@@ -81,6 +81,9 @@ struct BatchReportOptions {
   /// Folder the summary's `result` paths are relative to (batch OUT); empty: the summary's
   /// own folder, which is OUT unless the summary was written elsewhere (`--summary FILE`).
   std::filesystem::path results;
+  /// Threads writing the dataset pages; 0: one per hardware thread (batch --report passes
+  /// its --jobs). The pages are the same whatever the count.
+  unsigned jobs = 0;
 };
 
 struct BatchReportSummary {
