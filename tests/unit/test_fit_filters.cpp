@@ -131,10 +131,45 @@ TYPED_TEST(FitFilters, ArcTrimByFractionAcrossTheBackAllNaNAndBadIndices) {
   trim.filter(none);
   EXPECT_TRUE(none.empty());
   EXPECT_EQ(trim.getRemovedIndices()->size(), nan->size());
+  // ... with a circle given too (it read the first of no angles), and kept organized: every
+  // point set to the user's value, as PassThrough does
+  ArcTrim<TypeParam> given(true);
+  given.setCircle(trim.getCircle());
+  given.setMode(ArcTrimMode::ArcFraction);
+  given.setInputCloud(nan);
+  given.filter(none);
+  EXPECT_TRUE(none.empty());
+  EXPECT_EQ(given.getRemovedIndices()->size(), nan->size());
+  given.setKeepOrganized(true);
+  given.setUserFilterValue(0.0f);
+  pcl::PointCloud<TypeParam> organized;
+  given.filter(organized);
+  ASSERT_EQ(organized.size(), nan->size());
+  for (const auto& p : organized.points) EXPECT_EQ(p.x, 0.0f);
+  // End fraction 0 keeps the whole arc, both end points included, whatever the rounding
+  std::mt19937 rng0(5);
+  for (int k = 0; k < 200; ++k) {
+    ArcSpec a;
+    a.noise = 0.01;
+    a.half_angle_deg = 20 + k % 60;
+    a.n = 101;
+    auto arc0 = test::toCloud<TypeParam>(test::makeArc(a, rng0));
+    ArcTrim<TypeParam> whole;
+    whole.setInputCloud(arc0);
+    whole.setMode(ArcTrimMode::ArcFraction);
+    whole.setEndFraction(0);
+    pcl::Indices all;
+    whole.filter(all);
+    EXPECT_EQ(all.size(), arc0->size()) << k;
+  }
   // An index outside the cloud is named, not read.
   trim.setInputCloud(cloud);
   trim.setIndices(pcl::make_shared<pcl::Indices>(pcl::Indices{0, 1, 2, 5000}));
   EXPECT_EQ(test::optionFieldOf([&] { trim.filter(none); }), "setIndices");
+  RadiusBand<TypeParam> band;
+  band.setInputCloud(cloud);
+  band.setIndices(pcl::make_shared<pcl::Indices>(pcl::Indices{-1}));
+  EXPECT_EQ(test::optionFieldOf([&] { band.filter(none); }), "setIndices");
 }
 
 TYPED_TEST(FitFilters, ArcTrimOfCollinearPointsNamesTheProblem) {

@@ -83,11 +83,11 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
     const PointT& p = (*input_)[idx];
     if (detail::finitePoint(p.data)) pts.emplace_back(p.data[axis_a_], p.data[axis_b_]);
   }
+  if (pts.empty()) {  // nothing finite (or no index): every point is removed
+    if (extract_removed_indices_) *removed_indices_ = *indices_;
+    return;
+  }
   if (!has_circle_) {
-    if (pts.empty()) {  // nothing finite: every point is removed
-      if (extract_removed_indices_) *removed_indices_ = *indices_;
-      return;
-    }
     try {
       circle_ = fitCircle(pts).circle;
     } catch (const DegenerateData& e) {
@@ -95,11 +95,16 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
     }
   }
   ArcCut cut = arcCutAboutApex(circle_, sensor_, max_angle_deg_, apex_band_deg_);
-  // ArcFraction: the arc's extent on the circle is the complement of the largest angular gap
-  // between its points (min/max of the wrapped angles took an arc across +-180 deg from the
-  // apex, the sensor beyond the centre, for the full circle and kept its ends); kept: within
-  // (1 - 2 f) of its half-extent about its middle.
-  double mid = 0, half = 0;
+  // ArcFraction: the arc runs from the first point after the largest angular gap between its
+  // points (min/max of the wrapped angles took an arc across +-180 deg from the apex, the
+  // sensor beyond the centre, for the full circle and kept its ends); each point's offset u
+  // along it, in [0, 2 pi), and its extent, the largest offset, are the same arithmetic on the
+  // same floats, so with f = 0 both ends are kept exactly.
+  double start = 0, span = 0;
+  auto offset = [&](double t) {
+    const double u = t - start;
+    return u < 0 ? u + 2 * M_PI : u;
+  };
   if (mode_ == ArcTrimMode::ArcFraction) {
     std::vector<double> t;
     t.reserve(pts.size());
@@ -109,14 +114,13 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
     double gap = t.front() + 2 * M_PI - t.back();
     for (std::size_t k = 1; k < t.size(); ++k)
       if (t[k] - t[k - 1] > gap) gap = t[k] - t[k - 1], after = k;
-    const double span = 2 * M_PI - gap;
-    mid = t[after] + span / 2;
-    half = span / 2 - end_fraction_ * span;
+    start = t[after];
+    for (const double tk : t) span = std::max(span, offset(tk));
   }
   auto keeps = [&](double a, double b) {
     if (mode_ != ArcTrimMode::ArcFraction) return cut.keeps(a, b);
-    const double t = cut.angle(a, b);
-    return std::abs(wrapAngle(t - mid)) <= half && !(cut.band > 0 && std::abs(t) < cut.band);
+    const double t = cut.angle(a, b), u = offset(t);
+    return u >= end_fraction_ * span && u <= span - end_fraction_ * span && !(cut.band > 0 && std::abs(t) < cut.band);
   };
   indices.reserve(indices_->size());
   for (const pcl::index_t idx : *indices_) {
