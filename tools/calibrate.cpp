@@ -15,6 +15,7 @@
 #include "spherecal/calibration/option_flags.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/report/html.h"
@@ -55,6 +56,7 @@ void requireOutputDirectory(const std::string& output) {
   // report behind with exit 2.
   if (::access(dir.c_str(), W_OK | X_OK) != 0)
     throw IoError(output + ": cannot create file: " + std::strerror(errno) + " (directory " + dir.string() + ")");
+  requireReplaceableFile(output);
 }
 
 int runCalibrate(const CalibrateArgs& args) {
@@ -97,7 +99,15 @@ int runCalibrate(const CalibrateArgs& args) {
   if (!args.truth.empty()) inputs.emplace_back("the truth file", args.truth);
   refuseInputAsOutput("-o", args.output, inputs);
   refuseInputAsOutput("--report", args.report, inputs);
-  if (!args.output.empty() && !args.report.empty()) refuseInputAsOutput("--report", args.report, {{"RESULT", args.output}});
+  if (!args.output.empty()) requireReplaceableFile(failedPath(args.output));
+  // The two outputs, which need not exist yet (fs::equivalent needs both to).
+  std::error_code e1, e2;
+  if (!args.output.empty() && !args.report.empty() &&
+      std::filesystem::weakly_canonical(std::filesystem::absolute(args.output), e1) ==
+          std::filesystem::weakly_canonical(std::filesystem::absolute(args.report), e2) &&
+      !e1 && !e2)
+    throw InvalidInput("--report " + args.report + ": is RESULT (" + args.output +
+                       "), an output of this command: give another path (nothing was written)");
 
   CalibrationResult result;
   std::string refused;  // an implausible calibration: exit 5, its result beside RESULT

@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 
 namespace spherecal::cli {
@@ -83,14 +84,5 @@ std::string formatDuration(double seconds);
 std::string printable(const std::string& text);
 /// The one stderr line of an error message (control characters escaped, capped: main.cpp).
 std::string oneLine(const std::string& message);
-
-/// A command's input files, each with what it is ("the manifest", "a scan").
-using NamedInputs = std::vector<std::pair<std::string, std::filesystem::path>>;
-/// `dataset`'s files: its manifest, poses CSV and scans.
-NamedInputs datasetInputs(const Dataset& dataset);
-/// Refuses (InvalidInput, before anything is written) an `output` of `option` that is one of
-/// `inputs` (the same file, under any spelling or link): `-o dataset.yaml` replaced the
-/// manifest with the result. An empty output or one that does not exist yet passes.
-void refuseInputAsOutput(const std::string& option, const std::string& output, const NamedInputs& inputs);
 
 }  // namespace spherecal::cli

@@ -86,23 +86,6 @@ std::string oneLine(const std::string& message) {
   return out;
 }
 
-NamedInputs datasetInputs(const Dataset& dataset) {
-  NamedInputs in = {{"the manifest", dataset.manifest_path}, {"the poses file", dataset.poses_path}};
-  for (const DatasetSample& s : dataset.samples)
-    if (!s.scan_path.empty()) in.emplace_back("the scan " + s.scan, s.scan_path);
-  return in;
-}
-
-void refuseInputAsOutput(const std::string& option, const std::string& output, const NamedInputs& inputs) {
-  if (output.empty()) return;
-  for (const auto& [what, path] : inputs) {
-    std::error_code ec;
-    if (!path.empty() && std::filesystem::equivalent(output, path, ec) && !ec)
-      throw InvalidInput(option + " " + output + ": is " + what + " (" + path.string() +
-                         "), an input of this command: give another path (nothing was written)");
-  }
-}
-
 }  // namespace spherecal::cli
 
 int main(int argc, char** argv) {

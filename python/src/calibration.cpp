@@ -17,6 +17,7 @@
 #include "spherecal/calibration/apply.h"
 #include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
+#include "spherecal/io/atomic_file.h"
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/input_file.h"
 #include "spherecal/io/result.h"
@@ -643,10 +644,16 @@ With the scans' points and the CSV's poses this equals calibrate(manifest).)doc"
         if (!dataset.is_none()) manifest = fspath(dataset);
         py::gil_scoped_release nogil;
         if (manifest) ds = loadDataset(*manifest);
+        // As `spherecal report`: a transform with a NaN is refused, and so is a path that is one
+        // of the dataset's files (report(cal, "dataset.yaml") replaced the manifest).
+        requireFiniteSolution(*c.r, "calibration");
+        refuseInputAsOutput("path", out, ds ? datasetInputs(*ds) : NamedInputs{});
         writeCalibrationReport(*c.r, ds ? &*ds : nullptr, out, options);
       }, py::arg("calibration"), py::arg("path"), py::arg("dataset") = py::none(),
         "Write the HTML calibration report (`spherecal report RESULT --dataset MANIFEST -o PATH`);\n"
-        "with `dataset` (the manifest) it shows every profile with its fitted circle.");
+        "with `dataset` (the manifest) it shows every profile with its fitted circle. The dataset\n"
+        "must be the one calibrated: the same samples with the same scan names (a calibration\n"
+        "of calibrate_samples names its samples \"sample 000\", ... unless each gives its \"scan\").");
 }
 
 }  // namespace spherecal::python

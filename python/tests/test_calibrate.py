@@ -188,6 +188,13 @@ def test_report_writes_the_html(tmp_path):
         pytest.skip(str(e))
     text = out.read_text()
     assert text.startswith("<!DOCTYPE html>") or "<html" in text[:200]
+    # a path that is one of the dataset's files is refused, as `spherecal report -o` refuses it
+    import shutil
+    shutil.copytree(SAMPLE, tmp_path / "ds")
+    manifest = (tmp_path / "ds" / "dataset.yaml").read_text()
+    with pytest.raises(spherecal.InvalidInputError, match="an input of this command"):
+        spherecal.report(cal, tmp_path / "ds" / "dataset.yaml", dataset=tmp_path / "ds" / "dataset.yaml")
+    assert (tmp_path / "ds" / "dataset.yaml").read_text() == manifest
 
 
 def test_implausible_calibration_raises_with_the_failed_result(tmp_path):

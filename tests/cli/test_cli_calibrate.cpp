@@ -336,12 +336,25 @@ TEST_F(CliCalibrateDegenerate, AnOutputThatIsAnInputIsRefused) {
     const CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " " + out + " --quiet --no-loo");
     EXPECT_EQ(run.exit_code, 2) << out << ": " << run.out;
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
-    EXPECT_NE(run.err.find("an input of this command: give another path (nothing was written)"), std::string::npos)
+    EXPECT_NE(run.err.find(" of this command: give another path (nothing was written)"), std::string::npos)
         << run.err;
   }
   EXPECT_EQ(readText(ds / "dataset.yaml"), manifest);
   EXPECT_EQ(readText(ds / "poses.csv"), poses);
   EXPECT_EQ(readText(result_), "old result\n");
+  // Two outputs that are one file, not there yet; a RESULT that is a folder: refused before
+  // the report is written (it was left behind)
+  const std::filesystem::path same = tmp_.path() / "same.html";
+  CliRun run = runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(same) + " --report " + q(same) + " --quiet --no-loo");
+  EXPECT_EQ(run.exit_code, 2) << run.out;
+  EXPECT_NE(run.err.find("is RESULT"), std::string::npos) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(same));
+  std::filesystem::create_directory(tmp_.path() / "folder.yaml");
+  run = runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(tmp_.path() / "folder.yaml") + " --report " +
+               q(tmp_.path() / "left.html") + " --quiet --no-loo");
+  EXPECT_EQ(run.exit_code, 2) << run.out;
+  EXPECT_NE(run.err.find("not a regular file (a folder)"), std::string::npos) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp_.path() / "left.html"));
   ASSERT_EQ(runCli("calibrate " + q(ds / "dataset.yaml") + " -o " + q(result_) + " --quiet --no-loo").exit_code, 0);
   const std::string result = readText(result_);
   for (const std::string& cmd : {"verify " + q(result_) + " " + q(ds / "dataset.yaml") + " -o " + q(result_),

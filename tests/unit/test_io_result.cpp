@@ -466,7 +466,12 @@ TEST(ResultYaml, WriteIsAtomicAndFailsCleanly) {
   EXPECT_TRUE(fs::is_fifo(dir / "fifo"));
   EXPECT_TRUE(fs::is_character_file("/dev/null"));
   fs::create_symlink(dir / "r.yaml", dir / "link.yaml");
-  writeResult(r, dir / "link.yaml");  // a link to a regular file: written as before
+  r.method = "best";
+  writeResult(r, dir / "link.yaml");  // a link to a regular file: written as before (the rename replaces the link)
+  EXPECT_EQ(readResult(dir / "link.yaml").method, "best");
+  EXPECT_FALSE(fs::is_symlink(dir / "link.yaml"));
+  EXPECT_EQ(readResult(dir / "r.yaml").method, "paper");  // its target untouched
+  r.method = "paper";
   // Names of 229-255 bytes are legal and written (their temporary was too long for a name);
   // two of them alike in their first 211 bytes keep temporaries of their own.
   const std::string a = std::string(240, 'a') + "1.result.yaml", b = std::string(240, 'a') + "2.result.yaml";

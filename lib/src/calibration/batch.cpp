@@ -168,9 +168,7 @@ void writeRowRecord(const fs::path& result, const FileStamp& stamp, const BatchR
   // run read the result (the stamp check catches any record that is not the result's), and
   // an fsync per dataset cost 4 % of a batch (2,000 x 30, --jobs 2: 8.67 -> 9.1 s).
   const fs::path path = rowRecordPath(result);
-  static std::atomic<unsigned> counter{0};
-  const fs::path tmp =
-      path.parent_path() / (temporaryPrefix(path) + std::to_string(::getpid()) + "." + std::to_string(counter++));
+  const fs::path tmp = temporaryBeside(path);
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     f << line;

@@ -35,15 +35,6 @@ fs::path withoutTrailingSeparator(const fs::path& p) {
 }
 }  // namespace
 
-std::uint64_t fnv1a64(std::string_view text) {
-  std::uint64_t h = 14695981039346656037ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 bool BatchShard::contains(const std::string& relative_path) const {
   return count <= 1 || fnv1a64(relative_path) % count == index - 1;
 }

@@ -37,4 +37,13 @@ std::string formatShortest(double value) {
   return std::string(buf, r.ptr);
 }
 
+std::uint64_t fnv1a64(std::string_view text) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
 }  // namespace spherecal

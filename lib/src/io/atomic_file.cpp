@@ -14,16 +14,10 @@
 #include <system_error>
 
 #include "spherecal/error.h"
+#include "spherecal/text.h"
 
 namespace spherecal {
 namespace {
-
-std::filesystem::path temporaryBeside(const std::filesystem::path& path) {
-  static std::atomic<unsigned> counter{0};
-  // Hidden, unique per process and call; a leftover (after SIGKILL) is never mistaken for a
-  // result because it does not carry the final name.
-  return path.parent_path() / (temporaryPrefix(path) + std::to_string(::getpid()) + "." + std::to_string(counter++));
-}
 
 void syncFile(const std::filesystem::path& path) {
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -35,19 +29,7 @@ void syncFile(const std::filesystem::path& path) {
 
 }  // namespace
 
-std::string temporaryPrefix(const std::filesystem::path& path) {
-  constexpr std::size_t kNameMax = 255, kSuffixMax = 21;  // "PID.N": 10 digits, '.', 10 digits
-  const std::string name = path.filename().string();
-  std::string prefix = "." + name + ".tmp.";
-  if (prefix.size() + kSuffixMax <= kNameMax) return prefix;
-  char hash[17];
-  std::snprintf(hash, sizeof hash, "%016zx", std::hash<std::string>{}(name));
-  const std::size_t keep = kNameMax - kSuffixMax - (1 + 1 + 16 + 5);  // '.', '~', hash, ".tmp."
-  return "." + name.substr(0, keep) + "~" + hash + ".tmp.";
-}
-
-void replaceFileAtomic(const std::filesystem::path& path,
-                       const std::function<void(const std::filesystem::path&)>& write) {
+void requireReplaceableFile(const std::filesystem::path& path) {
   // The rename would put a file where a device, FIFO, socket or folder was (-o /dev/null
   // replaced the device node when run as root): only a regular file (or a link to one) is replaced.
   struct stat st {};
@@ -56,6 +38,39 @@ void replaceFileAtomic(const std::filesystem::path& path,
                   (S_ISDIR(st.st_mode) ? "a folder" : S_ISFIFO(st.st_mode) ? "a FIFO"
                    : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device" : "a socket or special file") +
                   "), not replaced: give the path of a file to write");
+}
+
+void refuseInputAsOutput(const std::string& option, const std::string& output, const NamedInputs& inputs) {
+  if (output.empty()) return;
+  for (const auto& [what, path] : inputs) {
+    std::error_code ec;
+    if (!path.empty() && std::filesystem::equivalent(output, path, ec) && !ec)
+      throw InvalidInput(option + " " + output + ": is " + what + " (" + path.string() +
+                         "), an input of this command: give another path (nothing was written)");
+  }
+}
+
+std::filesystem::path temporaryBeside(const std::filesystem::path& path) {
+  static std::atomic<unsigned> counter{0};
+  // Hidden, unique per process and call; a leftover (after SIGKILL) is never mistaken for a
+  // result because it does not carry the final name.
+  return path.parent_path() / (temporaryPrefix(path) + std::to_string(::getpid()) + "." + std::to_string(counter++));
+}
+
+std::string temporaryPrefix(const std::filesystem::path& path) {
+  constexpr std::size_t kNameMax = 255, kSuffixMax = 21;  // "PID.N": 10 digits, '.', 10 digits
+  const std::string name = path.filename().string();
+  std::string prefix = "." + name + ".tmp.";
+  if (prefix.size() + kSuffixMax <= kNameMax) return prefix;
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(fnv1a64(name)));
+  const std::size_t keep = kNameMax - kSuffixMax - (1 + 1 + 16 + 5);  // '.', '~', hash, ".tmp."
+  return "." + name.substr(0, keep) + "~" + hash + ".tmp.";
+}
+
+void replaceFileAtomic(const std::filesystem::path& path,
+                       const std::function<void(const std::filesystem::path&)>& write) {
+  requireReplaceableFile(path);
   const std::filesystem::path tmp = temporaryBeside(path);
   try {
     write(tmp);

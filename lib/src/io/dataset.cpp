@@ -260,6 +260,14 @@ std::string readManifestPoses(const Manifest& m, const YAML::Node& poses, Datase
 
 }  // namespace
 
+std::vector<std::pair<std::string, fs::path>> datasetInputs(const Dataset& dataset) {
+  std::vector<std::pair<std::string, fs::path>> in = {{"the manifest", dataset.manifest_path},
+                                                      {"the poses file", dataset.poses_path}};
+  for (const DatasetSample& s : dataset.samples)
+    if (!s.scan_path.empty()) in.emplace_back("the scan " + s.scan, s.scan_path);
+  return in;
+}
+
 Dataset loadDataset(const fs::path& manifest) {
   const std::string shown = manifest.string();
   const YAML::Node root = detail::loadYamlInput(manifest, "manifest", kMaxManifestBytes);

@@ -3,7 +3,9 @@
 // Numbers as text for messages, in the core room so that every room can use them (io's
 // text toolkit, spherecal/io/text.h, builds on these for files). Thread-safe, no locale:
 // printf in the "C" locale, which the library never changes.
+#include <cstdint>
 #include <string>
+#include <string_view>
 
 namespace spherecal {
 
@@ -20,5 +22,10 @@ std::string formatSignificant(double value, int digits);
 /// exactly `value` (std::to_chars), in plain decimals where printf's "%.17g" would use them
 /// (1e-4 <= |value| < 1e17, and 0), else as "1.5e-05"; "nan", "inf", "-inf". No locale.
 std::string formatShortest(double value);
+
+/// FNV-1a, 64 bit (offset basis 14695981039346656037, prime 1099511628211), over the bytes
+/// of `text`: a hash that is the same on every platform and build (batch --shard, the names
+/// of long temporaries).
+std::uint64_t fnv1a64(std::string_view text);
 
 }  // namespace spherecal

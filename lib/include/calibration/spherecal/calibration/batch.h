@@ -30,12 +30,12 @@
 #include "spherecal/io/dataset.h"
 #include "spherecal/io/result.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/text.h"
 
 namespace spherecal {
 
-/// FNV-1a, 64 bit (offset basis 14695981039346656037, prime 1099511628211), over the bytes
-/// of `text`. Used for --shard on the UTF-8 relative manifest path with '/' separators.
-std::uint64_t fnv1a64(std::string_view text);
+// fnv1a64 (spherecal/text.h): --shard hashes the UTF-8 relative manifest path with '/'
+// separators.
 
 /// Shard K of N (1-based K). Dataset `rel` belongs to it iff fnv1a64(rel) % N == K - 1.
 struct BatchShard {

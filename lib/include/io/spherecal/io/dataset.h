@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -95,6 +96,10 @@ struct Dataset {
 /// \throws IoError (missing/unreadable file), InvalidInput (anything malformed); messages
 /// name the file and the key or `file:line`.
 Dataset loadDataset(const std::filesystem::path& manifest);
+
+/// `dataset`'s files as named inputs (refuseInputAsOutput, io/atomic_file.h): its manifest,
+/// poses CSV and scans.
+std::vector<std::pair<std::string, std::filesystem::path>> datasetInputs(const Dataset& dataset);
 
 /// True if `path` is a YAML file with a top-level `spherecal_dataset` key (never throws).
 bool isDatasetManifest(const std::filesystem::path& path);
