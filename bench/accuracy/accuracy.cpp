@@ -156,7 +156,7 @@ Score run(const SimConfig& cfg, std::uint64_t seed, HandEyeMethod method, std::s
   try {
     const CalibrationResult res =
         calibrate(sim.dataset, [&](std::size_t i) { return finite[i]; }, options);
-    if (res.verify) {
+    if (res.verify && res.verify->count > 0) {  // count 0: NaN figures, none to average
       s.verify_mean = res.verify->mean;
       s.verify_max = res.verify->max;
     }

@@ -226,7 +226,8 @@ void registerFit(py::module_& m) {
         py::arg("method") = "best", py::arg("final_tuning") = py::none(), py::arg("name") = py::none(),
         R"doc(Fit one laser profile: circle, section radius, sphere centre, outliers.
 
-points: an (N, 3) array (x, y, z in the scanner frame; y is ignored) or (N, 2) array (x, z),
+points: an (N, 3) array (x, y, z in the scanner frame; a profile's y, 0 or nearly, is
+  ignored) or (N, 2) array (x, z),
   float32 or float64 (read in place, any strides), an open3d.geometry.PointCloud, or the path
   of a PCD file (read as `spherecal fit` reads it). Points that `spherecal fit` takes for a 3D
   cloud (y spreading over at least a tenth of the x or z spread) are refused, as an array or

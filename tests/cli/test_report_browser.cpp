@@ -406,6 +406,16 @@ TEST(ReportCli, TheIndexWritesOnlyInsideItsFolderAndRefusesWhatItCannotUse) {
     EXPECT_EQ(readText(dir / "rep1" / page), readText(dir / "rep4" / page)) << page;
   run = runCli("report " + q(dir / "out" / "index.result.yaml") + " -o " + q(dir / "one.html") + " --jobs 2");
   EXPECT_EQ(run.exit_code, 2) << run.err;
+  // ROOT/index.yaml and ROOT/index.dataset.yaml would share a page (written at once on two
+  // threads): the later row (index.yaml; index.dataset.yaml sorts first) has none, and says
+  // whose it would be.
+  spherecal::test::batch::addDataset(root, "index.dataset.yaml", "paper", 3);
+  run = runCli("batch " + q(root) + " -o " + q(dir / "out5") + " --report " + q(dir / "rep5") + " --quiet --no-loo --jobs 2");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
+  run = runCli("report --summary " + q(dir / "out5" / "summary.csv") + " -o " + q(dir / "rep6") + " --jobs 2");
+  EXPECT_NE(run.err.find("index.yaml: its page index.dataset.html would be the page of index.dataset.yaml: not written"),
+            std::string::npos) << run.err;
   // a transform with a NaN
   std::string result = readText(dir / "out" / "index.result.yaml");
   const std::size_t m = result.find("matrix: [[");

@@ -263,11 +263,6 @@ TEST(ReportAcquiredKey, OptionalValidatedAndNamedInErrors) {
 
 namespace {
 
-// A radius estimate from a nominal 4 % below the bundled sample's 15 mm sphere: at 14.4 mm
-// the profile fit refuses the sections wider than 1.03 x 14.4 + 4 sd (the equator's); the
-// calibration's later rounds ran at R_eff, where they are sections. The report redoes the
-// fits at the radius the calibration last ran at (sphere_radius_solved_at), so it shows them
-// fitted, as the calibration used them; at the nominal it would show them refused.
 // Found by a report review: verify -o's evaluation read as a failed calibration ("10 of 10
 // calibrate samples were not used", every bar "rejected"); another dataset, or scans changed
 // since, were drawn beside the result without a word; a frame name was escaped twice.
@@ -336,6 +331,11 @@ TEST(ReportPage, RadiusEstimateNoiseModelAndPlausibilityAreShown) {
   EXPECT_NE(html.find("0.999100, 1.000300 (rigid+scale"), std::string::npos);
 }
 
+// A radius estimate from a nominal 4 % below the bundled sample's 15 mm sphere: at 14.4 mm
+// the profile fit refuses the sections wider than 1.03 x 14.4 + 4 sd (the equator's); the
+// calibration's later rounds ran at R_eff, where they are sections. The report redoes the
+// fits at the radius the calibration last ran at (sphere_radius_solved_at), so it shows them
+// fitted, as the calibration used them; at the nominal it would show them refused.
 TEST(ReportProfiles, FitsAreRedoneAtTheRadiusTheCalibrationLastRanAt) {
   TempDir tmp;
   const fs::path sample = fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand";
