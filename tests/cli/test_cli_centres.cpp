@@ -120,6 +120,23 @@ TEST_F(CliCentres, VerifyApplyReportAndCheck) {
   EXPECT_THAT(html, HasSubstr("plot-residuals"));
   EXPECT_THAT(html, HasSubstr("plot-coverage-xy"));
   EXPECT_EQ(html.find("plot-profiles"), std::string::npos);
+  // Another measurement of the same layout (rows named poses.csv:LINE alike): refused, where its
+  // poses were drawn beside this result's residuals (found by a second reading)
+  std::string other = slurp(dir_ / "poses.csv");
+  const std::size_t row = other.find('\n') + 1;
+  const std::size_t cx = [&] {
+    std::size_t at = row;
+    for (int k = 0; k < 7; ++k) at = other.find(',', at) + 1;
+    return at;
+  }();
+  other.insert(other[cx] == '-' ? cx + 1 : cx, "1");  // the first row's cx gains a leading digit
+  fs::create_directories(tmp_.path() / "other");
+  spit(tmp_.path() / "other" / "poses.csv", other);
+  spit(tmp_.path() / "other" / "dataset.yaml", slurp(dir_ / "dataset.yaml"));
+  const CliResult mismatch = runIn(dir_, "report r.yaml --dataset " + (tmp_.path() / "other" / "dataset.yaml").string() + " -o m.html");
+  EXPECT_EQ(mismatch.exit_code, 2) << mismatch.out;
+  EXPECT_THAT(mismatch.err, HasSubstr("sample 0's measured centre is not the result's"));
+  EXPECT_FALSE(fs::exists(dir_ / "m.html"));
 
   const CliResult c = runIn(dir_, "check dataset.yaml");
   EXPECT_TRUE(c.exit_code == 0 || c.exit_code == 4) << c.exit_code << c.err;
