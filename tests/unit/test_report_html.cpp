@@ -331,6 +331,36 @@ TEST(ReportPage, RadiusEstimateNoiseModelAndPlausibilityAreShown) {
   EXPECT_NE(html.find("0.999100, 1.000300 (rigid+scale"), std::string::npos);
 }
 
+// The scans are refitted on several threads: the same views as one after another, and a
+// scan that cannot be read is the first such, as in the serial loop.
+TEST(ReportProfiles, ThreadsGiveTheSerialViewsAndTheFirstError) {
+  TempDir tmp;
+  fs::copy(fs::path(SPHERECAL_SOURCE_DIR) / "samples" / "paper-eye-to-hand", tmp / "ds", fs::copy_options::recursive);
+  const spherecal::Dataset ds = spherecal::loadDataset(tmp / "ds" / "dataset.yaml");
+  spherecal::CalibrationOptions o;
+  o.leave_one_out = false;
+  const spherecal::CalibrationResult res = spherecal::calibrate(ds, o);
+  const auto serial = spherecal::profileViews(res, ds, 1), threaded = spherecal::profileViews(res, ds, 3);
+  ASSERT_EQ(serial.size(), ds.samples.size());
+  ASSERT_EQ(threaded.size(), serial.size());
+  for (std::size_t i = 0; i < serial.size(); ++i) {
+    EXPECT_EQ(threaded[i].scan, serial[i].scan);
+    EXPECT_EQ(threaded[i].r, serial[i].r) << i;
+    EXPECT_EQ(threaded[i].x, serial[i].x) << i;
+    EXPECT_TRUE(threaded[i].cls == serial[i].cls) << i;
+  }
+  fs::remove(tmp / "ds" / "scans" / "017.pcd");
+  fs::remove(tmp / "ds" / "scans" / "023.pcd");
+  for (unsigned jobs : {1u, 3u}) {
+    try {
+      spherecal::profileViews(res, ds, jobs);
+      ADD_FAILURE() << "no throw";
+    } catch (const spherecal::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("017.pcd"), std::string::npos) << jobs << ": " << e.what();
+    }
+  }
+}
+
 // A radius estimate from a nominal 4 % below the bundled sample's 15 mm sphere: at 14.4 mm
 // the profile fit refuses the sections wider than 1.03 x 14.4 + 4 sd (the equator's); the
 // calibration's later rounds ran at R_eff, where they are sections. The report redoes the

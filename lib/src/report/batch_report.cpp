@@ -2,17 +2,15 @@
 // The batch index: one row per dataset of a batch summary, links to each dataset's report,
 // and the drift of the transform against the acquisition date.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
-#include <exception>
 #include <map>
-#include <thread>
 #include <vector>
 
 #include "spherecal/error.h"
 #include "spherecal/io/atomic_file.h"
+#include "spherecal/parallel.h"
 #include "spherecal/report/html.h"
 #include "spherecal/report/report.h"
 #include "report_internal.h"
@@ -299,6 +297,7 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
         for (std::size_t depth = std::distance(rel.begin(), rel.end()); depth > 1; --depth) up += "../";
         ro.back_link = up + "index.html";
         ro.vega_src = up + kSharedVega;
+        ro.jobs = 1;  // the pages are what runs in parallel here
         ro.title = "Calibration report: " + e.dataset;
         std::error_code ec;
         fs::create_directories(out.parent_path(), ec);
@@ -311,28 +310,8 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
     return e;
   };
   std::vector<Entry> entries(table.rows.size());
-  std::atomic<std::size_t> next{0};
-  std::vector<std::exception_ptr> failures(table.rows.size());
-  auto work = [&] {
-    for (std::size_t i; (i = next++) < table.rows.size();) {
-      try {
-        entries[i] = build(i);
-      } catch (...) {  // not an input error (those are the entry's report_error): rethrown below
-        failures[i] = std::current_exception();
-      }
-    }
-  };
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads = std::min<std::size_t>(options.jobs > 0 ? options.jobs : hw, std::max<std::size_t>(1, table.rows.size()));
-  std::vector<std::thread> pool;
-  try {
-    for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  } catch (...) {  // a thread that cannot start: the started ones finish what is left
-  }
-  work();
-  for (std::thread& t : pool) t.join();
-  for (const std::exception_ptr& f : failures)
-    if (f) std::rethrow_exception(f);
+  parallelFor(table.rows.size(), parallelThreads(options.jobs, table.rows.size()),
+              [&](std::size_t i) { entries[i] = build(i); });
   for (const Entry& e : entries) {
     if (!e.report_rel.empty()) ++summary.reports;
     if (!e.report_error.empty()) summary.warnings.push_back(e.dataset + ": " + e.report_error);

@@ -9,6 +9,7 @@
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
 #include "spherecal/io/profile.h"
+#include "spherecal/parallel.h"
 #include "spherecal/report/report.h"
 
 namespace spherecal {
@@ -55,9 +56,44 @@ ProfileView cloudView(const DatasetSample& sample, const Dataset& dataset) {
   return v;
 }
 
+ProfileView profileView(const DatasetSample& sample, const Dataset& dataset, const ProfileFitOptions& options) {
+  const ScanProfile profile = loadScanProfile(sample.scan_path, dataset.unit_scale);
+  ProfileView v;
+  v.scan = sample.scan;
+  v.points = profile.cloud->size();
+  if (!profile.unusable.empty()) {  // a rejected sample: a PCD without a finite point
+    v.reason = profile.unusable;
+    return v;
+  }
+  v.x.reserve(v.points);
+  v.z.reserve(v.points);
+  for (const pcl::PointXYZI& p : *profile.cloud) {
+    v.x.push_back(p.x);
+    v.z.push_back(p.z);
+  }
+  try {
+    const ProfileFitResult fit = fitProfile(*profile.cloud, options);
+    v.fitted = true;
+    v.cx = fit.fit.circle.x;
+    v.cz = fit.fit.circle.z;
+    v.r = fit.fit.circle.r;
+    v.rms = fit.fit.rms;
+    v.used_points = fit.used_points;
+    v.inliers = fit.fit.inliers;
+    // Exact classes from the fit's cloud indices, not guessed from an angular window.
+    v.cls.assign(v.points, PointClass::Trimmed);
+    for (const pcl::index_t i : fit.kept) v.cls[static_cast<std::size_t>(i)] = PointClass::Outlier;
+    for (const pcl::index_t i : fit.inliers) v.cls[static_cast<std::size_t>(i)] = PointClass::Inlier;
+  } catch (const DegenerateData& e) {
+    v.reason = e.what();
+    v.cls.assign(v.points, PointClass::Trimmed);
+  }
+  return v;
+}
+
 }  // namespace
 
-std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dataset& dataset) {
+std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dataset& dataset, unsigned jobs) {
   HandEyeMethod method = HandEyeMethod::Best;
   try {
     method = parseHandEyeMethod(result.method);
@@ -70,46 +106,14 @@ std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dat
   if (result.sphere_radius_solved_at) options.sphere_radius = *result.sphere_radius_solved_at;
   std::vector<ProfileView> views;
   if (dataset.centres_only) return views;  // measured centres: no scans to redo
-  views.reserve(dataset.samples.size());
-  if (dataset.sensor == SensorKind::Cloud) {
-    for (const DatasetSample& sample : dataset.samples) views.push_back(cloudView(sample, dataset));
-    return views;
-  }
-  for (const DatasetSample& sample : dataset.samples) {
-    const ScanProfile profile = loadScanProfile(sample.scan_path, dataset.unit_scale);
-    ProfileView v;
-    v.scan = sample.scan;
-    v.points = profile.cloud->size();
-    if (!profile.unusable.empty()) {  // a rejected sample: a PCD without a finite point
-      v.reason = profile.unusable;
-      views.push_back(std::move(v));
-      continue;
-    }
-    v.x.reserve(v.points);
-    v.z.reserve(v.points);
-    for (const pcl::PointXYZI& p : *profile.cloud) {
-      v.x.push_back(p.x);
-      v.z.push_back(p.z);
-    }
-    try {
-      const ProfileFitResult fit = fitProfile(*profile.cloud, options);
-      v.fitted = true;
-      v.cx = fit.fit.circle.x;
-      v.cz = fit.fit.circle.z;
-      v.r = fit.fit.circle.r;
-      v.rms = fit.fit.rms;
-      v.used_points = fit.used_points;
-      v.inliers = fit.fit.inliers;
-      // Exact classes from the fit's cloud indices, not guessed from an angular window.
-      v.cls.assign(v.points, PointClass::Trimmed);
-      for (const pcl::index_t i : fit.kept) v.cls[static_cast<std::size_t>(i)] = PointClass::Outlier;
-      for (const pcl::index_t i : fit.inliers) v.cls[static_cast<std::size_t>(i)] = PointClass::Inlier;
-    } catch (const DegenerateData& e) {
-      v.reason = e.what();
-      v.cls.assign(v.points, PointClass::Trimmed);
-    }
-    views.push_back(std::move(v));
-  }
+  // Each scan's view is its own slot: refitted on `jobs` threads (a depth camera's cloud fit
+  // is seconds), the same views as one after another; a scan that cannot be read throws for
+  // the first such, as the serial loop did.
+  views.resize(dataset.samples.size());
+  parallelFor(dataset.samples.size(), parallelThreads(jobs, dataset.samples.size()), [&](std::size_t i) {
+    const DatasetSample& sample = dataset.samples[i];
+    views[i] = dataset.sensor == SensorKind::Cloud ? cloudView(sample, dataset) : profileView(sample, dataset, options);
+  });
   return views;
 }
 

@@ -340,7 +340,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
   }
   const std::optional<double> R = sphereRadius(r, ds);
   std::optional<std::vector<ProfileView>> views;
-  if (ds && !ds->centres_only) views = profileViews(r, *ds);
+  if (ds && !ds->centres_only) views = profileViews(r, *ds, options.jobs);
   const std::string name = !r.dataset.empty() ? r.dataset : ds ? ds->manifest_path.string() : std::string("calibration");
   HtmlPage page(options.title.empty() ? "Calibration report: " + name : options.title);
   const std::string hint = "<code>" + htmlEscape(options.dataset_hint) + "</code>";

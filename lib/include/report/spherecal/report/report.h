@@ -32,6 +32,8 @@ struct ReportOptions {
   /// Non-empty: load the plotting library from this relative URL (HtmlPage::vega_src) instead
   /// of inlining it; the batch report's pages share one copy.
   std::string vega_src;
+  /// Threads redoing the scans' fits (0: one per hardware thread); the page is the same.
+  unsigned jobs = 0;
   /// How the page asks for the dataset where a section needs it (no dataset given): the
   /// front end's spelling, e.g. the CLI's "--dataset MANIFEST". The default names none.
   std::string dataset_hint = "the dataset manifest";
@@ -56,7 +58,8 @@ struct ProfileView {
 /// Re-run the profile fit of `result.method` on each scan of `dataset` (the report's
 /// profile panels). Profiles that cannot be read throw (IoError / InvalidInput naming the
 /// file); profiles that cannot be fitted come back with `fitted == false` and the reason.
-std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dataset& dataset);
+/// `jobs`: threads refitting the scans (0: one per hardware thread); the views are the same.
+std::vector<ProfileView> profileViews(const CalibrationResult& result, const Dataset& dataset, unsigned jobs = 0);
 
 /// The report page. `dataset` (may be null) adds the per-profile panels, the pose
 /// coverage's orientations and the dataset's robot convention. Results written before the
