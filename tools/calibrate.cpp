@@ -87,6 +87,7 @@ int runCalibrate(const CalibrateArgs& args) {
     throw InvalidInput(std::string(flag) + ": " + e.what());
   }
   StepReporter reporter(args.quiet, args.verbose);
+  options.jobs = 0;  // the scans on every core (a depth camera's clouds take seconds each)
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, (dataset.centres_only ? "centre " : "fit ") + scan);
   };

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <utility>
@@ -18,6 +19,7 @@
 #include "spherecal/calibration/measure.h"
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
+#include "spherecal/parallel.h"
 #include "spherecal/filters/radius_band.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
@@ -359,10 +361,14 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   checkModelForInput(dataset, options);
   const std::size_t n = dataset.samples.size();
   MeasuredList measured(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (options.progress) options.progress(i, n, dataset.samples[i].scan);
+  std::mutex progress_lock;
+  parallelFor(n, parallelThreads(options.jobs, n), [&](std::size_t i) {
+    if (options.progress) {
+      const std::lock_guard<std::mutex> hold(progress_lock);
+      options.progress(i, n, dataset.samples[i].scan);
+    }
     measured[i] = measureSample(dataset, i, source, fit);
-  }
+  });
   SectionBand band = sectionBandOf(dataset);
   if (band_radius) band.setSphereRadius(*band_radius);
   const Selection sel = selectSamples(dataset, measured, band, options.method);

@@ -42,7 +42,12 @@ struct CalibrationOptions {
   /// min_spread_ratio, max_iterations, covariance, ...
   HandEyeSettings hand_eye;
   /// Called before each profile is processed (index from 0, total, scan name); may be empty.
+  /// With jobs > 1 it is called by one thread at a time, in the order the profiles start.
   std::function<void(std::size_t, std::size_t, const std::string&)> progress;
+  /// Threads measuring the scans (fits, a depth camera's clouds: seconds each); 0: one per
+  /// hardware thread. The result is the same; the ScanSource is then called from several
+  /// threads, each index once (the file reader is safe; give 1 for a source that is not).
+  unsigned jobs = 1;
   /// Refuse a calibration whose residuals no plausible robot error explains
   /// (testPlausibility, bound HandEyeOptions::max_robot_sigma): ImplausibleCalibration.
   bool check_plausibility = true;
