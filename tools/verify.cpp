@@ -25,6 +25,7 @@ int runVerify(const VerifyArgs& args) {
   inputs.emplace_back("the calibration", args.calibration);
   refuseInputAsOutput("-o", args.output, inputs);
   CalibrationOptions options;
+  options.jobs = 0;  // the scans on every core, as calibrate
   StepReporter reporter(args.quiet, args.verbose);
   options.progress = [&](std::size_t i, std::size_t n, const std::string& scan) {
     reporter.step(i + 1, n, "fit " + scan);

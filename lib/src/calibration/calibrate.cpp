@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <utility>
@@ -19,7 +18,6 @@
 #include "spherecal/calibration/measure.h"
 #include "spherecal/profile/profile_fit.h"
 #include "spherecal/error.h"
-#include "spherecal/parallel.h"
 #include "spherecal/filters/radius_band.h"
 #include "spherecal/geometry/section.h"
 #include "spherecal/io/profile.h"
@@ -359,16 +357,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
                                  std::optional<double> band_radius = std::nullopt) {
   const ProfileFitOptions fit = checkedFitOptions(dataset, options);
   checkModelForInput(dataset, options);
-  const std::size_t n = dataset.samples.size();
-  MeasuredList measured(n);
-  std::mutex progress_lock;
-  parallelFor(n, parallelThreads(options.jobs, n), [&](std::size_t i) {
-    if (options.progress) {
-      const std::lock_guard<std::mutex> hold(progress_lock);
-      options.progress(i, n, dataset.samples[i].scan);
-    }
-    measured[i] = measureSample(dataset, i, source, fit);
-  });
+  MeasuredList measured = measureAll(dataset, source, fit, options);
   SectionBand band = sectionBandOf(dataset);
   if (band_radius) band.setSphereRadius(*band_radius);
   const Selection sel = selectSamples(dataset, measured, band, options.method);

@@ -40,6 +40,11 @@ Measured measure(const DatasetSample& sample, const ScanProfile& scan, const Pro
 /// Sample i of `dataset` measured: its centre for a centres-only dataset, else its scan (a
 /// 3D cloud's sphere for `sensor: cloud`).
 Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& source, const ProfileFitOptions& fit);
+/// Every sample measured (measureSample) on options.jobs threads, options.progress called once
+/// per sample by one thread at a time; the same list whatever the count, and an error rethrown
+/// for the lowest sample, as one after another.
+MeasuredList measureAll(const Dataset& dataset, const ScanSource& source, const ProfileFitOptions& fit,
+                        const CalibrationOptions& options);
 /// Every centre that was measured seen on a sphere of `radius` (withSphereRadius: d_i =
 /// sqrt(radius^2 - r_i^2), its covariance with it); none: as measured. calibrate applies the
 /// solved R_eff through it once (centresAtSolvedRadius), verify a calibration's.

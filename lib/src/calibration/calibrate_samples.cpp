@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 
 #include <pcl/memory.h>
 
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
+#include "spherecal/parallel.h"
 #include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/registration/observation.h"
 
@@ -46,6 +48,21 @@ Measured measureSample(const Dataset& dataset, std::size_t i, const ScanSource& 
   if (dataset.centres_only) return measureCentre(dataset.samples[i]);
   if (dataset.sensor == SensorKind::Cloud) return measureCloudScan(source(i), dataset.sphere_radius, dataset.samples[i].T_BE);
   return measure(dataset.samples[i], source(i), fit);
+}
+
+MeasuredList measureAll(const Dataset& dataset, const ScanSource& source, const ProfileFitOptions& fit,
+                        const CalibrationOptions& options) {
+  const std::size_t n = dataset.samples.size();
+  MeasuredList measured(n);
+  std::mutex progress_lock;
+  parallelFor(n, parallelThreads(options.jobs, n), [&](std::size_t i) {
+    if (options.progress) {
+      const std::lock_guard<std::mutex> hold(progress_lock);
+      options.progress(i, n, dataset.samples[i].scan);
+    }
+    measured[i] = measureSample(dataset, i, source, fit);
+  });
+  return measured;
 }
 
 void centresAtRadius(MeasuredList& measured, const std::optional<double>& radius) {

@@ -87,11 +87,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   std::vector<double> residuals;
   const Eigen::Matrix3d rotation = calibration.transform.rigidPart().linear();
   const std::size_t n = dataset.samples.size();
-  MeasuredList measured(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (options.progress) options.progress(i, n, dataset.samples[i].scan);
-    measured[i] = measureSample(dataset, i, source, fit);
-  }
+  MeasuredList measured = measureAll(dataset, source, fit, options);
   centresAtRadius(measured, effective);
   const std::vector<char> in_band = inBandSamples(band, measured);
   for (std::size_t i = 0; i < n; ++i) {
