@@ -76,14 +76,23 @@ TYPED_TEST(FitFilters, ArcTrimByAngleFromApexBothSignsOfZ) {
   }
 }
 
-TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
+/// The noise-free 100 degree arc of 1,001 points the ArcFraction tests cut (seed 2).
+ArcSpec fractionArcSpec() {
   ArcSpec s;
   s.noise = 0;
   s.half_angle_deg = 50;
   s.n = 1001;
+  return s;
+}
+template <typename PointT>
+auto fractionArc() {
   std::mt19937 rng(2);
-  const test::Arc arc = test::makeArc(s, rng);
-  auto cloud = test::toCloud<TypeParam>(arc);
+  return test::toCloud<PointT>(test::makeArc(fractionArcSpec(), rng));
+}
+
+TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
+  const ArcSpec s = fractionArcSpec();
+  auto cloud = fractionArc<TypeParam>();
   ArcTrim<TypeParam> trim;
   trim.setInputCloud(cloud);
   trim.setMode(ArcTrimMode::ArcFraction);
@@ -104,13 +113,8 @@ TYPED_TEST(FitFilters, ArcTrimByFractionUsesTheObservedArc) {
 // beyond the centre) read as the whole circle and kept its ends; a cloud with no finite point
 // reported no removed index (PassThrough reports all); an index outside the cloud was read.
 TYPED_TEST(FitFilters, ArcTrimByFractionAcrossTheBackAllNaNAndBadIndices) {
-  ArcSpec s;
-  s.noise = 0;
-  s.half_angle_deg = 50;
-  s.n = 1001;
-  std::mt19937 rng(2);
-  const test::Arc arc = test::makeArc(s, rng);
-  auto cloud = test::toCloud<TypeParam>(arc);
+  const ArcSpec s = fractionArcSpec();
+  auto cloud = fractionArc<TypeParam>();
   ArcTrim<TypeParam> trim(true);
   trim.setInputCloud(cloud);
   trim.setMode(ArcTrimMode::ArcFraction);
