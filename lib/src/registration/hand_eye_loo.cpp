@@ -4,11 +4,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <exception>
-#include <thread>
 
 #include "hand_eye_solver.h"
 #include "spherecal/error.h"
+#include "spherecal/parallel.h"
 #include "spherecal/registration/detail/fold_threads.h"
 
 namespace spherecal::detail {
@@ -45,26 +44,11 @@ void forEachFold(const AlignedVector<HandEyeObservation>& obs,
     return;
   }
   // An error other than a refused fold is rethrown for the lowest fold, as the serial loop
-  // would have.
-  std::vector<std::exception_ptr> errors(n);
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    AlignedVector<HandEyeObservation> rest;
-    rest.reserve(n);
-    for (std::size_t k; (k = next.fetch_add(1)) < n;) {
-      try {
-        run(k, rest);
-      } catch (...) {
-        errors[k] = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  // would have (parallelFor); each worker thread keeps one buffer for its folds.
+  parallelFor(n, threads, [&](std::size_t k) {
+    thread_local AlignedVector<HandEyeObservation> rest;
+    run(k, rest);
+  });
 }
 
 bool foldFigures(const std::vector<double>& errors, double& mean, double& max) {
