@@ -301,6 +301,21 @@ TEST(ReportPage, EvaluationsMismatchedDatasetsChangedScansAndFrameNames) {
     EXPECT_NE(std::string(e.what()).find("sample 3 is 'scans/003.pcd', the result's is 'scans/elsewhere.pcd'"),
               std::string::npos) << e.what();
   }
+  // a robot pose changed since (or another dataset laid out like this one): refused, naming its row
+  spherecal::Dataset repositioned = ds;
+  repositioned.samples[4].T_BE.translation().x() += 0.5;
+  try {
+    spherecal::renderCalibrationReport(res, &repositioned, {});
+    ADD_FAILURE() << "no throw";
+  } catch (const spherecal::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("sample 4's robot pose (poses.csv:" + std::to_string(ds.samples[4].line) +
+                                         ") is not the one the result was computed with"),
+              std::string::npos) << e.what();
+  }
+  // the same result through its YAML file, and the dataset again: the same pose to rounding
+  const fs::path written = tmp / "ds.result.yaml";
+  spherecal::writeResult(res, written);
+  EXPECT_NO_THROW(spherecal::renderCalibrationReport(spherecal::readResult(written), &ds, {}));
   // a scan that is not the one calibrated on: a warning naming it
   spherecal::CalibrationResult moved = res;
   moved.samples[5].section_radius -= 1.0;

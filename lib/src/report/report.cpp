@@ -12,6 +12,7 @@
 #include "spherecal/geometry/so3.h"
 #include "spherecal/io/atomic_file.h"
 #include "spherecal/io/poses.h"
+#include "spherecal/registration/observation.h"  // residualVectorScanner
 #include "spherecal/report/html.h"
 #include "spherecal/report/report.h"
 #include "report_internal.h"
@@ -315,6 +316,31 @@ std::string sampleTable(const CalibrationResult& r, std::optional<double> R) {
   return h + "</table>\n";
 }
 
+/// The result's residual vector of sample i was computed (calibrate.cpp, observation.cpp) from
+/// its centre, the transform, the sphere centre and the sample's robot pose, all of which the
+/// result holds except the pose: recomputed with the dataset's pose it is the result's to
+/// rounding (the YAML round trip is exact; 1e-9 relative is rounding's bound with a wide
+/// margin), and a pose edited since, or another dataset laid out like this one (scans/000.pcd
+/// ...), moves it by the pose's change.
+void requireSamePose(const CalibrationResult& r, const Dataset& ds, std::size_t i) {
+  const SampleResult& s = r.samples[i];
+  const DatasetSample& d = ds.samples[i];
+  if (!s.residual_vector || !s.residual_vector->allFinite() || !s.center_scanner.allFinite() ||
+      !r.transform.matrix().allFinite() || !r.sphere_center.allFinite())
+    return;
+  const Eigen::Matrix3d rotation = r.transform.rigidPart().linear();
+  const Eigen::Vector3d e = residualVectorScanner(r.setup, r.transform, rotation, r.sphere_center, d.T_BE, s.center_scanner);
+  const double scale = 1 + s.center_scanner.norm() + d.T_BE.translation().norm() + r.sphere_center.norm() +
+                       r.transform.matrix().topRightCorner<3, 1>().norm();
+  if ((e - *s.residual_vector).norm() <= 1e-9 * scale) return;
+  const std::string row = ds.poses_path.filename().string() + ":" + std::to_string(d.line);
+  throw InvalidInput(ds.manifest_path.string() + ": sample " + std::to_string(i) + "'s robot pose (" + row +
+                     ") is not the one the result was computed with: its residual vector would be " +
+                     formatSignificant(e.norm(), 4) + " mm long, the result's is " +
+                     formatSignificant(s.residual_vector->norm(), 4) +
+                     " mm: not the dataset it was calibrated (or verified) on, or its poses changed since");
+}
+
 }  // namespace
 
 std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* ds, const ReportOptions& options) {
@@ -336,6 +362,7 @@ std::string renderCalibrationReport(const CalibrationResult& r, const Dataset* d
       if (ds->centres_only && c.allFinite() && (c - ds->samples[i].centre).norm() > 1e-9 * (1 + c.norm()))
         throw InvalidInput(shown + ": sample " + std::to_string(i) + "'s measured centre is not the result's " +
                            "(the dataset holds another measurement): not the dataset it was calibrated (or verified) on");
+      requireSamePose(r, *ds, i);
     }
   }
   const std::optional<double> R = sphereRadius(r, ds);
