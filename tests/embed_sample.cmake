@@ -20,3 +20,20 @@ message("${out}${err}")
 if(rc)
   message(FATAL_ERROR "embed_example failed: ${rc}")
 endif()
+
+# A class template on a point type the library is not compiled for: the build fails with
+# SPHERECAL_REQUIRE_PRECOMPILED_POINT's message (the fix in words), not at the link.
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/embed_unsupported -B ${WORK_DIR}/unsupported
+  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release RESULT_VARIABLE rc OUTPUT_QUIET)
+if(rc)
+  message(FATAL_ERROR "configure of tests/embed_unsupported failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/unsupported
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc)
+  message(FATAL_ERROR "ArcTrim<pcl::PointXYZRGB> built without PCL_NO_PRECOMPILE")
+endif()
+if(NOT "${out}${err}" MATCHES "compiled for pcl::PointXYZ and pcl::PointXYZI only: for another point type, #define PCL_NO_PRECOMPILE")
+  message(FATAL_ERROR "ArcTrim<pcl::PointXYZRGB> failed without naming PCL_NO_PRECOMPILE:\n${out}${err}")
+endif()
+message("ArcTrim<pcl::PointXYZRGB> refused at compile time, naming PCL_NO_PRECOMPILE")

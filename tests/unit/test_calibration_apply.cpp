@@ -8,6 +8,7 @@
 #include <random>
 
 #include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
 
 #include "spherecal/calibration/apply.h"
 #include "spherecal/error.h"
@@ -115,6 +116,22 @@ TEST(ScannerToTarget, SatisfiesTheCalibrationModel) {
   EXPECT_LT((got_b.head<3>() - p_B).norm(), 1e3 * std::numeric_limits<double>::epsilon() * 1e3);
   EXPECT_EQ(spherecal::applyTargetFrame(Setup::EyeToHand), "flange");
   EXPECT_EQ(spherecal::applyTargetFrame(Setup::EyeInHand), "base");
+}
+
+// transformProfile is defined in its header: a PointXYZRGB profile maps without
+// PCL_NO_PRECOMPILE (it failed to link before), its colour copied.
+TEST(TransformProfile, AnyPointTypeWithXYZMapsWithItsOtherFields) {
+  pcl::PointCloud<pcl::PointXYZRGB> in;
+  in.push_back(pcl::PointXYZRGB(1.5f, 0.0f, 100.0f, 10, 20, 30));
+  in.push_back(pcl::PointXYZRGB(-2.0f, 0.0f, 99.0f, 40, 50, 60));
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  M.topRightCorner<3, 1>() = Eigen::Vector3d(5, -1, 2);
+  const pcl::PointCloud<pcl::PointXYZRGB> out = spherecal::transformProfile(in, M);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].x, 6.5f);
+  EXPECT_EQ(out[1].z, 101.0f);
+  EXPECT_EQ(out[1].r, 40);
+  EXPECT_EQ(out[1].b, 60);
 }
 
 TEST(TransformProfile, RejectsABadMatrix) {

@@ -62,6 +62,22 @@ TEST(ProfilePoints, CoincidentPointsAreRefusedAsNoArcByEveryMethod) {
   }
 }
 
+/// fitProfile and extractProfilePoints are defined in their header: a point type the library
+/// is not compiled for (a colour scanner's PointXYZRGB) fits without PCL_NO_PRECOMPILE, as the
+/// same points in PointXYZ do (it failed to link before: only PointXYZ and PointXYZI were
+/// instantiated).
+TEST(ProfilePoints, AnyPointTypeWithXAndZFitsAsPointXYZ) {
+  ArcSpec s;
+  std::mt19937 rng(23);
+  const Arc arc = makeArc(s, rng);
+  const auto xyz = test::toCloud<pcl::PointXYZ>(arc);
+  const auto rgb = test::toCloud<pcl::PointXYZRGB>(arc);
+  ProfileFitOptions o;
+  o.sphere_radius = 15;
+  expectSameFit(fitProfile(*xyz, o), fitProfile(*rgb, o));
+  EXPECT_EQ(extractProfilePoints(*rgb).xz, extractProfilePoints(*xyz).xz);
+}
+
 /// A point whose y is not finite is a point of the profile (y is ignored, formats.md): the arc
 /// cut keeps it like any other, as the fits before and after the cut do: ArcTrim must not drop
 /// it as not finite while the stages keep it.

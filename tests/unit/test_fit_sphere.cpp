@@ -352,6 +352,19 @@ TEST(FitCloud, APartialViewHasALargerCovarianceAlongTheView) {
   EXPECT_GT(narrow.free.covariance(3, 3), 2 * wide.free.covariance(3, 3));
 }
 
+// fitCloud is defined in its header: a colour depth camera's PointXYZRGB cloud fits without
+// PCL_NO_PRECOMPILE, as the same points in PointXYZ do (it failed to link before).
+TEST(FitCloud, AnyPointTypeWithXYZFitsAsPointXYZ) {
+  std::mt19937 rng(6);
+  const std::vector<Eigen::Vector3d> pts = test::sphereCap(Eigen::Vector3d(0, 0, 600), 25, 2000, 60, 0.3, rng);
+  CloudFitOptions o;
+  o.sphere_radius = 25;
+  const CloudFitResult a = fitCloud(*test::toCloud<pcl::PointXYZ>(pts), o);
+  const CloudFitResult b = fitCloud(*test::toCloud<pcl::PointXYZRGB>(pts), o);
+  EXPECT_EQ(a.fit.sphere.center, b.fit.sphere.center);
+  EXPECT_EQ(a.inliers, b.inliers);
+}
+
 TEST(FitCloud, ACloudWithoutTheCertifiedSphereIsRefusedWithItsReason) {
   std::mt19937 rng(9);
   const Eigen::Vector3d c(0, 0, 700);

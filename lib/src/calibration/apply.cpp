@@ -1,5 +1,4 @@
 // SPDX-License-Identifier: BSD-3-Clause
-#include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
 
 #include "spherecal/calibration/apply.h"
@@ -94,5 +93,3 @@ void writeAppliedCloud(const pcl::PointCloud<PointXYZIS>& cloud, const std::file
 }
 
 }  // namespace spherecal
-
-PCL_INSTANTIATE(transformProfile, SPHERECAL_POINT_TYPES)

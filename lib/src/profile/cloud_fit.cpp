@@ -13,7 +13,6 @@
 #include <Eigen/Eigenvalues>
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
-#include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
@@ -402,5 +401,3 @@ CloudFitResult fitFiniteCloud(const Cloud::ConstPtr& finite, const pcl::Indices&
 
 }  // namespace detail
 }  // namespace spherecal
-
-PCL_INSTANTIATE(fitCloud, SPHERECAL_POINT_TYPES)

@@ -10,7 +10,6 @@
 #include <vector>
 
 #include <Eigen/Cholesky>
-#include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
 
 #include "spherecal/error.h"
@@ -415,6 +414,3 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
 }  // namespace detail
 
 }  // namespace spherecal
-
-PCL_INSTANTIATE(extractProfilePoints, SPHERECAL_POINT_TYPES)
-PCL_INSTANTIATE(fitProfile, SPHERECAL_POINT_TYPES)

@@ -4,6 +4,7 @@
 #include <pcl/filters/filter_indices.h>
 #include <pcl/memory.h>
 
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
 #include "spherecal/geometry/circle_fit.h"
 
 namespace spherecal {
@@ -47,6 +48,7 @@ enum class ArcEndTest {
 template <typename PointT>
 class ArcEndTrim : public pcl::FilterIndices<PointT> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT);
   using Base = pcl::FilterIndices<PointT>;
   using PointCloud = typename Base::PointCloud;
   using Ptr = pcl::shared_ptr<ArcEndTrim<PointT>>;

@@ -4,6 +4,7 @@
 #include <pcl/filters/filter_indices.h>
 #include <pcl/memory.h>
 
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
 #include "spherecal/geometry/circle_fit.h"
 
 namespace spherecal {
@@ -35,6 +36,7 @@ enum class ArcTrimMode {
 template <typename PointT>
 class ArcTrim : public pcl::FilterIndices<PointT> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT);
   using Base = pcl::FilterIndices<PointT>;
   using PointCloud = typename Base::PointCloud;
   using Ptr = pcl::shared_ptr<ArcTrim<PointT>>;

@@ -6,6 +6,7 @@
 #include <pcl/filters/filter_indices.h>
 #include <pcl/memory.h>
 
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
 #include "spherecal/geometry/circle_fit.h"
 
 namespace spherecal {
@@ -43,6 +44,7 @@ struct ProfileRadius {
 template <typename PointT>
 class RadiusBand : public pcl::FilterIndices<PointT> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT);
   using Base = pcl::FilterIndices<PointT>;
   using PointCloud = typename Base::PointCloud;
   using Ptr = pcl::shared_ptr<RadiusBand<PointT>>;

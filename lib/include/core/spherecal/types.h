@@ -2,13 +2,48 @@
 #pragma once
 /// \file Vocabulary shared by every room: setups, roles, sides, point-type list.
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Geometry>
 #include <Eigen/StdVector>
 
-/// The point types our PCL-style templates are explicitly instantiated for.
+/// The point types our PCL-style class templates (the filters, the Tukey sample-consensus
+/// models and segmentation, the paired transformation estimations) are explicitly
+/// instantiated for. The function templates over the point type (fitProfile, fitCloud,
+/// transformProfile, extractProfilePoints) are defined in their headers: any type with x, y, z.
 #define SPHERECAL_POINT_TYPES (pcl::PointXYZ)(pcl::PointXYZI)
+
+namespace pcl {
+struct PointXYZ;
+struct PointXYZI;
+}  // namespace pcl
+
+namespace spherecal {
+/// Whether PointT is one of SPHERECAL_POINT_TYPES (the list above: the library's explicit
+/// instantiations over it stop at SPHERECAL_REQUIRE_PRECOMPILED_POINT when the two disagree).
+template <typename PointT>
+constexpr bool kPrecompiledPoint = std::is_same_v<PointT, pcl::PointXYZ> || std::is_same_v<PointT, pcl::PointXYZI>;
+}  // namespace spherecal
+
+/// In a class template over the point type: a readable compile error for a type the library
+/// is not compiled for (without it, the link fails with undefined references), unless the
+/// embedder defines PCL_NO_PRECOMPILE (then the header includes the template's definitions,
+/// as PCL's own headers do).
+#ifdef PCL_NO_PRECOMPILE
+#define SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT) static_assert(true, "")
+#define SPHERECAL_REQUIRE_PRECOMPILED_SCALAR(Scalar) static_assert(true, "")
+#else
+#define SPHERECAL_REQUIRE_PRECOMPILED_SCALAR(Scalar)                                                          \
+  static_assert(std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>,                              \
+                "spherecal's transformation estimations are compiled for Scalar float and double only: for "   \
+                "another, #define PCL_NO_PRECOMPILE before the first PCL or spherecal include")
+#define SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT)                                                           \
+  static_assert(::spherecal::kPrecompiledPoint<PointT>,                                                       \
+                "spherecal's class templates are compiled for pcl::PointXYZ and pcl::PointXYZI only: for "     \
+                "another point type, #define PCL_NO_PRECOMPILE before the first PCL or spherecal include "      \
+                "(README, \"Embedding the library\")")
+#endif
 
 namespace spherecal {
 

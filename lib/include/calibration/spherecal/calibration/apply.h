@@ -94,6 +94,6 @@ POINT_CLOUD_REGISTER_POINT_STRUCT(spherecal::PointXYZIS,
                                   (float, x, x)(float, y, y)(float, z, z)(float, intensity, intensity)(
                                       std::uint32_t, sample, sample))
 
-#ifdef PCL_NO_PRECOMPILE
+// The templates over the point type are defined here, for every type with x, y, z (they only
+// copy or map points; the work is compiled in the library).
 #include "spherecal/calibration/impl/apply.hpp"
-#endif

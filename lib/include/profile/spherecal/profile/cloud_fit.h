@@ -92,6 +92,6 @@ CloudFitResult fitCloud(const pcl::PointCloud<PointT>& cloud, const CloudFitOpti
 
 }  // namespace spherecal
 
-#ifdef PCL_NO_PRECOMPILE
+// The templates over the point type are defined here, for every type with x, y, z (they only
+// copy or map points; the work is compiled in the library).
 #include "spherecal/profile/impl/cloud_fit.hpp"
-#endif

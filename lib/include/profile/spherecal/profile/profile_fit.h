@@ -104,7 +104,7 @@ struct ProfilePoints {
 };
 
 /// The points of `cloud` finite in x and z, as (x, z) in double (exact: the floats widened),
-/// with their cloud indices. Instantiated for SPHERECAL_POINT_TYPES.
+/// with their cloud indices. Any point type with x and z (defined in impl/profile_fit.hpp).
 template <typename PointT>
 ProfilePoints extractProfilePoints(const pcl::PointCloud<PointT>& cloud);
 
@@ -127,7 +127,7 @@ void validateProfileFitOptions(const ProfileFitOptions& options);
 /// ArcEndTrim runs as a filter), the final wider fit and the section checks. An embedder who
 /// runs the public filters in the same order on the cloud gets the same circle (test
 /// EmbedderPipeline).
-/// Instantiated for SPHERECAL_POINT_TYPES; other point types: define PCL_NO_PRECOMPILE.
+/// Any point type with x and z (y is ignored): pcl::PointXYZRGB, PointXYZINormal, ... as well.
 /// \throws InvalidInput for bad options; DegenerateData with the reason (too few points, no
 /// circle found, not a section of the sphere, ...).
 template <typename PointT>
@@ -151,6 +151,6 @@ ProfileFitResult fitProfilePointsChecked(ProfilePoints&& points, const ProfileFi
 
 }  // namespace spherecal
 
-#ifdef PCL_NO_PRECOMPILE
+// The templates over the point type are defined here, for every type with x, y, z (they only
+// copy or map points; the work is compiled in the library).
 #include "spherecal/profile/impl/profile_fit.hpp"
-#endif

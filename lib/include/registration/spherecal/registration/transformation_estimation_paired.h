@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "spherecal/registration/paired_point.h"
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
 
 namespace spherecal {
 
@@ -47,6 +48,9 @@ template <typename PointSource, typename PointTarget, typename Scalar = float>
 class TransformationEstimationPaired
     : public pcl::registration::TransformationEstimation<PointSource, PointTarget, Scalar> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointSource);
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointTarget);
+  SPHERECAL_REQUIRE_PRECOMPILED_SCALAR(Scalar);
   using Base = pcl::registration::TransformationEstimation<PointSource, PointTarget, Scalar>;
   using Matrix4 = typename Base::Matrix4;
   using Ptr = pcl::shared_ptr<TransformationEstimationPaired<PointSource, PointTarget, Scalar>>;

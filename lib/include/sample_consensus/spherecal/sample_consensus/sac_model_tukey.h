@@ -10,6 +10,8 @@
 #include <pcl/memory.h>
 #include <pcl/sample_consensus/sac_model.h>
 
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
+
 namespace spherecal {
 
 /// Outcome of an optimizeModelCoefficients call (CircleFit or SphereFit), written to a
@@ -51,6 +53,7 @@ struct TukeyDiagnostics {
 template <typename PointT, typename ModelT, typename FitT>
 class SampleConsensusModelTukey : public pcl::SampleConsensusModel<PointT> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT);
   using Base = pcl::SampleConsensusModel<PointT>;
   using PointCloud = typename Base::PointCloud;
   using PointCloudPtr = typename Base::PointCloudPtr;

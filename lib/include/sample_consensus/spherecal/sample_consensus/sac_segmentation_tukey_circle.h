@@ -10,6 +10,7 @@
 #include <pcl/memory.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
+#include "spherecal/types.h"  // SPHERECAL_REQUIRE_PRECOMPILED_POINT
 #include "spherecal/geometry/circle_fit.h"
 #include "spherecal/sample_consensus/sac_model_tukey_circle.h"
 
@@ -65,6 +66,7 @@ namespace spherecal {
 template <typename PointT>
 class SACSegmentationTukeyCircle : public pcl::SACSegmentation<PointT> {
 public:
+  SPHERECAL_REQUIRE_PRECOMPILED_POINT(PointT);
   using Base = pcl::SACSegmentation<PointT>;
   using PointCloud = typename Base::PointCloud;
   using PointCloudConstPtr = typename Base::PointCloudConstPtr;

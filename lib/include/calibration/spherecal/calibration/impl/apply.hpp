@@ -35,9 +35,3 @@ pcl::PointCloud<PointT> transformProfile(const pcl::PointCloud<PointT>& profile,
 }
 
 }  // namespace spherecal
-
-#define PCL_INSTANTIATE_transformProfile(T)                                                  \
-  template pcl::PointCloud<T> spherecal::transformProfile<T>(const pcl::PointCloud<T>&,       \
-                                                             const Eigen::Matrix4d&);          \
-  template pcl::PointCloud<T> spherecal::transformProfile<T>(                                 \
-      const pcl::PointCloud<T>&, const spherecal::CalibrationResult&, const Eigen::Isometry3d&);

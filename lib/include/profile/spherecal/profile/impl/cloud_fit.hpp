@@ -34,6 +34,3 @@ CloudFitResult fitCloud(const pcl::PointCloud<PointT>& cloud, const CloudFitOpti
 }
 
 }  // namespace spherecal
-
-#define PCL_INSTANTIATE_fitCloud(T) \
-  template spherecal::CloudFitResult spherecal::fitCloud<T>(const pcl::PointCloud<T>&, const spherecal::CloudFitOptions&);

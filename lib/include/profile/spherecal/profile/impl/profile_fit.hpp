@@ -119,9 +119,3 @@ ProfileFitResult fitProfile(const pcl::PointCloud<PointT>& cloud, const ProfileF
 }
 
 }  // namespace spherecal
-
-#define PCL_INSTANTIATE_extractProfilePoints(T) \
-  template spherecal::ProfilePoints spherecal::extractProfilePoints<T>(const pcl::PointCloud<T>&);
-#define PCL_INSTANTIATE_fitProfile(T)                                             \
-  template spherecal::ProfileFitResult spherecal::fitProfile<T>(const pcl::PointCloud<T>&, \
-                                                                const spherecal::ProfileFitOptions&);
