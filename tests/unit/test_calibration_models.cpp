@@ -106,6 +106,69 @@ TEST(CalibrationModels, RadiusOffsetGivesRigidRadiusAndVerifyUsesIt) {
     }
 }
 
+// Found by a review of hard datasets: with the model choice on, the affine absorbed poses in m
+// read as mm (2315 mm and 31 deg off, status ok) and rigid+scale absorbed every side given
+// wrongly as a mirror (s_x -0.998, 180 deg off, status ok), where the rigid solve alone is
+// refused with the cause. The choice now keeps rigid when the rigid solution is implausible
+// (the caller then refuses it with its likely causes), and a mirrored model is no candidate.
+TEST(CalibrationModels, TheChoiceDoesNotRescueAnImplausibleRigidSolution) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("paper"), 1);
+  spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
+  auto refusal = [](const spherecal::Dataset& d) -> std::pair<std::string, CalibrationResult> {
+    try {
+      spherecal::calibrate(d, spherecal::CalibrationOptions{});
+    } catch (const spherecal::ImplausibleCalibration& e) {
+      return {e.what(), e.result()};
+    }
+    return {"accepted", {}};
+  };
+  spherecal::Dataset metres = ds;
+  for (spherecal::DatasetSample& smp : metres.samples) smp.T_BE.translation() /= 1000.0;
+  const auto [why_m, failed_m] = refusal(metres);
+  EXPECT_NE(why_m.find("units (poses in m read as mm"), std::string::npos) << why_m;
+  EXPECT_EQ(failed_m.model, "rigid");
+  bool noted = false;
+  for (const std::string& n : failed_m.notes) noted |= n.rfind("no model but rigid is chosen: the rigid solution is implausible", 0) == 0;
+  EXPECT_TRUE(noted);
+  spherecal::Dataset mirrored = ds;
+  for (spherecal::DatasetSample& smp : mirrored.samples)
+    smp.side = smp.side == spherecal::Side::Plus ? spherecal::Side::Minus : spherecal::Side::Plus;
+  const auto [why_s, failed_s] = refusal(mirrored);
+  EXPECT_NE(why_s.find("side (center_side fixes the sign of y)"), std::string::npos) << why_s;
+  // The mirror itself, where a bound no robot has lets the rigid solution pass (the choice then
+  // runs): rigid+scale's s_x < 0 is refused as a candidate, with the reason, and not chosen.
+  spherecal::CalibrationOptions lax;
+  lax.hand_eye.max_robot_sigma = 1e3;
+  const CalibrationResult chosen = spherecal::calibrate(mirrored, lax);
+  EXPECT_NE(chosen.model, "rigid+scale");
+  bool mirror_noted = false;
+  for (const std::string& n : chosen.notes)
+    mirror_noted |= n.find("model rigid+scale not compared: scanner scale s_x -") == 0 &&
+                    n.find("the transform mirrors the scanner frame") != std::string::npos;
+  EXPECT_TRUE(mirror_noted);
+}
+
+// Found by the same review: three samples with the sphere centre given leave folds of two,
+// which no model solves; the result's model table then listed the chosen rigid with a
+// leave-one-out of 0 mm (and calibrate printed "mean 0.0000 max 0.0000"), which reads as
+// measured. A model no fold scored is left out of the table (formats.md, "Models").
+TEST(CalibrationModels, AModelNoFoldScoredIsNotListedWithAZeroFigure) {
+  spherecal::test::TempDir dir;
+  spherecal::SimConfig c = spherecal::simPreset("paper");
+  c.n_calibrate = 3;
+  c.write_sphere_center = true;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(c, 6);
+  spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  const CalibrationResult res = spherecal::calibrate(spherecal::loadDataset(dir / "dataset.yaml"), {});
+  EXPECT_EQ(res.model, "rigid");
+  for (const spherecal::ModelScore& m : res.models) {
+    EXPECT_TRUE(std::isfinite(m.loo_mean) && m.loo_mean > 0) << m.name;
+  }
+  EXPECT_FALSE(res.loo_mean && *res.loo_mean == 0);
+}
+
 TEST(CalibrationModels, FixedModelAndPaperMethodsRefuseOne) {
   spherecal::test::TempDir dir;
   simulateOffset(0.0, 4, dir.path());

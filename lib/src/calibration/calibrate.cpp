@@ -218,7 +218,9 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
   if (sel.n_out_of_band > 0)
     result.notes.push_back(std::to_string(sel.n_out_of_band) + " calibrate sample(s) outside the " + sel.band_text +
                            (sel.band_drops ? ": not used (method paper uses only sections in the band, Liu 2021 sec. 2.1)"
-                                           : ": kept with their covariance weight"));
+                            : options.method == HandEyeMethod::PaperBaseline
+                                ? ": kept (method paper-baseline weights every sample equally)"
+                                : ": kept with their covariance weight"));
   if (options.method != HandEyeMethod::Best) return result;
   const HandEyeModelSolution& models = solved.models;
   result.model = toString(models.model);
@@ -230,7 +232,7 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
   // scored, and a 0 mm error would read as a measured one.
   if (options.leave_one_out)
     for (const HandEyeModelScore& sc : models.scores) {
-      if (!sc.available) continue;
+      if (!sc.available || !std::isfinite(sc.loo_mean)) continue;  // not scored: left out (formats.md)
       ModelScore m;
       m.name = toString(sc.model);
       m.loo_mean = sc.loo_mean;

@@ -18,8 +18,25 @@ namespace {
 using detail::kNaN;
 using ModelSolutions = std::vector<HandEyeModelSolution, Eigen::aligned_allocator<HandEyeModelSolution>>;
 
-/// Every model on the full set; a model that cannot be solved is scored unavailable with the
-/// reason, unless it is the one fixed (then its error is thrown).
+/// Why a model's solution is no scanner's: a transform that mirrors (rigid+scale with a scale
+/// <= 0, an affine with det <= 0). Every scanner maps a right-handed frame to a right-handed
+/// one; a mirror fits centres whose sides are wrong (center_side) or poses of a mirrored
+/// convention, and hides that. Empty when it is not one.
+std::string mirrorReason(const HandEyeModelSolution& s) {
+  const std::string fix = ": the transform mirrors the scanner frame, which no scanner does (the centres' sides "
+                          "(center_side) or the poses' convention are likely wrong)";
+  if (s.scanner_scale && !((*s.scanner_scale)(0) > 0 && (*s.scanner_scale)(1) > 0))
+    return "scanner scale s_x " + formatFixed((*s.scanner_scale)(0), 4) + ", s_z " + formatFixed((*s.scanner_scale)(1), 4) + fix;
+  if (s.model == HandEyeModel::Affine) {
+    const double det = s.solution.transform.matrix().topLeftCorner<3, 3>().determinant();
+    if (!(det > 0)) return "determinant " + formatFixed(det, 4) + fix;
+  }
+  return {};
+}
+
+/// Every model on the full set; a model that cannot be solved, or whose solution mirrors
+/// (mirrorReason), is scored unavailable with the reason, unless it is the one fixed (then its
+/// error is thrown).
 void solveFullSet(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options,
                   const HandEyeModelOptions& mopt, const std::vector<HandEyeModel>& models,
                   const std::optional<HandEyeModel>& fixed, const HandEyeSolution& rigid, ModelSolutions& full,
@@ -32,7 +49,10 @@ void solveFullSet(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpt
     HandEyeOptions model_options = options;
     if (m == HandEyeModel::RigidScale && !fixed) model_options.covariance = false;
     try {
-      full.push_back(detail::solveModel(obs, model_options, m, mopt, &rigid));
+      HandEyeModelSolution s = detail::solveModel(obs, model_options, m, mopt, &rigid);
+      const std::string mirror = mirrorReason(s);
+      if (!mirror.empty()) throw DegenerateData(mirror);
+      full.push_back(std::move(s));
       sc.available = true;
     } catch (const DegenerateData& e) {
       if (fixed && m == *fixed) throw DegenerateData(toString(m) + ": " + e.what());
@@ -90,6 +110,7 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   });
   for (HandEyeModelScore& sc : scores) {
     if (!detail::foldFigures(sc.fold_errors, sc.loo_mean, sc.loo_max)) {
+      sc.loo_mean = sc.loo_max = kNaN;  // no figure: never a 0 mm that reads as measured
       if (sc.available) sc.reason = "no fold of the leave-one-out could be solved";
       sc.available = false;
     }
@@ -161,9 +182,21 @@ HandEyeModelSolution solveHandEyeModels(const AlignedVector<HandEyeObservation>&
 
   std::size_t chosen = 0;
   std::vector<std::string> guard_notes;
+  // The choice refines a rigid calibration the data support; it never rescues one they
+  // contradict: when no robot within max_robot_sigma explains the rigid solution
+  // (testPlausibility, the test calibrate() applies to its result), an extended model that
+  // fits would be absorbing what is wrong in the inputs (poses in m read as mm: the affine's
+  // scale; wrong sides: a mirror; a wrong certified radius: R_eff) and hide it. Then rigid is
+  // kept, and the caller's plausibility test refuses it with its likely causes.
+  const PlausibilityTest rigid_test =
+      testPlausibility(given_obs, rigid, options.setup, options.max_robot_sigma, options.sphere_center ? 6 : 9);
   if (fixed) {
     for (std::size_t mi = 0; mi < models.size(); ++mi)
       if (models[mi] == *fixed) chosen = mi;
+  } else if (options.leave_one_out && !rigid_test.plausible) {
+    guard_notes.push_back("no model but rigid is chosen: the rigid solution is implausible (" + rigid_test.reason +
+                          "), and a model with more unknowns would absorb what is wrong in the inputs instead of "
+                          "showing it");
   } else if (options.leave_one_out) {
     chosen = guardedChoice(models, scores, mopt, guard_notes);
   }
