@@ -22,6 +22,7 @@ struct ApplyArgs {
 
 int runApply(const ApplyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
+  requireUsableCalibration(calibration, args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
   requireSameFrames(calibration, dataset, args.calibration, args.manifest);
   NamedInputs inputs = datasetInputs(dataset);

@@ -19,6 +19,7 @@ struct VerifyArgs {
 
 int runVerify(const VerifyArgs& args) {
   const CalibrationResult calibration = readResult(args.calibration);
+  requireUsableCalibration(calibration, args.calibration);
   const Dataset dataset = loadDataset(args.manifest);
   requireSameFrames(calibration, dataset, args.calibration, args.manifest);
   NamedInputs inputs = datasetInputs(dataset);

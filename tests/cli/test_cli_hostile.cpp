@@ -6,6 +6,10 @@
 
 #include <cstdint>
 #include <cstring>
+#include <regex>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include "support/cli_dataset.h"
 
@@ -220,8 +224,12 @@ TEST_F(CliHostileInput, DuplicateKeysAndFieldsAreErrors) {
   // A second YAML document: yaml-cpp read the first only, and the keys after `---` were
   // dropped without a word (found by a spec-conformance review). A leading `---` is one document.
   spit(ds_.dir / "dataset.yaml", ds_.manifest() + "---\nsetup: eye-in-hand\n");
-  expectRejected(ds_.dir, {"dataset.yaml: 2 YAML documents (separated by --- lines), expected one"});
-  spit(ds_.dir / "dataset.yaml", "%YAML 1.2\n---\n" + ds_.manifest());
+  expectRejected(ds_.dir, {"dataset.yaml: 2 YAML documents (separated by --- or ... lines), expected one"});
+  // Keys after a `...` (document end) line were dropped the same way (a hostile-input review:
+  // a section_band there was ignored); a `...` that ends the file ends the one document.
+  spit(ds_.dir / "dataset.yaml", ds_.manifest() + "...\nsection_band: [0.5, 0.6]\n");
+  expectRejected(ds_.dir, {"dataset.yaml: 2 YAML documents (separated by --- or ... lines), expected one"});
+  spit(ds_.dir / "dataset.yaml", "%YAML 1.2\n---\n" + ds_.manifest() + "...\n# end\n");
   const CliResult one = runIn(ds_.dir, "calibrate dataset.yaml --quiet --no-loo");
   EXPECT_EQ(one.exit_code, 0) << one.err;
 }
@@ -240,6 +248,27 @@ TEST_F(CliHostileInput, ResultFilesAreReadDefensively) {
   const CliResult fifo = runIn(ds_.dir, "verify res.fifo dataset.yaml");
   EXPECT_EQ(fifo.exit_code, 2);
   EXPECT_THAT(fifo.err, HasSubstr("FIFO"));
+  // A calibration with a NaN matrix or an absurd translation: verify exited 0 with rms nan
+  // (and max 0) and wrote .nan residuals; apply named the result's dataset key, not the file
+  // (a hostile-input review). Both now refuse it, naming the file and the key.
+  const std::regex row0("matrix: \\[\\[[-0-9.e]+");
+  for (const auto& [name, text, key] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"nan.result.yaml", std::regex_replace(good, row0, "matrix: [[.nan", std::regex_constants::format_first_only),
+            "transform.matrix has entries that are not finite"},
+           {"far.result.yaml", std::regex_replace(good, std::regex("sphere_center: \\[[-0-9.e]+"), "sphere_center: [1e300",
+                                                  std::regex_constants::format_first_only),
+            "sphere_center is not finite or lies beyond"}}) {
+    SCOPED_TRACE(name);
+    ASSERT_NE(text, good);
+    spit(ds_.dir / name, text);
+    for (const std::string& cmd : {"verify " + name + " dataset.yaml -o v.yaml", "apply " + name + " dataset.yaml -o a.pcd"}) {
+      const CliResult r = runIn(ds_.dir, cmd);
+      EXPECT_EQ(r.exit_code, 2) << cmd;
+      EXPECT_THAT(r.err, HasSubstr(name + ": " + key)) << cmd;
+    }
+    EXPECT_FALSE(fs::exists(ds_.dir / "v.yaml"));
+    EXPECT_FALSE(fs::exists(ds_.dir / "a.pcd"));
+  }
 }
 
 // Usage errors are one short line that says what is wrong: a bound CLI11 printed as a range to

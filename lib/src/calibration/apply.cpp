@@ -31,8 +31,7 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
                                              const Dataset& dataset, const ProfileSource& source,
                                              const ApplyOptions& options) {
   requireMatchingSetup(calibration, dataset);
-  if (!calibration.transform.matrix().allFinite())
-    throw InvalidInput("calibration " + calibration.dataset + ": transform has non-finite entries");
+  requireUsableCalibration(calibration, "the calibration");  // the CLI checks it first, naming its file
   std::vector<std::size_t> selected;
   for (std::size_t i = 0; i < dataset.samples.size(); ++i)
     if (!options.role || dataset.samples[i].role == *options.role) selected.push_back(i);
@@ -50,7 +49,8 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
     SPHERECAL_ASSERT(profile != nullptr);
     const pcl::PointCloud<pcl::PointXYZI> moved =
         transformProfile(*profile, scannerToTarget(calibration.setup, calibration.transform, sample.T_BE));
-    cloud.reserve(cloud.size() + moved.size());
+    // No reserve per sample: reserving size + moved.size() each time defeated the vector's
+    // geometric growth, so every sample copied the cloud again (999 samples: 20 s).
     for (const pcl::PointXYZI& p : moved.points) {
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
       PointXYZIS q;

@@ -43,6 +43,7 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
   using namespace calibrate_internal;
   validateCalibrationOptions(options);
   requireMatchingSetup(calibration, dataset);
+  requireUsableCalibration(calibration, "the calibration");  // the CLI checks it first, naming its file
   HandEyeMethod method = options.method;
   try {
     method = parseHandEyeMethod(calibration.method);

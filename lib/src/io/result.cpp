@@ -9,6 +9,8 @@
 
 #include "spherecal/error.h"
 #include "spherecal/io/dataset.h"
+#include "spherecal/io/input_file.h"  // kMaxLengthMm
+#include "spherecal/text.h"
 
 namespace spherecal {
 
@@ -52,6 +54,20 @@ void requireFiniteSolution(const CalibrationResult& r, const std::string& shown)
   for (const auto* v : {&r.sigma_translation_mm, &r.sigma_rotation_deg, &r.sigma_sphere_center_mm})
     if (*v && !(*v)->allFinite()) fail("uncertainty");
   if (!std::isfinite(r.condition_number)) fail("condition_number");
+}
+
+void requireUsableCalibration(const CalibrationResult& c, const std::string& shown) {
+  const Eigen::Matrix4d& M = c.transform.matrix();
+  if (!M.allFinite()) throw InvalidInput(shown + ": transform.matrix has entries that are not finite: not a usable calibration");
+  if (M.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+    throw InvalidInput(shown + ": transform.matrix: the last row is not (0, 0, 0, 1)");
+  const auto within = [](const Eigen::Vector3d& v) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxLengthMm; };
+  if (!within(M.topRightCorner<3, 1>()))
+    throw InvalidInput(shown + ": transform.matrix: the translation lies beyond +-" + formatSignificant(kMaxLengthMm, 3) +
+                       " mm (formats.md, Limits): not a usable calibration");
+  if (!within(c.sphere_center))
+    throw InvalidInput(shown + ": sphere_center is not finite or lies beyond +-" + formatSignificant(kMaxLengthMm, 3) +
+                       " mm (formats.md, Limits): not a usable calibration");
 }
 
 std::string transformParentName(const CalibrationResult& r) {

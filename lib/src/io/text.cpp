@@ -114,22 +114,32 @@ bool splitCsvLine(const std::string& line, std::vector<std::string>& fields, cha
 }
 
 std::size_t yamlDocumentCount(const std::string& text) {
-  std::size_t markers = 0;
-  bool content_first = false;
+  std::size_t markers = 0, bare = 0;
+  bool content_first = false, ended = false;
+  const auto marker = [](std::string_view line, const char* m) {
+    return line.compare(0, 3, m) == 0 && (line.size() == 3 || std::isspace(static_cast<unsigned char>(line[3])));
+  };
   std::size_t begin = 0;
   while (begin <= text.size()) {
     std::size_t end = text.find('\n', begin);
     if (end == std::string::npos) end = text.size();
     const std::string_view line(text.data() + begin, end - begin);
-    if (line.compare(0, 3, "---") == 0 && (line.size() == 3 || std::isspace(static_cast<unsigned char>(line[3])))) {
+    const std::size_t b = line.find_first_not_of(" \t\r");
+    const bool content = b != std::string_view::npos && line[b] != '%' && line[b] != '#';
+    if (marker(line, "---")) {
       ++markers;
+      ended = false;
+    } else if (marker(line, "...")) {
+      ended = true;  // the document ends here; yaml-cpp reads no further
+    } else if (content && ended) {
+      ++bare;  // a bare document after `...`
+      ended = false;
     } else if (markers == 0 && !content_first) {
-      const std::size_t b = line.find_first_not_of(" \t\r");
-      content_first = b != std::string_view::npos && line[b] != '%' && line[b] != '#';
+      content_first = content;
     }
     begin = end + 1;
   }
-  return markers + (content_first ? 1 : 0);
+  return markers + bare + (content_first ? 1 : 0);
 }
 
 }  // namespace spherecal

@@ -78,11 +78,11 @@ YAML::Node parseYamlInput(const std::string& text, const std::string& shown) {
     const std::string line = e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1);
     throw InvalidInput(shown + line + ": YAML syntax error: " + escapeInput(e.msg));
   }
-  // yaml-cpp reads the first document only: keys in a second one (after `---`) would be
+  // yaml-cpp reads the first document only: keys in a second one (after `---` or `...`) would be
   // dropped without a word, and a typo must not silently change a calibration.
   const std::size_t documents = yamlDocumentCount(text);
   if (documents > 1)
-    throw InvalidInput(shown + ": " + std::to_string(documents) + " YAML documents (separated by --- lines), expected one");
+    throw InvalidInput(shown + ": " + std::to_string(documents) + " YAML documents (separated by --- or ... lines), expected one");
   TreeCheck{shown}.walk(root, "", 0);
   return root;
 }

@@ -170,6 +170,11 @@ void writeResult(const CalibrationResult& result, const std::filesystem::path& p
 /// holds a NaN or an infinity. calibrate() calls it, so that no such result reaches a file;
 /// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
 void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
+/// A calibration to evaluate or apply (verify, apply; read from a file or another tool's):
+/// \throws InvalidInput naming `shown` and the key when transform.matrix is not finite or its
+/// last row is not (0, 0, 0, 1), or its translation or sphere_center is not finite or lies
+/// beyond kMaxLengthMm (formats.md, "Limits").
+void requireUsableCalibration(const CalibrationResult& calibration, const std::string& shown);
 struct Dataset;
 /// \throws InvalidInput naming the manifest when `dataset`'s setup is not the calibration's
 /// (apply, verify and the report evaluate a calibration on a dataset of its own setup only).

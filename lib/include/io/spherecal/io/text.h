@@ -23,8 +23,9 @@ std::string yamlScalar(const std::string& text);
 
 /// How many YAML documents `text` holds, counted on the text (yaml-cpp's LoadAll does not
 /// return on some malformed input, found by fuzz_import): the content before the first `---`
-/// line, if any, and each `---` line after it; `%` directives and `#` comments are no
-/// content. yaml-cpp's Load reads the first only, so a reader of one document refuses more.
+/// line, if any, each `---` line after it, and content after a `...` (document end) line
+/// before the next `---` (a bare document); `%` directives and `#` comments are no content.
+/// yaml-cpp's Load reads the first only, so a reader of one document refuses more.
 std::size_t yamlDocumentCount(const std::string& text);
 
 /// A YAML flow sequence of already formatted items: "[a, b, c]".
