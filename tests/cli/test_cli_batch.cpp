@@ -4,8 +4,11 @@
 // (SIGKILL / SIGINT / SIGTERM: test_cli_batch_signals.cpp).
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -295,6 +298,39 @@ TEST(CliBatch, JobsTwoEqualsJobsOne) {
 // runBatch writes the results on a thread of its own: a result that cannot be written still
 // fails its row alone (with the reason, no result file), the rows stay in input order and the
 // progress callback sees every dataset once.
+// Found by a hostile-input review: run as a user who cannot read a dataset's folder or its
+// manifest, batch passed over both without a word (skip_permission_denied; a manifest it
+// could not open did not look like one) and exited 0. Each is now a failed row with the
+// reason. Needs root to make the user (setpriv to nobody): root itself reads everything.
+TEST(CliBatch, UnreadableFoldersAndManifestsAreFailedRowsNotSkipped) {
+  if (::geteuid() != 0 || std::system("command -v setpriv >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "needs root and setpriv (util-linux) to run batch as another user";
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  for (const char* name : {"ok", "locked", "unreadable"}) addDataset(root / name);
+  fs::create_directories(out);
+  for (const fs::path& p : {dir.path(), root, out}) fs::permissions(p, fs::perms::all);
+  fs::permissions(root / "locked", fs::perms::none);
+  fs::permissions(root / "unreadable" / "dataset.yaml", fs::perms::none);
+  const std::string cmd = "setpriv --reuid=65534 --regid=65534 --clear-groups '" + std::string(SPHERECAL_BIN) +
+                          "' batch " + q(root) + " -o " + q(out) + " --no-loo --quiet >/dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  fs::permissions(root / "locked", fs::perms::owner_all);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 3) << "some datasets failed";
+  const SummaryTable t = spherecal::readSummary(out / "summary.csv");
+  std::map<std::string, std::pair<std::string, std::string>> rows;
+  for (const auto& row : t.rows) rows[row[0]] = {row[1], row[2]};
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows["ok/dataset.yaml"].first, "ok");
+  EXPECT_EQ(rows["locked/"].first, "failed");
+  EXPECT_NE(rows["locked/"].second.find("cannot list this folder (Permission denied)"), std::string::npos)
+      << rows["locked/"].second;
+  EXPECT_EQ(rows["unreadable/dataset.yaml"].first, "failed");
+  EXPECT_NE(rows["unreadable/dataset.yaml"].second.find("ermission denied"), std::string::npos)
+      << rows["unreadable/dataset.yaml"].second;
+}
+
 TEST(CliBatch, AResultThatCannotBeWrittenFailsItsRowOnly) {
   TempDir dir;
   const fs::path root = dir / "archive", out = dir / "out";

@@ -245,7 +245,7 @@ void failRow(BatchRow& row, const std::string& message, const BatchDataset& data
   failed.profiles = row.profiles;
   failed.elapsed_s = row.elapsed_s;
   row = std::move(failed);
-  if (dataset.collision.empty()) {
+  if (dataset.collision.empty() && dataset.unreadable.empty()) {
     std::error_code ignored;
     fs::remove(dataset.result, ignored);
     removeRowRecord(dataset.result);
@@ -292,6 +292,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
   const std::string result_rel = dataset.result.lexically_relative(out).generic_string();
   try {
     if (!dataset.collision.empty()) throw InvalidInput(dataset.manifest.string() + ": " + dataset.collision);
+    if (!dataset.unreadable.empty()) throw IoError(dataset.manifest.string() + ": " + dataset.unreadable);
     const Dataset ds = loadDataset(dataset.manifest);
     row.profiles = ds.samples.size();
     const std::string method = toString(options.method);

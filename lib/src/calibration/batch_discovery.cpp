@@ -2,10 +2,14 @@
 // Batch: finding the dataset manifests under a root, sharding them, and what is up to date.
 #include "spherecal/calibration/batch.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <set>
@@ -89,13 +93,27 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
     const fs::directory_entry& entry = *it;
     std::error_code e2;
     if (entry.is_directory(e2) && !entry.is_symlink(e2)) {
-      if (out_exists && fs::equivalent(entry.path(), out, e2)) it.disable_recursion_pending();
+      if (out_exists && fs::equivalent(entry.path(), out, e2)) {
+        it.disable_recursion_pending();
+      } else if (::access(entry.path().c_str(), R_OK | X_OK) != 0) {
+        // skip_permission_denied would pass over it without a word: its datasets would vanish.
+        const std::string reason = std::strerror(errno);
+        it.disable_recursion_pending();
+        const std::string rel = entry.path().lexically_relative(base).generic_string() + "/";
+        if (!shard.contains(rel)) continue;
+        BatchDataset d;
+        d.relative = rel;
+        d.manifest = entry.path();
+        d.unreadable = "cannot list this folder (" + reason + "): the datasets in it, if any, are not processed";
+        found.push_back(std::move(d));
+      }
       continue;
     }
     if (!hasYamlExtension(entry.path()) || !entry.is_regular_file(e2)) continue;
     const std::string rel = entry.path().lexically_relative(base).generic_string();
     if (!shard.contains(rel)) continue;
-    if (!looksLikeDatasetManifest(entry.path())) continue;
+    // A *.yaml that cannot be read may be a manifest: listed, its row fails with the reason.
+    if (::access(entry.path().c_str(), R_OK) == 0 && !looksLikeDatasetManifest(entry.path())) continue;
     BatchDataset d;
     d.relative = rel;
     // Absolute: the result's `dataset:` names it so, and a later run from another folder
@@ -131,6 +149,7 @@ std::vector<BatchDataset> discoverDatasets(const fs::path& root, const fs::path&
     }
     for (std::size_t k = first; k < last; ++k) {
       BatchDataset& d = found[k];
+      if (!d.unreadable.empty()) continue;  // a folder: no result to share
       std::vector<fs::path>& group = by_stem[d.manifest.stem().string()];
       if (group.size() < 2) continue;
       std::sort(group.begin(), group.end(), [&](const fs::path& a, const fs::path& b) {
@@ -169,6 +188,7 @@ std::size_t removeStaleTemporaries(const std::vector<BatchDataset>& datasets,
                                    const fs::path& summary) {
   std::map<fs::path, std::set<std::string>> prefixes;  // dir -> ".NAME.tmp." (temporaryPrefix)
   for (const BatchDataset& d : datasets) {
+    if (d.result.empty()) continue;  // an unreadable folder's row: no result
     prefixes[d.result.parent_path()].insert(temporaryPrefix(d.result));
     // its row record's (batch.cpp, .NAME.row)
     prefixes[d.result.parent_path()].insert(temporaryPrefix(d.result.parent_path() / ("." + d.result.filename().string() + ".row")));

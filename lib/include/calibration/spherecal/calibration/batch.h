@@ -53,6 +53,9 @@ struct BatchDataset {
   std::filesystem::path manifest;      ///< ROOT / relative
   std::filesystem::path result;        ///< OUT / rel dir / NAME.result.yaml
   std::string collision;               ///< non-empty: another manifest maps to the same result
+  /// Non-empty: a folder under ROOT that cannot be listed (`relative` ends in '/'; no result):
+  /// its row fails with this, so that the datasets it may hold do not vanish from the summary.
+  std::string unreadable;
 };
 
 /// True for a file that is a dataset manifest by isDatasetManifest(), or that looks like one
@@ -63,7 +66,10 @@ bool looksLikeDatasetManifest(const std::filesystem::path& path);
 /// Every manifest (*.yaml / *.yml accepted by looksLikeDatasetManifest) under `root`,
 /// recursively, in the order of `relative` (byte-wise), restricted to `shard`. `out` and
 /// everything below it is skipped when it lies inside `root`. Symlinked files are followed,
-/// symlinked directories are not (no loops). \throws IoError when root is not a directory.
+/// symlinked directories are not (no loops). A folder that cannot be listed is a row of its
+/// own (BatchDataset::unreadable), and a *.yaml that cannot be read is listed as a dataset
+/// (its row fails with the reason): neither vanishes. \throws IoError when root is not a
+/// directory.
 std::vector<BatchDataset> discoverDatasets(const std::filesystem::path& root,
                                            const std::filesystem::path& out,
                                            const BatchShard& shard = {});
