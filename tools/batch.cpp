@@ -174,6 +174,7 @@ int runBatchCommand(const BatchArgs& args) {
   BatchProgressPrinter printer(args.quiet);
   options.progress = [&printer](const BatchProgress& p) { printer(p); };
 
+  requireSummaryTarget(summary);  // before the long part, and before anything is written
   if (!args.report.empty()) {
     vegaScripts(defaultVegaDir());  // fail before the long part, as its folder does
     makeReportFolder(args.report);

@@ -331,6 +331,50 @@ TEST(CliBatch, UnreadableFoldersAndManifestsAreFailedRowsNotSkipped) {
       << rows["unreadable/dataset.yaml"].second;
 }
 
+// Found by a hostile-input review: batch replaced its own inputs where calibrate refuses to.
+// --summary naming a dataset's poses CSV replaced it with the summary; with OUT = ROOT a
+// manifest x.result.yaml beside x.yaml was replaced by x's result, and a poses CSV named
+// dataset.result.yaml by the result (a failed row would have removed it); --summary naming a
+// folder was refused only after every dataset had been calibrated.
+TEST(CliBatch, NeverReplacesAnInputAndChecksTheSummaryFirst) {
+  TempDir dir;
+  const fs::path root = dir / "archive";
+  addDataset(root / "a");
+  const std::string poses = readText(root / "a" / "poses.csv");
+  const CliRun onto = runCli("batch " + q(root) + " -o " + q(dir / "out") + " --no-loo --quiet --summary " +
+                             q(root / "a" / "poses.csv"));
+  EXPECT_EQ(onto.exit_code, 2);
+  EXPECT_NE(onto.err.find("poses.csv: --summary: exists and is not a batch summary"), std::string::npos) << onto.err;
+  EXPECT_EQ(readText(root / "a" / "poses.csv"), poses);
+  fs::create_directories(dir / "folder");
+  const CliRun folder = runCli("batch " + q(root) + " -o " + q(dir / "out") + " --no-loo --quiet --summary " +
+                               q(dir / "folder"));
+  EXPECT_EQ(folder.exit_code, 2);
+  EXPECT_NE(folder.err.find("not a regular file"), std::string::npos) << folder.err;
+  EXPECT_TRUE(filesUnder(dir / "out", ".result.yaml").empty()) << "refused before any dataset ran";
+  // OUT = ROOT: a manifest at another's result path, and a poses CSV named like a result.
+  const fs::path b = addDataset(root / "b", "x.yaml");
+  fs::copy_file(b, root / "b" / "x.result.yaml");
+  const std::string manifest_b = readText(root / "b" / "x.result.yaml");
+  fs::rename(root / "a" / "poses.csv", root / "a" / "dataset.result.yaml");
+  {
+    std::string m = readText(root / "a" / "dataset.yaml");
+    m.replace(m.find("poses.csv"), 9, "dataset.result.yaml");
+    writeText(root / "a" / "dataset.yaml", m);
+  }
+  const CliRun same = runCli("batch " + q(root) + " -o " + q(root) + " --no-loo --quiet");
+  EXPECT_EQ(same.exit_code, 3) << same.err;
+  EXPECT_EQ(readText(root / "a" / "dataset.result.yaml"), poses);
+  EXPECT_EQ(readText(root / "b" / "x.result.yaml"), manifest_b);
+  const SummaryTable t = spherecal::readSummary(root / "summary.csv");
+  std::map<std::string, std::string> status;
+  for (const auto& row : t.rows) status[row[0]] = row[1] + ": " + row[2];
+  EXPECT_NE(status["a/dataset.yaml"].find("failed: " + (root / "a" / "dataset.result.yaml").string() +
+                                          ": exists and is not a calibration result"),
+            std::string::npos) << status["a/dataset.yaml"];
+  EXPECT_NE(status["b/x.yaml"].find("exists and is not a calibration result"), std::string::npos) << status["b/x.yaml"];
+}
+
 TEST(CliBatch, AResultThatCannotBeWrittenFailsItsRowOnly) {
   TempDir dir;
   const fs::path root = dir / "archive", out = dir / "out";

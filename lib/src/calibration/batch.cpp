@@ -234,9 +234,23 @@ void removeRowRecord(const fs::path& result) {
   fs::remove(rowRecordPath(result), ignored);
 }
 
+/// Whether `path` is a regular file whose first line is writeResult's (`spherecal_calibration:`):
+/// the one kind of file batch replaces or removes at a result path. Anything else there (a
+/// dataset's poses CSV or manifest named like a result when OUT is ROOT, a FIFO, a folder) is
+/// an input or not ours.
+bool holdsCalibrationResult(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return false;
+  std::ifstream in(path, std::ios::binary);
+  char head[22] = {};
+  in.read(head, sizeof head);
+  return in.gcount() == static_cast<std::streamsize>(sizeof head) &&
+         std::string(head, sizeof head) == "spherecal_calibration:";
+}
+
 /// `row` as failed with `message` (its dataset, profiles and time kept). A result left from an
 /// earlier run no longer matches this dataset: the summary and OUT must agree, so a failed
-/// dataset has no result file.
+/// dataset has no result file (only a result is removed: holdsCalibrationResult).
 void failRow(BatchRow& row, const std::string& message, const BatchDataset& dataset) {
   BatchRow failed;
   failed.dataset = row.dataset;
@@ -245,7 +259,7 @@ void failRow(BatchRow& row, const std::string& message, const BatchDataset& data
   failed.profiles = row.profiles;
   failed.elapsed_s = row.elapsed_s;
   row = std::move(failed);
-  if (dataset.collision.empty() && dataset.unreadable.empty()) {
+  if (dataset.collision.empty() && dataset.unreadable.empty() && holdsCalibrationResult(dataset.result)) {
     std::error_code ignored;
     fs::remove(dataset.result, ignored);
     removeRowRecord(dataset.result);
@@ -295,6 +309,13 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     if (!dataset.unreadable.empty()) throw IoError(dataset.manifest.string() + ": " + dataset.unreadable);
     const Dataset ds = loadDataset(dataset.manifest);
     row.profiles = ds.samples.size();
+    // OUT = ROOT can put a result path on an input (x.yaml's result x.result.yaml is another
+    // manifest; a poses CSV named dataset.result.yaml): only a result is replaced (no input
+    // is one), so such a path fails the row before anything is written.
+    std::error_code e_exists;
+    if (fs::exists(fs::symlink_status(dataset.result, e_exists)) && !holdsCalibrationResult(dataset.result))
+      throw InvalidInput(dataset.result.string() + ": exists and is not a calibration result (another dataset's "
+                         "manifest or poses, or not a file): not replaced; move it, or give batch another OUT");
     const std::string method = toString(options.method);
     if (!options.force && isResultUpToDate(ds, dataset.result)) {
       const RunKey key = keyOf(ds, method, options.leave_one_out);

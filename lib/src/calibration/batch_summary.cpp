@@ -102,6 +102,22 @@ void writeSummaryKeeping(const std::vector<BatchRow>& rows, const std::vector<st
   writeFileAtomic(path, summaryTableToCsv(table));
 }
 
+void requireSummaryTarget(const fs::path& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(path, ec);
+  if (!fs::exists(st)) return;
+  if (!fs::is_regular_file(fs::status(path, ec)))
+    throw InvalidInput(path.string() + ": --summary: not a regular file (a folder, FIFO or device): not replaced");
+  if (fs::file_size(path, ec) == 0 && !ec) return;  // an empty file holds nothing to lose
+  const std::string header = "dataset,status,message,";
+  std::ifstream in(path, std::ios::binary);
+  std::string first(header.size(), '\0');
+  in.read(first.data(), static_cast<std::streamsize>(first.size()));  // the header's length only
+  if (in.gcount() != static_cast<std::streamsize>(header.size()) || first != header)
+    throw InvalidInput(path.string() + ": --summary: exists and is not a batch summary (its first line is not the "
+                       "summary's header; a dataset's poses CSV or manifest?): not replaced");
+}
+
 SummaryTable readSummary(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path.string() + ": cannot open summary");

@@ -161,6 +161,11 @@ struct SummaryTable {
 };
 /// Parse a summary CSV. \throws IoError, InvalidInput naming `path:line`.
 SummaryTable readSummary(const std::filesystem::path& path);
+/// Before a batch run: `path` may be written as the summary only when it does not exist or is
+/// a regular file whose first line starts with the summary's header (`dataset,status,message,`):
+/// --summary naming a dataset's poses CSV or manifest replaced it, and a folder was refused
+/// only after every dataset had been calibrated. \throws InvalidInput naming the path.
+void requireSummaryTarget(const std::filesystem::path& path);
 /// Join shard summaries: same header required, rows sorted by dataset; a dataset present in
 /// two inputs throws InvalidInput naming both. \throws IoError, InvalidInput.
 SummaryTable mergeSummaries(const std::vector<std::filesystem::path>& paths,
