@@ -82,7 +82,7 @@ const CommandRegistrar kApplyCommand{
           "Example: spherecal apply cell.result.yaml session/dataset.yaml -o session.pcd");
       app.add_option("calibration", args->calibration, "calibration result YAML")->required();
       app.add_option("manifest", args->manifest, "dataset manifest (YAML, formats.md)")->required();
-      app.add_option("-o,--output", args->output, "PCD file to write")->required();
+      app.add_option("-o,--output", args->output, "PCD file to write")->required()->check(nonEmptyPath());
       app.add_option("--role", args->role, "which samples: all | calibrate | verify")
           ->capture_default_str()
           ->check(CLI::IsMember({"all", "calibrate", "verify"}));

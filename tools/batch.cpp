@@ -255,7 +255,8 @@ const CommandRegistrar kBatchCommand{
       app.add_option("root", args->root, "folder searched recursively for dataset manifests");
       app.add_option("-o,--output", args->out,
                      "output folder (results + summary.csv); with --merge: folder or .csv file")
-          ->required();
+          ->required()
+          ->check(nonEmptyPath());
       app.add_option("-j,--jobs", args->jobs, "worker threads (default: number of cores)")
           ->check(CLI::Range(1u, 1024u));
       app.add_option("--shard", args->shard, "K/N: process only shard K of N (1-based)");

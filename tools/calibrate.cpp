@@ -172,7 +172,8 @@ const CommandRegistrar kCalibrateCommand{
       app.add_option("manifest", args->manifest, "dataset manifest (YAML, formats.md)")
           ->required();
       app.add_option("-o,--output", args->output,
-                     "result YAML to write (omitted: print the summary only)");
+                     "result YAML to write (omitted: print the summary only)")
+          ->check(nonEmptyPath());
       app.add_option("-m,--method", args->method, "best | paper | paper-baseline")
           ->capture_default_str()
           ->check(CLI::IsMember({"best", "paper", "paper-baseline"}));

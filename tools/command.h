@@ -77,6 +77,13 @@ inline CLI::Validator numberAbove(double bound, bool inclusive) {
       "NUMBER " + rule);
 }
 
+/// A path option that may not be given empty (`-o ''`: calibrate and verify exited 0 and wrote
+/// nothing, apply and report failed only at the rename).
+inline CLI::Validator nonEmptyPath() {
+  return CLI::Validator([](std::string& text) { return text.empty() ? std::string("an empty path") : std::string(); },
+                        "PATH");
+}
+
 /// "m:ss" or "h:mm:ss"; "?" for a negative or absurd value (an ETA before any rate).
 std::string formatDuration(double seconds);
 

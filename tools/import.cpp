@@ -203,7 +203,7 @@ const CommandRegistrar kImportCommand{
           "         spherecal import -o c0 --poses calib_c0.ls --tool=-1.5,0,182,0,0,90 --setup eye-in-hand\n"
           "           --radius 40 camera0");
       app.add_option("profiles", args->profiles, "profile files or folders (required unless --list-poses)");
-      app.add_option("-o,--output", args->output, "dataset folder to create (required unless --list-poses)");
+      app.add_option("-o,--output", args->output, "dataset folder to create (required unless --list-poses)")->check(nonEmptyPath());
       app.add_option("--poses", args->poses, "robot positions file (.ls, .mod, .dat, .csv)");
       app.add_flag("--profiles-only", args->profiles_only,
                    "no poses: write DIR/scans/<stem>.pcd only (e.g. for spherecal fit)");

@@ -79,7 +79,7 @@ const CommandRegistrar kReportCommand{
       app.add_option("result", args->result, "calibration result YAML");
       app.add_option("-d,--dataset", args->dataset,
                      "the dataset manifest: adds the profiles and the pose orientations");
-      app.add_option("-o,--output", args->output, "HTML file to write (with --summary: a folder)")->required();
+      app.add_option("-o,--output", args->output, "HTML file to write (with --summary: a folder)")->required()->check(nonEmptyPath());
       app.add_option("--summary", args->summary, "a batch summary CSV: write DIR/index.html instead");
       app.add_option("--root", args->root,
                      "with --summary: the batch ROOT (finds the manifests; default: each result's "

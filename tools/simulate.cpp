@@ -201,7 +201,7 @@ const CommandRegistrar kSimulateCommand{
           ->expected(2)
           ->delimiter(',');
       app.add_option("--seed", args->seed, "random seed")->capture_default_str()->check(numberAbove(0, true));
-      app.add_option("-o,--output", args->output, "output directory")->required();
+      app.add_option("-o,--output", args->output, "output directory")->required()->check(nonEmptyPath());
       app.add_option("--convention", args->convention,
                      "pose convention of poses.csv (quaternion, abb, quaternion-xyzw, kuka, fanuc, "
                      "yaskawa, staubli, ur, matrix)")

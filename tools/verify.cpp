@@ -65,7 +65,7 @@ const CommandRegistrar kVerifyCommand{
       app.add_option("calibration", args->calibration, "calibration result YAML")
           ->required();
       app.add_option("manifest", args->manifest, "dataset manifest")->required();
-      app.add_option("-o,--output", args->output, "write the per-sample residuals as a result YAML");
+      app.add_option("-o,--output", args->output, "write the per-sample residuals as a result YAML")->check(nonEmptyPath());
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_flag("-v,--verbose", args->verbose,
                    "one progress line per profile (default: one updating line on a terminal, "

@@ -4,6 +4,7 @@
 // (SIGKILL / SIGINT / SIGTERM: test_cli_batch_signals.cpp).
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -373,6 +374,17 @@ TEST(CliBatch, NeverReplacesAnInputAndChecksTheSummaryFirst) {
                                           ": exists and is not a calibration result"),
             std::string::npos) << status["a/dataset.yaml"];
   EXPECT_NE(status["b/x.yaml"].find("exists and is not a calibration result"), std::string::npos) << status["b/x.yaml"];
+  // A FIFO or an empty folder at a result path: the row fails and it stays (batch removed it).
+  TempDir other;
+  addDataset(other / "archive" / "f");
+  addDataset(other / "archive" / "g");
+  fs::create_directories(other / "out" / "f");
+  ASSERT_EQ(::mkfifo((other / "out" / "f" / "dataset.result.yaml").c_str(), 0600), 0);
+  fs::create_directories(other / "out" / "g" / "dataset.result.yaml");
+  const CliRun fifo = runCli("batch " + q(other / "archive") + " -o " + q(other / "out") + " --no-loo --quiet");
+  EXPECT_EQ(fifo.exit_code, 3) << fifo.err;
+  EXPECT_EQ(fs::status(other / "out" / "f" / "dataset.result.yaml").type(), fs::file_type::fifo);
+  EXPECT_TRUE(fs::is_directory(other / "out" / "g" / "dataset.result.yaml"));
 }
 
 TEST(CliBatch, AResultThatCannotBeWrittenFailsItsRowOnly) {

@@ -281,6 +281,13 @@ TEST(CliUsage, ErrorsSayTheBoundAndTheUnknownCommand) {
   const CliResult word = runIn(here, "simulate --preset paper -o x --calibrate many");
   EXPECT_EQ(word.exit_code, 2);
   EXPECT_THAT(word.err, HasSubstr("--calibrate: 'many' is not a number"));
+  // `-o ''`: calibrate and verify exited 0 and wrote nothing (a hostile-input review).
+  for (const char* cmd : {"calibrate dataset.yaml -o ''", "verify r.yaml dataset.yaml -o ''", "apply r.yaml dataset.yaml -o ''",
+                          "batch . -o ''"}) {
+    const CliResult empty = runIn(here, cmd);
+    EXPECT_EQ(empty.exit_code, 2) << cmd;
+    EXPECT_EQ(empty.err, "spherecal: usage error: --output: an empty path (see --help)\n") << cmd;
+  }
   const CliResult unknown = runIn(here, "calibrat dataset.yaml");
   EXPECT_EQ(unknown.exit_code, 2);
   EXPECT_THAT(unknown.err, HasSubstr("spherecal: usage error: unknown command 'calibrat' (commands: calibrate, "));

@@ -64,15 +64,21 @@ BatchShard parseShard(const std::string& text, const std::string& what) {
 
 bool looksLikeDatasetManifest(const fs::path& path) {
   if (isDatasetManifest(path)) return true;
+  // The first 64 KiB only, read as one block: getline read a whole first line, 300 MB of a
+  // one-line YAML file beside the datasets (a hostile-input review), before the limit applied.
   std::ifstream in(path, std::ios::binary);
   if (!in) return false;
-  std::string line;
-  std::size_t bytes = 0;
-  while (bytes < 65536 && std::getline(in, line)) {
-    bytes += line.size() + 1;
-    if (line.rfind("spherecal_dataset", 0) != 0) continue;
-    const auto colon = line.find_first_not_of(" \t", 17);
-    if (colon != std::string::npos && line[colon] == ':') return true;
+  std::string head(65536, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  for (std::size_t begin = 0; begin < head.size();) {
+    std::size_t end = head.find('\n', begin);
+    if (end == std::string::npos) end = head.size();
+    if (head.compare(begin, 17, "spherecal_dataset") == 0) {
+      const auto colon = head.find_first_not_of(" \t", begin + 17);
+      if (colon != std::string::npos && colon < end && head[colon] == ':') return true;
+    }
+    begin = end + 1;
   }
   return false;
 }
