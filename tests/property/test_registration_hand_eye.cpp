@@ -296,7 +296,16 @@ TEST(HandEye, TooFewSamplesThrow) {
   EXPECT_NO_THROW(spherecal::solveHandEye(d.obs, optionsFor(cfg.setup, HandEyeMethod::Best, &d)));
   const std::string m = degenerateMessage(
       [&] { spherecal::solveHandEye(d.obs, optionsFor(cfg.setup, HandEyeMethod::Best, nullptr)); });
-  EXPECT_TRUE(contains(m, "3 usable samples, need at least 4")) << m;
+  EXPECT_TRUE(contains(m, "3 usable samples, need at least 5")) << m;
+  // 4 with the centre estimated: the closed-form start (15 unknowns) was underdetermined and
+  // 4 of 48 simulated sets ended far off with status ok (a review of hard datasets).
+  SynthConfig cfg4 = cfg;
+  cfg4.n = 4;
+  const SynthData d4 = makeHandEye(cfg4, 1);
+  const std::string m4 = degenerateMessage(
+      [&] { spherecal::solveHandEye(d4.obs, optionsFor(cfg4.setup, HandEyeMethod::Best, nullptr)); });
+  EXPECT_TRUE(contains(m4, "4 usable samples, need at least 5 (sphere centre estimated: 9 unknowns; the closed-form start solves 15)"))
+      << m4;
   spherecal::AlignedVector<spherecal::HandEyeObservation> two(d.obs.begin(), d.obs.begin() + 2);
   const std::string m2 = degenerateMessage(
       [&] { spherecal::solveHandEye(two, optionsFor(cfg.setup, HandEyeMethod::Best, &d)); });

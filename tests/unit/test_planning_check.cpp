@@ -188,7 +188,7 @@ TEST_P(CheckPatterns, PosesAloneJudgeTheRotationsAndRepeats) {
   EXPECT_NE(with_cell.verdict, CheckVerdict::Good);
   const PoseOnlyCheck few = checkPosesAlone(datasetOf(cell, AlignedVector<Eigen::Isometry3d>(good.begin(), good.begin() + 3)), {});
   EXPECT_EQ(few.verdict, CheckVerdict::Degenerate) << all(few);
-  EXPECT_NE(all(few).find("3 calibrate poses, need at least 4"), std::string::npos) << all(few);
+  EXPECT_NE(all(few).find("3 calibrate poses, need at least 5"), std::string::npos) << all(few);
 }
 
 TEST_P(CheckPatterns, SectionsNearTheEquatorAreWeak) {

@@ -238,10 +238,10 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
     out.findings.push_back({v, message});
     if (static_cast<int>(v) > static_cast<int>(out.verdict)) out.verdict = v;
   };
-  const int need = out.estimate_center ? 4 : 3;  // the solve's minimum (9 or 6 unknowns)
+  const int need = out.estimate_center ? 5 : 3;  // the solve's minimum (hand_eye_problem.cpp, minSamples)
   if (out.poses < need)
     add(CheckVerdict::Degenerate, std::to_string(out.poses) + " calibrate poses, need at least " + std::to_string(need) +
-                                      (out.estimate_center ? " (sphere centre estimated: 9 unknowns)"
+                                      (out.estimate_center ? " (sphere centre estimated: 9 unknowns; the closed-form start solves 15)"
                                                            : " (sphere centre given: 6 unknowns)"));
   if (!poses.empty()) {
     const RotationSpread rs = rotationSpread(poses, dataset.setup);
