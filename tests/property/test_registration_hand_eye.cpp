@@ -315,6 +315,22 @@ TEST(HandEye, TooFewSamplesThrow) {
   EXPECT_TRUE(contains(m3, "need at least 4")) << m3;
 }
 
+// 10,000 rows ran out of memory in the honest covariance's (3m)^2 matrices and ended as an
+// internal error (a hostile-input review): more than kMaxHandEyeObservations are refused first.
+TEST(HandEye, MoreObservationsThanTheLimitAreRefusedBeforeTheSolve) {
+  SynthConfig cfg;
+  cfg.n = 20;
+  const SynthData d = makeHandEye(cfg, 1);
+  spherecal::AlignedVector<spherecal::HandEyeObservation> many;
+  while (many.size() <= spherecal::kMaxHandEyeObservations) many.push_back(d.obs[many.size() % d.obs.size()]);
+  try {
+    spherecal::solveHandEye(many, optionsFor(cfg.setup, HandEyeMethod::Best, nullptr));
+    ADD_FAILURE() << "solved";
+  } catch (const spherecal::InvalidInput& e) {
+    EXPECT_TRUE(contains(e.what(), "1001 calibrate samples, at most 1000")) << e.what();
+  }
+}
+
 TEST(HandEye, DegeneratePoseSetsThrowWithExplanation) {
   for (const SetupKind setup : {SetupKind::EyeToHand, SetupKind::EyeInHand}) {
     SCOPED_TRACE(name(setup));

@@ -238,6 +238,9 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
     out.findings.push_back({v, message});
     if (static_cast<int>(v) > static_cast<int>(out.verdict)) out.verdict = v;
   };
+  if (poses.size() > kMaxHandEyeObservations)
+    throw InvalidInput(dataset.manifest_path.string() + ": " + std::to_string(poses.size()) + " calibrate poses, at most " +
+                       std::to_string(kMaxHandEyeObservations) + " (the solve's limit, registration/hand_eye.h)");
   const int need = out.estimate_center ? 5 : 3;  // the solve's minimum (hand_eye_problem.cpp, minSamples)
   if (out.poses < need)
     add(CheckVerdict::Degenerate, std::to_string(out.poses) + " calibrate poses, need at least " + std::to_string(need) +

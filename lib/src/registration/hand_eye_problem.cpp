@@ -138,6 +138,10 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
 
 void validate(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt) {
   validateHandEyeOptions(opt);
+  if (obs.size() > kMaxHandEyeObservations)
+    throw InvalidInput(std::to_string(obs.size()) + " calibrate samples, at most " + std::to_string(kMaxHandEyeObservations) +
+                       " (the honest covariance holds dense (3m)^2 matrices: about 0.6 GB at the limit); give the others "
+                       "role verify, or split the dataset");
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const HandEyeObservation& o = obs[i];
     const std::string where = "observation " + std::to_string(i) + ": ";

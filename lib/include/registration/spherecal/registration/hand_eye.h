@@ -2,6 +2,7 @@
 #pragma once
 /// \file Hand-eye solve from sphere centres (Liu 2021 eq. 1-2, 9-13) for both setups.
 #include <Eigen/Geometry>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,6 +44,13 @@ std::string toString(HandEyeMethod method);
 /// and the choices made per call (method, leave-one-out) are HandEyeOptions' own fields, so
 /// that a front end that holds only settings (CalibrationOptions::hand_eye) has no fact to be
 /// overwritten: calibrate() takes those from the dataset (docs/architecture.md, "Who owns a fact").
+/// The most observations one solve takes: its honest covariance (hand_eye_covariance.cpp)
+/// holds dense (3m)^2 matrices: 999 samples took 615 MB and 19 s, 2,000 2.4 GB and 92 s
+/// (`calibrate --no-loo`, 2026-12-25), and 10,000 ran out of memory as an internal error (a
+/// hostile-input review). Sphere calibrations take 20-30 poses; more are refused with
+/// InvalidInput (validate), and `check` says the same.
+inline constexpr std::size_t kMaxHandEyeObservations = 1000;
+
 struct HandEyeSettings {
   /// Isotropic robot position noise (standard deviation, same length unit as the
   /// observations; 0.05 = a 0.05 mm class robot). Added to every centre's covariance.
