@@ -150,6 +150,24 @@ TEST(CalibrationModels, TheChoiceDoesNotRescueAnImplausibleRigidSolution) {
   EXPECT_TRUE(mirror_noted);
 }
 
+// Found by the same review: eye-in-hand data under `setup: eye-to-hand` was refused with
+// "inverting every pose" as its only likely cause; the setup itself is now checked and named.
+TEST(CalibrationModels, AMislabelledSetupIsNamedAsALikelyCause) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("eye-in-hand"), 1);
+  spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
+  ds.setup = spherecal::Setup::EyeToHand;
+  try {
+    spherecal::calibrate(ds, {});
+    ADD_FAILURE() << "accepted";
+  } catch (const spherecal::ImplausibleCalibration& e) {
+    EXPECT_NE(std::string(e.what()).find("setup (the manifest says eye-to-hand): setup: eye-in-hand calibrates at rms"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // Found by the same review: three samples with the sphere centre given leave folds of two,
 // which no model solves; the result's model table then listed the chosen rigid with a
 // leave-one-out of 0 mm (and calibrate printed "mean 0.0000 max 0.0000"), which reads as

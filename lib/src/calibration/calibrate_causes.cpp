@@ -114,6 +114,23 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
     attempt(std::string("units (poses in ") + (k > 1 ? "m read as mm" : "mm read as m") + ": check units)",
             std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt);
   }
+  // The setup: eye-in-hand data under `setup: eye-to-hand` (or the reverse). Inverting every
+  // pose above explains such data too, so both are named: the setup is the likelier fix (a
+  // review of hard datasets, where only "inverting every pose" was offered).
+  {
+    HandEyeOptions other = opt;
+    other.setup = opt.setup == Setup::EyeToHand ? Setup::EyeInHand : Setup::EyeToHand;
+    checked.push_back("setup");
+    try {
+      const HandEyeSolution s = solveHandEye(obs, other);
+      const PlausibilityTest t = testPlausibility(obs, s, other.setup, other.max_robot_sigma, unknownsOf(false, "", estimate_p));
+      if (t.plausible)
+        found.push_back("setup (the manifest says " + toString(opt.setup) + "): setup: " + toString(other.setup) +
+                        " calibrates at rms " + formatSignificant(usedRms(s), 4) + " mm");
+    } catch (const Error&) {
+      // the other setup does not solve either: not the cause
+    }
+  }
   bool fixed_side = false;  // a measured centre's side is the sign of its y, not a setting
   for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !measuresCentres(dataset);
   if (fixed_side) {
@@ -134,7 +151,7 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
       if (list.find(name) == std::string::npos) list += (list.empty() ? "" : ", ") + name;
     }
     found.push_back("none of the checked causes (" + list +
-                    ") alone explains it: check the robot convention, the pairing of scans with poses and the setup");
+                    ") alone explains it: check the robot convention and the pairing of scans with poses");
   }
   return found;
 }
