@@ -109,14 +109,16 @@ TEST(IoCloud, FloatAndTypedBinaryLoopsAgreeBitForBit) {
 TEST(IoCloud, AsciiTokensReadAsStrtodReadsThem) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> coord(-1500, 1500);
-  std::vector<std::string> tokens = {"+1.5", "0x1.8p+3", "-0", "1e-310", "4.9e-324", ".5", "7.", "1E2", "-2.5e+01"};
+  // (Hex floats and digits beyond the largest double are refused since 2026-12-25: test
+  // ProfileIoErrors.TruncatedAscii.)
+  std::vector<std::string> tokens = {"+1.5", "-0", "1e-310", "4.9e-324", ".5", "7.", "1E2", "-2.5e+01", "1e-99999"};
   const char* formats[] = {"%.17g", "%.3f", "%.9e", "%g", "%.1f", "%+.6g"};
   char buf[64];
   for (int i = 0; i < 3000; ++i) {
     std::snprintf(buf, sizeof buf, formats[i % 6], coord(rng));
     tokens.emplace_back(buf);
   }
-  tokens.insert(tokens.begin() + 12, {"nan", "-inf", "1e999"});
+  tokens.insert(tokens.begin() + 12, {"nan", "-inf", "inf"});
   while (tokens.size() % 3) tokens.emplace_back("1");
   const std::size_t n = tokens.size() / 3;
   const std::string head = "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
@@ -134,7 +136,7 @@ TEST(IoCloud, AsciiTokensReadAsStrtodReadsThem) {
     const Profile a = parseCloud(ascii, "a.pcd", scale), b = parseCloud(binary, "b.pcd", scale);
     ASSERT_EQ(a.cloud->size(), b.cloud->size());
     EXPECT_EQ(a.skipped_nan, b.skipped_nan);
-    EXPECT_EQ(a.skipped_nan, 1u);  // the row of nan, -inf and 1e999
+    EXPECT_EQ(a.skipped_nan, 1u);  // the row of nan, -inf and inf
     for (std::size_t i = 0; i < a.cloud->size(); ++i)
       ASSERT_EQ(std::memcmp(&(*a.cloud)[i], &(*b.cloud)[i], sizeof(pcl::PointXYZI)), 0) << "point " << i;
   }

@@ -339,6 +339,15 @@ TEST(ProfileIoErrors, TruncatedAscii) {
   const std::size_t mid = bytes.rfind(' ', bytes.size() - 2);
   expectBad<InvalidInput>(dir.write("half.pcd", bytes.substr(0, mid) + "\n"), {"2 values, expected 3"});
   expectBad<InvalidInput>(dir.write("word.pcd", bytes.substr(0, mid) + " abc\n"), {"'abc' is not a number"});
+  // A hostile-input review: 1e99999 overflowed to infinity and the point was passed over as a
+  // missing one (1e308 is refused as beyond the limits), and a hex float was read.
+  expectBad<InvalidInput>(dir.write("huge.pcd", bytes.substr(0, mid) + " 1e99999\n"),
+                          {"'1e99999' is out of range"});
+  expectBad<InvalidInput>(dir.write("hex.pcd", bytes.substr(0, mid) + " 0x1p3\n"),
+                          {"'0x1p3' is a hexadecimal number, expected a decimal one"});
+  expectBad<InvalidInput>(dir.write("neghex.pcd", bytes.substr(0, mid) + " -0X1P3\n"), {"is a hexadecimal number"});
+  // Written infinity and NaN stay missing points, as PCL writes them.
+  EXPECT_NO_THROW(loadProfile(dir.write("inf.pcd", bytes.substr(0, mid) + " inf\n"), 1.0));
 }
 
 TEST(ProfileIoErrors, MissingOrNonFloatFields) {

@@ -250,10 +250,21 @@ double asciiNumber(const char* begin, const char* end, const std::string& shown,
       if (word == "INF") return head == "-1" ? -std::numeric_limits<double>::infinity() : std::numeric_limits<double>::infinity();
     }
   }
+  // Hex floats (0x1p3): no PCD writer makes them, and the manifest and poses CSV refuse them.
+  const std::size_t digits_at = token.find_first_not_of("+-");
+  if (digits_at != std::string::npos && (token.compare(digits_at, 2, "0x") == 0 || token.compare(digits_at, 2, "0X") == 0))
+    throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + quoteInput(token) +
+                       " is a hexadecimal number, expected a decimal one");
   char* parsed_end = nullptr;
+  errno = 0;
   value = std::strtod(token.c_str(), &parsed_end);
   if (parsed_end == token.c_str() || *parsed_end != '\0')
     throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + quoteInput(token) + " is not a number");
+  // Digits that overflow (1e99999) are no "inf" the writer meant: a point beyond the limits, as
+  // 1e308 is refused, not a missing point passed over without a word (a hostile-input review).
+  if (errno == ERANGE && std::isinf(value))
+    throw InvalidInput(shown + ":" + std::to_string(line_no) + ": " + quoteInput(token) +
+                       " is out of range (beyond the largest double; formats.md, Limits)");
   return value;
 }
 
