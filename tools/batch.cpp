@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // `spherecal batch ROOT -o OUT [--jobs N] [--shard K/N] [--method NAME] [--force] [--quiet]`
 // `spherecal batch --merge SUMMARY... -o OUT`
+#include <fcntl.h>
 #include <unistd.h>
 #ifdef __GLIBC__
 #include <malloc.h>
@@ -8,8 +9,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <memory>
 #include <thread>
@@ -183,6 +186,16 @@ int runBatchCommand(const BatchArgs& args) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) throw IoError(out.string() + ": cannot create output directory: " + ec.message());
+  {
+    // A folder batch cannot write in was found only after every dataset was calibrated (each
+    // row failed, then no summary: a hostile-input review). A temporary of the summary's name
+    // is made and removed first; the stale-temporary cleanup knows its prefix.
+    const fs::path probe = temporaryBeside(out / "summary.csv");
+    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0) throw IoError(out.string() + ": cannot write in the output folder: " + std::strerror(errno));
+    ::close(fd);
+    ::unlink(probe.c_str());
+  }
   const std::size_t stale = removeStaleTemporaries(datasets, summary);
   if (!args.quiet) {
     if (stale > 0)

@@ -327,6 +327,20 @@ TEST(CliBatch, UnreadableFoldersAndManifestsAreFailedRowsNotSkipped) {
   EXPECT_EQ(rows["locked/"].first, "failed");
   EXPECT_NE(rows["locked/"].second.find("cannot list this folder (Permission denied)"), std::string::npos)
       << rows["locked/"].second;
+  // An output folder it cannot write in: exit 2 at once, before any dataset is calibrated (every
+  // row failed after the whole run, and no summary was written).
+  const fs::path ro = dir / "readonly";
+  fs::create_directories(ro);
+  fs::permissions(ro, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec | fs::perms::others_read |
+                          fs::perms::others_exec);
+  const std::string ro_cmd = "setpriv --reuid=65534 --regid=65534 --clear-groups '" + std::string(SPHERECAL_BIN) +
+                             "' batch " + q(root / "ok") + " -o " + q(ro) + " --no-loo --quiet 2>" + q(dir / "ro.err");
+  const int ro_status = std::system(ro_cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(ro_status));
+  EXPECT_EQ(WEXITSTATUS(ro_status), 2);
+  EXPECT_NE(readText(dir / "ro.err").find(ro.string() + ": cannot write in the output folder: Permission denied"),
+            std::string::npos) << readText(dir / "ro.err");
+  EXPECT_TRUE(fs::is_empty(ro));
   EXPECT_EQ(rows["unreadable/dataset.yaml"].first, "failed");
   EXPECT_NE(rows["unreadable/dataset.yaml"].second.find("ermission denied"), std::string::npos)
       << rows["unreadable/dataset.yaml"].second;
