@@ -66,11 +66,13 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
   opt.covariance = false;
   const bool estimate_p = !opt.sphere_center.has_value();
   std::vector<std::string> found, checked;
-  auto attempt = [&](const std::string& cause, const std::string& fix, const AlignedVector<HandEyeObservation>& alt) {
+  // `with`: the options solved under (opt, or opt with the cause undone in them: the setup).
+  auto attempt = [&](const std::string& cause, const std::string& fix, const AlignedVector<HandEyeObservation>& alt,
+                     const HandEyeOptions& with) {
     checked.push_back(cause);
     try {
-      const HandEyeSolution s = solveHandEye(alt, opt);
-      const PlausibilityTest t = testPlausibility(alt, s, opt.setup, opt.max_robot_sigma, unknownsOf(false, "", estimate_p));
+      const HandEyeSolution s = solveHandEye(alt, with);
+      const PlausibilityTest t = testPlausibility(alt, s, with.setup, with.max_robot_sigma, unknownsOf(false, "", estimate_p));
       if (t.plausible)
         found.push_back(cause + ": " + fix + " calibrates at rms " + formatSignificant(usedRms(s), 4) + " mm");
     } catch (const Error&) {
@@ -98,45 +100,34 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
       alt.back().side = dataset.samples[j].side;
     }
     attempt("pairing order (the scans are listed out of their names' numeric order)",
-            "pairing the poses with the scans in name order", alt);
+            "pairing the poses with the scans in name order", alt, opt);
   }
   AlignedVector<HandEyeObservation> alt = obs;
   for (HandEyeObservation& o : alt) o.T_BE = o.T_BE.inverse();
   attempt("pose direction (the poses may be flange-from-base, or the convention's frame order reversed)",
-          "inverting every pose", alt);
+          "inverting every pose", alt, opt);
   alt = obs;
   for (HandEyeObservation& o : alt) o.T_BE.linear().transposeInPlace();
   attempt("pose convention (angle order or rotation sense: check poses.convention)",
-          "transposing every pose's rotation", alt);
+          "transposing every pose's rotation", alt, opt);
   for (const double k : {1000.0, 0.001}) {
     alt = obs;
     for (HandEyeObservation& o : alt) o.T_BE.translation() *= k;
     attempt(std::string("units (poses in ") + (k > 1 ? "m read as mm" : "mm read as m") + ": check units)",
-            std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt);
+            std::string("scaling the pose positions by ") + (k > 1 ? "1000" : "1/1000"), alt, opt);
   }
   // The setup: eye-in-hand data under `setup: eye-to-hand` (or the reverse). Inverting every
   // pose above explains such data too, so both are named: the setup is the likelier fix (a
   // review of hard datasets, where only "inverting every pose" was offered).
-  {
-    HandEyeOptions other = opt;
-    other.setup = opt.setup == Setup::EyeToHand ? Setup::EyeInHand : Setup::EyeToHand;
-    checked.push_back("setup");
-    try {
-      const HandEyeSolution s = solveHandEye(obs, other);
-      const PlausibilityTest t = testPlausibility(obs, s, other.setup, other.max_robot_sigma, unknownsOf(false, "", estimate_p));
-      if (t.plausible)
-        found.push_back("setup (the manifest says " + toString(opt.setup) + "): setup: " + toString(other.setup) +
-                        " calibrates at rms " + formatSignificant(usedRms(s), 4) + " mm");
-    } catch (const Error&) {
-      // the other setup does not solve either: not the cause
-    }
-  }
+  HandEyeOptions other = opt;
+  other.setup = opt.setup == Setup::EyeToHand ? Setup::EyeInHand : Setup::EyeToHand;
+  attempt("setup (the manifest says " + toString(opt.setup) + ")", "setup: " + toString(other.setup), obs, other);
   bool fixed_side = false;  // a measured centre's side is the sign of its y, not a setting
   for (const HandEyeObservation& o : obs) fixed_side |= o.side != kSideAuto && !measuresCentres(dataset);
   if (fixed_side) {
     alt = obs;
     for (HandEyeObservation& o : alt) o.side = kSideAuto;
-    attempt("side (center_side fixes the sign of y)", "center_side: auto", alt);
+    attempt("side (center_side fixes the sign of y)", "center_side: auto", alt, opt);
   }
   // A measured centre has no section radius: the sphere's radius does not enter it.
   if (!measuresCentres(dataset)) {
