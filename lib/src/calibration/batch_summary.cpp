@@ -109,7 +109,8 @@ void requireSummaryTarget(const fs::path& path) {
   if (!fs::is_regular_file(fs::status(path, ec)))
     throw InvalidInput(path.string() + ": --summary: not a regular file (a folder, FIFO or device): not replaced");
   if (fs::file_size(path, ec) == 0 && !ec) return;  // an empty file holds nothing to lose
-  const std::string header = "dataset,status,message,";
+  const std::vector<std::string>& columns = summaryColumns();  // the header's first three, as written
+  const std::string header = columns[0] + "," + columns[1] + "," + columns[2] + ",";
   std::ifstream in(path, std::ios::binary);
   std::string first(header.size(), '\0');
   in.read(first.data(), static_cast<std::streamsize>(first.size()));  // the header's length only
