@@ -241,7 +241,7 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
   if (poses.size() > kMaxHandEyeObservations)
     throw InvalidInput(dataset.manifest_path.string() + ": " + std::to_string(poses.size()) + " calibrate poses, at most " +
                        std::to_string(kMaxHandEyeObservations) + " (the solve's limit, registration/hand_eye.h)");
-  const int need = out.estimate_center ? 5 : 3;  // the solve's minimum (hand_eye_problem.cpp, minSamples)
+  const int need = minHandEyeObservations(out.estimate_center);  // the solve's minimum
   if (out.poses < need)
     add(CheckVerdict::Degenerate, std::to_string(out.poses) + " calibrate poses, need at least " + std::to_string(need) +
                                       (out.estimate_center ? " (sphere centre estimated: 9 unknowns; the closed-form start solves 15)"

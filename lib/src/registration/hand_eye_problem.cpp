@@ -77,16 +77,10 @@ int countMask(const std::vector<char>& mask) {
 
 // --- observability -----------------------------------------------------------------------
 
-// Sphere centre estimated: 9 unknowns, but the closed-form start solves R relaxed to a 3x3
-// with t and p (15 unknowns, 3 equations a sample), so 5: with 4 it was underdetermined and
-// its start arbitrary, and 4 of 48 simulated 4-sample sets ended 63-114 deg off with status
-// ok (a review of hard datasets, 2026-12-25). Given: 6 unknowns; Umeyama needs 3.
-int minSamples(bool estimate_p) { return estimate_p ? 5 : 3; }
-
 void checkObservability(const Problem& pb, const std::vector<char>& mask, bool estimate_p,
                         const HandEyeOptions& opt, const std::string& context) {
   const int m = countMask(mask);
-  const int need = minSamples(estimate_p);
+  const int need = minHandEyeObservations(estimate_p);
   if (m < need)
     throw DegenerateData(context + ": " + std::to_string(m) + " usable samples, need at least " +
                          std::to_string(need) +

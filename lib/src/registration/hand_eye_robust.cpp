@@ -114,7 +114,7 @@ RobustFit extendedFit(const Problem& pb, const std::vector<char>& prior, const R
                       const HandEyeOptions& opt, const std::string& name) {
   const std::size_t n = prior.size();
   const std::vector<char> all(n, 1);
-  const int need = minSamples(pb.estimate_p);
+  const int need = minHandEyeObservations(pb.estimate_p);
   RobustFit f;
   f.inlier = prior;
   f.x = refine(pb, f.inlier, x0, Loss::Squared, 0, opt.max_iterations, &f.iterations);
@@ -158,7 +158,7 @@ SideChoice chooseSides(const AlignedVector<HandEyeObservation>& obs, const HandE
     int count = 0;
     for (int i = 0; i < n; ++i)
       if (base[static_cast<std::size_t>(i)] != kSideAuto) mask[static_cast<std::size_t>(i)] = 1, ++count;
-    const int want = std::max(minSamples(!opt.sphere_center) + 3, count + static_cast<int>(autos.size()) / 3);
+    const int want = std::max(minHandEyeObservations(!opt.sphere_center) + 3, count + static_cast<int>(autos.size()) / 3);
     std::vector<Side> sides = base;
     for (int i : autos) sides[static_cast<std::size_t>(i)] = Side::Plus;
     for (std::size_t k = 0; k < by_d.size() && count < want; ++k, ++count) mask[static_cast<std::size_t>(by_d[k])] = 1;

@@ -52,7 +52,6 @@ inline Eigen::Vector3d targetPoint(const Problem& pb, int i, const Eigen::Vector
 }
 double residualMm(const Problem& pb, int i, const Rigid& x);  ///< |R c_i(theta) + t - q_i|
 int countMask(const std::vector<char>& mask);
-int minSamples(bool estimate_p);
 /// Throws DegenerateData when `mask` cannot determine the unknowns. `context` starts the
 /// message ("12 usable samples" / "after rejecting 3 outliers, 4 samples").
 void checkObservability(const Problem& pb, const std::vector<char>& mask, bool estimate_p,

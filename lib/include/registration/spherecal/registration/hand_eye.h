@@ -50,6 +50,13 @@ std::string toString(HandEyeMethod method);
 /// hostile-input review). Sphere calibrations take 20-30 poses; more are refused with
 /// InvalidInput (validate), and `check` says the same.
 inline constexpr std::size_t kMaxHandEyeObservations = 1000;
+/// The fewest observations one solve takes (checkObservability; `check` applies it too): 3
+/// with the sphere centre given (6 unknowns; Umeyama needs 3), 5 with it estimated (9 unknowns,
+/// but the closed-form start solves R relaxed to a 3x3 with t and p, 15 unknowns at 3
+/// equations a sample: with 4 it was underdetermined and its start arbitrary, and 4 of 48
+/// simulated 4-sample sets ended 63-114 deg off with status ok, a review of hard datasets,
+/// 2026-12-25).
+inline constexpr int minHandEyeObservations(bool estimate_center) { return estimate_center ? 5 : 3; }
 
 struct HandEyeSettings {
   /// Isotropic robot position noise (standard deviation, same length unit as the
