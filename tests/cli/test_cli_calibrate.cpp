@@ -233,6 +233,33 @@ TEST(CliCalibrate, NoLooWritesNoModelTable) {
   EXPECT_NE(run.out.find("model rigid\n"), std::string::npos) << run.out;
 }
 
+TEST(CliCalibrate, FastLooKeepsTheModelsFiguresWithinTheirBound) {
+  // --fast-loo solves each model's folds from the full solutions: the same choice, and every
+  // model's leave-one-out within 1 % of the cold folds' (the bound it is documented with; on
+  // the bundled sample the two agree to 1e-8).
+  TempDir tmp;
+  const CliRun cold = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cold.yaml") + " --quiet");
+  const CliRun fast =
+      runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "fast.yaml") + " --quiet --fast-loo");
+  ASSERT_EQ(cold.exit_code, 0) << cold.err;
+  ASSERT_EQ(fast.exit_code, 0) << fast.err;
+  const spherecal::CalibrationResult a = spherecal::readResult(tmp / "cold.yaml"), b = spherecal::readResult(tmp / "fast.yaml");
+  EXPECT_EQ(a.model, b.model);
+  ASSERT_EQ(a.models.size(), 4u);
+  ASSERT_EQ(b.models.size(), a.models.size());
+  for (std::size_t m = 0; m < a.models.size(); ++m) {
+    SCOPED_TRACE(a.models[m].name);
+    EXPECT_EQ(a.models[m].name, b.models[m].name);
+    EXPECT_EQ(a.models[m].chosen, b.models[m].chosen);
+    EXPECT_NEAR(b.models[m].loo_mean, a.models[m].loo_mean, 0.01 * a.models[m].loo_mean);
+    EXPECT_NEAR(b.models[m].loo_max, a.models[m].loo_max, 0.01 * a.models[m].loo_max);
+  }
+  ASSERT_TRUE(a.loo_mean && b.loo_mean);
+  EXPECT_NEAR(*b.loo_mean, *a.loo_mean, 0.01 * *a.loo_mean);
+  // The transform is the full solve's either way: bit for bit.
+  EXPECT_EQ(a.transform.matrix(), b.transform.matrix());
+}
+
 TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
   TempDir tmp;
   const CliRun run = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "r.yaml") +

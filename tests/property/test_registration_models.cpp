@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "support/error_of.h"
 #include "support/hand_eye_synth.h"
@@ -134,6 +135,61 @@ TEST(HandEyeModels, FoldsOnThreadsGiveTheSameFiguresBitForBit) {
       EXPECT_EQ(one.scores[m].loo_max, three.scores[m].loo_max);
     }
   }
+}
+
+TEST(HandEyeModels, FoldsFromTheFullSolutionStandForTheColdOnes) {
+  // The folds from the full solution (HandEyeOptions::fast_leave_one_out) against
+  // the cold folds, on data that exercise each path: rigid data, a radius offset and a scale
+  // (the extended models' two Gauss-Newton steps), outliers (the gate, and the cold fold where
+  // it would change), automatic sides, both setups. The bound is 1 % of a model's
+  // leave-one-out mean; 1e-3 of the mean per fold is ten times tighter and still leaves the
+  // two Gauss-Newton steps their truncation, and it caught the affine started from the full
+  // weights (another eq. 11-13 fixed point: folds 30-50 % off).
+  struct Case {
+    std::string name;
+    SynthConfig cfg;
+  };
+  std::vector<Case> cases;
+  for (spherecal::Setup setup : {spherecal::Setup::EyeToHand, spherecal::Setup::EyeInHand}) {
+    const std::string s = toString(setup);
+    cases.push_back({s + " rigid", baseConfig(setup)});
+    SynthConfig radius = baseConfig(setup);
+    radius.radius_offset = 0.2;
+    cases.push_back({s + " radius offset", radius});
+    SynthConfig scale = baseConfig(setup);
+    scale.scale_x = 1.004;
+    cases.push_back({s + " scale", scale});
+    SynthConfig outliers = baseConfig(setup);
+    outliers.outlier_samples = 3;
+    cases.push_back({s + " outliers", outliers});
+  }
+  for (const Case& c : cases)
+    for (unsigned seed : {1u, 2u, 3u}) {
+      SCOPED_TRACE(c.name + " seed " + std::to_string(seed));
+      SynthData data = makeHandEye(c.cfg, seed);
+      if (c.name.find("outliers") != std::string::npos)
+        for (std::size_t i = 0; i < data.obs.size(); i += 3) data.obs[i].side = kSideAuto;
+      HandEyeOptions from_full = optionsFor(c.cfg);
+      from_full.fast_leave_one_out = true;
+      const HandEyeModelSolution cold = solveHandEyeModels(data.obs, optionsFor(c.cfg));
+      const HandEyeModelSolution fast = solveHandEyeModels(data.obs, from_full);
+      EXPECT_EQ(fast.model, cold.model);
+      ASSERT_EQ(fast.scores.size(), cold.scores.size());
+      for (std::size_t m = 0; m < cold.scores.size(); ++m) {
+        const HandEyeModelScore &a = cold.scores[m], &b = fast.scores[m];
+        SCOPED_TRACE(toString(a.model));
+        ASSERT_EQ(a.available, b.available);
+        if (!a.available) continue;
+        EXPECT_NEAR(b.loo_mean, a.loo_mean, 1e-3 * a.loo_mean);
+        ASSERT_EQ(a.fold_errors.size(), b.fold_errors.size());
+        for (std::size_t k = 0; k < a.fold_errors.size(); ++k) {
+          EXPECT_EQ(std::isfinite(a.fold_errors[k]), std::isfinite(b.fold_errors[k])) << "fold " << k;
+          if (std::isfinite(a.fold_errors[k])) {
+            EXPECT_NEAR(b.fold_errors[k], a.fold_errors[k], 1e-3 * a.loo_mean) << "fold " << k;
+          }
+        }
+      }
+    }
 }
 
 TEST(HandEyeModels, AFixedModelIsKeptAndEveryModelIsStillScored) {

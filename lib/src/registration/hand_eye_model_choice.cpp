@@ -69,7 +69,9 @@ void solveFullSet(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpt
 
 /// Honest leave-one-out per model: every sample held out in turn (gate-rejected ones too),
 /// the whole solve (rigid robust start, this model's gate) run on the others; one rigid
-/// solve per fold is shared by the rigid family.
+/// solve per fold is shared by the rigid family. With options.fast_leave_one_out a fold is
+/// first solved from the full solutions (FastFolds), and the whole solve runs only for the
+/// models whose fold that cannot stand for.
 void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options,
                 const HandEyeModelOptions& mopt, const std::vector<HandEyeModel>& models, const ModelSolutions& full,
                 std::vector<HandEyeModelScore>& scores) {
@@ -82,7 +84,22 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   // hardest sample from its mean).
   HandEyeModelOptions fold_mopt = mopt;
   fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
+  std::vector<std::optional<detail::FastFolds>> fast(models.size());
+  if (options.fast_leave_one_out)
+    for (std::size_t mi = 0; mi < models.size(); ++mi)
+      if (scores[mi].available) fast[mi].emplace(obs, options, full[mi]);
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
+    std::vector<char> cold(models.size(), 0);
+    bool any_cold = false;
+    for (std::size_t mi = 0; mi < models.size(); ++mi) {
+      if (!scores[mi].available) continue;
+      const double e = fast[mi] ? fast[mi]->error(k) : kNaN;
+      if (std::isfinite(e))
+        scores[mi].fold_errors[k] = e;
+      else
+        cold[mi] = 1, any_cold = true;
+    }
+    if (!any_cold) return;
     std::optional<HandEyeSolution> fold_rigid;
     std::optional<Eigen::Vector3d> fold_p;  // the rigid closed form's centre, shared with affine
     detail::Problem fold_pb;                // the rigid problem, every model's start
@@ -93,7 +110,7 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
     } catch (const DegenerateData&) {
     }
     for (std::size_t mi = 0; mi < models.size(); ++mi) {
-      if (!scores[mi].available) continue;
+      if (!cold[mi]) continue;
       const HandEyeModel m = models[mi];
       if (m != HandEyeModel::Affine && !fold_rigid) continue;
       try {

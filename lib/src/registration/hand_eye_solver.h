@@ -40,6 +40,7 @@
 #include "spherecal/error.h"
 #include "spherecal/registration/detail/hand_eye_lm.h"
 #include "spherecal/registration/hand_eye.h"
+#include "spherecal/registration/hand_eye_models.h"
 #include "spherecal/registration/observation.h"  // centerWithSide, covarianceWithSide
 
 namespace spherecal::detail {
@@ -198,6 +199,42 @@ void forEachFold(const AlignedVector<HandEyeObservation>& obs,
                  const std::function<void(std::size_t, const AlignedVector<HandEyeObservation>&)>& fold);
 /// Mean and max of the finite fold errors, in fold order; false when none is finite.
 bool foldFigures(const std::vector<double>& errors, double& mean, double& max);
+/// The models' folds started from their full solution (hand_eye_loo_fast.cpp): the fold's last
+/// stage instead of the whole solve from scratch. The rigid family: least squares on the full
+/// solve's inliers without sample k, two Gauss-Newton steps from the full solution, only for a
+/// model whose gate rejected nothing on the full set. The affine: its centre from the closed
+/// form's normal equations downdated by sample k, then eq. 11-13 as estimateReweighted runs
+/// them. error(k) is NaN where that cannot stand for the cold fold (the gate or an automatic
+/// side would change, too few inliers are left, a system is singular); the caller then runs
+/// the cold fold.
+class FastFolds {
+ public:
+  FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, const HandEyeModelSolution& full);
+  double error(std::size_t k) const;
+
+ private:
+  template <class MatT, class VecT, class JacT>
+  bool leastSquaresFold(std::size_t k, const MatT& H0, const VecT& g0, Rigid& xk) const;
+  bool sameGate(std::size_t k, const Rigid& xk) const;
+  double affineFold(std::size_t k) const;
+
+  const AlignedVector<HandEyeObservation>& obs_;
+  const HandEyeOptions& opt_;
+  HandEyeModel model_;
+  bool ok_ = false, any_auto_ = false;
+  Problem pb_;
+  Rigid x_;
+  std::vector<char> inlier_;
+  Eigen::VectorXd weights_;
+  Mat9 H9_;
+  Vec9 g9_;
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd g_;
+  Eigen::Matrix<double, 15, 15> G_;  // the affine's closed form: relaxed normal equations
+  Eigen::Matrix<double, 15, 1> h_;
+  Eigen::Matrix<double, 6, 6> N6_;   // and its (t, p) re-solve's
+};
+
 /// Honest leave-one-out of one method into sol.loo_mean / loo_max.
 void honestLeaveOneOut(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt,
                        HandEyeMethod method, HandEyeSolution& sol);
