@@ -233,14 +233,14 @@ TEST(CliCalibrate, NoLooWritesNoModelTable) {
   EXPECT_NE(run.out.find("model rigid\n"), std::string::npos) << run.out;
 }
 
-TEST(CliCalibrate, FastLooKeepsTheModelsFiguresWithinTheirBound) {
-  // --fast-loo solves each model's folds from the full solutions: the same choice, and every
-  // model's leave-one-out within 1 % of the cold folds' (the bound it is documented with; on
-  // the bundled sample the two agree to 1e-8).
+TEST(CliCalibrate, ExactLooAgreesWithTheDefaultFolds) {
+  // The default solves each model's folds from the full solutions, --exact-loo every fold
+  // from scratch: the same choice, and every model's leave-one-out within 1 % (the issue's
+  // bound; measured on every preset and real set within 1e-6, bench/README.md).
   TempDir tmp;
-  const CliRun cold = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cold.yaml") + " --quiet");
-  const CliRun fast =
-      runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "fast.yaml") + " --quiet --fast-loo");
+  const CliRun cold =
+      runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cold.yaml") + " --quiet --exact-loo");
+  const CliRun fast = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "fast.yaml") + " --quiet");
   ASSERT_EQ(cold.exit_code, 0) << cold.err;
   ASSERT_EQ(fast.exit_code, 0) << fast.err;
   const spherecal::CalibrationResult a = spherecal::readResult(tmp / "cold.yaml"), b = spherecal::readResult(tmp / "fast.yaml");

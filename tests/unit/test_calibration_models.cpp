@@ -168,6 +168,30 @@ TEST(CalibrationModels, AMislabelledSetupIsNamedAsALikelyCause) {
   }
 }
 
+// The default folds start from the full solutions (FastFolds). On the eye-in-hand preset,
+// seed 1, undamped Gauss-Newton overshot in a rigid+radius fold and the rising cost was taken
+// for convergence: that model's leave-one-out read 0.0631 mm against the cold folds' 0.0624
+// (1.1 %). A step that raises the cost now leaves the fold to the cold solve; every model's
+// figure is the cold one's within 1e-6, as measured on every preset and real set.
+TEST(CalibrationModels, TheDefaultFoldsMatchTheColdOnesOnTheEyeInHandPreset) {
+  spherecal::test::TempDir dir;
+  const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("eye-in-hand"), 1);
+  spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
+  const spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
+  spherecal::CalibrationOptions exact;
+  exact.exact_leave_one_out = true;
+  const CalibrationResult cold = spherecal::calibrate(ds, exact);
+  const CalibrationResult fast = spherecal::calibrate(ds, {});
+  EXPECT_EQ(fast.model, cold.model);
+  ASSERT_EQ(fast.models.size(), cold.models.size());
+  ASSERT_FALSE(cold.models.empty());
+  for (std::size_t m = 0; m < cold.models.size(); ++m) {
+    SCOPED_TRACE(cold.models[m].name);
+    EXPECT_NEAR(fast.models[m].loo_mean, cold.models[m].loo_mean, 1e-6 * cold.models[m].loo_mean);
+    EXPECT_NEAR(fast.models[m].loo_max, cold.models[m].loo_max, 1e-6 * cold.models[m].loo_max);
+  }
+}
+
 // Found by the same review: three samples with the sphere centre given leave folds of two,
 // which no model solves; the result's model table then listed the chosen rigid with a
 // leave-one-out of 0 mm (and calibrate printed "mean 0.0000 max 0.0000"), which reads as

@@ -41,6 +41,11 @@ void addWeightedGram(const JacT& J, double w, MatT& H) {
   // contiguous so that entries i, i + 1 load as one pair; the diagonal entry alone.
   constexpr Eigen::Index kMaxCols = 16;
   SPHERECAL_ASSERT(k <= kMaxCols);
+  // A fixed-capacity J (JacSmall) bounds k below kMaxCols: said to the compiler, whose unrolled
+  // copy would otherwise read past J's storage in its bounds analysis.
+  constexpr Eigen::Index kCap =
+      JacT::MaxColsAtCompileTime == Eigen::Dynamic ? kMaxCols : static_cast<Eigen::Index>(JacT::MaxColsAtCompileTime);
+  if (k > kCap) __builtin_unreachable();
   double rows[3][kMaxCols];
   for (Eigen::Index i = 0; i < k; ++i)
     for (int r = 0; r < 3; ++r) rows[r][i] = Jd[3 * i + r];
@@ -159,7 +164,8 @@ double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, con
 }
 
 template <class MatT>
-using JacOf = std::conditional_t<MatT::ColsAtCompileTime == 9, Jac9, Eigen::MatrixXd>;
+using JacOf = std::conditional_t<MatT::ColsAtCompileTime == 9, Jac9,
+                                 std::conditional_t<MatT::MaxColsAtCompileTime == 11, JacSmall, Eigen::MatrixXd>>;
 
 template <class MatT, class VecT>
 double normalEquationsImpl(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
@@ -255,6 +261,9 @@ Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, Jac9*
 Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, Eigen::MatrixXd* J) {
   return residualAndJacobian(pb, i, x, J);
 }
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, JacSmall* J) {
+  return residualAndJacobian(pb, i, x, J);
+}
 
 double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
                        double k2, Mat9* H, Vec9* g) {
@@ -262,6 +271,10 @@ double normalEquations(const Problem& pb, const std::vector<char>& mask, const R
 }
 double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
                        double k2, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  return normalEquationsImpl(pb, mask, x, loss, k2, H, g);
+}
+double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss,
+                       double k2, MatSmall* H, VecSmall* g) {
   return normalEquationsImpl(pb, mask, x, loss, k2, H, g);
 }
 

@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The models' leave-one-out folds from their full solutions (HandEyeOptions::fast_leave_one_out,
-// `--fast-loo`): each fold solves the same last stage as the cold fold (least squares on
+// The models' leave-one-out folds from their full solutions (the default; `--exact-loo`,
+// HandEyeOptions::exact_leave_one_out, runs every fold cold): each fold solves the same last stage as the cold fold (least squares on
 // the inlier set, or the paper's eq. 11-13 fixed point), started from the full solution instead
 // of from scratch, and hands back to the cold fold whenever its result would change the gate
 // or the sides. Overview: hand_eye_solver.h; measured against the cold folds: bench/README.md
 // ("Folds from the full solution").
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "hand_eye_math.h"
@@ -39,6 +40,42 @@ Eigen::Matrix<double, 3, 6> translationRows(const Problem& pb, std::size_t i) {
 }
 
 Eigen::Vector4d homogeneous(const Eigen::Vector3d& c) { return {c.x(), c.y(), c.z(), 1.0}; }
+
+/// X = N^-1 B for a symmetric positive definite 4 x 4 N given by its upper triangle's 10
+/// entries (row by row) and B's 12 (row by row), by Cholesky written out: the affine rounds'
+/// solve, where Eigen's LLT took most of a round. False when N is not positive definite.
+bool choleskySolve4(const double* n10, const double* b12, Eigen::Matrix<double, 4, 3>& X) {
+  double a[4][4];
+  int at = 0;
+  for (int r = 0; r < 4; ++r)
+    for (int c = r; c < 4; ++c) a[r][c] = n10[at++];
+  double L[4][4] = {};
+  for (int j = 0; j < 4; ++j) {
+    double d = a[j][j];
+    for (int p = 0; p < j; ++p) d -= L[j][p] * L[j][p];
+    if (!(d > 0)) return false;
+    L[j][j] = std::sqrt(d);
+    for (int i = j + 1; i < 4; ++i) {
+      double s = a[j][i];
+      for (int p = 0; p < j; ++p) s -= L[i][p] * L[j][p];
+      L[i][j] = s / L[j][j];
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    double y[4];
+    for (int i = 0; i < 4; ++i) {
+      double s = b12[3 * i + c];
+      for (int p = 0; p < i; ++p) s -= L[i][p] * y[p];
+      y[i] = s / L[i][i];
+    }
+    for (int i = 3; i >= 0; --i) {
+      double s = y[i];
+      for (int p = i + 1; p < 4; ++p) s -= L[p][i] * X(p, c);
+      X(i, c) = s / L[i][i];
+    }
+  }
+  return X.allFinite();
+}
 
 /// The step of the normal equations (H, g) with a given p pinned (the rigid 9 x 9).
 template <class MatT, class VecT>
@@ -101,11 +138,10 @@ FastFolds::FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEye
   x_.t = T.topRightCorner<3, 1>();
   inlier_.resize(n);
   for (std::size_t i = 0; i < n; ++i) inlier_[i] = sol.weights[i] > 0;
-  // Only where the gate had nothing to decide on the full set (no sample rejected, the robust
-  // scale at its floor 1, so the gate is outlier_gate itself): where it rejected, the cold
-  // fold's Cauchy start can reach another inlier set than the full one without sample k, and
-  // a fold kept on the full set read 1.5 % low on the robot-error preset (bench/README.md).
-  if (std::count(inlier_.begin(), inlier_.end(), 0) > 0 || !(sol.robust_scale <= 1.0)) return;
+  // Only where the gate rejected nothing on the full set: where it rejected, the cold fold's
+  // Cauchy start can reach another inlier set than the full one without sample k, and a fold
+  // kept on the full set read 1.5 % low on the robot-error preset (bench/README.md).
+  if (std::count(inlier_.begin(), inlier_.end(), 0) > 0) return;
   if (pb_.extra == Extra::None)
     normalEquations(pb_, inlier_, x_, Loss::Squared, 0, &H9_, &g9_);
   else
@@ -129,12 +165,20 @@ bool FastFolds::leastSquaresFold(std::size_t k, const MatT& H0, const VecT& g0, 
   // Gauss-Newton from there on the fold's normal equations, to the cold fold's convergence
   // (refine's: a predicted decrease below kRefineTolerance of the cost). The models with the
   // radius are curved (d_i = sqrt(R^2 - r_i^2)): one step left 4e-3 of their figure, two 1e-4
-  // (bench/README.md). A fold that does not converge in kMaxSteps is left to the cold fold.
-  constexpr int kMaxSteps = 10;
+  // (bench/README.md). A fold that does not converge in max_iterations steps is left to the cold fold.
   std::vector<char> mask = inlier_;
   mask[k] = 0;
-  for (int step = 0; step < kMaxSteps; ++step) {
+  double last = 0;
+  for (int step = 0; step < opt_.max_iterations; ++step) {
     const double cost = normalEquations(pb_, mask, xk, Loss::Squared, 0, &H, &g);
+    // refine's other rule for the extended models: a step that gained less than the tolerance
+    // of the cost (rounding level: the predicted decrease alone need not get there). A step
+    // that raised the cost is no convergence (undamped Gauss-Newton overshot on the curved
+    // radius model: taken as converged it moved a figure by 1 %): the cold fold, whose
+    // Levenberg-Marquardt damps it.
+    if (step > 0 && cost > last) return false;
+    if (step > 0 && last - cost <= kRefineTolerance * last) return true;
+    last = cost;
     if (!newtonStep(pb_, H, g, d)) return false;
     const double predicted = -g.dot(d) - 0.5 * d.dot(H * d);
     xk = applyStep(pb_, xk, d);
@@ -198,15 +242,19 @@ double FastFolds::affineFold(std::size_t k) const {
   // full solution's weights: eq. 11-13 can have more than one fixed point, and a start from
   // the full weights reached another one in some folds (the test
   // FoldsFromTheFullSolutionStandForTheColdOnes).
-  AlignedVector<Eigen::Matrix4d> xx(n);
-  AlignedVector<Eigen::Matrix<double, 4, 3>> xq(n);
+  // Per sample the 10 distinct products of x_i = (c_i, 1) and the 12 of x_i q_i^T: a round's
+  // normal equations are then 22 multiply-adds per sample.
+  std::vector<std::array<double, 22>> prod(n);
   AlignedVector<Eigen::Vector3d> q(n);
   double qmax = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector4d xi = homogeneous(pb_.c[i]);
     q[i] = targetPoint(pb_, static_cast<int>(i), p);
-    xx[i].noalias() = xi * xi.transpose();
-    xq[i].noalias() = xi * q[i].transpose();
+    const Eigen::Vector4d xi = homogeneous(pb_.c[i]);
+    int at = 0;
+    for (int r = 0; r < 4; ++r)
+      for (int c = r; c < 4; ++c) prod[i][static_cast<std::size_t>(at++)] = xi(r) * xi(c);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 3; ++c) prod[i][static_cast<std::size_t>(at++)] = xi(r) * q[i](c);
     qmax = std::max(qmax, q[i].cwiseAbs().maxCoeff());
   }
   const double floor = 1e-12 * (1.0 + qmax);  // estimateReweighted's rounding floor
@@ -217,21 +265,17 @@ double FastFolds::affineFold(std::size_t k) const {
   Eigen::Matrix<double, 3, 4> M;
   // eq. 10 for weights v into M and its residuals into e; false when singular.
   auto solve = [&](const Eigen::VectorXd& v) {
-    Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
-    Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
+    std::array<double, 22> sum{};
     for (std::size_t i = 0; i < n; ++i) {
       const double vi = v(static_cast<Eigen::Index>(i));
-      if (vi > 0) {
-        N += vi * xx[i];
-        B += vi * xq[i];
-      }
+      if (vi > 0)
+        for (std::size_t j = 0; j < 22; ++j) sum[j] += vi * prod[i][j];
     }
-    const Eigen::LLT<Eigen::Matrix4d> llt(N);
-    if (llt.info() != Eigen::Success) return false;
-    const Eigen::Matrix<double, 3, 4> m = llt.solve(B).transpose();
-    if (!m.allFinite()) return false;
-    M = m;
-    for (std::size_t i = 0; i < n; ++i) e(static_cast<Eigen::Index>(i)) = (M * homogeneous(pb_.c[i]) - q[i]).norm();
+    Eigen::Matrix<double, 4, 3> X;
+    if (!choleskySolve4(sum.data(), sum.data() + 10, X)) return false;
+    M = X.transpose();
+    for (std::size_t i = 0; i < n; ++i)
+      e(static_cast<Eigen::Index>(i)) = (M.leftCols<3>() * pb_.c[i] + M.col(3) - q[i]).norm();
     return true;
   };
   if (!solve(w)) return kNaN;
@@ -257,7 +301,7 @@ double FastFolds::error(std::size_t k) const {
   if (left < minHandEyeObservations(pb_.estimate_p) + pb_.extraCount()) return kNaN;
   Rigid xk;
   const bool solved = pb_.extra == Extra::None ? leastSquaresFold<Mat9, Vec9, Jac9>(k, H9_, g9_, xk)
-                                               : leastSquaresFold<Eigen::MatrixXd, Eigen::VectorXd, Eigen::MatrixXd>(k, H_, g_, xk);
+                                               : leastSquaresFold<MatSmall, VecSmall, JacSmall>(k, H_, g_, xk);
   if (!solved || !sameGate(k, xk)) return kNaN;
   const double err = residualMm(pb_, static_cast<int>(k), xk);
   return std::isfinite(err) ? err : kNaN;

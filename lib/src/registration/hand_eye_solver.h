@@ -199,6 +199,16 @@ void forEachFold(const AlignedVector<HandEyeObservation>& obs,
                  const std::function<void(std::size_t, const AlignedVector<HandEyeObservation>&)>& fold);
 /// Mean and max of the finite fold errors, in fold order; false when none is finite.
 bool foldFigures(const std::vector<double>& errors, double& mean, double& max);
+/// The extended models' system in fixed-capacity storage (at most 11 unknowns: no heap, Eigen's
+/// small-matrix products), for the folds from the full solution (FastFolds); the arithmetic of
+/// the dynamic forms, up to the rounding of Eigen's products.
+using MatSmall = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 11, 11>;
+using VecSmall = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 11, 1>;
+using JacSmall = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 11>;
+Eigen::Vector3d whitenedJacobian(const Problem& pb, int i, const Rigid& x, JacSmall* J);
+double normalEquations(const Problem& pb, const std::vector<char>& mask, const Rigid& x, Loss loss, double k2,
+                       MatSmall* H, VecSmall* g);
+
 /// The models' folds started from their full solution (hand_eye_loo_fast.cpp): the fold's last
 /// stage instead of the whole solve from scratch. The rigid family: least squares on the full
 /// solve's inliers without sample k, two Gauss-Newton steps from the full solution, only for a
@@ -228,8 +238,8 @@ class FastFolds {
   Eigen::VectorXd weights_;
   Mat9 H9_;
   Vec9 g9_;
-  Eigen::MatrixXd H_;
-  Eigen::VectorXd g_;
+  MatSmall H_;
+  VecSmall g_;
   Eigen::Matrix<double, 15, 15> G_;  // the affine's closed form: relaxed normal equations
   Eigen::Matrix<double, 15, 1> h_;
   Eigen::Matrix<double, 6, 6> N6_;   // and its (t, p) re-solve's
