@@ -286,7 +286,8 @@ const CommandRegistrar kBatchCommand{
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
       app.add_flag("--exact-loo", args->exact_loo,
                    "solve every model's leave-one-out fold from scratch (default: from the full solution, "
-                   "from scratch where the full set had a rejection or the gate or a side would change; "
+                   "from scratch where the full set had a rejection or automatic sides, or the gate would "
+                   "change; "
                    "figures within 1e-6 of these, bench/README.md \"Folds from the full solution\")");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_option("--merge", args->merge,

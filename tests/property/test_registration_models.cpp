@@ -162,6 +162,12 @@ TEST(HandEyeModels, FoldsFromTheFullSolutionStandForTheColdOnes) {
     SynthConfig outliers = baseConfig(setup);
     outliers.outlier_samples = 3;
     cases.push_back({s + " outliers", outliers});
+    // Few samples and little rotation: folds at the observability limits, which the cold
+    // solve refuses (no figure) and the folds from the full solution must refuse too.
+    SynthConfig few = baseConfig(setup);
+    few.n = 6;
+    few.rotation_spread_deg = 5;
+    cases.push_back({s + " few samples", few});
   }
   for (const Case& c : cases)
     for (unsigned seed : {1u, 2u, 3u}) {
@@ -171,8 +177,14 @@ TEST(HandEyeModels, FoldsFromTheFullSolutionStandForTheColdOnes) {
         for (std::size_t i = 0; i < data.obs.size(); i += 3) data.obs[i].side = kSideAuto;
       HandEyeOptions exact = optionsFor(c.cfg);
       exact.exact_leave_one_out = true;  // the cold folds
-      const HandEyeModelSolution cold = solveHandEyeModels(data.obs, exact);
-      const HandEyeModelSolution fast = solveHandEyeModels(data.obs, optionsFor(c.cfg));
+      HandEyeModelSolution cold, fast;
+      try {
+        cold = solveHandEyeModels(data.obs, exact);
+      } catch (const DegenerateData&) {  // the full set refused: so is it either way
+        EXPECT_THROW(solveHandEyeModels(data.obs, optionsFor(c.cfg)), DegenerateData);
+        continue;
+      }
+      fast = solveHandEyeModels(data.obs, optionsFor(c.cfg));
       EXPECT_EQ(fast.model, cold.model);
       ASSERT_EQ(fast.scores.size(), cold.scores.size());
       for (std::size_t m = 0; m < cold.scores.size(); ++m) {

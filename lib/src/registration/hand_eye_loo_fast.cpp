@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The models' leave-one-out folds from their full solutions (the default; `--exact-loo`,
-// HandEyeOptions::exact_leave_one_out, runs every fold cold): each fold solves the same last stage as the cold fold (least squares on
-// the inlier set, or the paper's eq. 11-13 fixed point), started from the full solution instead
-// of from scratch, and hands back to the cold fold whenever its result would change the gate
-// or the sides. Overview: hand_eye_solver.h; measured against the cold folds: bench/README.md
-// ("Folds from the full solution").
+// HandEyeOptions::exact_leave_one_out, runs every fold cold): each fold solves the same last
+// stage as the cold fold (least squares on the inlier set, or the paper's eq. 11-13 fixed
+// point), started from the full solution instead of from scratch, and hands back to the cold
+// fold whenever its result would change the gate. Overview: hand_eye_solver.h;
+// measured against the cold folds: bench/README.md ("Folds from the full solution").
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <array>
@@ -103,7 +103,11 @@ FastFolds::FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEye
   pb_ = buildProblem(obs, sol.sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
   x_.p = sol.sphere_center;
   weights_ = Eigen::Map<const Eigen::VectorXd>(sol.weights.data(), static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i) any_auto_ |= obs[i].side == kSideAuto;
+  // Automatic sides: the cold fold chooses them again from three starts (chooseSides), and
+  // the affine takes the rigid fold's; a fold kept on the full set's sides cannot stand for
+  // that choice, and no real set we hold has automatic sides to measure it on: cold folds.
+  for (std::size_t i = 0; i < n; ++i)
+    if (obs[i].side == kSideAuto) return;
   if (model_ == HandEyeModel::Affine) {
     if (!opt.sphere_center) {
       G_.setZero();
@@ -198,15 +202,6 @@ bool FastFolds::sameGate(std::size_t k, const Rigid& xk) const {
   const double gate = opt_.outlier_gate * robustScale(s, fold);
   for (std::size_t i = 0; i < n; ++i)
     if (i != k && (s[i] <= gate) != static_cast<bool>(inlier_[i])) return false;
-  if (!any_auto_) return true;
-  // Automatic sides: the side rule of alternateSides at the fold's solution.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i == k || obs_[i].side != kSideAuto) continue;
-    const Eigen::Vector3d q = targetPoint(pb_, static_cast<int>(i), xk.p);
-    const Eigen::Vector3d cp = centerWithSide(obs_[i], Side::Plus), cm = centerWithSide(obs_[i], Side::Minus);
-    const bool plus = (xk.R * cp + xk.t - q).norm() <= (xk.R * cm + xk.t - q).norm();
-    if ((pb_.side[i] > 0) != plus) return false;
-  }
   return true;
 }
 
@@ -271,6 +266,14 @@ double FastFolds::affineFold(std::size_t k) const {
       if (vi > 0)
         for (std::size_t j = 0; j < 22; ++j) sum[j] += vi * prod[i][j];
     }
+    // Where estimateAffineWeighted refuses the weighted source points as coplanar, so does
+    // this round (the cold fold keeps its previous solution, or has no figure).
+    const double sw = sum[9];  // N(3, 3): the weights' sum
+    if (!(sw > 0)) return false;
+    const Eigen::Vector3d mean = Eigen::Vector3d(sum[3], sum[6], sum[8]) / sw;
+    Eigen::Matrix3d C;
+    C << sum[0], sum[1], sum[2], sum[1], sum[4], sum[5], sum[2], sum[5], sum[7];
+    if (!affineSourceThick(C - sw * mean * mean.transpose())) return false;
     Eigen::Matrix<double, 4, 3> X;
     if (!choleskySolve4(sum.data(), sum.data() + 10, X)) return false;
     M = X.transpose();
@@ -290,6 +293,17 @@ double FastFolds::affineFold(std::size_t k) const {
   }
   const double err = (M * homogeneous(pb_.c[k]) - q[k]).norm();
   return std::isfinite(err) ? err : kNaN;
+}
+
+bool FastFolds::observableWithout(std::size_t k) const {
+  std::vector<char> fold(obs_.size(), 1);
+  fold[k] = 0;
+  try {
+    checkObservability(pb_, fold, !opt_.sphere_center, opt_, "");
+  } catch (const DegenerateData&) {
+    return false;
+  }
+  return true;
 }
 
 double FastFolds::error(std::size_t k) const {

@@ -91,9 +91,15 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
     std::vector<char> cold(models.size(), 0);
     bool any_cold = false;
+    bool observable = true;
+    for (const auto& f : fast)
+      if (f) {
+        observable = f->observableWithout(k);
+        break;
+      }
     for (std::size_t mi = 0; mi < models.size(); ++mi) {
       if (!scores[mi].available) continue;
-      const double e = fast[mi] ? fast[mi]->error(k) : kNaN;
+      const double e = fast[mi] && observable ? fast[mi]->error(k) : kNaN;
       if (std::isfinite(e))
         scores[mi].fold_errors[k] = e;
       else

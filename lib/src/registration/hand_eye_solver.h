@@ -211,16 +211,21 @@ double normalEquations(const Problem& pb, const std::vector<char>& mask, const R
 
 /// The models' folds started from their full solution (hand_eye_loo_fast.cpp): the fold's last
 /// stage instead of the whole solve from scratch. The rigid family: least squares on the full
-/// solve's inliers without sample k, two Gauss-Newton steps from the full solution, only for a
-/// model whose gate rejected nothing on the full set. The affine: its centre from the closed
+/// solve's inliers without sample k, Gauss-Newton from the full solution to refine's
+/// tolerance, only for a model whose gate rejected nothing on the full set. Datasets with
+/// automatic sides: every fold cold. The affine: its centre from the closed
 /// form's normal equations downdated by sample k, then eq. 11-13 as estimateReweighted runs
-/// them. error(k) is NaN where that cannot stand for the cold fold (the gate or an automatic
-/// side would change, too few inliers are left, a system is singular); the caller then runs
-/// the cold fold.
+/// them. error(k) is NaN where that cannot stand for the cold fold (the gate would change, too few inliers are left, a system is singular or its points coplanar,
+/// Gauss-Newton does not converge or its cost rises); the caller then runs the cold fold, as
+/// for every model of a fold that fails observableWithout.
 class FastFolds {
  public:
   FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, const HandEyeModelSolution& full);
   double error(std::size_t k) const;
+  /// Whether the cold fold without sample k passes the observability test every model's
+  /// solve starts with (checkObservability on the others); when not, every model's fold is
+  /// left to the cold solve, which refuses it.
+  bool observableWithout(std::size_t k) const;
 
  private:
   template <class MatT, class VecT, class JacT>
@@ -231,7 +236,7 @@ class FastFolds {
   const AlignedVector<HandEyeObservation>& obs_;
   const HandEyeOptions& opt_;
   HandEyeModel model_;
-  bool ok_ = false, any_auto_ = false;
+  bool ok_ = false;
   Problem pb_;
   Rigid x_;
   std::vector<char> inlier_;

@@ -82,19 +82,29 @@ bool provesWide(const Eigen::Matrix3d& C) {
   return tr > 0 && std::isfinite(tr) && e2 >= kSpreadProof * tr * tr;
 }
 
-/// Throws DegenerateData (`head` small " vs " large `tail`) when sqrt(l_lo) <= kMinSpreadRatio
-/// sqrt(l_2) for C's eigenvalues; the eigen solve runs only when `proven` (provesThick /
-/// provesWide) does not already exclude it.
-void checkSpread(const Eigen::Matrix3d& C, bool proven, int lo, const char* head, const char* vs, const char* tail) {
-  if (proven) return;
+/// Whether sqrt(l_lo) <= kMinSpreadRatio sqrt(l_2) for C's eigenvalues (into `ev`); the eigen
+/// solve runs only when `proven` (provesThick / provesWide) does not already exclude it.
+bool spreadTooSmall(const Eigen::Matrix3d& C, bool proven, int lo, Eigen::Vector3d& ev) {
+  if (proven) return false;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-  const Eigen::Vector3d ev = eig.eigenvalues().cwiseMax(0.0);
-  if (std::sqrt(ev(lo)) <= kMinSpreadRatio * std::sqrt(ev(2)))
+  ev = eig.eigenvalues().cwiseMax(0.0);
+  return std::sqrt(ev(lo)) <= kMinSpreadRatio * std::sqrt(ev(2));
+}
+
+/// Throws DegenerateData (`head` small " vs " large `tail`) when spreadTooSmall.
+void checkSpread(const Eigen::Matrix3d& C, bool proven, int lo, const char* head, const char* vs, const char* tail) {
+  Eigen::Vector3d ev;
+  if (spreadTooSmall(C, proven, lo, ev))
     throw DegenerateData(head + formatSignificant(std::sqrt(ev(lo)), 4) + vs + formatSignificant(std::sqrt(ev(2)), 4) +
                          tail);
 }
 
 }  // namespace
+
+bool affineSourceThick(const Eigen::Matrix3d& C) {
+  Eigen::Vector3d ev;
+  return !spreadTooSmall(C, provesThick(C), 0, ev);
+}
 
 std::string toString(PairedModel model) {
   return model == PairedModel::Affine ? "affine" : "rigid";

@@ -40,6 +40,12 @@ Eigen::Matrix4d estimateAffineWeighted(const Eigen::Matrix3Xd& source,
                                        const Eigen::Matrix3Xd& target,
                                        const Eigen::VectorXd& weights);
 
+/// The spread test estimateAffineWeighted refuses coplanar source points by, on their weighted
+/// covariance C (any positive scale): false when the smallest principal spread is at most
+/// kMinSpreadRatio of the largest. For callers that solve eq. 10 their own way and must refuse
+/// where it would (the leave-one-out's folds from the full solution).
+bool affineSourceThick(const Eigen::Matrix3d& C);
+
 /// Weighted rigid fit (Umeyama 1991 without scale): min sum_i w_i |R s_i + t - t_i|^2 with
 /// det R = +1 (the reflection a plain SVD may return is corrected). \throws InvalidInput,
 /// DegenerateData (fewer than 3 positive weights, or collinear weighted source points).
