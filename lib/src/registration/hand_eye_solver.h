@@ -13,6 +13,7 @@
 //   hand_eye_models.cpp       models rigid+radius / rigid+scale (the problem with extras)
 //   hand_eye_model_choice.cpp the models' comparison by leave-one-out
 //   hand_eye_loo.cpp          the one leave-one-out (folds, on threads)
+//   hand_eye_loo_fast.cpp     the models' folds from the full solutions (FastFolds)
 //   hand_eye_noise.cpp        the noise model estimated from the data, plausibility
 //   hand_eye.cpp              the public entry points and solveMethod (a method = a
 //                             configuration: which start, which gate, which report)
