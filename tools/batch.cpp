@@ -59,7 +59,7 @@ struct BatchArgs {
   std::string root, out, shard, method = "best", summary, report;
   std::vector<std::string> merge;
   unsigned jobs = 0;
-  bool force = false, quiet = false, no_loo = false, exact_loo = false;
+  bool force = false, quiet = false, no_loo = false, fast_loo = false;
 };
 
 /// Progress on stderr: a redrawn bar on a TTY, otherwise a plain line every few seconds.
@@ -172,7 +172,7 @@ int runBatchCommand(const BatchArgs& args) {
   options.jobs = args.jobs;
   options.method = parseHandEyeMethod(args.method);
   options.leave_one_out = !args.no_loo;
-  options.exact_leave_one_out = args.exact_loo;
+  options.fast_leave_one_out = args.fast_loo;
   options.force = args.force;
   options.stop = &g_stop;
   BatchProgressPrinter printer(args.quiet);
@@ -284,11 +284,10 @@ const CommandRegistrar kBatchCommand{
                      "date) and one HTML report per dataset (see spherecal report --help)");
       app.add_flag("--force", args->force, "recalibrate datasets whose result is up to date");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
-      app.add_flag("--exact-loo", args->exact_loo,
-                   "solve every model's leave-one-out fold from scratch (default: from the full solution, "
-                   "from scratch where the full set had a rejection or automatic sides, or the gate would "
-                   "change; "
-                   "figures within 1e-6 of these, bench/README.md \"Folds from the full solution\")");
+      app.add_flag("--fast-loo", args->fast_loo,
+                   "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
+                   "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
+                   "bench/README.md \"Folds from the full solution\")");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_option("--merge", args->merge,
                      "join these shard summaries into one sorted OUT/summary.csv and exit")

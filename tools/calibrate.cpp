@@ -28,7 +28,7 @@ namespace {
 
 struct CalibrateArgs {
   std::string manifest, output, method = "best", model, truth, report;
-  bool quiet = false, verbose = false, no_loo = false, exact_loo = false, robot_rotation = false;
+  bool quiet = false, verbose = false, no_loo = false, fast_loo = false, robot_rotation = false;
   std::optional<double> robot_sigma, outlier_gate, max_robot_sigma;
 };
 
@@ -64,7 +64,7 @@ int runCalibrate(const CalibrateArgs& args) {
   CalibrationOptions options;
   options.method = parseHandEyeMethod(args.method);
   options.leave_one_out = !args.no_loo;
-  options.exact_leave_one_out = args.exact_loo;
+  options.fast_leave_one_out = args.fast_loo;
   if (!args.model.empty()) {
     try {
       options.model = parseHandEyeModel(args.model);
@@ -198,11 +198,10 @@ const CommandRegistrar kCalibrateCommand{
                      "method best: reject a sample whose whitened residual exceeds this times the "
                      "robust scale (default 4.03, the 99.9 % chi-square quantile for 3 dof)");
       app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
-      app.add_flag("--exact-loo", args->exact_loo,
-                   "solve every model's leave-one-out fold from scratch (default: from the full solution, "
-                   "from scratch where the full set had a rejection or automatic sides, or the gate would "
-                   "change; "
-                   "figures within 1e-6 of these, bench/README.md \"Folds from the full solution\")");
+      app.add_flag("--fast-loo", args->fast_loo,
+                   "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
+                   "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
+                   "bench/README.md \"Folds from the full solution\")");
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_flag("-v,--verbose", args->verbose,
                    "one progress line per profile (default: one updating line on a terminal, "

@@ -233,14 +233,14 @@ TEST(CliCalibrate, NoLooWritesNoModelTable) {
   EXPECT_NE(run.out.find("model rigid\n"), std::string::npos) << run.out;
 }
 
-TEST(CliCalibrate, ExactLooAgreesWithTheDefaultFolds) {
-  // The default solves each model's folds from the full solutions, --exact-loo every fold
-  // from scratch: the same choice, and every model's leave-one-out within 1 % (the issue's
-  // bound; measured on every preset and real set within 1e-6, bench/README.md).
+TEST(CliCalibrate, FastLooAgreesWithTheDefaultFoldsOnTheSample) {
+  // --fast-loo solves each model's folds from the full solutions, the default every fold from
+  // scratch: on the bundled sample the same choice, and every model's leave-one-out within
+  // 1 % (the bound; measured there within 1e-8).
   TempDir tmp;
-  const CliRun cold =
-      runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cold.yaml") + " --quiet --exact-loo");
-  const CliRun fast = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "fast.yaml") + " --quiet");
+  const CliRun cold = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "cold.yaml") + " --quiet");
+  const CliRun fast =
+      runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "fast.yaml") + " --quiet --fast-loo");
   ASSERT_EQ(cold.exit_code, 0) << cold.err;
   ASSERT_EQ(fast.exit_code, 0) << fast.err;
   const spherecal::CalibrationResult a = spherecal::readResult(tmp / "cold.yaml"), b = spherecal::readResult(tmp / "fast.yaml");

@@ -138,7 +138,7 @@ TEST(HandEyeModels, FoldsOnThreadsGiveTheSameFiguresBitForBit) {
 }
 
 TEST(HandEyeModels, FoldsFromTheFullSolutionStandForTheColdOnes) {
-  // The default folds (from the full solution) against
+  // The folds from the full solution (HandEyeOptions::fast_leave_one_out) against
   // the cold folds, on data that exercise each path: rigid data, a radius offset and a scale
   // (the extended models' two Gauss-Newton steps), outliers (the gate, and the cold fold where
   // it would change), automatic sides, both setups. The bound is 1 % of a model's
@@ -175,16 +175,16 @@ TEST(HandEyeModels, FoldsFromTheFullSolutionStandForTheColdOnes) {
       SynthData data = makeHandEye(c.cfg, seed);
       if (c.name.find("outliers") != std::string::npos)
         for (std::size_t i = 0; i < data.obs.size(); i += 3) data.obs[i].side = kSideAuto;
-      HandEyeOptions exact = optionsFor(c.cfg);
-      exact.exact_leave_one_out = true;  // the cold folds
+      HandEyeOptions from_full = optionsFor(c.cfg);
+      from_full.fast_leave_one_out = true;
       HandEyeModelSolution cold, fast;
       try {
-        cold = solveHandEyeModels(data.obs, exact);
+        cold = solveHandEyeModels(data.obs, optionsFor(c.cfg));
       } catch (const DegenerateData&) {  // the full set refused: so is it either way
-        EXPECT_THROW(solveHandEyeModels(data.obs, optionsFor(c.cfg)), DegenerateData);
+        EXPECT_THROW(solveHandEyeModels(data.obs, from_full), DegenerateData);
         continue;
       }
-      fast = solveHandEyeModels(data.obs, optionsFor(c.cfg));
+      fast = solveHandEyeModels(data.obs, from_full);
       EXPECT_EQ(fast.model, cold.model);
       ASSERT_EQ(fast.scores.size(), cold.scores.size());
       for (std::size_t m = 0; m < cold.scores.size(); ++m) {

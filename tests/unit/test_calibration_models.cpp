@@ -168,20 +168,20 @@ TEST(CalibrationModels, AMislabelledSetupIsNamedAsALikelyCause) {
   }
 }
 
-// The default folds start from the full solutions (FastFolds). On the eye-in-hand preset,
+// --fast-loo's folds start from the full solutions (FastFolds). On the eye-in-hand preset,
 // seed 1, undamped Gauss-Newton overshot in a rigid+radius fold and the rising cost was taken
 // for convergence: that model's leave-one-out read 0.0631 mm against the cold folds' 0.0624
 // (1.1 %). A step that raises the cost now leaves the fold to the cold solve; every model's
 // figure is the cold one's within 1e-6, as measured on every preset and real set.
-TEST(CalibrationModels, TheDefaultFoldsMatchTheColdOnesOnTheEyeInHandPreset) {
+TEST(CalibrationModels, FastFoldsMatchTheColdOnesOnTheEyeInHandPreset) {
   spherecal::test::TempDir dir;
   const spherecal::SimulatedDataset sim = spherecal::simulate(spherecal::simPreset("eye-in-hand"), 1);
   spherecal::writeSimulatedDataset(sim, dir.path(), spherecal::PoseConvention::Quaternion, spherecal::PcdEncoding::Binary);
   const spherecal::Dataset ds = spherecal::loadDataset(dir / "dataset.yaml");
-  spherecal::CalibrationOptions exact;
-  exact.exact_leave_one_out = true;
-  const CalibrationResult cold = spherecal::calibrate(ds, exact);
-  const CalibrationResult fast = spherecal::calibrate(ds, {});
+  spherecal::CalibrationOptions from_full;
+  from_full.fast_leave_one_out = true;
+  const CalibrationResult cold = spherecal::calibrate(ds, {});
+  const CalibrationResult fast = spherecal::calibrate(ds, from_full);
   EXPECT_EQ(fast.model, cold.model);
   ASSERT_EQ(fast.models.size(), cold.models.size());
   ASSERT_FALSE(cold.models.empty());

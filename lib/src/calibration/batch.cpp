@@ -347,7 +347,7 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     CalibrationOptions calibration_options;
     calibration_options.method = options.method;
     calibration_options.leave_one_out = options.leave_one_out;
-    calibration_options.exact_leave_one_out = options.exact_leave_one_out;
+    calibration_options.fast_leave_one_out = options.fast_leave_one_out;
     const CalibrationResult result = calibrate(ds, calibration_options);
     c.yaml = resultToYaml(result);
     c.key = recordKeyOf(result);

@@ -47,7 +47,7 @@ HandEyeOptions handEyeOptionsFor(const Dataset& dataset, const CalibrationOption
   solve.sphere_center = dataset.sphere_center;
   solve.method = options.method;
   solve.leave_one_out = options.leave_one_out;
-  solve.exact_leave_one_out = options.exact_leave_one_out;
+  solve.fast_leave_one_out = options.fast_leave_one_out;
   if (dataset.scanner) {
     const double half = dataset.scanner->fov_x_mm / 2;
     solve.bow_curvature_sd = std::max(solve.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The models' leave-one-out folds from their full solutions (the default; `--exact-loo`,
-// HandEyeOptions::exact_leave_one_out, runs every fold cold): each fold solves the same last
+// The models' leave-one-out folds from their full solutions (`--fast-loo`,
+// HandEyeOptions::fast_leave_one_out; the default runs every fold cold): each fold solves the same last
 // stage as the cold fold (least squares on the inlier set, or the paper's eq. 11-13 fixed
 // point), started from the full solution instead of from scratch, and hands back to the cold
 // fold whenever its result would change the gate. Overview: hand_eye_solver.h;

@@ -69,7 +69,7 @@ void solveFullSet(const AlignedVector<HandEyeObservation>& obs, const HandEyeOpt
 
 /// Honest leave-one-out per model: every sample held out in turn (gate-rejected ones too),
 /// the whole solve (rigid robust start, this model's gate) run on the others; one rigid
-/// solve per fold is shared by the rigid family. Unless options.exact_leave_one_out, a fold is
+/// solve per fold is shared by the rigid family. With options.fast_leave_one_out a fold is
 /// first solved from the full solutions (FastFolds), and the whole solve runs only for the
 /// models whose fold that cannot stand for.
 void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& options,
@@ -85,7 +85,7 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   HandEyeModelOptions fold_mopt = mopt;
   fold_mopt.max_radius_sigma_rel = std::numeric_limits<double>::infinity();
   std::vector<std::optional<detail::FastFolds>> fast(models.size());
-  if (!options.exact_leave_one_out)
+  if (options.fast_leave_one_out)
     for (std::size_t mi = 0; mi < models.size(); ++mi)
       if (scores[mi].available) fast[mi].emplace(obs, options, full[mi]);
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {

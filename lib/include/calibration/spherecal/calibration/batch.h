@@ -112,7 +112,7 @@ struct BatchOptions {
   unsigned jobs = 0;  ///< worker threads; 0 = std::thread::hardware_concurrency()
   HandEyeMethod method = HandEyeMethod::Best;
   bool leave_one_out = true;
-  bool exact_leave_one_out = false;  ///< HandEyeOptions::exact_leave_one_out
+  bool fast_leave_one_out = false;  ///< HandEyeOptions::fast_leave_one_out
   bool force = false;  ///< recalibrate even when the result is up to date
   /// Checked before each dataset is started: once true, no new dataset starts; datasets in
   /// flight finish. May be null. Async-signal-safe to set (lock-free atomic).

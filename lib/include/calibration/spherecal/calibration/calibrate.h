@@ -31,7 +31,7 @@ namespace spherecal {
 struct CalibrationOptions {
   HandEyeMethod method = HandEyeMethod::Best;
   bool leave_one_out = true;
-  bool exact_leave_one_out = false;  ///< HandEyeOptions::exact_leave_one_out
+  bool fast_leave_one_out = false;  ///< HandEyeOptions::fast_leave_one_out
   /// Method best: the model (hand_eye_models.h); empty = chosen by honest leave-one-out
   /// (rigid when leave_one_out is off). A manifest with `sphere.radius: estimate` uses
   /// rigid+radius. The paper methods keep the paper's affine and refuse a model.

@@ -106,13 +106,13 @@ struct HandEyeOptions : HandEyeSettings {
   std::optional<Eigen::Vector3d> sphere_center;  ///< fact: p_E / p_B when known; else estimated
   HandEyeMethod method = HandEyeMethod::Best;
   bool leave_one_out = true;  ///< compute the LOO error
-  /// The models' leave-one-out with every fold the whole solve from scratch (the cold folds).
-  /// Off (the default): a fold solves only its last stage from the full solution, and the
-  /// whole solve runs where that cannot stand for it (FastFolds: a rejection on the full set,
-  /// the gate or a side that would change); its figures were within 1e-6 of the cold folds'
-  /// on every preset and real set measured (bench/README.md, "Folds from the full solution").
-  /// The methods' own leave-one-out (solveHandEye) is always cold.
-  bool exact_leave_one_out = false;
+  /// The models' leave-one-out from the full solutions: a fold solves only its last stage from
+  /// the full solution, and the whole solve runs where that cannot stand for it (FastFolds).
+  /// Faster, and within 1e-6 of the cold folds on the presets and real sets at their sizes,
+  /// but not in general: on sets of 6-20 samples the cold fold's robust start can reach
+  /// another solution, and the figures differed by up to 88 % (bench/README.md, "Folds from
+  /// the full solution"). Off (the default): every fold is the whole solve from scratch.
+  bool fast_leave_one_out = false;
 };
 
 /// \throws InvalidOption naming the setting (robot_sigma < 0, outlier_gate <= 0, ...).
