@@ -360,6 +360,25 @@ TEST(ProfileIoErrors, MissingOrNonFloatFields) {
                           {"field 'x'", "float"});
 }
 
+// Found by fuzz_pcd (2026-12-25): the "no field" message listed the FIELDS names as the file's
+// raw bytes, so a name of 1,800 control characters made a message of 1,882 bytes, over the
+// readers' one-line, bounded contract. The list is now escaped and capped as any quoted input.
+TEST(ProfileIoErrors, AHostileFieldsLineGivesAShortEscapedMessage) {
+  TempDir dir;
+  const std::string junk(1800, '\x15');
+  const fs::path p = dir.write("junk.pcd", "VERSION 0.7\nFIELDS x " + junk + " y\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\n"
+                                           "POINTS 1\nDATA ascii\n1 2 3\n");
+  try {
+    loadProfile(p);
+    ADD_FAILURE() << "accepted";
+  } catch (const InvalidInput& e) {
+    const std::string what = e.what();
+    EXPECT_THAT(what, HasSubstr("no field 'z' (fields: x "));
+    EXPECT_LT(what.size(), 600u) << what.size();
+    EXPECT_EQ(what.find('\x15'), std::string::npos);
+  }
+}
+
 TEST(ProfileIoErrors, NoFinitePoint) {
   TempDir dir;
   pcl::PointCloud<pcl::PointXYZ> nans;

@@ -271,7 +271,10 @@ void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& 
 std::string fieldList(const PcdHeader& h) {
   std::string s;
   for (const PcdField& f : h.fields) s += (s.empty() ? "" : " ") + f.name;
-  return s;
+  // The names are the file's bytes: escaped and capped like every quoted input (a FIELDS line
+  // of 1,800 bytes of control characters made a message over the readers' length contract,
+  // found by fuzz_pcd 2026-12-25).
+  return escapeInput(s, kMaxQuotedChars);
 }
 
 }  // namespace pcd_detail

@@ -41,7 +41,7 @@ PcdHeader parseHeader(const std::string& bytes, const std::string& shown);
 void checkBody(const PcdHeader& h, const std::string& bytes, const std::string& shown);
 
 /// The field names, space-separated, for messages.
-std::string fieldList(const PcdHeader& h);
+std::string fieldList(const PcdHeader& h);  ///< the FIELDS names, escaped and capped (escapeInput)
 
 }  // namespace pcd_detail
 }  // namespace spherecal
