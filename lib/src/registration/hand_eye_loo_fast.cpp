@@ -102,7 +102,6 @@ FastFolds::FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEye
   if (sol.sides.size() != n || sol.weights.size() != n || !sol.transform.matrix().allFinite()) return;
   pb_ = buildProblem(obs, sol.sides, opt.setup, opt.robot_sigma, !opt.sphere_center);
   x_.p = sol.sphere_center;
-  weights_ = Eigen::Map<const Eigen::VectorXd>(sol.weights.data(), static_cast<Eigen::Index>(n));
   // Automatic sides: the cold fold chooses them again from three starts (chooseSides), and
   // the affine takes the rigid fold's; a fold kept on the full set's sides cannot stand for
   // that choice, and no real set we hold has automatic sides to measure it on: cold folds.

@@ -91,9 +91,11 @@ void scoreFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptio
   detail::forEachFold(obs, [&](std::size_t k, const AlignedVector<HandEyeObservation>& fold) {
     std::vector<char> cold(models.size(), 0);
     bool any_cold = false;
+    // Tested once per fold, on a model that can use it (its problem is built); when none can,
+    // every fold is cold and the cold solve tests it itself.
     bool observable = true;
     for (const auto& f : fast)
-      if (f) {
+      if (f && f->ok()) {
         observable = f->observableWithout(k);
         break;
       }

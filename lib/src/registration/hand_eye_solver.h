@@ -223,9 +223,11 @@ class FastFolds {
  public:
   FastFolds(const AlignedVector<HandEyeObservation>& obs, const HandEyeOptions& opt, const HandEyeModelSolution& full);
   double error(std::size_t k) const;
+  /// False when every fold of this model is left to the cold solve (error is always NaN).
+  bool ok() const { return ok_; }
   /// Whether the cold fold without sample k passes the observability test every model's
   /// solve starts with (checkObservability on the others); when not, every model's fold is
-  /// left to the cold solve, which refuses it.
+  /// left to the cold solve, which refuses it. Needs ok().
   bool observableWithout(std::size_t k) const;
 
  private:
@@ -241,7 +243,6 @@ class FastFolds {
   Problem pb_;
   Rigid x_;
   std::vector<char> inlier_;
-  Eigen::VectorXd weights_;
   Mat9 H9_;
   Vec9 g9_;
   MatSmall H_;
