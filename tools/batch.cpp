@@ -173,6 +173,9 @@ int runBatchCommand(const BatchArgs& args) {
   options.method = parseHandEyeMethod(args.method);
   options.leave_one_out = !args.no_loo;
   options.fast_leave_one_out = args.fast_loo;
+  if (args.fast_loo && options.method != HandEyeMethod::Best)  // before any dataset runs, not one failed row each
+    throw InvalidInput("batch --fast-loo needs method best (method " + toString(options.method) +
+                       "'s leave-one-out solves every fold from scratch)");
   options.force = args.force;
   options.stop = &g_stop;
   BatchProgressPrinter printer(args.quiet);
@@ -283,11 +286,12 @@ const CommandRegistrar kBatchCommand{
                      "also write DIR/index.html (status, residuals, drift against the acquisition "
                      "date) and one HTML report per dataset (see spherecal report --help)");
       app.add_flag("--force", args->force, "recalibrate datasets whose result is up to date");
-      app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
+      CLI::Option* const no_loo = app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
       app.add_flag("--fast-loo", args->fast_loo,
                    "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
                    "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
-                   "bench/README.md \"Folds from the full solution\")");
+                   "bench/README.md \"Folds from the full solution\")")
+          ->excludes(no_loo);
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_option("--merge", args->merge,
                      "join these shard summaries into one sorted OUT/summary.csv and exit")

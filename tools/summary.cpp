@@ -53,7 +53,8 @@ void printSummary(std::ostream& out, const CalibrationResult& r) {
   printStats(out, "calibrate", r.calibrate);
   if (r.verify) printStats(out, "verify", *r.verify);
   if (r.loo_mean && r.loo_max)
-    out << fmt("  leave-one-out: mean %.4f  max %.4f mm\n", *r.loo_mean, *r.loo_max);
+    out << fmt("  leave-one-out: mean %.4f  max %.4f mm", *r.loo_mean, *r.loo_max)
+        << (r.loo_folds_from_full ? " (folds from the full solutions: --fast-loo)\n" : "\n");
   if (r.sigma_translation_mm && r.sigma_rotation_deg)
     out << fmt("std dev: translation %.4f %.4f %.4f mm", r.sigma_translation_mm->x(),
                r.sigma_translation_mm->y(), r.sigma_translation_mm->z())

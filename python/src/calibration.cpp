@@ -69,14 +69,18 @@ py::dict statsDict(const ResidualStats& s) {
 /// messages (tools/calibrate.cpp names the options as the command spells them).
 CalibrationOptions makeOptions(const std::string& method, const std::optional<std::string>& model,
                                std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                               std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
+                               std::optional<double> gate, bool leave_one_out, bool fast_loo,
+                               bool estimate_robot_rotation) {
   CalibrationOptions options;
   try {
     options.method = parseHandEyeMethod(method);
   } catch (const InvalidInput& e) {  // named as the CLI's option, as --model below
     throw InvalidInput(std::string("--method: ") + e.what());
   }
+  if (fast_loo && !leave_one_out)  // as the CLI's --no-loo and --fast-loo
+    throw InvalidInput("fast_loo: needs the leave-one-out (leave_one_out=False skips it)");
   options.leave_one_out = leave_one_out;
+  options.fast_leave_one_out = fast_loo;
   options.hand_eye.estimate_robot_rotation = estimate_robot_rotation;  // --estimate-robot-rotation
   if (model) {
     try {
@@ -131,14 +135,15 @@ Calibration runCalibration(const Dataset& dataset, const ProfileSource* source, 
 
 Calibration calibrateManifest(py::object manifest, const std::string& method, std::optional<std::string> model,
                               std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                              std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
+                              std::optional<double> gate, bool leave_one_out, bool fast_loo, bool estimate_robot_rotation) {
   const std::string shown = fspath(manifest);
   Dataset dataset;
   {
     py::gil_scoped_release nogil;
     dataset = loadDataset(shown);
   }
-  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
+  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, fast_loo,
+                                                 estimate_robot_rotation);
   return runCalibration(dataset, nullptr, options, shown);
 }
 
@@ -242,10 +247,11 @@ Calibration calibrateSamples(py::sequence samples, const std::string& setup, dou
                              const std::string& center_side, const std::string& units, const std::string& method,
                              std::optional<std::string> model, std::optional<double> robot_sigma,
                              std::optional<double> max_robot_sigma, std::optional<double> gate, bool leave_one_out,
-                             bool estimate_robot_rotation, const std::string& dataset_name, const std::string& sensor) {
+                             bool fast_loo, bool estimate_robot_rotation, const std::string& dataset_name, const std::string& sensor) {
   const MemoryDataset md =
       memoryDataset(samples, setup, radius, convention, sphere_center, center_side, units, dataset_name, sensor);
-  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, estimate_robot_rotation);
+  const CalibrationOptions options = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out, fast_loo,
+                                                 estimate_robot_rotation);
   const ProfileSource source = [&md](std::size_t i) { return md.clouds.at(i); };
   return runCalibration(md.dataset, &source, options, dataset_name);
 }
@@ -373,8 +379,10 @@ void registerCalibrationResiduals(py::class_<Calibration>& cls) {
         py::dict d;
         d["mean"] = *c.r->loo_mean;
         d["max"] = opt(c.r->loo_max);
+        d["folds"] = c.r->loo_folds_from_full ? "from-full" : "cold";
         return d;
-      }, "{mean, max}: each sample's prediction error when left out of the solve, mm (None: not run)")
+      }, "{mean, max, folds}: each sample's prediction error when left out of the solve, mm (None: not\n"
+         "run); folds: \"cold\" (each fold solved from scratch) or \"from-full\" (fast_loo)")
       .def_property_readonly("models", [](const Calibration& c) {
         py::list l;
         for (const ModelScore& s : c.r->models) {
@@ -534,16 +542,16 @@ void registerSimulatedUse(py::class_<SimData>& cls) {
       }, "[(points, pose 4x4, {scan, role, side}), ...]: what calibrate_samples takes")
       .def("calibrate", [](const SimData& s, const std::string& method, std::optional<std::string> model,
                            std::optional<double> robot_sigma, std::optional<double> max_robot_sigma,
-                           std::optional<double> gate, bool leave_one_out, bool estimate_robot_rotation) {
+                           std::optional<double> gate, bool leave_one_out, bool fast_loo, bool estimate_robot_rotation) {
         const CalibrationOptions o = makeOptions(method, model, robot_sigma, max_robot_sigma, gate, leave_one_out,
-                                                 estimate_robot_rotation);
+                                                 fast_loo, estimate_robot_rotation);
         const auto sim = s.sim;
         const ProfileSource source = [sim](std::size_t i) -> pcl::PointCloud<pcl::PointXYZI>::ConstPtr {
           return sim->profiles.at(i);
         };
         return runCalibration(sim->dataset, &source, o, "");
       }, py::arg("method") = "best", py::arg("model") = py::none(), py::arg("robot_sigma") = py::none(),
-         py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(), py::arg("leave_one_out") = true,
+         py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(), py::arg("leave_one_out") = true, py::arg("fast_loo") = false,
          py::arg("estimate_robot_rotation") = false,
          "Calibrate from the profiles in memory (the poses as simulated, not rounded to a CSV).")
       .def("write", [](const SimData& s, py::object dir, const std::string& convention, const std::string& encoding,
@@ -600,14 +608,16 @@ void registerCalibration(py::module_& m) {
   registerSimulate(m);
   m.def("calibrate", &calibrateManifest, py::arg("manifest"), py::arg("method") = "best",
         py::arg("model") = py::none(), py::arg("robot_sigma") = py::none(), py::arg("max_robot_sigma") = py::none(),
-        py::arg("gate") = py::none(), py::arg("leave_one_out") = true, py::arg("estimate_robot_rotation") = false,
+        py::arg("gate") = py::none(), py::arg("leave_one_out") = true, py::arg("fast_loo") = false, py::arg("estimate_robot_rotation") = false,
         R"doc(Calibrate a dataset manifest, as `spherecal calibrate MANIFEST` does (the same library calls,
 so to_yaml() writes the CLI's result file byte for byte).
 
 method: "best" (default), "paper" or "paper-baseline". model (best): "rigid", "rigid+radius",
 "rigid+scale" or "affine" (default: chosen by leave-one-out). robot_sigma: the robot's position
 noise in mm (default: estimated from the data). max_robot_sigma: the plausibility bound (default
-1 mm). gate: best's outlier gate (default 4.03). leave_one_out=False is `--no-loo`.
+1 mm). gate: best's outlier gate (default 4.03). leave_one_out=False is `--no-loo`,
+fast_loo=True `--fast-loo` (the models' folds from the full solutions: faster, but up to 88 %
+off on sets of 6-20 samples; to_yaml() then writes leave_one_out.folds: from-full).
 estimate_robot_rotation=True is `--estimate-robot-rotation` (the robot's orientation noise as its
 own component; robot_noise["rotation_sigma"] then gives it in deg when the poses separate it).
 The GIL is released during the fits and the solve.
@@ -617,7 +627,7 @@ ImplausibleCalibrationError (the CLI's exit 5) whose .calibration is the failed 
         py::arg("convention") = "quaternion", py::arg("sphere_center") = py::none(), py::arg("center_side") = "+y",
         py::arg("units") = "mm", py::arg("method") = "best", py::arg("model") = py::none(),
         py::arg("robot_sigma") = py::none(), py::arg("max_robot_sigma") = py::none(), py::arg("gate") = py::none(),
-        py::arg("leave_one_out") = true, py::arg("estimate_robot_rotation") = false, py::arg("dataset") = "",
+        py::arg("leave_one_out") = true, py::arg("fast_loo") = false, py::arg("estimate_robot_rotation") = false, py::arg("dataset") = "",
         py::arg("sensor") = "profile",
         R"doc(Calibrate from samples in memory, for scans that never touch disk: the manifest's fields as
 arguments and one (points, pose) or (points, pose, {"scan", "role", "side"}) per sample (or a

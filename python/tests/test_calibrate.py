@@ -56,6 +56,7 @@ def test_sample_equals_cli_result_yaml(tmp_path):
     (["--robot-sigma", "0.05", "--no-loo"], dict(robot_sigma=0.05, leave_one_out=False)),
     (["--model", "rigid+radius", "--gate", "3.5"], dict(model="rigid+radius", gate=3.5)),
     (["--estimate-robot-rotation"], dict(estimate_robot_rotation=True)),
+    (["--fast-loo"], dict(fast_loo=True)),
 ])
 def test_options_equal_the_cli(tmp_path, extra, kwargs):
     manifest = str(SAMPLE / "dataset.yaml")
@@ -66,6 +67,16 @@ def test_options_equal_the_cli(tmp_path, extra, kwargs):
 def test_simulator_seeds_equal_the_cli(tmp_path, sim_dirs, key):
     manifest = str(sim_dirs[key] / "dataset.yaml")
     assert module_result(tmp_path, spherecal.calibrate(manifest)) == cli_result(tmp_path, manifest)
+
+
+def test_fast_loo_is_recorded_and_needs_the_leave_one_out():
+    manifest = str(SAMPLE / "dataset.yaml")
+    assert spherecal.calibrate(manifest).leave_one_out["folds"] == "cold"
+    fast = spherecal.calibrate(manifest, fast_loo=True)
+    assert fast.leave_one_out["folds"] == "from-full"
+    assert "folds: from-full" in fast.yaml()
+    with pytest.raises(spherecal.InvalidInputError, match="fast_loo: needs the leave-one-out"):
+        spherecal.calibrate(manifest, leave_one_out=False, fast_loo=True)
 
 
 def test_robot_rotation_sigma_is_the_result_files(tmp_path):

@@ -234,6 +234,43 @@ TEST(CliBatch, RowRecordsGiveTheResultsRowsAndAreBelievedOnlyForTheirResult) {
   EXPECT_FALSE(fs::exists(record));
 }
 
+// A --fast-loo result was "up to date" for a default run (the result did not say which folds
+// made it), so a default run after it kept the approximate figures. The result now says
+// `folds: from-full`, and each run recalibrates the other's results, with or without records.
+TEST(CliBatch, FastLooAndDefaultResultsAreEachOthersToRedo) {
+  TempDir dir;
+  const fs::path root = dir / "archive", out = dir / "out";
+  addDataset(root / "a");
+  const fs::path result = out / "a/dataset.result.yaml", record = out / "a/.dataset.result.yaml.row";
+  const std::string base = "batch " + q(root) + " -o " + q(out) + " --quiet";
+  CliRun run = runCli(base + " --fast-loo");
+  ASSERT_EQ(run.exit_code, 0) << run.out << run.err;
+  EXPECT_NE(readText(result).find(", folds: from-full}\n"), std::string::npos) << readText(result);
+  run = runCli(base + " --fast-loo");
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 1 skipped"), std::string::npos) << run.out;
+  fs::remove(record);  // from the result itself too
+  run = runCli(base + " --fast-loo");
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 1 skipped"), std::string::npos) << run.out;
+  ASSERT_TRUE(fs::exists(record));
+  run = runCli(base);
+  EXPECT_NE(run.out.find("1 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  EXPECT_EQ(readText(result).find("folds:"), std::string::npos) << readText(result);
+  run = runCli(base);
+  EXPECT_NE(run.out.find("0 ok, 0 failed, 1 skipped"), std::string::npos) << run.out;
+  fs::remove(record);
+  run = runCli(base + " --fast-loo");
+  EXPECT_NE(run.out.find("1 ok, 0 failed, 0 skipped"), std::string::npos) << run.out;
+  // --fast-loo with --no-loo: a usage error, nothing run.
+  fs::remove_all(out);
+  run = runCli(base + " --fast-loo --no-loo");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("excludes"), std::string::npos) << run.err;
+  run = runCli(base + " --fast-loo --method paper");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("batch --fast-loo needs method best"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 // A manifest path the result's YAML cannot hold byte for byte gets no row record, or the record
 // and the result would name different manifests. An overlong sequence (C0 AF, a disguised
 // '/') is not UTF-8 for the YAML writer, which writes it \xC0\xAF; a looser check (lead and

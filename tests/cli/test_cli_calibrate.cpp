@@ -258,6 +258,26 @@ TEST(CliCalibrate, FastLooAgreesWithTheDefaultFoldsOnTheSample) {
   EXPECT_NEAR(*b.loo_mean, *a.loo_mean, 0.01 * *a.loo_mean);
   // The transform is the full solve's either way: bit for bit.
   EXPECT_EQ(a.transform.matrix(), b.transform.matrix());
+  // Which folds made the figure is said, in the result and on stdout; the default says nothing new.
+  EXPECT_FALSE(a.loo_folds_from_full);
+  EXPECT_TRUE(b.loo_folds_from_full);
+  const CliRun shown = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "shown.yaml") + " --fast-loo");
+  EXPECT_NE(shown.out.find("max 0.1938 mm (folds from the full solutions: --fast-loo)\n"), std::string::npos) << shown.out;
+  const CliRun plain = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "plain.yaml"));
+  EXPECT_EQ(plain.out.find("folds"), std::string::npos) << plain.out;
+  // --fast-loo with --no-loo, or with a paper method (whose folds are cold): refused, nothing written.
+  const CliRun both = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "both.yaml") +
+                             " --fast-loo --no-loo --quiet");
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_NE(both.err.find("excludes"), std::string::npos) << both.err;
+  const CliRun paper = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "paper.yaml") +
+                              " --fast-loo --method paper --quiet");
+  EXPECT_EQ(paper.exit_code, 2);
+  EXPECT_NE(paper.err.find("--fast-loo (the models' folds from the full solutions) needs method best"),
+            std::string::npos)
+      << paper.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "both.yaml"));
+  EXPECT_FALSE(std::filesystem::exists(tmp / "paper.yaml"));
 }
 
 TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {

@@ -118,6 +118,7 @@ void expectSame(const CalibrationResult& a, const CalibrationResult& b) {
   auto sameOpt = [](const auto& x, const auto& y) { return x.has_value() == y.has_value() && (!x || same(*x, *y)); };
   EXPECT_TRUE(sameOpt(a.loo_mean, b.loo_mean));
   EXPECT_TRUE(sameOpt(a.loo_max, b.loo_max));
+  EXPECT_EQ(a.loo_folds_from_full, b.loo_folds_from_full);
   EXPECT_TRUE(sameOpt(a.sigma_translation_mm, b.sigma_translation_mm));
   EXPECT_TRUE(sameOpt(a.sigma_rotation_deg, b.sigma_rotation_deg));
   EXPECT_TRUE(sameOpt(a.sigma_sphere_center_mm, b.sigma_sphere_center_mm));
@@ -152,10 +153,13 @@ TEST(ResultYaml, ModelExtrasRoundTrip) {
   r.scanner_scale = Eigen::Vector2d(1.0 + 1e-9, 1.0 / 3.0);
   r.scanner_scale_sigma = Eigen::Vector2d(2e-5, 3e-5);
   r.models = {{"rigid", 0.21, 0.5, false}, {"rigid+radius", 0.19, 0.45, true}};
+  r.loo_folds_from_full = true;  // --fast-loo
   TempDir dir;
   writeResult(r, dir / "result.yaml");
   const CalibrationResult back = readResult(dir / "result.yaml");
   expectSame(r, back);
+  EXPECT_TRUE(back.loo_folds_from_full);
+  EXPECT_THAT(resultToYaml(r), HasSubstr(", folds: from-full}\n"));
   EXPECT_EQ(back.model, "rigid+radius");
   ASSERT_TRUE(back.sphere_radius_effective && back.sphere_radius_effective_sigma);
   EXPECT_EQ(*back.sphere_radius_effective, *r.sphere_radius_effective);
@@ -176,6 +180,21 @@ TEST(ResultYaml, ModelExtrasRoundTrip) {
     FAIL() << "no throw";
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("scanner_scale"), std::string::npos) << e.what();
+  }
+  // The folds are cold (the default's: no key, or said) or from the full solutions.
+  std::string cold = resultToYaml(r);
+  cold.replace(cold.find("folds: from-full"), 16, "folds: cold");
+  std::ofstream(bad) << cold;
+  EXPECT_FALSE(readResult(bad).loo_folds_from_full);
+  r.loo_folds_from_full = false;
+  EXPECT_EQ(resultToYaml(r).find("folds:"), std::string::npos);
+  std::string warm = resultToYaml(back);
+  std::ofstream(bad) << warm.replace(warm.find("folds: from-full"), 16, "folds: warm");
+  try {
+    readResult(bad);
+    FAIL() << "no throw";
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), HasSubstr("leave_one_out.folds: 'warm' is not cold or from-full")) << e.what();
   }
 }
 

@@ -55,12 +55,16 @@ void fillFromResult(BatchRow& row, const CalibrationResult& result) {
   row.method = result.method;
 }
 
+/// A result's leave-one-out as the row record writes it: none (`--no-loo`), every fold cold
+/// (the default), or the models' folds from the full solutions (`--fast-loo`).
+enum class LooKind : char { None = '0', Cold = '1', FromFull = '2' };
+
 /// What makes a result this run's: its method, setup, manifest (absolute: another archive's
 /// result at the same relative path, or a manifest renamed in a stem clash, is not) and
-/// whether it has leave-one-out figures (a --no-loo result is not a default run's).
+/// its leave-one-out (a --no-loo or a --fast-loo result is not a default run's).
 struct RunKey {
   std::string method, setup, manifest;
-  bool leave_one_out = false;
+  LooKind leave_one_out = LooKind::None;
   bool operator==(const RunKey& o) const {
     return method == o.method && setup == o.setup && manifest == o.manifest && leave_one_out == o.leave_one_out;
   }
@@ -151,7 +155,7 @@ bool readWords(const std::string& text, std::initializer_list<T*> out) {
 /// The result's `dataset` with the rest of its run key, as the record keeps them.
 struct RecordKey {
   std::string method, setup, dataset;  ///< dataset: as the result has it
-  bool leave_one_out = false;
+  LooKind leave_one_out = LooKind::None;
   /// The run key it stands for: `dataset` resolved as a result's is (absolute, normal).
   RunKey resolved() const { return RunKey{method, setup, absoluteNormal(dataset).string(), leave_one_out}; }
 };
@@ -161,7 +165,7 @@ struct RecordKey {
 void writeRowRecord(const fs::path& result, const FileStamp& stamp, const BatchRow& row, const RecordKey& key) {
   if (key.dataset.find_first_of("\t\n\r") != std::string::npos || !isWellFormedUtf8(key.dataset)) return;
   const std::string line = std::string(kRowRecordTag) + "\t" + stamp.text() + "\t" + key.method + "\t" + key.setup +
-                           "\t" + (key.leave_one_out ? "1" : "0") + "\t" + statsField(row.calibrate) + "\t" +
+                           "\t" + std::string(1, static_cast<char>(key.leave_one_out)) + "\t" + statsField(row.calibrate) + "\t" +
                            statsField(row.verify) + "\t" + vectorField(row.translation) + "\t" +
                            vectorField(row.rotation_deg) + "\t" + key.dataset + "\n";
   // Renamed into place, not synced: a record lost or cut short by a crash only makes the next
@@ -215,10 +219,12 @@ bool rowFromRecord(const fs::path& result, const RunKey& key, BatchRow& row) {
     if (tab == std::string::npos) break;
     start = tab + 1;
   }
-  if (f.size() != 10 || f[0] != kRowRecordTag || (f[4] != "0" && f[4] != "1")) return false;
+  if (f.size() != 10 || f[0] != kRowRecordTag || f[4].size() != 1 ||
+      (f[4] != "0" && f[4] != "1" && f[4] != "2"))
+    return false;
   const std::optional<FileStamp> now = stampOf(result);
   if (!now || now->text() != f[1]) return false;
-  if (!(RecordKey{f[2], f[3], f[9], f[4] == "1"}.resolved() == key)) return false;
+  if (!(RecordKey{f[2], f[3], f[9], static_cast<LooKind>(f[4][0])}.resolved() == key)) return false;
   if (!std::ifstream(result, std::ios::binary)) return false;  // unreadable now: recomputed, as before
   BatchRow r = row;
   if (!parseStats(f[5], r.calibrate) || !parseStats(f[6], r.verify) || !parseVector(f[7], r.translation) ||
@@ -291,10 +297,15 @@ struct Computed {
 /// restored or swapped archive, a manifest renamed in a stem clash), for its setup, by this
 /// method, with leave-one-out figures exactly when this run computes them.
 RecordKey recordKeyOf(const CalibrationResult& r) {
-  return RecordKey{r.method, toString(r.setup), r.dataset, r.loo_mean.has_value()};
+  const LooKind loo = !r.loo_mean ? LooKind::None : r.loo_folds_from_full ? LooKind::FromFull : LooKind::Cold;
+  return RecordKey{r.method, toString(r.setup), r.dataset, loo};
 }
-RunKey keyOf(const Dataset& ds, const std::string& method, bool leave_one_out) {
-  return RunKey{method, toString(ds.setup), absoluteNormal(ds.manifest_path).string(), leave_one_out};
+RunKey keyOf(const Dataset& ds, const BatchOptions& options) {
+  // --fast-loo changes only method best's folds (calibrate.cpp: loo_folds_from_full).
+  const LooKind loo = !options.leave_one_out ? LooKind::None
+                      : options.fast_leave_one_out && options.method == HandEyeMethod::Best ? LooKind::FromFull
+                                                                                            : LooKind::Cold;
+  return RunKey{toString(options.method), toString(ds.setup), absoluteNormal(ds.manifest_path).string(), loo};
 }
 
 Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const BatchOptions& options) {
@@ -316,9 +327,8 @@ Computed computeDataset(const BatchDataset& dataset, const fs::path& out, const 
     if (fs::exists(fs::symlink_status(dataset.result, e_exists)) && !holdsCalibrationResult(dataset.result))
       throw InvalidInput(dataset.result.string() + ": exists and is not a calibration result (another dataset's "
                          "manifest or poses, or not a file): not replaced; move it, or give batch another OUT");
-    const std::string method = toString(options.method);
     if (!options.force && isResultUpToDate(ds, dataset.result)) {
-      const RunKey key = keyOf(ds, method, options.leave_one_out);
+      const RunKey key = keyOf(ds, options);
       bool same = rowFromRecord(dataset.result, key, row);
       if (!same) {
         // The stamp before and after the read: a record describes the file that was read.

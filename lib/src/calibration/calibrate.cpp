@@ -120,6 +120,10 @@ void checkSolvable(const Dataset& dataset, const Selection& sel, const Calibrati
     throw InvalidInput(dataset.manifest_path.string() + ": " +
                        (options.model ? "model " + toString(*options.model) : std::string("sphere.radius: estimate")) +
                        " needs method best (method " + toString(options.method) + " is the paper's affine solve)");
+  if (options.method != HandEyeMethod::Best && options.fast_leave_one_out && options.leave_one_out)
+    throw InvalidInput(dataset.manifest_path.string() + ": --fast-loo (the models' folds from the full solutions) "
+                       "needs method best (method " + toString(options.method) +
+                       "'s leave-one-out solves every fold from scratch)");
 }
 
 /// What the input allows before any scan is read: measured centres and 3D clouds have no
@@ -230,6 +234,8 @@ CalibrationResult resultOf(const Dataset& dataset, const Selection& sel, const C
   result.scanner_scale_sigma = models.sigma_scanner_scale;
   // The table is the leave-one-out's (docs/formats.md, `models`): without it no model was
   // scored, and a 0 mm error would read as a measured one.
+  // --fast-loo changes only the models' folds, which give best's leave-one-out figure.
+  result.loo_folds_from_full = options.fast_leave_one_out && options.leave_one_out && result.loo_mean.has_value();
   if (options.leave_one_out)
     for (const HandEyeModelScore& sc : models.scores) {
       if (!sc.available || !std::isfinite(sc.loo_mean)) continue;  // not scored: left out (formats.md)

@@ -206,6 +206,12 @@ void readResultProvenance(const Reader& rd, const YAML::Node& root, CalibrationR
     const YAML::Node loo = rd.map(root, "leave_one_out", "leave_one_out");
     if (Reader::present(loo, "mean")) r.loo_mean = rd.number(loo, "mean", "leave_one_out.mean");
     if (Reader::present(loo, "max")) r.loo_max = rd.number(loo, "max", "leave_one_out.max");
+    if (Reader::present(loo, "folds")) {
+      const std::string folds = rd.text(loo, "folds", "leave_one_out.folds");
+      if (folds != "cold" && folds != "from-full")
+        rd.fail("leave_one_out.folds", quoteInput(folds) + " is not cold or from-full");
+      r.loo_folds_from_full = folds == "from-full";
+    }
   }
   if (Reader::present(root, "uncertainty")) {
     const YAML::Node u = rd.map(root, "uncertainty", "uncertainty");

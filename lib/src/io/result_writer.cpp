@@ -68,6 +68,7 @@ void writeResultProvenance(YamlWriter& y, const CalibrationResult& r) {
     YamlFlowMap m;
     if (r.loo_mean) m.number("mean", *r.loo_mean);
     if (r.loo_max) m.number("max", *r.loo_max);
+    if (r.loo_folds_from_full) m.text("folds", "from-full");
     y.value("leave_one_out", m.str());
   }
   if (r.sigma_translation_mm || r.sigma_rotation_deg || r.sigma_sphere_center_mm) {

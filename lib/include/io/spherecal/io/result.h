@@ -98,6 +98,9 @@ struct CalibrationResult {
   std::vector<SampleResult> samples;
   // Extras (readers ignore keys they don't know):
   std::optional<double> loo_mean, loo_max;  ///< leave-one-out prediction error, mm
+  /// The leave-one-out's folds started from the full solutions (`--fast-loo`): written as
+  /// `leave_one_out.folds: from-full`; false (no key, or `folds: cold`) for every fold solved cold.
+  bool loo_folds_from_full = false;
   std::optional<Eigen::Vector3d> sigma_translation_mm;
   std::optional<Eigen::Vector3d> sigma_rotation_deg;  ///< about base/flange x, y, z
   std::optional<Eigen::Vector3d> sigma_sphere_center_mm;
