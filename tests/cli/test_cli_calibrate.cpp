@@ -355,6 +355,9 @@ protected:
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
     EXPECT_NE(run.err.find("dataset.yaml"), std::string::npos) << run.err;
     EXPECT_NE(run.err.find(needle), std::string::npos) << run.err;
+    if (needle.find("scan units") == std::string::npos) {  // named only where the scans' scale says so
+      EXPECT_EQ(run.err.find("scan units"), std::string::npos) << run.err;
+    }
     // The previous result is untouched: nothing partial, nothing lost.
     EXPECT_EQ(readText(result_), "old result\n");
   }
@@ -412,6 +415,28 @@ TEST_F(CliCalibrateDegenerate, AnOutputThatIsAnInputIsRefused) {
     EXPECT_NE(run.err.find("an input of this command"), std::string::npos) << run.err;
   }
   EXPECT_EQ(readText(result_), result);
+}
+
+// Scans in m under `units: mm` (or in mm under `units: m`) failed with their symptom only:
+// "the sphere centres are nearly collinear" (sections a thousandth of R, all at the pole) or
+// "no circle found" (arcs a thousand times the sphere). The message now names the units.
+TEST_F(CliCalibrateDegenerate, ScansAThousandfoldOffTheManifestsUnitsNameTheCause) {
+  const std::filesystem::path ds = tmp_.path() / "ds", metres = tmp_.path() / "m";
+  const CliRun sim = runCli("simulate --preset clean --seed 7 --units m -o " + q(metres));
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  std::filesystem::rename(ds / "scans", tmp_.path() / "mm_scans");
+  std::filesystem::rename(metres / "scans", ds / "scans");
+  std::filesystem::rename(tmp_.path() / "mm_scans", metres / "scans");
+  expectRefused("likely cause: scan units (the sections' radii are a median 0.00");
+  const CliRun in_m = runCli("calibrate " + q(ds / "dataset.yaml") + " --quiet");
+  EXPECT_NE(in_m.err.find("are the scans in m? The manifest's units (mm) apply to the poses and the scans alike)"),
+            std::string::npos)
+      << in_m.err;
+  const CliRun run = runCli("calibrate " + q(metres / "dataset.yaml") + " -o " + q(result_) + " --quiet");
+  EXPECT_EQ(run.exit_code, 2) << run.out;
+  EXPECT_EQ(lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("likely cause: scan units (the scans' points span a median "), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("are the scans in mm? The manifest's units (m) apply"), std::string::npos) << run.err;
 }
 
 TEST_F(CliCalibrateDegenerate, TooFewSamples) {

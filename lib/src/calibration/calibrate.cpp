@@ -369,9 +369,18 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   SectionBand band = sectionBandOf(dataset);
   if (band_radius) band.setSphereRadius(*band_radius);
   const Selection sel = selectSamples(dataset, measured, band, options.method);
-  checkSolvable(dataset, sel, options);
   const HandEyeOptions solve_options = handEyeOptionsFor(dataset, options);
-  const Solved solved = solveSelected(dataset, sel, options, solve_options);
+  Solved solved;
+  try {
+    checkSolvable(dataset, sel, options);
+    solved = solveSelected(dataset, sel, options, solve_options);
+  } catch (const DegenerateData& e) {
+    // Scans a thousandfold off the sphere fail here (no circle at R, or sections at the pole
+    // whose centres line up), with a message about the symptom: name the cause too.
+    const std::optional<std::string> units = scanUnitsCause(dataset, measured, &source);
+    if (!units) throw;
+    throw DegenerateData(std::string(e.what()) + "; likely cause: " + *units);
+  }
   // A copy: the likely causes start again from the manifest's radius.
   const SolvedCentres centres = centresAtSolvedRadius(measured, sel.obs_sample, solved.models.sphere_radius_effective);
   CalibrationResult result = resultOf(dataset, sel, options, solved);

@@ -10,6 +10,7 @@
 
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
+#include "spherecal/geometry/so3.h"
 #include "spherecal/registration/hand_eye_models.h"
 
 namespace spherecal::calibrate_internal {
@@ -51,7 +52,57 @@ std::optional<std::string> radiusCause(const Dataset& dataset, const MeasuredLis
   }
 }
 
+/// The diagonal of the finite points' bounding box, mm; NaN without a finite point.
+double extentOf(const pcl::PointCloud<pcl::PointXYZI>& cloud) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL), hi = -lo;
+  for (const pcl::PointXYZI& p : cloud.points) {
+    const Eigen::Vector3d q(p.x, p.y, p.z);
+    if (!q.allFinite()) continue;
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  return (hi.array() >= lo.array()).all() ? (hi - lo).norm() : std::nan("");
+}
+
 }  // namespace
+
+// A thousandfold unit mix-up (m read as mm, or mm as m) moves both ratios by 1000. Right:
+// sections of r >= 0.3 R (below, an arc too short to place a centre), profiles spanning at
+// least 0.3 diameters and at most ~30 (a 240 mm laser line over a 10 mm sphere, background
+// included). Wrong: r <= 1e-3 R, extents <= 0.03 or >= 300 diameters. The bounds sit near the
+// geometric means of the two (sqrt(0.3 x 1e-3) = 0.017, sqrt(30 x 300) = 95).
+std::optional<std::string> scanUnitsCause(const Dataset& dataset, const MeasuredList& measured,
+                                          const ScanSource* source) {
+  constexpr double kSmall = 1.0 / 50, kLarge = 100;
+  if (measuresCentres(dataset) || !(dataset.sphere_radius > 0)) return std::nullopt;
+  const double R = dataset.sphere_radius;
+  const std::string units = dataset.units;
+  const std::string other = units == "m" ? "mm" : "m";
+  const std::string tail = ": are the scans in " + other + "? The manifest's units (" + units +
+                           ") apply to the poses and the scans alike";
+  std::vector<double> radii, extents;
+  for (std::size_t i = 0; i < dataset.samples.size() && i < measured.size(); ++i) {
+    if (dataset.samples[i].role != Role::Calibrate) continue;
+    if (std::isfinite(measured[i].section_radius)) radii.push_back(measured[i].section_radius / R);
+    if (!source) continue;
+    try {
+      const ScanProfile scan = (*source)(i);
+      const double e = extentOf(*scan.cloud) / (2 * R);
+      if (std::isfinite(e) && e > 0) extents.push_back(e);
+    } catch (const std::exception&) {
+      // a scan that cannot be read says nothing about the units
+    }
+  }
+  const double radius = radii.size() >= 3 ? median(std::move(radii)) : std::nan("");
+  if (radius < kSmall)
+    return "scan units (the sections' radii are a median " + formatSignificant(radius, 2) + " of sphere.radius " +
+           formatSignificant(R, 4) + " mm" + tail + ")";
+  const double extent = extents.size() >= 3 ? median(std::move(extents)) : std::nan("");
+  if (extent < kSmall || extent > kLarge)
+    return "scan units (the scans' points span a median " + formatSignificant(extent, 3) + " sphere diameters, of " +
+           formatSignificant(2 * R, 4) + " mm" + tail + ")";
+  return std::nullopt;
+}
 
 /// What an implausible calibration's likely causes are, each checked where the data allow
 /// it by solving again (rigid, method best; the radius: rigid+radius) with the cause undone,
@@ -135,6 +186,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
     if (std::optional<std::string> radius = radiusCause(dataset, measured, obs, obs_sample, opt))
       found.push_back(std::move(*radius));
   }
+  checked.push_back("scan units");
+  if (std::optional<std::string> units = scanUnitsCause(dataset, measured, nullptr)) found.push_back(std::move(*units));
   if (found.empty()) {
     std::string list;
     for (const std::string& c : checked) {

@@ -95,5 +95,11 @@ double usedRms(const HandEyeSolution& s);
 std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
                                       const AlignedVector<HandEyeObservation>& obs,
                                       const std::vector<std::size_t>& obs_sample, HandEyeOptions opt);
+/// The scans' units as a likely cause, when they look a thousandfold off the sphere's: the
+/// calibrate samples' median section radius under 1/50 of sphere.radius, or (`source` given,
+/// read again: only a failed calibration asks) their points' median extent under 1/50 or over
+/// 100 sphere diameters. The wording, or none.
+std::optional<std::string> scanUnitsCause(const Dataset& dataset, const MeasuredList& measured,
+                                          const ScanSource* source);
 
 }  // namespace spherecal::calibrate_internal
