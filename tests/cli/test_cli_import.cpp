@@ -566,6 +566,28 @@ TEST(CliImport, MixedFramesAreRefusedWithThePositionsNamed) {
   EXPECT_THAT(list.err, HasSubstr("positions in different frames"));
 }
 
+/// A RAPID module of the three positions of Small, moved by `moves` (statements of PROC main).
+std::string rapidModule(const std::string& moves) {
+  const std::string v = ",[1,0,0,0],[0,0,0,0],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]];\n";
+  return "MODULE CalibMod\n  CONST robtarget p10:=[[0,0,500]" + v + "  CONST robtarget p20:=[[100,0,500]" + v +
+         "  CONST robtarget p30:=[[200,0,500]" + v + "  PROC main()\n" + moves + "  ENDPROC\nENDMODULE\n";
+}
+
+// RAPID names are case-insensitive: moves with tGrip\WObj:=wCell and TGRIP\WObj:=WCELL are
+// one frame. Compared as written, these poses of the TCP were imported as the flange's (exit 0).
+TEST(CliImport, RapidToolAndWorkObjectNamesAreCaseInsensitive) {
+  Small s;
+  s.poses = s.dir.write("cs.mod", rapidModule("    MoveJ p10, v1000, z50, tGrip\\WObj:=wCell;\n"
+                                              "    MoveL p20, v100, fine, tgrip\\WObj:=wCell;\n"
+                                              "    MoveL p30, v100, fine, tGrip\\WObj:=WCELL;\n"
+                                              "    MoveL p10, v100, fine, TGRIP\\WObj:=WCELL;\n"));
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("frames tGrip / wCell: 3 positions (p10, p20, p30)"));
+  EXPECT_THAT(run.out, HasSubstr("poses are the TCP of tGrip in wCell"));
+  EXPECT_THAT(run.err + run.out, Not(HasSubstr("more than one tool")));
+}
+
 TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
   {
     Small s;  // a pose line broken

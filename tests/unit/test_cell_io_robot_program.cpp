@@ -22,6 +22,7 @@ namespace spherecal::cell_io {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 constexpr double kEps = 500 * std::numeric_limits<double>::epsilon();
@@ -194,6 +195,45 @@ TEST(VendorAbb, AToolDeclaredInAnotherModuleIsTheMovesTool) {
   EXPECT_EQ(p.targets[0].frame, "wobj0");
   EXPECT_EQ(p.targets[1].tool, "tGrip");
   EXPECT_EQ(p.targets[2].tool, "");  // "z10" is a zone, no tool
+}
+
+// RAPID names are case-insensitive: tGrip and TGRIP are one tool. Compared as written, a
+// module moving its targets with both left their frames unstated (read as the flange in the
+// base) or refused them as three frames.
+TEST(VendorAbb, ToolAndWorkObjectNamesAreCaseInsensitiveAndKeepTheirFirstSpelling) {
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  const std::string head = "MODULE Cell\n  CONST robtarget p10:=[[1,2,3],[1,0,0,0]" + v +
+                           ";\n  CONST robtarget p20:=[[4,5,6],[1,0,0,0]" + v +
+                           ";\n  CONST robtarget p30:=[[7,8,9],[1,0,0,0]" + v + ";\n  PROC run()\n";
+  const std::string both = head +
+                           "    MoveJ p10, v1000, z50, tGrip\\WObj:=wCell;\n    MoveL p20, v100, fine, tGrip\\WObj:=wCell;\n"
+                           "    MoveL p30, v100, fine, tGrip\\WObj:=wCell;\n  ENDPROC\n  PROC back()\n"
+                           "    MoveL p10, v100, fine, TGRIP\\WObj:=WCELL;\n    MoveL p20, v100, fine, tgrip\\WObj:=wcell;\n"
+                           "    MoveL p30, v100, fine, TGRIP\\WObj:=wCell;\n  ENDPROC\nENDMODULE\n";
+  const std::string each = head +
+                           "    MoveJ p10, v1000, z50, tGrip\\WObj:=wCell;\n    MoveL p20, v100, fine, tgrip\\WObj:=wCell;\n"
+                           "    MoveL p30, v100, fine, tGrip\\WObj:=WCELL;\n  ENDPROC\nENDMODULE\n";
+  for (const std::string& mod : {both, each}) {
+    SCOPED_TRACE(mod);
+    const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
+    ASSERT_EQ(p.targets.size(), 3u);
+    for (const RobotTarget& t : p.targets) {
+      EXPECT_EQ(t.tool, "tGrip") << t.name;
+      EXPECT_EQ(t.frame, "wCell") << t.name;
+    }
+    EXPECT_THAT(allNotes(p), Not(HasSubstr("more than one tool")));
+  }
+  // A tooldata declared in the module gives the spelling, whatever case the moves use.
+  const std::string declared = "MODULE Cell\n  PERS tooldata TScan:=[TRUE,[[0,0,120],[1,0,0,0]],[1.5,[0,0,50],[1,0,0,0],0,0,0]];\n" +
+                               head.substr(std::string("MODULE Cell\n").size()) +
+                               "    MoveL p10, v100, fine, tscan;\n    MoveL p20, v100, fine, TSCAN\\WObj:=WOBJ0;\n"
+                               "    MoveL p30, v100, fine, TScan;\n  ENDPROC\nENDMODULE\n";
+  const RobotProgram d = parseRobotProgram(declared, "cell.mod", RobotProgramFormat::AbbRapid);
+  ASSERT_EQ(d.targets.size(), 3u);
+  for (const RobotTarget& t : d.targets) {
+    EXPECT_EQ(t.tool, "TScan") << t.name;
+    EXPECT_EQ(toLowerAscii(t.frame), "wobj0") << t.name;
+  }
 }
 
 TEST(VendorKuka, ConfigFrameTablesAreFramesAndTheFdatNamesAPointsToolAndBase) {

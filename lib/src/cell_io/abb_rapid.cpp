@@ -341,11 +341,17 @@ void rapidFrameData(RapidScanner& scan, const std::map<std::string, long>& const
 }
 
 /// Tool and work object of each robtarget from the moves that use it (arrays: any element).
+/// RAPID names are case-insensitive: `tGrip` and `TGRIP` are one tool, labelled as the module
+/// first spells it (its declaration, else its first move), so that every label agrees.
 void rapidTargetFrames(const std::string& text, const RapidTargets& found, RobotProgram& program) {
   std::map<std::string, std::set<std::pair<std::string, std::string>>> used;
+  std::map<std::string, std::string> spelling;  // lower case -> as first written
+  auto spelled = [&](const std::string& name) { return spelling.emplace(toLowerAscii(name), name).first->second; };
   std::set<std::string> tool_names = {"tool0"};
-  for (const FrameDefinition& f : program.tools) tool_names.insert(toLowerAscii(f.name));
-  for (const RapidMoveUse& u : rapidMoveUses(text, found.names, tool_names)) used[u.target].insert({u.tool, u.wobj});
+  for (const FrameDefinition& f : program.tools) tool_names.insert(toLowerAscii(spelled(f.name)));
+  for (const FrameDefinition& f : program.frames) spelled(f.name);
+  for (const RapidMoveUse& u : rapidMoveUses(text, found.names, tool_names))
+    used[u.target].insert({spelled(u.tool), spelled(u.wobj)});
   std::vector<std::string> ambiguous, unused;
   for (RobotTarget& t : program.targets) {
     const std::string key = toLowerAscii(t.name);
