@@ -174,7 +174,7 @@ int runBatchCommand(const BatchArgs& args) {
   options.leave_one_out = !args.no_loo;
   options.fast_leave_one_out = args.fast_loo;
   if (args.fast_loo && options.method != HandEyeMethod::Best)  // before any dataset runs, not one failed row each
-    throw InvalidInput("batch --fast-loo needs method best (method " + toString(options.method) +
+    throw UsageError("--fast-loo needs method best (method " + toString(options.method) +
                        "'s leave-one-out solves every fold from scratch)");
   options.force = args.force;
   options.stop = &g_stop;

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,14 @@
 #include "spherecal/io/dataset.h"
 
 namespace spherecal::cli {
+
+/// A combination of options the parser cannot judge alone (a missing option that another one
+/// makes required, two that exclude each other): main prints it as CLI11's own usage errors,
+/// `spherecal: usage error: WHAT (see --help)`, exit 2.
+class UsageError : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
 
 /// Runs a parsed subcommand; returns the exit code (0 ok, 2 invalid input, 1 internal).
 using RunFn = std::function<int()>;

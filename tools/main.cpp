@@ -145,6 +145,9 @@ int main(int argc, char** argv) {
   try {
     for (auto& [sub, run] : commands)
       if (sub->parsed()) return run();
+  } catch (const spherecal::cli::UsageError& e) {
+    std::cerr << "spherecal: usage error: " << oneLine(e.what()) << " (see --help)\n";
+    return 2;
   } catch (const spherecal::Error& e) {
     std::cerr << "spherecal: error: " << oneLine(e.what()) << '\n';
     return 2;

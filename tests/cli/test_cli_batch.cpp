@@ -267,7 +267,7 @@ TEST(CliBatch, FastLooAndDefaultResultsAreEachOthersToRedo) {
   EXPECT_NE(run.err.find("excludes"), std::string::npos) << run.err;
   run = runCli(base + " --fast-loo --method paper");
   EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("batch --fast-loo needs method best"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("usage error: --fast-loo needs method best"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(out));
 }
 

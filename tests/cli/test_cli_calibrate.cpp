@@ -159,6 +159,22 @@ TEST(CliCalibrate, WronglyPairedScansAreRefusedAsImplausibleWithExit5) {
   ASSERT_TRUE(r.plausibility);
   EXPECT_FALSE(r.plausibility->passed);
   EXPECT_GT(r.plausibility->chi2, r.plausibility->limit);
+  // The refused result is for the report: apply and verify took it with exit 0 (a review
+  // mapped 30 profiles with it); they refuse it, naming the file and its status.
+  for (const std::string& cmd : {"apply " + q(tmp / "r.failed.yaml") + " " + q(kSample + "/dataset.yaml") + " -o " +
+                                     q(tmp / "mapped.pcd"),
+                                 "verify " + q(tmp / "r.failed.yaml") + " " + q(kSample + "/dataset.yaml") + " -o " +
+                                     q(tmp / "v.yaml")}) {
+    const CliRun use = runCli(cmd);
+    EXPECT_EQ(use.exit_code, 2) << cmd << ": " << use.out;
+    EXPECT_EQ(lineCount(use.err), 1) << use.err;
+    EXPECT_NE(use.err.find("r.failed.yaml: status: 'failed' ('implausible calibration"), std::string::npos) << use.err;
+    EXPECT_NE(use.err.find("written for the report only: not a usable calibration"), std::string::npos) << use.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(tmp / "mapped.pcd"));
+  EXPECT_FALSE(std::filesystem::exists(tmp / "v.yaml"));
+  const CliRun shown = runCli("report " + q(tmp / "r.failed.yaml") + " -o " + q(tmp / "failed.html"));
+  EXPECT_EQ(shown.exit_code, 0) << shown.err;
   // --max-robot-sigma widens the bound: the same residuals are then accepted (exit 0).
   const CliRun loose = runCli("calibrate " + q(tmp / "dataset.yaml") + " -o " + q(tmp / "l.yaml") +
                               " -q --max-robot-sigma 50");
@@ -292,6 +308,23 @@ TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
   const CliRun paper = runCli("calibrate " + q(kSample + "/dataset.yaml") + " --method paper --model rigid --quiet");
   EXPECT_EQ(paper.exit_code, 2);
   EXPECT_NE(paper.err.find("needs method best"), std::string::npos) << paper.err;
+  // best's noise and gate options under a paper method were ignored with exit 0 (the result
+  // byte-identical to one without them): refused, naming the option.
+  for (const char* option : {"--gate 1", "--robot-sigma 0.5", "--estimate-robot-rotation"}) {
+    const std::string opt = option;
+    const CliRun ignored = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "p.yaml") +
+                                  " --method paper-baseline --quiet " + opt);
+    EXPECT_EQ(ignored.exit_code, 2) << opt;
+    EXPECT_EQ(lineCount(ignored.err), 1) << ignored.err;
+    EXPECT_NE(ignored.err.find(opt.substr(0, opt.find(' ')) + ": "), std::string::npos) << ignored.err;
+    EXPECT_NE(ignored.err.find(" needs method best (method paper-baseline has no noise model"), std::string::npos)
+        << ignored.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(tmp / "p.yaml"));
+  EXPECT_EQ(runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "p.yaml") +
+                   " --method paper --quiet --max-robot-sigma 2")
+                .exit_code,
+            0);  // the plausibility bound applies to every method
 }
 
 TEST(CliCalibrate, EveryMethodRunsAndVerifyReproducesTheVerifyResiduals) {

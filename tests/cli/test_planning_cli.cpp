@@ -230,6 +230,11 @@ TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(test::lineCount(bad.err), 1) << bad.err;
   EXPECT_NE(bad.err.find("colour"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(out));
+  // --seed -1 wrapped to 18446744073709551615 with exit 0 (a review): a usage error, as simulate's.
+  const test::CliRun negative = runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed -1");
+  EXPECT_EQ(negative.exit_code, 2) << negative.out;
+  EXPECT_NE(negative.err.find("usage error: --seed: must be >= 0, got '-1'"), std::string::npos) << negative.err;
+  EXPECT_FALSE(fs::exists(out));
 
   fs::create_directories(out);
   std::ofstream(out / "keep.txt") << "x";

@@ -23,6 +23,16 @@ TEST(IoText, MessageNumbersArePrintfs) {
   EXPECT_EQ(formatSignificant(std::numeric_limits<double>::infinity(), 6), "inf");
 }
 
+// "section radius 1 R outside the section band [0.8667, 1] R" and "1.2 R > 1.2 R" read false
+// (reviews): a value held against a bound gets the digits that tell them apart.
+TEST(IoText, AValueAgainstItsBoundPrintsDifferentFromIt) {
+  EXPECT_EQ(formatAgainst(1.0001594, 1.0, 4), "1.0002");
+  EXPECT_EQ(formatAgainst(1.20022, 1.2, 4), "1.2002");
+  EXPECT_EQ(formatAgainst(0.75, 0.8667, 4), "0.75");  // already apart: as formatSignificant
+  EXPECT_EQ(formatAgainst(1.2, 1.2, 4), "1.2");        // equal: nothing to tell
+  EXPECT_EQ(formatAgainst(1.0, std::nextafter(1.0, 2.0), 4), "1");  // 17 digits tell them apart
+}
+
 TEST(IoText, ShortestReadsBackWithFewestDigits) {
   EXPECT_EQ(formatShortest(0.1), "0.1");
   EXPECT_EQ(formatShortest(-2.821), "-2.821");

@@ -270,9 +270,12 @@ void addRows(CalibrationResult& result, const Dataset& dataset, const MeasuredLi
       if (result.samples.back().role == Role::Verify && measured[i].ok)
         result.samples.back().reason = "verify sample";
       else if (sel.out_of_band[i])
-        result.samples.back().reason = "section radius " +
-                                       formatSignificant(measured[i].section_radius / band.getSphereRadius(), 4) +
-                                       " R outside the " + sel.band_text + " (method paper)";
+      {
+        const double ratio = measured[i].section_radius / band.getSphereRadius();
+        const double nearest = ratio > band.getBandHigh() ? band.getBandHigh() : band.getBandLow();
+        result.samples.back().reason =
+            "section radius " + formatAgainst(ratio, nearest, 4) + " R outside the " + sel.band_text + " (method paper)";
+      }
       markBand(band, result.samples.back(), measured[i].section_radius, sel.in_band[i]);
       continue;
     }

@@ -24,6 +24,16 @@ void validateCalibrationOptions(const CalibrationOptions& options) {
   fit.method = profileFitMethodFor(options.method);
   validateProfileFitOptions(fit);
   validateHandEyeSettings(options.hand_eye);
+  // The paper methods have no noise model and no whitened gate (eq. 12's 2 x mean instead):
+  // best's settings would be ignored, and a run the user thinks gated at 3 would not be.
+  if (options.method == HandEyeMethod::Best) return;
+  const HandEyeSettings best_defaults;
+  const std::string why = " needs method best (method " + toString(options.method) +
+                          " has no noise model and gates at 2 x the mean residual, Liu 2021 eq. 12)";
+  if (!options.hand_eye.estimate_robot_sigma) throw InvalidOption("robot_sigma", "a fixed robot sigma" + why);
+  if (options.hand_eye.outlier_gate != best_defaults.outlier_gate) throw InvalidOption("outlier_gate", "a gate" + why);
+  if (options.hand_eye.estimate_robot_rotation)
+    throw InvalidOption("estimate_robot_rotation", "estimating the robot's orientation noise" + why);
 }
 
 ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options,

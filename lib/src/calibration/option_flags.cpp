@@ -7,6 +7,7 @@ const char* calibrateOptionFlag(const std::string& field) {
   return field == "robot_sigma"       ? "--robot-sigma"
          : field == "outlier_gate"    ? "--gate"
          : field == "max_robot_sigma" ? "--max-robot-sigma"
+         : field == "estimate_robot_rotation" ? "--estimate-robot-rotation"
                                       : nullptr;
 }
 

@@ -28,6 +28,11 @@ std::string formatFixed(double value, int decimals) { return printed("%.*f", dec
 
 std::string formatSignificant(double value, int digits) { return printed("%.*g", digits, value); }
 
+std::string formatAgainst(double value, double bound, int digits) {
+  while (digits < 17 && value != bound && formatSignificant(value, digits) == formatSignificant(bound, digits)) ++digits;
+  return formatSignificant(value, digits);
+}
+
 std::string formatShortest(double value) {
   const double magnitude = std::fabs(value);
   const bool plain = magnitude == 0 || (magnitude >= 1e-4 && magnitude < 1e17);

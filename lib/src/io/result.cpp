@@ -57,6 +57,11 @@ void requireFiniteSolution(const CalibrationResult& r, const std::string& shown)
 }
 
 void requireUsableCalibration(const CalibrationResult& c, const std::string& shown) {
+  // formats.md, status: a refused calibration is written for the report only.
+  if (c.status != "ok")
+    throw InvalidInput(shown + ": status: " + quoteInput(c.status) +
+                       (c.failure.empty() ? std::string() : " (" + quoteInput(c.failure) + ")") +
+                       ": a calibration spherecal refused, written for the report only: not a usable calibration");
   const Eigen::Matrix4d& M = c.transform.matrix();
   if (!M.allFinite()) throw InvalidInput(shown + ": transform.matrix has entries that are not finite: not a usable calibration");
   if (M.row(3) != Eigen::RowVector4d(0, 0, 0, 1))

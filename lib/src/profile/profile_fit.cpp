@@ -389,7 +389,7 @@ void requireSphereSection(const CircleFit& fit, std::size_t used, double scale, 
   if (R > 0 && fc.r > 1.2 * R)
     throw DegenerateData(who + ": fitted section radius " + formatSignificant(fc.r, 4) +
                          " mm is implausible for sphere radius " + formatSignificant(R, 4) + " mm (" +
-                         formatSignificant(fc.r / R, 4) + " R > 1.2 R: background plate or a straight profile?)");
+                         formatAgainst(fc.r / R, 1.2, 4) + " R > 1.2 R: background plate or a straight profile?)");
   // Best: a section of a sphere cannot be wider than the sphere. 3 % of R leaves room for a
   // certificate that differs from what the scanner sees (a radius offset of size, or a
   // nominal radius when it is estimated) and 4 standard deviations for the noise. A RANSAC

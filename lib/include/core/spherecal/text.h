@@ -18,6 +18,11 @@ std::string formatFixed(double value, int decimals);
 /// `digits` significant digits (printf "%.*g", as an ostream's default notation streams it).
 std::string formatSignificant(double value, int digits);
 
+/// formatSignificant of `value` held against `bound` in a message: with more digits (up to
+/// 17) while both would print alike but differ, so that "1.0002 R outside [0.8667, 1] R"
+/// does not read "1 R outside [0.8667, 1] R".
+std::string formatAgainst(double value, double bound, int digits);
+
 /// The one number policy of files: the fewest significant digits that read back (strtod) to
 /// exactly `value` (std::to_chars), in plain decimals where printf's "%.17g" would use them
 /// (1e-4 <= |value| < 1e17, and 0), else as "1.5e-05"; "nan", "inf", "-inf". No locale.

@@ -74,13 +74,17 @@ private:
 ProfileFitMethod profileFitMethodFor(HandEyeMethod method);
 
 /// Supplies the profile of sample i (mm, finite points). Lets callers calibrate from
-/// memory (simulator, embedders) instead of PCD files.
+/// memory (simulator, embedders) instead of PCD files. An empty cloud is a sample rejected as
+/// "no finite point", a null one a sample rejected as "the profile source gave no cloud"
+/// (applyCalibration: InvalidInput naming the sample).
 using ProfileSource =
     std::function<pcl::PointCloud<pcl::PointXYZI>::ConstPtr(std::size_t sample_index)>;
 
 /// Checks `options` before any profile is read (the profile fit's and the solver's settings,
-/// by their own validators, the fit's for the method's fit). \throws InvalidOption naming the
-/// option. calibrate(), measureCentres() and verifyCalibration() call it once, first.
+/// by their own validators, the fit's for the method's fit; a paper method with best's
+/// robot_sigma fixed, a gate other than the default, or estimate_robot_rotation is refused, as
+/// they would be ignored). \throws InvalidOption naming the option. calibrate(), measureCentres()
+/// and verifyCalibration() call it once, first.
 void validateCalibrationOptions(const CalibrationOptions& options);
 
 /// The options every profile of `dataset` is fitted with under `options` (and `method`, when

@@ -174,7 +174,8 @@ void writeResult(const CalibrationResult& result, const std::filesystem::path& p
 /// writeResult itself writes any result faithfully (.nan, .inf), e.g. another tool's.
 void requireFiniteSolution(const CalibrationResult& result, const std::string& shown);
 /// A calibration to evaluate or apply (verify, apply; read from a file or another tool's):
-/// \throws InvalidInput naming `shown` and the key when transform.matrix is not finite or its
+/// \throws InvalidInput naming `shown` and the key when its status is not ok (a refused
+/// calibration, `STEM.failed.yaml`), when transform.matrix is not finite or its
 /// last row is not (0, 0, 0, 1), or its translation or sphere_center is not finite or lies
 /// beyond kMaxLengthMm (formats.md, "Limits").
 void requireUsableCalibration(const CalibrationResult& calibration, const std::string& shown);
