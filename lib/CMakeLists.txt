@@ -32,7 +32,7 @@ foreach(room IN LISTS SPHERECAL_ROOMS)
 endforeach()
 
 target_link_libraries(spherecal_core PUBLIC Eigen3::Eigen)
-target_compile_definitions(spherecal_core PUBLIC SPHERECAL_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(spherecal_core PRIVATE SPHERECAL_VERSION="${PROJECT_VERSION}")
 # io reads rotations through geometry's header-only so3.h and scanner_transform.h and calls
 # nothing compiled in geometry, so it links geometry's headers alone: a build of the readers
 # alone (scripts/test's sanitizer pass and fuzz targets) does not compile the fits.

@@ -11,6 +11,7 @@
 #include <pcl/point_types.h>
 
 #include "spherecal/calibration/apply.h"
+#include "spherecal/calibration/calibrate.h"
 #include "spherecal/error.h"
 #include "spherecal/sim/simulator.h"
 #include "support/run_cli.h"
@@ -244,6 +245,30 @@ TEST(ApplyCalibration, TrueCalibrationPutsPointsOnTheTrueSphere) {
       const auto moved = spherecal::applyCalibration(off, true_poses, source);
       EXPECT_GT(maxSphereDistance(moved, truth.sphere_center, truth.sphere_radius_true), scan_bound);
     }
+  }
+}
+
+// A source that returns a null cloud (an embedder's bug or a missing scan) ended in
+// SPHERECAL_ASSERT's "internal error", a std::logic_error no catch of spherecal::Error sees
+// (an embedding review). calibrate rejects that sample with the reason; apply names it.
+TEST(ApplyCalibration, ANullCloudFromTheSourceIsTheCallersInputNotAnInternalError) {
+  const spherecal::SimulatedDataset sim = spherecal::simulate(noiseOnlyConfig("clean"), 5);
+  const spherecal::ProfileSource source = [&](std::size_t i) {
+    return i == 3 ? pcl::PointCloud<pcl::PointXYZI>::ConstPtr() : pcl::PointCloud<pcl::PointXYZI>::ConstPtr(sim.profiles.at(i));
+  };
+  spherecal::CalibrationOptions options;
+  options.leave_one_out = false;
+  const CalibrationResult r = spherecal::calibrate(sim.dataset, source, options);
+  ASSERT_GT(r.samples.size(), 3u);
+  EXPECT_FALSE(r.samples[3].used);
+  EXPECT_NE(r.samples[3].reason.find("the profile source gave no cloud (a null pointer)"), std::string::npos)
+      << r.samples[3].reason;
+  EXPECT_TRUE(r.samples[2].used);
+  try {
+    spherecal::applyCalibration(trueCalibration(sim.truth), sim.dataset, source);
+    FAIL() << "no throw";
+  } catch (const spherecal::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("no cloud (a null pointer) for sample 3 ("), std::string::npos) << e.what();
   }
 }
 

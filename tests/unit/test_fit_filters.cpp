@@ -194,6 +194,34 @@ TYPED_TEST(FitFilters, ArcTrimOfCollinearPointsNamesTheProblem) {
   }
 }
 
+// A NaN sensor origin removed every point with no error, and one at the circle's centre cut
+// about +x (atan2(0, 0)), keeping 131 of a 400-point arc (an embedding review): refused.
+TYPED_TEST(FitFilters, ArcTrimRefusesASensorOriginWithoutADirection) {
+  ArcSpec s;
+  s.n = 400;
+  s.noise = 0.002;
+  std::mt19937 rng(2);
+  auto cloud = test::toCloud<TypeParam>(test::makeArc(s, rng));
+  ArcTrim<TypeParam> trim;
+  trim.setInputCloud(cloud);
+  EXPECT_EQ(test::optionFieldOf([&] { trim.setSensorOrigin(Eigen::Vector2d(std::nan(""), 0)); }), "setSensorOrigin");
+  EXPECT_EQ(test::invalidInputOf([&] { trim.setSensorOrigin(Eigen::Vector2d(std::nan(""), 0)); }),
+            "ArcTrim::setSensorOrigin: (nan, 0) is not finite");
+  trim.setCircle(Circle{s.cx, s.cz, s.r});
+  trim.setMaxAngleFromApex(90);  // wider than the arc's +-75 degrees
+  trim.setSensorOrigin(Eigen::Vector2d(s.cx, s.cz));
+  pcl::Indices kept;
+  try {
+    trim.filter(kept);
+    FAIL() << "no throw";
+  } catch (const DegenerateData& e) {
+    EXPECT_STREQ(e.what(), "ArcTrim: the sensor origin is the circle's centre: the apex direction is undefined");
+  }
+  trim.setSensorOrigin(Eigen::Vector2d(0, 0));  // the default: the arc's lit side
+  trim.filter(kept);
+  EXPECT_EQ(kept.size(), cloud->size());
+}
+
 template <typename PointT>
 typename pcl::PointCloud<PointT>::Ptr stack(const std::vector<double>& radii, int n, double R) {
   typename pcl::PointCloud<PointT>::Ptr c(new pcl::PointCloud<PointT>(n, radii.size()));

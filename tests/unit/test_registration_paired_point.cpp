@@ -199,6 +199,19 @@ TEST(PairedPoint, DegenerateSpreadThrows) {
               std::string::npos)
         << e.what();
   }
+  // No pairs at all are too few pairs too (they threw InvalidInput "all 0 weights are zero",
+  // which a caller catching the documented DegenerateData missed: an embedding review).
+  const Eigen::Matrix3Xd none(3, 0);
+  for (const bool affine : {false, true}) {
+    try {
+      affine ? spherecal::estimateAffineWeighted(none, none, Eigen::VectorXd()) : spherecal::estimateRigidWeighted(none, none, Eigen::VectorXd());
+      FAIL() << "no throw";
+    } catch (const spherecal::DegenerateData& e) {
+      EXPECT_NE(std::string(e.what()).find("estimation: no point pairs, need at least 3 (rigid) or 4 (affine)"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 TEST(PaperReweight, Equation12And13) {

@@ -46,7 +46,9 @@ pcl::PointCloud<PointXYZIS> applyCalibration(const CalibrationResult& calibratio
     const DatasetSample& sample = dataset.samples[i];
     if (options.progress) options.progress(k, selected.size(), sample.scan);
     const pcl::PointCloud<pcl::PointXYZI>::ConstPtr profile = source(i);
-    SPHERECAL_ASSERT(profile != nullptr);
+    if (!profile)
+      throw InvalidInput("apply: the profile source gave no cloud (a null pointer) for sample " + std::to_string(i) +
+                         " (" + quoteInput(sample.scan) + ")");
     const pcl::PointCloud<pcl::PointXYZI> moved =
         transformProfile(*profile, scannerToTarget(calibration.setup, calibration.transform, sample.T_BE));
     // No reserve per sample: reserving size + moved.size() each time defeated the vector's

@@ -192,12 +192,16 @@ ScanSource filesOf(const Dataset& dataset) {
   };
 }
 
-/// Profiles from a caller's source (an empty cloud is measured as "no finite point").
+/// Profiles from a caller's source (an empty cloud is measured as "no finite point", a null
+/// one is a sample rejected with that reason: the caller's input, not a defect here).
 ScanSource scansOf(const ProfileSource& source) {
   return [&source](std::size_t i) {
     ScanProfile scan;
     scan.cloud = source(i);
-    SPHERECAL_ASSERT(scan.cloud != nullptr);
+    if (!scan.cloud) {
+      scan.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>();
+      scan.unusable = "the profile source gave no cloud (a null pointer)";
+    }
     return scan;
   };
 }

@@ -202,6 +202,9 @@ void BestFit::trims() {
   // After a cut the arc-end tests run on what is left, as for any trimmed arc.
   if (options_.arc_trim) {
     const ArcTrimOptions& t = *options_.arc_trim;
+    if (t.sensor_origin == Eigen::Vector2d(fit_.circle.x, fit_.circle.z))  // atan2(0, 0) would say +x
+      throw DegenerateData("profile fit: arc_trim.sensor_origin is the fitted circle's centre: the apex direction is "
+                           "undefined (the sensor lies outside the sphere)");
     const ArcCut cut = arcCutAboutApex(fit_.circle, t.sensor_origin, t.max_angle_from_apex_deg, t.apex_band_deg);
     const std::vector<Eigen::Vector2d>& pts = usedPoints();
     PointPositions kept;

@@ -127,6 +127,8 @@ void checkPairedInput(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& ta
       throw InvalidInput(what + ": weight " + std::to_string(i) + " is " + formatSignificant(weights(i), 4) +
                          ", expected finite and >= 0");
   }
+  // No pairs at all is too few pairs (the estimators' DegenerateData), not a bad weight.
+  if (source.cols() == 0) throw DegenerateData(what + ": no point pairs, need at least 3 (rigid) or 4 (affine)");
   if (!(weights.sum() > 0))
     throw InvalidInput(what + ": all " + std::to_string(weights.size()) +
                        " weights are zero, expected a positive sum");

@@ -63,7 +63,9 @@ public:
   void clearCircle() { has_circle_ = false; }
   /// \throws InvalidOption ("setAxes") unless two different indices in 0..2.
   void setAxes(int first, int second);
-  void setSensorOrigin(const Eigen::Vector2d& origin) { sensor_ = origin; }
+  /// \throws InvalidOption ("setSensorOrigin") unless finite. filter() throws DegenerateData
+  /// when it is the circle's centre (the apex direction is then undefined).
+  void setSensorOrigin(const Eigen::Vector2d& origin);
   /// The circle used by the last filter call.
   const Circle& getCircle() const { return circle_; }
 

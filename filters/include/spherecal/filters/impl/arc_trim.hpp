@@ -66,6 +66,14 @@ void ArcTrim<PointT>::setCircle(const Circle& circle) {
 }
 
 template <typename PointT>
+void ArcTrim<PointT>::setSensorOrigin(const Eigen::Vector2d& origin) {
+  if (!origin.allFinite())
+    throw InvalidOption("setSensorOrigin", "ArcTrim::setSensorOrigin: (" + messageNumber(origin.x()) + ", " +
+                                               messageNumber(origin.y()) + ") is not finite");
+  sensor_ = origin;
+}
+
+template <typename PointT>
 void ArcTrim<PointT>::setAxes(int first, int second) {
   detail::checkAxes("ArcTrim", first, second);
   axis_a_ = first;
@@ -94,6 +102,8 @@ void ArcTrim<PointT>::applyFilter(pcl::Indices& indices) {
       throw DegenerateData(std::string("ArcTrim: cannot find the profile's circle: ") + e.what());
     }
   }
+  if (sensor_ == Eigen::Vector2d(circle_.x, circle_.z))  // atan2(0, 0) would say +x
+    throw DegenerateData("ArcTrim: the sensor origin is the circle's centre: the apex direction is undefined");
   ArcCut cut = arcCutAboutApex(circle_, sensor_, max_angle_deg_, apex_band_deg_);
   // ArcFraction: the arc runs from the first point after the largest angular gap between its
   // points (min/max of the wrapped angles took an arc across +-180 deg from the apex, the
