@@ -588,6 +588,31 @@ TEST(CliImport, RapidToolAndWorkObjectNamesAreCaseInsensitive) {
   EXPECT_THAT(run.err + run.out, Not(HasSubstr("more than one tool")));
 }
 
+// MoveLDO and MoveJSync end with a signal's value and a procedure name after the Tool: the last
+// argument read as the tool imported "high" as one, and with "1" or a string the TCP poses as
+// the flange's (exit 0). Their Tool argument is read now.
+TEST(CliImport, RapidMovesWithArgumentsAfterTheToolNameTheirTool) {
+  for (const std::string& tail : {"doTrigger, high", "doTrigger, 1"}) {
+    Small s;
+    std::string moves;
+    for (const char* p : {"p10", "p20", "p30"}) moves += std::string("    MoveLDO ") + p + ", v100, fine, tScanner, " + tail + ";\n";
+    s.poses = s.dir.write("ldo.mod", rapidModule(moves));
+    const auto run = runCli(s.args());
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_THAT(run.out, HasSubstr("poses are the TCP of tScanner in the base"));
+  }
+  Small s;
+  s.poses = s.dir.write("sync.mod", rapidModule("    MoveJSync p10, v100, fine, tScanner, \"TrigScan\";\n"
+                                                "    MoveJSync p20, v100, fine, tScanner, \"TrigScan\";\n"
+                                                "    MoveJSync p30, v100, fine, tScanner, \"TrigScan\";\n"));
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("poses are the TCP of tScanner in the base"));
+  Small bad;
+  bad.poses = bad.dir.write("bad.mod", rapidModule("    MoveLDO p10, v100, fine, tScanner, doTrigger;\n"));
+  bad.expectRefused(runCli(bad.args()), "bad.mod:6: MoveLDO: 5 arguments, expected 6 (ToPoint, Speed, Zone, Tool, Signal, Value)");
+}
+
 TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
   {
     Small s;  // a pose line broken

@@ -187,14 +187,59 @@ TEST(VendorAbb, AToolDeclaredInAnotherModuleIsTheMovesTool) {
       "  PROC run()\n"
       "    MoveL p1, v100, fine, tGrip;\n"
       "    MoveJ p2, v1000, z10, tGrip \\TLoad:=load1;\n"
-      "    MoveL p3, v100, z10;\n"
       "  ENDPROC\nENDMODULE\n";
   const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
   ASSERT_EQ(p.targets.size(), 3u);
   EXPECT_EQ(p.targets[0].tool, "tGrip");
   EXPECT_EQ(p.targets[0].frame, "wobj0");
   EXPECT_EQ(p.targets[1].tool, "tGrip");
-  EXPECT_EQ(p.targets[2].tool, "");  // "z10" is a zone, no tool
+  EXPECT_EQ(p.targets[2].tool, "");  // moved by no instruction of the module
+}
+
+// The tool is the Tool argument of each instruction's layout, not the last argument: MoveLDO's
+// last is the signal's value ("high" was taken for the tool), MoveJSync's the procedure name
+// (the tool was dropped and the TCP poses read as the flange's). A call of anything else only
+// gives a tool it certainly names (\WObj:=, a tooldata of the module), else a note.
+TEST(VendorAbb, EachMoveInstructionsToolIsItsToolArgument) {
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  std::string mod = "MODULE Cell\n  VAR robtarget pFound;\n";
+  for (int i = 1; i <= 15; ++i)
+    mod += "  CONST robtarget p" + std::to_string(i) + ":=[[" + std::to_string(i) + ",0,0],[1,0,0,0]" + v + ";\n";
+  mod +=
+      "  PROC run()\n"
+      "    MoveLDO p1, v100, fine, tScanner, doTrigger, high;\n"
+      "    MoveJDO p2, v100, fine \\Inpos:=inpos50, tScanner, doTrigger, 1;\n"
+      "    MoveJSync p3, v100, fine, tScanner, \"TrigScan\";\n"
+      "    MoveCDO p4, p5, v100 \\T:=3, z10, tScanner\\WObj:=wCell, doTrigger, 1;\n"
+      "    MoveL \\Conc, p6 \\ID:=10, v100 \\V:=120, fine, tScanner \\TLoad:=load1;\n"
+      "    TriggL p7, v500, trigg1 \\T2:=trigg2, z10, tScanner;\n"
+      "    SearchL \\Stop, di1, pFound, p8, v100, tScanner;\n"
+      "    MoveLAO p9, v100, z10, tScanner, aoSpeed, 5.5;\n"
+      "    ArcL p10, v100, seam1, weld1 \\Weave:=weave1, z10, tScanner;\n"
+      "    ArcL \\On, p11, v100, seam1, weld1, weave1, z10, tScanner;\n"
+      "    MoveL ToPoint:=p12, Speed:=v100, Zone:=fine, Tool:=tScanner;\n"
+      "    MoveSafe p13, v100;\n"
+      "    MovePick p14, tScanner\\WObj:=wCell;\n"
+      "    MoveCSync p15, p13, v100, fine, tScanner, \"Scan\";\n"
+      "  ENDPROC\nENDMODULE\n";
+  const RobotProgram p = parseRobotProgram(mod, "cell.mod", RobotProgramFormat::AbbRapid);
+  ASSERT_EQ(p.targets.size(), 15u);
+  for (const RobotTarget& t : p.targets) {
+    const bool in_cell = t.name == "p4" || t.name == "p5" || t.name == "p14";
+    EXPECT_EQ(t.tool, "tScanner") << t.name;
+    EXPECT_EQ(t.frame, in_cell ? "wCell" : "wobj0") << t.name;
+  }
+  EXPECT_THAT(allNotes(p), Not(HasSubstr("cannot tell")));
+  // Moved only by a call whose tool cannot be told: unstated, and said so.
+  const RobotProgram u = parseRobotProgram(
+      "MODULE Cell\n  CONST robtarget p1:=[[1,0,0],[1,0,0,0]" + v + ";\n  CONST robtarget p2:=[[2,0,0],[1,0,0,0]" + v +
+          ";\n  PROC run()\n    MoveSafe p1, v100;\n    MoveL p2, v100, fine, tool0;\n  ENDPROC\nENDMODULE\n",
+      "cell.mod", RobotProgramFormat::AbbRapid);
+  EXPECT_EQ(u.targets[0].tool, "");
+  EXPECT_EQ(u.targets[1].tool, "tool0");
+  EXPECT_THAT(allNotes(u), HasSubstr("1 robtarget is moved only by calls whose tool spherecal cannot tell (MoveSafe "
+                                     "(line 5): not a motion instruction whose arguments it knows, no \\WObj:= and no "
+                                     "tooldata of the module named; tool and work object unstated): p1"));
 }
 
 // RAPID names are case-insensitive: tGrip and TGRIP are one tool. Compared as written, a
@@ -492,6 +537,13 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
       {"MODULE M\nCONST robtarget a:=[[2e7,2,3],[1,0,0,0]" + tail, "m.mod:2: a: x = 20000000 is absurd"},
       {"MODULE M\n\nCONST robtarget a:=[[1,2,3],[1,0,0,0]," + std::string(5000, ' ') + "[0,0,0,0],[0]];\n",
        "m.mod:3: robtarget a: unbalanced '[' ... ']' within 4096 characters"},
+      // A known instruction with another argument count has no certain Tool argument.
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  MoveL a, v100, z10;\nENDPROC\nENDMODULE\n",
+       "m.mod:4: MoveL: 3 arguments, expected 4 (ToPoint, Speed, Zone, Tool)"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  MoveL a, v100,\n    z10, tool0;\n  MoveLDO a, v100,\n fine, tScan, do1;\nENDPROC\nENDMODULE\n",
+       "m.mod:6: MoveLDO: 5 arguments, expected 6 (ToPoint, Speed, Zone, Tool, Signal, Value)"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  SearchL \\Stop, di1, a, v100, tool0;\nENDPROC\nENDMODULE\n",
+       "m.mod:4: SearchL: 4 arguments, expected 5 (Signal, SearchPoint, ToPoint, Speed, Tool)"},
       // A module cut short (no ENDMODULE) was read as if whole.
       {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail, "m.mod: RAPID: MODULE without ENDMODULE (truncated file?)"},
   };

@@ -343,21 +343,32 @@ void rapidFrameData(RapidScanner& scan, const std::map<std::string, long>& const
 /// Tool and work object of each robtarget from the moves that use it (arrays: any element).
 /// RAPID names are case-insensitive: `tGrip` and `TGRIP` are one tool, labelled as the module
 /// first spells it (its declaration, else its first move), so that every label agrees.
-void rapidTargetFrames(const std::string& text, const RapidTargets& found, RobotProgram& program) {
+void rapidTargetFrames(const std::string& text, const std::string& shown, const RapidTargets& found,
+                       RobotProgram& program) {
   std::map<std::string, std::set<std::pair<std::string, std::string>>> used;
   std::map<std::string, std::string> spelling;  // lower case -> as first written
   auto spelled = [&](const std::string& name) { return spelling.emplace(toLowerAscii(name), name).first->second; };
   std::set<std::string> tool_names = {"tool0"};
   for (const FrameDefinition& f : program.tools) tool_names.insert(toLowerAscii(spelled(f.name)));
   for (const FrameDefinition& f : program.frames) spelled(f.name);
-  for (const RapidMoveUse& u : rapidMoveUses(text, found.names, tool_names))
-    used[u.target].insert({spelled(u.tool), spelled(u.wobj)});
-  std::vector<std::string> ambiguous, unused;
+  std::map<std::string, std::string> untold;  // target -> the first call whose tool is not known
+  for (const RapidMoveUse& u : rapidMoveUses(text, shown, found.names, tool_names)) {
+    if (u.tool.empty())
+      untold.emplace(u.target, u.unknown);
+    else
+      used[u.target].insert({spelled(u.tool), spelled(u.wobj)});
+  }
+  std::vector<std::string> ambiguous, unused, untold_targets, untold_calls;
   for (RobotTarget& t : program.targets) {
     const std::string key = toLowerAscii(t.name);
     const auto arr = found.array_of.find(key);
-    const auto it = used.find(arr == found.array_of.end() ? key : arr->second);
-    if (it == used.end()) {
+    const std::string moved = arr == found.array_of.end() ? key : arr->second;
+    const auto it = used.find(moved);
+    if (it == used.end() && untold.count(moved)) {
+      untold_targets.push_back(t.name);
+      if (std::find(untold_calls.begin(), untold_calls.end(), untold[moved]) == untold_calls.end())
+        untold_calls.push_back(untold[moved]);
+    } else if (it == used.end()) {
       unused.push_back(t.name);
     } else if (it->second.size() > 1) {
       ambiguous.push_back(t.name);
@@ -370,6 +381,12 @@ void rapidTargetFrames(const std::string& text, const RapidTargets& found, Robot
     program.notes.push_back(std::to_string(ambiguous.size()) + " robtarget" + (ambiguous.size() == 1 ? " is" : "s are") +
                             " moved with more than one tool or work object (their frames are left unstated): " +
                             joinNames(ambiguous));
+  if (!untold_targets.empty())
+    program.notes.push_back(std::to_string(untold_targets.size()) + " robtarget" +
+                            (untold_targets.size() == 1 ? " is" : "s are") +
+                            " moved only by calls whose tool spherecal cannot tell (" + joinNames(untold_calls, 3) +
+                            ": not a motion instruction whose arguments it knows, no \\WObj:= and no tooldata of "
+                            "the module named; tool and work object unstated): " + joinNames(untold_targets));
   if (!unused.empty() && unused.size() < program.targets.size())
     program.notes.push_back(std::to_string(unused.size()) + " robtarget" + (unused.size() == 1 ? " is" : "s are") +
                             " used by no move of this module (tool and work object unstated): " + joinNames(unused));
@@ -394,7 +411,7 @@ RobotProgram abbRapidProgram(const std::string& raw, const std::string& shown, b
     program.notes.push_back(std::to_string(joints) + " jointtarget value" + (joints == 1 ? "" : "s") +
                             " skipped (joint positions, no Cartesian pose)");
   rapidFrameData(scan, constants, shown, program);
-  rapidTargetFrames(text, found, program);
+  rapidTargetFrames(text, shown, found, program);
   if (program.targets.empty() && require_targets)
     throw InvalidInput(shown + ": RAPID: no 'robtarget name := [...]' declaration");
   // A module that opens and never closes was cut short (a partial copy off the controller):

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "spherecal/error.h"
 #include "spherecal/cell_io/text_input.h"
 #include "robot_program_internal.h"
 
@@ -77,11 +78,21 @@ RapidMotion rapidMotion(const std::string& whole) {
   return m;
 }
 
+/// A positional argument's value: its first part before any `\Optional`, without a `Name:=`.
+std::string positionalValue(const std::string& arg) {
+  std::string first = trimBlanks(splitTopLevel(arg, '\\')[0]);
+  const std::size_t assign = first.find(":=");
+  if (assign != std::string::npos && std::all_of(first.begin(), first.begin() + static_cast<std::ptrdiff_t>(assign),
+                                                  [](char c) { return rapidIdentChar(c) || c == ' '; }))
+    first = trimBlanks(first.substr(assign + 2));
+  return first;
+}
+
 /// The targets of `targets` a move's arguments name (lower case).
 std::vector<std::string> rapidMovedTargets(const std::vector<std::string>& args, const std::set<std::string>& targets) {
   std::vector<std::string> used;
   for (const std::string& a : args) {
-    std::string id = trimBlanks(a);
+    std::string id = positionalValue(a);
     // Offs(p10, 0, 0, 50) and RelTool(p10, ...) move relative to p10, in the same frames.
     const std::string lower_id = toLowerAscii(id);
     if ((lower_id.rfind("offs(", 0) == 0 || lower_id.rfind("reltool(", 0) == 0) && id.back() == ')') {
@@ -95,50 +106,121 @@ std::vector<std::string> rapidMovedTargets(const std::vector<std::string>& args,
   return used;
 }
 
-/// The moves of one statement (newlines made blanks, without its ';').
-void addStatementUses(const std::string& whole, const std::set<std::string>& targets,
+/// The positional parameters of a motion instruction whose arguments are known, after the
+/// RAPID reference: optional arguments (`\ID`, `\V`, `\T`, `\Z`, `\Inpos`, `\WObj`, `\TLoad`,
+/// ...) attach to the argument before them and switches (`\Conc,`) stand alone, so neither
+/// counts. Empty: an instruction spherecal does not know the arguments of.
+std::vector<std::string> rapidLayout(const std::string& instr) {
+  const std::vector<std::string> linear = {"ToPoint", "Speed", "Zone", "Tool"};
+  std::vector<std::string> circular = linear;
+  circular.insert(circular.begin(), "CirPoint");
+  for (const std::string motion : {"l", "j", "c"}) {
+    std::vector<std::string> layout = motion == "c" ? circular : linear;
+    if (instr == "move" + motion) return layout;
+    if (instr == "move" + motion + "do" || instr == "move" + motion + "go" || instr == "move" + motion + "ao") {
+      layout.insert(layout.end(), {"Signal", "Value"});
+      return layout;
+    }
+    if (instr == "move" + motion + "sync") {
+      layout.push_back("ProcName");
+      return layout;
+    }
+    // TriggL: the first trigger between Speed and Zone; TriggLIOs: its trigger data optional.
+    if (instr == "trigg" + motion) {
+      layout.insert(layout.end() - 2, "Trigg_1");
+      return layout;
+    }
+    if (instr == "trigg" + motion + "ios") return layout;
+    // SearchL: no Zone (it stops); Signal and the SearchPoint found before the point.
+    if (instr == "search" + motion) {
+      layout.erase(layout.end() - 2);
+      layout.insert(layout.begin(), {"Signal", "SearchPoint"});
+      return layout;
+    }
+  }
+  return {};
+}
+
+/// Arc welding, CAP and spot welding moves: their process data before Zone and Tool differ
+/// between RobotWare versions (ArcL's Weave is positional in 5, optional in 6), but the tool
+/// is the last positional argument in each.
+bool toolIsLastArgument(const std::string& instr) {
+  static const std::set<std::string> kNames = {"arcl",  "arcc",  "arclstart", "arclend", "arccstart", "arccend",
+                                               "capl",  "capc",  "spotl",     "spotj",   "spotml",    "spotmj"};
+  return kNames.count(instr) > 0;
+}
+
+/// A plain name that may be a tooldata: an identifier, and no robtarget, speed or zone data.
+bool toolName(const std::string& name, const std::set<std::string>& targets) {
+  if (name.empty() || !std::isalpha(static_cast<unsigned char>(name[0])) ||
+      !std::all_of(name.begin(), name.end(), rapidIdentChar))
+    return false;
+  const std::string lower = toLowerAscii(name);
+  const bool data_name =
+      lower == "fine" || lower == "vmax" ||
+      ((lower[0] == 'v' || lower[0] == 'z') && lower.size() > 1 &&
+       std::all_of(lower.begin() + 1, lower.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }));
+  return !targets.count(lower) && !data_name;
+}
+
+/// The moves of one statement (without its ';'), whose first character is on line `line`.
+void addStatementUses(std::string whole, int line, const std::string& shown, const std::set<std::string>& targets,
                       const std::set<std::string>& tools, std::vector<RapidMoveUse>& out) {
   const RapidMotion m = rapidMotion(whole);
+  line += static_cast<int>(std::count(whole.begin(), whole.end() - static_cast<std::ptrdiff_t>(m.statement.size()), '\n'));
+  std::replace(whole.begin(), whole.end(), '\n', ' ');
   if (m.instr.empty()) {
     addCrobtUse(whole, targets, out);
     return;
   }
   if (m.instr == "moveabsj" || m.instr == "moveextj") return;
-  const std::vector<std::string> args = splitTopLevel(m.statement.substr(m.args), ',');
+  std::string statement = m.statement;
+  std::replace(statement.begin(), statement.end(), '\n', ' ');
+  const std::vector<std::string> args = splitTopLevel(statement.substr(m.args), ',');
   const std::vector<std::string> used = rapidMovedTargets(args, targets);
   if (used.empty()) return;
+  const std::string name = trimBlanks(statement.substr(0, m.args));
+  std::vector<std::string> positional;
   RapidMoveUse u;
   u.wobj = "wobj0";
-  std::string named_tool;
+  std::string wobj_tool, named_tool;
   for (const std::string& a : args) {
     const std::vector<std::string> pieces = splitTopLevel(a, '\\');
-    const std::string first = trimBlanks(pieces[0]);
+    const std::string first = positionalValue(a);
+    if (!trimBlanks(pieces[0]).empty()) positional.push_back(first);
     if (tools.count(toLowerAscii(first)) && named_tool.empty()) named_tool = first;
     for (std::size_t k = 1; k < pieces.size(); ++k) {
       const std::string piece = trimBlanks(pieces[k]);
       const std::size_t assign = piece.find(":=");
       if (assign != std::string::npos && toLowerAscii(trimBlanks(piece.substr(0, assign))) == "wobj") {
         u.wobj = trimBlanks(piece.substr(assign + 2));
-        u.tool = first;
+        wobj_tool = first;
       }
     }
   }
-  if (u.tool.empty()) u.tool = named_tool;
-  // A tool declared in another module (the usual set-up: tooldata in the system module) is not
-  // in `tools`: it is the move's last argument (Tool, before \WObj, \TLoad...), when that is a
-  // plain name and no target, speed or zone. Left out, the target read as the flange's.
-  if (u.tool.empty() && !args.empty()) {
-    const std::string last = trimBlanks(splitTopLevel(args.back(), '\\')[0]);
-    const std::string lower = toLowerAscii(last);
-    const bool data_name =
-        lower == "fine" || lower == "vmax" ||
-        ((lower[0] == 'v' || lower[0] == 'z') && lower.size() > 1 &&
-         std::all_of(lower.begin() + 1, lower.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }));
-    if (!last.empty() && !targets.count(lower) && !data_name) u.tool = last;
+  const std::vector<std::string> layout = rapidLayout(m.instr);
+  if (!layout.empty()) {
+    // Tool is required: a count that differs is no call of this instruction, and taking some
+    // other argument for the tool would misread the target's frame.
+    if (positional.size() != layout.size()) {
+      std::string names;
+      for (const std::string& l : layout) names += (names.empty() ? "" : ", ") + l;
+      throw InvalidInput(at(shown, line) + name + ": " + std::to_string(positional.size()) + " arguments, expected " +
+                         std::to_string(layout.size()) + " (" + names + ")");
+    }
+    u.tool = positional[static_cast<std::size_t>(std::find(layout.begin(), layout.end(), "Tool") - layout.begin())];
+  } else if (toolIsLastArgument(m.instr) && toolName(positional.empty() ? std::string() : positional.back(), targets)) {
+    u.tool = positional.back();
+  } else {
+    // A procedure (of this module or another) or an instruction not known: only a name that
+    // is certainly a tool is taken, the one carrying \WObj or a tooldata of the module.
+    u.tool = !wobj_tool.empty() ? wobj_tool : named_tool;
   }
   if (u.tool.empty() || !std::isalpha(static_cast<unsigned char>(u.tool[0])) ||
-      !std::all_of(u.tool.begin(), u.tool.end(), rapidIdentChar))
-    return;
+      !std::all_of(u.tool.begin(), u.tool.end(), rapidIdentChar)) {
+    u.tool.clear();
+    u.unknown = name + " (line " + std::to_string(line) + ")";
+  }
   for (const std::string& t : used) {
     u.target = t;
     out.push_back(u);
@@ -149,19 +231,22 @@ void addStatementUses(const std::string& whole, const std::set<std::string>& tar
 
 namespace detail {
 
-std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::set<std::string>& targets,
-                                        const std::set<std::string>& tools) {
+std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::string& shown,
+                                        const std::set<std::string>& targets, const std::set<std::string>& tools) {
   std::vector<RapidMoveUse> out;
   std::string stmt;
   bool in_string = false;
+  int line = 1, stmt_line = 1;
   for (char c : text) {
     if (c == '"') in_string = !in_string;
     if (c == ';' && !in_string) {
-      addStatementUses(stmt, targets, tools, out);
+      addStatementUses(stmt, stmt_line, shown, targets, tools, out);
       stmt.clear();
+      stmt_line = line;
       continue;
     }
-    stmt += c == '\n' ? ' ' : c;
+    stmt += c;
+    if (c == '\n') ++line;
   }
   return out;
 }

@@ -53,18 +53,21 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
 bool rapidIdentChar(char c);
 
 /// A robtarget a RAPID statement moves to or reads (lower case), with the tool and work
-/// object it does so with.
+/// object it does so with; `unknown`: the tool could not be told (tool empty), the call
+/// and its line ("MoveSafe (line 12)").
 struct RapidMoveUse {
-  std::string target, tool, wobj;
+  std::string target, tool, wobj, unknown;
 };
 
 /// Statements of moves (MoveL p10, v100, fine, tool1\WObj:=wobj1;) and what they use: the
-/// tool is the argument carrying `\WObj:=` (its first part), else an argument naming a
-/// tooldata of `tools` (lower case) or tool0; the work object is `\WObj:=`'s, else wobj0.
-/// Moves whose tool cannot be told this way (a procedure's own parameters) are not counted
-/// (abb_rapid_moves.cpp).
-std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::set<std::string>& targets,
-                                        const std::set<std::string>& tools);
+/// tool is the Tool argument of the motion instructions whose arguments are known (MoveL,
+/// MoveJ, MoveC and their DO/GO/AO/Sync variants, SearchL/J/C, TriggL/J/C, TriggLIOs/JIOs;
+/// the last argument of Arc, Cap and Spot moves); of any other call, the argument carrying
+/// `\WObj:=`, else one naming a tooldata of `tools` (lower case) or tool0. The work object is
+/// `\WObj:=`'s, else wobj0. A known instruction with another argument count is refused
+/// naming `shown` and its line (abb_rapid_moves.cpp).
+std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::string& shown,
+                                        const std::set<std::string>& targets, const std::set<std::string>& tools);
 
 /// The rotation of `t` in `convention`'s values.
 std::vector<double> valuesIn(const RobotTarget& t, PoseConvention convention);
