@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <regex>
 #include <string>
 
@@ -97,6 +98,29 @@ TEST(CliCloudDataset, RigidRadiusIsRefusedInOneLineNamingTheModel) {
   EXPECT_THAT(cal.err, HasSubstr("use model rigid, rigid+scale or affine"));
   EXPECT_EQ(std::count(cal.err.begin(), cal.err.end(), '\n'), 1) << cal.err;
   EXPECT_FALSE(std::filesystem::exists(result));
+}
+
+// A depth camera's dataset without `sensor: cloud` (the default is profile) was refused as
+// implausible with "none of the checked causes ... alone explains it" (a review): the sensor
+// is named, as the likely cause it is.
+TEST(CliCloudDataset, CloudsReadAsProfilesNameTheSensor) {
+  test::TempDir dir;
+  const auto sim = dir.path() / "cell";
+  ASSERT_EQ(test::runCli("simulate --preset depth-camera --seed 3 --calibrate 8 --verify 0 --resolution 120,90 -q -o " +
+                         test::q(sim))
+                .exit_code,
+            0);
+  std::string manifest = test::readText(sim / "dataset.yaml");
+  const std::size_t at = manifest.find("sensor: cloud\n");
+  ASSERT_NE(at, std::string::npos) << manifest;
+  std::ofstream(sim / "dataset.yaml") << manifest.erase(at, 14);
+  const test::CliRun cal = test::runCli("calibrate " + test::q(sim / "dataset.yaml") + " -q --no-loo -o " +
+                                        test::q(dir.path() / "r.yaml"));
+  EXPECT_NE(cal.exit_code, 0);
+  EXPECT_EQ(std::count(cal.err.begin(), cal.err.end(), '\n'), 1) << cal.err;
+  EXPECT_THAT(cal.err, HasSubstr("sensor (8 of 8 calibrate scans spread in y like 3D clouds, which a profile's do not: "
+                                 "a depth camera's clouds need the manifest's sensor: cloud)"));
+  EXPECT_THAT(cal.err, ::testing::Not(HasSubstr("none of the checked causes")));
 }
 
 }  // namespace

@@ -346,14 +346,14 @@ void addNoiseNotes(CalibrationResult& result, const Dataset& dataset, const Cali
 /// again at the manifest's radius (`measured`, also re-paired) with each cause undone.
 void checkPlausible(CalibrationResult& result, const Dataset& dataset, const MeasuredList& measured,
                     const SolvedCentres& centres, const Selection& sel, const CalibrationOptions& options,
-                    const HandEyeOptions& solve_options, const HandEyeSolution& solution) {
+                    const HandEyeOptions& solve_options, const HandEyeSolution& solution, const ScanSource& source) {
   const PlausibilityTest test =
       testPlausibility(centres.observations, solution, dataset.setup, solve_options.max_robot_sigma,
                        unknownsOf(options.method != HandEyeMethod::Best, result.model, !dataset.sphere_center));
   result.plausibility = PlausibilityRecord{test.chi2, test.limit, test.bound_mm, std::max(test.dof, 0), test.plausible};
   if (test.plausible || !options.check_plausibility) return;
   std::string causes;
-  for (const std::string& c : likelyCauses(dataset, measured, sel.observations, sel.obs_sample, solve_options))
+  for (const std::string& c : likelyCauses(dataset, measured, sel.observations, sel.obs_sample, solve_options, &source))
     causes += (causes.empty() ? "" : "; ") + c;
   result.status = "failed";
   result.failure = "implausible calibration (rms " + formatSignificant(result.calibrate.rms, 4) + " mm): " + test.reason +
@@ -380,9 +380,11 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   } catch (const DegenerateData& e) {
     // Scans a thousandfold off the sphere fail here (no circle at R, or sections at the pole
     // whose centres line up), with a message about the symptom: name the cause too.
-    const std::optional<std::string> units = scanUnitsCause(dataset, measured, &source);
-    if (!units) throw;
-    throw DegenerateData(std::string(e.what()) + "; likely cause: " + *units);
+    const std::vector<std::string> causes = scanCauses(dataset, measured, &source);
+    if (causes.empty()) throw;
+    std::string list;
+    for (const std::string& c : causes) list += (list.empty() ? "" : "; ") + c;
+    throw DegenerateData(std::string(e.what()) + (causes.size() > 1 ? "; likely causes: " : "; likely cause: ") + list);
   }
   // A copy: the likely causes start again from the manifest's radius.
   const SolvedCentres centres = centresAtSolvedRadius(measured, sel.obs_sample, solved.models.sphere_radius_effective);
@@ -391,7 +393,7 @@ CalibrationResult calibrateScans(const Dataset& dataset, const ScanSource& sourc
   addNoiseNotes(result, dataset, options, solved.solution);
   // formats.md, "Limits": a solution holding NaN or inf is refused, never written.
   requireFiniteSolution(result, dataset.manifest_path.string());
-  checkPlausible(result, dataset, measured, centres, sel, options, solve_options, solved.solution);
+  checkPlausible(result, dataset, measured, centres, sel, options, solve_options, solved.solution, source);
   return result;
 }
 

@@ -11,6 +11,7 @@
 #include "calibrate_internal.h"
 #include "spherecal/error.h"
 #include "spherecal/geometry/so3.h"
+#include "spherecal/io/profile.h"
 #include "spherecal/registration/hand_eye_models.h"
 
 namespace spherecal::calibrate_internal {
@@ -71,16 +72,17 @@ double extentOf(const pcl::PointCloud<pcl::PointXYZI>& cloud) {
 // least 0.3 diameters and at most ~30 (a 240 mm laser line over a 10 mm sphere, background
 // included). Wrong: r <= 1e-3 R, extents <= 0.03 or >= 300 diameters. The bounds sit near the
 // geometric means of the two (sqrt(0.3 x 1e-3) = 0.017, sqrt(30 x 300) = 95).
-std::optional<std::string> scanUnitsCause(const Dataset& dataset, const MeasuredList& measured,
-                                          const ScanSource* source) {
+std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source) {
   constexpr double kSmall = 1.0 / 50, kLarge = 100;
-  if (measuresCentres(dataset) || !(dataset.sphere_radius > 0)) return std::nullopt;
+  std::vector<std::string> causes;
+  if (measuresCentres(dataset) || !(dataset.sphere_radius > 0)) return causes;
   const double R = dataset.sphere_radius;
   const std::string units = dataset.units;
   const std::string other = units == "m" ? "mm" : "m";
   const std::string tail = ": are the scans in " + other + "? The manifest's units (" + units +
                            ") apply to the poses and the scans alike";
   std::vector<double> radii, extents;
+  std::size_t scans = 0, clouds = 0;
   for (std::size_t i = 0; i < dataset.samples.size() && i < measured.size(); ++i) {
     if (dataset.samples[i].role != Role::Calibrate) continue;
     if (std::isfinite(measured[i].section_radius)) radii.push_back(measured[i].section_radius / R);
@@ -89,19 +91,29 @@ std::optional<std::string> scanUnitsCause(const Dataset& dataset, const Measured
       const ScanProfile scan = (*source)(i);
       const double e = extentOf(*scan.cloud) / (2 * R);
       if (std::isfinite(e) && e > 0) extents.push_back(e);
+      if (dataset.sensor != SensorKind::Profile) continue;
+      // A profile's y is dropped as it loads (loadScanProfile): the file read with its y.
+      const std::filesystem::path& path = dataset.samples[i].scan_path;
+      if (path.empty()) continue;
+      ++scans;
+      clouds += looksLikeCloud(loadCloud(path, dataset.unit_scale)) ? 1 : 0;
     } catch (const std::exception&) {
-      // a scan that cannot be read says nothing about the units
+      // a scan that cannot be read says nothing about the units or the sensor
     }
   }
   const double radius = radii.size() >= 3 ? median(std::move(radii)) : std::nan("");
-  if (radius < kSmall)
-    return "scan units (the sections' radii are a median " + formatSignificant(radius, 2) + " of sphere.radius " +
-           formatSignificant(R, 4) + " mm" + tail + ")";
   const double extent = extents.size() >= 3 ? median(std::move(extents)) : std::nan("");
-  if (extent < kSmall || extent > kLarge)
-    return "scan units (the scans' points span a median " + formatSignificant(extent, 3) + " sphere diameters, of " +
-           formatSignificant(2 * R, 4) + " mm" + tail + ")";
-  return std::nullopt;
+  if (radius < kSmall)
+    causes.push_back("scan units (the sections' radii are a median " + formatSignificant(radius, 2) +
+                     " of sphere.radius " + formatSignificant(R, 4) + " mm" + tail + ")");
+  else if (extent < kSmall || extent > kLarge)
+    causes.push_back("scan units (the scans' points span a median " + formatSignificant(extent, 3) +
+                     " sphere diameters, of " + formatSignificant(2 * R, 4) + " mm" + tail + ")");
+  if (scans >= 3 && 2 * clouds > scans)
+    causes.push_back("sensor (" + std::to_string(clouds) + " of " + std::to_string(scans) +
+                     " calibrate scans spread in y like 3D clouds, which a profile's do not: a depth camera's "
+                     "clouds need the manifest's sensor: cloud)");
+  return causes;
 }
 
 /// What an implausible calibration's likely causes are, each checked where the data allow
@@ -111,7 +123,8 @@ std::optional<std::string> scanUnitsCause(const Dataset& dataset, const Measured
 /// ones does.
 std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
                                       const AlignedVector<HandEyeObservation>& obs,
-                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt) {
+                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt,
+                                      const ScanSource* source) {
   opt.method = HandEyeMethod::Best;
   opt.leave_one_out = false;
   opt.covariance = false;
@@ -187,7 +200,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
       found.push_back(std::move(*radius));
   }
   checked.push_back("scan units");
-  if (std::optional<std::string> units = scanUnitsCause(dataset, measured, nullptr)) found.push_back(std::move(*units));
+  if (source && dataset.sensor == SensorKind::Profile) checked.push_back("sensor");
+  for (std::string& c : scanCauses(dataset, measured, source)) found.push_back(std::move(c));
   if (found.empty()) {
     std::string list;
     for (const std::string& c : checked) {

@@ -92,14 +92,18 @@ double usedRms(const HandEyeSolution& s);
 /// An implausible calibration's likely causes, each checked by solving again with it undone,
 /// from the centres at the manifest's radius: `measured` (every sample) and `obs`, the
 /// solver's input (measured[obs_sample[k]].observation).
+/// `source`: the scans, read again for scanCauses (none: only what `measured` says).
 std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList& measured,
                                       const AlignedVector<HandEyeObservation>& obs,
-                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt);
-/// The scans' units as a likely cause, when they look a thousandfold off the sphere's: the
-/// calibrate samples' median section radius under 1/50 of sphere.radius, or (`source` given,
-/// read again: only a failed calibration asks) their points' median extent under 1/50 or over
-/// 100 sphere diameters. The wording, or none.
-std::optional<std::string> scanUnitsCause(const Dataset& dataset, const MeasuredList& measured,
-                                          const ScanSource* source);
+                                      const std::vector<std::size_t>& obs_sample, HandEyeOptions opt,
+                                      const ScanSource* source = nullptr);
+/// The scans as likely causes, in words (only a failed calibration asks: `source` is read
+/// again):
+/// - their units, when they look a thousandfold off the sphere's: the calibrate samples'
+///   median section radius under 1/50 of sphere.radius, or their points' median extent under
+///   1/50 or over 100 sphere diameters;
+/// - the sensor, when a profile dataset's scans are mostly 3D clouds (looksLikeCloud: y
+///   spread at least a tenth of the x or z spread), i.e. a depth camera's without `sensor: cloud`.
+std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source);
 
 }  // namespace spherecal::calibrate_internal
