@@ -81,13 +81,17 @@ TEST(CliCloudDataset, EveryCommandRunsOnClouds) {
   EXPECT_THAT(test::readText(out / "summary.csv"), HasSubstr("cell/dataset.yaml,ok,"));
 }
 
+/// A small depth-camera dataset (8 calibrate clouds of 120 x 90) into `dir`; the exit code.
+int simulateSmallCell(const std::filesystem::path& dir) {
+  return test::runCli("simulate --preset depth-camera --seed 3 --calibrate 8 --verify 0 --resolution 120,90 -q -o " +
+                      test::q(dir))
+      .exit_code;
+}
+
 TEST(CliCloudDataset, RigidRadiusIsRefusedInOneLineNamingTheModel) {
   test::TempDir dir;
   const auto sim = dir.path() / "cell";
-  ASSERT_EQ(test::runCli("simulate --preset depth-camera --seed 3 --calibrate 8 --verify 0 --resolution 120,90 -q -o " +
-                         test::q(sim))
-                .exit_code,
-            0);
+  ASSERT_EQ(simulateSmallCell(sim), 0);
   const auto result = dir.path() / "r.yaml";
   const test::CliRun cal =
       test::runCli("calibrate " + test::q(sim / "dataset.yaml") + " --model rigid+radius -q -o " + test::q(result));
@@ -106,10 +110,7 @@ TEST(CliCloudDataset, RigidRadiusIsRefusedInOneLineNamingTheModel) {
 TEST(CliCloudDataset, CloudsReadAsProfilesNameTheSensor) {
   test::TempDir dir;
   const auto sim = dir.path() / "cell";
-  ASSERT_EQ(test::runCli("simulate --preset depth-camera --seed 3 --calibrate 8 --verify 0 --resolution 120,90 -q -o " +
-                         test::q(sim))
-                .exit_code,
-            0);
+  ASSERT_EQ(simulateSmallCell(sim), 0);
   std::string manifest = test::readText(sim / "dataset.yaml");
   const std::size_t at = manifest.find("sensor: cloud\n");
   ASSERT_NE(at, std::string::npos) << manifest;
