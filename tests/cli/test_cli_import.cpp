@@ -487,6 +487,22 @@ TEST(CliImport, ExplicitListInLexicalOrderPairsInNaturalOrder) {
   }
 }
 
+// Natural order is case-insensitive: scan1, scan2, Scan3 sorted by bytes as Scan3, scan1, scan2
+// and Scan3 was silently paired with the first position.
+TEST(CliImport, NaturalOrderOfProfilesIgnoresCase) {
+  Small s;
+  const std::vector<std::string> names = {"scan1", "scan2", "Scan3"};
+  for (int i = 0; i < 3; ++i) fs::rename(s.dir / ("in/p" + std::to_string(i + 1) + ".csv"), s.dir / ("in/" + names[i] + ".csv"));
+  const auto run = runCli(s.args());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Dataset ds = loadDataset(s.dir / "out" / "dataset.yaml");
+  ASSERT_EQ(ds.samples.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(ds.samples[i].scan, "scans/" + names[i] + ".pcd") << i;
+    EXPECT_DOUBLE_EQ(ds.samples[i].T_BE.translation().x(), 100.0 * i) << i;
+  }
+}
+
 TEST(CliImport, HeaderlessPoseTextInTheConventionsColumnOrder) {
   Small s;
   s.poses = s.dir.write("poses.txt", "0 0 500 0 0 0\n100 0 500 0 0 90\n200 0 500 0 0 0\n");
@@ -592,7 +608,7 @@ TEST(CliImport, RapidToolAndWorkObjectNamesAreCaseInsensitive) {
 // argument read as the tool imported "high" as one, and with "1" or a string the TCP poses as
 // the flange's (exit 0). Their Tool argument is read now.
 TEST(CliImport, RapidMovesWithArgumentsAfterTheToolNameTheirTool) {
-  for (const std::string& tail : {"doTrigger, high", "doTrigger, 1"}) {
+  for (const char* tail : {"doTrigger, high", "doTrigger, 1"}) {
     Small s;
     std::string moves;
     for (const char* p : {"p10", "p20", "p30"}) moves += std::string("    MoveLDO ") + p + ", v100, fine, tScanner, " + tail + ";\n";

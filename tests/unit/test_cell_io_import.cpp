@@ -49,6 +49,14 @@ TEST(VendorImport, NaturalOrder) {
   EXPECT_TRUE(naturalLess("p02", "p3"));
   EXPECT_TRUE(naturalLess("m_4_2", "m_4_10"));
   EXPECT_TRUE(naturalLess("a", "b"));
+  // Case aside, as Windows Explorer sorts: byte order put Scan3 before scan1 and paired it with
+  // the first position. Names equal but for case keep one order (a strict total order).
+  EXPECT_TRUE(naturalLess("scan2.csv", "Scan3.csv"));
+  EXPECT_TRUE(naturalLess("Scan1.csv", "scan2.csv"));
+  EXPECT_TRUE(naturalLess("P9", "p10"));
+  EXPECT_NE(naturalLess("p1", "P1"), naturalLess("P1", "p1"));
+  EXPECT_NE(naturalLess("p01", "p1"), naturalLess("p1", "p01"));
+  EXPECT_FALSE(naturalLess("p1", "p1"));
   test::TempDir dir;
   for (const char* f : {"p10.csv", "p2.csv", "p1.csv", "notes.md"}) dir.write(std::string("in/") + f, kArc);
   const auto files = expandProfileInputs({dir / "in"});

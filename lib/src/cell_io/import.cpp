@@ -174,9 +174,14 @@ Pairing parsePairing(const std::string& name, const std::string& what) {
   throw InvalidInput(what + ": unknown pairing " + quoteInput(name) + ", expected index or name");
 }
 
-bool naturalLess(const std::string& a, const std::string& b) {
+namespace {
+
+/// -1, 0 or 1 as `a` sorts before, with or after `b` in natural order: digit runs as numbers,
+/// letters case aside (as Windows Explorer sorts: scan1, scan2, Scan3).
+int naturalCompare(const std::string& a, const std::string& b) {
   std::size_t i = 0, j = 0;
   auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  auto lower = [](char c) { return static_cast<unsigned char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
   while (i < a.size() && j < b.size()) {
     if (digit(a[i]) && digit(b[j])) {
       std::size_t i2 = i, j2 = j;
@@ -185,18 +190,26 @@ bool naturalLess(const std::string& a, const std::string& b) {
       std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
       na.erase(0, std::min(na.find_first_not_of('0'), na.size() - 1));
       nb.erase(0, std::min(nb.find_first_not_of('0'), nb.size() - 1));
-      if (na.size() != nb.size()) return na.size() < nb.size();
-      if (na != nb) return na < nb;
+      if (na.size() != nb.size()) return na.size() < nb.size() ? -1 : 1;
+      if (na != nb) return na < nb ? -1 : 1;
       i = i2;
       j = j2;
     } else {
-      if (a[i] != b[j]) return a[i] < b[j];
+      if (lower(a[i]) != lower(b[j])) return lower(a[i]) < lower(b[j]) ? -1 : 1;
       ++i;
       ++j;
     }
   }
-  if ((a.size() - i) != (b.size() - j)) return (a.size() - i) < (b.size() - j);
-  return a < b;
+  if ((a.size() - i) != (b.size() - j)) return (a.size() - i) < (b.size() - j) ? -1 : 1;
+  return 0;
+}
+
+}  // namespace
+
+bool naturalLess(const std::string& a, const std::string& b) {
+  // Names equal but for case or leading zeros keep their byte order: the order stays total.
+  const int c = naturalCompare(a, b);
+  return c != 0 ? c < 0 : a < b;
 }
 
 namespace {

@@ -131,7 +131,8 @@ ImportReport inspectPoses(const ImportOptions& options);
 /// empty folder), InvalidInput (two files with the same stem).
 std::vector<std::filesystem::path> expandProfileInputs(const std::vector<std::filesystem::path>& inputs);
 
-/// Natural order of names: digit runs compare as numbers ("p2" < "p10").
+/// Natural order of names: digit runs compare as numbers ("p2" < "p10"), letters case-insensitively
+/// ("scan2" < "Scan3"); names equal but for case or leading zeros in byte order.
 bool naturalLess(const std::string& a, const std::string& b);
 
 /// Reads, pairs, checks and writes. \throws IoError, InvalidInput (messages name file and
