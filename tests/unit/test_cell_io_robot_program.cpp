@@ -98,6 +98,30 @@ TEST(VendorKuka, FramePosArraysAndOtherStructures) {
   EXPECT_LT((t[1].pose().linear() - rot(90, kZ)).cwiseAbs().maxCoeff(), kEps);
 }
 
+// KRL aggregates may name their type: {POS: X 100, ...}. The prefix was read as the first key
+// ("no X component"), and {AXIS: A1 0, ...} was skipped without the joint position note.
+TEST(VendorKuka, AggregatesMayNameTheirType) {
+  const RobotProgram p = parseRobotProgram(
+      "DEFDAT T\nDECL GLOBAL FRAME tA={FRAME: X 0,Y 0,Z 220,A 0,B 0,C 0}\n"
+      "DECL AXIS HOME={AXIS: A1 0,A2 -90,A3 90,A4 0,A5 0,A6 0}\nDECL E6AXIS XH={ E6AXIS :A1 0,A2 -90}\n"
+      "DECL POS P1={POS: X 100,Y 0,Z 0,A 0,B 0,C 0,S 2,T 10}\nDECL E6POS XP1={E6POS: X 1,Y 2,Z 3,A 4,B 5,C 6}\n"
+      "XP2={E6POS: X 7,Y 8,Z 9,A 0,B 0,C 0}\nENDDAT\n",
+      "t.dat", RobotProgramFormat::KukaDat);
+  ASSERT_EQ(p.targets.size(), 4u);
+  EXPECT_EQ(p.targets[0].name, "tA");
+  EXPECT_EQ(p.targets[0].position, Eigen::Vector3d(0, 0, 220));
+  EXPECT_EQ(p.targets[1].name, "P1");
+  EXPECT_EQ(p.targets[1].line, 5);
+  EXPECT_EQ(p.targets[1].position, Eigen::Vector3d(100, 0, 0));
+  EXPECT_EQ(p.targets[2].position, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(p.targets[3].name, "XP2");
+  EXPECT_THAT(allNotes(p), HasSubstr("2 joint positions (E6AXIS/AXIS) skipped"));
+  EXPECT_THAT(invalidInputOf([] { parseKukaDat("DEFDAT T\nDECL POS P1={E6POS: X 1,Y 2,Z 3,A 0,B 0,C 0}\nENDDAT\n", "t.dat"); }),
+              HasSubstr("t.dat:2: P1: declared POS, but its value is of type E6POS ({E6POS: ...})"));
+  EXPECT_THAT(invalidInputOf([] { parseKukaDat("DEFDAT T\nDECL E6POS XP1={AXIS: A1 0,A2 1}\nENDDAT\n", "t.dat"); }),
+              HasSubstr("t.dat:2: XP1: declared E6POS, but its value is of type AXIS ({AXIS: ...})"));
+}
+
 TEST(VendorFanuc, FramesRxKeysExtraGroupsAndJointPositionsAsControllersWriteThem) {
   // A position with a tool and user frame, RX..RR keys, E1 in GP1 and groups GP2..GP4 (a
   // cell with a rail and positioners), then a joint position: the first is read with its

@@ -92,13 +92,25 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
     const std::string name = words.back();
     if (name[0] == '$') continue;  // system variables ($BASE={...}, $TOOL=...) are not positions
     checkName(name, at(shown, line_no));
-    std::string type;
+    std::string type;  // declared: the word before the name, unless that is DECL or GLOBAL
     if (words.size() >= 2) type = toLowerAscii(words[words.size() - 2]);
+    if (type == "decl" || type == "global") type.clear();
     const std::size_t close = s.rfind('}');
     if (close == std::string::npos || close < brace)
       throw InvalidInput(at(shown, line_no) + name + ": no closing '}' on the line");
+    std::string value = s.substr(brace + 1, close - brace - 1);
+    // `{POS: X 100, ...}`: an aggregate may name its type; it must be the declared one.
+    const std::size_t colon = value.find(':');
+    const std::string prefix = colon == std::string::npos ? std::string() : trimBlanks(value.substr(0, colon));
+    if (!prefix.empty() && std::all_of(prefix.begin(), prefix.end(), rapidIdentChar)) {
+      if (!type.empty() && toLowerAscii(prefix) != type)
+        throw InvalidInput(at(shown, line_no) + name + ": declared " + words[words.size() - 2] + ", but its value is of type " +
+                           prefix + " ({" + prefix + ": ...})");
+      type = toLowerAscii(prefix);
+      value = value.substr(colon + 1);
+    }
     std::map<std::string, std::string> fields;
-    for (const std::string& item : splitTopLevel(s.substr(brace + 1, close - brace - 1), ',')) {
+    for (const std::string& item : splitTopLevel(value, ',')) {
       const std::string it = trimBlanks(item);
       if (it.empty()) continue;
       const std::size_t sp = it.find_first_of(" \t");
