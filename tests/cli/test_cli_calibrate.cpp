@@ -372,6 +372,25 @@ TEST(CliCalibrate, VerifyWritesTheCentreItEvaluatedWith) {
   const spherecal::CalibrationResult v = spherecal::readResult(tmp / "v.yaml");
   EXPECT_EQ(v.sphere_center, Eigen::Vector3d(0, 25, 145));
   EXPECT_FALSE(v.sphere_center_estimated);
+  // The calibration's own solve figures described its dataset under this one's name (a review:
+  // the report showed "plausibility passed, leave-one-out 0.0422" for an evaluation at rms
+  // 0.35 mm): left out, and a note says whose calibration it is.
+  ASSERT_EQ(runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "full.yaml") + " -q").exit_code, 0);
+  ASSERT_EQ(runCli("verify " + q(tmp / "full.yaml") + " " + q(tmp / "given.yaml") + " -o " + q(tmp / "vf.yaml") + " -q")
+                .exit_code,
+            0);
+  const spherecal::CalibrationResult full = spherecal::readResult(tmp / "full.yaml");
+  const spherecal::CalibrationResult vf = spherecal::readResult(tmp / "vf.yaml");
+  ASSERT_TRUE(full.loo_mean && full.plausibility && !full.models.empty());
+  EXPECT_FALSE(vf.loo_mean);
+  EXPECT_FALSE(vf.plausibility);
+  EXPECT_TRUE(vf.models.empty());
+  ASSERT_FALSE(vf.notes.empty());
+  EXPECT_EQ(vf.notes.front(), "verify: the calibration of " + full.dataset +
+                                  " evaluated on this dataset; that calibration's leave-one-out, model table and "
+                                  "plausibility test are in its own result");
+  EXPECT_EQ(vf.transform.matrix(), full.transform.matrix());
+  EXPECT_EQ(vf.sigma_translation_mm, full.sigma_translation_mm);
 }
 
 class CliCalibrateDegenerate : public ::testing::Test {

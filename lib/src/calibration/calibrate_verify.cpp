@@ -74,6 +74,18 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
 
   CalibrationResult result = calibration;
   result.samples.clear();
+  // The figures of the calibration's own solve (its leave-one-out, model table, plausibility
+  // test) describe its dataset, not this one: left out, with a note naming where they are
+  // (the `dataset` key becomes this dataset's). The transform and its uncertainty stay.
+  result.loo_mean.reset();
+  result.loo_max.reset();
+  result.loo_folds_from_full = false;
+  result.models.clear();
+  result.plausibility.reset();
+  result.notes.insert(result.notes.begin(),
+                      "verify: the calibration of " + (calibration.dataset.empty() ? std::string("another dataset") : calibration.dataset) +
+                          " evaluated on this dataset; that calibration's leave-one-out, model table and plausibility "
+                          "test are in its own result");
   setDatasetFacts(result, dataset);
   // The centre the residuals were evaluated with: the dataset's when it gives one (it wrote
   // the calibration's estimate beside residuals computed with the manifest's).
