@@ -122,6 +122,30 @@ TEST(VendorKuka, AggregatesMayNameTheirType) {
               HasSubstr("t.dat:2: XP1: declared E6POS, but its value is of type AXIS ({AXIS: ...})"));
 }
 
+// In a .src routine, xTmp={X 0,...} is an assignment (run again in a FOR loop), not a taught
+// point: it was read as one, and the second refused as "position xTmp defined twice".
+TEST(VendorKuka, AssignmentsInARoutineBodyAreNoPositions) {
+  const std::string src =
+      "&ACCESS RVP\nDEF calib( )\n;FOLD INI;%{PE}\n  BAS (#INITMOV,0 )\n;ENDFOLD (INI)\nDECL E6POS xTmp\n"
+      "xTmp={X 0,Y 0,Z 0,A 0,B 0,C 0}\nPTP {A1 0,A2 -90,A3 90,A4 0,A5 0,A6 0}\n$BASE={X 0,Y 0,Z 0,A 0,B 0,C 0}\n"
+      "LIN {X 100,Y 200,Z 300,A 0,B 90,C 0} C_DIS\nFOR I=1 TO 3\n  xTmp={X 10,Y 20,Z 30,A 0,B 90,C 0}\n  LIN xTmp\n"
+      "ENDFOR\nEND\n";
+  EXPECT_THAT(invalidInputOf([&] { parseKukaDat(src, "calib.src"); }), HasSubstr("calib.src: KRL: no Cartesian position"));
+  const RobotProgram p = parseRobotProgram(src, "calib.src", RobotProgramFormat::KukaDat, PoseConvention::Kuka, false);
+  EXPECT_TRUE(p.targets.empty());
+  EXPECT_THAT(allNotes(p), HasSubstr("2 assignments in routine bodies (NAME={...} without a type) skipped"));
+  // Declared positions of a routine and of a function are read, and so are a data list's.
+  const auto t = parseKukaDat("GLOBAL DEF a()\nDECL E6POS p1={X 1,Y 2,Z 3,A 0,B 0,C 0}\np1={X 5,Y 2,Z 3,A 0,B 0,C 0}\n"
+                              "END\nDEFFCT INT f()\nf1={X 1,Y 2,Z 3,A 0,B 0,C 0}\nENDFCT\n"
+                              "DEFDAT D\nq[1]={X 4,Y 5,Z 6,A 0,B 0,C 0}\nq2={X 7,Y 8,Z 9,A 0,B 0,C 0}\nENDDAT\n",
+                              "a.src");
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_EQ(t[0].name, "p1");
+  EXPECT_EQ(t[0].position.x(), 1);
+  EXPECT_EQ(t[1].name, "q[1]");
+  EXPECT_EQ(t[2].name, "q2");
+}
+
 TEST(VendorFanuc, FramesRxKeysExtraGroupsAndJointPositionsAsControllersWriteThem) {
   // A position with a tool and user frame, RX..RR keys, E1 in GP1 and groups GP2..GP4 (a
   // cell with a rail and positioners), then a joint position: the first is read with its

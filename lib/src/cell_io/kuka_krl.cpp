@@ -50,6 +50,8 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
   std::set<std::string> frame_arrays = {"tool_data", "base_data"};
   std::size_t joint_positions = 0, table_elements = 0, system_frames = 0;
   bool system_list = false;  // DEFDAT $CONFIG and the like: FRAME variables are system frames
+  bool in_routine = false;   // between DEF / DEFFCT and END / ENDFCT of a .src
+  std::size_t assignments = 0;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const int line_no = static_cast<int>(i + 1);
     // Without the comment (';' outside strings).
@@ -62,6 +64,14 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
     }
     s = trimBlanks(s);
     const std::string ls = toLowerAscii(s);
+    {
+      std::istringstream w(ls);
+      std::string w0, w1;
+      w >> w0 >> w1;
+      if (w0 == "global") w0 = w1;
+      if (w0 == "def" || w0 == "deffct") in_routine = true;
+      if (w0 == "end" || w0 == "endfct") in_routine = false;
+    }
     if (ls.rfind("defdat", 0) == 0) {
       std::istringstream w(s);
       std::string kw, module;
@@ -91,6 +101,12 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
     if (words.empty()) continue;
     const std::string name = words.back();
     if (name[0] == '$') continue;  // system variables ($BASE={...}, $TOOL=...) are not positions
+    // `xTmp={X 0,...}` in a routine's body is code run each time (in a loop, a new value each
+    // pass), not a taught point: those are declared, in the data list or the declaration part.
+    if (in_routine && words.size() == 1) {
+      ++assignments;
+      continue;
+    }
     checkName(name, at(shown, line_no));
     std::string type;  // declared: the word before the name, unless that is DECL or GLOBAL
     if (words.size() >= 2) type = toLowerAscii(words[words.size() - 2]);
@@ -187,6 +203,9 @@ RobotProgram kukaDatProgram(const std::string& text, const std::string& shown, b
   if (joint_positions)
     program.notes.push_back(std::to_string(joint_positions) + " joint position" + (joint_positions == 1 ? "" : "s") +
                             " (E6AXIS/AXIS) skipped");
+  if (assignments)
+    program.notes.push_back(std::to_string(assignments) + " assignment" + (assignments == 1 ? "" : "s") +
+                            " in routine bodies (NAME={...} without a type) skipped: code, not taught positions");
   if (table_elements)
     program.notes.push_back(std::to_string(table_elements) + " frame table element" + (table_elements == 1 ? "" : "s") +
                             " (TOOL_DATA[n], BASE_DATA[n], ...) read as frames, not positions");
