@@ -232,6 +232,11 @@ TEST_F(CliHostileInput, DuplicateKeysAndFieldsAreErrors) {
   spit(ds_.dir / "dataset.yaml", "%YAML 1.2\n---\n" + ds_.manifest() + "...\n# end\n");
   const CliResult one = runIn(ds_.dir, "calibrate dataset.yaml --quiet --no-loo");
   EXPECT_EQ(one.exit_code, 0) << one.err;
+  // A byte order mark before the directive made its line a document of its own ("2 YAML
+  // documents"; a review of the readers).
+  spit(ds_.dir / "dataset.yaml", "\xEF\xBB\xBF%YAML 1.2\n---\n" + ds_.manifest());
+  const CliResult bom = runIn(ds_.dir, "calibrate dataset.yaml --quiet --no-loo");
+  EXPECT_EQ(bom.exit_code, 0) << bom.err;
 }
 
 // Results are inputs too (verify, apply, report): the same defences.

@@ -119,7 +119,9 @@ std::size_t yamlDocumentCount(const std::string& text) {
   const auto marker = [](std::string_view line, const char* m) {
     return line.compare(0, 3, m) == 0 && (line.size() == 3 || std::isspace(static_cast<unsigned char>(line[3])));
   };
-  std::size_t begin = 0;
+  // A UTF-8 byte order mark is no content (yaml-cpp skips it): before a %YAML directive it
+  // made the directive's line a document of its own.
+  std::size_t begin = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
   while (begin <= text.size()) {
     std::size_t end = text.find('\n', begin);
     if (end == std::string::npos) end = text.size();
