@@ -357,6 +357,14 @@ TEST(ReportCli, ABadReferenceOrReportFolderWritesNothing) {
                q(dir / "rep3"));
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("and 2 dataset reports"), std::string::npos) << run.out;
+  // Without --results none of its results is beside it: that wrote an index of 0 reports with
+  // exit 0 (a review); refused before anything is written, saying what to give.
+  run = runCli("report --summary " + q(dir / "elsewhere.csv") + " -o " + q(dir / "rep4"));
+  EXPECT_EQ(run.exit_code, 2) << run.err;
+  EXPECT_EQ(spherecal::test::lineCount(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find("elsewhere.csv: none of the 2 results it lists is in "), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("give --results OUT, the batch's output folder"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "rep4"));
 }
 
 // Summary rows and options the index cannot trust (found by a report review): a dataset path

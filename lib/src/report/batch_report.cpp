@@ -230,6 +230,27 @@ BatchReportSummary writeBatchReport(const fs::path& summary_csv, const fs::path&
     if (!folder.empty() && !fs::is_directory(folder))
       throw InvalidInput(std::string(option) + " " + quoteInput(folder.string()) + ": not a folder");
   const fs::path base = options.results.empty() ? summary_csv.parent_path() : options.results;
+  // A summary written elsewhere (batch --summary FILE) names its results relative to OUT: with
+  // none of them beside it, the index would have no page at all (a review: exit 0, an index of
+  // 4 datasets and 0 reports). Refused before anything is written, saying what to give.
+  {
+    std::size_t listed = 0, present = 0;
+    std::string first;
+    for (const std::vector<std::string>& row : table.rows) {
+      const std::string rel = column(table, row, "result");
+      if (rel.empty() || column(table, row, "status") == "failed") continue;
+      ++listed;
+      std::error_code ec;
+      if (fs::exists(base / rel, ec)) ++present;
+      if (first.empty()) first = rel;
+    }
+    if (listed > 0 && present == 0)
+      throw InvalidInput(summary_csv.string() + ": none of the " + std::to_string(listed) + " results it lists is in " +
+                         quoteInput(base.string()) + " (the first: " + quoteInput(first) + ")" +
+                         (options.results.empty() ? ": give --results OUT, the batch's output folder, for a summary "
+                                                    "written elsewhere (batch --summary)"
+                                                  : ""));
+  }
   if (!options.reference.empty()) requireReference(table, base, summary_csv, options.reference);
   makeReportFolder(dir);
   // One copy of the plotting library for the index and every page (each inlined 450 kB of it:
