@@ -499,6 +499,17 @@ TEST_F(CliCalibrateDegenerate, TooFewSamples) {
 TEST_F(CliCalibrateDegenerate, AllRotationsEqualWithUnknownSphereCentre) {
   rewritePoses(tmp_.path() / "ds", -1, true);
   expectRefused("rotation");
+  // check says it in the solve's words ('check --help'); they differed in the numbers
+  // ("0.00 deg < 1.00 deg" against "2.1e-14 deg < 1 deg", a review).
+  const auto clause = [](const std::string& err) {
+    const std::size_t at = err.find("the robot rotations are all equal");
+    return at == std::string::npos ? std::string("(none)") : err.substr(at, err.find('\n', at) - at);
+  };
+  const CliRun cal = runCli("calibrate " + q(tmp_.path() / "ds" / "dataset.yaml") + " --quiet --no-loo");
+  const CliRun check = runCli("check " + q(tmp_.path() / "ds" / "dataset.yaml") + " --quiet");
+  EXPECT_EQ(check.exit_code, 2) << check.out;
+  EXPECT_NE(clause(cal.err), "(none)") << cal.err;
+  EXPECT_EQ(clause(check.err), clause(cal.err)) << check.err << cal.err;
 }
 
 // Every calibrate profile readable but unfittable (a straight line), the verify ones fine:

@@ -266,17 +266,9 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
     const Eigen::Vector3d a = rs.axes.col(0);
     const std::string axis = "[" + formatSignificant(a.x(), 3) + ", " + formatSignificant(a.y(), 3) + ", " + formatSignificant(a.z(), 3) + "]";
     if (out.estimate_center && out.poses >= 2) {
-      if (rs.spread_deg(2) < min_spread)
-        add(CheckVerdict::Degenerate, "the robot rotations are all equal (RMS spread " + formatSignificant(rs.spread_deg(2), 3) +
-                                          " deg < " + formatSignificant(min_spread, 3) +
-                                          " deg): the sphere centre cannot be separated from the translation; "
-                                          "vary the tool orientation or give sphere.center");
-      else if (rs.spread_deg(0) < min_spread)
-        add(CheckVerdict::Degenerate, "the robot rotations are all about one axis (" + axis + " in the " + frame +
-                                          " frame; spread about other axes " + formatSignificant(rs.spread_deg(0), 3) + " deg < " +
-                                          formatSignificant(min_spread, 3) +
-                                          " deg): the sphere centre along it cannot be separated from the "
-                                          "translation; rotate about a second axis or give sphere.center");
+      const std::string degenerate = rotationDegeneracy(rs, min_spread, frame);  // the solve's words
+      if (!degenerate.empty())
+        add(CheckVerdict::Degenerate, degenerate);
       else if (rs.spread_deg(0) * options.max_axis_ratio < rs.spread_deg(2))
         // spread_deg(k): the RMS rotation about the axes perpendicular to principal axis k (a
         // rotation about a moves nothing along a), so the smallest is that of the axis the

@@ -13,14 +13,6 @@
 
 namespace spherecal::detail {
 
-namespace {
-
-std::string fmtVec(const Eigen::Vector3d& v) {
-  return "[" + formatFixed(v(0), 3) + ", " + formatFixed(v(1), 3) + ", " + formatFixed(v(2), 3) + "]";
-}
-
-}  // namespace
-
 Eigen::Matrix3d withRobotTerm(const Eigen::Matrix3d& C, double robot_sigma) {
   Eigen::Matrix3d S = C;
   S += robot_sigma * robot_sigma * Eigen::Matrix3d::Identity();
@@ -110,22 +102,10 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
   for (int i = 0; i < pb.n; ++i)
     if (mask[static_cast<std::size_t>(i)]) used.push_back(pb.A[static_cast<std::size_t>(i)]);
   const RotationSpread rs = rotationSpread(used);
-  const Eigen::Vector3d spread = rs.spread_deg;
   const double min_spread = opt.min_rotation_spread_deg;
   const std::string frame = pb.setup == Setup::EyeToHand ? "flange" : "base";
-  if (spread(2) < min_spread)
-    throw DegenerateData(context + ": the robot rotations are all equal (RMS spread " +
-                         formatFixed(spread(2), 2) + " deg < " + formatFixed(min_spread, 2) +
-                         " deg): the sphere centre cannot be separated from the translation; " +
-                         "vary the tool orientation or give sphere.center");
-  if (spread(0) < min_spread) {
-    const Eigen::Vector3d axis = rs.axes.col(0);
-    throw DegenerateData(context + ": the robot rotations are all about one axis (" + fmtVec(axis) +
-                         " in the " + frame + " frame; spread about other axes " +
-                         formatFixed(spread(0), 2) + " deg < " + formatFixed(min_spread, 2) +
-                         " deg): the sphere centre along it cannot be separated from the " +
-                         "translation; rotate about a second axis or give sphere.center");
-  }
+  const std::string degenerate = rotationDegeneracy(rs, min_spread, frame);
+  if (!degenerate.empty()) throw DegenerateData(context + ": " + degenerate);
 }
 
 // --- validation -------------------------------------------------------------------------

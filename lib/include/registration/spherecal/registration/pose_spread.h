@@ -2,6 +2,8 @@
 #pragma once
 /// \file How the robot rotations of a pose set spread: what separates the sphere centre from
 /// the translation (the solve's observability check, and `spherecal check` without a cell).
+#include <string>
+
 #include <Eigen/Geometry>
 
 #include "spherecal/types.h"
@@ -22,5 +24,10 @@ RotationSpread rotationSpread(const AlignedVector<Eigen::Matrix3d>& A);
 
 /// The same from robot poses (flange in base) and the setup.
 RotationSpread rotationSpread(const AlignedVector<Eigen::Isometry3d>& T_BE, Setup setup);
+
+/// Why rotations spread as `rs` cannot separate an unknown sphere centre from the translation,
+/// in the words the solve and `spherecal check` both print: all equal, or all about one axis
+/// (given in `frame`), each below `min_spread_deg`; empty when they can.
+std::string rotationDegeneracy(const RotationSpread& rs, double min_spread_deg, const std::string& frame);
 
 }  // namespace spherecal
