@@ -629,6 +629,16 @@ TEST(CliImport, RapidMovesWithArgumentsAfterTheToolNameTheirTool) {
   bad.expectRefused(runCli(bad.args()), "bad.mod:6: MoveLDO: 5 arguments, expected 6 (ToPoint, Speed, Zone, Tool, Signal, Value)");
 }
 
+// A move of a million arguments (2 MB) is refused at once: a record per argument made 8.3
+// million of them in 16.6 MB take 1.4 GB.
+TEST(CliImport, ARapidMoveOfMillionsOfArgumentsIsRefused) {
+  Small s;
+  std::string moves = "    MoveL p10";
+  for (int k = 0; k < 1000000; ++k) moves += ",p";
+  s.poses = s.dir.write("hostile.mod", rapidModule(moves + ",tool0;\n"));
+  s.expectRefused(runCli(s.args()), "hostile.mod:6: MoveL: more than 32 arguments (no motion instruction has as many)");
+}
+
 TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
   {
     Small s;  // a pose line broken

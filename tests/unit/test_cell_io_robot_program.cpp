@@ -592,6 +592,16 @@ TEST(VendorAbbErrors, EachNamesFileAndLine) {
        "m.mod:6: MoveLDO: 5 arguments, expected 6 (ToPoint, Speed, Zone, Tool, Signal, Value)"},
       {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  SearchL \\Stop, di1, a, v100, tool0;\nENDPROC\nENDMODULE\n",
        "m.mod:4: SearchL: 4 arguments, expected 5 (Signal, SearchPoint, ToPoint, Speed, Tool)"},
+      // Hostile moves: one record per argument made 8.3 million arguments take 85 x the file.
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  MoveL a" + [] {
+         std::string many;
+         for (int k = 0; k < 40; ++k) many += ",a";
+         return many;
+       }() + ", tool0;\nENDPROC\nENDMODULE\n",
+       "m.mod:4: MoveL: more than 32 arguments (no motion instruction has as many)"},
+      {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail + "PROC r()\n  MoveL a, v100, fine, tool0" +
+           std::string(80, '\\') + ";\nENDPROC\nENDMODULE\n",
+       "m.mod:4: MoveL: an argument with more than 31 optional arguments"},
       // A module cut short (no ENDMODULE) was read as if whole.
       {"MODULE M\nCONST robtarget a:=[[1,2,3],[1,0,0,0]" + tail, "m.mod: RAPID: MODULE without ENDMODULE (truncated file?)"},
   };

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "spherecal/error.h"
@@ -16,9 +17,19 @@ using namespace detail;
 
 namespace {
 
+/// The uses found, each (target, tool, work object) once, names case aside: a module of many
+/// moves holds what its distinct moves do, not a record per move.
+struct MoveUses {
+  std::vector<RapidMoveUse> list;
+  std::set<std::string> seen;
+  void add(const RapidMoveUse& u) {
+    if (seen.insert(u.target + '\n' + toLowerAscii(u.tool) + '\n' + toLowerAscii(u.wobj)).second) list.push_back(u);
+  }
+};
+
 /// `p10 := CRobT(\Tool:=tGrip\WObj:=wCell);`: the position read in those frames (the
 /// work object wobj0 when \WObj is omitted; without \Tool, the active tool: not known).
-void addCrobtUse(const std::string& whole, const std::set<std::string>& targets, std::vector<RapidMoveUse>& out) {
+void addCrobtUse(const std::string& whole, const std::set<std::string>& targets, MoveUses& out) {
   const std::string lower = toLowerAscii(whole);
   const std::size_t assign = lower.find(":=");
   const std::size_t call = lower.find("crobt", assign == std::string::npos ? 0 : assign);
@@ -35,7 +46,11 @@ void addCrobtUse(const std::string& whole, const std::set<std::string>& targets,
   RapidMoveUse u;
   u.target = target;
   u.wobj = "wobj0";
-  for (const std::string& piece : splitTopLevel(whole.substr(open + 1, close - open - 1), '\\')) {
+  // CRobT has three optional arguments (\TaskRef or \TaskName, \Tool, \WObj): more are no
+  // call of it, and are not split.
+  const std::vector<std::string> pieces = splitTopLevel(whole.substr(open + 1, close - open - 1), '\\', 5);
+  if (pieces.size() > 4) return;
+  for (const std::string& piece : pieces) {
     const std::size_t eq = piece.find(":=");
     if (eq == std::string::npos) continue;
     const std::string key = toLowerAscii(trimBlanks(piece.substr(0, eq)));
@@ -44,15 +59,15 @@ void addCrobtUse(const std::string& whole, const std::set<std::string>& targets,
     if (key == "wobj") u.wobj = value;
   }
   if (u.tool.empty() || !std::all_of(u.tool.begin(), u.tool.end(), rapidIdentChar)) return;
-  out.push_back(u);
+  out.add(u);
 }
 
 /// The motion instruction of a statement, after any compound header before it ("FOR i FROM
-/// 1 TO n DO MoveL ..."): its name (lower case, empty when none), the statement from it and
-/// where its arguments start in that.
+/// 1 TO n DO MoveL ..."): its name (lower case, empty when none), where it starts in the
+/// statement and where its arguments do.
 struct RapidMotion {
-  std::string instr, statement;
-  std::size_t args = 0;
+  std::string instr;
+  std::size_t begin = 0, args = 0;
 };
 
 RapidMotion rapidMotion(const std::string& whole) {
@@ -68,9 +83,9 @@ RapidMotion rapidMotion(const std::string& whole) {
     bool motion = false;
     for (const char* k : kPrefixes) motion |= word.rfind(k, 0) == 0;
     if (motion) {
-      m.statement = whole.substr(b);
       m.instr = word;
-      m.args = e - b;
+      m.begin = b;
+      m.args = e;
       break;
     }
     b = e;
@@ -80,7 +95,7 @@ RapidMotion rapidMotion(const std::string& whole) {
 
 /// A positional argument's value: its first part before any `\Optional`, without a `Name:=`.
 std::string positionalValue(const std::string& arg) {
-  std::string first = trimBlanks(splitTopLevel(arg, '\\')[0]);
+  std::string first = trimBlanks(splitTopLevel(arg, '\\', 2)[0]);
   const std::size_t assign = first.find(":=");
   if (assign != std::string::npos && std::all_of(first.begin(), first.begin() + static_cast<std::ptrdiff_t>(assign),
                                                   [](char c) { return rapidIdentChar(c) || c == ' '; }))
@@ -97,14 +112,19 @@ std::vector<std::string> rapidMovedTargets(const std::vector<std::string>& args,
     const std::string lower_id = toLowerAscii(id);
     if ((lower_id.rfind("offs(", 0) == 0 || lower_id.rfind("reltool(", 0) == 0) && id.back() == ')') {
       const std::size_t open = id.find('(');
-      id = trimBlanks(splitTopLevel(id.substr(open + 1, id.size() - open - 2), ',')[0]);
+      id = trimBlanks(splitTopLevel(id.substr(open + 1, id.size() - open - 2), ',', 2)[0]);
     }
     const std::size_t brace = id.find('{');
     if (brace != std::string::npos && id.back() == '}') id = id.substr(0, brace);  // targets{i}
-    if (targets.count(toLowerAscii(id))) used.push_back(toLowerAscii(id));
+    const std::string key = toLowerAscii(id);
+    if (targets.count(key) && std::find(used.begin(), used.end(), key) == used.end()) used.push_back(key);
   }
   return used;
 }
+
+/// More arguments than any motion instruction takes (ArcC of RobotWare 5, the longest, has 9),
+/// and more optional arguments than any attaches to one of them.
+constexpr std::size_t kMaxMoveArguments = 32;
 
 /// The positional parameters of a motion instruction whose arguments are known, after the
 /// RAPID reference: optional arguments (`\ID`, `\V`, `\T`, `\Z`, `\Inpos`, `\WObj`, `\TLoad`,
@@ -165,27 +185,33 @@ bool toolName(const std::string& name, const std::set<std::string>& targets) {
 
 /// The moves of one statement (without its ';'), whose first character is on line `line`.
 void addStatementUses(std::string whole, int line, const std::string& shown, const std::set<std::string>& targets,
-                      const std::set<std::string>& tools, std::vector<RapidMoveUse>& out) {
+                      const std::set<std::string>& tools, MoveUses& out) {
   const RapidMotion m = rapidMotion(whole);
-  line += static_cast<int>(std::count(whole.begin(), whole.end() - static_cast<std::ptrdiff_t>(m.statement.size()), '\n'));
+  line += static_cast<int>(std::count(whole.begin(), whole.begin() + static_cast<std::ptrdiff_t>(m.begin), '\n'));
   std::replace(whole.begin(), whole.end(), '\n', ' ');
   if (m.instr.empty()) {
     addCrobtUse(whole, targets, out);
     return;
   }
   if (m.instr == "moveabsj" || m.instr == "moveextj") return;
-  std::string statement = m.statement;
-  std::replace(statement.begin(), statement.end(), '\n', ' ');
-  const std::vector<std::string> args = splitTopLevel(statement.substr(m.args), ',');
+  const std::string name = whole.substr(m.begin, m.args - m.begin);
+  // Split no further than any motion instruction reaches: a hostile statement of millions of
+  // arguments costs one string, not one each.
+  const std::vector<std::string> args = splitTopLevel(whole.substr(m.args), ',', kMaxMoveArguments + 1);
+  if (args.size() > kMaxMoveArguments)
+    throw InvalidInput(at(shown, line) + name + ": more than " + std::to_string(kMaxMoveArguments) +
+                       " arguments (no motion instruction has as many)");
   const std::vector<std::string> used = rapidMovedTargets(args, targets);
   if (used.empty()) return;
-  const std::string name = trimBlanks(statement.substr(0, m.args));
   std::vector<std::string> positional;
   RapidMoveUse u;
   u.wobj = "wobj0";
   std::string wobj_tool, named_tool;
   for (const std::string& a : args) {
-    const std::vector<std::string> pieces = splitTopLevel(a, '\\');
+    const std::vector<std::string> pieces = splitTopLevel(a, '\\', kMaxMoveArguments + 1);
+    if (pieces.size() > kMaxMoveArguments)
+      throw InvalidInput(at(shown, line) + name + ": an argument with more than " + std::to_string(kMaxMoveArguments - 1) +
+                         " optional arguments (no motion instruction has as many)");
     const std::string first = positionalValue(a);
     if (!trimBlanks(pieces[0]).empty()) positional.push_back(first);
     if (tools.count(toLowerAscii(first)) && named_tool.empty()) named_tool = first;
@@ -223,7 +249,7 @@ void addStatementUses(std::string whole, int line, const std::string& shown, con
   }
   for (const std::string& t : used) {
     u.target = t;
-    out.push_back(u);
+    out.add(u);
   }
 }
 
@@ -233,14 +259,14 @@ namespace detail {
 
 std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::string& shown,
                                         const std::set<std::string>& targets, const std::set<std::string>& tools) {
-  std::vector<RapidMoveUse> out;
+  MoveUses out;
   std::string stmt;
   bool in_string = false;
   int line = 1, stmt_line = 1;
   for (char c : text) {
     if (c == '"') in_string = !in_string;
     if (c == ';' && !in_string) {
-      addStatementUses(stmt, stmt_line, shown, targets, tools, out);
+      addStatementUses(std::move(stmt), stmt_line, shown, targets, tools, out);
       stmt.clear();
       stmt_line = line;
       continue;
@@ -248,7 +274,7 @@ std::vector<RapidMoveUse> rapidMoveUses(const std::string& text, const std::stri
     stmt += c;
     if (c == '\n') ++line;
   }
-  return out;
+  return out.list;
 }
 
 }  // namespace detail

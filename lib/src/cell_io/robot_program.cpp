@@ -107,7 +107,7 @@ std::vector<std::string> linesOf(const std::string& text) {
 }
 
 /// Split on `sep` outside single/double quotes, brackets and braces.
-std::vector<std::string> splitTopLevel(const std::string& s, char sep) {
+std::vector<std::string> splitTopLevel(const std::string& s, char sep, std::size_t max_parts) {
   std::vector<std::string> parts;
   std::string cur;
   int depth = 0;
@@ -121,7 +121,7 @@ std::vector<std::string> splitTopLevel(const std::string& s, char sep) {
     if (c == '\'' || c == '"') quote = c;
     if (c == '[' || c == '{' || c == '(') ++depth;
     if (c == ']' || c == '}' || c == ')') --depth;
-    if (c == sep && depth == 0) {
+    if (c == sep && depth == 0 && parts.size() + 1 < max_parts) {
       parts.push_back(cur);
       cur.clear();
     } else {

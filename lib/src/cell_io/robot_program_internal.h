@@ -34,8 +34,10 @@ void addTarget(std::vector<RobotTarget>& out, std::map<std::string, int>& seen, 
 /// The lines of `text`, without their CR.
 std::vector<std::string> linesOf(const std::string& text);
 
-/// Split on `sep` outside single/double quotes, brackets and braces.
-std::vector<std::string> splitTopLevel(const std::string& s, char sep);
+/// Split on `sep` outside single/double quotes, brackets and braces; into `max_parts` parts at
+/// most, the last holding the rest of `s` unsplit (a bound on hostile input).
+std::vector<std::string> splitTopLevel(const std::string& s, char sep,
+                                       std::size_t max_parts = static_cast<std::size_t>(-1));
 
 /// A RAPID/KRL identifier from `name` (letters, digits, '_', starting with a letter).
 std::string identifier(const std::string& name, const std::string& fallback);
