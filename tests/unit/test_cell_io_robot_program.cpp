@@ -329,6 +329,22 @@ TEST(VendorAbb, ToolAndWorkObjectNamesAreCaseInsensitiveAndKeepTheirFirstSpellin
   }
 }
 
+// A routine named Move* (PROC MoveToScan()) was taken for the instruction of the statement it
+// heads, and the first move of its body was lost: p10 read as moved by nothing.
+TEST(VendorAbb, AMoveAfterARoutineHeaderNamedMoveIsRead) {
+  const std::string v = ",[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+  const RobotProgram p = parseRobotProgram(
+      "MODULE Cell\n  CONST robtarget p10:=[[1,0,0],[1,0,0,0]" + v + ";\n  CONST robtarget p20:=[[2,0,0],[1,0,0,0]" + v +
+          ";\n  PROC MoveToScan()\n    MoveL p10, v100, fine, tGrip\\WObj:=wCell;\n  ENDPROC\n"
+          "  TRAP MoveStop\n    MoveL p20, v100, fine, tGrip\\WObj:=wCell;\n  ENDTRAP\nENDMODULE\n",
+      "cell.mod", RobotProgramFormat::AbbRapid);
+  ASSERT_EQ(p.targets.size(), 2u);
+  for (const RobotTarget& t : p.targets) {
+    EXPECT_EQ(t.tool, "tGrip") << t.name;
+    EXPECT_EQ(t.frame, "wCell") << t.name;
+  }
+}
+
 TEST(VendorKuka, ConfigFrameTablesAreFramesAndTheFdatNamesAPointsToolAndBase) {
   // A $CONFIG data list: TOOL_DATA / BASE_DATA and the other FRAME variables are frames, the
   // E6POS a position; a program's points name their tool and base in the FDAT beside them.

@@ -73,21 +73,28 @@ struct RapidMotion {
 RapidMotion rapidMotion(const std::string& whole) {
   static const char* kPrefixes[] = {"move", "search", "trigg", "arc", "cap", "spot"};
   RapidMotion m;
+  std::string previous;
   for (std::size_t b = 0; b < whole.size(); ++b) {
     if (!std::isalpha(static_cast<unsigned char>(whole[b])) ||
         (b > 0 && (rapidIdentChar(whole[b - 1]) || whole[b - 1] == '.')))
       continue;
     std::size_t e = b;
     while (e < whole.size() && rapidIdentChar(whole[e])) ++e;
-    const std::string word = toLowerAscii(whole.substr(b, e - b));
+    std::string word = toLowerAscii(whole.substr(b, e - b));
     bool motion = false;
     for (const char* k : kPrefixes) motion |= word.rfind(k, 0) == 0;
+    // `PROC MoveToScan()`, `TRAP MoveStop`, `x := MoveDist(p1)`: a routine's name or a function
+    // call, not an instruction (whose arguments are never in parentheses); the move after the
+    // header is the statement's.
+    const std::size_t next = whole.find_first_not_of(" \t\r\n", e);
+    if (previous == "proc" || previous == "trap" || (next != std::string::npos && whole[next] == '(')) motion = false;
     if (motion) {
       m.instr = word;
       m.begin = b;
       m.args = e;
       break;
     }
+    previous = std::move(word);
     b = e;
   }
   return m;
