@@ -3,10 +3,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <memory>
+#include <vector>
 
 #include <pcl/console/print.h>
 
@@ -86,6 +88,45 @@ std::string oneLine(const std::string& message) {
   return out;
 }
 
+/// Edit distance of two option names (insertions, deletions, substitutions).
+std::size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+/// For CLI11's "arguments were not expected": the first word of `argv` that looks like an
+/// option (`-x`, `--name[=value]`) and is none of `sub`'s, named, with the nearest of its long
+/// options when one is within a quarter of the name (at least 2 edits); empty when every
+/// such word is an option (the extra is a value, which CLI11's message names).
+std::string unknownOption(const CLI::App& sub, int argc, char** argv) {
+  for (int k = 1; k < argc; ++k) {
+    const std::string word = argv[k];
+    if (word.size() < 2 || word[0] != '-' || std::isdigit(static_cast<unsigned char>(word[1])) || word[1] == '.')
+      continue;  // a value, a negative number
+    const std::string name = word.substr(0, word.find('='));
+    if (name == "--" || sub.get_option_no_throw(name) != nullptr || name == "-h" || name == "--help") continue;
+    std::string nearest;
+    std::size_t best = std::max<std::size_t>(2, name.size() / 4) + 1;
+    for (const CLI::Option* opt : sub.get_options())
+      for (const std::string& l : opt->get_lnames()) {
+        const std::size_t d = editDistance(name, "--" + l);
+        if (d < best) best = d, nearest = "--" + l;
+      }
+    return "unknown option " + quoteInput(name) + (nearest.empty() ? "" : " (did you mean " + nearest + "?)");
+  }
+  return "";
+}
+
 }  // namespace spherecal::cli
 
 int main(int argc, char** argv) {
@@ -139,7 +180,14 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // --help / --version print to stdout and exit 0; usage errors are one line, exit 2.
     if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "spherecal: usage error: " << oneLine(e.what()) << " (see --help)\n";
+    std::string what = e.what();
+    if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr)  // "--methd paper": name the option, not "paper"
+      for (auto& [sub, run] : commands)
+        if (sub->parsed()) {
+          const std::string unknown = unknownOption(*sub, argc, argv);
+          if (!unknown.empty()) what = unknown;
+        }
+    std::cerr << "spherecal: usage error: " << oneLine(what) << " (see --help)\n";
     return 2;
   }
   try {

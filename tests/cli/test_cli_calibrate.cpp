@@ -88,6 +88,20 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
     EXPECT_TRUE(run.out.empty());
   }
+  // A misspelt option before its value read "arguments were not expected: paper --methd"
+  // (the value first, the option not called one; a review): the option is named, with the
+  // nearest real one.
+  for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
+           {"calibrate x.yaml -o r.yaml --methd paper", "usage error: unknown option '--methd' (did you mean --method?)"},
+           {"calibrate x.yaml -o r.yaml --methd=paper", "usage error: unknown option '--methd' (did you mean --method?)"},
+           {"batch root -o out --fast-lo", "usage error: unknown option '--fast-lo' (did you mean --fast-loo?)"},
+           {"calibrate x.yaml -o r.yaml --bogus", "usage error: unknown option '--bogus' (see --help)"},
+           {"calibrate x.yaml -o r.yaml stray", "usage error: The following argument was not expected: stray"}}) {
+    const CliRun run = runCli(args);
+    EXPECT_EQ(run.exit_code, 2) << args;
+    EXPECT_EQ(lineCount(run.err), 1) << run.err;
+    EXPECT_NE(run.err.find(expected), std::string::npos) << args << ": " << run.err;
+  }
 }
 
 TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
