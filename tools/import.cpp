@@ -103,14 +103,14 @@ int runImport(const ImportArgs& a) {
     printFrames(r);
     return 0;
   }
-  if (a.profiles.empty()) throw InvalidInput("profiles: required (files or folders)");
-  if (a.output.empty()) throw InvalidInput("--output: required");
+  if (a.profiles.empty()) throw UsageError("profiles: required (files or folders)");
+  if (a.output.empty()) throw UsageError("--output: required");
   if (a.profiles_only != a.poses.empty())
-    throw InvalidInput(a.profiles_only ? "--profiles-only and --poses exclude each other"
+    throw UsageError(a.profiles_only ? "--profiles-only and --poses exclude each other"
                                        : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
-  if (!a.profiles_only && a.setup.empty()) throw InvalidInput("--setup: required (eye-to-hand or eye-in-hand)");
+  if (!a.profiles_only && a.setup.empty()) throw UsageError("--setup: required (eye-to-hand or eye-in-hand)");
   // Not given reads as 0 (its default), which the radius check would call "0, expected > 0".
-  if (!a.profiles_only && a.radius == 0) throw InvalidInput("--radius: required (the certified sphere radius, --units)");
+  if (!a.profiles_only && a.radius == 0) throw UsageError("--radius: required (the certified sphere radius, --units)");
   o.poses = a.poses;
   if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
   o.csv_convention = parsePoseConvention(a.convention, "--convention");

@@ -351,9 +351,9 @@ struct Small {
     return "import -q -o " + q(dir / "out") + " --poses " + q(poses) + " --setup eye-in-hand --radius 12 --side -y " +
            extra + " " + (profiles.empty() ? q(dir / "in") : profiles);
   }
-  void expectRefused(const test::CliRun& run, const std::string& message) const {
+  void expectRefused(const test::CliRun& run, const std::string& message, const char* kind = "error") const {
     EXPECT_EQ(run.exit_code, 2) << run.err;
-    EXPECT_THAT(run.err, StartsWith("spherecal: error: "));
+    EXPECT_THAT(run.err, StartsWith("spherecal: " + std::string(kind) + ": "));
     EXPECT_THAT(run.err, HasSubstr(message));
     EXPECT_EQ(test::lineCount(run.err), 1) << run.err;
     EXPECT_FALSE(fs::exists(dir / "out"));
@@ -684,15 +684,20 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
                     "--radius: -1, expected a sphere radius > 0");
     s.expectRefused(runCli(s.args("--columns x,z,label")), "p1.csv:1: header has 2 columns, --columns names 3");
     s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --setup eye-in-hand --radius 12 " + q(s.dir / "in")),
-                    "--poses: required (or --profiles-only");
-    s.expectRefused(runCli(s.args("--profiles-only")), "--profiles-only and --poses exclude each other");
+                    "--poses: required (or --profiles-only", "usage error");
+    // Options missing or excluding each other are usage errors, as CLI11's own (a review found
+    // them written "spherecal: error: --output: required").
+    s.expectRefused(runCli(s.args("--profiles-only")), "--profiles-only and --poses exclude each other", "usage error");
     s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") + " --radius 12 " +
                            q(s.dir / "in")),
-                    "--setup: required");
+                    "--setup: required", "usage error");
     // Left out, the radius is named as required (it read "--radius: 0, expected a sphere radius > 0").
     s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
                            " --setup eye-in-hand " + q(s.dir / "in")),
-                    "--radius: required");
+                    "--radius: required", "usage error");
+    s.expectRefused(runCli("import -q --poses " + q(s.dir / "calib.ls") + " --setup eye-in-hand --radius 12 " +
+                           q(s.dir / "in")),
+                    "--output: required", "usage error");
   }
   {
     Small s;  // an output folder that is not empty stays as it was
