@@ -80,6 +80,7 @@ int runCalibrate(const CalibrateArgs& args) {
   options.hand_eye.estimate_robot_rotation = args.robot_rotation;
   if (args.outlier_gate) options.hand_eye.outlier_gate = *args.outlier_gate;
   try {
+    if (args.outlier_gate) requireMethodBest(options.method, "outlier_gate", "a gate");
     validateCalibrationOptions(options);
   } catch (const InvalidOption& e) {  // name the option as this command spells it
     const std::string& f = e.field();

@@ -86,6 +86,20 @@ inline CLI::Validator numberAbove(double bound, bool inclusive) {
       "NUMBER " + rule);
 }
 
+/// A random seed: a whole number in [0, 2^64 - 1] (CLI11 saturated larger ones to 2^64 - 1 and
+/// wrapped -1 to it: another seed than the one typed, recorded as if it were).
+inline CLI::Validator seedValue() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const bool digits = !text.empty() && text.size() <= 20 &&
+                            text.find_first_not_of("0123456789") == std::string::npos;
+        if (!digits || (text.size() == 20 && text > "18446744073709551615"))
+          return "must be a whole number in [0, 18446744073709551615], got '" + text + "'";
+        return std::string();
+      },
+      "UINT64");
+}
+
 /// A path option that may not be given empty (`-o ''`: calibrate and verify exited 0 and wrote
 /// nothing, apply and report failed only at the rename).
 inline CLI::Validator nonEmptyPath() {

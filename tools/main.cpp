@@ -105,16 +105,34 @@ std::size_t editDistance(const std::string& a, const std::string& b) {
 }
 
 /// For CLI11's "arguments were not expected": the first word of `argv` that looks like an
-/// option (`-x`, `--name[=value]`) and is none of `sub`'s, named, with the nearest of its long
-/// options when one is within a quarter of the name (at least 2 edits); empty when every
-/// such word is an option (the extra is a value, which CLI11's message names).
+/// option (`-x`, `-xyz`, `--name[=value]`) and is none of `sub`'s, named, with the nearest of
+/// its long options when one is within a quarter of the name (at least 2 edits). Words after
+/// `--` and the values of options that take one are not options; a cluster `-qv` is one when
+/// each letter is a flag (or its first takes the rest as value). Empty when every such word is
+/// an option (the extra is a value, which CLI11's message names).
 std::string unknownOption(const CLI::App& sub, int argc, char** argv) {
+  const auto takesValue = [](const CLI::Option* opt) { return opt->get_type_size_max() > 0; };
   for (int k = 1; k < argc; ++k) {
     const std::string word = argv[k];
+    if (word == "--") break;
     if (word.size() < 2 || word[0] != '-' || std::isdigit(static_cast<unsigned char>(word[1])) || word[1] == '.')
       continue;  // a value, a negative number
-    const std::string name = word.substr(0, word.find('='));
-    if (name == "--" || sub.get_option_no_throw(name) != nullptr || name == "-h" || name == "--help") continue;
+    const bool long_form = word[1] == '-';
+    const std::string name = long_form ? word.substr(0, word.find('=')) : word.substr(0, 2);
+    if (name == "-h" || name == "--help") continue;
+    if (const CLI::Option* opt = sub.get_option_no_throw(name)) {
+      if (!long_form && word.size() > 2 && !takesValue(opt)) {  // a cluster of flags, -qv
+        bool all_flags = true;
+        for (std::size_t c = 2; c < word.size() && all_flags; ++c) {
+          const CLI::Option* o = sub.get_option_no_throw(std::string("-") + word[c]);
+          all_flags = o != nullptr && !takesValue(o);
+        }
+        if (!all_flags) return "";  // unclear: CLI11's message
+      }
+      const bool value_attached = long_form ? word.find('=') != std::string::npos : word.size() > 2;
+      if (takesValue(opt) && !value_attached) ++k;  // its value, whatever it looks like
+      continue;
+    }
     std::string nearest;
     std::size_t best = std::max<std::size_t>(2, name.size() / 4) + 1;
     for (const CLI::Option* opt : sub.get_options())
@@ -122,7 +140,8 @@ std::string unknownOption(const CLI::App& sub, int argc, char** argv) {
         const std::size_t d = editDistance(name, "--" + l);
         if (d < best) best = d, nearest = "--" + l;
       }
-    return "unknown option " + quoteInput(name) + (nearest.empty() ? "" : " (did you mean " + nearest + "?)");
+    return "unknown option " + quoteInput(long_form ? name : word) +
+           (nearest.empty() ? "" : " (did you mean " + nearest + "?)");
   }
   return "";
 }

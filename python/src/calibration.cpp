@@ -96,6 +96,7 @@ CalibrationOptions makeOptions(const std::string& method, const std::optional<st
   if (max_robot_sigma) options.hand_eye.max_robot_sigma = *max_robot_sigma;
   if (gate) options.hand_eye.outlier_gate = *gate;
   try {
+    if (gate) requireMethodBest(options.method, "outlier_gate", "a gate");
     validateCalibrationOptions(options);
   } catch (const InvalidOption& e) {
     const std::string& f = e.field();

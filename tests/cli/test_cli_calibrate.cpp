@@ -96,7 +96,12 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
            {"calibrate x.yaml -o r.yaml --methd=paper", "usage error: unknown option '--methd' (did you mean --method?)"},
            {"batch root -o out --fast-lo", "usage error: unknown option '--fast-lo' (did you mean --fast-loo?)"},
            {"calibrate x.yaml -o r.yaml --bogus", "usage error: unknown option '--bogus' (see --help)"},
-           {"calibrate x.yaml -o r.yaml stray", "usage error: The following argument was not expected: stray"}}) {
+           {"calibrate x.yaml -o r.yaml stray", "usage error: The following argument was not expected: stray"},
+           // valid words before the stray one are not called unknown (a review): a flag
+           // cluster, an option's value that starts with '-', a positional after --
+           {"calibrate x.yaml -o r.yaml -qv stray", "not expected: stray"},
+           {"calibrate x.yaml -o r.yaml --gate -inf stray", "not expected: stray"},
+           {"calibrate -o r.yaml -q -- -m.yaml stray", "not expected: stray"}}) {
     const CliRun run = runCli(args);
     EXPECT_EQ(run.exit_code, 2) << args;
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
@@ -324,7 +329,7 @@ TEST(CliCalibrate, BadModelNameIsOneLineNamingIt) {
   EXPECT_NE(paper.err.find("needs method best"), std::string::npos) << paper.err;
   // best's noise and gate options under a paper method were ignored with exit 0 (the result
   // byte-identical to one without them): refused, naming the option.
-  for (const char* option : {"--gate 1", "--robot-sigma 0.5", "--estimate-robot-rotation"}) {
+  for (const char* option : {"--gate 1", "--gate 4.03", "--robot-sigma 0.5", "--estimate-robot-rotation"}) {
     const std::string opt = option;
     const CliRun ignored = runCli("calibrate " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "p.yaml") +
                                   " --method paper-baseline --quiet " + opt);
@@ -399,12 +404,19 @@ TEST(CliCalibrate, VerifyWritesTheCentreItEvaluatedWith) {
   EXPECT_FALSE(vf.loo_mean);
   EXPECT_FALSE(vf.plausibility);
   EXPECT_TRUE(vf.models.empty());
-  ASSERT_FALSE(vf.notes.empty());
-  EXPECT_EQ(vf.notes.front(), "verify: the calibration of " + full.dataset +
-                                  " evaluated on this dataset; that calibration's leave-one-out, model table and "
-                                  "plausibility test are in its own result");
+  const std::vector<std::string> note = {"verify: the calibration of " + full.dataset +
+                                         " evaluated on this dataset; that calibration's leave-one-out, model table, "
+                                         "plausibility test and notes are in its own result"};
+  EXPECT_EQ(vf.notes, note);  // the solve's own notes (model choice, section band) left out too
   EXPECT_EQ(vf.transform.matrix(), full.transform.matrix());
   EXPECT_EQ(vf.sigma_translation_mm, full.sigma_translation_mm);
+  // Verified again, the result still names the calibration's dataset, once (a review: the
+  // evaluation's dataset was named, and the notes stacked).
+  ASSERT_EQ(runCli("verify " + q(tmp / "vf.yaml") + " " + q(kSample + "/dataset.yaml") + " -o " + q(tmp / "vv.yaml") +
+                   " -q")
+                .exit_code,
+            0);
+  EXPECT_EQ(spherecal::readResult(tmp / "vv.yaml").notes, note);
 }
 
 class CliCalibrateDegenerate : public ::testing::Test {
@@ -508,6 +520,42 @@ TEST_F(CliCalibrateDegenerate, ScansAThousandfoldOffTheManifestsUnitsNameTheCaus
 TEST_F(CliCalibrateDegenerate, TooFewSamples) {
   rewritePoses(tmp_.path() / "ds", 2, false);
   expectRefused("sample");
+}
+
+// Rotations all about one axis, the poses of a tool: the solve named the flange's frame where
+// check named the TCP's (a review); both name the TCP, in the same words.
+TEST_F(CliCalibrateDegenerate, RotationsAboutOneAxisNameThePosesFrameAsCheckDoes) {
+  const std::filesystem::path ds = tmp_.path() / "ds";
+  std::ifstream in(ds / "poses.csv");
+  std::string header, line;
+  std::getline(in, header);
+  ASSERT_EQ(header, "scan,x,y,z,qw,qx,qy,qz,role,side");
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line))
+    if (!line.empty()) rows.push_back(splitCsv(line));
+  in.close();
+  const Eigen::Quaterniond q0(std::stod(rows[0][4]), std::stod(rows[0][5]), std::stod(rows[0][6]), std::stod(rows[0][7]));
+  std::ofstream out(ds / "poses.csv");
+  out << header << '\n';
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const double angle = (-40.0 + 4.0 * static_cast<double>(r)) * M_PI / 180;
+    const Eigen::Quaterniond q = q0 * Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()));
+    out << rows[r][0] << ',' << rows[r][1] << ',' << rows[r][2] << ',' << rows[r][3] << ',' << q.w() << ',' << q.x()
+        << ',' << q.y() << ',' << q.z() << ',' << rows[r][8] << ',' << rows[r][9] << '\n';
+  }
+  out.close();
+  std::string manifest = readText(ds / "dataset.yaml");
+  manifest.replace(manifest.find("  file: poses.csv"), 17, "  file: poses.csv\n  tool: UTOOL 4");
+  std::ofstream(ds / "dataset.yaml") << manifest;
+  expectRefused("the robot rotations are all about one axis ([");
+  const auto clause = [](const std::string& err) {
+    const std::size_t at = err.find("the robot rotations are all about one axis");
+    return at == std::string::npos ? std::string("(none)") : err.substr(at, err.find('\n', at) - at);
+  };
+  const CliRun cal = runCli("calibrate " + q(ds / "dataset.yaml") + " --quiet --no-loo");
+  const CliRun check = runCli("check " + q(ds / "dataset.yaml") + " --quiet");
+  EXPECT_NE(clause(cal.err).find("in the TCP of UTOOL 4 frame;"), std::string::npos) << cal.err;
+  EXPECT_EQ(clause(check.err), clause(cal.err)) << check.err << cal.err;
 }
 
 TEST_F(CliCalibrateDegenerate, AllRotationsEqualWithUnknownSphereCentre) {

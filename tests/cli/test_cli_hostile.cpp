@@ -300,7 +300,9 @@ TEST(CliUsage, ErrorsSayTheBoundAndTheUnknownCommand) {
   EXPECT_FALSE(fs::exists(here / "x"));
   // A negative seed wrapped to 2^64 - 5 and a NaN receiver was ignored; both wrote a dataset.
   for (const auto& [option, words] : std::vector<std::pair<std::string, std::string>>{
-           {"--seed -5", "--seed: must be >= 0, got '-5'"}, {"--receiver 0,nan", "receiver (y, z) must be finite"}}) {
+           {"--seed -5", "--seed: must be a whole number in [0, 18446744073709551615], got '-5'"},
+           {"--seed 18446744073709551616", "--seed: must be a whole number in [0, 18446744073709551615]"},
+           {"--receiver 0,nan", "receiver (y, z) must be finite"}}) {
     SCOPED_TRACE(option);
     const CliResult r = runIn(here, "simulate --preset paper -o x " + option);
     EXPECT_EQ(r.exit_code, 2);

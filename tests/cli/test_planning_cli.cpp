@@ -233,7 +233,13 @@ TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
   // --seed -1 wrapped to 18446744073709551615 with exit 0 (a review): a usage error, as simulate's.
   const test::CliRun negative = runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed -1");
   EXPECT_EQ(negative.exit_code, 2) << negative.out;
-  EXPECT_NE(negative.err.find("usage error: --seed: must be >= 0, got '-1'"), std::string::npos) << negative.err;
+  EXPECT_NE(negative.err.find("usage error: --seed: must be a whole number in [0, 18446744073709551615], got '-1'"),
+            std::string::npos)
+      << negative.err;
+  // Beyond 2^64 - 1 it was saturated to it, recorded as the seed (a review).
+  const test::CliRun huge = runCli("plan " + q(cell_path) + " -o " + q(out) + " --seed 18446744073709551616");
+  EXPECT_EQ(huge.exit_code, 2) << huge.out;
+  EXPECT_NE(huge.err.find("got '18446744073709551616'"), std::string::npos) << huge.err;
   EXPECT_FALSE(fs::exists(out));
 
   fs::create_directories(out);

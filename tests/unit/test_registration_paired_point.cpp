@@ -9,6 +9,7 @@
 
 #include "spherecal/error.h"
 #include "spherecal/registration/paired_point.h"
+#include "spherecal/registration/pose_spread.h"
 #include "spherecal/registration/transformation_estimation_paired.h"
 #include "support/error_of.h"
 
@@ -212,6 +213,21 @@ TEST(PairedPoint, DegenerateSpreadThrows) {
           << e.what();
     }
   }
+}
+
+// The words the solve and check share (pose_spread.h).
+TEST(RotationDegeneracy, TellsTheSpreadFromItsBoundAndNamesTheFrame) {
+  // The rotation degeneracy read "RMS spread 1 deg < 1 deg" just under the bound (a review).
+  spherecal::RotationSpread rs;
+  rs.spread_deg = Eigen::Vector3d(0.9996, 0.9996, 0.9996);
+  EXPECT_NE(spherecal::rotationDegeneracy(rs, 1.0, "flange").find("(RMS spread 0.9996 deg < 1 deg)"), std::string::npos)
+      << spherecal::rotationDegeneracy(rs, 1.0, "flange");
+  rs.spread_deg = Eigen::Vector3d(0.5, 30, 40);
+  EXPECT_NE(spherecal::rotationDegeneracy(rs, 1.0, "TCP of UTOOL 4").find("in the TCP of UTOOL 4 frame; spread about other axes 0.5 "
+                                                                "deg < 1 deg)"),
+            std::string::npos);
+  rs.spread_deg = Eigen::Vector3d(2, 30, 40);
+  EXPECT_EQ(spherecal::rotationDegeneracy(rs, 1.0, "flange"), "");
 }
 
 TEST(PaperReweight, Equation12And13) {

@@ -77,10 +77,12 @@ std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& 
   std::vector<std::string> causes;
   if (measuresCentres(dataset) || !(dataset.sphere_radius > 0)) return causes;
   const double R = dataset.sphere_radius;
+  // Scans a thousand times too small are in the next larger unit, too large in the next smaller.
   const std::string units = dataset.units;
-  const std::string other = units == "m" ? "mm" : "m";
-  const std::string tail = ": are the scans in " + other + "? The manifest's units (" + units +
-                           ") apply to the poses and the scans alike";
+  const auto tail = [&units](bool too_small) {
+    const std::string in = too_small ? (units == "m" ? "km" : "m") : (units == "m" ? "mm" : "um");
+    return ": are the scans in " + in + "? The manifest's units (" + units + ") apply to the poses and the scans alike";
+  };
   std::vector<double> radii, extents;
   std::size_t scans = 0, clouds = 0;
   for (std::size_t i = 0; i < dataset.samples.size() && i < measured.size(); ++i) {
@@ -92,11 +94,17 @@ std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& 
       const double e = extentOf(*scan.cloud) / (2 * R);
       if (std::isfinite(e) && e > 0) extents.push_back(e);
       if (dataset.sensor != SensorKind::Profile) continue;
-      // A profile's y is dropped as it loads (loadScanProfile): the file read with its y.
-      const std::filesystem::path& path = dataset.samples[i].scan_path;
-      if (path.empty()) continue;
+      // A profile file's y is not read (loadScanProfile): the file read again with it; a
+      // caller's cloud in memory has its y.
+      Profile with_y;
+      if (scan.y_read) {
+        with_y.cloud = pcl::make_shared<pcl::PointCloud<pcl::PointXYZI>>(*scan.cloud);
+      } else {
+        if (dataset.samples[i].scan_path.empty()) continue;
+        with_y = loadCloud(dataset.samples[i].scan_path, dataset.unit_scale);
+      }
       ++scans;
-      clouds += looksLikeCloud(loadCloud(path, dataset.unit_scale)) ? 1 : 0;
+      clouds += looksLikeCloud(with_y) ? 1 : 0;
     } catch (const std::exception&) {
       // a scan that cannot be read says nothing about the units or the sensor
     }
@@ -105,10 +113,10 @@ std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& 
   const double extent = extents.size() >= 3 ? median(std::move(extents)) : std::nan("");
   if (radius < kSmall)
     causes.push_back("scan units (the sections' radii are a median " + formatSignificant(radius, 2) +
-                     " of sphere.radius " + formatSignificant(R, 4) + " mm" + tail + ")");
+                     " of sphere.radius " + formatSignificant(R, 4) + " mm" + tail(true) + ")");
   else if (extent < kSmall || extent > kLarge)
     causes.push_back("scan units (the scans' points span a median " + formatSignificant(extent, 3) +
-                     " sphere diameters, of " + formatSignificant(2 * R, 4) + " mm" + tail + ")");
+                     " sphere diameters, of " + formatSignificant(2 * R, 4) + " mm" + tail(extent < kSmall) + ")");
   if (scans >= 3 && 2 * clouds > scans)
     causes.push_back("sensor (" + std::to_string(clouds) + " of " + std::to_string(scans) +
                      " calibrate scans spread in y like 3D clouds, which a profile's do not: a depth camera's "
@@ -199,8 +207,10 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
     if (std::optional<std::string> radius = radiusCause(dataset, measured, obs, obs_sample, opt))
       found.push_back(std::move(*radius));
   }
-  checked.push_back("scan units");
-  if (source && dataset.sensor == SensorKind::Profile) checked.push_back("sensor");
+  if (!measuresCentres(dataset)) {  // scanCauses looks at sections and scans only
+    checked.push_back("scan units");
+    if (source && dataset.sensor == SensorKind::Profile) checked.push_back("sensor");
+  }
   for (std::string& c : scanCauses(dataset, measured, source)) found.push_back(std::move(c));
   if (found.empty()) {
     std::string list;

@@ -27,13 +27,17 @@ void validateCalibrationOptions(const CalibrationOptions& options) {
   // The paper methods have no noise model and no whitened gate (eq. 12's 2 x mean instead):
   // best's settings would be ignored, and a run the user thinks gated at 3 would not be.
   if (options.method == HandEyeMethod::Best) return;
-  const HandEyeSettings best_defaults;
-  const std::string why = " needs method best (method " + toString(options.method) +
-                          " has no noise model and gates at 2 x the mean residual, Liu 2021 eq. 12)";
-  if (!options.hand_eye.estimate_robot_sigma) throw InvalidOption("robot_sigma", "a fixed robot sigma" + why);
-  if (options.hand_eye.outlier_gate != best_defaults.outlier_gate) throw InvalidOption("outlier_gate", "a gate" + why);
+  if (!options.hand_eye.estimate_robot_sigma) requireMethodBest(options.method, "robot_sigma", "a fixed robot sigma");
+  if (options.hand_eye.outlier_gate != HandEyeSettings{}.outlier_gate)
+    requireMethodBest(options.method, "outlier_gate", "a gate");
   if (options.hand_eye.estimate_robot_rotation)
-    throw InvalidOption("estimate_robot_rotation", "estimating the robot's orientation noise" + why);
+    requireMethodBest(options.method, "estimate_robot_rotation", "estimating the robot's orientation noise");
+}
+
+void requireMethodBest(HandEyeMethod method, const std::string& field, const std::string& what) {
+  if (method == HandEyeMethod::Best) return;
+  throw InvalidOption(field, what + " needs method best (method " + toString(method) +
+                                 " has no noise model and gates at 2 x the mean residual, Liu 2021 eq. 12)");
 }
 
 ProfileFitOptions profileFitOptionsFor(const Dataset& dataset, const CalibrationOptions& options,
@@ -58,6 +62,7 @@ HandEyeOptions handEyeOptionsFor(const Dataset& dataset, const CalibrationOption
   solve.method = options.method;
   solve.leave_one_out = options.leave_one_out;
   solve.fast_leave_one_out = options.fast_leave_one_out;
+  solve.rotation_frame = rotationAxesFrame(dataset);
   if (dataset.scanner) {
     const double half = dataset.scanner->fov_x_mm / 2;
     solve.bow_curvature_sd = std::max(solve.bow_curvature_sd, dataset.scanner->bow_mm / (half * half));

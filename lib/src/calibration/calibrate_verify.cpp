@@ -38,6 +38,14 @@ MeasuredCentres measureCentres(const Dataset& dataset, const ProfileSource& sour
   return out;
 }
 
+namespace {
+/// verify -o's note naming the calibration's dataset: kVerifyNoteHead + dataset + kVerifyNoteTail.
+constexpr const char* kVerifyNoteHead = "verify: the calibration of ";
+constexpr const char* kVerifyNoteTail =
+    " evaluated on this dataset; that calibration's leave-one-out, model table, plausibility test and notes are in "
+    "its own result";
+}  // namespace
+
 CalibrationResult verifyCalibration(const CalibrationResult& calibration, const Dataset& dataset,
                                     const CalibrationOptions& options) {
   using namespace calibrate_internal;
@@ -74,18 +82,21 @@ CalibrationResult verifyCalibration(const CalibrationResult& calibration, const 
 
   CalibrationResult result = calibration;
   result.samples.clear();
-  // The figures of the calibration's own solve (its leave-one-out, model table, plausibility
-  // test) describe its dataset, not this one: left out, with a note naming where they are
-  // (the `dataset` key becomes this dataset's). The transform and its uncertainty stay.
+  // The figures and notes of the calibration's own solve (its leave-one-out, model table,
+  // plausibility test, what the solver decided) describe its dataset, not this one: left out,
+  // with one note naming that dataset (the `dataset` key becomes this one's). The transform
+  // and its uncertainty stay. A verify result verified again keeps the note it has: its
+  // `dataset` is an evaluation's, not the calibration's.
   result.loo_mean.reset();
   result.loo_max.reset();
   result.loo_folds_from_full = false;
   result.models.clear();
   result.plausibility.reset();
-  result.notes.insert(result.notes.begin(),
-                      "verify: the calibration of " + (calibration.dataset.empty() ? std::string("another dataset") : calibration.dataset) +
-                          " evaluated on this dataset; that calibration's leave-one-out, model table and plausibility "
-                          "test are in its own result");
+  const std::string from = std::string(kVerifyNoteHead) +
+                           (calibration.dataset.empty() ? std::string("another dataset") : calibration.dataset) +
+                           kVerifyNoteTail;
+  const bool reverified = !calibration.notes.empty() && calibration.notes.front().rfind(kVerifyNoteHead, 0) == 0;
+  result.notes = {reverified ? calibration.notes.front() : from};
   setDatasetFacts(result, dataset);
   // The centre the residuals were evaluated with: the dataset's when it gives one (it wrote
   // the calibration's estimate beside residuals computed with the manifest's).

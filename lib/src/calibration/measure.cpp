@@ -34,7 +34,9 @@ ScanProfile loadUsable(const std::filesystem::path& path, Load load) {
 }  // namespace
 
 ScanProfile loadScanProfile(const std::filesystem::path& path, double unit_scale) {
-  return loadUsable(path, [&] { return loadProfile(path, unit_scale); });
+  ScanProfile scan = loadUsable(path, [&] { return loadProfile(path, unit_scale); });
+  scan.y_read = false;
+  return scan;
 }
 
 ScanProfile loadScan(const std::filesystem::path& path, double unit_scale, SensorKind sensor) {

@@ -30,6 +30,11 @@ SensorKind parseSensorKind(const std::string& name, const std::string& what) {
 
 std::string toString(SensorKind sensor) { return sensor == SensorKind::Cloud ? "cloud" : "profile"; }
 
+std::string rotationAxesFrame(const Dataset& dataset) {
+  if (dataset.setup == Setup::EyeToHand) return dataset.pose_tool.empty() ? "flange" : "TCP of " + dataset.pose_tool;
+  return dataset.pose_frame.empty() ? "base" : dataset.pose_frame;
+}
+
 namespace dataset_detail {
 
 bool parseNumber(const std::string& text, double& value, bool& not_finite) {

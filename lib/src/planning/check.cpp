@@ -257,11 +257,7 @@ PoseOnlyCheck checkPosesAlone(const Dataset& dataset, const CheckOptions& option
       cov += (T.translation() - mean) * (T.translation() - mean).transpose() / static_cast<double>(poses.size());
     out.position_spread_mm =
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues().cwiseMax(0.0).cwiseSqrt();
-    // The frame the rotations are compared in: the flange (the TCP of poses.tool) eye-to-hand,
-    // the base (poses.frame) eye-in-hand.
-    const std::string frame = dataset.setup == Setup::EyeToHand
-                                  ? (dataset.pose_tool.empty() ? std::string("flange") : "TCP of " + dataset.pose_tool)
-                                  : (dataset.pose_frame.empty() ? std::string("base") : dataset.pose_frame);
+    const std::string frame = rotationAxesFrame(dataset);
     const double min_spread = HandEyeOptions{}.min_rotation_spread_deg;
     const Eigen::Vector3d a = rs.axes.col(0);
     const std::string axis = "[" + formatSignificant(a.x(), 3) + ", " + formatSignificant(a.y(), 3) + ", " + formatSignificant(a.z(), 3) + "]";

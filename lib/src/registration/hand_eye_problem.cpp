@@ -103,7 +103,8 @@ void checkObservability(const Problem& pb, const std::vector<char>& mask, bool e
     if (mask[static_cast<std::size_t>(i)]) used.push_back(pb.A[static_cast<std::size_t>(i)]);
   const RotationSpread rs = rotationSpread(used);
   const double min_spread = opt.min_rotation_spread_deg;
-  const std::string frame = pb.setup == Setup::EyeToHand ? "flange" : "base";
+  const std::string frame =
+      !opt.rotation_frame.empty() ? opt.rotation_frame : pb.setup == Setup::EyeToHand ? "flange" : "base";
   const std::string degenerate = rotationDegeneracy(rs, min_spread, frame);
   if (!degenerate.empty()) throw DegenerateData(context + ": " + degenerate);
 }

@@ -31,16 +31,17 @@ RotationSpread rotationSpread(const AlignedVector<Eigen::Isometry3d>& T_BE, Setu
 }
 
 std::string rotationDegeneracy(const RotationSpread& rs, double min_spread_deg, const std::string& frame) {
-  const auto deg = [](double v) { return formatSignificant(v, 3) + " deg"; };
+  const auto deg = [min_spread_deg](double v) { return formatAgainst(v, min_spread_deg, 3) + " deg"; };
+  const std::string bound = formatSignificant(min_spread_deg, 3) + " deg";
   if (rs.spread_deg(2) < min_spread_deg)
-    return "the robot rotations are all equal (RMS spread " + deg(rs.spread_deg(2)) + " < " + deg(min_spread_deg) +
+    return "the robot rotations are all equal (RMS spread " + deg(rs.spread_deg(2)) + " < " + bound +
            "): the sphere centre cannot be separated from the translation; vary the tool orientation or give "
            "sphere.center";
   if (rs.spread_deg(0) < min_spread_deg) {
     const Eigen::Vector3d a = rs.axes.col(0);
     return "the robot rotations are all about one axis ([" + formatSignificant(a.x(), 3) + ", " +
            formatSignificant(a.y(), 3) + ", " + formatSignificant(a.z(), 3) + "] in the " + frame +
-           " frame; spread about other axes " + deg(rs.spread_deg(0)) + " < " + deg(min_spread_deg) +
+           " frame; spread about other axes " + deg(rs.spread_deg(0)) + " < " + bound +
            "): the sphere centre along it cannot be separated from the translation; rotate about a second axis or "
            "give sphere.center";
   }

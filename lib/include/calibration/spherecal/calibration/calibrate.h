@@ -86,6 +86,10 @@ using ProfileSource =
 /// they would be ignored). \throws InvalidOption naming the option. calibrate(), measureCentres()
 /// and verifyCalibration() call it once, first.
 void validateCalibrationOptions(const CalibrationOptions& options);
+/// \throws InvalidOption (`field`, "`what` needs method best ...") unless `method` is best: for
+/// callers that know a best-only option was given, its default value included
+/// (validateCalibrationOptions sees only values other than the defaults).
+void requireMethodBest(HandEyeMethod method, const std::string& field, const std::string& what);
 
 /// The options every profile of `dataset` is fitted with under `options` (and `method`, when
 /// it is not options.method: verify fits as the calibration did): the settings, the

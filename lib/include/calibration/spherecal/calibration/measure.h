@@ -41,6 +41,7 @@ struct ProfileMeasurement {
 struct ScanProfile {
   pcl::PointCloud<pcl::PointXYZI>::ConstPtr cloud;  ///< never null; empty when `unusable`
   std::string unusable;  ///< e.g. "no finite point (800 points in the file, all NaN or inf)"
+  bool y_read = true;    ///< false: a profile file's y was not read (loadScanProfile: y = 0)
 };
 
 /// loadProfile, except that a readable PCD without a finite point gives an empty cloud and

@@ -92,6 +92,10 @@ struct Dataset {
   std::optional<std::string> acquired;
 };
 
+/// The frame the robot rotations' axes are in, as messages name it: the flange (the TCP of
+/// poses.tool) eye-to-hand, the base (poses.frame) eye-in-hand.
+std::string rotationAxesFrame(const Dataset& dataset);
+
 /// Load and validate a manifest and its poses CSV (not the scans).
 /// \throws IoError (missing/unreadable file), InvalidInput (anything malformed); messages
 /// name the file and the key or `file:line`.

@@ -113,6 +113,9 @@ struct HandEyeOptions : HandEyeSettings {
   /// another solution, and the figures differed by up to 88 % (bench/README.md, "Folds from
   /// the full solution"). Off (the default): every fold is the whole solve from scratch.
   bool fast_leave_one_out = false;
+  /// How messages name the frame of the robot rotations' axes (the TCP of a tool, a user
+  /// frame); empty: the flange eye-to-hand, the base eye-in-hand.
+  std::string rotation_frame;
 };
 
 /// \throws InvalidOption naming the setting (robot_sigma < 0, outlier_gate <= 0, ...).
