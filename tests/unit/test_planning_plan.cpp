@@ -42,6 +42,13 @@ TEST_P(Planner, DeterministicFeasibleAndBetterThanRandomByItsPrediction) {
     EXPECT_TRUE(poseFeasible(cell, a.poses[i])) << i;
   }
   EXPECT_FALSE(a.poses[0].T_BE.isApprox(c.poses[0].T_BE, 1e-6));
+  // Seeds were folded to 32 bits (seed ^ seed >> 32): 0 and 2^64 - 1, 3 and 2^32 + 2 gave one
+  // plan (a review). Above 2^32 both halves seed the generator.
+  const std::vector<AlignedVector<PoseGeometry>> draws = {randomFeasiblePoses(cell, 3, 0), randomFeasiblePoses(cell, 3, ~0ull),
+                                                          randomFeasiblePoses(cell, 3, 3),
+                                                          randomFeasiblePoses(cell, 3, (1ull << 32) + 2)};
+  EXPECT_FALSE(draws[0][0].T_BE.isApprox(draws[1][0].T_BE, 1e-6));
+  EXPECT_FALSE(draws[2][0].T_BE.isApprox(draws[3][0].T_BE, 1e-6));
   ASSERT_TRUE(a.prediction.valid);
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     const AccuracyPrediction r = predictAccuracy(cell, randomFeasiblePoses(cell, 20, seed), true);

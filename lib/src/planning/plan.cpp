@@ -19,6 +19,16 @@ namespace {
 namespace fs = std::filesystem;
 
 using Rng = std::mt19937;
+
+/// The generator of a 64-bit seed: seeded with the seed itself below 2^32 (as every plan so
+/// far), from both halves above, where folding them (seed ^ seed >> 32) gave seeds 1 and
+/// 2^32 + ... the same plan. `salt` makes another stream of the same seed.
+Rng rngOf(std::uint64_t seed, std::uint32_t salt = 0) {
+  const auto lo = static_cast<std::uint32_t>(seed), hi = static_cast<std::uint32_t>(seed >> 32);
+  if (hi == 0) return Rng(lo ^ salt);
+  std::seed_seq seq{lo ^ salt, hi};
+  return Rng(seq);
+}
 double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
 
 Eigen::Matrix3d expSo3(const Eigen::Vector3d& w) {
@@ -95,7 +105,7 @@ double sortedQuantile(const std::vector<double>& v, double q) {
 
 AlignedVector<PoseGeometry> randomFeasiblePoses(const CellDescription& cell, int count, std::uint64_t seed) {
   validateCell(cell, "cell");
-  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  Rng rng = rngOf(seed);
   int drawn = 0;
   AlignedVector<PoseGeometry> out = feasibleCandidates(cell, count, rng, drawn);
   if (static_cast<int>(out.size()) < count)
@@ -186,7 +196,7 @@ void exchangeSelection(const PlanScoring& score, int passes, PlanSelection& s) {
 std::vector<double> randomSetRms(const PlanScoring& score, int n, int sets, std::uint64_t seed) {
   const std::size_t count = score.contrib.size();
   std::vector<double> rms;
-  Rng pick(static_cast<std::uint32_t>(seed ^ (seed >> 32)) ^ 0x9e3779b9u);
+  Rng pick = rngOf(seed, 0x9e3779b9u);
   std::vector<int> order(count);
   for (std::size_t c = 0; c < count; ++c) order[c] = static_cast<int>(c);
   for (int set = 0; set < sets; ++set) {
@@ -213,7 +223,7 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
   if (options.candidates < 2 * cell.poses)
     throw InvalidInput("--candidates " + std::to_string(options.candidates) + ": at least twice the poses planned (2 x " +
                        std::to_string(cell.poses) + " = " + std::to_string(2 * cell.poses) + ")");
-  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  Rng rng = rngOf(seed);
   const AlignedVector<PoseGeometry> cand = feasibleCandidates(cell, options.candidates, rng, plan.candidates_drawn);
   plan.candidates_feasible = static_cast<int>(cand.size());
   const int n = cell.poses;
@@ -242,7 +252,7 @@ PosePlan planPoses(const CellDescription& cell, std::uint64_t seed, const PlanOp
 
 SimulatedDataset simulateAtPoses(const SimConfig& cfg, const AlignedVector<Eigen::Isometry3d>& poses,
                                  std::uint64_t seed) {
-  Rng rng(static_cast<std::uint32_t>(seed ^ (seed >> 32)));
+  Rng rng = rngOf(seed);
   const double R = cfg.sphere_radius + cfg.radius_certificate_error;
   SimulatedDataset out;
   Dataset& ds = out.dataset;
