@@ -147,7 +147,7 @@ int runMerge(const BatchArgs& args) {
 
 int runBatchCommand(const BatchArgs& args) {
   if (!args.merge.empty()) return runMerge(args);
-  if (args.root.empty()) throw InvalidInput("batch: ROOT is required (or --merge SUMMARY...)");
+  if (args.root.empty()) throw UsageError("batch: ROOT is required (or --merge SUMMARY...)");
   const BatchShard shard = args.shard.empty() ? BatchShard{} : parseShard(args.shard, "--shard");
   const fs::path out = args.out;
   fs::path summary = args.summary;

@@ -44,7 +44,7 @@ int verdictExit(CheckVerdict v, const std::vector<CheckFinding>& findings, const
 
 /// `check MANIFEST` with no cell: what the poses alone determine.
 int runPosesAlone(const CheckArgs& args) {
-  if (!args.calibration.empty()) throw InvalidInput("--calibration needs --cell (it replaces the cell's nominal)");
+  if (!args.calibration.empty()) throw UsageError("--calibration needs --cell (it replaces the cell's nominal)");
   const Dataset dataset = loadDataset(args.manifest);
   const PoseOnlyCheck c = checkPosesAlone(dataset, args.options);
   const std::string frame =

@@ -91,10 +91,14 @@ inline CLI::Validator numberAbove(double bound, bool inclusive) {
 inline CLI::Validator seedValue() {
   return CLI::Validator(
       [](std::string& text) -> std::string {
-        const bool digits = !text.empty() && text.size() <= 20 &&
-                            text.find_first_not_of("0123456789") == std::string::npos;
-        if (!digits || (text.size() == 20 && text > "18446744073709551615"))
+        // Leading zeros dropped: CLI11 reads "010" as octal 8.
+        std::string digits = text;
+        while (digits.size() > 1 && digits[0] == '0') digits.erase(0, 1);
+        const bool whole = !digits.empty() && digits.size() <= 20 &&
+                           digits.find_first_not_of("0123456789") == std::string::npos;
+        if (!whole || (digits.size() == 20 && digits > "18446744073709551615"))
           return "must be a whole number in [0, 18446744073709551615], got '" + text + "'";
+        text = digits;
         return std::string();
       },
       "UINT64");

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "command.h"
@@ -25,7 +26,7 @@ struct ImportArgs {
   std::string center;  // "X,Y,Z": one token, so that a positional after it is not taken for a 4th value
   std::string config;
   std::vector<std::string> tool, user_frame;
-  double radius = 0;
+  std::optional<double> radius;  ///< not given: a usage error with --poses (a given 0 is a bad value)
   std::optional<long> keep_label;
   bool quiet = false, profiles_only = false, keep_frames = false, list_poses = false;
 };
@@ -91,7 +92,7 @@ int runImport(const ImportArgs& a) {
   o.config = a.config;
   o.keep_frames = a.keep_frames;
   if (a.list_poses) {
-    if (a.poses.empty()) throw InvalidInput("--list-poses: needs --poses");
+    if (a.poses.empty()) throw UsageError("--list-poses: needs --poses");
     o.poses = a.poses;
     if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
     o.csv_convention = parsePoseConvention(a.convention, "--convention");
@@ -109,8 +110,7 @@ int runImport(const ImportArgs& a) {
     throw UsageError(a.profiles_only ? "--profiles-only and --poses exclude each other"
                                        : "--poses: required (or --profiles-only for scans/*.pcd without a dataset)");
   if (!a.profiles_only && a.setup.empty()) throw UsageError("--setup: required (eye-to-hand or eye-in-hand)");
-  // Not given reads as 0 (its default), which the radius check would call "0, expected > 0".
-  if (!a.profiles_only && a.radius == 0) throw UsageError("--radius: required (the certified sphere radius, --units)");
+  if (!a.profiles_only && !a.radius) throw UsageError("--radius: required (the certified sphere radius, --units)");
   o.poses = a.poses;
   if (a.poses_format != "auto") o.poses_format = cell_io::parseRobotProgramFormat(a.poses_format, "--poses-format");
   o.csv_convention = parsePoseConvention(a.convention, "--convention");
@@ -119,7 +119,7 @@ int runImport(const ImportArgs& a) {
   o.side = parseSide(a.side, "--side", true);
   o.units = a.units;
   o.profile_units = a.profile_units;
-  o.sphere_radius = a.radius;
+  o.sphere_radius = a.radius.value_or(0);
   if (!a.center.empty()) {
     const std::vector<double> xyz = numberList(a.center, "--center", "X,Y,Z");
     if (xyz.size() != 3) throw InvalidInput("--center: expected 3 numbers X,Y,Z, got " + quoteInput(a.center));

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <memory>
@@ -81,9 +82,16 @@ std::string oneLine(const std::string& message) {
   std::string out;
   for (const char c : message) {
     if (out.size() >= kMaxMessageChars) return out + "...";
+    const auto u = static_cast<unsigned char>(c);
     if (c == '\n') out += "\\n";
     else if (c == '\r') out += "\\r";
-    else out += c;
+    else if (u < 0x20 || u == 0x7f) {  // a terminal escape in a stray word CLI11 quotes
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02X", u);
+      out += hex;
+    } else {
+      out += c;
+    }
   }
   return out;
 }
@@ -111,14 +119,18 @@ std::size_t editDistance(const std::string& a, const std::string& b) {
 /// each letter is a flag (or its first takes the rest as value). Empty when every such word is
 /// an option (the extra is a value, which CLI11's message names).
 std::string unknownOption(const CLI::App& sub, int argc, char** argv) {
-  const auto takesValue = [](const CLI::Option* opt) { return opt->get_type_size_max() > 0; };
+  // A flag expects no value (CLI11 keeps its type size 1: expected_max is what says it).
+  const auto takesValue = [](const CLI::Option* opt) { return opt->get_expected_max() > 0; };
   for (int k = 1; k < argc; ++k) {
     const std::string word = argv[k];
     if (word == "--") break;
-    if (word.size() < 2 || word[0] != '-' || std::isdigit(static_cast<unsigned char>(word[1])) || word[1] == '.')
-      continue;  // a value, a negative number
+    char* end = nullptr;
+    std::strtod(word.c_str(), &end);
+    if (word.size() < 2 || word[0] != '-' || (end != nullptr && *end == '\0'))
+      continue;  // a value, a negative number (-5, -.5, -inf, -nan)
     const bool long_form = word[1] == '-';
     const std::string name = long_form ? word.substr(0, word.find('=')) : word.substr(0, 2);
+    if (name == "--") return "";  // "--=x": CLI11's message names it whole
     if (name == "-h" || name == "--help") continue;
     if (const CLI::Option* opt = sub.get_option_no_throw(name)) {
       if (!long_form && word.size() > 2 && !takesValue(opt)) {  // a cluster of flags, -qv

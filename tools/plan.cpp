@@ -90,7 +90,7 @@ const CommandRegistrar kPlanCommand{
       app.add_option("-o,--output", args->output, "output folder (must not exist or be empty)")->required()->check(nonEmptyPath());
       app.add_option("--seed", args->seed, "random seed of the candidate draw")
           ->capture_default_str()
-          ->check(seedValue());
+          ->transform(seedValue());
       app.add_option("--poses", args->poses, "number of poses (default: the cell's `poses`)")
           ->check(CLI::Range(4, 999));
       app.add_option("--candidates", args->options.candidates, "feasible candidates drawn")

@@ -40,9 +40,9 @@ int runReport(const ReportArgs& args) {
               << " dataset reports written to " << args.output << "/index.html\n";
     return 0;
   }
-  if (args.result.empty()) throw InvalidInput("report: RESULT is required (or --summary SUMMARY.csv)");
+  if (args.result.empty()) throw UsageError("report: RESULT is required (or --summary SUMMARY.csv)");
   if (!args.root.empty() || !args.results.empty() || !args.reference.empty() || args.no_dataset_reports || args.jobs)
-    throw InvalidInput("report: --root, --results, --reference, --no-dataset-reports and --jobs go with --summary");
+    throw UsageError("report: --root, --results, --reference, --no-dataset-reports and --jobs go with --summary");
   const CalibrationResult result = readResult(args.result);
   // A transform with a NaN was drawn as an identity rotation, without a warning.
   requireFiniteSolution(result, args.result);

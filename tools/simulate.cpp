@@ -200,7 +200,7 @@ const CommandRegistrar kSimulateCommand{
                      "depth camera: range noise sd = A + B (z / 1 m)^2 mm, as A,B (preset: 1,1.6)")
           ->expected(2)
           ->delimiter(',');
-      app.add_option("--seed", args->seed, "random seed")->capture_default_str()->check(seedValue());
+      app.add_option("--seed", args->seed, "random seed")->capture_default_str()->transform(seedValue());
       app.add_option("-o,--output", args->output, "output directory")->required()->check(nonEmptyPath());
       app.add_option("--convention", args->convention,
                      "pose convention of poses.csv (quaternion, abb, quaternion-xyzw, kuka, fanuc, "

@@ -101,12 +101,23 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
            // cluster, an option's value that starts with '-', a positional after --
            {"calibrate x.yaml -o r.yaml -qv stray", "not expected: stray"},
            {"calibrate x.yaml -o r.yaml --gate -inf stray", "not expected: stray"},
-           {"calibrate -o r.yaml -q -- -m.yaml stray", "not expected: stray"}}) {
+           {"calibrate -o r.yaml -q -- -m.yaml stray", "not expected: stray"},
+           // ... also after a flag: a flag takes no value (a second review: -q swallowed the
+           // next word, so each of these named a valid one again)
+           {"calibrate x.yaml -q --gate -inf stray", "not expected: stray"},
+           {"calibrate x.yaml -q -o -x.yaml stray", "not expected: stray"},
+           {"calibrate x.yaml -q --methd paper", "unknown option '--methd' (did you mean --method?)"},
+           {"batch root -o out --force --fast-lo", "unknown option '--fast-lo' (did you mean --fast-loo?)"},
+           {"calibrate x.yaml -o r.yaml -inf", "not expected: -inf"},
+           {"calibrate x.yaml -o r.yaml --=foo", "not expected: --=foo"}}) {
     const CliRun run = runCli(args);
     EXPECT_EQ(run.exit_code, 2) << args;
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
     EXPECT_NE(run.err.find(expected), std::string::npos) << args << ": " << run.err;
   }
+  // A control character in a stray word is escaped, as in every other message.
+  const CliRun escaped = runCli("calibrate x.yaml -o r.yaml \"$(printf 'st\\vray')\"");
+  EXPECT_NE(escaped.err.find("st\\x0Bray"), std::string::npos) << escaped.err;
 }
 
 TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {

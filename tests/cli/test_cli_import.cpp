@@ -698,6 +698,10 @@ TEST(CliImport, BadInputsExitTwoNameFileAndLineAndWriteNothing) {
     s.expectRefused(runCli("import -q --poses " + q(s.dir / "calib.ls") + " --setup eye-in-hand --radius 12 " +
                            q(s.dir / "in")),
                     "--output: required", "usage error");
+    // A radius given as 0 is a bad value, not a missing option (formats.md's example).
+    s.expectRefused(runCli("import -q -o " + q(s.dir / "out") + " --poses " + q(s.dir / "calib.ls") +
+                           " --setup eye-in-hand --radius 0 " + q(s.dir / "in")),
+                    "--radius: 0, expected a sphere radius > 0");
   }
   {
     Small s;  // an output folder that is not empty stays as it was

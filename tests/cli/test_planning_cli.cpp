@@ -213,7 +213,7 @@ TEST_F(PlanCheckCli, CheckRunsWithoutACell) {
   EXPECT_NE(d.err.find("the robot rotations are all equal"), std::string::npos) << d.err;
   const test::CliRun c = runCli("check " + q(bad) + " --calibration x.yaml");
   EXPECT_EQ(c.exit_code, 2) << c.err;
-  EXPECT_NE(c.err.find("--calibration needs --cell"), std::string::npos) << c.err;
+  EXPECT_NE(c.err.find("usage error: --calibration needs --cell"), std::string::npos) << c.err;
 }
 
 TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
@@ -241,6 +241,10 @@ TEST_F(PlanCheckCli, InvalidInputExitsTwoAndWritesNothing) {
   EXPECT_EQ(huge.exit_code, 2) << huge.out;
   EXPECT_NE(huge.err.find("got '18446744073709551616'"), std::string::npos) << huge.err;
   EXPECT_FALSE(fs::exists(out));
+  // A leading zero was read as octal: --seed 010 planned seed 8 and recorded it (a review).
+  const test::CliRun octal = runCli("plan " + q(cell_path) + " -o " + q(dir.path() / "octal") + " --seed 010");
+  ASSERT_EQ(octal.exit_code, 0) << octal.err;
+  EXPECT_NE(octal.out.find("seed 10;"), std::string::npos) << octal.out;
 
   fs::create_directories(out);
   std::ofstream(out / "keep.txt") << "x";
