@@ -216,7 +216,18 @@ int main(int argc, char** argv) {
       for (auto& [sub, run] : commands)
         if (sub->parsed()) {
           const std::string unknown = unknownOption(*sub, argc, argv);
-          if (!unknown.empty()) what = unknown;
+          if (!unknown.empty()) {
+            what = unknown;
+            continue;
+          }
+          // CLI11 lists the `--` separator among the extras ("not expected: stray --"): not it.
+          std::string extras;
+          std::size_t count = 0;
+          for (const std::string& word : sub->remaining())
+            if (word != "--") extras += (count++ ? " " : "") + spherecal::quoteInput(word);
+          if (count > 0)
+            what = std::string(count > 1 ? "the following arguments were not expected: "
+                                         : "the following argument was not expected: ") + extras;
         }
     std::cerr << "spherecal: usage error: " << oneLine(what) << " (see --help)\n";
     return 2;

@@ -96,20 +96,22 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
            {"calibrate x.yaml -o r.yaml --methd=paper", "usage error: unknown option '--methd' (did you mean --method?)"},
            {"batch root -o out --fast-lo", "usage error: unknown option '--fast-lo' (did you mean --fast-loo?)"},
            {"calibrate x.yaml -o r.yaml --bogus", "usage error: unknown option '--bogus' (see --help)"},
-           {"calibrate x.yaml -o r.yaml stray", "usage error: The following argument was not expected: stray"},
+           {"calibrate x.yaml -o r.yaml stray", "usage error: the following argument was not expected: 'stray' (see --help)"},
            // valid words before the stray one are not called unknown (a review): a flag
            // cluster, an option's value that starts with '-', a positional after --
-           {"calibrate x.yaml -o r.yaml -qv stray", "not expected: stray"},
-           {"calibrate x.yaml -o r.yaml --gate -inf stray", "not expected: stray"},
-           {"calibrate -o r.yaml -q -- -m.yaml stray", "not expected: stray"},
+           {"calibrate x.yaml -o r.yaml -qv stray", "not expected: 'stray' (see --help)"},
+           {"calibrate x.yaml -o r.yaml --gate -inf stray", "not expected: 'stray' (see --help)"},
+           {"calibrate -o r.yaml -q -- -m.yaml stray", "not expected: 'stray' (see --help)"},
            // ... also after a flag: a flag takes no value (a second review: -q swallowed the
            // next word, so each of these named a valid one again)
-           {"calibrate x.yaml -q --gate -inf stray", "not expected: stray"},
-           {"calibrate x.yaml -q -o -x.yaml stray", "not expected: stray"},
+           {"calibrate x.yaml -q --gate -inf stray", "not expected: 'stray' (see --help)"},
+           {"calibrate x.yaml -q -o -x.yaml stray", "not expected: 'stray' (see --help)"},
            {"calibrate x.yaml -q --methd paper", "unknown option '--methd' (did you mean --method?)"},
            {"batch root -o out --force --fast-lo", "unknown option '--fast-lo' (did you mean --fast-loo?)"},
-           {"calibrate x.yaml -o r.yaml -inf", "not expected: -inf"},
-           {"calibrate x.yaml -o r.yaml --=foo", "not expected: --=foo"}}) {
+           {"calibrate x.yaml -o r.yaml -inf", "not expected: '-inf'"},
+           {"calibrate x.yaml -o r.yaml --=foo", "not expected: '--=foo'"},
+           // the `--` separator is not listed among the extras (CLI11 named it: "stray --")
+           {"calibrate -o r.yaml -- -m.yaml stray", "usage error: the following argument was not expected: 'stray' (see --help)"}}) {
     const CliRun run = runCli(args);
     EXPECT_EQ(run.exit_code, 2) << args;
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
@@ -117,7 +119,7 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
   }
   // A control character in a stray word is escaped, as in every other message.
   const CliRun escaped = runCli("calibrate x.yaml -o r.yaml \"$(printf 'st\\vray')\"");
-  EXPECT_NE(escaped.err.find("st\\x0Bray"), std::string::npos) << escaped.err;
+  EXPECT_NE(escaped.err.find("'st\\x0bray'"), std::string::npos) << escaped.err;
 }
 
 TEST(CliCalibrate, BundledSampleAgreesWithTruthWithinReportedUncertainty) {
