@@ -286,12 +286,7 @@ const CommandRegistrar kBatchCommand{
                      "also write DIR/index.html (status, residuals, drift against the acquisition "
                      "date) and one HTML report per dataset (see spherecal report --help)");
       app.add_flag("--force", args->force, "recalibrate datasets whose result is up to date");
-      CLI::Option* const no_loo = app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
-      app.add_flag("--fast-loo", args->fast_loo,
-                   "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
-                   "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
-                   "bench/README.md \"Folds from the full solution\")")
-          ->excludes(no_loo);
+      addLeaveOneOutFlags(app, args->no_loo, args->fast_loo);
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_option("--merge", args->merge,
                      "join these shard summaries into one sorted OUT/summary.csv and exit")

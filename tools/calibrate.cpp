@@ -198,12 +198,7 @@ const CommandRegistrar kCalibrateCommand{
       app.add_option("--gate", args->outlier_gate,
                      "method best: reject a sample whose whitened residual exceeds this times the "
                      "robust scale (default 4.03, the 99.9 % chi-square quantile for 3 dof)");
-      CLI::Option* const no_loo = app.add_flag("--no-loo", args->no_loo, "skip the leave-one-out error (faster)");
-      app.add_flag("--fast-loo", args->fast_loo,
-                   "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
-                   "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
-                   "bench/README.md \"Folds from the full solution\")")
-          ->excludes(no_loo);
+      addLeaveOneOutFlags(app, args->no_loo, args->fast_loo);
       app.add_flag("-q,--quiet", args->quiet, "no progress on stderr");
       app.add_flag("-v,--verbose", args->verbose,
                    "one progress line per profile (default: one updating line on a terminal, "

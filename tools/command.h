@@ -86,6 +86,16 @@ inline CLI::Validator numberAbove(double bound, bool inclusive) {
       "NUMBER " + rule);
 }
 
+/// calibrate's and batch's --no-loo and --fast-loo, which exclude each other.
+inline void addLeaveOneOutFlags(CLI::App& app, bool& no_loo, bool& fast_loo) {
+  CLI::Option* const skip = app.add_flag("--no-loo", no_loo, "skip the leave-one-out error (faster)");
+  app.add_flag("--fast-loo", fast_loo,
+               "models' leave-one-out folds from the full solutions (faster; within 1e-6 of the "
+               "default's on the presets and real sets, up to 88 % off on sets of 6-20 samples: "
+               "bench/README.md \"Folds from the full solution\")")
+      ->excludes(skip);
+}
+
 /// A random seed: a whole number in [0, 2^64 - 1] (CLI11 saturated larger ones to 2^64 - 1 and
 /// wrapped -1 to it: another seed than the one typed, recorded as if it were).
 inline CLI::Validator seedValue() {

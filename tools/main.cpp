@@ -158,6 +158,21 @@ std::string unknownOption(const CLI::App& sub, int argc, char** argv) {
   return "";
 }
 
+/// CLI11's "arguments were not expected" (`cli11`) for `sub`, told better: the unknown option
+/// (unknownOption: "--methd paper" names --methd, not "paper"), else the stray words, quoted,
+/// in the order given and without the `--` separator CLI11 lists among them.
+std::string extrasMessage(const CLI::App& sub, int argc, char** argv, const std::string& cli11) {
+  const std::string unknown = unknownOption(sub, argc, argv);
+  if (!unknown.empty()) return unknown;
+  std::string extras;
+  std::size_t count = 0;
+  for (const std::string& word : sub.remaining())
+    if (word != "--") extras += (count++ ? " " : "") + quoteInput(word);
+  if (count == 0) return cli11;
+  return std::string(count > 1 ? "the following arguments were not expected: "
+                               : "the following argument was not expected: ") + extras;
+}
+
 }  // namespace spherecal::cli
 
 int main(int argc, char** argv) {
@@ -212,23 +227,9 @@ int main(int argc, char** argv) {
     // --help / --version print to stdout and exit 0; usage errors are one line, exit 2.
     if (e.get_exit_code() == 0) return app.exit(e);
     std::string what = e.what();
-    if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr)  // "--methd paper": name the option, not "paper"
+    if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr)
       for (auto& [sub, run] : commands)
-        if (sub->parsed()) {
-          const std::string unknown = unknownOption(*sub, argc, argv);
-          if (!unknown.empty()) {
-            what = unknown;
-            continue;
-          }
-          // CLI11 lists the `--` separator among the extras ("not expected: stray --"): not it.
-          std::string extras;
-          std::size_t count = 0;
-          for (const std::string& word : sub->remaining())
-            if (word != "--") extras += (count++ ? " " : "") + spherecal::quoteInput(word);
-          if (count > 0)
-            what = std::string(count > 1 ? "the following arguments were not expected: "
-                                         : "the following argument was not expected: ") + extras;
-        }
+        if (sub->parsed()) what = extrasMessage(*sub, argc, argv, what);
     std::cerr << "spherecal: usage error: " << oneLine(what) << " (see --help)\n";
     return 2;
   }

@@ -72,10 +72,15 @@ double extentOf(const pcl::PointCloud<pcl::PointXYZI>& cloud) {
 // least 0.3 diameters and at most ~30 (a 240 mm laser line over a 10 mm sphere, background
 // included). Wrong: r <= 1e-3 R, extents <= 0.03 or >= 300 diameters. The bounds sit near the
 // geometric means of the two (sqrt(0.3 x 1e-3) = 0.017, sqrt(30 x 300) = 95).
-std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source) {
+std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source,
+                                    std::vector<std::string>* checked) {
   constexpr double kSmall = 1.0 / 50, kLarge = 100;
   std::vector<std::string> causes;
   if (measuresCentres(dataset) || !(dataset.sphere_radius > 0)) return causes;
+  if (checked) {
+    checked->push_back("scan units");
+    if (source && dataset.sensor == SensorKind::Profile) checked->push_back("sensor");
+  }
   const double R = dataset.sphere_radius;
   // Scans a thousand times too small are in the next larger unit, too large in the next smaller.
   const std::string units = dataset.units;
@@ -207,11 +212,7 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
     if (std::optional<std::string> radius = radiusCause(dataset, measured, obs, obs_sample, opt))
       found.push_back(std::move(*radius));
   }
-  if (!measuresCentres(dataset)) {  // scanCauses looks at sections and scans only
-    checked.push_back("scan units");
-    if (source && dataset.sensor == SensorKind::Profile) checked.push_back("sensor");
-  }
-  for (std::string& c : scanCauses(dataset, measured, source)) found.push_back(std::move(c));
+  for (std::string& c : scanCauses(dataset, measured, source, &checked)) found.push_back(std::move(c));
   if (found.empty()) {
     std::string list;
     for (const std::string& c : checked) {

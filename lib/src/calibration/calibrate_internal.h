@@ -104,6 +104,8 @@ std::vector<std::string> likelyCauses(const Dataset& dataset, const MeasuredList
 ///   1/50 or over 100 sphere diameters;
 /// - the sensor, when a profile dataset's scans are mostly 3D clouds (looksLikeCloud: y
 ///   spread at least a tenth of the x or z spread), i.e. a depth camera's without `sensor: cloud`.
-std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source);
+/// `checked` (when given) gets the names of the causes it looked at.
+std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source,
+                                    std::vector<std::string>* checked = nullptr);
 
 }  // namespace spherecal::calibrate_internal
