@@ -166,7 +166,10 @@ std::string extrasMessage(const CLI::App& sub, int argc, char** argv, const std:
   if (!unknown.empty()) return unknown;
   std::string extras;
   std::size_t count = 0;
-  for (const std::string& word : sub.remaining())
+  // Words after `--` that the subcommand has no place for are the parent's extras.
+  std::vector<std::string> words = sub.remaining();
+  if (words.empty() && sub.get_parent() != nullptr) words = sub.get_parent()->remaining();
+  for (const std::string& word : words)
     if (word != "--") extras += (count++ ? " " : "") + quoteInput(word);
   if (count == 0) return cli11;
   return std::string(count > 1 ? "the following arguments were not expected: "

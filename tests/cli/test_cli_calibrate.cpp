@@ -111,7 +111,11 @@ TEST(CliGlobal, UnknownOptionIsAnError) {
            {"calibrate x.yaml -o r.yaml -inf", "not expected: '-inf'"},
            {"calibrate x.yaml -o r.yaml --=foo", "not expected: '--=foo'"},
            // the `--` separator is not listed among the extras (CLI11 named it: "stray --")
-           {"calibrate -o r.yaml -- -m.yaml stray", "usage error: the following argument was not expected: 'stray' (see --help)"}}) {
+           {"calibrate -o r.yaml -- -m.yaml stray", "usage error: the following argument was not expected: 'stray' (see --help)"},
+           // several words after `--` are the parent app's extras: CLI11's message (last first,
+           // no quotes) had been kept for them
+           {"calibrate x.yaml -o r.yaml -- -m stray more",
+            "usage error: the following arguments were not expected: '-m' 'stray' 'more' (see --help)"}}) {
     const CliRun run = runCli(args);
     EXPECT_EQ(run.exit_code, 2) << args;
     EXPECT_EQ(lineCount(run.err), 1) << run.err;
