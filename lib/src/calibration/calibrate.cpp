@@ -120,10 +120,6 @@ void checkSolvable(const Dataset& dataset, const Selection& sel, const Calibrati
     throw InvalidInput(dataset.manifest_path.string() + ": " +
                        (options.model ? "model " + toString(*options.model) : std::string("sphere.radius: estimate")) +
                        " needs method best (method " + toString(options.method) + " is the paper's affine solve)");
-  if (options.method != HandEyeMethod::Best && options.fast_leave_one_out && options.leave_one_out)
-    throw InvalidInput(dataset.manifest_path.string() + ": --fast-loo (the models' folds from the full solutions) "
-                       "needs method best (method " + toString(options.method) +
-                       "'s leave-one-out solves every fold from scratch)");
 }
 
 /// What the input allows before any scan is read: measured centres and 3D clouds have no

@@ -24,6 +24,10 @@ void validateCalibrationOptions(const CalibrationOptions& options) {
   fit.method = profileFitMethodFor(options.method);
   validateProfileFitOptions(fit);
   validateHandEyeSettings(options.hand_eye);
+  if (options.method != HandEyeMethod::Best && options.fast_leave_one_out && options.leave_one_out)
+    throw InvalidOption("fast_leave_one_out", "--fast-loo (the models' folds from the full solutions) needs method "
+                                              "best (method " + toString(options.method) +
+                                              "'s leave-one-out solves every fold from scratch)");
   // The paper methods have no noise model and no whitened gate (eq. 12's 2 x mean instead):
   // best's settings would be ignored, and a run the user thinks gated at 3 would not be.
   if (options.method == HandEyeMethod::Best) return;

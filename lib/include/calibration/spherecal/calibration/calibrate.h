@@ -82,8 +82,8 @@ using ProfileSource =
 
 /// Checks `options` before any profile is read (the profile fit's and the solver's settings,
 /// by their own validators, the fit's for the method's fit; a paper method with best's
-/// robot_sigma fixed, a gate other than the default, or estimate_robot_rotation is refused, as
-/// they would be ignored). \throws InvalidOption naming the option. calibrate(), measureCentres()
+/// robot_sigma fixed, a gate other than the default, estimate_robot_rotation or
+/// fast_leave_one_out is refused, as they would be ignored). \throws InvalidOption naming the option. calibrate(), measureCentres()
 /// and verifyCalibration() call it once, first.
 void validateCalibrationOptions(const CalibrationOptions& options);
 /// \throws InvalidOption (`field`, "`what` needs method best ...") unless `method` is best: for
