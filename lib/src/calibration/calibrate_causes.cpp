@@ -71,7 +71,10 @@ double extentOf(const pcl::PointCloud<pcl::PointXYZI>& cloud) {
 // sections of r >= 0.3 R (below, an arc too short to place a centre), profiles spanning at
 // least 0.3 diameters and at most ~30 (a 240 mm laser line over a 10 mm sphere, background
 // included). Wrong: r <= 1e-3 R, extents <= 0.03 or >= 300 diameters. The bounds sit near the
-// geometric means of the two (sqrt(0.3 x 1e-3) = 0.017, sqrt(30 x 300) = 95).
+// geometric means of the two (sqrt(0.3 x 1e-3) = 0.017, sqrt(30 x 300) = 95). Measured
+// (bench/README.md, "The scale of real scans"): HandEyeSync's three sets r/R 0.26-1, extents
+// 0.26-1.03 diameters; the labelled set, background included, 0.67-5.97; every simulator
+// preset 0.34-2.84: at least 13x inside both bounds.
 std::vector<std::string> scanCauses(const Dataset& dataset, const MeasuredList& measured, const ScanSource* source,
                                     std::vector<std::string>* checked) {
   constexpr double kSmall = 1.0 / 50, kLarge = 100;
